@@ -10,7 +10,6 @@ joint's ``model_element`` keys its ``extra``; a warning says the file was conver
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any
 
@@ -30,12 +29,13 @@ from ._rules import (
     Rule,
     as_array,
     as_float,
-    finite_number,
+    extra_value,
     floats,
     free_table,
     free_value,
     kind_of,
     list_of,
+    map_of,
     one_of,
 )
 
@@ -76,19 +76,6 @@ def _table_1(rules: dict[str, tuple[Rule, bool]], null: bool = False) -> Rule:
     return rule
 
 
-def _map_of(item: Rule) -> Rule:
-    def rule(value: Any, at: str) -> tuple[str, str] | None:
-        if not isinstance(value, dict):
-            return at, f"expected a table, found {kind_of(value)}"
-        for key, element in value.items():
-            problem = item(element, f"{at}[{json.dumps(key)[:60]}]")
-            if problem is not None:
-                return problem
-        return None
-
-    return rule
-
-
 _UNCERTAINTY_RULES_1 = {
     "covariance_mm2": (list_of(VECTOR, 3, null=True, what="rows of 3 numbers"), False),
     "ellipsoid_95": (ELLIPSOID, False),
@@ -103,8 +90,8 @@ _PART_1 = _table_1(
         "load_cases": (COUNT, False),
         "rms_fit_residual_mm": (NUMBER, False),
         "max_fit_residual_mm": (NUMBER, False),
-        "mark_residuals_mm": (_map_of(list_of(NUMBER)), False),
-        "reference_marks_mm": (_map_of(VECTOR), False),
+        "mark_residuals_mm": (map_of(list_of(NUMBER)), False),
+        "reference_marks_mm": (map_of(VECTOR), False),
     }
 )
 
@@ -125,8 +112,8 @@ _JOINT_1 = _table_1(
         "sigma_mm": (list_of(NUMBER, 3, what="numbers"), False),
         "sigma_directions": (list_of(VECTOR_OR_NULL, 3), False),
         "load_cases": (COUNT, False),
-        "residuals_mm": (_map_of(NUMBER), False),
-        "trajectory_mm": (_map_of(VECTOR), False),
+        "residuals_mm": (map_of(NUMBER), False),
+        "trajectory_mm": (map_of(VECTOR), False),
         **_UNCERTAINTY_RULES_1,
         "monte_carlo": (_table_1({**_UNCERTAINTY_RULES_1, "draws": (COUNT, False)}, null=True), False),
         "extra": (free_table(), False),
@@ -209,16 +196,7 @@ def from_schema_1(data: dict[str, Any], where: str) -> Result:
             if label in index:
                 trajectory[index[label]] = [as_float(x) for x in point]
         location, axis, axis2 = (as_array(joint.get(key)) for key in ("location", "axis", "axis2"))
-        extra = {}
-        for key, value in joint.get("extra", {}).items():
-            if (
-                isinstance(value, list)
-                and len(value) == n
-                and all(v is None or finite_number(v) for v in value)
-            ):
-                extra[key] = np.array(value, dtype=float)
-            else:
-                extra[key] = free_value(value)
+        extra = {key: extra_value(value, n) for key, value in joint.get("extra", {}).items()}
         for key in ("model_element", "model_element_type"):
             if key in joint:
                 extra[key] = joint[key]

@@ -189,7 +189,12 @@ def table(fields: dict[str, Rule], what: str, *, optional: tuple[str, ...] = (),
 
 def key_path(key: str) -> str:
     """A key in a JSON path: ``.name``, or ``["odd key"]``."""
-    return f".{key}" if PLAIN_KEY.fullmatch(key) else f"[{json.dumps(key)[:60]}]"
+    return f".{key}" if PLAIN_KEY.fullmatch(key) else bracket(key)
+
+
+def bracket(key: str) -> str:
+    """A key in a JSON path, always in brackets: ``["key"]`` (cut to 60 characters)."""
+    return f"[{json.dumps(key)[:60]}]"
 
 
 def free(depth: int = 0) -> Rule:
@@ -214,20 +219,26 @@ def free(depth: int = 0) -> Rule:
     return rule
 
 
-def free_table(depth: int = 0, null: bool = False) -> Rule:
+def map_of(item: Rule, null: bool = False) -> Rule:
+    """A table of any keys, each value checked by ``item`` (or null, if ``null``)."""
+
     def rule(value: Any, at: str) -> tuple[str, str] | None:
         if value is None and null:
             return None
         if not isinstance(value, dict):
             return at, f"expected a table{' or null' if null else ''}, found {kind_of(value)}"
-        inner = free(depth)
         for key, element in value.items():
-            problem = inner(element, f"{at}[{json.dumps(key)[:60]}]")
+            problem = item(element, f"{at}{bracket(key)}")
             if problem is not None:
                 return problem
         return None
 
     return rule
+
+
+def free_table(depth: int = 0, null: bool = False) -> Rule:
+    """A table of any keys and free values (:func:`free`)."""
+    return map_of(free(depth), null)
 
 
 VECTOR = list_of(NUMBER, 3, what="numbers")
@@ -259,6 +270,18 @@ def free_value(value: Any) -> Any:
     if isinstance(value, dict):
         return {k: free_value(v) for k, v in value.items()}
     return value
+
+
+def extra_value(value: Any, n_load_cases: int) -> Any:
+    """A checked ``extra`` entry: one number (or null) per load case as a float array (null as
+    NaN), anything else as a free value."""
+    if (
+        isinstance(value, list)
+        and len(value) == n_load_cases
+        and all(v is None or finite_number(v) for v in value)
+    ):
+        return np.array(value, dtype=float)
+    return free_value(value)
 
 
 def floats(values: Any) -> np.ndarray:

@@ -88,7 +88,8 @@ from ._rules import (
     Rule,
     as_array,
     as_float,
-    finite_number,
+    bracket,
+    extra_value,
     free_table,
     free_value,
     kind_of,
@@ -729,7 +730,12 @@ def _references(data: dict[str, Any]) -> Iterator[tuple[str, Any, tuple[int, ...
         yield f"$.joints[{j}].trajectory_mm", joint["trajectory_mm"], (n, 3)
         for key, value in joint["extra"].items():
             if _is_reference(value):
-                yield f"$.joints[{j}].extra[{json.dumps(key)[:60]}]", value, (n,)
+                yield _extra_path(j, key), value, (n,)
+
+
+def _extra_path(j: int, key: str) -> str:
+    """The JSON path of an ``extra`` entry of joint ``j``, as the sidecar's references name it."""
+    return f"$.joints[{j}].extra{bracket(key)}"
 
 
 def _consistency(data: dict[str, Any]) -> tuple[str, str] | None:
@@ -880,17 +886,8 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
         axis, axis2 = as_array(joint["axis"]), as_array(joint["axis2"])
         extra = {}
         for key, value in joint["extra"].items():
-            path = f"{at}.extra[{json.dumps(key)[:60]}]"
-            if path in arrays:
-                extra[key] = arrays[path]
-            elif (
-                isinstance(value, list)
-                and len(value) == n
-                and all(v is None or finite_number(v) for v in value)
-            ):
-                extra[key] = np.array(value, dtype=float)
-            else:
-                extra[key] = free_value(value)
+            path = _extra_path(j, key)
+            extra[key] = arrays[path] if path in arrays else extra_value(value, n)
         joints.append(
             JointResult(
                 name=joint["name"],
