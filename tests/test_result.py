@@ -5,6 +5,7 @@ import copy
 import csv
 import io
 import json
+import math
 import re
 import zipfile
 from pathlib import Path
@@ -26,6 +27,7 @@ from hardpoints.io.result import (
     write_result_json,
 )
 from hardpoints.io.table import TABLE_COLUMNS, joint_rows, joint_table_csv, print_joint_table
+from hardpoints.result import CHI2_95
 
 import result_examples as examples
 
@@ -622,10 +624,11 @@ def test_joint_table_of_a_result_without_uncertainty_has_empty_uncertainty_cells
     result = examples.identified(uncertainty="none")
     for row in csv.DictReader(io.StringIO(joint_table_csv(result))):
         assert [row[c] for c in TABLE_COLUMNS[15:21]] == [""] * 6, row
+        assert row["error_95_mm"] == row["axis_error_95_deg"] == "", row
         assert row["x_mm"] != ""
     out = io.StringIO()
     print_joint_table(result, out)
-    assert "95% max, axis 95% cone: the uncertainty was not computed." in out.getvalue()
+    assert "95% error, axis 95% error: the uncertainty was not computed." in out.getvalue()
 
 
 def test_joint_rows_and_the_terminal_table_read_every_oddity():
@@ -645,3 +648,34 @@ def test_the_iges_result_writer_takes_the_new_objects(result):
     assert all(joint.name in text for joint in result.joints) and "strut.axis" in text
     text = result_iges_text(examples.every_oddity())
     assert "not drawn: ball: location not finite" in text and "not drawn: slider.axis: no location" in text
+
+
+# ------------------------------------------------------------------------- error bounds of joints
+def test_the_95_error_of_an_elastic_joint_adds_its_model_error_to_the_noise_in_quadrature(result):
+    strut, ball = result.joint("strut"), result.joint("ball_front")
+    noise = np.sqrt(CHI2_95[3] * np.linalg.eigvalsh(strut.uncertainty.covariance_mm2).max())
+    assert strut.error_95_mm == pytest.approx(np.sqrt(noise**2 + 6.5**2), rel=1e-12)
+    cone = strut.uncertainty.axis_cone_95_deg
+    assert strut.axis_error_95_deg == pytest.approx(np.sqrt(cone**2 + 0.41**2), rel=1e-12)
+    assert ball.systematic_mm is None and ball.error_95_mm == max(ball.ellipsoid_95["semi_axes_mm"])
+    assert ball.axis_error_95_deg is None
+    row = next(r for r in joint_rows(result) if r["joint"] == "strut")
+    assert (row["systematic_mm"], row["error_95_mm"]) == (6.5, strut.error_95_mm)
+
+
+def test_a_file_without_error_bounds_reads_as_one_without_them_and_a_lost_bound_as_nan(result, tmp_path):
+    data = result_to_dict(result)
+    for joint in data["joints"]:
+        for key in ("systematic_mm", "axis_systematic_deg", "error_95_mm", "axis_error_95_deg"):
+            del joint[key]
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(data))
+    strut = read_result(path).joint("strut")
+    assert strut.systematic_mm is None and strut.error_95_mm == pytest.approx(
+        np.sqrt(CHI2_95[3]) * strut.sigma_mm[0], rel=1e-12
+    )
+    data = result_to_dict(result)
+    data["joints"][6]["systematic_mm"] = None  # an elastic joint's bound that could not be computed
+    path.write_text(json.dumps(data))
+    strut = read_result(path).joint("strut")
+    assert math.isnan(strut.systematic_mm) and math.isnan(strut.error_95_mm)

@@ -12,7 +12,7 @@ from hardpoints.kinematics import relative_motion
 from hardpoints.pipeline import fit_part_poses, joint_problem
 from hardpoints.result import CHI2_95
 from hardpoints.testing import two_part_scene
-from hardpoints.uncertainty import monte_carlo_poses
+from hardpoints.uncertainty import SYSTEMATIC_FACTOR, monte_carlo_poses, systematic_bound
 
 NOISE = 0.025
 TYPES = list(JOINT_TYPES)
@@ -223,3 +223,101 @@ def test_monte_carlo_needs_two_draws():
         hp.IdentificationError, match="monte_carlo = 1: give 0 .no Monte Carlo check. or at least 2 draws"
     ):
         hp.identify(measurement, mechanism, monte_carlo=1)
+
+
+# ------------------------------------------------------------------ systematic error of elastic joints
+def _deflected(kind, rng, size_mm):
+    """An exact two-part motion whose S2 point at the true centre is displaced by a random
+    deflection of rms ``size_mm`` per moving load case: (motion, context, truth, deflections)."""
+    m, mechanism, truth = two_part_scene(kind, rng)
+    parts = mechanism.parts
+    fit = fit_part_poses(m, parts, [])
+    motion, context = joint_problem(mechanism.joints[0], m, fit, parts, 1e-6)
+    d = rng.normal(scale=size_mm / np.sqrt(3), size=motion.t_1_2.shape)
+    d[motion.reference] = 0.0
+    moved = type(motion)(motion.R_1_2, motion.t_1_2 + d, motion.load_cases, motion.reference)
+    return moved, context, truth, d
+
+
+def test_systematic_bound_of_a_bushing_is_the_worst_case_shift_a_deflection_of_the_residual_size_causes():
+    # The least-moving point is linear in the data: a deflection d moves it by exactly
+    # -(M^T M)^-1 M^T d, M the stacked (R_l - I), whose largest gain is 1 / s_min(M). The bound
+    # is kappa * (residual norm) / s_min(M), computed here independently of the code's sensitivities.
+    kind = JOINT_TYPES["elastic"]
+    motion, context, truth, d = _deflected("elastic", np.random.default_rng(5), 0.2)
+    estimate = kind.estimate(motion, context)
+    M = (motion.R_1_2[motion.moving] - np.eye(3)).reshape(-1, 3)
+    shift = -np.linalg.lstsq(M, d[motion.moving].reshape(-1), rcond=None)[0]
+    np.testing.assert_allclose(estimate.location - truth["location"], shift, atol=1e-9)
+    residual = np.linalg.norm(d[motion.moving].reshape(-1) + M @ shift)
+    location, axis = systematic_bound(kind, estimate, motion, context)
+    s_min = np.linalg.svd(M, compute_uv=False)[-1]
+    assert axis is None
+    assert location == pytest.approx(SYSTEMATIC_FACTOR["elastic"] * residual / s_min, rel=1e-9)
+    # and it scales with the deflection
+    motion2 = type(motion)(motion.R_1_2, motion.t_1_2 + d, motion.load_cases, motion.reference)
+    twice, _ = systematic_bound(kind, kind.estimate(motion2, context), motion2, context)
+    assert twice == pytest.approx(2 * location, rel=1e-6)
+
+
+def test_systematic_bound_of_a_strut_bounds_the_first_order_effect_of_any_deflection():
+    # For a strut (a sphere on a line) the bound's gain is the largest singular value of the
+    # location's (axis's) response to a translation of S2 per load case: no deflection of a given
+    # size moves the estimate more, to first order. Checked on 200 random small deflections.
+    kind = JOINT_TYPES["strut"]
+    rng = np.random.default_rng(6)
+    m, mechanism, truth = two_part_scene("strut", rng)
+    parts = mechanism.parts
+    motion, context = joint_problem(mechanism.joints[0], m, fit_part_poses(m, parts, []), parts, 1e-6)
+    exact = kind.estimate(motion, context)
+    assert systematic_bound(kind, exact, motion, context)[0] == pytest.approx(0.0, abs=1e-6)
+    # gains from a deflected copy whose residual norm is known
+    deflected, context, _, d = _deflected("strut", np.random.default_rng(6), 0.05)
+    estimate = kind.estimate(deflected, context)
+    rho = np.sqrt(np.nansum(estimate.residuals_mm[deflected.moving] ** 2))
+    location, axis = systematic_bound(kind, estimate, deflected, context)
+    gain_location = location / (SYSTEMATIC_FACTOR["strut"] * rho)
+    gain_axis = np.radians(axis) / (SYSTEMATIC_FACTOR["strut axis"] * rho)
+    R = np.broadcast_to(motion.R_1_2, (200, *motion.R_1_2.shape))
+    h = 1e-4
+    D = rng.normal(size=(200, *motion.t_1_2.shape))
+    D[:, motion.reference] = 0.0
+    D *= h / np.linalg.norm(D.reshape(200, -1), axis=1)[:, None, None]
+    moved = kind.solve(R, motion.t_1_2 + D, context, start=exact.params)
+    shift = np.linalg.norm(moved.location - exact.location, axis=1) / h
+    tilt = np.linalg.norm(moved.axis - exact.axis, axis=1) / h
+    assert shift.max() <= gain_location * 1.01 and shift.max() >= 0.3 * gain_location
+    assert tilt.max() <= gain_axis * 1.01 and tilt.max() >= 0.3 * gain_axis
+
+
+def test_ideal_joints_have_no_systematic_bound_and_their_95_error_is_the_largest_semi_axis():
+    m, mechanism, _ = two_part_scene("spherical", np.random.default_rng(7), noise_mm=NOISE)
+    joint = hp.identify(m, mechanism, noise_mm=NOISE).joints[0]
+    assert joint.systematic_mm is None and joint.axis_systematic_deg is None
+    assert joint.error_95_mm == pytest.approx(max(joint.ellipsoid_95["semi_axes_mm"]), rel=1e-12)
+
+
+def test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_the_readme_says():
+    # The promise of issue 11: over bushing stiffnesses 0.3x to 3x, six load protocols and four
+    # noise levels (examples/elastic_bounds.py, on draws other than those the factors were
+    # calibrated on), the true centre lies within error_95_mm of the location in at least 90% of
+    # the draws (asserted: 85% of 120, which a true 92% misses by chance 2% of the time), the true
+    # strut axis within axis_error_95_deg; the bound stays useful (median bound / error); and the
+    # README quotes these figures.
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("elastic_bounds", root / "examples" / "elastic_bounds.py")
+    script = importlib.util.module_from_spec(spec)
+    sys.modules["elastic_bounds"] = script  # its dataclass looks itself up there
+    spec.loader.exec_module(script)
+    draws = script.evaluate(120, seed=2)
+    for name, _, _ in script.CHECKS:
+        share, _, ratio = script.coverage(draws, name)
+        assert share >= 0.85, (name, share)
+        # the stiff bushing A is over-bounded: its residual motion is large beside its error
+        assert ratio <= (8.0 if name == "bushing A" else 5.0), (name, ratio)
+    readme = " ".join((root / "README.md").read_text(encoding="utf-8").split())
+    assert script.summary(draws) in readme

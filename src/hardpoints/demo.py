@@ -51,6 +51,9 @@ class DemoRow:
         The paper's Table 1 value for the same parts and joint type, if it has one.
     well_determined : bool
         The identification's own verdict.
+    error_95_mm, axis_error_95_deg : float or None
+        The identification's own bounds (``JointResult.error_95_mm``, ``axis_error_95_deg``): the
+        location error should be below the first, the axis error below the second.
     """
 
     name: str
@@ -61,6 +64,8 @@ class DemoRow:
     axis_error_deg: float | None
     paper_error_mm: float | None
     well_determined: bool
+    error_95_mm: float | None = None
+    axis_error_95_deg: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,6 +167,8 @@ def compare(result: Result, truth: Result) -> tuple[DemoRow, ...]:
                 axis_error_deg=axis_error,
                 paper_error_mm=PAPER_TABLE_1.get((*parts, true.type)),
                 well_determined=bool(found.well_determined),
+                error_95_mm=found.error_95_mm,
+                axis_error_95_deg=found.axis_error_95_deg if axis_error is not None else None,
             )
         )
     return tuple(rows)

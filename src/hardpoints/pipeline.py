@@ -15,7 +15,7 @@ from .measurement import MAX_NOISE_MM, Measurement
 from .mechanism import JointSpec, Mechanism
 from .result import JointResult, JointUncertainty, PartFit, Result
 from .screening import Screening, screen_marks
-from .uncertainty import JointProblem, first_order, monte_carlo_poses, sample_uncertainty
+from .uncertainty import JointProblem, first_order, monte_carlo_poses, sample_uncertainty, systematic_bound
 
 __all__ = ["identify", "fit_part_poses", "estimate_noise", "joint_problem"]
 
@@ -457,7 +457,10 @@ def _judge_joint(
         monte_carlo = sample_uncertainty(
             kind, estimate, context, (R[:, cases, k1], R[:, cases, k2]), (t[:, cases, k1], t[:, cases, k2])
         )
-    return _joint_result(problem, measurement, determined, notes, first, monte_carlo)
+    result = _joint_result(problem, measurement, determined, notes, first, monte_carlo)
+    result.systematic_mm, result.axis_systematic_deg = systematic_bound(kind, estimate, motion, context)
+    result.notes += systematic_notes(result)
+    return result
 
 
 def _joint_result(
@@ -506,6 +509,35 @@ def _joint_result(
         uncertainty=first,
         monte_carlo=monte_carlo,
     )
+
+
+def systematic_notes(joint: JointResult) -> list[str]:
+    """The model error of an elastic joint, in plain words (none for an ideal joint)."""
+    if joint.systematic_mm is None:
+        return []
+    what = "the top mount" if joint.type == "strut" else "a bushing"
+    if not np.isfinite(joint.systematic_mm):
+        return [
+            f"{what} deflects under load, and no bound on the model error of this location can be computed"
+        ]
+    axis = (
+        ""
+        if joint.axis_systematic_deg is None
+        else f", that of the axis by {joint.axis_systematic_deg:.2g} deg"
+    )
+    error = joint.error_95_mm
+    within = (
+        ""
+        if error is None or not np.isfinite(error)
+        else f"; counting the mark noise, the true centre lies within {error:.2g} mm of the location (95%)"
+    )
+    return [
+        f"{what} deflects under load, and the part of its deflection that looks like a shift of the "
+        f"centre cannot be seen in the motion: from the residual motion (rms {joint.rms_residual_mm:.2g} mm) "
+        "and how well the relative rotations separate a deflection from a shift of the centre, the model "
+        f"error of the location is bounded by {joint.systematic_mm:.2g} mm{axis}{within}; with the loads, "
+        "`hardpoints fit` finds the elastic centre itself"
+    ]
 
 
 def _not_computable(u: JointUncertainty) -> bool:

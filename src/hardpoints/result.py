@@ -144,6 +144,13 @@ class JointResult:
         First order; None when not computed (``uncertainty="none"``; the result says so).
     monte_carlo : JointUncertainty or None
         The Monte Carlo check, when asked for.
+    systematic_mm : float or None
+        Elastic joints (``elastic``, ``strut``): a bound on the model error of ``location``, mm,
+        from the joint's residual motion and how well the relative rotations separate a deflection
+        from a shift of the centre (:func:`hardpoints.uncertainty.systematic_bound`); None for an
+        ideal joint.
+    axis_systematic_deg : float or None
+        The same for the axis of a strut, degrees.
     """
 
     name: str
@@ -162,6 +169,32 @@ class JointResult:
     extra: dict[str, Any] = field(default_factory=dict)
     uncertainty: JointUncertainty | None = None
     monte_carlo: JointUncertainty | None = None
+    systematic_mm: float | None = None
+    axis_systematic_deg: float | None = None
+
+    @property
+    def error_95_mm(self) -> float | None:
+        """Radius (mm) of a sphere about ``location`` holding the true centre with 95% confidence.
+
+        The largest semi-axis of the first-order 95% ellipsoid (mark noise), combined in quadrature
+        with :attr:`systematic_mm` for an elastic joint (independent errors, as in the GUM); None
+        without a location or without a first-order uncertainty; NaN when it cannot be computed.
+        """
+        if self.location is None or self.uncertainty is None or self.uncertainty.covariance_mm2 is None:
+            return None
+        noise = float(np.sqrt(CHI2_95[3]) * self.uncertainty.sigma_mm[0])
+        return _combined(noise, self.systematic_mm)
+
+    @property
+    def axis_error_95_deg(self) -> float | None:
+        """Half-angle (degrees) of a cone about ``axis`` holding the true axis with 95% confidence.
+
+        The first-order 95% cone, combined in quadrature with :attr:`axis_systematic_deg` for a
+        strut; None without an axis or a first-order uncertainty.
+        """
+        if self.axis is None or self.uncertainty is None or self.uncertainty.axis_cone_95_deg is None:
+            return None
+        return _combined(float(self.uncertainty.axis_cone_95_deg), self.axis_systematic_deg)
 
     @property
     def n_load_cases(self) -> int:
@@ -192,6 +225,10 @@ class JointResult:
     def axis_sigma_deg(self) -> float | None:
         """First-order angular standard deviation of the axis, degrees, or None."""
         return None if self.uncertainty is None else self.uncertainty.axis_sigma_deg
+
+
+def _combined(noise: float, systematic: float | None) -> float:
+    return noise if systematic is None else float(np.hypot(noise, systematic))
 
 
 @dataclass(eq=False)

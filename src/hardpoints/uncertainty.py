@@ -48,6 +48,8 @@ __all__ = [
     "monte_carlo_poses",
     "sample_uncertainty",
     "CHUNK",
+    "SYSTEMATIC_FACTOR",
+    "systematic_bound",
 ]
 
 #: The complex step: far below any rounding of the real part, so the derivative is exact.
@@ -317,6 +319,64 @@ def _motion_from_pose(R1: np.ndarray, t1: np.ndarray, t2: np.ndarray, second: bo
         B[:, 3:, :3] = R1T @ skew(t2 - t1)
         B[:, 3:, 3:] = -R1T
     return B
+
+
+#: The factor ``kappa`` of :func:`systematic_bound` per elastic joint type, chosen so that the
+#: 95% error radius holds the truth in at least 95% of the calibration draws of
+#: ``python examples/elastic_bounds.py --calibrate`` (docs/design.md, "Elastic joints").
+SYSTEMATIC_FACTOR = {"elastic": 2.4, "strut": 2.4, "strut axis": 4.5}
+
+
+def systematic_bound(
+    kind: JointType, estimate: JointEstimate, motion: RelativeMotion, context: JointContext
+) -> tuple[float | None, float | None]:
+    """A bound on the model error of an elastic joint: location (mm) and axis (degrees).
+
+    An elastic joint has no point that stays exactly still (or exactly on its line): the
+    element deflects under load, and the estimator, the point that moves least, takes the part of
+    the deflection that looks like a shift of the centre for one. That part cannot be seen in the
+    motion; the rest of the deflection can, as the joint's residual motion. The bound is the
+    largest location change that a deflection as large as the residual one could cause::
+
+        systematic = kappa * rho * s_max
+
+    with ``rho`` the root-sum-square over the load cases of the residual (the displacement of the
+    point, or its distance to the line, mm; all of it, the part due to the mark noise too), ``s_max`` the largest singular value of the estimate's
+    sensitivity to a translation of S2 in each load case (the location rows for the location, the
+    axis rows for the axis, from :func:`joint_sensitivities`): large when the relative rotations
+    barely separate a deflection from a shift of the centre, and ``kappa`` =
+    :data:`SYSTEMATIC_FACTOR` of the type, calibrated on the simulator.
+
+    Returns
+    -------
+    (float or None, float or None)
+        The location bound in mm and the axis bound in degrees (None without an axis); (None,
+        None) for an ideal joint type. NaN when the sensitivities cannot be computed (singular
+        optimality conditions: the joint is not determined anyway).
+    """
+    if not kind.elastic:
+        return None, None
+    has_axis = estimate.axis is not None
+    S = joint_sensitivities(kind, estimate, motion, context)
+    if S is None:
+        return float("nan"), float("nan") if has_axis else None
+    # all of the residual is taken as deflection: where the mark noise hides a deflection, one as
+    # large as the noise cannot be ruled out
+    residuals = estimate.residuals_mm[np.isfinite(estimate.residuals_mm)]
+    rho = float(np.sqrt(np.sum(residuals**2)))
+    factor = SYSTEMATIC_FACTOR[kind.name]
+    T = S[motion.moving][..., 3:]  # (L', n, 3): the outputs' change with S2's translation per load case
+
+    def largest(rows: slice) -> float:
+        block = T[:, rows]  # (L', r, 3)
+        gram = np.einsum("lia,lja->ij", block, block)
+        return float(np.sqrt(max(np.linalg.eigvalsh(gram)[-1], 0.0)))
+
+    location = factor * rho * largest(slice(0, 3))
+    axis = None
+    if has_axis:
+        axis = float(np.degrees(SYSTEMATIC_FACTOR[f"{kind.name} axis"] * rho * largest(slice(3, 6))))
+    return location, axis
 
 
 def _n_outputs(kind: JointType) -> int:

@@ -51,9 +51,12 @@ def test_the_schema_is_a_draft_2020_12_schema_with_an_id_and_a_title():
     jsonschema.Draft202012Validator.check_schema(schema)
     assert schema["properties"]["schema"] == {"const": "hardpoints.result/2"}
     assert schema["additionalProperties"] is False and "simulation" not in schema["required"]
+    # every field is required but a joint's error bounds, which files from before them lack
+    optional = {"joint": {"systematic_mm", "axis_systematic_deg", "error_95_mm", "axis_error_95_deg"}}
     for name in ("part", "joint", "outlier", "uncertainty", "ellipsoid", "sidecar_reference"):
         assert schema["$defs"][name]["additionalProperties"] is False, name
-        assert set(schema["$defs"][name]["required"]) == set(schema["$defs"][name]["properties"]), name
+        properties = set(schema["$defs"][name]["properties"])
+        assert set(schema["$defs"][name]["required"]) == properties - optional.get(name, set()), name
 
 
 def test_the_schema_ships_with_the_package():

@@ -35,9 +35,11 @@ SIGMAS = {
     "bushing_rear": (0.190, 0.085, 0.070),
     "strut": (3.230, 0.300, 0.150),
 }
+#: Bounds on the model error of the elastic joints: location (mm), axis (degrees).
+SYSTEMATIC = {"bushing_front": (4.2, None), "bushing_rear": (2.1, None), "strut": (6.5, 0.41)}
 STRUT_NOTE = (
-    "strut top mount is elastic: the axis direction is reliable, the top-mount location is approximate "
-    "(paper: 6.9 mm error)"
+    "strut top mount is elastic: the point found is where the chassis best stays on the strut axis, "
+    "which the mount's deflection shifts"
 )
 
 
@@ -144,6 +146,8 @@ def identified(scene=None, *, uncertainty: str = "first_order", monte_carlo: boo
                 extra=extra,
                 uncertainty=first if uncertainty == "first_order" else None,
                 monte_carlo=sampled if monte_carlo else None,
+                systematic_mm=SYSTEMATIC.get(spec.name, (None, None))[0],
+                axis_systematic_deg=SYSTEMATIC.get(spec.name, (None, None))[1],
             )
         )
     return Result(
@@ -407,7 +411,8 @@ def normalised(result: Result) -> dict:
                     float(j.max_residual_mm), np.asarray(j.singular_values, float), j.well_determined,
                     j.notes, np.asarray(j.residuals_mm, float), np.asarray(j.trajectory_mm, float),
                     extra(j.extra), _uncertainty_fields(j.uncertainty), _uncertainty_fields(j.monte_carlo),
-                    j.n_load_cases]
+                    j.n_load_cases, j.systematic_mm, j.axis_systematic_deg, j.error_95_mm,
+                    j.axis_error_95_deg]
                    for j in result.joints],
     }  # fmt: skip
 

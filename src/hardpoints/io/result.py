@@ -17,7 +17,9 @@ Layout (``src/hardpoints/schema/result-2.json`` is the JSON Schema of it)::
      "joints": [{"name", "type", "parts": [S1, S2], "location", "axis", "axis2" ([x, y, z] or null),
                  "rms_residual_mm", "max_residual_mm", "singular_values", "well_determined", "notes",
                  "n_load_cases", "residuals_mm": [L], "trajectory_mm": [L x ([x, y, z] or null)],
-                 "uncertainty": null | {...}, "monte_carlo": null | {...}, "extra": {...}}],
+                 "uncertainty": null | {...}, "monte_carlo": null | {...},
+                 "systematic_mm", "axis_systematic_deg", "error_95_mm", "axis_error_95_deg",
+                 "extra": {...}}],
      "outliers": [{"part", "mark", "load_case", "offset_mm"}], "warnings": ["..."],
      "simulation": {...}}                                    (a truth's simulation details, optional)
 
@@ -28,6 +30,11 @@ An uncertainty is ``{"method", "noise_mm", "covariance_mm2", "sigma_mm", "sigma_
 ``sigma_directions`` and ``ellipsoid_95`` are derived from ``covariance_mm2`` for the reader of
 the file; hardpoints recomputes them from it (as it recomputes a joint's ``n_load_cases`` from its
 trajectory).
+
+``systematic_mm`` and ``axis_systematic_deg`` bound the model error of an elastic joint (null for
+an ideal one); ``error_95_mm`` and ``axis_error_95_deg`` (the 95% sphere and cone, noise and
+systematic error together) are derived for the reader of the file. The four are optional: a
+file written before them reads as one without bounds.
 
 Numbers are JSON numbers; NaN and infinity are written as null and read back as NaN. In ``extra``
 and ``simulation`` (free-form tables, nested at most 32 deep) null is read as NaN too (a figure
@@ -70,6 +77,7 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from ..errors import InputError
+from ..joints import JOINT_TYPES
 from ..result import SCHEMA, JointResult, JointUncertainty, PartFit, Result
 from ._result_1 import SCHEMA_1, from_schema_1
 from ._rules import (
@@ -390,6 +398,10 @@ class _Encoder:
             "trajectory_mm": self._per_case(f"joint{k}.trajectory_mm", trajectory, _rows),
             "uncertainty": _uncertainty(joint.uncertainty, "first_order", what),
             "monte_carlo": _uncertainty(joint.monte_carlo, "monte_carlo", what),
+            "systematic_mm": _number(joint.systematic_mm),
+            "axis_systematic_deg": _number(joint.axis_systematic_deg),
+            "error_95_mm": _number(joint.error_95_mm),
+            "axis_error_95_deg": _number(joint.axis_error_95_deg),
             "extra": extra,
         }
 
@@ -442,6 +454,16 @@ def _outlier(outlier: Any) -> dict[str, Any]:
         raise ValueError(
             f"outlier {outlier!r}: expected part, mark, load_case and offset_mm ({error})"
         ) from None
+
+
+def _systematic(joint: dict[str, Any], key: str, present: bool) -> float | None:
+    """A systematic bound read back: None for an ideal joint (or a file from before the bounds), NaN
+    for an elastic joint's bound that could not be computed (written as null)."""
+    value = joint.get(key)
+    if value is not None:
+        return float(value)
+    kind = JOINT_TYPES.get(joint["type"])
+    return float("nan") if key in joint and present and kind is not None and kind.elastic else None
 
 
 def _number(x: Any) -> float | None:
@@ -684,9 +706,14 @@ _JOINT = table(
         "trajectory_mm": _per_case(VECTOR_OR_NULL, "[x, y, z] or null"),
         "uncertainty": _uncertainty_rule("first_order"),
         "monte_carlo": _uncertainty_rule("monte_carlo"),
+        "systematic_mm": NUMBER,
+        "axis_systematic_deg": NUMBER,
+        "error_95_mm": NUMBER,
+        "axis_error_95_deg": NUMBER,
         "extra": free_table(),
     },
     "a joint",
+    optional=("systematic_mm", "axis_systematic_deg", "error_95_mm", "axis_error_95_deg"),
 )
 _OUTLIER = table(
     {"part": TEXT, "mark": TEXT, "load_case": TEXT, "offset_mm": NUMBER},
@@ -908,6 +935,8 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
                 extra=extra,
                 uncertainty=_joint_uncertainty(joint["uncertainty"], axis, axis2),
                 monte_carlo=_joint_uncertainty(joint["monte_carlo"], axis, axis2),
+                systematic_mm=_systematic(joint, "systematic_mm", location is not None),
+                axis_systematic_deg=_systematic(joint, "axis_systematic_deg", axis is not None),
             )
         )
     simulation = data.get("simulation")

@@ -3,10 +3,14 @@
 Locations in mm in the frame of the reference load case; ``weakest_sigma_mm`` is the largest
 first-order 1-sigma of the location (along its weakest direction), ``ellipsoid_95_a/b/c_mm`` the
 semi-axes of its 95% confidence ellipsoid, largest first; ``axis_sigma_deg`` the angular standard
-deviation of the axis and ``axis_cone_95_deg`` the half-angle of its 95% cone. The uncertainty
-columns are empty where a value does not exist: no location or no axis, a joint whose uncertainty
-was not computed (``JointResult.uncertainty`` None, ``uncertainty="none"``), or a covariance that
-could not be computed. The columns are those of hardpoints.result/1 (unchanged in /2).
+deviation of the axis and ``axis_cone_95_deg`` the half-angle of its 95% cone (mark noise alone).
+``systematic_mm`` and ``axis_systematic_deg`` bound the model error of an elastic joint (empty for
+an ideal one); ``error_95_mm`` is the radius of the sphere about the location that holds the true
+centre with 95% confidence and ``axis_error_95_deg`` the half-angle of the cone that holds the true
+axis, noise and systematic error together. The uncertainty columns are empty where a value does
+not exist: no location or no axis, a joint whose uncertainty was not computed
+(``JointResult.uncertainty`` None, ``uncertainty="none"``), or a covariance that could not be
+computed.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ TABLE_COLUMNS = (
     "rms_residual_mm", "max_residual_mm", "weakest_sigma_mm",
     "ellipsoid_95_a_mm", "ellipsoid_95_b_mm", "ellipsoid_95_c_mm",
     "axis_sigma_deg", "axis_cone_95_deg",
+    "systematic_mm", "error_95_mm", "axis_systematic_deg", "axis_error_95_deg",
     "well_determined", "notes",
 )  # fmt: skip
 
@@ -59,6 +64,8 @@ def joint_rows(result) -> list[dict[str, object]]:
                     [joint.name, joint.type, joint.parts[0], joint.parts[1], *location, *axis, *axis2,
                      joint.rms_residual_mm, joint.max_residual_mm, weakest,
                      *semi_axes, axis_sigma, axis_cone,
+                     _optional(joint.systematic_mm), _optional(joint.error_95_mm),
+                     _optional(joint.axis_systematic_deg), _optional(joint.axis_error_95_deg),
                      joint.well_determined, " | ".join(joint.notes)],
                 )
             )
@@ -98,7 +105,7 @@ def _cell(value: object) -> str:
 _TERMINAL_COLUMNS = (
     ("joint", False), ("type", False), ("S1", False), ("S2", False),
     ("x", True), ("y", True), ("z", True), ("axis", False),
-    ("rms res.", True), ("95% max", True), ("axis 95% cone", True), ("determined", False),
+    ("rms res.", True), ("95% error", True), ("axis 95% error", True), ("determined", False),
 )  # fmt: skip
 
 
@@ -149,19 +156,20 @@ def print_joint_table(result, stream) -> None:
                 ("x y z", " ".join(named[k] for k in "xyz")),
                 ("axis", named["axis"]),
                 ("rms res.", named["rms res."]),
-                ("95% max", named["95% max"]),
-                ("axis 95% cone", named["axis 95% cone"]),
+                ("95% error", named["95% error"]),
+                ("axis 95% error", named["axis 95% error"]),
             ):
                 if value.strip():
                     console.print(Text(f"  {label}: {value}"))
     known = isinstance(result.noise_mm, int | float) and math.isfinite(result.noise_mm)
     noise = f"mark noise {f'{result.noise_mm:.3g} mm' if known else 'not known'} ({result.noise_source})"
     if getattr(result, "uncertainty_method", "first_order") == "none":
-        legend = "95% max, axis 95% cone: the uncertainty was not computed."
+        legend = "95% error, axis 95% error: the uncertainty was not computed."
     else:
         legend = (
-            "95% max: the largest semi-axis of the 95% confidence ellipsoid of the location; "
-            "axis 95% cone: its half-angle."
+            "95% error: the radius about the location that holds the true centre with 95% confidence "
+            "(the largest semi-axis of the 95% ellipsoid; for an elastic joint, with its model error); "
+            "axis 95% error: the half-angle of the cone that holds the true axis."
         )
     console.print(Text(f"{len(result.load_cases)} load cases, {noise}; {legend}"))
     warned = set(result.warnings)  # printed on stderr: not twice
@@ -178,8 +186,8 @@ def print_joint_table(result, stream) -> None:
 def _terminal_cells(joint, row: dict[str, object]) -> tuple[list[str], bool]:
     """The text of the terminal columns but the verdict, and the verdict."""
     axis = [row["axis_x"], row["axis_y"], row["axis_z"]]
-    ellipsoid = joint.ellipsoid_95
-    axis_cone = row["axis_cone_95_deg"]
+    error = row["error_95_mm"]
+    axis_cone = row["axis_error_95_deg"]
     cells = [
         str(row["joint"]),
         str(row["type"]),
@@ -188,7 +196,7 @@ def _terminal_cells(joint, row: dict[str, object]) -> tuple[list[str], bool]:
         *(_mm(row[k]) for k in ("x_mm", "y_mm", "z_mm")),
         "" if axis[0] is None else " ".join(f"{a:+.3f}" for a in axis),
         _mm(row["rms_residual_mm"]),
-        "" if ellipsoid is None else _mm(ellipsoid["semi_axes_mm"][0]),
+        _mm(error),
         "" if axis_cone is None or axis_cone != axis_cone else f"{axis_cone:.3g} deg",
     ]
     return cells, bool(row["well_determined"])
@@ -204,19 +212,29 @@ def _mm(value) -> str:
 
 def comparison_rows(rows) -> list[list[str]]:
     """The demo's comparison (:class:`~hardpoints.demo.DemoRow` s) as rows of text, a header first."""
-    out = [["S1", "S2", "joint", "location error (mm)", "axis error (deg)", "paper (mm)"]]
+    out = [["S1", "S2", "joint", "paper (mm)", "location error (mm)", "95% bound (mm)", "axis error (deg)",
+            "95% bound (deg)"]]  # fmt: skip
     for row in rows:
         out.append(
             [
                 row.s1,
                 row.s2,
                 row.type,
-                _error_mm(row.location_error_mm),
-                "-" if row.axis_error_deg is None else f"{row.axis_error_deg:.2f}",
                 "-" if row.paper_error_mm is None else f"{row.paper_error_mm:.1f}",
+                _error_mm(row.location_error_mm),
+                _bound(row.error_95_mm),
+                "-" if row.axis_error_deg is None else f"{row.axis_error_deg:.2f}",
+                _bound(row.axis_error_95_deg),
             ]
         )
     return out
+
+
+def _bound(value: float | None) -> str:
+    """An error bound as text: three significant digits, a dash when there is none."""
+    if value is None or value != value:
+        return "-"
+    return f"{value:.3g}"
 
 
 def comparison_table(rows) -> str:

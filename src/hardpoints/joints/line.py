@@ -315,8 +315,8 @@ def describe_strut(params: Params, motion: RelativeMotion, context: JointContext
     the location less so."""
     estimate = describe_line(params, motion, context)
     estimate.notes.append(
-        "strut top mount is elastic: the axis direction is reliable, the top-mount location is "
-        "approximate (paper: 6.9 mm error)"
+        "strut top mount is elastic: the point found is where the chassis best stays on the strut axis, "
+        "which the mount's deflection shifts"
     )
     return estimate
 

@@ -108,8 +108,8 @@ def describe_elastic(params: Params, motion: RelativeMotion, context: JointConte
     noise = float(np.sqrt(np.trace(context.point_covariance(estimate.location))))  # of a 3D displacement
     estimate.notes.append(
         "elastic joint located as the point that moves least (paper, section III.D): its residual "
-        f"motion, rms {deflection:.3g} mm (mark noise alone: about {noise:.2g} mm), is the bushing "
-        "deflection and gives the order of its location error"
+        f"motion, rms {deflection:.3g} mm (mark noise alone: about {noise:.2g} mm), is the part of the "
+        "bushing deflection that a shift of the centre cannot explain"
     )
     return estimate
 

@@ -38,6 +38,7 @@ __all__ = [
     "joint_parts",
     "draws_of",
     "drawable",
+    "error_text",
     "joint_rows",
     "mark_residuals",
     "NOT_COMPUTED",
@@ -233,6 +234,8 @@ class JointRow:
     monte_carlo: str
     determined: bool
     notes: list[str]
+    error_95: str = DASH
+    axis_error_95: str = DASH
 
 
 def joint_rows(result: Any) -> list[JointRow]:
@@ -262,7 +265,30 @@ def _joint_row(joint: Any) -> JointRow:
         monte_carlo=_monte_carlo_text(joint),
         determined=bool(joint.well_determined),
         notes=list(joint.notes),
+        error_95=error_text(getattr(joint, "error_95_mm", None), getattr(joint, "systematic_mm", None)),
+        axis_error_95=error_text(
+            getattr(joint, "axis_error_95_deg", None), getattr(joint, "axis_systematic_deg", None)
+        ),
     )
+
+
+def error_text(error: Any, systematic: Any, unit: str = "") -> str:
+    """A 95% error radius (or cone), with the model error it includes for an elastic joint:
+    ``"20.0 (model 19.9)"``; a dash when there is none."""
+    value = _float_or_none(error)
+    if value is None:
+        return DASH
+    text = fmt_number(value) + unit
+    model = _float_or_none(systematic)
+    return text if model is None else f"{text} (model {fmt_number(model)}{unit})"
+
+
+def _float_or_none(value: Any) -> float | None:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return None
+    return value if np.isfinite(value) else None
 
 
 def _uncertainty_text(joint: Any) -> str:

@@ -19,8 +19,10 @@ from typing import Any
 import numpy as np
 
 from ._content import (
+    DASH,
     drawable,
     ellipsoid_of,
+    error_text,
     expected_mark_residual_mm,
     fmt_count,
     fmt_mm,
@@ -191,6 +193,9 @@ def _joint_hover(joint: Any) -> str:
         lines.append("uncertainty not computed")
     elif sigma is not None:
         lines.append("1-sigma " + " / ".join(fmt_number(s) for s in sigma) + " mm")
+    error = error_text(getattr(joint, "error_95_mm", None), getattr(joint, "systematic_mm", None), " mm")
+    if error != DASH:
+        lines.append(f"95% error {error}")
     lines.append("well determined" if joint.well_determined else "<b>NOT well determined</b>")
     return "<br>".join(lines)
 

@@ -213,11 +213,13 @@ TABLE_COLUMNS = (
     ("rms residual (mm)", "num", "rms_residual"),
     ("max residual (mm)", "num", "max_residual"),
     ("uncertainty (mm)", "wrap", "uncertainty"),
+    ("95% error (mm)", "wrap", "error_95"),
     ("axis 1-sigma", "num", "axis_uncertainty"),
+    ("axis 95% error (deg)", "wrap", "axis_error_95"),
     ("Monte Carlo (mm)", "wrap", "monte_carlo"),
 )
 #: Columns left out when no joint has a value in them.
-OPTIONAL_COLUMNS = ("axis2", "axis_uncertainty", "monte_carlo")
+OPTIONAL_COLUMNS = ("axis2", "axis_uncertainty", "axis_error_95", "monte_carlo")
 
 
 def _cell(row: JointRow, key: str | int) -> str:
@@ -249,8 +251,11 @@ def _table_html(rows: list[JointRow]) -> str:
         "<p class='muted'>Location: the joint centre or the reported point of its axis; "
         f"{DASH} where the type has none. Uncertainty: semi-axes of the 95% confidence ellipsoid when known, "
         "else the first-order 1-sigma along the principal directions, weakest first; "
-        f"“{NOT_COMPUTED}” where it was not computed; Monte Carlo: the same "
-        "from the scatter of re-runs with simulated mark noise, when they were made.</p>"
+        f"“{NOT_COMPUTED}” where it was not computed; 95% error: the radius about the location that "
+        "holds the true centre with 95% confidence, for an elastic joint (a bushing, a strut's top mount) "
+        "with the bound on its model error in brackets; axis 95% error: the same cone for the axis; "
+        "Monte Carlo: the semi-axes from the scatter of re-runs with simulated mark noise, when they were "
+        "made.</p>"
     )
     table = (
         f"<div class='table-wrap'><table id='joint-table'><thead><tr>{head}</tr></thead>"

@@ -171,6 +171,7 @@ def _table_rows(result: Any) -> list[list[str]]:
             r.axis,
             r.rms_residual,
             r.uncertainty,
+            r.error_95,
             "yes" if r.determined else "NO",
         ]
         for r in joint_rows(result)
@@ -194,6 +195,7 @@ def _table_panel(ax: Any, rows: list[list[str]]) -> None:
         "axis",
         "rms res. (mm)",
         "uncertainty (mm)",
+        "95% error (mm)",
         "determined",
     ]
     if not rows:

@@ -1,0 +1,201 @@
+"""Are the error bounds of elastic joints honest? Coverage of `error_95_mm` on the simulator.
+
+    python examples/elastic_bounds.py [--draws 120] [--seed 2] [--per-key] [--calibrate]
+
+Each draw simulates the built-in `mcpherson` with every bushing's stiffness (the top mount's
+too) scaled by its own log-uniform factor between 0.3 and 3, in one of six load protocols, with
+mark noise of 0, 0.01, 0.02 or 0.03 mm, and identifies it. For bushing A, bushing B and the
+strut it counts how often the true centre lies within `error_95_mm` of the location (and the true
+axis within `axis_error_95_deg` of the strut axis), at each noise level and in all, and the
+median of bound / actual error. `--per-key` scales each of a bushing's four stiffnesses by its own
+factor (a harder test: the ratios of translational to rotational stiffness, which set where the
+elastic centre sits, then vary too). `--calibrate` prints the smallest factor kappa of
+`hardpoints.uncertainty.SYSTEMATIC_FACTOR` that gives 90% (95%) coverage at every noise level
+of these draws. The shipped factors were calibrated with `--draws 200 --seed 1 --calibrate`;
+the README quotes the validation on other draws, `--draws 120 --seed 2` (a test checks it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import warnings
+from collections import defaultdict
+
+import numpy as np
+
+import hardpoints as hp
+from hardpoints import sim
+from hardpoints.result import CHI2_95
+from hardpoints.uncertainty import SYSTEMATIC_FACTOR
+
+#: Load protocols: fz values (N) x rack values (mm).
+PROTOCOLS = {
+    "paper 3x3": ([1000, 4000, 7000], [-40, 0, 40]),
+    "5 x 3": ([1000, 2500, 4000, 5500, 7000], [-40, 0, 40]),
+    "3 x 5": ([2000, 4000, 6000], [-40, -20, 0, 20, 40]),
+    "small 3x3": ([3000, 4000, 5000], [-20, 0, 20]),
+    "wide 4x4": ([500, 3000, 5500, 8000], [-60, -20, 20, 60]),
+    "2 x 5": ([2500, 5500], [-40, -20, 0, 20, 40]),
+}
+NOISES = (0.0, 0.01, 0.02, 0.03)
+#: What is checked: (name, joint, figure): the location of three joints and the strut's axis.
+CHECKS = (
+    ("bushing B", "bushing_B", "location"),
+    ("bushing A", "bushing_A", "location"),
+    ("strut", "strut", "location"),
+    ("strut axis", "strut", "axis"),
+)
+
+
+@dataclasses.dataclass
+class Draws:
+    """Per check: actual errors, bounds, the noise part of the bound, the raw systematic bound
+    (before the factor) and the noise level of each draw."""
+
+    error: dict[str, list[float]]
+    bound: dict[str, list[float]]
+    noise_part: dict[str, list[float]]
+    raw: dict[str, list[float]]
+    level: dict[str, list[float]]
+
+    def arrays(self, name: str) -> tuple[np.ndarray, ...]:
+        return tuple(
+            np.array(getattr(self, f)[name]) for f in ("error", "bound", "noise_part", "raw", "level")
+        )
+
+
+def scaled_model(model: sim.Model, rng: np.random.Generator, per_key: bool) -> sim.Model:
+    """The model with each bushing's stiffness scaled by log-uniform factors in [0.3, 3]."""
+    bushings = []
+    for bushing in model.bushings:
+        k = np.exp(rng.uniform(np.log(0.3), np.log(3.0), 4 if per_key else 1))
+        factors = np.repeat(k, [1, 2, 1, 2]) if per_key else np.full(6, k[0])  # axial, radial x2, ...
+        bushings.append(dataclasses.replace(bushing, stiffness=bushing.stiffness * factors))
+    return dataclasses.replace(model, bushings=tuple(bushings))
+
+
+def evaluate(n: int, seed: int, per_key: bool = False) -> Draws:
+    """Simulate and identify ``n`` draws; collect every check's error and bounds."""
+    rng = np.random.default_rng(seed)
+    base = sim.load_model("mcpherson")
+    names = list(PROTOCOLS)
+    out = Draws(*(defaultdict(list) for _ in range(5)))
+    done = 0
+    while done < n:
+        fz, rack = PROTOCOLS[names[rng.integers(len(names))]]
+        noise = float(NOISES[rng.integers(len(NOISES))])
+        model = scaled_model(base, rng, per_key)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # a simulator warning of an odd equilibrium
+                simulation = sim.simulate(
+                    model, fz=fz, rack=rack, noise_mm=noise, seed=int(rng.integers(2**31))
+                )
+        except sim.SimulationError:  # a protocol the scaled model cannot reach
+            continue
+        result = hp.identify(simulation.measurement, simulation.mechanism)
+        done += 1
+        for name, joint_name, figure in CHECKS:
+            joint, truth = result.joint(joint_name), simulation.truth.joint(joint_name)
+            if figure == "location":
+                error = float(np.linalg.norm(joint.location - truth.location))
+                bound, noise_part = joint.error_95_mm, float(np.sqrt(CHI2_95[3]) * joint.sigma_mm[0])
+                raw = joint.systematic_mm / SYSTEMATIC_FACTOR[joint.type]
+            else:
+                error = float(np.degrees(np.arccos(min(1.0, abs(float(joint.axis @ truth.axis))))))
+                bound, noise_part = joint.axis_error_95_deg, joint.uncertainty.axis_cone_95_deg
+                raw = joint.axis_systematic_deg / SYSTEMATIC_FACTOR[f"{joint.type} axis"]
+            for field, value in zip(
+                ("error", "bound", "noise_part", "raw", "level"), (error, bound, noise_part, raw, noise)
+            ):
+                getattr(out, field)[name].append(value)
+    return out
+
+
+def coverage(draws: Draws, name: str) -> tuple[float, float, float]:
+    """The share of draws with the truth inside the bound, the lowest share at one noise level,
+    and the median of bound / error."""
+    error, bound, _, _, level = draws.arrays(name)
+    inside = error <= bound
+    lowest = min(float(np.mean(inside[level == n])) for n in np.unique(level))
+    return float(np.mean(inside)), lowest, float(np.median(bound / error))
+
+
+def summary(draws: Draws) -> str:
+    """One sentence of the figures, as the README quotes it."""
+    figures = [coverage(draws, name) for name, _, _ in CHECKS]
+    n = len(draws.error[CHECKS[0][0]])
+    within = ", ".join(
+        f"{name} {c:.0%} (at worst {low:.0%})" for (name, _, _), (c, low, _) in zip(CHECKS, figures)
+    )
+    ratios = ", ".join(f"{name} {r:.1f}" for (name, _, _), (_, _, r) in zip(CHECKS, figures))
+    return f"over {n} draws the truth lies within the bound in: {within}; median bound / error: {ratios}"
+
+
+def calibrated(draws: Draws, name: str, level: float) -> str:
+    """The smallest factor on the raw bound that puts the truth within the bound in ``level`` of
+    the draws of every noise level."""
+    error, _, noise_part, raw, noise = draws.arrays(name)
+    for kappa in np.arange(0.1, 20.0, 0.05):
+        inside = error**2 <= (kappa * raw) ** 2 + noise_part**2
+        if all(np.mean(inside[noise == n]) >= level for n in np.unique(noise)):
+            return f"{kappa:.2f}"
+    return ">20"
+
+
+def noise_only(n: int = 40) -> dict[str, int]:
+    """How often the mark-noise 95% ellipsoid alone holds the true centre: mcpherson, the paper's
+    9 load cases, 0.02 mm noise, seeds 0 to n - 1 (what the result offered before issue 11)."""
+    inside = {"bushing_B": 0, "bushing_A": 0, "strut": 0}
+    for seed in range(n):
+        simulation = sim.simulate(
+            "mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=seed
+        )
+        result = hp.identify(simulation.measurement, simulation.mechanism)
+        for name in inside:
+            gap = result.joint(name).location - simulation.truth.joint(name).location
+            inside[name] += int(gap @ np.linalg.solve(result.joint(name).covariance_mm2, gap) <= CHI2_95[3])
+    return inside
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--draws", type=int, default=120)
+    parser.add_argument("--seed", type=int, default=2)
+    parser.add_argument("--per-key", action="store_true")
+    parser.add_argument("--calibrate", action="store_true")
+    parser.add_argument("--noise-only", action="store_true", help="the noise ellipsoid alone, 40 draws")
+    args = parser.parse_args()
+    if args.noise_only:
+        inside = noise_only()
+        print(
+            "truth inside the mark-noise 95% ellipsoid, of 40 draws: "
+            + ", ".join(f"{k} {v}" for k, v in inside.items())
+        )
+        return
+    draws = evaluate(args.draws, args.seed, args.per_key)
+    spread = "each stiffness its own factor" if args.per_key else "one factor per bushing"
+    print(
+        f"mcpherson, {args.draws} draws (seed {args.seed}), bushing stiffness 0.3x-3x ({spread}), "
+        f"{len(PROTOCOLS)} protocols, noise {', '.join(map(str, NOISES))} mm"
+    )
+    print(
+        f"{'':<11}{'truth within bound':>19}{'median bound/error':>20}{'median error':>14}   by noise level"
+    )
+    for name, _, figure in CHECKS:
+        error, bound, _, _, level = draws.arrays(name)
+        share, _, ratio = coverage(draws, name)
+        unit = "mm" if figure == "location" else "deg"
+        levels = ", ".join(f"{n:g}: {np.mean((error <= bound)[level == n]):.0%}" for n in np.unique(level))
+        print(f"{name:<11}{share:>19.1%}{ratio:>20.2f}{np.median(error):>10.3f} {unit:<3}   {levels}")
+    print(summary(draws))
+    if args.calibrate:
+        print("smallest kappa for 90% / 95% coverage at every noise level:")
+        for name, _, _ in CHECKS:
+            print(f"  {name:<11} {calibrated(draws, name, 0.90)} / {calibrated(draws, name, 0.95)}")
+        print(f"shipped: {SYSTEMATIC_FACTOR}")
+
+
+if __name__ == "__main__":
+    main()
