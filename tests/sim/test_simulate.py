@@ -299,3 +299,205 @@ force = [100.0, 0.0, 0.0]
     simulation = simulate(model)
     assert simulation.load_cases == ("design",) and simulation.reference == "design"
     assert simulation.residuals["force_N"] < 1e-6
+
+
+# ------------------------------------------------------------------ failures and warnings
+FRAME_MARKS = """
+[bodies.frame.marks]
+F1 = [0.0, 100.0, 50.0]
+F2 = [100.0, 0.0, 50.0]
+F3 = [0.0, 0.0, 150.0]
+"""
+
+#: A crank turned by a driven slider through a link, without elasticity (see the file); no
+#: equilibrium beyond rack = 123.6 mm, where the link cannot reach the slider.
+SLIDER_CRANK = (Path(__file__).parent / "slider_crank.toml").read_text(encoding="utf-8")
+
+
+def crank_angle_deg(rack):
+    """The crank's turn about Z (deg) from the loop's closure, for the slider at 200 + rack mm.
+
+    The crank pin at 100 (-sin a, cos a, 0) stays 223.607 mm (sqrt(200^2 + 100^2)) from the slider
+    pin at (x, 0, 0): x^2 + 200 x sin(a) + 100^2 = 200^2 + 100^2.
+    """
+    x = 200.0 + np.asarray(rack)
+    return np.degrees(np.arcsin((200.0**2 - x**2) / (200.0 * x)))
+
+
+#: A slider on a prismatic joint along X, pulled by the load f (N) against a spring from x = -500 mm:
+#: the spring's compression force is -f in equilibrium, whatever its rate and preload.
+SLIDER_SPRING = (
+    """
+name = "slider spring"
+ground = "frame"
+
+[inputs]
+f = 0.0
+"""
+    + FRAME_MARKS
+    + """
+[bodies.slider.marks]
+S1 = [10.0, 20.0, 30.0]
+S2 = [60.0, -20.0, 0.0]
+S3 = [-30.0, 10.0, -40.0]
+
+[[joints]]
+name = "slide"
+type = "prismatic"
+bodies = ["frame", "slider"]
+at = [0.0, 0.0, 0.0]
+axis = [1.0, 0.0, 0.0]
+
+[[springs]]
+name = "coil"
+bodies = ["frame", "slider"]
+from = [-500.0, 0.0, 0.0]
+to = [0.0, 0.0, 0.0]
+rate = 10.0
+preload = 20.0
+
+[[loads]]
+name = "pull"
+body = "slider"
+at = [0.0, 0.0, 0.0]
+direction = [1.0, 0.0, 0.0]
+input = "f"
+"""
+)
+
+#: An arm on a hinge about Z held by a torsion bushing (1e5 N*mm/rad), pushed along Y at 400 mm:
+#: it turns by the angle t with 400 f cos(t) = 1e5 t.
+ARM_ON_Z = (
+    """
+name = "arm on z"
+ground = "frame"
+
+[inputs]
+f = 0.0
+"""
+    + FRAME_MARKS
+    + """
+[bodies.arm.marks]
+A1 = [100.0, 10.0, 0.0]
+A2 = [250.0, -10.0, 20.0]
+A3 = [380.0, 0.0, -20.0]
+
+[[joints]]
+name = "hinge"
+type = "revolute"
+bodies = ["frame", "arm"]
+at = [0.0, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+
+[[bushings]]
+name = "torsion"
+bodies = ["frame", "arm"]
+at = [0.0, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+axial = 1000.0
+radial = 1000.0
+torsional = 1.0e5
+conical = 1.0e6
+
+[[loads]]
+name = "push"
+body = "arm"
+at = [400.0, 0.0, 0.0]
+direction = [0.0, 1.0, 0.0]
+input = "f"
+"""
+)
+
+
+def arm_angle_deg(force):
+    from scipy.optimize import brentq
+
+    return np.degrees(brentq(lambda t: 400.0 * force * np.cos(t) - 1.0e5 * t, 0.0, np.pi / 2))
+
+
+def simulation_warnings(*args, **kwargs):
+    """simulate(...) and the messages of the SimulationWarnings it issued."""
+    import warnings
+
+    from hardpoints.sim import SimulationWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        simulation = simulate(*args, **kwargs)
+    assert all(issubclass(w.category, SimulationWarning) for w in caught), [str(w.message) for w in caught]
+    return simulation, [str(w.message) for w in caught]
+
+
+def test_skip_failed_leaves_out_the_load_case_without_equilibrium():
+    from hardpoints.sim import parse_model
+
+    model = parse_model(SLIDER_CRANK, source="crank.toml")
+    simulation, messages = simulation_warnings(model, rack=[50.0, 1000.0, 100.0], skip_failed=True)
+    assert simulation.load_cases == ("rack50", "rack100") == simulation.measurement.load_cases
+    assert simulation.truth.load_cases == simulation.load_cases and simulation.inputs["rack"].tolist() == [
+        50,
+        100,
+    ]
+    left_out, steered = messages  # the middle case was the default reference: chosen again
+    assert left_out == (
+        "crank.toml: no static equilibrium found within 32 load steps for load case rack1000 "
+        "(rack = 1000 mm): left out of the measurement and the truth; the reference load case is now rack100"
+    )
+    # only the other cases, simulated without the failed one, are what was kept
+    alone, again = simulation_warnings(model, rack=[50.0, 100.0])
+    assert again == [steered]
+    assert simulation.reference == alone.reference == "rack100"
+    assert np.abs(simulation.measurement.points - alone.measurement.points).max() <= 1e-12
+    # the crank is turned as the closed loop says: beyond 45 degrees at rack 100 only
+    turn = crank_angle_deg([50.0, 100.0])
+    assert abs(turn[0]) < 45.0 < abs(turn[1])
+    assert steered.startswith("crank.toml: body 'crank' (loaded by 'weight') is steered beyond 45 degrees")
+    assert f"in load case rack100 ({turn[1]:.1f} deg)" in steered and "rack50" not in steered
+
+
+def test_a_failed_reference_load_case_is_an_error_even_with_skip_failed():
+    from hardpoints.sim import SimulationError, parse_model
+
+    model = parse_model(SLIDER_CRANK, source="crank.toml")
+    with pytest.raises(
+        SimulationError,
+        match=r"load case rack1000 \(rack = 1000 mm\).*the reference load case rack1000 is among",
+    ):
+        simulate(model, rack=[0.0, 1000.0], reference="rack1000", skip_failed=True)
+
+
+def test_a_spring_in_tension_is_warned_of():
+    from hardpoints.sim import parse_model
+
+    simulation, messages = simulation_warnings(
+        parse_model(SLIDER_SPRING, source="s.toml"), inputs={"f": [-50.0, 50.0]}
+    )
+    assert len(messages) == 1
+    assert messages[0].startswith(
+        "s.toml: spring 'coil' is in tension (its compression force is below 0) in "
+    )
+    assert "load case f50 (-50.0 N)" in messages[0] and "f-50" not in messages[0]  # compression = -f
+    assert simulation.load_cases == ("f-50", "f50")
+
+
+def test_a_steered_loaded_body_and_a_turned_bushing_are_warned_of():
+    from hardpoints.sim import parse_model
+
+    forces = [100.0, 200.0, 500.0]
+    angle = {f: arm_angle_deg(f) for f in forces}  # 21.3, 36.7, 59.0 deg
+    assert angle[100.0] < 30.0 < angle[200.0] < 45.0 < angle[500.0]
+    _, messages = simulation_warnings(parse_model(ARM_ON_Z, source="arm.toml"), inputs={"f": forces})
+    steered, turned = messages
+    assert steered == (
+        f"arm.toml: body 'arm' (loaded by 'push') is steered beyond 45 degrees about the ground's Z axis in "
+        f"load case f500 ({angle[500.0]:.1f} deg): no real suspension steers that far; check the rack travel "
+        "and the loads"
+    )
+    assert turned.startswith("arm.toml: bushing 'torsion' is turned beyond 30 degrees in load cases ")
+    assert f"f200 ({angle[200.0]:.1f} deg), f500 ({angle[500.0]:.1f} deg):" in turned and "f100" not in turned
+
+
+@pytest.mark.parametrize("name", ["mcpherson", "mcpherson-rigid", "double-wishbone"])
+def test_no_warning_for_the_builtin_models_in_the_papers_load_cases(name):
+    simulation, messages = simulation_warnings(name, fz=FZ, rack=RACK)
+    assert messages == [] and len(simulation.load_cases) == 9

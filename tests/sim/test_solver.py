@@ -342,3 +342,71 @@ def test_no_convergence_is_reported_with_the_model_and_a_remedy(mcpherson):
         SimulationError, match="no static equilibrium found within 1 load steps.*reduce the loads"
     ):
         solve(mcpherson, np.array([[7000.0, 40.0]]), max_iter=1, max_steps=1)
+
+
+# ------------------------------------------------------------------ load steps per case, failures
+#: Two mcpherson load cases that each solve alone but on no common number of load steps: before
+#: each case kept its own count, the first converged in 2, 4 or 16 steps only and the second in
+#: 1, 8 or 32 only, so solving them together failed.
+APART = np.array([[25000.0, 60.0], [30000.0, -60.0]])
+
+
+def assert_same_poses(batch, case, alone):
+    """Case ``case`` of ``batch`` has the poses of the single case of ``alone``, to 1e-12."""
+    assert alone.converged.tolist() == [True]
+    assert np.abs(batch.R_g_b[case] - alone.R_g_b[0]).max() <= 1e-12
+    assert np.abs(batch.t_g_b[case] - alone.t_g_b[0]).max() <= 1e-12  # mm
+
+
+def test_each_load_case_keeps_its_own_number_of_load_steps(mcpherson, solved):
+    eq = solve(mcpherson, APART)
+    alone = [solve(mcpherson, row[None]) for row in APART]
+    assert eq.converged.tolist() == [True, True]
+    assert eq.load_steps.tolist() == [a.load_steps[0] for a in alone]
+    assert eq.load_steps[0] != eq.load_steps[1]  # no one count serves both
+    for case, single in enumerate(alone):
+        assert_same_poses(eq, case, single)
+    wrench = residual_wrenches(mcpherson, eq, APART)
+    assert np.abs(wrench[..., :3]).max() < 1e-6 and np.abs(wrench[..., 3:]).max() < 1e-5
+    # the paper's positions: one step each, every case converged
+    assert solved.load_steps.tolist() == [1] * 9 and solved.converged.all()
+
+
+def test_a_failed_load_case_is_named_with_its_inputs(mcpherson):
+    inputs = np.array([[7000.0, 40.0], [30000.0, 60.0]])  # the second needs more than 2 steps
+    with pytest.raises(
+        SimulationError,
+        match=r"^built-in model 'mcpherson': no static equilibrium found within 2 load steps for load case "
+        r"heavy \(fz = 30000 N, rack = 60 mm\); the loads may exceed what the mechanism can carry",
+    ) as info:
+        solve(mcpherson, inputs, max_iter=12, max_steps=2, labels=["light", "heavy"])
+    assert "light" not in str(info.value) and info.value.failed_load_cases == (1,)
+
+
+def test_every_failed_load_case_is_named_by_its_index_without_labels(mcpherson):
+    inputs = np.array([[30000.0, 60.0], [7000.0, 40.0], [30000.0, 80.0]])
+    with pytest.raises(
+        SimulationError,
+        match=r"within 1 load steps for load cases 0 \(fz = 30000 N, rack = 60 mm\), "
+        r"2 \(fz = 30000 N, rack = 80 mm\);",
+    ) as info:
+        solve(mcpherson, inputs, max_iter=12, max_steps=1)
+    assert info.value.failed_load_cases == (0, 2)
+
+
+def test_keep_returns_the_other_load_cases_as_solved_alone(mcpherson):
+    inputs = np.array([[7000.0, 40.0], [30000.0, 60.0], [1000.0, -40.0]])
+    eq = solve(mcpherson, inputs, max_iter=12, max_steps=2, on_failure="keep")
+    assert eq.converged.tolist() == [True, False, True]
+    assert eq.load_steps.tolist() == [1, 2, 1]  # the failed case: the largest count tried
+    assert np.isnan(eq.R_g_b[1]).all() and np.isnan(eq.t_g_b[1]).all() and np.isnan(eq.reactions[1]).all()
+    assert np.isnan(eq.force_residual[1]) and eq.force_residual[[0, 2]].max() < 1e-6
+    for case in (0, 2):
+        assert_same_poses(eq, case, solve(mcpherson, inputs[case : case + 1], max_iter=12))
+
+
+def test_bad_labels_and_on_failure_are_refused(mcpherson):
+    with pytest.raises(ValueError, match="on_failure must be 'raise' or 'keep', got 'skip'"):
+        solve(mcpherson, np.array([[4000.0, 0.0]]), on_failure="skip")
+    with pytest.raises(ValueError, match="labels: 1 given for 2 load cases"):
+        solve(mcpherson, np.array([[4000.0, 0.0], [1000.0, 0.0]]), labels=["one"])

@@ -34,7 +34,14 @@ from ._model import (
     parse_model,
 )
 from ._simulate import Simulation, simulate
-from ._solver import Equilibrium, SimulationError, check_mobility, residual_wrenches, solve
+from ._solver import (
+    Equilibrium,
+    SimulationError,
+    SimulationWarning,
+    check_mobility,
+    residual_wrenches,
+    solve,
+)
 
 __all__ = [
     "Body",
@@ -46,6 +53,7 @@ __all__ = [
     "Model",
     "Simulation",
     "SimulationError",
+    "SimulationWarning",
     "Spring",
     "builtin_models",
     "check_mobility",

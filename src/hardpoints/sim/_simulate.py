@@ -9,8 +9,10 @@ simulation are :mod:`hardpoints.io.simulation`'s.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -23,9 +25,26 @@ from ..measurement import MAX_NOISE_MM, Measurement
 from ..mechanism import JointSpec, Mechanism
 from ..result import JointResult, Result
 from ._model import MAX_MODEL_NUMBER, Bushing, IdealJoint, Model, load_model
-from ._solver import Equilibrium, assemble, bushing_deflections, solve
+from ._solver import (
+    MAX_LOAD_STEPS,
+    Equilibrium,
+    SimulationError,
+    SimulationWarning,
+    _load_case_names,
+    _no_equilibrium,
+    assemble,
+    bushing_deflections,
+    solve,
+)
 
 __all__ = ["Simulation", "simulate"]
+
+#: A body that carries a load (a wheel) steered further than this (deg) is warned of.
+MAX_STEER_DEG = 45.0
+#: A bushing turned further than this (deg, the norm of its rotation vector) is warned of.
+MAX_BUSHING_TURN_DEG = 30.0
+#: Load cases named in a warning, at most (the worst ones).
+MAX_LISTED = 10
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,12 +55,14 @@ class Simulation:
     ----------
     model : Model
     load_cases : tuple of str, length L
+        The load cases simulated (with ``skip_failed``: those that found an equilibrium).
     inputs : dict of str to ndarray (L,)
         Value of every input in every load case (N for a load, mm for a drive).
     reference : str
         The reference load case.
     equilibrium : Equilibrium
-        Body poses in the simulation frame (before any ``body_motion``) and residuals.
+        Body poses in the simulation frame (before any ``body_motion``) and residuals, of the
+        load cases ``load_cases``.
     measurement : Measurement
         The marks of the measured bodies (noise and body motion included).
     truth : Result
@@ -132,6 +153,7 @@ def simulate(
     noise_mm: float = 0.0,
     seed: int | None = None,
     body_motion: bool = False,
+    skip_failed: bool = False,
 ) -> Simulation:
     """Solve a model in every combination of the given inputs and measure its marks.
 
@@ -156,6 +178,10 @@ def simulate(
         Move the whole scene by a random rigid motion in every load case but the reference
         (rotation up to 5 deg, translation up to 100 mm), as when the loaded car body moves
         and the CMM is placed again.
+    skip_failed : bool
+        Leave the load cases that find no equilibrium out of the measurement and the truth
+        (with a :class:`SimulationWarning` naming them) instead of raising. If the default
+        reference case is among them, the reference is chosen again among the others.
 
     Returns
     -------
@@ -166,7 +192,18 @@ def simulate(
     InputError
         Unknown model, input or reference load case.
     SimulationError
-        A free mode, redundant joints, or no equilibrium (from the solver).
+        A free mode, redundant joints, or no equilibrium in some load case (from the solver; the
+        message names the cases and their inputs). With ``skip_failed``: no equilibrium in any
+        case, or in the ``reference`` case given.
+
+    Warns
+    -----
+    SimulationWarning
+        One per element, naming the load cases and the values: a spring in tension (its
+        compression force below 0 N), a body carrying a load steered beyond 45 degrees (its
+        turn about the ground's Z axis from its design orientation), a bushing turned beyond
+        30 degrees (the norm of its rotation vector); and, with ``skip_failed``, the load cases
+        left out.
 
     Notes
     -----
@@ -189,7 +226,14 @@ def simulate(
     seed = check_seed(seed, "seed", error=InputError)
     labels, grid = _grid(model, values)
     ref_index = _reference_index(model, labels, grid, reference)
-    equilibrium = solve(model, grid)
+    on_failure = "keep" if skip_failed else "raise"
+    equilibrium = solve(model, grid, max_steps=MAX_LOAD_STEPS, labels=labels, on_failure=on_failure)
+    if not equilibrium.converged.all():
+        labels, grid, equilibrium, ref_index = _leave_out_failed(
+            model, labels, grid, equilibrium, ref_index, reference is not None
+        )
+    for message in _implausible(model, equilibrium, labels):
+        warnings.warn(message, SimulationWarning, stacklevel=2)
     rng = np.random.default_rng(seed)
     measurement = _measure(model, equilibrium, labels, labels[ref_index], noise_mm, body_motion, rng)
     truth = _truth(model, equilibrium, labels, grid, ref_index)
@@ -207,6 +251,121 @@ def simulate(
         truth=truth,
         mechanism=mechanism,
     )
+
+
+def _leave_out_failed(
+    model: Model,
+    labels: tuple[str, ...],
+    grid: np.ndarray,
+    equilibrium: Equilibrium,
+    ref_index: int,
+    reference_given: bool,
+) -> tuple[tuple[str, ...], np.ndarray, Equilibrium, int]:
+    """The load cases that found an equilibrium: labels, grid, equilibrium, reference index.
+
+    ``ref_index`` is the reference among all the load cases, ``reference_given`` whether the
+    user chose it (then it must have an equilibrium).
+    """
+    failed = np.flatnonzero(~equilibrium.converged)
+    kept = np.flatnonzero(equilibrium.converged)
+    if kept.size == 0:
+        raise _no_equilibrium(model, grid, failed, labels, MAX_LOAD_STEPS)
+    if reference_given and ref_index in failed:
+        error = _no_equilibrium(model, grid, failed, labels, MAX_LOAD_STEPS)
+        raise SimulationError(
+            f"{error}; the reference load case {labels[ref_index]} is among them: choose another",
+            failed_load_cases=failed,
+        )
+    names = _load_case_names(model, grid, failed, labels)
+    new_labels = tuple(labels[i] for i in kept)
+    new_grid = grid[kept]
+    moved = ""
+    if ref_index in kept:
+        ref_index = int(np.flatnonzero(kept == ref_index)[0])
+    else:  # the default reference failed: choose again among the others
+        ref_index = _reference_index(model, new_labels, new_grid, None)
+        moved = f"; the reference load case is now {new_labels[ref_index]}"
+    warnings.warn(
+        f"{model.source}: no static equilibrium found within {MAX_LOAD_STEPS} load steps for load "
+        f"case{'s' if len(names) > 1 else ''} {', '.join(names)}: left out of the measurement and the "
+        f"truth{moved}",
+        SimulationWarning,
+        stacklevel=3,
+    )
+    per_case = {
+        field.name: getattr(equilibrium, field.name)[kept]
+        for field in dataclasses.fields(equilibrium)
+        if isinstance(getattr(equilibrium, field.name), np.ndarray)
+    }
+    return new_labels, new_grid, dataclasses.replace(equilibrium, **per_case), ref_index
+
+
+def _listed(labels: tuple[str, ...], values: np.ndarray, flagged: np.ndarray, unit: str) -> str:
+    """``case (value unit), ...`` for the flagged cases, in load-case order: the worst MAX_LISTED."""
+    cases = np.flatnonzero(flagged)
+    if cases.size > MAX_LISTED:
+        cases = np.sort(cases[np.argsort(-np.abs(values[cases]), kind="stable")[:MAX_LISTED]])
+    shown = ", ".join(f"{labels[i]} ({values[i]:.1f} {unit})" for i in cases)
+    more = int(flagged.sum()) - cases.size
+    plural = "s" if flagged.sum() > 1 else ""
+    return f"load case{plural} {shown}" + (f" and {more} more" if more else "")
+
+
+def _implausible(model: Model, equilibrium: Equilibrium, labels: tuple[str, ...]) -> list[str]:
+    """Warnings for equilibria no real suspension reaches, one per element.
+
+    A spring in tension (compression force below 0 N), a body carrying a load turned about the
+    ground's Z axis by more than :data:`MAX_STEER_DEG` from its design orientation (the angle,
+    seen from above, of its X axis: ``atan2(R[1, 0], R[0, 0])`` of its rotation relative to
+    the ground), a bushing turned by more than :data:`MAX_BUSHING_TURN_DEG` (the norm of its
+    rotation vector).
+
+    Returns
+    -------
+    list of str
+    """
+    messages = []
+    bodies = equilibrium.bodies
+    R, t = equilibrium.R_g_b, equilibrium.t_g_b
+    for spring in model.springs:
+        ends = [bodies.index(body) for body in spring.bodies]
+        seats = [R[:, b] @ point + t[:, b] for b, point in zip(ends, spring.points)]  # (L, 3) mm
+        length = np.linalg.norm(seats[1] - seats[0], axis=-1)
+        compression = spring.preload + spring.rate * (spring.design_length - length)  # (L,) N
+        if (compression < 0).any():
+            messages.append(
+                f"{model.source}: spring {spring.name!r} is in tension (its compression force is below 0) "
+                f"in {_listed(labels, compression, compression < 0, 'N')}: a coil spring only pushes and "
+                "would leave its seat, which the simulator does not model; check its preload or free "
+                "length, and the loads"
+            )
+    ground = bodies.index(model.ground)
+    relative = np.swapaxes(R[:, ground], -1, -2)[:, None] @ R  # (L, N, 3, 3): from the ground
+    steer = np.degrees(np.arctan2(relative[..., 1, 0], relative[..., 0, 0]))  # (L, N)
+    for name in dict.fromkeys(load.body for load in model.loads if load.body != model.ground):
+        angle = steer[:, bodies.index(name)]
+        if (np.abs(angle) > MAX_STEER_DEG).any():
+            carried = ", ".join(repr(load.name) for load in model.loads if load.body == name)
+            messages.append(
+                f"{model.source}: body {name!r} (loaded by {carried}) is steered beyond "
+                f"{MAX_STEER_DEG:g} degrees about the ground's Z axis in "
+                f"{_listed(labels, angle, np.abs(angle) > MAX_STEER_DEG, 'deg')}: no real suspension "
+                "steers that far; check the rack travel and the loads"
+            )
+    if model.bushings:
+        asm = assemble(model)
+        c = np.einsum("lnij,nj->lni", R, asm.origin) + t
+        _, phi, _ = bushing_deflections(asm, R, c)
+        turn = np.degrees(np.linalg.norm(phi, axis=-1))  # (L, kb)
+        for k, bushing in enumerate(model.bushings):
+            if (turn[:, k] > MAX_BUSHING_TURN_DEG).any():
+                messages.append(
+                    f"{model.source}: bushing {bushing.name!r} is turned beyond {MAX_BUSHING_TURN_DEG:g} "
+                    f"degrees in {_listed(labels, turn[:, k], turn[:, k] > MAX_BUSHING_TURN_DEG, 'deg')}: "
+                    "a rubber bushing tears or slips on its sleeve long before, which the simulator does "
+                    "not model (its moment stays linear); check the loads and its stiffness"
+                )
+    return messages
 
 
 def _reference_index(model: Model, labels: tuple[str, ...], grid: np.ndarray, reference: str | None) -> int:

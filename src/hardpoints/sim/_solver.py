@@ -12,7 +12,9 @@ Jacobian and ``J^T lam`` the joint reactions. Newton's method solves all load ca
 (batched over the first axis). ``J`` is exact; the stiffness block ``dQ/dx + d(J^T lam)/dx``
 comes from central differences of the exact residual, which changes the rate of
 convergence, never the converged answer. The inputs are stepped from their reference values
-(where the design position is nearly in equilibrium) when a full step does not converge.
+(where the design position is nearly in equilibrium) when a full step does not converge, each
+load case on its own count of steps; a load case that converges is not iterated further, so it
+comes out as it would solved alone.
 
 Poses: a body's pose ``(R, c)`` maps its design coordinates ``x0`` to
 ``x = R @ (x0 - o) + c``, with ``o`` the body's reference point in the design position.
@@ -21,6 +23,7 @@ Increments are ``c += dc`` and ``R = expm(skew(dtheta)) @ R``, so ``dx = dc + dt
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +36,7 @@ __all__ = [
     "Assembly",
     "Equilibrium",
     "SimulationError",
+    "SimulationWarning",
     "assemble",
     "bushing_deflections",
     "check_mobility",
@@ -45,9 +49,27 @@ __all__ = [
 #: :func:`_tolerances`.
 TOLERANCES = {"force": 1e-8, "moment": 1e-6, "length": 1e-11, "angle": 1e-14}
 
+#: Largest number of load steps :func:`solve` tries by default (1, 2, 4, ... up to this).
+MAX_LOAD_STEPS = 32
+
 
 class SimulationError(HardpointsError, RuntimeError):
-    """The model cannot be solved: a free mode, redundant joints, or no convergence."""
+    """The model cannot be solved: a free mode, redundant joints, or no convergence.
+
+    Attributes
+    ----------
+    failed_load_cases : tuple of int
+        For no convergence: the indices of the load cases that found no equilibrium; empty otherwise.
+    """
+
+    def __init__(self, message: str, failed_load_cases: Sequence[int] = ()) -> None:
+        super().__init__(message)
+        self.failed_load_cases = tuple(int(i) for i in failed_load_cases)
+
+
+class SimulationWarning(UserWarning):
+    """An equilibrium was found that no real suspension reaches (a spring in tension, a wheel
+    steered beyond 45 degrees, a bushing turned beyond 30 degrees), or load cases were left out."""
 
 
 # ------------------------------------------------------------------------------ assembly
@@ -448,9 +470,13 @@ class Equilibrium:
     angle_residual : ndarray, shape (L,), rad
         Largest violation of a direction constraint.
     iterations : int
-        Newton iterations, summed over load steps.
-    load_steps : int
-        Number of steps the inputs were applied in.
+        Newton iterations, summed over load steps: the largest over the converged load cases.
+    load_steps : ndarray, shape (L,), int
+        Number of steps each load case's inputs were applied in (1, 2, 4, ...); for a load case
+        that found no equilibrium, the largest number tried.
+    converged : ndarray, shape (L,), bool
+        True where an equilibrium was found: every load case, unless ``solve`` was told
+        ``on_failure="keep"``. The poses, reactions and residuals of the others are NaN.
     """
 
     bodies: tuple[str, ...]
@@ -462,7 +488,12 @@ class Equilibrium:
     length_residual: np.ndarray
     angle_residual: np.ndarray
     iterations: int
-    load_steps: int
+    load_steps: np.ndarray
+    converged: np.ndarray | None = None  # None: every load case (filled in on construction)
+
+    def __post_init__(self) -> None:
+        if self.converged is None:
+            object.__setattr__(self, "converged", np.ones(len(self.R_g_b), dtype=bool))
 
 
 def _norms(asm: Assembly, wrench: np.ndarray, g: np.ndarray) -> dict[str, np.ndarray]:
@@ -475,21 +506,45 @@ def _norms(asm: Assembly, wrench: np.ndarray, g: np.ndarray) -> dict[str, np.nda
     }
 
 
-def _tolerances(asm: Assembly, inputs: np.ndarray) -> dict[str, float]:
-    """:data:`TOLERANCES`, scaled up for forces above 10 kN and coordinates beyond 1 m."""
-    loads = np.abs(_take(inputs, asm.load_input, default=1.0))[..., None] * np.abs(asm.load_vector)
-    force = max(1e4, loads.max(initial=0.0), np.abs(asm.spring_preload).max(initial=0.0)) / 1e4
+def _tolerances(
+    asm: Assembly, inputs: np.ndarray, reference: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
+    """:data:`TOLERANCES` of every load case, scaled up for forces above 10 kN and coordinates beyond 1 m.
+
+    Parameters
+    ----------
+    inputs : ndarray, shape (B, n_inputs)
+    reference : ndarray, shape (n_inputs,), optional
+        The reference inputs, where the load path starts: their loads count in every case.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (B,)
+        ``force`` N, ``moment`` N*mm, ``length`` mm, ``angle``. Each case's own loads set its
+        tolerances, so that a case converges to the same answer whatever it is solved with.
+    """
+    inputs = np.atleast_2d(inputs)
+
+    def largest_load(values: np.ndarray) -> np.ndarray:
+        loads = np.abs(_take(values, asm.load_input, default=1.0))[..., None] * np.abs(asm.load_vector)
+        return loads.reshape(len(values), -1).max(axis=1, initial=0.0)
+
+    largest = largest_load(inputs)
+    if reference is not None:
+        largest = np.maximum(largest, largest_load(np.atleast_2d(reference))[0])
+    force = np.maximum(max(1e4, np.abs(asm.spring_preload).max(initial=0.0)), largest) / 1e4
     length = max(1e3, np.abs(asm.origin).max(initial=0.0) + asm.size.max(initial=0.0)) / 1e3
     return {
         "force": TOLERANCES["force"] * force,
         "moment": TOLERANCES["moment"] * force * length,
-        "length": TOLERANCES["length"] * length,
-        "angle": TOLERANCES["angle"],
+        "length": np.full(len(inputs), TOLERANCES["length"] * length),
+        "angle": np.full(len(inputs), TOLERANCES["angle"]),
     }
 
 
-def _converged(norms: dict[str, np.ndarray], tolerances: dict[str, float]) -> bool:
-    return all(bool(np.all(norms[key] <= tolerances[key])) for key in tolerances)
+def _converged(norms: dict[str, np.ndarray], tolerances: dict[str, np.ndarray]) -> np.ndarray:
+    """(B,) True for the load cases whose every residual is within its tolerance (NaN: False)."""
+    return np.all([norms[key] <= tolerances[key] for key in tolerances], axis=0)
 
 
 def _newton_step(
@@ -501,8 +556,12 @@ def _newton_step(
     wrench: np.ndarray,
     g: np.ndarray,
     J: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Solve the linearised equations for the increments (B, N-1, 6) and (B, m)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve the linearised equations for the increments (B, N-1, 6) and (B, m).
+
+    Returns also ``ok`` (B,) bool: False where the linearised equations are singular (a dead
+    centre), whose increments are zero.
+    """
     batch, m = g.shape
     n = 6 * (asm.n_bodies - 1)
     K = _stiffness(asm, R, c, lam, inputs)
@@ -517,7 +576,17 @@ def _newton_step(
     kkt = kkt * row[:, :, None]
     col = 1.0 / np.maximum(np.abs(kkt).max(axis=1), 1e-300)
     kkt = kkt * col[:, None, :]
-    step = np.linalg.solve(kkt, (rhs * row)[..., None])[..., 0] * col
+    scaled = (rhs * row)[..., None]
+    ok = np.ones(batch, dtype=bool)
+    try:
+        step = np.linalg.solve(kkt, scaled)[..., 0] * col
+    except np.linalg.LinAlgError:  # some case is singular: find which, and solve the others
+        step = np.zeros((batch, n + m))
+        for i in range(batch):
+            try:
+                step[i] = np.linalg.solve(kkt[i], scaled[i])[:, 0] * col[i]
+            except np.linalg.LinAlgError:
+                ok[i] = False
     dq = step[:, :n].reshape(batch, -1, 6)
     # limit a step to 0.2 rad, and to 50 mm or a fifth of the body size, keeping its direction
     reach = np.maximum(50.0, 0.2 * asm.size[1:])
@@ -526,41 +595,139 @@ def _newton_step(
         (np.linalg.norm(dq[..., :3], axis=-1) / reach).max(axis=1),
     )
     shrink = 1.0 / np.maximum(excess, 1.0)
-    return dq * shrink[:, None, None], step[:, n:] * shrink[:, None]
+    return dq * shrink[:, None, None], step[:, n:] * shrink[:, None], ok
 
 
-def _solve_steps(
-    asm: Assembly, inputs: np.ndarray, reference: np.ndarray, n_steps: int, max_iter: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None:
+def _solve_cases(
+    asm: Assembly,
+    inputs: np.ndarray,
+    reference: np.ndarray,
+    n_steps: int,
+    max_iter: int,
+    tolerances: dict[str, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Newton's method on every load case, the inputs applied in ``n_steps`` equal steps.
+
+    The cases are batched, but each is iterated only until it converges (then left as it is)
+    or fails (non-finite residuals, a singular step, ``max_iter`` iterations in a step), so
+    that every case comes out as it would solved alone.
+
+    Parameters
+    ----------
+    inputs : ndarray, shape (B, n_inputs)
+    reference : ndarray, shape (n_inputs,)
+    tolerances : dict of str to ndarray (B,)
+        See :func:`_tolerances`.
+
+    Returns
+    -------
+    converged : ndarray, shape (B,), bool
+    R : ndarray, shape (B, N, 3, 3)
+    c : ndarray, shape (B, N, 3), mm
+    lam : ndarray, shape (B, m)
+    iterations : ndarray, shape (B,), int
+        Newton iterations of each case, summed over the steps.
+    """
     batch = inputs.shape[0]
     n = asm.n_bodies
     R = np.broadcast_to(np.eye(3), (batch, n, 3, 3)).copy()
     c = np.broadcast_to(asm.origin, (batch, n, 3)).copy()
     lam = np.zeros((batch, asm.n_rows))
-    iterations = 0
-    tolerances = _tolerances(asm, np.concatenate([inputs, reference[None]]))
+    iterations = np.zeros(batch, dtype=int)
+    alive = np.ones(batch, dtype=bool)
     for k in range(1, n_steps + 1):
         current = reference + (inputs - reference) * (k / n_steps)
-        for _ in range(max_iter):
-            wrench, g, J = _residual(asm, R, c, lam, current)
-            if not (np.isfinite(wrench).all() and np.isfinite(g).all()):
-                return None
-            if _converged(_norms(asm, wrench, g), tolerances):
+        active = alive.copy()  # the cases still iterating in this step
+        for iteration in range(max_iter + 1):
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
                 break
-            try:
-                dq, dlam = _newton_step(asm, R, c, lam, current, wrench, g, J)
-            except np.linalg.LinAlgError:  # a singular position (a dead centre): take smaller steps
-                return None
-            R, c = _perturbed(R, c, dq)
-            lam = lam + dlam
-            iterations += 1
-        else:
-            return None
-    return R, c, lam, iterations
+            wrench, g, J = _residual(asm, R[idx], c[idx], lam[idx], current[idx])
+            finite = np.isfinite(wrench).all(axis=(1, 2)) & np.isfinite(g).all(axis=1)
+            done = finite & _converged(_norms(asm, wrench, g), {key: v[idx] for key, v in tolerances.items()})
+            failed = ~finite | (~done if iteration == max_iter else np.zeros_like(done))
+            alive[idx[failed]] = False
+            go = ~(done | failed)
+            active[idx[~go]] = False
+            if not go.any():
+                break
+            moving = idx[go]
+            dq, dlam, ok = _newton_step(
+                asm, R[moving], c[moving], lam[moving], current[moving], wrench[go], g[go], J[go]
+            )
+            alive[moving[~ok]] = False  # a singular position (a dead centre): more steps may pass it
+            active[moving[~ok]] = False
+            moving = moving[ok]
+            R[moving], c[moving] = _perturbed(R[moving], c[moving], dq[ok])
+            lam[moving] = lam[moving] + dlam[ok]
+            iterations[moving] += 1
+    return alive, R, c, lam, iterations
 
 
-def solve(model: Model, inputs: np.ndarray, *, max_iter: int = 40, max_steps: int = 32) -> Equilibrium:
+def _input_units(model: Model) -> dict[str, str]:
+    """The unit of every input: N for a load's, mm for a drive's."""
+    loads = {load.input for load in model.loads}
+    drives = {joint.drive for joint in model.joints}
+    return {name: " N" if name in loads else " mm" if name in drives else "" for name in model.inputs}
+
+
+def _load_case_names(
+    model: Model, inputs: np.ndarray, cases: Sequence[int], labels: Sequence[str] | None = None
+) -> list[str]:
+    """Each load case named with its inputs, for messages: ``fz60000_rack0 (fz = 60000 N, rack = 0 mm)``.
+
+    Parameters
+    ----------
+    model : Model
+    inputs : ndarray, shape (L, n_inputs)
+        Value of every input of ``model.inputs`` in each load case: N or mm.
+    cases : sequence of int
+        The load cases to name (indices into ``inputs``).
+    labels : sequence of str, optional, length L
+        Load case labels; by default a case is named by its index.
+
+    Returns
+    -------
+    list of str
+    """
+    units = _input_units(model)
+    names = []
+    for i in cases:
+        name = str(labels[i]) if labels is not None else str(int(i))
+        values = ", ".join(f"{key} = {inputs[i, k]:g}{units[key]}" for k, key in enumerate(model.inputs))
+        names.append(f"{name} ({values})" if values else name)
+    return names
+
+
+def _no_equilibrium(
+    model: Model, inputs: np.ndarray, cases: np.ndarray, labels: Sequence[str] | None, max_steps: int
+) -> SimulationError:
+    """The error for the load cases ``cases`` (indices into ``inputs``) that found no equilibrium."""
+    names = _load_case_names(model, inputs, cases, labels)
+    return SimulationError(
+        f"{model.source}: no static equilibrium found within {max_steps} load steps for load "
+        f"case{'s' if len(names) > 1 else ''} {', '.join(names)}; the loads may exceed what the "
+        "mechanism can carry (a spring bottoming out, a link passing a dead centre): reduce the loads "
+        "or the rack travel, or check the stiffness values",
+        failed_load_cases=cases,
+    )
+
+
+def solve(
+    model: Model,
+    inputs: np.ndarray,
+    *,
+    max_iter: int = 40,
+    max_steps: int = MAX_LOAD_STEPS,
+    labels: Sequence[str] | None = None,
+    on_failure: str = "raise",
+) -> Equilibrium:
     """Static equilibrium of the model in every load case.
+
+    Every load case starts from the design position. All cases are solved together with the
+    inputs applied in 1 step; the cases that fail are solved again, together, in 2 steps, then
+    4, ... up to ``max_steps``: each keeps its own count (``Equilibrium.load_steps``), and a
+    converged case is not iterated further, so it comes out as it would solved alone.
 
     Parameters
     ----------
@@ -572,6 +739,12 @@ def solve(model: Model, inputs: np.ndarray, *, max_iter: int = 40, max_steps: in
         Newton iterations allowed per load step.
     max_steps : int
         Largest number of load steps tried (1, 2, 4, ... up to this).
+    labels : sequence of str, optional, length L
+        Load case labels, to name the cases that fail (by default: their indices).
+    on_failure : {"raise", "keep"}
+        What to do when some load case finds no equilibrium within ``max_steps`` steps:
+        raise, or return the others with ``Equilibrium.converged`` False (and NaN poses)
+        for the failed ones.
 
     Returns
     -------
@@ -580,31 +753,52 @@ def solve(model: Model, inputs: np.ndarray, *, max_iter: int = 40, max_steps: in
     Raises
     ------
     SimulationError
-        A free mode or redundant joints (see :func:`check_mobility`), or no convergence.
+        A free mode or redundant joints (see :func:`check_mobility`), or no convergence in some
+        load case (with ``on_failure="raise"``): the message names every such case and its
+        inputs, ``failed_load_cases`` holds their indices.
+    ValueError
+        ``inputs`` of the wrong shape, ``labels`` of the wrong length, an unknown ``on_failure``.
     """
+    if on_failure not in ("raise", "keep"):
+        raise ValueError(f"on_failure must be 'raise' or 'keep', got {on_failure!r}")
     asm = assemble(model)
     check_mobility(model, asm)
     inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
-    if inputs.shape[1] != len(asm.inputs):
+    if inputs.ndim != 2 or inputs.shape[1] != len(asm.inputs):
         raise ValueError(
             f"inputs must have shape (L, {len(asm.inputs)}) for {asm.inputs}, got {inputs.shape}"
         )
+    n_cases, n = inputs.shape[0], asm.n_bodies
+    if labels is not None and len(labels) != n_cases:
+        raise ValueError(f"labels: {len(labels)} given for {n_cases} load cases")
     reference = np.array([model.inputs[name] for name in asm.inputs])
+    tolerances = _tolerances(asm, inputs, reference)
+    R = np.full((n_cases, n, 3, 3), np.nan)
+    c = np.full((n_cases, n, 3), np.nan)
+    lam = np.full((n_cases, asm.n_rows), np.nan)
+    iterations = np.zeros(n_cases, dtype=int)
+    load_steps = np.zeros(n_cases, dtype=int)
+    converged = np.zeros(n_cases, dtype=bool)
+    todo = np.arange(n_cases)
     n_steps = 1
-    while True:
-        solved = _solve_steps(asm, inputs, reference, n_steps, max_iter)
-        if solved is not None:
-            break
+    while todo.size and n_steps <= max_steps:
+        ok, R_k, c_k, lam_k, iterations_k = _solve_cases(
+            asm, inputs[todo], reference, n_steps, max_iter, {k: v[todo] for k, v in tolerances.items()}
+        )
+        done = todo[ok]
+        R[done], c[done], lam[done], iterations[done] = R_k[ok], c_k[ok], lam_k[ok], iterations_k[ok]
+        converged[done] = True
+        load_steps[todo] = n_steps
+        todo = todo[~ok]
         n_steps *= 2
-        if n_steps > max_steps:
-            raise SimulationError(
-                f"{model.source}: no static equilibrium found within {max_steps} load steps; the loads "
-                "may exceed what the mechanism can carry (a spring bottoming out, a link passing a "
-                "dead centre): reduce the loads or the rack travel, or check the stiffness values"
-            )
-    R, c, lam, iterations = solved
-    wrench, g, _ = _residual(asm, R, c, lam, inputs)
-    norms = _norms(asm, wrench, g)
+    if todo.size and on_failure == "raise":
+        raise _no_equilibrium(model, inputs, todo, labels, max_steps)
+    norms = {key: np.full(n_cases, np.nan) for key in ("force", "moment", "length", "angle")}
+    solved = np.flatnonzero(converged)
+    if solved.size:
+        wrench, g, _ = _residual(asm, R[solved], c[solved], lam[solved], inputs[solved])
+        for key, value in _norms(asm, wrench, g).items():
+            norms[key][solved] = value
     t = c - np.einsum("bnij,nj->bni", R, asm.origin)
     return Equilibrium(
         bodies=asm.bodies,
@@ -615,8 +809,9 @@ def solve(model: Model, inputs: np.ndarray, *, max_iter: int = 40, max_steps: in
         moment_residual=norms["moment"],
         length_residual=norms["length"],
         angle_residual=norms["angle"],
-        iterations=iterations,
-        load_steps=n_steps,
+        iterations=int(iterations[converged].max(initial=0)),
+        load_steps=load_steps,
+        converged=converged,
     )
 
 
