@@ -341,8 +341,9 @@ def systematic_bound(
         systematic = kappa * rho * s_max
 
     with ``rho`` the root-sum-square over the load cases of the residual (the displacement of the
-    point, or its distance to the line, mm; all of it, the part due to the mark noise too), ``s_max`` the largest singular value of the estimate's
-    sensitivity to a translation of S2 in each load case (the location rows for the location, the
+    point, or its distance to the line, mm; all of it, the part due to the mark noise too),
+    ``s_max`` the largest singular value of the estimate's sensitivity to a translation of S2 in
+    each load case (the location rows for the location, the
     axis rows for the axis, from :func:`joint_sensitivities`): large when the relative rotations
     barely separate a deflection from a shift of the centre, and ``kappa`` =
     :data:`SYSTEMATIC_FACTOR` of the type, calibrated on the simulator.
