@@ -16,6 +16,8 @@
 7. Reading a measurement CSV of 2 to 200 MB (``--quick``: to 20 MB): time and peak memory of the
    reader against the bare stdlib csv loop, numpy.loadtxt and the previous reader, each in a
    fresh process.
+8. The elastokinematic fit (``hardpoints.fit``) of the pseudo-McPherson's 9 load cases, 25
+   parameters, against one ``sim.solve`` of the same cases.
 
 It ends with one table of every figure, what it was measured against, the ratio and the aim.
 """
@@ -32,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_cli  # noqa: E402
 import bench_csv  # noqa: E402
+import bench_fit  # noqa: E402
 import bench_identify  # noqa: E402
 import bench_iges  # noqa: E402
 import bench_poses  # noqa: E402
@@ -39,7 +42,9 @@ import bench_scaling  # noqa: E402
 import bench_solvers  # noqa: E402
 from common import Line, machine, print_table  # noqa: E402
 
-BENCHMARKS = (bench_poses, bench_identify, bench_solvers, bench_scaling, bench_cli, bench_iges, bench_csv)
+BENCHMARKS = (
+    bench_poses, bench_identify, bench_solvers, bench_scaling, bench_cli, bench_iges, bench_csv, bench_fit
+)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:

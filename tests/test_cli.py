@@ -236,3 +236,32 @@ def test_report_command_and_identify_report(tmp_path):
         assert "tie_rod_inner" in html and "plotly" in html.lower()
     out = run("report", tmp_path / "r.json", "--format", "pdf", "--output", tmp_path / "c.pdf")
     assert out.returncode == 1 and out.stderr.startswith("hardpoints: error:")
+
+
+def run_here(capsys, *args):
+    """The command in this process (no start-up cost): exit status, stdout, stderr."""
+    from hardpoints.cli import app
+
+    code = app(args=[str(a) for a in args], prog_name="hardpoints", standalone_mode=False)
+    out = capsys.readouterr()
+    return code or 0, out.out, out.err
+
+
+def test_simulate_names_a_failed_load_case_and_skips_it_on_request(tmp_path, capsys):
+    model = tmp_path / "crank.toml"  # the link cannot reach the slider at rack 1000 mm
+    shutil.copy(Path(__file__).parent / "sim" / "slider_crank.toml", model)
+    marks = tmp_path / "marks.csv"
+    args = ("simulate", model, "--rack", "0,100,1000", "-o", marks)
+    code, _, err = run_here(capsys, *args)
+    assert code == 1 and len(err.splitlines()) == 1 and not marks.exists()
+    assert err.startswith(f"hardpoints: error: {model}: no static equilibrium found within 32 load steps")
+    assert "for load case rack1000 (rack = 1000 mm);" in err
+    assert err.endswith("(--skip-failed leaves them out)\n")
+    code, out, err = run_here(capsys, *args, "--skip-failed", "--quiet")
+    assert code == 0 and out == "" and marks.exists()  # warnings even with --quiet
+    left_out, steered = err.splitlines()  # the crank turns by -56.4 degrees at rack 100 mm
+    assert left_out.startswith(f"hardpoints: warning: {model}: no static equilibrium found")
+    assert "load case rack1000 (rack = 1000 mm): left out of the measurement" in left_out
+    assert steered.startswith(f"hardpoints: warning: {model}: body 'crank' (loaded by 'weight') is steered")
+    assert "load case rack100 (-56.4 deg)" in steered
+    assert marks.read_text().count("\nrack100,") == 9 and "rack1000" not in marks.read_text()  # 3 bodies x 3

@@ -300,12 +300,26 @@ def simulate(
     body_motion: Annotated[
         bool, typer.Option("--body-motion", help="Move the whole scene per load case (a re-placed CMM).")
     ] = False,
+    skip_failed: Annotated[
+        bool,
+        typer.Option(
+            "--skip-failed",
+            help="Leave out the load cases that find no equilibrium (named in a warning) instead of failing.",
+        ),
+    ] = False,
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Print nothing but warnings and errors.")
     ] = False,
 ) -> None:
     """Simulate MODEL in every combination of --fz and --rack and write the marks, the truth and the
-    mechanism file (mm, N); all three are written or none."""
+    mechanism file (mm, N); all three are written or none.
+
+    A load case that finds no equilibrium (in up to 32 load steps) fails the command, named with its
+    inputs, unless --skip-failed. Equilibria no real suspension reaches are warned of: a spring in
+    tension, a loaded body (the wheel) steered beyond 45 degrees, a bushing turned beyond 30 degrees.
+    """
+    import warnings
+
     from . import io, sim
 
     _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
@@ -316,18 +330,28 @@ def simulate(
         outputs = io.check_outputs(
             {f"--output ({kind})": path for kind, path in paths.items()}, {"the model file": model_file}
         )
-        simulation = sim.simulate(
-            model,
-            fz=forces,
-            rack=travels,
-            reference=reference,
-            noise_mm=noise_mm,
-            seed=seed,
-            body_motion=body_motion,
-        )
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", sim.SimulationWarning)
+            simulation = sim.simulate(
+                model,
+                fz=forces,
+                rack=travels,
+                reference=reference,
+                noise_mm=noise_mm,
+                seed=seed,
+                body_motion=body_motion,
+                skip_failed=skip_failed,
+            )
+        notes = [str(w.message) for w in caught if issubclass(w.category, sim.SimulationWarning)]
+        for w in caught:  # any other warning goes on as if not caught
+            if not issubclass(w.category, sim.SimulationWarning):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         files = io.simulation_files(simulation, paths)
         io.write_outputs((outputs[f"--output ({kind})"], files[kind]) for kind in paths)
     except HardpointsError as error:
+        failed = getattr(error, "failed_load_cases", ())
+        if failed and not skip_failed and len(failed) < len(forces or [0]) * len(travels or [0]):
+            error = f"{error} (--skip-failed leaves them out)"
         _fail(error)
     if not quiet:
         print(
@@ -337,6 +361,106 @@ def simulate(
         )
         for kind, path in paths.items():
             print(f"  {kind}: {path}")
+    _warn(notes)
+
+
+@app.command("fit", epilog=EXIT_CODES_HELP)
+def fit_command(
+    measurements: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm) or IGES files, as for "
+            "identify.",
+            show_default=False,
+        ),
+    ],
+    model: Annotated[
+        str,
+        typer.Option("--model", "-m", help="Model file (TOML, the simulator's format) with a [fit] table."),
+    ],
+    inputs: Annotated[
+        Path, typer.Option("--inputs", help="Loads CSV: load_case and one column per model input (N, mm).")
+    ],
+    output: Annotated[
+        str | None,
+        typer.Option(
+            "--output", "-o", help="Write the fit as JSON (schema hardpoints.fit/1); '-': standard output."
+        ),
+    ] = None,
+    model_out: Annotated[
+        str | None, typer.Option("--model-out", help="Write the fitted model (TOML, the simulator's format).")
+    ] = None,
+    reference: Annotated[
+        str | None, typer.Option("--reference", help="Reference load case (default: the first in the file).")
+    ] = None,
+    noise_mm: Annotated[
+        float | None,
+        typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated from the residuals)."),
+    ] = None,
+    max_iterations: Annotated[
+        int, typer.Option("--max-iterations", min=1, help="Levenberg-Marquardt iterations at most.")
+    ] = 50,
+    allow_undetermined: Annotated[
+        bool,
+        typer.Option(
+            "--allow-undetermined", help="Exit 0 even when a parameter is not determined by the data."
+        ),
+    ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="No progress bar, no table; warnings still go to stderr.")
+    ] = False,
+) -> None:
+    """Fit the free parameters of MODEL ([fit] free) so that its equilibria under the loads of --inputs
+    reproduce the MEASUREMENTS, and print each parameter start -> fitted +- 1-sigma (mm, N/mm, N*mm/rad).
+
+    Every output path is checked before the work; the outputs are written all or nothing. A parameter
+    not determined by the data, or a fit that does not converge, exits with status 3 (the outputs are
+    still written, flagged), unless --allow-undetermined.
+    """
+    from . import io, sim
+    from .fit import fit as run_fit
+    from .progress import progress_callback
+
+    _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
+    try:
+        model_file = Path(model) if Path(model).is_file() else None
+        outputs = io.check_outputs(
+            {"--output": output, "--model-out": model_out},
+            {
+                "the measurement": io.measurement_files(measurements),
+                "the model file": model_file,
+                "the loads file": inputs,
+            },
+            stdout=("--output",),
+        )
+        start = sim.load_model(model)
+        m = io.read_measurement(measurements, reference=reference)
+        loads = io.read_loads(inputs)
+        with progress_callback("Fitting", enabled=not quiet) as tick:
+            result = run_fit(m, start, loads, noise_mm=noise_mm, max_iterations=max_iterations, progress=tick)
+        contents: list[tuple[io.OutputPath, Any]] = []
+        if "--output" in outputs:
+            contents.append((outputs["--output"], io.fit_json(result)))
+        if "--model-out" in outputs:
+            comment = f"{result.model.name}: fitted by hardpoints fit from {start.source} and {m.source}"
+            contents.append((outputs["--model-out"], io.model_toml(result.model, comment=comment)))
+        io.write_outputs(contents)
+    except HardpointsError as error:
+        _fail(error)
+    to_stdout = any(o.is_stdout for o in outputs.values())
+    if not quiet and not to_stdout:
+        io.print_fit_table(result, sys.stdout)
+        _print_written(outputs)
+    _warn(result.warnings)
+    if (not result.all_determined or not result.converged) and not allow_undetermined:
+        undetermined = [p.name for p in result.parameters if not p.determined]
+        reason = "the fit did not converge" if not result.converged else ""
+        if undetermined:
+            reason += ("; " if reason else "") + (
+                f"{len(undetermined)} parameter(s) not determined by the data: {', '.join(undetermined)}"
+            )
+        print(f"hardpoints: {reason} (see the warnings; --allow-undetermined to exit 0)", file=sys.stderr)
+        raise typer.Exit(EXIT_UNDETERMINED)
 
 
 @app.command(epilog=EXIT_CODES_HELP)

@@ -53,6 +53,12 @@ __all__ = [
     "write_simulation",
     "write_result_iges",
     "write_joint_table_csv",
+    "read_loads",
+    "loads_csv_text",
+    "fit_json",
+    "read_fit",
+    "model_toml",
+    "print_fit_table",
 ]
 
 
@@ -147,12 +153,27 @@ def _is_iges(item: str | os.PathLike[str]) -> bool:
 _IGES_NAMES = ("read_measurement_iges", "write_measurement_iges", "write_result_iges", "read_label_map_csv")
 
 
+#: The files of a fit (``hardpoints fit``), loaded on first use like IGES.
+_FIT_NAMES = {
+    "read_loads": "loads",
+    "loads_csv_text": "loads",
+    "fit_json": "fit",
+    "read_fit": "fit",
+    "model_toml": "fit",
+    "print_fit_table": "fit",
+}
+
+
 def __getattr__(name: str):
     # The IGES module loads on first use (PEP 562), so importing hardpoints stays fast.
     if name in _IGES_NAMES:
         from . import iges
 
         return getattr(iges, name)
+    if name in _FIT_NAMES:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_FIT_NAMES[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

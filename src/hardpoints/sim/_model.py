@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -27,15 +27,26 @@ __all__ = [
     "IdentifiedJoint",
     "Load",
     "Model",
+    "FIT_KEYS",
     "Spring",
     "builtin_models",
     "load_model",
+    "model_from_document",
     "parse_model",
 ]
 
 #: The largest stiffness, rate, preload, input or force a model may give (N, N/mm, N*mm/rad...):
 #: beyond it a number is a unit or typing error, and the solver's arithmetic would overflow.
 MAX_MODEL_NUMBER = 1e15
+
+#: The numeric keys of each kind of element that ``[fit] free = ["<element>.<key>"]`` may name, and
+#: their units. A hardpoint name stands for its three coordinates (mm); ``force`` for the three
+#: components of a constant load (N).
+FIT_KEYS: dict[str, dict[str, str]] = {
+    "bushings": {"axial": "N/mm", "radial": "N/mm", "torsional": "N*mm/rad", "conical": "N*mm/rad"},
+    "springs": {"rate": "N/mm", "preload": "N", "free_length": "mm"},
+    "loads": {"force": "N"},
+}
 
 #: Ideal joint types of the simulator, and whether each needs an axis.
 JOINT_TYPES = {
@@ -229,6 +240,14 @@ class Model:
         Every input (load magnitude in N, drive in mm) and its value in the reference load case.
     hardpoints : dict of str to ndarray (3,)
     source : str
+    fit_free : tuple of str
+        The ``[fit] free`` list: what ``hardpoints.fit`` may change (hardpoint names and
+        ``<element>.<key>`` numeric keys, see :data:`FIT_KEYS`); empty without a ``[fit]`` table.
+        The simulator ignores it.
+    document : dict
+        The parsed TOML the model was read from (empty for a model built in memory): the fit
+        derives a model with new values from it, so that hardpoints named in directions, spring
+        lengths and free lengths follow them as they do in the file.
     """
 
     name: str
@@ -243,6 +262,8 @@ class Model:
     inputs: dict[str, float]
     hardpoints: dict[str, np.ndarray]
     source: str
+    fit_free: tuple[str, ...] = ()
+    document: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
     def body_names(self) -> tuple[str, ...]:
@@ -316,6 +337,19 @@ def parse_model(text: str, source: str = "the model file") -> Model:
     return _Parser(data, source).model()
 
 
+def model_from_document(document: dict[str, Any], source: str = "the model file") -> Model:
+    """Validate a parsed model file (the dict :func:`tomllib.loads` gives) into a Model.
+
+    The fit uses it to derive a model with new values from :attr:`Model.document`.
+
+    Raises
+    ------
+    InputError
+        The model is inconsistent (the message names the key and says how to fix it).
+    """
+    return _Parser(document, source).model()
+
+
 # ---------------------------------------------------------------------------------- parsing
 class _Parser:
     """Validates the parsed TOML of one model file; every error names the file and key."""
@@ -332,6 +366,7 @@ class _Parser:
         "springs",
         "loads",
         "mechanism",
+        "fit",
     }
 
     def __init__(self, data: dict[str, Any], source: str) -> None:
@@ -380,6 +415,7 @@ class _Parser:
             )
         else:
             mechanism = _direct_mechanism(joints, bushings, measured)
+        fit_free = self.parse_fit(data["fit"]) if "fit" in data else ()
         return Model(
             name=name,
             description=description,
@@ -393,6 +429,8 @@ class _Parser:
             inputs=self.inputs,
             hardpoints=self.hardpoints,
             source=self.source,
+            fit_free=fit_free,
+            document=data,
         )
 
     # ------------------------------------------------------------------ small readers
@@ -628,6 +666,59 @@ class _Parser:
         if "force" not in raw or "direction" in raw:
             raise self.fail(label, "give either force = [fx, fy, fz] (N), or direction and input")
         return Load(name, body, point, self.vector(raw["force"], f"{label}.force", limit=MAX_MODEL_NUMBER))
+
+    def parse_fit(self, raw: Any) -> tuple[str, ...]:
+        """``[fit] free = [...]``: hardpoint names and ``<element>.<key>`` numeric keys."""
+        example = 'e.g. free = ["front_bushing", "bushing_B.radial"]'
+        if not isinstance(raw, dict):
+            raise self.fail("fit", f"expected a [fit] table with the list of what is free, {example}")
+        self.check_keys(raw, {"free"}, "fit")
+        free = raw.get("free")
+        if not isinstance(free, list) or not all(isinstance(name, str) for name in free):
+            raise self.fail("fit.free", f"expected a list of names, {example}; got {free!r}")
+        if not free:
+            raise self.fail(
+                "fit.free", f"nothing is free: name the hardpoints and stiffnesses to fit, {example}"
+            )
+        elements: dict[str, tuple[str, dict[str, Any]]] = {}
+        for section in ("joints", "bushings", "springs", "loads"):
+            for table in self.tables(section):
+                elements[table["name"]] = (section, table)
+        for k, name in enumerate(free):
+            label = f"fit.free[{k}]"
+            if free.index(name) != k:
+                raise self.fail(label, f"{name!r} is named twice; name each parameter once")
+            if name in self.hardpoints:
+                continue
+            element, dot, key = name.rpartition(".")
+            if not dot or element not in elements:
+                raise self.fail(
+                    label,
+                    f"unknown name {name!r}: give a hardpoint of [hardpoints] (its 3 coordinates) or "
+                    "<element>.<key> for a numeric key of a bushing, spring or load, e.g. bushing_B.radial",
+                )
+            section, table = elements[element]
+            keys = FIT_KEYS.get(section, {})
+            if not keys:
+                raise self.fail(
+                    label,
+                    f"{element!r} is an ideal joint: it has no number to fit; free the hardpoint its "
+                    "'at' names instead",
+                )
+            if key not in keys:
+                given = table.get(key)
+                what = "not a number" if key in table else "not a key of the element"
+                raise self.fail(
+                    label,
+                    f"{name!r}: {key!r} is {what} ({given!r}); the numeric keys of {section} are "
+                    f"{sorted(keys)}",
+                )
+            if key not in table:
+                present = [other for other in keys if other in table]
+                raise self.fail(
+                    label, f"{name!r}: the element gives no {key!r}; it gives {present}: free one of those"
+                )
+        return tuple(free)
 
     def parse_identified(
         self,

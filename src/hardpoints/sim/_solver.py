@@ -38,6 +38,7 @@ __all__ = [
     "SimulationError",
     "SimulationWarning",
     "assemble",
+    "equilibrated_kkt",
     "bushing_deflections",
     "check_mobility",
     "residual_wrenches",
@@ -547,6 +548,35 @@ def _converged(norms: dict[str, np.ndarray], tolerances: dict[str, np.ndarray]) 
     return np.all([norms[key] <= tolerances[key] for key in tolerances], axis=0)
 
 
+def equilibrated_kkt(K: np.ndarray, J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The equations of a constrained equilibrium, ``[[K, J^T], [J, 0]]``, with their rows and then
+    their columns scaled to a largest entry of 1 (forces, moments and the two kinds of constraint
+    rows differ by 1e3).
+
+    Parameters
+    ----------
+    K : ndarray, shape (B, n, n)
+        Stiffness: derivative of the residual wrench with respect to the pose increments.
+    J : ndarray, shape (B, m, n)
+        Constraint Jacobian.
+
+    Returns
+    -------
+    kkt : ndarray, shape (B, n + m, n + m)
+        The scaled matrix: ``x = col * solve(kkt, row * rhs)`` solves the unscaled equations.
+    row, col : ndarray, shape (B, n + m)
+    """
+    batch, m, n = J.shape
+    kkt = np.zeros((batch, n + m, n + m))
+    kkt[:, :n, :n] = K
+    kkt[:, :n, n:] = np.swapaxes(J, 1, 2)
+    kkt[:, n:, :n] = J
+    row = 1.0 / np.maximum(np.abs(kkt).max(axis=2), 1e-300)
+    kkt = kkt * row[:, :, None]
+    col = 1.0 / np.maximum(np.abs(kkt).max(axis=1), 1e-300)
+    return kkt * col[:, None, :], row, col
+
+
 def _newton_step(
     asm: Assembly,
     R: np.ndarray,
@@ -565,17 +595,8 @@ def _newton_step(
     batch, m = g.shape
     n = 6 * (asm.n_bodies - 1)
     K = _stiffness(asm, R, c, lam, inputs)
-    Jf = J.reshape(batch, m, n)
-    kkt = np.zeros((batch, n + m, n + m))
-    kkt[:, :n, :n] = K
-    kkt[:, :n, n:] = np.swapaxes(Jf, 1, 2)
-    kkt[:, n:, :n] = Jf
     rhs = -np.concatenate([wrench.reshape(batch, n), g], axis=1)
-    # equilibrate rows and columns: forces, moments and the two kinds of rows differ by 1e3
-    row = 1.0 / np.maximum(np.abs(kkt).max(axis=2), 1e-300)
-    kkt = kkt * row[:, :, None]
-    col = 1.0 / np.maximum(np.abs(kkt).max(axis=1), 1e-300)
-    kkt = kkt * col[:, None, :]
+    kkt, row, col = equilibrated_kkt(K, J.reshape(batch, m, n))
     scaled = (rhs * row)[..., None]
     ok = np.ones(batch, dtype=bool)
     try:

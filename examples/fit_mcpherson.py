@@ -1,0 +1,116 @@
+"""The elastokinematic fit beside the geometric identification, on the simulated pseudo-McPherson.
+
+    python examples/fit_mcpherson.py [--seeds 5] [--noise 0.02]
+
+For each seed: the built-in ``mcpherson`` is simulated in the paper's 9 load cases (Fz = 1, 4, 7 kN
+x rack = -40, 0, +40 mm) with a random rigid motion of the scene per load case and Gaussian mark
+noise; the fit starts from the model with every free hardpoint moved 3 to 8 mm and every free
+stiffness multiplied by 0.6 to 1.5 (``hardpoints.fit.perturbed_model``, seeded). ``hp.identify``
+runs on the same measurement. Errors are against the simulator's truth: joint locations in the
+frame of the reference load case (mm), the strut axis (degrees), stiffnesses (relative).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import time
+
+import numpy as np
+
+import hardpoints as hp
+from hardpoints import sim
+from hardpoints.fit import Loads, fit, free_parameters, perturbed_model
+from hardpoints.sim._model import model_from_document
+
+FREE = [
+    "front_bushing", "rear_bushing", "top_mount", "front_ball", "rear_ball", "tie_rod_outer",
+    "bushing_B.radial", "bushing_B.axial", "bushing_A.radial", "bushing_A.axial",
+    "top_mount.radial", "top_mount.axial", "coil_spring.rate",
+]  # fmt: skip
+LOCATED = ("bushing_B", "bushing_A", "strut")
+STIFFNESSES = ("bushing_B.radial", "bushing_B.axial", "bushing_A.radial", "bushing_A.axial")
+
+
+def truth_model() -> sim.Model:
+    document = copy.deepcopy(sim.load_model("mcpherson").document)
+    document["fit"] = {"free": FREE}
+    return model_from_document(document, "mcpherson with [fit]")
+
+
+def angle_deg(u: np.ndarray, v: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(min(1.0, abs(float(u @ v))))))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--noise", type=float, default=0.02, help="mark noise, mm")
+    args = parser.parse_args()
+    truth = truth_model()
+    names = free_parameters(truth).names
+    true_values = dict(zip(names, free_parameters(truth).values()))
+    print(
+        f"mcpherson, 9 load cases, {args.noise} mm noise, body motion; {len(names)} free parameters "
+        f"({', '.join(FREE)})"
+    )
+    header = (
+        f"{'seed':>4}  {'':8}  {'B mm':>6}  {'A mm':>6}  {'top mm':>6}  {'axis deg':>8}  "
+        + "  ".join(f"{s:>16}" for s in STIFFNESSES)
+        + f"  {'time s':>6}  {'iter':>4}  {'p':>6}"
+    )
+    print(header)
+    rows = {"fit": [], "identify": []}
+    for seed in range(args.seeds):
+        simulation = sim.simulate(
+            truth, fz=[1000, 4000, 7000], rack=[-40, 0, 40], body_motion=True, noise_mm=args.noise, seed=seed
+        )
+        loads = Loads.from_simulation(simulation)
+        start = perturbed_model(truth, seed)
+        t0 = time.perf_counter()
+        result = fit(simulation.measurement, start, loads)
+        seconds = time.perf_counter() - t0
+        identified = hp.identify(simulation.measurement, simulation.mechanism)
+        for label, joints in (("fit", result), ("identify", identified)):
+            errors = [
+                float(np.linalg.norm(joints.joint(n).location - simulation.truth.joint(n).location))
+                for n in LOCATED
+            ]
+            errors.append(angle_deg(joints.joint("strut").axis, simulation.truth.joint("strut").axis))
+            if label == "fit":
+                relative = [result.parameter(s).value / true_values[s] - 1 for s in STIFFNESSES]
+                sigmas = [result.parameter(s).sigma / true_values[s] for s in STIFFNESSES]
+                stiff = "  ".join(f"{100 * r:+6.1f}% +-{100 * s:4.1f}%" for r, s in zip(relative, sigmas))
+                tail = f"  {seconds:6.2f}  {result.iterations:4d}  {result.p_value:6.3f}"
+                errors += [abs(r) for r in relative]
+            else:
+                stiff = "  ".join(f"{'-':>16}" for _ in STIFFNESSES)
+                tail = ""
+            rows[label].append(errors)
+            print(
+                f"{seed:>4}  {label:8}  "
+                + "  ".join(f"{e:6.3f}" for e in errors[:3])
+                + f"  {errors[3]:8.4f}  "
+                + stiff
+                + tail
+            )
+        if result.warnings:
+            print("      warnings: " + " | ".join(result.warnings))
+    fit_rows, ident_rows = np.array(rows["fit"]), np.array(rows["identify"])
+    print()
+    print(f"largest over {args.seeds} seeds:        fit      identify   aim")
+    for k, (what, aim) in enumerate(
+        (
+            ("bushing B centre, mm", 0.5),
+            ("bushing A centre, mm", 0.5),
+            ("top mount, mm", 1.0),
+            ("strut axis, deg", 0.1),
+        )
+    ):
+        print(f"  {what:24} {fit_rows[:, k].max():9.4f} {ident_rows[:, k].max():9.4f}   {aim}")
+    for k, what in enumerate(STIFFNESSES):
+        print(f"  {what + ', relative':24} {100 * fit_rows[:, 4 + k].max():8.1f}%         -   10%")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,40 @@
+"""Elastokinematic identification: fit a suspension model's free parameters to CMM marks.
+
+``hardpoints.identify`` locates joints from the marks alone, with no model; ``hardpoints.fit``
+starts from a model in the simulator's format (:mod:`hardpoints.sim`) and finds the free
+hardpoints, stiffnesses and preloads (its ``[fit] free`` list) for which the model's static
+equilibria, under the loads of every measured load case, reproduce the measured marks. The marks'
+design coordinates and one rigid motion of the scene per load case (the car body moves, the CMM
+is placed again) are unknowns too. See ``docs/fit.md``.
+
+Example
+-------
+>>> import hardpoints as hp
+>>> from hardpoints import sim
+>>> from hardpoints.fit import Loads, fit
+>>> simulation = sim.simulate("mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40])   # doctest: +SKIP
+>>> result = fit(simulation.measurement, "corner.toml", Loads.from_simulation(simulation))  # doctest: +SKIP
+
+Units: mm, N, N/mm, N*mm/rad. Frames: ``R_a_b`` maps frame b to frame a, as everywhere; the
+fitted scene motion ``R_cmm_chassis`` maps the model's chassis (design) frame to the CMM frame
+of a load case.
+"""
+
+from ._fit import fit
+from ._loads import Loads, load_inputs
+from ._parameters import Parameter, Parameters, free_parameters, perturbed_model
+from ._result import FIT_SCHEMA, FitParameter, FitResult, FitWeakDirection
+
+__all__ = [
+    "FIT_SCHEMA",
+    "FitParameter",
+    "FitResult",
+    "FitWeakDirection",
+    "Loads",
+    "Parameter",
+    "Parameters",
+    "fit",
+    "free_parameters",
+    "load_inputs",
+    "perturbed_model",
+]

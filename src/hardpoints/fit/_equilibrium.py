@@ -1,0 +1,184 @@
+"""The model's equilibria and their derivatives with respect to the free parameters.
+
+The equilibrium of load case ``l`` is the root of the simulator's residual
+(:mod:`hardpoints.sim._solver`)::
+
+    F(q, lam; p) = Q(q; p) + J(q; p)^T lam = 0       (6 per moving body, N and N*mm)
+    g(q; p) = s                                       (one per constraint row)
+
+with ``q`` the poses of the moving bodies. Differentiating at the root (implicit function
+theorem)::
+
+    [K  J^T] [dq/dp  ]     [dF/dp]
+    [J   0 ] [dlam/dp] = - [dg/dp]
+
+``K = dF/dq`` and ``J = dg/dq`` come from the solver's own helpers (``_stiffness``, the
+constraint Jacobian of ``_residual``); ``dF/dp`` and ``dg/dp`` are central differences of the
+solver's residual at a fixed state (``q`` and ``lam`` held, only the model changes), which is
+cheap and exact to truncation (the residual is linear in a stiffness, a preload or a force, and
+smooth in a coordinate). No derivative goes through Newton's iterations.
+
+The state has one meaning for every parameter value: a body pose is ``x = R (x0 - o) + c`` with
+``o`` the body's reference point, and the solver's :func:`~hardpoints.sim._solver.assemble`
+takes ``o`` as the mean of the body's hardpoints and marks, which move with the parameters.
+:func:`rebase` holds ``o`` (and the body sizes) at the start model's values, so a change of a
+parameter never silently changes what ``(R, c)`` means.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..sim import solve
+from ..sim._model import Model
+from ..sim._solver import Assembly, _residual, _stiffness, assemble, equilibrated_kkt
+
+__all__ = ["State", "rebase", "equilibrium", "sensitivities"]
+
+#: Load steps the solver may take in a fit (1, 2, 4, 8): a parameter set that needs more has, for
+#: the fit, no equilibrium (a step too far, rejected), and a failure costs a fraction of the default 32.
+MAX_LOAD_STEPS = 8
+
+#: Central-difference step of the residual, in units of each parameter's scale
+#: (1e-3 mm for a coordinate, 1e-5 relative for a stiffness).
+STEP = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class State:
+    """The equilibrium of a model in every load case, in the start model's state parameterisation.
+
+    Attributes
+    ----------
+    model : Model
+    assembly : Assembly
+        The model compiled, with the start model's reference points (:func:`rebase`).
+    R : ndarray, shape (L, N, 3, 3)
+        Body rotations (design to chassis frame), the ground first.
+    t : ndarray, shape (L, N, 3), mm
+        Body translations: ``x = R @ x_design + t``.
+    c : ndarray, shape (L, N, 3), mm
+        Where each body's reference point is: ``R @ o + t``.
+    lam : ndarray, shape (L, m)
+        Joint reactions (N, N*mm).
+    """
+
+    model: Model
+    assembly: Assembly
+    R: np.ndarray
+    t: np.ndarray
+    c: np.ndarray
+    lam: np.ndarray
+
+
+def rebase(asm: Assembly, origin: np.ndarray, size: np.ndarray) -> Assembly:
+    """The same assembly with the body reference points ``origin`` (N, 3) mm and sizes ``size`` (N,).
+
+    Every point held in local coordinates (relative to its body's reference point) is shifted so
+    that it stays where it is in the design position; directions are unchanged.
+    """
+    shift = asm.origin - origin  # (N, 3): local_new = local_old + shift[body]
+
+    def points(rows):
+        return replace(rows, la=rows.la + shift[rows.a], lb=rows.lb + shift[rows.b])
+
+    return replace(
+        asm,
+        origin=origin,
+        size=size,
+        coincide=points(asm.coincide),
+        plane=points(asm.plane),
+        bushing_local=asm.bushing_local + shift[asm.bushing_bodies],
+        spring_local=asm.spring_local + shift[asm.spring_bodies],
+        load_local=asm.load_local + shift[asm.load_body],
+    )
+
+
+def equilibrium(
+    model: Model, inputs: np.ndarray, origin: np.ndarray, size: np.ndarray, max_steps: int = MAX_LOAD_STEPS
+) -> State:
+    """Solve ``model`` in every load case (``sim.solve``) and express the poses in the held state.
+
+    Parameters
+    ----------
+    inputs : ndarray, shape (L, n_inputs)
+    origin : ndarray, shape (N, 3), mm
+        The held body reference points.
+    size : ndarray, shape (N,), mm
+    max_steps : int
+        Load steps the solver may take at most.
+
+    Raises
+    ------
+    SimulationError
+        No equilibrium (from the solver).
+    """
+    solved = solve(model, inputs, max_steps=max_steps)
+    asm = rebase(assemble(model), origin, size)
+    R, t = solved.R_g_b, solved.t_g_b
+    c = np.einsum("lnij,nj->lni", R, origin) + t
+    return State(model, asm, R, t, c, solved.reactions)
+
+
+def sensitivities(
+    state: State,
+    apply: Callable[[np.ndarray], Model],
+    u: np.ndarray,
+    scales: np.ndarray,
+    inputs: np.ndarray,
+    probe: Callable[[Model], np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Derivatives of the body poses, and of ``probe``, with respect to the internal parameters.
+
+    Parameters
+    ----------
+    state : State
+        The equilibrium at ``u``.
+    apply : callable
+        ``apply(u) -> Model``: the model at internal coordinates ``u``.
+    u : ndarray, shape (P,)
+    scales : ndarray, shape (P,)
+        Each parameter's scale; the difference step is ``STEP * scale``.
+    inputs : ndarray, shape (L, n_inputs)
+    probe : callable
+        ``probe(model) -> ndarray (k,)``: model quantities whose derivatives are wanted too (the
+        design centres and axes of the located elements).
+
+    Returns
+    -------
+    dq : ndarray, shape (L, N-1, 6, P)
+        ``d(dc, dtheta)/du`` of every moving body: mm and rad per internal unit.
+    dprobe : ndarray, shape (k, P)
+    """
+    asm = state.assembly
+    R, c, lam = state.R, state.c, state.lam
+    n_cases, n_moving = R.shape[0], asm.n_bodies - 1
+    n, m = 6 * n_moving, asm.n_rows
+    P = len(u)
+    dF = np.zeros((n_cases, n, P))
+    dg = np.zeros((n_cases, m, P))
+    dprobe = np.zeros((probe(state.model).size, P))
+    for j in range(P):
+        h = STEP * scales[j]
+        sides = []
+        for sign in (1.0, -1.0):
+            shifted = u.copy()
+            shifted[j] += sign * h
+            model = apply(shifted)
+            moved = rebase(assemble(model), asm.origin, asm.size)
+            wrench, g, _ = _residual(moved, R, c, lam, inputs)
+            sides.append((wrench.reshape(n_cases, n), g, probe(model)))
+        (w1, g1, p1), (w2, g2, p2) = sides
+        dF[:, :, j] = (w1 - w2) / (2 * h)
+        dg[:, :, j] = (g1 - g2) / (2 * h)
+        dprobe[:, j] = (p1 - p2) / (2 * h)
+    _, _, J = _residual(asm, R, c, lam, inputs)
+    K = _stiffness(asm, R, c, lam, inputs)
+    kkt, row, col = equilibrated_kkt(K, J.reshape(n_cases, m, n))
+    rhs = -np.concatenate([dF, dg], axis=1)
+    solution = np.linalg.solve(kkt, rhs * row[:, :, None]) * col[:, :, None]
+    dq = solution[:, :n].reshape(n_cases, n_moving, 6, P)
+    return dq, dprobe

@@ -1,0 +1,268 @@
+"""The free parameters of a fit: the model's ``[fit] free`` list, expanded, and applied to a model.
+
+A hardpoint name stands for its three coordinates (``front_bushing.x``, ``.y``, ``.z``, mm);
+``<element>.<key>`` for a numeric key of a bushing, spring or load (``bushing_B.radial``, N/mm;
+``tyre_fx.force`` for the three components of a constant force, N). The names are checked by the
+model parser (:data:`hardpoints.sim._model.FIT_KEYS`).
+
+A parameter vector is applied to a model through the model's own file: the values are written
+into a copy of :attr:`Model.document` and the copy is parsed again
+(:func:`~hardpoints.sim._model.model_from_document`). A hardpoint then moves every element that
+names it, a direction given by two hardpoints turns with them, a spring's design length follows
+its seats and a ``free_length`` gives the preload, exactly as the file says, and the fitted model
+written back to TOML reads back to the same model.
+
+Internal coordinates (what the least squares moves): a coordinate, a preload, a force or a free
+length as it is; a stiffness or a rate by its logarithm, so that it stays positive and its steps are
+relative. Each has a scale (:attr:`Parameter.scale`, one "unit" of the scaled problem): 1 mm for a
+length, 1% for a stiffness (0.01 in the logarithm), 1% of the start value (at least 1 N) for a
+preload or a force.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..sim._model import FIT_KEYS, Model, model_from_document
+
+__all__ = ["Parameter", "Parameters", "free_parameters", "perturbed_model"]
+
+#: Keys fitted by their logarithm (stiffnesses and rates: positive, known in relative terms).
+LOG_KEYS = frozenset({"axial", "radial", "torsional", "conical", "rate"})
+
+_AXES = "xyz"
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One scalar free parameter.
+
+    Attributes
+    ----------
+    name : str
+        ``front_bushing.x``, ``bushing_B.radial``, ``tyre_fx.force.z``.
+    entry : str
+        The ``[fit] free`` entry it comes from (``front_bushing``).
+    section : str
+        ``"hardpoints"``, ``"bushings"``, ``"springs"`` or ``"loads"``.
+    element : str
+        The hardpoint or element name.
+    key : str or None
+        The element's key (None for a hardpoint).
+    component : int or None
+        0, 1, 2 for a coordinate or force component; None for a scalar key.
+    unit : str
+        ``mm``, ``N/mm``, ``N*mm/rad``, ``N``.
+    log : bool
+        Fitted by its logarithm.
+    scale : float
+        One unit of the scaled problem, in internal coordinates.
+    """
+
+    name: str
+    entry: str
+    section: str
+    element: str
+    key: str | None
+    component: int | None
+    unit: str
+    log: bool
+    scale: float
+
+
+class Parameters:
+    """The expanded free parameters of a model, and the map between values and models.
+
+    Parameters
+    ----------
+    model : Model
+        A model read from a file (with its :attr:`~hardpoints.sim.Model.document`) and a
+        non-empty ``[fit] free`` list.
+    """
+
+    def __init__(self, model: Model) -> None:
+        if not model.document:
+            raise InputError(
+                f"{model.source}: this model was built in memory; the fit needs a model read from a file "
+                "(sim.load_model or sim.parse_model)"
+            )
+        if not model.fit_free:
+            raise InputError(
+                f'{model.source}: the model has no [fit] table: add [fit] free = ["front_bushing", '
+                '"bushing_B.radial", ...] naming the hardpoints and stiffnesses to fit'
+            )
+        self.model = model
+        items: list[Parameter] = []
+        for entry in model.fit_free:
+            if entry in model.hardpoints:
+                for k in range(3):
+                    items.append(
+                        Parameter(
+                            f"{entry}.{_AXES[k]}", entry, "hardpoints", entry, None, k, "mm", False, 1.0
+                        )
+                    )
+                continue
+            element, _, key = entry.rpartition(".")
+            section = next(
+                s for s in FIT_KEYS if any(t.get("name") == element for t in model.document.get(s, []))
+            )
+            unit = FIT_KEYS[section][key]
+            raw = _table(model.document, section, element)[key]
+            if isinstance(raw, list):
+                for k in range(3):
+                    scale = max(0.01 * abs(float(raw[k])), 1.0)
+                    items.append(
+                        Parameter(f"{entry}.{_AXES[k]}", entry, section, element, key, k, unit, False, scale)
+                    )
+            elif key in LOG_KEYS:
+                if not float(raw) > 0:
+                    raise InputError(
+                        f"{model.source}: fit.free: {entry!r} starts at {raw!r}; a stiffness is fitted in "
+                        "relative terms from a positive start: give it a positive value"
+                    )
+                items.append(Parameter(entry, entry, section, element, key, None, unit, True, 0.01))
+            else:
+                scale = max(0.01 * abs(float(raw)), 1.0) if unit == "N" else 1.0
+                items.append(Parameter(entry, entry, section, element, key, None, unit, False, scale))
+        self.items: tuple[Parameter, ...] = tuple(items)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Name of every scalar parameter."""
+        return tuple(p.name for p in self.items)
+
+    @property
+    def scales(self) -> np.ndarray:
+        """(P,) one unit of each scaled parameter, in internal coordinates."""
+        return np.array([p.scale for p in self.items])
+
+    @property
+    def log(self) -> np.ndarray:
+        """(P,) bool: fitted by its logarithm."""
+        return np.array([p.log for p in self.items], dtype=bool)
+
+    # ------------------------------------------------------------------ values
+    def values(self, model: Model | None = None) -> np.ndarray:
+        """(P,) the parameters' values in ``model`` (default: the start model), in their units."""
+        document = (model or self.model).document
+        out = np.empty(len(self.items))
+        for i, p in enumerate(self.items):
+            raw = (
+                document["hardpoints"][p.element]
+                if p.key is None
+                else _table(document, p.section, p.element)[p.key]
+            )
+            out[i] = float(raw[p.component]) if p.component is not None else float(raw)
+        return out
+
+    def internal(self, values: np.ndarray) -> np.ndarray:
+        """(P,) internal coordinates of ``values`` (logarithm of the stiffnesses)."""
+        values = np.asarray(values, dtype=float)
+        return np.where(self.log, np.log(np.where(self.log, values, 1.0)), values)
+
+    def external(self, u: np.ndarray) -> np.ndarray:
+        """(P,) values (in their units) of internal coordinates ``u``."""
+        u = np.asarray(u, dtype=float)
+        return np.where(self.log, np.exp(np.where(self.log, u, 0.0)), u)
+
+    def value_jacobian(self, u: np.ndarray) -> np.ndarray:
+        """(P,) d value / d internal coordinate (the value for a logarithm, 1 otherwise)."""
+        return np.where(self.log, self.external(u), 1.0)
+
+    # ------------------------------------------------------------------ models
+    def apply(
+        self,
+        u: np.ndarray,
+        marks: Mapping[tuple[str, str], np.ndarray] | None = None,
+        source: str | None = None,
+    ) -> Model:
+        """The start model with the parameters at internal coordinates ``u`` (and marks moved).
+
+        Parameters
+        ----------
+        u : ndarray, shape (P,)
+            Internal coordinates (see the module docstring).
+        marks : dict of (body, mark) to ndarray (3,), mm, optional
+            New design coordinates of marks.
+        source : str, optional
+            The new model's source (default: the start model's).
+
+        Raises
+        ------
+        InputError
+            A value the model file does not accept (the parser's message).
+        """
+        document = copy.deepcopy(self.model.document)
+        values = self.external(u)
+        for p, value in zip(self.items, values):
+            value = float(value)
+            if p.key is None:
+                target = document["hardpoints"][p.element] = list(document["hardpoints"][p.element])
+                target[p.component] = value
+            else:
+                table = _table(document, p.section, p.element)
+                if p.component is not None:
+                    table[p.key] = list(table[p.key])
+                    table[p.key][p.component] = value
+                else:
+                    table[p.key] = value
+        for (body, mark), xyz in (marks or {}).items():
+            document["bodies"][body]["marks"][mark] = [float(v) for v in xyz]
+        return model_from_document(document, source or self.model.source)
+
+
+def perturbed_model(
+    model: Model,
+    seed: int | None = None,
+    *,
+    hardpoint_mm: tuple[float, float] = (3.0, 8.0),
+    factor: tuple[float, float] = (0.6, 1.5),
+    force_fraction: float = 0.03,
+) -> Model:
+    """A start model for a study: every free parameter of ``model`` moved at random.
+
+    Each free hardpoint moves by a distance drawn uniformly in ``hardpoint_mm`` in a uniformly random
+    direction; each free stiffness or rate is multiplied by a factor drawn uniformly in ``factor``;
+    each free preload or force component by ``1 + u``, ``u`` uniform in ``+-force_fraction``; a free
+    length is left as it is. The marks are left as they are (a fit fits them).
+
+    Parameters
+    ----------
+    model : Model
+        With a ``[fit]`` table.
+    seed : int, optional
+    hardpoint_mm : (float, float), mm
+    factor : (float, float)
+    force_fraction : float
+    """
+    rng = np.random.default_rng(seed)
+    params = Parameters(model)
+    values = params.values()
+    for entry in dict.fromkeys(p.entry for p in params.items):
+        index = [k for k, p in enumerate(params.items) if p.entry == entry]
+        first = params.items[index[0]]
+        if first.section == "hardpoints":
+            direction = rng.normal(size=3)
+            values[index] += rng.uniform(*hardpoint_mm) * direction / np.linalg.norm(direction)
+        elif first.log:
+            values[index] *= rng.uniform(*factor)
+        elif first.unit == "N":
+            values[index] *= 1.0 + rng.uniform(-force_fraction, force_fraction)
+    return params.apply(params.internal(values), source=f"{model.source}, perturbed (seed {seed})")
+
+
+def free_parameters(model: Model) -> Parameters:
+    """The expanded ``[fit] free`` parameters of ``model`` (see :class:`Parameters`)."""
+    return Parameters(model)
+
+
+def _table(document: dict, section: str, element: str) -> dict:
+    return next(t for t in document[section] if t.get("name") == element)

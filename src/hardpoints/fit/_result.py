@@ -1,0 +1,194 @@
+"""The result of an elastokinematic fit, in memory (its JSON form is :mod:`hardpoints.io.fit`'s)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..result import JointResult
+from ..sim._model import Model
+
+__all__ = ["FIT_SCHEMA", "FitParameter", "FitResult", "FitWeakDirection"]
+
+FIT_SCHEMA = "hardpoints.fit/1"
+
+
+@dataclass(frozen=True)
+class FitParameter:
+    """One fitted scalar parameter.
+
+    Attributes
+    ----------
+    name : str
+        ``front_bushing.x``, ``bushing_B.radial``...
+    unit : str
+        ``mm``, ``N/mm``, ``N*mm/rad``, ``N``.
+    start : float
+        Its value in the model file.
+    initial : float
+        Where the least squares started: ``start``, or the geometric identification's location of
+        the ideal joint at that hardpoint.
+    value : float
+        The fitted value.
+    sigma : float
+        1-sigma (Gauss-Newton covariance scaled by the noise), in ``unit``; NaN when not determined.
+    determined : bool
+        False when the parameter takes part in a direction the data do not determine (it is then
+        held at ``initial`` along that direction).
+    """
+
+    name: str
+    unit: str
+    start: float
+    initial: float
+    value: float
+    sigma: float
+    determined: bool
+
+
+@dataclass(frozen=True)
+class FitWeakDirection:
+    """A combination of parameters the data do not determine.
+
+    Attributes
+    ----------
+    combination : str
+        ``"0.71 front_bushing.x - 0.70 rear_bushing.x"``: coefficients of the unit direction in
+        scaled parameters (mm for a coordinate, percent of the value for a stiffness, a preload or
+        a force), terms that round to 0.00 left out.
+    coefficients : dict of str to float
+        Every coefficient of the unit direction.
+    sigma : float
+        Its 1-sigma in scaled units at the noise level (inf: the data do not see it at all).
+    held : bool
+        True when the steps were kept off it (it stays at its start); False when it was found
+        weak only at the final noise level.
+    """
+
+    combination: str
+    coefficients: dict[str, float]
+    sigma: float
+    held: bool
+
+
+@dataclass(eq=False)
+class FitResult:
+    """The free parameters that make the model's equilibria reproduce the measured marks.
+
+    Attributes
+    ----------
+    model : Model
+        The fitted model: the start model with the fitted parameters and the fitted design
+        coordinates of the marks (``hardpoints.io.model_toml`` writes it).
+    parameters : list of FitParameter
+    covariance : ndarray, shape (P, P)
+        Covariance of the parameter values, in their units (zero along held directions).
+    weak_directions : list of FitWeakDirection
+    joints : list of JointResult
+        The model's ``[[mechanism]]`` entries located as ``hardpoints.identify`` locates them: in
+        the CMM frame of the reference load case (the fitted model in the reference configuration,
+        carried by the fitted scene motion of that case), ``uncertainty`` from the parameter
+        covariance (``method="fit"``).
+    load_cases : tuple of str, length L
+    reference_load_case : str
+    parts : tuple of str, length P_m
+        The measured parts.
+    residuals_mm : ndarray, shape (L, P_m), mm
+        RMS over the part's marks of the distance between measured and fitted mark, per load case
+        and part (NaN where the part was not measured).
+    rms_mm : float
+        RMS residual per coordinate, mm.
+    max_mm : float
+        Largest distance between a measured and a fitted mark, mm.
+    noise_mm : float
+        Noise used for the 1-sigmas: given, or ``noise_fit_mm``.
+    noise_source : str
+    noise_fit_mm : float
+        ``sqrt(SSR / dof)``: the residual noise with ``dof`` = coordinates - unknowns.
+    noise_pose_fits_mm : float
+        The mark noise of rigid-body fits of the parts alone (each part's shape and its pose in
+        every load case, no model: :mod:`hardpoints.fit._noise`), independent of the model.
+    dof : int
+        Degrees of freedom of the fit's residual (coordinates minus determined unknowns).
+    dof_pose_fits : int
+        Degrees of freedom of the rigid-body fits' residual.
+    f_statistic : float
+        The model's extra residual over the rigid fits', per degree of freedom, in units of the
+        rigid fits' noise variance (NaN when it cannot be formed); about 1 when the model explains
+        the data.
+    p_value : float
+        Probability of an ``f_statistic`` at least this large if the model explained the data
+        (Fisher's F); a warning below 1e-3.
+    R_cmm_chassis : ndarray, shape (L, 3, 3)
+    t_cmm_chassis : ndarray, shape (L, 3), mm
+        The fitted scene motions: ``x_cmm = R @ x_chassis + t`` in each load case.
+    iterations : int
+    converged : bool
+    warnings : list of str
+    start_corrections : list of dict
+        ``{"hardpoint", "joint", "moved_mm"}``: the hardpoints whose start was taken from the
+        geometric identification.
+    source : str or None
+        The measurement.
+    model_source : str
+        The start model.
+    """
+
+    model: Model
+    parameters: list[FitParameter]
+    covariance: np.ndarray
+    weak_directions: list[FitWeakDirection]
+    joints: list[JointResult]
+    load_cases: tuple[str, ...]
+    reference_load_case: str
+    parts: tuple[str, ...]
+    residuals_mm: np.ndarray
+    rms_mm: float
+    max_mm: float
+    noise_mm: float
+    noise_source: str
+    noise_fit_mm: float
+    noise_pose_fits_mm: float
+    dof: int
+    dof_pose_fits: int
+    f_statistic: float
+    p_value: float
+    R_cmm_chassis: np.ndarray
+    t_cmm_chassis: np.ndarray
+    iterations: int
+    converged: bool
+    warnings: list[str] = field(default_factory=list)
+    start_corrections: list[dict[str, Any]] = field(default_factory=list)
+    source: str | None = None
+    model_source: str = ""
+
+    @property
+    def all_determined(self) -> bool:
+        """True when every parameter is determined by the data."""
+        return all(p.determined for p in self.parameters)
+
+    def parameter(self, name: str) -> FitParameter:
+        """The parameter called ``name`` (``front_bushing.x``)."""
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise KeyError(f"no parameter {name!r}; the parameters are {[p.name for p in self.parameters]}")
+
+    def joint(self, name: str) -> JointResult:
+        """The located joint called ``name``."""
+        for joint in self.joints:
+            if joint.name == name:
+                return joint
+        raise KeyError(f"no joint {name!r}; the joints are {[j.name for j in self.joints]}")
+
+    @property
+    def values(self) -> np.ndarray:
+        """(P,) the fitted values, in the parameters' units."""
+        return np.array([p.value for p in self.parameters])
+
+    @property
+    def sigmas(self) -> np.ndarray:
+        """(P,) the 1-sigmas, in the parameters' units (NaN where not determined)."""
+        return np.array([p.sigma for p in self.parameters])

@@ -1,0 +1,46 @@
+"""The poses' derivatives by the implicit function theorem, against finite differences through Newton."""
+
+import numpy as np
+from fit_cases import FZ, RACK, model_with_free
+
+from hardpoints.fit import free_parameters
+from hardpoints.fit._equilibrium import equilibrium, rebase, sensitivities
+from hardpoints.geometry import rotvecs_from_matrices
+from hardpoints.sim._solver import _residual, assemble
+
+GRID = np.array([[f, r] for f in FZ for r in RACK])
+
+
+def test_the_implicit_function_theorem_matches_finite_differences_through_the_solver():
+    model = model_with_free("mcpherson", ["front_bushing", "bushing_B.radial", "coil_spring.preload"])
+    params = free_parameters(model)
+    asm = assemble(model)
+    u = params.internal(params.values())
+    state = equilibrium(model, GRID, asm.origin, asm.size)
+    dq, _ = sensitivities(state, params.apply, u, params.scales, GRID, lambda m: np.zeros(0))
+    for j in (0, 2, 3, 4):  # front_bushing.x and .z, the radial stiffness, the preload
+        h = 1e-2 * params.scales[j]
+        plus, minus = u.copy(), u.copy()
+        plus[j] += h
+        minus[j] -= h
+        a = equilibrium(params.apply(plus), GRID, asm.origin, asm.size)
+        b = equilibrium(params.apply(minus), GRID, asm.origin, asm.size)
+        dc = (a.c - b.c)[:, 1:] / (2 * h)
+        dtheta = rotvecs_from_matrices(a.R[:, 1:] @ np.swapaxes(b.R[:, 1:], -1, -2)) / (2 * h)
+        expected = np.concatenate([dc, dtheta], axis=-1)
+        scale = np.abs(expected).max()
+        assert scale > 1e-3
+        np.testing.assert_allclose(dq[..., j], expected, rtol=0, atol=1e-6 * scale)
+
+
+def test_rebasing_the_reference_points_keeps_every_element_where_it_is():
+    model = model_with_free("mcpherson", ["front_bushing"])
+    asm = assemble(model)
+    origin = asm.origin + np.random.default_rng(0).normal(scale=50.0, size=asm.origin.shape)
+    moved = rebase(asm, origin, asm.size)
+    state = equilibrium(model, GRID, asm.origin, asm.size)
+    c_moved = np.einsum("lnij,nj->lni", state.R, origin) + state.t  # the same poses, other points
+    wrench, g, _ = _residual(asm, state.R, state.c, state.lam, GRID)
+    wrench_moved, g_moved, _ = _residual(moved, state.R, c_moved, state.lam, GRID)
+    np.testing.assert_allclose(g_moved, g, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(wrench_moved[..., :3], wrench[..., :3], rtol=0, atol=1e-6)

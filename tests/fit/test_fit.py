@@ -1,0 +1,181 @@
+"""Round trips: simulate with known parameters, fit from a perturbed start, compare with the truth.
+
+The truth is the simulator's model (its parameter values) and its truth file (the joints), never
+an earlier output of the fit. Starts are 3 to 8 mm off for every free hardpoint and 0.6 to 1.5
+times off for every free stiffness (``fit_cases.perturbed``); marks' design coordinates and the
+scene motion of every load case are unknowns.
+"""
+
+import copy
+
+import numpy as np
+import pytest
+from fit_cases import model_with_free, perturbed, simulated, small_fit
+from scipy.stats import chi2
+
+from hardpoints.errors import InputError
+from hardpoints.fit import Loads, fit, free_parameters
+from hardpoints.sim._model import model_from_document
+
+MCPHERSON_FREE = [
+    "front_bushing", "rear_bushing", "top_mount", "front_ball", "rear_ball", "tie_rod_outer",
+    "bushing_B.radial", "bushing_B.axial", "bushing_A.radial", "bushing_A.axial",
+    "top_mount.radial", "top_mount.axial", "coil_spring.rate",
+]  # fmt: skip
+WISHBONE_FREE = ["lower_ball", "upper_ball", "tie_rod_outer", "tie_rod_inner", "coil_over.rate"]
+
+
+def _check_exact(result, truth):
+    true = free_parameters(truth).values()
+    for p, value in zip(result.parameters, true):
+        assert p.determined, p.name
+        if p.unit == "mm":
+            assert abs(p.value - value) < 1e-6, (p.name, p.value, value)
+        else:
+            assert abs(p.value - value) < 1e-6 * abs(value), (p.name, p.value, value)
+    assert result.converged and result.rms_mm < 1e-6
+    assert not [w for w in result.warnings if "not determined" in w or "does not explain" in w], (
+        result.warnings
+    )
+
+
+def test_mcpherson_noise_free_recovers_hardpoints_and_stiffnesses():
+    truth = model_with_free("mcpherson", MCPHERSON_FREE)
+    simulation, loads = simulated(truth)
+    result = fit(simulation.measurement, perturbed(truth, 0), loads)
+    _check_exact(result, truth)
+    for joint in simulation.truth.joints:  # located as identify locates them, in its frame
+        fitted = result.joint(joint.name)
+        assert np.linalg.norm(fitted.location - joint.location) < 1e-6, joint.name
+        if joint.axis is not None:
+            assert 1 - abs(fitted.axis @ joint.axis) < 1e-12, joint.name
+
+
+def test_double_wishbone_noise_free_recovers_its_geometry_and_spring():
+    truth = model_with_free("double-wishbone", WISHBONE_FREE)
+    simulation, loads = simulated(truth, seed=1)
+    result = fit(simulation.measurement, perturbed(truth, 1), loads)  # a spring 0.72 times too soft
+    _check_exact(result, truth)
+    # which has no equilibrium at 7 kN: those cases are left out of a first fit, then put back
+    assert any("no equilibrium in the load case(s) 'fz7000_rack-40'" in w for w in result.warnings)
+
+
+def test_the_errors_at_0_02_mm_are_as_large_as_the_reported_sigma():
+    truth = model_with_free(
+        "double-wishbone", ["lower_ball", "upper_ball", "tie_rod_outer", "coil_over.rate"]
+    )
+    true = free_parameters(truth).values()
+    start = perturbed(truth, 2)
+    mahalanobis, count = 0.0, 0
+    for seed in range(3):
+        simulation, loads = simulated(truth, noise_mm=0.02, seed=seed)
+        result = fit(simulation.measurement, start, loads)
+        assert result.all_determined and result.converged
+        assert 0.015 < result.noise_mm < 0.025  # estimated from the residuals, 0.02 simulated
+        error = result.values - true
+        mahalanobis += error @ np.linalg.solve(result.covariance, error)
+        count += len(error)
+    # independent draws: the sum of the squared normalised errors is chi-square with `count` dof
+    assert chi2.ppf(0.0005, count) < mahalanobis < chi2.ppf(0.9995, count), (mahalanobis, count)
+
+
+def test_a_point_along_a_revolute_axis_is_reported_and_held():
+    truth = model_with_free("double-wishbone", ["lower_pivot", "upper_ball"])
+    simulation, loads = simulated(truth, seed=3)
+    start = perturbed(truth, 3)
+    result = fit(simulation.measurement, start, loads)
+    axis = truth.element("lower_pivot").axis
+    assert len(result.weak_directions) == 1
+    weak = result.weak_directions[0]
+    assert weak.held and weak.sigma == np.inf
+    direction = np.array([weak.coefficients[f"lower_pivot.{c}"] for c in "xyz"])
+    assert 1 - abs(direction @ axis) < 1e-6  # the direction the data cannot see: along the axis
+    assert weak.combination.startswith("1.00 lower_pivot.x")
+    assert [p.determined for p in result.parameters] == [False, False, False, True, True, True]
+    initial = np.array([p.initial for p in result.parameters[:3]])
+    fitted = np.array([p.value for p in result.parameters[:3]])
+    assert abs((fitted - initial) @ axis) < 1e-6  # held: no step along it
+    offset = fitted - truth.element("lower_pivot").centre
+    assert np.linalg.norm(offset - (offset @ axis) * axis) < 1e-6  # and on the true axis
+    np.testing.assert_allclose(result.values[3:], truth.hardpoints["upper_ball"], rtol=0, atol=1e-6)
+    assert any("not determined by the data: 1.00 lower_pivot.x" in w for w in result.warnings)
+
+
+def test_the_right_model_passes_the_test_against_the_rigid_fits_and_a_wrong_one_is_warned_about():
+    truth, simulation, loads, result = small_fit()
+    assert result.p_value > 1e-3 and not [w for w in result.warnings if "does not explain" in w]
+    assert abs(result.noise_pose_fits_mm - 0.02) < 0.004 and 0.5 < result.f_statistic < 2.0
+    document = copy.deepcopy(truth.document)
+    document["fit"] = {"free": ["lower_ball"]}
+    document["springs"][0]["rate"] = 70.0  # 85 N/mm simulated, and not free
+    wrong = fit(simulation.measurement, model_from_document(document, "wrong.toml"), loads)
+    assert wrong.p_value < 1e-6
+    assert any("the model does not explain the data" in w for w in wrong.warnings)
+
+
+def test_a_given_noise_scales_the_sigmas():
+    truth, simulation, loads, estimated = small_fit()
+    given = fit(simulation.measurement, perturbed(truth, 0), loads, noise_mm=0.04)
+    assert given.noise_source == "given" and given.noise_mm == 0.04
+    np.testing.assert_allclose(given.sigmas, estimated.sigmas * 0.04 / estimated.noise_mm, rtol=1e-6)
+
+
+# ---------------------------------------------------------------------------------- errors
+@pytest.fixture(scope="module")
+def wishbone():
+    truth = model_with_free("double-wishbone", ["lower_ball"])
+    simulation, loads = simulated(truth)
+    return truth, simulation, loads
+
+
+def test_a_load_case_missing_from_the_loads_is_named(wishbone):
+    truth, simulation, loads = wishbone
+    short = Loads(loads.load_cases[1:], {k: v[1:] for k, v in loads.inputs.items()}, source="loads.csv")
+    with pytest.raises(InputError, match=r"loads.csv: no loads for the measured load case 'fz1000_rack-40'"):
+        fit(simulation.measurement, truth, short)
+
+
+def test_a_load_case_missing_from_the_measurement_is_named(wishbone):
+    truth, simulation, loads = wishbone
+    extra = Loads(
+        (*loads.load_cases, "fz9000_rack0"),
+        {k: np.append(v, 0.0) for k, v in loads.inputs.items()},
+        source="loads.csv",
+    )
+    with pytest.raises(InputError, match=r"loads.csv: load case 'fz9000_rack0' is not in the measurement"):
+        fit(simulation.measurement, truth, extra)
+
+
+@pytest.mark.parametrize(
+    ("columns", "match"),
+    [
+        (("fz",), r"loads.csv: no column for the input 'rack' of the model"),
+        (("fz", "rack", "steer"), r"loads.csv: column 'steer' is not an input of the model"),
+    ],
+)
+def test_columns_that_are_not_the_model_inputs_are_named(wishbone, columns, match):
+    truth, simulation, loads = wishbone
+    values = {name: loads.inputs.get(name, np.zeros(len(loads.load_cases))) for name in columns}
+    with pytest.raises(InputError, match=match):
+        fit(simulation.measurement, truth, Loads(loads.load_cases, values, source="loads.csv"))
+
+
+def test_a_measured_mark_the_model_does_not_have_is_named(wishbone):
+    truth, simulation, loads = wishbone
+    document = copy.deepcopy(truth.document)
+    del document["bodies"]["upright"]["marks"]["P4"]
+    model = model_from_document(document, "corner.toml")
+    with pytest.raises(
+        InputError, match=r"mark 'P4' of part 'upright' is not in the model's \[bodies.upright.marks\]"
+    ):
+        fit(simulation.measurement, model, loads)
+
+
+def test_every_chassis_hardpoint_free_leaves_no_gauge_the_moving_parts_pin_the_frame():
+    # the chassis is seen only through its marks (unknown) and the scene moves in every case, yet the
+    # suspension's own hardpoints, the load and the axes given as numbers fix the frame: no weak direction
+    truth = model_with_free("mcpherson", ["front_bushing", "rear_bushing", "top_mount", "tie_rod_inner"])
+    simulation, loads = simulated(truth, seed=6)
+    result = fit(simulation.measurement, perturbed(truth, 6), loads)
+    assert not result.weak_directions
+    _check_exact(result, truth)
