@@ -1,34 +1,23 @@
 """``hardpoints.fit`` on the built-in pseudo-McPherson's 9 load cases (the paper's grid), in-process.
 
-The fit frees 6 hardpoints (18 coordinates) and 7 stiffnesses and rates (25 parameters), starts
-from the model with every free hardpoint 3 to 8 mm off and every stiffness 0.6 to 1.5 times off
-(``perturbed_model``, seed 0), on marks simulated with 0.02 mm noise and body motion. Measured in
-the same run: one ``sim.solve`` of the 9 load cases from the design position, what each
-Levenberg-Marquardt iteration needs at least once.
+The fit frees, as the model's ``[fit]`` table says, 6 hardpoints (18 coordinates) and 7
+stiffnesses and rates (25 parameters), starts from the model with every free hardpoint 3 to 8 mm
+off and every stiffness 0.6 to 1.5 times off (``perturbed_model``, seed 0), on marks simulated
+with 0.02 mm noise and body motion. Measured in the same run: one ``sim.solve`` of the 9 load
+cases from the design position, what each Levenberg-Marquardt iteration needs at least once.
 """
 
 from __future__ import annotations
-
-import copy
 
 import numpy as np
 from common import Line, timed
 
 from hardpoints import sim
 from hardpoints.fit import Loads, fit, perturbed_model
-from hardpoints.sim._model import model_from_document
-
-FREE = [
-    "front_bushing", "rear_bushing", "top_mount", "front_ball", "rear_ball", "tie_rod_outer",
-    "bushing_B.radial", "bushing_B.axial", "bushing_A.radial", "bushing_A.axial",
-    "top_mount.radial", "top_mount.axial", "coil_spring.rate",
-]  # fmt: skip
 
 
 def run(repeat: int, quick: bool) -> list[Line]:
-    document = copy.deepcopy(sim.load_model("mcpherson").document)
-    document["fit"] = {"free": FREE}
-    truth = model_from_document(document, "mcpherson with [fit]")
+    truth = sim.load_model("mcpherson")  # its [fit] table frees the 25 parameters
     simulation = sim.simulate(
         truth, fz=[1000, 4000, 7000], rack=[-40, 0, 40], body_motion=True, noise_mm=0.02, seed=0
     )

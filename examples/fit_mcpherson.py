@@ -13,7 +13,6 @@ frame of the reference load case (mm), the strut axis (degrees), stiffnesses (re
 from __future__ import annotations
 
 import argparse
-import copy
 import time
 
 import numpy as np
@@ -21,21 +20,14 @@ import numpy as np
 import hardpoints as hp
 from hardpoints import sim
 from hardpoints.fit import Loads, fit, free_parameters, perturbed_model
-from hardpoints.sim._model import model_from_document
 
-FREE = [
-    "front_bushing", "rear_bushing", "top_mount", "front_ball", "rear_ball", "tie_rod_outer",
-    "bushing_B.radial", "bushing_B.axial", "bushing_A.radial", "bushing_A.axial",
-    "top_mount.radial", "top_mount.axial", "coil_spring.rate",
-]  # fmt: skip
 LOCATED = ("bushing_B", "bushing_A", "strut")
 STIFFNESSES = ("bushing_B.radial", "bushing_B.axial", "bushing_A.radial", "bushing_A.axial")
 
 
 def truth_model() -> sim.Model:
-    document = copy.deepcopy(sim.load_model("mcpherson").document)
-    document["fit"] = {"free": FREE}
-    return model_from_document(document, "mcpherson with [fit]")
+    """The built-in mcpherson: its ``[fit]`` table frees the 25 parameters."""
+    return sim.load_model("mcpherson")
 
 
 def angle_deg(u: np.ndarray, v: np.ndarray) -> float:
@@ -52,7 +44,7 @@ def main() -> None:
     true_values = dict(zip(names, free_parameters(truth).values()))
     print(
         f"mcpherson, 9 load cases, {args.noise} mm noise, body motion; {len(names)} free parameters "
-        f"({', '.join(FREE)})"
+        f"({', '.join(truth.fit_free)})"
     )
     header = (
         f"{'seed':>4}  {'':8}  {'B mm':>6}  {'A mm':>6}  {'top mm':>6}  {'axis deg':>8}  "

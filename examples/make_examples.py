@@ -8,6 +8,13 @@
 Gaussian noise on every coordinate (seed 2027). ``truth.json`` holds the true joints: a
 ``hardpoints.result/2`` document of kind ``"truth"`` (``hardpoints.read_result`` reads it). The
 three files are written all or nothing.
+
+``mcpherson_fit/``: what a K&C rig gives for ``hardpoints fit``: the built-in ``mcpherson`` model
+simulated in the paper's 9 load cases (Fz = 1, 4, 7 kN x rack = -40, 0, +40 mm), the scene moved
+per load case, 0.02 mm noise (seed 2027): ``marks.csv``, ``loads.csv`` (the tyre force and the rack
+travel of each load case), ``corner.toml`` (the model with its ``[fit] free`` hardpoints moved 3-8 mm
+and its free stiffnesses multiplied by 0.6-1.5: the nominal model a user starts from) and
+``truth.json`` (the true joints).
 """
 
 from pathlib import Path
@@ -15,8 +22,12 @@ from pathlib import Path
 import numpy as np
 
 import hardpoints as hp
+from hardpoints import sim
+from hardpoints.fit import Loads, perturbed_model
 from hardpoints.io import check_outputs, write_outputs
 from hardpoints.io.csv import measurement_csv_text
+from hardpoints.io.fit import model_toml
+from hardpoints.io.loads import loads_csv_text
 from hardpoints.io.result import result_contents
 from hardpoints.result import JointResult, Result
 from hardpoints.testing import pseudo_mcpherson
@@ -81,6 +92,29 @@ def main() -> None:
         ]
     )
     assert hp.read_result(paths["truth.json"]).kind == "truth"
+    fit_example()
+
+
+def fit_example() -> None:
+    """``mcpherson_fit/``: marks, loads, a nominal model and the truth (see the module docstring)."""
+    folder = HERE / "mcpherson_fit"
+    folder.mkdir(exist_ok=True)
+    simulation = sim.simulate(
+        "mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=NOISE_MM, seed=SEED, body_motion=True
+    )
+    names = ("marks.csv", "loads.csv", "corner.toml", "truth.json")
+    outputs = check_outputs({name: folder / name for name in names})
+    start = perturbed_model(simulation.model, SEED)
+    comment = "the built-in mcpherson, its [fit] free parameters moved at random (examples/make_examples.py)"
+    truth, _ = result_contents(simulation.truth, folder / "truth.json", sidecar=False, indent=2)
+    write_outputs(
+        [
+            (outputs["marks.csv"], measurement_csv_text(simulation.measurement)),
+            (outputs["loads.csv"], loads_csv_text(Loads.from_simulation(simulation))),
+            (outputs["corner.toml"], model_toml(start, comment)),
+            (outputs["truth.json"], truth),
+        ]
+    )
 
 
 if __name__ == "__main__":

@@ -27,8 +27,9 @@ def written(demo, tmp_path_factory):
 
 
 def test_demo_writes_every_file_into_its_folder(demo, written):
-    for kind in ("measurement", "truth", "mechanism", "result", "comparison"):
+    for kind in ("measurement", "truth", "mechanism", "result", "fit", "comparison"):
         assert written[kind].stat().st_size > 0, kind
+    assert hp.io.read_fit(written["fit"])["schema"] == "hardpoints.fit/1"
     assert json.loads(written["comparison"].read_text())["rows"][0]["name"] == demo.rows[0].name
 
 
@@ -55,6 +56,27 @@ def test_demo_finds_ideal_joints_exactly_and_elastic_ones_where_their_deflection
         assert abs(row.location_error_mm - expected) < tolerance, row.name
 
 
+def test_demo_fit_finds_every_joint_from_a_start_3_to_8_mm_off_to_the_simulators_truth(demo):
+    # noise-free: the fit of the model to the marks and the loads recovers the simulator's truth
+    # (the true model), bushings and strut included, where identify is millimetres off
+    truth = demo.simulation.model
+    fitted = demo.fit.model
+    for row in demo.rows:
+        assert row.fit_error_mm < 1e-6, row.name
+        assert row.fit_axis_error_deg is None or row.fit_axis_error_deg < 1e-6, row.name
+        assert row.fit_error_mm <= row.fit_error_95_mm, row.name
+    for name in ("front_bushing", "rear_bushing", "top_mount"):
+        np.testing.assert_allclose(fitted.hardpoints[name], truth.hardpoints[name], atol=1e-6)
+    assert all(parameter.determined for parameter in demo.fit.parameters)
+    start = {p.name: p.start for p in demo.fit.parameters}
+    for name in ("front_bushing", "rear_bushing", "top_mount"):  # the start was 3 to 8 mm off
+        offset = np.array([start[f"{name}.{axis}"] for axis in "xyz"]) - truth.hardpoints[name]
+        assert 3.0 <= np.linalg.norm(offset) <= 8.0, name
+    stiffness = {b.name: b.stiffness for b in fitted.bushings}
+    for bushing in truth.bushings:
+        np.testing.assert_allclose(stiffness[bushing.name], bushing.stiffness, rtol=1e-6)
+
+
 def test_demo_table_has_a_header_and_one_line_per_joint(demo):
     lines = demo.to_text().splitlines()
     assert lines[0].split()[:3] == ["S1", "S2", "joint"]
@@ -66,7 +88,7 @@ def test_demo_writes_the_truth_and_the_result_as_result_files(demo, written):
     truth, result = hp.read_result(written["truth"]), hp.read_result(written["result"])
     assert truth.kind == "truth" and result.kind == "identification"
     assert [j.name for j in truth.joints] == [row.name for row in demo.rows]
-    assert compare(result, truth) == demo.rows  # the files hold what was compared
+    assert compare(result, truth, demo.fit) == demo.rows  # the files hold what was compared
 
 
 def _joints(*joints, kind="identification"):

@@ -36,6 +36,7 @@ def test_readme_commands_run_in_order(tmp_path):
     commands = [c for c in _commands() if "pytest" not in c]
     assert any(c.endswith("hardpoints demo") for c in commands)
     benchmark_output = None
+    printed = {}
     for command in commands:
         for step in command.split("&&"):
             words = shlex.split(step)
@@ -50,8 +51,13 @@ def test_readme_commands_run_in_order(tmp_path):
             out = subprocess.run(words, cwd=tmp_path, capture_output=True, text=True, timeout=300)
             assert out.returncode == 0, (command, out.stderr)
             assert "Traceback" not in out.stderr
+            printed[command] = out.stdout.splitlines() + out.stderr.splitlines()
             if words[1:2] == ["benchmarks/run.py"]:
                 benchmark_output = out.stdout
+    # the fit's output, as the README shows it: every line shown is printed, in this order
+    fit = printed[next(c for c in commands if c.startswith("hardpoints fit "))]
+    positions = [fit.index(line) for line in _block_after("prints (abridged to three of the 25 parameters")]
+    assert positions == sorted(positions)
     # docs/performance.md shows a full run of the benchmarks as they are now: every figure the
     # quick run prints is in its table (the sizes aside: the quick run stops at smaller ones).
     shown = _benchmark_names((ROOT / "docs" / "performance.md").read_text(encoding="utf-8"))
@@ -89,13 +95,15 @@ def _load_example(name):
 
 
 def _same_figures(shown, printed):
-    """Two table lines are the same, but for rounding noise: errors below 1e-6 mm printed as
-    exponents (8.4e-13) may differ in their digits between machines."""
+    """Two table lines are the same, but for rounding noise: errors below 1e-6 mm (or degree)
+    printed as exponents (8.4e-13), or as 0 for axes equal to the last bit, may differ between
+    machines."""
     a, b = shown.split(), printed.split()
     if len(a) != len(b):
         return False
+    tiny = r"0|\d\.\de-\d\d"
     for x, y in zip(a, b):
-        if x != y and not (re.fullmatch(r"\d\.\de-\d\d", x) and re.fullmatch(r"\d\.\de-\d\d", y)):
+        if x != y and not (re.fullmatch(tiny, x) and re.fullmatch(tiny, y)):
             return False
         if x != y and not (float(x) < 1e-6 and float(y) < 1e-6):
             return False

@@ -470,18 +470,21 @@ def demo(
     ] = "hardpoints-demo",
 ) -> None:
     """Reproduce the paper's validation: simulate the pseudo-McPherson in 9 positions, identify every
-    joint, and print the errors beside the paper's Table 1 (mm)."""
+    joint, fit the model to the marks with the loads, and print both errors beside the paper's
+    Table 1 (mm)."""
     import contextlib
 
     from . import io
     from .demo import run_demo
+    from .progress import progress_callback
 
     try:
         paths = io.demo_paths(folder)
         created = io.prepare_folder(folder)
         try:
             outputs = io.check_outputs({f"the demo's {kind} file": path for kind, path in paths.items()})
-            result = run_demo()
+            with progress_callback("Fitting the model") as tick:
+                result = run_demo(progress=tick)
             files = io.demo_files(result, paths)
             io.write_outputs((outputs[f"the demo's {kind} file"], files[kind]) for kind in paths)
         except BaseException:
@@ -500,8 +503,13 @@ def demo(
     print(result.to_text())
     print()
     print(
-        f"simulated in {result.simulate_seconds:.2f} s, identified in {result.identify_seconds:.3f} s; "
-        f"files in {folder}/"
+        "identify: the joints from the marks alone; fit: the model fitted to the marks with the loads "
+        "(hardpoints fit), started with its free hardpoints 3-8 mm and its stiffnesses 0.6-1.5x off; "
+        "in brackets, the 95% bound each states (mm, deg)."
+    )
+    print(
+        f"simulated in {result.simulate_seconds:.2f} s, identified in {result.identify_seconds:.3f} s, "
+        f"fitted in {result.fit_seconds:.1f} s; files in {folder}/"
     )
     for kind, path in paths.items():
         print(f"  {kind}: {path}")

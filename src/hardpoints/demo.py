@@ -2,10 +2,12 @@
 
 Simulate the built-in ``mcpherson`` model in the paper's 9 positions (vertical tyre force
 1, 4 and 7 kN times rack travel -40, 0 and +40 mm; reference 4 kN, 0 mm), identify every
-joint from the simulated measurement and compare it with the truth, beside the paper's
-Table 1 (Meissonnier et al. 2007), all in memory. The function returns the comparison; it
-prints and writes nothing (``hardpoints demo`` writes the measurement, its truth, its mechanism
-file, the result and the comparison, all or nothing: :func:`hardpoints.io.demo_files`).
+joint from the simulated measurement, fit the model to it with the loads (``hardpoints.fit``,
+started from the model with its ``[fit] free`` parameters put off: hardpoints 3-8 mm,
+stiffnesses 0.6-1.5x), and compare both with the truth, beside the paper's Table 1
+(Meissonnier et al. 2007), all in memory. The function returns the comparison; it prints and
+writes nothing (``hardpoints demo`` writes the measurement, its truth, its mechanism file, the
+result, the fit and the comparison, all or nothing: :func:`hardpoints.io.demo_files`).
 """
 
 from __future__ import annotations
@@ -54,6 +56,10 @@ class DemoRow:
     error_95_mm, axis_error_95_deg : float or None
         The identification's own bounds (``JointResult.error_95_mm``, ``axis_error_95_deg``): the
         location error should be below the first, the axis error below the second.
+    fit_error_mm, fit_axis_error_deg : float or None
+        The same errors of the joint located by the fit (None without a fit).
+    fit_error_95_mm, fit_axis_error_95_deg : float or None
+        The fit's own 95% bounds of them (from the fit's covariance).
     """
 
     name: str
@@ -66,6 +72,10 @@ class DemoRow:
     well_determined: bool
     error_95_mm: float | None = None
     axis_error_95_deg: float | None = None
+    fit_error_mm: float | None = None
+    fit_axis_error_deg: float | None = None
+    fit_error_95_mm: float | None = None
+    fit_axis_error_95_deg: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,21 +88,25 @@ class DemoResult:
         The simulated measurement and its truth.
     result : Result
         The identification of the simulated measurement.
+    fit : hardpoints.fit.FitResult or None
+        The fit of the model to the simulated measurement and its loads.
     rows : tuple of DemoRow
     load_cases : tuple of str
     reference : str
-    simulate_seconds, identify_seconds : float
+    simulate_seconds, identify_seconds, fit_seconds : float
     residuals : dict of str to float
         Largest equilibrium and constraint residuals of the simulation.
     """
 
     simulation: Any
     result: Result
+    fit: Any
     rows: tuple[DemoRow, ...]
     load_cases: tuple[str, ...]
     reference: str
     simulate_seconds: float
     identify_seconds: float
+    fit_seconds: float
     residuals: dict[str, float]
 
     def table(self) -> list[list[str]]:
@@ -114,13 +128,14 @@ class DemoResult:
             "reference_load_case": self.reference,
             "simulate_seconds": self.simulate_seconds,
             "identify_seconds": self.identify_seconds,
+            "fit_seconds": self.fit_seconds,
             "residuals": self.residuals,
             "units": "mm",
             "rows": [asdict(row) for row in self.rows],
         }
 
 
-def compare(result: Result, truth: Result) -> tuple[DemoRow, ...]:
+def compare(result: Result, truth: Result, fit: Any = None) -> tuple[DemoRow, ...]:
     """Compare identified joints with the true ones (a simulation's truth, ``<stem>.truth.json``).
 
     Parameters
@@ -130,6 +145,8 @@ def compare(result: Result, truth: Result) -> tuple[DemoRow, ...]:
     truth : Result
         Of kind ``"truth"`` (``Simulation.truth``, or ``hardpoints.read_result`` of a truth file);
         joints are matched by name, in the truth's order.
+    fit : hardpoints.fit.FitResult, optional
+        A fit of the same measurement: its located joints are compared too.
 
     Returns
     -------
@@ -145,17 +162,17 @@ def compare(result: Result, truth: Result) -> tuple[DemoRow, ...]:
     rows = []
     for true in truth.joints:
         found = result.joint(true.name)
-        location_error = None
-        if true.location is not None and found.location is not None:
-            gap = np.asarray(found.location, dtype=float) - np.asarray(true.location, dtype=float)
-            if JOINT_TYPES[true.type].location_on_axis and found.axis is not None:
-                axis = np.asarray(found.axis, dtype=float)
-                gap = gap - (gap @ axis) * axis
-            location_error = float(np.linalg.norm(gap))
-        axis_error = None
-        if true.axis is not None and found.axis is not None:
-            cosine = abs(float(np.dot(true.axis, found.axis)))
-            axis_error = float(np.degrees(np.arccos(min(cosine, 1.0))))
+        location_error, axis_error = _errors(found, true)
+        fitted = {}
+        if fit is not None:
+            joint = fit.joint(true.name)
+            error, angle = _errors(joint, true)
+            fitted = dict(
+                fit_error_mm=error,
+                fit_axis_error_deg=angle,
+                fit_error_95_mm=joint.error_95_mm,
+                fit_axis_error_95_deg=joint.axis_error_95_deg if angle is not None else None,
+            )
         parts = (true.parts[0], true.parts[1])
         rows.append(
             DemoRow(
@@ -169,9 +186,27 @@ def compare(result: Result, truth: Result) -> tuple[DemoRow, ...]:
                 well_determined=bool(found.well_determined),
                 error_95_mm=found.error_95_mm,
                 axis_error_95_deg=found.axis_error_95_deg if axis_error is not None else None,
+                **fitted,
             )
         )
     return tuple(rows)
+
+
+def _errors(found: Any, true: Any) -> tuple[float | None, float | None]:
+    """Location error (mm; for a revolute or cylindrical joint, from the true point to the found
+    axis line) and axis error (degrees, the sign of an axis ignored) of a found joint."""
+    location_error = None
+    if true.location is not None and found.location is not None:
+        gap = np.asarray(found.location, dtype=float) - np.asarray(true.location, dtype=float)
+        if JOINT_TYPES[true.type].location_on_axis and found.axis is not None:
+            axis = np.asarray(found.axis, dtype=float)
+            gap = gap - (gap @ axis) * axis
+        location_error = float(np.linalg.norm(gap))
+    axis_error = None
+    if true.axis is not None and found.axis is not None:
+        cosine = abs(float(np.dot(true.axis, found.axis)))
+        axis_error = float(np.degrees(np.arccos(min(cosine, 1.0))))
+    return location_error, axis_error
 
 
 def run_demo(
@@ -181,8 +216,11 @@ def run_demo(
     rack: Sequence[float] = (-40.0, 0.0, 40.0),
     noise_mm: float = 0.0,
     seed: int | None = None,
+    fit: bool = True,
+    fit_start_seed: int = 0,
+    progress: Any = None,
 ) -> DemoResult:
-    """Simulate, identify and compare, in memory (``hardpoints demo`` then writes the files).
+    """Simulate, identify, fit and compare, in memory (``hardpoints demo`` then writes the files).
 
     Parameters
     ----------
@@ -193,6 +231,15 @@ def run_demo(
     noise_mm : float, mm
         Gaussian noise on every coordinate (the paper's data were noise-free).
     seed : int, optional
+        Of the noise.
+    fit : bool
+        Also fit the model to the measurement with its loads (``hardpoints.fit``); the model needs a
+        ``[fit]`` table (the built-in ``mcpherson`` has one).
+    fit_start_seed : int
+        Seed of the fit's start: the model with its free hardpoints moved 3-8 mm and its free
+        stiffnesses multiplied by 0.6-1.5 (``hardpoints.fit.perturbed_model``).
+    progress : callable, optional
+        ``progress(done, total)`` after every iteration of the fit.
 
     Returns
     -------
@@ -207,13 +254,25 @@ def run_demo(
     start = time.perf_counter()
     result = identify(simulation.measurement, simulation.mechanism, reference=simulation.reference)
     identify_seconds = time.perf_counter() - start
+    fitted, fit_seconds = None, 0.0
+    if fit:
+        from .fit import Loads, perturbed_model
+        from .fit import fit as fit_model
+
+        start = time.perf_counter()
+        begin = perturbed_model(simulation.model, fit_start_seed)
+        loads = Loads.from_simulation(simulation)
+        fitted = fit_model(simulation.measurement, begin, loads, progress=progress)
+        fit_seconds = time.perf_counter() - start
     return DemoResult(
         simulation=simulation,
         result=result,
-        rows=compare(result, simulation.truth),
+        fit=fitted,
+        rows=compare(result, simulation.truth, fitted),
         load_cases=simulation.load_cases,
         reference=simulation.reference,
         simulate_seconds=simulate_seconds,
         identify_seconds=identify_seconds,
+        fit_seconds=fit_seconds,
         residuals=simulation.residuals,
     )

@@ -47,7 +47,9 @@ def _with_fit(table: str) -> str:
     from importlib import resources
 
     text = (resources.files("hardpoints.sim") / "models" / "mcpherson.toml").read_text(encoding="utf-8")
-    return text + "\n" + table
+    start = text.index("[fit]")  # the built-in model's own table, replaced by the one under test
+    end = text.index("]\n", text.index("free = [", start)) + 2
+    return text[:start] + text[end:] + "\n" + table
 
 
 @pytest.mark.parametrize(
@@ -85,4 +87,4 @@ def test_a_model_without_a_fit_table_cannot_be_fitted():
     from hardpoints.sim import load_model
 
     with pytest.raises(InputError, match=r"the model has no \[fit\] table: add \[fit\] free ="):
-        free_parameters(load_model("mcpherson"))
+        free_parameters(load_model("double-wishbone"))

@@ -164,6 +164,22 @@ def fit(
     solution = levenberg_marquardt(
         problem, u, marks, A, b, state, iteration_noise, max_iterations=max_iterations, progress=progress
     )
+    if solution.weak:
+        # A direction is found weak at the linearisation of an iterate: one found only near the
+        # solution may have wandered before. Fit again from the start with every direction found
+        # weak held from the first iteration, so that they stay at their start.
+        solution = levenberg_marquardt(
+            problem,
+            u,
+            marks,
+            A,
+            b,
+            state,
+            iteration_noise,
+            max_iterations=max_iterations,
+            progress=progress,
+            held=solution.weak,
+        )
     return _result(
         measurement,
         model,
@@ -524,6 +540,7 @@ def _result(
             )
         )
         note = "held at its start" if held else "found at the final noise level, not held while iterating"
+        note += "; the sigmas of the fit, its joints' included, leave its uncertainty out"
         warnings.append(f"not determined by the data: {_combination(w.vector, names)} ({note})")
 
     # covariance of (kept parameters, marks, scene)

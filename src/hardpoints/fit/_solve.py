@@ -139,6 +139,21 @@ def weak_directions(
     return Vt[~weak_mask].T, _described(reduced, Vt[weak_mask].T, top, noise_mm), sv
 
 
+def _split(
+    J_params: np.ndarray, J_nuisance: np.ndarray, noise_mm: float, held: list[WeakDirection] | None
+) -> tuple[np.ndarray, list[WeakDirection]]:
+    """:func:`weak_directions` in the complement of the ``held`` directions, which are weak too:
+    the basis ``keep`` (P, P_kept) the steps are taken in, and every weak direction."""
+    if not held:
+        keep, weak, _ = weak_directions(J_params, J_nuisance, noise_mm)
+        return keep, weak
+    H = np.linalg.qr(np.array([w.vector for w in held]).T)[0]  # (P, h) orthonormal
+    Q = np.linalg.svd(np.eye(len(H)) - H @ H.T)[0][:, : len(H) - H.shape[1]]  # its complement
+    keep, weak, _ = weak_directions(J_params @ Q, J_nuisance, noise_mm)
+    found = [WeakDirection(Q @ w.vector, w.singular_value, w.sigma) for w in weak]
+    return Q @ keep, list(held) + found
+
+
 def _described(reduced: np.ndarray, span: np.ndarray, top: float, noise_mm: float) -> list[WeakDirection]:
     """The span (P, k) as readable weak directions, each with its singular value and 1-sigma."""
     weak = []
@@ -330,6 +345,7 @@ def levenberg_marquardt(
     *,
     max_iterations: int = 50,
     progress: Callable[[int, int], None] | None = None,
+    held: list[WeakDirection] | None = None,
 ) -> Solution:
     """Minimise ``sum |y - yhat|^2`` over the parameters, the marks and the scene (see the module).
 
@@ -344,6 +360,9 @@ def levenberg_marquardt(
     max_iterations : int
     progress : callable, optional
         ``progress(done, total)`` after every iteration.
+    held : list of WeakDirection, optional
+        Directions (scaled parameters) held from the first iteration on, whatever the Jacobian
+        says of them: those a first run found weak (see :func:`~hardpoints.fit._fit.fit`).
     """
     scales = problem.scales
     centroid = problem.observations.centroid
@@ -356,7 +375,7 @@ def levenberg_marquardt(
     J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
     # the weak directions are those of the current linearisation (along an axis given by two
     # hardpoints, say, turns with the axis): found again at every iteration, the steps kept off them
-    keep, weak, _ = weak_directions(J_params * scales, J_nuisance, noise_mm)
+    keep, weak = _split(J_params * scales, J_nuisance, noise_mm, held)
     while iterations < max_iterations and not converged:
         iterations += 1
         J = np.concatenate([(J_params * scales) @ keep, J_nuisance], axis=1)
@@ -400,7 +419,7 @@ def levenberg_marquardt(
             progress(iterations, max_iterations)
         J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
         if not converged:
-            keep, weak, _ = weak_directions(J_params * scales, J_nuisance, noise_mm)
+            keep, weak = _split(J_params * scales, J_nuisance, noise_mm, held)
         if mu > 1e16:
             break
     return Solution(

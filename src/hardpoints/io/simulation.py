@@ -129,20 +129,27 @@ def _reference_first(measurement: Measurement) -> Measurement:
 
 def demo_paths(folder: str | os.PathLike[str], model: str = "mcpherson") -> dict[str, Path]:
     """Where ``hardpoints demo`` writes: ``measurement``, ``truth``, ``mechanism`` (as
-    :func:`simulation_paths`), ``result`` and ``comparison``, in ``folder``."""
+    :func:`simulation_paths`), ``result``, ``fit`` (the elastokinematic fit, ``hardpoints.fit/1``)
+    and ``comparison``, in ``folder``."""
     stem = Path(folder) / Path(str(model)).stem
     paths = simulation_paths(stem.with_suffix(".csv"))
     paths["result"] = stem.with_name(stem.name + ".result.json")
+    paths["fit"] = stem.with_name(stem.name + ".fit.json")
     paths["comparison"] = stem.with_name(stem.name + ".comparison.json")
     return paths
 
 
 def demo_files(demo, paths: dict[str, Path]) -> dict[str, Any]:
-    """The content of each file of :func:`demo_paths` for a :class:`~hardpoints.demo.DemoResult`."""
+    """The content of each file of :func:`demo_paths` for a :class:`~hardpoints.demo.DemoResult`
+    (``fit`` only if the demo made a fit)."""
     from .result import result_json
 
     files: dict[str, Any] = simulation_files(demo.simulation, paths)
     files["result"] = result_json(demo.result)
+    if demo.fit is not None:
+        from .fit import fit_json
+
+        files["fit"] = fit_json(demo.fit)
     files["comparison"] = json.dumps(demo.to_dict(), indent=2) + "\n"
     return files
 

@@ -211,30 +211,47 @@ def _mm(value) -> str:
 
 
 def comparison_rows(rows) -> list[list[str]]:
-    """The demo's comparison (:class:`~hardpoints.demo.DemoRow` s) as rows of text, a header first."""
-    out = [["S1", "S2", "joint", "paper (mm)", "location error (mm)", "95% bound (mm)", "axis error (deg)",
-            "95% bound (deg)"]]  # fmt: skip
+    """The demo's comparison (:class:`~hardpoints.demo.DemoRow` s) as rows of text, a header first.
+
+    Each error is followed, in brackets, by the 95% bound its result states (mm or degrees); the
+    fit's columns are left out when the demo made no fit.
+    """
+    fitted = any(row.fit_error_mm is not None for row in rows)
+    header = ["S1", "S2", "joint", "paper (mm)", "identify (mm)"]
+    header += ["fit (mm)"] if fitted else []
+    header += ["identify axis (deg)"] + (["fit axis (deg)"] if fitted else [])
+    out = [header]
     for row in rows:
-        out.append(
-            [
-                row.s1,
-                row.s2,
-                row.type,
-                "-" if row.paper_error_mm is None else f"{row.paper_error_mm:.1f}",
-                _error_mm(row.location_error_mm),
-                _bound(row.error_95_mm),
-                "-" if row.axis_error_deg is None else f"{row.axis_error_deg:.2f}",
-                _bound(row.axis_error_95_deg),
-            ]
-        )
+        cells = [
+            row.s1,
+            row.s2,
+            row.type,
+            "-" if row.paper_error_mm is None else f"{row.paper_error_mm:.1f}",
+            _with_bound(_error_mm(row.location_error_mm), row.error_95_mm),
+        ]
+        if fitted:
+            cells.append(_with_bound(_error_mm(row.fit_error_mm), row.fit_error_95_mm))
+        cells.append(_with_bound(_angle(row.axis_error_deg), row.axis_error_95_deg))
+        if fitted:
+            cells.append(_with_bound(_angle(row.fit_axis_error_deg), row.fit_axis_error_95_deg))
+        out.append(cells)
     return out
 
 
-def _bound(value: float | None) -> str:
-    """An error bound as text: three significant digits, a dash when there is none."""
-    if value is None or value != value:
+def _with_bound(error: str, bound: float | None) -> str:
+    """``"5.01 (23.7)"``: an error and its 95% bound; the error alone without a bound."""
+    if error == "-" or bound is None or bound != bound:
+        return error
+    return f"{error} ({bound:.3g})"
+
+
+def _angle(value: float | None) -> str:
+    """An axis error as text: two decimals, or the exponent of an error below 0.005 degree."""
+    if value is None:
         return "-"
-    return f"{value:.3g}"
+    if value == 0.0:  # the axes agree to the last bit of their cosine
+        return "0"
+    return f"{value:.1e}" if value < 0.005 else f"{value:.2f}"
 
 
 def comparison_table(rows) -> str:
