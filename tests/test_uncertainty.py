@@ -290,6 +290,24 @@ def test_systematic_bound_of_a_strut_bounds_the_first_order_effect_of_any_deflec
     assert tilt.max() <= gain_axis * 1.01 and tilt.max() >= 0.3 * gain_axis
 
 
+def test_identify_reports_the_systematic_bound_summed_on_the_way_as_computed_alone():
+    # identify sums the sensitivities' Gram matrix inside first_order; systematic_bound alone
+    # computes the sensitivities again: the same numbers. Not computed with uncertainty="none".
+    for kind in ("elastic", "strut"):
+        m, mechanism, _ = two_part_scene(kind, np.random.default_rng(8), noise_mm=NOISE)
+        joint = hp.identify(m, mechanism, noise_mm=NOISE).joints[0]
+        parts = mechanism.parts
+        motion, context = joint_problem(mechanism.joints[0], m, fit_part_poses(m, parts, []), parts, NOISE)
+        estimate = JOINT_TYPES[kind].estimate(motion, context)
+        location, axis = systematic_bound(JOINT_TYPES[kind], estimate, motion, context)
+        assert joint.systematic_mm == pytest.approx(location, rel=1e-9)
+        assert (joint.axis_systematic_deg is None) == (axis is None)
+        if axis is not None:
+            assert joint.axis_systematic_deg == pytest.approx(axis, rel=1e-9)
+        plain = hp.identify(m, mechanism, noise_mm=NOISE, uncertainty="none").joints[0]
+        assert plain.systematic_mm is None and plain.error_95_mm is None
+
+
 def test_ideal_joints_have_no_systematic_bound_and_their_95_error_is_the_largest_semi_axis():
     m, mechanism, _ = two_part_scene("spherical", np.random.default_rng(7), noise_mm=NOISE)
     joint = hp.identify(m, mechanism, noise_mm=NOISE).joints[0]

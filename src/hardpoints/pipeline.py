@@ -141,10 +141,14 @@ def identify(
         for spec in mechanism.joints
     ]
     firsts: list[JointUncertainty | None] = [None] * len(problems)
+    gains: list = [None] * len(problems)
     if uncertainty == "first_order":
-        firsts = first_order(problems, points, used, ref, fit.R_world_part, fit.t_world_part, noise)
+        firsts = first_order(
+            problems, points, used, ref, fit.R_world_part, fit.t_world_part, noise, gains=gains
+        )
     joints = [
-        _judge_joint(problem, first, draws, measurement, noise) for problem, first in zip(problems, firsts)
+        _judge_joint(problem, first, draws, measurement, noise, gain)
+        for problem, first, gain in zip(problems, firsts, gains)
     ]
     warnings += _uncertainty_warnings(joints, uncertainty)
     warnings += _determination_warnings(joints)
@@ -432,8 +436,11 @@ def _judge_joint(
     draws: tuple[np.ndarray, np.ndarray] | None,
     measurement: Measurement,
     noise: float,
+    gain: np.ndarray | None = None,
 ) -> JointResult:
-    """The verdict on one joint (from its first-order uncertainty), its Monte Carlo check, its result."""
+    """The verdict on one joint (from its first-order uncertainty), its Monte Carlo check, its result,
+    and for an elastic joint the bound on its model error (not with ``uncertainty="none"``: it
+    costs as much as the first-order figures; ``gain`` from :func:`first_order`)."""
     kind, estimate, motion, context, cases = (
         problem.kind,
         problem.estimate,
@@ -458,8 +465,10 @@ def _judge_joint(
             kind, estimate, context, (R[:, cases, k1], R[:, cases, k2]), (t[:, cases, k1], t[:, cases, k2])
         )
     result = _joint_result(problem, measurement, determined, notes, first, monte_carlo)
-    result.systematic_mm, result.axis_systematic_deg = systematic_bound(kind, estimate, motion, context)
-    result.notes += systematic_notes(result)
+    if first is not None:
+        bounds = systematic_bound(kind, estimate, motion, context, gain)
+        result.systematic_mm, result.axis_systematic_deg = bounds
+        result.notes += systematic_notes(result)
     return result
 
 

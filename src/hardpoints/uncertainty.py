@@ -232,6 +232,8 @@ def first_order(
     R_world_part: np.ndarray,
     t_world_part: np.ndarray,
     noise_mm: float,
+    *,
+    gains: list | None = None,
 ) -> list[JointUncertainty]:
     """First-order uncertainty of every joint, through the whole pipeline (see the module docstring).
 
@@ -251,6 +253,11 @@ def first_order(
         The fitted poses (identity in the reference load case).
     noise_mm : float
         Mark noise, 1-sigma per coordinate.
+    gains : list, optional
+        If given, filled with one entry per problem: for an elastic joint the Gram matrix (n, n) of
+        its outputs' sensitivities to S2's translation over the moving load cases (what
+        :func:`systematic_bound` needs, summed here on the way at no extra cost; NaN where the
+        conditions are singular), None for an ideal joint.
 
     Returns
     -------
@@ -267,19 +274,26 @@ def first_order(
             None if lin is None else (np.zeros((n, n)), [np.zeros((n, 3 * n_marks)) for _ in range(2)])
         )
     position = [np.cumsum(p.cases) - 1 for p in problems]  # load case -> row of the joint's motion
+    grams = [
+        np.zeros((_n_outputs(p.kind),) * 2) if p.kind.elastic and lin is not None else None
+        for p, lin in zip(problems, linearized)
+    ]
     for lo in range(0, len(points), CHUNK):
         hi = min(lo + CHUNK, len(points))
         G_local, G_world = part_sensitivities(
             points[lo:hi], used[lo:hi], points[reference], used[reference],
             R_world_part[lo:hi], t_world_part[lo:hi], reference - lo,
         )  # fmt: skip
-        for p, lin, total, rows in zip(problems, linearized, sums, position):
+        for index, (p, lin, total, rows) in enumerate(zip(problems, linearized, sums, position)):
             if lin is None:
                 continue
             here = p.cases[lo:hi]
             if not here.any():
                 continue
             J = lin.sensitivities(rows[lo:hi][here])  # (Lc, n, 6)
+            if grams[index] is not None:
+                moving = rows[lo:hi][here] != p.motion.reference
+                grams[index] += _translation_gram(J[moving])
             k1, k2 = p.parts
             R1 = R_world_part[lo:hi][here, k1]
             t1, t2 = t_world_part[lo:hi][here, k1], t_world_part[lo:hi][here, k2]
@@ -291,6 +305,11 @@ def first_order(
                 S[side] += np.swapaxes(W, 0, 1).reshape(n, Lc * 6) @ G_local[here, k].reshape(Lc * 6, -1)
                 Y = np.swapaxes(W @ G_world[here, k].reshape(Lc, 6, -1), 0, 1).reshape(n, -1)
                 cov += Y @ Y.T
+    if gains is not None:
+        gains[:] = [
+            np.full((_n_outputs(p.kind),) * 2, np.nan) if p.kind.elastic and g is None else g
+            for p, g in zip(problems, grams)
+        ]
     out = []
     for p, total in zip(problems, sums):
         if total is None:
@@ -328,7 +347,11 @@ SYSTEMATIC_FACTOR = {"elastic": 2.4, "strut": 2.4, "strut axis": 4.5}
 
 
 def systematic_bound(
-    kind: JointType, estimate: JointEstimate, motion: RelativeMotion, context: JointContext
+    kind: JointType,
+    estimate: JointEstimate,
+    motion: RelativeMotion,
+    context: JointContext,
+    gram: np.ndarray | None = None,
 ) -> tuple[float | None, float | None]:
     """A bound on the model error of an elastic joint: location (mm) and axis (degrees).
 
@@ -348,6 +371,13 @@ def systematic_bound(
     barely separate a deflection from a shift of the centre, and ``kappa`` =
     :data:`SYSTEMATIC_FACTOR` of the type, calibrated on the simulator.
 
+    Parameters
+    ----------
+    gram : ndarray, shape (n, n), optional
+        ``sum_l S_l S_l^T`` over the moving load cases of the outputs' sensitivities ``S_l``
+        (n, 3) to S2's translation, as :func:`first_order` sums them (``gains=``) on its way; NaN
+        where they cannot be computed. Computed here when not given.
+
     Returns
     -------
     (float or None, float or None)
@@ -358,26 +388,31 @@ def systematic_bound(
     if not kind.elastic:
         return None, None
     has_axis = estimate.axis is not None
-    S = joint_sensitivities(kind, estimate, motion, context)
-    if S is None:
+    if gram is None:
+        S = joint_sensitivities(kind, estimate, motion, context)
+        gram = np.full((6, 6), np.nan) if S is None else _translation_gram(S[motion.moving])
+    if not np.isfinite(gram).all():
         return float("nan"), float("nan") if has_axis else None
     # all of the residual is taken as deflection: where the mark noise hides a deflection, one as
     # large as the noise cannot be ruled out
     residuals = estimate.residuals_mm[np.isfinite(estimate.residuals_mm)]
     rho = float(np.sqrt(np.sum(residuals**2)))
     factor = SYSTEMATIC_FACTOR[kind.name]
-    T = S[motion.moving][..., 3:]  # (L', n, 3): the outputs' change with S2's translation per load case
 
     def largest(rows: slice) -> float:
-        block = T[:, rows]  # (L', r, 3)
-        gram = np.einsum("lia,lja->ij", block, block)
-        return float(np.sqrt(max(np.linalg.eigvalsh(gram)[-1], 0.0)))
+        return float(np.sqrt(max(np.linalg.eigvalsh(gram[rows, rows])[-1], 0.0)))
 
     location = factor * rho * largest(slice(0, 3))
     axis = None
     if has_axis:
         axis = float(np.degrees(SYSTEMATIC_FACTOR[f"{kind.name} axis"] * rho * largest(slice(3, 6))))
     return location, axis
+
+
+def _translation_gram(S: np.ndarray) -> np.ndarray:
+    """``sum_l T_l T_l^T`` (n, n) of the translation columns ``T_l`` of sensitivities S (L, n, 6)."""
+    T = S[..., 3:]
+    return np.einsum("lia,lja->ij", T, T)
 
 
 def _n_outputs(kind: JointType) -> int:

@@ -457,13 +457,15 @@ def _outlier(outlier: Any) -> dict[str, Any]:
 
 
 def _systematic(joint: dict[str, Any], key: str, present: bool) -> float | None:
-    """A systematic bound read back: None for an ideal joint (or a file from before the bounds), NaN
-    for an elastic joint's bound that could not be computed (written as null)."""
+    """A systematic bound read back: None for an ideal joint, a joint without a first-order
+    uncertainty (the bound is computed with it) or a file from before the bounds; NaN for an
+    elastic joint's bound that could not be computed (written as null)."""
     value = joint.get(key)
     if value is not None:
         return float(value)
     kind = JOINT_TYPES.get(joint["type"])
-    return float("nan") if key in joint and present and kind is not None and kind.elastic else None
+    computed = key in joint and present and joint["uncertainty"] is not None
+    return float("nan") if computed and kind is not None and kind.elastic else None
 
 
 def _number(x: Any) -> float | None:
