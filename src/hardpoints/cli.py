@@ -463,6 +463,68 @@ def fit_command(
         raise typer.Exit(EXIT_UNDETERMINED)
 
 
+@app.command("export", epilog=EXIT_CODES_HELP)
+def export_command(
+    result_path: Annotated[Path, typer.Argument(help="A result.json (schema hardpoints.result/2, or /1).")],
+    format: Annotated[
+        str,
+        typer.Option(
+            "--format",
+            help="adams (Adams/Car hardpoint table, TeimOrbit, mm), chrono (Chrono::Vehicle suspension JSON, "
+            "m) or open-kinematics (corner geometry YAML, mm).",
+        ),
+    ],
+    output: Annotated[str, typer.Option("--output", "-o", help="The file to write; '-': standard output.")],
+    mechanism: Annotated[
+        Path | None,
+        typer.Option(
+            "--mechanism", "-m", help="Mechanism file whose joints' export_name name the hardpoints."
+        ),
+    ] = None,
+    side: Annotated[
+        str | None,
+        typer.Option(
+            "--side", help="The side of the car the measured corner is on: left or right (default: from y)."
+        ),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Do not say what was written.")] = False,
+) -> None:
+    """Write the hardpoints of RESULT_PATH for Adams/Car, Chrono::Vehicle or open-kinematics, in the
+    result's frame (X forward, Y left, Z up), left side (docs/export.md). Every value the format needs
+    and the result cannot give is named in a warning."""
+    from . import io
+    from .io.export import FORMATS
+
+    if format not in FORMATS:
+        raise typer.BadParameter(f"{format!r}: expected one of {', '.join(FORMATS)}", param_hint="'--format'")
+    if side is not None and side not in ("left", "right"):
+        raise typer.BadParameter(f"{side!r}: expected left or right", param_hint="'--side'")
+    try:
+        outputs = io.check_outputs(
+            {"--output": output},
+            {
+                "the result file": result_path,
+                "its sidecar": io.sidecar_path(result_path),
+                "the mechanism file": mechanism,
+            },
+            stdout=("--output",),
+        )
+        result = io.read_result(result_path)
+        mech = io.read_mechanism(mechanism) if mechanism is not None else None
+        text, warnings = io.export_text(result, format, mech, side=side)
+        io.write_outputs([(outputs["--output"], text)])
+    except HardpointsError as error:
+        _fail(error)
+    if not quiet:
+        target = outputs["--output"]
+        shown = "standard output" if target.is_stdout else str(output)
+        print(
+            f"wrote {shown}: the {format} export of {result_path}",
+            file=sys.stderr if target.is_stdout else sys.stdout,
+        )
+    _warn(warnings)
+
+
 @app.command(epilog=EXIT_CODES_HELP)
 def demo(
     folder: Annotated[

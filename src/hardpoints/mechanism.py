@@ -12,6 +12,7 @@ A mechanism file (TOML) lists the joints to identify::
     type = "spherical"
     parts = ["spindle", "front_arm"]   # [S1, S2]: the motion of S2 is seen from S1
     guess = [10.0, 700.0, 130.0]       # optional, mm: picks the point on an axis, starts a solver
+    export_name = "hpl_lca_outer"      # optional: its name in hardpoints export (docs/export.md)
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import numpy as np
 
 from .errors import MechanismError
 from .measurement import MAX_COORDINATE_MM
+from .suspension import SuspensionSpec
 
 __all__ = ["JointSpec", "Mechanism"]
 
@@ -47,18 +49,24 @@ class JointSpec:
     guess : ndarray, shape (3,), mm, optional
         A point near the joint: picks the reported point on an axis and starts solvers. Within
         :data:`~hardpoints.measurement.MAX_COORDINATE_MM` of the origin.
+    export_name : str, optional
+        The joint's name in an exported model (``hardpoints export``), e.g. ``"hpl_lca_front"``:
+        a plain identifier (ASCII letters, digits and ``_``, not starting with a digit). A
+        revolute joint (two chassis points in a model) is written as ``<export_name>_front`` and
+        ``<export_name>_rear`` (``docs/export.md``).
 
     Raises
     ------
     MechanismError
         An empty name, an unknown type, parts that are not two different names, a guess that
-        is not three finite numbers within range.
+        is not three finite numbers within range, an export name that is not a plain identifier.
     """
 
     name: str
     type: str
     parts: tuple[str, str]
     guess: np.ndarray | None = None
+    export_name: str | None = None
 
     def __post_init__(self) -> None:
         from .joints import JOINT_TYPES
@@ -85,6 +93,15 @@ class JointSpec:
         object.__setattr__(self, "parts", (parts[0], parts[1]))
         if self.guess is not None:
             object.__setattr__(self, "guess", _check_guess(self.guess, label))
+        if self.export_name is not None and not _is_plain_identifier(self.export_name):
+            raise MechanismError(
+                f"{label}: export_name must be a plain identifier (ASCII letters, digits and _, not "
+                f'starting with a digit), e.g. export_name = "hpl_lca_front"; got {self.export_name!r}'
+            )
+
+
+def _is_plain_identifier(text: Any) -> bool:
+    return isinstance(text, str) and text.isascii() and text.isidentifier()
 
 
 def _check_guess(raw: Any, label: str) -> np.ndarray:
@@ -120,12 +137,15 @@ class Mechanism:
         Part number -> part name, for IGES labels such as ``S3M1``.
     source : str, optional
         The file it was read from, used in error messages.
+    suspension : SuspensionSpec, optional
+        The ``[suspension]`` table: the wheel corner whose characteristics ``identify`` reports.
     """
 
     name: str
     joints: tuple[JointSpec, ...]
     part_numbers: dict[int, str] = field(default_factory=dict)
     source: str | None = None
+    suspension: SuspensionSpec | None = None
 
     def __post_init__(self) -> None:
         where = self.source or "the mechanism"
@@ -147,6 +167,10 @@ class Mechanism:
             raise MechanismError(f"{where}: part_numbers must map part numbers (int) to part names (str)")
         object.__setattr__(self, "joints", joints)
         object.__setattr__(self, "part_numbers", numbers)
+        if self.suspension is not None:
+            if not isinstance(self.suspension, SuspensionSpec):
+                raise MechanismError(f"{where}: suspension must be a SuspensionSpec, got {self.suspension!r}")
+            self.suspension.check_parts(self)
 
     @property
     def parts(self) -> tuple[str, ...]:
@@ -157,7 +181,7 @@ class Mechanism:
     def from_dict(cls, data: dict[str, Any], source: str | None = None) -> Mechanism:
         """Validate the parsed content of a mechanism file."""
         where = source or "the mechanism"
-        known = {"name", "joints", "parts"}
+        known = {"name", "joints", "parts", "suspension"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise MechanismError(f"{where}: unknown top-level key {unknown[0]!r}; expected {sorted(known)}")
@@ -170,10 +194,10 @@ class Mechanism:
             label = f"{where}, joint #{k}"
             if not isinstance(raw, dict):
                 raise MechanismError(f"{label}: each joint must be a [[joints]] table")
-            extra = sorted(set(raw) - {"name", "type", "parts", "guess"})
+            extra = sorted(set(raw) - {"name", "type", "parts", "guess", "export_name"})
             if extra:
                 raise MechanismError(
-                    f"{label}: unknown key {extra[0]!r}; a joint has name, type, parts and guess"
+                    f"{label}: unknown key {extra[0]!r}; a joint has name, type, parts, guess and export_name"
                 )
             name = raw.get("name")
             if not isinstance(name, str) or not name.strip():
@@ -184,14 +208,21 @@ class Mechanism:
                 )
             names.add(name)
             try:
-                joints.append(JointSpec(name, raw.get("type"), raw.get("parts"), raw.get("guess")))
+                joints.append(
+                    JointSpec(
+                        name, raw.get("type"), raw.get("parts"), raw.get("guess"), raw.get("export_name")
+                    )
+                )
             except MechanismError as error:
                 raise MechanismError(f"{where}, {error}") from None
         part_numbers = _parse_part_numbers(data.get("parts", {}), where)
         name = data.get("name", Path(source).stem if source else "mechanism")
         if not isinstance(name, str):
             raise MechanismError(f"{where}: name must be a string")
-        return cls(name=name, joints=tuple(joints), part_numbers=part_numbers, source=source)
+        suspension = SuspensionSpec.from_dict(data["suspension"], source) if "suspension" in data else None
+        return cls(
+            name=name, joints=tuple(joints), part_numbers=part_numbers, source=source, suspension=suspension
+        )
 
     def to_toml(self) -> str:
         """The mechanism as the text of a mechanism file."""
@@ -211,7 +242,11 @@ class Mechanism:
             ]
             if joint.guess is not None:
                 lines.append("guess = [" + ", ".join(repr(float(v)) for v in joint.guess) + "]")
+            if joint.export_name is not None:
+                lines.append(f"export_name = {_toml_string(joint.export_name)}")
             lines.append("")
+        if self.suspension is not None:
+            lines += [*self.suspension.to_toml(_toml_string), ""]
         return "\n".join(lines)
 
 

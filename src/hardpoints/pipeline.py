@@ -153,7 +153,7 @@ def identify(
     warnings += _uncertainty_warnings(joints, uncertainty)
     warnings += _determination_warnings(joints)
     part_fits = [_part_fit(measurement, fit, part, k) for k, part in enumerate(parts)]
-    return Result(
+    result = Result(
         mechanism=mechanism.name,
         source=measurement.source,
         reference_load_case=measurement.reference,
@@ -166,6 +166,13 @@ def identify(
         outliers=[o.to_dict() for o in screening.outliers],
         uncertainty_method=uncertainty,
     )
+    if mechanism.suspension is not None:
+        from .suspension import characteristics, default_chassis
+
+        spec = mechanism.suspension
+        corner = characteristics(result, measurement, spec, chassis=default_chassis(spec, mechanism))
+        result.suspension = corner.to_dict()
+    return result
 
 
 def _check_types(measurement: object, mechanism: object) -> None:

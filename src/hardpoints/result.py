@@ -259,6 +259,10 @@ class Result:
         ``"truth"``: the true joints of a simulation (locations and axes only).
     simulation : dict or None
         A truth's simulation details (inputs per load case, bushing deflections, residuals).
+    suspension : dict or None
+        The wheel corner's characteristics when the mechanism has a ``[suspension]`` table
+        (:meth:`hardpoints.suspension.SuspensionCharacteristics.to_dict`: JSON-ready numbers,
+        units in the key names, per-load-case arrays aligned with ``load_cases``).
     """
 
     mechanism: str
@@ -274,6 +278,7 @@ class Result:
     uncertainty_method: str = "first_order"
     kind: str = "identification"
     simulation: dict[str, Any] | None = None
+    suspension: dict[str, Any] | None = None
 
     @property
     def n_load_cases(self) -> int:

@@ -248,3 +248,30 @@ def test_a_result_with_nan_everywhere_prints_no_nan_as_a_number(nan_result):
     assert not re.search(r"\bnan\b", visible, flags=re.IGNORECASE), visible
     figure_data = "".join(re.findall(r"Plotly\.newPlot\((.*?)\)\s*};?", html, flags=re.S))
     assert not re.search(r"\b(NaN|nan)\b", figure_data)
+
+
+def test_the_suspension_characteristics_have_their_section_and_a_json_round_trip_keeps_it(tmp_path):
+    from hardpoints import sim
+    from hardpoints.io.result import read_result, write_result_json
+
+    simulation = sim.simulate("mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=3)
+    result = hp.identify(simulation.measurement, simulation.mechanism)
+    write_result_json(result, tmp_path / "r.json")
+    for shown in (result, read_result(tmp_path / "r.json")):
+        page = report_html(shown)
+        assert "<a href='#suspension'>Suspension</a>" in page and "id='suspension-table'" in page
+        kpi = shown.suspension["reference"]["kingpin_inclination_deg"]
+        sigma = shown.suspension["reference_sigma"]["kingpin_inclination_deg"]
+        assert (
+            f"<td>kingpin inclination</td><td class='num'>{kpi:.3f}</td><td class='num'>{sigma:.3f}</td>"
+            in page
+        )
+        camber = shown.suspension["camber_deg"][0]
+        assert f"<tr><td>{shown.load_cases[0]}</td><td class='num'>{camber:.3f}</td>" in page
+        assert "roll centre height" in page
+    assert "id='suspension'" not in report_html(
+        hp.identify(
+            simulation.measurement,
+            simulation.mechanism.__class__(name="no corner", joints=simulation.mechanism.joints),
+        )
+    )

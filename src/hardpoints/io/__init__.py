@@ -59,6 +59,7 @@ __all__ = [
     "read_fit",
     "model_toml",
     "print_fit_table",
+    "export_text",
 ]
 
 
@@ -170,6 +171,10 @@ def __getattr__(name: str):
         from . import iges
 
         return getattr(iges, name)
+    if name == "export_text":  # the exporters (hardpoints export), loaded on first use like IGES
+        from .export import export_text
+
+        return export_text
     if name in _FIT_NAMES:
         import importlib
 

@@ -21,7 +21,9 @@ Layout (``src/hardpoints/schema/result-2.json`` is the JSON Schema of it)::
                  "systematic_mm", "axis_systematic_deg", "error_95_mm", "axis_error_95_deg",
                  "extra": {...}}],
      "outliers": [{"part", "mark", "load_case", "offset_mm"}], "warnings": ["..."],
-     "simulation": {...}}                                    (a truth's simulation details, optional)
+     "simulation": {...},                                    (a truth's simulation details, optional)
+     "suspension": {...}}                  (the wheel corner's characteristics, optional: a mechanism
+                                            with a [suspension] table; docs/suspension.md)
 
 An uncertainty is ``{"method", "noise_mm", "covariance_mm2", "sigma_mm", "sigma_directions",
 "ellipsoid_95", "axis_sigma_deg", "axis_cone_95_deg", "axis2_sigma_deg", "axis2_cone_95_deg",
@@ -326,6 +328,8 @@ class _Encoder:
         }
         if result.simulation is not None:
             document["simulation"] = _clean(result.simulation, "simulation")
+        if result.suspension is not None:
+            document["suspension"] = _clean(result.suspension, "suspension")
         self.document = document
 
     def _aligned(self, values: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -742,9 +746,10 @@ _RESULT = table(
         "outliers": list_of(_OUTLIER),
         "warnings": list_of(TEXT),
         "simulation": free_table(null=True),
+        "suspension": free_table(null=True),
     },
     "a result",
-    optional=("simulation",),
+    optional=("simulation", "suspension"),
 )
 
 
@@ -942,6 +947,7 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
             )
         )
     simulation = data.get("simulation")
+    suspension = data.get("suspension")
     return Result(
         mechanism=data["mechanism"],
         source=data["source"],
@@ -956,6 +962,7 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
         uncertainty_method=data["uncertainty_method"],
         kind=data["kind"],
         simulation=None if simulation is None else free_value(simulation),
+        suspension=None if suspension is None else free_value(suspension),
     )
 
 

@@ -172,6 +172,8 @@ def print_joint_table(result, stream) -> None:
             "axis 95% error: the half-angle of the cone that holds the true axis."
         )
     console.print(Text(f"{len(result.load_cases)} load cases, {noise}; {legend}"))
+    for line in suspension_lines(getattr(result, "suspension", None)):
+        console.print(Text(line))
     warned = set(result.warnings)  # printed on stderr: not twice
     for joint in result.joints:
         for note in joint.notes:
@@ -268,3 +270,65 @@ def _error_mm(value: float | None) -> str:
     if value is None:
         return "-"
     return f"{value:.1e}" if value < 0.005 else f"{value:.2f}"
+
+
+_SUSPENSION_ROWS = (
+    ("kingpin inclination", "kingpin_inclination_deg", "deg"),
+    ("caster", "caster_deg", "deg"),
+    ("scrub radius", "scrub_radius_mm", "mm"),
+    ("mechanical trail", "mechanical_trail_mm", "mm"),
+    ("kingpin offset at wheel centre", "kingpin_offset_mm", "mm"),
+    ("spindle length", "spindle_length_mm", "mm"),
+)
+_CURVE_ROWS = (
+    ("bump steer (toe-in)", "bump_steer_deg_per_m", "deg/m"),
+    ("camber gain", "camber_gain_deg_per_m", "deg/m"),
+    ("steer ratio", "steer_ratio_deg_per_mm", "deg/mm"),
+)
+
+
+def suspension_rows(suspension: dict | None) -> list[tuple[str, str, str, str, str]]:
+    """The suspension characteristics of a result (``Result.suspension``) as rows of text:
+    ``(figure, value, 1-sigma, unit, note)``, the reference figures, the roll centre, the curves'
+    slopes; empty cells where a value does not exist; no rows without characteristics."""
+    if not suspension:
+        return []
+
+    def number(value, digits: str) -> str:
+        return "" if value is None or not math.isfinite(value) else format(value, digits)
+
+    rows = []
+    sigma = suspension.get("reference_sigma", {})
+    for label, key, unit in _SUSPENSION_ROWS:
+        value = number(suspension["reference"].get(key), ".3f")
+        rows.append((label, value, number(sigma.get(key), ".3f"), unit, ""))
+    rolling = suspension.get("roll_centre")
+    if rolling is not None:
+        height, error = number(rolling["height_mm"], ".2f"), number(rolling["sigma_mm"], ".3g")
+        rows.append(("roll centre height", height, error, "mm", "one corner, left-right symmetry assumed"))
+    for label, key, unit in _CURVE_ROWS:
+        curve = suspension.get("curves", {}).get(key)
+        if curve is not None:
+            note = f"at the reference (degree {curve['degree']}, {curve['n_points']} load cases)"
+            rows.append((label, number(curve["slope"], ".4g"), number(curve.get("sigma"), ".3g"), unit, note))
+    return rows
+
+
+def suspension_lines(suspension: dict | None) -> list[str]:
+    """The short block of a result's suspension characteristics (``Result.suspension``), as text
+    lines: the reference figures with their 1-sigma, the roll centre, then the curves' slopes; none
+    without."""
+    if not suspension:
+        return []
+    side = " ".join(str(v) for v in (suspension.get("axle"), suspension.get("side")) if v)
+    lines = [
+        f"suspension ({side}, {suspension['upright']} seen from {suspension['chassis']}), reference load "
+        f"case; steer axis: {suspension['steer_axis_source']}"
+    ]
+    rows = suspension_rows(suspension)
+    width = max(len(row[0]) for row in rows)
+    for label, value, error, unit, note in rows:
+        text = f"  {label:<{width}}  {value or 'nan'}"
+        text += f" +- {error} {unit} (1-sigma)" if error else f" {unit}"
+        lines.append(text + (f", {note}" if note else ""))
+    return lines

@@ -12,7 +12,7 @@ from __future__ import annotations
 import datetime as _dt
 from typing import Any
 
-from ._content import DASH, NOT_COMPUTED, JointRow, Summary, joint_rows, quoted, summary_of
+from ._content import DASH, NOT_COMPUTED, JointRow, Summary, fmt_number, joint_rows, quoted, summary_of
 from ._text import html_text as escape
 
 __all__ = ["report_html"]
@@ -109,7 +109,8 @@ def report_html(result: Any, measurement: Any = None) -> str:
             f"<h1>{escape(title)}</h1>",
             _subtitle(result),
             "<nav><a href='#summary'>Summary</a><a href='#view'>3D view</a><a href='#joints'>Joints</a>"
-            "<a href='#residuals'>Pose-fit residuals</a><a href='#trajectories'>Trajectories</a></nav>",
+            + ("<a href='#suspension'>Suspension</a>" if getattr(result, "suspension", None) else "")
+            + "<a href='#residuals'>Pose-fit residuals</a><a href='#trajectories'>Trajectories</a></nav>",
             "<section id='summary'><h2>Summary</h2>",
             _summary_html(summary_of(result)),
             "</section>",
@@ -124,6 +125,7 @@ def report_html(result: Any, measurement: Any = None) -> str:
             "<section id='joints'><h2>Joints</h2>",
             _table_html(joint_rows(result)),
             "</section>",
+            _suspension_html(result),
             "<section id='residuals'><h2>Pose-fit residual of every mark in every load case (mm)</h2>",
             "<p class='muted'>The distance of each measured mark from where the part's fitted rigid motion "
             "puts it; the dashed line is the rms that the mark noise alone explains. A badly measured or "
@@ -180,6 +182,49 @@ def _subtitle(result: Any) -> str:
     return (
         f"<p class='sub'>{how} {source}: {len(result.joints)} joints, {len(result.parts)} parts, "
         f"{len(result.load_cases)} load cases. Millimetres throughout.</p>"
+    )
+
+
+def _suspension_html(result: Any) -> str:
+    """The wheel corner's characteristics (``Result.suspension``): the reference figures with their
+    1-sigma, the roll centre and the curves, then camber, toe and steer per load case; nothing
+    without them."""
+    suspension = getattr(result, "suspension", None)
+    if not suspension:
+        return ""
+    from ..io.table import suspension_rows
+
+    head = "".join(f"<th>{label}</th>" for label in ("figure", "value", "1-sigma", "unit", ""))
+    body = "".join(
+        "<tr>" + "".join(f"<td class='num'>{escape(c)}</td>" if k in (1, 2) else f"<td>{escape(c)}</td>"
+                         for k, c in enumerate(row)) + "</tr>"
+        for row in suspension_rows(suspension)
+    )  # fmt: skip
+    cases = "".join(
+        f"<tr><td>{escape(str(case))}</td>"
+        + "".join(f"<td class='num'>{escape(fmt_number(v))}</td>" for v in values)
+        + "</tr>"
+        for case, *values in zip(
+            result.load_cases,
+            suspension["camber_deg"],
+            suspension["toe_deg"],
+            suspension["steer_angle_deg"],
+            [None if w is None else w[2] for w in suspension["wheel_centre_per_load_case_mm"]],
+        )
+    )
+    side = " ".join(str(v) for v in (suspension.get("axle"), suspension.get("side")) if v)
+    return (
+        "<section id='suspension'><h2>Suspension characteristics</h2>"
+        f"<p class='muted'>{escape(side)} corner, {escape(str(suspension['upright']))} seen from "
+        f"{escape(str(suspension['chassis']))}, in the reference load case, ISO 8855 signs "
+        "(docs/suspension.md). "
+        f"Steer axis: {escape(str(suspension['steer_axis_source']))}.</p>"
+        f"<div class='table-wrap'><table id='suspension-table'><thead><tr>{head}</tr></thead>"
+        f"<tbody>{body}</tbody></table></div>"
+        "<div class='table-wrap'><table id='suspension-cases'><thead><tr><th>load case</th>"
+        "<th>camber (deg)</th><th>toe-in (deg)</th><th>steer (deg)</th><th>wheel centre z (mm)</th>"
+        "</tr></thead>"
+        f"<tbody>{cases}</tbody></table></div></section>"
     )
 
 

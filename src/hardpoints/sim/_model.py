@@ -244,6 +244,8 @@ class Model:
         The ``[fit] free`` list: what ``hardpoints.fit`` may change (hardpoint names and
         ``<element>.<key>`` numeric keys, see :data:`FIT_KEYS`); empty without a ``[fit]`` table.
         The simulator ignores it.
+    suspension : SuspensionSpec or None
+        The ``[suspension]`` table, passed to the simulated mechanism (the simulator ignores it).
     document : dict
         The parsed TOML the model was read from (empty for a model built in memory): the fit
         derives a model with new values from it, so that hardpoints named in directions, spring
@@ -263,6 +265,7 @@ class Model:
     hardpoints: dict[str, np.ndarray]
     source: str
     fit_free: tuple[str, ...] = ()
+    suspension: Any = None
     document: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
@@ -367,6 +370,7 @@ class _Parser:
         "loads",
         "mechanism",
         "fit",
+        "suspension",
     }
 
     def __init__(self, data: dict[str, Any], source: str) -> None:
@@ -416,6 +420,7 @@ class _Parser:
         else:
             mechanism = _direct_mechanism(joints, bushings, measured)
         fit_free = self.parse_fit(data["fit"]) if "fit" in data else ()
+        suspension = self.parse_suspension(data["suspension"]) if "suspension" in data else None
         return Model(
             name=name,
             description=description,
@@ -430,6 +435,7 @@ class _Parser:
             hardpoints=self.hardpoints,
             source=self.source,
             fit_free=fit_free,
+            suspension=suspension,
             document=data,
         )
 
@@ -666,6 +672,24 @@ class _Parser:
         if "force" not in raw or "direction" in raw:
             raise self.fail(label, "give either force = [fx, fy, fz] (N), or direction and input")
         return Load(name, body, point, self.vector(raw["force"], f"{label}.force", limit=MAX_MODEL_NUMBER))
+
+    def parse_suspension(self, raw: Any) -> Any:
+        """``[suspension]``: the mechanism file's table, points given as hardpoint names or [x, y, z]."""
+        from ..errors import MechanismError
+        from ..suspension import SuspensionSpec
+
+        if not isinstance(raw, dict):
+            raise self.fail("suspension", "expected a [suspension] table (see docs/suspension.md)")
+        table = dict(raw)
+        for key in ("wheel_centre", "contact_patch"):
+            if key in table:
+                table[key] = self.point(table[key], f"suspension.{key}")
+        if "spin_axis" in table:
+            table["spin_axis"] = self.direction(table["spin_axis"], "suspension.spin_axis")
+        try:
+            return SuspensionSpec.from_dict(table, self.source)
+        except MechanismError as error:
+            raise InputError(str(error)) from None
 
     def parse_fit(self, raw: Any) -> tuple[str, ...]:
         """``[fit] free = [...]``: hardpoint names and ``<element>.<key>`` numeric keys."""

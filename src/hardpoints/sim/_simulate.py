@@ -240,6 +240,7 @@ def simulate(
     mechanism = Mechanism(
         name=model.name,
         joints=tuple(JointSpec(j.name, j.type, j.parts, j.guess) for j in model.mechanism),
+        suspension=model.suspension,
     )
     return Simulation(
         model=model,

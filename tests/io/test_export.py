@@ -1,0 +1,393 @@
+"""hardpoints.io.export: each format read back by a parser of its own, against the result's joints."""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+import tomllib
+
+import numpy as np
+import pytest
+
+import hardpoints as hp
+from hardpoints import sim
+from hardpoints.errors import InputError, MechanismError
+from hardpoints.io import export_text
+from hardpoints.mechanism import JointSpec, Mechanism
+
+# The built-in mcpherson's joints and the Adams/Car names docs/export.md gives them.
+MCPHERSON_NAMES = {
+    "lca_front_outer": "front_ball",
+    "lca_rear_outer": "rear_ball",
+    "lca_front": "bushing_B",
+    "lca_rear": "bushing_A",
+    "top_mount": "strut",
+    "tierod_outer": "tie_rod_outer",
+    "tierod_inner": "tie_rod_inner",
+}
+
+# The member tree of Chrono::Vehicle's own templates, projectchrono/chrono,
+# data/vehicle/generic/suspension/MacPhersonStrut.json (commit 24ceac1) and
+# data/vehicle/generic/suspension/DoubleWishbone.json (commit c9b2e70); None: a leaf.
+_SPINDLE = {"Mass": None, "COM": None, "Inertia": None, "Radius": None, "Width": None}
+_ARM_LOCATIONS = {"Location Chassis Front": None, "Location Chassis Back": None, "Location Upright": None}
+_DW_BODY = {
+    "Mass": None,
+    "COM": None,
+    "Moments of Inertia": None,
+    "Products of Inertia": None,
+    "Radius": None,
+}
+CHRONO_MACPHERSON = {
+    "Name": None, "Type": None, "Template": None, "Camber Angle (deg)": None, "Toe Angle (deg)": None,
+    "Spindle": _SPINDLE,
+    "Upright": {"Mass": None, "COM": None, "Inertia": None, "Radius": None},
+    "Control Arm": {"Mass": None, "COM": None, "Inertia": None, "Radius": None, **_ARM_LOCATIONS},
+    "Strut": {"Mass": None, "Inertia": None, "Radius": None},
+    "Tierod": {"Location Chassis": None, "Location Upright": None},
+    "Spring": {
+        "Location Chassis": None, "Location Upright": None, "Spring Coefficient": None, "Free Length": None
+    },
+    "Shock": {"Location Chassis": None, "Location Upright": None, "Damping Coefficient": None},
+    "Axle": {"Inertia": None},
+}  # fmt: skip
+CHRONO_DOUBLE_WISHBONE = {
+    "Name": None, "Type": None, "Template": None, "Camber Angle (deg)": None, "Toe Angle (deg)": None,
+    "Spindle": _SPINDLE,
+    "Upright": _DW_BODY,
+    "Upper Control Arm": {**_DW_BODY, **_ARM_LOCATIONS},
+    "Lower Control Arm": {**_DW_BODY, **_ARM_LOCATIONS},
+    "Tierod": {"Location Chassis": None, "Location Upright": None},
+    "Spring": {
+        "Location Chassis": None, "Location Arm": None, "Spring Coefficient": None, "Free Length": None
+    },
+    "Shock": {"Location Chassis": None, "Location Arm": None, "Damping Coefficient": None},
+    "Axle": {"Inertia": None},
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def mcpherson():
+    simulation = sim.simulate(
+        "mcpherson", fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=3
+    )
+    return simulation, hp.identify(simulation.measurement, simulation.mechanism)
+
+
+@pytest.fixture(scope="module")
+def wishbone():
+    simulation = sim.simulate("double-wishbone", fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    return simulation, hp.identify(simulation.measurement, simulation.mechanism)
+
+
+# ------------------------------------------------------------------------------ small parsers
+def teimorbit(text):
+    """The blocks of a TeimOrbit file: {block: {"keys": {KEY: value}, "rows": [[fields]], "lines": n}}."""
+    blocks, current = {}, None
+    for line in text.splitlines():
+        if line.startswith("$"):
+            if current is not None and re.fullmatch(r"\$-+[A-Z_]+", line):
+                current = None
+            continue
+        header = re.fullmatch(r"\[([A-Z_]+)\]", line)
+        if header:
+            current = blocks.setdefault(header.group(1), {"keys": {}, "rows": [], "columns": None})
+            continue
+        assignment = re.fullmatch(r"(\w+) = (.*)", line)
+        if assignment:
+            value = assignment.group(2)
+            current["keys"][assignment.group(1)] = value[1:-1] if value.startswith("'") else float(value)
+        elif line.startswith("{"):
+            current["columns"] = line.strip("{}").split()
+        elif line.strip():
+            current["rows"].append(re.findall(r"'((?:[^']|'')*)'|(\S+)", line))
+    return blocks
+
+
+def hardpoint_rows(text):
+    """{name: (symmetry, array of x, y, z)} of the [HARDPOINT] block."""
+    block = teimorbit(text)["HARDPOINT"]
+    assert block["columns"] == ["hardpoint_name", "symmetry", "x_value", "y_value", "z_value"]
+    rows = {}
+    for fields in block["rows"]:
+        (name, _), (symmetry, _), *numbers = fields
+        rows[name] = (symmetry, np.array([float(number) for _, number in numbers]))
+    return rows
+
+
+def simple_yaml(text):
+    """The YAML subset the open-kinematics export writes: scalars, one nested map of flow maps or null."""
+    data, inner = {}, None
+    for line in text.splitlines():
+        line = re.sub(r"\s+#.*$", "", line) if not line.startswith("#") else ""
+        if not line.strip():
+            continue
+        key, _, value = line.strip().partition(":")
+        value = value.strip()
+        if not line.startswith(" "):
+            inner = None
+            if value:
+                data[key] = json.loads(value) if value.startswith('"') else value
+            else:
+                inner = data[key] = {}
+        elif value == "null":
+            inner[key] = None
+        else:
+            pairs = {k.strip(): float(v) for k, v in (p.split(":") for p in value.strip("{}").split(","))}
+            inner[key] = np.array([pairs["x"], pairs["y"], pairs["z"]])
+    return data
+
+
+def key_tree(data):
+    return {
+        k: (key_tree(v) if isinstance(v, dict) else None)
+        for k, v in data.items()
+        if not k.startswith("_hardpoints")
+    }
+
+
+def nulls(data, path=""):
+    out = []
+    for k, v in data.items():
+        if k.startswith("_"):
+            continue
+        here = f"{path}/{k}" if path else k
+        out += nulls(v, here) if isinstance(v, dict) else ([here] if v is None else [])
+    return out
+
+
+# ----------------------------------------------------------------------------------- adams
+def test_adams_rows_are_the_joints_named_as_documented(mcpherson):
+    _, result = mcpherson
+    text, warnings = export_text(result, "adams")
+    rows = hardpoint_rows(text)
+    assert set(rows) == set(MCPHERSON_NAMES)
+    for name, joint in MCPHERSON_NAMES.items():
+        symmetry, xyz = rows[name]
+        assert symmetry == "left"
+        # Adams/Car's frame: X rearward, Y right, Z up
+        np.testing.assert_allclose(xyz, result.joint(joint).location * [-1.0, -1.0, 1.0], rtol=0, atol=1e-9)
+        assert xyz[1] < 0  # the left corner
+    blocks = teimorbit(text)
+    assert blocks["UNITS"]["keys"] == {
+        "LENGTH": "mm", "FORCE": "newton", "ANGLE": "deg", "MASS": "kg", "TIME": "second"
+    }  # fmt: skip
+    header = blocks["MDI_HEADER"]["keys"]
+    assert header["FILE_TYPE"] == "hpt" and header["FILE_FORMAT"] == "ASCII"
+    # HEADER_SIZE counts the header's lines from its $--- rule, as Adams/Car writes it
+    lines = text.splitlines()
+    assert lines[0].startswith("$---") and lines[0].endswith("MDI_HEADER")
+    assert lines[int(header["HEADER_SIZE"])].startswith("$---") and lines[
+        int(header["HEADER_SIZE"])
+    ].endswith("UNITS")
+    assert "X rearward, Y right, Z up" in text
+    assert not any("not written" in w for w in warnings)
+
+
+def test_export_names_from_the_mechanism_file(mcpherson, tmp_path):
+    simulation, result = mcpherson
+    given = {"front_ball": "hpl_arm_a_ball", "strut": "hpl_strut_top", "tie_rod_inner": "hps_rack_end"}
+    joints = tuple(
+        JointSpec(j.name, j.type, j.parts, j.guess, export_name=given.get(j.name))
+        for j in simulation.mechanism.joints
+    )
+    mechanism = Mechanism(name="corner", joints=joints)
+    path = tmp_path / "corner.mechanism.toml"
+    path.write_text(mechanism.to_toml())
+    read = hp.read_mechanism(path)
+    assert {j.name: j.export_name for j in read.joints if j.export_name} == given  # written back and read
+    rows = hardpoint_rows(export_text(result, "adams", read)[0])
+    assert (
+        rows["arm_a_ball"][0] == "left" and rows["strut_top"][0] == "left" and rows["rack_end"][0] == "single"
+    )
+    adams = np.array([-1.0, -1.0, 1.0])  # Adams/Car's frame
+    np.testing.assert_allclose(rows["arm_a_ball"][1], result.joint("front_ball").location * adams, atol=1e-9)
+    np.testing.assert_allclose(rows["rack_end"][1], result.joint("tie_rod_inner").location * adams, atol=1e-9)
+    assert "lca_front_outer" not in rows and "lca_rear_outer" in rows  # the others keep their defaults
+
+
+def test_an_export_name_must_be_a_plain_identifier():
+    data = {"joints": [{"name": "a", "type": "spherical", "parts": ["x", "y"], "export_name": "lca front"}]}
+    with pytest.raises(MechanismError, match=r"m\.toml, joint 'a': export_name must be a plain identifier"):
+        Mechanism.from_dict(data, source="m.toml")
+    data["joints"][0]["export_name"] = "hpl_lca_front"
+    assert tomllib.loads(Mechanism.from_dict(data).to_toml())["joints"][0]["export_name"] == "hpl_lca_front"
+
+
+def test_two_joints_under_one_name_are_refused(mcpherson):
+    simulation, result = mcpherson
+    joints = tuple(
+        JointSpec(j.name, j.type, j.parts, export_name="hpl_ball" if "ball" in j.name else None)
+        for j in simulation.mechanism.joints
+    )
+    mechanism = Mechanism(name="corner", joints=joints, source="corner.toml")
+    with pytest.raises(
+        InputError, match=r"corner\.toml: joints 'front_ball' and 'rear_ball' are both exported"
+    ):
+        export_text(result, "adams", mechanism)
+
+
+def test_a_joint_without_a_location_is_named_and_not_written(mcpherson):
+    _, result = mcpherson
+    broken = copy.deepcopy(result)
+    broken.joint("bushing_A").location = np.full(3, np.nan)
+    broken.joint("tie_rod_outer").location = None
+    text, warnings = export_text(broken, "adams")
+    rows = hardpoint_rows(text)
+    assert "lca_rear" not in rows and "tierod_outer" not in rows and "lca_front" in rows
+    assert not re.search(
+        r"nan", "".join(line for line in text.splitlines() if not line.startswith("$")), re.I
+    )
+    assert any("'bushing_A'" in w and "not a number" in w for w in warnings)
+    assert any("'tie_rod_outer'" in w and "no location" in w for w in warnings)
+    data = json.loads(export_text(broken, "chrono")[0])
+    assert data["Control Arm"]["Location Chassis Back"] is None and data["Tierod"]["Location Upright"] is None
+    assert {"Control Arm/Location Chassis Back", "Tierod/Location Upright"} <= set(
+        data["_hardpoints_placeholders"]
+    )
+    geometry = simple_yaml(export_text(broken, "open-kinematics")[0])
+    assert geometry["hardpoints"]["lower_wishbone_inboard_rear"] is None
+    assert geometry["hardpoints"]["trackrod_outboard"] is None
+
+
+def test_a_right_hand_corner_is_written_as_the_left(mcpherson):
+    _, result = mcpherson
+    right = copy.deepcopy(result)
+    for joint in right.joints:
+        joint.location = joint.location * [1.0, -1.0, 1.0]
+        joint.axis = None if joint.axis is None else joint.axis * [1.0, -1.0, 1.0]
+    rows, mirrored = (
+        hardpoint_rows(export_text(result, "adams")[0]),
+        hardpoint_rows(export_text(right, "adams")[0]),
+    )
+    for name in rows:
+        np.testing.assert_allclose(mirrored[name][1], rows[name][1], rtol=0, atol=1e-9)
+    _, warnings = export_text(right, "adams", side="left")
+    assert any("--side left" in w and "negative y" in w for w in warnings)
+
+
+# ---------------------------------------------------------------------------------- chrono
+def test_chrono_macpherson_has_the_templates_members_in_metres(mcpherson):
+    _, result = mcpherson
+    text, warnings = export_text(result, "chrono")
+    data = json.loads(text)
+    assert key_tree(data) == CHRONO_MACPHERSON
+    assert data["Type"] == "Suspension" and data["Template"] == "MacPhersonStrut"
+
+    def m(joint):
+        return result.joint(joint).location / 1000.0
+
+    arm = data["Control Arm"]
+    np.testing.assert_allclose(arm["Location Chassis Front"], m("bushing_B"), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(arm["Location Chassis Back"], m("bushing_A"), rtol=0, atol=1e-9)
+    ball = 0.5 * (m("front_ball") + m("rear_ball"))  # one lower arm for two: the midpoint, said in a warning
+    np.testing.assert_allclose(arm["Location Upright"], ball, rtol=0, atol=1e-9)
+    assert any("midpoint" in w and "Control Arm/Location Upright" in w for w in warnings)
+    np.testing.assert_allclose(data["Tierod"]["Location Chassis"], m("tie_rod_inner"), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(data["Tierod"]["Location Upright"], m("tie_rod_outer"), rtol=0, atol=1e-9)
+    top, axis = m("strut"), result.joint("strut").axis
+    for element in ("Spring", "Shock"):
+        np.testing.assert_allclose(data[element]["Location Chassis"], top, rtol=0, atol=1e-9)
+        low = np.array(data[element]["Location Upright"])
+        offset = low - top
+        assert np.linalg.norm(offset - np.dot(offset, axis) * axis) < 1e-12  # on the strut axis
+        assert abs(np.dot(ball - low, axis)) < 1e-12  # where it passes nearest the ball joint
+    assert sorted(nulls(data)) == sorted(data["_hardpoints_placeholders"])
+    assert "Spindle/Mass" in data["_hardpoints_placeholders"]
+    assert any("Spindle/Mass" in w and "null" in w for w in warnings)
+
+
+def test_chrono_double_wishbone_puts_the_pivots_on_the_true_axes(wishbone):
+    simulation, result = wishbone
+    text, warnings = export_text(result, "chrono")
+    data = json.loads(text)
+    assert key_tree(data) == CHRONO_DOUBLE_WISHBONE and data["Template"] == "DoubleWishbone"
+    truth = simulation.model.hardpoints
+    for arm, prefix in (("Upper Control Arm", "upper"), ("Lower Control Arm", "lower")):
+        front = np.array(data[arm]["Location Chassis Front"]) * 1000.0
+        back = np.array(data[arm]["Location Chassis Back"]) * 1000.0
+        np.testing.assert_allclose(
+            data[arm]["Location Upright"], result.joint(f"{prefix}_ball").location / 1000.0, rtol=0, atol=1e-9
+        )
+        # on the model's own pivot axis (through its two bushings), 200 mm apart, front first
+        a, b = np.asarray(truth[f"{prefix}_front"]), np.asarray(truth[f"{prefix}_rear"])
+        u = (a - b) / np.linalg.norm(a - b)
+        for p in (front, back):
+            assert np.linalg.norm((p - b) - np.dot(p - b, u) * u) < 1e-6
+        assert np.linalg.norm(front - back) == pytest.approx(200.0, abs=1e-9) and front[0] > back[0]
+        np.testing.assert_allclose(0.5 * (front + back), result.joint(f"{prefix}_pivot").location, atol=1e-9)
+    assert (
+        data["Spring"]["Location Chassis"] is None
+        and "Spring/Location Chassis" in data["_hardpoints_placeholders"]
+    )
+    assert any("pivot axis" in w for w in warnings)
+
+
+def test_chrono_needs_a_strut_or_an_upper_arm(wishbone):
+    _, result = wishbone
+    lower_only = copy.deepcopy(result)
+    lower_only.joints = [j for j in lower_only.joints if j.name != "upper_pivot" and j.name != "upper_ball"]
+    with pytest.raises(InputError, match="chrono: the result has neither a strut top mount"):
+        export_text(lower_only, "chrono")
+
+
+# ------------------------------------------------------------------------- open-kinematics
+def test_open_kinematics_geometry_in_mm(mcpherson, wishbone):
+    _, result = mcpherson
+    text, warnings = export_text(result, "open-kinematics")
+    data = simple_yaml(text)
+    assert (data["type"], data["units"], data["side"], data["name"]) == (
+        "macpherson",
+        "MILLIMETERS",
+        "left",
+        "mcpherson",
+    )
+    points = data["hardpoints"]
+    expected = {
+        "lower_wishbone_inboard_front": "bushing_B",
+        "lower_wishbone_inboard_rear": "bushing_A",
+        "strut_top": "strut",
+        "trackrod_inboard": "tie_rod_inner",
+        "trackrod_outboard": "tie_rod_outer",
+    }
+    for name, joint in expected.items():
+        np.testing.assert_allclose(points[name], result.joint(joint).location, rtol=0, atol=1e-9)
+    ball = 0.5 * (result.joint("front_ball").location + result.joint("rear_ball").location)
+    np.testing.assert_allclose(points["lower_wishbone_outboard"], ball, rtol=0, atol=1e-9)
+    for name in ("strut_bottom", "axle_inboard", "axle_outboard"):
+        assert points[name] is None
+        assert any(f"{name} is null" in w for w in warnings)
+    yaml = pytest.importorskip("yaml")
+    loaded = yaml.safe_load(text)
+    assert loaded["hardpoints"]["strut_top"] == dict(zip("xyz", points["strut_top"].tolist(), strict=True))
+
+    _, result = wishbone
+    points = simple_yaml(export_text(result, "open-kinematics")[0])["hardpoints"]
+    np.testing.assert_allclose(
+        points["upper_wishbone_outboard"], result.joint("upper_ball").location, atol=1e-9
+    )
+    np.testing.assert_allclose(
+        points["lower_wishbone_outboard"], result.joint("lower_ball").location, atol=1e-9
+    )
+
+
+def test_an_unknown_format_is_refused(mcpherson):
+    with pytest.raises(InputError, match="unknown export format 'csv'; known formats are adams, chrono"):
+        export_text(mcpherson[1], "csv")
+
+
+def test_the_docs_give_the_default_names_and_the_pivot_spacing_of_the_code():
+    from pathlib import Path
+
+    from hardpoints.io.export import DEFAULT_NAMES, PIVOT_HALF_SPACING_MM
+
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "export.md").read_text(encoding="utf-8")
+    rows = {
+        (cells[1].strip("`"), cells[2]): cells[3].split()[0].strip("`")
+        for line in docs.splitlines()
+        if line.startswith("| `") and len(cells := [c.strip() for c in line.strip("|").split("|")]) == 4
+        and cells[2] in {"spherical", "elastic", "strut", "revolute", "spherical_translational"}
+    }  # fmt: skip
+    assert rows == dict(DEFAULT_NAMES)
+    assert f"{2 * PIVOT_HALF_SPACING_MM:g} mm apart" in " ".join(docs.split())

@@ -1,0 +1,362 @@
+"""Suspension characteristics: signs on hand-built cases, the mcpherson model against geometry
+computed here from the simulator's true poses, noise against the propagated sigma, the files."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import hardpoints as hp
+from hardpoints import sim
+from hardpoints.errors import MechanismError
+from hardpoints.io.result import read_result, write_result_json
+from hardpoints.io.table import print_joint_table
+from hardpoints.mechanism import Mechanism
+from hardpoints.suspension import SuspensionSpec, axis_figures, characteristics, wheel_angles
+
+WHEEL = [0.0, 750.0, 300.0]
+PATCH = [0.0, 750.0, 0.0]
+
+
+def _spec(side: str = "left", **extra) -> SuspensionSpec:
+    sign = 1.0 if side == "left" else -1.0
+    return SuspensionSpec(
+        upright="spindle",
+        wheel_centre=[0.0, sign * 750.0, 300.0],
+        spin_axis=[0.0, sign, 0.0],
+        contact_patch=[0.0, sign * 750.0, 0.0],
+        side=side,
+        chassis="chassis",
+        **extra,
+    )
+
+
+# ------------------------------------------------------------------------- signs
+def test_kingpin_tilted_inboard_by_10_deg_and_its_mirror() -> None:
+    tilt = math.radians(10.0)
+    # left: through the ground 40 mm inboard of the patch, the top leaning to -Y (inboard)
+    left = axis_figures([0.0, 710.0, 0.0], [0.0, -math.sin(tilt), math.cos(tilt)], _spec("left"))
+    right = axis_figures([0.0, -710.0, 0.0], [0.0, math.sin(tilt), math.cos(tilt)], _spec("right"))
+    for figures in (left, right):
+        assert figures["kingpin_inclination_deg"] == pytest.approx(10.0, abs=1e-12)
+        assert figures["caster_deg"] == pytest.approx(0.0, abs=1e-12)
+        assert figures["scrub_radius_mm"] == pytest.approx(40.0, abs=1e-9)
+        assert figures["mechanical_trail_mm"] == pytest.approx(0.0, abs=1e-9)
+        # at the wheel centre's height the axis is 300 tan(10 deg) further inboard
+        assert figures["kingpin_offset_mm"] == pytest.approx(40.0 + 300.0 * math.tan(tilt), abs=1e-9)
+        assert figures["spindle_length_mm"] == pytest.approx((40.0 + 300.0 * math.tan(tilt)) * math.cos(tilt))
+    # the sense in which the axis is given does not matter
+    flipped = axis_figures([0.0, 710.0, 0.0], [0.0, math.sin(tilt), -math.cos(tilt)], _spec("left"))
+    assert flipped["kingpin_inclination_deg"] == pytest.approx(10.0)
+
+
+def test_caster_and_trail_signs() -> None:
+    caster = math.radians(5.0)
+    # top leaning rearward (-X), meeting the ground 20 mm ahead of the patch
+    figures = axis_figures([20.0, 750.0, 0.0], [-math.sin(caster), 0.0, math.cos(caster)], _spec())
+    assert figures["caster_deg"] == pytest.approx(5.0, abs=1e-12)
+    assert figures["mechanical_trail_mm"] == pytest.approx(20.0, abs=1e-12)
+    assert figures["kingpin_inclination_deg"] == pytest.approx(0.0, abs=1e-12)
+    assert figures["scrub_radius_mm"] == pytest.approx(0.0, abs=1e-12)
+
+
+def _rz(deg: float) -> np.ndarray:
+    return Rotation.from_euler("z", deg, degrees=True).as_matrix()
+
+
+def _rx(deg: float) -> np.ndarray:
+    return Rotation.from_euler("x", deg, degrees=True).as_matrix()
+
+
+def test_camber_toe_and_steer_signs_on_both_sides() -> None:
+    # left: the front of the wheel turned to -Y (inboard) is toe-in, and a right turn (negative steer)
+    camber, toe, heading = wheel_angles(_rz(-1.0), _spec("left"))
+    assert (toe, heading, camber) == pytest.approx((1.0, -1.0, 0.0), abs=1e-12)
+    # right: the front turned to +Y (inboard) is toe-in, and a left turn
+    camber, toe, heading = wheel_angles(_rz(1.0), _spec("right"))
+    assert (toe, heading, camber) == pytest.approx((1.0, 1.0, 0.0), abs=1e-12)
+    # the top of the wheel leaning outboard is positive camber: +Y on the left, -Y on the right
+    assert wheel_angles(_rx(-2.0), _spec("left"))[0] == pytest.approx(2.0, abs=1e-12)
+    assert wheel_angles(_rx(2.0), _spec("right"))[0] == pytest.approx(2.0, abs=1e-12)
+
+
+# ------------------------------------------------------------------------- the model
+def _true_relative(simulation, body: str) -> tuple[np.ndarray, np.ndarray]:
+    """The true poses of ``body`` relative to the reference load case (the chassis is the ground)."""
+    names = simulation.model.body_names
+    b = names.index(body)
+    R, t = simulation.equilibrium.R_g_b[:, b], simulation.equilibrium.t_g_b[:, b]
+    ref = simulation.load_cases.index(simulation.reference)
+    R_rel = R @ R[ref].T  # x_l = R_l R_ref^T (x_ref - t_ref) + t_l
+    t_rel = t - np.einsum("lij,j->li", R_rel, t[ref])
+    return R_rel, t_rel
+
+
+def _true_axis_by_hand(simulation, minus: int, plus: int, rack_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """The steer axis: the twist of the spindle at the reference, by central differences of its true
+    rotation vector and translation between two rack cases (scipy's rotation vectors)."""
+    R, t = _true_relative(simulation, "spindle")
+    w = (Rotation.from_matrix(R[plus]).as_rotvec() - Rotation.from_matrix(R[minus]).as_rotvec()) / rack_step
+    v = (t[plus] - t[minus]) / rack_step
+    point = np.cross(w, v) / (w @ w)
+    u = w / np.linalg.norm(w)
+    return point, (u if u[2] > 0 else -u)
+
+
+def _trig(point: np.ndarray, u: np.ndarray) -> dict[str, float]:
+    """Kingpin inclination, caster, scrub, trail and offset of a left corner, by hand."""
+    dx, dy, dz = u
+    kpi = math.degrees(math.atan(-dy / dz))  # front view, the top leaning to -Y is inboard
+    caster = math.degrees(math.atan(-dx / dz))  # side view, the top leaning to -X is rearward
+    down = (0.0 - point[2]) / dz
+    ground = point + down * u
+    up = (300.0 - point[2]) / dz
+    at_centre = point + up * u
+    offset = np.asarray(WHEEL) - point
+    return {
+        "kingpin_inclination_deg": kpi,
+        "caster_deg": caster,
+        "scrub_radius_mm": PATCH[1] - ground[1],
+        "mechanical_trail_mm": ground[0] - PATCH[0],
+        "kingpin_offset_mm": WHEEL[1] - at_centre[1],
+        "spindle_length_mm": float(np.linalg.norm(offset - (offset @ u) * u)),
+    }
+
+
+@pytest.fixture(scope="module")
+def model():
+    return sim.load_model("mcpherson")
+
+
+def test_the_model_carries_its_suspension_table(model) -> None:
+    spec = model.suspension
+    assert spec.upright == "spindle" and spec.side == "left"
+    # the wheel centre is the contact patch raised by the loaded radius, 300 mm
+    np.testing.assert_array_equal(spec.wheel_centre, model.hardpoints["contact_patch"] + [0.0, 0.0, 300.0])
+    np.testing.assert_array_equal(spec.ground_point, model.hardpoints["contact_patch"])
+
+
+def test_noise_free_steer_axis_matches_the_true_motion(model) -> None:
+    """Rack steps of 0.01 mm: the code's steer axis from the marks against the twist computed here from
+    the simulator's poses, and the characteristics by explicit trigonometry, to 1e-6 (deg, mm)."""
+    h = 0.01
+    simulation = sim.simulate(model, fz=[4000.0], rack=[-h, 0.0, h])
+    corner = characteristics(simulation.truth, simulation.measurement, model.suspension)
+    assert "differ only in rack travel" in corner.steer_axis_source
+    point, u = _true_axis_by_hand(simulation, 0, 2, 2 * h)
+    expected = _trig(point, u)
+    for key, value in expected.items():
+        assert corner.reference[key] == pytest.approx(value, abs=1e-6), key
+    np.testing.assert_allclose(corner.steer_axis_direction, u, atol=1e-8)
+
+
+def test_noise_free_identification_per_load_case_and_curves(model) -> None:
+    """The paper's 9 load cases: camber, toe, wheel centre and steer angle per load case against the
+    true spindle poses, to 1e-6; the curves' slopes against a line fitted here to those truths."""
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    result = hp.identify(simulation.measurement, simulation.mechanism)
+    s = result.suspension
+    R, t = _true_relative(simulation, "spindle")
+    a = R @ np.array([0.0, 1.0, 0.0])
+    camber = np.degrees(np.arcsin(-a[:, 2]))
+    toe = np.degrees(np.arctan2(a[:, 0], a[:, 1]))
+    centre = R @ np.asarray(WHEEL) + t
+    np.testing.assert_allclose(s["camber_deg"], camber, atol=1e-6)
+    np.testing.assert_allclose(s["toe_deg"], toe, atol=1e-6)
+    np.testing.assert_allclose(s["steer_angle_deg"], -(toe - toe[4]), atol=1e-6)  # left: toe-in steers right
+    np.testing.assert_allclose(s["wheel_centre_per_load_case_mm"], centre, atol=1e-6)
+    labels = simulation.load_cases
+    bump = [labels.index(f"fz{fz}_rack0") for fz in (1000, 4000, 7000)]
+    travel = centre[bump, 2] - centre[4, 2]
+    for key, y in (("bump_steer_deg_per_m", toe), ("camber_gain_deg_per_m", camber)):
+        slope = np.polyfit(travel, y[bump], 1)[0] * 1000.0  # three cases: a line (no test of a square)
+        assert s["curves"][key]["degree"] == 1
+        assert s["curves"][key]["slope"] == pytest.approx(slope, abs=1e-6)
+    steer = [labels.index(f"fz4000_rack{r}") for r in (-40, 0, 40)]
+    ratio = np.polyfit([-40.0, 0.0, 40.0], -(toe[steer] - toe[4]), 1)[0]
+    assert s["curves"]["steer_ratio_deg_per_mm"]["slope"] == pytest.approx(ratio, abs=1e-9)
+    # the steer axis of those cases: central differences over +-40 mm, computed here
+    point, u = _true_axis_by_hand(simulation, steer[0], steer[2], 80.0)
+    for key, value in _trig(point, u).items():
+        assert s["reference"][key] == pytest.approx(value, abs=1e-6), key
+
+
+def test_noise_is_within_the_propagated_sigma(model) -> None:
+    """0.02 mm of noise, 4 seeds: every reference figure within 4 sigma of the noise-free truth
+    computed here, and the errors' rms in sigmas plausible."""
+    truth_sim = sim.simulate(model, fz=[4000.0], rack=[-40.0, 0.0, 40.0])
+    truth = _trig(*_true_axis_by_hand(truth_sim, 0, 2, 80.0))
+    z = []
+    for seed in range(4):
+        simulation = sim.simulate(model, fz=[4000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=seed)
+        corner = characteristics(
+            hp.identify(simulation.measurement, simulation.mechanism, uncertainty="none"),
+            simulation.measurement,
+            model.suspension,
+        )
+        z += [(corner.reference[k] - truth[k]) / corner.sigma[k] for k in truth]
+    z = np.array(z)
+    assert np.abs(z).max() < 4.0
+    assert 0.3 < np.sqrt(np.mean(z**2)) < 2.0
+
+
+# ------------------------------------------------------------------------- named joints
+def _rigid_with(steer_axis):
+    model = sim.load_model("mcpherson-rigid")
+    return model, SuspensionSpec(
+        upright="spindle",
+        wheel_centre=WHEEL,
+        spin_axis=[0.0, 1.0, 0.0],
+        tyre_radius=300.0,
+        steer_axis=steer_axis,
+        chassis="chassis",
+    )
+
+
+def test_steer_axis_through_two_joints_with_its_sigma() -> None:
+    """A line through two identified ball joints (a geometric check of the named path): noise-free
+    against the true locations by hand; with noise, sigma from the joints' covariances checked by
+    finite differences of the trigonometry done here."""
+    model, spec = _rigid_with(("front_ball", "tie_rod_outer"))
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    mechanism = Mechanism(simulation.mechanism.name, simulation.mechanism.joints, suspension=spec)
+    result = hp.identify(simulation.measurement, mechanism)
+    a, b = (simulation.truth.joint(n).location for n in spec.steer_axis)
+    u = (b - a) / np.linalg.norm(b - a)
+    u = u if u[2] > 0 else -u
+    for key, value in _trig(a, u).items():
+        assert result.suspension["reference"][key] == pytest.approx(value, abs=1e-6), key
+    assert "front_ball" in result.suspension["steer_axis_source"]
+    noisy = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=3)
+    result = hp.identify(
+        noisy.measurement, Mechanism(noisy.mechanism.name, noisy.mechanism.joints, suspension=spec)
+    )
+    ja, jb = (result.joint(n) for n in spec.steer_axis)
+
+    def kpi(pa, pb):
+        d = pb - pa
+        d = d if d[2] > 0 else -d
+        return math.degrees(math.atan(-d[1] / d[2]))
+
+    g = np.zeros(6)
+    for k in range(6):
+        step = np.zeros(6)
+        step[k] = 1e-4
+        g[k] = (
+            kpi(ja.location + step[:3], jb.location + step[3:])
+            - kpi(ja.location - step[:3], jb.location - step[3:])
+        ) / 2e-4
+    sigma = math.sqrt(g[:3] @ ja.covariance_mm2 @ g[:3] + g[3:] @ jb.covariance_mm2 @ g[3:])
+    assert result.suspension["reference_sigma"]["kingpin_inclination_deg"] == pytest.approx(sigma, rel=1e-5)
+
+
+# ------------------------------------------------------------------------- files
+def test_mechanism_file_round_trip_and_errors(tmp_path) -> None:
+    text = """
+name = "corner"
+[[joints]]
+name = "ball"
+type = "spherical"
+parts = ["spindle", "arm"]
+[[joints]]
+name = "top"
+type = "spherical"
+parts = ["spindle", "chassis"]
+[[joints]]
+name = "pivot"
+type = "revolute"
+parts = ["chassis", "arm"]
+[suspension]
+side = "right"
+upright = "spindle"
+wheel_centre = [0.0, -760.0, 300.0]
+spin_axis = [0.0, -2.0, 0.0]
+tyre_radius = 300.0
+steer_axis = ["ball", "top"]
+"""
+    path = tmp_path / "m.toml"
+    path.write_text(text)
+    mechanism = hp.read_mechanism(path)
+    spec = mechanism.suspension
+    assert spec.side == "right" and spec.steer_axis == ("ball", "top")
+    np.testing.assert_array_equal(spec.spin_axis, [0.0, -1.0, 0.0])
+    np.testing.assert_array_equal(spec.ground_point, [0.0, -760.0, 0.0])
+    again = Mechanism.from_dict(tomllib.loads(mechanism.to_toml()), "again.toml").suspension
+    assert (again.side, again.steer_axis, again.tyre_radius) == ("right", ("ball", "top"), 300.0)
+    for old, new, message in (
+        ('upright = "spindle"', 'upright = "hub"', "upright 'hub' is not a part"),
+        ("tyre_radius = 300.0", "tyre_radius = 300.0\ncontact_patch = [0.0, -760.0, 0.0]", "not both"),
+        ("tyre_radius = 300.0", "", "not neither"),
+        ("spin_axis = [0.0, -2.0, 0.0]", "spin_axis = [0.0, 1.0, 0.0]", "points inboard"),
+        ('side = "right"', 'side = "middle"', "side"),
+        ('steer_axis = ["ball", "top"]', 'steer_axis = ["ball", "nope"]', "no joint 'nope'"),
+        ('side = "right"', 'side = "right"\nframe = "SAE"', "frame: not supported yet"),
+        ('side = "right"', 'side = "right"\ncamber = 1', "unknown key 'camber'"),
+    ):
+        path.write_text(text.replace(old, new))
+        with pytest.raises(MechanismError, match=message) as error:
+            hp.read_mechanism(path)
+        assert str(path) in str(error.value) and "[suspension]" in str(error.value)
+
+
+def test_result_json_round_trip_and_table(tmp_path, model) -> None:
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=0)
+    result = hp.identify(simulation.measurement, simulation.mechanism)
+    path = tmp_path / "r.json"
+    write_result_json(result, path)
+    back = read_result(path)
+    assert back.suspension.keys() == result.suspension.keys()
+    assert back.suspension["reference"] == result.suspension["reference"]
+    assert back.suspension["reference_sigma"] == result.suspension["reference_sigma"]
+    np.testing.assert_array_equal(back.suspension["toe_deg"], result.suspension["toe_deg"])
+
+    def plain(value):  # NaN (a sigma with no residual degree of freedom) as None, to compare
+        if isinstance(value, dict):
+            return {k: plain(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [plain(v) for v in value]
+        return None if isinstance(value, float) and math.isnan(value) else value
+
+    assert plain(back.suspension) == plain(result.suspension)
+    assert math.isnan(back.suspension["curves"]["bump_steer_deg_per_m"]["sigma"])  # 2 cases: null
+    assert read_result(path).suspension is not None
+    import io as _io
+
+    stream = _io.StringIO()
+    print_joint_table(result, stream)
+    text = stream.getvalue()
+    assert "kingpin inclination" in text and "+-" in text and "steer ratio" in text
+
+
+# --------------------------------------------------------------------- roll centre
+def test_roll_centre_from_the_front_view_instant_centre_of_the_true_motion(model) -> None:
+    """Bump steps of 10 N at rack 0: the code's roll-centre height from the marks against the one
+    constructed here from the simulator's true spindle poses: the front-view instant centre is the
+    point of the wheel's transverse plane whose velocity has no Y and Z component (solved as a
+    2 x 2 linear system), the roll centre where the line from the contact patch through it meets
+    y = 0 (one corner, symmetry); to 1e-3 mm. No load case steers: no default steer axis."""
+    simulation = sim.simulate(model, fz=[3990.0, 4000.0, 4010.0])  # labels fz3990, ...: no rack
+    corner = characteristics(simulation.truth, simulation.measurement, model.suspension)
+    assert corner.steer_axis_source.startswith("none: no load case differs in rack travel")
+    assert all(math.isnan(v) for v in corner.reference.values())
+    R, t = _true_relative(simulation, "spindle")
+    z = (R @ np.asarray(WHEEL) + t)[:, 2]  # the wheel centre's height: the motion's parameter
+    w = (Rotation.from_matrix(R[2]).as_rotvec() - Rotation.from_matrix(R[0]).as_rotvec()) / (z[2] - z[0])
+    v = (t[2] - t[0]) / (z[2] - z[0])
+    x = PATCH[0]
+    # velocity v + w x p of p = (x, y, z): its y and z components vanish
+    A = np.array([[0.0, -w[0]], [w[0], 0.0]])  # d(y-, z-components)/d(y, z)
+    b = -np.array([v[1] + w[2] * x, v[2] - w[1] * x])
+    y_ic, z_ic = np.linalg.solve(A, b)
+    height = z_ic * (0.0 - PATCH[1]) / (y_ic - PATCH[1])
+    rolling = corner.roll_centre
+    assert rolling["height_mm"] == pytest.approx(height, abs=1e-3)
+    assert 0.0 < rolling["height_mm"] < 300.0  # a McPherson's: between the ground and the wheel centre
+    # the code fits a quadratic through the three cases, the test takes a central difference: the
+    # steps in wheel travel are not quite equal, so the instant centre, 2.8 m away, agrees to 1e-5
+    np.testing.assert_allclose(rolling["instant_centre_mm"][1:], [y_ic, z_ic], rtol=1e-5)
+    assert "symmetry" in rolling["source"]
