@@ -294,7 +294,7 @@ steer_axis = ["ball", "top"]
         ("spin_axis = [0.0, -2.0, 0.0]", "spin_axis = [0.0, 1.0, 0.0]", "points inboard"),
         ('side = "right"', 'side = "middle"', "side"),
         ('steer_axis = ["ball", "top"]', 'steer_axis = ["ball", "nope"]', "no joint 'nope'"),
-        ('side = "right"', 'side = "right"\nframe = "SAE"', "frame: not supported yet"),
+        ('side = "right"', 'side = "right"\nframe = "SAE"', "frame: expected a table"),
         ('side = "right"', 'side = "right"\ncamber = 1', "unknown key 'camber'"),
     ):
         path.write_text(text.replace(old, new))
@@ -360,3 +360,47 @@ def test_roll_centre_from_the_front_view_instant_centre_of_the_true_motion(model
     # steps in wheel travel are not quite equal, so the instant centre, 2.8 m away, agrees to 1e-5
     np.testing.assert_allclose(rolling["instant_centre_mm"][1:], [y_ic, z_ic], rtol=1e-5)
     assert "symmetry" in rolling["source"]
+
+
+# ---------------------------------------------------------------------------- frame
+def test_a_cmm_set_up_otherwise_gives_the_same_characteristics_through_the_frame_entry(model) -> None:
+    """The same corner measured in a CMM frame turned by 30 degrees and moved: with the frame entry
+    that maps it back, identify gives the characteristics of the vehicle frame, to 1e-6."""
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    straight = hp.identify(simulation.measurement, simulation.mechanism).suspension
+    R_vc = Rotation.from_rotvec([0.1, -0.2, 0.5]).as_matrix()  # vehicle from CMM
+    t_vc = np.array([1200.0, -300.0, 50.0])
+    m = simulation.measurement
+    cmm = hp.Measurement((m.points - t_vc) @ R_vc, m.load_cases, m.parts, m.marks, m.reference, m.source)
+    spec = model.suspension
+    in_cmm = SuspensionSpec(
+        upright=spec.upright,
+        wheel_centre=R_vc.T @ (spec.wheel_centre - t_vc),
+        spin_axis=R_vc.T @ spec.spin_axis,
+        contact_patch=R_vc.T @ (spec.ground_point - t_vc),
+        side=spec.side,
+        chassis=spec.chassis,
+        R_vehicle_cmm=R_vc,
+        t_vehicle_cmm=t_vc,
+    )
+    text = "\n".join(in_cmm.to_toml(lambda v: f'"{v}"'))
+    assert SuspensionSpec.from_dict(tomllib.loads(text)["suspension"]).R_vehicle_cmm == pytest.approx(R_vc)
+    mechanism = Mechanism(name="turned", joints=simulation.mechanism.joints, suspension=in_cmm)
+    turned = hp.identify(cmm, mechanism).suspension
+    for key, value in straight["reference"].items():
+        assert turned["reference"][key] == pytest.approx(value, abs=1e-6), key
+    np.testing.assert_allclose(turned["camber_deg"], straight["camber_deg"], atol=1e-6)
+    np.testing.assert_allclose(
+        turned["roll_centre"]["height_mm"], straight["roll_centre"]["height_mm"], atol=1e-6
+    )
+    assert "frame entry" in turned["frame"]
+    with pytest.raises(MechanismError, match="frame.rotation is not a rotation"):
+        SuspensionSpec.from_dict(
+            {"upright": "spindle", "wheel_centre": WHEEL, "spin_axis": [0, 1, 0], "tyre_radius": 300.0,
+             "frame": {"rotation": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}}
+        )  # fmt: skip
+    with pytest.raises(MechanismError, match="frame: expected a table"):
+        SuspensionSpec.from_dict(
+            {"upright": "spindle", "wheel_centre": WHEEL, "spin_axis": [0, 1, 0], "tyre_radius": 300.0,
+             "frame": {"origin": [0, 0, 0]}}
+        )  # fmt: skip

@@ -14,16 +14,18 @@ wheel) and where the wheel is in the reference load case::
     steer_axis = ["lower_ball", "strut"]   # optional: two joints whose locations define it
     steer_input = "rack"                   # optional: the input of the load-case labels that steers
 
-Frame: the frame of the reference load case (the CMM frame) is taken as the vehicle frame of
-ISO 8855: X forward, Y left, Z up, mm. The ground is the plane through the contact patch normal
-to Z. A ``frame`` entry (another orientation of the CMM) is not supported yet. Definitions and
-signs: docs/suspension.md.
+Frame: the characteristics are given in the vehicle frame of ISO 8855: X forward, Y left, Z up,
+mm; the ground is the plane through the contact patch normal to Z. By default the frame of the
+reference load case (the CMM frame, in which every joint is given, and the points of this table)
+is that frame; when the CMM was set up otherwise, ``frame = {rotation = [[...], [...], [...]],
+translation = [x, y, z]}`` gives ``x_vehicle = rotation @ x_cmm + translation`` (mm). Definitions
+and signs: docs/suspension.md.
 """
 
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -107,6 +109,11 @@ class SuspensionSpec:
         is named by most joints of the mechanism.
     steer_input : str
         The input of the load-case labels (``fz4000_rack-40``) that steers; default ``rack``.
+    R_vehicle_cmm : array_like, shape (3, 3), optional
+        The ``frame`` entry: the rotation from the CMM frame of the reference load case to the
+        vehicle frame (a proper rotation, to 1e-6); default: the identity.
+    t_vehicle_cmm : array_like, shape (3,), mm, optional
+        Its translation: ``x_vehicle = R_vehicle_cmm @ x_cmm + t_vehicle_cmm``.
     source : str, optional
         Where it was read from, for the messages.
 
@@ -126,6 +133,8 @@ class SuspensionSpec:
     steer_axis: tuple[str, str] | None = None
     chassis: str | None = None
     steer_input: str = "rack"
+    R_vehicle_cmm: np.ndarray | None = None
+    t_vehicle_cmm: np.ndarray | None = None
     source: str | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -147,7 +156,8 @@ class SuspensionSpec:
         if np.linalg.norm(axis) < 1e-9:
             raise MechanismError(f"{where}: spin_axis: a zero vector; give the wheel's spin axis, outboard")
         axis = axis / np.linalg.norm(axis)
-        if axis @ self.outboard <= 0.0:
+        self._check_frame(where)
+        if (self.rotation @ axis) @ self.outboard <= 0.0:
             raise MechanismError(
                 f"{where}: spin_axis {axis.round(6).tolist()} points inboard for a {self.side} corner "
                 f"(outboard is {self.outboard.tolist()}): give it pointing outboard"
@@ -189,6 +199,46 @@ class SuspensionSpec:
                 )
             object.__setattr__(self, "steer_axis", (pair[0], pair[1]))
 
+    def _check_frame(self, where: str) -> None:
+        R, t = self.R_vehicle_cmm, self.t_vehicle_cmm
+        if R is None and t is None:
+            return
+        R = np.eye(3) if R is None else np.asarray(R, dtype=float)
+        if R.shape != (3, 3) or not np.isfinite(R).all():
+            raise MechanismError(f"{where}: frame.rotation: expected 3 rows of 3 numbers")
+        if np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+            raise MechanismError(
+                f"{where}: frame.rotation is not a rotation (its rows must be orthonormal to 1e-6, its "
+                "determinant +1): give the vehicle's X, Y and Z axes in CMM coordinates as its rows"
+            )
+        u, _, vt = np.linalg.svd(R)
+        R = u @ vt  # the nearest rotation
+        t = np.zeros(3) if t is None else _vector(t, f"{where}: frame.translation", "mm")
+        for value in (R, t):
+            value.setflags(write=False)
+        object.__setattr__(self, "R_vehicle_cmm", R)
+        object.__setattr__(self, "t_vehicle_cmm", t)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """(3, 3): ``R_vehicle_cmm``, the identity without a ``frame`` entry."""
+        return np.eye(3) if self.R_vehicle_cmm is None else self.R_vehicle_cmm
+
+    def in_vehicle_frame(self) -> SuspensionSpec:
+        """This table with its points in the vehicle frame and no ``frame`` entry (itself if none)."""
+        if self.R_vehicle_cmm is None:
+            return self
+        R, t = self.R_vehicle_cmm, self.t_vehicle_cmm
+        patch = None if self.contact_patch is None else R @ self.contact_patch + t
+        return replace(
+            self,
+            wheel_centre=R @ self.wheel_centre + t,
+            spin_axis=R @ self.spin_axis,
+            contact_patch=patch,
+            R_vehicle_cmm=None,
+            t_vehicle_cmm=None,
+        )
+
     @property
     def outboard(self) -> np.ndarray:
         """(3,): the outboard direction, +Y on the left, -Y on the right."""
@@ -209,14 +259,16 @@ class SuspensionSpec:
             raise MechanismError(f"{where}: expected a table, [suspension]")
         unknown = sorted(set(raw) - _KEYS)
         if unknown:
+            raise MechanismError(f"{where}: unknown key {unknown[0]!r}; expected some of {sorted(_KEYS)}")
+        frame = raw.get("frame")
+        if frame is not None and (
+            not isinstance(frame, dict) or not frame or set(frame) - {"rotation", "translation"}
+        ):
             raise MechanismError(
-                f"{where}: unknown key {unknown[0]!r}; expected some of {sorted(_KEYS - {'frame'})}"
+                f"{where}: frame: expected a table {{rotation = [[...], [...], [...]], translation = "
+                "[x, y, z]} (x_vehicle = rotation @ x_cmm + translation, mm)"
             )
-        if "frame" in raw:
-            raise MechanismError(
-                f"{where}: frame: not supported yet; the CMM frame is taken as ISO 8855 (X forward, Y left, "
-                "Z up): measure in that frame, or transform the marks, and leave frame out"
-            )
+        frame = frame or {}
         for key in ("upright", "wheel_centre", "spin_axis"):
             if key not in raw:
                 raise MechanismError(
@@ -233,6 +285,8 @@ class SuspensionSpec:
             steer_axis=raw.get("steer_axis"),
             chassis=raw.get("chassis"),
             steer_input=raw.get("steer_input", "rack"),
+            R_vehicle_cmm=frame.get("rotation"),
+            t_vehicle_cmm=frame.get("translation"),
             source=source,
         )
 
@@ -257,6 +311,9 @@ class SuspensionSpec:
             lines.append(f"steer_axis = [{quote(self.steer_axis[0])}, {quote(self.steer_axis[1])}]")
         if self.steer_input != "rack":
             lines.append(f"steer_input = {quote(self.steer_input)}")
+        if self.R_vehicle_cmm is not None:
+            rows = ", ".join(vector(row) for row in self.R_vehicle_cmm)
+            lines.append(f"frame = {{rotation = [{rows}], translation = {vector(self.t_vehicle_cmm)}}}")
         return lines
 
     def check_parts(self, mechanism) -> None:
@@ -409,6 +466,9 @@ class SuspensionCharacteristics:
     wheel_centre_mm : ndarray, shape (L, 3), mm
         Where the chassis sees the wheel centre.
     curves : dict of str to Curve or None
+    frame : str
+        The frame every point and angle is given in (the vehicle frame; with a ``frame`` entry, how
+        it was reached from the CMM frame).
     roll_centre : dict or None
         ``height_mm``, ``sigma_mm``, ``instant_centre_mm`` (3,), ``source``: from this corner alone,
         assuming left-right symmetry (:func:`roll_centre`); None without load cases of equal steer
@@ -430,6 +490,7 @@ class SuspensionCharacteristics:
     wheel_centre_mm: np.ndarray
     curves: dict[str, Curve | None]
     roll_centre: dict[str, Any] | None = None
+    frame: str = "ISO 8855 (X forward, Y left, Z up): the frame of the reference load case"
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form (``Result.suspension``): numbers, lists, units in the key names."""
@@ -439,7 +500,7 @@ class SuspensionCharacteristics:
             "axle": spec.axle,
             "upright": spec.upright,
             "chassis": self.chassis,
-            "frame": "ISO 8855 (X forward, Y left, Z up): the frame of the reference load case",
+            "frame": self.frame,
             "wheel_centre_mm": spec.wheel_centre.tolist(),
             "spin_axis": spec.spin_axis.tolist(),
             "contact_patch_mm": spec.ground_point.tolist(),
@@ -660,6 +721,24 @@ def characteristics(result, measurement: Measurement, spec: SuspensionSpec, *, c
     """
     if measurement.reference != result.reference_load_case:
         measurement = measurement.with_reference(result.reference_load_case)
+    frame = "ISO 8855 (X forward, Y left, Z up): the frame of the reference load case"
+    transform = (np.eye(3), np.zeros(3))
+    if spec.R_vehicle_cmm is not None:  # every point into the vehicle frame first
+        transform = (spec.R_vehicle_cmm, spec.t_vehicle_cmm)
+        R_vc, t_vc = transform
+        measurement = Measurement(
+            measurement.points @ R_vc.T + t_vc,
+            measurement.load_cases,
+            measurement.parts,
+            measurement.marks,
+            measurement.reference,
+            measurement.source,
+        )
+        spec = spec.in_vehicle_frame()
+        frame = (
+            "ISO 8855 (X forward, Y left, Z up): the vehicle frame, x_vehicle = R x_cmm + t by the "
+            f"[suspension] frame entry, R = {np.round(R_vc, 9).tolist()}, t = {np.round(t_vc, 9).tolist()} mm"
+        )
     if chassis is None:
         chassis = spec.chassis
     if chassis is None:
@@ -694,7 +773,7 @@ def characteristics(result, measurement: Measurement, spec: SuspensionSpec, *, c
         bump = np.arange(len(labels))
     # ------------------------------------------------------------- the steer axis
     if spec.steer_axis is not None:
-        point, direction, sigma, source, sigma_source = _joint_axis(result, spec)
+        point, direction, sigma, source, sigma_source = _joint_axis(result, spec, transform)
     elif parsed and not grouped:  # no load case steers: no instant steer axis
         point, direction = np.full(3, np.nan), np.full(3, np.nan)
         sigma = {key: float("nan") for key in REFERENCE_KEYS}
@@ -749,6 +828,7 @@ def characteristics(result, measurement: Measurement, spec: SuspensionSpec, *, c
         wheel_centre_mm=wheel,
         curves=curves,
         roll_centre=rolling,
+        frame=frame,
     )
 
 
@@ -764,19 +844,21 @@ def _chassis_upright(points: np.ndarray, ref: int) -> tuple[np.ndarray, np.ndarr
     return R, t, fitted
 
 
-def _joint_axis(result, spec: SuspensionSpec):
+def _joint_axis(result, spec: SuspensionSpec, transform: tuple[np.ndarray, np.ndarray]):
     """The steer axis through two joints' locations, and its characteristics' 1-sigma (the joints
-    taken as independent; central differences through the six coordinates)."""
+    taken as independent; central differences through the six coordinates); the locations are
+    brought into the vehicle frame by ``transform`` = (R, t)."""
     joints = [result.joint(name) for name in spec.steer_axis]
     for joint in joints:
         if joint.location is None or not np.isfinite(joint.location).all():
             raise MechanismError(f"[suspension]: steer_axis: joint {joint.name!r} has no location")
-    a, b = (np.asarray(j.location, dtype=float) for j in joints)
+    R_vc, t_vc = transform
+    a, b = (R_vc @ np.asarray(j.location, dtype=float) + t_vc for j in joints)
     h = _POINT_STEP_MM
     steps = np.concatenate([np.zeros((1, 6)), h * np.eye(6), -h * np.eye(6)])  # (13, 6)
     pa, pb = a + steps[:, :3], b + steps[:, 3:]
     figures = axis_figures(pa, pb - pa, spec)
-    covs = [j.covariance_mm2 for j in joints]
+    covs = [None if j.covariance_mm2 is None else R_vc @ j.covariance_mm2 @ R_vc.T for j in joints]
     sigma = {}
     if all(c is not None and np.isfinite(c).all() for c in covs):
         C = np.zeros((6, 6))
