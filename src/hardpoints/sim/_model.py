@@ -676,7 +676,7 @@ class _Parser:
     def parse_suspension(self, raw: Any) -> Any:
         """``[suspension]``: the mechanism file's table, points given as hardpoint names or [x, y, z]."""
         from ..errors import MechanismError
-        from ..suspension import SuspensionSpec
+        from ..mechanism import SuspensionSpec
 
         if not isinstance(raw, dict):
             raise self.fail("suspension", "expected a [suspension] table (see docs/suspension.md)")
