@@ -358,7 +358,8 @@ def test_open_kinematics_geometry_in_mm(mcpherson, wishbone):
     for name in ("strut_bottom", "axle_inboard", "axle_outboard"):
         assert points[name] is None
         assert any(f"{name} is null" in w for w in warnings)
-    yaml = pytest.importorskip("yaml")
+    import yaml  # a second, independent YAML reader (a test dependency)
+
     loaded = yaml.safe_load(text)
     assert loaded["hardpoints"]["strut_top"] == dict(zip("xyz", points["strut_top"].tolist(), strict=True))
 
