@@ -72,6 +72,17 @@ def test_export_refuses_to_write_over_its_input(cli, corner, snapshot):
         assert run.code == 1
         run.one_line_error(str(folder / target), "never writes over its inputs")
     assert snapshot(folder) == before
+    fit = folder / "fit.json"  # a fit given with --fit is an input too
+    fit.write_text("{}")
+    before = snapshot(folder)
+    run = cli("export", folder / "result.json", "--format", "chrono", "-o", fit, "--fit", fit)
+    assert run.code == 1
+    run.one_line_error(str(fit), "never writes over its inputs")
+    assert snapshot(folder) == before
+    run = cli("export", folder / "result.json", "--format", "chrono", "-o", folder / "c.json", "--fit", fit)
+    assert run.code == 1 and not (folder / "c.json").exists()  # a fit.json that is not one: refused
+    assert run.stderr.startswith(f"hardpoints: error: {fit}") and len(run.stderr.splitlines()) == 1
+    fit.unlink()
 
 
 def test_export_checks_its_output_before_any_work(cli, tmp_path):

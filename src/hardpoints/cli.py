@@ -487,6 +487,13 @@ def export_command(
             "--side", help="The side of the car the measured corner is on: left or right (default: from y)."
         ),
     ] = None,
+    fit: Annotated[
+        Path | None,
+        typer.Option(
+            "--fit",
+            help="A fit.json of the same mechanism: its bushing stiffnesses go to Chrono's Bushing Data.",
+        ),
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Do not say what was written.")] = False,
 ) -> None:
     """Write the hardpoints of RESULT_PATH for Adams/Car, Chrono::Vehicle or open-kinematics, in the
@@ -506,12 +513,14 @@ def export_command(
                 "the result file": result_path,
                 "its sidecar": io.sidecar_path(result_path),
                 "the mechanism file": mechanism,
+                "the fit file": fit,
             },
             stdout=("--output",),
         )
         result = io.read_result(result_path)
         mech = io.read_mechanism(mechanism) if mechanism is not None else None
-        text, warnings = io.export_text(result, format, mech, side=side)
+        fitted = io.read_fit(fit) if fit is not None else None
+        text, warnings = io.export_text(result, format, mech, side=side, fit=fitted)
         io.write_outputs([(outputs["--output"], text)])
     except HardpointsError as error:
         _fail(error)

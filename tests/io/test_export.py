@@ -392,3 +392,44 @@ def test_the_docs_give_the_default_names_and_the_pivot_spacing_of_the_code():
     }  # fmt: skip
     assert rows == dict(DEFAULT_NAMES)
     assert f"{2 * PIVOT_HALF_SPACING_MM:g} mm apart" in " ".join(docs.split())
+
+
+def test_a_fit_gives_chrono_the_bushing_data_of_the_control_arm(mcpherson, tmp_path):
+    # A fit's stiffnesses (N/mm, N*mm/rad) of the two arm bushings at the control arm's front and
+    # back points, as SI Chrono Bushing Data: constrained translations the radial stiffnesses in
+    # parallel, constrained rotations the conical ones plus the radial ones at their lever arms from
+    # the joint's centre, the free rotation the torsional ones; computed here from the numbers given.
+    _, result = mcpherson
+    given = {
+        "bushing_B": {"radial": 1250.0, "axial": 410.0, "torsional": 6.1e4, "conical": 1.1e6},
+        "bushing_A": {"radial": 5900.0, "axial": 1480.0, "torsional": 1.4e5, "conical": 2.9e6},
+    }
+    fit = {
+        "joints": [{"name": name, "model_element": name} for name in given],
+        "parameters": [
+            {"name": f"{name}.{key}", "value": value, "determined": True}
+            for name, values in given.items()
+            for key, value in values.items()
+        ],
+    }
+    data = json.loads(export_text(result, "chrono", fit=fit)[0])["Control Arm"]
+    front, back = (np.array(data[f"Location Chassis {k}"]) for k in ("Front", "Back"))  # m
+    centre = (front + back) / 2
+    bushing = data["Bushing Data"]
+    k_b, k_a = (given[n]["radial"] * 1e3 for n in ("bushing_B", "bushing_A"))  # N/m
+    assert bushing["Stiffness Linear"] == pytest.approx(k_b + k_a, rel=1e-12)
+    lever = k_b * np.sum((front - centre) ** 2) + k_a * np.sum((back - centre) ** 2)  # N*m/rad
+    conical = (given["bushing_B"]["conical"] + given["bushing_A"]["conical"]) * 1e-3
+    assert bushing["Stiffness Rotational"] == pytest.approx(conical + lever, rel=1e-12)
+    torsional = (given["bushing_B"]["torsional"] + given["bushing_A"]["torsional"]) * 1e-3
+    assert bushing["DOF"]["Stiffness Rotational"] == pytest.approx(torsional, rel=1e-12)
+    assert bushing["Damping Linear"] is None and bushing["DOF"]["Stiffness Linear"] == 0.0
+    # a stiffness the fit did not determine is a placeholder, not a number
+    fit["parameters"][3]["determined"] = False  # bushing_B.conical
+    text, warnings = export_text(result, "chrono", fit=fit)
+    loaded = json.loads(text)
+    assert loaded["Control Arm"]["Bushing Data"]["Stiffness Rotational"] is None
+    assert "Control Arm/Bushing Data/Stiffness Rotational" in loaded["_hardpoints_placeholders"]
+    assert any("Bushing Data from the fitted bushings at 2 point(s)" in w for w in warnings)
+    # without a fit: no Bushing Data, as before
+    assert "Bushing Data" not in json.loads(export_text(result, "chrono")[0])["Control Arm"]

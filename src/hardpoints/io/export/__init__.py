@@ -14,7 +14,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from ...errors import InputError
-from ._points import DEFAULT_NAMES, FRAME, PIVOT_HALF_SPACING_MM, CornerPoints, Hardpoint, corner_points
+from ._points import (
+    DEFAULT_NAMES,
+    FRAME,
+    PIVOT_HALF_SPACING_MM,
+    CornerPoints,
+    Hardpoint,
+    corner_points,
+    fitted_bushings,
+)
 
 __all__ = [
     "DEFAULT_NAMES",
@@ -58,7 +66,9 @@ FORMATS: Mapping[str, ExportFormat] = {
 }
 
 
-def export_text(result, format: str, mechanism=None, *, side: str | None = None) -> tuple[str, list[str]]:
+def export_text(
+    result, format: str, mechanism=None, *, side: str | None = None, fit: dict | None = None
+) -> tuple[str, list[str]]:
     """The hardpoints of ``result`` in an export format.
 
     Parameters
@@ -72,6 +82,9 @@ def export_text(result, format: str, mechanism=None, *, side: str | None = None)
         joints' names.
     side : {"left", "right"}, optional
         The side of the car the measured corner is on (default: from the sign of y).
+    fit : dict, optional
+        A fit of the same mechanism (``hardpoints.io.read_fit`` of a ``fit.json``): the bushings'
+        fitted stiffnesses, where the format has a place for them (Chrono's ``"Bushing Data"``).
 
     Returns
     -------
@@ -89,6 +102,8 @@ def export_text(result, format: str, mechanism=None, *, side: str | None = None)
     if spec is None:
         raise InputError(f"unknown export format {format!r}; known formats are {', '.join(FORMATS)}")
     corner = corner_points(result, mechanism, side)
+    if fit is not None:
+        corner.bushings.update(fitted_bushings(corner, fit))
     writer = getattr(importlib.import_module(f".{spec.module}", __name__), spec.function)
     text, warnings = writer(corner)
     return text, [*corner.warnings, *warnings]

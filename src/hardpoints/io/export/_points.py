@@ -112,6 +112,10 @@ class CornerPoints:
         Role -> unit axis in the export's frame, for joints with an axis (the strut).
     warnings : list of str
         What the collection could not do: joints without a location, names made up.
+    bushings : dict of str to dict
+        Role -> the fitted stiffness of the bushing at that hardpoint (``radial``, ``axial`` N/mm,
+        ``torsional``, ``conical`` N*mm/rad; None where the fit did not determine it), from a fit
+        (:func:`fitted_bushings`); empty without one.
     """
 
     mechanism: str
@@ -121,6 +125,7 @@ class CornerPoints:
     points: list[Hardpoint]
     axes: dict[str, np.ndarray] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    bushings: dict[str, dict[str, float | None]] = field(default_factory=dict)
 
     def get(self, *roles: str) -> Hardpoint | None:
         """The first hardpoint with one of ``roles``, or None."""
@@ -294,3 +299,28 @@ def _check_unique(points: list[Hardpoint], mechanism) -> None:
                 "give each joint its own export_name"
             )
         seen[key] = point.joint
+
+
+#: The stiffnesses of a bushing that a fit may give, as ``<element>.<key>`` parameters.
+BUSHING_KEYS = ("radial", "axial", "torsional", "conical")
+
+
+def fitted_bushings(corner: CornerPoints, fit: dict) -> dict[str, dict[str, float | None]]:
+    """Role -> the fitted stiffness of the bushing at each hardpoint of ``corner``.
+
+    A hardpoint's joint is matched by name to a joint of the fit (``fit["joints"]``, the same
+    mechanism) whose ``model_element`` is a bushing with fitted parameters ``<element>.radial``,
+    ...; a key the fit did not free, or did not determine, is None.
+    """
+    elements = {j["name"]: j.get("model_element") for j in fit.get("joints", [])}
+    values = {
+        p["name"]: (float(p["value"]) if p.get("determined") and p.get("value") is not None else None)
+        for p in fit.get("parameters", [])
+    }
+    out: dict[str, dict[str, float | None]] = {}
+    for point in corner.points:
+        element = elements.get(point.joint)
+        if element is None or not any(f"{element}.{key}" in values for key in BUSHING_KEYS):
+            continue
+        out[point.role] = {key: values.get(f"{element}.{key}") for key in BUSHING_KEYS}
+    return out

@@ -126,7 +126,57 @@ class _Writer:
             arm["Location Upright"] = self.lower_outer(f"{name}/Location Upright")
         else:
             arm["Location Upright"] = self.role(f"{name}/Location Upright", f"{prefix}_outer")
+        bushings = [
+            (self.corner.get(role).location, self.corner.bushings[role])
+            for role in (f"{prefix}_front", f"{prefix}_rear")
+            if role in self.corner.bushings and self.corner.get(role).location is not None
+        ]
+        if bushings:
+            arm["Bushing Data"] = self.bushing_data(name, bushings)
         return arm
+
+    def bushing_data(self, name: str, bushings: list) -> dict:
+        """Chrono's ``"Bushing Data"`` of an arm's chassis joint (a revolute through its front and back
+        points) from the fitted bushings at those points, SI units: the constrained translations'
+        stiffness is the bushings' radial stiffnesses in parallel, the constrained rotations' their
+        conical stiffnesses plus their radial stiffnesses at their lever arms from the joint's
+        centre, the free rotation's their torsional stiffnesses; no damping was measured (null)."""
+        path = f"{name}/Bushing Data"
+        points = np.array([location for location, _ in bushings]) / 1000.0  # m
+        centre = points.mean(axis=0)
+
+        def total(key: str, scale: float) -> float | None:
+            values = [stiffness[key] for _, stiffness in bushings]
+            return None if any(v is None for v in values) else scale * float(sum(values))
+
+        radial = total("radial", 1e3)  # N/mm -> N/m
+        conical, torsional = total("conical", 1e-3), total("torsional", 1e-3)  # N*mm/rad -> N*m/rad
+        rotational = None
+        if radial is not None and conical is not None:
+            levers = np.sum((points - centre) ** 2, axis=1)  # m^2
+            rotational = conical + float(sum(1e3 * b["radial"] * d for (_, b), d in zip(bushings, levers)))
+        data = {
+            "Stiffness Linear": radial,
+            "Damping Linear": None,
+            "Stiffness Rotational": rotational,
+            "Damping Rotational": None,
+            "DOF": {
+                "Stiffness Linear": 0.0,
+                "Damping Linear": 0.0,
+                "Stiffness Rotational": torsional,
+                "Damping Rotational": None,
+            },
+        }
+        for key, value in (*data.items(), *((f"DOF/{k}", v) for k, v in data["DOF"].items())):
+            if value is None:
+                self.unknown(f"{path}/{key}")
+        self.warnings.append(
+            f"chrono: {path} from the fitted bushings at {len(bushings)} point(s): one linear stiffness "
+            "for the joint's three constrained translations (Chrono's form; the radial ones, the axial "
+            "stiffness left out), the revolute's linear DOF stiffness 0; an equivalent, not the bushings "
+            "one by one"
+        )
+        return data
 
     def tierod(self) -> dict:
         return {
