@@ -103,8 +103,8 @@ def _is_plain_identifier(text: Any) -> bool:
     return isinstance(text, str) and text.isascii() and text.isidentifier()
 
 
-def _check_guess(raw: Any, label: str) -> np.ndarray:
-    """Three finite numbers in mm within MAX_COORDINATE_MM of the origin."""
+def _three_numbers(raw: Any, label: str, expected: str) -> np.ndarray:
+    """``raw`` as three floats (3,), or an error ``"{label}: {expected}, got {raw!r}"``."""
     values = list(raw) if isinstance(raw, list | tuple | np.ndarray) else None
     if (
         values is None
@@ -113,8 +113,13 @@ def _check_guess(raw: Any, label: str) -> np.ndarray:
             isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool) for v in values
         )
     ):
-        raise MechanismError(f"{label}: guess must be three numbers [x, y, z] in mm, got {raw!r}")
-    guess = np.array([float(v) for v in values])
+        raise MechanismError(f"{label}: {expected}, got {raw!r}")
+    return np.array([float(v) for v in values])
+
+
+def _check_guess(raw: Any, label: str) -> np.ndarray:
+    """Three finite numbers in mm within MAX_COORDINATE_MM of the origin."""
+    guess = _three_numbers(raw, label, "guess must be three numbers [x, y, z] in mm")
     if not np.isfinite(guess).all() or np.abs(guess).max() > MAX_COORDINATE_MM:
         raise MechanismError(
             f"{label}: guess {[float(v) for v in guess]} is beyond {MAX_COORDINATE_MM:.0e} mm (1 km) from "
@@ -555,18 +560,8 @@ class SuspensionSpec:
 
 
 def _vector(raw: Any, label: str, unit: str) -> np.ndarray:
-    values = list(raw) if isinstance(raw, list | tuple | np.ndarray) else None
-    if (
-        values is None
-        or len(values) != 3
-        or not all(
-            isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool) for v in values
-        )
-    ):
-        raise MechanismError(
-            f"{label}: expected three numbers [x, y, z]{' in ' + unit if unit else ''}, got {raw!r}"
-        )
-    out = np.array([float(v) for v in values])
+    """Three finite numbers within MAX_COORDINATE_MM (a point in ``unit``, or a direction)."""
+    out = _three_numbers(raw, label, f"expected three numbers [x, y, z]{' in ' + unit if unit else ''}")
     if not np.isfinite(out).all() or np.abs(out).max() > MAX_COORDINATE_MM:
         raise MechanismError(f"{label}: {out.tolist()} is not finite or beyond {MAX_COORDINATE_MM:.0e} mm")
     out.setflags(write=False)
