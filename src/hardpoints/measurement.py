@@ -45,6 +45,9 @@ class Measurement:
         Label of the reference load case; the first load case if omitted.
     source : str, optional
         Where the data came from (a file name), used in error messages.
+    notes : sequence of str, optional
+        What the reader noticed and did without failing (labels it ignored, a unit it assumed);
+        :func:`hardpoints.identify` passes them on as warnings of the result.
 
     Notes
     -----
@@ -59,6 +62,7 @@ class Measurement:
     marks: tuple[tuple[str, ...], ...]
     reference: str = ""
     source: str | None = field(default=None)
+    notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         points = np.array(self.points, dtype=np.float64)
@@ -100,6 +104,7 @@ class Measurement:
         object.__setattr__(self, "parts", parts)
         object.__setattr__(self, "marks", marks)
         object.__setattr__(self, "reference", reference)
+        object.__setattr__(self, "notes", tuple(str(n) for n in self.notes))
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -174,7 +179,9 @@ class Measurement:
 
     def with_reference(self, reference: str) -> Measurement:
         """The same measurement with another reference load case."""
-        return Measurement(self.points, self.load_cases, self.parts, self.marks, reference, self.source)
+        return Measurement(
+            self.points, self.load_cases, self.parts, self.marks, reference, self.source, self.notes
+        )
 
     def __repr__(self) -> str:
         return (

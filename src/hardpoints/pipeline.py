@@ -103,7 +103,7 @@ def identify(
         raise TypeError(f"progress must be a callable progress(done, total), got {progress!r}")
     if reference is not None:
         measurement = measurement.with_reference(reference)
-    warnings: list[str] = []
+    warnings: list[str] = list(measurement.notes)  # what the reader noticed (ignored labels, ...)
     parts = _check_parts(measurement, mechanism, warnings)
     check_monte_carlo_memory(monte_carlo, len(measurement.load_cases), len(parts), len(mechanism.joints))
     columns = [measurement.part_index(part) for part in parts]
