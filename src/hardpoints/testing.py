@@ -225,39 +225,43 @@ def _close_the_loop(
     """Spindle poses that keep both arms' lengths and the tie rod's length, the top mount on the
     strut axis, for a prescribed wheel-centre travel (mm, along Z) and rack travel (mm).
 
-    Unknowns: the spindle's rotation vector and its slide along the strut axis; four equations,
-    solved to rounding error by Levenberg-Marquardt.
+    Unknowns per position: the spindle's rotation vector and its slide along the strut axis; four
+    equations, solved for every position at once by Newton's method (central-difference
+    Jacobian) until the largest equation is below 1e-11 mm.
     """
-    from scipy.optimize import least_squares
     from scipy.spatial.transform import Rotation
 
     top = hp["top_mount"]
-    links = [
-        (hp["ball_front"], hp["bushing_front"]),
-        (hp["ball_rear"], hp["bushing_rear"]),
-        (hp["tie_rod_outer"], hp["tie_rod_inner"]),
-    ]
-    lengths = [np.linalg.norm(a - b) for a, b in links]
+    spindle = np.array([hp["ball_front"], hp["ball_rear"], hp["tie_rod_outer"]])  # (3, 3)
+    inboard = np.array([hp["bushing_front"], hp["bushing_rear"], hp["tie_rod_inner"]])
+    lengths = np.linalg.norm(spindle - inboard, axis=1)
     wheel_centre = np.array([0.0, 730.0, 300.0])
+    travel, rack_travel = np.asarray(travel, dtype=float), np.asarray(rack_travel, dtype=float)
+    ends = np.repeat(inboard[None], len(travel), axis=0)  # (N, 3, 3)
+    ends[:, 2] += rack_travel[:, None] * rack
 
     def pose(x):
-        R = Rotation.from_rotvec(x[:3]).as_matrix()
-        return R, top - R @ (top + x[3] * strut_axis)
+        R = Rotation.from_rotvec(x[:, :3]).as_matrix()
+        return R, top - np.einsum("nij,nj->ni", R, top + x[:, 3:] * strut_axis)
 
-    R_all, t_all = [], []
-    for z, r in zip(travel, rack_travel):
-        ends = [links[0][1], links[1][1], links[2][1] + r * rack]
+    def equations(x):  # (N, 4)
+        R, t = pose(x)
+        moved = np.einsum("nij,kj->nki", R, spindle) + t[:, None]
+        centre = np.einsum("nij,j->ni", R, wheel_centre) + t
+        gaps = np.linalg.norm(moved - ends, axis=-1) - lengths
+        return np.concatenate([gaps, (centre[:, 2] - wheel_centre[2] - travel)[:, None]], axis=1)
 
-        def equations(x, z=z, ends=ends):
-            R, t = pose(x)
-            gaps = [np.linalg.norm(R @ a + t - e) - L for (a, _), e, L in zip(links, ends, lengths)]
-            return [*gaps, (R @ wheel_centre + t)[2] - wheel_centre[2] - z]
-
-        solution = least_squares(equations, np.zeros(4), xtol=1e-15, ftol=1e-15, gtol=1e-15)
-        R, t = pose(solution.x)
-        R_all.append(R)
-        t_all.append(t)
-    return np.array(R_all), np.array(t_all)
+    x = np.zeros((len(travel), 4))
+    h = 1e-6
+    for _ in range(50):
+        f = equations(x)
+        if np.abs(f).max(initial=0.0) < 1e-11:
+            break
+        J = np.stack([(equations(x + h * e) - equations(x - h * e)) / (2 * h) for e in np.eye(4)], axis=-1)
+        x = x - np.linalg.solve(J, f[..., None])[..., 0]
+    else:
+        raise RuntimeError("the pseudo-McPherson loop did not close: a position beyond its reach")
+    return pose(x)
 
 
 def pseudo_mcpherson(
