@@ -78,7 +78,7 @@ def test_the_json_is_strict_compact_by_default_and_lists_every_field(result, tmp
     assert list(data) == [
         "schema", "kind", "units", "frame", "hardpoints_version", "mechanism", "source",
         "reference_load_case", "n_load_cases", "load_cases", "noise_mm", "noise_source",
-        "uncertainty_method", "sidecar", "parts", "joints", "outliers", "warnings",
+        "uncertainty_method", "sidecar", "parts", "joints", "outliers", "outlier_runs", "warnings",
     ]  # fmt: skip
     assert (data["schema"], data["kind"], data["units"], data["sidecar"]) == (
         "hardpoints.result/2",

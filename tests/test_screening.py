@@ -102,3 +102,109 @@ def test_chi_square_quantiles_match_scipy():
     dof = np.array([1, 2, 3, 6, 9, 30])
     for p in (0.5, 1e-4, 1e-6):
         assert np.allclose(chdtri(dof, p), reference(dof, p), rtol=1e-8)
+
+
+# ---------------------------------------------------------------- sweeps: jumps and swaps over frames
+@pytest.fixture(scope="module")
+def sweep():
+    from hardpoints.testing import sweep_positions
+
+    travel, rack = sweep_positions(300)
+    scene = pseudo_mcpherson(np.random.default_rng(5), noise_mm=0.05, travel=travel, rack_travel=rack)
+    return scene.measurement, scene.mechanism
+
+
+def _with(m, points):
+    return hp.Measurement(points, m.load_cases, m.parts, m.marks, m.reference)
+
+
+def _left_out(m, frames, *marks):
+    """The same measurement with ``marks`` (part, mark index) missing in ``frames``: the truth a
+    screening that leaves them out must equal."""
+    points = m.points.copy()
+    for part, k in marks:
+        points[frames, m.part_index(part), k] = np.nan
+    return _with(m, points)
+
+
+def _same_joints(a, b, tol=1e-9):
+    for ja, jb in zip(a.joints, b.joints):
+        assert np.allclose(ja.location, jb.location, atol=tol, rtol=0), ja.name
+        if ja.axis is not None:
+            assert np.allclose(ja.axis, jb.axis, atol=tol, rtol=0), ja.name
+
+
+def test_a_swap_between_two_parts_is_named_with_its_range_and_left_out_there(sweep):
+    m, mechanism = sweep
+    frames = slice(100, 160)
+    s, a = m.part_index("spindle"), m.part_index("front_arm")
+    points = m.points.copy()
+    points[frames, [s, a], [0, 1]] = m.points[frames, [a, s], [1, 0]]
+    result = hp.identify(_with(m, points), mechanism)
+    said = [w for w in result.warnings if "swapped" in w]
+    assert said == [
+        "mark '1' of part 'spindle' and mark '2' of part 'front_arm' are swapped (each lies where the other "
+        "should) in load cases '100' to '159' (60 load cases): left out of them"
+    ]
+    assert len([w for w in result.warnings if "mark" in w and "wrong" in w]) == 0
+    # Left out there, and nothing else: the same as the marks missing in those frames.
+    truth = hp.identify(_left_out(m, frames, ("spindle", 0), ("front_arm", 1)), mechanism)
+    _same_joints(result, truth)
+
+
+def test_a_swap_within_one_part_is_named_and_the_part_dropped_where_it_is_wrong(sweep):
+    m, mechanism = sweep
+    frames = slice(200, 230)
+    r = m.part_index("steering_rod")
+    points = m.points.copy()
+    points[frames, r, [0, 2]] = m.points[frames, r, [2, 0]]
+    result = hp.identify(_with(m, points), mechanism)
+    assert (
+        "mark '1' of part 'steering_rod' and mark '3' of part 'steering_rod' are swapped (each lies where"
+        " the other should) in load cases '200' to '229' (30 load cases): left out of them"
+    ) in result.warnings
+    assert (
+        "part 'steering_rod' dropped from load cases '200' to '229' (30 load cases): 2 usable marks, at"
+        " least 3 non-collinear are needed"
+    ) in result.warnings
+    assert not [w for w in result.warnings if "do not fit a rigid motion" in w]
+    truth = hp.identify(_left_out(m, frames, ("steering_rod", 0), ("steering_rod", 2)), mechanism)
+    _same_joints(result, truth)
+
+
+def test_a_jump_over_frames_is_one_warning_with_its_range_and_size(sweep):
+    m, mechanism = sweep
+    s = m.part_index("spindle")
+    points = m.points.copy()
+    points[40:52, s, 3] += [0.0, 0.0, 4.0]
+    points[45, s, 3] = np.nan  # a gap inside the run does not end it
+    result = hp.identify(_with(m, points), mechanism)
+    said = [w for w in result.warnings if "mark '4' of part 'spindle'" in w]
+    assert len(said) == 1
+    assert said[0].startswith(
+        "mark '4' of part 'spindle' is wrong in load cases '40' to '51' (11 of 12 load cases), up to 4."
+    )
+    (run,) = [r for r in screen_runs(m, points, mechanism) if r.mark == "4"]
+    assert (run.first, run.last, run.count, run.swapped_with) == ("40", "51", 11, None)
+    assert run.max_offset_mm == pytest.approx(4.0, abs=0.5)  # 0.05 mm noise on 4 marks
+
+
+def test_a_good_frame_ends_a_run():
+    from hardpoints.screening import case_ranges
+
+    cases = tuple(str(k) for k in range(1, 11))
+    assert case_ranges(np.array([2]), cases) == "load case '3'"
+    assert case_ranges(np.array([2, 3, 4, 7]), cases) == "load cases '3' to '5', '8' (4 load cases)"
+    breaks = np.zeros(10, dtype=bool)  # nothing between them was measured good: one range
+    assert case_ranges(np.array([2, 3, 4, 7]), cases, breaks) == "load cases '3' to '8' (4 load cases)"
+    many = np.arange(0, 10, 2)
+    assert case_ranges(many, cases) == "load cases '1', '3', '5', '7', '9' (5 load cases)"
+
+
+def screen_runs(m, points, mechanism):
+    parts = mechanism.parts
+    columns = [m.part_index(p) for p in parts]
+    screening = screen_marks(
+        points[:, columns], m.reference_index, parts, tuple(m.marks[k] for k in columns), m.load_cases
+    )
+    return screening.runs

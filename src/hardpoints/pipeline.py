@@ -14,7 +14,7 @@ from .kinematics import PoseFit, fit_poses, relative_motion
 from .measurement import MAX_NOISE_MM, Measurement
 from .mechanism import JointSpec, Mechanism
 from .result import JointResult, JointUncertainty, PartFit, Result
-from .screening import Screening, screen_marks
+from .screening import Screening, case_ranges, screen_marks
 from .uncertainty import JointProblem, first_order, monte_carlo_poses, sample_uncertainty, systematic_bound
 
 __all__ = ["identify", "fit_part_poses", "estimate_noise", "joint_problem"]
@@ -120,7 +120,7 @@ def identify(
     )
     if noise_mm is not None:
         warnings += _check_given_noise(noise_mm, screening)
-    warnings += _screening_warnings(screening, measurement.reference, keep_outliers)
+    warnings += _screening_warnings(screening, measurement.load_cases, measurement.reference, keep_outliers)
     reuse = screening.reference_fit if screening.unchanged else None  # no second fit when nothing left out
     fit = fit_part_poses(measurement, parts, warnings, used=screening.used, fit=reuse)
     if noise_mm is None:
@@ -164,6 +164,7 @@ def identify(
         joints=joints,
         warnings=warnings,
         outliers=[o.to_dict() for o in screening.outliers],
+        outlier_runs=[r.to_dict() for r in screening.runs],
         uncertainty_method=uncertainty,
     )
     if mechanism.suspension is not None:
@@ -223,21 +224,58 @@ def _check_given_noise(noise_mm: float, screening: Screening) -> list[str]:
     return []
 
 
-def _screening_warnings(screening: Screening, reference: str, kept: bool) -> list[str]:
+def _screening_warnings(
+    screening: Screening, load_cases: tuple[str, ...], reference: str, kept: bool
+) -> list[str]:
+    """One warning per bad mark and run of load cases (a sweep's jump or swap is one line)."""
     out = []
     for o in screening.outliers:
         if o.load_case == reference:
-            where, fate = "in the reference load case (so in every load case)", "left out of every load case"
-        else:
-            where, fate = f"in load case {o.load_case!r}", "left out of that load case"
-        out.append(
-            f"mark {o.mark!r} of part {o.part!r} {where} is {o.offset_mm:.3g} mm from where the part's other "
-            f"marks put it: {'kept (--keep-outliers)' if kept else fate}"
+            out.append(
+                f"mark {o.mark!r} of part {o.part!r} in the reference load case (so in every load case) is "
+                f"{o.offset_mm:.3g} mm from where the part's other marks put it: "
+                f"{'kept (--keep-outliers)' if kept else 'left out of every load case'}"
+            )
+    index = {case: k for k, case in enumerate(load_cases)}
+    done: set[tuple[str, str, str]] = set()
+    for run in screening.runs:
+        if run.first == reference and run.count == 1 and run.swapped_with is None:
+            continue  # said above
+        if (run.part, run.mark, run.first) in done:
+            continue  # the partner of a swap said it
+        span = index[run.last] - index[run.first] + 1
+        count = f"{run.count} load cases" if run.count == span else f"{run.count} of {span} load cases"
+        cases = (
+            f"load case {run.first!r}" if span == 1 else f"load cases {run.first!r} to {run.last!r} ({count})"
         )
+        fate = "left out of " + ("that load case" if span == 1 else "them")
+        fate = "kept (--keep-outliers)" if kept else fate
+        mark = f"mark {run.mark!r} of part {run.part!r}"
+        if run.swapped_with is not None:
+            other_part, other_mark = run.swapped_with
+            partners = [
+                r
+                for r in screening.runs
+                if (r.part, r.mark) == run.swapped_with and r.swapped_with == (run.part, run.mark)
+            ]
+            done.update((r.part, r.mark, r.first) for r in partners)
+            out.append(
+                f"{mark} and mark {other_mark!r} of part {other_part!r} are swapped (each lies where the "
+                f"other should) in {cases}: {fate}"
+            )
+        else:
+            where = f"in load case {run.first!r} is" if span == 1 else f"is wrong in {cases}, up to"
+            offset = f"{run.max_offset_mm:.3g} mm"
+            out.append(f"{mark} {where} {offset} from where the part's other marks put it: {fate}")
+    by_part: dict[str, list[int]] = {}
     for part, case in screening.inconsistent:
+        by_part.setdefault(part, []).append(index[case])
+    for part, cases in by_part.items():
+        where = case_ranges(np.array(sorted(cases)), load_cases)
+        fate = "kept (--keep-outliers)" if kept else "the part is dropped there"
         out.append(
-            f"the marks of part {part!r} in load case {case!r} do not fit a rigid motion and no single mark "
-            f"explains it: {'kept (--keep-outliers)' if kept else 'the part is dropped from that load case'}"
+            f"the marks of part {part!r} in {where} do not fit a rigid motion and no single mark (nor an "
+            f"exchange of two) explains it: {fate}"
         )
     return out
 
@@ -270,10 +308,12 @@ def fit_part_poses(
                 "non-collinear marks are needed to locate a part; measure more marks, or choose another "
                 "reference load case"
             )
-        for l in np.flatnonzero(~fit.fitted[:, k]):
-            n = int(fit.n_marks[l, k])
+        dropped = np.flatnonzero(~fit.fitted[:, k])
+        for n in np.unique(fit.n_marks[dropped, k]):  # one warning per count of usable marks
+            n = int(n)
+            cases = case_ranges(dropped[fit.n_marks[dropped, k] == n], measurement.load_cases)
             warnings.append(
-                f"part {part!r} dropped from load case {measurement.load_cases[l]!r}: "
+                f"part {part!r} dropped from {cases}: "
                 f"{n} usable marks{' (collinear)' if n >= 3 else ''}, at least 3 non-collinear are needed"
             )
     fit.R_world_part[ref] = np.eye(3)

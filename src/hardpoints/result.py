@@ -253,6 +253,11 @@ class Result:
     outliers : list of dict
         Marks that did not move rigidly with their part: ``{"part", "mark", "load_case",
         "offset_mm"}`` (see :mod:`hardpoints.screening`).
+    outlier_runs : list of dict
+        The same gathered per mark into runs of consecutive load cases (a sweep's jump or swap):
+        ``{"part", "mark", "first_load_case", "last_load_case", "load_cases", "max_offset_mm",
+        "swapped_with"}``, ``swapped_with`` the ``[part, mark]`` of the partner of a swap or None
+        (:class:`hardpoints.screening.OutlierRun`).
     uncertainty_method : {"first_order", "none"}
         How the joints' :attr:`JointResult.uncertainty` was obtained.
     kind : {"identification", "truth"}
@@ -275,6 +280,7 @@ class Result:
     joints: list[JointResult]
     warnings: list[str] = field(default_factory=list)
     outliers: list[dict[str, Any]] = field(default_factory=list)
+    outlier_runs: list[dict[str, Any]] = field(default_factory=list)
     uncertainty_method: str = "first_order"
     kind: str = "identification"
     simulation: dict[str, Any] | None = None

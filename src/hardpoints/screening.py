@@ -9,6 +9,12 @@ in turn; if the pose of the remaining marks fits them within the noise while the
 does not, the left-out mark is the bad one, and how far it lies from where the others put it
 is its offset. The decision is a chi-square test against the residual variance estimated
 robustly from all parts and load cases (the median fit), not a fixed threshold in mm.
+
+Optical tracking adds two faults of its own over a sweep of frames: a marker that jumps, and two
+markers whose labels swap for a while. Both show frame by frame as above; :attr:`Screening.runs`
+gathers them into runs of consecutive load cases per mark, and names a swap where each mark lies
+where its partner should be (two parts), or where exchanging two marks of one part makes it rigid
+again. A swapped mark is left out where it is wrong, like any other bad mark.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ import numpy as np
 
 from .kinematics import PoseFit, fit_poses
 
-__all__ = ["Outlier", "Screening", "screen_marks", "FALSE_ALARM"]
+__all__ = ["Outlier", "OutlierRun", "Screening", "screen_marks", "case_ranges", "FALSE_ALARM"]
 
 #: Probability that a good fit fails the test (per part and load case).
 FALSE_ALARM = 1e-6
@@ -54,6 +60,45 @@ class Outlier:
         }
 
 
+@dataclass(frozen=True)
+class OutlierRun:
+    """A mark wrong over consecutive load cases (the frames of a sweep): a jump or a swap.
+
+    Attributes
+    ----------
+    part, mark : str
+        The mark.
+    first, last : str
+        Labels of the first and the last load case of the run (frame numbers for C3D).
+    count : int
+        Load cases in the run in which the mark was found wrong.
+    max_offset_mm : float
+        The largest distance of the mark from where the part's other marks put it (NaN for a swap
+        within one part: the other marks cannot place it).
+    swapped_with : (str, str) or None
+        ``(part, mark)`` of the mark it swapped with, when the run is a swap.
+    """
+
+    part: str
+    mark: str
+    first: str
+    last: str
+    count: int
+    max_offset_mm: float
+    swapped_with: tuple[str, str] | None = None
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "part": self.part,
+            "mark": self.mark,
+            "first_load_case": self.first,
+            "last_load_case": self.last,
+            "load_cases": self.count,
+            "max_offset_mm": self.max_offset_mm,
+            "swapped_with": None if self.swapped_with is None else list(self.swapped_with),
+        }
+
+
 @dataclass(eq=False)
 class Screening:
     """Which marks to use, and why some are not.
@@ -77,6 +122,9 @@ class Screening:
         identification's own fit when the screening leaves no mark out (no second fit then).
     valid : ndarray of bool, shape (L, P, M), or None
         The marks measured in their load case and in the reference one.
+    runs : list of OutlierRun
+        The outliers and swaps gathered into runs of consecutive load cases per mark (a run may
+        hold one load case).
     """
 
     used: np.ndarray
@@ -87,6 +135,7 @@ class Screening:
     fits: int = 0
     reference_fit: PoseFit | None = None
     valid: np.ndarray | None = None
+    runs: list[OutlierRun] = field(default_factory=list)
 
     @property
     def unchanged(self) -> bool:
@@ -165,18 +214,176 @@ def screen_marks(
         reference_fit=reference_fit,
         valid=valid,
     )
-    for l, p, a, ok, off in zip(l_s, p_s, best, rest_ok, offset):
+    bad = np.zeros_like(valid)  # (L, P, M): the mark is wrong in that load case
+    expected = np.full(points.shape, np.nan)  # where the part's other marks put a bad mark
+    offsets = np.full(valid.shape, np.nan)
+    swaps: dict[tuple[int, int, int], int] = {}  # (l, p, a) -> b: swapped within part p
+    unexplained = ~rest_ok
+    if unexplained.any():
+        swaps = _swaps_within_parts(points, shape, valid, l_s[unexplained], p_s[unexplained], var)
+    swapped: dict[tuple[int, int], list[int]] = {}
+    for l, p, k in swaps:
+        swapped.setdefault((l, p), []).append(k)
+    for l, p, a, ok, off, where in zip(l_s, p_s, best, rest_ok, offset, own):
         if ok:  # one bad mark, the one whose removal fits
             screening.outliers.append(Outlier(parts[p], marks[p][a], load_cases[l], float(off)))
+            bad[l, p, a], expected[l, p, a], offsets[l, p, a] = True, where, off
             if not keep_outliers:
                 # A mark wrong in the reference load case has no true local coordinates: drop it everywhere.
                 used[:, p, a] = used[:, p, a] & (l != reference)
                 used[l, p, a] = False
-        else:  # no single mark explains it
+        elif (l, p) in swapped:  # two marks of the part exchanged: both are left out there
+            for k in swapped[l, p]:
+                bad[l, p, k] = True
+                if not keep_outliers:
+                    used[:, p, k] = used[:, p, k] & (l != reference)
+                    used[l, p, k] = False
+        else:  # no single mark explains it, nor an exchange of two
             screening.inconsistent.append((parts[p], load_cases[l]))
             if not keep_outliers:
                 used[l, p] = False
+    screening.runs = _runs(points, bad, expected, offsets, swaps, valid, var, parts, marks, load_cases)
     return screening
+
+
+def case_ranges(indices: np.ndarray, load_cases: tuple[str, ...], breaks: np.ndarray | None = None) -> str:
+    """Load cases named as a person reads them: ``load case '5'``, ``load cases '120' to '180' (61
+    load cases)``, or a few ranges joined by commas.
+
+    Parameters
+    ----------
+    indices : ndarray of int
+        Indices into ``load_cases``, sorted.
+    breaks : ndarray of bool, shape (L,), optional
+        Load cases that end a range when they lie between two indices; default: any index not in
+        ``indices``.
+    """
+    runs = _consecutive(np.asarray(indices, dtype=int), breaks, len(load_cases))
+    if len(runs) == 1 and len(runs[0]) == 1:
+        return f"load case {load_cases[runs[0][0]]!r}"
+    shown = [
+        repr(load_cases[r[0]]) if len(r) == 1 else f"{load_cases[r[0]]!r} to {load_cases[r[-1]]!r}"
+        for r in runs[:6]
+    ]
+    more = f" and {len(runs) - 6} more ranges" if len(runs) > 6 else ""
+    return f"load cases {', '.join(shown)}{more} ({sum(len(r) for r in runs)} load cases)"
+
+
+def _consecutive(indices: np.ndarray, breaks: np.ndarray | None, n_cases: int) -> list[np.ndarray]:
+    """Split sorted ``indices`` where a break lies between two of them (default: any gap)."""
+    if len(indices) == 0:
+        return []
+    if breaks is None:
+        breaks = np.ones(n_cases, dtype=bool)
+        breaks[indices] = False
+    count = np.concatenate([[0], np.cumsum(breaks)])  # count[k]: breaks before index k
+    split = count[indices[1:]] - count[indices[:-1] + 1] > 0
+    return np.split(indices, np.flatnonzero(split) + 1)
+
+
+def _swaps_within_parts(
+    points: np.ndarray, shape: np.ndarray, valid: np.ndarray, l_s: np.ndarray, p_s: np.ndarray, var: float
+) -> dict[tuple[int, int, int], int]:
+    """The fits that no single mark explains but exchanging two marks does: ``{(l, p, a): b}``.
+
+    Every pair of valid marks is exchanged in turn (a batch of fits); a pair is taken when the
+    exchanged marks pass the test of a good fit and no other pair does.
+    """
+    n_slots = points.shape[2]
+    pairs = [(a, b) for a in range(n_slots) for b in range(a + 1, n_slots)]
+    if not pairs or len(l_s) == 0:
+        return {}
+    order = np.tile(np.arange(n_slots), (len(pairs), 1))
+    for k, (a, b) in enumerate(pairs):
+        order[k, [a, b]] = order[k, [b, a]]
+    swapped = points[l_s, p_s][:, order].transpose(1, 0, 2, 3)  # (pairs, S, M, 3)
+    use = valid[l_s, p_s][:, order].transpose(1, 0, 2) & valid[l_s, p_s][None]
+    fit = fit_poses(shape[p_s][None], swapped, used=use)
+    ssr = np.nansum(np.where(use, fit.residuals, 0.0) ** 2, axis=-1)  # (pairs, S)
+    n = use.sum(axis=-1)
+    pair_ok = np.array([use[k, :, a] & use[k, :, b] for k, (a, b) in enumerate(pairs)])
+    dof = 3 * n - 6
+    good = pair_ok & (dof > 0) & fit.fitted & (ssr / var <= chdtri(np.maximum(dof, 1), FALSE_ALARM))
+    found: dict[tuple[int, int, int], int] = {}
+    for s in np.flatnonzero(good.sum(axis=0) == 1):
+        a, b = pairs[int(np.argmax(good[:, s]))]
+        l, p = int(l_s[s]), int(p_s[s])
+        found[l, p, a], found[l, p, b] = b, a
+    return found
+
+
+def _runs(
+    points: np.ndarray,
+    bad: np.ndarray,
+    expected: np.ndarray,
+    offsets: np.ndarray,
+    swaps: dict[tuple[int, int, int], int],
+    valid: np.ndarray,
+    var: float,
+    parts: tuple[str, ...],
+    marks: tuple[tuple[str, ...], ...],
+    load_cases: tuple[str, ...],
+) -> list[OutlierRun]:
+    """The bad marks as runs of consecutive load cases per mark, with their swap partners.
+
+    A run ends at a load case where the mark was measured and found good; load cases where it
+    was not measured do not end it. Two marks of two parts are a swap in a run when, in most of
+    its load cases, each lies where the other's part puts the other (the chi-square test of one
+    point, 3 degrees of freedom).
+    """
+    limit = float(chdtri(np.array([3]), FALSE_ALARM)[0]) * 2.0 * var  # two noisy points apart
+    runs: list[OutlierRun] = []
+    for p, a in sorted({(int(p), int(a)) for _, p, a in np.argwhere(bad)}):
+        breaks = valid[:, p, a] & ~bad[:, p, a]
+        for run in _consecutive(np.flatnonzero(bad[:, p, a]), breaks, len(load_cases)):
+            partner = _partner(points, bad, expected, swaps, run, p, a, limit)
+            runs.append(
+                OutlierRun(
+                    parts[p],
+                    marks[p][a],
+                    load_cases[run[0]],
+                    load_cases[run[-1]],
+                    len(run),
+                    float(np.nanmax(offsets[run, p, a])) if np.isfinite(offsets[run, p, a]).any() else np.nan,
+                    None if partner is None else (parts[partner[0]], marks[partner[0]][partner[1]]),
+                )
+            )
+    return runs
+
+
+def _partner(
+    points: np.ndarray,
+    bad: np.ndarray,
+    expected: np.ndarray,
+    swaps: dict[tuple[int, int, int], int],
+    run: np.ndarray,
+    p: int,
+    a: int,
+    limit: float,
+) -> tuple[int, int] | None:
+    """The (part, mark) the mark swapped with over most of ``run``, or None."""
+    votes: dict[tuple[int, int], int] = {}
+    for l in run:
+        l = int(l)
+        if (l, p, a) in swaps:
+            key = (p, swaps[l, p, a])
+            votes[key] = votes.get(key, 0) + 1
+            continue
+        if not np.isfinite(expected[l, p, a]).all():
+            continue
+        # Another part's bad mark that sits where this one should, and the other way round.
+        others = np.argwhere(bad[l])
+        for q, b in others:
+            if q == p or not np.isfinite(expected[l, q, b]).all():
+                continue
+            there = np.sum((points[l, p, a] - expected[l, q, b]) ** 2) <= limit
+            back = np.sum((points[l, q, b] - expected[l, p, a]) ** 2) <= limit
+            if there and back:
+                votes[int(q), int(b)] = votes.get((int(q), int(b)), 0) + 1
+    if not votes:
+        return None
+    partner, count = max(votes.items(), key=lambda item: item[1])
+    return partner if count * 2 > len(run) else None
 
 
 def chdtri(dof: np.ndarray, p: float) -> np.ndarray:

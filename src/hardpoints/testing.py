@@ -26,6 +26,7 @@ __all__ = [
     "measure_scene",
     "PseudoMcPherson",
     "pseudo_mcpherson",
+    "sweep_positions",
     "two_part_scene",
 ]
 
@@ -215,6 +216,23 @@ _MARKS = {
 }  # fmt: skip
 
 
+def sweep_positions(
+    n_frames: int, *, travel_mm: float = 30.0, rack_mm: float = 40.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """A continuous sweep of the pseudo-McPherson corner, as a tracking system records it.
+
+    The wheel travels ``travel_mm * sin`` over 3 cycles while the rack travels ``rack_mm * sin``
+    over 1, so that every frame is a new combination; frame 0 is the design position (0, 0).
+
+    Returns
+    -------
+    travel, rack_travel : ndarray, shape (n_frames,), mm
+        Arguments of :func:`pseudo_mcpherson`.
+    """
+    phase = np.linspace(0.0, 2.0 * np.pi, n_frames)
+    return travel_mm * np.sin(3.0 * phase), rack_mm * np.sin(phase)
+
+
 def _close_the_loop(
     hp: dict[str, np.ndarray],
     strut_axis: np.ndarray,
@@ -265,7 +283,12 @@ def _close_the_loop(
 
 
 def pseudo_mcpherson(
-    rng: np.random.Generator | None = None, *, noise_mm: float = 0.0, body_motion: bool = False
+    rng: np.random.Generator | None = None,
+    *,
+    noise_mm: float = 0.0,
+    body_motion: bool = False,
+    travel: np.ndarray | None = None,
+    rack_travel: np.ndarray | None = None,
 ) -> PseudoMcPherson:
     """A pseudo-McPherson corner moved through 9 positions, every joint exact (rigid kinematics).
 
@@ -275,13 +298,22 @@ def pseudo_mcpherson(
     Y. The 9 positions are a wheel-centre travel of -30, 0, +30 mm times a rack travel of
     -40, 0, +40 mm (the paper's range), the reference (0, 0) first.
 
+    ``travel`` and ``rack_travel`` (mm, shape (N,)) give other positions instead, the first one
+    the reference: a continuous sweep of N frames, as optical tracking records it
+    (:func:`sweep_positions`).
+
     The bushings are ideal here (their centres do not move): declared ``elastic`` in the
     mechanism, they are found exactly. ``hardpoints.sim`` models real, deflecting bushings.
     """
     rng = np.random.default_rng(0) if rng is None else rng
     hp = _HARDPOINTS
-    travel, rack_travel = np.meshgrid([0.0, -30.0, 30.0], [0.0, -40.0, 40.0], indexing="ij")
-    travel, rack_travel = travel.ravel(), rack_travel.ravel()
+    if (travel is None) != (rack_travel is None):
+        raise ValueError("give both travel and rack_travel, or neither")
+    if travel is None:
+        travel, rack_travel = np.meshgrid([0.0, -30.0, 30.0], [0.0, -40.0, 40.0], indexing="ij")
+    travel, rack_travel = np.ravel(travel).astype(float), np.ravel(rack_travel).astype(float)
+    if travel.shape != rack_travel.shape or len(travel) < 2:
+        raise ValueError(f"travel and rack_travel need one value per position (at least 2): {travel.shape}")
     n = len(travel)
     # The damper (strut) axis runs from the top mount to a point 45 mm inboard of the front ball
     # joint, so it is not the steering axis.

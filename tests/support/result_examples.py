@@ -296,6 +296,26 @@ def every_oddity() -> Result:
             {"part": ODD_NAMES[0], "mark": "3", "load_case": cases[1], "offset_mm": 1.44},
             {"part": "empty", "mark": "x", "load_case": "0", "offset_mm": float("nan")},
         ],
+        outlier_runs=[
+            {
+                "part": ODD_NAMES[0],
+                "mark": "3",
+                "first_load_case": cases[1],
+                "last_load_case": cases[1],
+                "load_cases": 1,
+                "max_offset_mm": 1.44,
+                "swapped_with": (ODD_NAMES[1], "m\u00e9"),
+            },
+            {
+                "part": "empty",
+                "mark": "x",
+                "first_load_case": "0",
+                "last_load_case": "0",
+                "load_cases": 1,
+                "max_offset_mm": float("nan"),
+                "swapped_with": None,
+            },
+        ],
     )
 
 
@@ -402,6 +422,7 @@ def normalised(result: Result) -> dict:
     return {
         "top": [result.mechanism, result.source, result.reference_load_case, result.load_cases,
                 float(result.noise_mm), result.noise_source, result.warnings, result.outliers,
+                result.outlier_runs,
                 result.uncertainty_method, result.kind, free(result.simulation)],
         "parts": [[p.name, p.marks, p.n_load_cases, float(p.rms_fit_residual_mm),
                    float(p.max_fit_residual_mm), np.asarray(p.mark_residuals_mm, float),

@@ -324,6 +324,7 @@ class _Encoder:
             "parts": [self._part(k, part) for k, part in enumerate(result.parts)],
             "joints": [self._joint(k, joint) for k, joint in enumerate(result.joints)],
             "outliers": [_outlier(o) for o in result.outliers],
+            "outlier_runs": [_outlier_run(r) for r in getattr(result, "outlier_runs", [])],
             "warnings": [str(w) for w in result.warnings],
         }
         if result.simulation is not None:
@@ -458,6 +459,24 @@ def _outlier(outlier: Any) -> dict[str, Any]:
         raise ValueError(
             f"outlier {outlier!r}: expected part, mark, load_case and offset_mm ({error})"
         ) from None
+
+
+def _outlier_run(run: Any) -> dict[str, Any]:
+    """A run of a bad mark over consecutive load cases (:class:`hardpoints.screening.OutlierRun`)."""
+    run = run if isinstance(run, dict) else run.to_dict()
+    try:
+        partner = run["swapped_with"]
+        return {
+            "part": str(run["part"]),
+            "mark": str(run["mark"]),
+            "first_load_case": str(run["first_load_case"]),
+            "last_load_case": str(run["last_load_case"]),
+            "load_cases": int(run["load_cases"]),
+            "max_offset_mm": _number(run["max_offset_mm"]),
+            "swapped_with": None if partner is None else [str(partner[0]), str(partner[1])],
+        }
+    except (KeyError, IndexError, TypeError, ValueError) as error:
+        raise ValueError(f"outlier run {run!r}: expected the keys of OutlierRun.to_dict ({error})") from None
 
 
 def _systematic(joint: dict[str, Any], key: str, present: bool) -> float | None:
@@ -725,6 +744,18 @@ _OUTLIER = table(
     {"part": TEXT, "mark": TEXT, "load_case": TEXT, "offset_mm": NUMBER},
     "an outlier",
 )
+_OUTLIER_RUN = table(
+    {
+        "part": TEXT,
+        "mark": TEXT,
+        "first_load_case": TEXT,
+        "last_load_case": TEXT,
+        "load_cases": COUNT,
+        "max_offset_mm": NUMBER,
+        "swapped_with": list_of(TEXT, 2, null=True, what="texts (part, mark)"),
+    },
+    "an outlier run",
+)
 _RESULT = table(
     {
         "schema": one_of(SCHEMA),
@@ -744,12 +775,13 @@ _RESULT = table(
         "parts": list_of(_PART),
         "joints": list_of(_JOINT),
         "outliers": list_of(_OUTLIER),
+        "outlier_runs": list_of(_OUTLIER_RUN),
         "warnings": list_of(TEXT),
         "simulation": free_table(null=True),
         "suspension": free_table(null=True),
     },
     "a result",
-    optional=("simulation", "suspension"),
+    optional=("simulation", "suspension", "outlier_runs"),
 )
 
 
@@ -959,11 +991,19 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
         joints=joints,
         warnings=list(data["warnings"]),
         outliers=[{**o, "offset_mm": as_float(o["offset_mm"])} for o in data["outliers"]],
+        outlier_runs=[
+            {**r, "max_offset_mm": as_float(r["max_offset_mm"]), "swapped_with": _pair(r["swapped_with"])}
+            for r in data.get("outlier_runs", [])
+        ],
         uncertainty_method=data["uncertainty_method"],
         kind=data["kind"],
         simulation=None if simulation is None else free_value(simulation),
         suspension=None if suspension is None else free_value(suspension),
     )
+
+
+def _pair(value: list[str] | None) -> tuple[str, str] | None:
+    return None if value is None else (value[0], value[1])
 
 
 def _joint_uncertainty(value: dict[str, Any] | None, axis: Any, axis2: Any) -> JointUncertainty | None:
