@@ -134,5 +134,50 @@ def test_progress_callback_drives_identify_monte_carlo():
             report(done, total)
 
         hp.identify(m, mech, monte_carlo=300, seed=1, progress=both)
-    assert seen[-1] == (300, 300)
-    assert "300/300" in stream.getvalue()
+    # The steps: screening, poses, 7 joints, 1 chunk of first-order uncertainty, 2 chunks of draws.
+    assert seen == [(k, 12) for k in range(1, 13)]
+    assert "12/12" in stream.getvalue()
+
+
+def test_identify_draws_its_bar_on_a_terminal_and_nothing_with_quiet(tmp_path):
+    # A long sweep through the real CLI with stderr on a pseudo-terminal: the bar shows the steps.
+    import os
+    import pty
+    import re
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    import hardpoints as hp
+    from hardpoints.testing import pseudo_mcpherson, sweep_positions
+
+    travel, rack = sweep_positions(1000)
+    scene = pseudo_mcpherson(np.random.default_rng(0), noise_mm=0.05, travel=travel, rack_travel=rack)
+    hp.io.write_measurement_csv(scene.measurement, tmp_path / "sweep.csv")
+    (tmp_path / "mech.toml").write_text(scene.mechanism.to_toml(), encoding="utf-8")
+
+    def run(*extra):
+        main, secondary = pty.openpty()
+        command = [sys.executable, "-m", "hardpoints", "identify", "sweep.csv", "-m", "mech.toml", *extra]
+        env = {**os.environ, "COLUMNS": "100"}
+        process = subprocess.run(command, cwd=tmp_path, stderr=secondary, stdout=subprocess.DEVNULL, env=env)
+        os.close(secondary)
+        chunks = []
+        while True:
+            try:
+                chunk = os.read(main, 65536)
+            except OSError:  # the terminal closed: all read
+                break
+            if not chunk:
+                break
+            chunks.append(chunk)
+        os.close(main)
+        text = b"".join(chunks).decode("utf-8", "replace")
+        return process.returncode, re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", text)  # colours and moves out
+
+    code, shown = run("-o", "result.json")
+    assert code in (0, 3) and (tmp_path / "result.json").is_file()
+    assert "Identifying" in shown and re.search(r"\b\d+/10\b", shown)  # 2 + 7 joints + 1 chunk
+    code, shown = run("-o", "quiet.json", "--quiet")
+    assert "Identifying" not in shown

@@ -173,7 +173,7 @@ def identify(
         )
         from .progress import progress_callback
 
-        with progress_callback("Monte Carlo draws", enabled=not quiet and monte_carlo > 0) as tick:
+        with progress_callback("Identifying", enabled=not quiet) as tick:
             result = run_identify(
                 m,
                 mech,

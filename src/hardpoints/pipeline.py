@@ -15,7 +15,14 @@ from .measurement import MAX_NOISE_MM, Measurement
 from .mechanism import JointSpec, Mechanism
 from .result import JointResult, JointUncertainty, PartFit, Result
 from .screening import Screening, case_ranges, screen_marks
-from .uncertainty import JointProblem, first_order, monte_carlo_poses, sample_uncertainty, systematic_bound
+from .uncertainty import (
+    CHUNK,
+    JointProblem,
+    first_order,
+    monte_carlo_poses,
+    sample_uncertainty,
+    systematic_bound,
+)
 
 __all__ = ["identify", "fit_part_poses", "estimate_noise", "joint_problem"]
 
@@ -27,6 +34,9 @@ NOISE_DISAGREEMENT = 3.0
 
 #: Memory the Monte Carlo draws may take (bytes); more draws are refused before the work.
 MONTE_CARLO_MEMORY_BYTES = 2 * 1024**3
+
+#: Monte Carlo draws fitted at once (a step of the progress).
+MONTE_CARLO_CHUNK = 250
 
 #: How the joints' uncertainty may be obtained (``uncertainty=``).
 UNCERTAINTY_METHODS = ("first_order", "none")
@@ -77,7 +87,9 @@ def identify(
     seed : int, optional
         Seed of the Monte Carlo noise.
     progress : callable, optional
-        ``progress(done, total)`` is called as the Monte Carlo draws complete.
+        ``progress(done, total)`` is called as the work completes, in steps: the screening, the
+        poses, each joint's estimate, each chunk of 4096 load cases of the first-order uncertainty,
+        each 250 Monte Carlo draws, the suspension's characteristics (a long sweep's bar moves).
 
     Returns
     -------
@@ -108,6 +120,15 @@ def identify(
     check_monte_carlo_memory(monte_carlo, len(measurement.load_cases), len(parts), len(mechanism.joints))
     columns = [measurement.part_index(part) for part in parts]
     points = measurement.points[:, columns]  # (L, P, M, 3): the parts of the mechanism
+    n_cases = len(measurement.load_cases)
+    step = _Steps(
+        progress,
+        2
+        + len(mechanism.joints)
+        + (-(-n_cases // CHUNK) if uncertainty == "first_order" else 0)
+        + -(-monte_carlo // MONTE_CARLO_CHUNK)
+        + (mechanism.suspension is not None),
+    )
     screening = screen_marks(
         points,
         measurement.reference_index,
@@ -121,8 +142,10 @@ def identify(
     if noise_mm is not None:
         warnings += _check_given_noise(noise_mm, screening)
     warnings += _screening_warnings(screening, measurement.load_cases, measurement.reference, keep_outliers)
+    step()
     reuse = screening.reference_fit if screening.unchanged else None  # no second fit when nothing left out
     fit = fit_part_poses(measurement, parts, warnings, used=screening.used, fit=reuse)
+    step()
     if noise_mm is None:
         noise, noise_source = estimate_noise(fit, measurement.reference_index)
         noise_source = f"estimated from the pose-fit residuals ({noise_source})"
@@ -135,16 +158,16 @@ def identify(
             "the uncertainty was not computed (uncertainty='none'): the joints are judged on their equations "
             "alone"
         )
-    draws = _monte_carlo_draws(points, used, ref, noise, monte_carlo, seed, progress)
-    problems = [
-        _estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver)
-        for spec in mechanism.joints
-    ]
+    draws = _monte_carlo_draws(points, used, ref, noise, monte_carlo, seed, step)
+    problems = []
+    for spec in mechanism.joints:
+        problems.append(_estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver))
+        step()
     firsts: list[JointUncertainty | None] = [None] * len(problems)
     gains: list = [None] * len(problems)
     if uncertainty == "first_order":
         firsts = first_order(
-            problems, points, used, ref, fit.R_world_part, fit.t_world_part, noise, gains=gains
+            problems, points, used, ref, fit.R_world_part, fit.t_world_part, noise, gains=gains, progress=step
         )
     joints = [
         _judge_joint(problem, first, draws, measurement, noise, gain)
@@ -173,7 +196,20 @@ def identify(
         spec = mechanism.suspension
         corner = characteristics(result, measurement, spec, chassis=default_chassis(spec, mechanism))
         result.suspension = corner.to_dict()
+        step()
     return result
+
+
+class _Steps:
+    """``identify``'s progress: ``step()`` after each step of work, ``progress(done, total)`` told."""
+
+    def __init__(self, progress: Callable[[int, int], None] | None, total: int) -> None:
+        self.progress, self.total, self.done = progress, int(total), 0
+
+    def __call__(self) -> None:
+        self.done += 1
+        if self.progress is not None:
+            self.progress(min(self.done, self.total), self.total)
 
 
 def _check_types(measurement: object, mechanism: object) -> None:
@@ -416,10 +452,11 @@ def joint_problem(
     return motion, context
 
 
-def _monte_carlo_draws(points, used, reference, noise, draws, seed, progress, chunk: int = 250):
-    """Poses of every part for ``draws`` noisy copies, in chunks (for the progress callback)."""
+def _monte_carlo_draws(points, used, reference, noise, draws, seed, step, chunk: int = 0):
+    """Poses of every part for ``draws`` noisy copies, in chunks (a ``step()`` after each)."""
     if not draws:
         return None
+    chunk = chunk or MONTE_CARLO_CHUNK
     rng = np.random.default_rng(seed)
     R, t = [], []
     for start in range(0, draws, chunk):
@@ -427,8 +464,7 @@ def _monte_carlo_draws(points, used, reference, noise, draws, seed, progress, ch
         R_k, t_k = monte_carlo_poses(points, used, reference, noise, size, rng)
         R.append(R_k)
         t.append(t_k)
-        if progress is not None:
-            progress(start + size, draws)
+        step()
     return np.concatenate(R), np.concatenate(t)
 
 

@@ -30,6 +30,7 @@ estimate); the scatter of the joints is the check on the first-order figures.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -234,6 +235,7 @@ def first_order(
     noise_mm: float,
     *,
     gains: list | None = None,
+    progress: Callable[[], None] | None = None,
 ) -> list[JointUncertainty]:
     """First-order uncertainty of every joint, through the whole pipeline (see the module docstring).
 
@@ -258,6 +260,8 @@ def first_order(
         its outputs' sensitivities to S2's translation over the moving load cases (what
         :func:`systematic_bound` needs, summed here on the way at no extra cost; NaN where the
         conditions are singular), None for an ideal joint.
+    progress : callable, optional
+        ``progress()`` after each chunk of :data:`CHUNK` load cases.
 
     Returns
     -------
@@ -305,6 +309,8 @@ def first_order(
                 S[side] += np.swapaxes(W, 0, 1).reshape(n, Lc * 6) @ G_local[here, k].reshape(Lc * 6, -1)
                 Y = np.swapaxes(W @ G_world[here, k].reshape(Lc, 6, -1), 0, 1).reshape(n, -1)
                 cov += Y @ Y.T
+        if progress is not None:
+            progress()
     if gains is not None:
         gains[:] = [
             np.full((_n_outputs(p.kind),) * 2, np.nan) if p.kind.elastic and g is None else g
