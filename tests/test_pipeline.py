@@ -171,3 +171,30 @@ def test_collinear_reference_marks_are_an_error():
     points[0, k, 2] = a + 0.5 * (b - a)  # three marks on one line
     with pytest.raises(hp.MeasurementError, match="part 'front_arm' .* 3 usable marks .* collinear"):
         hp.identify(hp.Measurement(points, *_labels(scene.measurement)), scene.mechanism)
+
+
+# ------------------------------------------------- the Monte Carlo copies show the errors-in-variables bias
+def test_a_long_sweep_at_tracking_noise_is_flagged_as_biased_where_it_is():
+    # 2000 frames at 0.2 mm: the inner tie-rod joint's estimate is biased by more than its 1-sigma
+    # (examples/tracking_sweep.py: within its 95% error in 2 of 10 seeds). The copies' mean shift
+    # must say so, and point the way the estimate is actually off from the true joint.
+    from hardpoints.testing import pseudo_mcpherson, sweep_positions
+
+    travel, rack = sweep_positions(2000)
+    scene = pseudo_mcpherson(np.random.default_rng(0), noise_mm=0.2, travel=travel, rack_travel=rack)
+    result = hp.identify(scene.measurement, scene.mechanism, monte_carlo=20, seed=1)
+    joint = result.joint("tie_rod_inner")
+    (note,) = [n for n in joint.notes if "biases the estimate" in n]
+    assert any(w.startswith("joint 'tie_rod_inner': the Monte Carlo copies move it") for w in result.warnings)
+    shift = float(note.split("move it by ")[1].split(" mm")[0])
+    error = joint.location - scene.truth["tie_rod_inner"]["location"]
+    assert 0.3 * np.linalg.norm(error) < shift < 3 * np.linalg.norm(error)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_paper_protocol_raises_no_bias_alarm(seed):
+    from hardpoints.testing import pseudo_mcpherson
+
+    scene = pseudo_mcpherson(np.random.default_rng(seed), noise_mm=0.02)
+    result = hp.identify(scene.measurement, scene.mechanism, monte_carlo=200, seed=seed)
+    assert not [w for w in result.warnings if "biases the estimate" in w]

@@ -14,7 +14,7 @@ from .kinematics import PoseFit, fit_poses, relative_motion
 from .measurement import MAX_NOISE_MM, Measurement
 from .mechanism import JointSpec, Mechanism
 from .result import JointResult, JointUncertainty, PartFit, Result
-from .screening import Screening, case_ranges, screen_marks
+from .screening import Screening, case_ranges, chdtri, screen_marks
 from .uncertainty import (
     CHUNK,
     JointProblem,
@@ -490,7 +490,11 @@ def _determination_warnings(joints: list[JointResult]) -> list[str]:
             reasons = "; ".join(joint.notes) or "see its notes"
             out.append(f"joint {joint.name!r} is NOT determined by the data: {reasons}")
         else:
-            out += [f"joint {joint.name!r}: {note}" for note in joint.notes if "weakly determined" in note]
+            out += [
+                f"joint {joint.name!r}: {note}"
+                for note in joint.notes
+                if "weakly determined" in note or "biases the estimate" in note
+            ]
     return out
 
 
@@ -544,15 +548,44 @@ def _judge_joint(
     if draws is not None:
         R, t = draws
         k1, k2 = problem.parts
-        monte_carlo = sample_uncertainty(
+        monte_carlo, shift = sample_uncertainty(
             kind, estimate, context, (R[:, cases, k1], R[:, cases, k2]), (t[:, cases, k1], t[:, cases, k2])
         )
+        notes += _bias_notes(shift, first, monte_carlo.draws)
     result = _joint_result(problem, measurement, determined, notes, first, monte_carlo)
     if first is not None:
         bounds = systematic_bound(kind, estimate, motion, context, gain)
         result.systematic_mm, result.axis_systematic_deg = bounds
         result.notes += systematic_notes(result)
     return result
+
+
+#: The Monte Carlo mean shift is called a bias when it is this unlikely from the draws' noise alone.
+BIAS_FALSE_ALARM = 1e-3
+
+
+def _bias_notes(shift: np.ndarray | None, first: JointUncertainty | None, draws: int) -> list[str]:
+    """A note when the Monte Carlo copies' mean shift shows a bias beyond the joint's 1-sigma.
+
+    Without a bias the shift of ``draws`` copies scatters with the covariance divided by
+    ``draws``; it is reported when it is both significant (chi-square, 3 degrees of freedom, at
+    :data:`BIAS_FALSE_ALARM`) and larger than the 1-sigma ellipsoid.
+    """
+    if shift is None or first is None or first.covariance_mm2 is None:
+        return []
+    cov = first.covariance_mm2
+    if not np.isfinite(cov).all() or not np.isfinite(shift).all():
+        return []
+    m2 = float(shift @ np.linalg.pinv(cov) @ shift)
+    if m2 <= 1.0 or draws * m2 <= float(chdtri(np.array([3]), BIAS_FALSE_ALARM)[0]):
+        return []
+    return [
+        f"the Monte Carlo copies move it by {np.linalg.norm(shift):.3g} mm on average, "
+        f"{np.sqrt(m2):.1f} times its 1-sigma that way: the noise in the relative motions biases the "
+        "estimate (errors in variables; a long sweep with small rotations at tracking noise), by about "
+        "that much or more, and its 95% region does not hold it; less noise or larger rotations between "
+        "the load cases shrink it"
+    ]
 
 
 def _joint_result(

@@ -497,8 +497,9 @@ def sample_uncertainty(
     context: JointContext,
     R_world: tuple[np.ndarray, np.ndarray],
     t_world: tuple[np.ndarray, np.ndarray],
-) -> JointUncertainty:
-    """Uncertainty of one joint from the scatter of its re-solved Monte Carlo copies.
+) -> tuple[JointUncertainty, np.ndarray | None]:
+    """Uncertainty of one joint from the scatter of its re-solved Monte Carlo copies, and their
+    mean shift.
 
     Each draw goes through ``kind.solve``, the solver of the nominal estimate, started at it.
 
@@ -506,11 +507,22 @@ def sample_uncertainty(
     ----------
     R_world, t_world : pairs of ndarray, (N, L, 3, 3) and (N, L, 3)
         Poses of S1 and S2 in the load cases of the joint, for N draws.
+
+    Returns
+    -------
+    uncertainty : JointUncertainty
+        ``method="monte_carlo"``.
+    shift : ndarray, shape (3,), mm, or None
+        The mean of the copies' locations minus the estimate's (None without a location). The
+        copies carry the data's noise and as much again, so the shift estimates the bias the noise
+        gives the estimate (errors in variables; the simulation-extrapolation idea, one step).
     """
     R_1_2, t_1_2 = relative_motion(R_world[0], t_world[0], R_world[1], t_world[1])
     params = kind.solve(R_1_2, t_1_2, context, start=estimate.params)
     values = _outputs(params)
     cov = np.cov(values, rowvar=False)
-    return _summarise(
+    shift = None if estimate.location is None else values[:, :3].mean(axis=0) - estimate.location
+    uncertainty = _summarise(
         "monte_carlo", context.mark_noise_mm, kind, estimate, np.atleast_2d(cov), draws=len(values)
     )
+    return uncertainty, shift
