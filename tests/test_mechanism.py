@@ -77,3 +77,63 @@ def test_a_joint_type_that_is_not_a_string_is_an_error(tmp_path):
     path.write_text('[[joints]]\nname = "j"\ntype = ["a", "b"]\nparts = ["a", "b"]\n')
     with pytest.raises(MechanismError, match="unknown joint type"):
         read_mechanism(path)
+
+
+# ------------------------------------------------------------------ [marker_sets] (C3D labels)
+JOINT = '[[joints]]\nname = "ball"\ntype = "spherical"\nparts = ["spindle", "arm"]\n'
+
+
+def test_marker_sets_are_read_in_order_and_written_back(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text(
+        JOINT + '[marker_sets]\nspindle = ["SPN1", "SPN2", "SPN3"]\n"arm, left" = ["A:1", "A\\"2"]\n'
+    )
+    mech = read_mechanism(path)
+    assert mech.marker_sets == {"spindle": ("SPN1", "SPN2", "SPN3"), "arm, left": ("A:1", 'A"2')}
+    again = tmp_path / "again.toml"
+    again.write_text(mech.to_toml())
+    assert read_mechanism(again).marker_sets == mech.marker_sets
+    assert list(read_mechanism(again).marker_sets) == ["spindle", "arm, left"]
+
+
+def test_no_marker_sets_is_an_empty_table_and_none_is_written():
+    mech = Mechanism.from_dict(__import__("tomllib").loads(JOINT))
+    assert mech.marker_sets == {}
+    assert "marker_sets" not in mech.to_toml()
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        (
+            'spindle = ["S1", "S2"]\narm = ["A1", "S2"]',
+            r"marker label 'S2' is in two sets, spindle and arm",
+        ),
+        ('spindle = ["S1", "S1"]', r"marker label 'S1' is listed twice in spindle"),
+        ("spindle = []", r"spindle: expected a non-empty list of marker labels"),
+        ('spindle = "S1"', r"spindle: expected a non-empty list of marker labels"),
+        ('spindle = ["S1", 2]', r"spindle: marker label 2: expected a non-empty printable label"),
+        ('spindle = [" S1"]', r"spindle: marker label ' S1': expected"),
+        ('spindle = [""]', r"spindle: marker label '': expected"),
+    ],
+)
+def test_bad_marker_sets_name_the_file_and_the_key(tmp_path, table, message):
+    path = tmp_path / "m.toml"
+    path.write_text(JOINT + "[marker_sets]\n" + table + "\n")
+    with pytest.raises(MechanismError, match=message) as info:
+        read_mechanism(path)
+    assert f"{path}: [marker_sets]" in str(info.value)
+
+
+def test_marker_sets_that_are_not_a_table_are_an_error(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text('marker_sets = ["S1"]\n' + JOINT)
+    with pytest.raises(MechanismError, match=r"\[marker_sets\]: expected a table of part"):
+        read_mechanism(path)
+
+
+def test_marker_sets_given_in_python_are_checked_too():
+    joint = Mechanism.from_dict(__import__("tomllib").loads(JOINT)).joints
+    with pytest.raises(MechanismError, match="is in two sets, a and b"):
+        Mechanism("m", joint, marker_sets={"a": ["X"], "b": ["X"]})
+    assert Mechanism("m", joint, marker_sets={"a": ["X", "Y"]}).marker_sets == {"a": ("X", "Y")}

@@ -13,6 +13,9 @@ A mechanism file (TOML) lists the joints to identify::
     parts = ["spindle", "front_arm"]   # [S1, S2]: the motion of S2 is seen from S1
     guess = [10.0, 700.0, 130.0]       # optional, mm: picks the point on an axis, starts a solver
     export_name = "hpl_lca_outer"      # optional: its name in hardpoints export (docs/export.md)
+
+    [marker_sets]       # optional: C3D marker labels of each part (docs/c3d.md)
+    spindle = ["SPN1", "SPN2", "SPN3", "SPN4"]
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import numpy as np
 from .errors import MechanismError
 from .measurement import MAX_COORDINATE_MM
 
-__all__ = ["JointSpec", "Mechanism", "SuspensionSpec"]
+__all__ = ["JointSpec", "Mechanism", "SuspensionSpec", "check_marker_sets"]
 
 _PART_NUMBER = re.compile(r"[0-9]{1,9}")
 
@@ -143,6 +146,9 @@ class Mechanism:
         The file it was read from, used in error messages.
     suspension : SuspensionSpec, optional
         The ``[suspension]`` table: the wheel corner whose characteristics ``identify`` reports.
+    marker_sets : dict of str to tuple of str
+        The ``[marker_sets]`` table: part -> the labels of its markers in a C3D file
+        (:func:`hardpoints.io.c3d.read_measurement_c3d`); empty: labels ``part.mark``.
     """
 
     name: str
@@ -150,6 +156,7 @@ class Mechanism:
     part_numbers: dict[int, str] = field(default_factory=dict)
     source: str | None = None
     suspension: SuspensionSpec | None = None
+    marker_sets: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         where = self.source or "the mechanism"
@@ -171,6 +178,7 @@ class Mechanism:
             raise MechanismError(f"{where}: part_numbers must map part numbers (int) to part names (str)")
         object.__setattr__(self, "joints", joints)
         object.__setattr__(self, "part_numbers", numbers)
+        object.__setattr__(self, "marker_sets", check_marker_sets(self.marker_sets or {}, where))
         if self.suspension is not None:
             if not isinstance(self.suspension, SuspensionSpec):
                 raise MechanismError(f"{where}: suspension must be a SuspensionSpec, got {self.suspension!r}")
@@ -185,7 +193,7 @@ class Mechanism:
     def from_dict(cls, data: dict[str, Any], source: str | None = None) -> Mechanism:
         """Validate the parsed content of a mechanism file."""
         where = source or "the mechanism"
-        known = {"name", "joints", "parts", "suspension"}
+        known = {"name", "joints", "parts", "suspension", "marker_sets"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise MechanismError(f"{where}: unknown top-level key {unknown[0]!r}; expected {sorted(known)}")
@@ -224,8 +232,14 @@ class Mechanism:
         if not isinstance(name, str):
             raise MechanismError(f"{where}: name must be a string")
         suspension = SuspensionSpec.from_dict(data["suspension"], source) if "suspension" in data else None
+        marker_sets = check_marker_sets(data["marker_sets"], where) if "marker_sets" in data else {}
         return cls(
-            name=name, joints=tuple(joints), part_numbers=part_numbers, source=source, suspension=suspension
+            name=name,
+            joints=tuple(joints),
+            part_numbers=part_numbers,
+            source=source,
+            suspension=suspension,
+            marker_sets=marker_sets,
         )
 
     def to_toml(self) -> str:
@@ -251,7 +265,69 @@ class Mechanism:
             lines.append("")
         if self.suspension is not None:
             lines += [*self.suspension.to_toml(_toml_string), ""]
+        if self.marker_sets:
+            lines.append("[marker_sets]")
+            lines += [
+                f"{_toml_string(part)} = [" + ", ".join(map(_toml_string, labels)) + "]"
+                for part, labels in self.marker_sets.items()
+            ]
+            lines.append("")
         return "\n".join(lines)
+
+
+def check_marker_sets(raw: Any, where: str = "the mechanism") -> dict[str, tuple[str, ...]]:
+    """Marker sets checked: part -> a non-empty tuple of labels, each label in one set only.
+
+    Parameters
+    ----------
+    raw : dict of str to sequence of str
+        Part -> the labels of its markers in a C3D file (the ``[marker_sets]`` table).
+    where : str
+        Who gives them (the mechanism file), for the messages.
+
+    Returns
+    -------
+    dict of str to tuple of str
+        The sets, in the order given.
+
+    Raises
+    ------
+    MechanismError
+        Not a table of part names to lists of labels, an empty part name or set, a label that is
+        not a non-empty printable string without surrounding spaces, a label given twice (in one
+        set or in two: a marker belongs to one part).
+    """
+    label = f"{where}: [marker_sets]"
+    if not isinstance(raw, dict):
+        raise MechanismError(f'{label}: expected a table of part = ["label", ...], got {type(raw).__name__}')
+    sets: dict[str, tuple[str, ...]] = {}
+    owner: dict[str, str] = {}
+    for part, entries in raw.items():
+        if not isinstance(part, str) or not part.strip():
+            raise MechanismError(f"{label}: part name {part!r}: expected a non-empty name")
+        if not isinstance(entries, list | tuple) or not entries:
+            raise MechanismError(
+                f'{label}: {part}: expected a non-empty list of marker labels, e.g. {part} = ["M1", "M2"], '
+                f"got {entries!r}"
+            )
+        for entry in entries:
+            if not isinstance(entry, str) or not entry or entry != entry.strip() or not entry.isprintable():
+                raise MechanismError(
+                    f"{label}: {part}: marker label {entry!r}: expected a non-empty printable label "
+                    "without surrounding spaces"
+                )
+            if entry in owner:
+                twice = (
+                    f"listed twice in {part}"
+                    if owner[entry] == part
+                    else f"in two sets, {owner[entry]} and {part}"
+                )
+                raise MechanismError(
+                    f"{label}: marker label {entry!r} is {twice}; a marker belongs to one part"
+                )
+            owner[entry] = part
+        sets[part] = tuple(entries)
+    return sets
 
 
 def _parse_part_numbers(raw: Any, where: str) -> dict[int, str]:
