@@ -34,7 +34,10 @@ __all__ = [
     "check_outputs",
     "write_outputs",
     "measurement_files",
+    "measurement_format",
     "read_measurement",
+    "read_measurement_c3d",
+    "write_measurement_c3d",
     "read_mechanism",
     "read_measurement_iges",
     "read_label_map_csv",
@@ -64,6 +67,8 @@ __all__ = [
 
 
 IGES_SUFFIXES = (".igs", ".iges")
+#: The suffix of C3D files (optical tracking), read by :mod:`hardpoints.io.c3d`.
+C3D_SUFFIX = ".c3d"
 
 
 def read_measurement(
@@ -72,23 +77,50 @@ def read_measurement(
     reference: str | None = None,
     part_numbers: Mapping[int, str] | None = None,
     label_map: Mapping[str, tuple[str, str]] | None = None,
+    marker_sets: Mapping[str, Sequence[str]] | None = None,
+    unknown_labels: str | None = None,
+    frames: tuple[int | None, int | None] | None = None,
+    every: int | None = None,
 ) -> Measurement:
     """Read a measurement, choosing the reader by the files' suffix.
 
     Parameters
     ----------
     paths : path, sequence of paths, directory or glob pattern
-        One ``.csv`` file; or IGES (``.igs``, ``.iges``): one file holding every load case,
-        one file per load case, a directory of them or a pattern (see ``docs/iges.md``).
+        One ``.csv`` file; one ``.c3d`` file (optical tracking, ``docs/c3d.md``); or IGES
+        (``.igs``, ``.iges``): one file holding every load case, one file per load case, a
+        directory of them or a pattern (see ``docs/iges.md``).
     reference : str, optional
-        Reference load case label; default: the first load case.
+        Reference load case label (C3D: a frame number); default: the first load case.
     part_numbers : dict of int to str, optional
         IGES short labels ``S3M1``: part number -> part name (``Mechanism.part_numbers``).
     label_map : dict of str to (str, str), optional
         IGES point name or label -> (part, mark).
+    marker_sets, unknown_labels, frames, every
+        C3D only (:func:`~hardpoints.io.c3d.read_measurement_c3d`): part -> marker labels
+        (``Mechanism.marker_sets``), ``"error"`` or ``"ignore"`` for labels of no part, the
+        frames ``(first, last)`` to read and every how many to keep. Given with another format,
+        an error.
     """
     items = _items(paths)
-    if _kind(items) == "csv":
+    kind = _kind(items)
+    c3d_options = {
+        "marker_sets": marker_sets,
+        "unknown_labels": unknown_labels,
+        "frames": frames,
+        "every": every,
+    }
+    if kind == "c3d":
+        from .c3d import read_measurement_c3d
+
+        given = {k: v for k, v in c3d_options.items() if v is not None}
+        return read_measurement_c3d(items[0], reference=reference, **given)
+    odd = next((name for name, value in c3d_options.items() if value is not None), None)
+    if odd is not None:
+        raise InputError(
+            f"{items[0]}: {odd} is an option of C3D input (.c3d files); this measurement is {kind.upper()}"
+        )
+    if kind == "csv":
         return read_measurement_csv(items[0], reference=reference)
     from .iges import read_measurement_iges
 
@@ -108,11 +140,24 @@ def measurement_files(
         pattern that does not exist.
     """
     items = _items(paths)
-    if _kind(items) == "csv":
+    if _kind(items) in ("csv", "c3d"):
         return [Path(items[0])]
     from .iges import expand_paths
 
     return expand_paths(items)
+
+
+def measurement_format(
+    paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
+) -> str:
+    """``"csv"``, ``"c3d"`` or ``"iges"``: the format of a measurement argument, by its suffix.
+
+    Raises
+    ------
+    InputError
+        No file, a format that is none of them, a .csv or .c3d file given with others.
+    """
+    return _kind(_items(paths))
 
 
 def _items(paths) -> list[str | os.PathLike[str]]:
@@ -123,25 +168,26 @@ def _items(paths) -> list[str | os.PathLike[str]]:
 
 
 def _kind(items: list[str | os.PathLike[str]]) -> str:
-    """``"csv"`` or ``"iges"``, or a clear error naming the argument that is neither."""
-    csv_files = [item for item in items if Path(item).suffix.lower() == ".csv"]
-    if csv_files and len(items) == 1:
-        return "csv"
-    if csv_files:
-        others = ", ".join(str(item) for item in items if item is not csv_files[0])
-        raise InputError(
-            f"{csv_files[0]}: a .csv measurement holds every load case in one file and is given alone, "
-            f"but {len(items) - 1} more measurement argument(s) follow ({others[:200]}); an option "
-            "switch such as --quiet takes no value"
-        )
+    """``"csv"``, ``"c3d"`` or ``"iges"``, or a clear error naming the argument that is none."""
+    for suffix, kind in ((".csv", "csv"), (C3D_SUFFIX, "c3d")):
+        alone = [item for item in items if Path(item).suffix.lower() == suffix]
+        if alone and len(items) == 1:
+            return kind
+        if alone:
+            others = ", ".join(str(item) for item in items if item is not alone[0])
+            raise InputError(
+                f"{alone[0]}: a {suffix} measurement holds every load case in one file and is given alone, "
+                f"but {len(items) - 1} more measurement argument(s) follow ({others[:200]}); an option "
+                "switch such as --quiet takes no value"
+            )
     odd = next((item for item in items if not _is_iges(item)), None)
     if odd is not None:
         path = Path(odd)
         suffix = path.suffix.lower() or "(no suffix)"
         missing = "" if path.exists() else " (no such file)"
         raise InputError(
-            f"{odd}: unknown measurement format {suffix!r}{missing}; expected one .csv file, or .igs/.iges "
-            "files (several files, a directory or a pattern)"
+            f"{odd}: unknown measurement format {suffix!r}{missing}; expected one .csv or .c3d file, or "
+            ".igs/.iges files (several files, a directory or a pattern)"
         )
     return "iges"
 
@@ -171,6 +217,10 @@ def __getattr__(name: str):
         from . import iges
 
         return getattr(iges, name)
+    if name in ("read_measurement_c3d", "write_measurement_c3d"):  # C3D (ezc3d), loaded on first use
+        from . import c3d
+
+        return getattr(c3d, name)
     if name == "export_text":  # the exporters (hardpoints export), loaded on first use like IGES
         from .export import export_text
 
