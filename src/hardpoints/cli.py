@@ -73,8 +73,9 @@ def identify(
     measurements: Annotated[
         list[Path],
         typer.Argument(
-            help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm), or IGES: one .igs file "
-            "holding every load case, one .igs file per load case, a directory or a pattern.",
+            help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm), one .c3d file (optical "
+            "tracking: every frame a load case), or IGES: one .igs file holding every load case, one .igs "
+            "file per load case, a directory or a pattern.",
             show_default=False,
         ),
     ],
@@ -103,7 +104,26 @@ def identify(
         Path | None, typer.Option("--label-map", help="IGES: a CSV label,part,mark naming the points.")
     ] = None,
     reference: Annotated[
-        str | None, typer.Option("--reference", help="Reference load case (default: the first in the file).")
+        str | None,
+        typer.Option(
+            "--reference",
+            help="Reference load case, a frame number for C3D (default: the first in the file).",
+        ),
+    ] = None,
+    frames: Annotated[
+        str | None,
+        typer.Option("--frames", help="C3D: the frames to read, A:B, A: or :B (inclusive; default: all)."),
+    ] = None,
+    every: Annotated[
+        int | None, typer.Option("--every", min=1, help="C3D: keep every N-th frame read (default: 1).")
+    ] = None,
+    unknown_labels: Annotated[
+        str | None,
+        typer.Option(
+            "--unknown-labels",
+            help="C3D: 'error' (default) or 'ignore' for marker labels of no part ([marker_sets] of the "
+            "mechanism file, else labels part.mark).",
+        ),
     ] = None,
     solver: Annotated[
         str, typer.Option("--solver", help="Sphere-on-line solver: 'default' or 'paper' (Nelder-Mead).")
@@ -149,7 +169,15 @@ def identify(
 
     _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
     _check_option(max_sigma_mm, "--max-sigma-mm", positive=True, allow_inf=True)
+    frame_range = _frame_range(frames)
+    if unknown_labels not in (None, "error", "ignore"):
+        raise typer.BadParameter(
+            f"{unknown_labels!r}: expected error or ignore", param_hint="'--unknown-labels'"
+        )
     try:
+        c3d = _is_c3d(
+            measurements, {"--frames": frames, "--every": every, "--unknown-labels": unknown_labels}
+        )
         outputs = io.check_outputs(
             {
                 "--output": output,
@@ -168,8 +196,13 @@ def identify(
         report_format = _report_format(report) if report is not None else None
         mech = read_mechanism(mechanism)
         labels = io.read_label_map_csv(label_map) if label_map is not None else None
+        c3d_options = {"unknown_labels": unknown_labels, "frames": frame_range, "every": every}
         m = io.read_measurement(
-            measurements, reference=reference, part_numbers=mech.part_numbers, label_map=labels
+            measurements,
+            reference=reference,
+            part_numbers=mech.part_numbers,
+            label_map=labels,
+            **({"marker_sets": mech.marker_sets or None, **c3d_options} if c3d else {}),
         )
         from .progress import progress_callback
 
@@ -618,6 +651,36 @@ def _numbers(text: str | None, option: str) -> list[float] | None:
             param_hint=f"'{option}'",
         )
     return values
+
+
+def _frame_range(text: str | None) -> tuple[int | None, int | None] | None:
+    """``--frames A:B`` (``A:``, ``:B``) as (A or None, B or None); a one-line usage error otherwise."""
+    if text is None:
+        return None
+    first, colon, last = text.partition(":")
+    ends = [first.strip(), last.strip()]
+    if not colon or not all(e == "" or (e.isascii() and e.isdigit()) for e in ends) or ends == ["", ""]:
+        raise typer.BadParameter(
+            f"{text!r}: expected frame numbers A:B, A: or :B, e.g. --frames 1:500", param_hint="'--frames'"
+        )
+    a, b = (int(e) if e else None for e in ends)
+    if a is not None and b is not None and a > b:
+        raise typer.BadParameter(f"{text!r}: the first frame is after the last", param_hint="'--frames'")
+    return a, b
+
+
+def _is_c3d(measurements: list[Path], c3d_options: dict[str, Any]) -> bool:
+    """True for a .c3d measurement; a usage error for a C3D option given with another format."""
+    from .io import measurement_format
+
+    if measurement_format(measurements) == "c3d":
+        return True
+    given = next((option for option, value in c3d_options.items() if value is not None), None)
+    if given is not None:
+        raise typer.BadParameter(
+            f"applies to C3D input (.c3d); {measurements[0]} is not a C3D file", param_hint=f"'{given}'"
+        )
+    return False
 
 
 def _sidecar_of(output: str | None) -> Path | None:
