@@ -31,7 +31,7 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import BinaryIO
 
@@ -41,9 +41,9 @@ from .._checks import check_count, check_real
 from ..errors import InputError, MeasurementError
 from ..measurement import Measurement
 from ..mechanism import check_marker_sets
-from ._outputs import check_outputs, write_outputs
+from ._outputs import OutputPath, check_outputs, write_outputs
 
-__all__ = ["read_measurement_c3d", "write_measurement_c3d", "UNITS_MM"]
+__all__ = ["read_measurement_c3d", "write_measurement_c3d", "measurement_c3d_content", "UNITS_MM"]
 
 #: Millimetres per unit of ``POINT:UNITS`` (the unit compared stripped, in lower case).
 UNITS_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
@@ -200,21 +200,50 @@ def write_measurement_c3d(
     OutputError
         The path cannot be written (see :func:`hardpoints.io.check_outputs`).
     """
+    output = check_outputs({"the C3D file": path})["the C3D file"]
+    write_outputs(
+        [(output, measurement_c3d_content(measurement, output, units=units, frame_rate=frame_rate))]
+    )
+
+
+def measurement_c3d_content(
+    measurement: Measurement,
+    output: OutputPath,
+    *,
+    units: str = "mm",
+    frame_rate: float = 100.0,
+) -> Callable[[BinaryIO], None]:
+    """The C3D file of ``measurement`` as a content for :func:`~hardpoints.io.write_outputs`.
+
+    For a run that writes a C3D file among other outputs, all or nothing (one ``write_outputs``
+    call); :func:`write_measurement_c3d` says what is written and what is refused.
+
+    Parameters
+    ----------
+    measurement : Measurement
+        ``points`` of shape (L, P, M, 3), mm.
+    output : OutputPath
+        The checked output (:func:`~hardpoints.io.check_outputs`) that will receive the file:
+        ezc3d writes to a path, a temporary file in the output's folder, whose bytes are copied
+        into the handle ``write_outputs`` gives.
+    units, frame_rate
+        As for :func:`write_measurement_c3d`.
+
+    Returns
+    -------
+    callable
+        ``write(handle)``: writes the C3D bytes to a binary file handle.
+    """
     key = units.strip().lower() if isinstance(units, str) else units
     if key not in UNITS_MM:
         raise MeasurementError(f"units = {units!r}: expected one of {', '.join(UNITS_MM)}")
     frame_rate = check_real(frame_rate, "frame_rate", positive=True, unit="Hz", error=MeasurementError)
     labels = _marker_labels(measurement)
-    output = check_outputs({"the C3D file": path})["the C3D file"]
-    ezc3d = _ezc3d(Path(path))
-    c3d = _c3d_document(ezc3d, measurement, labels, key, frame_rate)
+    c3d = _c3d_document(_ezc3d(output.path, "writing"), measurement, labels, key, frame_rate)
+    folder = output.target.parent if output.target is not None else Path(tempfile.gettempdir())
 
     def write(handle: BinaryIO) -> None:
-        # ezc3d writes to a path (ending in .c3d): a temporary one beside the target, copied into
-        # the handle of write_outputs' own temporary, which is renamed over the target.
-        fd, temporary = tempfile.mkstemp(
-            prefix=f".{output.target.name}.", suffix=".c3d", dir=output.target.parent
-        )
+        fd, temporary = tempfile.mkstemp(prefix=f".{output.path.name}.", suffix=".c3d", dir=folder)
         os.close(fd)
         try:
             c3d.write(temporary)
@@ -224,15 +253,15 @@ def write_measurement_c3d(
             with contextlib.suppress(OSError):
                 os.unlink(temporary)
 
-    write_outputs([(output, write)])
+    return write
 
 
 # ---------------------------------------------------------------------------------- reading
-def _ezc3d(path: Path):
+def _ezc3d(path: Path, doing: str = "reading"):
     try:
         import ezc3d
     except ImportError:
-        raise InputError(f'reading {path} needs ezc3d: pip install "hardpoints[c3d]"') from None
+        raise InputError(f'{doing} {path} needs ezc3d: pip install "hardpoints[c3d]"') from None
     return ezc3d
 
 
