@@ -121,7 +121,7 @@ def test_unknown_labels_error_then_ignored_with_a_warning(cli, trial):
     run = cli("identify", "trial.c3d", "-m", "plain.toml", cwd=folder)
     assert run.code == 1
     run.one_line_error(
-        "trial.c3d: 20 marker label(s) not of the form part.mark match no part: 'Car:C1'", "(20 in all)",
+        "trial.c3d: 20 marker label(s) match no part (not of the form part.mark): 'Car:C1'", "(20 in all)",
         "[marker_sets]", "--unknown-labels ignore",
     )  # fmt: skip
     extra = folder / "extra.c3d"

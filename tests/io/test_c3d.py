@@ -234,6 +234,12 @@ def test_a_subject_prefix_matches_the_set_entry(tmp_path):
     assert np.array_equal(full.points[:, 0, :3], xyz[:, [0, 1, 3]])
 
 
+def test_without_sets_a_subject_prefix_stays_in_the_part_name(tmp_path):
+    path, _ = simple(tmp_path, labels=("Car:arm.1", "Car:arm.2", "Car:arm.3", "hub.a.b", "hub.c"))
+    m = read_measurement(path)
+    assert m.parts == ("Car:arm", "hub.a", "hub") and m.marks == (("1", "2", "3"), ("b",), ("c",))
+
+
 def test_two_subjects_matching_one_entry_are_an_error(tmp_path):
     path, _ = simple(tmp_path, labels=("A:S1", "B:S1", "S2", "S3", "S4"))
     with pytest.raises(MeasurementError, match=r"marker labels 'A:S1' and 'B:S1' both match the entry 'S1'"):
@@ -253,7 +259,7 @@ def test_unknown_labels_are_an_error_listing_them_and_the_fix(tmp_path):
         read_measurement(path)
     message = str(info.value)
     assert message.startswith(
-        f"{path}: 15 marker label(s) not of the form part.mark match no part: 'M0', 'M1',"
+        f"{path}: 15 marker label(s) match no part (not of the form part.mark): 'M0', 'M1',"
     )
     assert "'M11', ... (15 in all)" in message and "'M12'" not in message
     assert "[marker_sets]" in message and "--unknown-labels ignore" in message

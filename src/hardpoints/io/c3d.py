@@ -101,8 +101,10 @@ def read_measurement_c3d(
         not know; ezc3d is not installed; a frame selection outside the file or selecting
         nothing; a reference that is not a frame kept.
     MeasurementError
-        Labels that match no part (``unknown_labels="error"``), a label in two sets, two file
-        labels matching one set entry, a part none of whose markers is in the file.
+        Labels that match no part (``unknown_labels="error"``), two file labels matching one
+        set entry, a part none of whose markers is in the file.
+    MechanismError
+        Marker sets that are not part -> labels, or a label in two sets.
     """
     path = Path(path)
     if unknown_labels not in _UNKNOWN_LABELS:
@@ -479,7 +481,7 @@ def _unknown(path: Path, unknown: list[str], mode: str, with_sets: bool, notes: 
         notes.append(f"{path}: ignored {len(unknown)} marker label(s) {what}: {_listing(unknown)}")
         return
     raise MeasurementError(
-        f"{path}: {len(unknown)} marker label(s) {what} match no part: {_listing(unknown)}; "
+        f"{path}: {len(unknown)} marker label(s) match no part ({what}): {_listing(unknown)}; "
         f"{_how_to_name()}, or leave them out with --unknown-labels ignore (unknown_labels='ignore')"
     )
 
