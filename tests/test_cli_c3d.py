@@ -173,3 +173,82 @@ def test_fit_reads_a_c3d(cli, trial, tmp_path):
     )  # fmt: skip
     assert run.code == 0, run.stderr
     assert json.loads((tmp_path / "fit.json").read_text())["schema"] == "hardpoints.fit/1"
+
+
+# ------------------------------------------------------------- a tracked sweep: gaps and a label swap
+def test_a_label_swap_in_a_tracked_sweep_is_named_with_its_frames_and_left_out(cli, tmp_path):
+    # A 400-frame sweep of the pseudo-McPherson corner at 0.05 mm, written by ezc3d with gaps (a
+    # residual of -1) and with the labels of two markers of two parts exchanged over frames 151-210.
+    # The swap must be named with its frame range, and the joints must equal those of the same
+    # trial with the swapped samples as gaps: left out exactly there, and nowhere else.
+    from hardpoints.testing import pseudo_mcpherson, sweep_positions
+
+    travel, rack = sweep_positions(400)
+    scene = pseudo_mcpherson(np.random.default_rng(11), noise_mm=0.05, travel=travel, rack_travel=rack)
+    m = scene.measurement
+    pairs = [(p, k) for p, marks in enumerate(m.marks) for k in range(len(marks))]
+    labels = [f"{m.parts[p]}.{m.marks[p][k]}" for p, k in pairs]
+    xyz = m.points[:, [p for p, _ in pairs], [k for _, k in pairs]]
+    gaps = np.zeros(xyz.shape[:2])
+    rng = np.random.default_rng(0)
+    gaps[rng.integers(1, 400, 60), rng.integers(0, len(labels), 60)] = -1.0  # 60 samples not seen
+    a, b = labels.index("spindle.2"), labels.index("steering_rod.3")
+    # Inside the swap, the two parts lose one marker only at frame 180: the spindle's 3 left (one
+    # swapped) cannot tell which is wrong, so it is dropped there; the run goes on across it.
+    swapped_parts = [
+        k for k, label in enumerate(labels) if label.split(".")[0] in ("spindle", "steering_rod")
+    ]
+    gaps[150:210, swapped_parts] = 0.0
+    gaps[179, labels.index("spindle.1")] = -1.0
+    swapped = xyz.copy()
+    swapped[150:210, [a, b]] = xyz[150:210, [b, a]]  # frames 151..210 (1-based)
+
+    def write(path, points, residuals):
+        c3d = ezc3d.c3d()
+        c3d["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+        c3d["parameters"]["POINT"]["LABELS"]["value"] = labels
+        c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+        data = np.ones((4, len(labels), len(points)))
+        data[:3] = points.transpose(2, 1, 0)
+        c3d["data"]["points"] = data
+        c3d["data"]["meta_points"]["residuals"] = residuals.T[None]
+        c3d.write(str(path))
+
+    write(tmp_path / "trial.c3d", swapped, gaps)
+    without = gaps.copy()
+    without[150:210, [a, b]] = -1.0
+    write(tmp_path / "without.c3d", xyz, without)
+    (tmp_path / "mech.toml").write_text(scene.mechanism.to_toml(), encoding="utf-8")
+
+    run = cli(
+        "identify", "trial.c3d", "-m", "mech.toml", "-o", "trial.json", "--allow-undetermined", cwd=tmp_path
+    )
+    assert run.code == 0, run.stderr
+    said = [line for line in run.stderr.splitlines() if "swapped" in line]
+    assert said == [
+        "hardpoints: warning: mark '2' of part 'spindle' and mark '3' of part 'steering_rod' are swapped "
+        "(each lies where the other should) in load cases '151' to '210' (59 of 60 load cases): left out "
+        "of them"
+    ]
+    assert (
+        "hardpoints: warning: the marks of part 'spindle' in load case '180' do not fit a rigid motion and "
+        "no single mark (nor an exchange of two) explains it: the part is dropped there"
+    ) in run.stderr.splitlines()
+    run = cli(
+        "identify",
+        "without.c3d",
+        "-m",
+        "mech.toml",
+        "-o",
+        "without.json",
+        "--allow-undetermined",
+        cwd=tmp_path,
+    )
+    assert run.code == 0, run.stderr
+    got, truth = (io.read_result(tmp_path / f"{name}.json") for name in ("trial", "without"))
+    (swap,) = [r for r in got.outlier_runs if r["swapped_with"] is not None and r["part"] == "spindle"]
+    assert (swap["first_load_case"], swap["last_load_case"]) == ("151", "210")
+    for joint, same in zip(got.joints, truth.joints):
+        assert np.allclose(joint.location, same.location, atol=1e-9, rtol=0), joint.name
+        if joint.axis is not None:
+            assert np.allclose(joint.axis, same.axis, atol=1e-9, rtol=0), joint.name

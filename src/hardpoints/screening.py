@@ -215,6 +215,7 @@ def screen_marks(
         valid=valid,
     )
     bad = np.zeros_like(valid)  # (L, P, M): the mark is wrong in that load case
+    good = valid & (testable & ~suspicious)[..., None]  # found right: a run of bad ones ends there
     expected = np.full(points.shape, np.nan)  # where the part's other marks put a bad mark
     offsets = np.full(valid.shape, np.nan)
     swaps: dict[tuple[int, int, int], int] = {}  # (l, p, a) -> b: swapped within part p
@@ -228,11 +229,14 @@ def screen_marks(
         if ok:  # one bad mark, the one whose removal fits
             screening.outliers.append(Outlier(parts[p], marks[p][a], load_cases[l], float(off)))
             bad[l, p, a], expected[l, p, a], offsets[l, p, a] = True, where, off
+            good[l, p] = valid[l, p] & (np.arange(n_slots) != a)
             if not keep_outliers:
                 # A mark wrong in the reference load case has no true local coordinates: drop it everywhere.
                 used[:, p, a] = used[:, p, a] & (l != reference)
                 used[l, p, a] = False
         elif (l, p) in swapped:  # two marks of the part exchanged: both are left out there
+            good[l, p] = valid[l, p]
+            good[l, p, swapped[l, p]] = False
             for k in swapped[l, p]:
                 bad[l, p, k] = True
                 if not keep_outliers:
@@ -242,7 +246,7 @@ def screen_marks(
             screening.inconsistent.append((parts[p], load_cases[l]))
             if not keep_outliers:
                 used[l, p] = False
-    screening.runs = _runs(points, bad, expected, offsets, swaps, valid, var, parts, marks, load_cases)
+    screening.runs = _runs(points, bad, expected, offsets, swaps, good, var, parts, marks, load_cases)
     return screening
 
 
@@ -318,7 +322,7 @@ def _runs(
     expected: np.ndarray,
     offsets: np.ndarray,
     swaps: dict[tuple[int, int, int], int],
-    valid: np.ndarray,
+    good: np.ndarray,
     var: float,
     parts: tuple[str, ...],
     marks: tuple[tuple[str, ...], ...],
@@ -326,15 +330,16 @@ def _runs(
 ) -> list[OutlierRun]:
     """The bad marks as runs of consecutive load cases per mark, with their swap partners.
 
-    A run ends at a load case where the mark was measured and found good; load cases where it
-    was not measured do not end it. Two marks of two parts are a swap in a run when, in most of
+    A run ends at a load case where the mark was found good (``good``, (L, P, M)); load cases
+    where it was not measured, or where its part could not tell which mark was wrong, do not end
+    it. Two marks of two parts are a swap in a run when, in most of
     its load cases, each lies where the other's part puts the other (the chi-square test of one
     point, 3 degrees of freedom).
     """
     limit = float(chdtri(np.array([3]), FALSE_ALARM)[0]) * 2.0 * var  # two noisy points apart
     runs: list[OutlierRun] = []
     for p, a in sorted({(int(p), int(a)) for _, p, a in np.argwhere(bad)}):
-        breaks = valid[:, p, a] & ~bad[:, p, a]
+        breaks = good[:, p, a]
         for run in _consecutive(np.flatnonzero(bad[:, p, a]), breaks, len(load_cases)):
             partner = _partner(points, bad, expected, swaps, run, p, a, limit)
             runs.append(
