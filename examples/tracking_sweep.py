@@ -8,7 +8,8 @@ continuously (``sweep_positions``: 3 wheel-travel cycles of +-30 mm over 1 rack 
 with Gaussian mark noise of a few tenths of a millimetre. First one identification of
 ``--frames`` frames with the full first-order uncertainty, timed; then ``--seeds`` sweeps of 2 000
 frames, for each joint: the mean error over the seeds (the bias), the rms error, the median
-``error_95_mm`` and how often the true joint lies within it. ``docs/c3d.md`` quotes what this prints.
+``error_95_mm``, how often the true joint lies within it, and in how many seeds the Monte Carlo
+check (20 draws) flags its estimate as biased. ``docs/c3d.md`` quotes what this prints.
 """
 
 from __future__ import annotations
@@ -38,28 +39,34 @@ def main() -> None:
     seconds = time.perf_counter() - start
     assert all(j.uncertainty is not None for j in result.joints)
     print(
-        f"{args.frames} frames, 7 joints, {args.noise_mm} mm noise: identify with the first-order uncertainty "
-        f"in {seconds:.2f} s"
+        f"{args.frames} frames, 7 joints, {args.noise_mm} mm noise: identify with the first-order "
+        f"uncertainty in {seconds:.2f} s"
     )
 
     travel, rack = sweep_positions(2000)
-    rows: dict[str, list[tuple[np.ndarray, float]]] = {}
+    rows: dict[str, list[tuple[np.ndarray, float, bool]]] = {}
     for seed in range(args.seeds):
         scene = pseudo_mcpherson(
             np.random.default_rng(seed), noise_mm=args.noise_mm, travel=travel, rack_travel=rack
         )
-        for joint in hp.identify(scene.measurement, scene.mechanism).joints:
+        result = hp.identify(scene.measurement, scene.mechanism, monte_carlo=20, seed=seed)
+        for joint in result.joints:
             error = joint.location - scene.truth[joint.name]["location"]
-            rows.setdefault(joint.name, []).append((error, joint.error_95_mm))
+            flagged = any("biases the estimate" in note for note in joint.notes)
+            rows.setdefault(joint.name, []).append((error, joint.error_95_mm, flagged))
     print(f"2000 frames, {args.noise_mm} mm noise, {args.seeds} seeds (errors in mm)")
-    print(f"{'joint':<15}{'|mean error|':>13}{'rms error':>11}{'median error_95':>17}{'within':>8}")
+    print(
+        f"{'joint':<15}{'|mean error|':>13}{'rms error':>11}{'median error_95':>17}{'within':>8}"
+        f"{'flagged biased':>16}"
+    )
     for name, values in rows.items():
-        errors = np.array([e for e, _ in values])
-        bounds = np.array([b for _, b in values])
+        errors = np.array([e for e, _, _ in values])
+        bounds = np.array([b for _, b, _ in values])
+        flags = sum(f for _, _, f in values)
         norms = np.linalg.norm(errors, axis=1)
         print(
             f"{name:<15}{np.linalg.norm(errors.mean(axis=0)):>13.3f}{np.sqrt(np.mean(norms**2)):>11.3f}"
-            f"{np.median(bounds):>17.3f}{np.mean(norms <= bounds):>8.0%}"
+            f"{np.median(bounds):>17.3f}{np.mean(norms <= bounds):>8.0%}{f'{flags} of {len(values)}':>16}"
         )
 
 

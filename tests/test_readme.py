@@ -201,3 +201,21 @@ def test_the_profile_script_accounts_for_identify(tmp_path):
         shares = [float(line.split()[-2]) for line in stages]
         assert len(shares) == 5
         assert 80.0 <= sum(shares) <= 100.5, block
+
+
+def test_the_tracking_sweep_quoted_in_docs_c3d_is_what_the_script_prints():
+    # docs/c3d.md, "Long sweeps at tracking noise": the coverage table exactly; the timing line in
+    # its form (a time varies from run to run).
+    docs = (ROOT / "docs" / "c3d.md").read_text(encoding="utf-8")
+    start = docs.index("python examples/tracking_sweep.py")
+    shown = re.search(r"```text\n(.*?)```", docs[start:], flags=re.S).group(1).splitlines()
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "tracking_sweep.py")],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    printed = run.stdout.splitlines()
+    assert shown[1:] == printed[1:]
+    timing = r"10000 frames, 7 joints, 0.2 mm noise: identify with the first-order uncertainty in \d+\.\d\d s"
+    assert re.fullmatch(timing, shown[0]) and re.fullmatch(timing, printed[0])

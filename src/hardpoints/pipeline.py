@@ -583,8 +583,8 @@ def _bias_notes(shift: np.ndarray | None, first: JointUncertainty | None, draws:
         f"the Monte Carlo copies move it by {np.linalg.norm(shift):.3g} mm on average, "
         f"{np.sqrt(m2):.1f} times its 1-sigma that way: the noise in the relative motions biases the "
         "estimate (errors in variables; a long sweep with small rotations at tracking noise), by about "
-        "that much or more, and its 95% region does not hold it; less noise or larger rotations between "
-        "the load cases shrink it"
+        "that much or more, so its 95% ellipsoid is optimistic that way; less noise or larger rotations "
+        "between the load cases shrink it"
     ]
 
 
