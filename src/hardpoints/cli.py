@@ -534,6 +534,162 @@ def export_command(
     _warn(warnings)
 
 
+BATCH_EXIT_CODES_HELP = (
+    "Exit status: 0 every input done or up to date (joints not determined by the data included); 1 an input "
+    "failed (every other file still written) or bad input; 2 usage error; 70 internal error (a bug); 130 "
+    "interrupted (the results finished so far are kept)."
+)
+
+
+@app.command("batch", epilog=BATCH_EXIT_CODES_HELP)
+def batch_command(
+    inputs: Annotated[
+        list[str],
+        typer.Argument(
+            help="Measurements: paths or quoted glob patterns ('cars/*/marks.csv'; ** for any depth). Each "
+            "match is one input: a .csv, .c3d or IGES file, or a directory of IGES files (mm).",
+            show_default=False,
+        ),
+    ],
+    output_dir: Annotated[
+        Path,
+        typer.Option(
+            "--output-dir",
+            "-o",
+            help="Folder of the results (created if missing): one JSON per input, named after it "
+            "(cars/car01/marks.csv -> car01/marks.json), summary.csv (mm) and fleet.html.",
+        ),
+    ],
+    mechanism: Annotated[
+        Path | None, typer.Option("--mechanism", "-m", help="Mechanism file (TOML) for every input.")
+    ] = None,
+    mechanism_name: Annotated[
+        str | None,
+        typer.Option(
+            "--mechanism-name",
+            help="Instead of --mechanism: the mechanism file of this name beside each input.",
+        ),
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option("--workers", min=1, help="Local worker processes (default: one per core).")
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="A running Dask scheduler (tcp://host:8786) instead of local processes; every worker must "
+            "read the inputs at the same path.",
+        ),
+    ] = None,
+    force: Annotated[
+        bool,
+        typer.Option(
+            "--force",
+            help="Identify every input again, even one whose result is newer than it and its mechanism.",
+        ),
+    ] = False,
+    reference: Annotated[
+        str | None, typer.Option("--reference", help="Reference load case (default: the first in each file).")
+    ] = None,
+    solver: Annotated[
+        str, typer.Option("--solver", help="Sphere-on-line solver: 'default' or 'paper' (Nelder-Mead).")
+    ] = "default",
+    noise_mm: Annotated[
+        float | None,
+        typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated per input)."),
+    ] = None,
+    max_sigma_mm: Annotated[
+        float,
+        typer.Option("--max-sigma-mm", help="Flag a joint whose 1-sigma exceeds this (mm; 'inf': never)."),
+    ] = 50.0,
+    keep_outliers: Annotated[
+        bool, typer.Option("--keep-outliers", help="Report marks that do not fit their part but keep them.")
+    ] = False,
+    no_uncertainty: Annotated[
+        bool, typer.Option("--no-uncertainty", help="Skip the first-order uncertainty (throughput).")
+    ] = False,
+    quiet: Annotated[
+        bool,
+        typer.Option(
+            "--quiet", "-q", help="No progress bar, no summary paragraph; warnings still go to stderr."
+        ),
+    ] = False,
+) -> None:
+    """Identify every input as identify does, on Dask (local processes, or a cluster with --scheduler), and
+    write a result per input, summary.csv (one row per input and joint, mm) and fleet.html.
+
+    Every output path is checked before the work. Each result is written all or nothing as soon as it is
+    done; summary.csv and fleet.html together at the end. A failed input does not stop the others. An input
+    whose result is newer than the input and its mechanism is skipped (up to date) unless --force.
+    """
+    from .batch import run_batch
+    from .joints import SOLVERS
+    from .progress import progress_callback
+
+    _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
+    _check_option(max_sigma_mm, "--max-sigma-mm", positive=True, allow_inf=True)
+    if (mechanism is None) == (mechanism_name is None):
+        raise typer.BadParameter(
+            "give exactly one of --mechanism (one file for every input) and --mechanism-name (the file of "
+            "that name beside each input)",
+            param_hint="'--mechanism'",
+        )
+    if workers is not None and scheduler is not None:
+        raise typer.BadParameter(
+            "--workers sets local processes, --scheduler uses a cluster's workers: give one",
+            param_hint="'--workers'",
+        )
+    if solver not in SOLVERS:
+        raise typer.BadParameter(f"{solver!r}: expected one of {', '.join(SOLVERS)}", param_hint="'--solver'")
+    try:
+        with progress_callback("Identifying inputs", enabled=not quiet) as tick:
+            summary = run_batch(
+                inputs,
+                output_dir=output_dir,
+                mechanism=mechanism,
+                mechanism_name=mechanism_name,
+                workers=workers,
+                scheduler=scheduler,
+                force=force,
+                reference=reference,
+                solver=solver,
+                noise_mm=noise_mm,
+                max_sigma_mm=max_sigma_mm,
+                keep_outliers=keep_outliers,
+                uncertainty="none" if no_uncertainty else "first_order",
+                progress=tick,
+            )
+    except HardpointsError as error:
+        _fail(error)
+    if not quiet:
+        print(summary.to_text())
+    warned = [o for o in summary.outcomes if o.n_warnings]
+    undetermined = [o for o in summary.outcomes if o.undetermined]
+    notes = []
+    if warned:
+        notes.append(
+            f"{sum(o.n_warnings for o in warned)} warnings in {len(warned)} of {len(summary.outcomes)} "
+            f"inputs: see each result's warnings (their number: n_warnings in {summary.summary_path})"
+        )
+    if undetermined:
+        notes.append(
+            f"{len(undetermined)} of {len(summary.outcomes)} inputs have joints not determined by the data "
+            f"(determined = false in {summary.summary_path}; their results are written)"
+        )
+    _warn(notes)
+    if summary.failed:
+        for outcome in summary.failed:
+            error = outcome.error or "failed"
+            shown = error if error.startswith(outcome.input) else f"{outcome.input}: {error}"
+            print(f"hardpoints: error: {shown}", file=sys.stderr)
+        print(
+            f"hardpoints: error: {len(summary.failed)} of {len(summary.outcomes)} inputs failed; see "
+            f"{summary.summary_path}",
+            file=sys.stderr,
+        )
+        raise typer.Exit(EXIT_BAD_INPUT)
+
+
 @app.command(epilog=EXIT_CODES_HELP)
 def demo(
     folder: Annotated[

@@ -26,6 +26,7 @@ __all__ = [
     "SUFFIXES",
     "ReportError",
     "check_format",
+    "fleet_html",
     "format_for_path",
     "report_html",
     "report_png",
@@ -152,3 +153,16 @@ def report_png(result: Any, measurement: Any = None, *, dpi: int = 110) -> bytes
     from ._png import report_png as make
 
     return make(result, measurement, dpi=dpi)
+
+
+def fleet_html(rows: Any, *, title: str | None = None) -> str:
+    """The fleet page of a batch run as HTML text: each joint's location across the inputs (mm).
+
+    ``rows`` are the rows of a batch summary (:attr:`hardpoints.batch.BatchSummary.rows`, or
+    ``summary.csv`` read with :class:`csv.DictReader`); see :mod:`hardpoints.report._fleet`.
+    Self-contained like the report (plotly.js inline).
+    """
+    check_format("html")
+    from ._fleet import fleet_html as make
+
+    return make(rows, title=title)
