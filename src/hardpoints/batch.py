@@ -749,7 +749,7 @@ def _dask_client(distributed: Any, workers: int | None, scheduler: str | None, c
         n_workers=n,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=None,
+        dashboard_address="127.0.0.1:0",  # no fixed port (a second run would warn), on this machine only
         silence_logs=logging.ERROR,
     )
     try:
