@@ -750,7 +750,7 @@ def _dask_client(distributed: Any, workers: int | None, scheduler: str | None, c
         threads_per_worker=1,
         processes=True,
         dashboard_address="127.0.0.1:0",  # no fixed port (a second run would warn), on this machine only
-        silence_logs=logging.ERROR,
+        silence_logs=logging.CRITICAL,  # a worker's log (a heartbeat missed at shutdown): not the user's
     )
     try:
         local = distributed.Client(cluster, set_as_default=False)
