@@ -1,0 +1,191 @@
+"""``hardpoints batch`` on local Dask processes against ``identify`` in a loop in this process.
+
+    python benchmarks/bench_batch.py [--inputs 1000] [--workers 2]
+
+Makes ``--inputs`` measurements of 9 load cases in a temporary folder: the example corner
+(``hardpoints.testing.pseudo_mcpherson``, the construction of ``examples/pseudo_mcpherson``,
+its scene moved per load case), each with 0.02 mm of noise of its own seed, as CSV, with one
+shared mechanism file. Then, in the same run, on the same files:
+
+1. the in-process loop: for each input, read the CSV, identify (first-order uncertainty) and make
+   the result's JSON (in memory): the work of one input, without Dask or files written; and the
+   same loop split over ``--workers`` plain processes (a process pool, start-up included): what
+   the machine gives to that many processes at once, the floor for the batch;
+2. ``hardpoints.batch.run_batch`` on ``--workers`` local processes (a fresh ``LocalCluster``,
+   its start-up and shutdown included), writing every result, ``summary.csv`` and ``fleet.html``;
+3. the same batch again, every input up to date (its rows read back from its result);
+4. a ``LocalCluster`` of ``--workers`` processes started and stopped alone.
+
+It prints the throughput of each (inputs per second) and the overhead per input of the batch
+against the loop: ``(workers x batch wall time - loop time) / inputs``, the worker time each input
+costs beyond its own work (0 for a perfect batch: every worker busy with nothing but the loop's
+work), and the same against the plain processes (what Dask and the files add). Speed belongs
+here, not in the tests; ``tests/test_batch_benchmark.py`` runs it with ``--inputs 20`` to check
+that it runs and prints the lines ``docs/batch.md`` shows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import logging
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from common import machine  # noqa: E402
+
+NOISE_MM = 0.02
+
+
+def make_inputs(folder: Path, n: int) -> list[Path]:
+    """``n`` noisy copies of the example corner, ``folder/carNNNN/marks.csv``; ``folder/mechanism.toml``."""
+    from hardpoints.io.csv import measurement_csv_text
+    from hardpoints.measurement import Measurement
+    from hardpoints.testing import pseudo_mcpherson
+
+    scene = pseudo_mcpherson(np.random.default_rng(2026), noise_mm=0.0, body_motion=True)
+    exact = scene.measurement
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "mechanism.toml").write_text(scene.mechanism.to_toml(), encoding="utf-8")
+    paths = []
+    for k in range(n):
+        rng = np.random.default_rng(k)
+        noisy = Measurement(
+            exact.points + rng.normal(0.0, NOISE_MM, exact.points.shape),
+            exact.load_cases,
+            exact.parts,
+            exact.marks,
+            reference=exact.reference,
+        )
+        car = folder / f"car{k:04d}"
+        car.mkdir()
+        (car / "marks.csv").write_text(measurement_csv_text(noisy), encoding="utf-8")
+        paths.append(car / "marks.csv")
+    return paths
+
+
+def in_process(paths: list[Path], mechanism_path: Path) -> float:
+    """Seconds of read + identify + result JSON for every input, in a loop in this process."""
+    import hardpoints as hp
+    from hardpoints.io import result_json
+
+    mechanism = hp.read_mechanism(mechanism_path)
+    hp.identify(hp.read_measurement(paths[0]), mechanism)  # warm-up: imports and first calls
+    start = time.perf_counter()
+    for path in paths:
+        result = hp.identify(hp.read_measurement(path), mechanism)
+        result_json(result)(io.BytesIO())
+    return time.perf_counter() - start
+
+
+def _loop_share(paths: list[str], mechanism_path: str) -> int:
+    """One process's share of the loop (a process pool's task): read, identify, JSON."""
+    import hardpoints as hp
+    from hardpoints.io import result_json
+
+    mechanism = hp.read_mechanism(mechanism_path)
+    for path in paths:
+        result_json(hp.identify(hp.read_measurement(path), mechanism))(io.BytesIO())
+    return len(paths)
+
+
+def process_pool(paths: list[Path], mechanism_path: Path, workers: int) -> float:
+    """Wall seconds of the loop split over ``workers`` plain processes (no Dask, no files), start-up
+    included: what this machine gives to that many processes working at once."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    shares = [[str(p) for p in paths[k::workers]] for k in range(workers)]
+    start = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        done = sum(pool.map(_loop_share, shares, [str(mechanism_path)] * workers))
+    assert done == len(paths)
+    return time.perf_counter() - start
+
+
+def cluster_start_stop(workers: int) -> float:
+    """Seconds to start a LocalCluster of ``workers`` single-threaded processes and stop it."""
+    import distributed
+
+    start = time.perf_counter()
+    cluster = distributed.LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
+        silence_logs=logging.ERROR,
+    )  # fmt: skip
+    client = distributed.Client(cluster, set_as_default=False)
+    client.close()
+    cluster.close()
+    return time.perf_counter() - start
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--inputs", type=int, default=1000, help="number of inputs (default 1000)")
+    parser.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    args = parser.parse_args(argv)
+    from hardpoints.batch import run_batch
+
+    n, workers = args.inputs, args.workers
+    print(f"machine: {machine()}")
+    with tempfile.TemporaryDirectory(prefix="hardpoints-bench-batch-") as tmp:
+        folder = Path(tmp)
+        start = time.perf_counter()
+        paths = make_inputs(folder / "cars", n)
+        made = time.perf_counter() - start
+        print(
+            f"{n} inputs of 9 load cases (the example corner, {NOISE_MM} mm noise, one seed each) written as "
+            f"CSV in {made:.1f} s; {workers} local worker processes"
+        )
+        loop = in_process(paths, folder / "cars" / "mechanism.toml")
+        pool = process_pool(paths, folder / "cars" / "mechanism.toml", workers)
+        pattern = str(folder / "cars" / "*" / "marks.csv")
+        options = dict(mechanism=folder / "cars" / "mechanism.toml", output_dir=folder / "results")
+        start = time.perf_counter()
+        summary = run_batch(pattern, workers=workers, **options)
+        batch = time.perf_counter() - start
+        if len(summary.done) != n:
+            raise SystemExit(f"the batch identified {len(summary.done)} of {n} inputs: {summary.to_text()}")
+        start = time.perf_counter()
+        again = run_batch(pattern, workers=workers, **options)
+        rerun = time.perf_counter() - start
+        if len(again.up_to_date) != n:
+            raise SystemExit(f"the rerun found {len(again.up_to_date)} of {n} inputs up to date")
+        cluster = cluster_start_stop(workers)
+    overhead = (workers * batch - loop) / n
+    inside = sum(o.seconds for o in summary.done) / n
+    print()
+    print(f"{'':44}{'seconds':>9}{'inputs/s':>10}{'ms per input':>14}")
+    rows = [
+        ("in-process loop (read, identify, JSON)", loop),
+        (f"the loop on {workers} plain processes", pool),
+        (f"hardpoints batch, {workers} workers, all written", batch),
+        ("rerun, every input up to date", rerun),
+    ]
+    for name, seconds in rows:
+        print(f"{name:44}{seconds:9.2f}{n / seconds:10.1f}{seconds / n * 1e3:14.2f}")
+    print(f"{f'local cluster of {workers} workers, start + stop':44}{cluster:9.2f}")
+    print()
+    print(
+        f"batch throughput {n / batch:.1f} inputs/s against {n / loop:.1f} inputs/s in-process "
+        f"({loop / batch:.2f}x on {workers} workers)"
+    )
+    print(f"overhead per input ({workers} x batch wall - loop) / inputs: {overhead * 1e3:.2f} ms")
+    print(
+        f"overhead per input against the plain processes ({workers} x (batch - their wall)) / inputs: "
+        f"{workers * (batch - pool) / n * 1e3:.2f} ms"
+    )
+    print(
+        f"time per input inside a worker's task (read, identify, JSON): {inside * 1e3:.2f} ms, "
+        f"{inside / (loop / n):.2f}x the loop's"
+    )
+    print(f"load average of the machine (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
+
+
+if __name__ == "__main__":  # the local cluster's worker processes import this file: nothing runs then
+    main()
