@@ -341,3 +341,16 @@ def test_importing_hardpoints_and_its_help_import_no_dask():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_inputs_go_to_the_workers_in_chunks_of_at_most_16_and_at_least_4_tasks_per_worker():
+    from hardpoints.batch import MAX_CHUNK, chunk_size
+
+    assert MAX_CHUNK == 16
+    assert chunk_size(1000, 2) == 16  # 63 tasks
+    assert chunk_size(40, 2) == 5  # 8 tasks: 4 per worker
+    assert chunk_size(7, 2) == 1 and chunk_size(1, 8) == 1
+    for n, workers in [(1, 1), (9, 2), (100, 3), (5000, 16)]:
+        size = chunk_size(n, workers)
+        assert 1 <= size <= MAX_CHUNK
+        assert -(-n // size) >= min(n, 4 * workers)

@@ -391,7 +391,7 @@ def run_batch(
                 dask_client,
                 n_workers,
             ):
-                for task, outcome in _identified(distributed, dask_client, tasks, progress):
+                for task, outcome in _identified(distributed, dask_client, tasks, progress, n_workers):
                     outcomes[task.index] = _written(task, outcome, outputs)
         done = [o for o in outcomes if o is not None]
         _write_summary(done, outputs, inputs)
@@ -766,30 +766,56 @@ def _n_workers(client: Any) -> int:
     return len(client.scheduler_info(n_workers=-1).get("workers", {}))
 
 
+#: Inputs per Dask task at most: a task costs the scheduler and the client some milliseconds, a few
+#: times an input of 9 load cases, so small inputs go in chunks (benchmarks/bench_batch.py).
+MAX_CHUNK = 16
+
+
+def chunk_size(n_tasks: int, n_workers: int) -> int:
+    """Inputs per Dask task: at least 4 tasks per worker (load balance, a moving progress bar), at most
+    :data:`MAX_CHUNK` inputs each."""
+    return max(1, min(MAX_CHUNK, n_tasks // (4 * max(1, n_workers))))
+
+
+def identify_chunk(tasks: list[_Task]) -> list[_Done | InputOutcome]:
+    """:func:`identify_input` on each of ``tasks``, on one worker: one Dask task for several inputs."""
+    return [identify_input(task) for task in tasks]
+
+
 def _identified(
-    distributed: Any, client: Any, tasks: list[_Task], progress: Callable[[int, int], None] | None
+    distributed: Any,
+    client: Any,
+    tasks: list[_Task],
+    progress: Callable[[int, int], None] | None,
+    n_workers: int = 1,
 ) -> Iterator[tuple[_Task, _Done | InputOutcome]]:
-    """Each task with what its worker returned, in the order they complete (submitted in order)."""
-    futures = client.map(identify_input, tasks, pure=False)
-    task_of = {future.key: task for future, task in zip(futures, tasks)}
+    """Each task with what its worker returned, a chunk of them at a time as the chunks complete
+    (submitted in order)."""
+    size = chunk_size(len(tasks), n_workers)
+    chunks = [tasks[k : k + size] for k in range(0, len(tasks), size)]
+    futures = client.map(identify_chunk, chunks, pure=False)
+    chunk_of = {future.key: chunk for future, chunk in zip(futures, chunks)}
     pending = {future.key: future for future in futures}
     completed = distributed.as_completed(futures, loop=client.loop)
     del futures
-    total = len(tasks)
+    total, count = len(tasks), 0
     if progress is not None:
         progress(0, total)
     try:
-        for count, future in enumerate(completed, 1):
-            task = task_of[future.key]
+        for future in completed:
+            chunk = chunk_of[future.key]
             try:
-                outcome = future.result()
+                outcomes = future.result()
             except Exception as error:  # noqa: BLE001 - a worker lost, a task that could not run
-                outcome = _failed(task.shown, f"the Dask task failed: {type(error).__name__}: {error}")
+                failure = f"the Dask task failed: {type(error).__name__}: {error}"
+                outcomes = [_failed(task.shown, failure) for task in chunk]
             del pending[future.key]
             future.release()
-            yield task, outcome
-            if progress is not None:
-                progress(count, total)
+            for task, outcome in zip(chunk, outcomes):
+                count += 1
+                yield task, outcome
+                if progress is not None:
+                    progress(count, total)
     finally:
         if pending:  # interrupted: what is still queued or running is dropped
             with contextlib.suppress(Exception):
