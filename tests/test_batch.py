@@ -354,3 +354,55 @@ def test_inputs_go_to_the_workers_in_chunks_of_at_most_16_and_at_least_4_tasks_p
         size = chunk_size(n, workers)
         assert 1 <= size <= MAX_CHUNK
         assert -(-n // size) >= min(n, 4 * workers)
+
+
+def test_a_c3d_input_reads_its_markers_by_the_mechanisms_sets_as_identify_does(tmp_path, client, cli):
+    # A tracking trial whose markers are named freely ("Rig:SPN1"...), mapped by [marker_sets]:
+    # the batch's result is the one `hardpoints identify` writes for it alone.
+    ezc3d = pytest.importorskip("ezc3d")
+    import numpy as np
+
+    from hardpoints.testing import pseudo_mcpherson
+
+    scene = pseudo_mcpherson(np.random.default_rng(4), noise_mm=0.02)
+    m = scene.measurement
+    pairs = [(p, k) for p, marks in enumerate(m.marks) for k in range(len(marks))]
+    names = {(p, k): f"M{p}{k}" for p, k in pairs}
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = [f"Rig:{names[pair]}" for pair in pairs]
+    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    data = np.ones((4, len(pairs), len(m.load_cases)))
+    data[:3] = m.points[:, [p for p, _ in pairs], [k for _, k in pairs]].transpose(2, 1, 0)
+    c3d["data"]["points"] = data
+    (tmp_path / "car").mkdir()
+    c3d.write(str(tmp_path / "car" / "trial.c3d"))
+    sets = "".join(
+        f"{part} = [{', '.join(f'{chr(34)}{names[p, k]}{chr(34)}' for k in range(len(m.marks[p])))}]\n"
+        for p, part in enumerate(m.parts)
+    )
+    (tmp_path / "mech.toml").write_text(
+        scene.mechanism.to_toml() + "\n[marker_sets]\n" + sets, encoding="utf-8"
+    )
+    summary = run_batch(
+        str(tmp_path / "car" / "*.c3d"),
+        mechanism=str(tmp_path / "mech.toml"),
+        output_dir=str(tmp_path / "out"),
+        client=client,
+    )
+    assert [o.status for o in summary.outcomes] == ["done"], summary.outcomes
+    run = cli(
+        "identify",
+        "car/trial.c3d",
+        "-m",
+        "mech.toml",
+        "-o",
+        "alone.json",
+        "--allow-undetermined",
+        cwd=tmp_path,
+    )
+    assert run.code == 0, run.stderr
+    batch = hp.read_result(tmp_path / "out" / "trial.json")
+    alone = hp.read_result(tmp_path / "alone.json")
+    for a, b in zip(batch.joints, alone.joints):
+        assert np.array_equal(a.location, b.location), a.name

@@ -667,7 +667,7 @@ def identify_input(task: _Task) -> _Done | InputOutcome:
     """
     start = time.perf_counter()
     try:
-        from .io import read_measurement, read_mechanism, result_contents
+        from .io import measurement_format, read_measurement, read_mechanism, result_contents
         from .pipeline import identify
 
         with warnings.catch_warnings():
@@ -678,8 +678,11 @@ def identify_input(task: _Task) -> _Done | InputOutcome:
             mechanism = (
                 task.mechanism if not isinstance(task.mechanism, str) else read_mechanism(task.mechanism)
             )
+            c3d = {}  # a tracking trial's markers go to parts by the mechanism's sets, as in identify
+            if measurement_format(task.absolute) == "c3d" and mechanism.marker_sets:
+                c3d = {"marker_sets": mechanism.marker_sets}
             measurement = read_measurement(
-                task.absolute, reference=task.reference, part_numbers=mechanism.part_numbers
+                task.absolute, reference=task.reference, part_numbers=mechanism.part_numbers, **c3d
             )
             result = identify(measurement, mechanism, **task.options)
         if result.source is not None:
