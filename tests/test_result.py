@@ -679,3 +679,13 @@ def test_a_file_without_error_bounds_reads_as_one_without_them_and_a_lost_bound_
     path.write_text(json.dumps(data))
     strut = read_result(path).joint("strut")
     assert math.isnan(strut.systematic_mm) and math.isnan(strut.error_95_mm)
+
+
+def test_a_csv_cell_spells_out_the_sign_of_an_infinity():
+    # The joint table and the batch summary write their fields alike; -inf was written "inf".
+    from hardpoints.io.table import _cell
+
+    assert [_cell(v) for v in (None, float("nan"), float("inf"), -float("inf"), 0.1, True, "x")] == [
+        "", "", "inf", "-inf", "0.1", "true", "x",
+    ]  # fmt: skip
+    assert float(_cell(1 / 3)) == 1 / 3

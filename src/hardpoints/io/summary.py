@@ -31,9 +31,10 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Iterable, Mapping
 from typing import Any
+
+from .table import _cell, _optional, _three
 
 __all__ = ["SUMMARY_COLUMNS", "STATUSES", "summary_rows", "failed_row", "summary_csv_text"]
 
@@ -72,7 +73,7 @@ def summary_rows(result: Any, *, input: str, status: str, result_path: str) -> l
         input=input,
         status=status,
         result=result_path,
-        noise_mm=_number(result.noise_mm),
+        noise_mm=_optional(result.noise_mm),
         n_warnings=len(result.warnings),
         error="",
     )
@@ -91,8 +92,8 @@ def summary_rows(result: Any, *, input: str, status: str, result_path: str) -> l
                 axis_x=axis[0],
                 axis_y=axis[1],
                 axis_z=axis[2],
-                error_95_mm=_number(joint.error_95_mm),
-                axis_error_95_deg=_number(joint.axis_error_95_deg),
+                error_95_mm=_optional(joint.error_95_mm),
+                axis_error_95_deg=_optional(joint.axis_error_95_deg),
                 determined=bool(joint.well_determined),
             )
         )
@@ -116,23 +117,3 @@ def summary_csv_text(rows: Iterable[Mapping[str, Any]]) -> str:
 
 def _row(**values: Any) -> dict[str, Any]:
     return {column: values.get(column) for column in SUMMARY_COLUMNS}
-
-
-def _three(vector: Any) -> list[float | None]:
-    return [None] * 3 if vector is None else [float(v) for v in vector]
-
-
-def _number(value: Any) -> float | None:
-    return None if value is None else float(value)
-
-
-def _cell(value: Any) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        if math.isnan(value):
-            return ""
-        return ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
-    return str(value)

@@ -84,6 +84,7 @@ def joint_table_csv(result) -> str:
 
 
 def _three(v) -> list[float | None]:
+    """A vector as 3 floats, or 3 Nones where there is none (the CSV's empty fields)."""
     return [None] * 3 if v is None else [float(x) for x in v]
 
 
@@ -92,12 +93,16 @@ def _optional(value) -> float | None:
 
 
 def _cell(value: object) -> str:
+    """One CSV field: empty for None and NaN, true/false, floats at full precision (they read back
+    to the same float), inf and -inf spelled out. The joint table and the batch summary share it."""
     if value is None:
         return ""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
-        return "" if math.isnan(value) else ("inf" if math.isinf(value) else repr(value))
+        if math.isnan(value):
+            return ""
+        return ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
     return str(value)
 
 
