@@ -89,3 +89,49 @@ def test_the_figures_draw_a_degenerate_result(degenerate_result):
         residual_figure(degenerate_result, part)
     for joint in degenerate_result.joints:
         trajectory_figure(degenerate_result, joint)
+
+
+# ---------------------------------------------------------------------------------- long sweeps
+@pytest.fixture(scope="module")
+def sweep_result():
+    import hardpoints as hp
+    from hardpoints.testing import pseudo_mcpherson, sweep_positions
+
+    travel, rack = sweep_positions(4500)
+    scene = pseudo_mcpherson(np.random.default_rng(2), noise_mm=0.1, travel=travel, rack_travel=rack)
+    return hp.identify(scene.measurement, scene.mechanism)
+
+
+def test_a_long_sweep_draws_lines_of_the_residuals_rounded_to_a_tenth_of_a_micrometre(sweep_result):
+    part = sweep_result.parts[1]
+    figure = residual_figure(sweep_result, part)
+    lines = [trace for trace in figure.data if trace.type == "scatter" and trace.mode == "lines"]
+    assert len(lines) == len(part.marks) and not [t for t in figure.data if t.type == "bar"]
+    reference = sweep_result.load_cases.index(sweep_result.reference_load_case)
+    for m, trace in enumerate(lines):
+        expected = np.delete(np.asarray(part.mark_residuals_mm)[:, m], reference)
+        got = np.array([np.nan if v is None else v for v in trace.y], dtype=float)
+        assert np.allclose(got, np.round(expected, 4), atol=0, rtol=0, equal_nan=True)
+        assert trace.hovertemplate == "load case %{x}<br>%{y:.4f} mm"  # no user string in it
+        assert trace.hovertext is None
+
+
+def test_a_long_sweeps_trajectory_shows_one_load_case_in_three_the_reference_kept(sweep_result):
+    joint = sweep_result.joint("ball_front")
+    figure = trajectory_figure(sweep_result, joint)
+    points = [trace for trace in figure.data if trace.mode == "markers"]
+    shown = sum(len(trace.x) for trace in points) // 3  # three views
+    assert shown == 1500  # 4500 load cases, one in 3, the reference (the first) among them
+    assert "1500 of the 4500 load cases shown (one in 3)" in figure.layout.title.text
+    offsets = np.asarray(joint.trajectory_mm) - joint.location
+    first_view = [trace for trace in points][0]  # other load cases, top view: x and y
+    kept = np.arange(4500)[::3]
+    kept = kept[kept != sweep_result.load_cases.index(sweep_result.reference_load_case)]
+    assert np.allclose(first_view.x, np.round(offsets[kept, 0], 4), atol=0, rtol=0)
+    assert list(first_view.text) == [sweep_result.load_cases[k] for k in kept]
+    templates = {trace.hovertemplate for trace in points}
+    assert templates == {
+        "load case %{text}<br>\u0394x %{x:+.4f} mm, \u0394y %{y:+.4f} mm<extra></extra>",
+        "load case %{text}<br>\u0394x %{x:+.4f} mm, \u0394z %{y:+.4f} mm<extra></extra>",
+        "load case %{text}<br>\u0394y %{x:+.4f} mm, \u0394z %{y:+.4f} mm<extra></extra>",
+    }

@@ -48,6 +48,12 @@ PALETTE = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00", "#F
 #: Half-length of the axis lines drawn through a joint, mm (as the IGES writer's 100 mm lines).
 AXIS_LINE_MM = 100.0
 OK_COLOUR = "#1a7f37"
+#: Above this many load cases (a tracked sweep) the per-load-case figures draw lines and points
+#: with one hover template per trace instead of bars with a text per point, and round the
+#: numbers to 0.1 um: a 10 000-frame report stays a few MB instead of tens.
+LONG_SWEEP = 500
+#: A sweep's trajectory figure shows every k-th load case, at most this many (the title says so).
+MAX_TRAJECTORY_POINTS = 2000
 FLAG_COLOUR = "#cf222e"
 FONT = "system-ui, -apple-system, Segoe UI, Roboto, Helvetica, Arial, sans-serif"
 #: Characters per line of a legend entry or a label in the 3D view: a long name in one line
@@ -283,14 +289,30 @@ def residual_figure(result: Any, part: Any) -> Any:
     name = _t(part.name)
     figure = go.Figure()
     marks = mark_residuals(part, load_cases)
+    long = len(shown) > LONG_SWEEP
     for m, (mark, values) in enumerate(marks):
         y = [_none_if_not_finite(values[k]) for k in shown]
+        colour = PALETTE[m % len(PALETTE)]
+        if long:  # a sweep: one line per mark (an SVG path), one hover template (the JSON stays small)
+            figure.add_trace(
+                go.Scatter(
+                    x=x,
+                    y=[None if v is None else round(v, 4) for v in y],
+                    mode="lines",
+                    line=dict(color=colour, width=1),
+                    name=_lines(f"mark {mark}"),
+                    # no user string in a template (plotly reads %{...} in it): the mark's name
+                    # shows beside, as the trace's name
+                    hovertemplate="load case %{x}<br>%{y:.4f} mm",
+                )
+            )
+            continue
         figure.add_trace(
             go.Bar(
                 x=x,
                 y=y,
                 name=_lines(f"mark {mark}"),
-                marker_color=PALETTE[m % len(PALETTE)],
+                marker_color=colour,
                 hovertext=[
                     f"{name}, mark {_t(mark)}<br>load case {case}<br>{fmt_number(value, 4)} mm"
                     for case, value in zip(x, y)
@@ -378,14 +400,31 @@ def trajectory_figure(result: Any, joint: Any) -> Any | None:
 
     figure = make_subplots(rows=1, cols=3, subplot_titles=[v[0] for v in VIEWS], horizontal_spacing=0.08)
     reference = result.reference_load_case
+    n_points = len(trajectory.load_cases)
+    long = n_points > LONG_SWEEP
+    stride = -(-n_points // MAX_TRAJECTORY_POINTS)
+    if stride > 1:  # a long sweep: every stride-th load case (the reference kept), said in the title
+        keep = np.zeros(n_points, dtype=bool)
+        keep[::stride] = True
+        keep |= np.array([label == reference for label in trajectory.load_cases])
+        trajectory = type(trajectory)(
+            [label for label, k in zip(trajectory.load_cases, keep) if k],
+            trajectory.offsets_mm[keep],
+            trajectory.line_mm,
+        )
     is_reference = np.array([label == reference for label in trajectory.load_cases], dtype=bool)
-    hover = np.array(
-        [
-            f"load case {_t(label)}{' (reference)' if ref else ''}<br>"
-            f"offset {fmt_vector(offset, 4, signed=True)} mm"
-            for label, offset, ref in zip(trajectory.load_cases, trajectory.offsets_mm, is_reference)
-        ],
-        dtype=object,
+    labels = np.array([_t(label) for label in trajectory.load_cases], dtype=object)
+    hover = (
+        None
+        if long
+        else np.array(
+            [
+                f"load case {_t(label)}{' (reference)' if ref else ''}<br>"
+                f"offset {fmt_vector(offset, 4, signed=True)} mm"
+                for label, offset, ref in zip(trajectory.load_cases, trajectory.offsets_mm, is_reference)
+            ],
+            dtype=object,
+        )
     )
     for column, (_, i, j) in enumerate(VIEWS, start=1):
         if trajectory.line_mm is not None:
@@ -408,16 +447,31 @@ def trajectory_figure(result: Any, joint: Any) -> Any | None:
         ):
             if not which.any():
                 continue
-            figure.add_trace(
-                go.Scatter(
-                    x=trajectory.offsets_mm[which, i],
-                    y=trajectory.offsets_mm[which, j],
-                    mode="markers",
+            if long:  # a sweep: small points, one hover template (the JSON stays small)
+                shown_as = dict(
+                    marker=dict(size=3, color=colour),
+                    text=labels[which],
+                    hovertemplate=f"load case %{{text}}<br>\u0394{AXIS_NAMES[i]} %{{x:+.4f}} mm, "
+                    f"\u0394{AXIS_NAMES[j]} %{{y:+.4f}} mm<extra></extra>",
+                )
+            else:
+                shown_as = dict(
                     marker=dict(size=8, color=colour, line=dict(color="white", width=1)),
-                    name=name,
-                    showlegend=column == 1,
                     hovertext=hover[which],
                     hoverinfo="text",
+                )
+            figure.add_trace(
+                go.Scatter(
+                    x=np.round(trajectory.offsets_mm[which, i], 4)
+                    if long
+                    else trajectory.offsets_mm[which, i],
+                    y=np.round(trajectory.offsets_mm[which, j], 4)
+                    if long
+                    else trajectory.offsets_mm[which, j],
+                    mode="markers",
+                    name=name,
+                    showlegend=column == 1,
+                    **shown_as,
                 ),
                 row=1,
                 col=column,
@@ -450,6 +504,9 @@ def trajectory_figure(result: Any, joint: Any) -> Any | None:
     )
     if slides_on_a_line(joint.type) and trajectory.line_mm is None:
         title += " (no axis to draw)"
+    if stride > 1:
+        shown = fmt_count(len(trajectory.load_cases))
+        title += f"<br>{shown} of the {fmt_count(n_points)} load cases shown (one in {stride})"
     figure.update_layout(
         title=dict(text=title, font=dict(size=14)),
         height=380,
