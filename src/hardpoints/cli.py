@@ -402,8 +402,8 @@ def fit_command(
     measurements: Annotated[
         list[Path],
         typer.Argument(
-            help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm) or IGES files, as for "
-            "identify.",
+            help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm), one .c3d file (labels "
+            "part.mark) or IGES files, as for identify.",
             show_default=False,
         ),
     ],
