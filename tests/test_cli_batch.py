@@ -227,3 +227,31 @@ def test_without_dask_the_command_says_what_to_install(fleet, cli, monkeypatch):
         out.one_line_error()
         == 'hardpoints: error: hardpoints batch needs dask: pip install "hardpoints[batch]"\n'
     )
+
+
+def test_sigterm_keeps_the_finished_results_whole_writes_no_summary_and_says_so(tmp_path):
+    # 200 inputs on one local worker (chunks of 16); SIGTERM once the first results are written.
+    fleet_inputs.write_fleet(tmp_path / "cars", 200)
+    command = [
+        sys.executable, "-m", "hardpoints", "batch", "cars/*/marks.csv", "--mechanism", "cars/mechanism.toml",
+        "--output-dir", "results", "--workers", "1", "--quiet",
+    ]  # fmt: skip
+    process = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not list((tmp_path / "results").glob("car*/marks.json")) and process.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    assert process.poll() is None, process.stderr.read()
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert err.decode().strip().splitlines()[-1] == (
+        "hardpoints: interrupted: the results finished so far are kept in results; summary.csv and "
+        "fleet.html are not written (run the same command again to go on: finished inputs are skipped)"
+    )
+    written = sorted((tmp_path / "results").rglob("*"))
+    results = [p for p in written if p.is_file()]
+    assert 0 < len(results) < 200
+    assert all(p.suffix == ".json" and not p.name.startswith(".") for p in results)  # no temporary file
+    for path in results:
+        json.loads(path.read_text(encoding="utf-8"))  # each one whole

@@ -694,6 +694,13 @@ def batch_command(
             )
     except HardpointsError as error:
         _fail(error)
+    except KeyboardInterrupt:  # a batch keeps each finished result: not the all-or-none of other commands
+        print(
+            f"hardpoints: interrupted: the results finished so far are kept in {output_dir}; summary.csv and "
+            "fleet.html are not written (run the same command again to go on: finished inputs are skipped)",
+            file=sys.stderr,
+        )
+        sys.exit(EXIT_INTERRUPTED)  # not typer.Exit: main would add the all-or-none line of other commands
     if not quiet:
         print(summary.to_text())
     warned = [o for o in summary.outcomes if o.n_warnings]
@@ -927,6 +934,6 @@ def main(argv: list[str] | None = None) -> None:
             file=sys.stderr,
         )
         sys.exit(EXIT_INTERNAL)
-    if code == EXIT_INTERRUPTED:
+    if code == EXIT_INTERRUPTED:  # typer returns 130 for a KeyboardInterrupt in a command
         print("hardpoints: interrupted (the outputs of a run are written all or none)", file=sys.stderr)
     sys.exit(code if isinstance(code, int) else 0)
