@@ -255,3 +255,12 @@ def test_sigterm_keeps_the_finished_results_whole_writes_no_summary_and_says_so(
     assert all(p.suffix == ".json" and not p.name.startswith(".") for p in results)  # no temporary file
     for path in results:
         json.loads(path.read_text(encoding="utf-8"))  # each one whole
+
+
+def test_an_output_folder_that_is_a_device_is_refused_as_one(cli, fleet):
+    out = cli("batch", "cars/*/marks.csv", "--mechanism", "cars/mechanism.toml", "--output-dir", "/dev/null")
+    assert out.code == 1
+    assert out.stderr.strip() == (
+        "hardpoints: error: cannot write into /dev/null: /dev/null is a device or another special file, "
+        "not a folder; give another --output-dir"
+    )

@@ -471,8 +471,9 @@ def _make_folders(folders: Sequence[Path]) -> list[Path]:
             probe = probe.parent
         if probe.exists() and not probe.is_dir():
             _remove_empty(created)
+            what = "a file" if probe.is_file() else "a device or another special file"
             raise OutputError(
-                f"cannot write into {folder}: {probe} is a file, not a folder; give another --output-dir"
+                f"cannot write into {folder}: {probe} is {what}, not a folder; give another --output-dir"
             )
         for path in reversed(missing):
             try:
