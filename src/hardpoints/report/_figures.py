@@ -419,9 +419,9 @@ def trajectory_figure(result: Any, joint: Any) -> Any | None:
         if long
         else np.array(
             [
-                f"load case {_t(label)}{' (reference)' if ref else ''}<br>"
+                f"load case {label}{' (reference)' if ref else ''}<br>"
                 f"offset {fmt_vector(offset, 4, signed=True)} mm"
-                for label, offset, ref in zip(trajectory.load_cases, trajectory.offsets_mm, is_reference)
+                for label, offset, ref in zip(labels, trajectory.offsets_mm, is_reference)
             ],
             dtype=object,
         )
