@@ -34,3 +34,28 @@ def test_the_benchmark_runs_and_prints_the_lines_the_docs_show(tmp_path):
     shown = re.search(r"```text\n(.*?)```", docs[start:], flags=re.S).group(1).splitlines()
     assert labels(out.stdout.splitlines()) == labels(shown)
     assert "20 inputs of 9 load cases" in out.stdout
+
+
+def test_the_figures_the_docs_quote_are_consistent_with_each_other():
+    # A benchmark's figures are one run's measurements, which no test can reproduce; what the docs
+    # quote of them must at least hold together: each rate is its time's inverse, each ratio and
+    # overhead the quotient and difference of the times shown (to their printed precision).
+    docs = (ROOT / "docs" / "batch.md").read_text(encoding="utf-8")
+    start = docs.index("python benchmarks/bench_batch.py`")
+    shown = re.search(r"```text\n(.*?)```", docs[start:], flags=re.S).group(1)
+    inputs = int(re.search(r"^(\d+) inputs of", shown, flags=re.M).group(1))
+    cells = [re.split(r"\s{2,}", line.strip()) for line in shown.splitlines()]
+    rows = {c[0]: [float(x) for x in c[1:]] for c in cells if len(c) == 4 and c[1][0].isdigit()}
+    assert len(rows) == 4, rows
+    for name, (seconds, rate, ms) in rows.items():
+        assert rate == pytest.approx(inputs / seconds, abs=0.05 + 1e-3 * rate), name
+        assert ms == pytest.approx(1000 * seconds / inputs, abs=0.005 + 1e-3 * ms), name
+    loop = rows["in-process loop (read, identify, JSON)"][0]
+    batch = rows["hardpoints batch, 2 workers, all written"][0]
+    plain = rows["the loop on 2 plain processes"][0]
+    ratio = float(re.search(r"\(([\d.]+)x on 2 workers\)", shown).group(1))
+    assert ratio == pytest.approx(loop / batch, abs=0.005 + 0.01)  # from the rounded times
+    overhead = float(re.search(r"/ inputs: ([\d.]+) ms\n", shown).group(1))
+    assert overhead == pytest.approx((2 * batch - loop) / inputs * 1000, abs=0.02)
+    against_plain = float(re.search(r"their wall\)\) / inputs: ([\d.]+) ms", shown).group(1))
+    assert against_plain == pytest.approx(2 * (batch - plain) / inputs * 1000, abs=0.02)

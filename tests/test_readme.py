@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from figures import assert_figures_agree, count_tolerance, figures_agree, find_quoted
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -54,15 +55,35 @@ def test_readme_commands_run_in_order(tmp_path):
             printed[command] = out.stdout.splitlines() + out.stderr.splitlines()
             if words[1:2] == ["benchmarks/run.py"]:
                 benchmark_output = out.stdout
-    # the fit's output, as the README shows it: every line shown is printed, in this order
+    # the fit's output, as the README shows it: every line shown is printed, in this order. The fit
+    # stops within its cost tolerance, so its parameters and sigmas differ between machines in the
+    # fifth digit (3e-5 relative at most, seen across four BLAS kernels): FIT_RTOL.
     fit = printed[next(c for c in commands if c.startswith("hardpoints fit "))]
-    positions = [fit.index(line) for line in _block_after("prints (abridged to three of the 25 parameters")]
-    assert positions == sorted(positions)
+    shown = _block_after("prints (abridged to three of the 25 parameters")
+    assert_in_order(shown, fit, rtol=FIT_RTOL)
     # docs/performance.md shows a full run of the benchmarks as they are now: every figure the
     # quick run prints is in its table (the sizes aside: the quick run stops at smaller ones).
     shown = _benchmark_names((ROOT / "docs" / "performance.md").read_text(encoding="utf-8"))
     assert benchmark_output is not None and shown
     assert _benchmark_names(benchmark_output) <= shown
+
+
+#: Relative tolerance on the figures of a fit or an identification (the solvers stop within their
+#: tolerances; between BLAS kernels the figures quoted differ by 3e-5 relative at most).
+FIT_RTOL = 1e-4
+
+#: Errors below this (mm, or degree) are rounding: "exact" in the noise-free demo.
+ROUNDING_MM = 1e-9
+
+
+def assert_in_order(shown, printed, *, rtol, atol=0.0):
+    """Every line of ``shown`` is a line of ``printed`` (figures within the tolerance), in this order."""
+    positions = []
+    for line in shown:
+        found = [k for k, p in enumerate(printed) if figures_agree(line, p, rtol=rtol, atol=atol)]
+        assert found, f"not printed: {line!r}"
+        positions.append(found[0])
+    assert positions == sorted(positions)
 
 
 def _benchmark_names(text):
@@ -94,30 +115,13 @@ def _load_example(name):
     return module
 
 
-def _same_figures(shown, printed):
-    """Two table lines are the same, but for rounding noise: errors below 1e-6 mm (or degree)
-    printed as exponents (8.4e-13), or as 0 for axes equal to the last bit, may differ between
-    machines."""
-    a, b = shown.split(), printed.split()
-    if len(a) != len(b):
-        return False
-    tiny = r"0|\d\.\de-\d\d"
-    for x, y in zip(a, b):
-        if x != y and not (re.fullmatch(tiny, x) and re.fullmatch(tiny, y)):
-            return False
-        if x != y and not (float(x) < 1e-6 and float(y) < 1e-6):
-            return False
-    return True
-
-
 def test_the_readme_demo_table_is_what_the_demo_prints(tmp_path):
     from hardpoints.demo import run_demo
 
+    # The noise-free errors are rounding (1e-13 to 1e-11 mm, different on every machine): ROUNDING_MM.
     printed = run_demo().to_text().splitlines()
     shown = _block_after("`hardpoints demo` prints")
-    assert len(shown) == len(printed)
-    for a, b in zip(shown, printed):
-        assert _same_figures(a, b), (a, b)
+    assert_figures_agree(shown, printed, rtol=FIT_RTOL, atol=ROUNDING_MM)
 
 
 def test_the_readme_worked_example_is_what_identify_prints(cli, tmp_path):
@@ -129,30 +133,41 @@ def test_the_readme_worked_example_is_what_identify_prints(cli, tmp_path):
     assert out.code == 0, out.stderr
     printed = out.stdout.splitlines() + out.stderr.splitlines()
     shown = _block_after("prints (abridged to three of the seven joints")
-    positions = [printed.index(line) for line in shown]  # every line shown is printed, in this order
-    assert positions == sorted(positions)
+    assert_in_order(shown, printed, rtol=FIT_RTOL)
 
 
 def test_the_readme_errors_of_the_worked_example_are_what_the_script_prints():
     example = _load_example("example_errors")
-    assert example.summary(example.errors()) in " ".join(README.split())
+    find_quoted(example.summary(example.errors()), README, rtol=FIT_RTOL)
 
 
 def test_the_screening_rates_quoted_are_what_the_script_prints():
+    # Counts of 300 seeded data sets: one that falls within rounding of the test's threshold may fall
+    # on the other side on another machine, so each count is compared within count_tolerance.
     example = _load_example("screening_rates")
     found = example.rates(300, 2026)
+    counts = {
+        "1 to 2 mm": found["1 to 2 mm"],
+        "0.4 mm": found["0.4 mm"],
+        "false alarms": 300 - found["clean"],
+    }
     shown = _block_after("python examples/screening_rates.py")
-    assert shown[1:] == [
-        f"  a mark displaced by 1 to 2 mm: named in {found['1 to 2 mm']} of 300",
-        f"  a mark displaced by 0.4 mm: named in {found['0.4 mm']} of 300",
-        f"  clean data: a false alarm in {300 - found['clean']} of 300",
+    pattern = [
+        r"  a mark displaced by 1 to 2 mm: named in (\d+) of 300",
+        r"  a mark displaced by 0.4 mm: named in (\d+) of 300",
+        r"  clean data: a false alarm in (\d+) of 300",
     ]
+    readme = [int(re.fullmatch(p, line).group(1)) for p, line in zip(pattern, shown[1:], strict=True)]
     design = " ".join((ROOT / "docs" / "design.md").read_text(encoding="utf-8").split())
-    false_alarms = 300 - found["clean"]
-    assert (
-        f"a mark displaced by 1 to 2 mm is named in {found['1 to 2 mm']} of 300 data sets, one displaced by "
-        f"0.4 mm in {found['0.4 mm']} of 300, and clean data raise a false alarm in {false_alarms} of 300"
-    ) in design
+    sentence = re.search(
+        r"a mark displaced by 1 to 2 mm is named in (\d+) of 300 data sets, one displaced by 0.4 mm in "
+        r"(\d+) of 300, and clean data raise a false alarm in (\d+) of 300",
+        design,
+    )
+    assert sentence, "docs/design.md no longer quotes the screening rates"
+    for quoted in (readme, [int(g) for g in sentence.groups()]):
+        for (what, count), q in zip(counts.items(), quoted, strict=True):
+            assert abs(q - count) <= count_tolerance(count, 300), (what, q, count)
 
 
 def test_the_readme_gives_the_solvers_grid_as_the_code_has_it():
@@ -172,7 +187,8 @@ def test_the_readme_json_sample_has_the_keys_of_a_real_result(tmp_path):
     assert sample["joints"][0].keys() == real["joints"][0].keys()
     assert sample["joints"][0]["uncertainty"].keys() == real["joints"][0]["uncertainty"].keys()
     assert sample["schema"] == real["schema"] and sample["noise_source"] == real["noise_source"]
-    assert [round(v, 3) for v in real["joints"][0]["location"]] == sample["joints"][0]["location"]
+    for value, quoted in zip(real["joints"][0]["location"], sample["joints"][0]["location"], strict=True):
+        assert abs(value - quoted) <= 5e-4 + FIT_RTOL * abs(value)  # printed to 3 decimals
 
 
 def hp_result_json(tmp_path):
@@ -187,8 +203,10 @@ def hp_result_json(tmp_path):
 
 
 def test_the_profile_script_accounts_for_identify(tmp_path):
-    # benchmarks/profile_identify.py gives docs/performance.md its shares of time: its top-level
-    # stages are disjoint and cover identify (what they leave out is bookkeeping).
+    # benchmarks/profile_identify.py gives docs/performance.md its shares of time: its five top-level
+    # stages are disjoint, so their shares add up to at most 100% (plus the rounding of five shares
+    # printed to 0.1%), whatever the machine or its load. How much of identify they cover is a
+    # measurement of the moment, not checked here.
     out = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "profile_identify.py"), "--cases", "2000"],
         capture_output=True, text=True, timeout=300, cwd=tmp_path,
@@ -200,12 +218,13 @@ def test_the_profile_script_accounts_for_identify(tmp_path):
         stages = [line for line in block.splitlines()[1:] if not line.startswith("    ")]  # no sub-steps
         shares = [float(line.split()[-2]) for line in stages]
         assert len(shares) == 5
-        assert 80.0 <= sum(shares) <= 100.5, block
+        assert all(share >= 0.0 for share in shares) and sum(shares) <= 100.0 + 5 * 0.05, block
 
 
 def test_the_tracking_sweep_quoted_in_docs_c3d_is_what_the_script_prints():
-    # docs/c3d.md, "Long sweeps at tracking noise": the coverage table exactly; the timing line in
-    # its form (a time varies from run to run).
+    # docs/c3d.md, "Long sweeps at tracking noise": the coverage table, its errors within FIT_RTOL
+    # and its counts of 10 seeds within count_tolerance; the timing line in its form (a time
+    # varies from run to run).
     docs = (ROOT / "docs" / "c3d.md").read_text(encoding="utf-8")
     start = docs.index("python examples/tracking_sweep.py")
     shown = re.search(r"```text\n(.*?)```", docs[start:], flags=re.S).group(1).splitlines()
@@ -216,6 +235,43 @@ def test_the_tracking_sweep_quoted_in_docs_c3d_is_what_the_script_prints():
         check=True,
     )
     printed = run.stdout.splitlines()
-    assert shown[1:] == printed[1:]
+    assert shown[1:3] == printed[1:3]  # the headings
+    assert len(shown) == len(printed)
+    for a, b in zip(shown[3:], printed[3:], strict=True):
+        *errors_a, within_a, flagged_a = _sweep_row(a)
+        *errors_b, within_b, flagged_b = _sweep_row(b)
+        assert figures_agree(" ".join(errors_a), " ".join(errors_b), rtol=FIT_RTOL), (a, b)
+        for x, y in ((within_a, within_b), (flagged_a, flagged_b)):
+            assert abs(x - y) <= count_tolerance(y, 10), (a, b)
     timing = r"10000 frames, 7 joints, 0.2 mm noise: identify with the first-order uncertainty in \d+\.\d\d s"
     assert re.fullmatch(timing, shown[0]) and re.fullmatch(timing, printed[0])
+
+
+def _sweep_row(line):
+    """A row of the tracking-sweep table: ``[name, 3 errors as text..., within (of 10), flagged (of 10)]``."""
+    match = re.fullmatch(r"(\S+)((?:\s+[\d.]+){3})\s+(\d+)%\s+(\d+) of 10", line)
+    assert match, line
+    name, errors, within, flagged = match.groups()
+    return [name, *errors.split(), int(within) / 10, int(flagged)]
+
+
+# ---------------------------------------------------------------------------------- the comparison
+def test_figures_agree_through_rounding_but_not_beyond_the_tolerance():
+    # 58.736 on one machine is 58.735 on another: the same figure at FIT_RTOL; 58.75 is not.
+    assert figures_agree("radial 1241.3 58.736 N/mm", "radial 1241.3 58.735 N/mm", rtol=FIT_RTOL)
+    assert not figures_agree("radial 1241.3 58.736 N/mm", "radial 1241.3 58.75 N/mm", rtol=FIT_RTOL)
+    assert not figures_agree("radial 1241.3 58.736 N/mm", "axial 1241.3 58.736 N/mm", rtol=FIT_RTOL)
+    assert figures_agree("error 3.7e-13 (7.15e-06)", "error 2.1e-11 (7.15e-06)", rtol=0, atol=ROUNDING_MM)
+    assert not figures_agree("error 3.7e-13 (7.15e-06)", "error 3.7e-13 (7.35e-06)", rtol=0, atol=ROUNDING_MM)
+    # a share of 30 draws: within its binomial sampling error (about 2 draws at 90%), not beyond
+    assert figures_agree("within 93%", "within 90%", rtol=0, percent_of=30)
+    assert not figures_agree("within 93%", "within 80%", rtol=0, percent_of=30)
+    assert count_tolerance(286, 300) > 1 and count_tolerance(300, 300) == 1
+
+
+def test_find_quoted_finds_the_passage_across_line_breaks_and_refuses_another_figure():
+    document = "Over 120 draws the truth lies within the bound in: bushing B 93%\n(at worst 89%), strut 4.1."
+    printed = "bushing B 93% (at worst 89%), strut 4.1"
+    assert find_quoted(printed, document, rtol=1e-4, percent_of=30) == printed
+    with pytest.raises(AssertionError, match="not quoted"):
+        find_quoted("bushing B 93% (at worst 89%), strut 4.3", document, rtol=1e-4, percent_of=30)

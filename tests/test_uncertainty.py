@@ -337,5 +337,10 @@ def test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_
         assert share >= 0.85, (name, share)
         # the stiff bushing A is over-bounded: its residual motion is large beside its error
         assert ratio <= (8.0 if name == "bushing A" else 5.0), (name, ratio)
-    readme = " ".join((root / "README.md").read_text(encoding="utf-8").split())
-    assert script.summary(draws) in readme
+    # The README quotes the coverage as shares of 120 draws and "at worst" of the 30 at one noise
+    # level: each within one draw of 30 (count_tolerance), the median ratios within 1e-4.
+    from figures import find_quoted
+
+    find_quoted(
+        script.summary(draws), (root / "README.md").read_text(encoding="utf-8"), rtol=1e-4, percent_of=30
+    )

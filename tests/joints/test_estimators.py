@@ -10,7 +10,8 @@ import hardpoints as hp
 from hardpoints.joints import JOINT_TYPES, JointContext, RelativeMotion
 from hardpoints.testing import joint_motion, two_part_scene
 
-KINDS = ["spherical", "revolute", "cylindrical", "prismatic", "universal", "spherical_translational"]
+#: Every joint type the package knows: a new type is tested here without a line changed.
+KINDS = list(JOINT_TYPES)
 
 
 def _angle_deg(a, b):
