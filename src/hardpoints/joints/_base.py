@@ -109,6 +109,8 @@ class JointContext:
     max_sigma_mm: float = 50.0
     guess: np.ndarray | None = None
     solver: str = "default"
+    # Per part: (1/n, centroid (3,) mm, J^+ (3, 3) mm^-2), set by __post_init__.
+    _factors: tuple[tuple[float, np.ndarray, np.ndarray], ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # Per part: (1/n, centroid, J^+); the covariance model below reuses them for every point.
@@ -170,7 +172,7 @@ class Params:
             pick(self.location),
             pick(self.axis),
             pick(self.axis2),
-            {n: pick(v) for n, v in self.extra.items()},
+            {n: v[k : k + 1] for n, v in self.extra.items()},
         )
 
 

@@ -126,6 +126,7 @@ def _keep_sign(u: np.ndarray, start: Params | None) -> np.ndarray:
     """Unit axes with their largest component positive, or the sign of ``start``'s axis."""
     if start is None:
         return canonical_sign(u)
+    assert start.axis is not None  # a start of the same joint type: it has an axis
     return np.where((np.einsum("ki,ki->k", u, np.broadcast_to(start.axis, u.shape)) < 0)[:, None], -u, u)
 
 
@@ -146,6 +147,7 @@ class AxisLinearization:
 
     def _u(self, x: np.ndarray) -> np.ndarray:
         u0 = self.nominal.axis
+        assert u0 is not None  # the nominal estimate of an axis joint has an axis
         return unit(u0 + np.einsum("kia,na->ni", tangent_frame(u0, helper_axis(u0)), x[:, :2]))
 
     def parameters(self, x: np.ndarray) -> Params:
@@ -154,6 +156,7 @@ class AxisLinearization:
     def conditions(
         self, x: np.ndarray, R_1_2: np.ndarray, t_1_2: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
+        assert self.nominal.location is not None and self.nominal.axis is not None  # see _u
         u, c = self._u(x), self.nominal.location + x[:, 2:]
         E = tangent_frame(u, helper_axis(self.nominal.axis))
         A = R_1_2 - np.eye(3)
@@ -184,6 +187,7 @@ class PrismaticLinearization:
 
     def _u(self, x: np.ndarray) -> np.ndarray:
         u0 = self.nominal.axis
+        assert u0 is not None  # the nominal estimate of an axis joint has an axis
         return unit(u0 + np.einsum("kia,na->ni", tangent_frame(u0, helper_axis(u0)), x))
 
     def parameters(self, x: np.ndarray) -> Params:
@@ -193,6 +197,7 @@ class PrismaticLinearization:
         self, x: np.ndarray, R_1_2: np.ndarray, t_1_2: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         u = self._u(x)
+        assert self.nominal.axis is not None  # see _u
         E = tangent_frame(u, helper_axis(self.nominal.axis))
         r = self.reference_point
         d = R_1_2 @ r + t_1_2 - r
@@ -231,6 +236,7 @@ def describe_cylindrical(params: Params, motion: RelativeMotion, context: JointC
 
 
 def _describe_axis(params: Params, motion: RelativeMotion, context: JointContext, kind: str) -> JointEstimate:
+    assert params.location is not None and params.axis is not None  # a revolute or cylindrical joint
     c, u = params.location[0], params.axis[0]
     M = (motion.R_1_2[motion.moving] - np.eye(3)).reshape(-1, 3)
     s = np.linalg.svd(M, compute_uv=False) if len(M) else np.zeros(3)
@@ -249,6 +255,7 @@ def _describe_axis(params: Params, motion: RelativeMotion, context: JointContext
 
 def describe_prismatic(params: Params, motion: RelativeMotion, context: JointContext) -> JointEstimate:
     """Residual per load case: ``|P_u d_l|`` (mm); ``extra["slide_mm"]``: the travel along ``u``."""
+    assert params.axis is not None  # a prismatic joint has an axis
     u = params.axis[0]
     r = context.reference_point
     moving = motion.moving

@@ -87,7 +87,11 @@ def solve_line(
         c, u, iterations = _solve_default(R_1_2, t_1_2, context, start)
     else:
         raise ValueError(f"unknown solver {context.solver!r}; expected one of {SOLVERS}")
-    u = canonical_sign(u) if start is None else _same_sign(u, start.axis)
+    if start is None:
+        u = canonical_sign(u)
+    else:
+        assert start.axis is not None  # a start of a sphere-on-line joint has a line
+        u = _same_sign(u, start.axis)
     return Params(c, axis=u, extra={"iterations": iterations})
 
 
@@ -231,6 +235,7 @@ class LineLinearization:
 
     def _frame0(self) -> np.ndarray:
         u0 = self.nominal.axis
+        assert u0 is not None  # the nominal estimate of a sphere-on-line joint has a line
         return tangent_frame(u0, helper_axis(u0))
 
     def _unknowns(self, x: np.ndarray):
@@ -248,6 +253,7 @@ class LineLinearization:
         self, x: np.ndarray, R_1_2: np.ndarray, t_1_2: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         c, u, p, E0 = self._unknowns(x)
+        assert self.nominal.axis is not None  # see _frame0
         E = tangent_frame(u, helper_axis(self.nominal.axis))
         v = (R_1_2 @ c[:, None, :, None])[..., 0] + t_1_2 - p[:, None]
         along = (v @ u[:, :, None])[..., 0]
@@ -265,6 +271,7 @@ class LineLinearization:
 
 def linearize_line(params: Params, context: JointContext, motion: RelativeMotion) -> LineLinearization:
     """The optimality conditions of :func:`solve_line` about ``params`` (a batch of one)."""
+    assert params.location is not None and params.axis is not None  # a sphere-on-line joint
     c, u = params.location[0], params.axis[0]
     q = motion.points(c)
     point = q.mean(axis=0)
@@ -280,6 +287,7 @@ def describe_line(params: Params, motion: RelativeMotion, context: JointContext)
     ``extra["travel_mm"]`` is its position along the line in each load case, relative to the
     reference load case; ``extra["solver"]`` and ``extra["iterations"]`` say how it was found.
     """
+    assert params.location is not None and params.axis is not None  # a sphere-on-line joint
     c, u = params.location[0], params.axis[0]
     D, e = _centred(motion.R_1_2[None], motion.t_1_2[None])
     r, J = _line_residuals(D, e, params.location, params.axis)

@@ -105,6 +105,7 @@ def describe_elastic(params: Params, motion: RelativeMotion, context: JointConte
     deflection = rms(moved)
     estimate.extra["deflection_rms_mm"] = deflection
     estimate.extra["deflection_max_mm"] = float(moved.max()) if moved.size else 0.0
+    assert estimate.location is not None  # an elastic joint has a centre
     noise = float(np.sqrt(np.trace(context.point_covariance(estimate.location))))  # of a 3D displacement
     estimate.notes.append(
         "elastic joint located as the point that moves least (paper, section III.D): its residual "
@@ -115,6 +116,7 @@ def describe_elastic(params: Params, motion: RelativeMotion, context: JointConte
 
 
 def _describe(params: Params, motion: RelativeMotion) -> JointEstimate:
+    assert params.location is not None  # a spherical or elastic joint has a centre
     c = params.location[0]
     M = (motion.R_1_2[motion.moving] - np.eye(3)).reshape(-1, 3)
     s = np.linalg.svd(M, compute_uv=False) if len(M) else np.zeros(3)

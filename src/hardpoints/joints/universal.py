@@ -71,11 +71,13 @@ def solve_universal(
         best = np.argmin(values[..., 0], axis=1)
         x0 = (A1[best], vectors[np.arange(K), best, :, 0])
     else:
+        assert start.axis is not None and start.axis2 is not None  # a start of a universal joint
         x0 = (np.broadcast_to(start.axis, (K, 3)).copy(), np.broadcast_to(start.axis2, (K, 3)).copy())
     (a1, a2), iterations = levenberg_marquardt(lambda x: _axes_residuals(R_1_2, *x), x0, _step_axes)
     if start is None:
         a1, a2 = canonical_sign(a1), canonical_sign(a2)
     else:
+        assert start.axis is not None and start.axis2 is not None  # a start of a universal joint
         a1, a2 = (np.where((np.einsum("ki,ki->k", a, np.broadcast_to(s, a.shape)) < 0)[:, None], -a, a)
                   for a, s in ((a1, start.axis), (a2, start.axis2)))  # fmt: skip
     return Params(centre, axis=a1, axis2=a2, extra={"iterations": iterations})
@@ -118,6 +120,7 @@ class UniversalLinearization:
     def _axes(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         out = []
         for u0, dx in ((self.nominal.axis, x[:, 3:5]), (self.nominal.axis2, x[:, 5:7])):
+            assert u0 is not None  # the nominal estimate of a universal joint has both axes
             out.append(unit(u0 + np.einsum("kia,na->ni", tangent_frame(u0, helper_axis(u0)), dx)))
         return out[0], out[1]
 
@@ -135,6 +138,7 @@ class UniversalLinearization:
         Ra2 = (R_1_2 @ a2[:, None, :, None])[..., 0]
         RTa1 = (a1[:, None, None, :] @ R_1_2)[..., 0, :]
         r = (Ra2 @ a1[:, :, None])[..., 0]
+        assert self.nominal.axis is not None and self.nominal.axis2 is not None  # see _axes
         E1 = tangent_frame(a1, helper_axis(self.nominal.axis))
         E2 = tangent_frame(a2, helper_axis(self.nominal.axis2))
         terms = np.concatenate(
@@ -159,6 +163,7 @@ def describe_universal(params: Params, motion: RelativeMotion, context: JointCon
     """The centre as :func:`~hardpoints.joints.point.describe_spherical`; ``extra["axis_residual_deg"]``
     is the rms departure of the axes from perpendicularity."""
     estimate = describe_spherical(Params(params.location), motion, context)
+    assert params.axis is not None and params.axis2 is not None  # a universal joint has both axes
     r, J = _axes_residuals(motion.R_1_2[None], params.axis, params.axis2)
     estimate.params = Params(params.location, axis=params.axis, axis2=params.axis2)
     estimate.extra["axis_residual_deg"] = float(np.degrees(np.arcsin(min(1.0, np.sqrt(np.mean(r**2))))))
