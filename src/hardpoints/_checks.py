@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import numbers
 import operator
+from typing import SupportsIndex
 
 from .errors import HardpointsError, IdentificationError
 
@@ -61,6 +62,8 @@ def check_count(
     if isinstance(value, bool):
         raise TypeError(f"{name} must be an integer, got bool {value!r}")
     try:
+        if not isinstance(value, SupportsIndex):
+            raise TypeError
         count = operator.index(value)
     except TypeError:
         raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}") from None

@@ -349,8 +349,8 @@ def _horn_quaternions(H: np.ndarray, bound: np.ndarray, fitted: np.ndarray) -> n
         take = diagonal > largest
         largest = np.maximum(largest, diagonal)
         q = tuple(np.where(take, a, b) for a, b in zip(column, q))
-    q = np.array(q)
-    return q / np.sqrt(np.einsum("kn,kn->n", q, q))
+    stacked = np.array(q)
+    return stacked / np.sqrt(np.einsum("kn,kn->n", stacked, stacked))
 
 
 def _minors(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23):

@@ -219,12 +219,11 @@ class Mechanism:
                     f"{where}, joint {name!r}: the name is used twice; joint names must be unique"
                 )
             names.add(name)
+            # The values as the file has them (anything): JointSpec checks each.
+            kind: Any = raw.get("type")
+            parts: Any = raw.get("parts")
             try:
-                joints.append(
-                    JointSpec(
-                        name, raw.get("type"), raw.get("parts"), raw.get("guess"), raw.get("export_name")
-                    )
-                )
+                joints.append(JointSpec(name, kind, parts, raw.get("guess"), raw.get("export_name")))
             except MechanismError as error:
                 raise MechanismError(f"{where}, {error}") from None
         part_numbers = _parse_part_numbers(data.get("parts", {}), where)
@@ -600,6 +599,7 @@ class SuspensionSpec:
         if self.steer_input != "rack":
             lines.append(f"steer_input = {quote(self.steer_input)}")
         if self.R_vehicle_cmm is not None:
+            assert self.t_vehicle_cmm is not None  # _check_frame sets both or neither
             rows = ", ".join(vector(row) for row in self.R_vehicle_cmm)
             lines.append(f"frame = {{rotation = [{rows}], translation = {vector(self.t_vehicle_cmm)}}}")
         return lines

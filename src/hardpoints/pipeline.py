@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -163,7 +163,7 @@ def identify(
     for spec in mechanism.joints:
         problems.append(_estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver))
         step()
-    firsts: list[JointUncertainty | None] = [None] * len(problems)
+    firsts: Sequence[JointUncertainty | None] = [None] * len(problems)
     gains: list = [None] * len(problems)
     if uncertainty == "first_order":
         firsts = first_order(
@@ -193,8 +193,10 @@ def identify(
     if mechanism.suspension is not None:
         from .suspension import characteristics, default_chassis
 
-        spec = mechanism.suspension
-        corner = characteristics(result, measurement, spec, chassis=default_chassis(spec, mechanism))
+        suspension = mechanism.suspension
+        corner = characteristics(
+            result, measurement, suspension, chassis=default_chassis(suspension, mechanism)
+        )
         result.suspension = corner.to_dict()
         step()
     return result
@@ -306,8 +308,8 @@ def _screening_warnings(
     by_part: dict[str, list[int]] = {}
     for part, case in screening.inconsistent:
         by_part.setdefault(part, []).append(index[case])
-    for part, cases in by_part.items():
-        where = case_ranges(np.array(sorted(cases)), load_cases)
+    for part, indices in by_part.items():
+        where = case_ranges(np.array(sorted(indices)), load_cases)
         fate = "kept (--keep-outliers)" if kept else "the part is dropped there"
         out.append(
             f"the marks of part {part!r} in {where} do not fit a rigid motion and no single mark (nor an "
@@ -551,6 +553,7 @@ def _judge_joint(
         monte_carlo, shift = sample_uncertainty(
             kind, estimate, context, (R[:, cases, k1], R[:, cases, k2]), (t[:, cases, k1], t[:, cases, k2])
         )
+        assert monte_carlo.draws is not None  # a Monte Carlo figure counts its draws
         notes += _bias_notes(shift, first, monte_carlo.draws)
     result = _joint_result(problem, measurement, determined, notes, first, monte_carlo)
     if first is not None:

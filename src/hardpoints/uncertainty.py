@@ -141,6 +141,7 @@ def _summed_conditions(linear, x: np.ndarray, R: np.ndarray, t: np.ndarray) -> n
         )
         part = terms.sum(axis=1)
         total = part + constant if total is None else total + part
+    assert total is not None  # a motion has at least one load case (the reference one)
     return total
 
 
@@ -301,6 +302,7 @@ def first_order(
             k1, k2 = p.parts
             R1 = R_world_part[lo:hi][here, k1]
             t1, t2 = t_world_part[lo:hi][here, k1], t_world_part[lo:hi][here, k2]
+            assert total is not None  # None only where lin is None
             cov, S = total
             for side, k in enumerate((k1, k2)):
                 W = J @ _motion_from_pose(R1, t1, t2, second=side == 1)  # (Lc, n, 6)
@@ -429,12 +431,13 @@ def _summarise(
     method: str, noise: float, kind: JointType, estimate: JointEstimate, cov: np.ndarray, draws=None
 ):
     """A JointUncertainty from the covariance of the stacked outputs (location, axis, axis2)."""
-    blocks, k = {}, 0
+    blocks: dict[str, np.ndarray] = {}
+    k = 0
     for name, has in (("location", kind.has_location), ("axis", kind.has_axis), ("axis2", kind.has_axis2)):
         if has:
             blocks[name] = cov[k : k + 3, k : k + 3]
             k += 3
-    angular = {}
+    angular: dict[str, tuple[float | None, float | None]] = {}
     for name in ("axis", "axis2"):
         block, u = blocks.get(name), getattr(estimate, name)
         if block is None or u is None:
