@@ -95,33 +95,48 @@ def joint_motion(
     angles[0] = 0.0
     travel = rng.uniform(-max_travel_mm, max_travel_mm, size=n_cases)
     travel[0] = 0.0
-    u = None if axis is None else np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     kind = {"elastic": "spherical", "strut": "spherical_translational"}.get(kind, kind)
     if kind == "spherical":
         R = random_rotations(rng, n_cases, max_angle_deg)
         R[0] = np.eye(3)
         t = c - R @ c
     elif kind == "revolute":
-        R = rotations_about(u, angles)
+        R = rotations_about(_unit_axis(axis, kind), angles)
         t = c - R @ c
     elif kind == "cylindrical":
+        u = _unit_axis(axis, kind)
         R = rotations_about(u, angles)
         t = c - R @ c + travel[:, None] * u
     elif kind == "prismatic":
         R = np.repeat(np.eye(3)[None], n_cases, axis=0)
-        t = travel[:, None] * u
+        t = travel[:, None] * _unit_axis(axis, kind)
     elif kind == "universal":
         beta = np.radians(rng.uniform(-max_angle_deg, max_angle_deg, size=n_cases))
         beta[0] = 0.0
-        R = rotations_about(u, angles) @ rotations_about(axis2, beta)
+        u, u2 = _unit_axis(axis, kind), _given(axis2, "axis2", kind)
+        R = rotations_about(u, angles) @ rotations_about(u2, beta)
         t = c - R @ c
     elif kind == "spherical_translational":
+        u = _unit_axis(axis, kind)
         R = random_rotations(rng, n_cases, max_angle_deg)
         R[0] = np.eye(3)
         t = c + travel[:, None] * u - R @ c
     else:
         raise ValueError(f"unknown kind {kind!r}")
     return R, t
+
+
+def _given(value: np.ndarray | None, name: str, kind: str) -> np.ndarray:
+    """``value`` as floats, or a ValueError saying that a ``kind`` joint's motion needs ``name``."""
+    if value is None:
+        raise ValueError(f"a {kind} joint's motion needs {name}, a direction (3,)")
+    return np.asarray(value, dtype=float)
+
+
+def _unit_axis(axis: np.ndarray | None, kind: str) -> np.ndarray:
+    """``axis`` (3,) scaled to unit length; a ValueError if it is missing."""
+    u = _given(axis, "axis", kind)
+    return u / np.linalg.norm(u)
 
 
 def measure_scene(
@@ -158,19 +173,25 @@ def measure_scene(
         R, t = poses[part]
         local = np.asarray(marks[part], dtype=float)
         points[:, p, : len(local)] = np.einsum("lij,mj->lmi", R, local) + t[:, None, :]
-    if body_motion:
-        G = random_rotations(rng, n_cases, 2.0)
-        G[0] = np.eye(3)
-        g = rng.uniform(-50, 50, size=(n_cases, 3))
-        g[0] = 0.0
-        points = np.einsum("lij,lpmj->lpmi", G, points) + g[:, None, None, :]
-    if noise_mm:
-        points = points + rng.normal(scale=noise_mm, size=points.shape)
+    if body_motion or noise_mm:
+        if rng is None:
+            raise ValueError(
+                "measure_scene: body_motion and noise_mm need a random generator; give "
+                "rng=np.random.default_rng(seed)"
+            )
+        if body_motion:
+            G = random_rotations(rng, n_cases, 2.0)
+            G[0] = np.eye(3)
+            g = rng.uniform(-50, 50, size=(n_cases, 3))
+            g[0] = 0.0
+            points = np.einsum("lij,lpmj->lpmi", G, points) + g[:, None, None, :]
+        if noise_mm:
+            points = points + rng.normal(scale=noise_mm, size=points.shape)
     return Measurement(
         points=points,
-        load_cases=labels or [str(l) for l in range(n_cases)],
-        parts=parts,
-        marks=[[str(k + 1) for k in range(len(marks[p]))] for p in parts],
+        load_cases=tuple(labels or [str(l) for l in range(n_cases)]),
+        parts=tuple(parts),
+        marks=tuple(tuple(str(k + 1) for k in range(len(marks[p]))) for p in parts),
     )
 
 
@@ -309,7 +330,7 @@ def pseudo_mcpherson(
     hp = _HARDPOINTS
     if (travel is None) != (rack_travel is None):
         raise ValueError("give both travel and rack_travel, or neither")
-    if travel is None:
+    if travel is None or rack_travel is None:  # both or neither (checked above)
         travel, rack_travel = np.meshgrid([0.0, -30.0, 30.0], [0.0, -40.0, 40.0], indexing="ij")
     travel, rack_travel = np.ravel(travel).astype(float), np.ravel(rack_travel).astype(float)
     if travel.shape != rack_travel.shape or len(travel) < 2:
@@ -351,7 +372,7 @@ def pseudo_mcpherson(
         JointSpec("bushing_rear", "elastic", ("chassis", "rear_arm")),
         JointSpec("strut", "strut", ("spindle", "chassis")),
     )
-    truth = {
+    truth: dict[str, dict[str, np.ndarray | None]] = {
         "ball_front": {"location": hp["ball_front"], "axis": None},
         "ball_rear": {"location": hp["ball_rear"], "axis": None},
         "tie_rod_outer": {"location": hp["tie_rod_outer"], "axis": None},
