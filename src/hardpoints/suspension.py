@@ -425,8 +425,9 @@ def characteristics(result, measurement: Measurement, spec: SuspensionSpec, *, c
     if measurement.reference != result.reference_load_case:
         measurement = measurement.with_reference(result.reference_load_case)
     frame = "ISO 8855 (X forward, Y left, Z up): the frame of the reference load case"
-    transform = (np.eye(3), np.zeros(3))
+    transform: tuple[np.ndarray, np.ndarray] = (np.eye(3), np.zeros(3))
     if spec.R_vehicle_cmm is not None:  # every point into the vehicle frame first
+        assert spec.t_vehicle_cmm is not None  # SuspensionSpec sets both or neither
         transform = (spec.R_vehicle_cmm, spec.t_vehicle_cmm)
         R_vc, t_vc = transform
         measurement = Measurement(
@@ -463,8 +464,9 @@ def characteristics(result, measurement: Measurement, spec: SuspensionSpec, *, c
     camber, toe, heading = wheel_angles(R, spec)
     wheel = np.einsum("lij,j->li", R, spec.wheel_centre) + t
     steer = heading - heading[ref]
-    inputs = [parse_load_case_label(label) for label in labels]
-    parsed = all(i is not None for i in inputs) and len({tuple(sorted(i)) for i in inputs}) == 1
+    parsed_labels = [parse_load_case_label(label) for label in labels]
+    inputs = [i for i in parsed_labels if i is not None]
+    parsed = len(inputs) == len(parsed_labels) and len({tuple(sorted(i)) for i in inputs}) == 1
     grouped = parsed and spec.steer_input in inputs[0]
     steering = bump = None
     if grouped:
@@ -543,7 +545,7 @@ def _chassis_upright(points: np.ndarray, ref: int) -> tuple[np.ndarray, np.ndarr
     Rw[..., ref, :, :, :] = np.eye(3)
     tw[..., ref, :, :] = 0.0
     R, t = relative_motion(Rw[..., 0, :, :], tw[..., 0, :], Rw[..., 1, :, :], tw[..., 1, :])
-    fitted = fit.fitted.all(axis=-1)
+    fitted = np.asarray(fit.fitted.all(axis=-1))  # (..., L): an array (numpy's stubs allow a scalar)
     return R, t, fitted
 
 
@@ -551,6 +553,7 @@ def _joint_axis(result, spec: SuspensionSpec, transform: tuple[np.ndarray, np.nd
     """The steer axis through two joints' locations, and its characteristics' 1-sigma (the joints
     taken as independent; central differences through the six coordinates); the locations are
     brought into the vehicle frame by ``transform`` = (R, t)."""
+    assert spec.steer_axis is not None  # called for a [suspension] table with a steer_axis entry
     joints = [result.joint(name) for name in spec.steer_axis]
     for joint in joints:
         if joint.location is None or not np.isfinite(joint.location).all():
