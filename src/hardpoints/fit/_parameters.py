@@ -205,6 +205,7 @@ class Parameters:
         for p, value in zip(self.items, values):
             value = float(value)
             if p.key is None:
+                assert p.component is not None  # a hardpoint's parameter is one of its coordinates
                 target = document["hardpoints"][p.element] = list(document["hardpoints"][p.element])
                 target[p.component] = value
             else:

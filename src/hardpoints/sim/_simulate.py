@@ -228,6 +228,7 @@ def simulate(
     ref_index = _reference_index(model, labels, grid, reference)
     on_failure = "keep" if skip_failed else "raise"
     equilibrium = solve(model, grid, max_steps=MAX_LOAD_STEPS, labels=labels, on_failure=on_failure)
+    assert equilibrium.converged is not None  # filled in when an Equilibrium is made
     if not equilibrium.converged.all():
         labels, grid, equilibrium, ref_index = _leave_out_failed(
             model, labels, grid, equilibrium, ref_index, reference is not None
@@ -267,6 +268,7 @@ def _leave_out_failed(
     ``ref_index`` is the reference among all the load cases, ``reference_given`` whether the
     user chose it (then it must have an equilibrium).
     """
+    assert equilibrium.converged is not None  # filled in when an Equilibrium is made
     failed = np.flatnonzero(~equilibrium.converged)
     kept = np.flatnonzero(equilibrium.converged)
     if kept.size == 0:
@@ -449,7 +451,7 @@ def _truth(
             JointResult(
                 name=joint.name,
                 type=joint.type,
-                parts=tuple(joint.parts),
+                parts=joint.parts,
                 location=carried(located.bodies[0], located.centre),
                 axis=axis,
                 axis2=axis2,

@@ -23,7 +23,7 @@ Increments are ``c += dc`` and ``R = expm(skew(dtheta)) @ R``, so ``dx = dc + dt
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,7 +63,7 @@ class SimulationError(HardpointsError, RuntimeError):
         For no convergence: the indices of the load cases that found no equilibrium; empty otherwise.
     """
 
-    def __init__(self, message: str, failed_load_cases: Sequence[int] = ()) -> None:
+    def __init__(self, message: str, failed_load_cases: Iterable[int] = ()) -> None:
         super().__init__(message)
         self.failed_load_cases = tuple(int(i) for i in failed_load_cases)
 
@@ -170,8 +170,8 @@ def assemble(model: Model) -> Assembly:
             points[body].append(point)
     for load in model.loads:
         points[load.body].append(load.point)
-    for body in model.bodies:
-        points[body.name].extend(body.marks)
+    for rigid in model.bodies:
+        points[rigid.name].extend(rigid.marks)
     origin = np.array([np.mean(points[n], axis=0) if points[n] else np.zeros(3) for n in names])
     size = np.array(
         [
@@ -281,7 +281,8 @@ def _take(inputs: np.ndarray, index: np.ndarray, default: float) -> np.ndarray:
 def _scatter(wrench: np.ndarray, body: np.ndarray, n_bodies: int) -> np.ndarray:
     """Sum wrenches (B, k, 6) into the bodies they act on: (B, N, 6)."""
     out = np.zeros((wrench.shape[0], n_bodies, 6))
-    np.add.at(out, (slice(None), body), wrench)
+    # numpy's stubs take only an integer array for the indices, not the tuple of index objects it accepts
+    np.add.at(out, (slice(None), body), wrench)  # type: ignore[arg-type]
     return out
 
 
@@ -693,7 +694,7 @@ def _input_units(model: Model) -> dict[str, str]:
 
 
 def _load_case_names(
-    model: Model, inputs: np.ndarray, cases: Sequence[int], labels: Sequence[str] | None = None
+    model: Model, inputs: np.ndarray, cases: Iterable[int], labels: Sequence[str] | None = None
 ) -> list[str]:
     """Each load case named with its inputs, for messages: ``fz60000_rack0 (fz = 60000 N, rack = 0 mm)``.
 
@@ -702,7 +703,7 @@ def _load_case_names(
     model : Model
     inputs : ndarray, shape (L, n_inputs)
         Value of every input of ``model.inputs`` in each load case: N or mm.
-    cases : sequence of int
+    cases : iterable of int
         The load cases to name (indices into ``inputs``).
     labels : sequence of str, optional, length L
         Load case labels; by default a case is named by its index.
