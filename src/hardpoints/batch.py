@@ -347,10 +347,11 @@ def run_batch(
     shown = expand_inputs(inputs)
     results = result_paths(shown, output_dir)
     output_dir = Path(output_dir)
-    mechanism_files = [
-        Path(mechanism) if mechanism is not None else Path(os.path.abspath(p)).parent / mechanism_name
-        for p in shown
-    ]
+    if mechanism is not None:
+        mechanism_files = [Path(mechanism) for _ in shown]
+    else:
+        assert mechanism_name is not None  # _check_arguments: exactly one of the two
+        mechanism_files = [Path(os.path.abspath(p)).parent / mechanism_name for p in shown]
     created = _make_folders([output_dir, *{r.parent for r in results}])
     try:
         outputs = _check_outputs(shown, results, mechanism_files, output_dir)
@@ -519,11 +520,11 @@ def _check_outputs(
     named_inputs += [("the mechanism file", m) for m in dict.fromkeys(mechanism_files) if m.exists()]
     by_path: dict[str, tuple[str, Path]] = {}
     by_inode: dict[tuple[int, int], tuple[str, Path]] = {}
-    for what, path in named_inputs:
-        by_path.setdefault(os.path.realpath(path), (what, path))
+    for what, input_path in named_inputs:
+        by_path.setdefault(os.path.realpath(input_path), (what, input_path))
         with contextlib.suppress(OSError):
-            info = os.stat(path)
-            by_inode.setdefault((info.st_dev, info.st_ino), (what, path))
+            info = os.stat(input_path)
+            by_inode.setdefault((info.st_dev, info.st_ino), (what, input_path))
     wanted: dict[str, Path] = {}
     for path, result in zip(shown, results):
         wanted[f"the result of {path}"] = result
@@ -533,20 +534,21 @@ def _check_outputs(
     checked: dict[str, Any] = {}
     targets: dict[str, str] = {}
     target_inodes: dict[tuple[int, int], str] = {}
-    for label, path in wanted.items():
-        output = check_outputs({label: path})[label]
+    for label, output_path in wanted.items():
+        output = check_outputs({label: output_path})[label]
+        assert output.target is not None  # standard output is not allowed here: a file
         inode = None
         with contextlib.suppress(OSError):
             info = os.stat(output.target)
             inode = (info.st_dev, info.st_ino)
         hit = by_path.get(str(output.target)) or (by_inode.get(inode) if inode else None)
         if hit is not None:
-            check_outputs({label: path}, {hit[0]: hit[1]})  # raises, naming both
-            raise OutputError(f"{label} {path} is {hit[0]} {hit[1]}; choose another --output-dir")
+            check_outputs({label: output_path}, {hit[0]: hit[1]})  # raises, naming both
+            raise OutputError(f"{label} {output_path} is {hit[0]} {hit[1]}; choose another --output-dir")
         other = targets.get(str(output.target)) or (target_inodes.get(inode) if inode else None)
         if other is not None:
-            check_outputs({other: wanted[other], label: path})  # raises, naming both
-            raise OutputError(f"{other} and {label} are the same file {path}")
+            check_outputs({other: wanted[other], label: output_path})  # raises, naming both
+            raise OutputError(f"{other} and {label} are the same file {output_path}")
         targets[str(output.target)] = label
         if inode:
             target_inodes[inode] = label
@@ -560,9 +562,8 @@ def _up_to_date(path: str, result: Path, mechanism_file: Path) -> InputOutcome |
 
     try:
         written = os.stat(result).st_mtime_ns
-        newest = max(
-            os.stat(f).st_mtime_ns for f in [path, *_files_of(path, measurement_files), mechanism_file]
-        )
+        sources: list[str | Path] = [path, *_files_of(path, measurement_files), mechanism_file]
+        newest = max(os.stat(f).st_mtime_ns for f in sources)
     except (OSError, ValueError):
         return None
     if written <= newest:
@@ -679,11 +680,15 @@ def identify_input(task: _Task) -> _Done | InputOutcome:
             mechanism = (
                 task.mechanism if not isinstance(task.mechanism, str) else read_mechanism(task.mechanism)
             )
-            c3d = {}  # a tracking trial's markers go to parts by the mechanism's sets, as in identify
+            # a tracking trial's markers go to parts by the mechanism's sets, as in identify
+            marker_sets = None
             if measurement_format(task.absolute) == "c3d" and mechanism.marker_sets:
-                c3d = {"marker_sets": mechanism.marker_sets}
+                marker_sets = mechanism.marker_sets
             measurement = read_measurement(
-                task.absolute, reference=task.reference, part_numbers=mechanism.part_numbers, **c3d
+                task.absolute,
+                reference=task.reference,
+                part_numbers=mechanism.part_numbers,
+                marker_sets=marker_sets,
             )
             result = identify(measurement, mechanism, **task.options)
         if result.source is not None:
