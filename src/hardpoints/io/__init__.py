@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError
 from ..measurement import Measurement
@@ -113,7 +114,8 @@ def read_measurement(
     if kind == "c3d":
         from .c3d import read_measurement_c3d
 
-        given = {k: v for k, v in c3d_options.items() if v is not None}
+        # each value has the type of this function's parameter of that name
+        given: dict[str, Any] = {k: v for k, v in c3d_options.items() if v is not None}
         return read_measurement_c3d(items[0], reference=reference, **given)
     odd = next((name for name, value in c3d_options.items() if value is not None), None)
     if odd is not None:

@@ -33,7 +33,7 @@ import shutil
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, Literal
 
 import numpy as np
 
@@ -328,7 +328,7 @@ def _header_frames(path: Path) -> int:
             return 0
         handle.seek(max(head[0] - 1, 0) * 512 + 3)
         processor = handle.read(1)
-    order = "big" if processor == b"V" else "little"  # 86 = ord("V"): MIPS
+    order: Literal["big", "little"] = "big" if processor == b"V" else "little"  # 86 = ord("V"): MIPS
     first = int.from_bytes(head[6:8], order)
     last = int.from_bytes(head[8:10], order)
     return max(last - first + 1, 0)

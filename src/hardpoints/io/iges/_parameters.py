@@ -193,8 +193,8 @@ def _next_parameter(
                 f"{record_delimiter!r}; the count before H must equal the string's length",
             )
         return Parameter(text[begin:end], True, record), after
-    found = _delimiters(parameter_delimiter, record_delimiter).search(text, position)
-    end = found.start() if found else len(text)
+    delimiter = _delimiters(parameter_delimiter, record_delimiter).search(text, position)
+    end = delimiter.start() if delimiter else len(text)
     if end >= len(text):
         raise sections.error(
             record_at(len(text) - 1),

@@ -329,10 +329,10 @@ def read_label_map_csv(path: PathLike) -> dict[str, tuple[str, str]]:
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as error:
-        line = data[: error.start].count(b"\n") + 1
+        number = data[: error.start].count(b"\n") + 1
         raise IgesError(
-            f"{path}: line {line}: byte 0x{data[error.start]:02x} is not UTF-8; save the label map as UTF-8 "
-            "text (a CSV label,part,mark)"
+            f"{path}: line {number}: byte 0x{data[error.start]:02x} is not UTF-8; save the label map as "
+            "UTF-8 text (a CSV label,part,mark)"
         ) from None
     mapping: dict[str, tuple[str, str]] = {}
     where: dict[str, int] = {}

@@ -116,11 +116,11 @@ def split_sections(text: str, source: str) -> Sections:
     if not lines:
         raise file_error(source, None, "the file is empty; export the measurement again as IGES")
     if "\x00" in text:
-        line = next(k for k, line in enumerate(lines, start=1) if "\x00" in line)
+        bad_line = next(k for k, line in enumerate(lines, start=1) if "\x00" in line)
         raise file_error(
             source,
             None,
-            f"line {line} of the file holds a NUL byte: this is a binary file, not ASCII IGES; export it "
+            f"line {bad_line} of the file holds a NUL byte: this is a binary file, not ASCII IGES; export it "
             "as fixed 80-column ASCII IGES",
         )
     _refuse_compressed_or_binary(lines[0], source)

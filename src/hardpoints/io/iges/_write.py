@@ -131,7 +131,8 @@ class IgesDocument:
             for line in _wrap(_bytes_as_text(_CONTROL.sub("?", text)), _START_WIDTH)
         ]
         glob = _free_format(self._global_parameters(max_coordinate), _GLOBAL_WIDTH)
-        directory, parameter = [], []
+        directory: list[str] = []
+        parameter: list[str] = []
         for k, entity in enumerate(self._entities):
             pointer = 2 * k + 1
             chunks = _free_format([entity.entity_type, *entity.parameters], _PARAMETER_WIDTH)
@@ -192,7 +193,7 @@ def _directory_lines(entity: _Entity, first: int, count: int) -> list[str]:
 
 
 # ---------------------------------------------------------------------- free format
-def format_real(value: float) -> str:
+def format_real(value: float | np.floating) -> str:
     """A real as IGES writes it: shortest round-trip digits, a decimal point, ``E`` exponent."""
     value = float(value)
     if not np.isfinite(value):
@@ -473,6 +474,7 @@ def _describe(
         lines.append(f"load case {case} (reference load case: {measurement.reference})")
     else:
         lines.append(f"entity subscript = load case; reference load case: {measurement.reference}")
+        assert subscripts is not None  # given for the file of every load case
         lines += [f"  load case {subscript} = {label}" for label, subscript in subscripts.items()]
     if numbers:
         lines.append("labels S<part>M<mark>, parts:")
