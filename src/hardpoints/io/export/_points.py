@@ -143,7 +143,10 @@ class CornerPoints:
         """
         single = self.get("lca_outer")
         if single is not None:
-            return single.location, single.name if single.location is not None else single.missing
+            if single.location is not None:
+                return single.location, single.name
+            assert single.missing is not None  # a hardpoint without a location says why
+            return None, single.missing
         front, rear = self.get("lca_front_outer"), self.get("lca_rear_outer")
         if front is None or rear is None:
             return None, "no joint named lca_outer (or lca_front_outer and lca_rear_outer)"

@@ -21,6 +21,7 @@ relative to the suspension's location in the vehicle file.
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import numpy as np
 
@@ -90,7 +91,8 @@ class _Writer:
             "Toe Angle (deg)": self.unknown("Toe Angle (deg)"),
         }
 
-    def unknown(self, path: str) -> None:
+    def unknown(self, path: str) -> Any:
+        """Record ``path`` as a placeholder; its value, JSON null (None, whatever the member's type)."""
         self.placeholders.append(path)
         return None
 
@@ -126,11 +128,11 @@ class _Writer:
             arm["Location Upright"] = self.lower_outer(f"{name}/Location Upright")
         else:
             arm["Location Upright"] = self.role(f"{name}/Location Upright", f"{prefix}_outer")
-        bushings = [
-            (self.corner.get(role).location, self.corner.bushings[role])
-            for role in (f"{prefix}_front", f"{prefix}_rear")
-            if role in self.corner.bushings and self.corner.get(role).location is not None
-        ]
+        bushings = []
+        for role in (f"{prefix}_front", f"{prefix}_rear"):
+            point = self.corner.get(role)
+            if role in self.corner.bushings and point is not None and point.location is not None:
+                bushings.append((point.location, self.corner.bushings[role]))
         if bushings:
             arm["Bushing Data"] = self.bushing_data(name, bushings)
         return arm
@@ -155,19 +157,20 @@ class _Writer:
         if radial is not None and conical is not None:
             levers = np.sum((points - centre) ** 2, axis=1)  # m^2
             rotational = conical + float(sum(1e3 * b["radial"] * d for (_, b), d in zip(bushings, levers)))
-        data = {
+        dof: dict[str, float | None] = {
+            "Stiffness Linear": 0.0,
+            "Damping Linear": 0.0,
+            "Stiffness Rotational": torsional,
+            "Damping Rotational": None,
+        }
+        data: dict[str, Any] = {
             "Stiffness Linear": radial,
             "Damping Linear": None,
             "Stiffness Rotational": rotational,
             "Damping Rotational": None,
-            "DOF": {
-                "Stiffness Linear": 0.0,
-                "Damping Linear": 0.0,
-                "Stiffness Rotational": torsional,
-                "Damping Rotational": None,
-            },
+            "DOF": dof,
         }
-        for key, value in (*data.items(), *((f"DOF/{k}", v) for k, v in data["DOF"].items())):
+        for key, value in (*data.items(), *((f"DOF/{k}", v) for k, v in dof.items())):
             if value is None:
                 self.unknown(f"{path}/{key}")
         self.warnings.append(
