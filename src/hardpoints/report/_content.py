@@ -14,6 +14,7 @@ hand) are drawn as far as they go, never trusted to be aligned.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -124,13 +125,14 @@ def quoted(label: Any) -> str:
 def joint_parts(joint: Any) -> tuple[str, str]:
     """``(S1, S2)`` of a joint, a dash for a part it does not name."""
     parts = [str(p) for p in (getattr(joint, "parts", None) or ())][:2]
-    return tuple(parts + [DASH] * (2 - len(parts)))  # type: ignore[return-value]
+    first, second = parts + [DASH] * (2 - len(parts))
+    return first, second
 
 
 def draws_of(monte_carlo: Any) -> int | None:
     """The number of Monte Carlo draws, or None when not given as a finite number."""
     draws = _get(monte_carlo, "draws") if monte_carlo else None
-    return int(draws) if _finite(draws) else None
+    return int(draws) if draws is not None and _finite(draws) else None
 
 
 def expected_mark_residual_mm(noise_mm: float, n_marks: int) -> float:
@@ -248,14 +250,15 @@ def _joint_row(joint: Any) -> JointRow:
     if location is None or len(location) != 3:
         cells = (DASH, DASH, DASH)
     else:
-        cells = tuple(fmt_number(x) for x in location)
+        x, y, z = location
+        cells = (fmt_number(x), fmt_number(y), fmt_number(z))
     s1, s2 = joint_parts(joint)
     return JointRow(
         name=joint.name,
         type=joint.type,
         s1=s1,
         s2=s2,
-        location=cells,  # type: ignore[arg-type]
+        location=cells,
         axis=fmt_vector(joint.axis, signed=True),
         axis2=fmt_vector(joint.axis2, signed=True),
         rms_residual=fmt_number(joint.rms_residual_mm),
@@ -592,7 +595,7 @@ def mark_residuals(part: Any, load_cases: Any) -> list[tuple[str, np.ndarray]]:
 
 
 def worst_mark(
-    part: Any, load_cases: list[str], noise_mm: float, outliers: list[tuple[str, str, float]] = ()
+    part: Any, load_cases: list[str], noise_mm: float, outliers: Sequence[tuple[str, str, float]] = ()
 ) -> WorstMark | None:
     """The largest residual of ``part`` over its marks and load cases (outliers included), or None."""
     best: WorstMark | None = None

@@ -10,7 +10,7 @@ from __future__ import annotations
 import io
 import math
 import textwrap
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,13 +32,16 @@ from ._content import (
 from ._figures import AXIS_LINE_MM, FLAG_COLOUR, OK_COLOUR, PALETTE
 from ._text import plain
 
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
+
 __all__ = ["PLAIN_TEXT", "report_figure", "report_png"]
 
 #: Panels per row for the residual and trajectory charts.
 COLUMNS = 3
 AXIS_NAMES = "xyz"
 #: matplotlib settings under which the report is made and saved: no mathtext, no TeX.
-PLAIN_TEXT = {"text.parse_math": False, "text.usetex": False}
+PLAIN_TEXT: dict[RcKeyType, Any] = {"text.parse_math": False, "text.usetex": False}
 #: Characters per line of: a tick label, a legend entry or a label in the 3D view, a table cell,
 #: a panel's title, the page's title.
 TICK, LABEL, CELL, TITLE, PAGE = 16, 40, 32, 90, 150
@@ -52,8 +55,10 @@ def wrapped(text: Any, width: int) -> str:
     """
     lines = []
     for paragraph in plain(text).split("\n"):
-        kept = dict(break_on_hyphens=False, expand_tabs=False, replace_whitespace=False)  # tabs stay tabs
-        lines.extend(textwrap.wrap(paragraph, width, **kept) or [paragraph])
+        pieces = textwrap.wrap(  # tabs stay tabs
+            paragraph, width, break_on_hyphens=False, expand_tabs=False, replace_whitespace=False
+        )
+        lines.extend(pieces or [paragraph])
     return "\n".join(lines)
 
 
