@@ -30,7 +30,7 @@ progress=...)``), :func:`progress_callback` gives the callable::
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sized
 from contextlib import contextmanager
 from typing import IO, Any, TypeVar
 
@@ -178,8 +178,8 @@ def track(
     ------
     The items of ``iterable``, in order.
     """
-    if total is None and hasattr(iterable, "__len__"):
-        total = len(iterable)  # type: ignore[arg-type]
+    if total is None and isinstance(iterable, Sized):  # Sized: it has a __len__
+        total = len(iterable)
     with progress_bar(total, description, enabled=enabled, stream=stream) as bar:
         for item in iterable:
             yield item
