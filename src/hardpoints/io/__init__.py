@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..measurement import Measurement
-from ._outputs import STDOUT, OutputPath, check_outputs, write_outputs
+from ._outputs import REMOVE, STDOUT, OutputPath, check_outputs, write_outputs
 from .csv import read_measurement_csv, write_measurement_csv
 from .mechanism import read_mechanism
 from .result import read_result, result_contents, result_json, sidecar_path, write_result_json
@@ -29,6 +29,7 @@ from .simulation import (
 )
 
 __all__ = [
+    "REMOVE",
     "STDOUT",
     "OutputPath",
     "check_outputs",

@@ -12,7 +12,9 @@ Every command that writes follows two steps:
    target, then all are renamed over their targets. On any failure, SIGINT or SIGTERM, the
    temporaries are removed and every target is left as it was, including those already
    renamed (they are restored from hard-link backups), so a run leaves either its whole set
-   of outputs or none. Error messages name the user's paths, never a temporary file.
+   of outputs or none. Error messages name the user's paths, never a temporary file. An
+   output whose content is :data:`REMOVE` is deleted with the renames (and restored likewise):
+   a file that must not outlive the others (an older sidecar beside a result written inline).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from typing import BinaryIO
 
 from ..errors import OutputError
 
-__all__ = ["STDOUT", "OutputError", "OutputPath", "check_outputs", "write_outputs"]
+__all__ = ["REMOVE", "STDOUT", "OutputError", "OutputPath", "check_outputs", "write_outputs"]
 
 #: The path that stands for standard output, where a command allows it.
 STDOUT = "-"
@@ -175,7 +177,17 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
-Content = str | bytes | Callable[[BinaryIO], None]
+class _Remove:
+    def __repr__(self) -> str:
+        return "REMOVE"
+
+    def __reduce__(self) -> str:
+        return "REMOVE"  # unpickled as this module's REMOVE: one object in every process
+
+
+#: The content of an output to delete (if it exists), all or nothing with the others.
+REMOVE = _Remove()
+Content = str | bytes | Callable[[BinaryIO], None] | _Remove
 
 
 def write_outputs(contents: Iterable[tuple[OutputPath, Content]]) -> None:
@@ -183,10 +195,10 @@ def write_outputs(contents: Iterable[tuple[OutputPath, Content]]) -> None:
 
     Parameters
     ----------
-    contents : iterable of (OutputPath, str, bytes or callable)
-        Each checked output with its content: text (written as UTF-8), bytes, or a function
+    contents : iterable of (OutputPath, str, bytes, callable or REMOVE)
+        Each checked output with its content: text (written as UTF-8), bytes, a function
         ``write(handle)`` that writes the bytes to a binary file handle (a large file streamed,
-        never held whole in memory).
+        never held whole in memory), or :data:`REMOVE` (the file is deleted, if it exists).
 
     Raises
     ------
@@ -195,8 +207,9 @@ def write_outputs(contents: Iterable[tuple[OutputPath, Content]]) -> None:
         as it was before the call.
     """
     items = [(output, data.encode("utf-8") if isinstance(data, str) else data) for output, data in contents]
-    files = [(output, data) for output, data in items if not output.is_stdout]
-    to_stdout = [data for output, data in items if output.is_stdout]
+    removed = [(o, o.target) for o, d in items if isinstance(d, _Remove) and o.target is not None]
+    files = [(o, d) for o, d in items if not o.is_stdout and not isinstance(d, _Remove)]
+    to_stdout = [d for o, d in items if o.is_stdout and not isinstance(d, _Remove)]
     temporaries: list[tuple[OutputPath, str]] = []
     replaced: list[tuple[Path, str | None]] = []  # (target, its backup or None if it did not exist)
     committed = False
@@ -208,6 +221,10 @@ def write_outputs(contents: Iterable[tuple[OutputPath, Content]]) -> None:
                 for output, temporary in temporaries:
                     replaced.append((output.target, _backup(output)))
                     _rename(temporary, output)
+                for output, target in removed:
+                    if os.path.lexists(target):
+                        replaced.append((target, _backup(output)))
+                        _remove(output, target)
             for data in to_stdout:
                 _write_stdout(data)
             committed = True
@@ -286,6 +303,15 @@ def _rename(temporary: str, output: OutputPath) -> None:
         os.replace(temporary, output.target)
     except OSError as error:
         raise OutputError(f"cannot write {output.path}: {_reason(error)}") from None
+
+
+def _remove(output: OutputPath, target: Path) -> None:
+    try:
+        os.unlink(target)
+    except FileNotFoundError:
+        pass
+    except OSError as error:
+        raise OutputError(f"cannot remove {output.path}: {_reason(error)}") from None
 
 
 def _roll_back(replaced: list[tuple[Path, str | None]]) -> None:
