@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import math
+import os
 import re
 import zipfile
 from pathlib import Path
@@ -17,6 +18,7 @@ from hypothesis import strategies as st
 
 import hardpoints as hp
 from hardpoints import InputError
+from hardpoints.io import REMOVE
 from hardpoints.io.result import (
     SIDECAR_LOAD_CASES,
     read_result,
@@ -137,9 +139,9 @@ def test_a_sidecar_keeps_every_per_load_case_array_by_index(tmp_path):
 
 def test_a_long_sweep_goes_to_the_sidecar_by_default():
     short, long = examples.long_sweep(SIDECAR_LOAD_CASES), examples.long_sweep(SIDECAR_LOAD_CASES + 1)
-    assert result_contents(short, "r.json")[1] is None
-    assert result_contents(long, "r.json")[1] is not None
-    assert result_contents(long, "r.json", sidecar=False)[1] is None
+    assert result_contents(short, "r.json")[1] is REMOVE  # inline: an older sidecar must go
+    assert callable(result_contents(long, "r.json")[1])
+    assert result_contents(long, "r.json", sidecar=False)[1] is REMOVE
     assert result_contents(long, "-")[1] is None  # standard output: one stream, inline
     with pytest.raises(ValueError, match="standard output cannot have a sidecar"):
         result_contents(short, "-", sidecar=True)
@@ -198,6 +200,39 @@ def test_a_failed_write_leaves_both_earlier_files(result, tmp_path, monkeypatch)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
+def test_a_result_rewritten_inline_removes_the_older_sidecar(tmp_path):
+    path, npz = tmp_path / "result.json", tmp_path / "result.cases.npz"
+    write_result_json(examples.long_sweep(6000), path)
+    assert json.loads(path.read_text())["sidecar"] == npz.name and npz.is_file()
+    short = examples.long_sweep(9)
+    assert write_result_json(short, path) == [path]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]  # no sidecar, no backup
+    assert_same_result(short, read_result(path))
+
+
+@pytest.mark.parametrize("failure", [OSError(13, "Permission denied"), KeyboardInterrupt()], ids=repr)
+def test_an_inline_rewrite_that_fails_in_the_middle_leaves_both_older_files(tmp_path, monkeypatch, failure):
+    path, npz = tmp_path / "result.json", tmp_path / "result.cases.npz"
+    long = examples.long_sweep(6000)
+    write_result_json(long, path)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    real_unlink, removed = os.unlink, []
+
+    def unlink(target, *args, **kwargs):
+        if Path(target) == npz:  # the new JSON is in place by now: the sidecar goes last
+            removed.append(json.loads(path.read_text())["n_load_cases"])
+            raise failure
+        return real_unlink(target, *args, **kwargs)
+
+    monkeypatch.setattr(os, "unlink", unlink)
+    with pytest.raises(hp.OutputError if isinstance(failure, OSError) else KeyboardInterrupt):
+        write_result_json(examples.long_sweep(9), path)
+    monkeypatch.setattr(os, "unlink", real_unlink)
+    assert removed == [9]  # the failure came after the JSON was replaced
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    assert_same_result(long, read_result(path))
+
+
 # ---------------------------------------------------------------------------------- hostile files
 @pytest.fixture(scope="module")
 def document(result):
@@ -238,12 +273,13 @@ HAND_EDITS = [
     (["joints", 1, "residuals_mm"], [1, 2], "$.joints[1].residuals_mm: expected one value per load case (9), "
      "found 2"),
     (["joints", 1, "residuals_mm"], {"0": 1.0}, "$.joints[1].residuals_mm: expected a list of numbers or "
-     "null, or a sidecar reference"),
+     'a sidecar reference {"sidecar": key}, found a table'),
     (["parts", 0, "mark_residuals_mm", 0, 3], "x", "$.parts[0].mark_residuals_mm[0][3]: expected a number "
      "or null, found the text 'x'"),
     (["joints", 0, "well_determined"], "yes", "$.joints[0].well_determined: expected true or false"),
-    (["joints", 0, "extra"], {"a": json.loads("[" * 40 + "]" * 40)}, '$.joints[0].extra["a"]' + "[0]" * 33
-     + ": nested more than 32 deep"),
+    (["joints", 0, "extra"], {"a": json.loads("[" * 40 + "]" * 40)}, '$.joints[0].extra["a"]' + "[0]" * 32
+     + ": expected an empty list or table (a free-form value is never nested more than 32 deep), found a "
+     "list of 1"),
     (["joints"], {}, "$.joints: expected a list, found a table"),
     (["warnings"], [None], "$.warnings[0]: expected text, found null"),
     (["joints", 3, "name"], "ball_front", "$.joints[3].name: the joint name 'ball_front' is given twice"),
@@ -251,7 +287,7 @@ HAND_EDITS = [
     (["joints", 0, "colour"], "red", "$.joints[0].colour: unknown field; a joint has the fields name, "),
     (["joints", 0, "notes"], _DELETE, "$.joints[0].notes: missing"),
     (["n_load_cases"], 8, "$.n_load_cases: 8, but $.load_cases lists 9"),
-    (["load_cases", 1], "0", "$.load_cases[1]: the load case '0' is given twice"),
+    (["load_cases", 1], "0", "$.load_cases[1]: '0' is given twice (first at $.load_cases[0])"),
     (["parts", 0, "n_marks"], 5, "$.parts[0].n_marks: 5, but $.parts[0].marks lists 4"),
     (["parts", 0, "reference_marks_mm"], [[0, 0, 0]], "$.parts[0].reference_marks_mm: expected one entry "
      "per mark (4), found 1"),
@@ -262,14 +298,15 @@ HAND_EDITS = [
     (["joints", 0, "uncertainty", "draws"], -1, "$.joints[0].uncertainty.draws: expected a count (an "
      "integer >= 0), found the number -1"),
     (["joints", 0, "uncertainty", "sigma_mm"], _DELETE, "$.joints[0].uncertainty.sigma_mm: missing"),
-    (["uncertainty_method"], "none", "$.joints[0].uncertainty: expected null ($.uncertainty_method is "
-     "'none'), found a table"),
+    (["uncertainty_method"], "none", "$.joints[0].uncertainty: expected null, found a table "
+     "($.uncertainty_method is 'none': no joint has an uncertainty)"),
     (["kind"], "guess", "$.kind: expected 'identification' or 'truth', found the text 'guess'"),
     (["units"], "m", "$.units: expected 'mm', found the text 'm'"),
     (["noise_mm"], 10**400, "$.noise_mm: expected a number or null, found an integer of 401 digits"),
-    (["joints", 0, "residuals_mm"], {"sidecar": "joint0.residuals_mm"}, "$.joints[0].residuals_mm: refers "
-     "to the sidecar, but $.sidecar is null"),
-    (["sidecar"], "../elsewhere.npz", "$.sidecar: expected null or a file name beside the JSON file"),
+    (["joints", 0, "residuals_mm"], {"sidecar": "joint0.residuals_mm"}, "$.joints[0].residuals_mm: expected "
+     "a list, found a table ($.sidecar is null: every per-load-case field is inline)"),
+    (["sidecar"], "../elsewhere.npz", "$.sidecar: expected a file name beside the JSON file (no folder), "
+     "found the text '../elsewhere.npz'"),
     (["parts", 0, "n_load_cases"], 9.5, "$.parts[0].n_load_cases: expected a count (an integer >= 0), "
      "found the number 9.5"),
 ]  # fmt: skip
@@ -283,7 +320,17 @@ def test_a_hand_edited_result_is_refused_naming_the_field(document, tmp_path, pa
 
 
 # The broken files of tests/test_cli_hostile.py::test_report_on_a_broken_result_file_is_one_line, for /2.
-RESULT_2 = json.dumps(result_to_dict(examples.long_sweep(0, parts=0, joints=0)))[:-1] + ", "
+#: A result without its noise_mm, and the start of one more field.
+RESULT_2 = (
+    json.dumps(
+        {
+            k: v
+            for k, v in result_to_dict(examples.long_sweep(0, parts=0, joints=0)).items()
+            if k != "noise_mm"
+        }
+    )[:-1]
+    + ", "
+)
 EXPECTED_SCHEMA = (
     "expected a result of schema 'hardpoints.result/2' (or the older 'hardpoints.result/1'), found"
 )

@@ -608,11 +608,11 @@ def _written(task: _Task, outcome: _Done | InputOutcome, outputs: dict[str, Any]
     """Write an identified input's result (and its sidecar) all or nothing; a failure fails the input."""
     if isinstance(outcome, InputOutcome):
         return outcome
-    from .io import write_outputs
+    from .io import REMOVE, write_outputs
 
-    contents = [(outputs[f"the result of {task.shown}"], outcome.json)]
-    if outcome.npz is not None:
-        contents.append((outputs[f"the sidecar of the result of {task.shown}"], outcome.npz))
+    sidecar = outputs[f"the sidecar of the result of {task.shown}"]
+    contents: list[tuple[Any, Any]] = [(outputs[f"the result of {task.shown}"], outcome.json)]
+    contents.append((sidecar, REMOVE if outcome.npz is None else outcome.npz))  # inline: an old one goes
     try:
         write_outputs(contents)
     except OutputError as error:
@@ -691,7 +691,7 @@ def identify_input(task: _Task) -> _Done | InputOutcome:
         result.warnings = [_as_shown(w, task) for w in result.warnings]
         write_json, write_npz = result_contents(result, task.result_name)
         json_bytes = _bytes_of(write_json)
-        npz_bytes = None if write_npz is None else _bytes_of(write_npz)
+        npz_bytes = _bytes_of(write_npz) if callable(write_npz) else None  # None: inline (or REMOVE)
         seconds = time.perf_counter() - start
         return _Done(json_bytes, npz_bytes, _outcome(result, task.shown, "done", task.result_path, seconds))
     except HardpointsError as error:

@@ -224,8 +224,8 @@ def identify(
             write_json, write_npz = io.result_contents(result, outputs["--output"].path)
             contents.append((outputs["--output"], write_json))
             if write_npz is not None:  # the per-load-case arrays of a long sweep, beside the JSON
-                contents.append((outputs["--output (sidecar)"], write_npz))
-            else:
+                contents.append((outputs["--output (sidecar)"], write_npz))  # or an older one removed
+            if write_npz is None or write_npz is io.REMOVE:
                 outputs.pop("--output (sidecar)", None)
         if "--csv" in outputs:
             from .io.table import joint_table_csv

@@ -1,7 +1,8 @@
 """Reading the older result files, schema ``hardpoints.result/1``, as the objects of schema 2.
 
 The files of an older hardpoints (``result.json``, a simulator's ``truth.json``) are checked as
-that hardpoints checked them (unknown fields ignored), then converted: per-load-case tables keyed
+that hardpoints checked them, by walking ``schema/result-1.json`` (unknown fields ignored), then
+converted: per-load-case tables keyed
 by label become arrays aligned with ``load_cases`` (values of other labels are left out), the flat
 uncertainty keys a first-order :class:`~hardpoints.result.JointUncertainty` (its covariance
 given, else rebuilt from the 95% ellipsoid or from ``sigma_mm`` and ``sigma_directions``), a
@@ -11,33 +12,15 @@ joint's ``model_element`` keys its ``extra``; a warning says the file was conver
 from __future__ import annotations
 
 import math
+from functools import cache
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
 from ..result import CHI2_95, SCHEMA, JointResult, JointUncertainty, PartFit, Result
-from ._rules import (
-    COUNT,
-    ELLIPSOID,
-    FLAG,
-    NUMBER,
-    TEXT,
-    TEXT_OR_NULL,
-    VECTOR,
-    VECTOR_OR_NULL,
-    Rule,
-    as_array,
-    as_float,
-    extra_value,
-    floats,
-    free_table,
-    free_value,
-    kind_of,
-    list_of,
-    map_of,
-    one_of,
-)
+from ._json import as_array, as_float, extra_value, floats, free_value
+from ._schema import Validator, shipped_schema
 
 __all__ = ["SCHEMA_1", "from_schema_1"]
 
@@ -55,101 +38,16 @@ _UNCERTAINTY_1 = (
 )
 
 
-def _table_1(rules: dict[str, tuple[Rule, bool]], null: bool = False) -> Rule:
-    """A table of schema 1: its listed fields checked (some required), other fields ignored."""
-
-    def rule(value: Any, at: str) -> tuple[str, str] | None:
-        if value is None and null:
-            return None
-        if not isinstance(value, dict):
-            return at, f"expected a table{' or null' if null else ''}, found {kind_of(value)}"
-        for key, (check, required) in rules.items():
-            if key not in value:
-                if required:
-                    return f"{at}.{key}", "missing"
-                continue
-            problem = check(value[key], f"{at}.{key}")
-            if problem is not None:
-                return problem
-        return None
-
-    return rule
-
-
-_UNCERTAINTY_RULES_1 = {
-    "covariance_mm2": (list_of(VECTOR, 3, null=True, what="rows of 3 numbers"), False),
-    "ellipsoid_95": (ELLIPSOID, False),
-    **{key: (NUMBER, False) for key in _UNCERTAINTY_1[2:]},
-}
-
-
-_PART_1 = _table_1(
-    {
-        "name": (TEXT, True),
-        "marks": (COUNT, False),
-        "load_cases": (COUNT, False),
-        "rms_fit_residual_mm": (NUMBER, False),
-        "max_fit_residual_mm": (NUMBER, False),
-        "mark_residuals_mm": (map_of(list_of(NUMBER)), False),
-        "reference_marks_mm": (map_of(VECTOR), False),
-    }
-)
-
-
-_JOINT_1 = _table_1(
-    {
-        "name": (TEXT, True),
-        "type": (TEXT, True),
-        "parts": (list_of(TEXT, 2, what="part names"), True),
-        "location": (VECTOR_OR_NULL, True),
-        "axis": (VECTOR_OR_NULL, False),
-        "axis2": (VECTOR_OR_NULL, False),
-        "rms_residual_mm": (NUMBER, False),
-        "max_residual_mm": (NUMBER, False),
-        "singular_values": (list_of(NUMBER), False),
-        "well_determined": (FLAG, False),
-        "notes": (list_of(TEXT), False),
-        "sigma_mm": (list_of(NUMBER, 3, what="numbers"), False),
-        "sigma_directions": (list_of(VECTOR_OR_NULL, 3), False),
-        "load_cases": (COUNT, False),
-        "residuals_mm": (map_of(NUMBER), False),
-        "trajectory_mm": (map_of(VECTOR), False),
-        **_UNCERTAINTY_RULES_1,
-        "monte_carlo": (_table_1({**_UNCERTAINTY_RULES_1, "draws": (COUNT, False)}, null=True), False),
-        "extra": (free_table(), False),
-        "model_element": (TEXT, False),
-        "model_element_type": (TEXT, False),
-    }
-)
-
-
-_OUTLIER_1 = _table_1(
-    {"part": (TEXT, True), "mark": (TEXT, True), "load_case": (TEXT, True), "offset_mm": (NUMBER, True)}
-)
-
-
-_RESULT_1 = _table_1(
-    {
-        "units": (one_of("mm"), False),
-        "mechanism": (TEXT, False),
-        "source": (TEXT_OR_NULL, False),
-        "reference_load_case": (TEXT, False),
-        "load_cases": (list_of(TEXT), False),
-        "noise_mm": (NUMBER, False),
-        "noise_source": (TEXT, False),
-        "parts": (list_of(_PART_1), False),
-        "joints": (list_of(_JOINT_1), True),
-        "outliers": (list_of(_OUTLIER_1), False),
-        "warnings": (list_of(TEXT), False),
-        "simulation": (free_table(null=True), False),
-    }
-)
+@cache
+def _validator() -> Validator:
+    """``schema/result-1.json``, which takes its value types from ``result-2.json``."""
+    return Validator([shipped_schema("result-1.json"), shipped_schema("result-2.json")], "a result")
 
 
 def from_schema_1(data: dict[str, Any], where: str) -> Result:
     """A ``hardpoints.result/1`` document as /2 objects: its per-load-case tables aligned with
     ``load_cases``, its flat uncertainty keys as a first-order :class:`JointUncertainty`."""
-    problem = _RESULT_1(data, "$")
+    problem = _validator().check(data)
     if problem is None:
         names = [joint["name"] for joint in data["joints"]]
         for k, name in enumerate(names):
@@ -289,9 +187,9 @@ def _covariance_1(table: dict[str, Any], location: Any) -> np.ndarray | None:
         directions = np.array(ellipsoid["directions"], dtype=float)
         return directions.T @ np.diag(axes**2) @ directions
     sigma = floats(table.get("sigma_mm"))
-    directions = table.get("sigma_directions")
-    if sigma.shape == (3,) and np.isfinite(sigma).all() and directions is not None:
-        d = np.array([[math.nan] * 3 if row is None else row for row in directions], dtype=float)
+    rows = table.get("sigma_directions")
+    if sigma.shape == (3,) and np.isfinite(sigma).all() and rows is not None:
+        d = np.array([[math.nan] * 3 if row is None else row for row in rows], dtype=float)
         if d.shape == (3, 3) and np.isfinite(d).all():
             return d.T @ np.diag(sigma**2) @ d
     return None

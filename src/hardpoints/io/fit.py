@@ -21,6 +21,7 @@ import numpy as np
 from ..errors import InputError
 from ..fit._result import FIT_SCHEMA, FitResult
 from ..sim._model import Model
+from ._json import load_json
 from ._text import read_text
 
 __all__ = ["FIT_SCHEMA", "fit_json", "fit_dict", "read_fit", "model_toml", "print_fit_table"]
@@ -209,10 +210,7 @@ def read_fit(path: str | os.PathLike[str]) -> dict[str, Any]:
     """
     text = read_text(path, "fit result file")
     check = _Checker(str(path))
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise InputError(f"{path}: not JSON: {error}") from None
+    data = load_json(text, str(path), "fit result file")
     if not isinstance(data, dict):
         raise check.fail("$", "expected an object")
     schema = data.get("schema")

@@ -72,7 +72,7 @@ import math
 import os
 import zipfile
 from collections.abc import Callable, Iterator
-from importlib import resources
+from functools import cache
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -81,32 +81,10 @@ import numpy as np
 from ..errors import InputError
 from ..joints import JOINT_TYPES
 from ..result import SCHEMA, JointResult, JointUncertainty, PartFit, Result
+from ._json import PLAIN_KEY, as_array, as_float, bracket, extra_value, free_value, load_json
+from ._outputs import REMOVE, Content, _Remove
 from ._result_1 import SCHEMA_1, from_schema_1
-from ._rules import (
-    COUNT,
-    COUNT_OR_NULL,
-    ELLIPSOID,
-    FILE_NAME_OR_NULL,
-    FLAG,
-    MATRIX_OR_NULL,
-    MAX_DEPTH,
-    NUMBER,
-    PLAIN_KEY,
-    TEXT,
-    TEXT_OR_NULL,
-    VECTOR_OR_NULL,
-    Rule,
-    as_array,
-    as_float,
-    bracket,
-    extra_value,
-    free_table,
-    free_value,
-    kind_of,
-    list_of,
-    one_of,
-    table,
-)
+from ._schema import SCHEMAS, Problem, Validator, shipped_schema
 
 __all__ = [
     "SCHEMA",
@@ -126,8 +104,11 @@ __all__ = [
     "write_result_json",
 ]
 
-#: The JSON Schema (draft 2020-12) of ``hardpoints.result/2``, shipped with the package.
-SCHEMA_PATH = resources.files("hardpoints") / "schema" / "result-2.json"
+#: The JSON Schema (draft 2020-12) of ``hardpoints.result/2``, shipped with the package: the one
+#: description of what a result file may contain (the reader walks it, :func:`check_document`).
+SCHEMA_PATH = SCHEMAS / "result-2.json"
+#: Free-form tables (``extra``, ``simulation``) nest at most this deep (the schema's ``free_<k>``).
+MAX_DEPTH = 32
 #: Above this many load cases the per-load-case arrays go to the sidecar by default.
 SIDECAR_LOAD_CASES = 5000
 #: What replaces ``.json`` in the sidecar's file name.
@@ -136,12 +117,11 @@ FRAME = "global frame of the reference load case (= frame of S1 of every joint)"
 KINDS = ("identification", "truth")
 UNCERTAINTY_METHODS = ("first_order", "none")
 
-Content = str | bytes | Callable[[BinaryIO], None]
-
 
 def schema_document() -> dict[str, Any]:
-    """The JSON Schema of ``hardpoints.result/2`` (:data:`SCHEMA_PATH`), as a dict."""
-    return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+    """The JSON Schema of ``hardpoints.result/2`` (:data:`SCHEMA_PATH`), as a dict (a copy of its own)."""
+    document: dict[str, Any] = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+    return document
 
 
 # ================================================================================== writing
@@ -198,7 +178,7 @@ def result_contents(
     *,
     sidecar: bool | None = None,
     indent: int | None = None,
-) -> tuple[Callable[[BinaryIO], None], Callable[[BinaryIO], None] | None]:
+) -> tuple[Callable[[BinaryIO], None], Callable[[BinaryIO], None] | _Remove | None]:
     """The content of a result file and of its sidecar, as writers for :func:`~hardpoints.io.write_outputs`.
 
     Parameters
@@ -215,8 +195,12 @@ def result_contents(
 
     Returns
     -------
-    (callable, callable or None)
-        ``write(handle)`` of the JSON (streamed), and of the ``.npz`` sidecar or None without one.
+    (callable, callable, REMOVE or None)
+        ``write(handle)`` of the JSON (streamed), and the content of the sidecar's path
+        (:func:`sidecar_path`) for :func:`~hardpoints.io.write_outputs`: ``write(handle)`` of the
+        ``.npz``; :data:`~hardpoints.io._outputs.REMOVE` when the arrays are inline (an older
+        sidecar there belongs to an earlier result and goes, in the same all-or-nothing write);
+        None for standard output.
 
     Raises
     ------
@@ -242,11 +226,12 @@ def result_contents(
             text.detach()  # the caller owns the handle
 
     if not sidecar:
-        return write_json, None
+        return write_json, None if stdout else REMOVE
     arrays = encoder.arrays
 
     def write_npz(handle: BinaryIO) -> None:
-        np.savez(handle, **{key: _finite_or_nan(value) for key, value in arrays.items()})
+        finite: dict[str, Any] = {key: _finite_or_nan(value) for key, value in arrays.items()}
+        np.savez(handle, **finite)
 
     return write_json, write_npz
 
@@ -266,7 +251,8 @@ def write_result_json(
     """Write a result as JSON (and its sidecar, see :func:`result_contents`), all or nothing.
 
     Both paths are checked before anything is written (:func:`~hardpoints.io.check_outputs`),
-    and written in one :func:`~hardpoints.io.write_outputs` call.
+    and written in one :func:`~hardpoints.io.write_outputs` call; a result written inline removes
+    an older sidecar beside it in that call (it belongs to an earlier result).
 
     Returns
     -------
@@ -281,13 +267,13 @@ def write_result_json(
     from ._outputs import check_outputs, write_outputs
 
     write_json, write_npz = result_contents(result, path, sidecar=sidecar, indent=indent)
-    labels = {"the result file": path, "the result's sidecar": sidecar_path(path) if write_npz else None}
-    outputs = check_outputs(labels)
+    sidecar_file = None if write_npz is None else sidecar_path(path)
+    outputs = check_outputs({"the result file": path, "the result's sidecar": sidecar_file})
     contents: list[tuple[Any, Content]] = [(outputs["the result file"], write_json)]
     if write_npz is not None:
         contents.append((outputs["the result's sidecar"], write_npz))
     write_outputs(contents)
-    return [output.path for output, _ in contents]
+    return [output.path for output, content in contents if content is not REMOVE]
 
 
 class _Encoder:
@@ -577,16 +563,7 @@ def read_result(path: str | os.PathLike[str]) -> Result:
         raise InputError(f"{path}: is a folder, not a result file") from None
     except (OSError, UnicodeDecodeError) as error:
         raise InputError(f"{path}: cannot read the result file ({error})") from None
-    try:
-        data = json.loads(text, parse_constant=_refuse_constant)
-    except json.JSONDecodeError as error:
-        raise InputError(f"{path}: line {error.lineno}: not valid JSON ({error.msg})") from None
-    except _NotJson as error:
-        raise InputError(f"{path}: {error}") from None
-    except RecursionError:
-        raise InputError(f"{path}: not a result file: lists or tables nested too deeply") from None
-    except ValueError as error:  # an integer of thousands of digits
-        raise InputError(f"{path}: not a result file: {error}") from None
+    data = load_json(text, str(path), "result file")
     del text
     return result_from_dict(data, str(path), path.parent)
 
@@ -627,162 +604,33 @@ def result_from_dict(
     return _decode(data, arrays)
 
 
-def check_document(data: Any) -> tuple[str, str] | None:
+def check_document(data: Any) -> Problem | None:
     """The first field of a ``hardpoints.result/2`` document that is wrong: (JSON path, problem), or None.
 
-    Everything but the sidecar's content (which needs the file): the types and shapes of the JSON
-    Schema, then what a JSON Schema cannot say (see the module docstring).
+    Everything but the sidecar's content (which needs the file): the JSON Schema
+    (:data:`SCHEMA_PATH`, walked by :mod:`hardpoints.io._schema`), then what a JSON Schema cannot
+    say (:func:`_consistency`).
     """
-    problem = _RESULT(data, "$")
+    problem = _validator().check(data)
     return problem if problem is not None else _consistency(data)
 
 
-class _NotJson(ValueError):
-    pass
-
-
-def _refuse_constant(name: str) -> None:
-    raise _NotJson(f"{name} is not a JSON value; a missing number is null")
-
-
-def _json_type(value: Any) -> str:
-    return {list: "list", str: "text", bool: "boolean", type(None): "null"}.get(type(value), "number")
+@cache
+def _validator() -> Validator:
+    return Validator([shipped_schema("result-2.json")], "a result")
 
 
 def _short(value: Any) -> Any:
     return value[:80] if isinstance(value, str) else value if not isinstance(value, int) else str(value)[:80]
 
 
-# ---------------------------------------------------------------------------------- rules
-# The rules of hardpoints.result/2 (see hardpoints.io._rules for what a rule is).
+def _json_type(value: Any) -> str:
+    return {list: "list", str: "text", bool: "boolean", type(None): "null"}.get(type(value), "number")
 
 
 def _is_reference(value: Any) -> bool:
-    """``{"sidecar": "<key>"}``: an array kept in the sidecar."""
-    return isinstance(value, dict) and len(value) == 1 and isinstance(value.get("sidecar"), str)
-
-
-def _per_case(item: Rule, what: str) -> Rule:
-    """A per-load-case list (checked for its length later), or a sidecar reference."""
-    inline = list_of(item)
-
-    def rule(value: Any, at: str) -> tuple[str, str] | None:
-        if _is_reference(value):
-            return None
-        if not isinstance(value, list):
-            reference = '{"sidecar": key}'
-            return (
-                at,
-                f"expected a list of {what}, or a sidecar reference {reference}, found {kind_of(value)}",
-            )
-        return inline(value, at)
-
-    return rule
-
-
-def _uncertainty_rule(method: str) -> Rule:
-    return table(
-        {
-            "method": one_of(method),
-            "noise_mm": NUMBER,
-            "covariance_mm2": MATRIX_OR_NULL,
-            "sigma_mm": VECTOR_OR_NULL,
-            "sigma_directions": MATRIX_OR_NULL,
-            "ellipsoid_95": ELLIPSOID,
-            "axis_sigma_deg": NUMBER,
-            "axis_cone_95_deg": NUMBER,
-            "axis2_sigma_deg": NUMBER,
-            "axis2_cone_95_deg": NUMBER,
-            "draws": COUNT_OR_NULL,
-        },
-        "an uncertainty table",
-        null=True,
-    )
-
-
-_PART = table(
-    {
-        "name": TEXT,
-        "marks": list_of(TEXT, unique="mark"),
-        "n_marks": COUNT,
-        "n_load_cases": COUNT,
-        "rms_fit_residual_mm": NUMBER,
-        "max_fit_residual_mm": NUMBER,
-        "reference_marks_mm": list_of(VECTOR_OR_NULL),
-        "mark_residuals_mm": _per_case(list_of(NUMBER, what="numbers or null"), "lists of numbers or null"),
-    },
-    "a part",
-)
-_JOINT = table(
-    {
-        "name": TEXT,
-        "type": TEXT,
-        "parts": list_of(TEXT, 2, what="part names"),
-        "location": VECTOR_OR_NULL,
-        "axis": VECTOR_OR_NULL,
-        "axis2": VECTOR_OR_NULL,
-        "rms_residual_mm": NUMBER,
-        "max_residual_mm": NUMBER,
-        "singular_values": list_of(NUMBER, what="numbers or null"),
-        "well_determined": FLAG,
-        "notes": list_of(TEXT),
-        "n_load_cases": COUNT,
-        "residuals_mm": _per_case(NUMBER, "numbers or null"),
-        "trajectory_mm": _per_case(VECTOR_OR_NULL, "[x, y, z] or null"),
-        "uncertainty": _uncertainty_rule("first_order"),
-        "monte_carlo": _uncertainty_rule("monte_carlo"),
-        "systematic_mm": NUMBER,
-        "axis_systematic_deg": NUMBER,
-        "error_95_mm": NUMBER,
-        "axis_error_95_deg": NUMBER,
-        "extra": free_table(),
-    },
-    "a joint",
-    optional=("systematic_mm", "axis_systematic_deg", "error_95_mm", "axis_error_95_deg"),
-)
-_OUTLIER = table(
-    {"part": TEXT, "mark": TEXT, "load_case": TEXT, "offset_mm": NUMBER},
-    "an outlier",
-)
-_OUTLIER_RUN = table(
-    {
-        "part": TEXT,
-        "mark": TEXT,
-        "first_load_case": TEXT,
-        "last_load_case": TEXT,
-        "load_cases": COUNT,
-        "max_offset_mm": NUMBER,
-        "swapped_with": list_of(TEXT, 2, null=True, what="texts (part, mark)"),
-    },
-    "an outlier run",
-)
-_RESULT = table(
-    {
-        "schema": one_of(SCHEMA),
-        "kind": one_of(*KINDS),
-        "units": one_of("mm"),
-        "frame": TEXT,
-        "hardpoints_version": TEXT,
-        "mechanism": TEXT,
-        "source": TEXT_OR_NULL,
-        "reference_load_case": TEXT,
-        "n_load_cases": COUNT,
-        "load_cases": list_of(TEXT, unique="load case"),
-        "noise_mm": NUMBER,
-        "noise_source": TEXT,
-        "uncertainty_method": one_of(*UNCERTAINTY_METHODS),
-        "sidecar": FILE_NAME_OR_NULL,
-        "parts": list_of(_PART),
-        "joints": list_of(_JOINT),
-        "outliers": list_of(_OUTLIER),
-        "outlier_runs": list_of(_OUTLIER_RUN),
-        "warnings": list_of(TEXT),
-        "simulation": free_table(null=True),
-        "suspension": free_table(null=True),
-    },
-    "a result",
-    optional=("simulation", "suspension", "outlier_runs"),
-)
+    """``{"sidecar": "<key>"}``: an array kept in the sidecar (of a checked document)."""
+    return type(value) is dict and len(value) == 1 and isinstance(value.get("sidecar"), str)
 
 
 def _references(data: dict[str, Any]) -> Iterator[tuple[str, Any, tuple[int, ...]]]:
@@ -804,8 +652,9 @@ def _extra_path(j: int, key: str) -> str:
     return f"$.joints[{j}].extra{bracket(key)}"
 
 
-def _consistency(data: dict[str, Any]) -> tuple[str, str] | None:
-    """What the JSON Schema cannot say: lengths that follow other fields, names given twice."""
+def _consistency(data: dict[str, Any]) -> Problem | None:
+    """What the JSON Schema cannot say (its ``description`` lists it): lengths that follow other
+    fields, names given twice; the sidecar's arrays are checked when it is read (:class:`_Sidecar`)."""
     n = len(data["load_cases"])
     if int(data["n_load_cases"]) != n:
         return "$.n_load_cases", f"{int(data['n_load_cases'])}, but $.load_cases lists {n}"
@@ -841,15 +690,6 @@ def _consistency(data: dict[str, Any]) -> tuple[str, str] | None:
             value = joint[key]
             if not _is_reference(value) and len(value) != n:
                 return f"{at}.{key}", f"expected {per_case}, found {len(value)}"
-        if data["uncertainty_method"] == "none" and joint["uncertainty"] is not None:
-            return (
-                f"{at}.uncertainty",
-                f"expected null ($.uncertainty_method is 'none'), found {kind_of(joint['uncertainty'])}",
-            )
-    if data["sidecar"] is None:
-        for at, value, _ in _references(data):
-            if _is_reference(value):
-                return at, "refers to the sidecar, but $.sidecar is null"
     return None
 
 
@@ -929,10 +769,9 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
     parts = []
     for p, part in enumerate(data["parts"]):
         m = len(part["marks"])
-        residuals = field(
-            f"$.parts[{p}].mark_residuals_mm",
-            part["mark_residuals_mm"],
-            lambda v, m=m: np.array(v, dtype=float).reshape(m, n),
+        at = f"$.parts[{p}].mark_residuals_mm"
+        residuals = (
+            arrays[at] if at in arrays else np.array(part["mark_residuals_mm"], dtype=float).reshape(m, n)
         )
         parts.append(
             PartFit(
@@ -1028,7 +867,9 @@ def _joint_uncertainty(value: dict[str, Any] | None, axis: Any, axis2: Any) -> J
 
 
 def _points(rows: list[Any], n: int) -> np.ndarray:
-    """[[x, y, z] or null] -> (n, 3), NaN for null."""
+    """[[x, y, z] or null] -> (n, 3), NaN for null (checked rows: one numpy call without a null row)."""
+    if None not in rows:
+        return np.array(rows, dtype=float).reshape(n, 3)
     out = np.full((n, 3), np.nan)
     present = [k for k, row in enumerate(rows) if row is not None]
     if present:
