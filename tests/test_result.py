@@ -556,6 +556,38 @@ def test_a_bad_field_of_a_schema_1_file_is_named(tmp_path, path, value, message)
     assert _refused(tmp_path, _edited(SCHEMA_1_RESULT, path, value)).startswith(message)
 
 
+@pytest.fixture(scope="module")
+def schema_1_validator():
+    """jsonschema's validator of schema/result-1.json (which takes its value types from result-2.json)."""
+    jsonschema = pytest.importorskip("jsonschema", reason="needs jsonschema (the test extra)")
+    from referencing import Registry, Resource
+
+    from hardpoints.io._schema import shipped_schema
+
+    one, two = shipped_schema("result-1.json"), shipped_schema("result-2.json")
+    registry = Registry().with_resources([(s["$id"], Resource.from_contents(s)) for s in (one, two)])
+    jsonschema.Draft202012Validator.check_schema(one)
+    return jsonschema.Draft202012Validator(one, registry=registry)
+
+
+def test_a_schema_1_file_validates_against_its_schema(schema_1_validator):
+    assert list(schema_1_validator.iter_errors(SCHEMA_1_RESULT)) == []
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_the_schema_1_reader_accepts_and_refuses_what_its_schema_does(schema_1_validator, data):
+    document = json.loads(json.dumps(mutated(SCHEMA_1_RESULT, data)))  # infinity: refused by both
+    names = [j["name"] for j in document["joints"]] if schema_1_validator.is_valid(document) else []
+    expected = schema_1_validator.is_valid(document) and len(set(names)) == len(names)
+    try:
+        result_from_dict(document, "old.json")
+    except InputError:
+        assert not expected, document
+    else:
+        assert expected, next(iter(schema_1_validator.iter_errors(document)), "names twice")
+
+
 # ---------------------------------------------------------------------------------- fuzzed edits
 json_values = st.recursive(
     st.none()

@@ -1,7 +1,9 @@
-"""The JSON Schema of hardpoints.result/2 (src/hardpoints/schema/result-2.json): every file hardpoints
-writes validates, and the schema and the reader accept and refuse the same documents."""
+"""The JSON Schema of hardpoints.result/2 (src/hardpoints/schema/result-2.json), the one description
+of the format: every file hardpoints writes validates, every key it allows is written, and the
+reader (which walks it with hardpoints.io._schema) accepts and refuses what jsonschema does."""
 
 import copy
+import functools
 import json
 import tomllib
 from pathlib import Path
@@ -13,14 +15,19 @@ from hypothesis import strategies as st
 
 jsonschema = pytest.importorskip("jsonschema", reason="the schema tests need jsonschema (the test extra)")
 
+import hardpoints as hp  # noqa: E402
 from hardpoints import InputError  # noqa: E402
+from hardpoints.io._schema import Validator  # noqa: E402
 from hardpoints.io.result import (  # noqa: E402
+    MAX_DEPTH,
     SCHEMA_PATH,
     result_from_dict,
     result_to_dict,
     schema_document,
     write_result_json,
 )
+from hardpoints.joints import JOINT_TYPES  # noqa: E402
+from hardpoints.testing import two_part_scene  # noqa: E402
 
 import result_examples as examples  # noqa: E402
 
@@ -67,13 +74,44 @@ def test_the_schema_ships_with_the_package():
     assert any(r.startswith("jsonschema") for r in pyproject["project"]["optional-dependencies"]["test"])
 
 
+def test_the_depth_of_free_form_values_is_the_schema_s():
+    chain = [name for name in schema_document()["$defs"] if name.startswith("free_") and name != "free_table"]
+    assert chain == [f"free_{k}" for k in range(MAX_DEPTH + 1)]
+
+
+def test_the_reader_refuses_a_schema_keyword_it_does_not_check():
+    # the schema must never say more than the reader checks: "format" is an annotation to jsonschema
+    validator = Validator([{"$id": "urn:test", "type": "string", "format": "email"}], "a test")
+    with pytest.raises(ValueError, match=r"keyword\(s\) \['format'\] not supported"):
+        validator.check("x")
+
+
 # ---------------------------------------------------------------------------------- what hardpoints writes
+@functools.cache
+def identified_by_the_pipeline(kind: str):
+    """One joint of ``kind`` identified from an exact two-part scene with 0.02 mm noise."""
+    measurement, mechanism, _ = two_part_scene(kind, np.random.default_rng(7), noise_mm=0.02)
+    return hp.identify(measurement, mechanism, monte_carlo=20, seed=1)
+
+
+@functools.cache
+def simulated_corner():
+    """The built-in mcpherson (a [suspension] table) simulated, and identified."""
+    from hardpoints import sim
+
+    simulation = sim.simulate("mcpherson", fz=[1000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    return simulation.truth, hp.identify(simulation.measurement, simulation.mechanism)
+
+
 WRITTEN = {
     "identification, first order": lambda: examples.identified(),
     "identification, no uncertainty": lambda: examples.identified(uncertainty="none"),
     "identification with Monte Carlo": lambda: examples.identified(monte_carlo=True),
     "every oddity": examples.every_oddity,
     "empty": lambda: examples.long_sweep(0, parts=0, joints=0),
+    "truth of the simulator": lambda: simulated_corner()[0],
+    "identification with a suspension": lambda: simulated_corner()[1],
+    **{f"identified {kind}": functools.partial(identified_by_the_pipeline, kind) for kind in JOINT_TYPES},
 }
 
 
@@ -85,6 +123,47 @@ def test_every_result_written_validates(validator, kind, sidecar, tmp_path):
     document = json.loads(path.read_text())
     assert _errors(validator, document) == []
     assert (document["sidecar"] is None) == (not sidecar)
+
+
+def _uncertainties(document):
+    return [j[k] for j in document["joints"] for k in ("uncertainty", "monte_carlo") if j[k] is not None]
+
+
+#: The tables of a document, by the $defs entry (or the root, "$") that describes them.
+TABLES = {
+    "$": lambda d: [d],
+    "part": lambda d: d["parts"],
+    "joint": lambda d: d["joints"],
+    "outlier": lambda d: d["outliers"],
+    "outlier_run": lambda d: d.get("outlier_runs", []),
+    "uncertainty": _uncertainties,
+    "ellipsoid": lambda d: [u["ellipsoid_95"] for u in _uncertainties(d) if u["ellipsoid_95"] is not None],
+    "sidecar_reference": lambda d: [
+        j["residuals_mm"] for j in d["joints"] if isinstance(j["residuals_mm"], dict)
+    ],
+}
+
+
+def test_every_key_the_schema_allows_is_written_by_some_example():
+    schema = schema_document()
+    described = {"$": schema, **{n: d for n, d in schema["$defs"].items() if "properties" in d}}
+    assert set(described) == set(TABLES), "a table of the schema without its place in TABLES"
+    written = {name: set() for name in TABLES}
+    for make in WRITTEN.values():
+        for sidecar in (None, "r.cases.npz"):
+            document = _as_read(result_to_dict(make(), sidecar_name=sidecar))
+            for name, tables in TABLES.items():
+                for table in tables(document):
+                    written[name] |= set(table)
+    for name, definition in described.items():
+        assert set(definition["properties"]) == written[name], name
+
+
+@pytest.mark.parametrize("kind", list(JOINT_TYPES))
+def test_every_joint_type_identified_by_the_pipeline_validates(validator, kind):
+    document = _as_read(result_to_dict(identified_by_the_pipeline(kind)))
+    assert [j["type"] for j in document["joints"]] == [kind]
+    assert _errors(validator, document) == []
 
 
 def test_a_truth_from_the_simulator_validates(validator):
@@ -273,3 +352,34 @@ def test_a_document_with_a_sidecar_validates_and_its_references_are_its_arrays(v
         assert {r["sidecar"] for r in references} <= set(npz.files)
     document["sidecar"] = None  # references without a sidecar: both refuse
     assert not validator.is_valid(document) and not reader_accepts(document, tmp_path)
+
+
+# ---------------------------------------------------------------------------------- the fast path
+NUMBER_LISTS = {
+    "numbers or null": {"type": "array", "items": {"$ref": "#/$defs/number_or_null"}},
+    "points": {"type": "array", "items": {"$ref": "#/$defs/vector_or_null"}},
+    "lists of numbers": {
+        "type": "array",
+        "items": {"type": "array", "items": {"$ref": "#/$defs/number_or_null"}},
+    },
+    "free": {"$ref": "#/$defs/free_0"},
+}
+EDGE_NUMBERS = st.sampled_from(
+    [None, True, False, 0, -1, 2.5, "1", 1e308, -1e308, float("inf"), -float("inf")]
+)
+BIG_INTEGERS = st.sampled_from([int(1.7976931348623157e308), int(1.7976931348623157e308) + 1, -(10**309)])
+SCALARS = EDGE_NUMBERS | BIG_INTEGERS | st.floats(allow_nan=False) | st.integers()
+ELEMENTS = SCALARS | st.lists(SCALARS, min_size=0, max_size=4) | st.none()
+
+
+@settings(max_examples=300, deadline=None)
+@given(kind=st.sampled_from(list(NUMBER_LISTS)), values=st.lists(ELEMENTS, max_size=12), data=st.data())
+def test_a_list_checked_at_once_is_judged_as_jsonschema_judges_it(kind, values, data):
+    # lists of numbers are checked in one numpy call (hardpoints.io._schema): never another answer
+    if data.draw(st.booleans()):  # a long, valid list around them, as in a sweep
+        values = [*([[1.0, None, 3.0]] if kind == "points" else [0.5]) * 50, *values]
+    schema = {**schema_document(), **NUMBER_LISTS[kind]}
+    schema.pop("properties"), schema.pop("required"), schema.pop("additionalProperties"), schema.pop("allOf")
+    ours = Validator([schema], "a list").check(values)
+    theirs = jsonschema.Draft202012Validator(schema).is_valid(values)
+    assert (ours is None) == theirs, ours
