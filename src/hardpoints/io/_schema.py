@@ -60,6 +60,8 @@ Check = Callable[[Any, str], "Problem | None"]
 #: Checks a whole list at once: True when every element is valid, False when it cannot say.
 FastList = Callable[[list[Any]], bool]
 FLOAT_MAX = sys.float_info.max  # a Python float: comparing a huge int with it is exact
+#: Lists longer than this are checked at once (shorter ones are walked: faster for a vector).
+FAST_FROM = 16
 
 ANNOTATIONS = frozenset({"$schema", "$id", "$defs", "title", "description", "$comment"})
 VALUE_KEYWORDS = frozenset(
@@ -323,34 +325,35 @@ class _Node:
         unknown = set(s) - ANNOTATIONS - KEYWORDS
         if unknown:
             raise ValueError(f"JSON Schema keyword(s) {sorted(unknown)} not supported by this validator")
+        if set(s) - ANNOTATIONS == {"$ref"}:
+            return self._ref_check()
         steps: list[Check] = []
         own = _value_test(s)
         if own is not None:
             steps.append(self._own_check(own))
         if "$ref" in s:
-            steps.append(lambda value, at: self._ref.check(value, at))
+            steps.append(_delegate(self._ref))
         if {"properties", "required", "additionalProperties"} & set(s):
             steps.append(self._table_check())
         if {"items", "prefixItems", "uniqueItems"} & set(s):
             steps.append(self._list_check())
-        steps += [self._child(sub).check for sub in s.get("allOf", [])]
+        steps += [_delegate(self._child(sub)) for sub in s.get("allOf", [])]
         if "anyOf" in s:
             steps.append(self._any_of_check())
         if "not" in s:
             steps.append(self._not_check())
         if "if" in s:
             steps.append(self._if_check())
-        if not steps:
-            return _accept
-        if len(steps) == 1:
-            return steps[0]
+        return _in_turn(steps)
+
+    def _ref_check(self) -> Check:
+        """A bare ``$ref``: the target's check, called straight once it is compiled."""
+        target = self._ref
 
         def check(value: Any, at: str) -> Problem | None:
-            for step in steps:
-                problem = step(value, at)
-                if problem is not None:
-                    return problem
-            return None
+            problem = target.check(value, at)
+            self.check = target.check
+            return problem
 
         return check
 
@@ -364,6 +367,7 @@ class _Node:
         s = self.schema
         properties = {key: self._child(sub) for key, sub in s.get("properties", {}).items()}
         required = set(s.get("required", ()))
+        fields_in_turn = [(key, key_path(key), node, key in required) for key, node in properties.items()]
         required_only = [key for key in s.get("required", ()) if key not in properties]
         additional = s.get("additionalProperties", True)
         others = None if isinstance(additional, bool) else self._child(additional)
@@ -372,13 +376,13 @@ class _Node:
         def check(value: Any, at: str) -> Problem | None:
             if type(value) is not dict:
                 return None
-            for key, node in properties.items():
+            for key, suffix, node, needed in fields_in_turn:
                 if key in value:
-                    problem = node.check(value[key], at + key_path(key))
+                    problem = node.check(value[key], at + suffix)
                     if problem is not None:
                         return problem
-                elif key in required:
-                    return at + key_path(key), "missing"
+                elif needed:
+                    return at + suffix, "missing"
             for key in required_only:
                 if key not in value:
                     return at + key_path(key), "missing"
@@ -410,20 +414,31 @@ class _Node:
                 if problem is not None:
                     return problem
             rest = value[len(prefix) :] if prefix else value
-            if items is not None and rest and not (items.fast is not None and items.fast(rest)):
-                for k, item in enumerate(rest, start=len(prefix)):
-                    problem = items.check(item, f"{at}[{k}]")
-                    if problem is not None:
-                        return problem
+            if items is not None and rest and not (len(rest) > FAST_FROM and items.fast and items.fast(rest)):
+                test = items.test
+                if test is not None and all(map(test, rest)):
+                    pass  # valid: no path made for each element
+                else:
+                    for k, item in enumerate(rest, start=len(prefix)):
+                        problem = items.check(item, f"{at}[{k}]")
+                        if problem is not None:
+                            return problem
             return _given_twice(value, at) if unique else None
 
         return check
 
     def _any_of_check(self) -> Check:
         alternatives = [self._child(sub) for sub in self.schema["anyOf"]]
+        by_type: dict[type, list[_Node]] = {}  # the alternatives that may take a value of a type
 
         def check(value: Any, at: str) -> Problem | None:
-            candidates = [node for node in alternatives if node.admits(value)]
+            kind = type(value)
+            if kind is dict or kind not in by_type:
+                candidates = [node for node in alternatives if node.admits(value)]
+                if kind is not dict:
+                    by_type[kind] = candidates
+            else:
+                candidates = by_type[kind]
             if len(candidates) == 1:
                 return candidates[0].check(value, at)
             if any(node.check(value, at) is None for node in candidates):
@@ -456,7 +471,31 @@ class _Node:
 
         return check
 
-    # ------------------------------------------------------------------ the fast path
+    # ------------------------------------------------------------------ the fast paths
+    @cached_property
+    def test(self) -> Callable[[Any], bool] | None:
+        """Whether a value is valid, without a message, where the schema is simple enough (a
+        value test, or a list of such values), else None: a list of them is tested in one ``map``."""
+        s = self.schema
+        if not isinstance(s, dict):
+            return None
+        keywords = set(s) - ANNOTATIONS
+        if keywords == {"$ref"}:
+            return self._ref.test
+        if not keywords <= VALUE_KEYWORDS | {"items"}:
+            return None
+        own = _value_test(s)
+        if "items" not in s:
+            return own
+        items = self._child(s["items"]).test
+        if items is None:
+            return None
+
+        def test(value: Any) -> bool:
+            return (own is None or own(value)) and (type(value) is not list or all(map(items, value)))
+
+        return test
+
     @cached_property
     def fast(self) -> FastList | None:
         """A check of a whole list of values of this schema at once, where it has one (see the module)."""
@@ -486,6 +525,31 @@ def _accept(value: Any, at: str) -> None:
     return None
 
 
+def _delegate(node: _Node) -> Check:
+    """``node.check``, looked up at each call (it is replaced when it is compiled)."""
+    return lambda value, at: node.check(value, at)
+
+
+def _in_turn(steps: list[Check]) -> Check:
+    """The first problem found by ``steps`` in turn (a problem is a tuple: true)."""
+    if not steps:
+        return _accept
+    if len(steps) == 1:
+        return steps[0]
+    if len(steps) == 2:
+        first, second = steps
+        return lambda value, at: first(value, at) or second(value, at)
+
+    def check(value: Any, at: str) -> Problem | None:
+        for step in steps:
+            problem = step(value, at)
+            if problem is not None:
+                return problem
+        return None
+
+    return check
+
+
 def _types(schema: Mapping[str, Any]) -> list[str]:
     type_ = schema["type"]
     return [type_] if isinstance(type_, str) else list(type_)
@@ -493,6 +557,9 @@ def _types(schema: Mapping[str, Any]) -> list[str]:
 
 def _value_test(s: Mapping[str, Any]) -> Callable[[Any], bool] | None:
     """What a value itself must be (type, const, enum, range, pattern, size), as one test, or None."""
+    numeric = "type" in s and set(_types(s)) <= {"number", "null"}
+    if numeric and set(s) & VALUE_KEYWORDS <= {"type", "minimum", "maximum"}:
+        return _number_test("null" in _types(s), s.get("minimum", -math.inf), s.get("maximum", math.inf))
     tests: list[Callable[[Any], bool]] = []
     if "type" in s:
         tests.append(_type_test(_types(s)))
@@ -514,11 +581,31 @@ def _value_test(s: Mapping[str, Any]) -> Callable[[Any], bool] | None:
     if "maxProperties" in s:
         most = s["maxProperties"]
         tests.append(lambda v: type(v) is not dict or len(v) <= most)
+    return _both(tests)
+
+
+def _both(tests: list[Callable[[Any], bool]]) -> Callable[[Any], bool] | None:
+    """A test passed when every one of ``tests`` is (None for none)."""
     if not tests:
         return None
     if len(tests) == 1:
         return tests[0]
+    if len(tests) == 2:
+        first, second = tests
+        return lambda v: first(v) and second(v)
     return lambda v: all(test(v) for test in tests)
+
+
+def _number_test(null: bool, low: float, high: float) -> Callable[[Any], bool]:
+    """A number in [low, high] (NaN is not), or null if ``null``."""
+    numbers = (int, float)
+
+    def test(value: Any) -> bool:
+        if type(value) in numbers:
+            return bool(low <= value <= high)
+        return null and value is None
+
+    return test
 
 
 def _type_test(types: list[str]) -> Callable[[Any], bool]:

@@ -4,7 +4,8 @@ A :class:`~hardpoints.result.Result` (an identification, or a simulator's truth)
 one JSON document, and, for a long sweep, a ``.npz`` *sidecar* beside it holding the
 per-load-case arrays. All lengths are millimetres, in the global frame of the reference load case.
 
-Layout (``src/hardpoints/schema/result-2.json`` is the JSON Schema of it)::
+Layout (``src/hardpoints/schema/result-2.json``, the JSON Schema of it, is the one description of
+what a file may contain: the reader walks it, and the tests check this writer against it)::
 
     {"schema": "hardpoints.result/2", "kind": "identification" | "truth", "units": "mm",
      "frame": "...", "hardpoints_version": "0.1.0", "mechanism": "...", "source": "marks.csv" | null,
@@ -50,18 +51,21 @@ of ``extra``) goes to ``<name>.cases.npz`` beside ``<name>.json`` (:func:`sideca
 with the shape the JSON field would have (``mark_residuals_mm``: (M, L)), under a key made of
 indices (``part3.mark_residuals_mm``, ``joint0.trajectory_mm``, ``joint0.extra.travel_mm``); the
 field holds ``{"sidecar": "<key>"}`` and ``$.sidecar`` the file name, resolved relative to the
-JSON file's folder when read.
+JSON file's folder when read. A result written inline removes an older sidecar beside it, in the
+same all-or-nothing write (:func:`result_contents`).
 
 **Reading** (:func:`read_result`) checks every field before it is used and refuses, with one
 message naming the file and the JSON path (``$.joints[2].location: expected a list of 3 numbers
 or null, found a list of 2``): a value of the wrong type or shape, an unknown field, a missing
-one, ``NaN`` or ``Infinity`` tokens (not JSON), numbers beyond the float range, deep nesting.
-Besides what the JSON Schema says, it checks what a JSON Schema cannot: ``n_load_cases`` is the
-length of ``load_cases``; a part's ``n_marks`` is the length of its ``marks``, which
-``reference_marks_mm`` and ``mark_residuals_mm`` follow; every per-load-case list has
-``n_load_cases`` entries; joint names and part names are not given twice; every sidecar array
-exists with its shape and dtype. A ``hardpoints.result/1`` file (an older hardpoints) is
-converted to these objects, with a warning saying so.
+one, a key given twice in one table, ``NaN`` or ``Infinity`` tokens (not JSON), numbers beyond
+the float range, deep nesting. The JSON Schema is walked by :mod:`hardpoints.io._schema`; what a
+JSON Schema cannot say is checked by :func:`_consistency` (the schema's ``description`` lists
+it): ``n_load_cases`` is the length of ``load_cases``; a part's ``n_marks`` is the length of its
+``marks``, which ``reference_marks_mm`` and ``mark_residuals_mm`` follow; every per-load-case
+list has ``n_load_cases`` entries; joint names and part names are not given twice; every
+sidecar array exists with its shape and dtype. A ``hardpoints.result/1`` file (an older
+hardpoints) is checked against ``schema/result-1.json`` and converted to these objects, with a
+warning saying so.
 """
 
 from __future__ import annotations
