@@ -41,9 +41,9 @@ import math
 import re
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from functools import cache, cached_property
+from functools import cache
 from importlib import resources
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
@@ -143,6 +143,21 @@ def _shown(value: Any) -> str:
     return json.dumps(value)[:40]
 
 
+T = TypeVar("T")
+
+
+class _lazy(Generic[T]):  # noqa: N801 - used as a decorator, like functools.cached_property
+    """``functools.cached_property`` without its lock (which costs a node's first check dearly)."""
+
+    def __init__(self, function: Callable[[Any], T]) -> None:
+        self.function = function
+        self.name = function.__name__
+
+    def __get__(self, instance: Any, owner: Any = None) -> T:
+        value = instance.__dict__[self.name] = self.function(instance)
+        return value
+
+
 def _either(nouns: list[str]) -> str:
     """``a or b``; ``a, or b`` when one of them has an "or" of its own."""
     return (", or " if any(" or " in n for n in nouns) else " or ").join(nouns)
@@ -205,7 +220,7 @@ class _Node:
         self.check: Check = self._first_check
 
     # ------------------------------------------------------------------ what it allows
-    @cached_property
+    @_lazy
     def noun(self) -> str:
         """What the schema allows, for ``expected ...``."""
         s = self.schema
@@ -245,7 +260,7 @@ class _Node:
             + ((" " if length is not None else " of ") + plural if plural else "")
         )
 
-    @cached_property
+    @_lazy
     def plural(self) -> str | None:
         """What a list of values of this schema holds (``numbers``), or None to say nothing."""
         s = self.schema
@@ -261,7 +276,7 @@ class _Node:
         return PLURALS.get(types[0])
 
     # ------------------------------------------------------------------ what it admits
-    @cached_property
+    @_lazy
     def types(self) -> frozenset[type] | None:
         """The Python types of the values it may take (None: any), to choose an anyOf alternative."""
         s = self.schema
@@ -282,7 +297,7 @@ class _Node:
                 found = other if found is None else found & other
         return found
 
-    @cached_property
+    @_lazy
     def keys(self) -> frozenset[str]:
         """The keys of a table it describes (empty: it names none)."""
         s = self.schema
@@ -309,7 +324,7 @@ class _Node:
         self.check = self._compiled()
         return self.check(value, at)
 
-    @cached_property
+    @_lazy
     def _ref(self) -> _Node:
         return self.validator.resolve(self.schema["$ref"], self.document)
 
@@ -472,7 +487,7 @@ class _Node:
         return check
 
     # ------------------------------------------------------------------ the fast paths
-    @cached_property
+    @_lazy
     def test(self) -> Callable[[Any], bool] | None:
         """Whether a value is valid, without a message, where the schema is simple enough (a
         value test, or a list of such values), else None: a list of them is tested in one ``map``."""
@@ -496,7 +511,7 @@ class _Node:
 
         return test
 
-    @cached_property
+    @_lazy
     def fast(self) -> FastList | None:
         """A check of a whole list of values of this schema at once, where it has one (see the module)."""
         s = self.schema
