@@ -102,7 +102,7 @@ def run(repeat: int, before: str = "main", n_load_cases: int = LOAD_CASES) -> li
     keys = {**{name: str(path) for name, path in files.items()}, "first read in a process, 7 joints": "first"}
     for name, key in keys.items():
         now, old = (sorted(t[key] for t in turns[side])[TURNS // 2] for side in ("now", "before"))
-        print(f"  {name:<28} now {now * 1e3:9.2f} ms   {before} {old * 1e3:9.2f} ms   ratio {now / old:.2f}x")
+        print(f"  {name:<34} now {now * 1e3:9.2f} ms   {before} {old * 1e3:9.2f} ms   ratio {now / old:.2f}x")
         aimed = key != "first"  # the first read also loads and compiles the schema: no aim, a figure
         lines.append(
             Line(
