@@ -438,3 +438,48 @@ def test_a_hostile_model_file_is_one_line(cli, work, snapshot, old, new, fragmen
     assert out.code == 1
     out.one_line_error("corner.toml", fragment)
     assert snapshot(work) == before
+
+
+SLOW_WRITE = """
+import os, sys, time
+real_fsync, calls = os.fsync, []
+def fsync(fd):  # the second temporary file (the report) is written: say so, and wait to be killed
+    calls.append(fd)
+    real_fsync(fd)
+    if len(calls) == 2:
+        open(sys.argv[1], "w").close()
+        time.sleep(600)
+os.fsync = fsync
+from hardpoints.cli import main
+main(sys.argv[2:])
+"""
+
+
+def test_a_run_killed_while_writing_leaves_nothing_behind_the_next_run(work):
+    # kill -9 cannot be caught: the killed run leaves its temporary file (a 5 MB report); the next
+    # run into the folder removes it, and writes its own outputs whole
+    options = (*IDENTIFY, "-q", "-o", "r.json", "--report", "r.html")
+    ready = work.parent / f"{work.name}.writing"
+    killed = subprocess.Popen(
+        [sys.executable, "-c", SLOW_WRITE, str(ready), *options], stderr=subprocess.PIPE
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not ready.exists():
+            assert killed.poll() is None, killed.stderr.read()
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        killed.send_signal(signal.SIGKILL)
+        killed.wait(timeout=30)
+    finally:
+        killed.kill()
+        killed.wait()
+    hidden = sorted(p for p in work.iterdir() if p.name.startswith("."))
+    assert [p.name[:8] for p in hidden] == [".r.html.", ".r.json."], hidden
+    assert all(p.name.endswith(".tmp") for p in hidden) and hidden[0].stat().st_size > 1e6
+    assert not (work / "r.json").exists()  # the set of outputs is all or nothing
+    done = subprocess.run([sys.executable, "-m", "hardpoints", *options], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in work.iterdir()) == ["marks.csv", "mechanism.toml", "r.html", "r.json"]
+    assert json.loads((work / "r.json").read_text())["schema"] == "hardpoints.result/2"
+    assert (work / "r.html").read_text().rstrip().endswith("</html>")

@@ -3,6 +3,9 @@
 import os
 import socket
 import stat
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -11,6 +14,7 @@ from hypothesis import strategies as st
 
 from hardpoints.errors import OutputError
 from hardpoints.io import STDOUT, check_outputs, write_outputs
+from hardpoints.io._outputs import _UNKNOWN_SPACE, STALE_AFTER_S, _owner, _space
 
 
 def write_all(outputs, contents):
@@ -271,3 +275,137 @@ def test_the_rules_hold_for_any_layout(tmp_path_factory, layout, outputs, inputs
         if kind == "link":
             assert (root / name).is_symlink()
     assert not [p for p in root.rglob(".*") if p.name.endswith((".tmp", ".bak"))]
+
+
+# ------------------------------------------------------------------ leftovers of killed writers
+def _dead_owner() -> str:
+    """The owner part (``<space>.<pid>.<start>``) of temporary names written by a process now ended."""
+    code = "from hardpoints.io._outputs import _owner; print(_owner())"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return done.stdout.strip()
+
+
+def _write_one(folder: Path, name: str = "new.csv", text: str = "new") -> None:
+    write_outputs([(check_outputs({"--csv": folder / name})["--csv"], text)])
+
+
+@pytest.mark.skipif(_space() == _UNKNOWN_SPACE, reason="no /proc: a writer is judged by age alone")
+def test_the_leftovers_of_an_ended_writer_are_removed_by_the_next_write(tmp_path):
+    owner = _dead_owner()
+    leftovers = [tmp_path / f".report.html.{owner}.k3j_9xq0.tmp", tmp_path / f".result.json.{owner}.0.bak"]
+    for path in leftovers:
+        path.write_text("half a file")
+    _write_one(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.csv"]
+
+
+@pytest.mark.skipif(_space() == _UNKNOWN_SPACE, reason="no /proc: a writer is judged by age alone")
+def test_a_leftover_whose_process_id_was_reused_is_removed(tmp_path):
+    space, pid, start = _owner().split(".")  # this process is running, but started at another time
+    (tmp_path / f".r.json.{space}.{pid}.{int(start) + 1}.abcdefgh.tmp").write_text("half")
+    _write_one(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.csv"]
+
+
+def test_a_temporary_file_of_this_process_is_never_removed(tmp_path):
+    # while the first output is half written (its temporary in the folder), a second write, as from
+    # another thread, goes into the same folder: the first one's temporary must survive it
+    seen = []
+
+    def first(handle):
+        handle.write(b"first, ")
+        handle.flush()
+        seen.extend(p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp"))
+        _write_one(tmp_path, "second.csv", "second")
+        handle.write(b"whole")
+
+    write_outputs([(check_outputs({"--output": tmp_path / "first.json"})["--output"], first)])
+    assert len(seen) == 1 and seen[0].startswith(f".first.json.{_owner()}.")
+    assert (tmp_path / "first.json").read_text() == "first, whole"
+    assert (tmp_path / "second.csv").read_text() == "second"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["first.json", "second.csv"]
+
+
+WRITER = """
+import sys
+from hardpoints.io import check_outputs, write_outputs
+
+def content(handle):
+    handle.write(b"begun, ")
+    handle.flush()
+    print("writing", flush=True)
+    sys.stdin.readline()  # hold the temporary open until told to go on
+    handle.write(b"finished")
+
+write_outputs([(check_outputs({"--output": sys.argv[1]})["--output"], content)])
+"""
+
+
+def test_a_live_concurrent_writer_keeps_its_temporary_file(tmp_path):
+    writer = subprocess.Popen(
+        [sys.executable, "-c", WRITER, str(tmp_path / "theirs.json")],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert writer.stdout.readline() == "writing\n"
+        (theirs,) = [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+        _write_one(tmp_path)
+        assert theirs.read_text() == "begun, "
+        writer.stdin.write("go on\n")
+        writer.stdin.close()
+        assert writer.wait(timeout=60) == 0
+    finally:
+        writer.kill()
+        writer.wait()
+    assert (tmp_path / "theirs.json").read_text() == "begun, finished"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.csv", "theirs.json"]
+
+
+def test_files_that_only_look_like_leftovers_are_left(tmp_path):
+    owner = _dead_owner()
+    space, pid, start = owner.split(".")
+    names = [
+        ".r.json.k3j_9xq0.tmp",  # an older hardpoints, or another program using mkstemp
+        ".r.json.12345.0.bak",
+        f"r.json.{owner}.k3j_9xq0.tmp",  # not hidden
+        f".r.json.{owner}.k3j_9xq0.tmpx",
+        f".r.json.{owner}.K3J_9XQ0.tmp",  # mkstemp writes lower case
+        f".r.json.{owner}.k3j_9xq.tmp",  # 7 characters
+        f".r.json.{space.upper()}.{pid}.{start}.k3j_9xq0.tmp",
+        f".r.json.{space}.0{pid}.{start}.k3j_9xq0.tmp",
+        f".r.json.{owner}.100.bak",
+        f".{owner}.k3j_9xq0.tmp",  # no name before the owner
+    ]
+    for name in names:
+        (tmp_path / name).write_text("theirs")
+    (tmp_path / f".d.{owner}.k3j_9xq0.tmp").mkdir()  # a folder
+    (tmp_path / f".l.{owner}.k3j_9xq0.tmp").symlink_to(tmp_path / names[0])  # a link
+    _write_one(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [*names, f".d.{owner}.k3j_9xq0.tmp", f".l.{owner}.k3j_9xq0.tmp", "new.csv"]
+    )
+
+
+@pytest.mark.parametrize("space", [_UNKNOWN_SPACE, "0123abcd"])
+def test_a_leftover_that_cannot_be_checked_is_removed_after_a_day(tmp_path, space):
+    # written where its process id cannot be checked here (no /proc, another machine or container):
+    # judged by its age
+    fresh = tmp_path / f".fresh.json.{space}.{os.getpid() + 1}.0.abcdefgh.tmp"
+    old = tmp_path / f".old.json.{space}.{os.getpid() + 1}.0.abcdefgh.tmp"
+    for path in (fresh, old):
+        path.write_text("half")
+    two_days_ago = time.time() - 2 * STALE_AFTER_S
+    os.utime(old, (two_days_ago, two_days_ago))
+    _write_one(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [fresh.name, "new.csv"]
+
+
+def test_a_name_as_long_as_a_file_name_can_be_is_written(tmp_path):
+    # the temporary's name holds the start of the target's name only: it fits in 255 bytes too
+    name = "é" * 100 + "r" * 46 + ".json"  # 251 bytes
+    _write_one(tmp_path, name, "whole")
+    assert [p.name for p in tmp_path.iterdir()] == [name]
+    _write_one(tmp_path, name, "again")  # replacing it: the backup's name fits too
+    assert (tmp_path / name).read_text() == "again"

@@ -13,18 +13,28 @@ Every command that writes follows two steps:
    temporaries are removed and every target is left as it was, including those already
    renamed (they are restored from hard-link backups), so a run leaves either its whole set
    of outputs or none. Error messages name the user's paths, never a temporary file.
+
+A writer killed outright (``kill -9``, a crash, a power cut) cannot remove its temporary files:
+they stay beside the outputs, hidden (``.result.json.<owner>.<random>.tmp``). Every later write
+into the same folder removes those whose writer is gone (:func:`remove_leftovers`): the name
+holds the writer's process id and start time, so a live writer's file, even a concurrent one,
+is never touched.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import io
 import os
+import re
 import signal
 import stat
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +42,7 @@ from typing import BinaryIO
 
 from ..errors import OutputError
 
-__all__ = ["STDOUT", "OutputError", "OutputPath", "check_outputs", "write_outputs"]
+__all__ = ["STDOUT", "OutputError", "OutputPath", "check_outputs", "remove_leftovers", "write_outputs"]
 
 #: The path that stands for standard output, where a command allows it.
 STDOUT = "-"
@@ -69,6 +79,13 @@ class OutputPath:
     def is_stdout(self) -> bool:
         """True when this output goes to standard output (``-``)."""
         return self.target is None
+
+    @property
+    def file(self) -> Path:
+        """The file that receives the bytes (:attr:`target`) of an output that is not standard output."""
+        if self.target is None:
+            raise ValueError(f"{self.label} is standard output, not a file")
+        return self.target
 
 
 def check_outputs(
@@ -126,13 +143,13 @@ def check_outputs(
             continue
         output = OutputPath(label, Path(text), _target(Path(text)))
         for what, path in named_inputs:
-            if _same_file(output.target, path):
+            if _same_file(output.file, path):
                 raise OutputError(
                     f"{label} {output.path} is {what} {path}: hardpoints never writes over its inputs; "
                     "choose another output path"
                 )
         for other in checked.values():
-            if not other.is_stdout and _same_file(output.target, other.target):
+            if not other.is_stdout and _same_file(output.file, other.file):
                 raise OutputError(
                     f"{other.label} {other.path} and {label} {output.path} are the same file; give each "
                     "output its own path"
@@ -202,11 +219,13 @@ def write_outputs(contents: Iterable[tuple[OutputPath, Content]]) -> None:
     committed = False
     with _terminate_raises():
         try:
+            for folder in dict.fromkeys(output.file.parent for output, _ in files):
+                remove_leftovers(folder)
             for output, data in files:
                 temporaries.append((output, _write_temporary(output, data)))
             with _signals_deferred():
                 for output, temporary in temporaries:
-                    replaced.append((output.target, _backup(output)))
+                    replaced.append((output.file, _backup(output)))
                     _rename(temporary, output)
             for data in to_stdout:
                 _write_stdout(data)
@@ -225,9 +244,9 @@ def write_outputs(contents: Iterable[tuple[OutputPath, Content]]) -> None:
 
 
 def _write_temporary(output: OutputPath, data: bytes | Callable[[BinaryIO], None]) -> str:
-    target = output.target
+    target = output.file
     try:
-        fd, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        fd, temporary = tempfile.mkstemp(prefix=_hidden_prefix(target), suffix=".tmp", dir=target.parent)
     except OSError as error:
         raise OutputError(f"cannot write {output.path}: {_reason(error)}") from None
     try:
@@ -264,11 +283,11 @@ def _mode_for(target: Path) -> int:
 
 def _backup(output: OutputPath) -> str | None:
     """A hard link to the file about to be replaced (to restore it), or None if there is none."""
-    target = output.target
+    target = output.file
     if not target.exists():
         return None
     for attempt in range(100):
-        backup = str(target.parent / f".{target.name}.{os.getpid()}.{attempt}.bak")
+        backup = str(target.parent / f"{_hidden_prefix(target)}{attempt}.bak")
         try:
             os.link(target, backup)
             return backup
@@ -283,7 +302,7 @@ def _backup(output: OutputPath) -> str | None:
 
 def _rename(temporary: str, output: OutputPath) -> None:
     try:
-        os.replace(temporary, output.target)
+        os.replace(temporary, output.file)
     except OSError as error:
         raise OutputError(f"cannot write {output.path}: {_reason(error)}") from None
 
@@ -311,6 +330,125 @@ def _write_stdout(data: bytes | Callable[[BinaryIO], None]) -> None:
         stream.flush()
     except OSError as error:
         raise OutputError(f"cannot write to standard output: {_reason(error)}") from None
+
+
+# ---------------------------------------------------------------------- leftovers of killed writers
+#: A leftover whose writer cannot be checked (another machine, container, boot or user, or no
+#: ``/proc``) is removed once this old (seconds since it was last written): no write lasts a day.
+STALE_AFTER_S = 86400.0
+#: The space of a writer that cannot be checked by process id (no ``/proc``).
+_UNKNOWN_SPACE = "0" * 8
+#: At most this many bytes of the target's name go into a temporary name (a file name holds 255).
+_NAME_BYTES = 96
+#: Our temporary files and backups: ``.<name>.<space>.<pid>.<start>.<mkstemp's 8 characters>.tmp``
+#: and ``.<name>.<space>.<pid>.<start>.<attempt>.bak`` (see :func:`_owner`).
+_LEFTOVER = re.compile(
+    r"\.(?s:.*)\.(?P<space>[0-9a-f]{8})\.(?P<pid>[1-9][0-9]{0,9})\.(?P<start>[0-9]{1,20})\."
+    r"(?:[a-z0-9_]{8}\.tmp|[0-9]{1,2}\.bak)"
+)
+
+
+def remove_leftovers(folder: str | os.PathLike[str]) -> list[Path]:
+    """Remove the temporary files and backups that killed writers left in ``folder``.
+
+    Only names of this module's pattern (``.<name>.<space>.<pid>.<start>.<random>.tmp`` and
+    ``...<attempt>.bak``) are considered, and only regular files. One is removed when its writer
+    is gone: on Linux, when it was written on this machine's current boot, in this PID namespace,
+    by this user, and process ``pid`` no longer exists or started at another time than ``start``
+    (its id was reused). Any other (written elsewhere, or where there is no ``/proc``) is removed
+    once older than :data:`STALE_AFTER_S` (a day). A live writer's files, this process's included,
+    are never touched. Nothing here raises: a file that cannot be read or removed is left.
+
+    Parameters
+    ----------
+    folder : path
+        The folder about to be written into.
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    removed: list[Path] = []
+    now = time.time()
+    try:
+        with os.scandir(folder) as entries:
+            candidates = [(entry, _LEFTOVER.fullmatch(entry.name)) for entry in entries]
+    except OSError:
+        return removed
+    for entry, match in candidates:
+        if match is None:
+            continue
+        try:
+            info = entry.stat(follow_symlinks=False)
+        except OSError:
+            continue
+        if stat.S_ISREG(info.st_mode) and _is_stale(match, info, now):
+            with contextlib.suppress(OSError):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+    return removed
+
+
+def _is_stale(match: re.Match[str], info: os.stat_result, now: float) -> bool:
+    """Whether the writer of a leftover (its name's ``match``, its ``stat``) is gone."""
+    space, pid, start = match["space"], int(match["pid"]), match["start"]
+    checkable = space == _space() != _UNKNOWN_SPACE and info.st_uid == _uid()
+    if checkable:
+        running = _start_time(pid)
+        if running is not None:
+            return running != start  # "" (no such process) or another process with the same id
+    return now - info.st_mtime > STALE_AFTER_S
+
+
+def _hidden_prefix(target: Path) -> str:
+    """The start of the name of a temporary file or backup of ``target``: ``.<name>.<owner>.``."""
+    name = target.name.encode("utf-8", "surrogateescape")[:_NAME_BYTES].decode("utf-8", "ignore")
+    return f".{name}.{_owner()}."
+
+
+def _owner() -> str:
+    """This process as a writer: ``<space>.<pid>.<start>``.
+
+    ``space`` (8 hex digits) names where a process id means this process: this boot of this
+    machine (``/proc/sys/kernel/random/boot_id``) and this PID namespace (a container);
+    ``start`` is the process's start time (clock ticks after boot, ``/proc/<pid>/stat``), which
+    tells it from a later process given the same id. Without ``/proc``: ``00000000.<pid>.0``.
+    """
+    pid = os.getpid()
+    start = _start_time(pid) if _space() != _UNKNOWN_SPACE else None
+    return f"{_space()}.{pid}.{start or 0}"
+
+
+@functools.cache
+def _space() -> str:
+    try:
+        boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+        namespace = os.readlink("/proc/self/ns/pid")
+    except (OSError, ValueError):
+        return _UNKNOWN_SPACE
+    return hashlib.sha256(f"{boot} {namespace}".encode()).hexdigest()[:8]
+
+
+def _start_time(pid: int) -> str | None:
+    """The start time of process ``pid`` (``/proc/<pid>/stat``, field 22); ``""`` if there is no such
+    process (or only a zombie: it has ended), None if that cannot be told."""
+    try:
+        data = Path(f"/proc/{pid}/stat").read_bytes()
+    except FileNotFoundError:
+        return ""
+    except (OSError, ValueError):
+        return None
+    fields = data[data.rfind(b")") + 1 :].split()  # the name, in brackets, may hold spaces
+    if len(fields) < 20 or not fields[19].isdigit():
+        return None
+    if fields[0] in (b"Z", b"X"):  # ended, not yet reaped by its parent
+        return ""
+    return fields[19].decode("ascii")
+
+
+def _uid() -> int | None:
+    return os.getuid() if hasattr(os, "getuid") else None
 
 
 def _reason(error: OSError) -> str:
