@@ -415,6 +415,46 @@ def test_simulate_refuses_absurd_loads_in_one_line(cli, work, snapshot):
 
 
 @pytest.mark.parametrize(
+    ("options", "fragment"),
+    [
+        (("--fz", "1000,,2000"), "item 2 of 3 is empty; expected finite numbers separated by commas"),
+        (("--fz", "1000,2000,"), "item 3 of 3 is empty"),
+        (("--rack", ",40"), "item 1 of 2 is empty"),
+        (("--rack", "-40, ,40"), "item 2 of 3 is empty"),
+        (("--rack", ""), "the whole value is empty"),
+        (("--fz", "1000,heavy"), "expected finite numbers separated by commas"),
+        (("--fz", "1000,heavy"), "e.g. --fz 1000,4000,7000; item 2, 'heavy', is not one"),
+        (("--rack", "0,inf"), "e.g. --rack -40,0,40; item 2, 'inf', is not one"),
+    ],
+)
+def test_simulate_refuses_a_load_list_with_an_empty_or_bad_item(cli, work, snapshot, options, fragment):
+    before = snapshot(work)
+    out = cli("simulate", "mcpherson", "-o", "m.csv", *options)
+    assert out.code == 2
+    out.one_line_error(f"Invalid value for '{options[0]}': '{options[1]}': ", fragment)
+    out.one_line_error("(see hardpoints simulate --help)")
+    assert snapshot(work) == before
+
+
+@pytest.mark.parametrize("name", ["model.toml", "marks.txt", "marks.json", "run.v2"])
+def test_simulate_refuses_an_output_that_is_neither_csv_nor_iges(cli, work, snapshot, name):
+    before = snapshot(work)
+    out = cli("simulate", "mcpherson", "-o", name)
+    assert out.code == 1
+    stem = name.rsplit(".", 1)[0]
+    out.one_line_error(f"cannot write {name}: ", "written as .csv or .igs/.iges", f"e.g. {stem}.csv")
+    assert snapshot(work) == before
+
+
+@pytest.mark.parametrize(("name", "written"), [("m", "m.csv"), ("m.CSV", "m.csv"), ("m.iges", "m.iges")])
+def test_simulate_takes_csv_iges_or_no_suffix(cli, work, name, written):
+    out = cli("simulate", "mcpherson-rigid", "-q", "--fz", "1000,4000", "-o", name)
+    assert out.code == 0, out.stderr
+    stem = name.rsplit(".", 1)[0]
+    assert {p.name for p in work.iterdir()} >= {written, f"{stem}.truth.json", f"{stem}.mechanism.toml"}
+
+
+@pytest.mark.parametrize(
     ("old", "new", "fragment"),
     [
         (

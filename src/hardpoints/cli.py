@@ -313,8 +313,8 @@ def simulate(
         typer.Option(
             "--output",
             "-o",
-            help="Measurement to write: marks.csv or marks.igs (beside it: marks.truth.json, "
-            "marks.mechanism.toml).",
+            help="Measurement to write: marks.csv or marks.igs (.csv, .igs or .iges: the suffix chooses the "
+            "format; none: .csv), and beside it marks.truth.json, marks.mechanism.toml.",
         ),
     ] = "marks.csv",
     fz: Annotated[
@@ -801,18 +801,31 @@ def _check_option(value: float | None, option: str, **limits: Any) -> None:
         raise typer.BadParameter(str(error).removeprefix(f"{option} = "), param_hint=f"'{option}'") from None
 
 
+#: An example value of each comma-separated option, for its messages.
+_LIST_EXAMPLES = {"--fz": "1000,4000,7000", "--rack": "-40,0,40"}
+
+
 def _numbers(text: str | None, option: str) -> list[float] | None:
+    """A comma-separated option (``--fz 1000,4000``) as numbers; a one-line usage error naming the
+    option and the item at fault (an empty one, as in ``1000,,4000``, included)."""
     if text is None:
         return None
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        values = []
-    if not values or not all(math.isfinite(v) for v in values):
-        raise typer.BadParameter(
-            f"{text!r}: expected finite numbers separated by commas, e.g. {option} 1000,4000,7000",
-            param_hint=f"'{option}'",
-        )
+    items = text.split(",")
+    expected = f"expected finite numbers separated by commas, e.g. {option} {_LIST_EXAMPLES[option]}"
+    values = []
+    for k, item in enumerate(items, 1):
+        if not item.strip():
+            where = "the whole value" if len(items) == 1 else f"item {k} of {len(items)}"
+            raise typer.BadParameter(f"{text!r}: {where} is empty; {expected}", param_hint=f"'{option}'")
+        try:
+            value = float(item)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value):
+            raise typer.BadParameter(
+                f"{text!r}: {expected}; item {k}, {item.strip()!r}, is not one", param_hint=f"'{option}'"
+            )
+        values.append(value)
     return values
 
 

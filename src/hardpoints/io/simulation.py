@@ -40,7 +40,7 @@ def simulation_paths(stem: str | os.PathLike[str]) -> dict[str, Path]:
     Raises
     ------
     InputError
-        ``stem`` has no file name.
+        ``stem`` has no file name, or a suffix other than ``.csv``, ``.igs`` and ``.iges``.
     """
     stem = Path(stem)
     if not stem.name:
@@ -48,6 +48,11 @@ def simulation_paths(stem: str | os.PathLike[str]) -> dict[str, Path]:
     suffix = stem.suffix.lower()
     if suffix in (".csv", ".igs", ".iges"):
         stem = stem.with_suffix("")
+    elif suffix:
+        raise InputError(
+            f"cannot write {stem}: the simulated measurement is written as .csv or .igs/.iges (its suffix "
+            f"chooses the format), not {stem.suffix}; name it e.g. {stem.with_suffix('.csv')}"
+        )
     else:
         suffix = ".csv"
     return {
