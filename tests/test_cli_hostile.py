@@ -202,6 +202,23 @@ def test_help_shows_flags_as_switches_and_the_exit_codes(cli):
     assert "'-': standard output" in " ".join(out.stdout.split())
 
 
+def _commands() -> list[str]:
+    import typer.main
+
+    from hardpoints.cli import app
+
+    return sorted(typer.main.get_command(app).commands)
+
+
+@pytest.mark.parametrize("command", ["", *_commands()])
+def test_h_is_help_for_the_app_and_every_command(cli, command):
+    words = [command] if command else []
+    long, short = cli(*words, "--help"), cli(*words, "-h")
+    assert short.code == long.code == 0
+    assert short.stdout == long.stdout and short.stderr == long.stderr == ""
+    assert "-h, --help " in short.stdout
+
+
 # ------------------------------------------------------------------ mechanism and result files
 @pytest.mark.parametrize(
     ("text", "fragments"),

@@ -39,6 +39,7 @@ EXIT_CODES_HELP = (
 
 app = typer.Typer(
     add_completion=False,
+    context_settings={"help_option_names": ["-h", "--help"]},  # inherited by every command
     rich_markup_mode=None,
     invoke_without_command=True,
     pretty_exceptions_enable=False,
