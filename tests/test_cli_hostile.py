@@ -5,6 +5,7 @@ Reader-specific cases (malformed CSV and IGES files) are in ``tests/io/test_csv_
 ``tests/io/test_iges_hostile.py``.
 """
 
+import io
 import json
 import re
 import shutil
@@ -540,3 +541,109 @@ def test_a_run_killed_while_writing_leaves_nothing_behind_the_next_run(work):
     assert sorted(p.name for p in work.iterdir()) == ["marks.csv", "mechanism.toml", "r.html", "r.json"]
     assert json.loads((work / "r.json").read_text())["schema"] == "hardpoints.result/2"
     assert (work / "r.html").read_text().rstrip().endswith("</html>")
+
+
+# ------------------------------------------------------------------ the measurement from standard input
+def _stdin(monkeypatch, data: bytes) -> None:
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(data), encoding="utf-8"))
+
+
+def _without_source(path: Path) -> dict:
+    document = json.loads(path.read_text())
+    return {**document, "source": None}
+
+
+def test_identify_reads_a_csv_from_standard_input_as_from_the_file(cli, work):
+    piped = subprocess.run(
+        [sys.executable, "-m", "hardpoints", "identify", "-", "--format", "csv", "-m", "mechanism.toml"]
+        + ["-q", "-o", "piped.json"],
+        input=(work / "marks.csv").read_bytes(),
+        capture_output=True,
+    )
+    assert piped.returncode == 0, piped.stderr
+    assert cli(*IDENTIFY, "-q", "-o", "file.json").code == 0
+    assert json.loads((work / "piped.json").read_text())["source"] == "<stdin>"
+    assert _without_source(work / "piped.json") == _without_source(work / "file.json")
+
+
+def test_identify_reads_one_iges_file_from_standard_input(cli, work, monkeypatch):
+    hp.write_measurement_iges(hp.read_measurement("marks.csv"), work / "all.igs", layout="one-file")
+    _stdin(monkeypatch, (work / "all.igs").read_bytes())
+    assert (
+        cli("identify", "-", "--format", "iges", "-m", "mechanism.toml", "-q", "-o", "piped.json").code == 0
+    )
+    assert cli("identify", "all.igs", "-m", "mechanism.toml", "-q", "-o", "file.json").code == 0
+    assert _without_source(work / "piped.json") == _without_source(work / "file.json")
+
+
+@pytest.mark.parametrize(
+    ("command", "options", "fragments"),
+    [
+        (IDENTIFY[:1], ("-",), ("Invalid value for '-'", "give --format csv or --format iges")),
+        (IDENTIFY[:1], ("-", "--format", "c3d"), ("'c3d': C3D is read from its .c3d file", "csv or iges")),
+        (IDENTIFY[:1], ("-", "--format", "CSV"), ("'CSV': expected csv or iges",)),
+        (IDENTIFY[:1], ("-", "marks.csv", "--format", "csv"), ("- (standard input)", "given alone")),
+        (
+            IDENTIFY[:1],
+            ("marks.csv", "--format", "csv"),
+            ("format of a measurement read from standard input",),
+        ),
+        (
+            IDENTIFY[:1],
+            ("-", "--format", "csv", "--every", "2"),
+            ("'--every'", "standard input is read as CSV"),
+        ),
+        (("fit",), ("-",), ("give --format csv or --format iges",)),
+    ],
+)
+def test_standard_input_without_a_format_is_a_usage_error(
+    cli, work, snapshot, monkeypatch, command, options, fragments
+):
+    _stdin(monkeypatch, (work / "marks.csv").read_bytes())
+    before = snapshot(work)
+    rest = (
+        ("-m", "mechanism.toml")
+        if command == ("identify",)
+        else ("--model", "mcpherson", "--inputs", "l.csv")
+    )
+    out = cli(*command, *options, *rest)
+    assert out.code == 2
+    out.one_line_error(*fragments, f"(see hardpoints {command[0]} --help)")
+    assert snapshot(work) == before
+
+
+@pytest.mark.parametrize("command", ["identify", "fit"])
+def test_an_error_in_standard_input_names_it_and_the_line(cli, work, snapshot, monkeypatch, command):
+    rows = (work / "marks.csv").read_text().splitlines()
+    rows[5] = rows[5].replace(".", ",", 1)  # a decimal comma on line 6
+    _stdin(monkeypatch, "\n".join(rows).encode() + b"\n")
+    before = snapshot(work)
+    rest = (
+        ("-m", "mechanism.toml") if command == "identify" else ("--model", "mcpherson", "--inputs", "l.csv")
+    )
+    out = cli(command, "-", "--format", "csv", *rest, "-o", "r.json")
+    assert out.code == 1
+    out.one_line_error("<stdin>: line 6: 7 fields, the header has 6", "decimal separator must be '.'")
+    assert snapshot(work) == before
+
+
+def test_an_output_that_is_the_file_standard_input_reads_is_refused(work, snapshot):
+    # `identify - --format csv -o marks.csv < marks.csv`: the output would replace the input
+    (work / "other.csv").symlink_to("marks.csv")
+    before = snapshot(work)
+    for output in ("marks.csv", "./other.csv"):
+        with (work / "marks.csv").open("rb") as stdin:
+            done = subprocess.run(
+                [sys.executable, "-m", "hardpoints", *IDENTIFY[:1], "-", "--format", "csv", *IDENTIFY[2:]]
+                + ["-o", output],
+                stdin=stdin,
+                capture_output=True,
+                text=True,
+            )
+        assert done.returncode == 1
+        assert done.stderr.count("\n") == 1, done.stderr
+        assert (
+            f"--output {output.removeprefix('./')} is the measurement, read from standard input"
+            in done.stderr
+        )
+    assert snapshot(work) == before

@@ -19,7 +19,7 @@ from typing import Annotated, Any
 
 import typer
 
-from .errors import HardpointsError
+from .errors import HardpointsError, InputError
 
 #: Exit status for bad input (any HardpointsError).
 EXIT_BAD_INPUT = 1
@@ -48,6 +48,16 @@ app = typer.Typer(
 )
 
 
+#: The measurement argument that stands for standard input, and how messages name it.
+STDIN, STDIN_NAME = "-", "<stdin>"
+
+_FORMAT_OPTION = typer.Option(
+    "--format",
+    help="The format of a measurement read from standard input (-): csv, or iges (one file holding every "
+    "load case). A file's format comes from its suffix.",
+)
+
+
 def _version(value: bool) -> None:
     if value:
         from . import __version__
@@ -72,11 +82,11 @@ def _main(
 @app.command(epilog=EXIT_CODES_HELP)
 def identify(
     measurements: Annotated[
-        list[Path],
+        list[str],
         typer.Argument(
             help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm), one .c3d file (optical "
             "tracking: every frame a load case), or IGES: one .igs file holding every load case, one .igs "
-            "file per load case, a directory or a pattern.",
+            "file per load case, a directory or a pattern; '-': standard input, with --format.",
             show_default=False,
         ),
     ],
@@ -104,6 +114,7 @@ def identify(
     label_map: Annotated[
         Path | None, typer.Option("--label-map", help="IGES: a CSV label,part,mark naming the points.")
     ] = None,
+    measurement_format: Annotated[str | None, _FORMAT_OPTION] = None,
     reference: Annotated[
         str | None,
         typer.Option(
@@ -175,9 +186,12 @@ def identify(
         raise typer.BadParameter(
             f"{unknown_labels!r}: expected error or ignore", param_hint="'--unknown-labels'"
         )
+    from_stdin = _from_stdin(measurements, measurement_format)
     try:
         c3d = _is_c3d(
-            measurements, {"--frames": frames, "--every": every, "--unknown-labels": unknown_labels}
+            measurements,
+            {"--frames": frames, "--every": every, "--unknown-labels": unknown_labels},
+            measurement_format if from_stdin else None,
         )
         outputs = io.check_outputs(
             {
@@ -188,22 +202,27 @@ def identify(
                 "--report": report,
             },
             {
-                "the measurement": io.measurement_files(measurements),
+                "the measurement": [] if from_stdin else io.measurement_files(measurements),
                 "the mechanism file": mechanism,
                 "the label map": label_map,
             },
             stdout=("--output", "--csv"),
+            stdin="the measurement" if from_stdin else None,
         )
         report_format = _report_format(report) if report is not None else None
         mech = read_mechanism(mechanism)
         labels = io.read_label_map_csv(label_map) if label_map is not None else None
-        c3d_options = {"unknown_labels": unknown_labels, "frames": frame_range, "every": every}
         m = io.read_measurement(
-            measurements,
+            _stdin() if from_stdin else measurements,
             reference=reference,
             part_numbers=mech.part_numbers,
             label_map=labels,
-            **({"marker_sets": mech.marker_sets or None, **c3d_options} if c3d else {}),
+            marker_sets=(mech.marker_sets or None) if c3d else None,
+            unknown_labels=unknown_labels,
+            frames=frame_range,
+            every=every,
+            format=measurement_format if from_stdin else None,
+            name=STDIN_NAME if from_stdin else None,
         )
         from .progress import progress_callback
 
@@ -401,10 +420,10 @@ def simulate(
 @app.command("fit", epilog=EXIT_CODES_HELP)
 def fit_command(
     measurements: Annotated[
-        list[Path],
+        list[str],
         typer.Argument(
             help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm), one .c3d file (labels "
-            "part.mark) or IGES files, as for identify.",
+            "part.mark) or IGES files, as for identify; '-': standard input, with --format.",
             show_default=False,
         ),
     ],
@@ -427,6 +446,7 @@ def fit_command(
     reference: Annotated[
         str | None, typer.Option("--reference", help="Reference load case (default: the first in the file).")
     ] = None,
+    measurement_format: Annotated[str | None, _FORMAT_OPTION] = None,
     noise_mm: Annotated[
         float | None,
         typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated from the residuals)."),
@@ -456,19 +476,26 @@ def fit_command(
     from .progress import progress_callback
 
     _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
+    from_stdin = _from_stdin(measurements, measurement_format)
     try:
         model_file = Path(model) if Path(model).is_file() else None
         outputs = io.check_outputs(
             {"--output": output, "--model-out": model_out},
             {
-                "the measurement": io.measurement_files(measurements),
+                "the measurement": [] if from_stdin else io.measurement_files(measurements),
                 "the model file": model_file,
                 "the loads file": inputs,
             },
             stdout=("--output",),
+            stdin="the measurement" if from_stdin else None,
         )
         start = sim.load_model(model)
-        m = io.read_measurement(measurements, reference=reference)
+        m = io.read_measurement(
+            _stdin() if from_stdin else measurements,
+            reference=reference,
+            format=measurement_format if from_stdin else None,
+            name=STDIN_NAME if from_stdin else None,
+        )
         loads = io.read_loads(inputs)
         with progress_callback("Fitting", enabled=not quiet) as tick:
             result = run_fit(m, start, loads, noise_mm=noise_mm, max_iterations=max_iterations, progress=tick)
@@ -846,17 +873,61 @@ def _frame_range(text: str | None) -> tuple[int | None, int | None] | None:
     return a, b
 
 
-def _is_c3d(measurements: list[Path], c3d_options: dict[str, Any]) -> bool:
+def _from_stdin(measurements: list[str], format: str | None) -> bool:
+    """True when the measurement is ``-``, standard input; usage errors for ``-`` without ``--format``
+    (a stream has no suffix), ``-`` beside files, and ``--format`` without ``-``."""
+    from .io import STREAM_FORMATS
+
+    if STDIN not in measurements:
+        if format is not None:
+            raise typer.BadParameter(
+                f"{format!r}: --format is the format of a measurement read from standard input (-); a file's "
+                "format comes from its suffix (.csv, .c3d, .igs)",
+                param_hint="'--format'",
+            )
+        return False
+    if len(measurements) > 1:
+        raise typer.BadParameter(
+            "- (standard input) holds a whole measurement and is given alone, without files",
+            param_hint="'MEASUREMENTS...'",
+        )
+    choices = " or ".join(f"--format {kind}" for kind in STREAM_FORMATS)
+    if format is None:
+        raise typer.BadParameter(
+            "the measurement is read from standard input, which has no suffix to tell its format: give "
+            + choices,
+            param_hint="'-'",
+        )
+    if format not in STREAM_FORMATS:
+        why = "C3D is read from its .c3d file, not from standard input" if format.lower() == "c3d" else ""
+        raise typer.BadParameter(
+            f"{format!r}: {why + '; ' if why else ''}expected {' or '.join(STREAM_FORMATS)}",
+            param_hint="'--format'",
+        )
+    return True
+
+
+def _stdin() -> Any:
+    """Standard input as bytes (its buffer), or as text if it has none; bad input if it is closed."""
+    if sys.stdin is None:
+        raise InputError(f"{STDIN_NAME}: standard input is closed; give the measurement file instead of -")
+    return getattr(sys.stdin, "buffer", sys.stdin)
+
+
+def _is_c3d(measurements: list[str], c3d_options: dict[str, Any], stdin_format: str | None = None) -> bool:
     """True for a .c3d measurement; a usage error for a C3D option given with another format."""
     from .io import measurement_format
 
-    if measurement_format(measurements) == "c3d":
+    if stdin_format is None and measurement_format(measurements) == "c3d":
         return True
     given = next((option for option, value in c3d_options.items() if value is not None), None)
     if given is not None:
-        raise typer.BadParameter(
-            f"applies to C3D input (.c3d); {measurements[0]} is not a C3D file", param_hint=f"'{given}'"
+        what = (
+            f"standard input is read as {stdin_format.upper()}"
+            if stdin_format
+            else (f"{measurements[0]} is not a C3D file")
         )
+        raise typer.BadParameter(f"applies to C3D input (.c3d); {what}", param_hint=f"'{given}'")
     return False
 
 

@@ -6,6 +6,7 @@ or which line the error must name is worked out by hand, not taken from the read
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import threading
@@ -16,6 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import hardpoints.io as hio
 import hardpoints.io.csv as csv_io
 from hardpoints.errors import InputError, MeasurementError
 from hardpoints.io.csv import read_measurement_csv, write_measurement_csv
@@ -430,3 +432,72 @@ def test_a_written_measurement_reads_back_bit_for_bit(tmp_path, measurement):
     assert back.reference == measurement.reference
     assert back.parts == measurement.parts and back.marks == measurement.marks
     assert _same_bits(back.points, measurement.points[order])
+
+
+# ---------------------------------------------------------------------- from a stream (standard input)
+@pytest.mark.parametrize(("data", "line", "message"), REFUSED.values(), ids=list(REFUSED))
+def test_a_stream_is_refused_as_a_file_is_naming_the_stream_and_line(data, line, message):
+    with pytest.raises(InputError, match=message) as info:
+        read_measurement_csv(io.BytesIO(data), name="<stdin>")
+    assert str(info.value).startswith(f"<stdin>: line {line}: "), str(info.value)
+
+
+@pytest.mark.parametrize(("data", "message"), FILE_LEVEL.values(), ids=list(FILE_LEVEL))
+def test_a_hostile_stream_is_refused_naming_the_stream(data, message, monkeypatch):
+    monkeypatch.setattr(csv_io, "_SLOT_MARGIN", 0)
+    with pytest.raises(InputError, match=message) as info:
+        read_measurement_csv(io.BytesIO(data), name="<stdin>")
+    assert str(info.value).startswith("<stdin>: ")
+
+
+def _same(a: Measurement, b: Measurement) -> bool:
+    return (a.load_cases, a.parts, a.marks, a.reference) == (
+        b.load_cases,
+        b.parts,
+        b.marks,
+        b.reference,
+    ) and (a.points.tobytes() == b.points.tobytes())
+
+
+def test_a_binary_or_text_stream_reads_as_the_file_does():
+    path = EXAMPLE / "marks.csv"
+    from_file = read_measurement_csv(path)
+    data = path.read_bytes()
+    binary = read_measurement_csv(io.BytesIO(data), name="<stdin>")
+    text = read_measurement_csv(io.StringIO(data.decode("utf-8")))
+    assert _same(binary, from_file) and _same(text, from_file)
+    assert (binary.source, text.source) == ("<stdin>", "<stream>")
+    with path.open("rb") as handle:  # an open file is named by its path
+        assert read_measurement_csv(handle).source == str(path)
+
+
+def test_a_stream_is_read_in_blocks_as_a_file_is(monkeypatch):
+    # blocks of 7 bytes: rows, quotes and line ends cut anywhere
+    monkeypatch.setattr(csv_io, "_BLOCK_BYTES", 7)
+    data = H + b'0,"spindle, left",1,1.5,2,3\r\n0,a,1,4,5,6\n1,a,1,4,5,6'
+    m = read_measurement_csv(io.BytesIO(data), name="<stdin>")
+    assert m.load_cases == ("0", "1") and m.parts == ("spindle, left", "a")
+    assert np.array_equal(m.points[0, :, 0], [[1.5, 2, 3], [4, 5, 6]])
+
+
+def test_a_text_stream_that_cannot_be_decoded_is_one_input_error():
+    stream = io.TextIOWrapper(io.BytesIO(H + b"0,\xe9t\xe9,1,1,2,3\n"), encoding="utf-8")
+    with pytest.raises(InputError, match=r"^<stdin>: cannot read the measurement file \('utf-8' codec"):
+        read_measurement_csv(stream, name="<stdin>")
+
+
+def test_read_measurement_takes_a_stream_with_its_format():
+    data = (EXAMPLE / "marks.csv").read_bytes()
+    m = hio.read_measurement(io.BytesIO(data), format="csv", name="<stdin>", reference="3")
+    assert _same(m, read_measurement_csv(EXAMPLE / "marks.csv", reference="3"))
+    for format, message in [
+        (None, "<stdin>: a stream has no suffix to tell its format; give format 'csv' or 'iges'"),
+        ("c3d", "<stdin>: C3D is read from its .c3d file, not from a stream"),
+        ("xlsx", "<stdin>: unknown format 'xlsx'"),
+    ]:
+        with pytest.raises(InputError, match=f"^{re.escape(message)}"):
+            hio.read_measurement(io.BytesIO(data), format=format, name="<stdin>")
+    with pytest.raises(InputError, match="an option of C3D input"):
+        hio.read_measurement(io.BytesIO(data), format="csv", frames=(1, 3))
+    with pytest.raises(InputError, match="format and name are for a stream"):
+        hio.read_measurement(EXAMPLE / "marks.csv", format="csv")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import BinaryIO, TextIO, cast
 
 from ..errors import InputError
 from ..measurement import Measurement
@@ -36,6 +37,7 @@ __all__ = [
     "measurement_files",
     "measurement_format",
     "read_measurement",
+    "STREAM_FORMATS",
     "read_measurement_c3d",
     "write_measurement_c3d",
     "read_mechanism",
@@ -72,7 +74,7 @@ C3D_SUFFIX = ".c3d"
 
 
 def read_measurement(
-    paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
+    paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]] | BinaryIO | TextIO,
     *,
     reference: str | None = None,
     part_numbers: Mapping[int, str] | None = None,
@@ -81,15 +83,19 @@ def read_measurement(
     unknown_labels: str | None = None,
     frames: tuple[int | None, int | None] | None = None,
     every: int | None = None,
+    format: str | None = None,
+    name: str | None = None,
 ) -> Measurement:
-    """Read a measurement, choosing the reader by the files' suffix.
+    """Read a measurement, choosing the reader by the files' suffix (or ``format``, for a stream).
 
     Parameters
     ----------
-    paths : path, sequence of paths, directory or glob pattern
+    paths : path, sequence of paths, directory, glob pattern, or readable stream
         One ``.csv`` file; one ``.c3d`` file (optical tracking, ``docs/c3d.md``); or IGES
         (``.igs``, ``.iges``): one file holding every load case, one file per load case, a
-        directory of them or a pattern (see ``docs/iges.md``).
+        directory of them or a pattern (see ``docs/iges.md``). Or an open stream such as
+        ``sys.stdin.buffer`` (binary, read as a file is; or text), given with ``format``: CSV,
+        or IGES holding every load case in one file. It is read to its end and not closed.
     reference : str, optional
         Reference load case label (C3D: a frame number); default: the first load case.
     part_numbers : dict of int to str, optional
@@ -101,20 +107,50 @@ def read_measurement(
         (``Mechanism.marker_sets``), ``"error"`` or ``"ignore"`` for labels of no part, the
         frames ``(first, last)`` to read and every how many to keep. Given with another format,
         an error.
+    format : {"csv", "iges"}, optional
+        The format of a stream (required then; a file's format comes from its suffix).
+    name : str, optional
+        How messages and :attr:`Measurement.source` name a stream, e.g. ``"<stdin>"``.
+
+    Raises
+    ------
+    InputError
+        An unknown format, a stream without ``format`` (or C3D from a stream), and whatever the
+        reader refuses, naming the file (or the stream) and the line.
     """
-    items = _items(paths)
-    kind = _kind(items)
     c3d_options = {
         "marker_sets": marker_sets,
         "unknown_labels": unknown_labels,
         "frames": frames,
         "every": every,
     }
+    if hasattr(paths, "read"):
+        return _read_stream(
+            cast("BinaryIO | TextIO", paths),
+            format=format,
+            name=name,
+            reference=reference,
+            part_numbers=part_numbers,
+            label_map=label_map,
+            c3d_options=c3d_options,
+        )
+    if format is not None or name is not None:
+        raise InputError(
+            f"{_items(paths)[0]}: format and name are for a stream; a file's format comes from its suffix"
+        )
+    items = _items(paths)
+    kind = _kind(items)
     if kind == "c3d":
         from .c3d import read_measurement_c3d
 
-        given = {k: v for k, v in c3d_options.items() if v is not None}
-        return read_measurement_c3d(items[0], reference=reference, **given)
+        return read_measurement_c3d(
+            items[0],
+            reference=reference,
+            marker_sets=marker_sets,
+            unknown_labels="error" if unknown_labels is None else unknown_labels,
+            frames=frames,
+            every=1 if every is None else every,
+        )
     odd = next((name for name, value in c3d_options.items() if value is not None), None)
     if odd is not None:
         raise InputError(
@@ -125,6 +161,54 @@ def read_measurement(
     from .iges import read_measurement_iges
 
     return read_measurement_iges(items, part_numbers=part_numbers, label_map=label_map, reference=reference)
+
+
+#: The formats a measurement can be read in from a stream (standard input).
+STREAM_FORMATS = ("csv", "iges")
+
+
+def _read_stream(
+    stream: BinaryIO | TextIO,
+    *,
+    format: str | None,
+    name: str | None,
+    reference: str | None,
+    part_numbers: Mapping[int, str] | None,
+    label_map: Mapping[str, tuple[str, str]] | None,
+    c3d_options: Mapping[str, object],
+) -> Measurement:
+    """A measurement read from a stream: CSV (the file reader, fed the stream) or one-file IGES."""
+    shown = name if name is not None else "the stream"
+    if format not in STREAM_FORMATS:
+        why = (
+            "C3D is read from its .c3d file, not from a stream"
+            if format == "c3d"
+            else f"unknown format {format!r}"
+            if format is not None
+            else "a stream has no suffix to tell its format"
+        )
+        raise InputError(f"{shown}: {why}; give format 'csv' or 'iges'")
+    odd = next((option for option, value in c3d_options.items() if value is not None), None)
+    if odd is not None:
+        raise InputError(f"{shown}: {odd} is an option of C3D input (.c3d files); this stream is {format}")
+    if format == "csv":
+        return read_measurement_csv(stream, reference=reference, name=name)
+    from .iges._read import read_measurement_iges_text
+
+    data = stream.read()
+    try:
+        text = data if isinstance(data, str) else data.decode("latin-1")
+    except UnicodeDecodeError as error:  # pragma: no cover - latin-1 decodes any byte
+        raise InputError(f"{shown}: {error}") from None
+    label = name if name is not None else _stream_label(stream)
+    return read_measurement_iges_text(
+        text, source=label, part_numbers=part_numbers, label_map=label_map, reference=reference
+    )
+
+
+def _stream_label(stream: BinaryIO | TextIO) -> str:
+    label = getattr(stream, "name", None)
+    return label if isinstance(label, str) and label else "<stream>"
 
 
 def measurement_files(

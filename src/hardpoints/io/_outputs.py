@@ -93,6 +93,7 @@ def check_outputs(
     inputs: Mapping[str, PathLike | Sequence[PathLike] | None] | None = None,
     *,
     stdout: Iterable[str] = (),
+    stdin: str | None = None,
 ) -> dict[str, OutputPath]:
     """Check the outputs of a run before any work is done.
 
@@ -104,6 +105,9 @@ def check_outputs(
         What each input is (``"the measurement file"``) -> its path(s): no output may be one of them.
     stdout : iterable of str
         Labels of the outputs that may be ``-`` (standard output); at most one output may be.
+    stdin : str, optional
+        What the run reads from standard input (``"the measurement"``), if it does: when standard
+        input is a file (``< marks.csv``), no output may be that file.
 
     Returns
     -------
@@ -122,6 +126,7 @@ def check_outputs(
         if value is not None
         for item in ([value] if isinstance(value, str | os.PathLike) else value)
     ]
+    read_from = _stdin_file() if stdin is not None else None
     checked: dict[str, OutputPath] = {}
     for label, raw in outputs.items():
         if raw is None:
@@ -148,6 +153,11 @@ def check_outputs(
                     f"{label} {output.path} is {what} {path}: hardpoints never writes over its inputs; "
                     "choose another output path"
                 )
+        if read_from is not None and _is_file(output.file, read_from):
+            raise OutputError(
+                f"{label} {output.path} is {stdin}, read from standard input: hardpoints never writes over "
+                "its inputs; choose another output path"
+            )
         for other in checked.values():
             if not other.is_stdout and _same_file(output.file, other.file):
                 raise OutputError(
@@ -190,6 +200,23 @@ def _same_file(a: Path, b: Path) -> bool:
         return os.path.samefile(a, b)
     except OSError:  # one of them does not exist (yet)
         return False
+
+
+def _stdin_file() -> os.stat_result | None:
+    """The file standard input reads, when it is a regular file (``< marks.csv``), else None."""
+    try:
+        info = os.fstat(sys.stdin.fileno())
+    except (AttributeError, OSError, ValueError):  # no stdin, or a stream with no file (a test's)
+        return None
+    return info if stat.S_ISREG(info.st_mode) else None
+
+
+def _is_file(path: Path, info: os.stat_result) -> bool:
+    try:
+        here = os.stat(path)
+    except OSError:  # it does not exist (yet)
+        return False
+    return (here.st_dev, here.st_ino) == (info.st_dev, info.st_ino)
 
 
 Content = str | bytes | Callable[[BinaryIO], None]

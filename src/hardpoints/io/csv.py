@@ -69,7 +69,7 @@ import itertools
 import os
 import re
 from pathlib import Path
-from typing import BinaryIO, NoReturn
+from typing import BinaryIO, NoReturn, TextIO, cast
 
 import numpy as np
 
@@ -123,16 +123,26 @@ _SIGNATURES = (
 )
 
 
-def read_measurement_csv(path: str | os.PathLike[str], *, reference: str | None = None) -> Measurement:
+def read_measurement_csv(
+    path: str | os.PathLike[str] | BinaryIO | TextIO,
+    *,
+    reference: str | None = None,
+    name: str | None = None,
+) -> Measurement:
     """Read a measurement CSV file (see the module documentation for what is accepted).
 
     Parameters
     ----------
-    path : path-like
+    path : path-like or readable stream
         The CSV file: a header naming ``load_case,part,mark,x,y,z`` (any order, extra columns
-        ignored), then one row per mark per load case, coordinates in mm.
+        ignored), then one row per mark per load case, coordinates in mm. Or an open stream
+        (standard input): binary (``sys.stdin.buffer``), read as a file is, or text (its own
+        decoding and line-end translation apply), read to its end and not closed.
     reference : str, optional
         Reference load case label; default (None or ``""``): the first load case of the file.
+    name : str, optional
+        How messages and :attr:`Measurement.source` name a stream (``"<stdin>"``); default: its
+        ``name`` if it is text, else ``"<stream>"``. Not given with a path.
 
     Returns
     -------
@@ -145,10 +155,17 @@ def read_measurement_csv(path: str | os.PathLike[str], *, reference: str | None 
     InputError
         A missing, unreadable or empty file, a malformed header or row, a coordinate that is not a
         plain decimal number or lies beyond 1 km, a duplicated (load_case, part, mark), an unknown
-        reference: the message names the file and the line and says how to fix it.
+        reference: the message names the file (or the stream) and the line and says how to fix it.
     """
-    path = Path(path)
-    table = _Table(path)
+    if hasattr(path, "read"):
+        stream = cast("BinaryIO | TextIO", path)
+        table = _Table(name if name is not None else _stream_name(stream))
+        table.read(_as_binary(stream))
+        return table.measurement(reference)
+    if name is not None:
+        raise TypeError("read_measurement_csv: name is for a stream; a file is named by its path")
+    path = Path(cast("str | os.PathLike[str]", path))
+    table = _Table(str(path))
     with _open(path) as handle:
         table.read(handle)
     return table.measurement(reference)
@@ -221,6 +238,31 @@ def _label_cell(label: str, what: str) -> str:
 
 
 # ---------------------------------------------------------------------------------- reading
+def _stream_name(stream: BinaryIO | TextIO) -> str:
+    name = getattr(stream, "name", None)
+    return name if isinstance(name, str) and name else "<stream>"
+
+
+class _EncodedText:
+    """A text stream read as the UTF-8 bytes of its text, for :meth:`_Table.read`."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+
+    def read(self, size: int) -> bytes:
+        return self.stream.read(size).encode("utf-8", "surrogateescape")
+
+    def fileno(self) -> int:
+        raise OSError("a text stream: its size in bytes is not known")
+
+
+def _as_binary(stream: BinaryIO | TextIO) -> BinaryIO:
+    """``stream`` as a source of bytes: itself if binary, its text encoded as UTF-8 if text."""
+    if isinstance(stream.read(0), str):
+        return cast(BinaryIO, _EncodedText(cast(TextIO, stream)))
+    return cast(BinaryIO, stream)
+
+
 def _open(path: Path) -> BinaryIO:
     try:
         return open(path, "rb")
@@ -251,8 +293,8 @@ class _Table:
     the current block, waiting to be turned into arrays by :meth:`flush`.
     """
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
+    def __init__(self, path: str) -> None:
+        self.path = path  # how messages name the file (or the stream)
         self.width = 0  # fields per row; 0 until the header is read
         self.columns: list[int] = []  # field index of each of COLUMNS
         self.header: list[str] = []
@@ -292,10 +334,9 @@ class _Table:
         while True:
             try:
                 chunk = handle.read(_BLOCK_BYTES)
-            except OSError as error:
-                raise InputError(
-                    f"{self.path}: cannot read the measurement file ({error.strerror or error})"
-                ) from None
+            except (OSError, UnicodeDecodeError) as error:  # the second: a text stream's own decoding
+                reason = error.strerror if isinstance(error, OSError) and error.strerror else error
+                raise InputError(f"{self.path}: cannot read the measurement file ({reason})") from None
             if first:
                 chunk = self.start(chunk)
                 first = False
@@ -426,7 +467,7 @@ class _Table:
             if start > pos:
                 line = self.plain(buffer, pos, start, line)
                 pos = start
-            stop = _RECORDS.match(buffer, pos, end).end()
+            stop = _match_end(_RECORDS, buffer, pos, end)
             if stop > pos:
                 line = self.quoted(buffer[pos:stop], line)
                 pos = stop
@@ -763,7 +804,7 @@ class _Table:
                 parts=tuple(self.parts),
                 marks=tuple(tuple(m) for m in self.marks),
                 reference=reference or "",
-                source=str(self.path),
+                source=self.path,
             )
         except MeasurementError as error:
             raise InputError(str(error)) from None
@@ -871,7 +912,7 @@ def _record(buffer: bytes, pos: int, end: int) -> tuple[list[bytes], int]:
         if match is None:
             opening = _OPENING.match(buffer, pos, end)
             if opening is None:
-                stop = _UNQUOTED.match(buffer, pos, end).end()
+                stop = _match_end(_UNQUOTED, buffer, pos, end)
                 if stop >= end:
                     raise _Incomplete(-1)
                 raise _Malformed(
@@ -879,7 +920,7 @@ def _record(buffer: bytes, pos: int, end: int) -> tuple[list[bytes], int]:
                     'a quote (") inside a field that does not start with one; quote the whole field '
                     '("a""b" for a"b) or remove the quote',
                 )
-            closing = _QUOTED_CONTENT.match(buffer, opening.end(), end).end()
+            closing = _match_end(_QUOTED_CONTENT, buffer, opening.end(), end)
             if closing + 1 >= end:
                 raise _Incomplete(opening.end() - 1)
             later = buffer.count(b"\n", opening.end(), closing)
@@ -903,6 +944,13 @@ def _record(buffer: bytes, pos: int, end: int) -> tuple[list[bytes], int]:
         pos = match.end()
         if terminator == b"\n":
             return fields, pos
+
+
+def _match_end(pattern: re.Pattern[bytes], buffer: bytes, pos: int, end: int) -> int:
+    """Where ``pattern``, which matches the empty string too (a ``*`` pattern), stops at ``pos``."""
+    match = pattern.match(buffer, pos, end)
+    assert match is not None, "a pattern that matches the empty string always matches"
+    return match.end()
 
 
 def _floats(column: list[bytes]) -> np.ndarray | None:

@@ -30,7 +30,13 @@ from ._errors import IgesError, shown
 from ._identity import IdentityResolver, MarkId
 from ._records import split_sections
 
-__all__ = ["expand_paths", "read_iges", "read_label_map_csv", "read_measurement_iges"]
+__all__ = [
+    "expand_paths",
+    "read_iges",
+    "read_label_map_csv",
+    "read_measurement_iges",
+    "read_measurement_iges_text",
+]
 
 Layout = Literal["auto", "per-file", "one-file"]
 _Case = tuple[str, str, list[IgesPoint]]  # (load-case label, file, points)
@@ -147,6 +153,34 @@ def read_measurement_iges(
     resolver = IdentityResolver(part_numbers=part_numbers, label_map=label_map)
     rows = _rows(cases, resolver)
     source = str(files[0]) if len(files) == 1 else f"{len(files)} IGES files ({files[0]}, ...)"
+    return Measurement.from_records(rows, reference=reference, source=source)
+
+
+def read_measurement_iges_text(
+    text: str,
+    *,
+    source: str,
+    part_numbers: Mapping[int, str] | None = None,
+    label_map: Mapping[str, tuple[str, str]] | None = None,
+    reference: str | None = None,
+    load_case_labels: Mapping[PathLike | int, str] | None = None,
+) -> Measurement:
+    """Read CMM marks from the text of one IGES file holding every load case (the one-file layout),
+    such as one read from standard input; ``source`` names it in messages (``"<stdin>"``).
+
+    The other parameters are those of :func:`read_measurement_iges`. A text whose points have no
+    entity subscript (one load case, the per-file layout) is refused: that layout takes its
+    load-case labels from file names.
+    """
+    model = read_model(split_sections(text, source), lines=False)
+    if model.points and not any(point.subscript for point in model.points):
+        raise IgesError(
+            f"{source}: no point has an entity subscript number, so this is one load case of a file-per-"
+            "load-case set, whose labels are the file names; read from a stream, an IGES file must hold "
+            "every load case (each point's subscript its load case): give the files by name"
+        )
+    cases = _one_file_cases(model, dict(load_case_labels or {}))
+    rows = _rows(cases, IdentityResolver(part_numbers=part_numbers, label_map=label_map))
     return Measurement.from_records(rows, reference=reference, source=source)
 
 
