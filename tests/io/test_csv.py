@@ -1,3 +1,8 @@
+import io
+import json
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,6 +14,7 @@ from hardpoints.measurement import Measurement
 from hardpoints.testing import pseudo_mcpherson
 
 HEADER = "load_case,part,mark,x,y,z\n"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "pseudo_mcpherson"
 
 
 def test_round_trip_is_exact(tmp_path):
@@ -17,8 +23,12 @@ def test_round_trip_is_exact(tmp_path):
     write_measurement_csv(measurement, path)
     back = read_measurement_csv(path)
     assert back.load_cases == measurement.load_cases
-    assert back.parts == measurement.parts and back.marks == measurement.marks
-    assert np.array_equal(back.points, measurement.points)
+    # the parts come back in their canonical (alphabetical) order, each with its marks
+    assert back.parts == tuple(sorted(measurement.parts))
+    for p, part in enumerate(measurement.parts):
+        q = back.parts.index(part)
+        assert back.marks[q] == measurement.marks[p] == ("1", "2", "3", "4")
+        assert np.array_equal(back.points[:, q], measurement.points[:, p])
 
 
 def test_reference_written_first_reads_back_as_reference(tmp_path):
@@ -123,7 +133,7 @@ def test_a_label_that_would_not_read_back_is_not_written(tmp_path, label):
 
 
 @pytest.mark.parametrize("reference", [None, "", "L2"])
-def test_order_of_first_appearance_and_reference_are_those_of_from_records(tmp_path, reference):
+def test_load_cases_keep_their_first_appearance_parts_and_marks_are_sorted(tmp_path, reference):
     # parts and marks appear in a different order in different load cases
     records = [
         ("L1", "b", "2", 1.0, 2.0, 3.0),
@@ -137,12 +147,40 @@ def test_order_of_first_appearance_and_reference_are_those_of_from_records(tmp_p
     path = tmp_path / "m.csv"
     path.write_text(HEADER + "".join(f"{c},{p},{m},{x!r},{y!r},{z!r}\n" for c, p, m, x, y, z in records))
     got = read_measurement_csv(path, reference=reference)
-    expected = Measurement.from_records(records, reference=reference)
-    assert got.load_cases == expected.load_cases == ("L1", "L2", "L3")
-    assert got.parts == expected.parts == ("b", "a", "c")
-    assert got.marks == expected.marks == (("2", "1"), ("9", "1"), ("x",))
-    assert got.reference == expected.reference == (reference or "L1")
-    assert np.array_equal(got.points, expected.points, equal_nan=True)
+    assert got.load_cases == ("L1", "L2", "L3")
+    assert got.parts == ("a", "b", "c")
+    assert got.marks == (("1", "9"), ("1", "2"), ("x",))
+    assert got.reference == (reference or "L1")
+    nan = [np.nan] * 3
+    assert np.array_equal(
+        got.points,
+        [
+            [[[7, 8, 9], nan], [nan, [1, 2, 3]], [[9, 9, 9], nan]],
+            [[[-1, -2, -3], [4, 5, 6]], [[1.5, 2.5, 3.5], nan], [nan, nan]],
+            [[nan, nan], [nan, [0, 0, 0]], [nan, nan]],
+        ],
+        equal_nan=True,
+    )
+
+
+@pytest.mark.parametrize(
+    ("labels", "order"),
+    [
+        (["m10", "M2", "m1"], ["m1", "M2", "m10"]),  # digits as numbers, letters in any case
+        (["1", "01", "001", "2"], ["001", "01", "1", "2"]),  # equal numbers: by the labels themselves
+        (["b", "a", "B", "A"], ["A", "a", "B", "b"]),
+        (["rack-40", "rack0", "rack40", "rack"], ["rack", "rack0", "rack40", "rack-40"]),
+        (["front_arm", "chassis", "Spindle", "rear_arm"], ["chassis", "front_arm", "rear_arm", "Spindle"]),
+        (["x2y10", "x2y9", "x10y1", "x"], ["x", "x2y9", "x2y10", "x10y1"]),
+        (["é", "e", "z"], ["e", "z", "é"]),
+    ],
+)
+def test_the_canonical_order_of_parts_and_marks(tmp_path, labels, order):
+    rows = "".join(f"0,{label},1,1,2,3\n0,p,{label},1,2,3\n" for label in labels)
+    (tmp_path / "m.csv").write_text(HEADER + rows)
+    m = read_measurement_csv(tmp_path / "m.csv")
+    assert [p for p in m.parts if p != "p"] == order
+    assert list(m.marks[m.parts.index("p")]) == order
 
 
 def _long_file(bad_row: int | None = None) -> tuple[bytes, list[tuple], int | None]:
@@ -186,3 +224,38 @@ def test_rows_across_blocks_read_as_in_one_block(tmp_path, monkeypatch, block, f
     path.write_bytes(data)
     with pytest.raises(InputError, match=f"line {line}: coordinate x = '12,5' is not a number"):
         read_measurement_csv(path)
+
+
+def _rows_keeping_the_load_cases_first_appearance(rows: list[str], order: list[int]) -> list[str]:
+    """``rows`` (no header) in the ``order`` given, but for the first row of each load case, which
+    go first, in the order of the load cases: the file's load cases then appear in the same order."""
+    firsts = {}
+    for k, row in enumerate(rows):
+        firsts.setdefault(row.split(",", 1)[0], k)
+    lead = list(firsts.values())
+    return [rows[k] for k in lead] + [rows[k] for k in order if k not in set(lead)]
+
+
+def _result_bytes(path) -> bytes:
+    from hardpoints.io import read_mechanism, result_json
+    from hardpoints.pipeline import identify
+
+    result = identify(read_measurement_csv(path), read_mechanism(EXAMPLE / "mechanism.toml"))
+    buffer = io.BytesIO()
+    result_json(result)(buffer)
+    return buffer.getvalue().replace(json.dumps(str(path)).encode(), b'"<source>"', 1)
+
+
+@pytest.mark.parametrize("order", ["shuffled", "sorted by part and mark"])
+def test_the_result_does_not_depend_on_the_order_of_the_rows(tmp_path, order):
+    # before the marks were sorted on reading, reordered rows moved the strut by up to 5e-8 mm
+    header, *rows = (EXAMPLE / "marks.csv").read_text().splitlines()
+    if order == "shuffled":
+        permutation = np.random.default_rng(11).permutation(len(rows)).tolist()
+        reordered = _rows_keeping_the_load_cases_first_appearance(rows, permutation)
+    else:  # a spreadsheet's sort on the columns part then mark, descending (a stable sort)
+        reordered = sorted(rows, key=lambda row: row.split(",")[1:3], reverse=True)
+    assert reordered != rows and sorted(reordered) == sorted(rows)
+    (tmp_path / "reordered.csv").write_text("\n".join([header, *reordered]) + "\n")
+    shutil.copy(EXAMPLE / "marks.csv", tmp_path / "marks.csv")
+    assert _result_bytes(tmp_path / "reordered.csv") == _result_bytes(tmp_path / "marks.csv")

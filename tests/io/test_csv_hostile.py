@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 import hardpoints.io as hio
 import hardpoints.io.csv as csv_io
 from hardpoints.errors import InputError, MeasurementError
-from hardpoints.io.csv import read_measurement_csv, write_measurement_csv
+from hardpoints.io.csv import measurement_csv_text, read_measurement_csv, write_measurement_csv
 from hardpoints.measurement import Measurement
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "pseudo_mcpherson"
@@ -430,8 +430,14 @@ def test_a_written_measurement_reads_back_bit_for_bit(tmp_path, measurement):
     order = [ref, *(k for k in range(len(measurement.load_cases)) if k != ref)]
     assert back.load_cases == tuple(measurement.load_cases[k] for k in order)
     assert back.reference == measurement.reference
-    assert back.parts == measurement.parts and back.marks == measurement.marks
-    assert _same_bits(back.points, measurement.points[order])
+    # parts and marks come back in their canonical order (tests/io/test_csv.py): compare by label
+    assert sorted(back.parts) == sorted(measurement.parts)
+    for p, part in enumerate(measurement.parts):
+        q = back.parts.index(part)
+        assert sorted(back.marks[q]) == sorted(measurement.marks[p])
+        for m, mark in enumerate(measurement.marks[p]):
+            n = back.marks[q].index(mark)
+            assert _same_bits(back.points[:, q, n], measurement.points[order, p, m])
 
 
 # ---------------------------------------------------------------------- from a stream (standard input)
@@ -476,8 +482,8 @@ def test_a_stream_is_read_in_blocks_as_a_file_is(monkeypatch):
     monkeypatch.setattr(csv_io, "_BLOCK_BYTES", 7)
     data = H + b'0,"spindle, left",1,1.5,2,3\r\n0,a,1,4,5,6\n1,a,1,4,5,6'
     m = read_measurement_csv(io.BytesIO(data), name="<stdin>")
-    assert m.load_cases == ("0", "1") and m.parts == ("spindle, left", "a")
-    assert np.array_equal(m.points[0, :, 0], [[1.5, 2, 3], [4, 5, 6]])
+    assert m.load_cases == ("0", "1") and m.parts == ("a", "spindle, left")
+    assert np.array_equal(m.points[0, :, 0], [[4, 5, 6], [1.5, 2, 3]])
 
 
 def test_a_text_stream_that_cannot_be_decoded_is_one_input_error():
@@ -501,3 +507,29 @@ def test_read_measurement_takes_a_stream_with_its_format():
         hio.read_measurement(io.BytesIO(data), format="csv", frames=(1, 3))
     with pytest.raises(InputError, match="format and name are for a stream"):
         hio.read_measurement(EXAMPLE / "marks.csv", format="csv")
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(measurement=measurements(), data=st.data())
+def test_rows_in_any_order_read_as_the_same_measurement(tmp_path, measurement, data):
+    # any order of the rows that keeps the load cases' order of first appearance (the one order
+    # kept from the file) gives the same labels in the same order and the same bits
+    header, *rows = measurement_csv_text(measurement).splitlines(keepends=True)
+    permuted = data.draw(st.permutations(rows))
+    cases = [next(row for row in permuted if row.startswith(_cell(case) + ",")) for case in _first_seen(rows)]
+    reordered = cases + [row for row in permuted if row not in cases]
+    (tmp_path / "rows.csv").write_text(header + "".join(rows))
+    (tmp_path / "reordered.csv").write_text(header + "".join(reordered))
+    a, b = read_measurement_csv(tmp_path / "rows.csv"), read_measurement_csv(tmp_path / "reordered.csv")
+    assert (a.load_cases, a.parts, a.marks, a.reference) == (b.load_cases, b.parts, b.marks, b.reference)
+    assert _same_bits(a.points, b.points)
+
+
+def _cell(label: str) -> str:
+    return '"' + label.replace('"', '""') + '"' if "," in label or '"' in label else label
+
+
+def _first_seen(rows: list[str]) -> list[str]:
+    import csv
+
+    return list(dict.fromkeys(next(csv.reader([row]))[0] for row in rows))

@@ -32,9 +32,14 @@ What is read
   (``12,5``, also quoted), ``inf``, ``1_000``, full-width digits, a no-break space, a unit
   (``12mm``), ``-nan``, a line break inside a quoted number. A coordinate beyond
   :data:`~hardpoints.measurement.MAX_COORDINATE_MM` (1 km; ``1e400`` included) is an error.
-- One row per (load_case, part, mark): a second one is an error naming both lines. Load cases,
-  parts and the marks of each part keep the order in which they first appear
-  (:meth:`Measurement.from_records <hardpoints.measurement.Measurement.from_records>`).
+- One row per (load_case, part, mark): a second one is an error naming both lines.
+- The rows may come in any order. Load cases keep the order in which they first appear (the
+  order of a sweep as measured, which the result's per-load-case arrays and trajectories
+  follow); parts, and the marks of each part, are put in natural order (:func:`label_order`:
+  ``m2`` before ``m10``, case ignored), so that the order of the rows changes nothing, not a
+  bit of the result, as long as the load cases first appear in the same order. The order of
+  the load cases is the one order the result depends on (in its last bits: sums run over the
+  load cases in that order); the reference is the first load case unless one is named.
 
 What is refused as a whole file: a missing file, a directory, an unreadable file, an empty file
 (or one of white space), a header without data rows, UTF-16 text, a ZIP archive (an ``.xlsx``
@@ -77,7 +82,7 @@ from ..errors import InputError, MeasurementError
 from ..measurement import MAX_COORDINATE_MM, Measurement
 from ._atomic import atomic_write_text
 
-__all__ = ["read_measurement_csv", "write_measurement_csv", "measurement_csv_text", "COLUMNS"]
+__all__ = ["read_measurement_csv", "write_measurement_csv", "measurement_csv_text", "label_order", "COLUMNS"]
 
 COLUMNS = ("load_case", "part", "mark", "x", "y", "z")
 
@@ -147,8 +152,9 @@ def read_measurement_csv(
     Returns
     -------
     Measurement
-        ``points`` of shape (L, P, M, 3) in mm, NaN where a mark was not measured; load cases,
-        parts and marks in the order in which they first appear.
+        ``points`` of shape (L, P, M, 3) in mm, NaN where a mark was not measured; load cases in
+        the order in which they first appear, parts and the marks of each part in natural order
+        (:func:`label_order`).
 
     Raises
     ------
@@ -786,6 +792,7 @@ class _Table:
         self.raw = ({}, {}, {})
         self.pairs = {}
         store, self.store = self.store, _Store()
+        self.sort_labels(store, n_marks)
         index = store.index(n_parts, n_marks)
         seen = np.zeros(slots, bool)
         seen[index] = True
@@ -808,6 +815,28 @@ class _Table:
             )
         except MeasurementError as error:
             raise InputError(str(error)) from None
+
+    def sort_labels(self, store: _Store, n_marks: int) -> None:
+        """Put the parts, and the marks of each part, in their canonical order (:func:`label_order`),
+        renumbering the rows of ``store`` to match; load cases keep the order of first appearance."""
+        old_parts = list(self.parts)
+        part_order = label_order(old_parts)
+        mark_orders = [label_order(list(self.marks[p])) for p in range(len(old_parts))]
+        if part_order == list(range(len(old_parts))) and all(o == sorted(o) for o in mark_orders):
+            return
+        new_part = np.empty(len(old_parts), np.int32)
+        new_part[part_order] = np.arange(len(old_parts), dtype=np.int32)
+        new_mark = np.zeros((len(old_parts), n_marks), np.int32)  # (old part, old mark) -> new mark
+        for p, order in enumerate(mark_orders):
+            new_mark[p, order] = np.arange(len(order), dtype=np.int32)
+        rows = slice(0, store.n)
+        slot = store.parts[rows].astype(np.int64) * n_marks + store.marks[rows]  # (old part, old mark)
+        store.marks[rows] = new_mark.reshape(-1)[slot]
+        del slot
+        store.parts[rows] = new_part[store.parts[rows]]
+        marks = [list(m) for m in self.marks]
+        self.parts = {old_parts[p]: k for k, p in enumerate(part_order)}
+        self.marks = [{marks[p][m]: k for k, m in enumerate(mark_orders[p])} for p in part_order]
 
     def duplicate(self, index: np.ndarray, lines: np.ndarray, n_parts: int, n_marks: int) -> NoReturn:
         """Name the first row that repeats an earlier (load_case, part, mark), and that earlier row.
@@ -944,6 +973,25 @@ def _record(buffer: bytes, pos: int, end: int) -> tuple[list[bytes], int]:
         pos = match.end()
         if terminator == b"\n":
             return fields, pos
+
+
+def label_order(labels: list[str]) -> list[int]:
+    """The canonical order of part or mark labels: the indices of ``labels`` in that order.
+
+    Labels are compared in natural order, runs of digits as numbers and other text ignoring case
+    (``M2`` before ``m10``), ties broken by the labels themselves (``01`` before ``1``), so
+    that the order, and every number computed from a measurement, does not depend on the order
+    of the rows of the file.
+    """
+    return sorted(range(len(labels)), key=lambda k: (_natural_key(labels[k]), labels[k]))
+
+
+def _natural_key(label: str) -> list[tuple[int, str]]:
+    pieces = re.split(r"([0-9]+)", label)  # text, digits, text, digits, ..., text
+    return [
+        (len(piece.lstrip("0")), piece.lstrip("0")) if k % 2 else (-1, piece.casefold())
+        for k, piece in enumerate(pieces)
+    ]
 
 
 def _match_end(pattern: re.Pattern[bytes], buffer: bytes, pos: int, end: int) -> int:
