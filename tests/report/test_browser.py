@@ -289,3 +289,82 @@ def test_the_page_shows_the_mechanism_source_warning_and_note_as_written(browser
     for name in (hostile["mechanism"], hostile["source"], hostile["warning"], hostile["note"]):
         assert name in text, json.dumps(name)
     assert browser.title == f"hardpoints report: {hostile['mechanism']}"
+
+
+# ---------------------------------------------------------------------------------- layout at 1400 px
+@pytest.fixture
+def example_tab(browser, page, tmp_path, example_result):
+    """The report of the example (ordinary names) in a second tab of the 1400 px window."""
+    path = tmp_path / "example.html"
+    write_report(example_result, path)
+    first = browser.current_window_handle
+    browser.switch_to.new_window("tab")
+    try:
+        browser.get(path.as_uri())
+        _wait_for(browser, "return document.querySelectorAll('#scene-3d .annotation-text').length >= 7")
+        time.sleep(0.5)  # the annotations are placed on the next frames
+        yield browser
+    finally:
+        browser.close()
+        browser.switch_to.window(first)
+
+
+TABLE_BOXES = """
+const wrap = document.getElementById('joint-table').parentElement;
+const box = e => { const r = e.getBoundingClientRect(); return [r.left, r.right, r.top, r.bottom]; };
+return {
+  window: document.documentElement.clientWidth,
+  page: document.documentElement.scrollWidth,
+  wrap: box(wrap),
+  overflow: getComputedStyle(wrap).overflowX,
+  scroll: [wrap.scrollWidth, wrap.clientWidth],
+  last: box(document.querySelector('#joint-table thead th:last-child')),
+  first: box(document.querySelector('#joint-table tbody td:first-child')),
+};
+"""
+
+
+def test_the_joint_table_fits_a_1400_px_window(example_tab):
+    # the hostile suite's finding: at 1400 px the last column ("determined") was cut off
+    assert example_tab.execute_script("return window.innerWidth") == 1400
+    boxes = example_tab.execute_script(TABLE_BOXES)
+    wrap_left, wrap_right = boxes["wrap"][:2]
+    assert boxes["scroll"][0] <= boxes["scroll"][1], "the table is wider than its box"
+    assert boxes["last"][1] <= wrap_right + 0.5 and wrap_right <= boxes["window"]
+    assert boxes["page"] <= boxes["window"]  # nor does anything else widen the page
+
+
+def test_a_table_wider_than_its_box_scrolls_in_it_keeping_the_joint_names(browser, loaded_report):
+    # long unbreakable names (the hostile ones) make the table wider than 1400 px: it scrolls in
+    # its box, the page does not, and the joint's name stays in view on the left
+    boxes = browser.execute_script(TABLE_BOXES)
+    assert boxes["scroll"][0] > boxes["scroll"][1] and boxes["overflow"] in ("auto", "scroll")
+    assert boxes["page"] <= boxes["window"] and boxes["wrap"][1] <= boxes["window"]
+    try:
+        browser.execute_script("document.getElementById('joint-table').parentElement.scrollLeft = 1e6")
+        scrolled = browser.execute_script(TABLE_BOXES)
+        wrap_left, wrap_right = scrolled["wrap"][:2]
+        assert wrap_left - 0.5 <= scrolled["last"][0] and scrolled["last"][1] <= wrap_right + 0.5
+        assert abs(scrolled["first"][0] - wrap_left) < 1.5  # the name column, stuck to the left
+        shown = browser.execute_script(
+            "const td = document.querySelector('#joint-table tbody td:first-child');"
+            "td.scrollIntoView({block: 'center', inline: 'nearest'});"
+            "const q = td.getBoundingClientRect();"
+            "const at = document.elementFromPoint(q.left + 5, q.top + q.height / 2);"
+            "return td.contains(at);"
+        )
+        assert shown, "the joint's name is covered by the cells scrolled under it"
+    finally:
+        browser.execute_script("document.getElementById('joint-table').parentElement.scrollLeft = 0")
+
+
+def test_the_joint_labels_of_the_3d_view_do_not_overlap(example_tab):
+    boxes = example_tab.execute_script(
+        "return Array.from(document.querySelectorAll('#scene-3d .annotation-text')).map(e => {"
+        " const r = e.getBoundingClientRect(); return [r.left, r.right, r.top, r.bottom, e.textContent]; })"
+    )
+    assert len(boxes) == 7
+    for k, a in enumerate(boxes):
+        for b in boxes[k + 1 :]:
+            apart = a[1] <= b[0] or b[1] <= a[0] or a[3] <= b[2] or b[3] <= a[2]
+            assert apart, f"the labels {a[4]!r} and {b[4]!r} overlap"

@@ -135,3 +135,48 @@ def test_a_long_sweeps_trajectory_shows_one_load_case_in_three_the_reference_kep
         "load case %{text}<br>\u0394x %{x:+.4f} mm, \u0394z %{y:+.4f} mm<extra></extra>",
         "load case %{text}<br>\u0394y %{x:+.4f} mm, \u0394z %{y:+.4f} mm<extra></extra>",
     }
+
+
+def _label_boxes(points, texts, offsets):
+    """Each label's box (left, right, top, bottom, px): its text's width and lines about its place."""
+    from hardpoints.report._figures import LABEL_CHAR_PX
+
+    boxes = []
+    for point, text, offset in zip(points, texts, offsets):
+        lines = text.split("<br>")
+        width, height = LABEL_CHAR_PX * max(map(len, lines)) + 6, 15 * len(lines)
+        x, y = point + offset
+        boxes.append((x - width / 2, x + width / 2, y - height / 2, y + height / 2))
+    return boxes
+
+
+def _apart(a, b):
+    return a[1] <= b[0] or b[1] <= a[0] or a[3] <= b[2] or b[3] <= a[2]
+
+
+@pytest.mark.parametrize(
+    "points",
+    [
+        np.zeros((6, 2)),  # six joints on one spot of the screen
+        np.array([[0.0, 0.0], [8, 3], [16, -2], [-6, 9], [300, 0], [302, 4]]),  # two clusters
+    ],
+)
+def test_joint_labels_are_placed_apart_and_off_every_joint(points):
+    from hardpoints.report._figures import label_offsets
+
+    texts = ["ball_front", "ball_rear", "tie_rod_outer", "x", "bushing_front", "a long<br>name in two lines"]
+    offsets = label_offsets(points, texts)
+    boxes = _label_boxes(points, texts, offsets)
+    for k, a in enumerate(boxes):
+        assert all(_apart(a, b) for b in boxes[k + 1 :]), (k, boxes)
+        for x, y in points:  # no label covers a joint's marker (10 px about its centre)
+            assert _apart(a, (x - 10, x + 10, y - 10, y + 10)), (k, x, y)
+    assert np.all(np.linalg.norm(offsets, axis=1) <= 105.0 + 1e-9)  # each stays near its joint
+
+
+def test_a_lone_joint_label_sits_beside_it():
+    from hardpoints.report._figures import LABEL_RADII_PX, label_offsets
+
+    (offset,) = label_offsets(np.array([[10.0, 20.0]]), ["strut"])
+    assert np.isclose(np.linalg.norm(offset), LABEL_RADII_PX[0])  # the nearest place: nothing in the way
+    assert label_offsets(np.zeros((0, 2)), []).shape == (0, 2)

@@ -67,12 +67,14 @@ def _lines(text: Any, width: int = LINE) -> str:
     Lines break at spaces (inside a word longer than a line): every character but a space
     turned into a line break is shown.
     """
-    kept = dict(break_on_hyphens=False, expand_tabs=False, replace_whitespace=False)
-    return "<br>".join(_t(line) for line in textwrap.wrap(plain(text), width, **kept)) or _t(text)
+    pieces = textwrap.wrap(
+        plain(text), width, break_on_hyphens=False, expand_tabs=False, replace_whitespace=False
+    )
+    return "<br>".join(_t(line) for line in pieces) or _t(text)
 
 
 def _go():
-    import plotly.graph_objects as go
+    import plotly.graph_objects as go  # type: ignore[import-untyped]
 
     return go
 
@@ -94,41 +96,155 @@ def scene_figure(result: Any, measurement: Any = None) -> Any:
         star = _part_star(go, result, name, points[:-1], colours[name])
         if star is not None:
             figure.add_trace(star)
-    labels = []
+    named = []
     for joint in result.joints:
         for trace in _joint_traces(go, joint):
             figure.add_trace(trace)
         location = _finite_point(joint.location)
         if location is not None:
-            labels.append(
-                dict(
-                    x=location[0],
-                    y=location[1],
-                    z=location[2],
-                    text=_lines(joint.name),
-                    showarrow=False,
-                    yshift=14,
-                    font=dict(size=11, color="#24292f"),
-                )
-            )
+            named.append((location, _lines(joint.name)))
+    ranges = _scene_ranges(figure)
+    points = np.array([location for location, _ in named]).reshape(-1, 3)
+    offsets = label_offsets(_screen_px(points, ranges), [text for _, text in named])
+    annotations = [
+        dict(
+            x=location[0],
+            y=location[1],
+            z=location[2],
+            text=text,
+            showarrow=True,
+            arrowhead=0,
+            arrowwidth=1,
+            arrowcolor="#57606a",
+            standoff=6,
+            ax=float(dx),
+            ay=float(dy),
+            bgcolor="rgba(255, 255, 255, 0.75)",
+            font=dict(size=LABEL_FONT_PX, color="#24292f"),
+        )
+        for (location, text), (dx, dy) in zip(named, offsets)
+    ]
     axis = dict(showbackground=True, backgroundcolor="#f6f8fa", gridcolor="#d0d7de", zerolinecolor="#8c959f")
     figure.update_layout(
         scene=dict(
-            xaxis=dict(title=dict(text="x (mm)"), **axis),
-            yaxis=dict(title=dict(text="y (mm)"), **axis),
-            zaxis=dict(title=dict(text="z (mm)"), **axis),
+            xaxis=dict(title=dict(text="x (mm)"), range=list(ranges[0]), **axis),
+            yaxis=dict(title=dict(text="y (mm)"), range=list(ranges[1]), **axis),
+            zaxis=dict(title=dict(text="z (mm)"), range=list(ranges[2]), **axis),
             aspectmode="data",
-            camera=dict(eye=dict(x=1.6, y=-1.6, z=0.9)),
-            annotations=labels,
+            camera=dict(eye=dict(zip("xyz", EYE))),
+            annotations=annotations,
         ),
-        height=680,
-        margin=dict(l=0, r=0, t=30, b=0),
+        height=SCENE_HEIGHT_PX,
+        margin=dict(l=0, r=0, t=SCENE_TOP_PX, b=0),
         legend=dict(itemsizing="constant", groupclick="toggleitem"),
         font=dict(family=FONT),
         paper_bgcolor="white",
         hoverlabel=dict(font=dict(family=FONT)),
     )
     return figure
+
+
+# ---------------------------------------------------------------------------------- 3D labels
+#: The 3D view's first camera (plotly's scene units, from the centre of the box), its height and top
+#: margin (px): the labels of the joints are laid out for that view.
+EYE = (1.6, -1.6, 0.9)
+SCENE_HEIGHT_PX, SCENE_TOP_PX = 680, 30
+#: Font size of a joint's label (px), and the width of one of its characters, about (px).
+LABEL_FONT_PX, LABEL_CHAR_PX = 11, 6.2
+#: Where a label may go: at these distances (px) from its joint, in these directions.
+LABEL_RADII_PX = (34.0, 52.0, 75.0, 105.0)
+LABEL_DIRECTIONS = 16
+
+
+def _scene_ranges(figure: Any) -> np.ndarray:
+    """The box the 3D view shows (mm, shape (3, 2): min and max of x, y, z): everything drawn, and
+    4% of the largest side beyond it, so that the labels' layout knows the view."""
+    columns = []
+    for trace in figure.data:
+        xyz = [np.asarray(getattr(trace, k), dtype=float).reshape(-1) for k in "xyz"]
+        columns.append(np.stack(xyz, axis=-1))  # None (a gap between lines) reads as NaN
+    points = np.concatenate(columns) if columns else np.zeros((0, 3))
+    points = points[np.isfinite(points).all(axis=-1)]
+    if not len(points):
+        return np.array([[-1.0, 1.0]] * 3)
+    low, high = points.min(axis=0), points.max(axis=0)
+    pad = 0.04 * max(float((high - low).max()), 1.0)
+    return np.stack([low - pad, high + pad], axis=-1)
+
+
+def _screen_px(points: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+    """Where the first camera (:data:`EYE`) shows ``points`` (mm, shape (N, 3)): px, shape (N, 2),
+    right and down, up to a shift.
+
+    plotly's 3D view with ``aspectmode="data"`` scales the box to unit volume about its centre and
+    projects in perspective, 45 degrees of view over the height of the plot.
+    """
+    sides = ranges[:, 1] - ranges[:, 0]
+    q = (points - ranges.mean(axis=1)) / np.cbrt(np.prod(sides))
+    eye = np.array(EYE)
+    forward = -eye / np.linalg.norm(eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    depth = (q - eye) @ forward
+    scale = (SCENE_HEIGHT_PX - SCENE_TOP_PX) / 2 / math.tan(math.pi / 8)
+    return scale * np.stack([q @ right / depth, -(q @ up) / depth], axis=-1)
+
+
+def label_offsets(points_px: np.ndarray, texts: list[str]) -> np.ndarray:
+    """Where to put each joint's label, as offsets from its joint on the screen (px, right and down;
+    shape (N, 2)), so that labels do not cover each other nor other joints.
+
+    Each label is a box of its text; in turn, the joints with most neighbours first, each takes
+    the place among :data:`LABEL_RADII_PX` x :data:`LABEL_DIRECTIONS` that covers the least of the
+    labels placed and of the joints (px^2), nearest first and facing away from the other joints.
+    A leader line joins it to its joint.
+
+    Parameters
+    ----------
+    points_px : ndarray, shape (N, 2)
+        The joints on the screen (px).
+    texts : list of str
+        Their labels (``<br>`` between lines).
+    """
+    n = len(points_px)
+    offsets = np.zeros((n, 2))
+    if not n:
+        return offsets
+    lines = [text.split("<br>") for text in texts]
+    sizes = np.array(
+        [[LABEL_CHAR_PX * max(len(plain(line)) for line in ls) + 6, 15 * len(ls)] for ls in lines]
+    )
+    angles = 2 * np.pi * np.arange(LABEL_DIRECTIONS) / LABEL_DIRECTIONS
+    unit = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+    candidates = (np.array(LABEL_RADII_PX)[:, None, None] * unit).reshape(-1, 2)  # nearest first
+    radii = np.linalg.norm(candidates, axis=-1)
+    marker = np.full((n, 2), 20.0)  # a joint's marker (and its ellipsoid), about
+    distance = np.linalg.norm(points_px[:, None] - points_px[None], axis=-1)
+    crowd = (distance < 80).sum(axis=1)
+    placed_centres, placed_sizes = [points_px], [marker]
+    for k in np.argsort(-crowd, kind="stable"):
+        centres = points_px[k] + candidates  # (C, 2)
+        others = np.concatenate(placed_centres), np.concatenate(placed_sizes)
+        covered = _overlap(centres, sizes[k], *others)
+        away = points_px[k] - points_px.mean(axis=0)
+        facing = candidates @ away / (radii * max(float(np.linalg.norm(away)), 1e-9))
+        score = covered + 0.5 * radii - 8.0 * facing
+        best = int(np.argmin(score))
+        offsets[k] = candidates[best]
+        placed_centres.append(centres[best][None])
+        placed_sizes.append(sizes[k][None])
+    return offsets
+
+
+def _overlap(
+    centres: np.ndarray, size: np.ndarray, others: np.ndarray, other_sizes: np.ndarray
+) -> np.ndarray:
+    """The area (px^2) that boxes of ``size`` (2,) at ``centres`` (C, 2) cover of the boxes
+    ``others`` (K, 2) of ``other_sizes`` (K, 2), summed over them: shape (C,)."""
+    reach = (size + other_sizes) / 2  # (K, 2)
+    gap = reach - np.abs(centres[:, None] - others[None])  # (C, K, 2)
+    return np.clip(gap, 0.0, None).prod(axis=-1).sum(axis=-1)
 
 
 def _part_trace(go: Any, name: str, labels: list[str], points: np.ndarray, colour: str) -> Any:
@@ -211,8 +327,7 @@ def _joint_traces(go: Any, joint: Any) -> list[Any]:
     group = f"joint {_t(joint.name)}"
     traces = []
     location = _finite_point(joint.location)
-    has_point = location is not None
-    if has_point:
+    if location is not None:
         traces.append(
             go.Scatter3d(
                 x=[location[0]],
@@ -228,7 +343,7 @@ def _joint_traces(go: Any, joint: Any) -> list[Any]:
         )
     for label, axis in (("axis", joint.axis), ("axis 2", joint.axis2)):
         axis = _finite_point(axis)
-        if axis is None or not has_point or not np.linalg.norm(axis) > 0:
+        if axis is None or location is None or not np.linalg.norm(axis) > 0:
             continue
         ends = location + np.outer([-AXIS_LINE_MM, AXIS_LINE_MM], axis / np.linalg.norm(axis))
         traces.append(
@@ -245,7 +360,7 @@ def _joint_traces(go: Any, joint: Any) -> list[Any]:
                 hoverinfo="text",
             )
         )
-    shapes = [ellipsoid_of(joint), monte_carlo_ellipsoid_of(joint)] if has_point else []
+    shapes = [ellipsoid_of(joint), monte_carlo_ellipsoid_of(joint)] if location is not None else []
     for shape, opacity in zip(shapes, (0.35, 0.2)):
         if shape is None:
             continue
@@ -396,7 +511,7 @@ def trajectory_figure(result: Any, joint: Any) -> Any | None:
     if trajectory is None:
         return None
     go = _go()
-    from plotly.subplots import make_subplots
+    from plotly.subplots import make_subplots  # type: ignore[import-untyped]
 
     figure = make_subplots(rows=1, cols=3, subplot_titles=[v[0] for v in VIEWS], horizontal_spacing=0.08)
     reference = result.reference_load_case
@@ -447,7 +562,7 @@ def trajectory_figure(result: Any, joint: Any) -> Any | None:
         ):
             if not which.any():
                 continue
-            if long:  # a sweep: small points, one hover template (the JSON stays small)
+            if hover is None:  # a sweep: small points, one hover template (the JSON stays small)
                 shown_as = dict(
                     marker=dict(size=3, color=colour),
                     text=labels[which],

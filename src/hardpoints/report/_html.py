@@ -32,7 +32,7 @@ body {
   color: var(--fg);
   margin: 0 auto;
   max-width: 1640px;
-  padding: 24px 32px 48px;
+  padding: 24px 24px 48px;
   line-height: 1.45;
 }
 h1 { font-size: 26px; margin: 0 0 4px; }
@@ -54,12 +54,16 @@ dl.facts dt { color: var(--muted); }
 dl.facts dd { margin: 0; }
 table { border-collapse: collapse; width: 100%; font-size: 13px; }
 th, td {
-  padding: 6px 8px;
+  padding: 6px 5px;
   border-bottom: 1px solid var(--line);
   text-align: left;
   vertical-align: top;
 }
 th { background: var(--bg); position: sticky; top: 0; }
+/* a table wider than its box scrolls inside it, the joint's name staying in view on the left */
+#joint-table td:first-child, #joint-table th:first-child { position: sticky; left: 0; z-index: 1; }
+#joint-table td:first-child { background: white; }
+#joint-table tr.flagged td:first-child { background: #fff1f0; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 td.vec {
   font-family: ui-monospace, SFMono-Regular, Menlo, Consolas, monospace;
@@ -71,7 +75,7 @@ tr.flagged td { background: #fff1f0; }
 .no { color: var(--flag); font-weight: 700; }
 .figure { border: 1px solid var(--line); border-radius: 6px; margin: 12px 0; padding: 4px; }
 .table-wrap { overflow-x: auto; }
-td.wrap { text-align: right; font-variant-numeric: tabular-nums; min-width: 9em; }
+td.wrap { text-align: right; font-variant-numeric: tabular-nums; min-width: 6.5em; }
 footer { margin-top: 40px; color: var(--muted); font-size: 12.5px; }
 """
 
@@ -85,7 +89,7 @@ def report_html(result: Any, measurement: Any = None) -> str:
     measurement : hardpoints.Measurement, optional
         Supplies the parts' reference marks when the result has none (an older result file).
     """
-    import plotly.io as pio
+    import plotly.io as pio  # type: ignore[import-untyped]
 
     from ._figures import residual_figure, scene_figure, trajectory_figure
 
@@ -247,7 +251,7 @@ def _summary_html(summary: Summary) -> str:
 
 TABLE_COLUMNS = (
     ("joint", "", "name"),
-    ("type", "", "type"),
+    ("type", "words", "type"),
     ("S1", "", "s1"),
     ("S2", "", "s2"),
     ("x (mm)", "num", 0),
@@ -271,6 +275,13 @@ def _cell(row: JointRow, key: str | int) -> str:
     return row.location[key] if isinstance(key, int) else getattr(row, key)
 
 
+def _td(text: str, cls: str) -> str:
+    """One cell: ``words`` may break after an underscore (``spherical_translational``)."""
+    if cls == "words":
+        return "<td>" + "_<wbr>".join(escape(piece) for piece in text.split("_")) + "</td>"
+    return f"<td class='{cls}'>{escape(text)}</td>" if cls else f"<td>{escape(text)}</td>"
+
+
 def _table_html(rows: list[JointRow]) -> str:
     columns = [
         column
@@ -281,12 +292,7 @@ def _table_html(rows: list[JointRow]) -> str:
     body = []
     for row in rows:
         verdict = "<span class='yes'>yes</span>" if row.determined else "<span class='no'>NO</span>"
-        tds = "".join(
-            f"<td class='{cls}'>{escape(_cell(row, key))}</td>"
-            if cls
-            else f"<td>{escape(_cell(row, key))}</td>"
-            for _, cls, key in columns
-        )
+        tds = "".join(_td(_cell(row, key), cls) for _, cls, key in columns)
         flagged = "" if row.determined else " class='flagged'"
         body.append(f"<tr data-joint='{escape(row.name)}'{flagged}>{tds}<td>{verdict}</td></tr>")
     notes = "".join(
