@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, NoReturn
 
 import typer
 
@@ -304,8 +304,9 @@ def report_command(
             stdout=("--output",),
         )
         target = outputs["--output"]
-        kind = format if format is not None else ("html" if target.is_stdout else None)
-        kind = _report_format(output, kind)
+        kind = _report_format(
+            output, format if format is not None else ("html" if target.is_stdout else None)
+        )
         result = io.read_result(result_path)
         from .report import report_html, report_png
 
@@ -404,7 +405,7 @@ def simulate(
     except HardpointsError as error:
         failed = getattr(error, "failed_load_cases", ())
         if failed and not skip_failed and len(failed) < len(forces or [0]) * len(travels or [0]):
-            error = f"{error} (--skip-failed leaves them out)"
+            _fail(f"{error} (--skip-failed leaves them out)")
         _fail(error)
     if not quiet:
         print(
@@ -747,8 +748,8 @@ def batch_command(
     _warn(notes)
     if summary.failed:
         for outcome in summary.failed:
-            error = outcome.error or "failed"
-            shown = error if error.startswith(outcome.input) else f"{outcome.input}: {error}"
+            message = outcome.error or "failed"
+            shown = message if message.startswith(outcome.input) else f"{outcome.input}: {message}"
             print(f"hardpoints: error: {shown}", file=sys.stderr)
         print(
             f"hardpoints: error: {len(summary.failed)} of {len(summary.outcomes)} inputs failed; see "
@@ -940,7 +941,7 @@ def _sidecar_of(output: str | None) -> Path | None:
     return sidecar_path(output)
 
 
-def _report_format(path: Path, format: str | None = None) -> str:
+def _report_format(path: str | Path, format: str | None = None) -> str:
     """The report format: ``format`` if given, else from the suffix; checked before any work."""
     from .report import check_format, format_for_path
 
@@ -949,7 +950,7 @@ def _report_format(path: Path, format: str | None = None) -> str:
     return kind
 
 
-def _fail(error: object) -> None:
+def _fail(error: object) -> NoReturn:
     message = " ".join(str(error).split())
     print(f"hardpoints: error: {message}", file=sys.stderr)
     raise typer.Exit(EXIT_BAD_INPUT)
