@@ -400,7 +400,9 @@ def remove_leftovers(folder: str | os.PathLike[str]) -> list[Path]:
     now = time.time()
     try:
         with os.scandir(folder) as entries:
-            candidates = [(entry, _LEFTOVER.fullmatch(entry.name)) for entry in entries]
+            candidates = [
+                (entry, _LEFTOVER.fullmatch(entry.name)) for entry in entries if entry.name[0] == "."
+            ]
     except OSError:
         return removed
     for entry, match in candidates:
