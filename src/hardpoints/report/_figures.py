@@ -74,7 +74,7 @@ def _lines(text: Any, width: int = LINE) -> str:
 
 
 def _go():
-    import plotly.graph_objects as go  # type: ignore[import-untyped]
+    import plotly.graph_objects as go
 
     return go
 
@@ -511,7 +511,7 @@ def trajectory_figure(result: Any, joint: Any) -> Any | None:
     if trajectory is None:
         return None
     go = _go()
-    from plotly.subplots import make_subplots  # type: ignore[import-untyped]
+    from plotly.subplots import make_subplots
 
     figure = make_subplots(rows=1, cols=3, subplot_titles=[v[0] for v in VIEWS], horizontal_spacing=0.08)
     reference = result.reference_load_case

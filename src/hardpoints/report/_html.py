@@ -89,7 +89,7 @@ def report_html(result: Any, measurement: Any = None) -> str:
     measurement : hardpoints.Measurement, optional
         Supplies the parts' reference marks when the result has none (an older result file).
     """
-    import plotly.io as pio  # type: ignore[import-untyped]
+    import plotly.io as pio
 
     from ._figures import residual_figure, scene_figure, trajectory_figure
 
