@@ -248,7 +248,7 @@ def _result_bytes(path) -> bytes:
 
 @pytest.mark.parametrize("order", ["shuffled", "sorted by part and mark"])
 def test_the_result_does_not_depend_on_the_order_of_the_rows(tmp_path, order):
-    # before the marks were sorted on reading, reordered rows moved the strut by up to 5e-8 mm
+    # before the marks were sorted on reading, reordered rows moved the weakly determined strut
     header, *rows = (EXAMPLE / "marks.csv").read_text().splitlines()
     if order == "shuffled":
         permutation = np.random.default_rng(11).permutation(len(rows)).tolist()
