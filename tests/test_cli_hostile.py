@@ -5,6 +5,7 @@ Reader-specific cases (malformed CSV and IGES files) are in ``tests/io/test_csv_
 ``tests/io/test_iges_hostile.py``.
 """
 
+import io
 import json
 import re
 import shutil
@@ -200,6 +201,23 @@ def test_help_shows_flags_as_switches_and_the_exit_codes(cli):
     assert "-q, --quiet " in out.stdout and "<bool>" not in out.stdout
     assert "2 usage error; 3 a joint not determined by the data; 70 internal" in " ".join(out.stdout.split())
     assert "'-': standard output" in " ".join(out.stdout.split())
+
+
+def _commands() -> list[str]:
+    import typer.main
+
+    from hardpoints.cli import app
+
+    return sorted(typer.main.get_command(app).commands)
+
+
+@pytest.mark.parametrize("command", ["", *_commands()])
+def test_h_is_help_for_the_app_and_every_command(cli, command):
+    words = [command] if command else []
+    long, short = cli(*words, "--help"), cli(*words, "-h")
+    assert short.code == long.code == 0
+    assert short.stdout == long.stdout and short.stderr == long.stderr == ""
+    assert "-h, --help " in short.stdout
 
 
 # ------------------------------------------------------------------ mechanism and result files
@@ -415,6 +433,46 @@ def test_simulate_refuses_absurd_loads_in_one_line(cli, work, snapshot):
 
 
 @pytest.mark.parametrize(
+    ("options", "fragment"),
+    [
+        (("--fz", "1000,,2000"), "item 2 of 3 is empty; expected finite numbers separated by commas"),
+        (("--fz", "1000,2000,"), "item 3 of 3 is empty"),
+        (("--rack", ",40"), "item 1 of 2 is empty"),
+        (("--rack", "-40, ,40"), "item 2 of 3 is empty"),
+        (("--rack", ""), "the whole value is empty"),
+        (("--fz", "1000,heavy"), "expected finite numbers separated by commas"),
+        (("--fz", "1000,heavy"), "e.g. --fz 1000,4000,7000; item 2, 'heavy', is not one"),
+        (("--rack", "0,inf"), "e.g. --rack -40,0,40; item 2, 'inf', is not one"),
+    ],
+)
+def test_simulate_refuses_a_load_list_with_an_empty_or_bad_item(cli, work, snapshot, options, fragment):
+    before = snapshot(work)
+    out = cli("simulate", "mcpherson", "-o", "m.csv", *options)
+    assert out.code == 2
+    out.one_line_error(f"Invalid value for '{options[0]}': '{options[1]}': ", fragment)
+    out.one_line_error("(see hardpoints simulate --help)")
+    assert snapshot(work) == before
+
+
+@pytest.mark.parametrize("name", ["model.toml", "marks.txt", "marks.json", "run.v2"])
+def test_simulate_refuses_an_output_that_is_neither_csv_nor_iges(cli, work, snapshot, name):
+    before = snapshot(work)
+    out = cli("simulate", "mcpherson", "-o", name)
+    assert out.code == 1
+    stem = name.rsplit(".", 1)[0]
+    out.one_line_error(f"cannot write {name}: ", "written as .csv or .igs/.iges", f"e.g. {stem}.csv")
+    assert snapshot(work) == before
+
+
+@pytest.mark.parametrize(("name", "written"), [("m", "m.csv"), ("m.CSV", "m.csv"), ("m.iges", "m.iges")])
+def test_simulate_takes_csv_iges_or_no_suffix(cli, work, name, written):
+    out = cli("simulate", "mcpherson-rigid", "-q", "--fz", "1000,4000", "-o", name)
+    assert out.code == 0, out.stderr
+    stem = name.rsplit(".", 1)[0]
+    assert {p.name for p in work.iterdir()} >= {written, f"{stem}.truth.json", f"{stem}.mechanism.toml"}
+
+
+@pytest.mark.parametrize(
     ("old", "new", "fragment"),
     [
         (
@@ -437,4 +495,155 @@ def test_a_hostile_model_file_is_one_line(cli, work, snapshot, old, new, fragmen
     out = cli("simulate", "corner.toml", "-o", "m.csv")
     assert out.code == 1
     out.one_line_error("corner.toml", fragment)
+    assert snapshot(work) == before
+
+
+SLOW_WRITE = """
+import os, sys, time
+real_fsync, calls = os.fsync, []
+def fsync(fd):  # the second temporary file (the report) is written: say so, and wait to be killed
+    calls.append(fd)
+    real_fsync(fd)
+    if len(calls) == 2:
+        open(sys.argv[1], "w").close()
+        time.sleep(600)
+os.fsync = fsync
+from hardpoints.cli import main
+main(sys.argv[2:])
+"""
+
+
+def test_a_run_killed_while_writing_leaves_nothing_behind_the_next_run(work):
+    # kill -9 cannot be caught: the killed run leaves its temporary file (a 5 MB report); the next
+    # run into the folder removes it, and writes its own outputs whole
+    options = (*IDENTIFY, "-q", "-o", "r.json", "--report", "r.html")
+    ready = work.parent / f"{work.name}.writing"
+    killed = subprocess.Popen(
+        [sys.executable, "-c", SLOW_WRITE, str(ready), *options], stderr=subprocess.PIPE
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not ready.exists():
+            assert killed.poll() is None, killed.stderr.read()
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        killed.send_signal(signal.SIGKILL)
+        killed.wait(timeout=30)
+    finally:
+        killed.kill()
+        killed.wait()
+    hidden = sorted(p for p in work.iterdir() if p.name.startswith("."))
+    assert [p.name[:8] for p in hidden] == [".r.html.", ".r.json."], hidden
+    assert all(p.name.endswith(".tmp") for p in hidden) and hidden[0].stat().st_size > 1e6
+    assert not (work / "r.json").exists()  # the set of outputs is all or nothing
+    done = subprocess.run([sys.executable, "-m", "hardpoints", *options], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in work.iterdir()) == ["marks.csv", "mechanism.toml", "r.html", "r.json"]
+    assert json.loads((work / "r.json").read_text())["schema"] == "hardpoints.result/2"
+    assert (work / "r.html").read_text().rstrip().endswith("</html>")
+
+
+# ------------------------------------------------------------------ the measurement from standard input
+def _stdin(monkeypatch, data: bytes) -> None:
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(data), encoding="utf-8"))
+
+
+def _without_source(path: Path) -> dict:
+    document = json.loads(path.read_text())
+    return {**document, "source": None}
+
+
+def test_identify_reads_a_csv_from_standard_input_as_from_the_file(cli, work):
+    piped = subprocess.run(
+        [sys.executable, "-m", "hardpoints", "identify", "-", "--format", "csv", "-m", "mechanism.toml"]
+        + ["-q", "-o", "piped.json"],
+        input=(work / "marks.csv").read_bytes(),
+        capture_output=True,
+    )
+    assert piped.returncode == 0, piped.stderr
+    assert cli(*IDENTIFY, "-q", "-o", "file.json").code == 0
+    assert json.loads((work / "piped.json").read_text())["source"] == "<stdin>"
+    assert _without_source(work / "piped.json") == _without_source(work / "file.json")
+
+
+def test_identify_reads_one_iges_file_from_standard_input(cli, work, monkeypatch):
+    hp.write_measurement_iges(hp.read_measurement("marks.csv"), work / "all.igs", layout="one-file")
+    _stdin(monkeypatch, (work / "all.igs").read_bytes())
+    assert (
+        cli("identify", "-", "--format", "iges", "-m", "mechanism.toml", "-q", "-o", "piped.json").code == 0
+    )
+    assert cli("identify", "all.igs", "-m", "mechanism.toml", "-q", "-o", "file.json").code == 0
+    assert _without_source(work / "piped.json") == _without_source(work / "file.json")
+
+
+@pytest.mark.parametrize(
+    ("command", "options", "fragments"),
+    [
+        (IDENTIFY[:1], ("-",), ("Invalid value for '-'", "give --format csv or --format iges")),
+        (IDENTIFY[:1], ("-", "--format", "c3d"), ("'c3d': C3D is read from its .c3d file", "csv or iges")),
+        (IDENTIFY[:1], ("-", "--format", "CSV"), ("'CSV': expected csv or iges",)),
+        (IDENTIFY[:1], ("-", "marks.csv", "--format", "csv"), ("- (standard input)", "given alone")),
+        (
+            IDENTIFY[:1],
+            ("marks.csv", "--format", "csv"),
+            ("format of a measurement read from standard input",),
+        ),
+        (
+            IDENTIFY[:1],
+            ("-", "--format", "csv", "--every", "2"),
+            ("'--every'", "standard input is read as CSV"),
+        ),
+        (("fit",), ("-",), ("give --format csv or --format iges",)),
+    ],
+)
+def test_standard_input_without_a_format_is_a_usage_error(
+    cli, work, snapshot, monkeypatch, command, options, fragments
+):
+    _stdin(monkeypatch, (work / "marks.csv").read_bytes())
+    before = snapshot(work)
+    rest = (
+        ("-m", "mechanism.toml")
+        if command == ("identify",)
+        else ("--model", "mcpherson", "--inputs", "l.csv")
+    )
+    out = cli(*command, *options, *rest)
+    assert out.code == 2
+    out.one_line_error(*fragments, f"(see hardpoints {command[0]} --help)")
+    assert snapshot(work) == before
+
+
+@pytest.mark.parametrize("command", ["identify", "fit"])
+def test_an_error_in_standard_input_names_it_and_the_line(cli, work, snapshot, monkeypatch, command):
+    rows = (work / "marks.csv").read_text().splitlines()
+    rows[5] = rows[5].replace(".", ",", 1)  # a decimal comma on line 6
+    _stdin(monkeypatch, "\n".join(rows).encode() + b"\n")
+    before = snapshot(work)
+    rest = (
+        ("-m", "mechanism.toml") if command == "identify" else ("--model", "mcpherson", "--inputs", "l.csv")
+    )
+    out = cli(command, "-", "--format", "csv", *rest, "-o", "r.json")
+    assert out.code == 1
+    out.one_line_error("<stdin>: line 6: 7 fields, the header has 6", "decimal separator must be '.'")
+    assert snapshot(work) == before
+
+
+def test_an_output_that_is_the_file_standard_input_reads_is_refused(work, snapshot):
+    # `identify - --format csv -o marks.csv < marks.csv`: the output would replace the input
+    (work / "other.csv").symlink_to("marks.csv")
+    before = snapshot(work)
+    for output in ("marks.csv", "./other.csv"):
+        with (work / "marks.csv").open("rb") as stdin:
+            done = subprocess.run(
+                [sys.executable, "-m", "hardpoints", *IDENTIFY[:1], "-", "--format", "csv", *IDENTIFY[2:]]
+                + ["-o", output],
+                stdin=stdin,
+                capture_output=True,
+                text=True,
+            )
+        assert done.returncode == 1
+        assert done.stderr.count("\n") == 1, done.stderr
+        assert (
+            f"--output {output.removeprefix('./')} is the measurement, read from standard input"
+            in done.stderr
+        )
     assert snapshot(work) == before

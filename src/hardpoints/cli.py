@@ -15,11 +15,11 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, NoReturn
 
 import typer
 
-from .errors import HardpointsError
+from .errors import HardpointsError, InputError
 
 #: Exit status for bad input (any HardpointsError).
 EXIT_BAD_INPUT = 1
@@ -39,11 +39,22 @@ EXIT_CODES_HELP = (
 
 app = typer.Typer(
     add_completion=False,
+    context_settings={"help_option_names": ["-h", "--help"]},  # inherited by every command
     rich_markup_mode=None,
     invoke_without_command=True,
     pretty_exceptions_enable=False,
     help="Recover the joints of an assembled mechanism (a car suspension) from CMM measurements. Units: mm. "
     + EXIT_CODES_HELP,
+)
+
+
+#: The measurement argument that stands for standard input, and how messages name it.
+STDIN, STDIN_NAME = "-", "<stdin>"
+
+_FORMAT_OPTION = typer.Option(
+    "--format",
+    help="The format of a measurement read from standard input (-): csv, or iges (one file holding every "
+    "load case). A file's format comes from its suffix.",
 )
 
 
@@ -71,11 +82,11 @@ def _main(
 @app.command(epilog=EXIT_CODES_HELP)
 def identify(
     measurements: Annotated[
-        list[Path],
+        list[str],
         typer.Argument(
             help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm), one .c3d file (optical "
             "tracking: every frame a load case), or IGES: one .igs file holding every load case, one .igs "
-            "file per load case, a directory or a pattern.",
+            "file per load case, a directory or a pattern; '-': standard input, with --format.",
             show_default=False,
         ),
     ],
@@ -103,6 +114,7 @@ def identify(
     label_map: Annotated[
         Path | None, typer.Option("--label-map", help="IGES: a CSV label,part,mark naming the points.")
     ] = None,
+    measurement_format: Annotated[str | None, _FORMAT_OPTION] = None,
     reference: Annotated[
         str | None,
         typer.Option(
@@ -174,9 +186,12 @@ def identify(
         raise typer.BadParameter(
             f"{unknown_labels!r}: expected error or ignore", param_hint="'--unknown-labels'"
         )
+    from_stdin = _from_stdin(measurements, measurement_format)
     try:
         c3d = _is_c3d(
-            measurements, {"--frames": frames, "--every": every, "--unknown-labels": unknown_labels}
+            measurements,
+            {"--frames": frames, "--every": every, "--unknown-labels": unknown_labels},
+            measurement_format if from_stdin else None,
         )
         outputs = io.check_outputs(
             {
@@ -187,22 +202,27 @@ def identify(
                 "--report": report,
             },
             {
-                "the measurement": io.measurement_files(measurements),
+                "the measurement": [] if from_stdin else io.measurement_files(measurements),
                 "the mechanism file": mechanism,
                 "the label map": label_map,
             },
             stdout=("--output", "--csv"),
+            stdin="the measurement" if from_stdin else None,
         )
         report_format = _report_format(report) if report is not None else None
         mech = read_mechanism(mechanism)
         labels = io.read_label_map_csv(label_map) if label_map is not None else None
-        c3d_options = {"unknown_labels": unknown_labels, "frames": frame_range, "every": every}
         m = io.read_measurement(
-            measurements,
+            _stdin() if from_stdin else measurements,
             reference=reference,
             part_numbers=mech.part_numbers,
             label_map=labels,
-            **({"marker_sets": mech.marker_sets or None, **c3d_options} if c3d else {}),
+            marker_sets=(mech.marker_sets or None) if c3d else None,
+            unknown_labels=unknown_labels,
+            frames=frame_range,
+            every=every,
+            format=measurement_format if from_stdin else None,
+            name=STDIN_NAME if from_stdin else None,
         )
         from .progress import progress_callback
 
@@ -284,8 +304,9 @@ def report_command(
             stdout=("--output",),
         )
         target = outputs["--output"]
-        kind = format if format is not None else ("html" if target.is_stdout else None)
-        kind = _report_format(output, kind)
+        kind = _report_format(
+            output, format if format is not None else ("html" if target.is_stdout else None)
+        )
         result = io.read_result(result_path)
         from .report import report_html, report_png
 
@@ -313,8 +334,8 @@ def simulate(
         typer.Option(
             "--output",
             "-o",
-            help="Measurement to write: marks.csv or marks.igs (beside it: marks.truth.json, "
-            "marks.mechanism.toml).",
+            help="Measurement to write: marks.csv or marks.igs (.csv, .igs or .iges: the suffix chooses the "
+            "format; none: .csv), and beside it marks.truth.json, marks.mechanism.toml.",
         ),
     ] = "marks.csv",
     fz: Annotated[
@@ -384,7 +405,7 @@ def simulate(
     except HardpointsError as error:
         failed = getattr(error, "failed_load_cases", ())
         if failed and not skip_failed and len(failed) < len(forces or [0]) * len(travels or [0]):
-            error = f"{error} (--skip-failed leaves them out)"
+            _fail(f"{error} (--skip-failed leaves them out)")
         _fail(error)
     if not quiet:
         print(
@@ -400,10 +421,10 @@ def simulate(
 @app.command("fit", epilog=EXIT_CODES_HELP)
 def fit_command(
     measurements: Annotated[
-        list[Path],
+        list[str],
         typer.Argument(
             help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm), one .c3d file (labels "
-            "part.mark) or IGES files, as for identify.",
+            "part.mark) or IGES files, as for identify; '-': standard input, with --format.",
             show_default=False,
         ),
     ],
@@ -426,6 +447,7 @@ def fit_command(
     reference: Annotated[
         str | None, typer.Option("--reference", help="Reference load case (default: the first in the file).")
     ] = None,
+    measurement_format: Annotated[str | None, _FORMAT_OPTION] = None,
     noise_mm: Annotated[
         float | None,
         typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated from the residuals)."),
@@ -455,19 +477,26 @@ def fit_command(
     from .progress import progress_callback
 
     _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
+    from_stdin = _from_stdin(measurements, measurement_format)
     try:
         model_file = Path(model) if Path(model).is_file() else None
         outputs = io.check_outputs(
             {"--output": output, "--model-out": model_out},
             {
-                "the measurement": io.measurement_files(measurements),
+                "the measurement": [] if from_stdin else io.measurement_files(measurements),
                 "the model file": model_file,
                 "the loads file": inputs,
             },
             stdout=("--output",),
+            stdin="the measurement" if from_stdin else None,
         )
         start = sim.load_model(model)
-        m = io.read_measurement(measurements, reference=reference)
+        m = io.read_measurement(
+            _stdin() if from_stdin else measurements,
+            reference=reference,
+            format=measurement_format if from_stdin else None,
+            name=STDIN_NAME if from_stdin else None,
+        )
         loads = io.read_loads(inputs)
         with progress_callback("Fitting", enabled=not quiet) as tick:
             result = run_fit(m, start, loads, noise_mm=noise_mm, max_iterations=max_iterations, progress=tick)
@@ -719,8 +748,8 @@ def batch_command(
     _warn(notes)
     if summary.failed:
         for outcome in summary.failed:
-            error = outcome.error or "failed"
-            shown = error if error.startswith(outcome.input) else f"{outcome.input}: {error}"
+            message = outcome.error or "failed"
+            shown = message if message.startswith(outcome.input) else f"{outcome.input}: {message}"
             print(f"hardpoints: error: {shown}", file=sys.stderr)
         print(
             f"hardpoints: error: {len(summary.failed)} of {len(summary.outcomes)} inputs failed; see "
@@ -801,18 +830,31 @@ def _check_option(value: float | None, option: str, **limits: Any) -> None:
         raise typer.BadParameter(str(error).removeprefix(f"{option} = "), param_hint=f"'{option}'") from None
 
 
+#: An example value of each comma-separated option, for its messages.
+_LIST_EXAMPLES = {"--fz": "1000,4000,7000", "--rack": "-40,0,40"}
+
+
 def _numbers(text: str | None, option: str) -> list[float] | None:
+    """A comma-separated option (``--fz 1000,4000``) as numbers; a one-line usage error naming the
+    option and the item at fault (an empty one, as in ``1000,,4000``, included)."""
     if text is None:
         return None
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        values = []
-    if not values or not all(math.isfinite(v) for v in values):
-        raise typer.BadParameter(
-            f"{text!r}: expected finite numbers separated by commas, e.g. {option} 1000,4000,7000",
-            param_hint=f"'{option}'",
-        )
+    items = text.split(",")
+    expected = f"expected finite numbers separated by commas, e.g. {option} {_LIST_EXAMPLES[option]}"
+    values = []
+    for k, item in enumerate(items, 1):
+        if not item.strip():
+            where = "the whole value" if len(items) == 1 else f"item {k} of {len(items)}"
+            raise typer.BadParameter(f"{text!r}: {where} is empty; {expected}", param_hint=f"'{option}'")
+        try:
+            value = float(item)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value):
+            raise typer.BadParameter(
+                f"{text!r}: {expected}; item {k}, {item.strip()!r}, is not one", param_hint=f"'{option}'"
+            )
+        values.append(value)
     return values
 
 
@@ -832,17 +874,61 @@ def _frame_range(text: str | None) -> tuple[int | None, int | None] | None:
     return a, b
 
 
-def _is_c3d(measurements: list[Path], c3d_options: dict[str, Any]) -> bool:
+def _from_stdin(measurements: list[str], format: str | None) -> bool:
+    """True when the measurement is ``-``, standard input; usage errors for ``-`` without ``--format``
+    (a stream has no suffix), ``-`` beside files, and ``--format`` without ``-``."""
+    from .io import STREAM_FORMATS
+
+    if STDIN not in measurements:
+        if format is not None:
+            raise typer.BadParameter(
+                f"{format!r}: --format is the format of a measurement read from standard input (-); a file's "
+                "format comes from its suffix (.csv, .c3d, .igs)",
+                param_hint="'--format'",
+            )
+        return False
+    if len(measurements) > 1:
+        raise typer.BadParameter(
+            "- (standard input) holds a whole measurement and is given alone, without files",
+            param_hint="'MEASUREMENTS...'",
+        )
+    choices = " or ".join(f"--format {kind}" for kind in STREAM_FORMATS)
+    if format is None:
+        raise typer.BadParameter(
+            "the measurement is read from standard input, which has no suffix to tell its format: give "
+            + choices,
+            param_hint="'-'",
+        )
+    if format not in STREAM_FORMATS:
+        why = "C3D is read from its .c3d file, not from standard input" if format.lower() == "c3d" else ""
+        raise typer.BadParameter(
+            f"{format!r}: {why + '; ' if why else ''}expected {' or '.join(STREAM_FORMATS)}",
+            param_hint="'--format'",
+        )
+    return True
+
+
+def _stdin() -> Any:
+    """Standard input as bytes (its buffer), or as text if it has none; bad input if it is closed."""
+    if sys.stdin is None:
+        raise InputError(f"{STDIN_NAME}: standard input is closed; give the measurement file instead of -")
+    return getattr(sys.stdin, "buffer", sys.stdin)
+
+
+def _is_c3d(measurements: list[str], c3d_options: dict[str, Any], stdin_format: str | None = None) -> bool:
     """True for a .c3d measurement; a usage error for a C3D option given with another format."""
     from .io import measurement_format
 
-    if measurement_format(measurements) == "c3d":
+    if stdin_format is None and measurement_format(measurements) == "c3d":
         return True
     given = next((option for option, value in c3d_options.items() if value is not None), None)
     if given is not None:
-        raise typer.BadParameter(
-            f"applies to C3D input (.c3d); {measurements[0]} is not a C3D file", param_hint=f"'{given}'"
+        what = (
+            f"standard input is read as {stdin_format.upper()}"
+            if stdin_format
+            else (f"{measurements[0]} is not a C3D file")
         )
+        raise typer.BadParameter(f"applies to C3D input (.c3d); {what}", param_hint=f"'{given}'")
     return False
 
 
@@ -855,7 +941,7 @@ def _sidecar_of(output: str | None) -> Path | None:
     return sidecar_path(output)
 
 
-def _report_format(path: Path, format: str | None = None) -> str:
+def _report_format(path: str | Path, format: str | None = None) -> str:
     """The report format: ``format`` if given, else from the suffix; checked before any work."""
     from .report import check_format, format_for_path
 
@@ -864,7 +950,7 @@ def _report_format(path: Path, format: str | None = None) -> str:
     return kind
 
 
-def _fail(error: object) -> None:
+def _fail(error: object) -> NoReturn:
     message = " ".join(str(error).split())
     print(f"hardpoints: error: {message}", file=sys.stderr)
     raise typer.Exit(EXIT_BAD_INPUT)

@@ -32,9 +32,14 @@ What is read
   (``12,5``, also quoted), ``inf``, ``1_000``, full-width digits, a no-break space, a unit
   (``12mm``), ``-nan``, a line break inside a quoted number. A coordinate beyond
   :data:`~hardpoints.measurement.MAX_COORDINATE_MM` (1 km; ``1e400`` included) is an error.
-- One row per (load_case, part, mark): a second one is an error naming both lines. Load cases,
-  parts and the marks of each part keep the order in which they first appear
-  (:meth:`Measurement.from_records <hardpoints.measurement.Measurement.from_records>`).
+- One row per (load_case, part, mark): a second one is an error naming both lines.
+- The rows may come in any order. Load cases keep the order in which they first appear (the
+  order of a sweep as measured, which the result's per-load-case arrays and trajectories
+  follow); parts, and the marks of each part, are put in natural order (:func:`label_order`:
+  ``m2`` before ``m10``, case ignored), so that the order of the rows changes nothing, not a
+  bit of the result, as long as the load cases first appear in the same order. The order of
+  the load cases is the one order the result depends on (in its last bits: sums run over the
+  load cases in that order); the reference is the first load case unless one is named.
 
 What is refused as a whole file: a missing file, a directory, an unreadable file, an empty file
 (or one of white space), a header without data rows, UTF-16 text, a ZIP archive (an ``.xlsx``
@@ -69,7 +74,7 @@ import itertools
 import os
 import re
 from pathlib import Path
-from typing import BinaryIO, NoReturn
+from typing import BinaryIO, NoReturn, TextIO, cast
 
 import numpy as np
 
@@ -77,7 +82,7 @@ from ..errors import InputError, MeasurementError
 from ..measurement import MAX_COORDINATE_MM, Measurement
 from ._atomic import atomic_write_text
 
-__all__ = ["read_measurement_csv", "write_measurement_csv", "measurement_csv_text", "COLUMNS"]
+__all__ = ["read_measurement_csv", "write_measurement_csv", "measurement_csv_text", "label_order", "COLUMNS"]
 
 COLUMNS = ("load_case", "part", "mark", "x", "y", "z")
 
@@ -123,32 +128,50 @@ _SIGNATURES = (
 )
 
 
-def read_measurement_csv(path: str | os.PathLike[str], *, reference: str | None = None) -> Measurement:
+def read_measurement_csv(
+    path: str | os.PathLike[str] | BinaryIO | TextIO,
+    *,
+    reference: str | None = None,
+    name: str | None = None,
+) -> Measurement:
     """Read a measurement CSV file (see the module documentation for what is accepted).
 
     Parameters
     ----------
-    path : path-like
+    path : path-like or readable stream
         The CSV file: a header naming ``load_case,part,mark,x,y,z`` (any order, extra columns
-        ignored), then one row per mark per load case, coordinates in mm.
+        ignored), then one row per mark per load case, coordinates in mm. Or an open stream
+        (standard input): binary (``sys.stdin.buffer``), read as a file is, or text (its own
+        decoding and line-end translation apply), read to its end and not closed.
     reference : str, optional
         Reference load case label; default (None or ``""``): the first load case of the file.
+    name : str, optional
+        How messages and :attr:`Measurement.source` name a stream (``"<stdin>"``); default: its
+        ``name`` if it is text, else ``"<stream>"``. Not given with a path.
 
     Returns
     -------
     Measurement
-        ``points`` of shape (L, P, M, 3) in mm, NaN where a mark was not measured; load cases,
-        parts and marks in the order in which they first appear.
+        ``points`` of shape (L, P, M, 3) in mm, NaN where a mark was not measured; load cases in
+        the order in which they first appear, parts and the marks of each part in natural order
+        (:func:`label_order`).
 
     Raises
     ------
     InputError
         A missing, unreadable or empty file, a malformed header or row, a coordinate that is not a
         plain decimal number or lies beyond 1 km, a duplicated (load_case, part, mark), an unknown
-        reference: the message names the file and the line and says how to fix it.
+        reference: the message names the file (or the stream) and the line and says how to fix it.
     """
-    path = Path(path)
-    table = _Table(path)
+    if hasattr(path, "read"):
+        stream = cast("BinaryIO | TextIO", path)
+        table = _Table(name if name is not None else _stream_name(stream))
+        table.read(_as_binary(stream))
+        return table.measurement(reference)
+    if name is not None:
+        raise TypeError("read_measurement_csv: name is for a stream; a file is named by its path")
+    path = Path(cast("str | os.PathLike[str]", path))
+    table = _Table(str(path))
     with _open(path) as handle:
         table.read(handle)
     return table.measurement(reference)
@@ -221,6 +244,31 @@ def _label_cell(label: str, what: str) -> str:
 
 
 # ---------------------------------------------------------------------------------- reading
+def _stream_name(stream: BinaryIO | TextIO) -> str:
+    name = getattr(stream, "name", None)
+    return name if isinstance(name, str) and name else "<stream>"
+
+
+class _EncodedText:
+    """A text stream read as the UTF-8 bytes of its text, for :meth:`_Table.read`."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+
+    def read(self, size: int) -> bytes:
+        return self.stream.read(size).encode("utf-8", "surrogateescape")
+
+    def fileno(self) -> int:
+        raise OSError("a text stream: its size in bytes is not known")
+
+
+def _as_binary(stream: BinaryIO | TextIO) -> BinaryIO:
+    """``stream`` as a source of bytes: itself if binary, its text encoded as UTF-8 if text."""
+    if isinstance(stream.read(0), str):
+        return cast(BinaryIO, _EncodedText(cast(TextIO, stream)))
+    return cast(BinaryIO, stream)
+
+
 def _open(path: Path) -> BinaryIO:
     try:
         return open(path, "rb")
@@ -251,8 +299,8 @@ class _Table:
     the current block, waiting to be turned into arrays by :meth:`flush`.
     """
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
+    def __init__(self, path: str) -> None:
+        self.path = path  # how messages name the file (or the stream)
         self.width = 0  # fields per row; 0 until the header is read
         self.columns: list[int] = []  # field index of each of COLUMNS
         self.header: list[str] = []
@@ -292,10 +340,9 @@ class _Table:
         while True:
             try:
                 chunk = handle.read(_BLOCK_BYTES)
-            except OSError as error:
-                raise InputError(
-                    f"{self.path}: cannot read the measurement file ({error.strerror or error})"
-                ) from None
+            except (OSError, UnicodeDecodeError) as error:  # the second: a text stream's own decoding
+                reason = error.strerror if isinstance(error, OSError) and error.strerror else error
+                raise InputError(f"{self.path}: cannot read the measurement file ({reason})") from None
             if first:
                 chunk = self.start(chunk)
                 first = False
@@ -426,7 +473,7 @@ class _Table:
             if start > pos:
                 line = self.plain(buffer, pos, start, line)
                 pos = start
-            stop = _RECORDS.match(buffer, pos, end).end()
+            stop = _match_end(_RECORDS, buffer, pos, end)
             if stop > pos:
                 line = self.quoted(buffer[pos:stop], line)
                 pos = stop
@@ -745,6 +792,7 @@ class _Table:
         self.raw = ({}, {}, {})
         self.pairs = {}
         store, self.store = self.store, _Store()
+        self.sort_labels(store, n_marks)
         index = store.index(n_parts, n_marks)
         seen = np.zeros(slots, bool)
         seen[index] = True
@@ -763,10 +811,32 @@ class _Table:
                 parts=tuple(self.parts),
                 marks=tuple(tuple(m) for m in self.marks),
                 reference=reference or "",
-                source=str(self.path),
+                source=self.path,
             )
         except MeasurementError as error:
             raise InputError(str(error)) from None
+
+    def sort_labels(self, store: _Store, n_marks: int) -> None:
+        """Put the parts, and the marks of each part, in their canonical order (:func:`label_order`),
+        renumbering the rows of ``store`` to match; load cases keep the order of first appearance."""
+        old_parts = list(self.parts)
+        part_order = label_order(old_parts)
+        mark_orders = [label_order(list(self.marks[p])) for p in range(len(old_parts))]
+        if part_order == list(range(len(old_parts))) and all(o == sorted(o) for o in mark_orders):
+            return
+        new_part = np.empty(len(old_parts), np.int32)
+        new_part[part_order] = np.arange(len(old_parts), dtype=np.int32)
+        new_mark = np.zeros((len(old_parts), n_marks), np.int32)  # (old part, old mark) -> new mark
+        for p, order in enumerate(mark_orders):
+            new_mark[p, order] = np.arange(len(order), dtype=np.int32)
+        rows = slice(0, store.n)
+        slot = store.parts[rows].astype(np.int64) * n_marks + store.marks[rows]  # (old part, old mark)
+        store.marks[rows] = new_mark.reshape(-1)[slot]
+        del slot
+        store.parts[rows] = new_part[store.parts[rows]]
+        marks = [list(m) for m in self.marks]
+        self.parts = {old_parts[p]: k for k, p in enumerate(part_order)}
+        self.marks = [{marks[p][m]: k for k, m in enumerate(mark_orders[p])} for p in part_order]
 
     def duplicate(self, index: np.ndarray, lines: np.ndarray, n_parts: int, n_marks: int) -> NoReturn:
         """Name the first row that repeats an earlier (load_case, part, mark), and that earlier row.
@@ -871,7 +941,7 @@ def _record(buffer: bytes, pos: int, end: int) -> tuple[list[bytes], int]:
         if match is None:
             opening = _OPENING.match(buffer, pos, end)
             if opening is None:
-                stop = _UNQUOTED.match(buffer, pos, end).end()
+                stop = _match_end(_UNQUOTED, buffer, pos, end)
                 if stop >= end:
                     raise _Incomplete(-1)
                 raise _Malformed(
@@ -879,7 +949,7 @@ def _record(buffer: bytes, pos: int, end: int) -> tuple[list[bytes], int]:
                     'a quote (") inside a field that does not start with one; quote the whole field '
                     '("a""b" for a"b) or remove the quote',
                 )
-            closing = _QUOTED_CONTENT.match(buffer, opening.end(), end).end()
+            closing = _match_end(_QUOTED_CONTENT, buffer, opening.end(), end)
             if closing + 1 >= end:
                 raise _Incomplete(opening.end() - 1)
             later = buffer.count(b"\n", opening.end(), closing)
@@ -903,6 +973,32 @@ def _record(buffer: bytes, pos: int, end: int) -> tuple[list[bytes], int]:
         pos = match.end()
         if terminator == b"\n":
             return fields, pos
+
+
+def label_order(labels: list[str]) -> list[int]:
+    """The canonical order of part or mark labels: the indices of ``labels`` in that order.
+
+    Labels are compared in natural order, runs of digits as numbers and other text ignoring case
+    (``M2`` before ``m10``), ties broken by the labels themselves (``01`` before ``1``), so
+    that the order, and every number computed from a measurement, does not depend on the order
+    of the rows of the file.
+    """
+    return sorted(range(len(labels)), key=lambda k: (_natural_key(labels[k]), labels[k]))
+
+
+def _natural_key(label: str) -> list[tuple[int, str]]:
+    pieces = re.split(r"([0-9]+)", label)  # text, digits, text, digits, ..., text
+    return [
+        (len(piece.lstrip("0")), piece.lstrip("0")) if k % 2 else (-1, piece.casefold())
+        for k, piece in enumerate(pieces)
+    ]
+
+
+def _match_end(pattern: re.Pattern[bytes], buffer: bytes, pos: int, end: int) -> int:
+    """Where ``pattern``, which matches the empty string too (a ``*`` pattern), stops at ``pos``."""
+    match = pattern.match(buffer, pos, end)
+    assert match is not None, "a pattern that matches the empty string always matches"
+    return match.end()
 
 
 def _floats(column: list[bytes]) -> np.ndarray | None:
