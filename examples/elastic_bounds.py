@@ -9,10 +9,11 @@ strut it counts how often the true centre lies within `error_95_mm` of the locat
 axis within `axis_error_95_deg` of the strut axis), at each noise level and in all, and the
 median of bound / actual error. `--per-key` scales each of a bushing's four stiffnesses by its own
 factor (a harder test: the ratios of translational to rotational stiffness, which set where the
-elastic centre sits, then vary too). `--calibrate` prints the smallest factor kappa of
-`hardpoints.uncertainty.SYSTEMATIC_FACTOR` that gives 90% (95%) coverage at every noise level
-of these draws. The shipped factors were calibrated with `--draws 200 --seed 1 --calibrate`;
-the README quotes the validation on other draws, `--draws 120 --seed 2` (a test checks it).
+elastic centre sits, then vary too). `--calibrate` prints the smallest factor kappa of the
+elastic joint types (`JOINT_TYPES[name].compliance`, `hardpoints.joints.Compliance`) that gives
+90% (95%) coverage at every noise level of these draws. The shipped factors were calibrated
+with `--draws 200 --seed 1 --calibrate`; the README quotes the validation on other draws,
+`--draws 120 --seed 2` (a test checks it).
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ import numpy as np
 
 import hardpoints as hp
 from hardpoints import sim
+from hardpoints.joints import JOINT_TYPES, Compliance
 from hardpoints.result import CHI2_95
-from hardpoints.uncertainty import SYSTEMATIC_FACTOR
 
 #: Load protocols: fz values (N) x rack values (mm).
 PROTOCOLS = {
@@ -101,16 +102,23 @@ def evaluate(n: int, seed: int, per_key: bool = False) -> Draws:
             if figure == "location":
                 error = float(np.linalg.norm(joint.location - truth.location))
                 bound, noise_part = joint.error_95_mm, float(np.sqrt(CHI2_95[3]) * joint.sigma_mm[0])
-                raw = joint.systematic_mm / SYSTEMATIC_FACTOR[joint.type]
+                raw = joint.systematic_mm / _compliance(joint.type).location_factor
             else:
                 error = float(np.degrees(np.arccos(min(1.0, abs(float(joint.axis @ truth.axis))))))
                 bound, noise_part = joint.axis_error_95_deg, joint.uncertainty.axis_cone_95_deg
-                raw = joint.axis_systematic_deg / SYSTEMATIC_FACTOR[f"{joint.type} axis"]
+                raw = joint.axis_systematic_deg / _compliance(joint.type).axis_factor
             for field, value in zip(
                 ("error", "bound", "noise_part", "raw", "level"), (error, bound, noise_part, raw, noise)
             ):
                 getattr(out, field)[name].append(value)
     return out
+
+
+def _compliance(type_name: str) -> Compliance:
+    """The model-error factors of an elastic joint type."""
+    compliance = JOINT_TYPES[type_name].compliance
+    assert compliance is not None, f"{type_name} is not an elastic joint type"
+    return compliance
 
 
 def coverage(draws: Draws, name: str) -> tuple[float, float, float]:
@@ -194,7 +202,12 @@ def main() -> None:
         print("smallest kappa for 90% / 95% coverage at every noise level:")
         for name, _, _ in CHECKS:
             print(f"  {name:<11} {calibrated(draws, name, 0.90)} / {calibrated(draws, name, 0.95)}")
-        print(f"shipped: {SYSTEMATIC_FACTOR}")
+        shipped = {
+            name: (kind.compliance.location_factor, kind.compliance.axis_factor)
+            for name, kind in JOINT_TYPES.items()
+            if kind.compliance is not None
+        }
+        print(f"shipped (location, axis): {shipped}")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ from hardpoints.kinematics import relative_motion
 from hardpoints.pipeline import fit_part_poses, joint_problem
 from hardpoints.result import CHI2_95
 from hardpoints.testing import two_part_scene
-from hardpoints.uncertainty import SYSTEMATIC_FACTOR, monte_carlo_poses, systematic_bound
+from hardpoints.uncertainty import monte_carlo_poses, systematic_bound
 
 NOISE = 0.025
 TYPES = list(JOINT_TYPES)
@@ -253,7 +253,7 @@ def test_systematic_bound_of_a_bushing_is_the_worst_case_shift_a_deflection_of_t
     location, axis = systematic_bound(kind, estimate, motion, context)
     s_min = np.linalg.svd(M, compute_uv=False)[-1]
     assert axis is None
-    assert location == pytest.approx(SYSTEMATIC_FACTOR["elastic"] * residual / s_min, rel=1e-9)
+    assert location == pytest.approx(kind.compliance.location_factor * residual / s_min, rel=1e-9)
     # and it scales with the deflection
     motion2 = type(motion)(motion.R_1_2, motion.t_1_2 + d, motion.load_cases, motion.reference)
     twice, _ = systematic_bound(kind, kind.estimate(motion2, context), motion2, context)
@@ -276,8 +276,8 @@ def test_systematic_bound_of_a_strut_bounds_the_first_order_effect_of_any_deflec
     estimate = kind.estimate(deflected, context)
     rho = np.sqrt(np.nansum(estimate.residuals_mm[deflected.moving] ** 2))
     location, axis = systematic_bound(kind, estimate, deflected, context)
-    gain_location = location / (SYSTEMATIC_FACTOR["strut"] * rho)
-    gain_axis = np.radians(axis) / (SYSTEMATIC_FACTOR["strut axis"] * rho)
+    gain_location = location / (kind.compliance.location_factor * rho)
+    gain_axis = np.radians(axis) / (kind.compliance.axis_factor * rho)
     R = np.broadcast_to(motion.R_1_2, (200, *motion.R_1_2.shape))
     h = 1e-4
     D = rng.normal(size=(200, *motion.t_1_2.shape))

@@ -641,9 +641,10 @@ def _joint_result(
 
 def systematic_notes(joint: JointResult) -> list[str]:
     """The model error of an elastic joint, in plain words (none for an ideal joint)."""
-    if joint.systematic_mm is None:
+    kind = JOINT_TYPES.get(joint.type)
+    if joint.systematic_mm is None or kind is None or kind.compliance is None:
         return []
-    what = "the top mount" if joint.type == "strut" else "a bushing"
+    what = kind.compliance.element
     if not np.isfinite(joint.systematic_mm):
         return [
             f"{what} deflects under load, and no bound on the model error of this location can be computed"

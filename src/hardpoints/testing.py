@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import cross, matrices_from_rotvecs
-from .joints import JOINT_TYPES
+from .joints import JOINT_TYPES, JointType, joint_type
 from .measurement import Measurement
 from .mechanism import JointSpec, Mechanism
 
@@ -57,7 +57,7 @@ def minimal_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def joint_motion(
-    kind: str,
+    kind: str | JointType,
     rng: np.random.Generator,
     n_cases: int,
     *,
@@ -69,11 +69,16 @@ def joint_motion(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Motions of S2 seen from S1 that obey a joint exactly; the first case is the identity.
 
+    The motion follows the type's flags (:class:`~hardpoints.joints.JointType`, Notes): no
+    location, no turn; a second axis, turns about both axes through the centre; a location on
+    the axis, turns about the axis; else any turn about the centre; and a sliding type adds a
+    travel along the axis. An elastic type moves as its ideal counterpart: the motions here are
+    exact (its deflections are :mod:`hardpoints.sim`'s).
+
     Parameters
     ----------
-    kind : {"spherical", "revolute", "cylindrical", "prismatic", "universal", "spherical_translational"}
-        A joint type of :data:`hardpoints.joints.JOINT_TYPES` (``elastic`` moves as ``spherical``,
-        ``strut`` as ``spherical_translational``: the motions here are exact).
+    kind : str or JointType
+        A joint type of :data:`hardpoints.joints.JOINT_TYPES`, or its name.
     rng : numpy.random.Generator
     n_cases : int
         Number of load cases L, the reference (identity) included.
@@ -84,46 +89,37 @@ def joint_motion(
         sphere-on-line joint.
     axis2 : array_like, shape (3,)
         Universal joint: the axis of S2, perpendicular to ``axis``.
+    max_angle_deg : float
+        Turns are drawn up to this angle, degrees.
+    max_travel_mm : float
+        Travels are drawn up to this length, mm.
 
     Returns
     -------
     R_1_2 : ndarray, shape (L, 3, 3)
     t_1_2 : ndarray, shape (L, 3), mm
     """
+    joint = joint_type(kind) if isinstance(kind, str) else kind
+    name = joint.name
     c = np.asarray(centre, dtype=float)
     angles = np.radians(rng.uniform(-max_angle_deg, max_angle_deg, size=n_cases))
     angles[0] = 0.0
     travel = rng.uniform(-max_travel_mm, max_travel_mm, size=n_cases)
     travel[0] = 0.0
-    kind = {"elastic": "spherical", "strut": "spherical_translational"}.get(kind, kind)
-    if kind == "spherical":
-        R = random_rotations(rng, n_cases, max_angle_deg)
-        R[0] = np.eye(3)
-        t = c - R @ c
-    elif kind == "revolute":
-        R = rotations_about(_unit_axis(axis, kind), angles)
-        t = c - R @ c
-    elif kind == "cylindrical":
-        u = _unit_axis(axis, kind)
-        R = rotations_about(u, angles)
-        t = c - R @ c + travel[:, None] * u
-    elif kind == "prismatic":
+    u = _unit_axis(axis, name) if joint.has_axis else None
+    if not joint.has_location:  # slides only
         R = np.repeat(np.eye(3)[None], n_cases, axis=0)
-        t = travel[:, None] * _unit_axis(axis, kind)
-    elif kind == "universal":
+    elif u is not None and joint.has_axis2:  # about the axis of S1, then the axis of S2
         beta = np.radians(rng.uniform(-max_angle_deg, max_angle_deg, size=n_cases))
         beta[0] = 0.0
-        u, u2 = _unit_axis(axis, kind), _given(axis2, "axis2", kind)
-        R = rotations_about(u, angles) @ rotations_about(u2, beta)
-        t = c - R @ c
-    elif kind == "spherical_translational":
-        u = _unit_axis(axis, kind)
+        R = rotations_about(u, angles) @ rotations_about(_given(axis2, "axis2", name), beta)
+    elif u is not None and joint.location_on_axis:  # about the axis
+        R = rotations_about(u, angles)
+    else:  # any turn about the centre
         R = random_rotations(rng, n_cases, max_angle_deg)
         R[0] = np.eye(3)
-        t = c + travel[:, None] * u - R @ c
-    else:
-        raise ValueError(f"unknown kind {kind!r}")
-    return R, t
+    slide = travel[:, None] * u if u is not None and joint.slides else np.zeros((n_cases, 3))
+    return R, (c + slide - R @ c if joint.has_location else slide)
 
 
 def _given(value: np.ndarray | None, name: str, kind: str) -> np.ndarray:
@@ -417,7 +413,7 @@ def two_part_scene(
     if axis is None:
         axis = rng.normal(size=3)
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    if kind == "universal" and axis2 is None:
+    if JOINT_TYPES[kind].has_axis2 and axis2 is None:
         axis2 = np.cross(axis, rng.normal(size=3))
     if axis2 is not None:
         axis2 = np.asarray(axis2, dtype=float) / np.linalg.norm(axis2)

@@ -49,7 +49,6 @@ __all__ = [
     "monte_carlo_poses",
     "sample_uncertainty",
     "CHUNK",
-    "SYSTEMATIC_FACTOR",
     "systematic_bound",
 ]
 
@@ -348,12 +347,6 @@ def _motion_from_pose(R1: np.ndarray, t1: np.ndarray, t2: np.ndarray, second: bo
     return B
 
 
-#: The factor ``kappa`` of :func:`systematic_bound` per elastic joint type, chosen so that the
-#: 95% error radius holds the truth in at least 95% of the calibration draws of
-#: ``python examples/elastic_bounds.py --calibrate`` (docs/design.md, "Elastic joints").
-SYSTEMATIC_FACTOR = {"elastic": 2.4, "strut": 2.4, "strut axis": 4.5}
-
-
 def systematic_bound(
     kind: JointType,
     estimate: JointEstimate,
@@ -376,8 +369,8 @@ def systematic_bound(
     ``s_max`` the largest singular value of the estimate's sensitivity to a translation of S2 in
     each load case (the location rows for the location, the
     axis rows for the axis, from :func:`joint_sensitivities`): large when the relative rotations
-    barely separate a deflection from a shift of the centre, and ``kappa`` =
-    :data:`SYSTEMATIC_FACTOR` of the type, calibrated on the simulator.
+    barely separate a deflection from a shift of the centre, and ``kappa`` the type's
+    :class:`~hardpoints.joints.Compliance` factor (location or axis), calibrated on the simulator.
 
     Parameters
     ----------
@@ -393,7 +386,8 @@ def systematic_bound(
         None) for an ideal joint type. NaN when the sensitivities cannot be computed (singular
         optimality conditions: the joint is not determined anyway).
     """
-    if not kind.elastic:
+    compliance = kind.compliance
+    if compliance is None:
         return None, None
     has_axis = estimate.axis is not None
     if gram is None:
@@ -405,15 +399,14 @@ def systematic_bound(
     # large as the noise cannot be ruled out
     residuals = estimate.residuals_mm[np.isfinite(estimate.residuals_mm)]
     rho = float(np.sqrt(np.sum(residuals**2)))
-    factor = SYSTEMATIC_FACTOR[kind.name]
 
     def largest(rows: slice) -> float:
         return float(np.sqrt(max(np.linalg.eigvalsh(gram[rows, rows])[-1], 0.0)))
 
-    location = factor * rho * largest(slice(0, 3))
+    location = compliance.location_factor * rho * largest(slice(0, 3))
     axis = None
-    if has_axis:
-        axis = float(np.degrees(SYSTEMATIC_FACTOR[f"{kind.name} axis"] * rho * largest(slice(3, 6))))
+    if has_axis and compliance.axis_factor is not None:  # a type with an axis has one (JointType)
+        axis = float(np.degrees(compliance.axis_factor * rho * largest(slice(3, 6))))
     return location, axis
 
 

@@ -1,9 +1,10 @@
 """Joint types: what each one is, and its estimator; one family per module.
 
 A :class:`JointType` is the single description of a joint type that the pipeline, the
-uncertainty, the simulator, the demo, the report and the test constructions read: what it
+uncertainty, the fit, the demo, the report, the exports and the test constructions read: what it
 reports (a location, an axis, a second axis), how (a point of an axis, a slide per load case,
-an approximate location of an elastic element), and its four functions:
+an approximate location of an elastic element, with the factors of its model-error bound), and
+its four functions:
 
 - ``solve(R_1_2 (K, L, 3, 3), t_1_2 (K, L, 3), context, start=None) -> Params``: the estimate for
   a batch of K motions. The nominal estimate is one motion; the Monte Carlo draws are K motions
@@ -16,7 +17,9 @@ an approximate location of an elastic element), and its four functions:
   data determine the joint, and if not, why, in plain words.
 
 Adding a joint type means writing these in one module and adding one entry to
-:data:`JOINT_TYPES`.
+:data:`JOINT_TYPES`: no module outside ``joints/`` tests a type by its name (the flags say how a
+joint moves, which :func:`hardpoints.testing.joint_motion` follows; ``compliance`` what deflects
+and how its model error is bounded), and ``tests/joints/test_registry.py`` keeps it so.
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ from .universal import assess_universal, describe_universal, linearize_universal
 __all__ = [
     "JOINT_TYPES",
     "SOLVERS",
+    "Compliance",
     "JointType",
     "JointContext",
     "JointEstimate",
@@ -59,6 +63,30 @@ __all__ = [
     "RelativeMotion",
     "joint_type",
 ]
+
+
+@dataclass(frozen=True)
+class Compliance:
+    """What deflects in an elastic joint, and the factors of the bound on its model error.
+
+    The bound is ``kappa * rho * s_max`` (:func:`hardpoints.uncertainty.systematic_bound`); the
+    factors ``kappa`` are empirical, the smallest giving 90% coverage at every noise level on the
+    calibration draws of ``python examples/elastic_bounds.py --calibrate`` (docs/design.md,
+    "Elastic joints").
+
+    Attributes
+    ----------
+    element : str
+        What deflects, as the notes name it: ``"a bushing"``, ``"the top mount"``.
+    location_factor : float
+        ``kappa`` of the location bound.
+    axis_factor : float or None
+        ``kappa`` of the axis bound; None for a type without an axis.
+    """
+
+    element: str
+    location_factor: float
+    axis_factor: float | None = None
 
 
 @dataclass(frozen=True)
@@ -79,11 +107,20 @@ class JointType:
     slides : bool
         The joint slides along its axis: a travel per load case (cylindrical, prismatic,
         sphere-on-line).
-    elastic : bool
-        The location is that of a compliant element, found approximately (a bushing, a strut's
-        top mount).
     solvers : tuple of str
         The ``solver`` choices it accepts; the first is the default.
+    compliance : Compliance or None
+        For an elastic type, whose location is that of a compliant element found approximately
+        (a bushing, a strut's top mount): what deflects and the factors of its model-error
+        bound. None for an ideal joint.
+
+    Notes
+    -----
+    The flags say how S2 may move relative to S1, which is how
+    :func:`hardpoints.testing.joint_motion` moves it: no location, no turn (prismatic); a second
+    axis, turns about both axes through the centre (universal); a location on the axis, turns
+    about the axis (revolute, cylindrical); else any turn about the location (spherical,
+    sphere-on-line, elastic); and ``slides`` adds a travel along the axis.
     """
 
     name: str
@@ -93,12 +130,30 @@ class JointType:
     has_axis2: bool
     location_on_axis: bool
     slides: bool
-    elastic: bool
     solve: Callable[..., Params]
     linearize: Callable[[Params, JointContext, RelativeMotion], Linearization]
     describe: Callable[[Params, RelativeMotion, JointContext], JointEstimate]
     assess: Callable[..., tuple[bool, list[str]]]
     solvers: tuple[str, ...] = ("default",)
+    compliance: Compliance | None = None
+
+    def __post_init__(self) -> None:
+        if self.compliance is not None and self.has_axis != (self.compliance.axis_factor is not None):
+            raise ValueError(
+                f"joint type {self.name!r}: give its Compliance an axis_factor if and only if the type "
+                "has an axis"
+            )
+
+    @property
+    def elastic(self) -> bool:
+        """The location is that of a compliant element, found approximately (see ``compliance``)."""
+        return self.compliance is not None
+
+    @property
+    def pivot(self) -> bool:
+        """S2 only turns about an axis of S1 (revolute): the axis is the joint, no point of it is
+        singled out, and a model that wants two points (a wishbone's pivot) may take any two."""
+        return self.location_on_axis and not self.slides
 
     def estimate(self, motion: RelativeMotion, context: JointContext) -> JointEstimate:
         """The nominal estimate: :attr:`solve` on the one motion, then :attr:`describe`."""
@@ -106,43 +161,47 @@ class JointType:
         return self.describe(params, motion, context)
 
 
-def _type(name, description, flags, solve, linearize, describe, assess, solvers=("default",)) -> JointType:
-    has_location, has_axis, has_axis2, location_on_axis, slides, elastic = flags
+def _type(
+    name, description, flags, solve, linearize, describe, assess, solvers=("default",), compliance=None
+) -> JointType:
+    has_location, has_axis, has_axis2, location_on_axis, slides = flags
     return JointType(
-        name, description, has_location, has_axis, has_axis2, location_on_axis, slides, elastic,
-        solve, linearize, describe, assess, solvers,
+        name, description, has_location, has_axis, has_axis2, location_on_axis, slides,
+        solve, linearize, describe, assess, solvers, compliance,
     )  # fmt: skip
 
 
 #: Joint type name (as written in a mechanism file) -> its description and estimator.
-#: Flags: location, axis, axis2, location on the axis, slides, elastic.
+#: Flags: location, axis, axis2, location on the axis, slides.
 JOINT_TYPES: dict[str, JointType] = {
     t.name: t
     for t in (
         _type("spherical", "S2 turns about a point fixed in S1",
-              (True, False, False, False, False, False),
+              (True, False, False, False, False),
               solve_fixed_point, linearize_fixed_point, describe_spherical, assess_fixed_point),
         _type("revolute", "S2 turns about an axis fixed in S1",
-              (True, True, False, True, False, False),
+              (True, True, False, True, False),
               solve_revolute, linearize_revolute, describe_revolute, assess_axis_joint),
         _type("cylindrical", "S2 turns about and slides along an axis of S1",
-              (True, True, False, True, True, False),
+              (True, True, False, True, True),
               solve_cylindrical, linearize_cylindrical, describe_cylindrical, assess_axis_joint),
         _type("prismatic", "S2 slides along a direction of S1",
-              (False, True, False, False, True, False),
+              (False, True, False, False, True),
               solve_prismatic, linearize_prismatic, describe_prismatic, assess_prismatic),
         _type("universal", "S2 turns about an axis of S1 and an axis of S2 that cross at the centre",
-              (True, True, True, False, False, False),
+              (True, True, True, False, False),
               solve_universal, linearize_universal, describe_universal, assess_universal),
         _type("spherical_translational", "a ball joint of S2 slides along a line of S1",
-              (True, True, False, False, True, False),
+              (True, True, False, False, True),
               solve_line, linearize_line, describe_line, assess_line, SOLVERS),
         _type("elastic", "a rubber bushing: the point of S2 that moves least relative to S1",
-              (True, False, False, False, False, True),
-              solve_fixed_point, linearize_fixed_point, describe_elastic, assess_fixed_point),
+              (True, False, False, False, False),
+              solve_fixed_point, linearize_fixed_point, describe_elastic, assess_fixed_point,
+              compliance=Compliance("a bushing", 2.4)),
         _type("strut", "McPherson strut: the chassis top mount (S2) slides along the strut axis of S1",
-              (True, True, False, False, True, True),
-              solve_line, linearize_line, describe_strut, assess_line, SOLVERS),
+              (True, True, False, False, True),
+              solve_line, linearize_line, describe_strut, assess_line, SOLVERS,
+              compliance=Compliance("the top mount", 2.4, 4.5)),
     )
 }  # fmt: skip
 

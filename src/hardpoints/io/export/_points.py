@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...errors import InputError
+from ...joints import JOINT_TYPES
 
 __all__ = [
     "DEFAULT_NAMES",
@@ -202,7 +203,8 @@ def corner_points(result, mechanism=None, side: str | None = None) -> CornerPoin
                 f"joint {joint.name!r} ({full}) is not determined by the data (see the result's warnings): "
                 "its location is written but is not to be trusted"
             )
-        if joint.type == "revolute":
+        kind = JOINT_TYPES.get(joint.type)
+        if kind is not None and kind.pivot:  # an axis: two model points on it
             points += _pivot_pair(joint.name, full, symmetry, role, location, axis, missing, warnings)
             continue
         points.append(Hardpoint(full, role, symmetry, joint.name, location, missing))
