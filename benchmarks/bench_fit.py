@@ -14,10 +14,11 @@ from common import Line, timed
 
 from hardpoints import sim
 from hardpoints.fit import Loads, fit, perturbed_model
+from hardpoints.io.model import read_model
 
 
 def run(repeat: int, quick: bool) -> list[Line]:
-    truth = sim.load_model("mcpherson")  # its [fit] table frees the 25 parameters
+    truth = read_model("mcpherson")  # its [fit] table frees the 25 parameters
     simulation = sim.simulate(
         truth, fz=[1000, 4000, 7000], rack=[-40, 0, 40], body_motion=True, noise_mm=0.02, seed=0
     )

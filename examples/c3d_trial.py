@@ -20,6 +20,7 @@ import numpy as np
 from hardpoints import sim
 from hardpoints.io import check_outputs, write_outputs
 from hardpoints.io.c3d import measurement_c3d_content
+from hardpoints.io.model import read_model
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -32,7 +33,7 @@ def main(argv: list[str] | None = None) -> None:
     mechanism = output.with_suffix(".mechanism.toml")
     checked = check_outputs({"the C3D file": output, "the mechanism file": mechanism})  # before the work
     simulation = sim.simulate(
-        "mcpherson",
+        read_model("mcpherson"),
         fz=np.linspace(1000.0, 7000.0, 7),
         rack=[-40.0, 0.0, 40.0],
         noise_mm=args.noise,

@@ -27,6 +27,7 @@ import numpy as np
 
 import hardpoints as hp
 from hardpoints import sim
+from hardpoints.io.model import read_model
 from hardpoints.joints import JOINT_TYPES, Compliance
 from hardpoints.result import CHI2_95
 
@@ -79,7 +80,7 @@ def scaled_model(model: sim.Model, rng: np.random.Generator, per_key: bool) -> s
 def evaluate(n: int, seed: int, per_key: bool = False) -> Draws:
     """Simulate and identify ``n`` draws; collect every check's error and bounds."""
     rng = np.random.default_rng(seed)
-    base = sim.load_model("mcpherson")
+    base = read_model("mcpherson")
     names = list(PROTOCOLS)
     out = Draws(*(defaultdict(list) for _ in range(5)))
     done = 0
@@ -158,7 +159,7 @@ def noise_only(n: int = 40) -> dict[str, int]:
     inside = {"bushing_B": 0, "bushing_A": 0, "strut": 0}
     for seed in range(n):
         simulation = sim.simulate(
-            "mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=seed
+            read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=seed
         )
         result = hp.identify(simulation.measurement, simulation.mechanism)
         for name in inside:

@@ -20,6 +20,7 @@ import numpy as np
 import hardpoints as hp
 from hardpoints import sim
 from hardpoints.fit import Loads, fit, free_parameters, perturbed_model
+from hardpoints.io.model import read_model
 
 LOCATED = ("bushing_B", "bushing_A", "strut")
 STIFFNESSES = ("bushing_B.radial", "bushing_B.axial", "bushing_A.radial", "bushing_A.axial")
@@ -27,7 +28,7 @@ STIFFNESSES = ("bushing_B.radial", "bushing_B.axial", "bushing_A.radial", "bushi
 
 def truth_model() -> sim.Model:
     """The built-in mcpherson: its ``[fit]`` table frees the 25 parameters."""
-    return sim.load_model("mcpherson")
+    return read_model("mcpherson")
 
 
 def angle_deg(u: np.ndarray, v: np.ndarray) -> float:

@@ -28,6 +28,7 @@ from hardpoints.io import check_outputs, write_outputs
 from hardpoints.io.csv import measurement_csv_text
 from hardpoints.io.fit import model_toml
 from hardpoints.io.loads import loads_csv_text
+from hardpoints.io.model import read_model
 from hardpoints.io.result import result_contents
 from hardpoints.result import JointResult, Result
 from hardpoints.testing import pseudo_mcpherson
@@ -100,7 +101,12 @@ def fit_example() -> None:
     folder = HERE / "mcpherson_fit"
     folder.mkdir(exist_ok=True)
     simulation = sim.simulate(
-        "mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=NOISE_MM, seed=SEED, body_motion=True
+        read_model("mcpherson"),
+        fz=[1000, 4000, 7000],
+        rack=[-40, 0, 40],
+        noise_mm=NOISE_MM,
+        seed=SEED,
+        body_motion=True,
     )
     names = ("marks.csv", "loads.csv", "corner.toml", "truth.json")
     outputs = check_outputs({name: folder / name for name in names})

@@ -9,13 +9,14 @@ import argparse
 
 import hardpoints as hp
 from hardpoints import sim
+from hardpoints.io.model import read_model
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    model = sim.load_model("mcpherson")
+    model = read_model("mcpherson")
     rows = {}
     for noise in (0.0, 0.02):
         simulation = sim.simulate(

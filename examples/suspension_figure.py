@@ -19,13 +19,14 @@ import numpy as np
 import hardpoints as hp
 from hardpoints import sim
 from hardpoints.io import check_outputs, write_outputs
+from hardpoints.io.model import read_model
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def corner():
     """The mcpherson's suspension characteristics, identified noise-free."""
-    simulation = sim.simulate("mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40])
+    simulation = sim.simulate(read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40])
     return hp.identify(simulation.measurement, simulation.mechanism).suspension
 
 

@@ -11,6 +11,7 @@ import pytest
 from hardpoints import io, sim
 from hardpoints.fit import Loads
 from hardpoints.io.loads import loads_csv_text
+from hardpoints.io.model import read_model
 
 ezc3d = pytest.importorskip("ezc3d")
 
@@ -33,7 +34,9 @@ def trial(tmp_path_factory):
     """trial.c3d (the paper's 9 load cases, the reference first, frames 1..9, labels 'Car:<mark>'),
     mech.toml with [marker_sets] naming the marks, and plain.c3d labelled part.mark."""
     folder = tmp_path_factory.mktemp("trial")
-    simulation = sim.simulate("mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=5)
+    simulation = sim.simulate(
+        read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=5
+    )
     m = simulation.measurement
     order = [m.reference_index] + [k for k in range(len(m.load_cases)) if k != m.reference_index]
     pairs = [(p, k) for p, marks in enumerate(m.marks) for k in range(len(marks))]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import hardpoints as hp
+from hardpoints.io.model import read_model
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +17,7 @@ def corner(tmp_path_factory):
     from hardpoints import io, sim
 
     folder = tmp_path_factory.mktemp("export")
-    simulation = sim.simulate("mcpherson", fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    simulation = sim.simulate(read_model("mcpherson"), fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
     io.write_simulation(simulation, folder / "marks.csv")
     result = hp.identify(simulation.measurement, simulation.mechanism)
     hp.write_result_json(result, folder / "result.json")

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from fit_cases import model_with_free, perturbed, simulated
 
-from hardpoints import io, sim
+from hardpoints import io
 from hardpoints.io.fit import model_toml
 from hardpoints.io.loads import loads_csv_text
-from hardpoints.sim._model import model_from_document
+from hardpoints.io.model import model_from_document, read_model
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,7 @@ def test_fit_writes_the_result_and_the_fitted_model_and_prints_the_parameters(cl
     assert "lower_ball.x" in run.stdout and "->" in run.stdout and "N/mm" in run.stdout
     data = json.loads((folder / "fit.json").read_text())
     assert data["schema"] == "hardpoints.fit/1" and data["converged"]
-    fitted = sim.load_model(folder / "fitted.toml")
+    fitted = read_model(folder / "fitted.toml")
     assert abs(fitted.springs[0].rate - 85.0) < 5 * data["parameters"][3]["sigma"]
     np.testing.assert_allclose(fitted.element("lower_ball").centre, truth.hardpoints["lower_ball"], atol=0.5)
     rerun = cli("simulate", str(folder / "fitted.toml"), "-o", str(folder / "again.csv"), "-q")

@@ -7,6 +7,7 @@ import pytest
 
 import hardpoints as hp
 from hardpoints.demo import PAPER_TABLE_1, compare, run_demo
+from hardpoints.io.model import read_model
 from hardpoints.result import JointResult, Result
 
 
@@ -44,7 +45,7 @@ def test_demo_finds_ideal_joints_exactly_and_elastic_ones_where_their_deflection
 ):
     from hardpoints import sim
 
-    simulation = sim.simulate("mcpherson", fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    simulation = sim.simulate(read_model("mcpherson"), fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
     predicted = predicted_bias(simulation)
     for row in demo.rows:
         if row.paper_error_mm == 0.0:

@@ -5,6 +5,7 @@ import pytest
 
 import hardpoints as hp
 from hardpoints import sim
+from hardpoints.io.model import read_model
 from hardpoints.screening import screen_marks
 from hardpoints.testing import pseudo_mcpherson
 
@@ -14,7 +15,12 @@ NOISE = 0.025
 @pytest.fixture(scope="module")
 def noisy():
     simulation = sim.simulate(
-        "mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=NOISE, seed=3, body_motion=True
+        read_model("mcpherson"),
+        fz=[1000, 4000, 7000],
+        rack=[-40, 0, 40],
+        noise_mm=NOISE,
+        seed=3,
+        body_motion=True,
     )
     return simulation.measurement, simulation.mechanism
 

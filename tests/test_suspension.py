@@ -13,6 +13,7 @@ from scipy.spatial.transform import Rotation
 import hardpoints as hp
 from hardpoints import sim
 from hardpoints.errors import MechanismError
+from hardpoints.io.model import read_model
 from hardpoints.io.result import read_result, write_result_json
 from hardpoints.io.table import print_joint_table
 from hardpoints.mechanism import Mechanism
@@ -129,7 +130,7 @@ def _trig(point: np.ndarray, u: np.ndarray) -> dict[str, float]:
 
 @pytest.fixture(scope="module")
 def model():
-    return sim.load_model("mcpherson")
+    return read_model("mcpherson")
 
 
 def test_the_model_carries_its_suspension_table(model) -> None:
@@ -206,7 +207,7 @@ def test_noise_is_within_the_propagated_sigma(model) -> None:
 
 # ------------------------------------------------------------------------- named joints
 def _rigid_with(steer_axis):
-    model = sim.load_model("mcpherson-rigid")
+    model = read_model("mcpherson-rigid")
     return model, SuspensionSpec(
         upright="spindle",
         wheel_centre=WHEEL,

@@ -366,7 +366,7 @@ def simulate(
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", sim.SimulationWarning)
             simulation = sim.simulate(
-                model,
+                io.read_model(model),
                 fz=forces,
                 rack=travels,
                 reference=reference,
@@ -450,7 +450,7 @@ def fit_command(
     not determined by the data, or a fit that does not converge, exits with status 3 (the outputs are
     still written, flagged), unless --allow-undetermined.
     """
-    from . import io, sim
+    from . import io
     from .fit import fit as run_fit
     from .progress import progress_callback
 
@@ -466,7 +466,7 @@ def fit_command(
             },
             stdout=("--output",),
         )
-        start = sim.load_model(model)
+        start = io.read_model(model)
         m = io.read_measurement(measurements, reference=reference)
         loads = io.read_loads(inputs)
         with progress_callback("Fitting", enabled=not quiet) as tick:

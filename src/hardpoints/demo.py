@@ -246,10 +246,11 @@ def run_demo(
     DemoResult
     """
     from . import sim
+    from .io.model import read_model
     from .pipeline import identify
 
     start = time.perf_counter()
-    simulation = sim.simulate(model, fz=fz, rack=rack, noise_mm=noise_mm, seed=seed)
+    simulation = sim.simulate(read_model(model), fz=fz, rack=rack, noise_mm=noise_mm, seed=seed)
     simulate_seconds = time.perf_counter() - start
     start = time.perf_counter()
     result = identify(simulation.measurement, simulation.mechanism, reference=simulation.reference)

@@ -15,7 +15,7 @@ from scipy.stats import chi2
 
 from hardpoints.errors import InputError
 from hardpoints.fit import Loads, fit, free_parameters
-from hardpoints.sim._model import model_from_document
+from hardpoints.io.model import model_from_document
 
 MCPHERSON_FREE = [
     "front_bushing", "rear_bushing", "top_mount", "front_ball", "rear_ball", "tie_rod_outer",
@@ -126,6 +126,12 @@ def wishbone():
     truth = model_with_free("double-wishbone", ["lower_ball"])
     simulation, loads = simulated(truth)
     return truth, simulation, loads
+
+
+def test_a_model_path_given_to_the_fit_says_how_to_read_it(wishbone):
+    _, simulation, loads = wishbone
+    with pytest.raises(TypeError, match=r"got str; read the model file with hardpoints.io.read_model"):
+        fit(simulation.measurement, "corner.toml", loads)
 
 
 def test_a_load_case_missing_from_the_loads_is_named(wishbone):

@@ -6,7 +6,7 @@ from fit_cases import model_with_free
 
 from hardpoints.errors import InputError
 from hardpoints.fit import free_parameters
-from hardpoints.sim import parse_model
+from hardpoints.io.model import parse_model
 
 
 def test_a_hardpoint_stands_for_its_three_coordinates_and_a_key_for_one_number():
@@ -84,7 +84,7 @@ def test_the_fit_table_is_read_and_the_simulator_ignores_it():
 
 
 def test_a_model_without_a_fit_table_cannot_be_fitted():
-    from hardpoints.sim import load_model
+    from hardpoints.io.model import read_model
 
     with pytest.raises(InputError, match=r"the model has no \[fit\] table: add \[fit\] free ="):
-        free_parameters(load_model("double-wishbone"))
+        free_parameters(read_model("double-wishbone"))

@@ -10,6 +10,7 @@ import hardpoints as hp
 from hardpoints import InputError, MeasurementError, MechanismError
 from hardpoints.io import read_measurement, write_measurement_csv
 from hardpoints.io.c3d import read_measurement_c3d, write_measurement_c3d
+from hardpoints.io.model import read_model
 from hardpoints.measurement import Measurement
 
 ezc3d = pytest.importorskip("ezc3d")
@@ -55,7 +56,9 @@ def simple(tmp_path, n_frames=6, labels=("arm.1", "arm.2", "arm.3", "hub.a", "hu
 def simulation():
     from hardpoints import sim
 
-    return sim.simulate("mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=3)
+    return sim.simulate(
+        read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=3
+    )
 
 
 def marks_of(measurement):

@@ -14,6 +14,7 @@ import hardpoints as hp
 from hardpoints import sim
 from hardpoints.errors import InputError, MechanismError
 from hardpoints.io import export_text
+from hardpoints.io.model import read_model
 from hardpoints.mechanism import JointSpec, Mechanism
 
 # The built-in mcpherson's joints and the Adams/Car names docs/export.md gives them.
@@ -70,14 +71,16 @@ CHRONO_DOUBLE_WISHBONE = {
 @pytest.fixture(scope="module")
 def mcpherson():
     simulation = sim.simulate(
-        "mcpherson", fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=3
+        read_model("mcpherson"), fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=3
     )
     return simulation, hp.identify(simulation.measurement, simulation.mechanism)
 
 
 @pytest.fixture(scope="module")
 def wishbone():
-    simulation = sim.simulate("double-wishbone", fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    simulation = sim.simulate(
+        read_model("double-wishbone"), fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0]
+    )
     return simulation, hp.identify(simulation.measurement, simulation.mechanism)
 
 

@@ -10,6 +10,7 @@ from hardpoints import sim
 from hardpoints.errors import InputError
 from hardpoints.fit import FIT_SCHEMA
 from hardpoints.io.fit import fit_json, model_toml, read_fit
+from hardpoints.io.model import builtin_models, parse_model, read_model
 
 
 def test_the_result_file_holds_every_parameter_joint_and_residual(tmp_path):
@@ -78,13 +79,13 @@ def test_the_fitted_model_written_as_toml_reads_back_the_same(tmp_path):
     result = small_fit()[3]
     path = tmp_path / "fitted.toml"
     path.write_text(model_toml(result.model, comment="fitted"), encoding="utf-8")
-    back = sim.load_model(path)
+    back = read_model(path)
     _same_model(result.model, back)
     assert back.element("lower_ball").centre.tolist() == [p.value for p in result.parameters[:3]]
     assert back.springs[0].rate == result.parameter("coil_over.rate").value
 
 
-@pytest.mark.parametrize("name", sim.builtin_models())
+@pytest.mark.parametrize("name", builtin_models())
 def test_every_built_in_model_written_as_toml_reads_back_the_same(name):
-    model = sim.load_model(name)
-    _same_model(model, sim.parse_model(model_toml(model)))
+    model = read_model(name)
+    _same_model(model, parse_model(model_toml(model)))

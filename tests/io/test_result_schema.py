@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 jsonschema = pytest.importorskip("jsonschema", reason="the schema tests need jsonschema (the test extra)")
 
 from hardpoints import InputError  # noqa: E402
+from hardpoints.io.model import read_model  # noqa: E402
 from hardpoints.io.result import (  # noqa: E402
     SCHEMA_PATH,
     result_from_dict,
@@ -90,7 +91,7 @@ def test_every_result_written_validates(validator, kind, sidecar, tmp_path):
 def test_a_truth_from_the_simulator_validates(validator):
     from hardpoints import sim
 
-    truth = sim.simulate("mcpherson", fz=[1000.0, 7000.0], rack=[-40.0, 0.0, 40.0]).truth
+    truth = sim.simulate(read_model("mcpherson"), fz=[1000.0, 7000.0], rack=[-40.0, 0.0, 40.0]).truth
     document = _as_read(result_to_dict(truth))
     assert document["kind"] == "truth" and document["simulation"]["model"] == "mcpherson"
     assert _errors(validator, document) == []

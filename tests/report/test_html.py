@@ -14,6 +14,7 @@ import hardpoints as hp
 
 pytest.importorskip("plotly", reason="the HTML report needs plotly: pip install 'hardpoints[report]'")
 
+from hardpoints.io.model import read_model
 from hardpoints.report import ReportError, report_html, write_report  # noqa: E402
 
 
@@ -254,7 +255,9 @@ def test_the_suspension_characteristics_have_their_section_and_a_json_round_trip
     from hardpoints import sim
     from hardpoints.io.result import read_result, write_result_json
 
-    simulation = sim.simulate("mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=3)
+    simulation = sim.simulate(
+        read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=3
+    )
     result = hp.identify(simulation.measurement, simulation.mechanism)
     write_result_json(result, tmp_path / "r.json")
     for shown in (result, read_result(tmp_path / "r.json")):

@@ -10,6 +10,7 @@ import pytest
 import hardpoints as hp
 from hardpoints.errors import InputError
 from hardpoints.io import simulation_files, simulation_paths, write_simulation
+from hardpoints.io.model import read_model
 from hardpoints.result import Result
 from hardpoints.sim import simulate
 
@@ -18,7 +19,7 @@ FZ, RACK = (1000.0, 4000.0, 7000.0), (-40.0, 0.0, 40.0)
 
 @pytest.fixture(scope="module")
 def mcpherson():
-    return simulate("mcpherson", fz=FZ, rack=RACK)
+    return simulate(read_model("mcpherson"), fz=FZ, rack=RACK)
 
 
 def pairwise(points):
@@ -113,21 +114,25 @@ def test_the_truth_is_a_result_of_kind_truth(mcpherson):
 
 
 def test_the_simulator_imports_nothing_of_hardpoints_io():
-    """The simulator computes; the files are io's (hardpoints.io.simulation). Only the compatibility
-    name hardpoints.sim.write_simulation reaches io, inside a function, on first use."""
+    """The simulator computes on model objects; every file is io's (hardpoints.io.model reads a model,
+    hardpoints.io.simulation writes a simulation): no module of hardpoints.sim imports io, at the top
+    or inside a function, so there is no import circle between the two."""
     folder = Path(hp.sim.__file__).parent
     for path in folder.glob("*.py"):
         tree = ast.parse(path.read_text())
-        top_level = {id(node) for node in tree.body}
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom):
                 module = "." * node.level + (node.module or "")
-                to_io = module.startswith("..io") or module.startswith("hardpoints.io")
-                if to_io:
-                    assert path.name == "__init__.py" and id(node) not in top_level, (path.name, module)
+                assert not module.startswith(("..io", "hardpoints.io")), (path.name, module)
+                assert not (module == ".." and any(a.name == "io" for a in node.names)), path.name
             elif isinstance(node, ast.Import):
                 assert not any(a.name.startswith("hardpoints.io") for a in node.names), path.name
-    assert hp.sim.write_simulation is write_simulation
+    assert not hasattr(hp.sim, "write_simulation") and not hasattr(hp.sim, "load_model")
+
+
+def test_a_name_or_a_path_given_to_the_simulator_says_how_to_read_the_model():
+    with pytest.raises(TypeError, match=r"got str; read a built-in model or a model file with hardpoints.io"):
+        simulate("mcpherson", fz=FZ)
 
 
 def test_mechanism_lists_every_measured_joint_with_the_documented_part_order(mcpherson):
@@ -140,8 +145,8 @@ def test_mechanism_lists_every_measured_joint_with_the_documented_part_order(mcp
 
 
 def test_noise_has_the_requested_spread_and_follows_the_seed(mcpherson):
-    noisy = simulate("mcpherson", fz=FZ, rack=RACK, noise_mm=0.02, seed=7)
-    again = simulate("mcpherson", fz=FZ, rack=RACK, noise_mm=0.02, seed=7)
+    noisy = simulate(read_model("mcpherson"), fz=FZ, rack=RACK, noise_mm=0.02, seed=7)
+    again = simulate(read_model("mcpherson"), fz=FZ, rack=RACK, noise_mm=0.02, seed=7)
     error = noisy.measurement.points - mcpherson.measurement.points
     assert np.std(error) == pytest.approx(0.02, rel=0.1)
     assert abs(np.mean(error)) < 0.005
@@ -149,7 +154,7 @@ def test_noise_has_the_requested_spread_and_follows_the_seed(mcpherson):
 
 
 def test_body_motion_keeps_the_reference_and_every_relative_motion(mcpherson):
-    moved = simulate("mcpherson", fz=FZ, rack=RACK, body_motion=True, seed=3)
+    moved = simulate(read_model("mcpherson"), fz=FZ, rack=RACK, body_motion=True, seed=3)
     ref = mcpherson.measurement.reference_index
     still, shaken = mcpherson.measurement.points, moved.measurement.points
     assert np.array_equal(still[ref], shaken[ref])
@@ -161,9 +166,9 @@ def test_body_motion_keeps_the_reference_and_every_relative_motion(mcpherson):
 
 def test_unknown_input_and_reference_are_refused():
     with pytest.raises(InputError, match="no input 'speed'"):
-        simulate("mcpherson", inputs={"speed": [1.0]})
+        simulate(read_model("mcpherson"), inputs={"speed": [1.0]})
     with pytest.raises(InputError, match="reference load case 'fz9' is not simulated"):
-        simulate("mcpherson", fz=FZ, reference="fz9")
+        simulate(read_model("mcpherson"), fz=FZ, reference="fz9")
 
 
 def test_files_read_back_as_written(mcpherson, tmp_path):
@@ -224,7 +229,7 @@ def identification_errors(simulation):
 
 @pytest.mark.parametrize("name", ["mcpherson-rigid", "double-wishbone"])
 def test_ideal_models_are_identified_exactly_even_with_body_motion(name):
-    errors = identification_errors(simulate(name, fz=FZ, rack=RACK, body_motion=True, seed=11))
+    errors = identification_errors(simulate(read_model(name), fz=FZ, rack=RACK, body_motion=True, seed=11))
     for joint, (location, angle) in errors.items():
         assert location < 1e-6, joint
         assert angle is None or angle < 1e-6, joint
@@ -249,19 +254,19 @@ def test_mcpherson_ideal_joints_exact_and_elastic_ones_where_their_deflections_p
     assert errors["bushing_A"][0] < errors["bushing_B"][0]  # the stiff one less, as in the paper
 
 
-def test_a_model_file_path_is_accepted_wherever_a_name_is(tmp_path):
+def test_a_model_file_read_by_path_is_simulated_under_its_own_name(tmp_path):
     from importlib import resources
 
     text = (resources.files("hardpoints.sim") / "models" / "double-wishbone.toml").read_text()
     path = tmp_path / "my_suspension.toml"
     path.write_text(text.replace('name = "double-wishbone"', 'name = "my suspension"'))
-    simulation = simulate(str(path), fz=[2000.0, 6000.0])
+    simulation = simulate(read_model(str(path)), fz=[2000.0, 6000.0])
     assert simulation.model.source == str(path) and simulation.mechanism.name == "my suspension"
     assert simulation.load_cases == ("fz2000", "fz6000")
 
 
 def test_a_model_without_inputs_has_one_load_case_named_design():
-    from hardpoints.sim import parse_model
+    from hardpoints.io.model import parse_model
 
     model = parse_model(
         """
@@ -429,7 +434,7 @@ def simulation_warnings(*args, **kwargs):
 
 
 def test_skip_failed_leaves_out_the_load_case_without_equilibrium():
-    from hardpoints.sim import parse_model
+    from hardpoints.io.model import parse_model
 
     model = parse_model(SLIDER_CRANK, source="crank.toml")
     simulation, messages = simulation_warnings(model, rack=[50.0, 1000.0, 100.0], skip_failed=True)
@@ -456,7 +461,8 @@ def test_skip_failed_leaves_out_the_load_case_without_equilibrium():
 
 
 def test_a_failed_reference_load_case_is_an_error_even_with_skip_failed():
-    from hardpoints.sim import SimulationError, parse_model
+    from hardpoints.io.model import parse_model
+    from hardpoints.sim import SimulationError
 
     model = parse_model(SLIDER_CRANK, source="crank.toml")
     with pytest.raises(
@@ -467,7 +473,7 @@ def test_a_failed_reference_load_case_is_an_error_even_with_skip_failed():
 
 
 def test_a_spring_in_tension_is_warned_of():
-    from hardpoints.sim import parse_model
+    from hardpoints.io.model import parse_model
 
     simulation, messages = simulation_warnings(
         parse_model(SLIDER_SPRING, source="s.toml"), inputs={"f": [-50.0, 50.0]}
@@ -481,7 +487,7 @@ def test_a_spring_in_tension_is_warned_of():
 
 
 def test_a_steered_loaded_body_and_a_turned_bushing_are_warned_of():
-    from hardpoints.sim import parse_model
+    from hardpoints.io.model import parse_model
 
     forces = [100.0, 200.0, 500.0]
     angle = {f: arm_angle_deg(f) for f in forces}  # 21.3, 36.7, 59.0 deg
@@ -499,5 +505,5 @@ def test_a_steered_loaded_body_and_a_turned_bushing_are_warned_of():
 
 @pytest.mark.parametrize("name", ["mcpherson", "mcpherson-rigid", "double-wishbone"])
 def test_no_warning_for_the_builtin_models_in_the_papers_load_cases(name):
-    simulation, messages = simulation_warnings(name, fz=FZ, rack=RACK)
+    simulation, messages = simulation_warnings(read_model(name), fz=FZ, rack=RACK)
     assert messages == [] and len(simulation.load_cases) == 9

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hardpoints.sim import SimulationError, load_model, parse_model, residual_wrenches, solve
+from hardpoints.io.model import parse_model, read_model
+from hardpoints.sim import SimulationError, residual_wrenches, solve
 
 CENTRE = np.array([100.0, 200.0, 300.0])
 
@@ -83,7 +84,7 @@ def point_of(eq, model, body, x):
 
 @pytest.fixture(scope="module")
 def mcpherson():
-    return load_model("mcpherson")
+    return read_model("mcpherson")
 
 
 @pytest.fixture(scope="module")
@@ -209,7 +210,7 @@ def test_equilibrium_is_stationary_energy_along_the_load_path(mcpherson):
 
 
 def test_rigid_model_obeys_virtual_work_between_spring_and_tyre():
-    model = load_model("mcpherson-rigid")
+    model = read_model("mcpherson-rigid")
     fz, eps = 2500.0, 0.5
     eq = solve(model, np.array([[fz - eps, -40.0], [fz + eps, -40.0], [fz, -40.0]]))
     spring = model.springs[0]

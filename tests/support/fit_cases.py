@@ -11,7 +11,7 @@ import functools
 
 from hardpoints import sim
 from hardpoints.fit import Loads, perturbed_model
-from hardpoints.sim._model import model_from_document
+from hardpoints.io.model import model_from_document, read_model
 
 #: The paper's 9 load cases.
 FZ = [1000.0, 4000.0, 7000.0]
@@ -20,7 +20,7 @@ RACK = [-40.0, 0.0, 40.0]
 
 def model_with_free(name: str, free: list[str], **changes) -> sim.Model:
     """The built-in model ``name`` with ``[fit] free = free`` (and top-level document changes)."""
-    document = copy.deepcopy(sim.load_model(name).document)
+    document = copy.deepcopy(read_model(name).document)
     document["fit"] = {"free": list(free)}
     document.update(changes)
     return model_from_document(document, f"{name} (fit test)")

@@ -1,7 +1,8 @@
 """Elastokinematic identification: fit a suspension model's free parameters to CMM marks.
 
 ``hardpoints.identify`` locates joints from the marks alone, with no model; ``hardpoints.fit``
-starts from a model in the simulator's format (:mod:`hardpoints.sim`) and finds the free
+starts from a model in the simulator's format (:mod:`hardpoints.sim`, read by
+:func:`hardpoints.io.read_model`) and finds the free
 hardpoints, stiffnesses and preloads (its ``[fit] free`` list) for which the model's static
 equilibria, under the loads of every measured load case, reproduce the measured marks. The marks'
 design coordinates and one rigid motion of the scene per load case (the car body moves, the CMM
@@ -9,11 +10,12 @@ is placed again) are unknowns too. See ``docs/fit.md``.
 
 Example
 -------
->>> import hardpoints as hp
->>> from hardpoints import sim
+>>> from hardpoints import io, sim
 >>> from hardpoints.fit import Loads, fit
->>> simulation = sim.simulate("mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40])   # doctest: +SKIP
->>> result = fit(simulation.measurement, "corner.toml", Loads.from_simulation(simulation))  # doctest: +SKIP
+>>> truth = io.read_model("mcpherson")
+>>> simulation = sim.simulate(truth, fz=[1000, 4000, 7000], rack=[-40, 0, 40])   # doctest: +SKIP
+>>> start = io.read_model("corner.toml")   # the start model, with a [fit] table  # doctest: +SKIP
+>>> result = fit(simulation.measurement, start, Loads.from_simulation(simulation))  # doctest: +SKIP
 
 Units: mm, N, N/mm, N*mm/rad. Frames: ``R_a_b`` maps frame b to frame a, as everywhere; the
 fitted scene motion ``R_cmm_chassis`` maps the model's chassis (design) frame to the CMM frame

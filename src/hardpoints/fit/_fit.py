@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 
 import numpy as np
@@ -16,7 +15,7 @@ from ..kinematics import fit_poses
 from ..measurement import MAX_NOISE_MM, Measurement
 from ..mechanism import JointSpec, Mechanism
 from ..result import CHI2_95, JointResult, JointUncertainty
-from ..sim._model import Bushing, Model, load_model
+from ..sim._model import Bushing, Model
 from ..sim._solver import SimulationError, assemble
 from ._equilibrium import State, equilibrium
 from ._loads import Loads, load_inputs
@@ -40,7 +39,7 @@ P_VALUE_WARNING = 1e-3
 
 def fit(
     measurement: Measurement,
-    model: Model | str | os.PathLike[str],
+    model: Model,
     loads: Loads,
     *,
     noise_mm: float | None = None,
@@ -63,8 +62,9 @@ def fit(
     measurement : Measurement
         Marks of the measured bodies (part names as the model's bodies, mark names as its marks),
         mm, in the CMM frame of each load case.
-    model : Model, str or path-like
-        The start model, with a ``[fit]`` table (a model read from a file).
+    model : Model
+        The start model, with a ``[fit]`` table (a model read from a file by
+        ``hardpoints.io.read_model``).
     loads : Loads
         Every model input in every measured load case.
     noise_mm : float, optional
@@ -90,7 +90,11 @@ def fit(
         raise TypeError(f"measurement must be a Measurement, got {type(measurement).__name__}")
     if not isinstance(loads, Loads):
         raise TypeError(f"loads must be hardpoints.fit.Loads, got {type(loads).__name__}")
-    model = load_model(model)
+    if not isinstance(model, Model):
+        raise TypeError(
+            f"model must be a hardpoints.sim.Model, got {type(model).__name__}; read the model file "
+            "with hardpoints.io.read_model(path)"
+        )
     if noise_mm is not None:
         noise_mm = check_real(
             noise_mm, "noise_mm", minimum=0.0, maximum=MAX_NOISE_MM, unit="mm", error=InputError

@@ -3,11 +3,11 @@
 A hardpoint name stands for its three coordinates (``front_bushing.x``, ``.y``, ``.z``, mm);
 ``<element>.<key>`` for a numeric key of a bushing, spring or load (``bushing_B.radial``, N/mm;
 ``tyre_fx.force`` for the three components of a constant force, N). The names are checked by the
-model parser (:data:`hardpoints.sim._model.FIT_KEYS`).
+model parser (:data:`hardpoints.io.model.FIT_KEYS`).
 
 A parameter vector is applied to a model through the model's own file: the values are written
 into a copy of :attr:`Model.document` and the copy is parsed again
-(:func:`~hardpoints.sim._model.model_from_document`). A hardpoint then moves every element that
+(:func:`~hardpoints.io.model.model_from_document`). A hardpoint then moves every element that
 names it, a direction given by two hardpoints turns with them, a spring's design length follows
 its seats and a ``free_length`` gives the preload, exactly as the file says, and the fitted model
 written back to TOML reads back to the same model.
@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..sim._model import FIT_KEYS, Model, model_from_document
+from ..io.model import FIT_KEYS, model_from_document
+from ..sim import Model
 
 __all__ = ["Parameter", "Parameters", "free_parameters", "perturbed_model"]
 
@@ -89,7 +90,7 @@ class Parameters:
         if not model.document:
             raise InputError(
                 f"{model.source}: this model was built in memory; the fit needs a model read from a file "
-                "(sim.load_model or sim.parse_model)"
+                "(hardpoints.io.read_model or hardpoints.io.parse_model)"
             )
         if not model.fit_free:
             raise InputError(

@@ -1,8 +1,8 @@
 """Readers and writers: files in, :class:`~hardpoints.measurement.Measurement` out, results out.
 
 Results: :mod:`hardpoints.io.result` (schema ``hardpoints.result/2``, its JSON Schema and the
-``.npz`` sidecar of long sweeps); simulations: :mod:`hardpoints.io.simulation`; the joint
-table: :mod:`hardpoints.io.table`.
+``.npz`` sidecar of long sweeps); simulations: :mod:`hardpoints.io.simulation`; the simulator's
+model files: :mod:`hardpoints.io.model`; the joint table: :mod:`hardpoints.io.table`.
 
 Nothing here computes: adding a file format touches this package alone.
 """
@@ -40,6 +40,9 @@ __all__ = [
     "read_measurement_c3d",
     "write_measurement_c3d",
     "read_mechanism",
+    "read_model",
+    "parse_model",
+    "builtin_models",
     "read_measurement_iges",
     "read_label_map_csv",
     "write_measurement_csv",
@@ -227,6 +230,10 @@ def __getattr__(name: str):
         from .export import export_text
 
         return export_text
+    if name in ("read_model", "parse_model", "builtin_models"):  # the simulator's model files
+        from . import model
+
+        return getattr(model, name)
     if name in _FIT_NAMES:
         import importlib
 

@@ -282,7 +282,7 @@ _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 def model_toml(model: Model, comment: str | None = None) -> str:
     """A model file (the simulator's TOML format) for ``model``, from its document.
 
-    Every number is written exactly (``repr``), so ``sim.parse_model(model_toml(m))`` gives the
+    Every number is written exactly (``repr``), so ``io.parse_model(model_toml(m))`` gives the
     same model; comments of the original file are not kept.
 
     Raises

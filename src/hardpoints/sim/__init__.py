@@ -1,8 +1,11 @@
 """Elastokinematic simulation of a suspension: the virtual test bench of the paper.
 
 A quasi-static solver for rigid bodies held by ideal joints, linear 6-DOF rubber bushings
-and coil springs, loaded by point forces and driven joints; model files in TOML (see
-``docs/simulator.md``); simulated CMM measurements with their truth.
+and coil springs, loaded by point forces and driven joints; simulated CMM measurements with
+their truth. The simulator takes a :class:`Model` and reads and writes no file: model files
+(TOML, ``docs/simulator.md``; the built-in ones are ``models/*.toml`` here) are read by
+:func:`hardpoints.io.read_model`, a simulation's files written by
+:func:`hardpoints.io.write_simulation`.
 
 Frames: every body's frame coincides with the global frame in the design position.
 ``R_a_b``, ``t_a_b`` map coordinates in frame b to frame a: ``x_a = R_a_b @ x_b + t_a_b``; a
@@ -11,14 +14,10 @@ N, N*mm, N/mm, N*mm/rad; arrays carry the batch (load case) dimension first.
 
 Examples
 --------
->>> from hardpoints import sim
->>> simulation = sim.simulate("mcpherson", fz=[1000, 4000, 7000], rack=[-40, 0, 40])
->>> from hardpoints.io import write_simulation
->>> paths = write_simulation(simulation, "out/marks")   # doctest: +SKIP
-
-The simulator computes and writes nothing: the files of a simulation are
-:mod:`hardpoints.io.simulation`'s (``simulation_paths``, ``simulation_files``, ``write_simulation``).
-``hardpoints.sim.write_simulation`` remains for compatibility, loaded on first use.
+>>> from hardpoints import io, sim
+>>> model = io.read_model("mcpherson")
+>>> simulation = sim.simulate(model, fz=[1000, 4000, 7000], rack=[-40, 0, 40])
+>>> paths = io.write_simulation(simulation, "out/marks")   # doctest: +SKIP
 """
 
 from ._model import (
@@ -29,9 +28,6 @@ from ._model import (
     Load,
     Model,
     Spring,
-    builtin_models,
-    load_model,
-    parse_model,
 )
 from ._simulate import Simulation, simulate
 from ._solver import (
@@ -55,21 +51,8 @@ __all__ = [
     "SimulationError",
     "SimulationWarning",
     "Spring",
-    "builtin_models",
     "check_mobility",
-    "load_model",
-    "parse_model",
     "residual_wrenches",
     "simulate",
     "solve",
-    "write_simulation",
 ]
-
-
-def __getattr__(name: str):
-    # Compatibility (PEP 562): the writer lives in hardpoints.io, imported on first use only.
-    if name == "write_simulation":
-        from ..io.simulation import write_simulation
-
-        return write_simulation
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import os
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ from ..geometry import matrices_from_rotvecs
 from ..measurement import MAX_NOISE_MM, Measurement
 from ..mechanism import JointSpec, Mechanism
 from ..result import JointResult, Result
-from ._model import MAX_MODEL_NUMBER, Bushing, IdealJoint, Model, load_model
+from ._model import MAX_MODEL_NUMBER, Bushing, IdealJoint, Model
 from ._solver import (
     MAX_LOAD_STEPS,
     Equilibrium,
@@ -144,7 +143,7 @@ def _grid(model: Model, values: dict[str, Sequence[float] | None]) -> tuple[tupl
 
 
 def simulate(
-    model: Model | str | os.PathLike[str],
+    model: Model,
     fz: Sequence[float] | None = None,
     rack: Sequence[float] | None = None,
     *,
@@ -159,8 +158,9 @@ def simulate(
 
     Parameters
     ----------
-    model : Model, str or path-like
-        A model, a built-in model name or a model file.
+    model : Model
+        The model (``hardpoints.io.read_model("mcpherson")`` reads a built-in one or a model
+        file).
     fz : sequence of float, N, optional
         Values of the input ``fz`` (vertical tyre force); its reference value if omitted.
     rack : sequence of float, mm, optional
@@ -189,8 +189,10 @@ def simulate(
 
     Raises
     ------
+    TypeError
+        ``model`` is not a Model (a name or a path: read it with ``hardpoints.io.read_model``).
     InputError
-        Unknown model, input or reference load case.
+        Unknown input or reference load case, a model without measured bodies.
     SimulationError
         A free mode, redundant joints, or no equilibrium in some load case (from the solver; the
         message names the cases and their inputs). With ``skip_failed``: no equilibrium in any
@@ -210,7 +212,11 @@ def simulate(
     The load cases are the Cartesian product of the input values, the first input varying
     slowest; labels read ``fz4000_rack-40``.
     """
-    model = load_model(model)
+    if not isinstance(model, Model):
+        raise TypeError(
+            f"model must be a hardpoints.sim.Model, got {type(model).__name__}; read a built-in model "
+            "or a model file with hardpoints.io.read_model(name_or_path)"
+        )
     if not any(body.measured for body in model.bodies):
         raise InputError(
             f"{model.source}: no body carries marks; give the measured bodies [bodies.NAME.marks]"

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hardpoints.errors import InputError
-from hardpoints.sim import builtin_models, load_model, parse_model
+from hardpoints.io.model import builtin_models, parse_model, read_model
 
 SMALL = """
 name = "pendulum"
@@ -55,14 +55,14 @@ input = "f"
 def test_builtin_models_are_listed_and_load():
     assert {"mcpherson", "mcpherson-rigid", "double-wishbone"} <= set(builtin_models())
     for name in builtin_models():
-        model = load_model(name)
+        model = read_model(name)
         assert model.name == name
         assert model.bodies[0].name == model.ground == "chassis"
         assert all(len(b.mark_names) == 4 for b in model.bodies if b.measured)
 
 
 def test_mcpherson_hides_the_rack_and_the_strut_rod():
-    model = load_model("mcpherson")
+    model = read_model("mcpherson")
     hidden = {b.name for b in model.bodies if not b.measured}
     assert hidden == {"rack", "strut_rod"}
     assert {j.type for j in model.mechanism} == {"spherical", "spherical_translational", "elastic", "strut"}
@@ -71,7 +71,7 @@ def test_mcpherson_hides_the_rack_and_the_strut_rod():
 def test_a_model_file_loads_by_path(tmp_path):
     path = tmp_path / "pendulum.toml"
     path.write_text(SMALL, encoding="utf-8")
-    model = load_model(path)
+    model = read_model(path)
     assert model.body_names == ("frame", "arm")
     assert model.source == str(path)
     spring = model.springs[0]
@@ -85,7 +85,7 @@ def test_without_a_mechanism_section_every_direct_joint_is_identified():
 
 def test_an_unknown_name_lists_the_builtin_models():
     with pytest.raises(InputError, match="not a built-in model.*mcpherson"):
-        load_model("macpherson")
+        read_model("macpherson")
 
 
 def test_invalid_toml_gives_the_line():
