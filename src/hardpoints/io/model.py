@@ -19,8 +19,17 @@ from ..errors import InputError, MechanismError
 from ..joints import JOINT_TYPES
 from ..measurement import MAX_COORDINATE_MM
 from ..mechanism import SuspensionSpec
-from ..sim import Body, Bushing, IdealJoint, IdentifiedJoint, Load, Model, Spring
-from ..sim._model import JOINT_TYPES as SIM_JOINT_TYPES
+from ..sim import (
+    BUSHING_MEASURED_AS,
+    SIM_JOINT_TYPES,
+    Body,
+    Bushing,
+    IdealJoint,
+    IdentifiedJoint,
+    Load,
+    Model,
+    Spring,
+)
 from ..sim._model import MAX_MODEL_NUMBER
 
 __all__ = ["FIT_KEYS", "builtin_models", "model_from_document", "parse_model", "read_model"]
@@ -320,10 +329,11 @@ class _Parser:
             raise self.fail(
                 f"{label}.type", f"unknown joint type {kind!r}; known types are {list(SIM_JOINT_TYPES)}"
             )
+        joint_type = SIM_JOINT_TYPES[kind]
         bodies = self.bodies_pair(raw, label)
         centre = self.point(raw.get("at"), f"{label}.at")
         axis = axis2 = None
-        if SIM_JOINT_TYPES[kind]:
+        if joint_type.axis:
             if "axis" not in raw:
                 raise self.fail(
                     f"{label}.axis", f'a {kind} joint needs an axis: [ux, uy, uz] or ["from", "to"]'
@@ -331,23 +341,22 @@ class _Parser:
             axis = self.direction(raw["axis"], f"{label}.axis")
         elif "axis" in raw:
             raise self.fail(f"{label}.axis", f"a {kind} joint has no axis; remove the key")
-        if kind == "universal":
+        if joint_type.axis2 and axis is not None:
             if "axis2" not in raw:
                 raise self.fail(
-                    f"{label}.axis2", "a universal joint needs axis2, the axis fixed in its second body"
+                    f"{label}.axis2", f"a {kind} joint needs axis2, the axis fixed in its second body"
                 )
             axis2 = self.direction(raw["axis2"], f"{label}.axis2")
-            assert axis is not None
             if abs(axis @ axis2) > 0.5:
                 raise self.fail(f"{label}.axis2", "axis2 must be (nearly) perpendicular to axis")
             axis2 = axis2 - (axis2 @ axis) * axis
             axis2 /= np.linalg.norm(axis2)
         elif "axis2" in raw:
-            raise self.fail(f"{label}.axis2", "only a universal joint has axis2")
+            raise self.fail(f"{label}.axis2", f"only {_types_that('axis2')} joint has axis2")
         drive = raw.get("drive")
         if drive is not None:
-            if kind != "prismatic":
-                raise self.fail(f"{label}.drive", "only a prismatic joint can be driven")
+            if not joint_type.drivable:
+                raise self.fail(f"{label}.drive", f"only {_types_that('drivable')} joint can be driven")
             if drive not in self.inputs:
                 raise self.fail(
                     f"{label}.drive",
@@ -533,11 +542,12 @@ def _direct_mechanism(
     """Without a [[mechanism]] section: every joint and bushing between two measured bodies."""
     out = []
     for joint in joints:
-        if set(joint.bodies) <= measured and joint.type != "fixed":
+        measured_as = SIM_JOINT_TYPES[joint.type].measured_as
+        if set(joint.bodies) <= measured and measured_as is not None:
             out.append(
                 IdentifiedJoint(
                     joint.name,
-                    joint.type,
+                    measured_as,
                     joint.bodies,
                     joint.name,
                     joint.name if joint.axis is not None else None,
@@ -546,5 +556,10 @@ def _direct_mechanism(
             )
     for bushing in bushings:
         if set(bushing.bodies) <= measured:
-            out.append(IdentifiedJoint(bushing.name, "elastic", bushing.bodies, bushing.name))
+            out.append(IdentifiedJoint(bushing.name, BUSHING_MEASURED_AS, bushing.bodies, bushing.name))
     return tuple(out)
+
+
+def _types_that(flag: str) -> str:
+    """``"a universal"``, ``"a revolute or prismatic"``: the simulator's joint types with ``flag``."""
+    return "a " + " or ".join(name for name, kind in SIM_JOINT_TYPES.items() if getattr(kind, flag))

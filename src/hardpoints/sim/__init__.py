@@ -20,6 +20,7 @@ Examples
 >>> paths = io.write_simulation(simulation, "out/marks")   # doctest: +SKIP
 """
 
+from ._joints import BUSHING_MEASURED_AS, SIM_JOINT_TYPES, SimJointType
 from ._model import (
     Body,
     Bushing,
@@ -40,6 +41,9 @@ from ._solver import (
 )
 
 __all__ = [
+    "BUSHING_MEASURED_AS",
+    "SIM_JOINT_TYPES",
+    "SimJointType",
     "Body",
     "Bushing",
     "Equilibrium",

@@ -28,16 +28,6 @@ __all__ = [
 #: beyond it a number is a unit or typing error, and the solver's arithmetic would overflow.
 MAX_MODEL_NUMBER = 1e15
 
-#: Ideal joint types of the simulator, and whether each needs an axis.
-JOINT_TYPES = {
-    "spherical": False,
-    "revolute": True,
-    "universal": True,
-    "cylindrical": True,
-    "prismatic": True,
-    "fixed": False,
-}
-
 
 @dataclass(frozen=True, eq=False)
 class Body:
@@ -70,7 +60,7 @@ class IdealJoint:
     ----------
     name : str
     type : str
-        One of :data:`JOINT_TYPES`.
+        One of :data:`~hardpoints.sim.SIM_JOINT_TYPES`.
     bodies : tuple of str, length 2
         ``(a, b)``; the axis is fixed in ``a``, ``axis2`` (universal) in ``b``.
     centre : ndarray, shape (3,), mm

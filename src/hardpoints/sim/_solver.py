@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import HardpointsError
 from ..geometry import matrices_from_rotvecs, rotvecs_from_matrices, skew
+from ._joints import SIM_JOINT_TYPES
 from ._model import Model
 
 __all__ = [
@@ -186,21 +187,18 @@ def assemble(model: Model) -> Assembly:
         a, b = index[joint.bodies[0]], index[joint.bodies[1]]
         la, lb = joint.centre - origin[a], joint.centre - origin[b]
         zero = np.zeros(3)
-        if joint.type in ("spherical", "universal", "revolute", "fixed"):
+        kind = SIM_JOINT_TYPES[joint.type]
+        if kind.shares_centre:
             rows["coincide"].append((a, b, la, lb, zero, 0.0, -1, j))
-        if joint.type == "fixed":
+        if joint.axis is None:  # the global axes: what a joint without an axis locks, it locks about them
             axis, e1, e2 = np.eye(3)
         else:
-            axis = joint.axis if joint.axis is not None else np.array([0.0, 0.0, 1.0])
+            axis = joint.axis
             e1, e2 = _perpendiculars(axis)
-        if joint.type == "universal":
-            rows["perpendicular"].append((a, b, axis, joint.axis2, zero, 0.0, -1, j))
-        if joint.type in ("revolute", "cylindrical", "prismatic", "fixed"):
-            rows["perpendicular"].append((a, b, axis, e1, zero, 0.0, -1, j))
-            rows["perpendicular"].append((a, b, axis, e2, zero, 0.0, -1, j))
-        if joint.type in ("prismatic", "fixed"):
-            rows["perpendicular"].append((a, b, e1, e2, zero, 0.0, -1, j))
-        if joint.type in ("cylindrical", "prismatic"):
+        directions = {"axis": axis, "axis2": joint.axis2, "e1": e1, "e2": e2}
+        for u, v in kind.perpendicular:
+            rows["perpendicular"].append((a, b, directions[u], directions[v], zero, 0.0, -1, j))
+        if kind.on_axis:
             rows["plane"].append((a, b, la, lb, e1, 0.0, -1, j))
             rows["plane"].append((a, b, la, lb, e2, 0.0, -1, j))
         if joint.drive is not None:
