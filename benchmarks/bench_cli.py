@@ -22,10 +22,14 @@ from common import EXAMPLE, Line
 FLOOR = "python -c 'import numpy'"
 AIM_S = 0.15  # seconds over the floor
 
-#: The imports, one layer more each time: what each layer adds is the difference to the one above.
+#: The imports, one layer more each time: what each layer adds is the difference to the one above
+#: (the two scipy layers are what the package does not import on these paths: the chi-square
+#: quantile is written in closed form, ``hardpoints._stats``, to keep them off).
 IMPORT_LAYERS = {
     FLOOR: "import numpy",
     "  + numpy, scipy": "import numpy, scipy",
+    "  + scipy.special (not imported)": "import numpy, scipy.special",
+    "  + scipy.stats (not imported)": "import numpy, scipy.stats",
     "  import hardpoints": "import hardpoints",
     "  + hardpoints.cli (typer)": "import hardpoints.cli",
     "  + pydantic (typer's checks)": "import hardpoints.cli, typer._adapters",
@@ -93,3 +97,7 @@ def run(repeat: int, quick: bool) -> list[Line]:
         for name, value in seconds.items()
         if name.startswith("hardpoints")
     ]
+
+
+if __name__ == "__main__":
+    run(5, quick=False)

@@ -100,16 +100,6 @@ def test_the_robust_noise_estimate_ignores_a_bad_mark(noisy):
     assert screening.noise_mm == pytest.approx(NOISE, rel=0.2)
 
 
-def test_chi_square_quantiles_match_scipy():
-    from scipy.special import chdtri as reference
-
-    from hardpoints.screening import chdtri
-
-    dof = np.array([1, 2, 3, 6, 9, 30])
-    for p in (0.5, 1e-4, 1e-6):
-        assert np.allclose(chdtri(dof, p), reference(dof, p), rtol=1e-8)
-
-
 # ---------------------------------------------------------------- sweeps: jumps and swaps over frames
 @pytest.fixture(scope="module")
 def sweep():

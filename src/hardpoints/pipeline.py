@@ -7,14 +7,15 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ._checks import check_count, check_real, check_seed
+from ._stats import chdtri
 from .errors import IdentificationError, MeasurementError
 from .joints import JOINT_TYPES, SOLVERS, JointContext, RelativeMotion
 from .joints._base import rms
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .measurement import MAX_NOISE_MM, Measurement
 from .mechanism import JointSpec, Mechanism
-from .result import JointResult, JointUncertainty, PartFit, Result
-from .screening import Screening, case_ranges, chdtri, screen_marks
+from .result import UNCERTAINTY_METHODS, JointResult, JointUncertainty, PartFit, Result
+from .screening import Screening, case_ranges, screen_marks
 from .uncertainty import (
     CHUNK,
     JointProblem,
@@ -24,7 +25,14 @@ from .uncertainty import (
     systematic_bound,
 )
 
-__all__ = ["identify", "fit_part_poses", "estimate_noise", "joint_problem"]
+__all__ = [
+    "identify",
+    "fit_part_poses",
+    "estimate_noise",
+    "joint_problem",
+    "NOISE_FLOOR_MM",
+    "UNCERTAINTY_METHODS",
+]
 
 #: Below this mark noise (mm) the data are taken as exact: coordinates carry rounding at least.
 NOISE_FLOOR_MM = 1e-6
@@ -37,9 +45,6 @@ MONTE_CARLO_MEMORY_BYTES = 2 * 1024**3
 
 #: Monte Carlo draws fitted at once (a step of the progress).
 MONTE_CARLO_CHUNK = 250
-
-#: How the joints' uncertainty may be obtained (``uncertainty=``).
-UNCERTAINTY_METHODS = ("first_order", "none")
 
 
 def identify(
@@ -580,7 +585,7 @@ def _bias_notes(shift: np.ndarray | None, first: JointUncertainty | None, draws:
     if not np.isfinite(cov).all() or not np.isfinite(shift).all():
         return []
     m2 = float(shift @ np.linalg.pinv(cov) @ shift)
-    if m2 <= 1.0 or draws * m2 <= float(chdtri(np.array([3]), BIAS_FALSE_ALARM)[0]):
+    if m2 <= 1.0 or draws * m2 <= float(chdtri(3, BIAS_FALSE_ALARM)):
         return []
     return [
         f"the Monte Carlo copies move it by {np.linalg.norm(shift):.3g} mm on average, "

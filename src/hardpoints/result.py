@@ -13,12 +13,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SCHEMA", "CHI2_95", "JointUncertainty", "PartFit", "JointResult", "Result"]
+from ._stats import CHI2_95
+
+__all__ = ["SCHEMA", "CHI2_95", "UNCERTAINTY_METHODS", "JointUncertainty", "PartFit", "JointResult", "Result"]
 
 SCHEMA = "hardpoints.result/2"
 
-#: Chi-square quantiles at 95%, for 2 and 3 degrees of freedom.
-CHI2_95 = {2: 5.991464547107979, 3: 7.814727903251178}
+#: The values of :attr:`Result.uncertainty_method`: propagated to first order, or not computed.
+UNCERTAINTY_METHODS = ("first_order", "none")
 
 
 @dataclass(eq=False)

@@ -19,12 +19,12 @@ again. A swapped mark is left out where it is wrong, like any other bad mark.
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._stats import chdtri
 from .kinematics import PoseFit, fit_poses
 
 __all__ = ["Outlier", "OutlierRun", "Screening", "screen_marks", "case_ranges", "FALSE_ALARM"]
@@ -336,7 +336,7 @@ def _runs(
     its load cases, each lies where the other's part puts the other (the chi-square test of one
     point, 3 degrees of freedom).
     """
-    limit = float(chdtri(np.array([3]), FALSE_ALARM)[0]) * 2.0 * var  # two noisy points apart
+    limit = float(chdtri(3, FALSE_ALARM)) * 2.0 * var  # two noisy points apart
     runs: list[OutlierRun] = []
     for p, a in sorted({(int(p), int(a)) for _, p, a in np.argwhere(bad)}):
         breaks = good[:, p, a]
@@ -389,41 +389,6 @@ def _partner(
         return None
     partner, count = max(votes.items(), key=lambda item: item[1])
     return partner if count * 2 > len(run) else None
-
-
-def chdtri(dof: np.ndarray, p: float) -> np.ndarray:
-    """The chi-square value exceeded with probability ``p``, for integer degrees of freedom.
-
-    Elementwise over ``dof`` (array of int >= 1); by bisection on the exact survival function
-    (:func:`_chi2_sf`), to 1e-10 relative. Written here because importing scipy.special
-    costs half a second at start-up.
-    """
-    dof = np.asarray(dof, dtype=int)
-    out = np.empty(dof.shape)
-    for k in np.unique(dof):
-        low, high = 0.0, float(k) + 10.0 * np.sqrt(2.0 * k) + 60.0
-        while high - low > 1e-10 * high:
-            middle = 0.5 * (low + high)
-            low, high = (middle, high) if _chi2_sf(middle, int(k)) > p else (low, middle)
-        out[dof == k] = 0.5 * (low + high)
-    return out
-
-
-def _chi2_sf(x: float, k: int) -> float:
-    """P(X > x) for X chi-square with integer ``k`` degrees of freedom (closed form)."""
-    half = 0.5 * x
-    if k % 2 == 0:
-        term, total = 1.0, 1.0
-        for i in range(1, k // 2):
-            term *= half / i
-            total += term
-        return float(np.exp(-half) * total)
-    total = math.erfc(math.sqrt(half))
-    term = math.sqrt(x) * math.exp(-half) / math.sqrt(math.pi / 2.0)
-    for i in range(1, (k + 1) // 2):
-        total += term
-        term *= x / (2 * i + 1)
-    return float(total)
 
 
 def _median_shape(points: np.ndarray, reference: int, valid: np.ndarray) -> tuple[np.ndarray, PoseFit]:

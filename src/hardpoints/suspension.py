@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from ._stats import fdtrc
 from .errors import MechanismError
 from .geometry import rotvecs_from_matrices
 from .kinematics import fit_poses, relative_motion
@@ -359,8 +360,6 @@ def fit_curve(name: str, x: np.ndarray, y: np.ndarray, labels: tuple[str, ...], 
     by an F test at :data:`F_TEST_ALPHA`; a term that would leave no residual degree of freedom
     cannot be tested and is not taken. None with fewer than 2 distinct abscissae.
     """
-    from scipy import stats
-
     keep = np.isfinite(x) & np.isfinite(y)
     x, y, labels = x[keep], y[keep], tuple(np.array(labels, dtype=object)[keep])
     n = len(x)
@@ -381,7 +380,7 @@ def fit_curve(name: str, x: np.ndarray, y: np.ndarray, labels: tuple[str, ...], 
             significant = ssr > ssr_next
         else:
             F = (ssr - ssr_next) / (ssr_next / dof)
-            significant = stats.f.sf(F, 1, dof) < F_TEST_ALPHA
+            significant = fdtrc(1, dof, F) < F_TEST_ALPHA
         if not significant:
             break
         degree, coeffs, ssr = degree + 1, c_next, ssr_next

@@ -14,6 +14,7 @@ from ..joints._base import canonical_sign
 from ..kinematics import fit_poses
 from ..measurement import MAX_NOISE_MM, Measurement
 from ..mechanism import JointSpec, Mechanism
+from ..pipeline import NOISE_FLOOR_MM, identify
 from ..result import CHI2_95, JointResult, JointUncertainty
 from ..sim._model import Bushing, Model
 from ..sim._solver import SimulationError, assemble
@@ -26,8 +27,6 @@ from ._solve import Observations, Problem, Solution, levenberg_marquardt, weak_d
 
 __all__ = ["fit"]
 
-#: Noise floor (mm): below it the data are taken as exact (as in ``identify``).
-NOISE_FLOOR_MM = 1e-6
 #: An ideal joint located by ``identify`` with a 1-sigma below this (mm) corrects the start of its
 #: hardpoint.
 START_SIGMA_MM = 1.0
@@ -262,8 +261,6 @@ def _identify(measurement: Measurement, model: Model, warnings: list[str]):
     if not model.mechanism:
         warnings.append("the model has no [[mechanism]] joint to identify: the start is the model file's")
         return None
-    from ..pipeline import identify
-
     mechanism = Mechanism(
         name=model.name, joints=tuple(JointSpec(j.name, j.type, j.parts, j.guess) for j in model.mechanism)
     )

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._stats import fdtrc
 from ..kinematics import fit_poses
 from ..measurement import Measurement
 
@@ -101,11 +102,9 @@ def model_test(ssr_model: float, dof_model: int, rigid: RigidFit, floor_mm: floa
     p_value : float
         Probability of an F at least this large if the model explained the data.
     """
-    from scipy.stats import f as fisher
-
     extra_dof = dof_model - rigid.dof
     if extra_dof <= 0 or rigid.dof <= 0:
         return float("nan"), float("nan")
     noise2 = max(rigid.ssr / rigid.dof, floor_mm**2)
     statistic = max(ssr_model - rigid.ssr, 0.0) / extra_dof / noise2
-    return float(statistic), float(fisher.sf(statistic, extra_dof, rigid.dof))
+    return float(statistic), fdtrc(extra_dof, rigid.dof, statistic)
