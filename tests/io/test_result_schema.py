@@ -18,6 +18,7 @@ jsonschema = pytest.importorskip("jsonschema", reason="the schema tests need jso
 import hardpoints as hp  # noqa: E402
 from hardpoints import InputError  # noqa: E402
 from hardpoints.io._schema import Validator  # noqa: E402
+from hardpoints.io.model import read_model  # noqa: E402
 from hardpoints.io.result import (  # noqa: E402
     MAX_DEPTH,
     SCHEMA_PATH,
@@ -99,7 +100,7 @@ def simulated_corner():
     """The built-in mcpherson (a [suspension] table) simulated, and identified."""
     from hardpoints import sim
 
-    simulation = sim.simulate("mcpherson", fz=[1000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    simulation = sim.simulate(read_model("mcpherson"), fz=[1000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
     return simulation.truth, hp.identify(simulation.measurement, simulation.mechanism)
 
 
@@ -169,7 +170,7 @@ def test_every_joint_type_identified_by_the_pipeline_validates(validator, kind):
 def test_a_truth_from_the_simulator_validates(validator):
     from hardpoints import sim
 
-    truth = sim.simulate("mcpherson", fz=[1000.0, 7000.0], rack=[-40.0, 0.0, 40.0]).truth
+    truth = sim.simulate(read_model("mcpherson"), fz=[1000.0, 7000.0], rack=[-40.0, 0.0, 40.0]).truth
     document = _as_read(result_to_dict(truth))
     assert document["kind"] == "truth" and document["simulation"]["model"] == "mcpherson"
     assert _errors(validator, document) == []
