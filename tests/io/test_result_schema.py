@@ -87,6 +87,21 @@ def test_the_reader_refuses_a_schema_keyword_it_does_not_check():
         validator.check("x")
 
 
+def test_any_of_takes_a_table_without_any_of_the_keys_its_alternatives_name():
+    # found by the version-1 fuzz test: a Monte Carlo table of v1 requires no key, so {} and a table
+    # of unknown keys are valid (as jsonschema says); a wrong value under a known key is named
+    schema = {
+        "$id": "urn:test",
+        "anyOf": [{"type": "null"}, {"type": "object", "properties": {"draws": {"type": "integer"}}}],
+    }
+    validator = Validator([schema], "a test")
+    for value in (None, {}, {"x": 1}, {"draws": 3}):
+        assert validator.check(value) is None, value
+        assert jsonschema.Draft202012Validator(schema).is_valid(value)
+    assert validator.check({"draws": "3"}) == ("$.draws", "expected an integer, found the text '3'")
+    assert validator.check([]) is not None
+
+
 # ---------------------------------------------------------------------------------- what hardpoints writes
 @functools.cache
 def identified_by_the_pipeline(kind: str):

@@ -308,13 +308,14 @@ class _Node:
             keys |= sub.keys
         return keys
 
-    def admits(self, value: Any) -> bool:
-        """Whether ``value`` is of a kind this schema takes (a table: with one of its keys, if any)."""
+    def admits(self, value: Any, by_keys: bool = True) -> bool:
+        """Whether ``value`` is of a kind this schema takes (a table: with one of its keys, if any,
+        unless ``by_keys`` is False)."""
         types = self.types
         if types is not None and type(value) not in types:
             if not (type(value) is float and int in types and value.is_integer()):
                 return False
-        if type(value) is dict and self.keys:
+        if by_keys and type(value) is dict and self.keys:
             return any(key in self.keys for key in value)
         return True
 
@@ -450,6 +451,12 @@ class _Node:
             kind = type(value)
             if kind is dict or kind not in by_type:
                 candidates = [node for node in alternatives if node.admits(value)]
+                if not candidates and kind is dict:
+                    # a table with none of the keys any alternative names: valid if one takes it (no
+                    # key required), else the message says what is expected, not a missing key
+                    tables = [node for node in alternatives if node.admits(value, by_keys=False)]
+                    if any(node.check(value, at) is None for node in tables):
+                        return None
                 if kind is not dict:
                     by_type[kind] = candidates
             else:
