@@ -1,0 +1,46 @@
+"""Joints from all load cases at once: the pairwise joint-constrained maximum-likelihood estimate.
+
+The closed-form estimators (:mod:`hardpoints.joints`) take the marks of the reference load case
+as exact: each part's frame is its reference marks, each relative motion a pose fitted against
+them, and each joint a least-squares fit to those noisy motions (errors in variables). Here
+every measured coordinate of every used mark in every load case is an observation with
+Gaussian noise, and the unknowns are each part's mark geometry (its shape), S1's pose and the
+joint's coordinates in every load case, and the joint's parameters in both parts' frames
+(:mod:`._model`, :mod:`._motion`). No load case is exact; the reference load case only names
+the frame in which the results are reported, so the joint in its parts' own frames (each
+defined by the part's estimated shape alone: :func:`part_frame`) does not depend on it.
+
+- :func:`fit_joint`: the estimate, from the closed-form start, by Levenberg-Marquardt with the
+  load cases eliminated (Schur complement, :mod:`._solver`: linear in the number of load
+  cases); its covariance (the inverse information at the estimate: the Cramer-Rao bound
+  there), the noise the residuals show, and a model test against the free rigid fits.
+- :func:`cramer_rao_bound`: the same information at given (true) parameters, for tests and for
+  planning a measurement.
+
+Types: :data:`ML_TYPES` (spherical, revolute, cylindrical, prismatic, universal,
+spherical_translational). Elastic joints and struts are not here: their error is model error.
+"""
+
+from ._estimate import (
+    FALSE_ALARM,
+    CramerRao,
+    JointLikelihood,
+    ModelTest,
+    ParamsCovariance,
+    cramer_rao_bound,
+    fit_joint,
+)
+from ._model import part_frame
+from ._motion import ML_TYPES
+
+__all__ = [
+    "FALSE_ALARM",
+    "ML_TYPES",
+    "CramerRao",
+    "JointLikelihood",
+    "ModelTest",
+    "ParamsCovariance",
+    "cramer_rao_bound",
+    "fit_joint",
+    "part_frame",
+]

@@ -1,0 +1,692 @@
+"""The pairwise joint-constrained maximum-likelihood estimate, its covariance and its model test."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import IdentificationError, MeasurementError
+from ..geometry import rotvecs_from_matrices
+from ..joints import JOINT_TYPES, JointContext, Params
+from ..kinematics import fit_poses
+from ..kinematics import relative_motion as relative_motion_of_poses
+from ._model import Problem, State, in_part_frames, predict, relative_motion, retract
+from ._motion import (
+    ML_TYPES,
+    MOTIONS,
+    JointMotion,
+    canonical_motion,
+    coordinates_from_relative,
+    frames_from_params,
+    params_from_vectors,
+    part_vectors,
+    report_vectors,
+    sign_axes,
+)
+from ._solver import NormalEquations, evaluate, reduced_information, solve, step_scales
+
+__all__ = [
+    "FALSE_ALARM",
+    "ParamsCovariance",
+    "ModelTest",
+    "JointLikelihood",
+    "CramerRao",
+    "fit_joint",
+    "cramer_rao_bound",
+]
+
+#: False-alarm rate of the model test (the joint type rejected although it is right).
+FALSE_ALARM = 1e-3
+
+#: The reduced information is singular (the joint not determined) when its smallest eigenvalue,
+#: scaled to a unit diagonal, is below this.
+SINGULAR_INFORMATION = 1e-12
+
+#: Finite-difference step of the reported quantities, relative to each unknown's scale.
+_FD_STEP = 6e-6
+
+_NOISE_CHOICES = ("given", "estimated")
+
+
+# ---------------------------------------------------------------------------------- results
+@dataclass(frozen=True, eq=False)
+class ParamsCovariance:
+    """The covariance of a set of reported 3-vectors, taken together.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The vectors, in order (``location``, ``axis``, ``axis2``; in the part frames the same
+        with ``_1`` or ``_2``, and ``rotation_1_2``, the rotation vector of a prismatic joint's
+        relative rotation about its estimate, rad).
+    matrix : ndarray, shape (3 n, 3 n)
+        mm^2 for locations, rad^2 for axes (a unit vector: rank 2), mm rad across. NaN when the
+        data do not determine the joint.
+    """
+
+    names: tuple[str, ...]
+    matrix: np.ndarray
+
+    def block(self, name: str, other: str | None = None) -> np.ndarray:
+        """The (3, 3) covariance of ``name`` (with ``other``: their cross-covariance)."""
+        i = self.names.index(name)
+        j = i if other is None else self.names.index(other)
+        return self.matrix[3 * i : 3 * i + 3, 3 * j : 3 * j + 3]
+
+
+@dataclass(frozen=True, eq=False)
+class ModelTest:
+    """Does the joint explain the data? Its ML cost against the free rigid fits of its two parts.
+
+    Under the joint model, ``statistic`` follows a chi-square law with ``dof`` degrees of freedom
+    (noise given) or an F law with ``(dof, dof_free)`` (noise estimated from the free fits).
+
+    Attributes
+    ----------
+    cost, cost_free : float
+        ``sum ((predicted - measured) / sigma)^2`` of the joint fit and of the free fits.
+    dof, dof_free : int
+        The difference of the two fits' degrees of freedom; the free fits' own.
+    distribution : {"chi2", "F"}
+    statistic : float
+        ``cost - cost_free`` (chi2), or ``((cost - cost_free) / dof) / (cost_free / dof_free)`` (F).
+    p_value : float
+    false_alarm : float
+    rejected : bool
+        ``p_value < false_alarm``: the data are not those of this joint type.
+    """
+
+    cost: float
+    cost_free: float
+    dof: int
+    dof_free: int
+    distribution: str
+    statistic: float
+    p_value: float
+    false_alarm: float
+    rejected: bool
+
+
+@dataclass(frozen=True, eq=False)
+class JointLikelihood:
+    """The joint-constrained maximum-likelihood estimate of one joint (see the package docstring).
+
+    Per-load-case arrays have one row per load case given (NaN where a load case was left out:
+    a part with fewer than 3 usable marks there).
+
+    Attributes
+    ----------
+    kind : str
+    params : Params
+        The joint in the reporting frame (the global frame of the reference load case), a batch
+        of one, as the closed-form estimators report it.
+    part_params : tuple of Params
+        The joint in S1's and in S2's part frame (:func:`~._model.part_frame`): what does not
+        depend on the reference load case. See :func:`~._motion.part_vectors`.
+    covariance : ParamsCovariance
+        Of ``params`` (``location``, ``axis``, ``axis2`` as the type has them): the inverse
+        information, through S1's pose in the reference load case with its correlation.
+    part_covariance : ParamsCovariance
+        Of ``part_params``, jointly.
+    shapes : tuple of ndarray, shapes (M, 3), mm
+        Each part's marks in its part frame (NaN for a mark used in no load case).
+    part_to_report : tuple of (ndarray (3, 3), ndarray (3,))
+        ``(R_report_part, t_report_part)`` for S1 and S2: their poses in the reference load case.
+    R_world_1 : ndarray, shape (L, 3, 3)
+    t_world_1 : ndarray, shape (L, 3), mm
+        S1's part frame in each load case's world frame.
+    R_1_2 : ndarray, shape (L, 3, 3)
+    t_1_2 : ndarray, shape (L, 3), mm
+        The motion of S2 seen from S1, between their part frames.
+    coordinates : ndarray, shape (L, k)
+        Joint coordinates relative to the reference load case (``coordinate_names``): angles
+        (rad), slides (mm); a free rotation as the rotation vector of ``R_1_2[l] R_1_2[ref]^T``.
+    coordinate_names : tuple of str
+    residuals_mm : ndarray, shape (L, 2, M), mm
+        Distance of each used mark from its ML position (NaN where not used).
+    cases : ndarray of bool, shape (L,)
+        The load cases in the likelihood.
+    reference : int
+    cost : float
+        ``sum ((predicted - measured) / sigma)^2``.
+    dof : int
+        Used coordinates minus free unknowns (the gauge removed).
+    noise_factor : float
+        ``sqrt(cost / dof)``: the ratio of the noise the residuals show to the given sigma.
+    noise_mm : float or None
+        ``noise_factor * sigma`` for a scalar sigma.
+    noise : {"given", "estimated"}
+        Which noise the covariances use.
+    determined : bool
+        False when the information is singular (covariances NaN).
+    model_test : ModelTest
+    iterations : int
+    converged : bool
+    start : Params
+        The closed-form start (reporting frame of the reference marks).
+    """
+
+    kind: str
+    params: Params
+    part_params: tuple[Params, Params]
+    covariance: ParamsCovariance
+    part_covariance: ParamsCovariance
+    shapes: tuple[np.ndarray, np.ndarray]
+    part_to_report: tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+    R_world_1: np.ndarray
+    t_world_1: np.ndarray
+    R_1_2: np.ndarray
+    t_1_2: np.ndarray
+    coordinates: np.ndarray
+    coordinate_names: tuple[str, ...]
+    residuals_mm: np.ndarray
+    cases: np.ndarray
+    reference: int
+    cost: float
+    dof: int
+    noise_factor: float
+    noise_mm: float | None
+    noise: str
+    determined: bool
+    model_test: ModelTest
+    iterations: int
+    converged: bool
+    start: Params
+
+
+@dataclass(frozen=True, eq=False)
+class CramerRao:
+    """The Cramer-Rao bound of a joint at given parameters (the inverse information there).
+
+    Attributes
+    ----------
+    params, part_params : Params
+        The given joint, reported as :class:`JointLikelihood` reports an estimate.
+    covariance, part_covariance : ParamsCovariance
+    determined : bool
+    """
+
+    params: Params
+    part_params: tuple[Params, Params]
+    covariance: ParamsCovariance
+    part_covariance: ParamsCovariance
+    determined: bool
+
+
+# ---------------------------------------------------------------------------------- inputs
+def _motion_of(kind: str) -> JointMotion:
+    if kind not in ML_TYPES:
+        raise IdentificationError(
+            f"joint type {kind!r} has no maximum-likelihood fit; the ideal types have one: "
+            f"{', '.join(ML_TYPES)} (elastic joints and struts deflect: their error is model error, "
+            "not noise)"
+        )
+    return MOTIONS[kind]
+
+
+def _check_marks(
+    points: np.ndarray, used: np.ndarray | None, sigma_mm: float | np.ndarray, parts: tuple[str, str]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Marks (L, 2, M, 3), the used mask (L, 2, M) (finite marks only) and sigma (L, 2, M, 3)."""
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 4 or points.shape[1] != 2 or points.shape[3] != 3:
+        raise MeasurementError(
+            f"the marks of {parts[0]!r} and {parts[1]!r} must have shape (load cases, 2, marks, 3), "
+            f"got {points.shape}"
+        )
+    finite = np.isfinite(points).all(axis=-1)
+    if used is None:
+        used = finite
+    else:
+        used = np.asarray(used, dtype=bool)
+        if used.shape != points.shape[:3]:
+            raise MeasurementError(
+                f"used must have shape {points.shape[:3]} (load cases, 2, marks), got {used.shape}"
+            )
+        used = used & finite
+    try:
+        sigma = np.broadcast_to(np.asarray(sigma_mm, dtype=float), points.shape)
+    except ValueError:
+        raise MeasurementError(
+            f"sigma_mm of shape {np.shape(sigma_mm)} does not broadcast to the marks' {points.shape} "
+            "(load cases, 2, marks, 3): give a scalar, one per axis (3,), or per mark (L, 2, M, 1)"
+        ) from None
+    bad = used & ~((sigma > 0) & np.isfinite(sigma)).all(axis=-1)
+    if bad.any():
+        l, p, m = np.argwhere(bad)[0]
+        raise MeasurementError(
+            f"sigma_mm of mark {m} of part {parts[p]!r} in load case {l} is {sigma[l, p, m].tolist()}: "
+            "each used coordinate needs a positive, finite 1-sigma noise (mm)"
+        )
+    return points, used, sigma
+
+
+def _closed_form_start(
+    kind: str,
+    points: np.ndarray,
+    used: np.ndarray,
+    sigma: np.ndarray,
+    reference: int,
+    parts: tuple[str, str],
+    start: Params | None,
+    guess: np.ndarray | None,
+):
+    """Today's estimate: poses fitted to the reference marks, the relative motion, the closed form.
+
+    Returns the kept load cases (L,), the active marks (2, M), the shapes (closed-form frames,
+    (M, 3) each, NaN for inactive marks), S1's poses and the relative motion over the kept load
+    cases, and the closed-form joint.
+    """
+    L = len(points)
+    if not 0 <= reference < L:
+        raise IdentificationError(f"reference load case {reference} is not one of the {L} load cases")
+    local = np.where(used[reference][..., None], points[reference], np.nan)  # (2, M, 3)
+    fit = fit_poses(local[None], points, used)
+    cases = fit.fitted[:, 0] & fit.fitted[:, 1]
+    for p in (0, 1):
+        if not fit.fitted[reference, p]:
+            raise MeasurementError(
+                f"part {parts[p]!r} has {int(fit.n_marks[reference, p])} usable marks in the reference load "
+                f"case {reference} (or they are collinear): at least 3 non-collinear are needed; choose "
+                "another reference load case"
+            )
+    if cases.sum() < 3:
+        raise IdentificationError(
+            f"parts {parts[0]!r} and {parts[1]!r} both have a pose in {int(cases.sum())} load cases (the "
+            "reference included); at least 3 are needed"
+        )
+    R_w, t_w = fit.R_world_part[cases], fit.t_world_part[cases]  # (Lk, 2, ...)
+    kept_used = used[cases]
+    # Each mark in its part's frame: its reference coordinates, else the mean over the load cases.
+    seen = np.einsum("lpji,lpmj->lpmi", R_w, points[cases] - t_w[:, :, None, :])
+    seen = np.where(kept_used[..., None], seen, 0.0)
+    count = kept_used.sum(axis=0)
+    mean = seen.sum(axis=0) / np.maximum(count, 1)[..., None]
+    shapes = np.where(used[reference][..., None], local, np.where(count[..., None] > 0, mean, np.nan))
+    active = count > 0
+    for p in (0, 1):
+        if active[p].sum() < 3:
+            raise MeasurementError(f"part {parts[p]!r} has fewer than 3 marks used in any load case")
+    R_1_2, t_1_2 = relative_motion_of_poses(R_w[:, 0], t_w[:, 0], R_w[:, 1], t_w[:, 1])
+    ref = int(cases[:reference].sum())
+    if start is None:
+        marks = [local[p][np.isfinite(local[p]).all(axis=-1)] for p in (0, 1)]
+        near = np.vstack(marks).mean(axis=0) if guess is None else np.asarray(guess, dtype=float)
+        context = JointContext(
+            parts=parts,
+            reference_point=near,
+            mark_noise_mm=float(np.sqrt(np.mean(sigma[used] ** 2))),
+            marks_1=marks[0],
+            marks_2=marks[1],
+            guess=None if guess is None else np.asarray(guess, dtype=float),
+        )
+        start = JOINT_TYPES[kind].solve(R_1_2[None], t_1_2[None], context)
+    return cases, active, shapes, (R_w[:, 0], t_w[:, 0]), (R_1_2, t_1_2), ref, start
+
+
+def initial_state(
+    motion: JointMotion,
+    shapes: tuple[np.ndarray, np.ndarray],
+    R_world_1: np.ndarray,
+    t_world_1: np.ndarray,
+    R_1_2: np.ndarray,
+    t_1_2: np.ndarray,
+    params: Params,
+    reference: int,
+) -> State:
+    """The state of the likelihood at given poses, relative motions and joint (closed-form frames).
+
+    The joint frames come from ``params`` (:func:`~._motion.frames_from_params`) and the joint
+    coordinates of each load case are those nearest its relative motion.
+    """
+    J1, o1, J2, o2 = frames_from_params(motion, params, R_1_2, t_1_2, reference)
+    M_R = J1.T @ R_1_2 @ J2
+    M_t = (t_1_2 + np.einsum("lij,j->li", R_1_2, o2) - o1) @ J1
+    Q, s = coordinates_from_relative(motion, M_R, M_t)
+    return State(shapes, J1, o1, J2, o2, R_world_1.copy(), t_world_1.copy(), Q, s)
+
+
+def _problem(motion: JointMotion, points, used, sigma, cases, active) -> Problem:
+    y, w = [], []
+    for p in (0, 1):
+        u = used[cases][:, p][:, active[p]]
+        y.append(np.where(u[..., None], points[cases][:, p][:, active[p]], 0.0))
+        w.append(np.where(u[..., None], 1.0 / sigma[cases][:, p][:, active[p]], 0.0))
+    return Problem(motion, (y[0], y[1]), (w[0], w[1]))
+
+
+# ---------------------------------------------------------------------------------- covariances
+def _flatten(vectors: dict[str, np.ndarray], nominal: dict[str, np.ndarray]) -> np.ndarray:
+    """Vectors in one array: axes with the sign of the nominal, a rotation as its rotation vector
+    relative to the nominal."""
+    out = []
+    for name, v in vectors.items():
+        if v.shape == (3, 3):
+            out.append(rotvecs_from_matrices(nominal[name].T @ v))
+        elif "axis" in name and v @ nominal[name] < 0:
+            out.append(-v)
+        else:
+            out.append(v)
+    return np.concatenate(out)
+
+
+def _reported(motion: JointMotion, state: State, near: np.ndarray) -> tuple[dict, dict]:
+    """Part-frame and reporting-frame vectors of a state of one load case (the reference)."""
+    parts = part_vectors(motion, state.J1, state.o1, state.J2, state.o2)
+    R_M, t_M = canonical_motion(motion, state.Q, state.s)
+    report = report_vectors(motion, state.J1, state.o1, R_M[0], t_M[0], state.R[0], state.t[0], near)
+    return parts, report
+
+
+def _inverse(S: np.ndarray) -> tuple[bool, np.ndarray]:
+    """``S^-1`` and whether ``S`` is regular (scaled to a unit diagonal, smallest eigenvalue)."""
+    d = np.sqrt(np.maximum(np.diag(S), 1e-300))
+    scaled = S / np.outer(d, d)
+    if not np.all(np.isfinite(scaled)) or np.linalg.eigvalsh(scaled)[0] < SINGULAR_INFORMATION:
+        return False, np.full_like(S, np.nan)
+    return True, np.linalg.inv(scaled) / np.outer(d, d)
+
+
+def _covariances(
+    problem: Problem,
+    state: State,
+    neq: NormalEquations,
+    bases: tuple[np.ndarray, np.ndarray],
+    reference: int,
+    near: np.ndarray,
+    scale: float,
+) -> tuple[ParamsCovariance, ParamsCovariance, bool]:
+    """Covariances of the reported quantities: the inverse information propagated to first order.
+
+    The joint covariance of the global unknowns ``g`` and of the reference load case's own
+    ``x_r`` follows from the elimination: ``cov(g) = S^-1``, ``cov(x_r, g) = -X_r S^-1``,
+    ``cov(x_r) = H_rr^-1 + X_r S^-1 X_r^T``. The reported quantities are gauge-free functions of
+    those unknowns (re-expressed in the part frames); their Jacobian is taken by central
+    differences.
+    """
+    motion = problem.motion
+    S, X = reduced_information(neq)
+    determined, C_gg = _inverse(S)
+    X_r = X[reference]
+    H_rr_inv = np.linalg.inv(neq.H_ll[reference])
+    C_rg = -X_r @ C_gg
+    C = np.block([[C_gg, C_rg.T], [C_rg, H_rr_inv + X_r @ C_gg @ X_r.T]]) * scale
+    n_g, n_l = len(C_gg), len(H_rr_inv)
+    one = state.case(reference)
+    nominal_parts, nominal_report = _reported(motion, one, near)
+    g_scale, x_scale = step_scales(problem, state, n_g)
+    steps = _FD_STEP * np.concatenate([g_scale, x_scale])
+    columns_p, columns_r = [], []
+    for k, h in enumerate(steps):
+        pair = []
+        for sign in (1.0, -1.0):
+            delta = np.zeros(n_g + n_l)
+            delta[k] = sign * h
+            moved = in_part_frames(retract(motion, one, bases, delta[:n_g], delta[None, n_g:]))
+            parts, report = _reported(motion, moved, near)
+            pair.append((_flatten(parts, nominal_parts), _flatten(report, nominal_report)))
+        columns_p.append((pair[0][0] - pair[1][0]) / (2 * h))
+        columns_r.append((pair[0][1] - pair[1][1]) / (2 * h))
+    G_p, G_r = np.array(columns_p).T, np.array(columns_r).T
+    part_cov = ParamsCovariance(tuple(nominal_parts), G_p[:, :n_g] @ C[:n_g, :n_g] @ G_p[:, :n_g].T)
+    report_cov = ParamsCovariance(tuple(nominal_report), G_r @ C @ G_r.T)
+    return report_cov, part_cov, determined
+
+
+def _default_near(motion: JointMotion, state: State, reference: int) -> np.ndarray:
+    """The centroid of both parts' marks in the reference load case (reporting frame)."""
+    y1, y2 = predict(motion, state.case(reference))
+    return np.concatenate([y1[0], y2[0]]).mean(axis=0)
+
+
+def _report_params(motion: JointMotion, state: State, reference: int, near: np.ndarray):
+    parts, report = _reported(motion, state.case(reference), near)
+    parts, report = sign_axes(motion, parts), sign_axes(motion, report)
+    return params_from_vectors(report), (params_from_vectors(parts, "_1"), params_from_vectors(parts, "_2"))
+
+
+# ---------------------------------------------------------------------------------- the estimate
+def fit_joint(
+    kind: str,
+    points: np.ndarray,
+    used: np.ndarray | None = None,
+    *,
+    sigma_mm: float | np.ndarray,
+    reference: int = 0,
+    noise: str = "given",
+    start: Params | None = None,
+    guess: np.ndarray | None = None,
+    near: np.ndarray | None = None,
+    parts: tuple[str, str] = ("S1", "S2"),
+    max_iterations: int = 100,
+) -> JointLikelihood:
+    """The joint-constrained maximum-likelihood estimate of one joint from the marks of its two parts.
+
+    Minimises, over both parts' shapes ``a_p``, S1's world pose and the joint coordinates in
+    every load case, and the joint's parameters::
+
+        sum_{l, p, m used} | (y[l, p, m] - predicted[l, p, m]) / sigma[l, p, m] |^2
+
+    (every coordinate an observation with independent Gaussian noise; predictions in
+    :mod:`._model`), starting from the closed-form estimate. No load case is exact: the
+    reference load case only chooses the reporting frame.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`~._motion.ML_TYPES`.
+    points : array_like, shape (L, 2, M, 3), mm
+        Marks of S1 (``[:, 0]``) and S2 (``[:, 1]``) in the world frame of each load case; NaN
+        where not measured (a part with fewer marks is padded with NaN).
+    used : array_like of bool, shape (L, 2, M), optional
+        The marks that take part (missing marks and the screening's left-out samples drop out).
+        Default: the finite ones. A load case where either part has fewer than 3 usable,
+        non-collinear marks is left out.
+    sigma_mm : float or array_like, broadcastable to (L, 2, M, 3), mm
+        1-sigma noise of each coordinate, in the measurement frame: a scalar, one per axis (3,),
+        per mark (L, 2, M, 1), ...
+    reference : int
+        The reference load case: the reporting frame is S1's estimated pose there (the global
+        frame of that load case) and the closed-form start is computed from its marks.
+    noise : {"given", "estimated"}
+        The covariances use ``sigma_mm`` as given, or scaled by the noise the residuals show
+        (``noise_factor``); the model test is then an F test.
+    start : Params, optional
+        A joint to start from instead of the closed-form estimate, in the closed-form estimators'
+        convention (the frame of the reference load case).
+    guess : array_like, shape (3,), mm, optional
+        The user's guess, as for the closed form (it picks the point of an axis there).
+    near : array_like, shape (3,), mm, optional
+        The reported point of an axis is the one nearest this (reporting frame); default the
+        centroid of both parts' estimated marks in the reference load case, else ``guess``.
+    parts : tuple of str
+        Names of S1 and S2, for the messages.
+    max_iterations : int
+
+    Returns
+    -------
+    JointLikelihood
+    """
+    motion = _motion_of(kind)
+    if noise not in _NOISE_CHOICES:
+        raise IdentificationError(f"noise must be one of {', '.join(_NOISE_CHOICES)}, got {noise!r}")
+    points, used, sigma = _check_marks(points, used, sigma_mm, parts)
+    cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref, start = _closed_form_start(
+        kind, points, used, sigma, int(reference), parts, start, guess
+    )
+    own = (shapes[0][active[0]], shapes[1][active[1]])
+    problem = _problem(motion, points, used, sigma, cases, active)
+    state = initial_state(motion, own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
+    solution = solve(problem, state, max_iterations)
+    free_problem = _problem(MOTIONS["free"], points, used, sigma, cases, active)
+    free_state = initial_state(MOTIONS["free"], own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
+    free = solve(free_problem, free_state, max_iterations)
+
+    state, neq = solution.state, solution.normal
+    n_shapes = sum(b.shape[-1] for b in solution.bases)
+    n_unknowns = n_shapes + len(motion.free) + problem.n_cases * (6 + motion.size)
+    n_free = n_shapes + problem.n_cases * 12
+    dof = problem.n_observations - n_unknowns
+    dof_free = problem.n_observations - n_free
+    factor = float(np.sqrt(neq.cost / dof)) if dof > 0 else float("nan")
+    scale = 1.0 if noise == "given" else factor**2
+    if near is None:
+        near = _default_near(motion, state, ref) if guess is None else np.asarray(guess, dtype=float)
+    near = np.asarray(near, dtype=float)
+    covariances = _covariances(problem, state, neq, solution.bases, ref, near, scale)
+    covariance, part_covariance, determined = covariances
+    params, part_params = _report_params(motion, state, ref, near)
+    model_test = _model_test(neq.cost, free.normal.cost, dof - dof_free, dof_free, noise)
+    sigma_scalar = np.asarray(sigma_mm, dtype=float)
+    L, _, M, _ = points.shape
+    return JointLikelihood(
+        kind=kind,
+        params=params,
+        part_params=part_params,
+        covariance=covariance,
+        part_covariance=part_covariance,
+        shapes=tuple(_padded(state.shapes[p], active[p]) for p in (0, 1)),  # type: ignore[arg-type]
+        part_to_report=_part_to_report(motion, state, ref),
+        **_per_case(motion, state, cases, ref),
+        coordinate_names=motion.coordinate_names,
+        residuals_mm=_mark_residuals(problem, state, cases, active, (L, M)),
+        cases=cases,
+        reference=int(reference),
+        cost=neq.cost,
+        dof=int(dof),
+        noise_factor=factor,
+        noise_mm=float(sigma_scalar) * factor if sigma_scalar.ndim == 0 else None,
+        noise=noise,
+        determined=determined,
+        model_test=model_test,
+        iterations=solution.iterations,
+        converged=solution.converged,
+        start=start,
+    )
+
+
+def _padded(shape: np.ndarray, active: np.ndarray) -> np.ndarray:
+    out = np.full((len(active), 3), np.nan)
+    out[active] = shape
+    return out
+
+
+def _part_to_report(motion: JointMotion, state: State, ref: int):
+    R_1_2, t_1_2 = relative_motion(motion, state.case(ref))
+    R, t = state.R[ref], state.t[ref]
+    return (R.copy(), t.copy()), (R @ R_1_2[0], R @ t_1_2[0] + t)
+
+
+def _per_case(motion: JointMotion, state: State, cases: np.ndarray, ref: int) -> dict[str, np.ndarray]:
+    """S1's poses, the relative motions and the joint coordinates, one row per load case given."""
+    L = len(cases)
+    R_1_2, t_1_2 = relative_motion(motion, state)
+    coordinates = state.s - state.s[ref]
+    if motion.rotation:
+        turned = rotvecs_from_matrices(R_1_2 @ R_1_2[ref].T)
+        coordinates = np.concatenate([turned, coordinates], axis=-1)
+
+    def aligned(values: np.ndarray) -> np.ndarray:
+        out = np.full((L,) + values.shape[1:], np.nan)
+        out[cases] = values
+        return out
+
+    return {
+        "R_world_1": aligned(state.R),
+        "t_world_1": aligned(state.t),
+        "R_1_2": aligned(R_1_2),
+        "t_1_2": aligned(t_1_2),
+        "coordinates": aligned(coordinates),
+    }
+
+
+def _mark_residuals(problem: Problem, state: State, cases, active, shape: tuple[int, int]) -> np.ndarray:
+    L, M = shape
+    out = np.full((L, 2, M), np.nan)
+    for p, predicted in enumerate(predict(problem.motion, state)):
+        distance = np.linalg.norm(predicted - problem.y[p], axis=-1)
+        distance = np.where(problem.w[p][..., 0] > 0, distance, np.nan)
+        block = np.full((int(cases.sum()), M), np.nan)
+        block[:, active[p]] = distance
+        out[cases, p] = block
+    return out
+
+
+def _model_test(cost: float, cost_free: float, dof: int, dof_free: int, noise: str) -> ModelTest:
+    """The joint against the free rigid fits: chi-square (noise given) or F (noise estimated)."""
+    from scipy.special import chdtrc, fdtrc  # type: ignore[import-untyped]
+
+    difference = max(cost - cost_free, 0.0)
+    if noise == "given" or dof_free <= 0:
+        distribution, statistic = "chi2", difference
+        p = float(chdtrc(dof, statistic)) if dof > 0 else 1.0
+    else:
+        distribution = "F"
+        statistic = (difference / dof) / (cost_free / dof_free) if cost_free > 0 else float("inf")
+        p = float(fdtrc(dof, dof_free, statistic)) if dof > 0 else 1.0
+    return ModelTest(cost, cost_free, int(dof), int(dof_free), distribution, float(statistic), p, FALSE_ALARM,
+                     bool(p < FALSE_ALARM))  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------- the bound
+def cramer_rao_bound(
+    kind: str,
+    marks: np.ndarray,
+    R_world_1: np.ndarray,
+    t_world_1: np.ndarray,
+    R_1_2: np.ndarray,
+    t_1_2: np.ndarray,
+    params: Params,
+    *,
+    sigma_mm: float | np.ndarray,
+    used: np.ndarray | None = None,
+    reference: int = 0,
+    near: np.ndarray | None = None,
+) -> CramerRao:
+    """The Cramer-Rao bound of the joint at given (true) parameters: the same information matrix
+    as :func:`fit_joint`'s covariance, evaluated there.
+
+    Parameters
+    ----------
+    kind : str
+    marks : array_like, shape (2, M, 3), mm
+        Each part's marks in its own frame (the frames of ``R_1_2`` and ``params``); NaN pads a
+        part with fewer marks.
+    R_world_1 : array_like, shape (L, 3, 3)
+    t_world_1 : array_like, shape (L, 3), mm
+        S1's pose in each load case.
+    R_1_2 : array_like, shape (L, 3, 3)
+    t_1_2 : array_like, shape (L, 3), mm
+        The motion of S2 seen from S1 (it must obey the joint).
+    params : Params
+        The joint, in the closed-form estimators' convention (S2's quantities in S2's frame,
+        which coincides with S1's in the reference load case).
+    sigma_mm, used, reference, near
+        As for :func:`fit_joint` (``used`` (L, 2, M), default every finite mark).
+
+    Returns
+    -------
+    CramerRao
+    """
+    motion = _motion_of(kind)
+    marks = np.asarray(marks, dtype=float)
+    L = len(R_world_1)
+    finite = np.isfinite(marks).all(axis=-1)
+    if used is None:
+        used = np.broadcast_to(finite, (L,) + finite.shape)
+    used = np.asarray(used, dtype=bool) & finite
+    sigma = np.broadcast_to(np.asarray(sigma_mm, dtype=float), (L,) + marks.shape)
+    cases = np.ones(L, dtype=bool)
+    active = used.any(axis=0)
+    shapes = (marks[0][active[0]], marks[1][active[1]])
+    poses = (np.asarray(R_world_1, dtype=float), np.asarray(t_world_1, dtype=float))
+    motions = (np.asarray(R_1_2, dtype=float), np.asarray(t_1_2, dtype=float))
+    state = initial_state(motion, shapes, *poses, *motions, params, reference)
+    problem = _problem(motion, np.zeros((L,) + marks.shape), used, sigma, cases, active)
+    state = in_part_frames(state)
+    neq, bases = evaluate(problem, state)
+    near = _default_near(motion, state, reference) if near is None else np.asarray(near, dtype=float)
+    covariance, part_covariance, determined = _covariances(problem, state, neq, bases, reference, near, 1.0)
+    report, part_params = _report_params(motion, state, reference, near)
+    return CramerRao(report, part_params, covariance, part_covariance, determined)

@@ -1,0 +1,360 @@
+"""The likelihood of one joint: unknowns, gauge, residuals and their Jacobians, batched over load cases.
+
+Unknowns (:class:`State`): each part's mark coordinates in its own frame (its **shape**), the
+joint frames (:mod:`._motion`), and per load case S1's world pose ``(R_world_1, t_world_1)``
+and the joint coordinates. Predicted marks::
+
+    S1:  R_world_1 a_1 + t_world_1
+    S2:  R_world_1 (R_1_2 a_2 + t_1_2) + t_world_1
+
+Residuals are ``(predicted - measured) / sigma`` per coordinate, zero where a mark is not used.
+
+**The gauge.** A part's frame is free (6 per part): moving the shape rigidly and the poses
+and joint frames with it changes no prediction. Each step moves a shape only orthogonally to
+the 6 infinitesimal rigid motions of the current shape (:func:`shape_basis`), and after each
+step every part is re-expressed in its **part frame** (:func:`part_frame`), defined by its
+shape alone, so that no mark and no load case is taken as exact.
+
+Local coordinates of a step: the global ones ``g = (xi_1, xi_2, theta)`` (shape coordinates in
+the bases, the free joint-frame directions of :class:`~._motion.JointMotion`) and per load case
+``x_l = (omega, delta_t, delta_q)``: ``R_world_1 <- R_world_1 Exp(omega)``,
+``t_world_1 <- t_world_1 + delta_t``, the joint coordinates (``Q <- Q Exp(.)``, scalars added).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..geometry import skew
+from ._motion import JointMotion, canonical_motion, exp_rotations, motion_derivatives
+
+__all__ = [
+    "Problem",
+    "State",
+    "part_frame",
+    "shape_basis",
+    "predict",
+    "residuals",
+    "jacobians",
+    "retract",
+    "in_part_frames",
+]
+
+#: Principal moments (scatter eigenvalues) closer than this fraction of the largest are taken as
+#: equal: the axes within their eigenspace then come from the marks (see :func:`part_frame`).
+TIED_MOMENTS = 1e-9
+
+#: A third moment below this fraction of ``largest moment ** 1.5`` does not set an axis' sign.
+SKEW_FLOOR = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """The data of one joint: measured marks and their weights, in the load cases kept.
+
+    Attributes
+    ----------
+    motion : JointMotion
+    y : tuple of ndarray, shapes (L, M1, 3) and (L, M2, 3), mm
+        Measured marks of S1 and S2 (world frame of each load case), 0 where not used.
+    w : tuple of ndarray, same shapes, 1/mm
+        ``1 / sigma`` per coordinate where the mark is used, 0 where not.
+    """
+
+    motion: JointMotion
+    y: tuple[np.ndarray, np.ndarray]
+    w: tuple[np.ndarray, np.ndarray]
+
+    @property
+    def n_cases(self) -> int:
+        return len(self.y[0])
+
+    @property
+    def n_observations(self) -> int:
+        """Number of used coordinates."""
+        return int(sum(np.count_nonzero(w) for w in self.w))
+
+
+@dataclass(frozen=True, eq=False)
+class State:
+    """A point of the unknowns (see the module docstring).
+
+    Attributes
+    ----------
+    shapes : tuple of ndarray, shapes (M1, 3), (M2, 3), mm
+        Marks of S1 and S2 in their own frames.
+    J1, J2 : ndarray, shape (3, 3)
+        Joint frames' axes (columns) in S1's and S2's frames.
+    o1, o2 : ndarray, shape (3,), mm
+        Joint frames' origins.
+    R : ndarray, shape (L, 3, 3)
+        ``R_world_1`` per load case.
+    t : ndarray, shape (L, 3), mm
+        ``t_world_1`` per load case.
+    Q : ndarray, shape (L, 3, 3), or None
+        Rotation coordinate of the joint, for the types that have one.
+    s : ndarray, shape (L, n_scalars)
+        Scalar joint coordinates (rad or mm).
+    """
+
+    shapes: tuple[np.ndarray, np.ndarray]
+    J1: np.ndarray
+    o1: np.ndarray
+    J2: np.ndarray
+    o2: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+    Q: np.ndarray | None
+    s: np.ndarray
+
+    def case(self, l: int) -> State:
+        """The state restricted to load case ``l`` (a batch of one load case)."""
+        pick = slice(l, l + 1)
+        return replace(self, R=self.R[pick], t=self.t[pick], Q=None if self.Q is None else self.Q[pick],
+                       s=self.s[pick])  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------- the part frame
+def part_frame(shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The part frame of a shape: origin at its centroid, axes along its principal axes.
+
+    Rule:
+
+    - origin: the centroid of the marks;
+    - axes: eigenvectors of the scatter ``sum (a - m)(a - m)^T``, largest spread first (the
+      principal axes of inertia, smallest moment first);
+    - tied moments (within :data:`TIED_MOMENTS` of the largest): inside their eigenspace the
+      first axis points to the first mark (in mark order) that stands off the axes already
+      chosen, projected onto the eigenspace, the next one likewise;
+    - signs: x and y point where the third moment ``sum ((a - m) . e)^3`` is positive; when it
+      vanishes (a symmetric shape, below :data:`SKEW_FLOOR`), towards the first mark with a
+      non-zero coordinate along the axis; ``z = x cross y`` (right-handed).
+
+    Parameters
+    ----------
+    shape : ndarray, shape (M, 3), mm
+        At least 3 non-collinear marks.
+
+    Returns
+    -------
+    centroid : ndarray, shape (3,), mm
+    axes : ndarray, shape (3, 3)
+        Columns are the part frame's axes in the shape's current frame (a rotation).
+    """
+    m = shape.mean(axis=0)
+    d = shape - m
+    values, vectors = np.linalg.eigh(d.T @ d)
+    values, vectors = values[::-1], vectors[:, ::-1]
+    scale = max(values[0], 1e-300)
+    axes: list[np.ndarray] = []
+    k = 0
+    while k < 3:
+        group = [k]
+        while group[-1] + 1 < 3 and values[group[-1]] - values[group[-1] + 1] <= TIED_MOMENTS * scale:
+            group.append(group[-1] + 1)
+        if len(group) == 1:
+            axes.append(vectors[:, k])
+        else:
+            axes += _axes_from_marks(d, vectors[:, group], axes, len(group))
+        k = group[-1] + 1
+    x, y = (_signed(d, a, scale) for a in axes[:2])
+    return m, np.column_stack([x, y, np.cross(x, y)])
+
+
+def _axes_from_marks(d: np.ndarray, space: np.ndarray, chosen: list[np.ndarray], n: int) -> list[np.ndarray]:
+    """``n`` orthonormal axes of the eigenspace ``space`` (3, n), from the marks in their order."""
+    out: list[np.ndarray] = []
+    spread = np.sqrt(max(float((d**2).sum()), 1e-300))
+    for mark in d:
+        if len(out) == n - 1:
+            break
+        v = space @ (space.T @ mark)
+        for a in out:
+            v = v - (a @ v) * a
+        if np.linalg.norm(v) > 1e-6 * spread:
+            out.append(v / np.linalg.norm(v))
+    if len(out) < n:  # the last axis of the eigenspace: what is left of it
+        rest = space - sum(np.outer(a, a @ space) for a in out)
+        _, _, Vt = np.linalg.svd(rest.T)
+        out.append(Vt[0] if out else space[:, 0])
+    return out
+
+
+def _signed(d: np.ndarray, axis: np.ndarray, scale: float) -> np.ndarray:
+    c = d @ axis
+    third = float(np.sum(c**3))
+    if abs(third) > SKEW_FLOOR * scale**1.5:
+        return axis if third > 0 else -axis
+    standing = np.flatnonzero(np.abs(c) > 1e-6 * np.sqrt(scale))
+    return axis if not standing.size or c[standing[0]] > 0 else -axis
+
+
+def shape_basis(shape: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (M, 3, 3M - 6) of the shape changes orthogonal to its 6 rigid motions.
+
+    The rigid motions of the shape ``a`` (M, 3): the 3 translations and the 3 infinitesimal
+    rotations ``e_i x a_m``; the basis spans their orthogonal complement in ``R^{3M}``.
+    """
+    M = len(shape)
+    d = shape - shape.mean(axis=0)
+    rigid = np.concatenate([np.tile(np.eye(3), (M, 1)), -skew(d).reshape(3 * M, 3)], axis=1)  # (3M, 6)
+    U, _, _ = np.linalg.svd(rigid, full_matrices=True)
+    return U[:, 6:].reshape(M, 3, 3 * M - 6)
+
+
+def in_part_frames(state: State) -> State:
+    """The same state with each shape in its part frame (:func:`part_frame`): no prediction changes."""
+    (m1, V1), (m2, V2) = part_frame(state.shapes[0]), part_frame(state.shapes[1])
+    return replace(
+        state,
+        shapes=((state.shapes[0] - m1) @ V1, (state.shapes[1] - m2) @ V2),
+        J1=V1.T @ state.J1,
+        o1=V1.T @ (state.o1 - m1),
+        J2=V2.T @ state.J2,
+        o2=V2.T @ (state.o2 - m2),
+        R=state.R @ V1,
+        t=state.t + state.R @ m1,
+    )
+
+
+# ---------------------------------------------------------------------------------- predictions
+@dataclass(frozen=True, eq=False)
+class _Kinematics:
+    """What the predictions and the Jacobians share."""
+
+    R_M: np.ndarray  # (L, 3, 3)
+    t_M: np.ndarray  # (L, 3)
+    z2: np.ndarray  # (M2, 3): S2's marks in its joint frame
+    w: np.ndarray  # (L, M2, 3): S2's marks in S1's joint frame
+    x2: np.ndarray  # (L, M2, 3): S2's marks in S1's frame
+    y1: np.ndarray  # (L, M1, 3): predicted S1 marks
+    y2: np.ndarray  # (L, M2, 3): predicted S2 marks
+
+
+def _kinematics(motion: JointMotion, state: State) -> _Kinematics:
+    a1, a2 = state.shapes
+    R_M, t_M = canonical_motion(motion, state.Q, state.s)
+    z2 = (a2 - state.o2) @ state.J2
+    w = np.einsum("lij,mj->lmi", R_M, z2) + t_M[:, None]
+    x2 = w @ state.J1.T + state.o1
+    y1 = np.einsum("lij,mj->lmi", state.R, a1) + state.t[:, None]
+    y2 = np.einsum("lij,lmj->lmi", state.R, x2) + state.t[:, None]
+    return _Kinematics(R_M, t_M, z2, w, x2, y1, y2)
+
+
+def predict(motion: JointMotion, state: State) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted marks of S1 (L, M1, 3) and S2 (L, M2, 3), mm, world frame of each load case."""
+    k = _kinematics(motion, state)
+    return k.y1, k.y2
+
+
+def relative_motion(motion: JointMotion, state: State) -> tuple[np.ndarray, np.ndarray]:
+    """``R_1_2`` (L, 3, 3) and ``t_1_2`` (L, 3) mm of the state, in the parts' frames."""
+    R_M, t_M = canonical_motion(motion, state.Q, state.s)
+    R_1_2 = state.J1 @ R_M @ state.J2.T
+    return R_1_2, state.o1 + t_M @ state.J1.T - R_1_2 @ state.o2
+
+
+def residuals(problem: Problem, state: State) -> np.ndarray:
+    """Weighted residuals (L, 3 M1 + 3 M2): ``(predicted - measured) / sigma``, 0 where not used."""
+    y1, y2 = predict(problem.motion, state)
+    return _rows(problem, (y1 - problem.y[0])[..., None], (y2 - problem.y[1])[..., None])[..., 0]
+
+
+def _rows(problem: Problem, d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
+    """Weight and stack per-mark derivatives (L, M, 3, n) of S1 and S2 into (L, 3 M1 + 3 M2, n)."""
+    L = problem.n_cases
+    w1, w2 = problem.w
+    d1 = np.broadcast_to(d1, (L,) + w1.shape[1:] + d1.shape[-1:]) * w1[..., None]
+    d2 = np.broadcast_to(d2, (L,) + w2.shape[1:] + d2.shape[-1:]) * w2[..., None]
+    return np.concatenate([d1.reshape(L, -1, d1.shape[-1]), d2.reshape(L, -1, d2.shape[-1])], axis=1)
+
+
+def jacobians(
+    problem: Problem, state: State, bases: tuple[np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Residuals and their Jacobians in the local coordinates, batched over the load cases.
+
+    Parameters
+    ----------
+    bases : tuple of ndarray, shapes (M1, 3, n1), (M2, 3, n2)
+        The shape bases (:func:`shape_basis` of the current shapes).
+
+    Returns
+    -------
+    e : ndarray, shape (L, n_r)
+        Weighted residuals, ``n_r = 3 M1 + 3 M2``.
+    A : ndarray, shape (L, n_r, 6 + k)
+        With respect to the load case's own coordinates ``(omega, delta_t, delta_q)``.
+    B : ndarray, shape (L, n_r, n1 + n2 + n_theta)
+        With respect to the global coordinates ``(xi_1, xi_2, theta)``.
+    """
+    motion = problem.motion
+    kin = _kinematics(motion, state)
+    a1, _ = state.shapes
+    R = state.R
+    L, M1, M2 = len(R), len(a1), len(kin.z2)
+    N1, N2 = bases
+    n1, n2 = N1.shape[-1], N2.shape[-1]
+    eye = np.broadcast_to(np.eye(3), (L, 1, 3, 3))
+    RJ1 = R @ state.J1
+    RJ1RM = RJ1 @ kin.R_M
+    omega, tau = motion_derivatives(motion, state.s)
+    # d(R_M z2 + t_M)/dq_j = R_M (omega_j x z2) + tau_j, then into the world by R J1.
+    turned = np.cross(omega[:, None, :, :], kin.z2[None, :, None, :])  # (L, M2, k, 3)
+    inner = np.einsum("lij,lmkj->lmki", kin.R_M, turned) + tau[:, None]
+    dq2 = np.einsum("lij,lmkj->lmik", RJ1, inner)  # (L, M2, 3, k)
+    A1 = np.concatenate(
+        [-np.einsum("lij,mjk->lmik", R, skew(a1)), np.broadcast_to(eye, (L, M1, 3, 3)),
+         np.zeros((L, M1, 3, motion.size))], axis=-1)  # fmt: skip
+    A2 = np.concatenate(
+        [-np.einsum("lij,lmjk->lmik", R, skew(kin.x2)), np.broadcast_to(eye, (L, M2, 3, 3)), dq2], axis=-1
+    )
+    frames = np.concatenate(
+        [
+            -np.einsum("lij,lmjk->lmik", RJ1, skew(kin.w)),  # omega_1
+            np.broadcast_to(RJ1[:, None], (L, M2, 3, 3)),  # delta_o1
+            np.einsum("lij,mjk->lmik", RJ1RM, skew(kin.z2)),  # omega_2
+            np.broadcast_to(-RJ1RM[:, None], (L, M2, 3, 3)),  # delta_o2
+        ],
+        axis=-1,
+    )[..., list(motion.free)]
+    n_theta = len(motion.free)
+    B1 = np.concatenate([np.einsum("lij,mjk->lmik", R, N1), np.zeros((L, M1, 3, n2 + n_theta))], axis=-1)
+    RR12 = RJ1RM @ state.J2.T
+    B2 = np.concatenate([np.zeros((L, M2, 3, n1)), np.einsum("lij,mjk->lmik", RR12, N2), frames], axis=-1)
+    e = _rows(problem, (kin.y1 - problem.y[0])[..., None], (kin.y2 - problem.y[1])[..., None])[..., 0]
+    return e, _rows(problem, A1, A2), _rows(problem, B1, B2)
+
+
+def retract(
+    motion: JointMotion,
+    state: State,
+    bases: tuple[np.ndarray, np.ndarray],
+    dg: np.ndarray,
+    dx: np.ndarray,
+) -> State:
+    """Apply a step: global ``dg`` (n1 + n2 + n_theta,) and per load case ``dx`` (L, 6 + k)."""
+    N1, N2 = bases
+    n1, n2 = N1.shape[-1], N2.shape[-1]
+    theta = np.zeros(12)
+    theta[list(motion.free)] = dg[n1 + n2 :]
+    Q, s = state.Q, state.s
+    dq = dx[:, 6:]
+    if motion.rotation:
+        assert Q is not None
+        Q = Q @ exp_rotations(dq[:, :3])
+        dq = dq[:, 3:]
+    return State(
+        shapes=(state.shapes[0] + N1 @ dg[:n1], state.shapes[1] + N2 @ dg[n1 : n1 + n2]),
+        J1=state.J1 @ exp_rotations(theta[0:3]),
+        o1=state.o1 + state.J1 @ theta[3:6],
+        J2=state.J2 @ exp_rotations(theta[6:9]),
+        o2=state.o2 + state.J2 @ theta[9:12],
+        R=state.R @ exp_rotations(dx[:, :3]),
+        t=state.t + dx[:, 3:6],
+        Q=Q,
+        s=s + dq,
+    )

@@ -1,0 +1,202 @@
+"""Gauss-Newton / Levenberg-Marquardt on the sparse structure of the likelihood.
+
+The Jacobian of the residuals is block-arrow shaped: each load case's residuals depend on its
+own coordinates ``x_l`` (6 + k) and on the few global ones ``g`` (shapes and joint frames).
+The normal equations::
+
+    [ H_ll  H_lg ] [dx_l]     [b_l]
+    [ H_gl  H_gg ] [dg  ] = - [b_g]
+
+are solved by eliminating every ``dx_l`` (the Schur complement, batched over the load cases
+with numpy): ``S = H_gg - sum_l H_gl H_ll^-1 H_lg``, ``S dg = -(b_g - sum_l H_gl H_ll^-1 b_l)``,
+then ``dx_l = -H_ll^-1 (b_l + H_lg dg)``. Time and memory are linear in the number of load
+cases; the reduced system is small (at most 3 M1 + 3 M2 - 12 + 10 unknowns).
+
+``S`` at the estimate (undamped) is the information about the global unknowns with every
+per-load-case unknown eliminated: its inverse is their covariance (the Cramer-Rao bound at
+the estimate when the weights are ``1 / sigma``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._model import Problem, State, in_part_frames, jacobians, retract, shape_basis
+
+__all__ = ["NormalEquations", "normal_equations", "reduced_information", "solve", "Solution"]
+
+#: Relative decrease of the cost at which a step ends the iterations.
+COST_TOLERANCE = 1e-14
+
+#: Scaled step (mm over the size of the marks' spread, rad) at which the iterations end.
+STEP_TOLERANCE = 1e-11
+
+
+@dataclass(frozen=True, eq=False)
+class NormalEquations:
+    """``J^T J`` and ``J^T e`` in blocks, at one state.
+
+    Attributes
+    ----------
+    H_ll : ndarray, shape (L, n_l, n_l)
+    H_lg : ndarray, shape (L, n_l, n_g)
+    H_gg : ndarray, shape (n_g, n_g)
+    b_l : ndarray, shape (L, n_l)
+    b_g : ndarray, shape (n_g,)
+    cost : float
+        ``sum e^2`` (chi-square when the weights are ``1 / sigma``).
+    """
+
+    H_ll: np.ndarray
+    H_lg: np.ndarray
+    H_gg: np.ndarray
+    b_l: np.ndarray
+    b_g: np.ndarray
+    cost: float
+
+
+def normal_equations(e: np.ndarray, A: np.ndarray, B: np.ndarray) -> NormalEquations:
+    """Blocks of the normal equations from residuals e (L, n_r), A (L, n_r, n_l), B (L, n_r, n_g)."""
+    At = np.swapaxes(A, 1, 2)
+    return NormalEquations(
+        H_ll=At @ A,
+        H_lg=At @ B,
+        H_gg=np.einsum("lri,lrj->ij", B, B),
+        b_l=np.einsum("lri,lr->li", A, e),
+        b_g=np.einsum("lri,lr->i", B, e),
+        cost=float(np.einsum("lr,lr->", e, e)),
+    )
+
+
+def _damped(H: np.ndarray, lam: float) -> np.ndarray:
+    """``H + lam diag(H)`` (Marquardt's scaling), batched over leading axes."""
+    diag = np.einsum("...ii->...i", H)
+    return H + lam * np.maximum(diag, 1e-300 + 1e-12 * diag.max(axis=-1, keepdims=True))[..., None] * np.eye(
+        H.shape[-1]
+    )
+
+
+def _schur_step(neq: NormalEquations, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """The damped Gauss-Newton step ``(dg (n_g,), dx (L, n_l))`` by elimination of the load cases."""
+    H_ll = _damped(neq.H_ll, lam)
+    X = np.linalg.solve(H_ll, np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
+    X_g, X_b = X[..., :-1], X[..., -1]
+    S = _damped(neq.H_gg, lam) - np.einsum("lig,lih->gh", neq.H_lg, X_g)
+    rhs = neq.b_g - np.einsum("lig,li->g", neq.H_lg, X_b)
+    dg = -np.linalg.solve(S, rhs)
+    dx = -(X_b + X_g @ dg)
+    return dg, dx
+
+
+def reduced_information(neq: NormalEquations) -> tuple[np.ndarray, np.ndarray]:
+    """The information about the global unknowns once the load cases are eliminated.
+
+    Returns
+    -------
+    S : ndarray, shape (n_g, n_g)
+        ``H_gg - sum_l H_gl H_ll^-1 H_lg``.
+    X : ndarray, shape (L, n_l, n_g)
+        ``H_ll^-1 H_lg``: how each load case's unknowns follow the global ones, for their
+        covariances (``cov(x_l, g) = -X_l cov(g)``).
+    """
+    X = np.linalg.solve(neq.H_ll, neq.H_lg)
+    S = neq.H_gg - np.einsum("lig,lih->gh", neq.H_lg, X)
+    return 0.5 * (S + S.T), X
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """Where the iterations stopped.
+
+    Attributes
+    ----------
+    state : State
+        In the part frames.
+    normal : NormalEquations
+        At ``state``.
+    bases : tuple of ndarray
+        The shape bases at ``state``.
+    iterations : int
+    converged : bool
+    """
+
+    state: State
+    normal: NormalEquations
+    bases: tuple[np.ndarray, np.ndarray]
+    iterations: int
+    converged: bool
+
+
+def evaluate(problem: Problem, state: State) -> tuple[NormalEquations, tuple[np.ndarray, np.ndarray]]:
+    """The normal equations at ``state`` and the shape bases they use."""
+    bases = (shape_basis(state.shapes[0]), shape_basis(state.shapes[1]))
+    e, A, B = jacobians(problem, state, bases)
+    return normal_equations(e, A, B), bases
+
+
+def step_scales(problem: Problem, state: State, n_global: int) -> tuple[np.ndarray, np.ndarray]:
+    """The size of each local coordinate: the marks' rms spread (mm) for a length, 1 for an angle."""
+    spread = max(float(np.sqrt(np.mean(np.concatenate(state.shapes) ** 2))), 1.0)
+    motion = problem.motion
+    n_theta = len(motion.free)
+    g = np.full(n_global, spread)
+    g[n_global - n_theta :] = np.where(motion.free_angular, 1.0, spread)
+    x = np.concatenate([np.ones(3), np.full(3, spread), np.where(motion.angular, 1.0, spread)])
+    return g, x
+
+
+def cost_rounding(problem: Problem, cost: float) -> float:
+    """A bound on the rounding of the cost (its terms are differences of coordinates of ``|y|`` mm).
+
+    Each weighted residual carries a rounding of a few ``eps |y| w``; the cost, ``sum e^2``,
+    then ``2 sqrt(cost) sqrt(sum (eps |y| w)^2)`` times a safety factor of 8.
+    """
+    scale = sum(float(np.sum((np.abs(y) * w) ** 2)) for y, w in zip(problem.y, problem.w))
+    return 16.0 * np.finfo(float).eps * np.sqrt(max(cost, 1e-300) * scale) + 1e-300
+
+
+def solve(problem: Problem, state: State, max_iterations: int = 100) -> Solution:
+    """Minimise the cost ``sum e^2`` from ``state`` by Levenberg-Marquardt (see the module docstring).
+
+    After every accepted step the parts are re-expressed in their part frames. A step is
+    accepted when it does not raise the cost beyond its rounding (:func:`cost_rounding`: near
+    the minimum the last Gauss-Newton steps lower it by less than that). The iterations stop,
+    converged, when an accepted step moves no unknown by more than :data:`STEP_TOLERANCE` of its
+    scale (:func:`step_scales`), or changes the cost by less than :data:`COST_TOLERANCE`
+    (relative) while moving none by more than a thousand times that; not converged after
+    ``max_iterations`` or when the damping exceeds 1e12 (no step lowers the cost).
+    """
+    motion = problem.motion
+    state = in_part_frames(state)
+    neq, bases = evaluate(problem, state)
+    lam = 1e-6
+    converged = False
+    iterations = 0
+    while iterations < max_iterations:
+        iterations += 1
+        try:
+            dg, dx = _schur_step(neq, lam)
+            finite = bool(np.isfinite(dg).all() and np.isfinite(dx).all())
+        except np.linalg.LinAlgError:
+            finite = False
+        if finite:
+            g_scale, x_scale = step_scales(problem, state, len(dg))
+            size = max(float(np.max(np.abs(dg) / g_scale, initial=0.0)), float(np.max(np.abs(dx) / x_scale)))
+            trial = in_part_frames(retract(motion, state, bases, dg, dx))
+            neq_trial, bases_trial = evaluate(problem, trial)
+            if neq_trial.cost <= neq.cost + cost_rounding(problem, neq.cost):
+                change = abs(neq.cost - neq_trial.cost)
+                state, neq, bases = trial, neq_trial, bases_trial
+                lam = max(lam / 10.0, 1e-15)
+                if size <= STEP_TOLERANCE or (
+                    change <= COST_TOLERANCE * neq.cost and size <= 1e3 * STEP_TOLERANCE
+                ):
+                    converged = True
+                    break
+                continue
+        lam *= 10.0
+        if lam > 1e12:
+            break
+    return Solution(state, neq, bases, iterations, converged)
