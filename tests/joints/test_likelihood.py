@@ -1,0 +1,392 @@
+"""The pairwise joint-constrained maximum likelihood (hardpoints.likelihood), against independent truths:
+exact constructions (hardpoints.testing), finite differences, dense linear algebra, the statistics of
+noise draws (efficiency against the Cramer-Rao bound, coverage, the model test's p-values)."""
+
+import numpy as np
+import pytest
+
+from hardpoints.errors import IdentificationError, MeasurementError
+from hardpoints.joints import Params
+from hardpoints.kinematics import fit_poses, relative_motion
+from hardpoints.likelihood import (
+    ML_TYPES,
+    _estimate,
+    _model,
+    _solver,
+    cramer_rao_bound,
+    fit_joint,
+    part_frame,
+)
+from hardpoints.likelihood._motion import MOTIONS
+from hardpoints.testing import rotations_about, two_part_scene
+
+SIGMA = 0.02
+
+
+def _angle(a, b):
+    """Angle between two lines (sign-free), rad (atan2: accurate near zero, where arccos is not)."""
+    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), abs(a @ b)))
+
+
+def _true_params(truth):
+    pick = lambda key: None if truth[key] is None else np.asarray(truth[key], dtype=float)[None]  # noqa: E731
+    return Params(pick("location"), axis=pick("axis"), axis2=pick("axis2"))
+
+
+def _bound(kind, measurement, truth, sigma=SIGMA, near=None):
+    """The Cramer-Rao bound at the true joint: the true poses are the pose fits of the noise-free marks."""
+    points = measurement.points
+    fit = fit_poses(points[0][None], points)
+    R, t = fit.R_world_part, fit.t_world_part
+    R_1_2, t_1_2 = relative_motion(R[:, 0], t[:, 0], R[:, 1], t[:, 1])
+    return cramer_rao_bound(
+        kind, points[0], R[:, 0], t[:, 0], R_1_2, t_1_2, _true_params(truth), sigma_mm=sigma, near=near
+    )
+
+
+def _tilted(u, rng, degrees):
+    """The unit vector ``u`` turned by ``degrees`` about a random axis across it."""
+    across = np.cross(u, rng.normal(size=3))
+    return rotations_about(across, np.radians([degrees]))[0] @ u
+
+
+def _noisy(measurement, rng, sigma=SIGMA):
+    return measurement.points + rng.normal(scale=sigma, size=measurement.points.shape)
+
+
+# ------------------------------------------------------------------------------- exact constructions
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_noise_free_joint_is_recovered_exactly_from_a_perturbed_start(kind):
+    rng = np.random.default_rng(11)
+    measurement, _, truth = two_part_scene(kind, rng)
+    start = Params(
+        None if truth["location"] is None else (truth["location"] + [3.0, -2.0, 2.5])[None],
+        axis=None if truth["axis"] is None else _tilted(truth["axis"], rng, 3.0)[None],
+        axis2=None if truth["axis2"] is None else _tilted(truth["axis2"], rng, 3.0)[None],
+    )
+    fit = fit_joint(kind, measurement.points, sigma_mm=SIGMA, start=start)
+    assert fit.converged
+    if truth["location"] is not None:
+        error = fit.params.location[0] - truth["location"]
+        if kind in ("revolute", "cylindrical"):  # any point of the axis is right
+            error -= (error @ truth["axis"]) * truth["axis"]
+        assert np.linalg.norm(error) < 1e-8
+    for key in ("axis", "axis2"):
+        if truth[key] is not None:
+            assert _angle(getattr(fit.params, key)[0], truth[key]) < 1e-8
+
+
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_noise_free_shapes_are_the_marks_in_their_part_frames(kind):
+    measurement, _, truth = two_part_scene(kind, np.random.default_rng(12))
+    fit = fit_joint(kind, measurement.points, sigma_mm=SIGMA)
+    for p in (0, 1):
+        shape = fit.shapes[p]
+        R, t = fit.part_to_report[p]
+        # The reporting frame is the world frame of the reference load case: there, the marks.
+        assert np.abs(shape @ R.T + t - measurement.points[0, p]).max() < 1e-8
+        # The part frame: origin at the centroid, axes along the principal axes, largest spread first.
+        assert np.abs(shape.mean(axis=0)).max() < 1e-9
+        scatter = shape.T @ shape
+        assert np.abs(scatter - np.diag(np.diag(scatter))).max() < 1e-8
+        assert np.all(np.diff(np.diag(scatter)) < 0)
+        assert np.all(np.sum(shape[:, :2] ** 3, axis=0) > 0)  # x and y towards the positive third moment
+        assert np.linalg.det(R) == pytest.approx(1.0)
+    # The joint in S1's part frame, carried into the reporting frame, is the true joint.
+    R1, t1 = fit.part_to_report[0]
+    if truth["location"] is not None and kind not in ("revolute", "cylindrical", "spherical_translational"):
+        assert np.linalg.norm(R1 @ fit.part_params[0].location[0] + t1 - truth["location"]) < 1e-8
+    if truth["axis"] is not None:
+        assert _angle(R1 @ fit.part_params[0].axis[0], truth["axis"]) < 1e-8
+
+
+def test_noise_free_residuals_and_noise_vanish():
+    measurement, _, _ = two_part_scene("spherical", np.random.default_rng(13))
+    fit = fit_joint("spherical", measurement.points, sigma_mm=SIGMA)
+    assert np.nanmax(fit.residuals_mm) < 1e-9
+    assert fit.noise_mm < 1e-9
+    # 9 load cases, 4 + 4 marks: 216 coordinates; 6 + 6 shape, 6 joint, 9 x (6 + 3) case unknowns.
+    assert fit.dof == 216 - (6 + 6 + 6 + 9 * 9)
+
+
+# ------------------------------------------------------------------------------- the linear algebra
+def _problem_at_start(kind, seed=21, n_cases=4, motion=None):
+    measurement, _, _ = two_part_scene(kind, np.random.default_rng(seed), n_cases=n_cases)
+    points = _noisy(measurement, np.random.default_rng(seed + 1))
+    points, used, sigma = _estimate._check_marks(points, None, SIGMA, ("s1", "s2"))
+    cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref, start = _estimate._closed_form_start(
+        kind, points, used, sigma, 0, ("s1", "s2"), None, None
+    )
+    motion = MOTIONS[motion or kind]
+    problem = _estimate._problem(motion, points, used, sigma, cases, active)
+    own = (shapes[0][active[0]], shapes[1][active[1]])
+    state = _estimate.initial_state(motion, own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
+    return problem, _model.in_part_frames(state)
+
+
+@pytest.mark.parametrize("kind", [*ML_TYPES, "free"])
+def test_jacobian_equals_central_differences(kind):
+    problem, state = _problem_at_start("spherical" if kind == "free" else kind, motion=kind)
+    bases = (_model.shape_basis(state.shapes[0]), _model.shape_basis(state.shapes[1]))
+    _, A, B = _model.jacobians(problem, state, bases)
+    g_scale, x_scale = _solver.step_scales(problem, state, B.shape[-1])
+    L, n_l, n_g = problem.n_cases, A.shape[-1], B.shape[-1]
+
+    def moved(dg, dx):
+        return _model.residuals(problem, _model.retract(problem.motion, state, bases, dg, dx))
+
+    # Step 1e-6 of each unknown's scale: truncation (1e-6)^2, rounding 1e-12 / 1e-6 of the columns.
+    for k in range(n_g):
+        dg = np.zeros(n_g)
+        dg[k] = 1e-6 * g_scale[k]
+        column = (moved(dg, np.zeros((L, n_l))) - moved(-dg, np.zeros((L, n_l)))) / (2 * dg[k])
+        assert np.abs(column - B[..., k]).max() <= 1e-6 * np.abs(B[..., k]).max(), f"global column {k}"
+    for k in range(n_l):
+        dx = np.zeros((L, n_l))
+        dx[:, k] = 1e-6 * x_scale[k]
+        column = (moved(np.zeros(n_g), dx) - moved(np.zeros(n_g), -dx)) / (2 * dx[0, k])
+        assert np.abs(column - A[..., k]).max() <= 1e-6 * np.abs(A[..., k]).max(), f"load-case column {k}"
+
+
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_schur_information_equals_the_dense_one(kind):
+    problem, state = _problem_at_start(kind)
+    neq, bases = _solver.evaluate(problem, state)
+    _, A, B = _model.jacobians(problem, state, bases)
+    L, n_r, n_l = A.shape
+    dense = np.zeros((L * n_r, L * n_l + B.shape[-1]))
+    for l in range(L):  # the block-arrow Jacobian, written out
+        dense[l * n_r : (l + 1) * n_r, l * n_l : (l + 1) * n_l] = A[l]
+    dense[:, L * n_l :] = B.reshape(L * n_r, -1)
+    H = dense.T @ dense
+    d = 1.0 / np.sqrt(np.diag(H))  # equilibrated first: rad and mm columns differ by 1e4
+    covariance = d[:, None] * np.linalg.inv(d[:, None] * H * d) * d
+    S, X = _solver.reduced_information(neq)
+    expected = np.linalg.inv(covariance[L * n_l :, L * n_l :])
+    assert np.linalg.norm(S - expected) <= 1e-9 * np.linalg.norm(expected)
+    # The cross-covariance of a load case's unknowns with the global ones: -X_l cov(g).
+    C_gg = np.linalg.inv(S)
+    l = 2
+    cross = covariance[l * n_l : (l + 1) * n_l, L * n_l :]
+    assert np.linalg.norm(-X[l] @ C_gg - cross) <= 1e-9 * np.linalg.norm(cross)
+
+
+# ------------------------------------------------------------------------------- the gauge
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_joint_in_its_parts_frames_does_not_depend_on_the_reference(kind):
+    measurement, _, _ = two_part_scene(kind, np.random.default_rng(31))
+    points = _noisy(measurement, np.random.default_rng(32))
+    fits = [fit_joint(kind, points, sigma_mm=SIGMA, reference=r) for r in (0, 4)]
+    assert all(f.converged for f in fits)
+    for first, second in zip(*(f.part_params for f in fits)):
+        for key in ("location", "axis", "axis2"):
+            a, b = getattr(first, key), getattr(second, key)
+            assert (a is None) == (b is None)
+            if a is not None:
+                assert np.abs(a - b).max() < 1e-9, key
+    for p in (0, 1):
+        assert np.abs(fits[0].shapes[p] - fits[1].shapes[p]).max() < 1e-9
+    # The reporting frames differ: S1's pose in load case 4 seen from its pose in load case 0.
+    assert fits[0].cost == pytest.approx(fits[1].cost, rel=1e-10)
+
+
+def test_part_frame_rule_on_a_shape_with_known_axes():
+    rng = np.random.default_rng(41)
+    R = rotations_about(rng.normal(size=3), np.array([0.7]))[0]
+    local = np.array([[40.0, 1.0, 0.0], [-25.0, 10.0, 2.0], [-10.0, -16.0, -3.0], [-5.0, 5.0, 1.0]])
+    local -= local.mean(axis=0)
+    _, V = np.linalg.eigh(local.T @ local)  # the exact principal axes of the local marks
+    shape = local @ R.T + [100.0, -50.0, 20.0]
+    centroid, axes = part_frame(shape)
+    assert np.allclose(centroid, [100.0, -50.0, 20.0])
+    for k, column in enumerate(V[:, ::-1].T):
+        assert _angle(axes[:, k], R @ column) < 1e-9
+    in_frame = (shape - centroid) @ axes
+    assert np.all(np.sum(in_frame[:, :2] ** 3, axis=0) > 0)
+
+
+def test_part_frame_rule_on_a_square_takes_its_axes_from_the_marks():
+    # A square has two equal moments and no third moment: x points to mark 0 (within the tied plane),
+    # y towards the first mark off x, z = x cross y.
+    square = np.array([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [-10.0, 0.0, 0.0], [0.0, -10.0, 0.0]])
+    centroid, axes = part_frame(square + 5.0)
+    assert np.allclose(centroid, 5.0)
+    assert np.allclose(axes, np.eye(3), atol=1e-12)
+
+
+# ------------------------------------------------------------------------------- missing marks
+def test_a_masked_sample_is_the_sample_deleted():
+    measurement, _, _ = two_part_scene("revolute", np.random.default_rng(51))
+    points = _noisy(measurement, np.random.default_rng(52))
+    deleted = points.copy()
+    deleted[3, 1, 2] = np.nan
+    masked = points.copy()
+    masked[3, 1, 2] = [1e4, -1e4, 1e4]  # a wild value: the mask must keep it out
+    used = np.ones(points.shape[:3], dtype=bool)
+    used[3, 1, 2] = False
+    a = fit_joint("revolute", deleted, sigma_mm=SIGMA)
+    b = fit_joint("revolute", masked, used, sigma_mm=SIGMA)
+    full = fit_joint("revolute", points, sigma_mm=SIGMA)
+    for key in ("location", "axis"):
+        assert np.abs(getattr(a.part_params[0], key) - getattr(b.part_params[0], key)).max() < 1e-9
+    assert np.isnan(b.residuals_mm[3, 1, 2])
+    assert a.dof == b.dof == full.dof - 3
+
+
+def test_a_masked_load_case_is_the_load_case_deleted():
+    measurement, _, _ = two_part_scene("universal", np.random.default_rng(53))
+    points = _noisy(measurement, np.random.default_rng(54))
+    used = np.ones(points.shape[:3], dtype=bool)
+    used[5, 0, 1:] = False  # one mark of S1 left: the load case drops out
+    masked = fit_joint("universal", points, used, sigma_mm=SIGMA)
+    deleted = fit_joint("universal", np.delete(points, 5, axis=0), sigma_mm=SIGMA)
+    assert not masked.cases[5] and np.isnan(masked.t_world_1[5]).all()
+    for first, second in zip(masked.part_params, deleted.part_params):
+        for key in ("location", "axis", "axis2"):
+            if getattr(first, key) is not None:
+                assert np.abs(getattr(first, key) - getattr(second, key)).max() < 1e-9
+
+
+# ------------------------------------------------------------------------------- the noise model
+def test_sigma_per_axis_equal_to_the_scalar_is_the_scalar():
+    measurement, _, _ = two_part_scene("spherical", np.random.default_rng(61))
+    points = _noisy(measurement, np.random.default_rng(62))
+    scalar = fit_joint("spherical", points, sigma_mm=SIGMA)
+    per_axis = fit_joint("spherical", points, sigma_mm=[SIGMA] * 3)
+    assert np.abs(scalar.params.location - per_axis.params.location).max() < 1e-10
+    assert np.allclose(scalar.covariance.matrix, per_axis.covariance.matrix, rtol=1e-8)
+
+
+def test_covariance_scales_with_the_noise_and_the_estimate_does_not():
+    # Every weight halved: the same minimum, four times the inverse information.
+    measurement, _, _ = two_part_scene("cylindrical", np.random.default_rng(63))
+    points = _noisy(measurement, np.random.default_rng(64))
+    sigma = np.full(points.shape, SIGMA)
+    a = fit_joint("cylindrical", points, sigma_mm=sigma)
+    b = fit_joint("cylindrical", points, sigma_mm=2 * sigma)
+    assert np.abs(a.params.location - b.params.location).max() < 1e-9
+    assert np.allclose(b.covariance.matrix, 4 * a.covariance.matrix, rtol=1e-6, atol=1e-14)
+    assert b.noise_factor == pytest.approx(a.noise_factor / 2, rel=1e-9)
+    # With the noise estimated, the covariance no longer depends on the sigma given.
+    c = fit_joint("cylindrical", points, sigma_mm=2 * sigma, noise="estimated")
+    d = fit_joint("cylindrical", points, sigma_mm=sigma, noise="estimated")
+    assert np.allclose(c.covariance.matrix, d.covariance.matrix, rtol=1e-6, atol=1e-14)
+
+
+def test_anisotropic_noise_weights_the_precise_axis():
+    # A tracker 10 times worse along its depth (z): weighting by it gives a smaller error than
+    # pretending the noise is isotropic, over the same draws.
+    measurement, _, truth = two_part_scene("spherical", np.random.default_rng(65))
+    sigma = np.array([0.02, 0.02, 0.2])
+    rng = np.random.default_rng(66)
+    weighted, flat = [], []
+    for _ in range(40):
+        points = measurement.points + rng.normal(size=measurement.points.shape) * sigma
+        weighted.append(fit_joint("spherical", points, sigma_mm=sigma).params.location[0] - truth["location"])
+        flat.append(fit_joint("spherical", points, sigma_mm=0.1).params.location[0] - truth["location"])
+    assert np.mean(np.sum(np.square(weighted), axis=1)) < 0.8 * np.mean(np.sum(np.square(flat), axis=1))
+
+
+# ------------------------------------------------------------------------------- efficiency and coverage
+#: Draws per type: each test stays well under 20 s on one core.
+DRAWS = 200
+
+
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_ml_error_is_the_cramer_rao_bound_and_its_95_percent_region_covers(kind):
+    """At 9 load cases and 0.02 mm the RMSE over draws is the Cramer-Rao bound.
+
+    Tolerance: for an efficient estimator the error ``e`` is ``N(0, C)``; the mean of ``|e|^2`` over
+    N draws has mean ``tr C`` and standard deviation ``sqrt(2 tr(C^2) / N)``, so RMSE / CRB has a
+    relative standard deviation ``sqrt(tr(C^2) / (2 N)) / tr(C)`` (1 / sqrt(2 N 3) = 0.029 for an
+    isotropic C and N = 200). The test allows 4 of those (a false alarm 6e-5 per type) and
+    nothing else: the bias and excess of the ML are O(sigma^2) and negligible at 0.02 mm. The 95%
+    region (chi-square, 3 dof for a location, 2 for an axis) must hold the truth in a share that a
+    binomial test cannot tell from 95% at 1e-3.
+    """
+    from scipy.stats import binomtest, chi2
+
+    measurement, _, truth = two_part_scene(kind, np.random.default_rng(100))
+    near = measurement.points[0].reshape(-1, 3).mean(axis=0)
+    bound = _bound(kind, measurement, truth, near=near)
+    name = "location" if truth["location"] is not None else "axis"
+    C = bound.covariance.block(name)
+    target = getattr(bound.params, name)[0]
+    dof = 3 if name == "location" else 2
+    rng = np.random.default_rng(200)
+    errors, inside = [], 0
+    for _ in range(DRAWS):
+        fit = fit_joint(kind, _noisy(measurement, rng), sigma_mm=SIGMA, near=near)
+        value = getattr(fit.params, name)[0]
+        e = value - target if name == "location" or value @ target > 0 else -value - target
+        errors.append(e)
+        inside += e @ np.linalg.pinv(fit.covariance.block(name)) @ e <= chi2.ppf(0.95, dof)
+    rmse = np.sqrt(np.mean(np.sum(np.square(errors), axis=1)))
+    ratio = rmse / np.sqrt(np.trace(C))
+    relative_sd = np.sqrt(np.trace(C @ C) / (2 * DRAWS)) / np.trace(C)
+    assert abs(ratio - 1.0) <= 4 * relative_sd, f"RMSE / CRB {ratio:.3f} (sd {relative_sd:.3f})"
+    assert binomtest(int(inside), DRAWS, 0.95).pvalue > 1e-3, f"coverage {inside / DRAWS:.3f}"
+
+
+# ------------------------------------------------------------------------------- the model test
+def test_revolute_data_fitted_as_spherical_pass_the_model_test():
+    # A hinge is a ball joint whose rotations happen to share an axis: the spherical model holds.
+    measurement, _, _ = two_part_scene("revolute", np.random.default_rng(71))
+    fit = fit_joint("spherical", _noisy(measurement, np.random.default_rng(72)), sigma_mm=SIGMA)
+    assert fit.model_test.distribution == "chi2"
+    assert fit.model_test.dof == 3 * 9 - 6
+    assert not fit.model_test.rejected, fit.model_test
+
+
+def test_spherical_data_fitted_as_revolute_fail_the_model_test():
+    measurement, _, _ = two_part_scene("spherical", np.random.default_rng(73))
+    fit = fit_joint("revolute", _noisy(measurement, np.random.default_rng(74)), sigma_mm=SIGMA)
+    assert fit.model_test.rejected
+    assert fit.model_test.p_value < 1e-12
+    # The misfit shows as noise far above the given sigma.
+    assert fit.noise_factor > 10
+
+
+def test_model_test_with_estimated_noise_is_an_F_test():
+    measurement, _, _ = two_part_scene("spherical", np.random.default_rng(75))
+    fit = fit_joint(
+        "spherical", _noisy(measurement, np.random.default_rng(76)), sigma_mm=1.0, noise="estimated"
+    )
+    test = fit.model_test
+    assert test.distribution == "F" and not test.rejected
+    assert test.statistic == pytest.approx(
+        ((test.cost - test.cost_free) / test.dof) / (test.cost_free / test.dof_free)
+    )
+
+
+def test_model_test_p_values_are_uniform_on_the_right_model():
+    """On correct models the p-value is uniform: its false-alarm rate is its level. A
+    Kolmogorov-Smirnov test over 150 draws at a loose 1e-3 level."""
+    from scipy.stats import kstest
+
+    measurement, _, _ = two_part_scene("spherical_translational", np.random.default_rng(77))
+    rng = np.random.default_rng(78)
+    p = [fit_joint("spherical_translational", _noisy(measurement, rng), sigma_mm=SIGMA).model_test.p_value
+         for _ in range(150)]  # fmt: skip
+    assert kstest(p, "uniform").pvalue > 1e-3
+
+
+# ------------------------------------------------------------------------------- errors
+def test_elastic_joints_have_no_likelihood():
+    measurement, _, _ = two_part_scene("spherical", np.random.default_rng(81))
+    with pytest.raises(IdentificationError, match="'elastic' has no maximum-likelihood fit.*model error"):
+        fit_joint("elastic", measurement.points, sigma_mm=SIGMA)
+
+
+def test_a_non_positive_sigma_is_refused_naming_the_mark():
+    measurement, _, _ = two_part_scene("spherical", np.random.default_rng(82))
+    sigma = np.full(measurement.points.shape, SIGMA)
+    sigma[2, 1, 3] = 0.0
+    with pytest.raises(MeasurementError, match="mark 3 of part 'arm' in load case 2"):
+        fit_joint("spherical", measurement.points, sigma_mm=sigma, parts=("body", "arm"))
+
+
+def test_too_few_load_cases_are_refused():
+    measurement, _, _ = two_part_scene("spherical", np.random.default_rng(83), n_cases=2)
+    with pytest.raises(IdentificationError, match="both have a pose in 2 load cases"):
+        fit_joint("spherical", measurement.points, sigma_mm=SIGMA)
