@@ -237,10 +237,10 @@ def _kinematics(motion: JointMotion, state: State) -> _Kinematics:
     a1, a2 = state.shapes
     R_M, t_M = canonical_motion(motion, state.Q, state.s)
     z2 = (a2 - state.o2) @ state.J2
-    w = np.einsum("lij,mj->lmi", R_M, z2) + t_M[:, None]
+    w = z2 @ np.swapaxes(R_M, 1, 2) + t_M[:, None]
     x2 = w @ state.J1.T + state.o1
-    y1 = np.einsum("lij,mj->lmi", state.R, a1) + state.t[:, None]
-    y2 = np.einsum("lij,lmj->lmi", state.R, x2) + state.t[:, None]
+    y1 = a1 @ np.swapaxes(state.R, 1, 2) + state.t[:, None]
+    y2 = x2 @ np.swapaxes(state.R, 1, 2) + state.t[:, None]
     return _Kinematics(R_M, t_M, z2, w, x2, y1, y2)
 
 
@@ -304,27 +304,26 @@ def jacobians(
     omega, tau = motion_derivatives(motion, state.s)
     # d(R_M z2 + t_M)/dq_j = R_M (omega_j x z2) + tau_j, then into the world by R J1.
     turned = np.cross(omega[:, None, :, :], kin.z2[None, :, None, :])  # (L, M2, k, 3)
-    inner = np.einsum("lij,lmkj->lmki", kin.R_M, turned) + tau[:, None]
-    dq2 = np.einsum("lij,lmkj->lmik", RJ1, inner)  # (L, M2, 3, k)
+    inner = turned @ np.swapaxes(kin.R_M, 1, 2)[:, None] + tau[:, None]
+    dq2 = RJ1[:, None] @ np.swapaxes(inner, 2, 3)  # (L, M2, 3, k)
+    Rb = R[:, None]
     A1 = np.concatenate(
-        [-np.einsum("lij,mjk->lmik", R, skew(a1)), np.broadcast_to(eye, (L, M1, 3, 3)),
-         np.zeros((L, M1, 3, motion.size))], axis=-1)  # fmt: skip
-    A2 = np.concatenate(
-        [-np.einsum("lij,lmjk->lmik", R, skew(kin.x2)), np.broadcast_to(eye, (L, M2, 3, 3)), dq2], axis=-1
+        [-(Rb @ skew(a1)), np.broadcast_to(eye, (L, M1, 3, 3)), np.zeros((L, M1, 3, motion.size))], axis=-1
     )
+    A2 = np.concatenate([-(Rb @ skew(kin.x2)), np.broadcast_to(eye, (L, M2, 3, 3)), dq2], axis=-1)
     frames = np.concatenate(
         [
-            -np.einsum("lij,lmjk->lmik", RJ1, skew(kin.w)),  # omega_1
+            -(RJ1[:, None] @ skew(kin.w)),  # omega_1
             np.broadcast_to(RJ1[:, None], (L, M2, 3, 3)),  # delta_o1
-            np.einsum("lij,mjk->lmik", RJ1RM, skew(kin.z2)),  # omega_2
+            RJ1RM[:, None] @ skew(kin.z2),  # omega_2
             np.broadcast_to(-RJ1RM[:, None], (L, M2, 3, 3)),  # delta_o2
         ],
         axis=-1,
     )[..., list(motion.free)]
     n_theta = len(motion.free)
-    B1 = np.concatenate([np.einsum("lij,mjk->lmik", R, N1), np.zeros((L, M1, 3, n2 + n_theta))], axis=-1)
+    B1 = np.concatenate([Rb @ N1, np.zeros((L, M1, 3, n2 + n_theta))], axis=-1)
     RR12 = RJ1RM @ state.J2.T
-    B2 = np.concatenate([np.zeros((L, M2, 3, n1)), np.einsum("lij,mjk->lmik", RR12, N2), frames], axis=-1)
+    B2 = np.concatenate([np.zeros((L, M2, 3, n1)), RR12[:, None] @ N2, frames], axis=-1)
     e = _rows(problem, (kin.y1 - problem.y[0])[..., None], (kin.y2 - problem.y[1])[..., None])[..., 0]
     return e, _rows(problem, A1, A2), _rows(problem, B1, B2)
 

@@ -60,13 +60,14 @@ class NormalEquations:
 def normal_equations(e: np.ndarray, A: np.ndarray, B: np.ndarray) -> NormalEquations:
     """Blocks of the normal equations from residuals e (L, n_r), A (L, n_r, n_l), B (L, n_r, n_g)."""
     At = np.swapaxes(A, 1, 2)
+    B_flat, e_flat = B.reshape(-1, B.shape[-1]), e.ravel()
     return NormalEquations(
         H_ll=At @ A,
         H_lg=At @ B,
-        H_gg=np.einsum("lri,lrj->ij", B, B),
-        b_l=np.einsum("lri,lr->li", A, e),
-        b_g=np.einsum("lri,lr->i", B, e),
-        cost=float(np.einsum("lr,lr->", e, e)),
+        H_gg=B_flat.T @ B_flat,
+        b_l=(At @ e[..., None])[..., 0],
+        b_g=B_flat.T @ e_flat,
+        cost=float(e_flat @ e_flat),
     )
 
 
@@ -83,8 +84,9 @@ def _schur_step(neq: NormalEquations, lam: float) -> tuple[np.ndarray, np.ndarra
     H_ll = _damped(neq.H_ll, lam)
     X = np.linalg.solve(H_ll, np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
     X_g, X_b = X[..., :-1], X[..., -1]
-    S = _damped(neq.H_gg, lam) - np.einsum("lig,lih->gh", neq.H_lg, X_g)
-    rhs = neq.b_g - np.einsum("lig,li->g", neq.H_lg, X_b)
+    H_lg = neq.H_lg.reshape(-1, neq.H_lg.shape[-1])
+    S = _damped(neq.H_gg, lam) - H_lg.T @ X_g.reshape(len(H_lg), -1)
+    rhs = neq.b_g - H_lg.T @ X_b.ravel()
     dg = -np.linalg.solve(S, rhs)
     dx = -(X_b + X_g @ dg)
     return dg, dx
@@ -102,7 +104,8 @@ def reduced_information(neq: NormalEquations) -> tuple[np.ndarray, np.ndarray]:
         covariances (``cov(x_l, g) = -X_l cov(g)``).
     """
     X = np.linalg.solve(neq.H_ll, neq.H_lg)
-    S = neq.H_gg - np.einsum("lig,lih->gh", neq.H_lg, X)
+    n_g = X.shape[-1]
+    S = neq.H_gg - neq.H_lg.reshape(-1, n_g).T @ X.reshape(-1, n_g)
     return 0.5 * (S + S.T), X
 
 
