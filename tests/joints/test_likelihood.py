@@ -328,6 +328,30 @@ def test_ml_error_is_the_cramer_rao_bound_and_its_95_percent_region_covers(kind)
     assert binomtest(int(inside), DRAWS, 0.95).pvalue > 1e-3, f"coverage {inside / DRAWS:.3f}"
 
 
+@pytest.mark.parametrize("kind", ["spherical", "cylindrical"])
+def test_part_frame_covariance_is_the_scatter_of_the_joint_in_its_parts_frames(kind):
+    """The joint in S1's part frame moves with the noise of the joint and of the part frame itself
+    (a noisy shape has noisy principal axes): over draws, its error from the true joint in the true
+    part frame has the bound's covariance. Tolerances as for the reporting frame (above)."""
+    from scipy.stats import binomtest, chi2
+
+    measurement, _, truth = two_part_scene(kind, np.random.default_rng(101))
+    bound = _bound(kind, measurement, truth)
+    C = bound.part_covariance.block("location_1")
+    target = bound.part_params[0].location[0]
+    rng = np.random.default_rng(201)
+    errors, inside = [], 0
+    for _ in range(DRAWS):
+        fit = fit_joint(kind, _noisy(measurement, rng), sigma_mm=SIGMA)
+        e = fit.part_params[0].location[0] - target
+        errors.append(e)
+        inside += e @ np.linalg.inv(fit.part_covariance.block("location_1")) @ e <= chi2.ppf(0.95, 3)
+    ratio = np.sqrt(np.mean(np.sum(np.square(errors), axis=1)) / np.trace(C))
+    relative_sd = np.sqrt(np.trace(C @ C) / (2 * DRAWS)) / np.trace(C)
+    assert abs(ratio - 1.0) <= 4 * relative_sd, f"RMSE / CRB {ratio:.3f} (sd {relative_sd:.3f})"
+    assert binomtest(int(inside), DRAWS, 0.95).pvalue > 1e-3, f"coverage {inside / DRAWS:.3f}"
+
+
 # ------------------------------------------------------------------------------- the model test
 def test_revolute_data_fitted_as_spherical_pass_the_model_test():
     # A hinge is a ball joint whose rotations happen to share an axis: the spherical model holds.
