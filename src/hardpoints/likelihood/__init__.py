@@ -19,6 +19,14 @@ defined by the part's estimated shape alone: :func:`part_frame`) does not depend
 
 Types: :data:`ML_TYPES` (spherical, revolute, cylindrical, prismatic, universal,
 spherical_translational). Elastic joints and struts are not here: their error is model error.
+
+Why a room of its own and not a module of :mod:`hardpoints.joints`: an estimator there takes the
+relative motions ``R_1_2, t_1_2`` and returns a joint; this one takes the marks themselves, and sits
+above both :mod:`hardpoints.kinematics` (the pose fits of its start) and :mod:`hardpoints.joints`
+(the closed-form start, :class:`~hardpoints.joints.Params` for its output). Rooms: :mod:`._motion`
+(what each joint type lets S2 do, in two joint frames), :mod:`._model` (unknowns, gauge and part
+frames, residuals and Jacobians), :mod:`._solver` (the Schur-eliminated Levenberg-Marquardt and the
+information), :mod:`._estimate` (the estimate, its covariances, the model test, the bound).
 """
 
 from ._estimate import (
