@@ -1,0 +1,54 @@
+"""Joints from all load cases at once: the pairwise joint-constrained maximum-likelihood estimate.
+
+The closed-form estimators (:mod:`hardpoints.joints`) take the marks of the reference load case
+as exact: each part's frame is its reference marks, each relative motion a pose fitted against
+them, and each joint a least-squares fit to those noisy motions (errors in variables). Here
+every measured coordinate of every used mark in every load case is an observation with
+Gaussian noise, and the unknowns are each part's mark geometry (its shape), S1's pose and the
+joint's coordinates in every load case, and the joint's parameters in both parts' frames
+(:mod:`._model`, :mod:`._motion`). No load case is exact; the reference load case only names
+the frame in which the results are reported, so the joint in its parts' own frames (each
+defined by the part's estimated shape alone: :func:`part_frame`) does not depend on it.
+
+- :func:`fit_joint`: the estimate, from the closed-form start, by Levenberg-Marquardt with the
+  load cases eliminated (Schur complement, :mod:`._solver`: linear in the number of load
+  cases); its covariance (the inverse information at the estimate: the Cramer-Rao bound
+  there), the noise the residuals show, and a model test against the free rigid fits.
+- :func:`cramer_rao_bound`: the same information at given (true) parameters, for tests and for
+  planning a measurement.
+
+Types: :data:`ML_TYPES` (spherical, revolute, cylindrical, prismatic, universal,
+spherical_translational). Elastic joints and struts are not here: their error is model error.
+
+Why a room of its own and not a module of :mod:`hardpoints.joints`: an estimator there takes the
+relative motions ``R_1_2, t_1_2`` and returns a joint; this one takes the marks themselves, and sits
+above both :mod:`hardpoints.kinematics` (the pose fits of its start) and :mod:`hardpoints.joints`
+(the closed-form start, :class:`~hardpoints.joints.Params` for its output). Rooms: :mod:`._motion`
+(what each joint type lets S2 do, in two joint frames), :mod:`._model` (unknowns, gauge and part
+frames, residuals and Jacobians), :mod:`._solver` (the Schur-eliminated Levenberg-Marquardt and the
+information), :mod:`._estimate` (the estimate, its covariances, the model test, the bound).
+"""
+
+from ._estimate import (
+    FALSE_ALARM,
+    CramerRao,
+    JointLikelihood,
+    ModelTest,
+    ParamsCovariance,
+    cramer_rao_bound,
+    fit_joint,
+)
+from ._model import part_frame
+from ._motion import ML_TYPES
+
+__all__ = [
+    "FALSE_ALARM",
+    "ML_TYPES",
+    "CramerRao",
+    "JointLikelihood",
+    "ModelTest",
+    "ParamsCovariance",
+    "cramer_rao_bound",
+    "fit_joint",
+    "part_frame",
+]
