@@ -40,6 +40,17 @@ def test_the_survival_function_is_scipys(dof):
     np.testing.assert_allclose(mine, stats.chi2.sf(x, dof), rtol=1e-12, atol=1e-300)
 
 
+@pytest.mark.parametrize("dof", [1, 2, 999, 1000, 1001, 6000, 6001, 40000])
+def test_the_survival_function_holds_beyond_the_underflow_of_its_direct_sum(dof):
+    # the model test of a joint over thousands of load cases has thousands of degrees of freedom:
+    # about the mean, and out to p = 1e-12 on either side, within 1e-10 of scipy (atol: where the
+    # true value is below the smallest float)
+    spread = np.sqrt(2.0 * dof)
+    x = np.concatenate([dof + spread * np.linspace(-7.0, 7.0, 29), [1401.0, 1500.0, 3000.0]])
+    mine = np.array([chdtrc(dof, float(v)) for v in x])
+    np.testing.assert_allclose(mine, stats.chi2.sf(x, dof), rtol=1e-10, atol=1e-300)
+
+
 def test_the_95_percent_quantiles_are_those_of_an_interval_a_cone_and_an_ellipsoid():
     for dof, value in CHI2_95.items():
         assert value == pytest.approx(stats.chi2.ppf(0.95, dof), rel=1e-12)

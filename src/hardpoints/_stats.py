@@ -24,12 +24,15 @@ def chdtrc(dof: int, x: float) -> float:
 
     ``exp(-x/2) sum_{i < k/2} (x/2)^i / i!`` for even ``k``; ``erfc(sqrt(x/2))`` plus
     ``sqrt(2 x / pi) exp(-x/2) sum_{i < (k-1)/2} x^i / (3 5 ... (2i+1))`` for odd ``k``. Every
-    term is positive, so the sum is accurate to a few units in the last place; ``exp(-x/2)``
-    underflows beyond ``x`` = 1400, which bounds ``dof`` to about 1000.
+    term is positive, so the sum is accurate to a few units in the last place. Beyond ``x`` =
+    1400, where ``exp(-x/2)`` underflows (a model test over thousands of load cases), the terms
+    are summed from their logarithms (relative error about 1e-12).
     """
     if x <= 0.0:
         return 1.0
     half = 0.5 * x
+    if half > 700.0:
+        return _chdtrc_logs(dof, x)
     if dof % 2 == 0:
         term = total = math.exp(-half)
         for i in range(1, dof // 2):
@@ -42,6 +45,32 @@ def chdtrc(dof: int, x: float) -> float:
         total += term
         term *= x / (2 * i + 1)
     return total
+
+
+def _chdtrc_logs(dof: int, x: float) -> float:
+    """:func:`chdtrc` for large ``x``: the same series, from its largest term outwards.
+
+    The largest term comes from its logarithm (``lgamma``), the others from it by the ratios of
+    consecutive terms, so that no term underflows on the way and the rounding does not pile up
+    over thousands of terms (relative error about 1e-12 at 40 000 degrees of freedom).
+    """
+    half = 0.5 * x
+    n = dof // 2 if dof % 2 == 0 else (dof - 1) // 2  # the number of terms of the series
+    if n == 0:  # dof 1: erfc(sqrt(x/2)) alone, below the smallest float here
+        return 0.0
+    i = np.arange(n)
+    if dof % 2 == 0:
+        ratios = half / (i + 1.0)  # term[i + 1] / term[i]
+        top = min(int(half), n - 1)
+        log_top = -half + top * math.log(half) - math.lgamma(top + 1)
+    else:
+        ratios = x / (2.0 * i + 3.0)
+        top = min(max(int(half - 1.5), 0), n - 1)
+        log_odd = math.lgamma(2 * top + 2) - top * math.log(2.0) - math.lgamma(top + 1)  # log 3 5 ... (2i+1)
+        log_top = 0.5 * math.log(2.0 * x / math.pi) - half + top * math.log(x) - log_odd
+    up = np.cumprod(ratios[top : n - 1])  # term[top + j] / term[top], j = 1 ...
+    down = np.cumprod(1.0 / ratios[:top][::-1])  # term[top - j] / term[top], j = 1 ...
+    return float(math.exp(log_top) * (1.0 + up.sum() + down.sum()))
 
 
 @lru_cache(maxsize=256)

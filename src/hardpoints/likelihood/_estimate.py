@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._stats import chdtrc, fdtrc
 from ..errors import IdentificationError, MeasurementError
 from ..geometry import rotvecs_from_matrices
 from ..joints import JOINT_TYPES, JointContext, Params
@@ -615,8 +616,6 @@ def _mark_residuals(problem: Problem, state: State, cases, active, shape: tuple[
 
 def _model_test(cost: float, cost_free: float, dof: int, dof_free: int, noise: str) -> ModelTest:
     """The joint against the free rigid fits: chi-square (noise given) or F (noise estimated)."""
-    from scipy.special import chdtrc, fdtrc  # type: ignore[import-untyped]
-
     difference = max(cost - cost_free, 0.0)
     if noise == "given" or dof_free <= 0:
         distribution, statistic = "chi2", difference
