@@ -7,6 +7,7 @@ import pytest
 
 from hardpoints.errors import IdentificationError, MeasurementError
 from hardpoints.joints import Params
+from hardpoints.joints._motions import MOTIONS
 from hardpoints.kinematics import fit_poses, relative_motion
 from hardpoints.likelihood import (
     ML_TYPES,
@@ -17,7 +18,6 @@ from hardpoints.likelihood import (
     fit_joint,
     part_frame,
 )
-from hardpoints.likelihood._motion import MOTIONS
 from hardpoints.testing import rotations_about, two_part_scene
 
 SIGMA = 0.02

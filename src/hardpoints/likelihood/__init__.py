@@ -6,7 +6,7 @@ them, and each joint a least-squares fit to those noisy motions (errors in varia
 every measured coordinate of every used mark in every load case is an observation with
 Gaussian noise, and the unknowns are each part's mark geometry (its shape), S1's pose and the
 joint's coordinates in every load case, and the joint's parameters in both parts' frames
-(:mod:`._model`, :mod:`._motion`). No load case is exact; the reference load case only names
+(:mod:`._model`, :mod:`hardpoints.joints._motions`). No load case is exact; the reference load case only names
 the frame in which the results are reported, so the joint in its parts' own frames (each
 defined by the part's estimated shape alone: :func:`part_frame`) does not depend on it.
 
@@ -23,12 +23,14 @@ spherical_translational). Elastic joints and struts are not here: their error is
 Why a room of its own and not a module of :mod:`hardpoints.joints`: an estimator there takes the
 relative motions ``R_1_2, t_1_2`` and returns a joint; this one takes the marks themselves, and sits
 above both :mod:`hardpoints.kinematics` (the pose fits of its start) and :mod:`hardpoints.joints`
-(the closed-form start, :class:`~hardpoints.joints.Params` for its output). Rooms: :mod:`._motion`
-(what each joint type lets S2 do, in two joint frames), :mod:`._model` (unknowns, gauge and part
+(the closed-form start, :class:`~hardpoints.joints.Params` for its output). What each joint type
+lets S2 do, in two joint frames, is joint-type knowledge and lives with the types
+(:mod:`hardpoints.joints._motions`). Rooms here: :mod:`._model` (unknowns, gauge and part
 frames, residuals and Jacobians), :mod:`._solver` (the Schur-eliminated Levenberg-Marquardt and the
 information), :mod:`._estimate` (the estimate, its covariances, the model test, the bound).
 """
 
+from ..joints._motions import ML_TYPES
 from ._estimate import (
     FALSE_ALARM,
     CramerRao,
@@ -39,7 +41,6 @@ from ._estimate import (
     fit_joint,
 )
 from ._model import part_frame
-from ._motion import ML_TYPES
 
 __all__ = [
     "FALSE_ALARM",

@@ -10,10 +10,7 @@ from .._stats import chdtrc, fdtrc
 from ..errors import IdentificationError, MeasurementError
 from ..geometry import rotvecs_from_matrices
 from ..joints import JOINT_TYPES, JointContext, Params
-from ..kinematics import fit_poses
-from ..kinematics import relative_motion as relative_motion_of_poses
-from ._model import Problem, State, in_part_frames, predict, relative_motion, retract
-from ._motion import (
+from ..joints._motions import (
     ML_TYPES,
     MOTIONS,
     JointMotion,
@@ -25,6 +22,9 @@ from ._motion import (
     report_vectors,
     sign_axes,
 )
+from ..kinematics import fit_poses
+from ..kinematics import relative_motion as relative_motion_of_poses
+from ._model import Problem, State, in_part_frames, predict, relative_motion, retract
 from ._solver import NormalEquations, evaluate, reduced_information, solve, step_scales
 
 __all__ = [
@@ -124,7 +124,7 @@ class JointLikelihood:
         of one, as the closed-form estimators report it.
     part_params : tuple of Params
         The joint in S1's and in S2's part frame (:func:`~._model.part_frame`): what does not
-        depend on the reference load case. See :func:`~._motion.part_vectors`.
+        depend on the reference load case. See :func:`hardpoints.joints._motions.part_vectors`.
     covariance : ParamsCovariance
         Of ``params`` (``location``, ``axis``, ``axis2`` as the type has them): the inverse
         information, through S1's pose in the reference load case with its correlation.
@@ -338,8 +338,8 @@ def initial_state(
 ) -> State:
     """The state of the likelihood at given poses, relative motions and joint (closed-form frames).
 
-    The joint frames come from ``params`` (:func:`~._motion.frames_from_params`) and the joint
-    coordinates of each load case are those nearest its relative motion.
+    The joint frames come from ``params`` (:func:`~hardpoints.joints._motions.frames_from_params`)
+    and the joint coordinates of each load case are those nearest its relative motion.
     """
     J1, o1, J2, o2 = frames_from_params(motion, params, R_1_2, t_1_2, reference)
     M_R = J1.T @ R_1_2 @ J2
@@ -476,7 +476,7 @@ def fit_joint(
     Parameters
     ----------
     kind : str
-        One of :data:`~._motion.ML_TYPES`.
+        One of :data:`hardpoints.joints._motions.ML_TYPES`.
     points : array_like, shape (L, 2, M, 3), mm
         Marks of S1 (``[:, 0]``) and S2 (``[:, 1]``) in the world frame of each load case; NaN
         where not measured (a part with fewer marks is padded with NaN).

@@ -1,7 +1,7 @@
 """The likelihood of one joint: unknowns, gauge, residuals and their Jacobians, batched over load cases.
 
 Unknowns (:class:`State`): each part's mark coordinates in its own frame (its **shape**), the
-joint frames (:mod:`._motion`), and per load case S1's world pose ``(R_world_1, t_world_1)``
+joint frames (:mod:`hardpoints.joints._motions`), and per load case S1's world pose ``(R_world_1, t_world_1)``
 and the joint coordinates. Predicted marks::
 
     S1:  R_world_1 a_1 + t_world_1
@@ -16,7 +16,8 @@ step every part is re-expressed in its **part frame** (:func:`part_frame`), defi
 shape alone, so that no mark and no load case is taken as exact.
 
 Local coordinates of a step: the global ones ``g = (xi_1, xi_2, theta)`` (shape coordinates in
-the bases, the free joint-frame directions of :class:`~._motion.JointMotion`) and per load case
+the bases, the free joint-frame directions of
+:class:`hardpoints.joints._motions.JointMotion`) and per load case
 ``x_l = (omega, delta_t, delta_q)``: ``R_world_1 <- R_world_1 Exp(omega)``,
 ``t_world_1 <- t_world_1 + delta_t``, the joint coordinates (``Q <- Q Exp(.)``, scalars added).
 """
@@ -28,7 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..geometry import skew
-from ._motion import JointMotion, canonical_motion, exp_rotations, motion_derivatives
+from ..joints._motions import JointMotion, canonical_motion, exp_rotations, motion_derivatives
 
 __all__ = [
     "Problem",

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry import matrices_from_rotvecs, tangent_bases
-from ..joints._base import Params, canonical_sign
+from ._base import Params, canonical_sign
 
 __all__ = [
     "ML_TYPES",
