@@ -22,6 +22,10 @@ Example
 >>> m = hp.read_measurement("examples/pseudo_mcpherson/marks.csv")     # doctest: +SKIP
 >>> mech = hp.read_mechanism("examples/pseudo_mcpherson/mechanism.toml")  # doctest: +SKIP
 >>> result = hp.identify(m, mech)                                       # doctest: +SKIP
+
+The options of an identification are one checked object, :class:`IdentifyOptions`: the keywords
+of :func:`identify` build it (``hp.identify(m, mech, noise_mm=0.02)``), or it is given whole
+(``hp.identify(m, mech, options=hp.IdentifyOptions(noise_mm=0.02))``).
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from .errors import (
     InputError,
     MeasurementError,
     MechanismError,
+    OptionError,
     OutputError,
 )
 from .io import read_measurement, write_joint_table_csv, write_measurement_csv, write_result_json
@@ -41,6 +46,7 @@ from .io.mechanism import read_mechanism
 from .io.result import read_result
 from .measurement import Measurement
 from .mechanism import JointSpec, Mechanism
+from .options import IdentifyOptions, ReadOptions
 from .pipeline import identify
 from .result import JointResult, JointUncertainty, PartFit, Result
 
@@ -61,8 +67,11 @@ __all__ = [
     "InputError",
     "MeasurementError",
     "MechanismError",
+    "OptionError",
     "OutputError",
     "identify",
+    "IdentifyOptions",
+    "ReadOptions",
     "read_measurement",
     "write_joint_table_csv",
     "write_measurement_csv",

@@ -12,6 +12,7 @@ __all__ = [
     "MeasurementError",
     "MechanismError",
     "IdentificationError",
+    "OptionError",
     "OutputError",
 ]
 
@@ -34,6 +35,26 @@ class MechanismError(HardpointsError, ValueError):
 
 class IdentificationError(HardpointsError, ValueError):
     """A joint cannot be identified from the data it was given."""
+
+
+class OptionError(IdentificationError):
+    """An option of an identification (or of reading its input) out of its range: the message starts
+    with the option's name (``noise_mm = -1.0: must be at least 0 mm``). The command line reports it
+    as a usage error (status 2) under its own name for the option (``--noise-mm``)."""
+
+    def __init__(self, message: str, option: str = "") -> None:
+        super().__init__(message)
+        #: The option, as Python names it (``noise_mm``); set by the one that checked it.
+        self.option = option
+
+    @property
+    def usage(self) -> str:
+        """The message without the option's name, for a caller that names the option its own way."""
+        message = str(self)
+        for prefix in (f"{self.option} = ", f"unknown {self.option} ", f"{self.option} "):
+            if self.option and message.startswith(prefix):
+                return message[len(prefix) :]
+        return message
 
 
 class OutputError(HardpointsError, OSError):

@@ -13,12 +13,18 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SCHEMA", "CHI2_95", "JointUncertainty", "PartFit", "JointResult", "Result"]
+__all__ = ["SCHEMA", "CHI2_95", "UNCERTAINTY_METHODS", "JointUncertainty", "PartFit", "JointResult", "Result"]
 
 SCHEMA = "hardpoints.result/2"
 
-#: Chi-square quantiles at 95%, for 2 and 3 degrees of freedom.
+#: Chi-square quantiles at 95%, for 2 and 3 degrees of freedom: a 95% ellipsoid of a 3D Gaussian
+#: has semi-axes ``sqrt(CHI2_95[3] * eigenvalue)``, a 95% cone of an axis ``sqrt(CHI2_95[2] * ...)``.
+#: The one place of these numbers: the report, the uncertainty, the fit and the examples read them here.
 CHI2_95 = {2: 5.991464547107979, 3: 7.814727903251178}
+
+#: How the joints' uncertainty may be obtained: a result's ``uncertainty_method``, the choices of
+#: :attr:`hardpoints.IdentifyOptions.uncertainty`.
+UNCERTAINTY_METHODS = ("first_order", "none")
 
 
 @dataclass(eq=False)

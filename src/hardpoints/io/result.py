@@ -84,7 +84,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..joints import JOINT_TYPES
-from ..result import SCHEMA, JointResult, JointUncertainty, PartFit, Result
+from ..result import SCHEMA, UNCERTAINTY_METHODS, JointResult, JointUncertainty, PartFit, Result
 from ._json import PLAIN_KEY, as_array, as_float, bracket, extra_value, free_value, load_json
 from ._outputs import REMOVE, Content, _Remove
 from ._result_1 import SCHEMA_1, from_schema_1
@@ -119,7 +119,6 @@ SIDECAR_LOAD_CASES = 5000
 SIDECAR_SUFFIX = ".cases.npz"
 FRAME = "global frame of the reference load case (= frame of S1 of every joint)"
 KINDS = ("identification", "truth")
-UNCERTAINTY_METHODS = ("first_order", "none")
 
 
 def schema_document() -> dict[str, Any]:
