@@ -1,5 +1,8 @@
 """Readers and writers: files in, :class:`~hardpoints.measurement.Measurement` out, results out.
 
+The inputs of an identification (a measurement and its mechanism) are read by one function,
+:func:`read_inputs`, for ``hardpoints identify`` and ``hardpoints batch`` alike.
+
 Results: :mod:`hardpoints.io.result` (schema ``hardpoints.result/2``, its JSON Schema and the
 ``.npz`` sidecar of long sweeps); simulations: :mod:`hardpoints.io.simulation`; the joint
 table: :mod:`hardpoints.io.table`.
@@ -16,6 +19,7 @@ from typing import BinaryIO, TextIO, cast
 
 from ..errors import InputError
 from ..measurement import Measurement
+from ._inputs import STDIN_NAME, read_inputs
 from ._outputs import REMOVE, STDOUT, OutputPath, check_outputs, write_outputs
 from .csv import read_measurement_csv, write_measurement_csv
 from .mechanism import read_mechanism
@@ -38,7 +42,9 @@ __all__ = [
     "measurement_files",
     "measurement_format",
     "read_measurement",
+    "read_inputs",
     "STREAM_FORMATS",
+    "STDIN_NAME",
     "read_measurement_c3d",
     "write_measurement_c3d",
     "read_mechanism",
