@@ -5,6 +5,7 @@ tests (``tests/test_cli_batch.py``) run one on real scheduler and worker process
 """
 
 import csv
+import math
 import os
 import subprocess
 import sys
@@ -201,6 +202,18 @@ def test_without_uncertainty_the_error_bounds_are_empty(fleet, client):
     rows = read_summary("r/summary.csv")
     assert {r["error_95_mm"] for r in rows} == {""}
     assert hp.read_result(rows[0]["result"]).uncertainty_method == "none"
+
+
+def test_the_options_object_is_taken_whole(fleet, client):
+    run_batch(
+        "cars/car00/marks.csv",
+        mechanism="cars/mechanism.toml",
+        output_dir="r",
+        client=client,
+        options=hp.IdentifyOptions(uncertainty="none", max_sigma_mm=math.inf),
+    )
+    result = hp.read_result("r/marks.json")
+    assert result.uncertainty_method == "none" and result.all_determined  # never flagged on a 1-sigma
 
 
 # ---------------------------------------------------------------------------------- reruns

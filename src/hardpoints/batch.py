@@ -50,9 +50,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ._checks import check_real
 from .errors import HardpointsError, InputError, OutputError
 from .io.summary import failed_row, summary_rows
+from .options import IdentifyOptions
 
 __all__ = [
     "BatchError",
@@ -282,13 +282,9 @@ def run_batch(
     scheduler: str | None = None,
     client: Any = None,
     force: bool = False,
-    reference: str | None = None,
-    solver: str = "default",
-    noise_mm: float | None = None,
-    max_sigma_mm: float = 50.0,
-    keep_outliers: bool = False,
-    uncertainty: str = "first_order",
+    options: IdentifyOptions | None = None,
     progress: Callable[[int, int], None] | None = None,
+    **identify_options: Any,
 ) -> BatchSummary:
     """Identify every input on Dask and write a result per input, ``summary.csv`` and ``fleet.html``.
 
@@ -314,11 +310,14 @@ def run_batch(
         A client of the caller's; it is left open.
     force : bool
         Identify every input again, even those whose result is up to date.
-    reference, solver, noise_mm, max_sigma_mm, keep_outliers, uncertainty
-        As for :func:`hardpoints.identify` (``reference`` as for ``hardpoints identify
-        --reference``): the same for every input. ``noise_mm`` and ``max_sigma_mm`` in mm.
+    options : IdentifyOptions, optional
+        How every input is identified (:class:`hardpoints.IdentifyOptions`; ``reference`` as for
+        ``hardpoints identify --reference``, a frame number for C3D).
     progress : callable, optional
         ``progress(done, total)`` as the inputs to identify complete.
+    **identify_options
+        Instead of ``options``: its fields as keywords, as for :func:`hardpoints.identify`
+        (``solver="paper"``, ``noise_mm=0.02``, ``uncertainty="none"``...).
 
     Returns
     -------
@@ -329,6 +328,8 @@ def run_batch(
     ------
     BatchError
         Conflicting arguments, dask not installed, no scheduler at ``scheduler``.
+    OptionError, TypeError
+        An identify option out of its range or of the wrong type (as :class:`IdentifyOptions` says).
     InputError, MechanismError
         No input matches a pattern, two inputs would write the same result, the shared
         ``mechanism`` cannot be read.
@@ -337,10 +338,8 @@ def run_batch(
         ``summary.csv`` and ``fleet.html`` could not be written.
     """
     start = time.perf_counter()
-    options = _check_arguments(
-        mechanism, mechanism_name, workers, scheduler, client, solver, noise_mm, max_sigma_mm, uncertainty
-    )
-    options.update(keep_outliers=bool(keep_outliers))
+    options = IdentifyOptions.given(options, **identify_options)
+    _check_arguments(mechanism, mechanism_name, workers, scheduler, client)
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be a callable progress(done, total), got {progress!r}")
     distributed = _import_distributed()
@@ -382,7 +381,6 @@ def run_batch(
                     result_name=result.name,
                     result_path=str(result),
                     mechanism=shared if shared is not None else str(mech_file.absolute()),
-                    reference=reference,
                     options=options,
                 )
             )
@@ -410,14 +408,8 @@ def run_batch(
     )
 
 
-def _check_arguments(
-    mechanism, mechanism_name, workers, scheduler, client, solver, noise_mm, max_sigma_mm, uncertainty
-) -> dict[str, Any]:
-    """The identify options, checked as :func:`hardpoints.identify` checks them, before any work."""
-    from .joints import SOLVERS
-    from .measurement import MAX_NOISE_MM
-    from .pipeline import UNCERTAINTY_METHODS
-
+def _check_arguments(mechanism, mechanism_name, workers, scheduler, client) -> None:
+    """The batch's own arguments (where the mechanism is, where the workers are), before any work."""
     if (mechanism is None) == (mechanism_name is None):
         raise BatchError(
             "give exactly one of mechanism (one file for every input) and mechanism_name (the file of that "
@@ -440,16 +432,6 @@ def _check_arguments(
             raise BatchError(f"workers = {workers}: expected at least 1")
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
         raise BatchError(f"scheduler {scheduler!r}: expected an address such as tcp://127.0.0.1:8786")
-    if solver not in SOLVERS:
-        raise BatchError(f"unknown solver {solver!r}; choose one of {', '.join(SOLVERS)}")
-    if uncertainty not in UNCERTAINTY_METHODS:
-        raise BatchError(
-            f"unknown uncertainty {uncertainty!r}; choose one of {', '.join(UNCERTAINTY_METHODS)}"
-        )
-    if noise_mm is not None:
-        noise_mm = check_real(noise_mm, "noise_mm", minimum=0.0, maximum=MAX_NOISE_MM, unit="mm")
-    max_sigma_mm = check_real(max_sigma_mm, "max_sigma_mm", positive=True, allow_inf=True, unit="mm")
-    return dict(solver=solver, noise_mm=noise_mm, max_sigma_mm=max_sigma_mm, uncertainty=uncertainty)
 
 
 def _import_distributed() -> Any:
@@ -648,8 +630,7 @@ class _Task:
     result_name: str
     result_path: str
     mechanism: Any  # a Mechanism (shared by every input) or the absolute path of the input's own
-    reference: str | None
-    options: dict[str, Any]
+    options: IdentifyOptions
 
 
 @dataclass(frozen=True)
@@ -669,7 +650,7 @@ def identify_input(task: _Task) -> _Done | InputOutcome:
     """
     start = time.perf_counter()
     try:
-        from .io import measurement_format, read_measurement, read_mechanism, result_contents
+        from .io import read_inputs, result_contents
         from .pipeline import identify
 
         with warnings.catch_warnings():
@@ -677,20 +658,10 @@ def identify_input(task: _Task) -> _Done | InputOutcome:
                 warnings.simplefilter(
                     "ignore", RuntimeWarning
                 )  # as the CLI does: the result says what matters
-            mechanism = (
-                task.mechanism if not isinstance(task.mechanism, str) else read_mechanism(task.mechanism)
+            measurement, mechanism = read_inputs(
+                task.absolute, task.mechanism, reference=task.options.reference
             )
-            # a tracking trial's markers go to parts by the mechanism's sets, as in identify
-            marker_sets = None
-            if measurement_format(task.absolute) == "c3d" and mechanism.marker_sets:
-                marker_sets = mechanism.marker_sets
-            measurement = read_measurement(
-                task.absolute,
-                reference=task.reference,
-                part_numbers=mechanism.part_numbers,
-                marker_sets=marker_sets,
-            )
-            result = identify(measurement, mechanism, **task.options)
+            result = identify(measurement, mechanism, options=task.options)
         if result.source is not None:
             result.source = _as_shown(result.source, task)
         result.warnings = [_as_shown(w, task) for w in result.warnings]

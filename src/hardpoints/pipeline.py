@@ -6,13 +6,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ._checks import check_count, check_real, check_seed
 from .errors import IdentificationError, MeasurementError
-from .joints import JOINT_TYPES, SOLVERS, JointContext, RelativeMotion
+from .joints import JOINT_TYPES, JointContext, RelativeMotion
 from .joints._base import rms
 from .kinematics import PoseFit, fit_poses, relative_motion
-from .measurement import MAX_NOISE_MM, Measurement
+from .measurement import Measurement
 from .mechanism import JointSpec, Mechanism
+from .options import IdentifyOptions
 from .result import JointResult, JointUncertainty, PartFit, Result
 from .screening import Screening, case_ranges, chdtri, screen_marks
 from .uncertainty import (
@@ -42,18 +42,23 @@ MONTE_CARLO_CHUNK = 250
 UNCERTAINTY_METHODS = ("first_order", "none")
 
 
+#: The options' defaults, the keywords' of identify.
+_DEFAULTS = IdentifyOptions()
+
+
 def identify(
     measurement: Measurement,
     mechanism: Mechanism,
     *,
-    reference: str | None = None,
-    solver: str = "default",
-    noise_mm: float | None = None,
-    max_sigma_mm: float = 50.0,
-    keep_outliers: bool = False,
-    uncertainty: str = "first_order",
-    monte_carlo: int = 0,
-    seed: int | None = None,
+    options: IdentifyOptions | None = None,
+    reference: str | None = _DEFAULTS.reference,
+    solver: str = _DEFAULTS.solver,
+    noise_mm: float | None = _DEFAULTS.noise_mm,
+    max_sigma_mm: float = _DEFAULTS.max_sigma_mm,
+    keep_outliers: bool = _DEFAULTS.keep_outliers,
+    uncertainty: str = _DEFAULTS.uncertainty,
+    monte_carlo: int = _DEFAULTS.monte_carlo,
+    seed: int | None = _DEFAULTS.seed,
     progress: Callable[[int, int], None] | None = None,
 ) -> Result:
     """Locate every joint of ``mechanism`` from the marks in ``measurement``.
@@ -64,6 +69,9 @@ def identify(
         Marks of every part in every load case, mm.
     mechanism : Mechanism
         The joints to identify (types and parts).
+    options : IdentifyOptions, optional
+        Every option below in one object, checked already (what ``hardpoints identify`` and
+        ``hardpoints batch`` pass); then leave the keywords at their defaults.
     reference : str, optional
         Reference load case label; default: the measurement's own (its first load case).
     solver : {"default", "paper"}
@@ -98,22 +106,32 @@ def identify(
         the global frame of the reference load case, in mm.
     """
     _check_types(measurement, mechanism)
-    if uncertainty not in UNCERTAINTY_METHODS:
-        raise IdentificationError(
-            f"unknown uncertainty {uncertainty!r}; choose one of {', '.join(UNCERTAINTY_METHODS)}"
-        )
-    if solver not in SOLVERS:
-        raise IdentificationError(f"unknown solver {solver!r}; choose one of {', '.join(SOLVERS)}")
-    if noise_mm is not None:
-        noise_mm = check_real(noise_mm, "noise_mm", minimum=0.0, maximum=MAX_NOISE_MM, unit="mm")
-    max_sigma_mm = check_real(max_sigma_mm, "max_sigma_mm", positive=True, allow_inf=True, unit="mm")
-    monte_carlo = check_count(monte_carlo, "monte_carlo")
-    if monte_carlo == 1:
-        raise IdentificationError("monte_carlo = 1: give 0 (no Monte Carlo check) or at least 2 draws")
-    seed = check_seed(seed, "seed")
+    options = IdentifyOptions.given(
+        options,
+        reference=reference,
+        solver=solver,
+        noise_mm=noise_mm,
+        max_sigma_mm=max_sigma_mm,
+        keep_outliers=keep_outliers,
+        uncertainty=uncertainty,
+        monte_carlo=monte_carlo,
+        seed=seed,
+    )
+    reference, solver, noise_mm, max_sigma_mm = (
+        options.reference,
+        options.solver,
+        options.noise_mm,
+        options.max_sigma_mm,
+    )
+    keep_outliers, uncertainty, monte_carlo, seed = (
+        options.keep_outliers,
+        options.uncertainty,
+        options.monte_carlo,
+        options.seed,
+    )
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be a callable progress(done, total), got {progress!r}")
-    if reference is not None:
+    if reference is not None and reference != measurement.reference:  # (a reader may have set it already)
         measurement = measurement.with_reference(reference)
     warnings: list[str] = list(measurement.notes)  # what the reader noticed (ignored labels, ...)
     parts = _check_parts(measurement, mechanism, warnings)
