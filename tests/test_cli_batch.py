@@ -117,6 +117,23 @@ def test_on_a_scheduler_and_two_workers_each_result_is_that_of_identify_alone(tm
         ).read_bytes()
 
 
+def test_the_monte_carlo_options_of_identify_apply_to_every_input(fleet, scheduler, cli):
+    # batch takes identify's whole option set (one declaration): the same seed gives each input the
+    # result `identify` gives it alone, to the byte
+    options = ("-m", "cars/mechanism.toml", "--monte-carlo", "5", "--seed", "7", "--no-uncertainty", "-q")
+    out = cli("batch", "cars/car0[01]/marks.csv", "-o", "results", "--scheduler", scheduler, *options)
+    assert out.code == 0, out.stderr
+    for k in range(2):
+        car = f"cars/car{k:02d}"
+        alone = cli("identify", f"{car}/marks.csv", "-o", f"alone{k}.json", "--allow-undetermined", *options)
+        assert alone.code == 0, alone.stderr
+        written = Path(f"results/car{k:02d}/marks.json").read_bytes()
+        assert written == Path(f"alone{k}.json").read_bytes()
+        data = json.loads(written)
+        assert data["uncertainty_method"] == "none"
+        assert {j["monte_carlo"]["draws"] for j in data["joints"]} == {5}
+
+
 # ---------------------------------------------------------------------------------- exit statuses
 def test_a_failed_input_exits_1_with_one_line_each_and_a_last_line(fleet, scheduler, cli):
     Path("cars/car01/marks.csv").write_text("load_case,part,mark,x,y\n0,spindle,1,1.0,2.0\n")
@@ -208,7 +225,7 @@ def test_a_pattern_that_matches_nothing_is_one_line(fleet, cli):
         ),
         (("-m", "cars/mechanism.toml", "--workers", "0"), "--workers"),
         (("-m", "cars/mechanism.toml", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"), "give one"),
-        (("-m", "cars/mechanism.toml", "--solver", "fast"), "'fast': expected one of default, paper"),
+        (("-m", "cars/mechanism.toml", "--solver", "fast"), "'fast': expected default or paper"),
         (("-m", "cars/mechanism.toml", "--noise-mm", "-1"), "--noise-mm"),
     ],
 )

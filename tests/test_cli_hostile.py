@@ -154,6 +154,12 @@ def test_sigterm_while_writing_leaves_the_earlier_files(work):
         (("--seed", "-1"), "Invalid value for '--seed': Input should be greater than or equal to 0"),
         (("--monte-carlo", "-5"), "Invalid value for '--monte-carlo'"),
         (("--monte-carlo", "x"), "Invalid value for '--monte-carlo'"),
+        (
+            ("--monte-carlo", "1"),
+            "Invalid value for '--monte-carlo': 1: give 0 (no Monte Carlo check) or at least 2",
+        ),
+        # a usage error as in batch (the options are checked by one object); it was bad input (status 1)
+        (("--solver", "fast"), "Invalid value for '--solver': 'fast': expected default or paper"),
         (("--bogus",), "No such option: --bogus"),
     ],
 )
@@ -176,7 +182,6 @@ def test_a_missing_argument_is_a_one_line_usage_error(cli, work):
     [
         (("--noise-mm", "0.001"), ("the given mark noise 0.001 mm is far below what the pose fits show",)),
         (("--monte-carlo", "100000000"), ("monte_carlo = 100000000", "GB of memory", "use at most")),
-        (("--solver", "fast"), ("unknown solver 'fast'",)),
         (("--reference", "nine"), ("reference load case 'nine' does not exist",)),
     ],
 )

@@ -12,14 +12,21 @@ internal error (a bug), 130 interrupted (SIGINT or SIGTERM; no output is left ha
 
 from __future__ import annotations
 
+import copy
+import functools
+import inspect
 import math
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import Annotated, Any, NoReturn, get_args
 
 import typer
 
-from .errors import HardpointsError, InputError
+from .errors import HardpointsError, InputError, OptionError
+from .io import STDIN_NAME
+from .options import IdentifyOptions, ReadOptions, check_option, constraint
 
 #: Exit status for bad input (any HardpointsError).
 EXIT_BAD_INPUT = 1
@@ -48,14 +55,153 @@ app = typer.Typer(
 )
 
 
-#: The measurement argument that stands for standard input, and how messages name it.
-STDIN, STDIN_NAME = "-", "<stdin>"
+#: The measurement argument that stands for standard input (messages name it ``STDIN_NAME``).
+STDIN = "-"
 
-_FORMAT_OPTION = typer.Option(
-    "--format",
-    help="The format of a measurement read from standard input (-): csv, or iges (one file holding every "
-    "load case). A file's format comes from its suffix.",
+
+# ---------------------------------------------------------------------------------- shared options
+# Every option of an options object (hardpoints.options) is declared here once, as typer reads it:
+# IDENTIFY_FLAGS (identify and batch) and READ_FLAGS (identify; fit takes --format). A command gets
+# a whole table with @_takes; a command that shares one option alone uses its Annotated alias.
+ReferenceOption = Annotated[
+    str | None,
+    typer.Option(
+        "--reference", help="Reference load case, a frame number for C3D (default: the first in the file)."
+    ),
+]
+NoiseOption = Annotated[
+    float | None,
+    typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated from the residuals)."),
+]
+FormatOption = Annotated[
+    str | None,
+    typer.Option(
+        "--format",
+        help="The format of a measurement read from standard input (-): csv, or iges (one file holding every "
+        "load case). A file's format comes from its suffix.",
+    ),
+]
+
+
+@dataclass(frozen=True)
+class _Flag:
+    """One command-line option of an options object: the field it sets and its typer declaration (an
+    ``Annotated`` type; its default is the field's). An option that is not the field itself
+    (``--no-uncertainty`` for ``uncertainty``) also gives its parameter, its default and
+    ``to_field``, which turns its value into the field's."""
+
+    field: str
+    declaration: Any
+    parameter: str | None = None
+    default: Any = None
+    to_field: Callable[[Any], Any] | None = None
+
+
+def _flag(name: str, kind: Any, option: str, help: str, **flag: Any) -> _Flag:
+    """The option ``name`` declared for typer: the type it parses, its name on the command line, its
+    help; ``flag``: what :class:`_Flag` takes besides."""
+    return _Flag(name, Annotated[kind, typer.Option(option, help=help)], **flag)
+
+
+#: The options of IdentifyOptions on the command line (identify, batch): one entry per option.
+IDENTIFY_FLAGS = (
+    _Flag("reference", ReferenceOption),
+    _flag("solver", str, "--solver", "Sphere-on-line solver: 'default' or 'paper' (Nelder-Mead)."),
+    _Flag("noise_mm", NoiseOption),
+    _flag(
+        "max_sigma_mm", float, "--max-sigma-mm", "Flag a joint whose 1-sigma exceeds this (mm; 'inf': never)."
+    ),
+    _flag("keep_outliers", bool, "--keep-outliers", "Report marks that do not fit their part but keep them."),
+    _flag(
+        "uncertainty",
+        bool,
+        "--no-uncertainty",
+        "Skip the first-order uncertainty (throughput); joints judged on equations.",
+        parameter="no_uncertainty",
+        default=False,
+        to_field=lambda off: "none" if off else "first_order",
+    ),
+    _flag("monte_carlo", int, "--monte-carlo", "Check the uncertainty on N noisy re-runs (0: off)."),
+    _flag("seed", int | None, "--seed", "Seed of the Monte Carlo noise."),
 )
+
+#: The options of ReadOptions on the command line (identify; fit takes --format).
+READ_FLAGS = (
+    _flag("label_map", Path | None, "--label-map", "IGES: a CSV label,part,mark naming the points."),
+    _Flag("format", FormatOption),
+    _flag(
+        "frames", str | None, "--frames", "C3D: the frames to read, A:B, A: or :B (inclusive; default: all)."
+    ),
+    _flag("every", int | None, "--every", "C3D: keep every N-th frame read (default: 1)."),
+    _flag(
+        "unknown_labels",
+        str | None,
+        "--unknown-labels",
+        "C3D: 'error' (default) or 'ignore' for marker labels of "
+        "no part ([marker_sets] of the mechanism file, else labels part.mark).",
+    ),
+)
+
+
+def _declared(flag: _Flag, options: type) -> Any:
+    """The flag's declaration; an integer option with the minimum of its declared constraint, for typer
+    to show (``[x>=0]``) and to check as it parses."""
+    kind, info = get_args(flag.declaration)
+    bound = getattr(constraint(options, flag.field), "minimum", None)
+    if kind not in (int, int | None) or bound is None or info.min is not None:
+        return flag.declaration
+    info = copy.copy(info)
+    info.min = bound
+    return Annotated[kind, info]
+
+
+def _takes(parameter: str, options: type, flags: tuple[_Flag, ...]) -> Callable[[Callable], Callable]:
+    """Give a command the options ``flags`` on its command line, in place of its parameter
+    ``parameter``, which receives them as one ``options`` object. The object is made (and so
+    checked) before the command runs; a value it refuses is a usage error naming the option."""
+    defaults = options()
+    added = [
+        inspect.Parameter(
+            flag.parameter or flag.field,
+            inspect.Parameter.KEYWORD_ONLY,
+            default=flag.default if flag.parameter else getattr(defaults, flag.field),
+            annotation=_declared(flag, options),
+        )
+        for flag in flags
+    ]
+
+    def decorate(command: Callable) -> Callable:
+        @functools.wraps(command)
+        def run(**values: Any) -> Any:
+            given = {}
+            for flag in flags:
+                value = values.pop(flag.parameter or flag.field)
+                given[flag.field] = flag.to_field(value) if flag.to_field else value
+            try:
+                built = options(**given)
+            except OptionError as error:
+                raise _usage(error) from None
+            return command(**values, **{parameter: built})
+
+        signature = inspect.signature(command)
+        kept = [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in signature.parameters.values()]
+        at = [p.name for p in kept].index(parameter)
+        run.__signature__ = signature.replace(parameters=kept[:at] + added + kept[at + 1 :])  # type: ignore[attr-defined]
+        annotations = {k: v for k, v in command.__annotations__.items() if k != parameter}
+        run.__annotations__ = annotations | {p.name: p.annotation for p in added}
+        return run
+
+    return decorate
+
+
+def _flags(flags: tuple[_Flag, ...], *names: str) -> tuple[_Flag, ...]:
+    return tuple(flag for flag in flags if flag.field in names)
+
+
+def _usage(error: OptionError) -> typer.BadParameter:
+    """An option refused by the options object as a usage error (status 2), named as the command line
+    names it (``noise_mm`` -> ``--noise-mm``)."""
+    return typer.BadParameter(error.usage, param_hint=f"'--{error.option.replace('_', '-')}'")
 
 
 def _version(value: bool) -> None:
@@ -80,7 +226,10 @@ def _main(
 
 
 @app.command(epilog=EXIT_CODES_HELP)
+@_takes("options", IdentifyOptions, IDENTIFY_FLAGS)
+@_takes("read", ReadOptions, READ_FLAGS)
 def identify(
+    *,
     measurements: Annotated[
         list[str],
         typer.Argument(
@@ -111,56 +260,8 @@ def identify(
     report: Annotated[
         str | None, typer.Option("--report", help="Write a report: .html (interactive) or .png (static).")
     ] = None,
-    label_map: Annotated[
-        Path | None, typer.Option("--label-map", help="IGES: a CSV label,part,mark naming the points.")
-    ] = None,
-    measurement_format: Annotated[str | None, _FORMAT_OPTION] = None,
-    reference: Annotated[
-        str | None,
-        typer.Option(
-            "--reference",
-            help="Reference load case, a frame number for C3D (default: the first in the file).",
-        ),
-    ] = None,
-    frames: Annotated[
-        str | None,
-        typer.Option("--frames", help="C3D: the frames to read, A:B, A: or :B (inclusive; default: all)."),
-    ] = None,
-    every: Annotated[
-        int | None, typer.Option("--every", min=1, help="C3D: keep every N-th frame read (default: 1).")
-    ] = None,
-    unknown_labels: Annotated[
-        str | None,
-        typer.Option(
-            "--unknown-labels",
-            help="C3D: 'error' (default) or 'ignore' for marker labels of no part ([marker_sets] of the "
-            "mechanism file, else labels part.mark).",
-        ),
-    ] = None,
-    solver: Annotated[
-        str, typer.Option("--solver", help="Sphere-on-line solver: 'default' or 'paper' (Nelder-Mead).")
-    ] = "default",
-    noise_mm: Annotated[
-        float | None, typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated).")
-    ] = None,
-    max_sigma_mm: Annotated[
-        float,
-        typer.Option("--max-sigma-mm", help="Flag a joint whose 1-sigma exceeds this (mm; 'inf': never)."),
-    ] = 50.0,
-    keep_outliers: Annotated[
-        bool, typer.Option("--keep-outliers", help="Report marks that do not fit their part but keep them.")
-    ] = False,
-    no_uncertainty: Annotated[
-        bool,
-        typer.Option(
-            "--no-uncertainty",
-            help="Skip the first-order uncertainty (throughput); joints judged on equations.",
-        ),
-    ] = False,
-    monte_carlo: Annotated[
-        int, typer.Option("--monte-carlo", min=0, help="Check the uncertainty on N noisy re-runs (0: off).")
-    ] = 0,
-    seed: Annotated[int | None, typer.Option("--seed", min=0, help="Seed of the Monte Carlo noise.")] = None,
+    read: ReadOptions,
+    options: IdentifyOptions,
     allow_undetermined: Annotated[
         bool,
         typer.Option("--allow-undetermined", help="Exit 0 even when a joint is not determined by the data."),
@@ -176,23 +277,10 @@ def identify(
     unless --allow-undetermined.
     """
     from . import io
-    from .io import read_mechanism
     from .pipeline import identify as run_identify
 
-    _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
-    _check_option(max_sigma_mm, "--max-sigma-mm", positive=True, allow_inf=True)
-    frame_range = _frame_range(frames)
-    if unknown_labels not in (None, "error", "ignore"):
-        raise typer.BadParameter(
-            f"{unknown_labels!r}: expected error or ignore", param_hint="'--unknown-labels'"
-        )
-    from_stdin = _from_stdin(measurements, measurement_format)
+    from_stdin = _from_stdin(measurements, read.format)
     try:
-        c3d = _is_c3d(
-            measurements,
-            {"--frames": frames, "--every": every, "--unknown-labels": unknown_labels},
-            measurement_format if from_stdin else None,
-        )
         outputs = io.check_outputs(
             {
                 "--output": output,
@@ -204,41 +292,23 @@ def identify(
             {
                 "the measurement": [] if from_stdin else io.measurement_files(measurements),
                 "the mechanism file": mechanism,
-                "the label map": label_map,
+                "the label map": read.label_map,
             },
             stdout=("--output", "--csv"),
             stdin="the measurement" if from_stdin else None,
         )
         report_format = _report_format(report) if report is not None else None
-        mech = read_mechanism(mechanism)
-        labels = io.read_label_map_csv(label_map) if label_map is not None else None
-        m = io.read_measurement(
+        m, mech = io.read_inputs(
             _stdin() if from_stdin else measurements,
-            reference=reference,
-            part_numbers=mech.part_numbers,
-            label_map=labels,
-            marker_sets=(mech.marker_sets or None) if c3d else None,
-            unknown_labels=unknown_labels,
-            frames=frame_range,
-            every=every,
-            format=measurement_format if from_stdin else None,
+            mechanism,
+            read,
+            reference=options.reference,
             name=STDIN_NAME if from_stdin else None,
         )
         from .progress import progress_callback
 
         with progress_callback("Identifying", enabled=not quiet) as tick:
-            result = run_identify(
-                m,
-                mech,
-                solver=solver,
-                noise_mm=noise_mm,
-                max_sigma_mm=max_sigma_mm,
-                keep_outliers=keep_outliers,
-                uncertainty="none" if no_uncertainty else "first_order",
-                monte_carlo=monte_carlo,
-                seed=seed,
-                progress=tick,
-            )
+            result = run_identify(m, mech, options=options, progress=tick)
         contents: list[tuple[io.OutputPath, Any]] = []
         if "--output" in outputs:
             write_json, write_npz = io.result_contents(result, outputs["--output"].path)
@@ -262,6 +332,8 @@ def identify(
             page = report_html(result, m) if report_format == "html" else report_png(result, m)
             contents.append((outputs["--report"], page))
         io.write_outputs(contents)
+    except OptionError as error:  # a C3D option for another format
+        raise _usage(error) from None
     except HardpointsError as error:
         _fail(error)
     to_stdout = any(o.is_stdout for o in outputs.values())
@@ -376,7 +448,10 @@ def simulate(
 
     from . import io, sim
 
-    _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
+    try:
+        check_option(IdentifyOptions, "noise_mm", noise_mm)
+    except OptionError as error:
+        raise _usage(error) from None
     forces, travels = _numbers(fz, "--fz"), _numbers(rack, "--rack")
     try:
         paths = io.simulation_paths(output)
@@ -419,7 +494,9 @@ def simulate(
 
 
 @app.command("fit", epilog=EXIT_CODES_HELP)
+@_takes("read", ReadOptions, _flags(READ_FLAGS, "format"))
 def fit_command(
+    *,
     measurements: Annotated[
         list[str],
         typer.Argument(
@@ -444,14 +521,9 @@ def fit_command(
     model_out: Annotated[
         str | None, typer.Option("--model-out", help="Write the fitted model (TOML, the simulator's format).")
     ] = None,
-    reference: Annotated[
-        str | None, typer.Option("--reference", help="Reference load case (default: the first in the file).")
-    ] = None,
-    measurement_format: Annotated[str | None, _FORMAT_OPTION] = None,
-    noise_mm: Annotated[
-        float | None,
-        typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated from the residuals)."),
-    ] = None,
+    reference: ReferenceOption = None,
+    read: ReadOptions,
+    noise_mm: NoiseOption = None,
     max_iterations: Annotated[
         int, typer.Option("--max-iterations", min=1, help="Levenberg-Marquardt iterations at most.")
     ] = 50,
@@ -476,8 +548,11 @@ def fit_command(
     from .fit import fit as run_fit
     from .progress import progress_callback
 
-    _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
-    from_stdin = _from_stdin(measurements, measurement_format)
+    try:
+        check_option(IdentifyOptions, "noise_mm", noise_mm)
+    except OptionError as error:
+        raise _usage(error) from None
+    from_stdin = _from_stdin(measurements, read.format)
     try:
         model_file = Path(model) if Path(model).is_file() else None
         outputs = io.check_outputs(
@@ -494,7 +569,7 @@ def fit_command(
         m = io.read_measurement(
             _stdin() if from_stdin else measurements,
             reference=reference,
-            format=measurement_format if from_stdin else None,
+            format=read.format if from_stdin else None,
             name=STDIN_NAME if from_stdin else None,
         )
         loads = io.read_loads(inputs)
@@ -604,7 +679,9 @@ BATCH_EXIT_CODES_HELP = (
 
 
 @app.command("batch", epilog=BATCH_EXIT_CODES_HELP)
+@_takes("options", IdentifyOptions, IDENTIFY_FLAGS)
 def batch_command(
+    *,
     inputs: Annotated[
         list[str],
         typer.Argument(
@@ -650,26 +727,7 @@ def batch_command(
             help="Identify every input again, even one whose result is newer than it and its mechanism.",
         ),
     ] = False,
-    reference: Annotated[
-        str | None, typer.Option("--reference", help="Reference load case (default: the first in each file).")
-    ] = None,
-    solver: Annotated[
-        str, typer.Option("--solver", help="Sphere-on-line solver: 'default' or 'paper' (Nelder-Mead).")
-    ] = "default",
-    noise_mm: Annotated[
-        float | None,
-        typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated per input)."),
-    ] = None,
-    max_sigma_mm: Annotated[
-        float,
-        typer.Option("--max-sigma-mm", help="Flag a joint whose 1-sigma exceeds this (mm; 'inf': never)."),
-    ] = 50.0,
-    keep_outliers: Annotated[
-        bool, typer.Option("--keep-outliers", help="Report marks that do not fit their part but keep them.")
-    ] = False,
-    no_uncertainty: Annotated[
-        bool, typer.Option("--no-uncertainty", help="Skip the first-order uncertainty (throughput).")
-    ] = False,
+    options: IdentifyOptions,
     quiet: Annotated[
         bool,
         typer.Option(
@@ -685,11 +743,8 @@ def batch_command(
     whose result is newer than the input and its mechanism is skipped (up to date) unless --force.
     """
     from .batch import run_batch
-    from .joints import SOLVERS
     from .progress import progress_callback
 
-    _check_option(noise_mm, "--noise-mm", minimum=0.0, maximum=_max_noise())
-    _check_option(max_sigma_mm, "--max-sigma-mm", positive=True, allow_inf=True)
     if (mechanism is None) == (mechanism_name is None):
         raise typer.BadParameter(
             "give exactly one of --mechanism (one file for every input) and --mechanism-name (the file of "
@@ -701,8 +756,6 @@ def batch_command(
             "--workers sets local processes, --scheduler uses a cluster's workers: give one",
             param_hint="'--workers'",
         )
-    if solver not in SOLVERS:
-        raise typer.BadParameter(f"{solver!r}: expected one of {', '.join(SOLVERS)}", param_hint="'--solver'")
     try:
         with progress_callback("Identifying inputs", enabled=not quiet) as tick:
             summary = run_batch(
@@ -713,12 +766,7 @@ def batch_command(
                 workers=workers,
                 scheduler=scheduler,
                 force=force,
-                reference=reference,
-                solver=solver,
-                noise_mm=noise_mm,
-                max_sigma_mm=max_sigma_mm,
-                keep_outliers=keep_outliers,
-                uncertainty="none" if no_uncertainty else "first_order",
+                options=options,
                 progress=tick,
             )
     except HardpointsError as error:
@@ -812,24 +860,6 @@ def demo(
 
 
 # ---------------------------------------------------------------------------------- helpers
-def _max_noise() -> float:
-    from .measurement import MAX_NOISE_MM
-
-    return MAX_NOISE_MM
-
-
-def _check_option(value: float | None, option: str, **limits: Any) -> None:
-    """A number option in range, else a one-line usage error naming the option (status 2)."""
-    if value is None:
-        return
-    from ._checks import check_real
-
-    try:
-        check_real(value, option, unit="mm", **limits)
-    except HardpointsError as error:
-        raise typer.BadParameter(str(error).removeprefix(f"{option} = "), param_hint=f"'{option}'") from None
-
-
 #: An example value of each comma-separated option, for its messages.
 _LIST_EXAMPLES = {"--fz": "1000,4000,7000", "--rack": "-40,0,40"}
 
@@ -858,25 +888,10 @@ def _numbers(text: str | None, option: str) -> list[float] | None:
     return values
 
 
-def _frame_range(text: str | None) -> tuple[int | None, int | None] | None:
-    """``--frames A:B`` (``A:``, ``:B``) as (A or None, B or None); a one-line usage error otherwise."""
-    if text is None:
-        return None
-    first, colon, last = text.partition(":")
-    ends = [first.strip(), last.strip()]
-    if not colon or not all(e == "" or (e.isascii() and e.isdigit()) for e in ends) or ends == ["", ""]:
-        raise typer.BadParameter(
-            f"{text!r}: expected frame numbers A:B, A: or :B, e.g. --frames 1:500", param_hint="'--frames'"
-        )
-    a, b = (int(e) if e else None for e in ends)
-    if a is not None and b is not None and a > b:
-        raise typer.BadParameter(f"{text!r}: the first frame is after the last", param_hint="'--frames'")
-    return a, b
-
-
 def _from_stdin(measurements: list[str], format: str | None) -> bool:
     """True when the measurement is ``-``, standard input; usage errors for ``-`` without ``--format``
-    (a stream has no suffix), ``-`` beside files, and ``--format`` without ``-``."""
+    (a stream has no suffix), ``-`` beside files, and ``--format`` without ``-`` (its value is
+    :class:`~hardpoints.options.ReadOptions`' to check)."""
     from .io import STREAM_FORMATS
 
     if STDIN not in measurements:
@@ -899,12 +914,6 @@ def _from_stdin(measurements: list[str], format: str | None) -> bool:
             + choices,
             param_hint="'-'",
         )
-    if format not in STREAM_FORMATS:
-        why = "C3D is read from its .c3d file, not from standard input" if format.lower() == "c3d" else ""
-        raise typer.BadParameter(
-            f"{format!r}: {why + '; ' if why else ''}expected {' or '.join(STREAM_FORMATS)}",
-            param_hint="'--format'",
-        )
     return True
 
 
@@ -913,23 +922,6 @@ def _stdin() -> Any:
     if sys.stdin is None:
         raise InputError(f"{STDIN_NAME}: standard input is closed; give the measurement file instead of -")
     return getattr(sys.stdin, "buffer", sys.stdin)
-
-
-def _is_c3d(measurements: list[str], c3d_options: dict[str, Any], stdin_format: str | None = None) -> bool:
-    """True for a .c3d measurement; a usage error for a C3D option given with another format."""
-    from .io import measurement_format
-
-    if stdin_format is None and measurement_format(measurements) == "c3d":
-        return True
-    given = next((option for option, value in c3d_options.items() if value is not None), None)
-    if given is not None:
-        what = (
-            f"standard input is read as {stdin_format.upper()}"
-            if stdin_format
-            else (f"{measurements[0]} is not a C3D file")
-        )
-        raise typer.BadParameter(f"applies to C3D input (.c3d); {what}", param_hint=f"'{given}'")
-    return False
 
 
 def _sidecar_of(output: str | None) -> Path | None:

@@ -1,12 +1,14 @@
 """``hardpoints.io.read_inputs``: the one reader of an identification's inputs (a measurement and its
 mechanism), used by ``hardpoints identify`` and by ``hardpoints batch``'s workers."""
 
+import inspect
 import io as _io
 
 import numpy as np
 import pytest
 
 import hardpoints as hp
+from hardpoints import batch, cli
 from hardpoints.io import STDIN_NAME, read_inputs
 
 MECHANISM = """name = "two parts"
@@ -111,3 +113,15 @@ def test_a_stream_is_read_in_its_format_and_named_as_given(trial):
             hp.ReadOptions(format="csv", frames="1:2"),
             name=STDIN_NAME,
         )
+
+
+def test_batch_and_the_command_line_have_no_reading_code_of_their_own():
+    # both read through read_inputs: neither picks marker sets, label maps or readers itself (a batch
+    # reads a shared mechanism file once, before any work, and gives it to read_inputs)
+    batch_source, cli_source = inspect.getsource(batch), inspect.getsource(cli)
+    reading = (".marker_sets", "marker_sets=", ".part_numbers", "part_numbers=", "read_label_map")
+    for what in (*reading, "read_measurement", "measurement_format("):
+        assert what not in batch_source, what
+    for what in reading:
+        assert what not in cli_source, what
+    assert "read_inputs(" in batch_source and "read_inputs(" in cli_source
