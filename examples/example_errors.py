@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import hardpoints as hp
+from hardpoints.result import CHI2_95
 
 FOLDER = Path(__file__).resolve().parent / "pseudo_mcpherson"
 
@@ -33,7 +34,7 @@ def errors() -> dict[str, dict[str, float | bool | None]]:
         axis = None
         if true.axis is not None:
             axis = float(np.degrees(np.arccos(min(1.0, abs(float(np.dot(joint.axis, true.axis)))))))
-        inside = bool(gap @ np.linalg.solve(joint.covariance_mm2, gap) <= 7.814727903251178)  # chi2(3), 95%
+        inside = bool(gap @ np.linalg.solve(joint.covariance_mm2, gap) <= CHI2_95[3])
         out[joint.name] = {"location_mm": float(np.linalg.norm(gap)), "axis_deg": axis, "inside_95": inside}
     return out
 

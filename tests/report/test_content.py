@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from hardpoints.report._content import (
-    CHI2_3_95,
     DASH,
     DRAWN_MM,
     NOT_COMPUTED,
@@ -30,7 +29,7 @@ from hardpoints.report._content import (
     trajectory_of,
     worst_mark,
 )
-from hardpoints.result import JointResult, JointUncertainty, PartFit
+from hardpoints.result import CHI2_95, JointResult, JointUncertainty, PartFit
 from hardpoints.testing import random_rotations
 
 import result_examples as examples
@@ -132,7 +131,7 @@ def test_ellipsoid_from_a_covariance_has_the_chi_square_95_percent_semi_axes():
     joint = _joint(uncertainty=_first_order(np.diag([4.0, 1.0, 0.25])))
     shape = ellipsoid_of(joint)
     # 95% of a 3D Gaussian lies within sqrt(7.81) sigma (chi-square, 3 degrees of freedom)
-    np.testing.assert_allclose(sorted(shape.semi_axes_mm), np.sqrt(CHI2_3_95) * np.array([0.5, 1.0, 2.0]))
+    np.testing.assert_allclose(sorted(shape.semi_axes_mm), np.sqrt(CHI2_95[3]) * np.array([0.5, 1.0, 2.0]))
     rng = np.random.default_rng(0)
     draws = rng.normal(size=(20000, 3)) * [2.0, 1.0, 0.5]
     inside = (((draws @ shape.directions.T) / shape.semi_axes_mm) ** 2).sum(axis=1) <= 1
@@ -140,7 +139,7 @@ def test_ellipsoid_from_a_covariance_has_the_chi_square_95_percent_semi_axes():
 
 
 def test_monte_carlo_ellipsoid_and_table_cell_come_from_the_monte_carlo_figures():
-    sigma = np.array([0.5, 0.2, 0.1]) / np.sqrt(CHI2_3_95)
+    sigma = np.array([0.5, 0.2, 0.1]) / np.sqrt(CHI2_95[3])
     sampled = JointUncertainty("monte_carlo", 0.02, np.diag(sigma**2), axis_sigma_deg=0.05, draws=1000)
     joint = _joint(monte_carlo=sampled)
     shape = monte_carlo_ellipsoid_of(joint)

@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from ..result import CHI2_95
+
 __all__ = [
-    "CHI2_3_95",
     "DASH",
     "DRAWN_MM",
     "slides_on_a_line",
@@ -57,9 +58,6 @@ __all__ = [
 DASH = "\u2014"
 #: Shown where the uncertainty of a joint was not computed (``JointResult.uncertainty`` None).
 NOT_COMPUTED = "not computed"
-#: The 95% quantile of the chi-square law with 3 degrees of freedom: a 95% ellipsoid of a 3D
-#: Gaussian has semi-axes ``sqrt(CHI2_3_95 * eigenvalue)``.
-CHI2_3_95 = 7.814727903251178
 
 
 #: Joint types whose point slides along ``axis``: their trajectory is drawn with the line.
@@ -495,7 +493,7 @@ def _from_covariance(centre: np.ndarray, covariance: Any) -> Ellipsoid | None:
     values, vectors = np.linalg.eigh(0.5 * (C + C.T))
     if (values < 0).any():
         return None
-    return Ellipsoid(centre, np.sqrt(CHI2_3_95 * values), vectors.T, "95%")
+    return Ellipsoid(centre, np.sqrt(CHI2_95[3] * values), vectors.T, "95%")  # a 3D Gaussian's 95%
 
 
 def part_outlines(result: Any, measurement: Any = None) -> dict[str, tuple[list[str], np.ndarray]]:
