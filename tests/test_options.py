@@ -13,7 +13,7 @@ import pytest
 
 import hardpoints as hp
 from hardpoints.batch import run_batch
-from hardpoints.options import NOISE_FLOOR_MM, IdentifyOptions, ReadOptions, check_option
+from hardpoints.options import IdentifyOptions, ReadOptions, check_option
 from hardpoints.pipeline import identify
 from hardpoints.testing import pseudo_mcpherson
 
@@ -139,11 +139,6 @@ def test_one_option_is_checked_by_its_declared_constraint_alone():
     with pytest.raises(hp.OptionError, match="^noise_mm = 200.0: must be at most 100 mm") as caught:
         check_option(IdentifyOptions, "noise_mm", 200.0)
     assert caught.value.option == "noise_mm" and caught.value.usage == "200.0: must be at most 100 mm"
-
-
-def test_the_noise_floor_is_one_constant_below_every_noise_a_user_may_give():
-    assert 0 < NOISE_FLOOR_MM < 1e-3
-    assert IdentifyOptions(noise_mm=0.0).noise_mm == 0.0  # allowed: taken at the floor by the pipeline
 
 
 # ---------------------------------------------------------------------------------- the same words everywhere

@@ -35,14 +35,10 @@ from .result import UNCERTAINTY_METHODS
 __all__ = [
     "IdentifyOptions",
     "ReadOptions",
-    "NOISE_FLOOR_MM",
     "UNKNOWN_LABELS",
     "check_option",
     "constraint",
 ]
-
-#: Below this mark noise (mm) the data are taken as exact: coordinates carry rounding at least.
-NOISE_FLOOR_MM = 1e-6
 
 #: What to do with C3D marker labels of no part (``unknown_labels=``).
 UNKNOWN_LABELS = ("error", "ignore")
