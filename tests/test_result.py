@@ -666,6 +666,7 @@ def test_a_result_the_reader_accepts_makes_a_report(document, tmp_path, data):
         "singular_values",
         "well_determined",
         "n_load_cases",
+        "estimator",
     )
     nullable = [key for key in joint if key not in (*kept, "residuals_mm", "trajectory_mm", "extra")]
     for key in data.draw(st.lists(st.sampled_from(nullable), min_size=1, max_size=4)):

@@ -121,6 +121,14 @@ IDENTIFY_FLAGS = (
         default=False,
         to_field=lambda off: "none" if off else "first_order",
     ),
+    _flag(
+        "estimator",
+        str,
+        "--estimator",
+        "'closed-form' (the paper's, from the reference marks) or 'maximum-likelihood' (every load case).",
+        default="closed-form",
+        to_field=lambda name: name.replace("-", "_"),
+    ),
     _flag("monte_carlo", int, "--monte-carlo", "Check the uncertainty on N noisy re-runs (0: off)."),
     _flag("seed", int | None, "--seed", "Seed of the Monte Carlo noise."),
 )

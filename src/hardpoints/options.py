@@ -30,7 +30,7 @@ from .errors import OptionError
 from .io import STREAM_FORMATS
 from .joints import SOLVERS
 from .measurement import MAX_NOISE_MM
-from .result import UNCERTAINTY_METHODS
+from .result import ESTIMATORS, UNCERTAINTY_METHODS
 
 __all__ = [
     "IdentifyOptions",
@@ -243,6 +243,10 @@ class IdentifyOptions:
     uncertainty : {"first_order", "none"}
         ``"first_order"``: every joint's covariance, propagated from the mark noise; ``"none"``:
         skipped for throughput.
+    estimator : {"closed_form", "maximum_likelihood"}
+        The paper's closed form on relative motions fitted to the reference marks, or the
+        joint-constrained maximum likelihood over every load case (the ideal joint types;
+        :func:`hardpoints.likelihood.fit_joint`). Not with ``monte_carlo``.
     monte_carlo : int
         Noisy re-runs checking the uncertainty: 0 (none) or at least 2.
     seed : int, optional
@@ -262,11 +266,19 @@ class IdentifyOptions:
     max_sigma_mm: float = _option(50.0, Real(positive=True, allow_inf=True))
     keep_outliers: bool = _option(False, Flag())
     uncertainty: str = _option("first_order", OneOf(UNCERTAINTY_METHODS))
+    estimator: str = _option("closed_form", OneOf(ESTIMATORS))
     monte_carlo: int = _option(0, Count(refused=((1, "give 0 (no Monte Carlo check) or at least 2 draws"),)))
     seed: int | None = _option(None, Seed())
 
     def __post_init__(self) -> None:
         _check_fields(self)
+        if self.estimator == "maximum_likelihood" and self.monte_carlo:
+            raise OptionError(
+                f"monte_carlo = {self.monte_carlo} with estimator = 'maximum_likelihood': the Monte Carlo "
+                "check re-runs the closed form; give monte_carlo = 0 (the maximum likelihood's uncertainty "
+                "is the inverse information at its estimate)",
+                "monte_carlo",
+            )
 
     @classmethod
     def given(cls, options: IdentifyOptions | None = None, **values: Any) -> IdentifyOptions:

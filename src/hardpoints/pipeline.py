@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -10,11 +11,21 @@ from ._stats import chdtri
 from .errors import IdentificationError, MeasurementError
 from .joints import JOINT_TYPES, JointContext, RelativeMotion
 from .joints._base import rms
+from .joints._motions import ML_TYPES
 from .kinematics import PoseFit, fit_poses, relative_motion
+from .likelihood import JointLikelihood, fit_joint
 from .measurement import Measurement
 from .mechanism import JointSpec, Mechanism
 from .options import IdentifyOptions
-from .result import JointResult, JointUncertainty, PartFit, Result
+from .result import (
+    CHI2_95,
+    JointInPart,
+    JointModelTest,
+    JointResult,
+    JointUncertainty,
+    PartFit,
+    Result,
+)
 from .screening import Screening, case_ranges, screen_marks
 from .uncertainty import (
     CHUNK,
@@ -39,6 +50,9 @@ NOISE_FLOOR_MM = 1e-6
 #: A given mark noise this many times below (or above) what the pose fits show is refused (warned of).
 NOISE_DISAGREEMENT = 3.0
 
+#: A mark noise below this (mm) is no instrument's: marks computed from tracker poses, or exact data.
+IMPLAUSIBLE_NOISE_MM = 1e-4
+
 #: Memory the Monte Carlo draws may take (bytes); more draws are refused before the work.
 MONTE_CARLO_MEMORY_BYTES = 2 * 1024**3
 
@@ -61,6 +75,7 @@ def identify(
     max_sigma_mm: float = _DEFAULTS.max_sigma_mm,
     keep_outliers: bool = _DEFAULTS.keep_outliers,
     uncertainty: str = _DEFAULTS.uncertainty,
+    estimator: str = _DEFAULTS.estimator,
     monte_carlo: int = _DEFAULTS.monte_carlo,
     seed: int | None = _DEFAULTS.seed,
     progress: Callable[[int, int], None] | None = None,
@@ -93,6 +108,16 @@ def identify(
         poses, the relative motions and the estimator (:mod:`hardpoints.uncertainty`; linear in
         the number of load cases). ``"none"``: skip it for throughput; the joints are then judged
         on their equations alone, and the result says so.
+    estimator : {"closed_form", "maximum_likelihood"}
+        ``"closed_form"``: each joint from the relative motions of its parts, fitted to their marks
+        in the reference load case (the paper's method; the reference marks are taken as exact).
+        ``"maximum_likelihood"``: each ideal joint (spherical, revolute, cylindrical, prismatic,
+        universal, spherical_translational) from every measured coordinate of its two parts in
+        every load case, no load case exact (:func:`hardpoints.likelihood.fit_joint`, started
+        from the closed form); its uncertainty is the inverse information at the estimate, the
+        result gives it also in each part's own frame (:attr:`JointResult.in_part_frames`) and
+        tests the joint type against free rigid fits (:attr:`JointResult.model_test`). Elastic
+        joints and struts stay closed-form. Not with ``monte_carlo``.
     monte_carlo : int
         Also re-run the identification on this many copies of the data with fresh noise of
         the mark noise level (vectorised), as a check on the first-order uncertainty.
@@ -118,6 +143,7 @@ def identify(
         max_sigma_mm=max_sigma_mm,
         keep_outliers=keep_outliers,
         uncertainty=uncertainty,
+        estimator=estimator,
         monte_carlo=monte_carlo,
         seed=seed,
     )
@@ -127,9 +153,10 @@ def identify(
         options.noise_mm,
         options.max_sigma_mm,
     )
-    keep_outliers, uncertainty, monte_carlo, seed = (
+    keep_outliers, uncertainty, estimator, monte_carlo, seed = (
         options.keep_outliers,
         options.uncertainty,
+        options.estimator,
         options.monte_carlo,
         options.seed,
     )
@@ -182,19 +209,45 @@ def identify(
         )
     draws = _monte_carlo_draws(points, used, ref, noise, monte_carlo, seed, step)
     problems = []
+    likelihoods: list[JointLikelihood | None] = []
     for spec in mechanism.joints:
-        problems.append(_estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver))
+        problem = _estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver)
+        likely = None
+        if estimator == "maximum_likelihood" and problem.kind.name in ML_TYPES:
+            problem, likely = _maximum_likelihood(
+                problem, spec, points, used, ref, noise, noise_mm is not None
+            )
+        problems.append(problem)
+        likelihoods.append(likely)
         step()
-    firsts: Sequence[JointUncertainty | None] = [None] * len(problems)
+    firsts: list[JointUncertainty | None] = [None] * len(problems)
     gains: list = [None] * len(problems)
     if uncertainty == "first_order":
-        firsts = first_order(
-            problems, points, used, ref, fit.R_world_part, fit.t_world_part, noise, gains=gains, progress=step
-        )
+        closed = [k for k, likely in enumerate(likelihoods) if likely is None]
+        closed_gains: list = [None] * len(closed)
+        closed_firsts = first_order(
+            [problems[k] for k in closed],
+            points, used, ref, fit.R_world_part, fit.t_world_part, noise, gains=closed_gains, progress=step,
+        )  # fmt: skip
+        for k, first, gain in zip(closed, closed_firsts, closed_gains, strict=True):
+            firsts[k], gains[k] = first, gain
+        for k, likely in enumerate(likelihoods):
+            if likely is not None:
+                firsts[k] = _likelihood_uncertainty(problems[k], likely)
     joints = [
         _judge_joint(problem, first, draws, measurement, noise, gain)
         for problem, first, gain in zip(problems, firsts, gains)
     ]
+    for joint, likely in zip(joints, likelihoods, strict=True):
+        if likely is not None:
+            _report_likelihood(joint, likely, uncertainty == "first_order")
+            warnings += _model_warnings(joint)
+    if estimator == "maximum_likelihood" and noise_mm is None and noise < IMPLAUSIBLE_NOISE_MM:
+        warnings.append(
+            f"the marks fit rigid parts to {noise:.2g} mm, which no instrument measures (were they computed "
+            "from tracker poses?): the 95% regions mean nothing; give the instrument's noise with noise_mm "
+            "(--noise-mm)"
+        )
     warnings += _uncertainty_warnings(joints, uncertainty)
     warnings += _determination_warnings(joints)
     part_fits = [_part_fit(measurement, fit, part, k) for k, part in enumerate(parts)]
@@ -725,3 +778,116 @@ def _part_fit(measurement: Measurement, fit: PoseFit, part: str, k: int) -> Part
         mark_residuals_mm=residuals[:, : len(marks)].copy(),
         reference_marks_mm=measurement.points[measurement.reference_index, p, : len(marks)].copy(),
     )
+
+
+# ---------------------------------------------------------------------------------- maximum likelihood
+def _maximum_likelihood(
+    problem: JointProblem,
+    spec: JointSpec,
+    points: np.ndarray,
+    used: np.ndarray,
+    reference: int,
+    noise: float,
+    noise_given: bool,
+) -> tuple[JointProblem, JointLikelihood]:
+    """The joint-constrained maximum likelihood of an ideal joint, started at its closed form.
+
+    Returns the problem with the maximum-likelihood estimate in place of the closed form's
+    (described on the same relative motion: its residuals, singular values and notes), and the fit.
+    The noise is the given one, else estimated from the fit's own residuals (an F test then).
+    """
+    k1, k2 = problem.parts
+    likely = fit_joint(
+        problem.kind.name,
+        points[:, [k1, k2]],
+        used[:, [k1, k2]],
+        sigma_mm=noise,
+        reference=reference,
+        noise="given" if noise_given else "estimated",
+        start=problem.estimate.params,
+        guess=spec.guess,
+        near=problem.context.reference_point,
+        parts=spec.parts,
+    )
+    estimate = problem.kind.describe(likely.params, problem.motion, problem.context)
+    if not likely.converged:
+        estimate.notes.append(
+            f"the maximum-likelihood fit did not converge in {likely.iterations} iterations: the estimate "
+            "is where it stopped"
+        )
+    return replace(problem, estimate=estimate), likely
+
+
+def _likelihood_uncertainty(problem: JointProblem, likely: JointLikelihood) -> JointUncertainty:
+    """The inverse information at the maximum-likelihood estimate, as the joint's uncertainty."""
+    covariance = likely.covariance
+    names = covariance.names
+    location = covariance.block("location").copy() if "location" in names else None
+    sigma: dict[str, float | None] = {}
+    for name in ("axis", "axis2"):
+        sigma[name] = sigma[f"{name}_cone"] = None
+        if name in names:
+            block = covariance.block(name)
+            values = np.clip(np.linalg.eigvalsh(0.5 * (block + block.T)), 0.0, None)
+            sigma[name] = float(np.degrees(np.sqrt(values.sum())))
+            sigma[f"{name}_cone"] = float(np.degrees(np.sqrt(CHI2_95[2] * values.max())))
+    noise = problem.context.mark_noise_mm * (likely.noise_factor if likely.noise == "estimated" else 1.0)
+    return JointUncertainty(
+        "first_order",
+        float(noise),
+        location,
+        axis_sigma_deg=sigma["axis"],
+        axis_cone_95_deg=sigma["axis_cone"],
+        axis2_sigma_deg=sigma["axis2"],
+        axis2_cone_95_deg=sigma["axis2_cone"],
+    )
+
+
+def _report_likelihood(joint: JointResult, likely: JointLikelihood, with_sigma: bool) -> None:
+    """What the maximum likelihood adds to a joint's result: the joint in its parts' frames, the
+    model test (and a note when it rejects the joint type)."""
+    joint.estimator = "maximum_likelihood"
+    in_parts = []
+    for k, (part, params) in enumerate(zip(joint.parts, likely.part_params, strict=True)):
+        name = f"location_{k + 1}"
+        sigma = None
+        if with_sigma and params.location is not None and name in likely.part_covariance.names:
+            block = likely.part_covariance.block(name)
+            sigma = np.sqrt(np.clip(np.sort(np.linalg.eigvalsh(0.5 * (block + block.T)))[::-1], 0.0, None))
+        in_parts.append(
+            JointInPart(
+                part=part,
+                location=None if params.location is None else params.location[0],
+                axis=None if params.axis is None else params.axis[0],
+                axis2=None if params.axis2 is None else params.axis2[0],
+                sigma_mm=sigma,
+            )
+        )
+    joint.in_part_frames = (in_parts[0], in_parts[1])
+    test = likely.model_test
+    joint.model_test = JointModelTest(
+        test.distribution,
+        test.statistic,
+        test.dof,
+        test.dof_free,
+        test.p_value,
+        test.false_alarm,
+        test.rejected,
+    )
+    if test.rejected:
+        # the misfit per constrained coordinate, in mark noises (1: what the noise explains)
+        misfit = np.sqrt(max(test.cost - test.cost_free, 0.0) / max(test.dof, 1))
+        joint.notes.append(
+            f"the motion is not that of an ideal {joint.type} joint: its maximum-likelihood fit leaves "
+            f"{misfit:.2g} times the mark noise per coordinate it constrains, against free rigid fits of "
+            f"{joint.parts[0]} and {joint.parts[1]} (p = {test.p_value:.2g}, {test.distribution} test, "
+            f"{test.dof} degrees of freedom): its 95% region is a lower bound; is it another joint type, or "
+            "elastic?"
+        )
+
+
+def _model_warnings(joint: JointResult) -> list[str]:
+    """A warning for a joint whose model test rejects its type."""
+    if joint.model_test is None or not joint.model_test.rejected:
+        return []
+    return [f"joint {joint.name!r}: {joint.notes[-1]}"]

@@ -15,9 +15,25 @@ import numpy as np
 
 from ._stats import CHI2_95
 
-__all__ = ["SCHEMA", "CHI2_95", "UNCERTAINTY_METHODS", "JointUncertainty", "PartFit", "JointResult", "Result"]
+__all__ = [
+    "SCHEMA",
+    "CHI2_95",
+    "ESTIMATORS",
+    "UNCERTAINTY_METHODS",
+    "JointUncertainty",
+    "PartFit",
+    "JointInPart",
+    "JointModelTest",
+    "JointResult",
+    "Result",
+]
 
 SCHEMA = "hardpoints.result/2"
+
+#: How a joint may be estimated (``identify(estimator=...)``): the paper's closed form on relative
+#: motions fitted to the reference marks, or the joint-constrained maximum likelihood over every
+#: load case (:mod:`hardpoints.likelihood`; the six ideal joint types).
+ESTIMATORS = ("closed_form", "maximum_likelihood")
 
 #: The values of :attr:`Result.uncertainty_method`: propagated to first order, or not computed.
 UNCERTAINTY_METHODS = ("first_order", "none")
@@ -114,6 +130,54 @@ class PartFit:
         return len(self.marks)
 
 
+@dataclass(frozen=True, eq=False)
+class JointInPart:
+    """A joint in one of its parts' own frame (maximum likelihood; see :mod:`hardpoints.likelihood`).
+
+    The part frame is defined by the part's estimated mark shape alone: origin at its centroid,
+    axes along its principal axes of inertia (:func:`hardpoints.likelihood.part_frame`), so two runs
+    compare without a hand transform whatever their reference load case.
+
+    Attributes
+    ----------
+    part : str
+    location : ndarray, shape (3,), mm, or None
+    axis, axis2 : ndarray, shape (3,), or None
+    sigma_mm : ndarray, shape (3,), mm, or None
+        1-sigma of the location along its principal directions, largest first.
+    """
+
+    part: str
+    location: np.ndarray | None
+    axis: np.ndarray | None = None
+    axis2: np.ndarray | None = None
+    sigma_mm: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class JointModelTest:
+    """Does the joint type explain the data? The joint's maximum-likelihood fit against the free
+    rigid fits of its two parts (see :class:`hardpoints.likelihood.ModelTest`).
+
+    Attributes
+    ----------
+    distribution : {"chi2", "F"}
+        Chi-square with the noise given, F with the noise estimated.
+    statistic, p_value, false_alarm : float
+    dof, dof_free : int
+    rejected : bool
+        ``p_value < false_alarm``: the motion is not that of this joint type.
+    """
+
+    distribution: str
+    statistic: float
+    dof: int
+    dof_free: int
+    p_value: float
+    false_alarm: float
+    rejected: bool
+
+
 @dataclass(eq=False)
 class JointResult:
     """One identified joint (or one true joint of a simulation).
@@ -153,6 +217,12 @@ class JointResult:
         ideal joint.
     axis_systematic_deg : float or None
         The same for the axis of a strut, degrees.
+    estimator : {"closed_form", "maximum_likelihood"}
+        How it was estimated (``identify(estimator=...)``).
+    in_part_frames : tuple of JointInPart or None
+        Maximum likelihood: the joint in S1's and in S2's own frame.
+    model_test : JointModelTest or None
+        Maximum likelihood: the joint type against the free rigid fits of its parts.
     """
 
     name: str
@@ -173,6 +243,9 @@ class JointResult:
     monte_carlo: JointUncertainty | None = None
     systematic_mm: float | None = None
     axis_systematic_deg: float | None = None
+    estimator: str = "closed_form"
+    in_part_frames: tuple[JointInPart, JointInPart] | None = None
+    model_test: JointModelTest | None = None
 
     @property
     def error_95_mm(self) -> float | None:

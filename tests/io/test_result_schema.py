@@ -28,6 +28,7 @@ from hardpoints.io.result import (  # noqa: E402
     write_result_json,
 )
 from hardpoints.joints import JOINT_TYPES  # noqa: E402
+from hardpoints.joints._motions import ML_TYPES  # noqa: E402
 from hardpoints.testing import two_part_scene  # noqa: E402
 
 import result_examples as examples  # noqa: E402
@@ -60,8 +61,12 @@ def test_the_schema_is_a_draft_2020_12_schema_with_an_id_and_a_title():
     assert schema["properties"]["schema"] == {"const": "hardpoints.result/2"}
     assert schema["additionalProperties"] is False and "simulation" not in schema["required"]
     # every field is required but a joint's error bounds, which files from before them lack
-    optional = {"joint": {"systematic_mm", "axis_systematic_deg", "error_95_mm", "axis_error_95_deg"}}
-    for name in ("part", "joint", "outlier", "uncertainty", "ellipsoid", "sidecar_reference"):
+    optional = {
+        "joint": {"systematic_mm", "axis_systematic_deg", "error_95_mm", "axis_error_95_deg"}
+        | {"estimator", "in_part_frames", "model_test"}
+    }
+    tables = ("part", "joint", "outlier", "uncertainty", "ellipsoid", "sidecar_reference")
+    for name in (*tables, "joint_in_part", "model_test"):
         assert schema["$defs"][name]["additionalProperties"] is False, name
         properties = set(schema["$defs"][name]["properties"])
         assert set(schema["$defs"][name]["required"]) == properties - optional.get(name, set()), name
@@ -104,9 +109,12 @@ def test_any_of_takes_a_table_without_any_of_the_keys_its_alternatives_name():
 
 # ---------------------------------------------------------------------------------- what hardpoints writes
 @functools.cache
-def identified_by_the_pipeline(kind: str):
-    """One joint of ``kind`` identified from an exact two-part scene with 0.02 mm noise."""
+def identified_by_the_pipeline(kind: str, estimator: str = "closed form"):
+    """One joint of ``kind`` identified from an exact two-part scene with 0.02 mm noise (``"ml"``: by
+    maximum likelihood, which takes no Monte Carlo check)."""
     measurement, mechanism, _ = two_part_scene(kind, np.random.default_rng(7), noise_mm=0.02)
+    if estimator == "ml":
+        return hp.identify(measurement, mechanism, estimator="maximum_likelihood")
     return hp.identify(measurement, mechanism, monte_carlo=20, seed=1)
 
 
@@ -128,6 +136,10 @@ WRITTEN = {
     "truth of the simulator": lambda: simulated_corner()[0],
     "identification with a suspension": lambda: simulated_corner()[1],
     **{f"identified {kind}": functools.partial(identified_by_the_pipeline, kind) for kind in JOINT_TYPES},
+    **{
+        f"identified {kind}, maximum likelihood": functools.partial(identified_by_the_pipeline, kind, "ml")
+        for kind in ML_TYPES
+    },
 }
 
 
@@ -157,6 +169,8 @@ TABLES = {
     "sidecar_reference": lambda d: [
         j["residuals_mm"] for j in d["joints"] if isinstance(j["residuals_mm"], dict)
     ],
+    "joint_in_part": lambda d: [p for j in d["joints"] for p in j.get("in_part_frames") or []],
+    "model_test": lambda d: [j["model_test"] for j in d["joints"] if j.get("model_test") is not None],
 }
 
 

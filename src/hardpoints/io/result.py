@@ -84,7 +84,16 @@ import numpy as np
 
 from ..errors import InputError
 from ..joints import JOINT_TYPES
-from ..result import SCHEMA, UNCERTAINTY_METHODS, JointResult, JointUncertainty, PartFit, Result
+from ..result import (
+    SCHEMA,
+    UNCERTAINTY_METHODS,
+    JointInPart,
+    JointModelTest,
+    JointResult,
+    JointUncertainty,
+    PartFit,
+    Result,
+)
 from ._json import PLAIN_KEY, as_array, as_float, bracket, extra_value, free_value, load_json
 from ._outputs import REMOVE, Content, _Remove
 from ._result_1 import SCHEMA_1, from_schema_1
@@ -396,8 +405,34 @@ class _Encoder:
             "axis_systematic_deg": _number(joint.axis_systematic_deg),
             "error_95_mm": _number(joint.error_95_mm),
             "axis_error_95_deg": _number(joint.axis_error_95_deg),
+            "estimator": str(joint.estimator),
+            "in_part_frames": None
+            if joint.in_part_frames is None
+            else [
+                {
+                    "part": str(p.part),
+                    "location": _vector(p.location),
+                    "axis": _vector(p.axis),
+                    "axis2": _vector(p.axis2),
+                    "sigma_mm": _vector(p.sigma_mm),
+                }
+                for p in joint.in_part_frames
+            ],
+            "model_test": None if joint.model_test is None else _model_test(joint.model_test),
             "extra": extra,
         }
+
+
+def _model_test(test: JointModelTest) -> dict[str, Any]:
+    return {
+        "distribution": str(test.distribution),
+        "statistic": _number(test.statistic),
+        "dof": int(test.dof),
+        "dof_free": int(test.dof_free),
+        "p_value": _number(test.p_value),
+        "false_alarm": _number(test.false_alarm),
+        "rejected": bool(test.rejected),
+    }
 
 
 def _is_per_case(value: Any, n: int) -> bool:
@@ -818,6 +853,9 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
                 monte_carlo=_joint_uncertainty(joint["monte_carlo"], axis, axis2),
                 systematic_mm=_systematic(joint, "systematic_mm", location is not None),
                 axis_systematic_deg=_systematic(joint, "axis_systematic_deg", axis is not None),
+                estimator=joint.get("estimator", "closed_form"),
+                in_part_frames=_in_part_frames(joint.get("in_part_frames")),
+                model_test=_model_test_from(joint.get("model_test")),
             )
         )
     simulation = data.get("simulation")
@@ -842,6 +880,33 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
         simulation=None if simulation is None else free_value(simulation),
         suspension=None if suspension is None else free_value(suspension),
     )
+
+
+def _in_part_frames(value: list[dict[str, Any]] | None) -> tuple[JointInPart, JointInPart] | None:
+    if value is None:
+        return None
+    first, second = (
+        JointInPart(
+            part=p["part"],
+            location=_vector_or_none(p["location"]),
+            axis=_vector_or_none(p["axis"]),
+            axis2=_vector_or_none(p["axis2"]),
+            sigma_mm=_vector_or_none(p["sigma_mm"]),
+        )
+        for p in value
+    )
+    return first, second
+
+
+def _model_test_from(value: dict[str, Any] | None) -> JointModelTest | None:
+    if value is None:
+        return None
+    statistic = np.inf if value["statistic"] is None else float(value["statistic"])
+    return JointModelTest(**{**value, "statistic": statistic, "p_value": float(value["p_value"])})
+
+
+def _vector_or_none(value: list[float | None] | None) -> np.ndarray | None:
+    return None if value is None else np.array([np.nan if v is None else v for v in value], dtype=float)
 
 
 def _pair(value: list[str] | None) -> tuple[str, str] | None:

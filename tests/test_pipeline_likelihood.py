@@ -1,0 +1,121 @@
+"""``identify(estimator="maximum_likelihood")``: the joints from every load case, through the pipeline.
+
+The estimator itself is tested against exact constructions, finite differences and the Cramer-Rao
+bound in ``tests/joints/test_likelihood.py``; here what the pipeline makes of it: the joints, their
+frames and model test in the result and its file, the independence from the reference load case,
+the warnings, and the options.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+import hardpoints as hp
+from hardpoints.errors import OptionError
+from hardpoints.io.csv import write_measurement_csv
+from hardpoints.joints import JOINT_TYPES
+from hardpoints.joints._motions import ML_TYPES
+from hardpoints.testing import pseudo_mcpherson, two_part_scene
+
+ML = "maximum_likelihood"
+
+
+def _line_distance(point, on_line, direction):
+    d = point - on_line
+    return np.linalg.norm(d - (d @ direction) * direction)
+
+
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_noise_free_joints_are_exact_and_the_result_says_how_they_were_found(kind):
+    measurement, mechanism, truth = two_part_scene(kind, np.random.default_rng(3))
+    joint = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.01).joints[0]
+    assert joint.estimator == ML and joint.well_determined, joint.notes
+    if truth["location"] is not None:
+        if JOINT_TYPES[kind].location_on_axis:  # any point of the axis is right
+            assert _line_distance(joint.location, truth["location"], truth["axis"]) < 1e-8
+        else:
+            assert np.linalg.norm(joint.location - truth["location"]) < 1e-8
+    if truth["axis"] is not None:
+        assert abs(abs(joint.axis @ truth["axis"]) - 1.0) < 1e-12
+    assert [p.part for p in joint.in_part_frames] == ["s1", "s2"]
+    assert joint.model_test is not None and not joint.model_test.rejected
+    assert joint.model_test.dof > 0 and joint.uncertainty.method == "first_order"
+
+
+def test_the_joint_in_its_parts_frames_does_not_depend_on_the_reference_load_case():
+    # tracking-like noise: the closed form moves with the reference, the maximum likelihood does not
+    measurement, mechanism, _ = two_part_scene("spherical", np.random.default_rng(11), noise_mm=0.2)
+    a = hp.identify(measurement, mechanism, estimator=ML).joints[0]
+    for reference in measurement.load_cases[3:6]:
+        b = hp.identify(measurement, mechanism, estimator=ML, reference=reference).joints[0]
+        for pa, pb in zip(a.in_part_frames, b.in_part_frames, strict=True):
+            assert np.linalg.norm(pa.location - pb.location) < 1e-3 * pa.sigma_mm[-1]
+
+
+def test_the_frames_and_the_model_test_survive_the_result_file(tmp_path):
+    measurement, mechanism, _ = two_part_scene("revolute", np.random.default_rng(5), noise_mm=0.02)
+    result = hp.identify(measurement, mechanism, estimator=ML)
+    hp.write_result_json(result, tmp_path / "r.json")
+    back = hp.read_result(tmp_path / "r.json").joints[0]
+    joint = result.joints[0]
+    assert back.estimator == ML
+    for a, b in zip(joint.in_part_frames, back.in_part_frames, strict=True):
+        assert a.part == b.part
+        np.testing.assert_array_equal(a.location, b.location)
+        np.testing.assert_array_equal(a.axis, b.axis)
+        np.testing.assert_array_equal(a.sigma_mm, b.sigma_mm)
+    assert vars(back.model_test) == vars(joint.model_test)
+    data = json.loads((tmp_path / "r.json").read_text())["joints"][0]
+    assert data["estimator"] == ML and data["model_test"]["distribution"] == "F"  # noise estimated
+
+
+def test_a_ball_joint_fitted_as_a_hinge_is_rejected_with_a_warning_naming_it():
+    # the motion of a free rotation (spherical) is not a hinge's: the model test says so, the closed
+    # form says nothing of the kind
+    measurement, mechanism, _ = two_part_scene("spherical", np.random.default_rng(2), noise_mm=0.02)
+    hinge = hp.Mechanism("two parts", (hp.JointSpec("joint", "revolute", ("s1", "s2")),))
+    result = hp.identify(measurement, hinge, estimator=ML, noise_mm=0.02)
+    joint = result.joints[0]
+    assert joint.model_test.rejected and joint.model_test.p_value < 1e-3
+    assert any("not that of an ideal revolute joint" in w and "'joint'" in w for w in result.warnings)
+    assert "95% region is a lower bound" in joint.notes[-1]
+
+
+def test_a_noise_no_instrument_gives_is_a_warning_unless_the_noise_is_given():
+    measurement, mechanism, _ = two_part_scene("spherical", np.random.default_rng(4))  # exact marks
+    estimated = hp.identify(measurement, mechanism, estimator=ML)
+    assert any("which no instrument measures" in w for w in estimated.warnings)
+    given = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.01)
+    assert not any("which no instrument measures" in w for w in given.warnings)
+
+
+def test_elastic_joints_and_struts_stay_closed_form():
+    scene = pseudo_mcpherson(np.random.default_rng(0), noise_mm=0.02)
+    result = hp.identify(scene.measurement, scene.mechanism, estimator=ML)
+    for joint in result.joints:
+        expected = ML if joint.type in ML_TYPES else "closed_form"
+        assert joint.estimator == expected, joint.name
+        assert (joint.in_part_frames is None) == (expected == "closed_form")
+
+
+def test_the_estimator_option_is_checked_once_and_the_monte_carlo_refused_with_it():
+    measurement, mechanism, _ = two_part_scene("spherical", np.random.default_rng(4), noise_mm=0.02)
+    with pytest.raises(OptionError, match="estimator"):
+        hp.identify(measurement, mechanism, estimator="bayes")
+    with pytest.raises(OptionError, match="monte_carlo = 20 with estimator = 'maximum_likelihood'"):
+        hp.identify(measurement, mechanism, estimator=ML, monte_carlo=20)
+
+
+def test_the_command_line_takes_the_estimator(cli, tmp_path):
+    measurement, mechanism, _ = two_part_scene("universal", np.random.default_rng(8), noise_mm=0.02)
+    write_measurement_csv(measurement, tmp_path / "m.csv")
+    (tmp_path / "m.toml").write_text(mechanism.to_toml())
+    out = cli("identify", tmp_path / "m.csv", "--mechanism", tmp_path / "m.toml", "--estimator",
+              "maximum-likelihood", "--output", tmp_path / "r.json", cwd=tmp_path)  # fmt: skip
+    assert out.code == 0, out.stderr
+    joint = json.loads((tmp_path / "r.json").read_text())["joints"][0]
+    assert joint["estimator"] == ML and joint["model_test"] is not None
+    bad = cli("identify", tmp_path / "m.csv", "--mechanism", tmp_path / "m.toml", "--estimator", "bayes",
+              cwd=tmp_path)  # fmt: skip
+    assert bad.code == 2 and "--estimator" in bad.stderr
