@@ -275,3 +275,29 @@ def test_find_quoted_finds_the_passage_across_line_breaks_and_refuses_another_fi
     assert find_quoted(printed, document, rtol=1e-4, percent_of=30) == printed
     with pytest.raises(AssertionError, match="not quoted"):
         find_quoted("bushing B 93% (at worst 89%), strut 4.3", document, rtol=1e-4, percent_of=30)
+
+
+def test_the_reference_independence_quoted_is_what_the_script_prints():
+    # The closed form's moves are solver outputs (FIT_RTOL); the maximum likelihood's are rounding,
+    # different on every machine: below 1e-6 mm (and 1e-6 sigma) is all the README claims of them.
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "reference_independence.py")],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    printed = run.stdout.splitlines()
+    shown = _block_after("python examples/reference_independence.py")
+    assert shown[:2] == printed[:2] and len(shown) == len(printed)
+    for a, b in zip(shown[2:], printed[2:], strict=True):
+        name_a, closed_a, ml_a = _independence_row(a)
+        name_b, closed_b, ml_b = _independence_row(b)
+        assert name_a == name_b and figures_agree(closed_a, closed_b, rtol=FIT_RTOL), (a, b)
+        for move in (*ml_a, *ml_b):
+            assert move < 1e-6, (a, b)
+
+
+def _independence_row(line):
+    """``(joint, the closed form's figures as text, the maximum likelihood's two figures)``."""
+    match = re.fullmatch(r"(\S+)\s+(\S+ \(\s*\S+ sigma\))\s+(\S+) \(\s*(\S+) sigma\)", line)
+    assert match, line
+    name, closed, move, sigmas = match.groups()
+    return name, closed, (float(move), float(sigmas))
