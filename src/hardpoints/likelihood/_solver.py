@@ -33,6 +33,11 @@ COST_TOLERANCE = 1e-14
 #: Scaled step (mm over the size of the marks' spread, rad) at which the iterations end.
 STEP_TOLERANCE = 1e-11
 
+#: Stacked rows per product in :func:`stacked_product`: small enough that OpenBLAS keeps one
+#: product on one thread (it splits a ``(n, r) @ (r, k)`` above about ``n k r = 2^18``, and the
+#: reduced system has at most a few dozen unknowns).
+ROWS_PER_PRODUCT = 256
+
 
 @dataclass(frozen=True, eq=False)
 class NormalEquations:
@@ -60,15 +65,33 @@ class NormalEquations:
 def normal_equations(e: np.ndarray, A: np.ndarray, B: np.ndarray) -> NormalEquations:
     """Blocks of the normal equations from residuals e (L, n_r), A (L, n_r, n_l), B (L, n_r, n_g)."""
     At = np.swapaxes(A, 1, 2)
-    B_flat, e_flat = B.reshape(-1, B.shape[-1]), e.ravel()
+    e_flat = e.ravel()
     return NormalEquations(
         H_ll=At @ A,
         H_lg=At @ B,
-        H_gg=B_flat.T @ B_flat,
+        H_gg=stacked_product(B, B),
         b_l=(At @ e[..., None])[..., 0],
-        b_g=B_flat.T @ e_flat,
+        b_g=stacked_product(B, e[..., None])[:, 0],
         cost=float(e_flat @ e_flat),
     )
+
+
+def stacked_product(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """``sum_l X[l]^T Y[l]`` of X (L, r, n) and Y (L, r, k): (n, k), the products of the load
+    cases stacked.
+
+    By blocks of at most :data:`ROWS_PER_PRODUCT` stacked rows, each one ``(n, r') @ (r', k)``
+    product: a single tall, skinny product over every load case goes to the multithreaded
+    BLAS, whose threads, on a loaded machine, can make it a thousand times slower (seconds
+    instead of a millisecond at 2000 load cases). Up to that size, one product, as before.
+    """
+    L, r = X.shape[:2]
+    step = max(1, ROWS_PER_PRODUCT // max(r, 1))
+    out = np.zeros((X.shape[-1], Y.shape[-1]))
+    for start in range(0, L, step):
+        x = X[start : start + step].reshape(-1, X.shape[-1])
+        out += x.T @ Y[start : start + step].reshape(-1, Y.shape[-1])
+    return out
 
 
 def _damped(H: np.ndarray, lam: float) -> np.ndarray:
@@ -84,9 +107,8 @@ def _schur_step(neq: NormalEquations, lam: float) -> tuple[np.ndarray, np.ndarra
     H_ll = _damped(neq.H_ll, lam)
     X = np.linalg.solve(H_ll, np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
     X_g, X_b = X[..., :-1], X[..., -1]
-    H_lg = neq.H_lg.reshape(-1, neq.H_lg.shape[-1])
-    S = _damped(neq.H_gg, lam) - H_lg.T @ X_g.reshape(len(H_lg), -1)
-    rhs = neq.b_g - H_lg.T @ X_b.ravel()
+    S = _damped(neq.H_gg, lam) - stacked_product(neq.H_lg, X_g)
+    rhs = neq.b_g - stacked_product(neq.H_lg, X_b[..., None])[:, 0]
     dg = -np.linalg.solve(S, rhs)
     dx = -(X_b + X_g @ dg)
     return dg, dx
@@ -104,8 +126,7 @@ def reduced_information(neq: NormalEquations) -> tuple[np.ndarray, np.ndarray]:
         covariances (``cov(x_l, g) = -X_l cov(g)``).
     """
     X = np.linalg.solve(neq.H_ll, neq.H_lg)
-    n_g = X.shape[-1]
-    S = neq.H_gg - neq.H_lg.reshape(-1, n_g).T @ X.reshape(-1, n_g)
+    S = neq.H_gg - stacked_product(neq.H_lg, X)
     return 0.5 * (S + S.T), X
 
 
