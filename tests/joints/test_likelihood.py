@@ -171,6 +171,70 @@ def test_schur_information_equals_the_dense_one(kind):
     assert np.linalg.norm(-X[l] @ C_gg - cross) <= 1e-9 * np.linalg.norm(cross)
 
 
+def _one_at_a_time_jacobian(problem, one, bases, near):
+    """The reported quantities' Jacobian by central differences, one unknown at a time: each
+    moved state retracted and re-expressed in its part frames on its own (the reference for the
+    batched differences of ``_estimate._covariances``)."""
+    motion = problem.motion
+    n_g = sum(b.shape[-1] for b in bases) + len(motion.free)
+    g_scale, x_scale = _solver.step_scales(problem, one, n_g)
+    steps = _estimate._FD_STEP * np.concatenate([g_scale, x_scale])
+    nominal = _estimate._reported(motion, one, near)
+    columns = []
+    for k, h in enumerate(steps):
+        values = []
+        for sign in (1.0, -1.0):
+            delta = np.zeros(len(steps))
+            delta[k] = sign * h
+            moved = _model.in_part_frames(_model.retract(motion, one, bases, delta[:n_g], delta[None, n_g:]))
+            reported = _estimate._reported(motion, moved, near)
+            values.append([_estimate._flatten(v, n) for v, n in zip(reported, nominal)])
+        columns.append([(up - down) / (2 * h) for up, down in zip(*values)])
+    return [np.array(c).T for c in zip(*columns)], n_g
+
+
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_covariances_equal_dense_inverse_through_one_at_a_time_differences(kind):
+    """The covariances of the reported quantities against an independent computation: the dense
+    information of the block-arrow Jacobian inverted whole, carried through a Jacobian of central
+    differences taken one unknown at a time (the batched differences must agree to 1e-6)."""
+    problem, state = _problem_at_start(kind, n_cases=6)
+    solution = _solver.solve(problem, state)
+    state, neq, bases = solution.state, solution.normal, solution.bases
+    near = _estimate._default_near(problem.motion, state, 0)
+    report, parts, determined = _estimate._covariances(problem, state, neq, bases, 0, near, 1.0)
+    assert determined
+    _, A, B = _model.jacobians(problem, state, bases)
+    L, n_r, n_l = A.shape
+    dense = np.zeros((L * n_r, L * n_l + B.shape[-1]))
+    for l in range(L):
+        dense[l * n_r : (l + 1) * n_r, l * n_l : (l + 1) * n_l] = A[l]
+    dense[:, L * n_l :] = B.reshape(L * n_r, -1)
+    H = dense.T @ dense
+    d = 1.0 / np.sqrt(np.diag(H))
+    full = d[:, None] * np.linalg.inv(d[:, None] * H * d) * d
+    order = np.r_[L * n_l : len(H), 0:n_l]  # the global unknowns, then the reference load case's
+    C = full[np.ix_(order, order)]
+    (G_p, G_r), n_g = _one_at_a_time_jacobian(problem, state.case(0), bases, near)
+    expected_report = G_r @ C @ G_r.T
+    expected_parts = G_p[:, :n_g] @ C[:n_g, :n_g] @ G_p[:, :n_g].T
+    for got, expected in ((report.matrix, expected_report), (parts.matrix, expected_parts)):
+        assert np.linalg.norm(got - expected) <= 1e-6 * np.linalg.norm(expected)
+
+
+def test_batched_part_frames_are_the_part_frames_of_each_shape():
+    """Shapes of every kind in one batch: generic, with tied moments (a square: the axes from the
+    marks) and symmetric (a vanishing third moment: the signs from the marks)."""
+    rng = np.random.default_rng(7)
+    square = np.array([[1.0, 1.0, 0.0], [-1.0, 1.0, 0.0], [-1.0, -1.0, 0.0], [1.0, -1.0, 0.0]]) * 40.0
+    symmetric = np.array([[60.0, 0, 0], [-60.0, 0, 0], [0, 30.0, 0], [0, -30.0, 0]]) + 5.0
+    shapes = np.stack([rng.normal(scale=50.0, size=(4, 3)), square, symmetric, rng.normal(size=(4, 3))])
+    m, axes = _model.part_frames(shapes)
+    for k, shape in enumerate(shapes):
+        m_k, axes_k = part_frame(shape)
+        assert np.allclose(m[k], m_k, rtol=0, atol=1e-12) and np.allclose(axes[k], axes_k, rtol=0, atol=1e-12)
+
+
 # ------------------------------------------------------------------------------- the gauge
 @pytest.mark.parametrize("kind", ML_TYPES)
 def test_joint_in_its_parts_frames_does_not_depend_on_the_reference(kind):

@@ -16,6 +16,7 @@ from ..joints._motions import (
     JointMotion,
     canonical_motion,
     coordinates_from_relative,
+    exp_rotations,
     frames_from_params,
     params_from_vectors,
     part_vectors,
@@ -24,7 +25,7 @@ from ..joints._motions import (
 )
 from ..kinematics import fit_poses
 from ..kinematics import relative_motion as relative_motion_of_poses
-from ._model import Problem, State, in_part_frames, predict, relative_motion, retract
+from ._model import Problem, State, in_part_frames, part_frames, predict, relative_motion
 from ._solver import NormalEquations, evaluate, reduced_information, solve, step_scales
 
 __all__ = [
@@ -404,7 +405,7 @@ def _covariances(
     ``x_r`` follows from the elimination: ``cov(g) = S^-1``, ``cov(x_r, g) = -X_r S^-1``,
     ``cov(x_r) = H_rr^-1 + X_r S^-1 X_r^T``. The reported quantities are gauge-free functions of
     those unknowns (re-expressed in the part frames); their Jacobian is taken by central
-    differences.
+    differences, every step at once (:func:`_moved`).
     """
     motion = problem.motion
     S, X = reduced_information(neq)
@@ -413,26 +414,72 @@ def _covariances(
     H_rr_inv = np.linalg.inv(neq.H_ll[reference])
     C_rg = -X_r @ C_gg
     C = np.block([[C_gg, C_rg.T], [C_rg, H_rr_inv + X_r @ C_gg @ X_r.T]]) * scale
-    n_g, n_l = len(C_gg), len(H_rr_inv)
+    n_g = len(C_gg)
     one = state.case(reference)
     nominal_parts, nominal_report = _reported(motion, one, near)
     g_scale, x_scale = step_scales(problem, state, n_g)
     steps = _FD_STEP * np.concatenate([g_scale, x_scale])
-    columns_p, columns_r = [], []
-    for k, h in enumerate(steps):
-        pair = []
-        for sign in (1.0, -1.0):
-            delta = np.zeros(n_g + n_l)
-            delta[k] = sign * h
-            moved = in_part_frames(retract(motion, one, bases, delta[:n_g], delta[None, n_g:]))
-            parts, report = _reported(motion, moved, near)
-            pair.append((_flatten(parts, nominal_parts), _flatten(report, nominal_report)))
-        columns_p.append((pair[0][0] - pair[1][0]) / (2 * h))
-        columns_r.append((pair[0][1] - pair[1][1]) / (2 * h))
-    G_p, G_r = np.array(columns_p).T, np.array(columns_r).T
+    n = len(steps)
+    deltas = np.concatenate([np.diag(steps), -np.diag(steps)])  # every unknown moved up, then down
+    flat_p, flat_r = [], []
+    for J1, o1, J2, o2, R_M, t_M, R, t in zip(*_moved(motion, one, bases, deltas[:, :n_g], deltas[:, n_g:])):
+        parts = part_vectors(motion, J1, o1, J2, o2)
+        report = report_vectors(motion, J1, o1, R_M, t_M, R, t, near)
+        flat_p.append(_flatten(parts, nominal_parts))
+        flat_r.append(_flatten(report, nominal_report))
+    values_p, values_r = np.array(flat_p), np.array(flat_r)  # (2 n, q)
+    G_p = ((values_p[:n] - values_p[n:]) / (2 * steps[:, None])).T
+    G_r = ((values_r[:n] - values_r[n:]) / (2 * steps[:, None])).T
     part_cov = ParamsCovariance(tuple(nominal_parts), G_p[:, :n_g] @ C[:n_g, :n_g] @ G_p[:, :n_g].T)
     report_cov = ParamsCovariance(tuple(nominal_report), G_r @ C @ G_r.T)
     return report_cov, part_cov, determined
+
+
+def _moved(
+    motion: JointMotion, one: State, bases: tuple[np.ndarray, np.ndarray], dg: np.ndarray, dx: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """A batch of steps from one load case's state, each re-expressed in its part frames.
+
+    :func:`~._model.retract` and :func:`~._model.in_part_frames` of ``one`` (a batch of one load
+    case) by each of P steps ``dg`` (P, n_g), ``dx`` (P, n_l), vectorised over the steps.
+
+    Returns
+    -------
+    J1, o1, J2, o2 : ndarray, shapes (P, 3, 3), (P, 3) mm, (P, 3, 3), (P, 3) mm
+        The joint frames in the moved part frames.
+    R_M, t_M : ndarray, shapes (P, 3, 3), (P, 3) mm
+        The canonical motion of the moved joint coordinates.
+    R, t : ndarray, shapes (P, 3, 3), (P, 3) mm
+        S1's moved part frame in the load case's world frame.
+    """
+    N1, N2 = bases
+    n1, n2 = N1.shape[-1], N2.shape[-1]
+    theta = np.zeros((len(dg), 12))
+    theta[:, list(motion.free)] = dg[:, n1 + n2 :]
+    shape1 = one.shapes[0] + np.einsum("mij,pj->pmi", N1, dg[:, :n1])
+    shape2 = one.shapes[1] + np.einsum("mij,pj->pmi", N2, dg[:, n1 : n1 + n2])
+    J1, J2 = one.J1 @ exp_rotations(theta[:, 0:3]), one.J2 @ exp_rotations(theta[:, 6:9])
+    o1, o2 = one.o1 + theta[:, 3:6] @ one.J1.T, one.o2 + theta[:, 9:12] @ one.J2.T
+    R, t = one.R[0] @ exp_rotations(dx[:, :3]), one.t[0] + dx[:, 3:6]
+    Q, dq = one.Q, dx[:, 6:]
+    if motion.rotation:
+        assert Q is not None
+        Q = Q[0] @ exp_rotations(dq[:, :3])
+        dq = dq[:, 3:]
+    s = one.s[0] + dq
+    (m1, V1), (m2, V2) = part_frames(shape1), part_frames(shape2)
+    V1t, V2t = np.swapaxes(V1, 1, 2), np.swapaxes(V2, 1, 2)
+    R_M, t_M = canonical_motion(motion, Q, s)
+    return (
+        V1t @ J1,
+        np.einsum("pij,pj->pi", V1t, o1 - m1),
+        V2t @ J2,
+        np.einsum("pij,pj->pi", V2t, o2 - m2),
+        R_M,
+        t_M,
+        R @ V1,
+        t + np.einsum("pij,pj->pi", R, m1),
+    )
 
 
 def _default_near(motion: JointMotion, state: State, reference: int) -> np.ndarray:

@@ -35,6 +35,7 @@ __all__ = [
     "Problem",
     "State",
     "part_frame",
+    "part_frames",
     "shape_basis",
     "predict",
     "residuals",
@@ -162,6 +163,27 @@ def part_frame(shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         k = group[-1] + 1
     x, y = (_signed(d, a, scale) for a in axes[:2])
     return m, np.column_stack([x, y, np.cross(x, y)])
+
+
+def part_frames(shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`part_frame` of a batch of shapes (P, M, 3), mm: centroids (P, 3), axes (P, 3, 3).
+
+    The same rule, vectorised over the batch; a shape with tied moments or a vanishing third
+    moment (where the rule turns to the marks' order) goes through :func:`part_frame` itself.
+    """
+    m = shapes.mean(axis=1)
+    d = shapes - m[:, None]
+    values, vectors = np.linalg.eigh(np.swapaxes(d, 1, 2) @ d)
+    values, vectors = values[:, ::-1], vectors[:, :, ::-1]
+    scale = np.maximum(values[:, 0], 1e-300)
+    tied = (values[:, :2] - values[:, 1:] <= TIED_MOMENTS * scale[:, None]).any(axis=1)
+    third = np.sum(np.einsum("pmi,pij->pmj", d, vectors[:, :, :2]) ** 3, axis=1)  # (P, 2)
+    weak = (np.abs(third) <= SKEW_FLOOR * scale[:, None] ** 1.5).any(axis=1)
+    x, y = (vectors[:, :, j] * np.where(third[:, j] > 0, 1.0, -1.0)[:, None] for j in (0, 1))
+    axes = np.stack([x, y, np.cross(x, y)], axis=-1)
+    for k in np.flatnonzero(tied | weak):
+        m[k], axes[k] = part_frame(shapes[k])
+    return m, axes
 
 
 def _axes_from_marks(d: np.ndarray, space: np.ndarray, chosen: list[np.ndarray], n: int) -> list[np.ndarray]:
