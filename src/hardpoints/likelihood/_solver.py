@@ -33,10 +33,9 @@ COST_TOLERANCE = 1e-14
 #: Scaled step (mm over the size of the marks' spread, rad) at which the iterations end.
 STEP_TOLERANCE = 1e-11
 
-#: Stacked rows per product in :func:`stacked_product`: small enough that OpenBLAS keeps one
-#: product on one thread (it splits a ``(n, r) @ (r, k)`` above about ``n k r = 2^18``, and the
-#: reduced system has at most a few dozen unknowns).
-ROWS_PER_PRODUCT = 256
+#: Multiply-adds per product in :func:`stacked_product`: OpenBLAS keeps a ``(n, r) @ (r, k)``
+#: product on one thread up to about ``n k r = 2^18``.
+PRODUCT_SIZE = 2**18
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,13 +79,13 @@ def stacked_product(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """``sum_l X[l]^T Y[l]`` of X (L, r, n) and Y (L, r, k): (n, k), the products of the load
     cases stacked.
 
-    By blocks of at most :data:`ROWS_PER_PRODUCT` stacked rows, each one ``(n, r') @ (r', k)``
-    product: a single tall, skinny product over every load case goes to the multithreaded
-    BLAS, whose threads, on a loaded machine, can make it a thousand times slower (seconds
-    instead of a millisecond at 2000 load cases). Up to that size, one product, as before.
+    By blocks of load cases, each one ``(n, r') @ (r', k)`` product of at most
+    :data:`PRODUCT_SIZE` multiply-adds: a single tall, skinny product over every load case goes
+    to the multithreaded BLAS, whose threads, on a loaded machine, can make it a thousand times
+    slower (seconds instead of a millisecond at 2000 load cases). Up to that size, one product.
     """
     L, r = X.shape[:2]
-    step = max(1, ROWS_PER_PRODUCT // max(r, 1))
+    step = max(1, PRODUCT_SIZE // max(r * X.shape[-1] * Y.shape[-1], 1))
     out = np.zeros((X.shape[-1], Y.shape[-1]))
     for start in range(0, L, step):
         x = X[start : start + step].reshape(-1, X.shape[-1])
