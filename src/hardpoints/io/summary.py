@@ -25,16 +25,16 @@ Columns (lengths in mm, in the global frame of each input's reference load case)
 
 Numbers are written at full precision (Python's ``repr``: reading them back gives the same
 float), ``inf`` for an infinite one, an empty field for a value that does not exist or is NaN.
+A text field starting with ``=``, ``+``, ``-``, ``@``, a tab or a carriage return (a formula to a
+spreadsheet) is prefixed with a single quote, as OWASP recommends against CSV injection.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from .table import _cell, _optional, _three
+from .table import _csv_text, _optional, _three
 
 __all__ = ["SUMMARY_COLUMNS", "STATUSES", "summary_rows", "failed_row", "summary_csv_text"]
 
@@ -107,12 +107,7 @@ def failed_row(input: str, error: str) -> dict[str, Any]:
 
 def summary_csv_text(rows: Iterable[Mapping[str, Any]]) -> str:
     """``summary.csv`` as text: the header line of :data:`SUMMARY_COLUMNS`, then ``rows`` in order."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(SUMMARY_COLUMNS)
-    for row in rows:
-        writer.writerow([_cell(row.get(column)) for column in SUMMARY_COLUMNS])
-    return buffer.getvalue()
+    return _csv_text(SUMMARY_COLUMNS, ([row.get(column) for column in SUMMARY_COLUMNS] for row in rows))
 
 
 def _row(**values: Any) -> dict[str, Any]:

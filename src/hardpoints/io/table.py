@@ -10,12 +10,12 @@ centre with 95% confidence and ``axis_error_95_deg`` the half-angle of the cone 
 axis, noise and systematic error together. The uncertainty columns are empty where a value does
 not exist: no location or no axis, a joint whose uncertainty was not computed
 (``JointResult.uncertainty`` None, ``uncertainty="none"``), or a covariance that could not be
-computed.
+computed. Text fields cannot start a spreadsheet formula (:func:`_inert`) nor break a row
+(:func:`_csv_text`).
 """
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 
@@ -75,12 +75,27 @@ def joint_rows(result) -> list[dict[str, object]]:
 
 def joint_table_csv(result) -> str:
     """The joint table as CSV text; empty cells where a value does not exist (mm)."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(TABLE_COLUMNS)
-    for row in joint_rows(result):
-        writer.writerow([_cell(row[c]) for c in TABLE_COLUMNS])
-    return buffer.getvalue()
+    return _csv_text(TABLE_COLUMNS, ([row[c] for c in TABLE_COLUMNS] for row in joint_rows(result)))
+
+
+#: Characters that end a line for some reader (RFC 4180's CR and LF, and what Python's
+#: ``str.splitlines`` also breaks at): a field holding one is quoted.
+_LINE_BREAKS = frozenset("\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029")
+
+
+def _csv_text(header, rows) -> str:
+    """CSV text, RFC 4180: fields separated by ``,``, lines ended by ``\\n``, each field made by
+    :func:`_cell`; a field holding ``,``, ``"`` or a line break is in double quotes, a quote inside
+    doubled. (The csv module leaves a carriage return unquoted when the line ends in ``\\n``, which
+    a spreadsheet then reads as the end of the row: a joint name could forge one.) The joint table
+    and the batch summary share it."""
+    return "".join(",".join(_csv_field(_cell(value)) for value in line) + "\n" for line in [header, *rows])
+
+
+def _csv_field(text: str) -> str:
+    if "," in text or '"' in text or not _LINE_BREAKS.isdisjoint(text):
+        return '"' + text.replace('"', '""') + '"'
+    return text
 
 
 def _three(v) -> list[float | None]:
@@ -94,7 +109,8 @@ def _optional(value) -> float | None:
 
 def _cell(value: object) -> str:
     """One CSV field: empty for None and NaN, true/false, floats at full precision (they read back
-    to the same float), inf and -inf spelled out. The joint table and the batch summary share it."""
+    to the same float), inf and -inf spelled out, text that cannot start a formula (:func:`_inert`).
+    The joint table and the batch summary share it."""
     if value is None:
         return ""
     if isinstance(value, bool):
@@ -103,7 +119,25 @@ def _cell(value: object) -> str:
         if math.isnan(value):
             return ""
         return ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
+    if isinstance(value, str):
+        return _inert(value)
     return str(value)
+
+
+#: The first characters that make a spreadsheet read a cell as a formula (OWASP, "CSV Injection").
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def _inert(text: str) -> str:
+    """A text field that no spreadsheet runs as a formula.
+
+    A name starting with ``=``, ``+``, ``-``, ``@``, a tab or a carriage return (a joint named
+    ``=HYPERLINK(...)``) is a formula to Excel, LibreOffice and Google Sheets. As OWASP's "CSV
+    Injection" page recommends, such a field is prefixed with a single quote, which the
+    spreadsheet shows as text; the csv module then quotes the field where RFC 4180 needs it (a
+    comma, a quote, a line break). Numbers are not text and are written as they are.
+    """
+    return "'" + text if text.startswith(_FORMULA_START) else text
 
 
 #: Columns of the terminal table: (title, right-aligned).
