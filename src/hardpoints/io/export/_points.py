@@ -35,7 +35,7 @@ __all__ = [
 
 #: The frame every export states.
 FRAME = (
-    "the global frame of the result's reference load case, taken as the vehicle frame X forward, "
+    "the global frame of the reference load case of the result, taken as the vehicle frame X forward, "
     "Y left, Z up (ISO 8855), as the built-in models use; hardpoints does not check it"
 )
 
@@ -227,6 +227,7 @@ def _export_names(result, mechanism, warnings: list[str]) -> dict[str, str]:
                     "its export_name is not used"
                 )
             elif spec.export_name is not None:
+                _check_hardpoint_name(spec.name, spec.export_name, mechanism)
                 given[spec.name] = spec.export_name
     names = {}
     for joint in result.joints:
@@ -244,6 +245,24 @@ def _export_names(result, mechanism, warnings: list[str]) -> dict[str, str]:
                     "export_name in the mechanism file"
                 )
     return names
+
+
+def _check_hardpoint_name(joint: str, name: object, mechanism) -> None:
+    """Refuse an ``export_name`` that is not a hardpoint name: ASCII letters, digits and ``_``, not
+    starting with a digit. Every export writes it as is (a TeimOrbit row, a YAML key), so nothing
+    else may reach it: a line break there would forge a row, a quote would close its string."""
+    if isinstance(name, str) and name.isascii() and name.isidentifier():
+        return
+    where = getattr(mechanism, "source", None) or "the mechanism"
+    if not isinstance(name, str) or not name:
+        bad = f"{name!r} is not a name"
+    else:
+        ch = next((c for c in name if not (c.isascii() and (c.isalnum() or c == "_"))), name[0])
+        bad = f"the character {ch!r} (U+{ord(ch):04X}) cannot be in a hardpoint name"
+    raise InputError(
+        f"{where}: joint {joint!r}: export_name {name!r}: {bad}; use ASCII letters, digits and _, not "
+        'starting with a digit (export_name = "hpl_lca_front")'
+    )
 
 
 def _split(name: str) -> tuple[str, str]:

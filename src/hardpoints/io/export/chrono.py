@@ -16,6 +16,10 @@ relative to the suspension's location in the vehicle file.
   free length, camber and toe, a point not measured) is ``null``, and its path is listed in
   ``"_hardpoints_placeholders"`` (``"Spindle/Mass"``): Chrono cannot run the file until each is
   filled in. Chrono's reader ignores the members starting with ``_``.
+- Names (the mechanism's, the reference load case in ``"_hardpoints_notes"``) are JSON strings
+  written by :func:`json.dumps` with its default ``ensure_ascii``: a quote, a backslash, a line
+  break or any character outside ASCII (U+2028 too) is a JSON escape, so no name can close its
+  string or add a member. The member names are fixed.
 """
 
 from __future__ import annotations

@@ -10,6 +10,11 @@ members (``scope``, ``config`` with the wheel and the tyre) that the measurement
 - ``type: macpherson`` when the result has a strut top mount, else ``double_wishbone``.
 - Points from the hardpoints' roles (``lca_front`` -> ``lower_wishbone_inboard_front``, ...; for
   two lower arms, ``lower_wishbone_outboard`` is the midpoint of their ball joints).
+- Names: the one string value (``name``, the mechanism's name) is a double-quoted YAML scalar
+  written by :func:`_string`, the comments by :func:`_comment`; both hold printable ASCII only,
+  every other character shown as a YAML escape (:func:`~._escape.escape_ascii`), so a line break
+  in ``source``, a load-case label or a joint name cannot start a forged key. The keys are fixed
+  names of open-kinematics.
 - A required point the measurement does not give (``axle_inboard``, ``axle_outboard``,
   ``strut_bottom``) is ``null``, named in a comment and a warning. Joints with no open-kinematics
   point are listed in comments at the end.
@@ -17,6 +22,7 @@ members (``scope``, ``config`` with the wheel and the tyre) that the measurement
 
 from __future__ import annotations
 
+from ._escape import escape_ascii
 from ._points import FRAME, CornerPoints
 
 __all__ = ["open_kinematics_text"]
@@ -68,10 +74,13 @@ def open_kinematics_text(corner: CornerPoints) -> tuple[str, list[str]]:
     warnings: list[str] = []
     kind = "macpherson" if corner.get("top_mount", "strut_top") is not None else "double_wishbone"
     used: set[str] = set()
+    source = corner.source or "a result"
     lines = [
-        f"# open-kinematics corner geometry, written by hardpoints export from {corner.source or 'a result'}",
-        f"# mm; frame: {FRAME}; reference load case {corner.reference_load_case}",
-        "# null: a point the measurement does not give; fill it in before open-kinematics reads the file",
+        _comment(f"open-kinematics corner geometry, written by hardpoints export from {source}"),
+        _comment(f"mm; frame: {FRAME}; reference load case {corner.reference_load_case}"),
+        _comment(
+            "null: a point the measurement does not give; fill it in before open-kinematics reads the file"
+        ),
         f"type: {kind}",
         f"name: {_string(corner.mechanism)}",
         'version: "0.0.1"',
@@ -97,17 +106,17 @@ def open_kinematics_text(corner: CornerPoints) -> tuple[str, list[str]]:
             else:
                 where = point.missing or ""
         if location is None:
-            lines.append(f"  {name}: null  # {where}")
+            lines.append(f"  {name}: null  " + _comment(where))
             warnings.append(f"open-kinematics: {name} is null: {where}")
         else:
             x, y, z = (repr(float(v)) for v in location)
             lines.append(f"  {name}: {{x: {x}, y: {y}, z: {z}}}")
     left_out = [p for p in corner.points if p.role not in used]
     if left_out:
-        lines.append("# hardpoints with no open-kinematics point (mm):")
+        lines.append(_comment("hardpoints with no open-kinematics point (mm):"))
         for p in left_out:
             shown = "no location" if p.location is None else ", ".join(repr(float(v)) for v in p.location)
-            lines.append(f"#   {p.name} (joint {p.joint}): {shown}")
+            lines.append(_comment(f"  {p.name} (joint {p.joint}): {shown}"))
         warnings.append(
             "open-kinematics: no point for "
             + ", ".join(f"{p.name} (joint {p.joint!r})" for p in left_out)
@@ -117,6 +126,14 @@ def open_kinematics_text(corner: CornerPoints) -> tuple[str, list[str]]:
 
 
 def _string(text: str) -> str:
-    """A double-quoted YAML string (backslash and double quote escaped, on one line)."""
-    escaped = " ".join(text.split()).replace("\\", "\\\\").replace('"', '\\"')
-    return f'"{escaped}"'
+    """A double-quoted YAML scalar that reads back as ``text``, on one line, in printable ASCII.
+
+    The escapes (``\\\\``, ``\\n``, ``\\x22`` for the quote, ``\\u2028``...) are those of a YAML 1.1
+    and 1.2 double-quoted scalar.
+    """
+    return '"' + escape_ascii(text, quote='"') + '"'
+
+
+def _comment(text: str) -> str:
+    """A YAML comment of ``text``: printable ASCII, so it ends at the end of its line."""
+    return "# " + escape_ascii(text)
