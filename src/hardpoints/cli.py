@@ -126,6 +126,7 @@ IDENTIFY_FLAGS = (
         str,
         "--estimator",
         "'closed-form' (the paper's, from the reference marks) or 'maximum-likelihood' (every load case).",
+        parameter="estimator",
         default="closed-form",
         to_field=lambda name: name.replace("-", "_"),
     ),
