@@ -83,9 +83,11 @@ def test_a_ball_joint_fitted_as_a_hinge_is_rejected_with_a_warning_naming_it():
 
 
 def test_a_noise_no_instrument_gives_is_a_warning_unless_the_noise_is_given():
+    # marks made from poses, rigid to the last bit: whichever estimator, the bounds then mean nothing
     measurement, mechanism, _ = two_part_scene("spherical", np.random.default_rng(4))  # exact marks
-    estimated = hp.identify(measurement, mechanism, estimator=ML)
-    assert any("which no instrument measures" in w for w in estimated.warnings)
+    for estimator in ("closed_form", ML):
+        estimated = hp.identify(measurement, mechanism, estimator=estimator)
+        assert any("which no instrument measures" in w for w in estimated.warnings), estimator
     given = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.01)
     assert not any("which no instrument measures" in w for w in given.warnings)
 

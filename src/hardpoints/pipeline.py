@@ -242,7 +242,7 @@ def identify(
         if likely is not None:
             _report_likelihood(joint, likely, uncertainty == "first_order")
             warnings += _model_warnings(joint)
-    if estimator == "maximum_likelihood" and noise_mm is None and noise < IMPLAUSIBLE_NOISE_MM:
+    if noise_mm is None and noise < IMPLAUSIBLE_NOISE_MM:
         warnings.append(
             f"the marks fit rigid parts to {noise:.2g} mm, which no instrument measures (were they computed "
             "from tracker poses?): the 95% regions mean nothing; give the instrument's noise with noise_mm "
