@@ -34,7 +34,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from .table import _csv_text, _optional, _three
+from ..rows import JOINT_FIELDS, _optional, joint_rows
+from .table import _csv_text
 
 __all__ = ["SUMMARY_COLUMNS", "STATUSES", "summary_rows", "failed_row", "summary_csv_text"]
 
@@ -44,6 +45,9 @@ SUMMARY_COLUMNS = (
     "x_mm", "y_mm", "z_mm", "axis_x", "axis_y", "axis_z",
     "error_95_mm", "axis_error_95_deg", "determined", "noise_mm", "n_warnings", "error",
 )  # fmt: skip
+#: The columns a joint's row (:func:`hardpoints.rows.joint_row`) fills: column -> its field.
+_JOINT_COLUMNS = {column: column for column in SUMMARY_COLUMNS if column in {f.name for f in JOINT_FIELDS}}
+_JOINT_COLUMNS["determined"] = "well_determined"
 #: What became of an input.
 STATUSES = ("done", "up to date", "failed")
 
@@ -77,26 +81,10 @@ def summary_rows(result: Any, *, input: str, status: str, result_path: str) -> l
         n_warnings=len(result.warnings),
         error="",
     )
-    rows = []
-    for joint in result.joints:
-        location = _three(joint.location)
-        axis = _three(joint.axis)
-        rows.append(
-            _row(
-                **common,
-                joint=joint.name,
-                type=joint.type,
-                x_mm=location[0],
-                y_mm=location[1],
-                z_mm=location[2],
-                axis_x=axis[0],
-                axis_y=axis[1],
-                axis_z=axis[2],
-                error_95_mm=_optional(joint.error_95_mm),
-                axis_error_95_deg=_optional(joint.axis_error_95_deg),
-                determined=bool(joint.well_determined),
-            )
-        )
+    rows = [
+        _row(**common, **{column: row[field] for column, field in _JOINT_COLUMNS.items()})
+        for row in joint_rows(result)
+    ]
     return rows or [_row(**common)]
 
 

@@ -19,7 +19,8 @@ from __future__ import annotations
 import io
 import math
 
-import numpy as np
+from ..rows import JOINT_FIELDS
+from ..rows import joint_rows as _joint_rows
 
 __all__ = [
     "TABLE_COLUMNS",
@@ -30,47 +31,18 @@ __all__ = [
     "print_joint_table",
 ]
 
-TABLE_COLUMNS = (
-    "joint", "type", "S1", "S2",
-    "x_mm", "y_mm", "z_mm",
-    "axis_x", "axis_y", "axis_z",
-    "axis2_x", "axis2_y", "axis2_z",
-    "rms_residual_mm", "max_residual_mm", "weakest_sigma_mm",
-    "ellipsoid_95_a_mm", "ellipsoid_95_b_mm", "ellipsoid_95_c_mm",
-    "axis_sigma_deg", "axis_cone_95_deg",
-    "systematic_mm", "error_95_mm", "axis_systematic_deg", "axis_error_95_deg",
-    "well_determined", "notes",
-)  # fmt: skip
+#: The columns of the joint table CSV, in order: the fields of a joint's row
+#: (:data:`hardpoints.rows.JOINT_FIELDS`) but its estimator.
+TABLE_COLUMNS = tuple(field.name for field in JOINT_FIELDS if field.name != "estimator")
 
 
 def joint_rows(result) -> list[dict[str, object]]:
-    """One dict per joint with the keys of :data:`TABLE_COLUMNS` (numbers as floats or None)."""
-    rows = []
-    for joint in result.joints:
-        location = _three(joint.location)
-        axis = _three(joint.axis)
-        axis2 = _three(joint.axis2)
-        uncertainty = joint.uncertainty
-        sigma = np.asarray(joint.sigma_mm, dtype=float).reshape(-1)
-        weakest = float(sigma[0]) if sigma.size else math.nan
-        ellipsoid = joint.ellipsoid_95
-        semi_axes = [None] * 3 if ellipsoid is None else [float(a) for a in ellipsoid["semi_axes_mm"]]
-        axis_sigma = None if uncertainty is None else _optional(uncertainty.axis_sigma_deg)
-        axis_cone = None if uncertainty is None else _optional(uncertainty.axis_cone_95_deg)
-        rows.append(
-            dict(
-                zip(
-                    TABLE_COLUMNS,
-                    [joint.name, joint.type, joint.parts[0], joint.parts[1], *location, *axis, *axis2,
-                     joint.rms_residual_mm, joint.max_residual_mm, weakest,
-                     *semi_axes, axis_sigma, axis_cone,
-                     _optional(joint.systematic_mm), _optional(joint.error_95_mm),
-                     _optional(joint.axis_systematic_deg), _optional(joint.axis_error_95_deg),
-                     joint.well_determined, " | ".join(joint.notes)],
-                )
-            )
-        )  # fmt: skip
-    return rows
+    """One dict per joint with the keys of :data:`TABLE_COLUMNS` (numbers as floats or None), made
+    from :func:`hardpoints.rows.joint_row`; ``notes`` joined by ``" | "``."""
+    return [
+        {column: " | ".join(row["notes"]) if column == "notes" else row[column] for column in TABLE_COLUMNS}
+        for row in _joint_rows(result)
+    ]
 
 
 def joint_table_csv(result) -> str:
@@ -96,15 +68,6 @@ def _csv_field(text: str) -> str:
     if "," in text or '"' in text or not _LINE_BREAKS.isdisjoint(text):
         return '"' + text.replace('"', '""') + '"'
     return text
-
-
-def _three(v) -> list[float | None]:
-    """A vector as 3 floats, or 3 Nones where there is none (the CSV's empty fields)."""
-    return [None] * 3 if v is None else [float(x) for x in v]
-
-
-def _optional(value) -> float | None:
-    return None if value is None else float(value)
 
 
 def _cell(value: object) -> str:
@@ -173,7 +136,7 @@ def print_joint_table(result, stream) -> None:
     table = Table(title=title, title_justify="left", box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False)
     for column, right in _TERMINAL_COLUMNS:
         table.add_column(column, justify="right" if right else "left", no_wrap=True)
-    rows = [_terminal_cells(joint, row) for joint, row in zip(result.joints, joint_rows(result))]
+    rows = [_terminal_cells(row) for row in joint_rows(result)]
     for cells, determined in rows:
         verdict = Text("yes") if determined else Text("NO", style="bold red")
         table.add_row(*(Text(cell) for cell in cells), verdict)
@@ -224,7 +187,7 @@ def print_joint_table(result, stream) -> None:
         stream.write("".join(line.rstrip() + "\n" for line in buffer.getvalue().splitlines()))
 
 
-def _terminal_cells(joint, row: dict[str, object]) -> tuple[list[str], bool]:
+def _terminal_cells(row: dict[str, object]) -> tuple[list[str], bool]:
     """The text of the terminal columns but the verdict, and the verdict."""
     axis = [row["axis_x"], row["axis_y"], row["axis_z"]]
     error = row["error_95_mm"]

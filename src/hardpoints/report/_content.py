@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .._stats import CHI2_95
+from ..rows import joint_row
 
 __all__ = [
     "DASH",
@@ -244,33 +245,32 @@ def joint_rows(result: Any) -> list[JointRow]:
 
 
 def _joint_row(joint: Any) -> JointRow:
-    location = joint.location
-    if location is None or len(location) != 3:
-        cells = (DASH, DASH, DASH)
-    else:
-        x, y, z = location
-        cells = (fmt_number(x), fmt_number(y), fmt_number(z))
-    s1, s2 = joint_parts(joint)
+    """The cells of a joint's row (:func:`hardpoints.rows.joint_row`), and of its uncertainty."""
+    row = joint_row(joint)
     return JointRow(
-        name=joint.name,
-        type=joint.type,
-        s1=s1,
-        s2=s2,
-        location=cells,
-        axis=fmt_vector(joint.axis, signed=True),
-        axis2=fmt_vector(joint.axis2, signed=True),
-        rms_residual=fmt_number(joint.rms_residual_mm),
-        max_residual=fmt_number(joint.max_residual_mm),
+        name=row["joint"],
+        type=row["type"],
+        s1=DASH if row["S1"] is None else row["S1"],
+        s2=DASH if row["S2"] is None else row["S2"],
+        location=(fmt_number(row["x_mm"]), fmt_number(row["y_mm"]), fmt_number(row["z_mm"])),
+        axis=_vector_text(row, "axis"),
+        axis2=_vector_text(row, "axis2"),
+        rms_residual=fmt_number(row["rms_residual_mm"]),
+        max_residual=fmt_number(row["max_residual_mm"]),
         uncertainty=_uncertainty_text(joint),
-        axis_uncertainty=_axis_sigma_text(getattr(joint, "axis_sigma_deg", None)),
+        axis_uncertainty=_axis_sigma_text(row["axis_sigma_deg"]),
         monte_carlo=_monte_carlo_text(joint),
-        determined=bool(joint.well_determined),
-        notes=list(joint.notes),
-        error_95=error_text(getattr(joint, "error_95_mm", None), getattr(joint, "systematic_mm", None)),
-        axis_error_95=error_text(
-            getattr(joint, "axis_error_95_deg", None), getattr(joint, "axis_systematic_deg", None)
-        ),
+        determined=row["well_determined"],
+        notes=row["notes"],
+        error_95=error_text(row["error_95_mm"], row["systematic_mm"]),
+        axis_error_95=error_text(row["axis_error_95_deg"], row["axis_systematic_deg"]),
     )
+
+
+def _vector_text(row: dict[str, Any], name: str) -> str:
+    """The row's vector ``name`` (``axis``, ``axis2``) signed as ``"[+x, +y, +z]"``, or a dash."""
+    values = [row[f"{name}_{c}"] for c in "xyz"]
+    return DASH if None in values else fmt_vector(values, signed=True)
 
 
 def error_text(error: Any, systematic: Any, unit: str = "") -> str:
