@@ -121,3 +121,18 @@ def test_the_command_line_takes_the_estimator(cli, tmp_path):
     bad = cli("identify", tmp_path / "m.csv", "--mechanism", tmp_path / "m.toml", "--estimator", "bayes",
               cwd=tmp_path)  # fmt: skip
     assert bad.code == 2 and "--estimator" in bad.stderr
+
+
+@pytest.mark.parametrize(
+    ("moved_as", "fitted", "seed"),
+    [("revolute", "spherical", 6), ("prismatic", "revolute", 8), ("spherical", "spherical_translational", 9)],
+)
+def test_a_joint_the_motion_cannot_fix_is_flagged_not_a_crash(moved_as, fitted, seed):
+    # rotations about one axis cannot fix a ball joint's centre, no rotation a hinge: the information is
+    # singular, its figures NaN, and the joint is not determined (these raised LinAlgError once)
+    measurement, _, _ = two_part_scene(moved_as, np.random.default_rng(seed))
+    mechanism = hp.Mechanism("degenerate", (hp.JointSpec("joint", fitted, ("s1", "s2")),))
+    result = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.01)
+    joint = result.joints[0]
+    assert not joint.well_determined
+    assert any("is NOT determined by the data" in w for w in result.warnings)

@@ -18,7 +18,6 @@ from .measurement import Measurement
 from .mechanism import JointSpec, Mechanism
 from .options import IdentifyOptions
 from .result import (
-    CHI2_95,
     JointInPart,
     JointModelTest,
     JointResult,
@@ -33,6 +32,7 @@ from .uncertainty import (
     first_order,
     monte_carlo_poses,
     sample_uncertainty,
+    summarise_covariance,
     systematic_bound,
 )
 
@@ -820,26 +820,9 @@ def _maximum_likelihood(
 
 def _likelihood_uncertainty(problem: JointProblem, likely: JointLikelihood) -> JointUncertainty:
     """The inverse information at the maximum-likelihood estimate, as the joint's uncertainty."""
-    covariance = likely.covariance
-    names = covariance.names
-    location = covariance.block("location").copy() if "location" in names else None
-    sigma: dict[str, float | None] = {}
-    for name in ("axis", "axis2"):
-        sigma[name] = sigma[f"{name}_cone"] = None
-        if name in names:
-            block = covariance.block(name)
-            values = np.clip(np.linalg.eigvalsh(0.5 * (block + block.T)), 0.0, None)
-            sigma[name] = float(np.degrees(np.sqrt(values.sum())))
-            sigma[f"{name}_cone"] = float(np.degrees(np.sqrt(CHI2_95[2] * values.max())))
     noise = problem.context.mark_noise_mm * (likely.noise_factor if likely.noise == "estimated" else 1.0)
-    return JointUncertainty(
-        "first_order",
-        float(noise),
-        location,
-        axis_sigma_deg=sigma["axis"],
-        axis_cone_95_deg=sigma["axis_cone"],
-        axis2_sigma_deg=sigma["axis2"],
-        axis2_cone_95_deg=sigma["axis2_cone"],
+    return summarise_covariance(
+        "first_order", noise, problem.kind, problem.estimate, likely.covariance.matrix
     )
 
 
@@ -852,8 +835,8 @@ def _report_likelihood(joint: JointResult, likely: JointLikelihood, with_sigma: 
         name = f"location_{k + 1}"
         sigma = None
         if with_sigma and params.location is not None and name in likely.part_covariance.names:
-            block = likely.part_covariance.block(name)
-            sigma = np.sqrt(np.clip(np.sort(np.linalg.eigvalsh(0.5 * (block + block.T)))[::-1], 0.0, None))
+            # its principal 1-sigma, largest first (NaN where the information is singular)
+            sigma = JointUncertainty("first_order", 0.0, likely.part_covariance.block(name)).sigma_mm
         in_parts.append(
             JointInPart(
                 part=part,

@@ -48,6 +48,7 @@ __all__ = [
     "first_order",
     "monte_carlo_poses",
     "sample_uncertainty",
+    "summarise_covariance",
     "CHUNK",
     "systematic_bound",
 ]
@@ -321,14 +322,14 @@ def first_order(
     for p, total in zip(problems, sums):
         if total is None:
             out.append(
-                _summarise(
+                summarise_covariance(
                     "first_order", noise_mm, p.kind, p.estimate, np.full((_n_outputs(p.kind),) * 2, np.nan)
                 )
             )
             continue
         cov, S = total
         cov = cov + S[0] @ S[0].T + S[1] @ S[1].T
-        out.append(_summarise("first_order", noise_mm, p.kind, p.estimate, noise_mm**2 * cov))
+        out.append(summarise_covariance("first_order", noise_mm, p.kind, p.estimate, noise_mm**2 * cov))
     return out
 
 
@@ -420,10 +421,11 @@ def _n_outputs(kind: JointType) -> int:
     return 3 * (kind.has_location + kind.has_axis + kind.has_axis2)
 
 
-def _summarise(
+def summarise_covariance(
     method: str, noise: float, kind: JointType, estimate: JointEstimate, cov: np.ndarray, draws=None
 ):
-    """A JointUncertainty from the covariance of the stacked outputs (location, axis, axis2)."""
+    """A JointUncertainty from the covariance of the stacked outputs (location, axis, axis2: those the
+    type has, 3 rows each, mm and rad); NaN blocks (not computable) give NaN figures."""
     blocks: dict[str, np.ndarray] = {}
     k = 0
     for name, has in (("location", kind.has_location), ("axis", kind.has_axis), ("axis2", kind.has_axis2)):
@@ -518,7 +520,7 @@ def sample_uncertainty(
     values = _outputs(params)
     cov = np.cov(values, rowvar=False)
     shift = None if estimate.location is None else values[:, :3].mean(axis=0) - estimate.location
-    uncertainty = _summarise(
+    uncertainty = summarise_covariance(
         "monte_carlo", context.mark_noise_mm, kind, estimate, np.atleast_2d(cov), draws=len(values)
     )
     return uncertainty, shift
