@@ -1,6 +1,10 @@
 """Regenerate the example data sets shipped in this folder.
 
-    python examples/make_examples.py
+    python examples/make_examples.py [FOLDER]
+
+(FOLDER: where to write the two data sets, default this folder; ``tests/test_example_data.py``
+writes them to a temporary folder and compares them with the shipped ones number by number, since
+the last bits of a floating-point result may differ on another CPU.)
 
 ``pseudo_mcpherson/``: the exact synthetic pseudo-McPherson-like corner of
 ``hardpoints.testing.pseudo_mcpherson`` (9 positions: wheel travel -30/0/+30 mm times rack travel
@@ -17,6 +21,7 @@ and its free stiffnesses multiplied by 0.6-1.5: the nominal model a user starts 
 ``truth.json`` (the true joints).
 """
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +58,7 @@ def truth_of(scene) -> Result:
                 axis=None if true["axis"] is None else np.asarray(true["axis"], dtype=float),
                 residuals_mm=np.full(n, np.nan),
                 trajectory_mm=np.full((n, 3), np.nan),
+                estimator=None,
             )
         )
     return Result(
@@ -78,9 +84,10 @@ def truth_of(scene) -> Result:
     )
 
 
-def main() -> None:
-    folder = HERE / "pseudo_mcpherson"
-    folder.mkdir(exist_ok=True)
+def main(root: Path = HERE) -> None:
+    """Write ``pseudo_mcpherson/`` and ``mcpherson_fit/`` under ``root``."""
+    folder = root / "pseudo_mcpherson"
+    folder.mkdir(parents=True, exist_ok=True)
     scene = pseudo_mcpherson(np.random.default_rng(SEED), noise_mm=NOISE_MM, body_motion=True)
     paths = {name: folder / name for name in ("marks.csv", "mechanism.toml", "truth.json")}
     outputs = check_outputs(paths)
@@ -93,13 +100,13 @@ def main() -> None:
         ]
     )
     assert hp.read_result(paths["truth.json"]).kind == "truth"
-    fit_example()
+    fit_example(root)
 
 
-def fit_example() -> None:
+def fit_example(root: Path = HERE) -> None:
     """``mcpherson_fit/``: marks, loads, a nominal model and the truth (see the module docstring)."""
-    folder = HERE / "mcpherson_fit"
-    folder.mkdir(exist_ok=True)
+    folder = root / "mcpherson_fit"
+    folder.mkdir(parents=True, exist_ok=True)
     simulation = sim.simulate(
         read_model("mcpherson"),
         fz=[1000, 4000, 7000],
@@ -124,4 +131,4 @@ def fit_example() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)

@@ -539,6 +539,7 @@ def test_a_small_hand_made_schema_1_file_and_a_truth_of_schema_1_are_read(tmp_pa
     path.write_text(json.dumps(truth))
     old = read_result(path)
     assert old.kind == "truth" and old.joints[0].extra == element
+    assert old.joints[0].estimator is None  # a truth is not estimated
     assert old.simulation["model"] == "m" and np.isnan(old.simulation["residuals"]["force_N"][1])
 
 

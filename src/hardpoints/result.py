@@ -217,8 +217,9 @@ class JointResult:
         ideal joint.
     axis_systematic_deg : float or None
         The same for the axis of a strut, degrees.
-    estimator : {"closed_form", "maximum_likelihood"}
-        How it was estimated (``identify(estimator=...)``).
+    estimator : {"closed_form", "maximum_likelihood"} or None
+        How it was estimated (``identify(estimator=...)``); None for a truth (a simulation's true
+        joints are not estimated).
     in_part_frames : tuple of JointInPart or None
         Maximum likelihood: the joint in S1's and in S2's own frame.
     model_test : JointModelTest or None
@@ -243,7 +244,7 @@ class JointResult:
     monte_carlo: JointUncertainty | None = None
     systematic_mm: float | None = None
     axis_systematic_deg: float | None = None
-    estimator: str = "closed_form"
+    estimator: str | None = "closed_form"
     in_part_frames: tuple[JointInPart, JointInPart] | None = None
     model_test: JointModelTest | None = None
 

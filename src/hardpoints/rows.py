@@ -98,7 +98,7 @@ def joint_row(joint: Any) -> dict[str, Any]:
         _optional(getattr(joint, "axis_systematic_deg", None)),
         _optional(getattr(joint, "axis_error_95_deg", None)),
         bool(joint.well_determined), [str(note) for note in getattr(joint, "notes", ())],
-        str(getattr(joint, "estimator", "closed_form")),
+        "" if joint.estimator is None else str(joint.estimator),
     ]  # fmt: skip
     return dict(zip((f.name for f in JOINT_FIELDS), values, strict=True))
 

@@ -210,6 +210,16 @@ def test_the_example_truth_validates_and_reads(validator):
     document = json.loads(path.read_text())
     assert _errors(validator, document) == []
     assert document["kind"] == "truth" and len(document["joints"]) == 7
+    assert all(joint["estimator"] is None for joint in document["joints"])  # true joints, not estimated
+
+
+def test_a_truth_without_the_estimator_field_reads_as_not_estimated(tmp_path):
+    document = json.loads((ROOT / "examples" / "pseudo_mcpherson" / "truth.json").read_text())
+    for joint in document["joints"]:
+        del joint["estimator"]  # as written before the field existed
+    path = tmp_path / "truth.json"
+    path.write_text(json.dumps(document))
+    assert [joint.estimator for joint in hp.read_result(path).joints] == [None] * 7
 
 
 # ---------------------------------------------------------------------------------- the cross-check

@@ -84,6 +84,7 @@ def test_the_truth_is_a_result_of_kind_truth(mcpherson):
     assert [(j.type, j.parts) for j in truth.joints] == [
         (j.type, j.parts) for j in mcpherson.mechanism.joints
     ]
+    assert all(j.estimator is None for j in truth.joints)  # true joints, not estimated
     strut = truth.joint("strut")
     assert strut.parts == ("spindle", "chassis") and np.isclose(np.linalg.norm(strut.axis), 1.0)
     assert np.allclose(strut.location, mcpherson.model.hardpoints["top_mount"])

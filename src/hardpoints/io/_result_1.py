@@ -119,6 +119,7 @@ def from_schema_1(data: dict[str, Any], where: str) -> Result:
                 monte_carlo=None
                 if monte_carlo is None
                 else _uncertainty_1(monte_carlo, "monte_carlo", noise, location, axis, axis2),
+                estimator=None if data.get("simulation") is not None else "closed_form",
             )
         )
     uncertain = any(joint.uncertainty is not None for joint in joints)

@@ -405,7 +405,7 @@ class _Encoder:
             "axis_systematic_deg": _number(joint.axis_systematic_deg),
             "error_95_mm": _number(joint.error_95_mm),
             "axis_error_95_deg": _number(joint.axis_error_95_deg),
-            "estimator": str(joint.estimator),
+            "estimator": None if joint.estimator is None else str(joint.estimator),
             "in_part_frames": None
             if joint.in_part_frames is None
             else [
@@ -853,7 +853,7 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
                 monte_carlo=_joint_uncertainty(joint["monte_carlo"], axis, axis2),
                 systematic_mm=_systematic(joint, "systematic_mm", location is not None),
                 axis_systematic_deg=_systematic(joint, "axis_systematic_deg", axis is not None),
-                estimator=joint.get("estimator", "closed_form"),
+                estimator=joint.get("estimator", None if data["kind"] == "truth" else "closed_form"),
                 in_part_frames=_in_part_frames(joint.get("in_part_frames")),
                 model_test=_model_test_from(joint.get("model_test")),
             )

@@ -463,6 +463,7 @@ def _truth(
                 axis2=axis2,
                 residuals_mm=np.full(n, np.nan),
                 trajectory_mm=np.full((n, 3), np.nan),
+                estimator=None,
                 extra={
                     "model_element": located.name,
                     "model_element_type": "bushing" if isinstance(located, Bushing) else located.type,
