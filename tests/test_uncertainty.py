@@ -187,11 +187,16 @@ def test_first_order_and_monte_carlo_agree_within_10_percent(kind):
         assert joint.monte_carlo.axis_sigma_deg == pytest.approx(joint.axis_sigma_deg, rel=0.10)
 
 
+@pytest.mark.parametrize("seed", [0, 8, 9])
 @pytest.mark.parametrize("kind", TYPES)
-def test_a_monte_carlo_draw_without_noise_reproduces_the_nominal(kind):
+def test_a_monte_carlo_draw_without_noise_reproduces_the_nominal(kind, seed):
     # The nominal estimate and the Monte Carlo draws go through one solver: a draw of the same
-    # data (no noise) lands on the nominal.
-    measurement, mechanism, _ = two_part_scene(kind, np.random.default_rng(9), noise_mm=NOISE)
+    # data (no noise), started at the nominal, lands on it. The solvers stop when a step lowers
+    # the cost by less than 1e-15 of it, so along a weakly determined direction (the sphere-on-line
+    # types' centre along the line) they stop within about sqrt(1e-15 x dof) ~ 2e-7 of the
+    # estimate's own 1-sigma from the minimum, not at its last bit: a draw may move that far, a
+    # thousandth of the Monte Carlo's sampling error and far below its noise.
+    measurement, mechanism, _ = two_part_scene(kind, np.random.default_rng(seed), noise_mm=NOISE)
     spec, parts = mechanism.joints[0], mechanism.parts
     fit = fit_part_poses(measurement, parts, [])
     motion, context = joint_problem(spec, measurement, fit, parts, NOISE)
@@ -199,7 +204,14 @@ def test_a_monte_carlo_draw_without_noise_reproduces_the_nominal(kind):
     nominal = kind_.estimate(motion, context).params
     twice = np.repeat(motion.R_1_2[None], 2, axis=0), np.repeat(motion.t_1_2[None], 2, axis=0)
     again = kind_.solve(*twice, context, start=nominal)
-    assert np.abs(_outputs(again) - _outputs(nominal)).max() < 1e-12
+    joint = hp.identify(measurement, mechanism, noise_mm=NOISE).joints[0]
+    if nominal.location is not None:
+        sigma_mm = np.sqrt(np.linalg.eigvalsh(joint.covariance_mm2).max())
+        assert np.abs(again.location - nominal.location).max() <= 1e-6 * sigma_mm
+    for name in ("axis", "axis2"):
+        if getattr(nominal, name) is not None:
+            turned = np.linalg.norm(getattr(again, name) - getattr(nominal, name), axis=-1)
+            assert turned.max() <= 1e-6 * np.radians(joint.axis_sigma_deg)
 
 
 def test_uncertainty_can_be_left_out_and_the_result_says_so():
