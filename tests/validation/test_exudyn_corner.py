@@ -11,9 +11,9 @@ but ``""``, ``0`` or ``false``) they fail instead: CI must not pass without the 
 
 from __future__ import annotations
 
-import functools
 import importlib.util
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,21 +23,16 @@ from exudyn_corner import (
     grid_load_cases,
     measurement_of,
     mechanism,
-    noisy,
     paper_load_cases,
     simulate_corner,
 )
+from figures import figures_agree
+from independent_engine import DRAWS, NOISE_MM, SEED, inside_ellipsoid, noise_draws, table
+from independent_engine import angle_deg as _angle_deg
 
 import hardpoints as hp
 
-#: Noise draws per estimator: the whole file runs in about 25 s on one core (measured).
-DRAWS = 300
-
-#: CMM noise, 1-sigma per coordinate (mm).
-NOISE_MM = 0.02
-
-#: chi-square 95% quantiles, 3 degrees of freedom (a location).
-CHI2_3_95 = 7.814727903251178
+ROOT = Path(__file__).resolve().parents[2]
 
 #: Rounding of a coordinate near 1 m (mm): a few units of the last place of 1000 mm.
 ROUNDING_MM = 1e-12
@@ -56,10 +51,6 @@ def exudyn_installed() -> None:
         if in_ci():
             pytest.fail(f"{reason}; CI is set, so hardpoints must be checked against it", pytrace=False)
         pytest.skip(f"{reason}; hardpoints was not checked against an independent engine")
-
-
-def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.degrees(np.arccos(min(1.0, abs(float(a @ b)) / np.linalg.norm(a) / np.linalg.norm(b)))))
 
 
 # ------------------------------------------------------------------------------ the engine itself
@@ -128,37 +119,16 @@ def test_ideal_joints_are_found_without_noise(estimator, cases):
 
 
 # ------------------------------------------------------------------------------ CMM noise
-@functools.lru_cache(maxsize=2)
 def _draws(estimator: str) -> dict[str, dict[str, np.ndarray]]:
     """Per joint over DRAWS noise draws (0.02 mm, the paper's 9 load cases, the noise estimated
-    from the pose fits as a user would): error (D, 3), covariance (D, 3, 3), axis angle and cone
-    (D,), error_95_mm (D,) and axis_error_95_deg (D,)."""
-    corner = simulate_corner(paper_load_cases())
-    ref = corner.reference_index
-    joints = IDEAL_JOINTS if estimator == "maximum_likelihood" else tuple(JOINTS)
-    mech = mechanism(joints)
-    rng = np.random.default_rng(20270)
-    rows: dict[str, dict[str, list]] = {name: {} for name in joints}
-    for _ in range(DRAWS):
-        result = hp.identify(
-            measurement_of(corner, noisy(corner.points, NOISE_MM, rng)), mech, estimator=estimator
-        )
-        for joint in result.joints:
-            truth, row = corner.truth[joint.name], rows[joint.name]
-            row.setdefault("error", []).append(joint.location - truth.location[ref])
-            row.setdefault("covariance", []).append(joint.covariance_mm2)
-            row.setdefault("error_95", []).append(joint.error_95_mm)
-            if truth.axis is not None:
-                row.setdefault("angle", []).append(_angle_deg(joint.axis, truth.axis[ref]))
-                row.setdefault("cone", []).append(joint.uncertainty.axis_cone_95_deg)
-                row.setdefault("axis_error_95", []).append(joint.axis_error_95_deg)
-    return {name: {k: np.array(v, float) for k, v in row.items()} for name, row in rows.items()}
+    from the pose fits as a user would): the errors, covariances and bounds (shared with the
+    table of docs/validation.md, computed once per process)."""
+    return noise_draws(estimator, DRAWS, SEED)
 
 
 def _inside(row: dict[str, np.ndarray]) -> np.ndarray:
     """(D,) bool: the truth inside the draw's 95% ellipsoid."""
-    e = row["error"]
-    return np.einsum("di,di->d", e, np.linalg.solve(row["covariance"], e[..., None])[..., 0]) <= CHI2_3_95
+    return inside_ellipsoid(row)
 
 
 @pytest.mark.parametrize("estimator", ["closed_form", "maximum_likelihood"])
@@ -242,3 +212,19 @@ def test_strut_axis_lies_within_its_bound_with_a_soft_top_mount(cases):
     ref = corner.reference_index
     strut = hp.identify(measurement_of(corner), mechanism(["strut"]), noise_mm=NOISE_MM).joint("strut")
     assert _angle_deg(strut.axis, corner.truth["strut"].axis[ref]) <= strut.axis_error_95_deg
+
+
+# ------------------------------------------------------------------------------ the docs
+def test_docs_quote_the_table_as_printed():
+    """docs/validation.md shows the table ``python validation/independent_engine.py`` prints.
+
+    Tolerances: an error below 1e-9 mm (1e-9 degree) is rounding, whatever its digits; a coverage
+    is a count of draws, compared within its binomial sampling error (``figures.count_tolerance``);
+    the other figures (RMSE, sigma, bounds: fixed seeds, so the same draws on every machine) to
+    1e-4 relative, the solvers' stopping tolerances."""
+    text = (ROOT / "docs" / "validation.md").read_text(encoding="utf-8")
+    block = text.split("```text\n", 1)[1].split("```", 1)[0].rstrip("\n").splitlines()
+    printed = table().splitlines()
+    assert len(block) == len(printed)
+    for shown, line in zip(block, printed, strict=True):
+        assert figures_agree(shown, line, rtol=1e-4, atol=1e-9, percent_of=DRAWS), f"\n{shown}\n{line}"
