@@ -1,0 +1,230 @@
+"""hardpoints against an independent engine: the pseudo-McPherson corner solved by Exudyn.
+
+The data come from ``validation/exudyn_corner.py``: Exudyn's bodies, joints, bushings and static
+solver, with nothing of hardpoints' simulator but the design numbers. The truth is read from
+Exudyn's joint markers carried by its solved poses.
+
+Needs Exudyn (``pip install exudyn``, in the ``test`` extra). Where it is missing the tests are
+skipped with a message saying so; but when the environment variable ``CI`` is set (to anything
+but ``""``, ``0`` or ``false``) they fail instead: CI must not pass without the independent check.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from exudyn_corner import (
+    IDEAL_JOINTS,
+    JOINTS,
+    grid_load_cases,
+    measurement_of,
+    mechanism,
+    paper_load_cases,
+    simulate_corner,
+)
+from figures import figures_agree
+from independent_engine import DRAWS, NOISE_MM, SEED, inside_ellipsoid, noise_draws, table
+from independent_engine import angle_deg as _angle_deg
+
+import hardpoints as hp
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: Rounding of a coordinate near 1 m (mm): a few units of the last place of 1000 mm.
+ROUNDING_MM = 1e-12
+
+
+def in_ci() -> bool:
+    """True when the environment variable CI is set (to anything but "", "0" or "false")."""
+    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false")
+
+
+@pytest.fixture(autouse=True)
+def exudyn_installed() -> None:
+    """Skip without Exudyn; fail instead under CI, where it must be installed."""
+    if importlib.util.find_spec("exudyn") is None:
+        reason = "Exudyn is not installed (pip install exudyn)"
+        if in_ci():
+            pytest.fail(f"{reason}; CI is set, so hardpoints must be checked against it", pytrace=False)
+        pytest.skip(f"{reason}; hardpoints was not checked against an independent engine")
+
+
+# ------------------------------------------------------------------------------ the engine itself
+@pytest.mark.parametrize("cases", [paper_load_cases, grid_load_cases])
+def test_exudyn_parts_are_rigid(cases):
+    """Every distance between two marks of a part is the same in every load case (Exudyn's Euler
+    parameters stay normalised to its Newton tolerance; the design gives the distances)."""
+    corner = simulate_corner(cases())
+    distance = np.linalg.norm(corner.points[:, :, :, None] - corner.points[:, :, None, :], axis=-1)
+    assert np.abs(distance - distance[corner.reference_index]).max() < 1e-9
+
+
+@pytest.mark.parametrize("cases", [paper_load_cases, grid_load_cases])
+def test_exudyn_joints_hold(cases):
+    """Each ball's centre is the same point in both its bodies, the rack's ball stays on the
+    rack's line and moves along it by the rack travel, and the rods slide along the strut axis."""
+    corner = simulate_corner(cases())
+    assert corner.constraint_violation_mm < 1e-9
+    for name in ("ball_front", "ball_rear", "tie_rod_outer", "tie_rod_inner"):
+        truth = corner.truth[name]
+        assert np.abs(truth.location - truth.other).max() < 1e-9
+    inner = corner.truth["tie_rod_inner"].location
+    design = np.array([-150.0, 335.0, 255.0])  # tie_rod_inner of mcpherson.toml
+    np.testing.assert_allclose(inner - design, np.outer(corner.loads[:, 1], [0.0, 1.0, 0.0]), atol=1e-9)
+
+
+def test_exudyn_loads_move_the_corner():
+    """The corner really moves: the wheel rises with the tyre force, the rack steers the spindle,
+    and the bushings deflect (their two centres apart) in proportion to their compliance."""
+    corner = simulate_corner(paper_load_cases())
+    marks = corner.points[:, corner.parts.index("spindle")]
+    fz, _ = corner.loads.T
+    spindle = marks.mean(axis=1)
+    assert spindle[fz == 7000, 2].mean() - spindle[fz == 1000, 2].mean() > 150  # mm, about 30 N/mm
+    across = marks[:, 0] - marks[:, 3]  # S1 - S4, mostly along X: its heading is the steer angle
+    heading = np.degrees(np.arctan2(across[:, 1], across[:, 0]))
+    assert np.ptp(heading[fz == 4000]) > 15  # degrees over the rack's +-40 mm
+    gap = {n: np.linalg.norm(corner.truth[n].location - corner.truth[n].other, axis=1).max() for n in JOINTS}
+    assert 0.1 < gap["bushing_rear"] < gap["bushing_front"]  # B compliant, A stiff
+
+
+# ------------------------------------------------------------------------------ noise-free
+@pytest.mark.parametrize("estimator", ["closed_form", "maximum_likelihood"])
+@pytest.mark.parametrize("cases", [paper_load_cases, grid_load_cases])
+def test_ideal_joints_are_found_without_noise(estimator, cases):
+    """Every ideal joint at Exudyn's truth, within the data's error times the estimate's gain.
+
+    Tolerance: Exudyn leaves its joints violated by ``v`` (under 1e-12 mm) and the coordinates
+    carry rounding ``ROUNDING_MM``; an error ``e`` of the marks moves a joint by at most its gain,
+    its 1-sigma per unit of mark noise (the first-order sigma at ``noise_mm=1``), times ``|e|``
+    (and an axis by its angular sigma at ``noise_mm=1``, in rad).
+    Allowed: 100 x gain x (v + rounding), a few 1e-9 mm for the tie-rod inner joint (gain 150)."""
+    corner = simulate_corner(cases())
+    ref = corner.reference_index
+    measurement = measurement_of(corner)
+    result = hp.identify(measurement, mechanism(IDEAL_JOINTS), estimator=estimator, noise_mm=1.0)
+    for joint in result.joints:
+        gain = float(joint.sigma_mm[0])
+        tolerance = 100 * gain * (corner.constraint_violation_mm + ROUNDING_MM)
+        truth = corner.truth[joint.name]
+        assert np.linalg.norm(joint.location - truth.location[ref]) < tolerance, joint.name
+        if truth.axis is not None:
+            axis_gain = np.radians(joint.axis_sigma_deg)  # rad per mm of mark noise
+            axis_tolerance = 100 * axis_gain * (corner.constraint_violation_mm + ROUNDING_MM)
+            assert np.radians(_angle_deg(joint.axis, truth.axis[ref])) < axis_tolerance, joint.name
+
+
+# ------------------------------------------------------------------------------ CMM noise
+def _draws(estimator: str) -> dict[str, dict[str, np.ndarray]]:
+    """Per joint over DRAWS noise draws (0.02 mm, the paper's 9 load cases, the noise estimated
+    from the pose fits as a user would): the errors, covariances and bounds (shared with the
+    table of docs/validation.md, computed once per process)."""
+    return noise_draws(estimator, DRAWS, SEED)
+
+
+def _inside(row: dict[str, np.ndarray]) -> np.ndarray:
+    """(D,) bool: the truth inside the draw's 95% ellipsoid."""
+    return inside_ellipsoid(row)
+
+
+@pytest.mark.parametrize("estimator", ["closed_form", "maximum_likelihood"])
+@pytest.mark.parametrize("name", IDEAL_JOINTS)
+def test_95_percent_regions_of_ideal_joints_cover_exudyns_truth(estimator, name):
+    """The 95% ellipsoid (and, for the rack joint, the 95% cone of the rack axis) holds Exudyn's
+    truth in a share of the draws that a binomial test cannot tell from 95% at 1e-3 (for 300
+    draws: 272 to 295)."""
+    from scipy.stats import binomtest
+
+    row = _draws(estimator)[name]
+    inside = int(_inside(row).sum())
+    assert binomtest(inside, DRAWS, 0.95).pvalue > 1e-3, f"{name}: {inside} of {DRAWS}"
+    if "angle" in row:
+        inside = int((row["angle"] <= row["cone"]).sum())
+        assert binomtest(inside, DRAWS, 0.95).pvalue > 1e-3, f"{name} axis: {inside} of {DRAWS}"
+
+
+@pytest.mark.parametrize("name", IDEAL_JOINTS)
+def test_maximum_likelihood_error_is_its_cramer_rao_bound(name):
+    """Over the draws the ML's RMSE is its predicted sigma, ``sqrt(mean tr C)``.
+
+    For an efficient estimator the squared error ``|e|^2`` has mean ``tr C`` and variance
+    ``2 tr(C^2)``: the RMSE over N draws is off its bound by a relative standard deviation of about
+    ``sqrt(tr(C^2) / (2 N)) / tr(C)``, 0.041 at N = 300 for the tie-rod inner joint (whose C is
+    one long axis), 0.024 for an isotropic C. Allowed: 4 of those (a false alarm 6e-5 per joint)."""
+    row = _draws("maximum_likelihood")[name]
+    cov = row["covariance"].mean(axis=0)
+    rmse = np.sqrt(np.mean(np.sum(row["error"] ** 2, axis=1)))
+    predicted = np.sqrt(np.trace(cov))
+    relative_sd = np.sqrt(np.trace(cov @ cov) / (2 * DRAWS)) / np.trace(cov)
+    assert abs(rmse / predicted - 1.0) <= 4 * relative_sd, f"RMSE {rmse:.4g} vs {predicted:.4g} mm"
+
+
+# ------------------------------------------------------------------------------ elastic joints
+@pytest.mark.parametrize("name", ["bushing_front", "bushing_rear", "strut"])
+def test_elastic_joint_error_is_model_error_and_its_bound_says_so(name):
+    """A bushing centre, or the strut's top mount, is off Exudyn's truth by more than the noise can
+    explain (the noise-only 95% ellipsoid misses the truth in most draws: the error is model
+    error), and the result says so: the truth lies within its own ``error_95_mm`` (which adds the
+    model-error bound ``systematic_mm``) in at least 90% of the draws, the level its factor was
+    calibrated to, beyond binomial doubt at 1e-3 (for 300 draws: 257 or more)."""
+    from scipy.stats import binomtest
+
+    row = _draws("closed_form")[name]
+    error = np.linalg.norm(row["error"], axis=1)
+    assert _inside(row).mean() < 0.8
+    inside = int((error <= row["error_95"]).sum())
+    assert binomtest(inside, DRAWS, 0.90, alternative="less").pvalue > 1e-3, f"{inside} of {DRAWS}"
+    if "angle" in row:
+        inside = int((row["angle"] <= row["axis_error_95"]).sum())
+        assert binomtest(inside, DRAWS, 0.90, alternative="less").pvalue > 1e-3, f"axis: {inside} of {DRAWS}"
+
+
+@pytest.mark.parametrize("scale", [0.3, 1.0, 3.0])
+@pytest.mark.parametrize("cases", [paper_load_cases, grid_load_cases])
+def test_elastic_joints_lie_within_their_bound_without_noise(scale, cases):
+    """With every bushing (and the top mount) 0.3 to 3 times as stiff, noise-free, each elastic
+    location is within its ``error_95_mm`` of Exudyn's truth, and is flagged as elastic in its
+    notes. (The strut axis at 0.3x is not: see the next test.)"""
+    corner = simulate_corner(cases(), bushing_scale=scale)
+    ref = corner.reference_index
+    result = hp.identify(measurement_of(corner), mechanism(), noise_mm=NOISE_MM)
+    for name in ("bushing_front", "bushing_rear", "strut"):
+        joint = result.joint(name)
+        assert np.linalg.norm(joint.location - corner.truth[name].location[ref]) <= joint.error_95_mm, name
+        assert any("elastic" in note for note in joint.notes), name
+    strut = result.joint("strut")
+    if scale >= 1.0:
+        assert _angle_deg(strut.axis, corner.truth["strut"].axis[ref]) <= strut.axis_error_95_deg
+
+
+@pytest.mark.xfail(strict=True, reason="finding: the strut axis bound does not hold for a soft top mount")
+@pytest.mark.parametrize("cases", [paper_load_cases, grid_load_cases])
+def test_strut_axis_lies_within_its_bound_with_a_soft_top_mount(cases):
+    """With the top mount (and the bushings) at 0.3x, noise-free, the strut axis is 0.36 degree off
+    Exudyn's truth beside an ``axis_error_95_deg`` of 0.31 degree: the bound, calibrated on
+    hardpoints' own simulator, is short here. Strict: when the bound is fixed this test passes and
+    the mark must go."""
+    corner = simulate_corner(cases(), bushing_scale=0.3)
+    ref = corner.reference_index
+    strut = hp.identify(measurement_of(corner), mechanism(["strut"]), noise_mm=NOISE_MM).joint("strut")
+    assert _angle_deg(strut.axis, corner.truth["strut"].axis[ref]) <= strut.axis_error_95_deg
+
+
+# ------------------------------------------------------------------------------ the docs
+def test_docs_quote_the_table_as_printed():
+    """docs/validation.md shows the table ``python validation/independent_engine.py`` prints.
+
+    Tolerances: an error below 1e-9 mm (1e-9 degree) is rounding, whatever its digits; a coverage
+    is a count of draws, compared within its binomial sampling error (``figures.count_tolerance``);
+    the other figures (RMSE, sigma, bounds: fixed seeds, so the same draws on every machine) to
+    1e-4 relative, the solvers' stopping tolerances."""
+    text = (ROOT / "docs" / "validation.md").read_text(encoding="utf-8")
+    block = text.split("```text\n", 1)[1].split("```", 1)[0].rstrip("\n").splitlines()
+    printed = table().splitlines()
+    assert len(block) == len(printed)
+    for shown, line in zip(block, printed, strict=True):
+        assert figures_agree(shown, line, rtol=1e-4, atol=1e-9, percent_of=DRAWS), f"\n{shown}\n{line}"
