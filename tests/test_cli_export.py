@@ -45,7 +45,7 @@ def test_export_writes_the_file_and_the_warnings(cli, corner, tmp_path):
     )
     warnings = [line for line in run.stderr.splitlines() if line]
     assert warnings and all(line.startswith("hardpoints: warning: ") for line in warnings)
-    assert any("Spindle/Mass" in line for line in warnings)
+    assert any("spindle.mass_kg" in line and "placeholders" in line for line in warnings)
 
 
 def test_export_to_standard_output(cli, corner):

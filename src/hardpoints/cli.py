@@ -611,16 +611,20 @@ def fit_command(
 
 @app.command("export", epilog=EXIT_CODES_HELP)
 def export_command(
-    result_path: Annotated[Path, typer.Argument(help="A result.json (schema hardpoints.result/2, or /1).")],
+    result_path: Annotated[
+        Path | None, typer.Argument(help="A result.json (schema hardpoints.result/2, or /1).")
+    ] = None,
     format: Annotated[
-        str,
+        str | None,
         typer.Option(
             "--format",
             help="adams (Adams/Car hardpoint table, TeimOrbit, mm), chrono (Chrono::Vehicle suspension JSON, "
-            "m) or open-kinematics (corner geometry YAML, mm).",
+            "SI units) or open-kinematics (corner geometry YAML, mm).",
         ),
-    ],
-    output: Annotated[str, typer.Option("--output", "-o", help="The file to write; '-': standard output.")],
+    ] = None,
+    output: Annotated[
+        str | None, typer.Option("--output", "-o", help="The file to write; '-': standard output.")
+    ] = None,
     mechanism: Annotated[
         Path | None,
         typer.Option(
@@ -640,14 +644,40 @@ def export_command(
             help="A fit.json of the same mechanism: its bushing stiffnesses go to Chrono's Bushing Data.",
         ),
     ] = None,
+    vehicle: Annotated[
+        Path | None,
+        typer.Option(
+            "--vehicle",
+            help="A vehicle file (TOML, mm/kg/N/s): the masses, inertias, spring, damper, tyre the marks "
+            "cannot give; without it, named placeholders of a generic passenger car.",
+        ),
+    ] = None,
+    vehicle_template: Annotated[
+        Path | None,
+        typer.Option(
+            "--vehicle-template", help="Write a vehicle file to fill in (every placeholder), and stop."
+        ),
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Do not say what was written.")] = False,
 ) -> None:
     """Write the hardpoints of RESULT_PATH for Adams/Car, Chrono::Vehicle or open-kinematics, in the
     result's frame (X forward, Y left, Z up), left side (docs/export.md). Every value the format needs
     and the result cannot give is named in a warning."""
     from . import io
-    from .io.export import FORMATS
+    from .io.export import FORMATS, read_vehicle
+    from .io.export import vehicle_template as template_text
 
+    if vehicle_template is not None:
+        try:
+            written = io.check_outputs({"--vehicle-template": str(vehicle_template)}, {}, stdout=())
+            io.write_outputs([(written["--vehicle-template"], template_text())])
+        except HardpointsError as error:
+            _fail(error)
+        if not quiet:
+            print(f"wrote {vehicle_template}: a vehicle file to fill in (hardpoints export --vehicle)")
+        return
+    if result_path is None or format is None or output is None:
+        raise typer.BadParameter("give RESULT_PATH, --format and --output (or --vehicle-template FILE)")
     if format not in FORMATS:
         raise typer.BadParameter(f"{format!r}: expected one of {', '.join(FORMATS)}", param_hint="'--format'")
     if side is not None and side not in ("left", "right"):
@@ -660,13 +690,15 @@ def export_command(
                 "its sidecar": io.sidecar_path(result_path),
                 "the mechanism file": mechanism,
                 "the fit file": fit,
+                "the vehicle file": vehicle,
             },
             stdout=("--output",),
         )
         result = io.read_result(result_path)
         mech = io.read_mechanism(mechanism) if mechanism is not None else None
         fitted = io.read_fit(fit) if fit is not None else None
-        text, warnings = io.export_text(result, format, mech, side=side, fit=fitted)
+        data = read_vehicle(vehicle)
+        text, warnings = io.export_text(result, format, mech, side=side, fit=fitted, vehicle=data)
         io.write_outputs([(outputs["--output"], text)])
     except HardpointsError as error:
         _fail(error)

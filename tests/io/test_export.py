@@ -41,7 +41,7 @@ _DW_BODY = {
     "Radius": None,
 }
 CHRONO_MACPHERSON = {
-    "Name": None, "Type": None, "Template": None, "Camber Angle (deg)": None, "Toe Angle (deg)": None,
+    "Name": None, "Type": None, "Template": None,
     "Spindle": _SPINDLE,
     "Upright": {"Mass": None, "COM": None, "Inertia": None, "Radius": None},
     "Control Arm": {"Mass": None, "COM": None, "Inertia": None, "Radius": None, **_ARM_LOCATIONS},
@@ -54,7 +54,7 @@ CHRONO_MACPHERSON = {
     "Axle": {"Inertia": None},
 }  # fmt: skip
 CHRONO_DOUBLE_WISHBONE = {
-    "Name": None, "Type": None, "Template": None, "Camber Angle (deg)": None, "Toe Angle (deg)": None,
+    "Name": None, "Type": None, "Template": None,
     "Spindle": _SPINDLE,
     "Upright": _DW_BODY,
     "Upper Control Arm": {**_DW_BODY, **_ARM_LOCATIONS},
@@ -244,14 +244,11 @@ def test_a_joint_without_a_location_is_named_and_not_written(mcpherson):
     )
     assert any("'bushing_A'" in w and "not a number" in w for w in warnings)
     assert any("'tie_rod_outer'" in w and "no location" in w for w in warnings)
-    data = json.loads(export_text(broken, "chrono")[0])
-    assert data["Control Arm"]["Location Chassis Back"] is None and data["Tierod"]["Location Upright"] is None
-    assert {"Control Arm/Location Chassis Back", "Tierod/Location Upright"} <= set(
-        data["_hardpoints_placeholders"]
-    )
-    geometry = simple_yaml(export_text(broken, "open-kinematics")[0])
-    assert geometry["hardpoints"]["lower_wishbone_inboard_rear"] is None
-    assert geometry["hardpoints"]["trackrod_outboard"] is None
+    # Chrono and open-kinematics read a number at every point: no file rather than a null
+    with pytest.raises(InputError, match=r"chrono: .*(hpl_lca_rear|hpl_tierod_outer) .*no location"):
+        export_text(broken, "chrono")
+    with pytest.raises(InputError, match=r"open-kinematics: .*(hpl_lca_rear|hpl_tierod_outer) .*no location"):
+        export_text(broken, "open-kinematics")
 
 
 def test_a_right_hand_corner_is_written_as_the_left(mcpherson):
@@ -277,6 +274,7 @@ def test_chrono_macpherson_has_the_templates_members_in_metres(mcpherson):
     data = json.loads(text)
     assert key_tree(data) == CHRONO_MACPHERSON
     assert data["Type"] == "Suspension" and data["Template"] == "MacPhersonStrut"
+    assert nulls(data) == []
 
     def m(joint):
         return result.joint(joint).location / 1000.0
@@ -284,28 +282,80 @@ def test_chrono_macpherson_has_the_templates_members_in_metres(mcpherson):
     arm = data["Control Arm"]
     np.testing.assert_allclose(arm["Location Chassis Front"], m("bushing_B"), rtol=0, atol=1e-9)
     np.testing.assert_allclose(arm["Location Chassis Back"], m("bushing_A"), rtol=0, atol=1e-9)
-    ball = 0.5 * (m("front_ball") + m("rear_ball"))  # one lower arm for two: the midpoint, said in a warning
-    np.testing.assert_allclose(arm["Location Upright"], ball, rtol=0, atol=1e-9)
-    assert any("midpoint" in w and "Control Arm/Location Upright" in w for w in warnings)
+    # two lower links: the identified steer axis at the mean height of their ball joints
+    p, u = (np.asarray(result.suspension[k]) for k in ("steer_axis_point_mm", "steer_axis_direction"))
+    height = 0.5 * (result.joint("front_ball").location[2] + result.joint("rear_ball").location[2])
+    ball = (p + u * (height - p[2]) / u[2]) / 1000.0
+    np.testing.assert_allclose(arm["Location Upright"], ball, rtol=0, atol=1e-12)
+    assert any("Control Arm/Location Upright is the identified steer axis" in w for w in warnings)
     np.testing.assert_allclose(data["Tierod"]["Location Chassis"], m("tie_rod_inner"), rtol=0, atol=1e-9)
     np.testing.assert_allclose(data["Tierod"]["Location Upright"], m("tie_rod_outer"), rtol=0, atol=1e-9)
-    top, axis = m("strut"), result.joint("strut").axis
+    # the strut's top: the top mount moved horizontally onto the steer axis at its own height
+    z = result.joint("strut").location[2]
+    top, axis = (p + u * (z - p[2]) / u[2]) / 1000.0, result.joint("strut").axis
     for element in ("Spring", "Shock"):
-        np.testing.assert_allclose(data[element]["Location Chassis"], top, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(data[element]["Location Chassis"], top, rtol=0, atol=1e-12)
         low = np.array(data[element]["Location Upright"])
         offset = low - top
         assert np.linalg.norm(offset - np.dot(offset, axis) * axis) < 1e-12  # on the strut axis
         assert abs(np.dot(ball - low, axis)) < 1e-12  # where it passes nearest the ball joint
-    assert sorted(nulls(data)) == sorted(data["_hardpoints_placeholders"])
-    assert "Spindle/Mass" in data["_hardpoints_placeholders"]
-    assert any("Spindle/Mass" in w and "null" in w for w in warnings)
+    assert any("hpl_top_mount moved" in w and "onto the identified steer axis" in w for w in warnings)
+    # the spindle's centre of mass is the [suspension] wheel centre; the rest placeholders, in SI
+    np.testing.assert_allclose(
+        data["Spindle"]["COM"], np.array(result.suspension["wheel_centre_mm"]) / 1000.0
+    )
+    assert data["Spring"]["Spring Coefficient"] == pytest.approx(369149.0)  # Chrono's generic, N/m
+    assert data["Spring"]["Free Length"] == pytest.approx(np.linalg.norm(top - low))  # installed, no preload
+    assert "spindle.mass_kg" in data["_hardpoints_placeholders"]
+    assert any("spindle.mass_kg" in w and "placeholders of a generic passenger car" in w for w in warnings)
+    assert "Camber Angle (deg)" not in data and "Toe Angle (deg)" not in data  # optional: left out
+
+
+def test_chrono_values_from_a_vehicle_file_are_converted_to_si(mcpherson, tmp_path):
+    from hardpoints.io.export import read_vehicle
+
+    _, result = mcpherson
+    path = tmp_path / "vehicle.toml"
+    path.write_text(
+        "[spindle]\nmass_kg = 3.5\ninertia_kg_mm2 = [1000.0, 2000.0, 3000.0]\n"
+        "[spring]\nrate_n_per_mm = 25.0\nfree_length_mm = 410.0\n[shock]\ndamping_n_s_per_mm = 2.5\n"
+    )
+    data, warnings = export_text(result, "chrono", vehicle=read_vehicle(path))
+    data = json.loads(data)
+    assert data["Spindle"]["Mass"] == 3.5
+    np.testing.assert_allclose(data["Spindle"]["Inertia"], [1e-3, 2e-3, 3e-3], rtol=1e-12)  # kg*m^2
+    assert data["Spring"]["Spring Coefficient"] == pytest.approx(25000.0, rel=1e-12)  # N/m
+    assert data["Spring"]["Free Length"] == pytest.approx(0.41, rel=1e-12)  # m
+    assert data["Shock"]["Damping Coefficient"] == pytest.approx(2500.0, rel=1e-12)  # N*s/m
+    assert "spindle.mass_kg" not in data["_hardpoints_placeholders"]
+    assert "upright.mass_kg" in data["_hardpoints_placeholders"]
+    path.write_text("[spindle]\nmass = 3.5\n")
+    with pytest.raises(InputError, match=r"vehicle.toml: \[spindle\] mass: not a key of a vehicle file"):
+        read_vehicle(path)
+    path.write_text("[spindle]\ninertia_kg_mm2 = [1.0, 2.0]\n")
+    with pytest.raises(
+        InputError, match=r"inertia_kg_mm2 = \[1.0, 2.0\]: expected a list of 3 finite numbers"
+    ):
+        read_vehicle(path)
+
+
+def test_the_vehicle_template_reads_back_to_the_placeholders():
+    from hardpoints.io.export import read_vehicle, vehicle_template
+    from hardpoints.io.export.vehicle import VEHICLE_KEYS
+
+    data = tomllib.loads(vehicle_template())
+    given = {k.path: k.placeholder for k in VEHICLE_KEYS if k.placeholder is not None}
+    read = {f"{section}.{name}": value for section, table in data.items() for name, value in table.items()}
+    assert read == {k: list(v) if isinstance(v, tuple) else v for k, v in given.items()}
+    assert read_vehicle(None).values == {}
 
 
 def test_chrono_double_wishbone_puts_the_pivots_on_the_true_axes(wishbone):
     simulation, result = wishbone
-    text, warnings = export_text(result, "chrono")
+    text, warnings = export_text(result, "chrono", vehicle=_wheel_only())
     data = json.loads(text)
     assert key_tree(data) == CHRONO_DOUBLE_WISHBONE and data["Template"] == "DoubleWishbone"
+    assert nulls(data) == []
     truth = simulation.model.hardpoints
     for arm, prefix in (("Upper Control Arm", "upper"), ("Lower Control Arm", "lower")):
         front = np.array(data[arm]["Location Chassis Front"]) * 1000.0
@@ -320,11 +370,17 @@ def test_chrono_double_wishbone_puts_the_pivots_on_the_true_axes(wishbone):
             assert np.linalg.norm((p - b) - np.dot(p - b, u) * u) < 1e-6
         assert np.linalg.norm(front - back) == pytest.approx(200.0, abs=1e-9) and front[0] > back[0]
         np.testing.assert_allclose(0.5 * (front + back), result.joint(f"{prefix}_pivot").location, atol=1e-9)
-    assert (
-        data["Spring"]["Location Chassis"] is None
-        and "Spring/Location Chassis" in data["_hardpoints_placeholders"]
-    )
+    assert "spring.chassis_mm" in data["_hardpoints_placeholders"]
     assert any("pivot axis" in w for w in warnings)
+    with pytest.raises(InputError, match="chrono: Spindle/COM: the wheel centre is not known"):
+        export_text(result, "chrono")
+
+
+def _wheel_only():
+    """Vehicle data giving only the wheel (the double-wishbone model has no [suspension] table)."""
+    from hardpoints.io.export import VehicleData
+
+    return VehicleData({"wheel.centre_mm": (0.0, 780.0, 300.0), "wheel.spin_axis": (0.0, 1.0, 0.0)})
 
 
 def test_chrono_needs_a_strut_or_an_upper_arm(wishbone):
@@ -337,43 +393,49 @@ def test_chrono_needs_a_strut_or_an_upper_arm(wishbone):
 
 # ------------------------------------------------------------------------- open-kinematics
 def test_open_kinematics_geometry_in_mm(mcpherson, wishbone):
+    import yaml  # an independent YAML reader (a test dependency)
+
     _, result = mcpherson
     text, warnings = export_text(result, "open-kinematics")
-    data = simple_yaml(text)
+    data = yaml.safe_load(text)
     assert (data["type"], data["units"], data["side"], data["name"]) == (
         "macpherson",
-        "MILLIMETERS",
+        "millimeters",
         "left",
         "mcpherson",
     )
-    points = data["hardpoints"]
+    points = {k: np.array([v["x"], v["y"], v["z"]]) for k, v in data["hardpoints"].items()}
     expected = {
         "lower_wishbone_inboard_front": "bushing_B",
         "lower_wishbone_inboard_rear": "bushing_A",
-        "strut_top": "strut",
         "trackrod_inboard": "tie_rod_inner",
         "trackrod_outboard": "tie_rod_outer",
     }
     for name, joint in expected.items():
         np.testing.assert_allclose(points[name], result.joint(joint).location, rtol=0, atol=1e-9)
-    ball = 0.5 * (result.joint("front_ball").location + result.joint("rear_ball").location)
-    np.testing.assert_allclose(points["lower_wishbone_outboard"], ball, rtol=0, atol=1e-9)
-    for name in ("strut_bottom", "axle_inboard", "axle_outboard"):
-        assert points[name] is None
-        assert any(f"{name} is null" in w for w in warnings)
-    import yaml  # a second, independent YAML reader (a test dependency)
-
-    loaded = yaml.safe_load(text)
-    assert loaded["hardpoints"]["strut_top"] == dict(zip("xyz", points["strut_top"].tolist(), strict=True))
+    ball, top = points["lower_wishbone_outboard"], points["strut_top"]
+    np.testing.assert_allclose(points["strut_bottom"], ball + 0.4 * (top - ball), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(points["axle_outboard"], result.suspension["wheel_centre_mm"], atol=1e-12)
+    np.testing.assert_allclose(
+        points["axle_inboard"], points["axle_outboard"] - [0.0, 100.0, 0.0], atol=1e-12
+    )
+    tyre = data["config"]["wheel"]["tire"]  # its nominal radius: the wheel centre's height above our ground
+    radius = (tyre["rim_diameter"] * 25.4 + 2 * tyre["aspect_ratio"] * tyre["section_width"]) / 2
+    assert radius == pytest.approx(300.0, abs=1e-9)
+    assert any("tyre aspect ratio" in w for w in warnings)
 
     _, result = wishbone
-    points = simple_yaml(export_text(result, "open-kinematics")[0])["hardpoints"]
+    data = yaml.safe_load(export_text(result, "open-kinematics", vehicle=_wheel_only())[0])
+    points = {k: np.array([v["x"], v["y"], v["z"]]) for k, v in data["hardpoints"].items()}
     np.testing.assert_allclose(
         points["upper_wishbone_outboard"], result.joint("upper_ball").location, atol=1e-9
     )
     np.testing.assert_allclose(
         points["lower_wishbone_outboard"], result.joint("lower_ball").location, atol=1e-9
     )
+    assert data["actuation"] == {"type": "direct", "mount": "lower_wishbone"} and data["spring"] == {
+        "type": "none"
+    }
 
 
 def test_an_unknown_format_is_refused(mcpherson):
@@ -426,13 +488,15 @@ def test_a_fit_gives_chrono_the_bushing_data_of_the_control_arm(mcpherson, tmp_p
     assert bushing["Stiffness Rotational"] == pytest.approx(conical + lever, rel=1e-12)
     torsional = (given["bushing_B"]["torsional"] + given["bushing_A"]["torsional"]) * 1e-3
     assert bushing["DOF"]["Stiffness Rotational"] == pytest.approx(torsional, rel=1e-12)
-    assert bushing["Damping Linear"] is None and bushing["DOF"]["Stiffness Linear"] == 0.0
-    # a stiffness the fit did not determine is a placeholder, not a number
+    assert bushing["Damping Linear"] == pytest.approx(35.0e3)  # not measured: the placeholder, N*s/m
+    assert bushing["DOF"]["Stiffness Linear"] == 0.0
+    # a stiffness the fit did not determine is the placeholder, named
     fit["parameters"][3]["determined"] = False  # bushing_B.conical
     text, warnings = export_text(result, "chrono", fit=fit)
     loaded = json.loads(text)
-    assert loaded["Control Arm"]["Bushing Data"]["Stiffness Rotational"] is None
-    assert "Control Arm/Bushing Data/Stiffness Rotational" in loaded["_hardpoints_placeholders"]
+    assert loaded["Control Arm"]["Bushing Data"]["Stiffness Rotational"] == pytest.approx(1.0e5)  # N*m/rad
+    assert "bushing.stiffness_rotational_n_mm_per_rad" in loaded["_hardpoints_placeholders"]
+    assert nulls(loaded) == []
     assert any("Bushing Data from the fitted bushings at 2 point(s)" in w for w in warnings)
     # without a fit: no Bushing Data, as before
     assert "Bushing Data" not in json.loads(export_text(result, "chrono")[0])["Control Arm"]

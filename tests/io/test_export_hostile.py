@@ -52,7 +52,7 @@ OK_MACPHERSON = {
     "strut_top", "strut_bottom", "trackrod_inboard", "trackrod_outboard", "axle_inboard", "axle_outboard",
 }  # fmt: skip
 CHRONO_MACPHERSON = {
-    "Name", "Type", "Template", "Camber Angle (deg)", "Toe Angle (deg)", "Spindle", "Upright",
+    "Name", "Type", "Template", "Spindle", "Upright",
     "Control Arm", "Strut", "Tierod", "Spring", "Shock", "Axle", "_hardpoints_notes",
     "_hardpoints_placeholders",
 }  # fmt: skip
@@ -73,21 +73,25 @@ def mcpherson():
     return Identified((simulation, hp.identify(simulation.measurement, simulation.mechanism)))
 
 
-def hostile(mcpherson, joint_names, mechanism_name, source, label):
+def hostile(mcpherson, joint_names, mechanism_name, source, label, complete=False):
     """The result with its joints renamed ``j<k><name>``, its mechanism, source and reference load
-    case renamed, tie_rod_outer without a location; and a mechanism giving the export names."""
+    case renamed, tie_rod_outer without a location; and a mechanism giving the export names.
+    ``complete``: every point Chrono and open-kinematics require (they refuse a missing one), so
+    tie_rod_outer keeps its location and bushing_A is exported as hpl_lca_rear."""
     simulation, result = mcpherson
     result = copy.deepcopy(result)
     renamed = {}
     for k, joint in enumerate(result.joints):
         renamed[joint.name] = f"j{k}{joint_names[k % len(joint_names)]}"
         joint.name = renamed[joint.name]
-    result.joint(renamed["tie_rod_outer"]).location = None
+    if not complete:
+        result.joint(renamed["tie_rod_outer"]).location = None
+    names = dict(EXPORT_NAMES, bushing_A="hpl_lca_rear") if complete else EXPORT_NAMES
     result.mechanism, result.source = mechanism_name, source
     result.load_cases = [label if case == result.reference_load_case else case for case in result.load_cases]
     result.reference_load_case = label
     joints = tuple(
-        JointSpec(renamed[j.name], j.type, j.parts, export_name=EXPORT_NAMES[j.name])
+        JointSpec(renamed[j.name], j.type, j.parts, export_name=names[j.name])
         for j in simulation.mechanism.joints
     )
     return result, Mechanism(name="corner", joints=joints), renamed
@@ -190,11 +194,11 @@ def test_the_forged_row_of_issue_22_is_a_comment(mcpherson):
 @SETTINGS
 @given(joint_names=st.lists(names, min_size=1, max_size=7), mechanism_name=names, source=names, label=names)
 def test_open_kinematics_names_forge_no_key(mcpherson, joint_names, mechanism_name, source, label):
-    result, mechanism, renamed = hostile(mcpherson, joint_names, mechanism_name, source, label)
+    result, mechanism, renamed = hostile(mcpherson, joint_names, mechanism_name, source, label, complete=True)
     text, _ = export_text(result, "open-kinematics", mechanism)
     assert_lines_are_printable_ascii(text)
     data = yaml.safe_load(text)
-    assert set(data) == {"type", "name", "version", "units", "side", "hardpoints"}
+    assert set(data) == {"type", "name", "version", "units", "side", "hardpoints", "config"}
     assert set(data["hardpoints"]) == OK_MACPHERSON
     assert data["name"] == mechanism_name and data["type"] == "macpherson"
     comments = [unescaped(line[2:]) for line in text.splitlines() if line.startswith("# ")]
@@ -203,20 +207,19 @@ def test_open_kinematics_names_forge_no_key(mcpherson, joint_names, mechanism_na
         == f"open-kinematics corner geometry, written by hardpoints export from {source or 'a result'}"
     )
     assert comments[1].endswith(f"; reference load case {label}")
-    assert f"  hpl_extra_point (joint {renamed['bushing_A']}): " in comments[-1]
 
 
 # ------------------------------------------------------------------------------ Chrono JSON
 @SETTINGS
 @given(joint_names=st.lists(names, min_size=1, max_size=7), mechanism_name=names, source=names, label=names)
 def test_chrono_names_forge_no_member(mcpherson, joint_names, mechanism_name, source, label):
-    result, mechanism, _ = hostile(mcpherson, joint_names, mechanism_name, source, label)
+    result, mechanism, _ = hostile(mcpherson, joint_names, mechanism_name, source, label, complete=True)
     text, _ = export_text(result, "chrono", mechanism)
     assert_lines_are_printable_ascii(text)
     data = json.loads(text)
     assert set(data) == CHRONO_MACPHERSON
     assert data["Name"] == f"{mechanism_name} (hardpoints export)"
-    assert data["_hardpoints_notes"][0].endswith(f"; reference load case {label}")
+    assert data["_hardpoints_notes"][1].endswith(f"; reference load case {label}")
 
 
 # ------------------------------------------------------------------------------ names refused

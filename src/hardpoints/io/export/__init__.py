@@ -2,7 +2,7 @@
 
 One module per format, each loaded on first use (:data:`FORMATS` names the module and the
 function): ``adams`` (an Adams/Car hardpoint table, TeimOrbit text, mm), ``chrono`` (a
-Chrono::Vehicle suspension JSON file, m) and ``open-kinematics`` (its corner geometry YAML, mm).
+Chrono::Vehicle suspension JSON file, SI units) and ``open-kinematics`` (its corner geometry YAML, mm).
 :mod:`._points` names and places the hardpoints for all of them. Nothing here writes a file:
 :func:`export_text` returns the text, for the caller to write with the run's other outputs.
 """
@@ -23,6 +23,7 @@ from ._points import (
     corner_points,
     fitted_bushings,
 )
+from .vehicle import VehicleData, read_vehicle, vehicle_template
 
 __all__ = [
     "DEFAULT_NAMES",
@@ -32,8 +33,11 @@ __all__ = [
     "CornerPoints",
     "ExportFormat",
     "Hardpoint",
+    "VehicleData",
     "corner_points",
     "export_text",
+    "read_vehicle",
+    "vehicle_template",
 ]
 
 
@@ -44,30 +48,42 @@ class ExportFormat:
     Attributes
     ----------
     module, function : str
-        The module in this package and its function ``f(CornerPoints) -> (text, warnings)``.
+        The module in this package and its function ``f(CornerPoints) -> (text, warnings)``, or
+        ``f(CornerPoints, VehicleData)`` when ``vehicle``.
     suffix : str
         The usual file suffix.
     description : str
+    vehicle : bool
+        Whether the format needs vehicle data (masses, a tyre...: :mod:`.vehicle`).
     """
 
     module: str
     function: str
     suffix: str
     description: str
+    vehicle: bool = False
 
 
 #: The export formats, by the name ``--format`` takes.
 FORMATS: Mapping[str, ExportFormat] = {
     "adams": ExportFormat("adams", "adams_text", ".hpt", "Adams/Car hardpoint table (TeimOrbit, mm)"),
-    "chrono": ExportFormat("chrono", "chrono_text", ".json", "Chrono::Vehicle suspension JSON (m)"),
+    "chrono": ExportFormat(
+        "chrono", "chrono_text", ".json", "Chrono::Vehicle suspension JSON (SI: m, kg, N, s)", True
+    ),
     "open-kinematics": ExportFormat(
-        "open_kinematics", "open_kinematics_text", ".yaml", "open-kinematics corner geometry YAML (mm)"
+        "open_kinematics", "open_kinematics_text", ".yaml", "open-kinematics corner geometry YAML (mm)", True
     ),
 }
 
 
 def export_text(
-    result, format: str, mechanism=None, *, side: str | None = None, fit: dict | None = None
+    result,
+    format: str,
+    mechanism=None,
+    *,
+    side: str | None = None,
+    fit: dict | None = None,
+    vehicle: VehicleData | None = None,
 ) -> tuple[str, list[str]]:
     """The hardpoints of ``result`` in an export format.
 
@@ -85,6 +101,9 @@ def export_text(
     fit : dict, optional
         A fit of the same mechanism (``hardpoints.io.read_fit`` of a ``fit.json``): the bushings'
         fitted stiffnesses, where the format has a place for them (Chrono's ``"Bushing Data"``).
+    vehicle : VehicleData, optional
+        What the marks cannot give (``read_vehicle`` of a ``--vehicle`` file); default: every value
+        a placeholder, named in the warnings.
 
     Returns
     -------
@@ -105,5 +124,8 @@ def export_text(
     if fit is not None:
         corner.bushings.update(fitted_bushings(corner, fit))
     writer = getattr(importlib.import_module(f".{spec.module}", __name__), spec.function)
-    text, warnings = writer(corner)
+    if spec.vehicle:
+        text, warnings = writer(corner, vehicle if vehicle is not None else VehicleData())
+    else:
+        text, warnings = writer(corner)
     return text, [*corner.warnings, *warnings]

@@ -28,9 +28,12 @@ __all__ = [
     "DEFAULT_NAMES",
     "FRAME",
     "PIVOT_HALF_SPACING_MM",
+    "STEER_AXIS_TOLERANCE_MM",
     "CornerPoints",
     "Hardpoint",
+    "WheelCorner",
     "corner_points",
+    "wheel_corner",
 ]
 
 #: The frame every export states.
@@ -117,6 +120,8 @@ class CornerPoints:
         Role -> the fitted stiffness of the bushing at that hardpoint (``radial``, ``axial`` N/mm,
         ``torsional``, ``conical`` N*mm/rad; None where the fit did not determine it), from a fit
         (:func:`fitted_bushings`); empty without one.
+    wheel : WheelCorner or None
+        The wheel and the identified steer axis (:func:`wheel_corner`), when the result has them.
     """
 
     mechanism: str
@@ -127,6 +132,7 @@ class CornerPoints:
     axes: dict[str, np.ndarray] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     bushings: dict[str, dict[str, float | None]] = field(default_factory=dict)
+    wheel: WheelCorner | None = None
 
     def get(self, *roles: str) -> Hardpoint | None:
         """The first hardpoint with one of ``roles``, or None."""
@@ -137,23 +143,134 @@ class CornerPoints:
         return None
 
     def lower_outer(self) -> tuple[np.ndarray | None, str]:
-        """The lower arm's outer point (mm) and where it comes from.
+        """The lower arm's outer point (mm) and where it comes from: the lower end of the steer axis.
 
-        ``lca_outer`` when there is one; for two lower arms (the pseudo-McPherson), the midpoint
-        of ``lca_front_outer`` and ``lca_rear_outer``, an approximation that is said.
+        ``lca_outer`` when there is one (moved onto the identified steer axis at its own height
+        when the result has one). For two lower links (the pseudo-McPherson's ``lca_front_outer``
+        and ``lca_rear_outer``), the point of the identified steer axis at the mean height of
+        their two ball joints: the one point that keeps the steer axis at the reference (two links
+        in 3D are in general skew, so no single ball joint reproduces their motion away from it).
+        Without a steer axis (no ``[suspension]`` table), their midpoint, which is not on it.
         """
         single = self.get("lca_outer")
         if single is not None:
-            if single.location is not None:
-                return single.location, single.name
-            assert single.missing is not None  # a hardpoint without a location says why
-            return None, single.missing
+            if single.location is None:
+                assert single.missing is not None  # a hardpoint without a location says why
+                return None, single.missing
+            return self.on_steer_axis(single.location, single.name)
         front, rear = self.get("lca_front_outer"), self.get("lca_rear_outer")
         if front is None or rear is None:
             return None, "no joint named lca_outer (or lca_front_outer and lca_rear_outer)"
         if front.location is None or rear.location is None:
             return None, f"{front.name} or {rear.name} has no location"
-        return 0.5 * (front.location + rear.location), f"the midpoint of {front.name} and {rear.name}"
+        mid = 0.5 * (front.location + rear.location)
+        if self.wheel is None:
+            return mid, (
+                f"the midpoint of {front.name} and {rear.name}, which is not on the steer axis (the "
+                "result has no [suspension] table, so no identified steer axis): kingpin inclination, "
+                "caster, scrub and trail are not kept"
+            )
+        return self.wheel.at_height(mid[2]), (
+            f"the identified steer axis at the mean height of {front.name} and {rear.name} (two links, "
+            "in general skew, cannot be one ball joint away from the reference)"
+        )
+
+    def on_steer_axis(self, location: np.ndarray, name: str) -> tuple[np.ndarray, str]:
+        """``location`` moved horizontally onto the identified steer axis at its own height (mm),
+        and what was done; unchanged without a steer axis."""
+        if self.wheel is None:
+            return location, name
+        moved = self.wheel.at_height(location[2])
+        shift = float(np.linalg.norm(moved - location))
+        if shift <= STEER_AXIS_TOLERANCE_MM:
+            return moved, name
+        return moved, (
+            f"{name} moved {shift:.3g} mm onto the identified steer axis (at its own height), so that "
+            "the format's steer axis is the identified one"
+        )
+
+
+#: A point that a format's steer axis runs through is put on the identified steer axis; a move
+#: larger than this (mm) is said in a warning.
+STEER_AXIS_TOLERANCE_MM = 0.05
+
+
+@dataclass(frozen=True)
+class WheelCorner:
+    """What the result's ``[suspension]`` characteristics give an export, in the export's frame.
+
+    Attributes
+    ----------
+    wheel_centre : ndarray, shape (3,), mm
+    spin_axis : ndarray, shape (3,)
+        Unit, outboard.
+    contact_patch : ndarray, shape (3,), mm
+        A point of the ground (the ground is the plane through it normal to Z).
+    steer_axis_point : ndarray, shape (3,), mm
+    steer_axis_direction : ndarray, shape (3,)
+        Unit, pointing up.
+    reference : dict of str to float
+        The identified kingpin inclination, caster (deg), scrub radius, mechanical trail (mm)...
+        (``hardpoints.suspension.REFERENCE_KEYS``).
+    axle : str or None
+        The ``[suspension]`` table's axle label (``"front"``...).
+    """
+
+    wheel_centre: np.ndarray
+    spin_axis: np.ndarray
+    contact_patch: np.ndarray
+    steer_axis_point: np.ndarray
+    steer_axis_direction: np.ndarray
+    reference: dict[str, float]
+    axle: str | None = None
+
+    def at_height(self, z: float) -> np.ndarray:
+        """The point of the steer axis at height ``z`` (mm), shape (3,)."""
+        p, u = self.steer_axis_point, self.steer_axis_direction
+        return p + u * ((z - p[2]) / u[2])
+
+
+def wheel_corner(result, side: str, warnings: list[str]) -> WheelCorner | None:
+    """The wheel and the identified steer axis of ``result`` (its ``[suspension]`` characteristics),
+    mirrored onto the left for a right-hand corner; None without them.
+
+    The one place the exports read ``Result.suspension``. Characteristics given in a vehicle frame
+    other than the result's (a ``frame`` entry) are not used: the exported points are in the
+    result's frame (a warning says so).
+    """
+    s = result.suspension
+    if not s:
+        return None
+    frame = str(s.get("frame", ""))
+    if not frame.endswith("the frame of the reference load case"):
+        warnings.append(
+            "the [suspension] characteristics are in a vehicle frame other than the result's (its frame "
+            "entry); the exports are in the result's frame, so they do not use the identified wheel and "
+            "steer axis"
+        )
+        return None
+    mirror = np.array([1.0, -1.0, 1.0]) if side == "right" else np.ones(3)  # as the points named left
+    direction = np.asarray(s["steer_axis_direction"], dtype=float) * mirror
+    values = [
+        np.asarray(s[key], dtype=float) * mirror
+        for key in ("wheel_centre_mm", "spin_axis", "contact_patch_mm", "steer_axis_point_mm")
+    ]
+    if not all(np.isfinite(v).all() for v in (*values, direction)) or abs(direction[2]) < 1e-9:
+        warnings.append("the [suspension] steer axis is not a number or is horizontal; not used")
+        return None
+    wheel, spin, contact, point = values
+    direction = direction / np.linalg.norm(direction) * np.sign(direction[2])
+    reference = {k: float(v) for k, v in s.get("reference", {}).items()}
+    axle = s.get("axle")
+    return WheelCorner(
+        wheel,
+        spin / np.linalg.norm(spin),
+        contact,
+        point,
+        direction,
+        reference,
+        None if axle is None else str(axle),
+    )
 
 
 def corner_points(result, mechanism=None, side: str | None = None) -> CornerPoints:
@@ -211,8 +328,9 @@ def corner_points(result, mechanism=None, side: str | None = None) -> CornerPoin
         if axis is not None:
             axes[role] = axis
     _check_unique(points, mechanism)
+    wheel = wheel_corner(result, side, warnings)
     return CornerPoints(
-        result.mechanism, result.source, result.reference_load_case, side, points, axes, warnings
+        result.mechanism, result.source, result.reference_load_case, side, points, axes, warnings, {}, wheel
     )
 
 

@@ -1,25 +1,33 @@
-"""A Chrono::Vehicle suspension JSON file, metres (``hardpoints export --format chrono``).
+"""A Chrono::Vehicle suspension JSON file, SI units (``hardpoints export --format chrono``).
 
-The members and their nesting are those of the suspension templates that Chrono::Vehicle ships,
-``data/vehicle/generic/suspension/MacPhersonStrut.json`` and ``DoubleWishbone.json`` in
-projectchrono/chrono (read by ``MacPhersonStrut::Create`` and ``DoubleWishbone::Create``):
-locations in metres, for the left side, in the ISO vehicle frame (X forward, Y left, Z up),
-relative to the suspension's location in the vehicle file.
+Written for the loaders of projectchrono/chrono at commit 7689fbc (``docs/export.md``):
+``MacPhersonStrut::Create`` and ``DoubleWishbone::Create`` in
+``src/chrono_vehicle/wheeled_vehicle/suspension/``, which read every number with ``GetDouble()``
+and every point or inertia with ``ReadVectorJSON`` (an array of three numbers), the spring and the
+shock with ``ReadTSDAFunctorJSON`` and ``"Bushing Data"`` with ``ReadBushingDataJSON``
+(``src/chrono/input_output/ChUtilsJSON.cpp``). So every member they read is written, with that
+type; nothing is ``null``. The members they treat as optional and that the marks cannot give
+(``"Camber Angle (deg)"``, ``"Toe Angle (deg)"``, the tie rod's mass) are left out.
+
+Units: Chrono's JSON is SI (m, kg, N, s); hardpoints works in mm. The conversion is made here and
+nowhere else: a location in mm times 1e-3, an inertia in kg*mm^2 times 1e-6, a rate in N/mm times
+1e3, a rotational stiffness in N*mm/rad times 1e-3. Locations are for the left side, in the ISO
+vehicle frame (X forward, Y left, Z up), relative to the suspension's location in the vehicle file.
 
 - ``MacPhersonStrut`` when the result has a strut top mount (``top_mount``), ``DoubleWishbone``
   when it has an upper arm (``uca_outer``, ``uca_front``, ``uca_rear``).
-- The points come from the hardpoints' roles: ``lca_front``, ``lca_rear``, ``lca_outer`` (for two
-  lower arms, the midpoint of ``lca_front_outer`` and ``lca_rear_outer``), ``uca_*``,
-  ``tierod_inner``, ``tierod_outer``, ``top_mount``. A MacPherson strut's spring and shock run
-  from the top mount down the measured strut axis to its point nearest the lower ball joint.
-- Every value the measurement cannot give (masses, inertias, radii, spring and damper rates,
-  free length, camber and toe, a point not measured) is ``null``, and its path is listed in
-  ``"_hardpoints_placeholders"`` (``"Spindle/Mass"``): Chrono cannot run the file until each is
-  filled in. Chrono's reader ignores the members starting with ``_``.
-- Names (the mechanism's, the reference load case in ``"_hardpoints_notes"``) are JSON strings
-  written by :func:`json.dumps` with its default ``ensure_ascii``: a quote, a backslash, a line
-  break or any character outside ASCII (U+2028 too) is a JSON escape, so no name can close its
-  string or add a member. The member names are fixed.
+- The steer axis survives: Chrono steers a MacPherson about the line from the control arm's
+  ``Location Upright`` to the strut's top (``Spring/Location Chassis``, its universal joint), a
+  double wishbone about the line through its two ball joints. With the result's ``[suspension]``
+  characteristics, these points are put on the identified steer axis (:meth:`CornerPoints.lower_outer`,
+  :meth:`CornerPoints.on_steer_axis`); every move is a warning.
+- Values the marks cannot give (masses, inertias, radii, spring and damper data, a double
+  wishbone's spring and damper mounts) come from the vehicle file (:mod:`.vehicle`), else from its
+  placeholders, each named in a warning and listed in ``"_hardpoints_placeholders"``, a member the
+  loaders do not read. The spindle's centre of mass is the wheel centre.
+- Text (the mechanism's name, the reference load case) goes through :func:`json.dumps` with its
+  default ``ensure_ascii``: a quote, a backslash, a line break, U+2028 are JSON escapes, so no
+  name can close its string or add a member.
 """
 
 from __future__ import annotations
@@ -31,29 +39,38 @@ import numpy as np
 
 from ...errors import InputError
 from ._points import FRAME, CornerPoints
+from .vehicle import VehicleData
 
 __all__ = ["chrono_json", "chrono_text"]
 
-_SPINDLE = ("Mass", "COM", "Inertia", "Radius", "Width")
-_BODY_MP = ("Mass", "COM", "Inertia", "Radius")  # MacPhersonStrut: diagonal inertia
-_BODY_DW = ("Mass", "COM", "Moments of Inertia", "Products of Inertia", "Radius")  # DoubleWishbone
+_M_PER_MM = 1e-3
+_KG_M2_PER_KG_MM2 = 1e-6
+_N_PER_M_PER_N_PER_MM = 1e3  # N/mm -> N/m, and N*s/mm -> N*s/m
+_NM_PER_NMM = 1e-3  # N*mm/rad -> N*m/rad, and N*mm*s/rad -> N*m*s/rad
 
 
-def chrono_text(corner: CornerPoints) -> tuple[str, list[str]]:
+def chrono_text(corner: CornerPoints, vehicle: VehicleData | None = None) -> tuple[str, list[str]]:
     """The suspension of ``corner`` as Chrono::Vehicle JSON text (see :func:`chrono_json`)."""
-    data, warnings = chrono_json(corner)
+    data, warnings = chrono_json(corner, vehicle)
     return json.dumps(data, indent=2) + "\n", warnings
 
 
-def chrono_json(corner: CornerPoints) -> tuple[dict, list[str]]:
+def chrono_json(corner: CornerPoints, vehicle: VehicleData | None = None) -> tuple[dict, list[str]]:
     """The suspension of ``corner`` as a Chrono::Vehicle template (a dict, ready for JSON).
+
+    Parameters
+    ----------
+    corner : CornerPoints
+    vehicle : VehicleData, optional
+        The values the marks cannot give; default: every one a placeholder.
 
     Raises
     ------
     InputError
-        Neither a strut top mount nor an upper control arm: no template fits.
+        Neither a strut top mount nor an upper control arm (no template fits); a point the loader
+        reads that the result does not give (a joint without a location, no wheel centre).
     """
-    writer = _Writer(corner)
+    writer = _Writer(corner, vehicle if vehicle is not None else VehicleData())
     if corner.get("top_mount", "strut_top") is not None:
         data = writer.macpherson()
     elif corner.get("uca_outer", "uca_front", "uca_rear") is not None:
@@ -64,192 +81,246 @@ def chrono_json(corner: CornerPoints) -> tuple[dict, list[str]]:
             "control arm (uca_outer, uca_front, uca_rear: DoubleWishbone); name the joints with export_name "
             "in the mechanism file (docs/export.md)"
         )
-    if writer.placeholders:
-        writer.warnings.append(
-            f"chrono: {len(writer.placeholders)} values the measurement cannot give are null, listed in "
-            f"_hardpoints_placeholders: {', '.join(writer.placeholders)}; fill them in before Chrono reads "
-            "the file"
-        )
-    data["_hardpoints_placeholders"] = writer.placeholders
+    said = writer.vehicle.placeholder_warning("chrono")
+    if said:
+        writer.warnings.append(said)
+    data["_hardpoints_placeholders"] = list(dict.fromkeys(writer.vehicle.used_placeholders))
     return data, writer.warnings
 
 
+def _m(location_mm: np.ndarray) -> list[float]:
+    return [float(v) * _M_PER_MM for v in location_mm]
+
+
 class _Writer:
-    def __init__(self, corner: CornerPoints):
+    def __init__(self, corner: CornerPoints, vehicle: VehicleData):
         self.corner = corner
-        self.placeholders: list[str] = []
+        self.vehicle = vehicle
         self.warnings: list[str] = []
 
+    # ------------------------------------------------------------------ points (mm)
+    def point(self, path: str, *roles: str) -> np.ndarray:
+        """A measured hardpoint (mm); an error when the result does not give it."""
+        point = self.corner.get(*roles)
+        if point is None:
+            raise InputError(
+                f"chrono: {path}: no joint is exported as {' or '.join(roles)}, and Chrono reads a point there; "  # noqa: E501
+                "name the joint with export_name in the mechanism file (docs/export.md)"
+            )
+        if point.location is None:
+            raise InputError(
+                f"chrono: {path}: {point.name} (joint {point.joint!r}) has no location: {point.missing}"
+            )
+        return point.location
+
+    def lower_ball(self, path: str) -> np.ndarray:
+        location, where = self.corner.lower_outer()
+        if location is None:
+            raise InputError(f"chrono: {path}: {where}")
+        self.say(path, where, self.corner.get("lca_outer"))
+        return location
+
+    def say(self, path: str, where: str, point) -> None:
+        """Warn when a point is not the measured joint as it is."""
+        if point is None or where != point.name:
+            self.warnings.append(f"chrono: {path} is {where}")
+
+    def wheel_centre(self) -> np.ndarray:
+        if self.corner.wheel is not None:
+            return self.corner.wheel.wheel_centre
+        if self.vehicle.given("wheel.centre_mm"):
+            return self.vehicle.get("wheel.centre_mm")
+        raise InputError(
+            "chrono: Spindle/COM: the wheel centre is not known: give a [suspension] table (wheel_centre, "
+            "spin_axis) in the mechanism file before identify, or [wheel] centre_mm in the --vehicle file"
+        )
+
+    # ------------------------------------------------------------------ members
     def head(self, template: str) -> dict:
         return {
             "Name": f"{self.corner.mechanism} (hardpoints export)",
             "Type": "Suspension",
             "Template": template,
             "_hardpoints_notes": [
-                f"locations in metres, left side, frame: {FRAME}; reference load case "
-                f"{self.corner.reference_load_case}",
+                "SI units as Chrono reads them (m, kg, N, s), converted from hardpoints' mm by the export",
+                f"locations for the left side, frame: {FRAME}; reference load case {self.corner.reference_load_case}",  # noqa: E501
                 "Chrono reads them relative to the suspension's location in the vehicle file",
-                "every null is a value the measurement cannot give: see _hardpoints_placeholders",
+                "every value in _hardpoints_placeholders is a generic passenger car's, not this car's",
             ],
-            "Camber Angle (deg)": self.unknown("Camber Angle (deg)"),
-            "Toe Angle (deg)": self.unknown("Toe Angle (deg)"),
         }
 
-    def unknown(self, path: str) -> Any:
-        """Record ``path`` as a placeholder; its value, JSON null (None, whatever the member's type)."""
-        self.placeholders.append(path)
-        return None
+    def body(self, section: str, moments: str = "Inertia", products: bool = False, com=None) -> dict:
+        v = self.vehicle
+        data: dict[str, Any] = {"Mass": float(v.get(f"{section}.mass_kg"))}
+        if com is not None:
+            data["COM"] = _m(com)
+        data[moments] = [float(x) * _KG_M2_PER_KG_MM2 for x in v.get(f"{section}.inertia_kg_mm2")]
+        if products:
+            data["Products of Inertia"] = [
+                float(x) * _KG_M2_PER_KG_MM2 for x in v.get(f"{section}.products_kg_mm2")
+            ]
+        data["Radius"] = float(v.get(f"{section}.radius_mm")) * _M_PER_MM
+        return data
 
-    def body(self, name: str, members: tuple[str, ...]) -> dict:
-        return {member: self.unknown(f"{name}/{member}") for member in members}
+    def spindle(self) -> dict:
+        v = self.vehicle
+        return {
+            "Mass": float(v.get("spindle.mass_kg")),
+            "COM": _m(self.wheel_centre()),
+            "Inertia": [float(x) * _KG_M2_PER_KG_MM2 for x in v.get("spindle.inertia_kg_mm2")],
+            "Radius": float(v.get("spindle.radius_mm")) * _M_PER_MM,
+            "Width": float(v.get("spindle.width_mm")) * _M_PER_MM,
+        }
 
-    def point(self, path: str, location: np.ndarray | None, why: str = "") -> list[float] | None:
-        if location is None:
-            self.warnings.append(f"chrono: {path} is null: {why}")
-            return self.unknown(path)
-        return [float(v) / 1000.0 for v in location]
-
-    def role(self, path: str, *roles: str) -> list[float] | None:
-        point = self.corner.get(*roles)
-        if point is None:
-            return self.point(path, None, f"no joint is exported as {' or '.join(roles)}")
-        return self.point(path, point.location, f"{point.name}: {point.missing}")
-
-    def lower_outer(self, path: str) -> list[float] | None:
-        location, where = self.corner.lower_outer()
-        if location is not None and "midpoint" in where:
-            self.warnings.append(
-                f"chrono: {path} is {where}: Chrono's template has one lower arm with one ball joint, the "
-                "measured corner two; an approximation"
-            )
-        return self.point(path, location, where)
-
-    def arm(self, name: str, members: tuple[str, ...], prefix: str) -> dict:
-        arm = self.body(name, members)
-        arm["Location Chassis Front"] = self.role(f"{name}/Location Chassis Front", f"{prefix}_front")
-        arm["Location Chassis Back"] = self.role(f"{name}/Location Chassis Back", f"{prefix}_rear")
-        if prefix == "lca":
-            arm["Location Upright"] = self.lower_outer(f"{name}/Location Upright")
-        else:
-            arm["Location Upright"] = self.role(f"{name}/Location Upright", f"{prefix}_outer")
-        bushings = []
-        for role in (f"{prefix}_front", f"{prefix}_rear"):
-            point = self.corner.get(role)
-            if role in self.corner.bushings and point is not None and point.location is not None:
-                bushings.append((point.location, self.corner.bushings[role]))
-        if bushings:
-            arm["Bushing Data"] = self.bushing_data(name, bushings)
+    def arm(self, name: str, section: str, prefix: str, outer: np.ndarray, dw: bool) -> dict:
+        front = self.point(f"{name}/Location Chassis Front", f"{prefix}_front")
+        rear = self.point(f"{name}/Location Chassis Back", f"{prefix}_rear")
+        com = self.vehicle.get(f"{section}.com_mm", (front + rear + outer) / 3.0)
+        arm = self.body(section, "Moments of Inertia" if dw else "Inertia", dw, com)
+        arm["Location Chassis Front"] = _m(front)
+        arm["Location Chassis Back"] = _m(rear)
+        arm["Location Upright"] = _m(outer)
+        if any(role in self.corner.bushings for role in (f"{prefix}_front", f"{prefix}_rear")):
+            arm["Bushing Data"] = self.bushing_data(name, prefix)
         return arm
 
-    def bushing_data(self, name: str, bushings: list) -> dict:
+    def bushing_data(self, name: str, prefix: str) -> dict:
         """Chrono's ``"Bushing Data"`` of an arm's chassis joint (a revolute through its front and back
         points) from the fitted bushings at those points, SI units: the constrained translations'
         stiffness is the bushings' radial stiffnesses in parallel, the constrained rotations' their
         conical stiffnesses plus their radial stiffnesses at their lever arms from the joint's
-        centre, the free rotation's their torsional stiffnesses; no damping was measured (null)."""
+        centre, the free rotation's their torsional stiffnesses. A stiffness the fit did not
+        determine, and every damping (not measured), from the vehicle file or its placeholder."""
         path = f"{name}/Bushing Data"
-        points = np.array([location for location, _ in bushings]) / 1000.0  # m
+        bushings = []
+        for role in (f"{prefix}_front", f"{prefix}_rear"):
+            point = self.corner.get(role)
+            if role in self.corner.bushings and point is not None and point.location is not None:
+                bushings.append((point.location * _M_PER_MM, self.corner.bushings[role]))
+        points = np.array([location for location, _ in bushings])  # m
         centre = points.mean(axis=0)
 
-        def total(key: str, scale: float) -> float | None:
+        def total(key: str) -> float | None:
             values = [stiffness[key] for _, stiffness in bushings]
-            return None if any(v is None for v in values) else scale * float(sum(values))
+            return None if any(v is None for v in values) else float(sum(values))  # type: ignore[arg-type]
 
-        radial = total("radial", 1e3)  # N/mm -> N/m
-        conical, torsional = total("conical", 1e-3), total("torsional", 1e-3)  # N*mm/rad -> N*m/rad
-        rotational = None
-        if radial is not None and conical is not None:
+        radial, conical, torsional = total("radial"), total("conical"), total("torsional")  # N/mm, N*mm/rad
+        v = self.vehicle
+        fitted = []
+        if radial is None:
+            linear = float(v.get("bushing.stiffness_linear_n_per_mm")) * _N_PER_M_PER_N_PER_MM
+        else:
+            linear = radial * _N_PER_M_PER_N_PER_MM
+            fitted.append("Stiffness Linear")
+        if radial is None or conical is None:
+            rotational = float(v.get("bushing.stiffness_rotational_n_mm_per_rad")) * _NM_PER_NMM
+        else:
             levers = np.sum((points - centre) ** 2, axis=1)  # m^2
-            rotational = conical + float(sum(1e3 * b["radial"] * d for (_, b), d in zip(bushings, levers)))
-        dof: dict[str, float | None] = {
-            "Stiffness Linear": 0.0,
-            "Damping Linear": 0.0,
-            "Stiffness Rotational": torsional,
-            "Damping Rotational": None,
-        }
-        data: dict[str, Any] = {
-            "Stiffness Linear": radial,
-            "Damping Linear": None,
-            "Stiffness Rotational": rotational,
-            "Damping Rotational": None,
-            "DOF": dof,
-        }
-        for key, value in (*data.items(), *((f"DOF/{k}", v) for k, v in dof.items())):
-            if value is None:
-                self.unknown(f"{path}/{key}")
+            rotational = conical * _NM_PER_NMM + float(
+                sum(b["radial"] * _N_PER_M_PER_N_PER_MM * d for (_, b), d in zip(bushings, levers))  # type: ignore[operator]
+            )
+            fitted.append("Stiffness Rotational")
+        if torsional is None:
+            free_rotation = float(v.get("bushing.dof_stiffness_rotational_n_mm_per_rad")) * _NM_PER_NMM
+        else:
+            free_rotation = torsional * _NM_PER_NMM
+            fitted.append("DOF/Stiffness Rotational")
+        damping_linear = float(v.get("bushing.damping_linear_n_s_per_mm")) * _N_PER_M_PER_N_PER_MM
+        damping_rotational = float(v.get("bushing.damping_rotational_n_mm_s_per_rad")) * _NM_PER_NMM
         self.warnings.append(
-            f"chrono: {path} from the fitted bushings at {len(bushings)} point(s): one linear stiffness "
-            "for the joint's three constrained translations (Chrono's form; the radial ones, the axial "
-            "stiffness left out), the revolute's linear DOF stiffness 0; an equivalent, not the bushings "
-            "one by one"
+            f"chrono: {path} from the fitted bushings at {len(bushings)} point(s) "
+            f"({', '.join(fitted) or 'no stiffness determined by the fit'}): one linear stiffness for the "
+            "joint's three constrained translations (Chrono's form; the radial ones, the axial stiffness left "  # noqa: E501
+            "out), the revolute's linear DOF stiffness 0; an equivalent, not the bushings one by one"
         )
-        return data
+        return {
+            "Stiffness Linear": linear,
+            "Damping Linear": damping_linear,
+            "Stiffness Rotational": rotational,
+            "Damping Rotational": damping_rotational,
+            "DOF": {
+                "Stiffness Linear": 0.0,
+                "Damping Linear": 0.0,
+                "Stiffness Rotational": free_rotation,
+                "Damping Rotational": damping_rotational,
+            },
+        }
 
     def tierod(self) -> dict:
         return {
-            "Location Chassis": self.role("Tierod/Location Chassis", "tierod_inner"),
-            "Location Upright": self.role("Tierod/Location Upright", "tierod_outer"),
+            "Location Chassis": _m(self.point("Tierod/Location Chassis", "tierod_inner")),
+            "Location Upright": _m(self.point("Tierod/Location Upright", "tierod_outer")),
         }
+
+    def spring_shock(self, chassis: np.ndarray, lower: np.ndarray, lower_key: str) -> tuple[dict, dict]:
+        v = self.vehicle
+        installed = float(np.linalg.norm(chassis - lower))
+        spring = {
+            "Location Chassis": _m(chassis),
+            lower_key: _m(lower),
+            "Spring Coefficient": float(v.get("spring.rate_n_per_mm")) * _N_PER_M_PER_N_PER_MM,
+            "Free Length": float(v.get("spring.free_length_mm", installed)) * _M_PER_MM,
+        }
+        shock = {
+            "Location Chassis": _m(chassis),
+            lower_key: _m(lower),
+            "Damping Coefficient": float(v.get("shock.damping_n_s_per_mm")) * _N_PER_M_PER_N_PER_MM,
+        }
+        return spring, shock
 
     def macpherson(self) -> dict:
         data = self.head("MacPhersonStrut")
-        data["Spindle"] = self.body("Spindle", _SPINDLE)
-        data["Upright"] = self.body("Upright", _BODY_MP)
-        data["Control Arm"] = self.arm("Control Arm", _BODY_MP, "lca")
-        data["Strut"] = self.body("Strut", ("Mass", "Inertia", "Radius"))
-        data["Tierod"] = self.tierod()
-        top, low = self.strut_ends()
-        data["Spring"] = {
-            "Location Chassis": self.point("Spring/Location Chassis", top[0], top[1]),
-            "Location Upright": self.point("Spring/Location Upright", low[0], low[1]),
-            "Spring Coefficient": self.unknown("Spring/Spring Coefficient"),
-            "Free Length": self.unknown("Spring/Free Length"),
-        }
-        data["Shock"] = {
-            "Location Chassis": self.point("Shock/Location Chassis", top[0], top[1]),
-            "Location Upright": self.point("Shock/Location Upright", low[0], low[1]),
-            "Damping Coefficient": self.unknown("Shock/Damping Coefficient"),
-        }
-        data["Axle"] = {"Inertia": self.unknown("Axle/Inertia")}
-        return data
-
-    def strut_ends(self):
-        """(top mount, why) and (the strut axis' point nearest the lower ball joint, why)."""
+        lower = self.lower_ball("Control Arm/Location Upright")
         mount = self.corner.get("top_mount", "strut_top")
-        top = mount.location
+        assert mount is not None  # chrono_json chose this template for it
+        top_measured = self.point("Spring/Location Chassis", mount.role)
+        top, where = self.corner.on_steer_axis(top_measured, mount.name)
+        self.say("Spring/Location Chassis (the strut's top, its universal joint)", where, mount)
         axis = self.corner.axes.get(mount.role)
-        outer, where = self.corner.lower_outer()
-        if top is None:
-            return (None, f"{mount.name}: {mount.missing}"), (None, f"{mount.name}: {mount.missing}")
-        if axis is None or outer is None:
-            why = "the strut axis is not known" if axis is None else f"no lower ball joint ({where})"
-            return (top, ""), (None, why)
-        low = top + float(np.dot(outer - top, axis)) * axis
+        if axis is None:
+            raise InputError(
+                f"chrono: {mount.name} (joint {mount.joint!r}) has no strut axis; Chrono needs one"
+            )
+        seat = top + float(np.dot(lower - top, axis)) * axis  # the strut axis' point nearest the lower ball
         self.warnings.append(
-            "chrono: Spring and Shock run from the top mount down the measured strut axis to its point "
-            f"nearest the lower ball joint ({where}); the spring seat is not measured: move Location Upright "
-            "along the axis to it, and set Free Length to match"
+            "chrono: Spring and Shock run from the strut's top down the measured strut axis to its point "
+            "nearest the lower ball joint; the spring seat is not measured: move Location Upright along the "
+            "axis to it, and set [spring] free_length_mm in the vehicle file to match"
         )
-        return (top, ""), (low, "")
+        tierod_outer = self.point("Tierod/Location Upright", "tierod_outer")
+        upright_com = self.vehicle.get("upright.com_mm", (lower + seat + tierod_outer) / 3.0)
+        data["Spindle"] = self.spindle()
+        data["Upright"] = self.body("upright", com=upright_com)
+        data["Control Arm"] = self.arm("Control Arm", "lower_arm", "lca", lower, dw=False)
+        data["Strut"] = self.body("strut")
+        data["Tierod"] = self.tierod()
+        data["Spring"], data["Shock"] = self.spring_shock(top, seat, "Location Upright")
+        data["Axle"] = {"Inertia": float(self.vehicle.get("axle.inertia_kg_mm2")) * _KG_M2_PER_KG_MM2}
+        return data
 
     def double_wishbone(self) -> dict:
         data = self.head("DoubleWishbone")
-        data["Spindle"] = self.body("Spindle", _SPINDLE)
-        data["Upright"] = self.body("Upright", _BODY_DW)
-        data["Upper Control Arm"] = self.arm("Upper Control Arm", _BODY_DW, "uca")
-        data["Lower Control Arm"] = self.arm("Lower Control Arm", _BODY_DW, "lca")
+        lower = self.lower_ball("Lower Control Arm/Location Upright")
+        upper_point = self.point("Upper Control Arm/Location Upright", "uca_outer")
+        upper_hp = self.corner.get("uca_outer")
+        upper, where = self.corner.on_steer_axis(upper_point, upper_hp.name if upper_hp else "uca_outer")
+        self.say("Upper Control Arm/Location Upright", where, upper_hp)
+        tierod_outer = self.point("Tierod/Location Upright", "tierod_outer")
+        upright_com = self.vehicle.get("upright.com_mm", (lower + upper + tierod_outer) / 3.0)
+        data["Spindle"] = self.spindle()
+        data["Upright"] = self.body("upright", "Moments of Inertia", True, upright_com)
+        data["Upper Control Arm"] = self.arm("Upper Control Arm", "upper_arm", "uca", upper, dw=True)
+        data["Lower Control Arm"] = self.arm("Lower Control Arm", "lower_arm", "lca", lower, dw=True)
         data["Tierod"] = self.tierod()
-        why = "the spring and the shock are not joints: their mounts are not identified"
-        data["Spring"] = {
-            "Location Chassis": self.point("Spring/Location Chassis", None, why),
-            "Location Arm": self.point("Spring/Location Arm", None, why),
-            "Spring Coefficient": self.unknown("Spring/Spring Coefficient"),
-            "Free Length": self.unknown("Spring/Free Length"),
-        }
-        data["Shock"] = {
-            "Location Chassis": self.point("Shock/Location Chassis", None, why),
-            "Location Arm": self.point("Shock/Location Arm", None, why),
-            "Damping Coefficient": self.unknown("Shock/Damping Coefficient"),
-        }
-        data["Axle"] = {"Inertia": self.unknown("Axle/Inertia")}
+        path = "Spring/Location Arm"
+        inner = 0.5 * (self.point(path, "lca_front") + self.point(path, "lca_rear"))
+        arm_mount = inner + 0.6 * (lower - inner)  # on the lower arm, 60 % of the way out
+        chassis_mount = arm_mount + np.array([0.0, 0.0, 300.0])  # 300 mm above it
+        spring_arm = self.vehicle.get("spring.arm_mm", arm_mount)
+        spring_chassis = self.vehicle.get("spring.chassis_mm", chassis_mount)
+        shock_arm = self.vehicle.get("shock.arm_mm", arm_mount)
+        shock_chassis = self.vehicle.get("shock.chassis_mm", chassis_mount)
+        data["Spring"], _ = self.spring_shock(spring_chassis, spring_arm, "Location Arm")
+        _, data["Shock"] = self.spring_shock(shock_chassis, shock_arm, "Location Arm")
+        data["Axle"] = {"Inertia": float(self.vehicle.get("axle.inertia_kg_mm2")) * _KG_M2_PER_KG_MM2}
         return data
