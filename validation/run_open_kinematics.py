@@ -123,9 +123,8 @@ def main(argv: list[str] | None = None) -> int:
             bump = result.suspension["curves"].get("bump_steer_deg_per_m")
             ours_bump = "n/a" if bump is None else f"{bump['slope']:.2f} ({bump['sigma']:.2f})"
             their_bump = 1000.0 * theirs["deriv_roadwheel_angle_wrt_hub_z"]
-            print(
-                f"  {'bump steer (deg/m)':28} {ours_bump:>24} {their_bump:16.2f}   (sign conventions may differ)"  # noqa: E501
-            )
+            line = f"  {'bump steer (deg/m)':28} {ours_bump:>24} {their_bump:16.2f}"
+            print(f"{line}   (sign conventions may differ)")
     print(f"\nlargest difference: {worst['deg']:.3f} deg (aim 0.2), {worst['mm']:.3f} mm (aim 1)")
     return 0 if worst["deg"] <= 0.2 and worst["mm"] <= 1.0 else 1
 

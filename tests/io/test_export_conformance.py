@@ -51,7 +51,8 @@ CHRONO_MACPHERSON = [
     ("Tierod/Location Chassis", VECTOR, f"{_MP}:133"), ("Tierod/Location Upright", VECTOR, f"{_MP}:134"),
     ("Spring/Location Chassis", VECTOR, f"{_MP}:139"), ("Spring/Location Upright", VECTOR, f"{_MP}:140"),
     # ReadTSDAFunctorJSON, LinearSpring: Spring Coefficient without Damping Coefficient
-    ("Spring/Spring Coefficient", NUMBER, f"{_TSDA}:285-289,324"), ("Spring/Free Length", NUMBER, f"{_TSDA}:321-322"),  # noqa: E501
+    ("Spring/Spring Coefficient", NUMBER, f"{_TSDA}:285-289,324"),
+    ("Spring/Free Length", NUMBER, f"{_TSDA}:321-322"),
     ("Shock/Location Chassis", VECTOR, f"{_MP}:146"), ("Shock/Location Upright", VECTOR, f"{_MP}:147"),
     # LinearDamper: Damping Coefficient only
     ("Shock/Damping Coefficient", NUMBER, f"{_TSDA}:290-294,355"),
@@ -64,20 +65,23 @@ CHRONO_DOUBLE_WISHBONE = [
     ("Spindle/Inertia", VECTOR, f"{_DW}:93"), ("Spindle/Radius", NUMBER, f"{_DW}:94"),
     ("Spindle/Width", NUMBER, f"{_DW}:95"),
     ("Upright/Mass", NUMBER, f"{_DW}:101"), ("Upright/COM", VECTOR, f"{_DW}:102"),
-    ("Upright/Moments of Inertia", VECTOR, f"{_DW}:103"), ("Upright/Products of Inertia", VECTOR, f"{_DW}:104"),  # noqa: E501
+    ("Upright/Moments of Inertia", VECTOR, f"{_DW}:103"),
+    ("Upright/Products of Inertia", VECTOR, f"{_DW}:104"),
     ("Upright/Radius", NUMBER, f"{_DW}:105"),
     *(
         (f"{arm}/{key}", kind, f"{_DW}:{line + offset}")
         for arm, line in (("Upper Control Arm", 111), ("Lower Control Arm", 127))
         for offset, (key, kind) in enumerate(
-            [("Mass", NUMBER), ("COM", VECTOR), ("Moments of Inertia", VECTOR), ("Products of Inertia", VECTOR),  # noqa: E501
+            [("Mass", NUMBER), ("COM", VECTOR), ("Moments of Inertia", VECTOR),
+             ("Products of Inertia", VECTOR),
              ("Radius", NUMBER), ("Location Chassis Front", VECTOR), ("Location Chassis Back", VECTOR),
              ("Location Upright", VECTOR)]
         )
     ),
     ("Tierod/Location Chassis", VECTOR, f"{_DW}:160"), ("Tierod/Location Upright", VECTOR, f"{_DW}:161"),
     ("Spring/Location Chassis", VECTOR, f"{_DW}:166"), ("Spring/Location Arm", VECTOR, f"{_DW}:167"),
-    ("Spring/Spring Coefficient", NUMBER, f"{_TSDA}:285-289,324"), ("Spring/Free Length", NUMBER, f"{_TSDA}:321-322"),  # noqa: E501
+    ("Spring/Spring Coefficient", NUMBER, f"{_TSDA}:285-289,324"),
+    ("Spring/Free Length", NUMBER, f"{_TSDA}:321-322"),
     ("Shock/Location Chassis", VECTOR, f"{_DW}:173"), ("Shock/Location Arm", VECTOR, f"{_DW}:174"),
     ("Shock/Damping Coefficient", NUMBER, f"{_TSDA}:290-294,355"),
     ("Axle/Inertia", NUMBER, f"{_DW}:180"),
@@ -138,8 +142,9 @@ OK_REQUIRED = {
     "macpherson": {"lower_wishbone_inboard_front", "lower_wishbone_inboard_rear", "lower_wishbone_outboard",
                    "strut_top", "strut_bottom", "axle_inboard", "axle_outboard", "trackrod_inboard",
                    "trackrod_outboard"},
-    "double_wishbone": {"lower_wishbone_inboard_front", "lower_wishbone_inboard_rear", "lower_wishbone_outboard",  # noqa: E501
-                        "upper_wishbone_inboard_front", "upper_wishbone_inboard_rear", "upper_wishbone_outboard",  # noqa: E501
+    "double_wishbone": {"lower_wishbone_inboard_front", "lower_wishbone_inboard_rear",
+                        "lower_wishbone_outboard", "upper_wishbone_inboard_front",
+                        "upper_wishbone_inboard_rear", "upper_wishbone_outboard",
                         "axle_inboard", "axle_outboard", "trackrod_inboard", "trackrod_outboard"},
 }  # fmt: skip
 

@@ -104,7 +104,8 @@ class _Writer:
         point = self.corner.get(*roles)
         if point is None:
             raise InputError(
-                f"chrono: {path}: no joint is exported as {' or '.join(roles)}, and Chrono reads a point there; "  # noqa: E501
+                f"chrono: {path}: no joint is exported as {' or '.join(roles)}, and Chrono reads a point "
+                "there; "
                 "name the joint with export_name in the mechanism file (docs/export.md)"
             )
         if point.location is None:
@@ -143,7 +144,8 @@ class _Writer:
             "Template": template,
             "_hardpoints_notes": [
                 "SI units as Chrono reads them (m, kg, N, s), converted from hardpoints' mm by the export",
-                f"locations for the left side, frame: {FRAME}; reference load case {self.corner.reference_load_case}",  # noqa: E501
+                f"locations for the left side, frame: {FRAME}; "
+                f"reference load case {self.corner.reference_load_case}",
                 "Chrono reads them relative to the suspension's location in the vehicle file",
                 "every value in _hardpoints_placeholders is a generic passenger car's, not this car's",
             ],
@@ -230,8 +232,9 @@ class _Writer:
         self.warnings.append(
             f"chrono: {path} from the fitted bushings at {len(bushings)} point(s) "
             f"({', '.join(fitted) or 'no stiffness determined by the fit'}): one linear stiffness for the "
-            "joint's three constrained translations (Chrono's form; the radial ones, the axial stiffness left "  # noqa: E501
-            "out), the revolute's linear DOF stiffness 0; an equivalent, not the bushings one by one"
+            "joint's three constrained translations (Chrono's form; the radial ones, the axial "
+            "stiffness left out), the revolute's linear DOF stiffness 0; an equivalent, not the "
+            "bushings one by one"
         )
         return {
             "Stiffness Linear": linear,

@@ -191,12 +191,12 @@ def _config(corner, vehicle: VehicleData, centre, spin, warnings: list[str]) -> 
         if not 0.0 <= aspect <= 1.0:
             raise InputError(
                 f"open-kinematics: a tyre of {width:g} mm on a {rim:g} in rim cannot have the loaded radius "
-                f"{radius:.1f} mm of the [suspension] table; give [tyre] section_width_mm and rim_diameter_in "  # noqa: E501
-                "in the --vehicle file"
+                f"{radius:.1f} mm of the [suspension] table; give [tyre] section_width_mm and "
+                "rim_diameter_in in the --vehicle file"
             )
         warnings.append(
-            f"open-kinematics: tyre aspect ratio {aspect:.4f}: the one whose nominal radius ({radius:.2f} mm) "  # noqa: E501
-            "puts open-kinematics' contact patch on the ground of the [suspension] table"
+            f"open-kinematics: tyre aspect ratio {aspect:.4f}: the one whose nominal radius "
+            f"({radius:.2f} mm) puts open-kinematics' contact patch on the ground of the [suspension] table"
         )
     cg = vehicle.get("vehicle.cg_mm")
     lines = [

@@ -91,19 +91,19 @@ VEHICLE_KEYS: tuple[VehicleKey, ...] = (
     _key("shock", "chassis_mm", None, "double wishbone: the damper's chassis mount"),
     _key("shock", "arm_mm", None, "double wishbone: the damper's lower-arm mount"),
     _key("axle", "inertia_kg_mm2", 400000.0, "axle (half shaft) spin inertia"),
-    _key("bushing", "stiffness_linear_n_per_mm", 70000.0, "arm bushing: where the fit did not determine it"),
-    _key("bushing", "stiffness_rotational_n_mm_per_rad", 1.0e8, "arm bushing: where the fit did not determine it"),  # noqa: E501
+    _key("bushing", "stiffness_linear_n_per_mm", 70000.0, "arm bushing: where not fitted"),
+    _key("bushing", "stiffness_rotational_n_mm_per_rad", 1.0e8, "arm bushing: where not fitted"),
     _key("bushing", "dof_stiffness_rotational_n_mm_per_rad", 0.0, "arm bushing, about its pivot axis"),
     _key("bushing", "damping_linear_n_s_per_mm", 35.0, "arm bushing damping (not measured)"),
     _key("bushing", "damping_rotational_n_mm_s_per_rad", 5.0e5, "arm bushing damping (not measured)"),
     _key("wheel", "centre_mm", None, "wheel centre, when the result has no [suspension] table"),
     _key("wheel", "spin_axis", None, "wheel spin axis (unit, outboard), with centre_mm"),
-    _key("wheel", "offset_mm", 0.0, "wheel offset ET (positive inboard) from the hub face to the wheel centre"),  # noqa: E501
+    _key("wheel", "offset_mm", 0.0, "wheel offset ET (inboard +), hub face to wheel centre"),
     _key("tyre", "section_width_mm", 205.0, "tyre section width"),
-    _key("tyre", "aspect_ratio", 0.55, "tyre aspect ratio; default with a [suspension] table: the one giving its radius"),  # noqa: E501
+    _key("tyre", "aspect_ratio", 0.55, "tyre aspect ratio (with [suspension]: the one giving its radius)"),
     _key("tyre", "rim_diameter_in", 16.0, "rim diameter, inches"),
     _key("vehicle", "wheelbase_mm", 2600.0, "wheelbase"),
-    _key("vehicle", "cg_mm", (-1300.0, 0.0, 550.0), "centre of gravity (its height above the ground matters)"),  # noqa: E501
+    _key("vehicle", "cg_mm", (-1300.0, 0.0, 550.0), "centre of gravity (its height matters)"),
 )  # fmt: skip
 
 _BY_PATH = {key.path: key for key in VEHICLE_KEYS}
