@@ -179,11 +179,12 @@ def test_fit_reads_a_c3d(cli, trial, tmp_path):
 
 
 # ------------------------------------------------------------- a tracked sweep: gaps and a label swap
-def test_a_label_swap_in_a_tracked_sweep_is_named_with_its_frames_and_left_out(cli, tmp_path):
+def test_a_label_swap_in_a_tracked_sweep_is_named_with_its_frames_and_undone(cli, tmp_path):
     # A 400-frame sweep of the pseudo-McPherson corner at 0.05 mm, written by ezc3d with gaps (a
     # residual of -1) and with the labels of two markers of two parts exchanged over frames 151-210.
     # The swap must be named with its frame range, and the joints must equal those of the same
-    # trial with the swapped samples as gaps: left out exactly there, and nowhere else.
+    # trial without the swap: exchanged back wherever it is certain (both parts rigid), and the
+    # marks left out only where it is not (frame 180, where the spindle cannot tell).
     from hardpoints.testing import pseudo_mcpherson, sweep_positions
 
     travel, rack = sweep_positions(400)
@@ -218,8 +219,8 @@ def test_a_label_swap_in_a_tracked_sweep_is_named_with_its_frames_and_left_out(c
         c3d.write(str(path))
 
     write(tmp_path / "trial.c3d", swapped, gaps)
-    without = gaps.copy()
-    without[150:210, [a, b]] = -1.0
+    without = gaps.copy()  # frame 180: the spindle dropped, the steering rod's swapped marker left out
+    without[179, [k for k, label in enumerate(labels) if label.startswith("spindle.")] + [b]] = -1.0
     write(tmp_path / "without.c3d", xyz, without)
     (tmp_path / "mech.toml").write_text(scene.mechanism.to_toml(), encoding="utf-8")
 
@@ -230,8 +231,8 @@ def test_a_label_swap_in_a_tracked_sweep_is_named_with_its_frames_and_left_out(c
     said = [line for line in run.stderr.splitlines() if "swapped" in line]
     assert said == [
         "hardpoints: warning: mark '2' of part 'spindle' and mark '3' of part 'steering_rod' are swapped "
-        "(each lies where the other should) in load cases '151' to '210' (59 of 60 load cases): left out "
-        "of them"
+        "(each lies where the other should) in load cases '151' to '210' (59 of 60 load cases): exchanged "
+        "back there"
     ]
     assert (
         "hardpoints: warning: the marks of part 'spindle' in load case '180' do not fit a rigid motion and "

@@ -63,14 +63,22 @@ def test_keep_outliers_reports_but_keeps_the_mark(noisy):
     assert moved_kept > 5 * moved_left
 
 
-def test_a_bad_reference_mark_is_named_with_the_reference_case_and_dropped_everywhere(noisy):
+def test_a_bad_reference_mark_is_left_out_of_the_reference_only_and_used_everywhere_else(noisy):
     m, mechanism = noisy
+    clean = hp.identify(m, mechanism)
     mark = m.marks[m.part_index("front_arm")][1]
     result = hp.identify(_displaced(m, m.reference, "front_arm", mark, [0.0, 1.2, 0.0]), mechanism)
     (outlier,) = result.outliers
     assert (outlier["part"], outlier["mark"], outlier["load_case"]) == ("front_arm", mark, m.reference)
+    assert outlier["offset_mm"] == pytest.approx(1.2, abs=0.15)
     arm = next(p for p in result.parts if p.name == "front_arm")
-    assert np.isnan(arm.mark_residuals_mm[:, arm.marks.index(mark)]).all()  # used in no load case
+    others = [k for k, case in enumerate(m.load_cases) if case != m.reference]
+    # Its local coordinates come from the part's shape: it fits every other load case to the noise.
+    residuals = arm.mark_residuals_mm[others, arm.marks.index(mark)]
+    assert np.isfinite(residuals).all() and residuals.max() < 5 * NOISE
+    for before, after in zip(clean.joints, result.joints):
+        sigma = np.sqrt(np.nansum(np.where(np.isfinite(before.sigma_mm), before.sigma_mm, 0) ** 2))
+        assert np.linalg.norm(after.location - before.location) < sigma, before.name
 
 
 def test_two_bad_marks_drop_the_part_from_that_load_case(noisy):
@@ -101,88 +109,161 @@ def test_the_robust_noise_estimate_ignores_a_bad_mark(noisy):
 
 
 # ---------------------------------------------------------------- sweeps: jumps and swaps over frames
+TRACKING = 0.3  # mm, optical tracking
+FRAMES = 300
+
+
 @pytest.fixture(scope="module")
 def sweep():
     from hardpoints.testing import sweep_positions
 
-    travel, rack = sweep_positions(300)
-    scene = pseudo_mcpherson(np.random.default_rng(5), noise_mm=0.05, travel=travel, rack_travel=rack)
-    return scene.measurement, scene.mechanism
+    travel, rack = sweep_positions(FRAMES)
+    return pseudo_mcpherson(np.random.default_rng(5), noise_mm=TRACKING, travel=travel, rack_travel=rack)
 
 
-def _with(m, points):
-    return hp.Measurement(points, m.load_cases, m.parts, m.marks, m.reference)
+def _with(m, points, reference=None):
+    out = hp.Measurement(points, m.load_cases, m.parts, m.marks, m.reference)
+    return out if reference is None else out.with_reference(reference)
 
 
-def _left_out(m, frames, *marks):
-    """The same measurement with ``marks`` (part, mark index) missing in ``frames``: the truth a
-    screening that leaves them out must equal."""
-    points = m.points.copy()
-    for part, k in marks:
-        points[frames, m.part_index(part), k] = np.nan
-    return _with(m, points)
-
-
-def _same_joints(a, b, tol=1e-9):
+def _same_joints(a, b, tol=1e-6):
     for ja, jb in zip(a.joints, b.joints):
         assert np.allclose(ja.location, jb.location, atol=tol, rtol=0), ja.name
         if ja.axis is not None:
             assert np.allclose(ja.axis, jb.axis, atol=tol, rtol=0), ja.name
 
 
-def test_a_swap_between_two_parts_is_named_with_its_range_and_left_out_there(sweep):
-    m, mechanism = sweep
+def _screening(m, points, mechanism, reference=None, keep=False):
+    columns = [m.part_index(p) for p in mechanism.parts]
+    ref = m.reference_index if reference is None else m.load_cases.index(reference)
+    marks = tuple(m.marks[k] for k in columns)
+    return screen_marks(points[:, columns], ref, mechanism.parts, marks, m.load_cases, keep_outliers=keep)
+
+
+def _said(result):
+    """The screening's warnings."""
+    words = ("swapped", "wrong", "do not fit", "reference load case is")
+    return [w for w in result.warnings if any(word in w for word in words)]
+
+
+# Marks '1' and '3' of the steering rod exchanged over ``frames``; the reference; the range named.
+# The labels of the first frame are the true ones (they are assigned at the start of a sweep):
+# a swap over the first 171 frames is named as one over the other 129 (the same rigid body).
+WITHIN = {
+    "the last 57%": (slice(129, FRAMES), None, ("129", "299", 171)),
+    "the first 57%": (slice(0, 171), None, ("171", "299", 129)),
+    "the last 57%, reference inside": (slice(129, FRAMES), "200", ("129", "299", 171)),
+}
+
+
+@pytest.mark.parametrize("case", WITHIN)
+def test_a_swap_within_one_part_over_most_frames_is_named_with_its_range_and_undone(sweep, case):
+    m, mechanism = sweep.measurement, sweep.mechanism
+    frames, reference, (first, last, count) = WITHIN[case]
+    r = m.part_index("steering_rod")
+    points = m.points.copy()
+    points[frames, r, [0, 2]] = m.points[frames, r, [2, 0]]
+    result = hp.identify(_with(m, points, reference), mechanism)
+    assert _said(result) == [
+        f"mark '1' of part 'steering_rod' and mark '3' of part 'steering_rod' are swapped (each lies where"
+        f" the other should) in load cases '{first}' to '{last}' ({count} load cases): exchanged back there"
+    ]
+    screening = _screening(m, points, mechanism, reference)
+    assert np.array_equal(screening.used, screening.valid)  # no mark left out of any frame
+    # The same rigid body as the trial with the swap undone: the same joints, to rounding.
+    truth = hp.identify(_with(m, m.points, reference), mechanism)
+    _same_joints(result, truth)
+    if reference is None:  # the true joints are given in the frame of frame 0
+        for name in ("ball_front", "ball_rear", "tie_rod_outer"):
+            joint = result.joint(name)
+            error = np.linalg.norm(joint.location - sweep.truth[name]["location"])
+            assert error < joint.error_95_mm, name
+
+
+@pytest.mark.parametrize("reference", [None, "120"])
+def test_a_swap_between_two_parts_is_named_with_its_range_and_undone(sweep, reference):
+    m, mechanism = sweep.measurement, sweep.mechanism
     frames = slice(100, 160)
     s, a = m.part_index("spindle"), m.part_index("front_arm")
     points = m.points.copy()
     points[frames, [s, a], [0, 1]] = m.points[frames, [a, s], [1, 0]]
-    result = hp.identify(_with(m, points), mechanism)
-    said = [w for w in result.warnings if "swapped" in w]
-    assert said == [
+    result = hp.identify(_with(m, points, reference), mechanism)
+    assert _said(result) == [
         "mark '1' of part 'spindle' and mark '2' of part 'front_arm' are swapped (each lies where the other "
-        "should) in load cases '100' to '159' (60 load cases): left out of them"
+        "should) in load cases '100' to '159' (60 load cases): exchanged back there"
     ]
-    assert len([w for w in result.warnings if "mark" in w and "wrong" in w]) == 0
-    # Left out there, and nothing else: the same as the marks missing in those frames.
-    truth = hp.identify(_left_out(m, frames, ("spindle", 0), ("front_arm", 1)), mechanism)
-    _same_joints(result, truth)
+    screening = _screening(m, points, mechanism, reference)
+    assert np.array_equal(screening.used, screening.valid)
+    _same_joints(result, hp.identify(_with(m, m.points, reference), mechanism))
 
 
-def test_a_swap_within_one_part_is_named_and_the_part_dropped_where_it_is_wrong(sweep):
-    m, mechanism = sweep
-    frames = slice(200, 230)
+def test_keep_outliers_names_a_swap_but_leaves_the_marks_as_measured(sweep):
+    m, mechanism = sweep.measurement, sweep.mechanism
     r = m.part_index("steering_rod")
     points = m.points.copy()
-    points[frames, r, [0, 2]] = m.points[frames, r, [2, 0]]
-    result = hp.identify(_with(m, points), mechanism)
-    assert (
-        "mark '1' of part 'steering_rod' and mark '3' of part 'steering_rod' are swapped (each lies where"
-        " the other should) in load cases '200' to '229' (30 load cases): left out of them"
-    ) in result.warnings
-    assert (
-        "part 'steering_rod' dropped from load cases '200' to '229' (30 load cases): 2 usable marks, at"
-        " least 3 non-collinear are needed"
-    ) in result.warnings
-    assert not [w for w in result.warnings if "do not fit a rigid motion" in w]
-    truth = hp.identify(_left_out(m, frames, ("steering_rod", 0), ("steering_rod", 2)), mechanism)
-    _same_joints(result, truth)
+    points[129:, r, [0, 2]] = m.points[129:, r, [2, 0]]
+    kept = _screening(m, points, mechanism, keep=True)
+    runs = [(run.mark, run.first, run.last, run.count, run.swapped_with, run.exchanged) for run in kept.runs]
+    assert runs == [
+        ("1", "129", "299", 171, ("steering_rod", "3"), 0),
+        ("3", "129", "299", 171, ("steering_rod", "1"), 0),
+    ]
+    columns = [m.part_index(p) for p in mechanism.parts]
+    assert np.array_equal(kept.points, points[:, columns], equal_nan=True)
+    assert np.array_equal(kept.used, kept.valid)
+    # Undone, the trial is one rigid body: screened again, nothing is found.
+    undone = _screening(m, points, mechanism).points
+    again = screen_marks(undone, 0, mechanism.parts, tuple(m.marks[k] for k in columns), m.load_cases)
+    assert again.runs == [] and again.outliers == []
 
 
 def test_a_jump_over_frames_is_one_warning_with_its_range_and_size(sweep):
-    m, mechanism = sweep
+    m, mechanism = sweep.measurement, sweep.mechanism
     s = m.part_index("spindle")
     points = m.points.copy()
-    points[40:52, s, 3] += [0.0, 0.0, 4.0]
+    points[40:52, s, 3] += [0.0, 0.0, 6.0]
     points[45, s, 3] = np.nan  # a gap inside the run does not end it
     result = hp.identify(_with(m, points), mechanism)
-    said = [w for w in result.warnings if "mark '4' of part 'spindle'" in w]
+    said = _said(result)
     assert len(said) == 1
     assert said[0].startswith(
-        "mark '4' of part 'spindle' is wrong in load cases '40' to '51' (11 of 12 load cases), up to 4."
+        "mark '4' of part 'spindle' is wrong in load cases '40' to '51' (11 of 12 load cases), up to 6."
     )
-    (run,) = [r for r in screen_runs(m, points, mechanism) if r.mark == "4"]
-    assert (run.first, run.last, run.count, run.swapped_with) == ("40", "51", 11, None)
-    assert run.max_offset_mm == pytest.approx(4.0, abs=0.5)  # 0.05 mm noise on 4 marks
+    (run,) = _screening(m, points, mechanism).runs
+    assert (run.part, run.first, run.last, run.count, run.swapped_with) == ("spindle", "40", "51", 11, None)
+    assert run.max_offset_mm == pytest.approx(6.0, abs=1.0)  # 0.3 mm noise on 4 marks, the largest of 11
+
+
+def test_a_jump_through_the_reference_frame_leaves_the_mark_out_of_its_bad_frames_only(sweep):
+    m, mechanism = sweep.measurement, sweep.mechanism
+    s = m.part_index("spindle")
+    points = m.points.copy()
+    points[:20, s, 3] += [0.0, 6.0, 0.0]  # frame 0 is the reference
+    result = hp.identify(_with(m, points), mechanism)
+    said = _said(result)
+    assert said[0].startswith("mark '4' of part 'spindle' in the reference load case is ")
+    assert said[1].startswith("mark '4' of part 'spindle' is wrong in load cases '0' to '19' (20 load cases)")
+    assert len(said) == 2
+    screening = _screening(m, points, mechanism)
+    (outlier,) = [o for o in screening.outliers if o.load_case == "0"]
+    assert outlier.offset_mm == pytest.approx(6.0, abs=1.0)
+    k = mechanism.parts.index("spindle")
+    left_out = np.flatnonzero(~screening.used[:, k, 3])
+    assert list(left_out) == list(range(1, 20))  # the reference marks are the local coordinates
+    # ... placed where the part's shape puts it: within a few noise sigma of the true mark.
+    placed = screening.points[0, k, 3] - m.points[0, s, 3]
+    assert np.linalg.norm(placed) < 4 * TRACKING
+    for name in ("ball_front", "ball_rear", "tie_rod_outer"):
+        joint = result.joint(name)
+        assert np.linalg.norm(joint.location - sweep.truth[name]["location"]) < joint.error_95_mm, name
+
+
+def test_a_clean_sweep_raises_no_alarm(sweep):
+    m, mechanism = sweep.measurement, sweep.mechanism
+    screening = _screening(m, m.points, mechanism)
+    # 1 500 fits at a false-alarm rate of 1e-6 each: 0.0015 alarms expected.
+    assert screening.outliers == [] and screening.inconsistent == [] and screening.runs == []
+    assert screening.unchanged
 
 
 def test_a_good_frame_ends_a_run():
@@ -195,12 +276,3 @@ def test_a_good_frame_ends_a_run():
     assert case_ranges(np.array([2, 3, 4, 7]), cases, breaks) == "load cases '3' to '8' (4 load cases)"
     many = np.arange(0, 10, 2)
     assert case_ranges(many, cases) == "load cases '1', '3', '5', '7', '9' (5 load cases)"
-
-
-def screen_runs(m, points, mechanism):
-    parts = mechanism.parts
-    columns = [m.part_index(p) for p in parts]
-    screening = screen_marks(
-        points[:, columns], m.reference_index, parts, tuple(m.marks[k] for k in columns), m.load_cases
-    )
-    return screening.runs

@@ -188,6 +188,12 @@ def identify(
         keep_outliers=keep_outliers,
         noise_floor_mm=NOISE_FLOOR_MM,
     )
+    if screening.repairs and screening.points is not None:
+        # Swaps undone, reference marks placed by their part's shape: the fits below use these.
+        repaired = measurement.points.copy()
+        repaired[:, columns] = screening.points
+        measurement = replace(measurement, points=repaired)
+        points = measurement.points[:, columns]
     if noise_mm is not None:
         warnings += _check_given_noise(noise_mm, screening)
     warnings += _screening_warnings(screening, measurement.load_cases, measurement.reference, keep_outliers)
@@ -344,10 +350,15 @@ def _screening_warnings(
     out = []
     for o in screening.outliers:
         if o.load_case == reference:
+            fate = (
+                "kept (--keep-outliers)"
+                if kept
+                else "its reference coordinates (the part's local ones) are taken from the part's shape over "
+                "the other load cases, where it is still used"
+            )
             out.append(
-                f"mark {o.mark!r} of part {o.part!r} in the reference load case (so in every load case) is "
-                f"{o.offset_mm:.3g} mm from where the part's other marks put it: "
-                f"{'kept (--keep-outliers)' if kept else 'left out of every load case'}"
+                f"mark {o.mark!r} of part {o.part!r} in the reference load case is {o.offset_mm:.3g} mm from "
+                f"where the part's other marks put it: {fate}"
             )
     index = {case: k for k, case in enumerate(load_cases)}
     done: set[tuple[str, str, str]] = set()
@@ -372,6 +383,10 @@ def _screening_warnings(
                 if (r.part, r.mark) == run.swapped_with and r.swapped_with == (run.part, run.mark)
             ]
             done.update((r.part, r.mark, r.first) for r in partners)
+            if not kept and run.exchanged:
+                fate = "exchanged back" + (
+                    " there" if run.exchanged == run.count else f" in {run.exchanged}, left out of the others"
+                )
             out.append(
                 f"{mark} and mark {other_mark!r} of part {other_part!r} are swapped (each lies where the "
                 f"other should) in {cases}: {fate}"

@@ -12,9 +12,36 @@ robustly from all parts and load cases (the median fit), not a fixed threshold i
 
 Optical tracking adds two faults of its own over a sweep of frames: a marker that jumps, and two
 markers whose labels swap for a while. Both show frame by frame as above; :attr:`Screening.runs`
-gathers them into runs of consecutive load cases per mark, and names a swap where each mark lies
-where its partner should be (two parts), or where exchanging two marks of one part makes it rigid
-again. A swapped mark is left out where it is wrong, like any other bad mark.
+gathers them into runs of consecutive load cases per mark.
+
+A swap is decided by rigidity, never by a vote. In a fit that fails, every exchange of two marks
+of the part is tried (both labellings tested); an exchange is certain when it makes the part
+rigid against its shape with all its marks, and no other exchange does. An exchange wins over a
+single wrong mark (three marks left on a rod-like part can fit an exchange by chance, a single
+wrong mark cannot make an exchange fit). Two wrong marks of two parts in one load case are a
+swap when exchanging them makes both parts rigid, and no other pairing does.
+
+Which labelling is the true one. Across two parts, rigidity alone decides: the wrong labelling
+leaves a mark moving with the other part. Within one part both labellings are the same rigid
+body, and only the labels tell them apart, so a convention decides: **the labels of the first
+load case are right** (a tracker assigns them at the start of the sweep and a swap then persists;
+in a CMM file the first load case is the default reference). The part's shape is therefore not
+the majority's: it is first estimated robustly (the re-centred median of each mark over the load
+cases, each brought into the reference frame), every load case is tested against it, and the
+shape is then estimated again from the load cases that agree with the labelling of the first one
+(each brought into it, wrong marks left out), and everything tested again. A swap over the last
+57% of a sweep is so named over those frames, and one over the first 57% as a swap over the other
+43% (the same rigid body; no data can tell which labels a tracker meant).
+
+What is done. A certain swap is undone (the two marks exchanged back in that load case): the
+exchanged marks fit their parts within the noise, so an undo is wrong only at the false-alarm
+rate, while leaving both out would cost a four-mark part that load case. Where a swap is not
+certain (a mark missing, the other part undecided) the marks are left out. A single wrong mark is
+left out only in the load cases where it is wrong. In the reference load case, whose marks are the
+parts' local coordinates, it is replaced by where the part's shape puts it (the other reference
+marks place the shape), so that it is still used in every other load case; :attr:`Screening.points`
+holds the marks the fits are to use. With ``keep_outliers`` everything is reported and nothing is
+changed.
 """
 
 from __future__ import annotations
@@ -40,8 +67,8 @@ class Outlier:
     Attributes
     ----------
     part, mark, load_case : str
-        Where it is. A mark wrong in the reference load case shows in every load case; it is
-        reported once, with the reference load case.
+        Where it is. A mark wrong in the reference load case is left out there only: its local
+        coordinates come from the part's shape over the other load cases.
     offset_mm : float
         Distance of the measured mark from where the part's other marks place it.
     """
@@ -77,6 +104,9 @@ class OutlierRun:
         within one part: the other marks cannot place it).
     swapped_with : (str, str) or None
         ``(part, mark)`` of the mark it swapped with, when the run is a swap.
+    exchanged : int
+        Load cases of the run in which the swap was certain and undone (the two marks exchanged
+        back); 0 with ``keep_outliers``. The swapped marks are left out of the others.
     """
 
     part: str
@@ -86,6 +116,7 @@ class OutlierRun:
     count: int
     max_offset_mm: float
     swapped_with: tuple[str, str] | None = None
+    exchanged: int = 0
 
     def to_dict(self) -> dict[str, object]:
         return {
@@ -125,6 +156,13 @@ class Screening:
     runs : list of OutlierRun
         The outliers and swaps gathered into runs of consecutive load cases per mark (a run may
         hold one load case).
+    points : ndarray, shape (L, P, M, 3), mm, or None
+        The marks the fits are to use: the measured ones, with every certain swap undone and a
+        mark wrong in the reference load case placed where the part's shape puts it (the
+        reference marks are the parts' local coordinates). The measured marks with
+        ``keep_outliers``.
+    repairs : int
+        Swaps undone (a pair of marks in one load case) and reference marks replaced.
     """
 
     used: np.ndarray
@@ -136,11 +174,14 @@ class Screening:
     reference_fit: PoseFit | None = None
     valid: np.ndarray | None = None
     runs: list[OutlierRun] = field(default_factory=list)
+    points: np.ndarray | None = None
+    repairs: int = 0
 
     @property
     def unchanged(self) -> bool:
-        """True when every valid mark is used: :attr:`reference_fit` is then the identification's fit."""
-        return self.valid is not None and np.array_equal(self.used, self.valid)
+        """True when every valid mark is used as measured: :attr:`reference_fit` is then the
+        identification's fit."""
+        return self.valid is not None and self.repairs == 0 and np.array_equal(self.used, self.valid)
 
 
 def screen_marks(
@@ -167,16 +208,54 @@ def screen_marks(
     noise_mm : float, optional
         Mark noise, 1-sigma per coordinate; estimated robustly if omitted.
     keep_outliers : bool
-        Report outliers but keep them in the fits.
+        Report outliers and swaps but keep the marks as measured in the fits (no mark left out,
+        no swap undone, no reference mark replaced).
 
     Returns
     -------
     Screening
+        With :attr:`Screening.points`, the marks the fits are to use.
     """
     valid = np.isfinite(points).all(axis=-1) & np.isfinite(points[reference]).all(axis=-1)[None]
-    n_cases, n_parts, n_slots = valid.shape
     shape, reference_fit = _median_shape(points, reference, valid)
+    tests = _test_cases(points, shape, valid, noise_mm, noise_floor_mm)
+    if tests.suspicious.any():  # the shape may hold the faults, or another labelling: estimate it again
+        shape = _agreeing_shape(points, shape, valid, tests)
+        tests = _test_cases(points, shape, valid, noise_mm, noise_floor_mm)
+    return _decide(points, reference, valid, tests, reference_fit, keep_outliers, parts, marks, load_cases)
 
+
+@dataclass(eq=False)
+class _Tests:
+    """Every part in every load case tested against one ``shape`` (P, M, 3) mm (see :func:`_test_cases`).
+
+    ``l_s, p_s`` (S,) index the suspicious fits; ``best`` (S,) the mark whose removal fits best,
+    ``rest_ok`` (S,) whether the others then fit (False where an exchange explains the fit),
+    ``offset`` (S,) mm and ``own`` (S, 3) mm how far and where the others put it; ``swaps``
+    ``{(l, p, a): b}`` the exchanges within a part that make a suspicious fit rigid.
+    """
+
+    shape: np.ndarray
+    sigma: float
+    estimated: float
+    var: float
+    testable: np.ndarray
+    suspicious: np.ndarray
+    l_s: np.ndarray
+    p_s: np.ndarray
+    best: np.ndarray
+    rest_ok: np.ndarray
+    offset: np.ndarray
+    own: np.ndarray
+    swaps: dict[tuple[int, int, int], int]
+
+
+def _test_cases(
+    points: np.ndarray, shape: np.ndarray, valid: np.ndarray, noise_mm: float | None, noise_floor_mm: float
+) -> _Tests:
+    """Fit ``shape`` (P, M, 3) to every part in every load case, test each fit, and explain the
+    failures: one mark left out, or two marks of the part exchanged."""
+    n_cases, _, n_slots = valid.shape
     full = fit_poses(shape[None], points, used=valid)
     ssr_full = np.nansum(np.where(valid, full.residuals, 0.0) ** 2, axis=-1)
     n = valid.sum(axis=-1)
@@ -204,50 +283,166 @@ def screen_marks(
     offset = np.linalg.norm(points[l_s, p_s, best] - own, axis=-1)  # where the other marks put it
     dof_rest = 3 * (n[l_s, p_s] - 1) - 6
     rest_ok = (dof_rest > 0) & (ssr_rest[best, s] / var <= chdtri(np.maximum(dof_rest, 1), FALSE_ALARM))
+    # An exchange of two marks that makes the part rigid with all its marks wins over a single
+    # wrong mark: three marks left (nearly collinear, as on a rod) may fit an exchange by chance,
+    # while a single wrong mark cannot make an exchange fit (it would have to sit where another is).
+    swaps = _swaps_within_parts(points, shape, valid, l_s, p_s, var)
+    exchanged = {(l, p) for l, p, _ in swaps}
+    rest_ok &= np.array([(int(l), int(p)) not in exchanged for l, p in zip(l_s, p_s)], dtype=bool)
+    return _Tests(
+        shape, sigma, estimated, var, testable, suspicious, l_s, p_s, best, rest_ok, offset, own, swaps
+    )
 
+
+def _agreeing_shape(points: np.ndarray, shape: np.ndarray, valid: np.ndarray, tests: _Tests) -> np.ndarray:
+    """Each part's shape (P, M, 3) mm again, from the load cases that agree with the labelling of
+    the first one.
+
+    ``tests`` (against ``shape``) says, per part and load case, which labelling the marks have (as
+    ``shape``, or with two marks exchanged) and which single marks are wrong. The labelling of the
+    first load case in which the part could be told is taken as the true one (the labels of a sweep
+    are assigned at its start); every load case is brought into it (exchanges undone), and the
+    shape is the robust median of the marks that agree (wrong marks and unexplained fits left out).
+    A mark that agrees nowhere keeps its place in ``shape``.
+    """
+    n_cases, n_parts, n_slots = valid.shape
+    order = np.broadcast_to(np.arange(n_slots), valid.shape).copy()  # points[l, p, order] is as shape
+    agree = valid & tests.testable[..., None]
+    for l, p, a, ok in zip(tests.l_s, tests.p_s, tests.best, tests.rest_ok):
+        if ok:
+            agree[l, p, a] = False
+        elif (l, p) in {(k[0], k[1]) for k in tests.swaps}:
+            for (ls, ps, x), y in tests.swaps.items():
+                if (ls, ps) == (l, p):
+                    order[l, p, x] = y
+        else:
+            agree[l, p] = False
+    told = agree.any(axis=-1)
+    first = np.argmax(told, axis=0)  # (P,): the first load case with a labelling
+    anchor = order[first, np.arange(n_parts)]  # (P, M): its labelling, as shape's
+    index = np.take_along_axis(order, np.broadcast_to(anchor, order.shape), axis=-1)
+    relabelled = np.take_along_axis(points, index[..., None], axis=2)
+    agreeing = np.take_along_axis(agree, index, axis=2)
+    target = np.take_along_axis(shape, anchor[..., None], axis=1)
+    fit = fit_poses(target[None], relabelled, used=agreeing)
+    local = np.einsum("lpji,lpmj->lpmi", fit.R_world_part, relabelled - fit.t_world_part[:, :, None, :])
+    estimate = _robust_centre(local, agreeing & fit.fitted[..., None])
+    return np.where(np.isfinite(estimate), estimate, target)
+
+
+def _decide(
+    points: np.ndarray,
+    reference: int,
+    valid: np.ndarray,
+    tests: _Tests,
+    reference_fit: PoseFit,
+    keep_outliers: bool,
+    parts: tuple[str, ...],
+    marks: tuple[tuple[str, ...], ...],
+    load_cases: tuple[str, ...],
+) -> Screening:
+    """The screening from the final tests: which marks to use, which swaps to undo, what to say."""
+    n_slots = valid.shape[-1]
     used = valid.copy()
+    repaired = points.copy()
     screening = Screening(
         used=used,
-        noise_mm=sigma,
-        estimated_noise_mm=estimated,
-        fits=int(testable.sum()),
+        noise_mm=tests.sigma,
+        estimated_noise_mm=tests.estimated,
+        fits=int(tests.testable.sum()),
         reference_fit=reference_fit,
         valid=valid,
+        points=repaired,
     )
     bad = np.zeros_like(valid)  # (L, P, M): the mark is wrong in that load case
-    good = valid & (testable & ~suspicious)[..., None]  # found right: a run of bad ones ends there
+    # Found right: a run of bad ones ends there.
+    good = valid & (tests.testable & ~tests.suspicious)[..., None]
     expected = np.full(points.shape, np.nan)  # where the part's other marks put a bad mark
     offsets = np.full(valid.shape, np.nan)
-    swaps: dict[tuple[int, int, int], int] = {}  # (l, p, a) -> b: swapped within part p
-    unexplained = ~rest_ok
-    if unexplained.any():
-        swaps = _swaps_within_parts(points, shape, valid, l_s[unexplained], p_s[unexplained], var)
     swapped: dict[tuple[int, int], list[int]] = {}
-    for l, p, k in swaps:
+    for l, p, k in tests.swaps:
         swapped.setdefault((l, p), []).append(k)
-    for l, p, a, ok, off, where in zip(l_s, p_s, best, rest_ok, offset, own):
+    for l, p, a, ok, off, where in zip(
+        tests.l_s, tests.p_s, tests.best, tests.rest_ok, tests.offset, tests.own
+    ):
         if ok:  # one bad mark, the one whose removal fits
             screening.outliers.append(Outlier(parts[p], marks[p][a], load_cases[l], float(off)))
             bad[l, p, a], expected[l, p, a], offsets[l, p, a] = True, where, off
             good[l, p] = valid[l, p] & (np.arange(n_slots) != a)
-            if not keep_outliers:
-                # A mark wrong in the reference load case has no true local coordinates: drop it everywhere.
-                used[:, p, a] = used[:, p, a] & (l != reference)
-                used[l, p, a] = False
-        elif (l, p) in swapped:  # two marks of the part exchanged: both are left out there
+        elif (l, p) in swapped:  # two marks of the part exchanged
             good[l, p] = valid[l, p]
             good[l, p, swapped[l, p]] = False
-            for k in swapped[l, p]:
-                bad[l, p, k] = True
-                if not keep_outliers:
-                    used[:, p, k] = used[:, p, k] & (l != reference)
-                    used[l, p, k] = False
+            bad[l, p, swapped[l, p]] = True
         else:  # no single mark explains it, nor an exchange of two
             screening.inconsistent.append((parts[p], load_cases[l]))
             if not keep_outliers:
                 used[l, p] = False
-    screening.runs = _runs(points, bad, expected, offsets, swaps, good, var, parts, marks, load_cases)
+    pairs = {(l, p, a): (p, b) for (l, p, a), b in tests.swaps.items()}
+    pairs.update(_swaps_across_parts(points, tests.shape, valid, bad, tests.var))
+    # A mark of a certain swap is told as the swap (a run), not as a mark out of place.
+    named = {(parts[p], marks[p][a], load_cases[l]) for l, p, a in pairs}
+    screening.outliers = [o for o in screening.outliers if (o.part, o.mark, o.load_case) not in named]
+    if not keep_outliers:
+        lone = bad & ~_paired(pairs, bad.shape)
+        used &= ~lone  # a wrong mark is left out where it is wrong, and only there
+        ref_p, ref_a = np.nonzero(lone[reference])
+        # The reference marks are the parts' local coordinates: a wrong one is replaced by where
+        # the part's shape puts it, so that the mark is still used in every other load case.
+        repaired[reference, ref_p, ref_a] = expected[reference, ref_p, ref_a]
+        used[reference, ref_p, ref_a] = True
+        for (l, p, a), (q, b) in pairs.items():  # a certain swap is undone (each pair twice: once)
+            repaired[l, p, a] = points[l, q, b]
+        screening.repairs = len(pairs) // 2 + len(ref_p)
+    screening.runs = _runs(
+        points, bad, expected, offsets, pairs, good, parts, marks, load_cases, 0 if keep_outliers else 1
+    )
     return screening
+
+
+def _paired(pairs: dict[tuple[int, int, int], tuple[int, int]], shape: tuple[int, ...]) -> np.ndarray:
+    """The marks (L, P, M) of bool that a certain swap names."""
+    out = np.zeros(shape, dtype=bool)
+    for l, p, a in pairs:
+        out[l, p, a] = True
+    return out
+
+
+def _swaps_across_parts(
+    points: np.ndarray, shape: np.ndarray, valid: np.ndarray, bad: np.ndarray, var: float
+) -> dict[tuple[int, int, int], tuple[int, int]]:
+    """Pairs of wrong marks of two parts, in one load case, whose exchange makes both parts rigid
+    (each part's fit to its shape with all its marks passes the test of a good fit) and no other
+    exchange does: ``{(l, p, a): (q, b)}``, both ways.
+    """
+    candidates = []
+    for l in np.flatnonzero(bad.sum(axis=(1, 2)) >= 2):
+        where = np.argwhere(bad[l])
+        candidates += [
+            (int(l), *map(int, x), *map(int, y)) for i, x in enumerate(where) for y in where[i + 1 :]
+        ]
+    candidates = [c for c in candidates if c[1] != c[3]]
+    if not candidates:
+        return {}
+    l, p, a, q, b = np.array(candidates).T
+    found: dict[tuple[int, int, int], tuple[int, int]] = {}
+    rigid = np.ones(len(l), dtype=bool)
+    for part, mark, other, other_mark in ((p, a, q, b), (q, b, p, a)):
+        exchanged = points[l, part].copy()  # (C, M, 3)
+        exchanged[np.arange(len(l)), mark] = points[l, other, other_mark]
+        use = valid[l, part]
+        fit = fit_poses(shape[part], exchanged, used=use)
+        ssr = np.nansum(np.where(use, fit.residuals, 0.0) ** 2, axis=-1)
+        dof = 3 * use.sum(axis=-1) - 6
+        rigid &= fit.fitted & (dof > 0) & (ssr / var <= chdtri(np.maximum(dof, 1), FALSE_ALARM))
+    count: dict[tuple[int, int, int], int] = {}
+    for k in np.flatnonzero(rigid):
+        for key in ((l[k], p[k], a[k]), (l[k], q[k], b[k])):
+            count[key] = count.get(key, 0) + 1
+    for k in np.flatnonzero(rigid):
+        one, two = (int(l[k]), int(p[k]), int(a[k])), (int(l[k]), int(q[k]), int(b[k]))
+        if count[one] == 1 and count[two] == 1:
+            found[one], found[two] = two[1:], one[1:]
+    return found
 
 
 def case_ranges(indices: np.ndarray, load_cases: tuple[str, ...], breaks: np.ndarray | None = None) -> str:
@@ -288,7 +483,7 @@ def _consecutive(indices: np.ndarray, breaks: np.ndarray | None, n_cases: int) -
 def _swaps_within_parts(
     points: np.ndarray, shape: np.ndarray, valid: np.ndarray, l_s: np.ndarray, p_s: np.ndarray, var: float
 ) -> dict[tuple[int, int, int], int]:
-    """The fits that no single mark explains but exchanging two marks does: ``{(l, p, a): b}``.
+    """The suspicious fits that exchanging two marks makes rigid: ``{(l, p, a): b}``.
 
     Every pair of valid marks is exchanged in turn (a batch of fits); a pair is taken when the
     exchanged marks pass the test of a good fit and no other pair does.
@@ -321,27 +516,32 @@ def _runs(
     bad: np.ndarray,
     expected: np.ndarray,
     offsets: np.ndarray,
-    swaps: dict[tuple[int, int, int], int],
+    pairs: dict[tuple[int, int, int], tuple[int, int]],
     good: np.ndarray,
-    var: float,
     parts: tuple[str, ...],
     marks: tuple[tuple[str, ...], ...],
     load_cases: tuple[str, ...],
+    undone: int,
 ) -> list[OutlierRun]:
     """The bad marks as runs of consecutive load cases per mark, with their swap partners.
 
     A run ends at a load case where the mark was found good (``good``, (L, P, M)); load cases
     where it was not measured, or where its part could not tell which mark was wrong, do not end
-    it. Two marks of two parts are a swap in a run when, in most of
-    its load cases, each lies where the other's part puts the other (the chi-square test of one
-    point, 3 degrees of freedom).
+    it. A run is a swap with the partner named by ``pairs`` (the certain swaps of single load
+    cases) in most of its load cases; ``undone`` is 1 when those were exchanged back, else 0.
     """
-    limit = float(chdtri(3, FALSE_ALARM)) * 2.0 * var  # two noisy points apart
     runs: list[OutlierRun] = []
     for p, a in sorted({(int(p), int(a)) for _, p, a in np.argwhere(bad)}):
         breaks = good[:, p, a]
         for run in _consecutive(np.flatnonzero(bad[:, p, a]), breaks, len(load_cases)):
-            partner = _partner(points, bad, expected, swaps, run, p, a, limit)
+            votes: dict[tuple[int, int], int] = {}
+            for l in run:
+                partner = pairs.get((int(l), p, a))
+                if partner is not None:
+                    votes[partner] = votes.get(partner, 0) + 1
+            partner, count = max(votes.items(), key=lambda item: item[1]) if votes else (None, 0)
+            if count * 2 <= len(run):
+                partner, count = None, 0
             runs.append(
                 OutlierRun(
                     parts[p],
@@ -351,44 +551,10 @@ def _runs(
                     len(run),
                     float(np.nanmax(offsets[run, p, a])) if np.isfinite(offsets[run, p, a]).any() else np.nan,
                     None if partner is None else (parts[partner[0]], marks[partner[0]][partner[1]]),
+                    count * undone,
                 )
             )
     return runs
-
-
-def _partner(
-    points: np.ndarray,
-    bad: np.ndarray,
-    expected: np.ndarray,
-    swaps: dict[tuple[int, int, int], int],
-    run: np.ndarray,
-    p: int,
-    a: int,
-    limit: float,
-) -> tuple[int, int] | None:
-    """The (part, mark) the mark swapped with over most of ``run``, or None."""
-    votes: dict[tuple[int, int], int] = {}
-    for l in run:
-        l = int(l)
-        if (l, p, a) in swaps:
-            key = (p, swaps[l, p, a])
-            votes[key] = votes.get(key, 0) + 1
-            continue
-        if not np.isfinite(expected[l, p, a]).all():
-            continue
-        # Another part's bad mark that sits where this one should, and the other way round.
-        others = np.argwhere(bad[l])
-        for q, b in others:
-            if q == p or not np.isfinite(expected[l, q, b]).all():
-                continue
-            there = np.sum((points[l, p, a] - expected[l, q, b]) ** 2) <= limit
-            back = np.sum((points[l, q, b] - expected[l, p, a]) ** 2) <= limit
-            if there and back:
-                votes[int(q), int(b)] = votes.get((int(q), int(b)), 0) + 1
-    if not votes:
-        return None
-    partner, count = max(votes.items(), key=lambda item: item[1])
-    return partner if count * 2 > len(run) else None
 
 
 def _median_shape(points: np.ndarray, reference: int, valid: np.ndarray) -> tuple[np.ndarray, PoseFit]:
@@ -400,10 +566,28 @@ def _median_shape(points: np.ndarray, reference: int, valid: np.ndarray) -> tupl
     """
     fit = fit_poses(points[reference][None], points, used=valid)
     local = np.einsum("lpji,lpmj->lpmi", fit.R_world_part, points - fit.t_world_part[:, :, None, :])
-    local = np.where((valid & fit.fitted[..., None])[..., None], local, np.nan)
+    return _robust_centre(local, valid & fit.fitted[..., None]), fit
+
+
+def _robust_centre(local: np.ndarray, ok: np.ndarray, steps: int = 2) -> np.ndarray:
+    """The median (P, M, 3) mm over load cases of each mark's local coordinates ``local`` (L, P,
+    M, 3) where ``ok`` (L, P, M), re-centred on its own cluster.
+
+    The coordinate-wise median of two clusters (a labelling held by 57% of the load cases and
+    another by 43%) lies inside the larger one but is pulled towards the smaller one by about a
+    noise sigma. Each step takes the median again over the load cases within three times the
+    median distance from the last centre, which leaves the far cluster out and changes nothing
+    (beyond a tail of 0.1%) on one cluster of Gaussian noise.
+    """
+    x = np.where(ok[..., None], local, np.nan)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN slices: marks never measured
-        return np.nanmedian(local, axis=0), fit
+        centre = np.nanmedian(x, axis=0)
+        for _ in range(steps):
+            distance = np.linalg.norm(x - centre, axis=-1)  # (L, P, M), NaN where not ok
+            near = distance <= 3.0 * np.nanmedian(distance, axis=0)
+            centre = np.nanmedian(np.where(near[..., None], x, np.nan), axis=0)
+    return centre
 
 
 def _robust_variance(ssr: np.ndarray, dof: np.ndarray, fitted: np.ndarray) -> float:
