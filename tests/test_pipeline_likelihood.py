@@ -16,6 +16,8 @@ from hardpoints.errors import OptionError
 from hardpoints.io.csv import write_measurement_csv
 from hardpoints.joints import JOINT_TYPES
 from hardpoints.joints._motions import ML_TYPES
+from hardpoints.likelihood import fit_joint
+from hardpoints.likelihood._solver import CONVERGENCE
 from hardpoints.testing import pseudo_mcpherson, two_part_scene
 
 ML = "maximum_likelihood"
@@ -45,12 +47,13 @@ def test_noise_free_joints_are_exact_and_the_result_says_how_they_were_found(kin
 
 def test_the_joint_in_its_parts_frames_does_not_depend_on_the_reference_load_case():
     # tracking-like noise: the closed form moves with the reference, the maximum likelihood does not
+    # (each estimate stops within CONVERGENCE of its sigma from the same minimum)
     measurement, mechanism, _ = two_part_scene("spherical", np.random.default_rng(11), noise_mm=0.2)
     a = hp.identify(measurement, mechanism, estimator=ML).joints[0]
     for reference in measurement.load_cases[3:6]:
         b = hp.identify(measurement, mechanism, estimator=ML, reference=reference).joints[0]
         for pa, pb in zip(a.in_part_frames, b.in_part_frames, strict=True):
-            assert np.linalg.norm(pa.location - pb.location) < 1e-3 * pa.sigma_mm[-1]
+            assert np.linalg.norm(pa.location - pb.location) < 2 * CONVERGENCE * np.linalg.norm(pa.sigma_mm)
 
 
 def test_the_frames_and_the_model_test_survive_the_result_file(tmp_path):
@@ -136,3 +139,67 @@ def test_a_joint_the_motion_cannot_fix_is_flagged_not_a_crash(moved_as, fitted, 
     joint = result.joints[0]
     assert not joint.well_determined
     assert any("is NOT determined by the data" in w for w in result.warnings)
+
+
+# ---------------------------------------------------------------------------------- the fast path
+def _cold(kind, measurement, columns, noise):
+    """The reference solve: fit_joint from its own start (its own pose fits and free fit), iterated
+    to the rounding."""
+    return fit_joint(kind, measurement.points[:, columns], sigma_mm=noise, tolerance=0.0)
+
+
+def _assert_same_estimate(joint, cold):
+    """identify's estimate against the cold solve: within twice the convergence tolerance of the
+    joint's sigma (each stops within CONVERGENCE of it from the same minimum), and the same model test."""
+    location_sigma = None if joint.location is None else np.sqrt(np.trace(cold.covariance.block("location")))
+    if joint.axis is not None:
+        axis = cold.params.axis[0]
+        axis_sigma = np.sqrt(np.trace(cold.covariance.block("axis")))
+        assert np.arccos(min(abs(joint.axis @ axis), 1.0)) < 2 * CONVERGENCE * axis_sigma, joint.name
+    if location_sigma is not None:
+        location = cold.params.location[0]
+        if JOINT_TYPES[joint.type].location_on_axis:  # a point of the axis: the distance to the line
+            distance = _line_distance(joint.location, location, cold.params.axis[0])
+        else:
+            distance = np.linalg.norm(joint.location - location)
+        assert distance < 2 * CONVERGENCE * location_sigma, joint.name
+    test = cold.model_test
+    assert joint.model_test.dof == test.dof and joint.model_test.dof_free == test.dof_free
+    bound = (
+        4 * CONVERGENCE**2 * cold.noise_factor**2
+    )  # each cost within CONVERGENCE^2 cost / n of its minimum
+    assert abs(joint.model_test.statistic - test.statistic) < bound, joint.name
+
+
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_identify_starts_at_its_own_poses_and_stops_where_a_cold_solve_to_the_rounding_does(kind):
+    # identify starts the likelihood at its pose fits, takes the model test's free fit of each part
+    # from free_fits and stops at its convergence test; fit_joint alone fits its own poses and its
+    # own free fit of the pair, and here iterates to the rounding
+    measurement, mechanism, _ = two_part_scene(kind, np.random.default_rng(81), noise_mm=0.05)
+    joint = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.05).joints[0]
+    _assert_same_estimate(joint, _cold(kind, measurement, [0, 1], 0.05))
+
+
+def test_the_corner_s_joints_sharing_the_spindle_are_those_of_cold_solves():
+    scene = pseudo_mcpherson(np.random.default_rng(82), noise_mm=0.02)
+    measurement, mechanism = scene.measurement, scene.mechanism
+    result = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.02)
+    checked = 0
+    for spec, joint in zip(mechanism.joints, result.joints, strict=True):
+        if spec.type in ML_TYPES:
+            columns = [measurement.part_index(part) for part in spec.parts]
+            _assert_same_estimate(joint, _cold(spec.type, measurement, columns, 0.02))
+            checked += 1
+    assert checked == 4
+
+
+def test_without_the_uncertainty_the_estimate_is_the_same_and_no_covariance_is_computed():
+    measurement, mechanism, _ = two_part_scene("revolute", np.random.default_rng(83), noise_mm=0.05)
+    with_it = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.05).joints[0]
+    without = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.05, uncertainty="none").joints[0]
+    np.testing.assert_array_equal(with_it.location, without.location)
+    np.testing.assert_array_equal(with_it.axis, without.axis)
+    assert without.uncertainty is None and all(p.sigma_mm is None for p in without.in_part_frames)
+    bare = fit_joint("revolute", measurement.points, sigma_mm=0.05, covariances=False)
+    assert bare.covariance is None and bare.part_covariance is None and bare.determined

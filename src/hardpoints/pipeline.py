@@ -13,7 +13,7 @@ from .joints import JOINT_TYPES, JointContext, RelativeMotion
 from .joints._base import rms
 from .joints._motions import ML_TYPES
 from .kinematics import PoseFit, fit_poses, relative_motion
-from .likelihood import JointLikelihood, fit_joint
+from .likelihood import FreeFits, JointLikelihood, fit_joint, free_fits
 from .measurement import Measurement
 from .mechanism import JointSpec, Mechanism
 from .options import IdentifyOptions
@@ -210,13 +210,17 @@ def identify(
     draws = _monte_carlo_draws(points, used, ref, noise, monte_carlo, seed, step)
     problems = []
     likelihoods: list[JointLikelihood | None] = []
+    free = None
+    if estimator == "maximum_likelihood" and any(spec.type in ML_TYPES for spec in mechanism.joints):
+        free = free_fits(points, used, fit, ref, sigma_mm=noise)  # each part once, for every joint it carries
     for spec in mechanism.joints:
         problem = _estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver)
         likely = None
         if estimator == "maximum_likelihood" and problem.kind.name in ML_TYPES:
             problem, likely = _maximum_likelihood(
-                problem, spec, points, used, ref, noise, noise_mm is not None
-            )
+                problem, spec, points, used, fit, free, ref, noise, noise_mm is not None,
+                uncertainty == "first_order",
+            )  # fmt: skip
         problems.append(problem)
         likelihoods.append(likely)
         step()
@@ -786,11 +790,17 @@ def _maximum_likelihood(
     spec: JointSpec,
     points: np.ndarray,
     used: np.ndarray,
+    fit: PoseFit,
+    free: FreeFits | None,
     reference: int,
     noise: float,
     noise_given: bool,
+    with_covariances: bool,
 ) -> tuple[JointProblem, JointLikelihood]:
-    """The joint-constrained maximum likelihood of an ideal joint, started at its closed form.
+    """The joint-constrained maximum likelihood of an ideal joint, started at its closed form and
+    at the poses already fitted (``fit``); its covariances only ``with_covariances``. The model
+    test's free fit is the parts' own (``free``) when both parts have their poses in the same load
+    cases (the joint's), else the fit fits its own.
 
     Returns the problem with the maximum-likelihood estimate in place of the closed form's
     (described on the same relative motion: its residuals, singular values and notes), and the fit.
@@ -808,6 +818,9 @@ def _maximum_likelihood(
         guess=spec.guess,
         near=problem.context.reference_point,
         parts=spec.parts,
+        poses=_pair_poses(fit, k1, k2),
+        covariances=with_covariances,
+        free_cost=_free_cost(free, fit, k1, k2),
     )
     estimate = problem.kind.describe(likely.params, problem.motion, problem.context)
     if not likely.converged:
@@ -818,9 +831,24 @@ def _maximum_likelihood(
     return replace(problem, estimate=estimate), likely
 
 
+def _free_cost(free: FreeFits | None, fit: PoseFit, k1: int, k2: int) -> float | None:
+    """The free fits' cost of parts ``k1`` and ``k2`` over the joint's load cases, if ``free`` has it."""
+    if free is None or not np.array_equal(fit.fitted[:, k1], fit.fitted[:, k2]):
+        return None
+    return float(free.cost[k1] + free.cost[k2])
+
+
+def _pair_poses(fit: PoseFit, k1: int, k2: int) -> PoseFit:
+    """The poses of parts ``k1`` and ``k2`` of ``fit`` (L, P, ...), as a fit of shape (L, 2, ...)."""
+    pair = [k1, k2]
+    return PoseFit(fit.R_world_part[:, pair], fit.t_world_part[:, pair], fit.residuals[:, pair],
+                   fit.n_marks[:, pair], fit.fitted[:, pair])  # fmt: skip
+
+
 def _likelihood_uncertainty(problem: JointProblem, likely: JointLikelihood) -> JointUncertainty:
     """The inverse information at the maximum-likelihood estimate, as the joint's uncertainty."""
     noise = problem.context.mark_noise_mm * (likely.noise_factor if likely.noise == "estimated" else 1.0)
+    assert likely.covariance is not None  # fitted with its covariances (uncertainty="first_order")
     return summarise_covariance(
         "first_order", noise, problem.kind, problem.estimate, likely.covariance.matrix
     )
@@ -834,9 +862,10 @@ def _report_likelihood(joint: JointResult, likely: JointLikelihood, with_sigma: 
     for k, (part, params) in enumerate(zip(joint.parts, likely.part_params, strict=True)):
         name = f"location_{k + 1}"
         sigma = None
-        if with_sigma and params.location is not None and name in likely.part_covariance.names:
+        covariance = likely.part_covariance
+        if with_sigma and params.location is not None and covariance is not None and name in covariance.names:
             # its principal 1-sigma, largest first (NaN where the information is singular)
-            sigma = JointUncertainty("first_order", 0.0, likely.part_covariance.block(name)).sigma_mm
+            sigma = JointUncertainty("first_order", 0.0, covariance.block(name)).sigma_mm
         in_parts.append(
             JointInPart(
                 part=part,

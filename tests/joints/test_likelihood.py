@@ -240,7 +240,8 @@ def test_batched_part_frames_are_the_part_frames_of_each_shape():
 def test_joint_in_its_parts_frames_does_not_depend_on_the_reference(kind):
     measurement, _, _ = two_part_scene(kind, np.random.default_rng(31))
     points = _noisy(measurement, np.random.default_rng(32))
-    fits = [fit_joint(kind, points, sigma_mm=SIGMA, reference=r) for r in (0, 4)]
+    # iterated to the rounding (tolerance=0): the gauge, not the convergence test, is checked here
+    fits = [fit_joint(kind, points, sigma_mm=SIGMA, reference=r, tolerance=0.0) for r in (0, 4)]
     assert all(f.converged for f in fits)
     for first, second in zip(*(f.part_params for f in fits)):
         for key in ("location", "axis", "axis2"):

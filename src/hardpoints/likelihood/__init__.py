@@ -14,6 +14,8 @@ defined by the part's estimated shape alone: :func:`part_frame`) does not depend
   load cases eliminated (Schur complement, :mod:`._solver`: linear in the number of load
   cases); its covariance (the inverse information at the estimate: the Cramer-Rao bound
   there), the noise the residuals show, and a model test against the free rigid fits.
+- :func:`free_fits`: each part's free rigid fit (shape and poses, no joint), batched over the
+  parts: the alternative of the model test, fitted once for every joint a part carries.
 - :func:`cramer_rao_bound`: the same information at given (true) parameters, for tests and for
   planning a measurement.
 
@@ -40,16 +42,19 @@ from ._estimate import (
     cramer_rao_bound,
     fit_joint,
 )
+from ._free import FreeFits, free_fits
 from ._model import part_frame
 
 __all__ = [
     "FALSE_ALARM",
     "ML_TYPES",
     "CramerRao",
+    "FreeFits",
     "JointLikelihood",
     "ModelTest",
     "ParamsCovariance",
     "cramer_rao_bound",
     "fit_joint",
+    "free_fits",
     "part_frame",
 ]

@@ -23,10 +23,10 @@ from ..joints._motions import (
     report_vectors,
     sign_axes,
 )
-from ..kinematics import fit_poses
+from ..kinematics import PoseFit, fit_poses
 from ..kinematics import relative_motion as relative_motion_of_poses
 from ._model import Problem, State, in_part_frames, part_frames, predict, relative_motion
-from ._solver import NormalEquations, evaluate, reduced_information, solve, step_scales
+from ._solver import CONVERGENCE, NormalEquations, evaluate, reduced_information, solve, step_scales
 
 __all__ = [
     "FALSE_ALARM",
@@ -126,10 +126,11 @@ class JointLikelihood:
     part_params : tuple of Params
         The joint in S1's and in S2's part frame (:func:`~._model.part_frame`): what does not
         depend on the reference load case. See :func:`hardpoints.joints._motions.part_vectors`.
-    covariance : ParamsCovariance
+    covariance : ParamsCovariance or None
         Of ``params`` (``location``, ``axis``, ``axis2`` as the type has them): the inverse
-        information, through S1's pose in the reference load case with its correlation.
-    part_covariance : ParamsCovariance
+        information, through S1's pose in the reference load case with its correlation. None
+        when not asked for (``fit_joint(..., covariances=False)``).
+    part_covariance : ParamsCovariance or None
         Of ``part_params``, jointly.
     shapes : tuple of ndarray, shapes (M, 3), mm
         Each part's marks in its part frame (NaN for a mark used in no load case).
@@ -172,8 +173,8 @@ class JointLikelihood:
     kind: str
     params: Params
     part_params: tuple[Params, Params]
-    covariance: ParamsCovariance
-    part_covariance: ParamsCovariance
+    covariance: ParamsCovariance | None
+    part_covariance: ParamsCovariance | None
     shapes: tuple[np.ndarray, np.ndarray]
     part_to_report: tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
     R_world_1: np.ndarray
@@ -273,8 +274,12 @@ def _closed_form_start(
     parts: tuple[str, str],
     start: Params | None,
     guess: np.ndarray | None,
+    poses: PoseFit | None = None,
 ):
     """Today's estimate: poses fitted to the reference marks, the relative motion, the closed form.
+
+    ``poses``: the poses already fitted (each part's reference marks against its marks), the
+    start in place of a fit of its own.
 
     Returns the kept load cases (L,), the active marks (2, M), the shapes (closed-form frames,
     (M, 3) each, NaN for inactive marks), S1's poses and the relative motion over the kept load
@@ -284,7 +289,7 @@ def _closed_form_start(
     if not 0 <= reference < L:
         raise IdentificationError(f"reference load case {reference} is not one of the {L} load cases")
     local = np.where(used[reference][..., None], points[reference], np.nan)  # (2, M, 3)
-    fit = fit_poses(local[None], points, used)
+    fit = fit_poses(local[None], points, used) if poses is None else _checked_poses(poses, points.shape[0])
     cases = fit.fitted[:, 0] & fit.fitted[:, 1]
     for p in (0, 1):
         if not fit.fitted[reference, p]:
@@ -325,6 +330,15 @@ def _closed_form_start(
         )
         start = JOINT_TYPES[kind].solve(R_1_2[None], t_1_2[None], context)
     return cases, active, shapes, (R_w[:, 0], t_w[:, 0]), (R_1_2, t_1_2), ref, start
+
+
+def _checked_poses(poses: PoseFit, n_cases: int) -> PoseFit:
+    if poses.R_world_part.shape != (n_cases, 2, 3, 3) or poses.fitted.shape != (n_cases, 2):
+        raise IdentificationError(
+            f"poses must be the fits of both parts in each of the {n_cases} load cases (R_world_part of "
+            f"shape ({n_cases}, 2, 3, 3)), got {poses.R_world_part.shape}"
+        )
+    return poses
 
 
 def initial_state(
@@ -508,6 +522,10 @@ def fit_joint(
     near: np.ndarray | None = None,
     parts: tuple[str, str] = ("S1", "S2"),
     max_iterations: int = 100,
+    tolerance: float = CONVERGENCE,
+    poses: PoseFit | None = None,
+    covariances: bool = True,
+    free_cost: float | None = None,
 ) -> JointLikelihood:
     """The joint-constrained maximum-likelihood estimate of one joint from the marks of its two parts.
 
@@ -551,6 +569,20 @@ def fit_joint(
     parts : tuple of str
         Names of S1 and S2, for the messages.
     max_iterations : int
+    tolerance : float
+        The iterations stop when the next step would move the estimate by at most this fraction
+        of its standard deviation, in the metric of its information (:func:`~._solver.solve`).
+        0 iterates to the rounding.
+    poses : PoseFit, optional
+        Both parts' poses fitted to their marks of the reference load case, shape (L, 2, ...)
+        (:func:`hardpoints.kinematics.fit_poses` of ``points[reference]`` against ``points``):
+        the start, instead of fitting them again (what ``identify`` has already fitted).
+    covariances : bool
+        False: skip the covariances (``covariance`` and ``part_covariance`` are None), for an
+        estimate without its uncertainty.
+    free_cost : float, optional
+        The cost of the free rigid fits of both parts over the same load cases and marks (the
+        sum of their :func:`~._free.free_fits`), for the model test; default: fitted here.
 
     Returns
     -------
@@ -561,15 +593,16 @@ def fit_joint(
         raise IdentificationError(f"noise must be one of {', '.join(_NOISE_CHOICES)}, got {noise!r}")
     points, used, sigma = _check_marks(points, used, sigma_mm, parts)
     cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref, start = _closed_form_start(
-        kind, points, used, sigma, int(reference), parts, start, guess
+        kind, points, used, sigma, int(reference), parts, start, guess, poses
     )
     own = (shapes[0][active[0]], shapes[1][active[1]])
     problem = _problem(motion, points, used, sigma, cases, active)
     state = initial_state(motion, own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
-    solution = solve(problem, state, max_iterations)
-    free_problem = _problem(MOTIONS["free"], points, used, sigma, cases, active)
-    free_state = initial_state(MOTIONS["free"], own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
-    free = solve(free_problem, free_state, max_iterations)
+    solution = solve(problem, state, max_iterations, tolerance)
+    if free_cost is None:
+        free_problem = _problem(MOTIONS["free"], points, used, sigma, cases, active)
+        free_state = initial_state(MOTIONS["free"], own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
+        free_cost = solve(free_problem, free_state, max_iterations, tolerance).normal.cost
 
     state, neq = solution.state, solution.normal
     n_shapes = sum(b.shape[-1] for b in solution.bases)
@@ -582,10 +615,16 @@ def fit_joint(
     if near is None:
         near = _default_near(motion, state, ref) if guess is None else np.asarray(guess, dtype=float)
     near = np.asarray(near, dtype=float)
-    covariances = _covariances(problem, state, neq, solution.bases, ref, near, scale)
-    covariance, part_covariance, determined = covariances
+    covariance: ParamsCovariance | None = None
+    part_covariance: ParamsCovariance | None = None
+    if covariances:
+        covariance, part_covariance, determined = _covariances(
+            problem, state, neq, solution.bases, ref, near, scale
+        )
+    else:
+        determined = _inverse(reduced_information(neq)[0])[0]
     params, part_params = _report_params(motion, state, ref, near)
-    model_test = _model_test(neq.cost, free.normal.cost, dof - dof_free, dof_free, noise)
+    model_test = _model_test(neq.cost, float(free_cost), dof - dof_free, dof_free, noise)
     sigma_scalar = np.asarray(sigma_mm, dtype=float)
     L, _, M, _ = points.shape
     return JointLikelihood(

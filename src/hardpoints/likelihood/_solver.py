@@ -25,10 +25,20 @@ import numpy as np
 
 from ._model import Problem, State, in_part_frames, jacobians, retract, shape_basis
 
-__all__ = ["NormalEquations", "normal_equations", "reduced_information", "solve", "Solution"]
+__all__ = [
+    "NormalEquations",
+    "normal_equations",
+    "predicted_decrease",
+    "reduced_information",
+    "solve",
+    "Solution",
+]
 
-#: Relative decrease of the cost at which a step ends the iterations.
-COST_TOLERANCE = 1e-14
+#: The iterations end when the next Gauss-Newton step would move the estimate by at most this
+#: fraction of its standard deviation, in the metric of its information: when it would lower the
+#: cost by at most ``CONVERGENCE**2 * cost / n_observations`` (``cost / n_observations``: the
+#: noise the residuals show, squared, in units of the given one).
+CONVERGENCE = 0.01
 
 #: Scaled step (mm over the size of the marks' spread, rad) at which the iterations end.
 STEP_TOLERANCE = 1e-11
@@ -180,16 +190,33 @@ def cost_rounding(problem: Problem, cost: float) -> float:
     return 16.0 * np.finfo(float).eps * np.sqrt(max(cost, 1e-300) * scale) + 1e-300
 
 
-def solve(problem: Problem, state: State, max_iterations: int = 100) -> Solution:
+def predicted_decrease(neq: NormalEquations, dg: np.ndarray, dx: np.ndarray) -> float:
+    """How much the step ``(dg, dx)`` lowers the cost on the Gauss-Newton model at ``neq``.
+
+    ``-(2 b^T d + d^T H d)`` with the undamped blocks: for the Gauss-Newton step, ``b^T H^-1 b``,
+    the distance to the minimum in the metric of the information (squared, in noise units).
+    """
+    b_d = float(neq.b_g @ dg) + float(np.sum(neq.b_l * dx))
+    H_lg_dg = (neq.H_lg @ dg[:, None])[..., 0]  # (L, n_l)
+    H_ll_dx = (neq.H_ll @ dx[..., None])[..., 0]
+    d_H_d = float(dg @ neq.H_gg @ dg) + 2.0 * float(np.sum(dx * H_lg_dg)) + float(np.sum(dx * H_ll_dx))
+    return -(2.0 * b_d + d_H_d)
+
+
+def solve(
+    problem: Problem, state: State, max_iterations: int = 100, tolerance: float = CONVERGENCE
+) -> Solution:
     """Minimise the cost ``sum e^2`` from ``state`` by Levenberg-Marquardt (see the module docstring).
 
     After every accepted step the parts are re-expressed in their part frames. A step is
     accepted when it does not raise the cost beyond its rounding (:func:`cost_rounding`: near
     the minimum the last Gauss-Newton steps lower it by less than that). The iterations stop,
-    converged, when an accepted step moves no unknown by more than :data:`STEP_TOLERANCE` of its
-    scale (:func:`step_scales`), or changes the cost by less than :data:`COST_TOLERANCE`
-    (relative) while moving none by more than a thousand times that; not converged after
-    ``max_iterations`` or when the damping exceeds 1e12 (no step lowers the cost).
+    converged, when the next step would move the estimate by at most ``tolerance`` of its
+    standard deviation (:data:`CONVERGENCE`, :func:`predicted_decrease`; ``tolerance=0`` iterates
+    to the rounding), without taking that step, or when
+    an accepted step moves no unknown by more than :data:`STEP_TOLERANCE` of its scale
+    (:func:`step_scales`); not converged after ``max_iterations`` or when the damping exceeds 1e12
+    (no step lowers the cost). ``iterations`` counts the steps computed.
     """
     motion = problem.motion
     state = in_part_frames(state)
@@ -205,17 +232,19 @@ def solve(problem: Problem, state: State, max_iterations: int = 100) -> Solution
         except np.linalg.LinAlgError:
             finite = False
         if finite:
+            # (the predicted decrease comes from the gradient: no cancellation, exact below the
+            # cost's rounding)
+            if predicted_decrease(neq, dg, dx) <= tolerance**2 * neq.cost / max(problem.n_observations, 1):
+                converged = True
+                break
             g_scale, x_scale = step_scales(problem, state, len(dg))
             size = max(float(np.max(np.abs(dg) / g_scale, initial=0.0)), float(np.max(np.abs(dx) / x_scale)))
             trial = in_part_frames(retract(motion, state, bases, dg, dx))
             neq_trial, bases_trial = evaluate(problem, trial)
             if neq_trial.cost <= neq.cost + cost_rounding(problem, neq.cost):
-                change = abs(neq.cost - neq_trial.cost)
                 state, neq, bases = trial, neq_trial, bases_trial
                 lam = max(lam / 10.0, 1e-15)
-                if size <= STEP_TOLERANCE or (
-                    change <= COST_TOLERANCE * neq.cost and size <= 1e3 * STEP_TOLERANCE
-                ):
+                if size <= STEP_TOLERANCE:
                     converged = True
                     break
                 continue
