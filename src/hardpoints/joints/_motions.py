@@ -304,34 +304,45 @@ def frames_from_params(
 def part_vectors(
     motion: JointMotion, J1: np.ndarray, o1: np.ndarray, J2: np.ndarray, o2: np.ndarray
 ) -> dict[str, np.ndarray]:
-    """The joint in its parts' own frames: name -> (3,) vector (or (3, 3) rotation).
+    """The joint in its parts' own frames: name -> (..., 3) vector (or (..., 3, 3) rotation).
 
+    ``J1, J2`` (..., 3, 3), ``o1, o2`` (..., 3) mm: one set of frames, or a batch of them.
     Names end in ``_1`` (S1's frame) or ``_2`` (S2's frame). A point on an axis is the point of
     the axis nearest the part's origin (the centroid of its marks); for a revolute joint the S2
     point is the one that coincides with S1's. Axes are as the frames give them (signs are fixed
     by :func:`params_from_vectors`).
     """
     name = motion.name
-    u1, u2 = J1[:, 2], J2[:, 2]
+    u1, u2 = J1[..., :, 2], J2[..., :, 2]
     if name == "spherical":
         return {"location_1": o1, "location_2": o2}
     if name == "revolute":
-        along = -(u1 @ o1)
+        along = -_dot(u1, o1)
         return {"location_1": o1 + along * u1, "axis_1": u1, "location_2": o2 + along * u2, "axis_2": u2}
     if name == "cylindrical":
         return {
-            "location_1": o1 - (u1 @ o1) * u1,
+            "location_1": o1 - _dot(u1, o1) * u1,
             "axis_1": u1,
-            "location_2": o2 - (u2 @ o2) * u2,
+            "location_2": o2 - _dot(u2, o2) * u2,
             "axis_2": u2,
         }
     if name == "prismatic":
-        return {"axis_1": u1, "rotation_1_2": J1 @ J2.T, "axis_2": u2}
+        return {"axis_1": u1, "rotation_1_2": J1 @ np.swapaxes(J2, -1, -2), "axis_2": u2}
     if name == "universal":
-        return {"location_1": o1, "axis_1": u1, "location_2": o2, "axis2_2": J2[:, 0]}
+        return {"location_1": o1, "axis_1": u1, "location_2": o2, "axis2_2": J2[..., :, 0]}
     if name == "spherical_translational":
-        return {"location_1": o1 - (u1 @ o1) * u1, "axis_1": u1, "location_2": o2}
+        return {"location_1": o1 - _dot(u1, o1) * u1, "axis_1": u1, "location_2": o2}
     raise ValueError(f"no joint parameters for {name!r}")
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a . b`` over the last axis, kept (..., 1)."""
+    return np.sum(a * b, axis=-1, keepdims=True)
+
+
+def _apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R v`` of (..., 3, 3) and (..., 3)."""
+    return (R @ v[..., None])[..., 0]
 
 
 def report_vectors(
@@ -350,21 +361,22 @@ def report_vectors(
     ``R_M`` (3, 3), ``t_M`` (3,) are the canonical motion in the reference load case. A point of an
     axis is the one nearest ``near`` (3,), mm, reporting frame; a sphere-on-line joint's location
     is its centre in the reference load case; a universal joint's ``axis2`` is S2's axis there.
+    Every argument but ``near`` may have leading batch axes (the vectors then have them too).
     """
     name = motion.name
-    u = R_r1 @ J1[:, 2]
-    p = R_r1 @ o1 + t_r1
+    u = _apply(R_r1, J1[..., :, 2])
+    p = _apply(R_r1, o1) + t_r1
     if name in ("spherical", "universal"):
         out = {"location": p}
         if name == "universal":
-            out.update(axis=u, axis2=R_r1 @ J1 @ R_M @ _EX)
+            out.update(axis=u, axis2=_apply(R_r1 @ J1 @ R_M, np.broadcast_to(_EX, u.shape)))
         return out
     if name in ("revolute", "cylindrical"):
-        return {"location": p + (u @ (near - p)) * u, "axis": u}
+        return {"location": p + _dot(u, near - p) * u, "axis": u}
     if name == "prismatic":
         return {"axis": u}
     if name == "spherical_translational":
-        return {"location": R_r1 @ (o1 + J1 @ t_M) + t_r1, "axis": u}
+        return {"location": _apply(R_r1, o1 + _apply(J1, t_M)) + t_r1, "axis": u}
     raise ValueError(f"no joint parameters for {name!r}")
 
 

@@ -374,17 +374,17 @@ def _problem(motion: JointMotion, points, used, sigma, cases, active) -> Problem
 
 # ---------------------------------------------------------------------------------- covariances
 def _flatten(vectors: dict[str, np.ndarray], nominal: dict[str, np.ndarray]) -> np.ndarray:
-    """Vectors in one array: axes with the sign of the nominal, a rotation as its rotation vector
-    relative to the nominal."""
+    """Vectors (each (..., 3), or (..., 3, 3)) in one array (..., q): axes with the sign of the
+    nominal, a rotation as its rotation vector relative to the nominal."""
     out = []
     for name, v in vectors.items():
-        if v.shape == (3, 3):
+        if v.shape[-2:] == (3, 3):
             out.append(rotvecs_from_matrices(nominal[name].T @ v))
-        elif "axis" in name and v @ nominal[name] < 0:
-            out.append(-v)
+        elif "axis" in name:
+            out.append(np.where((v @ nominal[name] < 0)[..., None], -v, v))
         else:
             out.append(v)
-    return np.concatenate(out)
+    return np.concatenate(out, axis=-1)
 
 
 def _reported(motion: JointMotion, state: State, near: np.ndarray) -> tuple[dict, dict]:
@@ -435,13 +435,9 @@ def _covariances(
     steps = _FD_STEP * np.concatenate([g_scale, x_scale])
     n = len(steps)
     deltas = np.concatenate([np.diag(steps), -np.diag(steps)])  # every unknown moved up, then down
-    flat_p, flat_r = [], []
-    for J1, o1, J2, o2, R_M, t_M, R, t in zip(*_moved(motion, one, bases, deltas[:, :n_g], deltas[:, n_g:])):
-        parts = part_vectors(motion, J1, o1, J2, o2)
-        report = report_vectors(motion, J1, o1, R_M, t_M, R, t, near)
-        flat_p.append(_flatten(parts, nominal_parts))
-        flat_r.append(_flatten(report, nominal_report))
-    values_p, values_r = np.array(flat_p), np.array(flat_r)  # (2 n, q)
+    J1, o1, J2, o2, R_M, t_M, R, t = _moved(motion, one, bases, deltas[:, :n_g], deltas[:, n_g:])
+    values_p = _flatten(part_vectors(motion, J1, o1, J2, o2), nominal_parts)  # (2 n, q)
+    values_r = _flatten(report_vectors(motion, J1, o1, R_M, t_M, R, t, near), nominal_report)
     G_p = ((values_p[:n] - values_p[n:]) / (2 * steps[:, None])).T
     G_r = ((values_r[:n] - values_r[n:]) / (2 * steps[:, None])).T
     part_cov = ParamsCovariance(tuple(nominal_parts), G_p[:, :n_g] @ C[:n_g, :n_g] @ G_p[:, :n_g].T)
