@@ -1,19 +1,18 @@
-"""The joint-constrained maximum likelihood (``fit_joint``) against the closed-form ``identify``.
+"""``identify`` with the maximum-likelihood estimator against the closed form, side by side.
 
-    python benchmarks/bench_likelihood.py [--repeat 20] [--profile]
+    python benchmarks/bench_likelihood.py [--repeat 20] [--quick] [--profile]
 
-Measured in one run, on the same data:
+The pseudo-McPherson corner (``hardpoints.testing.pseudo_mcpherson``: 7 joints, 4 of them ideal
+and fitted by ``fit_joint``, 0.02 mm noise) at 9 load cases (its 9 positions) and as a sweep of
+100 and 2000 load cases (``sweep_positions``): ``hp.identify`` with the closed form and with
+``estimator="maximum_likelihood"``, with the first-order uncertainty and without it
+(``uncertainty="none"``), the two estimators timed in alternation on the same data so that the
+machine's load falls on both. Times are medians of ``repeat`` pairs of calls (fewer at 2000 load
+cases); the ratio is ML over the closed form, and its growth from 100 to 2000 load cases says
+whether the ML stays linear in the load cases as the closed form is.
 
-- the pseudo-McPherson example (7 joints x 9 load cases): ``hp.identify`` with
-  ``estimator="maximum_likelihood"`` (one ``fit_joint`` per ideal joint) against the closed form;
-- one joint of two parts (``hardpoints.testing.two_part_scene``) of two types, at 9 load cases
-  (0.02 mm) and at 2000 load cases of small motions (up to 3 degrees, 0.2 mm): ``fit_joint`` (with
-  its covariances and its model test) against ``hp.identify`` (the closed form, with its
-  first-order uncertainty).
-
-Times are medians of ``repeat`` calls (fewer at 2000 load cases). With ``--profile``, the
-functions of the likelihood that take the most cumulative time under ``cProfile``, for the
-example and for one 2000-case fit (the profiler slows Python-heavy code more than numpy).
+With ``--profile``, the functions of the likelihood that take the most cumulative time under
+``cProfile``, at 9 and at 2000 load cases (the profiler slows Python-heavy code more than numpy).
 """
 
 from __future__ import annotations
@@ -21,81 +20,84 @@ from __future__ import annotations
 import argparse
 import cProfile
 import pstats
+import time
 
 import numpy as np
-from common import EXAMPLE, Line, machine, median_time, print_table
+from common import Line, machine, print_table
 
 import hardpoints as hp
-from hardpoints.likelihood import fit_joint
-from hardpoints.testing import two_part_scene
+from hardpoints.testing import pseudo_mcpherson, sweep_positions
 
-KINDS = ("spherical", "revolute")
+ML = "maximum_likelihood"
 
-#: (load cases, noise mm, largest motion in degrees or None for two_part_scene's own).
-SIZES = ((9, 0.02, None), (2000, 0.2, 3.0))
+#: Load cases of the corner.
+SIZES = (9, 100, 2000)
+
+#: The aim of issue 18: the whole identify with the maximum likelihood at 9 load cases within
+#: this factor of the closed form's.
+AIM = 2.0
 
 
-def _scene(kind: str, n_cases: int, noise: float, max_angle: float | None):
-    rng = np.random.default_rng(0)
-    if max_angle is None:
-        return two_part_scene(kind, rng, n_cases=n_cases, noise_mm=noise)
-    return two_part_scene(kind, rng, n_cases=n_cases, noise_mm=noise, max_angle_deg=max_angle)
+def corner(n_cases: int) -> tuple[hp.Measurement, hp.Mechanism]:
+    """The corner at its 9 positions, or swept over ``n_cases``, with 0.02 mm noise."""
+    rng = np.random.default_rng(1)
+    if n_cases == 9:
+        scene = pseudo_mcpherson(rng, noise_mm=0.02)
+    else:
+        travel, rack = sweep_positions(n_cases)
+        scene = pseudo_mcpherson(rng, noise_mm=0.02, travel=travel, rack_travel=rack)
+    return scene.measurement, scene.mechanism
+
+
+def side_by_side(measurement, mechanism, uncertainty: str, calls: int) -> tuple[float, float]:
+    """Median seconds of the closed form and of the ML, called in alternation (after a warm-up)."""
+    times: dict[str, list[float]] = {"closed_form": [], ML: []}
+    for estimator in times:
+        hp.identify(measurement, mechanism, estimator=estimator, uncertainty=uncertainty)
+    for _ in range(max(1, calls)):
+        for estimator, spent in times.items():
+            start = time.perf_counter()
+            hp.identify(measurement, mechanism, estimator=estimator, uncertainty=uncertainty)
+            spent.append(time.perf_counter() - start)
+    return float(np.median(times["closed_form"])), float(np.median(times[ML]))
 
 
 def run(repeat: int, quick: bool) -> list[Line]:
-    lines = [_example(repeat)]
-    print(f"fit_joint against hp.identify on one joint of two parts, median of {repeat} (2000 cases: fewer):")
-    for n_cases, noise, max_angle in SIZES:
-        calls = repeat if n_cases < 100 else max(1, min(repeat, 2 if quick else 5))
-        for kind in KINDS:
-            measurement, mechanism, _ = _scene(kind, n_cases, noise, max_angle)
-            ml, cf = _times(kind, measurement, mechanism, noise, calls)
-            name = f"fit_joint {kind}, {n_cases} cases"
-            print(f"  {name:<34} {ml * 1e3:9.2f} ms   identify {cf * 1e3:8.2f} ms   ratio {ml / cf:5.1f}")
-            lines.append(Line(name, f"{ml * 1e3:.2f} ms", f"identify {cf * 1e3:.2f} ms", f"{ml / cf:.1f}x"))
+    print(
+        "identify on the pseudo-McPherson corner (7 joints, 4 by maximum likelihood), 0.02 mm noise, "
+        f"median of {repeat} (2000 cases: fewer):"
+    )
+    print(f"  {'load cases':>10}  {'uncertainty':<12} {'closed form ms':>14} {'ML ms':>10} {'ratio':>6}")
+    lines, ratios = [], {}
+    for n_cases in SIZES:
+        measurement, mechanism = corner(n_cases)
+        calls = repeat if n_cases < 1000 else max(1, min(repeat, 2 if quick else 5))
+        for uncertainty in ("first_order", "none"):
+            cf, ml = side_by_side(measurement, mechanism, uncertainty, calls)
+            ratios[n_cases, uncertainty] = ml / cf
+            print(f"  {n_cases:>10,}  {uncertainty:<12} {cf * 1e3:14.2f} {ml * 1e3:10.2f} {ml / cf:6.2f}")
+            with_it = "with uncertainty" if uncertainty == "first_order" else "no uncertainty"
+            aim, met = (f"<= {AIM:g}x", ml / cf <= AIM) if n_cases == 9 else ("", None)
+            lines.append(Line(f"identify ML, 7 joints x {n_cases:,} cases, {with_it}", f"{ml * 1e3:.2f} ms",
+                              f"closed form {cf * 1e3:.2f} ms", f"{ml / cf:.2f}x", aim, met))  # fmt: skip
+    for uncertainty in ("first_order", "none"):
+        growth = ratios[2000, uncertainty] / ratios[100, uncertainty]
+        print(
+            f"  ratio at 2,000 over the ratio at 100 load cases ({uncertainty}): {growth:.2f} "
+            "(1: as linear as the closed form)"
+        )
     print()
     return lines
 
 
-def _times(kind: str, measurement: hp.Measurement, mechanism: hp.Mechanism, noise: float, calls: int):
-    """Median seconds of ``fit_joint`` and of the closed-form ``hp.identify`` on the same marks."""
-    ml = median_time(lambda: fit_joint(kind, measurement.points, sigma_mm=noise), calls)
-    cf = median_time(lambda: hp.identify(measurement, mechanism, noise_mm=noise), calls)
-    return ml, cf
-
-
-def _example(repeat: int) -> Line:
-    measurement = hp.read_measurement(EXAMPLE / "marks.csv")
-    mechanism = hp.read_mechanism(EXAMPLE / "mechanism.toml")
-    ml = median_time(lambda: hp.identify(measurement, mechanism, estimator="maximum_likelihood"), repeat)
-    cf = median_time(lambda: hp.identify(measurement, mechanism), repeat)
-    n_joints, n_cases = len(mechanism.joints), len(measurement.load_cases)
-    print(
-        f"identify, {n_joints} joints x {n_cases} load cases (examples/pseudo_mcpherson), median of {repeat}:"
-    )
-    print(f"  estimator='maximum_likelihood'   {ml * 1e3:8.2f} ms")
-    print(f"  the closed form (default)        {cf * 1e3:8.2f} ms   (ratio {ml / cf:.1f})")
-    print()
-    return Line(
-        f"identify ML, {n_joints} joints x {n_cases} cases",
-        f"{ml * 1e3:.2f} ms",
-        f"closed form {cf * 1e3:.2f} ms",
-        f"{ml / cf:.1f}x",
-    )
-
-
 def profile(top: int = 15) -> None:
-    """The likelihood's functions by cumulative time under cProfile: the example, then 2000 cases."""
-    measurement = hp.read_measurement(EXAMPLE / "marks.csv")
-    mechanism = hp.read_mechanism(EXAMPLE / "mechanism.toml")
-    big, _, _ = _scene("revolute", 2000, 0.2, 3.0)
-    jobs = (
-        ("the example, 10 x identify(estimator='maximum_likelihood')", 10,
-         lambda: hp.identify(measurement, mechanism, estimator="maximum_likelihood")),
-        ("revolute, 2000 load cases, 2 x fit_joint", 2,
-         lambda: fit_joint("revolute", big.points, sigma_mm=0.2)),
-    )  # fmt: skip
-    for title, calls, function in jobs:
+    """The likelihood's functions by cumulative time under cProfile, at 9 and at 2000 load cases."""
+    for n_cases, calls in ((9, 20), (2000, 2)):
+        measurement, mechanism = corner(n_cases)
+
+        def function(measurement=measurement, mechanism=mechanism):
+            return hp.identify(measurement, mechanism, estimator=ML)
+
         function()  # warm-up
         profiler = cProfile.Profile()
         profiler.enable()
@@ -109,7 +111,7 @@ def profile(top: int = 15) -> None:
              for (path, _, name), (calls_, _, _, cumulative, _) in stats.items() if "hardpoints" in path),
             reverse=True,
         )  # fmt: skip
-        print(f"{title}: {total:.3f} s under cProfile")
+        print(f"{calls} x identify(estimator='maximum_likelihood'), {n_cases} cases: {total:.3f} s, cProfile")
         for cumulative, where, n in rows[:top]:
             print(f"  {cumulative:8.3f} s {cumulative / total:6.1%}  {n:>6} calls  {where}")
         print()
@@ -117,7 +119,7 @@ def profile(top: int = 15) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=20, help="timed calls per figure (median)")
+    parser.add_argument("--repeat", type=int, default=20, help="timed pairs of calls per figure (median)")
     parser.add_argument("--quick", action="store_true", help="fewer calls at 2000 load cases")
     parser.add_argument("--profile", action="store_true", help="also where the time goes (cProfile)")
     args = parser.parse_args(argv)

@@ -18,6 +18,8 @@
    fresh process.
 8. The elastokinematic fit (``hardpoints.fit``) of the pseudo-McPherson's 9 load cases, 25
    parameters, against one ``sim.solve`` of the same cases.
+9. ``identify`` with the maximum-likelihood estimator against the closed form, side by side, on
+   the pseudo-McPherson corner at 9, 100 and 2000 load cases, with and without the uncertainty.
 
 It ends with one table of every figure, what it was measured against, the ratio and the aim.
 """
@@ -37,13 +39,15 @@ import bench_csv  # noqa: E402
 import bench_fit  # noqa: E402
 import bench_identify  # noqa: E402
 import bench_iges  # noqa: E402
+import bench_likelihood  # noqa: E402
 import bench_poses  # noqa: E402
 import bench_scaling  # noqa: E402
 import bench_solvers  # noqa: E402
 from common import Line, machine, print_table  # noqa: E402
 
 BENCHMARKS = (
-    bench_poses, bench_identify, bench_solvers, bench_scaling, bench_cli, bench_iges, bench_csv, bench_fit
+    bench_poses, bench_identify, bench_solvers, bench_scaling, bench_cli, bench_iges, bench_csv, bench_fit,
+    bench_likelihood,
 )  # fmt: skip
 
 

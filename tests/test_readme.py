@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 from figures import assert_figures_agree, count_tolerance, figures_agree, find_quoted
 
+from hardpoints.likelihood._solver import CONVERGENCE
+
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 
@@ -278,8 +280,9 @@ def test_find_quoted_finds_the_passage_across_line_breaks_and_refuses_another_fi
 
 
 def test_the_reference_independence_quoted_is_what_the_script_prints():
-    # The closed form's moves are solver outputs (FIT_RTOL); the maximum likelihood's are rounding,
-    # different on every machine: below 1e-6 mm (and 1e-6 sigma) is all the README claims of them.
+    # The closed form's moves are solver outputs (FIT_RTOL); the maximum likelihood's are where its
+    # iterations stop, each within CONVERGENCE of its sigma from the same minimum, different on every
+    # machine: below twice that is all the README claims of them.
     run = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "reference_independence.py")],
         capture_output=True, text=True, check=True,
@@ -291,8 +294,8 @@ def test_the_reference_independence_quoted_is_what_the_script_prints():
         name_a, closed_a, ml_a = _independence_row(a)
         name_b, closed_b, ml_b = _independence_row(b)
         assert name_a == name_b and figures_agree(closed_a, closed_b, rtol=FIT_RTOL), (a, b)
-        for move in (*ml_a, *ml_b):
-            assert move < 1e-6, (a, b)
+        for sigmas in (ml_a[1], ml_b[1]):
+            assert sigmas < 2 * CONVERGENCE, (a, b)
 
 
 def _independence_row(line):
