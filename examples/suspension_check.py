@@ -23,16 +23,16 @@ def main() -> None:
             model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=noise, seed=args.seed
         )
         corner = hp.identify(simulation.measurement, simulation.mechanism).suspension
+        assert corner is not None  # the model has a [suspension] table
         rows[noise] = corner
-    print(rows[0.0]["steer_axis_source"])
+    print(rows[0.0].steer_axis_source)
     print(f"{'figure':28s} {'noise-free':>12s} {'0.02 mm':>12s} {'1-sigma':>10s}")
-    for key, value in rows[0.0]["reference"].items():
-        noisy = rows[0.02]
-        print(
-            f"{key:28s} {value:12.4f} {noisy['reference'][key]:12.4f} {noisy['reference_sigma'][key]:10.4f}"
-        )
-    clean, noisy = rows[0.0]["roll_centre"], rows[0.02]["roll_centre"]
-    figures = f"{clean['height_mm']:12.4f} {noisy['height_mm']:12.4f} {noisy['sigma_mm']:10.4f}"
+    noisy = rows[0.02]
+    for key, value in rows[0.0].reference.items():
+        print(f"{key:28s} {value:12.4f} {noisy.reference[key]:12.4f} {noisy.reference_sigma[key]:10.4f}")
+    clean, rolling = rows[0.0].roll_centre, noisy.roll_centre
+    assert clean is not None and rolling is not None  # the labels give the load cases of equal rack travel
+    figures = f"{clean.height_mm:12.4f} {rolling.height_mm:12.4f} {rolling.sigma_mm:10.4f}"
     print(f"{'roll_centre_height_mm':28s} {figures}")
 
 

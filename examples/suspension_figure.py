@@ -20,28 +20,31 @@ import hardpoints as hp
 from hardpoints import sim
 from hardpoints.io import check_outputs, write_outputs
 from hardpoints.io.model import read_model
+from hardpoints.suspension import SuspensionCharacteristics
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def corner():
+def corner() -> SuspensionCharacteristics:
     """The mcpherson's suspension characteristics, identified noise-free."""
     simulation = sim.simulate(read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40])
-    return hp.identify(simulation.measurement, simulation.mechanism).suspension
+    suspension = hp.identify(simulation.measurement, simulation.mechanism).suspension
+    assert suspension is not None  # the model has a [suspension] table
+    return suspension
 
 
-def figure_svg(suspension: dict) -> str:
+def figure_svg(suspension: SuspensionCharacteristics) -> str:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     plt.rcParams["text.usetex"] = False
-    point = np.array(suspension["steer_axis_point_mm"])
-    u = np.array(suspension["steer_axis_direction"])
-    wheel = np.array(suspension["wheel_centre_mm"])
-    patch = np.array(suspension["contact_patch_mm"])
-    ref = suspension["reference"]
+    point = suspension.steer_axis_point_mm
+    u = suspension.steer_axis_direction
+    wheel = suspension.wheel_centre_mm
+    patch = suspension.contact_patch_mm
+    ref = suspension.reference
     radius = wheel[2] - patch[2]
 
     def at_height(z: float) -> np.ndarray:
@@ -102,7 +105,7 @@ def main() -> None:
     outputs = check_outputs({"--output": args.output})
     write_outputs([(outputs["--output"], figure_svg(suspension))])
     print(f"wrote {args.output}")
-    for key, value in suspension["reference"].items():
+    for key, value in suspension.reference.items():
         print(f"  {key} = {value:.4f}")
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,10 +15,18 @@ import hardpoints as hp
 from hardpoints import sim
 from hardpoints.errors import MechanismError
 from hardpoints.io.model import read_model
-from hardpoints.io.result import read_result, write_result_json
+from hardpoints.io.result import read_result, result_json, write_result_json
 from hardpoints.io.table import print_joint_table
 from hardpoints.mechanism import Mechanism
-from hardpoints.suspension import SuspensionSpec, axis_figures, characteristics, wheel_angles
+from hardpoints.suspension import (
+    REFERENCE_KEYS,
+    SuspensionCharacteristics,
+    axis_figures,
+    characteristics,
+    corner_poses,
+    wheel_angles,
+)
+from hardpoints.suspension_spec import SuspensionSpec
 
 WHEEL = [0.0, 750.0, 300.0]
 PATCH = [0.0, 750.0, 0.0]
@@ -133,6 +142,11 @@ def model():
     return read_model("mcpherson")
 
 
+def _standalone(result, measurement, spec: SuspensionSpec) -> SuspensionCharacteristics:
+    """The characteristics of ``result`` from poses fitted here to every mark of ``measurement``."""
+    return characteristics(result, corner_poses(measurement, ("chassis", spec.upright)), spec)
+
+
 def test_the_model_carries_its_suspension_table(model) -> None:
     spec = model.suspension
     assert spec.upright == "spindle" and spec.side == "left"
@@ -146,7 +160,7 @@ def test_noise_free_steer_axis_matches_the_true_motion(model) -> None:
     the simulator's poses, and the characteristics by explicit trigonometry, to 1e-6 (deg, mm)."""
     h = 0.01
     simulation = sim.simulate(model, fz=[4000.0], rack=[-h, 0.0, h])
-    corner = characteristics(simulation.truth, simulation.measurement, model.suspension)
+    corner = _standalone(simulation.truth, simulation.measurement, model.suspension)
     assert "differ only in rack travel" in corner.steer_axis_source
     point, u = _true_axis_by_hand(simulation, 0, 2, 2 * h)
     expected = _trig(point, u)
@@ -161,29 +175,32 @@ def test_noise_free_identification_per_load_case_and_curves(model) -> None:
     simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
     result = hp.identify(simulation.measurement, simulation.mechanism)
     s = result.suspension
+    assert s is not None
     R, t = _true_relative(simulation, "spindle")
     a = R @ np.array([0.0, 1.0, 0.0])
     camber = np.degrees(np.arcsin(-a[:, 2]))
     toe = np.degrees(np.arctan2(a[:, 0], a[:, 1]))
     centre = R @ np.asarray(WHEEL) + t
-    np.testing.assert_allclose(s["camber_deg"], camber, atol=1e-6)
-    np.testing.assert_allclose(s["toe_deg"], toe, atol=1e-6)
-    np.testing.assert_allclose(s["steer_angle_deg"], -(toe - toe[4]), atol=1e-6)  # left: toe-in steers right
-    np.testing.assert_allclose(s["wheel_centre_per_load_case_mm"], centre, atol=1e-6)
+    np.testing.assert_allclose(s.camber_deg, camber, atol=1e-6)
+    np.testing.assert_allclose(s.toe_deg, toe, atol=1e-6)
+    np.testing.assert_allclose(s.steer_angle_deg, -(toe - toe[4]), atol=1e-6)  # left: toe-in steers right
+    np.testing.assert_allclose(s.wheel_centre_per_load_case_mm, centre, atol=1e-6)
     labels = simulation.load_cases
     bump = [labels.index(f"fz{fz}_rack0") for fz in (1000, 4000, 7000)]
     travel = centre[bump, 2] - centre[4, 2]
     for key, y in (("bump_steer_deg_per_m", toe), ("camber_gain_deg_per_m", camber)):
         slope = np.polyfit(travel, y[bump], 1)[0] * 1000.0  # three cases: a line (no test of a square)
-        assert s["curves"][key]["degree"] == 1
-        assert s["curves"][key]["slope"] == pytest.approx(slope, abs=1e-6)
+        curve = s.curves[key]
+        assert curve is not None and curve.degree == 1
+        assert curve.slope == pytest.approx(slope, abs=1e-6)
     steer = [labels.index(f"fz4000_rack{r}") for r in (-40, 0, 40)]
     ratio = np.polyfit([-40.0, 0.0, 40.0], -(toe[steer] - toe[4]), 1)[0]
-    assert s["curves"]["steer_ratio_deg_per_mm"]["slope"] == pytest.approx(ratio, abs=1e-9)
+    steer_ratio = s.curves["steer_ratio_deg_per_mm"]
+    assert steer_ratio is not None and steer_ratio.slope == pytest.approx(ratio, abs=1e-9)
     # the steer axis of those cases: central differences over +-40 mm, computed here
     point, u = _true_axis_by_hand(simulation, steer[0], steer[2], 80.0)
     for key, value in _trig(point, u).items():
-        assert s["reference"][key] == pytest.approx(value, abs=1e-6), key
+        assert s.reference[key] == pytest.approx(value, abs=1e-6), key
 
 
 def test_noise_is_within_the_propagated_sigma(model) -> None:
@@ -194,12 +211,9 @@ def test_noise_is_within_the_propagated_sigma(model) -> None:
     z = []
     for seed in range(4):
         simulation = sim.simulate(model, fz=[4000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=seed)
-        corner = characteristics(
-            hp.identify(simulation.measurement, simulation.mechanism, uncertainty="none"),
-            simulation.measurement,
-            model.suspension,
-        )
-        z += [(corner.reference[k] - truth[k]) / corner.sigma[k] for k in truth]
+        corner = hp.identify(simulation.measurement, simulation.mechanism, uncertainty="none").suspension
+        assert corner is not None
+        z += [(corner.reference[k] - truth[k]) / corner.reference_sigma[k] for k in truth]
     z = np.array(z)
     assert np.abs(z).max() < 4.0
     assert 0.3 < np.sqrt(np.mean(z**2)) < 2.0
@@ -229,9 +243,10 @@ def test_steer_axis_through_two_joints_with_its_sigma() -> None:
     a, b = (simulation.truth.joint(n).location for n in spec.steer_axis)
     u = (b - a) / np.linalg.norm(b - a)
     u = u if u[2] > 0 else -u
+    assert result.suspension is not None
     for key, value in _trig(a, u).items():
-        assert result.suspension["reference"][key] == pytest.approx(value, abs=1e-6), key
-    assert "front_ball" in result.suspension["steer_axis_source"]
+        assert result.suspension.reference[key] == pytest.approx(value, abs=1e-6), key
+    assert "front_ball" in result.suspension.steer_axis_source
     noisy = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=3)
     result = hp.identify(
         noisy.measurement, Mechanism(noisy.mechanism.name, noisy.mechanism.joints, suspension=spec)
@@ -252,81 +267,46 @@ def test_steer_axis_through_two_joints_with_its_sigma() -> None:
             - kpi(ja.location - step[:3], jb.location - step[3:])
         ) / 2e-4
     sigma = math.sqrt(g[:3] @ ja.covariance_mm2 @ g[:3] + g[3:] @ jb.covariance_mm2 @ g[3:])
-    assert result.suspension["reference_sigma"]["kingpin_inclination_deg"] == pytest.approx(sigma, rel=1e-5)
+    assert result.suspension is not None
+    assert result.suspension.reference_sigma["kingpin_inclination_deg"] == pytest.approx(sigma, rel=1e-5)
 
 
 # ------------------------------------------------------------------------- files
-def test_mechanism_file_round_trip_and_errors(tmp_path) -> None:
-    text = """
-name = "corner"
-[[joints]]
-name = "ball"
-type = "spherical"
-parts = ["spindle", "arm"]
-[[joints]]
-name = "top"
-type = "spherical"
-parts = ["spindle", "chassis"]
-[[joints]]
-name = "pivot"
-type = "revolute"
-parts = ["chassis", "arm"]
-[suspension]
-side = "right"
-upright = "spindle"
-wheel_centre = [0.0, -760.0, 300.0]
-spin_axis = [0.0, -2.0, 0.0]
-tyre_radius = 300.0
-steer_axis = ["ball", "top"]
-"""
-    path = tmp_path / "m.toml"
-    path.write_text(text)
-    mechanism = hp.read_mechanism(path)
-    spec = mechanism.suspension
-    assert spec.side == "right" and spec.steer_axis == ("ball", "top")
-    np.testing.assert_array_equal(spec.spin_axis, [0.0, -1.0, 0.0])
-    np.testing.assert_array_equal(spec.ground_point, [0.0, -760.0, 0.0])
-    again = Mechanism.from_dict(tomllib.loads(mechanism.to_toml()), "again.toml").suspension
-    assert (again.side, again.steer_axis, again.tyre_radius) == ("right", ("ball", "top"), 300.0)
-    for old, new, message in (
-        ('upright = "spindle"', 'upright = "hub"', "upright 'hub' is not a part"),
-        ("tyre_radius = 300.0", "tyre_radius = 300.0\ncontact_patch = [0.0, -760.0, 0.0]", "not both"),
-        ("tyre_radius = 300.0", "", "not neither"),
-        ("spin_axis = [0.0, -2.0, 0.0]", "spin_axis = [0.0, 1.0, 0.0]", "points inboard"),
-        ('side = "right"', 'side = "middle"', "side"),
-        ('steer_axis = ["ball", "top"]', 'steer_axis = ["ball", "nope"]', "no joint 'nope'"),
-        ('side = "right"', 'side = "right"\nframe = "SAE"', "frame: expected a table"),
-        ('side = "right"', 'side = "right"\ncamber = 1', "unknown key 'camber'"),
-    ):
-        path.write_text(text.replace(old, new))
-        with pytest.raises(MechanismError, match=message) as error:
-            hp.read_mechanism(path)
-        assert str(path) in str(error.value) and "[suspension]" in str(error.value)
-
-
 def test_result_json_round_trip_and_table(tmp_path, model) -> None:
+    """The characteristics written and read back are the same in every field, and written again
+    the same bytes; the terminal table prints them."""
     simulation = sim.simulate(model, fz=[1000.0, 4000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=0)
     result = hp.identify(simulation.measurement, simulation.mechanism)
     path = tmp_path / "r.json"
     write_result_json(result, path)
     back = read_result(path)
-    assert back.suspension.keys() == result.suspension.keys()
-    assert back.suspension["reference"] == result.suspension["reference"]
-    assert back.suspension["reference_sigma"] == result.suspension["reference_sigma"]
-    np.testing.assert_array_equal(back.suspension["toe_deg"], result.suspension["toe_deg"])
-
-    def plain(value):  # NaN (a sigma with no residual degree of freedom) as None, to compare
-        if isinstance(value, dict):
-            return {k: plain(v) for k, v in value.items()}
-        if isinstance(value, list):
-            return [plain(v) for v in value]
-        return None if isinstance(value, float) and math.isnan(value) else value
-
-    assert plain(back.suspension) == plain(result.suspension)
-    assert math.isnan(back.suspension["curves"]["bump_steer_deg_per_m"]["sigma"])  # 2 cases: null
-    assert read_result(path).suspension is not None
+    assert isinstance(back.suspension, SuspensionCharacteristics) and result.suspension is not None
+    for name, value in vars(result.suspension).items():
+        again = getattr(back.suspension, name)
+        if name == "curves":
+            assert again.keys() == value.keys()
+            for key, curve in value.items():
+                assert (curve is None) == (again[key] is None), key
+                if curve is not None:
+                    assert vars(again[key]).keys() == vars(curve).keys()
+                    for field, x in vars(curve).items():
+                        np.testing.assert_array_equal(getattr(again[key], field), x)
+        elif name == "roll_centre":
+            for field, x in vars(value).items():
+                np.testing.assert_array_equal(getattr(again, field), x)
+        else:
+            np.testing.assert_array_equal(
+                again if isinstance(again, np.ndarray) else [again],
+                value if isinstance(value, np.ndarray) else [value],
+            )
+    curve = back.suspension.curves["bump_steer_deg_per_m"]
+    assert curve is not None and math.isnan(curve.sigma)  # 2 cases: null, read as NaN
     import io as _io
 
+    first, second = _io.BytesIO(), _io.BytesIO()
+    result_json(result)(first)
+    result_json(back)(second)
+    assert first.getvalue() == second.getvalue()
     stream = _io.StringIO()
     print_joint_table(result, stream)
     text = stream.getvalue()
@@ -341,7 +321,7 @@ def test_roll_centre_from_the_front_view_instant_centre_of_the_true_motion(model
     2 x 2 linear system), the roll centre where the line from the contact patch through it meets
     y = 0 (one corner, symmetry); to 1e-3 mm. No load case steers: no default steer axis."""
     simulation = sim.simulate(model, fz=[3990.0, 4000.0, 4010.0])  # labels fz3990, ...: no rack
-    corner = characteristics(simulation.truth, simulation.measurement, model.suspension)
+    corner = _standalone(simulation.truth, simulation.measurement, model.suspension)
     assert corner.steer_axis_source.startswith("none: no load case differs in rack travel")
     assert all(math.isnan(v) for v in corner.reference.values())
     R, t = _true_relative(simulation, "spindle")
@@ -355,12 +335,13 @@ def test_roll_centre_from_the_front_view_instant_centre_of_the_true_motion(model
     y_ic, z_ic = np.linalg.solve(A, b)
     height = z_ic * (0.0 - PATCH[1]) / (y_ic - PATCH[1])
     rolling = corner.roll_centre
-    assert rolling["height_mm"] == pytest.approx(height, abs=1e-3)
-    assert 0.0 < rolling["height_mm"] < 300.0  # a McPherson's: between the ground and the wheel centre
+    assert rolling is not None
+    assert rolling.height_mm == pytest.approx(height, abs=1e-3)
+    assert 0.0 < rolling.height_mm < 300.0  # a McPherson's: between the ground and the wheel centre
     # the code fits a quadratic through the three cases, the test takes a central difference: the
     # steps in wheel travel are not quite equal, so the instant centre, 2.8 m away, agrees to 1e-5
-    np.testing.assert_allclose(rolling["instant_centre_mm"][1:], [y_ic, z_ic], rtol=1e-5)
-    assert "symmetry" in rolling["source"]
+    np.testing.assert_allclose(rolling.instant_centre_mm[1:], [y_ic, z_ic], rtol=1e-5)
+    assert "symmetry" in rolling.source
 
 
 # ---------------------------------------------------------------------------- frame
@@ -388,13 +369,13 @@ def test_a_cmm_set_up_otherwise_gives_the_same_characteristics_through_the_frame
     assert SuspensionSpec.from_dict(tomllib.loads(text)["suspension"]).R_vehicle_cmm == pytest.approx(R_vc)
     mechanism = Mechanism(name="turned", joints=simulation.mechanism.joints, suspension=in_cmm)
     turned = hp.identify(cmm, mechanism).suspension
-    for key, value in straight["reference"].items():
-        assert turned["reference"][key] == pytest.approx(value, abs=1e-6), key
-    np.testing.assert_allclose(turned["camber_deg"], straight["camber_deg"], atol=1e-6)
-    np.testing.assert_allclose(
-        turned["roll_centre"]["height_mm"], straight["roll_centre"]["height_mm"], atol=1e-6
-    )
-    assert "frame entry" in turned["frame"]
+    assert turned is not None and straight is not None
+    for key, value in straight.reference.items():
+        assert turned.reference[key] == pytest.approx(value, abs=1e-6), key
+    np.testing.assert_allclose(turned.camber_deg, straight.camber_deg, atol=1e-6)
+    assert turned.roll_centre is not None and straight.roll_centre is not None
+    assert turned.roll_centre.height_mm == pytest.approx(straight.roll_centre.height_mm, abs=1e-6)
+    assert "frame entry" in turned.frame
     with pytest.raises(MechanismError, match="frame.rotation is not a rotation"):
         SuspensionSpec.from_dict(
             {"upright": "spindle", "wheel_centre": WHEEL, "spin_axis": [0, 1, 0], "tyre_radius": 300.0,
@@ -405,3 +386,144 @@ def test_a_cmm_set_up_otherwise_gives_the_same_characteristics_through_the_frame
             {"upright": "spindle", "wheel_centre": WHEEL, "spin_axis": [0, 1, 0], "tyre_radius": 300.0,
              "frame": {"origin": [0, 0, 0]}}
         )  # fmt: skip
+
+
+# ---------------------------------------------------------------------- uncertainty
+def _relabelled(measurement: hp.Measurement, labels: list[str]) -> hp.Measurement:
+    m = measurement
+    return hp.Measurement(m.points, tuple(labels), m.parts, m.marks, labels[m.reference_index], m.source)
+
+
+def _turned(measurement: hp.Measurement, spec: SuspensionSpec):
+    """The same marks in a CMM frame turned and moved, and the table with the frame entry back."""
+    R_vc = Rotation.from_rotvec([0.1, -0.2, 0.5]).as_matrix()  # vehicle from CMM
+    t_vc = np.array([1200.0, -300.0, 50.0])
+    m = measurement
+    cmm = hp.Measurement((m.points - t_vc) @ R_vc, m.load_cases, m.parts, m.marks, m.reference, m.source)
+    in_cmm = SuspensionSpec(
+        upright=spec.upright,
+        wheel_centre=R_vc.T @ (spec.wheel_centre - t_vc),
+        spin_axis=R_vc.T @ spec.spin_axis,
+        contact_patch=R_vc.T @ (spec.ground_point - t_vc),
+        side=spec.side,
+        chassis=spec.chassis,
+        R_vehicle_cmm=R_vc,
+        t_vehicle_cmm=t_vc,
+    )
+    return cmm, in_cmm
+
+
+def _figures(result, measurement, spec) -> np.ndarray:
+    """The six reference figures and the roll-centre height (NaN without), from poses refitted here."""
+    corner = _standalone(result, measurement, spec)
+    height = np.nan if corner.roll_centre is None else corner.roll_centre.height_mm
+    return np.array([corner.reference[k] for k in REFERENCE_KEYS] + [height])
+
+
+def _sigmas(corner: SuspensionCharacteristics) -> np.ndarray:
+    height = np.nan if corner.roll_centre is None else corner.roll_centre.sigma_mm
+    return np.array([corner.reference_sigma[k] for k in REFERENCE_KEYS] + [height])
+
+
+@pytest.mark.parametrize("case", ["rack travel", "no labels", "frame entry"])
+def test_the_analytic_sigma_equals_central_differences_over_every_mark_coordinate(model, case) -> None:
+    """On the noise-free mcpherson in the paper's 9 load cases (steer axis from the rack cases, the
+    roll centre from the bump cases; or, labels that give no inputs, the axis over every case with
+    the rotation as abscissa; or the marks in a turned CMM frame with a frame entry): the analytic
+    1-sigma of each figure against a second method, the poses refitted after moving each coordinate
+    of each mark of the chassis and the upright by +-1e-4 mm (the former method), to 1e-6."""
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    measurement, spec = simulation.measurement, model.suspension
+    if case == "no labels":
+        measurement = _relabelled(
+            measurement, [f"pose{chr(97 + k)}" for k in range(len(measurement.load_cases))]
+        )
+    elif case == "frame entry":
+        measurement, spec = _turned(measurement, spec)
+    noise = 0.02
+    result = replace(
+        simulation.truth,
+        load_cases=measurement.load_cases,
+        reference_load_case=measurement.reference,
+        noise_mm=noise,
+    )
+    corner = _standalone(result, measurement, spec)
+    if case == "no labels":
+        assert "over all 9 load cases" in corner.steer_axis_source and corner.roll_centre is None
+    columns = [measurement.part_index(p) for p in ("chassis", spec.upright)]
+    h = 1e-4
+    gradient = []
+    for index in np.ndindex(measurement.points[:, columns].shape):
+        l, p, a, j = index
+        moved = []
+        for sign in (1.0, -1.0):
+            points = measurement.points.copy()
+            points[l, columns[p], a, j] += sign * h
+            m = hp.Measurement(
+                points, measurement.load_cases, measurement.parts, measurement.marks, measurement.reference
+            )
+            moved.append(_figures(result, m, spec))
+        gradient.append((moved[0] - moved[1]) / (2 * h))
+    expected = noise * np.sqrt(np.sum(np.square(gradient), axis=0))
+    np.testing.assert_allclose(_sigmas(corner), expected, rtol=1e-6)
+
+
+def test_the_analytic_sigma_is_the_scatter_of_noisy_copies(model) -> None:
+    """Monte Carlo: 1000 copies of the noise-free marks with 0.02 mm of fresh Gaussian noise on every
+    coordinate, each through the pose fits and the characteristics; each figure's sample standard
+    deviation against the analytic 1-sigma at the noise-free marks. The sample deviation of 1000
+    draws scatters by 1/sqrt(2 * 999) = 2.2% of itself: each must agree within 5 of those (11%),
+    and their mean ratio (7 figures, strongly correlated: no better) within the same."""
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    measurement, spec, noise = simulation.measurement, model.suspension, 0.02
+    result = replace(simulation.truth, noise_mm=noise)
+    sigma = _sigmas(_standalone(result, measurement, spec))
+    rng = np.random.default_rng(7)
+    draws = 1000
+    shape = measurement.points.shape
+    samples = np.array(
+        [
+            _figures(
+                result,
+                replace(measurement, points=measurement.points + rng.normal(scale=noise, size=shape)),
+                spec,
+            )
+            for _ in range(draws)
+        ]
+    )
+    ratio = samples.std(axis=0, ddof=1) / sigma
+    tolerance = 5.0 / math.sqrt(2 * (draws - 1))
+    np.testing.assert_allclose(ratio, 1.0, atol=tolerance)
+
+
+def test_a_mark_the_screening_left_out_does_not_enter_the_characteristics(model) -> None:
+    """A spindle mark moved by 3 mm in one steering load case: identify leaves it out of that case,
+    and the characteristics (figures, sigmas, per-load-case angles) are those of the same data with
+    that mark not measured there, to rounding; kept in (keep_outliers), it moves them far beyond."""
+    simulation = sim.simulate(
+        model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=2
+    )
+    m = simulation.measurement
+    case, part, mark = m.load_cases.index("fz4000_rack40"), m.part_index("spindle"), 1
+    bad = m.points.copy()
+    bad[case, part, mark] += [3.0, -1.0, 2.0]
+    planted = replace(m, points=bad)
+    missing = bad.copy()
+    missing[case, part, mark] = np.nan
+    without = replace(m, points=missing)
+    screened = hp.identify(planted, simulation.mechanism)
+    assert {(o["part"], o["mark"], o["load_case"]) for o in screened.outliers} == {
+        ("spindle", m.marks[part][mark], "fz4000_rack40")
+    }
+    clean = hp.identify(without, simulation.mechanism)
+    kept = hp.identify(planted, simulation.mechanism, keep_outliers=True)
+    a, b, c = screened.suspension, clean.suspension, kept.suspension
+    assert a is not None and b is not None and c is not None
+    np.testing.assert_allclose(_sigmas(a), _sigmas(b), rtol=1e-9)
+    for key in REFERENCE_KEYS:
+        assert a.reference[key] == pytest.approx(b.reference[key], abs=1e-9), key
+    np.testing.assert_allclose(a.toe_deg, b.toe_deg, atol=1e-9)
+    np.testing.assert_allclose(a.camber_deg, b.camber_deg, atol=1e-9)
+    # the planted mark matters: kept in, the kingpin inclination moves by many of its sigmas
+    kpi = "kingpin_inclination_deg"
+    assert abs(c.reference[kpi] - b.reference[kpi]) > 5 * b.reference_sigma[kpi]

@@ -21,16 +21,19 @@ A mechanism file (TOML) lists the joints to identify::
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import MechanismError
 from .measurement import MAX_COORDINATE_MM
 
-__all__ = ["JointSpec", "Mechanism", "SuspensionSpec", "check_marker_sets"]
+if TYPE_CHECKING:  # suspension_spec imports this module's checks: imported where used
+    from .suspension_spec import SuspensionSpec
+
+__all__ = ["JointSpec", "Mechanism", "check_marker_sets"]
 
 _PART_NUMBER = re.compile(r"[0-9]{1,9}")
 
@@ -180,6 +183,8 @@ class Mechanism:
         object.__setattr__(self, "part_numbers", numbers)
         object.__setattr__(self, "marker_sets", check_marker_sets(self.marker_sets or {}, where))
         if self.suspension is not None:
+            from .suspension_spec import SuspensionSpec
+
             if not isinstance(self.suspension, SuspensionSpec):
                 raise MechanismError(f"{where}: suspension must be a SuspensionSpec, got {self.suspension!r}")
             self.suspension.check_parts(self)
@@ -230,7 +235,11 @@ class Mechanism:
         name = data.get("name", Path(source).stem if source else "mechanism")
         if not isinstance(name, str):
             raise MechanismError(f"{where}: name must be a string")
-        suspension = SuspensionSpec.from_dict(data["suspension"], source) if "suspension" in data else None
+        suspension = None
+        if "suspension" in data:
+            from .suspension_spec import SuspensionSpec
+
+            suspension = SuspensionSpec.from_dict(data["suspension"], source)
         marker_sets = check_marker_sets(data["marker_sets"], where) if "marker_sets" in data else {}
         return cls(
             name=name,
@@ -349,296 +358,3 @@ def _parse_part_numbers(raw: Any, where: str) -> dict[int, str]:
 def _toml_string(text: str) -> str:
     escaped = text.replace("\\", "\\\\").replace('"', '\\"')
     return f'"{escaped}"'
-
-
-# ------------------------------------------------------------------ the wheel corner
-#: The keys of a ``[suspension]`` table.
-_KEYS = {
-    "side",
-    "axle",
-    "upright",
-    "chassis",
-    "wheel_centre",
-    "spin_axis",
-    "contact_patch",
-    "tyre_radius",
-    "steer_axis",
-    "steer_input",
-    "frame",
-}
-
-
-@dataclass(frozen=True, eq=False)
-class SuspensionSpec:
-    """The ``[suspension]`` table: which part carries the wheel, and where the wheel is.
-
-    Parameters
-    ----------
-    upright : str
-        The part that carries the wheel (the spindle, the knuckle).
-    wheel_centre : array_like, shape (3,), mm
-        A point of the upright, in the reference load case.
-    spin_axis : array_like, shape (3,)
-        The wheel's spin axis in the reference load case, pointing outboard (normalised here).
-    contact_patch : array_like, shape (3,), mm, optional
-        The tyre's contact point in the reference load case; or give ``tyre_radius``.
-    tyre_radius : float, mm, optional
-        Loaded radius: the contact patch is this far below the wheel centre (along -Z).
-    side : {"left", "right"}
-        Which side of the car: sets the outboard direction (+Y left, -Y right).
-    axle : str, optional
-        A label ("front", "rear").
-    steer_axis : tuple of two str, optional
-        Two joints whose locations define the steer axis; default: the instant screw axis of
-        the upright relative to the chassis in the load cases that differ only in steering.
-    chassis : str, optional
-        The part the upright moves relative to; default: the part other than the upright that
-        is named by most joints of the mechanism.
-    steer_input : str
-        The input of the load-case labels (``fz4000_rack-40``) that steers; default ``rack``.
-    R_vehicle_cmm : array_like, shape (3, 3), optional
-        The ``frame`` entry: the rotation from the CMM frame of the reference load case to the
-        vehicle frame (a proper rotation, to 1e-6); default: the identity.
-    t_vehicle_cmm : array_like, shape (3,), mm, optional
-        Its translation: ``x_vehicle = R_vehicle_cmm @ x_cmm + t_vehicle_cmm``.
-    source : str, optional
-        Where it was read from, for the messages.
-
-    Raises
-    ------
-    MechanismError
-        A missing or malformed entry, naming it.
-    """
-
-    upright: str
-    wheel_centre: np.ndarray
-    spin_axis: np.ndarray
-    contact_patch: np.ndarray | None = None
-    tyre_radius: float | None = None
-    side: str = "left"
-    axle: str | None = None
-    steer_axis: tuple[str, str] | None = None
-    chassis: str | None = None
-    steer_input: str = "rack"
-    R_vehicle_cmm: np.ndarray | None = None
-    t_vehicle_cmm: np.ndarray | None = None
-    source: str | None = field(default=None, repr=False)
-
-    def __post_init__(self) -> None:
-        where = f"{self.source or 'the mechanism'}: [suspension]"
-        if not isinstance(self.upright, str) or not self.upright.strip():
-            raise MechanismError(
-                f'{where}: upright: name the part that carries the wheel, e.g. upright = "spindle"'
-            )
-        if self.side not in ("left", "right"):
-            raise MechanismError(f'{where}: side: expected "left" or "right", got {self.side!r}')
-        for key in ("axle", "chassis"):
-            value = getattr(self, key)
-            if value is not None and (not isinstance(value, str) or not value.strip()):
-                raise MechanismError(f"{where}: {key}: expected a name, got {value!r}")
-        if not isinstance(self.steer_input, str) or not self.steer_input.strip():
-            raise MechanismError(f"{where}: steer_input: expected an input name, got {self.steer_input!r}")
-        object.__setattr__(self, "wheel_centre", _vector(self.wheel_centre, f"{where}: wheel_centre", "mm"))
-        axis = _vector(self.spin_axis, f"{where}: spin_axis", "")
-        if np.linalg.norm(axis) < 1e-9:
-            raise MechanismError(f"{where}: spin_axis: a zero vector; give the wheel's spin axis, outboard")
-        axis = axis / np.linalg.norm(axis)
-        self._check_frame(where)
-        if (self.rotation @ axis) @ self.outboard <= 0.0:
-            raise MechanismError(
-                f"{where}: spin_axis {axis.round(6).tolist()} points inboard for a {self.side} corner "
-                f"(outboard is {self.outboard.tolist()}): give it pointing outboard"
-            )
-        axis.setflags(write=False)
-        object.__setattr__(self, "spin_axis", axis)
-        if (self.contact_patch is None) == (self.tyre_radius is None):
-            raise MechanismError(
-                f"{where}: give either contact_patch = [x, y, z] (mm) or tyre_radius = (loaded, mm), not "
-                f"{'both' if self.contact_patch is not None else 'neither'}"
-            )
-        if self.contact_patch is not None:
-            object.__setattr__(
-                self, "contact_patch", _vector(self.contact_patch, f"{where}: contact_patch", "mm")
-            )
-        else:
-            radius = self.tyre_radius
-            if (
-                not isinstance(radius, int | float)
-                or isinstance(radius, bool)
-                or not np.isfinite(radius)
-                or not 0 < radius < MAX_COORDINATE_MM
-            ):
-                raise MechanismError(
-                    f"{where}: tyre_radius: expected a positive number of mm, got {radius!r}"
-                )
-            object.__setattr__(self, "tyre_radius", float(radius))
-        if self.steer_axis is not None:
-            pair = self.steer_axis
-            if (
-                not isinstance(pair, list | tuple)
-                or len(pair) != 2
-                or not all(isinstance(p, str) and p.strip() for p in pair)
-                or pair[0] == pair[1]
-            ):
-                raise MechanismError(
-                    f'{where}: steer_axis: expected two different joint names, e.g. ["lower_ball", "strut"], '
-                    f"got {pair!r}"
-                )
-            object.__setattr__(self, "steer_axis", (pair[0], pair[1]))
-
-    def _check_frame(self, where: str) -> None:
-        R, t = self.R_vehicle_cmm, self.t_vehicle_cmm
-        if R is None and t is None:
-            return
-        R = np.eye(3) if R is None else np.asarray(R, dtype=float)
-        if R.shape != (3, 3) or not np.isfinite(R).all():
-            raise MechanismError(f"{where}: frame.rotation: expected 3 rows of 3 numbers")
-        if np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-            raise MechanismError(
-                f"{where}: frame.rotation is not a rotation (its rows must be orthonormal to 1e-6, its "
-                "determinant +1): give the vehicle's X, Y and Z axes in CMM coordinates as its rows"
-            )
-        u, _, vt = np.linalg.svd(R)
-        R = u @ vt  # the nearest rotation
-        t = np.zeros(3) if t is None else _vector(t, f"{where}: frame.translation", "mm")
-        for value in (R, t):
-            value.setflags(write=False)
-        object.__setattr__(self, "R_vehicle_cmm", R)
-        object.__setattr__(self, "t_vehicle_cmm", t)
-
-    @property
-    def rotation(self) -> np.ndarray:
-        """(3, 3): ``R_vehicle_cmm``, the identity without a ``frame`` entry."""
-        return np.eye(3) if self.R_vehicle_cmm is None else self.R_vehicle_cmm
-
-    def in_vehicle_frame(self) -> SuspensionSpec:
-        """This table with its points in the vehicle frame and no ``frame`` entry (itself if none)."""
-        if self.R_vehicle_cmm is None:
-            return self
-        R, t = self.R_vehicle_cmm, self.t_vehicle_cmm
-        patch = None if self.contact_patch is None else R @ self.contact_patch + t
-        return replace(
-            self,
-            wheel_centre=R @ self.wheel_centre + t,
-            spin_axis=R @ self.spin_axis,
-            contact_patch=patch,
-            R_vehicle_cmm=None,
-            t_vehicle_cmm=None,
-        )
-
-    @property
-    def outboard(self) -> np.ndarray:
-        """(3,): the outboard direction, +Y on the left, -Y on the right."""
-        return np.array([0.0, 1.0 if self.side == "left" else -1.0, 0.0])
-
-    @property
-    def ground_point(self) -> np.ndarray:
-        """(3,) mm: the contact patch in the reference load case (given, or below the wheel centre)."""
-        if self.contact_patch is not None:
-            return np.asarray(self.contact_patch, dtype=float)
-        return self.wheel_centre - np.array([0.0, 0.0, self.tyre_radius])
-
-    @classmethod
-    def from_dict(cls, raw: Any, source: str | None = None) -> SuspensionSpec:
-        """Validate the parsed ``[suspension]`` table of a mechanism file."""
-        where = f"{source or 'the mechanism'}: [suspension]"
-        if not isinstance(raw, dict):
-            raise MechanismError(f"{where}: expected a table, [suspension]")
-        unknown = sorted(set(raw) - _KEYS)
-        if unknown:
-            raise MechanismError(f"{where}: unknown key {unknown[0]!r}; expected some of {sorted(_KEYS)}")
-        frame = raw.get("frame")
-        if frame is not None and (
-            not isinstance(frame, dict) or not frame or set(frame) - {"rotation", "translation"}
-        ):
-            raise MechanismError(
-                f"{where}: frame: expected a table {{rotation = [[...], [...], [...]], translation = "
-                "[x, y, z]} (x_vehicle = rotation @ x_cmm + translation, mm)"
-            )
-        frame = frame or {}
-        for key in ("upright", "wheel_centre", "spin_axis"):
-            if key not in raw:
-                raise MechanismError(
-                    f"{where}: {key} is missing (required: upright, wheel_centre, spin_axis)"
-                )
-        return cls(
-            upright=raw["upright"],
-            wheel_centre=raw["wheel_centre"],
-            spin_axis=raw["spin_axis"],
-            contact_patch=raw.get("contact_patch"),
-            tyre_radius=raw.get("tyre_radius"),
-            side=raw.get("side", "left"),
-            axle=raw.get("axle"),
-            steer_axis=raw.get("steer_axis"),
-            chassis=raw.get("chassis"),
-            steer_input=raw.get("steer_input", "rack"),
-            R_vehicle_cmm=frame.get("rotation"),
-            t_vehicle_cmm=frame.get("translation"),
-            source=source,
-        )
-
-    def to_toml(self, quote) -> list[str]:
-        """The lines of the ``[suspension]`` table; ``quote(text)`` writes a TOML string."""
-
-        def vector(v: np.ndarray) -> str:
-            return "[" + ", ".join(repr(float(x)) for x in v) + "]"
-
-        lines = ["[suspension]", f"side = {quote(self.side)}"]
-        if self.axle is not None:
-            lines.append(f"axle = {quote(self.axle)}")
-        lines.append(f"upright = {quote(self.upright)}")
-        if self.chassis is not None:
-            lines.append(f"chassis = {quote(self.chassis)}")
-        lines += [f"wheel_centre = {vector(self.wheel_centre)}", f"spin_axis = {vector(self.spin_axis)}"]
-        if self.contact_patch is not None:
-            lines.append(f"contact_patch = {vector(self.contact_patch)}")
-        else:
-            lines.append(f"tyre_radius = {self.tyre_radius!r}")
-        if self.steer_axis is not None:
-            lines.append(f"steer_axis = [{quote(self.steer_axis[0])}, {quote(self.steer_axis[1])}]")
-        if self.steer_input != "rack":
-            lines.append(f"steer_input = {quote(self.steer_input)}")
-        if self.R_vehicle_cmm is not None:
-            assert self.t_vehicle_cmm is not None  # _check_frame sets both or neither
-            rows = ", ".join(vector(row) for row in self.R_vehicle_cmm)
-            lines.append(f"frame = {{rotation = [{rows}], translation = {vector(self.t_vehicle_cmm)}}}")
-        return lines
-
-    def check_parts(self, mechanism) -> None:
-        """Refuse an upright, chassis or steer-axis joint that the mechanism does not name."""
-        where = f"{mechanism.source or 'the mechanism'}: [suspension]"
-        if self.upright not in mechanism.parts:
-            raise MechanismError(
-                f"{where}: upright {self.upright!r} is not a part of any joint; the parts are "
-                f"{', '.join(map(repr, mechanism.parts))}"
-            )
-        if self.chassis is not None and (self.chassis not in mechanism.parts or self.chassis == self.upright):
-            raise MechanismError(
-                f"{where}: chassis {self.chassis!r} is not another part of the joints; the parts are "
-                f"{', '.join(map(repr, mechanism.parts))}"
-            )
-        if self.chassis is None and len(mechanism.parts) < 2:
-            raise MechanismError(f"{where}: the mechanism names no part besides the upright")
-        names = [j.name for j in mechanism.joints]
-        for name in self.steer_axis or ():
-            if name not in names:
-                raise MechanismError(
-                    f"{where}: steer_axis: no joint {name!r}; the joints are {', '.join(map(repr, names))}"
-                )
-            from .joints import JOINT_TYPES
-
-            joint = next(j for j in mechanism.joints if j.name == name)
-            if not JOINT_TYPES[joint.type].has_location:
-                raise MechanismError(
-                    f"{where}: steer_axis: joint {name!r} ({joint.type}) has no location; name joints "
-                    "with a centre"
-                )
-
-
-def _vector(raw: Any, label: str, unit: str) -> np.ndarray:
-    """Three finite numbers within MAX_COORDINATE_MM (a point in ``unit``, or a direction)."""
-    out = _three_numbers(raw, label, f"expected three numbers [x, y, z]{' in ' + unit if unit else ''}")
-    if not np.isfinite(out).all() or np.abs(out).max() > MAX_COORDINATE_MM:
-        raise MechanismError(f"{label}: {out.tolist()} is not finite or beyond {MAX_COORDINATE_MM:.0e} mm")
-    out.setflags(write=False)
-    return out

@@ -265,14 +265,13 @@ def identify(
         outlier_runs=[r.to_dict() for r in screening.runs],
         uncertainty_method=uncertainty,
     )
-    if mechanism.suspension is not None:
-        from .suspension import characteristics, default_chassis
+    if mechanism.suspension is not None:  # from the poses above, with the marks screening left out
+        from .suspension import CornerPoses, characteristics, default_chassis
 
-        suspension = mechanism.suspension
-        corner = characteristics(
-            result, measurement, suspension, chassis=default_chassis(suspension, mechanism)
-        )
-        result.suspension = corner.to_dict()
+        corner = mechanism.suspension
+        pair = (default_chassis(corner, mechanism.joints), corner.upright)
+        poses = CornerPoses.of(fit, points, used, ref, parts, pair)
+        result.suspension = characteristics(result, poses, corner)
         step()
     return result
 

@@ -9,11 +9,14 @@ JSON form, schema ``hardpoints.result/2``, is read and written by :mod:`hardpoin
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._stats import CHI2_95
+
+if TYPE_CHECKING:  # the suspension module reads results: imported for the annotation only
+    from .suspension import SuspensionCharacteristics
 
 __all__ = [
     "SCHEMA",
@@ -339,10 +342,10 @@ class Result:
         ``"truth"``: the true joints of a simulation (locations and axes only).
     simulation : dict or None
         A truth's simulation details (inputs per load case, bushing deflections, residuals).
-    suspension : dict or None
+    suspension : SuspensionCharacteristics or None
         The wheel corner's characteristics when the mechanism has a ``[suspension]`` table
-        (:meth:`hardpoints.suspension.SuspensionCharacteristics.to_dict`: JSON-ready numbers,
-        units in the key names, per-load-case arrays aligned with ``load_cases``).
+        (:class:`hardpoints.suspension.SuspensionCharacteristics`: units in the names, per-load-case
+        arrays aligned with ``load_cases``).
     """
 
     mechanism: str
@@ -359,7 +362,7 @@ class Result:
     uncertainty_method: str = "first_order"
     kind: str = "identification"
     simulation: dict[str, Any] | None = None
-    suspension: dict[str, Any] | None = None
+    suspension: SuspensionCharacteristics | None = None
 
     @property
     def n_load_cases(self) -> int:

@@ -1,51 +1,67 @@
 """Suspension characteristics of a wheel corner: steer axis, kingpin, caster, camber, toe, curves.
 
-The ``[suspension]`` table of a mechanism file names the upright (the part that carries the
-wheel) and where the wheel is in the reference load case::
-
-    [suspension]
-    side = "left"                          # "left" or "right" (default left)
-    axle = "front"                         # optional label
-    upright = "spindle"                    # required: the part that carries the wheel
-    chassis = "chassis"                    # optional, default: the part named by most joints
-    wheel_centre = [0.0, 750.0, 300.0]     # mm, a point of the upright, reference load case
-    spin_axis = [0.0, 1.0, 0.0]            # the wheel's spin axis there (outboard)
-    contact_patch = [0.0, 750.0, 0.0]      # or: tyre_radius = 300.0 (loaded: ground below the centre)
-    steer_axis = ["lower_ball", "strut"]   # optional: two joints whose locations define it
-    steer_input = "rack"                   # optional: the input of the load-case labels that steers
+The ``[suspension]`` table of a mechanism file (:class:`hardpoints.suspension_spec.SuspensionSpec`)
+names the upright (the part that carries the wheel) and where the wheel is in the reference load
+case. Everything here is computed from the motion of the upright seen from the chassis, which the
+identification already fitted: :class:`CornerPoses` holds the two parts' poses in every load case
+and the marks that took part in them (the pipeline's, with the marks its screening left out
+staying out; :func:`corner_poses` fits them afresh for a result that has none, a simulator's truth).
 
 Frame: the characteristics are given in the vehicle frame of ISO 8855: X forward, Y left, Z up,
 mm; the ground is the plane through the contact patch normal to Z. By default the frame of the
-reference load case (the CMM frame, in which every joint is given, and the points of this table)
-is that frame; when the CMM was set up otherwise, ``frame = {rotation = [[...], [...], [...]],
-translation = [x, y, z]}`` gives ``x_vehicle = rotation @ x_cmm + translation`` (mm). Definitions
-and signs: docs/suspension.md.
+reference load case (the CMM frame, in which every joint is given, and the points of the table)
+is that frame; a ``frame`` entry gives ``x_vehicle = rotation @ x_cmm + translation`` (mm), and
+the relative motions are carried into the vehicle frame before any figure is computed.
+
+Uncertainty, to first order and linear in the number of load cases: a figure ``f`` is a function
+of the twist ``(w, v)`` of the upright at the reference (:func:`twists`), which is a function of
+the relative motions of the load cases it is fitted to, which are functions of the two parts'
+poses, which are functions of the marks (:func:`hardpoints.kinematics.pose_sensitivities`). The
+chain ``df/d marks`` is taken analytically: the twist's derivative with respect to the figure by a
+complex step (exact to rounding), the log map's by its inverse left Jacobian, the polynomial fit's
+(its abscissa too, when the abscissa is the wheel's own height or rotation) in closed form. With
+independent noise ``sigma`` on every used mark coordinate,
+``var f = sigma^2 (sum_p |S_p|^2 + sum_l sum_p |Y_pl|^2)``: ``S_p`` the sensitivity to the
+reference marks of part p, summed over the load cases (they define its frame), ``Y_pl`` to the
+marks measured in load case l (as in :mod:`hardpoints.uncertainty`). Definitions and signs:
+docs/suspension.md.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from ._stats import fdtrc
 from .errors import MechanismError
-from .geometry import rotvecs_from_matrices
-from .kinematics import fit_poses, relative_motion
+from .geometry import rotvecs_from_matrices, skew
+from .kinematics import PoseFit, fit_poses, relative_motion
 from .measurement import Measurement
-from .mechanism import SuspensionSpec
+from .suspension_spec import SuspensionSpec
+from .uncertainty import _motion_from_pose, part_sensitivities
+
+if TYPE_CHECKING:
+    from .result import Result
 
 __all__ = [
-    "SuspensionSpec",
-    "SuspensionCharacteristics",
+    "CornerPoses",
     "Curve",
+    "NamesParts",
+    "RollCentre",
+    "SuspensionCharacteristics",
+    "axis_figures",
     "characteristics",
+    "corner_poses",
+    "default_chassis",
     "parse_load_case_label",
     "roll_centre",
-    "twists",
+    "wheel_angles",
     "REFERENCE_KEYS",
+    "CURVE_KEYS",
 ]
 
 #: The reference characteristics, with their units in the key names.
@@ -58,28 +74,42 @@ REFERENCE_KEYS = (
     "spindle_length_mm",
 )
 
+#: The characteristic curves, with their units in the key names.
+CURVE_KEYS = ("bump_steer_deg_per_m", "camber_gain_deg_per_m", "steer_ratio_deg_per_mm")
+
+#: The frame of the characteristics without a ``frame`` entry.
+REFERENCE_FRAME = "ISO 8855 (X forward, Y left, Z up): the frame of the reference load case"
+
 #: Significance level of the F test that chooses a curve's polynomial degree.
 F_TEST_ALPHA = 0.05
 #: Highest polynomial degree of a curve.
 MAX_DEGREE = 3
-#: Step (mm) of the central differences that carry the mark noise to an instant screw axis.
-_MARK_STEP_MM = 1e-3
-#: Step (mm) of the central differences through the steer-axis joints' locations.
-_POINT_STEP_MM = 1e-3
+#: The complex step of the derivatives of the figures: far below any rounding of the real part.
+_STEP = 1e-30
 
 _TOKEN = re.compile(r"([A-Za-z][A-Za-z_]*?)([-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)")
 
 
-def default_chassis(spec: SuspensionSpec, mechanism) -> str:
+class NamesParts(Protocol):
+    """A joint as :func:`default_chassis` reads it: a :class:`~hardpoints.mechanism.JointSpec` or a
+    :class:`~hardpoints.result.JointResult`."""
+
+    @property
+    def parts(self) -> tuple[str, str]: ...
+
+
+def default_chassis(spec: SuspensionSpec, joints: Iterable[NamesParts]) -> str:
     """The part the upright moves relative to: ``spec.chassis``, else the part other than the upright
-    named by most joints (the first named on a tie)."""
+    named by most ``joints`` (the first named on a tie)."""
     if spec.chassis is not None:
         return spec.chassis
     counts: dict[str, int] = {}
-    for joint in mechanism.joints:
+    for joint in joints:
         for part in joint.parts:
             if part != spec.upright:
                 counts[part] = counts.get(part, 0) + 1
+    if not counts:
+        raise MechanismError(f"[suspension]: no joint names a part besides the upright {spec.upright!r}")
     return max(counts, key=lambda p: counts[p])  # dicts keep the order of first appearance
 
 
@@ -99,133 +129,223 @@ def parse_load_case_label(label: str) -> dict[str, float] | None:
 
 
 # ================================================================================ results
-@dataclass(eq=False)
+@dataclass(frozen=True, eq=False)
 class Curve:
     """A characteristic curve's polynomial fit and its slope at the reference.
 
     Attributes
     ----------
-    name : str
-        ``bump_steer_deg_per_m``, ``camber_gain_deg_per_m`` or ``steer_ratio_deg_per_mm``.
     slope : float
-        Slope at the reference (units in the name).
+        Slope at the reference (units in the curve's key, :data:`CURVE_KEYS`).
     sigma : float
         Standard error of the slope from the fit's residual (NaN with no residual degree of freedom).
     degree : int
         Polynomial degree: the lowest whose next term is not significant by an F test (5%).
     load_cases : tuple of str
         The load cases of the fit.
-    x, y : ndarray, shape (n,)
-        The abscissa (travel mm, or steer input) and the ordinate (deg), relative to the reference.
     coefficients : ndarray, shape (degree + 1,)
-        Of ``x^0 ... x^degree``, in the units of ``y`` per mm^k.
+        Of ``x^0 ... x^degree`` (``x`` the travel in mm, or the steer input, relative to the
+        reference), in the units of the ordinate (deg) per unit of ``x^k``.
     """
 
-    name: str
     slope: float
     sigma: float
     degree: int
     load_cases: tuple[str, ...]
-    x: np.ndarray
-    y: np.ndarray
     coefficients: np.ndarray
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready numbers (NaN as NaN: the writer makes it null)."""
-        return {
-            "slope": float(self.slope),
-            "sigma": float(self.sigma),
-            "degree": int(self.degree),
-            "n_points": len(self.load_cases),
-            "load_cases": list(self.load_cases),
-            "coefficients": self.coefficients.tolist(),
-        }
 
-
-@dataclass(eq=False)
-class SuspensionCharacteristics:
-    """A wheel corner's characteristics in the reference load case, per load case, and its curves.
+@dataclass(frozen=True, eq=False)
+class RollCentre:
+    """The roll centre from one corner, assuming left-right symmetry (:func:`roll_centre`).
 
     Attributes
     ----------
-    spec : SuspensionSpec
-    chassis : str
-        The part the upright is seen from.
-    steer_axis_point : ndarray, shape (3,), mm
-        A point of the steer axis (its closest point to the wheel centre), reference load case.
-    steer_axis_direction : ndarray, shape (3,)
-        Unit, pointing up.
+    height_mm : float
+        Above the ground.
+    sigma_mm : float
+        Its first-order 1-sigma from the mark noise.
+    instant_centre_mm : ndarray, shape (3,), mm
+        The upright's front-view instant centre.
+    source : str
+        What it was computed from.
+    """
+
+    height_mm: float
+    sigma_mm: float
+    instant_centre_mm: np.ndarray
+    source: str
+
+
+@dataclass(frozen=True, eq=False)
+class SuspensionCharacteristics:
+    """A wheel corner's characteristics in the reference load case, per load case, and its curves.
+
+    Every point and angle is in the vehicle frame (:attr:`frame`); per-load-case arrays are aligned
+    with the result's load cases. The names are those of the ``"suspension"`` table of
+    ``result.json`` (units in the names).
+
+    Attributes
+    ----------
+    side : {"left", "right"}
+    axle : str or None
+    upright, chassis : str
+        The part that carries the wheel, and the part it is seen from.
+    frame : str
+        The frame of every figure (with a ``frame`` entry, how it was reached from the CMM frame).
+    wheel_centre_mm, spin_axis, contact_patch_mm : ndarray, shape (3,)
+        The wheel in the reference load case (mm; the spin axis unit, outboard).
     steer_axis_source : str
         What the steer axis was taken from.
+    steer_axis_point_mm : ndarray, shape (3,), mm
+        The steer axis' point closest to the wheel centre (NaN without a steer axis).
+    steer_axis_direction : ndarray, shape (3,)
+        Unit, pointing up.
     reference : dict of str to float
         :data:`REFERENCE_KEYS`, degrees and mm.
-    sigma : dict of str to float
+    reference_sigma : dict of str to float
         Their first-order 1-sigma (NaN where not computable).
     sigma_source : str
         What the sigma was propagated from.
-    load_cases : tuple of str, length L
     camber_deg, toe_deg, steer_angle_deg : ndarray, shape (L,), deg
         ISO 8855 camber (positive: top outboard), toe (positive: toe-in), steer angle (positive:
         to the left, relative to the reference); NaN where a part has no pose.
-    wheel_centre_mm : ndarray, shape (L, 3), mm
+    wheel_centre_per_load_case_mm : ndarray, shape (L, 3), mm
         Where the chassis sees the wheel centre.
     curves : dict of str to Curve or None
-    frame : str
-        The frame every point and angle is given in (the vehicle frame; with a ``frame`` entry, how
-        it was reached from the CMM frame).
-    roll_centre : dict or None
-        ``height_mm``, ``sigma_mm``, ``instant_centre_mm`` (3,), ``source``: from this corner alone,
-        assuming left-right symmetry (:func:`roll_centre`); None without load cases of equal steer
-        input (their labels must give the inputs).
+        :data:`CURVE_KEYS`; None where the load cases do not give the curve.
+    roll_centre : RollCentre or None
+        None without load cases of equal steer input (their labels must give the inputs).
     """
 
-    spec: SuspensionSpec
+    side: str
+    axle: str | None
+    upright: str
     chassis: str
-    steer_axis_point: np.ndarray
-    steer_axis_direction: np.ndarray
+    frame: str
+    wheel_centre_mm: np.ndarray
+    spin_axis: np.ndarray
+    contact_patch_mm: np.ndarray
     steer_axis_source: str
+    steer_axis_point_mm: np.ndarray
+    steer_axis_direction: np.ndarray
     reference: dict[str, float]
-    sigma: dict[str, float]
+    reference_sigma: dict[str, float]
     sigma_source: str
-    load_cases: tuple[str, ...]
     camber_deg: np.ndarray
     toe_deg: np.ndarray
     steer_angle_deg: np.ndarray
-    wheel_centre_mm: np.ndarray
+    wheel_centre_per_load_case_mm: np.ndarray
     curves: dict[str, Curve | None]
-    roll_centre: dict[str, Any] | None = None
-    frame: str = "ISO 8855 (X forward, Y left, Z up): the frame of the reference load case"
+    roll_centre: RollCentre | None
 
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON form (``Result.suspension``): numbers, lists, units in the key names."""
-        spec = self.spec
-        return {
-            "side": spec.side,
-            "axle": spec.axle,
-            "upright": spec.upright,
-            "chassis": self.chassis,
-            "frame": self.frame,
-            "wheel_centre_mm": spec.wheel_centre.tolist(),
-            "spin_axis": spec.spin_axis.tolist(),
-            "contact_patch_mm": spec.ground_point.tolist(),
-            "steer_axis_source": self.steer_axis_source,
-            "steer_axis_point_mm": self.steer_axis_point.tolist(),
-            "steer_axis_direction": self.steer_axis_direction.tolist(),
-            "reference": {k: float(v) for k, v in self.reference.items()},
-            "reference_sigma": {k: float(v) for k, v in self.sigma.items()},
-            "sigma_source": self.sigma_source,
-            "camber_deg": self.camber_deg.tolist(),
-            "toe_deg": self.toe_deg.tolist(),
-            "steer_angle_deg": self.steer_angle_deg.tolist(),
-            "wheel_centre_per_load_case_mm": self.wheel_centre_mm.tolist(),
-            "curves": {k: None if c is None else c.to_dict() for k, c in self.curves.items()},
-            "roll_centre": self.roll_centre,
-        }
+
+# ================================================================================ poses
+@dataclass(frozen=True, eq=False)
+class CornerPoses:
+    """The chassis's and the upright's poses in every load case, and the marks they were fitted to.
+
+    Attributes
+    ----------
+    parts : (str, str)
+        ``(chassis, upright)``.
+    reference : int
+        The reference load case (its poses are the identity).
+    points : ndarray, shape (L, 2, M, 3), mm
+        The marks of the two parts, in the CMM frame of each load case.
+    used : ndarray of bool, shape (L, 2, M)
+        The marks that took part in the pose fits (False for those the screening left out, and
+        in a load case where the part has no pose).
+    R_world_part : ndarray, shape (L, 2, 3, 3)
+    t_world_part : ndarray, shape (L, 2, 3), mm
+        The fitted poses; NaN where a part has no pose.
+    fitted : ndarray of bool, shape (L, 2)
+        Where the part has a pose.
+    """
+
+    parts: tuple[str, str]
+    reference: int
+    points: np.ndarray
+    used: np.ndarray
+    R_world_part: np.ndarray
+    t_world_part: np.ndarray
+    fitted: np.ndarray
+
+    @classmethod
+    def of(
+        cls,
+        fit: PoseFit,
+        points: np.ndarray,
+        used: np.ndarray,
+        reference: int,
+        parts: Sequence[str],
+        pair: tuple[str, str],
+    ) -> CornerPoses:
+        """The two parts ``pair = (chassis, upright)`` out of an identification's poses of ``parts``:
+        ``fit`` (L, P), its marks ``points`` (L, P, M, 3) and the marks it used ``used`` (L, P, M)."""
+        k = [list(parts).index(pair[0]), list(parts).index(pair[1])]
+        return cls(
+            pair,
+            reference,
+            points[:, k],
+            used[:, k],
+            fit.R_world_part[:, k],
+            fit.t_world_part[:, k],
+            fit.fitted[:, k],
+        )
+
+    def sensitivities(self, cases: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
+        """``d theta / d reference marks`` and ``d theta / d measured marks`` of the poses of the load
+        cases ``cases`` (n,), ``r`` the reference's position among them: (n, 2, 6, M, 3) each, zero for
+        a mark not used and in the reference load case (:func:`hardpoints.uncertainty.part_sensitivities`)."""
+        ref = self.reference
+        return part_sensitivities(
+            self.points[cases], self.used[cases], self.points[ref], self.used[ref],
+            self.R_world_part[cases], self.t_world_part[cases], r,
+        )  # fmt: skip
+
+
+def corner_poses(
+    measurement: Measurement, pair: tuple[str, str], used: np.ndarray | None = None
+) -> CornerPoses:
+    """Fit the poses of ``pair = (chassis, upright)`` to the marks of ``measurement``.
+
+    For a result that has no poses of its own (a simulator's truth); ``identify`` hands over its
+    own, screened ones.
+
+    Parameters
+    ----------
+    measurement : Measurement
+        Its reference load case is that of the poses (the identity).
+    pair : (str, str)
+    used : ndarray of bool, shape (L, 2, M), optional
+        The marks to fit to; default: every finite mark.
+
+    Raises
+    ------
+    MechanismError
+        A part the measurement does not hold.
+    """
+    for part in pair:
+        if part not in measurement.parts:
+            raise MechanismError(
+                f"[suspension]: part {part!r} is not in {measurement.source or 'the measurement'}; its "
+                f"parts are {', '.join(map(repr, measurement.parts))}"
+            )
+    points = measurement.points[:, [measurement.part_index(part) for part in pair]]
+    ref = measurement.reference_index
+    fit = fit_poses(points[ref][None], points, used=used)
+    R, t = fit.R_world_part.copy(), fit.t_world_part.copy()
+    R[ref], t[ref] = np.eye(3), 0.0
+    taken = np.isfinite(points).all(axis=-1) & np.isfinite(points[ref]).all(axis=-1) & fit.fitted[..., None]
+    if used is not None:
+        taken &= used
+    return CornerPoses(pair, ref, points, taken, R, t, fit.fitted)
 
 
 # ================================================================================ geometry
 def axis_figures(point: np.ndarray, direction: np.ndarray, spec: SuspensionSpec) -> dict[str, np.ndarray]:
-    """The reference characteristics of steer axes, vectorised.
+    """The reference characteristics of steer axes, vectorised (complex-step safe).
 
     Parameters
     ----------
@@ -239,12 +359,14 @@ def axis_figures(point: np.ndarray, direction: np.ndarray, spec: SuspensionSpec)
     -------
     dict of str to ndarray, shape (...)
         :data:`REFERENCE_KEYS`: kingpin inclination and caster (deg), scrub radius, mechanical
-        trail, kingpin offset at the wheel centre and spindle length (mm).
+        trail, kingpin offset at the wheel centre and spindle length (mm). Complex input (a complex
+        step) gives complex figures whose imaginary parts are the step's first-order changes.
     """
-    p = np.asarray(point, dtype=float)
-    u = np.asarray(direction, dtype=float)
-    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
-    u = np.where(u[..., 2:3] < 0, -u, u)  # pointing up
+    p = np.asarray(point)
+    u = np.asarray(direction)
+    p, u = (x.astype(complex if np.iscomplexobj(x) else float) for x in (p, u))
+    u = u / _norm(u)[..., None]
+    u = np.where(u[..., 2:3].real < 0, -u, u)  # pointing up
     out = spec.outboard
     lateral = u @ out  # outboard component: negative when the top leans inboard
     wheel, contact = spec.wheel_centre, spec.ground_point
@@ -255,13 +377,27 @@ def axis_figures(point: np.ndarray, direction: np.ndarray, spec: SuspensionSpec)
     ground = at_height(contact[2])  # where the steer axis meets the ground
     centre = at_height(wheel[2])  # the steer axis at the wheel centre's height
     return {
-        "kingpin_inclination_deg": np.degrees(np.arctan2(-lateral, u[..., 2])),
-        "caster_deg": np.degrees(np.arctan2(-u[..., 0], u[..., 2])),
+        "kingpin_inclination_deg": _degrees_atan2(-lateral, u[..., 2]),
+        "caster_deg": _degrees_atan2(-u[..., 0], u[..., 2]),
         "scrub_radius_mm": (contact - ground) @ out,
         "mechanical_trail_mm": ground[..., 0] - contact[0],
         "kingpin_offset_mm": (wheel - centre) @ out,
-        "spindle_length_mm": np.linalg.norm(np.cross(wheel - p, u), axis=-1),
+        "spindle_length_mm": _norm(np.cross(wheel - p, u)),
     }
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """``|v|`` over the last axis, (...,), without conjugating a complex step."""
+    return np.sqrt(np.sum(v * v, axis=-1))
+
+
+def _degrees_atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``atan2(y, x)`` in degrees; for a complex step, its first-order change as the imaginary part."""
+    angle = np.arctan2(np.real(y), np.real(x))
+    if np.iscomplexobj(y) or np.iscomplexobj(x):
+        xr, yr = np.real(x), np.real(y)
+        angle = angle + 1j * (xr * np.imag(y) - yr * np.imag(x)) / (xr * xr + yr * yr)
+    return angle * (180.0 / np.pi)
 
 
 def wheel_angles(
@@ -290,70 +426,7 @@ def wheel_angles(
     return camber, toe, heading
 
 
-def twists(R: np.ndarray, t: np.ndarray, s: np.ndarray, reference: int) -> tuple[np.ndarray, np.ndarray]:
-    """The twist ``(w, v)`` at the reference of one-parameter motions, vectorised over a batch.
-
-    The rotation vector ``w(s)`` of ``R`` and the translation ``t(s)`` are each fitted by a
-    polynomial in ``s - s_ref`` (a quadratic, a line through two cases); their derivatives at the
-    reference are ``w`` (rad per unit of s) and ``v`` (mm per unit of s): a point ``x`` of the
-    moving body moves at ``v + w x x`` there (``R = I, t = 0``).
-
-    Parameters
-    ----------
-    R : array_like, shape (..., n, 3, 3)
-    t : array_like, shape (..., n, 3), mm
-    s : array_like, shape (n,) or (..., n)
-    reference : int
-
-    Returns
-    -------
-    w, v : ndarray, shape (..., 3)
-    """
-    s = np.asarray(s, dtype=float)
-    s = s - s[..., reference : reference + 1]
-    degree = min(2, s.shape[-1] - 1)
-    V = s[..., :, None] ** np.arange(degree + 1)  # (..., n, d+1)
-    slope_row = np.linalg.pinv(V)[..., 1, :]  # the derivative at s = 0 is the coefficient of s
-    w = np.einsum("...n,...ni->...i", slope_row, rotvecs_from_matrices(R))
-    v = np.einsum("...n,...ni->...i", slope_row, np.asarray(t, dtype=float))
-    return w, v
-
-
-def screw_axes(
-    R: np.ndarray, t: np.ndarray, s: np.ndarray, reference: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Instant screw axes at the reference of one-parameter motions, vectorised over a batch.
-
-    The rotation vector ``w(s)`` of ``R`` and the translation ``t(s)`` are each fitted by a
-    polynomial in ``s - s_ref`` (a quadratic, a line through two cases); their derivatives at the
-    reference, ``w'`` and ``v = t'``, are the twist of the motion there (``R = I, t = 0``).
-
-    Parameters
-    ----------
-    R : array_like, shape (..., n, 3, 3)
-        The motions, the reference one the identity.
-    t : array_like, shape (..., n, 3), mm
-    s : array_like, shape (n,) or (..., n)
-        The motion's parameter in each case (rack travel mm, or a rotation angle).
-    reference : int
-        Index of the reference case.
-
-    Returns
-    -------
-    point : ndarray, shape (..., 3), mm
-        The axis' point closest to the origin, ``w' x v / |w'|^2``.
-    direction : ndarray, shape (..., 3)
-        Unit ``w' / |w'|``.
-    pitch : ndarray, shape (...), mm/rad
-        ``w' . v / |w'|^2``.
-    """
-    w, v = twists(R, t, s, reference)
-    ww = np.einsum("...i,...i->...", w, w)
-    point = np.cross(w, v) / ww[..., None]
-    return point, w / np.sqrt(ww)[..., None], np.einsum("...i,...i->...", w, v) / ww
-
-
-def fit_curve(name: str, x: np.ndarray, y: np.ndarray, labels: tuple[str, ...], scale: float) -> Curve | None:
+def fit_curve(x: np.ndarray, y: np.ndarray, labels: tuple[str, ...], scale: float) -> Curve | None:
     """A polynomial of the degree the data support, and its slope at ``x = 0`` times ``scale``.
 
     The degree is the lowest ``d`` (1 to :data:`MAX_DEGREE`) whose next term is not significant
@@ -390,212 +463,7 @@ def fit_curve(name: str, x: np.ndarray, y: np.ndarray, labels: tuple[str, ...], 
         V = np.vander(x, degree + 1, increasing=True)
         cov = np.linalg.pinv(V.T @ V) * ssr / dof
         sigma = float(np.sqrt(cov[1, 1])) * scale
-    return Curve(name, float(coeffs[1]) * scale, sigma, degree, labels, x, y, coeffs)
-
-
-# ================================================================================ the whole
-def characteristics(result, measurement: Measurement, spec: SuspensionSpec, *, chassis: str | None = None):
-    """The suspension characteristics of a wheel corner from an identification and its marks.
-
-    Parameters
-    ----------
-    result : Result
-        The identification (its joints' locations and ``covariance_mm2`` for a steer axis
-        through two joints, its ``noise_mm`` for an instant screw axis).
-    measurement : Measurement
-        The marks it was identified from (the reference load case the result's).
-    spec : SuspensionSpec
-    chassis : str, optional
-        The part the upright is seen from; default ``spec.chassis``, else the part other than
-        the upright named by most of the result's joints.
-
-    Returns
-    -------
-    SuspensionCharacteristics
-
-    Notes
-    -----
-    Poses of the upright and the chassis are fitted to every finite mark (an outlier the
-    identification left out is used here). The 1-sigma of the reference characteristics is
-    propagated to first order (central differences): through the two steer-axis joints'
-    locations, taken as independent, or through every mark of the upright and the chassis in the
-    steering load cases (mark noise ``result.noise_mm``) for an instant screw axis.
-    """
-    if measurement.reference != result.reference_load_case:
-        measurement = measurement.with_reference(result.reference_load_case)
-    frame = "ISO 8855 (X forward, Y left, Z up): the frame of the reference load case"
-    transform: tuple[np.ndarray, np.ndarray] = (np.eye(3), np.zeros(3))
-    if spec.R_vehicle_cmm is not None:  # every point into the vehicle frame first
-        assert spec.t_vehicle_cmm is not None  # SuspensionSpec sets both or neither
-        transform = (spec.R_vehicle_cmm, spec.t_vehicle_cmm)
-        R_vc, t_vc = transform
-        measurement = Measurement(
-            measurement.points @ R_vc.T + t_vc,
-            measurement.load_cases,
-            measurement.parts,
-            measurement.marks,
-            measurement.reference,
-            measurement.source,
-        )
-        spec = spec.in_vehicle_frame()
-        frame = (
-            "ISO 8855 (X forward, Y left, Z up): the vehicle frame, x_vehicle = R x_cmm + t by the "
-            f"[suspension] frame entry, R = {np.round(R_vc, 9).tolist()}, t = {np.round(t_vc, 9).tolist()} mm"
-        )
-    if chassis is None:
-        chassis = spec.chassis
-    if chassis is None:
-
-        class _Joints:  # the result's joints in the shape default_chassis reads
-            joints = result.joints
-
-        chassis = default_chassis(spec, _Joints)
-    for part in (spec.upright, chassis):
-        if part not in measurement.parts:
-            raise MechanismError(
-                f"[suspension]: part {part!r} is not in {measurement.source or 'the measurement'}"
-            )
-    columns = [measurement.part_index(chassis), measurement.part_index(spec.upright)]
-    points = measurement.points[:, columns]  # (L, 2, M, 3)
-    ref = measurement.reference_index
-    labels = measurement.load_cases
-    R, t, fitted = _chassis_upright(points, ref)
-    camber, toe, heading = wheel_angles(R, spec)
-    wheel = np.einsum("lij,j->li", R, spec.wheel_centre) + t
-    steer = heading - heading[ref]
-    parsed_labels = [parse_load_case_label(label) for label in labels]
-    inputs = [i for i in parsed_labels if i is not None]
-    parsed = len(inputs) == len(parsed_labels) and len({tuple(sorted(i)) for i in inputs}) == 1
-    grouped = parsed and spec.steer_input in inputs[0]
-    steering = bump = None
-    if grouped:
-        others = [tuple(sorted((k, v) for k, v in i.items() if k != spec.steer_input)) for i in inputs]
-        racks = np.array([i[spec.steer_input] for i in inputs])
-        steering = np.flatnonzero([o == others[ref] for o in others])
-        bump = np.flatnonzero(racks == racks[ref])
-    elif parsed:  # the labels give the inputs, and none steers: every load case is at the same steer
-        bump = np.arange(len(labels))
-    # ------------------------------------------------------------- the steer axis
-    if spec.steer_axis is not None:
-        point, direction, sigma, source, sigma_source = _joint_axis(result, spec, transform)
-    elif parsed and not grouped:  # no load case steers: no instant steer axis
-        point, direction = np.full(3, np.nan), np.full(3, np.nan)
-        sigma = {key: float("nan") for key in REFERENCE_KEYS}
-        source = (
-            f"none: no load case differs in {spec.steer_input} travel (name the steer axis's joints, "
-            "steer_axis = [...], or measure load cases that steer)"
-        )
-        sigma_source = "not computed: no steer axis"
-    else:
-        point, direction, sigma, source, sigma_source = _screw_axis(
-            points, ref, fitted, steering, racks if grouped else None, labels, spec, result.noise_mm
-        )
-    figures = axis_figures(point, direction, spec)
-    rolling = _roll_centre(points, ref, fitted, bump, spec, result.noise_mm)
-    # point of the axis closest to the wheel centre, for the reader
-    closest = point + direction * ((spec.wheel_centre - point) @ direction)
-    curves: dict[str, Curve | None] = {
-        "bump_steer_deg_per_m": None,
-        "camber_gain_deg_per_m": None,
-        "steer_ratio_deg_per_mm": None,
-    }
-    travel = wheel[:, 2] - wheel[ref, 2]
-    if bump is not None and len(bump) >= 2:
-        sub = tuple(labels[k] for k in bump)
-        curves["bump_steer_deg_per_m"] = fit_curve(
-            "bump_steer_deg_per_m", travel[bump], toe[bump] - toe[ref], sub, 1000.0
-        )
-        curves["camber_gain_deg_per_m"] = fit_curve(
-            "camber_gain_deg_per_m", travel[bump], camber[bump] - camber[ref], sub, 1000.0
-        )
-    if steering is not None and len(steering) >= 2:
-        curves["steer_ratio_deg_per_mm"] = fit_curve(
-            "steer_ratio_deg_per_mm",
-            racks[steering] - racks[ref],
-            steer[steering],
-            tuple(labels[k] for k in steering),
-            1.0,
-        )
-    return SuspensionCharacteristics(
-        spec=spec,
-        chassis=chassis,
-        steer_axis_point=closest,
-        steer_axis_direction=direction,
-        steer_axis_source=source,
-        reference={k: float(v) for k, v in figures.items()},
-        sigma=sigma,
-        sigma_source=sigma_source,
-        load_cases=tuple(labels),
-        camber_deg=camber,
-        toe_deg=toe,
-        steer_angle_deg=steer,
-        wheel_centre_mm=wheel,
-        curves=curves,
-        roll_centre=rolling,
-        frame=frame,
-    )
-
-
-def _chassis_upright(points: np.ndarray, ref: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The upright's motion seen from the chassis, from marks (..., L, 2, M, 3): R (..., L, 3, 3),
-    t (..., L, 3), and where both parts have a pose (..., L); NaN where not."""
-    fit = fit_poses(points[..., ref : ref + 1, :, :, :], points)
-    Rw, tw = fit.R_world_part.copy(), fit.t_world_part.copy()
-    Rw[..., ref, :, :, :] = np.eye(3)
-    tw[..., ref, :, :] = 0.0
-    R, t = relative_motion(Rw[..., 0, :, :], tw[..., 0, :], Rw[..., 1, :, :], tw[..., 1, :])
-    fitted = np.asarray(fit.fitted.all(axis=-1))  # (..., L): an array (numpy's stubs allow a scalar)
-    return R, t, fitted
-
-
-def _joint_axis(result, spec: SuspensionSpec, transform: tuple[np.ndarray, np.ndarray]):
-    """The steer axis through two joints' locations, and its characteristics' 1-sigma (the joints
-    taken as independent; central differences through the six coordinates); the locations are
-    brought into the vehicle frame by ``transform`` = (R, t)."""
-    assert spec.steer_axis is not None  # called for a [suspension] table with a steer_axis entry
-    joints = [result.joint(name) for name in spec.steer_axis]
-    for joint in joints:
-        if joint.location is None or not np.isfinite(joint.location).all():
-            raise MechanismError(f"[suspension]: steer_axis: joint {joint.name!r} has no location")
-    R_vc, t_vc = transform
-    a, b = (R_vc @ np.asarray(j.location, dtype=float) + t_vc for j in joints)
-    h = _POINT_STEP_MM
-    steps = np.concatenate([np.zeros((1, 6)), h * np.eye(6), -h * np.eye(6)])  # (13, 6)
-    pa, pb = a + steps[:, :3], b + steps[:, 3:]
-    figures = axis_figures(pa, pb - pa, spec)
-    covs = [None if j.covariance_mm2 is None else R_vc @ j.covariance_mm2 @ R_vc.T for j in joints]
-    sigma = {}
-    if all(c is not None and np.isfinite(c).all() for c in covs):
-        C = np.zeros((6, 6))
-        C[:3, :3], C[3:, 3:] = covs
-        for key, values in figures.items():
-            g = (values[1:7] - values[7:13]) / (2 * h)
-            sigma[key] = float(np.sqrt(max(g @ C @ g, 0.0)))
-        sigma_source = (
-            f"first order from the locations' covariances of joints {spec.steer_axis[0]!r} and "
-            f"{spec.steer_axis[1]!r}, taken as independent (their model error, systematic_mm, not included)"
-        )
-    else:
-        sigma = {key: float("nan") for key in figures}
-        sigma_source = "not computed: a steer-axis joint has no first-order covariance"
-    u = (b - a) / np.linalg.norm(b - a)
-    u = -u if u[2] < 0 else u
-    source = f"the line through the locations of joints {spec.steer_axis[0]!r} and {spec.steer_axis[1]!r}"
-    return a, u, sigma, source, sigma_source
-
-
-def _perturbed_motions(sub: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray, int]:
-    """The upright's motion seen from the chassis, for the marks ``sub`` (n, 2, M, 3) as measured
-    (batch element 0) and with each of their k finite coordinates moved by +h (elements 1..k) and
-    by -h (elements k+1..2k), h = :data:`_MARK_STEP_MM`: R (1 + 2k, n, 3, 3), t (1 + 2k, n, 3), k."""
-    where = np.flatnonzero(np.isfinite(sub).reshape(-1))
-    h = _MARK_STEP_MM
-    batch = np.repeat(sub[None], 1 + 2 * len(where), axis=0).reshape(1 + 2 * len(where), -1)
-    k = np.arange(len(where))
-    batch[1 + k, where] += h
-    batch[1 + len(where) + k, where] -= h
-    R, t, _ = _chassis_upright(batch.reshape(-1, *sub.shape), r)
-    return R, t, len(where)
+    return Curve(float(coeffs[1]) * scale, sigma, degree, labels, coeffs)
 
 
 def roll_centre(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> dict[str, np.ndarray]:
@@ -605,7 +473,7 @@ def roll_centre(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> dict[str,
     about its instant centre: the point of that plane whose velocity ``v + w x p`` has no Y and no
     Z component. The line from the contact patch through it meets the vehicle's centre plane,
     ``y = 0`` of the frame, at the roll centre (the other corner's line meets it there too, by
-    symmetry). Vectorised.
+    symmetry). Vectorised (complex-step safe).
 
     Parameters
     ----------
@@ -618,7 +486,7 @@ def roll_centre(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> dict[str,
     dict of str to ndarray
         ``height_mm`` (...) above the ground, ``instant_centre_mm`` (..., 3).
     """
-    w, v = np.asarray(w, dtype=float), np.asarray(v, dtype=float)
+    w, v = np.asarray(w), np.asarray(v)
     contact = spec.ground_point
     x = np.full(w.shape[:-1], contact[0])
     y = (w[..., 1] * x - v[..., 2]) / w[..., 0]  # v_z + w_x y - w_y x = 0
@@ -627,47 +495,262 @@ def roll_centre(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> dict[str,
     return {"height_mm": height, "instant_centre_mm": np.stack([x, y, z], axis=-1)}
 
 
-def _roll_centre(points, ref, fitted, bump, spec, noise_mm) -> dict[str, Any] | None:
-    """The roll centre (one corner, symmetric) from the bump load cases and its 1-sigma through every
-    mark of the upright and the chassis in them (central differences, mark noise ``noise_mm``)."""
+# ================================================================================ the whole
+def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) -> SuspensionCharacteristics:
+    """The suspension characteristics of a wheel corner from an identification and its poses.
+
+    Parameters
+    ----------
+    result : Result
+        The identification (its joints' locations and ``covariance_mm2`` for a steer axis
+        through two joints, its ``noise_mm`` for an instant screw axis and the roll centre).
+    poses : CornerPoses
+        The chassis's and the upright's poses in the result's load cases, the reference's the
+        identity: the identification's own (``identify`` hands them over, fitted to the marks its
+        screening kept), or :func:`corner_poses` for a result without them.
+    spec : SuspensionSpec
+
+    Returns
+    -------
+    SuspensionCharacteristics
+
+    Notes
+    -----
+    The 1-sigma of the reference characteristics is propagated to first order (see the module
+    notes): through the two steer-axis joints' locations, taken as independent, or through every
+    mark of the upright and the chassis that the poses of the steering load cases used (mark noise
+    ``result.noise_mm``) for an instant screw axis; the roll centre's through those of the load
+    cases of equal steer input.
+    """
+    if len(poses.points) != len(result.load_cases) or result.load_cases[poses.reference] != (
+        result.reference_load_case
+    ):
+        raise MechanismError(
+            f"[suspension]: the poses are of {len(poses.points)} load cases with reference "
+            f"#{poses.reference}, the result of {len(result.load_cases)} with reference "
+            f"{result.reference_load_case!r}: fit the poses to the marks the result was identified from, "
+            "in its reference load case"
+        )
+    frame = REFERENCE_FRAME
+    to_vehicle = (np.eye(3), np.zeros(3))
+    if spec.R_vehicle_cmm is not None:  # every motion and point into the vehicle frame first
+        assert spec.t_vehicle_cmm is not None  # SuspensionSpec sets both or neither
+        to_vehicle = (spec.R_vehicle_cmm, spec.t_vehicle_cmm)
+        R_vc, t_vc = to_vehicle
+        frame = (
+            "ISO 8855 (X forward, Y left, Z up): the vehicle frame, x_vehicle = R x_cmm + t by the "
+            f"[suspension] frame entry, R = {np.round(R_vc, 9).tolist()}, t = {np.round(t_vc, 9).tolist()} mm"
+        )
+    motion = _Motion.of(poses, to_vehicle)
+    spec = spec.in_vehicle_frame()
+    ref = poses.reference
+    labels = result.load_cases
+    camber, toe, heading = wheel_angles(motion.R, spec)
+    wheel = np.einsum("lij,j->li", motion.R, spec.wheel_centre) + motion.t
+    steer = heading - heading[ref]
+    parsed_labels = [parse_load_case_label(label) for label in labels]
+    inputs = [i for i in parsed_labels if i is not None]
+    parsed = len(inputs) == len(parsed_labels) and len({tuple(sorted(i)) for i in inputs}) == 1
+    grouped = parsed and spec.steer_input in inputs[0]
+    steering = bump = racks = None
+    if grouped:
+        others = [tuple(sorted((k, v) for k, v in i.items() if k != spec.steer_input)) for i in inputs]
+        racks = np.array([i[spec.steer_input] for i in inputs])
+        steering = np.flatnonzero([o == others[ref] for o in others])
+        bump = np.flatnonzero(racks == racks[ref])
+    elif parsed:  # the labels give the inputs, and none steers: every load case is at the same steer
+        bump = np.arange(len(labels))
+    # ------------------------------------------------------------- the steer axis
+    if spec.steer_axis is not None:
+        point, direction, sigma, source, sigma_source = _joint_axis(result, spec, to_vehicle)
+    elif parsed and not grouped:  # no load case steers: no instant steer axis
+        point, direction = np.full(3, np.nan), np.full(3, np.nan)
+        sigma = {key: float("nan") for key in REFERENCE_KEYS}
+        source = (
+            f"none: no load case differs in {spec.steer_input} travel (name the steer axis's joints, "
+            "steer_axis = [...], or measure load cases that steer)"
+        )
+        sigma_source = "not computed: no steer axis"
+    else:
+        point, direction, sigma, source, sigma_source = _screw_axis(
+            motion, steering, racks, labels, spec, result.noise_mm
+        )
+    figures = axis_figures(point, direction, spec)
+    rolling = _roll_centre(motion, bump, spec, result.noise_mm)
+    # point of the axis closest to the wheel centre, for the reader
+    closest = point + direction * ((spec.wheel_centre - point) @ direction)
+    curves: dict[str, Curve | None] = dict.fromkeys(CURVE_KEYS)
+    travel = wheel[:, 2] - wheel[ref, 2]
+    if bump is not None and len(bump) >= 2:
+        sub = tuple(labels[k] for k in bump)
+        curves["bump_steer_deg_per_m"] = fit_curve(travel[bump], toe[bump] - toe[ref], sub, 1000.0)
+        curves["camber_gain_deg_per_m"] = fit_curve(travel[bump], camber[bump] - camber[ref], sub, 1000.0)
+    if steering is not None and racks is not None and len(steering) >= 2:
+        curves["steer_ratio_deg_per_mm"] = fit_curve(
+            racks[steering] - racks[ref], steer[steering], tuple(labels[k] for k in steering), 1.0
+        )
+    return SuspensionCharacteristics(
+        side=spec.side,
+        axle=spec.axle,
+        upright=spec.upright,
+        chassis=poses.parts[0],
+        frame=frame,
+        wheel_centre_mm=spec.wheel_centre,
+        spin_axis=spec.spin_axis,
+        contact_patch_mm=spec.ground_point,
+        steer_axis_source=source,
+        steer_axis_point_mm=closest,
+        steer_axis_direction=direction,
+        reference={k: float(v) for k, v in figures.items()},
+        reference_sigma=sigma,
+        sigma_source=sigma_source,
+        camber_deg=camber,
+        toe_deg=toe,
+        steer_angle_deg=steer,
+        wheel_centre_per_load_case_mm=wheel,
+        curves=curves,
+        roll_centre=rolling,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Motion:
+    """The upright seen from the chassis in every load case, in the vehicle frame, with what carries
+    a change of the two parts' poses into it.
+
+    ``R`` (L, 3, 3), ``t`` (L, 3) mm: ``x_chassis = R x_upright + t`` in the reference's vehicle
+    coordinates; ``fitted`` (L,): both parts have a pose; ``poses`` and ``to_vehicle = (R_vc, t_vc)``.
+    """
+
+    R: np.ndarray
+    t: np.ndarray
+    fitted: np.ndarray
+    poses: CornerPoses
+    to_vehicle: tuple[np.ndarray, np.ndarray]
+
+    @classmethod
+    def of(cls, poses: CornerPoses, to_vehicle: tuple[np.ndarray, np.ndarray]) -> _Motion:
+        Rw, tw = poses.R_world_part, poses.t_world_part
+        R, t = relative_motion(Rw[:, 0], tw[:, 0], Rw[:, 1], tw[:, 1])  # in the CMM frame
+        R_vc, t_vc = to_vehicle
+        R = R_vc @ R @ R_vc.T  # x_v = R_vc x + t_vc on both sides of x_c = R x_u + t
+        t = t @ R_vc.T + t_vc - R @ t_vc
+        return cls(R, t, np.asarray(poses.fitted.all(axis=1)), poses, to_vehicle)
+
+    def pose_jacobians(self, cases: np.ndarray) -> np.ndarray:
+        """``d theta' / d (omega_p, tau_p)`` (n, 2, 6, 6): how the motion in the vehicle frame, ``theta' =
+        (Omega', T')`` (``R' -> exp([Omega']) R'``, ``t' -> t' + T'``), moves with the pose of the chassis
+        (p = 0) and of the upright (p = 1) in the load cases ``cases``, world frame
+        (:mod:`hardpoints.uncertainty`'s convention)."""
+        Rw, tw = self.poses.R_world_part[cases], self.poses.t_world_part[cases]
+        R_vc, t_vc = self.to_vehicle
+        # theta (CMM frame) -> theta' (vehicle): Omega' = R_vc Omega, T' = R_vc T + [R' t_vc]_x R_vc Omega
+        F = np.zeros((len(cases), 6, 6))
+        F[:, :3, :3] = R_vc
+        F[:, 3:, 3:] = R_vc
+        F[:, 3:, :3] = skew(self.R[cases] @ t_vc) @ R_vc
+        return np.stack(
+            [F @ _motion_from_pose(Rw[:, 0], tw[:, 0], tw[:, 1], second=side) for side in (False, True)],
+            axis=1,
+        )
+
+
+def _joint_axis(result: Result, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]):
+    """The steer axis through two joints' locations, and its characteristics' 1-sigma (the joints
+    taken as independent; a complex step through the six coordinates); the locations are
+    brought into the vehicle frame by ``to_vehicle`` = (R, t)."""
+    assert spec.steer_axis is not None  # called for a [suspension] table with a steer_axis entry
+    joints = [result.joint(name) for name in spec.steer_axis]
+    for joint in joints:
+        if joint.location is None or not np.isfinite(joint.location).all():
+            raise MechanismError(f"[suspension]: steer_axis: joint {joint.name!r} has no location")
+    R_vc, t_vc = to_vehicle
+    a, b = (R_vc @ np.asarray(j.location, dtype=float) + t_vc for j in joints)
+    steps = 1j * _STEP * np.eye(6)  # (6, 6)
+    pa, pb = a + steps[:, :3], b + steps[:, 3:]
+    gradients = _stacked(axis_figures(pa, pb - pa, spec)).imag / _STEP  # (k, 6)
+    covs = [None if j.covariance_mm2 is None else R_vc @ j.covariance_mm2 @ R_vc.T for j in joints]
+    if all(c is not None and np.isfinite(c).all() for c in covs):
+        C = np.zeros((6, 6))
+        C[:3, :3], C[3:, 3:] = covs
+        variances = np.einsum("ki,ij,kj->k", gradients, C, gradients)
+        sigma = dict(zip(REFERENCE_KEYS, np.sqrt(np.maximum(variances, 0.0)).tolist(), strict=True))
+        sigma_source = (
+            f"first order from the locations' covariances of joints {spec.steer_axis[0]!r} and "
+            f"{spec.steer_axis[1]!r}, taken as independent (their model error, systematic_mm, not included)"
+        )
+    else:
+        sigma = {key: float("nan") for key in REFERENCE_KEYS}
+        sigma_source = "not computed: a steer-axis joint has no first-order covariance"
+    u = (b - a) / np.linalg.norm(b - a)
+    u = -u if u[2] < 0 else u
+    source = f"the line through the locations of joints {spec.steer_axis[0]!r} and {spec.steer_axis[1]!r}"
+    return a, u, sigma, source, sigma_source
+
+
+def _stacked(figures: dict[str, np.ndarray]) -> np.ndarray:
+    """The figures of :func:`axis_figures` as one array (k, ...), in :data:`REFERENCE_KEYS` order."""
+    return np.stack([figures[key] for key in REFERENCE_KEYS])
+
+
+def _axis_of_twist(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> np.ndarray:
+    """The reference figures (k, ...) of the screw axes of twists ``(w, v)`` (..., 3) (complex-step safe)."""
+    ww = np.sum(w * w, axis=-1)
+    return _stacked(axis_figures(np.cross(w, v) / ww[..., None], w, spec))
+
+
+def _height_of_twist(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> np.ndarray:
+    """The roll-centre height (1, ...) of twists ``(w, v)`` (..., 3) (complex-step safe)."""
+    return roll_centre(w, v, spec)["height_mm"][None]
+
+
+def _roll_centre(
+    motion: _Motion, bump: np.ndarray | None, spec: SuspensionSpec, noise_mm: float
+) -> RollCentre | None:
+    """The roll centre (one corner, symmetric) from the bump load cases, parametrised by the wheel
+    centre's height, and its 1-sigma through every mark the poses of those cases used."""
     if bump is None:
         return None
-    cases = bump[fitted[bump]]
+    cases = bump[motion.fitted[bump]]
     if len(cases) < 2:
         return None
-    r = int(np.flatnonzero(cases == ref)[0])
-    R, t, n = _perturbed_motions(points[cases], r)
-    wheel_z = np.einsum("...ij,j->...i", R, spec.wheel_centre)[..., 2] + t[..., 2]
-    figures = roll_centre(*twists(R, t, wheel_z, r), spec)
-    height = figures["height_mm"]
-    g = (height[1 : 1 + n] - height[1 + n :]) / (2 * _MARK_STEP_MM)
-    return {
-        "height_mm": float(height[0]),
-        "sigma_mm": float(noise_mm * np.sqrt(g @ g)),
-        "instant_centre_mm": figures["instant_centre_mm"][0].tolist(),
-        "source": (
+    r = int(np.flatnonzero(cases == motion.poses.reference)[0])
+    twist = _Twist.fit(motion, cases, r, "wheel height", spec)
+    figures = roll_centre(twist.w, twist.v, spec)
+    sigma = twist.sigma(lambda w, v: _height_of_twist(w, v, spec), noise_mm)
+    return RollCentre(
+        height_mm=float(figures["height_mm"]),
+        sigma_mm=float(sigma[0]),
+        instant_centre_mm=figures["instant_centre_mm"],
+        source=(
             "one corner, left-right symmetry assumed (the centre plane is y = 0 of the frame): the "
             f"front-view instant centre of the upright from its motion in the {len(cases)} load cases of "
             "equal steer input; the line from the contact patch through it meets the centre plane at the "
             "roll centre"
         ),
-    }
+    )
 
 
-def _screw_axis(points, ref, fitted, steering, racks, labels, spec, noise_mm):
+def _screw_axis(
+    motion: _Motion,
+    steering: np.ndarray | None,
+    racks: np.ndarray | None,
+    labels: Sequence[str],
+    spec: SuspensionSpec,
+    noise_mm: float,
+):
     """The instant screw axis of the upright relative to the chassis at the reference, from the
-    steering load cases (else all), and its characteristics' 1-sigma through every mark of both
-    parts in those cases (central differences, mark noise ``noise_mm``)."""
-    if steering is not None and len(steering) >= 2:
-        cases = steering[fitted[steering]]
-        s = racks[cases]
+    steering load cases (else all), and its characteristics' 1-sigma through every mark the poses
+    of those cases used (mark noise ``noise_mm``)."""
+    if steering is not None and racks is not None and len(steering) >= 2:
+        cases = steering[motion.fitted[steering]]
         source = (
             f"instant screw axis of the upright relative to the chassis in the {len(cases)} load cases that "
             f"differ only in {spec.steer_input} travel ({', '.join(labels[k] for k in cases)})"
         )
-        parameter = None
+        parameter: str | np.ndarray = racks[cases]
     else:
-        cases = np.flatnonzero(fitted)
+        cases = np.flatnonzero(motion.fitted)
         source = (
             f"instant screw axis of the upright relative to the chassis over all {len(cases)} load cases "
             f"(their labels do not give the {spec.steer_input} travel: the load cases cannot be grouped)"
@@ -675,25 +758,122 @@ def _screw_axis(points, ref, fitted, steering, racks, labels, spec, noise_mm):
         parameter = "rotation"
     if len(cases) < 2:
         raise MechanismError("[suspension]: fewer than 2 load cases give the upright a pose: no steer axis")
-    r = int(np.flatnonzero(cases == ref)[0])
-    R, t, n = _perturbed_motions(points[cases], r)
-    h = _MARK_STEP_MM
-    where = np.arange(n)
-    if parameter is None:
-        s_all = s
-    else:  # the signed rotation angle about the motion's main rotation direction
-        w = rotvecs_from_matrices(R)
-        main = np.linalg.svd(w[0], full_matrices=False)[2][0]
-        s_all = w @ main  # (batch, n)
-    point, direction, _ = screw_axes(R, t, s_all, r)
-    figures = axis_figures(point, direction, spec)
-    sigma = {}
-    for key, values in figures.items():
-        g = (values[1 : 1 + len(where)] - values[1 + len(where) :]) / (2 * h)
-        sigma[key] = float(noise_mm * np.sqrt(g @ g))
+    r = int(np.flatnonzero(cases == motion.poses.reference)[0])
+    twist = _Twist.fit(motion, cases, r, parameter, spec)
+    ww = twist.w @ twist.w
+    point, direction = np.cross(twist.w, twist.v) / ww, twist.w / np.sqrt(ww)
+    values = twist.sigma(lambda w, v: _axis_of_twist(w, v, spec), noise_mm)
+    sigma = dict(zip(REFERENCE_KEYS, values.tolist(), strict=True))
     sigma_source = (
         f"first order from the mark noise ({noise_mm:.3g} mm) of every mark of the upright and the chassis "
-        "in those load cases"
+        "that the pose fits of those load cases used"
     )
-    u = direction[0] if direction[0, 2] >= 0 else -direction[0]
-    return point[0], u, sigma, source, sigma_source
+    u = direction if direction[2] >= 0 else -direction
+    return point, u, sigma, source, sigma_source
+
+
+@dataclass(frozen=True, eq=False)
+class _Twist:
+    """The twist ``(w, v)`` of the upright at the reference over some load cases, and its derivative
+    with respect to the motions of those cases.
+
+    The rotation vectors ``phi_l`` of the motions and their translations ``t_l`` are each fitted by a
+    polynomial in the motion's parameter ``s - s_ref`` (a quadratic, a line through two cases); the
+    coefficients of ``s`` are ``w`` (rad per unit of s) and ``v`` (mm per unit of s): a point ``x``
+    of the upright moves at ``v + w x x`` there (``R = I, t = 0``). ``K`` (n, 6, 6) is
+    ``d(w, v) / d theta'_l`` for each load case l of the fit, ``theta' = (Omega', T')`` the change of
+    its motion in the vehicle frame: directly through ``(phi_l, t_l)`` (``d phi = J_l^-1(phi) Omega'``,
+    the inverse left Jacobian of the log map), and through the abscissa when it is the motion's own
+    (the wheel centre's height; the rotation about the motions' main rotation direction, which
+    moves with every case).
+    """
+
+    w: np.ndarray
+    v: np.ndarray
+    K: np.ndarray
+    motion: _Motion
+    cases: np.ndarray
+    reference: int
+
+    @classmethod
+    def fit(
+        cls, motion: _Motion, cases: np.ndarray, r: int, parameter: str | np.ndarray, spec: SuspensionSpec
+    ) -> _Twist:
+        """Over the load cases ``cases`` (n,), ``r`` the reference's position among them; ``parameter``
+        the abscissa per case (n,), ``"wheel height"`` or ``"rotation"``."""
+        R, t = motion.R[cases], motion.t[cases]
+        phi = rotvecs_from_matrices(R)
+        Y = np.concatenate([phi, t], axis=1)  # (n, 6)
+        n = len(cases)
+        inverse_jacobians = _log_jacobians_inverse(phi)  # (n, 3, 3)
+        direct = np.zeros((n, 6, 6))
+        direct[:, :3, :3] = inverse_jacobians
+        direct[:, 3:, 3:] = np.eye(3)
+        if isinstance(parameter, str) and parameter == "rotation":
+            _, _, vt = np.linalg.svd(phi, full_matrices=False)
+            main = vt[0]
+            s = phi @ main
+        elif isinstance(parameter, str):  # the wheel centre's height
+            s = (R @ spec.wheel_centre + t)[:, 2]
+        else:
+            s = np.asarray(parameter, dtype=float)
+        s = s - s[r]
+        powers = np.arange(min(2, n - 1) + 1)
+        V = s[:, None] ** powers  # (n, d+1)
+        pinv = np.linalg.pinv(V)
+        A = pinv @ Y  # (d+1, 6): the polynomials' coefficients
+        K = pinv[1][:, None, None] * direct
+        if not isinstance(parameter, str):
+            return cls(A[1, :3], A[1, 3:], K, motion, cases, r)
+        # d(w, v)/d s_l of a least-squares fit: (V^T V)^-1 (dV^T E - V^T dV A), row 1, dV = e_l g_l^T
+        g = powers * s[:, None] ** np.maximum(powers - 1, 0)  # dV/ds (n, d+1)
+        E = Y - V @ A
+        D = ((pinv @ pinv.T) @ (g[:, :, None] * E[:, None, :] - V[:, :, None] * (g @ A)[:, None, :]))[:, 1]
+        if parameter == "rotation":  # s_l = main . phi_l, main the top right singular vector of phi
+            K[:, :, :3] += (D[:, :, None] * main) @ inverse_jacobians
+            K[:, :, :3] += (D.T @ phi) @ _main_direction_derivatives(phi, main) @ inverse_jacobians
+        else:  # s_l = e_z . (R_l W + t_l): d s / d Omega' = (R_l W) x e_z, d s / d T' = e_z
+            ds = np.zeros((n, 6))
+            ds[:, :3] = np.cross(R @ spec.wheel_centre, [0.0, 0.0, 1.0])
+            ds[:, 5] = 1.0
+            K += D[:, :, None] * ds[:, None, :]
+        return cls(A[1, :3], A[1, 3:], K, motion, cases, r)
+
+    def sigma(self, figures: Callable[[np.ndarray, np.ndarray], np.ndarray], noise_mm: float) -> np.ndarray:
+        """The first-order 1-sigma (k,) of ``figures(w, v)`` (k, ...) of the twist (complex-step safe)
+        from the noise ``noise_mm`` on every mark the poses of the load cases used."""
+        z = np.concatenate([self.w, self.v]) + 1j * _STEP * np.eye(6)
+        gradient = figures(z[:, :3], z[:, 3:]).imag / _STEP  # (k, 6)
+        by_motion = np.einsum("ki,nij->nkj", gradient, self.K)  # (n, k, 6)
+        by_pose = np.einsum("nkj,npji->npki", by_motion, self.motion.pose_jacobians(self.cases))
+        d_local, d_world = self.motion.poses.sensitivities(self.cases, self.reference)
+        n, _, _, m, _ = d_local.shape
+        S = np.einsum("npki,npij->pkj", by_pose, d_local.reshape(n, 2, 6, 3 * m))
+        Y = np.einsum("npki,npij->npkj", by_pose, d_world.reshape(n, 2, 6, 3 * m))
+        variance = np.einsum("pkj,pkj->k", S, S) + np.einsum("npkj,npkj->k", Y, Y)
+        return noise_mm * np.sqrt(variance)
+
+
+def _log_jacobians_inverse(phi: np.ndarray) -> np.ndarray:
+    """The inverse left Jacobians (..., 3, 3) of the rotation vectors ``phi`` (..., 3): the log map's
+    change under a left turn, ``log(exp([Omega]) exp([phi])) = phi + J_l^-1(phi) Omega + O(Omega^2)``,
+    ``J_l^-1 = I - [phi]/2 + (1/theta^2 - (1 + cos theta) / (2 theta sin theta)) [phi]^2``."""
+    theta = np.linalg.norm(phi, axis=-1)
+    small = theta < 1e-4
+    safe = np.where(small, 1.0, theta)
+    c = np.where(
+        small,
+        1.0 / 12.0 + theta**2 / 720.0,
+        1.0 / safe**2 - (1.0 + np.cos(safe)) / (2.0 * safe * np.sin(safe)),
+    )
+    P = skew(phi)
+    return np.eye(3) - 0.5 * P + c[..., None, None] * (P @ P)
+
+
+def _main_direction_derivatives(phi: np.ndarray, main: np.ndarray) -> np.ndarray:
+    """``d main / d phi_l`` (n, 3, 3), ``main`` the top eigenvector of ``Phi^T Phi``, ``Phi`` (n, 3)
+    the rotation vectors: ``B ((phi_l . main) I + phi_l main^T)``, ``B = sum_j v_j v_j^T / (l_1 - l_j)``
+    over the other eigenvectors."""
+    values, vectors = np.linalg.eigh(phi.T @ phi)  # ascending: the last is main's
+    B = sum(np.outer(vectors[:, j], vectors[:, j]) / (values[2] - values[j]) for j in range(2))
+    return B @ ((phi @ main)[:, None, None] * np.eye(3) + phi[:, :, None] * main[None, None, :])

@@ -171,6 +171,14 @@ TABLES = {
     ],
     "joint_in_part": lambda d: [p for j in d["joints"] for p in j.get("in_part_frames") or []],
     "model_test": lambda d: [j["model_test"] for j in d["joints"] if j.get("model_test") is not None],
+    "suspension": lambda d: [d["suspension"]] if d.get("suspension") else [],
+    "suspension_figures": lambda d: (
+        [d["suspension"]["reference"], d["suspension"]["reference_sigma"]] if d.get("suspension") else []
+    ),
+    "curve": lambda d: [c for c in (d.get("suspension") or {}).get("curves", {}).values() if c is not None],
+    "roll_centre": lambda d: (
+        [d["suspension"]["roll_centre"]] if (d.get("suspension") or {}).get("roll_centre") else []
+    ),
 }
 
 

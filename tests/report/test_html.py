@@ -263,13 +263,14 @@ def test_the_suspension_characteristics_have_their_section_and_a_json_round_trip
     for shown in (result, read_result(tmp_path / "r.json")):
         page = report_html(shown)
         assert "<a href='#suspension'>Suspension</a>" in page and "id='suspension-table'" in page
-        kpi = shown.suspension["reference"]["kingpin_inclination_deg"]
-        sigma = shown.suspension["reference_sigma"]["kingpin_inclination_deg"]
+        assert shown.suspension is not None
+        kpi = shown.suspension.reference["kingpin_inclination_deg"]
+        sigma = shown.suspension.reference_sigma["kingpin_inclination_deg"]
         assert (
             f"<td>kingpin inclination</td><td class='num'>{kpi:.3f}</td><td class='num'>{sigma:.3f}</td>"
             in page
         )
-        camber = shown.suspension["camber_deg"][0]
+        camber = shown.suspension.camber_deg[0]
         assert f"<tr><td>{shown.load_cases[0]}</td><td class='num'>{camber:.3f}</td>" in page
         assert "roll centre height" in page
     assert "id='suspension'" not in report_html(

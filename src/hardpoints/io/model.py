@@ -18,7 +18,6 @@ import numpy as np
 from ..errors import InputError, MechanismError
 from ..joints import JOINT_TYPES
 from ..measurement import MAX_COORDINATE_MM
-from ..mechanism import SuspensionSpec
 from ..sim import (
     BUSHING_MEASURED_AS,
     SIM_JOINT_TYPES,
@@ -31,6 +30,7 @@ from ..sim import (
     Spring,
 )
 from ..sim._model import MAX_MODEL_NUMBER
+from ..suspension_spec import SuspensionSpec
 
 __all__ = ["FIT_KEYS", "builtin_models", "model_from_document", "parse_model", "read_model"]
 

@@ -78,7 +78,7 @@ import zipfile
 from collections.abc import Callable, Iterator
 from functools import cache
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
 
@@ -94,10 +94,13 @@ from ..result import (
     PartFit,
     Result,
 )
-from ._json import PLAIN_KEY, as_array, as_float, bracket, extra_value, free_value, load_json
+from ._json import PLAIN_KEY, as_array, as_float, bracket, extra_value, floats, free_value, load_json
 from ._outputs import REMOVE, Content, _Remove
 from ._result_1 import SCHEMA_1, from_schema_1
 from ._schema import SCHEMAS, Problem, Validator, shipped_schema
+
+if TYPE_CHECKING:
+    from ..suspension import SuspensionCharacteristics
 
 __all__ = [
     "SCHEMA",
@@ -328,7 +331,7 @@ class _Encoder:
         if result.simulation is not None:
             document["simulation"] = _clean(result.simulation, "simulation")
         if result.suspension is not None:
-            document["suspension"] = _clean(result.suspension, "suspension")
+            document["suspension"] = _clean(_suspension(result.suspension), "suspension")
         self.document = document
 
     def _aligned(self, values: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -501,6 +504,53 @@ def _outlier_run(run: Any) -> dict[str, Any]:
         }
     except (KeyError, IndexError, TypeError, ValueError) as error:
         raise ValueError(f"outlier run {run!r}: expected the keys of OutlierRun.to_dict ({error})") from None
+
+
+def _suspension(corner: SuspensionCharacteristics) -> dict[str, Any]:
+    """The ``"suspension"`` table of a wheel corner's characteristics (arrays and NaN as they are:
+    :func:`_clean` writes them)."""
+    rolling = corner.roll_centre
+    return {
+        "side": corner.side,
+        "axle": corner.axle,
+        "upright": corner.upright,
+        "chassis": corner.chassis,
+        "frame": corner.frame,
+        "wheel_centre_mm": corner.wheel_centre_mm,
+        "spin_axis": corner.spin_axis,
+        "contact_patch_mm": corner.contact_patch_mm,
+        "steer_axis_source": corner.steer_axis_source,
+        "steer_axis_point_mm": corner.steer_axis_point_mm,
+        "steer_axis_direction": corner.steer_axis_direction,
+        "reference": {k: float(v) for k, v in corner.reference.items()},
+        "reference_sigma": {k: float(v) for k, v in corner.reference_sigma.items()},
+        "sigma_source": corner.sigma_source,
+        "camber_deg": corner.camber_deg,
+        "toe_deg": corner.toe_deg,
+        "steer_angle_deg": corner.steer_angle_deg,
+        "wheel_centre_per_load_case_mm": corner.wheel_centre_per_load_case_mm,
+        "curves": {
+            key: None
+            if curve is None
+            else {
+                "slope": float(curve.slope),
+                "sigma": float(curve.sigma),
+                "degree": int(curve.degree),
+                "n_points": len(curve.load_cases),
+                "load_cases": list(curve.load_cases),
+                "coefficients": curve.coefficients,
+            }
+            for key, curve in corner.curves.items()
+        },
+        "roll_centre": None
+        if rolling is None
+        else {
+            "height_mm": float(rolling.height_mm),
+            "sigma_mm": float(rolling.sigma_mm),
+            "instant_centre_mm": rolling.instant_centre_mm,
+            "source": rolling.source,
+        },
+    }
 
 
 def _systematic(joint: dict[str, Any], key: str, present: bool) -> float | None:
@@ -728,6 +778,22 @@ def _consistency(data: dict[str, Any]) -> Problem | None:
             value = joint[key]
             if not _is_reference(value) and len(value) != n:
                 return f"{at}.{key}", f"expected {per_case}, found {len(value)}"
+    corner = data.get("suspension")
+    return None if corner is None else _suspension_consistency(corner, n)
+
+
+def _suspension_consistency(corner: dict[str, Any], n: int) -> Problem | None:
+    """The suspension's per-load-case lists follow the load cases, a curve's ``n_points`` its load cases."""
+    for key in ("camber_deg", "toe_deg", "steer_angle_deg", "wheel_centre_per_load_case_mm"):
+        if len(corner[key]) != n:
+            return f"$.suspension.{key}", f"expected one value per load case ({n}), found {len(corner[key])}"
+    for key, curve in corner["curves"].items():
+        if curve is not None and int(curve["n_points"]) != len(curve["load_cases"]):
+            at = f"$.suspension.curves.{key}"
+            return (
+                f"{at}.n_points",
+                f"{int(curve['n_points'])}, but {at}.load_cases lists {len(curve['load_cases'])}",
+            )
     return None
 
 
@@ -878,7 +944,59 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
         uncertainty_method=data["uncertainty_method"],
         kind=data["kind"],
         simulation=None if simulation is None else free_value(simulation),
-        suspension=None if suspension is None else free_value(suspension),
+        suspension=None if suspension is None else _suspension_from(suspension),
+    )
+
+
+def _suspension_from(table: dict[str, Any]) -> SuspensionCharacteristics:
+    """A checked ``"suspension"`` table as the characteristics (null numbers as NaN)."""
+    from ..suspension import Curve, RollCentre, SuspensionCharacteristics
+
+    def figures(values: dict[str, Any]) -> dict[str, float]:
+        return {k: as_float(v) for k, v in values.items()}
+
+    def curve(value: dict[str, Any] | None) -> Curve | None:
+        if value is None:
+            return None
+        return Curve(
+            slope=as_float(value["slope"]),
+            sigma=as_float(value["sigma"]),
+            degree=int(value["degree"]),
+            load_cases=tuple(value["load_cases"]),
+            coefficients=floats(value["coefficients"]),
+        )
+
+    rolling = table["roll_centre"]
+    return SuspensionCharacteristics(
+        side=table["side"],
+        axle=table["axle"],
+        upright=table["upright"],
+        chassis=table["chassis"],
+        frame=table["frame"],
+        wheel_centre_mm=np.array(table["wheel_centre_mm"], dtype=float),
+        spin_axis=np.array(table["spin_axis"], dtype=float),
+        contact_patch_mm=np.array(table["contact_patch_mm"], dtype=float),
+        steer_axis_source=table["steer_axis_source"],
+        steer_axis_point_mm=np.array(table["steer_axis_point_mm"], dtype=float),
+        steer_axis_direction=np.array(table["steer_axis_direction"], dtype=float),
+        reference=figures(table["reference"]),
+        reference_sigma=figures(table["reference_sigma"]),
+        sigma_source=table["sigma_source"],
+        camber_deg=floats(table["camber_deg"]),
+        toe_deg=floats(table["toe_deg"]),
+        steer_angle_deg=floats(table["steer_angle_deg"]),
+        wheel_centre_per_load_case_mm=_points(
+            table["wheel_centre_per_load_case_mm"], len(table["wheel_centre_per_load_case_mm"])
+        ),
+        curves={key: curve(value) for key, value in table["curves"].items()},
+        roll_centre=None
+        if rolling is None
+        else RollCentre(
+            height_mm=as_float(rolling["height_mm"]),
+            sigma_mm=as_float(rolling["sigma_mm"]),
+            instant_centre_mm=np.array(rolling["instant_centre_mm"], dtype=float),
+            source=rolling["source"],
+        ),
     )
 
 

@@ -18,9 +18,13 @@ from __future__ import annotations
 
 import io
 import math
+from typing import TYPE_CHECKING
 
 from ..rows import JOINT_FIELDS
 from ..rows import joint_rows as _joint_rows
+
+if TYPE_CHECKING:
+    from ..suspension import SuspensionCharacteristics
 
 __all__ = [
     "TABLE_COLUMNS",
@@ -289,43 +293,42 @@ _CURVE_ROWS = (
 )
 
 
-def suspension_rows(suspension: dict | None) -> list[tuple[str, str, str, str, str]]:
+def suspension_rows(suspension: SuspensionCharacteristics | None) -> list[tuple[str, str, str, str, str]]:
     """The suspension characteristics of a result (``Result.suspension``) as rows of text:
     ``(figure, value, 1-sigma, unit, note)``, the reference figures, the roll centre, the curves'
     slopes; empty cells where a value does not exist; no rows without characteristics."""
-    if not suspension:
+    if suspension is None:
         return []
 
-    def number(value, digits: str) -> str:
+    def number(value: float | None, digits: str) -> str:
         return "" if value is None or not math.isfinite(value) else format(value, digits)
 
     rows = []
-    sigma = suspension.get("reference_sigma", {})
     for label, key, unit in _SUSPENSION_ROWS:
-        value = number(suspension["reference"].get(key), ".3f")
-        rows.append((label, value, number(sigma.get(key), ".3f"), unit, ""))
-    rolling = suspension.get("roll_centre")
+        value = number(suspension.reference.get(key), ".3f")
+        rows.append((label, value, number(suspension.reference_sigma.get(key), ".3f"), unit, ""))
+    rolling = suspension.roll_centre
     if rolling is not None:
-        height, error = number(rolling["height_mm"], ".2f"), number(rolling["sigma_mm"], ".3g")
+        height, error = number(rolling.height_mm, ".2f"), number(rolling.sigma_mm, ".3g")
         rows.append(("roll centre height", height, error, "mm", "one corner, left-right symmetry assumed"))
     for label, key, unit in _CURVE_ROWS:
-        curve = suspension.get("curves", {}).get(key)
+        curve = suspension.curves.get(key)
         if curve is not None:
-            note = f"at the reference (degree {curve['degree']}, {curve['n_points']} load cases)"
-            rows.append((label, number(curve["slope"], ".4g"), number(curve.get("sigma"), ".3g"), unit, note))
+            note = f"at the reference (degree {curve.degree}, {len(curve.load_cases)} load cases)"
+            rows.append((label, number(curve.slope, ".4g"), number(curve.sigma, ".3g"), unit, note))
     return rows
 
 
-def suspension_lines(suspension: dict | None) -> list[str]:
+def suspension_lines(suspension: SuspensionCharacteristics | None) -> list[str]:
     """The short block of a result's suspension characteristics (``Result.suspension``), as text
     lines: the reference figures with their 1-sigma, the roll centre, then the curves' slopes; none
     without."""
-    if not suspension:
+    if suspension is None:
         return []
-    side = " ".join(str(v) for v in (suspension.get("axle"), suspension.get("side")) if v)
+    side = " ".join(v for v in (suspension.axle, suspension.side) if v)
     lines = [
-        f"suspension ({side}, {suspension['upright']} seen from {suspension['chassis']}), reference load "
-        f"case; steer axis: {suspension['steer_axis_source']}"
+        f"suspension ({side}, {suspension.upright} seen from {suspension.chassis}), reference load "
+        f"case; steer axis: {suspension.steer_axis_source}"
     ]
     rows = suspension_rows(suspension)
     width = max(len(row[0]) for row in rows)

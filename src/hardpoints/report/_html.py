@@ -113,7 +113,11 @@ def report_html(result: Any, measurement: Any = None) -> str:
             f"<h1>{escape(title)}</h1>",
             _subtitle(result),
             "<nav><a href='#summary'>Summary</a><a href='#view'>3D view</a><a href='#joints'>Joints</a>"
-            + ("<a href='#suspension'>Suspension</a>" if getattr(result, "suspension", None) else "")
+            + (
+                "<a href='#suspension'>Suspension</a>"
+                if getattr(result, "suspension", None) is not None
+                else ""
+            )
             + "<a href='#residuals'>Pose-fit residuals</a><a href='#trajectories'>Trajectories</a></nav>",
             "<section id='summary'><h2>Summary</h2>",
             _summary_html(summary_of(result)),
@@ -194,7 +198,7 @@ def _suspension_html(result: Any) -> str:
     1-sigma, the roll centre and the curves, then camber, toe and steer per load case; nothing
     without them."""
     suspension = getattr(result, "suspension", None)
-    if not suspension:
+    if suspension is None:
         return ""
     from ..io.table import suspension_rows
 
@@ -210,19 +214,19 @@ def _suspension_html(result: Any) -> str:
         + "</tr>"
         for case, *values in zip(
             result.load_cases,
-            suspension["camber_deg"],
-            suspension["toe_deg"],
-            suspension["steer_angle_deg"],
-            [None if w is None else w[2] for w in suspension["wheel_centre_per_load_case_mm"]],
+            suspension.camber_deg,
+            suspension.toe_deg,
+            suspension.steer_angle_deg,
+            suspension.wheel_centre_per_load_case_mm[:, 2],
         )
     )
-    side = " ".join(str(v) for v in (suspension.get("axle"), suspension.get("side")) if v)
+    side = " ".join(v for v in (suspension.axle, suspension.side) if v)
     return (
         "<section id='suspension'><h2>Suspension characteristics</h2>"
-        f"<p class='muted'>{escape(side)} corner, {escape(str(suspension['upright']))} seen from "
-        f"{escape(str(suspension['chassis']))}, in the reference load case, ISO 8855 signs "
+        f"<p class='muted'>{escape(side)} corner, {escape(suspension.upright)} seen from "
+        f"{escape(suspension.chassis)}, in the reference load case, ISO 8855 signs "
         "(docs/suspension.md). "
-        f"Steer axis: {escape(str(suspension['steer_axis_source']))}.</p>"
+        f"Steer axis: {escape(suspension.steer_axis_source)}.</p>"
         f"<div class='table-wrap'><table id='suspension-table'><thead><tr>{head}</tr></thead>"
         f"<tbody>{body}</tbody></table></div>"
         "<div class='table-wrap'><table id='suspension-cases'><thead><tr><th>load case</th>"
