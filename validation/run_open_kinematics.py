@@ -32,7 +32,7 @@ import hardpoints as hp
 from hardpoints import sim
 from hardpoints.io import export_text
 from hardpoints.io.model import read_model
-from hardpoints.mechanism import SuspensionSpec
+from hardpoints.suspension_spec import SuspensionSpec
 
 #: The double-wishbone model has no [suspension] table: this one (its wheel centre outboard of
 #: its upright, ground 300 mm below).
@@ -110,8 +110,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name}: open-kinematics refused the file:\n{run.stderr}")
                 return 1
             theirs = json.loads(run.stdout)
-            ours = result.suspension["reference"]
-            sigma = result.suspension["reference_sigma"]
+            ours = result.suspension.reference
+            sigma = result.suspension.reference_sigma
             print(f"\n{name}: loaded by load_geometry, solved at the reference")
             print(f"  {'':28} {'hardpoints (1 sigma)':>24} {'open-kinematics':>16} {'difference':>11}")
             for label, key, their_key in _ROWS:
@@ -120,8 +120,8 @@ def main(argv: list[str] | None = None) -> int:
                 worst[unit] = max(worst[unit], abs(diff))
                 shown = f"{ours[key]:.3f} ({sigma[key]:.3f})"
                 print(f"  {label:28} {shown:>24} {theirs[their_key]:16.3f} {diff:+11.3f}")
-            bump = result.suspension["curves"].get("bump_steer_deg_per_m")
-            ours_bump = "n/a" if bump is None else f"{bump['slope']:.2f} ({bump['sigma']:.2f})"
+            bump = result.suspension.curves.get("bump_steer_deg_per_m")
+            ours_bump = "n/a" if bump is None else f"{bump.slope:.2f} ({bump.sigma:.2f})"
             their_bump = 1000.0 * theirs["deriv_roadwheel_angle_wrt_hub_z"]
             line = f"  {'bump steer (deg/m)':28} {ours_bump:>24} {their_bump:16.2f}"
             print(f"{line}   (sign conventions may differ)")

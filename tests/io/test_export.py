@@ -283,7 +283,7 @@ def test_chrono_macpherson_has_the_templates_members_in_metres(mcpherson):
     np.testing.assert_allclose(arm["Location Chassis Front"], m("bushing_B"), rtol=0, atol=1e-9)
     np.testing.assert_allclose(arm["Location Chassis Back"], m("bushing_A"), rtol=0, atol=1e-9)
     # two lower links: the identified steer axis at the mean height of their ball joints
-    p, u = (np.asarray(result.suspension[k]) for k in ("steer_axis_point_mm", "steer_axis_direction"))
+    p, u = result.suspension.steer_axis_point_mm, result.suspension.steer_axis_direction
     height = 0.5 * (result.joint("front_ball").location[2] + result.joint("rear_ball").location[2])
     ball = (p + u * (height - p[2]) / u[2]) / 1000.0
     np.testing.assert_allclose(arm["Location Upright"], ball, rtol=0, atol=1e-12)
@@ -302,7 +302,7 @@ def test_chrono_macpherson_has_the_templates_members_in_metres(mcpherson):
     assert any("hpl_top_mount moved" in w and "onto the identified steer axis" in w for w in warnings)
     # the spindle's centre of mass is the [suspension] wheel centre; the rest placeholders, in SI
     np.testing.assert_allclose(
-        data["Spindle"]["COM"], np.array(result.suspension["wheel_centre_mm"]) / 1000.0
+        data["Spindle"]["COM"], np.array(result.suspension.wheel_centre_mm) / 1000.0
     )
     assert data["Spring"]["Spring Coefficient"] == pytest.approx(369149.0)  # Chrono's generic, N/m
     assert data["Spring"]["Free Length"] == pytest.approx(np.linalg.norm(top - low))  # installed, no preload
@@ -415,7 +415,7 @@ def test_open_kinematics_geometry_in_mm(mcpherson, wishbone):
         np.testing.assert_allclose(points[name], result.joint(joint).location, rtol=0, atol=1e-9)
     ball, top = points["lower_wishbone_outboard"], points["strut_top"]
     np.testing.assert_allclose(points["strut_bottom"], ball + 0.4 * (top - ball), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(points["axle_outboard"], result.suspension["wheel_centre_mm"], atol=1e-12)
+    np.testing.assert_allclose(points["axle_outboard"], result.suspension.wheel_centre_mm, atol=1e-12)
     np.testing.assert_allclose(
         points["axle_inboard"], points["axle_outboard"] - [0.0, 100.0, 0.0], atol=1e-12
     )

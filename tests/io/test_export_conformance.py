@@ -25,7 +25,7 @@ import hardpoints as hp
 from hardpoints import sim
 from hardpoints.io import export_text
 from hardpoints.io.model import read_model
-from hardpoints.mechanism import SuspensionSpec
+from hardpoints.suspension_spec import SuspensionSpec
 
 NUMBER, VECTOR, STRING = "number", "vector", "string"
 _MP = "src/chrono_vehicle/wheeled_vehicle/suspension/MacPhersonStrut.cpp"
@@ -264,9 +264,9 @@ def _figures(lower, upper, wheel_centre, contact, outboard):
 def test_the_exported_points_keep_the_identified_steer_axis(corner):
     name, result = corner
     s = result.suspension
-    wheel, contact = np.array(s["wheel_centre_mm"]), np.array(s["contact_patch_mm"])
+    wheel, contact = np.array(s.wheel_centre_mm), np.array(s.contact_patch_mm)
     outboard = np.array([0.0, 1.0, 0.0])  # the left side
-    reference = s["reference"]
+    reference = s.reference
     identified = [
         reference[k]
         for k in ("kingpin_inclination_deg", "caster_deg", "scrub_radius_mm", "mechanical_trail_mm")

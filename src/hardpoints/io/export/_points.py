@@ -239,9 +239,9 @@ def wheel_corner(result, side: str, warnings: list[str]) -> WheelCorner | None:
     result's frame (a warning says so).
     """
     s = result.suspension
-    if not s:
+    if s is None:
         return None
-    frame = str(s.get("frame", ""))
+    frame = s.frame
     if not frame.endswith("the frame of the reference load case"):
         warnings.append(
             "the [suspension] characteristics are in a vehicle frame other than the result's (its frame "
@@ -250,18 +250,18 @@ def wheel_corner(result, side: str, warnings: list[str]) -> WheelCorner | None:
         )
         return None
     mirror = np.array([1.0, -1.0, 1.0]) if side == "right" else np.ones(3)  # as the points named left
-    direction = np.asarray(s["steer_axis_direction"], dtype=float) * mirror
+    direction = np.asarray(s.steer_axis_direction, dtype=float) * mirror
     values = [
-        np.asarray(s[key], dtype=float) * mirror
-        for key in ("wheel_centre_mm", "spin_axis", "contact_patch_mm", "steer_axis_point_mm")
+        np.asarray(v, dtype=float) * mirror
+        for v in (s.wheel_centre_mm, s.spin_axis, s.contact_patch_mm, s.steer_axis_point_mm)
     ]
     if not all(np.isfinite(v).all() for v in (*values, direction)) or abs(direction[2]) < 1e-9:
         warnings.append("the [suspension] steer axis is not a number or is horizontal; not used")
         return None
     wheel, spin, contact, point = values
     direction = direction / np.linalg.norm(direction) * np.sign(direction[2])
-    reference = {k: float(v) for k, v in s.get("reference", {}).items()}
-    axle = s.get("axle")
+    reference = {k: float(v) for k, v in s.reference.items()}
+    axle = s.axle
     return WheelCorner(
         wheel,
         spin / np.linalg.norm(spin),
