@@ -26,6 +26,7 @@ import typer
 
 from .errors import HardpointsError, InputError, OptionError
 from .io import STDIN_NAME
+from .noise import noise_from_flags
 from .options import IdentifyOptions, ReadOptions, check_option, constraint
 
 #: Exit status for bad input (any HardpointsError).
@@ -88,13 +89,16 @@ class _Flag:
     """One command-line option of an options object: the field it sets and its typer declaration (an
     ``Annotated`` type; its default is the field's). An option that is not the field itself
     (``--no-uncertainty`` for ``uncertainty``) also gives its parameter, its default and
-    ``to_field``, which turns its value into the field's."""
+    ``to_field``, which turns its value into the field's. A field set by several options (``noise``:
+    ``--noise-axes-mm``, ``--instrument-depth-axis``...) lists the others in ``more`` (parameter,
+    declaration, default each); ``to_field`` then takes every one's value by its parameter's name."""
 
     field: str
     declaration: Any
     parameter: str | None = None
     default: Any = None
-    to_field: Callable[[Any], Any] | None = None
+    to_field: Callable[..., Any] | None = None
+    more: tuple[tuple[str, Any, Any], ...] = ()
 
 
 def _flag(name: str, kind: Any, option: str, help: str, **flag: Any) -> _Flag:
@@ -108,6 +112,78 @@ IDENTIFY_FLAGS = (
     _Flag("reference", ReferenceOption),
     _flag("solver", str, "--solver", "Sphere-on-line solver: 'default' or 'paper' (Nelder-Mead)."),
     _Flag("noise_mm", NoiseOption),
+    _flag(
+        "noise_model",
+        str | None,
+        "--noise-axes-mm",
+        "Mark noise per instrument axis, sigma_x,sigma_y,sigma_z in mm (z: the depth of an optical tracker); "
+        "the instrument's frame by --instrument-depth-axis (default: the measurement frame's axes).",
+        parameter="noise_axes_mm",
+        default=None,
+        to_field=lambda **values: noise_from_flags(**values),
+        more=(
+            (
+                "instrument_depth_axis",
+                Annotated[
+                    str | None,
+                    typer.Option(
+                        "--instrument-depth-axis",
+                        help="The instrument's depth axis (its z) x,y,z in the measurement frame, for "
+                        "--noise-axes-mm with sigma_x = sigma_y.",
+                    ),
+                ],
+                None,
+            ),
+            (
+                "noise_marks",
+                Annotated[
+                    Path | None,
+                    typer.Option(
+                        "--noise-marks",
+                        help="Mark noise per mark: a CSV part,mark,sigma_mm (1-sigma, mm; a row *,*,SIGMA "
+                        "for the marks not listed).",
+                    ),
+                ],
+                None,
+            ),
+            (
+                "cmm_mpe",
+                Annotated[
+                    str | None,
+                    typer.Option(
+                        "--cmm-mpe",
+                        help="A CMM's maximum permissible error MPE = A + L/K (ISO 10360-2): A,K with A in "
+                        "um, L the distance of a mark from the CMM's origin in mm; 1-sigma per coordinate "
+                        "MPE / (2 sqrt 2) (docs/noise.md).",
+                    ),
+                ],
+                None,
+            ),
+            (
+                "cmm_origin_mm",
+                Annotated[
+                    str | None,
+                    typer.Option(
+                        "--cmm-origin-mm",
+                        help="The CMM's origin x,y,z (mm) in the measurement frame (default 0,0,0).",
+                    ),
+                ],
+                None,
+            ),
+            (
+                "estimate_noise_scale",
+                Annotated[
+                    bool,
+                    typer.Option(
+                        "--estimate-noise-scale",
+                        help="The noise model's numbers give its shape only: estimate one factor on it from "
+                        "the residuals.",
+                    ),
+                ],
+                False,
+            ),
+        ),
+    ),
     _flag(
         "max_sigma_mm", float, "--max-sigma-mm", "Flag a joint whose 1-sigma exceeds this (mm; 'inf': never)."
     ),
@@ -177,16 +253,25 @@ def _takes(parameter: str, options: type, flags: tuple[_Flag, ...]) -> Callable[
             annotation=_declared(flag, options),
         )
         for flag in flags
+    ] + [
+        inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=declaration)
+        for flag in flags
+        for name, declaration, default in flag.more
     ]
 
     def decorate(command: Callable) -> Callable:
         @functools.wraps(command)
         def run(**values: Any) -> Any:
             given = {}
-            for flag in flags:
-                value = values.pop(flag.parameter or flag.field)
-                given[flag.field] = flag.to_field(value) if flag.to_field else value
             try:
+                for flag in flags:
+                    value = values.pop(flag.parameter or flag.field)
+                    if flag.more:
+                        assert flag.to_field is not None and flag.parameter is not None  # (declared so)
+                        more = {name: values.pop(name) for name, _, _ in flag.more}
+                        given[flag.field] = flag.to_field(**{flag.parameter: value}, **more)
+                    else:
+                        given[flag.field] = flag.to_field(value) if flag.to_field else value
                 built = options(**given)
             except OptionError as error:
                 raise _usage(error) from None

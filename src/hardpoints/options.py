@@ -30,6 +30,7 @@ from .errors import OptionError
 from .io import STREAM_FORMATS
 from .joints import SOLVERS
 from .measurement import MAX_NOISE_MM
+from .noise import NoiseModel
 from .result import ESTIMATORS, UNCERTAINTY_METHODS
 
 __all__ = [
@@ -186,6 +187,19 @@ class FrameRange:
         return a, b
 
 
+@dataclass(frozen=True)
+class Noise:
+    """A :class:`~hardpoints.noise.NoiseModel` (checked when it was made), or None."""
+
+    def check(self, value: Any, name: str) -> NoiseModel | None:
+        if value is None or isinstance(value, NoiseModel):
+            return value
+        raise TypeError(
+            f"{name} must be a NoiseModel (hardpoints.noise: NoiseModel.per_axis, .per_mark, .cmm), got "
+            f"{type(value).__name__} {value!r}; a scalar 1-sigma is noise_mm"
+        )
+
+
 def _option(default: Any, check: _Constraint) -> Any:
     """A field with its default and its constraint (read by ``_check_fields`` and the command line)."""
     return field(default=default, metadata={"constraint": check})
@@ -235,6 +249,9 @@ class IdentifyOptions:
     noise_mm : float, optional
         Mark noise, 1-sigma per coordinate (mm), from 0 to :data:`~hardpoints.measurement.MAX_NOISE_MM`;
         None: estimated from the pose-fit residuals.
+    noise_model : NoiseModel, optional
+        The noise per instrument axis, per mark, or a CMM's length-dependent error
+        (:mod:`hardpoints.noise`); not with ``noise_mm``.
     max_sigma_mm : float
         A joint whose first-order 1-sigma exceeds this along some direction (mm, greater than 0;
         ``inf``: never) is flagged as not determined.
@@ -263,6 +280,7 @@ class IdentifyOptions:
     reference: str | None = _option(None, Label())
     solver: str = _option("default", OneOf(SOLVERS))
     noise_mm: float | None = _option(None, Real(minimum=0.0, maximum=MAX_NOISE_MM, optional=True))
+    noise_model: NoiseModel | None = _option(None, Noise())
     max_sigma_mm: float = _option(50.0, Real(positive=True, allow_inf=True))
     keep_outliers: bool = _option(False, Flag())
     uncertainty: str = _option("first_order", OneOf(UNCERTAINTY_METHODS))
@@ -272,6 +290,13 @@ class IdentifyOptions:
 
     def __post_init__(self) -> None:
         _check_fields(self)
+        if self.noise_model is not None and self.noise_mm is not None:
+            raise OptionError(
+                f"noise_mm = {self.noise_mm:g} with a noise model ({self.noise_model.describe()}): two "
+                "noises; give one (on the command line, --noise-mm or one of --noise-axes-mm, --noise-marks, "
+                "--cmm-mpe)",
+                "noise_mm",
+            )
         if self.estimator == "maximum_likelihood" and self.monte_carlo:
             raise OptionError(
                 f"monte_carlo = {self.monte_carlo} with estimator = 'maximum_likelihood': the Monte Carlo "

@@ -16,6 +16,7 @@ from .kinematics import PoseFit, fit_poses, relative_motion
 from .likelihood import JointLikelihood, fit_joint
 from .measurement import Measurement
 from .mechanism import JointSpec, Mechanism
+from .noise import NoiseModel, NoiseShape, noise_shape
 from .options import IdentifyOptions
 from .result import (
     JointInPart,
@@ -72,6 +73,7 @@ def identify(
     reference: str | None = _DEFAULTS.reference,
     solver: str = _DEFAULTS.solver,
     noise_mm: float | None = _DEFAULTS.noise_mm,
+    noise_model: NoiseModel | None = _DEFAULTS.noise_model,
     max_sigma_mm: float = _DEFAULTS.max_sigma_mm,
     keep_outliers: bool = _DEFAULTS.keep_outliers,
     uncertainty: str = _DEFAULTS.uncertainty,
@@ -97,6 +99,14 @@ def identify(
         Solver of the sphere-on-line joints (``spherical_translational``, ``strut``).
     noise_mm : float, optional
         Mark noise, 1-sigma per coordinate (mm); estimated from the pose-fit residuals if omitted.
+    noise_model : NoiseModel, optional
+        The noise per instrument axis, per mark or a CMM's length-dependent error
+        (:mod:`hardpoints.noise`), instead of ``noise_mm``: the pose-fit residuals of the
+        screening and of the noise estimate are whitened by it, the first-order uncertainty
+        propagates its covariance, the maximum likelihood weights every coordinate by it. With
+        ``scale="estimated"`` its numbers give the shape and one factor on them is estimated. The
+        result records it (:attr:`Result.noise_model`) and reports its RMS 1-sigma per
+        coordinate as ``noise_mm``.
     max_sigma_mm : float
         A joint whose first-order 1-sigma exceeds this along some direction is flagged as
         not determined.
@@ -140,6 +150,7 @@ def identify(
         reference=reference,
         solver=solver,
         noise_mm=noise_mm,
+        noise_model=noise_model,
         max_sigma_mm=max_sigma_mm,
         keep_outliers=keep_outliers,
         uncertainty=uncertainty,
@@ -169,6 +180,9 @@ def identify(
     check_monte_carlo_memory(monte_carlo, len(measurement.load_cases), len(parts), len(mechanism.joints))
     columns = [measurement.part_index(part) for part in parts]
     points = measurement.points[:, columns]  # (L, P, M, 3): the parts of the mechanism
+    model, shape, noise_mm = _noise_model(
+        options, points, parts, tuple(measurement.marks[k] for k in columns)
+    )
     n_cases = len(measurement.load_cases)
     step = _Steps(
         progress,
@@ -187,6 +201,7 @@ def identify(
         noise_mm=noise_mm,
         keep_outliers=keep_outliers,
         noise_floor_mm=NOISE_FLOOR_MM,
+        whitening=None if shape is None else shape.whitening(),
     )
     if noise_mm is not None:
         warnings += _check_given_noise(noise_mm, screening)
@@ -196,10 +211,13 @@ def identify(
     fit = fit_part_poses(measurement, parts, warnings, used=screening.used, fit=reuse)
     step()
     if noise_mm is None:
-        noise, noise_source = estimate_noise(fit, measurement.reference_index)
+        noise, noise_source = estimate_noise(fit, measurement.reference_index, points=points, shape=shape)
         noise_source = f"estimated from the pose-fit residuals ({noise_source})"
     else:
         noise, noise_source = float(noise_mm), "given by the user"
+    if model is not None and shape is not None:
+        noise_source = f"{model.describe()}; its RMS 1-sigma per coordinate {noise_source}"
+    factors = None if shape is None else shape.factors
     used = screening.used & fit.fitted[..., None]  # the marks that took part in the pose fits
     ref = measurement.reference_index
     if uncertainty == "none":
@@ -207,7 +225,7 @@ def identify(
             "the uncertainty was not computed (uncertainty='none'): the joints are judged on their equations "
             "alone"
         )
-    draws = _monte_carlo_draws(points, used, ref, noise, monte_carlo, seed, step)
+    draws = _monte_carlo_draws(points, used, ref, noise, monte_carlo, seed, step, factors=factors)
     problems = []
     likelihoods: list[JointLikelihood | None] = []
     for spec in mechanism.joints:
@@ -215,7 +233,7 @@ def identify(
         likely = None
         if estimator == "maximum_likelihood" and problem.kind.name in ML_TYPES:
             problem, likely = _maximum_likelihood(
-                problem, spec, points, used, ref, noise, noise_mm is not None
+                problem, spec, points, used, ref, noise, noise_mm is not None, shape
             )
         problems.append(problem)
         likelihoods.append(likely)
@@ -227,7 +245,8 @@ def identify(
         closed_gains: list = [None] * len(closed)
         closed_firsts = first_order(
             [problems[k] for k in closed],
-            points, used, ref, fit.R_world_part, fit.t_world_part, noise, gains=closed_gains, progress=step,
+            points, used, ref, fit.R_world_part, fit.t_world_part, noise, factors=factors, gains=closed_gains,
+            progress=step,
         )  # fmt: skip
         for k, first, gain in zip(closed, closed_firsts, closed_gains, strict=True):
             firsts[k], gains[k] = first, gain
@@ -258,6 +277,7 @@ def identify(
         load_cases=measurement.load_cases,
         noise_mm=noise,
         noise_source=noise_source,
+        noise_model=_noise_record(model, noise, noise_mm is not None),
         parts=part_fits,
         joints=joints,
         warnings=warnings,
@@ -435,12 +455,19 @@ def fit_part_poses(
     return fit
 
 
-def estimate_noise(fit: PoseFit, reference: int) -> tuple[float, str]:
+def estimate_noise(
+    fit: PoseFit, reference: int, *, points: np.ndarray | None = None, shape: NoiseShape | None = None
+) -> tuple[float, str]:
     """Mark noise (1-sigma per coordinate, mm) pooled over the pose-fit residuals.
 
     A fit of ``n`` marks leaves ``3 n - 6`` degrees of freedom; each residual combines the
     noise of the measured mark and of its reference position, hence the factor 2:
     ``sigma^2 = sum residual^2 / (2 sum (3 n - 6))``.
+
+    With a noise ``shape`` (and the marks ``points`` (L, P, M, 3) of ``fit``), the scale ``s`` of
+    the noise ``s C C^T``: each residual 3-vector ``r`` of mark m in load case l has the
+    covariance ``s^2 (C_lm C_lm^T + R_l C_m C_m^T R_l^T)`` (its measured and its reference
+    position, :class:`~hardpoints.noise.NoiseShape`), and ``s^2 = sum r^T (...)^-1 r / sum (3 n - 6)``.
     """
     moving = np.ones(fit.fitted.shape[0], dtype=bool)
     moving[reference] = False
@@ -448,9 +475,52 @@ def estimate_noise(fit: PoseFit, reference: int) -> tuple[float, str]:
     dof = int(np.where(fitted, 3 * fit.n_marks[moving] - 6, 0).sum())
     if dof <= 0:
         return NOISE_FLOOR_MM, "no redundant marks: taken at the floor of 1e-6 mm"
-    ssr = float(np.nansum(np.where(fitted[..., None], fit.residuals[moving], np.nan) ** 2))
-    sigma = np.sqrt(ssr / (2.0 * dof))
+    if shape is None or points is None:
+        ssr = float(np.nansum(np.where(fitted[..., None], fit.residuals[moving], np.nan) ** 2))
+        sigma = np.sqrt(ssr / (2.0 * dof))
+    else:
+        sigma = np.sqrt(_whitened_ssr(fit, reference, points, shape, moving) / dof)
     return max(float(sigma), NOISE_FLOOR_MM), f"{dof} degrees of freedom"
+
+
+def _whitened_ssr(fit: PoseFit, reference: int, points: np.ndarray, shape: NoiseShape, moving) -> float:
+    """``sum r^T Sigma^-1 r`` over the used marks of the moving load cases (see :func:`estimate_noise`)."""
+    R, t = fit.R_world_part[moving], fit.t_world_part[moving]  # (Lm, P, ...)
+    ref = points[reference]
+    predicted = np.einsum("lpij,pmj->lpmi", R, ref) + t[:, :, None, :]
+    r = points[moving] - predicted  # (Lm, P, M, 3)
+    C_ref = np.einsum("lpij,pmjk->lpmik", R, shape.factors[reference])
+    C = shape.factors[moving]
+    cov = C @ np.swapaxes(C, -1, -2) + C_ref @ np.swapaxes(C_ref, -1, -2)
+    used = np.isfinite(fit.residuals[moving]) & fit.fitted[moving][..., None] & np.isfinite(r).all(axis=-1)
+    r_used, cov_used = r[used], cov[used]
+    return float(np.einsum("ni,ni->", r_used, np.linalg.solve(cov_used, r_used[..., None])[..., 0]))
+
+
+def _noise_model(
+    options: IdentifyOptions, points: np.ndarray, parts: tuple[str, ...], marks: tuple[tuple[str, ...], ...]
+) -> tuple[NoiseModel | None, NoiseShape | None, float | None]:
+    """The noise model of the options, its shape on the marks (None for a scalar noise: today's path,
+    unchanged to the bit) and the scalar noise given (None: estimated)."""
+    model = options.noise_model
+    if model is None:
+        return None, None, options.noise_mm
+    if model.is_isotropic:
+        return model, None, model.sigma_mm if model.scale == "given" else None
+    shape = noise_shape(model, points, parts, marks)
+    return model, shape, shape.rms_mm if model.scale == "given" else None
+
+
+def _noise_record(model: NoiseModel | None, noise: float, given: bool) -> dict:
+    """The noise model the result records: the model's numbers, and the RMS 1-sigma used (mm)."""
+    if model is None:
+        model = NoiseModel.isotropic(max(noise, 1e-300), scale="given" if given else "estimated")
+        record = model.to_dict()
+        record["sigma_mm"] = noise
+    else:
+        record = model.to_dict()
+    record["rms_mm"] = noise
+    return record
 
 
 def _check_parts(measurement: Measurement, mechanism: Mechanism, warnings: list[str]) -> tuple[str, ...]:
@@ -529,8 +599,9 @@ def joint_problem(
     return motion, context
 
 
-def _monte_carlo_draws(points, used, reference, noise, draws, seed, step, chunk: int = 0):
-    """Poses of every part for ``draws`` noisy copies, in chunks (a ``step()`` after each)."""
+def _monte_carlo_draws(points, used, reference, noise, draws, seed, step, chunk: int = 0, factors=None):
+    """Poses of every part for ``draws`` noisy copies, in chunks (a ``step()`` after each); ``factors``
+    (L, P, M, 3, 3): the noise's shape (:func:`~hardpoints.uncertainty.monte_carlo_poses`)."""
     if not draws:
         return None
     chunk = chunk or MONTE_CARLO_CHUNK
@@ -538,7 +609,7 @@ def _monte_carlo_draws(points, used, reference, noise, draws, seed, step, chunk:
     R, t = [], []
     for start in range(0, draws, chunk):
         size = min(chunk, draws - start)
-        R_k, t_k = monte_carlo_poses(points, used, reference, noise, size, rng)
+        R_k, t_k = monte_carlo_poses(points, used, reference, noise, size, rng, factors)
         R.append(R_k)
         t.append(t_k)
         step()
@@ -789,26 +860,45 @@ def _maximum_likelihood(
     reference: int,
     noise: float,
     noise_given: bool,
+    shape: NoiseShape | None = None,
 ) -> tuple[JointProblem, JointLikelihood]:
     """The joint-constrained maximum likelihood of an ideal joint, started at its closed form.
 
     Returns the problem with the maximum-likelihood estimate in place of the closed form's
     (described on the same relative motion: its residuals, singular values and notes), and the fit.
     The noise is the given one, else estimated from the fit's own residuals (an F test then).
+    With a noise ``shape`` each coordinate is weighted by its own 1-sigma, ``noise * shape.sigma``
+    along the instrument's axes: the marks are fitted in the instrument's frame (where each mark's
+    covariance is diagonal; a rotation of the world moves every reported vector with it and no
+    part frame) and the estimate and its covariance turned back (:func:`_turned`).
     """
     k1, k2 = problem.parts
+    marks = points[:, [k1, k2]]
+    start, guess, near = problem.estimate.params, spec.guess, problem.context.reference_point
+    sigma: float | np.ndarray = noise
+    turn = None
+    if shape is not None:
+        sigma = noise * shape.sigma[:, [k1, k2]]
+        if not shape.aligned:
+            turn = shape.rotation  # R_measurement_instrument: the marks in the instrument's frame
+            marks = marks @ turn
+            start = _turned_params(start, turn.T)
+            guess = None if guess is None else turn.T @ guess
+            near = turn.T @ near
     likely = fit_joint(
         problem.kind.name,
-        points[:, [k1, k2]],
+        marks,
         used[:, [k1, k2]],
-        sigma_mm=noise,
+        sigma_mm=sigma,
         reference=reference,
         noise="given" if noise_given else "estimated",
-        start=problem.estimate.params,
-        guess=spec.guess,
-        near=problem.context.reference_point,
+        start=start,
+        guess=guess,
+        near=near,
         parts=spec.parts,
     )
+    if turn is not None:
+        likely = _turned(likely, turn)
     estimate = problem.kind.describe(likely.params, problem.motion, problem.context)
     if not likely.converged:
         estimate.notes.append(
@@ -816,6 +906,36 @@ def _maximum_likelihood(
             "is where it stopped"
         )
     return replace(problem, estimate=estimate), likely
+
+
+def _turned_params(params, Q: np.ndarray):
+    """``params`` with every vector of the reporting frame (location, axes, a line's point) turned by Q."""
+    turn = lambda v: None if v is None else v @ Q.T  # noqa: E731
+    extra = {
+        name: turn(v) if isinstance(v, np.ndarray) and v.ndim == 2 and v.shape[-1] == 3 else v
+        for name, v in params.extra.items()
+    }
+    return replace(params, location=turn(params.location), axis=turn(params.axis), axis2=turn(params.axis2),
+                   extra=extra)  # fmt: skip
+
+
+def _turned(likely: JointLikelihood, Q: np.ndarray) -> JointLikelihood:
+    """A maximum-likelihood fit made in a frame turned by ``Q^T``, in the measurement frame again: the
+    reporting-frame vectors and poses turned by ``Q``, their covariance by ``Q`` on each 3-block; what is
+    in the part frames (shapes, the joint in them, the relative motions) is the same."""
+    names = likely.covariance.names
+    T = np.kron(np.eye(len(names)), Q)
+    covariance = replace(likely.covariance, matrix=T @ likely.covariance.matrix @ T.T)
+    (R1, t1), (R2, t2) = likely.part_to_report
+    return replace(
+        likely,
+        params=_turned_params(likely.params, Q),
+        start=_turned_params(likely.start, Q),
+        covariance=covariance,
+        part_to_report=((Q @ R1, Q @ t1), (Q @ R2, Q @ t2)),
+        R_world_1=Q @ likely.R_world_1,
+        t_world_1=likely.t_world_1 @ Q.T,
+    )
 
 
 def _likelihood_uncertainty(problem: JointProblem, likely: JointLikelihood) -> JointUncertainty:

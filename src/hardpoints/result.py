@@ -322,6 +322,10 @@ class Result:
         Mark noise (1-sigma per coordinate, mm) used by the determination checks.
     noise_source : str
         How ``noise_mm`` was obtained.
+    noise_model : dict or None
+        The noise model used (:meth:`hardpoints.noise.NoiseModel.to_dict`: ``form``, ``scale`` and the
+        form's numbers) with ``rms_mm``, the RMS 1-sigma per coordinate used (``noise_mm``); None in a
+        result written before it was recorded.
     parts : list of PartFit
     joints : list of JointResult
     warnings : list of str
@@ -360,6 +364,7 @@ class Result:
     kind: str = "identification"
     simulation: dict[str, Any] | None = None
     suspension: dict[str, Any] | None = None
+    noise_model: dict[str, Any] | None = None
 
     @property
     def n_load_cases(self) -> int:

@@ -153,6 +153,7 @@ def screen_marks(
     noise_mm: float | None = None,
     keep_outliers: bool = False,
     noise_floor_mm: float = 1e-6,
+    whitening: np.ndarray | None = None,
 ) -> Screening:
     """Test every part in every load case for a mark that does not fit.
 
@@ -168,6 +169,11 @@ def screen_marks(
         Mark noise, 1-sigma per coordinate; estimated robustly if omitted.
     keep_outliers : bool
         Report outliers but keep them in the fits.
+    whitening : ndarray, shape (L, P, M, 3, 3), optional
+        A noise that is not the same on every coordinate (:meth:`hardpoints.noise.NoiseShape.whitening`):
+        each mark's residual 3-vector is multiplied by it before the chi-square tests of the fits and
+        of the fits with one mark left out, so ``noise_mm`` is the scale of that shape. The test of a
+        swap and of two marks exchanged keep the isotropic ``noise_mm``. None: isotropic.
 
     Returns
     -------
@@ -178,7 +184,7 @@ def screen_marks(
     shape, reference_fit = _median_shape(points, reference, valid)
 
     full = fit_poses(shape[None], points, used=valid)
-    ssr_full = np.nansum(np.where(valid, full.residuals, 0.0) ** 2, axis=-1)
+    ssr_full = _ssr(full, shape[None], points, valid, whitening)
     n = valid.sum(axis=-1)
     dof_full = 3 * n - 6
     # Residual variance per coordinate: the case's noise and a little of the median shape's.
@@ -196,7 +202,13 @@ def screen_marks(
     valid_s = valid[l_s, p_s]  # (S, M)
     leave_out = valid_s[None] & (np.arange(n_slots)[:, None, None] != np.arange(n_slots))
     loo = fit_poses(shape[p_s][None], points[l_s, p_s][None], used=leave_out)
-    ssr_rest = np.nansum(np.where(leave_out, loo.residuals, 0.0) ** 2, axis=-1)  # (M, S)
+    ssr_rest = _ssr(
+        loo,
+        shape[p_s][None],
+        points[l_s, p_s][None],
+        leave_out,
+        None if whitening is None else whitening[l_s, p_s][None],
+    )  # (M, S); fmt: skip
     ssr_rest = np.where(valid_s.T, ssr_rest, np.inf)
     best = np.argmin(ssr_rest, axis=0)  # (S,): the mark whose removal fits best
     s = np.arange(len(l_s))
@@ -248,6 +260,18 @@ def screen_marks(
                 used[l, p] = False
     screening.runs = _runs(points, bad, expected, offsets, swaps, good, var, parts, marks, load_cases)
     return screening
+
+
+def _ssr(
+    fit: PoseFit, local: np.ndarray, world: np.ndarray, used: np.ndarray, whitening: np.ndarray | None
+) -> np.ndarray:
+    """The sum of squared residuals of each fit over its used marks, (...): of the residual 3-vectors
+    multiplied by ``whitening`` (..., M, 3, 3) when given (``local``, ``world`` (..., M, 3))."""
+    if whitening is None:
+        return np.nansum(np.where(used, fit.residuals, 0.0) ** 2, axis=-1)
+    fitted = np.einsum("...ij,...mj->...mi", fit.R_world_part, local) + fit.t_world_part[..., None, :]
+    white = np.einsum("...ab,...b->...a", whitening, world - fitted)
+    return np.nansum(np.where(used[..., None], white, 0.0) ** 2, axis=(-2, -1))
 
 
 def case_ranges(indices: np.ndarray, load_cases: tuple[str, ...], breaks: np.ndarray | None = None) -> str:

@@ -235,6 +235,7 @@ def first_order(
     t_world_part: np.ndarray,
     noise_mm: float,
     *,
+    factors: np.ndarray | None = None,
     gains: list | None = None,
     progress: Callable[[], None] | None = None,
 ) -> list[JointUncertainty]:
@@ -255,7 +256,11 @@ def first_order(
     R_world_part, t_world_part : ndarray, shapes (L, P, 3, 3) and (L, P, 3)
         The fitted poses (identity in the reference load case).
     noise_mm : float
-        Mark noise, 1-sigma per coordinate.
+        Mark noise, 1-sigma per coordinate (with ``factors``: their scale).
+    factors : ndarray, shape (L, P, M, 3, 3), optional
+        Each mark's covariance in the measurement frame is ``noise_mm**2 C C^T`` with ``C`` its
+        factor (:class:`hardpoints.noise.NoiseShape`): each pose sensitivity to a mark's coordinates
+        is multiplied by it, so ``Y Sigma Y^T = (Y C)(Y C)^T``. None: ``C`` the identity (isotropic).
     gains : list, optional
         If given, filled with one entry per problem: for an elastic joint the Gram matrix (n, n) of
         its outputs' sensitivities to S2's translation over the moving load cases (what
@@ -307,9 +312,13 @@ def first_order(
             for side, k in enumerate((k1, k2)):
                 W = J @ _motion_from_pose(R1, t1, t2, second=side == 1)  # (Lc, n, 6)
                 Lc, n = W.shape[:2]
+                g_local, g_world = G_local[here, k], G_world[here, k]  # (Lc, 6, M, 3)
+                if factors is not None:  # the sensitivities to whitened coordinates
+                    g_local = np.einsum("lima,mab->limb", g_local, factors[reference, k])
+                    g_world = np.einsum("lima,lmab->limb", g_world, factors[lo:hi][here, k])
                 # sum_l W_l G_local_l, and sum_l Y_l Y_l^T with Y_l = W_l G_world_l: one product each.
-                S[side] += np.swapaxes(W, 0, 1).reshape(n, Lc * 6) @ G_local[here, k].reshape(Lc * 6, -1)
-                Y = np.swapaxes(W @ G_world[here, k].reshape(Lc, 6, -1), 0, 1).reshape(n, -1)
+                S[side] += np.swapaxes(W, 0, 1).reshape(n, Lc * 6) @ g_local.reshape(Lc * 6, -1)
+                Y = np.swapaxes(W @ g_world.reshape(Lc, 6, -1), 0, 1).reshape(n, -1)
                 cov += Y @ Y.T
         if progress is not None:
             progress()
@@ -469,7 +478,13 @@ def _fit(points: np.ndarray, used: np.ndarray, reference: int) -> tuple[np.ndarr
 
 
 def monte_carlo_poses(
-    points: np.ndarray, used: np.ndarray, reference: int, sigma: float, draws: int, rng: np.random.Generator
+    points: np.ndarray,
+    used: np.ndarray,
+    reference: int,
+    sigma: float,
+    draws: int,
+    rng: np.random.Generator,
+    factors: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Poses of every part for ``draws`` noisy copies of the data.
 
@@ -477,13 +492,21 @@ def monte_carlo_poses(
     ----------
     points : ndarray, shape (L, P, M, 3), mm
     used : ndarray of bool, shape (L, P, M)
+    sigma : float
+        The noise, 1-sigma per coordinate, mm (with ``factors``: their scale).
+    factors : ndarray, shape (L, P, M, 3, 3), optional
+        Each mark's noise is ``sigma C z``, ``z`` standard normal (see :func:`first_order`).
 
     Returns
     -------
     R_world_part : ndarray, shape (draws, L, P, 3, 3)
     t_world_part : ndarray, shape (draws, L, P, 3), mm
     """
-    noisy = points[None] + rng.normal(scale=sigma, size=(draws, *points.shape))
+    if factors is None:
+        noisy = points[None] + rng.normal(scale=sigma, size=(draws, *points.shape))
+    else:
+        z = rng.normal(size=(draws, *points.shape))
+        noisy = points[None] + sigma * np.einsum("lpmab,nlpmb->nlpma", factors, z)
     # Fit part by part: arrays (draws, P, L, M, 3) with the load cases next to the marks.
     R, t = _fit(np.swapaxes(noisy, 1, 2), np.swapaxes(used, 0, 1), reference)
     return np.swapaxes(R, 1, 2), np.swapaxes(t, 1, 2)

@@ -127,6 +127,20 @@ def simulated_corner():
     return simulation.truth, hp.identify(simulation.measurement, simulation.mechanism)
 
 
+@functools.cache
+def identified_with_a_noise_model(form: str):
+    """A spherical joint identified with a noise model of ``form`` (per_axis, per_mark, cmm)."""
+    from hardpoints.noise import NoiseModel
+
+    measurement, mechanism, _ = two_part_scene("spherical", np.random.default_rng(7), noise_mm=0.02)
+    model = {
+        "per_axis": NoiseModel.per_axis([0.01, 0.01, 0.04], depth_axis=[0.0, 0.6, 0.8]),
+        "per_mark": NoiseModel.per_mark({("s1", "1"): 0.03}, default_mm=0.02),
+        "cmm": NoiseModel.cmm(15.0, 100.0, origin_mm=[-500.0, 0.0, 0.0], scale="estimated"),
+    }[form]
+    return hp.identify(measurement, mechanism, noise_model=model)
+
+
 WRITTEN = {
     "identification, first order": lambda: examples.identified(),
     "identification, no uncertainty": lambda: examples.identified(uncertainty="none"),
@@ -139,6 +153,10 @@ WRITTEN = {
     **{
         f"identified {kind}, maximum likelihood": functools.partial(identified_by_the_pipeline, kind, "ml")
         for kind in ML_TYPES
+    },
+    **{
+        f"identified with a {form} noise": functools.partial(identified_with_a_noise_model, form)
+        for form in ("per_axis", "per_mark", "cmm")
     },
 }
 
@@ -171,6 +189,7 @@ TABLES = {
     ],
     "joint_in_part": lambda d: [p for j in d["joints"] for p in j.get("in_part_frames") or []],
     "model_test": lambda d: [j["model_test"] for j in d["joints"] if j.get("model_test") is not None],
+    "noise_model": lambda d: [d["noise_model"]] if d.get("noise_model") is not None else [],
 }
 
 

@@ -23,6 +23,8 @@ what a file may contain: the reader walks it, and the tests check this writer ag
                  "extra": {...}}],
      "outliers": [{"part", "mark", "load_case", "offset_mm"}], "warnings": ["..."],
      "simulation": {...},                                    (a truth's simulation details, optional)
+     "noise_model": {...},                 (the noise model used, optional: form, scale, its numbers,
+                                            rms_mm; docs/noise.md)
      "suspension": {...}}                  (the wheel corner's characteristics, optional: a mechanism
                                             with a [suspension] table; docs/suspension.md)
 
@@ -329,6 +331,8 @@ class _Encoder:
             document["simulation"] = _clean(result.simulation, "simulation")
         if result.suspension is not None:
             document["suspension"] = _clean(result.suspension, "suspension")
+        if getattr(result, "noise_model", None) is not None:
+            document["noise_model"] = _clean(result.noise_model, "noise_model")
         self.document = document
 
     def _aligned(self, values: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -879,6 +883,7 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
         kind=data["kind"],
         simulation=None if simulation is None else free_value(simulation),
         suspension=None if suspension is None else free_value(suspension),
+        noise_model=data.get("noise_model"),  # plain JSON values (a null stays None)
     )
 
 
