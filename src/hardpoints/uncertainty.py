@@ -21,7 +21,9 @@ First order, through the whole pipeline, by the implicit function theorem:
 With independent noise ``sigma`` on every used mark coordinate, ``cov = sigma^2 (sum_p S_p S_p^T +
 sum_l sum_p Y_pl Y_pl^T)``: ``S_p`` the sensitivity to the reference marks of part p (summed over
 the load cases), ``Y_pl`` to the marks measured in load case l. Load cases are processed in
-chunks, so time and memory are linear in the number of load cases.
+chunks, so time and memory are linear in the number of load cases. A noise that is not the same on
+every coordinate (:mod:`hardpoints.noise`: per instrument axis, per mark, a CMM's MPE) gives each
+mark a covariance ``sigma^2 C C^T``: each sensitivity is multiplied by ``C`` (``factors=``).
 
 Monte Carlo: ``N`` copies of the data, each with fresh Gaussian noise of ``sigma`` on every
 mark, go through the same pose fit and the same joint solver (each draw started at the nominal
