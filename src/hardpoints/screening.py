@@ -194,6 +194,7 @@ def screen_marks(
     noise_mm: float | None = None,
     keep_outliers: bool = False,
     noise_floor_mm: float = 1e-6,
+    whitening: np.ndarray | None = None,
 ) -> Screening:
     """Test every part in every load case for a mark that does not fit.
 
@@ -210,6 +211,11 @@ def screen_marks(
     keep_outliers : bool
         Report outliers and swaps but keep the marks as measured in the fits (no mark left out,
         no swap undone, no reference mark replaced).
+    whitening : ndarray, shape (L, P, M, 3, 3), optional
+        A noise that is not the same on every coordinate (:meth:`hardpoints.noise.NoiseShape.whitening`):
+        each mark's residual 3-vector is multiplied by it before the chi-square tests of the fits and
+        of the fits with one mark left out, so ``noise_mm`` is the scale of that shape. The test of a
+        swap and of two marks exchanged keep the isotropic ``noise_mm``. None: isotropic.
 
     Returns
     -------
@@ -218,10 +224,10 @@ def screen_marks(
     """
     valid = np.isfinite(points).all(axis=-1) & np.isfinite(points[reference]).all(axis=-1)[None]
     shape, reference_fit = _median_shape(points, reference, valid)
-    tests = _test_cases(points, shape, valid, noise_mm, noise_floor_mm)
+    tests = _test_cases(points, shape, valid, noise_mm, noise_floor_mm, whitening)
     if tests.suspicious.any():  # the shape may hold the faults, or another labelling: estimate it again
         shape = _agreeing_shape(points, shape, valid, tests)
-        tests = _test_cases(points, shape, valid, noise_mm, noise_floor_mm)
+        tests = _test_cases(points, shape, valid, noise_mm, noise_floor_mm, whitening)
     return _decide(points, reference, valid, tests, reference_fit, keep_outliers, parts, marks, load_cases)
 
 
@@ -251,13 +257,18 @@ class _Tests:
 
 
 def _test_cases(
-    points: np.ndarray, shape: np.ndarray, valid: np.ndarray, noise_mm: float | None, noise_floor_mm: float
+    points: np.ndarray,
+    shape: np.ndarray,
+    valid: np.ndarray,
+    noise_mm: float | None,
+    noise_floor_mm: float,
+    whitening: np.ndarray | None = None,
 ) -> _Tests:
     """Fit ``shape`` (P, M, 3) to every part in every load case, test each fit, and explain the
     failures: one mark left out, or two marks of the part exchanged."""
     n_cases, _, n_slots = valid.shape
     full = fit_poses(shape[None], points, used=valid)
-    ssr_full = np.nansum(np.where(valid, full.residuals, 0.0) ** 2, axis=-1)
+    ssr_full = _ssr(full, shape[None], points, valid, whitening)
     n = valid.sum(axis=-1)
     dof_full = 3 * n - 6
     # Residual variance per coordinate: the case's noise and a little of the median shape's.
@@ -275,7 +286,13 @@ def _test_cases(
     valid_s = valid[l_s, p_s]  # (S, M)
     leave_out = valid_s[None] & (np.arange(n_slots)[:, None, None] != np.arange(n_slots))
     loo = fit_poses(shape[p_s][None], points[l_s, p_s][None], used=leave_out)
-    ssr_rest = np.nansum(np.where(leave_out, loo.residuals, 0.0) ** 2, axis=-1)  # (M, S)
+    ssr_rest = _ssr(
+        loo,
+        shape[p_s][None],
+        points[l_s, p_s][None],
+        leave_out,
+        None if whitening is None else whitening[l_s, p_s][None],
+    )  # (M, S); fmt: skip
     ssr_rest = np.where(valid_s.T, ssr_rest, np.inf)
     best = np.argmin(ssr_rest, axis=0)  # (S,): the mark whose removal fits best
     s = np.arange(len(l_s))
@@ -443,6 +460,18 @@ def _swaps_across_parts(
         if count[one] == 1 and count[two] == 1:
             found[one], found[two] = two[1:], one[1:]
     return found
+
+
+def _ssr(
+    fit: PoseFit, local: np.ndarray, world: np.ndarray, used: np.ndarray, whitening: np.ndarray | None
+) -> np.ndarray:
+    """The sum of squared residuals of each fit over its used marks, (...): of the residual 3-vectors
+    multiplied by ``whitening`` (..., M, 3, 3) when given (``local``, ``world`` (..., M, 3))."""
+    if whitening is None:
+        return np.nansum(np.where(used, fit.residuals, 0.0) ** 2, axis=-1)
+    fitted = np.einsum("...ij,...mj->...mi", fit.R_world_part, local) + fit.t_world_part[..., None, :]
+    white = np.einsum("...ab,...b->...a", whitening, world - fitted)
+    return np.nansum(np.where(used[..., None], white, 0.0) ** 2, axis=(-2, -1))
 
 
 def case_ranges(indices: np.ndarray, load_cases: tuple[str, ...], breaks: np.ndarray | None = None) -> str:

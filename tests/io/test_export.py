@@ -301,9 +301,7 @@ def test_chrono_macpherson_has_the_templates_members_in_metres(mcpherson):
         assert abs(np.dot(ball - low, axis)) < 1e-12  # where it passes nearest the ball joint
     assert any("hpl_top_mount moved" in w and "onto the identified steer axis" in w for w in warnings)
     # the spindle's centre of mass is the [suspension] wheel centre; the rest placeholders, in SI
-    np.testing.assert_allclose(
-        data["Spindle"]["COM"], np.array(result.suspension.wheel_centre_mm) / 1000.0
-    )
+    np.testing.assert_allclose(data["Spindle"]["COM"], np.array(result.suspension.wheel_centre_mm) / 1000.0)
     assert data["Spring"]["Spring Coefficient"] == pytest.approx(369149.0)  # Chrono's generic, N/m
     assert data["Spring"]["Free Length"] == pytest.approx(np.linalg.norm(top - low))  # installed, no preload
     assert "spindle.mass_kg" in data["_hardpoints_placeholders"]
