@@ -31,6 +31,8 @@ ALLOWED = {
     "demo.py": "the paper's Table 1, keyed by (S1, S2, type) as the paper prints it",
     "testing.py": "the joints of the pseudo-McPherson example (its mechanism)",
     "io/export/_points.py": "DEFAULT_NAMES: the built-in layouts' joints (name, type) and their Adams names",
+    "io/export/chrono.py": "Chrono's own body 'strut' (a MacPherson's strut body), not the joint type",
+    "io/export/vehicle.py": "the vehicle file's [strut] section (the strut body's mass and inertia)",
     "sim/_joints.py": "the simulator's joint types, and the identification type each is measured as",
 }
 
