@@ -933,6 +933,107 @@ def batch_command(
         raise typer.Exit(EXIT_BAD_INPUT)
 
 
+@app.command("plan", epilog=EXIT_CODES_HELP)
+def plan_command(
+    model: Annotated[
+        str, typer.Argument(help="A built-in model (mcpherson, double-wishbone, ...) or a model file.")
+    ],
+    inputs: Annotated[
+        str | None,
+        typer.Option(
+            "--inputs",
+            help="Input ranges: 'fz=1000:7000, rack=-40:40' (start:stop[:count], 7 values by default); the "
+            "candidates are every combination.",
+        ),
+    ] = None,
+    candidates: Annotated[
+        Path | None,
+        typer.Option(
+            "--candidates", help="The allowed load cases instead, as a loads CSV (load_case,fz,rack)."
+        ),
+    ] = None,
+    cases: Annotated[int, typer.Option("--cases", help="Load cases to measure, the reference included.")] = 9,
+    noise_mm: Annotated[float, typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm.")] = 0.02,
+    criterion: Annotated[
+        str,
+        typer.Option(
+            "--criterion",
+            help="worst: the worst joint's 95% error over its target; d-optimal: sum of log det.",
+        ),
+    ] = "worst",
+    target: Annotated[
+        str | None,
+        typer.Option(
+            "--target", help="Target 95% error per ideal joint, mm: 'tie_rod_inner=2' (default 1 each)."
+        ),
+    ] = None,
+    compare: Annotated[
+        Path | None,
+        typer.Option("--compare", help="A loads CSV to compare with (default: the paper's 9 load cases)."),
+    ] = None,
+    output: Annotated[
+        str | None,
+        typer.Option("--output", "-o", help="Write the plan as a loads CSV; '-': standard output."),
+    ] = None,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="No table; warnings still go to stderr.")
+    ] = False,
+) -> None:
+    """Choose the load cases to measure on MODEL within the --inputs ranges (or among --candidates), and
+    print each joint's predicted 95% error for the plan beside the paper's protocol (or --compare).
+
+    The plan is written as a loads CSV that simulate, fit and a test crew can use. See docs/plan.md.
+    """
+    from . import io
+    from .plan import parse_input_ranges, plan_load_cases, plan_table
+
+    try:
+        model_file = Path(model) if Path(model).is_file() else None
+        outputs = io.check_outputs(
+            {"--output": output},
+            {
+                "the model file": model_file,
+                "the candidates file": candidates,
+                "the compared loads file": compare,
+            },
+            stdout=("--output",),
+        )
+        corner = io.read_model(model)
+        targets = _targets(target)
+        plan = plan_load_cases(
+            corner,
+            None if inputs is None else parse_input_ranges(inputs, corner),
+            candidates=None if candidates is None else io.read_loads(candidates),
+            cases=cases,
+            noise_mm=noise_mm,
+            criterion=criterion,
+            targets_mm=targets,
+            compare=None if compare is None else io.read_loads(compare),
+        )
+        if "--output" in outputs:
+            io.write_outputs([(outputs["--output"], io.loads_csv_text(plan.loads))])
+    except HardpointsError as error:
+        _fail(error)
+    if not quiet and not any(o.is_stdout for o in outputs.values()):
+        print(plan_table(plan, "compared" if compare is not None else "paper's 9"))
+        _print_written(outputs)
+    _warn(list(plan.notes))
+
+
+def _targets(text: str | None) -> dict[str, float] | None:
+    """``--target 'tie_rod_inner=2, front_ball=0.1'`` as joint -> mm; bad input names the item."""
+    if text is None:
+        return None
+    out = {}
+    for item in (part for part in text.split(",") if part.strip()):
+        name, _, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise InputError(f"--target {item.strip()!r}: write joint=mm, e.g. 'tie_rod_inner=2'") from None
+    return out
+
+
 @app.command(epilog=EXIT_CODES_HELP)
 def demo(
     folder: Annotated[

@@ -69,6 +69,7 @@ __all__ = [
     "paper_protocol",
     "parse_input_ranges",
     "plan_load_cases",
+    "plan_table",
     "predict_errors",
 ]
 
@@ -264,7 +265,7 @@ def parse_input_ranges(text: str, model: Model) -> dict[str, np.ndarray]:
     return out
 
 
-def candidate_grid(model: Model, ranges: Mapping[str, Sequence[float]]) -> Loads:
+def candidate_grid(model: Model, ranges: Mapping[str, Sequence[float] | np.ndarray]) -> Loads:
     """Every combination of the input values (the first input of the model varying slowest), and
     the reference load case (the model's reference inputs) if the grid does not hold it.
 
@@ -649,7 +650,7 @@ def predict_errors(model: Model, loads: Loads, *, noise_mm: float) -> tuple[Join
 
 def plan_load_cases(
     model: Model,
-    inputs: Mapping[str, Sequence[float]] | None = None,
+    inputs: Mapping[str, Sequence[float] | np.ndarray] | None = None,
     *,
     candidates: Loads | None = None,
     cases: int = 9,
@@ -895,3 +896,34 @@ def _error_95(covariance: np.ndarray) -> float:
     if not np.isfinite(covariance).all():
         return float("inf")
     return float(np.sqrt(CHI2_95[3] * max(np.linalg.eigvalsh(covariance)[-1], 0.0)))
+
+
+# ---------------------------------------------------------------------------------- the table
+def plan_table(plan: Plan, compare_label: str = "paper's 9") -> str:
+    """The plan as text: its load cases, and each joint's predicted 95% error beside the protocol
+    compared (mm; the elastic joints' and struts' figures are the closed form's noise alone)."""
+    names = list(plan.loads.inputs)
+    lines = [
+        f"plan: {len(plan.loads.load_cases)} load cases (criterion {plan.criterion!r}, "
+        f"noise {plan.noise_mm:g} mm)"
+    ]
+    lines.append("  " + "  ".join(f"{n:>9}" for n in ["load case", *names]))
+    for k, case in enumerate(plan.loads.load_cases):
+        lines.append("  " + "  ".join([f"{case:>9}", *(f"{plan.loads.inputs[n][k]:>9g}" for n in names)]))
+    header = f"{'joint':<16} {'type':<24} {'plan 95% (mm)':>13} {compare_label + ' 95% (mm)':>20}   note"
+    lines += ["", header, "-" * len(header)]
+    for mine, theirs in zip(plan.predicted, plan.compared):
+        note = (
+            ""
+            if mine.in_criterion
+            else "closed form, noise only (model error not in it); not in the criterion"
+        )
+        lines.append(
+            f"{mine.name:<16} {mine.type:<24} {mine.error_95_mm:>13.3g} {theirs.error_95_mm:>20.3g}   {note}"
+        )
+    lines.append(
+        f"criterion: plan {plan.value:.4g}, {compare_label} {plan.compare_value:.4g} "
+        f"({len(plan.candidates.load_cases)} candidates, {plan.evaluations} sets evaluated, "
+        f"{plan.exchanges} exchanges)"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,120 @@
+"""Does the plan hold on a corner that is not the model it was made with? `docs/plan.md` quotes it.
+
+    python examples/plan_check.py [--draws 200] [--seed 7]
+
+1. ``hardpoints.plan.plan_load_cases`` plans 9 load cases of the built-in ``mcpherson`` within
+   fz = 1000..7000 N, rack = -40..40 mm (a 7 x 9 grid) at 0.02 mm, criterion "worst".
+2. The corner measured is ``hardpoints.fit.perturbed_model`` of it (every free hardpoint 3-8 mm
+   off, every free stiffness 0.6-1.5x): the plan is only locally optimal.
+3. The plan and the paper's 9 load cases are simulated on that corner and measured again and again
+   with fresh 0.02 mm noise; each copy is identified by the maximum likelihood (the ideal joints).
+
+Printed per ideal joint: the plan's predicted sigma (``sqrt trace C``, on the nominal model) and
+the bound on the perturbed corner, the RMSE over the draws and RMSE / predicted sigma; then the
+tie-rod inner joint's 95% error (the largest semi-axis of the 95% ellipsoid: predicted, and from
+the covariance of the draws' errors) for the plan and for the paper's protocol.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import hardpoints as hp
+from hardpoints import io, sim
+from hardpoints._stats import CHI2_95
+from hardpoints.fit import perturbed_model
+from hardpoints.mechanism import Mechanism
+from hardpoints.plan import paper_protocol, parse_input_ranges, plan_load_cases, predict_errors
+
+NOISE_MM = 0.02
+PAPER = "paper's 9"
+RANGES = "fz=1000:7000, rack=-40:40"
+
+
+def measured_at(corner, loads):
+    """The noise-free measurement of ``corner`` in the load cases ``loads`` (reference first) and
+    its truth: the candidate grid simulated, the load cases picked out."""
+    ranges = parse_input_ranges(RANGES, corner)
+    simulation = sim.simulate(corner, fz=ranges["fz"], rack=ranges["rack"])
+    grid = np.column_stack([simulation.inputs["fz"], simulation.inputs["rack"]])
+    wanted = np.column_stack([loads.inputs["fz"], loads.inputs["rack"]])
+    rows = [int(np.flatnonzero(np.all(np.isclose(grid, w, atol=1e-6), axis=1))[0]) for w in wanted]
+    m = simulation.measurement
+    labels = tuple(m.load_cases[r] for r in rows)
+    measurement = hp.Measurement(
+        points=m.points[rows], load_cases=labels, parts=m.parts, marks=m.marks, reference=labels[0]
+    )
+    return measurement, simulation.truth, simulation.mechanism
+
+
+def draws(measurement, truth, mechanism, names, n, seed):
+    """(n, J, 3) mm: the maximum likelihood's errors over ``n`` noise draws."""
+    ideal = Mechanism(name=mechanism.name, joints=tuple(j for j in mechanism.joints if j.name in names))
+    rng = np.random.default_rng(seed)
+    errors = np.zeros((n, len(names), 3))
+    for d in range(n):
+        noisy = hp.Measurement(
+            points=measurement.points + rng.normal(scale=NOISE_MM, size=measurement.points.shape),
+            load_cases=measurement.load_cases,
+            parts=measurement.parts,
+            marks=measurement.marks,
+            reference=measurement.reference,
+        )
+        result = hp.identify(noisy, ideal, noise_mm=NOISE_MM, estimator="maximum_likelihood")
+        for j, name in enumerate(names):
+            errors[d, j] = result.joint(name).location - truth.joint(name).location
+    return errors
+
+
+def error_95(covariance):
+    return float(np.sqrt(CHI2_95[3] * np.linalg.eigvalsh(covariance)[-1]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--draws", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=7, help="seed of the perturbed corner")
+    args = parser.parse_args()
+    nominal = io.read_model("mcpherson")
+    start = time.perf_counter()
+    plan = plan_load_cases(nominal, parse_input_ranges(RANGES, nominal), cases=9, noise_mm=NOISE_MM)
+    planning = time.perf_counter() - start
+    print(f"plan ({planning:.1f} s, {plan.evaluations} sets evaluated, {plan.exchanges} exchanges): "
+          + ", ".join(plan.loads.load_cases))  # fmt: skip
+    corner = perturbed_model(nominal, seed=args.seed)
+    names = [p.name for p in plan.predicted if p.in_criterion]
+    on_corner = {p.name: p for p in predict_errors(corner, plan.loads, noise_mm=NOISE_MM)}
+    paper = paper_protocol(nominal)
+    paper_corner = {p.name: p for p in predict_errors(corner, paper, noise_mm=NOISE_MM)}
+    start = time.perf_counter()
+    errors = draws(*measured_at(corner, plan.loads), names, args.draws, 1)
+    paper_errors = draws(*measured_at(corner, paper), names, args.draws, 2)
+    elapsed = time.perf_counter() - start
+    print(f"\n{args.draws} draws at {NOISE_MM} mm on the corner perturbed with seed {args.seed} "
+          f"({elapsed:.0f} s): the plan's load cases, maximum likelihood")  # fmt: skip
+    print(f"{'joint':<15} {'predicted sigma':>15} {'on the corner':>13} {'RMSE':>9} {'RMSE/predicted':>14}")
+    for j, name in enumerate(names):
+        predicted = plan.joint(name).sigma_mm
+        rmse = float(np.sqrt(np.mean(np.sum(errors[:, j] ** 2, axis=1))))
+        corner_sigma = on_corner[name].sigma_mm
+        print(f"{name:<15} {predicted:>15.4g} {corner_sigma:>13.4g} {rmse:>9.4g} {rmse / predicted:>14.3f}")
+    j = names.index("tie_rod_inner")
+    print("\ntie_rod_inner, 95% error (mm): predicted (nominal model), on the corner, from the draws")
+    rows = [
+        ("plan", plan.joint("tie_rod_inner"), on_corner["tie_rod_inner"], errors[:, j]),
+        (PAPER, plan.compared_joint("tie_rod_inner"), paper_corner["tie_rod_inner"], paper_errors[:, j]),
+    ]
+    drawn = {}
+    for label, predicted, corner_prediction, e in rows:
+        drawn[label] = error_95(np.cov(e.T, bias=True) + np.outer(e.mean(0), e.mean(0)))
+        figures = (predicted.error_95_mm, corner_prediction.error_95_mm, drawn[label])
+        print(f"  {label:<10} " + " ".join(f"{x:8.3g}" for x in figures))
+    print(f"  paper / plan: predicted {rows[1][1].error_95_mm / rows[0][1].error_95_mm:.2f}x, "
+          f"from the draws {drawn[PAPER] / drawn['plan']:.2f}x")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,134 @@
+"""hardpoints.plan: the summed information is the likelihood's bound, the exchange finds the best
+set, the plan command writes a loads file and refuses bad input in one line."""
+
+from __future__ import annotations
+
+import itertools
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hardpoints import io
+from hardpoints._stats import CHI2_95
+from hardpoints.errors import InputError
+from hardpoints.fit import Loads
+from hardpoints.joints import Params
+from hardpoints.kinematics import fit_poses, relative_motion
+from hardpoints.likelihood import cramer_rao_bound
+from hardpoints.plan import _ideal_informations, _rows, _scene, candidate_grid, plan_load_cases
+
+NOISE_MM = 0.02
+
+
+@pytest.fixture(scope="module")
+def model():
+    return io.read_model("mcpherson")
+
+
+@pytest.fixture(scope="module")
+def small(model):
+    """The mcpherson corner solved on a 3 x 3 grid, with its ideal joints' information."""
+    pool = candidate_grid(model, {"fz": [1000.0, 4000.0, 7000.0], "rack": [-40.0, 0.0, 40.0]})
+    scene = _scene(model, _rows(model, pool), pool.load_cases)
+    return pool, scene, _ideal_informations(scene, NOISE_MM)
+
+
+def _bound(scene, joint, members):
+    """The public Cramer-Rao bound of the joint's location for the load cases ``members``."""
+    pick = [scene.parts.index(p) for p in joint.parts]
+    points = scene.points[members][:, pick]
+    ref = int(np.flatnonzero(members == scene.reference)[0])
+    fit = fit_poses(points[ref][None], points)
+    R, t = fit.R_world_part, fit.t_world_part
+    R_1_2, t_1_2 = relative_motion(R[:, 0], t[:, 0], R[:, 1], t[:, 1])
+    axis = None if joint.axis is None else np.asarray(joint.axis)[None]
+    params = Params(np.asarray(joint.location)[None], axis=axis)
+    bound = cramer_rao_bound(joint.type, points[ref], R[:, 0], t[:, 0], R_1_2, t_1_2, params,
+                             sigma_mm=NOISE_MM, reference=ref)  # fmt: skip
+    return bound.covariance.block("location")
+
+
+def test_summed_case_information_is_the_likelihoods_bound_of_the_set(small):
+    """Per-candidate Schur-reduced information, summed, gives the covariance that
+    cramer_rao_bound computes from the whole set at once (to the rounding of an ill-conditioned
+    inverse: the inner tie-rod joint's information spans 9 decades)."""
+    _, scene, informations = small
+    members = np.array([scene.reference, 0, 2, 6, 8])
+    for joint, info in informations.values():
+        expected = _bound(scene, joint, members)
+        np.testing.assert_allclose(
+            info.covariance(members), expected, rtol=1e-6, atol=1e-9 * np.abs(expected).max()
+        )
+
+
+def test_exchange_finds_the_best_set_that_an_exhaustive_search_finds(model, small):
+    """On 9 candidates, 4 load cases (the reference and 3 of 8: 56 sets), the plan's worst 95%
+    error is the smallest over every set, each set's errors from cramer_rao_bound."""
+    pool, scene, informations = small
+    plan = plan_load_cases(model, candidates=pool, cases=4, noise_mm=NOISE_MM, probe=False)
+    others = [k for k in range(len(pool.load_cases)) if k != scene.reference]
+    best = np.inf
+    for chosen in itertools.combinations(others, 3):
+        members = np.array([scene.reference, *chosen])
+        worst = max(np.sqrt(CHI2_95[3] * np.linalg.eigvalsh(_bound(scene, j, members))[-1])
+                    for j, _ in informations.values())  # fmt: skip
+        best = min(best, worst)
+    assert plan.value == pytest.approx(best, rel=1e-6)
+    assert plan.loads.load_cases[0] == pool.load_cases[scene.reference]
+
+
+def test_a_target_weights_the_joint_it_names(model, small):
+    """With the tie-rod inner joint's target 1e6 mm it drops out of the worst case: the plan's
+    criterion is then the worst ball joint's 95% error, which no plan can push below the best
+    set's for those joints alone."""
+    pool, _, _ = small
+    plan = plan_load_cases(model, candidates=pool, cases=4, noise_mm=NOISE_MM, probe=False,
+                           targets_mm={"tie_rod_inner": 1e6})  # fmt: skip
+    balls = [p for p in plan.predicted if p.type == "spherical"]
+    assert plan.value == pytest.approx(max(p.error_95_mm for p in balls), rel=1e-9)
+
+
+def test_candidates_without_the_reference_load_case_are_refused(model):
+    loads = Loads(("a", "b", "c"), {"fz": [1000.0, 2000.0, 3000.0], "rack": [0.0, 0.0, 0.0]}, source="c.csv")
+    with pytest.raises(InputError, match="c.csv: no load case at the model's reference inputs"):
+        plan_load_cases(model, candidates=loads, cases=3)
+
+
+def _cli(*args, cwd):
+    return subprocess.run(
+        [sys.executable, "-m", "hardpoints", *args], cwd=cwd, capture_output=True, text=True
+    )
+
+
+def test_plan_command_writes_a_loads_file_that_reads_back(tmp_path):
+    run = _cli("plan", "mcpherson", "--inputs", "fz=1000:7000:3, rack=-40:40:3", "--cases", "5",
+               "--output", "loads.csv", cwd=tmp_path)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    loads = io.read_loads(tmp_path / "loads.csv")
+    assert len(loads.load_cases) == 5
+    assert (loads.inputs["fz"][0], loads.inputs["rack"][0]) == (4000.0, 0.0)
+    assert "tie_rod_inner" in run.stdout and "paper's 9" in run.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--inputs", "fz=1000:7000, rok=1"], "has no input 'rok'"),
+        (["--inputs", "fz=1000:7000", "--cases", "2"], "at least 3"),
+        (["--inputs", "fz=1000:x"], "not start:stop"),
+    ],
+)
+def test_plan_command_refuses_bad_input_in_one_line(tmp_path, args, message):
+    run = _cli("plan", "mcpherson", *args, cwd=tmp_path)
+    assert run.returncode == 1
+    assert run.stderr.count("\n") == 1 and message in run.stderr
+
+
+def test_plan_command_refuses_to_write_over_its_input(tmp_path):
+    (tmp_path / "loads.csv").write_text("load_case,fz,rack\nref,4000,0\n")
+    run = _cli("plan", "mcpherson", "--inputs", "fz=1000:7000:3", "--compare", "loads.csv", "--output",
+               "loads.csv", cwd=tmp_path)  # fmt: skip
+    assert run.returncode == 1 and "never writes over its inputs" in run.stderr
+    assert (tmp_path / "loads.csv").read_text() == "load_case,fz,rack\nref,4000,0\n"
