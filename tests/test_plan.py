@@ -4,6 +4,7 @@ set, the plan command writes a loads file and refuses bad input in one line."""
 from __future__ import annotations
 
 import itertools
+import re
 import subprocess
 import sys
 
@@ -132,3 +133,25 @@ def test_plan_command_refuses_to_write_over_its_input(tmp_path):
                "loads.csv", cwd=tmp_path)  # fmt: skip
     assert run.returncode == 1 and "never writes over its inputs" in run.stderr
     assert (tmp_path / "loads.csv").read_text() == "load_case,fz,rack\nref,4000,0\n"
+
+
+def test_docs_quote_what_plan_check_prints():
+    # docs/plan.md's block is printed by examples/plan_check.py (200 fixed-seed draws, the maximum
+    # likelihood). Each estimate stops within 0.01 of its sigma (likelihood.CONVERGENCE): a figure
+    # over the draws is compared within 1e-3 relative; the words exactly. Timing lines are left out.
+    from pathlib import Path
+
+    from figures import figures_agree
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "plan.md").read_text(encoding="utf-8")
+    block = text.split("plan_check.py` prints", 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
+    shown = [line for line in block.splitlines() if line.strip()]
+    out = subprocess.run(
+        [sys.executable, str(root / "examples" / "plan_check.py")], capture_output=True, text=True, check=True
+    ).stdout
+    timing = re.compile(r"\(\d+(\.\d+)? s[,)]")  # "(2.8 s, ...", "(22 s)": one run's clock
+    printed = [line for line in out.splitlines() if line.strip() and not timing.search(line)]
+    for line in shown:
+        same = [p for p in printed if figures_agree(line, p, rtol=1e-3)]
+        assert same, f"docs/plan.md shows {line!r}; examples/plan_check.py printed:\n{out}"
