@@ -161,7 +161,7 @@ def test_noise_free_steer_axis_matches_the_true_motion(model) -> None:
     h = 0.01
     simulation = sim.simulate(model, fz=[4000.0], rack=[-h, 0.0, h])
     corner = _standalone(simulation.truth, simulation.measurement, model.suspension)
-    assert "differ only in rack travel" in corner.steer_axis_source
+    assert "grouped by the motion" in corner.steer_axis_source
     point, u = _true_axis_by_hand(simulation, 0, 2, 2 * h)
     expected = _trig(point, u)
     for key, value in expected.items():
@@ -194,29 +194,68 @@ def test_noise_free_identification_per_load_case_and_curves(model) -> None:
         assert curve is not None and curve.degree == 1
         assert curve.slope == pytest.approx(slope, abs=1e-6)
     steer = [labels.index(f"fz4000_rack{r}") for r in (-40, 0, 40)]
-    ratio = np.polyfit([-40.0, 0.0, 40.0], -(toe[steer] - toe[4]), 1)[0]
+    # the rack travel is measured by the inner tie-rod joint, signed to +Y: +-40 mm as simulated
+    rack = result.joint("tie_rod_inner").extra["travel_mm"] * np.sign(result.joint("tie_rod_inner").axis[1])
+    np.testing.assert_allclose(np.abs(rack[steer]), [40.0, 0.0, 40.0], atol=1e-6)
+    ratio = np.polyfit(rack[steer], -(toe[steer] - toe[4]), 1)[0]
     steer_ratio = s.curves["steer_ratio_deg_per_mm"]
     assert steer_ratio is not None and steer_ratio.slope == pytest.approx(ratio, abs=1e-9)
-    # the steer axis of those cases: central differences over +-40 mm, computed here
-    point, u = _true_axis_by_hand(simulation, steer[0], steer[2], 80.0)
-    for key, value in _trig(point, u).items():
-        assert s.reference[key] == pytest.approx(value, abs=1e-6), key
+    assert steer_ratio.load_cases == tuple(labels[k] for k in steer)  # grouped by the wheel travel
+
+
+def _instant_axis(model) -> dict[str, float]:
+    """The true instant steer axis at the reference (4 kN, rack 0): the simulator solved at rack
+    +-0.01 mm, the spindle's twist by central differences, the figures by trigonometry here."""
+    truth = sim.simulate(model, fz=[4000.0], rack=[-0.01, 0.0, 0.01])
+    return _trig(*_true_axis_by_hand(truth, 0, 2, 0.02))
+
+
+def _plainly_labelled(simulation) -> hp.Measurement:
+    return _relabelled(simulation.measurement, [str(k + 1) for k in range(len(simulation.load_cases))])
+
+
+def test_default_steer_axis_on_unlabelled_data_is_the_instant_axis(model) -> None:
+    """The paper's 9 load cases labelled 1..9, noise-free: the load cases are grouped by the motion
+    (the steering ones are those of the reference's wheel travel), and the axis is within twice what
+    the +-40 mm steps cost (reference_truncation) of the true instant axis at the reference; kingpin
+    inclination within 0.1 deg and scrub within 1 mm of it (caster and trail: 0.12 deg and 1.1 mm,
+    the derivative's truncation over +-40 mm of rack, which smaller steps remove: the aim of issue
+    22 holds for them at +-20 mm)."""
+    truth = _instant_axis(model)
+    for rack in (40.0, 20.0):
+        simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-rack, 0.0, rack])
+        corner = hp.identify(
+            _plainly_labelled(simulation), simulation.mechanism, uncertainty="none"
+        ).suspension
+        assert (
+            corner is not None
+            and "in the 3 load cases of the reference's wheel travel" in corner.steer_axis_source
+        )
+        assert "4, 5, 6" in corner.steer_axis_source  # the 4 kN ones
+        error = {k: corner.reference[k] - truth[k] for k in truth}
+        for key in truth:  # an estimate of the truncation's size, not a bound: within twice it
+            assert abs(error[key]) <= 2.0 * corner.reference_truncation[key], key
+        assert abs(error["kingpin_inclination_deg"]) < 0.1 and abs(error["scrub_radius_mm"]) < 1.0
+        if rack == 20.0:
+            assert abs(error["caster_deg"]) < 0.1 and abs(error["mechanical_trail_mm"]) < 1.0
+        assert corner.roll_centre is not None and corner.curves["bump_steer_deg_per_m"] is not None
 
 
 def test_noise_is_within_the_propagated_sigma(model) -> None:
-    """0.02 mm of noise, 4 seeds: every reference figure within 4 sigma of the noise-free truth
-    computed here, and the errors' rms in sigmas plausible."""
-    truth_sim = sim.simulate(model, fz=[4000.0], rack=[-40.0, 0.0, 40.0])
-    truth = _trig(*_true_axis_by_hand(truth_sim, 0, 2, 80.0))
+    """0.02 mm of noise, the paper's 9 load cases labelled 1..9, 4 seeds: every reference figure
+    within 3 of its stated sigma (the noise's and the truncation's) of the true instant axis."""
+    truth = _instant_axis(model)
     z = []
     for seed in range(4):
-        simulation = sim.simulate(model, fz=[4000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=seed)
-        corner = hp.identify(simulation.measurement, simulation.mechanism, uncertainty="none").suspension
+        simulation = sim.simulate(
+            model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=seed
+        )
+        corner = hp.identify(
+            _plainly_labelled(simulation), simulation.mechanism, uncertainty="none"
+        ).suspension
         assert corner is not None
         z += [(corner.reference[k] - truth[k]) / corner.reference_sigma[k] for k in truth]
-    z = np.array(z)
-    assert np.abs(z).max() < 4.0
-    assert 0.3 < np.sqrt(np.mean(z**2)) < 2.0
+    assert np.abs(z).max() < 3.0
 
 
 # ------------------------------------------------------------------------- named joints
@@ -322,7 +361,7 @@ def test_roll_centre_from_the_front_view_instant_centre_of_the_true_motion(model
     y = 0 (one corner, symmetry); to 1e-3 mm. No load case steers: no default steer axis."""
     simulation = sim.simulate(model, fz=[3990.0, 4000.0, 4010.0])  # labels fz3990, ...: no rack
     corner = _standalone(simulation.truth, simulation.measurement, model.suspension)
-    assert corner.steer_axis_source.startswith("none: no load case differs in rack travel")
+    assert corner.steer_axis_source.startswith("none: no load case steers")
     assert all(math.isnan(v) for v in corner.reference.values())
     R, t = _true_relative(simulation, "spindle")
     z = (R @ np.asarray(WHEEL) + t)[:, 2]  # the wheel centre's height: the motion's parameter
@@ -421,8 +460,13 @@ def _figures(result, measurement, spec) -> np.ndarray:
 
 
 def _sigmas(corner: SuspensionCharacteristics) -> np.ndarray:
+    """The noise's part of the sigmas (the truncation's taken out of the quadrature)."""
     height = np.nan if corner.roll_centre is None else corner.roll_centre.sigma_mm
-    return np.array([corner.reference_sigma[k] for k in REFERENCE_KEYS] + [height])
+    noise = [
+        math.sqrt(corner.reference_sigma[k] ** 2 - corner.reference_truncation[k] ** 2)
+        for k in REFERENCE_KEYS
+    ]
+    return np.array(noise + [height])
 
 
 @pytest.mark.parametrize("case", ["rack travel", "no labels", "frame entry"])
@@ -448,8 +492,9 @@ def test_the_analytic_sigma_equals_central_differences_over_every_mark_coordinat
         noise_mm=noise,
     )
     corner = _standalone(result, measurement, spec)
-    if case == "no labels":
-        assert "over all 9 load cases" in corner.steer_axis_source and corner.roll_centre is None
+    if case == "no labels":  # grouped by the motion as with the labels
+        assert "(within 5.78 mm: posed, posee, posef)" in corner.steer_axis_source
+        assert corner.roll_centre is not None
     columns = [measurement.part_index(p) for p in ("chassis", spec.upright)]
     h = 1e-4
     gradient = []

@@ -29,7 +29,6 @@ docs/suspension.md.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -57,7 +56,7 @@ __all__ = [
     "characteristics",
     "corner_poses",
     "default_chassis",
-    "parse_load_case_label",
+    "motion_group",
     "roll_centre",
     "wheel_angles",
     "REFERENCE_KEYS",
@@ -87,7 +86,11 @@ MAX_DEGREE = 3
 #: The complex step of the derivatives of the figures: far below any rounding of the real part.
 _STEP = 1e-30
 
-_TOKEN = re.compile(r"([A-Za-z][A-Za-z_]*?)([-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)")
+#: Load cases split into groups of wheel travel (of steer) at gaps wider than this fraction of how far
+#: the wheel travels or turns (how far the steer measure ranges) over all of them (:class:`_Groups`).
+GROUP_GAP = 0.1
+#: ... and wider than this many mark-noise sigmas (mm).
+GROUP_GAP_NOISE = 20.0
 
 
 class NamesParts(Protocol):
@@ -113,19 +116,32 @@ def default_chassis(spec: SuspensionSpec, joints: Iterable[NamesParts]) -> str:
     return max(counts, key=lambda p: counts[p])  # dicts keep the order of first appearance
 
 
-def parse_load_case_label(label: str) -> dict[str, float] | None:
-    """The inputs of a load-case label such as ``fz4000_rack-40``: ``{"fz": 4000.0, "rack": -40.0}``.
+def motion_group(values: np.ndarray, reference: int, gap: float) -> np.ndarray:
+    """The load cases in the reference's group of a travel measured per load case.
 
-    Tokens joined by ``_``, each an input name followed by a number; None if the label is not of
-    that form (or names an input twice).
+    The finite values, sorted, are split at every gap wider than ``gap``: the groups of a
+    measurement made at a few settings of an input (the paper's three loads, three rack
+    positions), however the load cases are labelled.
+
+    Parameters
+    ----------
+    values : ndarray, shape (L,)
+        The travel per load case (mm or deg); NaN where not measured.
+    reference : int
+        The reference load case (its value finite).
+    gap : float
+        The narrowest gap that separates two groups, in the unit of ``values``.
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+        The reference's group, in load-case order (every finite case when no gap separates them).
     """
-    out: dict[str, float] = {}
-    for token in label.split("_"):
-        match = _TOKEN.fullmatch(token)
-        if match is None or match.group(1) in out:
-            return None
-        out[match.group(1)] = float(match.group(2))
-    return out or None
+    values = np.asarray(values, dtype=float)
+    finite = np.flatnonzero(np.isfinite(values))
+    order = finite[np.argsort(values[finite], kind="stable")]
+    label = np.concatenate([[0], np.cumsum(np.diff(values[order]) > gap)])
+    return np.sort(order[label == label[np.flatnonzero(order == reference)[0]]])
 
 
 # ================================================================================ results
@@ -204,7 +220,12 @@ class SuspensionCharacteristics:
     reference : dict of str to float
         :data:`REFERENCE_KEYS`, degrees and mm.
     reference_sigma : dict of str to float
-        Their first-order 1-sigma (NaN where not computable).
+        Their 1-sigma (NaN where not computable): first order from the mark noise, and, for an
+        instant screw axis, in quadrature with ``reference_truncation``.
+    reference_truncation : dict of str to float
+        What the finite steer steps cost each figure (an instant screw axis: the derivative's
+        figure less the secant screw's between the extreme steering cases; 0 for an axis through
+        two joints; NaN where unknown, as in files written before it).
     sigma_source : str
         What the sigma was propagated from.
     camber_deg, toe_deg, steer_angle_deg : ndarray, shape (L,), deg
@@ -215,7 +236,7 @@ class SuspensionCharacteristics:
     curves : dict of str to Curve or None
         :data:`CURVE_KEYS`; None where the load cases do not give the curve.
     roll_centre : RollCentre or None
-        None without load cases of equal steer input (their labels must give the inputs).
+        None without load cases at the reference's rack travel (or steer angle) that move in bump.
     """
 
     side: str
@@ -231,6 +252,7 @@ class SuspensionCharacteristics:
     steer_axis_direction: np.ndarray
     reference: dict[str, float]
     reference_sigma: dict[str, float]
+    reference_truncation: dict[str, float]
     sigma_source: str
     camber_deg: np.ndarray
     toe_deg: np.ndarray
@@ -548,46 +570,38 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
     camber, toe, heading = wheel_angles(motion.R, spec)
     wheel = np.einsum("lij,j->li", motion.R, spec.wheel_centre) + motion.t
     steer = heading - heading[ref]
-    parsed_labels = [parse_load_case_label(label) for label in labels]
-    inputs = [i for i in parsed_labels if i is not None]
-    parsed = len(inputs) == len(parsed_labels) and len({tuple(sorted(i)) for i in inputs}) == 1
-    grouped = parsed and spec.steer_input in inputs[0]
-    steering = bump = racks = None
-    if grouped:
-        others = [tuple(sorted((k, v) for k, v in i.items() if k != spec.steer_input)) for i in inputs]
-        racks = np.array([i[spec.steer_input] for i in inputs])
-        steering = np.flatnonzero([o == others[ref] for o in others])
-        bump = np.flatnonzero(racks == racks[ref])
-    elif parsed:  # the labels give the inputs, and none steers: every load case is at the same steer
-        bump = np.arange(len(labels))
+    groups = _Groups.of(result, motion, spec, wheel[:, 2] - wheel[ref, 2], steer, to_vehicle)
+    steering, bump = groups.steering, groups.bump
     # ------------------------------------------------------------- the steer axis
     if spec.steer_axis is not None:
         point, direction, sigma, source, sigma_source = _joint_axis(result, spec, to_vehicle)
-    elif parsed and not grouped:  # no load case steers: no instant steer axis
+        truncation = dict.fromkeys(REFERENCE_KEYS, 0.0)
+    elif steering is None:  # no load case steers: no instant steer axis
         point, direction = np.full(3, np.nan), np.full(3, np.nan)
         sigma = {key: float("nan") for key in REFERENCE_KEYS}
+        truncation = dict(sigma)
         source = (
-            f"none: no load case differs in {spec.steer_input} travel (name the steer axis's joints, "
-            "steer_axis = [...], or measure load cases that steer)"
+            f"none: no load case steers ({groups.steer_what} spans {groups.steer_span:.3g} about the "
+            "reference); name the steer axis's joints, steer_axis = [...], or measure load cases that steer"
         )
         sigma_source = "not computed: no steer axis"
     else:
-        point, direction, sigma, source, sigma_source = _screw_axis(
-            motion, steering, racks, labels, spec, result.noise_mm
+        point, direction, sigma, truncation, source, sigma_source = _screw_axis(
+            motion, steering, groups, labels, spec, result.noise_mm
         )
     figures = axis_figures(point, direction, spec)
     rolling = _roll_centre(motion, bump, spec, result.noise_mm)
     # point of the axis closest to the wheel centre, for the reader
     closest = point + direction * ((spec.wheel_centre - point) @ direction)
     curves: dict[str, Curve | None] = dict.fromkeys(CURVE_KEYS)
-    travel = wheel[:, 2] - wheel[ref, 2]
+    travel = groups.wheel_travel
     if bump is not None and len(bump) >= 2:
         sub = tuple(labels[k] for k in bump)
         curves["bump_steer_deg_per_m"] = fit_curve(travel[bump], toe[bump] - toe[ref], sub, 1000.0)
         curves["camber_gain_deg_per_m"] = fit_curve(travel[bump], camber[bump] - camber[ref], sub, 1000.0)
-    if steering is not None and racks is not None and len(steering) >= 2:
+    if steering is not None and groups.rack is not None and len(steering) >= 2:
         curves["steer_ratio_deg_per_mm"] = fit_curve(
-            racks[steering] - racks[ref], steer[steering], tuple(labels[k] for k in steering), 1.0
+            groups.rack[steering], steer[steering], tuple(labels[k] for k in steering), 1.0
         )
     return SuspensionCharacteristics(
         side=spec.side,
@@ -603,6 +617,7 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         steer_axis_direction=direction,
         reference={k: float(v) for k, v in figures.items()},
         reference_sigma=sigma,
+        reference_truncation=truncation,
         sigma_source=sigma_source,
         camber_deg=camber,
         toe_deg=toe,
@@ -731,45 +746,179 @@ def _roll_centre(
     )
 
 
+@dataclass(frozen=True, eq=False)
+class _Groups:
+    """The load cases grouped by the motion itself, not by their labels.
+
+    ``wheel_travel`` (L,) mm: the wheel centre's height seen from the chassis, less the
+    reference's. ``rack`` (L,) mm or None: the travel along the rack of a sphere-on-line joint of
+    the chassis (the inner tie-rod joint, ``extra["travel_mm"]``), positive to +Y of the vehicle
+    frame, relative to the reference; ``rack_joint`` its name. ``steer_measure`` (L,): the rack
+    travel, else the steer angle (deg); ``steer_what`` says which, ``steer_span`` its range over
+    the steering cases. ``steering``: the reference's group of wheel travel (:func:`motion_group`),
+    None when it does not steer; ``bump``: the reference's group of the steer measure, None when
+    the wheel does not travel in it.
+    """
+
+    wheel_travel: np.ndarray
+    rack: np.ndarray | None
+    rack_joint: str | None
+    steer_measure: np.ndarray
+    steer_what: str
+    steer_span: float
+    steering: np.ndarray | None
+    bump: np.ndarray | None
+    floor_mm: float
+
+    @classmethod
+    def of(
+        cls,
+        result: Result,
+        motion: _Motion,
+        spec: SuspensionSpec,
+        wheel_travel: np.ndarray,
+        steer_deg: np.ndarray,
+        to_vehicle: tuple[np.ndarray, np.ndarray],
+    ) -> _Groups:
+        ref = motion.poses.reference
+        floor = GROUP_GAP_NOISE * result.noise_mm if np.isfinite(result.noise_mm) else 0.0
+        wheel_travel = np.where(motion.fitted, wheel_travel, np.nan)
+        heading = np.where(motion.fitted, np.radians(steer_deg), np.nan)
+        lever = float(np.linalg.norm(spec.wheel_centre - spec.ground_point))
+        rack_joint, rack = _rack_travel(result, motion.poses.parts[0], spec, to_vehicle)
+        if rack is not None:
+            measure, what, floor_steer = (
+                rack,
+                f"the travel of joint {rack_joint!r} along the rack (mm)",
+                floor,
+            )
+        else:
+            measure, what = np.degrees(heading), "the steer angle (deg)"
+            floor_steer = float(np.degrees(floor / lever))
+        bumps, turns = _span(wheel_travel), lever * _span(heading)  # mm: how far each moves the wheel
+        steering = motion_group(wheel_travel, ref, max(GROUP_GAP * max(bumps, turns), floor))
+        bump = motion_group(
+            measure, ref, max(GROUP_GAP * _span(measure) * max(1.0, bumps / turns), floor_steer)
+        )
+        span = _span(measure[steering])
+        # a group steers when its turn moves the wheel further than its wheel travel, and more than the noise
+        steers = (
+            lever * _span(heading[steering]) > max(_span(wheel_travel[steering]), floor)
+            and span > floor_steer
+        )
+        travels = _span(wheel_travel[bump]) > max(lever * _span(heading[bump]), floor)
+        return cls(
+            wheel_travel,
+            rack,
+            rack_joint,
+            measure,
+            what,
+            span,
+            steering if steers and len(steering) >= 2 else None,
+            bump if travels and len(bump) >= 2 else None,
+            floor,
+        )
+
+
+def _span(values: np.ndarray) -> float:
+    """The range of the finite ``values`` (0 without any)."""
+    finite = values[np.isfinite(values)]
+    return float(np.ptp(finite)) if len(finite) else 0.0
+
+
+def _rack_travel(
+    result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
+) -> tuple[str | None, np.ndarray | None]:
+    """The first sphere-on-line joint of the chassis and a part other than the upright whose travel
+    the identification measured (``extra["travel_mm"]``), and that travel signed positive to +Y of
+    the vehicle frame; ``(None, None)`` without one."""
+    for joint in result.joints:
+        travel = joint.extra.get("travel_mm") if joint.extra else None
+        if (
+            joint.type != "spherical_translational"
+            or chassis not in joint.parts
+            or spec.upright in joint.parts
+            or travel is None
+            or joint.axis is None
+        ):
+            continue
+        travel = np.asarray(travel, dtype=float)
+        if travel.shape != (len(result.load_cases),):
+            continue
+        sign = 1.0 if (to_vehicle[0] @ np.asarray(joint.axis, dtype=float))[1] >= 0 else -1.0
+        return joint.name, sign * (travel - travel[result.load_cases.index(result.reference_load_case)])
+    return None, None
+
+
 def _screw_axis(
     motion: _Motion,
-    steering: np.ndarray | None,
-    racks: np.ndarray | None,
+    steering: np.ndarray,
+    groups: _Groups,
     labels: Sequence[str],
     spec: SuspensionSpec,
     noise_mm: float,
 ):
     """The instant screw axis of the upright relative to the chassis at the reference, from the
-    steering load cases (else all), and its characteristics' 1-sigma through every mark the poses
-    of those cases used (mark noise ``noise_mm``)."""
-    if steering is not None and racks is not None and len(steering) >= 2:
-        cases = steering[motion.fitted[steering]]
-        source = (
-            f"instant screw axis of the upright relative to the chassis in the {len(cases)} load cases that "
-            f"differ only in {spec.steer_input} travel ({', '.join(labels[k] for k in cases)})"
-        )
-        parameter: str | np.ndarray = racks[cases]
-    else:
-        cases = np.flatnonzero(motion.fitted)
-        source = (
-            f"instant screw axis of the upright relative to the chassis over all {len(cases)} load cases "
-            f"(their labels do not give the {spec.steer_input} travel: the load cases cannot be grouped)"
-        )
-        parameter = "rotation"
+    steering load cases (the reference's group of wheel travel), its characteristics' 1-sigma
+    through every mark the poses of those cases used (mark noise ``noise_mm``) and what the finite
+    steps cost (:func:`_secant_cost`), combined in quadrature."""
+    cases = steering[motion.fitted[steering]]
     if len(cases) < 2:
-        raise MechanismError("[suspension]: fewer than 2 load cases give the upright a pose: no steer axis")
+        raise MechanismError(
+            "[suspension]: fewer than 2 steering load cases give the upright a pose: no steer axis"
+        )
     r = int(np.flatnonzero(cases == motion.poses.reference)[0])
+    parameter: str | np.ndarray = "rotation" if groups.rack is None else groups.rack[cases]
     twist = _Twist.fit(motion, cases, r, parameter, spec)
     ww = twist.w @ twist.w
     point, direction = np.cross(twist.w, twist.v) / ww, twist.w / np.sqrt(ww)
-    values = twist.sigma(lambda w, v: _axis_of_twist(w, v, spec), noise_mm)
-    sigma = dict(zip(REFERENCE_KEYS, values.tolist(), strict=True))
+    noise = twist.sigma(lambda w, v: _axis_of_twist(w, v, spec), noise_mm)
+    cost = _secant_cost(motion, cases, groups.steer_measure[cases], point, direction, spec)
+    total = np.sqrt(noise**2 + cost**2)
+    sigma = dict(zip(REFERENCE_KEYS, total.tolist(), strict=True))
+    truncation = dict(zip(REFERENCE_KEYS, cost.tolist(), strict=True))
+    spread = float(np.ptp(groups.wheel_travel[cases]))
+    source = (
+        f"instant screw axis of the upright relative to the chassis at the reference, the derivative "
+        f"along {groups.steer_what} of a {'line' if len(cases) < 3 else 'quadratic'} fitted to the "
+        f"motion (rotation vector, and the wheel centre's translation) in the {len(cases)} load cases "
+        f"of the reference's wheel travel (within {spread:.3g} mm: {', '.join(labels[k] for k in cases)}), "
+        "grouped by the motion, not by their labels"
+    )
     sigma_source = (
         f"first order from the mark noise ({noise_mm:.3g} mm) of every mark of the upright and the chassis "
-        "that the pose fits of those load cases used"
+        "that the pose fits of those load cases used, and, in quadrature, what the finite steer steps "
+        "cost (reference_truncation: the derivative's figures less those of the secant screw between "
+        "the two extreme steering cases)"
     )
     u = direction if direction[2] >= 0 else -direction
-    return point, u, sigma, source, sigma_source
+    return point, u, sigma, truncation, source, sigma_source
+
+
+def _secant_cost(
+    motion: _Motion,
+    cases: np.ndarray,
+    measure: np.ndarray,
+    point: np.ndarray,
+    direction: np.ndarray,
+    spec: SuspensionSpec,
+) -> np.ndarray:
+    """What the finite steer steps cost the axis (k,): the figures of the derivative estimate less
+    those of the secant screw axis of the motion between the two extreme steering cases.
+
+    Both are estimates of the axis at the reference whose error falls as the square of the steps;
+    their difference measures how far the motion bends over the steps (zero for a screw about a
+    fixed axis), and is counted as the derivative's truncation.
+    """
+    lo, hi = cases[np.argmin(measure)], cases[np.argmax(measure)]
+    R = motion.R[hi] @ motion.R[lo].T  # the motion from the lo pose to the hi pose, chassis frame
+    t = motion.t[hi] - R @ motion.t[lo]
+    phi = rotvecs_from_matrices(R[None])[0]
+    n = phi / np.linalg.norm(phi)
+    secant_point = np.linalg.lstsq(np.eye(3) - R, t - n * (n @ t), rcond=None)[0]
+    derivative = _stacked(axis_figures(point, direction, spec))
+    secant = _stacked(axis_figures(secant_point, n, spec))
+    return np.abs(derivative - secant)
 
 
 @dataclass(frozen=True, eq=False)
@@ -777,10 +926,14 @@ class _Twist:
     """The twist ``(w, v)`` of the upright at the reference over some load cases, and its derivative
     with respect to the motions of those cases.
 
-    The rotation vectors ``phi_l`` of the motions and their translations ``t_l`` are each fitted by a
-    polynomial in the motion's parameter ``s - s_ref`` (a quadratic, a line through two cases); the
-    coefficients of ``s`` are ``w`` (rad per unit of s) and ``v`` (mm per unit of s): a point ``x``
-    of the upright moves at ``v + w x x`` there (``R = I, t = 0``). ``K`` (n, 6, 6) is
+    The rotation vectors ``phi_l`` of the motions and the translations of the wheel centre ``W``,
+    ``R_l W + t_l - W``, are each fitted by a polynomial in the motion's parameter ``s - s_ref`` (a
+    quadratic, a line through two cases); the coefficients of ``s`` are ``w`` (rad per unit of s)
+    and the wheel centre's velocity ``c`` (mm per unit of s), and ``v = c - w x W``: a point ``x`` of
+    the upright moves at ``v + w x x`` there (``R = I, t = 0``). (The translation of a point near
+    the steer axis, not of the CMM origin metres away: a turn about a fixed axis moves the origin
+    along an arc whose secant is shorter than its tangent, which moved the axis of the demo's
+    +-40 mm rack steps by 9 mm.) ``K`` (n, 6, 6) is
     ``d(w, v) / d theta'_l`` for each load case l of the fit, ``theta' = (Omega', T')`` the change of
     its motion in the vehicle frame: directly through ``(phi_l, t_l)`` (``d phi = J_l^-1(phi) Omega'``,
     the inverse left Jacobian of the log map), and through the abscissa when it is the motion's own
@@ -803,11 +956,14 @@ class _Twist:
         the abscissa per case (n,), ``"wheel height"`` or ``"rotation"``."""
         R, t = motion.R[cases], motion.t[cases]
         phi = rotvecs_from_matrices(R)
-        Y = np.concatenate([phi, t], axis=1)  # (n, 6)
+        centre = spec.wheel_centre
+        moved = R @ centre  # (n, 3)
+        Y = np.concatenate([phi, t + moved - centre], axis=1)  # (n, 6): the wheel centre's translation
         n = len(cases)
         inverse_jacobians = _log_jacobians_inverse(phi)  # (n, 3, 3)
         direct = np.zeros((n, 6, 6))
         direct[:, :3, :3] = inverse_jacobians
+        direct[:, 3:, :3] = -skew(moved)  # R -> exp([Omega']) R moves the centre by Omega' x R W
         direct[:, 3:, 3:] = np.eye(3)
         if isinstance(parameter, str) and parameter == "rotation":
             _, _, vt = np.linalg.svd(phi, full_matrices=False)
@@ -824,7 +980,7 @@ class _Twist:
         A = pinv @ Y  # (d+1, 6): the polynomials' coefficients
         K = pinv[1][:, None, None] * direct
         if not isinstance(parameter, str):
-            return cls(A[1, :3], A[1, 3:], K, motion, cases, r)
+            return cls._at_origin(A[1], K, centre, motion, cases, r)
         # d(w, v)/d s_l of a least-squares fit: (V^T V)^-1 (dV^T E - V^T dV A), row 1, dV = e_l g_l^T
         g = powers * s[:, None] ** np.maximum(powers - 1, 0)  # dV/ds (n, d+1)
         E = Y - V @ A
@@ -837,7 +993,18 @@ class _Twist:
             ds[:, :3] = np.cross(R @ spec.wheel_centre, [0.0, 0.0, 1.0])
             ds[:, 5] = 1.0
             K += D[:, :, None] * ds[:, None, :]
-        return cls(A[1, :3], A[1, 3:], K, motion, cases, r)
+        return cls._at_origin(A[1], K, centre, motion, cases, r)
+
+    @classmethod
+    def _at_origin(
+        cls, slope: np.ndarray, K: np.ndarray, centre: np.ndarray, motion: _Motion, cases: np.ndarray, r: int
+    ) -> _Twist:
+        """From the slope ``(w, c)`` (6,) of the fit (``c`` the wheel centre's velocity) and its
+        derivative ``K`` (n, 6, 6): the twist ``(w, v = c - w x centre)`` and its derivative."""
+        M = np.eye(6)
+        M[3:, :3] = skew(centre)  # v = c + centre x w
+        w = slope[:3]
+        return cls(w, slope[3:] - np.cross(w, centre), M @ K, motion, cases, r)
 
     def sigma(self, figures: Callable[[np.ndarray, np.ndarray], np.ndarray], noise_mm: float) -> np.ndarray:
         """The first-order 1-sigma (k,) of ``figures(w, v)`` (k, ...) of the twist (complex-step safe)

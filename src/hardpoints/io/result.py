@@ -528,6 +528,7 @@ def _suspension(corner: SuspensionCharacteristics) -> dict[str, Any]:
         "steer_axis_direction": corner.steer_axis_direction,
         "reference": {k: float(v) for k, v in corner.reference.items()},
         "reference_sigma": {k: float(v) for k, v in corner.reference_sigma.items()},
+        "reference_truncation": {k: float(v) for k, v in corner.reference_truncation.items()},
         "sigma_source": corner.sigma_source,
         "camber_deg": corner.camber_deg,
         "toe_deg": corner.toe_deg,
@@ -986,6 +987,9 @@ def _suspension_from(table: dict[str, Any]) -> SuspensionCharacteristics:
         steer_axis_direction=np.array(table["steer_axis_direction"], dtype=float),
         reference=figures(table["reference"]),
         reference_sigma=figures(table["reference_sigma"]),
+        reference_truncation=figures(  # optional: files written before it do not say
+            table.get("reference_truncation") or dict.fromkeys(table["reference_sigma"], None)
+        ),
         sigma_source=table["sigma_source"],
         camber_deg=floats(table["camber_deg"]),
         toe_deg=floats(table["toe_deg"]),
