@@ -11,7 +11,7 @@
     spin_axis = [0.0, 1.0, 0.0]            # the wheel's spin axis there (outboard)
     contact_patch = [0.0, 750.0, 0.0]      # or: tyre_radius = 300.0 (loaded: ground below the centre)
     steer_axis = ["lower_ball", "strut"]   # optional: two joints whose locations define it
-    steer_input = "rack"                   # optional: the input of the load-case labels that steers
+    steer_input = "rack"                   # accepted, unused: load cases are grouped by the motion
     frame = {rotation = [[...], [...], [...]], translation = [x, y, z]}   # optional (mm)
 
 What the characteristics are and how they are computed: :mod:`hardpoints.suspension` and
@@ -77,7 +77,8 @@ class SuspensionSpec:
         The part the upright moves relative to; default: the part other than the upright that
         is named by most joints of the mechanism.
     steer_input : str
-        The input of the load-case labels (``fz4000_rack-40``) that steers; default ``rack``.
+        Accepted for older files and written back, no longer used: the load cases are grouped by
+        the motion (:class:`hardpoints.suspension._Groups`), not by their labels.
     R_vehicle_cmm : array_like, shape (3, 3), optional
         The ``frame`` entry: the rotation from the CMM frame of the reference load case to the
         vehicle frame (a proper rotation, to 1e-6); default: the identity.
