@@ -38,6 +38,7 @@ import numpy as np
 from ._stats import fdtrc
 from .errors import MechanismError
 from .geometry import rotvecs_from_matrices, skew
+from .joints import joint_type
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .measurement import Measurement
 from .suspension_spec import SuspensionSpec
@@ -829,13 +830,14 @@ def _span(values: np.ndarray) -> float:
 def _rack_travel(
     result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
 ) -> tuple[str | None, np.ndarray | None]:
-    """The first sphere-on-line joint of the chassis and a part other than the upright whose travel
+    """The first sliding joint of the chassis and a part other than the upright (a sphere-on-line:
+    the inner tie-rod joint) whose travel
     the identification measured (``extra["travel_mm"]``), and that travel signed positive to +Y of
     the vehicle frame; ``(None, None)`` without one."""
     for joint in result.joints:
         travel = joint.extra.get("travel_mm") if joint.extra else None
         if (
-            joint.type != "spherical_translational"
+            not joint_type(joint.type).slides
             or chassis not in joint.parts
             or spec.upright in joint.parts
             or travel is None
