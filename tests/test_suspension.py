@@ -572,3 +572,28 @@ def test_a_mark_the_screening_left_out_does_not_enter_the_characteristics(model)
     # the planted mark matters: kept in, the kingpin inclination moves by many of its sigmas
     kpi = "kingpin_inclination_deg"
     assert abs(c.reference[kpi] - b.reference[kpi]) > 5 * b.reference_sigma[kpi]
+
+
+def test_docs_quote_what_suspension_check_prints():
+    # docs/suspension.md's block is what examples/suspension_check.py prints (the simulator's exact
+    # kinematics and fixed-seed noise): numbers within 1e-6 relative (the simulator's Newton
+    # tolerance and the pose fits' rounding, far below the 4 decimals shown), words exactly.
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from figures import figures_agree
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "suspension.md").read_text(encoding="utf-8")
+    block = text.split("suspension_check.py` prints", 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
+    out = subprocess.run(
+        [sys.executable, str(root / "examples" / "suspension_check.py")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    shown, printed = block.rstrip("\n").splitlines(), out.rstrip("\n").splitlines()
+    assert len(shown) == len(printed), out
+    for a, b in zip(shown, printed, strict=True):
+        assert figures_agree(a, b, rtol=1e-6), f"\n{a}\n{b}"
