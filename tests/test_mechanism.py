@@ -75,7 +75,7 @@ def test_a_joint_type_that_is_not_a_string_is_an_error(tmp_path):
     # Found by the property test: a list there used to raise TypeError.
     path = tmp_path / "m.toml"
     path.write_text('[[joints]]\nname = "j"\ntype = ["a", "b"]\nparts = ["a", "b"]\n')
-    with pytest.raises(MechanismError, match="unknown joint type"):
+    with pytest.raises(MechanismError, match="unknown candidate joint type 'a'"):
         read_mechanism(path)
 
 

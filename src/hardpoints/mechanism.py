@@ -9,7 +9,7 @@ A mechanism file (TOML) lists the joints to identify::
 
     [[joints]]
     name = "ball_front"
-    type = "spherical"
+    type = "spherical"                 # or "auto", or candidates: ["revolute", "universal"]
     parts = ["spindle", "front_arm"]   # [S1, S2]: the motion of S2 is seen from S1
     guess = [10.0, 700.0, 130.0]       # optional, mm: picks the point on an axis, starts a solver
     export_name = "hpl_lca_outer"      # optional: its name in hardpoints export (docs/export.md)
@@ -33,7 +33,10 @@ from .measurement import MAX_COORDINATE_MM
 if TYPE_CHECKING:  # suspension_spec imports this module's checks: imported where used
     from .suspension_spec import SuspensionSpec
 
-__all__ = ["JointSpec", "Mechanism", "check_marker_sets"]
+__all__ = ["AUTO", "JointSpec", "Mechanism", "check_marker_sets"]
+
+#: ``type = "auto"``: the data choose the joint type (:mod:`hardpoints.selection`).
+AUTO = "auto"
 
 _PART_NUMBER = re.compile(r"[0-9]{1,9}")
 
@@ -46,8 +49,10 @@ class JointSpec:
     ----------
     name : str
         Unique name of the joint.
-    type : str
-        Joint type, a key of :data:`hardpoints.joints.JOINT_TYPES`.
+    type : str or sequence of str
+        Joint type, a key of :data:`hardpoints.joints.JOINT_TYPES`; or ``"auto"`` (the data choose
+        among :data:`hardpoints.joints.AUTO_TYPES`), or a list of at least two candidate ideal types
+        (:mod:`hardpoints.selection`). Either is kept as ``type = "auto"`` with its ``candidates``.
     parts : tuple of str, length 2
         ``(S1, S2)``: the motion of S2 is seen from S1; the result is expressed in S1's
         frame, which is the global frame of the reference load case.
@@ -59,6 +64,11 @@ class JointSpec:
         a plain identifier (ASCII letters, digits and ``_``, not starting with a digit). A
         revolute joint (two chassis points in a model) is written as ``<export_name>_front`` and
         ``<export_name>_rear`` (``docs/export.md``).
+
+    Attributes
+    ----------
+    candidates : tuple of str or None
+        The types the data choose among, simplest first (``type = "auto"``); None for a type given.
 
     Raises
     ------
@@ -72,16 +82,30 @@ class JointSpec:
     parts: tuple[str, str]
     guess: np.ndarray | None = None
     export_name: str | None = None
+    candidates: tuple[str, ...] | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
-        from .joints import JOINT_TYPES
+        from .joints import AUTO_TYPES, JOINT_TYPES
 
         if not isinstance(self.name, str) or not self.name.strip():
             raise MechanismError(f'give the joint a name, e.g. name = "ball_front" (got {self.name!r})')
         label = f"joint {self.name!r}"
-        if not isinstance(self.type, str) or self.type not in JOINT_TYPES:
+        if isinstance(self.type, list | tuple):
+            if not all(isinstance(t, str) for t in self.type):
+                raise MechanismError(
+                    f'{label}: the candidate types must be names, e.g. type = ["revolute", "universal"], '
+                    f"got {self.type!r}"
+                )
+            from .selection import check_candidates
+
+            object.__setattr__(self, "candidates", check_candidates(tuple(self.type), self.name))
+            object.__setattr__(self, "type", AUTO)
+        elif self.type == AUTO:
+            object.__setattr__(self, "candidates", AUTO_TYPES)
+        elif not isinstance(self.type, str) or self.type not in JOINT_TYPES:
             raise MechanismError(
-                f"{label}: unknown joint type {self.type!r}; known types are {', '.join(JOINT_TYPES)}"
+                f"{label}: unknown joint type {self.type!r}; known types are {', '.join(JOINT_TYPES)}, or "
+                f'"{AUTO}" (the data choose), or a list of candidates'
             )
         parts = self.parts
         if (
@@ -260,10 +284,13 @@ class Mechanism:
             ]
             lines.append("")
         for joint in self.joints:
+            kind = _toml_string(joint.type)
+            if joint.candidates is not None and joint.candidates != _auto_types():
+                kind = "[" + ", ".join(map(_toml_string, joint.candidates)) + "]"
             lines += [
                 "[[joints]]",
                 f"name = {_toml_string(joint.name)}",
-                f"type = {_toml_string(joint.type)}",
+                f"type = {kind}",
                 f"parts = [{_toml_string(joint.parts[0])}, {_toml_string(joint.parts[1])}]",
             ]
             if joint.guess is not None:
@@ -353,6 +380,12 @@ def _parse_part_numbers(raw: Any, where: str) -> dict[int, str]:
             raise MechanismError(f"{where}: [parts] gives part number {int(key)} twice ({key!r})")
         numbers[int(key)] = value
     return numbers
+
+
+def _auto_types() -> tuple[str, ...]:
+    from .joints import AUTO_TYPES
+
+    return AUTO_TYPES
 
 
 def _toml_string(text: str) -> str:

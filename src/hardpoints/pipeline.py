@@ -25,8 +25,11 @@ from .result import (
     JointUncertainty,
     PartFit,
     Result,
+    TypeSelection,
 )
+from .rows import type_selection_text
 from .screening import Screening, case_ranges, screen_marks
+from .selection import PairMarks, select_joint_type
 from .uncertainty import (
     CHUNK,
     JointProblem,
@@ -235,9 +238,19 @@ def identify(
     problems = []
     likelihoods: list[JointLikelihood | None] = []
     free = None
-    if estimator == "maximum_likelihood" and any(spec.type in ML_TYPES for spec in mechanism.joints):
+    selections: list[TypeSelection | None] = []
+    if any(spec.candidates is not None for spec in mechanism.joints) or (
+        estimator == "maximum_likelihood" and any(spec.type in ML_TYPES for spec in mechanism.joints)
+    ):
         free = free_fits(points, used, fit, ref, sigma_mm=noise)  # each part once, for every joint it carries
-    for spec in mechanism.joints:
+    for k, spec in enumerate(mechanism.joints):
+        selection = None
+        if spec.candidates is not None:  # the data choose the type; then as if it had been given
+            spec, selection = _choose_type(
+                spec, measurement, points, used, fit, parts, free, noise, noise_mm is not None, shape,
+                np.random.default_rng([k, 0 if seed is None else seed]),
+            )  # fmt: skip
+        selections.append(selection)
         problem = _estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver)
         likely = None
         if estimator == "maximum_likelihood" and problem.kind.name in ML_TYPES:
@@ -267,10 +280,16 @@ def identify(
         _judge_joint(problem, first, draws, measurement, noise, gain)
         for problem, first, gain in zip(problems, firsts, gains)
     ]
-    for joint, likely in zip(joints, likelihoods, strict=True):
+    for joint, likely, selection in zip(joints, likelihoods, selections, strict=True):
         if likely is not None:
             _report_likelihood(joint, likely, uncertainty == "first_order")
             warnings += _model_warnings(joint)
+        if selection is not None:
+            joint.type_selection = selection
+            joint.notes.append(type_selection_text(selection))
+            if selection.cannot_tell is not None:
+                joint.notes.append(selection.cannot_tell)
+                warnings.append(f"joint {joint.name!r}: {selection.cannot_tell}")
     if noise_mm is None and noise < IMPLAUSIBLE_NOISE_MM:
         warnings.append(
             f"the marks fit rigid parts to {noise:.2g} mm, which no instrument measures (were they computed "
@@ -934,6 +953,47 @@ def _maximum_likelihood(
             "is where it stopped"
         )
     return replace(problem, estimate=estimate), likely
+
+
+def _choose_type(
+    spec: JointSpec,
+    measurement: Measurement,
+    points: np.ndarray,
+    used: np.ndarray,
+    fit: PoseFit,
+    parts: tuple[str, ...],
+    free: FreeFits | None,
+    noise: float,
+    noise_given: bool,
+    shape: NoiseShape | None,
+    rng: np.random.Generator,
+) -> tuple[JointSpec, TypeSelection]:
+    """The type of a joint given as candidates (``type = "auto"``), chosen by maximum likelihood
+    (:func:`hardpoints.selection.select_joint_type`), whatever the estimator: the choice needs a
+    likelihood, the joint is then estimated as if its type had been given. The marks are weighed as
+    :func:`_maximum_likelihood` weighs them (a noise ``shape``: in the instrument's frame)."""
+    assert spec.candidates is not None
+    motion, context = joint_problem(spec, measurement, fit, parts, noise)
+    k1, k2 = parts.index(spec.parts[0]), parts.index(spec.parts[1])
+    marks, guess, near = points[:, [k1, k2]], spec.guess, context.reference_point
+    sigma: float | np.ndarray = noise
+    turn = None
+    if shape is not None:
+        sigma = noise * shape.sigma[:, [k1, k2]]
+        if not shape.aligned:
+            turn = shape.rotation
+            marks = marks @ turn
+            guess = None if guess is None else turn.T @ guess
+            near = turn.T @ near
+    data = PairMarks(
+        marks, used[:, [k1, k2]], sigma, measurement.reference_index,
+        "given" if noise_given else "estimated", spec.parts, guess, near, _pair_poses(fit, k1, k2, turn),
+        None if shape is not None else _free_cost(free, fit, k1, k2),
+    )  # fmt: skip
+    selection, _ = select_joint_type(
+        spec.candidates, data, motion.R_1_2, motion.reference, context.rotation_noise_rad, rng=rng
+    )
+    return JointSpec(spec.name, selection.chosen, spec.parts, spec.guess, spec.export_name), selection
 
 
 def _free_cost(free: FreeFits | None, fit: PoseFit, k1: int, k2: int) -> float | None:

@@ -27,6 +27,8 @@ __all__ = [
     "PartFit",
     "JointInPart",
     "JointModelTest",
+    "TypeCandidate",
+    "TypeSelection",
     "JointResult",
     "Result",
 ]
@@ -181,6 +183,67 @@ class JointModelTest:
     rejected: bool
 
 
+@dataclass(frozen=True, eq=False)
+class TypeCandidate:
+    """One candidate of a joint type chosen from the data (:mod:`hardpoints.selection`).
+
+    Attributes
+    ----------
+    type : str
+    cost : float
+        ``sum ((predicted - measured) / sigma)^2`` of its maximum-likelihood fit.
+    log_likelihood : float
+        The Gaussian log-likelihood of the marks at that fit, at the mark noise used.
+    rms_residual_mm : float
+        RMS distance of the used marks from their fitted positions, mm.
+    dof : int
+        Used coordinates minus free unknowns.
+    p_value : float
+        The smallest p-value of the tests that could reject it (its model test against the free
+        rigid fits, and the nested tests against each more general candidate).
+    rejected : bool
+        ``p_value < false_alarm`` of the selection.
+    decision : str
+        In plain words: chosen, rejected (by which test), or not rejected but a simpler one chosen.
+    """
+
+    type: str
+    cost: float
+    log_likelihood: float
+    rms_residual_mm: float
+    dof: int
+    p_value: float
+    rejected: bool
+    decision: str
+
+
+@dataclass(frozen=True, eq=False)
+class TypeSelection:
+    """How a joint's type was chosen from the data (``type = "auto"`` or a list of candidates).
+
+    Attributes
+    ----------
+    chosen : str
+        The type reported (:attr:`JointResult.type`).
+    candidates : tuple of TypeCandidate
+        Simplest first.
+    false_alarm : float
+        The false-alarm rate of each test (a type rejected although it is right).
+    rotation_directions : int
+        How many independent directions the relative rotations of S2 seen from S1 span beyond the
+        noise.
+    cannot_tell : str or None
+        When the motion cannot tell the simplest type the data accept from a more general one: what
+        it cannot tell, and which load cases would.
+    """
+
+    chosen: str
+    candidates: tuple[TypeCandidate, ...]
+    false_alarm: float
+    rotation_directions: int
+    cannot_tell: str | None = None
+
+
 @dataclass(eq=False)
 class JointResult:
     """One identified joint (or one true joint of a simulation).
@@ -227,6 +290,9 @@ class JointResult:
         Maximum likelihood: the joint in S1's and in S2's own frame.
     model_test : JointModelTest or None
         Maximum likelihood: the joint type against the free rigid fits of its parts.
+    type_selection : TypeSelection or None
+        The joint type chosen from the data (``type = "auto"`` or a list of candidates in the
+        mechanism file): every candidate's fit and the decision; None for a type given.
     """
 
     name: str
@@ -250,6 +316,7 @@ class JointResult:
     estimator: str | None = "closed_form"
     in_part_frames: tuple[JointInPart, JointInPart] | None = None
     model_test: JointModelTest | None = None
+    type_selection: TypeSelection | None = None
 
     @property
     def error_95_mm(self) -> float | None:

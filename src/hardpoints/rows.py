@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["JOINT_FIELDS", "JointField", "joint_row", "joint_rows"]
+__all__ = ["JOINT_FIELDS", "JointField", "joint_row", "joint_rows", "type_selection_text"]
 
 
 class JointField(NamedTuple):
@@ -57,6 +57,7 @@ JOINT_FIELDS: tuple[JointField, ...] = (
     JointField("well_determined", "", "True when the data determine the joint"),
     JointField("notes", "", "what the identification noted about the joint (a list of str)"),
     JointField("estimator", "", "how it was estimated: closed_form or maximum_likelihood"),
+    JointField("type_selection", "", "how the data chose its type, by candidate (empty: a type given)"),
 )  # fmt: skip
 
 
@@ -99,8 +100,24 @@ def joint_row(joint: Any) -> dict[str, Any]:
         _optional(getattr(joint, "axis_error_95_deg", None)),
         bool(joint.well_determined), [str(note) for note in getattr(joint, "notes", ())],
         "" if joint.estimator is None else str(joint.estimator),
+        type_selection_text(getattr(joint, "type_selection", None)),
     ]  # fmt: skip
     return dict(zip((f.name for f in JOINT_FIELDS), values, strict=True))
+
+
+def type_selection_text(selection: Any) -> str:
+    """A joint's type choice in one line: each candidate's log-likelihood, residual and decision
+    (:class:`~hardpoints.result.TypeSelection`); ``""`` for None (a type given)."""
+    if selection is None:
+        return ""
+    candidates = "; ".join(
+        f"{c.type}: log-likelihood {c.log_likelihood:.1f}, rms residual {c.rms_residual_mm:.3g} mm, "
+        f"{c.decision}"
+        for c in selection.candidates
+    )
+    return (
+        f"type {selection.chosen} chosen from the data (each test at {selection.false_alarm:g}): {candidates}"
+    )
 
 
 def _vector(value: Any) -> list[float | None]:

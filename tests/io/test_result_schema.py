@@ -63,10 +63,10 @@ def test_the_schema_is_a_draft_2020_12_schema_with_an_id_and_a_title():
     # every field is required but a joint's error bounds, which files from before them lack
     optional = {
         "joint": {"systematic_mm", "axis_systematic_deg", "error_95_mm", "axis_error_95_deg"}
-        | {"estimator", "in_part_frames", "model_test"}
+        | {"estimator", "in_part_frames", "model_test", "type_selection"}
     }
     tables = ("part", "joint", "outlier", "uncertainty", "ellipsoid", "sidecar_reference")
-    for name in (*tables, "joint_in_part", "model_test"):
+    for name in (*tables, "joint_in_part", "model_test", "type_selection", "type_candidate"):
         assert schema["$defs"][name]["additionalProperties"] is False, name
         properties = set(schema["$defs"][name]["properties"])
         assert set(schema["$defs"][name]["required"]) == properties - optional.get(name, set()), name
@@ -141,8 +141,19 @@ def identified_with_a_noise_model(form: str):
     return hp.identify(measurement, mechanism, noise_model=model)
 
 
+@functools.cache
+def identified_with_its_type_from_the_data():
+    """A universal joint whose type the data choose among three candidates (one rejected)."""
+    from hardpoints.mechanism import JointSpec, Mechanism
+
+    measurement, _, _ = two_part_scene("universal", np.random.default_rng(7), noise_mm=0.02)
+    joint = JointSpec("joint", ["revolute", "universal", "spherical"], ("s1", "s2"))
+    return hp.identify(measurement, Mechanism("auto", (joint,)), estimator="maximum_likelihood")
+
+
 WRITTEN = {
     "identification, first order": lambda: examples.identified(),
+    "identification with its type from the data": identified_with_its_type_from_the_data,
     "identification, no uncertainty": lambda: examples.identified(uncertainty="none"),
     "identification with Monte Carlo": lambda: examples.identified(monte_carlo=True),
     "every oddity": examples.every_oddity,
@@ -189,6 +200,10 @@ TABLES = {
     ],
     "joint_in_part": lambda d: [p for j in d["joints"] for p in j.get("in_part_frames") or []],
     "model_test": lambda d: [j["model_test"] for j in d["joints"] if j.get("model_test") is not None],
+    "type_selection": lambda d: [j["type_selection"] for j in d["joints"] if j.get("type_selection")],
+    "type_candidate": lambda d: [
+        c for j in d["joints"] if j.get("type_selection") for c in j["type_selection"]["candidates"]
+    ],
     "suspension": lambda d: [d["suspension"]] if d.get("suspension") else [],
     "suspension_figures": lambda d: (
         [d["suspension"]["reference"], d["suspension"]["reference_sigma"]] if d.get("suspension") else []

@@ -95,6 +95,8 @@ from ..result import (
     JointUncertainty,
     PartFit,
     Result,
+    TypeCandidate,
+    TypeSelection,
 )
 from ._json import PLAIN_KEY, as_array, as_float, bracket, extra_value, floats, free_value, load_json
 from ._outputs import REMOVE, Content, _Remove
@@ -426,6 +428,7 @@ class _Encoder:
                 for p in joint.in_part_frames
             ],
             "model_test": None if joint.model_test is None else _model_test(joint.model_test),
+            "type_selection": None if joint.type_selection is None else _type_selection(joint.type_selection),
             "extra": extra,
         }
 
@@ -440,6 +443,43 @@ def _model_test(test: JointModelTest) -> dict[str, Any]:
         "false_alarm": _number(test.false_alarm),
         "rejected": bool(test.rejected),
     }
+
+
+def _type_selection(selection: TypeSelection) -> dict[str, Any]:
+    return {
+        "chosen": str(selection.chosen),
+        "candidates": [
+            {
+                "type": str(c.type),
+                "cost": _number(c.cost),
+                "log_likelihood": _number(c.log_likelihood),
+                "rms_residual_mm": _number(c.rms_residual_mm),
+                "dof": int(c.dof),
+                "p_value": _number(c.p_value),
+                "rejected": bool(c.rejected),
+                "decision": str(c.decision),
+            }
+            for c in selection.candidates
+        ],
+        "false_alarm": _number(selection.false_alarm),
+        "rotation_directions": int(selection.rotation_directions),
+        "cannot_tell": None if selection.cannot_tell is None else str(selection.cannot_tell),
+    }
+
+
+def _type_selection_from(value: dict[str, Any] | None) -> TypeSelection | None:
+    if value is None:
+        return None
+    candidates = tuple(
+        TypeCandidate(
+            **{**c, **{k: float(c[k]) for k in ("cost", "log_likelihood", "rms_residual_mm", "p_value")}}
+        )
+        for c in value["candidates"]
+    )
+    return TypeSelection(
+        value["chosen"], candidates, float(value["false_alarm"]), int(value["rotation_directions"]),
+        value["cannot_tell"],
+    )  # fmt: skip
 
 
 def _is_per_case(value: Any, n: int) -> bool:
@@ -926,6 +966,7 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
                 estimator=joint.get("estimator", None if data["kind"] == "truth" else "closed_form"),
                 in_part_frames=_in_part_frames(joint.get("in_part_frames")),
                 model_test=_model_test_from(joint.get("model_test")),
+                type_selection=_type_selection_from(joint.get("type_selection")),
             )
         )
     simulation = data.get("simulation")

@@ -198,7 +198,7 @@ def _terminal_cells(row: dict[str, object]) -> tuple[list[str], bool]:
     axis_cone = row["axis_error_95_deg"]
     cells = [
         str(row["joint"]),
-        str(row["type"]),
+        str(row["type"]) + (" (from the data)" if row["type_selection"] else ""),
         str(row["S1"]),
         str(row["S2"]),
         *(_mm(row[k]) for k in ("x_mm", "y_mm", "z_mm")),

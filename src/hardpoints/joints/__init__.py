@@ -25,7 +25,7 @@ and how its model error is bounded), and ``tests/joints/test_registry.py`` keeps
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ._base import JointContext, JointEstimate, Linearization, Params, RelativeMotion
 from .axis import (
@@ -57,6 +57,7 @@ __all__ = [
     "Compliance",
     "JointType",
     "JointContext",
+    "AUTO_TYPES",
     "JointEstimate",
     "Linearization",
     "Params",
@@ -113,6 +114,22 @@ class JointType:
         For an elastic type, whose location is that of a compliant element found approximately
         (a bushing, a strut's top mount): what deflects and the factors of its model-error
         bound. None for an ideal joint.
+    freedoms : int or None
+        How many ways S2 may move relative to S1 (revolute 1, universal 2, spherical 3...); None
+        for a type the joint-type choice does not consider (elastic, strut).
+    inside : tuple of (str, int)
+        The types whose motions include every motion of this one (revolute inside universal,
+        inside spherical, inside cylindrical...), each with how many of that type's parameters
+        the motions of this one leave undefined (0: a regular nested pair, where a
+        likelihood-ratio test applies; a universal's second axis about a hinge and its centre
+        along it: 2). Used by :mod:`hardpoints.selection`.
+    rotation_span : int or None
+        How many independent directions the relative rotations of a generic motion of this type
+        span: a revolute's 1 (one fixed axis), a universal's 3 (its two turns do not commute: a
+        third direction at second order), a spherical's 3. A motion that spans fewer cannot show
+        what tells this type from the more general ones (:mod:`hardpoints.selection`).
+    automatic : bool
+        Among the candidates of ``type = "auto"``.
 
     Notes
     -----
@@ -136,6 +153,15 @@ class JointType:
     assess: Callable[..., tuple[bool, list[str]]]
     solvers: tuple[str, ...] = ("default",)
     compliance: Compliance | None = None
+    freedoms: int | None = None
+    inside: tuple[tuple[str, int], ...] = ()
+    rotation_span: int | None = None
+    automatic: bool = False
+
+    def undefined_inside(self, general: str) -> int | None:
+        """How many parameters of the type ``general`` this type's motions leave undefined, if
+        ``general`` includes every motion of this one; None if it does not."""
+        return dict(self.inside).get(general)
 
     def __post_init__(self) -> None:
         if self.compliance is not None and self.has_axis != (self.compliance.axis_factor is not None):
@@ -204,6 +230,37 @@ JOINT_TYPES: dict[str, JointType] = {
               compliance=Compliance("the top mount", 2.4, 4.5)),
     )
 }  # fmt: skip
+
+
+#: What the choice of a joint type from the data knows of each ideal type: its freedoms, the types
+#: that include its motions (with the number of their parameters it leaves undefined), the span of
+#: its relative rotations, and whether ``type = "auto"`` tries it (the four a user most often cannot
+#: tell apart: a ball joint, a hinge, a sliding hinge, a universal joint). Nesting, with the
+#: parameters left undefined: a hinge leaves a universal's second axis (its turn about the hinge)
+#: and centre (along the hinge) undefined, a spherical's centre along the hinge, a sphere-on-line's
+#: line (2) and centre along the hinge; a ball joint that does not slide leaves a sphere-on-line's
+#: line direction undefined; a universal, a sphere-on-line's line direction; a sliding hinge, a
+#: sphere-on-line's centre along the axis; a slide without a turn, a sliding hinge's axis position.
+_SELECTION: dict[str, tuple[int, tuple[tuple[str, int], ...], int, bool]] = {
+    "revolute": (1, (("cylindrical", 0), ("universal", 2), ("spherical", 1),
+                     ("spherical_translational", 3)), 1, True),
+    "prismatic": (1, (("cylindrical", 2),), 0, False),
+    "cylindrical": (2, (("spherical_translational", 1),), 1, True),
+    "universal": (2, (("spherical", 0), ("spherical_translational", 2)), 3, True),
+    "spherical": (3, (("spherical_translational", 2),), 3, True),
+    "spherical_translational": (4, (), 3, False),
+}  # fmt: skip
+JOINT_TYPES.update(
+    {
+        name: replace(JOINT_TYPES[name], freedoms=f, inside=inside, rotation_span=span, automatic=auto)
+        for name, (f, inside, span, auto) in _SELECTION.items()
+    }
+)
+
+#: The candidates of ``type = "auto"``, simplest first.
+AUTO_TYPES: tuple[str, ...] = tuple(
+    sorted((t.name for t in JOINT_TYPES.values() if t.automatic), key=lambda n: JOINT_TYPES[n].freedoms or 0)
+)
 
 
 def joint_type(name: str) -> JointType:

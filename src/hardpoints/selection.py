@@ -1,0 +1,401 @@
+"""The joint type from the data: each candidate fitted by maximum likelihood, the simplest one kept
+that the data do not reject (``type = "auto"`` or a list of candidates in the mechanism file).
+
+The rule (``docs/design.md``, "The joint type from the data"), every test at :data:`TYPE_FALSE_ALARM`:
+
+1. Each candidate is fitted by :func:`hardpoints.likelihood.fit_joint`. It is rejected when its
+   model test against the free rigid fits of its two parts rejects it (a regular test: chi-square
+   with the noise given, F with it estimated), or when a more general candidate that includes its
+   motions (:attr:`~hardpoints.joints.JointType.inside`) fits significantly better:
+   ``T = (cost_simple - cost_general) / s^2`` (``s^2`` = 1 with the noise given, else the free
+   fits' ``cost / dof``), with ``k`` = the difference of the two fits' degrees of freedom,
+
+   - a regular pair (no parameter of the general type undefined under the simpler one: revolute
+     inside cylindrical, universal inside spherical): ``T ~ chi2(k)``, or ``k F(k, dof_free)``;
+   - a pair where the simpler type leaves ``u`` parameters of the general one undefined (a
+     universal's second axis and centre under a hinge): ``T`` is a supremum over those parameters,
+     whose law is no chi-square. It is bracketed: at any fixed value of them the statistic would be
+     ``chi2(k - u)``, so ``T`` below that quantile is not significant; and ``T`` is at most the
+     simpler type's model-test statistic, so a candidate that passes its model test is only decided
+     by a **parametric bootstrap** in between: up to :data:`BOOTSTRAP_DRAWS` data sets simulated
+     from the simpler fit (its shapes, poses and joint, fresh noise of the mark noise), both types
+     refitted to each, and the simpler type rejected when ``T`` exceeds the first 200 bootstrap
+     values (a sequential Monte Carlo test of level 1 / 201, half :data:`TYPE_FALSE_ALARM`:
+     :data:`BOOTSTRAP_DRAWS` says why).
+
+2. The chosen type is the accepted one with the fewest freedoms (on a tie, the higher likelihood);
+   when every candidate is rejected, the one with the largest p-value, said so.
+
+3. The motion cannot tell the chosen type from a more general accepted candidate when the relative
+   rotations of S2 seen from S1 span fewer independent directions (beyond the noise) than a motion
+   of the chosen type does (:attr:`~hardpoints.joints.JointType.rotation_span`): a universal joint's
+   two turns do not commute, so its rotations span three directions, the third at second order; a
+   ball joint moved in two freedoms with turns too small for that term to show fits a universal as
+   well. Then the more general type is reported, and the note says which load cases would tell.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._stats import chdtrc, chdtri, fdtrc
+from .errors import MechanismError
+from .geometry import rotvecs_from_matrices
+from .joints import JOINT_TYPES, Params
+from .joints._base import fmt_vector, rms
+from .joints._motions import ML_TYPES
+from .kinematics import PoseFit
+from .likelihood import JointLikelihood, fit_joint
+from .result import TypeCandidate, TypeSelection
+
+__all__ = [
+    "TYPE_FALSE_ALARM",
+    "BOOTSTRAP_DRAWS",
+    "PairMarks",
+    "check_candidates",
+    "rotation_directions",
+    "select_joint_type",
+]
+
+#: False-alarm rate of each test of the choice (a candidate rejected although it is right).
+TYPE_FALSE_ALARM = 0.01
+
+#: Bootstrap data sets of a nested test where a parameter is undefined under the simpler type. The
+#: draws stop at the first that exceeds the data's statistic (a sequential Monte Carlo test, Besag and
+#: Clifford 1991: p = 1 / draws then) and the p-value is doubled: the fits of an undefined parameter
+#: stop where their optimiser does, which simulated data reproduce only roughly, and at the plain
+#: Monte Carlo level a hinge was rejected about twice as often as the level says. So a simpler type
+#: is rejected when none of the first 200 draws exceeds it (level 1 / 201, half
+#: :data:`TYPE_FALSE_ALARM`); one that fits costs a few draws.
+BOOTSTRAP_DRAWS = 249
+
+
+@dataclass(frozen=True, eq=False)
+class PairMarks:
+    """The marks of a joint's two parts, and how :func:`~hardpoints.likelihood.fit_joint` takes them.
+
+    Attributes
+    ----------
+    points : ndarray, shape (L, 2, M, 3), mm
+    used : ndarray of bool, shape (L, 2, M)
+    sigma_mm : float or ndarray, broadcastable to (L, 2, M, 3), mm
+    reference : int
+    noise : {"given", "estimated"}
+    parts : tuple of str
+    guess, near : ndarray, shape (3,), mm, or None
+    poses : PoseFit or None
+        The poses already fitted to ``points`` (the start).
+    free_cost : float or None
+        The free rigid fits' cost over ``points``, if known.
+    """
+
+    points: np.ndarray
+    used: np.ndarray
+    sigma_mm: float | np.ndarray
+    reference: int
+    noise: str
+    parts: tuple[str, str]
+    guess: np.ndarray | None = None
+    near: np.ndarray | None = None
+    poses: PoseFit | None = None
+    free_cost: float | None = None
+
+    def fit(
+        self,
+        kind: str,
+        points: np.ndarray | None = None,
+        start: Params | None = None,
+        free_cost: float | None = None,
+    ) -> JointLikelihood:
+        """The fit of ``kind`` (no covariances) to these marks, or to simulated ``points`` in their
+        place (the same marks used where they are finite)."""
+        simulated = points is not None
+        marks = self.points if points is None else points
+        used = self.used if points is None else self.used & np.isfinite(points).all(axis=-1)
+        return fit_joint(
+            kind,
+            marks,
+            used,
+            sigma_mm=self.sigma_mm,
+            reference=self.reference,
+            noise=self.noise,
+            start=start,
+            guess=self.guess,
+            near=self.near,
+            parts=self.parts,
+            poses=None if simulated else self.poses,
+            covariances=False,
+            free_cost=free_cost if simulated else self.free_cost,
+        )
+
+
+def check_candidates(candidates: tuple[str, ...], joint: str) -> tuple[str, ...]:
+    """The candidates of a joint's type, checked: at least two distinct ideal types.
+
+    Raises
+    ------
+    MechanismError
+        Naming the joint and how to fix it.
+    """
+    label = f"joint {joint!r}"
+    known = ", ".join(ML_TYPES)
+    for name in candidates:
+        if name not in JOINT_TYPES:
+            raise MechanismError(
+                f"{label}: unknown candidate joint type {name!r}; the candidates are ideal types: {known}"
+            )
+        if name not in ML_TYPES or JOINT_TYPES[name].freedoms is None:
+            raise MechanismError(
+                f"{label}: {name!r} cannot be a candidate: the type is chosen by maximum likelihood, and an "
+                f"{name} joint deflects (its error is model error, not noise); give type = {name!r} itself, "
+                f"or candidates among {known}"
+            )
+    if len(set(candidates)) != len(candidates):
+        twice = next(n for n in candidates if candidates.count(n) > 1)
+        raise MechanismError(f"{label}: candidate {twice!r} is listed twice; list each type once")
+    if len(candidates) < 2:
+        raise MechanismError(
+            f"{label}: a list of candidate types needs at least two; for one type write "
+            f'type = "{candidates[0]}"'
+            if candidates
+            else f'{label}: the list of candidate types is empty; write type = "auto"'
+        )
+    return tuple(sorted(candidates, key=lambda n: (JOINT_TYPES[n].freedoms, ML_TYPES.index(n))))
+
+
+def rotation_directions(
+    R_1_2: np.ndarray, reference: int, noise_rad: float, false_alarm: float
+) -> tuple[int, np.ndarray]:
+    """How many independent directions the relative rotations span beyond the noise.
+
+    The rotation vectors of the moving load cases, relative to the reference one, stacked (n, 3):
+    a singular value counts when it exceeds what noise alone gives it at ``false_alarm``,
+    ``noise_rad * sqrt(chi2_{1 - false_alarm}(n))`` (``noise_rad``: the 1-sigma of a relative
+    rotation about its worst axis).
+
+    Parameters
+    ----------
+    R_1_2 : ndarray, shape (L, 3, 3)
+    reference : int
+    noise_rad : float
+    false_alarm : float
+
+    Returns
+    -------
+    count : int
+    weakest : ndarray, shape (3,)
+        The direction they span least (the smallest right singular vector).
+    """
+    moving = np.ones(len(R_1_2), dtype=bool)
+    moving[reference] = False
+    vectors = rotvecs_from_matrices(R_1_2[moving] @ np.swapaxes(R_1_2[reference], -1, -2)[None])
+    if not len(vectors):
+        return 0, np.array([0.0, 0.0, 1.0])
+    _, s, Vt = np.linalg.svd(vectors, full_matrices=True)
+    threshold = noise_rad * math.sqrt(float(chdtri(len(vectors), false_alarm)))
+    return int((s > threshold).sum()), Vt[-1]
+
+
+@dataclass
+class _Candidate:
+    kind: str
+    fit: JointLikelihood
+    p_value: float = 1.0
+    why: str = ""
+
+
+def _scale(fit: JointLikelihood) -> float:
+    """``s^2``: 1 with the noise given, else the free fits' cost per degree of freedom."""
+    test = fit.model_test
+    if test.distribution == "chi2":
+        return 1.0
+    return test.cost_free / test.dof_free if test.cost_free > 0 else 1e-300
+
+
+def _tail(k: int, T: float, fit: JointLikelihood) -> float:
+    """P(statistic >= T) for ``k`` degrees of freedom: chi2(k), or k F(k, dof_free)."""
+    if k <= 0:
+        return 1.0
+    if fit.model_test.distribution == "chi2":
+        return float(chdtrc(k, T))
+    return float(fdtrc(k, fit.model_test.dof_free, T / k))
+
+
+def _statistic(simple: JointLikelihood, general: JointLikelihood) -> float:
+    return max(simple.cost - general.cost, 0.0) / _scale(simple)
+
+
+def _nested_p(
+    simple: _Candidate,
+    general: _Candidate,
+    undefined: int,
+    data: PairMarks,
+    rng: np.random.Generator,
+    alpha: float,
+    draws: int,
+) -> tuple[float, str]:
+    """The p-value of ``simple`` against ``general`` (which includes its motions), and how."""
+    T = _statistic(simple.fit, general.fit)
+    k = simple.fit.dof - general.fit.dof
+    if undefined == 0:
+        return _tail(k, T, simple.fit), f"{simple.fit.model_test.distribution} test, {k} dof"
+    at_least = _tail(k - undefined, T, simple.fit)
+    if at_least >= alpha:  # not significant even at fixed values of the undefined parameters
+        return at_least, f"{simple.fit.model_test.distribution} bound, {k - undefined} dof"
+    if simple.fit.model_test.p_value < alpha:  # T is at most the model test's statistic
+        return simple.fit.model_test.p_value, "bounded by its model test"
+    for drawn in range(1, draws + 1):  # sequential (Besag and Clifford): stop at the first exceedance
+        if _bootstrap_statistic(simple, general, data, rng) >= T:
+            return min(1.0, 2.0 / drawn), f"parametric bootstrap, exceeded at draw {drawn}"
+    return 2.0 / (draws + 1), f"parametric bootstrap, {draws} draws, none exceeded"
+
+
+def _bootstrap_statistic(
+    simple: _Candidate, general: _Candidate, data: PairMarks, rng: np.random.Generator
+) -> float:
+    """The statistic on marks simulated from the simpler fit, both types refitted."""
+    sigma = np.asarray(data.sigma_mm, dtype=float) * math.sqrt(_scale(simple.fit))
+    points = simulate_marks(simple.fit, sigma, rng)
+    again = data.fit(simple.kind, points=points, start=simple.fit.params)
+    other = data.fit(
+        general.kind, points=points, start=general.fit.params, free_cost=again.model_test.cost_free
+    )
+    return _statistic(again, other)
+
+
+def simulate_marks(
+    likely: JointLikelihood, sigma_mm: float | np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """Marks (L, 2, M, 3) where a fit puts them, plus Gaussian noise of ``sigma_mm`` (broadcast to
+    (L, 2, M, 3)); NaN in the load cases the fit left out and for marks it does not have."""
+    a1, a2 = likely.shapes
+    R, t = likely.R_world_1, likely.t_world_1
+    y1 = np.einsum("lij,mj->lmi", R, a1) + t[:, None]
+    in_1 = np.einsum("lij,mj->lmi", likely.R_1_2, a2) + likely.t_1_2[:, None]
+    y2 = np.einsum("lij,lmj->lmi", R, in_1) + t[:, None]
+    points = np.stack([y1, y2], axis=1)
+    return points + rng.normal(size=points.shape) * np.broadcast_to(sigma_mm, points.shape)
+
+
+def log_likelihood(likely: JointLikelihood, sigma_mm: float | np.ndarray) -> float:
+    """The Gaussian log-likelihood of the used marks at a fit (``sigma_mm`` as given to the fit,
+    scaled by the noise factor when the noise is estimated)."""
+    used = np.isfinite(likely.residuals_mm)  # (L, 2, M)
+    sigma = np.broadcast_to(np.asarray(sigma_mm, dtype=float), used.shape + (3,))[used]
+    factor = likely.noise_factor if likely.noise == "estimated" else 1.0
+    log_sigma = float(np.log(sigma * factor).sum())
+    cost = likely.cost / factor**2
+    return -0.5 * cost - log_sigma - 0.5 * sigma.size * math.log(2.0 * math.pi)
+
+
+def select_joint_type(
+    candidates: tuple[str, ...],
+    data: PairMarks,
+    R_1_2: np.ndarray,
+    reference: int,
+    rotation_noise_rad: float,
+    *,
+    rng: np.random.Generator,
+    false_alarm: float = TYPE_FALSE_ALARM,
+    draws: int = BOOTSTRAP_DRAWS,
+) -> tuple[TypeSelection, dict[str, JointLikelihood]]:
+    """Choose a joint's type among ``candidates`` (see the module docstring).
+
+    Parameters
+    ----------
+    candidates : tuple of str
+        From :func:`check_candidates`, simplest first.
+    data : PairMarks
+        The joint's marks, as the maximum likelihood takes them.
+    R_1_2 : ndarray, shape (L', 3, 3)
+        The relative rotations of S2 seen from S1 (the pose fits'), for the span of the motion.
+    reference : int
+        Index of the reference load case in ``R_1_2``.
+    rotation_noise_rad : float
+        1-sigma of a relative rotation about its worst axis.
+    rng : numpy.random.Generator
+        The bootstrap's noise.
+    false_alarm : float
+        Of each test; the bootstrap is exact at ``1 / (draws + 1)``.
+
+    Returns
+    -------
+    selection : TypeSelection
+    fits : dict of str to JointLikelihood
+        Every candidate's fit.
+    """
+    fits = [_Candidate(kind, data.fit(kind)) for kind in candidates]
+    for c in fits:
+        test = c.fit.model_test
+        c.p_value, c.why = test.p_value, f"its model test against free rigid fits ({test.distribution})"
+        for g in fits:
+            undefined = JOINT_TYPES[c.kind].undefined_inside(g.kind)
+            if undefined is None or c.p_value < false_alarm:
+                continue
+            p, how = _nested_p(c, g, undefined, data, rng, false_alarm, draws)
+            if p < c.p_value:
+                c.p_value, c.why = p, f"the {g.kind} fit ({how})"
+    accepted = [c for c in fits if c.p_value >= false_alarm]
+    if accepted:
+        chosen = min(accepted, key=lambda c: (JOINT_TYPES[c.kind].freedoms, c.fit.cost))
+    else:
+        chosen = max(fits, key=lambda c: c.p_value)
+    span, weakest = rotation_directions(R_1_2, reference, rotation_noise_rad, false_alarm)
+    cannot_tell = None
+    simplest = chosen
+    wanted = JOINT_TYPES[chosen.kind].rotation_span or 0
+    if accepted and span < wanted:
+        general = [g for g in accepted if JOINT_TYPES[chosen.kind].undefined_inside(g.kind) is not None]
+        s1, s2 = data.parts
+        if general:
+            chosen = max(general, key=lambda g: (JOINT_TYPES[g.kind].freedoms, -g.fit.cost))
+            cannot_tell = (
+                f"the motion cannot tell a {simplest.kind} from a {chosen.kind} joint: the rotations of "
+                f"{s2} seen from {s1} span {span} direction{'s' * (span != 1)} beyond the noise, and a "
+                f"{simplest.kind} joint's motion spans {wanted}; reported as {chosen.kind}, the more "
+                f"general type; load cases that turn {s2} relative to {s1} about {fmt_vector(weakest)}, "
+                "or by larger angles, would tell"
+            )
+        else:
+            s1, s2 = data.parts
+            cannot_tell = (
+                f"the rotations of {s2} seen from {s1} span {span} direction{'s' * (span != 1)} beyond "
+                f"the noise, and a {simplest.kind} joint's motion spans {wanted}: the motion cannot tell "
+                "it from a more general type (none among the candidates); load cases that turn "
+                f"{s2} relative to {s1} about {fmt_vector(weakest)} would tell"
+            )
+    records = tuple(_record(c, chosen, simplest, accepted, data.sigma_mm, false_alarm) for c in fits)
+    selection = TypeSelection(chosen.kind, records, false_alarm, span, cannot_tell)
+    return selection, {c.kind: c.fit for c in fits}
+
+
+def _record(
+    c: _Candidate, chosen: _Candidate, simplest: _Candidate, accepted, sigma_mm, alpha
+) -> TypeCandidate:
+    rejected = c.p_value < alpha
+    if c is chosen and not accepted:
+        decision = f"chosen, though rejected by {c.why} (p = {c.p_value:.2g}): every candidate is rejected"
+    elif c is chosen and c is not simplest:
+        decision = f"chosen: the motion cannot tell it from the {simplest.kind} the data accept"
+    elif c is chosen:
+        decision = "chosen: the simplest type the data do not reject"
+    elif rejected:
+        decision = f"rejected by {c.why} (p = {c.p_value:.2g})"
+    elif c is simplest:
+        decision = f"not rejected, but the motion cannot tell it from the {chosen.kind}"
+    else:
+        decision = f"not rejected (p = {c.p_value:.2g}), but the {chosen.kind} is simpler"
+    finite = c.fit.residuals_mm[np.isfinite(c.fit.residuals_mm)]
+    return TypeCandidate(
+        type=c.kind,
+        cost=float(c.fit.cost),
+        log_likelihood=log_likelihood(c.fit, sigma_mm),
+        rms_residual_mm=rms(finite),
+        dof=int(c.fit.dof),
+        p_value=float(c.p_value),
+        rejected=bool(rejected),
+        decision=decision,
+    )
