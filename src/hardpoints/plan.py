@@ -52,6 +52,7 @@ import numpy as np
 from ._stats import CHI2_95
 from .errors import InputError, OptionError
 from .fit._loads import Loads
+from .joints import JOINT_TYPES
 from .likelihood._estimate import SINGULAR_INFORMATION
 from .mechanism import Mechanism
 from .result import JointResult, Result
@@ -526,7 +527,7 @@ def _closed_form_predictions(scene: _Scene, members: np.ndarray, noise_mm: float
     from .measurement import Measurement
     from .pipeline import identify
 
-    elastic = [j for j in scene.truth.joints if j.type in ("elastic", "strut")]
+    elastic = [j for j in scene.truth.joints if JOINT_TYPES[j.type].elastic]
     if not elastic:
         return []
     order = np.r_[scene.reference, members[members != scene.reference]]
@@ -540,7 +541,7 @@ def _closed_form_predictions(scene: _Scene, members: np.ndarray, noise_mm: float
         source="the plan (noise-free)",
     )
     mechanism = replace(
-        scene.mechanism, joints=tuple(j for j in scene.mechanism.joints if j.type in ("elastic", "strut"))
+        scene.mechanism, joints=tuple(j for j in scene.mechanism.joints if JOINT_TYPES[j.type].elastic)
     )
     result = identify(measurement, mechanism, noise_mm=noise_mm)
     out = []
