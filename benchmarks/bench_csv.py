@@ -1,22 +1,20 @@
-"""Reading a large measurement CSV: time and peak memory of the reader against baselines, same run.
+"""Reading a measurement CSV: hardpoints' reader against ``numpy.loadtxt``, same file, same run.
 
-    python benchmarks/bench_csv.py [--quick] [--cli]
+    python benchmarks/bench_csv.py [--quick] [--repeat N] [--cli]
 
 The files replicate the load cases of ``examples/pseudo_mcpherson/marks.csv`` (5 parts x 4 marks,
-about 73 bytes a row) under new load-case labels, up to about 200 MB (``--quick``: 20 MB). Every
-figure is measured in a fresh Python process, so the peak resident memory (``VmHWM`` of
+about 73 bytes a row) under new load-case labels: 1 000 load cases (1.5 MB) and 100 000 (146 MB;
+``--quick``: 10 000). Every figure is measured in a fresh Python process, the readers taking turns
+``--repeat`` times (the best time, the largest peak are kept): time is the wall time of the read
+alone, imports excluded; memory is the peak resident memory of the whole process (``VmHWM`` of
 ``/proc/self/status``, which starts afresh at ``exec``; Linux keeps ``ru_maxrss`` across it, so a
-child of a large parent would report the parent's size; elsewhere ``ru_maxrss``) is
-that of one reader alone: the interpreter and its imports (reported apart), the file's text as
-the reader holds it, and the result. Time is the wall time of the read alone, imports excluded.
+child of a large parent would report the parent's size; elsewhere ``ru_maxrss``), and the same
+less the resident memory after the imports.
 
-Measured against, on the same file in the same run:
-
-- ``csv loop``: ``for row in csv.reader(f): pass``, the floor of any reader built on the stdlib;
-- ``numpy.loadtxt``: the x, y, z columns alone into a float array (numpy's C parser);
-- ``previous reader``: the reader hardpoints had before this one (the whole text, ``csv.reader``,
-  a tuple a row, ``Measurement.from_records``), copied here from commit d0ddddd
-  with its error handling cut down.
+The anchor is what a user would write to read the file's coordinates with numpy:
+``numpy.loadtxt(path, delimiter=",", skiprows=1, usecols=(3, 4, 5))`` (its C parser, float64).
+Beside it, ``numpy.loadtxt`` of all six columns into a structured array (labels as ``U24``), and a
+bare ``for row in csv.reader(f): pass``, the floor of any reader built on the stdlib.
 
 ``--cli`` also runs ``hardpoints identify`` on the largest file (in-process ``main``, in a
 child) and prints its peak memory.
@@ -34,10 +32,12 @@ from pathlib import Path
 
 from common import EXAMPLE, Line, machine, print_table
 
-SIZES_MB = (2, 20, 200)
-QUICK_SIZES_MB = (2, 20)
-#: The aim for the reader's peak resident memory on the largest file (the interpreter included).
-AIM_PEAK_MB = 600.0
+SIZES = (1_000, 100_000)  # load cases
+QUICK_SIZES = (1_000, 10_000)
+#: The aims of issue 20 against numpy.loadtxt of the coordinates: time and peak memory.
+AIM_TIME = 1.2
+AIM_MEMORY = 1.5
+ANCHOR = "numpy.loadtxt"
 
 PEAK = """
 import resource
@@ -67,6 +67,23 @@ m = read_measurement_csv(path)
 seconds = time.perf_counter() - start
 shape = list(m.points.shape)
 """,
+    "numpy.loadtxt": """
+import numpy as np
+imports = peak_kb()
+start = time.perf_counter()
+xyz = np.loadtxt(path, delimiter=",", skiprows=1, usecols=(3, 4, 5))
+seconds = time.perf_counter() - start
+shape = list(xyz.shape)
+""",
+    "numpy.loadtxt, 6 columns": """
+import numpy as np
+imports = peak_kb()
+start = time.perf_counter()
+dtype = [("load_case", "U24"), ("part", "U24"), ("mark", "U24"), ("x", "f8"), ("y", "f8"), ("z", "f8")]
+table = np.loadtxt(path, delimiter=",", skiprows=1, dtype=dtype)
+seconds = time.perf_counter() - start
+shape = list(table.shape)
+""",
     "csv loop": """
 import csv
 imports = peak_kb()
@@ -76,50 +93,6 @@ with open(path, newline="") as f:
         pass
 seconds = time.perf_counter() - start
 shape = []
-""",
-    "numpy.loadtxt": """
-import numpy as np
-imports = peak_kb()
-start = time.perf_counter()
-xyz = np.loadtxt(path, delimiter=",", skiprows=1, usecols=(3, 4, 5))
-seconds = time.perf_counter() - start
-shape = list(xyz.shape)
-""",
-    # src/hardpoints/io/csv.py of commit d0ddddd, the reader before the streaming one
-    "previous reader": """
-import csv, io, math
-from pathlib import Path
-from hardpoints.measurement import Measurement
-imports = peak_kb()
-start = time.perf_counter()
-COLUMNS = ("load_case", "part", "mark", "x", "y", "z")
-def _coordinate(text, name, path, line):
-    text = text.strip()
-    if not text:
-        return math.nan
-    value = float(text)
-    if math.isinf(value):
-        raise ValueError(f"{path}: line {line}: coordinate {name} is infinite")
-    return value
-text = Path(path).read_text(encoding="utf-8-sig")
-reader = csv.reader(io.StringIO(text))
-header = [h.strip().lower() for h in next(reader)]
-columns = [header.index(c) for c in COLUMNS]
-rows = []
-seen = {}
-for line, row in enumerate(reader, start=2):
-    if not row or all(not cell.strip() for cell in row):
-        continue
-    case, part, mark = (row[k].strip() for k in columns[:3])
-    key = (case, part, mark)
-    if key in seen:
-        raise ValueError(f"line {line}: duplicated")
-    seen[key] = line
-    xyz = [_coordinate(row[k], name, path, line) for k, name in zip(columns[3:], "xyz")]
-    rows.append((case, part, mark, *xyz))
-m = Measurement.from_records(rows, source=str(path))
-seconds = time.perf_counter() - start
-shape = list(m.points.shape)
 """,
 }
 EPILOGUE = """
@@ -142,31 +115,25 @@ print(f"peak {peak:.0f} MB, exit {code}", file=sys.stderr)
 )
 
 
-def write_big_csv(path: Path, megabytes: float) -> tuple[int, int]:
-    """Replicate the example's load cases (new labels ``0, 1, ...``) up to ``megabytes`` MB (1e6 bytes).
-
-    Returns the number of load cases and of rows written.
-    """
+def write_big_csv(path: Path, n_cases: int) -> int:
+    """Replicate the example's load cases to ``n_cases`` (new labels ``0, 1, ...``); the rows written."""
     header, *rows = (EXAMPLE / "marks.csv").read_text().splitlines()
     cases: dict[str, list[str]] = {}
     for row in rows:
         case, rest = row.split(",", 1)
         cases.setdefault(case, []).append(rest)
     blocks = list(cases.values())
-    target, size, n_cases, n_rows = int(megabytes * 1e6), 0, 0, 0
+    n_rows = 0
     with open(path, "w", newline="\n") as out:
         out.write(header + "\n")
-        while size < target:
+        for first in range(0, n_cases, 50):
             chunk = []
-            for _ in range(50):
-                rests = blocks[n_cases % len(blocks)]
-                chunk.extend(f"{n_cases},{rest}\n" for rest in rests)
-                n_cases += 1
+            for case in range(first, min(first + 50, n_cases)):
+                rests = blocks[case % len(blocks)]
+                chunk.extend(f"{case},{rest}\n" for rest in rests)
                 n_rows += len(rests)
-            text = "".join(chunk)
-            out.write(text)
-            size += len(text)
-    return n_cases, n_rows
+            out.write("".join(chunk))
+    return n_rows
 
 
 def measure(name: str, path: Path) -> dict:
@@ -194,52 +161,58 @@ def cli_peak(path: Path, out: Path) -> str:
 
 
 def run(repeat: int, quick: bool, cli: bool = False) -> list[Line]:
-    sizes = QUICK_SIZES_MB if quick else SIZES_MB
+    sizes = QUICK_SIZES if quick else SIZES
     names = list(CHILDREN)
+    rounds = max(1, min(repeat, 3))
     print(
-        "csv: read_measurement_csv on the example's load cases replicated, against baselines; fresh processes"
+        f"csv: read_measurement_csv against numpy.loadtxt on the same file; fresh processes, {rounds} rounds "
+        "in turn (best time, largest peak)"
     )
-    print(
-        "     (peak: resident memory of the whole process; 'over imports': minus the interpreter and imports)"
-    )
-    header = f"{'size':>7} {'rows':>10} {'reader':<20} {'time s':>8} {'MB/s':>7} {'peak MB':>8}"
+    print("     (peak: resident memory of the whole process (VmHWM); 'over imports': less that after them)")
+    header = f"{'size':>7} {'rows':>10} {'reader':<25} {'time s':>8} {'MB/s':>7} {'peak MB':>8}"
     header += f" {'over imports':>13}"
     print(header)
     print("-" * len(header))
     lines = []
     with tempfile.TemporaryDirectory() as tmp:
-        for megabytes in sizes:
-            path = Path(tmp) / f"marks_{megabytes}MB.csv"
-            n_cases, n_rows = write_big_csv(path, megabytes)
+        for n_cases in sizes:
+            path = Path(tmp) / f"marks_{n_cases}.csv"
+            n_rows = write_big_csv(path, n_cases)
             size_mb = path.stat().st_size / 1e6
+            runs: dict[str, list[dict]] = {name: [] for name in names}
+            for _ in range(rounds):
+                for name in names:
+                    runs[name].append(measure(name, path))
             figures = {}
             for name in names:
-                runs = [measure(name, path) for _ in range(max(1, min(repeat, 3) if megabytes <= 20 else 1))]
-                best = min(runs, key=lambda r: r["seconds"])
-                best["peak_mb"] = max(r["peak_mb"] for r in runs)
-                figures[name] = best
+                best = min(runs[name], key=lambda r: r["seconds"])
+                figures[name] = {
+                    "seconds": best["seconds"],
+                    "peak_mb": max(r["peak_mb"] for r in runs[name]),
+                    "over_mb": max(r["peak_mb"] - r["imports_mb"] for r in runs[name]),
+                    "spread": max(r["seconds"] for r in runs[name]) / best["seconds"],
+                }
+                f = figures[name]
                 print(
-                    f"{size_mb:6.0f}M {n_rows:>10,} {name:<20} {best['seconds']:8.2f} "
-                    f"{size_mb / best['seconds']:7.0f} {best['peak_mb']:8.0f} "
-                    f"{best['peak_mb'] - best['imports_mb']:13.0f}"
+                    f"{size_mb:6.1f}M {n_rows:>10,} {name:<25} {f['seconds']:8.3f} "
+                    f"{size_mb / f['seconds']:7.0f} {f['peak_mb']:8.0f} {f['over_mb']:13.0f}"
                 )
-            ours, old = figures["hardpoints"], figures["previous reader"]
-            loop = figures["csv loop"]
-            speed = {name: figures[name]["seconds"] / ours["seconds"] for name in names}
+            ours, anchor = figures["hardpoints"], figures[ANCHOR]
+            time_ratio = ours["seconds"] / anchor["seconds"]
+            memory_ratio = ours["peak_mb"] / anchor["peak_mb"]
+            spread = max(f["spread"] for f in figures.values())
             print(
-                f"{'':>7} {n_cases:>10,} load cases; hardpoints: {speed['previous reader']:.1f}x as fast"
-                f" as the previous reader, {speed['csv loop']:.2f}x the bare csv loop, "
-                f"{speed['numpy.loadtxt']:.2f}x numpy.loadtxt"
+                f"{'':>7} {n_cases:>10,} load cases; hardpoints / {ANCHOR}: time {time_ratio:.2f}x, "
+                f"peak memory {memory_ratio:.2f}x (slowest round / best, any reader: {spread:.2f}x)"
             )
             lines.append(
                 Line(
-                    f"read CSV {size_mb:.0f} MB ({n_rows:,} rows)",
-                    f"{ours['seconds']:.2f} s, peak {ours['peak_mb']:.0f} MB",
-                    f"previous reader {old['seconds']:.2f} s, {old['peak_mb']:.0f} MB; "
-                    f"csv loop {loop['seconds']:.2f} s",
-                    f"{old['seconds'] / ours['seconds']:.1f}x faster",
-                    f"peak < {AIM_PEAK_MB:.0f} MB, faster",
-                    ours["peak_mb"] < AIM_PEAK_MB and ours["seconds"] < old["seconds"],
+                    f"read CSV {n_cases:,} load cases ({size_mb:.1f} MB)",
+                    f"{ours['seconds']:.3f} s, {ours['peak_mb']:.0f} MB",
+                    f"{ANCHOR} {anchor['seconds']:.3f} s, {anchor['peak_mb']:.0f} MB",
+                    f"{time_ratio:.2f}x, {memory_ratio:.2f}x",
+                    f"<= {AIM_TIME}x time, <= {AIM_MEMORY}x memory",
+                    time_ratio <= AIM_TIME and memory_ratio <= AIM_MEMORY,
                 )
             )
         if cli:
@@ -250,10 +223,8 @@ def run(repeat: int, quick: bool, cli: bool = False) -> list[Line]:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="files of 2 and 20 MB only")
-    parser.add_argument(
-        "--repeat", type=int, default=3, help="runs per figure up to 20 MB (the best time is kept)"
-    )
+    parser.add_argument("--quick", action="store_true", help="1 000 and 10 000 load cases only")
+    parser.add_argument("--repeat", type=int, default=3, help="rounds of every reader, in turn (at most 3)")
     parser.add_argument("--cli", action="store_true", help="also the peak memory of hardpoints identify")
     args = parser.parse_args(argv)
     print(f"machine: {machine()}\n")

@@ -25,6 +25,21 @@ MAX_COORDINATE_MM = 1e6
 MAX_NOISE_MM = 100.0
 
 
+class OwnedPoints:
+    """Points handed to :class:`Measurement` by a reader that keeps no other reference to them:
+    taken as they are instead of copied (a file's points can be most of a process's memory).
+
+    ``array``: float64, shape (L, P, M, 3), mm; the measurement makes it read-only.
+    """
+
+    __slots__ = ("array",)
+
+    def __init__(self, array: np.ndarray) -> None:
+        if array.dtype != np.float64:
+            raise TypeError(f"OwnedPoints: float64 points expected, got {array.dtype}")
+        self.array = array
+
+
 @dataclass(frozen=True, eq=False)
 class Measurement:
     """Marks of every part, measured in several load cases.
@@ -65,7 +80,10 @@ class Measurement:
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        points = np.array(self.points, dtype=np.float64)
+        if isinstance(self.points, OwnedPoints):
+            points = self.points.array
+        else:
+            points = np.array(self.points, dtype=np.float64)
         load_cases = tuple(str(c) for c in self.load_cases)
         parts = tuple(str(p) for p in self.parts)
         marks = tuple(tuple(str(m) for m in part_marks) for part_marks in self.marks)
@@ -198,6 +216,11 @@ def _check_range(
     where: str,
 ) -> None:
     """Refuse an infinite coordinate or one beyond :data:`MAX_COORDINATE_MM`, naming the mark."""
+    if not points.size or (
+        np.fmax.reduce(points, axis=None) <= MAX_COORDINATE_MM
+        and np.fmin.reduce(points, axis=None) >= -MAX_COORDINATE_MM
+    ):
+        return  # NaN ignored; no temporary the size of points
     with np.errstate(invalid="ignore"):
         bad = np.isinf(points) | (np.abs(points) > MAX_COORDINATE_MM)
     if bad.any():

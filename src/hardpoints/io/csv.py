@@ -79,7 +79,7 @@ from typing import BinaryIO, NoReturn, TextIO, cast
 import numpy as np
 
 from ..errors import InputError, MeasurementError
-from ..measurement import MAX_COORDINATE_MM, Measurement
+from ..measurement import MAX_COORDINATE_MM, Measurement, OwnedPoints
 from ._atomic import atomic_write_text
 
 __all__ = ["read_measurement_csv", "write_measurement_csv", "measurement_csv_text", "label_order", "COLUMNS"]
@@ -100,6 +100,14 @@ _NUMBER = re.compile(
     rb"[ \t]*(?:[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[nN][aA][nN])?[ \t]*"
 )
 _NUMBER_BYTES = b"0123456789+-.eEnNaA \t\0"
+#: The bytes :func:`_parsed_numbers` takes: printable ASCII, tabs and line ends.
+_PRINTABLE = bytes(range(32, 127)) + b"\t\n"
+#: Up to this many labels in a column, :meth:`_Table.fast` looks them up in a sorted array.
+_SORTED_LABELS = 4096
+#: The mask of the first n bytes of a little-endian uint64, n = 0 ... 8.
+_FIRST_BYTES = np.array([(1 << (8 * n)) - 1 for n in range(9)], "<u8")
+_IS_NUMBER_BYTE = np.zeros(256, bool)
+_IS_NUMBER_BYTE[list(_NUMBER_BYTES)] = True
 _QUOTED = re.compile(rb' *"([^"]*+(?:""[^"]*+)*+)"[ \t]*([,\n])|([^",\n]*)([,\n])')
 _QUOTED_CONTENT = re.compile(rb'[^"]*+(?:""[^"]*+)*+')
 _FIELD = rb'(?> *"[^"]*+(?:""[^"]*+)*+"[ \t]*|[^",\n]*)'
@@ -312,6 +320,7 @@ class _Table:
         self.mark_names: list[str] = []
         self.raw: tuple[dict[bytes, int], dict[bytes, int], dict[bytes, int]] = ({}, {}, {})
         self.pairs: dict[int, int] = {}  # part index << 32 | mark label id -> mark index
+        self.vocabularies = (_Vocabulary(), _Vocabulary(), _Vocabulary())
         self.store = _Store()
         self.n_rows = 0
         self.size = 0  # bytes in the file, 0 if unknown
@@ -549,6 +558,8 @@ class _Table:
         counts = np.diff(np.searchsorted(commas, ends), prepend=0)
         lengths = np.diff(ends, prepend=-1) - 1
         odd = np.flatnonzero((counts != n - 1) | (lengths > MAX_ROW_BYTES))
+        if not odd.size and self.fast(text, data, ends, commas, line):
+            return line + n_lines
         keep = None
         if odd.size:
             keep = np.ones(n_lines, bool)
@@ -575,6 +586,43 @@ class _Table:
         self.fields += fields
         self.add_lines(np.arange(line, line + n_lines) if keep is None else line + np.flatnonzero(keep))
         return line + n_lines
+
+    def fast(self, text: bytes, data: np.ndarray, ends: np.ndarray, commas: np.ndarray, line: int) -> bool:
+        """Store the rows of a quote-free stretch at numpy's pace, or store nothing and return False.
+
+        ``text`` (and ``data``, the same as uint8) holds complete lines, each with one field per
+        column: ``ends`` (shape (k,)) are the offsets of their line ends, ``commas`` (shape
+        (k * (width - 1),)) of their commas; ``line`` is the line of the first. False (the rows then
+        go through :meth:`flush`, which names what is wrong) for any row that needs more than a plain
+        reading: an empty label or one that is not printable (a blank row included), a label longer
+        than 64 bytes, a coordinate that is not a plain number or ``nan``, blank, or beyond 1 km. A
+        new label gets its index here, in the order of first appearance, as :meth:`flush` gives it.
+        """
+        self.flush()  # the rows before these come first, and so do their labels
+        n, k = self.width, len(ends)
+        stops = np.empty((k, n), np.int32)  # the offset of the separator after each field
+        stops[:, :-1] = commas.reshape(k, n - 1)
+        stops[:, -1] = ends
+        starts = np.empty_like(stops)
+        starts.reshape(-1)[0] = 0
+        starts.reshape(-1)[1:] = stops.reshape(-1)[:-1] + 1
+        c_case, c_part, c_mark, *c_xyz = self.columns
+        padded = np.frombuffer(text + bytes(64), np.uint8)  # 64 bytes readable at every offset
+        ids = []
+        for column, vocabulary, labels in zip(
+            (c_case, c_part, c_mark), self.vocabularies, (self.cases, self.parts, self.mark_labels)
+        ):
+            found = _plain_labels(padded, starts[:, column], stops[:, column], vocabulary, labels)
+            if found is None:
+                return False
+            ids.append(found)
+        xyz = _parsed_numbers(text, c_xyz)
+        if xyz is None:
+            xyz = _plain_numbers(data, starts[:, c_xyz], stops[:, c_xyz])
+            if xyz is None:
+                return False
+        self.store_rows(ids[0], ids[1], ids[2], xyz, line)
+        return True
 
     def add_lines(self, lines: np.ndarray) -> None:
         if self.line_list:
@@ -691,6 +739,19 @@ class _Table:
                 message = "the header is repeated here (two files pasted together?); keep one header line"
             raise InputError(f"{self.path}: line {lines[row]}: {message}")
         assert cases is not None and parts is not None and mark_ids is not None
+        self.store_rows(cases, parts, mark_ids, xyz, lines)
+
+    def store_rows(
+        self,
+        cases: np.ndarray,
+        parts: np.ndarray,
+        mark_ids: np.ndarray,
+        xyz: np.ndarray,
+        lines: int | np.ndarray,
+    ) -> None:
+        """Store ``k`` checked rows: label indices (int32, (k,); ``mark_ids`` over every mark label),
+        coordinates (float64, (k, 3), mm), the line of the first row (consecutive lines) or of each."""
+        k = len(cases)
         while len(self.marks) < len(self.parts):
             self.marks.append({})
         if len(self.mark_names) < len(self.mark_labels):
@@ -790,23 +851,27 @@ class _Table:
                 "check that the columns load_case, part and mark hold what the header says"
             )
         self.raw = ({}, {}, {})
+        self.vocabularies = (_Vocabulary(), _Vocabulary(), _Vocabulary())
         self.pairs = {}
         store, self.store = self.store, _Store()
         self.sort_labels(store, n_marks)
-        index = store.index(n_parts, n_marks)
-        seen = np.zeros(slots, bool)
-        seen[index] = True
-        if np.count_nonzero(seen) != self.n_rows:
-            self.duplicate(index, store.lines[: store.n], n_parts, n_marks)
-        del seen
-        xyz = store.xyz[: store.n]
-        del store  # the label indices and lines go before the points come
-        points = np.full((n_cases, n_parts, n_marks, 3), np.nan)
-        points.reshape(-1, 3)[index] = xyz
-        del index, xyz
+        order = store.case_order(n_parts, n_marks) if store.n == slots else None
+        if order is not None:
+            # every slot given once, each load case's rows in the same order (as a file written by
+            # this module, or a sweep): the coordinates as read are the points, put in order in place
+            cases = store.xyz[: store.n].reshape(n_cases, n_parts * n_marks, 3)
+            if not np.array_equal(order, np.arange(len(order))):
+                step = max(1, (1 << 16) // len(order))
+                for first in range(0, n_cases, step):
+                    cases[first : first + step, order] = cases[first : first + step].copy()
+            points = cases.reshape(n_cases, n_parts, n_marks, 3)
+            del cases
+            del store
+        else:
+            points = self.scatter(store, slots, n_cases, n_parts, n_marks)
         try:
             return Measurement(
-                points,
+                cast(np.ndarray, OwnedPoints(points)),
                 load_cases=tuple(self.cases),
                 parts=tuple(self.parts),
                 marks=tuple(tuple(m) for m in self.marks),
@@ -815,6 +880,21 @@ class _Table:
             )
         except MeasurementError as error:
             raise InputError(str(error)) from None
+
+    def scatter(self, store: _Store, slots: int, n_cases: int, n_parts: int, n_marks: int) -> np.ndarray:
+        """The dense points (L, P, M, 3) of the rows of ``store``, NaN where no row gives a mark
+        (a duplicated mark raises); ``store`` is emptied."""
+        index = store.index(n_parts, n_marks)
+        seen = np.zeros(slots, bool)
+        seen[index] = True
+        if np.count_nonzero(seen) != store.n:
+            self.duplicate(index, store, n_parts, n_marks)
+        del seen
+        xyz = store.xyz[: store.n]
+        store.drop_labels()  # the label indices go before the points come
+        points = np.full((n_cases, n_parts, n_marks, 3), np.nan)
+        points.reshape(-1, 3)[index] = xyz
+        return points
 
     def sort_labels(self, store: _Store, n_marks: int) -> None:
         """Put the parts, and the marks of each part, in their canonical order (:func:`label_order`),
@@ -838,10 +918,10 @@ class _Table:
         self.parts = {old_parts[p]: k for k, p in enumerate(part_order)}
         self.marks = [{marks[p][m]: k for k, m in enumerate(mark_orders[p])} for p in part_order]
 
-    def duplicate(self, index: np.ndarray, lines: np.ndarray, n_parts: int, n_marks: int) -> NoReturn:
+    def duplicate(self, index: np.ndarray, store: _Store, n_parts: int, n_marks: int) -> NoReturn:
         """Name the first row that repeats an earlier (load_case, part, mark), and that earlier row.
 
-        ``index`` (int64, shape (rows,)) is the slot of every row, ``lines`` (shape (rows,)) its line.
+        ``index`` (int64, shape (rows,)) is the slot of every row of ``store``.
         """
         order = np.argsort(index, kind="stable")
         ordered = index[order]
@@ -853,52 +933,91 @@ class _Table:
         case, part = list(self.cases)[l], list(self.parts)[p]
         mark = list(self.marks[p])[m]
         raise InputError(
-            f"{self.path}: line {lines[second]}: load case {case!r}, part {part!r}, mark {mark!r} already "
-            f"given on line {lines[first]}; keep one row per mark per load case"
+            f"{self.path}: line {store.line(second)}: load case {case!r}, part {part!r}, mark {mark!r} "
+            f"already given on line {store.line(first)}; keep one row per mark per load case"
         )
 
 
 class _Store:
-    """Rows as compact arrays that grow: label indices (int32), coordinates (float64, mm), lines.
+    """Rows as compact arrays that grow: label indices (int32) and coordinates (float64, mm).
 
-    ``cases``, ``parts``, ``marks``: shape (capacity,); ``xyz``: shape (capacity, 3); ``lines``:
-    shape (capacity,), int64. The first ``n`` rows are filled.
+    ``cases``, ``parts``, ``marks``: shape (capacity,); ``xyz``: shape (capacity, 3). The first
+    ``n`` rows are filled. The line of each row is kept by runs: ``runs`` holds, for each run of
+    rows appended together, its first row and either the line of its first row (its rows are
+    consecutive lines) or the line of every row (int64, shape (rows of the run,)).
     """
 
     def __init__(self) -> None:
         self.n = 0
         self.capacity = 0
-        self.cases = self.parts = self.marks = self.lines = np.zeros(0, np.int32)
+        self.cases = self.parts = self.marks = np.zeros(0, np.int32)
         self.xyz = np.zeros((0, 3))
+        self.runs: list[tuple[int, int | np.ndarray]] = []
 
     def reserve(self, capacity: int) -> None:
         if capacity <= self.capacity:
             return
-        for name in ("cases", "parts", "marks", "lines", "xyz"):
+        for name in ("cases", "parts", "marks", "xyz"):
             old = getattr(self, name)
-            new = np.empty((capacity, *old.shape[1:]), np.int64 if name == "lines" else old.dtype)
+            new = np.empty((capacity, *old.shape[1:]), old.dtype)
             new[: self.n] = old[: self.n]
             setattr(self, name, new)
             del old
         self.capacity = capacity
 
-    def append(self, cases: np.ndarray, parts: np.ndarray, marks: np.ndarray, xyz: np.ndarray, lines) -> None:
+    def append(
+        self,
+        cases: np.ndarray,
+        parts: np.ndarray,
+        marks: np.ndarray,
+        xyz: np.ndarray,
+        lines: int | np.ndarray,
+    ) -> None:
+        """Append ``k`` rows; ``lines``: the line of the first (rows on consecutive lines) or of each row."""
         k = len(cases)
         if self.n + k > self.capacity:
             self.reserve(max(2 * self.capacity, self.n + k, 1 << 16))
         rows = slice(self.n, self.n + k)
         self.cases[rows], self.parts[rows], self.marks[rows] = cases, parts, marks
-        self.xyz[rows], self.lines[rows] = xyz, lines
+        self.xyz[rows] = xyz
+        self.runs.append((self.n, lines))
         self.n += k
 
-    def index(self, n_parts: int, n_marks: int) -> np.ndarray:
-        """The slot of every row in points of shape (L, P, M, 3) seen as (L * P * M, 3): int64, (n,)."""
-        index = self.cases[: self.n].astype(np.int64)
+    def drop_labels(self) -> None:
+        """Let the label indices go (the coordinates stay)."""
+        self.cases = self.parts = self.marks = np.zeros(0, np.int32)
+
+    def line(self, row: int) -> int:
+        """The line of the file on which row ``row`` is."""
+        run = bisect.bisect_right([first for first, _ in self.runs], row) - 1
+        first, lines = self.runs[run]
+        return lines + row - first if isinstance(lines, int) else int(lines[row - first])
+
+    def index(self, n_parts: int, n_marks: int, rows: slice | None = None) -> np.ndarray:
+        """The slot of every row (or of ``rows``) in points of shape (L, P, M, 3) seen as
+        (L * P * M, 3): int64, (n,)."""
+        rows = rows or slice(0, self.n)
+        index = self.cases[rows].astype(np.int64)
         index *= n_parts
-        index += self.parts[: self.n]
+        index += self.parts[rows]
         index *= n_marks
-        index += self.marks[: self.n]
+        index += self.marks[rows]
         return index
+
+    def case_order(self, n_parts: int, n_marks: int) -> np.ndarray | None:
+        """If every load case has its P * M slots in the same order, row by row, that order: the slot
+        (int64, shape (P * M,)) of each of a load case's rows; else None. For ``n`` = L * P * M rows."""
+        per_case = n_parts * n_marks
+        order = self.index(n_parts, n_marks, slice(0, per_case))
+        if not np.array_equal(np.sort(order), np.arange(per_case)):
+            return None
+        step = per_case * max(1, (1 << 20) // per_case)
+        for start in range(0, self.n, step):
+            rows = slice(start, min(start + step, self.n))
+            expected = np.arange(rows.start, rows.stop, per_case)[:, None] + order  # first slot of the case
+            if not np.array_equal(self.index(n_parts, n_marks, rows), expected.reshape(-1)):
+                return None
+        return order
 
 
 class _Malformed(Exception):
@@ -1023,6 +1142,143 @@ def _floats(column: list[bytes]) -> np.ndarray | None:
         return np.fromiter(map(float, column), np.float64, len(column))
     except ValueError:
         return None
+
+
+def _gather(data: np.ndarray, starts: np.ndarray, lengths: np.ndarray, width: int) -> np.ndarray:
+    """The fields of ``data`` (uint8) at ``starts`` of ``lengths`` (same shape S), as uint8 of shape
+    (*S, width), each field padded with NUL bytes (the file holds none); ``width`` >= every length."""
+    offsets = np.arange(width, dtype=np.int32)
+    index = starts[..., None] + offsets
+    np.minimum(index, len(data) - 1, out=index)
+    fields = data[index]
+    fields[offsets >= lengths[..., None]] = 0
+    return fields
+
+
+class _Vocabulary:
+    """The labels of one column met by :meth:`_Table.fast`: field bytes -> label index, and the same as
+    two sorted arrays (``keys``, of the fields as ``key_dtype``, and ``ids``) while there are few of
+    them, for a vectorised look-up."""
+
+    def __init__(self) -> None:
+        self.raw: dict[bytes, int] = {}
+        self.keys: np.ndarray | None = None
+        self.ids = np.zeros(0, np.int32)
+        self.key_dtype = ""
+
+    def arrays(self, key_dtype: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """The sorted keys as ``key_dtype`` (``"u8"`` or ``"S<n>"``) and their indices, if few."""
+        if len(self.raw) > _SORTED_LABELS or not self.raw:
+            return None
+        if self.keys is None or self.key_dtype != key_dtype or len(self.keys) != len(self.raw):
+            width = 8 if key_dtype == "u8" else int(key_dtype[1:])
+            if max(map(len, self.raw)) > width:
+                return None
+            keys = np.array(list(self.raw), dtype=f"S{width}").view("<u8" if key_dtype == "u8" else key_dtype)
+            order = np.argsort(keys)
+            self.keys, self.key_dtype = keys[order], key_dtype
+            self.ids = np.array(list(self.raw.values()), np.int32)[order]
+        return self.keys, self.ids
+
+
+def _plain_labels(
+    data: np.ndarray, starts: np.ndarray, stops: np.ndarray, vocabulary: _Vocabulary, labels: dict[str, int]
+) -> np.ndarray | None:
+    """The label index (int32, shape (k,)) of the fields ``data[starts:stops]``, new labels added to
+    ``labels`` in order of first appearance (``vocabulary``: field bytes -> index); None if a field is
+    empty, longer than 64 bytes or not a printable label (stripped of white space)."""
+    lengths = stops - starts
+    if lengths.min() <= 0 or lengths.max() > 64:
+        return None
+    words = -(-int(lengths.max()) // 8)
+    key_dtype = "u8" if words == 1 else f"S{8 * words}"
+    if words == 1:  # the 8 bytes at each start, as one little-endian integer, cut to the field
+        keys = np.ndarray((len(data) - 7,), "<u8", data, strides=(1,))[starts]
+        keys &= _FIRST_BYTES[lengths]
+    else:  # the 8 * words bytes at each start, those past the field set to NUL
+        keys = np.ndarray((len(data) - 8 * words + 1,), key_dtype, data, strides=(1,))[starts]
+        keys.view(np.uint8).reshape(-1, 8 * words)[np.arange(8 * words) >= lengths[:, None]] = 0
+    k = len(keys)
+    change = np.empty(k, bool)
+    change[0] = True
+    np.not_equal(keys[1:], keys[:-1], out=change[1:])
+    runs = np.flatnonzero(change)  # labels come in runs (a load case's rows, a part's marks)
+    run_keys = keys[runs]
+    ids = np.empty(len(runs), np.int32)
+    todo = np.arange(len(runs))
+    known = vocabulary.arrays(key_dtype)
+    if known is not None:
+        sorted_keys, sorted_ids = known
+        at = np.minimum(np.searchsorted(sorted_keys, run_keys), len(sorted_keys) - 1)
+        hit = sorted_keys[at] == run_keys
+        ids[hit] = sorted_ids[at[hit]]
+        todo = np.flatnonzero(~hit)
+    if todo.size:
+        raw = vocabulary.raw
+        if len(raw) > 1 << 16:
+            raw.clear()  # load cases come and go: keep the cache small
+        values = run_keys[todo].view(f"S{8 * words}").tolist()  # the field's bytes: the padding goes
+        new = [value for value in dict.fromkeys(values) if value not in raw]
+        if new:
+            texts = b"\0".join(new).decode("utf-8").split("\0")  # no field holds a NUL
+            stripped = [text.strip() for text in texts]
+            if not all(stripped) or not "".join(stripped).isprintable():
+                return None
+            raw.update(zip(new, [labels.setdefault(label, len(labels)) for label in stripped]))
+        ids[todo] = [raw[value] for value in values]
+    return np.repeat(ids, np.diff(runs, append=k))
+
+
+def _parsed_numbers(text: bytes, columns: list[int]) -> np.ndarray | None:
+    """The coordinates (float64, shape (k, 3), mm) of the fields ``columns`` of the lines ``text``, by
+    :func:`numpy.loadtxt`'s parser, if ``text`` is printable ASCII and every one is finite and within
+    1 km; else None.
+
+    On such text numpy's parser reads a number as :func:`float` does (spaces and tabs around it),
+    except that it takes ``inf``, ``infinity`` and ``nan`` with a sign, and refuses an empty field:
+    none of these passes.
+    """
+    if text.translate(None, _PRINTABLE):
+        return None  # a byte beyond printable ASCII: numpy would take some for spaces
+    try:
+        xyz = np.loadtxt(
+            io.StringIO(text.decode("ascii")), delimiter=",", comments=None, usecols=columns, ndmin=2
+        )
+    except ValueError:
+        return None
+    with np.errstate(invalid="ignore"):
+        if not (np.abs(xyz) <= MAX_COORDINATE_MM).all():  # NaN, inf or beyond 1 km
+            return None
+    return xyz
+
+
+def _plain_numbers(data: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray | None:
+    """The coordinates (float64, shape (k, 3), mm) of the fields ``data[starts:stops]`` (shape (k, 3)),
+    NaN for an empty field or ``nan``; None if a field is anything else than a plain decimal number
+    (as :func:`_floats` checks it), blank, ``nan`` with a sign, longer than 40 bytes, or beyond 1 km."""
+    lengths = stops - starts
+    width = int(lengths.max())
+    if width > 40:
+        return None
+    width = max(width, 3)
+    fields = _gather(data, starts, lengths, width)
+    if not _IS_NUMBER_BYTE[fields].all():
+        return None
+    empty = lengths == 0
+    if empty.any():
+        fields[empty] = np.frombuffer(b"nan".ljust(width, b"\0"), np.uint8)
+    text = fields.view(f"S{width}").reshape(lengths.shape)
+    try:
+        values = text.astype(np.float64)  # float()'s grammar: only sign-less nan is left to refuse
+    except ValueError:
+        return None
+    nan = np.isnan(values)
+    if nan.any() and any(f.strip(b" \t").lower() != b"nan" for f in text[nan].tolist()):
+        return None
+    with np.errstate(invalid="ignore"):
+        if (np.abs(values) > MAX_COORDINATE_MM).any():
+            return None
+    return values
 
 
 def _number_message(name: str, raw: bytes) -> str:
