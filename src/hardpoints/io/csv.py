@@ -909,11 +909,7 @@ class _Table:
         new_mark = np.zeros((len(old_parts), n_marks), np.int32)  # (old part, old mark) -> new mark
         for p, order in enumerate(mark_orders):
             new_mark[p, order] = np.arange(len(order), dtype=np.int32)
-        rows = slice(0, store.n)
-        slot = store.parts[rows].astype(np.int64) * n_marks + store.marks[rows]  # (old part, old mark)
-        store.marks[rows] = new_mark.reshape(-1)[slot]
-        del slot
-        store.parts[rows] = new_part[store.parts[rows]]
+        store.renumber(new_part, new_mark, n_marks)
         marks = [list(m) for m in self.marks]
         self.parts = {old_parts[p]: k for k, p in enumerate(part_order)}
         self.marks = [{marks[p][m]: k for k, m in enumerate(mark_orders[p])} for p in part_order]
@@ -941,15 +937,21 @@ class _Table:
 class _Store:
     """Rows as compact arrays that grow: label indices (int32) and coordinates (float64, mm).
 
-    ``cases``, ``parts``, ``marks``: shape (capacity,); ``xyz``: shape (capacity, 3). The first
-    ``n`` rows are filled. The line of each row is kept by runs: ``runs`` holds, for each run of
-    rows appended together, its first row and either the line of its first row (its rows are
-    consecutive lines) or the line of every row (int64, shape (rows of the run,)).
+    ``xyz``: shape (capacity, 3); the first ``n`` rows are filled. While the rows repeat the
+    pattern of the first load case (``regular``: row ``r`` is of load case ``r // period``, with the
+    part and mark of row ``r % period``, ``pattern_parts`` and ``pattern_marks``, all distinct), as
+    a sweep written load case by load case does, no label index is kept per row; otherwise
+    ``cases``, ``parts``, ``marks`` (shape (capacity,)) hold them. The line of each row is kept by
+    runs: ``runs`` holds, for each run of rows appended together, its first row and either the
+    line of its first row (its rows are consecutive lines) or the line of every row (int64).
     """
 
     def __init__(self) -> None:
         self.n = 0
         self.capacity = 0
+        self.regular = True
+        self.period = 0
+        self.pattern_parts = self.pattern_marks = np.zeros(0, np.int32)
         self.cases = self.parts = self.marks = np.zeros(0, np.int32)
         self.xyz = np.zeros((0, 3))
         self.runs: list[tuple[int, int | np.ndarray]] = []
@@ -957,7 +959,7 @@ class _Store:
     def reserve(self, capacity: int) -> None:
         if capacity <= self.capacity:
             return
-        for name in ("cases", "parts", "marks", "xyz"):
+        for name in ("xyz",) if self.regular else ("cases", "parts", "marks", "xyz"):
             old = getattr(self, name)
             new = np.empty((capacity, *old.shape[1:]), old.dtype)
             new[: self.n] = old[: self.n]
@@ -977,11 +979,54 @@ class _Store:
         k = len(cases)
         if self.n + k > self.capacity:
             self.reserve(max(2 * self.capacity, self.n + k, 1 << 16))
+        if self.regular and not self.follows(cases, parts, marks):
+            self.materialize()
         rows = slice(self.n, self.n + k)
-        self.cases[rows], self.parts[rows], self.marks[rows] = cases, parts, marks
+        if not self.regular:
+            self.cases[rows], self.parts[rows], self.marks[rows] = cases, parts, marks
         self.xyz[rows] = xyz
         self.runs.append((self.n, lines))
         self.n += k
+
+    def follows(self, cases: np.ndarray, parts: np.ndarray, marks: np.ndarray) -> bool:
+        """Whether rows ``n, n + 1, ...`` with these labels keep to the pattern (the first set it)."""
+        if not self.n:
+            later = np.flatnonzero(cases != cases[0])
+            if cases[0] != 0 or not later.size:
+                return False
+            period = int(later[0])
+            pairs = (parts[:period].astype(np.int64) << 32) | marks[:period]
+            if len(np.unique(pairs)) != period:
+                return False
+            self.period = period
+            self.pattern_parts, self.pattern_marks = parts[:period].copy(), marks[:period].copy()
+        rows = np.arange(self.n, self.n + len(cases))
+        within = rows % self.period
+        return bool(
+            np.array_equal(cases, rows // self.period)
+            and np.array_equal(parts, self.pattern_parts[within])
+            and np.array_equal(marks, self.pattern_marks[within])
+        )
+
+    def materialize(self) -> None:
+        """Keep the label indices of every row from now on (those of the rows so far from the pattern)."""
+        self.regular = False
+        self.cases, self.parts, self.marks = (np.empty(self.capacity, np.int32) for _ in range(3))
+        if self.n:
+            rows = np.arange(self.n)
+            within = rows % self.period
+            self.cases[: self.n] = rows // self.period
+            self.parts[: self.n] = self.pattern_parts[within]
+            self.marks[: self.n] = self.pattern_marks[within]
+
+    def renumber(self, new_part: np.ndarray, new_mark: np.ndarray, n_marks: int) -> None:
+        """Give every row its part ``new_part[part]`` and mark ``new_mark[part, mark]`` (int32)."""
+        parts, marks = (self.pattern_parts, self.pattern_marks) if self.regular else (self.parts, self.marks)
+        rows = slice(0, len(parts) if self.regular else self.n)
+        slot = parts[rows].astype(np.int64) * n_marks + marks[rows]  # (old part, old mark)
+        marks[rows] = new_mark.reshape(-1)[slot]
+        del slot
+        parts[rows] = new_part[parts[rows]]
 
     def drop_labels(self) -> None:
         """Let the label indices go (the coordinates stay)."""
@@ -997,11 +1042,18 @@ class _Store:
         """The slot of every row (or of ``rows``) in points of shape (L, P, M, 3) seen as
         (L * P * M, 3): int64, (n,)."""
         rows = rows or slice(0, self.n)
-        index = self.cases[rows].astype(np.int64)
-        index *= n_parts
-        index += self.parts[rows]
+        if self.regular:
+            at = np.arange(rows.start, rows.stop)
+            within = at % self.period
+            index = at // self.period
+            index *= n_parts
+            index += self.pattern_parts[within]
+        else:
+            index = self.cases[rows].astype(np.int64)
+            index *= n_parts
+            index += self.parts[rows]
         index *= n_marks
-        index += self.marks[rows]
+        index += self.pattern_marks[within] if self.regular else self.marks[rows]
         return index
 
     def case_order(self, n_parts: int, n_marks: int) -> np.ndarray | None:
@@ -1011,6 +1063,8 @@ class _Store:
         order = self.index(n_parts, n_marks, slice(0, per_case))
         if not np.array_equal(np.sort(order), np.arange(per_case)):
             return None
+        if self.regular:  # the rows keep to the pattern of the first load case
+            return order if self.period == per_case else None
         step = per_case * max(1, (1 << 20) // per_case)
         for start in range(0, self.n, step):
             rows = slice(start, min(start + step, self.n))
