@@ -115,7 +115,7 @@ print(f"peak {peak:.0f} MB, exit {code}", file=sys.stderr)
 )
 
 
-def write_big_csv(path: Path, n_cases: int) -> int:
+def write_cases_csv(path: Path, n_cases: int) -> int:
     """Replicate the example's load cases to ``n_cases`` (new labels ``0, 1, ...``); the rows written."""
     header, *rows = (EXAMPLE / "marks.csv").read_text().splitlines()
     cases: dict[str, list[str]] = {}
@@ -134,6 +134,33 @@ def write_big_csv(path: Path, n_cases: int) -> int:
                 n_rows += len(rests)
             out.write("".join(chunk))
     return n_rows
+
+
+def write_big_csv(path: Path, megabytes: float) -> tuple[int, int]:
+    """Replicate the example's load cases (new labels ``0, 1, ...``) up to ``megabytes`` MB (1e6 bytes).
+
+    Returns the number of load cases and of rows written.
+    """
+    header, *rows = (EXAMPLE / "marks.csv").read_text().splitlines()
+    cases: dict[str, list[str]] = {}
+    for row in rows:
+        case, rest = row.split(",", 1)
+        cases.setdefault(case, []).append(rest)
+    blocks = list(cases.values())
+    target, size, n_cases, n_rows = int(megabytes * 1e6), 0, 0, 0
+    with open(path, "w", newline="\n") as out:
+        out.write(header + "\n")
+        while size < target:
+            chunk = []
+            for _ in range(50):
+                rests = blocks[n_cases % len(blocks)]
+                chunk.extend(f"{n_cases},{rest}\n" for rest in rests)
+                n_cases += 1
+                n_rows += len(rests)
+            text = "".join(chunk)
+            out.write(text)
+            size += len(text)
+    return n_cases, n_rows
 
 
 def measure(name: str, path: Path) -> dict:
@@ -177,7 +204,7 @@ def run(repeat: int, quick: bool, cli: bool = False) -> list[Line]:
     with tempfile.TemporaryDirectory() as tmp:
         for n_cases in sizes:
             path = Path(tmp) / f"marks_{n_cases}.csv"
-            n_rows = write_big_csv(path, n_cases)
+            n_rows = write_cases_csv(path, n_cases)
             size_mb = path.stat().st_size / 1e6
             runs: dict[str, list[dict]] = {name: [] for name in names}
             for _ in range(rounds):

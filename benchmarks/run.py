@@ -13,13 +13,15 @@
 5. The command line's cold start against ``python -c "import numpy"``.
 6. Reading IGES files with chains of 100 to 10 000 transformation matrices (124): time per
    matrix, which must not grow with the chain (linear reading).
-7. Reading a measurement CSV of 2 to 200 MB (``--quick``: to 20 MB): time and peak memory of the
-   reader against the bare stdlib csv loop, numpy.loadtxt and the previous reader, each in a
-   fresh process.
+7. Reading a measurement CSV of 1 000 and 100 000 load cases (1.5 and 146 MB; ``--quick``: 1 000
+   and 10 000): time and peak memory of the reader against ``numpy.loadtxt`` of the coordinates
+   (the anchor), of all six columns, and the bare stdlib csv loop, each in a fresh process.
 8. The elastokinematic fit (``hardpoints.fit``) of the pseudo-McPherson's 9 load cases, 25
    parameters, against one ``sim.solve`` of the same cases.
 9. ``identify`` with the maximum-likelihood estimator against the closed form, side by side, on
    the pseudo-McPherson corner at 9, 100 and 2000 load cases, with and without the uncertainty.
+10. ``identify`` on the pseudo-McPherson corner at 9, 2 000 and 100 000 load cases (``--quick``: 9
+    and 2 000) with BLAS on its default threads against BLAS on one thread, side by side.
 
 It ends with one table of every figure, what it was measured against, the ratio and the aim.
 """
@@ -43,11 +45,12 @@ import bench_likelihood  # noqa: E402
 import bench_poses  # noqa: E402
 import bench_scaling  # noqa: E402
 import bench_solvers  # noqa: E402
+import bench_threads  # noqa: E402
 from common import Line, machine, print_table  # noqa: E402
 
 BENCHMARKS = (
     bench_poses, bench_identify, bench_solvers, bench_scaling, bench_cli, bench_iges, bench_csv, bench_fit,
-    bench_likelihood,
+    bench_likelihood, bench_threads,
 )  # fmt: skip
 
 

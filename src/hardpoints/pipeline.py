@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ._blas import one_blas_thread
 from ._stats import chdtri
 from .errors import IdentificationError, MeasurementError
 from .joints import JOINT_TYPES, JointContext, RelativeMotion
@@ -65,6 +66,7 @@ MONTE_CARLO_CHUNK = 250
 _DEFAULTS = IdentifyOptions()
 
 
+@one_blas_thread  # BLAS's threads cost more than they save here (hardpoints._blas)
 def identify(
     measurement: Measurement,
     mechanism: Mechanism,

@@ -255,14 +255,16 @@ class LineLinearization:
         c, u, p, E0 = self._unknowns(x)
         assert self.nominal.axis is not None  # see _frame0
         E = tangent_frame(u, helper_axis(self.nominal.axis))
-        v = (R_1_2 @ c[:, None, :, None])[..., 0] + t_1_2 - p[:, None]
-        along = (v @ u[:, :, None])[..., 0]
+        # einsum, not matmul: products of 3-vectors over every load case, which BLAS would run as
+        # tall matrix products on its threads, slower than on one (issue 20)
+        v = np.einsum("...ij,...j->...i", R_1_2, c[:, None]) + t_1_2 - p[:, None]
+        along = np.einsum("...i,...i->...", v, u[:, None])
         across = v - along[..., None] * u[:, None]
         terms = np.concatenate(
             [
-                (np.swapaxes(R_1_2, -1, -2) @ across[..., None])[..., 0],
-                (v * along[..., None]) @ E,
-                across @ E0[0],
+                np.einsum("...ji,...j->...i", R_1_2, across),
+                np.einsum("...li,...ia->...la", v * along[..., None], E),
+                np.einsum("...i,ia->...a", across, E0[0]),
             ],
             axis=-1,
         )

@@ -74,8 +74,10 @@ class FixedPointLinearization:
     ) -> tuple[np.ndarray, np.ndarray]:
         c = self.nominal.location + x
         A = R_1_2 - np.eye(3)
-        moved = (A @ c[:, None, :, None])[..., 0] + t_1_2
-        return (np.swapaxes(A, -1, -2) @ moved[..., None])[..., 0], np.zeros_like(x)
+        # einsum, not matmul: 3x3 products over every load case, which BLAS would run on its threads,
+        # slower than on one (issue 20)
+        moved = np.einsum("...ij,...j->...i", A, c[:, None]) + t_1_2
+        return np.einsum("...ji,...j->...i", A, moved), np.zeros_like(x)
 
 
 def linearize_fixed_point(

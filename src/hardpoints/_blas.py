@@ -1,0 +1,36 @@
+"""BLAS on one thread around the hot paths (issue 20).
+
+The hot paths multiply tall, thin matrices (a row or three per load case, a few columns) and take
+the singular values of such matrices. OpenBLAS splits those over its threads, and the threads'
+start and their waiting cost more than they save: on 2 cores ``identify`` at 2 000 load cases
+took 3.4x as long on BLAS's default threads as on one, and 1.15x at 100 000 even once its tallest
+products were written as ``einsum``. :func:`hardpoints.identify` runs with BLAS on one thread
+(:mod:`threadpoolctl`, imported on the first call); the caller's setting is restored after,
+exceptions included.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+@functools.cache
+def _controller() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()  # the loaded BLAS libraries, found once (about 1 ms)
+
+
+def one_blas_thread(function: F) -> F:
+    """``function`` run with BLAS limited to one thread (about 15 us a call)."""
+
+    @functools.wraps(function)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with _controller().limit(limits=1, user_api="blas"):
+            return function(*args, **kwargs)
+
+    return cast(F, wrapper)
