@@ -57,12 +57,23 @@ named, except that a duplicated (load_case, part, mark) is looked for once every
 
 How it is read
 --------------
-The file is streamed in blocks of 1 MiB. Stretches without quotes are split with bytes methods
-and numpy (a quoted stretch goes through :mod:`csv` unless its quotes can simply be dropped);
-labels become indices through dictionaries (label -> index), and each row leaves 40 bytes: the
-three int32 indices, three float64 coordinates and its int64 line. The file's text is never
-held whole: the reader's peak memory is that of those rows plus the dense points array and
-:class:`~hardpoints.measurement.Measurement`'s own copy of it.
+The file is streamed in blocks of 1 MiB. A stretch of complete rows without quotes, each with one
+field per column, is read at numpy's pace (:meth:`_Table.fast`): the offsets of its fields from its
+commas and line ends; each label as the bytes at its offset (one 8-byte integer for a label of up
+to 8 bytes), looked up in a sorted array of the labels met so far, a new label checked and given
+its index in order of first appearance; the coordinates by :func:`numpy.loadtxt`'s parser when the
+stretch is printable ASCII and every coordinate is finite (on such text it reads a number as
+:func:`float` does), else by :func:`float` on fields whose bytes are those of plain numbers. A
+stretch that needs more (a blank row, an empty or unprintable label, an empty, ``nan``, infinite
+or far coordinate, anything not a plain number) is read by the checks below, column by column:
+the bytes of each column checked in one pass and converted with one :func:`numpy.fromiter`, every
+error named at its line; so is a quoted stretch (through :mod:`csv` unless its quotes can simply
+be dropped). The file's text is never held whole. Each row leaves its three float64 coordinates,
+and, unless the rows repeat the first load case's parts and marks (a sweep written load case by
+load case), its three int32 label indices; lines are kept by runs of rows. When every load case
+has its parts and marks in the same order, the coordinates become the points in place (reordered
+within each load case to the natural order), which :class:`~hardpoints.measurement.Measurement`
+takes without a copy; otherwise they are scattered into a dense array.
 """
 
 from __future__ import annotations
