@@ -1,40 +1,39 @@
-"""Weak directions: what the nuisance unknowns explain is projected out, singular combinations named."""
+"""Null directions, the gauge's nuisance basis and readable bases of the fit's least squares."""
 
 import numpy as np
 
-from hardpoints.fit._solve import readable_basis, weak_directions
+from hardpoints.fit._solve import gauge_basis, null_directions, readable_basis, spans_a_frame
+from hardpoints.kinematics import fit_poses
 
 
-def test_two_parameters_with_the_same_effect_give_one_weak_direction():
+def test_two_parameters_with_the_same_effect_give_one_null_direction():
     rng = np.random.default_rng(0)
     J = rng.normal(size=(60, 3))
     J[:, 1] = J[:, 0]  # parameters 0 and 1 cannot be separated
-    keep, weak, _ = weak_directions(J, rng.normal(size=(60, 5)), noise_mm=0.01)
-    assert len(weak) == 1 and keep.shape == (3, 2)
-    np.testing.assert_allclose(np.abs(weak[0].vector), [1 / np.sqrt(2), 1 / np.sqrt(2), 0.0], atol=1e-12)
-    assert weak[0].vector[0] * weak[0].vector[1] < 0
-    assert weak[0].sigma == np.inf
-    np.testing.assert_allclose(keep.T @ weak[0].vector, 0.0, atol=1e-12)
+    keep, null = null_directions(J, rng.normal(size=(60, 5)))
+    assert len(null) == 1 and keep.shape == (3, 2)
+    np.testing.assert_allclose(np.abs(null[0].vector), [1 / np.sqrt(2), 1 / np.sqrt(2), 0.0], atol=1e-12)
+    assert null[0].vector[0] * null[0].vector[1] < 0
+    assert null[0].sigma == np.inf
+    np.testing.assert_allclose(keep.T @ null[0].vector, 0.0, atol=1e-12)
 
 
-def test_a_parameter_the_nuisance_unknowns_explain_is_weak():
+def test_a_parameter_the_nuisance_unknowns_explain_is_null():
     rng = np.random.default_rng(1)
     nuisance = rng.normal(size=(60, 4))
     J = rng.normal(size=(60, 2))
     J[:, 1] = nuisance @ [1.0, -2.0, 0.5, 0.0]  # a scene motion does what parameter 1 does
-    _, weak, _ = weak_directions(J, nuisance, noise_mm=0.01)
-    assert len(weak) == 1
-    np.testing.assert_allclose(weak[0].vector, [0.0, 1.0], atol=1e-9)
+    _, null = null_directions(J, nuisance)
+    assert len(null) == 1
+    np.testing.assert_allclose(null[0].vector, [0.0, 1.0], atol=1e-9)
 
 
-def test_a_direction_the_noise_hides_is_weak_with_its_sigma():
+def test_a_weakly_seen_direction_is_not_null():
     rng = np.random.default_rng(2)
     J = rng.normal(size=(60, 2))
-    J[:, 1] *= 1e-4  # 1-sigma ~ 0.1 / (1e-4 * sqrt(60)) >> 50 scaled units
-    _, weak, _ = weak_directions(J, np.zeros((60, 0)), noise_mm=0.1)
-    assert len(weak) == 1
-    expected = 0.1 / np.linalg.norm(J[:, 1] - J[:, 0] * (J[:, 0] @ J[:, 1]) / (J[:, 0] @ J[:, 0]))
-    np.testing.assert_allclose(weak[0].sigma, expected, rtol=1e-3)
+    J[:, 1] *= 1e-4  # seen, if weakly: iterated, judged by the marginal covariance afterwards
+    keep, null = null_directions(J, np.zeros((60, 0)))
+    assert not null and keep.shape == (2, 2)
 
 
 def test_a_readable_basis_gives_each_vector_one_of_the_parameters_that_take_most_part():
@@ -44,3 +43,44 @@ def test_a_readable_basis_gives_each_vector_one_of_the_parameters_that_take_most
     np.testing.assert_allclose(np.linalg.norm(B, axis=0), 1.0)
     projector = W @ W.T
     np.testing.assert_allclose(projector @ B, B, atol=1e-12)  # the same span
+
+
+def _chassis(seed: int, count: int = 4) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-400.0, 400.0, size=(count, 3))
+
+
+def test_chassis_marks_moved_in_the_gauge_basis_keep_the_frame_of_their_given_coordinates():
+    # any increment in the basis leaves the rigid motion that best carries the marks onto their given
+    # coordinates (Procrustes, an independent solver) at the identity: the frame is the given marks'
+    given = _chassis(3)
+    index = np.array([1, 2, 4, 5])  # among 6 marks (0 and 3 on other bodies), 2 load cases
+    basis = gauge_basis(given, index, 6, 2)
+    assert basis.shape == (3 * 6 + 12, 3 * 6 + 12 - 6)
+    np.testing.assert_allclose(basis.T @ basis, np.eye(basis.shape[1]), atol=1e-12)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        increment = basis @ rng.normal(scale=2.0, size=basis.shape[1])  # mm
+        moved = given + increment[: 3 * 6].reshape(6, 3)[index]
+        assert np.abs(moved - given).max() > 0.5  # the shape changes
+        poses = fit_poses(moved[None], given[None])
+        np.testing.assert_allclose(poses.R_world_part[0], np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(poses.t_world_part[0], 0.0, atol=1e-9)
+
+
+def test_the_gauge_basis_leaves_out_exactly_the_rigid_motions_of_the_chassis_marks():
+    given = _chassis(5)
+    index = np.arange(4)
+    basis = gauge_basis(given, index, 4, 1)
+    rng = np.random.default_rng(6)
+    turn, shift = rng.normal(size=3), rng.normal(size=3)
+    rigid = np.zeros(3 * 4 + 6)
+    rigid[:12] = (np.cross(turn, given - given.mean(axis=0)) + shift).reshape(-1)
+    np.testing.assert_allclose(basis.T @ rigid, 0.0, atol=1e-12)
+    scene = np.zeros(3 * 4 + 6)
+    scene[12:] = rng.normal(size=6)  # the scene motion stays free
+    np.testing.assert_allclose(basis @ (basis.T @ scene), scene, atol=1e-12)
+
+
+def test_collinear_or_too_few_marks_do_not_span_a_frame():
+    line = np.outer(np.arange(4.0), [1.0, 2.0, 3.0])
+    assert not spans_a_frame(line) and not spans_a_frame(_chassis(7, 2)) and spans_a_frame(_chassis(7, 3))

@@ -19,19 +19,27 @@ from ..result import CHI2_95, JointResult, JointUncertainty
 from ..sim._model import Bushing, Model
 from ..sim._solver import SimulationError, assemble
 from ._equilibrium import State, equilibrium
+from ._identifiability import MAX_SIGMA, candidates, identifiability, named_terms, remedies
 from ._loads import Loads, load_inputs
 from ._noise import model_test, rigid_fit
 from ._parameters import Parameters
 from ._result import FitParameter, FitResult, FitWeakDirection
-from ._solve import Observations, Problem, Solution, levenberg_marquardt, weak_directions
+from ._solve import (
+    Observations,
+    Problem,
+    Solution,
+    gauge_basis,
+    levenberg_marquardt,
+    spans_a_frame,
+)
 
 __all__ = ["fit"]
 
 #: An ideal joint located by ``identify`` with a 1-sigma below this (mm) corrects the start of its
 #: hardpoint.
 START_SIGMA_MM = 1.0
-#: A parameter whose coefficient in a weak unit direction exceeds this is not determined.
-WEAK_SHARE = 0.01
+#: The candidate load cases shown for each weak direction, best first.
+REMEDIES_SHOWN = 3
 #: The chi-square test warns below this p-value.
 P_VALUE_WARNING = 1e-3
 
@@ -116,14 +124,16 @@ def fit(
     def probe(m: Model) -> np.ndarray:
         return np.concatenate([_probe_value(m, item) for item in probe_items] or [np.zeros(0)])
 
-    problem = Problem(params.apply, params.scales, inputs, origin, size, observations, len(mark_keys), probe)
-
     warnings: list[str] = []
+    problem = _problem(params, model, inputs, origin, size, observations, mark_keys, nominal_marks, probe)
+    if problem.nuisance_basis.shape[0] == problem.nuisance_basis.shape[1]:
+        warnings.append(
+            f"the chassis ({model.ground!r}) has fewer than 3 measured marks that are not collinear: the "
+            "frame in which the loads act is fixed only by the model's elements that are not free; measure "
+            "3 marks on the chassis"
+        )
     identified = _identify(measurement, model, warnings)
     rigid = rigid_fit(measurement)
-    iteration_noise = max(noise_mm if noise_mm is not None else rigid.noise_mm, NOISE_FLOOR_MM)
-    if not np.isfinite(iteration_noise):
-        iteration_noise = NOISE_FLOOR_MM
     start_values = params.values()
     u = params.internal(start_values)
     state = problem.state(u)
@@ -141,23 +151,17 @@ def fit(
         part = _subset(measurement, solvable)
         sub_observations, sub_keys, sub_marks = _observations(part, model)
         sub_inputs = inputs[solvable]
-        sub = Problem(
-            params.apply, params.scales, sub_inputs, origin, size, sub_observations, len(sub_keys), probe
-        )
+        sub = _problem(params, model, sub_inputs, origin, size, sub_observations, sub_keys, sub_marks, probe)
         sub_state = _start_state(sub, u)
         u, corrections, sub_marks, A, b, sub_state = _start(
             sub, params, model, u, sub_state, sub_marks, part, identified
         )
-        first = levenberg_marquardt(
-            sub, u, sub_marks, A, b, sub_state, iteration_noise, max_iterations=max_iterations
-        )
+        first = levenberg_marquardt(sub, u, sub_marks, A, b, sub_state, max_iterations=max_iterations)
         u = first.u
         known = {key: first.marks[k] for k, key in enumerate(sub_keys)}
         marks = np.array([known.get(key, nominal_marks[k]) for k, key in enumerate(mark_keys)])
         state = _start_state(problem, u)
-        for _ in range(3):
-            A, b = _scene_from_marks(problem, state, marks)
-            marks = _marks_from_scene(problem, state, A, b)
+        marks, A, b = _scene_and_marks(problem, state, marks)
     else:
         u, corrections, marks, A, b, state = _start(
             problem, params, model, u, state, marks, measurement, identified
@@ -165,24 +169,8 @@ def fit(
     initial_values = params.external(u)
 
     solution = levenberg_marquardt(
-        problem, u, marks, A, b, state, iteration_noise, max_iterations=max_iterations, progress=progress
+        problem, u, marks, A, b, state, max_iterations=max_iterations, progress=progress
     )
-    if solution.weak:
-        # A direction is found weak at the linearisation of an iterate: one found only near the
-        # solution may have wandered before. Fit again from the start with every direction found
-        # weak held from the first iteration, so that they stay at their start.
-        solution = levenberg_marquardt(
-            problem,
-            u,
-            marks,
-            A,
-            b,
-            state,
-            iteration_noise,
-            max_iterations=max_iterations,
-            progress=progress,
-            held=solution.weak,
-        )
     return _result(
         measurement,
         model,
@@ -301,10 +289,47 @@ def _start(
     u, corrections = _corrected_start(params, model, u, state, A, b, measurement, identified)
     if corrections:
         state = _start_state(problem, u)
-    for _ in range(3):  # alternate: scene from the marks, marks from the scene
-        A, b = _scene_from_marks(problem, state, marks)
-        marks = _marks_from_scene(problem, state, A, b)
+    marks, A, b = _scene_and_marks(problem, state, marks)
     return u, corrections, marks, A, b, state
+
+
+def _scene_and_marks(problem: Problem, state: State, marks: np.ndarray):
+    """Alternately (3 rounds) the scene from the marks and the marks from the scene, the chassis
+    marks put back in the frame of their given coordinates each time (the gauge); then the scene.
+
+    Returns
+    -------
+    marks (K, 3), A (L, 3, 3), b (L, 3)
+    """
+    for _ in range(3):
+        A, b = _scene_from_marks(problem, state, marks)
+        marks = _in_frame(problem, _marks_from_scene(problem, state, A, b))
+    A, b = _scene_from_marks(problem, state, marks)
+    return marks, A, b
+
+
+def _in_frame(problem: Problem, marks: np.ndarray) -> np.ndarray:
+    """``marks`` (K, 3) with the chassis marks carried by the rigid motion that best puts them on their
+    given coordinates (Procrustes), so that they meet the gauge's constraint (:func:`gauge_basis`)."""
+    if problem.frame is None:
+        return marks
+    index, given = problem.frame
+    poses = fit_poses(marks[index][None], given[None])
+    out = marks.copy()
+    out[index] = marks[index] @ poses.R_world_part[0].T + poses.t_world_part[0]
+    return out
+
+
+def _problem(params, model, inputs, origin, size, observations, mark_keys, nominal, probe) -> Problem:
+    """The least-squares problem, its gauge fixed by the measured chassis marks when they span a frame."""
+    K, L = len(mark_keys), inputs.shape[0]
+    chassis = np.array([k for k, (part, _) in enumerate(mark_keys) if part == model.ground], dtype=int)
+    frame = None
+    basis = np.eye(3 * K + 6 * L)
+    if spans_a_frame(nominal[chassis]):
+        frame = (chassis, nominal[chassis])
+        basis = gauge_basis(nominal[chassis], chassis, K, L)
+    return Problem(params.apply, params.scales, inputs, origin, size, observations, K, probe, basis, frame)
 
 
 def _solvable_cases(problem: Problem, u: np.ndarray) -> list[int]:
@@ -508,9 +533,11 @@ def _result(
     e = solution.residuals
     ssr = float((e**2).sum())
     scales = params.scales
-    P, K, L = len(params), problem.n_marks, problem.n_cases
+    P, L = len(params), problem.n_cases
     n_kept = solution.keep.shape[1]
-    dof = 3 * o.n - (n_kept + 3 * K + 6 * L)  # positive: checked before the fit, with every parameter
+    # the nuisance unknowns: 3 per mark and 6 per scene, less the 6 the gauge fixes (positive: checked
+    # before the fit, with every parameter)
+    dof = 3 * o.n - (n_kept + problem.nuisance_basis.shape[1])
     noise_fit = float(np.sqrt(ssr / dof))
     if noise_given is not None:
         noise, source = max(noise_given, NOISE_FLOOR_MM), "given"
@@ -520,39 +547,31 @@ def _result(
             f"estimated from the fit's residuals ({dof} degrees of freedom)",
         )
 
-    # weak directions at the final noise level; those found only now were not held
-    _, final_weak, _ = weak_directions(solution.J_params * scales, solution.J_nuisance, noise)
-    weak = [(w, True) for w in solution.weak]
-    if solution.weak:
-        held_span = np.linalg.qr(np.array([w.vector for w in solution.weak]).T)[0]
-    else:
-        held_span = np.zeros((len(params), 0))
-    for w in final_weak:
-        if np.linalg.norm(w.vector - held_span @ (held_span.T @ w.vector)) > 0.5:  # not in the held span
-            weak.append((w, False))
+    # what the data determine: the marginal covariance, the weak directions and their remedies
+    judged = identifiability(
+        solution.J_params * scales, solution.J_nuisance, solution.keep, solution.weak, noise
+    )
     names = params.names
+    extra, cases = candidates(model, problem.inputs, measurement.reference_index)
+    options = remedies(problem, solution, judged.weak, extra, cases, noise)
     weak_out = []
-    undetermined = np.zeros(P, dtype=bool)
-    for w, held in weak:
-        undetermined |= np.abs(w.vector) > WEAK_SHARE
+    for w, found in zip(judged.weak, options):
+        combination = _combination(w.vector, names)
+        best = [{"load_case": label, "sigma": sigma} for label, sigma in found[:REMEDIES_SHOWN]]
+        held = not np.isfinite(w.sigma)
         weak_out.append(
-            FitWeakDirection(
-                _combination(w.vector, names), dict(zip(names, map(float, w.vector))), w.sigma, held
-            )
+            FitWeakDirection(combination, dict(zip(names, map(float, w.vector))), w.sigma, held, best)
         )
-        note = "held at its start" if held else "found at the final noise level, not held while iterating"
-        note += "; the sigmas of the fit, its joints' included, leave its uncertainty out"
-        warnings.append(f"not determined by the data: {_combination(w.vector, names)} ({note})")
+        warnings.append(_weak_warning(combination, w.sigma, held, found))
 
-    # covariance of (kept parameters, marks, scene)
+    # covariance of (kept parameters, marks, scene): every weakly seen direction's share included
     J = np.concatenate([(solution.J_params * scales) @ solution.keep, solution.J_nuisance], axis=1)
     cov_z = noise**2 * np.linalg.pinv(J.T @ J, rcond=1e-14, hermitian=True)
     T = scales[:, None] * solution.keep  # d u / d kept
-    cov_u = T @ cov_z[:n_kept, :n_kept] @ T.T
     dvalue = params.value_jacobian(solution.u)
-    covariance = dvalue[:, None] * cov_u * dvalue[None, :]
+    covariance = (dvalue * scales)[:, None] * judged.covariance * (dvalue * scales)[None, :]
     values = params.external(solution.u)
-    sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    sigma = judged.sigma * scales * dvalue
     parameters = [
         FitParameter(
             p.name,
@@ -560,8 +579,8 @@ def _result(
             float(start_values[i]),
             float(initial_values[i]),
             float(values[i]),
-            float("nan") if undetermined[i] else float(sigma[i]),
-            not bool(undetermined[i]),
+            float(sigma[i]) if np.isfinite(sigma[i]) else float("nan"),
+            bool(judged.determined[i]),
         )
         for i, p in enumerate(params.items)
     ]
@@ -569,7 +588,7 @@ def _result(
     # the located joints, with their covariance
     ref = measurement.reference_index
     n_z = J.shape[1]
-    scene_ref = n_kept + 3 * K + 6 * ref
+    scene_ref = n_z - 6 * (L - ref)  # the scene's columns close the nuisance basis
 
     def to_z(derivative: np.ndarray) -> np.ndarray:
         """(3, P + 6) in internal parameters and the reference scene -> (3, n_z)."""
@@ -695,12 +714,34 @@ def _angular(u: np.ndarray, cov: np.ndarray) -> tuple[float, float]:
     return float(np.degrees(np.sqrt(values.sum()))), float(np.degrees(np.sqrt(CHI2_95[2] * values.max())))
 
 
+def _weak_warning(combination: str, sigma: float, held: bool, found: list[tuple[str, float]]) -> str:
+    """The warning for a weak direction: what it is, its 1-sigma, the load case that would pin it."""
+    if held:
+        text = f"not determined by the data: {combination} (the data do not see it: held at its start)"
+    else:
+        text = (
+            f"not determined by the data: {combination} (1-sigma {sigma:.3g} scaled units, mm or %, above "
+            f"{MAX_SIGMA:g}; iterated, its share in every sigma)"
+        )
+    pins = [(label, s) for label, s in found if s <= MAX_SIGMA]
+    if pins:
+        label, s = pins[0]
+        return text + f"; {label} would determine it (1-sigma {s:.3g})"
+    if found and np.isfinite(found[0][1]):
+        label, s = found[0]
+        return text + f"; no candidate load case determines it ({label} helps most: 1-sigma {s:.3g})"
+    return text
+
+
 def _combination(v: np.ndarray, names: tuple[str, ...]) -> str:
-    """``0.71 front_bushing.x - 0.70 rear_bushing.x``: every term shown as 0.01 or more, largest first."""
-    order = [k for k in np.argsort(-np.abs(v)) if abs(v[k]) >= 0.005]  # shown as 0.01 or more
+    """``0.71 front_bushing.x - 0.70 rear_bushing.x``: the parameters that make up 90% of the norm of
+    ``v``, largest first (``...`` when others are left out)."""
+    order = [k for k in named_terms(v) if abs(v[k]) >= 0.005]  # shown as 0.01 or more
     text = ""
     for n, k in enumerate(order):
         sign = "-" if v[k] < 0 else "+"
         magnitude = f"{abs(v[k]):.2f} {names[k]}"
         text += (("-" if sign == "-" else "") + magnitude) if n == 0 else f" {sign} {magnitude}"
+    if len(order) < int((np.abs(v) >= 0.005).sum()):
+        text += " + ..."
     return text

@@ -63,14 +63,19 @@ class FitWeakDirection:
     sigma : float
         Its 1-sigma in scaled units at the noise level (inf: the data do not see it at all).
     held : bool
-        True when the steps were kept off it (it stays at its start); False when it was found
-        weak only at the final noise level.
+        True for a direction the data do not see at all (sigma inf): the steps were kept off it
+        and it stays at its start. False for a weakly seen one: it was iterated, and its share is
+        in every parameter's sigma.
+    remedies : list of dict
+        ``{"load_case", "sigma"}``: the candidate extra load cases that would shrink its 1-sigma
+        most (scaled units), best first (``hardpoints.fit._identifiability.remedies``).
     """
 
     combination: str
     coefficients: dict[str, float]
     sigma: float
     held: bool
+    remedies: list[dict[str, Any]] = field(default_factory=list)
 
 
 @dataclass(eq=False)

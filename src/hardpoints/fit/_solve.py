@@ -17,12 +17,16 @@ diagonal scaling and the analytic Jacobian: ``d yhat / d mu = A R``, the scene's
 ``d yhat / dp = A (dc_b + dtheta_b x (x - c_b))`` with the poses' derivatives from the implicit
 function theorem (:func:`._equilibrium.sensitivities`).
 
-Weak directions: the parameter columns are reduced by projecting out everything the nuisance
-unknowns (marks, scene) can explain; a singular direction ``v`` of the scaled reduced Jacobian
-with singular value ``s`` is weak when ``s < RANK_TOLERANCE * s_max`` (numerically singular, as a
-gauge is) or when its 1-sigma ``noise / s`` exceeds :data:`MAX_SIGMA` scaled units (50 mm, or 50%
-of a stiffness). The steps are taken in the complement of the weak directions, which are held at
-their start.
+Null directions: the parameter columns are reduced by projecting out everything the nuisance
+unknowns (marks, scene) can explain; a singular direction of the scaled reduced Jacobian whose
+singular value is below ``RANK_TOLERANCE`` of the largest is one the data do not see at all (a
+point along a revolute axis). The steps are taken in their complement; every other direction,
+however weakly seen, is iterated (:mod:`._identifiability` judges them afterwards, from the
+marginal covariance).
+
+The gauge: the chassis marks' increments stay in the subspace that keeps their given centroid and
+orientation (:func:`gauge_basis`), so a rigid motion of the whole model relative to the frame in
+which the loads act is not an unknown.
 """
 
 from __future__ import annotations
@@ -37,7 +41,17 @@ from ..geometry import matrices_from_rotvecs, skew
 from ..sim._model import Model
 from ._equilibrium import State, equilibrium, sensitivities
 
-__all__ = ["Observations", "Problem", "Solution", "WeakDirection", "levenberg_marquardt", "weak_directions"]
+__all__ = [
+    "Observations",
+    "Problem",
+    "Solution",
+    "WeakDirection",
+    "gauge_basis",
+    "levenberg_marquardt",
+    "null_directions",
+    "reduced_jacobian",
+    "spans_a_frame",
+]
 
 #: A singular value of the scaled reduced Jacobian below this fraction of the largest is a
 #: direction the data do not see at all (a gauge, a point along a revolute axis).
@@ -46,9 +60,11 @@ RANK_TOLERANCE = 1e-8
 CONVERGED_DECREASE = 1e-8
 #: ... or when the residual RMS is below this (mm): the data are reproduced to the solver's accuracy.
 EXACT_MM = 1e-9
-#: A direction whose 1-sigma exceeds this many scaled units (mm for a coordinate, percent for a
-#: stiffness) is not determined by the data.
-MAX_SIGMA = 50.0
+#: Geodesic acceleration: on, the difference step (fraction of the step), and the largest ratio of
+#: the acceleration's contribution to the step (Transtrum & Sethna 2012, alpha = 0.75).
+GEODESIC = True
+GEODESIC_STEP = 0.1
+GEODESIC_RATIO = 0.75
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,10 +119,8 @@ class WeakDirection:
     sigma: float
 
 
-def weak_directions(
-    J_params: np.ndarray, J_nuisance: np.ndarray, noise_mm: float
-) -> tuple[np.ndarray, list[WeakDirection], np.ndarray]:
-    """Split the scaled parameter space into determined and weak directions.
+def null_directions(J_params: np.ndarray, J_nuisance: np.ndarray) -> tuple[np.ndarray, list[WeakDirection]]:
+    """Split the scaled parameter space into the directions the data see and those they do not.
 
     Parameters
     ----------
@@ -114,54 +128,32 @@ def weak_directions(
         Derivative of the residuals with respect to the scaled parameters.
     J_nuisance : ndarray, shape (r, q)
         Derivative with respect to the nuisance unknowns (marks, scene).
-    noise_mm : float
-        Mark noise, 1-sigma per coordinate.
 
     Returns
     -------
     keep : ndarray, shape (P, P_kept)
-        Orthonormal basis of the determined directions (the identity when none is weak).
-    weak : list of WeakDirection
-    singular_values : ndarray, shape (P,)
-        Of the reduced Jacobian, largest first.
+        Orthonormal basis of the seen directions (the identity when none is null).
+    null : list of WeakDirection
+        The directions whose singular value in the reduced Jacobian is below
+        :data:`RANK_TOLERANCE` of the largest (a point along a revolute axis): sigma inf.
     """
     P = J_params.shape[1]
     if P == 0:
-        return np.eye(0), [], np.zeros(0)
-    reduced = J_params - J_nuisance @ _least_squares(J_nuisance, J_params)
+        return np.eye(0), []
+    reduced = reduced_jacobian(J_params, J_nuisance)
     _, sv, Vt = np.linalg.svd(reduced, full_matrices=False)
     top = max(sv.max(initial=0.0), 1e-300)
-    with np.errstate(divide="ignore"):
-        sigma = np.where(sv > 0, noise_mm / sv, np.inf)
-    weak_mask = (sv < RANK_TOLERANCE * top) | (sigma > MAX_SIGMA)
-    if not weak_mask.any():
-        return np.eye(P), [], sv
-    return Vt[~weak_mask].T, _described(reduced, Vt[weak_mask].T, top, noise_mm), sv
+    null_mask = sv < RANK_TOLERANCE * top
+    if not null_mask.any():
+        return np.eye(P), []
+    basis = readable_basis(Vt[null_mask].T)
+    null = [WeakDirection(v, float(np.linalg.norm(reduced @ v)), np.inf) for v in basis.T]
+    return Vt[~null_mask].T, null
 
 
-def _split(
-    J_params: np.ndarray, J_nuisance: np.ndarray, noise_mm: float, held: list[WeakDirection] | None
-) -> tuple[np.ndarray, list[WeakDirection]]:
-    """:func:`weak_directions` in the complement of the ``held`` directions, which are weak too:
-    the basis ``keep`` (P, P_kept) the steps are taken in, and every weak direction."""
-    if not held:
-        keep, weak, _ = weak_directions(J_params, J_nuisance, noise_mm)
-        return keep, weak
-    H = np.linalg.qr(np.array([w.vector for w in held]).T)[0]  # (P, h) orthonormal
-    Q = np.linalg.svd(np.eye(len(H)) - H @ H.T)[0][:, : len(H) - H.shape[1]]  # its complement
-    keep, weak, _ = weak_directions(J_params @ Q, J_nuisance, noise_mm)
-    found = [WeakDirection(Q @ w.vector, w.singular_value, w.sigma) for w in weak]
-    return Q @ keep, list(held) + found
-
-
-def _described(reduced: np.ndarray, span: np.ndarray, top: float, noise_mm: float) -> list[WeakDirection]:
-    """The span (P, k) as readable weak directions, each with its singular value and 1-sigma."""
-    weak = []
-    for v in readable_basis(span).T:
-        s_v = float(np.linalg.norm(reduced @ v))
-        exact = s_v < RANK_TOLERANCE * top
-        weak.append(WeakDirection(v, s_v, np.inf if exact else float(noise_mm / s_v)))
-    return weak
+def reduced_jacobian(J_params: np.ndarray, J_nuisance: np.ndarray) -> np.ndarray:
+    """``J_params`` (r, P) with everything the nuisance columns (r, q) can explain projected out."""
+    return J_params - J_nuisance @ _least_squares(J_nuisance, J_params)
 
 
 def readable_basis(W: np.ndarray) -> np.ndarray:
@@ -215,6 +207,12 @@ class Problem:
         Number of fitted marks K.
     probe : callable
         ``probe(model) -> ndarray (k,)``, model quantities whose derivatives are wanted.
+    nuisance_basis : ndarray, shape (3K + 6L, q)
+        The nuisance increments ``(dmu, db, dw)`` are ``nuisance_basis @ dz``: the identity but for
+        the chassis marks, whose increments stay in the gauge's subspace (:func:`gauge_basis`).
+    frame : (ndarray of int (Kc,), ndarray (Kc, 3)) or None
+        The chassis marks that fix the gauge: their indices and given coordinates (mm); None when
+        they do not span a frame (``nuisance_basis`` is then the identity).
     """
 
     apply: Callable[[np.ndarray], Model]
@@ -225,10 +223,18 @@ class Problem:
     observations: Observations
     n_marks: int
     probe: Callable[[Model], np.ndarray]
+    nuisance_basis: np.ndarray
+    frame: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def n_cases(self) -> int:
         return self.inputs.shape[0]
+
+    def nuisance_step(self, dz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The mark increments (K, 3) mm and the scene increments (L, 6) (``db``, ``dw``) of ``dz`` (q,)."""
+        full = self.nuisance_basis @ dz
+        K = self.n_marks
+        return full[: 3 * K].reshape(K, 3), full[3 * K :].reshape(-1, 6)
 
     def state(self, u: np.ndarray) -> State | None:
         """The equilibrium at ``u``, or None if the model has none (a step too far)."""
@@ -254,8 +260,9 @@ class Problem:
         -------
         J_params : ndarray, shape (3n, P)
             With respect to the internal parameters (not scaled).
-        J_nuisance : ndarray, shape (3n, 3K + 6L)
-            Marks (3 per mark), then the scene (``db``, ``dw``) per load case.
+        J_nuisance : ndarray, shape (3n, q)
+            Marks (3 per mark), then the scene (``db``, ``dw``) per load case, times
+            :attr:`nuisance_basis`.
         dq : ndarray, shape (L, N-1, 6, P)
             The poses' derivatives (implicit function theorem).
         dprobe : ndarray, shape (k, P)
@@ -283,7 +290,7 @@ class Problem:
         turn = skew(yhat - o.centroid[o.case])
         for k in range(3):
             J_nuisance[rows, :, scene + 3 + k] = turn[:, :, k]
-        return J_params, J_nuisance.reshape(3 * n, -1), dq, dprobe
+        return J_params, J_nuisance.reshape(3 * n, -1) @ self.nuisance_basis, dq, dprobe
 
 
 def update_scene(
@@ -341,13 +348,15 @@ def levenberg_marquardt(
     A: np.ndarray,
     b: np.ndarray,
     state: State,
-    noise_mm: float,
     *,
     max_iterations: int = 50,
     progress: Callable[[int, int], None] | None = None,
-    held: list[WeakDirection] | None = None,
 ) -> Solution:
     """Minimise ``sum |y - yhat|^2`` over the parameters, the marks and the scene (see the module).
+
+    The steps are taken in the complement of the null directions of the current linearisation
+    (found again at every iteration: a point along an axis given by two hardpoints turns with the
+    axis); every other direction, however weakly the data see it, is iterated.
 
     Parameters
     ----------
@@ -355,27 +364,18 @@ def levenberg_marquardt(
     u, marks, A, b, state
         The start: internal parameters (P,), marks (K, 3) mm, scene (L, 3, 3) and (L, 3), and the
         equilibrium at ``u``.
-    noise_mm : float
-        Mark noise used to judge the weak directions while iterating.
     max_iterations : int
     progress : callable, optional
         ``progress(done, total)`` after every iteration.
-    held : list of WeakDirection, optional
-        Directions (scaled parameters) held from the first iteration on, whatever the Jacobian
-        says of them: those a first run found weak (see :func:`~hardpoints.fit._fit.fit`).
     """
     scales = problem.scales
-    centroid = problem.observations.centroid
-    K, L = problem.n_marks, problem.n_cases
     e = problem.residuals(state, marks, A, b).reshape(-1)
     cost = 0.5 * e @ e
     mu = 1e-6
     converged = False
     iterations = 0
     J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
-    # the weak directions are those of the current linearisation (along an axis given by two
-    # hardpoints, say, turns with the axis): found again at every iteration, the steps kept off them
-    keep, weak = _split(J_params * scales, J_nuisance, noise_mm, held)
+    keep, null = null_directions(J_params * scales, J_nuisance)
     while iterations < max_iterations and not converged:
         iterations += 1
         J = np.concatenate([(J_params * scales) @ keep, J_nuisance], axis=1)
@@ -385,17 +385,23 @@ def levenberg_marquardt(
         d = np.maximum(d, 1e-12 * max(d.max(initial=0.0), 1e-300))
         while True:
             try:
-                step = np.linalg.solve(H + mu * np.diag(d), -gradient)
+                damped = H + mu * np.diag(d)
+                step = np.linalg.solve(damped, -gradient)
             except np.linalg.LinAlgError:
                 mu *= 10.0
                 continue
-            n_kept = keep.shape[1]
-            u_new = u + scales * (keep @ step[:n_kept])
-            marks_new = marks + step[n_kept : n_kept + 3 * K].reshape(K, 3)
-            scene = step[n_kept + 3 * K :].reshape(L, 6)
-            A_new, b_new = update_scene(A, b, scene[:, :3], scene[:, 3:], centroid)
             small = np.abs(step).max(initial=0.0) < 1e-10
-            trial = problem.state(u_new)
+            trial = None
+            if GEODESIC and not small:
+                acceleration = _acceleration(problem, keep, u, marks, A, b, e, J, step, damped)
+                # used only where the second-order term is small beside the step (else: plain LM)
+                if acceleration is not None and 2 * np.sqrt(acceleration**2 @ d) <= GEODESIC_RATIO * np.sqrt(
+                    step**2 @ d
+                ):
+                    step = step + 0.5 * acceleration
+            if step is not None:
+                u_new, marks_new, A_new, b_new = _moved(problem, keep, u, marks, A, b, step)
+                trial = problem.state(u_new)
             if trial is not None:
                 e_new = problem.residuals(trial, marks_new, A_new, b_new).reshape(-1)
                 cost_new = 0.5 * e_new @ e_new
@@ -419,7 +425,7 @@ def levenberg_marquardt(
             progress(iterations, max_iterations)
         J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
         if not converged:
-            keep, weak = _split(J_params * scales, J_nuisance, noise_mm, held)
+            keep, null = null_directions(J_params * scales, J_nuisance)
         if mu > 1e16:
             break
     return Solution(
@@ -434,7 +440,81 @@ def levenberg_marquardt(
         dq,
         dprobe,
         keep,
-        weak,
+        null,
         iterations,
         converged,
     )
+
+
+def _moved(problem: Problem, keep: np.ndarray, u, marks, A, b, step: np.ndarray):
+    """The unknowns after ``step`` (kept parameters, then the nuisance): u, marks, A, b."""
+    n_kept = keep.shape[1]
+    dmarks, scene = problem.nuisance_step(step[n_kept:])
+    A_new, b_new = update_scene(A, b, scene[:, :3], scene[:, 3:], problem.observations.centroid)
+    return u + problem.scales * (keep @ step[:n_kept]), marks + dmarks, A_new, b_new
+
+
+def _acceleration(problem, keep, u, marks, A, b, e, J, step, damped) -> np.ndarray | None:
+    """Geodesic acceleration (Transtrum & Sethna 2012): the second-order correction of ``step``.
+
+    ``e_vv``, the second directional derivative of the residuals along ``step``, from one residual
+    at ``h * step``; the acceleration solves the same damped normal equations for ``-J^T e_vv``.
+    None when the model has no equilibrium at ``h * step``.
+    """
+    h = GEODESIC_STEP
+    u_h, marks_h, A_h, b_h = _moved(problem, keep, u, marks, A, b, h * step)
+    state = problem.state(u_h)
+    if state is None:
+        return None
+    e_h = problem.residuals(state, marks_h, A_h, b_h).reshape(-1)
+    e_vv = (2.0 / h) * ((e_h - e) / h - J @ step)
+    return np.linalg.solve(damped, -(J.T @ e_vv))
+
+
+def gauge_basis(
+    chassis_marks: np.ndarray, chassis_index: np.ndarray, n_marks: int, n_cases: int
+) -> np.ndarray:
+    """The nuisance basis that fixes the gauge: the chassis marks' design coordinates keep their
+    given centroid and orientation.
+
+    For increments ``delta_k`` of the chassis marks about their given coordinates ``n_k``,
+    ``sum_k delta_k = 0`` and ``sum_k (n_k - c) x delta_k = 0`` (``c`` their centroid) say exactly
+    that the rigid motion best carrying the fitted marks onto the given ones (Procrustes) is the
+    identity: the cross-covariance ``sum (n_k - c)(n_k + delta_k - c)^T`` is symmetric. The chassis
+    frame is the frame of the given marks, no mark being taken as exact; the shape is fitted.
+
+    Parameters
+    ----------
+    chassis_marks : ndarray, shape (Kc, 3), mm
+        The given (model file's) coordinates of the measured chassis marks, Kc >= 3 not collinear.
+    chassis_index : ndarray of int, shape (Kc,)
+        Their indices among the K fitted marks.
+    n_marks, n_cases : int
+        K and L.
+
+    Returns
+    -------
+    ndarray, shape (3K + 6L, 3K + 6L - 6)
+        Orthonormal columns; the identity on every other mark and on the scene.
+    """
+    lever = chassis_marks - chassis_marks.mean(axis=0)
+    constraint = np.concatenate(
+        [np.tile(np.eye(3), (1, len(lever))), np.hstack(list(skew(lever)))]
+    )  # (6, 3Kc)
+    Vt = np.linalg.svd(constraint)[2]
+    free = Vt[6:].T  # (3Kc, 3Kc - 6): the increments that keep the frame
+    columns = (3 * chassis_index[:, None] + np.arange(3)).reshape(-1)
+    size = 3 * n_marks + 6 * n_cases
+    others = np.setdiff1d(np.arange(size), columns)
+    basis = np.zeros((size, size - 6))
+    basis[columns, : free.shape[1]] = free
+    basis[others, free.shape[1] + np.arange(len(others))] = 1.0
+    return basis
+
+
+def spans_a_frame(points: np.ndarray) -> bool:
+    """True when ``points`` (k, 3) mm fix a frame: at least 3, not collinear (within 1e-6 relative)."""
+    if len(points) < 3:
+        return False
+    sv = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+    return bool(sv[1] > 1e-6 * sv[0])
