@@ -25,11 +25,13 @@ from ._noise import model_test, rigid_fit
 from ._parameters import Parameters
 from ._result import FitParameter, FitResult, FitWeakDirection
 from ._solve import (
+    HOLD_SIGMA,
     Observations,
     Problem,
     Solution,
     gauge_basis,
     levenberg_marquardt,
+    null_directions,
     spans_a_frame,
 )
 
@@ -134,7 +136,11 @@ def fit(
         )
     identified = _identify(measurement, model, warnings)
     rigid = rigid_fit(measurement)
+    iteration_noise = max(noise_mm if noise_mm is not None else rigid.noise_mm, NOISE_FLOOR_MM)
+    if not np.isfinite(iteration_noise):
+        iteration_noise = NOISE_FLOOR_MM
     start_values = params.values()
+    geometric = np.array([p.section == "hardpoints" for p in params.items])
     u = params.internal(start_values)
     state = problem.state(u)
     marks = nominal_marks
@@ -146,7 +152,8 @@ def fit(
         failed = [measurement.load_cases[l] for l in range(problem.n_cases) if l not in solvable]
         warnings.append(
             f"the start model has no equilibrium in the load case(s) {', '.join(map(repr, failed))}: they "
-            "were left out of a first fit, whose result started the fit of every load case"
+            "were left out of a first fit of the stiffnesses, rates, preloads and forces, whose result "
+            "started the fit of every load case"
         )
         part = _subset(measurement, solvable)
         sub_observations, sub_keys, sub_marks = _observations(part, model)
@@ -156,7 +163,21 @@ def fit(
         u, corrections, sub_marks, A, b, sub_state = _start(
             sub, params, model, u, sub_state, sub_marks, part, identified
         )
-        first = levenberg_marquardt(sub, u, sub_marks, A, b, sub_state, max_iterations=max_iterations)
+        # the elastic parameters only: a start too soft to carry the highest load is the usual cause, and
+        # the hardpoints, fitted to fewer load cases, could walk where the others have no equilibrium
+        elastic = np.array([k for k, p in enumerate(params.items) if p.section != "hardpoints"], dtype=int)
+        first = levenberg_marquardt(
+            sub,
+            u,
+            sub_marks,
+            A,
+            b,
+            sub_state,
+            iteration_noise,
+            max_iterations=max_iterations,
+            active=elastic if elastic.size else None,
+            geometric=geometric,
+        )
         u = first.u
         known = {key: first.marks[k] for k, key in enumerate(sub_keys)}
         marks = np.array([known.get(key, nominal_marks[k]) for k, key in enumerate(mark_keys)])
@@ -169,7 +190,16 @@ def fit(
     initial_values = params.external(u)
 
     solution = levenberg_marquardt(
-        problem, u, marks, A, b, state, max_iterations=max_iterations, progress=progress
+        problem,
+        u,
+        marks,
+        A,
+        b,
+        state,
+        iteration_noise,
+        max_iterations=max_iterations,
+        progress=progress,
+        geometric=geometric,
     )
     return _result(
         measurement,
@@ -263,7 +293,7 @@ def _identify(measurement: Measurement, model: Model, warnings: list[str]):
 # ---------------------------------------------------------------------------------- the start
 def _start_state(problem: Problem, u: np.ndarray) -> State:
     try:
-        return equilibrium(problem.apply(u), problem.inputs, problem.origin, problem.size)
+        return equilibrium(problem.apply(u), problem.inputs, problem.origin, problem.size, max_steps=32)
     except SimulationError as error:
         raise SimulationError(f"the start model: {error}") from None
 
@@ -534,7 +564,11 @@ def _result(
     ssr = float((e**2).sum())
     scales = params.scales
     P, L = len(params), problem.n_cases
-    n_kept = solution.keep.shape[1]
+    # the final judgement holds only the directions the data do not see at all: the variance of those
+    # held while iterating (seen, if very weakly) is in every sigma
+    J_scaled = solution.J_params * scales
+    keep, null = null_directions(J_scaled, solution.J_nuisance)
+    n_kept = keep.shape[1]
     # the nuisance unknowns: 3 per mark and 6 per scene, less the 6 the gauge fixes (positive: checked
     # before the fit, with every parameter)
     dof = 3 * o.n - (n_kept + problem.nuisance_basis.shape[1])
@@ -548,26 +582,25 @@ def _result(
         )
 
     # what the data determine: the marginal covariance, the weak directions and their remedies
-    judged = identifiability(
-        solution.J_params * scales, solution.J_nuisance, solution.keep, solution.weak, noise
-    )
+    judged = identifiability(J_scaled, solution.J_nuisance, keep, null, noise)
     names = params.names
     extra, cases = candidates(model, problem.inputs, measurement.reference_index)
     options = remedies(problem, solution, judged.weak, extra, cases, noise)
+    held_span = _span([w.vector for w in solution.weak], len(params))
     weak_out = []
     for w, found in zip(judged.weak, options):
         combination = _combination(w.vector, names)
         best = [{"load_case": label, "sigma": sigma} for label, sigma in found[:REMEDIES_SHOWN]]
-        held = not np.isfinite(w.sigma)
+        held = bool(np.linalg.norm(held_span.T @ w.vector) > 0.5) or not np.isfinite(w.sigma)
         weak_out.append(
             FitWeakDirection(combination, dict(zip(names, map(float, w.vector))), w.sigma, held, best)
         )
         warnings.append(_weak_warning(combination, w.sigma, held, found))
 
-    # covariance of (kept parameters, marks, scene): every weakly seen direction's share included
-    J = np.concatenate([(solution.J_params * scales) @ solution.keep, solution.J_nuisance], axis=1)
+    # covariance of (parameters seen, marks, scene): every weakly seen direction's share included
+    J = np.concatenate([J_scaled @ keep, solution.J_nuisance], axis=1)
     cov_z = noise**2 * np.linalg.pinv(J.T @ J, rcond=1e-14, hermitian=True)
-    T = scales[:, None] * solution.keep  # d u / d kept
+    T = scales[:, None] * keep  # d u / d kept
     dvalue = params.value_jacobian(solution.u)
     covariance = (dvalue * scales)[:, None] * judged.covariance * (dvalue * scales)[None, :]
     values = params.external(solution.u)
@@ -714,10 +747,22 @@ def _angular(u: np.ndarray, cov: np.ndarray) -> tuple[float, float]:
     return float(np.degrees(np.sqrt(values.sum()))), float(np.degrees(np.sqrt(CHI2_95[2] * values.max())))
 
 
+def _span(vectors: list[np.ndarray], size: int) -> np.ndarray:
+    """An orthonormal basis (size, k) of the span of ``vectors``."""
+    if not vectors:
+        return np.zeros((size, 0))
+    return np.linalg.qr(np.array(vectors).T)[0]
+
+
 def _weak_warning(combination: str, sigma: float, held: bool, found: list[tuple[str, float]]) -> str:
     """The warning for a weak direction: what it is, its 1-sigma, the load case that would pin it."""
-    if held:
+    if not np.isfinite(sigma):
         text = f"not determined by the data: {combination} (the data do not see it: held at its start)"
+    elif held:
+        text = (
+            f"not determined by the data: {combination} (1-sigma {sigma:.3g} scaled units, mm or %, above "
+            f"{HOLD_SIGMA:g}: held at its start, its share in every sigma)"
+        )
     else:
         text = (
             f"not determined by the data: {combination} (1-sigma {sigma:.3g} scaled units, mm or %, above "

@@ -56,8 +56,27 @@ __all__ = [
 #: A singular value of the scaled reduced Jacobian below this fraction of the largest is a
 #: direction the data do not see at all (a gauge, a point along a revolute axis).
 RANK_TOLERANCE = 1e-8
+#: While iterating, a direction of hardpoint coordinates whose singular value is below this fraction
+#: of the largest is held: between this and RANK_TOLERANCE lie directions seen only at second order
+#: (a spring seat moved along the spring: the double wishbone's are at 1e-8), which otherwise flip
+#: between held and iterated from one iteration to the next and stall the fit ...
+HOLD_TOLERANCE = 1e-6
+#: ... and so is one whose 1-sigma exceeds this many mm: the double wishbone's spring seats, seen at
+#: sigmas of 800 mm and more, otherwise walk hundreds of millimetres along it and the fit does not
+#: converge in 50 iterations. Held off its optimum by d mm, such a direction moves any parameter p by
+#: at most sigma_p * d / HOLD_SIGMA: a start 10 mm off moves none by more than 0.05 of its sigma.
+#: Only hardpoint directions are held so: a stiffness's sensitivity falls with its value (a bushing
+#: 2x too stiff deflects half as much), so a stiffness direction barely seen at the start may be
+#: well seen at the optimum (the mcpherson's top-mount radial stiffness: 470% at 2x, 25% at the
+#: optimum). The final judgement (:mod:`._identifiability`) holds only the null directions: the
+#: variance of these is in every sigma.
+HOLD_SIGMA = 200.0
 #: The iterations stop when a step lowers the cost by less than this fraction of it...
 CONVERGED_DECREASE = 1e-8
+#: ... or by less than half the square of this fraction of the noise (mm^2): the step moved the
+#: estimate by about this fraction of its 1-sigma (in the metric of the whole parameter vector), so
+#: that walking along a barely seen direction does not go on for ever ...
+CONVERGED_SIGMA = 0.01
 #: ... or when the residual RMS is below this (mm): the data are reproduced to the solver's accuracy.
 EXACT_MM = 1e-9
 #: Geodesic acceleration: on, the difference step (fraction of the step), and the largest ratio of
@@ -119,7 +138,12 @@ class WeakDirection:
     sigma: float
 
 
-def null_directions(J_params: np.ndarray, J_nuisance: np.ndarray) -> tuple[np.ndarray, list[WeakDirection]]:
+def null_directions(
+    J_params: np.ndarray,
+    J_nuisance: np.ndarray,
+    noise_mm: float = 0.0,
+    geometric: np.ndarray | None = None,
+) -> tuple[np.ndarray, list[WeakDirection]]:
     """Split the scaled parameter space into the directions the data see and those they do not.
 
     Parameters
@@ -128,14 +152,20 @@ def null_directions(J_params: np.ndarray, J_nuisance: np.ndarray) -> tuple[np.nd
         Derivative of the residuals with respect to the scaled parameters.
     J_nuisance : ndarray, shape (r, q)
         Derivative with respect to the nuisance unknowns (marks, scene).
+    noise_mm : float
+        Mark noise, to judge the barely seen geometric directions.
+    geometric : ndarray of bool, shape (P,), optional
+        The hardpoint coordinates. A direction made of them (90% of its norm) is held too when its
+        singular value is below :data:`HOLD_TOLERANCE` of the largest or its 1-sigma
+        ``noise_mm / s`` exceeds :data:`HOLD_SIGMA` (default: only the null directions are held).
 
     Returns
     -------
     keep : ndarray, shape (P, P_kept)
-        Orthonormal basis of the seen directions (the identity when none is null).
+        Orthonormal basis of the directions not held (the identity when none is).
     null : list of WeakDirection
-        The directions whose singular value in the reduced Jacobian is below
-        :data:`RANK_TOLERANCE` of the largest (a point along a revolute axis): sigma inf.
+        The held directions: sigma inf for those whose singular value is below
+        :data:`RANK_TOLERANCE` of the largest (a point along a revolute axis).
     """
     P = J_params.shape[1]
     if P == 0:
@@ -143,12 +173,19 @@ def null_directions(J_params: np.ndarray, J_nuisance: np.ndarray) -> tuple[np.nd
     reduced = reduced_jacobian(J_params, J_nuisance)
     _, sv, Vt = np.linalg.svd(reduced, full_matrices=False)
     top = max(sv.max(initial=0.0), 1e-300)
-    null_mask = sv < RANK_TOLERANCE * top
-    if not null_mask.any():
+    held = sv < RANK_TOLERANCE * top
+    if geometric is not None and geometric.any():
+        made_of = np.linalg.norm(Vt[:, geometric], axis=1) >= 0.9
+        with np.errstate(divide="ignore"):
+            barely = (sv < HOLD_TOLERANCE * top) | (noise_mm / sv > HOLD_SIGMA)
+        held |= made_of & barely
+    if not held.any():
         return np.eye(P), []
-    basis = readable_basis(Vt[null_mask].T)
-    null = [WeakDirection(v, float(np.linalg.norm(reduced @ v)), np.inf) for v in basis.T]
-    return Vt[~null_mask].T, null
+    null = []
+    for v in readable_basis(Vt[held].T).T:
+        s_v = float(np.linalg.norm(reduced @ v))
+        null.append(WeakDirection(v, s_v, np.inf if s_v < RANK_TOLERANCE * top else noise_mm / s_v))
+    return Vt[~held].T, null
 
 
 def reduced_jacobian(J_params: np.ndarray, J_nuisance: np.ndarray) -> np.ndarray:
@@ -348,9 +385,12 @@ def levenberg_marquardt(
     A: np.ndarray,
     b: np.ndarray,
     state: State,
+    noise_mm: float,
     *,
     max_iterations: int = 50,
     progress: Callable[[int, int], None] | None = None,
+    active: np.ndarray | None = None,
+    geometric: np.ndarray | None = None,
 ) -> Solution:
     """Minimise ``sum |y - yhat|^2`` over the parameters, the marks and the scene (see the module).
 
@@ -364,18 +404,33 @@ def levenberg_marquardt(
     u, marks, A, b, state
         The start: internal parameters (P,), marks (K, 3) mm, scene (L, 3, 3) and (L, 3), and the
         equilibrium at ``u``.
+    noise_mm : float
+        Mark noise, 1-sigma per coordinate, to judge the directions held (:data:`HOLD_SIGMA`).
     max_iterations : int
     progress : callable, optional
         ``progress(done, total)`` after every iteration.
+    active : ndarray of int, optional
+        The parameters iterated (default: all); the others stay at ``u``.
+    geometric : ndarray of bool, shape (P,), optional
+        The hardpoint coordinates: the barely seen directions made of them are held too
+        (:func:`null_directions`).
     """
     scales = problem.scales
+    active_ = np.arange(len(u)) if active is None else active
+    embed = np.eye(len(u))[:, active_]
+
+    def split(J_params: np.ndarray, J_nuisance: np.ndarray) -> tuple[np.ndarray, list[WeakDirection]]:
+        chosen = None if geometric is None else geometric[active_]
+        keep, null = null_directions((J_params * scales) @ embed, J_nuisance, noise_mm, chosen)
+        return embed @ keep, [WeakDirection(embed @ w.vector, w.singular_value, w.sigma) for w in null]
+
     e = problem.residuals(state, marks, A, b).reshape(-1)
     cost = 0.5 * e @ e
     mu = 1e-6
     converged = False
     iterations = 0
     J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
-    keep, null = null_directions(J_params * scales, J_nuisance)
+    keep, null = split(J_params, J_nuisance)
     while iterations < max_iterations and not converged:
         iterations += 1
         J = np.concatenate([(J_params * scales) @ keep, J_nuisance], axis=1)
@@ -412,7 +467,8 @@ def levenberg_marquardt(
                     mu = max(mu, 1e-12)
                     converged = (
                         small
-                        or (cost - cost_new) <= CONVERGED_DECREASE * cost
+                        or (cost - cost_new)
+                        <= max(CONVERGED_DECREASE * cost, 0.5 * (CONVERGED_SIGMA * noise_mm) ** 2)
                         or cost_new <= 0.5 * e_new.size * EXACT_MM**2
                     )
                     u, marks, A, b, state, e, cost = u_new, marks_new, A_new, b_new, trial, e_new, cost_new
@@ -425,7 +481,7 @@ def levenberg_marquardt(
             progress(iterations, max_iterations)
         J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
         if not converged:
-            keep, null = null_directions(J_params * scales, J_nuisance)
+            keep, null = split(J_params, J_nuisance)
         if mu > 1e16:
             break
     return Solution(
