@@ -14,8 +14,9 @@ from fit_cases import model_with_free, perturbed, simulated, small_fit
 from scipy.stats import chi2
 
 from hardpoints.errors import InputError
-from hardpoints.fit import Loads, fit, free_parameters
-from hardpoints.io.model import model_from_document
+from hardpoints.fit import Loads, fit, free_parameters, perturbed_model
+from hardpoints.io.model import model_from_document, read_model
+from hardpoints.kinematics import fit_poses
 
 MCPHERSON_FREE = [
     "front_bushing", "rear_bushing", "top_mount", "front_ball", "rear_ball", "tie_rod_outer",
@@ -49,6 +50,18 @@ def test_mcpherson_noise_free_recovers_hardpoints_and_stiffnesses():
         assert np.linalg.norm(fitted.location - joint.location) < 1e-6, joint.name
         if joint.axis is not None:
             assert 1 - abs(fitted.axis @ joint.axis) < 1e-12, joint.name
+    # the transform to the measurement frame: the rigid motion that carries the chassis marks' given
+    # coordinates onto those measured in the reference case (Procrustes, an independent solver)
+    m = simulation.measurement
+    chassis = m.parts.index("chassis")
+    given = np.array([truth.bodies[0].marks[truth.bodies[0].mark_names.index(k)] for k in m.marks[chassis]])
+    pose = fit_poses(given[None], m.points[m.reference_index, chassis][None])
+    np.testing.assert_allclose(result.R_measurement_model, pose.R_world_part[0], atol=1e-9)
+    np.testing.assert_allclose(result.t_measurement_model, pose.t_world_part[0], atol=1e-6)
+    assert result.frame_marks == tuple(m.marks[chassis])
+    for name, xyz in result.hardpoints("measurement").items():
+        true = pose.R_world_part[0] @ truth.hardpoints[name] + pose.t_world_part[0]
+        np.testing.assert_allclose(xyz, true, atol=1e-6, err_msg=name)
 
 
 def test_double_wishbone_noise_free_recovers_its_geometry_and_spring():
@@ -185,3 +198,90 @@ def test_every_chassis_hardpoint_free_leaves_no_gauge_the_moving_parts_pin_the_f
     result = fit(simulation.measurement, perturbed(truth, 6), loads)
     assert not result.weak_directions
     _check_exact(result, truth)
+
+
+# ---------------------------------------------------------------------------------- the gauge, any start
+FOUR_STARTS = (0, 1, 2, 3)
+
+
+@pytest.fixture(scope="module")
+def mcpherson_starts():
+    """The built-in mcpherson's 25 free parameters at 0.025 mm, fitted from four starts with every
+    hardpoint 3-10 mm and every stiffness 0.5-2x off."""
+    truth = read_model("mcpherson")
+    simulation, loads = simulated(truth, noise_mm=0.025, seed=1)
+    starts = [perturbed_model(truth, s, hardpoint_mm=(3.0, 10.0), factor=(0.5, 2.0)) for s in FOUR_STARTS]
+    return truth, simulation, [fit(simulation.measurement, start, loads) for start in starts]
+
+
+def test_four_starts_reach_the_same_optimum_within_a_tenth_of_a_sigma(mcpherson_starts):
+    _, _, results = mcpherson_starts
+    assert all(r.converged for r in results)
+    determined = np.array([p.determined for p in results[0].parameters])
+    assert all([p.determined for p in r.parameters] == determined.tolist() for r in results)
+    assert determined.sum() >= 24
+    values = np.array([r.values for r in results])[:, determined]
+    sigmas = results[0].sigmas[determined]
+    assert (np.ptp(values, axis=0) < 0.1 * sigmas).all(), np.ptp(values, axis=0) / sigmas
+
+
+def test_the_stiff_bushing_weak_under_vertical_loads_is_pinned_by_a_longitudinal_force(mcpherson_starts):
+    # the rear bushing A (6000 N/mm radially) barely deflects radially under vertical wheel loads and
+    # steering; a longitudinal tyre force loads it radially through the rear arm
+    _, _, results = mcpherson_starts
+    for result in results:
+        undetermined = [p.name for p in result.parameters if not p.determined]
+        assert undetermined in ([], ["bushing_A.radial"])
+        for weak in result.weak_directions:
+            assert weak.combination.startswith("1.00 bushing_A.radial") and not weak.held
+            assert weak.remedies[0]["load_case"].startswith("a longitudinal (X) force")
+            assert weak.remedies[0]["sigma"] < 50.0 < weak.sigma
+
+
+def test_the_truth_is_inside_the_95_percent_intervals(mcpherson_starts):
+    # 24-25 determined parameters: with calibrated sigmas the count outside follows Binomial(25, 0.05)
+    # at most (the errors are correlated); 6 or more has a probability of 0.001. At this noise the
+    # fit's curvature shows: over noise seeds 0-5, 7, 0, 0, 0, 2, 0 fall outside (docs/fit.md)
+    truth, _, results = mcpherson_starts
+    determined = np.array([p.determined for p in results[0].parameters])
+    z = (results[0].values - free_parameters(truth).values()) / results[0].sigmas
+    assert (np.abs(z[determined]) > 1.96).sum() <= 5, z
+
+
+def test_the_chassis_marks_keep_the_frame_of_their_given_coordinates(mcpherson_starts):
+    truth, _, results = mcpherson_starts
+    given = truth.bodies[0].marks
+    for result in results:
+        fitted = result.model.bodies[0].marks
+        assert 0.005 < np.abs(fitted - given).max() < 0.2  # the shape is fitted, to the noise
+        pose = fit_poses(fitted[None], given[None])
+        np.testing.assert_allclose(pose.R_world_part[0], np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(pose.t_world_part[0], 0.0, atol=1e-9)
+
+
+def test_the_double_wishbone_converges_with_every_hardpoint_free():
+    free = [
+        "lower_front", "lower_rear", "lower_pivot", "lower_ball", "upper_front", "upper_rear",
+        "upper_pivot", "upper_ball", "spring_lower", "spring_upper", "tie_rod_outer", "tie_rod_inner",
+        "coil_over.rate",
+    ]  # fmt: skip
+    truth = model_with_free("double-wishbone", free)
+    simulation, loads = simulated(truth, noise_mm=0.025, seed=0)
+    results = [
+        fit(
+            simulation.measurement,
+            perturbed_model(truth, s, hardpoint_mm=(3.0, 10.0), factor=(0.5, 2.0)),
+            loads,
+        )
+        for s in (0, 1)
+    ]
+    assert all(r.converged for r in results)
+    determined = np.array([p.determined for p in results[0].parameters])
+    assert determined.sum() >= 13  # the balls, the tie rod's ends, the rate
+    assert all((np.array([p.determined for p in r.parameters]) == determined).all() for r in results)
+    values = np.array([r.values for r in results])[:, determined]
+    # the barely seen spring-seat directions are held at their start: the bound of HOLD_SIGMA
+    assert (np.ptp(values, axis=0) < 0.1 * results[0].sigmas[determined]).all()
+    true = free_parameters(truth).values()[determined]
+    z = (results[0].values[determined] - true) / results[0].sigmas[determined]
+    assert (np.abs(z) < 3.3).all(), z  # 13 parameters: each within 3.3 sigma (0.1% two-sided)

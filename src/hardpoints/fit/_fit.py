@@ -737,6 +737,7 @@ def _result(
         start_corrections=corrections,
         source=measurement.source,
         model_source=model.source,
+        frame_marks=() if problem.frame is None else tuple(mark_keys[k][1] for k in problem.frame[0]),
     )
 
 

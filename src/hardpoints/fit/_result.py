@@ -128,7 +128,8 @@ class FitResult:
         (Fisher's F); a warning below 1e-3.
     R_cmm_chassis : ndarray, shape (L, 3, 3)
     t_cmm_chassis : ndarray, shape (L, 3), mm
-        The fitted scene motions: ``x_cmm = R @ x_chassis + t`` in each load case.
+        The fitted scene motions: ``x_cmm = R @ x_chassis + t`` in each load case. The chassis
+        (model) frame is the frame of the given coordinates of ``frame_marks``.
     iterations : int
     converged : bool
     warnings : list of str
@@ -139,6 +140,11 @@ class FitResult:
         The measurement.
     model_source : str
         The start model.
+    frame_marks : tuple of str
+        The chassis marks whose given (model file's) coordinates fix the model's frame: the fitted
+        marks keep their centroid and orientation (the gauge, ``docs/fit.md``); empty when fewer
+        than 3 non-collinear chassis marks are measured (the frame is then fixed only by the
+        model's elements that are not free).
     """
 
     model: Model
@@ -168,6 +174,29 @@ class FitResult:
     start_corrections: list[dict[str, Any]] = field(default_factory=list)
     source: str | None = None
     model_source: str = ""
+    frame_marks: tuple[str, ...] = ()
+
+    @property
+    def R_measurement_model(self) -> np.ndarray:
+        """(3, 3) the rotation from the model's frame to the measurement frame (the CMM frame of the
+        reference load case): ``x_measurement = R @ x_model + t``."""
+        return self.R_cmm_chassis[self.load_cases.index(self.reference_load_case)]
+
+    @property
+    def t_measurement_model(self) -> np.ndarray:
+        """(3,) mm, the translation of :attr:`R_measurement_model`."""
+        return self.t_cmm_chassis[self.load_cases.index(self.reference_load_case)]
+
+    def hardpoints(self, frame: str = "model") -> dict[str, np.ndarray]:
+        """The fitted model's hardpoints (design position), mm, in the model's frame (``"model"``) or
+        carried into the measurement frame (``"measurement"``) by :attr:`R_measurement_model`."""
+        if frame not in ("model", "measurement"):
+            raise ValueError(f"frame must be 'model' or 'measurement', got {frame!r}")
+        points = {name: np.asarray(xyz, dtype=float) for name, xyz in self.model.hardpoints.items()}
+        if frame == "model":
+            return points
+        R, t = self.R_measurement_model, self.t_measurement_model
+        return {name: R @ xyz + t for name, xyz in points.items()}
 
     @property
     def all_determined(self) -> bool:

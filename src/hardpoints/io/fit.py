@@ -103,6 +103,7 @@ def fit_dict(result: FitResult) -> dict[str, Any]:
                 "coefficients": {k: float(v) for k, v in w.coefficients.items()},
                 "sigma": _number(w.sigma),
                 "held": bool(w.held),
+                "remedies": [{"load_case": r["load_case"], "sigma": _number(r["sigma"])} for r in w.remedies],
             }
             for w in result.weak_directions
         ],
@@ -129,6 +130,17 @@ def fit_dict(result: FitResult) -> dict[str, Any]:
             "definition": "x_cmm = R_cmm_chassis[l] @ x_chassis + t_cmm_chassis_mm[l] in load case l",
             "R_cmm_chassis": _array(result.R_cmm_chassis),
             "t_cmm_chassis_mm": _array(result.t_cmm_chassis),
+        },
+        "frames": {
+            "model": "the model's (chassis design) frame, in which the loads act: fixed by the given "
+            "coordinates of frame_marks, whose fitted coordinates keep their centroid and orientation",
+            "measurement": "the CMM frame of the reference load case",
+            "definition": "x_measurement = R_measurement_model @ x_model + t_measurement_model_mm",
+            "frame_marks": list(result.frame_marks),
+            "R_measurement_model": _array(result.R_measurement_model),
+            "t_measurement_model_mm": _array(result.t_measurement_model),
+            "hardpoints_model_mm": {k: _array(v) for k, v in result.hardpoints("model").items()},
+            "hardpoints_measurement_mm": {k: _array(v) for k, v in result.hardpoints("measurement").items()},
         },
         "start_corrections": [dict(c) for c in result.start_corrections],
         "warnings": list(result.warnings),
@@ -251,6 +263,13 @@ def read_fit(path: str | os.PathLike[str]) -> dict[str, Any]:
         check.get(w, "coefficients", where, (dict,))
         check.get(w, "sigma", where, (int, float), optional=True)
         check.get(w, "held", where, (bool,))
+        # remedies and frames: absent from files written before they were added
+        remedies = check.get(w, "remedies", where, (list,), optional=True) if "remedies" in w else None
+        for n, remedy in enumerate(remedies or []):
+            if not isinstance(remedy, dict):
+                raise check.fail(f"{where}.remedies[{n}]", "expected an object")
+            check.get(remedy, "load_case", f"{where}.remedies[{n}]", (str,))
+            check.get(remedy, "sigma", f"{where}.remedies[{n}]", (int, float), optional=True)
     for k, j in enumerate(check.get(data, "joints", "$", (list,))):
         where = f"$.joints[{k}]"
         if not isinstance(j, dict):
@@ -266,6 +285,14 @@ def read_fit(path: str | os.PathLike[str]) -> dict[str, Any]:
     check.matrix(
         residuals.get("per_part_rms_mm"), "$.residuals.per_part_rms_mm", len(cases), len(parts), True
     )
+    frames = check.get(data, "frames", "$", (dict,), optional=True) if "frames" in data else None
+    if frames is not None:
+        check.matrix(frames.get("R_measurement_model"), "$.frames.R_measurement_model", 3, 3)
+        check.vector(frames, "t_measurement_model_mm", "$.frames", 3, optional=False)
+        for key in ("hardpoints_model_mm", "hardpoints_measurement_mm"):
+            for name, xyz in check.get(frames, key, "$.frames", (dict,)).items():
+                if not (isinstance(xyz, list) and len(xyz) == 3 and all(map(_is_number, xyz))):
+                    raise check.fail(f"$.frames.{key}.{name}", "expected [x, y, z] in mm")
     noise = check.get(data, "noise", "$", (dict,))
     check.get(noise, "used_mm", "$.noise", (int, float))
     check.get(noise, "dof", "$.noise", (int,))
