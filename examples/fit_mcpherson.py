@@ -1,6 +1,8 @@
 """The elastokinematic fit beside the geometric identification, on the simulated pseudo-McPherson.
 
     python examples/fit_mcpherson.py [--seeds 5] [--noise 0.02]
+    python examples/fit_mcpherson.py --starts        # any start: four starts per noise seed
+    python examples/fit_mcpherson.py --calibration   # the sigmas against the errors, noise seeds 0-5
 
 For each seed: the built-in ``mcpherson`` is simulated in the paper's 9 load cases (Fz = 1, 4, 7 kN
 x rack = -40, 0, +40 mm) with a random rigid motion of the scene per load case and Gaussian mark
@@ -13,6 +15,7 @@ frame of the reference load case (mm), the strut axis (degrees), stiffnesses (re
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 
 import numpy as np
@@ -20,7 +23,7 @@ import numpy as np
 import hardpoints as hp
 from hardpoints import sim
 from hardpoints.fit import Loads, fit, free_parameters, perturbed_model
-from hardpoints.io.model import read_model
+from hardpoints.io.model import model_from_document, read_model
 
 LOCATED = ("bushing_B", "bushing_A", "strut")
 STIFFNESSES = ("bushing_B.radial", "bushing_B.axial", "bushing_A.radial", "bushing_A.axial")
@@ -35,11 +38,93 @@ def angle_deg(u: np.ndarray, v: np.ndarray) -> float:
     return float(np.degrees(np.arccos(min(1.0, abs(float(u @ v))))))
 
 
+#: The double wishbone with every hardpoint free but the contact patch, and its spring rate.
+WISHBONE_FREE = [
+    "lower_front", "lower_rear", "lower_pivot", "lower_ball", "upper_front", "upper_rear", "upper_pivot",
+    "upper_ball", "spring_lower", "spring_upper", "tie_rod_outer", "tie_rod_inner", "coil_over.rate",
+]  # fmt: skip
+
+
+def far_start(model: sim.Model, seed: int) -> sim.Model:
+    """A start with every free hardpoint 3-10 mm and every stiffness 0.5-2x off (issue 19)."""
+    return perturbed_model(model, seed, hardpoint_mm=(3.0, 10.0), factor=(0.5, 2.0))
+
+
+def with_free(name: str, free: list[str]) -> sim.Model:
+    document = copy.deepcopy(read_model(name).document)
+    document["fit"] = {"free": free}
+    return model_from_document(document, f"{name}, every hardpoint free")
+
+
+def starts(model: sim.Model, noise_seeds: range, noise: float) -> None:
+    """Four starts per noise seed: iterations, residual, and how far apart the fits end (in sigma)."""
+    true = free_parameters(model).values()
+    for noise_seed in noise_seeds:
+        simulation = sim.simulate(
+            model, fz=[1000, 4000, 7000], rack=[-40, 0, 40], body_motion=True, noise_mm=noise, seed=noise_seed
+        )
+        loads = Loads.from_simulation(simulation)
+        results = []
+        for start in range(4):
+            t0 = time.perf_counter()
+            results.append(fit(simulation.measurement, far_start(model, start), loads))
+            r = results[-1]
+            determined = sum(p.determined for p in r.parameters)
+            print(
+                f"  noise seed {noise_seed} start {start}: {r.iterations:2d} iterations, "
+                f"converged {r.converged}, RMS {r.rms_mm:.6f} mm, {determined}/{len(true)} determined, "
+                f"{time.perf_counter() - t0:5.2f} s"
+            )
+        determined = np.array([p.determined for p in results[0].parameters])
+        values = np.array([r.values for r in results])[:, determined]
+        spread = np.ptp(values, axis=0) / results[0].sigmas[determined]
+        z = (results[0].values - true)[determined] / results[0].sigmas[determined]
+        print(
+            f"  noise seed {noise_seed}: largest spread over the 4 starts {spread.max():.2g} sigma; "
+            f"|error| / sigma at most {np.abs(z).max():.2f}, "
+            f"{(np.abs(z) > 1.96).sum()} outside the 95% interval"
+        )
+
+
+def calibration(model: sim.Model, noise_seeds: range, noise: float) -> None:
+    """The errors against the sigmas (noise given): outside the 95% intervals, Mahalanobis distance."""
+    true = free_parameters(model).values()
+    for noise_seed in noise_seeds:
+        simulation = sim.simulate(
+            model, fz=[1000, 4000, 7000], rack=[-40, 0, 40], body_motion=True, noise_mm=noise, seed=noise_seed
+        )
+        r = fit(
+            simulation.measurement,
+            far_start(model, noise_seed),
+            Loads.from_simulation(simulation),
+            noise_mm=noise,
+        )
+        e = r.values - true
+        print(
+            f"  noise {noise} mm, seed {noise_seed}: {(np.abs(e / r.sigmas) > 1.96).sum()} of {len(e)} "
+            f"outside the 95% interval; Mahalanobis distance {e @ np.linalg.solve(r.covariance, e):.1f} "
+            f"(chi-square, {len(e)} degrees of freedom: {len(e)} +- {np.sqrt(2 * len(e)):.0f})"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--noise", type=float, default=0.02, help="mark noise, mm")
+    parser.add_argument("--starts", action="store_true", help="four starts per noise seed (0.025 mm)")
+    parser.add_argument("--calibration", action="store_true", help="sigmas against errors (0.025, 0.002 mm)")
     args = parser.parse_args()
+    if args.starts:
+        print("mcpherson, 25 parameters, 0.025 mm, starts 3-10 mm and 0.5-2x off:")
+        starts(truth_model(), range(2), 0.025)
+        print("double wishbone, every hardpoint free and the spring rate, 0.025 mm:")
+        starts(with_free("double-wishbone", WISHBONE_FREE), range(1), 0.025)
+        return
+    if args.calibration:
+        print("mcpherson, 25 parameters, starts 3-10 mm and 0.5-2x off, noise given:")
+        calibration(truth_model(), range(6), 0.025)
+        calibration(truth_model(), range(2), 0.002)
+        return
     truth = truth_model()
     names = free_parameters(truth).names
     true_values = dict(zip(names, free_parameters(truth).values()))

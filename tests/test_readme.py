@@ -59,7 +59,7 @@ def test_readme_commands_run_in_order(tmp_path):
     # stops within its cost tolerance, so its parameters and sigmas differ between machines in the
     # fifth digit (3e-5 relative at most, seen across four BLAS kernels): FIT_RTOL.
     fit = printed[next(c for c in commands if c.startswith("hardpoints fit "))]
-    shown = _block_after("prints (abridged to three of the 25 parameters")
+    shown = _block_after("prints (abridged to four of the 25 parameters")
     assert_in_order(shown, fit, rtol=FIT_RTOL)
     # docs/performance.md shows a full run of the benchmarks as they are now: every figure the
     # quick run prints is in its table (the sizes aside: the quick run stops at smaller ones).

@@ -47,7 +47,9 @@ def test_a_null_direction_marks_every_parameter_it_touches_and_only_those():
     assert np.isinf(judged.sigma[2:]).all() and np.isfinite(judged.sigma[:2]).all()
     # the seen parameters' sigmas are those of the problem without the unseen combination
     reduced = np.column_stack([J[:, :2], J[:, 3]])
-    np.testing.assert_allclose(judged.sigma[:2], 0.01 * np.sqrt(np.diag(np.linalg.inv(reduced.T @ reduced)))[:2], rtol=1e-8)
+    np.testing.assert_allclose(
+        judged.sigma[:2], 0.01 * np.sqrt(np.diag(np.linalg.inv(reduced.T @ reduced)))[:2], rtol=1e-8
+    )
 
 
 def test_a_direction_is_named_by_the_fewest_parameters_that_make_90_percent_of_its_norm():
