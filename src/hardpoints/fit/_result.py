@@ -33,10 +33,12 @@ class FitParameter:
     value : float
         The fitted value.
     sigma : float
-        1-sigma (Gauss-Newton covariance scaled by the noise), in ``unit``; NaN when not determined.
+        Marginal 1-sigma (the Gauss-Newton covariance scaled by the noise, every weakly seen
+        direction's share included), in ``unit``; NaN when a direction the data do not see at all
+        touches the parameter.
     determined : bool
-        False when the parameter takes part in a direction the data do not determine (it is then
-        held at ``initial`` along that direction).
+        False when a direction the data do not see touches the parameter, or when its marginal
+        1-sigma exceeds 50 mm or 50% (``hardpoints.fit._identifiability``).
     """
 
     name: str
@@ -89,7 +91,8 @@ class FitResult:
         coordinates of the marks (``hardpoints.io.model_toml`` writes it).
     parameters : list of FitParameter
     covariance : ndarray, shape (P, P)
-        Covariance of the parameter values, in their units (zero along held directions).
+        Marginal covariance of the parameter values, in their units (zero along the directions the
+        data do not see at all).
     weak_directions : list of FitWeakDirection
     joints : list of JointResult
         The model's ``[[mechanism]]`` entries located as ``hardpoints.identify`` locates them: in

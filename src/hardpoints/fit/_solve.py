@@ -73,12 +73,14 @@ HOLD_TOLERANCE = 1e-6
 HOLD_SIGMA = 200.0
 #: The iterations stop when a step lowers the cost by less than this fraction of it...
 CONVERGED_DECREASE = 1e-8
-#: ... or by less than half the square of this fraction of the noise (mm^2): the step moved the
-#: estimate by about this fraction of its 1-sigma (in the metric of the whole parameter vector), so
-#: that walking along a barely seen direction does not go on for ever ...
+#: ... or by less than this fraction squared of the cost per degree of freedom (half the residual
+#: variance): the step moved the estimate by about this fraction of its 1-sigma (in the metric of
+#: the whole parameter vector), so that walking along a barely seen direction does not go on for
+#: ever; noise-free, the cost per degree of freedom is the solver's and this never stops early ...
 CONVERGED_SIGMA = 0.01
-#: ... or when the residual RMS is below this (mm): the data are reproduced to the solver's accuracy.
-EXACT_MM = 1e-9
+#: ... or when the residual RMS is below this (mm): the data are reproduced to the solver's accuracy
+#: (1e-9 stopped the demo's noise-free fit with joints 2e-8 mm off).
+EXACT_MM = 1e-11
 #: Geodesic acceleration: on, the difference step (fraction of the step), and the largest ratio of
 #: the acceleration's contribution to the step (Transtrum & Sethna 2012, alpha = 0.75).
 GEODESIC = True
@@ -434,6 +436,7 @@ def levenberg_marquardt(
     while iterations < max_iterations and not converged:
         iterations += 1
         J = np.concatenate([(J_params * scales) @ keep, J_nuisance], axis=1)
+        dof = max(J.shape[0] - J.shape[1], 1)
         H = J.T @ J
         gradient = J.T @ e
         d = np.diag(H).copy()
@@ -467,8 +470,7 @@ def levenberg_marquardt(
                     mu = max(mu, 1e-12)
                     converged = (
                         small
-                        or (cost - cost_new)
-                        <= max(CONVERGED_DECREASE * cost, 0.5 * (CONVERGED_SIGMA * noise_mm) ** 2)
+                        or (cost - cost_new) <= max(CONVERGED_DECREASE, CONVERGED_SIGMA**2 / dof) * cost
                         or cost_new <= 0.5 * e_new.size * EXACT_MM**2
                     )
                     u, marks, A, b, state, e, cost = u_new, marks_new, A_new, b_new, trial, e_new, cost_new
