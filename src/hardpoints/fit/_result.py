@@ -33,10 +33,12 @@ class FitParameter:
     value : float
         The fitted value.
     sigma : float
-        1-sigma (Gauss-Newton covariance scaled by the noise), in ``unit``; NaN when not determined.
+        Marginal 1-sigma (the Gauss-Newton covariance scaled by the noise, every weakly seen
+        direction's share included), in ``unit``; NaN when a direction the data do not see at all
+        touches the parameter.
     determined : bool
-        False when the parameter takes part in a direction the data do not determine (it is then
-        held at ``initial`` along that direction).
+        False when a direction the data do not see touches the parameter, or when its marginal
+        1-sigma exceeds 50 mm or 50% (``hardpoints.fit._identifiability``).
     """
 
     name: str
@@ -63,14 +65,19 @@ class FitWeakDirection:
     sigma : float
         Its 1-sigma in scaled units at the noise level (inf: the data do not see it at all).
     held : bool
-        True when the steps were kept off it (it stays at its start); False when it was found
-        weak only at the final noise level.
+        True for a direction the data do not see at all (sigma inf): the steps were kept off it
+        and it stays at its start. False for a weakly seen one: it was iterated, and its share is
+        in every parameter's sigma.
+    remedies : list of dict
+        ``{"load_case", "sigma"}``: the candidate extra load cases that would shrink its 1-sigma
+        most (scaled units), best first (``hardpoints.fit._identifiability.remedies``).
     """
 
     combination: str
     coefficients: dict[str, float]
     sigma: float
     held: bool
+    remedies: list[dict[str, Any]] = field(default_factory=list)
 
 
 @dataclass(eq=False)
@@ -84,7 +91,8 @@ class FitResult:
         coordinates of the marks (``hardpoints.io.model_toml`` writes it).
     parameters : list of FitParameter
     covariance : ndarray, shape (P, P)
-        Covariance of the parameter values, in their units (zero along held directions).
+        Marginal covariance of the parameter values, in their units (zero along the directions the
+        data do not see at all).
     weak_directions : list of FitWeakDirection
     joints : list of JointResult
         The model's ``[[mechanism]]`` entries located as ``hardpoints.identify`` locates them: in
@@ -123,7 +131,8 @@ class FitResult:
         (Fisher's F); a warning below 1e-3.
     R_cmm_chassis : ndarray, shape (L, 3, 3)
     t_cmm_chassis : ndarray, shape (L, 3), mm
-        The fitted scene motions: ``x_cmm = R @ x_chassis + t`` in each load case.
+        The fitted scene motions: ``x_cmm = R @ x_chassis + t`` in each load case. The chassis
+        (model) frame is the frame of the given coordinates of ``frame_marks``.
     iterations : int
     converged : bool
     warnings : list of str
@@ -134,6 +143,11 @@ class FitResult:
         The measurement.
     model_source : str
         The start model.
+    frame_marks : tuple of str
+        The chassis marks whose given (model file's) coordinates fix the model's frame: the fitted
+        marks keep their centroid and orientation (the gauge, ``docs/fit.md``); empty when fewer
+        than 3 non-collinear chassis marks are measured (the frame is then fixed only by the
+        model's elements that are not free).
     """
 
     model: Model
@@ -163,6 +177,29 @@ class FitResult:
     start_corrections: list[dict[str, Any]] = field(default_factory=list)
     source: str | None = None
     model_source: str = ""
+    frame_marks: tuple[str, ...] = ()
+
+    @property
+    def R_measurement_model(self) -> np.ndarray:
+        """(3, 3) the rotation from the model's frame to the measurement frame (the CMM frame of the
+        reference load case): ``x_measurement = R @ x_model + t``."""
+        return self.R_cmm_chassis[self.load_cases.index(self.reference_load_case)]
+
+    @property
+    def t_measurement_model(self) -> np.ndarray:
+        """(3,) mm, the translation of :attr:`R_measurement_model`."""
+        return self.t_cmm_chassis[self.load_cases.index(self.reference_load_case)]
+
+    def hardpoints(self, frame: str = "model") -> dict[str, np.ndarray]:
+        """The fitted model's hardpoints (design position), mm, in the model's frame (``"model"``) or
+        carried into the measurement frame (``"measurement"``) by :attr:`R_measurement_model`."""
+        if frame not in ("model", "measurement"):
+            raise ValueError(f"frame must be 'model' or 'measurement', got {frame!r}")
+        points = {name: np.asarray(xyz, dtype=float) for name, xyz in self.model.hardpoints.items()}
+        if frame == "model":
+            return points
+        R, t = self.R_measurement_model, self.t_measurement_model
+        return {name: R @ xyz + t for name, xyz in points.items()}
 
     @property
     def all_determined(self) -> bool:
