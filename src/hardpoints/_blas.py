@@ -4,9 +4,10 @@ The hot paths multiply tall, thin matrices (a row or three per load case, a few 
 the singular values of such matrices. OpenBLAS splits those over its threads, and the threads'
 start and their waiting cost more than they save: on 2 cores ``identify`` at 2 000 load cases
 took 3.4x as long on BLAS's default threads as on one, and 1.15x at 100 000 even once its tallest
-products were written as ``einsum``. :func:`hardpoints.identify` runs with BLAS on one thread
-(:mod:`threadpoolctl`, imported on the first call); the caller's setting is restored after,
-exceptions included.
+products were written as ``einsum``. :func:`hardpoints.identify` and :func:`hardpoints.fit.fit` (whose
+iterations factor matrices of about 100 x 100: an ``eigh`` took 81 ms on the default threads of a
+loaded 2-core machine against 1.4 ms on one) run with BLAS on one thread (:mod:`threadpoolctl`,
+imported on the first call); the caller's setting is restored after, exceptions included.
 """
 
 from __future__ import annotations

@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .._blas import one_blas_thread
 from .._checks import check_count, check_real
 from ..errors import HardpointsError, InputError
 from ..geometry import skew, tangent_bases
@@ -46,6 +47,7 @@ REMEDIES_SHOWN = 3
 P_VALUE_WARNING = 1e-3
 
 
+@one_blas_thread
 def fit(
     measurement: Measurement,
     model: Model,
