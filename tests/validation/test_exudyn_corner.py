@@ -228,3 +228,36 @@ def test_docs_quote_the_table_as_printed():
     assert len(block) == len(printed)
     for shown, line in zip(block, printed, strict=True):
         assert figures_agree(shown, line, rtol=1e-4, atol=1e-9, percent_of=DRAWS), f"\n{shown}\n{line}"
+
+
+# ------------------------------------------------------------------------------ the fit
+def test_fit_of_exudyns_marks_reaches_one_optimum_from_every_start():
+    """Four perturbed starts (3-8 mm, 0.6-1.5x) end at one optimum: every determined parameter
+    within 0.1 of its sigma across the starts (issue 19's aim), each fit converged."""
+    from exudyn_fit import fits
+
+    results = [result for _, result in fits()]
+    assert all(result.converged for result in results)
+    for p in results[0].parameters:
+        if p.determined:
+            values = [result.parameter(p.name).value for result in results]
+            assert np.ptp(values) <= 0.1 * p.sigma, p.name
+
+
+def test_docs_quote_the_fit_table_as_printed():
+    """docs/validation.md shows what ``python validation/exudyn_fit.py`` prints. The fit stops
+    within 0.01 of each parameter's sigma: the spread line within 0.01 (sigma), the other figures
+    within 3% (0.01 sigma of bushing A's radial stiffness, whose sigma is 2.4 times its value, is
+    2.4% of it); words exactly."""
+    from exudyn_fit import table
+
+    text = (ROOT / "docs" / "validation.md").read_text(encoding="utf-8")
+    section = text.split("## The elastokinematic fit on Exudyn's marks", 1)[1]
+    block = section.split("```text\n", 1)[1].split("```", 1)[0].rstrip("\n").splitlines()
+    printed = table().splitlines()
+    assert len(block) == len(printed)
+    for shown, line in zip(block, printed, strict=True):
+        spread = line.startswith("largest spread")
+        assert figures_agree(shown, line, rtol=0.0 if spread else 0.03, atol=0.01 if spread else 0.0), (
+            f"\n{shown}\n{line}"
+        )
