@@ -1,6 +1,6 @@
 """Are the error bounds of elastic joints honest? Coverage of `error_95_mm` on the simulator.
 
-    python examples/elastic_bounds.py [--draws 120] [--seed 2] [--per-key] [--calibrate]
+    python examples/elastic_bounds.py [--draws 120] [--seed 2] [--per-key] [--calibrate] [--exudyn]
 
 Each draw simulates the built-in `mcpherson` with every bushing's stiffness (the top mount's
 too) scaled by its own log-uniform factor between 0.3 and 3, in one of six load protocols, with
@@ -14,6 +14,15 @@ elastic joint types (`JOINT_TYPES[name].compliance`, `hardpoints.joints.Complian
 90% (95%) coverage at every noise level of these draws. The shipped factors were calibrated
 with `--draws 200 --seed 1 --calibrate`; the README quotes the validation on other draws,
 `--draws 120 --seed 2` (a test checks it).
+
+`--exudyn` checks the shipped factors on data hardpoints did not make: Exudyn's corner
+(`validation/exudyn_corner.py`, Exudyn installed) with every bushing and the top mount 0.3, 1 and
+3 times as stiff, in the paper's 9 and the 25-case grid of load cases, noise-free and in
+`EXUDYN_DRAWS` draws at 0.025 mm (seed `EXUDYN_SEED`), identified with `noise_mm=0.025` stated
+as a user states the instrument's noise. Per check it prints the coverage, the median bound /
+error, whether every noise-free bound holds, and the largest ratio of a noisy bound to the
+noise-free one of the same corner. The factors were calibrated on the simulator only: this is
+their check.
 """
 
 from __future__ import annotations
@@ -168,6 +177,103 @@ def noise_only(n: int = 40) -> dict[str, int]:
     return inside
 
 
+#: The Exudyn check: noise draws per corner, their noise (mm) and seed.
+EXUDYN_DRAWS = 8
+EXUDYN_NOISE_MM = 0.025
+EXUDYN_SEED = 7
+#: The Exudyn corner's joints for the checks (its names for bushing B, bushing A, the strut).
+EXUDYN_JOINTS = {"bushing_B": "bushing_front", "bushing_A": "bushing_rear", "strut": "strut"}
+
+
+@dataclasses.dataclass
+class ExudynCheck:
+    """Per check (``CHECKS``' names): errors, bounds, noise (0 or ``EXUDYN_NOISE_MM``) and the corner
+    (0 to 5: load cases x stiffness) of each identification."""
+
+    error: dict[str, list[float]]
+    bound: dict[str, list[float]]
+    level: dict[str, list[float]]
+    corner: dict[str, list[int]]
+
+    def arrays(self, name: str) -> tuple[np.ndarray, ...]:
+        return tuple(np.array(getattr(self, f)[name]) for f in ("error", "bound", "level", "corner"))
+
+
+def exudyn_check(draws: int = EXUDYN_DRAWS, seed: int = EXUDYN_SEED) -> ExudynCheck:
+    """Identify Exudyn's corner at 0.3, 1 and 3 times the stiffness, 9 and 25 load cases, noise-free
+    and in ``draws`` noise draws each; collect every check's error and bound."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
+    from exudyn_corner import (
+        grid_load_cases,
+        measurement_of,
+        mechanism,
+        noisy,
+        paper_load_cases,
+        simulate_corner,
+    )
+
+    rng = np.random.default_rng(seed)
+    out = ExudynCheck(*(defaultdict(list) for _ in range(4)))
+    corners = [(cases, scale) for cases in (paper_load_cases, grid_load_cases) for scale in (0.3, 1.0, 3.0)]
+    for index, (cases, scale) in enumerate(corners):
+        corner = simulate_corner(cases(), bushing_scale=scale)
+        ref = corner.reference_index
+        for draw in range(draws + 1):
+            noise = 0.0 if draw == 0 else EXUDYN_NOISE_MM
+            points = corner.points if draw == 0 else noisy(corner.points, noise, rng)
+            result = hp.identify(measurement_of(corner, points), mechanism(), noise_mm=EXUDYN_NOISE_MM)
+            for name, joint_name, figure in CHECKS:
+                joint, truth = (
+                    result.joint(EXUDYN_JOINTS[joint_name]),
+                    corner.truth[EXUDYN_JOINTS[joint_name]],
+                )
+                if figure == "location":
+                    error, bound = (
+                        float(np.linalg.norm(joint.location - truth.location[ref])),
+                        joint.error_95_mm,
+                    )
+                else:
+                    cosine = min(1.0, abs(float(joint.axis @ truth.axis[ref])))
+                    error, bound = float(np.degrees(np.arccos(cosine))), joint.axis_error_95_deg
+                for field, value in zip(("error", "bound", "level", "corner"), (error, bound, noise, index)):
+                    getattr(out, field)[name].append(value)
+    return out
+
+
+def exudyn_figures(check: ExudynCheck, name: str) -> tuple[float, float, bool, float]:
+    """Coverage, median bound / error, every noise-free bound holding, and the largest ratio of a
+    noisy bound to the noise-free bound of its corner."""
+    error, bound, level, corner = check.arrays(name)
+    free = level == 0
+    ratio = max(
+        float(bound[(corner == k) & ~free].max() / bound[(corner == k) & free][0]) for k in np.unique(corner)
+    )
+    return (
+        float(np.mean(error <= bound)),
+        float(np.median(bound / error)),
+        bool(np.all((error <= bound)[free])),
+        ratio,
+    )
+
+
+def exudyn_table(check: ExudynCheck) -> str:
+    """The Exudyn check as printed."""
+    n = len(check.error[CHECKS[0][0]])
+    lines = [
+        f"Exudyn corner, stiffness 0.3x, 1x, 3x, 9 and 25 load cases, noise-free and {EXUDYN_DRAWS} draws at "
+        f"{EXUDYN_NOISE_MM} mm each (seed {EXUDYN_SEED}), {n} identifications, noise_mm stated",
+        f"{'':<11}{'truth within bound':>19}{'median bound/error':>20}{'noise-free held':>16}"
+        f"{'noisy/noise-free bound':>23}",
+    ]
+    for name, _, _ in CHECKS:
+        share, ratio, held, growth = exudyn_figures(check, name)
+        lines.append(f"{name:<11}{share:>19.1%}{ratio:>20.2f}{'yes' if held else 'no':>16}{growth:>23.2f}")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--draws", type=int, default=120)
@@ -175,7 +281,11 @@ def main() -> None:
     parser.add_argument("--per-key", action="store_true")
     parser.add_argument("--calibrate", action="store_true")
     parser.add_argument("--noise-only", action="store_true", help="the noise ellipsoid alone, 40 draws")
+    parser.add_argument("--exudyn", action="store_true", help="check the factors on Exudyn's corner")
     args = parser.parse_args()
+    if args.exudyn:
+        print(exudyn_table(exudyn_check()))
+        return
     if args.noise_only:
         inside = noise_only()
         print(

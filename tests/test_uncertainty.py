@@ -12,7 +12,12 @@ from hardpoints.kinematics import relative_motion
 from hardpoints.pipeline import fit_part_poses, joint_problem
 from hardpoints.result import CHI2_95
 from hardpoints.testing import two_part_scene
-from hardpoints.uncertainty import monte_carlo_poses, systematic_bound
+from hardpoints.uncertainty import (
+    joint_sensitivities,
+    monte_carlo_poses,
+    residual_noise_mm2,
+    systematic_bound,
+)
 
 NOISE = 0.025
 TYPES = list(JOINT_TYPES)
@@ -356,3 +361,28 @@ def test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_
     find_quoted(
         script.summary(draws), (root / "README.md").read_text(encoding="utf-8"), rtol=1e-4, percent_of=30
     )
+
+
+@pytest.mark.parametrize("kind", ["elastic", "strut"])
+def test_residual_noise_is_the_mean_squared_residual_over_noise_draws(kind):
+    # The second method: an exact joint (no deflection), 200 noisy copies of its marks, each
+    # through the pose fits and the joint's solver; the mean of rho^2 is the noise's part alone.
+    # Allowed: 12%, the context's pose-noise model (a quick figure, half reference, half load
+    # case) and three standard deviations of the draws' mean (about 2.5% each here).
+    import dataclasses
+
+    m, mechanism, _ = two_part_scene(kind, np.random.default_rng(12), n_cases=9)
+    parts = mechanism.parts
+    motion, context = joint_problem(mechanism.joints[0], m, fit_part_poses(m, parts, []), parts, NOISE)
+    k = JOINT_TYPES[kind]
+    estimate = k.estimate(motion, context)
+    expected = residual_noise_mm2(
+        k, estimate, motion, context, joint_sensitivities(k, estimate, motion, context)
+    )
+    rng = np.random.default_rng(112)
+    rho2 = []
+    for _ in range(200):
+        noisy = dataclasses.replace(m, points=m.points + rng.normal(scale=NOISE, size=m.points.shape))
+        moved, ctx = joint_problem(mechanism.joints[0], noisy, fit_part_poses(noisy, parts, []), parts, NOISE)
+        rho2.append(np.nansum(k.estimate(moved, ctx).residuals_mm ** 2))
+    assert expected == pytest.approx(np.mean(rho2), rel=0.12)

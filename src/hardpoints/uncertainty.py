@@ -53,6 +53,8 @@ __all__ = [
     "summarise_covariance",
     "CHUNK",
     "systematic_bound",
+    "residual_noise_mm2",
+    "deflection_bound_mm",
 ]
 
 #: The complex step: far below any rounding of the real part, so the derivative is exact.
@@ -402,15 +404,14 @@ def systematic_bound(
     if compliance is None:
         return None, None
     has_axis = estimate.axis is not None
-    if gram is None:
+    S = None
+    if gram is None or context.mark_noise_mm > 0:
         S = joint_sensitivities(kind, estimate, motion, context)
+    if gram is None:
         gram = np.full((6, 6), np.nan) if S is None else _translation_gram(S[motion.moving])
-    if not np.isfinite(gram).all():
+    if not np.isfinite(gram).all() or (S is None and context.mark_noise_mm > 0):
         return float("nan"), float("nan") if has_axis else None
-    # all of the residual is taken as deflection: where the mark noise hides a deflection, one as
-    # large as the noise cannot be ruled out
-    residuals = estimate.residuals_mm[np.isfinite(estimate.residuals_mm)]
-    rho = float(np.sqrt(np.sum(residuals**2)))
+    rho = deflection_bound_mm(kind, estimate, motion, context, S)
 
     def largest(rows: slice) -> float:
         return float(np.sqrt(max(np.linalg.eigvalsh(gram[rows, rows])[-1], 0.0)))
@@ -420,6 +421,120 @@ def systematic_bound(
     if has_axis and compliance.axis_factor is not None:  # a type with an axis has one (JointType)
         axis = float(np.degrees(compliance.axis_factor * rho * largest(slice(3, 6))))
     return location, axis
+
+
+#: One-sided normal quantile of the upper confidence bound on the deflection's residual.
+DEFLECTION_Z = 1.645
+
+
+def deflection_bound_mm(
+    kind: JointType,
+    estimate: JointEstimate,
+    motion: RelativeMotion,
+    context: JointContext,
+    sensitivities: np.ndarray | None,
+    z: float | None = None,
+) -> float:
+    """An upper confidence bound on the deflection's part of a joint's residual motion, mm.
+
+    The residual motion's root-sum-square ``rho`` holds the deflection ``rho_d`` and the mark
+    noise: ``E[rho^2] = rho_d^2 + E_n`` to first order, ``E_n`` from
+    :func:`residual_noise_mm2`. ``rho^2 - E_n`` is unbiased for ``rho_d^2``; its spread is that of
+    a scaled chi-square with ``nu`` degrees of freedom (the residual's components less the
+    estimate's: ``3 L' - 3`` for a point over its ``L'`` moving load cases, ``2 L - 7`` for a
+    point on a line) and a cross term with the deflection,
+    ``var = 2 E_n^2 / nu + 4 rho_d^2 E_n / nu``. The bound is
+    ``sqrt(max(rho^2 - E_n, 0) + z sqrt(var))`` with ``rho_d^2`` estimated by ``max(rho^2 - E_n, 0)``
+    in the variance; ``z`` = :data:`DEFLECTION_Z`, one-sided 95%. Without noise it is ``rho``.
+    """
+    z = DEFLECTION_Z if z is None else z
+    residuals = estimate.residuals_mm[np.isfinite(estimate.residuals_mm)]
+    rho2 = float(np.sum(residuals**2))
+    if context.mark_noise_mm <= 0 or sensitivities is None:
+        return float(np.sqrt(rho2))
+    noise = residual_noise_mm2(kind, estimate, motion, context, sensitivities)
+    if estimate.axis is None:
+        nu = 3 * int(motion.moving.sum()) - 3
+    else:
+        nu = 2 * len(motion.R_1_2) - 7
+    nu = max(nu, 1)
+    deflection2 = max(rho2 - noise, 0.0)
+    spread = np.sqrt(2.0 * noise**2 / nu + 4.0 * deflection2 * noise / nu)
+    return float(np.sqrt(deflection2 + z * spread))
+
+
+def residual_noise_mm2(
+    kind: JointType,
+    estimate: JointEstimate,
+    motion: RelativeMotion,
+    context: JointContext,
+    sensitivities: np.ndarray,
+) -> float:
+    """The mark noise's expected part of ``rho^2``, the squared residual motion of a joint (mm^2).
+
+    To first order the mark noise acts on an elastic joint (a point, or a point on a line) only
+    through ``delta_l``, the displacement of the S2 point ``c`` seen from S1 in load case l (a
+    rotation noise moves ``q_l = R_l c + t_l`` by ``Omega x R_l c``; its effect on ``R_l`` meets the
+    estimate's own change only at second order), and ``delta_l`` acts as a translation of S2 would:
+    the outputs move by ``d out = sum_m T_m delta_m``, ``T_m`` the translation columns of
+    :func:`joint_sensitivities`. The residual of load case l then moves by
+
+        d r_l = A_l (delta_l - w mean_m delta_m) + B_l d out = A_l delta_l + H_l N_m delta_m (summed over m)
+
+    - point (``elastic``): ``r_l = q_l - c``, ``A_l = I``, ``w = 0``, ``B_l = R_l - I``;
+    - point on a line (``strut``): ``r_l = P (q_l - mean q)``, ``P = I - u u^T``, ``A_l = P``,
+      ``w = 1``, ``B_l = [P (R_l - mean R), -((u . v_l) I + u v_l^T)]`` on (``c``, ``u``),
+      ``v_l = q_l - mean q``;
+
+    with ``H_l = [A_l, B_l]`` and ``N_m = [-w I / L; T_m]``. With ``delta_l`` independent between
+    load cases, of covariance ``Sigma`` (:meth:`JointContext.point_covariance`, its reference and
+    load-case marks both counted; 0 in the reference load case, whose pose is the identity)::
+
+        E |d r|^2 = sum_l tr(A_l Sigma_l A_l^T) + 2 sum_l tr(A_l Sigma_l N_l^T H_l^T)
+                    + tr((sum_l H_l^T H_l) (sum_m N_m Sigma_m N_m^T))
+
+    linear in the number of load cases. The sums run over the load cases whose residual counts
+    (the moving ones for a point, all for a line).
+
+    Parameters
+    ----------
+    sensitivities : ndarray, shape (L, n, 6)
+        :func:`joint_sensitivities` of the estimate.
+    """
+    assert estimate.location is not None  # an elastic joint has a centre
+    c = estimate.location
+    L = len(motion.R_1_2)
+    Sigma = np.where(motion.moving[:, None, None], context.point_covariance(c)[None], 0.0)  # (L, 3, 3)
+    T = sensitivities[..., 3:]  # (L, n, 3)
+    eye = np.broadcast_to(np.eye(3), (L, 3, 3))
+    if estimate.axis is None:  # a point: r_l = q_l - c, over the moving load cases
+        counted = motion.moving
+        A, w = eye, 0.0
+        B = motion.R_1_2 - np.eye(3)
+    else:  # a point on a line: r_l = P (q_l - mean q), over all load cases
+        counted = np.ones(L, dtype=bool)
+        u = estimate.axis
+        P = np.eye(3) - np.outer(u, u)
+        v = motion.points(c)
+        v = v - v.mean(axis=0)
+        A, w = np.broadcast_to(P, (L, 3, 3)), 1.0
+        B_c = P @ (motion.R_1_2 - motion.R_1_2.mean(axis=0))
+        B_u = -((v @ u)[:, None, None] * np.eye(3) + u[None, :, None] * v[:, None, :])
+        B = np.concatenate([B_c, B_u], axis=-1)
+    H = np.concatenate([A, B], axis=-1)[counted]  # (Lc, 3, 3 + n)
+    N = np.concatenate([-w / L * eye, T], axis=1)  # (L, 3 + n, 3)
+    # the load-case marks' half: independent between load cases
+    own = 0.5 * Sigma
+    A_c, own_c, N_c = A[counted], own[counted], N[counted]
+    direct = np.einsum("lab,lbc,lac->", A_c, own_c, A_c)
+    cross = np.einsum("lab,lbc,ldc,lad->", A_c, own_c, N_c, H)
+    spread = np.einsum("lai,laj,mib,mbc,mjc->", H, H, N, own, N, optimize=True)
+    # the reference marks' half: one displacement shared by every moving load case
+    shared = 0.5 * context.point_covariance(c)
+    m = motion.moving.astype(float)
+    G = A[counted] * m[counted, None, None] + H @ (N * m[:, None, None]).sum(axis=0)  # (Lc, 3, 3)
+    common = np.einsum("lab,bc,lac->", G, shared, G)
+    return float(direct + 2.0 * cross + spread + common)
 
 
 def _translation_gram(S: np.ndarray) -> np.ndarray:

@@ -27,7 +27,7 @@ from exudyn_corner import (
     simulate_corner,
 )
 from figures import figures_agree
-from independent_engine import DRAWS, NOISE_MM, SEED, inside_ellipsoid, noise_draws, table
+from independent_engine import DRAWS, NOISE_MM, SEED, inside_ellipsoid, noise_draws, noise_free, table
 from independent_engine import angle_deg as _angle_deg
 
 import hardpoints as hp
@@ -187,8 +187,8 @@ def test_elastic_joint_error_is_model_error_and_its_bound_says_so(name):
 @pytest.mark.parametrize("cases", [paper_load_cases, grid_load_cases])
 def test_elastic_joints_lie_within_their_bound_without_noise(scale, cases):
     """With every bushing (and the top mount) 0.3 to 3 times as stiff, noise-free, each elastic
-    location is within its ``error_95_mm`` of Exudyn's truth, and is flagged as elastic in its
-    notes. (The strut axis at 0.3x is not: see the next test.)"""
+    location is within its ``error_95_mm`` of Exudyn's truth, the strut axis within its
+    ``axis_error_95_deg``, and each is flagged as elastic in its notes."""
     corner = simulate_corner(cases(), bushing_scale=scale)
     ref = corner.reference_index
     result = hp.identify(measurement_of(corner), mechanism(), noise_mm=NOISE_MM)
@@ -197,21 +197,56 @@ def test_elastic_joints_lie_within_their_bound_without_noise(scale, cases):
         assert np.linalg.norm(joint.location - corner.truth[name].location[ref]) <= joint.error_95_mm, name
         assert any("elastic" in note for note in joint.notes), name
     strut = result.joint("strut")
-    if scale >= 1.0:
-        assert _angle_deg(strut.axis, corner.truth["strut"].axis[ref]) <= strut.axis_error_95_deg
+    assert _angle_deg(strut.axis, corner.truth["strut"].axis[ref]) <= strut.axis_error_95_deg
 
 
-@pytest.mark.xfail(strict=True, reason="finding: the strut axis bound does not hold for a soft top mount")
-@pytest.mark.parametrize("cases", [paper_load_cases, grid_load_cases])
+@pytest.mark.parametrize(
+    "cases",
+    [
+        pytest.param(
+            paper_load_cases,
+            marks=pytest.mark.xfail(
+                strict=True, reason="finding: 0.361 degree against a bound of 0.357 at 9 cases"
+            ),
+        ),
+        grid_load_cases,
+    ],
+)
 def test_strut_axis_lies_within_its_bound_with_a_soft_top_mount(cases):
     """With the top mount (and the bushings) at 0.3x, noise-free, the strut axis is 0.36 degree off
-    Exudyn's truth beside an ``axis_error_95_deg`` of 0.31 degree: the bound, calibrated on
-    hardpoints' own simulator, is short here. Strict: when the bound is fixed this test passes and
-    the mark must go."""
+    Exudyn's truth; its ``axis_error_95_deg`` (factor calibrated on hardpoints' own simulator)
+    holds it on the 25 load cases once the bound counts the deflection the stated noise can hide
+    (issue 19). On the paper's 9 it is still 1% short (0.357 degree): strict, the mark must go when
+    the bound holds."""
     corner = simulate_corner(cases(), bushing_scale=0.3)
     ref = corner.reference_index
     strut = hp.identify(measurement_of(corner), mechanism(["strut"]), noise_mm=NOISE_MM).joint("strut")
     assert _angle_deg(strut.axis, corner.truth["strut"].axis[ref]) <= strut.axis_error_95_deg
+
+
+@pytest.mark.parametrize("name", ["bushing_front", "bushing_rear", "strut"])
+def test_elastic_bound_with_noise_is_at_most_twice_the_noise_free_one(name):
+    """The mark noise is not counted as model error: at 0.02 mm, in 95% of the draws (the 95th
+    percentile), the bound (``error_95_mm``, and the strut's ``axis_error_95_deg``) is at most
+    twice the bound of the same corner measured without noise, the same noise stated (issue 19;
+    it was 5 to 11 times for
+    the strut when the noise's residual counted as deflection)."""
+    row = _draws("closed_form")[name]
+    _, bound, _, axis_bound = noise_free("closed_form")[name]
+    assert bound is not None
+    assert np.quantile(row["error_95"], 0.95) <= 2.0 * bound
+    if axis_bound is not None:
+        assert np.quantile(row["axis_error_95"], 0.95) <= 2.0 * axis_bound
+
+
+@pytest.mark.xfail(strict=True, reason="issue 19's aim: one factor per joint type over-bounds bushing A")
+@pytest.mark.parametrize("name", ["bushing_front", "bushing_rear", "strut"])
+def test_elastic_bound_is_at_most_three_times_the_error(name):
+    """Issue 19's aim: the median of bound / error at most 3 over the draws. Not met: the factors,
+    calibrated on hardpoints' simulator where bushing B needs 2.35 and the stiff bushing A 0.5,
+    give 4.9 (B), 8.2 (A) and 7.9 (strut) here. Strict: when the bound gets tighter the mark must go."""
+    row = _draws("closed_form")[name]
+    assert np.median(row["error_95"] / np.linalg.norm(row["error"], axis=1)) <= 3.0
 
 
 # ------------------------------------------------------------------------------ the docs
