@@ -216,7 +216,7 @@ def exudyn_check(draws: int = EXUDYN_DRAWS, seed: int = EXUDYN_SEED) -> ExudynCh
     )
 
     rng = np.random.default_rng(seed)
-    out = ExudynCheck(*(defaultdict(list) for _ in range(4)))
+    out = ExudynCheck(defaultdict(list), defaultdict(list), defaultdict(list), defaultdict(list))
     corners = [(cases, scale) for cases in (paper_load_cases, grid_load_cases) for scale in (0.3, 1.0, 3.0)]
     for index, (cases, scale) in enumerate(corners):
         corner = simulate_corner(cases(), bushing_scale=scale)

@@ -13,6 +13,7 @@ from hardpoints.pipeline import fit_part_poses, joint_problem
 from hardpoints.result import CHI2_95
 from hardpoints.testing import two_part_scene
 from hardpoints.uncertainty import (
+    DEFLECTION_Z,
     joint_sensitivities,
     monte_carlo_poses,
     residual_noise_mm2,
@@ -243,13 +244,14 @@ def test_monte_carlo_needs_two_draws():
 
 
 # ------------------------------------------------------------------ systematic error of elastic joints
-def _deflected(kind, rng, size_mm):
+def _deflected(kind, rng, size_mm, noise_mm=1e-9):
     """An exact two-part motion whose S2 point at the true centre is displaced by a random
-    deflection of rms ``size_mm`` per moving load case: (motion, context, truth, deflections)."""
+    deflection of rms ``size_mm`` per moving load case: (motion, context, truth, deflections).
+    The context states a mark noise of ``noise_mm`` (the data have none)."""
     m, mechanism, truth = two_part_scene(kind, rng)
     parts = mechanism.parts
     fit = fit_part_poses(m, parts, [])
-    motion, context = joint_problem(mechanism.joints[0], m, fit, parts, 1e-6)
+    motion, context = joint_problem(mechanism.joints[0], m, fit, parts, noise_mm)
     d = rng.normal(scale=size_mm / np.sqrt(3), size=motion.t_1_2.shape)
     d[motion.reference] = 0.0
     moved = type(motion)(motion.R_1_2, motion.t_1_2 + d, motion.load_cases, motion.reference)
@@ -259,7 +261,9 @@ def _deflected(kind, rng, size_mm):
 def test_systematic_bound_of_a_bushing_is_the_worst_case_shift_a_deflection_of_the_residual_size_causes():
     # The least-moving point is linear in the data: a deflection d moves it by exactly
     # -(M^T M)^-1 M^T d, M the stacked (R_l - I), whose largest gain is 1 / s_min(M). The bound
-    # is kappa * (residual norm) / s_min(M), computed here independently of the code's sensitivities.
+    # is kappa * rho_d / s_min(M), computed here independently of the code's sensitivities; with a
+    # stated noise of 1e-9 mm beside a 0.2 mm deflection the deflection's part rho_d is the
+    # residual norm itself (to 1e-8).
     kind = JOINT_TYPES["elastic"]
     motion, context, truth, d = _deflected("elastic", np.random.default_rng(5), 0.2)
     estimate = kind.estimate(motion, context)
@@ -270,11 +274,39 @@ def test_systematic_bound_of_a_bushing_is_the_worst_case_shift_a_deflection_of_t
     location, axis = systematic_bound(kind, estimate, motion, context)
     s_min = np.linalg.svd(M, compute_uv=False)[-1]
     assert axis is None
-    assert location == pytest.approx(kind.compliance.location_factor * residual / s_min, rel=1e-9)
+    assert location == pytest.approx(kind.compliance.location_factor * residual / s_min, rel=1e-7)
     # and it scales with the deflection
     motion2 = type(motion)(motion.R_1_2, motion.t_1_2 + d, motion.load_cases, motion.reference)
     twice, _ = systematic_bound(kind, kind.estimate(motion2, context), motion2, context)
     assert twice == pytest.approx(2 * location, rel=1e-6)
+
+
+def test_systematic_bound_of_noise_free_bushing_data_is_the_deflection_a_stated_noise_can_hide():
+    # Noise-free data, a noise of 0.02 mm stated: rho = 0, and the bound is its floor,
+    # kappa * sqrt(z sqrt(2 / nu) E_n) / s_min(M). E_n from linear regression, not from the code's
+    # sensitivities: the residual is (I - H) delta, H the hat matrix of the stacked M = (R_l - I),
+    # delta the stacked displacements of the S2 point at the centre, half of whose covariance
+    # (the load case's marks) is independent between load cases and half (the reference marks)
+    # shared by all of them; so E_n = tr((I - H) Cov(delta)) and nu = 3 L' - 3.
+    kind = JOINT_TYPES["elastic"]
+    m, mechanism, _ = two_part_scene("elastic", np.random.default_rng(5))
+    parts = mechanism.parts
+    motion, context = joint_problem(mechanism.joints[0], m, fit_part_poses(m, parts, []), parts, 0.02)
+    estimate = kind.estimate(motion, context)
+    assert np.sqrt(np.nansum(estimate.residuals_mm**2)) < 1e-9
+    M = (motion.R_1_2[motion.moving] - np.eye(3)).reshape(-1, 3)
+    n = len(M)
+    H = M @ np.linalg.solve(M.T @ M, M.T)
+    half = 0.5 * context.point_covariance(estimate.location)
+    cov = np.kron(np.eye(n // 3), half) + np.kron(np.ones((n // 3, n // 3)), half)
+    noise = np.trace((np.eye(n) - H) @ cov)
+    floor = np.sqrt(DEFLECTION_Z * np.sqrt(2.0 / (n - 3)) * noise)
+    s_min = np.linalg.svd(M, compute_uv=False)[-1]
+    location, _ = systematic_bound(kind, estimate, motion, context)
+    assert location == pytest.approx(kind.compliance.location_factor * floor / s_min, rel=1e-9)
+    # the floor is proportional to the stated noise
+    _, context_2 = joint_problem(mechanism.joints[0], m, fit_part_poses(m, parts, []), parts, 0.04)
+    assert systematic_bound(kind, estimate, motion, context_2)[0] == pytest.approx(2 * location, rel=1e-9)
 
 
 def test_systematic_bound_of_a_strut_bounds_the_first_order_effect_of_any_deflection():
@@ -285,10 +317,18 @@ def test_systematic_bound_of_a_strut_bounds_the_first_order_effect_of_any_deflec
     rng = np.random.default_rng(6)
     m, mechanism, truth = two_part_scene("strut", rng)
     parts = mechanism.parts
-    motion, context = joint_problem(mechanism.joints[0], m, fit_part_poses(m, parts, []), parts, 1e-6)
+    fit = fit_part_poses(m, parts, [])
+    motion, context = joint_problem(mechanism.joints[0], m, fit, parts, 1e-9)
     exact = kind.estimate(motion, context)
-    assert systematic_bound(kind, exact, motion, context)[0] == pytest.approx(0.0, abs=1e-6)
-    # gains from a deflected copy whose residual norm is known
+    # noise-free data: only the floor (the deflection the stated noise can hide), which vanishes
+    # with the noise and is proportional to it (rho = 0: rho_d = sqrt(z sd), sd proportional to E_n)
+    floor_location, floor_axis = systematic_bound(kind, exact, motion, context)
+    assert floor_location == pytest.approx(0.0, abs=1e-6)
+    _, context_3 = joint_problem(mechanism.joints[0], m, fit, parts, 1e-3)
+    location_3, axis_3 = systematic_bound(kind, exact, motion, context_3)
+    assert location_3 == pytest.approx(1e6 * floor_location, rel=1e-6)
+    assert axis_3 == pytest.approx(1e6 * floor_axis, rel=1e-6)
+    # gains from a deflected copy whose residual norm is known (rho_d = rho at a 1e-9 mm noise)
     deflected, context, _, d = _deflected("strut", np.random.default_rng(6), 0.05)
     estimate = kind.estimate(deflected, context)
     rho = np.sqrt(np.nansum(estimate.residuals_mm[deflected.moving] ** 2))

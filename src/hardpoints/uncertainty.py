@@ -376,12 +376,15 @@ def systematic_bound(
     motion; the rest of the deflection can, as the joint's residual motion. The bound is the
     largest location change that a deflection as large as the residual one could cause::
 
-        systematic = kappa * rho * s_max
+        systematic = kappa * rho_d * s_max
 
-    with ``rho`` the root-sum-square over the load cases of the residual (the displacement of the
-    point, or its distance to the line, mm; all of it, the part due to the mark noise too),
-    ``s_max`` the largest singular value of the estimate's sensitivity to a translation of S2 in
-    each load case (the location rows for the location, the
+    with ``rho_d`` (:func:`deflection_bound_mm`) a one-sided 95% upper confidence bound on the
+    deflection's part of ``rho``, the root-sum-square over the load cases of the residual (the
+    displacement of the point, or its distance to the line, mm): the mark noise's expected part
+    of ``rho^2`` (:func:`residual_noise_mm2`) is taken out and the spread of what is left put
+    back. Without a stated noise ``rho_d = rho``; with one, noise-free data still get a floor, a
+    deflection the noise can hide. ``s_max`` the largest singular value of the estimate's
+    sensitivity to a translation of S2 in each load case (the location rows for the location, the
     axis rows for the axis, from :func:`joint_sensitivities`): large when the relative rotations
     barely separate a deflection from a shift of the centre, and ``kappa`` the type's
     :class:`~hardpoints.joints.Compliance` factor (location or axis), calibrated on the simulator.

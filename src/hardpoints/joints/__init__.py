@@ -70,10 +70,12 @@ __all__ = [
 class Compliance:
     """What deflects in an elastic joint, and the factors of the bound on its model error.
 
-    The bound is ``kappa * rho * s_max`` (:func:`hardpoints.uncertainty.systematic_bound`); the
+    The bound is ``kappa * rho_d * s_max`` (:func:`hardpoints.uncertainty.systematic_bound`),
+    ``rho_d`` the upper confidence bound on the deflection's part of the residual motion; the
     factors ``kappa`` are empirical, the smallest giving 90% coverage at every noise level on the
-    calibration draws of ``python examples/elastic_bounds.py --calibrate`` (docs/design.md,
-    "Elastic joints").
+    calibration draws of hardpoints' simulator, ``python examples/elastic_bounds.py --calibrate``
+    (docs/design.md, "Elastic joints"), checked on Exudyn's corner by ``--exudyn``
+    (docs/validation.md).
 
     Attributes
     ----------
