@@ -171,6 +171,36 @@ def test_schur_information_equals_the_dense_one(kind):
     assert np.linalg.norm(-X[l] @ C_gg - cross) <= 1e-9 * np.linalg.norm(cross)
 
 
+@pytest.mark.parametrize("kind", ["spherical", "spherical_translational"])
+def test_noise_information_is_the_monte_carlo_excess_of_the_information(kind):
+    """The information's excess that noise of the per-load-case unknowns makes (sigma points) is
+    the mean, over draws of that noise (``x_l + n_l``, ``n_l ~ N(0, H_ll^-1)``, antithetic pairs so
+    that the odd orders cancel), of ``S(x + n) - S(x)``; in the trace against ``S``, within 4
+    standard errors of the Monte Carlo mean (itself under a fifth of the excess: the test has power)."""
+    problem, state = _problem_at_start(kind, n_cases=6)
+    neq, bases = _solver.evaluate(problem, state)
+    S = _solver.reduced_information(neq)[0]
+    S_inv = np.linalg.inv(S)
+    chol = np.linalg.cholesky(np.linalg.inv(neq.H_ll))
+    rng = np.random.default_rng(5)
+
+    def information(dx):
+        moved = _model.retract(problem.motion, state, bases, np.zeros(len(S)), dx)
+        return _solver.reduced_information(
+            _solver.normal_equations(*_model.jacobians(problem, moved, bases))
+        )[0]
+
+    samples = []
+    for _ in range(400):
+        n = (chol @ rng.normal(size=chol.shape[:2])[..., None])[..., 0]
+        excess = 0.5 * (information(n) + information(-n)) - S
+        samples.append(np.trace(S_inv @ excess))
+    mean, stderr = np.mean(samples), np.std(samples, ddof=1) / np.sqrt(len(samples))
+    predicted = np.trace(S_inv @ _solver.noise_information(problem, state, bases, neq))
+    assert stderr < 0.2 * abs(predicted)
+    assert abs(mean - predicted) <= 4 * stderr, f"{mean:.4g} +- {stderr:.2g} vs {predicted:.4g}"
+
+
 def _one_at_a_time_jacobian(problem, one, bases, near):
     """The reported quantities' Jacobian by central differences, one unknown at a time: each
     moved state retracted and re-expressed in its part frames on its own (the reference for the

@@ -100,20 +100,22 @@ def test_ideal_joints_are_found_without_noise(estimator, cases):
 
     Tolerance: Exudyn leaves its joints violated by ``v`` (under 1e-12 mm) and the coordinates
     carry rounding ``ROUNDING_MM``; an error ``e`` of the marks moves a joint by at most its gain,
-    its 1-sigma per unit of mark noise (the first-order sigma at ``noise_mm=1``), times ``|e|``
-    (and an axis by its angular sigma at ``noise_mm=1``, in rad).
+    its 1-sigma per unit of mark noise (the first-order sigma at ``noise_mm=NOISE_MM`` over
+    ``NOISE_MM``: it scales with the noise; at 1 mm the rack joint's information would be mostly
+    noise-made and the fit would call it undetermined), times ``|e|`` (and an axis by its angular
+    sigma per unit of noise, in rad).
     Allowed: 100 x gain x (v + rounding), a few 1e-9 mm for the tie-rod inner joint (gain 150)."""
     corner = simulate_corner(cases())
     ref = corner.reference_index
     measurement = measurement_of(corner)
-    result = hp.identify(measurement, mechanism(IDEAL_JOINTS), estimator=estimator, noise_mm=1.0)
+    result = hp.identify(measurement, mechanism(IDEAL_JOINTS), estimator=estimator, noise_mm=NOISE_MM)
     for joint in result.joints:
-        gain = float(joint.sigma_mm[0])
+        gain = float(joint.sigma_mm[0]) / NOISE_MM
         tolerance = 100 * gain * (corner.constraint_violation_mm + ROUNDING_MM)
         truth = corner.truth[joint.name]
         assert np.linalg.norm(joint.location - truth.location[ref]) < tolerance, joint.name
         if truth.axis is not None:
-            axis_gain = np.radians(joint.axis_sigma_deg)  # rad per mm of mark noise
+            axis_gain = np.radians(joint.axis_sigma_deg) / NOISE_MM  # rad per mm of mark noise
             axis_tolerance = 100 * axis_gain * (corner.constraint_violation_mm + ROUNDING_MM)
             assert np.radians(_angle_deg(joint.axis, truth.axis[ref])) < axis_tolerance, joint.name
 
@@ -228,3 +230,34 @@ def test_docs_quote_the_table_as_printed():
     assert len(block) == len(printed)
     for shown, line in zip(block, printed, strict=True):
         assert figures_agree(shown, line, rtol=1e-4, atol=1e-9, percent_of=DRAWS), f"\n{shown}\n{line}"
+
+
+# ------------------------------------------------------------------------------ a tracking sweep
+def test_on_a_tracking_sweep_the_rack_joint_is_undetermined_as_its_bound_at_the_truth_says():
+    """200 small positions (``validation/exudyn_tracking.py``), one draw at 0.2 mm. Exudyn's rod
+    barely spins about the rack, so across the rack its inner ball is seen only through that
+    spin: the Cramer-Rao bound at the truth (noise-free poses, no estimate) is over 50 mm, while the
+    information at the maximum-likelihood estimate, inflated by the noise of the fitted spins,
+    would say about a millimetre. The fit must say the joint is not determined (most of its
+    information noise-made, NaN covariance); the outer ball, which the swing determines, must stay
+    determined, little of its information noise-made, the truth inside its 1 - 1e-3 ellipsoid."""
+    from exudyn_tracking import bound_at_truth, sweep_load_cases
+
+    from hardpoints.likelihood import NOISE_SHARE, fit_joint
+
+    corner = simulate_corner(sweep_load_cases(200))
+    ref = corner.reference_index
+    points = corner.points + np.random.default_rng(3).normal(0.0, 0.2, corner.points.shape)
+    fits = {}
+    for name in ("tie_rod_inner", "tie_rod_outer"):
+        kind, parts = JOINTS[name]
+        marks = points[:, [corner.parts.index(p) for p in parts]]
+        fits[name] = fit_joint(kind, marks, sigma_mm=0.2, reference=ref)
+    assert np.sqrt(np.trace(bound_at_truth(corner, "tie_rod_inner", 0.2))) > 50.0
+    inner = fits["tie_rod_inner"]
+    assert inner.noise_share > NOISE_SHARE and not inner.determined
+    assert np.isnan(inner.covariance.matrix).all()
+    outer = fits["tie_rod_outer"]
+    assert outer.determined and outer.noise_share < 0.1
+    error = outer.params.location[0] - corner.truth["tie_rod_outer"].location[ref]
+    assert error @ np.linalg.solve(outer.covariance.block("location"), error) < 16.27  # chi2(3), 1 - 1e-3

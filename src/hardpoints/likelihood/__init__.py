@@ -35,6 +35,7 @@ information), :mod:`._estimate` (the estimate, its covariances, the model test, 
 from ..joints._motions import ML_TYPES
 from ._estimate import (
     FALSE_ALARM,
+    NOISE_SHARE,
     CramerRao,
     JointLikelihood,
     ModelTest,
@@ -48,6 +49,7 @@ from ._model import part_frame
 __all__ = [
     "FALSE_ALARM",
     "ML_TYPES",
+    "NOISE_SHARE",
     "CramerRao",
     "FreeFits",
     "JointLikelihood",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -26,10 +26,19 @@ from ..joints._motions import (
 from ..kinematics import PoseFit, fit_poses
 from ..kinematics import relative_motion as relative_motion_of_poses
 from ._model import Problem, State, in_part_frames, part_frames, predict, relative_motion
-from ._solver import CONVERGENCE, NormalEquations, evaluate, reduced_information, solve, step_scales
+from ._solver import (
+    CONVERGENCE,
+    NormalEquations,
+    evaluate,
+    noise_information,
+    reduced_information,
+    solve,
+    step_scales,
+)
 
 __all__ = [
     "FALSE_ALARM",
+    "NOISE_SHARE",
     "ParamsCovariance",
     "ModelTest",
     "JointLikelihood",
@@ -44,6 +53,11 @@ FALSE_ALARM = 1e-3
 #: The reduced information is singular (the joint not determined) when its smallest eigenvalue,
 #: scaled to a unit diagonal, is below this.
 SINGULAR_INFORMATION = 1e-12
+
+#: The joint is not determined when, along some direction of its unknowns, more than this share of
+#: the information at the estimate is made by the noise of the per-load-case unknowns
+#: (:func:`~._solver.noise_information`): there the inverse information says nothing of the error.
+NOISE_SHARE = 0.5
 
 #: Finite-difference step of the reported quantities, relative to each unknown's scale.
 _FD_STEP = 6e-6
@@ -162,7 +176,14 @@ class JointLikelihood:
     noise : {"given", "estimated"}
         Which noise the covariances use.
     determined : bool
-        False when the information is singular (covariances NaN).
+        False when the information is singular, or when along some direction more than
+        :data:`NOISE_SHARE` of it is made by the noise of the per-load-case unknowns
+        (``noise_share``); the covariances are then NaN.
+    noise_share : float
+        The largest share, over the directions of the unknowns, of the information at the
+        estimate that the noise of the per-load-case unknowns makes
+        (:func:`~._solver.noise_information`): near 0 when the motions themselves determine the
+        joint; near 1 where only the noise of an unexcited motion seems to (NaN when singular).
     model_test : ModelTest
     iterations : int
     converged : bool
@@ -196,6 +217,7 @@ class JointLikelihood:
     iterations: int
     converged: bool
     start: Params
+    noise_share: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -619,6 +641,10 @@ def fit_joint(
         )
     else:
         determined = _inverse(reduced_information(neq)[0])[0]
+    share = _noise_share(reduced_information(neq)[0], noise_information(problem, state, solution.bases, neq))
+    if determined and not share <= NOISE_SHARE:
+        determined = False
+        covariance, part_covariance = _undetermined(covariance), _undetermined(part_covariance)
     params, part_params = _report_params(motion, state, ref, near)
     model_test = _model_test(neq.cost, float(free_cost), dof - dof_free, dof_free, noise)
     sigma_scalar = np.asarray(sigma_mm, dtype=float)
@@ -646,7 +672,28 @@ def fit_joint(
         iterations=solution.iterations,
         converged=solution.converged,
         start=start,
+        noise_share=share,
     )
+
+
+def _noise_share(S: np.ndarray, excess: np.ndarray) -> float:
+    """The largest generalised eigenvalue of ``excess`` against the information ``S`` (NaN when
+    ``S`` is singular): the largest share of the information, over directions, that ``excess`` is."""
+    d = np.sqrt(np.maximum(np.diag(S), 1e-300))
+    scaled = S / np.outer(d, d)
+    try:
+        L = np.linalg.cholesky(scaled)
+    except np.linalg.LinAlgError:
+        return float("nan")
+    X = np.linalg.solve(L, np.linalg.solve(L, excess / np.outer(d, d)).T)
+    if not np.all(np.isfinite(X)):
+        return float("nan")
+    return float(np.linalg.eigvalsh(0.5 * (X + X.T))[-1])
+
+
+def _undetermined(covariance: ParamsCovariance | None) -> ParamsCovariance | None:
+    """``covariance`` with NaN entries (None stays None): the data do not determine the joint."""
+    return None if covariance is None else replace(covariance, matrix=np.full_like(covariance.matrix, np.nan))
 
 
 def _padded(shape: np.ndarray, active: np.ndarray) -> np.ndarray:

@@ -28,6 +28,7 @@ from ._model import Problem, State, in_part_frames, jacobians, retract, shape_ba
 __all__ = [
     "NormalEquations",
     "normal_equations",
+    "noise_information",
     "predicted_decrease",
     "reduced_information",
     "solve",
@@ -137,6 +138,36 @@ def reduced_information(neq: NormalEquations) -> tuple[np.ndarray, np.ndarray]:
     X = np.linalg.solve(neq.H_ll, neq.H_lg)
     S = neq.H_gg - stacked_product(neq.H_lg, X)
     return 0.5 * (S + S.T), X
+
+
+def noise_information(problem: Problem, state: State, bases: tuple[np.ndarray, np.ndarray],
+                      neq: NormalEquations) -> np.ndarray:  # fmt: skip
+    """The part of the reduced information (:func:`reduced_information`) that the noise of the
+    per-load-case unknowns makes, to second order (n_g, n_g).
+
+    The information at the estimate is evaluated at each load case's estimated unknowns ``x_l``,
+    which carry noise of covariance ``H_ll^-1``. Where the joint's information comes from a motion
+    the data barely excite (a rack's ball whose rod does not spin: its centre across the rack is
+    seen only through the rod's spin), that noise acts as signal and the information at the
+    estimate is much larger than at the truth (an incidental-parameter effect: ``E S(x_l + n_l) =
+    S(x_l) + 1/2 sum_l tr(d^2 S_l H_ll^-1)``). That excess is taken, exactly for a quadratic
+    dependence, from the symmetric sigma points ``x_l +- sqrt(n_l) L_l[:, i]`` (``L_l L_l^T =
+    H_ll^-1``, every load case at once): the mean of ``S`` over them, minus ``S`` at the estimate.
+    Cost: ``2 n_l`` evaluations of the Jacobians.
+    """
+    S = reduced_information(neq)[0]
+    n_l = neq.H_ll.shape[-1]
+    try:
+        chol = np.linalg.cholesky(np.linalg.inv(neq.H_ll))  # (L, n_l, n_l)
+    except np.linalg.LinAlgError:
+        return np.full_like(S, np.nan)
+    no_step = np.zeros(len(S))
+    mean = np.zeros_like(S)
+    for i in range(n_l):
+        for sign in (1.0, -1.0):
+            moved = retract(problem.motion, state, bases, no_step, sign * np.sqrt(n_l) * chol[:, :, i])
+            mean += reduced_information(normal_equations(*jacobians(problem, moved, bases)))[0]
+    return mean / (2 * n_l) - S
 
 
 @dataclass(frozen=True, eq=False)
