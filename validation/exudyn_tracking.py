@@ -14,7 +14,8 @@ reports. Per joint and estimator the table prints:
 - ``bound median``: the median of |e| for e ~ N(0, C), C the bound at the truth (by simulation,
   :data:`BOUND_SAMPLES` samples), and ``ratio`` of the two (the aim: at most 1.1);
 - ``shift/sigma``: the mean error in units of the bound's sigma along it, ``sqrt(m^T C^-1 m)`` (the
-  aim: under 1/3);
+  aim: under 1/3; over D draws an unbiased estimator shows about ``sqrt(3 / D)``, the norm of
+  the mean of D standard normal 3-vectors);
 - ``inside``: the draws whose truth lies in the estimate's own 95% ellipsoid (the aim: 93-97%),
   of those where the estimate says it is determined; ``undet.``: the draws where it says the data
   do not determine the joint (no region).
@@ -122,7 +123,8 @@ def table(
     corner = simulate_corner(sweep_load_cases(positions))
     lines = [
         f"Exudyn corner, tracking sweep: {positions} positions (Fz 4000 +- 600 N, rack +- 6 mm), "
-        f"{noise_mm} mm noise, {n_draws} draws (seed {seed})",
+        f"{noise_mm} mm noise, {n_draws} draws (seed {seed}); bound: the Cramer-Rao bound at Exudyn's truth; "
+        f"shift/sigma of an unbiased estimator: about sqrt(3 / draws) = {np.sqrt(3 / n_draws):.2f}",
         f"{'joint':<14} {'estimator':<19} {'median':>8} {'bound median':>12} {'ratio':>6} "
         f"{'shift/sigma':>11} {'inside':>7} {'undet.':>6} {'s/draw':>6}",
     ]

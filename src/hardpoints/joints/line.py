@@ -15,10 +15,11 @@ which is the smallest eigenvalue of the inertia tensor of the points (paper eqs.
 - ``solver="paper"``: Nelder-Mead on ``c`` of that smallest eigenvalue, as in the paper,
   started from the user's guess or else from the least-squares fixed point.
 - ``solver="default"``: for a fixed ``u`` the problem is linear in ``c``. A grid of line
-  directions over the whole hemisphere, each solved exactly for ``c``, finds the global
-  basin without any starting point; Levenberg-Marquardt on ``(c, u)`` then converges
-  quadratically, and ``c`` is finally solved exactly for the final ``u``. It cannot be sent to
-  a far false minimum by a poor start. From a ``start`` (a Monte Carlo draw started at the
+  directions over the whole hemisphere, each solved exactly for ``c``, finds the candidate
+  basins without any starting point; Levenberg-Marquardt on ``(c, u)`` from the grid's lowest
+  local minima (:data:`GRID_STARTS`) then converges quadratically, the lowest minimum is kept,
+  and ``c`` is finally solved exactly for the final ``u``. It cannot be sent to a far false
+  minimum by a poor start. From a ``start`` (a Monte Carlo draw started at the
   nominal estimate) the grid is skipped.
 """
 
@@ -62,6 +63,12 @@ SOLVERS = ("default", "paper")
 
 #: Number of line directions tried over the hemisphere by the default solver (about 7 degrees apart).
 GRID_DIRECTIONS = 400
+
+#: Levenberg-Marquardt starts from the grid's lowest local minima: with small motions (a few degrees,
+#: a few mm of travel) the basin of the true line is narrower than the grid's spacing, and the grid's
+#: best direction can lie in a far basin (on a tracking sweep of the Exudyn corner at 0.001 mm, 43
+#: degrees off with the centre 1.2 m away).
+GRID_STARTS = 8
 
 
 def solve_line(
@@ -163,19 +170,35 @@ def _step_line(x, step):
 def _solve_default(R_1_2, t_1_2, context, start):
     D, e = _centred(R_1_2, t_1_2)
     K = len(D)
+    n_starts = 1
     if start is None:
         U = hemisphere_directions(GRID_DIRECTIONS)
         c_grid, F = _best_points_for_directions(D, e, U, context.reference_point)
-        best = np.argmin(F, axis=1)
-        x0 = (c_grid[np.arange(K), best], U[best])
+        picks = _grid_minima(U, F, GRID_STARTS)  # (K, S), the grid's best first
+        n_starts = picks.shape[1]
+        x0 = (c_grid[np.arange(K)[:, None], picks].reshape(-1, 3), U[picks].reshape(-1, 3))
+        D, e = np.repeat(D, n_starts, axis=0), np.repeat(e, n_starts, axis=0)
     else:
         x0 = (np.broadcast_to(start.location, (K, 3)).copy(), np.broadcast_to(start.axis, (K, 3)).copy())
     scale = np.concatenate([np.repeat(np.maximum(np.abs(x0[0]).max(axis=-1, keepdims=True), 1.0), 3, axis=-1),
-                            np.ones((K, 2))], axis=-1)  # fmt: skip
-    (_, u), iterations = levenberg_marquardt(
+                            np.ones((len(D), 2))], axis=-1)  # fmt: skip
+    (c, u), iterations = levenberg_marquardt(
         lambda x: _line_residuals(D, e, *x), x0, _step_line, step_scale=scale
     )
+    if n_starts > 1:  # the lowest of the starts' minima (the first among equals)
+        cost = (_line_residuals(D, e, c, u)[0] ** 2).sum(axis=-1).reshape(K, n_starts)
+        pick = np.arange(K) * n_starts + np.argmin(cost, axis=1)
+        D, e, u, iterations = D[pick], e[pick], u[pick], iterations.reshape(K, n_starts).sum(axis=1)
     return _exact_point(D, e, u, context.reference_point), u, iterations
+
+
+def _grid_minima(U: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
+    """The grid directions (indices (K, n)) where F is lowest among their 8 nearest lines, lowest
+    first (the grid's best first); fewer minima than ``n``: the next lowest directions fill in."""
+    neighbours = np.argsort(-np.abs(U @ U.T), axis=1)[:, 1:9]  # (G, 8), lines: sign-free
+    minimum = (F[:, :, None] <= F[:, neighbours]).all(axis=-1)
+    order = np.lexsort((F, ~minimum), axis=-1)  # minima first, each group by F
+    return order[:, : min(n, U.shape[0])]
 
 
 def _exact_point(D: np.ndarray, e: np.ndarray, u: np.ndarray, near: np.ndarray) -> np.ndarray:
