@@ -261,3 +261,24 @@ def test_on_a_tracking_sweep_the_rack_joint_is_undetermined_as_its_bound_at_the_
     assert outer.determined and outer.noise_share < 0.1
     error = outer.params.location[0] - corner.truth["tie_rod_outer"].location[ref]
     assert error @ np.linalg.solve(outer.covariance.block("location"), error) < 16.27  # chi2(3), 1 - 1e-3
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_on_a_tracking_sweep_the_closed_form_finds_the_rack_line_basin(seed):
+    """500 small positions at 0.001 mm: the true line's basin is narrower than the grid's spacing
+    (7 degrees), and from the grid's best direction alone the closed form ended 42 degrees off
+    with the centre 1.2 m away. From the grid's lowest local minima it must find the rack: the
+    axis within 0.1 degree and the centre within 10 mm of Exudyn's truth (its bound at the truth
+    is 0.8 mm across the rack, the estimate is not efficient: 2 to 4 mm)."""
+    from exudyn_tracking import sweep_load_cases
+
+    corner = simulate_corner(sweep_load_cases(500))
+    ref = corner.reference_index
+    points = corner.points + np.random.default_rng(seed).normal(0.0, 0.001, corner.points.shape)
+    measurement = measurement_of(corner, points)
+    joint = hp.identify(
+        measurement, mechanism(["tie_rod_inner"]), estimator="closed_form", noise_mm=0.001
+    ).joints[0]
+    truth = corner.truth["tie_rod_inner"]
+    assert _angle_deg(joint.axis, truth.axis[ref]) < 0.1
+    assert np.linalg.norm(joint.location - truth.location[ref]) < 10.0
