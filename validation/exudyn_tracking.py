@@ -20,7 +20,9 @@ reports. Per joint and estimator the table prints:
   of those where the estimate says it is determined; ``undet.``: the draws where it says the data
   do not determine the joint (no region).
 
-Run ``python validation/exudyn_tracking.py [--positions N] [--draws D] [--noise MM]``; the table in
+Run ``python validation/exudyn_tracking.py [--positions N] [--draws D] [--noise MM]`` (``--bounds``:
+only each joint's bound at the truth, its principal 1-sigma, in a second; ``--shares [--paper]``: the
+maximum likelihood's noise share of each joint in one draw); the table in
 ``docs/validation.md`` is its output and is not re-run by CI (minutes of maximum likelihood).
 """
 
@@ -46,7 +48,18 @@ from exudyn_corner import (  # noqa: E402
     simulate_corner,
 )
 
-__all__ = ["POSITIONS", "DRAWS", "NOISE_MM", "SEED", "sweep_load_cases", "bound_at_truth", "draws", "table"]
+__all__ = [
+    "POSITIONS",
+    "DRAWS",
+    "NOISE_MM",
+    "SEED",
+    "sweep_load_cases",
+    "bound_at_truth",
+    "bound_table",
+    "share_table",
+    "draws",
+    "table",
+]
 
 POSITIONS = 2000
 DRAWS = 8
@@ -151,14 +164,60 @@ def table(
     return "\n".join(lines)
 
 
+def bound_table(positions: int = POSITIONS, noise_mm: float = NOISE_MM) -> str:
+    """Each ideal joint's bound at the truth: its principal 1-sigma (mm), largest first (no draws)."""
+    corner = simulate_corner(sweep_load_cases(positions))
+    lines = [
+        f"Cramer-Rao bound at Exudyn's truth, {positions} positions, {noise_mm} mm: principal 1-sigma (mm)"
+    ]
+    for name in IDEAL_JOINTS:
+        sigma = np.sqrt(np.maximum(np.linalg.eigvalsh(bound_at_truth(corner, name, noise_mm)), 0.0))[::-1]
+        lines.append(f"{name:<14} " + " ".join(f"{s:8.3f}" for s in sigma))
+    return "\n".join(lines)
+
+
+def share_table(
+    positions: int = POSITIONS, noise_mm: float = NOISE_MM, seed: int = SEED, paper: bool = False
+) -> str:
+    """The maximum likelihood's ``noise_share`` of each ideal joint in one draw (the share of its
+    information that the noise of the per-load-case unknowns makes; above ``NOISE_SHARE`` the fit
+    says the joint is not determined), on the sweep or (``paper``) the paper's 9 load cases."""
+    from exudyn_corner import paper_load_cases
+
+    from hardpoints.likelihood import NOISE_SHARE, fit_joint
+
+    corner = simulate_corner(paper_load_cases() if paper else sweep_load_cases(positions))
+    points = noisy(corner.points, noise_mm, np.random.default_rng(seed))
+    where = "the paper's 9 load cases" if paper else f"{positions} positions"
+    lines = [
+        f"noise share of the ML fit (not determined above {NOISE_SHARE}), {where}, {noise_mm} mm, seed {seed}"
+    ]
+    for name in IDEAL_JOINTS:
+        kind, parts = JOINTS[name]
+        marks = points[:, [corner.parts.index(p) for p in parts]]
+        fit = fit_joint(kind, marks, sigma_mm=noise_mm, reference=corner.reference_index, covariances=False)
+        lines.append(
+            f"{name:<14} {fit.noise_share:8.4f} {'determined' if fit.determined else 'not determined'}"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--positions", type=int, default=POSITIONS)
     parser.add_argument("--draws", type=int, default=DRAWS)
     parser.add_argument("--noise", type=float, default=NOISE_MM)
     parser.add_argument("--seed", type=int, default=SEED)
+    parser.add_argument("--bounds", action="store_true", help="print only the bounds at the truth (no draws)")
+    parser.add_argument("--shares", action="store_true", help="print only the ML's noise shares (one draw)")
+    parser.add_argument("--paper", action="store_true", help="with --shares: the paper's 9 load cases")
     args = parser.parse_args(argv)
-    print(table(args.positions, args.draws, args.noise, args.seed))
+    if args.shares:
+        print(share_table(args.positions, args.noise, args.seed, args.paper))
+    elif args.bounds:
+        print(bound_table(args.positions, args.noise))
+    else:
+        print(table(args.positions, args.draws, args.noise, args.seed))
 
 
 if __name__ == "__main__":
