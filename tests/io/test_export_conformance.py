@@ -20,12 +20,12 @@ import json
 import numpy as np
 import pytest
 import yaml
+from run_open_kinematics import DOUBLE_WISHBONE_WHEEL  # validation/, on pytest's path
 
 import hardpoints as hp
 from hardpoints import sim
 from hardpoints.io import export_text
 from hardpoints.io.model import read_model
-from hardpoints.suspension_spec import SuspensionSpec
 
 NUMBER, VECTOR, STRING = "number", "vector", "string"
 _MP = "src/chrono_vehicle/wheeled_vehicle/suspension/MacPhersonStrut.cpp"
@@ -194,15 +194,8 @@ def check_open_kinematics(data):
 
 
 # ------------------------------------------------------------------------------ fixtures
-DOUBLE_WISHBONE_WHEEL = SuspensionSpec(
-    upright="upright",
-    wheel_centre=np.array([0.0, 780.0, 300.0]),
-    spin_axis=np.array([0.0, 1.0, 0.0]),
-    contact_patch=np.array([0.0, 780.0, 0.0]),
-    side="left",
-    axle="front",
-    chassis="chassis",
-)
+# The double wishbone's wheel (it has no [suspension] table): DOUBLE_WISHBONE_WHEEL, the one the
+# script that runs the real open-kinematics reader uses, so that both check the same corner.
 
 
 @pytest.fixture(scope="module", params=["mcpherson", "double-wishbone"])
