@@ -434,6 +434,7 @@ def _covariances(
     reference: int,
     near: np.ndarray,
     scale: float,
+    information: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[ParamsCovariance, ParamsCovariance, bool]:
     """Covariances of the reported quantities: the inverse information propagated to first order.
 
@@ -441,10 +442,11 @@ def _covariances(
     ``x_r`` follows from the elimination: ``cov(g) = S^-1``, ``cov(x_r, g) = -X_r S^-1``,
     ``cov(x_r) = H_rr^-1 + X_r S^-1 X_r^T``. The reported quantities are gauge-free functions of
     those unknowns (re-expressed in the part frames); their Jacobian is taken by central
-    differences, every step at once (:func:`_moved`).
+    differences, every step at once (:func:`_moved`). ``information``: ``reduced_information(neq)``
+    when already computed.
     """
     motion = problem.motion
-    S, X = reduced_information(neq)
+    S, X = reduced_information(neq) if information is None else information
     determined, C_gg = _inverse(S)
     X_r = X[reference]
     H_rr_inv = np.linalg.inv(neq.H_ll[reference])
@@ -635,13 +637,15 @@ def fit_joint(
     near = np.asarray(near, dtype=float)
     covariance: ParamsCovariance | None = None
     part_covariance: ParamsCovariance | None = None
+    information = reduced_information(neq)
     if covariances:
         covariance, part_covariance, determined = _covariances(
-            problem, state, neq, solution.bases, ref, near, scale
+            problem, state, neq, solution.bases, ref, near, scale, information
         )
     else:
-        determined = _inverse(reduced_information(neq)[0])[0]
-    share = _noise_share(reduced_information(neq)[0], noise_information(problem, state, solution.bases, neq))
+        determined = _inverse(information[0])[0]
+    excess = noise_information(problem, state, solution.bases, neq, information[0])
+    share = _noise_share(information[0], excess)
     if determined and not share <= NOISE_SHARE:
         determined = False
         covariance, part_covariance = _undetermined(covariance), _undetermined(part_covariance)

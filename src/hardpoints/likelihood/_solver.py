@@ -19,7 +19,7 @@ the estimate when the weights are ``1 / sigma``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -28,6 +28,7 @@ from ._model import Problem, State, in_part_frames, jacobians, retract, shape_ba
 __all__ = [
     "NormalEquations",
     "normal_equations",
+    "information_coordinates",
     "noise_information",
     "predicted_decrease",
     "reduced_information",
@@ -47,6 +48,10 @@ STEP_TOLERANCE = 1e-11
 #: Multiply-adds per product in :func:`stacked_product`: OpenBLAS keeps a ``(n, r) @ (r, k)``
 #: product on one thread up to about ``n k r = 2^18``.
 PRODUCT_SIZE = 2**18
+
+#: Load cases (sigma points times load cases) per evaluation of the Jacobians in
+#: :func:`noise_information`.
+SIGMA_POINT_CASES = 2048
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,8 +145,13 @@ def reduced_information(neq: NormalEquations) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (S + S.T), X
 
 
-def noise_information(problem: Problem, state: State, bases: tuple[np.ndarray, np.ndarray],
-                      neq: NormalEquations) -> np.ndarray:  # fmt: skip
+def noise_information(
+    problem: Problem,
+    state: State,
+    bases: tuple[np.ndarray, np.ndarray],
+    neq: NormalEquations,
+    information: np.ndarray | None = None,
+) -> np.ndarray:
     """The part of the reduced information (:func:`reduced_information`) that the noise of the
     per-load-case unknowns makes, to second order (n_g, n_g).
 
@@ -151,23 +161,85 @@ def noise_information(problem: Problem, state: State, bases: tuple[np.ndarray, n
     seen only through the rod's spin), that noise acts as signal and the information at the
     estimate is much larger than at the truth (an incidental-parameter effect: ``E S(x_l + n_l) =
     S(x_l) + 1/2 sum_l tr(d^2 S_l H_ll^-1)``). That excess is taken, exactly for a quadratic
-    dependence, from the symmetric sigma points ``x_l +- sqrt(n_l) L_l[:, i]`` (``L_l L_l^T =
-    H_ll^-1``, every load case at once): the mean of ``S`` over them, minus ``S`` at the estimate.
-    Cost: ``2 n_l`` evaluations of the Jacobians.
+    dependence, from symmetric sigma points of the noise: the mean of ``S`` over them, minus ``S``
+    at the estimate.
+
+    Each load case's term ``S_l`` depends on its own unknowns only through those that move its
+    Jacobian's column space (:func:`information_coordinates`): its joint coordinates, and S1's
+    rotation when a mark's weights differ between axes, never its translation. The sigma points
+    are those of the marginal noise of these ``n`` coordinates, ``+- sqrt(n) L_l[:, i]``
+    (``L_l L_l^T`` their block of ``H_ll^-1``), every load case at once: ``2 n`` evaluations of
+    the Jacobians, stacked along the load cases (:data:`SIGMA_POINT_CASES` at a time).
+
+    Parameters
+    ----------
+    information : ndarray, shape (n_g, n_g), optional
+        ``reduced_information(neq)[0]``, when already computed.
     """
-    S = reduced_information(neq)[0]
-    n_l = neq.H_ll.shape[-1]
+    S = reduced_information(neq)[0] if information is None else information
+    moving = information_coordinates(problem)
+    n = len(moving)
+    if n == 0:
+        return np.zeros_like(S)
     try:
-        chol = np.linalg.cholesky(np.linalg.inv(neq.H_ll))  # (L, n_l, n_l)
+        chol = np.linalg.cholesky(np.linalg.inv(neq.H_ll)[:, moving][:, :, moving])  # (L, n, n)
     except np.linalg.LinAlgError:
         return np.full_like(S, np.nan)
-    no_step = np.zeros(len(S))
-    mean = np.zeros_like(S)
-    for i in range(n_l):
-        for sign in (1.0, -1.0):
-            moved = retract(problem.motion, state, bases, no_step, sign * np.sqrt(n_l) * chol[:, :, i])
-            mean += reduced_information(normal_equations(*jacobians(problem, moved, bases)))[0]
-    return mean / (2 * n_l) - S
+    L, n_l = neq.H_ll.shape[:2]
+    steps = np.zeros((2 * n, L, n_l))  # sigma point j = (i, sign): load case l moved by steps[j, l]
+    columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, L, n): column i of every L_l
+    steps[:n, :, moving] = columns
+    steps[n:, :, moving] = -columns
+    total = np.zeros_like(S)
+    per_batch = max(1, SIGMA_POINT_CASES // L)
+    for first in range(0, 2 * n, per_batch):
+        batch = steps[first : first + per_batch]
+        moved, tiled = _stacked(problem, state, bases, batch)
+        total += reduced_information(normal_equations(*jacobians(tiled, moved, bases)))[0]
+    return total / (2 * n) - S
+
+
+def information_coordinates(problem: Problem) -> np.ndarray:
+    """The indices of the per-load-case coordinates ``(omega, delta_t, delta_q)`` on which the
+    reduced information depends.
+
+    A load case's Jacobian is ``diag(R_world_1) J'`` with ``J'`` free of its pose, up to a change
+    of the translation's columns (``I = R R^T``) that leaves their span, hence the projection of
+    the reduced information, unchanged. Its translation never enters ``J'``; its rotation cancels
+    when every mark's three weights are equal (``R^T w^2 R = w^2``). What remains: the joint
+    coordinates, and S1's rotation when some mark is weighted differently along the axes.
+    """
+    isotropic = all(bool(np.all(w[..., 1:] == w[..., :1])) for w in problem.w)
+    joint = np.arange(6, 6 + problem.motion.size)
+    return joint if isotropic else np.concatenate([np.arange(3), joint])
+
+
+def _stacked(
+    problem: Problem, state: State, bases: tuple[np.ndarray, np.ndarray], steps: np.ndarray
+) -> tuple[State, Problem]:
+    """The state moved by each of P per-load-case steps ``steps`` (P, L, n_l), stacked along the
+    load cases (P L of them), and the problem with its data repeated to match."""
+    P = len(steps)
+    tiled = replace(
+        state,
+        R=np.tile(state.R, (P, 1, 1)),
+        t=np.tile(state.t, (P, 1)),
+        Q=None if state.Q is None else np.tile(state.Q, (P, 1, 1)),
+        s=np.tile(state.s, (P, 1)),
+    )
+    moved = retract(
+        problem.motion,
+        tiled,
+        bases,
+        np.zeros(sum(b.shape[-1] for b in bases) + len(problem.motion.free)),
+        steps.reshape(-1, steps.shape[-1]),
+    )
+    data = Problem(
+        problem.motion,
+        (np.tile(problem.y[0], (P, 1, 1)), np.tile(problem.y[1], (P, 1, 1))),
+        (np.tile(problem.w[0], (P, 1, 1)), np.tile(problem.w[1], (P, 1, 1))),
+    )
+    return moved, data
 
 
 @dataclass(frozen=True, eq=False)
