@@ -19,6 +19,7 @@ from hardpoints.io.result import read_result, result_json, write_result_json
 from hardpoints.io.table import print_joint_table
 from hardpoints.mechanism import Mechanism
 from hardpoints.suspension import (
+    BUMP_KEYS,
     REFERENCE_KEYS,
     SuspensionCharacteristics,
     axis_figures,
@@ -140,6 +141,14 @@ def _trig(point: np.ndarray, u: np.ndarray) -> dict[str, float]:
 @pytest.fixture(scope="module")
 def model():
     return read_model("mcpherson")
+
+
+@pytest.fixture(scope="module")
+def double_wishbone_wheel() -> SuspensionSpec:
+    """The double wishbone's wheel, the one the export conformance test and validation/ use."""
+    from run_open_kinematics import DOUBLE_WISHBONE_WHEEL  # validation/, on pytest's path
+
+    return DOUBLE_WISHBONE_WHEEL
 
 
 def _standalone(result, measurement, spec: SuspensionSpec) -> SuspensionCharacteristics:
@@ -330,7 +339,8 @@ def test_result_json_round_trip_and_table(tmp_path, model) -> None:
                     assert vars(again[key]).keys() == vars(curve).keys()
                     for field, x in vars(curve).items():
                         np.testing.assert_array_equal(getattr(again[key], field), x)
-        elif name == "roll_centre":
+        elif name in ("roll_centre", "bump_geometry"):
+            assert value is not None and again is not None, name
             for field, x in vars(value).items():
                 np.testing.assert_array_equal(getattr(again, field), x)
         else:
@@ -381,6 +391,110 @@ def test_roll_centre_from_the_front_view_instant_centre_of_the_true_motion(model
     # steps in wheel travel are not quite equal, so the instant centre, 2.8 m away, agrees to 1e-5
     np.testing.assert_allclose(rolling.instant_centre_mm[1:], [y_ic, z_ic], rtol=1e-5)
     assert "symmetry" in rolling.source
+
+
+# ------------------------------------------------------------------- bump geometry
+def _linkage_twist(h: dict[str, np.ndarray], wheel_centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The double wishbone's upright twist ``(w, v)`` per mm of wheel-centre lift at the design
+    position, from its hardpoints alone: each ball joint moves as a point of its wishbone turning
+    about the axis through the wishbone's two chassis bushings, the tie rod keeps its length (the
+    rack held); the 1-dimensional null space of those 7 linear equations in ``(w, v, rate_lower,
+    rate_upper)``, scaled to a unit vertical velocity of the wheel centre."""
+    from scipy.linalg import null_space
+
+    A = np.zeros((7, 8))
+    for row, arm in ((0, "lower"), (3, "upper")):
+        ball, rear = h[f"{arm}_ball"], h[f"{arm}_rear"]
+        u = (h[f"{arm}_front"] - rear) / np.linalg.norm(h[f"{arm}_front"] - rear)
+        # v + w x ball = rate * u x (ball - rear)
+        A[row : row + 3, :3] = -np.array(
+            [[0, -ball[2], ball[1]], [ball[2], 0, -ball[0]], [-ball[1], ball[0], 0]]
+        )
+        A[row : row + 3, 3:6] = np.eye(3)
+        A[row : row + 3, 6 + row // 3] = -np.cross(u, ball - rear)
+    rod = h["tie_rod_outer"] - h["tie_rod_inner"]  # rod . (v + w x outer) = 0
+    A[6, :3], A[6, 3:6] = np.cross(h["tie_rod_outer"], rod), rod
+    x = null_space(A)[:, 0]
+    w, v = x[:3], x[3:6]
+    lift = (v + np.cross(w, wheel_centre))[2]
+    return w / lift, v / lift
+
+
+def test_double_wishbone_instant_centres_against_its_linkage(double_wishbone_wheel) -> None:
+    """Bump steps of 10 N on the built-in double wishbone: the front- and side-view instant centres,
+    swing arms and half-track change from the marks against those constructed here from the
+    model's hardpoints (:func:`_linkage_twist`, the view planes solved as 2 x 2 systems), to 5e-6
+    relative (the code's derivative is a quadratic through steps of 0.3 mm). And the front view of
+    the arms (Milliken ch. 17): the lower ball joint lies in the front-view plane, so the instant
+    centre lies exactly on the lower wishbone plane's trace in it; the intersection with the upper
+    wishbone plane's trace is the classical construction, which ignores the tie rod's steer and the
+    upper ball joint 10 mm behind the plane: within 2% of the instant centre's distance."""
+    spec = double_wishbone_wheel
+    model = read_model("double-wishbone")
+    simulation = sim.simulate(model, fz=[3990.0, 4000.0, 4010.0])
+    corner = _standalone(simulation.truth, simulation.measurement, spec)
+    geometry = corner.bump_geometry
+    assert geometry is not None and geometry.load_cases == simulation.measurement.load_cases
+    h = model.hardpoints
+    w, v = _linkage_twist(h, spec.wheel_centre)
+    x_c, y_c, z_c = spec.ground_point
+    y_f, z_f = np.linalg.solve([[0.0, -w[0]], [w[0], 0.0]], -np.array([v[1] + w[2] * x_c, v[2] - w[1] * x_c]))
+    # side view, p = (x, y_c, z): the x and z components of v + w x p vanish
+    x_s, z_s = np.linalg.solve([[0.0, w[1]], [-w[1], 0.0]], -np.array([v[0] - w[2] * y_c, v[2] + w[0] * y_c]))
+    expected = {
+        "front_view_instant_centre_y_mm": y_f,
+        "front_view_instant_centre_z_mm": z_f,
+        "front_view_swing_arm_mm": y_c - y_f,
+        "side_view_instant_centre_x_mm": x_s,
+        "side_view_instant_centre_z_mm": z_s,
+        "side_view_swing_arm_mm": x_c - x_s,
+        "half_track_change_mm_per_m": 1000.0 * (v + np.cross(w, spec.ground_point))[1],
+    }
+    for key, value in expected.items():
+        assert geometry.figures[key] == pytest.approx(value, rel=5e-6), key
+    assert math.isnan(geometry.figures["strut_motion_ratio"])  # no strut joint
+    assert 1000.0 < geometry.figures["front_view_swing_arm_mm"] < 5000.0  # inboard, a car's
+    # the arms in the front view: each wishbone plane (two bushings and the ball joint) cut by x = x_c
+    traces = []
+    for arm in ("lower", "upper"):
+        n = np.cross(h[f"{arm}_front"] - h[f"{arm}_rear"], h[f"{arm}_ball"] - h[f"{arm}_rear"])
+        traces.append((n[1:], n @ h[f"{arm}_ball"] - n[0] * x_c))  # n_y y + n_z z = c
+    centre = np.array(
+        [
+            geometry.figures["front_view_instant_centre_y_mm"],
+            geometry.figures["front_view_instant_centre_z_mm"],
+        ]
+    )
+    normal, c = traces[0]
+    assert abs(normal @ centre - c) / np.linalg.norm(normal) < 1e-3 * np.linalg.norm(centre - [y_c, z_c])
+    crossing = np.linalg.solve([traces[0][0], traces[1][0]], [traces[0][1], traces[1][1]])
+    assert np.linalg.norm(crossing - centre) < 0.02 * np.linalg.norm(centre - [y_c, z_c])
+
+
+def test_strut_motion_ratio_and_half_track_change_of_the_true_motion(model) -> None:
+    """Bump steps of 10 N on the mcpherson: the strut's motion ratio against the true spindle poses
+    (the chassis' top mount seen from the spindle, along the strut axis through the model's
+    strut_lower and top_mount, its change per wheel-centre lift by central differences), and the
+    per-load-case wheel travel and half-track change against the contact patch carried by the true
+    poses; the ratio to 1e-4 (the identified axis and mount are the truth's here)."""
+    simulation = sim.simulate(model, fz=[3990.0, 4000.0, 4010.0])
+    spec = model.suspension
+    corner = _standalone(simulation.truth, simulation.measurement, spec)
+    geometry = corner.bump_geometry
+    assert geometry is not None and "'strut'" in geometry.source
+    R, t = _true_relative(simulation, "spindle")
+    h = model.hardpoints
+    u = (h["top_mount"] - h["strut_lower"]) / np.linalg.norm(h["top_mount"] - h["strut_lower"])
+    along = np.einsum("lji,lj->li", R, h["top_mount"] - t) @ u  # R^T (top - t): in the spindle's frame
+    lift = (R @ np.asarray(WHEEL) + t)[:, 2]
+    ratio = -(along[2] - along[0]) / (lift[2] - lift[0])
+    assert geometry.figures["strut_motion_ratio"] == pytest.approx(ratio, rel=1e-4)
+    assert 0.8 < ratio < 1.0  # a McPherson's: the strut nearly along the wheel's travel
+    np.testing.assert_allclose(corner.wheel_travel_mm, lift - lift[1], atol=1e-6)
+    patch = R @ np.asarray(PATCH) + t - PATCH
+    np.testing.assert_allclose(corner.half_track_change_mm, patch[:, 1], atol=1e-6)
+    slope = 1000.0 * (patch[2, 1] - patch[0, 1]) / (lift[2] - lift[0])
+    assert geometry.figures["half_track_change_mm_per_m"] == pytest.approx(slope, rel=1e-3)
 
 
 # ---------------------------------------------------------------------------- frame
@@ -453,10 +567,13 @@ def _turned(measurement: hp.Measurement, spec: SuspensionSpec):
 
 
 def _figures(result, measurement, spec) -> np.ndarray:
-    """The six reference figures and the roll-centre height (NaN without), from poses refitted here."""
+    """The six reference figures, the roll-centre height and the bump geometry (NaN without), from
+    poses refitted here."""
     corner = _standalone(result, measurement, spec)
     height = np.nan if corner.roll_centre is None else corner.roll_centre.height_mm
-    return np.array([corner.reference[k] for k in REFERENCE_KEYS] + [height])
+    geometry = corner.bump_geometry
+    bump = [np.nan if geometry is None else geometry.figures[k] for k in BUMP_KEYS]
+    return np.array([corner.reference[k] for k in REFERENCE_KEYS] + [height] + bump)
 
 
 def _sigmas(corner: SuspensionCharacteristics) -> np.ndarray:
@@ -466,7 +583,9 @@ def _sigmas(corner: SuspensionCharacteristics) -> np.ndarray:
         math.sqrt(corner.reference_sigma[k] ** 2 - corner.reference_truncation[k] ** 2)
         for k in REFERENCE_KEYS
     ]
-    return np.array(noise + [height])
+    geometry = corner.bump_geometry
+    bump = [np.nan if geometry is None else geometry.sigma[k] for k in BUMP_KEYS]
+    return np.array(noise + [height] + bump)
 
 
 @pytest.mark.parametrize("case", ["rack travel", "no labels", "frame entry"])

@@ -48,12 +48,14 @@ if TYPE_CHECKING:
     from .result import Result
 
 __all__ = [
+    "BumpGeometry",
     "CornerPoses",
     "Curve",
     "NamesParts",
     "RollCentre",
     "SuspensionCharacteristics",
     "axis_figures",
+    "bump_figures",
     "characteristics",
     "corner_poses",
     "default_chassis",
@@ -62,6 +64,7 @@ __all__ = [
     "wheel_angles",
     "REFERENCE_KEYS",
     "CURVE_KEYS",
+    "BUMP_KEYS",
 ]
 
 #: The reference characteristics, with their units in the key names.
@@ -76,6 +79,18 @@ REFERENCE_KEYS = (
 
 #: The characteristic curves, with their units in the key names.
 CURVE_KEYS = ("bump_steer_deg_per_m", "camber_gain_deg_per_m", "steer_ratio_deg_per_mm")
+
+#: The instantaneous bump geometry at the reference (:func:`bump_figures`), units in the key names.
+BUMP_KEYS = (
+    "front_view_instant_centre_y_mm",
+    "front_view_instant_centre_z_mm",
+    "front_view_swing_arm_mm",
+    "side_view_instant_centre_x_mm",
+    "side_view_instant_centre_z_mm",
+    "side_view_swing_arm_mm",
+    "half_track_change_mm_per_m",
+    "strut_motion_ratio",
+)
 
 #: The frame of the characteristics without a ``frame`` entry.
 REFERENCE_FRAME = "ISO 8855 (X forward, Y left, Z up): the frame of the reference load case"
@@ -195,6 +210,29 @@ class RollCentre:
 
 
 @dataclass(frozen=True, eq=False)
+class BumpGeometry:
+    """The instantaneous geometry of the wheel's bump motion at the reference (:func:`bump_figures`).
+
+    Attributes
+    ----------
+    figures : dict of str to float
+        :data:`BUMP_KEYS` (mm, mm per m of wheel travel, and the strut's motion ratio, mm per mm);
+        ``strut_motion_ratio`` NaN without an identified ``strut`` joint.
+    sigma : dict of str to float
+        Their first-order 1-sigma from the mark noise.
+    load_cases : tuple of str
+        The load cases of the bump motion (the reference's rack travel or steer angle).
+    source : str
+        What they were computed from.
+    """
+
+    figures: dict[str, float]
+    sigma: dict[str, float]
+    load_cases: tuple[str, ...]
+    source: str
+
+
+@dataclass(frozen=True, eq=False)
 class SuspensionCharacteristics:
     """A wheel corner's characteristics in the reference load case, per load case, and its curves.
 
@@ -234,10 +272,18 @@ class SuspensionCharacteristics:
         to the left, relative to the reference); NaN where a part has no pose.
     wheel_centre_per_load_case_mm : ndarray, shape (L, 3), mm
         Where the chassis sees the wheel centre.
+    wheel_travel_mm : ndarray, shape (L,), mm
+        The wheel centre's height seen from the chassis, less the reference's (positive: bump).
+    half_track_change_mm : ndarray, shape (L,), mm
+        The contact patch's lateral displacement, positive outboard, relative to the reference: the
+        reference contact patch carried by the upright's motion (NaN where a part has no pose).
     curves : dict of str to Curve or None
         :data:`CURVE_KEYS`; None where the load cases do not give the curve.
     roll_centre : RollCentre or None
         None without load cases at the reference's rack travel (or steer angle) that move in bump.
+    bump_geometry : BumpGeometry or None
+        The instant centres, swing arms, half-track change and strut motion ratio at the reference;
+        None as ``roll_centre`` (and in files written before it).
     """
 
     side: str
@@ -259,8 +305,11 @@ class SuspensionCharacteristics:
     toe_deg: np.ndarray
     steer_angle_deg: np.ndarray
     wheel_centre_per_load_case_mm: np.ndarray
+    wheel_travel_mm: np.ndarray
+    half_track_change_mm: np.ndarray
     curves: dict[str, Curve | None]
     roll_centre: RollCentre | None
+    bump_geometry: BumpGeometry | None
 
 
 # ================================================================================ poses
@@ -518,6 +567,65 @@ def roll_centre(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> dict[str,
     return {"height_mm": height, "instant_centre_mm": np.stack([x, y, z], axis=-1)}
 
 
+def bump_figures(
+    w: np.ndarray, v: np.ndarray, spec: SuspensionSpec, strut: tuple[np.ndarray, np.ndarray] | None = None
+) -> dict[str, np.ndarray]:
+    """The instantaneous bump geometry of twists of the upright per mm of wheel travel, vectorised.
+
+    Definitions after Milliken & Milliken, *Race Car Vehicle Dynamics* (1995), ch. 17: the front
+    view is the plane ``x`` of the contact patch, the side view the plane ``y`` of the contact
+    patch; in each, the instant centre is the point whose velocity ``v + w x p`` has no component
+    in that plane (the upright turns about it as seen in that view). Complex-step safe.
+
+    Parameters
+    ----------
+    w, v : array_like, shape (..., 3)
+        The twist of the upright relative to the chassis per mm of the wheel centre's vertical
+        travel (rad/mm, mm/mm; :class:`_Twist` with the wheel height as abscissa).
+    spec : SuspensionSpec
+        In the vehicle frame.
+    strut : (ndarray, ndarray), optional
+        The strut's top mount (mm, a point of the chassis) and its axis (unit, fixed in the upright,
+        pointing up), in the vehicle frame; without it the motion ratio is NaN.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (...)
+        :data:`BUMP_KEYS`: the front-view instant centre's ``y, z`` and its swing arm (the contact
+        patch's lateral distance from it, positive when it lies inboard); the side-view instant
+        centre's ``x, z`` and its swing arm (positive when it lies behind the contact patch); the
+        half-track change (the contact patch's outboard velocity, a point of the upright to first
+        order, mm per m of wheel travel); the strut's motion ratio (its compression per mm of wheel
+        travel: the chassis' top mount seen from the upright, along the axis).
+    """
+    w, v = np.asarray(w), np.asarray(v)
+    contact, out = spec.ground_point, spec.outboard
+    x = np.full(w.shape[:-1], contact[0])
+    y = np.full(w.shape[:-1], contact[1])
+    # front view, p = (x_c, y, z): v_z + w_x y - w_y x_c = 0 and v_y + w_z x_c - w_x z = 0
+    y_front = (w[..., 1] * x - v[..., 2]) / w[..., 0]
+    z_front = (v[..., 1] + w[..., 2] * x) / w[..., 0]
+    # side view, p = (x, y_c, z): v_z + w_x y_c - w_y x = 0 and v_x + w_y z - w_z y_c = 0
+    x_side = (v[..., 2] + w[..., 0] * y) / w[..., 1]
+    z_side = (w[..., 2] * y - v[..., 0]) / w[..., 1]
+    patch = v + np.cross(w, np.broadcast_to(contact, w.shape))
+    if strut is None:
+        ratio = np.full(w.shape[:-1], np.nan)
+    else:
+        top, axis = strut
+        ratio = (v + np.cross(w, np.broadcast_to(top, w.shape))) @ axis
+    return {
+        "front_view_instant_centre_y_mm": y_front,
+        "front_view_instant_centre_z_mm": z_front,
+        "front_view_swing_arm_mm": (contact[1] - y_front) * out[1],
+        "side_view_instant_centre_x_mm": x_side,
+        "side_view_instant_centre_z_mm": z_side,
+        "side_view_swing_arm_mm": contact[0] - x_side,
+        "half_track_change_mm_per_m": 1000.0 * (patch @ out),
+        "strut_motion_ratio": ratio,
+    }
+
+
 # ================================================================================ the whole
 def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) -> SuspensionCharacteristics:
     """The suspension characteristics of a wheel corner from an identification and its poses.
@@ -592,6 +700,11 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         )
     figures = axis_figures(point, direction, spec)
     rolling = _roll_centre(motion, bump, spec, result.noise_mm)
+    strut = _strut(result, poses.parts[0], spec, to_vehicle)
+    geometry = _bump_geometry(motion, bump, spec, result.noise_mm, strut, labels)
+    half_track = (
+        np.einsum("lij,j->li", motion.R, spec.ground_point) + motion.t - spec.ground_point
+    ) @ spec.outboard
     # point of the axis closest to the wheel centre, for the reader
     closest = point + direction * ((spec.wheel_centre - point) @ direction)
     curves: dict[str, Curve | None] = dict.fromkeys(CURVE_KEYS)
@@ -624,8 +737,11 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         toe_deg=toe,
         steer_angle_deg=steer,
         wheel_centre_per_load_case_mm=wheel,
+        wheel_travel_mm=groups.wheel_travel,
+        half_track_change_mm=np.where(motion.fitted, half_track, np.nan),
         curves=curves,
         roll_centre=rolling,
+        bump_geometry=geometry,
     )
 
 
@@ -743,6 +859,71 @@ def _roll_centre(
             f"front-view instant centre of the upright from its motion in the {len(cases)} load cases of "
             "equal steer input; the line from the contact patch through it meets the centre plane at the "
             "roll centre"
+        ),
+    )
+
+
+def _strut(
+    result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
+) -> tuple[str, np.ndarray, np.ndarray] | None:
+    """The first identified ``strut`` joint of the upright and the chassis: its name, top mount (mm)
+    and axis (unit, pointing up) in the vehicle frame; None without one (or without its location)."""
+    R_vc, t_vc = to_vehicle
+    for joint in result.joints:
+        if joint.type != "strut" or set(joint.parts) != {spec.upright, chassis}:
+            continue
+        if joint.location is None or joint.axis is None:
+            continue
+        top = R_vc @ np.asarray(joint.location, dtype=float) + t_vc
+        axis = R_vc @ np.asarray(joint.axis, dtype=float)
+        if not (np.isfinite(top).all() and np.isfinite(axis).all()):
+            continue
+        axis = axis / np.linalg.norm(axis)
+        return joint.name, top, axis if axis[2] >= 0 else -axis
+    return None
+
+
+def _bump_geometry(
+    motion: _Motion,
+    bump: np.ndarray | None,
+    spec: SuspensionSpec,
+    noise_mm: float,
+    strut: tuple[str, np.ndarray, np.ndarray] | None,
+    labels: Sequence[str],
+) -> BumpGeometry | None:
+    """The bump geometry (:func:`bump_figures`) from the twist of the bump load cases per mm of the
+    wheel centre's height, and its 1-sigma through every mark the poses of those cases used (the
+    strut's top mount and axis taken as exact: its rate moves little with them)."""
+    if bump is None:
+        return None
+    cases = bump[motion.fitted[bump]]
+    if len(cases) < 2:
+        return None
+    r = int(np.flatnonzero(cases == motion.poses.reference)[0])
+    twist = _Twist.fit(motion, cases, r, "wheel height", spec)
+    line = None if strut is None else (strut[1], strut[2])
+
+    def stacked(w: np.ndarray, v: np.ndarray) -> np.ndarray:
+        figures = bump_figures(w, v, spec, line)
+        return np.stack([figures[key] for key in BUMP_KEYS])
+
+    values = stacked(twist.w, twist.v)
+    sigma = np.where(np.isfinite(values.real), twist.sigma(stacked, noise_mm), np.nan)
+    what = (
+        "no strut joint identified: no motion ratio"
+        if strut is None
+        else (f"the motion ratio along the axis of joint {strut[0]!r} at its top mount")
+    )
+    return BumpGeometry(
+        figures=dict(zip(BUMP_KEYS, values.real.tolist(), strict=True)),
+        sigma=dict(zip(BUMP_KEYS, sigma.tolist(), strict=True)),
+        load_cases=tuple(labels[k] for k in cases),
+        source=(
+            "the instant screw of the upright relative to the chassis per mm of the wheel centre's "
+            f"height, the derivative of a {'line' if len(cases) < 3 else 'quadratic'} fitted to the motion "
+            f"in the {len(cases)} load cases of equal steer input, projected into the front view (the plane "
+            f"x of the contact patch) and the side view (its plane y); {what}; 1-sigma first order from "
+            "the mark noise of every mark those poses used"
         ),
     )
 

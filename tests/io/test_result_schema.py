@@ -212,6 +212,14 @@ TABLES = {
     "roll_centre": lambda d: (
         [d["suspension"]["roll_centre"]] if (d.get("suspension") or {}).get("roll_centre") else []
     ),
+    "bump_geometry": lambda d: (
+        [d["suspension"]["bump_geometry"]] if (d.get("suspension") or {}).get("bump_geometry") else []
+    ),
+    "bump_figures": lambda d: (
+        [d["suspension"]["bump_geometry"][k] for k in ("figures", "sigma")]
+        if (d.get("suspension") or {}).get("bump_geometry")
+        else []
+    ),
     "noise_model": lambda d: [d["noise_model"]] if d.get("noise_model") is not None else [],
 }
 

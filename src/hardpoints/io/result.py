@@ -553,7 +553,7 @@ def _outlier_run(run: Any) -> dict[str, Any]:
 def _suspension(corner: SuspensionCharacteristics) -> dict[str, Any]:
     """The ``"suspension"`` table of a wheel corner's characteristics (arrays and NaN as they are:
     :func:`_clean` writes them)."""
-    rolling = corner.roll_centre
+    rolling, geometry = corner.roll_centre, corner.bump_geometry
     return {
         "side": corner.side,
         "axle": corner.axle,
@@ -574,6 +574,8 @@ def _suspension(corner: SuspensionCharacteristics) -> dict[str, Any]:
         "toe_deg": corner.toe_deg,
         "steer_angle_deg": corner.steer_angle_deg,
         "wheel_centre_per_load_case_mm": corner.wheel_centre_per_load_case_mm,
+        "wheel_travel_mm": corner.wheel_travel_mm,
+        "half_track_change_mm": corner.half_track_change_mm,
         "curves": {
             key: None
             if curve is None
@@ -594,6 +596,14 @@ def _suspension(corner: SuspensionCharacteristics) -> dict[str, Any]:
             "sigma_mm": float(rolling.sigma_mm),
             "instant_centre_mm": rolling.instant_centre_mm,
             "source": rolling.source,
+        },
+        "bump_geometry": None
+        if geometry is None
+        else {
+            "figures": {k: float(v) for k, v in geometry.figures.items()},
+            "sigma": {k: float(v) for k, v in geometry.sigma.items()},
+            "load_cases": list(geometry.load_cases),
+            "source": geometry.source,
         },
     }
 
@@ -829,8 +839,11 @@ def _consistency(data: dict[str, Any]) -> Problem | None:
 
 def _suspension_consistency(corner: dict[str, Any], n: int) -> Problem | None:
     """The suspension's per-load-case lists follow the load cases, a curve's ``n_points`` its load cases."""
-    for key in ("camber_deg", "toe_deg", "steer_angle_deg", "wheel_centre_per_load_case_mm"):
-        if len(corner[key]) != n:
+    for key in ("camber_deg", "toe_deg", "steer_angle_deg", "wheel_centre_per_load_case_mm") + (
+        "wheel_travel_mm",
+        "half_track_change_mm",
+    ):
+        if corner.get(key) is not None and len(corner[key]) != n:
             return f"$.suspension.{key}", f"expected one value per load case ({n}), found {len(corner[key])}"
     for key, curve in corner["curves"].items():
         if curve is not None and int(curve["n_points"]) != len(curve["load_cases"]):
@@ -997,7 +1010,7 @@ def _decode(data: dict[str, Any], arrays: dict[str, np.ndarray]) -> Result:
 
 def _suspension_from(table: dict[str, Any]) -> SuspensionCharacteristics:
     """A checked ``"suspension"`` table as the characteristics (null numbers as NaN)."""
-    from ..suspension import Curve, RollCentre, SuspensionCharacteristics
+    from ..suspension import BumpGeometry, Curve, RollCentre, SuspensionCharacteristics
 
     def figures(values: dict[str, Any]) -> dict[str, float]:
         return {k: as_float(v) for k, v in values.items()}
@@ -1013,7 +1026,12 @@ def _suspension_from(table: dict[str, Any]) -> SuspensionCharacteristics:
             coefficients=floats(value["coefficients"]),
         )
 
-    rolling = table["roll_centre"]
+    rolling, geometry = table["roll_centre"], table.get("bump_geometry")
+    n = len(table["camber_deg"])
+
+    def per_load_case(key: str) -> np.ndarray:  # optional: NaN in files written before it
+        return floats(table[key]) if table.get(key) is not None else np.full(n, np.nan)
+
     return SuspensionCharacteristics(
         side=table["side"],
         axle=table["axle"],
@@ -1038,6 +1056,8 @@ def _suspension_from(table: dict[str, Any]) -> SuspensionCharacteristics:
         wheel_centre_per_load_case_mm=_points(
             table["wheel_centre_per_load_case_mm"], len(table["wheel_centre_per_load_case_mm"])
         ),
+        wheel_travel_mm=per_load_case("wheel_travel_mm"),
+        half_track_change_mm=per_load_case("half_track_change_mm"),
         curves={key: curve(value) for key, value in table["curves"].items()},
         roll_centre=None
         if rolling is None
@@ -1046,6 +1066,14 @@ def _suspension_from(table: dict[str, Any]) -> SuspensionCharacteristics:
             sigma_mm=as_float(rolling["sigma_mm"]),
             instant_centre_mm=np.array(rolling["instant_centre_mm"], dtype=float),
             source=rolling["source"],
+        ),
+        bump_geometry=None
+        if geometry is None
+        else BumpGeometry(
+            figures=figures(geometry["figures"]),
+            sigma=figures(geometry["sigma"]),
+            load_cases=tuple(geometry["load_cases"]),
+            source=geometry["source"],
         ),
     )
 
