@@ -217,7 +217,8 @@ class BumpGeometry:
     ----------
     figures : dict of str to float
         :data:`BUMP_KEYS` (mm, mm per m of wheel travel, and the strut's motion ratio, mm per mm);
-        ``strut_motion_ratio`` NaN without an identified ``strut`` joint.
+        ``strut_motion_ratio`` NaN without an identified sliding joint (a ``strut``) of the upright
+        and the chassis.
     sigma : dict of str to float
         Their first-order 1-sigma from the mark noise.
     load_cases : tuple of str
@@ -866,11 +867,14 @@ def _roll_centre(
 def _strut(
     result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
 ) -> tuple[str, np.ndarray, np.ndarray] | None:
-    """The first identified ``strut`` joint of the upright and the chassis: its name, top mount (mm)
-    and axis (unit, pointing up) in the vehicle frame; None without one (or without its location)."""
+    """The first identified sliding joint of the upright and the chassis (a ``strut``, or a
+    cylindrical joint: a damper's line): its name, a point of its line (the strut's top mount, mm)
+    and its axis (unit, pointing up) in the vehicle frame; None without one (or without its
+    location). At the reference both parts' frames coincide, so the rate along the line does not
+    depend on which part carries it, nor on where along it the point is."""
     R_vc, t_vc = to_vehicle
     for joint in result.joints:
-        if joint.type != "strut" or set(joint.parts) != {spec.upright, chassis}:
+        if not joint_type(joint.type).slides or set(joint.parts) != {spec.upright, chassis}:
             continue
         if joint.location is None or joint.axis is None:
             continue
