@@ -503,23 +503,10 @@ def test_a_cmm_set_up_otherwise_gives_the_same_characteristics_through_the_frame
     that maps it back, identify gives the characteristics of the vehicle frame, to 1e-6."""
     simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
     straight = hp.identify(simulation.measurement, simulation.mechanism).suspension
-    R_vc = Rotation.from_rotvec([0.1, -0.2, 0.5]).as_matrix()  # vehicle from CMM
-    t_vc = np.array([1200.0, -300.0, 50.0])
-    m = simulation.measurement
-    cmm = hp.Measurement((m.points - t_vc) @ R_vc, m.load_cases, m.parts, m.marks, m.reference, m.source)
-    spec = model.suspension
-    in_cmm = SuspensionSpec(
-        upright=spec.upright,
-        wheel_centre=R_vc.T @ (spec.wheel_centre - t_vc),
-        spin_axis=R_vc.T @ spec.spin_axis,
-        contact_patch=R_vc.T @ (spec.ground_point - t_vc),
-        side=spec.side,
-        chassis=spec.chassis,
-        R_vehicle_cmm=R_vc,
-        t_vehicle_cmm=t_vc,
-    )
+    cmm, in_cmm = _turned(simulation.measurement, model.suspension)
     text = "\n".join(in_cmm.to_toml(lambda v: f'"{v}"'))
-    assert SuspensionSpec.from_dict(tomllib.loads(text)["suspension"]).R_vehicle_cmm == pytest.approx(R_vc)
+    read_back = SuspensionSpec.from_dict(tomllib.loads(text)["suspension"])
+    assert read_back.R_vehicle_cmm == pytest.approx(in_cmm.R_vehicle_cmm)
     mechanism = Mechanism(name="turned", joints=simulation.mechanism.joints, suspension=in_cmm)
     turned = hp.identify(cmm, mechanism).suspension
     assert turned is not None and straight is not None
