@@ -18,9 +18,8 @@ import time
 import numpy as np
 
 import hardpoints as hp
-from hardpoints.geometry import matrices_from_rotvecs
 from hardpoints.mechanism import JointSpec, Mechanism
-from hardpoints.testing import measure_scene, random_rotations, two_part_scene
+from hardpoints.testing import ball_turned_in_a_plane, two_part_scene
 
 NOISE_MM = 0.02
 
@@ -30,27 +29,11 @@ def auto(mechanism: Mechanism) -> Mechanism:
     return Mechanism(mechanism.name, (JointSpec(spec.name, "auto", spec.parts),))
 
 
-def ball_two_freedoms(rng: np.random.Generator, n_cases: int = 9, max_angle_deg: float = 1.0):
-    """A ball joint turned in two freedoms only: rotation vectors in a plane (they commute to first
-    order, as no universal joint's do), up to ``max_angle_deg``."""
-    centre = rng.uniform(-300, 300, size=3)
-    plane = np.linalg.qr(rng.normal(size=(3, 2)))[0]  # (3, 2)
-    angles = np.radians(rng.uniform(-max_angle_deg, max_angle_deg, size=(n_cases, 2)))
-    angles[0] = 0.0
-    R_1_2 = matrices_from_rotvecs(angles @ plane.T)
-    t_1_2 = centre - R_1_2 @ centre
-    R_w1 = random_rotations(rng, n_cases, 3.0)
-    R_w1[0] = np.eye(3)
-    t_w1 = rng.uniform(-20, 20, size=(n_cases, 3))
-    t_w1[0] = 0.0
-    poses = {"s1": (R_w1, t_w1), "s2": (R_w1 @ R_1_2, np.einsum("lij,lj->li", R_w1, t_1_2) + t_w1)}
-    marks = {
-        "s1": centre + rng.uniform(-100, 100, size=(4, 3)) + [150.0, 0.0, 0.0],
-        "s2": centre + rng.uniform(-100, 100, size=(4, 3)) - [150.0, 0.0, 0.0],
-    }
-    measurement = measure_scene(poses, marks, rng=rng, noise_mm=NOISE_MM, body_motion=True)
-    mechanism = Mechanism("ball, two freedoms", (JointSpec("joint", "auto", ("s1", "s2")),))
-    return measurement, mechanism
+def ball_two_freedoms(rng: np.random.Generator) -> tuple[hp.Measurement, Mechanism]:
+    """A ball joint turned in two freedoms by turns up to 1 degree
+    (:func:`hardpoints.testing.ball_turned_in_a_plane`), its type left to the data."""
+    measurement, _, _ = ball_turned_in_a_plane(rng, noise_mm=NOISE_MM)
+    return measurement, Mechanism("ball, two freedoms", (JointSpec("joint", "auto", ("s1", "s2")),))
 
 
 def scene(case: str, rng: np.random.Generator):

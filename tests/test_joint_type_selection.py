@@ -17,14 +17,13 @@ import pytest
 
 import hardpoints as hp
 from hardpoints.errors import MechanismError
-from hardpoints.geometry import matrices_from_rotvecs
 from hardpoints.io import read_model
 from hardpoints.joints import AUTO_TYPES, JointContext
 from hardpoints.kinematics import fit_poses, relative_motion
 from hardpoints.mechanism import JointSpec, Mechanism
 from hardpoints.selection import PairMarks, check_candidates, select_joint_type
 from hardpoints.sim import simulate
-from hardpoints.testing import measure_scene, random_rotations, two_part_scene
+from hardpoints.testing import ball_turned_in_a_plane, two_part_scene
 
 NOISE = 0.02
 DRAWS = 200
@@ -113,35 +112,10 @@ def test_a_hinge_fitted_among_revolute_universal_and_spherical_is_a_revolute():
         )
 
 
-def _ball_two_freedoms(rng: np.random.Generator, max_angle_deg: float = 1.0):
-    """A ball joint turned in two freedoms only (rotation vectors in a plane), by small turns."""
-    n = 9
-    centre = rng.uniform(-300, 300, size=3)
-    plane = np.linalg.qr(rng.normal(size=(3, 2)))[0]
-    angles = np.radians(rng.uniform(-max_angle_deg, max_angle_deg, size=(n, 2)))
-    angles[0] = 0.0
-    R_1_2 = matrices_from_rotvecs(angles @ plane.T)
-    t_1_2 = centre - R_1_2 @ centre
-    R_w1 = random_rotations(rng, n, 3.0)
-    R_w1[0] = np.eye(3)
-    t_w1 = rng.uniform(-20, 20, size=(n, 3))
-    t_w1[0] = 0.0
-    poses = {"s1": (R_w1, t_w1), "s2": (R_w1 @ R_1_2, np.einsum("lij,lj->li", R_w1, t_1_2) + t_w1)}
-    marks = {
-        "s1": centre + rng.uniform(-100, 100, size=(4, 3)) + [150.0, 0.0, 0.0],
-        "s2": centre + rng.uniform(-100, 100, size=(4, 3)) - [150.0, 0.0, 0.0],
-    }
-    return measurement_of(poses, marks, rng), centre, np.cross(plane[:, 0], plane[:, 1])
-
-
-def measurement_of(poses, marks, rng):
-    return measure_scene(poses, marks, rng=rng, noise_mm=NOISE, body_motion=True)
-
-
 def test_a_ball_turned_in_two_freedoms_is_reported_spherical_with_the_motion_that_would_tell():
     rng = np.random.default_rng(8)
     for _ in range(3):
-        measurement, centre, missing = _ball_two_freedoms(rng)
+        measurement, centre, missing = ball_turned_in_a_plane(rng, noise_mm=NOISE)
         joint = _auto(measurement, estimator="maximum_likelihood")
         selection = joint.type_selection
         assert joint.type == "spherical"

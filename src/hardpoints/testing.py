@@ -28,6 +28,7 @@ __all__ = [
     "pseudo_mcpherson",
     "sweep_positions",
     "two_part_scene",
+    "ball_turned_in_a_plane",
 ]
 
 
@@ -439,3 +440,43 @@ def two_part_scene(
         "axis2": axis2 if joint.has_axis2 else None,
     }
     return measurement, mechanism, truth
+
+
+def ball_turned_in_a_plane(
+    rng: np.random.Generator, *, n_cases: int = 9, max_angle_deg: float = 1.0, noise_mm: float = 0.0
+) -> tuple[Measurement, np.ndarray, np.ndarray]:
+    """Two parts ``s1`` and ``s2`` joined by a ball joint turned in two freedoms only.
+
+    The relative rotation vectors lie in one plane (up to ``max_angle_deg`` about two directions):
+    they commute to first order, as no universal joint's rotations do, so a universal joint fits
+    such small turns as well as the ball does. S1 moves with the car body between load cases;
+    4 marks a part, ``noise_mm`` Gaussian noise (:func:`measure_scene`).
+
+    Returns
+    -------
+    measurement : Measurement
+        Parts ``s1``, ``s2``; the first load case is the reference, where the parts' frames
+        coincide with the world's.
+    centre : ndarray, shape (3,), mm
+        The ball's centre in the reference load case.
+    normal : ndarray, shape (3,)
+        The unit normal of the plane of the rotation vectors: a turn about it is what the motion
+        lacks.
+    """
+    centre = rng.uniform(-300, 300, size=3)
+    plane = np.linalg.qr(rng.normal(size=(3, 2)))[0]  # (3, 2)
+    angles = np.radians(rng.uniform(-max_angle_deg, max_angle_deg, size=(n_cases, 2)))
+    angles[0] = 0.0
+    R_1_2 = matrices_from_rotvecs(angles @ plane.T)
+    t_1_2 = centre - R_1_2 @ centre
+    R_w1 = random_rotations(rng, n_cases, 3.0)
+    R_w1[0] = np.eye(3)
+    t_w1 = rng.uniform(-20, 20, size=(n_cases, 3))
+    t_w1[0] = 0.0
+    poses = {"s1": (R_w1, t_w1), "s2": (R_w1 @ R_1_2, np.einsum("lij,lj->li", R_w1, t_1_2) + t_w1)}
+    marks = {
+        "s1": centre + rng.uniform(-100, 100, size=(4, 3)) + [150.0, 0.0, 0.0],
+        "s2": centre + rng.uniform(-100, 100, size=(4, 3)) - [150.0, 0.0, 0.0],
+    }
+    measurement = measure_scene(poses, marks, rng=rng, noise_mm=noise_mm, body_motion=True)
+    return measurement, centre, np.cross(plane[:, 0], plane[:, 1])
