@@ -4,7 +4,7 @@ The data and the figures come from ``validation/real_hip.py`` (its docstring say
 holds; ``tests/fixtures/realdata/README.md`` its source and licence). The extract may not be
 committed to this tree (data brought in from another repository are kept only in the project's
 ``shared/`` folder), so the tests are skipped, saying so, where it is not found
-(:func:`real_hip.find_extract`). Every 5th of the 499 frames is used, to keep it fast.
+(:func:`real_trials.find_extract`). Every 5th of the 499 frames is used, to keep it fast.
 
 The truths here are not the code's earlier output: a move with the reference frame (none for an
 estimator that has no privileged frame, whatever the data), a second method written here in
@@ -19,22 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from figures import assert_figures_agree
-from real_hip import (
-    SEGMENTS,
-    figures,
-    find_extract,
-    largest_move,
-    load,
-    reference_moves,
-    rigid_poses,
-    score_gap,
-    split_half,
-)
+from real_hip import TRIAL, figures, score_gap, split_half
+from real_trials import find_extract, largest_move, load, reference_moves, rigid_misfit, segment_points
 
 import hardpoints as hp
 
 ROOT = Path(__file__).resolve().parents[2]
-DATA = find_extract()
+DATA = find_extract(TRIAL)
 pytestmark = pytest.mark.skipif(
     DATA is None,
     reason="the real-data extract was not found (tests/fixtures/realdata/README.md says how to make it)",
@@ -44,7 +35,7 @@ pytestmark = pytest.mark.skipif(
 @pytest.fixture(scope="module")
 def trial() -> tuple[hp.Measurement, hp.Mechanism]:
     assert DATA is not None
-    return load(DATA)
+    return load(TRIAL, DATA)
 
 
 @pytest.fixture(scope="module")
@@ -57,10 +48,10 @@ def test_reference_independence(trial, ml):
     """Six reference frames: the ML centre in each part's frame moves by under half its 1-sigma
     there, and by under 1/20 of what the closed form's centre moves (which takes the reference's
     marks as exact, and moves by tens of mm on skin markers)."""
-    moves = reference_moves(*trial)
+    moves = reference_moves(TRIAL, *trial)
     sigma = np.array([part.sigma_mm[0] for part in ml.in_part_frames])
-    ml_move = largest_move(moves["maximum_likelihood"])
-    closed_move = largest_move(moves["closed_form"])
+    ml_move = largest_move(moves["maximum_likelihood"].locations)
+    closed_move = largest_move(moves["closed_form"].locations)
     assert np.all(ml_move < 0.5 * sigma), (ml_move, sigma)
     assert np.all(ml_move < closed_move / 20), (ml_move, closed_move)
 
@@ -78,19 +69,6 @@ def test_score_agrees_within_the_split_half_error(trial, ml):
     assert 2.0 < score_rms < 20.0
 
 
-def _rigid_noise(points: np.ndarray) -> tuple[float, int]:
-    """Sum of squared residuals (mm^2) and degrees of freedom of one segment's rigid fits: each frame
-    against the mean shape (after one alignment), 6 pose unknowns a frame and 3M - 6 for the shape."""
-    rotations, translations = rigid_poses(points)
-    shape = np.einsum("lji,lmj->lmi", rotations, points - translations[:, None]).mean(axis=0)
-    rotations, translations = rigid_poses(np.concatenate([shape[None], points]))
-    rotations, translations = rotations[1:], translations[1:]
-    fitted = np.einsum("lij,mj->lmi", rotations, shape - shape.mean(axis=0)) + translations[:, None]
-    n_frames, n_marks, _ = points.shape
-    dof = 3 * n_marks * n_frames - 6 * n_frames - (3 * n_marks - 6)
-    return float(np.sum((points - fitted) ** 2)), dof
-
-
 def test_model_test_and_noise_say_skin_markers_are_not_rigid(trial, ml):
     """The marks are skin markers: the ball joint of rigid parts is rejected at the 1e-3 false
     alarm rate, and the noise estimate is that of the segments' own rigid misfit (a plain numpy
@@ -100,8 +78,8 @@ def test_model_test_and_noise_say_skin_markers_are_not_rigid(trial, ml):
     assert ml.model_test is not None
     assert ml.model_test.rejected and ml.model_test.p_value < 1e-3
     ssr, dof = 0.0, 0
-    for part, markers in SEGMENTS.items():
-        part_ssr, part_dof = _rigid_noise(measurement.points[:, measurement.part_index(part), : len(markers)])
+    for part in TRIAL.parts:
+        part_ssr, part_dof = rigid_misfit(segment_points(TRIAL, measurement, part))
         ssr, dof = ssr + part_ssr, dof + part_dof
     rigid_sigma = np.sqrt(ssr / dof)
     assert 0.75 * rigid_sigma < result.noise_mm < 1.25 * rigid_sigma, (result.noise_mm, rigid_sigma)
