@@ -5,8 +5,8 @@ import pytest
 from fit_cases import model_with_free
 
 from hardpoints.errors import InputError
-from hardpoints.fit import free_parameters
-from hardpoints.io.model import parse_model
+from hardpoints.fit import free_parameters, perturbed_model
+from hardpoints.io.model import parse_model, read_model
 
 
 def test_a_hardpoint_stands_for_its_three_coordinates_and_a_key_for_one_number():
@@ -34,6 +34,16 @@ def test_a_moved_hardpoint_moves_every_element_and_direction_that_names_it():
     np.testing.assert_allclose(moved.element("top_mount").R_design_bushing[:, 0], expected_axis, atol=1e-15)
     assert moved.element("bushing_B").stiffness[1] == moved.element("bushing_B").stiffness[2] == 1500.0
     assert model.element("bushing_B").stiffness[1] == 1200.0  # the start model is unchanged
+
+
+def test_every_model_the_fit_derives_keeps_the_bushings_law():
+    """A bushing's law is a model choice, not a parameter: the fitted and perturbed models keep it."""
+    bushings = [dict(table, law="intrinsic") for table in read_model("mcpherson").document["bushings"]]
+    model = model_with_free("mcpherson", ["front_bushing", "bushing_B.radial"], bushings=bushings)
+    params = free_parameters(model)
+    moved = params.apply(params.internal([61.0, 361.0, 161.0, 1500.0]))
+    assert [b.law for b in moved.bushings] == ["intrinsic"] * 3
+    assert [b.law for b in perturbed_model(model, 0).bushings] == ["intrinsic"] * 3
 
 
 def test_a_stiffness_is_fitted_by_its_logarithm():
@@ -84,7 +94,5 @@ def test_the_fit_table_is_read_and_the_simulator_ignores_it():
 
 
 def test_a_model_without_a_fit_table_cannot_be_fitted():
-    from hardpoints.io.model import read_model
-
     with pytest.raises(InputError, match=r"the model has no \[fit\] table: add \[fit\] free ="):
         free_parameters(read_model("double-wishbone"))

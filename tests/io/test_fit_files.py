@@ -1,5 +1,6 @@
 """The files of a fit: the result JSON read back and checked, the fitted model TOML read back."""
 
+import copy
 import json
 
 import numpy as np
@@ -10,7 +11,7 @@ from hardpoints import sim
 from hardpoints.errors import InputError
 from hardpoints.fit import FIT_SCHEMA
 from hardpoints.io.fit import fit_json, model_toml, read_fit
-from hardpoints.io.model import builtin_models, parse_model, read_model
+from hardpoints.io.model import builtin_models, model_from_document, parse_model, read_model
 
 
 def test_the_result_file_holds_every_parameter_joint_and_residual(tmp_path):
@@ -67,6 +68,7 @@ def _same_model(a: sim.Model, b: sim.Model) -> None:
             if getattr(x, key) is not None:
                 close(getattr(x, key), getattr(y, key))
     for x, y in zip(a.bushings, b.bushings):
+        assert x.law == y.law
         close(x.centre, y.centre)
         close(x.R_design_bushing, y.R_design_bushing)
         close(x.stiffness, y.stiffness)
@@ -89,3 +91,12 @@ def test_the_fitted_model_written_as_toml_reads_back_the_same(tmp_path):
 def test_every_built_in_model_written_as_toml_reads_back_the_same(name):
     model = read_model(name)
     _same_model(model, parse_model(model_toml(model)))
+
+
+def test_a_bushings_law_is_written_and_read_back():
+    document = copy.deepcopy(read_model("mcpherson").document)
+    document["bushings"][1]["law"] = "intrinsic"
+    model = model_from_document(document, "mcpherson, bushing_A intrinsic")
+    back = parse_model(model_toml(model))
+    assert [b.law for b in back.bushings] == ["rotation_vector", "intrinsic", "rotation_vector"]
+    _same_model(model, back)

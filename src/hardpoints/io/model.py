@@ -19,6 +19,7 @@ from ..errors import InputError, MechanismError
 from ..joints import JOINT_TYPES
 from ..measurement import MAX_COORDINATE_MM
 from ..sim import (
+    BUSHING_LAWS,
     BUSHING_MEASURED_AS,
     SIM_JOINT_TYPES,
     Body,
@@ -366,8 +367,27 @@ class _Parser:
 
     def parse_bushing(self, raw: dict[str, Any], label: str) -> Bushing:
         name, label = self.element_name(raw, label)
-        keys = {"name", "bodies", "at", "axis", "radial_axis", "axial", "radial", "torsional", "conical"}
+        keys = {
+            "name",
+            "bodies",
+            "at",
+            "axis",
+            "radial_axis",
+            "axial",
+            "radial",
+            "torsional",
+            "conical",
+            "law",
+        }
         self.check_keys(raw, keys, label)
+        law = raw.get("law", BUSHING_LAWS[0])
+        if law not in BUSHING_LAWS:
+            raise self.fail(
+                f"{label}.law",
+                f"unknown bushing law {law!r}; write one of {', '.join(repr(x) for x in BUSHING_LAWS)} "
+                '(docs/simulator.md, "The bushing formulation"), or leave it out for the default '
+                f"{BUSHING_LAWS[0]!r}",
+            )
         bodies = self.bodies_pair(raw, label)
         centre = self.point(raw.get("at"), f"{label}.at")
         if "axis" not in raw:
@@ -388,7 +408,7 @@ class _Parser:
         stiffness = np.array(
             [k["axial"], k["radial"], k["radial"], k["torsional"], k["conical"], k["conical"]]
         )
-        return Bushing(name, bodies, centre, R_design_bushing, stiffness)
+        return Bushing(name, bodies, centre, R_design_bushing, stiffness, law)
 
     def parse_spring(self, raw: dict[str, Any], label: str) -> Spring:
         name, label = self.element_name(raw, label)

@@ -22,6 +22,7 @@ Examples
 
 from ._joints import BUSHING_MEASURED_AS, SIM_JOINT_TYPES, SimJointType
 from ._model import (
+    BUSHING_LAWS,
     Body,
     Bushing,
     IdealJoint,
@@ -41,6 +42,7 @@ from ._solver import (
 )
 
 __all__ = [
+    "BUSHING_LAWS",
     "BUSHING_MEASURED_AS",
     "SIM_JOINT_TYPES",
     "SimJointType",

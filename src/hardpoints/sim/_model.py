@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "BUSHING_LAWS",
     "Body",
     "Bushing",
     "IdealJoint",
@@ -27,6 +28,13 @@ __all__ = [
 #: The largest stiffness, rate, preload, input or force a model may give (N, N/mm, N*mm/rad...):
 #: beyond it a number is a unit or typing error, and the solver's arithmetic would overflow.
 MAX_MODEL_NUMBER = 1e15
+
+#: The bushing laws a model may choose (``[[bushings]] law``; ``docs/simulator.md``, "The bushing
+#: formulation"): ``"rotation_vector"``, the stiffness acting in the outer sleeve's axes, the force
+#: at the inner sleeve's centre (the default); ``"intrinsic"``, the stiffness acting on the SE(3)
+#: logarithm of the relative pose in the mid-frame, the force at the mid-point (the intrinsic
+#: formulation of Exudyn's ``RigidBodySpringDamper``).
+BUSHING_LAWS = ("rotation_vector", "intrinsic")
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,6 +106,8 @@ class Bushing:
     stiffness : ndarray, shape (6,)
         Diagonal stiffness in the bushing axes: translations (axial, radial, radial) in N/mm,
         rotations (torsional, conical, conical) in N*mm/rad.
+    law : str
+        One of :data:`BUSHING_LAWS`: how the deflection is measured and the stiffness applied.
     """
 
     name: str
@@ -105,6 +115,7 @@ class Bushing:
     centre: np.ndarray
     R_design_bushing: np.ndarray
     stiffness: np.ndarray
+    law: str = "rotation_vector"
 
 
 @dataclass(frozen=True, eq=False)

@@ -377,6 +377,15 @@ def _implausible(model: Model, equilibrium: Equilibrium, labels: tuple[str, ...]
     return messages
 
 
+#: The axes a bushing's deflection, force and moment are given in, per law (``bushing_deflections``):
+#: the outer sleeve's, or the mid-frame's.
+_DEFLECTION_AXES = {
+    "rotation_vector": "axial, radial 1, radial 2 (columns of R_design_bushing)",
+    "intrinsic": "axial, radial 1, radial 2 (columns of R_design_bushing) of the mid-frame, intrinsic "
+    "law: the outer sleeve's axes turned by half the relative rotation",
+}
+
+
 def _reference_index(model: Model, labels: tuple[str, ...], grid: np.ndarray, reference: str | None) -> int:
     if reference is not None:
         if reference not in labels:
@@ -481,7 +490,7 @@ def _truth(
             {
                 "name": bushing.name,
                 "bodies": list(bushing.bodies),
-                "axes": "axial, radial 1, radial 2 (columns of R_design_bushing)",
+                "axes": _DEFLECTION_AXES[bushing.law],
                 "R_design_bushing": bushing.R_design_bushing.tolist(),
                 "translation_mm": u[:, k].tolist(),
                 "rotation_deg": np.rad2deg(phi[:, k]).tolist(),

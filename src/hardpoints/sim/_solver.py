@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import HardpointsError
 from ..geometry import matrices_from_rotvecs, rotvecs_from_matrices, skew
 from ._joints import SIM_JOINT_TYPES
-from ._model import Model
+from ._model import BUSHING_LAWS, Bushing, Model
 
 __all__ = [
     "Assembly",
@@ -41,6 +41,7 @@ __all__ = [
     "assemble",
     "equilibrated_kkt",
     "bushing_deflections",
+    "bushing_wrenches",
     "check_mobility",
     "residual_wrenches",
     "solve",
@@ -117,6 +118,7 @@ class Assembly:
     bushing_local: np.ndarray  # (kb, 2, 3)
     bushing_axes: np.ndarray  # (kb, 3, 3) R_design_bushing
     bushing_stiffness: np.ndarray  # (kb, 6)
+    bushing_intrinsic: np.ndarray  # (kb,) bool: the law is "intrinsic" (else "rotation_vector")
     spring_bodies: np.ndarray  # (ks, 2)
     spring_local: np.ndarray  # (ks, 2, 3)
     spring_rate: np.ndarray  # (ks,)
@@ -153,6 +155,16 @@ def _perpendiculars(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     e1 = e1 - (e1 @ axis) * axis
     e1 /= np.linalg.norm(e1)
     return e1, np.cross(axis, e1)
+
+
+def _bushing_law(bushing: Bushing, source: str) -> str:
+    """The bushing's law, checked: one of :data:`~hardpoints.sim.BUSHING_LAWS`."""
+    if bushing.law not in BUSHING_LAWS:
+        raise SimulationError(
+            f"{source}: bushing {bushing.name!r} has the unknown law {bushing.law!r}; "
+            f"choose one of {', '.join(map(repr, BUSHING_LAWS))}"
+        )
+    return bushing.law
 
 
 def assemble(model: Model) -> Assembly:
@@ -243,6 +255,9 @@ def assemble(model: Model) -> Assembly:
         ).reshape(-1, 2, 3),
         bushing_axes=np.array([b.R_design_bushing for b in model.bushings]).reshape(-1, 3, 3),
         bushing_stiffness=np.array([b.stiffness for b in model.bushings]).reshape(-1, 6),
+        bushing_intrinsic=np.array(
+            [_bushing_law(b, model.source) == "intrinsic" for b in model.bushings], dtype=bool
+        ),
         spring_bodies=spring_bodies,
         spring_local=np.array(
             [[p - origin[i] for p, i in zip(s.points, pair)] for s, pair in zip(springs, spring_bodies)]
@@ -287,7 +302,17 @@ def _scatter(wrench: np.ndarray, body: np.ndarray, n_bodies: int) -> np.ndarray:
 def bushing_deflections(
     asm: Assembly, R: np.ndarray, c: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Deflection of every bushing, in its own axes.
+    """Deflection of every bushing, in the axes its stiffness acts in (``docs/simulator.md``).
+
+    With ``A`` the design bushing axes, ``x_a``, ``x_b`` the centre carried by the outer (a) and
+    the inner (b) sleeve's body and ``phi = log(A^T R_a^T R_b A)`` the relative rotation vector:
+
+    - ``"rotation_vector"``: the axes are the outer sleeve's, ``R_a A``; the translation is
+      ``u = (R_a A)^T (x_b - x_a)``;
+    - ``"intrinsic"``: the axes are the mid-frame's, ``R_m = R_a A exp(phi / 2)``; ``(u, phi)`` is the
+      SE(3) logarithm of the inner sleeve's frame ``(R_b A, x_b)`` relative to the outer one's
+      ``(R_a A, x_a)``, whose translation is ``V(phi)^-1 (R_a A)^T (x_b - x_a) = S(phi)^-1 R_m^T (x_b - x_a)``
+      (``V`` the left Jacobian of SO(3), ``V(phi) = exp(phi / 2) S(phi)``: :func:`_se3_translation`).
 
     Parameters
     ----------
@@ -297,21 +322,58 @@ def bushing_deflections(
     Returns
     -------
     u : ndarray, shape (B, kb, 3), mm
-        Inner-sleeve centre minus outer-sleeve centre, in the outer sleeve's axes
+        Translation of the inner sleeve relative to the outer one, in the axes below
         (axial, radial 1, radial 2).
     phi : ndarray, shape (B, kb, 3), rad
-        Rotation vector of the inner sleeve relative to the outer one, in the bushing axes:
-        ``log(A^T R_a^T R_b A)`` with ``A`` the design bushing axes.
+        Rotation vector of the inner sleeve relative to the outer one, in the bushing axes: the
+        same components in the outer sleeve's, the inner sleeve's and the mid-frame's axes (a
+        rotation leaves its own axis unchanged).
     R_g_bushing : ndarray, shape (B, kb, 3, 3)
-        Current outer-sleeve axes in the global frame.
+        The axes the stiffness acts in, in the global frame: ``R_a A`` or ``R_m``.
     """
     a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
     xa = _carry(R, c, a, asm.bushing_local[:, 0])
     xb = _carry(R, c, b, asm.bushing_local[:, 1])
-    R_g_bushing = R[:, a] @ asm.bushing_axes
-    u = np.einsum("bkji,bkj->bki", R_g_bushing, xb - xa)
-    R_rel = np.swapaxes(R_g_bushing, -1, -2) @ R[:, b] @ asm.bushing_axes
-    return u, rotvecs_from_matrices(R_rel), R_g_bushing
+    R_g_outer = R[:, a] @ asm.bushing_axes
+    u = np.einsum("bkji,bkj->bki", R_g_outer, xb - xa)
+    phi = rotvecs_from_matrices(np.swapaxes(R_g_outer, -1, -2) @ R[:, b] @ asm.bushing_axes)
+    if not asm.bushing_intrinsic.any():
+        return u, phi, R_g_outer
+    half = matrices_from_rotvecs(0.5 * phi)  # (B, kb, 3, 3): the outer sleeve's axes to the mid-frame's
+    mid = np.einsum("bkji,bkj->bki", half, u)  # R_m^T (x_b - x_a)
+    intrinsic = asm.bushing_intrinsic[None, :, None]
+    u = np.where(intrinsic, _se3_translation(phi, mid), u)
+    R_g_bushing = np.where(intrinsic[..., None], R_g_outer @ half, R_g_outer)
+    return u, phi, R_g_bushing
+
+
+def _se3_translation(phi: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``S(phi)^-1 w``: the translation of an SE(3) logarithm from the mid-frame's translation.
+
+    The left Jacobian of SO(3) factors as ``V(phi) = exp(phi / 2) S(phi)`` with the symmetric
+    ``S = alpha I + (1 - alpha) n n^T``, ``n = phi / t``, ``alpha = sin(t/2) / (t/2)``, ``t = |phi|``
+    (both sides reduce to ``sin t / t I + (1 - sin t / t) n n^T + (1 - cos t) / t [n]x``), so
+    ``V^-1 v = S^-1 exp(-phi / 2) v`` and ``S^-1 w = w / alpha + (1 - 1 / alpha) (n . w) n``.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (..., 3), rad
+    w : ndarray, shape (..., 3), mm
+        The translation in the mid-frame's axes.
+
+    Returns
+    -------
+    ndarray, shape (..., 3), mm
+    """
+    t = np.linalg.norm(phi, axis=-1)
+    half = 0.5 * t
+    small = t < 1e-3
+    # 1 / alpha = x / sin x (x = t/2) = 1 + x^2/6 + 7 x^4/360 + ...; c = (1 - 1/alpha) / t^2
+    safe = np.where(small, 1.0, half)
+    inverse_alpha = np.where(small, 1.0 + t**2 / 24.0, safe / np.sin(safe))
+    c = np.where(small, -1.0 / 24.0 - 7.0 * t**2 / 5760.0, (1.0 - inverse_alpha) / np.where(small, 1.0, t**2))
+    along = np.einsum("...i,...i->...", phi, w)
+    return inverse_alpha[..., None] * w + (c * along)[..., None] * phi
 
 
 def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.ndarray) -> np.ndarray:
@@ -341,13 +403,44 @@ def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.nd
         total += _scatter(np.concatenate([-on_b, np.cross(pa - c[:, a], -on_b)], axis=-1), a, n)
     if len(asm.bushing_stiffness):
         a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
-        u, phi, R_g_bushing = bushing_deflections(asm, R, c)
-        xb = _carry(R, c, b, asm.bushing_local[:, 1])
-        force_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[:, :3] * u)
-        moment_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[:, 3:] * phi)
-        total += _scatter(np.concatenate([force_b, np.cross(xb - c[:, b], force_b) + moment_b], -1), b, n)
-        total += _scatter(np.concatenate([-force_b, np.cross(xb - c[:, a], -force_b) - moment_b], -1), a, n)
+        force_b, moment_b, at = bushing_wrenches(asm, R, c)
+        total += _scatter(np.concatenate([force_b, np.cross(at - c[:, b], force_b) + moment_b], -1), b, n)
+        total += _scatter(np.concatenate([-force_b, np.cross(at - c[:, a], -force_b) - moment_b], -1), a, n)
     return total
+
+
+def bushing_wrenches(
+    asm: Assembly, R: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The force and moment every bushing puts on its inner sleeve's body, and where the force acts.
+
+    The stiffness acts on the deflection in the axes :func:`bushing_deflections` returns; the
+    outer sleeve's body receives the opposite force at the same point and the opposite moment, so
+    the pair is in equilibrium by itself.
+
+    Parameters
+    ----------
+    R : ndarray, shape (B, N, 3, 3)
+    c : ndarray, shape (B, N, 3), mm
+
+    Returns
+    -------
+    force_b : ndarray, shape (B, kb, 3), N
+        ``-R_g_bushing diag(k_axial, k_radial, k_radial) u``, global frame.
+    moment_b : ndarray, shape (B, kb, 3), N*mm
+        ``-R_g_bushing diag(k_torsional, k_conical, k_conical) phi``, global frame.
+    at : ndarray, shape (B, kb, 3), mm
+        The force's point: the inner sleeve's centre ``x_b`` (``"rotation_vector"``) or the
+        mid-point ``(x_a + x_b) / 2`` (``"intrinsic"``).
+    """
+    u, phi, R_g_bushing = bushing_deflections(asm, R, c)
+    a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
+    xb = _carry(R, c, b, asm.bushing_local[:, 1])
+    mid = 0.5 * (_carry(R, c, a, asm.bushing_local[:, 0]) + xb)
+    at = np.where(asm.bushing_intrinsic[None, :, None], mid, xb)
+    force_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[:, :3] * u)
+    moment_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[:, 3:] * phi)
+    return force_b, moment_b, at
 
 
 def _constraints(
