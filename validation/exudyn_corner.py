@@ -14,9 +14,12 @@ The corner (mm, N, N*mm/rad; X forward, Y left, Z up; the chassis is Exudyn's gr
   chassis (``RigidBodySpringDamper``, 6x6 diagonal stiffness in the bushing's axes, intrinsic
   formulation);
 - ``steering_rod``: a spherical joint to the spindle (outer) and a spherical joint to the rack
-  (inner); its spin about its own axis, which nothing else holds, is held by a torsional spring
-  between rack and rod about the rod axis (no force, no other moment, so the inner joint stays an
-  ideal ball);
+  (inner); its spin about its own axis, which nothing else holds, is held (``rod_spin``) either by
+  a torsional spring between rack and rod about the rod axis (``"spring"``, the default: no force,
+  no other moment, so the inner joint stays an ideal ball), or as the model file's universal joint
+  ``tie_rod_inner`` holds it (``"universal"``: a generic joint that keeps the joint's ``axis``,
+  fixed in the rack, perpendicular to its ``axis2``, fixed in the rod, as hardpoints' universal
+  joint does);
 - ``rack``: a generic joint to the chassis that leaves only the translation along Y free, driven
   by a coordinate constraint on its Y displacement (the hardpoints joint ``spherical_translational``
   between chassis and rod: the ball centre slides on a line fixed in the chassis);
@@ -45,11 +48,14 @@ __all__ = [
     "JOINTS",
     "IDEAL_JOINTS",
     "REFERENCE",
+    "ROD_SPINS",
     "Corner",
+    "Poses",
     "JointTruth",
     "paper_load_cases",
     "grid_load_cases",
     "simulate_corner",
+    "solved_poses",
     "measurement_of",
     "mechanism",
     "noisy",
@@ -80,6 +86,9 @@ REFERENCE = (4000.0, 0.0)
 
 #: Torsional stiffness (N*mm/rad) holding the steering rod's spin about its own axis.
 ROD_SPIN_STIFFNESS = 1.0e4
+
+#: What may hold the steering rod's spin (``simulate_corner(rod_spin=...)``).
+ROD_SPINS = ("spring", "universal")
 
 #: Newton tolerances of Exudyn's static solver: the residual (N and N*mm) stalls near 1e-7.
 NEWTON_ABSOLUTE = 5e-7
@@ -199,7 +208,7 @@ _FEATURES = {
 class _ExudynCorner:
     """The Exudyn system of the corner, with the items the load cases and the truth need."""
 
-    def __init__(self, bushing_scale: float) -> None:
+    def __init__(self, bushing_scale: float, rod_spin: str = "spring") -> None:
         import exudyn as exu
         from exudyn.utilities import InertiaCuboid
 
@@ -233,9 +242,14 @@ class _ExudynCorner:
             self.elements[name] = mbs.CreateSphericalJoint(
                 itemNumbers=[self.bodies[a], self.bodies[b]], position=hp[name], useGlobalFrame=True
             )
-        rod_axis = _direction(["tie_rod_inner", "tie_rod_outer"], hp)
-        self._bushing("rod_spin", "rack", "steering_rod", hp["tie_rod_inner"], _frame_with_z(rod_axis),
-                      [0.0, 0.0, 0.0, 0.0, 0.0, ROD_SPIN_STIFFNESS])  # fmt: skip
+        if rod_spin == "spring":
+            rod_axis = _direction(["tie_rod_inner", "tie_rod_outer"], hp)
+            self._bushing("rod_spin", "rack", "steering_rod", hp["tie_rod_inner"], _frame_with_z(rod_axis),
+                          [0.0, 0.0, 0.0, 0.0, 0.0, ROD_SPIN_STIFFNESS])  # fmt: skip
+        elif rod_spin == "universal":
+            self._universal(next(j for j in design["joints"] if j["name"] == "tie_rod_inner"), hp)
+        else:
+            raise ValueError(f"rod_spin must be one of {ROD_SPINS}, got {rod_spin!r}")
         rack = next(j for j in design["joints"] if j["name"] == "rack_slide")
         if not np.allclose(_direction(rack["axis"], hp), [0.0, 1.0, 0.0]):
             raise ValueError(f"{MODEL_FILE}: the rack must slide along +Y (its drive is the Y coordinate)")
@@ -298,6 +312,28 @@ class _ExudynCorner:
             rotationMatrixJoint=axes,
             useGlobalFrame=True,
             useIntrinsicFormulation=True,
+        )
+
+    def _universal(self, joint: dict[str, Any], hp: dict[str, np.ndarray]) -> None:
+        """The spin part of the universal joint ``joint`` of the model file, between rack and rod.
+
+        Exudyn's generic joint with only its rotation about the joint's z axis locked keeps its x
+        axis, fixed in the first body, perpendicular to its y axis, fixed in the second: with the
+        columns (``axis``, ``axis2``, their cross product) that is the universal joint's one
+        constraint. Its centre is held by the spherical joint ``tie_rod_inner`` already.
+        """
+        a, b = joint["bodies"]
+        axis, axis2 = (_direction(joint[key], hp) for key in ("axis", "axis2"))
+        if abs(axis @ axis2) > 1e-5:
+            raise ValueError(f"{MODEL_FILE}: {joint['name']}: axis and axis2 must be perpendicular")
+        axis2 = axis2 - (axis2 @ axis) * axis
+        axis2 /= np.linalg.norm(axis2)
+        self.elements["rod_spin"] = self.mbs.CreateGenericJoint(
+            itemNumbers=[self.bodies[a], self.bodies[b]],
+            position=hp[joint["at"]],
+            rotationMatrixAxes=np.column_stack([axis, axis2, np.cross(axis, axis2)]),
+            constrainedAxes=[0, 0, 0, 0, 0, 1],
+            useGlobalFrame=True,
         )
 
     def _settings(self) -> Any:
@@ -388,8 +424,8 @@ _BALLS = ("front_ball", "rear_ball", "tie_rod_outer", "tie_rod_inner")
 
 
 @functools.lru_cache(maxsize=4)
-def _system(bushing_scale: float) -> _ExudynCorner:
-    return _ExudynCorner(bushing_scale)
+def _system(bushing_scale: float, rod_spin: str) -> _ExudynCorner:
+    return _ExudynCorner(bushing_scale, rod_spin)
 
 
 def _off_line(point: np.ndarray, origin: np.ndarray, axis: np.ndarray) -> float:
@@ -409,8 +445,8 @@ def _violation(system: _ExudynCorner) -> float:
 
 
 @functools.lru_cache(maxsize=8)
-def _simulate(load_cases: tuple[tuple[float, float], ...], bushing_scale: float) -> Corner:
-    system = _system(bushing_scale)
+def _simulate(load_cases: tuple[tuple[float, float], ...], bushing_scale: float, rod_spin: str) -> Corner:
+    system = _system(bushing_scale, rod_spin)
     points, locations, others, axes, violations = [], [], [], [], []
     for fz, rack in load_cases:
         system.solve(fz, rack)
@@ -445,7 +481,9 @@ def _simulate(load_cases: tuple[tuple[float, float], ...], bushing_scale: float)
     )
 
 
-def simulate_corner(load_cases: Sequence[tuple[float, float]], *, bushing_scale: float = 1.0) -> Corner:
+def simulate_corner(
+    load_cases: Sequence[tuple[float, float]], *, bushing_scale: float = 1.0, rod_spin: str = "spring"
+) -> Corner:
     """Exudyn's equilibria of the corner in ``load_cases``, with marks and truth (cached per process).
 
     Parameters
@@ -455,6 +493,8 @@ def simulate_corner(load_cases: Sequence[tuple[float, float]], *, bushing_scale:
         case. It must hold the reference :data:`REFERENCE` (4000 N, 0 mm).
     bushing_scale : float
         Every bushing's (and the top mount's) stiffnesses times this factor.
+    rod_spin : {"spring", "universal"}
+        What holds the steering rod's spin about its axis (the module docstring).
 
     Returns
     -------
@@ -465,7 +505,60 @@ def simulate_corner(load_cases: Sequence[tuple[float, float]], *, bushing_scale:
     cases = tuple((float(fz), float(rack)) for fz, rack in load_cases)
     if label_of(*REFERENCE) not in {label_of(*c) for c in cases}:
         raise ValueError(f"the load cases must hold the reference {label_of(*REFERENCE)}")
-    return _simulate(cases, float(bushing_scale))
+    if rod_spin not in ROD_SPINS:
+        raise ValueError(f"rod_spin must be one of {ROD_SPINS}, got {rod_spin!r}")
+    return _simulate(cases, float(bushing_scale), rod_spin)
+
+
+@dataclass(frozen=True)
+class Poses:
+    """Exudyn's solved body poses and connector deflections in a set of load cases.
+
+    Attributes
+    ----------
+    bodies : tuple of str
+        The chassis and the moving bodies (the model file's names).
+    R : ndarray, shape (L, N, 3, 3)
+        Rotation of every body from its design pose: ``x = R @ x_design + t``.
+    t : ndarray, shape (L, N, 3), mm
+    deflections : dict of str to ndarray, shape (L, 6)
+        Per bushing of the model file (and the rod's spin spring, if it has one): Exudyn's
+        ``DisplacementLocal`` (mm) and ``Rotation`` (rad) outputs, in its joint axes.
+    """
+
+    bodies: tuple[str, ...]
+    R: np.ndarray
+    t: np.ndarray
+    deflections: dict[str, np.ndarray]
+
+
+def solved_poses(
+    load_cases: Sequence[tuple[float, float]], *, bushing_scale: float = 1.0, rod_spin: str = "spring"
+) -> Poses:
+    """Exudyn's body poses and connector deflections in ``load_cases`` (as :func:`simulate_corner`)."""
+    system = _system(float(bushing_scale), rod_spin)
+    exu, mbs = system.exu, system.mbs
+    bodies = tuple(system.bodies)
+    connectors = [bushing["name"] for bushing in _design()["bushings"]]
+    connectors += ["rod_spin"] if rod_spin == "spring" else []
+    R, t, deflections = [], [], {name: [] for name in connectors}
+    for fz, rack in load_cases:
+        system.solve(fz, rack)
+        R.append([np.eye(3) if b == "chassis" else system._rotation(system.bodies[b]) for b in bodies])
+        t.append([system.point(b, np.zeros(3)) for b in bodies])
+        for name in connectors:
+            deflections[name].append(
+                np.concatenate(
+                    [
+                        mbs.GetObjectOutput(system.elements[name], variable)
+                        for variable in (
+                            exu.OutputVariableType.DisplacementLocal,
+                            exu.OutputVariableType.Rotation,
+                        )
+                    ]
+                )
+            )
+    return Poses(bodies, np.array(R), np.array(t), {k: np.array(v) for k, v in deflections.items()})
 
 
 def noisy(points: np.ndarray, noise_mm: float, rng: np.random.Generator) -> np.ndarray:
