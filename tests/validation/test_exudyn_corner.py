@@ -284,6 +284,42 @@ def test_docs_quote_the_table_as_printed():
         assert figures_agree(shown, line, rtol=1e-4, atol=1e-9, percent_of=DRAWS), f"\n{shown}\n{line}"
 
 
+# ------------------------------------------------------------------------------ the bushing law
+def test_intrinsic_deflections_are_exudyns_connector_outputs():
+    """At Exudyn's solved poses, hardpoints' ``bushing_deflections`` under the intrinsic law is what
+    Exudyn's ``RigidBodySpringDamper`` (intrinsic formulation) reports, ``DisplacementLocal`` and
+    ``Rotation`` in the same axes, to 1e-9 (mm, rad: Exudyn's poses are solved to 1e-12 mm); the
+    rotation-vector law measures the same rotation, not the same translation."""
+    from model_form import BUSHINGS, _exudyn_axes, _state, mcpherson
+
+    from hardpoints.sim._solver import bushing_deflections
+
+    for law in ("intrinsic", "rotation_vector"):
+        model = mcpherson(dict.fromkeys(BUSHINGS, law))
+        asm, R, c, _, poses = _state(model)
+        u, phi, _ = bushing_deflections(asm, R, c)
+        for k, bushing in enumerate(model.bushings):
+            theirs = _exudyn_axes(poses.deflections[bushing.name], model, bushing.name)
+            assert np.abs(phi[:, k] - theirs[:, 3:]).max() < 1e-9, bushing.name
+            if law == "intrinsic":
+                assert np.abs(u[:, k] - theirs[:, :3]).max() < 1e-9, bushing.name
+
+
+def test_with_the_same_elements_the_two_engines_agree_to_the_force_point():
+    """Every bushing on the intrinsic law, Exudyn's rod on the model's universal joint: the marks
+    of the two engines agree to 1e-4 mm in the paper's 9 load cases (the floor was 0.4 mm), and
+    with each force moved to where Exudyn's connector applies it (``x_b - R_m rho / 2``, not the
+    mid-point: a difference of order ``|theta|^2 |x_b - x_a| / 24``, 1e-5 mm here) hardpoints'
+    equations hold at Exudyn's poses: one Newton step moves no mark by 1e-9 mm."""
+    from model_form import all_intrinsic, balance, floor, mcpherson
+
+    model = mcpherson(all_intrinsic())
+    assert max(floor(model, rod_spin="universal").values()) < 1e-4
+    force, moment, step = balance(model, exudyns_points=True)
+    assert step < 1e-9
+    assert force < 1e-6 and moment < 1e-5  # N, N*mm: Exudyn's Newton tolerance, 5e-7
+
+
 # ------------------------------------------------------------------------------ the fit
 def test_fit_of_exudyns_marks_reaches_one_optimum_from_every_start():
     """Four perturbed starts (3-8 mm, 0.6-1.5x) end at one optimum: every determined parameter
@@ -300,9 +336,9 @@ def test_fit_of_exudyns_marks_reaches_one_optimum_from_every_start():
 
 def test_docs_quote_the_fit_table_as_printed():
     """docs/validation.md shows what ``python validation/exudyn_fit.py`` prints. The fit stops
-    within 0.01 of each parameter's sigma: the spread line within 0.01 (sigma), the other figures
-    within 3% (0.01 sigma of bushing A's radial stiffness, whose sigma is 2.4 times its value, is
-    2.4% of it); words exactly."""
+    within 0.01 of each parameter's sigma, and its four starts end within 1e-5 sigma of each other
+    (bushing A's undetermined radial stiffness within 1e-6 of its value): the spread line within
+    0.01 (sigma), the other figures within 3%; words exactly."""
     from exudyn_fit import table
 
     text = (ROOT / "docs" / "validation.md").read_text(encoding="utf-8")
