@@ -19,6 +19,7 @@ from ..pipeline import NOISE_FLOOR_MM, identify
 from ..result import CHI2_95, JointResult, JointUncertainty
 from ..sim._model import Bushing, Model
 from ..sim._solver import SimulationError, assemble
+from ._curvature import curvature
 from ._equilibrium import State, equilibrium
 from ._identifiability import MAX_SIGMA, candidates, identifiability, named_terms, remedies
 from ._loads import Loads, load_inputs
@@ -583,8 +584,18 @@ def _result(
             f"estimated from the fit's residuals ({dof} degrees of freedom)",
         )
 
+    # covariance of (parameters seen, marks, scene): every weakly seen direction's share included, and
+    # the second-order share of the fit's curvature along its longest directions (fit/_curvature.py)
+    J = np.concatenate([J_scaled @ keep, solution.J_nuisance], axis=1)
+    cov_z = noise**2 * np.linalg.pinv(J.T @ J, rcond=1e-14, hermitian=True)
+    bent = curvature(problem, solution, keep, J, cov_z, noise)
+    cov_z = cov_z + bent.covariance()
+    kept_to_scaled = np.zeros((P, J.shape[1]))
+    kept_to_scaled[:, :n_kept] = keep
+    second_scaled = bent.covariance(kept_to_scaled)
+
     # what the data determine: the marginal covariance, the weak directions and their remedies
-    judged = identifiability(J_scaled, solution.J_nuisance, keep, null, noise)
+    judged = identifiability(J_scaled, solution.J_nuisance, keep, null, noise, second_scaled)
     names = params.names
     extra, cases = candidates(model, problem.inputs, measurement.reference_index)
     options = remedies(problem, solution, judged.weak, extra, cases, noise)
@@ -599,14 +610,24 @@ def _result(
         )
         warnings.append(_weak_warning(combination, w.sigma, held, found))
 
-    # covariance of (parameters seen, marks, scene): every weakly seen direction's share included
-    J = np.concatenate([J_scaled @ keep, solution.J_nuisance], axis=1)
-    cov_z = noise**2 * np.linalg.pinv(J.T @ J, rcond=1e-14, hermitian=True)
     T = scales[:, None] * keep  # d u / d kept
     dvalue = params.value_jacobian(solution.u)
-    covariance = (dvalue * scales)[:, None] * judged.covariance * (dvalue * scales)[None, :]
+    # the values' covariance: the scaled one's first-order share carried to the values, and the
+    # second-order share with the values' own curvature (a stiffness is the exponential of its
+    # internal coordinate)
+    first = judged.covariance - second_scaled
+    covariance = (dvalue * scales)[:, None] * first * (dvalue * scales)[None, :] + bent.covariance(
+        scales[:, None] * kept_to_scaled, dvalue, np.where(params.log, dvalue, 0.0)
+    )
     values = params.external(solution.u)
-    sigma = judged.sigma * scales * dvalue
+    sigma = np.where(np.isfinite(judged.sigma), np.sqrt(np.clip(np.diag(covariance), 0.0, None)), np.inf)
+    # a stiffness's relative 1-sigma as a compliance (its inverse, in which the marks are nearly linear):
+    # c = exp(-u), so dc / c = -du and d2c / c = du^2
+    ones = np.ones(P)
+    second_compliance = bent.covariance(scales[:, None] * kept_to_scaled, -ones, ones)
+    relative = np.diag(first) * scales**2 + np.diag(second_compliance)
+    compliance = np.sqrt(np.clip(relative, 0.0, None))
+    low, high = _intervals(values, sigma, compliance, params.log)
     parameters = [
         FitParameter(
             p.name,
@@ -616,6 +637,7 @@ def _result(
             float(values[i]),
             float(sigma[i]) if np.isfinite(sigma[i]) else float("nan"),
             bool(judged.determined[i]),
+            (float(low[i]), float(high[i])),
         )
         for i, p in enumerate(params.items)
     ]
@@ -740,7 +762,31 @@ def _result(
         source=measurement.source,
         model_source=model.source,
         frame_marks=() if problem.frame is None else tuple(mark_keys[k][1] for k in problem.frame[0]),
+        internal_covariance=scales[:, None] * judged.covariance * scales[None, :],
+        logarithmic=tuple(bool(flag) for flag in params.log),
     )
+
+
+def _intervals(
+    values: np.ndarray, sigma: np.ndarray, compliance: np.ndarray, log: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The 95% intervals of the parameters: (P,) lower and upper ends, in their units.
+
+    A coordinate, a preload or a force: ``value +- 1.96 sigma``. A stiffness or a rate: the interval
+    of its compliance ``c = 1/k``, ``c_hat (1 +- 1.96 r)`` with ``r`` its relative 1-sigma
+    (``compliance``), carried back: ``k_hat / (1 + 1.96 r)`` to ``k_hat / (1 - 1.96 r)`` (``inf`` when
+    the data do not exclude an infinitely stiff element). The marks move with a deflection, the
+    force over the stiffness: a stiff bushing known to tens of percent has a skewed stiffness and a
+    symmetric compliance (``docs/fit.md``, "A stiffness's interval is its compliance's"). NaN where
+    a null direction touches the parameter.
+    """
+    z = np.sqrt(CHI2_95[1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        low = np.where(log, values / (1.0 + z * compliance), values - z * sigma)
+        stiff = np.where(z * compliance < 1.0, values / (1.0 - z * compliance), np.inf)
+        high = np.where(log, stiff, values + z * sigma)
+    unknown = ~np.isfinite(sigma)
+    return np.where(unknown, np.nan, low), np.where(unknown, np.nan, high)
 
 
 def _angular(u: np.ndarray, cov: np.ndarray) -> tuple[float, float]:

@@ -7,9 +7,10 @@ infinite variance)::
 
     C = noise^2 * Q (Q^T N Q)^-1 Q^T          (scaled units^2: mm^2, or percent^2)
 
-The gauge is fixed by a constraint (:func:`._solve.gauge_basis`), not by a prior, so ``C`` is the
-prior-free covariance of the least-squares estimate in the gauge-fixed space: every weakly seen
-direction's share is in it. A parameter is **determined** when no null direction touches it and
+to which the fit adds the second-order share of its curvature (:mod:`._curvature`). The gauge is
+fixed by a constraint (:func:`._solve.gauge_basis`), not by a prior, so ``C`` is the prior-free
+covariance of the least-squares estimate in the gauge-fixed space: every weakly seen direction's
+share is in it. A parameter is **determined** when no null direction touches it and
 its marginal 1-sigma ``sqrt(C_ii)`` is at most :data:`MAX_SIGMA` scaled units (50 mm, or 50%).
 
 A **weak direction** is a null direction or an eigenvector of ``C`` whose 1-sigma exceeds
@@ -85,7 +86,12 @@ class Identifiability:
 
 
 def identifiability(
-    J_params: np.ndarray, J_nuisance: np.ndarray, keep: np.ndarray, null: list[WeakDirection], noise_mm: float
+    J_params: np.ndarray,
+    J_nuisance: np.ndarray,
+    keep: np.ndarray,
+    null: list[WeakDirection],
+    noise_mm: float,
+    second_order: np.ndarray | None = None,
 ) -> Identifiability:
     """The marginal covariance (see the module) and the determined parameters.
 
@@ -99,10 +105,15 @@ def identifiability(
     null : list of WeakDirection
         The null directions (in the complement of ``keep``).
     noise_mm : float
+    second_order : ndarray, shape (P, P), optional
+        The second-order covariance of the scaled parameters (:mod:`._curvature`), added to the
+        Gauss-Newton one before the judgement.
     """
     P = J_params.shape[1]
     reduced = reduced_jacobian(J_params @ keep, J_nuisance)
     covariance = noise_mm**2 * keep @ np.linalg.pinv(reduced.T @ reduced, hermitian=True) @ keep.T
+    if second_order is not None:
+        covariance = covariance + second_order
     covariance = 0.5 * (covariance + covariance.T)
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     for w in null:

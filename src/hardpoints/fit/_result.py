@@ -34,11 +34,17 @@ class FitParameter:
         The fitted value.
     sigma : float
         Marginal 1-sigma (the Gauss-Newton covariance scaled by the noise, every weakly seen
-        direction's share included), in ``unit``; NaN when a direction the data do not see at all
-        touches the parameter.
+        direction's share included, and the second-order share of the fit's curvature), in
+        ``unit``; NaN when a direction the data do not see at all touches the parameter.
     determined : bool
         False when a direction the data do not see touches the parameter, or when its marginal
         1-sigma exceeds 50 mm or 50% (``hardpoints.fit._identifiability``).
+    interval_95 : (float, float)
+        The 95% interval, in ``unit``: ``value +- 1.96 sigma`` for a coordinate, a preload or a
+        force; for a stiffness or a rate the interval of its compliance (its inverse) carried back,
+        ``value / (1 + 1.96 r)`` to ``value / (1 - 1.96 r)`` with ``r`` the relative 1-sigma (upper
+        end ``inf`` when the data do not exclude an infinitely stiff element). NaN where ``sigma``
+        is.
     """
 
     name: str
@@ -48,6 +54,7 @@ class FitParameter:
     value: float
     sigma: float
     determined: bool
+    interval_95: tuple[float, float] = (float("nan"), float("nan"))
 
 
 @dataclass(frozen=True)
@@ -92,7 +99,10 @@ class FitResult:
     parameters : list of FitParameter
     covariance : ndarray, shape (P, P)
         Marginal covariance of the parameter values, in their units (zero along the directions the
-        data do not see at all).
+        data do not see at all): the Gauss-Newton covariance and the second-order share of the
+        fit's curvature (``hardpoints.fit._curvature``). Its diagonal gives honest marginal
+        1-sigmas; as a joint region it is not, for a stiffness known to tens of percent (skewed in
+        N/mm): test a whole parameter set with :meth:`chi_square`.
     weak_directions : list of FitWeakDirection
     joints : list of JointResult
         The model's ``[[mechanism]]`` entries located as ``hardpoints.identify`` locates them: in
@@ -148,6 +158,12 @@ class FitResult:
         marks keep their centroid and orientation (the gauge, ``docs/fit.md``); empty when fewer
         than 3 non-collinear chassis marks are measured (the frame is then fixed only by the
         model's elements that are not free).
+    internal_covariance : ndarray, shape (P, P), or None
+        The same covariance in the fit's own coordinates: a stiffness or a rate by its natural
+        logarithm (dimensionless), every other parameter in its unit. The joint 95% region of
+        :meth:`chi_square` is its ellipsoid.
+    logarithmic : tuple of bool, length P
+        The parameters fitted by their logarithm.
     """
 
     model: Model
@@ -178,6 +194,8 @@ class FitResult:
     source: str | None = None
     model_source: str = ""
     frame_marks: tuple[str, ...] = ()
+    internal_covariance: np.ndarray | None = None
+    logarithmic: tuple[bool, ...] = ()
 
     @property
     def R_measurement_model(self) -> np.ndarray:
@@ -200,6 +218,35 @@ class FitResult:
             return points
         R, t = self.R_measurement_model, self.t_measurement_model
         return {name: R @ xyz + t for name, xyz in points.items()}
+
+    def chi_square(self, values: np.ndarray) -> tuple[float, int]:
+        """The joint chi-square of parameter values against the fit, over the determined parameters.
+
+        ``(x_hat - x)^T C^-1 (x_hat - x)`` in the fit's own coordinates (:attr:`internal_covariance`:
+        a stiffness by its logarithm), where the estimate is close to Gaussian. ``values`` lie in
+        the fit's joint 95% region when the statistic is at most the 95% quantile of the
+        chi-square with ``dof`` degrees of freedom.
+
+        Parameters
+        ----------
+        values : ndarray, shape (P,)
+            In the parameters' units (mm, N/mm, ...), positive for a stiffness.
+
+        Returns
+        -------
+        statistic : float
+        dof : int
+            The number of determined parameters.
+        """
+        if self.internal_covariance is None:
+            raise ValueError("this result has no internal covariance (it was not made by hardpoints.fit.fit)")
+        values = np.asarray(values, dtype=float)
+        log = np.asarray(self.logarithmic, dtype=bool)
+        determined = np.array([p.determined for p in self.parameters], dtype=bool)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            error = np.where(log, np.log(self.values / values), self.values - values)[determined]
+        block = self.internal_covariance[np.ix_(determined, determined)]
+        return float(error @ np.linalg.solve(block, error)), int(determined.sum())
 
     @property
     def all_determined(self) -> bool:
