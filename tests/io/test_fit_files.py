@@ -23,6 +23,7 @@ def test_the_result_file_holds_every_parameter_joint_and_residual(tmp_path):
     assert [p["name"] for p in data["parameters"]] == [p.name for p in result.parameters]
     for saved, p in zip(data["parameters"], result.parameters):
         assert saved["value"] == p.value and saved["sigma"] == p.sigma and saved["start"] == p.start
+        assert saved["interval_95"] == list(p.interval_95)  # every end finite in this fit
     assert [j["name"] for j in data["joints"]] == [j.name for j in simulation.truth.joints]
     assert np.array(data["residuals"]["per_part_rms_mm"]).shape == (9, len(simulation.measurement.parts))
     np.testing.assert_array_equal(data["covariance"], result.covariance)
@@ -36,6 +37,7 @@ def test_the_result_file_holds_every_parameter_joint_and_residual(tmp_path):
         (lambda d: d["parameters"][1].pop("sigma"), r"\$.parameters\[1\].sigma: missing"),
         (lambda d: d["parameters"][0].update(value="12"), r"\$.parameters\[0\].value: expected"),
         (lambda d: d["parameters"][0].update(sigma=-1.0), r"\$.parameters\[0\].sigma: must not be negative"),
+        (lambda d: d["parameters"][2].update(interval_95=[1.0]), r"\$.parameters\[2\].interval_95: expected"),
         (
             lambda d: d["joints"][0].update(location=[1.0, 2.0]),
             r"\$.joints\[0\].location: expected 3 numbers",

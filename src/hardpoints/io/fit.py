@@ -41,6 +41,11 @@ RESIDUAL_DEFINITION = (
 
 
 # ---------------------------------------------------------------------------------- JSON
+def _end(x: Any) -> bool:
+    """An end of an interval as read: a number or null."""
+    return x is None or (isinstance(x, int | float) and not isinstance(x, bool))
+
+
 def _number(x: float | None) -> float | None:
     return None if x is None or not math.isfinite(float(x)) else float(x)
 
@@ -93,6 +98,7 @@ def fit_dict(result: FitResult) -> dict[str, Any]:
                 "value": _number(p.value),
                 "sigma": _number(p.sigma),
                 "determined": bool(p.determined),
+                "interval_95": [_number(end) for end in p.interval_95],
             }
             for p in result.parameters
         ],
@@ -254,6 +260,13 @@ def read_fit(path: str | os.PathLike[str]) -> dict[str, Any]:
         if sigma is not None and sigma < 0:
             raise check.fail(f"{where}.sigma", f"must not be negative, got {sigma!r}")
         check.get(p, "determined", where, (bool,))
+        interval = p.get("interval_95")  # optional (written since issue 19); null: unbounded or unknown
+        if interval is not None and not (
+            isinstance(interval, list) and len(interval) == 2 and all(map(_end, interval))
+        ):
+            raise check.fail(
+                f"{where}.interval_95", f"expected [low, high], numbers or null; got {interval!r}"
+            )
     check.matrix(data.get("covariance"), "$.covariance", len(parameters), len(parameters))
     for k, w in enumerate(check.get(data, "weak_directions", "$", (list,))):
         where = f"$.weak_directions[{k}]"
