@@ -19,10 +19,10 @@ with ``B_jk = -1/2 L F[s_j, s_k]``, uncorrelated with ``d1``, of covariance::
 
 This is the share of the **parameter-effects curvature** (Bates and Watts 1980): a valley of the
 cost that bends. On the mcpherson the series of the coil spring and the top mount's axial
-stiffness is pinned to 0.01 of either one's sigma, and the valley bends by several times that
-across the spread of the two: the first-order ellipsoid is a thin flat slab about a curved
-banana, and the truth falls outside it (a joint chi-square in the thousands) while every
-marginal interval and the likelihood-ratio region hold (``docs/fit.md``, "The second-order term").
+stiffness, with the spindle's height, is pinned to a small fraction of either one's sigma, and the
+valley bends by several times that across the spread of the two: the first-order ellipsoid is a
+thin flat slab about a curved banana, and the truth falls outside it while every marginal
+interval and the likelihood-ratio region hold (``docs/fit.md``, "The second-order term").
 
 ``F[s, s]`` is a one-sided difference along ``h s`` (``h`` = :data:`STEP`: the third-order error
 is ``h`` times smaller than from ``s`` itself), ``F[s_j, s_k]`` from ``F[s_j + s_k]``; the
