@@ -110,10 +110,10 @@ def test_noise_free_residuals_and_noise_vanish():
 
 
 # ------------------------------------------------------------------------------- the linear algebra
-def _problem_at_start(kind, seed=21, n_cases=4, motion=None):
+def _problem_at_start(kind, seed=21, n_cases=4, motion=None, sigma=SIGMA, used=None):
     measurement, _, _ = two_part_scene(kind, np.random.default_rng(seed), n_cases=n_cases)
     points = _noisy(measurement, np.random.default_rng(seed + 1))
-    points, used, sigma = _estimate._check_marks(points, None, SIGMA, ("s1", "s2"))
+    points, used, sigma = _estimate._check_marks(points, used, sigma, ("s1", "s2"))
     cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref, start = _estimate._closed_form_start(
         kind, points, used, sigma, 0, ("s1", "s2"), None, None
     )
@@ -124,9 +124,22 @@ def _problem_at_start(kind, seed=21, n_cases=4, motion=None):
     return problem, _model.in_part_frames(state)
 
 
-@pytest.mark.parametrize("kind", [*ML_TYPES, "free"])
-def test_jacobian_equals_central_differences(kind):
-    problem, state = _problem_at_start("spherical" if kind == "free" else kind, motion=kind)
+#: Weights that differ between a mark's axes, and a mark left out in one load case (S1's and S2's):
+#: each mark's rows are its weights times S1's rotation (``_model.jacobian_blocks``).
+_ANISOTROPIC = {"sigma": np.array([0.02, 0.035, 0.012])}
+
+
+def _with_a_mark_left_out(n_cases=4):
+    used = np.ones((n_cases, 2, 4), dtype=bool)
+    used[1, 0, 2] = used[2, 1, 3] = False
+    return {**_ANISOTROPIC, "used": used}
+
+
+@pytest.mark.parametrize("kind, weights", [*((k, "equal") for k in [*ML_TYPES, "free"]),
+                                           ("spherical", "by axis"), ("universal", "by axis")])  # fmt: skip
+def test_jacobian_equals_central_differences(kind, weights):
+    options = {} if weights == "equal" else _with_a_mark_left_out()
+    problem, state = _problem_at_start("spherical" if kind == "free" else kind, motion=kind, **options)
     bases = (_model.shape_basis(state.shapes[0]), _model.shape_basis(state.shapes[1]))
     _, A, B = _model.jacobians(problem, state, bases)
     g_scale, x_scale = _solver.step_scales(problem, state, B.shape[-1])
@@ -169,6 +182,119 @@ def test_schur_information_equals_the_dense_one(kind):
     l = 2
     cross = covariance[l * n_l : (l + 1) * n_l, L * n_l :]
     assert np.linalg.norm(-X[l] @ C_gg - cross) <= 1e-9 * np.linalg.norm(cross)
+
+
+def _dense(A, B):
+    """The block-arrow Jacobian (L n_r, L n_l + n_g) written out: each load case's own columns, then
+    the global ones."""
+    L, n_r, n_l = A.shape
+    dense = np.zeros((L * n_r, L * n_l + B.shape[-1]))
+    for l in range(L):
+        dense[l * n_r : (l + 1) * n_r, l * n_l : (l + 1) * n_l] = A[l]
+    dense[:, L * n_l :] = B.reshape(L * n_r, -1)
+    return dense
+
+
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_normal_equations_by_part_are_the_dense_jacobians_products(kind):
+    """The normal equations assembled from each part's own rows (its zero blocks left out) against
+    ``J^T J`` and ``J^T e`` of the whole Jacobian written out, weights by axis, a mark left out."""
+    problem, state = _problem_at_start(kind, **_with_a_mark_left_out())
+    neq, bases = _solver.evaluate(problem, state)
+    e, A, B = _model.jacobians(problem, state, bases)
+    L, _, n_l = A.shape
+    J = _dense(A, B)
+    H, b = J.T @ J, J.T @ e.ravel()
+    scale = np.abs(H).max()
+    for l in range(L):
+        own = slice(l * n_l, (l + 1) * n_l)
+        assert np.abs(neq.H_ll[l] - H[own, own]).max() <= 1e-13 * scale
+        assert np.abs(neq.H_lg[l] - H[own, L * n_l :]).max() <= 1e-13 * scale
+        assert np.abs(neq.b_l[l] - b[own]).max() <= 1e-13 * np.abs(J).max() * np.abs(e).max() * len(e[0])
+    assert np.abs(neq.H_gg - H[L * n_l :, L * n_l :]).max() <= 1e-13 * scale
+    assert neq.cost == pytest.approx(float(e.ravel() @ e.ravel()), rel=1e-13)
+
+
+@pytest.mark.parametrize("kind", ["spherical", "revolute", "spherical_translational"])
+def test_schur_step_equals_the_dense_damped_step(kind):
+    """The Levenberg-Marquardt step by elimination of the load cases (Cholesky per load case) is
+    the step of the whole damped system solved at once (``H + lam diag(H)``)."""
+    problem, state = _problem_at_start(kind)
+    neq, bases = _solver.evaluate(problem, state)
+    e, A, B = _model.jacobians(problem, state, bases)
+    J = _dense(A, B)
+    H, b = J.T @ J, J.T @ e.ravel()
+    L, n_l = neq.b_l.shape
+    for lam in (1e-6, 1e-2):
+        damped = H + lam * np.diag(np.diag(H))
+        d = 1.0 / np.sqrt(np.diag(damped))  # equilibrated: rad and mm columns differ by 1e4
+        step = -d * np.linalg.solve(d[:, None] * damped * d, d * b)
+        dg, dx = _solver._schur_step(neq, lam)
+        assert np.abs(dg - step[L * n_l :]).max() <= 1e-8 * np.abs(step[L * n_l :]).max()
+        assert np.abs(dx.ravel() - step[: L * n_l]).max() <= 1e-8 * np.abs(step[: L * n_l]).max()
+
+
+def test_inverse_cholesky_factors_the_inverse_and_elimination_falls_back_to_lu():
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(5, 12, 7)) * np.logspace(0, 4, 7)  # columns of different scales
+    H = np.swapaxes(J, 1, 2) @ J
+    K = _solver.inverse_cholesky(H)
+    assert np.all(np.triu(K, 1) == 0.0)
+    inverse = np.linalg.inv(H)
+    assert np.abs(np.swapaxes(K, 1, 2) @ K - inverse).max() <= 1e-10 * np.abs(inverse).max()
+    right = rng.normal(size=(5, 7, 3))
+    indefinite = H.copy()
+    indefinite[2] -= 2.0 * np.linalg.eigvalsh(H[2])[0] * np.eye(7)  # one eigenvalue below zero
+    with pytest.raises(np.linalg.LinAlgError):
+        _solver.inverse_cholesky(indefinite)
+    for matrices in (H, indefinite):
+        X, products = _solver.eliminated(matrices, right)
+        expected = np.linalg.solve(matrices, right)
+        assert np.abs(X - expected).max() <= 1e-9 * np.abs(expected).max()
+        summed = np.einsum("lia,lib->ab", right, expected)
+        for got in (products, _solver.eliminated_products(matrices, right)):
+            assert np.abs(got - summed).max() <= 1e-9 * np.abs(summed).max()
+
+
+@pytest.mark.parametrize("kind, weights", [("spherical", "equal"), ("spherical_translational", "equal"),
+                                           ("universal", "equal"), ("spherical", "by axis")])  # fmt: skip
+def test_noise_information_is_its_sigma_points_one_at_a_time(kind, weights):
+    """The noise information against its definition evaluated plainly: each sigma point ``+-
+    sqrt(n) L_l[:, i]`` (``L_l`` the Cholesky factor of the marginal ``H_ll^-1`` of the moving
+    coordinates) applied to the state, and the reduced information of the dense Jacobian there
+    (S1's rows, which the sigma points do not move with equal weights, and the load cases stacked,
+    in the fast path)."""
+    options = {} if weights == "equal" else _ANISOTROPIC
+    problem, state = _problem_at_start(kind, n_cases=6, **options)
+    neq, bases = _solver.evaluate(problem, state)
+    moving = _solver.information_coordinates(problem)
+    S = _solver.reduced_information(neq)[0]
+    chol = np.linalg.cholesky(np.linalg.inv(neq.H_ll)[:, moving][:, :, moving])
+    n, (L, n_l) = len(moving), neq.b_l.shape
+    n_g = len(S)
+    total = np.zeros_like(S)
+    for i in range(n):
+        for sign in (1.0, -1.0):
+            dx = np.zeros((L, n_l))
+            dx[:, moving] = sign * np.sqrt(n) * chol[:, :, i]
+            moved = _model.retract(problem.motion, state, bases, np.zeros(n_g), dx)
+            _, A, B = _model.jacobians(problem, moved, bases)
+            H = _dense(A, B).T @ _dense(A, B)
+            d = 1.0 / np.sqrt(np.diag(H))
+            covariance = d[:, None] * np.linalg.inv(d[:, None] * H * d) * d
+            total += np.linalg.inv(covariance[L * n_l :, L * n_l :])
+    expected = total / (2 * n) - S
+    got = _solver.noise_information(problem, state, bases, neq)
+    # In the metric of the information (the noise share's): C^-1 X C^-T, C C^T = S.
+    d = 1.0 / np.sqrt(np.diag(S))
+    C = np.linalg.cholesky(d[:, None] * S * d)
+
+    def whitened(X):
+        return np.linalg.norm(np.linalg.solve(C, np.linalg.solve(C, d[:, None] * X * d).T), 2)
+
+    # rounding: the two ways to the information agree to 1e-10 of it or better, and so does its excess
+    assert whitened(got - expected) <= 1e-8
+    assert whitened(expected) > 1e-6  # the excess itself (a noise share of 2e-5 to 4e-5 here)
 
 
 @pytest.mark.parametrize("kind", ["spherical", "spherical_translational"])

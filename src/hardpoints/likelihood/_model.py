@@ -39,6 +39,8 @@ __all__ = [
     "shape_basis",
     "predict",
     "residuals",
+    "JacobianBlocks",
+    "jacobian_blocks",
     "jacobians",
     "retract",
     "in_part_frames",
@@ -245,32 +247,30 @@ def in_part_frames(state: State) -> State:
 # ---------------------------------------------------------------------------------- predictions
 @dataclass(frozen=True, eq=False)
 class _Kinematics:
-    """What the predictions and the Jacobians share."""
+    """What S2's predictions and its Jacobians share."""
 
     R_M: np.ndarray  # (L, 3, 3)
     t_M: np.ndarray  # (L, 3)
     z2: np.ndarray  # (M2, 3): S2's marks in its joint frame
     w: np.ndarray  # (L, M2, 3): S2's marks in S1's joint frame
     x2: np.ndarray  # (L, M2, 3): S2's marks in S1's frame
-    y1: np.ndarray  # (L, M1, 3): predicted S1 marks
     y2: np.ndarray  # (L, M2, 3): predicted S2 marks
 
 
 def _kinematics(motion: JointMotion, state: State) -> _Kinematics:
-    a1, a2 = state.shapes
+    a2 = state.shapes[1]
     R_M, t_M = canonical_motion(motion, state.Q, state.s)
     z2 = (a2 - state.o2) @ state.J2
     w = z2 @ np.swapaxes(R_M, 1, 2) + t_M[:, None]
     x2 = w @ state.J1.T + state.o1
-    y1 = a1 @ np.swapaxes(state.R, 1, 2) + state.t[:, None]
     y2 = x2 @ np.swapaxes(state.R, 1, 2) + state.t[:, None]
-    return _Kinematics(R_M, t_M, z2, w, x2, y1, y2)
+    return _Kinematics(R_M, t_M, z2, w, x2, y2)
 
 
 def predict(motion: JointMotion, state: State) -> tuple[np.ndarray, np.ndarray]:
     """Predicted marks of S1 (L, M1, 3) and S2 (L, M2, 3), mm, world frame of each load case."""
-    k = _kinematics(motion, state)
-    return k.y1, k.y2
+    y1 = state.shapes[0] @ np.swapaxes(state.R, 1, 2) + state.t[:, None]
+    return y1, _kinematics(motion, state).y2
 
 
 def relative_motion(motion: JointMotion, state: State) -> tuple[np.ndarray, np.ndarray]:
@@ -283,22 +283,152 @@ def relative_motion(motion: JointMotion, state: State) -> tuple[np.ndarray, np.n
 def residuals(problem: Problem, state: State) -> np.ndarray:
     """Weighted residuals (L, 3 M1 + 3 M2): ``(predicted - measured) / sigma``, 0 where not used."""
     y1, y2 = predict(problem.motion, state)
-    return _rows(problem, (y1 - problem.y[0])[..., None], (y2 - problem.y[1])[..., None])[..., 0]
-
-
-def _rows(problem: Problem, d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
-    """Weight and stack per-mark derivatives (L, M, 3, n) of S1 and S2 into (L, 3 M1 + 3 M2, n)."""
     L = problem.n_cases
-    w1, w2 = problem.w
-    d1 = np.broadcast_to(d1, (L,) + w1.shape[1:] + d1.shape[-1:]) * w1[..., None]
-    d2 = np.broadcast_to(d2, (L,) + w2.shape[1:] + d2.shape[-1:]) * w2[..., None]
-    return np.concatenate([d1.reshape(L, -1, d1.shape[-1]), d2.reshape(L, -1, d2.shape[-1])], axis=1)
+    e1, e2 = (w * (y - measured) for w, y, measured in zip(problem.w, (y1, y2), problem.y))
+    return np.concatenate([e1.reshape(L, -1), e2.reshape(L, -1)], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class JacobianBlocks:
+    """The weighted residuals and their Jacobian by part, without the zero blocks of :func:`jacobians`.
+
+    S1's residuals depend on no joint coordinate, on neither S2's shape nor the joint frames; S2's
+    not on S1's shape. Each block is weighted (``1 / sigma`` per coordinate, 0 where a mark is not
+    used); its rows are **coordinate-major**: row ``i M + m`` is coordinate ``i`` of mark ``m``
+    (:func:`jacobians` has them mark by mark).
+
+    Attributes
+    ----------
+    e1 : ndarray, shape (L, 3 M1)
+        S1's weighted residuals.
+    A1 : ndarray, shape (L, 3 M1, 6)
+        With respect to the load case's ``(omega, delta_t)``.
+    B1 : ndarray, shape (L, 3 M1, n1)
+        With respect to S1's shape coordinates ``xi_1``.
+    e2 : ndarray, shape (L, 3 M2)
+    A2 : ndarray, shape (L, 3 M2, 6 + k)
+        With respect to ``(omega, delta_t, delta_q)``.
+    B2 : ndarray, shape (L, 3 M2, n2 + n_theta)
+        With respect to ``(xi_2, theta)``.
+    """
+
+    e1: np.ndarray
+    A1: np.ndarray
+    B1: np.ndarray
+    e2: np.ndarray
+    A2: np.ndarray
+    B2: np.ndarray
+
+
+def jacobian_blocks(problem: Problem, state: State, bases: tuple[np.ndarray, np.ndarray]) -> JacobianBlocks:
+    """Residuals and their Jacobians in the local coordinates, by part, batched over the load cases.
+
+    Each derivative is written in one of S1's frames (its part frame, its joint frame) for all of
+    a part's marks at once, ``(3, M, n)``, and turned into the world by one ``(3, 3) @ (3, M n)``
+    product per load case (:func:`_turn`); then weighted. :class:`JacobianBlocks` gives the layout.
+
+    Parameters
+    ----------
+    bases : tuple of ndarray, shapes (M1, 3, n1), (M2, 3, n2)
+        The shape bases (:func:`shape_basis` of the current shapes).
+    """
+    return JacobianBlocks(*s1_rows(problem, state, bases[0]), *s2_rows(problem, state, bases[1]))
+
+
+def s1_rows(problem: Problem, state: State, N1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """S1's blocks of :func:`jacobian_blocks`: ``e1`` (L, 3 M1), ``A1`` (L, 3 M1, 6), ``B1`` (L, 3 M1, n1).
+
+    ``d/d(omega) = -R [a1]_x``, ``d/d(delta_t) = I``, ``d/d(xi_1) = R N1``: S1's rows depend on its
+    shape and its pose alone.
+    """
+    R, a1 = state.R, state.shapes[0]
+    L, M1, n1 = len(R), len(a1), N1.shape[-1]
+    w1 = np.swapaxes(problem.w[0], 1, 2)[..., None]  # (L, 3, M1, 1)
+    turned = _turn(R, np.concatenate([-_cross_matrices(a1), np.moveaxis(N1, 1, 0)], axis=-1)) * w1
+    A1 = np.empty((L, 3, M1, 6))
+    A1[..., :3] = turned[..., :3]
+    A1[..., 3:] = w1 * np.eye(3)[:, None, :]
+    e1 = w1[..., 0] * (R @ a1.T + state.t[..., None] - np.swapaxes(problem.y[0], 1, 2))
+    return e1.reshape(L, 3 * M1), A1.reshape(L, 3 * M1, 6), turned[..., 3:].reshape(L, 3 * M1, n1)
+
+
+def s2_rows(problem: Problem, state: State, N2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """S2's blocks of :func:`jacobian_blocks`: ``e2`` (L, 3 M2), ``A2`` (L, 3 M2, 6 + k), ``B2``
+    (L, 3 M2, n2 + n_theta).
+
+    ``d/d(omega) = -R [x2]_x``, ``d/d(delta_t) = I``, ``d/d(q_j) = R J1 (R_M (omega_j x z2) + tau_j)``,
+    ``d/d(xi_2) = R R_1_2 N2``, the joint frames' in :func:`_frame_columns`.
+    """
+    motion = problem.motion
+    kin = _kinematics(motion, state)
+    R = state.R
+    L, M2, k, n2 = len(R), len(N2), motion.size, N2.shape[-1]
+    w2 = np.swapaxes(problem.w[1], 1, 2)[..., None]  # (L, 3, M2, 1)
+    RJ1 = R @ state.J1
+    RJ1RM = RJ1 @ kin.R_M
+    omega, tau = motion_derivatives(motion, state.s)  # (L, k, 3) each
+    turned = (-_cross_matrices(kin.z2).reshape(3 * M2, 3) @ np.swapaxes(omega, 1, 2)).reshape(L, 3, M2, k)
+    A2 = np.empty((L, 3, M2, 6 + k))
+    A2[..., :3] = _turn(R, -_cross_matrices(kin.x2))
+    A2[..., 3:6] = np.eye(3)[:, None, :]
+    A2[..., 6:] = _turn(RJ1RM, turned)
+    if np.any(tau):
+        A2[..., 6:] += (RJ1 @ np.swapaxes(tau, 1, 2))[:, :, None, :]
+    B2 = np.empty((L, 3, M2, n2 + len(motion.free)))
+    B2[..., :n2] = _turn(RJ1RM @ state.J2.T, np.moveaxis(N2, 1, 0))
+    B2[..., n2:] = _frame_columns(motion, kin, RJ1, RJ1RM)
+    A2 *= w2
+    B2 *= w2
+    e2 = w2[..., 0] * np.swapaxes(kin.y2 - problem.y[1], 1, 2)
+    return e2.reshape(L, 3 * M2), A2.reshape(L, 3 * M2, 6 + k), B2.reshape(L, 3 * M2, -1)
+
+
+def _cross_matrices(x: np.ndarray) -> np.ndarray:
+    """``[x_m]_x`` of points x (..., M, 3) coordinate-major, (..., 3, M, 3): ``out[..., i, m, j] =
+    skew(x[..., m, :])[i, j]``."""
+    out = np.zeros(x.shape[:-2] + (3,) + x.shape[-2:])
+    out[..., 0, :, 1], out[..., 0, :, 2] = -x[..., 2], x[..., 1]
+    out[..., 1, :, 0], out[..., 1, :, 2] = x[..., 2], -x[..., 0]
+    out[..., 2, :, 0], out[..., 2, :, 1] = -x[..., 1], x[..., 0]
+    return out
+
+
+def _turn(R: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``R[l] @ d[l]`` over the first axis of d: R (L, 3, 3), d (3, M, n) or (L, 3, M, n) -> (L, 3, M, n).
+
+    One ``(3, 3) @ (3, M n)`` product per load case (a batch of small products: no BLAS threads)."""
+    flat = d.reshape(d.shape[:-3] + (3, -1))
+    return (R @ flat).reshape((len(R),) + d.shape[-3:])
+
+
+def _frame_columns(motion: JointMotion, kin: _Kinematics, RJ1: np.ndarray, RJ1RM: np.ndarray) -> np.ndarray:
+    """S2's derivatives (L, 3, M2, n_theta) along the free joint-frame directions, coordinate-major.
+
+    The 12 directions in groups of 3: ``omega_1`` (``-R J1 [w]_x``), ``delta_o1`` (``R J1``),
+    ``omega_2`` (``R J1 R_M [z2]_x``), ``delta_o2`` (``-R J1 R_M``); only the groups with a free
+    direction are computed.
+    """
+    L, M2 = len(RJ1), len(kin.z2)
+    groups = (
+        lambda: _turn(RJ1, -_cross_matrices(kin.w)),
+        lambda: RJ1[:, :, None, :],
+        lambda: _turn(RJ1RM, _cross_matrices(kin.z2)),
+        lambda: -RJ1RM[:, :, None, :],
+    )
+    free = np.asarray(motion.free, dtype=int)
+    out = np.empty((L, 3, M2, len(free)))
+    for g, group in enumerate(groups):
+        chosen = np.flatnonzero(free // 3 == g)
+        if chosen.size:
+            out[..., chosen] = group()[..., free[chosen] % 3]
+    return out
 
 
 def jacobians(
     problem: Problem, state: State, bases: tuple[np.ndarray, np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Residuals and their Jacobians in the local coordinates, batched over the load cases.
+    """Residuals and their Jacobians in the local coordinates, batched over the load cases: the
+    blocks of :func:`jacobian_blocks` written out with their zeros.
 
     Parameters
     ----------
@@ -314,41 +444,19 @@ def jacobians(
     B : ndarray, shape (L, n_r, n1 + n2 + n_theta)
         With respect to the global coordinates ``(xi_1, xi_2, theta)``.
     """
-    motion = problem.motion
-    kin = _kinematics(motion, state)
-    a1, _ = state.shapes
-    R = state.R
-    L, M1, M2 = len(R), len(a1), len(kin.z2)
-    N1, N2 = bases
-    n1, n2 = N1.shape[-1], N2.shape[-1]
-    eye = np.broadcast_to(np.eye(3), (L, 1, 3, 3))
-    RJ1 = R @ state.J1
-    RJ1RM = RJ1 @ kin.R_M
-    omega, tau = motion_derivatives(motion, state.s)
-    # d(R_M z2 + t_M)/dq_j = R_M (omega_j x z2) + tau_j, then into the world by R J1.
-    turned = np.cross(omega[:, None, :, :], kin.z2[None, :, None, :])  # (L, M2, k, 3)
-    inner = turned @ np.swapaxes(kin.R_M, 1, 2)[:, None] + tau[:, None]
-    dq2 = RJ1[:, None] @ np.swapaxes(inner, 2, 3)  # (L, M2, 3, k)
-    Rb = R[:, None]
-    A1 = np.concatenate(
-        [-(Rb @ skew(a1)), np.broadcast_to(eye, (L, M1, 3, 3)), np.zeros((L, M1, 3, motion.size))], axis=-1
-    )
-    A2 = np.concatenate([-(Rb @ skew(kin.x2)), np.broadcast_to(eye, (L, M2, 3, 3)), dq2], axis=-1)
-    frames = np.concatenate(
-        [
-            -(RJ1[:, None] @ skew(kin.w)),  # omega_1
-            np.broadcast_to(RJ1[:, None], (L, M2, 3, 3)),  # delta_o1
-            RJ1RM[:, None] @ skew(kin.z2),  # omega_2
-            np.broadcast_to(-RJ1RM[:, None], (L, M2, 3, 3)),  # delta_o2
-        ],
-        axis=-1,
-    )[..., list(motion.free)]
-    n_theta = len(motion.free)
-    B1 = np.concatenate([Rb @ N1, np.zeros((L, M1, 3, n2 + n_theta))], axis=-1)
-    RR12 = RJ1RM @ state.J2.T
-    B2 = np.concatenate([np.zeros((L, M2, 3, n1)), RR12[:, None] @ N2, frames], axis=-1)
-    e = _rows(problem, (kin.y1 - problem.y[0])[..., None], (kin.y2 - problem.y[1])[..., None])[..., 0]
-    return e, _rows(problem, A1, A2), _rows(problem, B1, B2)
+    blocks = jacobian_blocks(problem, state, bases)
+    L, M1, M2 = problem.n_cases, problem.w[0].shape[1], problem.w[1].shape[1]
+
+    def by_mark(rows: np.ndarray, M: int) -> np.ndarray:  # (L, 3 M, ...) coordinate-major -> mark by mark
+        return np.swapaxes(rows.reshape(L, 3, M, -1), 1, 2).reshape(L, 3 * M, -1)
+
+    n_l, n1, n_2 = blocks.A2.shape[-1], blocks.B1.shape[-1], blocks.B2.shape[-1]
+    A = np.zeros((L, 3 * (M1 + M2), n_l))
+    B = np.zeros((L, 3 * (M1 + M2), n1 + n_2))
+    A[:, : 3 * M1, :6], A[:, 3 * M1 :] = by_mark(blocks.A1, M1), by_mark(blocks.A2, M2)
+    B[:, : 3 * M1, :n1], B[:, 3 * M1 :, n1:] = by_mark(blocks.B1, M1), by_mark(blocks.B2, M2)
+    e = np.concatenate([by_mark(blocks.e1, M1), by_mark(blocks.e2, M2)], axis=1)[..., 0]
+    return e, A, B
 
 
 def retract(

@@ -23,7 +23,17 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._model import Problem, State, in_part_frames, jacobians, retract, shape_basis
+from ._model import (
+    JacobianBlocks,
+    Problem,
+    State,
+    in_part_frames,
+    jacobian_blocks,
+    retract,
+    s1_rows,
+    s2_rows,
+    shape_basis,
+)
 
 __all__ = [
     "NormalEquations",
@@ -87,8 +97,37 @@ def normal_equations(e: np.ndarray, A: np.ndarray, B: np.ndarray) -> NormalEquat
         H_gg=stacked_product(B, B),
         b_l=(At @ e[..., None])[..., 0],
         b_g=stacked_product(B, e[..., None])[:, 0],
-        cost=float(e_flat @ e_flat),
+        cost=float(np.sum(e_flat * e_flat)),
     )
+
+
+def block_normal_equations(blocks: JacobianBlocks) -> NormalEquations:
+    """The blocks of the normal equations from the Jacobian by part (:func:`~._model.jacobian_blocks`):
+    :func:`normal_equations` of the same Jacobian written out with its zeros, without the products
+    of those zeros (:func:`joined`)."""
+    first = normal_equations(blocks.e1, blocks.A1, blocks.B1)
+    return joined(first, normal_equations(blocks.e2, blocks.A2, blocks.B2))
+
+
+def joined(first: NormalEquations, second: NormalEquations) -> NormalEquations:
+    """The normal equations of both parts from each part's own (:func:`normal_equations` of its rows).
+
+    S1's rows touch only the first 6 load-case unknowns (its pose) and the first ``n1`` global
+    ones (its shape); S2's rows every load-case unknown and the other global ones.
+    """
+    L, n_l = second.H_ll.shape[:2]
+    n1 = first.H_gg.shape[0]
+    H_ll = second.H_ll.copy()
+    H_ll[:, :6, :6] += first.H_ll
+    H_lg = np.zeros((L, n_l, n1 + second.H_gg.shape[0]))
+    H_lg[:, :6, :n1] = first.H_lg
+    H_lg[:, :, n1:] = second.H_lg
+    H_gg = np.zeros((H_lg.shape[-1],) * 2)
+    H_gg[:n1, :n1], H_gg[n1:, n1:] = first.H_gg, second.H_gg
+    b_l = second.b_l.copy()
+    b_l[:, :6] += first.b_l
+    b_g = np.concatenate([first.b_g, second.b_g])
+    return NormalEquations(H_ll, H_lg, H_gg, b_l, b_g, first.cost + second.cost)
 
 
 def stacked_product(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -119,14 +158,67 @@ def _damped(H: np.ndarray, lam: float) -> np.ndarray:
 
 def _schur_step(neq: NormalEquations, lam: float) -> tuple[np.ndarray, np.ndarray]:
     """The damped Gauss-Newton step ``(dg (n_g,), dx (L, n_l))`` by elimination of the load cases."""
-    H_ll = _damped(neq.H_ll, lam)
-    X = np.linalg.solve(H_ll, np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
-    X_g, X_b = X[..., :-1], X[..., -1]
-    S = _damped(neq.H_gg, lam) - stacked_product(neq.H_lg, X_g)
-    rhs = neq.b_g - stacked_product(neq.H_lg, X_b[..., None])[:, 0]
+    X, products = eliminated(_damped(neq.H_ll, lam), np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
+    S = _damped(neq.H_gg, lam) - products[:-1, :-1]
+    rhs = neq.b_g - products[:-1, -1]
     dg = -np.linalg.solve(S, rhs)
-    dx = -(X_b + X_g @ dg)
+    dx = -(X[..., -1] + X[..., :-1] @ dg)
     return dg, dx
+
+
+def eliminated(H_ll: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each load case's system solved, and the products the elimination sums.
+
+    Parameters
+    ----------
+    H_ll : ndarray, shape (L, n, n)
+        Symmetric positive definite.
+    right : ndarray, shape (L, n, c)
+
+    Returns
+    -------
+    X : ndarray, shape (L, n, c)
+        ``H_ll^-1 right``.
+    products : ndarray, shape (c, c)
+        ``sum_l right_l^T H_ll^-1 right_l``.
+
+    By the inverse ``K`` of each Cholesky factor (``K^T K = H_ll^-1``, :func:`inverse_cholesky`):
+    ``products = sum (K right)^T (K right)``, ``X = K^T (K right)``; where some ``H_ll`` is not
+    numerically positive definite, by LU (``numpy.linalg.solve``).
+    """
+    try:
+        K = inverse_cholesky(H_ll)
+    except np.linalg.LinAlgError:
+        X = np.linalg.solve(H_ll, right)
+        return X, stacked_product(right, X)
+    Y = K @ right
+    return np.swapaxes(K, 1, 2) @ Y, stacked_product(Y, Y)
+
+
+def eliminated_products(H_ll: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``products`` of :func:`eliminated` alone (c, c), without the solutions."""
+    try:
+        Y = inverse_cholesky(H_ll) @ right
+    except np.linalg.LinAlgError:
+        return stacked_product(right, np.linalg.solve(H_ll, right))
+    return stacked_product(Y, Y)
+
+
+def inverse_cholesky(H: np.ndarray) -> np.ndarray:
+    """``K = C^-1`` (L, n, n), lower triangular, for the Cholesky factors ``C C^T = H`` of a batch
+    of symmetric positive definite ``H`` (L, n, n): ``K^T K = H^-1``.
+
+    By forward substitution over the n rows, every load case at once: with numpy's batched
+    Cholesky, half the time of its batched LU solve of the same small systems (n of 6 to 10).
+    Raises ``numpy.linalg.LinAlgError`` when some ``H`` is not positive definite.
+    """
+    C = np.linalg.cholesky(H)
+    n = H.shape[-1]
+    K = np.zeros_like(H)
+    eye = np.eye(n)
+    for i in range(n):
+        K[:, i] = (eye[i] - (C[:, i : i + 1, :i] @ K[:, :i])[:, 0]) / C[:, i, i, None]
+    return K
 
 
 def reduced_information(neq: NormalEquations) -> tuple[np.ndarray, np.ndarray]:
@@ -140,8 +232,8 @@ def reduced_information(neq: NormalEquations) -> tuple[np.ndarray, np.ndarray]:
         ``H_ll^-1 H_lg``: how each load case's unknowns follow the global ones, for their
         covariances (``cov(x_l, g) = -X_l cov(g)``).
     """
-    X = np.linalg.solve(neq.H_ll, neq.H_lg)
-    S = neq.H_gg - stacked_product(neq.H_lg, X)
+    X, products = eliminated(neq.H_ll, neq.H_lg)
+    S = neq.H_gg - products
     return 0.5 * (S + S.T), X
 
 
@@ -182,7 +274,8 @@ def noise_information(
     if n == 0:
         return np.zeros_like(S)
     try:
-        chol = np.linalg.cholesky(np.linalg.inv(neq.H_ll)[:, moving][:, :, moving])  # (L, n, n)
+        K = inverse_cholesky(neq.H_ll)[:, :, moving]  # H_ll^-1 = K^T K
+        chol = np.linalg.cholesky(np.swapaxes(K, 1, 2) @ K)  # (L, n, n)
     except np.linalg.LinAlgError:
         return np.full_like(S, np.nan)
     L, n_l = neq.H_ll.shape[:2]
@@ -190,13 +283,33 @@ def noise_information(
     columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, L, n): column i of every L_l
     steps[:n, :, moving] = columns
     steps[n:, :, moving] = -columns
+    # S1's rows depend on its pose alone: unmoved unless the pose's rotation is among ``moving``.
+    still = normal_equations(*s1_rows(problem, state, bases[0])) if moving[0] >= 6 else None
     total = np.zeros_like(S)
     per_batch = max(1, SIGMA_POINT_CASES // L)
     for first in range(0, 2 * n, per_batch):
         batch = steps[first : first + per_batch]
         moved, tiled = _stacked(problem, state, bases, batch)
-        total += reduced_information(normal_equations(*jacobians(tiled, moved, bases)))[0]
+        if still is None:
+            total += _information(block_normal_equations(jacobian_blocks(tiled, moved, bases)))
+        else:
+            s2 = normal_equations(*s2_rows(tiled, moved, bases[1]))
+            total += _information(joined(_repeated(still, len(batch)), s2))
     return total / (2 * n) - S
+
+
+def _repeated(neq: NormalEquations, P: int) -> NormalEquations:
+    """The normal equations of ``P`` copies of the load cases, stacked along them."""
+    return NormalEquations(
+        np.tile(neq.H_ll, (P, 1, 1)), np.tile(neq.H_lg, (P, 1, 1)), P * neq.H_gg, np.tile(neq.b_l, (P, 1)),
+        P * neq.b_g, P * neq.cost,
+    )  # fmt: skip
+
+
+def _information(neq: NormalEquations) -> np.ndarray:
+    """``reduced_information(neq)[0]`` alone."""
+    S = neq.H_gg - eliminated_products(neq.H_ll, neq.H_lg)
+    return 0.5 * (S + S.T)
 
 
 def information_coordinates(problem: Problem) -> np.ndarray:
@@ -268,8 +381,7 @@ class Solution:
 def evaluate(problem: Problem, state: State) -> tuple[NormalEquations, tuple[np.ndarray, np.ndarray]]:
     """The normal equations at ``state`` and the shape bases they use."""
     bases = (shape_basis(state.shapes[0]), shape_basis(state.shapes[1]))
-    e, A, B = jacobians(problem, state, bases)
-    return normal_equations(e, A, B), bases
+    return block_normal_equations(jacobian_blocks(problem, state, bases)), bases
 
 
 def step_scales(problem: Problem, state: State, n_global: int) -> tuple[np.ndarray, np.ndarray]:
