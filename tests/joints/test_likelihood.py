@@ -7,11 +7,12 @@ import pytest
 
 from hardpoints.errors import IdentificationError, MeasurementError
 from hardpoints.joints import Params
-from hardpoints.joints._motions import MOTIONS
+from hardpoints.joints._motions import MOTIONS, exp_rotations
 from hardpoints.kinematics import fit_poses, relative_motion
 from hardpoints.likelihood import (
     ML_TYPES,
     _estimate,
+    _free,
     _model,
     _solver,
     cramer_rao_bound,
@@ -325,6 +326,50 @@ def test_noise_information_is_the_monte_carlo_excess_of_the_information(kind):
     predicted = np.trace(S_inv @ _solver.noise_information(problem, state, bases, neq))
     assert stderr < 0.2 * abs(predicted)
     assert abs(mean - predicted) <= 4 * stderr, f"{mean:.4g} +- {stderr:.2g} vs {predicted:.4g}"
+
+
+def test_free_fits_normal_equations_are_those_of_central_differences():
+    """Each part's free-fit blocks (poses eliminated per load case, the reference pose held) against
+    ``J^T J`` and ``J^T e`` of a central-difference Jacobian of its residuals: weights by axis, a
+    mark left out in one load case."""
+    measurement, _, _ = two_part_scene("spherical", np.random.default_rng(61), n_cases=4)
+    points = _noisy(measurement, np.random.default_rng(62))
+    L, P, M, _ = points.shape
+    w = np.broadcast_to(1.0 / np.array([0.02, 0.035, 0.012]), points.shape).copy()
+    w[2, 1, 3] = 0.0
+    fit = fit_poses(points[0][None], points)
+    R, t, shape = fit.R_world_part, fit.t_world_part, points[0] + 0.01
+    e, (H_ll, H_lg, H_gg, b_l, b_g) = _free._normal_equations(points, w, R, t, shape, 0)
+
+    def residuals(p, unknowns):  # part p's residuals at its poses (cases 1..L-1) and shape moved
+        poses, d_shape = unknowns[: 6 * (L - 1)].reshape(L - 1, 6), unknowns[6 * (L - 1) :].reshape(M, 3)
+        R_p, t_p = R.copy(), t.copy()
+        R_p[1:, p] = exp_rotations(poses[:, :3]) @ R[1:, p]
+        t_p[1:, p] = t[1:, p] + poses[:, 3:]
+        moved = shape.copy()
+        moved[p] = shape[p] + d_shape
+        return _free._normal_equations(points, w, R_p, t_p, moved, 0)[0][:, p].ravel()
+
+    n = 6 * (L - 1) + 3 * M
+    for p in range(P):
+        columns = []
+        for k in range(n):
+            step = np.zeros(n)
+            step[k] = 1e-6 if k % 6 < 3 and k < 6 * (L - 1) else 1e-4  # rad, mm
+            columns.append((residuals(p, step) - residuals(p, -step)) / (2 * step[k]))
+        J = np.array(columns).T  # (L M 3, n)
+        H, b = J.T @ J, J.T @ e[:, p].ravel()
+        scale = np.abs(H).max()
+        for l in range(1, L):
+            own = slice(6 * (l - 1), 6 * l)
+            assert np.abs(H_ll[l, p] - H[own, own]).max() <= 1e-6 * scale
+            assert np.abs(H_lg[l, p].reshape(6, -1) - H[own, 6 * (L - 1) :]).max() <= 1e-6 * scale
+            assert np.abs(b_l[l, p] - b[own]).max() <= 1e-6 * np.abs(b).max()
+        assert np.abs(H_lg[0, p]).max() == 0.0  # the reference pose is held
+        blocks = np.zeros((M, 3, M, 3))
+        blocks[np.arange(M), :, np.arange(M), :] = H_gg[p]
+        assert np.abs(blocks.reshape(3 * M, 3 * M) - H[6 * (L - 1) :, 6 * (L - 1) :]).max() <= 1e-6 * scale
+        assert np.abs(b_g[p].ravel() - b[6 * (L - 1) :]).max() <= 1e-6 * np.abs(b).max()
 
 
 def _one_at_a_time_jacobian(problem, one, bases, near):

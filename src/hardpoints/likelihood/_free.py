@@ -24,7 +24,7 @@ from ..errors import MeasurementError
 from ..geometry import skew
 from ..joints._motions import exp_rotations
 from ..kinematics import PoseFit
-from ._solver import CONVERGENCE
+from ._solver import CONVERGENCE, eliminated, stacked_product
 
 __all__ = ["FreeFits", "free_fits"]
 
@@ -167,15 +167,22 @@ def _normal_equations(y, w, R, t, shape, reference: int):
     A = A * w[..., None]
     A[reference] = 0.0  # the gauge: the reference pose is held
     G = R[:, :, None] * w[..., None]  # (L, P, M, 3, 3): d(e)/d(a_m)
-    At = np.swapaxes(A, -1, -2)
-    H_ll = np.einsum("lpmij,lpmjk->lpik", At, A)
+    rows = A.reshape(L, P, 3 * M, 6)  # each pose's rows, mark by mark
+    rows_t = np.swapaxes(rows, -1, -2)
+    H_ll = rows_t @ rows
     H_ll[reference] = np.eye(6)
     H_ll[np.all(w == 0.0, axis=(2, 3))] += np.eye(6)  # a load case left out of a part's fit
-    H_lg = At @ G  # (L, P, M, 6, 3)
-    H_gg = np.einsum("lpmji,lpmjk->pmik", G, G) + np.where(
+    # A^T G per mark, A = W [-[Ra]_x, I], G = W R: [[Ra]_x W^2 R; W^2 R] (L, P, M, 6, 3)
+    W2R = w[..., None] * G
+    H_lg = np.concatenate([np.cross(Ra[..., None], W2R, axis=-2), W2R], axis=-2)
+    H_lg[reference] = 0.0  # the gauge, as in A
+    # sum_l G^T G = sum_l R^T diag(w^2) R: the weights (M, 3 per load case) against R's rows' products
+    outer = (R[..., :, None] * R[..., None, :]).reshape(L, P, 3, 9)  # (L, P, 3, 9): R[j, a] R[j, b]
+    H_gg = np.stack([stacked_product(np.swapaxes(w[:, p] ** 2, 1, 2), outer[:, p]) for p in range(P)])
+    H_gg = H_gg.reshape(P, M, 3, 3) + np.where(
         np.all(w == 0.0, axis=(0, 3))[..., None, None], np.eye(3), 0.0
     )  # a mark used nowhere: a unit prior, so that it does not move
-    b_l = np.einsum("lpmij,lpmj->lpi", At, e)
+    b_l = (rows_t @ e.reshape(L, P, 3 * M, 1))[..., 0]
     b_g = np.einsum("lpmji,lpmj->pmi", G, e)
     return e, (H_ll, np.moveaxis(H_lg, 2, 3), H_gg, b_l, b_g)
 
@@ -197,10 +204,15 @@ def _step(neq, lam: np.ndarray):
     H_gg_full = np.zeros((P, M, 3, M, 3))
     H_gg_full[:, np.arange(M), :, np.arange(M), :] = np.moveaxis(blocks, 1, 0)
     S = H_gg_full.reshape(P, n, n)
-    X = np.linalg.solve(_damped(H_ll, lam[None]), np.concatenate([H_lg, b_l[..., None]], axis=-1))
+    damped = _damped(H_ll, lam[None])
+    right = np.concatenate([H_lg, b_l[..., None]], axis=-1)  # (L, P, 6, n + 1)
+    X = np.empty_like(right)
+    products = np.empty((P, n + 1, n + 1))  # sum_l right^T H_ll^-1 right, per part
+    for p in range(P):
+        X[:, p], products[p] = eliminated(damped[:, p], right[:, p])
     X_g, X_b = X[..., :-1], X[..., -1]
-    S = S - np.einsum("lpin,lpik->pnk", H_lg, X_g)
-    rhs = b_g.reshape(P, n) - np.einsum("lpin,lpi->pn", H_lg, X_b)
+    S = S - products[:, :n, :n]
+    rhs = b_g.reshape(P, n) - products[:, :n, n]
     dg = -np.linalg.solve(S, rhs[..., None])[..., 0]  # (P, n)
     dx = -(X_b + np.einsum("lpin,pn->lpi", X_g, dg))  # (L, P, 6)
     H_gg_undamped = np.zeros((P, M, 3, M, 3))
