@@ -4,12 +4,14 @@
 
 The pseudo-McPherson corner (``hardpoints.testing.pseudo_mcpherson``: 7 joints, 4 of them ideal
 and fitted by ``fit_joint``, 0.02 mm noise) at 9 load cases (its 9 positions) and as a sweep of
-100 and 2000 load cases (``sweep_positions``): ``hp.identify`` with the closed form and with
+100 to 8000 load cases (``sweep_positions``): ``hp.identify`` with the closed form and with
 ``estimator="maximum_likelihood"``, with the first-order uncertainty and without it
 (``uncertainty="none"``), the two estimators timed in alternation on the same data so that the
-machine's load falls on both. Times are medians of ``repeat`` pairs of calls (fewer at 2000 load
-cases); the ratio is ML over the closed form, and its growth from 100 to 2000 load cases says
-whether the ML stays linear in the load cases as the closed form is.
+machine's load falls on both. Times are medians of ``repeat`` pairs of calls (fewer from 2000
+load cases on); the ratio is ML over the closed form. Over the sweep, the exponent ``k`` of
+``time ~ load cases^k`` (a least-squares line through the logarithms of the sizes and the times
+of this run), of the ML and of the closed form, and the ratio at 2000 load cases over the ratio
+at 100: whether the ML is as linear in the load cases as the closed form.
 
 With ``--profile``, the functions of the likelihood that take the most cumulative time under
 ``cProfile``, at 9 and at 2000 load cases (the profiler slows Python-heavy code more than numpy).
@@ -30,12 +32,16 @@ from hardpoints.testing import pseudo_mcpherson, sweep_positions
 
 ML = "maximum_likelihood"
 
-#: Load cases of the corner.
-SIZES = (9, 100, 2000)
+#: Load cases of the corner: its 9 positions, then the sweep over which the exponent is fitted.
+SIZES = (9, 100, 500, 2000, 8000)
+SWEEP = SIZES[1:]
 
-#: The aim of issue 18: the whole identify with the maximum likelihood at 9 load cases within
-#: this factor of the closed form's.
+#: The aims of issue 18: the whole identify with the maximum likelihood at 9 load cases within
+#: this factor of the closed form's; its time linear in the load cases (an exponent up to this
+#: over the sweep); its ratio to the closed form at 2000 load cases no worse than at 100.
 AIM = 2.0
+EXPONENT_AIM = 1.1
+GROWTH = (100, 2000)
 
 
 def corner(n_cases: int) -> tuple[hp.Measurement, hp.Mechanism]:
@@ -62,30 +68,53 @@ def side_by_side(measurement, mechanism, uncertainty: str, calls: int) -> tuple[
     return float(np.median(times["closed_form"])), float(np.median(times[ML]))
 
 
+def calls_at(n_cases: int, repeat: int, quick: bool) -> int:
+    """Timed pairs of calls at ``n_cases``: ``repeat`` below 1000 load cases, fewer above."""
+    if n_cases < 1000:
+        return repeat
+    most = (2 if quick else 5) if n_cases < 5000 else (1 if quick else 3)
+    return max(1, min(repeat, most))
+
+
+def exponent(sizes: tuple[int, ...], seconds: list[float]) -> float:
+    """``k`` of ``seconds ~ sizes^k``: the slope of the least-squares line through the logarithms."""
+    return float(np.polyfit(np.log(sizes), np.log(seconds), 1)[0])
+
+
 def run(repeat: int, quick: bool) -> list[Line]:
     print(
         "identify on the pseudo-McPherson corner (7 joints, 4 by maximum likelihood), 0.02 mm noise, "
-        f"median of {repeat} (2000 cases: fewer):"
+        f"median of {repeat} (2,000 cases and more: fewer):"
     )
     print(f"  {'load cases':>10}  {'uncertainty':<12} {'closed form ms':>14} {'ML ms':>10} {'ratio':>6}")
-    lines, ratios = [], {}
+    lines, times = [], {}
     for n_cases in SIZES:
         measurement, mechanism = corner(n_cases)
-        calls = repeat if n_cases < 1000 else max(1, min(repeat, 2 if quick else 5))
         for uncertainty in ("first_order", "none"):
-            cf, ml = side_by_side(measurement, mechanism, uncertainty, calls)
-            ratios[n_cases, uncertainty] = ml / cf
+            cf, ml = side_by_side(measurement, mechanism, uncertainty, calls_at(n_cases, repeat, quick))
+            times[n_cases, uncertainty] = cf, ml
             print(f"  {n_cases:>10,}  {uncertainty:<12} {cf * 1e3:14.2f} {ml * 1e3:10.2f} {ml / cf:6.2f}")
             with_it = "with uncertainty" if uncertainty == "first_order" else "no uncertainty"
             aim, met = (f"<= {AIM:g}x", ml / cf <= AIM) if n_cases == 9 else ("", None)
             lines.append(Line(f"identify ML, 7 joints x {n_cases:,} cases, {with_it}", f"{ml * 1e3:.2f} ms",
                               f"closed form {cf * 1e3:.2f} ms", f"{ml / cf:.2f}x", aim, met))  # fmt: skip
+    span = f"{SWEEP[0]:,} to {SWEEP[-1]:,}"
     for uncertainty in ("first_order", "none"):
-        growth = ratios[2000, uncertainty] / ratios[100, uncertainty]
+        k_cf, k_ml = (exponent(SWEEP, [times[n, uncertainty][i] for n in SWEEP]) for i in (0, 1))
+        small, large = (times[n, uncertainty][1] / times[n, uncertainty][0] for n in GROWTH)
+        growth = large / small
         print(
-            f"  ratio at 2,000 over the ratio at 100 load cases ({uncertainty}): {growth:.2f} "
-            "(1: as linear as the closed form)"
+            f"  {uncertainty}: time ~ load cases^k from {span}: ML k = {k_ml:.2f}, closed form "
+            f"k = {k_cf:.2f}; ratio at {GROWTH[1]:,} over the ratio at {GROWTH[0]:,}: {growth:.2f} (1: as "
+            "linear as the closed form)"
         )
+        with_it = "with uncertainty" if uncertainty == "first_order" else "no uncertainty"
+        lines.append(Line(f"identify ML, 7 joints x {span} cases, {with_it}", f"exponent {k_ml:.2f}",
+                          f"closed form exponent {k_cf:.2f}", "", f"<= {EXPONENT_AIM:g}",
+                          k_ml <= EXPONENT_AIM))  # fmt: skip
+        name = f"identify ML / closed form, {GROWTH[1]:,} over {GROWTH[0]:,} cases, {with_it}"
+        against = f"{large:.2f}x over {small:.2f}x"
+        lines.append(Line(name, f"{growth:.2f}", against, "", "<= 1", growth <= 1.0))
     print()
     return lines
 

@@ -41,6 +41,8 @@ __all__ = [
     "residuals",
     "JacobianBlocks",
     "jacobian_blocks",
+    "s1_rows",
+    "s2_rows",
     "jacobians",
     "retract",
     "in_part_frames",

@@ -12,6 +12,12 @@ with numpy): ``S = H_gg - sum_l H_gl H_ll^-1 H_lg``, ``S dg = -(b_g - sum_l H_gl
 then ``dx_l = -H_ll^-1 (b_l + H_lg dg)``. Time and memory are linear in the number of load
 cases; the reduced system is small (at most 3 M1 + 3 M2 - 12 + 10 unknowns).
 
+Every per-load-case object is a batch ``(L, ...)`` of small blocks, none of size L x L: the
+blocks of the normal equations come from each part's own rows (:func:`block_normal_equations`:
+S1's rows touch neither the joint coordinates nor S2's shape and the joint frames), each
+``H_ll`` is factored by Cholesky (:func:`eliminated`), and the sums over the load cases are
+products of stacked blocks (:func:`stacked_product`).
+
 ``S`` at the estimate (undamped) is the information about the global unknowns with every
 per-load-case unknown eliminated: its inverse is their covariance (the Cramer-Rao bound at
 the estimate when the weights are ``1 / sigma``).
@@ -38,6 +44,11 @@ from ._model import (
 __all__ = [
     "NormalEquations",
     "normal_equations",
+    "block_normal_equations",
+    "joined",
+    "eliminated",
+    "eliminated_products",
+    "inverse_cholesky",
     "information_coordinates",
     "noise_information",
     "predicted_decrease",
@@ -208,8 +219,8 @@ def inverse_cholesky(H: np.ndarray) -> np.ndarray:
     """``K = C^-1`` (L, n, n), lower triangular, for the Cholesky factors ``C C^T = H`` of a batch
     of symmetric positive definite ``H`` (L, n, n): ``K^T K = H^-1``.
 
-    By forward substitution over the n rows, every load case at once: with numpy's batched
-    Cholesky, half the time of its batched LU solve of the same small systems (n of 6 to 10).
+    By forward substitution over the n rows, every load case at once, after numpy's batched
+    Cholesky: less time than its batched LU solve of the same small systems (n of 6 to 10).
     Raises ``numpy.linalg.LinAlgError`` when some ``H`` is not positive definite.
     """
     C = np.linalg.cholesky(H)
