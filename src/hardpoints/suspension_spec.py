@@ -13,6 +13,12 @@
     steer_axis = ["lower_ball", "strut"]   # optional: two joints whose locations define it
     steer_input = "rack"                   # accepted, unused: load cases are grouped by the motion
     frame = {rotation = [[...], [...], [...]], translation = [x, y, z]}   # optional (mm)
+    # optional, for anti-dive, anti-lift and anti-squat (with axle = "front" or "rear"):
+    wheelbase = 2700.0                     # mm
+    cg_height = 550.0                      # mm, the centre of gravity above the ground
+    brake_front_fraction = 0.7             # of the total brake force, at the front axle
+    drive_front_fraction = 1.0             # of the total drive force, at the front axle (1: FWD)
+    brakes = "outboard"                    # default; "inboard": brakes on the chassis
 
 What the characteristics are and how they are computed: :mod:`hardpoints.suspension` and
 docs/suspension.md.
@@ -47,7 +53,24 @@ _KEYS = {
     "steer_axis",
     "steer_input",
     "frame",
+    "wheelbase",
+    "cg_height",
+    "brake_front_fraction",
+    "drive_front_fraction",
+    "brakes",
 }
+
+#: The vehicle's data for the anti figures: key -> (lowest, highest, what), mm or a fraction.
+VEHICLE_KEYS = {
+    "wheelbase": (0.0, MAX_COORDINATE_MM, "a positive number of mm"),
+    "cg_height": (0.0, MAX_COORDINATE_MM, "a positive number of mm, the centre of gravity above the ground"),
+    "brake_front_fraction": (0.0, 1.0, "a fraction from 0 to 1 of the total brake force, at the front axle"),
+    "drive_front_fraction": (0.0, 1.0, "a fraction from 0 to 1 of the total drive force, at the front axle"),
+}
+#: Of :data:`VEHICLE_KEYS`, the lengths: greater than 0 (a fraction may be 0 or 1).
+_LENGTHS = ("wheelbase", "cg_height")
+#: Where the brake torque is reacted: by the upright (outboard) or by the chassis (inboard).
+BRAKES = ("outboard", "inboard")
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,6 +107,17 @@ class SuspensionSpec:
         vehicle frame (a proper rotation, to 1e-6); default: the identity.
     t_vehicle_cmm : array_like, shape (3,), mm, optional
         Its translation: ``x_vehicle = R_vehicle_cmm @ x_cmm + t_vehicle_cmm``.
+    wheelbase : float, mm, optional
+    cg_height : float, mm, optional
+        The vehicle's wheelbase and its centre of gravity's height above the ground: for the anti
+        figures (:func:`hardpoints.suspension.bump_figures`), as are the next three.
+    brake_front_fraction, drive_front_fraction : float, optional
+        The fraction (0 to 1) of the vehicle's total brake force, and of its drive force, at the
+        front axle (1 - it at the rear): 1 for front-wheel drive, 0 for rear-wheel drive.
+    brakes : {"outboard", "inboard"}
+        Where the brake torque is reacted: by the upright (brakes at the wheel, the default) or by
+        the chassis (brakes on the differential or the chassis). The drive torque is taken as
+        reacted by the chassis (drive shafts), as for an independent suspension.
     source : str, optional
         Where it was read from, for the messages.
 
@@ -105,6 +139,11 @@ class SuspensionSpec:
     steer_input: str = "rack"
     R_vehicle_cmm: np.ndarray | None = None
     t_vehicle_cmm: np.ndarray | None = None
+    wheelbase: float | None = None
+    cg_height: float | None = None
+    brake_front_fraction: float | None = None
+    drive_front_fraction: float | None = None
+    brakes: str = "outboard"
     source: str | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -121,6 +160,13 @@ class SuspensionSpec:
                 raise MechanismError(f"{where}: {key}: expected a name, got {value!r}")
         if not isinstance(self.steer_input, str) or not self.steer_input.strip():
             raise MechanismError(f"{where}: steer_input: expected an input name, got {self.steer_input!r}")
+        if self.brakes not in BRAKES:
+            raise MechanismError(
+                f'{where}: brakes: expected "outboard" (reacted by the upright) or "inboard" (by the '
+                f"chassis), got {self.brakes!r}"
+            )
+        for key in VEHICLE_KEYS:
+            object.__setattr__(self, key, _vehicle_number(getattr(self, key), key, where))
         object.__setattr__(self, "wheel_centre", _vector(self.wheel_centre, f"{where}: wheel_centre", "mm"))
         axis = _vector(self.spin_axis, f"{where}: spin_axis", "")
         if np.linalg.norm(axis) < 1e-9:
@@ -257,7 +303,9 @@ class SuspensionSpec:
             steer_input=raw.get("steer_input", "rack"),
             R_vehicle_cmm=frame.get("rotation"),
             t_vehicle_cmm=frame.get("translation"),
+            brakes=raw.get("brakes", "outboard"),
             source=source,
+            **{key: raw.get(key) for key in VEHICLE_KEYS},
         )
 
     def to_toml(self, quote: Callable[[str], str]) -> list[str]:
@@ -285,6 +333,9 @@ class SuspensionSpec:
             assert self.t_vehicle_cmm is not None  # _check_frame sets both or neither
             rows = ", ".join(vector(row) for row in self.R_vehicle_cmm)
             lines.append(f"frame = {{rotation = [{rows}], translation = {vector(self.t_vehicle_cmm)}}}")
+        lines += [f"{key} = {getattr(self, key)!r}" for key in VEHICLE_KEYS if getattr(self, key) is not None]
+        if self.brakes != "outboard":
+            lines.append(f"brakes = {quote(self.brakes)}")
         return lines
 
     def check_parts(self, mechanism: Mechanism) -> None:
@@ -316,6 +367,18 @@ class SuspensionSpec:
                     f"{where}: steer_axis: joint {name!r} ({joint.type}) has no location; name joints "
                     "with a centre"
                 )
+
+
+def _vehicle_number(raw: Any, key: str, where: str) -> float | None:
+    """An entry of :data:`VEHICLE_KEYS` as a float in its range (None if not given)."""
+    if raw is None:
+        return None
+    low, high, what = VEHICLE_KEYS[key]
+    number = float(raw) if isinstance(raw, int | float) and not isinstance(raw, bool) else float("nan")
+    inside = low < number <= high if key in _LENGTHS else low <= number <= high
+    if not inside:  # NaN too
+        raise MechanismError(f"{where}: {key}: expected {what}, got {raw!r}")
+    return number
 
 
 def _vector(raw: Any, label: str, unit: str) -> np.ndarray:
