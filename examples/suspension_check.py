@@ -3,7 +3,11 @@
 The paper's 9 load cases labelled 1..9 (the grouping comes from the motion, not the labels),
 noise-free and at 0.02 mm; the true instant axis at the reference from the simulator solved at
 rack +-0.01 mm at 4 kN; then the bump geometry (instant centres, swing arms, half-track change, the
-strut's motion ratio) against the true instant bump motion, the simulator solved at 4 kN +-10 N.
+strut's motion ratio, anti-dive and anti-lift with a car's data, the roll centre) against the true
+instant bump motion, the simulator solved at 4 kN +-10 N, on the mcpherson and the double
+wishbone (the wheel of validation/run_open_kinematics.py); how the truncation bound and the error
+fall with the bump steps; and how often the 95% error (1.96 sigma) holds the instant value over
+200 draws of 0.02 mm noise.
 
 Run: python examples/suspension_check.py [--seed 0]
 """
@@ -11,6 +15,9 @@ Run: python examples/suspension_check.py [--seed 0]
 from __future__ import annotations
 
 import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -18,39 +25,105 @@ from scipy.spatial.transform import Rotation
 import hardpoints as hp
 from hardpoints import sim
 from hardpoints.io.model import read_model
-from hardpoints.suspension import BUMP_KEYS, axis_figures, bump_figures
+from hardpoints.suspension import (
+    BUMP_KEYS,
+    axis_figures,
+    bump_figures,
+    characteristics,
+    corner_poses,
+    roll_centre,
+)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
+from run_open_kinematics import DOUBLE_WISHBONE_WHEEL  # noqa: E402
+
+#: A passenger car's data for the anti figures.
+VEHICLE = {"wheelbase": 2700.0, "cg_height": 550.0, "brake_front_fraction": 0.7, "drive_front_fraction": 0.6}
+#: The bump figures shown: the roll-centre height, then those of BUMP_KEYS a front corner has.
+SHOWN = ("roll_centre_height_mm",) + tuple(k for k in BUMP_KEYS if k != "anti_squat_percent")
+
+
+def relative(simulation, body: str) -> tuple[np.ndarray, np.ndarray]:
+    """The true poses of ``body`` relative to the middle load case (the chassis is the ground)."""
+    b = simulation.model.body_names.index(body)
+    R, t = simulation.equilibrium.R_g_b[:, b], simulation.equilibrium.t_g_b[:, b]
+    R_rel = R @ R[1].T
+    return R_rel, t - np.einsum("lij,j->li", R_rel, t[1])
 
 
 def instant_axis(model) -> dict[str, float]:
     """The true instant steer axis' figures: the spindle's twist by central differences at rack +-0.01 mm."""
     h = 0.01
-    simulation = sim.simulate(model, fz=[4000.0], rack=[-h, 0.0, h])
-    b = simulation.model.body_names.index("spindle")
-    R, t = simulation.equilibrium.R_g_b[:, b], simulation.equilibrium.t_g_b[:, b]
-    R_rel = R @ R[1].T
-    t_rel = t - np.einsum("lij,j->li", R_rel, t[1])
-    w = (Rotation.from_matrix(R_rel[2]).as_rotvec() - Rotation.from_matrix(R_rel[0]).as_rotvec()) / (2 * h)
-    v = (t_rel[2] - t_rel[0]) / (2 * h)
+    R, t = relative(sim.simulate(model, fz=[4000.0], rack=[-h, 0.0, h]), "spindle")
+    w = (Rotation.from_matrix(R[2]).as_rotvec() - Rotation.from_matrix(R[0]).as_rotvec()) / (2 * h)
+    v = (t[2] - t[0]) / (2 * h)
     figures = axis_figures(np.cross(w, v) / (w @ w), w, model.suspension)
     return {k: float(x) for k, x in figures.items()}
 
 
-def instant_bump(model) -> dict[str, float]:
-    """The true bump geometry: the spindle's twist per mm of wheel-centre lift by central differences
-    at 4 kN +-10 N, the strut along the model's strut_lower -> top_mount."""
-    simulation = sim.simulate(model, fz=[3990.0, 4000.0, 4010.0])
-    b = simulation.model.body_names.index("spindle")
-    R, t = simulation.equilibrium.R_g_b[:, b], simulation.equilibrium.t_g_b[:, b]
-    R_rel = R @ R[1].T
-    t_rel = t - np.einsum("lij,j->li", R_rel, t[1])
-    lift = (R_rel @ model.suspension.wheel_centre + t_rel)[:, 2]
+def instant_bump(model, spec, body: str) -> dict[str, float]:
+    """The true bump geometry and roll-centre height: the upright's twist per mm of wheel-centre lift
+    by central differences at 4 kN +-10 N, a strut along the model's strut_lower -> top_mount."""
+    R, t = relative(sim.simulate(model, fz=[3990.0, 4000.0, 4010.0]), body)
+    lift = (R @ spec.wheel_centre + t)[:, 2]
     step = lift[2] - lift[0]
-    w = (Rotation.from_matrix(R_rel[2]).as_rotvec() - Rotation.from_matrix(R_rel[0]).as_rotvec()) / step
-    v = (t_rel[2] - t_rel[0]) / step
+    w = (Rotation.from_matrix(R[2]).as_rotvec() - Rotation.from_matrix(R[0]).as_rotvec()) / step
+    v = (t[2] - t[0]) / step
     h = model.hardpoints
-    axis = (h["top_mount"] - h["strut_lower"]) / np.linalg.norm(h["top_mount"] - h["strut_lower"])
-    figures = bump_figures(w, v, model.suspension, (h["top_mount"], axis))
-    return {k: float(x) for k, x in figures.items()}
+    strut = None
+    if "top_mount" in h:
+        axis = (h["top_mount"] - h["strut_lower"]) / np.linalg.norm(h["top_mount"] - h["strut_lower"])
+        strut = (h["top_mount"], axis)
+    figures = {k: float(x) for k, x in bump_figures(w, v, spec, strut).items()}
+    return {"roll_centre_height_mm": float(roll_centre(w, v, spec)["height_mm"]), **figures}
+
+
+def bump_row(corner) -> dict[str, tuple[float, float, float]]:
+    """Each shown figure's (value, 1-sigma, truncation bound)."""
+    rolling, geometry = corner.roll_centre, corner.bump_geometry
+    assert rolling is not None and geometry is not None  # the motion gives the load cases at rack 0
+    row = {"roll_centre_height_mm": (rolling.height_mm, rolling.sigma_mm, rolling.truncation_mm)}
+    for key in SHOWN[1:]:
+        row[key] = (geometry.figures[key], geometry.sigma[key], geometry.truncation[key])
+    return row
+
+
+def paper_cases(model, spec, seed: int, noise: float):
+    """The paper's 9 load cases labelled 1..9, identified with the [suspension] table ``spec``."""
+    simulation = sim.simulate(
+        model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=noise, seed=seed
+    )
+    m = simulation.measurement
+    labels = tuple(str(k + 1) for k in range(len(m.load_cases)))
+    plain = hp.Measurement(m.points, labels, m.parts, m.marks, labels[m.reference_index], m.source)
+    corner = hp.identify(plain, replace(simulation.mechanism, suspension=spec)).suspension
+    assert corner is not None  # a [suspension] table
+    return corner
+
+
+def print_bump(title: str, truth: dict[str, float], clean, noisy) -> None:
+    print(
+        f"{title:34s} "
+        + " ".join(f"{h:>11s}" for h in ("instant", "noise-free", "truncation", "0.02 mm", "1-sigma"))
+    )
+    a, b = bump_row(clean), bump_row(noisy)
+    for key in SHOWN:
+        cells = (truth[key], a[key][0], a[key][2], b[key][0], b[key][1])
+        print(f"{key:34s} " + " ".join(f"{x:11.4f}" for x in cells))
+
+
+def coverage(model, spec, body: str, truth: dict[str, float], draws: int, seed: int) -> np.ndarray:
+    """The fraction of ``draws`` copies of the paper's 9 cases with 0.02 mm of fresh noise whose 95%
+    error (1.96 sigma) holds the instant value, per shown figure (the poses fitted to every mark)."""
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    m, result = simulation.measurement, replace(simulation.truth, noise_mm=0.02)
+    rng = np.random.default_rng(seed)
+    inside = []
+    for _ in range(draws):
+        noisy = replace(m, points=m.points + rng.normal(scale=0.02, size=m.points.shape))
+        row = bump_row(characteristics(result, corner_poses(noisy, ("chassis", body)), spec))
+        inside.append([abs(row[k][0] - truth[k]) <= 1.96 * row[k][1] for k in SHOWN])
+    return np.mean(inside, axis=0)
 
 
 def main() -> None:
@@ -58,18 +131,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     model = read_model("mcpherson")
+    spec = replace(model.suspension, **VEHICLE)
     truth = instant_axis(model)
-    rows = {}
-    for noise in (0.0, 0.02):
-        simulation = sim.simulate(
-            model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=noise, seed=args.seed
-        )
-        m = simulation.measurement
-        labels = tuple(str(k + 1) for k in range(len(m.load_cases)))
-        plain = hp.Measurement(m.points, labels, m.parts, m.marks, labels[m.reference_index], m.source)
-        corner = hp.identify(plain, simulation.mechanism).suspension
-        assert corner is not None  # the model has a [suspension] table
-        rows[noise] = corner
+    rows = {noise: paper_cases(model, spec, args.seed, noise) for noise in (0.0, 0.02)}
     print(rows[0.0].steer_axis_source)
     header = ("instant", "noise-free", "truncation", "0.02 mm", "1-sigma")
     print(f"{'figure':26s} " + " ".join(f"{h:>11s}" for h in header))
@@ -78,20 +142,36 @@ def main() -> None:
         cells = (value, rows[0.0].reference[key], rows[0.0].reference_truncation[key])
         cells += (noisy.reference[key], noisy.reference_sigma[key])
         print(f"{key:26s} " + " ".join(f"{x:11.4f}" for x in cells))
-    clean, rolling = rows[0.0].roll_centre, noisy.roll_centre
-    assert clean is not None and rolling is not None  # the motion gives the load cases at rack 0
-    print(f"{'roll_centre_height_mm':26s} {'':11s} {clean.height_mm:11.4f} {'':11s} "
-          f"{rolling.height_mm:11.4f} {rolling.sigma_mm:11.4f}")  # fmt: skip
-    bump = instant_bump(model)
-    clean_bump, noisy_bump = rows[0.0].bump_geometry, noisy.bump_geometry
-    assert clean_bump is not None and noisy_bump is not None  # as the roll centre
-    print(
-        f"{'bump geometry':34s} "
-        + " ".join(f"{h:>11s}" for h in ("instant", "noise-free", "0.02 mm", "1-sigma"))
-    )
-    for key in BUMP_KEYS:
-        cells = (bump[key], clean_bump.figures[key], noisy_bump.figures[key], noisy_bump.sigma[key])
+    bump = instant_bump(model, spec, "spindle")
+    print_bump("mcpherson bump geometry", bump, rows[0.0], noisy)
+    wishbone = read_model("double-wishbone")
+    wheel = replace(DOUBLE_WISHBONE_WHEEL, **VEHICLE)
+    wishbone_bump = instant_bump(wishbone, wheel, "upright")  # no strut: no motion ratio
+    clean, noisy = (paper_cases(wishbone, wheel, args.seed, noise) for noise in (0.0, 0.02))
+    print_bump("double-wishbone bump geometry", wishbone_bump, clean, noisy)
+    # the remedy: bump cases closer to the reference (noise-free, at rack 0)
+    spans = (3000.0, 1000.0, 200.0)
+    steps = [sim.simulate(model, fz=[4000.0 - f, 4000.0, 4000.0 + f]) for f in spans]
+    corners = [
+        characteristics(s.truth, corner_poses(s.measurement, ("chassis", "spindle")), spec) for s in steps
+    ]
+    travel = [np.ptp(c.wheel_travel_mm) for c in corners]
+    print(f"{'mcpherson, bump cases spanning':34s} " + " ".join(f"{f'{x:.1f} mm':>23s}" for x in travel))
+    print(f"{'':34s} " + " ".join(f"{'error':>11s} {'truncation':>11s}" for _ in spans))
+    tables = [bump_row(c) for c in corners]
+    for key in SHOWN:
+        cells = [x for row in tables for x in (row[key][0] - bump[key], row[key][2])]
         print(f"{key:34s} " + " ".join(f"{x:11.4f}" for x in cells))
+    for name, m, wheel_spec, body, instant in (
+        ("mcpherson", model, spec, "spindle", bump),
+        ("double-wishbone", wishbone, wheel, "upright", wishbone_bump),
+    ):
+        held = coverage(m, wheel_spec, body, instant, 200, args.seed)
+        finite = [SHOWN.index(k) for k in SHOWN if np.isfinite(instant[k])]
+        print(
+            f"{name}: the 95% error (1.96 sigma) holds the instant value in {held[finite].min():.1%} of 200 "
+            f"draws of 0.02 mm noise (the fewest over its {len(finite)} figures)"
+        )
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ computed here from the simulator's true poses, noise against the propagated sigm
 
 from __future__ import annotations
 
+import io
 import math
 import tomllib
 from dataclasses import replace
@@ -22,15 +23,20 @@ from hardpoints.suspension import (
     BUMP_KEYS,
     REFERENCE_KEYS,
     SuspensionCharacteristics,
+    anti_inputs,
     axis_figures,
+    bump_figures,
     characteristics,
     corner_poses,
+    roll_centre,
     wheel_angles,
 )
 from hardpoints.suspension_spec import SuspensionSpec
 
 WHEEL = [0.0, 750.0, 300.0]
 PATCH = [0.0, 750.0, 0.0]
+#: A passenger car's data for the anti figures ([suspension] wheelbase, cg_height, fractions).
+VEHICLE = {"wheelbase": 2700.0, "cg_height": 550.0, "brake_front_fraction": 0.7, "drive_front_fraction": 0.6}
 
 
 def _spec(side: str = "left", **extra) -> SuspensionSpec:
@@ -342,7 +348,12 @@ def test_result_json_round_trip_and_table(tmp_path, model) -> None:
         elif name in ("roll_centre", "bump_geometry"):
             assert value is not None and again is not None, name
             for field, x in vars(value).items():
-                np.testing.assert_array_equal(getattr(again, field), x)
+                if isinstance(x, dict):  # of numbers (NaN where absent) or of notes
+                    assert getattr(again, field).keys() == x.keys(), field
+                    for key, item in x.items():
+                        np.testing.assert_array_equal(getattr(again, field)[key], item, err_msg=key)
+                else:
+                    np.testing.assert_array_equal(getattr(again, field), x)
         else:
             np.testing.assert_array_equal(
                 again if isinstance(again, np.ndarray) else [again],
@@ -350,16 +361,25 @@ def test_result_json_round_trip_and_table(tmp_path, model) -> None:
             )
     curve = back.suspension.curves["bump_steer_deg_per_m"]
     assert curve is not None and math.isnan(curve.sigma)  # 2 cases: null, read as NaN
-    import io as _io
-
-    first, second = _io.BytesIO(), _io.BytesIO()
+    # 2 bump cases, the reference at one end: what the steps cost has no bound, and the figures no sigma
+    geometry, rolling = back.suspension.bump_geometry, back.suspension.roll_centre
+    assert geometry is not None and rolling is not None
+    assert all(math.isnan(geometry.sigma[k]) for k in BUMP_KEYS) and math.isnan(rolling.sigma_mm)
+    assert "not determined from these load cases" in geometry.source and "not determined" in rolling.source
+    first, second = io.BytesIO(), io.BytesIO()
     result_json(result)(first)
     result_json(back)(second)
     assert first.getvalue() == second.getvalue()
-    stream = _io.StringIO()
+    stream = io.StringIO()
     print_joint_table(result, stream)
     text = stream.getvalue()
     assert "kingpin inclination" in text and "+-" in text and "steer ratio" in text
+    # the bump geometry has its rows; an anti figure without the vehicle's data says which keys it needs
+    assert (
+        f"half-track change               {geometry.figures['half_track_change_mm_per_m']:.4g} mm/m" in text
+    )
+    assert "anti-dive                       absent: [suspension] wheelbase, cg_height and " in text
+    assert "anti-squat" not in text  # a rear axle's figure, on a front corner
 
 
 # --------------------------------------------------------------------- roll centre
@@ -497,6 +517,178 @@ def test_strut_motion_ratio_and_half_track_change_of_the_true_motion(model) -> N
     assert geometry.figures["half_track_change_mm_per_m"] == pytest.approx(slope, rel=1e-3)
 
 
+# ------------------------------------------------------ anti-dive and anti-squat
+def _turn_about_a_lateral_axis(centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The twist ``(w, v)`` of a side-view swing arm: a turn about the line through ``centre`` along
+    +Y, scaled so that the wheel centre (WHEEL's x and z) rises by 1 mm per unit."""
+    w = np.array([0.0, 1.0, 0.0])
+    v = np.cross(centre, w)  # v + w x centre = 0: the line is at rest
+    lift = (v + np.cross(w, [0.0, 0.0, 300.0]))[2]
+    return w / lift, v / lift
+
+
+@pytest.mark.parametrize("brakes", ["outboard", "inboard"])
+def test_anti_figures_of_a_side_view_swing_arm_with_a_known_instant_centre(brakes) -> None:
+    """Milliken ch. 17, by hand: a front wheel (patch at x = 0, wheel centre 300 mm up) swinging about
+    a side-view instant centre 2000 mm behind the patch and 200 mm up, a car of 2700 mm wheelbase
+    with its CG 540 mm up (l / h = 5), 60% of the braking and 100% of the drive at the front:
+    anti-dive = 60 x tan(theta) x 5, the line from the contact patch to the centre rising 200 in 2000
+    towards the car's centre (outboard brakes: 30%), or from the wheel centre falling 100 in 2000
+    (inboard: -15%); anti-lift in drive from the wheel centre, 100 x (-0.05) x 5 = -25%. The same
+    centre 2000 mm ahead of a rear wheel: anti-squat with 0% of the drive at the front, 100 x
+    tan(theta) x 5 from the wheel centre (-25%), anti-lift in braking 40 x tan x 5 (outboard: +20%).
+    And without the vehicle's data the figures are absent, the note naming each missing key."""
+    vehicle = {"wheelbase": 2700.0, "cg_height": 540.0, "brakes": brakes}
+    front = _spec(axle="front", brake_front_fraction=0.6, drive_front_fraction=1.0, **vehicle)
+    w, v = _turn_about_a_lateral_axis(np.array([-2000.0, 0.0, 200.0]))
+    figures = bump_figures(w, v, front)
+    # the side-view instant centre is the constructed one
+    assert figures["side_view_instant_centre_x_mm"] == pytest.approx(-2000.0, abs=1e-9)
+    assert figures["side_view_instant_centre_z_mm"] == pytest.approx(200.0, abs=1e-9)
+    patch_slope, centre_slope = 200.0 / 2000.0, (200.0 - 300.0) / 2000.0
+    dive = 60.0 * (patch_slope if brakes == "outboard" else centre_slope) * 5.0
+    assert figures["anti_dive_percent"] == pytest.approx(dive, abs=1e-9)
+    assert figures["anti_lift_percent"] == pytest.approx(100.0 * centre_slope * 5.0, abs=1e-9)
+    assert math.isnan(figures["anti_squat_percent"])  # a rear axle's
+    rear = _spec(axle="rear", brake_front_fraction=0.6, drive_front_fraction=0.0, **vehicle)
+    w, v = _turn_about_a_lateral_axis(np.array([2000.0, 0.0, 200.0]))
+    figures = bump_figures(w, v, rear)
+    assert figures["anti_squat_percent"] == pytest.approx(100.0 * centre_slope * 5.0, abs=1e-9)
+    lift = 40.0 * (patch_slope if brakes == "outboard" else centre_slope) * 5.0
+    assert figures["anti_lift_percent"] == pytest.approx(lift, abs=1e-9)
+    assert math.isnan(figures["anti_dive_percent"])
+    notes = anti_inputs(_spec(axle="front", cg_height=540.0))
+    assert notes["anti_dive_percent"] == "absent: [suspension] wheelbase and brake_front_fraction missing"
+    assert notes["anti_lift_percent"] == "absent: [suspension] wheelbase and drive_front_fraction missing"
+    assert notes["anti_squat_percent"] == "absent: a rear axle's figure (axle = 'front')"
+    assert 'axle = "front" or "rear" is needed' in anti_inputs(_spec(**VEHICLE))["anti_dive_percent"]
+    assert math.isnan(bump_figures(w, v, _spec(axle="rear"))["anti_squat_percent"])
+
+
+# ----------------------------------------------------- what the bump steps cost
+def _mcpherson_instant_bump(model, spec: SuspensionSpec) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """The mcpherson's true bump twist at the reference, per mm of wheel-centre lift: the simulator
+    solved at 4 kN +-10 N, central differences of the spindle's true poses; its strut along the
+    model's strut_lower -> top_mount."""
+    simulation = sim.simulate(model, fz=[3990.0, 4000.0, 4010.0])
+    R, t = _true_relative(simulation, "spindle")
+    lift = (R @ spec.wheel_centre + t)[:, 2]
+    step = lift[2] - lift[0]
+    w = (Rotation.from_matrix(R[2]).as_rotvec() - Rotation.from_matrix(R[0]).as_rotvec()) / step
+    h = model.hardpoints
+    axis = (h["top_mount"] - h["strut_lower"]) / np.linalg.norm(h["top_mount"] - h["strut_lower"])
+    return w, (t[2] - t[0]) / step, (h["top_mount"], axis)
+
+
+@pytest.mark.parametrize("name", ["mcpherson", "double-wishbone"])
+def test_the_bump_truncation_bounds_the_error_on_the_paper_load_cases(name, double_wishbone_wheel) -> None:
+    """The paper's 9 load cases, whose bump cases span about 190 mm of wheel travel: against the
+    instant bump geometry at the reference (the double wishbone's from its hardpoints alone,
+    :func:`_linkage_twist`; the mcpherson's from its true poses at 4 kN +-10 N), every figure and the
+    roll-centre height noise-free is within its truncation bound (the noise part of its sigma alone
+    would miss several by far: the gap this bound closes), and with 0.02 mm of noise the 95% error
+    (1.96 sigma) holds the instant value in at least 95% of 200 draws, less 3 binomial sigmas (a
+    bound makes it conservative: it holds in every draw here)."""
+    model = read_model(name)
+    if name == "mcpherson":
+        spec, upright = replace(model.suspension, **VEHICLE), "spindle"
+        w, v, strut = _mcpherson_instant_bump(model, spec)
+    else:
+        spec, upright = replace(double_wishbone_wheel, **VEHICLE), "upright"
+        (w, v), strut = _linkage_twist(model.hardpoints, spec.wheel_centre), None
+    truth = {k: float(x) for k, x in bump_figures(w, v, spec, strut).items()}
+    truth["roll"] = float(roll_centre(w, v, spec)["height_mm"])
+    keys = [k for k in truth if math.isfinite(truth[k])]
+    assert len(keys) == (11 if name == "mcpherson" else 10)  # no anti-squat on a front axle; no strut
+
+    def figures(corner: SuspensionCharacteristics) -> dict[str, tuple[float, float, float]]:
+        g, r = corner.bump_geometry, corner.roll_centre
+        assert g is not None and r is not None
+        table = {k: (g.figures[k], g.sigma[k], g.truncation[k]) for k in BUMP_KEYS}
+        return {**table, "roll": (r.height_mm, r.sigma_mm, r.truncation_mm)}
+
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    result = replace(simulation.truth, noise_mm=0.02)
+    clean = figures(characteristics(result, corner_poses(simulation.measurement, ("chassis", upright)), spec))
+    missed = 0
+    for key in keys:
+        value, sigma, truncation = clean[key]
+        assert abs(value - truth[key]) <= truncation, key
+        missed += abs(value - truth[key]) > 3.0 * math.sqrt(sigma**2 - truncation**2)
+    assert missed >= 5
+    rng = np.random.default_rng(11)
+    m, draws = simulation.measurement, 200
+    held = np.zeros(len(keys))
+    for _ in range(draws):
+        noisy = replace(m, points=m.points + rng.normal(scale=0.02, size=m.points.shape))
+        drawn = figures(characteristics(result, corner_poses(noisy, ("chassis", upright)), spec))
+        held += [abs(drawn[k][0] - truth[k]) <= 1.96 * drawn[k][1] for k in keys]
+    assert (held / draws).min() >= 0.95 - 3.0 * math.sqrt(0.95 * 0.05 / draws)
+
+
+def test_a_figure_the_bump_steps_cannot_bound_is_reported_not_determined(model) -> None:
+    """A constructed bump motion of the spindle (its marks carried by it; 60 mm down and 50 mm up):
+    the rotation vector ``(c s + a s^2, b s, 0)``, the wheel centre lifted by ``s`` and moved out by
+    ``d s``, so that the fitted quadratic is exact. Its camber rate ``c`` is small beside ``a s``: the
+    chords' slopes about X, ``c - 60 a`` and ``c + 50 a``, have opposite signs, and between them the
+    front-view instant centre may be anywhere: not determined (no bound, no sigma, a note saying so
+    and the remedy); the side view turns at the fixed rate ``b`` and is bounded, as is the roll
+    centre, whose ratio does not pass through the front-view centre's ``1 / w_x``."""
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0])
+    m, spec = simulation.measurement, model.suspension
+    c, a, b, d = 1e-5, 2e-6, -2e-4, 0.1
+    travel = np.array([-60.0, 0.0, 50.0])
+    phi = np.stack([c * travel + a * travel**2, b * travel, 0.0 * travel], axis=1)
+    R = Rotation.from_rotvec(phi).as_matrix()
+    t = spec.wheel_centre + np.stack([0 * travel, d * travel, travel], axis=1) - R @ spec.wheel_centre
+    points = m.points.copy()
+    k = m.part_index("spindle")
+    points[:, k] = np.einsum("lij,mj->lmi", R, m.points[m.reference_index, k]) + t[:, None]
+    corner = _standalone(simulation.truth, replace(m, points=points), spec)
+    geometry, rolling = corner.bump_geometry, corner.roll_centre
+    assert geometry is not None and rolling is not None
+    np.testing.assert_allclose(corner.wheel_travel_mm, travel, atol=1e-9)
+    front = [k for k in BUMP_KEYS if k.startswith("front_view")]
+    for key in front:
+        assert math.isfinite(geometry.figures[key]), key
+        assert math.isnan(geometry.truncation[key]) and math.isnan(geometry.sigma[key]), key
+        assert geometry.notes[key].startswith("not determined from these load cases"), key
+        assert "closer to the reference" in geometry.notes[key]
+    # the exact quadratic's derivative: the front-view centre of w = (c, b, 0), v = (0, d, 1) - w x W
+    w = np.array([c, b, 0.0])
+    v = np.array([0.0, d, 1.0]) - np.cross(w, spec.wheel_centre)
+    assert geometry.figures["front_view_instant_centre_z_mm"] == pytest.approx(
+        (v[1] + w[2] * PATCH[0]) / c, rel=1e-6
+    )
+    for key in ("side_view_instant_centre_x_mm", "half_track_change_mm_per_m"):
+        assert math.isfinite(geometry.truncation[key]) and key not in geometry.notes, key
+    assert math.isfinite(rolling.truncation_mm) and "not determined" not in rolling.source
+    stream = io.StringIO()
+    print_joint_table(replace(simulation.truth, suspension=corner), stream)
+    assert "front-view swing arm" in stream.getvalue() and "not determined from these" in stream.getvalue()
+
+
+def test_the_anti_figures_are_in_the_report_with_their_sigma(model) -> None:
+    """With a car's data in the [suspension] table, identify gives anti-dive and anti-lift with a
+    sigma, and the terminal table and the HTML report show them beside the other characteristics."""
+    from hardpoints.report import report_html
+
+    spec = replace(model.suspension, **VEHICLE)
+    simulation = sim.simulate(
+        model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=1
+    )
+    result = hp.identify(simulation.measurement, replace(simulation.mechanism, suspension=spec))
+    geometry = result.suspension.bump_geometry if result.suspension is not None else None
+    assert geometry is not None
+    dive, sigma = geometry.figures["anti_dive_percent"], geometry.sigma["anti_dive_percent"]
+    assert math.isfinite(dive) and 0.0 < sigma < abs(dive)
+    stream = io.StringIO()
+    print_joint_table(result, stream)
+    assert f"anti-dive                       {dive:.4g} +- {sigma:.3g} % (1-sigma)" in stream.getvalue()
+    page = report_html(result)
+    assert f"<td>anti-dive</td><td class='num'>{dive:.4g}</td><td class='num'>{sigma:.3g}</td>" in page
+
+
 # ---------------------------------------------------------------------------- frame
 def test_a_cmm_set_up_otherwise_gives_the_same_characteristics_through_the_frame_entry(model) -> None:
     """The same corner measured in a CMM frame turned by 30 degrees and moved: with the frame entry
@@ -540,13 +732,12 @@ def _turned(measurement: hp.Measurement, spec: SuspensionSpec):
     t_vc = np.array([1200.0, -300.0, 50.0])
     m = measurement
     cmm = hp.Measurement((m.points - t_vc) @ R_vc, m.load_cases, m.parts, m.marks, m.reference, m.source)
-    in_cmm = SuspensionSpec(
-        upright=spec.upright,
+    in_cmm = replace(
+        spec,
         wheel_centre=R_vc.T @ (spec.wheel_centre - t_vc),
         spin_axis=R_vc.T @ spec.spin_axis,
         contact_patch=R_vc.T @ (spec.ground_point - t_vc),
-        side=spec.side,
-        chassis=spec.chassis,
+        tyre_radius=None,
         R_vehicle_cmm=R_vc,
         t_vehicle_cmm=t_vc,
     )
@@ -565,14 +756,18 @@ def _figures(result, measurement, spec) -> np.ndarray:
 
 def _sigmas(corner: SuspensionCharacteristics) -> np.ndarray:
     """The noise's part of the sigmas (the truncation's taken out of the quadrature)."""
-    height = np.nan if corner.roll_centre is None else corner.roll_centre.sigma_mm
-    noise = [
-        math.sqrt(corner.reference_sigma[k] ** 2 - corner.reference_truncation[k] ** 2)
-        for k in REFERENCE_KEYS
-    ]
+
+    def noise(sigma: float, truncation: float) -> float:
+        return math.sqrt(sigma**2 - truncation**2)
+
+    rolling = corner.roll_centre
+    height = np.nan if rolling is None else noise(rolling.sigma_mm, rolling.truncation_mm)
+    steer = [noise(corner.reference_sigma[k], corner.reference_truncation[k]) for k in REFERENCE_KEYS]
     geometry = corner.bump_geometry
-    bump = [np.nan if geometry is None else geometry.sigma[k] for k in BUMP_KEYS]
-    return np.array(noise + [height] + bump)
+    bump = [
+        np.nan if geometry is None else noise(geometry.sigma[k], geometry.truncation[k]) for k in BUMP_KEYS
+    ]
+    return np.array(steer + [height] + bump)
 
 
 @pytest.mark.parametrize("case", ["rack travel", "no labels", "frame entry"])
@@ -580,10 +775,11 @@ def test_the_analytic_sigma_equals_central_differences_over_every_mark_coordinat
     """On the noise-free mcpherson in the paper's 9 load cases (steer axis from the rack cases, the
     roll centre from the bump cases; or, labels that give no inputs, the axis over every case with
     the rotation as abscissa; or the marks in a turned CMM frame with a frame entry): the analytic
-    1-sigma of each figure against a second method, the poses refitted after moving each coordinate
-    of each mark of the chassis and the upright by +-1e-4 mm (the former method), to 1e-6."""
+    1-sigma of each figure (its noise part: the truncation bound taken out of the quadrature; the
+    anti figures with a car's data) against a second method, the poses refitted after moving each
+    coordinate of each mark of the chassis and the upright by +-1e-4 mm (the former method), to 1e-6."""
     simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
-    measurement, spec = simulation.measurement, model.suspension
+    measurement, spec = simulation.measurement, replace(model.suspension, **VEHICLE)
     if case == "no labels":
         measurement = _relabelled(
             measurement, [f"pose{chr(97 + k)}" for k in range(len(measurement.load_cases))]
@@ -623,10 +819,9 @@ def test_the_analytic_sigma_is_the_scatter_of_noisy_copies(model) -> None:
     """Monte Carlo: 1000 copies of the noise-free marks with 0.02 mm of fresh Gaussian noise on every
     coordinate, each through the pose fits and the characteristics; each figure's sample standard
     deviation against the analytic 1-sigma at the noise-free marks. The sample deviation of 1000
-    draws scatters by 1/sqrt(2 * 999) = 2.2% of itself: each must agree within 5 of those (11%),
-    and their mean ratio (7 figures, strongly correlated: no better) within the same."""
+    draws scatters by 1/sqrt(2 * 999) = 2.2% of itself: each must agree within 5 of those (11%)."""
     simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
-    measurement, spec, noise = simulation.measurement, model.suspension, 0.02
+    measurement, spec, noise = simulation.measurement, replace(model.suspension, **VEHICLE), 0.02
     result = replace(simulation.truth, noise_mm=noise)
     sigma = _sigmas(_standalone(result, measurement, spec))
     rng = np.random.default_rng(7)
@@ -644,7 +839,9 @@ def test_the_analytic_sigma_is_the_scatter_of_noisy_copies(model) -> None:
     )
     ratio = samples.std(axis=0, ddof=1) / sigma
     tolerance = 5.0 / math.sqrt(2 * (draws - 1))
-    np.testing.assert_allclose(ratio, 1.0, atol=tolerance)
+    absent = [k for k, s in zip(REFERENCE_KEYS + ("roll",) + BUMP_KEYS, sigma, strict=True) if np.isnan(s)]
+    assert absent == ["anti_squat_percent"]  # a rear axle's figure, on a front corner
+    np.testing.assert_allclose(ratio[np.isfinite(sigma)], 1.0, atol=tolerance)
 
 
 def test_a_mark_the_screening_left_out_does_not_enter_the_characteristics(model) -> None:

@@ -23,14 +23,18 @@ complex step (exact to rounding), the log map's by its inverse left Jacobian, th
 independent noise ``sigma`` on every used mark coordinate,
 ``var f = sigma^2 (sum_p |S_p|^2 + sum_l sum_p |Y_pl|^2)``: ``S_p`` the sensitivity to the
 reference marks of part p, summed over the load cases (they define its frame), ``Y_pl`` to the
-marks measured in load case l (as in :mod:`hardpoints.uncertainty`). Definitions and signs:
-docs/suspension.md.
+marks measured in load case l (as in :mod:`hardpoints.uncertainty`). What the finite steps of
+the load cases cost the derivative is counted in quadrature: for the steer axis an estimate (the
+secant screw's figures less the derivative's), for the bump geometry and the roll centre a bound
+(:func:`_truncation`: the slopes of the chords to the nearest cases on either side bracket the
+slope at the reference). Definitions and signs: docs/suspension.md.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -54,6 +58,7 @@ __all__ = [
     "NamesParts",
     "RollCentre",
     "SuspensionCharacteristics",
+    "anti_inputs",
     "axis_figures",
     "bump_figures",
     "characteristics",
@@ -65,6 +70,7 @@ __all__ = [
     "REFERENCE_KEYS",
     "CURVE_KEYS",
     "BUMP_KEYS",
+    "ANTI_KEYS",
 ]
 
 #: The reference characteristics, with their units in the key names.
@@ -80,6 +86,10 @@ REFERENCE_KEYS = (
 #: The characteristic curves, with their units in the key names.
 CURVE_KEYS = ("bump_steer_deg_per_m", "camber_gain_deg_per_m", "steer_ratio_deg_per_mm")
 
+#: The anti figures of the side view (:func:`bump_figures`), percent: a front axle's anti-dive (braking)
+#: and anti-lift (drive), a rear axle's anti-squat (drive) and anti-lift (braking).
+ANTI_KEYS = ("anti_dive_percent", "anti_lift_percent", "anti_squat_percent")
+
 #: The instantaneous bump geometry at the reference (:func:`bump_figures`), units in the key names.
 BUMP_KEYS = (
     "front_view_instant_centre_y_mm",
@@ -90,6 +100,7 @@ BUMP_KEYS = (
     "side_view_swing_arm_mm",
     "half_track_change_mm_per_m",
     "strut_motion_ratio",
+    *ANTI_KEYS,
 )
 
 #: The frame of the characteristics without a ``frame`` entry.
@@ -196,17 +207,22 @@ class RollCentre:
     height_mm : float
         Above the ground.
     sigma_mm : float
-        Its first-order 1-sigma from the mark noise.
+        Its 1-sigma: first order from the mark noise, in quadrature with ``truncation_mm`` (NaN
+        where that is not bounded: not determined from these load cases, ``source`` says why).
     instant_centre_mm : ndarray, shape (3,), mm
         The upright's front-view instant centre.
     source : str
         What it was computed from.
+    truncation_mm : float
+        A bound on what the finite bump steps cost the height (:func:`_truncation`); NaN where the
+        load cases give none (and in files written before it).
     """
 
     height_mm: float
     sigma_mm: float
     instant_centre_mm: np.ndarray
     source: str
+    truncation_mm: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,21 +232,30 @@ class BumpGeometry:
     Attributes
     ----------
     figures : dict of str to float
-        :data:`BUMP_KEYS` (mm, mm per m of wheel travel, and the strut's motion ratio, mm per mm);
-        ``strut_motion_ratio`` NaN without an identified sliding joint (a ``strut``) of the upright
-        and the chassis.
+        :data:`BUMP_KEYS` (mm, mm per m of wheel travel, the strut's motion ratio, mm per mm, and
+        the anti figures, percent); NaN where absent (``notes`` says why): ``strut_motion_ratio``
+        without an identified sliding joint (a ``strut``) of the upright and the chassis, the anti
+        figures without the vehicle's data or of the other axle.
     sigma : dict of str to float
-        Their first-order 1-sigma from the mark noise.
+        Their 1-sigma: first order from the mark noise, in quadrature with ``truncation`` (NaN
+        where that is not bounded: the figure is not determined from these load cases).
     load_cases : tuple of str
         The load cases of the bump motion (the reference's rack travel or steer angle).
     source : str
         What they were computed from.
+    truncation : dict of str to float
+        A bound on what the finite bump steps cost each figure (:func:`_truncation`); NaN where the
+        load cases give none (and in files written before it).
+    notes : dict of str to str
+        Why a figure is absent or not determined, by key (empty where nothing is to be said).
     """
 
     figures: dict[str, float]
     sigma: dict[str, float]
     load_cases: tuple[str, ...]
     source: str
+    truncation: dict[str, float] = field(default_factory=dict)
+    notes: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -283,8 +308,8 @@ class SuspensionCharacteristics:
     roll_centre : RollCentre or None
         None without load cases at the reference's rack travel (or steer angle) that move in bump.
     bump_geometry : BumpGeometry or None
-        The instant centres, swing arms, half-track change and strut motion ratio at the reference;
-        None as ``roll_centre`` (and in files written before it).
+        The instant centres, swing arms, half-track change, strut motion ratio and anti figures at
+        the reference; None as ``roll_centre`` (and in files written before it).
     """
 
     side: str
@@ -564,27 +589,82 @@ def roll_centre(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> dict[str,
     x = np.full(w.shape[:-1], contact[0])
     y = (w[..., 1] * x - v[..., 2]) / w[..., 0]  # v_z + w_x y - w_y x = 0
     z = (v[..., 1] + w[..., 2] * x) / w[..., 0]  # v_y + w_z x - w_x z = 0
-    height = (z - contact[2]) * (0.0 - contact[1]) / (y - contact[1])
-    return {"height_mm": height, "instant_centre_mm": np.stack([x, y, z], axis=-1)}
+    numerator, denominator = _roll_ratio(w, v, spec)
+    return {"height_mm": numerator / denominator, "instant_centre_mm": np.stack([x, y, z], axis=-1)}
+
+
+def _roll_ratio(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> tuple[np.ndarray, np.ndarray]:
+    """The roll-centre height as a ratio of two linear functions of the twist, ``(N, D)`` (...):
+    ``(z - C_z) (0 - C_y) / (y - C_y)`` of the instant centre ``(y, z)``, ``w_x`` cancelled (finite
+    for an instant centre at infinity)."""
+    contact = spec.ground_point
+    x = contact[0]
+    numerator = -contact[1] * (v[..., 1] + w[..., 2] * x - contact[2] * w[..., 0])
+    return numerator, w[..., 1] * x - v[..., 2] - contact[1] * w[..., 0]
+
+
+def anti_inputs(spec: SuspensionSpec) -> dict[str, tuple[float, np.ndarray] | str]:
+    """What each anti figure (:data:`ANTI_KEYS`) is made of, or why it is absent.
+
+    Returns
+    -------
+    dict of str to (float, ndarray) or str
+        By key: ``(factor, P)``, the figure being ``factor * P'_x / P'_z`` (``P'`` the velocity of
+        the point ``P``, mm, of the upright: the contact patch for outboard brakes, the wheel centre
+        for inboard brakes and for the drive); or a note naming the missing ``[suspension]`` keys,
+        or saying the figure is the other axle's.
+    """
+    roles = {
+        "front": {"anti_dive_percent": "brake", "anti_lift_percent": "drive"},
+        "rear": {"anti_squat_percent": "drive", "anti_lift_percent": "brake"},
+    }
+    lengths = [key for key in ("wheelbase", "cg_height") if getattr(spec, key) is None]
+    out: dict[str, tuple[float, np.ndarray] | str] = {}
+    for key in ANTI_KEYS:
+        if spec.axle not in roles:
+            got = "" if spec.axle is None else f", not {spec.axle!r}"
+            out[key] = f'absent: [suspension] axle = "front" or "rear" is needed{got}'
+            continue
+        role = roles[spec.axle].get(key)
+        if role is None:
+            other = "rear" if spec.axle == "front" else "front"
+            out[key] = f"absent: a {other} axle's figure (axle = {spec.axle!r})"
+            continue
+        fraction = f"{role}_front_fraction"
+        missing = lengths + ([fraction] if getattr(spec, fraction) is None else [])
+        if missing:
+            names = ", ".join(missing[:-1]) + (" and " if len(missing) > 1 else "") + missing[-1]
+            out[key] = f"absent: [suspension] {names} missing"
+            continue
+        front: float = getattr(spec, fraction)
+        share = front if spec.axle == "front" else 1.0 - front
+        assert spec.wheelbase is not None and spec.cg_height is not None  # not missing
+        inward = -1.0 if spec.axle == "front" else 1.0  # towards the vehicle's centre, along X
+        on_patch = role == "brake" and spec.brakes == "outboard"
+        point = spec.ground_point if on_patch else spec.wheel_centre
+        out[key] = (-inward * 100.0 * share * spec.wheelbase / spec.cg_height, point)
+    return out
 
 
 def bump_figures(
     w: np.ndarray, v: np.ndarray, spec: SuspensionSpec, strut: tuple[np.ndarray, np.ndarray] | None = None
 ) -> dict[str, np.ndarray]:
-    """The instantaneous bump geometry of twists of the upright per mm of wheel travel, vectorised.
+    """The instantaneous bump geometry of twists of the upright in bump, vectorised.
 
     Definitions after Milliken & Milliken, *Race Car Vehicle Dynamics* (1995), ch. 17: the front
     view is the plane ``x`` of the contact patch, the side view the plane ``y`` of the contact
     patch; in each, the instant centre is the point whose velocity ``v + w x p`` has no component
-    in that plane (the upright turns about it as seen in that view). Complex-step safe.
+    in that plane (the upright turns about it as seen in that view). The rates are per mm of the
+    wheel centre's lift ``(v + w x W)_z``, whatever the twist's scale. Complex-step safe.
 
     Parameters
     ----------
     w, v : array_like, shape (..., 3)
-        The twist of the upright relative to the chassis per mm of the wheel centre's vertical
-        travel (rad/mm, mm/mm; :class:`_Twist` with the wheel height as abscissa).
+        The twist of the upright relative to the chassis in bump (rad and mm per unit of the
+        motion's parameter; :class:`_Twist` with the wheel height as abscissa: per mm of it).
     spec : SuspensionSpec
-        In the vehicle frame.
+        In the vehicle frame; its vehicle data (``wheelbase``, ``cg_height``, the brake and drive
+        fractions, ``brakes``) and ``axle`` give the anti figures (:func:`anti_inputs`).
     strut : (ndarray, ndarray), optional
         The strut's top mount (mm, a point of the chassis) and its axis (unit, fixed in the upright,
         pointing up), in the vehicle frame; without it the motion ratio is NaN.
@@ -597,34 +677,59 @@ def bump_figures(
         centre's ``x, z`` and its swing arm (positive when it lies behind the contact patch); the
         half-track change (the contact patch's outboard velocity, a point of the upright to first
         order, mm per m of wheel travel); the strut's motion ratio (its compression per mm of wheel
-        travel: the chassis' top mount seen from the upright, along the axis).
+        travel: the chassis' top mount seen from the upright, along the axis); the anti figures
+        (percent; NaN where :func:`anti_inputs` says absent): ``100 share tan(theta) wheelbase /
+        cg_height``, ``tan(theta)`` the slope, rising towards the vehicle's centre, of the line from
+        the point where the force acts (the contact patch, or the wheel centre for inboard brakes
+        and the drive) through its side-view instant centre. An instant centre at infinity (no
+        turn in that view) has infinite or NaN coordinates and swing arm.
     """
-    w, v = np.asarray(w), np.asarray(v)
+    ratios = _bump_ratios(np.asarray(w), np.asarray(v), spec, strut)
+    with np.errstate(divide="ignore", invalid="ignore"):  # an instant centre at infinity: inf, or NaN
+        return {key: n / d for key, (n, d) in ratios.items()}
+
+
+def _bump_ratios(
+    w: np.ndarray, v: np.ndarray, spec: SuspensionSpec, strut: tuple[np.ndarray, np.ndarray] | None
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """:func:`bump_figures` as ratios ``(N, D)`` (...) of two linear functions of the twist each (the
+    figure ``N / D``): its instant centres' coordinates over ``w_x`` or ``w_y``, its rates over the
+    wheel centre's lift. A ratio of linear functions takes its extremes over a box of twists at the
+    box's corners, unless ``D`` changes sign in it (:func:`_truncation`)."""
     contact, out = spec.ground_point, spec.outboard
-    x = np.full(w.shape[:-1], contact[0])
-    y = np.full(w.shape[:-1], contact[1])
+    x, y = contact[0], contact[1]
+
+    def velocity(point: np.ndarray) -> np.ndarray:  # (..., 3): of a point of the upright
+        return v + np.cross(w, np.broadcast_to(point, w.shape))
+
+    lift = velocity(spec.wheel_centre)[..., 2]
+    patch = velocity(contact)
     # front view, p = (x_c, y, z): v_z + w_x y - w_y x_c = 0 and v_y + w_z x_c - w_x z = 0
-    y_front = (w[..., 1] * x - v[..., 2]) / w[..., 0]
-    z_front = (v[..., 1] + w[..., 2] * x) / w[..., 0]
+    front_y = w[..., 1] * x - v[..., 2]
     # side view, p = (x, y_c, z): v_z + w_x y_c - w_y x = 0 and v_x + w_y z - w_z y_c = 0
-    x_side = (v[..., 2] + w[..., 0] * y) / w[..., 1]
-    z_side = (w[..., 2] * y - v[..., 0]) / w[..., 1]
-    patch = v + np.cross(w, np.broadcast_to(contact, w.shape))
+    side_x = v[..., 2] + w[..., 0] * y
     if strut is None:
-        ratio = np.full(w.shape[:-1], np.nan)
+        ratio = np.full(w.shape[:-1], np.nan), lift
     else:
-        top, axis = strut
-        ratio = (v + np.cross(w, np.broadcast_to(top, w.shape))) @ axis
-    return {
-        "front_view_instant_centre_y_mm": y_front,
-        "front_view_instant_centre_z_mm": z_front,
-        "front_view_swing_arm_mm": (contact[1] - y_front) * out[1],
-        "side_view_instant_centre_x_mm": x_side,
-        "side_view_instant_centre_z_mm": z_side,
-        "side_view_swing_arm_mm": contact[0] - x_side,
-        "half_track_change_mm_per_m": 1000.0 * (patch @ out),
+        ratio = velocity(strut[0]) @ strut[1], lift
+    ratios = {
+        "front_view_instant_centre_y_mm": (front_y, w[..., 0]),
+        "front_view_instant_centre_z_mm": (v[..., 1] + w[..., 2] * x, w[..., 0]),
+        "front_view_swing_arm_mm": ((y * w[..., 0] - front_y) * out[1], w[..., 0]),
+        "side_view_instant_centre_x_mm": (side_x, w[..., 1]),
+        "side_view_instant_centre_z_mm": (w[..., 2] * y - v[..., 0], w[..., 1]),
+        "side_view_swing_arm_mm": (x * w[..., 1] - side_x, w[..., 1]),
+        "half_track_change_mm_per_m": (1000.0 * (patch @ out), lift),
         "strut_motion_ratio": ratio,
     }
+    for key, inputs in anti_inputs(spec).items():
+        if isinstance(inputs, str):
+            ratios[key] = np.full(w.shape[:-1], np.nan), lift
+        else:
+            factor, point = inputs
+            moving = velocity(point)
+            ratios[key] = factor * moving[..., 0], moving[..., 2]
+    return ratios
 
 
 # ================================================================================ the whole
@@ -651,8 +756,9 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
     The 1-sigma of the reference characteristics is propagated to first order (see the module
     notes): through the two steer-axis joints' locations, taken as independent, or through every
     mark of the upright and the chassis that the poses of the steering load cases used (mark noise
-    ``result.noise_mm``) for an instant screw axis; the roll centre's through those of the load
-    cases of equal steer input.
+    ``result.noise_mm``) for an instant screw axis; the roll centre's and the bump geometry's
+    through those of the load cases of equal steer input, in quadrature with a bound on what the
+    finite bump steps cost (:func:`_truncation`; where there is none, not determined).
     """
     if len(poses.points) != len(result.load_cases) or result.load_cases[poses.reference] != (
         result.reference_load_case
@@ -700,9 +806,10 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
             motion, steering, groups, labels, spec, result.noise_mm
         )
     figures = axis_figures(point, direction, spec)
-    rolling = _roll_centre(motion, bump, spec, result.noise_mm)
+    bump_twist = _bump_twist(motion, bump, spec)
+    rolling = _roll_centre(bump_twist, spec, result.noise_mm)
     strut = _strut(result, poses.parts[0], spec, to_vehicle)
-    geometry = _bump_geometry(motion, bump, spec, result.noise_mm, strut, labels)
+    geometry = _bump_geometry(bump_twist, spec, result.noise_mm, strut, labels)
     half_track = (
         np.einsum("lij,j->li", motion.R, spec.ground_point) + motion.t - spec.ground_point
     ) @ spec.outboard
@@ -837,30 +944,103 @@ def _height_of_twist(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> np.n
     return roll_centre(w, v, spec)["height_mm"][None]
 
 
-def _roll_centre(
-    motion: _Motion, bump: np.ndarray | None, spec: SuspensionSpec, noise_mm: float
-) -> RollCentre | None:
-    """The roll centre (one corner, symmetric) from the bump load cases, parametrised by the wheel
-    centre's height, and its 1-sigma through every mark the poses of those cases used."""
+def _bump_twist(motion: _Motion, bump: np.ndarray | None, spec: SuspensionSpec) -> _Twist | None:
+    """The twist of the upright per mm of the wheel centre's height over the bump load cases that
+    give both parts a pose (None without two of them)."""
     if bump is None:
         return None
     cases = bump[motion.fitted[bump]]
     if len(cases) < 2:
         return None
     r = int(np.flatnonzero(cases == motion.poses.reference)[0])
-    twist = _Twist.fit(motion, cases, r, "wheel height", spec)
+    return _Twist.fit(motion, cases, r, "wheel height", spec)
+
+
+def _truncation(
+    twist: _Twist,
+    ratios: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+    spec: SuspensionSpec,
+) -> np.ndarray:
+    """A bound (k,) on what the finite steps cost figures ``N / D`` of the twist; NaN where none.
+
+    Each of the six fitted motions (the rotation vector and the wheel centre's translation, as
+    functions of the abscissa) is taken to have a monotone slope between the nearest cases below
+    and above the reference (no inflection there): by the mean value theorem its slope at the
+    reference then lies between those of its chords to them, so the slope ``(w, c)`` that was
+    fitted is off by at most ``h = max(|fitted - chord|)`` in each component. ``ratios(w, v)``
+    gives the figures as ratios of linear functions of the twist, ``(N, D)`` (k, ...), which take
+    their extremes over the box ``fitted +- h`` at its 64 corners; the bound is the largest change
+    of each figure there, NaN where ``D`` changes sign in the box (the figure may be anywhere: an
+    instant centre at infinity) or the cases do not lie on both sides of the reference. The bound
+    falls as the steps, the fit's error as their square.
+    """
+    centre = spec.wheel_centre
+    numerator, denominator = ratios(twist.w, twist.v)
+    value = numerator / denominator  # (k,)
+    chords = twist.chords()
+    if chords is None:
+        return np.full(value.shape, np.nan)
+    slope = np.concatenate([twist.w, twist.v + np.cross(twist.w, centre)])
+    half = np.abs(chords - slope).max(axis=0)  # (6,)
+    corners = slope + np.array(list(itertools.product((-1.0, 1.0), repeat=6))) * half  # (64, 6)
+    w = corners[:, :3]
+    N, D = ratios(w, corners[:, 3:] - np.cross(w, centre))  # (k, 64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = np.abs(N / D - value[:, None]).max(axis=1)
+    crosses = (D.min(axis=1) <= 0.0) & (D.max(axis=1) >= 0.0)
+    return np.where(crosses, np.nan, bound)
+
+
+def _steps(twist: _Twist) -> str:
+    """The truncation bound's bracket, in words."""
+    below, above = twist.s[twist.s < 0.0], twist.s[twist.s > 0.0]
+    if not (len(below) and len(above)):
+        return (
+            "no bound on what the finite steps cost: the bump cases do not lie on both sides of the "
+            "reference; the figures are not determined from these load cases (measure bump cases above "
+            "and below the reference, close to it)"
+        )
+    return (
+        "in quadrature with a bound on what the finite steps cost (truncation: each fitted motion's slope "
+        "taken as monotone between the nearest bump cases, "
+        f"{-below.max():.3g} mm below and {above.min():.3g} mm above the reference; it falls as those steps)"
+    )
+
+
+#: What a figure whose truncation has no bound is said to be.
+_NOT_DETERMINED = (
+    "not determined from these load cases: between the slopes of the chords to the nearest bump cases "
+    "below and above the reference, it may take any value (its denominator changes sign); measure bump "
+    "cases closer to the reference"
+)
+
+
+def _roll_centre(twist: _Twist | None, spec: SuspensionSpec, noise_mm: float) -> RollCentre | None:
+    """The roll centre (one corner, symmetric) from the bump load cases' twist, its 1-sigma through
+    every mark the poses of those cases used, in quadrature with its truncation bound."""
+    if twist is None:
+        return None
     figures = roll_centre(twist.w, twist.v, spec)
-    sigma = twist.sigma(lambda w, v: _height_of_twist(w, v, spec), noise_mm)
+    noise = twist.sigma(lambda w, v: _height_of_twist(w, v, spec), noise_mm)
+
+    def ratio(w: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        numerator, denominator = _roll_ratio(w, v, spec)
+        return numerator[None], denominator[None]
+
+    bound = _truncation(twist, ratio, spec)
+    unbounded = twist.chords() is not None and np.isnan(bound[0])
     return RollCentre(
         height_mm=float(figures["height_mm"]),
-        sigma_mm=float(sigma[0]),
+        sigma_mm=float(np.hypot(noise[0], bound[0])),
         instant_centre_mm=figures["instant_centre_mm"],
         source=(
             "one corner, left-right symmetry assumed (the centre plane is y = 0 of the frame): the "
-            f"front-view instant centre of the upright from its motion in the {len(cases)} load cases of "
-            "equal steer input; the line from the contact patch through it meets the centre plane at the "
-            "roll centre"
+            f"front-view instant centre of the upright from its motion in the {len(twist.cases)} load cases "
+            "of equal steer input; the line from the contact patch through it meets the centre plane at the "
+            f"roll centre; 1-sigma first order from the mark noise, {_steps(twist)}"
+            + (f"; {_NOT_DETERMINED}" if unbounded else "")
         ),
+        truncation_mm=float(bound[0]),
     )
 
 
@@ -888,47 +1068,60 @@ def _strut(
 
 
 def _bump_geometry(
-    motion: _Motion,
-    bump: np.ndarray | None,
+    twist: _Twist | None,
     spec: SuspensionSpec,
     noise_mm: float,
     strut: tuple[str, np.ndarray, np.ndarray] | None,
     labels: Sequence[str],
 ) -> BumpGeometry | None:
     """The bump geometry (:func:`bump_figures`) from the twist of the bump load cases per mm of the
-    wheel centre's height, and its 1-sigma through every mark the poses of those cases used (the
-    strut's top mount and axis taken as exact: its rate moves little with them)."""
-    if bump is None:
+    wheel centre's height, its 1-sigma through every mark the poses of those cases used (the
+    strut's top mount and axis, and the vehicle's data, taken as exact) in quadrature with its
+    truncation bound (:func:`_truncation`), and why a figure is absent or not determined."""
+    if twist is None:
         return None
-    cases = bump[motion.fitted[bump]]
-    if len(cases) < 2:
-        return None
-    r = int(np.flatnonzero(cases == motion.poses.reference)[0])
-    twist = _Twist.fit(motion, cases, r, "wheel height", spec)
     line = None if strut is None else (strut[1], strut[2])
 
+    def ratios(w: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pairs = _bump_ratios(w, v, spec, line)
+        return np.stack([pairs[key][0] for key in BUMP_KEYS]), np.stack([pairs[key][1] for key in BUMP_KEYS])
+
     def stacked(w: np.ndarray, v: np.ndarray) -> np.ndarray:
-        figures = bump_figures(w, v, spec, line)
-        return np.stack([figures[key] for key in BUMP_KEYS])
+        numerator, denominator = ratios(w, v)
+        return numerator / denominator
 
     values = stacked(twist.w, twist.v)
-    sigma = np.where(np.isfinite(values.real), twist.sigma(stacked, noise_mm), np.nan)
+    finite = np.isfinite(values.real)
+    noise = np.where(finite, twist.sigma(stacked, noise_mm), np.nan)
+    bound = _truncation(twist, ratios, spec)
+    notes = {key: why for key, why in anti_inputs(spec).items() if isinstance(why, str)}
+    if strut is None:
+        notes["strut_motion_ratio"] = "absent: no sliding joint (a strut) of the upright and the chassis"
+    if twist.chords() is not None:
+        notes |= {
+            key: _NOT_DETERMINED
+            for key, f, b in zip(BUMP_KEYS, finite, bound, strict=True)
+            if f and np.isnan(b)
+        }
     what = (
         "no strut joint identified: no motion ratio"
         if strut is None
         else (f"the motion ratio along the axis of joint {strut[0]!r} at its top mount")
     )
+    cases = twist.cases
     return BumpGeometry(
         figures=dict(zip(BUMP_KEYS, values.real.tolist(), strict=True)),
-        sigma=dict(zip(BUMP_KEYS, sigma.tolist(), strict=True)),
+        sigma=dict(zip(BUMP_KEYS, np.hypot(noise, bound).tolist(), strict=True)),
         load_cases=tuple(labels[k] for k in cases),
         source=(
             "the instant screw of the upright relative to the chassis per mm of the wheel centre's "
             f"height, the derivative of a {'line' if len(cases) < 3 else 'quadratic'} fitted to the motion "
             f"in the {len(cases)} load cases of equal steer input, projected into the front view (the plane "
             f"x of the contact patch) and the side view (its plane y); {what}; 1-sigma first order from "
-            "the mark noise of every mark those poses used"
+            f"the mark noise of every mark those poses used, {_steps(twist)}"
         ),
+        truncation=dict(zip(BUMP_KEYS, np.where(finite, bound, np.nan).tolist(), strict=True)),
+        notes=notes,
     )
 
 
@@ -1125,7 +1318,8 @@ class _Twist:
     its motion in the vehicle frame: directly through ``(phi_l, t_l)`` (``d phi = J_l^-1(phi) Omega'``,
     the inverse left Jacobian of the log map), and through the abscissa when it is the motion's own
     (the wheel centre's height; the rotation about the motions' main rotation direction, which
-    moves with every case).
+    moves with every case). ``Y`` (n, 6) and ``s`` (n,) are the fitted points and their abscissae,
+    the reference's zero.
     """
 
     w: np.ndarray
@@ -1134,6 +1328,8 @@ class _Twist:
     motion: _Motion
     cases: np.ndarray
     reference: int
+    Y: np.ndarray
+    s: np.ndarray
 
     @classmethod
     def fit(
@@ -1167,7 +1363,7 @@ class _Twist:
         A = pinv @ Y  # (d+1, 6): the polynomials' coefficients
         K = pinv[1][:, None, None] * direct
         if not isinstance(parameter, str):
-            return cls._at_origin(A[1], K, centre, motion, cases, r)
+            return cls._at_origin(A[1], K, centre, motion, cases, r, Y, s)
         # d(w, v)/d s_l of a least-squares fit: (V^T V)^-1 (dV^T E - V^T dV A), row 1, dV = e_l g_l^T
         g = powers * s[:, None] ** np.maximum(powers - 1, 0)  # dV/ds (n, d+1)
         E = Y - V @ A
@@ -1180,18 +1376,39 @@ class _Twist:
             ds[:, :3] = np.cross(R @ spec.wheel_centre, [0.0, 0.0, 1.0])
             ds[:, 5] = 1.0
             K += D[:, :, None] * ds[:, None, :]
-        return cls._at_origin(A[1], K, centre, motion, cases, r)
+        return cls._at_origin(A[1], K, centre, motion, cases, r, Y, s)
 
     @classmethod
     def _at_origin(
-        cls, slope: np.ndarray, K: np.ndarray, centre: np.ndarray, motion: _Motion, cases: np.ndarray, r: int
+        cls,
+        slope: np.ndarray,
+        K: np.ndarray,
+        centre: np.ndarray,
+        motion: _Motion,
+        cases: np.ndarray,
+        r: int,
+        Y: np.ndarray,
+        s: np.ndarray,
     ) -> _Twist:
         """From the slope ``(w, c)`` (6,) of the fit (``c`` the wheel centre's velocity) and its
         derivative ``K`` (n, 6, 6): the twist ``(w, v = c - w x centre)`` and its derivative."""
         M = np.eye(6)
         M[3:, :3] = skew(centre)  # v = c + centre x w
         w = slope[:3]
-        return cls(w, slope[3:] - np.cross(w, centre), M @ K, motion, cases, r)
+        return cls(w, slope[3:] - np.cross(w, centre), M @ K, motion, cases, r, Y, s)
+
+    def chords(self) -> np.ndarray | None:
+        """The slopes ``(w, c)`` (2, 6) of the chords from the reference to its nearest cases below and
+        above in the abscissa; None when the cases do not lie on both sides of it."""
+        below, above = self.s < 0.0, self.s > 0.0
+        if not (below.any() and above.any()):
+            return None
+        nearest = [
+            np.flatnonzero(below)[np.argmax(self.s[below])],
+            np.flatnonzero(above)[np.argmin(self.s[above])],
+        ]
+        rise, run = self.Y[nearest] - self.Y[self.reference], self.s[nearest] - self.s[self.reference]
+        return rise / run[:, None]
 
     def sigma(self, figures: Callable[[np.ndarray, np.ndarray], np.ndarray], noise_mm: float) -> np.ndarray:
         """The first-order 1-sigma (k,) of ``figures(w, v)`` (k, ...) of the twist (complex-step safe)

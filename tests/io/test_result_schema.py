@@ -216,7 +216,7 @@ TABLES = {
         [d["suspension"]["bump_geometry"]] if (d.get("suspension") or {}).get("bump_geometry") else []
     ),
     "bump_figures": lambda d: (
-        [d["suspension"]["bump_geometry"][k] for k in ("figures", "sigma")]
+        [d["suspension"]["bump_geometry"][k] for k in ("figures", "sigma", "truncation")]
         if (d.get("suspension") or {}).get("bump_geometry")
         else []
     ),

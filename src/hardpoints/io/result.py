@@ -596,6 +596,7 @@ def _suspension(corner: SuspensionCharacteristics) -> dict[str, Any]:
             "sigma_mm": float(rolling.sigma_mm),
             "instant_centre_mm": rolling.instant_centre_mm,
             "source": rolling.source,
+            "truncation_mm": float(rolling.truncation_mm),
         },
         "bump_geometry": None
         if geometry is None
@@ -604,6 +605,8 @@ def _suspension(corner: SuspensionCharacteristics) -> dict[str, Any]:
             "sigma": {k: float(v) for k, v in geometry.sigma.items()},
             "load_cases": list(geometry.load_cases),
             "source": geometry.source,
+            "truncation": {k: float(geometry.truncation.get(k, np.nan)) for k in geometry.figures},
+            "notes": {k: str(v) for k, v in geometry.notes.items()},
         },
     }
 
@@ -1066,6 +1069,7 @@ def _suspension_from(table: dict[str, Any]) -> SuspensionCharacteristics:
             sigma_mm=as_float(rolling["sigma_mm"]),
             instant_centre_mm=np.array(rolling["instant_centre_mm"], dtype=float),
             source=rolling["source"],
+            truncation_mm=as_float(rolling.get("truncation_mm")),  # optional: NaN in older files
         ),
         bump_geometry=None
         if geometry is None
@@ -1074,6 +1078,10 @@ def _suspension_from(table: dict[str, Any]) -> SuspensionCharacteristics:
             sigma=figures(geometry["sigma"]),
             load_cases=tuple(geometry["load_cases"]),
             source=geometry["source"],
+            truncation=figures(  # optional: files written before it do not say
+                geometry.get("truncation") or dict.fromkeys(geometry["figures"], None)
+            ),
+            notes=dict(geometry.get("notes") or {}),
         ),
     )
 

@@ -286,6 +286,19 @@ _SUSPENSION_ROWS = (
     ("kingpin offset at wheel centre", "kingpin_offset_mm", "mm"),
     ("spindle length", "spindle_length_mm", "mm"),
 )
+_BUMP_ROWS = (
+    ("front-view instant centre y", "front_view_instant_centre_y_mm", "mm"),
+    ("front-view instant centre z", "front_view_instant_centre_z_mm", "mm"),
+    ("front-view swing arm", "front_view_swing_arm_mm", "mm"),
+    ("side-view instant centre x", "side_view_instant_centre_x_mm", "mm"),
+    ("side-view instant centre z", "side_view_instant_centre_z_mm", "mm"),
+    ("side-view swing arm", "side_view_swing_arm_mm", "mm"),
+    ("half-track change", "half_track_change_mm_per_m", "mm/m"),
+    ("strut motion ratio", "strut_motion_ratio", "mm/mm"),
+    ("anti-dive", "anti_dive_percent", "%"),
+    ("anti-lift", "anti_lift_percent", "%"),
+    ("anti-squat", "anti_squat_percent", "%"),
+)
 _CURVE_ROWS = (
     ("bump steer (toe-in)", "bump_steer_deg_per_m", "deg/m"),
     ("camber gain", "camber_gain_deg_per_m", "deg/m"),
@@ -295,8 +308,10 @@ _CURVE_ROWS = (
 
 def suspension_rows(suspension: SuspensionCharacteristics | None) -> list[tuple[str, str, str, str, str]]:
     """The suspension characteristics of a result (``Result.suspension``) as rows of text:
-    ``(figure, value, 1-sigma, unit, note)``, the reference figures, the roll centre, the curves'
-    slopes; empty cells where a value does not exist; no rows without characteristics."""
+    ``(figure, value, 1-sigma, unit, note)``, the reference figures, the roll centre, the bump
+    geometry and the anti figures, the curves' slopes; empty cells where a value does not exist (a
+    bump figure absent for want of ``[suspension]`` data has its row, saying which; one absent
+    otherwise, none); no rows without characteristics."""
     if suspension is None:
         return []
 
@@ -310,13 +325,34 @@ def suspension_rows(suspension: SuspensionCharacteristics | None) -> list[tuple[
     rolling = suspension.roll_centre
     if rolling is not None:
         height, error = number(rolling.height_mm, ".2f"), number(rolling.sigma_mm, ".3g")
-        rows.append(("roll centre height", height, error, "mm", "one corner, left-right symmetry assumed"))
+        note = "one corner, left-right symmetry assumed"
+        note += _truncation_note(rolling.height_mm, rolling.sigma_mm, rolling.truncation_mm, None)
+        rows.append(("roll centre height", height, error, "mm", note))
+    geometry = suspension.bump_geometry
+    for label, key, unit in _BUMP_ROWS if geometry is not None else ():
+        assert geometry is not None  # for mypy: the loop is empty without it
+        figure, spread = geometry.figures.get(key, math.nan), geometry.sigma.get(key, math.nan)
+        why = geometry.notes.get(key)
+        if not math.isfinite(figure) and not (why and "[suspension]" in why):
+            continue  # of the other axle, or no strut: nothing to say in a table
+        note = _truncation_note(figure, spread, geometry.truncation.get(key, math.nan), why)
+        rows.append((label, number(figure, ".4g"), number(spread, ".3g"), unit, note.removeprefix(", ")))
     for label, key, unit in _CURVE_ROWS:
         curve = suspension.curves.get(key)
         if curve is not None:
             note = f"at the reference (degree {curve.degree}, {len(curve.load_cases)} load cases)"
             rows.append((label, number(curve.slope, ".4g"), number(curve.sigma, ".3g"), unit, note))
     return rows
+
+
+def _truncation_note(value: float, sigma: float, truncation: float, why: str | None) -> str:
+    """What a bump figure's row says of its uncertainty: why it is absent or not determined, or,
+    when the bound on what the finite bump steps cost is most of its 1-sigma, so (and the remedy)."""
+    if why:
+        return f", {why}"
+    if math.isfinite(value) and math.isfinite(truncation) and truncation * truncation > sigma * sigma / 2:
+        return f", mostly the bump steps' truncation ({truncation:.3g}): bump cases closer to the reference"
+    return ""
 
 
 def suspension_lines(suspension: SuspensionCharacteristics | None) -> list[str]:
@@ -333,6 +369,9 @@ def suspension_lines(suspension: SuspensionCharacteristics | None) -> list[str]:
     rows = suspension_rows(suspension)
     width = max(len(row[0]) for row in rows)
     for label, value, error, unit, note in rows:
+        if not value and note.startswith("absent"):  # a bump figure without its [suspension] data
+            lines.append(f"  {label:<{width}}  {note}")
+            continue
         text = f"  {label:<{width}}  {value or 'nan'}"
         text += f" +- {error} {unit} (1-sigma)" if error else f" {unit}"
         lines.append(text + (f", {note}" if note else ""))
