@@ -14,6 +14,10 @@ defined by the part's estimated shape alone: :func:`part_frame`) does not depend
   load cases eliminated (Schur complement, :mod:`._solver`: linear in the number of load
   cases); its covariance (the inverse information at the estimate: the Cramer-Rao bound
   there), the noise the residuals show, and a model test against the free rigid fits.
+- :func:`fit_mechanism`: a mechanism's ideal joints solved together (a tree of :class:`IdealJoint`:
+  every part's shape and, per load case, one root's pose and every joint's coordinates, so a part
+  carried by several joints has one shape and one pose), from the pairwise fits as its start;
+  each joint's :class:`JointLikelihood` from the mechanism's information (:mod:`._mechanism`).
 - :func:`free_fits`: each part's free rigid fit (shape and poses, no joint), batched over the
   parts: the alternative of the model test, fitted once for every joint a part carries.
 - :func:`cramer_rao_bound`: the same information at given (true) parameters, for tests and for
@@ -29,7 +33,9 @@ above both :mod:`hardpoints.kinematics` (the pose fits of its start) and :mod:`h
 lets S2 do, in two joint frames, is joint-type knowledge and lives with the types
 (:mod:`hardpoints.joints._motions`). Rooms here: :mod:`._model` (unknowns, gauge and part
 frames, residuals and Jacobians), :mod:`._solver` (the Schur-eliminated Levenberg-Marquardt and the
-information), :mod:`._estimate` (the estimate, its covariances, the model test, the bound).
+information), :mod:`._estimate` (the estimate, its covariances, the model test, the bound),
+:mod:`._mechanism` (the tree of ideal joints: its model, its iterations on the solver's step, its
+covariances).
 """
 
 from ..joints._motions import ML_TYPES
@@ -44,6 +50,7 @@ from ._estimate import (
     fit_joint,
 )
 from ._free import FreeFits, free_fits
+from ._mechanism import IdealJoint, MechanismLikelihood, fit_mechanism
 from ._model import part_frame
 
 __all__ = [
@@ -52,11 +59,14 @@ __all__ = [
     "NOISE_SHARE",
     "CramerRao",
     "FreeFits",
+    "IdealJoint",
     "JointLikelihood",
+    "MechanismLikelihood",
     "ModelTest",
     "ParamsCovariance",
     "cramer_rao_bound",
     "fit_joint",
+    "fit_mechanism",
     "free_fits",
     "part_frame",
 ]

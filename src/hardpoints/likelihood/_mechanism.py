@@ -1,0 +1,1092 @@
+"""The maximum likelihood of a mechanism's ideal joints solved together (issue 18).
+
+One likelihood holds every ideal joint of a mechanism: every part's **shape** (its marks in its
+part frame), every joint's **frames** in its two parts (:mod:`hardpoints.joints._motions`), and
+per load case the **pose of one root part** per connected group of parts and every joint's
+**coordinates**. The ideal joints must form a tree (a forest): every other part's pose then follows
+from its parent's down the tree, through the joint between them, so each joint's constraint is met
+by construction and a part carried by several joints (a spindle) has one shape and one pose per
+load case for all of them. A loop of ideal joints is refused (its closure would be a constraint).
+
+Predicted marks of part ``p`` in load case ``l``: ``R_world_p a_p + t_world_p``, with::
+
+    (R_world_c, t_world_c) = (R_world_p, t_world_p) o X_j   (the child c of p through joint j)
+    X_j = (J1 R_M J2^T, o1 + J1 t_M - X_R o2)               (S2 seen from S1; its inverse when c is S1)
+
+``R_M, t_M`` the joint's canonical motion of its coordinates. The estimate minimises::
+
+    sum_(l, p, m used) | (y[l, p, m] - predicted[l, p, m]) / sigma[l, p, m] |^2
+
+by the Levenberg-Marquardt of :mod:`._solver` (its damped Schur step, :func:`~._solver.predicted_decrease`
+and its stopping rule) with the per-load-case unknowns eliminated: time and memory linear in the
+number of load cases. The gauge is the pairwise fit's: each shape moves only orthogonally to its
+6 rigid motions (:func:`~._model.shape_basis`) and after each step every part is re-expressed in
+its part frame (:func:`~._model.part_frame`); the reference load case only names the reporting frame.
+
+Local coordinates of a step: global ``g`` (every part's shape coordinates in its basis, then every
+joint's free frame directions) and per load case ``x_l`` (each root's ``(omega, delta_t)``:
+``R <- R Exp(omega)``, ``t <- t + delta_t``; then every joint's coordinates, ``Q <- Q Exp(.)``,
+scalars added).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import IdentificationError, MeasurementError, MechanismError
+from ..geometry import rotvecs_from_matrices, skew
+from ..joints import Params
+from ..joints._motions import (
+    MOTIONS,
+    JointMotion,
+    canonical_motion,
+    exp_rotations,
+    motion_derivatives,
+    params_from_vectors,
+    part_vectors,
+    report_vectors,
+    sign_axes,
+)
+from ..kinematics import PoseFit, fit_poses, relative_motion
+from ._estimate import (
+    NOISE_SHARE,
+    JointLikelihood,
+    ModelTest,
+    ParamsCovariance,
+    _flatten,
+    _inverse,
+    _model_test,
+    _motion_of,
+    _noise_share,
+    fit_joint,
+    initial_state,
+)
+from ._free import free_fits
+from ._model import part_frame, shape_basis
+from ._solver import (
+    CONVERGENCE,
+    SIGMA_POINT_CASES,
+    STEP_TOLERANCE,
+    NormalEquations,
+    _schur_step,
+    normal_equations,
+    predicted_decrease,
+    reduced_information,
+)
+
+__all__ = ["IdealJoint", "MechanismLikelihood", "fit_mechanism", "spanning_forest", "Forest", "Edge"]
+
+#: Finite-difference step of the reported quantities, relative to each unknown's scale (as the
+#: pairwise fit's).
+_FD_STEP = 6e-6
+
+_NOISE_CHOICES = ("given", "estimated")
+
+
+# ---------------------------------------------------------------------------------- the tree
+@dataclass(frozen=True)
+class IdealJoint:
+    """An ideal joint of the mechanism.
+
+    Attributes
+    ----------
+    name : str
+    kind : str
+        One of :data:`hardpoints.joints._motions.ML_TYPES`.
+    parts : tuple of str
+        ``(S1, S2)``: S2's motion is seen from S1, as for :func:`~._estimate.fit_joint`.
+    """
+
+    name: str
+    kind: str
+    parts: tuple[str, str]
+
+
+@dataclass(frozen=True)
+class Edge:
+    """A joint walked from its ``parent`` part to its ``child``; ``forward``: the parent is S1."""
+
+    joint: int
+    parent: int
+    child: int
+    forward: bool
+
+
+@dataclass(frozen=True)
+class Forest:
+    """Root parts (one per connected group of parts) and the edges, each parent reached before its
+    child (indices into the parts and the joints)."""
+
+    roots: tuple[int, ...]
+    edges: tuple[Edge, ...]
+
+
+def spanning_forest(
+    n_parts: int, pairs: Sequence[tuple[int, int]], names: Sequence[str], root: int | None = None
+) -> Forest:
+    """The tree of the ideal joints, breadth first from ``root`` (default: the part carrying most
+    joints; then the next part not reached, for another connected group).
+
+    Parameters
+    ----------
+    n_parts : int
+    pairs : sequence of (int, int)
+        Each joint's S1 and S2 (part indices).
+    names : sequence of str
+        The joints' names, for the messages.
+    root : int, optional
+
+    Raises
+    ------
+    MechanismError
+        A joint closes a loop of ideal joints.
+    """
+    carried = np.zeros(n_parts, dtype=int)
+    for pair in pairs:
+        carried[list(pair)] += 1
+    order = [int(p) for p in np.argsort(-carried, kind="stable")]
+    if root is not None:
+        order.insert(0, int(root))
+    seen: set[int] = set()
+    walked: set[int] = set()
+    roots: list[int] = []
+    edges: list[Edge] = []
+    for start in order:
+        if start in seen:
+            continue
+        roots.append(start)
+        seen.add(start)
+        queue = [start]
+        while queue:
+            part = queue.pop(0)
+            for j, pair in enumerate(pairs):
+                if j in walked or part not in pair:
+                    continue
+                other = pair[1] if pair[0] == part else pair[0]
+                if other in seen:
+                    raise MechanismError(
+                        f"joint {names[j]!r} closes a loop of ideal joints: the mechanism's likelihood "
+                        "solves a tree of ideal joints (its closure would be a constraint, not modelled); "
+                        "fit the joints of the loop pairwise (fit_joint), or leave this one out"
+                    )
+                walked.add(j)
+                seen.add(other)
+                queue.append(other)
+                edges.append(Edge(j, part, other, pair[0] == part))
+    return Forest(tuple(roots), tuple(edges))
+
+
+# ---------------------------------------------------------------------------------- the model
+@dataclass(frozen=True, eq=False)
+class _Model:
+    """The data: the joints' motions and parts, the tree, the measured marks and their weights.
+
+    ``y[p]``, ``w[p]`` (L, M_p, 3): part p's measured marks (0 where not used) and ``1 / sigma``
+    (0 where not used), over the kept load cases and the part's active marks.
+    """
+
+    motions: tuple[JointMotion, ...]
+    pairs: tuple[tuple[int, int], ...]
+    forest: Forest
+    y: tuple[np.ndarray, ...]
+    w: tuple[np.ndarray, ...]
+
+    @property
+    def n_observations(self) -> int:
+        return int(sum(np.count_nonzero(w) for w in self.w))
+
+
+@dataclass(frozen=True, eq=False)
+class _State:
+    """A point of the unknowns.
+
+    ``shapes[p]`` (M_p, 3) mm; ``frames[j] = (J1, o1, J2, o2)``; ``Q[j]`` (L, 3, 3) or None,
+    ``s[j]`` (L, n_scalars); ``R_root`` (L, n_roots, 3, 3), ``t_root`` (L, n_roots, 3) mm.
+    """
+
+    shapes: tuple[np.ndarray, ...]
+    frames: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], ...]
+    Q: tuple[np.ndarray | None, ...]
+    s: tuple[np.ndarray, ...]
+    R_root: np.ndarray
+    t_root: np.ndarray
+
+    def case(self, l: int) -> _State:
+        """The state in load case ``l`` only (a batch of one)."""
+        pick = slice(l, l + 1)
+        Q = tuple(None if q is None else q[pick] for q in self.Q)
+        return replace(
+            self, Q=Q, s=tuple(s[pick] for s in self.s), R_root=self.R_root[pick], t_root=self.t_root[pick]
+        )
+
+    def tiled(self, n: int) -> _State:
+        """``n`` copies of the load cases, stacked along them."""
+        Q = tuple(None if q is None else np.tile(q, (n, 1, 1)) for q in self.Q)
+        return replace(
+            self,
+            Q=Q,
+            s=tuple(np.tile(s, (n, 1)) for s in self.s),
+            R_root=np.tile(self.R_root, (n, 1, 1, 1)),
+            t_root=np.tile(self.t_root, (n, 1, 1)),
+        )
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where each local coordinate sits: global (shapes, then joint frames) and per load case
+    (roots' poses, then joints' coordinates); the shape bases of the state."""
+
+    bases: tuple[np.ndarray, ...]
+    shape: tuple[slice, ...]
+    frames: tuple[slice, ...]
+    root: tuple[slice, ...]
+    coordinates: tuple[slice, ...]
+    n_g: int
+    n_x: int
+
+
+def _slices(sizes: Sequence[int], start: int = 0) -> tuple[tuple[slice, ...], int]:
+    out = []
+    for n in sizes:
+        out.append(slice(start, start + n))
+        start += n
+    return tuple(out), start
+
+
+def _layout(model: _Model, state: _State) -> _Layout:
+    bases = tuple(shape_basis(a) for a in state.shapes)
+    shape, n = _slices([b.shape[-1] for b in bases])
+    frames, n_g = _slices([len(m.free) for m in model.motions], n)
+    root, n = _slices([6] * len(model.forest.roots))
+    coordinates, n_x = _slices([m.size for m in model.motions], n)
+    return _Layout(bases, shape, frames, root, coordinates, n_g, n_x)
+
+
+def _scales(model: _Model, state: _State, layout: _Layout) -> tuple[np.ndarray, np.ndarray]:
+    """Each local coordinate's size (g (n_g,), x (n_x,)): the marks' rms spread (mm) for a
+    length, 1 for an angle."""
+    spread = max(float(np.sqrt(np.mean(np.concatenate(state.shapes) ** 2))), 1.0)
+    g, x = np.full(layout.n_g, spread), np.full(layout.n_x, spread)
+    for j, motion in enumerate(model.motions):
+        g[layout.frames[j]] = np.where(motion.free_angular, 1.0, spread)
+        x[layout.coordinates[j]] = np.where(motion.angular, 1.0, spread)
+    for sl in layout.root:
+        x[sl.start : sl.start + 3] = 1.0
+    return g, x
+
+
+def _retract(model: _Model, state: _State, layout: _Layout, dg: np.ndarray, dx: np.ndarray) -> _State:
+    """The state moved by ``dg`` (n_g,) and ``dx`` (L, n_x), as the pairwise ``retract`` moves it."""
+    shapes = tuple(a + b @ dg[sl] for a, b, sl in zip(state.shapes, layout.bases, layout.shape, strict=True))
+    frames, Qs, ss = [], [], []
+    for j, (J1, o1, J2, o2) in enumerate(state.frames):
+        motion = model.motions[j]
+        theta = np.zeros(12)
+        theta[list(motion.free)] = dg[layout.frames[j]]
+        frames.append(
+            (
+                J1 @ exp_rotations(theta[0:3]),
+                o1 + J1 @ theta[3:6],
+                J2 @ exp_rotations(theta[6:9]),
+                o2 + J2 @ theta[9:12],
+            )
+        )
+        dq = dx[:, layout.coordinates[j]]
+        Q = state.Q[j]
+        if motion.rotation:
+            assert Q is not None
+            Q = Q @ exp_rotations(dq[:, :3])
+            dq = dq[:, 3:]
+        Qs.append(Q)
+        ss.append(state.s[j] + dq)
+    omega = np.stack([dx[:, sl][:, :3] for sl in layout.root], axis=1)
+    delta = np.stack([dx[:, sl][:, 3:] for sl in layout.root], axis=1)
+    return _State(
+        shapes, tuple(frames), tuple(Qs), tuple(ss), state.R_root @ exp_rotations(omega), state.t_root + delta
+    )
+
+
+def _in_part_frames(model: _Model, state: _State) -> _State:
+    """The same state with every shape in its part frame: no prediction changes (a child's pose
+    follows its frames; each root's pose is re-expressed)."""
+    m, V = zip(*(part_frame(a) for a in state.shapes), strict=True)
+    shapes = tuple((a - c) @ v for a, c, v in zip(state.shapes, m, V, strict=True))
+    frames = []
+    for (i1, i2), (J1, o1, J2, o2) in zip(model.pairs, state.frames, strict=True):
+        frames.append((V[i1].T @ J1, V[i1].T @ (o1 - m[i1]), V[i2].T @ J2, V[i2].T @ (o2 - m[i2])))
+    roots = list(model.forest.roots)
+    V_r, m_r = np.stack([V[p] for p in roots]), np.stack([m[p] for p in roots])
+    R_root = state.R_root @ V_r
+    t_root = state.t_root + np.einsum("lrij,rj->lri", state.R_root, m_r)
+    return replace(state, shapes=shapes, frames=tuple(frames), R_root=R_root, t_root=t_root)
+
+
+def _relative(model: _Model, state: _State, j: int):
+    """Joint ``j``'s canonical motion and S2 seen from S1, ``(R_M, t_M, X_R, X_t)`` (L, ...)."""
+    J1, o1, J2, o2 = state.frames[j]
+    R_M, t_M = canonical_motion(model.motions[j], state.Q[j], state.s[j])
+    X_R = J1 @ R_M @ J2.T
+    return R_M, t_M, X_R, o1 + t_M @ J1.T - X_R @ o2
+
+
+def _inverted(X_R: np.ndarray, X_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse of a batch of motions."""
+    return np.swapaxes(X_R, 1, 2), -np.einsum("lji,lj->li", X_R, X_t)
+
+
+def _poses(model: _Model, state: _State) -> tuple[np.ndarray, np.ndarray]:
+    """Every part's pose (L, P, 3, 3), (L, P, 3) mm, down the tree."""
+    L, P = len(state.R_root), len(model.y)
+    R, t = np.zeros((L, P, 3, 3)), np.zeros((L, P, 3))
+    R[:, list(model.forest.roots)], t[:, list(model.forest.roots)] = state.R_root, state.t_root
+    for e in model.forest.edges:
+        _, _, Y_R, Y_t = _relative(model, state, e.joint)
+        if not e.forward:
+            Y_R, Y_t = _inverted(Y_R, Y_t)
+        R[:, e.child] = R[:, e.parent] @ Y_R
+        t[:, e.child] = np.einsum("lij,lj->li", R[:, e.parent], Y_t) + t[:, e.parent]
+    return R, t
+
+
+def _predict(model: _Model, state: _State) -> tuple[np.ndarray, ...]:
+    """Predicted marks of each part (L, M_p, 3), mm."""
+    R, t = _poses(model, state)
+    return tuple(a @ np.swapaxes(R[:, p], 1, 2) + t[:, p, None] for p, a in enumerate(state.shapes))
+
+
+def _joint_derivatives(model: _Model, state: _State, j: int):
+    """How S2's motion seen from S1 moves (``X_R <- X_R Exp(eta)``, ``X_t <- X_t + tau``) along
+    joint ``j``'s coordinates, ``eta_q, tau_q`` (L, 3, k), and its free frame directions,
+    ``eta_f, tau_f`` (L, 3, n_free)."""
+    motion = model.motions[j]
+    J1, _, J2, o2 = state.frames[j]
+    R_M, t_M, X_R, _ = _relative(model, state, j)
+    L = len(X_R)
+    omega, tau = motion_derivatives(motion, state.s[j])
+    X_o2 = X_R @ skew(o2)
+    eta_q = np.einsum("ij,lkj->lik", J2, omega)
+    tau_q = np.einsum("ij,lkj->lik", J1, tau) + X_o2 @ eta_q
+    eta_w1 = J2 @ np.swapaxes(R_M, 1, 2)
+    eta_w2 = np.broadcast_to(-J2, (L, 3, 3))
+    zero = np.zeros((L, 3, 3))
+    eta = np.concatenate([eta_w1, zero, eta_w2, zero], axis=-1)  # (omega_1, delta_o1, omega_2, delta_o2)
+    tau12 = np.concatenate(
+        [-J1 @ skew(t_M) + X_o2 @ eta_w1, np.broadcast_to(J1, (L, 3, 3)), X_o2 @ eta_w2, -X_R @ J2], axis=-1
+    )
+    free = list(motion.free)
+    return eta_q, tau_q, eta[..., free], tau12[..., free]
+
+
+def _jacobians(model: _Model, state: _State, layout: _Layout, w: tuple[np.ndarray, ...] | None = None):
+    """Weighted residuals and their analytic Jacobians, batched over the load cases.
+
+    Each part's pose perturbation ``(omega, delta_t)`` is carried down the tree: a child ``c = p Y``
+    moves by ``(Y_R^T omega_p, delta_p - R_p [Y_t]_x omega_p)`` when ``p`` moves and by
+    ``(eta, R_p tau)`` when the joint's motion does (for a child that is S1, the inverse motion's
+    ``(-X_R eta, -X_R^T tau - [X_R^T X_t]_x eta)``); a mark ``a`` of part ``p`` then moves by
+    ``-R_p [a]_x omega + delta_t``, plus ``R_p N`` along its shape basis ``N``.
+
+    Parameters
+    ----------
+    w : tuple of ndarray (L, M_p, 3), optional
+        The weights, default the model's.
+
+    Returns
+    -------
+    e : ndarray, shape (L, n_r)
+        ``n_r = 3 sum M_p``.
+    A : ndarray, shape (L, n_r, n_x)
+    B : ndarray, shape (L, n_r, n_g)
+    """
+    w = model.w if w is None else w
+    L, P = len(state.R_root), len(state.shapes)
+    n = layout.n_x + layout.n_g
+    D = np.zeros((L, P, 6, n))  # per part: d(omega, delta_t) / d(x, g)
+    R, t = np.zeros((L, P, 3, 3)), np.zeros((L, P, 3))
+    for r, (part, sl) in enumerate(zip(model.forest.roots, layout.root, strict=True)):
+        D[:, part, :, sl] = np.eye(6)
+        R[:, part], t[:, part] = state.R_root[:, r], state.t_root[:, r]
+    for e in model.forest.edges:
+        j, p, c = e.joint, e.parent, e.child
+        _, _, X_R, X_t = _relative(model, state, j)
+        eta_q, tau_q, eta_f, tau_f = _joint_derivatives(model, state, j)
+        Y_R, Y_t = (X_R, X_t) if e.forward else _inverted(X_R, X_t)
+        if not e.forward:
+            flip = skew(Y_t)  # -[X_R^T X_t]_x
+            X_Rt = np.swapaxes(X_R, 1, 2)
+            eta_q, tau_q = -X_R @ eta_q, -X_Rt @ tau_q + flip @ eta_q
+            eta_f, tau_f = -X_R @ eta_f, -X_Rt @ tau_f + flip @ eta_f
+        carry = np.zeros((L, 6, 6))
+        carry[:, :3, :3] = np.swapaxes(Y_R, 1, 2)
+        carry[:, 3:, :3] = -R[:, p] @ skew(Y_t)
+        carry[:, 3:, 3:] = np.eye(3)
+        D[:, c] = carry @ D[:, p]
+        q, f = layout.coordinates[j], layout.frames[j]
+        f = slice(layout.n_x + f.start, layout.n_x + f.stop)
+        D[:, c, :3, q] += eta_q
+        D[:, c, 3:, q] += R[:, p] @ tau_q
+        D[:, c, :3, f] += eta_f
+        D[:, c, 3:, f] += R[:, p] @ tau_f
+        R[:, c] = R[:, p] @ Y_R
+        t[:, c] = np.einsum("lij,lj->li", R[:, p], Y_t) + t[:, p]
+    rows, residuals = [], []
+    for p, (a, basis, sl) in enumerate(zip(state.shapes, layout.bases, layout.shape, strict=True)):
+        turned = -R[:, p, None] @ skew(a)[None]  # (L, M_p, 3, 3): d(mark) / d(omega)
+        moves = np.concatenate([turned, np.broadcast_to(np.eye(3), turned.shape)], axis=-1)
+        J = moves @ D[:, p, None]  # (L, M_p, 3, n)
+        J[..., layout.n_x + sl.start : layout.n_x + sl.stop] += R[:, p, None] @ basis
+        rows.append((J * w[p][..., None]).reshape(L, -1, n))
+        predicted = a @ np.swapaxes(R[:, p], 1, 2) + t[:, p, None]
+        residuals.append(((predicted - model.y[p]) * w[p]).reshape(L, -1))
+    J_all = np.concatenate(rows, axis=1)
+    return np.concatenate(residuals, axis=1), J_all[..., : layout.n_x], J_all[..., layout.n_x :]
+
+
+def _evaluate(model: _Model, state: _State) -> tuple[NormalEquations, _Layout]:
+    layout = _layout(model, state)
+    return normal_equations(*_jacobians(model, state, layout)), layout
+
+
+# ---------------------------------------------------------------------------------- the solver
+def _cost_rounding(model: _Model, cost: float) -> float:
+    """A bound on the rounding of the cost (the rule of :func:`~._solver.cost_rounding`)."""
+    scale = sum(float(np.sum((np.abs(y) * w) ** 2)) for y, w in zip(model.y, model.w, strict=True))
+    return 16.0 * np.finfo(float).eps * np.sqrt(max(cost, 1e-300) * scale) + 1e-300
+
+
+@dataclass(frozen=True, eq=False)
+class _Solution:
+    state: _State
+    normal: NormalEquations
+    layout: _Layout
+    iterations: int
+    converged: bool
+
+
+def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) -> _Solution:
+    """Levenberg-Marquardt from ``state``, the rule of :func:`~._solver.solve`: the damped Schur
+    step, in the part frames after each accepted step, accepted when the cost does not rise beyond
+    its rounding; converged when the next step would move the estimate by at most ``tolerance`` of
+    its standard deviation or an accepted step moves no unknown by more than ``STEP_TOLERANCE`` of
+    its scale."""
+    state = _in_part_frames(model, state)
+    neq, layout = _evaluate(model, state)
+    lam, converged, iterations = 1e-6, False, 0
+    n_obs = max(model.n_observations, 1)
+    while iterations < max_iterations:
+        iterations += 1
+        try:
+            dg, dx = _schur_step(neq, lam)
+            finite = bool(np.isfinite(dg).all() and np.isfinite(dx).all())
+        except np.linalg.LinAlgError:
+            finite = False
+        if finite:
+            if predicted_decrease(neq, dg, dx) <= tolerance**2 * neq.cost / n_obs:
+                converged = True
+                break
+            g_scale, x_scale = _scales(model, state, layout)
+            size = max(float(np.max(np.abs(dg) / g_scale, initial=0.0)), float(np.max(np.abs(dx) / x_scale)))
+            trial = _in_part_frames(model, _retract(model, state, layout, dg, dx))
+            neq_trial, layout_trial = _evaluate(model, trial)
+            if neq_trial.cost <= neq.cost + _cost_rounding(model, neq.cost):
+                state, neq, layout = trial, neq_trial, layout_trial
+                lam = max(lam / 10.0, 1e-15)
+                if size <= STEP_TOLERANCE:
+                    converged = True
+                    break
+                continue
+        lam *= 10.0
+        if lam > 1e12:
+            break
+    return _Solution(state, neq, layout, iterations, converged)
+
+
+# ---------------------------------------------------------------------------------- the noise share
+def _noise_information(
+    model: _Model, state: _State, layout: _Layout, neq: NormalEquations, S: np.ndarray
+) -> np.ndarray:
+    """The part of the reduced information that the noise of the per-load-case unknowns makes
+    (n_g, n_g): :func:`~._solver.noise_information`'s symmetric sigma points of the marginal noise
+    of the coordinates the information depends on (every joint's coordinates, and the roots'
+    rotations when some mark's weights differ between axes), every load case at once."""
+    isotropic = all(bool(np.all(w[..., 1:] == w[..., :1])) for w in model.w)
+    moving = [np.arange(sl.start, sl.stop) for sl in layout.coordinates]
+    if not isotropic:
+        moving += [np.arange(sl.start, sl.start + 3) for sl in layout.root]
+    index = np.concatenate(moving) if moving else np.zeros(0, dtype=int)
+    n = len(index)
+    if n == 0:
+        return np.zeros_like(S)
+    try:
+        chol = np.linalg.cholesky(np.linalg.inv(neq.H_ll)[:, index][:, :, index])  # (L, n, n)
+    except np.linalg.LinAlgError:
+        return np.full_like(S, np.nan)
+    L = len(neq.H_ll)
+    steps = np.zeros((2 * n, L, layout.n_x))
+    columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, L, n)
+    steps[:n, :, index] = columns
+    steps[n:, :, index] = -columns
+    total = np.zeros_like(S)
+    per_batch = max(1, SIGMA_POINT_CASES // L)
+    for first in range(0, 2 * n, per_batch):
+        batch = steps[first : first + per_batch]
+        k = len(batch)
+        moved = _retract(model, state.tiled(k), layout, np.zeros(layout.n_g), batch.reshape(-1, layout.n_x))
+        tiled = replace(model, y=tuple(np.tile(y, (k, 1, 1)) for y in model.y))
+        w = tuple(np.tile(w, (k, 1, 1)) for w in model.w)
+        total += reduced_information(normal_equations(*_jacobians(tiled, moved, layout, w)))[0]
+    return total / (2 * n) - S
+
+
+def _joint_globals(model: _Model, layout: _Layout, j: int) -> np.ndarray:
+    """The global unknowns of joint ``j``: its two parts' shapes and its frames."""
+    i1, i2 = model.pairs[j]
+    slices = (layout.shape[i1], layout.shape[i2], layout.frames[j])
+    return np.concatenate([np.arange(sl.start, sl.stop) for sl in slices])
+
+
+# ---------------------------------------------------------------------------------- results
+@dataclass(frozen=True, eq=False)
+class MechanismLikelihood:
+    """The maximum-likelihood estimate of a mechanism's ideal joints solved together.
+
+    Attributes
+    ----------
+    joints : dict of str to JointLikelihood
+        Each joint, with the fields :func:`~._estimate.fit_joint` gives (its covariances from the
+        mechanism's information). ``cost``, ``dof``, ``noise_factor``, ``noise_mm``,
+        ``model_test``, ``iterations`` and ``converged`` are the mechanism's (one likelihood);
+        ``noise_share`` is the joint's own (the share over the directions of its parts' shapes
+        and its frames, the other unknowns held); ``start`` the pairwise estimate it started from.
+    parts : tuple of str
+    shapes : tuple of ndarray, shapes (M, 3), mm
+        Each part's marks in its part frame (NaN for a mark used in no load case).
+    R_world_part : ndarray, shape (L, P, 3, 3)
+    t_world_part : ndarray, shape (L, P, 3), mm
+        Each part's part frame in each load case's world frame (NaN where a load case was left out).
+    cases : ndarray of bool, shape (L,)
+        The load cases in the likelihood: those where every part has a pose.
+    root : str
+        The tree's root (of its first connected group).
+    cost : float
+    dof : int
+        Used coordinates minus free unknowns (the gauge removed).
+    noise_factor : float
+        ``sqrt(cost / dof)``.
+    model_test : ModelTest
+        The mechanism against the free rigid fits of all its parts.
+    iterations : int
+    converged : bool
+    """
+
+    joints: dict[str, JointLikelihood]
+    parts: tuple[str, ...]
+    shapes: tuple[np.ndarray, ...]
+    R_world_part: np.ndarray
+    t_world_part: np.ndarray
+    cases: np.ndarray
+    root: str
+    cost: float
+    dof: int
+    noise_factor: float
+    model_test: ModelTest
+    iterations: int
+    converged: bool
+
+
+# ---------------------------------------------------------------------------------- inputs
+def _check_input(
+    points: np.ndarray, used: np.ndarray | None, sigma_mm: float | np.ndarray, parts: tuple[str, ...]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Marks (L, P, M, 3), the used mask (L, P, M) (finite marks only), sigma (L, P, M, 3)."""
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 4 or points.shape[1] != len(parts) or points.shape[3] != 3:
+        raise MeasurementError(
+            f"the marks of the parts {', '.join(map(repr, parts))} must have shape (load cases, "
+            f"{len(parts)}, marks, 3) (a part with fewer marks padded with NaN), got {points.shape}"
+        )
+    finite = np.isfinite(points).all(axis=-1)
+    if used is None:
+        used = finite
+    else:
+        used = np.asarray(used, dtype=bool)
+        if used.shape != points.shape[:3]:
+            raise MeasurementError(
+                f"used must have shape {points.shape[:3]} (load cases, parts, marks), got {used.shape}"
+            )
+        used = used & finite
+    try:
+        sigma = np.broadcast_to(np.asarray(sigma_mm, dtype=float), points.shape)
+    except ValueError:
+        raise MeasurementError(
+            f"sigma_mm of shape {np.shape(sigma_mm)} does not broadcast to the marks' {points.shape} "
+            "(load cases, parts, marks, 3): give a scalar, one per axis (3,), or per mark (L, P, M, 1)"
+        ) from None
+    bad = used & ~((sigma > 0) & np.isfinite(sigma)).all(axis=-1)
+    if bad.any():
+        l, p, m = np.argwhere(bad)[0]
+        raise MeasurementError(
+            f"sigma_mm of mark {m} of part {parts[p]!r} in load case {l} is {sigma[l, p, m].tolist()}: "
+            "each used coordinate needs a positive, finite 1-sigma noise (mm)"
+        )
+    return points, used, sigma
+
+
+def _pairs(joints: Sequence[IdealJoint], parts: tuple[str, ...]) -> tuple[tuple[int, int], ...]:
+    names = [j.name for j in joints]
+    if len(set(names)) != len(names):
+        raise MechanismError(f"the ideal joints' names must be unique, got {names}")
+    pairs = []
+    for joint in joints:
+        _motion_of(joint.kind)
+        missing = [p for p in joint.parts if p not in parts]
+        if missing or len(joint.parts) != 2 or joint.parts[0] == joint.parts[1]:
+            raise MechanismError(
+                f"joint {joint.name!r} joins {tuple(joint.parts)}: it needs two different parts among "
+                f"the parts measured ({', '.join(parts)})"
+            )
+        pairs.append((parts.index(joint.parts[0]), parts.index(joint.parts[1])))
+    return tuple(pairs)
+
+
+def _pair_poses(poses: PoseFit, i1: int, i2: int) -> PoseFit:
+    pick = [i1, i2]
+    return PoseFit(
+        poses.R_world_part[:, pick],
+        poses.t_world_part[:, pick],
+        poses.residuals[:, pick],
+        poses.n_marks[:, pick],
+        poses.fitted[:, pick],
+    )
+
+
+def _part_starts(
+    pairs: tuple[tuple[int, int], ...], fits: Sequence[JointLikelihood], P: int, cases: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Each part's shape (M, 3) in its part frame and its poses (Lk, 3, 3), (Lk, 3) over the kept
+    load cases, from the first pairwise fit that carries it."""
+    out: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * P
+    for (i1, i2), fit in zip(pairs, fits, strict=True):
+        R1, t1 = fit.R_world_1[cases], fit.t_world_1[cases]
+        R2 = R1 @ fit.R_1_2[cases]
+        t2 = np.einsum("lij,lj->li", R1, fit.t_1_2[cases]) + t1
+        for p, shape, R, t in ((i1, fit.shapes[0], R1, t1), (i2, fit.shapes[1], R2, t2)):
+            if out[p] is None:
+                out[p] = (shape, R, t)
+    assert all(o is not None for o in out)
+    return out  # type: ignore[return-value]
+
+
+def _start_state(
+    model: _Model,
+    starts: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    active: np.ndarray,
+    params: Sequence[Params],
+    ref: int,
+) -> _State:
+    """The start: each part's marks and poses in the world frame of the reference load case (its
+    frame there), each joint's frames and coordinates from its pairwise ``params`` and the relative
+    motions of those poses (:func:`~._estimate.initial_state`); then in the part frames."""
+    marks, R, t = [], [], []
+    for (shape, R_p, t_p), act in zip(starts, active, strict=True):
+        R_ref, t_ref = R_p[ref], t_p[ref]
+        marks.append(shape[act] @ R_ref.T + t_ref)
+        R_rel = R_p @ R_ref.T
+        R.append(R_rel)
+        t.append(t_p - np.einsum("lij,j->li", R_rel, t_ref))
+    frames, Qs, ss = [], [], []
+    for (i1, i2), motion, joint in zip(model.pairs, model.motions, params, strict=True):
+        R_1_2, t_1_2 = relative_motion(R[i1], t[i1], R[i2], t[i2])
+        one = initial_state(motion, (marks[i1], marks[i2]), R[i1], t[i1], R_1_2, t_1_2, joint, ref)
+        frames.append((one.J1, one.o1, one.J2, one.o2))
+        Qs.append(one.Q)
+        ss.append(one.s)
+    roots = list(model.forest.roots)
+    state = _State(
+        tuple(marks),
+        tuple(frames),
+        tuple(Qs),
+        tuple(ss),
+        np.stack([R[p] for p in roots], axis=1),
+        np.stack([t[p] for p in roots], axis=1),
+    )
+    return _in_part_frames(model, state)
+
+
+# ---------------------------------------------------------------------------------- the estimate
+def fit_mechanism(
+    points: np.ndarray,
+    used: np.ndarray | None = None,
+    *,
+    parts: Sequence[str],
+    joints: Sequence[IdealJoint],
+    sigma_mm: float | np.ndarray,
+    reference: int = 0,
+    start: Mapping[str, JointLikelihood] | None = None,
+    root: str | None = None,
+    noise: str = "given",
+    near: Mapping[str, np.ndarray] | None = None,
+    max_iterations: int = 100,
+    tolerance: float = CONVERGENCE,
+    covariances: bool = True,
+) -> MechanismLikelihood:
+    """The maximum-likelihood estimate of a mechanism's ideal joints, solved together.
+
+    Minimises, over every part's shape, every joint's frames, and per load case the root's pose
+    and every joint's coordinates (the other parts' poses down the tree of the joints)::
+
+        sum_{l, p, m used} | (y[l, p, m] - predicted[l, p, m]) / sigma[l, p, m] |^2
+
+    starting from the pairwise estimates (:func:`~._estimate.fit_joint`); see the module
+    docstring. A load case is kept when every part has a pose there (at least 3 usable,
+    non-collinear marks).
+
+    Parameters
+    ----------
+    points : array_like, shape (L, P, M, 3), mm
+        Marks of every part in the world frame of each load case; NaN where not measured (a part
+        with fewer marks padded with NaN).
+    used : array_like of bool, shape (L, P, M), optional
+        The marks that take part; default the finite ones.
+    parts : sequence of str, length P
+    joints : sequence of IdealJoint
+        The ideal joints; they must form a tree (or several: a forest).
+    sigma_mm : float or array_like, broadcastable to (L, P, M, 3), mm
+        1-sigma noise of each coordinate.
+    reference : int
+        The reference load case: names the reporting frame (and the pairwise fits' start).
+    start : mapping of str to JointLikelihood, optional
+        Each joint's pairwise fit (``fit_joint`` of its two parts over the same load cases and
+        marks); default: fitted here, from the closed form.
+    root : str, optional
+        The root part; default the part carrying most joints (the estimate does not depend on it).
+    noise : {"given", "estimated"}
+        As for ``fit_joint``.
+    near : mapping of str to ndarray (3,), mm, optional
+        Per joint, the point an axis is reported nearest (reporting frame); default the centroid of
+        the joint's two parts' estimated marks in the reference load case.
+    max_iterations, tolerance
+        As for ``fit_joint``.
+    covariances : bool
+        False: skip the covariances.
+
+    Returns
+    -------
+    MechanismLikelihood
+
+    Raises
+    ------
+    MechanismError
+        A loop of ideal joints, a joint on parts not measured, names not unique.
+    MeasurementError, IdentificationError
+        Marks of the wrong shape, a part without a pose in the reference load case, fewer than 3
+        load cases where every part has a pose.
+    """
+    parts = tuple(parts)
+    joints = tuple(joints)
+    if noise not in _NOISE_CHOICES:
+        raise IdentificationError(f"noise must be one of {', '.join(_NOISE_CHOICES)}, got {noise!r}")
+    points, used, sigma = _check_input(points, used, sigma_mm, parts)
+    pairs = _pairs(joints, parts)
+    if root is not None and root not in parts:
+        raise MechanismError(f"the root {root!r} is not one of the parts ({', '.join(parts)})")
+    forest = spanning_forest(
+        len(parts), pairs, [j.name for j in joints], None if root is None else parts.index(root)
+    )
+    L, P, M, _ = points.shape
+    if not 0 <= reference < L:
+        raise IdentificationError(f"reference load case {reference} is not one of the {L} load cases")
+    local = np.where(used[reference][..., None], points[reference], np.nan)
+    poses = fit_poses(local[None], points, used)
+    for p in range(P):
+        if not poses.fitted[reference, p]:
+            raise MeasurementError(
+                f"part {parts[p]!r} has {int(poses.n_marks[reference, p])} usable marks in the reference "
+                f"load case {reference} (or they are collinear): at least 3 non-collinear are needed; choose "
+                "another reference load case"
+            )
+    cases: np.ndarray = np.asarray(poses.fitted.all(axis=1), dtype=bool)
+    if cases.sum() < 3:
+        raise IdentificationError(
+            f"every part has a pose in {int(cases.sum())} load cases only: at least 3 are needed"
+        )
+    used = used & cases[:, None, None]
+    active = used.any(axis=0)  # (P, M)
+    for p in range(P):
+        if active[p].sum() < 3:
+            raise MeasurementError(f"part {parts[p]!r} has fewer than 3 marks used in any load case")
+    # each part's free fit once, for the model test of the mechanism and of the pairwise starts
+    free = free_fits(
+        points, used, poses, reference, sigma_mm=sigma, cases=np.broadcast_to(cases[:, None], (L, P))
+    )
+    if start is None:
+        # with a load case left out of the mechanism a pairwise fit keeps it: its free fit is its own
+        free_cost = (
+            (lambda i1, i2: float(free.cost[i1] + free.cost[i2])) if cases.all() else (lambda i1, i2: None)
+        )
+        start = {
+            joint.name: fit_joint(
+                joint.kind,
+                points[:, list(pair)],
+                used[:, list(pair)],
+                sigma_mm=sigma[:, list(pair)],
+                reference=reference,
+                parts=joint.parts,
+                poses=_pair_poses(poses, *pair),
+                near=None if near is None else near.get(joint.name),
+                covariances=False,
+                max_iterations=max_iterations,
+                tolerance=tolerance,
+                free_cost=free_cost(*pair),
+            )
+            for joint, pair in zip(joints, pairs, strict=True)
+        }
+    missing = [j.name for j in joints if j.name not in start]
+    if missing:
+        raise IdentificationError(
+            f"no pairwise start for the joints {missing}: give every joint's fit_joint result"
+        )
+    fits = [start[j.name] for j in joints]
+    motions = tuple(MOTIONS[j.kind] for j in joints)
+    y = tuple(
+        np.where(used[cases][:, p][:, active[p], None], points[cases][:, p][:, active[p]], 0.0)
+        for p in range(P)
+    )
+    w = tuple(
+        np.where(used[cases][:, p][:, active[p], None], 1.0 / sigma[cases][:, p][:, active[p]], 0.0)
+        for p in range(P)
+    )
+    model = _Model(motions, pairs, forest, y, w)
+    ref = int(cases[:reference].sum())
+    starts = _part_starts(pairs, fits, P, cases)
+    state = _start_state(model, starts, active, [f.params for f in fits], ref)
+    solution = _solve(model, state, max_iterations, tolerance)
+    return _results(
+        model,
+        solution,
+        points,
+        sigma_mm,
+        parts,
+        joints,
+        fits,
+        cases,
+        active,
+        ref,
+        reference,
+        float(free.cost.sum()),
+        noise,
+        near,
+        covariances,
+    )
+
+
+def _results(
+    model,
+    solution,
+    points,
+    sigma_mm,
+    parts,
+    joints,
+    fits,
+    cases,
+    active,
+    ref,
+    reference,
+    free_cost,
+    noise,
+    near,
+    covariances,
+) -> MechanismLikelihood:
+    """Each joint's JointLikelihood and the mechanism's own figures."""
+    state, neq, layout = solution.state, solution.normal, solution.layout
+    L, P, M, _ = points.shape
+    Lk = int(cases.sum())
+    n_shapes = sum(b.shape[-1] for b in layout.bases)
+    n_unknowns = layout.n_g + Lk * layout.n_x
+    n_free = n_shapes + Lk * 6 * P
+    n_obs = model.n_observations
+    dof, dof_free = n_obs - n_unknowns, n_obs - n_free
+    factor = float(np.sqrt(neq.cost / dof)) if dof > 0 else float("nan")
+    scale = 1.0 if noise == "given" else factor**2
+    model_test = _model_test(neq.cost, free_cost, dof - dof_free, dof_free, noise)
+    S, X = reduced_information(neq)
+    regular, C_gg = _inverse(S)
+    excess = _noise_information(model, state, layout, neq, S)
+    C = None
+    if covariances:
+        X_r = X[ref]
+        C_rg = -X_r @ C_gg
+        C = np.block([[C_gg, C_rg.T], [C_rg, np.linalg.inv(neq.H_ll[ref]) + X_r @ C_gg @ X_r.T]]) * scale
+    one = state.case(ref)
+    R_all, t_all = _poses(model, state)
+    predicted = _predict(model, state)
+    nears = []
+    for j, joint in enumerate(joints):
+        given = None if near is None else near.get(joint.name)
+        if given is None:
+            i1, i2 = model.pairs[j]
+            given = np.concatenate([predicted[i1][ref], predicted[i2][ref]]).mean(axis=0)
+        nears.append(np.asarray(given, dtype=float))
+    moved = _moved_states(model, state, layout, one) if covariances else None
+    sigma_scalar = np.asarray(sigma_mm, dtype=float)
+    out = {}
+    for j, joint in enumerate(joints):
+        motion = model.motions[j]
+        i1, i2 = model.pairs[j]
+        index = _joint_globals(model, layout, j)
+        share = _noise_share(S[np.ix_(index, index)], excess[np.ix_(index, index)])
+        determined = regular and share <= NOISE_SHARE
+        covariance = part_covariance = None
+        if covariances:
+            assert C is not None and moved is not None
+            covariance, part_covariance = _joint_covariances(
+                model, one, moved, layout, j, nears[j], C, determined
+            )
+        parts_v, report_v = _vectors(model, one, j, nears[j])
+        report_v, parts_v = sign_axes(motion, report_v), sign_axes(motion, parts_v)
+        _, _, X_R, X_t = _relative(model, state, j)
+        out[joint.name] = JointLikelihood(
+            kind=joint.kind,
+            params=params_from_vectors(report_v),
+            part_params=(params_from_vectors(parts_v, "_1"), params_from_vectors(parts_v, "_2")),
+            covariance=covariance,
+            part_covariance=part_covariance,
+            shapes=(_padded(state.shapes[i1], active[i1]), _padded(state.shapes[i2], active[i2])),
+            part_to_report=(
+                (R_all[ref, i1].copy(), t_all[ref, i1].copy()),
+                (R_all[ref, i2].copy(), t_all[ref, i2].copy()),
+            ),
+            **_per_case(motion, state, j, R_all[:, i1], t_all[:, i1], X_R, X_t, cases, ref),
+            coordinate_names=motion.coordinate_names,
+            residuals_mm=_mark_residuals(model, predicted, (i1, i2), cases, active, (L, M)),
+            cases=cases.copy(),
+            reference=int(reference),
+            cost=neq.cost,
+            dof=int(dof),
+            noise_factor=factor,
+            noise_mm=float(sigma_scalar) * factor if sigma_scalar.ndim == 0 else None,
+            noise=noise,
+            determined=bool(determined),
+            model_test=model_test,
+            iterations=solution.iterations,
+            converged=solution.converged,
+            start=fits[j].params,
+            noise_share=share,
+        )
+    R_w, t_w = np.full((L, P, 3, 3), np.nan), np.full((L, P, 3), np.nan)
+    R_w[cases], t_w[cases] = R_all, t_all
+    return MechanismLikelihood(
+        joints=out,
+        parts=parts,
+        shapes=tuple(_padded(a, act) for a, act in zip(state.shapes, active, strict=True)),
+        R_world_part=R_w,
+        t_world_part=t_w,
+        cases=cases.copy(),
+        root=parts[model.forest.roots[0]],
+        cost=neq.cost,
+        dof=int(dof),
+        noise_factor=factor,
+        model_test=model_test,
+        iterations=solution.iterations,
+        converged=solution.converged,
+    )
+
+
+# ---------------------------------------------------------------------------------- reported
+def _vectors(model: _Model, one: _State, j: int, near: np.ndarray) -> tuple[dict, dict]:
+    """Joint ``j``'s vectors of a one-load-case state: in its parts' part frames (each shape
+    re-expressed in its part frame) and in the reporting frame (through S1's pose)."""
+    motion = model.motions[j]
+    i1, i2 = model.pairs[j]
+    J1, o1, J2, o2 = one.frames[j]
+    (m1, V1), (m2, V2) = part_frame(one.shapes[i1]), part_frame(one.shapes[i2])
+    parts_v = part_vectors(motion, V1.T @ J1, V1.T @ (o1 - m1), V2.T @ J2, V2.T @ (o2 - m2))
+    R, t = _poses(model, one)
+    R_M, t_M, _, _ = _relative(model, one, j)
+    report_v = report_vectors(motion, J1, o1, R_M[0], t_M[0], R[0, i1], t[0, i1], near)
+    return parts_v, report_v
+
+
+def _moved_states(
+    model: _Model, state: _State, layout: _Layout, one: _State
+) -> tuple[list[_State], np.ndarray]:
+    """The reference load case's state moved up, then down, along every unknown (global, then its
+    own), by :data:`_FD_STEP` of each unknown's scale; and the steps (n,)."""
+    g_scale, x_scale = _scales(model, state, layout)
+    steps = _FD_STEP * np.concatenate([g_scale, x_scale])
+    deltas = np.concatenate([np.diag(steps), -np.diag(steps)])
+    moved = [_retract(model, one, layout, d[: layout.n_g], d[None, layout.n_g :]) for d in deltas]
+    return moved, steps
+
+
+def _joint_covariances(
+    model: _Model,
+    one: _State,
+    moved: tuple[list[_State], np.ndarray],
+    layout: _Layout,
+    j: int,
+    near: np.ndarray,
+    C: np.ndarray,
+    determined: bool,
+) -> tuple[ParamsCovariance, ParamsCovariance]:
+    """Joint ``j``'s covariances (reporting frame, part frames): the inverse information of the
+    global unknowns and the reference load case's, through central differences of its vectors."""
+    states, steps = moved
+    n = len(steps)
+    nominal_parts, nominal_report = _vectors(model, one, j, near)
+    values = [_vectors(model, m, j, near) for m in states]
+    v_p = np.array([_flatten(p, nominal_parts) for p, _ in values])
+    v_r = np.array([_flatten(r, nominal_report) for _, r in values])
+    G_p = ((v_p[:n] - v_p[n:]) / (2 * steps[:, None])).T
+    G_r = ((v_r[:n] - v_r[n:]) / (2 * steps[:, None])).T
+    n_g = layout.n_g
+    part_matrix = G_p[:, :n_g] @ C[:n_g, :n_g] @ G_p[:, :n_g].T
+    report_matrix = G_r @ C @ G_r.T
+    if not determined:
+        part_matrix, report_matrix = np.full_like(part_matrix, np.nan), np.full_like(report_matrix, np.nan)
+    return ParamsCovariance(tuple(nominal_report), report_matrix), ParamsCovariance(
+        tuple(nominal_parts), part_matrix
+    )
+
+
+def _padded(shape: np.ndarray, active: np.ndarray) -> np.ndarray:
+    out = np.full((len(active), 3), np.nan)
+    out[active] = shape
+    return out
+
+
+def _per_case(motion, state, j, R1, t1, X_R, X_t, cases, ref) -> dict[str, np.ndarray]:
+    """S1's poses, the relative motions and the joint coordinates, one row per load case given."""
+    L = len(cases)
+    coordinates = state.s[j] - state.s[j][ref]
+    if motion.rotation:
+        coordinates = np.concatenate([rotvecs_from_matrices(X_R @ X_R[ref].T), coordinates], axis=-1)
+
+    def aligned(values: np.ndarray) -> np.ndarray:
+        out = np.full((L,) + values.shape[1:], np.nan)
+        out[cases] = values
+        return out
+
+    return {
+        "R_world_1": aligned(R1),
+        "t_world_1": aligned(t1),
+        "R_1_2": aligned(X_R),
+        "t_1_2": aligned(X_t),
+        "coordinates": aligned(coordinates),
+    }
+
+
+def _mark_residuals(model: _Model, predicted, pair, cases, active, shape: tuple[int, int]) -> np.ndarray:
+    """Distance of each used mark of the joint's two parts from its ML position (L, 2, M), mm."""
+    L, M = shape
+    out = np.full((L, 2, M), np.nan)
+    for k, p in enumerate(pair):
+        distance = np.linalg.norm(predicted[p] - model.y[p], axis=-1)
+        distance = np.where(model.w[p][..., 0] > 0, distance, np.nan)
+        block = np.full((int(cases.sum()), M), np.nan)
+        block[:, active[p]] = distance
+        out[cases, k] = block
+    return out

@@ -1,0 +1,291 @@
+"""The maximum likelihood of a mechanism's ideal joints solved together (:func:`fit_mechanism`).
+
+The truths: exact constructions (the corner of ``examples/pseudo_mcpherson`` and the built-in
+``mcpherson`` model, noise-free: every joint recovered); the together Cramer-Rao bound of
+``validation/joints_together.py`` (its own model, Jacobian and elimination) for the covariance; the
+pairwise fit (:func:`fit_joint`, a separate model) for a mechanism of one joint; the chi-square law
+of the Mahalanobis errors over noise draws; and two laws of the information: the root of the tree
+names other unknowns of the same model (the same estimate), and adding data never raises a bound
+(fewer marks, or a joint fitted from its two parts alone, can only lose).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import joints_together as jt
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from hardpoints.errors import MeasurementError, MechanismError
+from hardpoints.joints import Params
+from hardpoints.likelihood import NOISE_SHARE, IdealJoint, fit_joint, fit_mechanism
+
+SIGMA = 0.02
+
+#: Two computations of one bound differ by about its information's condition number times the
+#: rounding (at most 2.5e7 x 2.2e-16 on these scenes, ``joints_together.py --checks``).
+BOUND_RTOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def corner() -> jt.Scene:
+    return jt.corner_scene()
+
+
+@pytest.fixture(scope="module")
+def paper() -> jt.Scene:
+    return jt.paper_scene()
+
+
+@pytest.fixture(scope="module", params=["corner", "paper"])
+def scene(request, corner, paper) -> jt.Scene:
+    return {"corner": corner, "paper": paper}[request.param]
+
+
+def _exact(scene: jt.Scene) -> np.ndarray:
+    """The scene's noise-free marks (L, P, M, 3), mm."""
+    return np.einsum("lpij,pmj->lpmi", scene.R, scene.marks) + scene.t[:, :, None]
+
+
+def _joints(scene: jt.Scene) -> list[IdealJoint]:
+    return [
+        IdealJoint(j.name, j.kind, (scene.parts[j.parts[0]], scene.parts[j.parts[1]])) for j in scene.joints
+    ]
+
+
+def _fit(scene: jt.Scene, marks: np.ndarray, **options):
+    near = {j.name: scene.near(j) for j in scene.joints}
+    return fit_mechanism(
+        marks,
+        parts=scene.parts,
+        joints=_joints(scene),
+        sigma_mm=options.pop("sigma_mm", SIGMA),
+        reference=scene.reference,
+        near=near,
+        **options,
+    )
+
+
+def _truth(scene: jt.Scene) -> dict[str, dict[str, np.ndarray]]:
+    """Each joint's true vectors in the reporting frame (location, axis, axis2)."""
+    forest = jt.spanning_forest(scene)
+    one = jt.true_state(scene, forest).case(scene.reference)
+    return {j.name: jt._reported(scene, forest, one, k) for k, j in enumerate(scene.joints)}
+
+
+def _vectors(params: Params) -> dict[str, np.ndarray]:
+    named = {"location": params.location, "axis": params.axis, "axis2": params.axis2}
+    return {k: v[0] for k, v in named.items() if v is not None}
+
+
+def _error(estimate: np.ndarray, truth: np.ndarray, name: str) -> np.ndarray:
+    """An estimate's error (3,): an axis (a line) with the truth's sign."""
+    if name.startswith("axis") and estimate @ truth < 0:
+        estimate = -estimate
+    return estimate - truth
+
+
+def _block(covariance, names: tuple[str, ...]) -> np.ndarray:
+    """The covariance of the vectors ``names``, in that order."""
+    rows = np.concatenate(
+        [np.arange(3 * covariance.names.index(n), 3 * covariance.names.index(n) + 3) for n in names]
+    )
+    return covariance.matrix[np.ix_(rows, rows)]
+
+
+# ------------------------------------------------------------------------------ exact constructions
+def test_noise_free_marks_give_every_joint(scene):
+    """From noise-free marks every joint comes back, to the rounding, and the cost is nil."""
+    fit = _fit(scene, _exact(scene), covariances=False)
+    assert fit.converged
+    assert fit.cost < 1e-12
+    for name, truth in _truth(scene).items():
+        got = _vectors(fit.joints[name].params)
+        assert got.keys() == truth.keys(), name
+        for q, v in truth.items():
+            tol = 1e-9 if q == "location" else 1e-11
+            assert np.abs(_error(got[q], v, q)).max() < tol, (name, q)
+
+
+def test_a_start_off_the_truth_is_corrected(corner):
+    """Each joint started 0.4 mm off its pairwise estimate (the rack's joint's axis 5 mrad off):
+    the iterations bring every joint back to the truth of the noise-free marks."""
+    marks = _exact(corner)
+    pairwise = _fit(corner, marks, covariances=False)
+    start = {}
+    for name, joint in pairwise.joints.items():
+        p = joint.start
+        axis = None if p.axis is None else p.axis + np.array([0.005, -0.003, 0.0])
+        axis = None if axis is None else axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+        start[name] = replace(joint, params=Params(p.location + np.array([0.4, -0.3, 0.2]), axis=axis))
+    fit = _fit(corner, marks, start=start, covariances=False)
+    assert fit.converged and fit.iterations > 1
+    for name, truth in _truth(corner).items():
+        got = _vectors(fit.joints[name].params)
+        assert np.abs(got["location"] - truth["location"]).max() < 1e-9, name
+
+
+# ------------------------------------------------------------------------------ the covariance
+@pytest.mark.parametrize("frame", ["report", "parts"])
+def test_covariance_is_the_together_bound_at_the_truth(scene, frame):
+    """At the noise-free estimate (the truth) each joint's covariance is the together Cramer-Rao
+    bound of ``validation/joints_together.py`` (its own Jacobian and elimination), in the reporting
+    frame and in the parts' own frames. (The rack's joint of the built-in model is not determined:
+    :func:`test_an_unexcited_joint_is_not_determined`.)"""
+    fit = _fit(scene, _exact(scene))
+    bounds = jt.bounds(scene, SIGMA, frame=frame)
+    undetermined = {name for name, joint in fit.joints.items() if not joint.determined}
+    assert undetermined <= {"tie_rod_inner"}
+    for name, bound in bounds.items():
+        joint = fit.joints[name]
+        if name in undetermined:
+            continue
+        covariance = joint.covariance if frame == "report" else joint.part_covariance
+        got = _block(covariance, bound.names)
+        scale = np.abs(bound.matrix).max()
+        np.testing.assert_allclose(got, bound.matrix, rtol=0, atol=BOUND_RTOL * scale, err_msg=name)
+
+
+@pytest.mark.parametrize("sigma", [SIGMA, np.array([0.02, 0.03, 0.015])])
+def test_one_joint_is_the_pairwise_fit(corner, sigma):
+    """A mechanism of one joint is the pairwise likelihood: on one noise draw (a scalar sigma, then
+    one per axis) the rack's joint of the corner (a ball on a line of the chassis) has the estimate,
+    covariance and noise share of ``fit_joint`` (a separate model), both iterated to the rounding."""
+    one = corner.subset(["tie_rod_inner"])
+    marks = _exact(one) + np.random.default_rng(3).normal(scale=0.02, size=_exact(one).shape)
+    fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0).joints["tie_rod_inner"]
+    pairwise = fit_joint(
+        one.joints[0].kind,
+        marks,
+        sigma_mm=sigma,
+        reference=one.reference,
+        near=one.near(one.joints[0]),
+        tolerance=0.0,
+    )
+    for q, v in _vectors(pairwise.params).items():
+        np.testing.assert_allclose(_vectors(fit.params)[q], v, rtol=0, atol=1e-7, err_msg=q)
+    assert fit.covariance is not None and pairwise.covariance is not None
+    scale = np.abs(pairwise.covariance.matrix).max()
+    np.testing.assert_allclose(fit.covariance.matrix, pairwise.covariance.matrix, rtol=0, atol=1e-6 * scale)
+    assert fit.noise_share == pytest.approx(pairwise.noise_share, rel=1e-4)
+    assert fit.model_test.dof == pairwise.model_test.dof
+    assert fit.cost == pytest.approx(pairwise.cost, rel=1e-9)
+
+
+def test_an_unexcited_joint_is_not_determined(paper):
+    """The built-in model's rack joint: its ball's centre across the rack is seen only through the
+    rod's spin, which the universal joint holds; pairwise, the noise of the per-load-case unknowns
+    makes more than half of its information (``NOISE_SHARE``), and together too (sharing the rod's
+    pose does not show the spin): not determined, NaN covariances. The other joints are determined."""
+    fit = _fit(paper, _exact(paper))
+    marks = _exact(paper)
+    for k, name in enumerate(fit.joints):
+        joint, spec = fit.joints[name], paper.joints[k]
+        pairwise = fit_joint(
+            spec.kind,
+            marks[:, list(spec.parts)],
+            sigma_mm=SIGMA,
+            reference=paper.reference,
+            covariances=False,
+        )
+        assert joint.determined == pairwise.determined == (name != "tie_rod_inner"), name
+        if name == "tie_rod_inner":
+            assert NOISE_SHARE < joint.noise_share < pairwise.noise_share
+            assert np.isnan(joint.covariance.matrix).all() and np.isnan(joint.part_covariance.matrix).all()
+
+
+# ------------------------------------------------------------------------------ the laws
+def test_the_root_names_other_unknowns_of_the_same_estimate(paper):
+    """The spindle (3 joints), the chassis (a leaf) or the steering rod (in the middle) as the root:
+    on one noise draw, the same estimate (to the rounding of the iterations) and covariance."""
+    marks = _exact(paper) + np.random.default_rng(7).normal(scale=SIGMA, size=_exact(paper).shape)
+    roots = ("spindle", "chassis", "steering_rod")
+    fits = {root: _fit(paper, marks, root=root, tolerance=0.0) for root in roots}
+    first = fits["spindle"]
+    assert [f.root for f in fits.values()] == list(roots)
+    for fit in fits.values():
+        assert fit.cost == pytest.approx(first.cost, rel=1e-10)
+        for name, joint in fit.joints.items():
+            for q, v in _vectors(first.joints[name].params).items():
+                np.testing.assert_allclose(_vectors(joint.params)[q], v, rtol=0, atol=1e-7, err_msg=(name, q))
+            scale = np.abs(first.joints[name].covariance.matrix).max()
+            np.testing.assert_allclose(
+                joint.covariance.matrix,
+                first.joints[name].covariance.matrix,
+                rtol=0,
+                atol=BOUND_RTOL * scale,
+                err_msg=name,
+            )
+
+
+def test_missing_marks_drop_out_and_only_lose_information(corner):
+    """A mark of the spindle measured in no load case (the spindle has one mark fewer) and a mark of
+    the steering rod left out of two load cases: every joint still comes back exactly from the
+    noise-free marks, and no bound falls below the one with every mark."""
+    marks = _exact(corner).copy()
+    spindle, rod = corner.parts.index("spindle"), corner.parts.index("steering_rod")
+    marks[:, spindle, 1] = np.nan
+    used = np.isfinite(marks).all(axis=-1)
+    used[[2, 5], rod, 0] = False
+    fit = _fit(corner, marks, used=used)
+    full = _fit(corner, _exact(corner))
+    assert np.isnan(fit.shapes[spindle][1]).all()
+    for name, truth in _truth(corner).items():
+        joint = fit.joints[name]
+        assert np.abs(_vectors(joint.params)["location"] - truth["location"]).max() < 1e-9, name
+        lost = joint.covariance.matrix - full.joints[name].covariance.matrix
+        assert (
+            np.linalg.eigvalsh(lost)[0] >= -BOUND_RTOL * np.abs(full.joints[name].covariance.matrix).max()
+        ), name
+    assert np.isnan(fit.joints["ball_front"].residuals_mm[:, 0, 1]).all()  # S1 is the spindle
+
+
+def test_errors_reach_the_together_bound_and_no_more_than_the_pairwise_ones(corner):
+    """Over 100 noise draws (0.02 mm) on the spindle's joints (both lower ball joints, the tie rod's
+    outer one): each location's Mahalanobis error in its together bound sums to a chi-square of 300
+    (inside its 1e-4 two-sided quantiles), and each joint's mean squared error is below the
+    pairwise fit's (the pairwise estimates are the fit's start): information only adds."""
+    spindle = corner.subset(["ball_front", "ball_rear", "tie_rod_outer"])
+    exact = _exact(spindle)
+    truth = _truth(spindle)
+    bounds = jt.bounds(spindle, SIGMA)
+    inverse = {name: np.linalg.inv(b.block("location")) for name, b in bounds.items()}
+    rng = np.random.default_rng(18)
+    draws = 100
+    mahalanobis = {name: 0.0 for name in truth}
+    squared = {(kind, name): 0.0 for kind in ("together", "pairwise") for name in truth}
+    for _ in range(draws):
+        fit = _fit(spindle, exact + rng.normal(scale=SIGMA, size=exact.shape), covariances=False)
+        for name, joint in fit.joints.items():
+            for kind, params in (("together", joint.params), ("pairwise", joint.start)):
+                e = params.location[0] - truth[name]["location"]
+                squared[kind, name] += float(e @ e)
+                if kind == "together":
+                    mahalanobis[name] += float(e @ inverse[name] @ e)
+    for name, total in mahalanobis.items():
+        assert chi2.ppf(1e-4, 3 * draws) < total < chi2.isf(1e-4, 3 * draws), (name, total)
+        assert squared["together", name] < squared["pairwise", name], name
+
+
+# ------------------------------------------------------------------------------ refusals
+def test_a_loop_of_ideal_joints_is_refused(paper):
+    """A second joint between the spindle and the front arm closes a loop."""
+    joints = _joints(paper)
+    joints.append(replace(joints[0], name="twin"))
+    with pytest.raises(MechanismError, match="joint 'twin' closes a loop of ideal joints"):
+        fit_mechanism(_exact(paper), parts=paper.parts, joints=joints, sigma_mm=SIGMA)
+
+
+def test_a_joint_on_a_part_not_measured_is_refused(paper):
+    joints = [*_joints(paper), IdealJoint("extra", "spherical", ("spindle", "wheel"))]
+    with pytest.raises(
+        MechanismError, match="joint 'extra' joins .*two different parts among the parts measured"
+    ):
+        fit_mechanism(_exact(paper), parts=paper.parts, joints=joints, sigma_mm=SIGMA)
+
+
+def test_marks_of_the_wrong_shape_are_refused(paper):
+    with pytest.raises(MeasurementError, match="must have shape \\(load cases, 5, marks, 3\\)"):
+        fit_mechanism(_exact(paper)[:, :3], parts=paper.parts, joints=_joints(paper), sigma_mm=SIGMA)
