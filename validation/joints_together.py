@@ -17,7 +17,7 @@ rod, steering rod - chassis (the hidden rack is inside the last one, a ball slid
 the chassis). On a tree the joints' constraints are met by construction: per load case the
 unknowns are the pose of one root part per connected group of parts and every joint's
 coordinates, and every other part's pose follows down the tree (:func:`spanning_forest`; a loop
-would need its closure as a constraint: not modelled here, refused).
+would need its closure as a constraint: not modelled, refused).
 
 **The bound**: the information ``J^T J / sigma^2`` of the model at the truth (every coordinate of
 every mark an observation with Gaussian noise ``sigma``), the gauge fixed as the package fixes it
@@ -47,10 +47,14 @@ tracking-like grid of ``--positions`` small motions of that model (4000 +- 600 N
 ``docs/likelihood.md`` (``tests/validation/test_joints_together.py`` compares them).
 
 ``--monte-carlo``: over ``--draws`` noise draws on the first two cases, the RMSE of the package's
-pairwise estimate (``fit_joint``, from its closed-form start) and of a together maximum-likelihood
-fit (:func:`together_fit`: Levenberg-Marquardt on this model, started at the truth; a validation
-fit, not an estimator), each against its bound (minutes; quoted in ``docs/likelihood.md``, not
-re-run by the tests).
+pairwise estimate (``fit_joint``, from its closed-form start) and of its together estimate
+(:func:`hardpoints.likelihood.fit_mechanism`, from those pairwise fits: :func:`together_fit`), each
+against its bound (minutes; quoted in ``docs/likelihood.md``, not re-run by the tests).
+
+This script's model (:class:`State`, :func:`predict`, :func:`jacobians`, :func:`retract`,
+:func:`bounds`) is written apart from the package's (:mod:`hardpoints.likelihood._mechanism`): it is
+the independent check of ``fit_mechanism``'s covariance (``tests/joints/test_likelihood_mechanism.py``).
+The tree of the joints is the package's (:func:`spanning_forest`).
 """
 
 from __future__ import annotations
@@ -76,16 +80,12 @@ from hardpoints.joints._motions import (
     report_vectors,
 )
 from hardpoints.kinematics import fit_poses, relative_motion
-from hardpoints.likelihood import cramer_rao_bound, fit_joint
+from hardpoints.likelihood import IdealJoint, cramer_rao_bound, fit_mechanism
 from hardpoints.likelihood._estimate import initial_state
+from hardpoints.likelihood._mechanism import Forest
+from hardpoints.likelihood._mechanism import spanning_forest as tree_of
 from hardpoints.likelihood._model import part_frame, shape_basis
-from hardpoints.likelihood._solver import (
-    CONVERGENCE,
-    NormalEquations,
-    normal_equations,
-    predicted_decrease,
-    reduced_information,
-)
+from hardpoints.likelihood._solver import normal_equations, reduced_information
 from hardpoints.testing import pseudo_mcpherson
 
 __all__ = [
@@ -104,7 +104,6 @@ __all__ = [
     "difference_jacobians",
     "TogetherFit",
     "together_fit",
-    "pairwise_fit",
     "monte_carlo",
     "cases",
     "table",
@@ -248,64 +247,18 @@ def tracking_scene(positions: int = TRACKING_POSITIONS) -> Scene:
 
 
 # ---------------------------------------------------------------------------------- the tree
-@dataclass(frozen=True)
-class Edge:
-    """A joint walked from its ``parent`` part to its ``child``; ``forward``: the parent is S1."""
-
-    joint: int
-    parent: int
-    child: int
-    forward: bool
-
-
-@dataclass(frozen=True)
-class Forest:
-    """Root parts (one per connected group) and the edges, each parent reached before its child."""
-
-    roots: tuple[int, ...]
-    edges: tuple[Edge, ...]
-
-
 def spanning_forest(scene: Scene, root: str | None = None) -> Forest:
-    """The tree of the ideal joints, from ``root`` (default: the part carrying most joints).
+    """The tree of the ideal joints, from ``root`` (default: the part carrying most joints): the
+    package's (:func:`hardpoints.likelihood._mechanism.spanning_forest`).
 
     Raises
     ------
-    ValueError
+    MechanismError
         A joint closes a loop: its constraint is not met by the tree's coordinates.
     """
-    carried = np.zeros(len(scene.parts), dtype=int)
-    for joint in scene.joints:
-        carried[list(joint.parts)] += 1
-    order = [int(p) for p in np.argsort(-carried, kind="stable")]
-    if root is not None:
-        order.insert(0, scene.parts.index(root))
-    seen: set[int] = set()
-    walked: set[int] = set()
-    roots: list[int] = []
-    edges: list[Edge] = []
-    for start in order:
-        if start in seen:
-            continue
-        roots.append(start)
-        seen.add(start)
-        queue = [start]
-        while queue:
-            part = queue.pop(0)
-            for j, joint in enumerate(scene.joints):
-                if j in walked or part not in joint.parts:
-                    continue
-                other = joint.parts[1] if joint.parts[0] == part else joint.parts[0]
-                if other in seen:
-                    raise ValueError(
-                        f"joint {joint.name!r} closes a loop of ideal joints: its closure would be a "
-                        "constraint, which this model does not have"
-                    )
-                walked.add(j)
-                seen.add(other)
-                queue.append(other)
-                edges.append(Edge(j, part, other, joint.parts[0] == part))
-    return Forest(tuple(roots), tuple(edges))
+    pairs = [j.parts for j in scene.joints]
+    names = [j.name for j in scene.joints]
+    return tree_of(len(scene.parts), pairs, names, None if root is None else scene.parts.index(root))
 
 
 # ---------------------------------------------------------------------------------- the unknowns
@@ -703,48 +656,39 @@ def package_bounds(scene: Scene, sigma_mm: float, frame: str = "report") -> dict
 
 
 # ---------------------------------------------------------------------------------- the Monte Carlo
-def _damped_step(neq: NormalEquations, lam: float) -> tuple[np.ndarray, np.ndarray]:
-    """The Levenberg-Marquardt step ``(dg (n_g,), dx (L, n_x))``, the load cases eliminated, each
-    block damped as the package's solver damps it (``H + lam diag(H)``)."""
-
-    def damped(H: np.ndarray) -> np.ndarray:
-        return H + lam * np.einsum("...ii->...i", H)[..., None] * np.eye(H.shape[-1])
-
-    X = np.linalg.solve(damped(neq.H_ll), np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
-    X_g, X_b = X[..., :-1], X[..., -1]
-    S = damped(neq.H_gg) - np.einsum("lia,lib->ab", neq.H_lg, X_g)
-    dg = -np.linalg.solve(S, neq.b_g - np.einsum("lia,li->a", neq.H_lg, X_b))
-    return dg, -(X_b + X_g @ dg)
-
-
 @dataclass(frozen=True, eq=False)
 class TogetherFit:
-    """Where :func:`together_fit` stopped.
+    """Both estimates of one draw, by :func:`together_fit`.
 
     Attributes
     ----------
     vectors : dict of str to dict of str to ndarray
-        Each joint's reported vectors (location, axis: mm, unit), reporting frame.
+        Each joint's reported vectors (location, axis: mm, unit), reporting frame, together.
+    pairwise : dict of str to dict of str to ndarray
+        The same of the pairwise estimates (``fit_joint``, from its closed-form start) it started from.
     cost : float
-        ``sum ((predicted - measured) / sigma)^2``.
+        ``sum ((predicted - measured) / sigma)^2``, together.
     unknowns : int
         The free unknowns (the gauge removed): global ones plus per-load-case ones.
     converged : bool
     """
 
     vectors: dict[str, dict[str, np.ndarray]]
+    pairwise: dict[str, dict[str, np.ndarray]]
     cost: float
     unknowns: int
     converged: bool
 
 
-def together_fit(scene: Scene, marks: np.ndarray, sigma_mm: float, max_iterations: int = 50) -> TogetherFit:
-    """The together maximum-likelihood estimate from measured marks, started at the truth.
+def _named(params: Params) -> dict[str, np.ndarray]:
+    vectors = {"location": params.location, "axis": params.axis, "axis2": params.axis2}
+    return {name: v[0] for name, v in vectors.items() if v is not None}
 
-    Minimises ``sum |(predicted - measured) / sigma|^2`` over every unknown of the together model by
-    Levenberg-Marquardt, the load cases eliminated, until the next step would move the estimate by
-    at most ``CONVERGENCE`` of its standard deviation (the package's rule). A validation fit, not an
-    estimator: it starts at the truth, so it finds the minimum nearest it.
+
+def together_fit(scene: Scene, marks: np.ndarray, sigma_mm: float) -> TogetherFit:
+    """The package's together estimate (:func:`hardpoints.likelihood.fit_mechanism`, from the
+    pairwise fits, each axis reported nearest :meth:`Scene.near`) and the pairwise fits it started
+    from, without covariances.
 
     Parameters
     ----------
@@ -755,45 +699,15 @@ def together_fit(scene: Scene, marks: np.ndarray, sigma_mm: float, max_iteration
     -------
     TogetherFit
     """
-    forest = spanning_forest(scene)
-    state = true_state(scene, forest)
-    L = len(marks)
-
-    def evaluate(state: State) -> tuple[NormalEquations, Layout]:
-        layout = layout_of(scene, forest, state)
-        e = ((predict(scene, forest, state) - marks) / sigma_mm).reshape(L, -1)
-        A, B = jacobians(scene, forest, state, layout)
-        return normal_equations(e, A / sigma_mm, B / sigma_mm), layout
-
-    neq, layout = evaluate(state)
-    lam, converged = 1e-6, False
-    for _ in range(max_iterations):
-        dg, dx = _damped_step(neq, lam)
-        if predicted_decrease(neq, dg, dx) <= CONVERGENCE**2 * neq.cost / marks.size:
-            converged = True
-            break
-        trial = retract(scene, state, layout, dg, dx)
-        neq_trial, layout_trial = evaluate(trial)
-        if neq_trial.cost <= neq.cost:
-            state, neq, layout, lam = trial, neq_trial, layout_trial, max(lam / 10.0, 1e-15)
-        else:
-            lam *= 10.0
-            if lam > 1e12:
-                break
-    one = state.case(scene.reference)
-    vectors = {joint.name: _reported(scene, forest, one, j) for j, joint in enumerate(scene.joints)}
-    return TogetherFit(vectors, neq.cost, layout.n_g + L * layout.n_x, converged)
-
-
-def pairwise_fit(scene: Scene, marks: np.ndarray, sigma_mm: float, joint: Joint) -> dict[str, np.ndarray]:
-    """The package's pairwise estimate (:func:`hardpoints.likelihood.fit_joint`, from its
-    closed-form start) of one joint from its two parts' marks: its reported vectors."""
-    i1, i2 = joint.parts
-    names = (scene.parts[i1], scene.parts[i2])
-    ml = fit_joint(joint.kind, marks[:, [i1, i2]], sigma_mm=sigma_mm, reference=scene.reference,
-                   near=scene.near(joint), parts=names, covariances=False)  # fmt: skip
-    vectors = {"location": ml.params.location, "axis": ml.params.axis, "axis2": ml.params.axis2}
-    return {name: v[0] for name, v in vectors.items() if v is not None}
+    joints = [
+        IdealJoint(j.name, j.kind, (scene.parts[j.parts[0]], scene.parts[j.parts[1]])) for j in scene.joints
+    ]
+    near = {j.name: scene.near(j) for j in scene.joints}
+    fit = fit_mechanism(marks, parts=scene.parts, joints=joints, sigma_mm=sigma_mm, reference=scene.reference,
+                        near=near, covariances=False)  # fmt: skip
+    vectors = {name: _named(joint.params) for name, joint in fit.joints.items()}
+    pairwise = {name: _named(joint.start) for name, joint in fit.joints.items()}
+    return TogetherFit(vectors, pairwise, fit.cost, marks.size - fit.dof, fit.converged)
 
 
 def _error(estimate: np.ndarray, truth: np.ndarray, name: str) -> np.ndarray:
@@ -820,9 +734,8 @@ def monte_carlo(scene: Scene, sigma_mm: float, draws: int, seed: int, title: str
     converged = 0
     for _ in range(draws):
         marks = exact + rng.normal(scale=sigma_mm, size=exact.shape)
-        estimates = {"pairwise": {j.name: pairwise_fit(scene, marks, sigma_mm, j) for j in scene.joints}}
         fit = together_fit(scene, marks, sigma_mm)
-        estimates["together"] = fit.vectors
+        estimates = {"pairwise": fit.pairwise, "together": fit.vectors}
         converged += fit.converged
         for (kind, name, q), total in squared.items():
             squared[kind, name, q] = total + float(
