@@ -3,11 +3,12 @@ that imports neither scipy.stats nor, for the identification, scipy at all."""
 
 import subprocess
 import sys
+from decimal import Decimal, localcontext
 from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import stats
+from scipy import special, stats
 
 from hardpoints._stats import CHI2_95, chdtrc, chdtri, fdtrc
 
@@ -67,9 +68,78 @@ def test_degrees_of_freedom_and_probabilities_out_of_range_are_refused(dof, p):
         chdtri(dof, p)
 
 
-def test_the_f_test_is_scipys():
-    for dfn, dfd, x in [(1, 5, 3.2), (4, 20, 0.7), (12, 3, 40.0), (1, 1000, 1e-3)]:
-        assert fdtrc(dfn, dfd, x) == pytest.approx(stats.f.sf(x, dfn, dfd), rel=1e-12)
+#: Degrees of freedom of the F tests: a joint-type choice (1 to 4 against thousands), a model test
+#: over thousands of load cases (thousands against thousands), and everything between.
+F_DOFS = (1, 2, 3, 4, 7, 10, 11, 30, 100, 999, 1000, 1001, 9999, 10_000, 99_999, 100_000)
+
+
+def _f_statistics(dfn: int, dfd: int) -> list[float]:
+    """About the mean of F(dfn, dfd), out to 30 of its standard deviations, and fixed points."""
+    spread = np.sqrt(2.0 / dfn + 2.0 / dfd)
+    around = [1.0 + k * spread for k in (-5.0, -2.0, -1.0, -0.1, 0.1, 1.0, 2.0, 5.0, 10.0, 30.0)]
+    return [x for x in around if x > 0] + [1e-6, 0.5, 1.0, 2.0, 10.0, 1e3]
+
+
+def _f_exact(dfn: int, dfd: int, x: float) -> float:
+    """P(F > x) from a finite sum of the binomial kind, in 40 decimal digits (360 where the
+    complement of a sum is below 1e-25): for an even ``dfn``, ``w^a sum_{j < b} C(a + j - 1, j)
+    v^j`` (``a = dfd/2``, ``b = dfn/2``, ``w = dfd / (dfd + dfn x)``, ``v = 1 - w``), terms of one sign;
+    for an even ``dfd``, 1 less the same sum with the roles exchanged."""
+    even_n = dfn % 2 == 0 and (dfd % 2 == 1 or dfn <= dfd)  # the shorter sum
+    for digits in (40, 360):
+        with localcontext() as context:
+            context.prec = digits
+            n, d, f = Decimal(dfn), Decimal(dfd), Decimal(x)  # x as it is stored: exact
+            w, v = d / (d + n * f), n * f / (d + n * f)
+            a, b, first, ratio = (d / 2, n / 2, w, v) if even_n else (n / 2, d / 2, v, w)
+            term = total = (a * first.ln()).exp()
+            for j in range(int(b) - 1):
+                term *= (a + j) / (j + 1) * ratio
+                total += term
+            value = total if even_n else 1 - total
+            if even_n or value > Decimal("1e-25"):
+                return float(value)
+    return float(value)
+
+
+@pytest.mark.parametrize("dfn", F_DOFS)
+def test_the_f_survival_function_is_the_exact_sum_to_1e_12(dfn):
+    # the independent truth: every pair with an even degree of freedom, about the mean and out to
+    # 1e-300 (1e-12: the far tail's logarithm, some 700, times the rounding of its terms)
+    for dfd in F_DOFS:
+        if dfn % 2 and dfd % 2:
+            continue
+        for x in _f_statistics(dfn, dfd):
+            exact = _f_exact(dfn, dfd, x)
+            if exact < 1e-300:  # (beyond the smallest normal float)
+                assert fdtrc(dfn, dfd, x) < 1e-290
+            else:
+                assert fdtrc(dfn, dfd, x) == pytest.approx(exact, rel=1e-12, abs=0), (dfn, dfd, x)
+
+
+@pytest.mark.parametrize("dfn", F_DOFS)
+def test_the_f_survival_function_is_scipys(dfn):
+    # every pair, odd with odd included; scipy's own error reaches 2.4e-12 at 100 000 degrees of
+    # freedom (against the exact sums above), hence 5e-12 there and 1e-12 below 10 000
+    for dfd in F_DOFS:
+        rtol = 5e-12 if max(dfn, dfd) >= 9999 else 1e-12
+        for x in _f_statistics(dfn, dfd):
+            expected = special.fdtrc(dfn, dfd, x)
+            mine = fdtrc(dfn, dfd, x)
+            if expected < 1e-300:
+                assert mine < 1e-290
+            else:
+                assert mine == pytest.approx(expected, rel=rtol, abs=0), (dfn, dfd, x)
+
+
+def test_the_f_survival_function_at_its_ends_and_beyond_its_domain():
+    assert fdtrc(3, 7, 0.0) == 1.0 and fdtrc(3, 7, -1e-300) == 1.0
+    assert fdtrc(3, 7, float("inf")) == 0.0
+    assert np.isnan(fdtrc(3, 7, float("nan")))  # as scipy's
+    assert fdtrc(1, 1, 1.0) == pytest.approx(0.5, rel=1e-15)  # F(1, 1) is symmetric about 1 in log
+    for dfn, dfd in [(0, 3), (3, 0), (-1, 3), (3, float("inf"))]:
+        with pytest.raises(ValueError, match="fdtrc: degrees of freedom"):
+            fdtrc(dfn, dfd, 1.0)
 
 
 def _modules_after(code: str) -> set[str]:
@@ -92,13 +162,22 @@ def test_hardpoints_help_imports_no_scipy():
     assert _modules_after(code) == set()
 
 
-def test_an_identification_imports_neither_scipy_stats_nor_scipy_special():
-    # the screening's tests, the bias test and the 95% regions use the closed-form quantile
+@pytest.mark.parametrize(
+    "how",
+    ["estimator='maximum_likelihood'", "estimator='closed_form', monte_carlo=50"],
+    ids=["maximum likelihood", "closed form with monte carlo"],
+)
+def test_an_identification_imports_neither_scipy_stats_nor_scipy_special(how):
+    # the screening's tests, the bias test and the 95% regions use the closed-form quantile, the
+    # maximum likelihood's model test (an F test: the noise is estimated) the F survival function
     code = (
         "import hardpoints as hp\n"
         f"m = hp.read_measurement({str(EXAMPLE / 'marks.csv')!r})\n"
-        f"result = hp.identify(m, hp.read_mechanism({str(EXAMPLE / 'mechanism.toml')!r}), monte_carlo=50)\n"
-        "assert result.joints and result.joints[0].ellipsoid_95 is not None"
+        f"result = hp.identify(m, hp.read_mechanism({str(EXAMPLE / 'mechanism.toml')!r}), {how})\n"
+        "assert result.joints and result.joints[0].ellipsoid_95 is not None\n"
+        "tested = [j for j in result.joints if j.model_test is not None]\n"
+        "assert (len(tested) > 0) == ('closed' not in " + repr(how) + ")\n"
+        "assert all(j.model_test.distribution == 'F' and 0 <= j.model_test.p_value <= 1 for j in tested)"
     )
     modules = _modules_after(code)
     assert not {m for m in modules if m.startswith(("scipy.stats", "scipy.special"))}, sorted(modules)

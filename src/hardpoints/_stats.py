@@ -4,8 +4,9 @@ One implementation of each, used everywhere. The chi-square quantile is written 
 form, because it is on the path of every identification (the screening's tests, the bias test,
 the 95% regions), which imports no scipy: ``scipy.special`` alone costs about as much as an
 identification of the example (``python benchmarks/bench_cli.py`` prints both), ``scipy.stats``
-several times more. The F test (the fit's model test, the suspension's polynomial degree) is
-on paths that import scipy anyway, and takes ``scipy.special`` when it is called.
+several times more. The F test is on that path too (the maximum likelihood's model test, the
+default estimator's; also the joint-type choice, the fit's model test, the suspension's
+polynomial degree): the regularised incomplete beta function, written here as well.
 """
 
 from __future__ import annotations
@@ -124,12 +125,138 @@ def chdtri(dof: ArrayLike, p: float) -> np.ndarray:
 CHI2_95: dict[int, float] = {k: float(chdtri(k, 0.05)) for k in (1, 2, 3)}
 
 
-def fdtrc(dfn: int, dfd: int, x: float) -> float:
+def fdtrc(dfn: float, dfd: float, x: float) -> float:
     """P(F > x) for F Fisher-Snedecor with ``dfn``, ``dfd`` degrees of freedom (the F test).
 
-    ``scipy.special.fdtrc``, imported on the first call (the paths that test with it import
-    scipy anyway); the same function as ``scipy.stats.f.sf`` without ``scipy.stats``'s import.
-    """
-    from scipy.special import fdtrc as survival
+    ``scipy.special.fdtrc``'s value, written here because the maximum likelihood's model test
+    (the path of every identification) takes it and the identification imports no
+    ``scipy.special``. It is the regularised incomplete beta function ``I_w(dfd/2, dfn/2)``, ``w =
+    dfd / (dfd + dfn x)`` (:func:`_incomplete_beta`). A test checks it against
+    ``scipy.special.fdtrc`` to 1e-12 relative for 1 to 100 000 degrees of freedom, out to
+    probabilities of 1e-300.
 
-    return float(survival(dfn, dfd, x))
+    Parameters
+    ----------
+    dfn, dfd : float
+        Degrees of freedom of the numerator and the denominator, each greater than 0.
+    x : float
+        The statistic; at most 0 gives 1, ``inf`` gives 0, NaN gives NaN (as scipy's does).
+
+    Returns
+    -------
+    float
+    """
+    if not (dfn > 0.0 and dfd > 0.0 and math.isfinite(dfn) and math.isfinite(dfd)):
+        raise ValueError(f"fdtrc: degrees of freedom must be finite and > 0, got {dfn!r}, {dfd!r}")
+    if math.isnan(x):
+        return math.nan
+    if x <= 0.0:
+        return 1.0
+    if math.isinf(x):
+        return 0.0
+    a, b = 0.5 * dfd, 0.5 * dfn
+    denominator = dfd + dfn * x
+    w, v = dfd / denominator, dfn * x / denominator  # w + v = 1, each without the other's rounding
+    # w and v over their means a / (a + b), b / (a + b), and those ratios less 1 (a e_w + b e_v = 0)
+    over_w = ((dfd + dfn) / denominator, dfn * (1.0 - x) / denominator)
+    over_v = (x * (dfd + dfn) / denominator, -dfd * (1.0 - x) / denominator)
+    if over_w[1] <= 0.0:  # w at most its mean: the lower tail of w, the fraction's side
+        return _incomplete_beta(a, b, w, v, over_w, over_v)
+    return 1.0 - _incomplete_beta(b, a, v, w, over_v, over_w)
+
+
+def _incomplete_beta(
+    a: float, b: float, x: float, y: float, over_x: tuple[float, float], over_y: tuple[float, float]
+) -> float:
+    """The regularised incomplete beta function ``I_x(a, b)``, for ``x`` at most its mean ``a / (a +
+    b)``, ``y = 1 - x`` (given: it keeps its digits near ``x`` = 1).
+
+    ``I_x(a, b) = x^a y^b / B(a, b) CF`` (:func:`_beta_fraction`). The prefactor's logarithm is
+    made of terms that do not cancel: with ``x = (1 + e_x) a / (a + b)`` and ``y = (1 + e_y) b /
+    (a + b)`` (``over_x``: ``1 + e_x`` and ``e_x``, each computed without the other's rounding; so
+    that ``a e_x + b e_y = 0``) and Stirling's series ``ln Gamma(z) = (z - 1/2) ln z - z + ln(2 pi)
+    / 2 + corr(z)``, ``ln(x^a y^b / B(a, b)) = a log1pmx(e_x) + b log1pmx(e_y) + ln(a b / (2 pi (a +
+    b))) / 2 - corr(a) - corr(b) + corr(a + b)``, ``log1pmx(e) = ln(1 + e) - e``: no term of the
+    size of ``a ln x`` is computed, so a tail of 1e-300 at 100 000 degrees of freedom keeps its
+    digits.
+    """
+    log_front = (
+        a * _log1pmx(*over_x)
+        + b * _log1pmx(*over_y)
+        + 0.5 * math.log(a * b / (2.0 * math.pi * (a + b)))
+        - _stirling_correction(a)
+        - _stirling_correction(b)
+        + _stirling_correction(a + b)
+    )
+    if log_front < -800.0:  # below the smallest float, whatever the fraction (about 1 / (1 + lambda))
+        return 0.0
+    return math.exp(log_front) * _beta_fraction(a, b, x, y, lam=b * over_y[1])
+
+
+def _beta_fraction(a: float, b: float, x: float, y: float, lam: float) -> float:
+    """The continued fraction of ``I_x(a, b) B(a, b) / (x^a y^b)`` for ``lam = (a + b) y - b`` >= 0.
+
+    The form of Didonato and Morris (ACM TOMS 708, 1992, BFRAC), evaluated forwards with its
+    convergents rescaled. The textbook fraction (Numerical Recipes 6.4) has partial numerators
+    near ``-x``, so that near ``x`` = 1 with ``a`` much larger than ``b`` (an F test of a few
+    degrees of freedom against thousands) each step cancels to ``y`` and the result kept about
+    ``1e-16 / y`` of relative error (4e-12 measured at 1 and 100 000 degrees of freedom); this
+    form takes ``lam``, where those differences are done once, exactly: 1e-13 there.
+    """
+    c, c0, c1, yp1 = 1.0 + lam, b / a, 1.0 + 1.0 / a, y + 1.0
+    p, s = 1.0, a + 1.0
+    an, bn, anp1, bnp1 = 0.0, 1.0, 1.0, c / c1
+    r = c1 / c
+    for n in range(1, 100_000):
+        t = n / a
+        w = n * (b - n) * x
+        e = a / s
+        alpha = p * (p + c0) * e * e * (w * x)
+        beta = n + w / s + (t + 1.0) / (c1 + t + t) * (c + n * yp1)
+        p, s = t + 1.0, s + 2.0
+        an, anp1 = anp1, alpha * an + beta * anp1
+        bn, bnp1 = bnp1, alpha * bn + beta * bnp1
+        previous, r = r, anp1 / bnp1
+        if abs(r - previous) <= 1e-16 * r:
+            return r
+        an, bn, anp1, bnp1 = an / bnp1, bn / bnp1, r, 1.0  # rescaled: the convergents stay finite
+    raise ArithmeticError(f"the incomplete beta function's fraction did not converge (a={a}, b={b}, x={x})")
+
+
+def _log1pmx(ratio: float, e: float) -> float:
+    """``ln(ratio) - e`` for ``ratio = 1 + e`` (both given), to a few units in the last place, also
+    where it is ``-e^2 / 2`` and tiny.
+
+    Near 0 from ``ln(1 + e) = 2 atanh(t)``, ``t = e / (2 + e)``: ``-2 t^2 / (1 - t) + 2 sum_k
+    t^(2k+1) / (2k+1)``, terms of one sign (``|t| <= 1/3``: 16 terms); elsewhere directly, from
+    ``ratio`` (which keeps its digits where ``e`` is -1 to rounding).
+    """
+    if not -0.5 < e < 1.0:
+        return math.log(ratio) - e
+    t = e / (2.0 + e)
+    t2 = t * t
+    total, power = 0.0, t * t2
+    for k in range(1, 40):
+        term = power / (2 * k + 1)
+        total += term
+        if abs(term) <= 1e-17 * abs(total):
+            break
+        power *= t2
+    return -2.0 * t2 / (1.0 - t) + 2.0 * total
+
+
+#: Bernoulli numbers' coefficients of Stirling's series: ``corr(z) = sum_k c_k / z^(2k-1)``.
+_STIRLING = (1 / 12, -1 / 360, 1 / 1260, -1 / 1680, 1 / 1188, -691 / 360360, 1 / 156, -3617 / 122400)
+
+
+def _stirling_correction(z: float) -> float:
+    """``ln Gamma(z) - ((z - 1/2) ln z - z + ln(2 pi) / 2)``, z > 0: from ``lgamma`` below 10
+    (terms of a few tens, so a few 1e-15 absolute), from Stirling's series above (its eighth
+    term at 10 is 3e-17)."""
+    if z < 10.0:
+        return math.lgamma(z) - ((z - 0.5) * math.log(z) - z + 0.5 * math.log(2.0 * math.pi))
+    inverse2 = 1.0 / (z * z)
+    total = 0.0
+    for c in reversed(_STIRLING):
+        total = total * inverse2 + c
+    return total / z
