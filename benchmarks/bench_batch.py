@@ -38,7 +38,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import machine  # noqa: E402
+from common import CLOSED, machine  # noqa: E402
 
 NOISE_MM = 0.02
 
@@ -76,10 +76,12 @@ def in_process(paths: list[Path], mechanism_path: Path) -> float:
     from hardpoints.io import result_json
 
     mechanism = hp.read_mechanism(mechanism_path)
-    hp.identify(hp.read_measurement(paths[0]), mechanism)  # warm-up: imports and first calls
+    hp.identify(
+        hp.read_measurement(paths[0]), mechanism, estimator=CLOSED
+    )  # warm-up: imports and first calls
     start = time.perf_counter()
     for path in paths:
-        result = hp.identify(hp.read_measurement(path), mechanism)
+        result = hp.identify(hp.read_measurement(path), mechanism, estimator=CLOSED)
         result_json(result)(io.BytesIO())
     return time.perf_counter() - start
 
@@ -91,7 +93,7 @@ def _loop_share(paths: list[str], mechanism_path: str) -> int:
 
     mechanism = hp.read_mechanism(mechanism_path)
     for path in paths:
-        result_json(hp.identify(hp.read_measurement(path), mechanism))(io.BytesIO())
+        result_json(hp.identify(hp.read_measurement(path), mechanism, estimator=CLOSED))(io.BytesIO())
     return len(paths)
 
 
@@ -145,7 +147,9 @@ def main(argv: list[str] | None = None) -> None:
         loop = in_process(paths, folder / "cars" / "mechanism.toml")
         pool = process_pool(paths, folder / "cars" / "mechanism.toml", workers)
         pattern = str(folder / "cars" / "*" / "marks.csv")
-        options = dict(mechanism=folder / "cars" / "mechanism.toml", output_dir=folder / "results")
+        options = dict(
+            mechanism=folder / "cars" / "mechanism.toml", output_dir=folder / "results", estimator=CLOSED
+        )
         start = time.perf_counter()
         summary = run_batch(pattern, workers=workers, **options)
         batch = time.perf_counter() - start

@@ -78,6 +78,8 @@ def run(repeat: int, quick: bool) -> list[Line]:
             str(EXAMPLE / "mechanism.toml"),
             "-o",
             str(Path(tmp) / "result.json"),
+            "--estimator",
+            "closed-form",  # (common.CLOSED)
         ]
         seconds = wall_times(commands, runs)
     floor = seconds[FLOOR]

@@ -8,7 +8,7 @@ Monte Carlo check with 1 000 draws.
 
 from __future__ import annotations
 
-from common import EXAMPLE, Line, median_time
+from common import CLOSED, EXAMPLE, Line, median_time
 
 import hardpoints as hp
 
@@ -19,10 +19,12 @@ def run(repeat: int, quick: bool) -> list[Line]:
     measurement = hp.read_measurement(EXAMPLE / "marks.csv")
     mechanism = hp.read_mechanism(EXAMPLE / "mechanism.toml")
     n_joints, n_cases = len(mechanism.joints), len(measurement.load_cases)
-    seconds = median_time(lambda: hp.identify(measurement, mechanism), repeat)
-    bare = median_time(lambda: hp.identify(measurement, mechanism, uncertainty="none"), repeat)
+    seconds = median_time(lambda: hp.identify(measurement, mechanism, estimator=CLOSED), repeat)
+    bare = median_time(
+        lambda: hp.identify(measurement, mechanism, estimator=CLOSED, uncertainty="none"), repeat
+    )
     paper = median_time(
-        lambda: hp.identify(measurement, mechanism, solver="paper", uncertainty="none"),
+        lambda: hp.identify(measurement, mechanism, estimator=CLOSED, solver="paper", uncertainty="none"),
         max(1, min(repeat, 5)),
     )
     print(
@@ -58,7 +60,7 @@ def _monte_carlo(measurement, mechanism, plain_seconds: float, repeat: int) -> L
     """``identify(..., monte_carlo=1000)`` against one plain identify."""
     name = f"Monte Carlo, {MONTE_CARLO_DRAWS} draws"
     seconds = median_time(
-        lambda: hp.identify(measurement, mechanism, monte_carlo=MONTE_CARLO_DRAWS, seed=0),
+        lambda: hp.identify(measurement, mechanism, estimator=CLOSED, monte_carlo=MONTE_CARLO_DRAWS, seed=0),
         max(1, min(repeat, 3)),
     )
     print(f"{name} on the example: {seconds:.3f} s ({seconds / plain_seconds:.0f}x one identify)")

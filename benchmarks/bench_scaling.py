@@ -14,7 +14,7 @@ from __future__ import annotations
 import tracemalloc
 
 import numpy as np
-from common import Line, timed
+from common import CLOSED, Line, timed
 
 import hardpoints as hp
 from hardpoints.testing import two_part_scene
@@ -64,8 +64,10 @@ def run(repeat: int, quick: bool) -> list[Line]:
         for n in sizes:
             m = first_cases(full, n)
             calls = max(1, min(repeat, 100_000 // n // 10))
-            seconds, result = timed(lambda m=m, j=mechanism: hp.identify(m, j), calls, warm_up=n <= 10_000)
-            peak = peak_memory_mb(lambda m=m, j=mechanism: hp.identify(m, j))
+            seconds, result = timed(
+                lambda m=m, j=mechanism: hp.identify(m, j, estimator=CLOSED), calls, warm_up=n <= 10_000
+            )
+            peak = peak_memory_mb(lambda m=m, j=mechanism: hp.identify(m, j, estimator=CLOSED))
             error = np.linalg.norm(result.joints[0].location - truth["location"])
             assert (
                 result.joints[0].uncertainty is not None
@@ -113,7 +115,9 @@ def _sweep(repeat: int) -> Line:
         :2000
     ]
     sweep = hp.Measurement(points, [str(k) for k in range(len(points))], m.parts, m.marks)
-    seconds, result = timed(lambda: hp.identify(sweep, scene.mechanism), max(1, min(repeat, 5)))
+    seconds, result = timed(
+        lambda: hp.identify(sweep, scene.mechanism, estimator=CLOSED), max(1, min(repeat, 5))
+    )
     assert all(j.uncertainty is not None for j in result.joints)
     print(
         f"sweep: the pseudo-McPherson corner, 7 joints x 2,000 load cases, with uncertainty: {seconds:.3f} s"
@@ -150,7 +154,7 @@ def _corner_100k() -> list[Line]:
         measurement = hp.read_measurement(path)
         mechanism = hp.read_mechanism(EXAMPLE / "mechanism.toml")
         start = time.perf_counter()
-        result = hp.identify(measurement, mechanism)
+        result = hp.identify(measurement, mechanism, estimator=CLOSED)
         seconds = time.perf_counter() - start
         assert all(j.uncertainty is not None for j in result.joints)
         del measurement, result
@@ -161,7 +165,7 @@ def _corner_100k() -> list[Line]:
         )
         done = subprocess.run(
             [sys.executable, "-c", child, "identify", str(path), "-m", str(EXAMPLE / "mechanism.toml"),
-             "-o", str(Path(tmp) / "out.json"), "-q"],
+             "-o", str(Path(tmp) / "out.json"), "-q", "--estimator", "closed-form"],
             capture_output=True, text=True,
         )  # fmt: skip
         cli_seconds, cli_mb = (float(v) for v in done.stderr.strip().splitlines()[-1].split())

@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from common import Line, machine, print_table
+from common import CLOSED, Line, machine, print_table
 
 import hardpoints as hp
 from hardpoints import sim
@@ -56,15 +56,15 @@ def run(repeat: int) -> list[Line]:
         m = simulation.measurement
 
         def corner(m: hp.Measurement = m, mechanism: Mechanism = with_table) -> None:
-            hp.identify(m, mechanism, uncertainty="none")
+            hp.identify(m, mechanism, estimator=CLOSED, uncertainty="none")
 
         def bare(m: hp.Measurement = m, mechanism: Mechanism = without) -> None:
-            hp.identify(m, mechanism, uncertainty="none")
+            hp.identify(m, mechanism, estimator=CLOSED, uncertainty="none")
 
         t_with = fastest(corner, repeat)
         t_without = fastest(bare, repeat)
         cost = t_with - t_without
-        result = hp.identify(m, with_table, uncertainty="none")
+        result = hp.identify(m, with_table, estimator=CLOSED, uncertainty="none")
         spec = with_table.suspension
         assert spec is not None  # the model has a [suspension] table
         poses = corner_poses(m, ("chassis", spec.upright))

@@ -18,7 +18,7 @@ import argparse
 import time
 
 import numpy as np
-from common import Line, machine, print_table
+from common import CLOSED, Line, machine, print_table
 from threadpoolctl import threadpool_info, threadpool_limits
 
 import hardpoints as hp
@@ -47,7 +47,7 @@ def one_call(measurement: hp.Measurement, mechanism: hp.Mechanism, calls: int) -
     times = []
     for _ in range(calls):
         start = time.perf_counter()
-        hp.identify(measurement, mechanism)
+        hp.identify(measurement, mechanism, estimator=CLOSED)
         times.append(time.perf_counter() - start)
     return float(np.median(times))
 
@@ -72,7 +72,7 @@ def run(repeat: int, quick: bool) -> list[Line]:
         measurement, mechanism = corner(n_cases)
         calls = 20 if n_cases < 1000 else 1
         rounds = max(1, min(repeat, 3 if n_cases >= 100_000 else 5))
-        hp.identify(measurement, mechanism)  # warm-up
+        hp.identify(measurement, mechanism, estimator=CLOSED)  # warm-up
         default, single = [], []
         for r in range(rounds):
             for one in (False, True) if r % 2 == 0 else (True, False):

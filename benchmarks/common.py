@@ -14,6 +14,11 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "pseudo_mcpherson"
+
+#: The estimator the benchmarks time, named since the maximum likelihood became the default (issue
+#: 18): their figures, and those docs/performance.md quotes, are the closed form's.
+#: ``bench_likelihood.py`` times the default beside it.
+CLOSED = "closed_form"
 T = TypeVar("T")
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_csv  # noqa: E402
-from common import EXAMPLE  # noqa: E402
+from common import CLOSED, EXAMPLE  # noqa: E402
 
 import hardpoints as hp  # noqa: E402
 
@@ -95,7 +95,7 @@ def main() -> None:
     args = parser.parse_args()
     measurement = hp.read_measurement(EXAMPLE / "marks.csv")
     mechanism = hp.read_mechanism(EXAMPLE / "mechanism.toml")
-    total, per_stage = profile(lambda: hp.identify(measurement, mechanism), 100)
+    total, per_stage = profile(lambda: hp.identify(measurement, mechanism, estimator=CLOSED), 100)
     show("identify, 7 joints x 9 load cases (examples/pseudo_mcpherson)", total, per_stage, "ms", 1e3)
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -106,13 +106,13 @@ def main() -> None:
         big = hp.read_measurement(path)
         read_s = time.perf_counter() - start
         start = time.perf_counter()
-        result = hp.identify(big, mechanism)
+        result = hp.identify(big, mechanism, estimator=CLOSED)
         identify_s = time.perf_counter() - start
         start = time.perf_counter()
         hp.io.write_result_json(result, Path(tmp) / "result.json")
         write_s = time.perf_counter() - start
         del result
-        total, per_stage = profile(lambda: hp.identify(big, mechanism), 1)
+        total, per_stage = profile(lambda: hp.identify(big, mechanism, estimator=CLOSED), 1)
     show(f"identify, 7 joints x {n_cases:,} load cases", total, per_stage, "s", 1.0)
     print(f"the command line's steps at {n_cases:,} load cases, without the profiler:")
     print(f"  read the CSV ({path.name}, {megabytes:.0f} MB)   {read_s:6.2f} s")

@@ -24,6 +24,8 @@
     and 2 000) with BLAS on its default threads against BLAS on one thread, side by side.
 
 It ends with one table of every figure, what it was measured against, the ratio and the aim.
+Every ``identify`` of 2, 4, 5 and 10 is the closed form's (``common.CLOSED``, named since the maximum
+likelihood became the default): 9 measures the default beside it.
 """
 
 from __future__ import annotations

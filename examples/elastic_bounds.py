@@ -50,6 +50,10 @@ PROTOCOLS = {
     "2 x 5": ([2500, 5500], [-40, -20, 0, 20, 40]),
 }
 NOISES = (0.0, 0.01, 0.02, 0.03)
+
+#: The bushings and the strut are closed-form whatever the estimator; naming it skips the ideal
+#: joints' maximum likelihood (the default), which nothing here reads.
+CLOSED = "closed_form"
 #: What is checked: (name, joint, figure): the location of three joints and the strut's axis.
 CHECKS = (
     ("bushing B", "bushing_B", "location"),
@@ -105,7 +109,7 @@ def evaluate(n: int, seed: int, per_key: bool = False) -> Draws:
                 )
         except sim.SimulationError:  # a protocol the scaled model cannot reach
             continue
-        result = hp.identify(simulation.measurement, simulation.mechanism)
+        result = hp.identify(simulation.measurement, simulation.mechanism, estimator=CLOSED)
         done += 1
         for name, joint_name, figure in CHECKS:
             joint, truth = result.joint(joint_name), simulation.truth.joint(joint_name)
@@ -170,7 +174,7 @@ def noise_only(n: int = 40) -> dict[str, int]:
         simulation = sim.simulate(
             read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.02, seed=seed
         )
-        result = hp.identify(simulation.measurement, simulation.mechanism)
+        result = hp.identify(simulation.measurement, simulation.mechanism, estimator=CLOSED)
         for name in inside:
             gap = result.joint(name).location - simulation.truth.joint(name).location
             inside[name] += int(gap @ np.linalg.solve(result.joint(name).covariance_mm2, gap) <= CHI2_95[3])
@@ -224,7 +228,9 @@ def exudyn_check(draws: int = EXUDYN_DRAWS, seed: int = EXUDYN_SEED) -> ExudynCh
         for draw in range(draws + 1):
             noise = 0.0 if draw == 0 else EXUDYN_NOISE_MM
             points = corner.points if draw == 0 else noisy(corner.points, noise, rng)
-            result = hp.identify(measurement_of(corner, points), mechanism(), noise_mm=EXUDYN_NOISE_MM)
+            result = hp.identify(
+                measurement_of(corner, points), mechanism(), noise_mm=EXUDYN_NOISE_MM, estimator=CLOSED
+            )
             for name, joint_name, figure in CHECKS:
                 joint, truth = (
                     result.joint(EXUDYN_JOINTS[joint_name]),

@@ -45,7 +45,10 @@ def figures(n_cases: int, max_angle_deg: float, draws: int) -> tuple[float, np.n
         base.parts,
         base.marks,
     )
-    covariance = hp.identify(noisy, mechanism, noise_mm=NOISE_MM).joints[0].covariance_mm2
+    # the closed form's first order (its bias is the subject; the maximum likelihood's is not)
+    covariance = (
+        hp.identify(noisy, mechanism, noise_mm=NOISE_MM, estimator="closed_form").joints[0].covariance_mm2
+    )
     used = np.isfinite(base.points).all(axis=-1)
     found = []
     for start in range(0, draws, 200):

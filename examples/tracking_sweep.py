@@ -9,7 +9,9 @@ with Gaussian mark noise of a few tenths of a millimetre. First one identificati
 ``--frames`` frames with the full first-order uncertainty, timed; then ``--seeds`` sweeps of 2 000
 frames, for each joint: the mean error over the seeds (the bias), the rms error, the median
 ``error_95_mm``, how often the true joint lies within it, and in how many seeds the Monte Carlo
-check (20 draws) flags its estimate as biased. ``docs/c3d.md`` quotes what this prints.
+check (20 draws) flags its estimate as biased. ``docs/c3d.md`` quotes what this prints. All of it
+in closed form (``estimator="closed_form"``, named: the Monte Carlo check re-runs the closed form,
+and its bias at tracking noise is what this shows; the default is the maximum likelihood).
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ import numpy as np
 
 import hardpoints as hp
 from hardpoints.testing import pseudo_mcpherson, sweep_positions
+
+#: The estimator this shows (and that the Monte Carlo check re-runs).
+CLOSED = "closed_form"
 
 
 def main() -> None:
@@ -35,7 +40,7 @@ def main() -> None:
         np.random.default_rng(0), noise_mm=args.noise_mm, travel=travel, rack_travel=rack
     )
     start = time.perf_counter()
-    result = hp.identify(scene.measurement, scene.mechanism)
+    result = hp.identify(scene.measurement, scene.mechanism, estimator=CLOSED)
     seconds = time.perf_counter() - start
     assert all(j.uncertainty is not None for j in result.joints)
     print(
@@ -49,7 +54,7 @@ def main() -> None:
         scene = pseudo_mcpherson(
             np.random.default_rng(seed), noise_mm=args.noise_mm, travel=travel, rack_travel=rack
         )
-        result = hp.identify(scene.measurement, scene.mechanism, monte_carlo=20, seed=seed)
+        result = hp.identify(scene.measurement, scene.mechanism, estimator=CLOSED, monte_carlo=20, seed=seed)
         for joint in result.joints:
             error = joint.location - scene.truth[joint.name]["location"]
             flagged = any("biases the estimate" in note for note in joint.notes)

@@ -7,7 +7,8 @@ strut move there as a ball joint and a sphere-on-line joint: the constructions a
 measured again and again with fresh Gaussian noise; each copy is identified, and the script counts how
 often the true location lies in the reported 95% ellipsoid (and the true axis in the 95% cone).
 Then, on one noisy copy, it compares the first-order principal sigmas with those of a Monte
-Carlo re-run of 3000 draws.
+Carlo re-run of 3000 draws. It checks the closed form's (``estimator="closed_form"``, named: the
+Monte Carlo check re-runs it); the maximum likelihood's coverage is tests/joints/test_likelihood.py's.
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ from hardpoints.result import CHI2_95
 from hardpoints.testing import two_part_scene
 
 KINDS = list(JOINT_TYPES)
+
+#: The estimator whose first-order uncertainty this checks (the Monte Carlo check re-runs it).
+CLOSED = "closed_form"
 
 
 def true_point(kind, truth, measurement):
@@ -49,7 +53,7 @@ def main() -> None:
         for _ in range(args.draws):
             points = base.points + rng.normal(scale=args.noise, size=base.points.shape)
             noisy = hp.Measurement(points, base.load_cases, base.parts, base.marks)
-            joint = hp.identify(noisy, mechanism, noise_mm=args.noise).joints[0]
+            joint = hp.identify(noisy, mechanism, noise_mm=args.noise, estimator=CLOSED).joints[0]
             target = true_point(kind, truth, noisy)
             if target is not None:
                 d = joint.location - target
@@ -61,7 +65,9 @@ def main() -> None:
         axis = f"{cone / args.draws:.1%}" if truth["axis"] is not None else "-"
         points = base.points + rng.normal(scale=args.noise, size=base.points.shape)
         noisy = hp.Measurement(points, base.load_cases, base.parts, base.marks)
-        checked = hp.identify(noisy, mechanism, noise_mm=args.noise, monte_carlo=3000, seed=1).joints[0]
+        checked = hp.identify(
+            noisy, mechanism, noise_mm=args.noise, estimator=CLOSED, monte_carlo=3000, seed=1
+        ).joints[0]
         if checked.location is not None:
             first = np.sqrt(np.linalg.eigvalsh(checked.covariance_mm2))[::-1]
             sampled = np.sqrt(np.linalg.eigvalsh(checked.monte_carlo.covariance_mm2))[::-1]

@@ -170,8 +170,10 @@ def test_simulate_to_iges_identifies_like_csv(tmp_path):
     assert run(*common, "--output", tmp_path / "b.igs").returncode == 0
     for stem in ("a", "b"):
         suffix = ".csv" if stem == "a" else ".igs"
+        # (6 load cases: the maximum likelihood does not determine the inner tie-rod joint across the
+        # rack, where its information is mostly the noise of the rod's unexcited spin; status 3 then)
         out = run("identify", tmp_path / f"{stem}{suffix}", "-m", tmp_path / f"{stem}.mechanism.toml",
-                  "-o", tmp_path / f"{stem}.json")  # fmt: skip
+                  "-o", tmp_path / f"{stem}.json", "--allow-undetermined")  # fmt: skip
         assert out.returncode == 0, out.stderr
     a = json.loads((tmp_path / "a.json").read_text())["joints"]
     b = json.loads((tmp_path / "b.json").read_text())["joints"]
@@ -218,7 +220,7 @@ def test_an_undetermined_joint_exits_3_unless_allowed(tmp_path):
 def test_monte_carlo_option_writes_its_figures(tmp_path):
     out = run(
         "identify", EXAMPLE / "marks.csv", "-m", EXAMPLE / "mechanism.toml",
-        "--monte-carlo", "200", "--seed", "3", "-o", tmp_path / "r.json", "-q",
+        "--estimator", "closed-form", "--monte-carlo", "200", "--seed", "3", "-o", tmp_path / "r.json", "-q",
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
     joints = json.loads((tmp_path / "r.json").read_text())["joints"]

@@ -120,7 +120,8 @@ def test_on_a_scheduler_and_two_workers_each_result_is_that_of_identify_alone(tm
 def test_the_monte_carlo_options_of_identify_apply_to_every_input(fleet, scheduler, cli):
     # batch takes identify's whole option set (one declaration): the same seed gives each input the
     # result `identify` gives it alone, to the byte
-    options = ("-m", "cars/mechanism.toml", "--monte-carlo", "5", "--seed", "7", "--no-uncertainty", "-q")
+    options = ("-m", "cars/mechanism.toml", "--estimator", "closed-form", "--monte-carlo", "5", "--seed", "7",
+               "--no-uncertainty", "-q")  # fmt: skip
     out = cli("batch", "cars/car0[01]/marks.csv", "-o", "results", "--scheduler", scheduler, *options)
     assert out.code == 0, out.stderr
     for k in range(2):

@@ -160,6 +160,13 @@ def test_sigterm_while_writing_leaves_the_earlier_files(work):
         ),
         # a usage error as in batch (the options are checked by one object); it was bad input (status 1)
         (("--solver", "fast"), "Invalid value for '--solver': 'fast': expected default or paper"),
+        # the Monte Carlo check re-runs the closed form, which the default estimator is not
+        (
+            ("--monte-carlo", "20"),
+            "Invalid value for '--monte-carlo': 20 with estimator = 'maximum_likelihood' (the default): the "
+            "Monte Carlo check re-runs the closed form; name estimator = 'closed_form' (on the command line, "
+            "--estimator closed-form)",
+        ),
         (("--bogus",), "No such option: --bogus"),
     ],
 )
@@ -181,7 +188,10 @@ def test_a_missing_argument_is_a_one_line_usage_error(cli, work):
     ("options", "fragments"),
     [
         (("--noise-mm", "0.001"), ("the given mark noise 0.001 mm is far below what the pose fits show",)),
-        (("--monte-carlo", "100000000"), ("monte_carlo = 100000000", "GB of memory", "use at most")),
+        (
+            ("--estimator", "closed-form", "--monte-carlo", "100000000"),
+            ("monte_carlo = 100000000", "GB of memory", "use at most"),
+        ),
         (("--reference", "nine"), ("reference load case 'nine' does not exist",)),
     ],
 )
@@ -388,7 +398,7 @@ def test_identify_accepts_numpy_integers_and_refuses_numbers_as_text(work):
     import numpy as np
 
     m, mech = hp.read_measurement("marks.csv"), hp.read_mechanism("mechanism.toml")
-    result = hp.identify(m, mech, monte_carlo=np.int64(10), seed=np.int64(3))
+    result = hp.identify(m, mech, estimator="closed_form", monte_carlo=np.int64(10), seed=np.int64(3))
     assert result.joints[0].monte_carlo.draws == 10
     with pytest.raises(TypeError, match=r"noise_mm must be a number of mm, got str '0.02'"):
         hp.identify(m, mech, noise_mm="0.02")

@@ -138,7 +138,7 @@ def test_first_order_covariance_is_finite_differences_weighted_by_the_model(kind
     # diagonal per mark, from _frame, not from the module).
     m, mechanism, _ = two_part_scene(kind, np.random.default_rng(300), noise_mm=0.02)
     model = NoiseModel.per_axis(AXES, depth_axis=DEPTH)
-    joint = hp.identify(m, mechanism, noise_model=model).joints[0]
+    joint = hp.identify(m, mechanism, noise_model=model, estimator="closed_form").joints[0]  # its first order
     spec, parts = mechanism.joints[0], mechanism.parts
     fit = fit_part_poses(m, parts, [])
     motion, context = joint_problem(spec, m, fit, parts, 0.02)

@@ -28,6 +28,13 @@ BAD_IDENTIFY = [
     ("uncertainty", "exact", "unknown uncertainty 'exact': expected first_order or none"),
     ("monte_carlo", -5, "monte_carlo = -5: must be at least 0"),
     ("monte_carlo", 1, "monte_carlo = 1: give 0 (no Monte Carlo check) or at least 2 draws"),
+    # the Monte Carlo check re-runs the closed form; the default estimator is the maximum likelihood
+    (
+        "monte_carlo",
+        20,
+        "monte_carlo = 20 with estimator = 'maximum_likelihood' (the default): the Monte Carlo check re-runs "
+        "the closed form; name estimator = 'closed_form' (on the command line, --estimator closed-form)",
+    ),
     ("seed", -1, "seed = -1: must be at least 0"),
     ("seed", 2**128, f"seed = {2**128}: must be below 2**128"),
 ]
@@ -84,6 +91,7 @@ def test_values_are_converted_once_numpy_scalars_included():
         noise_mm=np.float64(0.02),
         max_sigma_mm=math.inf,
         keep_outliers=np.bool_(True),
+        estimator="closed_form",  # (the Monte Carlo check re-runs it)
         monte_carlo=np.int64(10),
         seed=np.uint64(3),
     )
@@ -152,6 +160,7 @@ REFUSED_EVERYWHERE = [
     ("max_sigma_mm", math.nan, "--max-sigma-mm", "nan"),
     ("solver", "fast", "--solver", "fast"),
     ("monte_carlo", 1, "--monte-carlo", "1"),
+    ("monte_carlo", 20, "--monte-carlo", "20"),  # with the default estimator
     ("seed", 2**128, "--seed", str(2**128)),
 ]
 

@@ -182,7 +182,8 @@ def test_a_long_sweep_at_tracking_noise_is_flagged_as_biased_where_it_is():
 
     travel, rack = sweep_positions(2000)
     scene = pseudo_mcpherson(np.random.default_rng(0), noise_mm=0.2, travel=travel, rack_travel=rack)
-    result = hp.identify(scene.measurement, scene.mechanism, monte_carlo=20, seed=1)
+    # the closed form's bias (the Monte Carlo check re-runs the closed form: it is named)
+    result = hp.identify(scene.measurement, scene.mechanism, estimator="closed_form", monte_carlo=20, seed=1)
     joint = result.joint("tie_rod_inner")
     (note,) = [n for n in joint.notes if "biases the estimate" in n]
     assert any(w.startswith("joint 'tie_rod_inner': the Monte Carlo copies move it") for w in result.warnings)
@@ -196,5 +197,7 @@ def test_the_paper_protocol_raises_no_bias_alarm(seed):
     from hardpoints.testing import pseudo_mcpherson
 
     scene = pseudo_mcpherson(np.random.default_rng(seed), noise_mm=0.02)
-    result = hp.identify(scene.measurement, scene.mechanism, monte_carlo=200, seed=seed)
+    result = hp.identify(
+        scene.measurement, scene.mechanism, estimator="closed_form", monte_carlo=200, seed=seed
+    )
     assert not [w for w in result.warnings if "biases the estimate" in w]

@@ -112,15 +112,37 @@ def test_the_estimator_option_is_checked_once_and_the_monte_carlo_refused_with_i
         hp.identify(measurement, mechanism, estimator=ML, monte_carlo=20)
 
 
-def test_the_command_line_takes_the_estimator(cli, tmp_path):
+def test_the_maximum_likelihood_is_the_default_and_the_closed_form_a_named_choice():
+    scene = pseudo_mcpherson(np.random.default_rng(0), noise_mm=0.02)
+    assert hp.IdentifyOptions().estimator == ML
+    default = hp.identify(scene.measurement, scene.mechanism)
+    named = hp.identify(scene.measurement, scene.mechanism, estimator=ML)
+    closed = hp.identify(scene.measurement, scene.mechanism, estimator="closed_form")
+    for a, b, c in zip(default.joints, named.joints, closed.joints, strict=True):
+        assert a.estimator == b.estimator == (ML if a.type in ML_TYPES else "closed_form"), a.name
+        assert c.estimator == "closed_form" and c.in_part_frames is None and c.model_test is None
+        np.testing.assert_array_equal(a.location, b.location)
+        np.testing.assert_array_equal(a.covariance_mm2, b.covariance_mm2)
+        if a.type in ML_TYPES:  # two estimators: not the same numbers (to the last bit, at least)
+            assert not np.array_equal(a.location, c.location), a.name
+        else:
+            np.testing.assert_array_equal(a.location, c.location)
+
+
+@pytest.mark.parametrize(
+    ("flags", "expected"),
+    [((), ML), (("--estimator", "maximum-likelihood"), ML), (("--estimator", "closed-form"), "closed_form")],
+    ids=["the default", "maximum likelihood", "closed form"],
+)
+def test_the_command_line_takes_the_estimator(cli, tmp_path, flags, expected):
     measurement, mechanism, _ = two_part_scene("universal", np.random.default_rng(8), noise_mm=0.02)
     write_measurement_csv(measurement, tmp_path / "m.csv")
     (tmp_path / "m.toml").write_text(mechanism.to_toml())
-    out = cli("identify", tmp_path / "m.csv", "--mechanism", tmp_path / "m.toml", "--estimator",
-              "maximum-likelihood", "--output", tmp_path / "r.json", cwd=tmp_path)  # fmt: skip
+    out = cli("identify", tmp_path / "m.csv", "--mechanism", tmp_path / "m.toml", *flags,
+              "--output", tmp_path / "r.json", cwd=tmp_path)  # fmt: skip
     assert out.code == 0, out.stderr
     joint = json.loads((tmp_path / "r.json").read_text())["joints"][0]
-    assert joint["estimator"] == ML and joint["model_test"] is not None
+    assert joint["estimator"] == expected and (joint["model_test"] is not None) == (expected == ML)
     bad = cli("identify", tmp_path / "m.csv", "--mechanism", tmp_path / "m.toml", "--estimator", "bayes",
               cwd=tmp_path)  # fmt: skip
     assert bad.code == 2 and "--estimator" in bad.stderr

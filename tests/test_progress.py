@@ -133,7 +133,7 @@ def test_progress_callback_drives_identify_monte_carlo():
             seen.append((done, total))
             report(done, total)
 
-        hp.identify(m, mech, monte_carlo=300, seed=1, progress=both)
+        hp.identify(m, mech, estimator="closed_form", monte_carlo=300, seed=1, progress=both)
     # The steps: screening, poses, 7 joints, 1 chunk of first-order uncertainty, 2 chunks of draws.
     assert seen == [(k, 12) for k in range(1, 13)]
     assert "12/12" in stream.getvalue()

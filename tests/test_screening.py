@@ -31,43 +31,61 @@ def _displaced(m, case, part, mark, offset):
     return hp.Measurement(points, m.load_cases, m.parts, m.marks, m.reference)
 
 
+def _as_without(clean, result, estimator):
+    """Leaving one mark out of one load case moves a joint by less than its own 1-sigma, and leaves
+    it determined or not as it was. (In closed form every joint of the fixture is determined; the
+    maximum likelihood does not determine the inner tie-rod joint of these 9 load cases at 0.025 mm:
+    the information across the rack is mostly the noise of the rod's unexcited spin.)"""
+    for before, after in zip(clean.joints, result.joints, strict=True):
+        assert after.well_determined == before.well_determined, before.name
+        assert before.well_determined or (estimator == ML and before.type == "spherical_translational")
+        if before.well_determined:
+            sigma = np.sqrt(np.sum(before.sigma_mm**2))
+            assert np.linalg.norm(after.location - before.location) < sigma, before.name
+
+
+ML = "maximum_likelihood"
+ESTIMATORS = ["closed_form", ML]
+
+
+@pytest.mark.parametrize("estimator", ESTIMATORS)
 @pytest.mark.parametrize(("part", "size"), [("spindle", 1.0), ("steering_rod", 1.5), ("chassis", 2.0)])
-def test_one_bad_mark_is_named_and_the_joints_come_out_as_without_it(noisy, part, size):
+def test_one_bad_mark_is_named_and_the_joints_come_out_as_without_it(noisy, part, size, estimator):
     m, mechanism = noisy
-    clean = hp.identify(m, mechanism)
+    clean = hp.identify(m, mechanism, estimator=estimator)
     assert clean.outliers == []
     mark = m.marks[m.part_index(part)][2]
     case = [c for c in m.load_cases if c != m.reference][4]
     offset = size * np.array([0.6, -0.48, 0.64])
-    result = hp.identify(_displaced(m, case, part, mark, offset), mechanism)
+    result = hp.identify(_displaced(m, case, part, mark, offset), mechanism, estimator=estimator)
     (outlier,) = result.outliers
     assert (outlier["part"], outlier["mark"], outlier["load_case"]) == (part, mark, case)
     assert outlier["offset_mm"] == pytest.approx(size, abs=0.15)
     assert any(f"mark {mark!r} of part {part!r} in load case {case!r}" in w for w in result.warnings)
-    for before, after in zip(clean.joints, result.joints):
-        # Leaving one mark out of one load case moves a joint by less than its own 1-sigma.
-        sigma = np.sqrt(np.nansum(np.where(np.isfinite(before.sigma_mm), before.sigma_mm, 0) ** 2))
-        assert np.linalg.norm(after.location - before.location) < sigma, before.name
+    _as_without(clean, result, estimator)
 
 
 def test_keep_outliers_reports_but_keeps_the_mark(noisy):
     m, mechanism = noisy
     case = m.load_cases[2]
     bad = _displaced(m, case, "spindle", m.marks[m.part_index("spindle")][0], [1.5, 0.0, 0.0])
-    kept = hp.identify(bad, mechanism, keep_outliers=True)
-    left_out = hp.identify(bad, mechanism)
+    closed = "closed_form"  # (the maximum likelihood, fitting every mark, is moved less by the kept one)
+    kept = hp.identify(bad, mechanism, keep_outliers=True, estimator=closed)
+    left_out = hp.identify(bad, mechanism, estimator=closed)
     assert len(kept.outliers) == 1 and "kept (--keep-outliers)" in kept.warnings[0]
-    clean = hp.identify(m, mechanism)
+    clean = hp.identify(m, mechanism, estimator=closed)
     moved_kept = np.linalg.norm(kept.joint("front_ball").location - clean.joint("front_ball").location)
     moved_left = np.linalg.norm(left_out.joint("front_ball").location - clean.joint("front_ball").location)
     assert moved_kept > 5 * moved_left
 
 
-def test_a_bad_reference_mark_is_left_out_of_the_reference_only_and_used_everywhere_else(noisy):
+@pytest.mark.parametrize("estimator", ESTIMATORS)
+def test_a_bad_reference_mark_is_left_out_of_the_reference_only_and_used_everywhere_else(noisy, estimator):
     m, mechanism = noisy
-    clean = hp.identify(m, mechanism)
+    clean = hp.identify(m, mechanism, estimator=estimator)
     mark = m.marks[m.part_index("front_arm")][1]
-    result = hp.identify(_displaced(m, m.reference, "front_arm", mark, [0.0, 1.2, 0.0]), mechanism)
+    bad = _displaced(m, m.reference, "front_arm", mark, [0.0, 1.2, 0.0])
+    result = hp.identify(bad, mechanism, estimator=estimator)
     (outlier,) = result.outliers
     assert (outlier["part"], outlier["mark"], outlier["load_case"]) == ("front_arm", mark, m.reference)
     assert outlier["offset_mm"] == pytest.approx(1.2, abs=0.15)
@@ -76,9 +94,7 @@ def test_a_bad_reference_mark_is_left_out_of_the_reference_only_and_used_everywh
     # Its local coordinates come from the part's shape: it fits every other load case to the noise.
     residuals = arm.mark_residuals_mm[others, arm.marks.index(mark)]
     assert np.isfinite(residuals).all() and residuals.max() < 5 * NOISE
-    for before, after in zip(clean.joints, result.joints):
-        sigma = np.sqrt(np.nansum(np.where(np.isfinite(before.sigma_mm), before.sigma_mm, 0) ** 2))
-        assert np.linalg.norm(after.location - before.location) < sigma, before.name
+    _as_without(clean, result, estimator)
 
 
 def test_two_bad_marks_drop_the_part_from_that_load_case(noisy):

@@ -164,8 +164,8 @@ def test_hardpoints_help_imports_no_scipy():
 
 @pytest.mark.parametrize(
     "how",
-    ["estimator='maximum_likelihood'", "estimator='closed_form', monte_carlo=50"],
-    ids=["maximum likelihood", "closed form with monte carlo"],
+    ["", "estimator='maximum_likelihood'", "estimator='closed_form', monte_carlo=50"],
+    ids=["the default", "maximum likelihood", "closed form with monte carlo"],
 )
 def test_an_identification_imports_neither_scipy_stats_nor_scipy_special(how):
     # the screening's tests, the bias test and the 95% regions use the closed-form quantile, the

@@ -1,7 +1,8 @@
 """The uncertainty is honest and exact: the first-order covariance equals finite differences through
 the whole pipeline, the 95% regions (location ellipsoids and axis cones) hold the truth 95% of the
 time for every joint type (at 9 and at 2000 load cases), and the Monte Carlo check goes through the
-estimator's own solver."""
+estimator's own solver. These are the closed form's (``hardpoints.uncertainty``): its tests name
+``estimator="closed_form"``; the maximum likelihood's are in tests/joints/test_likelihood.py."""
 
 import numpy as np
 import pytest
@@ -22,6 +23,9 @@ from hardpoints.uncertainty import (
 
 NOISE = 0.025
 TYPES = list(JOINT_TYPES)
+
+#: The estimator these tests are about (the default is the maximum likelihood).
+CLOSED = "closed_form"
 
 
 def _outputs(params):
@@ -44,7 +48,7 @@ def test_first_order_covariance_equals_finite_differences_through_the_pipeline(k
     # poses, the relative motion and the joint (its own solver, from the nominal), and take
     # sigma^2 G G^T of the central differences. Exact to first order; O(L^2) work, so 9 cases.
     m, mechanism, _ = two_part_scene(kind, np.random.default_rng(300), noise_mm=NOISE)
-    joint = hp.identify(m, mechanism, noise_mm=NOISE).joints[0]
+    joint = hp.identify(m, mechanism, noise_mm=NOISE, estimator=CLOSED).joints[0]
     spec, parts = mechanism.joints[0], mechanism.parts
     fit = fit_part_poses(m, parts, [])
     motion, context = joint_problem(spec, m, fit, parts, NOISE)
@@ -114,7 +118,7 @@ def test_95_percent_regions_hold_the_truth_95_percent_of_the_time(kind):
     for _ in range(draws):
         points = base.points + rng.normal(scale=NOISE, size=base.points.shape)
         noisy = hp.Measurement(points, base.load_cases, base.parts, base.marks)
-        joint = hp.identify(noisy, mechanism, noise_mm=NOISE).joints[0]
+        joint = hp.identify(noisy, mechanism, noise_mm=NOISE, estimator=CLOSED).joints[0]
         if kind_.has_location:
             d = joint.location - _truth_point(kind, truth, noisy)
             inside["location"] += d @ np.linalg.solve(joint.covariance_mm2, d) <= CHI2_95[3]
@@ -147,7 +151,7 @@ def test_95_percent_regions_hold_the_truth_at_2000_load_cases(kind):
     noisy = hp.Measurement(
         base.points + rng.normal(scale=NOISE, size=base.points.shape), base.load_cases, base.parts, base.marks
     )
-    joint = hp.identify(noisy, mechanism, noise_mm=NOISE).joints[0]
+    joint = hp.identify(noisy, mechanism, noise_mm=NOISE, estimator=CLOSED).joints[0]
     spec, parts = mechanism.joints[0], mechanism.parts
     fit = fit_part_poses(base, parts, [])
     motion, context = joint_problem(spec, base, fit, parts, NOISE)
@@ -183,7 +187,9 @@ def test_95_percent_regions_hold_the_truth_at_2000_load_cases(kind):
 @pytest.mark.parametrize("kind", TYPES)
 def test_first_order_and_monte_carlo_agree_within_10_percent(kind):
     measurement, mechanism, _ = two_part_scene(kind, np.random.default_rng(300), noise_mm=NOISE)
-    joint = hp.identify(measurement, mechanism, noise_mm=NOISE, monte_carlo=3000, seed=1).joints[0]
+    joint = hp.identify(
+        measurement, mechanism, noise_mm=NOISE, estimator=CLOSED, monte_carlo=3000, seed=1
+    ).joints[0]
     assert joint.monte_carlo.method == "monte_carlo" and joint.monte_carlo.draws == 3000
     if joint.location is not None:
         first = np.sqrt(np.linalg.eigvalsh(joint.covariance_mm2))
@@ -210,7 +216,7 @@ def test_a_monte_carlo_draw_without_noise_reproduces_the_nominal(kind, seed):
     nominal = kind_.estimate(motion, context).params
     twice = np.repeat(motion.R_1_2[None], 2, axis=0), np.repeat(motion.t_1_2[None], 2, axis=0)
     again = kind_.solve(*twice, context, start=nominal)
-    joint = hp.identify(measurement, mechanism, noise_mm=NOISE).joints[0]
+    joint = hp.identify(measurement, mechanism, noise_mm=NOISE, estimator=CLOSED).joints[0]
     if nominal.location is not None:
         sigma_mm = np.sqrt(np.linalg.eigvalsh(joint.covariance_mm2).max())
         assert np.abs(again.location - nominal.location).max() <= 1e-6 * sigma_mm

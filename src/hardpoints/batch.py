@@ -317,7 +317,8 @@ def run_batch(
         ``progress(done, total)`` as the inputs to identify complete.
     **identify_options
         Instead of ``options``: its fields as keywords, as for :func:`hardpoints.identify`
-        (``solver="paper"``, ``noise_mm=0.02``, ``uncertainty="none"``...).
+        (``solver="paper"``, ``noise_mm=0.02``, ``estimator="closed_form"``...; the defaults are
+        identify's: the maximum likelihood).
 
     Returns
     -------

@@ -201,12 +201,19 @@ IDENTIFY_FLAGS = (
         "estimator",
         str,
         "--estimator",
-        "'closed-form' (the paper's, from the reference marks) or 'maximum-likelihood' (every load case).",
+        "'maximum-likelihood' (the default: every ideal joint from every load case at once) or "
+        "'closed-form' (the paper's, from the reference marks; the start of the other, and what "
+        "--monte-carlo checks).",
         parameter="estimator",
-        default="closed-form",
+        default="maximum-likelihood",
         to_field=lambda name: name.replace("-", "_"),
     ),
-    _flag("monte_carlo", int, "--monte-carlo", "Check the uncertainty on N noisy re-runs (0: off)."),
+    _flag(
+        "monte_carlo",
+        int,
+        "--monte-carlo",
+        "Check the uncertainty on N noisy re-runs (0: off); with --estimator closed-form.",
+    ),
     _flag("seed", int | None, "--seed", "Seed of the Monte Carlo noise."),
 )
 

@@ -260,10 +260,13 @@ class IdentifyOptions:
     uncertainty : {"first_order", "none"}
         ``"first_order"``: every joint's covariance, propagated from the mark noise; ``"none"``:
         skipped for throughput.
-    estimator : {"closed_form", "maximum_likelihood"}
-        The paper's closed form on relative motions fitted to the reference marks, or the
-        joint-constrained maximum likelihood over every load case (the ideal joint types;
-        :func:`hardpoints.likelihood.fit_joint`). Not with ``monte_carlo``.
+    estimator : {"maximum_likelihood", "closed_form"}
+        ``"maximum_likelihood"`` (the default): each ideal joint by the joint-constrained maximum
+        likelihood over every load case (:func:`hardpoints.likelihood.fit_joint`, started from
+        the closed form; elastic joints and struts stay closed-form); ``"closed_form"``: the
+        paper's closed form on relative motions fitted to the reference marks. ``monte_carlo``
+        needs ``"closed_form"``, named: the Monte Carlo check re-runs the closed form, and the
+        estimator is not switched behind the user's back (a check must not change what it checks).
     monte_carlo : int
         Noisy re-runs checking the uncertainty: 0 (none) or at least 2.
     seed : int, optional
@@ -284,7 +287,7 @@ class IdentifyOptions:
     max_sigma_mm: float = _option(50.0, Real(positive=True, allow_inf=True))
     keep_outliers: bool = _option(False, Flag())
     uncertainty: str = _option("first_order", OneOf(UNCERTAINTY_METHODS))
-    estimator: str = _option("closed_form", OneOf(ESTIMATORS))
+    estimator: str = _option("maximum_likelihood", OneOf(ESTIMATORS))
     monte_carlo: int = _option(0, Count(refused=((1, "give 0 (no Monte Carlo check) or at least 2 draws"),)))
     seed: int | None = _option(None, Seed())
 
@@ -299,9 +302,10 @@ class IdentifyOptions:
             )
         if self.estimator == "maximum_likelihood" and self.monte_carlo:
             raise OptionError(
-                f"monte_carlo = {self.monte_carlo} with estimator = 'maximum_likelihood': the Monte Carlo "
-                "check re-runs the closed form; give monte_carlo = 0 (the maximum likelihood's uncertainty "
-                "is the inverse information at its estimate)",
+                f"monte_carlo = {self.monte_carlo} with estimator = 'maximum_likelihood' (the default): "
+                "the Monte Carlo check re-runs the closed form; name estimator = 'closed_form' (on the "
+                "command line, --estimator closed-form) to check the closed form, or give monte_carlo = 0 "
+                "(the maximum likelihood's uncertainty is the inverse information at its estimate)",
                 "monte_carlo",
             )
 

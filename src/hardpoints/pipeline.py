@@ -12,7 +12,6 @@ from ._stats import chdtri
 from .errors import IdentificationError, MeasurementError
 from .joints import JOINT_TYPES, JointContext, RelativeMotion
 from .joints._base import rms
-from .joints._motions import ML_TYPES
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .likelihood import FreeFits, JointLikelihood, fit_joint, free_fits
 from .measurement import Measurement
@@ -123,19 +122,23 @@ def identify(
         poses, the relative motions and the estimator (:mod:`hardpoints.uncertainty`; linear in
         the number of load cases). ``"none"``: skip it for throughput; the joints are then judged
         on their equations alone, and the result says so.
-    estimator : {"closed_form", "maximum_likelihood"}
-        ``"closed_form"``: each joint from the relative motions of its parts, fitted to their marks
-        in the reference load case (the paper's method; the reference marks are taken as exact).
-        ``"maximum_likelihood"``: each ideal joint (spherical, revolute, cylindrical, prismatic,
-        universal, spherical_translational) from every measured coordinate of its two parts in
-        every load case, no load case exact (:func:`hardpoints.likelihood.fit_joint`, started
-        from the closed form); its uncertainty is the inverse information at the estimate, the
-        result gives it also in each part's own frame (:attr:`JointResult.in_part_frames`) and
-        tests the joint type against free rigid fits (:attr:`JointResult.model_test`). Elastic
-        joints and struts stay closed-form. Not with ``monte_carlo``.
+    estimator : {"maximum_likelihood", "closed_form"}
+        ``"maximum_likelihood"`` (the default): each ideal joint (spherical, revolute,
+        cylindrical, prismatic, universal, spherical_translational) from every measured
+        coordinate of its two parts in every load case, no load case exact
+        (:func:`hardpoints.likelihood.fit_joint`, started from the closed form); its uncertainty
+        is the inverse information at the estimate, the result gives it also in each part's own
+        frame (:attr:`JointResult.in_part_frames`) and tests the joint type against free rigid
+        fits (:attr:`JointResult.model_test`). Elastic joints and struts stay closed-form.
+        ``"closed_form"``: each joint from the relative motions of its parts, fitted to their
+        marks in the reference load case (the paper's method; the reference marks are taken as
+        exact). Each joint's :attr:`JointResult.estimator` says which it got.
     monte_carlo : int
         Also re-run the identification on this many copies of the data with fresh noise of
-        the mark noise level (vectorised), as a check on the first-order uncertainty.
+        the mark noise level (vectorised), as a check on the first-order uncertainty. It re-runs
+        the closed form, so it needs ``estimator="closed_form"``, named; with the default
+        estimator it is an :class:`~hardpoints.errors.OptionError` that says so (the estimator is
+        not switched behind the user's back: a check must not change what it checks).
     seed : int, optional
         Seed of the Monte Carlo noise.
     progress : callable, optional
@@ -242,7 +245,7 @@ def identify(
     free = None
     selections: list[TypeSelection | None] = []
     if any(spec.candidates is not None for spec in mechanism.joints) or (
-        estimator == "maximum_likelihood" and any(spec.type in ML_TYPES for spec in mechanism.joints)
+        estimator == "maximum_likelihood" and any(_fitted_by_likelihood(spec) for spec in mechanism.joints)
     ):
         free = free_fits(points, used, fit, ref, sigma_mm=noise)  # each part once, for every joint it carries
     for k, spec in enumerate(mechanism.joints):
@@ -255,7 +258,7 @@ def identify(
         selections.append(selection)
         problem = _estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver)
         likely = None
-        if estimator == "maximum_likelihood" and problem.kind.name in ML_TYPES:
+        if estimator == "maximum_likelihood" and problem.kind.likelihood is not None:
             problem, likely = _maximum_likelihood(
                 problem, spec, points, used, fit, free, ref, noise, noise_mm is not None,
                 uncertainty == "first_order", shape,
@@ -891,6 +894,13 @@ def _part_fit(measurement: Measurement, fit: PoseFit, part: str, k: int) -> Part
 
 
 # ---------------------------------------------------------------------------------- maximum likelihood
+def _fitted_by_likelihood(spec: JointSpec) -> bool:
+    """The joint's given type is one the maximum likelihood fits (:attr:`JointType.likelihood`, which a
+    renamed copy of a type keeps); ``type = "auto"`` is not a type."""
+    kind = JOINT_TYPES.get(spec.type)
+    return kind is not None and kind.likelihood is not None
+
+
 def _maximum_likelihood(
     problem: JointProblem,
     spec: JointSpec,
@@ -930,8 +940,9 @@ def _maximum_likelihood(
             start = _turned_params(start, turn.T)
             guess = None if guess is None else turn.T @ guess
             near = turn.T @ near
+    assert problem.kind.likelihood is not None  # (an ideal type: the caller checked)
     likely = fit_joint(
-        problem.kind.name,
+        problem.kind.likelihood,
         marks,
         used[:, [k1, k2]],
         sigma_mm=sigma,

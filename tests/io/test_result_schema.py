@@ -115,7 +115,7 @@ def identified_by_the_pipeline(kind: str, estimator: str = "closed form"):
     measurement, mechanism, _ = two_part_scene(kind, np.random.default_rng(7), noise_mm=0.02)
     if estimator == "ml":
         return hp.identify(measurement, mechanism, estimator="maximum_likelihood")
-    return hp.identify(measurement, mechanism, monte_carlo=20, seed=1)
+    return hp.identify(measurement, mechanism, estimator="closed_form", monte_carlo=20, seed=1)
 
 
 @functools.cache

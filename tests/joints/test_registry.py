@@ -138,8 +138,9 @@ def test_a_type_known_only_by_the_registry_is_identified_as_the_one_it_copies(na
     scenes = {k: two_part_scene(k, np.random.default_rng(4), noise_mm=0.01) for k in (name, copy.name)}
     assert np.array_equal(scenes[name][0].points, scenes[copy.name][0].points)
     measurement, mechanism, truth = scenes[copy.name]
-    found = hp.identify(measurement, mechanism, monte_carlo=8, seed=1).joints[0]
-    expected = hp.identify(*scenes[name][:2], monte_carlo=8, seed=1).joints[0]
+    # the closed form (the Monte Carlo check re-runs it); the default estimator below
+    found = hp.identify(measurement, mechanism, estimator="closed_form", monte_carlo=8, seed=1).joints[0]
+    expected = hp.identify(*scenes[name][:2], estimator="closed_form", monte_carlo=8, seed=1).joints[0]
     assert found.type == copy.name
     # the truth of the construction: within the 95% error of the estimate (0.01 mm noise)
     if truth["location"] is not None:
@@ -163,14 +164,21 @@ def test_a_type_known_only_by_the_registry_is_identified_as_the_one_it_copies(na
     assert [note.replace(f"the new element of {name}", element) for note in found.notes] == expected.notes
     if copy.elastic:
         assert any("the new element of" in note for note in found.notes)
-    # the result file and the exports read the type from the registry too
+    # with the default estimator, the maximum likelihood fits a copy as the type it copies; the result
+    # file and the exports read the type from the registry too
     result = hp.identify(measurement, mechanism)
+    original_result = hp.identify(*scenes[name][:2])
+    assert result.joints[0].estimator == original_result.joints[0].estimator
+    assert result.joints[0].estimator == (
+        "closed_form" if original.likelihood is None else "maximum_likelihood"
+    )
+    np.testing.assert_array_equal(result.joints[0].location, original_result.joints[0].location)
     path = tmp_path / "result.json"
     io.write_result_json(result, path)
     back = io.read_result(path).joints[0]
     assert back.type == copy.name and back.systematic_mm == result.joints[0].systematic_mm
     text, _ = export_text(result, "adams")
-    expected_text, _ = export_text(hp.identify(*scenes[name][:2]), "adams")
+    expected_text, _ = export_text(original_result, "adams")
     assert text.replace(copy.name, name) == expected_text  # a message may name the type
 
 

@@ -28,6 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from ._base import JointContext, JointEstimate, Linearization, Params, RelativeMotion
+from ._motions import ML_TYPES
 from .axis import (
     assess_axis_joint,
     assess_prismatic,
@@ -132,6 +133,12 @@ class JointType:
         what tells this type from the more general ones (:mod:`hardpoints.selection`).
     automatic : bool
         Among the candidates of ``type = "auto"``.
+    likelihood : str or None
+        The motion the maximum likelihood fits the type with (a key of
+        :data:`hardpoints.joints._motions.MOTIONS`, one of its ``ML_TYPES``; the type's own name for
+        the six ideal types), None for a type it does not fit (elastic, strut: their error is model
+        error). A type is fitted by what it is, not by what it is called: a copy under another name
+        keeps it.
 
     Notes
     -----
@@ -159,6 +166,7 @@ class JointType:
     inside: tuple[tuple[str, int], ...] = ()
     rotation_span: int | None = None
     automatic: bool = False
+    likelihood: str | None = None
 
     def undefined_inside(self, general: str) -> int | None:
         """How many parameters of the type ``general`` this type's motions leave undefined, if
@@ -258,6 +266,8 @@ JOINT_TYPES.update(
         for name, (f, inside, span, auto) in _SELECTION.items()
     }
 )
+#: The maximum likelihood fits the ideal types, each with its own motion (joints._motions).
+JOINT_TYPES.update({name: replace(JOINT_TYPES[name], likelihood=name) for name in ML_TYPES})
 
 #: The candidates of ``type = "auto"``, simplest first.
 AUTO_TYPES: tuple[str, ...] = tuple(
