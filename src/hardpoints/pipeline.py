@@ -3,19 +3,20 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import cast
 
 import numpy as np
 
 from ._blas import one_blas_thread
 from ._stats import chdtri
 from .errors import IdentificationError, MeasurementError
-from .joints import JOINT_TYPES, JointContext, RelativeMotion
+from .joints import JOINT_TYPES, JointContext, JointEstimate, RelativeMotion
 from .joints._base import rms
 from .joints._motions import ML_TYPES
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .likelihood import FreeFits, JointLikelihood, fit_joint, free_fits
-from .measurement import Measurement
+from .measurement import Measurement, OwnedPoints
 from .mechanism import JointSpec, Mechanism
 from .noise import NoiseModel, NoiseShape, noise_shape
 from .options import IdentifyOptions
@@ -148,6 +149,19 @@ def identify(
     Result
         Every joint with its location, axes, residuals, singular values and verdict, in
         the global frame of the reference load case, in mm.
+
+    Notes
+    -----
+    The order of the load cases. The result keeps the measurement's: its ``load_cases``, every
+    per-load-case array, and the default reference (the first load case). The computation runs
+    over the load cases in an order of the data alone (the reference first, then the others in
+    the order of their coordinates' bytes) whatever the measurement's, so that the joints, their
+    uncertainty and the Monte Carlo draws (for a given ``seed``) are the same to the last bit
+    however the rows of a file are ordered and its load cases labelled, for the same reference.
+    What reads the load cases as a sequence follows the measurement's order: the screening (the
+    labels of the first load case are taken as right; a sweep's runs of consecutive frames), the
+    ranges of load cases its warnings name, and the suspension's characteristics (whose last bits
+    therefore still follow it).
     """
     _check_types(measurement, mechanism)
     options = IdentifyOptions.given(
@@ -185,8 +199,9 @@ def identify(
     check_monte_carlo_memory(monte_carlo, len(measurement.load_cases), len(parts), len(mechanism.joints))
     columns = [measurement.part_index(part) for part in parts]
     points = measurement.points[:, columns]  # (L, P, M, 3): the parts of the mechanism
-    model, shape, noise_mm = _noise_model(
-        options, points, parts, tuple(measurement.marks[k] for k in columns)
+    canonical = _CaseOrder.of(points, measurement.reference_index)
+    model, shape, noise_mm = _noise_model(  # its RMS is a mean over the load cases: in canonical order
+        options, canonical(points), parts, tuple(measurement.marks[k] for k in columns)
     )
     n_cases = len(measurement.load_cases)
     step = _Steps(
@@ -197,6 +212,10 @@ def identify(
         + -(-monte_carlo // MONTE_CARLO_CHUNK)
         + (mechanism.suspension is not None),
     )
+    # The screening and the pose fits run in the file's order: the screening reads the load cases as
+    # a sequence (the first one's labels are right, runs of consecutive frames), and their warnings
+    # name ranges of load cases as the file has them. Their numbers do not depend on that order (fits
+    # of one load case each, medians over the load cases).
     screening = screen_marks(
         points,
         measurement.reference_index,
@@ -206,7 +225,7 @@ def identify(
         noise_mm=noise_mm,
         keep_outliers=keep_outliers,
         noise_floor_mm=NOISE_FLOOR_MM,
-        whitening=None if shape is None else shape.whitening(),
+        whitening=None if shape is None else canonical.back(shape.whitening()),
     )
     if screening.repairs and screening.points is not None:
         # Swaps undone, reference marks placed by their part's shape: the fits below use these.
@@ -221,6 +240,17 @@ def identify(
     reuse = screening.reference_fit if screening.unchanged else None  # no second fit when nothing left out
     fit = fit_part_poses(measurement, parts, warnings, used=screening.used, fit=reuse)
     step()
+    # Everything that sums over the load cases, from here to the result, in their canonical order
+    # (_CaseOrder); the result is put back in the measurement's order before the suspension's figures.
+    file_cases, file_reference = measurement.load_cases, measurement.reference_index
+    measurement, fit, used = (
+        canonical.measurement(measurement, columns),
+        canonical.fit(fit),
+        canonical(screening.used),
+    )
+    points = measurement.points  # (L, P, M, 3): the mechanism's parts only, from here
+    outliers, runs = screening.outliers, screening.runs
+    del screening  # its arrays, in the file's order, are copied in the canonical one: not kept
     if noise_mm is None:
         noise, noise_source = estimate_noise(fit, measurement.reference_index, points=points, shape=shape)
         noise_source = f"estimated from the pose-fit residuals ({noise_source})"
@@ -229,7 +259,7 @@ def identify(
     if model is not None and shape is not None:
         noise_source = f"{model.describe()}; its RMS 1-sigma per coordinate {noise_source}"
     factors = None if shape is None else shape.factors
-    used = screening.used & fit.fitted[..., None]  # the marks that took part in the pose fits
+    used = used & fit.fitted[..., None]  # the marks that took part in the pose fits
     ref = measurement.reference_index
     if uncertainty == "none":
         warnings.append(
@@ -312,19 +342,105 @@ def identify(
         parts=part_fits,
         joints=joints,
         warnings=warnings,
-        outliers=[o.to_dict() for o in screening.outliers],
-        outlier_runs=[r.to_dict() for r in screening.runs],
+        outliers=[o.to_dict() for o in outliers],
+        outlier_runs=[r.to_dict() for r in runs],
         uncertainty_method=uncertainty,
     )
+    result = canonical.result(result, file_cases, problems)
     if mechanism.suspension is not None:  # from the poses above, with the marks screening left out
         from .suspension import CornerPoses, characteristics, default_chassis
 
+        # In the file's order: the characteristics list the load cases of their groups and fits in
+        # load-case order (their fits' sums then run in that order: their last bits follow the file).
         corner = mechanism.suspension
         pair = (default_chassis(corner, mechanism.joints), corner.upright)
-        poses = CornerPoses.of(fit, points, used, ref, parts, pair)
+        in_file = canonical.fit_back(fit), canonical.back(points), canonical.back(used)
+        poses = CornerPoses.of(*in_file, file_reference, parts, pair)
         result.suspension = characteristics(result, poses, corner)
         step()
     return result
+
+
+@dataclass(frozen=True, eq=False)
+class _CaseOrder:
+    """The canonical order of the load cases, in which :func:`identify` computes: the reference
+    first, then the others in the order of their coordinates' bytes (:meth:`of`), an order of the
+    data alone, whatever the order of the file's rows and the labels of its load cases.
+
+    ``order`` (L,) int: the measurement's index of each load case in canonical order, None when the
+    measurement's order is canonical already (nothing is moved). Calling it puts an array (L, ...)
+    in canonical order; :meth:`back` puts it back.
+    """
+
+    order: np.ndarray | None
+
+    @classmethod
+    def of(cls, points: np.ndarray, reference: int) -> _CaseOrder:
+        """The order of the marks ``points`` (L, P, M, 3), mm, the mechanism's parts as measured.
+
+        Each load case's coordinates are one row of little-endian float64 bytes (NaN and -0.0
+        written as one NaN and 0.0), compared byte by byte: a total order of distinct load cases,
+        the same on every machine. Load cases with the same coordinates keep the measurement's
+        order among them (the same terms in every sum, in either order).
+        """
+        n = len(points)
+        rows = points.reshape(n, -1) + 0.0  # a copy, -0.0 as 0.0
+        rows[np.isnan(rows)] = np.nan
+        rows = np.ascontiguousarray(rows, dtype="<f8")
+        keys = rows.view(np.dtype((np.void, rows.shape[1] * rows.itemsize))).ravel()
+        order = np.argsort(keys, kind="stable")
+        order = np.concatenate([[reference], order[order != reference]])
+        return cls(None if (order == np.arange(n)).all() else order)
+
+    def __call__(self, values: np.ndarray) -> np.ndarray:
+        return values if self.order is None else values[self.order]
+
+    def back(self, values: np.ndarray) -> np.ndarray:
+        if self.order is None:
+            return values
+        out = np.empty_like(values)
+        out[self.order] = values
+        return out
+
+    def measurement(self, measurement: Measurement, columns: list[int]) -> Measurement:
+        """The parts ``columns`` of ``measurement`` in canonical order: a copy, unless that is all of
+        it as it is."""
+        m = measurement
+        if self.order is None and columns == list(range(len(m.parts))):
+            return m
+        cases = np.arange(len(m.load_cases)) if self.order is None else self.order
+        points = cast(
+            np.ndarray, OwnedPoints(m.points[np.ix_(cases, np.array(columns))])
+        )  # a copy: not copied again
+        labels = tuple(m.load_cases[k] for k in cases)
+        parts, marks = tuple(m.parts[k] for k in columns), tuple(m.marks[k] for k in columns)
+        return Measurement(points, labels, parts, marks, m.reference, m.source, m.notes)
+
+    def fit(self, fit: PoseFit) -> PoseFit:
+        return PoseFit(*map(self, _pose_arrays(fit)))
+
+    def fit_back(self, fit: PoseFit) -> PoseFit:
+        return PoseFit(*map(self.back, _pose_arrays(fit)))
+
+    def result(self, result: Result, load_cases: tuple[str, ...], problems: list[JointProblem]) -> Result:
+        """``result``, computed in canonical order, with every per-load-case array in the order of
+        ``load_cases`` (the measurement's), as its :attr:`~hardpoints.result.Result.load_cases`."""
+        if self.order is None:
+            return result
+        result.load_cases = load_cases
+        for part in result.parts:
+            part.mark_residuals_mm = self.back(part.mark_residuals_mm)
+        for joint, problem in zip(result.joints, problems, strict=True):
+            joint.residuals_mm = self.back(joint.residuals_mm)
+            joint.trajectory_mm = self.back(joint.trajectory_mm)
+            for key in _per_case_extra(problem.estimate):
+                joint.extra[key] = self.back(joint.extra[key])
+        return result
+
+
+def _pose_arrays(fit: PoseFit) -> tuple[np.ndarray, ...]:
+    """The arrays of ``fit``, in the order :class:`~hardpoints.kinematics.PoseFit` takes them."""
+    return fit.R_world_part, fit.t_world_part, fit.residuals, fit.n_marks, fit.fitted
 
 
 class _Steps:
@@ -795,11 +911,9 @@ def _joint_result(
 
     residuals = estimate.residuals_mm
     finite = residuals[np.isfinite(residuals)]
+    per_case = _per_case_extra(estimate)
     extra = {
-        key: aligned(np.asarray(value))
-        if isinstance(value, np.ndarray) and len(value) == len(residuals)
-        else value
-        for key, value in estimate.extra.items()
+        key: aligned(np.asarray(value)) if key in per_case else value for key, value in estimate.extra.items()
     }
     trajectory = (
         np.full((n, 3), np.nan) if estimate.location is None else aligned(motion.points(estimate.location))
@@ -822,6 +936,12 @@ def _joint_result(
         uncertainty=first,
         monte_carlo=monte_carlo,
     )
+
+
+def _per_case_extra(estimate: JointEstimate) -> set[str]:
+    """The keys of ``estimate.extra`` that hold a value per load case of its motion (a travel)."""
+    n = len(estimate.residuals_mm)
+    return {key for key, value in estimate.extra.items() if isinstance(value, np.ndarray) and len(value) == n}
 
 
 def systematic_notes(joint: JointResult) -> list[str]:

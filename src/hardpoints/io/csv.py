@@ -37,9 +37,10 @@ What is read
   order of a sweep as measured, which the result's per-load-case arrays and trajectories
   follow); parts, and the marks of each part, are put in natural order (:func:`label_order`:
   ``m2`` before ``m10``, case ignored), so that the order of the rows changes nothing, not a
-  bit of the result, as long as the load cases first appear in the same order. The order of
-  the load cases is the one order the result depends on (in its last bits: sums run over the
-  load cases in that order); the reference is the first load case unless one is named.
+  bit of the result, as long as the load cases first appear in the same order. Shuffled load
+  cases change no joint either, to the bit, when the reference is the same (the identification
+  computes over the load cases in an order of their coordinates, :func:`hardpoints.identify`);
+  the reference is the first load case unless one is named.
 
 What is refused as a whole file: a missing file, a directory, an unreadable file, an empty file
 (or one of white space), a header without data rows, UTF-16 text, a ZIP archive (an ``.xlsx``
