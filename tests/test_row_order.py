@@ -1,6 +1,7 @@
 """The order of a file's rows changes no bit of the result (issue 23): the rows of a CSV shuffled so
 that its load cases first appear in another order, the reference the same, give the same result
-file but for the order of the load cases, and every per-load-case array in that order."""
+file but for the order of the load cases, and every per-load-case array in that order; other
+labels of the same load cases give the same file but for the labels."""
 
 from __future__ import annotations
 
