@@ -23,20 +23,24 @@ of a load case.
 """
 
 from ._fit import fit
+from ._information import FitInformation, Marginal, load_case_information
 from ._loads import Loads, load_inputs
 from ._parameters import Parameter, Parameters, free_parameters, perturbed_model
 from ._result import FIT_SCHEMA, FitParameter, FitResult, FitWeakDirection
 
 __all__ = [
     "FIT_SCHEMA",
+    "FitInformation",
     "FitParameter",
     "FitResult",
     "FitWeakDirection",
     "Loads",
+    "Marginal",
     "Parameter",
     "Parameters",
     "fit",
     "free_parameters",
+    "load_case_information",
     "load_inputs",
     "perturbed_model",
 ]
