@@ -958,9 +958,18 @@ def plan_command(
         str,
         typer.Option(
             "--criterion",
-            help="worst: the worst joint's 95% error over its target; d-optimal: sum of log det.",
+            help="worst: the worst joint's 95% error over its target (--for fit: the worst stiffness's "
+            "relative 1-sigma); d-optimal: sum of log det.",
         ),
     ] = "worst",
+    plan_for: Annotated[
+        str,
+        typer.Option(
+            "--for",
+            help="joints: the ideal joints' locations; fit: the stiffnesses the model's [fit] table frees "
+            "(hardpoints fit).",
+        ),
+    ] = "joints",
     target: Annotated[
         str | None,
         typer.Option(
@@ -980,7 +989,8 @@ def plan_command(
     ] = False,
 ) -> None:
     """Choose the load cases to measure on MODEL within the --inputs ranges (or among --candidates), and
-    print each joint's predicted 95% error for the plan beside the paper's protocol (or --compare).
+    print each joint's predicted 95% error for the plan beside the paper's protocol (or --compare);
+    with --for fit, each free stiffness's predicted relative 1-sigma in hardpoints fit.
 
     The plan is written as a loads CSV that simulate, fit and a test crew can use. See docs/plan.md.
     """
@@ -1009,6 +1019,7 @@ def plan_command(
             criterion=criterion,
             targets_mm=targets,
             compare=None if compare is None else io.read_loads(compare),
+            plan_for=plan_for,
         )
         if "--output" in outputs:
             io.write_outputs([(outputs["--output"], io.loads_csv_text(plan.loads))])

@@ -39,6 +39,27 @@ Elastic joints and struts deflect: their error is model error more than noise, a
 information above does not hold them. They are left out of the criterion; for the plan and the
 protocol compared the closed form's first-order noise 95% error is printed beside them
 (:func:`hardpoints.identify` on the noise-free marks at the given noise), marked as such.
+
+The plan for the fit (``plan_for="fit"``)
+-----------------------------------------
+The stiffnesses that :func:`hardpoints.fit.fit` frees (the model's ``[fit] free`` list), and the
+hardpoints it frees beside them. Each candidate's information about the fit's free parameters and
+the marks, its own scene motion eliminated, comes from the fit's own Jacobian at the model's values
+(:func:`hardpoints.fit.load_case_information`); a set's information is the sum, the marks (shared
+by every load case, their gauge fixed by the chassis marks as the fit fixes it) are eliminated from
+the sum, and the inverse is the fit's first-order marginal covariance of the set. A test checks that
+it equals the covariance :func:`hardpoints.fit.fit` reports on the noise-free simulated set.
+
+- ``"worst"``: the largest relative 1-sigma (sigma / value, as the fit reports it) over the free
+  stiffnesses and rates (fitted by their logarithm).
+- ``"d-optimal"``: log det of the stiffnesses' marginal covariance in their logarithms (D_s-optimality
+  on the stiffnesses).
+
+The hardpoints (and any free force or preload) are printed, not in the criterion. For the worst
+stiffness, and for every stiffness the plan does not determine (above 50%, the fit's limit), the
+fit's own candidate load cases (each input beyond the candidates' range, a longitudinal and a
+lateral force at each input's load, a camber couple: ``docs/fit.md``) are each added to the plan,
+and the best are reported: which input would pin it.
 """
 
 from __future__ import annotations
@@ -51,7 +72,7 @@ import numpy as np
 
 from ._stats import CHI2_95
 from .errors import InputError, OptionError
-from .fit._loads import Loads
+from .fit import FitInformation, Loads, Marginal, load_case_information
 from .joints import JOINT_TYPES
 from .likelihood._estimate import SINGULAR_INFORMATION
 from .mechanism import Mechanism
@@ -63,19 +84,30 @@ __all__ = [
     "CRITERIA",
     "PAPER_FZ_N",
     "PAPER_RACK_MM",
+    "PLAN_FOR",
     "JointPrediction",
+    "ParameterPrediction",
     "Plan",
     "ProbeAdvice",
+    "RemedyAdvice",
     "candidate_grid",
     "paper_protocol",
     "parse_input_ranges",
     "plan_load_cases",
     "plan_table",
     "predict_errors",
+    "predict_parameters",
 ]
 
 #: The criteria :func:`plan_load_cases` minimises (see the module docstring).
 CRITERIA = ("worst", "d-optimal")
+
+#: What a plan is made for: the ideal joints' locations (the maximum likelihood), or the free
+#: parameters of the elastokinematic fit (its stiffnesses).
+PLAN_FOR = ("joints", "fit")
+
+#: The fit's candidate load cases reported per stiffness, best first.
+REMEDIES_SHOWN = 3
 
 #: The paper's protocol: every combination of these vertical forces (N) and rack travels (mm).
 PAPER_FZ_N = (1000.0, 4000.0, 7000.0)
@@ -154,6 +186,69 @@ class ProbeAdvice:
 
 
 @dataclass(frozen=True, eq=False)
+class ParameterPrediction:
+    """The predicted error of one of the fit's free parameters for one set of load cases.
+
+    Attributes
+    ----------
+    name : str
+        ``bushing_A.radial``; a hardpoint (or a force) by its name, its 3 coordinates together.
+    unit : str
+        ``N/mm``, ``N*mm/rad``, ``mm``, ``N``.
+    kind : {"stiffness", "hardpoint", "other"}
+        A stiffness or a rate (fitted by its logarithm, in the criterion), a hardpoint, or a free
+        force, preload or length.
+    value : ndarray, shape (k,)
+        The model's value (k = 3 for a hardpoint or a force, else 1), in ``unit``.
+    covariance : ndarray, shape (k, k)
+        The fit's first-order marginal covariance, ``unit`` squared (inf where the set does not see
+        it at all).
+    sigma : float
+        ``sqrt(trace covariance)``, in ``unit``.
+    relative_sigma : float
+        ``sigma / value`` for a stiffness, as the fit reports it; NaN otherwise.
+    determined : bool
+        As the fit judges it: a 1-sigma of at most 50 mm, or 50% (every coordinate).
+    """
+
+    name: str
+    unit: str
+    kind: str
+    value: np.ndarray
+    covariance: np.ndarray
+    sigma: float
+    relative_sigma: float
+    determined: bool
+
+    @property
+    def in_criterion(self) -> bool:
+        return self.kind == "stiffness"
+
+
+@dataclass(frozen=True, eq=False)
+class RemedyAdvice:
+    """One load case more, one of the fit's candidates, for a stiffness the plan pins badly.
+
+    Attributes
+    ----------
+    load_case : str
+        The candidate, in the fit's words (``"a longitudinal (X) force of 3500 N at contact_patch
+        on spindle"``).
+    parameter : str
+        The stiffness.
+    relative_sigma : float
+        Its relative 1-sigma with the plan and this load case.
+    grid_relative_sigma : float
+        The same with the best candidate of the grid as the load case more instead.
+    """
+
+    load_case: str
+    parameter: str
+    relative_sigma: float
+    grid_relative_sigma: float
+
+
+@dataclass(frozen=True, eq=False)
 class Plan:
     """The chosen load cases, and how well they and a protocol compared determine every joint.
 
@@ -180,8 +275,16 @@ class Plan:
     advice : tuple of ProbeAdvice
         The information a longitudinal or lateral force would add to the worst joint.
     notes : tuple of str
-        What the plan could not do, in words (candidates without equilibrium, a joint the inputs
-        cannot pin).
+        What the plan could not do, in words (candidates without equilibrium, a joint or a
+        stiffness the inputs cannot pin).
+    plan_for : {"joints", "fit"}
+        What the plan is made for. For ``"fit"``, ``predicted``, ``compared``, ``targets_mm`` and
+        ``advice`` are empty and ``parameters``, ``compared_parameters`` and ``remedies`` hold it.
+    parameters, compared_parameters : tuple of ParameterPrediction
+        The fit's free parameters for the plan and for the compared protocol, the stiffnesses first.
+    remedies : tuple of RemedyAdvice
+        For the worst stiffness and every one the plan does not determine, the fit's candidate
+        load cases that would pin it best, best first.
     """
 
     loads: Loads
@@ -198,6 +301,18 @@ class Plan:
     evaluations: int
     advice: tuple[ProbeAdvice, ...]
     notes: tuple[str, ...]
+    plan_for: str = "joints"
+    parameters: tuple[ParameterPrediction, ...] = ()
+    compared_parameters: tuple[ParameterPrediction, ...] = ()
+    remedies: tuple[RemedyAdvice, ...] = ()
+
+    def parameter(self, name: str) -> ParameterPrediction:
+        """The plan's prediction for the fit's parameter ``name``."""
+        return next(p for p in self.parameters if p.name == name)
+
+    def compared_parameter(self, name: str) -> ParameterPrediction:
+        """The compared protocol's prediction for the fit's parameter ``name``."""
+        return next(p for p in self.compared_parameters if p.name == name)
 
     def joint(self, name: str) -> JointPrediction:
         """The plan's prediction for the joint ``name``."""
@@ -590,6 +705,36 @@ class _Criterion:
         return float(self.of_informations(S)[0])
 
 
+class _FitCriterion:
+    """The criterion of sets of candidates for the fit's stiffnesses, batched (module docstring)."""
+
+    def __init__(self, information: FitInformation, kind: str, noise_mm: float) -> None:
+        self.informations = {"fit": (None, information)}
+        self.information = information
+        self.kind = kind
+        self.noise_mm = noise_mm
+        self.stiffness = information.parameters.log
+        self.evaluations = 0
+
+    def of_marginal(self, marginal: Marginal) -> np.ndarray:
+        """The criterion (B,) of B sets' marginal covariances (inf where a stiffness is not seen)."""
+        sigma = marginal.sigma[..., self.stiffness]
+        if self.kind == "worst":
+            return np.max(sigma, axis=-1)
+        block = marginal.covariance[..., self.stiffness, :][..., self.stiffness]
+        sign, logdet = np.linalg.slogdet(block)
+        return np.where(np.isfinite(sigma).all(axis=-1) & (sign > 0), logdet, np.inf)
+
+    def of_informations(self, S: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The criterion (B,) of B sets given their informations ``S["fit"]`` (B, P + q, P + q)."""
+        values = self.of_marginal(self.information.marginal(S["fit"], self.noise_mm))
+        self.evaluations += len(values)
+        return values
+
+    def __call__(self, members: np.ndarray) -> float:
+        return float(self.of_informations({"fit": self.information.information(members)[None]})[0])
+
+
 def _start(rows: np.ndarray, reference: int, cases: int) -> np.ndarray:
     """A space-filling start: from the reference, each next the farthest from those chosen (inputs
     scaled to their ranges; ties to the first candidate)."""
@@ -605,11 +750,16 @@ def _start(rows: np.ndarray, reference: int, cases: int) -> np.ndarray:
 
 
 def _exchange(
-    criterion: _Criterion, members: np.ndarray, n: int, reference: int
+    criterion: _Criterion | _FitCriterion, members: np.ndarray, n: int, reference: int
 ) -> tuple[np.ndarray, float, int]:
     """Fedorov exchange: make the best swap of a chosen load case (not the reference) for a
     candidate, while one lowers the criterion by more than 1e-9 of it. Every swap of one chosen
-    case is evaluated at once: its information is the set's, less that case's, plus the candidate's."""
+    case is evaluated at once: its information is the set's, less that case's, plus the candidate's.
+
+    ``criterion.informations`` maps a name to ``(anything, information)``, each information with
+    ``S`` (n, k, k) per candidate and ``information(members)``; ``criterion.of_informations`` takes
+    the name -> (B, k, k) informations of B sets. A start the criterion calls infinite (a set that
+    does not determine everything) is left for any finite one."""
     value = criterion(members)
     swaps = 0
     while True:
@@ -623,7 +773,7 @@ def _exchange(
             c = int(np.argmin(values))
             if values[c] < best[0]:
                 best = (float(values[c]), int(k), int(outside[c]))
-        if best[1] < 0 or not (best[0] < value - 1e-9 * abs(value)):
+        if best[1] < 0 or not (best[0] < (value - 1e-9 * abs(value) if np.isfinite(value) else np.inf)):
             return members, value, swaps
         members = members.copy()
         members[best[1]] = best[2]
@@ -660,6 +810,7 @@ def plan_load_cases(
     targets_mm: Mapping[str, float] | None = None,
     compare: Loads | None = None,
     probe: bool = True,
+    plan_for: str = "joints",
 ) -> Plan:
     """Choose ``cases`` load cases of ``model`` that minimise ``criterion`` (see the module docstring).
 
@@ -683,7 +834,11 @@ def plan_load_cases(
     compare : Loads, optional
         The protocol to compare with; default the paper's (:func:`paper_protocol`).
     probe : bool
-        Also evaluate what a longitudinal or lateral force would add (:class:`ProbeAdvice`).
+        Also evaluate what a longitudinal or lateral force would add (:class:`ProbeAdvice`; for
+        ``plan_for="fit"``, the fit's candidate load cases, :class:`RemedyAdvice`).
+    plan_for : {"joints", "fit"}
+        ``"joints"``: the ideal joints' locations; ``"fit"``: the stiffnesses the model's ``[fit]``
+        table frees (see the module docstring; ``targets_mm`` is for joints only).
 
     Returns
     -------
@@ -693,12 +848,24 @@ def plan_load_cases(
     ------
     InputError
         Candidates both or neither given, fewer candidates than ``cases``, a target for a joint
-        that is not an ideal joint of the model, a model without ideal joints.
+        that is not an ideal joint of the model, a model without ideal joints; for ``"fit"``, a
+        model without a ``[fit]`` table or that frees no stiffness.
     OptionError
-        ``cases`` below 3, an unknown criterion, a noise or a target that is not positive.
+        ``cases`` below 3, an unknown criterion or ``plan_for``, a noise or a target that is not
+        positive, a target with ``plan_for="fit"``.
     """
     if criterion not in CRITERIA:
         raise OptionError(f"criterion must be one of {', '.join(CRITERIA)}, got {criterion!r}")
+    if plan_for not in PLAN_FOR:
+        raise OptionError(
+            f"plan_for (--for) must be one of {', '.join(PLAN_FOR)} (the ideal joints, or the stiffnesses "
+            f"hardpoints fit frees), got {plan_for!r}"
+        )
+    if plan_for == "fit" and targets_mm:
+        raise OptionError(
+            "targets are 95% errors of ideal joints (mm): the plan for the fit weighs every stiffness "
+            "alike; leave out the targets"
+        )
     if isinstance(cases, bool) or not isinstance(cases, (int, np.integer)) or cases < 3:
         raise OptionError(
             f"cases must be a whole number of at least 3 (the reference load case included), got {cases!r}"
@@ -717,23 +884,11 @@ def plan_load_cases(
             f"({', '.join(f'{n} = {v:g}' for n, v in model.inputs.items())}), the design load every plan "
             "holds; add it"
         )
+    if plan_for == "fit":
+        return _fit_plan(model, pool, rows, cases, noise_mm, criterion, compare, probe)
     scene = _scene(model, rows, pool.load_cases)
-    notes = []
-    if not scene.kept.all():
-        failed = [c for c, k in zip(pool.load_cases, scene.kept) if not k]
-        notes.append(
-            f"{len(failed)} candidate load case(s) find no equilibrium and were left out: {', '.join(failed)}"
-        )
-    kept_pool = Loads(
-        tuple(c for c, k in zip(pool.load_cases, scene.kept) if k),
-        {n: np.asarray(v)[scene.kept] for n, v in pool.inputs.items()},
-        source=pool.source,
-    )
+    kept_pool, notes = _kept(pool, scene.kept, cases)
     n = len(scene.rows)
-    if n < cases:
-        raise InputError(
-            f"{n} candidate load cases for a plan of {cases}: give more candidates or fewer cases"
-        )
     informations = _ideal_informations(scene, noise_mm)
     if not informations:
         raise InputError(f"the model {model.source} has no ideal joint with a location to plan for")
@@ -770,6 +925,33 @@ def plan_load_cases(
         tuple(advice),
         tuple(notes),
     )
+
+
+def _kept(pool: Loads, kept: np.ndarray, cases: int) -> tuple[Loads, list[str]]:
+    """The candidates with an equilibrium, and a note naming those without one.
+
+    Raises
+    ------
+    InputError
+        Fewer of them than ``cases``.
+    """
+    notes = []
+    if not kept.all():
+        failed = [c for c, k in zip(pool.load_cases, kept) if not k]
+        notes.append(
+            f"{len(failed)} candidate load case(s) find no equilibrium and were left out: {', '.join(failed)}"
+        )
+    n = int(kept.sum())
+    if n < cases:
+        raise InputError(
+            f"{n} candidate load cases for a plan of {cases}: give more candidates or fewer cases"
+        )
+    kept_pool = Loads(
+        tuple(c for c, k in zip(pool.load_cases, kept) if k),
+        {name: np.asarray(v)[kept] for name, v in pool.inputs.items()},
+        source=pool.source,
+    )
+    return kept_pool, notes
 
 
 def _weak_note(worst: JointPrediction, advice: Sequence[ProbeAdvice]) -> str:
@@ -899,18 +1081,187 @@ def _error_95(covariance: np.ndarray) -> float:
     return float(np.sqrt(CHI2_95[3] * max(np.linalg.eigvalsh(covariance)[-1], 0.0)))
 
 
+# ---------------------------------------------------------------------------------- the plan for the fit
+def predict_parameters(model: Model, loads: Loads, *, noise_mm: float) -> tuple[ParameterPrediction, ...]:
+    """The fit's first-order error of every free parameter of ``model`` measured in ``loads``.
+
+    At the model's values, every mark of its measured bodies measured in every load case
+    (:func:`hardpoints.fit.load_case_information`, the information summed over the load cases).
+
+    Raises
+    ------
+    InputError
+        A model without a ``[fit]`` table, loads with a column that is not an input of the model,
+        or without an equilibrium in any load case.
+    """
+    noise_mm = _check_noise(noise_mm)
+    information = load_case_information(model, _rows(model, loads))
+    members = np.arange(len(information.inputs))
+    return _parameter_predictions(
+        information, information.marginal(information.information(members), noise_mm)
+    )
+
+
+def _parameter_predictions(
+    information: FitInformation, marginal: Marginal
+) -> tuple[ParameterPrediction, ...]:
+    """Per ``[fit] free`` entry (a hardpoint's 3 coordinates together), the stiffnesses first."""
+    params = information.parameters
+    values = params.values()
+    dvalue = np.where(params.log, values, 1.0)  # d value / d internal coordinate
+    covariance = dvalue[:, None] * marginal.covariance * dvalue[None, :]
+    sigma = marginal.sigma * dvalue
+    out = []
+    for entry in dict.fromkeys(p.entry for p in params.items):
+        index = np.array([k for k, p in enumerate(params.items) if p.entry == entry])
+        first = params.items[index[0]]
+        kind = "stiffness" if first.log else "hardpoint" if first.section == "hardpoints" else "other"
+        block = covariance[np.ix_(index, index)].copy()
+        seen = np.isfinite(sigma[index])
+        block[~seen, :] = block[:, ~seen] = np.inf
+        total = float(np.sqrt(np.sum(sigma[index] ** 2))) if seen.all() else float("inf")
+        out.append(
+            ParameterPrediction(
+                entry,
+                first.unit,
+                kind,
+                values[index],
+                block,
+                total,
+                float(marginal.sigma[index[0]]) if kind == "stiffness" else float("nan"),
+                bool(marginal.determined[index].all()),
+            )
+        )
+    return tuple(sorted(out, key=lambda p: p.kind != "stiffness"))
+
+
+def _fit_plan(
+    model: Model,
+    pool: Loads,
+    rows: np.ndarray,
+    cases: int,
+    noise_mm: float,
+    criterion: str,
+    compare: Loads | None,
+    remedies: bool,
+) -> Plan:
+    """:func:`plan_load_cases` for the fit's stiffnesses (see the module docstring)."""
+    information = load_case_information(
+        model, rows, remedies=remedies, reference=_reference_index(model, rows)
+    )
+    kept_pool, notes = _kept(pool, information.solved, cases)
+    if not information.parameters.log.any():
+        raise InputError(
+            f"the model {model.source} frees no stiffness or rate in its [fit] table: add one (e.g. "
+            '"bushing_B.radial") or plan for the joints'
+        )
+    kept_rows = information.inputs
+    reference = _reference_index(model, kept_rows)
+    score = _FitCriterion(information, criterion, noise_mm)
+    members, value, swaps = _exchange(score, _start(kept_rows, reference, cases), len(kept_rows), reference)
+    members = np.r_[reference, np.sort(members[members != reference])]
+    marginal = information.marginal(information.information(members), noise_mm)
+    predicted = _parameter_predictions(information, marginal)
+    compare = paper_protocol(model) if compare is None else compare
+    compared_information = load_case_information(model, _rows(model, compare))
+    compared_marginal = compared_information.marginal(
+        compared_information.information(np.arange(len(compared_information.inputs))), noise_mm
+    )
+    advice = _remedies(information, members, marginal, noise_mm) if remedies else []
+    notes += _remedy_notes(predicted, advice)
+    plan = Loads(
+        tuple(kept_pool.load_cases[k] for k in members),
+        {name: np.asarray(v)[members] for name, v in kept_pool.inputs.items()},
+        source="the plan",
+    )
+    return Plan(
+        plan,
+        compare,
+        criterion,
+        {},
+        value,
+        float(score.of_marginal(compared_marginal)),
+        (),
+        (),
+        noise_mm,
+        kept_pool,
+        swaps,
+        score.evaluations,
+        (),
+        tuple(notes),
+        plan_for="fit",
+        parameters=predicted,
+        compared_parameters=_parameter_predictions(compared_information, compared_marginal),
+        remedies=tuple(advice),
+    )
+
+
+def _remedies(
+    information: FitInformation, members: np.ndarray, marginal: Marginal, noise_mm: float
+) -> list[RemedyAdvice]:
+    """For the worst stiffness and each one not determined: the fit's candidate load cases that would
+    pin it best, each added to the plan, beside the best candidate of the grid added instead."""
+    params = information.parameters
+    stiffness = np.flatnonzero(params.log)
+    if not len(information.remedy_labels) or not stiffness.size:
+        return []
+    worst = int(stiffness[np.argmax(marginal.sigma[stiffness])])
+    wanted = [worst] + [int(k) for k in stiffness if not marginal.determined[k] and k != worst]
+    S = information.information(members)
+    with_remedy = information.marginal(S[None] + information.remedy_S, noise_mm).sigma
+    others = np.setdiff1d(np.arange(len(information.inputs)), members)
+    with_grid = information.marginal(S[None] + information.S[others], noise_mm).sigma if others.size else None
+    advice = []
+    for k in wanted:
+        grid = float(with_grid[:, k].min()) if with_grid is not None else float("inf")
+        for c in np.argsort(with_remedy[:, k], kind="stable")[:REMEDIES_SHOWN]:
+            advice.append(
+                RemedyAdvice(
+                    information.remedy_labels[c], params.items[k].name, float(with_remedy[c, k]), grid
+                )
+            )
+    return advice
+
+
+def _remedy_notes(predicted: Sequence[ParameterPrediction], advice: Sequence[RemedyAdvice]) -> list[str]:
+    """In words: how well the plan pins its worst stiffness and each one it does not determine, and
+    which load case more would pin it (the fit's candidates)."""
+    stiffnesses = [p for p in predicted if p.in_criterion]
+    if not stiffnesses:
+        return []
+    worst = max(stiffnesses, key=lambda p: p.relative_sigma)
+    notes = []
+    for p in [worst] + [p for p in stiffnesses if not p.determined and p is not worst]:
+        mine = [a for a in advice if a.parameter == p.name]
+        state = (
+            "is not determined by the plan"
+            if not p.determined
+            else "is the stiffness the plan determines least well"
+        )
+        text = f"{p.name!r} {state} (1-sigma {_percent(p.relative_sigma)} of its value"
+        text += ", above the fit's 50%)" if not p.determined else ")"
+        if mine:
+            text += (
+                f"; the best candidate load case more brings it to {_percent(mine[0].grid_relative_sigma)}"
+            )
+            said = "; ".join(f"{a.load_case}: {_percent(a.relative_sigma)}" for a in mine)
+            text += f"; one load case more with {said} (the fit's candidate load cases, docs/fit.md)"
+        notes.append(text)
+    return notes
+
+
+def _percent(fraction: float) -> str:
+    return f"{100 * fraction:.3g}%" if np.isfinite(fraction) else "not seen"
+
+
 # ---------------------------------------------------------------------------------- the table
 def plan_table(plan: Plan, compare_label: str = "paper's 9") -> str:
     """The plan as text: its load cases, and each joint's predicted 95% error beside the protocol
-    compared (mm; the elastic joints' and struts' figures are the closed form's noise alone)."""
-    names = list(plan.loads.inputs)
-    lines = [
-        f"plan: {len(plan.loads.load_cases)} load cases (criterion {plan.criterion!r}, "
-        f"noise {plan.noise_mm:g} mm)"
-    ]
-    lines.append("  " + "  ".join(f"{n:>9}" for n in ["load case", *names]))
-    for k, case in enumerate(plan.loads.load_cases):
-        lines.append("  " + "  ".join([f"{case:>9}", *(f"{plan.loads.inputs[n][k]:>9g}" for n in names)]))
+    compared (mm; the elastic joints' and struts' figures are the closed form's noise alone); for a
+    plan for the fit, each free parameter's predicted 1-sigma (relative for a stiffness)."""
+    lines = _load_case_lines(plan)
+    if plan.plan_for == "fit":
+        return "\n".join(lines + _fit_lines(plan, compare_label))
     header = f"{'joint':<16} {'type':<24} {'plan 95% (mm)':>13} {compare_label + ' 95% (mm)':>20}   note"
     lines += ["", header, "-" * len(header)]
     for mine, theirs in zip(plan.predicted, plan.compared):
@@ -928,3 +1279,55 @@ def plan_table(plan: Plan, compare_label: str = "paper's 9") -> str:
         f"{plan.exchanges} exchanges)"
     )
     return "\n".join(lines)
+
+
+def _load_case_lines(plan: Plan) -> list[str]:
+    names = list(plan.loads.inputs)
+    made_for = " for the fit's free parameters" if plan.plan_for == "fit" else ""
+    lines = [
+        f"plan: {len(plan.loads.load_cases)} load cases{made_for} (criterion {plan.criterion!r}, "
+        f"noise {plan.noise_mm:g} mm)"
+    ]
+    lines.append("  " + "  ".join(f"{n:>9}" for n in ["load case", *names]))
+    for k, case in enumerate(plan.loads.load_cases):
+        lines.append("  " + "  ".join([f"{case:>9}", *(f"{plan.loads.inputs[n][k]:>9g}" for n in names)]))
+    return lines
+
+
+def _fit_lines(plan: Plan, compare_label: str) -> list[str]:
+    """Each free parameter: its value and 1-sigma for the plan and the protocol compared."""
+    theirs_label = compare_label + " 1-sigma"
+    header = f"{'parameter':<18} {'value':>12} {'unit':<9} {'plan 1-sigma':>13} {theirs_label:>18}   note"
+    lines = ["", header, "-" * len(header)]
+    for mine, theirs in zip(plan.parameters, plan.compared_parameters):
+        if mine.kind == "stiffness":
+            value = f"{mine.value[0]:>12g}"
+            figures = f"{_percent(mine.relative_sigma):>13} {_percent(theirs.relative_sigma):>18}"
+            note = "relative; in the criterion"
+        else:
+            value = f"{'-':>12}" if len(mine.value) > 1 else f"{mine.value[0]:>12g}"
+            figures = f"{_figure(mine.sigma, mine.unit):>13} {_figure(theirs.sigma, theirs.unit):>18}"
+            note = "the 3 coordinates' root-sum-square" if len(mine.value) > 1 else ""
+            note = note + ("; " if note else "") + "not in the criterion"
+        if not mine.determined:
+            note += "; not determined by the plan"
+        lines.append(f"{mine.name:<18} {value} {mine.unit:<9} {figures}   {note}")
+    what = "the worst stiffness's relative 1-sigma" if plan.criterion == "worst" else "log det"
+    shown = (
+        (_percent(plan.value), _percent(plan.compare_value))
+        if plan.criterion == "worst"
+        else (
+            f"{plan.value:.4g}",
+            f"{plan.compare_value:.4g}",
+        )
+    )
+    lines.append(
+        f"criterion ({what}): plan {shown[0]}, {compare_label} {shown[1]} "
+        f"({len(plan.candidates.load_cases)} candidates, {plan.evaluations} sets evaluated, "
+        f"{plan.exchanges} exchanges)"
+    )
+    return lines
+
+
+def _figure(sigma: float, unit: str) -> str:
+    return f"{sigma:.3g} {unit}" if np.isfinite(sigma) else "not seen"
