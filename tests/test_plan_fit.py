@@ -168,3 +168,24 @@ def test_a_model_that_frees_no_stiffness_is_refused(model, pool):
     with pytest.raises(OptionError, match="leave out the targets"):
         plan_load_cases(model, candidates=pool, cases=3, plan_for="fit", targets_mm={"front_ball": 1.0})
 
+
+def test_docs_quote_what_plan_stiffness_check_predicts():
+    """docs/plan.md's block is printed by examples/plan_stiffness_check.py. The predictions (the plan,
+    its criterion, the stiffnesses' and hardpoints' predicted 1-sigma on the nominal model and on the
+    perturbed corner, the note) are printed again here (--draws 0, a few seconds) and compared within
+    1e-6 relative (an eigen-decomposition's rounding, and the printed digits); the draws' lines (400
+    fits, minutes) are the script's to reprint, not this test's. Timing lines are left out."""
+    from figures import figures_agree
+
+    text = (ROOT / "docs" / "plan.md").read_text(encoding="utf-8")
+    block = text.split("plan_stiffness_check.py` prints", 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
+    shown = [line for line in block.splitlines() if line.strip()]
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "plan_stiffness_check.py"), "--draws", "0"],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    timing = re.compile(r"\(\d+(\.\d+)? s[,)]")
+    printed = [line for line in out.splitlines() if line.strip() and not timing.search(line)]
+    assert len(printed) >= 16
+    for line in printed:
+        assert any(figures_agree(s, line, rtol=1e-6) for s in shown), f"not in docs/plan.md: {line!r}"
