@@ -900,3 +900,32 @@ def test_docs_quote_what_suspension_check_prints():
     assert len(shown) == len(printed), out
     for a, b in zip(shown, printed, strict=True):
         assert figures_agree(a, b, rtol=1e-6), f"\n{a}\n{b}"
+
+
+def test_the_figure_of_the_docs_is_what_suspension_figure_draws(tmp_path):
+    # docs/suspension.svg's labels (kingpin inclination, scrub, offset, caster, trail and the axis
+    # ticks, as matplotlib's text comments) are those examples/suspension_figure.py draws now:
+    # numbers within their printed half units (the noise-free identification, exact to ~1e-9).
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from figures import figures_agree
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "suspension.svg"
+    subprocess.run(
+        [sys.executable, str(root / "examples" / "suspension_figure.py"), "--output", str(out)],
+        capture_output=True,
+        check=True,
+    )
+
+    def labels(path: Path) -> list[str]:
+        return re.findall(r"<!-- (.*?) -->", path.read_text(encoding="utf-8"))
+
+    shown, drawn = labels(root / "docs" / "suspension.svg"), labels(out)
+    assert any("scrub radius" in label for label in drawn)
+    assert len(shown) == len(drawn)
+    for a, b in zip(shown, drawn, strict=True):
+        assert figures_agree(a, b, rtol=1e-6), f"\n{a}\n{b}"
