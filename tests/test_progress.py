@@ -161,7 +161,10 @@ def test_identify_draws_its_bar_on_a_terminal_and_nothing_with_quiet(tmp_path):
         main, secondary = pty.openpty()
         command = [sys.executable, "-m", "hardpoints", "identify", "sweep.csv", "-m", "mech.toml", *extra]
         env = {**os.environ, "COLUMNS": "100"}
-        process = subprocess.run(command, cwd=tmp_path, stderr=secondary, stdout=subprocess.DEVNULL, env=env)
+        # read while it runs: a bar redrawn longer than the terminal's buffer holds would block it
+        process = subprocess.Popen(
+            command, cwd=tmp_path, stderr=secondary, stdout=subprocess.DEVNULL, env=env
+        )
         os.close(secondary)
         chunks = []
         while True:
@@ -173,6 +176,7 @@ def test_identify_draws_its_bar_on_a_terminal_and_nothing_with_quiet(tmp_path):
                 break
             chunks.append(chunk)
         os.close(main)
+        process.wait()
         text = b"".join(chunks).decode("utf-8", "replace")
         return process.returncode, re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", text)  # colours and moves out
 
