@@ -133,7 +133,7 @@ def test_progress_callback_drives_identify_monte_carlo():
             seen.append((done, total))
             report(done, total)
 
-        hp.identify(m, mech, monte_carlo=300, seed=1, progress=both)
+        hp.identify(m, mech, estimator="closed_form", monte_carlo=300, seed=1, progress=both)
     # The steps: screening, poses, 7 joints, 1 chunk of first-order uncertainty, 2 chunks of draws.
     assert seen == [(k, 12) for k in range(1, 13)]
     assert "12/12" in stream.getvalue()
@@ -161,7 +161,10 @@ def test_identify_draws_its_bar_on_a_terminal_and_nothing_with_quiet(tmp_path):
         main, secondary = pty.openpty()
         command = [sys.executable, "-m", "hardpoints", "identify", "sweep.csv", "-m", "mech.toml", *extra]
         env = {**os.environ, "COLUMNS": "100"}
-        process = subprocess.run(command, cwd=tmp_path, stderr=secondary, stdout=subprocess.DEVNULL, env=env)
+        # read while it runs: a bar redrawn longer than the terminal's buffer holds would block it
+        process = subprocess.Popen(
+            command, cwd=tmp_path, stderr=secondary, stdout=subprocess.DEVNULL, env=env
+        )
         os.close(secondary)
         chunks = []
         while True:
@@ -173,6 +176,7 @@ def test_identify_draws_its_bar_on_a_terminal_and_nothing_with_quiet(tmp_path):
                 break
             chunks.append(chunk)
         os.close(main)
+        process.wait()
         text = b"".join(chunks).decode("utf-8", "replace")
         return process.returncode, re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", text)  # colours and moves out
 

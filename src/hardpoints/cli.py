@@ -201,12 +201,19 @@ IDENTIFY_FLAGS = (
         "estimator",
         str,
         "--estimator",
-        "'closed-form' (the paper's, from the reference marks) or 'maximum-likelihood' (every load case).",
+        "'maximum-likelihood' (the default: every ideal joint from every load case at once) or "
+        "'closed-form' (the paper's, from the reference marks; the start of the other, and what "
+        "--monte-carlo checks).",
         parameter="estimator",
-        default="closed-form",
+        default="maximum-likelihood",
         to_field=lambda name: name.replace("-", "_"),
     ),
-    _flag("monte_carlo", int, "--monte-carlo", "Check the uncertainty on N noisy re-runs (0: off)."),
+    _flag(
+        "monte_carlo",
+        int,
+        "--monte-carlo",
+        "Check the uncertainty on N noisy re-runs (0: off); with --estimator closed-form.",
+    ),
     _flag("seed", int | None, "--seed", "Seed of the Monte Carlo noise."),
 )
 
@@ -958,9 +965,18 @@ def plan_command(
         str,
         typer.Option(
             "--criterion",
-            help="worst: the worst joint's 95% error over its target; d-optimal: sum of log det.",
+            help="worst: the worst joint's 95% error over its target (--for fit: the worst stiffness's "
+            "relative 1-sigma); d-optimal: sum of log det.",
         ),
     ] = "worst",
+    plan_for: Annotated[
+        str,
+        typer.Option(
+            "--for",
+            help="joints: the ideal joints' locations; fit: the stiffnesses the model's [fit] table frees "
+            "(hardpoints fit).",
+        ),
+    ] = "joints",
     target: Annotated[
         str | None,
         typer.Option(
@@ -980,7 +996,8 @@ def plan_command(
     ] = False,
 ) -> None:
     """Choose the load cases to measure on MODEL within the --inputs ranges (or among --candidates), and
-    print each joint's predicted 95% error for the plan beside the paper's protocol (or --compare).
+    print each joint's predicted 95% error for the plan beside the paper's protocol (or --compare);
+    with --for fit, each free stiffness's predicted relative 1-sigma in hardpoints fit.
 
     The plan is written as a loads CSV that simulate, fit and a test crew can use. See docs/plan.md.
     """
@@ -1009,6 +1026,7 @@ def plan_command(
             criterion=criterion,
             targets_mm=targets,
             compare=None if compare is None else io.read_loads(compare),
+            plan_for=plan_for,
         )
         if "--output" in outputs:
             io.write_outputs([(outputs["--output"], io.loads_csv_text(plan.loads))])
