@@ -56,14 +56,16 @@ def test_the_plans_prediction_is_what_the_fit_reports_for_the_plan(model, pool):
     measurement, loads = _measured(model, plan.loads)
     result = fit(measurement, model, loads, noise_mm=NOISE_MM)
     assert result.rms_mm < 1e-8
-    reported = {p.name: p for p in result.parameters}
+    # the plan predicts the information's share of the fit's covariance (its first order; the fit
+    # adds the second-order share of its curvature)
+    names = [p.name for p in result.parameters]
+    first = dict(zip(names, np.sqrt(np.diag(result.first_order_covariance))))
+    values = {p.name: p.value for p in result.parameters}
     for p in plan.parameters:
         if p.kind == "stiffness":
-            assert p.relative_sigma == pytest.approx(
-                reported[p.name].sigma / reported[p.name].value, rel=1e-6
-            )
+            assert p.relative_sigma == pytest.approx(first[p.name] / values[p.name], rel=1e-6)
         else:
-            sigmas = [reported[f"{p.name}.{axis}"].sigma for axis in "xyz"]
+            sigmas = [first[f"{p.name}.{axis}"] for axis in "xyz"]
             assert p.sigma == pytest.approx(np.sqrt(np.sum(np.square(sigmas))), rel=1e-6)
     assert plan.value == pytest.approx(max(p.relative_sigma for p in plan.parameters if p.in_criterion))
 
@@ -122,8 +124,12 @@ def test_a_stiffness_the_inputs_cannot_pin_is_named_with_the_load_case_that_woul
     )
     measurement, loads = _measured(loaded, cases)
     result = fit(measurement, loaded, loads, noise_mm=0.05)
-    radial = next(p for p in result.parameters if p.name == "bushing_A.radial")
-    assert best.relative_sigma == pytest.approx(radial.sigma / radial.value, rel=1e-6)
+    k = next(i for i, p in enumerate(result.parameters) if p.name == "bushing_A.radial")
+    radial = result.parameters[k]
+    # the plan predicts the first-order share (the information's) of what the fit reports
+    first = np.sqrt(result.first_order_covariance[k, k])
+    assert best.relative_sigma == pytest.approx(first / radial.value, rel=1e-6)
+    assert radial.sigma >= first
     assert best.relative_sigma < 0.5 < plan.parameter("bushing_A.radial").relative_sigma
 
 

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from figures import assert_figures_agree, count_tolerance, figures_agree, find_quoted
+from figures import assert_figures_agree, count_tolerance, figures_agree, find_quoted, numbers, words
 
 from hardpoints.likelihood._solver import CONVERGENCE
 
@@ -57,17 +57,42 @@ def test_readme_commands_run_in_order(tmp_path):
             printed[command] = out.stdout.splitlines() + out.stderr.splitlines()
             if words[1:2] == ["benchmarks/run.py"]:
                 benchmark_output = out.stdout
-    # the fit's output, as the README shows it: every line shown is printed, in this order. The fit
-    # stops within its cost tolerance, so its parameters and sigmas differ between machines in the
-    # fifth digit (3e-5 relative at most, seen across four BLAS kernels): FIT_RTOL.
+    # the fit's output, as the README shows it: every line shown is printed, in this order
     fit = printed[next(c for c in commands if c.startswith("hardpoints fit "))]
     shown = _block_after("prints (abridged to four of the 25 parameters")
-    assert_in_order(shown, fit, rtol=FIT_RTOL)
+    rows = [line for line in shown if " -> " in line]
+    assert len(rows) == 4
+    for line in rows:
+        assert any(_fit_rows_agree(line, p) for p in fit if " -> " in p), f"not printed: {line!r}"
+    assert_in_order([line for line in shown if line not in rows], fit, rtol=FIT_RTOL)
     # docs/performance.md shows a full run of the benchmarks as they are now: every figure the
     # quick run prints is in its table (the sizes aside: the quick run stops at smaller ones).
     shown = _benchmark_names((ROOT / "docs" / "performance.md").read_text(encoding="utf-8"))
     assert benchmark_output is not None and shown
     assert _benchmark_names(benchmark_output) <= shown
+
+
+#: A fitted value may be quoted this share of its 1-sigma from what the fit stops at now, its 1-sigma
+#: FIT_SIGMA_RTOL relative: the fit stops within its cost tolerance, and along a weakly seen
+#: stiffness (37% sigma) the stopping point moves by ~3e-4 sigma when the last bits of its start do
+#: (the load cases' order of computation changed them: 6027.1 -> 6026.6 N/mm, 1997.3 -> 1997.0).
+FIT_SIGMA_SHARE = 0.01
+FIT_SIGMA_RTOL = 1e-3
+
+
+def _fit_rows_agree(shown: str, printed: str) -> bool:
+    """A parameter row of the fit (``name start -> fitted sigma unit determined``) as printed: the
+    same words and start, the fitted value within FIT_SIGMA_SHARE of its sigma, the sigma within
+    FIT_SIGMA_RTOL."""
+    if words(shown) != words(printed):
+        return False
+    (a0, h0), (a1, h1), (a2, h2) = numbers(shown)[-3:]
+    (b0, k0), (b1, k1), (b2, k2) = numbers(printed)[-3:]
+    return (
+        figures_agree(shown.split("->")[0], printed.split("->")[0], rtol=FIT_RTOL)
+        and abs(a1 - b1) <= h1 + k1 + FIT_SIGMA_SHARE * b2
+        and abs(a2 - b2) <= h2 + k2 + FIT_SIGMA_RTOL * b2
+    )
 
 
 #: Relative tolerance on the figures of a fit or an identification (the solvers stop within their

@@ -46,9 +46,12 @@ def test_the_summed_information_of_a_set_is_the_covariance_the_fit_reports(corne
     result = fit(measurement, model, loads, noise_mm=0.025)
     assert result.rms_mm < 1e-8
     predicted = _in_units(model, information.marginal(information.information(members), 0.025).covariance)
-    scale = np.sqrt(np.outer(np.diag(result.covariance), np.diag(result.covariance)))
-    np.testing.assert_allclose(np.diag(predicted), np.diag(result.covariance), rtol=1e-6)
-    np.testing.assert_allclose(predicted / scale, result.covariance / scale, rtol=0, atol=1e-6)
+    first = result.first_order_covariance  # the information's share; the fit adds its curvature's
+    scale = np.sqrt(np.outer(np.diag(first), np.diag(first)))
+    np.testing.assert_allclose(np.diag(predicted), np.diag(first), rtol=1e-6)
+    np.testing.assert_allclose(predicted / scale, first / scale, rtol=0, atol=1e-6)
+    # the second-order share only adds variance
+    assert np.all(np.diag(result.covariance) >= np.diag(first) * (1 - 1e-12))
 
 
 def test_the_candidate_load_cases_shrink_a_weak_direction_as_the_fits_remedies_say(corner):
@@ -70,8 +73,15 @@ def test_the_candidate_load_cases_shrink_a_weak_direction_as_the_fits_remedies_s
         covariance = information.marginal(S + information.remedy_S[c], 0.05).covariance
         sigma = np.sqrt(v @ (covariance / np.outer(scales, scales)) @ v)
         assert sigma == pytest.approx(remedy["sigma"], rel=1e-6)
+    # without a remedy: the first-order share of the fit's covariance along the direction (the fit's
+    # own weak sigma adds the second-order share of its curvature)
     covariance = information.marginal(S, 0.05).covariance
-    assert np.sqrt(v @ (covariance / np.outer(scales, scales)) @ v) == pytest.approx(weak[0].sigma, rel=1e-6)
+    predicted = np.sqrt(v @ (covariance / np.outer(scales, scales)) @ v)
+    values = free_parameters(model).values()
+    d = np.where(free_parameters(model).log, values, 1.0) * scales
+    first = result.first_order_covariance / np.outer(d, d)  # -> the fit's scaled internal coordinates
+    assert predicted == pytest.approx(np.sqrt(v @ first @ v), rel=1e-6)
+    assert weak[0].sigma >= predicted
 
 
 def test_one_load_case_sees_no_parameter_the_marks_and_the_scene_explain_it_all(corner):

@@ -616,7 +616,8 @@ def _result(
     # second-order share with the values' own curvature (a stiffness is the exponential of its
     # internal coordinate)
     first = judged.covariance - second_scaled
-    covariance = (dvalue * scales)[:, None] * first * (dvalue * scales)[None, :] + bent.covariance(
+    first_order = (dvalue * scales)[:, None] * first * (dvalue * scales)[None, :]
+    covariance = first_order + bent.covariance(
         scales[:, None] * kept_to_scaled, dvalue, np.where(params.log, dvalue, 0.0)
     )
     values = params.external(solution.u)
@@ -737,6 +738,7 @@ def _result(
         model=fitted,
         parameters=parameters,
         covariance=covariance,
+        first_order_covariance=first_order,
         weak_directions=weak_out,
         joints=joints,
         load_cases=measurement.load_cases,

@@ -164,6 +164,11 @@ class FitResult:
         :meth:`chi_square` is its ellipsoid.
     logarithmic : tuple of bool, length P
         The parameters fitted by their logarithm.
+    first_order_covariance : ndarray, shape (P, P), or None
+        The Gauss-Newton share of :attr:`covariance` alone (the inverse information of the
+        parameters, the marks and the scene eliminated, scaled by the noise): what
+        ``hardpoints plan --for fit`` predicts from the load cases' information. ``covariance``
+        adds the second-order share of the fit's curvature to it.
     """
 
     model: Model
@@ -196,6 +201,7 @@ class FitResult:
     frame_marks: tuple[str, ...] = ()
     internal_covariance: np.ndarray | None = None
     logarithmic: tuple[bool, ...] = ()
+    first_order_covariance: np.ndarray | None = None
 
     @property
     def R_measurement_model(self) -> np.ndarray:
