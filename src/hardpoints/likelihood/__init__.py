@@ -21,7 +21,8 @@ defined by the part's estimated shape alone: :func:`part_frame`) does not depend
 - :func:`free_fits`: each part's free rigid fit (shape and poses, no joint), batched over the
   parts: the alternative of the model test, fitted once for every joint a part carries.
 - :func:`cramer_rao_bound`: the same information at given (true) parameters, for tests and for
-  planning a measurement.
+  planning a measurement; :class:`JointInformation`: that information per load case, so that
+  the bound of any set of load cases is a sum (``hardpoints plan``).
 
 Types: :data:`ML_TYPES` (spherical, revolute, cylindrical, prismatic, universal,
 spherical_translational). Elastic joints and struts are not here: their error is model error.
@@ -50,6 +51,7 @@ from ._estimate import (
     fit_joint,
 )
 from ._free import FreeFits, free_fits
+from ._information import JointInformation
 from ._mechanism import IdealJoint, MechanismLikelihood, fit_mechanism
 from ._model import part_frame
 
@@ -60,6 +62,7 @@ __all__ = [
     "CramerRao",
     "FreeFits",
     "IdealJoint",
+    "JointInformation",
     "JointLikelihood",
     "MechanismLikelihood",
     "ModelTest",
