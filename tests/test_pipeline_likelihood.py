@@ -225,3 +225,44 @@ def test_without_the_uncertainty_the_estimate_is_the_same_and_no_covariance_is_c
     assert without.uncertainty is None and all(p.sigma_mm is None for p in without.in_part_frames)
     bare = fit_joint("revolute", measurement.points, sigma_mm=0.05, covariances=False)
     assert bare.covariance is None and bare.part_covariance is None and bare.determined
+
+
+def _paper_rack_joint(seed):
+    """``hardpoints simulate mcpherson --fz 1000,4000,7000 --rack=-40,0,40 --noise-mm 0.025 --seed S``
+    identified: the result and its inner tie-rod joint (a ball on the rack line)."""
+    from hardpoints import io, sim
+
+    simulation = sim.simulate(
+        io.read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.025, seed=seed
+    )
+    result = hp.identify(simulation.measurement, simulation.mechanism)
+    return result, next(j for j in result.joints if j.name == "tie_rod_inner")
+
+
+def test_a_covariance_corrected_for_its_noise_made_information_says_how_much():
+    """Seed 3: the noise of the rod's fitted spins makes about a third of the rack joint's
+    information; the joint is determined, its sigma from the rest, and a warning says so with the
+    share (a percentage between the note's threshold, 20%, and the fit's, NOISE_SHARE)."""
+    from hardpoints.likelihood import NOISE_SHARE
+
+    result, joint = _paper_rack_joint(3)
+    assert joint.well_determined
+    said = [w for w in result.warnings if w.startswith("joint 'tie_rod_inner': the noise of the fitted")]
+    assert len(said) == 1 and said[0].endswith(
+        "its sigma is from the rest (the information at the truth, estimated)"
+    )
+    share = float(said[0].split("makes ")[1].split("%")[0])
+    assert 20 < share <= 100 * NOISE_SHARE
+    assert not any("optimality conditions are singular" in note for note in joint.notes)
+
+
+def test_a_joint_whose_information_is_mostly_noise_is_undetermined_for_that_reason():
+    """Seed 4: the noise makes more than all of the rack joint's information along some direction
+    (a share above 1): not determined, and its notes say it is the noise, not singular optimality
+    conditions (its information is regular); the other joints are determined."""
+    result, joint = _paper_rack_joint(4)
+    assert not joint.well_determined
+    assert joint.notes[0].startswith("the noise of the fitted per-load-case motions makes ")
+    assert "so the data do not determine this joint" in joint.notes[0]
+    assert not any("optimality conditions are singular" in note for note in joint.notes)
+    assert all(j.well_determined for j in result.joints if j.name != "tie_rod_inner")

@@ -14,7 +14,7 @@ from .errors import IdentificationError, MeasurementError
 from .joints import JOINT_TYPES, JointContext, JointEstimate, RelativeMotion
 from .joints._base import rms
 from .kinematics import PoseFit, fit_poses, relative_motion
-from .likelihood import FreeFits, JointLikelihood, fit_joint, free_fits
+from .likelihood import NOISE_SHARE, FreeFits, JointLikelihood, fit_joint, free_fits
 from .measurement import Measurement, OwnedPoints
 from .mechanism import JointSpec, Mechanism
 from .noise import NoiseModel, NoiseShape, noise_shape
@@ -318,7 +318,7 @@ def identify(
     for joint, likely, selection in zip(joints, likelihoods, selections, strict=True):
         if likely is not None:
             _report_likelihood(joint, likely, uncertainty == "first_order")
-            warnings += _model_warnings(joint)
+            warnings += _model_warnings(joint) + (_noise_warnings(joint) if joint.well_determined else [])
         if selection is not None:
             joint.type_selection = selection
             joint.notes.append(type_selection_text(selection))
@@ -846,8 +846,7 @@ def _judge_joint(
     if first is not None and _not_computable(first) and determined:
         determined = False
         notes.append(
-            "the first-order uncertainty cannot be computed: the estimate's optimality conditions are "
-            "singular, so the data do not determine this joint; add load cases that move "
+            f"{_SINGULAR_NOTE}, so the data do not determine this joint; add load cases that move "
             f"{spec_parts[1]} relative to {spec_parts[0]} in more ways"
         )
     monte_carlo = None
@@ -991,7 +990,8 @@ def _uncertainty_warnings(joints: list[JointResult], method: str) -> list[str]:
         return []
     return [
         f"joint {j.name!r}: its first-order uncertainty cannot be computed (its optimality conditions are "
-        "singular: the data do not determine it); its figures are null"
+        "singular, or the noise makes too much of its information: the data do not determine it); its "
+        "figures are null"
         for j in joints
         if j.uncertainty is not None and _not_computable(j.uncertainty)
     ]
@@ -1210,6 +1210,7 @@ def _report_likelihood(joint: JointResult, likely: JointLikelihood, with_sigma: 
             )
         )
     joint.in_part_frames = (in_parts[0], in_parts[1])
+    joint.notes = _noise_share_notes(joint, likely)
     test = likely.model_test
     joint.model_test = JointModelTest(
         test.distribution,
@@ -1230,6 +1231,44 @@ def _report_likelihood(joint: JointResult, likely: JointLikelihood, with_sigma: 
             f"{test.dof} degrees of freedom): its 95% region is a lower bound; is it another joint type, or "
             "elastic?"
         )
+
+
+#: A determined joint's note says how much of its information was noise above this noise share.
+NOTED_NOISE_SHARE = 0.2
+
+_SINGULAR_NOTE = (
+    "the first-order uncertainty cannot be computed: the estimate's optimality conditions are singular"
+)
+
+#: How a note on a covariance corrected for its noise-made information ends.
+_CORRECTED_NOTE = "its sigma is from the rest (the information at the truth, estimated)"
+
+
+def _noise_share_notes(joint: JointResult, likely: JointLikelihood) -> list[str]:
+    """The joint's notes with what the noise share of its maximum-likelihood fit says: how much of
+    its information the noise made, when its covariance is corrected for it substantially; when the
+    share leaves the joint undetermined, that in place of the note on singular optimality conditions."""
+    share, notes = likely.noise_share, list(joint.notes)
+    made = (
+        f"the noise of the fitted per-load-case motions makes {100 * share:.0f}% of the maximum-likelihood "
+        "information along some combination of the joint's unknowns"
+    )
+    if likely.determined and share > NOTED_NOISE_SHARE:
+        notes.append(f"{made}; {_CORRECTED_NOTE}")
+    elif not likely.determined and share > NOISE_SHARE:
+        notes = [note for note in notes if not note.startswith(_SINGULAR_NOTE)]
+        notes.insert(
+            0,
+            f"{made} (more than {100 * NOISE_SHARE:.0f}%: too little of it is the data's), so the data do "
+            f"not determine this joint; add load cases that move {joint.parts[1]} relative to "
+            f"{joint.parts[0]} in more ways",
+        )
+    return notes
+
+
+def _noise_warnings(joint: JointResult) -> list[str]:
+    """A warning for a determined joint whose covariance was corrected for its noise-made information."""
+    return [f"joint {joint.name!r}: {note}" for note in joint.notes if note.endswith(_CORRECTED_NOTE)]
 
 
 def _model_warnings(joint: JointResult) -> list[str]:

@@ -524,12 +524,13 @@ def test_sigma_per_axis_equal_to_the_scalar_is_the_scalar():
 
 
 def test_covariance_scales_with_the_noise_and_the_estimate_does_not():
-    # Every weight halved: the same minimum, four times the inverse information.
+    # Every weight halved: the same minimum, four times the inverse information (at the estimate:
+    # the excess the noise makes, which grows with the noise, left in).
     measurement, _, _ = two_part_scene("cylindrical", np.random.default_rng(63))
     points = _noisy(measurement, np.random.default_rng(64))
     sigma = np.full(points.shape, SIGMA)
-    a = fit_joint("cylindrical", points, sigma_mm=sigma)
-    b = fit_joint("cylindrical", points, sigma_mm=2 * sigma)
+    a = fit_joint("cylindrical", points, sigma_mm=sigma, noise_correction=False)
+    b = fit_joint("cylindrical", points, sigma_mm=2 * sigma, noise_correction=False)
     assert np.abs(a.params.location - b.params.location).max() < 1e-9
     assert np.allclose(b.covariance.matrix, 4 * a.covariance.matrix, rtol=1e-6, atol=1e-14)
     assert b.noise_factor == pytest.approx(a.noise_factor / 2, rel=1e-9)

@@ -152,7 +152,8 @@ def test_covariance_is_the_together_bound_at_the_truth(scene, frame):
 def test_one_joint_is_the_pairwise_fit(corner, sigma):
     """A mechanism of one joint is the pairwise likelihood: on one noise draw (a scalar sigma, then
     one per axis) the rack's joint of the corner (a ball on a line of the chassis) has the estimate,
-    covariance and noise share of ``fit_joint`` (a separate model), both iterated to the rounding."""
+    covariance and noise share of ``fit_joint`` (a separate model), both iterated to the rounding;
+    the covariance that of ``fit_joint`` uncorrected for the noise-made excess, as ``fit_mechanism``'s."""
     one = corner.subset(["tie_rod_inner"])
     marks = _exact(one) + np.random.default_rng(3).normal(scale=0.02, size=_exact(one).shape)
     fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0).joints["tie_rod_inner"]
@@ -163,6 +164,7 @@ def test_one_joint_is_the_pairwise_fit(corner, sigma):
         reference=one.reference,
         near=one.near(one.joints[0]),
         tolerance=0.0,
+        noise_correction=False,
     )
     for q, v in _vectors(pairwise.params).items():
         np.testing.assert_allclose(_vectors(fit.params)[q], v, rtol=0, atol=1e-7, err_msg=q)

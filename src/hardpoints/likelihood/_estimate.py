@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,6 +39,7 @@ from ._solver import (
 __all__ = [
     "FALSE_ALARM",
     "NOISE_SHARE",
+    "corrected_information",
     "ParamsCovariance",
     "ModelTest",
     "JointLikelihood",
@@ -56,8 +57,13 @@ SINGULAR_INFORMATION = 1e-12
 
 #: The joint is not determined when, along some direction of its unknowns, more than this share of
 #: the information at the estimate is made by the noise of the per-load-case unknowns
-#: (:func:`~._solver.noise_information`): there the inverse information says nothing of the error.
-NOISE_SHARE = 0.5
+#: (:func:`~._solver.noise_information`). Below it the covariance inverts the rest
+#: (:func:`corrected_information`). Measured (``validation/noise_excess.py``, docs/likelihood.md):
+#: on a tracking sweep whose joint the truth's bound leaves undetermined (259 mm) the share is 0.82
+#: to 0.97 (10% to 90%) and above 0.8 the corrected regions hold its truth in a quarter to a half
+#: of the draws; up to 0.7 no draw of it is called determined, and on the paper's load cases the
+#: corrected 95% regions of the draws called determined hold the truth in 96.6% of them.
+NOISE_SHARE = 0.7
 
 #: Finite-difference step of the reported quantities, relative to each unknown's scale.
 _FD_STEP = 6e-6
@@ -141,9 +147,10 @@ class JointLikelihood:
         The joint in S1's and in S2's part frame (:func:`~._model.part_frame`): what does not
         depend on the reference load case. See :func:`hardpoints.joints._motions.part_vectors`.
     covariance : ParamsCovariance or None
-        Of ``params`` (``location``, ``axis``, ``axis2`` as the type has them): the inverse
-        information, through S1's pose in the reference load case with its correlation. None
-        when not asked for (``fit_joint(..., covariances=False)``).
+        Of ``params`` (``location``, ``axis``, ``axis2`` as the type has them): the inverse of the
+        information at the estimate less its noise-made excess (:func:`corrected_information`: the
+        information at the truth, estimated), through S1's pose in the reference load case with its
+        correlation. None when not asked for (``fit_joint(..., covariances=False)``).
     part_covariance : ParamsCovariance or None
         Of ``part_params``, jointly.
     shapes : tuple of ndarray, shapes (M, 3), mm
@@ -176,14 +183,16 @@ class JointLikelihood:
     noise : {"given", "estimated"}
         Which noise the covariances use.
     determined : bool
-        False when the information is singular, or when along some direction more than
-        :data:`NOISE_SHARE` of it is made by the noise of the per-load-case unknowns
-        (``noise_share``); the covariances are then NaN.
+        False when the information less its noise-made excess is singular, or when along some
+        direction more than :data:`NOISE_SHARE` of the information is made by the noise of the
+        per-load-case unknowns (``noise_share``); the covariances are then NaN.
     noise_share : float
         The largest share, over the directions of the unknowns, of the information at the
         estimate that the noise of the per-load-case unknowns makes
-        (:func:`~._solver.noise_information`): near 0 when the motions themselves determine the
+        (:func:`~._solver.noise_information`, with the noise the covariances use: the given one,
+        or the estimated one with ``noise="estimated"``): near 0 when the motions themselves determine the
         joint; near 1 where only the noise of an unexcited motion seems to (NaN when singular).
+        The covariances are from the rest of the information.
     model_test : ModelTest
     iterations : int
     converged : bool
@@ -546,6 +555,8 @@ def fit_joint(
     poses: PoseFit | None = None,
     covariances: bool = True,
     free_cost: float | None = None,
+    noise_correction: bool = True,
+    max_noise_share: float = NOISE_SHARE,
 ) -> JointLikelihood:
     """The joint-constrained maximum-likelihood estimate of one joint from the marks of its two parts.
 
@@ -603,6 +614,14 @@ def fit_joint(
     free_cost : float, optional
         The cost of the free rigid fits of both parts over the same load cases and marks (the
         sum of their :func:`~._free.free_fits`), for the model test; default: fitted here.
+    noise_correction : bool
+        True: the covariances invert the information at the estimate less its noise-made excess
+        (:func:`corrected_information`: the information at the truth, estimated). False: the
+        information at the estimate as it is, for comparison (``validation/noise_excess.py``).
+    max_noise_share : float
+        With ``noise_correction``, the joint is not determined (NaN covariances) when
+        ``noise_share`` exceeds this (default :data:`NOISE_SHARE`; ``inf``: whenever ``S - excess``
+        is regular).
 
     Returns
     -------
@@ -637,18 +656,18 @@ def fit_joint(
     near = np.asarray(near, dtype=float)
     covariance: ParamsCovariance | None = None
     part_covariance: ParamsCovariance | None = None
-    information = reduced_information(neq)
+    S, X = reduced_information(neq)
+    # The per-load-case unknowns' noise is the covariances' (``scale`` times the given sigma's): the
+    # excess, the information's (1 / sigma^2) times the noise's variance, scales with it.
+    excess = scale * noise_information(problem, state, solution.bases, neq, S)
+    share = _noise_share(S, excess)
+    truth_information = corrected_information(S, excess, share, max_noise_share) if noise_correction else S
     if covariances:
         covariance, part_covariance, determined = _covariances(
-            problem, state, neq, solution.bases, ref, near, scale, information
+            problem, state, neq, solution.bases, ref, near, scale, (truth_information, X)
         )
     else:
-        determined = _inverse(information[0])[0]
-    excess = noise_information(problem, state, solution.bases, neq, information[0])
-    share = _noise_share(information[0], excess)
-    if determined and not share <= NOISE_SHARE:
-        determined = False
-        covariance, part_covariance = _undetermined(covariance), _undetermined(part_covariance)
+        determined = _inverse(truth_information)[0]
     params, part_params = _report_params(motion, state, ref, near)
     model_test = _model_test(neq.cost, float(free_cost), dof - dof_free, dof_free, noise)
     sigma_scalar = np.asarray(sigma_mm, dtype=float)
@@ -680,6 +699,17 @@ def fit_joint(
     )
 
 
+def corrected_information(
+    S: np.ndarray, excess: np.ndarray, share: float, max_share: float = NOISE_SHARE
+) -> np.ndarray:
+    """The information at the truth, estimated: ``S - excess`` (n_g, n_g); NaN where the excess
+    leaves too little (``share`` above ``max_share``, or NaN)."""
+    if not share <= max_share:
+        return np.full_like(S, np.nan)
+    corrected = S - excess
+    return 0.5 * (corrected + corrected.T)
+
+
 def _noise_share(S: np.ndarray, excess: np.ndarray) -> float:
     """The largest generalised eigenvalue of ``excess`` against the information ``S`` (NaN when
     ``S`` is singular): the largest share of the information, over directions, that ``excess`` is."""
@@ -693,11 +723,6 @@ def _noise_share(S: np.ndarray, excess: np.ndarray) -> float:
     if not np.all(np.isfinite(X)):
         return float("nan")
     return float(np.linalg.eigvalsh(0.5 * (X + X.T))[-1])
-
-
-def _undetermined(covariance: ParamsCovariance | None) -> ParamsCovariance | None:
-    """``covariance`` with NaN entries (None stays None): the data do not determine the joint."""
-    return None if covariance is None else replace(covariance, matrix=np.full_like(covariance.matrix, np.nan))
 
 
 def _padded(shape: np.ndarray, active: np.ndarray) -> np.ndarray:

@@ -52,7 +52,6 @@ from ..joints._motions import (
 )
 from ..kinematics import PoseFit, fit_poses, relative_motion
 from ._estimate import (
-    NOISE_SHARE,
     JointLikelihood,
     ModelTest,
     ParamsCovariance,
@@ -84,6 +83,12 @@ __all__ = ["IdealJoint", "MechanismLikelihood", "fit_mechanism", "spanning_fores
 _FD_STEP = 6e-6
 
 _NOISE_CHOICES = ("given", "estimated")
+
+#: :func:`fit_mechanism`'s covariances invert the information at the estimate as it is, not less its
+#: noise-made excess as :func:`~._estimate.fit_joint`'s do (:func:`~._estimate.corrected_information`:
+#: the excess of one joint there spills into every joint sharing a part); so a joint is not determined
+#: when the noise makes more than this share of its information, as ``fit_joint``'s was before.
+UNCORRECTED_NOISE_SHARE = 0.5
 
 
 # ---------------------------------------------------------------------------------- the tree
@@ -938,7 +943,7 @@ def _results(
         i1, i2 = model.pairs[j]
         index = _joint_globals(model, layout, j)
         share = _noise_share(S[np.ix_(index, index)], excess[np.ix_(index, index)])
-        determined = regular and share <= NOISE_SHARE
+        determined = regular and share <= UNCORRECTED_NOISE_SHARE
         covariance = part_covariance = None
         if covariances:
             assert C is not None and moved is not None

@@ -1,0 +1,257 @@
+"""The maximum likelihood's covariance with and without the noise-made excess of its information.
+
+The information at the maximum-likelihood estimate ``S`` is evaluated at each load case's fitted
+unknowns, which carry noise; where a joint is seen through a motion the data barely excite, that
+noise acts as signal and ``S`` exceeds the information at the truth by about ``E``
+(:func:`hardpoints.likelihood._solver.noise_information`: ``E S(x + n) = S(x) + E``). This script
+compares, over noise draws, the 95% regions of the joint's location from
+
+- ``inv(S)``: the inverse information at the estimate (``fit_joint(noise_correction=False)``);
+- ``inv(S-E)``: the estimated information at the truth inverted (the default), with the joint not
+  determined above a noise share (the largest generalised eigenvalue of ``E`` against ``S``).
+
+Cases: the paper's 9 load cases of the built-in ``mcpherson`` model (``hardpoints simulate
+mcpherson --fz 1000,4000,7000 --rack=-40,0,40 --noise-mm 0.025``), its inner tie-rod joint (a ball
+on the rack line, across the rack seen only through the rod's spin) and its outer one (a ball the
+swing determines: a share near 0); and the Exudyn corner on a tracking sweep
+(``exudyn_tracking.py``: 200 small positions, 0.2 mm), its inner tie-rod joint (the bound at the
+truth is hundreds of mm across the rack). Per case and covariance:
+
+- ``inside``: the draws whose truth lies in the 95% ellipsoid (chi-square, 3 degrees of freedom),
+  of the draws it calls determined (a finite covariance, the largest 1-sigma at most
+  ``MAX_SIGMA_MM``, as ``identify`` calls it); ``weak``: the same along the ellipsoid's longest axis
+  alone (``|u.e| < 1.96 sigma``); ``RMSE/sigma``: the RMS error along that axis over the RMS of its
+  1-sigma;
+- ``determined``: the share of the draws called determined.
+
+Run ``python validation/noise_excess.py [--draws D] [--sweep-draws D]``; ``docs/likelihood.md``
+quotes its output. It is not run by CI (minutes: every draw is fitted twice).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+__all__ = ["DRAWS", "SWEEP_DRAWS", "SHARES", "Draws", "paper_draws", "sweep_draws", "table", "seed_table"]
+
+DRAWS = 300
+SWEEP_DRAWS = 100
+SEED = 18
+NOISE_MM = 0.025
+SWEEP_NOISE_MM = 0.2
+SWEEP_POSITIONS = 200
+
+#: The largest 1-sigma (mm) of a determined joint: ``identify``'s default ``max_sigma_mm``.
+MAX_SIGMA_MM = 50.0
+
+#: Noise shares above which ``inv(S-E)`` is tabulated as not determined.
+SHARES = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+
+#: chi-square(3) 95% quantile; the normal's two-sided 95% quantile.
+CHI2_3_95 = 7.814727903251178
+Z_95 = 1.959963984540054
+
+#: The inner tie rod's fit: a ball on a line (the rack's); the outer one's: a ball.
+KINDS = {"tie_rod_inner": "spherical_translational", "tie_rod_outer": "spherical"}
+
+
+@dataclass
+class Draws:
+    """One joint's fits over the draws: errors (D, 3) mm, covariances (D, 3, 3) mm^2 of ``inv(S)``
+    and of ``inv(S-E)`` (NaN: not regular), noise shares (D,)."""
+
+    error: np.ndarray
+    plain: np.ndarray
+    corrected: np.ndarray
+    share: np.ndarray
+
+
+def _fits(kind: str, marks: np.ndarray, sigma: float, ref: int, truth: np.ndarray):
+    from hardpoints.likelihood import fit_joint
+
+    plain = fit_joint(kind, marks, sigma_mm=sigma, reference=ref, noise_correction=False)
+    corrected = fit_joint(kind, marks, sigma_mm=sigma, reference=ref, max_noise_share=np.inf)
+    return (
+        plain.params.location[0] - truth,
+        plain.covariance.block("location"),
+        corrected.covariance.block("location"),
+        corrected.noise_share,
+    )
+
+
+def _collect(rows: list) -> Draws:
+    error, plain, corrected, share = (np.array(v) for v in zip(*rows, strict=True))
+    return Draws(error, plain, corrected, share)
+
+
+def paper_simulation():
+    """The built-in mcpherson model in the paper's 9 load cases, noise-free."""
+    from hardpoints import io, sim
+
+    return sim.simulate(io.read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40])
+
+
+def _paper_marks(simulation, name: str):
+    m = simulation.measurement
+    truth = next(j for j in simulation.truth.joints if j.name == name)
+    ref = m.load_cases.index(m.reference)
+    return [m.parts.index(p) for p in truth.parts], np.asarray(truth.location), ref
+
+
+def paper_draws(n_draws: int = DRAWS, seed: int = SEED, noise_mm: float = NOISE_MM) -> dict[str, Draws]:
+    """The inner and outer tie-rod joints of the paper's load cases over ``n_draws`` draws (each
+    draw's noise on every mark, as ``hardpoints simulate`` adds it)."""
+    simulation = paper_simulation()
+    points = simulation.measurement.points
+    rng = np.random.default_rng(seed)
+    rows: dict[str, list] = {name: [] for name in KINDS}
+    for _ in range(n_draws):
+        noisy = points + rng.normal(0.0, noise_mm, points.shape)
+        for name, kind in KINDS.items():
+            parts, truth, ref = _paper_marks(simulation, name)
+            rows[name].append(_fits(kind, noisy[:, parts], noise_mm, ref, truth))
+    return {name: _collect(r) for name, r in rows.items()}
+
+
+def sweep_draws(n_draws: int = SWEEP_DRAWS, seed: int = SEED) -> tuple[Draws, np.ndarray]:
+    """The Exudyn corner's inner tie-rod joint on the tracking sweep, and its bound at the truth."""
+    from exudyn_corner import JOINTS, noisy, simulate_corner
+    from exudyn_tracking import bound_at_truth, sweep_load_cases
+
+    corner = simulate_corner(sweep_load_cases(SWEEP_POSITIONS))
+    ref = corner.reference_index
+    kind, parts = JOINTS["tie_rod_inner"]
+    index = [corner.parts.index(p) for p in parts]
+    truth = corner.truth["tie_rod_inner"].location[ref]
+    rng = np.random.default_rng(seed)
+    rows = [
+        _fits(kind, noisy(corner.points, SWEEP_NOISE_MM, rng)[:, index], SWEEP_NOISE_MM, ref, truth)
+        for _ in range(n_draws)
+    ]
+    return _collect(rows), bound_at_truth(corner, "tie_rod_inner", SWEEP_NOISE_MM)
+
+
+def figures(error: np.ndarray, covariance: np.ndarray) -> tuple[float, float, float, float]:
+    """Of the draws called determined: the share of them (of all), ``inside``, ``weak`` and
+    ``RMSE/sigma`` along each covariance's longest axis (NaN when none is determined)."""
+    finite = np.isfinite(covariance).all(axis=(1, 2))
+    largest = np.full(len(covariance), np.inf)
+    values, vectors = np.linalg.eigh(np.where(finite[:, None, None], covariance, np.eye(3)))
+    largest[finite] = np.sqrt(np.maximum(values[finite, -1], 0.0))
+    determined = finite & (values[:, 0] > 0) & (largest <= MAX_SIGMA_MM)
+    if not determined.any():
+        return 0.0, float("nan"), float("nan"), float("nan")
+    e, C, u = error[determined], covariance[determined], vectors[determined, :, -1]
+    d2 = np.einsum("di,di->d", e, np.linalg.solve(C, e[..., None])[..., 0])
+    along = np.einsum("di,di->d", e, u)
+    sigma = largest[determined]
+    return (
+        float(determined.mean()),
+        float(np.mean(d2 <= CHI2_3_95)),
+        float(np.mean(np.abs(along) <= Z_95 * sigma)),
+        float(np.sqrt(np.mean(along**2)) / np.sqrt(np.mean(sigma**2))),
+    )
+
+
+def _rows(draws: Draws) -> list[str]:
+    lines = []
+    plain = figures(draws.error, draws.plain)
+    lines.append(_row("inv(S)", "-", plain))
+    lines.append(_row("inv(S)", "0.5", figures(draws.error, _above(draws.plain, draws.share, 0.5))))
+    for limit in SHARES:
+        corrected = _above(draws.corrected, draws.share, limit)
+        lines.append(_row("inv(S-E)", f"{limit:g}", figures(draws.error, corrected)))
+    return lines
+
+
+def _above(covariance: np.ndarray, share: np.ndarray, limit: float) -> np.ndarray:
+    """``covariance`` with NaN where the share exceeds ``limit`` (not determined)."""
+    return np.where((share <= limit)[:, None, None], covariance, np.nan)
+
+
+def _row(name: str, limit: str, values: tuple[float, float, float, float]) -> str:
+    determined, inside, weak, ratio = values
+    percent = f"{100 * determined:10.1f}% {100 * inside:7.1f}% {100 * weak:6.1f}%"
+    return f"{name:<9} {limit:>10} {percent} {ratio:10.2f}"
+
+
+def _header(title: str, draws: Draws) -> list[str]:
+    q = np.quantile(draws.share, [0.1, 0.5, 0.9])
+    rmse = np.sqrt(np.mean(np.sum(draws.error**2, axis=1)))
+    return [
+        title,
+        f"noise share: 10% {q[0]:.3f}, median {q[1]:.3f}, 90% {q[2]:.3f}; RMS error {rmse:.2f} mm",
+        f"{'covariance':<9} {'share max':>10} {'determined':>11} {'inside':>8} {'weak':>7} "
+        f"{'RMSE/sigma':>10}",
+    ]
+
+
+def table(n_draws: int = DRAWS, sweep: int = SWEEP_DRAWS, seed: int = SEED) -> str:
+    """The tables of the module docstring, as text."""
+    lines = []
+    for name, draws in paper_draws(n_draws, seed).items():
+        title = (
+            f"the paper's 9 load cases (built-in mcpherson), {NOISE_MM} mm, {name}, {n_draws} draws "
+            f"(seed {seed})"
+        )
+        lines += _header(title, draws) + _rows(draws) + [""]
+    if sweep:
+        draws, bound = sweep_draws(sweep, seed)
+        title = (
+            f"Exudyn corner, tracking sweep of {SWEEP_POSITIONS} positions, {SWEEP_NOISE_MM} mm, "
+            f"tie_rod_inner, {sweep} draws (seed {seed}); largest 1-sigma of the bound at the truth "
+            f"{np.sqrt(np.linalg.eigvalsh(bound)[-1]):.1f} mm"
+        )
+        lines += _header(title, draws) + _rows(draws)
+    return "\n".join(lines).rstrip()
+
+
+def seed_table(seeds: tuple[int, ...] = (1, 2, 3, 4, 5, 6)) -> str:
+    """``hardpoints identify`` (the defaults: maximum likelihood, the noise estimated) of the inner
+    tie-rod joint in ``hardpoints simulate mcpherson --fz 1000,4000,7000 --rack=-40,0,40
+    --noise-mm 0.025 --seed S``: its verdict and its largest 1-sigma."""
+    import hardpoints as hp
+    from hardpoints import io, sim
+
+    model = io.read_model("mcpherson")
+    lines = [
+        "identify, the paper's 9 load cases at 0.025 mm (hardpoints simulate --seed S), tie_rod_inner",
+        f"{'seed':>4} {'determined':>10} {'1-sigma mm':>10} {'error mm':>9}",
+    ]
+    for seed in seeds:
+        simulation = sim.simulate(
+            model, fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=NOISE_MM, seed=seed
+        )
+        result = hp.identify(simulation.measurement, simulation.mechanism)
+        joint = next(j for j in result.joints if j.name == "tie_rod_inner")
+        truth = next(j for j in simulation.truth.joints if j.name == "tie_rod_inner")
+        sigma = joint.uncertainty.sigma_mm if joint.uncertainty is not None else None
+        largest = float("nan") if sigma is None or np.isnan(sigma[0]) else float(sigma[0])
+        error = float(np.linalg.norm(np.asarray(joint.location) - np.asarray(truth.location)))
+        lines.append(f"{seed:>4} {'yes' if joint.well_determined else 'no':>10} {largest:10.1f} {error:9.1f}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("--draws", type=int, default=DRAWS)
+    parser.add_argument("--sweep-draws", type=int, default=SWEEP_DRAWS, help="0: no tracking sweep")
+    parser.add_argument("--seed", type=int, default=SEED)
+    args = parser.parse_args(argv)
+    start = time.perf_counter()
+    print(seed_table())
+    print()
+    print(table(args.draws, args.sweep_draws, args.seed))
+    print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
