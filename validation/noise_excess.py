@@ -106,6 +106,28 @@ def _paper_marks(simulation, name: str):
     return [m.parts.index(p) for p in truth.parts], np.asarray(truth.location), ref
 
 
+def paper_bound(simulation, name: str, noise_mm: float = NOISE_MM) -> np.ndarray:
+    """The Cramer-Rao bound (3, 3) mm^2 of joint ``name``'s location at the simulator's truth: the
+    shapes its noise-free reference marks, the poses fitted to its noise-free marks (exact)."""
+    from hardpoints.joints import Params
+    from hardpoints.kinematics import fit_poses
+    from hardpoints.likelihood import cramer_rao_bound
+
+    parts, location, ref = _paper_marks(simulation, name)
+    marks = simulation.measurement.points[:, parts]
+    truth = next(j for j in simulation.truth.joints if j.name == name)
+    fit = fit_poses(marks[ref][None], marks, np.ones(marks.shape[:3], dtype=bool))
+    (R1, R2), (t1, t2) = np.moveaxis(fit.R_world_part, 1, 0), np.moveaxis(fit.t_world_part, 1, 0)
+    R_1_2 = np.swapaxes(R1, 1, 2) @ R2
+    t_1_2 = np.einsum("lji,lj->li", R1, t2 - t1)
+    axis = None if truth.axis is None else np.asarray(truth.axis)[None]
+    params = Params(location[None], axis=axis)
+    bound = cramer_rao_bound(
+        KINDS[name], marks[ref], R1, t1, R_1_2, t_1_2, params, sigma_mm=noise_mm, reference=ref
+    )
+    return bound.covariance.block("location")
+
+
 def paper_draws(n_draws: int = DRAWS, seed: int = SEED, noise_mm: float = NOISE_MM) -> dict[str, Draws]:
     """The inner and outer tie-rod joints of the paper's load cases over ``n_draws`` draws (each
     draw's noise on every mark, as ``hardpoints simulate`` adds it)."""
@@ -197,10 +219,12 @@ def _header(title: str, draws: Draws) -> list[str]:
 def table(n_draws: int = DRAWS, sweep: int = SWEEP_DRAWS, seed: int = SEED) -> str:
     """The tables of the module docstring, as text."""
     lines = []
+    simulation = paper_simulation()
     for name, draws in paper_draws(n_draws, seed).items():
+        largest = np.sqrt(np.linalg.eigvalsh(paper_bound(simulation, name))[-1])
         title = (
             f"the paper's 9 load cases (built-in mcpherson), {NOISE_MM} mm, {name}, {n_draws} draws "
-            f"(seed {seed})"
+            f"(seed {seed}); largest 1-sigma of the bound at the truth {largest:.3g} mm"
         )
         lines += _header(title, draws) + _rows(draws) + [""]
     if sweep:

@@ -1210,7 +1210,8 @@ def _report_likelihood(joint: JointResult, likely: JointLikelihood, with_sigma: 
             )
         )
     joint.in_part_frames = (in_parts[0], in_parts[1])
-    joint.notes = _noise_share_notes(joint, likely)
+    if with_sigma:
+        joint.notes = _noise_share_notes(joint, likely)
     test = likely.model_test
     joint.model_test = JointModelTest(
         test.distribution,
@@ -1245,9 +1246,10 @@ _CORRECTED_NOTE = "its sigma is from the rest (the information at the truth, est
 
 
 def _noise_share_notes(joint: JointResult, likely: JointLikelihood) -> list[str]:
-    """The joint's notes with what the noise share of its maximum-likelihood fit says: how much of
-    its information the noise made, when its covariance is corrected for it substantially; when the
-    share leaves the joint undetermined, that in place of the note on singular optimality conditions."""
+    """The joint's notes with what the noise share of its maximum-likelihood fit (with its
+    covariances) says: how much of its information the noise made, when its covariance is corrected
+    for it substantially; when the share leaves the joint undetermined, that in place of the note on
+    singular optimality conditions."""
     share, notes = likely.noise_share, list(joint.notes)
     made = (
         f"the noise of the fitted per-load-case motions makes {100 * share:.0f}% of the maximum-likelihood "
@@ -1255,13 +1257,17 @@ def _noise_share_notes(joint: JointResult, likely: JointLikelihood) -> list[str]
     )
     if likely.determined and share > NOTED_NOISE_SHARE:
         notes.append(f"{made}; {_CORRECTED_NOTE}")
-    elif not likely.determined and share > NOISE_SHARE:
+    elif not likely.determined and not joint.well_determined and share > NOISE_SHARE:
         notes = [note for note in notes if not note.startswith(_SINGULAR_NOTE)]
+        why = (
+            "an excess larger than the information itself"
+            if share >= 1
+            else f"more than {100 * NOISE_SHARE:.0f}%: too little of it is the data's"
+        )
         notes.insert(
             0,
-            f"{made} (more than {100 * NOISE_SHARE:.0f}%: too little of it is the data's), so the data do "
-            f"not determine this joint; add load cases that move {joint.parts[1]} relative to "
-            f"{joint.parts[0]} in more ways",
+            f"{made} ({why}), so the data do not determine this joint; add load cases that move "
+            f"{joint.parts[1]} relative to {joint.parts[0]} in more ways",
         )
     return notes
 
