@@ -190,8 +190,9 @@ class JointLikelihood:
         The largest share, over the directions of the unknowns, of the information at the
         estimate that the noise of the per-load-case unknowns makes
         (:func:`~._solver.noise_information`, with the noise the covariances use: the given one,
-        or the estimated one with ``noise="estimated"``): near 0 when the motions themselves determine the
-        joint; near 1 where only the noise of an unexcited motion seems to (NaN when singular).
+        or the estimated one with ``noise="estimated"``): near 0 when the motions themselves
+        determine the joint; near 1 where only the noise of an unexcited motion seems to (NaN when
+        singular).
         The covariances are from the rest of the information.
     model_test : ModelTest
     iterations : int
@@ -702,8 +703,25 @@ def fit_joint(
 def corrected_information(
     S: np.ndarray, excess: np.ndarray, share: float, max_share: float = NOISE_SHARE
 ) -> np.ndarray:
-    """The information at the truth, estimated: ``S - excess`` (n_g, n_g); NaN where the excess
-    leaves too little (``share`` above ``max_share``, or NaN)."""
+    """The information at the truth, estimated: the information at the estimate less the excess its
+    noise makes (``E S(x + n) = S(x) + excess``).
+
+    Parameters
+    ----------
+    S : ndarray, shape (n_g, n_g)
+        The reduced information at the estimate (:func:`~._solver.reduced_information`).
+    excess : ndarray, shape (n_g, n_g)
+        Its noise-made excess (:func:`~._solver.noise_information`, scaled to the noise used).
+    share : float
+        :func:`_noise_share` of the two.
+    max_share : float
+        Above this share (or NaN) too little is left to be the data's.
+
+    Returns
+    -------
+    ndarray, shape (n_g, n_g)
+        ``S - excess``, symmetric; NaN above ``max_share``.
+    """
     if not share <= max_share:
         return np.full_like(S, np.nan)
     corrected = S - excess
