@@ -41,7 +41,7 @@ import numpy as np
 
 from ._stats import fdtrc
 from .errors import MechanismError
-from .geometry import rotvecs_from_matrices, skew
+from .geometry import matrices_from_rotvecs, rotvecs_from_matrices, skew, tangent_bases
 from .joints import joint_type
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .measurement import Measurement
@@ -732,6 +732,169 @@ def _bump_ratios(
     return ratios
 
 
+# ================================================================================ the identified linkage
+#: Joint types of a link's chassis side that leave its upright-side ball on a sphere about their centre.
+_POINT_TYPES = ("spherical", "elastic", "universal", "spherical_translational")
+#: The Gauss-Newton solve of the linkage's pose at a wheel height: at most this many steps, to this
+#: step (mm, rad).
+_SOLVE_STEPS, _SOLVE_TOLERANCE = 50, 1e-11
+#: The central differences of the linkage's constraint Jacobian (mm and rad): the constraints are
+#: quadratic in the point coordinates, so their error is far below the figures' rounding.
+_JACOBIAN_STEP = 1e-6
+#: Singular values below this fraction of the largest count as zero (the linkage's degrees of freedom).
+_RANK_TOLERANCE = 1e-7
+
+
+@dataclass(frozen=True, eq=False)
+class _Linkage:
+    """The upright's pose relative to the chassis as the identified joints, taken as ideal, hold it.
+
+    The upright is held by links (measured parts with one joint to the upright, a ball at ``B``, and
+    one to the chassis: a point joint at ``A`` keeps ``|x(B) - A|`` constant, a revolute one keeps
+    ``B`` on its circle about the axis) and by joints of the upright and the chassis themselves (a
+    ball, or a strut: the chassis' top mount on the upright's strut axis). Elastic joints are taken
+    as ball joints at their centres and the sphere-on-line joint of the rack as a ball joint (the
+    bump cases are at equal rack travel): a kinematic model of the corner, not its elastic motion.
+    All points in the reference's vehicle frame, mm; the pose ``x = (phi, t)`` (6,) of the upright
+    seen from the chassis (``x_chassis = exp([phi]) x_upright + t``), the reference's zero.
+
+    Attributes
+    ----------
+    spheres : ndarray, shape (k, 2, 3)
+        ``(B, A)``: the upright's point ``B`` keeps its distance to the chassis' point ``A``.
+    circles : ndarray, shape (c, 2, 3)
+        ``(B, a)``: ``B`` also stays in its plane normal to the unit axis ``a`` (of a revolute joint).
+    balls : ndarray, shape (b, 3)
+        Points common to the upright and the chassis.
+    struts : ndarray, shape (r, 3, 3)
+        ``(T, e1, e2)``: the chassis' point ``T`` stays on the upright's line through ``T``, normal
+        to ``e1`` and ``e2``.
+    names : tuple of str
+        The joints it is made of.
+    """
+
+    spheres: np.ndarray
+    circles: np.ndarray
+    balls: np.ndarray
+    struts: np.ndarray
+    names: tuple[str, ...]
+
+    @classmethod
+    def of(
+        cls, result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
+    ) -> _Linkage | str:
+        """The linkage of ``result``'s joints, or why there is none (a joint it cannot take)."""
+        R_vc, t_vc = to_vehicle
+        upright = spec.upright
+        point: dict[str, np.ndarray] = {}
+        for joint in result.joints:
+            if joint.location is None or not np.isfinite(joint.location).all():
+                return f"joint {joint.name!r} has no location"
+            point[joint.name] = R_vc @ np.asarray(joint.location, dtype=float) + t_vc
+        spheres, circles, balls, struts, names = [], [], [], [], []
+        by_part: dict[str, list] = {}
+        for joint in result.joints:
+            ends = set(joint.parts)
+            if ends == {upright, chassis}:
+                if joint.type in _POINT_TYPES:
+                    balls.append(point[joint.name])
+                elif joint.type == "strut" and joint.axis is not None:
+                    axis = R_vc @ np.asarray(joint.axis, dtype=float)
+                    bases = tangent_bases(axis / np.linalg.norm(axis))
+                    struts.append(np.stack([point[joint.name], bases[:, 0], bases[:, 1]]))
+                else:
+                    return f"joint {joint.name!r} of the upright and the chassis is a {joint.type}"
+                names.append(joint.name)
+            else:
+                for part in ends - {upright, chassis}:
+                    by_part.setdefault(part, []).append(joint)
+        for part, joints in by_part.items():
+            to_upright = [j for j in joints if upright in j.parts]
+            to_chassis = [j for j in joints if chassis in j.parts]
+            if not to_upright:
+                continue  # not between the upright and the chassis
+            if len(joints) != 2 or len(to_chassis) != 1 or to_upright[0].type != "spherical":
+                return f"part {part!r} is not a link (a ball joint to the upright, one joint to the chassis)"
+            ball, pivot = point[to_upright[0].name], point[to_chassis[0].name]
+            if to_chassis[0].type in _POINT_TYPES:
+                spheres.append(np.stack([ball, pivot]))
+            elif to_chassis[0].type == "revolute" and to_chassis[0].axis is not None:
+                axis = R_vc @ np.asarray(to_chassis[0].axis, dtype=float)
+                spheres.append(np.stack([ball, pivot]))
+                circles.append(np.stack([ball, axis / np.linalg.norm(axis)]))
+            else:
+                return (
+                    f"joint {to_chassis[0].name!r} of link {part!r} and the chassis is a {to_chassis[0].type}"
+                )
+            names += [to_upright[0].name, to_chassis[0].name]
+
+        def stacked(rows: list, shape: tuple[int, ...]) -> np.ndarray:
+            return np.array(rows, dtype=float).reshape((len(rows), *shape))
+
+        return cls(
+            stacked(spheres, (2, 3)),
+            stacked(circles, (2, 3)),
+            stacked(balls, (3,)),
+            stacked(struts, (3, 3)),
+            tuple(names),
+        )
+
+    def residual(self, x: np.ndarray) -> np.ndarray:
+        """The constraints (m,), mm, at the poses ``x`` (6,) (zero at the reference, ``x = 0``)."""
+        R, t = matrices_from_rotvecs(x[:3]), x[3:]
+        B, A = self.spheres[:, 0], self.spheres[:, 1]
+        moved = B @ R.T + t - A
+        length = np.linalg.norm(B - A, axis=1)
+        distance = (np.sum(moved**2, axis=1) - length**2) / (2.0 * length)
+        Bc, a = self.circles[:, 0], self.circles[:, 1]
+        plane = np.sum((Bc @ R.T + t - Bc) * a, axis=1)
+        ball = (self.balls @ R.T + t - self.balls).ravel()
+        T = self.struts[:, 0]
+        seen = (T - t) @ R  # the chassis' top mount seen from the upright
+        strut = np.einsum("rj,rkj->rk", seen - T, self.struts[:, 1:]).ravel()
+        return np.concatenate([distance, plane, ball, strut])
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """``d residual / d x`` (m, 6) (at ``x = 0``: per twist ``(w, v)``, :func:`_central_differences`)."""
+        return _central_differences(self.residual, x)
+
+    def twist(self, centre: np.ndarray) -> np.ndarray | None:
+        """The linkage's twist ``(w, c)`` (6,) at the reference per mm of the lift of the point
+        ``centre`` (``c`` its velocity, ``c_z = 1``); None unless the joints leave it one degree of
+        freedom that lifts it."""
+        singular, vt = np.linalg.svd(self.jacobian(np.zeros(6)))[1:]
+        free = len(singular) < 6 or singular[5] <= _RANK_TOLERANCE * singular[0]
+        if len(singular) < 5 or singular[4] <= _RANK_TOLERANCE * singular[0] or not free:
+            return None
+        w, v = vt[-1, :3], vt[-1, 3:]
+        c = v + np.cross(w, centre)
+        if abs(c[2]) <= _RANK_TOLERANCE * np.linalg.norm(c):
+            return None
+        return np.concatenate([w, c]) / c[2]
+
+    def at_height(self, s: float, centre: np.ndarray, start: np.ndarray) -> np.ndarray | None:
+        """The pose ``x`` (6,) of the linkage that lifts the point ``centre`` by ``s`` (mm), by
+        Gauss-Newton from ``start`` (6,); None where it does not converge."""
+
+        def equations(y: np.ndarray) -> np.ndarray:
+            lift = (matrices_from_rotvecs(y[:3]) @ centre + y[3:])[2] - centre[2]
+            return np.append(self.residual(y), lift - s)
+
+        x = np.array(start, dtype=float)
+        for _ in range(_SOLVE_STEPS):
+            step = np.linalg.lstsq(_central_differences(equations, x), -equations(x), rcond=None)[0]
+            x = x + step
+            if np.abs(step).max() < _SOLVE_TOLERANCE:
+                return x
+        return None
+
+
+def _central_differences(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
+    """``d f / d x`` (m, 6) at ``x`` (6,) by central differences of step :data:`_JACOBIAN_STEP`."""
+    steps = _JACOBIAN_STEP * np.eye(len(x))
+    return np.stack([f(x + d) - f(x - d) for d in steps], axis=1) / (2.0 * _JACOBIAN_STEP)
+
+
 # ================================================================================ the whole
 def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) -> SuspensionCharacteristics:
     """The suspension characteristics of a wheel corner from an identification and its poses.
@@ -807,9 +970,12 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         )
     figures = axis_figures(point, direction, spec)
     bump_twist = _bump_twist(motion, bump, spec)
-    rolling = _roll_centre(bump_twist, spec, result.noise_mm)
+    cost = None
+    if bump_twist is not None:
+        cost = _linkage_cost(bump_twist, _Linkage.of(result, poses.parts[0], spec, to_vehicle), spec)
+    rolling = _roll_centre(bump_twist, spec, result.noise_mm, cost)
     strut = _strut(result, poses.parts[0], spec, to_vehicle)
-    geometry = _bump_geometry(bump_twist, spec, result.noise_mm, strut, labels)
+    geometry = _bump_geometry(bump_twist, spec, result.noise_mm, strut, labels, cost)
     half_track = (
         np.einsum("lij,j->li", motion.R, spec.ground_point) + motion.t - spec.ground_point
     ) @ spec.outboard
@@ -956,12 +1122,64 @@ def _bump_twist(motion: _Motion, bump: np.ndarray | None, spec: SuspensionSpec) 
     return _Twist.fit(motion, cases, r, "wheel height", spec)
 
 
+@dataclass(frozen=True, eq=False)
+class _StepsCost:
+    """What the finite bump steps cost the fitted slope ``(w, c)`` of a :class:`_Twist`.
+
+    ``delta`` (6,): the fit's error estimated on the identified linkage ``linkage``
+    (:func:`_linkage_cost`); or both None, and ``why`` says why: then :func:`_truncation` bounds it
+    from the chords.
+    """
+
+    delta: np.ndarray | None
+    linkage: _Linkage | None
+    why: str
+
+
+def _linkage_cost(twist: _Twist, linkage: _Linkage | str, spec: SuspensionSpec) -> _StepsCost:
+    """What the finite bump steps cost the twist, estimated on the identified linkage's own path.
+
+    The linkage of the identified joints (:class:`_Linkage`, taken as ideal) is solved at the wheel
+    heights of the bump cases (from their measured poses); at the reference its twist is exact (the
+    null space of its constraints' Jacobian). The same polynomial fit of its poses gives ``delta``,
+    the fit's slope less the exact one: the error that the steps and the path's curvature make (for
+    a quadratic through cases at ``-h1, 0, h2``, ``-f3 h1 h2 / 6`` per component, ``f3`` the third
+    derivative). The measured motion differs from the linkage's by the joints' elasticity and the
+    noise, which change the path's curvature far less than its slope.
+    """
+    if isinstance(linkage, str):
+        return _StepsCost(None, None, linkage)
+    centre = spec.wheel_centre
+    exact = linkage.twist(centre)
+    joints = ", ".join(repr(name) for name in linkage.names)
+    if exact is None:
+        return _StepsCost(
+            None, None, f"joints {joints} do not leave the upright one motion that lifts the wheel"
+        )
+    R, t = twist.motion.R[twist.cases], twist.motion.t[twist.cases]
+    starts = np.concatenate([rotvecs_from_matrices(R), t], axis=1)
+    Y = []
+    for s, start in zip(twist.s, starts, strict=True):
+        x = linkage.at_height(float(s), centre, start)
+        if x is None:
+            return _StepsCost(
+                None, None, f"the linkage of joints {joints} has no pose at a wheel height of {s:.4g} mm"
+            )
+        Y.append(np.concatenate([x[:3], x[3:] + matrices_from_rotvecs(x[:3]) @ centre - centre]))
+    return _StepsCost(twist.weights() @ np.array(Y) - exact, linkage, "")
+
+
 def _truncation(
     twist: _Twist,
     ratios: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
     spec: SuspensionSpec,
+    cost: _StepsCost,
 ) -> np.ndarray:
-    """A bound (k,) on what the finite steps cost figures ``N / D`` of the twist; NaN where none.
+    """What the finite steps cost figures ``N / D`` (k,) of the twist; NaN where not determined.
+
+    With the identified linkage's estimate ``cost.delta`` of the fitted slope's error
+    (:func:`_linkage_cost`): the change of each figure when the slope ``(w, c)`` less ``delta`` is
+    taken instead, an estimate. Without one, a bound:
 
     Each of the six fitted motions (the rotation vector and the wheel centre's translation, as
     functions of the abscissa) is taken to have a monotone slope between the nearest cases below
@@ -977,10 +1195,15 @@ def _truncation(
     centre = spec.wheel_centre
     numerator, denominator = ratios(twist.w, twist.v)
     value = numerator / denominator  # (k,)
+    slope = np.concatenate([twist.w, twist.v + np.cross(twist.w, centre)])
+    if cost.delta is not None:
+        w, c = slope[:3] - cost.delta[:3], slope[3:] - cost.delta[3:]
+        N, D = ratios(w, c - np.cross(w, centre))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.abs(N / D - value)
     chords = twist.chords()
     if chords is None:
         return np.full(value.shape, np.nan)
-    slope = np.concatenate([twist.w, twist.v + np.cross(twist.w, centre)])
     half = np.abs(chords - slope).max(axis=0)  # (6,)
     corners = slope + np.array(list(itertools.product((-1.0, 1.0), repeat=6))) * half  # (64, 6)
     w = corners[:, :3]
@@ -991,8 +1214,14 @@ def _truncation(
     return np.where(crosses, np.nan, bound)
 
 
-def _steps(twist: _Twist) -> str:
-    """The truncation bound's bracket, in words."""
+def _steps(twist: _Twist, cost: _StepsCost) -> str:
+    """What the truncation is, in words."""
+    if cost.linkage is not None:
+        return (
+            "in quadrature with an estimate of what the finite bump steps cost (truncation: the same fit's "
+            "error on the path of the identified linkage through the same wheel heights, its joints "
+            f"{', '.join(repr(name) for name in cost.linkage.names)} taken as ideal)"
+        )
     below, above = twist.s[twist.s < 0.0], twist.s[twist.s > 0.0]
     if not (len(below) and len(above)):
         return (
@@ -1001,7 +1230,8 @@ def _steps(twist: _Twist) -> str:
             "and below the reference, close to it)"
         )
     return (
-        "in quadrature with a bound on what the finite steps cost (truncation: each fitted motion's slope "
+        f"in quadrature with a bound on what the finite steps cost (no linkage: {cost.why}; truncation: "
+        "each fitted motion's slope "
         "taken as monotone between the nearest bump cases, "
         f"{-below.max():.3g} mm below and {above.min():.3g} mm above the reference; it falls as those steps)"
     )
@@ -1015,10 +1245,12 @@ _NOT_DETERMINED = (
 )
 
 
-def _roll_centre(twist: _Twist | None, spec: SuspensionSpec, noise_mm: float) -> RollCentre | None:
+def _roll_centre(
+    twist: _Twist | None, spec: SuspensionSpec, noise_mm: float, cost: _StepsCost | None
+) -> RollCentre | None:
     """The roll centre (one corner, symmetric) from the bump load cases' twist, its 1-sigma through
     every mark the poses of those cases used, in quadrature with its truncation bound."""
-    if twist is None:
+    if twist is None or cost is None:
         return None
     figures = roll_centre(twist.w, twist.v, spec)
     noise = twist.sigma(lambda w, v: _height_of_twist(w, v, spec), noise_mm)
@@ -1027,8 +1259,8 @@ def _roll_centre(twist: _Twist | None, spec: SuspensionSpec, noise_mm: float) ->
         numerator, denominator = _roll_ratio(w, v, spec)
         return numerator[None], denominator[None]
 
-    bound = _truncation(twist, ratio, spec)
-    unbounded = twist.chords() is not None and np.isnan(bound[0])
+    bound = _truncation(twist, ratio, spec, cost)
+    unbounded = cost.delta is None and twist.chords() is not None and np.isnan(bound[0])
     return RollCentre(
         height_mm=float(figures["height_mm"]),
         sigma_mm=float(np.hypot(noise[0], bound[0])),
@@ -1037,7 +1269,7 @@ def _roll_centre(twist: _Twist | None, spec: SuspensionSpec, noise_mm: float) ->
             "one corner, left-right symmetry assumed (the centre plane is y = 0 of the frame): the "
             f"front-view instant centre of the upright from its motion in the {len(twist.cases)} load cases "
             "of equal steer input; the line from the contact patch through it meets the centre plane at the "
-            f"roll centre; 1-sigma first order from the mark noise, {_steps(twist)}"
+            f"roll centre; 1-sigma first order from the mark noise, {_steps(twist, cost)}"
             + (f"; {_NOT_DETERMINED}" if unbounded else "")
         ),
         truncation_mm=float(bound[0]),
@@ -1073,12 +1305,13 @@ def _bump_geometry(
     noise_mm: float,
     strut: tuple[str, np.ndarray, np.ndarray] | None,
     labels: Sequence[str],
+    cost: _StepsCost | None,
 ) -> BumpGeometry | None:
     """The bump geometry (:func:`bump_figures`) from the twist of the bump load cases per mm of the
     wheel centre's height, its 1-sigma through every mark the poses of those cases used (the
     strut's top mount and axis, and the vehicle's data, taken as exact) in quadrature with its
     truncation bound (:func:`_truncation`), and why a figure is absent or not determined."""
-    if twist is None:
+    if twist is None or cost is None:
         return None
     line = None if strut is None else (strut[1], strut[2])
 
@@ -1093,11 +1326,11 @@ def _bump_geometry(
     values = stacked(twist.w, twist.v)
     finite = np.isfinite(values.real)
     noise = np.where(finite, twist.sigma(stacked, noise_mm), np.nan)
-    bound = _truncation(twist, ratios, spec)
+    bound = _truncation(twist, ratios, spec, cost)
     notes = {key: why for key, why in anti_inputs(spec).items() if isinstance(why, str)}
     if strut is None:
         notes["strut_motion_ratio"] = "absent: no sliding joint (a strut) of the upright and the chassis"
-    if twist.chords() is not None:
+    if cost.delta is None and twist.chords() is not None:
         notes |= {
             key: _NOT_DETERMINED
             for key, f, b in zip(BUMP_KEYS, finite, bound, strict=True)
@@ -1118,7 +1351,7 @@ def _bump_geometry(
             f"height, the derivative of a {'line' if len(cases) < 3 else 'quadratic'} fitted to the motion "
             f"in the {len(cases)} load cases of equal steer input, projected into the front view (the plane "
             f"x of the contact patch) and the side view (its plane y); {what}; 1-sigma first order from "
-            f"the mark noise of every mark those poses used, {_steps(twist)}"
+            f"the mark noise of every mark those poses used, {_steps(twist, cost)}"
         ),
         truncation=dict(zip(BUMP_KEYS, np.where(finite, bound, np.nan).tolist(), strict=True)),
         notes=notes,
@@ -1396,6 +1629,11 @@ class _Twist:
         M[3:, :3] = skew(centre)  # v = c + centre x w
         w = slope[:3]
         return cls(w, slope[3:] - np.cross(w, centre), M @ K, motion, cases, r, Y, s)
+
+    def weights(self) -> np.ndarray:
+        """The weights (n,) that give the fit's slope from its points: ``slope = weights @ Y``."""
+        powers = np.arange(min(2, len(self.s) - 1) + 1)
+        return np.linalg.pinv(self.s[:, None] ** powers)[1]
 
     def chords(self) -> np.ndarray | None:
         """The slopes ``(w, c)`` (2, 6) of the chords from the reference to its nearest cases below and
