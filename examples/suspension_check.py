@@ -5,9 +5,9 @@ noise-free and at 0.02 mm; the true instant axis at the reference from the simul
 rack +-0.01 mm at 4 kN; then the bump geometry (instant centres, swing arms, half-track change, the
 strut's motion ratio, anti-dive and anti-lift with a car's data, the roll centre) against the true
 instant bump motion, the simulator solved at 4 kN +-10 N, on the mcpherson and the double
-wishbone (the wheel of validation/run_open_kinematics.py); how the truncation bound and the error
-fall with the bump steps; and how often the 95% error (1.96 sigma) holds the instant value over
-200 draws of 0.02 mm noise.
+wishbone (the wheel of validation/run_open_kinematics.py); how the truncation estimate and the
+error fall with the bump steps; and over 200 draws of 0.02 mm noise how often the 95% error (1.96
+sigma) holds the instant value, and the mean 1-sigma over the root-mean-square error.
 
 Run: python examples/suspension_check.py [--seed 0]
 """
@@ -112,18 +112,25 @@ def print_bump(title: str, truth: dict[str, float], clean, noisy) -> None:
         print(f"{key:34s} " + " ".join(f"{x:11.4f}" for x in cells))
 
 
-def coverage(model, spec, body: str, truth: dict[str, float], draws: int, seed: int) -> np.ndarray:
-    """The fraction of ``draws`` copies of the paper's 9 cases with 0.02 mm of fresh noise whose 95%
-    error (1.96 sigma) holds the instant value, per shown figure (the poses fitted to every mark)."""
+def coverage(
+    model, spec, body: str, truth: dict[str, float], draws: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Over ``draws`` copies of the paper's 9 cases with 0.02 mm of fresh noise (the poses fitted to
+    every mark), per shown figure: the fraction whose 95% error (1.96 sigma) holds the instant
+    value, and the mean 1-sigma over the root-mean-square error."""
     simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
     m, result = simulation.measurement, replace(simulation.truth, noise_mm=0.02)
     rng = np.random.default_rng(seed)
-    inside = []
+    errors, sigmas = [], []
     for _ in range(draws):
         noisy = replace(m, points=m.points + rng.normal(scale=0.02, size=m.points.shape))
         row = bump_row(characteristics(result, corner_poses(noisy, ("chassis", body)), spec))
-        inside.append([abs(row[k][0] - truth[k]) <= 1.96 * row[k][1] for k in SHOWN])
-    return np.mean(inside, axis=0)
+        errors.append([row[k][0] - truth[k] for k in SHOWN])
+        sigmas.append([row[k][1] for k in SHOWN])
+    error, sigma = np.array(errors), np.array(sigmas)
+    return np.mean(np.abs(error) <= 1.96 * sigma, axis=0), sigma.mean(axis=0) / np.sqrt(
+        np.mean(error**2, axis=0)
+    )
 
 
 def main() -> None:
@@ -166,11 +173,12 @@ def main() -> None:
         ("mcpherson", model, spec, "spindle", bump),
         ("double-wishbone", wishbone, wheel, "upright", wishbone_bump),
     ):
-        held = coverage(m, wheel_spec, body, instant, 200, args.seed)
+        held, tight = coverage(m, wheel_spec, body, instant, 200, args.seed)
         finite = [SHOWN.index(k) for k in SHOWN if np.isfinite(instant[k])]
         print(
             f"{name}: the 95% error (1.96 sigma) holds the instant value in {held[finite].min():.1%} of 200 "
-            f"draws of 0.02 mm noise (the fewest over its {len(finite)} figures)"
+            f"draws of 0.02 mm noise (the fewest over its {len(finite)} figures); the mean 1-sigma is "
+            f"{tight[finite].min():.2f} to {tight[finite].max():.2f} times the root-mean-square error"
         )
 
 

@@ -23,6 +23,7 @@ from hardpoints.suspension import (
     BUMP_KEYS,
     REFERENCE_KEYS,
     SuspensionCharacteristics,
+    _Linkage,
     anti_inputs,
     axis_figures,
     bump_figures,
@@ -361,11 +362,13 @@ def test_result_json_round_trip_and_table(tmp_path, model) -> None:
             )
     curve = back.suspension.curves["bump_steer_deg_per_m"]
     assert curve is not None and math.isnan(curve.sigma)  # 2 cases: null, read as NaN
-    # 2 bump cases, the reference at one end: what the steps cost has no bound, and the figures no sigma
+    # 2 bump cases, the reference at one end: the identified linkage estimates what the steps cost
     geometry, rolling = back.suspension.bump_geometry, back.suspension.roll_centre
     assert geometry is not None and rolling is not None
-    assert all(math.isnan(geometry.sigma[k]) for k in BUMP_KEYS) and math.isnan(rolling.sigma_mm)
-    assert "not determined from these load cases" in geometry.source and "not determined" in rolling.source
+    for key in BUMP_KEYS:
+        assert math.isfinite(geometry.sigma[key]) == math.isfinite(geometry.figures[key]), key
+    assert math.isfinite(rolling.sigma_mm) and rolling.sigma_mm >= rolling.truncation_mm > 0.0
+    assert "identified linkage" in geometry.source and "identified linkage" in rolling.source
     first, second = io.BytesIO(), io.BytesIO()
     result_json(result)(first)
     result_json(back)(second)
@@ -375,9 +378,11 @@ def test_result_json_round_trip_and_table(tmp_path, model) -> None:
     text = stream.getvalue()
     assert "kingpin inclination" in text and "+-" in text and "steer ratio" in text
     # the bump geometry has its rows; an anti figure without the vehicle's data says which keys it needs
-    assert (
-        f"half-track change               {geometry.figures['half_track_change_mm_per_m']:.4g} mm/m" in text
+    track, spread = (
+        geometry.figures["half_track_change_mm_per_m"],
+        geometry.sigma["half_track_change_mm_per_m"],
     )
+    assert f"half-track change               {track:.4g} +- {spread:.3g} mm/m (1-sigma)" in text
     assert "anti-dive                       absent: [suspension] wheelbase, cg_height and " in text
     assert "anti-squat" not in text  # a rear axle's figure, on a front corner
 
@@ -491,6 +496,47 @@ def test_double_wishbone_instant_centres_against_its_linkage(double_wishbone_whe
     assert np.linalg.norm(crossing - centre) < 0.02 * np.linalg.norm(centre - [y_c, z_c])
 
 
+def test_the_identified_linkage_moves_as_the_simulated_double_wishbone(double_wishbone_wheel) -> None:
+    """The linkage of the double wishbone's true joints (all ideal: the wishbones' revolute pivots
+    and ball joints, the tie rod with the rack held): its twist at the reference is the one
+    constructed here (:func:`_linkage_twist`, from the same joints: the true joints are those of the
+    reference equilibrium, 5e-5 mm from the design hardpoints), and its poses at the wheel heights
+    of 1 and 7 kN, solved from the reference pose, are the simulator's solved poses of the upright
+    (its own solver, about 190 mm of wheel travel apart). To 1e-8: the linkage's Jacobian is a
+    central difference, which rounds at about 1e-10 of its entries."""
+    spec = double_wishbone_wheel
+    model = read_model("double-wishbone")
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0])
+    linkage = _Linkage.of(simulation.truth, "chassis", spec, (np.eye(3), np.zeros(3)))
+    assert isinstance(linkage, _Linkage)
+    assert (len(linkage.spheres), len(linkage.circles), len(linkage.balls), len(linkage.struts)) == (
+        3,
+        2,
+        0,
+        0,
+    )
+    joints = {j.name: j for j in simulation.truth.joints}
+    points = {name: joints[name].location for name in ("tie_rod_outer", "tie_rod_inner")}
+    for arm in ("lower", "upper"):
+        pivot = joints[f"{arm}_pivot"]
+        points |= {f"{arm}_ball": joints[f"{arm}_ball"].location, f"{arm}_rear": pivot.location}
+        points[f"{arm}_front"] = pivot.location + 100.0 * pivot.axis
+    w, v = _linkage_twist(points, spec.wheel_centre)
+    twist = linkage.twist(spec.wheel_centre)
+    assert twist is not None
+    np.testing.assert_allclose(
+        twist, np.concatenate([w, v + np.cross(w, spec.wheel_centre)]), rtol=0, atol=1e-8
+    )
+    R, t = _true_relative(simulation, "upright")
+    for case in (0, 2):
+        lift = (R[case] @ spec.wheel_centre + t[case])[2] - spec.wheel_centre[2]
+        assert abs(lift) > 80.0
+        x = linkage.at_height(lift, spec.wheel_centre, np.zeros(6))
+        assert x is not None
+        np.testing.assert_allclose(x[:3], Rotation.from_matrix(R[case]).as_rotvec(), atol=1e-9)
+        np.testing.assert_allclose(x[3:], t[case], atol=1e-6)
+
+
 def test_strut_motion_ratio_and_half_track_change_of_the_true_motion(model) -> None:
     """Bump steps of 10 N on the mcpherson: the strut's motion ratio against the true spindle poses
     (the chassis' top mount seen from the spindle, along the strut axis through the model's
@@ -581,14 +627,18 @@ def _mcpherson_instant_bump(model, spec: SuspensionSpec) -> tuple[np.ndarray, np
 
 
 @pytest.mark.parametrize("name", ["mcpherson", "double-wishbone"])
-def test_the_bump_truncation_bounds_the_error_on_the_paper_load_cases(name, double_wishbone_wheel) -> None:
-    """The paper's 9 load cases, whose bump cases span about 190 mm of wheel travel: against the
-    instant bump geometry at the reference (the double wishbone's from its hardpoints alone,
-    :func:`_linkage_twist`; the mcpherson's from its true poses at 4 kN +-10 N), every figure and the
-    roll-centre height noise-free is within its truncation bound (the noise part of its sigma alone
-    would miss several by far: the gap this bound closes), and with 0.02 mm of noise the 95% error
-    (1.96 sigma) holds the instant value in at least 95% of 200 draws, less 3 binomial sigmas (a
-    bound makes it conservative: it holds in every draw here)."""
+def test_the_bump_truncation_is_the_error_of_the_finite_steps(name, double_wishbone_wheel) -> None:
+    """Against the instant bump geometry at the reference (the double wishbone's from its
+    hardpoints alone, :func:`_linkage_twist`; the mcpherson's from its true poses at 4 kN +-10 N),
+    noise-free: on the paper's 9 load cases (bump cases about 190 mm of wheel travel apart), and on
+    two one-sided pairs (1 and 4 kN, 4 and 7 kN: a line, whose error is first order), each figure's
+    error is 1/2 to 2 times its truncation estimate (measured: 0.67 to 1.11; on the mcpherson the
+    estimate comes from the linkage of its joints taken as ideal, its bushings and top mount as
+    ball joints, and the elastic motion differs). The noise part of the sigma alone would miss
+    several figures by far. With 0.02 mm of noise, over 200 draws, the 95% error (1.96 sigma) holds
+    the instant value in at least 95% of them less 3 binomial sigmas, and the sigma is tight: at
+    most 3 times the root-mean-square error of the draws (the chords' bound it replaces was 1.3 to 70
+    times the error)."""
     model = read_model(name)
     if name == "mcpherson":
         spec, upright = replace(model.suspension, **VEHICLE), "spindle"
@@ -604,26 +654,34 @@ def test_the_bump_truncation_bounds_the_error_on_the_paper_load_cases(name, doub
     def figures(corner: SuspensionCharacteristics) -> dict[str, tuple[float, float, float]]:
         g, r = corner.bump_geometry, corner.roll_centre
         assert g is not None and r is not None
+        assert "identified linkage" in g.source and "identified linkage" in r.source
         table = {k: (g.figures[k], g.sigma[k], g.truncation[k]) for k in BUMP_KEYS}
         return {**table, "roll": (r.height_mm, r.sigma_mm, r.truncation_mm)}
 
+    missed = 0
+    for fz in ([1000.0, 4000.0, 7000.0], [1000.0, 4000.0], [4000.0, 7000.0]):
+        simulation = sim.simulate(model, fz=fz, rack=[-40.0, 0.0, 40.0])
+        result = replace(simulation.truth, noise_mm=0.02)
+        poses = corner_poses(simulation.measurement, ("chassis", upright))
+        clean = figures(characteristics(result, poses, spec))
+        for key in keys:
+            value, sigma, truncation = clean[key]
+            assert 0.5 * truncation <= abs(value - truth[key]) <= 2.0 * truncation, (fz, key)
+            missed += abs(value - truth[key]) > 3.0 * math.sqrt(sigma**2 - truncation**2)
+    assert missed >= 15
     simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
     result = replace(simulation.truth, noise_mm=0.02)
-    clean = figures(characteristics(result, corner_poses(simulation.measurement, ("chassis", upright)), spec))
-    missed = 0
-    for key in keys:
-        value, sigma, truncation = clean[key]
-        assert abs(value - truth[key]) <= truncation, key
-        missed += abs(value - truth[key]) > 3.0 * math.sqrt(sigma**2 - truncation**2)
-    assert missed >= 5
     rng = np.random.default_rng(11)
     m, draws = simulation.measurement, 200
-    held = np.zeros(len(keys))
+    rows = []
     for _ in range(draws):
         noisy = replace(m, points=m.points + rng.normal(scale=0.02, size=m.points.shape))
         drawn = figures(characteristics(result, corner_poses(noisy, ("chassis", upright)), spec))
-        held += [abs(drawn[k][0] - truth[k]) <= 1.96 * drawn[k][1] for k in keys]
-    assert (held / draws).min() >= 0.95 - 3.0 * math.sqrt(0.95 * 0.05 / draws)
+        rows.append([(drawn[k][0] - truth[k], drawn[k][1]) for k in keys])
+    error, sigma = np.moveaxis(np.array(rows), -1, 0)  # (draws, keys) each
+    held = np.mean(np.abs(error) <= 1.96 * sigma, axis=0)
+    assert held.min() >= 0.95 - 3.0 * math.sqrt(0.95 * 0.05 / draws)
+    assert np.all(sigma.mean(axis=0) <= 3.0 * np.sqrt(np.mean(error**2, axis=0)))
 
 
 def test_a_figure_the_bump_steps_cannot_bound_is_reported_not_determined(model) -> None:
@@ -632,8 +690,10 @@ def test_a_figure_the_bump_steps_cannot_bound_is_reported_not_determined(model) 
     ``d s``, so that the fitted quadratic is exact. Its camber rate ``c`` is small beside ``a s``: the
     chords' slopes about X, ``c - 60 a`` and ``c + 50 a``, have opposite signs, and between them the
     front-view instant centre may be anywhere: not determined (no bound, no sigma, a note saying so
-    and the remedy); the side view turns at the fixed rate ``b`` and is bounded, as is the roll
-    centre, whose ratio does not pass through the front-view centre's ``1 / w_x``."""
+    and the remedy). The chords' bound is what counts when the joints do not hold the upright in a
+    linkage: here the strut is left out of the result's joints. The side view turns at the fixed
+    rate ``b`` and is bounded, as is the roll centre, whose ratio does not pass through the
+    front-view centre's ``1 / w_x``."""
     simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0])
     m, spec = simulation.measurement, model.suspension
     c, a, b, d = 1e-5, 2e-6, -2e-4, 0.1
@@ -644,8 +704,10 @@ def test_a_figure_the_bump_steps_cannot_bound_is_reported_not_determined(model) 
     points = m.points.copy()
     k = m.part_index("spindle")
     points[:, k] = np.einsum("lij,mj->lmi", R, m.points[m.reference_index, k]) + t[:, None]
-    corner = _standalone(simulation.truth, replace(m, points=points), spec)
+    joints = tuple(j for j in simulation.truth.joints if j.type != "strut")
+    corner = _standalone(replace(simulation.truth, joints=joints), replace(m, points=points), spec)
     geometry, rolling = corner.bump_geometry, corner.roll_centre
+    assert "no linkage: joints" in geometry.source and "do not leave the upright one motion" in rolling.source
     assert geometry is not None and rolling is not None
     np.testing.assert_allclose(corner.wheel_travel_mm, travel, atol=1e-9)
     front = [k for k in BUMP_KEYS if k.startswith("front_view")]

@@ -25,9 +25,11 @@ independent noise ``sigma`` on every used mark coordinate,
 reference marks of part p, summed over the load cases (they define its frame), ``Y_pl`` to the
 marks measured in load case l (as in :mod:`hardpoints.uncertainty`). What the finite steps of
 the load cases cost the derivative is counted in quadrature: for the steer axis an estimate (the
-secant screw's figures less the derivative's), for the bump geometry and the roll centre a bound
-(:func:`_truncation`: the slopes of the chords to the nearest cases on either side bracket the
-slope at the reference). Definitions and signs: docs/suspension.md.
+secant screw's figures less the derivative's), for the bump geometry and the roll centre an
+estimate on the identified joints' linkage (:func:`_linkage_cost`: the same fit's error on the
+linkage's own path through the same wheel heights), or without one a bound (:func:`_truncation`:
+the slopes of the chords to the nearest cases on either side bracket the slope at the
+reference). Definitions and signs: docs/suspension.md.
 """
 
 from __future__ import annotations
@@ -214,8 +216,9 @@ class RollCentre:
     source : str
         What it was computed from.
     truncation_mm : float
-        A bound on what the finite bump steps cost the height (:func:`_truncation`); NaN where the
-        load cases give none (and in files written before it).
+        What the finite bump steps cost the height (:func:`_truncation`: an estimate on the
+        identified linkage, or without one the chords' bound); NaN where not determined (and in
+        files written before it).
     """
 
     height_mm: float
@@ -244,8 +247,9 @@ class BumpGeometry:
     source : str
         What they were computed from.
     truncation : dict of str to float
-        A bound on what the finite bump steps cost each figure (:func:`_truncation`); NaN where the
-        load cases give none (and in files written before it).
+        What the finite bump steps cost each figure (:func:`_truncation`: an estimate on the
+        identified linkage, or without one the chords' bound); NaN where not determined (and in
+        files written before it).
     notes : dict of str to str
         Why a figure is absent or not determined, by key (empty where nothing is to be said).
     """
@@ -920,8 +924,9 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
     notes): through the two steer-axis joints' locations, taken as independent, or through every
     mark of the upright and the chassis that the poses of the steering load cases used (mark noise
     ``result.noise_mm``) for an instant screw axis; the roll centre's and the bump geometry's
-    through those of the load cases of equal steer input, in quadrature with a bound on what the
-    finite bump steps cost (:func:`_truncation`; where there is none, not determined).
+    through those of the load cases of equal steer input, in quadrature with what the finite bump
+    steps cost (:func:`_truncation`: estimated on the identified joints' linkage, or bounded by the
+    chords; where neither, not determined).
     """
     if len(poses.points) != len(result.load_cases) or result.load_cases[poses.reference] != (
         result.reference_load_case
@@ -1225,14 +1230,13 @@ def _steps(twist: _Twist, cost: _StepsCost) -> str:
     below, above = twist.s[twist.s < 0.0], twist.s[twist.s > 0.0]
     if not (len(below) and len(above)):
         return (
-            "no bound on what the finite steps cost: the bump cases do not lie on both sides of the "
-            "reference; the figures are not determined from these load cases (measure bump cases above "
-            "and below the reference, close to it)"
+            f"no bound on what the finite steps cost (no linkage: {cost.why}): the bump cases do not lie on "
+            "both sides of the reference; the figures are not determined from these load cases (measure "
+            "bump cases above and below the reference, close to it)"
         )
     return (
         f"in quadrature with a bound on what the finite steps cost (no linkage: {cost.why}; truncation: "
-        "each fitted motion's slope "
-        "taken as monotone between the nearest bump cases, "
+        "each fitted motion's slope taken as monotone between the nearest bump cases, "
         f"{-below.max():.3g} mm below and {above.min():.3g} mm above the reference; it falls as those steps)"
     )
 
@@ -1249,7 +1253,7 @@ def _roll_centre(
     twist: _Twist | None, spec: SuspensionSpec, noise_mm: float, cost: _StepsCost | None
 ) -> RollCentre | None:
     """The roll centre (one corner, symmetric) from the bump load cases' twist, its 1-sigma through
-    every mark the poses of those cases used, in quadrature with its truncation bound."""
+    every mark the poses of those cases used, in quadrature with its truncation (:func:`_truncation`)."""
     if twist is None or cost is None:
         return None
     figures = roll_centre(twist.w, twist.v, spec)
@@ -1310,7 +1314,7 @@ def _bump_geometry(
     """The bump geometry (:func:`bump_figures`) from the twist of the bump load cases per mm of the
     wheel centre's height, its 1-sigma through every mark the poses of those cases used (the
     strut's top mount and axis, and the vehicle's data, taken as exact) in quadrature with its
-    truncation bound (:func:`_truncation`), and why a figure is absent or not determined."""
+    truncation (:func:`_truncation`), and why a figure is absent or not determined."""
     if twist is None or cost is None:
         return None
     line = None if strut is None else (strut[1], strut[2])
