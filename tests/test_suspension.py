@@ -528,13 +528,12 @@ def test_the_identified_linkage_moves_as_the_simulated_double_wishbone(double_wi
         twist, np.concatenate([w, v + np.cross(w, spec.wheel_centre)]), rtol=0, atol=1e-8
     )
     R, t = _true_relative(simulation, "upright")
-    for case in (0, 2):
-        lift = (R[case] @ spec.wheel_centre + t[case])[2] - spec.wheel_centre[2]
-        assert abs(lift) > 80.0
-        x = linkage.at_height(lift, spec.wheel_centre, np.zeros(6))
-        assert x is not None
-        np.testing.assert_allclose(x[:3], Rotation.from_matrix(R[case]).as_rotvec(), atol=1e-9)
-        np.testing.assert_allclose(x[3:], t[case], atol=1e-6)
+    lift = (R @ spec.wheel_centre + t)[:, 2] - spec.wheel_centre[2]
+    assert np.all(np.abs(lift[[0, 2]]) > 80.0)
+    x = linkage.at_height(lift, spec.wheel_centre, np.zeros((3, 6)))
+    assert x is not None
+    np.testing.assert_allclose(x[:, :3], Rotation.from_matrix(R).as_rotvec(), atol=1e-9)
+    np.testing.assert_allclose(x[:, 3:], t, atol=1e-6)
 
 
 def test_strut_motion_ratio_and_half_track_change_of_the_true_motion(model) -> None:

@@ -844,22 +844,23 @@ class _Linkage:
         )
 
     def residual(self, x: np.ndarray) -> np.ndarray:
-        """The constraints (m,), mm, at the poses ``x`` (6,) (zero at the reference, ``x = 0``)."""
-        R, t = matrices_from_rotvecs(x[:3]), x[3:]
+        """The constraints (..., m), mm, at the poses ``x`` (..., 6) (zero at the reference, ``x = 0``)."""
+        R, t = matrices_from_rotvecs(x[..., :3]), x[..., None, 3:]  # (..., 3, 3), (..., 1, 3)
+        Rt = np.swapaxes(R, -1, -2)
         B, A = self.spheres[:, 0], self.spheres[:, 1]
-        moved = B @ R.T + t - A
         length = np.linalg.norm(B - A, axis=1)
-        distance = (np.sum(moved**2, axis=1) - length**2) / (2.0 * length)
+        moved = B @ Rt + t - A
+        distance = (np.sum(moved**2, axis=-1) - length**2) / (2.0 * length)
         Bc, a = self.circles[:, 0], self.circles[:, 1]
-        plane = np.sum((Bc @ R.T + t - Bc) * a, axis=1)
-        ball = (self.balls @ R.T + t - self.balls).ravel()
+        plane = np.sum((Bc @ Rt + t - Bc) * a, axis=-1)
+        ball = (self.balls @ Rt + t - self.balls).reshape(*x.shape[:-1], -1)
         T = self.struts[:, 0]
         seen = (T - t) @ R  # the chassis' top mount seen from the upright
-        strut = np.einsum("rj,rkj->rk", seen - T, self.struts[:, 1:]).ravel()
-        return np.concatenate([distance, plane, ball, strut])
+        strut = np.einsum("...rj,rkj->...rk", seen - T, self.struts[:, 1:]).reshape(*x.shape[:-1], -1)
+        return np.concatenate([distance, plane, ball, strut], axis=-1)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """``d residual / d x`` (m, 6) (at ``x = 0``: per twist ``(w, v)``, :func:`_central_differences`)."""
+        """``d residual / d x`` (..., m, 6) (:func:`_central_differences`; at 0, per twist ``(w, v)``)."""
         return _central_differences(self.residual, x)
 
     def twist(self, centre: np.ndarray) -> np.ndarray | None:
@@ -876,17 +877,18 @@ class _Linkage:
             return None
         return np.concatenate([w, c]) / c[2]
 
-    def at_height(self, s: float, centre: np.ndarray, start: np.ndarray) -> np.ndarray | None:
-        """The pose ``x`` (6,) of the linkage that lifts the point ``centre`` by ``s`` (mm), by
-        Gauss-Newton from ``start`` (6,); None where it does not converge."""
+    def at_height(self, s: np.ndarray, centre: np.ndarray, start: np.ndarray) -> np.ndarray | None:
+        """The poses ``x`` (n, 6) of the linkage that lift the point ``centre`` by ``s`` (n,) mm, by
+        Gauss-Newton from ``start`` (n, 6); None unless every one converges."""
+        s = np.asarray(s, dtype=float)
 
-        def equations(y: np.ndarray) -> np.ndarray:
-            lift = (matrices_from_rotvecs(y[:3]) @ centre + y[3:])[2] - centre[2]
-            return np.append(self.residual(y), lift - s)
+        def equations(y: np.ndarray) -> np.ndarray:  # (n, m + 1)
+            lift = (matrices_from_rotvecs(y[:, :3]) @ centre + y[:, 3:])[:, 2] - centre[2]
+            return np.concatenate([self.residual(y), (lift - s)[:, None]], axis=1)
 
         x = np.array(start, dtype=float)
         for _ in range(_SOLVE_STEPS):
-            step = np.linalg.lstsq(_central_differences(equations, x), -equations(x), rcond=None)[0]
+            step = -np.einsum("nij,nj->ni", np.linalg.pinv(_central_differences(equations, x)), equations(x))
             x = x + step
             if np.abs(step).max() < _SOLVE_TOLERANCE:
                 return x
@@ -894,9 +896,9 @@ class _Linkage:
 
 
 def _central_differences(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
-    """``d f / d x`` (m, 6) at ``x`` (6,) by central differences of step :data:`_JACOBIAN_STEP`."""
-    steps = _JACOBIAN_STEP * np.eye(len(x))
-    return np.stack([f(x + d) - f(x - d) for d in steps], axis=1) / (2.0 * _JACOBIAN_STEP)
+    """``d f / d x`` (..., m, 6) at ``x`` (..., 6) by central differences of step :data:`_JACOBIAN_STEP`."""
+    steps = _JACOBIAN_STEP * np.eye(x.shape[-1])
+    return np.stack([f(x + d) - f(x - d) for d in steps], axis=-1) / (2.0 * _JACOBIAN_STEP)
 
 
 # ================================================================================ the whole
@@ -1163,15 +1165,13 @@ def _linkage_cost(twist: _Twist, linkage: _Linkage | str, spec: SuspensionSpec) 
         )
     R, t = twist.motion.R[twist.cases], twist.motion.t[twist.cases]
     starts = np.concatenate([rotvecs_from_matrices(R), t], axis=1)
-    Y = []
-    for s, start in zip(twist.s, starts, strict=True):
-        x = linkage.at_height(float(s), centre, start)
-        if x is None:
-            return _StepsCost(
-                None, None, f"the linkage of joints {joints} has no pose at a wheel height of {s:.4g} mm"
-            )
-        Y.append(np.concatenate([x[:3], x[3:] + matrices_from_rotvecs(x[:3]) @ centre - centre]))
-    return _StepsCost(twist.weights() @ np.array(Y) - exact, linkage, "")
+    x = linkage.at_height(twist.s, centre, starts)
+    if x is None:
+        return _StepsCost(
+            None, None, f"the linkage of joints {joints} has no pose at the bump cases' wheel heights"
+        )
+    Y = np.concatenate([x[:, :3], x[:, 3:] + matrices_from_rotvecs(x[:, :3]) @ centre - centre], axis=1)
+    return _StepsCost(twist.weights() @ Y - exact, linkage, "")
 
 
 def _truncation(
