@@ -496,6 +496,51 @@ def test_double_wishbone_instant_centres_against_its_linkage(double_wishbone_whe
     assert np.linalg.norm(crossing - centre) < 0.02 * np.linalg.norm(centre - [y_c, z_c])
 
 
+def test_a_sliding_pillar_linkage_moves_as_its_hand_solution() -> None:
+    """A sliding pillar (two sphere-on-line joints of the upright on one vertical line of the
+    chassis, x = 0, y = 700) and a tie rod 350 mm long along Y: the upright rises along the pillar
+    without turning at the reference (the rod is horizontal), and at a lift ``s`` it has turned
+    about the pillar by the angle that keeps the rod's length, solved here by bisection."""
+    from types import SimpleNamespace
+
+    from scipy.optimize import brentq
+
+    from hardpoints.result import JointResult
+
+    pillar, ball, pivot = (
+        np.array([0.0, 700.0, 0.0]),
+        np.array([-150.0, 700.0, 250.0]),
+        np.array([-150.0, 350.0, 250.0]),
+    )
+    up = np.array([0.0, 0.0, 1.0])
+    joints = [
+        JointResult("pillar_low", "spherical_translational", ("chassis", "spindle"), pillar + 200.0 * up, up),
+        JointResult(
+            "pillar_high", "spherical_translational", ("chassis", "spindle"), pillar + 500.0 * up, up
+        ),
+        JointResult("rod_outer", "spherical", ("spindle", "rod"), ball),
+        JointResult("rod_inner", "spherical", ("chassis", "rod"), pivot),
+    ]
+    spec = _spec()
+    linkage = _Linkage.of(SimpleNamespace(joints=joints), "chassis", spec, (np.eye(3), np.zeros(3)))
+    assert isinstance(linkage, _Linkage)
+    assert (len(linkage.rails), len(linkage.spheres), len(linkage.struts)) == (2, 1, 0)
+    np.testing.assert_allclose(linkage.twist(spec.wheel_centre), [0, 0, 0, 0, 0, 1], atol=1e-9)
+    lifts = np.array([-80.0, 60.0])
+    x = linkage.at_height(lifts, spec.wheel_centre, np.zeros((2, 6)))
+    assert x is not None
+    for lift, pose in zip(lifts, x, strict=True):
+
+        def stretch(theta: float, lift: float = lift) -> float:  # the rod's length less 350 mm
+            moved = pillar + Rotation.from_rotvec([0.0, 0.0, theta]).apply(ball - pillar) + lift * up
+            return float(np.linalg.norm(moved - pivot)) - 350.0
+
+        theta = brentq(stretch, 0.0, 1.0)
+        turned = Rotation.from_rotvec([0.0, 0.0, theta])
+        np.testing.assert_allclose(pose[:3], [0.0, 0.0, theta], atol=1e-10)
+        np.testing.assert_allclose(pose[3:], pillar - turned.apply(pillar) + lift * up, atol=1e-8)
+
+
 def test_the_identified_linkage_moves_as_the_simulated_double_wishbone(double_wishbone_wheel) -> None:
     """The linkage of the double wishbone's true joints (all ideal: the wishbones' revolute pivots
     and ball joints, the tie rod with the rack held): its twist at the reference is the one

@@ -51,7 +51,7 @@ from .suspension_spec import SuspensionSpec
 from .uncertainty import _motion_from_pose, part_sensitivities
 
 if TYPE_CHECKING:
-    from .result import Result
+    from .result import JointResult, Result
 
 __all__ = [
     "BumpGeometry",
@@ -737,8 +737,6 @@ def _bump_ratios(
 
 
 # ================================================================================ the identified linkage
-#: Joint types of a link's chassis side that leave its upright-side ball on a sphere about their centre.
-_POINT_TYPES = ("spherical", "elastic", "universal", "spherical_translational")
 #: The Gauss-Newton solve of the linkage's pose at a wheel height: at most this many steps, to this
 #: step (mm, rad).
 _SOLVE_STEPS, _SOLVE_TOLERANCE = 50, 1e-11
@@ -749,18 +747,38 @@ _JACOBIAN_STEP = 1e-6
 _RANK_TOLERANCE = 1e-7
 
 
+def _linkage_kind(type_name: str) -> str:
+    """How the linkage takes a joint of this type, from the type's own description: ``"point"``
+    (a centre and no axis: a ball, an elastic joint's centre), ``"cross"`` (a centre and two axes:
+    a universal joint), ``"line"`` (a point of the second part sliding on a line of the first: a
+    sphere-on-line, a strut), ``"hinge"`` (a turn about an axis through the centre: a revolute
+    joint) or ``""`` (none it can take)."""
+    kind = joint_type(type_name)
+    if not kind.has_location:
+        return ""
+    if not kind.has_axis:
+        return "point"
+    if kind.has_axis2:
+        return "cross"
+    if kind.slides and not kind.location_on_axis:
+        return "line"
+    return "hinge" if kind.location_on_axis and not kind.slides else ""
+
+
 @dataclass(frozen=True, eq=False)
 class _Linkage:
     """The upright's pose relative to the chassis as the identified joints, taken as ideal, hold it.
 
-    The upright is held by links (measured parts with one joint to the upright, a ball at ``B``, and
-    one to the chassis: a point joint at ``A`` keeps ``|x(B) - A|`` constant, a revolute one keeps
-    ``B`` on its circle about the axis) and by joints of the upright and the chassis themselves (a
-    ball, or a strut: the chassis' top mount on the upright's strut axis). Elastic joints are taken
-    as ball joints at their centres and the sphere-on-line joint of the rack as a ball joint (the
-    bump cases are at equal rack travel): a kinematic model of the corner, not its elastic motion.
-    All points in the reference's vehicle frame, mm; the pose ``x = (phi, t)`` (6,) of the upright
-    seen from the chassis (``x_chassis = exp([phi]) x_upright + t``), the reference's zero.
+    The upright is held by links (measured parts with a ball joint to the upright at ``B`` and one
+    joint to the chassis: a centre there, a ball, an elastic joint's centre or a universal joint,
+    keeps ``|x(B) - A|`` constant; a revolute joint keeps ``B`` on its circle about the axis; a
+    sphere-on-line, the rack's, is held at its reference travel, since the bump cases are those of
+    the reference's rack travel) and by joints of the upright and the chassis themselves (a ball at
+    a centre; a point of one on a line of the other: a strut's top mount on the upright's strut
+    axis). Elastic joints are taken as ball joints at their centres: a kinematic model of the
+    corner, not its elastic motion. All points in the reference's vehicle frame, mm; the pose
+    ``x = (phi, t)`` (6,) of the upright seen from the chassis (``x_chassis = exp([phi]) x_upright +
+    t``), the reference's zero.
 
     Attributes
     ----------
@@ -773,6 +791,8 @@ class _Linkage:
     struts : ndarray, shape (r, 3, 3)
         ``(T, e1, e2)``: the chassis' point ``T`` stays on the upright's line through ``T``, normal
         to ``e1`` and ``e2``.
+    rails : ndarray, shape (q, 3, 3)
+        ``(P, e1, e2)``: the upright's point ``P`` stays on the chassis' line through ``P``.
     names : tuple of str
         The joints it is made of.
     """
@@ -781,6 +801,7 @@ class _Linkage:
     circles: np.ndarray
     balls: np.ndarray
     struts: np.ndarray
+    rails: np.ndarray
     names: tuple[str, ...]
 
     @classmethod
@@ -790,24 +811,20 @@ class _Linkage:
         """The linkage of ``result``'s joints, or why there is none (a joint it cannot take)."""
         R_vc, t_vc = to_vehicle
         upright = spec.upright
-        point: dict[str, np.ndarray] = {}
-        for joint in result.joints:
-            if joint.location is None or not np.isfinite(joint.location).all():
-                return f"joint {joint.name!r} has no location"
-            point[joint.name] = R_vc @ np.asarray(joint.location, dtype=float) + t_vc
-        spheres, circles, balls, struts, names = [], [], [], [], []
-        by_part: dict[str, list] = {}
+        rows: dict[str, list[np.ndarray]] = {
+            key: [] for key in ("spheres", "circles", "balls", "struts", "rails")
+        }
+        names: list[str] = []
+        by_part: dict[str, list[JointResult]] = {}
         for joint in result.joints:
             ends = set(joint.parts)
+            located = joint.location is not None and np.isfinite(joint.location).all()
+            if {upright, chassis} & ends and not located:
+                return f"joint {joint.name!r} has no location"
             if ends == {upright, chassis}:
-                if joint.type in _POINT_TYPES:
-                    balls.append(point[joint.name])
-                elif joint.type == "strut" and joint.axis is not None:
-                    axis = R_vc @ np.asarray(joint.axis, dtype=float)
-                    bases = tangent_bases(axis / np.linalg.norm(axis))
-                    struts.append(np.stack([point[joint.name], bases[:, 0], bases[:, 1]]))
-                else:
-                    return f"joint {joint.name!r} of the upright and the chassis is a {joint.type}"
+                why = _hold_directly(joint, upright, to_vehicle, rows)
+                if why:
+                    return why
                 names.append(joint.name)
             else:
                 for part in ends - {upright, chassis}:
@@ -815,33 +832,31 @@ class _Linkage:
         for part, joints in by_part.items():
             to_upright = [j for j in joints if upright in j.parts]
             to_chassis = [j for j in joints if chassis in j.parts]
-            if not to_upright:
-                continue  # not between the upright and the chassis
-            if len(joints) != 2 or len(to_chassis) != 1 or to_upright[0].type != "spherical":
+            if not (to_upright and to_chassis) and len(joints) == 1:
+                continue  # a part hanging from one of them: it holds nothing
+            if not to_upright and not to_chassis:
+                continue  # between other parts
+            link = len(joints) == 2 and len(to_upright) == 1 and len(to_chassis) == 1
+            if not link or _linkage_kind(to_upright[0].type) != "point":
                 return f"part {part!r} is not a link (a ball joint to the upright, one joint to the chassis)"
-            ball, pivot = point[to_upright[0].name], point[to_chassis[0].name]
-            if to_chassis[0].type in _POINT_TYPES:
-                spheres.append(np.stack([ball, pivot]))
-            elif to_chassis[0].type == "revolute" and to_chassis[0].axis is not None:
-                axis = R_vc @ np.asarray(to_chassis[0].axis, dtype=float)
-                spheres.append(np.stack([ball, pivot]))
-                circles.append(np.stack([ball, axis / np.linalg.norm(axis)]))
+            ball, pivot = to_upright[0], to_chassis[0]
+            B, A = (R_vc @ np.asarray(j.location, dtype=float) + t_vc for j in (ball, pivot))
+            kind = _linkage_kind(pivot.type)
+            if kind in ("point", "cross", "line"):  # a sphere-on-line held at its reference travel
+                rows["spheres"].append(np.stack([B, A]))
+            elif kind == "hinge" and pivot.axis is not None:
+                axis = R_vc @ np.asarray(pivot.axis, dtype=float)
+                rows["spheres"].append(np.stack([B, A]))
+                rows["circles"].append(np.stack([B, axis / np.linalg.norm(axis)]))
             else:
-                return (
-                    f"joint {to_chassis[0].name!r} of link {part!r} and the chassis is a {to_chassis[0].type}"
-                )
-            names += [to_upright[0].name, to_chassis[0].name]
-
-        def stacked(rows: list, shape: tuple[int, ...]) -> np.ndarray:
-            return np.array(rows, dtype=float).reshape((len(rows), *shape))
-
-        return cls(
-            stacked(spheres, (2, 3)),
-            stacked(circles, (2, 3)),
-            stacked(balls, (3,)),
-            stacked(struts, (3, 3)),
-            tuple(names),
-        )
+                return f"joint {pivot.name!r} of link {part!r} and the chassis is a {pivot.type}"
+            names += [ball.name, pivot.name]
+        shapes = {"spheres": (2, 3), "circles": (2, 3), "balls": (3,), "struts": (3, 3), "rails": (3, 3)}
+        arrays = {
+            key: np.array(rows[key], dtype=float).reshape((len(rows[key]), *shape))
+            for key, shape in shapes.items()
+        }
+        return cls(**arrays, names=tuple(names))
 
     def residual(self, x: np.ndarray) -> np.ndarray:
         """The constraints (..., m), mm, at the poses ``x`` (..., 6) (zero at the reference, ``x = 0``)."""
@@ -857,7 +872,9 @@ class _Linkage:
         T = self.struts[:, 0]
         seen = (T - t) @ R  # the chassis' top mount seen from the upright
         strut = np.einsum("...rj,rkj->...rk", seen - T, self.struts[:, 1:]).reshape(*x.shape[:-1], -1)
-        return np.concatenate([distance, plane, ball, strut], axis=-1)
+        P = self.rails[:, 0]
+        rail = np.einsum("...rj,rkj->...rk", P @ Rt + t - P, self.rails[:, 1:]).reshape(*x.shape[:-1], -1)
+        return np.concatenate([distance, plane, ball, strut, rail], axis=-1)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """``d residual / d x`` (..., m, 6) (:func:`_central_differences`; at 0, per twist ``(w, v)``)."""
@@ -899,6 +916,33 @@ def _central_differences(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -
     """``d f / d x`` (..., m, 6) at ``x`` (..., 6) by central differences of step :data:`_JACOBIAN_STEP`."""
     steps = _JACOBIAN_STEP * np.eye(x.shape[-1])
     return np.stack([f(x + d) - f(x - d) for d in steps], axis=-1) / (2.0 * _JACOBIAN_STEP)
+
+
+def _hold_directly(
+    joint: JointResult,
+    upright: str,
+    to_vehicle: tuple[np.ndarray, np.ndarray],
+    rows: dict[str, list[np.ndarray]],
+) -> str:
+    """Add what a joint of the upright and the chassis holds to ``rows`` (:class:`_Linkage`'s
+    ``balls``, ``struts`` or ``rails``); a note saying why not where the linkage cannot take it."""
+    R_vc, t_vc = to_vehicle
+    kind = _linkage_kind(joint.type)
+    assert joint.location is not None  # _Linkage.of checked every location
+    centre = R_vc @ np.asarray(joint.location, dtype=float) + t_vc
+    if kind == "point":
+        rows["balls"].append(centre)
+        return ""
+    if kind == "line" and joint.axis is not None:
+        axis = R_vc @ np.asarray(joint.axis, dtype=float)
+        bases = tangent_bases(axis / np.linalg.norm(axis))
+        # the line is fixed in the first part: the upright's (the chassis' point on it) or the chassis'
+        on_upright = joint.parts[0] == upright
+        rows["struts" if on_upright else "rails"].append(np.stack([centre, bases[:, 0], bases[:, 1]]))
+        return ""
+    return (
+        f"joint {joint.name!r} of the upright and the chassis is a {joint.type}: the linkage does not take it"
+    )
 
 
 # ================================================================================ the whole
