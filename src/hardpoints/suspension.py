@@ -25,9 +25,11 @@ independent noise ``sigma`` on every used mark coordinate,
 reference marks of part p, summed over the load cases (they define its frame), ``Y_pl`` to the
 marks measured in load case l (as in :mod:`hardpoints.uncertainty`). What the finite steps of
 the load cases cost the derivative is counted in quadrature: for the steer axis an estimate (the
-secant screw's figures less the derivative's), for the bump geometry and the roll centre a bound
-(:func:`_truncation`: the slopes of the chords to the nearest cases on either side bracket the
-slope at the reference). Definitions and signs: docs/suspension.md.
+secant screw's figures less the derivative's), for the bump geometry and the roll centre an
+estimate on the identified joints' linkage (:func:`_linkage_cost`: the same fit's error on the
+linkage's own path through the same wheel heights), or without one a bound (:func:`_truncation`:
+the slopes of the chords to the nearest cases on either side bracket the slope at the
+reference). Definitions and signs: docs/suspension.md.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ import numpy as np
 
 from ._stats import fdtrc
 from .errors import MechanismError
-from .geometry import rotvecs_from_matrices, skew
+from .geometry import matrices_from_rotvecs, rotvecs_from_matrices, skew, tangent_bases
 from .joints import joint_type
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .measurement import Measurement
@@ -49,7 +51,7 @@ from .suspension_spec import SuspensionSpec
 from .uncertainty import _motion_from_pose, part_sensitivities
 
 if TYPE_CHECKING:
-    from .result import Result
+    from .result import JointResult, Result
 
 __all__ = [
     "BumpGeometry",
@@ -214,8 +216,9 @@ class RollCentre:
     source : str
         What it was computed from.
     truncation_mm : float
-        A bound on what the finite bump steps cost the height (:func:`_truncation`); NaN where the
-        load cases give none (and in files written before it).
+        What the finite bump steps cost the height (:func:`_truncation`: an estimate on the
+        identified linkage, or without one the chords' bound); NaN where not determined (and in
+        files written before it).
     """
 
     height_mm: float
@@ -244,8 +247,9 @@ class BumpGeometry:
     source : str
         What they were computed from.
     truncation : dict of str to float
-        A bound on what the finite bump steps cost each figure (:func:`_truncation`); NaN where the
-        load cases give none (and in files written before it).
+        What the finite bump steps cost each figure (:func:`_truncation`: an estimate on the
+        identified linkage, or without one the chords' bound); NaN where not determined (and in
+        files written before it).
     notes : dict of str to str
         Why a figure is absent or not determined, by key (empty where nothing is to be said).
     """
@@ -732,6 +736,215 @@ def _bump_ratios(
     return ratios
 
 
+# ================================================================================ the identified linkage
+#: The Gauss-Newton solve of the linkage's pose at a wheel height: at most this many steps, to this
+#: step (mm, rad).
+_SOLVE_STEPS, _SOLVE_TOLERANCE = 50, 1e-11
+#: The central differences of the linkage's constraint Jacobian (mm and rad): the constraints are
+#: quadratic in the point coordinates, so their error is far below the figures' rounding.
+_JACOBIAN_STEP = 1e-6
+#: Singular values below this fraction of the largest count as zero (the linkage's degrees of freedom).
+_RANK_TOLERANCE = 1e-7
+
+
+def _linkage_kind(type_name: str) -> str:
+    """How the linkage takes a joint of this type, from the type's own description: ``"point"``
+    (a centre and no axis: a ball, an elastic joint's centre), ``"cross"`` (a centre and two axes:
+    a universal joint), ``"line"`` (a point of the second part sliding on a line of the first: a
+    sphere-on-line, a strut), ``"hinge"`` (a turn about an axis through the centre: a revolute
+    joint) or ``""`` (none it can take)."""
+    kind = joint_type(type_name)
+    if not kind.has_location:
+        return ""
+    if not kind.has_axis:
+        return "point"
+    if kind.has_axis2:
+        return "cross"
+    if kind.slides and not kind.location_on_axis:
+        return "line"
+    return "hinge" if kind.location_on_axis and not kind.slides else ""
+
+
+@dataclass(frozen=True, eq=False)
+class _Linkage:
+    """The upright's pose relative to the chassis as the identified joints, taken as ideal, hold it.
+
+    The upright is held by links (measured parts with a ball joint to the upright at ``B`` and one
+    joint to the chassis: a centre there, a ball, an elastic joint's centre or a universal joint,
+    keeps ``|x(B) - A|`` constant; a revolute joint keeps ``B`` on its circle about the axis; a
+    sphere-on-line, the rack's, is held at its reference travel, since the bump cases are those of
+    the reference's rack travel) and by joints of the upright and the chassis themselves (a ball at
+    a centre; a point of one on a line of the other: a strut's top mount on the upright's strut
+    axis). Elastic joints are taken as ball joints at their centres: a kinematic model of the
+    corner, not its elastic motion. All points in the reference's vehicle frame, mm; the pose
+    ``x = (phi, t)`` (6,) of the upright seen from the chassis (``x_chassis = exp([phi]) x_upright +
+    t``), the reference's zero.
+
+    Attributes
+    ----------
+    spheres : ndarray, shape (k, 2, 3)
+        ``(B, A)``: the upright's point ``B`` keeps its distance to the chassis' point ``A``.
+    circles : ndarray, shape (c, 2, 3)
+        ``(B, a)``: ``B`` also stays in its plane normal to the unit axis ``a`` (of a revolute joint).
+    balls : ndarray, shape (b, 3)
+        Points common to the upright and the chassis.
+    struts : ndarray, shape (r, 3, 3)
+        ``(T, e1, e2)``: the chassis' point ``T`` stays on the upright's line through ``T``, normal
+        to ``e1`` and ``e2``.
+    rails : ndarray, shape (q, 3, 3)
+        ``(P, e1, e2)``: the upright's point ``P`` stays on the chassis' line through ``P``.
+    names : tuple of str
+        The joints it is made of.
+    """
+
+    spheres: np.ndarray
+    circles: np.ndarray
+    balls: np.ndarray
+    struts: np.ndarray
+    rails: np.ndarray
+    names: tuple[str, ...]
+
+    @classmethod
+    def of(
+        cls, result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
+    ) -> _Linkage | str:
+        """The linkage of ``result``'s joints, or why there is none (a joint it cannot take)."""
+        R_vc, t_vc = to_vehicle
+        upright = spec.upright
+        rows: dict[str, list[np.ndarray]] = {
+            key: [] for key in ("spheres", "circles", "balls", "struts", "rails")
+        }
+        names: list[str] = []
+        by_part: dict[str, list[JointResult]] = {}
+        for joint in result.joints:
+            ends = set(joint.parts)
+            located = joint.location is not None and np.isfinite(joint.location).all()
+            if {upright, chassis} & ends and not located:
+                return f"joint {joint.name!r} has no location"
+            if ends == {upright, chassis}:
+                why = _hold_directly(joint, upright, to_vehicle, rows)
+                if why:
+                    return why
+                names.append(joint.name)
+            else:
+                for part in ends - {upright, chassis}:
+                    by_part.setdefault(part, []).append(joint)
+        for part, joints in by_part.items():
+            to_upright = [j for j in joints if upright in j.parts]
+            to_chassis = [j for j in joints if chassis in j.parts]
+            if not (to_upright and to_chassis) and len(joints) == 1:
+                continue  # a part hanging from one of them: it holds nothing
+            if not to_upright and not to_chassis:
+                continue  # between other parts
+            link = len(joints) == 2 and len(to_upright) == 1 and len(to_chassis) == 1
+            if not link or _linkage_kind(to_upright[0].type) != "point":
+                return f"part {part!r} is not a link (a ball joint to the upright, one joint to the chassis)"
+            ball, pivot = to_upright[0], to_chassis[0]
+            B, A = (R_vc @ np.asarray(j.location, dtype=float) + t_vc for j in (ball, pivot))
+            kind = _linkage_kind(pivot.type)
+            if kind in ("point", "cross", "line"):  # a sphere-on-line held at its reference travel
+                rows["spheres"].append(np.stack([B, A]))
+            elif kind == "hinge" and pivot.axis is not None:
+                axis = R_vc @ np.asarray(pivot.axis, dtype=float)
+                rows["spheres"].append(np.stack([B, A]))
+                rows["circles"].append(np.stack([B, axis / np.linalg.norm(axis)]))
+            else:
+                return f"joint {pivot.name!r} of link {part!r} and the chassis is a {pivot.type}"
+            names += [ball.name, pivot.name]
+        shapes = {"spheres": (2, 3), "circles": (2, 3), "balls": (3,), "struts": (3, 3), "rails": (3, 3)}
+        arrays = {
+            key: np.array(rows[key], dtype=float).reshape((len(rows[key]), *shape))
+            for key, shape in shapes.items()
+        }
+        return cls(**arrays, names=tuple(names))
+
+    def residual(self, x: np.ndarray) -> np.ndarray:
+        """The constraints (..., m), mm, at the poses ``x`` (..., 6) (zero at the reference, ``x = 0``)."""
+        R, t = matrices_from_rotvecs(x[..., :3]), x[..., None, 3:]  # (..., 3, 3), (..., 1, 3)
+        Rt = np.swapaxes(R, -1, -2)
+        B, A = self.spheres[:, 0], self.spheres[:, 1]
+        length = np.linalg.norm(B - A, axis=1)
+        moved = B @ Rt + t - A
+        distance = (np.sum(moved**2, axis=-1) - length**2) / (2.0 * length)
+        Bc, a = self.circles[:, 0], self.circles[:, 1]
+        plane = np.sum((Bc @ Rt + t - Bc) * a, axis=-1)
+        ball = (self.balls @ Rt + t - self.balls).reshape(*x.shape[:-1], -1)
+        T = self.struts[:, 0]
+        seen = (T - t) @ R  # the chassis' top mount seen from the upright
+        strut = np.einsum("...rj,rkj->...rk", seen - T, self.struts[:, 1:]).reshape(*x.shape[:-1], -1)
+        P = self.rails[:, 0]
+        rail = np.einsum("...rj,rkj->...rk", P @ Rt + t - P, self.rails[:, 1:]).reshape(*x.shape[:-1], -1)
+        return np.concatenate([distance, plane, ball, strut, rail], axis=-1)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """``d residual / d x`` (..., m, 6) (:func:`_central_differences`; at 0, per twist ``(w, v)``)."""
+        return _central_differences(self.residual, x)
+
+    def twist(self, centre: np.ndarray) -> np.ndarray | None:
+        """The linkage's twist ``(w, c)`` (6,) at the reference per mm of the lift of the point
+        ``centre`` (``c`` its velocity, ``c_z = 1``); None unless the joints leave it one degree of
+        freedom that lifts it."""
+        singular, vt = np.linalg.svd(self.jacobian(np.zeros(6)))[1:]
+        free = len(singular) < 6 or singular[5] <= _RANK_TOLERANCE * singular[0]
+        if len(singular) < 5 or singular[4] <= _RANK_TOLERANCE * singular[0] or not free:
+            return None
+        w, v = vt[-1, :3], vt[-1, 3:]
+        c = v + np.cross(w, centre)
+        if abs(c[2]) <= _RANK_TOLERANCE * np.linalg.norm(c):
+            return None
+        return np.concatenate([w, c]) / c[2]
+
+    def at_height(self, s: np.ndarray, centre: np.ndarray, start: np.ndarray) -> np.ndarray | None:
+        """The poses ``x`` (n, 6) of the linkage that lift the point ``centre`` by ``s`` (n,) mm, by
+        Gauss-Newton from ``start`` (n, 6); None unless every one converges."""
+        s = np.asarray(s, dtype=float)
+
+        def equations(y: np.ndarray) -> np.ndarray:  # (n, m + 1)
+            lift = (matrices_from_rotvecs(y[:, :3]) @ centre + y[:, 3:])[:, 2] - centre[2]
+            return np.concatenate([self.residual(y), (lift - s)[:, None]], axis=1)
+
+        x = np.array(start, dtype=float)
+        for _ in range(_SOLVE_STEPS):
+            step = -np.einsum("nij,nj->ni", np.linalg.pinv(_central_differences(equations, x)), equations(x))
+            x = x + step
+            if np.abs(step).max() < _SOLVE_TOLERANCE:
+                return x
+        return None
+
+
+def _central_differences(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
+    """``d f / d x`` (..., m, 6) at ``x`` (..., 6) by central differences of step :data:`_JACOBIAN_STEP`."""
+    steps = _JACOBIAN_STEP * np.eye(x.shape[-1])
+    return np.stack([f(x + d) - f(x - d) for d in steps], axis=-1) / (2.0 * _JACOBIAN_STEP)
+
+
+def _hold_directly(
+    joint: JointResult,
+    upright: str,
+    to_vehicle: tuple[np.ndarray, np.ndarray],
+    rows: dict[str, list[np.ndarray]],
+) -> str:
+    """Add what a joint of the upright and the chassis holds to ``rows`` (:class:`_Linkage`'s
+    ``balls``, ``struts`` or ``rails``); a note saying why not where the linkage cannot take it."""
+    R_vc, t_vc = to_vehicle
+    kind = _linkage_kind(joint.type)
+    assert joint.location is not None  # _Linkage.of checked every location
+    centre = R_vc @ np.asarray(joint.location, dtype=float) + t_vc
+    if kind == "point":
+        rows["balls"].append(centre)
+        return ""
+    if kind == "line" and joint.axis is not None:
+        axis = R_vc @ np.asarray(joint.axis, dtype=float)
+        bases = tangent_bases(axis / np.linalg.norm(axis))
+        # the line is fixed in the first part: the upright's (the chassis' point on it) or the chassis'
+        on_upright = joint.parts[0] == upright
+        rows["struts" if on_upright else "rails"].append(np.stack([centre, bases[:, 0], bases[:, 1]]))
+        return ""
+    return (
+        f"joint {joint.name!r} of the upright and the chassis is a {joint.type}: the linkage does not take it"
+    )
+
+
 # ================================================================================ the whole
 def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) -> SuspensionCharacteristics:
     """The suspension characteristics of a wheel corner from an identification and its poses.
@@ -757,8 +970,9 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
     notes): through the two steer-axis joints' locations, taken as independent, or through every
     mark of the upright and the chassis that the poses of the steering load cases used (mark noise
     ``result.noise_mm``) for an instant screw axis; the roll centre's and the bump geometry's
-    through those of the load cases of equal steer input, in quadrature with a bound on what the
-    finite bump steps cost (:func:`_truncation`; where there is none, not determined).
+    through those of the load cases of equal steer input, in quadrature with what the finite bump
+    steps cost (:func:`_truncation`: estimated on the identified joints' linkage, or bounded by the
+    chords; where neither, not determined).
     """
     if len(poses.points) != len(result.load_cases) or result.load_cases[poses.reference] != (
         result.reference_load_case
@@ -807,9 +1021,12 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         )
     figures = axis_figures(point, direction, spec)
     bump_twist = _bump_twist(motion, bump, spec)
-    rolling = _roll_centre(bump_twist, spec, result.noise_mm)
+    cost = None
+    if bump_twist is not None:
+        cost = _linkage_cost(bump_twist, _Linkage.of(result, poses.parts[0], spec, to_vehicle), spec)
+    rolling = _roll_centre(bump_twist, spec, result.noise_mm, cost)
     strut = _strut(result, poses.parts[0], spec, to_vehicle)
-    geometry = _bump_geometry(bump_twist, spec, result.noise_mm, strut, labels)
+    geometry = _bump_geometry(bump_twist, spec, result.noise_mm, strut, labels, cost)
     half_track = (
         np.einsum("lij,j->li", motion.R, spec.ground_point) + motion.t - spec.ground_point
     ) @ spec.outboard
@@ -956,12 +1173,62 @@ def _bump_twist(motion: _Motion, bump: np.ndarray | None, spec: SuspensionSpec) 
     return _Twist.fit(motion, cases, r, "wheel height", spec)
 
 
+@dataclass(frozen=True, eq=False)
+class _StepsCost:
+    """What the finite bump steps cost the fitted slope ``(w, c)`` of a :class:`_Twist`.
+
+    ``delta`` (6,): the fit's error estimated on the identified linkage ``linkage``
+    (:func:`_linkage_cost`); or both None, and ``why`` says why: then :func:`_truncation` bounds it
+    from the chords.
+    """
+
+    delta: np.ndarray | None
+    linkage: _Linkage | None
+    why: str
+
+
+def _linkage_cost(twist: _Twist, linkage: _Linkage | str, spec: SuspensionSpec) -> _StepsCost:
+    """What the finite bump steps cost the twist, estimated on the identified linkage's own path.
+
+    The linkage of the identified joints (:class:`_Linkage`, taken as ideal) is solved at the wheel
+    heights of the bump cases (from their measured poses); at the reference its twist is exact (the
+    null space of its constraints' Jacobian). The same polynomial fit of its poses gives ``delta``,
+    the fit's slope less the exact one: the error that the steps and the path's curvature make (for
+    a quadratic through cases at ``-h1, 0, h2``, ``-f3 h1 h2 / 6`` per component, ``f3`` the third
+    derivative). The measured motion differs from the linkage's by the joints' elasticity and the
+    noise, which change the path's curvature far less than its slope.
+    """
+    if isinstance(linkage, str):
+        return _StepsCost(None, None, linkage)
+    centre = spec.wheel_centre
+    exact = linkage.twist(centre)
+    joints = ", ".join(repr(name) for name in linkage.names)
+    if exact is None:
+        return _StepsCost(
+            None, None, f"joints {joints} do not leave the upright one motion that lifts the wheel"
+        )
+    R, t = twist.motion.R[twist.cases], twist.motion.t[twist.cases]
+    starts = np.concatenate([rotvecs_from_matrices(R), t], axis=1)
+    x = linkage.at_height(twist.s, centre, starts)
+    if x is None:
+        return _StepsCost(
+            None, None, f"the linkage of joints {joints} has no pose at the bump cases' wheel heights"
+        )
+    Y = np.concatenate([x[:, :3], x[:, 3:] + matrices_from_rotvecs(x[:, :3]) @ centre - centre], axis=1)
+    return _StepsCost(twist.weights() @ Y - exact, linkage, "")
+
+
 def _truncation(
     twist: _Twist,
     ratios: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
     spec: SuspensionSpec,
+    cost: _StepsCost,
 ) -> np.ndarray:
-    """A bound (k,) on what the finite steps cost figures ``N / D`` of the twist; NaN where none.
+    """What the finite steps cost figures ``N / D`` (k,) of the twist; NaN where not determined.
+
+    With the identified linkage's estimate ``cost.delta`` of the fitted slope's error
+    (:func:`_linkage_cost`): the change of each figure when the slope ``(w, c)`` less ``delta`` is
+    taken instead, an estimate. Without one, a bound:
 
     Each of the six fitted motions (the rotation vector and the wheel centre's translation, as
     functions of the abscissa) is taken to have a monotone slope between the nearest cases below
@@ -977,10 +1244,15 @@ def _truncation(
     centre = spec.wheel_centre
     numerator, denominator = ratios(twist.w, twist.v)
     value = numerator / denominator  # (k,)
+    slope = np.concatenate([twist.w, twist.v + np.cross(twist.w, centre)])
+    if cost.delta is not None:
+        w, c = slope[:3] - cost.delta[:3], slope[3:] - cost.delta[3:]
+        N, D = ratios(w, c - np.cross(w, centre))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.abs(N / D - value)
     chords = twist.chords()
     if chords is None:
         return np.full(value.shape, np.nan)
-    slope = np.concatenate([twist.w, twist.v + np.cross(twist.w, centre)])
     half = np.abs(chords - slope).max(axis=0)  # (6,)
     corners = slope + np.array(list(itertools.product((-1.0, 1.0), repeat=6))) * half  # (64, 6)
     w = corners[:, :3]
@@ -991,18 +1263,24 @@ def _truncation(
     return np.where(crosses, np.nan, bound)
 
 
-def _steps(twist: _Twist) -> str:
-    """The truncation bound's bracket, in words."""
+def _steps(twist: _Twist, cost: _StepsCost) -> str:
+    """What the truncation is, in words."""
+    if cost.linkage is not None:
+        return (
+            "in quadrature with an estimate of what the finite bump steps cost (truncation: the same fit's "
+            "error on the path of the identified linkage through the same wheel heights, its joints "
+            f"{', '.join(repr(name) for name in cost.linkage.names)} taken as ideal)"
+        )
     below, above = twist.s[twist.s < 0.0], twist.s[twist.s > 0.0]
     if not (len(below) and len(above)):
         return (
-            "no bound on what the finite steps cost: the bump cases do not lie on both sides of the "
-            "reference; the figures are not determined from these load cases (measure bump cases above "
-            "and below the reference, close to it)"
+            f"no bound on what the finite steps cost (no linkage: {cost.why}): the bump cases do not lie on "
+            "both sides of the reference; the figures are not determined from these load cases (measure "
+            "bump cases above and below the reference, close to it)"
         )
     return (
-        "in quadrature with a bound on what the finite steps cost (truncation: each fitted motion's slope "
-        "taken as monotone between the nearest bump cases, "
+        f"in quadrature with a bound on what the finite steps cost (no linkage: {cost.why}; truncation: "
+        "each fitted motion's slope taken as monotone between the nearest bump cases, "
         f"{-below.max():.3g} mm below and {above.min():.3g} mm above the reference; it falls as those steps)"
     )
 
@@ -1015,10 +1293,12 @@ _NOT_DETERMINED = (
 )
 
 
-def _roll_centre(twist: _Twist | None, spec: SuspensionSpec, noise_mm: float) -> RollCentre | None:
+def _roll_centre(
+    twist: _Twist | None, spec: SuspensionSpec, noise_mm: float, cost: _StepsCost | None
+) -> RollCentre | None:
     """The roll centre (one corner, symmetric) from the bump load cases' twist, its 1-sigma through
-    every mark the poses of those cases used, in quadrature with its truncation bound."""
-    if twist is None:
+    every mark the poses of those cases used, in quadrature with its truncation (:func:`_truncation`)."""
+    if twist is None or cost is None:
         return None
     figures = roll_centre(twist.w, twist.v, spec)
     noise = twist.sigma(lambda w, v: _height_of_twist(w, v, spec), noise_mm)
@@ -1027,8 +1307,8 @@ def _roll_centre(twist: _Twist | None, spec: SuspensionSpec, noise_mm: float) ->
         numerator, denominator = _roll_ratio(w, v, spec)
         return numerator[None], denominator[None]
 
-    bound = _truncation(twist, ratio, spec)
-    unbounded = twist.chords() is not None and np.isnan(bound[0])
+    bound = _truncation(twist, ratio, spec, cost)
+    unbounded = cost.delta is None and twist.chords() is not None and np.isnan(bound[0])
     return RollCentre(
         height_mm=float(figures["height_mm"]),
         sigma_mm=float(np.hypot(noise[0], bound[0])),
@@ -1037,7 +1317,7 @@ def _roll_centre(twist: _Twist | None, spec: SuspensionSpec, noise_mm: float) ->
             "one corner, left-right symmetry assumed (the centre plane is y = 0 of the frame): the "
             f"front-view instant centre of the upright from its motion in the {len(twist.cases)} load cases "
             "of equal steer input; the line from the contact patch through it meets the centre plane at the "
-            f"roll centre; 1-sigma first order from the mark noise, {_steps(twist)}"
+            f"roll centre; 1-sigma first order from the mark noise, {_steps(twist, cost)}"
             + (f"; {_NOT_DETERMINED}" if unbounded else "")
         ),
         truncation_mm=float(bound[0]),
@@ -1073,12 +1353,13 @@ def _bump_geometry(
     noise_mm: float,
     strut: tuple[str, np.ndarray, np.ndarray] | None,
     labels: Sequence[str],
+    cost: _StepsCost | None,
 ) -> BumpGeometry | None:
     """The bump geometry (:func:`bump_figures`) from the twist of the bump load cases per mm of the
     wheel centre's height, its 1-sigma through every mark the poses of those cases used (the
     strut's top mount and axis, and the vehicle's data, taken as exact) in quadrature with its
-    truncation bound (:func:`_truncation`), and why a figure is absent or not determined."""
-    if twist is None:
+    truncation (:func:`_truncation`), and why a figure is absent or not determined."""
+    if twist is None or cost is None:
         return None
     line = None if strut is None else (strut[1], strut[2])
 
@@ -1093,11 +1374,11 @@ def _bump_geometry(
     values = stacked(twist.w, twist.v)
     finite = np.isfinite(values.real)
     noise = np.where(finite, twist.sigma(stacked, noise_mm), np.nan)
-    bound = _truncation(twist, ratios, spec)
+    bound = _truncation(twist, ratios, spec, cost)
     notes = {key: why for key, why in anti_inputs(spec).items() if isinstance(why, str)}
     if strut is None:
         notes["strut_motion_ratio"] = "absent: no sliding joint (a strut) of the upright and the chassis"
-    if twist.chords() is not None:
+    if cost.delta is None and twist.chords() is not None:
         notes |= {
             key: _NOT_DETERMINED
             for key, f, b in zip(BUMP_KEYS, finite, bound, strict=True)
@@ -1118,7 +1399,7 @@ def _bump_geometry(
             f"height, the derivative of a {'line' if len(cases) < 3 else 'quadratic'} fitted to the motion "
             f"in the {len(cases)} load cases of equal steer input, projected into the front view (the plane "
             f"x of the contact patch) and the side view (its plane y); {what}; 1-sigma first order from "
-            f"the mark noise of every mark those poses used, {_steps(twist)}"
+            f"the mark noise of every mark those poses used, {_steps(twist, cost)}"
         ),
         truncation=dict(zip(BUMP_KEYS, np.where(finite, bound, np.nan).tolist(), strict=True)),
         notes=notes,
@@ -1396,6 +1677,11 @@ class _Twist:
         M[3:, :3] = skew(centre)  # v = c + centre x w
         w = slope[:3]
         return cls(w, slope[3:] - np.cross(w, centre), M @ K, motion, cases, r, Y, s)
+
+    def weights(self) -> np.ndarray:
+        """The weights (n,) that give the fit's slope from its points: ``slope = weights @ Y``."""
+        powers = np.arange(min(2, len(self.s) - 1) + 1)
+        return np.linalg.pinv(self.s[:, None] ** powers)[1]
 
     def chords(self) -> np.ndarray | None:
         """The slopes ``(w, c)`` (2, 6) of the chords from the reference to its nearest cases below and
