@@ -3,12 +3,18 @@
 Each command runs in fresh processes, interleaved with the others so that a change of load on the
 machine falls on all of them alike, after one warm-up round (the file cache, and the bytecode that
 ``pip install`` would have compiled: ``PYTHONDONTWRITEBYTECODE`` is cleared for these processes).
-The imports are timed one layer at a time to show where the time goes.
+Each is measured twice: its wall time, and its CPU time (user + system, of the child alone, from
+``resource.getrusage(RUSAGE_CHILDREN)``), which the other processes of a loaded machine disturb
+less; the aim of issue 20 is on the CPU time, that of issue 10 was on the wall time.
+The imports are timed one layer at a time to show where the time goes, and the identification of
+the example through the library, without the command line (read, identify, write the JSON), is
+the floor of any command-line layer.
 """
 
 from __future__ import annotations
 
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -20,7 +26,8 @@ import numpy as np
 from common import EXAMPLE, Line
 
 FLOOR = "python -c 'import numpy'"
-AIM_S = 0.15  # seconds over the floor
+#: Issue 20's aim: CPU seconds over the floor.
+AIM_CPU_S = 0.1
 
 #: The imports, one layer more each time: what each layer adds is the difference to the one above
 #: (the two scipy layers are what the package does not import on these paths: the chi-square
@@ -35,6 +42,16 @@ IMPORT_LAYERS = {
     "  + pydantic (typer's checks)": "import hardpoints.cli, typer._adapters",
     "  + rich's table": "import hardpoints.cli, typer._adapters, rich.console, rich.table",
 }
+#: The identification of the example through the library alone: what ``hardpoints identify`` does
+#: less its command-line layer (typer, its pydantic checks, the table).
+LIBRARY = "  library: read, identify, write"
+LIBRARY_CODE = """
+import sys
+import hardpoints as hp
+m = hp.read_measurement(sys.argv[1])
+result = hp.identify(m, hp.read_mechanism(sys.argv[2]), estimator="closed_form")
+hp.write_result_json(result, sys.argv[3])
+"""
 
 
 def hardpoints_command() -> list[str]:
@@ -46,57 +63,70 @@ def hardpoints_command() -> list[str]:
     return [found] if found else [sys.executable, "-m", "hardpoints"]
 
 
-def wall_times(commands: dict[str, list[str]], runs: int) -> dict[str, float]:
-    """Median wall time of fresh processes running each command, seconds, after one warm-up round."""
+def _cpu_children() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def cold_times(commands: dict[str, list[str]], runs: int) -> dict[str, tuple[float, float]]:
+    """Median wall and CPU times of fresh processes running each command, seconds, after one
+    warm-up round."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    times: dict[str, list[float]] = {name: [] for name in commands}
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
     for k in range(runs + 1):
         for name, command in commands.items():
-            start = time.perf_counter()
+            cpu, start = _cpu_children(), time.perf_counter()
             done = subprocess.run(
                 command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env
             )
+            wall, cpu = time.perf_counter() - start, _cpu_children() - cpu
             if done.returncode != 0:
                 last = (done.stderr.strip().splitlines() or ["no message"])[-1]
                 raise RuntimeError(f"{name} exited {done.returncode}: {last}")
             if k:
-                times[name].append(time.perf_counter() - start)
-    return {name: float(np.median(t)) for name, t in times.items()}
+                times[name].append((wall, cpu))
+    return {
+        name: (float(np.median([w for w, _ in t])), float(np.median([c for _, c in t])))
+        for name, t in times.items()
+    }
 
 
 def run(repeat: int, quick: bool) -> list[Line]:
     runs = 2 if quick else max(3, min(repeat, 10))
     hardpoints = hardpoints_command()
     with tempfile.TemporaryDirectory() as tmp:
+        files = [str(EXAMPLE / "marks.csv"), str(EXAMPLE / "mechanism.toml"), str(Path(tmp) / "result.json")]
         commands = {name: [sys.executable, "-c", code] for name, code in IMPORT_LAYERS.items()}
+        commands[LIBRARY] = [sys.executable, "-c", LIBRARY_CODE, *files]
         commands["hardpoints --help"] = [*hardpoints, "--help"]
         commands["hardpoints identify (example)"] = [
             *hardpoints,
             "identify",
-            str(EXAMPLE / "marks.csv"),
+            files[0],
             "-m",
-            str(EXAMPLE / "mechanism.toml"),
+            files[1],
             "-o",
-            str(Path(tmp) / "result.json"),
+            files[2],
             "--estimator",
             "closed-form",  # (common.CLOSED)
         ]
-        seconds = wall_times(commands, runs)
-    floor = seconds[FLOOR]
+        seconds = cold_times(commands, runs)
+    wall_floor, cpu_floor = seconds[FLOOR]
     print(f"cold start, median of {runs} fresh processes after one warm-up ({' '.join(hardpoints)}):")
-    for name, value in seconds.items():
-        print(f"  {name:<34} {value:7.3f} s   {value - floor:+.3f} s over the floor")
+    print(f"  {'':<34} {'wall s':>7} {'over floor':>11} {'CPU s':>7} {'over floor':>11}")
+    for name, (wall, cpu) in seconds.items():
+        print(f"  {name:<34} {wall:7.3f} {wall - wall_floor:+11.3f} {cpu:7.3f} {cpu - cpu_floor:+11.3f}")
     print()
     return [
         Line(
-            f"cold start: {name}",
-            f"{value:.3f} s",
-            f"import floor {floor:.3f} s",
-            f"+{value - floor:.3f} s",
-            f"<= floor + {AIM_S} s",
-            value - floor <= AIM_S,
+            f"cold start: {name}, CPU",
+            f"{cpu:.3f} s",
+            f"import numpy {cpu_floor:.3f} s",
+            f"{cpu - cpu_floor:+.3f} s",
+            f"<= floor + {AIM_CPU_S} s",
+            cpu - cpu_floor <= AIM_CPU_S,
         )
-        for name, value in seconds.items()
+        for name, (_, cpu) in seconds.items()
         if name.startswith("hardpoints")
     ]
 

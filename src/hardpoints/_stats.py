@@ -13,9 +13,12 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:  # numpy.typing imports numpy.ma (17 ms of every start)
+    from numpy.typing import ArrayLike
 
 __all__ = ["CHI2_95", "chdtrc", "chdtri", "fdtrc"]
 
@@ -122,7 +125,9 @@ def chdtri(dof: ArrayLike, p: float) -> np.ndarray:
 
 #: Chi-square quantiles at 95%: a 95% ellipsoid of a point (3 degrees of freedom), a 95% cone of
 #: an axis (2, the two tangent directions), a 95% interval (1).
-CHI2_95: dict[int, float] = {k: float(chdtri(k, 0.05)) for k in (1, 2, 3)}
+#: (``_quantile`` itself, as ``chdtri`` takes it: ``np.unique`` there would import ``numpy.ma``, 20 ms
+#: of every start.)
+CHI2_95: dict[int, float] = {k: _quantile(k, 0.05) for k in (1, 2, 3)}
 
 
 def fdtrc(dfn: float, dfd: float, x: float) -> float:

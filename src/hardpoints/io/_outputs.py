@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import hashlib
 import io
 import os
 import re
@@ -487,6 +486,8 @@ def _owner() -> str:
 
 @functools.cache
 def _space() -> str:
+    import hashlib  # here: its OpenSSL costs 8 ms of every start
+
     try:
         boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
         namespace = os.readlink("/proc/self/ns/pid")

@@ -76,7 +76,6 @@ import io
 import json
 import math
 import os
-import zipfile
 from collections.abc import Callable, Iterator
 from functools import cache
 from pathlib import Path
@@ -886,6 +885,8 @@ class _Sidecar:
         if not path.is_file():
             raise InputError(f"{self.where}: $.sidecar: the sidecar {path} is not a regular file")
         unreadable = f"{self.where}: $.sidecar: cannot read the sidecar {path}"
+        import zipfile  # here, for the commands that read a result only
+
         try:
             if not zipfile.is_zipfile(path):
                 raise InputError(f"{unreadable}: not a .npz file")

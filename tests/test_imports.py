@@ -1,0 +1,68 @@
+"""What starting the command line imports: heavy or optional modules load only when used (issue 20).
+
+Each check runs in a fresh interpreter and reads its ``sys.modules``: a property of the imports,
+not a timing. The modules named here cost the cold start of every command when imported at module
+level (``benchmarks/bench_cli.py`` prints what each layer costs): scipy (the closed-form quantiles
+of ``hardpoints._stats`` keep it off), pydantic (typer's parameter checks, loaded when a command's
+parameters are parsed), rich and plotly (tables and reports), threadpoolctl (BLAS's threads, on the
+first identification), ``numpy.ma`` (which ``numpy.typing`` and ``np.unique`` import), ``hashlib``
+(OpenSSL; the output lock's name) and ``zipfile`` beyond what the interpreter's start loads.
+"""
+
+import subprocess
+import sys
+
+import pytest
+
+#: Top-level packages (and numpy's submodules) that no start of the command line may import.
+HEAVY = (
+    "scipy",
+    "pydantic",
+    "pydantic_core",
+    "rich",
+    "plotly",
+    "matplotlib",
+    "threadpoolctl",
+    "numpy.ma",
+    "numpy.typing",
+    "hashlib",
+    "typer._adapters",
+)
+
+
+def _imported_after(code: str) -> set[str]:
+    """The modules of ``HEAVY`` (or under them) that a fresh interpreter holds after ``code``."""
+    script = (
+        f"{code}\nimport sys\n"
+        f"heavy = {HEAVY!r}\n"
+        "found = (m for m in sys.modules if any(m == h or m.startswith(h + '.') for h in heavy))\n"
+        "print('modules:', *sorted(found))"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    last = done.stdout.splitlines()[-1].split()  # after whatever the code printed
+    assert last[0] == "modules:", done.stdout
+    return set(last[1:])
+
+
+def test_the_check_sees_a_heavy_module_when_one_is_imported():
+    # the property below is not vacuous: the same check finds what the code does import
+    found = _imported_after("import numpy.ma, hashlib")
+    assert found == {"numpy.ma", "numpy.ma.core", "numpy.ma.extras", "hashlib"}
+
+
+@pytest.mark.parametrize("module", ["hardpoints", "hardpoints.cli"])
+def test_importing_imports_no_heavy_module(module):
+    assert _imported_after(f"import {module}") == set()
+
+
+def test_the_top_level_help_imports_no_heavy_module():
+    code = (
+        "import contextlib, io\n"
+        "import hardpoints.cli\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        "        hardpoints.cli.main(['--help'])\n"
+        "    except SystemExit as done:\n"
+        "        assert done.code in (0, None)"
+    )
+    assert _imported_after(code) == set()
