@@ -62,16 +62,18 @@ The file is streamed in blocks of 1 MiB. A stretch of complete rows without quot
 field per column, is read at numpy's pace (:meth:`_Table.fast`): the offsets of its fields from its
 commas and line ends; each label as the bytes at its offset (one 8-byte integer for a label of up
 to 8 bytes), looked up in a sorted array of the labels met so far, a new label checked and given
-its index in order of first appearance; the coordinates by :func:`numpy.loadtxt`'s parser when the
-stretch is printable ASCII and every coordinate is finite (on such text it reads a number as
-:func:`float` does), else by :func:`float` on fields whose bytes are those of plain numbers. A
+its index in order of first appearance; the coordinates by :func:`numpy.loadtxt`'s parser (called as
+``loadtxt`` calls it on a file it opens, :func:`_loadtxt`) when the stretch is printable ASCII and
+every coordinate is finite (on such text it reads a number as :func:`float` does), else by
+:func:`float` on fields whose bytes are those of plain numbers. A
 stretch that needs more (a blank row, an empty or unprintable label, an empty, ``nan``, infinite
 or far coordinate, anything not a plain number) is read by the checks below, column by column:
 the bytes of each column checked in one pass and converted with one :func:`numpy.fromiter`, every
 error named at its line; so is a quoted stretch (through :mod:`csv` unless its quotes can simply
 be dropped). The file's text is never held whole. Each row leaves its three float64 coordinates,
 and, unless the rows repeat the first load case's parts and marks (a sweep written load case by
-load case), its three int32 label indices; lines are kept by runs of rows. When every load case
+load case: a stretch that keeps to them is recognised from its label indices alone), its three
+int32 label indices; lines are kept by runs of rows. When every load case
 has its parts and marks in the same order, the coordinates become the points in place (reordered
 within each load case to the natural order), which :class:`~hardpoints.measurement.Measurement`
 takes without a copy; otherwise they are scattered into a dense array.
@@ -89,6 +91,11 @@ from pathlib import Path
 from typing import BinaryIO, NoReturn, TextIO, cast
 
 import numpy as np
+
+try:  # numpy.loadtxt's parser, as it reads a file (numpy 2; not public): see _loadtxt
+    from numpy._core._multiarray_umath import _load_from_filelike  # type: ignore[import-not-found]
+except ImportError:  # pragma: no cover - numpy 1
+    _load_from_filelike = None
 
 from ..errors import InputError, MeasurementError
 from ..measurement import MAX_COORDINATE_MM, Measurement, OwnedPoints
@@ -112,8 +119,6 @@ _NUMBER = re.compile(
     rb"[ \t]*(?:[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[nN][aA][nN])?[ \t]*"
 )
 _NUMBER_BYTES = b"0123456789+-.eEnNaA \t\0"
-#: The bytes :func:`_parsed_numbers` takes: printable ASCII, tabs and line ends.
-_PRINTABLE = bytes(range(32, 127)) + b"\t\n"
 #: Up to this many labels in a column, :meth:`_Table.fast` looks them up in a sorted array.
 _SORTED_LABELS = 4096
 #: The mask of the first n bytes of a little-endian uint64, n = 0 ... 8.
@@ -551,24 +556,24 @@ class _Table:
         """Read the complete lines ``buffer[start:stop]``, which hold no quote; return the next line."""
         n = self.width
         text = buffer[start:stop]
-        n_lines = text.count(b"\n")
-        if n_lines < _FEW_LINES:
-            for k, row in enumerate(text[:-1].split(b"\n")):
-                fields = row.split(b",")
-                if not row.strip(b" \t,"):
-                    continue
-                if len(row) > MAX_ROW_BYTES:
-                    self.fail(line + k, self.long_message())
-                if len(fields) != n:
-                    self.fail(line + k, self.count_message(row, len(fields)))
-                self.fields += fields
-                self.line_list.append(line + k)
-            return line + n_lines
+        if len(text) < _FEW_LINES * 128 and text.count(b"\n") < _FEW_LINES:
+            return self.few(text, line)
         data = np.frombuffer(text, np.uint8)
         ends = np.flatnonzero(data == 10)
+        n_lines = len(ends)
+        if n_lines < _FEW_LINES:
+            return self.few(text, line)
         commas = np.flatnonzero(data == 44)
-        counts = np.diff(np.searchsorted(commas, ends), prepend=0)
         lengths = np.diff(ends, prepend=-1) - 1
+        if len(commas) == (n - 1) * n_lines:  # as many commas as a field per column needs: where?
+            grid = commas.reshape(n_lines, n - 1)
+            counted = bool((grid[:, -1] < ends).all() and (grid[1:, 0] > ends[:-1]).all())
+        else:
+            counted = False
+        if counted:  # each line holds its n - 1 commas
+            counts = np.full(n_lines, n - 1)
+        else:
+            counts = np.diff(np.searchsorted(commas, ends), prepend=0)
         odd = np.flatnonzero((counts != n - 1) | (lengths > MAX_ROW_BYTES))
         if not odd.size and self.fast(text, data, ends, commas, line):
             return line + n_lines
@@ -599,6 +604,22 @@ class _Table:
         self.add_lines(np.arange(line, line + n_lines) if keep is None else line + np.flatnonzero(keep))
         return line + n_lines
 
+    def few(self, text: bytes, line: int) -> int:
+        """Read the complete lines ``text`` (a few, without quotes) in Python; return the next line."""
+        n = self.width
+        rows = text[:-1].split(b"\n")
+        for k, row in enumerate(rows):
+            fields = row.split(b",")
+            if not row.strip(b" \t,"):
+                continue
+            if len(row) > MAX_ROW_BYTES:
+                self.fail(line + k, self.long_message())
+            if len(fields) != n:
+                self.fail(line + k, self.count_message(row, len(fields)))
+            self.fields += fields
+            self.line_list.append(line + k)
+        return line + len(rows)
+
     def fast(self, text: bytes, data: np.ndarray, ends: np.ndarray, commas: np.ndarray, line: int) -> bool:
         """Store the rows of a quote-free stretch at numpy's pace, or store nothing and return False.
 
@@ -628,7 +649,7 @@ class _Table:
             if found is None:
                 return False
             ids.append(found)
-        xyz = _parsed_numbers(text, c_xyz)
+        xyz = _parsed_numbers(text, data, k, c_xyz)
         if xyz is None:
             xyz = _plain_numbers(data, starts[:, c_xyz], stops[:, c_xyz])
             if xyz is None:
@@ -764,6 +785,20 @@ class _Table:
         """Store ``k`` checked rows: label indices (int32, (k,); ``mark_ids`` over every mark label),
         coordinates (float64, (k, 3), mm), the line of the first row (consecutive lines) or of each."""
         k = len(cases)
+        store = self.store
+        marks = store.pattern_marks_of(cases, parts, mark_ids)
+        kept = marks is not None
+        if marks is None:
+            marks = self.mark_indices(parts, mark_ids)
+        if not store.capacity and self.size:
+            # room for the whole file at the rate of this first block: one allocation, no copy
+            store.reserve(int(k * self.size / max(self.done, 1) * 1.05) + 1024)
+        store.append(cases, parts, marks, xyz, lines, mark_ids, kept=kept)
+        self.n_rows += k
+
+    def mark_indices(self, parts: np.ndarray, mark_ids: np.ndarray) -> np.ndarray:
+        """The index of each row's mark among its part's marks (int32, (k,)), new marks added in order;
+        ``parts`` and ``mark_ids`` (over every mark label) as :meth:`store_rows` takes them."""
         while len(self.marks) < len(self.parts):
             self.marks.append({})
         if len(self.mark_names) < len(self.mark_labels):
@@ -775,12 +810,7 @@ class _Table:
                 part_marks = self.marks[key >> 32]
                 self.pairs[key] = part_marks.setdefault(self.mark_names[key & 0xFFFFFFFF], len(part_marks))
         lookup = np.array([self.pairs[key] for key in unique.tolist()], np.int32)
-        marks = lookup[inverse.reshape(-1)]
-        if not self.store.capacity and self.size:
-            # room for the whole file at the rate of this first block: one allocation, no copy
-            self.store.reserve(int(k * self.size / max(self.done, 1) * 1.05) + 1024)
-        self.store.append(cases, parts, marks, xyz, lines)
-        self.n_rows += k
+        return lookup[inverse.reshape(-1)]
 
     def labels(
         self,
@@ -963,7 +993,7 @@ class _Store:
         self.capacity = 0
         self.regular = True
         self.period = 0
-        self.pattern_parts = self.pattern_marks = np.zeros(0, np.int32)
+        self.pattern_parts = self.pattern_marks = self.pattern_mark_ids = np.zeros(0, np.int32)
         self.cases = self.parts = self.marks = np.zeros(0, np.int32)
         self.xyz = np.zeros((0, 3))
         self.runs: list[tuple[int, int | np.ndarray]] = []
@@ -986,19 +1016,42 @@ class _Store:
         marks: np.ndarray,
         xyz: np.ndarray,
         lines: int | np.ndarray,
+        mark_ids: np.ndarray,
+        kept: bool = False,
     ) -> None:
-        """Append ``k`` rows; ``lines``: the line of the first (rows on consecutive lines) or of each row."""
+        """Append ``k`` rows; ``lines``: the line of the first (rows on consecutive lines) or of each row;
+        ``mark_ids``: the rows' marks as ids over every mark label (the pattern keeps them too);
+        ``kept``: :meth:`pattern_marks_of` found that they keep to the pattern."""
         k = len(cases)
         if self.n + k > self.capacity:
             self.reserve(max(2 * self.capacity, self.n + k, 1 << 16))
-        if self.regular and not self.follows(cases, parts, marks):
+        if self.regular and not kept and not self.follows(cases, parts, marks):
             self.materialize()
+        if self.regular and len(self.pattern_mark_ids) != self.period:  # the pattern was just set
+            self.pattern_mark_ids = mark_ids[: self.period].copy()
         rows = slice(self.n, self.n + k)
         if not self.regular:
             self.cases[rows], self.parts[rows], self.marks[rows] = cases, parts, marks
         self.xyz[rows] = xyz
         self.runs.append((self.n, lines))
         self.n += k
+
+    def pattern_marks_of(
+        self, cases: np.ndarray, parts: np.ndarray, mark_ids: np.ndarray
+    ) -> np.ndarray | None:
+        """The mark indices of rows ``n, n + 1, ...`` that keep to the pattern (int32, (k,)), given their
+        load cases, parts and mark ids (over every mark label); None if they do not, or no pattern yet."""
+        if not (self.regular and self.period and len(self.pattern_mark_ids) == self.period):
+            return None
+        rows = np.arange(self.n, self.n + len(cases))
+        within = rows % self.period
+        if (
+            np.array_equal(cases, rows // self.period)
+            and np.array_equal(parts, self.pattern_parts[within])
+            and np.array_equal(mark_ids, self.pattern_mark_ids[within])
+        ):
+            return self.pattern_marks[within]
+        return None
 
     def follows(self, cases: np.ndarray, parts: np.ndarray, marks: np.ndarray) -> bool:
         """Whether rows ``n, n + 1, ...`` with these labels keep to the pattern (the first set it)."""
@@ -1261,42 +1314,69 @@ def _plain_labels(
     if words == 1:  # the 8 bytes at each start, as one little-endian integer, cut to the field
         keys = np.ndarray((len(data) - 7,), "<u8", data, strides=(1,))[starts]
         keys &= _FIRST_BYTES[lengths]
-    else:  # the 8 * words bytes at each start, those past the field set to NUL
-        keys = np.ndarray((len(data) - 8 * words + 1,), key_dtype, data, strides=(1,))[starts]
-        keys.view(np.uint8).reshape(-1, 8 * words)[np.arange(8 * words) >= lengths[:, None]] = 0
+    else:  # the 8 * words bytes at each start, word by word, those past the field set to NUL
+        every = np.ndarray((len(data) - 7,), "<u8", data, strides=(1,))
+        columns = np.empty((len(starts), words), "<u8")
+        for word in range(words):
+            columns[:, word] = every[starts + 8 * word]
+            columns[:, word] &= _FIRST_BYTES[np.clip(lengths - 8 * word, 0, 8)]
+        keys = columns.view(key_dtype).reshape(-1)  # little-endian words: the field's bytes in order
     k = len(keys)
     change = np.empty(k, bool)
     change[0] = True
     np.not_equal(keys[1:], keys[:-1], out=change[1:])
     runs = np.flatnonzero(change)  # labels come in runs (a load case's rows, a part's marks)
-    run_keys = keys[runs]
-    ids = np.empty(len(runs), np.int32)
-    todo = np.arange(len(runs))
+    short = 2 * len(runs) > k  # runs of one or two rows (the marks): looked up row by row
+    run_keys = keys if short else keys[runs]
     known = vocabulary.arrays(key_dtype)
     if known is not None:
         sorted_keys, sorted_ids = known
         at = np.minimum(np.searchsorted(sorted_keys, run_keys), len(sorted_keys) - 1)
         hit = sorted_keys[at] == run_keys
+        if hit.all():
+            ids = sorted_ids[at]
+            return ids if short else np.repeat(ids, np.diff(runs, append=k))
+        ids = np.empty(len(run_keys), np.int32)
         ids[hit] = sorted_ids[at[hit]]
         todo = np.flatnonzero(~hit)
+    else:
+        ids = np.empty(len(run_keys), np.int32)
+        todo = np.arange(len(run_keys))
     if todo.size:
         raw = vocabulary.raw
         if len(raw) > 1 << 16:
             raw.clear()  # load cases come and go: keep the cache small
         values = run_keys[todo].view(f"S{8 * words}").tolist()  # the field's bytes: the padding goes
         new = [value for value in dict.fromkeys(values) if value not in raw]
-        if new:
-            texts = b"\0".join(new).decode("utf-8").split("\0")  # no field holds a NUL
-            stripped = [text.strip() for text in texts]
-            if not all(stripped) or not "".join(stripped).isprintable():
-                return None
-            raw.update(zip(new, [labels.setdefault(label, len(labels)) for label in stripped]))
-        ids[todo] = [raw[value] for value in values]
-    return np.repeat(ids, np.diff(runs, append=k))
+        if new and not _new_labels(new, raw, labels):
+            return None
+        ids[todo] = np.fromiter(map(raw.__getitem__, values), np.int32, len(values))
+    return ids if short else np.repeat(ids, np.diff(runs, append=k))
 
 
-def _parsed_numbers(text: bytes, columns: list[int]) -> np.ndarray | None:
-    """The coordinates (float64, shape (k, 3), mm) of the fields ``columns`` of the lines ``text``, by
+def _new_labels(new: list[bytes], raw: dict[bytes, int], labels: dict[str, int]) -> bool:
+    """Give the fields ``new`` (distinct, not in ``raw``) their label index, in order, new labels added
+    to ``labels``; False (nothing added) if one is blank or not printable once stripped."""
+    texts = b"\0".join(new).decode("utf-8").split("\0")  # no field holds a NUL
+    whole = "".join(texts)
+    if not (whole.isprintable() and " " not in whole):
+        # (printable text without a space holds no white space: stripping would change nothing)
+        texts = [text.strip() for text in texts]
+        if not all(texts) or not "".join(texts).isprintable():
+            return False
+    start = len(labels)
+    if len(dict.fromkeys(texts)) == len(texts) and labels.keys().isdisjoint(texts):
+        # labels met for the first time (a load case's, most often): numbered in a row
+        labels.update(zip(texts, range(start, start + len(texts))))
+        raw.update(zip(new, range(start, start + len(new))))
+    else:
+        raw.update(zip(new, [labels.setdefault(label, len(labels)) for label in texts]))
+    return True
+
+
+def _parsed_numbers(text: bytes, data: np.ndarray, n_lines: int, columns: list[int]) -> np.ndarray | None:
+    """The coordinates (float64, shape (k, 3), mm) of the fields ``columns`` of the ``n_lines`` lines
+    ``text`` (``data``: the same as uint8), by
     :func:`numpy.loadtxt`'s parser, if ``text`` is printable ASCII and every one is finite and within
     1 km; else None.
 
@@ -1304,18 +1384,62 @@ def _parsed_numbers(text: bytes, columns: list[int]) -> np.ndarray | None:
     except that it takes ``inf``, ``infinity`` and ``nan`` with a sign, and refuses an empty field:
     none of these passes.
     """
-    if text.translate(None, _PRINTABLE):
-        return None  # a byte beyond printable ASCII: numpy would take some for spaces
+    if not text.isascii() or b"\x7f" in text:
+        return None  # a byte beyond printable ASCII, tabs and line ends: numpy would take some for spaces
+    controls = np.count_nonzero(data < 32)
+    if controls != n_lines and controls != n_lines + text.count(b"\t"):
+        return None
     try:
-        xyz = np.loadtxt(
-            io.StringIO(text.decode("ascii")), delimiter=",", comments=None, usecols=columns, ndmin=2
-        )
+        xyz = _loadtxt(text.decode("ascii"), columns)
     except ValueError:
         return None
     with np.errstate(invalid="ignore"):
         if not (np.abs(xyz) <= MAX_COORDINATE_MM).all():  # NaN, inf or beyond 1 km
             return None
     return xyz
+
+
+class _Once:
+    """``text`` as a file that gives it whole at its first read, for numpy's parser."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+    def read(self, size: int = -1) -> str:
+        text, self.text = self.text, ""
+        return text
+
+
+def _loadtxt(text: str, columns: list[int]) -> np.ndarray:
+    """``numpy.loadtxt(io.StringIO(text), delimiter=",", comments=None, usecols=columns, ndmin=2)``:
+    float64, shape (lines, len(columns)); ValueError where it raises.
+
+    Through the parser that :func:`numpy.loadtxt` calls on a file it opens, read in blocks, when numpy
+    has it where numpy 2 keeps it (not public): ``loadtxt`` reads any other source line by line,
+    one Python string per line, 14 % more time over a measurement file.
+    """
+    if _load_from_filelike is not None:
+        try:
+            xyz = _load_from_filelike(
+                _Once(text),
+                delimiter=",",
+                comment=None,
+                quote=None,
+                imaginary_unit="j",
+                usecols=columns,
+                skiplines=0,
+                max_rows=-1,
+                converters=None,
+                dtype=np.dtype(np.float64),
+                encoding=None,
+                filelike=True,
+                byte_converters=False,
+            )
+        except TypeError:  # pragma: no cover - another numpy's signature: the public way
+            pass
+        else:
+            return cast(np.ndarray, xyz).reshape(-1, len(columns))
+    return np.loadtxt(io.StringIO(text), delimiter=",", comments=None, usecols=columns, ndmin=2)
 
 
 def _plain_numbers(data: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray | None:
