@@ -6,7 +6,9 @@ The files replicate the load cases of ``examples/pseudo_mcpherson/marks.csv`` (5
 about 73 bytes a row) under new load-case labels: 1 000 load cases (1.5 MB) and 100 000 (146 MB;
 ``--quick``: 10 000). Every figure is measured in a fresh Python process, the readers taking turns
 ``--repeat`` times (the best time, the largest peak are kept): time is the wall time of the read
-alone, imports excluded; memory is the peak resident memory of the whole process (``VmHWM`` of
+alone, imports excluded (and its CPU time, user + system of the process over the same span, the
+least of the rounds, which the other processes of a loaded machine disturb less: the summary
+gives its ratio too); memory is the peak resident memory of the whole process (``VmHWM`` of
 ``/proc/self/status``, which starts afresh at ``exec``; Linux keeps ``ru_maxrss`` across it, so a
 child of a large parent would report the parent's size; elsewhere ``ru_maxrss``), and the same
 less the resident memory after the imports.
@@ -40,7 +42,9 @@ AIM_MEMORY = 1.5
 ANCHOR = "numpy.loadtxt"
 
 PEAK = """
-import resource
+import resource, time
+def cpu_s():
+    return time.process_time()
 def peak_kb():
     try:
         with open("/proc/self/status") as status:
@@ -62,42 +66,43 @@ CHILDREN = {
     "hardpoints": """
 from hardpoints.io.csv import read_measurement_csv
 imports = peak_kb()
-start = time.perf_counter()
+start, cpu = time.perf_counter(), cpu_s()
 m = read_measurement_csv(path)
-seconds = time.perf_counter() - start
+seconds, cpu = time.perf_counter() - start, cpu_s() - cpu
 shape = list(m.points.shape)
 """,
     "numpy.loadtxt": """
 import numpy as np
 imports = peak_kb()
-start = time.perf_counter()
+start, cpu = time.perf_counter(), cpu_s()
 xyz = np.loadtxt(path, delimiter=",", skiprows=1, usecols=(3, 4, 5))
-seconds = time.perf_counter() - start
+seconds, cpu = time.perf_counter() - start, cpu_s() - cpu
 shape = list(xyz.shape)
 """,
     "numpy.loadtxt, 6 columns": """
 import numpy as np
 imports = peak_kb()
-start = time.perf_counter()
+start, cpu = time.perf_counter(), cpu_s()
 dtype = [("load_case", "U24"), ("part", "U24"), ("mark", "U24"), ("x", "f8"), ("y", "f8"), ("z", "f8")]
 table = np.loadtxt(path, delimiter=",", skiprows=1, dtype=dtype)
-seconds = time.perf_counter() - start
+seconds, cpu = time.perf_counter() - start, cpu_s() - cpu
 shape = list(table.shape)
 """,
     "csv loop": """
 import csv
 imports = peak_kb()
-start = time.perf_counter()
+start, cpu = time.perf_counter(), cpu_s()
 with open(path, newline="") as f:
     for row in csv.reader(f):
         pass
-seconds = time.perf_counter() - start
+seconds, cpu = time.perf_counter() - start, cpu_s() - cpu
 shape = []
 """,
 }
 EPILOGUE = """
 peak = peak_kb()
-print(json.dumps({"seconds": seconds, "peak_mb": peak / 1024, "imports_mb": imports / 1024, "shape": shape}))
+figures = {"seconds": seconds, "cpu": cpu, "peak_mb": peak / 1024, "imports_mb": imports / 1024}
+print(json.dumps({**figures, "shape": shape}))
 """
 CLI_CHILD = (
     PEAK
@@ -215,6 +220,7 @@ def run(repeat: int, quick: bool, cli: bool = False) -> list[Line]:
                 best = min(runs[name], key=lambda r: r["seconds"])
                 figures[name] = {
                     "seconds": best["seconds"],
+                    "cpu": min(r["cpu"] for r in runs[name]),
                     "peak_mb": max(r["peak_mb"] for r in runs[name]),
                     "over_mb": max(r["peak_mb"] - r["imports_mb"] for r in runs[name]),
                     "spread": max(r["seconds"] for r in runs[name]) / best["seconds"],
@@ -227,17 +233,19 @@ def run(repeat: int, quick: bool, cli: bool = False) -> list[Line]:
             ours, anchor = figures["hardpoints"], figures[ANCHOR]
             time_ratio = ours["seconds"] / anchor["seconds"]
             memory_ratio = ours["peak_mb"] / anchor["peak_mb"]
+            cpu_ratio = ours["cpu"] / anchor["cpu"]
             spread = max(f["spread"] for f in figures.values())
             print(
                 f"{'':>7} {n_cases:>10,} load cases; hardpoints / {ANCHOR}: time {time_ratio:.2f}x, "
-                f"peak memory {memory_ratio:.2f}x (slowest round / best, any reader: {spread:.2f}x)"
+                f"peak memory {memory_ratio:.2f}x (slowest round / best, any reader: {spread:.2f}x); "
+                f"CPU time {ours['cpu']:.3f} s / {anchor['cpu']:.3f} s = {cpu_ratio:.2f}x"
             )
             lines.append(
                 Line(
                     f"read CSV {n_cases:,} load cases ({size_mb:.1f} MB)",
                     f"{ours['seconds']:.3f} s, {ours['peak_mb']:.0f} MB",
                     f"{ANCHOR} {anchor['seconds']:.3f} s, {anchor['peak_mb']:.0f} MB",
-                    f"{time_ratio:.2f}x, {memory_ratio:.2f}x",
+                    f"{time_ratio:.2f}x, {memory_ratio:.2f}x (CPU {cpu_ratio:.2f}x)",
                     f"<= {AIM_TIME}x time, <= {AIM_MEMORY}x memory",
                     time_ratio <= AIM_TIME and memory_ratio <= AIM_MEMORY,
                 )

@@ -11,8 +11,11 @@ first identification), ``numpy.ma`` (which ``numpy.typing`` and ``np.unique`` im
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "pseudo_mcpherson"
 
 #: Top-level packages (and numpy's submodules) that no start of the command line may import.
 HEAVY = (
@@ -64,5 +67,15 @@ def test_the_top_level_help_imports_no_heavy_module():
         "        hardpoints.cli.main(['--help'])\n"
         "    except SystemExit as done:\n"
         "        assert done.code in (0, None)"
+    )
+    assert _imported_after(code) == set()
+
+
+def test_reading_a_measurement_csv_imports_no_heavy_module():
+    # the reader's own np.unique would import numpy.ma: 20 ms of a small file's read
+    code = (
+        "import hardpoints as hp\n"
+        f"m = hp.read_measurement({str(EXAMPLE / 'marks.csv')!r})\n"
+        "assert m.points.shape[0] == 9"
     )
     assert _imported_after(code) == set()

@@ -269,3 +269,12 @@ def test_a_row_with_a_field_too_many_beside_one_with_a_field_too_few_is_named(mo
     got = _read(text, monkeypatch, fast=True)
     assert isinstance(got, str) and got.startswith("m.csv: line 102: 7 fields, the header has 6"), got
     _same(got, _read(text, monkeypatch, fast=False))
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 1000])
+def test_the_readers_unique_is_numpys(n):
+    values = np.random.default_rng(n).integers(0, 9, n).astype(np.int64) << 32
+    ours = csv_io._unique(values)
+    numpy = np.unique(values, return_index=True, return_inverse=True)
+    for a, b in zip(ours, numpy, strict=True):
+        assert np.array_equal(a, b.reshape(-1))

@@ -804,7 +804,7 @@ class _Table:
         if len(self.mark_names) < len(self.mark_labels):
             self.mark_names += list(self.mark_labels)[len(self.mark_names) :]
         pair = (parts.astype(np.int64) << 32) | mark_ids
-        unique, first, inverse = np.unique(pair, return_index=True, return_inverse=True)
+        unique, first, inverse = _unique(pair)
         for key in unique[np.argsort(first)].tolist():
             if key not in self.pairs:
                 part_marks = self.marks[key >> 32]
@@ -1061,7 +1061,7 @@ class _Store:
                 return False
             period = int(later[0])
             pairs = (parts[:period].astype(np.int64) << 32) | marks[:period]
-            if len(np.unique(pairs)) != period:
+            if len(_unique(pairs)[0]) != period:
                 return False
             self.period = period
             self.pattern_parts, self.pattern_marks = parts[:period].copy(), marks[:period].copy()
@@ -1230,6 +1230,23 @@ def _natural_key(label: str) -> list[tuple[int, str]]:
         (len(piece.lstrip("0")), piece.lstrip("0")) if k % 2 else (-1, piece.casefold())
         for k, piece in enumerate(pieces)
     ]
+
+
+def _unique(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(values, return_index=True, return_inverse=True)`` of a 1-d array (shape (k,), k >= 1):
+    the sorted distinct values, the first index of each, the index of each value among them.
+
+    Written out because ``np.unique`` imports ``numpy.ma`` on its first call (20 ms, a small file's
+    whole read).
+    """
+    order = np.argsort(values, kind="stable")
+    ordered = values[order]
+    new = np.empty(len(values), bool)
+    new[0] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=new[1:])
+    inverse = np.empty(len(values), np.intp)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], order[new], inverse
 
 
 def _match_end(pattern: re.Pattern[bytes], buffer: bytes, pos: int, end: int) -> int:
