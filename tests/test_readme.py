@@ -30,43 +30,67 @@ def test_ci_runs_the_readmes_test_command():
     assert test_command in ci.splitlines()
 
 
+#: The README's benchmark command: it reads nothing the other commands write, so it runs in a test
+#: of its own (beside the others, on another core).
+BENCHMARK = "python benchmarks/run.py"
+
+
+def _run_readme_step(step, cwd):
+    """Run one ``hardpoints ...`` or ``python ...`` step of a README command in ``cwd``; its output."""
+    words = shlex.split(step)
+    if words[0] == "hardpoints":
+        words = [sys.executable, "-m", "hardpoints", *words[1:]]
+    elif words[0] == "python":
+        words = [sys.executable, *words[1:]]
+        if words[1] == "benchmarks/run.py":
+            words.append("--repeat=1")  # it runs, as written; one timed call per figure is enough
+    out = subprocess.run(words, cwd=cwd, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, (step, out.stderr)
+    assert "Traceback" not in out.stderr
+    return out
+
+
+def _copy_of_the_repository(tmp_path):
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")
+    shutil.copytree(ROOT / "benchmarks", tmp_path / "benchmarks")
+    return tmp_path
+
+
 def test_readme_commands_run_in_order(tmp_path):
     # Run each `hardpoints ...` or `python ...` step (the pip install steps are CI's job), in the
     # README's order, in a copy of the repository's examples: later commands read what earlier
-    # ones wrote, as they would for a reader typing them.
-    shutil.copytree(ROOT / "examples", tmp_path / "examples")
-    shutil.copytree(ROOT / "benchmarks", tmp_path / "benchmarks")
+    # ones wrote, as they would for a reader typing them. The benchmarks come last and read none of
+    # it: test_the_readmes_benchmark_command_runs runs them.
+    _copy_of_the_repository(tmp_path)
     commands = [c for c in _commands() if "pytest" not in c]
     assert any(c.endswith("hardpoints demo") for c in commands)
-    benchmark_output = None
+    assert commands[-1].startswith(BENCHMARK) and not any(c.startswith(BENCHMARK) for c in commands[:-1])
     printed = {}
-    for command in commands:
+    for command in commands[:-1]:
         for step in command.split("&&"):
-            words = shlex.split(step)
-            if words[0] == "pip":
+            if shlex.split(step)[0] == "pip":
                 continue
-            if words[0] == "hardpoints":
-                words = [sys.executable, "-m", "hardpoints", *words[1:]]
-            elif words[0] == "python":
-                words = [sys.executable, *words[1:]]
-                if words[1] == "benchmarks/run.py":
-                    words.append("--repeat=1")  # it runs, as written; one timed call per figure is enough
-            out = subprocess.run(words, cwd=tmp_path, capture_output=True, text=True, timeout=300)
-            assert out.returncode == 0, (command, out.stderr)
-            assert "Traceback" not in out.stderr
+            out = _run_readme_step(step, tmp_path)
             printed[command] = out.stdout.splitlines() + out.stderr.splitlines()
-            if words[1:2] == ["benchmarks/run.py"]:
-                benchmark_output = out.stdout
     # the fit's output, as the README shows it: every line shown is printed, in this order. The fit
     # stops within its cost tolerance, so its parameters and sigmas differ between machines in the
     # fifth digit (3e-5 relative at most, seen across four BLAS kernels): FIT_RTOL.
     fit = printed[next(c for c in commands if c.startswith("hardpoints fit "))]
     shown = _block_after("prints (abridged to four of the 25 parameters")
     assert_in_order(shown, fit, rtol=FIT_RTOL)
-    # docs/performance.md shows a full run of the benchmarks as they are now: every figure the
-    # quick run prints is in its table (the sizes aside: the quick run stops at smaller ones).
+
+
+def test_the_readmes_benchmark_command_runs(tmp_path):
+    # The README's last command, as written (one timed call per figure), in a copy of the
+    # repository. docs/performance.md shows a full run of the benchmarks as they are now: every
+    # figure the quick run prints is in its table (the sizes aside: the quick run stops at smaller
+    # ones).
+    _copy_of_the_repository(tmp_path)
+    (command,) = [c for c in _commands() if c.startswith(BENCHMARK)]
+    assert "&&" not in command
+    benchmark_output = _run_readme_step(command, tmp_path).stdout
     shown = _benchmark_names((ROOT / "docs" / "performance.md").read_text(encoding="utf-8"))
-    assert benchmark_output is not None and shown
+    assert benchmark_output and shown
     assert _benchmark_names(benchmark_output) <= shown
 
 
