@@ -163,3 +163,59 @@ def pytest_configure(config):
     settings.register_profile("ci", derandomize=True)
     if os.environ.get("CI", "").lower() not in ("", "0", "false"):
         settings.load_profile("ci")
+
+
+def _module_fixtures(item: pytest.Item) -> list[str]:
+    """The module-scoped fixtures ``item`` uses."""
+    defs = getattr(item, "_fixtureinfo", None)
+    if defs is None:
+        return []
+    return [name for name, fixtures in defs.name2fixturedefs.items() if fixtures[-1].scope == "module"]
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``--dist loadgroup``, ``pyproject.toml``): the tests of a module that
+    share a module-scoped fixture (a simulation, an identification, a browser) go to one worker as
+    one unit, so that the fixture is built once, not on every worker and again each time the
+    module's tests come back to a worker; and the longest tests (``LONG_FIRST``) start first, so
+    that no worker is left finishing one alone. It changes which worker runs a test and when, never
+    what it does: each test still stands alone (docs/design.md, "Tests")."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None and _module_fixtures(item):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
+    rank = {name: k for k, name in enumerate(LONG_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("[")[0], len(rank)))
+
+
+#: The tests that take longest (``python -m pytest --durations=60``, 2026-12-24), longest first.
+LONG_FIRST = (
+    "tests/test_readme.py::test_the_readmes_benchmark_command_runs",
+    "tests/test_readme.py::test_readme_commands_run_in_order",
+    "tests/test_static.py::test_mypy_finds_no_error_in_the_package",
+    "tests/test_plan.py::test_docs_quote_what_plan_check_prints",
+    "tests/test_joint_type_selection.py::test_each_true_type_moved_through_its_freedoms_is_chosen_in_95_percent_of_200_draws",
+    "tests/test_uncertainty.py::test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_the_readme_says",
+    "tests/test_uncertainty.py::test_95_percent_regions_hold_the_truth_at_2000_load_cases",
+    "tests/test_readme.py::test_the_tracking_sweep_quoted_in_docs_c3d_is_what_the_script_prints",
+    "tests/test_uncertainty.py::test_95_percent_regions_hold_the_truth_95_percent_of_the_time",
+    "tests/fit/test_fit.py::test_the_double_wishbone_converges_with_every_hardpoint_free",
+    "tests/test_uncertainty.py::test_residual_noise_is_the_mean_squared_residual_over_noise_draws",
+    "tests/test_joint_type_selection.py::test_the_double_wishbone_pivots_come_out_revolute",
+    "tests/test_readme.py::test_the_screening_rates_quoted_are_what_the_script_prints",
+    "tests/test_readme.py::test_the_readme_demo_table_is_what_the_demo_prints",
+    "tests/test_batch_benchmark.py::test_the_benchmark_runs_and_prints_the_lines_the_docs_show",
+    "tests/test_noise.py::test_ml_error_is_the_cramer_rao_bound_of_the_model_its_regions_cover_and_weighting_helps",
+    "tests/test_cli.py::test_demo_prints_the_papers_table_beside_this_run",
+    "tests/test_suspension.py::test_docs_quote_what_suspension_check_prints",
+    "tests/test_cli_batch.py::test_sigterm_keeps_the_finished_results_whole_writes_no_summary_and_says_so",
+    "tests/test_readme.py::test_the_profile_script_accounts_for_identify",
+    "tests/test_joint_type_selection.py::test_the_nested_test_of_a_hinge_inside_a_sliding_hinge_raises_false_alarms_at_its_level",
+    "tests/joints/test_likelihood.py::test_ml_error_is_the_cramer_rao_bound_and_its_95_percent_region_covers",
+    "tests/test_cli.py::test_simulate_to_iges_identifies_like_csv",
+    "tests/test_stats.py::test_the_f_survival_function_is_the_exact_sum_to_1e_12",
+    "tests/test_readme.py::test_the_reference_independence_quoted_is_what_the_script_prints",
+    "tests/test_plan_fit.py::test_docs_quote_what_plan_stiffness_check_predicts",
+    "tests/joints/test_likelihood.py::test_model_test_p_values_are_uniform_on_the_right_model",
+    "tests/test_noise.py::test_closed_form_95_percent_regions_cover_under_the_model",
+)
