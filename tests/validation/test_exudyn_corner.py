@@ -38,6 +38,12 @@ ROOT = Path(__file__).resolve().parents[2]
 ROUNDING_MM = 1e-12
 
 
+#: The tests that read the noise draws (computed once per process) run on one pytest-xdist worker,
+#: which computes them once; so do the two that read the fit from four starts.
+NOISE_DRAWS = pytest.mark.xdist_group("exudyn_noise_draws")
+EXUDYN_FIT = pytest.mark.xdist_group("exudyn_fit")
+
+
 def in_ci() -> bool:
     """True when the environment variable CI is set (to anything but "", "0" or "false")."""
     return os.environ.get("CI", "").strip().lower() not in ("", "0", "false")
@@ -133,6 +139,7 @@ def _inside(row: dict[str, np.ndarray]) -> np.ndarray:
     return inside_ellipsoid(row)
 
 
+@NOISE_DRAWS
 @pytest.mark.parametrize("estimator", ["closed_form", "maximum_likelihood"])
 @pytest.mark.parametrize("name", IDEAL_JOINTS)
 def test_95_percent_regions_of_ideal_joints_cover_exudyns_truth(estimator, name):
@@ -149,6 +156,7 @@ def test_95_percent_regions_of_ideal_joints_cover_exudyns_truth(estimator, name)
         assert binomtest(inside, DRAWS, 0.95).pvalue > 1e-3, f"{name} axis: {inside} of {DRAWS}"
 
 
+@NOISE_DRAWS
 @pytest.mark.parametrize("name", IDEAL_JOINTS)
 def test_maximum_likelihood_error_is_its_cramer_rao_bound(name):
     """Over the draws the ML's RMSE is its predicted sigma, ``sqrt(mean tr C)``.
@@ -166,6 +174,7 @@ def test_maximum_likelihood_error_is_its_cramer_rao_bound(name):
 
 
 # ------------------------------------------------------------------------------ elastic joints
+@NOISE_DRAWS
 @pytest.mark.parametrize("name", ["bushing_front", "bushing_rear", "strut"])
 def test_elastic_joint_error_is_model_error_and_its_bound_says_so(name):
     """A bushing centre, or the strut's top mount, is off Exudyn's truth by more than the noise can
@@ -243,6 +252,7 @@ def test_strut_axis_lies_within_its_bound_with_a_soft_top_mount(cases):
     assert _angle_deg(strut.axis, corner.truth["strut"].axis[ref]) <= strut.axis_error_95_deg
 
 
+@NOISE_DRAWS
 @pytest.mark.parametrize("name", ["bushing_front", "bushing_rear", "strut"])
 def test_elastic_bound_with_noise_is_at_most_twice_the_noise_free_one(name):
     """The mark noise is not counted as model error: at 0.02 mm, in 95% of the draws (the 95th
@@ -258,6 +268,7 @@ def test_elastic_bound_with_noise_is_at_most_twice_the_noise_free_one(name):
         assert np.quantile(row["axis_error_95"], 0.95) <= 2.0 * axis_bound
 
 
+@NOISE_DRAWS
 @pytest.mark.xfail(strict=True, reason="issue 19's aim: one factor per joint type over-bounds bushing A")
 @pytest.mark.parametrize("name", ["bushing_front", "bushing_rear", "strut"])
 def test_elastic_bound_is_at_most_three_times_the_error(name):
@@ -269,6 +280,7 @@ def test_elastic_bound_is_at_most_three_times_the_error(name):
 
 
 # ------------------------------------------------------------------------------ the docs
+@NOISE_DRAWS
 def test_docs_quote_the_table_as_printed():
     """docs/validation.md shows the table ``python validation/independent_engine.py`` prints.
 
@@ -321,6 +333,7 @@ def test_with_the_same_elements_the_two_engines_agree_to_the_force_point():
 
 
 # ------------------------------------------------------------------------------ the fit
+@EXUDYN_FIT
 def test_fit_of_exudyns_marks_reaches_one_optimum_from_every_start():
     """Four perturbed starts (3-8 mm, 0.6-1.5x) end at one optimum: every determined parameter
     within 0.1 of its sigma across the starts (issue 19's aim), each fit converged."""
@@ -334,6 +347,7 @@ def test_fit_of_exudyns_marks_reaches_one_optimum_from_every_start():
             assert np.ptp(values) <= 0.1 * p.sigma, p.name
 
 
+@EXUDYN_FIT
 def test_docs_quote_the_fit_table_as_printed():
     """docs/validation.md shows what ``python validation/exudyn_fit.py`` prints. The fit stops
     within 0.01 of each parameter's sigma, and its four starts end within 1e-5 sigma of each other
