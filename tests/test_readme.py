@@ -64,7 +64,8 @@ def test_readme_commands_run_in_order(tmp_path):
     _copy_of_the_repository(tmp_path)
     commands = [c for c in _commands() if "pytest" not in c]
     assert any(c.endswith("hardpoints demo") for c in commands)
-    assert commands[-1].startswith(BENCHMARK) and not any(c.startswith(BENCHMARK) for c in commands[:-1])
+    last_only = commands[-1].startswith(BENCHMARK) and not any(c.startswith(BENCHMARK) for c in commands[:-1])
+    assert last_only, "the benchmarks are the README's last command (their own test runs them)"
     printed = {}
     for command in commands[:-1]:
         for step in command.split("&&"):
