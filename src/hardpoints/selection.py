@@ -24,14 +24,18 @@ The rule (``docs/design.md``, "The joint type from the data"), every test at :da
      :data:`BOOTSTRAP_DRAWS` says why).
 
 2. The chosen type is the accepted one with the fewest freedoms (on a tie, the higher likelihood);
-   when every candidate is rejected, the one with the largest p-value, said so.
+   when every candidate is rejected, the one with the largest p-value, said so (p-values that
+   underflow to 0 ordered by their model tests' misfit, :func:`_misfit_z`).
 
 3. The motion cannot tell the chosen type from a more general accepted candidate when the relative
    rotations of S2 seen from S1 span fewer independent directions (beyond the noise) than a motion
    of the chosen type does (:attr:`~hardpoints.joints.JointType.rotation_span`): a universal joint's
    two turns do not commute, so its rotations span three directions, the third at second order; a
    ball joint moved in two freedoms with turns too small for that term to show fits a universal as
-   well. Then the more general type is reported, and the note says which load cases would tell.
+   well. Then the more general type is reported (the accepted one with the fewest freedoms among
+   those that include the chosen type's motions: a spherical, not a sphere-on-line, for that ball
+   joint, whose translations do tell that it does not slide), and the note says which load cases
+   would tell.
 """
 
 from __future__ import annotations
@@ -215,6 +219,16 @@ def _scale(fit: JointLikelihood) -> float:
     return test.cost_free / test.dof_free if test.cost_free > 0 else 1e-300
 
 
+def _misfit_z(fit: JointLikelihood) -> float:
+    """The model test's statistic as a standard normal deviate (Wilson and Hilferty's cube root of
+    a chi-square over its dof), which orders candidates whose p-values all underflow to 0."""
+    test = fit.model_test
+    k = max(test.dof, 1)
+    ratio = test.statistic if test.distribution == "F" else test.statistic / k
+    c = 2.0 / (9.0 * k)
+    return (max(ratio, 0.0) ** (1.0 / 3.0) - (1.0 - c)) / math.sqrt(c)
+
+
 def _tail(k: int, T: float, fit: JointLikelihood) -> float:
     """P(statistic >= T) for ``k`` degrees of freedom: chi2(k), or k F(k, dof_free)."""
     if k <= 0:
@@ -282,10 +296,17 @@ def simulate_marks(
 
 def log_likelihood(likely: JointLikelihood, sigma_mm: float | np.ndarray) -> float:
     """The Gaussian log-likelihood of the used marks at a fit (``sigma_mm`` as given to the fit,
-    scaled by the noise factor when the noise is estimated)."""
+    scaled, when the noise is estimated, by the noise the free rigid fits of the two parts show,
+    ``sqrt(s^2)`` of :func:`_scale`).
+
+    Every candidate is weighed at the same noise, the one the decisions use, so that the
+    log-likelihoods of two candidates differ by half the statistic ``T`` that decides between them.
+    A candidate's own residual would not do: a type that does not fit would estimate a larger noise
+    from its own misfit, and the model error it absorbs would raise its likelihood (the hinge of
+    the skin-marker knee of ``validation/real_knee.py``, which its model test rejects)."""
     used = np.isfinite(likely.residuals_mm)  # (L, 2, M)
     sigma = np.broadcast_to(np.asarray(sigma_mm, dtype=float), used.shape + (3,))[used]
-    factor = likely.noise_factor if likely.noise == "estimated" else 1.0
+    factor = math.sqrt(_scale(likely)) if likely.noise == "estimated" else 1.0
     log_sigma = float(np.log(sigma * factor).sum())
     cost = likely.cost / factor**2
     return -0.5 * cost - log_sigma - 0.5 * sigma.size * math.log(2.0 * math.pi)
@@ -342,7 +363,7 @@ def select_joint_type(
     if accepted:
         chosen = min(accepted, key=lambda c: (JOINT_TYPES[c.kind].freedoms, c.fit.cost))
     else:
-        chosen = max(fits, key=lambda c: c.p_value)
+        chosen = max(fits, key=lambda c: (c.p_value, -_misfit_z(c.fit)))
     span, weakest = rotation_directions(R_1_2, reference, rotation_noise_rad, false_alarm)
     cannot_tell = None
     simplest = chosen
@@ -351,7 +372,7 @@ def select_joint_type(
         general = [g for g in accepted if JOINT_TYPES[chosen.kind].undefined_inside(g.kind) is not None]
         s1, s2 = data.parts
         if general:
-            chosen = max(general, key=lambda g: (JOINT_TYPES[g.kind].freedoms, -g.fit.cost))
+            chosen = min(general, key=lambda g: (JOINT_TYPES[g.kind].freedoms, g.fit.cost))
             cannot_tell = (
                 f"the motion cannot tell a {simplest.kind} from a {chosen.kind} joint: the rotations of "
                 f"{s2} seen from {s1} span {span} direction{'s' * (span != 1)} beyond the noise, and a "
