@@ -2,10 +2,14 @@
 the simplest one the data do not reject, "cannot tell" where the motion cannot.
 
 The truths are exact constructions (hardpoints.testing) and the simulator's double wishbone. The
-rates over 200 draws use, per true type, the candidates its decision turns on (the types next to
-it in the nesting, whose tests are regular or decided by the model test), so that the file runs in
-about 30 s of one core; ``python examples/joint_type_rates.py`` runs every type with
-``type = "auto"`` (the four candidates, the bootstrap included) over 200 draws each.
+rates are binomial counts, each asserted against what the rule promises, with the margin derived
+here (:func:`_binomial_floor`): a true type that the motion tells is rejected only by a false
+alarm of one of its tests (its model test, and one nested test per more general candidate, each at
+``TYPE_FALSE_ALARM``), so over ``n`` draws it is chosen at least ``n (1 - alpha)`` times in
+expectation, ``alpha`` the sum of those levels (Bonferroni), and a count below that by more than 4
+binomial sigmas ``sqrt(n alpha (1 - alpha))`` has a probability under 1e-4 (one-sided normal tail,
+3.2e-5). ``python validation/joint_type_rates.py`` prints the whole confusion table over 200 draws
+per case (docs/design.md quotes it; about an hour of one core, so CI does not re-run it).
 """
 
 from __future__ import annotations
@@ -16,17 +20,34 @@ import numpy as np
 import pytest
 
 import hardpoints as hp
-from hardpoints.errors import MechanismError
+from hardpoints.errors import IdentificationError, MechanismError
 from hardpoints.io import read_model
-from hardpoints.joints import AUTO_TYPES, JointContext
+from hardpoints.joints import AUTO_TYPES, JOINT_TYPES, JointContext
 from hardpoints.kinematics import fit_poses, relative_motion
 from hardpoints.mechanism import JointSpec, Mechanism
-from hardpoints.selection import PairMarks, check_candidates, select_joint_type
+from hardpoints.selection import TYPE_FALSE_ALARM, PairMarks, check_candidates, select_joint_type
 from hardpoints.sim import simulate
 from hardpoints.testing import ball_turned_in_a_plane, two_part_scene
 
 NOISE = 0.02
 DRAWS = 200
+
+#: The six ideal types, simplest first.
+SIX = ("revolute", "prismatic", "cylindrical", "universal", "spherical", "spherical_translational")
+
+#: Draws per true type among the six candidates (about 1 s each on one core: the bootstrap).
+SIX_DRAWS = 20
+
+
+def _budget(kind: str, candidates: tuple[str, ...]) -> float:
+    """``alpha``: the sum of the levels of the tests that can reject a true ``kind``."""
+    general = [g for g in candidates if JOINT_TYPES[kind].undefined_inside(g) is not None]
+    return TYPE_FALSE_ALARM * (1 + len(general))
+
+
+def _binomial_floor(n: int, alpha: float, z: float = 4.0) -> float:
+    """The fewest successes of ``n`` draws at success rate ``1 - alpha`` within ``z`` sigmas."""
+    return n * (1 - alpha) - z * math.sqrt(n * alpha * (1 - alpha))
 
 
 def _pair(measurement):
@@ -67,9 +88,29 @@ def _binomial_lower(n: int, p: float, z: float = 3.0) -> float:
     ],
 )
 def test_each_true_type_moved_through_its_freedoms_is_chosen_in_95_percent_of_200_draws(kind, candidates):
+    # the candidates next to it in the nesting, whose tests are regular or decided by the model test
+    # (no bootstrap): alpha = 0.02 for each (its model test, and the one candidate that includes it),
+    # a 4-sigma floor of 188 of 200, under the issue's 95% (190), which is what is asserted
     rng = np.random.default_rng(21)
     chosen = [_chosen(kind, candidates, rng) for _ in range(DRAWS)]
-    assert chosen.count(kind) >= 0.95 * DRAWS, {k: chosen.count(k) for k in set(chosen)}
+    floor = max(_binomial_floor(DRAWS, _budget(kind, candidates)), 0.95 * DRAWS)
+    assert chosen.count(kind) >= floor, {k: chosen.count(k) for k in set(chosen)}
+
+
+@pytest.mark.parametrize("kind", SIX)
+def test_each_true_type_among_the_six_candidates_is_chosen_within_its_false_alarm_budget(kind):
+    # every ideal type a candidate, the bootstrap included (a hinge inside a universal, a spherical,
+    # a sphere-on-line). alpha: 0.05 for a revolute (4 more general candidates), 0.02 for prismatic
+    # (cylindrical), cylindrical (sphere-on-line) and spherical, 0.03 for universal, 0.01 for the
+    # sphere-on-line; at 20 draws the 4-sigma floors are 15.1, 17.1, 16.4 and 18.0 of 20
+    rng = np.random.default_rng(2100 + SIX.index(kind))
+    candidates = check_candidates(SIX, "joint")
+    chosen = [_chosen(kind, candidates, rng) for _ in range(SIX_DRAWS)]
+    counts = {k: chosen.count(k) for k in set(chosen)}
+    assert chosen.count(kind) >= _binomial_floor(SIX_DRAWS, _budget(kind, candidates)), counts
+    # a false alarm reports a more general type, one that can make the motion; never one that cannot
+    # (turns of 10 degrees and slides of 40 mm are hundreds of noise sigmas from any other motion)
+    assert all(c == kind or JOINT_TYPES[kind].undefined_inside(c) is not None for c in chosen), counts
 
 
 def test_the_nested_test_of_a_hinge_inside_a_sliding_hinge_raises_false_alarms_at_its_level():
@@ -112,11 +153,15 @@ def test_a_hinge_fitted_among_revolute_universal_and_spherical_is_a_revolute():
         )
 
 
-def test_a_ball_turned_in_two_freedoms_is_reported_spherical_with_the_motion_that_would_tell():
+@pytest.mark.parametrize("candidates", ["auto", list(SIX)])
+def test_a_ball_turned_in_two_freedoms_is_reported_spherical_with_the_motion_that_would_tell(candidates):
+    # among the six, a sphere-on-line includes a universal's motions too; but the marks' translations
+    # tell that the ball does not slide: the note reports the least general type that resolves the
+    # turns the motion lacks, the spherical
     rng = np.random.default_rng(8)
     for _ in range(3):
         measurement, centre, missing = ball_turned_in_a_plane(rng, noise_mm=NOISE)
-        joint = _auto(measurement, estimator="maximum_likelihood")
+        joint = _auto(measurement, candidates, estimator="maximum_likelihood")
         selection = joint.type_selection
         assert joint.type == "spherical"
         assert selection.rotation_directions == 2
@@ -133,6 +178,66 @@ def test_a_ball_turned_in_two_freedoms_is_reported_spherical_with_the_motion_tha
             assert abs(abs(shown @ missing) - 1.0) < 0.01
         # turns of 1 degree fix the centre to a few mm only (the joint's 1-sigma, not computed here)
         assert np.linalg.norm(joint.location - centre) < 10.0
+
+
+def _log_chi2_tail(x: float, k: int) -> float:
+    """log P(chi2(k) > x): scipy's, or where it underflows (x >> k), the asymptotic series of the
+    upper incomplete gamma function, log Gamma(a, z) = (a - 1) log z - z + log(1 + (a - 1) / z +
+    (a - 1)(a - 2) / z^2 + ...), less log Gamma(a), a = k / 2, z = x / 2."""
+    from scipy.stats import chi2
+
+    value = float(chi2.logsf(x, k))
+    if math.isfinite(value):
+        return value
+    a, z = k / 2, x / 2
+    series, term = 1.0, 1.0
+    for i in range(1, 30):
+        term *= (a - i) / z
+        series += term
+    return (a - 1) * math.log(z) - z + math.log(series) - math.lgamma(a)
+
+
+def test_a_sliding_ball_among_the_four_auto_types_is_told_that_every_candidate_is_rejected():
+    # a sphere-on-line is no auto candidate: every candidate is rejected by its model test, whose
+    # p-values underflow to 0; the choice is then the least misfit, checked here with the log of
+    # the chi-square tail (independent of the selection's own normal approximation)
+    rng = np.random.default_rng(13)
+    for _ in range(3):
+        measurement, _, _ = two_part_scene("spherical_translational", rng, noise_mm=NOISE)
+        joint = _auto(measurement, estimator="maximum_likelihood")
+        selection, test = joint.type_selection, joint.model_test
+        assert all(c.rejected for c in selection.candidates)
+        chosen = next(c for c in selection.candidates if c.type == selection.chosen)
+        assert "every candidate is rejected" in chosen.decision
+        assert any("every candidate is rejected" in note for note in joint.notes)
+        # with the noise given, each model test is cost - cost_free on dof - dof_free: both common
+        cost_free = chosen.cost - test.statistic
+        log_tails = {
+            c.type: _log_chi2_tail(c.cost - cost_free, c.dof - test.dof_free) for c in selection.candidates
+        }
+        assert selection.chosen == max(log_tails, key=log_tails.get), log_tails
+
+
+def test_parts_that_do_not_move_relative_to_each_other_are_reported_with_a_message():
+    # no relative turn: nothing tells a hinge from a sliding hinge or a universal joint; the note says
+    # that the motion cannot tell and which turns would
+    rng = np.random.default_rng(17)
+    measurement, _, _ = two_part_scene("revolute", rng, noise_mm=NOISE, max_angle_deg=0.0)
+    joint = _auto(measurement, estimator="maximum_likelihood")
+    selection = joint.type_selection
+    assert selection.rotation_directions == 0
+    assert selection.cannot_tell is not None
+    assert "span 0 directions beyond the noise" in selection.cannot_tell
+    assert "would tell" in selection.cannot_tell
+
+
+def test_too_few_load_cases_for_any_candidate_is_a_clear_error():
+    rng = np.random.default_rng(19)
+    measurement, _, _ = two_part_scene("revolute", rng, noise_mm=NOISE, n_cases=2)
+    with pytest.raises(
+        IdentificationError, match=r"joint 'joint': .* in 2 load cases .* at least 3 are needed"
+    ):
+        _auto(measurement, list(SIX), estimator="maximum_likelihood")
 
 
 def test_the_double_wishbone_pivots_come_out_revolute():

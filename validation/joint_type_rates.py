@@ -26,9 +26,9 @@ what the rule promises: where the motion tells, the true type at least ``1 - alp
 draws, ``alpha`` the sum of the levels of the tests that can reject it (its model test and one
 nested test per more general candidate, each at :data:`hardpoints.selection.TYPE_FALSE_ALARM`:
 Bonferroni's bound); where it cannot, the more general type with the note. ``docs/design.md``
-("The joint type from the data") quotes the output of the default run; it takes about 20 minutes of
-one core, so CI does not re-run it (``tests/test_joint_type_selection.py`` checks the rates at a
-smaller draw count, with binomial tolerances).
+("The joint type from the data") quotes its output at 50 and 25 draws; the default run takes
+about an hour of one core, so CI does not re-run it (``tests/test_joint_type_selection.py``
+checks the rates at a smaller draw count, with binomial tolerances).
 """
 
 from __future__ import annotations
