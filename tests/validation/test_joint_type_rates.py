@@ -1,6 +1,6 @@
 """validation/joint_type_rates.py: the confusion table of the joint type chosen from the data.
 
-The whole table (200 draws per case) takes about 20 minutes of one core and is not re-run here;
+The whole table (200 draws per case) takes about an hour of one core and is not re-run here;
 ``tests/test_joint_type_selection.py`` checks the rates at a smaller draw count.
 """
 
