@@ -196,6 +196,7 @@ LONG_FIRST = (
     "tests/fit/test_coverage.py::test_every_determined_parameters_intervals_hold_the_truth_in_95_percent_of_draws",
     "tests/test_plan.py::test_docs_quote_what_plan_check_prints",
     "tests/test_joint_type_selection.py::test_each_true_type_moved_through_its_freedoms_is_chosen_in_95_percent_of_200_draws",
+    "tests/test_joint_type_selection.py::test_each_true_type_among_the_six_candidates_is_chosen_within_its_false_alarm_budget",
     "tests/test_uncertainty.py::test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_the_readme_says",
     "tests/test_uncertainty.py::test_95_percent_regions_hold_the_truth_at_2000_load_cases",
     "tests/test_readme.py::test_the_tracking_sweep_quoted_in_docs_c3d_is_what_the_script_prints",
