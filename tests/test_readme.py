@@ -111,12 +111,12 @@ def _fit_rows_agree(shown: str, printed: str) -> bool:
     FIT_SIGMA_RTOL."""
     if words(shown) != words(printed):
         return False
-    (a0, h0), (a1, h1), (a2, h2) = numbers(shown)[-3:]
-    (b0, k0), (b1, k1), (b2, k2) = numbers(printed)[-3:]
+    (value, h1), (sigma, h2) = numbers(shown)[-2:]
+    (fitted, k1), (sigma_now, k2) = numbers(printed)[-2:]
     return (
         figures_agree(shown.split("->")[0], printed.split("->")[0], rtol=FIT_RTOL)
-        and abs(a1 - b1) <= h1 + k1 + FIT_SIGMA_SHARE * b2
-        and abs(a2 - b2) <= h2 + k2 + FIT_SIGMA_RTOL * b2
+        and abs(value - fitted) <= h1 + k1 + FIT_SIGMA_SHARE * sigma_now
+        and abs(sigma - sigma_now) <= h2 + k2 + FIT_SIGMA_RTOL * sigma_now
     )
 
 
