@@ -805,6 +805,40 @@ def _model_test(cost: float, cost_free: float, dof: int, dof_free: int, noise: s
 
 
 # ---------------------------------------------------------------------------------- the bound
+def state_at(
+    motion: JointMotion,
+    marks: np.ndarray,
+    used: np.ndarray,
+    sigma: np.ndarray,
+    R_world_1: np.ndarray,
+    t_world_1: np.ndarray,
+    R_1_2: np.ndarray,
+    t_1_2: np.ndarray,
+    params: Params,
+    reference: int,
+) -> tuple[Problem, State]:
+    """The likelihood's problem and its state at given (true) poses and joint, every load case in
+    it: what the information is evaluated at, for the bound (:func:`cramer_rao_bound`) and for a
+    plan (:class:`~._information.JointInformation`). The measurement is zeros: only the weights and
+    the Jacobians are read.
+
+    Parameters
+    ----------
+    marks : ndarray, shape (2, M, 3), mm
+        Each part's marks in its own frame (NaN pads a part with fewer marks).
+    used : ndarray of bool, shape (L, 2, M)
+    sigma : ndarray, shape (L, 2, M, 3), mm
+    R_world_1, t_world_1, R_1_2, t_1_2, params, reference
+        As for :func:`cramer_rao_bound`.
+    """
+    L = len(R_world_1)
+    active: np.ndarray = np.asarray(used.any(axis=0))
+    shapes = (marks[0][active[0]], marks[1][active[1]])
+    state = initial_state(motion, shapes, R_world_1, t_world_1, R_1_2, t_1_2, params, reference)
+    problem = _problem(motion, np.zeros((L,) + marks.shape), used, sigma, np.ones(L, dtype=bool), active)
+    return problem, in_part_frames(state)
+
+
 def cramer_rao_bound(
     kind: str,
     marks: np.ndarray,
@@ -852,14 +886,9 @@ def cramer_rao_bound(
         used = np.broadcast_to(finite, (L,) + finite.shape)
     used = np.asarray(used, dtype=bool) & finite
     sigma = np.broadcast_to(np.asarray(sigma_mm, dtype=float), (L,) + marks.shape)
-    cases = np.ones(L, dtype=bool)
-    active = used.any(axis=0)
-    shapes = (marks[0][active[0]], marks[1][active[1]])
     poses = (np.asarray(R_world_1, dtype=float), np.asarray(t_world_1, dtype=float))
     motions = (np.asarray(R_1_2, dtype=float), np.asarray(t_1_2, dtype=float))
-    state = initial_state(motion, shapes, *poses, *motions, params, reference)
-    problem = _problem(motion, np.zeros((L,) + marks.shape), used, sigma, cases, active)
-    state = in_part_frames(state)
+    problem, state = state_at(motion, marks, used, sigma, *poses, *motions, params, reference)
     neq, bases = evaluate(problem, state)
     near = _default_near(motion, state, reference) if near is None else np.asarray(near, dtype=float)
     covariance, part_covariance, determined = _covariances(problem, state, neq, bases, reference, near, 1.0)

@@ -12,8 +12,8 @@ from dataclasses import replace
 import numpy as np
 
 from ..kinematics import fit_poses, relative_motion
-from ._estimate import SINGULAR_INFORMATION, _covariances, _default_near, _motion_of, _problem, initial_state
-from ._model import in_part_frames, jacobians, shape_basis
+from ._estimate import SINGULAR_INFORMATION, _covariances, _default_near, _motion_of, state_at
+from ._model import jacobians, shape_basis
 from ._solver import NormalEquations
 
 __all__ = ["JointInformation"]
@@ -57,12 +57,9 @@ class JointInformation:
         R_1_2, t_1_2 = relative_motion(R[:, 0], t[:, 0], R[:, 1], t[:, 1])
         marks = points[reference]
         used = np.broadcast_to(np.asarray(np.isfinite(marks).all(axis=-1)), (L,) + marks.shape[:2])
-        active: np.ndarray = np.asarray(used.any(axis=0))
-        shapes = (marks[0][active[0]], marks[1][active[1]])
         sigma = np.full((L,) + marks.shape, float(noise_mm))
-        state = initial_state(motion, shapes, R[:, 0], t[:, 0], R_1_2, t_1_2, params, reference)
-        problem = _problem(motion, np.zeros((L,) + marks.shape), used, sigma, np.ones(L, bool), active)
-        state = in_part_frames(state)
+        poses = (R[:, 0], t[:, 0], R_1_2, t_1_2)
+        problem, state = state_at(motion, marks, used, sigma, *poses, params, reference)
         self.bases = (shape_basis(state.shapes[0]), shape_basis(state.shapes[1]))
         _, A, B = jacobians(problem, state, self.bases)
         At = np.swapaxes(A, 1, 2)
