@@ -70,6 +70,10 @@ GRID_DIRECTIONS = 400
 #: degrees off with the centre 1.2 m away).
 GRID_STARTS = 8
 
+#: The default solver's starts are solved in blocks of at most this many load-case rows (the
+#: starts of a short motion all at once, those of a long one a few at a time): memory, not result.
+START_ROWS = 20_000
+
 
 def solve_line(
     R_1_2: np.ndarray, t_1_2: np.ndarray, context: JointContext, start: Params | None = None
@@ -170,26 +174,38 @@ def _step_line(x, step):
 def _solve_default(R_1_2, t_1_2, context, start):
     D, e = _centred(R_1_2, t_1_2)
     K = len(D)
-    n_starts = 1
-    if start is None:
-        U = hemisphere_directions(GRID_DIRECTIONS)
-        c_grid, F = _best_points_for_directions(D, e, U, context.reference_point)
-        picks = _grid_minima(U, F, GRID_STARTS)  # (K, S), the grid's best first
-        n_starts = picks.shape[1]
-        x0 = (c_grid[np.arange(K)[:, None], picks].reshape(-1, 3), U[picks].reshape(-1, 3))
-        D, e = np.repeat(D, n_starts, axis=0), np.repeat(e, n_starts, axis=0)
-    else:
+    if start is not None:
         x0 = (np.broadcast_to(start.location, (K, 3)).copy(), np.broadcast_to(start.axis, (K, 3)).copy())
+        (_, u), iterations = _levenberg_marquardt_line(D, e, x0)
+        return _exact_point(D, e, u, context.reference_point), u, iterations
+    U = hemisphere_directions(GRID_DIRECTIONS)
+    c_grid, F = _best_points_for_directions(D, e, U, context.reference_point)
+    picks = _grid_minima(U, F, GRID_STARTS)  # (K, S), the grid's best first
+    n_starts = picks.shape[1]
+    c0, u0 = c_grid[np.arange(K)[:, None], picks].reshape(-1, 3), U[picks].reshape(-1, 3)
+    # Problem i = k * S + s (motion k from start s). Independent problems, so they are solved in
+    # blocks of at most START_ROWS load-case rows: the same result as all at once, without holding
+    # S copies of a long motion's residuals and Jacobians (at 100 000 load cases, 8 starts of the
+    # two sphere-on-line joints held about 450 MB more).
+    block = max(1, START_ROWS // max(D.shape[1], 1))
+    n = K * n_starts
+    u, iterations, cost = np.empty((n, 3)), np.empty(n, dtype=int), np.empty(n)
+    for first in range(0, n, block):
+        i = np.arange(first, min(first + block, n))
+        Di, ei = D[i // n_starts], e[i // n_starts]
+        (ci, ui), iterations[i] = _levenberg_marquardt_line(Di, ei, (c0[i], u0[i]))
+        u[i], cost[i] = ui, (_line_residuals(Di, ei, ci, ui)[0] ** 2).sum(axis=-1)
+    # the lowest of the starts' minima (the first among equals)
+    pick = np.arange(K) * n_starts + np.argmin(cost.reshape(K, n_starts), axis=1)
+    u, iterations = u[pick], iterations.reshape(K, n_starts).sum(axis=1)
+    return _exact_point(D, e, u, context.reference_point), u, iterations
+
+
+def _levenberg_marquardt_line(D: np.ndarray, e: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
+    """Levenberg-Marquardt on ``(c, u)`` for each motion of D (K, L, 3, 3), e (K, L, 3) from x0."""
     scale = np.concatenate([np.repeat(np.maximum(np.abs(x0[0]).max(axis=-1, keepdims=True), 1.0), 3, axis=-1),
                             np.ones((len(D), 2))], axis=-1)  # fmt: skip
-    (c, u), iterations = levenberg_marquardt(
-        lambda x: _line_residuals(D, e, *x), x0, _step_line, step_scale=scale
-    )
-    if n_starts > 1:  # the lowest of the starts' minima (the first among equals)
-        cost = (_line_residuals(D, e, c, u)[0] ** 2).sum(axis=-1).reshape(K, n_starts)
-        pick = np.arange(K) * n_starts + np.argmin(cost, axis=1)
-        D, e, u, iterations = D[pick], e[pick], u[pick], iterations.reshape(K, n_starts).sum(axis=1)
-    return _exact_point(D, e, u, context.reference_point), u, iterations
+    return levenberg_marquardt(lambda x: _line_residuals(D, e, *x), x0, _step_line, step_scale=scale)
 
 
 def _grid_minima(U: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
