@@ -22,6 +22,9 @@
    the pseudo-McPherson corner at 9, 100 and 2000 load cases, with and without the uncertainty.
 10. ``identify`` on the pseudo-McPherson corner at 9, 2 000 and 100 000 load cases (``--quick``: 9
     and 2 000) with BLAS on its default threads against BLAS on one thread, side by side.
+11. ``identify`` (closed form and default) against the plain numpy pipeline a user would write
+    (``plain_pipeline.py``: SVD poses, linear least squares), at 9 load cases in-process and through
+    the command line at 100 000 (``--quick``: 2 000): issue 20's anchor.
 
 It ends with one table of every figure, what it was measured against, the ratio and the aim.
 Every ``identify`` of 2, 4, 5 and 10 is the closed form's (``common.CLOSED``, named since the maximum
@@ -44,6 +47,7 @@ import bench_fit  # noqa: E402
 import bench_identify  # noqa: E402
 import bench_iges  # noqa: E402
 import bench_likelihood  # noqa: E402
+import bench_plain  # noqa: E402
 import bench_poses  # noqa: E402
 import bench_scaling  # noqa: E402
 import bench_solvers  # noqa: E402
@@ -52,7 +56,7 @@ from common import Line, machine, print_table  # noqa: E402
 
 BENCHMARKS = (
     bench_poses, bench_identify, bench_solvers, bench_scaling, bench_cli, bench_iges, bench_csv, bench_fit,
-    bench_likelihood, bench_threads,
+    bench_likelihood, bench_threads, bench_plain,
 )  # fmt: skip
 
 

@@ -87,3 +87,42 @@ def test_the_thread_ratios_are_the_quotients_of_the_times_shown():
         assert (
             f"{default} ms" in row and f"one thread {single} ms" in row and f"{ratio}x ({low}-{high})" in row
         )
+
+
+PLAIN_IN = re.compile(
+    r"^\s+(plain pipeline|identify, closed form|identify, default \(ML\))\s+([\d.]+) ms\s+([\d.]+)x"
+)
+PLAIN_CLI = re.compile(
+    r"^\s+(plain pipeline|hardpoints, closed form|hardpoints, default \(ML\))\s+([\d.]+) s\s+([\d.]+)x"
+    r"\s+peak\s+(\d+) MB\s+([\d.]+)x$"
+)
+
+
+def _plain_section() -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[str, ...]]]:
+    block = DOCS[DOCS.index("## Against the plain numpy pipeline") :]
+    block = block[block.index("```text\n") : block.index("```\n", block.index("```text\n") + 8)]
+    lines = block.splitlines()
+    inside = {m.group(1): m.groups()[1:] for line in lines if (m := PLAIN_IN.match(line))}
+    cli = {m.group(1): m.groups()[1:] for line in lines if (m := PLAIN_CLI.match(line))}
+    return inside, cli
+
+
+def test_the_plain_pipeline_ratios_are_the_quotients_of_the_figures_shown():
+    """bench_plain.py's lines as docs/performance.md shows them: every ratio the quotient of the
+    figures beside it, and the final table's four rows those figures."""
+    inside, cli = _plain_section()
+    assert len(inside) == 3 and len(cli) == 3
+    anchor = inside["plain pipeline"][0]
+    for ms, ratio in inside.values():
+        assert _quotient_agrees(ratio, ms, anchor)
+    seconds, _, peak, _ = cli["plain pipeline"]
+    for s, time_ratio, mb, memory_ratio in cli.values():
+        assert _quotient_agrees(time_ratio, s, seconds)
+        assert _quotient_agrees(memory_ratio, mb, peak)
+    table = DOCS.splitlines()
+    for name, key in (("closed form", "identify, closed form"), ("default (ML)", "identify, default (ML)")):
+        row = next(line for line in table if line.startswith(f"identify, {name} (7 joints x 9 cases"))
+        assert f"{float(inside[key][0]):.2f} ms" in row and f"{inside[key][1]}x" in row
+        row = next(line for line in table if line.startswith(f"CLI hardpoints, {name}, 100,000 cases"))
+        s, time_ratio, mb, memory_ratio = cli[f"hardpoints, {name}"]
+        assert f"{float(s):.2f} s, {mb} MB" in row and f"{time_ratio}x, {memory_ratio}x" in row
