@@ -411,3 +411,43 @@ def test_bad_labels_and_on_failure_are_refused(mcpherson):
         solve(mcpherson, np.array([[4000.0, 0.0]]), on_failure="skip")
     with pytest.raises(ValueError, match="labels: 1 given for 2 load cases"):
         solve(mcpherson, np.array([[4000.0, 0.0], [1000.0, 0.0]]), labels=["one"])
+
+
+def softened_mcpherson():
+    """The mcpherson with a spring 10% softer and one bushing 20% stiffer: a nearby model."""
+    text = (
+        builtin_text("mcpherson")
+        .replace("rate = 30.0", "rate = 27.0")
+        .replace("radial = 1200.0", "radial = 1440.0")
+    )
+    assert text != builtin_text("mcpherson")
+    return parse_model(text, source="softened mcpherson")
+
+
+def test_a_start_at_a_nearby_equilibrium_finds_the_same_equilibrium_in_fewer_iterations(solved, grid):
+    model = softened_mcpherson()
+    cold = solve(model, grid)
+    warm = solve(model, grid, start=(solved.R_g_b, solved.t_g_b, solved.reactions))
+    assert warm.converged.all() and warm.load_steps.tolist() == [1] * 9
+    # the net wrench on every body vanishes (the physical law), and the poses are the cold solve's
+    wrench = residual_wrenches(model, warm, grid)
+    assert np.abs(wrench[..., :3]).max() < 1e-6 and np.abs(wrench[..., 3:]).max() < 1e-6
+    assert np.abs(warm.R_g_b - cold.R_g_b).max() < 1e-10
+    assert np.abs(warm.t_g_b - cold.t_g_b).max() < 1e-8  # mm
+    assert warm.iterations < cold.iterations
+    moved = np.abs(cold.t_g_b - solved.t_g_b).max()
+    assert moved > 0.1  # mm: the start is not the answer
+
+
+def test_a_load_case_that_does_not_converge_from_the_start_takes_the_load_steps(mcpherson, solved, grid):
+    R, t, lam = solved.R_g_b.copy(), solved.t_g_b.copy(), solved.reactions.copy()
+    R[4] = np.nan  # no start for load case 4
+    warm = solve(mcpherson, grid, start=(R, t, lam))
+    assert warm.converged.all()
+    for case in (3, 4):
+        assert_same_poses(warm, case, solve(mcpherson, grid[case : case + 1]))
+
+
+def test_a_start_of_the_wrong_shape_is_refused(mcpherson, solved, grid):
+    with pytest.raises(ValueError, match=r"start must be poses of shapes \(2, "):
+        solve(mcpherson, grid[:2], start=(solved.R_g_b, solved.t_g_b, solved.reactions))

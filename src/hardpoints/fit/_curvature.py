@@ -184,7 +184,7 @@ def _residuals_at(
     model has no equilibrium."""
     n_kept = keep.shape[1]
     u = solution.u + problem.scales * (keep @ dz[:n_kept])
-    state = problem.state(u)
+    state = problem.state(u, start=solution.state)
     if state is None:
         return None
     dmarks, scene = problem.nuisance_step(dz[n_kept:])

@@ -98,7 +98,12 @@ def rebase(asm: Assembly, origin: np.ndarray, size: np.ndarray) -> Assembly:
 
 
 def equilibrium(
-    model: Model, inputs: np.ndarray, origin: np.ndarray, size: np.ndarray, max_steps: int = MAX_LOAD_STEPS
+    model: Model,
+    inputs: np.ndarray,
+    origin: np.ndarray,
+    size: np.ndarray,
+    max_steps: int = MAX_LOAD_STEPS,
+    start: State | None = None,
 ) -> State:
     """Solve ``model`` in every load case (``sim.solve``) and express the poses in the held state.
 
@@ -110,13 +115,18 @@ def equilibrium(
     size : ndarray, shape (N,), mm
     max_steps : int
         Load steps the solver may take at most.
+    start : State, optional
+        The equilibrium of a nearby model in the same load cases (a previous iterate): Newton's
+        method starts there (``sim.solve``'s ``start``), the load steps from the design position
+        being taken only where it does not converge from there.
 
     Raises
     ------
     SimulationError
         No equilibrium (from the solver).
     """
-    solved = solve(model, inputs, max_steps=max_steps)
+    warm = None if start is None else (start.R, start.t, start.lam)
+    solved = solve(model, inputs, max_steps=max_steps, start=warm)
     asm = rebase(assemble(model), origin, size)
     R, t = solved.R_g_b, solved.t_g_b
     c = np.einsum("lnij,nj->lni", R, origin) + t

@@ -275,10 +275,13 @@ class Problem:
         K = self.n_marks
         return full[: 3 * K].reshape(K, 3), full[3 * K :].reshape(-1, 6)
 
-    def state(self, u: np.ndarray) -> State | None:
-        """The equilibrium at ``u``, or None if the model has none (a step too far)."""
+    def state(self, u: np.ndarray, start: State | None = None) -> State | None:
+        """The equilibrium at ``u``, or None if the model has none (a step too far).
+
+        ``start``: a nearby equilibrium (the current iterate's) to start Newton's method from.
+        """
         try:
-            return equilibrium(self.apply(u), self.inputs, self.origin, self.size)
+            return equilibrium(self.apply(u), self.inputs, self.origin, self.size, start=start)
         except HardpointsError:
             return None
 
@@ -451,7 +454,7 @@ def levenberg_marquardt(
             small = np.abs(step).max(initial=0.0) < 1e-10
             trial = None
             if GEODESIC and not small:
-                acceleration = _acceleration(problem, keep, u, marks, A, b, e, J, step, damped)
+                acceleration = _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, state)
                 # used only where the second-order term is small beside the step (else: plain LM)
                 if acceleration is not None and 2 * np.sqrt(acceleration**2 @ d) <= GEODESIC_RATIO * np.sqrt(
                     step**2 @ d
@@ -459,7 +462,7 @@ def levenberg_marquardt(
                     step = step + 0.5 * acceleration
             if step is not None:
                 u_new, marks_new, A_new, b_new = _moved(problem, keep, u, marks, A, b, step)
-                trial = problem.state(u_new)
+                trial = problem.state(u_new, start=state)
             if trial is not None:
                 e_new = problem.residuals(trial, marks_new, A_new, b_new).reshape(-1)
                 cost_new = 0.5 * e_new @ e_new
@@ -512,16 +515,17 @@ def _moved(problem: Problem, keep: np.ndarray, u, marks, A, b, step: np.ndarray)
     return u + problem.scales * (keep @ step[:n_kept]), marks + dmarks, A_new, b_new
 
 
-def _acceleration(problem, keep, u, marks, A, b, e, J, step, damped) -> np.ndarray | None:
+def _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, start=None) -> np.ndarray | None:
     """Geodesic acceleration (Transtrum & Sethna 2012): the second-order correction of ``step``.
 
     ``e_vv``, the second directional derivative of the residuals along ``step``, from one residual
     at ``h * step``; the acceleration solves the same damped normal equations for ``-J^T e_vv``.
-    None when the model has no equilibrium at ``h * step``.
+    None when the model has no equilibrium at ``h * step``. ``start``: the current equilibrium, where
+    the solve at ``h * step`` starts.
     """
     h = GEODESIC_STEP
     u_h, marks_h, A_h, b_h = _moved(problem, keep, u, marks, A, b, h * step)
-    state = problem.state(u_h)
+    state = problem.state(u_h, start=start)
     if state is None:
         return None
     e_h = problem.residuals(state, marks_h, A_h, b_h).reshape(-1)

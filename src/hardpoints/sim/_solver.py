@@ -718,6 +718,7 @@ def _solve_cases(
     n_steps: int,
     max_iter: int,
     tolerances: dict[str, np.ndarray],
+    start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Newton's method on every load case, the inputs applied in ``n_steps`` equal steps.
 
@@ -731,6 +732,9 @@ def _solve_cases(
     reference : ndarray, shape (n_inputs,)
     tolerances : dict of str to ndarray (B,)
         See :func:`_tolerances`.
+    start : (ndarray (B, N, 3, 3), ndarray (B, N, 3) mm, ndarray (B, m)), optional
+        Where the iterations start: the bodies' rotations and reference points ``(R, c)`` and the
+        reactions (default: the design position, no reactions).
 
     Returns
     -------
@@ -743,9 +747,12 @@ def _solve_cases(
     """
     batch = inputs.shape[0]
     n = asm.n_bodies
-    R = np.broadcast_to(np.eye(3), (batch, n, 3, 3)).copy()
-    c = np.broadcast_to(asm.origin, (batch, n, 3)).copy()
-    lam = np.zeros((batch, asm.n_rows))
+    if start is None:
+        R = np.broadcast_to(np.eye(3), (batch, n, 3, 3)).copy()
+        c = np.broadcast_to(asm.origin, (batch, n, 3)).copy()
+        lam = np.zeros((batch, asm.n_rows))
+    else:
+        R, c, lam = (np.array(x, dtype=float) for x in start)
     iterations = np.zeros(batch, dtype=int)
     alive = np.ones(batch, dtype=bool)
     for k in range(1, n_steps + 1):
@@ -834,13 +841,15 @@ def solve(
     max_steps: int = MAX_LOAD_STEPS,
     labels: Sequence[str] | None = None,
     on_failure: str = "raise",
+    start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> Equilibrium:
     """Static equilibrium of the model in every load case.
 
-    Every load case starts from the design position. All cases are solved together with the
-    inputs applied in 1 step; the cases that fail are solved again, together, in 2 steps, then
-    4, ... up to ``max_steps``: each keeps its own count (``Equilibrium.load_steps``), and a
-    converged case is not iterated further, so it comes out as it would solved alone.
+    Every load case starts from the design position (or from ``start``). All cases are solved
+    together with the inputs applied in 1 step; the cases that fail are solved again, together,
+    from the design position in 2 steps, then 4, ... up to ``max_steps``: each keeps its own count
+    (``Equilibrium.load_steps``), and a converged case is not iterated further, so it comes out as
+    it would solved alone.
 
     Parameters
     ----------
@@ -858,6 +867,13 @@ def solve(
         What to do when some load case finds no equilibrium within ``max_steps`` steps:
         raise, or return the others with ``Equilibrium.converged`` False (and NaN poses)
         for the failed ones.
+    start : (R_g_b, t_g_b, reactions), optional
+        Poses (L, N, 3, 3) and (L, N, 3) mm and reactions (L, m) to start the first, one-step
+        Newton iterations from, as :class:`Equilibrium` holds them: e.g. the equilibrium of a
+        slightly different model (a fit's previous iterate), from which Newton's method needs a
+        few iterations instead of the load path from the design position. It finds the same
+        equilibrium to the tolerances where that is the one nearest the start; the cases that do
+        not converge from it take the load steps from the design position as without it.
 
     Returns
     -------
@@ -894,16 +910,25 @@ def solve(
     converged = np.zeros(n_cases, dtype=bool)
     todo = np.arange(n_cases)
     n_steps = 1
+    attempts = [] if start is None else [_warm(asm, start, n_cases)]
     while todo.size and n_steps <= max_steps:
+        first = attempts.pop() if attempts else None
         ok, R_k, c_k, lam_k, iterations_k = _solve_cases(
-            asm, inputs[todo], reference, n_steps, max_iter, {k: v[todo] for k, v in tolerances.items()}
+            asm,
+            inputs[todo],
+            reference,
+            n_steps,
+            max_iter,
+            {k: v[todo] for k, v in tolerances.items()},
+            None if first is None else (first[0][todo], first[1][todo], first[2][todo]),
         )
         done = todo[ok]
         R[done], c[done], lam[done], iterations[done] = R_k[ok], c_k[ok], lam_k[ok], iterations_k[ok]
         converged[done] = True
         load_steps[todo] = n_steps
         todo = todo[~ok]
-        n_steps *= 2
+        if first is None:
+            n_steps *= 2
     if todo.size and on_failure == "raise":
         raise _no_equilibrium(model, inputs, todo, labels, max_steps)
     norms = {key: np.full(n_cases, np.nan) for key in ("force", "moment", "length", "angle")}
@@ -926,6 +951,21 @@ def solve(
         load_steps=load_steps,
         converged=converged,
     )
+
+
+def _warm(
+    asm: Assembly, start: tuple[np.ndarray, np.ndarray, np.ndarray], n_cases: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``solve``'s ``start`` (poses and reactions as :class:`Equilibrium` holds them) as the
+    solver's state ``(R, c, lam)``: shapes (L, N, 3, 3), (L, N, 3) mm, (L, m); checked."""
+    R, t, lam = (np.asarray(x, dtype=float) for x in start)
+    n = asm.n_bodies
+    if R.shape != (n_cases, n, 3, 3) or t.shape != (n_cases, n, 3) or lam.shape != (n_cases, asm.n_rows):
+        raise ValueError(
+            f"start must be poses of shapes {(n_cases, n, 3, 3)} and {(n_cases, n, 3)} and reactions of "
+            f"shape {(n_cases, asm.n_rows)}, got {R.shape}, {t.shape} and {lam.shape}"
+        )
+    return R, np.einsum("bnij,nj->bni", R, asm.origin) + t, lam
 
 
 def residual_wrenches(model: Model, equilibrium: Equilibrium, inputs: np.ndarray) -> np.ndarray:
