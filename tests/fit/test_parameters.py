@@ -1,5 +1,8 @@
 """The [fit] table: names expanded and checked, parameter vectors applied to the model's file."""
 
+import copy
+import dataclasses
+
 import numpy as np
 import pytest
 from fit_cases import model_with_free
@@ -34,6 +37,38 @@ def test_a_moved_hardpoint_moves_every_element_and_direction_that_names_it():
     np.testing.assert_allclose(moved.element("top_mount").R_design_bushing[:, 0], expected_axis, atol=1e-15)
     assert moved.element("bushing_B").stiffness[1] == moved.element("bushing_B").stiffness[2] == 1500.0
     assert model.element("bushing_B").stiffness[1] == 1200.0  # the start model is unchanged
+
+
+def test_a_derived_model_changes_neither_the_start_document_nor_another_derived_model():
+    model = model_with_free("mcpherson", ["top_mount", "bushing_B.radial"])
+    before = copy.deepcopy(model.document)
+    params = free_parameters(model)
+    mark = next(iter(model.document["bodies"]["spindle"]["marks"]))
+    first = params.apply(
+        params.internal([-20.0, 565.0, 870.0, 1500.0]), marks={("spindle", mark): [1.0, 2.0, 3.0]}
+    )
+    second = params.apply(params.internal([-30.0, 555.0, 860.0, 900.0]))
+    assert model.document == before
+    assert first.document["bodies"]["spindle"]["marks"][mark] == [1.0, 2.0, 3.0]
+    assert second.document["bodies"]["spindle"]["marks"][mark] == before["bodies"]["spindle"]["marks"][mark]
+    assert first.document["hardpoints"]["top_mount"] == [-20.0, 565.0, 870.0]
+    assert second.document["hardpoints"]["top_mount"] == [-30.0, 555.0, 860.0]
+    assert first.element("bushing_B").stiffness[1] == pytest.approx(1500.0, rel=1e-15)
+    assert second.element("bushing_B").stiffness[1] == pytest.approx(900.0, rel=1e-15)
+
+
+def test_an_elements_only_model_has_the_full_models_elements_and_no_marks():
+    model = model_with_free("mcpherson", ["top_mount", "bushing_B.radial"])
+    params = free_parameters(model)
+    u = params.internal([-20.0, 565.0, 870.0, 1500.0])
+    full, lean = params.apply(u), params.apply(u, elements_only=True)
+    for kind in ("joints", "bushings", "springs", "loads"):
+        for a, b in zip(getattr(full, kind), getattr(lean, kind), strict=True):
+            for field in dataclasses.fields(a):
+                x, y = getattr(a, field.name), getattr(b, field.name)
+                assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y, (a.name, field.name)
+    assert full.inputs == lean.inputs and full.body_names == lean.body_names
+    assert all(len(body.marks) == 0 for body in lean.bodies) and any(len(b.marks) for b in full.bodies)
 
 
 def test_every_model_the_fit_derives_keeps_the_bushings_law():

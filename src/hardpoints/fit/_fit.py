@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -362,7 +363,10 @@ def _problem(params, model, inputs, origin, size, observations, mark_keys, nomin
     if spans_a_frame(nominal[chassis]):
         frame = (chassis, nominal[chassis])
         basis = gauge_basis(nominal[chassis], chassis, K, L)
-    return Problem(params.apply, params.scales, inputs, origin, size, observations, K, probe, basis, frame)
+    elements = functools.partial(params.apply, elements_only=True)
+    return Problem(
+        params.apply, params.scales, inputs, origin, size, observations, K, probe, basis, frame, elements
+    )
 
 
 def _solvable_cases(problem: Problem, u: np.ndarray) -> list[int]:

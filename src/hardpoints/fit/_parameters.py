@@ -21,9 +21,10 @@ preload or a force.
 
 from __future__ import annotations
 
-import copy
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -184,8 +185,13 @@ class Parameters:
         u: np.ndarray,
         marks: Mapping[tuple[str, str], np.ndarray] | None = None,
         source: str | None = None,
+        *,
+        elements_only: bool = False,
     ) -> Model:
         """The start model with the parameters at internal coordinates ``u`` (and marks moved).
+
+        The new model's document shares with the start model's every table the parameters do not
+        change (the documents are never changed in place); those they change are copied.
 
         Parameters
         ----------
@@ -195,30 +201,52 @@ class Parameters:
             New design coordinates of marks.
         source : str, optional
             The new model's source (default: the start model's).
+        elements_only : bool
+            Leave out the marks, the ``[[mechanism]]`` and the ``[suspension]`` table: a model whose
+            joints, bushings, springs, loads and inputs are the full model's (the simulator's
+            elements, all the equilibrium's derivatives read), parsed in about half the time.
+            Its bodies have no marks and its reference points differ: use it only through
+            :func:`~hardpoints.fit._equilibrium.rebase`.
 
         Raises
         ------
         InputError
             A value the model file does not accept (the parser's message).
         """
-        document = copy.deepcopy(self.model.document)
+        document = dict(self._elements_document if elements_only else self.model.document)
+        copied: set[object] = set()
         values = self.external(u)
         for p, value in zip(self.items, values):
             value = float(value)
             if p.key is None:
                 assert p.component is not None  # a hardpoint's parameter is one of its coordinates
-                target = document["hardpoints"][p.element] = list(document["hardpoints"][p.element])
+                hardpoints = _own(document, "hardpoints", copied, dict)
+                target = hardpoints[p.element] = list(hardpoints[p.element])
                 target[p.component] = value
             else:
-                table = _table(document, p.section, p.element)
+                tables = _own(document, p.section, copied, list)
+                k = next(k for k, t in enumerate(tables) if t.get("name") == p.element)
+                table = _own(tables, k, copied, dict)
                 if p.component is not None:
                     table[p.key] = list(table[p.key])
                     table[p.key][p.component] = value
                 else:
                     table[p.key] = value
-        for (body, mark), xyz in (marks or {}).items():
-            document["bodies"][body]["marks"][mark] = [float(v) for v in xyz]
+        for (body, mark), xyz in ({} if elements_only else marks or {}).items():
+            bodies = _own(document, "bodies", copied, dict)
+            body_marks = _own(_own(bodies, body, copied, dict), "marks", copied, dict)
+            body_marks[mark] = [float(v) for v in xyz]
         return model_from_document(document, source or self.model.source)
+
+    @functools.cached_property
+    def _elements_document(self) -> dict:
+        """The start model's document without the marks, ``[[mechanism]]`` and ``[suspension]``."""
+        document = {k: v for k, v in self.model.document.items() if k not in ("mechanism", "suspension")}
+        document["bodies"] = {
+            name: {k: v for k, v in table.items() if k != "marks"}
+            for name, table in document["bodies"].items()
+        }
+        return document
 
 
 def perturbed_model(
@@ -264,6 +292,19 @@ def perturbed_model(
 def free_parameters(model: Model) -> Parameters:
     """The expanded ``[fit] free`` parameters of ``model`` (see :class:`Parameters`)."""
     return Parameters(model)
+
+
+def _own(container: Any, key: Any, copied: set[object], kind: type) -> Any:
+    """``container[key]``, replaced by a shallow copy (``kind(...)``) the first time it is asked for.
+
+    ``copied`` holds the ids of the copies made for the document being written, so that each shared
+    table is copied once and a copy is written into freely.
+    """
+    value = container[key]
+    if id(value) not in copied:
+        value = container[key] = kind(value)
+        copied.add(id(value))
+    return value
 
 
 def _table(document: dict, section: str, element: str) -> dict:

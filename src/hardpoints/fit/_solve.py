@@ -252,6 +252,10 @@ class Problem:
     frame : (ndarray of int (Kc,), ndarray (Kc, 3)) or None
         The chassis marks that fix the gauge: their indices and given coordinates (mm); None when
         they do not span a frame (``nuisance_basis`` is then the identity).
+    apply_elements : callable, optional
+        ``apply_elements(u) -> Model`` whose joints, bushings, springs, loads and inputs are
+        ``apply(u)``'s (its marks may be left out: ``Parameters.apply(..., elements_only=True)``),
+        for the sensitivities' ``2P`` models; default ``apply``.
     """
 
     apply: Callable[[np.ndarray], Model]
@@ -264,6 +268,7 @@ class Problem:
     probe: Callable[[Model], np.ndarray]
     nuisance_basis: np.ndarray
     frame: tuple[np.ndarray, np.ndarray] | None = None
+    apply_elements: Callable[[np.ndarray], Model] | None = None
 
     @property
     def n_cases(self) -> int:
@@ -311,7 +316,8 @@ class Problem:
         """
         o = self.observations
         n, K, L = o.n, self.n_marks, self.n_cases
-        dq, dprobe = sensitivities(state, self.apply, u, self.scales, self.inputs, self.probe)
+        elements = self.apply_elements or self.apply
+        dq, dprobe = sensitivities(state, elements, u, self.scales, self.inputs, self.probe)
         x, yhat = self.predict(state, marks, A, b)
         Al = A[o.case]
         # parameters: dx = dc_b + dtheta_b x (x - c_b) for a moving body, nothing for the ground
