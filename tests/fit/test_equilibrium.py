@@ -1,23 +1,28 @@
 """The poses' derivatives by the implicit function theorem, against finite differences through Newton."""
 
+import functools
+
 import numpy as np
+import pytest
 from fit_cases import FZ, RACK, model_with_free
 
 from hardpoints.fit import free_parameters
 from hardpoints.fit._equilibrium import equilibrium, rebase, sensitivities
 from hardpoints.geometry import rotvecs_from_matrices
-from hardpoints.sim._solver import _residual, assemble
+from hardpoints.sim._solver import _residual, assemble, stacked
 
 GRID = np.array([[f, r] for f in FZ for r in RACK])
 
 
-def test_the_implicit_function_theorem_matches_finite_differences_through_the_solver():
+@pytest.mark.parametrize("elements_only", [False, True])
+def test_the_implicit_function_theorem_matches_finite_differences_through_the_solver(elements_only):
     model = model_with_free("mcpherson", ["front_bushing", "bushing_B.radial", "coil_spring.preload"])
     params = free_parameters(model)
     asm = assemble(model)
     u = params.internal(params.values())
     state = equilibrium(model, GRID, asm.origin, asm.size)
-    dq, _ = sensitivities(state, params.apply, u, params.scales, GRID, lambda m: np.zeros(0))
+    apply = functools.partial(params.apply, elements_only=elements_only)
+    dq, _ = sensitivities(state, apply, u, params.scales, GRID, lambda m: np.zeros(0))
     for j in (0, 2, 3, 4):  # front_bushing.x and .z, the radial stiffness, the preload
         h = 1e-2 * params.scales[j]
         plus, minus = u.copy(), u.copy()
@@ -44,3 +49,29 @@ def test_rebasing_the_reference_points_keeps_every_element_where_it_is():
     wrench_moved, g_moved, _ = _residual(moved, state.R, c_moved, state.lam, GRID)
     np.testing.assert_allclose(g_moved, g, rtol=0, atol=1e-9)
     np.testing.assert_allclose(wrench_moved[..., :3], wrench[..., :3], rtol=0, atol=1e-6)
+
+
+def test_a_stacked_residual_is_each_models_own_residual():
+    """Three models of one file with other numbers, in one batched residual: each batch entry is
+    the residual of its model in its state, as evaluated alone."""
+    model = model_with_free("mcpherson", ["front_bushing", "bushing_B.radial", "coil_spring.rate"])
+    params = free_parameters(model)
+    asm = assemble(model)
+    state = equilibrium(model, GRID, asm.origin, asm.size)
+    u = params.internal(params.values())
+    models = [
+        params.apply(u + shift) for shift in ([0, 0, 0, 0, 0], [3.0, -2.0, 1.0, 0.2, 0], [0, 0, 0, 0, -0.3])
+    ]
+    moved = [rebase(assemble(m), asm.origin, asm.size) for m in models]
+    L = len(GRID)
+
+    def tile(x):
+        return np.concatenate([x] * len(models))
+
+    wrench, g, J = _residual(stacked(moved, L), tile(state.R), tile(state.c), tile(state.lam), tile(GRID))
+    for k, one in enumerate(moved):
+        w1, g1, J1 = _residual(one, state.R, state.c, state.lam, GRID)
+        assert np.abs(w1).max() > 1.0 or k == 0  # the other models are out of equilibrium here
+        np.testing.assert_allclose(wrench[k * L : (k + 1) * L], w1, rtol=1e-13, atol=1e-9)
+        np.testing.assert_allclose(g[k * L : (k + 1) * L], g1, rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(J[k * L : (k + 1) * L], J1, rtol=1e-13, atol=1e-12)

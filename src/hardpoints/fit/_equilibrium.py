@@ -34,7 +34,7 @@ import numpy as np
 
 from ..sim import solve
 from ..sim._model import Model
-from ..sim._solver import Assembly, _residual, _stiffness, assemble, equilibrated_kkt
+from ..sim._solver import Assembly, _residual, _stiffness, assemble, equilibrated_kkt, stacked
 
 __all__ = ["State", "rebase", "equilibrium", "sensitivities"]
 
@@ -45,6 +45,10 @@ MAX_LOAD_STEPS = 8
 #: Central-difference step of the residual, in units of each parameter's scale
 #: (1e-3 mm for a coordinate, 1e-5 relative for a stiffness).
 STEP = 1e-3
+
+#: Entries of the constraint Jacobian one batched residual of the sensitivities may hold (about
+#: 32 MB): the parameters' sides are evaluated in chunks of at most this size.
+RESIDUAL_BATCH = 4_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,23 +172,27 @@ def sensitivities(
     n_cases, n_moving = R.shape[0], asm.n_bodies - 1
     n, m = 6 * n_moving, asm.n_rows
     P = len(u)
-    dF = np.zeros((n_cases, n, P))
-    dg = np.zeros((n_cases, m, P))
-    dprobe = np.zeros((probe(state.model).size, P))
-    for j in range(P):
-        h = STEP * scales[j]
-        sides = []
-        for sign in (1.0, -1.0):
-            shifted = u.copy()
-            shifted[j] += sign * h
-            model = apply(shifted)
-            moved = rebase(assemble(model), asm.origin, asm.size)
-            wrench, g, _ = _residual(moved, R, c, lam, inputs)
-            sides.append((wrench.reshape(n_cases, n), g, probe(model)))
-        (w1, g1, p1), (w2, g2, p2) = sides
-        dF[:, :, j] = (w1 - w2) / (2 * h)
-        dg[:, :, j] = (g1 - g2) / (2 * h)
-        dprobe[:, j] = (p1 - p2) / (2 * h)
+    h = STEP * np.asarray(scales, dtype=float)
+    shifted = u + np.concatenate([np.diag(h), -np.diag(h)])  # (2P, P): every column's two sides
+    models = [apply(row) for row in shifted]
+    dprobe = (
+        np.stack([probe(model) for model in models[:P]]) - np.stack([probe(m) for m in models[P:]])
+    ).T / (2 * h)
+    wrench = np.empty((2 * P, n_cases, n))
+    g = np.empty((2 * P, n_cases, m))
+    chunk = max(1, RESIDUAL_BATCH // max(n_cases * max(m, 1) * n, 1))
+    for lo in range(0, 2 * P, chunk):
+        part = models[lo : lo + chunk]
+        moved = stacked([rebase(assemble(model), asm.origin, asm.size) for model in part], n_cases)
+
+        def tile(x: np.ndarray, k: int = len(part)) -> np.ndarray:
+            return np.broadcast_to(x, (k, *x.shape)).reshape(k * x.shape[0], *x.shape[1:])
+
+        w, gk, _ = _residual(moved, tile(R), tile(c), tile(lam), tile(inputs))
+        wrench[lo : lo + len(part)] = w.reshape(len(part), n_cases, n)
+        g[lo : lo + len(part)] = gk.reshape(len(part), n_cases, m)
+    dF = np.moveaxis((wrench[:P] - wrench[P:]) / (2 * h)[:, None, None], 0, -1)  # (L, n, P)
+    dg = np.moveaxis((g[:P] - g[P:]) / (2 * h)[:, None, None], 0, -1)  # (L, m, P)
     _, _, J = _residual(asm, R, c, lam, inputs)
     K = _stiffness(asm, R, c, lam, inputs)
     kkt, row, col = equilibrated_kkt(K, J.reshape(n_cases, m, n))

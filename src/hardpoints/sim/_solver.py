@@ -24,7 +24,8 @@ Increments are ``c += dc`` and ``R = expm(skew(dtheta)) @ R``, so ``dx = dc + dt
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -147,6 +148,49 @@ class Assembly:
         flags = np.zeros(self.n_rows, dtype=bool)
         flags[n3 : n3 + len(self.perpendicular.a)] = True
         return flags
+
+
+#: The fields of an :class:`Assembly` that hold values (points, directions, stiffnesses, targets),
+#: as against its structure (bodies, indices, laws): what :func:`stacked` stacks.
+VALUE_FIELDS = (
+    "bushing_local", "bushing_axes", "bushing_stiffness", "spring_local", "spring_rate", "spring_preload",
+    "spring_length", "load_local", "load_vector",
+)  # fmt: skip
+_ROW_VALUE_FIELDS = ("la", "lb", "normal", "target")
+
+
+def stacked(assemblies: Sequence[Assembly], repeat: int) -> Assembly:
+    """Assemblies of one structure (the same model with other values) as one, for one batched residual.
+
+    Every value field (:data:`VALUE_FIELDS` and the constraint rows' points, directions and targets)
+    gets a leading batch dimension: assembly ``k``'s values, each repeated ``repeat`` times, so that
+    batch entry ``k * repeat + l`` of :func:`_residual` is assembly ``k`` in state ``l``. The
+    structure (bodies, reference points, indices, laws) is the first assembly's.
+
+    Parameters
+    ----------
+    assemblies : sequence of Assembly, length M
+        The same bodies, elements and rows (e.g. one model file with other numbers).
+    repeat : int
+        States per assembly (load cases).
+
+    Returns
+    -------
+    Assembly
+        To be given to :func:`_residual` with states of batch ``M * repeat`` only.
+    """
+    first = assemblies[0]
+
+    def stack(values: list[np.ndarray]) -> np.ndarray:
+        return np.repeat(np.stack(values), repeat, axis=0)
+
+    def rows(name: str) -> _Rows:
+        parts = [getattr(a, name) for a in assemblies]
+        return replace(parts[0], **{f: stack([getattr(r, f) for r in parts]) for f in _ROW_VALUE_FIELDS})
+
+    values: dict[str, Any] = {name: stack([getattr(a, name) for a in assemblies]) for name in VALUE_FIELDS}
+    values.update({name: rows(name) for name in ("coincide", "perpendicular", "plane")})
+    return replace(first, **values)
 
 
 def _perpendiculars(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -276,13 +320,13 @@ def assemble(model: Model) -> Assembly:
 
 # ------------------------------------------------------------------------------ residual
 def _carry(R: np.ndarray, c: np.ndarray, body: np.ndarray, local: np.ndarray) -> np.ndarray:
-    """Current position (B, k, 3) of local points ``local`` (k, 3) of bodies ``body`` (k,)."""
-    return np.einsum("bkij,kj->bki", R[:, body], local) + c[:, body]
+    """Current position (B, k, 3) of local points ``local`` (k, 3) or (B, k, 3) of bodies ``body`` (k,)."""
+    return _turn(R, body, local) + c[:, body]
 
 
 def _turn(R: np.ndarray, body: np.ndarray, local: np.ndarray) -> np.ndarray:
-    """Current direction (B, k, 3) of design directions ``local`` (k, 3) of bodies ``body``."""
-    return np.einsum("bkij,kj->bki", R[:, body], local)
+    """Current direction (B, k, 3) of design directions ``local`` (k, 3) or (B, k, 3) of bodies ``body``."""
+    return np.einsum("bkij,kj->bki" if local.ndim == 2 else "bkij,bkj->bki", R[:, body], local)
 
 
 def _take(inputs: np.ndarray, index: np.ndarray, default: float) -> np.ndarray:
@@ -332,8 +376,8 @@ def bushing_deflections(
         The axes the stiffness acts in, in the global frame: ``R_a A`` or ``R_m``.
     """
     a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
-    xa = _carry(R, c, a, asm.bushing_local[:, 0])
-    xb = _carry(R, c, b, asm.bushing_local[:, 1])
+    xa = _carry(R, c, a, asm.bushing_local[..., 0, :])
+    xb = _carry(R, c, b, asm.bushing_local[..., 1, :])
     R_g_outer = R[:, a] @ asm.bushing_axes
     u = np.einsum("bkji,bkj->bki", R_g_outer, xb - xa)
     phi = rotvecs_from_matrices(np.swapaxes(R_g_outer, -1, -2) @ R[:, b] @ asm.bushing_axes)
@@ -391,17 +435,17 @@ def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.nd
         force = scale[..., None] * asm.load_vector
         arm = p - c[:, asm.load_body]
         total += _scatter(np.concatenate([force, np.cross(arm, force)], axis=-1), asm.load_body, n)
-    if len(asm.spring_rate):
+    if len(asm.spring_bodies):
         a, b = asm.spring_bodies[:, 0], asm.spring_bodies[:, 1]
-        pa = _carry(R, c, a, asm.spring_local[:, 0])
-        pb = _carry(R, c, b, asm.spring_local[:, 1])
+        pa = _carry(R, c, a, asm.spring_local[..., 0, :])
+        pb = _carry(R, c, b, asm.spring_local[..., 1, :])
         d = pb - pa
         length = np.linalg.norm(d, axis=-1)
         compression = asm.spring_preload + asm.spring_rate * (asm.spring_length - length)
         on_b = (compression / length)[..., None] * d
         total += _scatter(np.concatenate([on_b, np.cross(pb - c[:, b], on_b)], axis=-1), b, n)
         total += _scatter(np.concatenate([-on_b, np.cross(pa - c[:, a], -on_b)], axis=-1), a, n)
-    if len(asm.bushing_stiffness):
+    if len(asm.bushing_bodies):
         a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
         force_b, moment_b, at = bushing_wrenches(asm, R, c)
         total += _scatter(np.concatenate([force_b, np.cross(at - c[:, b], force_b) + moment_b], -1), b, n)
@@ -435,11 +479,11 @@ def bushing_wrenches(
     """
     u, phi, R_g_bushing = bushing_deflections(asm, R, c)
     a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
-    xb = _carry(R, c, b, asm.bushing_local[:, 1])
-    mid = 0.5 * (_carry(R, c, a, asm.bushing_local[:, 0]) + xb)
+    xb = _carry(R, c, b, asm.bushing_local[..., 1, :])
+    mid = 0.5 * (_carry(R, c, a, asm.bushing_local[..., 0, :]) + xb)
     at = np.where(asm.bushing_intrinsic[None, :, None], mid, xb)
-    force_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[:, :3] * u)
-    moment_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[:, 3:] * phi)
+    force_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[..., :3] * u)
+    moment_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[..., 3:] * phi)
     return force_b, moment_b, at
 
 
