@@ -10,7 +10,7 @@ net force and the net moment about its reference point vanish; every constraint 
 ``Q`` collects bushings, springs and external loads, ``J = dg/dx`` is the constraint
 Jacobian and ``J^T lam`` the joint reactions. Newton's method solves all load cases at once
 (batched over the first axis). ``J`` is exact; the stiffness block ``dQ/dx + d(J^T lam)/dx``
-comes from central differences of the exact residual, which changes the rate of
+comes from forward differences of the exact residual, which changes the rate of
 convergence, never the converged answer. The inputs are stepped from their reference values
 (where the design position is nearly in equilibrium) when a full step does not converge, each
 load case on its own count of steps; a load case that converges is not iterated further, so it
@@ -561,26 +561,38 @@ def _perturbed(R: np.ndarray, c: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray
 
 
 def _stiffness(
-    asm: Assembly, R: np.ndarray, c: np.ndarray, lam: np.ndarray, inputs: np.ndarray, step: float = 1e-5
+    asm: Assembly,
+    R: np.ndarray,
+    c: np.ndarray,
+    lam: np.ndarray,
+    inputs: np.ndarray,
+    step: float = 1e-5,
+    base: np.ndarray | None = None,
 ) -> np.ndarray:
     """Derivative of the equilibrium residual with respect to the pose increments.
 
-    Central differences of the exact residual, all load cases and columns in one batch.
+    Central differences of the exact residual, all load cases and columns in one batch; with
+    ``base``, the residual wrench (B, N-1, 6) at the state, forward differences (half the
+    evaluations, a relative error of about ``step``: enough for a Newton step, whose converged
+    answer does not depend on it).
 
     Returns
     -------
     ndarray, shape (B, 6(N-1), 6(N-1))
     """
     batch, n = R.shape[0], 6 * (asm.n_bodies - 1)
-    dq = np.concatenate([np.eye(n), -np.eye(n)]) * step  # (2n, n)
-    dq = np.broadcast_to(dq, (batch, 2 * n, n)).reshape(batch * 2 * n, -1, 6)
+    sides = 1 if base is not None else 2
+    dq = (np.eye(n) if base is not None else np.concatenate([np.eye(n), -np.eye(n)])) * step  # (sides n, n)
+    dq = np.broadcast_to(dq, (batch, sides * n, n)).reshape(batch * sides * n, -1, 6)
 
     def rep(x: np.ndarray) -> np.ndarray:
-        return np.repeat(x, 2 * n, axis=0)
+        return np.repeat(x, sides * n, axis=0)
 
     Rp, cp = _perturbed(rep(R), rep(c), dq)
     wrench, _, _ = _residual(asm, Rp, cp, rep(lam), rep(inputs))
-    wrench = wrench.reshape(batch, 2, n, n)
+    wrench = wrench.reshape(batch, sides, n, n)
+    if base is not None:
+        return np.swapaxes(wrench[:, 0] - base.reshape(batch, 1, n), -1, -2) / step
     return np.swapaxes(wrench[:, 0] - wrench[:, 1], -1, -2) / (2 * step)
 
 
@@ -730,7 +742,7 @@ def _newton_step(
     """
     batch, m = g.shape
     n = 6 * (asm.n_bodies - 1)
-    K = _stiffness(asm, R, c, lam, inputs)
+    K = _stiffness(asm, R, c, lam, inputs, base=wrench)
     rhs = -np.concatenate([wrench.reshape(batch, n), g], axis=1)
     kkt, row, col = equilibrated_kkt(K, J.reshape(batch, m, n))
     scaled = (rhs * row)[..., None]
