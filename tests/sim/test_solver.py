@@ -451,3 +451,36 @@ def test_a_load_case_that_does_not_converge_from_the_start_takes_the_load_steps(
 def test_a_start_of_the_wrong_shape_is_refused(mcpherson, solved, grid):
     with pytest.raises(ValueError, match=r"start must be poses of shapes \(2, "):
         solve(mcpherson, grid[:2], start=(solved.R_g_b, solved.t_g_b, solved.reactions))
+
+
+def test_without_the_mobility_check_a_free_mode_fails_as_no_equilibrium():
+    model = parse_model(
+        """
+name = "loose"
+ground = "frame"
+[inputs]
+f = 0.0
+[hardpoints]
+p = [0.0, 0.0, 0.0]
+q = [0.0, 0.0, 100.0]
+[bodies.frame]
+[bodies.ball]
+[[joints]]
+name = "ball_joint"
+type = "spherical"
+bodies = ["frame", "ball"]
+at = "p"
+[[loads]]
+name = "push"
+body = "ball"
+at = "q"
+direction = [1.0, 0.0, 0.0]
+input = "f"
+""",
+        source="loose",
+    )
+    with pytest.raises(SimulationError, match="free mode"):
+        solve(model, np.ones((1, 1)))
+    with pytest.raises(SimulationError, match="no static equilibrium") as info:
+        solve(model, np.ones((1, 1)), check=False, max_steps=2)
+    assert info.value.failed_load_cases == (0,)

@@ -122,7 +122,8 @@ def equilibrium(
     start : State, optional
         The equilibrium of a nearby model in the same load cases (a previous iterate): Newton's
         method starts there (``sim.solve``'s ``start``), the load steps from the design position
-        being taken only where it does not converge from there.
+        being taken only where it does not converge from there. The mobility of the model is then
+        not checked again (``sim.solve``'s ``check``): a free mode fails as no equilibrium.
 
     Raises
     ------
@@ -130,7 +131,7 @@ def equilibrium(
         No equilibrium (from the solver).
     """
     warm = None if start is None else (start.R, start.t, start.lam)
-    solved = solve(model, inputs, max_steps=max_steps, start=warm)
+    solved = solve(model, inputs, max_steps=max_steps, start=warm, check=start is None)
     asm = rebase(assemble(model), origin, size)
     R, t = solved.R_g_b, solved.t_g_b
     c = np.einsum("lnij,nj->lni", R, origin) + t

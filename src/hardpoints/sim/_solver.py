@@ -898,6 +898,7 @@ def solve(
     labels: Sequence[str] | None = None,
     on_failure: str = "raise",
     start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    check: bool = True,
 ) -> Equilibrium:
     """Static equilibrium of the model in every load case.
 
@@ -930,6 +931,10 @@ def solve(
         few iterations instead of the load path from the design position. It finds the same
         equilibrium to the tolerances where that is the one nearest the start; the cases that do
         not converge from it take the load steps from the design position as without it.
+    check : bool
+        Check first that the model has no free mode and no redundant joint
+        (:func:`check_mobility`). A caller that checked a nearby model of the same structure may
+        skip it (a fit's iterations): a free mode then shows as no convergence.
 
     Returns
     -------
@@ -938,16 +943,17 @@ def solve(
     Raises
     ------
     SimulationError
-        A free mode or redundant joints (see :func:`check_mobility`), or no convergence in some
-        load case (with ``on_failure="raise"``): the message names every such case and its
-        inputs, ``failed_load_cases`` holds their indices.
+        A free mode or redundant joints (see :func:`check_mobility`; with ``check``), or no
+        convergence in some load case (with ``on_failure="raise"``): the message names every such
+        case and its inputs, ``failed_load_cases`` holds their indices.
     ValueError
         ``inputs`` of the wrong shape, ``labels`` of the wrong length, an unknown ``on_failure``.
     """
     if on_failure not in ("raise", "keep"):
         raise ValueError(f"on_failure must be 'raise' or 'keep', got {on_failure!r}")
     asm = assemble(model)
-    check_mobility(model, asm)
+    if check:
+        check_mobility(model, asm)
     inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
     if inputs.ndim != 2 or inputs.shape[1] != len(asm.inputs):
         raise ValueError(
