@@ -22,7 +22,7 @@ def test_the_implicit_function_theorem_matches_finite_differences_through_the_so
     u = params.internal(params.values())
     state = equilibrium(model, GRID, asm.origin, asm.size)
     apply = functools.partial(params.apply, elements_only=elements_only)
-    dq, _ = sensitivities(state, apply, u, params.scales, GRID, lambda m: np.zeros(0))
+    dq, _, _ = sensitivities(state, apply, u, params.scales, GRID, lambda m: np.zeros(0))
     for j in (0, 2, 3, 4):  # front_bushing.x and .z, the radial stiffness, the preload
         h = 1e-2 * params.scales[j]
         plus, minus = u.copy(), u.copy()

@@ -32,11 +32,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..geometry import matrices_from_rotvecs
 from ..sim import solve
 from ..sim._model import Model
 from ..sim._solver import Assembly, _residual, _stiffness, assemble, equilibrated_kkt, stacked
 
-__all__ = ["State", "rebase", "equilibrium", "sensitivities"]
+__all__ = ["State", "rebase", "equilibrium", "sensitivities", "predicted"]
 
 #: Load steps the solver may take in a fit (1, 2, 4, 8): a parameter set that needs more has, for
 #: the fit, no equilibrium (a step too far, rejected), and a failure costs a fraction of the default 32.
@@ -145,7 +146,7 @@ def sensitivities(
     scales: np.ndarray,
     inputs: np.ndarray,
     probe: Callable[[Model], np.ndarray],
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Derivatives of the body poses, and of ``probe``, with respect to the internal parameters.
 
     Parameters
@@ -167,6 +168,8 @@ def sensitivities(
     dq : ndarray, shape (L, N-1, 6, P)
         ``d(dc, dtheta)/du`` of every moving body: mm and rad per internal unit.
     dprobe : ndarray, shape (k, P)
+    dlam : ndarray, shape (L, m, P)
+        The reactions' derivatives (N, N*mm per internal unit), for :func:`predicted`.
     """
     asm = state.assembly
     R, c, lam = state.R, state.c, state.lam
@@ -200,4 +203,35 @@ def sensitivities(
     rhs = -np.concatenate([dF, dg], axis=1)
     solution = np.linalg.solve(kkt, rhs * row[:, :, None]) * col[:, :, None]
     dq = solution[:, :n].reshape(n_cases, n_moving, 6, P)
-    return dq, dprobe
+    return dq, dprobe, solution[:, n:]
+
+
+def predicted(state: State, dq: np.ndarray, dlam: np.ndarray, du: np.ndarray) -> State:
+    """The first-order prediction of the equilibrium at ``u + du`` from the one at ``u``.
+
+    Where the next solve starts (``equilibrium``'s ``start``): the poses moved by the
+    solver's own increments ``c += dc``, ``R = exp(dtheta) R`` with ``(dc, dtheta) = dq @ du``, the
+    reactions by ``dlam @ du``. Newton's method then finds the same equilibrium in fewer
+    iterations.
+
+    Parameters
+    ----------
+    state : State
+        The equilibrium at ``u``.
+    dq : ndarray, shape (L, N-1, 6, P)
+    dlam : ndarray, shape (L, m, P)
+        The derivatives at ``u`` (:func:`sensitivities`).
+    du : ndarray, shape (P,)
+        The step of the internal parameters.
+
+    Returns
+    -------
+    State
+        With the model and assembly of ``state``: a start, not an equilibrium.
+    """
+    step = dq @ du  # (L, N-1, 6)
+    R, c = state.R.copy(), state.c.copy()
+    c[:, 1:] += step[..., :3]
+    R[:, 1:] = matrices_from_rotvecs(step[..., 3:]) @ R[:, 1:]
+    t = c - np.einsum("lnij,nj->lni", R, state.assembly.origin)
+    return State(state.model, state.assembly, R, t, c, state.lam + dlam @ du)

@@ -32,14 +32,14 @@ which the loads act is not an unknown.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import HardpointsError
 from ..geometry import matrices_from_rotvecs, skew
 from ..sim._model import Model
-from ._equilibrium import State, equilibrium, sensitivities
+from ._equilibrium import State, equilibrium, predicted, sensitivities
 
 __all__ = [
     "Observations",
@@ -269,6 +269,10 @@ class Problem:
     nuisance_basis: np.ndarray
     frame: tuple[np.ndarray, np.ndarray] | None = None
     apply_elements: Callable[[np.ndarray], Model] | None = None
+    #: The last linearisation (:meth:`jacobian`): its state, ``u``, ``dq`` and ``dlam``.
+    _tangent: tuple[State, np.ndarray, np.ndarray, np.ndarray] | None = field(
+        default=None, init=False, repr=False
+    )
 
     @property
     def n_cases(self) -> int:
@@ -283,8 +287,13 @@ class Problem:
     def state(self, u: np.ndarray, start: State | None = None) -> State | None:
         """The equilibrium at ``u``, or None if the model has none (a step too far).
 
-        ``start``: a nearby equilibrium (the current iterate's) to start Newton's method from.
+        ``start``: a nearby equilibrium (the current iterate's) to start Newton's method from; if
+        it is the state of the last :meth:`jacobian`, its first-order prediction at ``u``
+        (:func:`~._equilibrium.predicted`).
         """
+        if start is not None and self._tangent is not None and self._tangent[0] is start:
+            _, u0, dq, dlam = self._tangent
+            start = predicted(start, dq, dlam, np.asarray(u, dtype=float) - u0)
         try:
             return equilibrium(self.apply(u), self.inputs, self.origin, self.size, start=start)
         except HardpointsError:
@@ -317,7 +326,8 @@ class Problem:
         o = self.observations
         n, K, L = o.n, self.n_marks, self.n_cases
         elements = self.apply_elements or self.apply
-        dq, dprobe = sensitivities(state, elements, u, self.scales, self.inputs, self.probe)
+        dq, dprobe, dlam = sensitivities(state, elements, u, self.scales, self.inputs, self.probe)
+        self._tangent = (state, np.array(u, dtype=float), dq, dlam)
         x, yhat = self.predict(state, marks, A, b)
         Al = A[o.case]
         # parameters: dx = dc_b + dtheta_b x (x - c_b) for a moving body, nothing for the ground
