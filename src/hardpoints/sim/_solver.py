@@ -194,11 +194,17 @@ def stacked(assemblies: Sequence[Assembly], repeat: int) -> Assembly:
 
 
 def _perpendiculars(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors that make ``(axis, e1, e2)`` a right-handed orthonormal basis."""
-    e1 = np.eye(3)[np.argmin(np.abs(axis))]
-    e1 = e1 - (e1 @ axis) * axis
+    """Two unit vectors that make ``(axis, e1, e2)`` a right-handed orthonormal basis.
+
+    ``e1`` is the global axis least aligned with ``axis``, its component along ``axis`` removed;
+    ``e2 = axis x e1``. Written out for one vector: ``numpy.cross`` costs 10 us a call here.
+    """
+    k = int(np.argmin(np.abs(axis)))
+    e1 = -axis[k] * axis  # e_k - (e_k . axis) axis
+    e1[k] += 1.0
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(axis, e1)
+    (a0, a1, a2), (b0, b1, b2) = axis, e1
+    return e1, np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _bushing_law(bushing: Bushing, source: str) -> str:
