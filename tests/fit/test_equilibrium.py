@@ -7,7 +7,7 @@ import pytest
 from fit_cases import FZ, RACK, model_with_free
 
 from hardpoints.fit import free_parameters
-from hardpoints.fit._equilibrium import equilibrium, rebase, sensitivities
+from hardpoints.fit._equilibrium import direct_entries, equilibrium, rebase, sensitivities
 from hardpoints.geometry import rotvecs_from_matrices
 from hardpoints.sim._solver import _residual, assemble, stacked
 
@@ -75,3 +75,29 @@ def test_a_stacked_residual_is_each_models_own_residual():
         np.testing.assert_allclose(wrench[k * L : (k + 1) * L], w1, rtol=1e-13, atol=1e-9)
         np.testing.assert_allclose(g[k * L : (k + 1) * L], g1, rtol=1e-13, atol=1e-12)
         np.testing.assert_allclose(J[k * L : (k + 1) * L], J1, rtol=1e-13, atol=1e-12)
+
+
+def test_the_parameters_held_as_they_are_are_moved_in_the_assembly_to_the_same_derivatives():
+    """A stiffness or a rate is copied into the assembly unchanged; a hardpoint moves elements and
+    directions. Moving the first in the assembly's arrays gives the derivatives through the file."""
+    model = model_with_free("mcpherson", ["front_bushing", "bushing_B.radial", "coil_spring.rate"])
+    params = free_parameters(model)
+    asm = assemble(model)
+    u = params.internal(params.values())
+    direct = direct_entries(params.apply, u, params.scales, params.external, asm.origin, asm.size, _no_probe)
+    assert [None if d is None else {k: int(v.sum()) for k, v in d.items()} for d in direct] == [
+        None,
+        None,
+        None,
+        {"bushing_stiffness": 2},  # the two radial entries
+        {"spring_rate": 1},
+    ]
+    state = equilibrium(model, GRID, asm.origin, asm.size)
+    through_file = sensitivities(state, params.apply, u, params.scales, GRID, _no_probe)
+    in_arrays = sensitivities(state, params.apply, u, params.scales, GRID, _no_probe, direct, params.external)
+    for a, b in zip(through_file, in_arrays, strict=True):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * np.abs(a).max(initial=1.0))
+
+
+def _no_probe(model):
+    return np.zeros(0)

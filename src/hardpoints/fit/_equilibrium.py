@@ -35,9 +35,17 @@ import numpy as np
 from ..geometry import matrices_from_rotvecs
 from ..sim import solve
 from ..sim._model import Model
-from ..sim._solver import Assembly, _residual, _stiffness, assemble, equilibrated_kkt, stacked
+from ..sim._solver import (
+    VALUE_FIELDS,
+    Assembly,
+    _residual,
+    _stiffness,
+    assemble,
+    equilibrated_kkt,
+    stacked,
+)
 
-__all__ = ["State", "rebase", "equilibrium", "sensitivities", "predicted"]
+__all__ = ["State", "rebase", "equilibrium", "sensitivities", "predicted", "direct_entries"]
 
 #: Load steps the solver may take in a fit (1, 2, 4, 8): a parameter set that needs more has, for
 #: the fit, no equilibrium (a step too far, rejected), and a failure costs a fraction of the default 32.
@@ -139,6 +147,90 @@ def equilibrium(
     return State(model, asm, R, t, c, solved.reactions)
 
 
+#: Where a parameter that is one number of the model can sit in the assembly, as is.
+DIRECT_FIELDS = ("bushing_stiffness", "spring_rate", "spring_preload", "load_vector")
+
+#: For each parameter: None, or the entries of the assembly (field to a mask of its array) that hold
+#: its value and are all it changes (:func:`direct_entries`).
+Direct = list[dict[str, np.ndarray] | None]
+
+
+def direct_entries(
+    apply: Callable[[np.ndarray], Model],
+    u: np.ndarray,
+    scales: np.ndarray,
+    values: Callable[[np.ndarray], np.ndarray],
+    origin: np.ndarray,
+    size: np.ndarray,
+    probe: Callable[[Model], np.ndarray],
+) -> Direct:
+    """The parameters that are copied into the assembly as they are, and where.
+
+    A stiffness, a rate, a preload or a force component without a ``free_length`` or any other
+    number derived from it is written by the model parser into its element and by
+    :func:`~hardpoints.sim._solver.assemble` into the assembly's arrays unchanged. Found by
+    moving each parameter by its difference step: it is direct when the assembly entries that
+    change are all in :data:`DIRECT_FIELDS`, hold the parameter's value before and after, and the
+    probed quantities do not change. The parser's mapping does not depend on the values, so what
+    holds at ``u`` holds everywhere.
+
+    Parameters
+    ----------
+    apply : callable
+        ``apply(u) -> Model``.
+    u : ndarray, shape (P,)
+    scales : ndarray, shape (P,)
+    values : callable
+        ``values(u) -> ndarray (P,)``: the parameters' values (in the model file's units).
+    origin, size : ndarray, shapes (N, 3) and (N,), mm
+        The held reference points and sizes (:func:`rebase`).
+    probe : callable
+
+    Returns
+    -------
+    list of (dict of str to ndarray of bool, or None), length P
+    """
+    base_model = apply(u)
+    base = _value_arrays(rebase(assemble(base_model), origin, size))
+    base_probe = probe(base_model)
+    out: Direct = []
+    for j in range(len(u)):
+        moved_u = u.copy()
+        moved_u[j] += STEP * scales[j]
+        model = apply(moved_u)
+        moved = _value_arrays(rebase(assemble(model), origin, size))
+        changed = {name: moved[name] != base[name] for name in base}
+        where = {name: mask for name, mask in changed.items() if mask.any()}
+        direct = (
+            bool(where)
+            and set(where) <= set(DIRECT_FIELDS)
+            and all(np.all(moved[k][mask] == values(moved_u)[j]) for k, mask in where.items())
+            and all(np.all(base[k][mask] == values(u)[j]) for k, mask in where.items())
+            and np.array_equal(probe(model), base_probe)
+        )
+        out.append(where if direct else None)
+    return out
+
+
+def _value_arrays(asm: Assembly) -> dict[str, np.ndarray]:
+    """Every value array of ``asm`` by name (``coincide.la`` for a constraint row's)."""
+    arrays = {name: getattr(asm, name) for name in VALUE_FIELDS}
+    for kind in ("coincide", "perpendicular", "plane"):
+        rows = getattr(asm, kind)
+        arrays.update({f"{kind}.{f}": getattr(rows, f) for f in ("la", "lb", "normal", "target")})
+    return arrays
+
+
+def _with_value(asm: Assembly, where: dict[str, np.ndarray], value: float) -> Assembly:
+    """``asm`` with the entries ``where`` (field to mask) set to ``value``."""
+    changes = {}
+    for name, mask in where.items():
+        array = getattr(asm, name).copy()
+        array[mask] = value
+        changes[name] = array
+    return replace(asm, **changes)
+
+
 def sensitivities(
     state: State,
     apply: Callable[[np.ndarray], Model],
@@ -146,6 +238,8 @@ def sensitivities(
     scales: np.ndarray,
     inputs: np.ndarray,
     probe: Callable[[Model], np.ndarray],
+    direct: Direct | None = None,
+    values: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Derivatives of the body poses, and of ``probe``, with respect to the internal parameters.
 
@@ -162,6 +256,11 @@ def sensitivities(
     probe : callable
         ``probe(model) -> ndarray (k,)``: model quantities whose derivatives are wanted too (the
         design centres and axes of the located elements).
+    direct : list, optional
+        :func:`direct_entries`: the parameters whose two sides are the state's assembly with their
+        entries set (no model derived and parsed for them); with ``values``.
+    values : callable, optional
+        ``values(u) -> ndarray (P,)``, the parameters' values.
 
     Returns
     -------
@@ -178,16 +277,25 @@ def sensitivities(
     P = len(u)
     h = STEP * np.asarray(scales, dtype=float)
     shifted = u + np.concatenate([np.diag(h), -np.diag(h)])  # (2P, P): every column's two sides
-    models = [apply(row) for row in shifted]
-    dprobe = (
-        np.stack([probe(model) for model in models[:P]]) - np.stack([probe(m) for m in models[P:]])
-    ).T / (2 * h)
+    direct = direct if direct is not None and values is not None else [None] * P
+    at_state = probe(state.model)
+    assemblies, probed = [], []
+    for k, row in enumerate(shifted):
+        where = direct[k % P]
+        if where is not None and values is not None:
+            assemblies.append(_with_value(asm, where, float(values(row)[k % P])))
+            probed.append(at_state)
+        else:
+            model = apply(row)
+            assemblies.append(rebase(assemble(model), asm.origin, asm.size))
+            probed.append(probe(model))
+    dprobe = (np.stack(probed[:P]) - np.stack(probed[P:])).T / (2 * h)
     wrench = np.empty((2 * P, n_cases, n))
     g = np.empty((2 * P, n_cases, m))
     chunk = max(1, RESIDUAL_BATCH // max(n_cases * max(m, 1) * n, 1))
     for lo in range(0, 2 * P, chunk):
-        part = models[lo : lo + chunk]
-        moved = stacked([rebase(assemble(model), asm.origin, asm.size) for model in part], n_cases)
+        part = assemblies[lo : lo + chunk]
+        moved = stacked(part, n_cases)
 
         def tile(x: np.ndarray, k: int = len(part)) -> np.ndarray:
             return np.broadcast_to(x, (k, *x.shape)).reshape(k * x.shape[0], *x.shape[1:])

@@ -365,7 +365,18 @@ def _problem(params, model, inputs, origin, size, observations, mark_keys, nomin
         basis = gauge_basis(nominal[chassis], chassis, K, L)
     elements = functools.partial(params.apply, elements_only=True)
     return Problem(
-        params.apply, params.scales, inputs, origin, size, observations, K, probe, basis, frame, elements
+        params.apply,
+        params.scales,
+        inputs,
+        origin,
+        size,
+        observations,
+        K,
+        probe,
+        basis,
+        frame,
+        elements,
+        params.external,
     )
 
 

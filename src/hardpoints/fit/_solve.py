@@ -39,7 +39,7 @@ import numpy as np
 from ..errors import HardpointsError
 from ..geometry import matrices_from_rotvecs, skew
 from ..sim._model import Model
-from ._equilibrium import State, equilibrium, predicted, sensitivities
+from ._equilibrium import Direct, State, direct_entries, equilibrium, predicted, sensitivities
 
 __all__ = [
     "Observations",
@@ -256,6 +256,10 @@ class Problem:
         ``apply_elements(u) -> Model`` whose joints, bushings, springs, loads and inputs are
         ``apply(u)``'s (its marks may be left out: ``Parameters.apply(..., elements_only=True)``),
         for the sensitivities' ``2P`` models; default ``apply``.
+    values : callable, optional
+        ``values(u) -> ndarray (P,)``, the parameters' values: with it, the parameters the
+        assembly holds as they are (stiffnesses, rates) are moved in the assembly's arrays
+        instead of through a derived model (:func:`~._equilibrium.direct_entries`).
     """
 
     apply: Callable[[np.ndarray], Model]
@@ -269,6 +273,8 @@ class Problem:
     nuisance_basis: np.ndarray
     frame: tuple[np.ndarray, np.ndarray] | None = None
     apply_elements: Callable[[np.ndarray], Model] | None = None
+    values: Callable[[np.ndarray], np.ndarray] | None = None
+    _direct: Direct | None = field(default=None, init=False, repr=False)
     #: The last linearisation (:meth:`jacobian`): its state, ``u``, ``dq`` and ``dlam``.
     _tangent: tuple[State, np.ndarray, np.ndarray, np.ndarray] | None = field(
         default=None, init=False, repr=False
@@ -326,7 +332,13 @@ class Problem:
         o = self.observations
         n, K, L = o.n, self.n_marks, self.n_cases
         elements = self.apply_elements or self.apply
-        dq, dprobe, dlam = sensitivities(state, elements, u, self.scales, self.inputs, self.probe)
+        if self.values is not None and self._direct is None:
+            self._direct = direct_entries(
+                elements, u, self.scales, self.values, self.origin, self.size, self.probe
+            )
+        dq, dprobe, dlam = sensitivities(
+            state, elements, u, self.scales, self.inputs, self.probe, self._direct, self.values
+        )
         self._tangent = (state, np.array(u, dtype=float), dq, dlam)
         x, yhat = self.predict(state, marks, A, b)
         Al = A[o.case]
