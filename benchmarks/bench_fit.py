@@ -1,45 +1,238 @@
-"""``hardpoints.fit`` on the built-in pseudo-McPherson's 9 load cases (the paper's grid), in-process.
+"""``hardpoints.fit`` on the built-in pseudo-McPherson, in-process, and its equilibrium solves.
+
+    python benchmarks/bench_fit.py [--quick] [--repeat N]
 
 The fit frees, as the model's ``[fit]`` table says, 6 hardpoints (18 coordinates) and 7
 stiffnesses and rates (25 parameters), starts from the model with every free hardpoint 3 to 8 mm
-off and every stiffness 0.6 to 1.5 times off (``perturbed_model``, seed 0), on marks simulated
-with 0.02 mm noise and body motion. Measured in the same run: one ``sim.solve`` of the 9 load
-cases from the design position, what each Levenberg-Marquardt iteration needs at least once.
+off and every stiffness 0.6 to 1.5 times off (``perturbed_model``, seed 0; the four starts: seeds
+0 to 3), on marks simulated with 0.02 mm noise and body motion at the paper's 9 load cases (fz
+1000, 4000, 7000 N x rack -40, 0, 40 mm), and at 25 and 100 (a 5 x 5 and a 10 x 10 grid over the
+same ranges; ``--quick``: 9 and 25) for the growth with the load cases. Measured in the same run:
+
+- one equilibrium solve per load case (``sim.solve`` of the start model): the anchor is a plain
+  loop of ``sim.solve`` over the load cases one at a time, from the design position; then the
+  same cases batched, from the design position (``sim.solve`` without ``start``, the only path
+  before the fit started its solves at the previous iterate), and batched from the equilibrium of
+  a model 0.05-0.2 mm and 1% away (``start=``: what every solve of a fit after its first does);
+- one fit, and the four starts one after the other (wall time, and this process's CPU time: on a
+  shared machine the others inflate the first);
+- BLAS on its default threads against one thread (``threadpoolctl``) around the same call, the
+  two taking turns: the fit (which limits BLAS to one thread itself, ``hardpoints._blas``) and
+  the batched solve (which does not);
+- the time per iteration at 9, 25 and 100 load cases, and its exponent in the load cases.
 """
 
 from __future__ import annotations
 
+import argparse
+import functools
+import time
+from collections.abc import Callable
+from typing import TypeVar
+
 import numpy as np
-from common import Line, timed
+from common import Line, machine, print_table, timed
+from threadpoolctl import threadpool_limits
 
 from hardpoints import sim
-from hardpoints.fit import Loads, fit, perturbed_model
+from hardpoints.fit import FitResult, Loads, fit, perturbed_model
 from hardpoints.io.model import read_model
+
+STARTS = (0, 1, 2, 3)
+T = TypeVar("T")
+SIZES = {9: (3, 3), 25: (5, 5), 100: (10, 10)}
+
+
+def _case(n_cases: int) -> tuple[sim.Model, sim.Simulation, Loads, np.ndarray]:
+    """The truth, its simulation at ``n_cases`` load cases, the loads and the inputs grid (L, 2)."""
+    truth = read_model("mcpherson")  # its [fit] table frees the 25 parameters
+    n_fz, n_rack = SIZES[n_cases]
+    simulation = sim.simulate(
+        truth,
+        fz=np.linspace(1000, 7000, n_fz),
+        rack=np.linspace(-40, 40, n_rack),
+        body_motion=True,
+        noise_mm=0.02,
+        seed=0,
+    )
+    grid = np.column_stack([simulation.inputs[name] for name in truth.inputs])
+    return truth, simulation, Loads.from_simulation(simulation), grid
+
+
+def _turns(first: Callable[[], object], second: Callable[[], object], rounds: int) -> tuple[float, float]:
+    """Median wall times (s) of two calls taking turns, ``rounds`` each (no warm-up: both were run)."""
+    a: list[float] = []
+    b: list[float] = []
+    for k in range(rounds):
+        for function, out in ((first, a), (second, b)) if k % 2 == 0 else ((second, b), (first, a)):
+            start = time.perf_counter()
+            function()
+            out.append(time.perf_counter() - start)
+    return float(np.median(a)), float(np.median(b))
+
+
+def _wall_and_cpu(function: Callable[[], T], repeat: int, warm_up: bool = True) -> tuple[float, float, T]:
+    """Median wall and CPU (this process) times, s, of ``function()`` over ``repeat`` calls, and its value.
+
+    On a machine shared with other jobs the wall time is inflated by the others; the CPU time of a
+    call on one BLAS thread is not (the fit limits BLAS to one thread itself).
+    """
+    value = function() if warm_up else None
+    wall, cpu = [], []
+    for _ in range(max(1, repeat)):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        value = function()
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    return float(np.median(wall)), float(np.median(cpu)), value  # type: ignore[return-value]
+
+
+def _one_thread(function: Callable[[], object]) -> Callable[[], object]:
+    def limited() -> object:
+        with threadpool_limits(limits=1, user_api="blas"):
+            return function()
+
+    return limited
 
 
 def run(repeat: int, quick: bool) -> list[Line]:
-    truth = read_model("mcpherson")  # its [fit] table frees the 25 parameters
-    simulation = sim.simulate(
-        truth, fz=[1000, 4000, 7000], rack=[-40, 0, 40], body_motion=True, noise_mm=0.02, seed=0
-    )
-    loads = Loads.from_simulation(simulation)
+    truth, simulation, loads, grid = _case(9)
     start = perturbed_model(truth, 0)
-    grid = np.column_stack([simulation.inputs[name] for name in truth.inputs])
-    solve_seconds = timed(lambda: sim.solve(start, grid), max(1, min(repeat, 10)))[0]
-    seconds, result = timed(lambda: fit(simulation.measurement, start, loads), max(1, min(repeat, 3)))
+    near = perturbed_model(start, 0, hardpoint_mm=(0.05, 0.2), factor=(0.99, 1.01))
+    nearby = sim.solve(near, grid)
+    warm = (nearby.R_g_b, nearby.t_g_b, nearby.reactions)
+    solve_rounds = max(1, min(repeat, 20))
+    L = len(grid)
+
+    def loop() -> None:
+        for row in grid:
+            sim.solve(start, row[None])
+
+    loop_s = timed(loop, solve_rounds)[0]
+    cold_s = timed(lambda: sim.solve(start, grid), solve_rounds)[0]
+    warm_s = timed(lambda: sim.solve(start, grid, start=warm), solve_rounds)[0]
+    cold_iterations = sim.solve(start, grid).iterations
+    warm_iterations = sim.solve(start, grid, start=warm).iterations
+    print(f"equilibrium solve, mcpherson start model, {L} load cases (ms per load case):")
+    print(f"  loop of sim.solve per case, design start  {loop_s / L * 1e3:8.2f}")
+    print(f"  sim.solve batched, design start           {cold_s / L * 1e3:8.2f}   ({cold_iterations} iter.)")
+    print(f"  sim.solve batched, start= nearby          {warm_s / L * 1e3:8.2f}   ({warm_iterations} iter.)")
+    print(f"  batched / loop: design start {cold_s / loop_s:.2f}x, start= nearby {warm_s / loop_s:.2f}x")
+    print()
+
+    fit_rounds = max(1, min(repeat, 3))
+    seconds, cpu, result = _wall_and_cpu(lambda: fit(simulation.measurement, start, loads), fit_rounds)
     n = len(result.parameters)
-    print(f"fit, mcpherson, {n} parameters x {len(result.load_cases)} load cases, 0.02 mm noise:")
-    print(f"  fit                       {seconds:8.2f} s   ({result.iterations} iterations)")
-    print(f"  per iteration             {seconds / result.iterations:8.2f} s")
-    print(f"  one sim.solve (9 cases)   {solve_seconds * 1e3:8.1f} ms")
+    starts: list[FitResult] = []
+
+    def four() -> None:
+        starts.clear()
+        for seed in STARTS:
+            starts.append(fit(simulation.measurement, perturbed_model(truth, seed), loads))
+
+    four_s, four_cpu, _ = _wall_and_cpu(four, 1, warm_up=False)
+    print(f"fit, mcpherson, {n} parameters x {L} load cases, 0.02 mm noise:")
+    print(f"  fit (seed 0)              {seconds:8.2f} s   ({result.iterations} iterations; CPU {cpu:.2f} s)")
+    print(f"  per iteration             {seconds / result.iterations:8.3f} s")
+    print(
+        f"  four starts (seeds 0-3)   {four_s:8.2f} s   "
+        f"({', '.join(str(r.iterations) for r in starts)} iterations; CPU {four_cpu:.2f} s)"
+    )
+    print()
+
+    rounds = max(1, min(repeat, 3))
+    fit_default, fit_single = _turns(
+        lambda: fit(simulation.measurement, start, loads),
+        _one_thread(lambda: fit(simulation.measurement, start, loads)),
+        rounds,
+    )
+    solve_default, solve_single = _turns(
+        lambda: sim.solve(start, grid), _one_thread(lambda: sim.solve(start, grid)), max(1, min(repeat, 10))
+    )
+    print("BLAS default threads against one thread (default / one):")
+    print(
+        f"  fit                       {fit_default:8.2f} s  {fit_single:8.2f} s   "
+        f"{fit_default / fit_single:.2f}x"
+    )
+    print(
+        f"  sim.solve, {L} cases       {solve_default * 1e3:8.1f} ms {solve_single * 1e3:8.1f} ms  "
+        f"{solve_default / solve_single:.2f}x"
+    )
+    print()
+
+    per_iteration = {L: seconds / result.iterations}
+    per_case_solve = {L: cold_s / L}
+    for size in (25,) if quick else (25, 100):
+        _, sim_k, loads_k, grid_k = _case(size)
+        seconds_k, result_k = timed(
+            functools.partial(fit, sim_k.measurement, start, loads_k), 1, warm_up=False
+        )
+        per_iteration[size] = seconds_k / result_k.iterations
+        per_case_solve[size] = (
+            timed(functools.partial(sim.solve, start, grid_k), max(1, min(repeat, 5)))[0] / size
+        )
+        print(
+            f"fit at {size} load cases      {seconds_k:8.2f} s   ({result_k.iterations} iterations, "
+            f"{per_iteration[size]:.3f} s each); solve {per_case_solve[size] * 1e3:.2f} ms per case"
+        )
+    sizes = sorted(per_iteration)
+    exponent = np.polyfit(np.log(sizes), np.log([per_iteration[s] for s in sizes]), 1)[0]
+    print(f"time per iteration against load cases {sizes[0]} to {sizes[-1]}: exponent {exponent:.2f}")
     print()
     return [
         Line(
-            f"fit, mcpherson {n} parameters x {len(result.load_cases)} cases",
-            f"{seconds:.2f} s",
-            f"one solve {solve_seconds * 1e3:.0f} ms",
-            f"{seconds / solve_seconds:.0f}x",
-            "< 10 s",
-            seconds < 10.0,
-        )
+            "equilibrium solve per load case (start=)",
+            f"{warm_s / L * 1e3:.2f} ms",
+            f"per-case loop {loop_s / L * 1e3:.2f} ms",
+            f"{warm_s / loop_s:.2f}x",
+            "<= 5 ms",
+            warm_s / L <= 5e-3,
+        ),
+        Line(
+            f"fit, mcpherson {n} parameters x {L} cases",
+            f"{seconds:.2f} s (CPU {cpu:.2f} s)",
+            f"one solve {cold_s * 1e3:.0f} ms",
+            f"{seconds / cold_s:.0f}x",
+            "<= 5 s",
+            seconds <= 5.0,
+        ),
+        Line(
+            f"fit, four starts x {L} cases",
+            f"{four_s:.2f} s (CPU {four_cpu:.2f} s)",
+            "",
+            "",
+            "<= 5 s (goal 2 s)",
+            four_s <= 5.0,
+        ),
+        Line(
+            "fit, BLAS default threads",
+            f"{fit_default:.2f} s",
+            f"one thread {fit_single:.2f} s",
+            f"{fit_default / fit_single:.2f}x",
+            "<= 1.10x",
+            fit_default / fit_single <= 1.10,
+        ),
+        Line(
+            f"fit per iteration, {sizes[0]} to {sizes[-1]} cases",
+            f"exponent {exponent:.2f}",
+            f"{per_iteration[sizes[0]]:.3f} to {per_iteration[sizes[-1]]:.3f} s",
+            "",
+            "<= 1.1 (linear)",
+            exponent <= 1.1,
+        ),
     ]
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="9 and 25 load cases only")
+    parser.add_argument(
+        "--repeat", type=int, default=3, help="timed calls per figure (median; at most 3 fits)"
+    )
+    args = parser.parse_args(argv)
+    print(f"machine: {machine()}\n")
+    print_table(run(args.repeat, args.quick))
+
+
+if __name__ == "__main__":
+    main()
