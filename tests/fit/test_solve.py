@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from hardpoints.fit._solve import gauge_basis, null_directions, readable_basis, spans_a_frame
+from hardpoints.fit._solve import _times_basis, gauge_basis, null_directions, readable_basis, spans_a_frame
 from hardpoints.kinematics import fit_poses
 
 
@@ -84,3 +84,15 @@ def test_the_gauge_basis_leaves_out_exactly_the_rigid_motions_of_the_chassis_mar
 def test_collinear_or_too_few_marks_do_not_span_a_frame():
     line = np.outer(np.arange(4.0), [1.0, 2.0, 3.0])
     assert not spans_a_frame(line) and not spans_a_frame(_chassis(7, 2)) and spans_a_frame(_chassis(7, 3))
+
+
+def test_the_product_with_the_nuisance_basis_is_the_matrix_product():
+    """The identity's columns copied and the gauge block multiplied: the same as ``J @ basis``."""
+    rng = np.random.default_rng(3)
+    K, L = 7, 5
+    chassis = np.array([1, 4, 5])
+    basis = gauge_basis(rng.normal(size=(3, 3)) * 100.0, chassis, K, L)
+    J = rng.normal(size=(40, 3 * K + 6 * L))
+    np.testing.assert_allclose(_times_basis(J, basis), J @ basis, rtol=0, atol=1e-12)
+    identity = np.eye(3 * K + 6 * L)
+    np.testing.assert_array_equal(_times_basis(J, identity), J)

@@ -360,7 +360,34 @@ class Problem:
         turn = skew(yhat - o.centroid[o.case])
         for k in range(3):
             J_nuisance[rows, :, scene + 3 + k] = turn[:, :, k]
-        return J_params, J_nuisance.reshape(3 * n, -1) @ self.nuisance_basis, dq, dprobe
+        return J_params, _times_basis(J_nuisance.reshape(3 * n, -1), self.nuisance_basis), dq, dprobe
+
+
+def _times_basis(J: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """``J @ basis`` for a nuisance basis that is the identity but for a block (:func:`gauge_basis`).
+
+    The identity's columns are copied and only the block is multiplied: the product of the whole
+    (3n x (3K + 6L)) by ((3K + 6L) x q) grew as the square of the load cases.
+
+    Parameters
+    ----------
+    J : ndarray, shape (r, 3K + 6L)
+    basis : ndarray, shape (3K + 6L, q)
+
+    Returns
+    -------
+    ndarray, shape (r, q)
+    """
+    nonzero = basis != 0
+    per_row, per_column = nonzero.sum(axis=1), nonzero.sum(axis=0)
+    unit = nonzero & (basis == 1.0) & (per_row == 1)[:, None] & (per_column == 1)[None, :]
+    rows, columns = np.nonzero(unit)
+    out = np.empty((J.shape[0], basis.shape[1]))
+    out[:, columns] = J[:, rows]
+    rest_rows = np.setdiff1d(np.arange(basis.shape[0]), rows)
+    rest_columns = np.setdiff1d(np.arange(basis.shape[1]), columns)
+    out[:, rest_columns] = J[:, rest_rows] @ basis[np.ix_(rest_rows, rest_columns)]
+    return out
 
 
 def update_scene(
