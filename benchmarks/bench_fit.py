@@ -1,6 +1,6 @@
 """``hardpoints.fit`` on the built-in pseudo-McPherson, in-process, and its equilibrium solves.
 
-    python benchmarks/bench_fit.py [--quick] [--repeat N]
+    python benchmarks/bench_fit.py [--quick] [--repeat N] [--profile]
 
 The fit frees, as the model's ``[fit]`` table says, 6 hardpoints (18 coordinates) and 7
 stiffnesses and rates (25 parameters), starts from the model with every free hardpoint 3 to 8 mm
@@ -20,6 +20,9 @@ same ranges; ``--quick``: 9 and 25) for the growth with the load cases. Measured
   two taking turns: the fit (which limits BLAS to one thread itself, ``hardpoints._blas``) and
   the batched solve (which does not);
 - the time per iteration at 9, 25 and 100 load cases, and its exponent in the load cases.
+
+``--profile``: instead, where one fit's time goes under ``cProfile`` (the share of its stages), at 9
+and 100 load cases.
 """
 
 from __future__ import annotations
@@ -223,14 +226,58 @@ def run(repeat: int, quick: bool) -> list[Line]:
     ]
 
 
+#: The stages of a fit ``--profile`` shows: (label, module file ending, function name).
+STAGES = (
+    ("linearisations (sensitivities)", "fit/_equilibrium.py", "sensitivities"),
+    ("  derived models, all (Parameters.apply)", "fit/_parameters.py", "apply"),
+    ("  assemblies, all (sim assemble)", "sim/_solver.py", "assemble"),
+    ("equilibrium solves (sim.solve)", "sim/_solver.py", "solve"),
+    ("  Newton steps (their stiffness the most)", "sim/_solver.py", "_newton_step"),
+    ("least squares' null directions", "fit/_solve.py", "null_directions"),
+    ("result and covariance", "fit/_fit.py", "_result"),
+)
+
+
+def profile(n_cases: int = 9) -> None:
+    """Where one fit's time goes, under cProfile: the share of each of :data:`STAGES` (cumulative)."""
+    import cProfile
+    import pstats
+
+    truth, simulation, loads, _ = _case(n_cases)
+    start = perturbed_model(truth, 0)
+    fit(simulation.measurement, start, loads)  # warm-up
+    profiler = cProfile.Profile()
+    profiler.enable()
+    fit(simulation.measurement, start, loads)
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats  # type: ignore[attr-defined]
+    total = max(ct for (_, _, name), (_, _, _, ct, _) in stats.items() if name == "fit")
+    print(f"one fit at {n_cases} load cases under cProfile: {total:.2f} s")
+    for label, module, function in STAGES:
+        seconds = sum(
+            ct
+            for (path, _, name), (_, _, _, ct, _) in stats.items()
+            if name == function and path.endswith(module)
+        )
+        print(f"  {label:44s} {seconds:7.2f} s  {100 * seconds / total:5.1f} %")
+    print()
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="9 and 25 load cases only")
     parser.add_argument(
         "--repeat", type=int, default=3, help="timed calls per figure (median; at most 3 fits)"
     )
+    parser.add_argument(
+        "--profile", action="store_true", help="only where one fit's time goes (cProfile), at 9 and 100 cases"
+    )
     args = parser.parse_args(argv)
     print(f"machine: {machine()}\n")
+    if args.profile:
+        profile(9)
+        profile(100)
+        return
     print_table(run(args.repeat, args.quick))
 
 
