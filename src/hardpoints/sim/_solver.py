@@ -10,11 +10,11 @@ net force and the net moment about its reference point vanish; every constraint 
 ``Q`` collects bushings, springs and external loads, ``J = dg/dx`` is the constraint
 Jacobian and ``J^T lam`` the joint reactions. Newton's method solves all load cases at once
 (batched over the first axis). ``J`` is exact; the stiffness block ``dQ/dx + d(J^T lam)/dx``
-comes from forward differences of the exact residual, which changes the rate of
-convergence, never the converged answer. The inputs are stepped from their reference values
-(where the design position is nearly in equilibrium) when a full step does not converge, each
-load case on its own count of steps; a load case that converges is not iterated further, so it
-comes out as it would solved alone.
+comes from central differences of the exact residual (forward ones from a given ``start``), which
+changes the rate of convergence, never the converged answer. The inputs are stepped from their
+reference values (where the design position is nearly in equilibrium) when a full step does not
+converge, each load case on its own count of steps; a load case that converges is not iterated
+further, so it comes out as it would solved alone.
 
 Poses: a body's pose ``(R, c)`` maps its design coordinates ``x0`` to
 ``x = R @ (x0 - o) + c``, with ``o`` the body's reference point in the design position.
@@ -740,15 +740,20 @@ def _newton_step(
     wrench: np.ndarray,
     g: np.ndarray,
     J: np.ndarray,
+    forward: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Solve the linearised equations for the increments (B, N-1, 6) and (B, m).
+
+    The stiffness from central differences, or with ``forward`` from forward ones (half the
+    residual evaluations: the iterations from a given start, whose answer is the same to the
+    tolerances but not to the last digits of the default path's).
 
     Returns also ``ok`` (B,) bool: False where the linearised equations are singular (a dead
     centre), whose increments are zero.
     """
     batch, m = g.shape
     n = 6 * (asm.n_bodies - 1)
-    K = _stiffness(asm, R, c, lam, inputs, base=wrench)
+    K = _stiffness(asm, R, c, lam, inputs, base=wrench if forward else None)
     rhs = -np.concatenate([wrench.reshape(batch, n), g], axis=1)
     kkt, row, col = equilibrated_kkt(K, J.reshape(batch, m, n))
     scaled = (rhs * row)[..., None]
@@ -796,7 +801,8 @@ def _solve_cases(
         See :func:`_tolerances`.
     start : (ndarray (B, N, 3, 3), ndarray (B, N, 3) mm, ndarray (B, m)), optional
         Where the iterations start: the bodies' rotations and reference points ``(R, c)`` and the
-        reactions (default: the design position, no reactions).
+        reactions (default: the design position, no reactions). From a given start Newton's
+        stiffness is taken by forward differences (:func:`_newton_step`).
 
     Returns
     -------
@@ -835,7 +841,15 @@ def _solve_cases(
                 break
             moving = idx[go]
             dq, dlam, ok = _newton_step(
-                asm, R[moving], c[moving], lam[moving], current[moving], wrench[go], g[go], J[go]
+                asm,
+                R[moving],
+                c[moving],
+                lam[moving],
+                current[moving],
+                wrench[go],
+                g[go],
+                J[go],
+                forward=start is not None,
             )
             alive[moving[~ok]] = False  # a singular position (a dead centre): more steps may pass it
             active[moving[~ok]] = False
