@@ -16,7 +16,7 @@ from scipy.linalg import expm, logm
 from hardpoints.errors import InputError
 from hardpoints.io.model import model_from_document, parse_model, read_model
 from hardpoints.sim import BUSHING_LAWS, Equilibrium, SimulationError, residual_wrenches, solve
-from hardpoints.sim._solver import _tolerances, assemble, bushing_deflections
+from hardpoints.sim._solver import assemble, bushing_deflections
 
 CENTRE = np.array([100.0, 200.0, 300.0])
 
@@ -323,9 +323,4 @@ def test_mcpherson_on_the_intrinsic_law_solves_the_paper_positions():
     grid = np.array([[fz, rack] for fz in (1000.0, 4000.0, 7000.0) for rack in (-40.0, 0.0, 40.0)])
     eq = solve(model, grid)
     assert eq.converged.all()
-    wrench = residual_wrenches(model, eq, grid)
-    # the moment's tolerance is 1e-6 N*mm scaled by the model's reach (1.16e-6 N*mm here); the last
-    # Newton step lands at the rounding floor below it (1e-7 to 1e-6 N*mm for moments of 2e6 N*mm)
-    moment_tolerance = _tolerances(assemble(model), grid)["moment"]
-    assert np.abs(wrench[..., :3]).max() < 1e-6  # N
-    assert np.all(np.abs(wrench[..., 3:]).max(axis=(1, 2)) <= moment_tolerance)  # N*mm
+    assert np.abs(residual_wrenches(model, eq, grid)).max() < 1e-6
