@@ -7,7 +7,8 @@ stiffnesses and rates (25 parameters), starts from the model with every free har
 off and every stiffness 0.6 to 1.5 times off (``perturbed_model``, seed 0; the four starts: seeds
 0 to 3), on marks simulated with 0.02 mm noise and body motion at the paper's 9 load cases (fz
 1000, 4000, 7000 N x rack -40, 0, 40 mm), and at 25 and 100 (a 5 x 5 and a 10 x 10 grid over the
-same ranges; ``--quick``: 9 and 25) for the growth with the load cases. Measured in the same run:
+same ranges) for the growth with the load cases. ``--quick`` (``run.py --quick``, which
+``tests/test_readme.py`` runs): the solves and one fit only. Measured in the same run:
 
 - one equilibrium solve per load case (``sim.solve`` of the start model): the anchor is a plain
   loop of ``sim.solve`` over the load cases one at a time, from the design position; then the
@@ -124,8 +125,32 @@ def run(repeat: int, quick: bool) -> list[Line]:
     print()
 
     fit_rounds = max(1, min(repeat, 3))
-    seconds, cpu, result = _wall_and_cpu(lambda: fit(simulation.measurement, start, loads), fit_rounds)
+    seconds, cpu, result = _wall_and_cpu(
+        lambda: fit(simulation.measurement, start, loads), fit_rounds, warm_up=not quick
+    )
     n = len(result.parameters)
+    solve_line = Line(
+        "equilibrium solve per load case (start=)",
+        f"{warm_s / L * 1e3:.2f} ms",
+        f"per-case loop {loop_s / L * 1e3:.2f} ms",
+        f"{warm_s / loop_s:.2f}x",
+        "<= 5 ms",
+        warm_s / L <= 5e-3,
+    )
+    fit_line = Line(
+        f"fit, mcpherson {n} parameters x {L} cases",
+        f"{seconds:.2f} s (CPU {cpu:.2f} s)",
+        f"one solve {cold_s * 1e3:.0f} ms",
+        f"{seconds / cold_s:.0f}x",
+        "<= 5 s",
+        seconds <= 5.0,
+    )
+    print(f"fit, mcpherson, {n} parameters x {L} load cases, 0.02 mm noise:")
+    print(f"  fit (seed 0)              {seconds:8.2f} s   ({result.iterations} iterations; CPU {cpu:.2f} s)")
+    print(f"  per iteration             {seconds / result.iterations:8.3f} s")
+    if quick:  # run.py --quick (the README's command, which a test runs): one fit, nothing more
+        print()
+        return [solve_line, fit_line]
     starts: list[FitResult] = []
 
     def four() -> None:
@@ -134,9 +159,6 @@ def run(repeat: int, quick: bool) -> list[Line]:
             starts.append(fit(simulation.measurement, perturbed_model(truth, seed), loads))
 
     four_s, four_cpu, _ = _wall_and_cpu(four, 1, warm_up=False)
-    print(f"fit, mcpherson, {n} parameters x {L} load cases, 0.02 mm noise:")
-    print(f"  fit (seed 0)              {seconds:8.2f} s   ({result.iterations} iterations; CPU {cpu:.2f} s)")
-    print(f"  per iteration             {seconds / result.iterations:8.3f} s")
     print(
         f"  four starts (seeds 0-3)   {four_s:8.2f} s   "
         f"({', '.join(str(r.iterations) for r in starts)} iterations; CPU {four_cpu:.2f} s)"
@@ -165,7 +187,7 @@ def run(repeat: int, quick: bool) -> list[Line]:
 
     per_iteration = {L: seconds / result.iterations}
     per_case_solve = {L: cold_s / L}
-    for size in (25,) if quick else (25, 100):
+    for size in (25, 100):
         _, sim_k, loads_k, grid_k = _case(size)
         seconds_k, result_k = timed(
             functools.partial(fit, sim_k.measurement, start, loads_k), 1, warm_up=False
@@ -183,22 +205,8 @@ def run(repeat: int, quick: bool) -> list[Line]:
     print(f"time per iteration against load cases {sizes[0]} to {sizes[-1]}: exponent {exponent:.2f}")
     print()
     return [
-        Line(
-            "equilibrium solve per load case (start=)",
-            f"{warm_s / L * 1e3:.2f} ms",
-            f"per-case loop {loop_s / L * 1e3:.2f} ms",
-            f"{warm_s / loop_s:.2f}x",
-            "<= 5 ms",
-            warm_s / L <= 5e-3,
-        ),
-        Line(
-            f"fit, mcpherson {n} parameters x {L} cases",
-            f"{seconds:.2f} s (CPU {cpu:.2f} s)",
-            f"one solve {cold_s * 1e3:.0f} ms",
-            f"{seconds / cold_s:.0f}x",
-            "<= 5 s",
-            seconds <= 5.0,
-        ),
+        solve_line,
+        fit_line,
         Line(
             f"fit, four starts x {L} cases",
             f"{four_s:.2f} s (CPU {four_cpu:.2f} s)",
@@ -265,7 +273,7 @@ def profile(n_cases: int = 9) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="9 and 25 load cases only")
+    parser.add_argument("--quick", action="store_true", help="the solves and one fit only (no warm-up)")
     parser.add_argument(
         "--repeat", type=int, default=3, help="timed calls per figure (median; at most 3 fits)"
     )
