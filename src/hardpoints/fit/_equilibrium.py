@@ -32,11 +32,20 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..geometry import matrices_from_rotvecs
 from ..sim import solve
 from ..sim._model import Model
-from ..sim._solver import Assembly, _residual, _stiffness, assemble, equilibrated_kkt
+from ..sim._solver import (
+    VALUE_FIELDS,
+    Assembly,
+    _residual,
+    _stiffness,
+    assemble,
+    equilibrated_kkt,
+    stacked,
+)
 
-__all__ = ["State", "rebase", "equilibrium", "sensitivities"]
+__all__ = ["State", "rebase", "equilibrium", "sensitivities", "predicted", "direct_entries"]
 
 #: Load steps the solver may take in a fit (1, 2, 4, 8): a parameter set that needs more has, for
 #: the fit, no equilibrium (a step too far, rejected), and a failure costs a fraction of the default 32.
@@ -45,6 +54,10 @@ MAX_LOAD_STEPS = 8
 #: Central-difference step of the residual, in units of each parameter's scale
 #: (1e-3 mm for a coordinate, 1e-5 relative for a stiffness).
 STEP = 1e-3
+
+#: Entries of the constraint Jacobian one batched residual of the sensitivities may hold (about
+#: 32 MB): the parameters' sides are evaluated in chunks of at most this size.
+RESIDUAL_BATCH = 4_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,7 +111,12 @@ def rebase(asm: Assembly, origin: np.ndarray, size: np.ndarray) -> Assembly:
 
 
 def equilibrium(
-    model: Model, inputs: np.ndarray, origin: np.ndarray, size: np.ndarray, max_steps: int = MAX_LOAD_STEPS
+    model: Model,
+    inputs: np.ndarray,
+    origin: np.ndarray,
+    size: np.ndarray,
+    max_steps: int = MAX_LOAD_STEPS,
+    start: State | None = None,
 ) -> State:
     """Solve ``model`` in every load case (``sim.solve``) and express the poses in the held state.
 
@@ -110,17 +128,107 @@ def equilibrium(
     size : ndarray, shape (N,), mm
     max_steps : int
         Load steps the solver may take at most.
+    start : State, optional
+        The equilibrium of a nearby model in the same load cases (a previous iterate): Newton's
+        method starts there (``sim.solve``'s ``start``), the load steps from the design position
+        being taken only where it does not converge from there. The mobility of the model is then
+        not checked again (``sim.solve``'s ``check``): a free mode fails as no equilibrium.
 
     Raises
     ------
     SimulationError
         No equilibrium (from the solver).
     """
-    solved = solve(model, inputs, max_steps=max_steps)
+    warm = None if start is None else (start.R, start.t, start.lam)
+    solved = solve(model, inputs, max_steps=max_steps, start=warm, check=start is None)
     asm = rebase(assemble(model), origin, size)
     R, t = solved.R_g_b, solved.t_g_b
     c = np.einsum("lnij,nj->lni", R, origin) + t
     return State(model, asm, R, t, c, solved.reactions)
+
+
+#: Where a parameter that is one number of the model can sit in the assembly, as is.
+DIRECT_FIELDS = ("bushing_stiffness", "spring_rate", "spring_preload", "load_vector")
+
+#: For each parameter: None, or the entries of the assembly (field to a mask of its array) that hold
+#: its value and are all it changes (:func:`direct_entries`).
+Direct = list[dict[str, np.ndarray] | None]
+
+
+def direct_entries(
+    apply: Callable[[np.ndarray], Model],
+    u: np.ndarray,
+    scales: np.ndarray,
+    values: Callable[[np.ndarray], np.ndarray],
+    origin: np.ndarray,
+    size: np.ndarray,
+    probe: Callable[[Model], np.ndarray],
+) -> Direct:
+    """The parameters that are copied into the assembly as they are, and where.
+
+    A stiffness, a rate, a preload or a force component without a ``free_length`` or any other
+    number derived from it is written by the model parser into its element and by
+    :func:`~hardpoints.sim._solver.assemble` into the assembly's arrays unchanged. Found by
+    moving each parameter by its difference step: it is direct when the assembly entries that
+    change are all in :data:`DIRECT_FIELDS`, hold the parameter's value before and after, and the
+    probed quantities do not change. The parser's mapping does not depend on the values, so what
+    holds at ``u`` holds everywhere.
+
+    Parameters
+    ----------
+    apply : callable
+        ``apply(u) -> Model``.
+    u : ndarray, shape (P,)
+    scales : ndarray, shape (P,)
+    values : callable
+        ``values(u) -> ndarray (P,)``: the parameters' values (in the model file's units).
+    origin, size : ndarray, shapes (N, 3) and (N,), mm
+        The held reference points and sizes (:func:`rebase`).
+    probe : callable
+
+    Returns
+    -------
+    list of (dict of str to ndarray of bool, or None), length P
+    """
+    base_model = apply(u)
+    base = _value_arrays(rebase(assemble(base_model), origin, size))
+    base_probe = probe(base_model)
+    out: Direct = []
+    for j in range(len(u)):
+        moved_u = u.copy()
+        moved_u[j] += STEP * scales[j]
+        model = apply(moved_u)
+        moved = _value_arrays(rebase(assemble(model), origin, size))
+        changed = {name: moved[name] != base[name] for name in base}
+        where = {name: mask for name, mask in changed.items() if mask.any()}
+        direct = (
+            bool(where)
+            and set(where) <= set(DIRECT_FIELDS)
+            and all(np.all(moved[k][mask] == values(moved_u)[j]) for k, mask in where.items())
+            and all(np.all(base[k][mask] == values(u)[j]) for k, mask in where.items())
+            and np.array_equal(probe(model), base_probe)
+        )
+        out.append(where if direct else None)
+    return out
+
+
+def _value_arrays(asm: Assembly) -> dict[str, np.ndarray]:
+    """Every value array of ``asm`` by name (``coincide.la`` for a constraint row's)."""
+    arrays = {name: getattr(asm, name) for name in VALUE_FIELDS}
+    for kind in ("coincide", "perpendicular", "plane"):
+        rows = getattr(asm, kind)
+        arrays.update({f"{kind}.{f}": getattr(rows, f) for f in ("la", "lb", "normal", "target")})
+    return arrays
+
+
+def _with_value(asm: Assembly, where: dict[str, np.ndarray], value: float) -> Assembly:
+    """``asm`` with the entries ``where`` (field to mask) set to ``value``."""
+    changes = {}
+    for name, mask in where.items():
+        array = getattr(asm, name).copy()
+        array[mask] = value
+        changes[name] = array
+    return replace(asm, **changes)
 
 
 def sensitivities(
@@ -130,7 +238,9 @@ def sensitivities(
     scales: np.ndarray,
     inputs: np.ndarray,
     probe: Callable[[Model], np.ndarray],
-) -> tuple[np.ndarray, np.ndarray]:
+    direct: Direct | None = None,
+    values: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Derivatives of the body poses, and of ``probe``, with respect to the internal parameters.
 
     Parameters
@@ -146,39 +256,90 @@ def sensitivities(
     probe : callable
         ``probe(model) -> ndarray (k,)``: model quantities whose derivatives are wanted too (the
         design centres and axes of the located elements).
+    direct : list, optional
+        :func:`direct_entries`: the parameters whose two sides are the state's assembly with their
+        entries set (no model derived and parsed for them); with ``values``.
+    values : callable, optional
+        ``values(u) -> ndarray (P,)``, the parameters' values.
 
     Returns
     -------
     dq : ndarray, shape (L, N-1, 6, P)
         ``d(dc, dtheta)/du`` of every moving body: mm and rad per internal unit.
     dprobe : ndarray, shape (k, P)
+    dlam : ndarray, shape (L, m, P)
+        The reactions' derivatives (N, N*mm per internal unit), for :func:`predicted`.
     """
     asm = state.assembly
     R, c, lam = state.R, state.c, state.lam
     n_cases, n_moving = R.shape[0], asm.n_bodies - 1
     n, m = 6 * n_moving, asm.n_rows
     P = len(u)
-    dF = np.zeros((n_cases, n, P))
-    dg = np.zeros((n_cases, m, P))
-    dprobe = np.zeros((probe(state.model).size, P))
-    for j in range(P):
-        h = STEP * scales[j]
-        sides = []
-        for sign in (1.0, -1.0):
-            shifted = u.copy()
-            shifted[j] += sign * h
-            model = apply(shifted)
-            moved = rebase(assemble(model), asm.origin, asm.size)
-            wrench, g, _ = _residual(moved, R, c, lam, inputs)
-            sides.append((wrench.reshape(n_cases, n), g, probe(model)))
-        (w1, g1, p1), (w2, g2, p2) = sides
-        dF[:, :, j] = (w1 - w2) / (2 * h)
-        dg[:, :, j] = (g1 - g2) / (2 * h)
-        dprobe[:, j] = (p1 - p2) / (2 * h)
+    h = STEP * np.asarray(scales, dtype=float)
+    shifted = u + np.concatenate([np.diag(h), -np.diag(h)])  # (2P, P): every column's two sides
+    direct = direct if direct is not None and values is not None else [None] * P
+    at_state = probe(state.model)
+    assemblies, probed = [], []
+    for k, row in enumerate(shifted):
+        where = direct[k % P]
+        if where is not None and values is not None:
+            assemblies.append(_with_value(asm, where, float(values(row)[k % P])))
+            probed.append(at_state)
+        else:
+            model = apply(row)
+            assemblies.append(rebase(assemble(model), asm.origin, asm.size))
+            probed.append(probe(model))
+    dprobe = (np.stack(probed[:P]) - np.stack(probed[P:])).T / (2 * h)
+    wrench = np.empty((2 * P, n_cases, n))
+    g = np.empty((2 * P, n_cases, m))
+    chunk = max(1, RESIDUAL_BATCH // max(n_cases * max(m, 1) * n, 1))
+    for lo in range(0, 2 * P, chunk):
+        part = assemblies[lo : lo + chunk]
+        moved = stacked(part, n_cases)
+
+        def tile(x: np.ndarray, k: int = len(part)) -> np.ndarray:
+            return np.broadcast_to(x, (k, *x.shape)).reshape(k * x.shape[0], *x.shape[1:])
+
+        w, gk, _ = _residual(moved, tile(R), tile(c), tile(lam), tile(inputs))
+        wrench[lo : lo + len(part)] = w.reshape(len(part), n_cases, n)
+        g[lo : lo + len(part)] = gk.reshape(len(part), n_cases, m)
+    dF = np.moveaxis((wrench[:P] - wrench[P:]) / (2 * h)[:, None, None], 0, -1)  # (L, n, P)
+    dg = np.moveaxis((g[:P] - g[P:]) / (2 * h)[:, None, None], 0, -1)  # (L, m, P)
     _, _, J = _residual(asm, R, c, lam, inputs)
     K = _stiffness(asm, R, c, lam, inputs)
     kkt, row, col = equilibrated_kkt(K, J.reshape(n_cases, m, n))
     rhs = -np.concatenate([dF, dg], axis=1)
     solution = np.linalg.solve(kkt, rhs * row[:, :, None]) * col[:, :, None]
     dq = solution[:, :n].reshape(n_cases, n_moving, 6, P)
-    return dq, dprobe
+    return dq, dprobe, solution[:, n:]
+
+
+def predicted(state: State, dq: np.ndarray, dlam: np.ndarray, du: np.ndarray) -> State:
+    """The first-order prediction of the equilibrium at ``u + du`` from the one at ``u``.
+
+    Where the next solve starts (``equilibrium``'s ``start``): the poses moved by the
+    solver's own increments ``c += dc``, ``R = exp(dtheta) R`` with ``(dc, dtheta) = dq @ du``, the
+    reactions by ``dlam @ du``. Newton's method then finds the same equilibrium in fewer
+    iterations.
+
+    Parameters
+    ----------
+    state : State
+        The equilibrium at ``u``.
+    dq : ndarray, shape (L, N-1, 6, P)
+    dlam : ndarray, shape (L, m, P)
+        The derivatives at ``u`` (:func:`sensitivities`).
+    du : ndarray, shape (P,)
+        The step of the internal parameters.
+
+    Returns
+    -------
+    State
+        With the model and assembly of ``state``: a start, not an equilibrium.
+    """
+    step = dq @ du  # (L, N-1, 6)
+    R, c = state.R.copy(), state.c.copy()
+    c[:, 1:] += step[..., :3]
+    R[:, 1:] = matrices_from_rotvecs(step[..., 3:]) @ R[:, 1:]
+    t = c - np.einsum("lnij,nj->lni", R, state.assembly.origin)
+    return State(state.model, state.assembly, R, t, c, state.lam + dlam @ du)

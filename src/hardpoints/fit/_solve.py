@@ -32,14 +32,14 @@ which the loads act is not an unknown.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import HardpointsError
 from ..geometry import matrices_from_rotvecs, skew
 from ..sim._model import Model
-from ._equilibrium import State, equilibrium, sensitivities
+from ._equilibrium import Direct, State, direct_entries, equilibrium, predicted, sensitivities
 
 __all__ = [
     "Observations",
@@ -252,6 +252,14 @@ class Problem:
     frame : (ndarray of int (Kc,), ndarray (Kc, 3)) or None
         The chassis marks that fix the gauge: their indices and given coordinates (mm); None when
         they do not span a frame (``nuisance_basis`` is then the identity).
+    apply_elements : callable, optional
+        ``apply_elements(u) -> Model`` whose joints, bushings, springs, loads and inputs are
+        ``apply(u)``'s (its marks may be left out: ``Parameters.apply(..., elements_only=True)``),
+        for the sensitivities' ``2P`` models; default ``apply``.
+    values : callable, optional
+        ``values(u) -> ndarray (P,)``, the parameters' values: with it, the parameters the
+        assembly holds as they are (stiffnesses, rates) are moved in the assembly's arrays
+        instead of through a derived model (:func:`~._equilibrium.direct_entries`).
     """
 
     apply: Callable[[np.ndarray], Model]
@@ -264,6 +272,13 @@ class Problem:
     probe: Callable[[Model], np.ndarray]
     nuisance_basis: np.ndarray
     frame: tuple[np.ndarray, np.ndarray] | None = None
+    apply_elements: Callable[[np.ndarray], Model] | None = None
+    values: Callable[[np.ndarray], np.ndarray] | None = None
+    _direct: Direct | None = field(default=None, init=False, repr=False)
+    #: The last linearisation (:meth:`jacobian`): its state, ``u``, ``dq`` and ``dlam``.
+    _tangent: tuple[State, np.ndarray, np.ndarray, np.ndarray] | None = field(
+        default=None, init=False, repr=False
+    )
 
     @property
     def n_cases(self) -> int:
@@ -275,10 +290,18 @@ class Problem:
         K = self.n_marks
         return full[: 3 * K].reshape(K, 3), full[3 * K :].reshape(-1, 6)
 
-    def state(self, u: np.ndarray) -> State | None:
-        """The equilibrium at ``u``, or None if the model has none (a step too far)."""
+    def state(self, u: np.ndarray, start: State | None = None) -> State | None:
+        """The equilibrium at ``u``, or None if the model has none (a step too far).
+
+        ``start``: a nearby equilibrium (the current iterate's) to start Newton's method from; if
+        it is the state of the last :meth:`jacobian`, its first-order prediction at ``u``
+        (:func:`~._equilibrium.predicted`).
+        """
+        if start is not None and self._tangent is not None and self._tangent[0] is start:
+            _, u0, dq, dlam = self._tangent
+            start = predicted(start, dq, dlam, np.asarray(u, dtype=float) - u0)
         try:
-            return equilibrium(self.apply(u), self.inputs, self.origin, self.size)
+            return equilibrium(self.apply(u), self.inputs, self.origin, self.size, start=start)
         except HardpointsError:
             return None
 
@@ -308,7 +331,15 @@ class Problem:
         """
         o = self.observations
         n, K, L = o.n, self.n_marks, self.n_cases
-        dq, dprobe = sensitivities(state, self.apply, u, self.scales, self.inputs, self.probe)
+        elements = self.apply_elements or self.apply
+        if self.values is not None and self._direct is None:
+            self._direct = direct_entries(
+                elements, u, self.scales, self.values, self.origin, self.size, self.probe
+            )
+        dq, dprobe, dlam = sensitivities(
+            state, elements, u, self.scales, self.inputs, self.probe, self._direct, self.values
+        )
+        self._tangent = (state, np.array(u, dtype=float), dq, dlam)
         x, yhat = self.predict(state, marks, A, b)
         Al = A[o.case]
         # parameters: dx = dc_b + dtheta_b x (x - c_b) for a moving body, nothing for the ground
@@ -329,7 +360,34 @@ class Problem:
         turn = skew(yhat - o.centroid[o.case])
         for k in range(3):
             J_nuisance[rows, :, scene + 3 + k] = turn[:, :, k]
-        return J_params, J_nuisance.reshape(3 * n, -1) @ self.nuisance_basis, dq, dprobe
+        return J_params, _times_basis(J_nuisance.reshape(3 * n, -1), self.nuisance_basis), dq, dprobe
+
+
+def _times_basis(J: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """``J @ basis`` for a nuisance basis that is the identity but for a block (:func:`gauge_basis`).
+
+    The identity's columns are copied and only the block is multiplied: the product of the whole
+    (3n x (3K + 6L)) by ((3K + 6L) x q) grew as the square of the load cases.
+
+    Parameters
+    ----------
+    J : ndarray, shape (r, 3K + 6L)
+    basis : ndarray, shape (3K + 6L, q)
+
+    Returns
+    -------
+    ndarray, shape (r, q)
+    """
+    nonzero = basis != 0
+    per_row, per_column = nonzero.sum(axis=1), nonzero.sum(axis=0)
+    unit = nonzero & (basis == 1.0) & (per_row == 1)[:, None] & (per_column == 1)[None, :]
+    rows, columns = np.nonzero(unit)
+    out = np.empty((J.shape[0], basis.shape[1]))
+    out[:, columns] = J[:, rows]
+    rest_rows = np.setdiff1d(np.arange(basis.shape[0]), rows)
+    rest_columns = np.setdiff1d(np.arange(basis.shape[1]), columns)
+    out[:, rest_columns] = J[:, rest_rows] @ basis[np.ix_(rest_rows, rest_columns)]
+    return out
 
 
 def update_scene(
@@ -451,7 +509,7 @@ def levenberg_marquardt(
             small = np.abs(step).max(initial=0.0) < 1e-10
             trial = None
             if GEODESIC and not small:
-                acceleration = _acceleration(problem, keep, u, marks, A, b, e, J, step, damped)
+                acceleration = _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, state)
                 # used only where the second-order term is small beside the step (else: plain LM)
                 if acceleration is not None and 2 * np.sqrt(acceleration**2 @ d) <= GEODESIC_RATIO * np.sqrt(
                     step**2 @ d
@@ -459,7 +517,7 @@ def levenberg_marquardt(
                     step = step + 0.5 * acceleration
             if step is not None:
                 u_new, marks_new, A_new, b_new = _moved(problem, keep, u, marks, A, b, step)
-                trial = problem.state(u_new)
+                trial = problem.state(u_new, start=state)
             if trial is not None:
                 e_new = problem.residuals(trial, marks_new, A_new, b_new).reshape(-1)
                 cost_new = 0.5 * e_new @ e_new
@@ -512,16 +570,17 @@ def _moved(problem: Problem, keep: np.ndarray, u, marks, A, b, step: np.ndarray)
     return u + problem.scales * (keep @ step[:n_kept]), marks + dmarks, A_new, b_new
 
 
-def _acceleration(problem, keep, u, marks, A, b, e, J, step, damped) -> np.ndarray | None:
+def _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, start=None) -> np.ndarray | None:
     """Geodesic acceleration (Transtrum & Sethna 2012): the second-order correction of ``step``.
 
     ``e_vv``, the second directional derivative of the residuals along ``step``, from one residual
     at ``h * step``; the acceleration solves the same damped normal equations for ``-J^T e_vv``.
-    None when the model has no equilibrium at ``h * step``.
+    None when the model has no equilibrium at ``h * step``. ``start``: the current equilibrium, where
+    the solve at ``h * step`` starts.
     """
     h = GEODESIC_STEP
     u_h, marks_h, A_h, b_h = _moved(problem, keep, u, marks, A, b, h * step)
-    state = problem.state(u_h)
+    state = problem.state(u_h, start=start)
     if state is None:
         return None
     e_h = problem.residuals(state, marks_h, A_h, b_h).reshape(-1)

@@ -10,11 +10,11 @@ net force and the net moment about its reference point vanish; every constraint 
 ``Q`` collects bushings, springs and external loads, ``J = dg/dx`` is the constraint
 Jacobian and ``J^T lam`` the joint reactions. Newton's method solves all load cases at once
 (batched over the first axis). ``J`` is exact; the stiffness block ``dQ/dx + d(J^T lam)/dx``
-comes from central differences of the exact residual, which changes the rate of
-convergence, never the converged answer. The inputs are stepped from their reference values
-(where the design position is nearly in equilibrium) when a full step does not converge, each
-load case on its own count of steps; a load case that converges is not iterated further, so it
-comes out as it would solved alone.
+comes from central differences of the exact residual (forward ones from a given ``start``), which
+changes the rate of convergence, never the converged answer. The inputs are stepped from their
+reference values (where the design position is nearly in equilibrium) when a full step does not
+converge, each load case on its own count of steps; a load case that converges is not iterated
+further, so it comes out as it would solved alone.
 
 Poses: a body's pose ``(R, c)`` maps its design coordinates ``x0`` to
 ``x = R @ (x0 - o) + c``, with ``o`` the body's reference point in the design position.
@@ -24,7 +24,8 @@ Increments are ``c += dc`` and ``R = expm(skew(dtheta)) @ R``, so ``dx = dc + dt
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -149,12 +150,61 @@ class Assembly:
         return flags
 
 
+#: The fields of an :class:`Assembly` that hold values (points, directions, stiffnesses, targets),
+#: as against its structure (bodies, indices, laws): what :func:`stacked` stacks.
+VALUE_FIELDS = (
+    "bushing_local", "bushing_axes", "bushing_stiffness", "spring_local", "spring_rate", "spring_preload",
+    "spring_length", "load_local", "load_vector",
+)  # fmt: skip
+_ROW_VALUE_FIELDS = ("la", "lb", "normal", "target")
+
+
+def stacked(assemblies: Sequence[Assembly], repeat: int) -> Assembly:
+    """Assemblies of one structure (the same model with other values) as one, for one batched residual.
+
+    Every value field (:data:`VALUE_FIELDS` and the constraint rows' points, directions and targets)
+    gets a leading batch dimension: assembly ``k``'s values, each repeated ``repeat`` times, so that
+    batch entry ``k * repeat + l`` of :func:`_residual` is assembly ``k`` in state ``l``. The
+    structure (bodies, reference points, indices, laws) is the first assembly's.
+
+    Parameters
+    ----------
+    assemblies : sequence of Assembly, length M
+        The same bodies, elements and rows (e.g. one model file with other numbers).
+    repeat : int
+        States per assembly (load cases).
+
+    Returns
+    -------
+    Assembly
+        To be given to :func:`_residual` with states of batch ``M * repeat`` only.
+    """
+    first = assemblies[0]
+
+    def stack(values: list[np.ndarray]) -> np.ndarray:
+        return np.repeat(np.stack(values), repeat, axis=0)
+
+    def rows(name: str) -> _Rows:
+        parts = [getattr(a, name) for a in assemblies]
+        return replace(parts[0], **{f: stack([getattr(r, f) for r in parts]) for f in _ROW_VALUE_FIELDS})
+
+    values: dict[str, Any] = {name: stack([getattr(a, name) for a in assemblies]) for name in VALUE_FIELDS}
+    values.update({name: rows(name) for name in ("coincide", "perpendicular", "plane")})
+    return replace(first, **values)
+
+
 def _perpendiculars(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors that make ``(axis, e1, e2)`` a right-handed orthonormal basis."""
-    e1 = np.eye(3)[np.argmin(np.abs(axis))]
-    e1 = e1 - (e1 @ axis) * axis
+    """Two unit vectors that make ``(axis, e1, e2)`` a right-handed orthonormal basis.
+
+    ``e1`` is the global axis least aligned with ``axis``, its component along ``axis`` removed;
+    ``e2 = axis x e1``. Written out for one vector: ``numpy.cross`` costs 10 us a call here.
+    """
+    k = int(np.argmin(np.abs(axis)))
+    e1 = -axis[k] * axis  # e_k - (e_k . axis) axis
+    e1[k] += 1.0
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(axis, e1)
+    (a0, a1, a2), (b0, b1, b2) = axis, e1
+    return e1, np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _bushing_law(bushing: Bushing, source: str) -> str:
@@ -276,13 +326,13 @@ def assemble(model: Model) -> Assembly:
 
 # ------------------------------------------------------------------------------ residual
 def _carry(R: np.ndarray, c: np.ndarray, body: np.ndarray, local: np.ndarray) -> np.ndarray:
-    """Current position (B, k, 3) of local points ``local`` (k, 3) of bodies ``body`` (k,)."""
-    return np.einsum("bkij,kj->bki", R[:, body], local) + c[:, body]
+    """Current position (B, k, 3) of local points ``local`` (k, 3) or (B, k, 3) of bodies ``body`` (k,)."""
+    return _turn(R, body, local) + c[:, body]
 
 
 def _turn(R: np.ndarray, body: np.ndarray, local: np.ndarray) -> np.ndarray:
-    """Current direction (B, k, 3) of design directions ``local`` (k, 3) of bodies ``body``."""
-    return np.einsum("bkij,kj->bki", R[:, body], local)
+    """Current direction (B, k, 3) of design directions ``local`` (k, 3) or (B, k, 3) of bodies ``body``."""
+    return np.einsum("bkij,kj->bki" if local.ndim == 2 else "bkij,bkj->bki", R[:, body], local)
 
 
 def _take(inputs: np.ndarray, index: np.ndarray, default: float) -> np.ndarray:
@@ -332,8 +382,8 @@ def bushing_deflections(
         The axes the stiffness acts in, in the global frame: ``R_a A`` or ``R_m``.
     """
     a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
-    xa = _carry(R, c, a, asm.bushing_local[:, 0])
-    xb = _carry(R, c, b, asm.bushing_local[:, 1])
+    xa = _carry(R, c, a, asm.bushing_local[..., 0, :])
+    xb = _carry(R, c, b, asm.bushing_local[..., 1, :])
     R_g_outer = R[:, a] @ asm.bushing_axes
     u = np.einsum("bkji,bkj->bki", R_g_outer, xb - xa)
     phi = rotvecs_from_matrices(np.swapaxes(R_g_outer, -1, -2) @ R[:, b] @ asm.bushing_axes)
@@ -391,17 +441,17 @@ def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.nd
         force = scale[..., None] * asm.load_vector
         arm = p - c[:, asm.load_body]
         total += _scatter(np.concatenate([force, np.cross(arm, force)], axis=-1), asm.load_body, n)
-    if len(asm.spring_rate):
+    if len(asm.spring_bodies):
         a, b = asm.spring_bodies[:, 0], asm.spring_bodies[:, 1]
-        pa = _carry(R, c, a, asm.spring_local[:, 0])
-        pb = _carry(R, c, b, asm.spring_local[:, 1])
+        pa = _carry(R, c, a, asm.spring_local[..., 0, :])
+        pb = _carry(R, c, b, asm.spring_local[..., 1, :])
         d = pb - pa
         length = np.linalg.norm(d, axis=-1)
         compression = asm.spring_preload + asm.spring_rate * (asm.spring_length - length)
         on_b = (compression / length)[..., None] * d
         total += _scatter(np.concatenate([on_b, np.cross(pb - c[:, b], on_b)], axis=-1), b, n)
         total += _scatter(np.concatenate([-on_b, np.cross(pa - c[:, a], -on_b)], axis=-1), a, n)
-    if len(asm.bushing_stiffness):
+    if len(asm.bushing_bodies):
         a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
         force_b, moment_b, at = bushing_wrenches(asm, R, c)
         total += _scatter(np.concatenate([force_b, np.cross(at - c[:, b], force_b) + moment_b], -1), b, n)
@@ -435,11 +485,11 @@ def bushing_wrenches(
     """
     u, phi, R_g_bushing = bushing_deflections(asm, R, c)
     a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
-    xb = _carry(R, c, b, asm.bushing_local[:, 1])
-    mid = 0.5 * (_carry(R, c, a, asm.bushing_local[:, 0]) + xb)
+    xb = _carry(R, c, b, asm.bushing_local[..., 1, :])
+    mid = 0.5 * (_carry(R, c, a, asm.bushing_local[..., 0, :]) + xb)
     at = np.where(asm.bushing_intrinsic[None, :, None], mid, xb)
-    force_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[:, :3] * u)
-    moment_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[:, 3:] * phi)
+    force_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[..., :3] * u)
+    moment_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[..., 3:] * phi)
     return force_b, moment_b, at
 
 
@@ -517,26 +567,38 @@ def _perturbed(R: np.ndarray, c: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray
 
 
 def _stiffness(
-    asm: Assembly, R: np.ndarray, c: np.ndarray, lam: np.ndarray, inputs: np.ndarray, step: float = 1e-5
+    asm: Assembly,
+    R: np.ndarray,
+    c: np.ndarray,
+    lam: np.ndarray,
+    inputs: np.ndarray,
+    step: float = 1e-5,
+    base: np.ndarray | None = None,
 ) -> np.ndarray:
     """Derivative of the equilibrium residual with respect to the pose increments.
 
-    Central differences of the exact residual, all load cases and columns in one batch.
+    Central differences of the exact residual, all load cases and columns in one batch; with
+    ``base``, the residual wrench (B, N-1, 6) at the state, forward differences (half the
+    evaluations, a relative error of about ``step``: enough for a Newton step, whose converged
+    answer does not depend on it).
 
     Returns
     -------
     ndarray, shape (B, 6(N-1), 6(N-1))
     """
     batch, n = R.shape[0], 6 * (asm.n_bodies - 1)
-    dq = np.concatenate([np.eye(n), -np.eye(n)]) * step  # (2n, n)
-    dq = np.broadcast_to(dq, (batch, 2 * n, n)).reshape(batch * 2 * n, -1, 6)
+    sides = 1 if base is not None else 2
+    dq = (np.eye(n) if base is not None else np.concatenate([np.eye(n), -np.eye(n)])) * step  # (sides n, n)
+    dq = np.broadcast_to(dq, (batch, sides * n, n)).reshape(batch * sides * n, -1, 6)
 
     def rep(x: np.ndarray) -> np.ndarray:
-        return np.repeat(x, 2 * n, axis=0)
+        return np.repeat(x, sides * n, axis=0)
 
     Rp, cp = _perturbed(rep(R), rep(c), dq)
     wrench, _, _ = _residual(asm, Rp, cp, rep(lam), rep(inputs))
-    wrench = wrench.reshape(batch, 2, n, n)
+    wrench = wrench.reshape(batch, sides, n, n)
+    if base is not None:
+        return np.swapaxes(wrench[:, 0] - base.reshape(batch, 1, n), -1, -2) / step
     return np.swapaxes(wrench[:, 0] - wrench[:, 1], -1, -2) / (2 * step)
 
 
@@ -678,15 +740,20 @@ def _newton_step(
     wrench: np.ndarray,
     g: np.ndarray,
     J: np.ndarray,
+    forward: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Solve the linearised equations for the increments (B, N-1, 6) and (B, m).
+
+    The stiffness from central differences, or with ``forward`` from forward ones (half the
+    residual evaluations: the iterations from a given start, whose answer is the same to the
+    tolerances but not to the last digits of the default path's).
 
     Returns also ``ok`` (B,) bool: False where the linearised equations are singular (a dead
     centre), whose increments are zero.
     """
     batch, m = g.shape
     n = 6 * (asm.n_bodies - 1)
-    K = _stiffness(asm, R, c, lam, inputs)
+    K = _stiffness(asm, R, c, lam, inputs, base=wrench if forward else None)
     rhs = -np.concatenate([wrench.reshape(batch, n), g], axis=1)
     kkt, row, col = equilibrated_kkt(K, J.reshape(batch, m, n))
     scaled = (rhs * row)[..., None]
@@ -718,6 +785,7 @@ def _solve_cases(
     n_steps: int,
     max_iter: int,
     tolerances: dict[str, np.ndarray],
+    start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Newton's method on every load case, the inputs applied in ``n_steps`` equal steps.
 
@@ -731,6 +799,10 @@ def _solve_cases(
     reference : ndarray, shape (n_inputs,)
     tolerances : dict of str to ndarray (B,)
         See :func:`_tolerances`.
+    start : (ndarray (B, N, 3, 3), ndarray (B, N, 3) mm, ndarray (B, m)), optional
+        Where the iterations start: the bodies' rotations and reference points ``(R, c)`` and the
+        reactions (default: the design position, no reactions). From a given start Newton's
+        stiffness is taken by forward differences (:func:`_newton_step`).
 
     Returns
     -------
@@ -743,9 +815,12 @@ def _solve_cases(
     """
     batch = inputs.shape[0]
     n = asm.n_bodies
-    R = np.broadcast_to(np.eye(3), (batch, n, 3, 3)).copy()
-    c = np.broadcast_to(asm.origin, (batch, n, 3)).copy()
-    lam = np.zeros((batch, asm.n_rows))
+    if start is None:
+        R = np.broadcast_to(np.eye(3), (batch, n, 3, 3)).copy()
+        c = np.broadcast_to(asm.origin, (batch, n, 3)).copy()
+        lam = np.zeros((batch, asm.n_rows))
+    else:
+        R, c, lam = (np.array(x, dtype=float) for x in start)
     iterations = np.zeros(batch, dtype=int)
     alive = np.ones(batch, dtype=bool)
     for k in range(1, n_steps + 1):
@@ -766,7 +841,15 @@ def _solve_cases(
                 break
             moving = idx[go]
             dq, dlam, ok = _newton_step(
-                asm, R[moving], c[moving], lam[moving], current[moving], wrench[go], g[go], J[go]
+                asm,
+                R[moving],
+                c[moving],
+                lam[moving],
+                current[moving],
+                wrench[go],
+                g[go],
+                J[go],
+                forward=start is not None,
             )
             alive[moving[~ok]] = False  # a singular position (a dead centre): more steps may pass it
             active[moving[~ok]] = False
@@ -834,13 +917,16 @@ def solve(
     max_steps: int = MAX_LOAD_STEPS,
     labels: Sequence[str] | None = None,
     on_failure: str = "raise",
+    start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    check: bool = True,
 ) -> Equilibrium:
     """Static equilibrium of the model in every load case.
 
-    Every load case starts from the design position. All cases are solved together with the
-    inputs applied in 1 step; the cases that fail are solved again, together, in 2 steps, then
-    4, ... up to ``max_steps``: each keeps its own count (``Equilibrium.load_steps``), and a
-    converged case is not iterated further, so it comes out as it would solved alone.
+    Every load case starts from the design position (or from ``start``). All cases are solved
+    together with the inputs applied in 1 step; the cases that fail are solved again, together,
+    from the design position in 2 steps, then 4, ... up to ``max_steps``: each keeps its own count
+    (``Equilibrium.load_steps``), and a converged case is not iterated further, so it comes out as
+    it would solved alone.
 
     Parameters
     ----------
@@ -858,6 +944,17 @@ def solve(
         What to do when some load case finds no equilibrium within ``max_steps`` steps:
         raise, or return the others with ``Equilibrium.converged`` False (and NaN poses)
         for the failed ones.
+    start : (R_g_b, t_g_b, reactions), optional
+        Poses (L, N, 3, 3) and (L, N, 3) mm and reactions (L, m) to start the first, one-step
+        Newton iterations from, as :class:`Equilibrium` holds them: e.g. the equilibrium of a
+        slightly different model (a fit's previous iterate), from which Newton's method needs a
+        few iterations instead of the load path from the design position. It finds the same
+        equilibrium to the tolerances where that is the one nearest the start; the cases that do
+        not converge from it take the load steps from the design position as without it.
+    check : bool
+        Check first that the model has no free mode and no redundant joint
+        (:func:`check_mobility`). A caller that checked a nearby model of the same structure may
+        skip it (a fit's iterations): a free mode then shows as no convergence.
 
     Returns
     -------
@@ -866,16 +963,17 @@ def solve(
     Raises
     ------
     SimulationError
-        A free mode or redundant joints (see :func:`check_mobility`), or no convergence in some
-        load case (with ``on_failure="raise"``): the message names every such case and its
-        inputs, ``failed_load_cases`` holds their indices.
+        A free mode or redundant joints (see :func:`check_mobility`; with ``check``), or no
+        convergence in some load case (with ``on_failure="raise"``): the message names every such
+        case and its inputs, ``failed_load_cases`` holds their indices.
     ValueError
         ``inputs`` of the wrong shape, ``labels`` of the wrong length, an unknown ``on_failure``.
     """
     if on_failure not in ("raise", "keep"):
         raise ValueError(f"on_failure must be 'raise' or 'keep', got {on_failure!r}")
     asm = assemble(model)
-    check_mobility(model, asm)
+    if check:
+        check_mobility(model, asm)
     inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
     if inputs.ndim != 2 or inputs.shape[1] != len(asm.inputs):
         raise ValueError(
@@ -894,16 +992,25 @@ def solve(
     converged = np.zeros(n_cases, dtype=bool)
     todo = np.arange(n_cases)
     n_steps = 1
+    attempts = [] if start is None else [_warm(asm, start, n_cases)]
     while todo.size and n_steps <= max_steps:
+        first = attempts.pop() if attempts else None
         ok, R_k, c_k, lam_k, iterations_k = _solve_cases(
-            asm, inputs[todo], reference, n_steps, max_iter, {k: v[todo] for k, v in tolerances.items()}
+            asm,
+            inputs[todo],
+            reference,
+            n_steps,
+            max_iter,
+            {k: v[todo] for k, v in tolerances.items()},
+            None if first is None else (first[0][todo], first[1][todo], first[2][todo]),
         )
         done = todo[ok]
         R[done], c[done], lam[done], iterations[done] = R_k[ok], c_k[ok], lam_k[ok], iterations_k[ok]
         converged[done] = True
         load_steps[todo] = n_steps
         todo = todo[~ok]
-        n_steps *= 2
+        if first is None:
+            n_steps *= 2
     if todo.size and on_failure == "raise":
         raise _no_equilibrium(model, inputs, todo, labels, max_steps)
     norms = {key: np.full(n_cases, np.nan) for key in ("force", "moment", "length", "angle")}
@@ -926,6 +1033,21 @@ def solve(
         load_steps=load_steps,
         converged=converged,
     )
+
+
+def _warm(
+    asm: Assembly, start: tuple[np.ndarray, np.ndarray, np.ndarray], n_cases: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``solve``'s ``start`` (poses and reactions as :class:`Equilibrium` holds them) as the
+    solver's state ``(R, c, lam)``: shapes (L, N, 3, 3), (L, N, 3) mm, (L, m); checked."""
+    R, t, lam = (np.asarray(x, dtype=float) for x in start)
+    n = asm.n_bodies
+    if R.shape != (n_cases, n, 3, 3) or t.shape != (n_cases, n, 3) or lam.shape != (n_cases, asm.n_rows):
+        raise ValueError(
+            f"start must be poses of shapes {(n_cases, n, 3, 3)} and {(n_cases, n, 3)} and reactions of "
+            f"shape {(n_cases, asm.n_rows)}, got {R.shape}, {t.shape} and {lam.shape}"
+        )
+    return R, np.einsum("bnij,nj->bni", R, asm.origin) + t, lam
 
 
 def residual_wrenches(model: Model, equilibrium: Equilibrium, inputs: np.ndarray) -> np.ndarray:
