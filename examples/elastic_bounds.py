@@ -1,6 +1,6 @@
 """Are the error bounds of elastic joints honest? Coverage of `error_95_mm` on the simulator.
 
-    python examples/elastic_bounds.py [--draws 120] [--seed 2] [--per-key] [--calibrate] [--exudyn]
+    python examples/elastic_bounds.py [--draws 120] [--seed 2] [--per-key] [--calibrate] [--exudyn] [--aim]
 
 Each draw simulates the built-in `mcpherson` with every bushing's stiffness (the top mount's
 too) scaled by its own log-uniform factor between 0.3 and 3, in one of six load protocols, with
@@ -66,13 +66,15 @@ CHECKS = (
 @dataclasses.dataclass
 class Draws:
     """Per check: actual errors, bounds, the noise part of the bound, the raw systematic bound
-    (before the factor) and the noise level of each draw."""
+    (before the factor) and the noise level of each draw; per draw, each bushing's stiffness factor
+    (``scales[name]``, the geometric mean of its factors, in the order of ``model.bushings``)."""
 
     error: dict[str, list[float]]
     bound: dict[str, list[float]]
     noise_part: dict[str, list[float]]
     raw: dict[str, list[float]]
     level: dict[str, list[float]]
+    scales: dict[str, list[float]] = dataclasses.field(default_factory=lambda: defaultdict(list))
 
     def arrays(self, name: str) -> tuple[np.ndarray, ...]:
         return tuple(
@@ -111,6 +113,10 @@ def evaluate(n: int, seed: int, per_key: bool = False) -> Draws:
             continue
         result = hp.identify(simulation.measurement, simulation.mechanism, estimator=CLOSED)
         done += 1
+        for bushing, scaled in zip(base.bushings, model.bushings):
+            out.scales[bushing.name].append(
+                float(np.exp(np.mean(np.log(scaled.stiffness / bushing.stiffness))))
+            )
         for name, joint_name, figure in CHECKS:
             joint, truth = result.joint(joint_name), simulation.truth.joint(joint_name)
             if figure == "location":
@@ -192,12 +198,18 @@ EXUDYN_JOINTS = {"bushing_B": "bushing_front", "bushing_A": "bushing_rear", "str
 @dataclasses.dataclass
 class ExudynCheck:
     """Per check (``CHECKS``' names): errors, bounds, noise (0 or ``EXUDYN_NOISE_MM``) and the corner
-    (0 to 5: load cases x stiffness) of each identification."""
+    (0 to 5: load cases x stiffness) of each identification; the bound's noise part and its raw
+    systematic part (before the factor), as in :class:`Draws`; and per corner, noise-free with no
+    noise stated (so no floor: the deflection as the data show it), the error / raw bound
+    (``seen``)."""
 
     error: dict[str, list[float]]
     bound: dict[str, list[float]]
     level: dict[str, list[float]]
     corner: dict[str, list[int]]
+    noise_part: dict[str, list[float]] = dataclasses.field(default_factory=lambda: defaultdict(list))
+    raw: dict[str, list[float]] = dataclasses.field(default_factory=lambda: defaultdict(list))
+    seen: dict[str, list[float]] = dataclasses.field(default_factory=lambda: defaultdict(list))
 
     def arrays(self, name: str) -> tuple[np.ndarray, ...]:
         return tuple(np.array(getattr(self, f)[name]) for f in ("error", "bound", "level", "corner"))
@@ -232,21 +244,40 @@ def exudyn_check(draws: int = EXUDYN_DRAWS, seed: int = EXUDYN_SEED) -> ExudynCh
                 measurement_of(corner, points), mechanism(), noise_mm=EXUDYN_NOISE_MM, estimator=CLOSED
             )
             for name, joint_name, figure in CHECKS:
-                joint, truth = (
-                    result.joint(EXUDYN_JOINTS[joint_name]),
-                    corner.truth[EXUDYN_JOINTS[joint_name]],
-                )
-                if figure == "location":
-                    error, bound = (
-                        float(np.linalg.norm(joint.location - truth.location[ref])),
-                        joint.error_95_mm,
-                    )
-                else:
-                    cosine = min(1.0, abs(float(joint.axis @ truth.axis[ref])))
-                    error, bound = float(np.degrees(np.arccos(cosine))), joint.axis_error_95_deg
-                for field, value in zip(("error", "bound", "level", "corner"), (error, bound, noise, index)):
+                exudyn_name = EXUDYN_JOINTS[joint_name]
+                figures = _figures(result.joint(exudyn_name), corner.truth[exudyn_name], ref, figure)
+                for field, value in zip(
+                    ("error", "bound", "noise_part", "raw", "level", "corner"), (*figures, noise, index)
+                ):
                     getattr(out, field)[name].append(value)
+        result = hp.identify(measurement_of(corner), mechanism(), estimator=CLOSED)  # no noise stated
+        for name, joint_name, figure in CHECKS:
+            exudyn_name = EXUDYN_JOINTS[joint_name]
+            error, _, _, raw = _figures(result.joint(exudyn_name), corner.truth[exudyn_name], ref, figure)
+            out.seen[name].append(error / raw)
     return out
+
+
+def _figures(joint, truth, ref: int, figure: str) -> tuple[float, float, float, float]:
+    """Error, bound, the bound's noise part and its raw systematic part (before the factor) of one
+    check of an Exudyn identification; ``truth`` Exudyn's, ``ref`` the reference load case."""
+    if figure == "location":
+        error = float(np.linalg.norm(joint.location - truth.location[ref]))
+        noise_part = float(np.sqrt(CHI2_95[3]) * joint.sigma_mm[0])
+        return (
+            error,
+            joint.error_95_mm,
+            noise_part,
+            joint.systematic_mm / _compliance(joint.type).location_factor,
+        )
+    cosine = min(1.0, abs(float(joint.axis @ truth.axis[ref])))
+    raw = joint.axis_systematic_deg / _compliance(joint.type).axis_factor
+    return (
+        float(np.degrees(np.arccos(cosine))),
+        joint.axis_error_95_deg,
+        joint.uncertainty.axis_cone_95_deg,
+        raw,
+    )
 
 
 def exudyn_figures(check: ExudynCheck, name: str) -> tuple[float, float, bool, float]:
@@ -280,6 +311,82 @@ def exudyn_table(check: ExudynCheck) -> str:
     return "\n".join(lines)
 
 
+#: Stiffness-factor bins of the ``--aim`` table.
+SCALE_BINS = ((0.3, 0.7), (0.7, 1.4), (1.4, 3.0))
+#: Issue 19's aim: the median of bound / error at most this, on Exudyn's corner.
+AIM_RATIO = 3.0
+
+
+def kappa_for_median(error: np.ndarray, noise_part: np.ndarray, raw: np.ndarray, ratio: float) -> float:
+    """The largest factor ``kappa`` on the raw bound whose bound ``hypot(kappa raw, noise part)`` has a
+    median of bound / error at most ``ratio`` (0 when the noise part alone exceeds it)."""
+    best = 0.0
+    for kappa in np.round(np.arange(0.05, 20.0, 0.05), 2):  # the grid of ``calibrated``, exact
+        if np.median(np.hypot(kappa * raw, noise_part) / error) > ratio:
+            break
+        best = float(kappa)
+    return best
+
+
+def aim_table(uniform: Draws, per_key: Draws, check: ExudynCheck) -> str:
+    """The ``--aim`` tables as printed: the factor each check needs for 90% on the simulator
+    (``calibrated``), against the largest with which Exudyn's median bound / error is at most 3;
+    the ratio error / raw bound on both engines, Exudyn's with and without a noise stated (the
+    floor, a deflection the stated noise can hide, is in the raw bound only with one); then,
+    noise-free on the simulator (one factor per bushing), that ratio by the stiffness factor of
+    each bushing, median (90% quantile)."""
+    n = len(uniform.error[CHECKS[0][0]])
+    lines = [
+        f"kappa for 90% at every noise level on the simulator ({n} draws each) against the largest kappa "
+        f"with a median bound/error of at most {AIM_RATIO:g} on Exudyn's corner (the --exudyn draws)",
+        f"{'':<11}{'one factor/bushing':>19}{'each stiffness':>15}{'Exudyn aim allows':>18}",
+    ]
+    for name, _, _ in CHECKS:
+        error, _, _, _ = check.arrays(name)
+        allowed = kappa_for_median(
+            error, np.array(check.noise_part[name]), np.array(check.raw[name]), AIM_RATIO
+        )
+        lines.append(
+            f"{name:<11}{calibrated(uniform, name, 0.90):>19}{calibrated(per_key, name, 0.90):>15}"
+            f"{allowed:>18.2f}"
+        )
+    lines += [
+        "",
+        "error / raw bound (the factor each draw needs): simulator noise-free (one factor per bushing), "
+        "median (90% quantile); Exudyn noise-free with no noise stated (9 load cases at 0.3x, 1x, 3x, then "
+        f"25), noise-free with {EXUDYN_NOISE_MM} mm stated and at {EXUDYN_NOISE_MM} mm (medians)",
+        f"{'':<11}{'simulator':>16}{'Exudyn, none stated':>38}{'stated, noise-free':>20}{'noisy':>8}",
+    ]
+    for name, _, _ in CHECKS:
+        error, _, _, raw, level = uniform.arrays(name)
+        q = (error / raw)[level == 0]
+        error, _, level, _ = check.arrays(name)
+        ratio = error / np.array(check.raw[name])
+        seen = np.array(check.seen[name])
+        lines.append(
+            f"{name:<11}{f'{np.median(q):.2f} ({np.quantile(q, 0.9):.2f})':>16}"
+            f"{' '.join(f'{x:.2f}' for x in seen):>38}{np.median(ratio[level == 0]):>20.2f}"
+            f"{np.median(ratio[level > 0]):>8.2f}"
+        )
+    lines += [
+        "",
+        "noise-free simulator draws (one factor per bushing): error / raw bound, median (90% quantile), "
+        "by the stiffness factor of each bushing",
+        f"{'':<24}" + "".join(f"{f'{lo:g}-{hi:g}x':>16}" for lo, hi in SCALE_BINS),
+    ]
+    for name, _, _ in CHECKS:
+        error, _, _, raw, level = uniform.arrays(name)
+        free = level == 0
+        for bushing, scales in uniform.scales.items():
+            scale = np.array(scales)
+            cells = []
+            for lo, hi in SCALE_BINS:
+                q = (error / raw)[free & (scale >= lo) & (scale <= hi)]
+                cells.append(f"{np.median(q):.2f} ({np.quantile(q, 0.9):.2f})" if q.size else "-")
+            lines.append(f"{name + ' by ' + bushing:<24}" + "".join(f"{c:>16}" for c in cells))
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--draws", type=int, default=120)
@@ -288,7 +395,12 @@ def main() -> None:
     parser.add_argument("--calibrate", action="store_true")
     parser.add_argument("--noise-only", action="store_true", help="the noise ellipsoid alone, 40 draws")
     parser.add_argument("--exudyn", action="store_true", help="check the factors on Exudyn's corner")
+    parser.add_argument("--aim", action="store_true", help="the factors issue 19's aim would need")
     args = parser.parse_args()
+    if args.aim:
+        uniform, per_key = evaluate(args.draws, args.seed), evaluate(args.draws, args.seed, per_key=True)
+        print(aim_table(uniform, per_key, exudyn_check()))
+        return
     if args.exudyn:
         print(exudyn_table(exudyn_check()))
         return

@@ -378,6 +378,36 @@ def test_ideal_joints_have_no_systematic_bound_and_their_95_error_is_the_largest
     assert joint.error_95_mm == pytest.approx(max(joint.ellipsoid_95["semi_axes_mm"]), rel=1e-12)
 
 
+def _elastic_bounds_script():
+    """examples/elastic_bounds.py, imported as a module."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "elastic_bounds.py"
+    spec = importlib.util.spec_from_file_location("elastic_bounds", path)
+    script = importlib.util.module_from_spec(spec)
+    sys.modules["elastic_bounds"] = script  # its dataclass looks itself up there
+    spec.loader.exec_module(script)
+    return script
+
+
+def test_the_largest_factor_the_median_aim_allows_is_the_ratio_over_the_median_need():
+    # Without a noise part, bound / error = kappa raw / error, whose median is at most 3 exactly
+    # when kappa <= 3 / median(raw / error): errors 1 to 5 of raw bounds 1 (median raw / error
+    # 1/3) allow 9.0; halving every raw bound doubles it. A noise part alone 4 times the error
+    # leaves no factor at all; one of 2 times the error leaves hypot(kappa / 3, 2) <= 3 at the
+    # median draw, kappa <= 3 sqrt(5), on the 0.05 grid 6.7.
+    script = _elastic_bounds_script()
+    error, raw, none = np.arange(1.0, 6.0), np.ones(5), np.zeros(5)
+    assert script.kappa_for_median(error, none, raw, 3.0) == 9.0
+    assert script.kappa_for_median(error, none, 0.5 * raw, 3.0) == 18.0
+    assert script.kappa_for_median(error, 4.0 * error, raw, 3.0) == 0.0
+    assert script.kappa_for_median(error, 2.0 * error, raw, 3.0) == pytest.approx(
+        np.floor(20 * 3 * np.sqrt(5)) / 20
+    )
+
+
 def test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_the_readme_says():
     # The promise of issue 11: over bushing stiffnesses 0.3x to 3x, six load protocols and four
     # noise levels (examples/elastic_bounds.py, on draws other than those the factors were
@@ -385,15 +415,10 @@ def test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_
     # the draws (asserted: 85% of 120, which a true 92% misses by chance 2% of the time), the true
     # strut axis within axis_error_95_deg; the bound stays useful (median bound / error); and the
     # README quotes these figures.
-    import importlib.util
-    import sys
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("elastic_bounds", root / "examples" / "elastic_bounds.py")
-    script = importlib.util.module_from_spec(spec)
-    sys.modules["elastic_bounds"] = script  # its dataclass looks itself up there
-    spec.loader.exec_module(script)
+    script = _elastic_bounds_script()
     draws = script.evaluate(120, seed=2)
     for name, _, _ in script.CHECKS:
         share, _, ratio = script.coverage(draws, name)
