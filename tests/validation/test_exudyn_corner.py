@@ -215,8 +215,9 @@ def test_elastic_joints_lie_within_their_bound_without_noise(cases, scale):
     location is within its ``error_95_mm`` of Exudyn's truth, the strut axis within its
     ``axis_error_95_deg``, and each is flagged as elastic in its notes. Not on the paper's 9 load
     cases at 0.3x: there the strut axis is 1% outside its bound (the factor, calibrated on
-    hardpoints' simulator, is short for Exudyn's softest top mount; the locations hold). Strict:
-    when the bound holds, the mark must go."""
+    hardpoints' simulator, is short for Exudyn's softest top mount, which needs 5.42 times the
+    raw bound where the simulator's draws need 4.40: ``python examples/elastic_bounds.py --aim``;
+    the locations hold). Strict: when the bound holds, the mark must go."""
     corner = simulate_corner(cases(), bushing_scale=scale)
     ref = corner.reference_index
     result = hp.identify(measurement_of(corner), mechanism(), noise_mm=NOISE_MM)
@@ -269,12 +270,19 @@ def test_elastic_bound_with_noise_is_at_most_twice_the_noise_free_one(name):
 
 
 @NOISE_DRAWS
-@pytest.mark.xfail(strict=True, reason="issue 19's aim: one factor per joint type over-bounds bushing A")
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 19's aim, not met with an honest calibration: docs/validation.md, "
+    "'Why the elastic bounds stay loose'",
+)
 @pytest.mark.parametrize("name", ["bushing_front", "bushing_rear", "strut"])
 def test_elastic_bound_is_at_most_three_times_the_error(name):
     """Issue 19's aim: the median of bound / error at most 3 over the draws. Not met: the factors,
-    calibrated on hardpoints' simulator where bushing B needs 2.35 and the stiff bushing A 0.5,
-    give 4.9 (B), 8.2 (A) and 7.9 (strut) here. Strict: when the bound gets tighter the mark must go."""
+    calibrated on hardpoints' simulator, give 4.9 (B), 8.2 (A) and 7.9 (strut) here. Each for its
+    own reason (``python examples/elastic_bounds.py --aim``): the strut's bound is mostly the
+    deflection the noise can hide; bushing A shares its type's factor with bushing B, which needs
+    2.35 where A needs 0.5; bushing B's own need varies with the other arm's bushing, which its data
+    do not show. Strict: when the bound gets tighter the mark must go."""
     row = _draws("closed_form")[name]
     assert np.median(row["error_95"] / np.linalg.norm(row["error"], axis=1)) <= 3.0
 
