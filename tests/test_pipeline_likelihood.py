@@ -7,17 +7,20 @@ the warnings, and the options.
 """
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 import hardpoints as hp
 from hardpoints.errors import OptionError
 from hardpoints.io.csv import write_measurement_csv
 from hardpoints.joints import JOINT_TYPES
 from hardpoints.joints._motions import ML_TYPES
-from hardpoints.likelihood import fit_joint
+from hardpoints.likelihood import IdealJoint, fit_joint, fit_mechanism
 from hardpoints.likelihood._solver import CONVERGENCE
+from hardpoints.noise import NoiseModel
 from hardpoints.testing import pseudo_mcpherson, two_part_scene
 
 ML = "maximum_likelihood"
@@ -206,7 +209,7 @@ def test_identify_starts_at_its_own_poses_and_stops_where_a_cold_solve_to_the_ro
 def test_the_corner_s_joints_sharing_the_spindle_are_those_of_cold_solves():
     scene = pseudo_mcpherson(np.random.default_rng(82), noise_mm=0.02)
     measurement, mechanism = scene.measurement, scene.mechanism
-    result = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.02)
+    result = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.02, together=False)
     checked = 0
     for spec, joint in zip(mechanism.joints, result.joints, strict=True):
         if spec.type in ML_TYPES:
@@ -214,6 +217,102 @@ def test_the_corner_s_joints_sharing_the_spindle_are_those_of_cold_solves():
             _assert_same_estimate(joint, _cold(spec.type, measurement, columns, 0.02))
             checked += 1
     assert checked == 4
+
+
+# ---------------------------------------------------------------------------------- solved together
+def _ideal(mechanism):
+    return [spec for spec in mechanism.joints if spec.type in ML_TYPES]
+
+
+def test_the_corner_s_tree_of_ideal_joints_is_fit_mechanism_s_solved_to_the_rounding():
+    # identify starts the joints solved together at its pairwise fits; fit_mechanism alone makes its
+    # own pose fits, pairwise starts and free fits, and here iterates to the rounding
+    scene = pseudo_mcpherson(np.random.default_rng(84), noise_mm=0.02)
+    measurement, mechanism = scene.measurement, scene.mechanism
+    result = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.02)
+    ideal = _ideal(mechanism)
+    parts = sorted({part for spec in ideal for part in spec.parts})
+    columns = [measurement.part_index(part) for part in parts]
+    cold = fit_mechanism(
+        measurement.points[:, columns], parts=parts,
+        joints=[IdealJoint(s.name, s.type, s.parts) for s in ideal],
+        sigma_mm=0.02, reference=measurement.reference_index, tolerance=0.0,
+    )  # fmt: skip
+    pairwise = hp.identify(measurement, mechanism, estimator=ML, noise_mm=0.02, together=False)
+    for spec in ideal:
+        joint, alone = result.joint(spec.name), pairwise.joint(spec.name)
+        _assert_same_estimate(joint, cold.joints[spec.name])
+        assert any(note.startswith("solved together with") for note in joint.notes), joint.notes
+        assert not any(note.startswith("solved together") for note in alone.notes), alone.notes
+        # the together covariance, not the pairwise one (its bound is below: docs/likelihood.md)
+        covariance = cold.joints[spec.name].covariance.block("location")
+        np.testing.assert_allclose(
+            joint.covariance_mm2, covariance, rtol=1e-3, atol=1e-3 * np.abs(covariance).max()
+        )
+        assert np.trace(joint.covariance_mm2) < np.trace(alone.covariance_mm2), spec.name
+        assert joint.model_test.dof == cold.model_test.dof != alone.model_test.dof
+
+
+def test_ideal_joints_that_share_no_part_are_their_pairwise_fits_to_the_last_bit():
+    scene = pseudo_mcpherson(np.random.default_rng(85), noise_mm=0.02)
+    apart = hp.Mechanism(
+        "apart",
+        tuple(s for s in scene.mechanism.joints if s.name in ("ball_front", "tie_rod_inner", "strut")),
+    )
+    together = hp.identify(scene.measurement, apart, noise_mm=0.02)
+    pairwise = hp.identify(scene.measurement, apart, noise_mm=0.02, together=False)
+    for a, b in zip(together.joints, pairwise.joints, strict=True):
+        np.testing.assert_array_equal(a.location, b.location)
+        np.testing.assert_array_equal(a.covariance_mm2, b.covariance_mm2)
+        assert a.notes == b.notes and not any("together" in note for note in a.notes)
+        if a.in_part_frames is not None:
+            for pa, pb in zip(a.in_part_frames, b.in_part_frames, strict=True):
+                np.testing.assert_array_equal(pa.location, pb.location)
+            assert vars(a.model_test) == vars(b.model_test)
+
+
+def _kept_pairwise(measurement, mechanism, why):
+    together = hp.identify(measurement, mechanism, noise_mm=0.02)
+    pairwise = hp.identify(measurement, mechanism, noise_mm=0.02, together=False)
+    for a, b in zip(together.joints, pairwise.joints, strict=True):
+        np.testing.assert_array_equal(a.location, b.location)
+        np.testing.assert_array_equal(a.covariance_mm2, b.covariance_mm2)
+        if a.type in ML_TYPES:
+            assert [n for n in a.notes if n not in b.notes] == [next(n for n in a.notes if why in n)], a.notes
+        else:
+            assert a.notes == b.notes
+
+
+def test_a_loop_of_ideal_joints_keeps_its_pairwise_fits_and_says_why():
+    scene = pseudo_mcpherson(np.random.default_rng(86), noise_mm=0.02)
+    ideal = _ideal(scene.mechanism)
+    again = hp.JointSpec("ball_front_again", "spherical", ("spindle", "front_arm"))  # a second path: a loop
+    _kept_pairwise(scene.measurement, hp.Mechanism("loop", (*ideal, again)), "form a loop")
+
+
+def test_parts_posed_in_different_load_cases_keep_their_pairwise_fits_and_say_why():
+    scene = pseudo_mcpherson(np.random.default_rng(87), noise_mm=0.02)
+    measurement = scene.measurement
+    points = measurement.points.copy()
+    points[2, measurement.part_index("spindle")] = np.nan  # the spindle not measured in one load case
+    blind = replace(measurement, points=points)
+    _kept_pairwise(blind, hp.Mechanism("corner", tuple(_ideal(scene.mechanism))), "the same load cases")
+
+
+def test_the_pairwise_option_is_checked_once_and_taken_by_the_command_line(cli, tmp_path):
+    with pytest.raises(TypeError, match="together must be True or False"):
+        hp.IdentifyOptions(together=1)
+    scene = pseudo_mcpherson(np.random.default_rng(88), noise_mm=0.02)
+    write_measurement_csv(scene.measurement, tmp_path / "m.csv")
+    (tmp_path / "m.toml").write_text(scene.mechanism.to_toml())
+    for flags, expected in (((), True), (("--pairwise",), False)):
+        out = cli("identify", tmp_path / "m.csv", "--mechanism", tmp_path / "m.toml", *flags,
+                  "--output", tmp_path / "r.json", cwd=tmp_path)  # fmt: skip
+        assert out.code == 0, out.stderr
+        joints = json.loads((tmp_path / "r.json").read_text())["joints"]
+        for joint in joints:
+            said = any(note.startswith("solved together with") for note in joint["notes"])
+            assert said == (expected and joint["type"] in ML_TYPES), joint["name"]
 
 
 def test_without_the_uncertainty_the_estimate_is_the_same_and_no_covariance_is_computed():
@@ -266,3 +365,29 @@ def test_a_joint_whose_information_is_mostly_noise_is_undetermined_for_that_reas
     assert "so the data do not determine this joint" in joint.notes[0]
     assert not any("optimality conditions are singular" in note for note in joint.notes)
     assert all(j.well_determined for j in result.joints if j.name != "tie_rod_inner")
+
+
+def test_the_joints_solved_together_turn_with_the_world_and_the_instrument():
+    # a noise along the instrument's axes: the marks are fitted in its frame and turned back. Turning
+    # the measured world and the instrument with it turns every joint (each fit stops within
+    # CONVERGENCE of its sigma from the same minimum)
+    scene = pseudo_mcpherson(np.random.default_rng(89), noise_mm=0.02)
+    corner = hp.Mechanism("corner", tuple(_ideal(scene.mechanism)))
+    Q = Rotation.from_rotvec([0.4, -0.7, 0.5]).as_matrix()
+    axes = (0.015, 0.02, 0.03)
+    turned = replace(scene.measurement, points=scene.measurement.points @ Q.T)
+    a = hp.identify(scene.measurement, corner, noise_model=NoiseModel.per_axis(axes))
+    b = hp.identify(turned, corner, noise_model=NoiseModel.per_axis(axes, rotation=Q))
+    pairwise = hp.identify(scene.measurement, corner, noise_model=NoiseModel.per_axis(axes), together=False)
+    for ja, jb, jp in zip(a.joints, b.joints, pairwise.joints, strict=True):
+        assert any(note.startswith("solved together") for note in jb.notes), jb.notes
+        sigma = np.sqrt(np.trace(ja.covariance_mm2))
+        if JOINT_TYPES[ja.type].location_on_axis:
+            distance = _line_distance(Q @ ja.location, jb.location, Q @ ja.axis)
+        else:
+            distance = np.linalg.norm(Q @ ja.location - jb.location)
+        assert distance < 2 * CONVERGENCE * sigma, ja.name
+        assert np.linalg.norm(ja.location - jp.location) > 2 * CONVERGENCE * sigma, ja.name  # not pairwise
+        np.testing.assert_allclose(
+            Q @ ja.covariance_mm2 @ Q.T, jb.covariance_mm2, rtol=1e-3, atol=1e-3 * sigma**2
+        )

@@ -209,6 +209,16 @@ IDENTIFY_FLAGS = (
         to_field=lambda name: name.replace("-", "_"),
     ),
     _flag(
+        "together",
+        bool,
+        "--pairwise",
+        "Maximum likelihood: each ideal joint from its two parts alone, not a tree of ideal joints solved "
+        "together.",
+        parameter="pairwise",
+        default=False,
+        to_field=lambda off: not off,
+    ),
+    _flag(
         "monte_carlo",
         int,
         "--monte-carlo",

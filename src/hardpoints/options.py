@@ -267,6 +267,12 @@ class IdentifyOptions:
         paper's closed form on relative motions fitted to the reference marks. ``monte_carlo``
         needs ``"closed_form"``, named: the Monte Carlo check re-runs the closed form, and the
         estimator is not switched behind the user's back (a check must not change what it checks).
+    together : bool
+        With the maximum likelihood: the ideal joints that form a tree (a connected group of parts
+        with no loop of ideal joints, two joints or more) are solved together
+        (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise fits: each part's
+        shape and per-load-case pose shared by every joint it carries); False: each joint from its
+        two parts alone (the pairwise fits).
     monte_carlo : int
         Noisy re-runs checking the uncertainty: 0 (none) or at least 2.
     seed : int, optional
@@ -288,6 +294,7 @@ class IdentifyOptions:
     keep_outliers: bool = _option(False, Flag())
     uncertainty: str = _option("first_order", OneOf(UNCERTAINTY_METHODS))
     estimator: str = _option("maximum_likelihood", OneOf(ESTIMATORS))
+    together: bool = _option(True, Flag())
     monte_carlo: int = _option(0, Count(refused=((1, "give 0 (no Monte Carlo check) or at least 2 draws"),)))
     seed: int | None = _option(None, Seed())
 

@@ -10,11 +10,19 @@ import numpy as np
 
 from ._blas import one_blas_thread
 from ._stats import chdtri
-from .errors import IdentificationError, MeasurementError
+from .errors import IdentificationError, MeasurementError, MechanismError
 from .joints import JOINT_TYPES, JointContext, JointEstimate, RelativeMotion
 from .joints._base import rms
 from .kinematics import PoseFit, fit_poses, relative_motion
-from .likelihood import NOISE_SHARE, FreeFits, JointLikelihood, fit_joint, free_fits
+from .likelihood import (
+    NOISE_SHARE,
+    FreeFits,
+    IdealJoint,
+    JointLikelihood,
+    fit_joint,
+    fit_mechanism,
+    free_fits,
+)
 from .measurement import Measurement, OwnedPoints
 from .mechanism import JointSpec, Mechanism
 from .noise import NoiseModel, NoiseShape, noise_shape
@@ -83,6 +91,7 @@ def identify(
     keep_outliers: bool = _DEFAULTS.keep_outliers,
     uncertainty: str = _DEFAULTS.uncertainty,
     estimator: str = _DEFAULTS.estimator,
+    together: bool = _DEFAULTS.together,
     monte_carlo: int = _DEFAULTS.monte_carlo,
     seed: int | None = _DEFAULTS.seed,
     progress: Callable[[int, int], None] | None = None,
@@ -134,6 +143,15 @@ def identify(
         ``"closed_form"``: each joint from the relative motions of its parts, fitted to their
         marks in the reference load case (the paper's method; the reference marks are taken as
         exact). Each joint's :attr:`JointResult.estimator` says which it got.
+    together : bool
+        With the maximum likelihood (the default: True), after the pairwise fits, the ideal joints
+        that form a tree (a connected group of parts joined by two or more ideal joints, no loop)
+        are solved together (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise
+        fits): each part's shape and per-load-case pose is shared by every joint it carries, and
+        each joint's estimate, covariance, joint in its parts' frames and model test come from that
+        one likelihood (its note says "solved together with ..."). A loop of ideal joints, or a
+        group whose parts do not have their poses in the same load cases, keeps its pairwise fits
+        (a note says why). False: every ideal joint from its two parts alone.
     monte_carlo : int
         Also re-run the identification on this many copies of the data with fresh noise of
         the mark noise level (vectorised), as a check on the first-order uncertainty. It re-runs
@@ -177,6 +195,7 @@ def identify(
         keep_outliers=keep_outliers,
         uncertainty=uncertainty,
         estimator=estimator,
+        together=together,
         monte_carlo=monte_carlo,
         seed=seed,
     )
@@ -296,6 +315,11 @@ def identify(
         problems.append(problem)
         likelihoods.append(likely)
         step()
+    if estimator == "maximum_likelihood" and options.together:
+        _solve_together(
+            problems, likelihoods, points, used, fit, parts, ref, noise, noise_mm is not None,
+            uncertainty == "first_order", shape,
+        )  # fmt: skip
     firsts: list[JointUncertainty | None] = [None] * len(problems)
     gains: list = [None] * len(problems)
     if uncertainty == "first_order":
@@ -1086,6 +1110,126 @@ def _maximum_likelihood(
             "is where it stopped"
         )
     return replace(problem, estimate=estimate), likely
+
+
+def _groups(problems: list[JointProblem], ideal: list[int]) -> list[list[int]]:
+    """The joints ``ideal`` (indices into ``problems``) grouped by connected parts (the part graph
+    of those joints), each group in the joints' order, the groups in the order of their first joint."""
+    root: dict[int, int] = {}
+
+    def find(p: int) -> int:
+        while root.setdefault(p, p) != p:
+            p = root[p]
+        return p
+
+    for k in ideal:
+        a, b = (find(p) for p in problems[k].parts)
+        root[max(a, b)] = min(a, b)
+    groups: dict[int, list[int]] = {}
+    for k in ideal:
+        groups.setdefault(find(problems[k].parts[0]), []).append(k)
+    return list(groups.values())
+
+
+def _why_pairwise(
+    problems: list[JointProblem], group: list[int], fit: PoseFit, parts: tuple[str, ...]
+) -> str | None:
+    """Why the ideal joints ``group`` (connected by their parts) cannot be solved together, or None."""
+    members = sorted({p for k in group for p in problems[k].parts})
+    names = ", ".join(repr(problems[k].name) for k in group)
+    if len(group) != len(members) - 1:
+        return (
+            f"the ideal joints {names} form a loop (their parts {', '.join(parts[p] for p in members)}): "
+            "the likelihood solved together takes a tree of ideal joints (a loop's closure would be a "
+            "constraint, not modelled); the pairwise fit is kept"
+        )
+    fitted = fit.fitted[:, members]
+    if not (fitted == fitted[:, :1]).all():
+        return (
+            f"the parts {', '.join(parts[p] for p in members)} of the ideal joints {names} do not have their "
+            "poses in the same load cases: they are not solved together (the likelihood solved together "
+            "takes the load cases where every part has a pose); the pairwise fit is kept"
+        )
+    return None
+
+
+def _solve_together(
+    problems: list[JointProblem],
+    likelihoods: list[JointLikelihood | None],
+    points: np.ndarray,
+    used: np.ndarray,
+    fit: PoseFit,
+    parts: tuple[str, ...],
+    reference: int,
+    noise: float,
+    noise_given: bool,
+    with_covariances: bool,
+    shape: NoiseShape | None,
+) -> None:
+    """The ideal joints whose pairwise maximum likelihood ran, re-estimated together where they form a
+    tree (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise fits): each such joint's
+    problem and fit replaced in place (``problems``, ``likelihoods``); a group that cannot be solved
+    together keeps its pairwise fits, with a note on each joint saying why.
+
+    The marks are weighed as :func:`_maximum_likelihood` weighs them: with a noise ``shape``, each
+    coordinate by ``noise * shape.sigma``, fitted in the instrument's frame and turned back.
+    """
+    ideal = [k for k, likely in enumerate(likelihoods) if likely is not None]
+    for group in _groups(problems, ideal):
+        if len(group) < 2:
+            continue
+        why = _why_pairwise(problems, group, fit, parts)
+        members = sorted({p for k in group for p in problems[k].parts})
+        marks = points[:, members]
+        sigma: float | np.ndarray = noise if shape is None else noise * shape.sigma[:, members]
+        turn = None if shape is None or shape.aligned else shape.rotation
+        if turn is not None:
+            marks = marks @ turn
+        start = {}
+        for k in group:
+            likely = likelihoods[k]
+            assert likely is not None
+            start[problems[k].name] = likely if turn is None else _turned(likely, turn.T)
+        near = {
+            problems[k].name: problems[k].context.reference_point @ (np.eye(3) if turn is None else turn)
+            for k in group
+        }
+        joints = [
+            IdealJoint(problems[k].name, cast(str, problems[k].kind.likelihood),
+                       (parts[problems[k].parts[0]], parts[problems[k].parts[1]]))
+            for k in group
+        ]  # fmt: skip
+        together = None
+        if why is None:
+            try:
+                together = fit_mechanism(
+                    marks, used[:, members], parts=[parts[p] for p in members], joints=joints,
+                    sigma_mm=sigma, reference=reference, start=start, near=near,
+                    noise="given" if noise_given else "estimated", covariances=with_covariances,
+                )  # fmt: skip
+            except (MechanismError, MeasurementError, IdentificationError) as error:
+                why = f"the ideal joints could not be solved together ({error}); the pairwise fit is kept"
+        for k in group:
+            problem = problems[k]
+            if together is None:
+                problem.estimate.notes.append(str(why))
+                continue
+            likely = together.joints[problem.name]
+            if turn is not None:
+                likely = _turned(likely, turn)
+            estimate = problem.kind.describe(likely.params, problem.motion, problem.context)
+            others = ", ".join(repr(problems[o].name) for o in group if o != k)
+            estimate.notes.append(
+                f"solved together with {others} (one maximum likelihood of the tree of ideal joints on the "
+                f"parts {', '.join(parts[p] for p in members)}: each part's shape and pose shared by its "
+                "joints)"
+            )
+            if not likely.converged:
+                estimate.notes.append(
+                    f"the maximum-likelihood fit of the joints solved together did not converge in "
+                    f"{likely.iterations} iterations: the estimate is where it stopped"
+                )
+            problems[k], likelihoods[k] = replace(problem, estimate=estimate), likely
 
 
 def _choose_type(
