@@ -132,9 +132,11 @@ def test_a_start_off_the_truth_is_corrected(corner):
 def test_covariance_is_the_together_bound_at_the_truth(scene, frame):
     """At the noise-free estimate (the truth) each joint's covariance is the together Cramer-Rao
     bound of ``validation/joints_together.py`` (its own Jacobian and elimination), in the reporting
-    frame and in the parts' own frames. (The rack's joint of the built-in model is not determined:
+    frame and in the parts' own frames: the inverse information there, uncorrected for the excess
+    its noise would make (``noise_correction=False``; the correction is the excess's, which the
+    noise-free truth does not have). (The rack's joint of the built-in model is not determined:
     :func:`test_an_unexcited_joint_is_not_determined`.)"""
-    fit = _fit(scene, _exact(scene))
+    fit = _fit(scene, _exact(scene), noise_correction=False)
     bounds = jt.bounds(scene, SIGMA, frame=frame)
     undetermined = {name for name, joint in fit.joints.items() if not joint.determined}
     assert undetermined <= {"tie_rod_inner"}
@@ -149,31 +151,48 @@ def test_covariance_is_the_together_bound_at_the_truth(scene, frame):
 
 
 @pytest.mark.parametrize("sigma", [SIGMA, np.array([0.02, 0.03, 0.015])])
-def test_one_joint_is_the_pairwise_fit(corner, sigma):
+@pytest.mark.parametrize(("name", "seed"), [("corner", 3), ("paper", 8), ("paper", 3)])
+def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
     """A mechanism of one joint is the pairwise likelihood: on one noise draw (a scalar sigma, then
-    one per axis) the rack's joint of the corner (a ball on a line of the chassis) has the estimate,
-    covariance and noise share of ``fit_joint`` (a separate model), both iterated to the rounding;
-    the covariance that of ``fit_joint`` uncorrected for the noise-made excess, as ``fit_mechanism``'s."""
-    one = corner.subset(["tie_rod_inner"])
-    marks = _exact(one) + np.random.default_rng(3).normal(scale=0.02, size=_exact(one).shape)
-    fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0).joints["tie_rod_inner"]
-    pairwise = fit_joint(
-        one.joints[0].kind,
-        marks,
-        sigma_mm=sigma,
-        reference=one.reference,
-        near=one.near(one.joints[0]),
-        tolerance=0.0,
-        noise_correction=False,
-    )
-    for q, v in _vectors(pairwise.params).items():
-        np.testing.assert_allclose(_vectors(fit.params)[q], v, rtol=0, atol=1e-7, err_msg=q)
-    assert fit.covariance is not None and pairwise.covariance is not None
-    scale = np.abs(pairwise.covariance.matrix).max()
-    np.testing.assert_allclose(fit.covariance.matrix, pairwise.covariance.matrix, rtol=0, atol=1e-6 * scale)
-    assert fit.noise_share == pytest.approx(pairwise.noise_share, rel=1e-4)
-    assert fit.model_test.dof == pairwise.model_test.dof
-    assert fit.cost == pytest.approx(pairwise.cost, rel=1e-9)
+    one per axis) the rack's joint (a ball on a line of the chassis) has the estimate, covariance,
+    noise share and verdict of ``fit_joint`` (a separate model), both iterated to the rounding, with
+    and without the correction: the covariance the inverse of ``S - E`` of both, the joint's
+    marginal share the pairwise share (no other unknown to marginalise). On the corner (the rod
+    spins) little of the information is noise-made; on the built-in model (its spin held) seed 8
+    makes about a third of it, seed 3 more than ``NOISE_SHARE`` at the scalar sigma (both not
+    determined, NaN)."""
+    one = {"corner": corner, "paper": paper}[name].subset(["tie_rod_inner"])
+    marks = _exact(one) + np.random.default_rng(seed).normal(scale=0.02, size=_exact(one).shape)
+    for correction in (True, False):
+        fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0, noise_correction=correction)
+        joint = fit.joints["tie_rod_inner"]
+        pairwise = fit_joint(
+            one.joints[0].kind,
+            marks,
+            sigma_mm=sigma,
+            reference=one.reference,
+            near=one.near(one.joints[0]),
+            tolerance=0.0,
+            noise_correction=correction,
+        )
+        for q, v in _vectors(pairwise.params).items():
+            np.testing.assert_allclose(_vectors(joint.params)[q], v, rtol=0, atol=1e-7, err_msg=q)
+        assert joint.covariance is not None and pairwise.covariance is not None
+        assert joint.determined == pairwise.determined
+        assert joint.noise_share == pytest.approx(pairwise.noise_share, rel=1e-4)
+        if pairwise.determined:
+            scale = np.abs(pairwise.covariance.matrix).max()
+            np.testing.assert_allclose(
+                joint.covariance.matrix, pairwise.covariance.matrix, rtol=0, atol=1e-6 * scale
+            )
+        else:
+            assert np.isnan(joint.covariance.matrix).all() and np.isnan(pairwise.covariance.matrix).all()
+        assert joint.model_test.dof == pairwise.model_test.dof
+        assert fit.cost == pytest.approx(pairwise.cost, rel=1e-9)
+    if np.ndim(sigma) == 0:  # the draw's share, whatever the correction (the scalar noise it was drawn at)
+        share = pairwise.noise_share
+        expected = {("corner", 3): share < 0.05, ("paper", 8): 0.2 < share < NOISE_SHARE}
+        assert expected.get((name, seed), share > NOISE_SHARE), share
 
 
 def test_an_unexcited_joint_is_not_determined(paper):

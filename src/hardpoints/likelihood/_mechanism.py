@@ -52,6 +52,7 @@ from ..joints._motions import (
 )
 from ..kinematics import PoseFit, fit_poses, relative_motion
 from ._estimate import (
+    NOISE_SHARE,
     JointLikelihood,
     ModelTest,
     ParamsCovariance,
@@ -83,12 +84,6 @@ __all__ = ["IdealJoint", "MechanismLikelihood", "fit_mechanism", "spanning_fores
 _FD_STEP = 6e-6
 
 _NOISE_CHOICES = ("given", "estimated")
-
-#: :func:`fit_mechanism`'s covariances invert the information at the estimate as it is, not less its
-#: noise-made excess as :func:`~._estimate.fit_joint`'s do (:func:`~._estimate.corrected_information`:
-#: the excess of one joint there spills into every joint sharing a part); so a joint is not determined
-#: when the noise makes more than this share of its information, as ``fit_joint``'s was before.
-UNCORRECTED_NOISE_SHARE = 0.5
 
 
 # ---------------------------------------------------------------------------------- the tree
@@ -553,6 +548,70 @@ def _joint_globals(model: _Model, layout: _Layout, j: int) -> np.ndarray:
     return np.concatenate([np.arange(sl.start, sl.stop) for sl in slices])
 
 
+def _joint_share(S: np.ndarray, excess: np.ndarray, index: np.ndarray) -> float:
+    """Joint ``index``'s noise share: 1 less the smallest generalised eigenvalue of its marginal
+    information less the excess against its marginal information.
+
+    The marginal information of the joint's global unknowns ``I`` (the others ``O`` free) is the
+    inverse of their block of the inverse, the Schur complement ``M(A) = A_II - A_IO A_OO^-1 A_OI``,
+    of ``A = S`` and of ``A = S - excess``. The share is the largest generalised eigenvalue of
+    ``M(S) - M(S - excess)`` against ``M(S)`` (:func:`~._estimate._noise_share`), the difference
+    written ``excess_II - (S_IO S_OO^-1 S_OI - C_IO C_OO^-1 C_OI)`` (``C = S - excess``): for a
+    mechanism of one joint (``O`` empty) it is ``_noise_share(S, excess)``, the pairwise share.
+    Another joint's excess changes this joint's share only through what they share. NaN when ``S``
+    or ``S_OO - excess_OO`` is singular.
+
+    Parameters
+    ----------
+    S, excess : ndarray, shape (n_g, n_g)
+        The mechanism's reduced information and its noise-made excess.
+    index : ndarray of int, shape (n_j,)
+        The joint's global unknowns (:func:`_joint_globals`).
+    """
+    rest = np.setdiff1d(np.arange(len(S)), index)
+    I, O = np.ix_(index, index), np.ix_(index, rest)
+    difference = excess[I]
+    information = S[I]
+    if len(rest):
+        corrected = S - excess
+        try:
+            through_S = S[O] @ np.linalg.solve(S[np.ix_(rest, rest)], S[O].T)
+            through_C = corrected[O] @ np.linalg.solve(corrected[np.ix_(rest, rest)], corrected[O].T)
+        except np.linalg.LinAlgError:
+            return float("nan")
+        information = information - through_S
+        difference = difference - (through_S - through_C)
+    return _noise_share(0.5 * (information + information.T), 0.5 * (difference + difference.T))
+
+
+def _kept_excess(model: _Model, layout: _Layout, excess: np.ndarray, condemned: Sequence[bool]) -> np.ndarray:
+    """The excess the covariances take out: ``excess`` less that of the joints ``condemned`` (not
+    determined), its rows and columns of their own global unknowns zeroed (their frames, and the
+    shapes of parts no other joint carries), so that one joint's excess larger than its information
+    does not condemn its neighbours: theirs is from the information with that joint's excess
+    left in (``validation/noise_excess.py --together`` measures it)."""
+    if not any(condemned):
+        return excess
+    carried = {p for j, pair in enumerate(model.pairs) if not condemned[j] for p in pair}
+    own = [
+        np.arange(layout.frames[j].start, layout.frames[j].stop)
+        for j in range(len(model.pairs))
+        if condemned[j]
+    ]
+    own += [
+        np.arange(layout.shape[p].start, layout.shape[p].stop)
+        for j, pair in enumerate(model.pairs)
+        if condemned[j]
+        for p in pair
+        if p not in carried
+    ]
+    index = np.concatenate(own)
+    kept = excess.copy()
+    kept[index, :] = 0.0
+    kept[:, index] = 0.0
+    return kept
+
+
 # ---------------------------------------------------------------------------------- results
 @dataclass(frozen=True, eq=False)
 class MechanismLikelihood:
@@ -564,8 +623,9 @@ class MechanismLikelihood:
         Each joint, with the fields :func:`~._estimate.fit_joint` gives (its covariances from the
         mechanism's information). ``cost``, ``dof``, ``noise_factor``, ``noise_mm``,
         ``model_test``, ``iterations`` and ``converged`` are the mechanism's (one likelihood);
-        ``noise_share`` is the joint's own (the share over the directions of its parts' shapes
-        and its frames, the other unknowns held); ``start`` the pairwise estimate it started from.
+        ``noise_share`` is the joint's own (:func:`_joint_share`: of the marginal information of
+        its parts' shapes and its frames, the other unknowns free); ``determined`` the joint's own
+        (its share at most ``max_noise_share``); ``start`` the pairwise estimate it started from.
     parts : tuple of str
     shapes : tuple of ndarray, shapes (M, 3), mm
         Each part's marks in its part frame (NaN for a mark used in no load case).
@@ -737,6 +797,8 @@ def fit_mechanism(
     max_iterations: int = 100,
     tolerance: float = CONVERGENCE,
     covariances: bool = True,
+    noise_correction: bool = True,
+    max_noise_share: float = NOISE_SHARE,
 ) -> MechanismLikelihood:
     """The maximum-likelihood estimate of a mechanism's ideal joints, solved together.
 
@@ -777,6 +839,15 @@ def fit_mechanism(
         As for ``fit_joint``.
     covariances : bool
         False: skip the covariances.
+    noise_correction : bool
+        True: the covariances invert the mechanism's information at the estimate less its
+        noise-made excess (``S - E``, as :func:`~._estimate.fit_joint`'s), each joint judged on its
+        own noise share (:func:`_joint_share`); a joint whose share exceeds ``max_noise_share`` is
+        not determined (NaN covariances) and its own excess is left uncorrected for the others
+        (:func:`_kept_excess`). False: the information at the estimate as it is, for comparison.
+    max_noise_share : float
+        With ``noise_correction``: the largest noise share of a determined joint (default
+        :data:`~._estimate.NOISE_SHARE`; ``inf``: every joint judged on ``S - E`` alone).
 
     Returns
     -------
@@ -885,6 +956,8 @@ def fit_mechanism(
         noise,
         near,
         covariances,
+        noise_correction,
+        max_noise_share,
     )
 
 
@@ -904,6 +977,8 @@ def _results(
     noise,
     near,
     covariances,
+    noise_correction=True,
+    max_noise_share=NOISE_SHARE,
 ) -> MechanismLikelihood:
     """Each joint's JointLikelihood and the mechanism's own figures."""
     state, neq, layout = solution.state, solution.normal, solution.layout
@@ -918,8 +993,18 @@ def _results(
     scale = 1.0 if noise == "given" else factor**2
     model_test = _model_test(neq.cost, free_cost, dof - dof_free, dof_free, noise)
     S, X = reduced_information(neq)
-    regular, C_gg = _inverse(S)
-    excess = _noise_information(model, state, layout, neq, S)
+    # the per-load-case unknowns' noise is the covariances' (``scale`` times the given sigma's): the
+    # excess scales with it, as fit_joint's
+    excess = scale * _noise_information(model, state, layout, neq, S)
+    indices = [_joint_globals(model, layout, j) for j in range(len(joints))]
+    shares = [_joint_share(S, excess, index) for index in indices]
+    if noise_correction:
+        condemned = [not share <= max_noise_share for share in shares]
+        kept = _kept_excess(model, layout, excess, condemned)
+        regular, C_gg = _inverse(0.5 * ((S - kept) + (S - kept).T))
+    else:
+        condemned = [False] * len(joints)
+        regular, C_gg = _inverse(S)
     C = None
     if covariances:
         X_r = X[ref]
@@ -941,9 +1026,8 @@ def _results(
     for j, joint in enumerate(joints):
         motion = model.motions[j]
         i1, i2 = model.pairs[j]
-        index = _joint_globals(model, layout, j)
-        share = _noise_share(S[np.ix_(index, index)], excess[np.ix_(index, index)])
-        determined = regular and share <= UNCORRECTED_NOISE_SHARE
+        share = shares[j]
+        determined = regular and not condemned[j]
         covariance = part_covariance = None
         if covariances:
             assert C is not None and moved is not None
