@@ -26,6 +26,23 @@ truth is hundreds of mm across the rack). Per case and covariance:
 
 Run ``python validation/noise_excess.py [--draws D] [--sweep-draws D]``; ``docs/likelihood.md``
 quotes its output. It is not run by CI (minutes: every draw is fitted twice).
+
+``--together [--draws D]``: the ideal joints of the paper's load cases solved together
+(:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise fits, as ``identify``
+solves them), against the pairwise fits, for the inner tie-rod joint and the two balls on the
+spindle's steering rod and front arm (:func:`together_table`). Together, each joint's covariance is
+from the mechanism's ``S - E``; its noise share is its own (the marginal information of its
+unknowns less its excess against its marginal information). Rows:
+
+- ``pairwise``: ``fit_joint``, ``inv(S-E)``, not determined above ``NOISE_SHARE``;
+- ``together``: ``fit_mechanism``'s default: not determined above ``NOISE_SHARE`` of its own share,
+  the others' covariance with that joint's own excess left in (``_mechanism._kept_excess``);
+- ``together, all S-E``: every joint from the whole ``S - E`` (``max_noise_share=inf``), a joint
+  above ``NOISE_SHARE`` not determined;
+- ``together, inv(S)``: the uncorrected information, not determined above 0.5 (before the
+  correction);
+- ``together, else pairwise``: the inner tie-rod joint's pairwise fit where the together one is not
+  determined.
 """
 
 from __future__ import annotations
@@ -40,9 +57,22 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-__all__ = ["DRAWS", "SWEEP_DRAWS", "SHARES", "Draws", "paper_draws", "sweep_draws", "table", "seed_table"]
+__all__ = [
+    "DRAWS",
+    "SWEEP_DRAWS",
+    "TOGETHER_DRAWS",
+    "SHARES",
+    "Draws",
+    "paper_draws",
+    "sweep_draws",
+    "table",
+    "seed_table",
+    "together_draws",
+    "together_table",
+]
 
 DRAWS = 300
+TOGETHER_DRAWS = 200
 SWEEP_DRAWS = 100
 SEED = 18
 NOISE_MM = 0.025
@@ -238,6 +268,113 @@ def table(n_draws: int = DRAWS, sweep: int = SWEEP_DRAWS, seed: int = SEED) -> s
     return "\n".join(lines).rstrip()
 
 
+#: The joints of :func:`together_table`: the rack's ball on a line and two balls of the tree.
+TOGETHER_JOINTS = ("tie_rod_inner", "tie_rod_outer", "front_ball")
+
+
+def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, tuple]:
+    """One draw: per joint of :data:`TOGETHER_JOINTS`, the error (3,) mm and the location's
+    covariance (3, 3) mm^2 (NaN: not determined) of each row of :func:`together_table`."""
+    from hardpoints.joints._motions import ML_TYPES
+    from hardpoints.likelihood import NOISE_SHARE, IdealJoint, fit_joint, fit_mechanism
+
+    m = simulation.measurement
+    ref = m.load_cases.index(m.reference)
+    ideal = [spec for spec in simulation.mechanism.joints if spec.type in ML_TYPES]
+    parts = sorted({p for spec in ideal for p in spec.parts})
+    columns = [m.parts.index(p) for p in parts]
+    marks = noisy[:, columns]
+    pairwise = {
+        spec.name: fit_joint(
+            spec.type,
+            marks[:, [parts.index(p) for p in spec.parts]],
+            sigma_mm=noise_mm,
+            reference=ref,
+            parts=spec.parts,
+        )
+        for spec in ideal
+    }
+    joints = [IdealJoint(spec.name, spec.type, spec.parts) for spec in ideal]
+
+    def solved(start, **options):
+        return fit_mechanism(marks, parts=parts, joints=joints, sigma_mm=noise_mm, reference=ref, start=start,
+                             **options)  # fmt: skip
+
+    together = solved(pairwise)
+    again = together.joints  # the together estimate: the other covariances at it, one step from it
+    whole = solved(again, max_noise_share=np.inf)
+    plain = solved(again, noise_correction=False)
+    out = {}
+    for name in TOGETHER_JOINTS:
+        truth = np.asarray(next(j for j in simulation.truth.joints if j.name == name).location)
+        alone, joint = pairwise[name], together.joints[name]
+        error, alone_error = joint.params.location[0] - truth, alone.params.location[0] - truth
+        share = whole.joints[name].noise_share
+        nan = np.full((3, 3), np.nan)
+        all_corrected = whole.joints[name].covariance.block("location") if share <= NOISE_SHARE else nan
+        uncorrected = (
+            plain.joints[name].covariance.block("location") if plain.joints[name].noise_share <= 0.5 else nan
+        )
+        fallback = (
+            (error, joint.covariance.block("location"))
+            if joint.determined
+            else (alone_error, alone.covariance.block("location"))
+        )
+        out[name] = (
+            (alone_error, alone.covariance.block("location"), alone.noise_share),
+            (error, joint.covariance.block("location"), joint.noise_share),
+            (error, all_corrected, share),
+            (error, uncorrected, plain.joints[name].noise_share),
+            fallback + (float("nan"),),
+        )
+    return out
+
+
+#: The rows of :func:`together_table`.
+TOGETHER_ROWS = ("pairwise", "together", "together, all S-E", "together, inv(S)", "together, else pairwise")
+
+
+def together_draws(n_draws: int = TOGETHER_DRAWS, seed: int = SEED, noise_mm: float = NOISE_MM):
+    """Per joint of :data:`TOGETHER_JOINTS` and row of :data:`TOGETHER_ROWS`, the :class:`Draws`
+    (``plain`` unused, NaN) over ``n_draws`` noise draws of the paper's load cases."""
+    simulation = paper_simulation()
+    points = simulation.measurement.points
+    rng = np.random.default_rng(seed)
+    rows: dict[str, list[list]] = {name: [[] for _ in TOGETHER_ROWS] for name in TOGETHER_JOINTS}
+    for _ in range(n_draws):
+        noisy = points + rng.normal(0.0, noise_mm, points.shape)
+        for name, values in _together_draw(simulation, noisy, noise_mm).items():
+            for k, (error, covariance, share) in enumerate(values):
+                rows[name][k].append((error, np.full((3, 3), np.nan), covariance, share))
+    return {name: [_collect(r) for r in per] for name, per in rows.items()}
+
+
+def together_table(n_draws: int = TOGETHER_DRAWS, seed: int = SEED) -> str:
+    """Pairwise against together (the rows of :data:`TOGETHER_ROWS`) on the paper's load cases, as
+    text: per joint the RMS error of each estimate and its noise share's quantiles, per row the
+    share of draws determined, the 95% ellipsoid's coverage among them (``inside``), along its
+    longest axis alone (``weak``) and the RMS error along it over its RMS 1-sigma."""
+    lines = []
+    for name, per in together_draws(n_draws, seed).items():
+        rmse = [np.sqrt(np.mean(np.sum(per[k].error ** 2, axis=1))) for k in (0, 1)]
+        shares = [np.quantile(per[k].share, [0.1, 0.5, 0.9]) for k in (0, 1)]
+        lines += [
+            f"the paper's 9 load cases (built-in mcpherson), {NOISE_MM} mm, {name}, {n_draws} draws "
+            f"(seed {seed})",
+            f"RMS error: pairwise {rmse[0]:.3g} mm, together {rmse[1]:.3g} mm; noise share 10%/median/90%: "
+            f"pairwise {shares[0][0]:.3f}/{shares[0][1]:.3f}/{shares[0][2]:.3f}, "
+            f"together {shares[1][0]:.3f}/{shares[1][1]:.3f}/{shares[1][2]:.3f}",
+            f"{'fit':<24} {'determined':>11} {'inside':>8} {'weak':>7} {'RMSE/sigma':>10}",
+        ]
+        for row, draws in zip(TOGETHER_ROWS, per, strict=True):
+            determined, inside, weak, ratio = figures(draws.error, draws.corrected)
+            lines.append(
+                f"{row:<24} {100 * determined:10.1f}% {100 * inside:7.1f}% {100 * weak:6.1f}% {ratio:10.2f}"
+            )
+        lines.append("")
+    return "\n".join(lines).rstrip()
+
+
 def seed_table(seeds: tuple[int, ...] = (1, 2, 3, 4, 5, 6)) -> str:
     """``hardpoints identify`` (the defaults: maximum likelihood, the noise estimated) of the inner
     tie-rod joint in ``hardpoints simulate mcpherson --fz 1000,4000,7000 --rack=-40,0,40
@@ -269,8 +406,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--draws", type=int, default=DRAWS)
     parser.add_argument("--sweep-draws", type=int, default=SWEEP_DRAWS, help="0: no tracking sweep")
     parser.add_argument("--seed", type=int, default=SEED)
+    parser.add_argument("--together", action="store_true", help="pairwise against together (--draws: 200)")
     args = parser.parse_args(argv)
     start = time.perf_counter()
+    if args.together:
+        draws = TOGETHER_DRAWS if args.draws == DRAWS else args.draws
+        print(together_table(draws, args.seed))
+        print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+        return
     print(seed_table())
     print()
     print(table(args.draws, args.sweep_draws, args.seed))
