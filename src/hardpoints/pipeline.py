@@ -1169,7 +1169,9 @@ def _solve_together(
     """The ideal joints whose pairwise maximum likelihood ran, re-estimated together where they form a
     tree (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise fits): each such joint's
     problem and fit replaced in place (``problems``, ``likelihoods``); a group that cannot be solved
-    together keeps its pairwise fits, with a note on each joint saying why.
+    together keeps its pairwise fits, with a note on each joint saying why. A joint not determined
+    together (its own noise share above ``NOISE_SHARE``) but determined pairwise keeps its pairwise
+    fit, with a note (:func:`_kept_pairwise_note`).
 
     The marks are weighed as :func:`_maximum_likelihood` weighs them: with a noise ``shape``, each
     coordinate by ``noise * shape.sigma``, fitted in the instrument's frame and turned back.
@@ -1215,10 +1217,15 @@ def _solve_together(
                 problem.estimate.notes.append(str(why))
                 continue
             likely = together.joints[problem.name]
+            others = ", ".join(repr(problems[o].name) for o in group if o != k)
+            alone = likelihoods[k]
+            assert alone is not None
+            if not likely.determined and alone.determined:
+                problem.estimate.notes.append(_kept_pairwise_note(likely.noise_share, others))
+                continue
             if turn is not None:
                 likely = _turned(likely, turn)
             estimate = problem.kind.describe(likely.params, problem.motion, problem.context)
-            others = ", ".join(repr(problems[o].name) for o in group if o != k)
             estimate.notes.append(
                 f"solved together with {others} (one maximum likelihood of the tree of ideal joints on the "
                 f"parts {', '.join(parts[p] for p in members)}: each part's shape and pose shared by its "
@@ -1230,6 +1237,22 @@ def _solve_together(
                     f"{likely.iterations} iterations: the estimate is where it stopped"
                 )
             problems[k], likelihoods[k] = replace(problem, estimate=estimate), likely
+
+
+def _kept_pairwise_note(share: float, others: str) -> str:
+    """Why a joint the data determine pairwise keeps its pairwise fit rather than the together one
+    (``validation/noise_excess.py --together``: so kept, its 95% regions hold the truth as the
+    pairwise ones do, and more joints are determined)."""
+    made = (
+        "an excess larger than the information itself"
+        if not share < 1
+        else f"{100 * share:.0f}% of its information, more than {100 * NOISE_SHARE:.0f}%"
+    )
+    return (
+        f"solved together with {others}, the noise of the fitted per-load-case motions makes {made} "
+        "(not determined together); its pairwise fit, which the data determine, is kept (the other joints "
+        "are solved together, this joint's noise-made information left in theirs)"
+    )
 
 
 def _choose_type(
