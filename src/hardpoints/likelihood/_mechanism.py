@@ -65,7 +65,7 @@ from ._estimate import (
     initial_state,
 )
 from ._free import free_fits
-from ._model import part_frame, shape_basis
+from ._model import part_frame, part_frames, shape_basis
 from ._solver import (
     CONVERGENCE,
     SIGMA_POINT_CASES,
@@ -288,9 +288,9 @@ def _retract(model: _Model, state: _State, layout: _Layout, dg: np.ndarray, dx: 
         theta[list(motion.free)] = dg[layout.frames[j]]
         frames.append(
             (
-                J1 @ exp_rotations(theta[0:3]),
+                _turned(J1, theta[0:3]),
                 o1 + J1 @ theta[3:6],
-                J2 @ exp_rotations(theta[6:9]),
+                _turned(J2, theta[6:9]),
                 o2 + J2 @ theta[9:12],
             )
         )
@@ -298,15 +298,21 @@ def _retract(model: _Model, state: _State, layout: _Layout, dg: np.ndarray, dx: 
         Q = state.Q[j]
         if motion.rotation:
             assert Q is not None
-            Q = Q @ exp_rotations(dq[:, :3])
+            Q = _turned(Q, dq[:, :3])
             dq = dq[:, 3:]
         Qs.append(Q)
         ss.append(state.s[j] + dq)
     omega = np.stack([dx[:, sl][:, :3] for sl in layout.root], axis=1)
     delta = np.stack([dx[:, sl][:, 3:] for sl in layout.root], axis=1)
     return _State(
-        shapes, tuple(frames), tuple(Qs), tuple(ss), state.R_root @ exp_rotations(omega), state.t_root + delta
+        shapes, tuple(frames), tuple(Qs), tuple(ss), _turned(state.R_root, omega), state.t_root + delta
     )
+
+
+def _turned(R: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """``R Exp(omega)`` (batched), ``R`` itself where no rotation is asked for (a finite-difference
+    step moves one unknown: the other frames are left as they are, without their exponentials)."""
+    return R if not omega.any() else R @ exp_rotations(omega)
 
 
 def _in_part_frames(model: _Model, state: _State) -> _State:
@@ -380,8 +386,30 @@ def _joint_derivatives(model: _Model, state: _State, j: int):
     return eta_q, tau_q, eta[..., free], tau12[..., free]
 
 
-def _jacobians(model: _Model, state: _State, layout: _Layout, w: tuple[np.ndarray, ...] | None = None):
-    """Weighted residuals and their analytic Jacobians, batched over the load cases.
+def _part_columns(model: _Model, layout: _Layout) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The unknowns each part's rows depend on: per part, the indices of its load-case unknowns
+    (its root's pose, the coordinates of every joint on its path from the root) and of its global
+    ones (the frames of those joints, then its shape); every other column of its rows is zero."""
+    path: dict[int, list[int]] = {}
+    root_of: dict[int, int] = {}
+    for r, part in enumerate(model.forest.roots):
+        path[part], root_of[part] = [], r
+    for e in model.forest.edges:
+        path[e.child], root_of[e.child] = path[e.parent] + [e.joint], root_of[e.parent]
+    out = []
+    for p in range(len(model.y)):
+        x = [np.arange(layout.root[root_of[p]].start, layout.root[root_of[p]].stop)]
+        x += [np.arange(layout.coordinates[j].start, layout.coordinates[j].stop) for j in path[p]]
+        g = [np.arange(layout.frames[j].start, layout.frames[j].stop) for j in path[p]]
+        g.append(np.arange(layout.shape[p].start, layout.shape[p].stop))
+        out.append((np.concatenate(x), np.concatenate(g)))
+    return out
+
+
+def _jacobians(
+    model: _Model, state: _State, layout: _Layout, w: tuple[np.ndarray, ...] | None = None
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Weighted residuals and their analytic Jacobians, batched over the load cases, part by part.
 
     Each part's pose perturbation ``(omega, delta_t)`` is carried down the tree: a child ``c = p Y``
     moves by ``(Y_R^T omega_p, delta_p - R_p [Y_t]_x omega_p)`` when ``p`` moves and by
@@ -396,15 +424,16 @@ def _jacobians(model: _Model, state: _State, layout: _Layout, w: tuple[np.ndarra
 
     Returns
     -------
-    e : ndarray, shape (L, n_r)
-        ``n_r = 3 sum M_p``.
-    A : ndarray, shape (L, n_r, n_x)
-    B : ndarray, shape (L, n_r, n_g)
+    list of (x, g, e, A, B), one per part
+        ``x`` (c_x,), ``g`` (c_g,): the columns its rows depend on (:func:`_part_columns`), among
+        the load-case and the global unknowns; ``e`` (L, 3 M_p) its weighted residuals; ``A``
+        (L, 3 M_p, c_x), ``B`` (L, 3 M_p, c_g) their Jacobians along those columns (the others
+        are zero).
     """
     w = model.w if w is None else w
     L, P = len(state.R_root), len(state.shapes)
-    n = layout.n_x + layout.n_g
-    D = np.zeros((L, P, 6, n))  # per part: d(omega, delta_t) / d(x, g)
+    n_shapes = layout.shape[-1].stop  # the shapes come first among the global unknowns, then the frames
+    D = np.zeros((L, P, 6, layout.n_x + layout.n_g - n_shapes))  # per part: d(omega, delta_t) / d(x, frames)
     R, t = np.zeros((L, P, 3, 3)), np.zeros((L, P, 3))
     for r, (part, sl) in enumerate(zip(model.forest.roots, layout.root, strict=True)):
         D[:, part, :, sl] = np.eye(6)
@@ -425,29 +454,53 @@ def _jacobians(model: _Model, state: _State, layout: _Layout, w: tuple[np.ndarra
         carry[:, 3:, 3:] = np.eye(3)
         D[:, c] = carry @ D[:, p]
         q, f = layout.coordinates[j], layout.frames[j]
-        f = slice(layout.n_x + f.start, layout.n_x + f.stop)
+        f = slice(layout.n_x + f.start - n_shapes, layout.n_x + f.stop - n_shapes)
         D[:, c, :3, q] += eta_q
         D[:, c, 3:, q] += R[:, p] @ tau_q
         D[:, c, :3, f] += eta_f
         D[:, c, 3:, f] += R[:, p] @ tau_f
         R[:, c] = R[:, p] @ Y_R
         t[:, c] = np.einsum("lij,lj->li", R[:, p], Y_t) + t[:, p]
-    rows, residuals = [], []
-    for p, (a, basis, sl) in enumerate(zip(state.shapes, layout.bases, layout.shape, strict=True)):
+    out = []
+    for p, ((x, g), a, basis) in enumerate(
+        zip(_part_columns(model, layout), state.shapes, layout.bases, strict=True)
+    ):
+        own = layout.shape[p]
+        frames = g[: len(g) - (own.stop - own.start)]
         turned = -R[:, p, None] @ skew(a)[None]  # (L, M_p, 3, 3): d(mark) / d(omega)
         moves = np.concatenate([turned, np.broadcast_to(np.eye(3), turned.shape)], axis=-1)
-        J = moves @ D[:, p, None]  # (L, M_p, 3, n)
-        J[..., layout.n_x + sl.start : layout.n_x + sl.stop] += R[:, p, None] @ basis
-        rows.append((J * w[p][..., None]).reshape(L, -1, n))
+        J = moves @ D[:, p, None][..., np.concatenate([x, layout.n_x + frames - n_shapes])]
+        J = np.concatenate([J, R[:, p, None] @ basis], axis=-1) * w[p][..., None]
+        J = J.reshape(L, -1, J.shape[-1])
         predicted = a @ np.swapaxes(R[:, p], 1, 2) + t[:, p, None]
-        residuals.append(((predicted - model.y[p]) * w[p]).reshape(L, -1))
-    J_all = np.concatenate(rows, axis=1)
-    return np.concatenate(residuals, axis=1), J_all[..., : layout.n_x], J_all[..., layout.n_x :]
+        e = ((predicted - model.y[p]) * w[p]).reshape(L, -1)
+        out.append((x, g, e, J[..., : len(x)], J[..., len(x) :]))
+    return out
+
+
+def _normal_equations(
+    model: _Model, state: _State, layout: _Layout, w: tuple[np.ndarray, ...] | None = None
+) -> NormalEquations:
+    """:func:`~._solver.normal_equations` of the whole Jacobian, summed part by part over the columns
+    each part's rows depend on (:func:`_jacobians`): without the products of its zeros."""
+    L = len(state.R_root)
+    H_ll, H_lg = np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g))
+    H_gg, b_l, b_g = np.zeros((layout.n_g, layout.n_g)), np.zeros((L, layout.n_x)), np.zeros(layout.n_g)
+    cost = 0.0
+    for x, g, e, A, B in _jacobians(model, state, layout, w):
+        part = normal_equations(e, A, B)
+        H_ll[:, x[:, None], x] += part.H_ll
+        H_lg[:, x[:, None], g] += part.H_lg
+        H_gg[np.ix_(g, g)] += part.H_gg
+        b_l[:, x] += part.b_l
+        b_g[g] += part.b_g
+        cost += part.cost
+    return NormalEquations(H_ll, H_lg, H_gg, b_l, b_g, cost)
 
 
 def _evaluate(model: _Model, state: _State) -> tuple[NormalEquations, _Layout]:
     layout = _layout(model, state)
-    return normal_equations(*_jacobians(model, state, layout)), layout
+    return _normal_equations(model, state, layout), layout
 
 
 # ---------------------------------------------------------------------------------- the solver
@@ -537,7 +590,7 @@ def _noise_information(
         moved = _retract(model, state.tiled(k), layout, np.zeros(layout.n_g), batch.reshape(-1, layout.n_x))
         tiled = replace(model, y=tuple(np.tile(y, (k, 1, 1)) for y in model.y))
         w = tuple(np.tile(w, (k, 1, 1)) for w in model.w)
-        total += reduced_information(normal_equations(*_jacobians(tiled, moved, layout, w)))[0]
+        total += reduced_information(_normal_equations(tiled, moved, layout, w))[0]
     return total / (2 * n) - S
 
 
@@ -1099,22 +1152,47 @@ def _vectors(model: _Model, one: _State, j: int, near: np.ndarray) -> tuple[dict
     return parts_v, report_v
 
 
+def _batched_vectors(
+    model: _Model, states: Sequence[_State], poses: tuple[np.ndarray, np.ndarray], j: int, near: np.ndarray
+) -> tuple[dict, dict]:
+    """:func:`_vectors` of a batch of N one-load-case states at once (each vector (N, ...));
+    ``poses``: every part's pose in each, (N, P, 3, 3) and (N, P, 3) mm."""
+    motion = model.motions[j]
+    i1, i2 = model.pairs[j]
+    J1, o1, J2, o2 = (np.stack([state.frames[j][k] for state in states]) for k in range(4))
+    (m1, V1), (m2, V2) = (part_frames(np.stack([state.shapes[i] for state in states])) for i in (i1, i2))
+    V1t, V2t = np.swapaxes(V1, 1, 2), np.swapaxes(V2, 1, 2)
+    parts_v = part_vectors(
+        motion,
+        V1t @ J1,
+        np.einsum("nij,nj->ni", V1t, o1 - m1),
+        V2t @ J2,
+        np.einsum("nij,nj->ni", V2t, o2 - m2),
+    )
+    Q = None if states[0].Q[j] is None else np.concatenate([state.Q[j] for state in states])
+    R_M, t_M = canonical_motion(motion, Q, np.concatenate([state.s[j] for state in states]))
+    R, t = poses
+    return parts_v, report_vectors(motion, J1, o1, R_M, t_M, R[:, i1], t[:, i1], near)
+
+
 def _moved_states(
     model: _Model, state: _State, layout: _Layout, one: _State
-) -> tuple[list[_State], np.ndarray]:
+) -> tuple[list[_State], tuple[np.ndarray, np.ndarray], np.ndarray]:
     """The reference load case's state moved up, then down, along every unknown (global, then its
-    own), by :data:`_FD_STEP` of each unknown's scale; and the steps (n,)."""
+    own), by :data:`_FD_STEP` of each unknown's scale; every part's pose in each moved state,
+    (2 n, P, 3, 3) and (2 n, P, 3) mm; and the steps (n,)."""
     g_scale, x_scale = _scales(model, state, layout)
     steps = _FD_STEP * np.concatenate([g_scale, x_scale])
     deltas = np.concatenate([np.diag(steps), -np.diag(steps)])
     moved = [_retract(model, one, layout, d[: layout.n_g], d[None, layout.n_g :]) for d in deltas]
-    return moved, steps
+    poses = [_poses(model, m) for m in moved]
+    return moved, (np.concatenate([R for R, _ in poses]), np.concatenate([t for _, t in poses])), steps
 
 
 def _joint_covariances(
     model: _Model,
     one: _State,
-    moved: tuple[list[_State], np.ndarray],
+    moved: tuple[list[_State], tuple[np.ndarray, np.ndarray], np.ndarray],
     layout: _Layout,
     j: int,
     near: np.ndarray,
@@ -1123,12 +1201,11 @@ def _joint_covariances(
 ) -> tuple[ParamsCovariance, ParamsCovariance]:
     """Joint ``j``'s covariances (reporting frame, part frames): the inverse information of the
     global unknowns and the reference load case's, through central differences of its vectors."""
-    states, steps = moved
+    states, poses, steps = moved
     n = len(steps)
     nominal_parts, nominal_report = _vectors(model, one, j, near)
-    values = [_vectors(model, m, j, near) for m in states]
-    v_p = np.array([_flatten(p, nominal_parts) for p, _ in values])
-    v_r = np.array([_flatten(r, nominal_report) for _, r in values])
+    parts_v, report_v = _batched_vectors(model, states, poses, j, near)
+    v_p, v_r = _flatten(parts_v, nominal_parts), _flatten(report_v, nominal_report)
     G_p = ((v_p[:n] - v_p[n:]) / (2 * steps[:, None])).T
     G_r = ((v_r[:n] - v_r[n:]) / (2 * steps[:, None])).T
     n_g = layout.n_g
