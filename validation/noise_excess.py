@@ -36,13 +36,11 @@ unknowns less its excess against its marginal information). Rows:
 
 - ``pairwise``: ``fit_joint``, ``inv(S-E)``, not determined above ``NOISE_SHARE``;
 - ``together``: ``fit_mechanism``'s default: not determined above ``NOISE_SHARE`` of its own share,
-  the others' covariance with that joint's own excess left in (``_mechanism._kept_excess``);
-- ``together, all S-E``: every joint from the whole ``S - E`` (``max_noise_share=inf``), a joint
-  above ``NOISE_SHARE`` not determined;
+  the others' covariance with that joint's own excess left in (``_mechanism._verdicts``);
 - ``together, inv(S)``: the uncorrected information, not determined above 0.5 (before the
   correction);
-- ``together, else pairwise``: the inner tie-rod joint's pairwise fit where the together one is not
-  determined.
+- ``together, else pairwise``: what ``identify`` keeps: the joint's pairwise fit where the together
+  one is not determined and the pairwise one is.
 """
 
 from __future__ import annotations
@@ -276,7 +274,7 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
     """One draw: per joint of :data:`TOGETHER_JOINTS`, the error (3,) mm and the location's
     covariance (3, 3) mm^2 (NaN: not determined) of each row of :func:`together_table`."""
     from hardpoints.joints._motions import ML_TYPES
-    from hardpoints.likelihood import NOISE_SHARE, IdealJoint, fit_joint, fit_mechanism
+    from hardpoints.likelihood import IdealJoint, fit_joint, fit_mechanism
 
     m = simulation.measurement
     ref = m.load_cases.index(m.reference)
@@ -302,28 +300,24 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
 
     together = solved(pairwise)
     again = together.joints  # the together estimate: the other covariances at it, one step from it
-    whole = solved(again, max_noise_share=np.inf)
     plain = solved(again, noise_correction=False)
     out = {}
     for name in TOGETHER_JOINTS:
         truth = np.asarray(next(j for j in simulation.truth.joints if j.name == name).location)
         alone, joint = pairwise[name], together.joints[name]
         error, alone_error = joint.params.location[0] - truth, alone.params.location[0] - truth
-        share = whole.joints[name].noise_share
         nan = np.full((3, 3), np.nan)
-        all_corrected = whole.joints[name].covariance.block("location") if share <= NOISE_SHARE else nan
         uncorrected = (
             plain.joints[name].covariance.block("location") if plain.joints[name].noise_share <= 0.5 else nan
         )
         fallback = (
             (error, joint.covariance.block("location"))
-            if joint.determined
+            if joint.determined or not alone.determined
             else (alone_error, alone.covariance.block("location"))
         )
         out[name] = (
             (alone_error, alone.covariance.block("location"), alone.noise_share),
             (error, joint.covariance.block("location"), joint.noise_share),
-            (error, all_corrected, share),
             (error, uncorrected, plain.joints[name].noise_share),
             fallback + (float("nan"),),
         )
@@ -331,7 +325,7 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
 
 
 #: The rows of :func:`together_table`.
-TOGETHER_ROWS = ("pairwise", "together", "together, all S-E", "together, inv(S)", "together, else pairwise")
+TOGETHER_ROWS = ("pairwise", "together", "together, inv(S)", "together, else pairwise")
 
 
 def together_draws(n_draws: int = TOGETHER_DRAWS, seed: int = SEED, noise_mm: float = NOISE_MM):
@@ -376,28 +370,42 @@ def together_table(n_draws: int = TOGETHER_DRAWS, seed: int = SEED) -> str:
 
 
 def seed_table(seeds: tuple[int, ...] = (1, 2, 3, 4, 5, 6)) -> str:
-    """``hardpoints identify`` (the defaults: maximum likelihood, the noise estimated) of the inner
-    tie-rod joint in ``hardpoints simulate mcpherson --fz 1000,4000,7000 --rack=-40,0,40
-    --noise-mm 0.025 --seed S``: its verdict and its largest 1-sigma."""
+    """``hardpoints identify`` (the defaults: maximum likelihood, the noise estimated, the ideal
+    joints solved together) and ``--pairwise`` of the inner tie-rod joint in ``hardpoints simulate
+    mcpherson --fz 1000,4000,7000 --rack=-40,0,40 --noise-mm 0.025 --seed S``: its verdict, its
+    largest 1-sigma, its error, and which fit identify kept."""
     import hardpoints as hp
     from hardpoints import io, sim
 
     model = io.read_model("mcpherson")
     lines = [
         "identify, the paper's 9 load cases at 0.025 mm (hardpoints simulate --seed S), tie_rod_inner",
-        f"{'seed':>4} {'determined':>10} {'1-sigma mm':>10} {'error mm':>9}",
+        f"{'seed':>4} {'fit':<9} {'determined':>10} {'1-sigma mm':>10} {'error mm':>9}  kept",
     ]
     for seed in seeds:
         simulation = sim.simulate(
             model, fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=NOISE_MM, seed=seed
         )
-        result = hp.identify(simulation.measurement, simulation.mechanism)
-        joint = next(j for j in result.joints if j.name == "tie_rod_inner")
         truth = next(j for j in simulation.truth.joints if j.name == "tie_rod_inner")
-        sigma = joint.uncertainty.sigma_mm if joint.uncertainty is not None else None
-        largest = float("nan") if sigma is None or np.isnan(sigma[0]) else float(sigma[0])
-        error = float(np.linalg.norm(np.asarray(joint.location) - np.asarray(truth.location)))
-        lines.append(f"{seed:>4} {'yes' if joint.well_determined else 'no':>10} {largest:10.1f} {error:9.1f}")
+        for name, together in (("together", True), ("pairwise", False)):
+            result = hp.identify(simulation.measurement, simulation.mechanism, together=together)
+            joint = next(j for j in result.joints if j.name == "tie_rod_inner")
+            sigma = joint.uncertainty.sigma_mm if joint.uncertainty is not None else None
+            largest = float("nan") if sigma is None or np.isnan(sigma[0]) else float(sigma[0])
+            error = float(np.linalg.norm(np.asarray(joint.location) - np.asarray(truth.location)))
+            kept = (
+                "pairwise"
+                if not any(n.startswith("solved together with") for n in joint.notes)
+                else (
+                    "pairwise"
+                    if any("its pairwise fit, which the data determine, is kept" in n for n in joint.notes)
+                    else "together"
+                )
+            )
+            lines.append(
+                f"{seed:>4} {name:<9} {'yes' if joint.well_determined else 'no':>10} {largest:10.1f} "
+                f"{error:9.1f}  {kept}"
+            )
     return "\n".join(lines)
 
 

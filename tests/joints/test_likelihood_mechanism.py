@@ -310,3 +310,45 @@ def test_a_joint_on_a_part_not_measured_is_refused(paper):
 def test_marks_of_the_wrong_shape_are_refused(paper):
     with pytest.raises(MeasurementError, match="must have shape \\(load cases, 5, marks, 3\\)"):
         fit_mechanism(_exact(paper)[:, :3], parts=paper.parts, joints=_joints(paper), sigma_mm=SIGMA)
+
+
+#: Noise draws of the coverage test of the together covariance, and its seed.
+COVERAGE_DRAWS = 100
+COVERAGE_SEED = 181
+
+
+def test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_draws_they_determine(paper):
+    """The built-in model in the paper's 9 load cases, ``COVERAGE_DRAWS`` seeded draws at 0.02 mm:
+    each joint's 95% ellipsoid of the together covariance (``S - E`` inverted, each joint judged on
+    its own noise share) holds its truth in a share of the draws it determines that a binomial test
+    cannot tell from 95% at 1e-3 (for 100 draws: 88 to 99). The spindle's three balls are
+    determined in every draw, whatever the rack joint's verdict (its own excess left out of
+    theirs); the rack joint, seen across the rack only through the noise of the rod's spin, in
+    some and not all of them."""
+    from scipy.stats import binomtest
+
+    rng = np.random.default_rng(COVERAGE_SEED)
+    exact = _exact(paper)
+    truth = _truth(paper)
+    inside = {name: 0 for name in truth}
+    determined = {name: 0 for name in truth}
+    for _ in range(COVERAGE_DRAWS):
+        fit = _fit(paper, exact + rng.normal(scale=SIGMA, size=exact.shape))
+        for name, joint in fit.joints.items():
+            if not joint.determined:
+                continue
+            determined[name] += 1
+            e = joint.params.location[0] - truth[name]["location"]
+            inside[name] += bool(
+                e @ np.linalg.solve(joint.covariance.block("location"), e) <= chi2.ppf(0.95, 3)
+            )
+    for name in truth:
+        if name != "tie_rod_inner":
+            assert determined[name] == COVERAGE_DRAWS, name
+        else:
+            assert 0 < determined[name] < COVERAGE_DRAWS
+        assert binomtest(inside[name], determined[name], 0.95).pvalue > 1e-3, (
+            name,
+            inside[name],
+            determined[name],
+        )

@@ -637,6 +637,66 @@ def _joint_share(S: np.ndarray, excess: np.ndarray, index: np.ndarray) -> float:
     return _noise_share(0.5 * (information + information.T), 0.5 * (difference + difference.T))
 
 
+def _verdicts(
+    model: _Model,
+    layout: _Layout,
+    S: np.ndarray,
+    excess: np.ndarray,
+    indices: Sequence[np.ndarray],
+    max_share: float,
+) -> tuple[list[bool], list[float]]:
+    """Which joints are not determined (``condemned``), and each joint's noise share.
+
+    A joint's marginal share (:func:`_joint_share`) means something only where the rest of the
+    corrected information is positive definite: one joint whose excess exceeds its information
+    (the rack's ball, seen across the rack only through the noise of the rod's spin) makes every
+    other joint's share through it meaningless. So, in turns: while ``S`` less the excess kept
+    (:func:`_kept_excess`, the condemned joints' own excess left in) is not regular, the joint with
+    the largest share of its own block (its unknowns alone, the others held; always defined) is
+    condemned; else the joint with the largest marginal share is, if it exceeds ``max_share`` (or
+    is NaN), and the others' shares are taken again without its excess: one joint at a time, the
+    worst first, since a nearly singular ``S - E`` along one joint's unknowns lowers the marginal
+    information of every joint coupled to them. A determined joint's share is from the excess
+    kept; a condemned joint's from the excess with its own put back (the others condemned left
+    out).
+
+    Parameters
+    ----------
+    S, excess : ndarray, shape (n_g, n_g)
+    indices : sequence of ndarray of int
+        Each joint's global unknowns (:func:`_joint_globals`).
+    max_share : float
+
+    Returns
+    -------
+    condemned : list of bool
+    shares : list of float
+    """
+    n = len(indices)
+    condemned = [False] * n
+    while not all(condemned):
+        kept = _kept_excess(model, layout, excess, condemned)
+        if not _inverse(0.5 * ((S - kept) + (S - kept).T))[0]:
+            blocks = {
+                j: _noise_share(S[np.ix_(index, index)], kept[np.ix_(index, index)])
+                for j, index in enumerate(indices)
+                if not condemned[j]
+            }
+            worst = max(blocks, key=lambda j: -np.inf if np.isnan(blocks[j]) else blocks[j])
+            condemned[worst] = True
+            continue
+        marginal = {j: _joint_share(S, kept, indices[j]) for j in range(n) if not condemned[j]}
+        worst = max(marginal, key=lambda j: np.inf if np.isnan(marginal[j]) else marginal[j])
+        if marginal[worst] <= max_share:
+            break
+        condemned[worst] = True
+    shares = []
+    for j, index in enumerate(indices):
+        others = [c and k != j for k, c in enumerate(condemned)]
+        shares.append(_joint_share(S, _kept_excess(model, layout, excess, others), index))
+    return condemned, shares
+
+
 def _kept_excess(model: _Model, layout: _Layout, excess: np.ndarray, condemned: Sequence[bool]) -> np.ndarray:
     """The excess the covariances take out: ``excess`` less that of the joints ``condemned`` (not
     determined), its rows and columns of their own global unknowns zeroed (their frames, and the
@@ -1050,13 +1110,13 @@ def _results(
     # excess scales with it, as fit_joint's
     excess = scale * _noise_information(model, state, layout, neq, S)
     indices = [_joint_globals(model, layout, j) for j in range(len(joints))]
-    shares = [_joint_share(S, excess, index) for index in indices]
     if noise_correction:
-        condemned = [not share <= max_noise_share for share in shares]
+        condemned, shares = _verdicts(model, layout, S, excess, indices, max_noise_share)
         kept = _kept_excess(model, layout, excess, condemned)
         regular, C_gg = _inverse(0.5 * ((S - kept) + (S - kept).T))
     else:
         condemned = [False] * len(joints)
+        shares = [_joint_share(S, excess, index) for index in indices]
         regular, C_gg = _inverse(S)
     C = None
     if covariances:
