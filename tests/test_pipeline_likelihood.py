@@ -391,3 +391,28 @@ def test_the_joints_solved_together_turn_with_the_world_and_the_instrument():
         np.testing.assert_allclose(
             Q @ ja.covariance_mm2 @ Q.T, jb.covariance_mm2, rtol=1e-3, atol=1e-3 * sigma**2
         )
+
+
+def test_a_joint_not_determined_together_keeps_its_pairwise_fit_where_that_is_determined():
+    """Seed 3 of the paper's protocol: solved together the rack joint's share is above NOISE_SHARE,
+    pairwise it is below (its covariance corrected): identify keeps its pairwise fit (the same
+    estimate and covariance as ``--pairwise`` to the last bit) and says why; the balls are the
+    together fit's."""
+    from hardpoints import io, sim
+
+    simulation = sim.simulate(
+        io.read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.025, seed=3
+    )
+    together = hp.identify(simulation.measurement, simulation.mechanism)
+    pairwise = hp.identify(simulation.measurement, simulation.mechanism, together=False)
+    for a, b in zip(together.joints, pairwise.joints, strict=True):
+        if a.type not in ML_TYPES:
+            continue
+        kept = [n for n in a.notes if "its pairwise fit, which the data determine, is kept" in n]
+        if a.name == "tie_rod_inner":
+            assert a.well_determined and len(kept) == 1 and "not determined together" in kept[0]
+            np.testing.assert_array_equal(a.location, b.location)
+            np.testing.assert_array_equal(a.covariance_mm2, b.covariance_mm2)
+        else:
+            assert not kept and any(n.startswith("solved together with") for n in a.notes), a.notes
+            assert not np.array_equal(a.location, b.location)
