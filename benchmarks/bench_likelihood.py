@@ -1,17 +1,22 @@
-"""``identify`` with the maximum-likelihood estimator against the closed form, side by side.
+"""``identify`` with the maximum-likelihood estimator (its ideal joints solved together, and
+``--pairwise``) against the closed form, side by side.
 
-    python benchmarks/bench_likelihood.py [--repeat 20] [--quick] [--profile]
+    python benchmarks/bench_likelihood.py [--repeat 20] [--quick] [--profile] [--sizes 9,1000]
 
 The pseudo-McPherson corner (``hardpoints.testing.pseudo_mcpherson``: 7 joints, 4 of them ideal
 and fitted by ``fit_joint``, 0.02 mm noise) at 9 load cases (its 9 positions) and as a sweep of
 100 to 8000 load cases (``sweep_positions``): ``hp.identify`` with the closed form and with
-``estimator="maximum_likelihood"``, with the first-order uncertainty and without it
-(``uncertainty="none"``), the two estimators timed in alternation on the same data so that the
-machine's load falls on both. Times are medians of ``repeat`` pairs of calls (fewer from 2000
-load cases on); the ratio is ML over the closed form. Over the sweep, the exponent ``k`` of
+``estimator="maximum_likelihood"`` (the default: the corner's four ideal joints, a tree, solved
+together by ``fit_mechanism``; and ``together=False``, ``--pairwise``: each from its two parts),
+with the first-order uncertainty and without it (``uncertainty="none"``), the three timed in
+alternation on the same data so that the machine's load falls on all. Times are medians of
+``repeat`` triples of calls (fewer from 1000 load cases on); the ratios are each ML over the
+closed form. Over the sweep, the exponent ``k`` of
 ``time ~ load cases^k`` (a least-squares line through the logarithms of the sizes and the times
-of this run), of the ML and of the closed form, and the ratio at 2000 load cases over the ratio
-at 100: whether the ML is as linear in the load cases as the closed form.
+of this run), of the ML (together) and of the closed form, and the ratio at 2000 load cases over
+the ratio at 100: whether the ML is as linear in the load cases as the closed form.
+
+``--sizes``: only these load cases (no sweep figures unless the sweep's sizes are all there).
 
 With ``--profile``, the functions of the likelihood that take the most cumulative time under
 ``cProfile``, at 9 and at 2000 load cases (the profiler slows Python-heavy code more than numpy).
@@ -33,7 +38,7 @@ from hardpoints.testing import pseudo_mcpherson, sweep_positions
 ML = "maximum_likelihood"
 
 #: Load cases of the corner: its 9 positions, then the sweep over which the exponent is fitted.
-SIZES = (9, 100, 500, 2000, 8000)
+SIZES = (9, 100, 500, 1000, 2000, 8000)
 SWEEP = SIZES[1:]
 
 #: The aims of issue 18: the whole identify with the maximum likelihood at 9 load cases within
@@ -55,21 +60,31 @@ def corner(n_cases: int) -> tuple[hp.Measurement, hp.Mechanism]:
     return scene.measurement, scene.mechanism
 
 
-def side_by_side(measurement, mechanism, uncertainty: str, calls: int) -> tuple[float, float]:
-    """Median seconds of the closed form and of the ML, called in alternation (after a warm-up)."""
-    times: dict[str, list[float]] = {"closed_form": [], ML: []}
-    for estimator in times:
-        hp.identify(measurement, mechanism, estimator=estimator, uncertainty=uncertainty)
+#: The three timed, in the order of their columns.
+ESTIMATORS = (
+    ("closed_form", {"estimator": "closed_form"}),
+    ("pairwise", {"together": False}),
+    ("together", {}),
+)
+
+
+def side_by_side(measurement, mechanism, uncertainty: str, calls: int) -> tuple[float, float, float]:
+    """Median seconds of the closed form, the ML pairwise and the ML together, called in
+    alternation (after a warm-up)."""
+    times: dict[str, list[float]] = {name: [] for name, _ in ESTIMATORS}
+    for _, options in ESTIMATORS:
+        hp.identify(measurement, mechanism, uncertainty=uncertainty, **options)
     for _ in range(max(1, calls)):
-        for estimator, spent in times.items():
+        for name, options in ESTIMATORS:
             start = time.perf_counter()
-            hp.identify(measurement, mechanism, estimator=estimator, uncertainty=uncertainty)
-            spent.append(time.perf_counter() - start)
-    return float(np.median(times["closed_form"])), float(np.median(times[ML]))
+            hp.identify(measurement, mechanism, uncertainty=uncertainty, **options)
+            times[name].append(time.perf_counter() - start)
+    cf, pairwise, together = (float(np.median(times[name])) for name, _ in ESTIMATORS)
+    return cf, pairwise, together
 
 
 def calls_at(n_cases: int, repeat: int, quick: bool) -> int:
-    """Timed pairs of calls at ``n_cases``: ``repeat`` below 1000 load cases, fewer above."""
+    """Timed triples of calls at ``n_cases``: ``repeat`` below 1000 load cases, fewer above."""
     if n_cases < 1000:
         return repeat
     most = (2 if quick else 5) if n_cases < 5000 else (1 if quick else 3)
@@ -81,25 +96,35 @@ def exponent(sizes: tuple[int, ...], seconds: list[float]) -> float:
     return float(np.polyfit(np.log(sizes), np.log(seconds), 1)[0])
 
 
-def run(repeat: int, quick: bool) -> list[Line]:
+def run(repeat: int, quick: bool, sizes: tuple[int, ...] = SIZES) -> list[Line]:
     print(
         "identify on the pseudo-McPherson corner (7 joints, 4 by maximum likelihood), 0.02 mm noise, "
-        f"median of {repeat} (2,000 cases and more: fewer):"
+        f"median of {repeat} (1,000 cases and more: fewer); ML: together, ML pairwise: --pairwise:"
     )
-    print(f"  {'load cases':>10}  {'uncertainty':<12} {'closed form ms':>14} {'ML ms':>10} {'ratio':>6}")
+    print(
+        f"  {'load cases':>10}  {'uncertainty':<12} {'closed form ms':>14} {'ML pairwise ms':>14} "
+        f"{'ratio':>6} {'ML ms':>10} {'ratio':>6}"
+    )
     lines, times = [], {}
-    for n_cases in SIZES:
+    for n_cases in sizes:
         measurement, mechanism = corner(n_cases)
         for uncertainty in ("first_order", "none"):
-            cf, ml = side_by_side(measurement, mechanism, uncertainty, calls_at(n_cases, repeat, quick))
+            cf, pw, ml = side_by_side(measurement, mechanism, uncertainty, calls_at(n_cases, repeat, quick))
             times[n_cases, uncertainty] = cf, ml
-            print(f"  {n_cases:>10,}  {uncertainty:<12} {cf * 1e3:14.2f} {ml * 1e3:10.2f} {ml / cf:6.2f}")
+            print(
+                f"  {n_cases:>10,}  {uncertainty:<12} {cf * 1e3:14.2f} {pw * 1e3:14.2f} {pw / cf:6.2f} "
+                f"{ml * 1e3:10.2f} {ml / cf:6.2f}"
+            )
             with_it = "with uncertainty" if uncertainty == "first_order" else "no uncertainty"
             aim, met = (f"<= {AIM:g}x", ml / cf <= AIM) if n_cases == 9 else ("", None)
             lines.append(Line(f"identify ML, 7 joints x {n_cases:,} cases, {with_it}", f"{ml * 1e3:.2f} ms",
                               f"closed form {cf * 1e3:.2f} ms", f"{ml / cf:.2f}x", aim, met))  # fmt: skip
+            aim, met = (f"<= {AIM:g}x", pw / cf <= AIM) if n_cases == 9 else ("", None)
+            lines.append(Line(f"identify ML --pairwise, 7 joints x {n_cases:,} cases, {with_it}",
+                              f"{pw * 1e3:.2f} ms", f"closed form {cf * 1e3:.2f} ms", f"{pw / cf:.2f}x", aim,
+                              met))  # fmt: skip
     span = f"{SWEEP[0]:,} to {SWEEP[-1]:,}"
-    for uncertainty in ("first_order", "none"):
+    for uncertainty in ("first_order", "none") if set(SWEEP) <= set(sizes) else ():
         k_cf, k_ml = (exponent(SWEEP, [times[n, uncertainty][i] for n in SWEEP]) for i in (0, 1))
         small, large = (times[n, uncertainty][1] / times[n, uncertainty][0] for n in GROWTH)
         growth = large / small
@@ -148,14 +173,16 @@ def profile(top: int = 15) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=20, help="timed pairs of calls per figure (median)")
+    parser.add_argument("--repeat", type=int, default=20, help="timed triples of calls per figure (median)")
     parser.add_argument("--quick", action="store_true", help="fewer calls at 2000 load cases")
     parser.add_argument("--profile", action="store_true", help="also where the time goes (cProfile)")
+    parser.add_argument("--sizes", help="only these load cases, e.g. 9,1000")
     args = parser.parse_args(argv)
+    sizes = SIZES if args.sizes is None else tuple(int(n) for n in args.sizes.split(","))
     print(f"machine: {machine()}\n")
     if args.profile:
         profile()
-    print_table(run(args.repeat, args.quick))
+    print_table(run(args.repeat, args.quick, sizes))
 
 
 if __name__ == "__main__":
