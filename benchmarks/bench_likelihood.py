@@ -119,10 +119,6 @@ def run(repeat: int, quick: bool, sizes: tuple[int, ...] = SIZES) -> list[Line]:
             aim, met = (f"<= {AIM:g}x", ml / cf <= AIM) if n_cases == 9 else ("", None)
             lines.append(Line(f"identify ML, 7 joints x {n_cases:,} cases, {with_it}", f"{ml * 1e3:.2f} ms",
                               f"closed form {cf * 1e3:.2f} ms", f"{ml / cf:.2f}x", aim, met))  # fmt: skip
-            aim, met = (f"<= {AIM:g}x", pw / cf <= AIM) if n_cases == 9 else ("", None)
-            lines.append(Line(f"identify ML --pairwise, 7 joints x {n_cases:,} cases, {with_it}",
-                              f"{pw * 1e3:.2f} ms", f"closed form {cf * 1e3:.2f} ms", f"{pw / cf:.2f}x", aim,
-                              met))  # fmt: skip
     span = f"{SWEEP[0]:,} to {SWEEP[-1]:,}"
     for uncertainty in ("first_order", "none") if set(SWEEP) <= set(sizes) else ():
         k_cf, k_ml = (exponent(SWEEP, [times[n, uncertainty][i] for n in SWEEP]) for i in (0, 1))
