@@ -271,8 +271,9 @@ class IdentifyOptions:
         With the maximum likelihood: the ideal joints that form a tree (a connected group of parts
         with no loop of ideal joints, two joints or more) are solved together
         (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise fits: each part's
-        shape and per-load-case pose shared by every joint it carries); False: each joint from its
-        two parts alone (the pairwise fits).
+        shape and per-load-case pose shared by every joint it carries; a joint not determined
+        together but determined pairwise keeps its pairwise fit); False: each joint from its two
+        parts alone (the pairwise fits).
     monte_carlo : int
         Noisy re-runs checking the uncertainty: 0 (none) or at least 2.
     seed : int, optional

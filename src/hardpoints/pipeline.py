@@ -149,9 +149,11 @@ def identify(
         are solved together (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise
         fits): each part's shape and per-load-case pose is shared by every joint it carries, and
         each joint's estimate, covariance, joint in its parts' frames and model test come from that
-        one likelihood (its note says "solved together with ..."). A loop of ideal joints, or a
-        group whose parts do not have their poses in the same load cases, keeps its pairwise fits
-        (a note says why). False: every ideal joint from its two parts alone.
+        one likelihood (its note says "solved together with ..."), its covariance corrected for
+        the noise-made information and its verdict its own (docs/likelihood.md). A loop of ideal
+        joints, or a group whose parts do not have their poses in the same load cases, keeps its
+        pairwise fits, and so does a joint not determined together but determined pairwise (a
+        note says why). False: every ideal joint from its two parts alone.
     monte_carlo : int
         Also re-run the identification on this many copies of the data with fresh noise of
         the mark noise level (vectorised), as a check on the first-order uncertainty. It re-runs
