@@ -16,7 +16,8 @@ closed form. Over the sweep, the exponent ``k`` of
 of this run), of the ML (together) and of the closed form, and the ratio at 2000 load cases over
 the ratio at 100: whether the ML is as linear in the load cases as the closed form.
 
-``--sizes``: only these load cases (no sweep figures unless the sweep's sizes are all there).
+``--sizes``: only these load cases (the sweep's figures over those above 9, when 100 and 2000 are
+among them). ``--quick``: up to 2000 load cases, one timed triple of calls from 1000 on.
 
 With ``--profile``, the functions of the likelihood that take the most cumulative time under
 ``cProfile``, at 9 and at 2000 load cases (the profiler slows Python-heavy code more than numpy).
@@ -39,7 +40,9 @@ ML = "maximum_likelihood"
 
 #: Load cases of the corner: its 9 positions, then the sweep over which the exponent is fitted.
 SIZES = (9, 100, 500, 1000, 2000, 8000)
-SWEEP = SIZES[1:]
+
+#: ``--quick`` (and ``benchmarks/run.py --quick``): the sweep stops at 2000 load cases.
+QUICK_SIZES = (9, 100, 500, 2000)
 
 #: The aims of issue 18: the whole identify with the maximum likelihood at 9 load cases within
 #: this factor of the closed form's; its time linear in the load cases (an exponent up to this
@@ -87,7 +90,7 @@ def calls_at(n_cases: int, repeat: int, quick: bool) -> int:
     """Timed triples of calls at ``n_cases``: ``repeat`` below 1000 load cases, fewer above."""
     if n_cases < 1000:
         return repeat
-    most = (2 if quick else 5) if n_cases < 5000 else (1 if quick else 3)
+    most = (1 if quick else 5) if n_cases < 5000 else (1 if quick else 3)
     return max(1, min(repeat, most))
 
 
@@ -96,7 +99,10 @@ def exponent(sizes: tuple[int, ...], seconds: list[float]) -> float:
     return float(np.polyfit(np.log(sizes), np.log(seconds), 1)[0])
 
 
-def run(repeat: int, quick: bool, sizes: tuple[int, ...] = SIZES) -> list[Line]:
+def run(repeat: int, quick: bool, sizes: tuple[int, ...] | None = None) -> list[Line]:
+    if sizes is None:
+        sizes = QUICK_SIZES if quick else SIZES
+    sweep = tuple(n for n in sizes if n > 9)
     print(
         "identify on the pseudo-McPherson corner (7 joints, 4 by maximum likelihood), 0.02 mm noise, "
         f"median of {repeat} (1,000 cases and more: fewer); ML: together, ML pairwise: --pairwise:"
@@ -119,9 +125,9 @@ def run(repeat: int, quick: bool, sizes: tuple[int, ...] = SIZES) -> list[Line]:
             aim, met = (f"<= {AIM:g}x", ml / cf <= AIM) if n_cases == 9 else ("", None)
             lines.append(Line(f"identify ML, 7 joints x {n_cases:,} cases, {with_it}", f"{ml * 1e3:.2f} ms",
                               f"closed form {cf * 1e3:.2f} ms", f"{ml / cf:.2f}x", aim, met))  # fmt: skip
-    span = f"{SWEEP[0]:,} to {SWEEP[-1]:,}"
-    for uncertainty in ("first_order", "none") if set(SWEEP) <= set(sizes) else ():
-        k_cf, k_ml = (exponent(SWEEP, [times[n, uncertainty][i] for n in SWEEP]) for i in (0, 1))
+    span = f"{sweep[0]:,} to {sweep[-1]:,}" if sweep else ""
+    for uncertainty in ("first_order", "none") if len(sweep) > 1 and set(GROWTH) <= set(sweep) else ():
+        k_cf, k_ml = (exponent(sweep, [times[n, uncertainty][i] for n in sweep]) for i in (0, 1))
         small, large = (times[n, uncertainty][1] / times[n, uncertainty][0] for n in GROWTH)
         growth = large / small
         print(
@@ -170,11 +176,13 @@ def profile(top: int = 15) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=20, help="timed triples of calls per figure (median)")
-    parser.add_argument("--quick", action="store_true", help="fewer calls at 2000 load cases")
+    parser.add_argument(
+        "--quick", action="store_true", help="up to 2000 load cases, one timed triple from 1000 on"
+    )
     parser.add_argument("--profile", action="store_true", help="also where the time goes (cProfile)")
     parser.add_argument("--sizes", help="only these load cases, e.g. 9,1000")
     args = parser.parse_args(argv)
-    sizes = SIZES if args.sizes is None else tuple(int(n) for n in args.sizes.split(","))
+    sizes = None if args.sizes is None else tuple(int(n) for n in args.sizes.split(","))
     print(f"machine: {machine()}\n")
     if args.profile:
         profile()
