@@ -132,9 +132,11 @@ def test_a_start_off_the_truth_is_corrected(corner):
 def test_covariance_is_the_together_bound_at_the_truth(scene, frame):
     """At the noise-free estimate (the truth) each joint's covariance is the together Cramer-Rao
     bound of ``validation/joints_together.py`` (its own Jacobian and elimination), in the reporting
-    frame and in the parts' own frames. (The rack's joint of the built-in model is not determined:
+    frame and in the parts' own frames: the inverse information there, uncorrected for the excess
+    its noise would make (``noise_correction=False``; the correction is the excess's, which the
+    noise-free truth does not have). (The rack's joint of the built-in model is not determined:
     :func:`test_an_unexcited_joint_is_not_determined`.)"""
-    fit = _fit(scene, _exact(scene))
+    fit = _fit(scene, _exact(scene), noise_correction=False)
     bounds = jt.bounds(scene, SIGMA, frame=frame)
     undetermined = {name for name, joint in fit.joints.items() if not joint.determined}
     assert undetermined <= {"tie_rod_inner"}
@@ -149,31 +151,48 @@ def test_covariance_is_the_together_bound_at_the_truth(scene, frame):
 
 
 @pytest.mark.parametrize("sigma", [SIGMA, np.array([0.02, 0.03, 0.015])])
-def test_one_joint_is_the_pairwise_fit(corner, sigma):
+@pytest.mark.parametrize(("name", "seed"), [("corner", 3), ("paper", 8), ("paper", 3)])
+def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
     """A mechanism of one joint is the pairwise likelihood: on one noise draw (a scalar sigma, then
-    one per axis) the rack's joint of the corner (a ball on a line of the chassis) has the estimate,
-    covariance and noise share of ``fit_joint`` (a separate model), both iterated to the rounding;
-    the covariance that of ``fit_joint`` uncorrected for the noise-made excess, as ``fit_mechanism``'s."""
-    one = corner.subset(["tie_rod_inner"])
-    marks = _exact(one) + np.random.default_rng(3).normal(scale=0.02, size=_exact(one).shape)
-    fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0).joints["tie_rod_inner"]
-    pairwise = fit_joint(
-        one.joints[0].kind,
-        marks,
-        sigma_mm=sigma,
-        reference=one.reference,
-        near=one.near(one.joints[0]),
-        tolerance=0.0,
-        noise_correction=False,
-    )
-    for q, v in _vectors(pairwise.params).items():
-        np.testing.assert_allclose(_vectors(fit.params)[q], v, rtol=0, atol=1e-7, err_msg=q)
-    assert fit.covariance is not None and pairwise.covariance is not None
-    scale = np.abs(pairwise.covariance.matrix).max()
-    np.testing.assert_allclose(fit.covariance.matrix, pairwise.covariance.matrix, rtol=0, atol=1e-6 * scale)
-    assert fit.noise_share == pytest.approx(pairwise.noise_share, rel=1e-4)
-    assert fit.model_test.dof == pairwise.model_test.dof
-    assert fit.cost == pytest.approx(pairwise.cost, rel=1e-9)
+    one per axis) the rack's joint (a ball on a line of the chassis) has the estimate, covariance,
+    noise share and verdict of ``fit_joint`` (a separate model), both iterated to the rounding, with
+    and without the correction: the covariance the inverse of ``S - E`` of both, the joint's
+    marginal share the pairwise share (no other unknown to marginalise). On the corner (the rod
+    spins) little of the information is noise-made; on the built-in model (its spin held) seed 8
+    makes about a third of it, seed 3 more than ``NOISE_SHARE`` at the scalar sigma (both not
+    determined, NaN)."""
+    one = {"corner": corner, "paper": paper}[name].subset(["tie_rod_inner"])
+    marks = _exact(one) + np.random.default_rng(seed).normal(scale=0.02, size=_exact(one).shape)
+    for correction in (True, False):
+        fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0, noise_correction=correction)
+        joint = fit.joints["tie_rod_inner"]
+        pairwise = fit_joint(
+            one.joints[0].kind,
+            marks,
+            sigma_mm=sigma,
+            reference=one.reference,
+            near=one.near(one.joints[0]),
+            tolerance=0.0,
+            noise_correction=correction,
+        )
+        for q, v in _vectors(pairwise.params).items():
+            np.testing.assert_allclose(_vectors(joint.params)[q], v, rtol=0, atol=1e-7, err_msg=q)
+        assert joint.covariance is not None and pairwise.covariance is not None
+        assert joint.determined == pairwise.determined
+        assert joint.noise_share == pytest.approx(pairwise.noise_share, rel=1e-4)
+        if pairwise.determined:
+            scale = np.abs(pairwise.covariance.matrix).max()
+            np.testing.assert_allclose(
+                joint.covariance.matrix, pairwise.covariance.matrix, rtol=0, atol=1e-6 * scale
+            )
+        else:
+            assert np.isnan(joint.covariance.matrix).all() and np.isnan(pairwise.covariance.matrix).all()
+        assert joint.model_test.dof == pairwise.model_test.dof
+        assert fit.cost == pytest.approx(pairwise.cost, rel=1e-9)
+    if np.ndim(sigma) == 0:  # the draw's share, whatever the correction (the scalar noise it was drawn at)
+        share = pairwise.noise_share
+        expected = {("corner", 3): share < 0.05, ("paper", 8): 0.2 < share < NOISE_SHARE}
+        assert expected.get((name, seed), share > NOISE_SHARE), share
 
 
 def test_an_unexcited_joint_is_not_determined(paper):
@@ -291,3 +310,45 @@ def test_a_joint_on_a_part_not_measured_is_refused(paper):
 def test_marks_of_the_wrong_shape_are_refused(paper):
     with pytest.raises(MeasurementError, match="must have shape \\(load cases, 5, marks, 3\\)"):
         fit_mechanism(_exact(paper)[:, :3], parts=paper.parts, joints=_joints(paper), sigma_mm=SIGMA)
+
+
+#: Noise draws of the coverage test of the together covariance, and its seed.
+COVERAGE_DRAWS = 100
+COVERAGE_SEED = 181
+
+
+def test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_draws_they_determine(paper):
+    """The built-in model in the paper's 9 load cases, ``COVERAGE_DRAWS`` seeded draws at 0.02 mm:
+    each joint's 95% ellipsoid of the together covariance (``S - E`` inverted, each joint judged on
+    its own noise share) holds its truth in a share of the draws it determines that a binomial test
+    cannot tell from 95% at 1e-3 (for 100 draws: 88 to 99). The spindle's three balls are
+    determined in every draw, whatever the rack joint's verdict (its own excess left out of
+    theirs); the rack joint, seen across the rack only through the noise of the rod's spin, in
+    some and not all of them."""
+    from scipy.stats import binomtest
+
+    rng = np.random.default_rng(COVERAGE_SEED)
+    exact = _exact(paper)
+    truth = _truth(paper)
+    inside = {name: 0 for name in truth}
+    determined = {name: 0 for name in truth}
+    for _ in range(COVERAGE_DRAWS):
+        fit = _fit(paper, exact + rng.normal(scale=SIGMA, size=exact.shape))
+        for name, joint in fit.joints.items():
+            if not joint.determined:
+                continue
+            determined[name] += 1
+            e = joint.params.location[0] - truth[name]["location"]
+            inside[name] += bool(
+                e @ np.linalg.solve(joint.covariance.block("location"), e) <= chi2.ppf(0.95, 3)
+            )
+    for name in truth:
+        if name != "tie_rod_inner":
+            assert determined[name] == COVERAGE_DRAWS, name
+        else:
+            assert 0 < determined[name] < COVERAGE_DRAWS
+        assert binomtest(inside[name], determined[name], 0.95).pvalue > 1e-3, (
+            name,
+            inside[name],
+            determined[name],
+        )
