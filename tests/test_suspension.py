@@ -217,6 +217,9 @@ def test_noise_free_identification_per_load_case_and_curves(model) -> None:
     steer_ratio = s.curves["steer_ratio_deg_per_mm"]
     assert steer_ratio is not None and steer_ratio.slope == pytest.approx(ratio, abs=1e-9)
     assert steer_ratio.load_cases == tuple(labels[k] for k in steer)  # grouped by the wheel travel
+    camber_per_rack = s.curves["camber_per_rack_deg_per_mm"]
+    assert camber_per_rack is not None and camber_per_rack.load_cases == steer_ratio.load_cases
+    assert camber_per_rack.slope == pytest.approx(np.polyfit(rack[steer], camber[steer], 1)[0], abs=1e-9)
 
 
 def _instant_axis(model) -> dict[str, float]:
@@ -474,6 +477,7 @@ def test_double_wishbone_instant_centres_against_its_linkage(double_wishbone_whe
         "side_view_instant_centre_z_mm": z_s,
         "side_view_swing_arm_mm": x_c - x_s,
         "half_track_change_mm_per_m": 1000.0 * (v + np.cross(w, spec.ground_point))[1],
+        "wheel_centre_forward_mm_per_m": 1000.0 * (v + np.cross(w, spec.wheel_centre))[0],
     }
     for key, value in expected.items():
         assert geometry.figures[key] == pytest.approx(value, rel=5e-6), key
@@ -655,6 +659,21 @@ def test_anti_figures_of_a_side_view_swing_arm_with_a_known_instant_centre(brake
     assert math.isnan(bump_figures(w, v, _spec(axle="rear"))["anti_squat_percent"])
 
 
+@pytest.mark.parametrize(("centre_x", "centre_z"), [(-2000.0, 200.0), (2000.0, 200.0), (-1500.0, 450.0)])
+def test_the_wheel_centre_moves_normal_to_its_line_to_the_side_view_centre(centre_x, centre_z) -> None:
+    """A side-view swing arm about a lateral axis through (x, z): the wheel centre (x = 0, 300 mm up)
+    turns about it, so per mm of lift it moves forward by ``-(300 - z) / (0 - x)`` mm (its velocity
+    is normal to the line from the centre): 2000 mm behind and 200 mm up, -50 mm per m of lift (it
+    moves rearward in bump); 2000 mm ahead, +50; 1500 mm behind and 450 mm up (above the wheel
+    centre), +100. The patch's half-track change is 0 (the axis is along Y)."""
+    w, v = _turn_about_a_lateral_axis(np.array([centre_x, 0.0, centre_z]))
+    figures = bump_figures(w, v, _spec())
+    expected = -1000.0 * (300.0 - centre_z) / (0.0 - centre_x)
+    assert expected == pytest.approx({-2000.0: -50.0, 2000.0: 50.0, -1500.0: 100.0}[centre_x])
+    assert figures["wheel_centre_forward_mm_per_m"] == pytest.approx(expected, abs=1e-9)
+    assert figures["half_track_change_mm_per_m"] == pytest.approx(0.0, abs=1e-9)
+
+
 # ----------------------------------------------------- what the bump steps cost
 def _mcpherson_instant_bump(model, spec: SuspensionSpec) -> tuple[np.ndarray, np.ndarray, tuple]:
     """The mcpherson's true bump twist at the reference, per mm of wheel-centre lift: the simulator
@@ -693,7 +712,7 @@ def test_the_bump_truncation_is_the_error_of_the_finite_steps(name, double_wishb
     truth = {k: float(x) for k, x in bump_figures(w, v, spec, strut).items()}
     truth["roll"] = float(roll_centre(w, v, spec)["height_mm"])
     keys = [k for k in truth if math.isfinite(truth[k])]
-    assert len(keys) == (11 if name == "mcpherson" else 10)  # no anti-squat on a front axle; no strut
+    assert len(keys) == (12 if name == "mcpherson" else 11)  # no anti-squat on a front axle; no strut
 
     def figures(corner: SuspensionCharacteristics) -> dict[str, tuple[float, float, float]]:
         g, r = corner.bump_geometry, corner.roll_centre

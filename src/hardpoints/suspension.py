@@ -86,7 +86,12 @@ REFERENCE_KEYS = (
 )
 
 #: The characteristic curves, with their units in the key names.
-CURVE_KEYS = ("bump_steer_deg_per_m", "camber_gain_deg_per_m", "steer_ratio_deg_per_mm")
+CURVE_KEYS = (
+    "bump_steer_deg_per_m",
+    "camber_gain_deg_per_m",
+    "steer_ratio_deg_per_mm",
+    "camber_per_rack_deg_per_mm",
+)
 
 #: The anti figures of the side view (:func:`bump_figures`), percent: a front axle's anti-dive (braking)
 #: and anti-lift (drive), a rear axle's anti-squat (drive) and anti-lift (braking).
@@ -101,6 +106,7 @@ BUMP_KEYS = (
     "side_view_instant_centre_z_mm",
     "side_view_swing_arm_mm",
     "half_track_change_mm_per_m",
+    "wheel_centre_forward_mm_per_m",
     "strut_motion_ratio",
     *ANTI_KEYS,
 )
@@ -680,7 +686,9 @@ def bump_figures(
         patch's lateral distance from it, positive when it lies inboard); the side-view instant
         centre's ``x, z`` and its swing arm (positive when it lies behind the contact patch); the
         half-track change (the contact patch's outboard velocity, a point of the upright to first
-        order, mm per m of wheel travel); the strut's motion ratio (its compression per mm of wheel
+        order, mm per m of wheel travel); the wheel centre's forward velocity (mm per m of wheel
+        travel, positive when it moves forward in bump: the change of the wheelbase on a front
+        axle); the strut's motion ratio (its compression per mm of wheel
         travel: the chassis' top mount seen from the upright, along the axis); the anti figures
         (percent; NaN where :func:`anti_inputs` says absent): ``100 share tan(theta) wheelbase /
         cg_height``, ``tan(theta)`` the slope, rising towards the vehicle's centre, of the line from
@@ -706,7 +714,8 @@ def _bump_ratios(
     def velocity(point: np.ndarray) -> np.ndarray:  # (..., 3): of a point of the upright
         return v + np.cross(w, np.broadcast_to(point, w.shape))
 
-    lift = velocity(spec.wheel_centre)[..., 2]
+    centre = velocity(spec.wheel_centre)
+    lift = centre[..., 2]
     patch = velocity(contact)
     # front view, p = (x_c, y, z): v_z + w_x y - w_y x_c = 0 and v_y + w_z x_c - w_x z = 0
     front_y = w[..., 1] * x - v[..., 2]
@@ -724,6 +733,7 @@ def _bump_ratios(
         "side_view_instant_centre_z_mm": (w[..., 2] * y - v[..., 0], w[..., 1]),
         "side_view_swing_arm_mm": (x * w[..., 1] - side_x, w[..., 1]),
         "half_track_change_mm_per_m": (1000.0 * (patch @ out), lift),
+        "wheel_centre_forward_mm_per_m": (1000.0 * centre[..., 0], lift),
         "strut_motion_ratio": ratio,
     }
     for key, inputs in anti_inputs(spec).items():
@@ -1039,8 +1049,10 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         curves["bump_steer_deg_per_m"] = fit_curve(travel[bump], toe[bump] - toe[ref], sub, 1000.0)
         curves["camber_gain_deg_per_m"] = fit_curve(travel[bump], camber[bump] - camber[ref], sub, 1000.0)
     if steering is not None and groups.rack is not None and len(steering) >= 2:
-        curves["steer_ratio_deg_per_mm"] = fit_curve(
-            groups.rack[steering], steer[steering], tuple(labels[k] for k in steering), 1.0
+        sub = tuple(labels[k] for k in steering)
+        curves["steer_ratio_deg_per_mm"] = fit_curve(groups.rack[steering], steer[steering], sub, 1.0)
+        curves["camber_per_rack_deg_per_mm"] = fit_curve(
+            groups.rack[steering], camber[steering] - camber[ref], sub, 1.0
         )
     return SuspensionCharacteristics(
         side=spec.side,
