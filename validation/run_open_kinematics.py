@@ -55,7 +55,7 @@ from hardpoints.geometry import tangent_bases
 from hardpoints.io import export_text
 from hardpoints.io.model import read_model
 from hardpoints.result import Result
-from hardpoints.suspension import _Linkage, _strut, bump_figures, roll_centre
+from hardpoints.suspension import _Linkage, _rack_travel, _strut, bump_figures, roll_centre
 from hardpoints.suspension_spec import SuspensionSpec
 
 #: The double-wishbone model has no [suspension] table: this one (its wheel centre outboard of
@@ -121,7 +121,8 @@ for name in upright_points:
     rhs.append(u)
 twist, residual = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)[:2]
 points = {k: np.asarray(state.positions[PointID[k.upper()]].data, float).tolist()
-          for k in ("strut_top", "strut_bottom") if PointID[k.upper()] in state.positions}
+          for k in ("strut_top", "strut_bottom", "lower_wishbone_outboard", "upper_wishbone_outboard")
+          if PointID[k.upper()] in state.positions}
 cfg = corner["config"]
 axle_config = {"axle_position": cfg["axle_position"], "steering": cfg["steering"], "wheel": cfg["wheel"],
                "anti_roll": {"type": "none"}, "heave_link": {"type": "none"}}
@@ -268,6 +269,7 @@ def theirs_converted(theirs: dict, spec: SuspensionSpec) -> dict[str, tuple[floa
         "side_view_instant_centre_z_mm": row["svic_z"],
         "side_view_swing_arm_mm": row["svsa_length"],
         "half_track_change_mm_per_m": row["deriv_half_track_wrt_hub_z"],
+        "wheel_centre_forward_mm_per_m": row["deriv_wheel_center_x_wrt_hub_z"],
         "strut_motion_ratio": row.get("deriv_damper_length_wrt_hub_z"),
         "anti_dive_percent": row["anti_dive"],
         "anti_lift_percent": row["anti_squat"],
@@ -286,6 +288,8 @@ def theirs_converted(theirs: dict, spec: SuspensionSpec) -> dict[str, tuple[floa
     # their roadwheel angle is the toe, minus the heading of a left wheel; per mm of rack along +Y
     rack = row["deriv_roadwheel_angle_wrt_rack_displacement"]
     out["steer_ratio_deg_per_mm"] = (-spec.outboard[1] * rack, rack)
+    camber = row["deriv_camber_wrt_rack_displacement"]  # camber as hardpoints', the rack along +Y
+    out["camber_per_rack_deg_per_mm"] = (camber, camber)
     return out
 
 
@@ -297,9 +301,11 @@ ROWS = (
     ("mechanical trail (mm)", "mechanical_trail_mm"),
     ("half-track (mm)", "half_track_mm"),
     ("steer ratio (deg/mm)", "steer_ratio_deg_per_mm"),
+    ("camber per rack (deg/mm)", "camber_per_rack_deg_per_mm"),
     ("bump steer (deg/m)", "bump_steer_deg_per_m"),
     ("camber gain (deg/m)", "camber_gain_deg_per_m"),
     ("half-track change (mm/m)", "half_track_change_mm_per_m"),
+    ("wheel centre forward (mm/m)", "wheel_centre_forward_mm_per_m"),
     ("roll centre height (mm)", "roll_centre_height_mm"),
     ("front-view IC y (mm)", "front_view_instant_centre_y_mm"),
     ("front-view IC z (mm)", "front_view_instant_centre_z_mm"),
@@ -330,16 +336,18 @@ def ours(result: Result, spec: SuspensionSpec) -> dict[str, tuple[float, float]]
 
 #: The width of hardpoints' own columns (the label, ``hardpoints (1 sigma)``, ``linkage (1 sigma)``):
 #: what :func:`table` prints without open-kinematics, and what a test can check without it.
-OURS_WIDTH = 2 + 26 + 1 + 21 + 1 + 21
+OURS_WIDTH = 2 + 28 + 1 + 21 + 1 + 21
 
 HEADER = (
-    f"  {'':26} {'hardpoints (1 sigma)':>21} {'linkage (1 sigma)':>21} {'ok, ours':>10} {'ok, own':>10} "
+    f"  {'':28} {'hardpoints (1 sigma)':>21} {'linkage (1 sigma)':>21} {'ok, ours':>10} {'ok, own':>10} "
     f"{'diff':>9} {'export':>9} {'ratio':>6}"
 )
 
 
-def _number(value: float | None, width: int, digits: int) -> str:
-    return f"{'-':>{width}}" if value is None or not math.isfinite(value) else f"{value:{width}.{digits}f}"
+def _number(value: float | None, width: int, digits: int, sign: str = "") -> str:
+    if value is None or not math.isfinite(value):
+        return f"{'-':>{width}}"
+    return f"{value:{sign}{width}.{digits}f}"
 
 
 def table(result: Result, spec: SuspensionSpec, theirs: dict | None = None) -> list[str]:
@@ -352,10 +360,14 @@ def table(result: Result, spec: SuspensionSpec, theirs: dict | None = None) -> l
     for label, key in ROWS:
         value, sigma = mine[key]
         exact = linkage.get(key)
-        digits = 4 if "ratio" in key else 1 if abs(value) > 1000 else 3
-        shown = f"{value:.{digits}f} ({sigma:.{digits}f})"
-        exact_shown = "-" if exact is None else f"{exact:.{digits}f} ({linkage_1sigma[key]:.{digits}f})"
-        line = f"  {label:26} {shown:>21} {exact_shown:>21}"
+        digits = 4 if "ratio" in key or key.endswith("per_mm") else 1 if abs(value) > 1000 else 3
+        shown = "-" if not math.isfinite(value) else f"{value:.{digits}f} ({sigma:.{digits}f})"
+        exact_shown = (
+            "-"
+            if exact is None or not math.isfinite(exact)
+            else f"{exact:.{digits}f} ({linkage_1sigma[key]:.{digits}f})"
+        )
+        line = f"  {label:28} {shown:>21} {exact_shown:>21}"
         if theirs is None:
             lines.append(line)
             continue
@@ -368,10 +380,82 @@ def table(result: Result, spec: SuspensionSpec, theirs: dict | None = None) -> l
         ratio = abs(diff) / allowed if allowed > 0.0 else math.nan
         lines.append(
             f"{line} {_number(theirs_ours, 10, digits)} {_number(theirs_own, 10, digits)} "
-            f"{diff:+9.{digits}f} {'-' if export is None else format(export, f'+9.{digits}f'):>9} "
-            f"{_number(ratio, 6, 2)}"
+            f"{_number(diff, 9, digits, '+')} {_number(export, 9, digits, '+')} {_number(ratio, 6, 2)}"
         )
     return lines
+
+
+def steer_free_centres(theirs: dict, spec: SuspensionSpec) -> float:
+    """How far open-kinematics' instant centres are from those of its solved motion less its turn
+    about its steer axis, mm (the largest of the four coordinates).
+
+    Its construction (the lower arm's plane and the plane through the strut top normal to the strut,
+    or the two wishbones' planes) gives the instant axis of the upright with the tie rod taken away:
+    of the two motions the arms leave it, a turn about that axis and one about the steer axis. Its
+    solved twist ``(w, v)`` is a combination of the two; less ``b`` turns about the steer axis
+    (direction ``k`` through ``q``: the twist ``(k, q x k)``) it has no pitch, ``(w - b k).(v - b q x
+    k) = 0``, linear in ``b`` since ``k.(q x k) = 0``; the axis of what is left, met by the planes
+    ``x = W_x`` and ``y = W_y`` of its wheel centre, should be its centres.
+    """
+    points, row = theirs["points"], theirs["row"]
+    lower = np.asarray(points["lower_wishbone_outboard"])
+    upper = np.asarray(points.get("upper_wishbone_outboard", points.get("strut_top")))
+    k = _unit(upper - lower)
+    turn = np.cross(lower, k)
+    w, v = np.asarray(theirs["twist"][:3]), np.asarray(theirs["twist"][3:])
+    b = (w @ v) / (w @ turn + k @ v)
+    w, v = w - b * k, v - b * turn
+    on_axis = np.cross(w, v) / (w @ w)
+    front = on_axis + (spec.wheel_centre[0] - on_axis[0]) / w[0] * w
+    side = on_axis + (spec.wheel_centre[1] - on_axis[1]) / w[1] * w
+    return float(
+        np.max(
+            np.abs(
+                [
+                    front[1] - row["fvic_y"],
+                    front[2] - row["fvic_z"],
+                    side[0] - row["svic_x"],
+                    side[2] - row["svic_z"],
+                ]
+            )
+        )
+    )
+
+
+def rack_line(result: Result, spec: SuspensionSpec) -> str:
+    """The rack travel hardpoints measured in the steering cases of its steer ratio (the inner
+    tie-rod joint's travel along its line), and how well that joint's location is determined."""
+    s = result.suspension
+    assert s is not None
+    curve = s.curves["steer_ratio_deg_per_mm"]
+    assert curve is not None
+    name, travel = _rack_travel(result, s.chassis, spec, (np.eye(3), np.zeros(3)))
+    assert name is not None and travel is not None
+    cases = [result.load_cases.index(label) for label in curve.load_cases]
+    shown = ", ".join(f"{travel[k]:+.3f}" for k in cases)
+    sigma = result.joint(name).sigma_mm
+    worst = f"largest 1-sigma {np.max(sigma):.1f} mm" if np.isfinite(sigma).all() else "sigma not computed"
+    return (
+        f"  rack travel of joint {name!r} in the steering cases {', '.join(curve.load_cases)}: {shown} mm "
+        f"(simulated: -40, 0, +40); its location's {worst}"
+    )
+
+
+def steer_ratio_steps(model: str, spec: SuspensionSpec) -> str:
+    """hardpoints' steer ratio noise-free, the line through rack travels -h, 0, +h at 4 kN (the
+    paper's loads, each with those rack travels): over the
+    +-40 mm of :func:`corners` (a secant) and over +-1 mm (nearly the tangent at the reference)."""
+    slopes = []
+    for h in (40.0, 1.0):
+        simulation = sim.simulate(read_model(model), fz=[1000.0, 4000.0, 7000.0], rack=[-h, 0.0, h])
+        mechanism = dataclasses.replace(simulation.mechanism, suspension=spec)
+        s = hp.identify(simulation.measurement, mechanism).suspension
+        assert s is not None and s.curves["steer_ratio_deg_per_mm"] is not None
+        slopes.append(s.curves["steer_ratio_deg_per_mm"].slope)
+    return (
+        "  noise-free steer ratio (deg/mm), the line through rack -h, 0, +h: "
+        f"h = 40: {slopes[0]:.4f}, h = 1: {slopes[1]:.4f}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -400,6 +484,13 @@ def main(argv: list[str] | None = None) -> int:
             theirs = json.loads(run.stdout)
             print(f"\n{name}: loaded by load_geometry, solved at the reference")
             print("\n".join(table(result, spec, theirs)))
+            print(rack_line(result, spec.in_vehicle_frame()))
+            print(steer_ratio_steps(name, spec))
+            centres = steer_free_centres(theirs, spec.in_vehicle_frame())
+            print(
+                "  open-kinematics' instant centres are those of its solved motion less its turn about its "
+                f"steer axis (the one combination without pitch), to {centres:.6f} mm"
+            )
             s = result.suspension
             assert s is not None
             for key, their_key in (
