@@ -31,8 +31,16 @@ open-kinematics", gives each tool's definition):
 - ``ok, own``: open-kinematics' own figure, its definition and units;
 - ``diff``: ``ok, ours`` less hardpoints'; ``export``: ``ok, ours`` less ``linkage``, what the export's
   approximation costs (a two-link lower arm exported as one ball joint on the steer axis, the top
-  mount moved onto it); ``ratio``: ``|diff| / (sigma + |export|)``, above 1 where the difference is
-  not explained by the two.
+  mount moved onto it); ``ratio``: ``|diff| / (hypot(sigma, linkage sigma) + |export|)``, above 1
+  where the difference is not explained by the three.
+
+Then, per corner: the rack travel that hardpoints' steer ratio rests on, its noise-free steer ratio
+over +-40 and +-1 mm of rack (a secant and nearly the tangent), and how far open-kinematics'
+instant centres are from those of its own solved motion less that motion's turn about its steer
+axis (:func:`steer_free_centres`: they are the arms' alone, the tie rod ignored).
+``tests/validation/test_open_kinematics.py`` compares docs/suspension.md's block with this output:
+hardpoints' columns always, the whole block when ``HARDPOINTS_OK_CHECKOUT`` and
+``HARDPOINTS_OK_PYTHON`` give the checkout and the Python.
 """
 
 from __future__ import annotations
