@@ -254,6 +254,14 @@ def linkage_sigma(result: Result, spec: SuspensionSpec) -> dict[str, float]:
     return {key: math.sqrt(v) for key, v in variance.items()}
 
 
+def unsure_joints(result: Result) -> str:
+    """The joints of the result whose location has no sigma (left out of :func:`linkage_sigma`)."""
+    names = [
+        repr(j.name) for j in result.joints if j.location is not None and not np.isfinite(j.sigma_mm).all()
+    ]
+    return ", ".join(names) if names else "none"
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
@@ -449,6 +457,36 @@ def rack_line(result: Result, spec: SuspensionSpec) -> str:
     )
 
 
+#: The figures :func:`true_rack_joint_line` shows.
+_SIDE_VIEW = (
+    ("side-view IC x", "side_view_instant_centre_x_mm", ".1f"),
+    ("wheel centre forward", "wheel_centre_forward_mm_per_m", ".3f"),
+    ("bump steer", "bump_steer_deg_per_m", ".3f"),
+    ("anti-dive", "anti_dive_percent", ".3f"),
+)
+
+
+def true_rack_joint_line(model: str, result: Result, spec: SuspensionSpec) -> str:
+    """Where the identified inner tie-rod joint (the rack's: what the export writes as
+    ``trackrod_inboard``) is against the model's own hardpoint, and the linkage's side-view figures
+    with it put there (the other joints as identified)."""
+    s = result.suspension
+    assert s is not None
+    name, _ = _rack_travel(result, s.chassis, spec, (np.eye(3), np.zeros(3)))
+    assert name is not None
+    truth = np.asarray(read_model(model).hardpoints[name], dtype=float)
+    joints = [j if j.name != name else dataclasses.replace(j, location=truth) for j in result.joints]
+    moved = linkage_figures(dataclasses.replace(result, joints=joints), spec)
+    found = result.joint(name).location
+    assert found is not None
+    figures = ", ".join(f"{label} {moved[key]:{digits}}" for label, key, digits in _SIDE_VIEW)
+    return (
+        f"  joint {name!r} identified {np.array2string(found, precision=2, separator=', ')}, "
+        f"the model's {np.array2string(truth, precision=2, separator=', ')}; the linkage with it "
+        f"there: {figures}"
+    )
+
+
 def steer_ratio_steps(model: str, spec: SuspensionSpec) -> str:
     """hardpoints' steer ratio noise-free, the line through rack travels -h, 0, +h at 4 kN (the
     paper's loads, each with those rack travels): over the
@@ -494,6 +532,8 @@ def main(argv: list[str] | None = None) -> int:
             print("\n".join(table(result, spec, theirs)))
             print(rack_line(result, spec.in_vehicle_frame()))
             print(steer_ratio_steps(name, spec))
+            print(true_rack_joint_line(name, result, spec.in_vehicle_frame()))
+            print(f"  joints without a sigma, left out of the linkage's: {unsure_joints(result)}")
             centres = steer_free_centres(theirs, spec.in_vehicle_frame())
             print(
                 "  open-kinematics' instant centres are those of its solved motion less its turn about its "

@@ -17,7 +17,15 @@ from pathlib import Path
 
 import pytest
 from figures import figures_agree
-from run_open_kinematics import ROWS, corners, rack_line, steer_ratio_steps, table
+from run_open_kinematics import (
+    ROWS,
+    corners,
+    rack_line,
+    steer_ratio_steps,
+    table,
+    true_rack_joint_line,
+    unsure_joints,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "validation" / "run_open_kinematics.py"
@@ -39,8 +47,9 @@ def _agree(shown: str, printed: str) -> None:
 
 def test_docs_quote_hardpoints_columns_as_computed() -> None:
     """Per corner: the table's header and rows cut to hardpoints' columns (the label, its figure and
-    sigma, the linkage's), the rack travel the steer ratio rests on and the noise-free steer ratio,
-    as the script computes them now."""
+    sigma, the linkage's), the rack travel the steer ratio rests on, the noise-free steer ratio, the
+    linkage with the rack's joint at the model's point, the joints without a sigma: as the script
+    computes them now."""
     shown = _block()
     for name, (result, spec) in corners().items():
         start = shown.index(f"{name}: loaded by load_geometry, solved at the reference") + 1
@@ -48,8 +57,14 @@ def test_docs_quote_hardpoints_columns_as_computed() -> None:
         assert len(ours) == len(ROWS) + 1
         for k, printed in enumerate(ours):
             _agree(shown[start + k][: len(printed)].rstrip(), printed.rstrip())
-        _agree(shown[start + len(ours)], rack_line(result, spec.in_vehicle_frame()))
-        _agree(shown[start + len(ours) + 1], steer_ratio_steps(name, spec))
+        lines = (
+            rack_line(result, spec.in_vehicle_frame()),
+            steer_ratio_steps(name, spec),
+            true_rack_joint_line(name, result, spec.in_vehicle_frame()),
+            f"  joints without a sigma, left out of the linkage's: {unsure_joints(result)}",
+        )
+        for k, printed in enumerate(lines):
+            _agree(shown[start + len(ours) + k], printed)
 
 
 def test_docs_quote_the_whole_comparison_as_printed() -> None:
