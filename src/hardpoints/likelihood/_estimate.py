@@ -558,6 +558,7 @@ def fit_joint(
     free_cost: float | None = None,
     noise_correction: bool = True,
     max_noise_share: float = NOISE_SHARE,
+    cost_only: bool = False,
 ) -> JointLikelihood:
     """The joint-constrained maximum-likelihood estimate of one joint from the marks of its two parts.
 
@@ -614,7 +615,9 @@ def fit_joint(
         estimate without its uncertainty.
     free_cost : float, optional
         The cost of the free rigid fits of both parts over the same load cases and marks (the
-        sum of their :func:`~._free.free_fits`), for the model test; default: fitted here.
+        sum of their :func:`~._free.free_fits`), for the model test; default: fitted here. NaN, with
+        the noise given: not fitted, the model test's statistic and p-value NaN (a refit whose
+        test is not read).
     noise_correction : bool
         True: the covariances invert the information at the estimate less its noise-made excess
         (:func:`corrected_information`: the information at the truth, estimated). False: the
@@ -623,6 +626,11 @@ def fit_joint(
         With ``noise_correction``, the joint is not determined (NaN covariances) when
         ``noise_share`` exceeds this (default :data:`NOISE_SHARE`; ``inf``: whenever ``S - excess``
         is regular).
+    cost_only : bool
+        True: a refit whose estimate and cost alone are read (the parametric bootstrap of
+        :mod:`hardpoints.selection`): no covariances and no noise-made information
+        (``covariance`` and ``part_covariance`` None, ``noise_share`` NaN, ``determined`` from
+        the information at the estimate as it is).
 
     Returns
     -------
@@ -658,12 +666,17 @@ def fit_joint(
     covariance: ParamsCovariance | None = None
     part_covariance: ParamsCovariance | None = None
     S, X = reduced_information(neq)
-    # The per-load-case unknowns' noise is the covariances' (``scale`` times the given sigma's): the
-    # excess, the information's (1 / sigma^2) times the noise's variance, scales with it.
-    excess = scale * noise_information(problem, state, solution.bases, neq, S)
-    share = _noise_share(S, excess)
-    truth_information = corrected_information(S, excess, share, max_noise_share) if noise_correction else S
-    if covariances:
+    if cost_only:
+        share, truth_information = float("nan"), S
+    else:
+        # The per-load-case unknowns' noise is the covariances' (``scale`` times the given sigma's):
+        # the excess, the information's (1 / sigma^2) times the noise's variance, scales with it.
+        excess = scale * noise_information(problem, state, solution.bases, neq, S)
+        share = _noise_share(S, excess)
+        truth_information = (
+            corrected_information(S, excess, share, max_noise_share) if noise_correction else S
+        )
+    if covariances and not cost_only:
         covariance, part_covariance, determined = _covariances(
             problem, state, neq, solution.bases, ref, near, scale, (truth_information, X)
         )
