@@ -218,17 +218,39 @@ def test_a_sliding_ball_among_the_four_auto_types_is_told_that_every_candidate_i
         assert selection.chosen == max(log_tails, key=log_tails.get), log_tails
 
 
-def test_parts_that_do_not_move_relative_to_each_other_are_reported_with_a_message():
-    # no relative turn: nothing tells a hinge from a sliding hinge or a universal joint; the note says
-    # that the motion cannot tell and which turns would
+@pytest.mark.parametrize(
+    ("kind", "still", "candidates"),
+    [
+        ("revolute", {"max_angle_deg": 0.0}, "auto"),
+        ("revolute", {"max_angle_deg": 0.0}, list(SIX)),
+        ("prismatic", {"max_travel_mm": 0.0}, list(SIX)),
+    ],
+)
+def test_parts_that_do_not_move_relative_to_each_other_are_reported_with_a_message(kind, still, candidates):
+    # parts fixed to each other (a joint moved by 0): every candidate fits a motion that is not
+    # there; the note says that they do not move relative to each other, that no type can be told and
+    # what would tell, and the type reported is the most general one accepted (before, a prismatic
+    # was reported among the six with no note: a slide of 0 is a prismatic's motion)
     rng = np.random.default_rng(17)
-    measurement, _, _ = two_part_scene("revolute", rng, noise_mm=NOISE, max_angle_deg=0.0)
-    joint = _auto(measurement, estimator="maximum_likelihood")
+    measurement, _, _ = two_part_scene(kind, rng, noise_mm=NOISE, **still)
+    joint = _auto(measurement, candidates, estimator="maximum_likelihood")
     selection = joint.type_selection
     assert selection.rotation_directions == 0
-    assert selection.cannot_tell is not None
-    assert "span 0 directions beyond the noise" in selection.cannot_tell
-    assert "would tell" in selection.cannot_tell
+    assert not any(c.rejected for c in selection.candidates)
+    assert joint.type == selection.candidates[-1].type  # the most general: the candidates simplest first
+    note = selection.cannot_tell
+    assert note is not None and "'s1' and 's2' do not move relative to each other beyond the noise" in note
+    assert "no joint type can be told" in note and "would tell" in note
+    assert any("do not move relative to each other" in n for n in joint.notes)
+
+
+def test_a_slide_is_told_from_parts_that_do_not_move():
+    # the same prismatic construction, slid by up to 40 mm (2 000 noise sigmas): prismatic, no note
+    rng = np.random.default_rng(17)
+    for _ in range(3):
+        measurement, _, _ = two_part_scene("prismatic", rng, noise_mm=NOISE)
+        joint = _auto(measurement, list(SIX), estimator="maximum_likelihood")
+        assert joint.type == "prismatic" and joint.type_selection.cannot_tell is None
 
 
 def test_too_few_load_cases_for_any_candidate_is_a_clear_error():
@@ -313,3 +335,71 @@ def test_the_choice_is_in_the_json_the_table_and_the_cli(tmp_path):
     # the residual of the universal's fit is that of the mark noise: 0.02 mm per coordinate, the rms
     # distance of a mark from its fitted place sqrt(3) times less a share of the fitted freedoms
     assert 0.5 * NOISE < selection.candidates[1].rms_residual_mm < math.sqrt(3) * NOISE
+
+
+def _full_monte_carlo_rejects(statistics: np.ndarray, T: float, alpha: float) -> bool:
+    """The doubled sequential p-value over every one of ``statistics`` (the draws never stopped
+    early): 2 / d at the first draw d that reaches ``T``, else 2 / (n + 1); rejected below ``alpha``."""
+    reached = np.flatnonzero(statistics >= T)
+    p = 2.0 / (reached[0] + 1) if len(reached) else 2.0 / (len(statistics) + 1)
+    return bool(p < alpha)
+
+
+@pytest.mark.parametrize("alpha", [TYPE_FALSE_ALARM, 0.05, 0.1])
+def test_the_bootstrap_stops_once_no_later_draw_can_change_its_decision(alpha):
+    # on sequences of statistics whose first exceedance falls anywhere (none, in the first 200, at
+    # draws 201 to 249 which the test no longer draws), the decision is that of all 249 draws
+    from hardpoints.selection import BOOTSTRAP_DRAWS, _sequential_p
+
+    rng = np.random.default_rng(31)
+    needed = math.floor(2.0 / alpha)  # none of these reaching T rejects: 2 / (needed + 1) < alpha
+    for first in [None, 1, 2, needed - 1, needed, needed + 1, BOOTSTRAP_DRAWS, *rng.integers(1, 250, 40)]:
+        statistics = rng.uniform(0.0, 1.0, BOOTSTRAP_DRAWS)
+        if first is not None:
+            statistics[first - 1] = 2.0
+        drawn = iter(statistics)
+        counted = []
+
+        def draw(drawn=drawn, counted=counted):
+            counted.append(1)
+            return next(drawn)
+
+        p, how = _sequential_p(draw, 1.5, alpha, BOOTSTRAP_DRAWS)
+        assert (p < alpha) == _full_monte_carlo_rejects(statistics, 1.5, alpha), (first, p, how)
+        assert len(counted) == min(needed, first or needed), (first, len(counted))
+
+
+def test_the_bootstraps_statistic_on_a_regular_pair_follows_its_chi_square():
+    # revolute inside cylindrical is regular: on data simulated from the hinge's fit, the refitted
+    # statistic is chi2(k), k = L - 1 (the sliding hinge's one slide per load case but the
+    # reference's); 80 draws of it are compared with that law by Kolmogorov-Smirnov. A simulated
+    # noise 1.5x too small (or too large) scales them by 1 / 2.25 (or 2.25): a KS distance of about
+    # 0.6 from chi2(8), p under 1e-15 at 80 draws, where the test fails below 1e-3
+    from scipy.stats import chi2, kstest
+
+    from hardpoints.selection import _bootstrap_statistic, _Candidate
+
+    rng = np.random.default_rng(41)
+    measurement, _, _ = two_part_scene("revolute", rng, noise_mm=NOISE)
+    data, _, _ = _pair(measurement)
+    simple, general = (_Candidate(kind, data.fit(kind)) for kind in ("revolute", "cylindrical"))
+    k = simple.fit.dof - general.fit.dof
+    assert k == 8
+    statistics = [_bootstrap_statistic(simple, general, data, rng) for _ in range(80)]
+    assert kstest(statistics, chi2(k).cdf).pvalue > 1e-3, np.mean(statistics)
+
+
+def test_a_bootstrap_refit_has_the_cost_of_a_full_fit_without_the_free_fits_or_the_noise_information():
+    rng = np.random.default_rng(43)
+    measurement, _, _ = two_part_scene("universal", rng, noise_mm=NOISE)
+    data, _, _ = _pair(measurement)
+    full = data.fit("universal")
+    points = measurement.points + rng.normal(size=measurement.points.shape) * NOISE
+    again = data.fit("universal", points=points, start=full.params)
+    reference = hp.likelihood.fit_joint(
+        "universal", points, sigma_mm=NOISE, start=full.params, covariances=False
+    )
+    assert again.cost == pytest.approx(reference.cost, rel=1e-12)
+    assert math.isnan(again.noise_share) and not math.isnan(reference.noise_share)
+    # the noise given, the statistic does not scale by the free fits: not fitted
+    assert math.isnan(again.model_test.cost_free) and reference.model_test.cost_free > 0

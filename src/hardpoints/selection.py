@@ -17,11 +17,14 @@ The rule (``docs/design.md``, "The joint type from the data"), every test at :da
      whose law is no chi-square. It is bracketed: at any fixed value of them the statistic would be
      ``chi2(k - u)``, so ``T`` below that quantile is not significant; and ``T`` is at most the
      simpler type's model-test statistic, so a candidate that passes its model test is only decided
-     by a **parametric bootstrap** in between: up to :data:`BOOTSTRAP_DRAWS` data sets simulated
-     from the simpler fit (its shapes, poses and joint, fresh noise of the mark noise), both types
-     refitted to each, and the simpler type rejected when ``T`` exceeds the first 200 bootstrap
-     values (a sequential Monte Carlo test of level 1 / 201, half :data:`TYPE_FALSE_ALARM`:
-     :data:`BOOTSTRAP_DRAWS` says why).
+     by a **parametric bootstrap** in between: data sets simulated from the simpler fit (its
+     shapes, poses and joint, fresh noise of the mark noise), both types refitted to each (from
+     their fits to the data; the cost alone: no free rigid fits with the noise given, no
+     noise-made information), and the simpler type rejected when ``T`` exceeds the first 200
+     bootstrap values (a sequential Monte Carlo test of level 1 / 201, half
+     :data:`TYPE_FALSE_ALARM`: :data:`BOOTSTRAP_DRAWS` says why). The draws stop at the first that
+     reaches ``T`` (a few, where the simpler type fits), or after 200 that do not: no later draw
+     can change the decision then (:func:`_sequential_p`), so a rejection costs 200 draws.
 
 2. The chosen type is the accepted one with the fewest freedoms (on a tie, the higher likelihood);
    when every candidate is rejected, the one with the largest p-value, said so (p-values that
@@ -36,6 +39,11 @@ The rule (``docs/design.md``, "The joint type from the data"), every test at :da
    those that include the chosen type's motions: a spherical, not a sphere-on-line, for that ball
    joint, whose translations do tell that it does not slide), and the note says which load cases
    would tell.
+
+4. Parts that do not move relative to each other (no rotation beyond the noise, and no mark of S2
+   displaced from where S1 carries it beyond the pose fits' noise: :func:`relative_displacements`)
+   fit every candidate: the most general accepted type is reported, with the note that the parts
+   do not move relative to each other, that no type can be told, and what load cases would tell.
 """
 
 from __future__ import annotations
@@ -48,10 +56,10 @@ import numpy as np
 from ._stats import chdtrc, chdtri, fdtrc
 from .errors import MechanismError
 from .geometry import rotvecs_from_matrices
-from .joints import JOINT_TYPES, Params
+from .joints import JOINT_TYPES, JointContext, Params
 from .joints._base import fmt_vector, rms
 from .joints._motions import ML_TYPES
-from .kinematics import PoseFit
+from .kinematics import PoseFit, fit_poses, relative_motion
 from .likelihood import JointLikelihood, fit_joint
 from .result import TypeCandidate, TypeSelection
 
@@ -67,13 +75,14 @@ __all__ = [
 #: False-alarm rate of each test of the choice (a candidate rejected although it is right).
 TYPE_FALSE_ALARM = 0.01
 
-#: Bootstrap data sets of a nested test where a parameter is undefined under the simpler type. The
-#: draws stop at the first that exceeds the data's statistic (a sequential Monte Carlo test, Besag and
-#: Clifford 1991: p = 1 / draws then) and the p-value is doubled: the fits of an undefined parameter
-#: stop where their optimiser does, which simulated data reproduce only roughly, and at the plain
-#: Monte Carlo level a hinge was rejected about twice as often as the level says. So a simpler type
-#: is rejected when none of the first 200 draws exceeds it (level 1 / 201, half
-#: :data:`TYPE_FALSE_ALARM`); one that fits costs a few draws.
+#: Most bootstrap data sets of a nested test where a parameter is undefined under the simpler type.
+#: The draws stop at the first that exceeds the data's statistic (a sequential Monte Carlo test,
+#: Besag and Clifford 1991: p = 1 / draws then) and the p-value is doubled: the fits of an undefined
+#: parameter stop where their optimiser does, which simulated data reproduce only roughly, and at the
+#: plain Monte Carlo level a hinge was rejected about twice as often as the level says. So a simpler
+#: type is rejected when none of the first 200 draws exceeds it (level 1 / 201, half
+#: :data:`TYPE_FALSE_ALARM`), and the draws stop there (:func:`_sequential_p`); one that fits costs a
+#: few draws. This cap is reached only at a level below 2 / 250.
 BOOTSTRAP_DRAWS = 249
 
 
@@ -114,11 +123,15 @@ class PairMarks:
         start: Params | None = None,
         free_cost: float | None = None,
     ) -> JointLikelihood:
-        """The fit of ``kind`` (no covariances) to these marks, or to simulated ``points`` in their
-        place (the same marks used where they are finite)."""
+        """The fit of ``kind`` (no covariances) to these marks, or a bootstrap's refit to simulated
+        ``points`` in their place (the same marks used where they are finite): its cost alone is
+        read, so it computes no noise-made information, and no free rigid fits (``free_cost``)
+        with the noise given, where the statistic does not scale by them (:func:`_scale`)."""
         simulated = points is not None
         marks = self.points if points is None else points
         used = self.used if points is None else self.used & np.isfinite(points).all(axis=-1)
+        if simulated and free_cost is None and self.noise == "given":
+            free_cost = float("nan")
         return fit_joint(
             kind,
             marks,
@@ -133,6 +146,7 @@ class PairMarks:
             poses=None if simulated else self.poses,
             covariances=False,
             free_cost=free_cost if simulated else self.free_cost,
+            cost_only=simulated,
         )
 
 
@@ -203,6 +217,47 @@ def rotation_directions(
     return int((s > threshold).sum()), Vt[-1]
 
 
+def relative_displacements(data: PairMarks, noise_mm: float, false_alarm: float) -> tuple[bool, float]:
+    """Do the marks of S2 move relative to S1 beyond the noise?
+
+    Each mark ``a`` of S2 (its reference coordinates) sits at ``R_1_2 a + t_1_2`` in S1's frame in
+    each load case (the pose fits of both parts); without relative motion its displacement from
+    the reference load case is noise of covariance ``C(a)``
+    (:meth:`~hardpoints.joints.JointContext.point_covariance`), and ``d^T C^-1 d`` a chi2(3). It
+    moves when that exceeds its ``1 - false_alarm / n`` quantile for some load case and mark
+    (Bonferroni over the ``n`` of them).
+
+    Parameters
+    ----------
+    data : PairMarks
+    noise_mm : float
+        The mark noise, 1-sigma per coordinate (mm).
+    false_alarm : float
+
+    Returns
+    -------
+    moves : bool
+    largest_mm : float
+        The largest displacement of a mark of S2 seen from S1.
+    """
+    ref = data.reference
+    local = np.where(data.used[ref][..., None], data.points[ref], np.nan)  # (2, M, 3)
+    poses = data.poses if data.poses is not None else fit_poses(local[None], data.points, data.used)
+    both = poses.fitted[:, 0] & poses.fitted[:, 1]
+    both[ref] = False
+    marks = [local[p][np.isfinite(local[p]).all(axis=-1)] for p in (0, 1)]
+    if not both.any() or min(len(m) for m in marks) < 3:
+        return True, float("nan")
+    R, t = poses.R_world_part[both], poses.t_world_part[both]
+    R_1_2, t_1_2 = relative_motion(R[:, 0], t[:, 0], R[:, 1], t[:, 1])
+    d = np.einsum("lij,mj->lmi", R_1_2, marks[1]) + t_1_2[:, None] - marks[1]  # (n, M2, 3), mm
+    context = JointContext(data.parts, marks[1].mean(axis=0), noise_mm, marks[0], marks[1])
+    C_inv = np.stack([np.linalg.pinv(context.point_covariance(a)) for a in marks[1]])
+    q = np.einsum("lmi,mij,lmj->lm", d, C_inv, d)
+    moves = bool(q.max() > float(chdtri(3, false_alarm / q.size)))
+    return moves, float(np.linalg.norm(d, axis=-1).max())
+
+
 @dataclass
 class _Candidate:
     kind: str
@@ -261,9 +316,23 @@ def _nested_p(
         return at_least, f"{simple.fit.model_test.distribution} bound, {k - undefined} dof"
     if simple.fit.model_test.p_value < alpha:  # T is at most the model test's statistic
         return simple.fit.model_test.p_value, "bounded by its model test"
-    for drawn in range(1, draws + 1):  # sequential (Besag and Clifford): stop at the first exceedance
-        if _bootstrap_statistic(simple, general, data, rng) >= T:
+    return _sequential_p(lambda: _bootstrap_statistic(simple, general, data, rng), T, alpha, draws)
+
+
+def _sequential_p(draw, T: float, alpha: float, draws: int) -> tuple[float, str]:
+    """The doubled p-value of Besag and Clifford's sequential Monte Carlo test with h = 1.
+
+    ``draw()`` gives one bootstrap statistic. The draws stop at the first that reaches ``T``, at
+    draw ``d`` (p = 2 / d), or once ``n`` draws have none reached it and ``2 / (n + 1) < alpha``:
+    every later outcome (an exceedance at ``d > n``, or none) rejects as well, so the decision
+    is that of all ``draws`` draws, at ``n`` = 200 for ``alpha`` = 0.01 instead of 249, and the
+    p-value reported is its bound ``2 / (n + 1)``.
+    """
+    for drawn in range(1, draws + 1):
+        if draw() >= T:
             return min(1.0, 2.0 / drawn), f"parametric bootstrap, exceeded at draw {drawn}"
+        if 2.0 / (drawn + 1) < alpha:
+            return 2.0 / (drawn + 1), f"parametric bootstrap, none of {drawn} draws exceeded"
     return 2.0 / (draws + 1), f"parametric bootstrap, {draws} draws, none exceeded"
 
 
@@ -368,7 +437,19 @@ def select_joint_type(
     cannot_tell = None
     simplest = chosen
     wanted = JOINT_TYPES[chosen.kind].rotation_span or 0
-    if accepted and span < wanted:
+    noise_mm = float(np.sqrt(np.mean(np.asarray(data.sigma_mm, dtype=float) ** 2) * _scale(chosen.fit)))
+    moves, largest = (True, 0.0) if span else relative_displacements(data, noise_mm, false_alarm)
+    if accepted and not moves:
+        s1, s2 = data.parts
+        chosen = max(accepted, key=lambda c: (JOINT_TYPES[c.kind].freedoms, -c.fit.cost))
+        cannot_tell = (
+            f"the parts {s1!r} and {s2!r} do not move relative to each other beyond the noise (the "
+            f"marks of {s2} move by at most {largest:.3g} mm seen from {s1}, and their rotations span "
+            f"0 directions beyond the noise): every candidate fits, no joint type can be told; "
+            f"reported as {chosen.kind}, the most general accepted; load cases that move {s2} relative "
+            f"to {s1}, turning it or sliding it at the joint, would tell"
+        )
+    elif accepted and span < wanted:
         general = [g for g in accepted if JOINT_TYPES[chosen.kind].undefined_inside(g.kind) is not None]
         s1, s2 = data.parts
         if general:
@@ -388,24 +469,28 @@ def select_joint_type(
                 "it from a more general type (none among the candidates); load cases that turn "
                 f"{s2} relative to {s1} about {fmt_vector(weakest)} would tell"
             )
-    records = tuple(_record(c, chosen, simplest, accepted, data.sigma_mm, false_alarm) for c in fits)
+    records = tuple(
+        _record(c, chosen, simplest, accepted, data.sigma_mm, false_alarm, still=not moves) for c in fits
+    )
     selection = TypeSelection(chosen.kind, records, false_alarm, span, cannot_tell)
     return selection, {c.kind: c.fit for c in fits}
 
 
 def _record(
-    c: _Candidate, chosen: _Candidate, simplest: _Candidate, accepted, sigma_mm, alpha
+    c: _Candidate, chosen: _Candidate, simplest: _Candidate, accepted, sigma_mm, alpha, still: bool = False
 ) -> TypeCandidate:
     rejected = c.p_value < alpha
     if c is chosen and not accepted:
         decision = f"chosen, though rejected by {c.why} (p = {c.p_value:.2g}): every candidate is rejected"
+    elif c is chosen and still:
+        decision = "chosen: the parts do not move relative to each other; the most general type accepted"
     elif c is chosen and c is not simplest:
         decision = f"chosen: the motion cannot tell it from the {simplest.kind} the data accept"
     elif c is chosen:
         decision = "chosen: the simplest type the data do not reject"
     elif rejected:
         decision = f"rejected by {c.why} (p = {c.p_value:.2g})"
-    elif c is simplest:
+    elif c is simplest or (JOINT_TYPES[c.kind].freedoms or 0) < (JOINT_TYPES[chosen.kind].freedoms or 0):
         decision = f"not rejected, but the motion cannot tell it from the {chosen.kind}"
     else:
         decision = f"not rejected (p = {c.p_value:.2g}), but the {chosen.kind} is simpler"
