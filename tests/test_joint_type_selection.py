@@ -403,3 +403,19 @@ def test_a_bootstrap_refit_has_the_cost_of_a_full_fit_without_the_free_fits_or_t
     assert math.isnan(again.noise_share) and not math.isnan(reference.noise_share)
     # the noise given, the statistic does not scale by the free fits: not fitted
     assert math.isnan(again.model_test.cost_free) and reference.model_test.cost_free > 0
+
+
+def test_a_hinge_that_the_motion_tells_leaves_the_more_general_candidates_tests_unrun():
+    # the choice is the accepted type with the fewest freedoms: once the hinge is accepted and its
+    # motion spans its one direction, no test of a universal, a ball or a sphere-on-line can change
+    # it, so their bootstraps are not run; their records say so and keep their model tests' p-values
+    rng = np.random.default_rng(23)
+    for _ in range(3):
+        measurement, _, _ = two_part_scene("revolute", rng, noise_mm=NOISE)
+        joint = _auto(measurement, list(SIX), estimator="maximum_likelihood")
+        selection = joint.type_selection
+        assert joint.type == "revolute" and selection.cannot_tell is None
+        for c in selection.candidates[2:]:  # cylindrical onwards: 2 freedoms or more
+            if not c.rejected:
+                assert "tests against more general types not run" in c.decision, c.decision
+                assert "bootstrap" not in c.decision

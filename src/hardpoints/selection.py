@@ -28,7 +28,10 @@ The rule (``docs/design.md``, "The joint type from the data"), every test at :da
 
 2. The chosen type is the accepted one with the fewest freedoms (on a tie, the higher likelihood);
    when every candidate is rejected, the one with the largest p-value, said so (p-values that
-   underflow to 0 ordered by their model tests' misfit, :func:`_misfit_z`).
+   underflow to 0 ordered by their model tests' misfit, :func:`_misfit_z`). The nested tests run
+   simplest first and stop once the choice is made: a more general candidate's tests cannot change
+   it unless the motion cannot tell (3, 4), so they are run only then; otherwise its record keeps
+   its model test and says its other tests were not run (:func:`_test_until_chosen`).
 
 3. The motion cannot tell the chosen type from a more general accepted candidate when the relative
    rotations of S2 seen from S1 span fewer independent directions (beyond the noise) than a motion
@@ -264,6 +267,7 @@ class _Candidate:
     fit: JointLikelihood
     p_value: float = 1.0
     why: str = ""
+    untested: bool = False  # its nested tests not run: a simpler type is chosen whatever they say
 
 
 def _scale(fit: JointLikelihood) -> float:
@@ -421,24 +425,18 @@ def select_joint_type(
     for c in fits:
         test = c.fit.model_test
         c.p_value, c.why = test.p_value, f"its model test against free rigid fits ({test.distribution})"
-        for g in fits:
-            undefined = JOINT_TYPES[c.kind].undefined_inside(g.kind)
-            if undefined is None or c.p_value < false_alarm:
-                continue
-            p, how = _nested_p(c, g, undefined, data, rng, false_alarm, draws)
-            if p < c.p_value:
-                c.p_value, c.why = p, f"the {g.kind} fit ({how})"
+    span, weakest = rotation_directions(R_1_2, reference, rotation_noise_rad, false_alarm)
+    noise_mm = float(np.sqrt(np.mean(np.asarray(data.sigma_mm, dtype=float) ** 2) * _scale(fits[0].fit)))
+    moves, largest = (True, 0.0) if span else relative_displacements(data, noise_mm, false_alarm)
+    _test_until_chosen(fits, data, rng, false_alarm, draws, span if moves else -1)
     accepted = [c for c in fits if c.p_value >= false_alarm]
     if accepted:
         chosen = min(accepted, key=lambda c: (JOINT_TYPES[c.kind].freedoms, c.fit.cost))
     else:
         chosen = max(fits, key=lambda c: (c.p_value, -_misfit_z(c.fit)))
-    span, weakest = rotation_directions(R_1_2, reference, rotation_noise_rad, false_alarm)
     cannot_tell = None
     simplest = chosen
     wanted = JOINT_TYPES[chosen.kind].rotation_span or 0
-    noise_mm = float(np.sqrt(np.mean(np.asarray(data.sigma_mm, dtype=float) ** 2) * _scale(chosen.fit)))
-    moves, largest = (True, 0.0) if span else relative_displacements(data, noise_mm, false_alarm)
     if accepted and not moves:
         s1, s2 = data.parts
         chosen = max(accepted, key=lambda c: (JOINT_TYPES[c.kind].freedoms, -c.fit.cost))
@@ -476,6 +474,41 @@ def select_joint_type(
     return selection, {c.kind: c.fit for c in fits}
 
 
+def _freedoms(c: _Candidate) -> int:
+    return JOINT_TYPES[c.kind].freedoms or 0
+
+
+def _test_until_chosen(
+    fits: list[_Candidate], data: PairMarks, rng: np.random.Generator, alpha: float, draws: int, span: int
+) -> None:
+    """Each candidate's nested tests against the more general ones (its ``p_value`` and ``why``
+    lowered to theirs), simplest first, until the choice is made.
+
+    The choice is the accepted candidate with the fewest freedoms, so once every candidate with
+    that many is decided, the more general ones' tests can change it only where the motion cannot
+    tell (``span``, the rotations' span, below the chosen type's; -1: the parts do not move), whose
+    rule reads which of them are accepted: only then are they tested too. Otherwise they keep their
+    model test and ``untested`` (those bootstraps are most of a selection's time: a hinge's
+    universal and spherical fits against a sphere-on-line)."""
+    decided: list[_Candidate] = []
+    for c in sorted(fits, key=_freedoms):
+        accepted = [a for a in decided if a.p_value >= alpha]
+        if accepted and _freedoms(c) > _freedoms(accepted[0]):
+            chosen = min(accepted, key=lambda a: a.fit.cost)
+            if span >= (JOINT_TYPES[chosen.kind].rotation_span or 0):
+                for later in fits:
+                    later.untested = later not in decided and later.p_value >= alpha
+                return
+        for g in fits:
+            undefined = JOINT_TYPES[c.kind].undefined_inside(g.kind)
+            if undefined is None or c.p_value < alpha:
+                continue
+            p, how = _nested_p(c, g, undefined, data, rng, alpha, draws)
+            if p < c.p_value:
+                c.p_value, c.why = p, f"the {g.kind} fit ({how})"
+        decided.append(c)
+
+
 def _record(
     c: _Candidate, chosen: _Candidate, simplest: _Candidate, accepted, sigma_mm, alpha, still: bool = False
 ) -> TypeCandidate:
@@ -492,6 +525,11 @@ def _record(
         decision = f"rejected by {c.why} (p = {c.p_value:.2g})"
     elif c is simplest or (JOINT_TYPES[c.kind].freedoms or 0) < (JOINT_TYPES[chosen.kind].freedoms or 0):
         decision = f"not rejected, but the motion cannot tell it from the {chosen.kind}"
+    elif c.untested:
+        decision = (
+            f"not rejected by {c.why} (p = {c.p_value:.2g}), but the {chosen.kind} is simpler (its tests "
+            "against more general types not run: they cannot change the choice)"
+        )
     else:
         decision = f"not rejected (p = {c.p_value:.2g}), but the {chosen.kind} is simpler"
     finite = c.fit.residuals_mm[np.isfinite(c.fit.residuals_mm)]
