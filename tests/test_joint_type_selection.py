@@ -109,8 +109,16 @@ def test_each_true_type_among_the_six_candidates_is_chosen_within_its_false_alar
     counts = {k: chosen.count(k) for k in set(chosen)}
     assert chosen.count(kind) >= _binomial_floor(SIX_DRAWS, _budget(kind, candidates)), counts
     # a false alarm reports a more general type, one that can make the motion; never one that cannot
-    # (turns of 10 degrees and slides of 40 mm are hundreds of noise sigmas from any other motion)
-    assert all(c == kind or JOINT_TYPES[kind].undefined_inside(c) is not None for c in chosen), counts
+    # (turns of 10 degrees and slides of 40 mm are hundreds of noise sigmas from any other motion).
+    # "More general" is transitive: a prismatic's false alarm that leaves the cylindrical accepted,
+    # whose turn the slide does not show, is reported as the sphere-on-line that includes it
+    assert all(_can_make(c, kind) for c in chosen), counts
+
+
+def _can_make(general: str, kind: str) -> bool:
+    """Whether ``general`` includes every motion of ``kind``: itself, or through a chain of
+    :attr:`~hardpoints.joints.JointType.inside`."""
+    return general == kind or any(_can_make(general, g) for g, _ in JOINT_TYPES[kind].inside)
 
 
 def test_the_nested_test_of_a_hinge_inside_a_sliding_hinge_raises_false_alarms_at_its_level():
