@@ -142,6 +142,34 @@ def test_default_sphere_on_line_solver_needs_no_starting_point():
     assert np.linalg.norm(joint.location - truth["location"]) < 1e-6
 
 
+def test_the_default_sphere_on_line_starts_in_blocks_give_the_result_of_all_at_once(monkeypatch):
+    """The grid's starts are solved in blocks of at most ``START_ROWS`` load-case rows (memory):
+    independent problems, so K motions solved at once, all their starts in one block or one start
+    per block, give what each motion solved alone gives (three motions of 40 load cases, their
+    translations 0.05 mm off the exact joint; to 1e-9 mm, not to the bit, so that another BLAS's
+    rounding passes: a start solved on the wrong motion puts it 0.011 mm off here)."""
+    from hardpoints.joints import line
+
+    rng = np.random.default_rng(21)
+    centre, axis = np.array([30.0, -80.0, 150.0]), np.array([0.2, 1.0, 0.1])
+    R, t = [], []
+    for _ in range(3):
+        R_k, t_k = joint_motion("spherical_translational", rng, 40, centre=centre, axis=axis)
+        R.append(R_k)
+        t.append(t_k + rng.normal(scale=0.05, size=t_k.shape))  # off the exact solution
+    R_1_2, t_1_2 = np.stack(R), np.stack(t)
+    marks = rng.normal(size=(4, 3)) * 100
+    context = JointContext(("a", "b"), centre + [5.0, 5.0, 5.0], 0.05, marks, marks + 50.0)
+    alone = [line.solve_line(R_1_2[k : k + 1], t_1_2[k : k + 1], context) for k in range(3)]
+    stacked = line.solve_line(R_1_2, t_1_2, context)  # every start of every motion in one block
+    monkeypatch.setattr(line, "START_ROWS", 1)  # one start of one motion per block
+    in_blocks = line.solve_line(R_1_2, t_1_2, context)
+    for solved in (stacked, in_blocks):
+        for k, one in enumerate(alone):
+            np.testing.assert_allclose(solved.location[k], one.location[0], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(solved.axis[k], one.axis[0], rtol=0, atol=1e-12)
+
+
 # ------------------------------------------------------------------------------- degenerate motions
 def test_spherical_from_rotations_about_one_axis_is_flagged():
     measurement, _, truth = two_part_scene("revolute", np.random.default_rng(6))
