@@ -3,7 +3,7 @@
     python benchmarks/bench_plain.py [--repeat N] [--quick]
 
 The anchor is ``benchmarks/plain_pipeline.py``: the paper's method without its Nelder-Mead
-(batched SVD poses, linear least squares, the least-squares covariance), written here in about 80
+(batched SVD poses, linear least squares, the least-squares covariance), written here in about 90
 lines. Measured side by side in one run:
 
 1. in-process, the 7 joints x 9 load cases of ``examples/pseudo_mcpherson``: the plain pipeline
