@@ -431,7 +431,7 @@ def select_joint_type(
     _test_until_chosen(fits, data, rng, false_alarm, draws, span if moves else -1)
     accepted = [c for c in fits if c.p_value >= false_alarm]
     if accepted:
-        chosen = min(accepted, key=lambda c: (JOINT_TYPES[c.kind].freedoms, c.fit.cost))
+        chosen = _simplest(accepted)
     else:
         chosen = max(fits, key=lambda c: (c.p_value, -_misfit_z(c.fit)))
     cannot_tell = None
@@ -439,7 +439,7 @@ def select_joint_type(
     wanted = JOINT_TYPES[chosen.kind].rotation_span or 0
     if accepted and not moves:
         s1, s2 = data.parts
-        chosen = max(accepted, key=lambda c: (JOINT_TYPES[c.kind].freedoms, -c.fit.cost))
+        chosen = max(accepted, key=lambda c: (_freedoms(c), -c.fit.cost))
         cannot_tell = (
             f"the parts {s1!r} and {s2!r} do not move relative to each other beyond the noise (the "
             f"marks of {s2} move by at most {largest:.3g} mm seen from {s1}, and their rotations span "
@@ -451,7 +451,7 @@ def select_joint_type(
         general = [g for g in accepted if JOINT_TYPES[chosen.kind].undefined_inside(g.kind) is not None]
         s1, s2 = data.parts
         if general:
-            chosen = min(general, key=lambda g: (JOINT_TYPES[g.kind].freedoms, g.fit.cost))
+            chosen = _simplest(general)
             cannot_tell = (
                 f"the motion cannot tell a {simplest.kind} from a {chosen.kind} joint: the rotations of "
                 f"{s2} seen from {s1} span {span} direction{'s' * (span != 1)} beyond the noise, and a "
@@ -478,6 +478,11 @@ def _freedoms(c: _Candidate) -> int:
     return JOINT_TYPES[c.kind].freedoms or 0
 
 
+def _simplest(candidates: list[_Candidate]) -> _Candidate:
+    """The candidate with the fewest freedoms; on a tie, the lowest cost (the higher likelihood)."""
+    return min(candidates, key=lambda c: (_freedoms(c), c.fit.cost))
+
+
 def _test_until_chosen(
     fits: list[_Candidate], data: PairMarks, rng: np.random.Generator, alpha: float, draws: int, span: int
 ) -> None:
@@ -494,7 +499,7 @@ def _test_until_chosen(
     for c in sorted(fits, key=_freedoms):
         accepted = [a for a in decided if a.p_value >= alpha]
         if accepted and _freedoms(c) > _freedoms(accepted[0]):
-            chosen = min(accepted, key=lambda a: a.fit.cost)
+            chosen = _simplest(accepted)
             if span >= (JOINT_TYPES[chosen.kind].rotation_span or 0):
                 for later in fits:
                     later.untested = later not in decided and later.p_value >= alpha
@@ -523,7 +528,7 @@ def _record(
         decision = "chosen: the simplest type the data do not reject"
     elif rejected:
         decision = f"rejected by {c.why} (p = {c.p_value:.2g})"
-    elif c is simplest or (JOINT_TYPES[c.kind].freedoms or 0) < (JOINT_TYPES[chosen.kind].freedoms or 0):
+    elif c is simplest or _freedoms(c) < _freedoms(chosen):
         decision = f"not rejected, but the motion cannot tell it from the {chosen.kind}"
     elif c.untested:
         decision = (
