@@ -36,6 +36,8 @@ from ..geometry import matrices_from_rotvecs
 from ..sim import solve
 from ..sim._model import Model
 from ..sim._solver import (
+    ROW_KINDS,
+    ROW_VALUE_FIELDS,
     VALUE_FIELDS,
     Assembly,
     _residual,
@@ -215,9 +217,9 @@ def direct_entries(
 def _value_arrays(asm: Assembly) -> dict[str, np.ndarray]:
     """Every value array of ``asm`` by name (``coincide.la`` for a constraint row's)."""
     arrays = {name: getattr(asm, name) for name in VALUE_FIELDS}
-    for kind in ("coincide", "perpendicular", "plane"):
+    for kind in ROW_KINDS:
         rows = getattr(asm, kind)
-        arrays.update({f"{kind}.{f}": getattr(rows, f) for f in ("la", "lb", "normal", "target")})
+        arrays.update({f"{kind}.{f}": getattr(rows, f) for f in ROW_VALUE_FIELDS})
     return arrays
 
 

@@ -156,7 +156,9 @@ VALUE_FIELDS = (
     "bushing_local", "bushing_axes", "bushing_stiffness", "spring_local", "spring_rate", "spring_preload",
     "spring_length", "load_local", "load_vector",
 )  # fmt: skip
-_ROW_VALUE_FIELDS = ("la", "lb", "normal", "target")
+#: The constraint rows of an :class:`Assembly`, and the fields of each that hold values.
+ROW_KINDS = ("coincide", "perpendicular", "plane")
+ROW_VALUE_FIELDS = ("la", "lb", "normal", "target")
 
 
 def stacked(assemblies: Sequence[Assembly], repeat: int) -> Assembly:
@@ -186,10 +188,10 @@ def stacked(assemblies: Sequence[Assembly], repeat: int) -> Assembly:
 
     def rows(name: str) -> _Rows:
         parts = [getattr(a, name) for a in assemblies]
-        return replace(parts[0], **{f: stack([getattr(r, f) for r in parts]) for f in _ROW_VALUE_FIELDS})
+        return replace(parts[0], **{f: stack([getattr(r, f) for r in parts]) for f in ROW_VALUE_FIELDS})
 
     values: dict[str, Any] = {name: stack([getattr(a, name) for a in assemblies]) for name in VALUE_FIELDS}
-    values.update({name: rows(name) for name in ("coincide", "perpendicular", "plane")})
+    values.update({name: rows(name) for name in ROW_KINDS})
     return replace(first, **values)
 
 
