@@ -71,6 +71,7 @@ __all__ = [
 
 DRAWS = 300
 TOGETHER_DRAWS = 200
+VERDICT_DRAWS = 300
 SWEEP_DRAWS = 100
 SEED = 18
 NOISE_MM = 0.025
@@ -409,14 +410,330 @@ def seed_table(seeds: tuple[int, ...] = (1, 2, 3, 4, 5, 6)) -> str:
     return "\n".join(lines)
 
 
+#: The verdicts of :func:`verdict_table`, in its order.
+VERDICTS = (
+    "at the estimate",
+    "at the start",
+    "segment +-2 sigma",
+    "profile",
+    "profile, Cox-Reid",
+    "profile, corrected",
+    "profile, integrated S",
+    "profile x (S-E)/S",
+    "segment, share axis",
+    "fit_joint (profile)",
+)
+
+#: Segment points (in corrected 1-sigma along the weakest axis) and profile offsets (in the
+#: uncorrected 1-sigma, each side) of :func:`verdict_draw`.
+SEGMENT = (-2.0, -1.0, 1.0, 2.0)
+PROFILE = (1.0, 2.0, 3.0, 5.0, 8.0)
+
+#: chi-square(1) 95% quantile: the profile's 95% interval.
+CHI2_1_95 = 3.841458820694124
+
+
+def _internals(kind: str, marks: np.ndarray, sigma: float, ref: int):
+    """``fit_joint``'s problem, its closed-form start state and its solution (noise given)."""
+    from hardpoints.joints._motions import MOTIONS
+    from hardpoints.likelihood import _estimate
+    from hardpoints.likelihood._solver import solve
+
+    motion = MOTIONS[kind]
+    points, used, sig = _estimate._check_marks(marks, None, sigma, ("S1", "S2"))
+    cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref_k, start = _estimate._closed_form_start(
+        kind, points, used, sig, ref, ("S1", "S2"), None, None
+    )
+    own = (shapes[0][active[0]], shapes[1][active[1]])
+    problem = _estimate._problem(motion, points, used, sig, cases, active)
+    state = _estimate.initial_state(motion, own, R_w1, t_w1, R_1_2, t_1_2, start, ref_k)
+    return problem, state, solve(problem, state), ref_k
+
+
+def _location(problem, info, ref, near, corrected: bool = True):
+    """The reported location (3,), its covariance (3, 3) (NaN: not regular) and its Jacobian
+    (3, n_g) with respect to the global unknowns, at :class:`~hardpoints.likelihood._verdict.Information`
+    ``info``; ``corrected``: from ``S - excess``, else ``S``."""
+    from hardpoints.likelihood import _estimate
+
+    S = info.S - info.excess if corrected else info.S
+    regular, C_gg = _estimate._inverse(0.5 * (S + S.T))
+    if regular and np.linalg.eigvalsh(S)[0] <= 0:
+        regular, C_gg = False, np.full_like(C_gg, np.nan)
+    _, (names, G) = _estimate.report_jacobians(problem, info.state, info.bases, ref, near)
+    i = names.index("location")
+    rows = G[3 * i : 3 * i + 3]
+    C = _estimate._joint_covariance(info.normal, info.X, C_gg, ref)
+    params = _estimate._report_params(problem.motion, info.state, ref, near)[0]
+    return params.location[0], rows @ C @ rows.T, rows[:, : len(C_gg)], C_gg
+
+
+def _with_sigma(covariance: np.ndarray, u: np.ndarray, sigma: float) -> np.ndarray:
+    """``covariance`` with its variance along ``u`` (a principal axis) set to ``sigma^2``; NaN for a
+    NaN or infinite ``sigma``."""
+    if not np.isfinite(sigma) or not np.isfinite(covariance).all():
+        return np.full((3, 3), np.nan)
+    return covariance + (sigma**2 - u @ covariance @ u) * np.outer(u, u)
+
+
+def _interval(offsets: np.ndarray, rise: np.ndarray) -> float:
+    """Where a profile's rise (over growing ``|offsets|``, one side) first reaches
+    :data:`CHI2_1_95`, interpolated in ``sqrt(rise)`` (linear for a quadratic profile); inf when
+    it does not."""
+    root = np.sqrt(np.maximum(rise, 0.0))
+    target = np.sqrt(CHI2_1_95)
+    above = np.nonzero(root >= target)[0]
+    if len(above) == 0:
+        return float("inf")
+    k = above[0]
+    x0, r0 = (0.0, 0.0) if k == 0 else (abs(offsets[k - 1]), root[k - 1])
+    return float(x0 + (target - r0) * (abs(offsets[k]) - x0) / max(root[k] - r0, 1e-300))
+
+
+def verdict_draw(kind: str, marks: np.ndarray, sigma: float, ref: int, truth: np.ndarray) -> dict:
+    """One draw's statistics and location covariances (3, 3) mm^2 per verdict of :data:`VERDICTS`,
+    its error (3,) mm, and its CPU seconds per verdict beyond the fit."""
+    from hardpoints.likelihood import _verdict
+    from hardpoints.likelihood._estimate import _default_near
+
+    clock = time.process_time()
+    problem, start_state, solution, ref_k = _internals(kind, marks, sigma, ref)
+    near = _default_near(problem.motion, solution.state, ref_k)
+    at = _verdict.information_at(problem, solution.state)
+    location, C0, G, C_gg = _location(problem, at, ref_k, near)
+    _, C_plain, _, C_gg_plain = _location(problem, at, ref_k, near, corrected=False)
+    seconds = {"fit": time.process_time() - clock}
+    out: dict = {"error": location - truth, "statistic": {}, "covariance": {}, "seconds": seconds}
+    out["statistic"]["at the estimate"] = at.share
+    out["covariance"]["at the estimate"] = C0 if at.share <= NOISE_SHARE_LIMIT else np.full((3, 3), np.nan)
+
+    clock = time.process_time()
+    start = _verdict.information_at(problem, start_state)
+    _, C_start, _, _ = _location(problem, start, ref_k, near)
+    seconds["at the start"] = time.process_time() - clock
+    out["statistic"]["at the start"] = start.share
+    out["covariance"]["at the start"] = (
+        C_start if start.share <= NOISE_SHARE_LIMIT else np.full((3, 3), np.nan)
+    )
+
+    # The weakest axis: of the corrected covariance where it is regular, else of inv(S).
+    regular = np.isfinite(C_gg).all()
+    u, a, step, sigma_u = _verdict.weak_direction(C_gg if regular else C_gg_plain, G)
+    clock = time.process_time()
+    shares, sigmas = [at.share], [sigma_u if regular else np.inf]
+    if regular:
+        for t in SEGMENT:
+            moved = _verdict.information_at(problem, _verdict.along(problem, at, t * step))
+            _, C_t, _, _ = _location(problem, moved, ref_k, near)
+            shares.append(moved.share)
+            along_u = u @ C_t @ u
+            sigmas.append(np.sqrt(along_u) if np.isfinite(along_u) and along_u > 0 else np.inf)
+    seconds["segment +-2 sigma"] = time.process_time() - clock
+    worst = max(shares) if regular else at.share
+    out["statistic"]["segment +-2 sigma"] = worst
+    out["covariance"]["segment +-2 sigma"] = (
+        _with_sigma(C0, _axis(C0), max(sigmas)) if worst <= NOISE_SHARE_LIMIT else np.full((3, 3), np.nan)
+    )
+
+    clock = time.process_time()
+    shares = [at.share]
+    if regular:
+        direction = _verdict.share_direction(at.S, at.excess)
+        for t in SEGMENT:
+            shares.append(_verdict.information_at(problem, _verdict.along(problem, at, t * direction)).share)
+    seconds["segment, share axis"] = time.process_time() - clock
+    worst = max(shares)
+    out["statistic"]["segment, share axis"] = worst
+    out["covariance"]["segment, share axis"] = C0 if worst <= NOISE_SHARE_LIMIT else np.full((3, 3), np.nan)
+    clock = time.process_time()
+    u_p, a_p, step_p, sigma_p = _verdict.weak_direction(C_gg_plain, G)
+    sides = []
+    for sign in (1.0, -1.0):
+        offsets = sign * sigma_p * np.array((0.0,) + PROFILE)
+        sides.append(_verdict.profile(problem, at, a_p, step_p, offsets))
+    seconds["profile"] = seconds["profile, Cox-Reid"] = time.process_time() - clock
+    clock = time.process_time()
+    cost0, log0 = sides[0][0].cost, sides[0][0].log_det
+    ends: dict[str, list[float]] = {
+        "profile, corrected": [],
+        "profile, integrated S": [],
+        "profile x (S-E)/S": [],
+    }
+    for points in sides:
+        offsets = np.array([p.offset for p in points])
+        rises = {}
+        for corrected in (True, False):
+            informations = [_weak_information(problem, p.state, ref_k, near, u_p, corrected) for p in points]
+            rises[corrected] = _integrated_rise(offsets, np.array(informations))
+        ends["profile, corrected"].append(_interval(offsets[1:], rises[True][1:]))
+        ends["profile, integrated S"].append(_interval(offsets[1:], rises[False][1:]))
+        actual = np.array([p.cost - cost0 for p in points])
+        ratio = rises[True][1:] / np.maximum(rises[False][1:], 1e-300)
+        ends["profile x (S-E)/S"].append(_interval(offsets[1:], actual[1:] * ratio))
+    for name, (upper, lower) in ends.items():
+        half = 0.5 * (upper + lower) / Z_95
+        out["statistic"][name] = half / sigma_p
+        base = C0 if np.isfinite(C0).all() else C_plain
+        out["covariance"][name] = _with_sigma(base, _axis(base), half)
+    seconds["profile, corrected"] = seconds["profile"] + time.process_time() - clock
+    seconds["profile x (S-E)/S"] = seconds["profile, corrected"]
+    from hardpoints.likelihood import fit_joint
+
+    clock = time.process_time()
+    landed = fit_joint(kind, marks, sigma_mm=sigma, reference=ref)
+    seconds["fit_joint (profile)"] = time.process_time() - clock - seconds["fit"]
+    C_landed = landed.covariance.block("location")
+    out["statistic"]["fit_joint (profile)"] = (
+        np.sqrt(np.linalg.eigvalsh(C_landed)[-1]) if landed.determined else np.inf
+    )
+    out["covariance"]["fit_joint (profile)"] = C_landed
+    cost0, log0 = sides[0][0].cost, sides[0][0].log_det
+    for name, adjusted in (("profile", False), ("profile, Cox-Reid", True)):
+        ends = []
+        for points in sides:
+            offsets = np.array([p.offset for p in points[1:]])
+            rise = np.array([p.cost - cost0 + (p.log_det - log0 if adjusted else 0.0) for p in points[1:]])
+            ends.append(_interval(offsets, rise))
+        half = 0.5 * (ends[0] + ends[1]) / Z_95
+        out["statistic"][name] = half / sigma_p
+        base = C0 if np.isfinite(C0).all() else C_plain
+        out["covariance"][name] = _with_sigma(base, _axis(base), half)
+    return out
+
+
+def _weak_information(problem, state, ref, near, u, corrected: bool) -> float:
+    """The information (1/mm^2) about the location along ``u`` at ``state``, every other unknown
+    free: ``1 / (a^T C a)`` with ``C`` the inverse of ``S - excess`` (``corrected``) or of ``S``;
+    0 where that is not positive definite."""
+    from hardpoints.likelihood import _verdict
+
+    info = _verdict.information_at(problem, state)
+    _, _, G, C_gg = _location(problem, info, ref, near, corrected)
+    if not np.isfinite(C_gg).all():
+        return 0.0
+    a = G.T @ u
+    return 1.0 / max(float(a @ C_gg @ a), 1e-300)
+
+
+def _integrated_rise(offsets: np.ndarray, information: np.ndarray) -> np.ndarray:
+    """The cost's rise ``int_0^d 2 (d - x) i(x) dx`` at each of ``offsets`` (which start at 0 and
+    grow in ``|offset|``), ``i`` linear between them (exact)."""
+    x = np.abs(offsets)
+    h = np.diff(x)
+    i0, i1 = information[:-1], information[1:]
+    # over [x_k, x_k+1]: the slope's gain int i, and the rise's: int_x_k^x_k+1 2 (x_k+1 - x) i(x) dx
+    # plus 2 h slope(x_k)
+    gain = 0.5 * h * (i0 + i1)
+    slope = np.concatenate([[0.0], np.cumsum(gain)])
+    local = 2.0 * h**2 * (i0 / 3.0 + i1 / 6.0)
+    steps = 2.0 * h * slope[:-1] + local
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+#: The share above which the segment verdict calls a joint not determined.
+NOISE_SHARE_LIMIT = 0.7
+
+
+def _axis(covariance: np.ndarray) -> np.ndarray:
+    return np.linalg.eigh(covariance)[1][:, -1]
+
+
+def verdict_draws(n_draws: int = VERDICT_DRAWS, seed: int = SEED, sweep: bool = False) -> dict:
+    """:func:`verdict_draw` of the inner tie-rod joint over ``n_draws`` draws of :func:`paper_draws`'s
+    protocol (``sweep``: of :func:`sweep_draws`'s): per verdict the statistics (D,), covariances
+    (D, 3, 3), CPU seconds (D,); the errors (D, 3)."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    if sweep:
+        from exudyn_corner import JOINTS, noisy, simulate_corner
+        from exudyn_tracking import sweep_load_cases
+
+        corner = simulate_corner(sweep_load_cases(SWEEP_POSITIONS))
+        ref = corner.reference_index
+        kind, names = JOINTS["tie_rod_inner"]
+        index = [corner.parts.index(p) for p in names]
+        truth = corner.truth["tie_rod_inner"].location[ref]
+        for _ in range(n_draws):
+            marks = noisy(corner.points, SWEEP_NOISE_MM, rng)[:, index]
+            rows.append(verdict_draw(kind, marks, SWEEP_NOISE_MM, ref, truth))
+    else:
+        simulation = paper_simulation()
+        points = simulation.measurement.points
+        parts, truth, ref = _paper_marks(simulation, "tie_rod_inner")
+        for _ in range(n_draws):
+            noisy_points = points + rng.normal(0.0, NOISE_MM, points.shape)
+            rows.append(verdict_draw(KINDS["tie_rod_inner"], noisy_points[:, parts], NOISE_MM, ref, truth))
+    return {
+        "error": np.array([r["error"] for r in rows]),
+        "statistic": {v: np.array([r["statistic"][v] for r in rows]) for v in VERDICTS},
+        "covariance": {v: np.array([r["covariance"][v] for r in rows]) for v in VERDICTS},
+        "seconds": {k: np.array([r["seconds"][k] for r in rows]) for k in rows[0]["seconds"]},
+    }
+
+
+def _binomial_bounds(k: int, n: int) -> tuple[float, float]:
+    """Clopper-Pearson 95% bounds of a rate seen ``k`` times in ``n``."""
+    from scipy.stats import beta
+
+    low = float(beta.ppf(0.025, k, n - k + 1)) if k > 0 else 0.0
+    high = float(beta.ppf(0.975, k + 1, n - k)) if k < n else 1.0
+    return low, high
+
+
+def verdict_table(n_draws: int = VERDICT_DRAWS, seed: int = SEED) -> str:
+    """The verdicts of :data:`VERDICTS` side by side on the same draws, as text (see
+    ``docs/likelihood.md``)."""
+    from scipy.stats import spearmanr
+
+    draws = verdict_draws(n_draws, seed)
+    simulation = paper_simulation()
+    bound = paper_bound(simulation, "tie_rod_inner")
+    values, vectors = np.linalg.eigh(bound)
+    sigma_truth, axis = float(np.sqrt(values[-1])), vectors[:, -1]
+    scaled = np.abs(draws["error"] @ axis) / sigma_truth
+    lines = [
+        f"the paper's 9 load cases (built-in mcpherson), {NOISE_MM} mm, tie_rod_inner, {n_draws} draws "
+        f"(seed {seed}); the bound's 1-sigma at the truth along its weakest axis {sigma_truth:.2f} mm; "
+        f"RMS error along it / that sigma {np.sqrt(np.mean(scaled**2)):.2f}",
+        f"{'verdict':<21} {'determined':>10} {'Spearman':>9} {'of sigma':>9} {'RMSE/sigma':>10} "
+        f"{'inside':>7} {'95% bounds':>13} {'weak':>7} {'95% bounds':>13} {'CPU s/fit':>9}",
+    ]
+    fit = draws["seconds"]["fit"]
+    for name in VERDICTS:
+        statistic = np.where(np.isfinite(draws["statistic"][name]), draws["statistic"][name], np.inf)
+        rho = spearmanr(statistic, scaled)[0]
+        C = draws["covariance"][name]
+        finite = np.isfinite(C).all(axis=(1, 2))
+        largest = np.sqrt(np.linalg.eigvalsh(np.where(finite[:, None, None], C, np.eye(3)))[:, -1])
+        rho_sigma = spearmanr(largest[finite], scaled[finite])[0] if finite.sum() > 2 else float("nan")
+        determined, inside, weak, ratio = figures(draws["error"], draws["covariance"][name])
+        n = int(round(determined * n_draws))
+        k, k_weak = (int(round(inside * n)), int(round(weak * n))) if n else (0, 0)
+        low, high = _binomial_bounds(k, n) if n else (float("nan"), float("nan"))
+        low_w, high_w = _binomial_bounds(k_weak, n) if n else (float("nan"), float("nan"))
+        extra = draws["seconds"].get(name, np.zeros(n_draws))
+        lines.append(
+            f"{name:<21} {100 * determined:9.1f}% {rho:9.2f} {rho_sigma:9.2f} {ratio:10.2f} "
+            f"{100 * inside:6.1f}% {100 * low:5.1f}-{100 * high:5.1f}% {100 * weak:6.1f}% "
+            f"{100 * low_w:5.1f}-{100 * high_w:5.1f}% "
+            f"{np.mean(fit + extra):9.3f}"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--draws", type=int, default=DRAWS)
     parser.add_argument("--sweep-draws", type=int, default=SWEEP_DRAWS, help="0: no tracking sweep")
     parser.add_argument("--seed", type=int, default=SEED)
     parser.add_argument("--together", action="store_true", help="pairwise against together (--draws: 200)")
+    parser.add_argument("--verdicts", action="store_true", help="the verdicts side by side (--draws: 150)")
     args = parser.parse_args(argv)
     start = time.perf_counter()
+    if args.verdicts:
+        print(verdict_table(VERDICT_DRAWS if args.draws == DRAWS else args.draws, args.seed))
+        print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+        return
     if args.together:
         draws = TOGETHER_DRAWS if args.draws == DRAWS else args.draws
         print(together_table(draws, args.seed))

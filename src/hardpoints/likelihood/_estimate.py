@@ -35,10 +35,12 @@ from ._solver import (
     solve,
     step_scales,
 )
+from ._verdict import Information, profile_verdict
 
 __all__ = [
     "FALSE_ALARM",
     "NOISE_SHARE",
+    "VERDICTS",
     "corrected_information",
     "ParamsCovariance",
     "ModelTest",
@@ -69,6 +71,10 @@ NOISE_SHARE = 0.7
 _FD_STEP = 6e-6
 
 _NOISE_CHOICES = ("given", "estimated")
+
+#: The verdicts of :func:`fit_joint`: the corrected profile along the weakest axis
+#: (:func:`~._verdict.profile_verdict`), or the noise share at the estimate alone.
+VERDICTS = ("profile", "share")
 
 
 # ---------------------------------------------------------------------------------- results
@@ -183,9 +189,13 @@ class JointLikelihood:
     noise : {"given", "estimated"}
         Which noise the covariances use.
     determined : bool
-        False when the information less its noise-made excess is singular, or when along some
-        direction more than :data:`NOISE_SHARE` of the information is made by the noise of the
-        per-load-case unknowns (``noise_share``); the covariances are then NaN.
+        With ``verdict="profile"`` (the default): False when the likelihood along the weakest axis
+        of the location, every other unknown re-optimised and its rise scaled by the share of the
+        information along the way that is not the noise's, does not close a 95% interval within
+        8 of its uncorrected sigmas on both sides (:func:`~._verdict.profile_verdict`). With
+        ``verdict="share"``: False when the information less its noise-made excess is singular, or
+        when along some direction more than :data:`NOISE_SHARE` of the information is made by the
+        noise of the per-load-case unknowns (``noise_share``). The covariances are then NaN.
     noise_share : float
         The largest share, over the directions of the unknowns, of the information at the
         estimate that the noise of the per-load-case unknowns makes
@@ -455,14 +465,44 @@ def _covariances(
     differences, every step at once (:func:`_moved`). ``information``: ``reduced_information(neq)``
     when already computed.
     """
-    motion = problem.motion
     S, X = reduced_information(neq) if information is None else information
     determined, C_gg = _inverse(S)
+    C = _joint_covariance(neq, X, C_gg, reference) * scale
+    n_g = len(C_gg)
+    (names_p, G_p), (names_r, G_r) = report_jacobians(problem, state, bases, reference, near)
+    part_cov = ParamsCovariance(names_p, G_p[:, :n_g] @ C[:n_g, :n_g] @ G_p[:, :n_g].T)
+    report_cov = ParamsCovariance(names_r, G_r @ C @ G_r.T)
+    return report_cov, part_cov, determined
+
+
+def _joint_covariance(neq: NormalEquations, X: np.ndarray, C_gg: np.ndarray, reference: int) -> np.ndarray:
+    """The covariance (n_g + n_l, n_g + n_l) of the global unknowns and the reference load case's
+    own, from the global ones' ``C_gg`` (see :func:`_covariances`), in units of the given noise."""
     X_r = X[reference]
     H_rr_inv = np.linalg.inv(neq.H_ll[reference])
     C_rg = -X_r @ C_gg
-    C = np.block([[C_gg, C_rg.T], [C_rg, H_rr_inv + X_r @ C_gg @ X_r.T]]) * scale
-    n_g = len(C_gg)
+    return np.block([[C_gg, C_rg.T], [C_rg, H_rr_inv + X_r @ C_gg @ X_r.T]])
+
+
+def report_jacobians(
+    problem: Problem,
+    state: State,
+    bases: tuple[np.ndarray, np.ndarray],
+    reference: int,
+    near: np.ndarray,
+) -> tuple[tuple[tuple[str, ...], np.ndarray], tuple[tuple[str, ...], np.ndarray]]:
+    """The Jacobians of the reported vectors with respect to the unknowns, by central differences.
+
+    Returns
+    -------
+    (names_p, G_p), (names_r, G_r) : tuple of str, ndarray (3 q, n_g + n_l)
+        The part-frame vectors (:func:`~hardpoints.joints._motions.part_vectors`, which depend on
+        the global unknowns alone) and the reporting frame's, with respect to the global unknowns
+        ``g`` and the reference load case's own (``x_r``), in that order (a unit vector in
+        radians, a rotation as its rotation vector).
+    """
+    motion = problem.motion
+    n_g = sum(b.shape[-1] for b in bases) + len(motion.free)
     one = state.case(reference)
     nominal_parts, nominal_report = _reported(motion, one, near)
     g_scale, x_scale = step_scales(problem, state, n_g)
@@ -474,9 +514,7 @@ def _covariances(
     values_r = _flatten(report_vectors(motion, J1, o1, R_M, t_M, R, t, near), nominal_report)
     G_p = ((values_p[:n] - values_p[n:]) / (2 * steps[:, None])).T
     G_r = ((values_r[:n] - values_r[n:]) / (2 * steps[:, None])).T
-    part_cov = ParamsCovariance(tuple(nominal_parts), G_p[:, :n_g] @ C[:n_g, :n_g] @ G_p[:, :n_g].T)
-    report_cov = ParamsCovariance(tuple(nominal_report), G_r @ C @ G_r.T)
-    return report_cov, part_cov, determined
+    return (tuple(nominal_parts), G_p), (tuple(nominal_report), G_r)
 
 
 def _moved(
@@ -559,6 +597,7 @@ def fit_joint(
     noise_correction: bool = True,
     max_noise_share: float = NOISE_SHARE,
     cost_only: bool = False,
+    verdict: str = "profile",
 ) -> JointLikelihood:
     """The joint-constrained maximum-likelihood estimate of one joint from the marks of its two parts.
 
@@ -623,9 +662,17 @@ def fit_joint(
         (:func:`corrected_information`: the information at the truth, estimated). False: the
         information at the estimate as it is, for comparison (``validation/noise_excess.py``).
     max_noise_share : float
-        With ``noise_correction``, the joint is not determined (NaN covariances) when
-        ``noise_share`` exceeds this (default :data:`NOISE_SHARE`; ``inf``: whenever ``S - excess``
-        is regular).
+        With ``noise_correction`` and ``verdict="share"``, the joint is not determined (NaN
+        covariances) when ``noise_share`` exceeds this (default :data:`NOISE_SHARE`; ``inf``:
+        whenever ``S - excess`` is regular).
+    verdict : {"profile", "share"}
+        With ``noise_correction``: whether the joint is determined, and its sigma along its
+        weakest axis, from the corrected profile of the likelihood along that axis (the default,
+        :func:`~._verdict.profile_verdict`: it does not depend on where the estimate went along
+        it), or from the noise share at the estimate (``max_noise_share``) with ``inv(S -
+        excess)`` (measured in ``validation/noise_excess.py --verdicts``: the draws that the share
+        calls determined are those whose estimate wandered far, their errors 1.4 times their
+        sigmas).
     cost_only : bool
         True: a refit whose estimate and cost alone are read (the parametric bootstrap of
         :mod:`hardpoints.selection`): no covariances and no noise-made information
@@ -639,6 +686,8 @@ def fit_joint(
     motion = _motion_of(kind)
     if noise not in _NOISE_CHOICES:
         raise IdentificationError(f"noise must be one of {', '.join(_NOISE_CHOICES)}, got {noise!r}")
+    if verdict not in VERDICTS:
+        raise IdentificationError(f"verdict must be one of {', '.join(VERDICTS)}, got {verdict!r}")
     points, used, sigma = _check_marks(points, used, sigma_mm, parts)
     cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref, start = _closed_form_start(
         kind, points, used, sigma, int(reference), parts, start, guess, poses
@@ -673,9 +722,14 @@ def fit_joint(
         # the excess, the information's (1 / sigma^2) times the noise's variance, scales with it.
         excess = scale * noise_information(problem, state, solution.bases, neq, S)
         share = _noise_share(S, excess)
-        truth_information = (
-            corrected_information(S, excess, share, max_noise_share) if noise_correction else S
-        )
+        if not noise_correction:
+            truth_information = S
+        elif verdict == "share":
+            truth_information = corrected_information(S, excess, share, max_noise_share)
+        else:
+            at = Information(state, neq, solution.bases, S, X, excess, share)
+            judged = profile_verdict(problem, at, ref, near, scale)
+            truth_information = judged.information
     if covariances and not cost_only:
         covariance, part_covariance, determined = _covariances(
             problem, state, neq, solution.bases, ref, near, scale, (truth_information, X)

@@ -1,0 +1,420 @@
+"""Is a joint determined? The information and the likelihood along its weakest direction.
+
+The noise share at the estimate (:func:`~._estimate._noise_share`) depends on where the estimate
+went along the direction the data barely see: an estimate that wandered far along it shows more
+information there. The functions here look at that direction around the estimate instead of at
+the estimate alone (``validation/noise_excess.py --verdicts`` measures them side by side):
+
+- :func:`information_at`: the reduced information, its noise-made excess and their share at any
+  state (at the closed-form start, or along the weakest direction);
+- :func:`along`: states moved along a direction of the global unknowns, each load case's own
+  unknowns following (their conditional optimum to first order);
+- :func:`profile`: the cost with every other unknown re-optimised, along a linear function of the
+  global unknowns fixed at given values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._model import Problem, State, in_part_frames, jacobian_blocks, retract
+from ._solver import (
+    NormalEquations,
+    block_normal_equations,
+    eliminated,
+    evaluate,
+    noise_information,
+    predicted_decrease,
+    reduced_information,
+)
+
+__all__ = [
+    "PROFILE_FLOOR",
+    "PROFILE_STEPS",
+    "CHI2_1_95",
+    "Information",
+    "Verdict",
+    "information_at",
+    "along",
+    "share_direction",
+    "weak_direction",
+    "profile",
+    "integrated_rise",
+    "profile_verdict",
+]
+
+#: Below this noise share at the estimate the noise makes too little of the information to move
+#: the verdict: the joint is judged on its curvature (``S - excess``) alone, without a profile.
+PROFILE_FLOOR = 0.05
+
+#: The profile's offsets along the weakest axis, each side, in the uncorrected 1-sigma there
+#: (``inv(S)``): the 95% interval must close within the last.
+PROFILE_STEPS = (1.0, 2.0, 3.0, 5.0, 8.0)
+
+#: chi-square(1) 95% quantile: the rise of the cost (``-2 log`` likelihood) at a 95% interval's end.
+CHI2_1_95 = 3.841458820694124
+
+#: The normal's two-sided 95% quantile.
+_Z_95 = 1.959963984540054
+
+
+@dataclass(frozen=True, eq=False)
+class Information:
+    """The reduced information at one state and its noise-made excess.
+
+    Attributes
+    ----------
+    state : State
+        In the part frames.
+    normal : NormalEquations
+    bases : tuple of ndarray
+    S : ndarray, shape (n_g, n_g)
+        :func:`~._solver.reduced_information`.
+    X : ndarray, shape (L, n_l, n_g)
+    excess : ndarray, shape (n_g, n_g)
+        :func:`~._solver.noise_information`, times ``scale``.
+    share : float
+        The noise share of ``excess`` against ``S`` (NaN when ``S`` is singular).
+    """
+
+    state: State
+    normal: NormalEquations
+    bases: tuple[np.ndarray, np.ndarray]
+    S: np.ndarray
+    X: np.ndarray
+    excess: np.ndarray
+    share: float
+
+
+def information_at(problem: Problem, state: State, scale: float = 1.0) -> Information:
+    """:class:`Information` at ``state`` (re-expressed in its part frames); ``scale``: the noise's
+    variance over the given one's (the excess scales with it)."""
+    from ._estimate import _noise_share
+
+    state = in_part_frames(state)
+    neq, bases = evaluate(problem, state)
+    S, X = reduced_information(neq)
+    excess = scale * noise_information(problem, state, bases, neq, S)
+    return Information(state, neq, bases, S, X, excess, _noise_share(S, excess))
+
+
+def along(problem: Problem, at: Information, step: np.ndarray) -> State:
+    """The state moved by ``step`` (n_g,) of the global unknowns, each load case's unknowns by
+    ``-X_l step`` (where they are best for the moved global ones, to first order)."""
+    dx = -(at.X @ step)
+    return retract(problem.motion, at.state, at.bases, step, dx)
+
+
+def share_direction(S: np.ndarray, excess: np.ndarray) -> np.ndarray:
+    """One sigma of ``inv(S - excess)`` along the direction whose information the noise makes the
+    largest share of (the generalised eigenvector of the noise share, :func:`~._estimate._noise_share`),
+    shape (n_g,); ``S - excess`` must be positive definite."""
+    d = np.sqrt(np.maximum(np.diag(S), 1e-300))
+    L = np.linalg.cholesky(S / np.outer(d, d))
+    W = np.linalg.solve(L, np.linalg.solve(L, excess / np.outer(d, d)).T)
+    values, vectors = np.linalg.eigh(0.5 * (W + W.T))
+    v = np.linalg.solve(L.T, vectors[:, -1]) / d  # v^T S v = 1
+    return v / np.sqrt(1.0 - values[-1])
+
+
+def weak_direction(
+    covariance: np.ndarray, gradient: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The weakest axis of a reported 3-vector and the step of the global unknowns along it.
+
+    Parameters
+    ----------
+    covariance : ndarray, shape (n_g, n_g)
+        Of the global unknowns (in units of the noise the step is for).
+    gradient : ndarray, shape (3, n_g)
+        The vector's Jacobian with respect to them.
+
+    Returns
+    -------
+    u : ndarray, shape (3,)
+        The vector's longest 1-sigma axis.
+    a : ndarray, shape (n_g,)
+        ``gradient^T u``: the vector along ``u`` is ``a . g`` to first order.
+    step : ndarray, shape (n_g,)
+        ``C a / sigma``: one sigma along ``u``, the other unknowns at their conditional mean.
+    sigma : float
+        ``sqrt(a^T C a)``, the 1-sigma along ``u`` (mm).
+    """
+    values, vectors = np.linalg.eigh(gradient @ covariance @ gradient.T)
+    u = vectors[:, -1]
+    a = gradient.T @ u
+    sigma = float(np.sqrt(max(a @ covariance @ a, 0.0)))
+    return u, a, covariance @ a / sigma, sigma
+
+
+@dataclass(frozen=True, eq=False)
+class ProfilePoint:
+    """The cost with ``a . (g - g_hat)`` fixed and every other unknown re-optimised.
+
+    Attributes
+    ----------
+    offset : float
+        ``a . (g - g_hat)`` (mm along the weak axis).
+    cost : float
+    log_det : float
+        ``log det`` of the information of every other unknown (the per-load-case blocks and the
+        reduced information restricted to ``a``'s complement): the Cox-Reid adjustment's.
+    converged : bool
+    state : State
+        Where the solve stopped (in the chart of the profile's start, not in the part frames).
+    """
+
+    offset: float
+    cost: float
+    log_det: float
+    converged: bool
+    state: State
+
+
+def profile(
+    problem: Problem,
+    at: Information,
+    a: np.ndarray,
+    step: np.ndarray,
+    offsets: np.ndarray,
+    max_iterations: int = 30,
+) -> list[ProfilePoint]:
+    """The profile of the cost along ``a . g``, at each of ``offsets`` (mm, each list in order of
+    growing ``|offset|``, one sign: every solve starts where the last one stopped).
+
+    The global unknowns keep the chart of ``at`` (its bases, no re-expression in the part frames),
+    so that ``a . dg = 0`` holds the constrained value through the iterations (to first order in
+    the rotations of the joint frames). Each solve starts at ``along(step * offset / (a . step))``
+    and takes Levenberg-Marquardt steps in the complement of ``a``.
+    """
+    sigma = float(a @ step)
+    complement = np.linalg.svd(a[None, :], full_matrices=True)[2][1:].T  # (n_g, n_g - 1)
+    points = []
+    state, done = at.state, 0.0
+    for offset in offsets:
+        dg = step * (offset - done) / sigma
+        state = retract(problem.motion, state, at.bases, dg, _follow(problem, state, at, dg))
+        done = offset
+        state, neq, converged = _constrained_solve(problem, state, at.bases, complement, max_iterations)
+        S = neq.H_gg - eliminated(neq.H_ll, neq.H_lg)[1]
+        reduced = complement.T @ (0.5 * (S + S.T)) @ complement
+        log_det = float(np.sum(np.linalg.slogdet(neq.H_ll)[1]) + np.linalg.slogdet(reduced)[1])
+        points.append(ProfilePoint(float(offset), neq.cost, log_det, converged, state))
+    return points
+
+
+def _follow(problem: Problem, state: State, at: Information, dg: np.ndarray) -> np.ndarray:
+    """Each load case's step ``-X_l dg`` at ``state`` (its own conditional optimum, first order)."""
+    neq = block_normal_equations(jacobian_blocks(problem, state, at.bases))
+    X = eliminated(neq.H_ll, neq.H_lg)[0]
+    return -(X @ dg)
+
+
+def _constrained_solve(
+    problem: Problem,
+    state: State,
+    bases: tuple[np.ndarray, np.ndarray],
+    complement: np.ndarray,
+    max_iterations: int,
+) -> tuple[State, NormalEquations, bool]:
+    """Levenberg-Marquardt with the global step in the span of ``complement`` (n_g, n_g - 1)."""
+    neq = block_normal_equations(jacobian_blocks(problem, state, bases))
+    lam = 1e-6
+    for _ in range(max_iterations):
+        dg, dx = _step(neq, complement, lam)
+        if predicted_decrease(neq, dg, dx) <= 1e-6:
+            return state, neq, True
+        trial = retract(problem.motion, state, bases, dg, dx)
+        trial_neq = block_normal_equations(jacobian_blocks(problem, trial, bases))
+        if trial_neq.cost <= neq.cost:
+            state, neq, lam = trial, trial_neq, max(lam / 10.0, 1e-15)
+        else:
+            lam *= 10.0
+            if lam > 1e12:
+                break
+    return state, neq, False
+
+
+def _step(neq: NormalEquations, complement: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """The damped Gauss-Newton step with the global one in ``complement``'s span."""
+    from ._solver import _damped
+
+    X, products = eliminated(_damped(neq.H_ll, lam), np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
+    S = _damped(neq.H_gg, lam) - products[:-1, :-1]
+    rhs = neq.b_g - products[:-1, -1]
+    z = -np.linalg.solve(complement.T @ S @ complement, complement.T @ rhs)
+    dg = complement @ z
+    dx = -(X[..., -1] + X[..., :-1] @ dg)
+    return dg, dx
+
+
+def integrated_rise(offsets: np.ndarray, information: np.ndarray) -> np.ndarray:
+    """The rise of a cost whose curvature along a line is ``2 i(x)``: ``int_0^d 2 (d - x) i(x) dx``
+    at each of ``offsets`` (K,) (from 0, growing in ``|offset|``), ``i`` (K,) linear between them
+    (exact for that)."""
+    x = np.abs(offsets)
+    h = np.diff(x)
+    i0, i1 = information[:-1], information[1:]
+    slope = np.concatenate([[0.0], np.cumsum(0.5 * h * (i0 + i1))])  # int_0^x i
+    # over [x_k, x_k+1]: 2 h int_0^x_k i, plus int 2 (x_k+1 - x) i(x) dx = 2 h^2 (i0 / 3 + i1 / 6)
+    steps = 2.0 * h * slope[:-1] + 2.0 * h**2 * (i0 / 3.0 + i1 / 6.0)
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def interval_end(offsets: np.ndarray, rise: np.ndarray, level: float = CHI2_1_95) -> float:
+    """Where a rise (K,) at ``offsets`` (K,, from 0, growing in ``|offset|``) first reaches
+    ``level``, interpolated in ``sqrt(rise)`` (linear for a quadratic rise): the distance from 0;
+    inf when it does not within the offsets."""
+    root = np.sqrt(np.maximum(rise, 0.0))
+    target = np.sqrt(level)
+    above = np.nonzero(root >= target)[0]
+    if len(above) == 0:
+        return float("inf")
+    k = int(above[0])
+    if k == 0:
+        return 0.0
+    x0, x1, r0 = abs(offsets[k - 1]), abs(offsets[k]), root[k - 1]
+    return float(x0 + (target - r0) * (x1 - x0) / max(root[k] - r0, 1e-300))
+
+
+@dataclass(frozen=True, eq=False)
+class Verdict:
+    """Whether the data determine a joint along its weakest axis, and its 1-sigma there.
+
+    Attributes
+    ----------
+    determined : bool
+    sigma : float
+        The 1-sigma along ``axis`` of the vector ``name`` (mm, or rad for an axis): the corrected
+        profile's 95% interval over 1.96 (NaN when not determined; the curvature's, ``S -
+        excess``, when the share is below :data:`PROFILE_FLOOR`).
+    axis : ndarray, shape (3,)
+        The vector's longest 1-sigma axis (reporting frame).
+    name : str
+        ``location``, or ``axis`` for a type without one.
+    information : ndarray, shape (n_g, n_g)
+        The information whose inverse the covariances use: ``S - excess`` (``S`` where that is
+        not positive definite) with the variance of the vector along ``axis`` set to ``sigma^2``
+        (the other directions keep their curvature); NaN when not determined.
+    """
+
+    determined: bool
+    sigma: float
+    axis: np.ndarray
+    name: str
+    information: np.ndarray
+
+
+def _positive_inverse(M: np.ndarray) -> np.ndarray | None:
+    """``M^-1`` of a symmetric positive definite ``M`` (scaled to a unit diagonal), else None."""
+    d = np.sqrt(np.maximum(np.diag(M), 1e-300))
+    scaled = 0.5 * (M + M.T) / np.outer(d, d)
+    if not np.all(np.isfinite(scaled)):
+        return None
+    values = np.linalg.eigvalsh(scaled)
+    if values[0] <= 1e-12 * max(values[-1], 1e-300):
+        return None
+    return np.linalg.inv(scaled) / np.outer(d, d)
+
+
+def _weak_gradient(problem: Problem, info: Information, reference: int, near: np.ndarray):
+    """The name of the vector whose weakest axis is profiled and its Jacobian (3, n_g) with
+    respect to the global unknowns at ``info``."""
+    from ._estimate import report_jacobians
+
+    _, (names, G) = report_jacobians(problem, info.state, info.bases, reference, near)
+    name = "location" if "location" in names else "axis"
+    i = names.index(name)
+    return name, G[3 * i : 3 * i + 3, : len(info.S)]
+
+
+def _weak_information(
+    problem: Problem, state: State, reference: int, near: np.ndarray, u: np.ndarray, name: str, scale: float
+) -> tuple[float, float]:
+    """The information (1/mm^2 in the given noise's units) about the vector ``name`` along ``u``
+    at ``state``, every other unknown free, from ``S - excess`` and from ``S`` (0 where the
+    matrix is not positive definite)."""
+    from ._estimate import report_jacobians
+
+    info = information_at(problem, state, scale)
+    _, (names, G) = report_jacobians(problem, info.state, info.bases, reference, near)
+    i = names.index(name)
+    a = G[3 * i : 3 * i + 3, : len(info.S)].T @ u
+    out = []
+    for M in (info.S - info.excess, info.S):
+        C = _positive_inverse(M)
+        out.append(0.0 if C is None else 1.0 / max(float(a @ C @ a), 1e-300))
+    return out[0], out[1]
+
+
+def profile_verdict(
+    problem: Problem, at: Information, reference: int, near: np.ndarray, scale: float = 1.0
+) -> Verdict:
+    """Is the joint determined along its weakest axis, wherever the estimate went along it?
+
+    The noise share at the estimate (``at.share``) depends on how far the estimate wandered along
+    the direction the data barely see: an estimate far along it shows more information there, is
+    called determined and its sigma is too small (``validation/noise_excess.py --verdicts``). The
+    verdict here is the likelihood's along that direction instead:
+
+    1. the weakest axis ``u`` of the reported location (of the axis, for a type without one) under
+       ``inv(S)``, and its 1-sigma ``s``;
+    2. the profile of the cost along it (:func:`profile`: every other unknown re-optimised), at
+       ``s`` times :data:`PROFILE_STEPS` on each side;
+    3. each rise scaled by the share of the information along the profile's path that is the
+       data's: ``R_{S - excess} / R_S``, with ``R_M`` the rise that the information ``M`` along
+       ``u`` at the profile's points, every other unknown free, integrates to
+       (:func:`integrated_rise`; 0 where ``S - excess`` is not positive definite);
+    4. determined when the scaled rise reaches :data:`CHI2_1_95` (times ``scale``) on both sides
+       within the offsets; ``sigma`` is the mean of the two ends over 1.96.
+
+    Below a share of :data:`PROFILE_FLOOR` the curvature decides (``S - excess`` regular), as
+    without a profile.
+
+    Parameters
+    ----------
+    at : Information
+        At the estimate.
+    reference : int
+        The reference load case's index among the kept ones.
+    near : ndarray, shape (3,), mm
+        As for :func:`~._estimate.fit_joint`.
+    scale : float
+        The covariances' noise variance over the given one's (``at.excess`` already scaled).
+    """
+    name, G = _weak_gradient(problem, at, reference, near)
+    nan = np.full_like(at.S, np.nan)
+    plain = _positive_inverse(at.S)
+    corrected = _positive_inverse(at.S - at.excess)
+    if plain is None:
+        return Verdict(False, float("nan"), np.full(3, np.nan), name, nan)
+    u, a, step, sigma_plain = weak_direction(plain, G)
+    if at.share <= PROFILE_FLOOR:
+        if corrected is None:
+            return Verdict(False, float("nan"), u, name, nan)
+        sigma = float(np.sqrt(scale * (a @ corrected @ a)))
+        return Verdict(True, sigma, u, name, 0.5 * (at.S - at.excess + (at.S - at.excess).T))
+    ends = []
+    for sign in (1.0, -1.0):
+        offsets = sign * sigma_plain * np.array((0.0,) + PROFILE_STEPS)
+        points = profile(problem, at, a, step, offsets)
+        informations = np.array(
+            [_weak_information(problem, p.state, reference, near, u, name, scale) for p in points]
+        )
+        data = integrated_rise(offsets, informations[:, 0])
+        total = integrated_rise(offsets, informations[:, 1])
+        rise = np.array([p.cost - points[0].cost for p in points]) * data / np.maximum(total, 1e-300)
+        ends.append(interval_end(offsets, rise, CHI2_1_95 * scale))
+        if not np.isfinite(ends[-1]):
+            break  # open on one side: not determined, whatever the other
+    half = 0.5 * sum(ends) if len(ends) == 2 else float("inf")
+    if not np.isfinite(half):
+        return Verdict(False, float("nan"), u, name, nan)
+    sigma = half / _Z_95
+    base = plain if corrected is None else corrected
+    spread = base @ a
+    variance = float(a @ spread)
+    C = base + (sigma**2 / scale - variance) * np.outer(spread, spread) / variance**2
+    return Verdict(True, float(sigma), u, name, np.linalg.inv(0.5 * (C + C.T)))
