@@ -72,6 +72,7 @@ __all__ = [
 DRAWS = 300
 TOGETHER_DRAWS = 200
 VERDICT_DRAWS = 300
+VERDICT_SWEEP_DRAWS = 20
 SWEEP_DRAWS = 100
 SEED = 18
 NOISE_MM = 0.025
@@ -421,7 +422,7 @@ VERDICTS = (
     "profile, integrated S",
     "profile x (S-E)/S",
     "segment, share axis",
-    "fit_joint (profile)",
+    "fit_joint, profile",
 )
 
 #: Segment points (in corrected 1-sigma along the weakest axis) and profile offsets (in the
@@ -580,13 +581,13 @@ def verdict_draw(kind: str, marks: np.ndarray, sigma: float, ref: int, truth: np
     from hardpoints.likelihood import fit_joint
 
     clock = time.process_time()
-    landed = fit_joint(kind, marks, sigma_mm=sigma, reference=ref)
-    seconds["fit_joint (profile)"] = time.process_time() - clock - seconds["fit"]
+    landed = fit_joint(kind, marks, sigma_mm=sigma, reference=ref, verdict="profile")
+    seconds["fit_joint, profile"] = time.process_time() - clock - seconds["fit"]
     C_landed = landed.covariance.block("location")
-    out["statistic"]["fit_joint (profile)"] = (
+    out["statistic"]["fit_joint, profile"] = (
         np.sqrt(np.linalg.eigvalsh(C_landed)[-1]) if landed.determined else np.inf
     )
-    out["covariance"]["fit_joint (profile)"] = C_landed
+    out["covariance"]["fit_joint, profile"] = C_landed
     cost0, log0 = sides[0][0].cost, sides[0][0].log_det
     for name, adjusted in (("profile", False), ("profile, Cox-Reid", True)):
         ends = []
@@ -680,45 +681,81 @@ def _binomial_bounds(k: int, n: int) -> tuple[float, float]:
     return low, high
 
 
-def verdict_table(n_draws: int = VERDICT_DRAWS, seed: int = SEED) -> str:
-    """The verdicts of :data:`VERDICTS` side by side on the same draws, as text (see
-    ``docs/likelihood.md``)."""
+def _verdict_rows(draws: dict, axis: np.ndarray, sigma_truth: float) -> list[str]:
+    """One row per verdict of :data:`VERDICTS` (see :func:`verdict_table`)."""
     from scipy.stats import spearmanr
 
-    draws = verdict_draws(n_draws, seed)
+    n_draws = len(draws["error"])
+    scaled = np.abs(draws["error"] @ axis) / sigma_truth
+    lines = [
+        f"{'verdict':<21} {'determined':>10} {'Spearman':>9} {'of sigma':>9} {'RMSE/sigma':>10} "
+        f"{'inside':>7} {'95% bounds':>13} {'weak':>7} {'95% bounds':>13}",
+    ]
+    for name in VERDICTS:
+        statistic = np.where(np.isfinite(draws["statistic"][name]), draws["statistic"][name], np.inf)
+        rho = spearmanr(statistic, scaled)[0] if len(np.unique(statistic)) > 1 else float("nan")
+        C = draws["covariance"][name]
+        finite = np.isfinite(C).all(axis=(1, 2))
+        largest = np.sqrt(np.linalg.eigvalsh(np.where(finite[:, None, None], C, np.eye(3)))[:, -1])
+        rho_sigma = spearmanr(largest[finite], scaled[finite])[0] if finite.sum() > 2 else float("nan")
+        determined, inside, weak, ratio = figures(draws["error"], C)
+        n = int(round(determined * n_draws))
+        k, k_weak = (int(round(inside * n)), int(round(weak * n))) if n else (0, 0)
+        low, high = _binomial_bounds(k, n) if n else (float("nan"), float("nan"))
+        low_w, high_w = _binomial_bounds(k_weak, n) if n else (float("nan"), float("nan"))
+        lines.append(
+            f"{name:<21} {100 * determined:9.1f}% {rho:9.2f} {rho_sigma:9.2f} {ratio:10.2f} "
+            f"{100 * inside:6.1f}% {100 * low:5.1f}-{100 * high:5.1f}% {100 * weak:6.1f}% "
+            f"{100 * low_w:5.1f}-{100 * high_w:5.1f}%"
+        )
+    return lines
+
+
+def _seconds(draws: dict) -> str:
+    """CPU seconds per fit of each verdict, its fit included (the machine's, not compared)."""
+    fit = draws["seconds"]["fit"]
+    return ", ".join(f"{name} {np.mean(fit + draws['seconds'].get(name, 0.0)):.3f}" for name in VERDICTS)
+
+
+def verdict_table(n_draws: int = VERDICT_DRAWS, sweep: int = VERDICT_SWEEP_DRAWS, seed: int = SEED):
+    """The verdicts of :data:`VERDICTS` side by side on the same draws (the paper's load cases; the
+    tracking sweep's with ``sweep`` draws), as text, and their CPU seconds per fit (see
+    ``docs/likelihood.md``): per verdict the share of the draws determined, Spearman's rank
+    correlation of its statistic (the share; the profile's half-width over the uncorrected sigma;
+    ``fit_joint``'s largest 1-sigma) and of the largest 1-sigma of the determined draws with
+    ``|error|`` along the bound's weakest axis over the bound's sigma there; of the draws
+    determined, the RMS error along their covariance's longest axis over its RMS 1-sigma, the share
+    inside the 95% ellipsoid and within 1.96 sigma along that axis (``weak``), each with its
+    Clopper-Pearson 95% bounds."""
     simulation = paper_simulation()
-    bound = paper_bound(simulation, "tie_rod_inner")
-    values, vectors = np.linalg.eigh(bound)
+    values, vectors = np.linalg.eigh(paper_bound(simulation, "tie_rod_inner"))
     sigma_truth, axis = float(np.sqrt(values[-1])), vectors[:, -1]
+    draws = verdict_draws(n_draws, seed)
     scaled = np.abs(draws["error"] @ axis) / sigma_truth
     lines = [
         f"the paper's 9 load cases (built-in mcpherson), {NOISE_MM} mm, tie_rod_inner, {n_draws} draws "
         f"(seed {seed}); the bound's 1-sigma at the truth along its weakest axis {sigma_truth:.2f} mm; "
         f"RMS error along it / that sigma {np.sqrt(np.mean(scaled**2)):.2f}",
-        f"{'verdict':<21} {'determined':>10} {'Spearman':>9} {'of sigma':>9} {'RMSE/sigma':>10} "
-        f"{'inside':>7} {'95% bounds':>13} {'weak':>7} {'95% bounds':>13} {'CPU s/fit':>9}",
+        *_verdict_rows(draws, axis, sigma_truth),
     ]
-    fit = draws["seconds"]["fit"]
-    for name in VERDICTS:
-        statistic = np.where(np.isfinite(draws["statistic"][name]), draws["statistic"][name], np.inf)
-        rho = spearmanr(statistic, scaled)[0]
-        C = draws["covariance"][name]
-        finite = np.isfinite(C).all(axis=(1, 2))
-        largest = np.sqrt(np.linalg.eigvalsh(np.where(finite[:, None, None], C, np.eye(3)))[:, -1])
-        rho_sigma = spearmanr(largest[finite], scaled[finite])[0] if finite.sum() > 2 else float("nan")
-        determined, inside, weak, ratio = figures(draws["error"], draws["covariance"][name])
-        n = int(round(determined * n_draws))
-        k, k_weak = (int(round(inside * n)), int(round(weak * n))) if n else (0, 0)
-        low, high = _binomial_bounds(k, n) if n else (float("nan"), float("nan"))
-        low_w, high_w = _binomial_bounds(k_weak, n) if n else (float("nan"), float("nan"))
-        extra = draws["seconds"].get(name, np.zeros(n_draws))
-        lines.append(
-            f"{name:<21} {100 * determined:9.1f}% {rho:9.2f} {rho_sigma:9.2f} {ratio:10.2f} "
-            f"{100 * inside:6.1f}% {100 * low:5.1f}-{100 * high:5.1f}% {100 * weak:6.1f}% "
-            f"{100 * low_w:5.1f}-{100 * high_w:5.1f}% "
-            f"{np.mean(fit + extra):9.3f}"
-        )
-    return "\n".join(lines)
+    seconds = [f"paper: {_seconds(draws)}"]
+    if sweep:
+        from exudyn_corner import simulate_corner
+        from exudyn_tracking import bound_at_truth, sweep_load_cases
+
+        corner = simulate_corner(sweep_load_cases(SWEEP_POSITIONS))
+        values, vectors = np.linalg.eigh(bound_at_truth(corner, "tie_rod_inner", SWEEP_NOISE_MM))
+        sigma_truth, axis = float(np.sqrt(values[-1])), vectors[:, -1]
+        draws = verdict_draws(sweep, seed, sweep=True)
+        lines += [
+            "",
+            f"Exudyn corner, tracking sweep of {SWEEP_POSITIONS} positions, {SWEEP_NOISE_MM} mm, "
+            f"tie_rod_inner, {sweep} draws (seed {seed}); the bound's 1-sigma at the truth along its "
+            f"weakest axis {sigma_truth:.1f} mm",
+            *_verdict_rows(draws, axis, sigma_truth),
+        ]
+        seconds.append(f"sweep: {_seconds(draws)}")
+    return "\n".join(lines), "\n".join(seconds)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -731,7 +768,11 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     start = time.perf_counter()
     if args.verdicts:
-        print(verdict_table(VERDICT_DRAWS if args.draws == DRAWS else args.draws, args.seed))
+        draws = VERDICT_DRAWS if args.draws == DRAWS else args.draws
+        sweep = VERDICT_SWEEP_DRAWS if args.sweep_draws == SWEEP_DRAWS else args.sweep_draws
+        text, seconds = verdict_table(draws, sweep, args.seed)
+        print(text)
+        print(f"\nCPU seconds per fit: {seconds}", file=sys.stderr)
         print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
         return
     if args.together:

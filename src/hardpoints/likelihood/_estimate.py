@@ -72,9 +72,9 @@ _FD_STEP = 6e-6
 
 _NOISE_CHOICES = ("given", "estimated")
 
-#: The verdicts of :func:`fit_joint`: the corrected profile along the weakest axis
-#: (:func:`~._verdict.profile_verdict`), or the noise share at the estimate alone.
-VERDICTS = ("profile", "share")
+#: The verdicts of :func:`fit_joint`: the noise share at the estimate (the default), or the
+#: corrected profile of the likelihood along the weakest axis (:func:`~._verdict.profile_verdict`).
+VERDICTS = ("share", "profile")
 
 
 # ---------------------------------------------------------------------------------- results
@@ -189,13 +189,14 @@ class JointLikelihood:
     noise : {"given", "estimated"}
         Which noise the covariances use.
     determined : bool
-        With ``verdict="profile"`` (the default): False when the likelihood along the weakest axis
+        With ``verdict="share"`` (the default): False when the information less its noise-made
+        excess is singular, or when along some direction more than :data:`NOISE_SHARE` of the
+        information is made by the noise of the per-load-case unknowns (``noise_share``). With
+        ``verdict="profile"``: False when the likelihood along the weakest axis
         of the location, every other unknown re-optimised and its rise scaled by the share of the
         information along the way that is not the noise's, does not close a 95% interval within
-        8 of its uncorrected sigmas on both sides (:func:`~._verdict.profile_verdict`). With
-        ``verdict="share"``: False when the information less its noise-made excess is singular, or
-        when along some direction more than :data:`NOISE_SHARE` of the information is made by the
-        noise of the per-load-case unknowns (``noise_share``). The covariances are then NaN.
+        8 of its uncorrected sigmas on both sides (:func:`~._verdict.profile_verdict`). The
+        covariances are then NaN.
     noise_share : float
         The largest share, over the directions of the unknowns, of the information at the
         estimate that the noise of the per-load-case unknowns makes
@@ -597,7 +598,7 @@ def fit_joint(
     noise_correction: bool = True,
     max_noise_share: float = NOISE_SHARE,
     cost_only: bool = False,
-    verdict: str = "profile",
+    verdict: str = "share",
 ) -> JointLikelihood:
     """The joint-constrained maximum-likelihood estimate of one joint from the marks of its two parts.
 
@@ -665,14 +666,16 @@ def fit_joint(
         With ``noise_correction`` and ``verdict="share"``, the joint is not determined (NaN
         covariances) when ``noise_share`` exceeds this (default :data:`NOISE_SHARE`; ``inf``:
         whenever ``S - excess`` is regular).
-    verdict : {"profile", "share"}
-        With ``noise_correction``: whether the joint is determined, and its sigma along its
-        weakest axis, from the corrected profile of the likelihood along that axis (the default,
-        :func:`~._verdict.profile_verdict`: it does not depend on where the estimate went along
-        it), or from the noise share at the estimate (``max_noise_share``) with ``inv(S -
-        excess)`` (measured in ``validation/noise_excess.py --verdicts``: the draws that the share
-        calls determined are those whose estimate wandered far, their errors 1.4 times their
-        sigmas).
+    verdict : {"share", "profile"}
+        With ``noise_correction``: whether the joint is determined, from the noise share at the
+        estimate (the default: not determined above ``max_noise_share``, else ``inv(S -
+        excess)``), or from the corrected profile of the likelihood along the weakest axis of the
+        location (:func:`~._verdict.profile_verdict`: it does not depend on where the estimate went
+        along that axis; its sigma there is the profile's, the other directions keep ``S -
+        excess``). Measured side by side in ``validation/noise_excess.py --verdicts``
+        (docs/likelihood.md): on the paper's load cases the share's determined draws are those
+        whose estimate wandered far along that axis (their errors there 1.40 times their sigmas);
+        the profile's are honest (0.80), and fewer (37% of the draws, against 49%).
     cost_only : bool
         True: a refit whose estimate and cost alone are read (the parametric bootstrap of
         :mod:`hardpoints.selection`): no covariances and no noise-made information
