@@ -758,6 +758,56 @@ def verdict_table(n_draws: int = VERDICT_DRAWS, sweep: int = VERDICT_SWEEP_DRAWS
     return "\n".join(lines), "\n".join(seconds)
 
 
+def verdict_seed_table(seeds: tuple[int, ...] = tuple(range(1, 13))) -> str:
+    """``fit_joint`` of the rack joint with either verdict and either noise, on ``hardpoints simulate
+    mcpherson --fz 1000,4000,7000 --rack=-40,0,40 --noise-mm 0.025 --seed S`` and on the README's C3D
+    trial (``examples/c3d_trial.py``: 21 load cases at 0.05 mm, seed 1, every second one kept as
+    ``--every 2`` keeps them): per fit whether it is determined, its largest 1-sigma (mm), and the
+    error (mm) and the noise factor."""
+    from hardpoints import io, sim
+    from hardpoints.likelihood import fit_joint
+
+    model = io.read_model("mcpherson")
+    cases = [
+        (f"seed {seed}", dict(fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=NOISE_MM, seed=seed), 1)
+        for seed in seeds
+    ]
+    c3d = dict(fz=np.linspace(1000.0, 7000.0, 7), rack=[-40.0, 0.0, 40.0], noise_mm=0.05, seed=1)
+    cases.append(("c3d trial", c3d, 2))
+    lines = [
+        "fit_joint, tie_rod_inner: determined and largest 1-sigma (mm) by verdict and noise",
+        f"{'case':<10} {'share, given':>14} {'share, est.':>14} {'profile, given':>15} "
+        f"{'profile, est.':>14} {'error mm':>9} {'factor':>7}",
+    ]
+    for name, options, every in cases:
+        simulation = sim.simulate(model, **options)
+        m = simulation.measurement
+        truth = next(j for j in simulation.truth.joints if j.name == "tie_rod_inner")
+        ref = m.load_cases.index(m.reference)
+        kept = np.union1d(np.arange(0, len(m.load_cases), every), [ref])
+        marks = m.points[kept][:, [m.parts.index(p) for p in truth.parts]]
+        reference = int(np.searchsorted(kept, ref))
+        cells = []
+        for verdict in ("share", "profile"):
+            for noise in ("given", "estimated"):
+                fit = fit_joint(
+                    KINDS["tie_rod_inner"], marks, sigma_mm=options["noise_mm"], reference=reference,
+                    noise=noise, verdict=verdict,
+                )  # fmt: skip
+                largest = (
+                    np.sqrt(np.linalg.eigvalsh(fit.covariance.block("location"))[-1])
+                    if fit.determined
+                    else None
+                )
+                cells.append("no" if largest is None else f"yes {largest:5.1f}")
+        error = float(np.linalg.norm(fit.params.location[0] - np.asarray(truth.location)))
+        lines.append(
+            f"{name:<10} {cells[0]:>14} {cells[1]:>14} {cells[2]:>15} {cells[3]:>14} {error:9.1f} "
+            f"{fit.noise_factor:7.2f}"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--draws", type=int, default=DRAWS)
@@ -770,6 +820,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.verdicts:
         draws = VERDICT_DRAWS if args.draws == DRAWS else args.draws
         sweep = VERDICT_SWEEP_DRAWS if args.sweep_draws == SWEEP_DRAWS else args.sweep_draws
+        print(verdict_seed_table())
+        print()
         text, seconds = verdict_table(draws, sweep, args.seed)
         print(text)
         print(f"\nCPU seconds per fit: {seconds}", file=sys.stderr)

@@ -1,0 +1,31 @@
+"""docs/likelihood.md quotes ``validation/noise_excess.py --verdicts`` (the verdicts side by side).
+
+Runs the script's 300 draws of the paper's load cases and 20 of the tracking sweep (about 2
+minutes of CPU). The shares of draws (determined, inside, weak) are counts: compared within one
+draw or their binomial sampling error (``figures.count_tolerance``, of the smallest group quoted:
+on the paper's load cases the 61 draws the start's share determines, on the sweep its 20 draws);
+the other figures within a relative 5% and 0.02
+(Spearman's correlations and RMS ratios move by a few hundredths when one draw falls on the other
+side of a threshold on another machine).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import noise_excess as ne
+from figures import figures_agree
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_docs_quote_the_verdict_table():
+    text = (ROOT / "docs" / "likelihood.md").read_text()
+    block = text.split("## The verdict along the weakest axis", 1)[1].split("```text\n", 1)[1]
+    shown = block.split("```", 1)[0].rstrip("\n").splitlines()
+    printed = ne.verdict_table()[0].splitlines()
+    assert len(shown) == len(printed), (len(shown), len(printed))
+    sweep = printed.index("")  # the tracking sweep's table follows the blank line
+    for k, (a, b) in enumerate(zip(shown, printed, strict=True)):
+        group = 61 if k < sweep else 20
+        assert figures_agree(a, b, rtol=0.05, atol=0.02, percent_of=group), f"\nshown:   {a}\nprinted: {b}"
