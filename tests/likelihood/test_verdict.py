@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 from hardpoints import io, sim
-from hardpoints.joints._motions import MOTIONS
+from hardpoints.joints._motions import ML_TYPES, MOTIONS
 from hardpoints.likelihood import _estimate, _verdict, fit_joint
 from hardpoints.likelihood._solver import solve
+from hardpoints.testing import two_part_scene
 
 NOISE = 0.025
 INNER = ("tie_rod_inner", "spherical_translational")
@@ -144,3 +145,35 @@ def test_the_draws_the_verdict_determines_have_errors_their_sigmas_cover(paper):
     assert np.mean(np.abs(r) <= Z_95) >= 0.8, r
     assert np.sqrt(np.mean(r**2)) <= 1.25, r
     assert np.sqrt(np.mean(np.square(ratios["share"]))) > np.sqrt(np.mean(r**2)), ratios
+
+
+@pytest.mark.parametrize("kind", ML_TYPES)
+def test_a_well_seen_joint_s_profile_interval_is_its_curvature_s(kind, monkeypatch):
+    """Two parts whose motion excites every joint type (``hardpoints.testing.two_part_scene``, 0.02
+    mm): the likelihood is nearly quadratic over the interval and the noise makes almost none of
+    the information, so the profile (taken here whatever the share: no floor) closes its 95%
+    interval at 1.96 times the curvature's 1-sigma along the weakest axis of the location (of the
+    axis, rad, for the prismatic joint): within 1% (measured: 3e-4 or less)."""
+    rng = np.random.default_rng(12)
+    measurement, _, _ = two_part_scene(kind, rng)
+    marks = measurement.points + rng.normal(scale=0.02, size=measurement.points.shape)
+    motion = MOTIONS[kind]
+    points, used, sigma = _estimate._check_marks(marks, None, 0.02, ("S1", "S2"))
+    cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref_k, start = _estimate._closed_form_start(
+        kind, points, used, sigma, 0, ("S1", "S2"), None, None
+    )
+    problem = _estimate._problem(motion, points, used, sigma, cases, active)
+    own = (shapes[0][active[0]], shapes[1][active[1]])
+    state = _estimate.initial_state(motion, own, R_w1, t_w1, R_1_2, t_1_2, start, ref_k)
+    solution = solve(problem, state, tolerance=0.0)
+    near = _estimate._default_near(motion, solution.state, ref_k)
+    at = _verdict.information_at(problem, solution.state)
+    assert at.share < 0.05
+    monkeypatch.setattr(_verdict, "PROFILE_FLOOR", -1.0)
+    verdict = _verdict.profile_verdict(problem, at, ref_k, near)
+    name, G = _verdict._weak_gradient(problem, at, ref_k, near)
+    assert name == ("axis" if kind == "prismatic" else "location")
+    a = G.T @ verdict.axis
+    curvature = float(np.sqrt(a @ np.linalg.inv(at.S - at.excess) @ a))
+    assert verdict.determined
+    assert verdict.sigma == pytest.approx(curvature, rel=0.01), (verdict.sigma, curvature)
