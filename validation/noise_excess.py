@@ -41,6 +41,15 @@ unknowns less its excess against its marginal information). Rows:
   correction);
 - ``together, else pairwise``: what ``identify`` keeps: the joint's pairwise fit where the together
   one is not determined and the pairwise one is.
+
+``--verdicts [--draws D] [--sweep-draws D]``: the inner tie-rod joint's verdict (is it determined,
+and its sigma along its weakest axis) by several rules side by side on the same draws
+(:data:`VERDICTS`, :func:`verdict_table`: 300 draws of the paper's load cases, 20 of the tracking
+sweep): the share at the estimate or at the closed-form start, the share along a segment of the
+weakest axis, the profile of the likelihood along it (plain, Cox-Reid adjusted, integrated,
+scaled by its path's data share) and ``fit_joint(verdict="profile")``; and, on the CLI's seeds and
+the README's C3D trial, ``fit_joint`` with either verdict and either noise
+(:func:`verdict_seed_table`). docs/likelihood.md ("The verdict along the weakest axis") quotes both.
 """
 
 from __future__ import annotations
@@ -67,6 +76,11 @@ __all__ = [
     "seed_table",
     "together_draws",
     "together_table",
+    "VERDICTS",
+    "verdict_draw",
+    "verdict_draws",
+    "verdict_table",
+    "verdict_seed_table",
 ]
 
 DRAWS = 300

@@ -19,10 +19,24 @@ from figures import figures_agree
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_docs_quote_the_verdict_table():
+def _blocks() -> list[list[str]]:
+    """The text blocks of docs/likelihood.md's section on the verdicts, as lines."""
     text = (ROOT / "docs" / "likelihood.md").read_text()
-    block = text.split("## The verdict along the weakest axis", 1)[1].split("```text\n", 1)[1]
-    shown = block.split("```", 1)[0].rstrip("\n").splitlines()
+    section = text.split("## The verdict along the weakest axis", 1)[1].split("\n## ", 1)[0]
+    return [block.split("```", 1)[0].rstrip("\n").splitlines() for block in section.split("```text\n")[1:]]
+
+
+def test_docs_quote_the_seed_table():
+    """The seeds' table: its words (each verdict's yes or no) exactly, its sigmas and errors to
+    1% (0.05 mm of rounding)."""
+    shown, printed = _blocks()[1], ne.verdict_seed_table().splitlines()
+    assert len(shown) == len(printed), (len(shown), len(printed))
+    for a, b in zip(shown, printed, strict=True):
+        assert figures_agree(a, b, rtol=0.01), f"\nshown:   {a}\nprinted: {b}"
+
+
+def test_docs_quote_the_verdict_table():
+    shown = _blocks()[0]
     printed = ne.verdict_table()[0].splitlines()
     assert len(shown) == len(printed), (len(shown), len(printed))
     sweep = printed.index("")  # the tracking sweep's table follows the blank line
