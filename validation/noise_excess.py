@@ -444,9 +444,6 @@ VERDICTS = (
 SEGMENT = (-2.0, -1.0, 1.0, 2.0)
 PROFILE = (1.0, 2.0, 3.0, 5.0, 8.0)
 
-#: chi-square(1) 95% quantile: the profile's 95% interval.
-CHI2_1_95 = 3.841458820694124
-
 
 def _internals(kind: str, marks: np.ndarray, sigma: float, ref: int):
     """``fit_joint``'s problem, its closed-form start state and its solution (noise given)."""
@@ -489,20 +486,6 @@ def _with_sigma(covariance: np.ndarray, u: np.ndarray, sigma: float) -> np.ndarr
     if not np.isfinite(sigma) or not np.isfinite(covariance).all():
         return np.full((3, 3), np.nan)
     return covariance + (sigma**2 - u @ covariance @ u) * np.outer(u, u)
-
-
-def _interval(offsets: np.ndarray, rise: np.ndarray) -> float:
-    """Where a profile's rise (over growing ``|offsets|``, one side) first reaches
-    :data:`CHI2_1_95`, interpolated in ``sqrt(rise)`` (linear for a quadratic profile); inf when
-    it does not."""
-    root = np.sqrt(np.maximum(rise, 0.0))
-    target = np.sqrt(CHI2_1_95)
-    above = np.nonzero(root >= target)[0]
-    if len(above) == 0:
-        return float("inf")
-    k = above[0]
-    x0, r0 = (0.0, 0.0) if k == 0 else (abs(offsets[k - 1]), root[k - 1])
-    return float(x0 + (target - r0) * (abs(offsets[k]) - x0) / max(root[k] - r0, 1e-300))
 
 
 def verdict_draw(kind: str, marks: np.ndarray, sigma: float, ref: int, truth: np.ndarray) -> dict:
@@ -576,15 +559,15 @@ def verdict_draw(kind: str, marks: np.ndarray, sigma: float, ref: int, truth: np
     }
     for points in sides:
         offsets = np.array([p.offset for p in points])
-        rises = {}
-        for corrected in (True, False):
-            informations = [_weak_information(problem, p.state, ref_k, near, u_p, corrected) for p in points]
-            rises[corrected] = _integrated_rise(offsets, np.array(informations))
-        ends["profile, corrected"].append(_interval(offsets[1:], rises[True][1:]))
-        ends["profile, integrated S"].append(_interval(offsets[1:], rises[False][1:]))
+        informations = np.array(
+            [_verdict._weak_information(problem, p.state, ref_k, near, u_p, "location", 1.0) for p in points]
+        )
+        data, total = (_verdict.integrated_rise(offsets, informations[:, k]) for k in (0, 1))
+        ends["profile, corrected"].append(_verdict.interval_end(offsets, data))
+        ends["profile, integrated S"].append(_verdict.interval_end(offsets, total))
         actual = np.array([p.cost - cost0 for p in points])
-        ratio = rises[True][1:] / np.maximum(rises[False][1:], 1e-300)
-        ends["profile x (S-E)/S"].append(_interval(offsets[1:], actual[1:] * ratio))
+        scaled = actual * data / np.maximum(total, 1e-300)
+        ends["profile x (S-E)/S"].append(_verdict.interval_end(offsets, scaled))
     for name, (upper, lower) in ends.items():
         half = 0.5 * (upper + lower) / Z_95
         out["statistic"][name] = half / sigma_p
@@ -602,47 +585,17 @@ def verdict_draw(kind: str, marks: np.ndarray, sigma: float, ref: int, truth: np
         np.sqrt(np.linalg.eigvalsh(C_landed)[-1]) if landed.determined else np.inf
     )
     out["covariance"]["fit_joint, profile"] = C_landed
-    cost0, log0 = sides[0][0].cost, sides[0][0].log_det
     for name, adjusted in (("profile", False), ("profile, Cox-Reid", True)):
-        ends = []
+        closes = []
         for points in sides:
-            offsets = np.array([p.offset for p in points[1:]])
-            rise = np.array([p.cost - cost0 + (p.log_det - log0 if adjusted else 0.0) for p in points[1:]])
-            ends.append(_interval(offsets, rise))
-        half = 0.5 * (ends[0] + ends[1]) / Z_95
+            offsets = np.array([p.offset for p in points])
+            rise = np.array([p.cost - cost0 + (p.log_det - log0 if adjusted else 0.0) for p in points])
+            closes.append(_verdict.interval_end(offsets, rise))
+        half = 0.5 * (closes[0] + closes[1]) / Z_95
         out["statistic"][name] = half / sigma_p
         base = C0 if np.isfinite(C0).all() else C_plain
         out["covariance"][name] = _with_sigma(base, _axis(base), half)
     return out
-
-
-def _weak_information(problem, state, ref, near, u, corrected: bool) -> float:
-    """The information (1/mm^2) about the location along ``u`` at ``state``, every other unknown
-    free: ``1 / (a^T C a)`` with ``C`` the inverse of ``S - excess`` (``corrected``) or of ``S``;
-    0 where that is not positive definite."""
-    from hardpoints.likelihood import _verdict
-
-    info = _verdict.information_at(problem, state)
-    _, _, G, C_gg = _location(problem, info, ref, near, corrected)
-    if not np.isfinite(C_gg).all():
-        return 0.0
-    a = G.T @ u
-    return 1.0 / max(float(a @ C_gg @ a), 1e-300)
-
-
-def _integrated_rise(offsets: np.ndarray, information: np.ndarray) -> np.ndarray:
-    """The cost's rise ``int_0^d 2 (d - x) i(x) dx`` at each of ``offsets`` (which start at 0 and
-    grow in ``|offset|``), ``i`` linear between them (exact)."""
-    x = np.abs(offsets)
-    h = np.diff(x)
-    i0, i1 = information[:-1], information[1:]
-    # over [x_k, x_k+1]: the slope's gain int i, and the rise's: int_x_k^x_k+1 2 (x_k+1 - x) i(x) dx
-    # plus 2 h slope(x_k)
-    gain = 0.5 * h * (i0 + i1)
-    slope = np.concatenate([[0.0], np.cumsum(gain)])
-    local = 2.0 * h**2 * (i0 / 3.0 + i1 / 6.0)
-    steps = 2.0 * h * slope[:-1] + local
-    return np.concatenate([[0.0], np.cumsum(steps)])
 
 
 #: The share above which the segment verdict calls a joint not determined.

@@ -36,12 +36,14 @@ __all__ = [
     "CHI2_1_95",
     "Information",
     "Verdict",
+    "ProfilePoint",
     "information_at",
     "along",
     "share_direction",
     "weak_direction",
     "profile",
     "integrated_rise",
+    "interval_end",
     "profile_verdict",
 ]
 
