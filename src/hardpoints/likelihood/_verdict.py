@@ -10,7 +10,10 @@ the estimate alone (``validation/noise_excess.py --verdicts`` measures them side
 - :func:`along`: states moved along a direction of the global unknowns, each load case's own
   unknowns following (their conditional optimum to first order);
 - :func:`profile`: the cost with every other unknown re-optimised, along a linear function of the
-  global unknowns fixed at given values.
+  global unknowns fixed at given values;
+- :func:`profile_verdict`: ``fit_joint(verdict="profile")``'s verdict, from that profile along the
+  location's weakest axis, its rise scaled by the share of the information along the way that is
+  the data's.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import numpy as np
 from ._model import Problem, State, in_part_frames, jacobian_blocks, retract
 from ._solver import (
     NormalEquations,
+    _damped,
     block_normal_equations,
     eliminated,
     evaluate,
@@ -57,6 +61,10 @@ PROFILE_STEPS = (1.0, 2.0, 3.0, 5.0, 8.0)
 
 #: chi-square(1) 95% quantile: the rise of the cost (``-2 log`` likelihood) at a 95% interval's end.
 CHI2_1_95 = 3.841458820694124
+
+#: A constrained solve of the profile stops when the next step would lower the cost by at most
+#: this (in units of the noise's variance: a chi-square).
+PROFILE_DECREASE = 1e-6
 
 #: The normal's two-sided 95% quantile.
 _Z_95 = 1.959963984540054
@@ -221,28 +229,33 @@ def _constrained_solve(
     complement: np.ndarray,
     max_iterations: int,
 ) -> tuple[State, NormalEquations, bool]:
-    """Levenberg-Marquardt with the global step in the span of ``complement`` (n_g, n_g - 1)."""
+    """Levenberg-Marquardt with the global step in the span of ``complement`` (n_g, n_g - 1), until
+    the next step would lower the cost by at most :data:`PROFILE_DECREASE` (converged), or after
+    ``max_iterations``, or when the damping exceeds 1e12."""
     neq = block_normal_equations(jacobian_blocks(problem, state, bases))
     lam = 1e-6
     for _ in range(max_iterations):
-        dg, dx = _step(neq, complement, lam)
-        if predicted_decrease(neq, dg, dx) <= 1e-6:
-            return state, neq, True
-        trial = retract(problem.motion, state, bases, dg, dx)
-        trial_neq = block_normal_equations(jacobian_blocks(problem, trial, bases))
-        if trial_neq.cost <= neq.cost:
-            state, neq, lam = trial, trial_neq, max(lam / 10.0, 1e-15)
-        else:
-            lam *= 10.0
-            if lam > 1e12:
-                break
+        try:
+            step: tuple[np.ndarray, np.ndarray] | None = _step(neq, complement, lam)
+        except np.linalg.LinAlgError:
+            step = None
+        if step is not None:
+            dg, dx = step
+            if predicted_decrease(neq, dg, dx) <= PROFILE_DECREASE:
+                return state, neq, True
+            trial = retract(problem.motion, state, bases, dg, dx)
+            trial_neq = block_normal_equations(jacobian_blocks(problem, trial, bases))
+            if trial_neq.cost <= neq.cost:
+                state, neq, lam = trial, trial_neq, max(lam / 10.0, 1e-15)
+                continue
+        lam *= 10.0
+        if lam > 1e12:
+            break
     return state, neq, False
 
 
 def _step(neq: NormalEquations, complement: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray]:
     """The damped Gauss-Newton step with the global one in ``complement``'s span."""
-    from ._solver import _damped
-
     X, products = eliminated(_damped(neq.H_ll, lam), np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
     S = _damped(neq.H_gg, lam) - products[:-1, :-1]
     rhs = neq.b_g - products[:-1, -1]
