@@ -156,7 +156,9 @@ class JointLikelihood:
         Of ``params`` (``location``, ``axis``, ``axis2`` as the type has them): the inverse of the
         information at the estimate less its noise-made excess (:func:`corrected_information`: the
         information at the truth, estimated), through S1's pose in the reference load case with its
-        correlation. None when not asked for (``fit_joint(..., covariances=False)``).
+        correlation; with ``verdict="profile"``, its variance along the location's weakest axis is
+        the profile's (:func:`~._verdict.profile_verdict`). None when not asked for
+        (``fit_joint(..., covariances=False)``).
     part_covariance : ParamsCovariance or None
         Of ``part_params``, jointly.
     shapes : tuple of ndarray, shapes (M, 3), mm
