@@ -1,0 +1,45 @@
+"""docs/likelihood.md quotes ``validation/noise_excess.py --verdicts`` (the verdicts side by side).
+
+Runs the script's 300 draws of the paper's load cases and 20 of the tracking sweep (about 2
+minutes of CPU). The shares of draws (determined, inside, weak) are counts: compared within one
+draw or their binomial sampling error (``figures.count_tolerance``, of the smallest group quoted:
+on the paper's load cases the 61 draws the start's share determines, on the sweep its 20 draws);
+the other figures within a relative 5% and 0.02
+(Spearman's correlations and RMS ratios move by a few hundredths when one draw falls on the other
+side of a threshold on another machine).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import noise_excess as ne
+from figures import figures_agree
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _blocks() -> list[list[str]]:
+    """The text blocks of docs/likelihood.md's section on the verdicts, as lines."""
+    text = (ROOT / "docs" / "likelihood.md").read_text()
+    section = text.split("## The verdict along the weakest axis", 1)[1].split("\n## ", 1)[0]
+    return [block.split("```", 1)[0].rstrip("\n").splitlines() for block in section.split("```text\n")[1:]]
+
+
+def test_docs_quote_the_seed_table():
+    """The seeds' table: its words (each verdict's yes or no) exactly, its sigmas and errors to
+    1% (0.05 mm of rounding)."""
+    shown, printed = _blocks()[1], ne.verdict_seed_table().splitlines()
+    assert len(shown) == len(printed), (len(shown), len(printed))
+    for a, b in zip(shown, printed, strict=True):
+        assert figures_agree(a, b, rtol=0.01), f"\nshown:   {a}\nprinted: {b}"
+
+
+def test_docs_quote_the_verdict_table():
+    shown = _blocks()[0]
+    printed = ne.verdict_table()[0].splitlines()
+    assert len(shown) == len(printed), (len(shown), len(printed))
+    sweep = printed.index("")  # the tracking sweep's table follows the blank line
+    for k, (a, b) in enumerate(zip(shown, printed, strict=True)):
+        group = 61 if k < sweep else 20
+        assert figures_agree(a, b, rtol=0.05, atol=0.02, percent_of=group), f"\nshown:   {a}\nprinted: {b}"
