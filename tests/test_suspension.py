@@ -386,6 +386,23 @@ def test_result_json_round_trip_and_table(tmp_path, model) -> None:
         geometry.sigma["half_track_change_mm_per_m"],
     )
     assert f"half-track change               {track:.4g} +- {spread:.3g} mm/m (1-sigma)" in text
+    forward, spread = (
+        geometry.figures["wheel_centre_forward_mm_per_m"],
+        geometry.sigma["wheel_centre_forward_mm_per_m"],
+    )
+    assert f"wheel centre forward            {forward:.4g} +- {spread:.3g} mm/m (1-sigma)" in text
+    # the curves against the rack: the secant with its sigma, then the linkage's tangent with its own
+    for label, key in (
+        ("steer ratio", "steer_ratio_deg_per_mm"),
+        ("camber per rack", "camber_per_rack_deg_per_mm"),
+    ):
+        rack = result.suspension.curves[key]
+        assert rack is not None and math.isfinite(rack.sigma) and math.isfinite(rack.tangent)
+        assert f"{label:<30s}  {rack.slope:.4g} +- {rack.sigma:.3g} deg/mm (1-sigma), secant" in text
+        tangent = (
+            f"{label + ', tangent':<30s}  {rack.tangent:.4g} +- {rack.tangent_sigma:.3g} deg/mm (1-sigma)"
+        )
+        assert tangent in text
     assert "anti-dive                       absent: [suspension] wheelbase, cg_height and " in text
     assert "anti-squat" not in text  # a rear axle's figure, on a front corner
 

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -187,9 +187,15 @@ class Curve:
     Attributes
     ----------
     slope : float
-        Slope at the reference (units in the curve's key, :data:`CURVE_KEYS`).
+        Slope at the reference of the fitted polynomial (units in the curve's key, :data:`CURVE_KEYS`):
+        a secant over the load cases' steps, not the tangent (through three cases at ``-h, 0, +h``
+        the central difference, off the tangent by ``f3 h^2 / 6``, ``f3`` the third derivative).
     sigma : float
-        Standard error of the slope from the fit's residual (NaN with no residual degree of freedom).
+        Its 1-sigma. The curves against the rack travel: first order from every estimated input,
+        the angle's poses and the rack travel's (its poses and the rack joint's location and axis:
+        :func:`_rack_curve`); NaN where an input has no error stated. The curves against the wheel
+        travel: the standard error of the fit from its residual (NaN with no residual degree of
+        freedom).
     degree : int
         Polynomial degree: the lowest whose next term is not significant by an F test (5%).
     load_cases : tuple of str
@@ -197,6 +203,14 @@ class Curve:
     coefficients : ndarray, shape (degree + 1,)
         Of ``x^0 ... x^degree`` (``x`` the travel in mm, or the steer input, relative to the
         reference), in the units of the ordinate (deg) per unit of ``x^k``.
+    tangent : float
+        The curves against the rack travel: the tangent at the reference (the local steer ratio at
+        straight ahead), of the identified joints' linkage steered by its rack with the wheel
+        centre's height held (:func:`_rack_tangents`); NaN without such a linkage (and for the
+        curves against the wheel travel, and in files written before it).
+    tangent_sigma : float
+        Its 1-sigma, first order from the joints' location covariances and axis sigmas, taken as
+        independent; NaN where a joint has none.
     """
 
     slope: float
@@ -204,6 +218,8 @@ class Curve:
     degree: int
     load_cases: tuple[str, ...]
     coefficients: np.ndarray
+    tangent: float = float("nan")
+    tangent_sigma: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -351,27 +367,29 @@ class SuspensionCharacteristics:
 # ================================================================================ poses
 @dataclass(frozen=True, eq=False)
 class CornerPoses:
-    """The chassis's and the upright's poses in every load case, and the marks they were fitted to.
+    """The chassis's and the upright's poses in every load case (and the other parts'), and the marks
+    they were fitted to.
 
     Attributes
     ----------
-    parts : (str, str)
-        ``(chassis, upright)``.
+    parts : tuple of str, (chassis, upright, ...)
+        The chassis, the upright, then the measurement's other parts (P in all; the rack's part, the
+        tie rod, moves the rack travel whose error the curves against it count: :class:`_RackTravel`).
     reference : int
         The reference load case (its poses are the identity).
-    points : ndarray, shape (L, 2, M, 3), mm
-        The marks of the two parts, in the CMM frame of each load case.
-    used : ndarray of bool, shape (L, 2, M)
+    points : ndarray, shape (L, P, M, 3), mm
+        The marks of the parts, in the CMM frame of each load case.
+    used : ndarray of bool, shape (L, P, M)
         The marks that took part in the pose fits (False for those the screening left out, and
         in a load case where the part has no pose).
-    R_world_part : ndarray, shape (L, 2, 3, 3)
-    t_world_part : ndarray, shape (L, 2, 3), mm
+    R_world_part : ndarray, shape (L, P, 3, 3)
+    t_world_part : ndarray, shape (L, P, 3), mm
         The fitted poses; NaN where a part has no pose.
-    fitted : ndarray of bool, shape (L, 2)
+    fitted : ndarray of bool, shape (L, P)
         Where the part has a pose.
     """
 
-    parts: tuple[str, str]
+    parts: tuple[str, ...]
     reference: int
     points: np.ndarray
     used: np.ndarray
@@ -389,11 +407,14 @@ class CornerPoses:
         parts: Sequence[str],
         pair: tuple[str, str],
     ) -> CornerPoses:
-        """The two parts ``pair = (chassis, upright)`` out of an identification's poses of ``parts``:
-        ``fit`` (L, P), its marks ``points`` (L, P, M, 3) and the marks it used ``used`` (L, P, M)."""
-        k = [list(parts).index(pair[0]), list(parts).index(pair[1])]
+        """An identification's poses of ``parts``, ``pair = (chassis, upright)`` first, then the other
+        parts in their order: ``fit`` (L, P), its marks ``points`` (L, P, M, 3) and the marks it used
+        ``used`` (L, P, M)."""
+        names = list(parts)
+        k = [names.index(pair[0]), names.index(pair[1])]
+        k += [j for j in range(len(names)) if j not in k]
         return cls(
-            pair,
+            tuple(names[j] for j in k),
             reference,
             points[:, k],
             used[:, k],
@@ -402,21 +423,24 @@ class CornerPoses:
             fit.fitted[:, k],
         )
 
-    def sensitivities(self, cases: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
-        """``d theta / d reference marks`` and ``d theta / d measured marks`` of the poses of the load
-        cases ``cases`` (n,), ``r`` the reference's position among them: (n, 2, 6, M, 3) each, zero for
-        a mark not used and in the reference load case (:func:`hardpoints.uncertainty.part_sensitivities`)."""
-        ref = self.reference
+    def sensitivities(
+        self, cases: np.ndarray, r: int, parts: Sequence[int] = (0, 1)
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``d theta / d reference marks`` and ``d theta / d measured marks`` of the poses of the parts
+        ``parts`` (K indices into :attr:`parts`, default the chassis and the upright) in the load cases
+        ``cases`` (n,), ``r`` the reference's position among them: (n, K, 6, M, 3) each, zero for a
+        mark not used and in the reference load case (:func:`hardpoints.uncertainty.part_sensitivities`)."""
+        ref, k = self.reference, list(parts)
         return part_sensitivities(
-            self.points[cases], self.used[cases], self.points[ref], self.used[ref],
-            self.R_world_part[cases], self.t_world_part[cases], r,
+            self.points[cases][:, k], self.used[cases][:, k], self.points[ref][k], self.used[ref][k],
+            self.R_world_part[cases][:, k], self.t_world_part[cases][:, k], r,
         )  # fmt: skip
 
 
 def corner_poses(
     measurement: Measurement, pair: tuple[str, str], used: np.ndarray | None = None
 ) -> CornerPoses:
-    """Fit the poses of ``pair = (chassis, upright)`` to the marks of ``measurement``.
+    """Fit the poses of ``pair = (chassis, upright)``, and of the measurement's other parts, to its marks.
 
     For a result that has no poses of its own (a simulator's truth); ``identify`` hands over its
     own, screened ones.
@@ -426,8 +450,9 @@ def corner_poses(
     measurement : Measurement
         Its reference load case is that of the poses (the identity).
     pair : (str, str)
-    used : ndarray of bool, shape (L, 2, M), optional
-        The marks to fit to; default: every finite mark.
+    used : ndarray of bool, shape (L, P, M), optional
+        The marks to fit to, the parts in the order of :attr:`CornerPoses.parts` (the pair first,
+        then the measurement's other parts in its order); default: every finite mark.
 
     Raises
     ------
@@ -440,7 +465,9 @@ def corner_poses(
                 f"[suspension]: part {part!r} is not in {measurement.source or 'the measurement'}; its "
                 f"parts are {', '.join(map(repr, measurement.parts))}"
             )
-    points = measurement.points[:, [measurement.part_index(part) for part in pair]]
+    order = [measurement.part_index(part) for part in pair]
+    order += [k for k in range(len(measurement.parts)) if k not in order]
+    points = measurement.points[:, order]
     ref = measurement.reference_index
     fit = fit_poses(points[ref][None], points, used=used)
     R, t = fit.R_world_part.copy(), fit.t_world_part.copy()
@@ -448,7 +475,8 @@ def corner_poses(
     taken = np.isfinite(points).all(axis=-1) & np.isfinite(points[ref]).all(axis=-1) & fit.fitted[..., None]
     if used is not None:
         taken &= used
-    return CornerPoses(pair, ref, points, taken, R, t, fit.fitted)
+    parts = tuple(measurement.parts[k] for k in order)
+    return CornerPoses(parts, ref, points, taken, R, t, fit.fitted)
 
 
 # ================================================================================ geometry
@@ -805,6 +833,9 @@ class _Linkage:
         ``(P, e1, e2)``: the upright's point ``P`` stays on the chassis' line through ``P``.
     names : tuple of str
         The joints it is made of.
+    rack : int or None
+        The sphere of the rack's link (the tie rod, whose chassis joint slides on a line), None
+        without one; ``rack_axis`` (3,) that line's unit direction, positive to +Y.
     """
 
     spheres: np.ndarray
@@ -813,6 +844,8 @@ class _Linkage:
     struts: np.ndarray
     rails: np.ndarray
     names: tuple[str, ...]
+    rack: int | None = None
+    rack_axis: np.ndarray | None = None
 
     @classmethod
     def of(
@@ -826,6 +859,7 @@ class _Linkage:
         }
         names: list[str] = []
         by_part: dict[str, list[JointResult]] = {}
+        rack: tuple[int, np.ndarray] | None = None
         for joint in result.joints:
             ends = set(joint.parts)
             located = joint.location is not None and np.isfinite(joint.location).all()
@@ -853,6 +887,10 @@ class _Linkage:
             B, A = (R_vc @ np.asarray(j.location, dtype=float) + t_vc for j in (ball, pivot))
             kind = _linkage_kind(pivot.type)
             if kind in ("point", "cross", "line"):  # a sphere-on-line held at its reference travel
+                if kind == "line" and pivot.axis is not None and rack is None:
+                    axis = R_vc @ np.asarray(pivot.axis, dtype=float)
+                    axis = axis / np.linalg.norm(axis)
+                    rack = (len(rows["spheres"]), axis if axis[1] >= 0 else -axis)
                 rows["spheres"].append(np.stack([B, A]))
             elif kind == "hinge" and pivot.axis is not None:
                 axis = R_vc @ np.asarray(pivot.axis, dtype=float)
@@ -866,7 +904,18 @@ class _Linkage:
             key: np.array(rows[key], dtype=float).reshape((len(rows[key]), *shape))
             for key, shape in shapes.items()
         }
-        return cls(**arrays, names=tuple(names))
+        a = arrays
+        rack_sphere, rack_axis = (None, None) if rack is None else rack
+        return cls(
+            a["spheres"],
+            a["circles"],
+            a["balls"],
+            a["struts"],
+            a["rails"],
+            tuple(names),
+            rack_sphere,
+            rack_axis,
+        )
 
     def residual(self, x: np.ndarray) -> np.ndarray:
         """The constraints (..., m), mm, at the poses ``x`` (..., 6) (zero at the reference, ``x = 0``)."""
@@ -903,6 +952,26 @@ class _Linkage:
         if abs(c[2]) <= _RANK_TOLERANCE * np.linalg.norm(c):
             return None
         return np.concatenate([w, c]) / c[2]
+
+    def steer_twist(self, centre: np.ndarray) -> np.ndarray | None:
+        """The linkage's twist ``(w, v)`` (6,) at the reference per mm of rack travel (the rack's
+        sphere centre moved along :attr:`rack_axis`), the height of the point ``centre`` held: the
+        solution of ``J x' = -d residual / d s`` with the lift's row ``(centre x e_z, e_z) . x' = 0``.
+        None without a rack, or unless the joints and the held height leave it one motion."""
+        if self.rack is None or self.rack_axis is None:
+            return None
+        B, A = self.spheres[self.rack]
+        by_rack = np.zeros(len(self.residual(np.zeros(6))) + 1)
+        by_rack[self.rack] = -((B - A) @ self.rack_axis) / np.linalg.norm(B - A)  # d distance / d s
+        lift = np.concatenate([np.cross(centre, [0.0, 0.0, 1.0]), [0.0, 0.0, 1.0]])
+        J = np.concatenate([self.jacobian(np.zeros(6)), lift[None]], axis=0)
+        singular = np.linalg.svd(J, compute_uv=False)
+        if len(singular) < 6 or singular[5] <= _RANK_TOLERANCE * singular[0]:
+            return None
+        x, *_ = np.linalg.lstsq(J, -by_rack, rcond=None)
+        if np.linalg.norm(J @ x + by_rack) > 1e-6 * max(1.0, float(np.linalg.norm(by_rack))):
+            return None  # the rack cannot move with the height held: the constraints disagree
+        return x
 
     def at_height(self, s: np.ndarray, centre: np.ndarray, start: np.ndarray) -> np.ndarray | None:
         """The poses ``x`` (n, 6) of the linkage that lift the point ``centre`` by ``s`` (n,) mm, by
@@ -1048,12 +1117,24 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         sub = tuple(labels[k] for k in bump)
         curves["bump_steer_deg_per_m"] = fit_curve(travel[bump], toe[bump] - toe[ref], sub, 1000.0)
         curves["camber_gain_deg_per_m"] = fit_curve(travel[bump], camber[bump] - camber[ref], sub, 1000.0)
-    if steering is not None and groups.rack is not None and len(steering) >= 2:
-        sub = tuple(labels[k] for k in steering)
-        curves["steer_ratio_deg_per_mm"] = fit_curve(groups.rack[steering], steer[steering], sub, 1.0)
-        curves["camber_per_rack_deg_per_mm"] = fit_curve(
-            groups.rack[steering], camber[steering] - camber[ref], sub, 1.0
-        )
+    if steering is not None and groups.rack is not None and groups.rack_joint is not None:
+        cases = steering[motion.fitted[steering] & np.isfinite(groups.rack[steering])]
+        if len(cases) >= 2:
+            rack = _RackTravel.of(result, poses, groups.rack_joint, to_vehicle)
+            rates = _angle_rates(motion.R[cases], spec)
+            tangents = _rack_tangents(result, poses.parts[0], spec, to_vehicle)
+            for i, (key, angle, rate) in enumerate(
+                (
+                    ("steer_ratio_deg_per_mm", steer, rates[0]),
+                    ("camber_per_rack_deg_per_mm", camber - camber[ref], rates[1]),
+                )
+            ):
+                curve = _rack_curve(
+                    motion, cases, groups.rack[cases], angle[cases], rate, rack, labels, result.noise_mm
+                )
+                if curve is not None and tangents is not None:
+                    curve = replace(curve, tangent=float(tangents[0][i]), tangent_sigma=float(tangents[1][i]))
+                curves[key] = curve
     return SuspensionCharacteristics(
         side=spec.side,
         axle=spec.axle,
@@ -1104,7 +1185,7 @@ class _Motion:
         R_vc, t_vc = to_vehicle
         R = R_vc @ R @ R_vc.T  # x_v = R_vc x + t_vc on both sides of x_c = R x_u + t
         t = t @ R_vc.T + t_vc - R @ t_vc
-        return cls(R, t, np.asarray(poses.fitted.all(axis=1)), poses, to_vehicle)
+        return cls(R, t, np.asarray(poses.fitted[:, :2].all(axis=1)), poses, to_vehicle)
 
     def pose_jacobians(self, cases: np.ndarray) -> np.ndarray:
         """``d theta' / d (omega_p, tau_p)`` (n, 2, 6, 6): how the motion in the vehicle frame, ``theta' =
@@ -1490,6 +1571,223 @@ class _Groups:
             bump if travels and len(bump) >= 2 else None,
             floor,
         )
+
+
+def _angle_rates(R_chassis_upright: np.ndarray, spec: SuspensionSpec) -> tuple[np.ndarray, np.ndarray]:
+    """How the heading and the camber of :func:`wheel_angles` move with a turn ``Omega`` of the upright
+    seen from the chassis (``R -> exp([Omega]) R``): ``d heading / d Omega`` and ``d camber / d Omega``,
+    (n, 3) each, deg per rad. With ``a`` the spin axis so turned, ``da = Omega x a``:
+    ``d heading = (a_x da_y - a_y da_x) / (a_x^2 + a_y^2)``, ``d camber = -da_z / sqrt(1 - a_z^2)``, and
+    ``q . (Omega x a) = Omega . (a x q)``."""
+    a = np.einsum("...ij,j->...i", R_chassis_upright, spec.spin_axis)
+    e = np.eye(3)
+    heading = (a[:, 0, None] * np.cross(a, e[1]) - a[:, 1, None] * np.cross(a, e[0])) / (
+        a[:, 0, None] ** 2 + a[:, 1, None] ** 2
+    )
+    camber = -np.cross(a, e[2]) / np.sqrt(np.maximum(1.0 - a[:, 2, None] ** 2, 1e-300))
+    return np.degrees(heading), np.degrees(camber)
+
+
+@dataclass(frozen=True, eq=False)
+class _RackTravel:
+    """What moves the rack travel of :func:`_rack_travel`: the travel of the rack joint's centre ``c``
+    (its location, carried by the rack's part ``k``, the tie rod) along its axis ``u`` (both in the
+    CMM frame of the reference), ``s_l = sign u . (R_l c + t_l - c)``, ``(R_l, t_l)`` the tie rod seen
+    from the chassis and ``sign`` that of ``u``'s Y in the vehicle frame. Its error has three parts:
+    the two parts' poses (their marks), ``c`` (``covariance`` (3, 3) mm^2, the identification's) and
+    ``u`` (``axis_sigma_rad``, split equally between its two tilts). ``k`` is None when the poses do
+    not hold the tie rod; ``covariance`` None when the joint has no first-order covariance.
+    """
+
+    k: int | None
+    c: np.ndarray
+    u: np.ndarray
+    sign: float
+    covariance: np.ndarray | None
+    axis_sigma_rad: float
+    poses: CornerPoses
+
+    @classmethod
+    def of(
+        cls, result: Result, poses: CornerPoses, name: str, to_vehicle: tuple[np.ndarray, np.ndarray]
+    ) -> _RackTravel:
+        joint = result.joint(name)
+        assert joint.location is not None and joint.axis is not None  # _rack_travel found it
+        other = joint.parts[1] if joint.parts[0] == poses.parts[0] else joint.parts[0]
+        k = poses.parts.index(other) if other in poses.parts else None
+        u = np.asarray(joint.axis, dtype=float)
+        cov = joint.covariance_mm2
+        axis_sigma = joint.uncertainty.axis_sigma_deg if joint.uncertainty is not None else None
+        finite = cov is not None and np.isfinite(cov).all() and axis_sigma is not None
+        return cls(
+            k,
+            np.asarray(joint.location, dtype=float),
+            u,
+            1.0 if (to_vehicle[0] @ u)[1] >= 0 else -1.0,
+            np.asarray(cov, dtype=float) if finite else None,
+            float(np.radians(axis_sigma)) if finite and axis_sigma is not None else float("nan"),
+            poses,
+        )
+
+    def gradients(self, cases: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``d s_l / d`` the poses of the chassis and the tie rod (n, 2, 6) (world frame, the
+        convention of :mod:`hardpoints.uncertainty`), ``d s_l / d c`` (n, 3) and ``d s_l / d u`` (n, 3)."""
+        assert self.k is not None  # asked only when the poses hold the tie rod
+        Rw, tw = self.poses.R_world_part[cases], self.poses.t_world_part[cases]
+        R, t = relative_motion(Rw[:, 0], tw[:, 0], Rw[:, self.k], tw[:, self.k])
+        carried = R @ self.c  # (n, 3)
+        by_motion = self.sign * np.concatenate(
+            [np.cross(carried, self.u), np.broadcast_to(self.u, carried.shape)], axis=1
+        )  # (n, 6): d s / d (Omega, T), R -> exp([Omega]) R, t -> t + T
+        by_pose = np.stack(
+            [
+                np.einsum(
+                    "ni,nij->nj", by_motion, _motion_from_pose(Rw[:, 0], tw[:, 0], tw[:, self.k], second=side)
+                )
+                for side in (False, True)
+            ],
+            axis=1,
+        )
+        by_location = self.sign * np.einsum("nji,j->ni", R - np.eye(3), self.u)
+        by_axis = self.sign * (carried + t - self.c)
+        return by_pose, by_location, by_axis
+
+
+def _slope_gradients(x: np.ndarray, y: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """``d slope / d y_l`` and ``d slope / d x_l`` (n,) each of the least-squares polynomial of ``degree``
+    through ``(x, y)`` (n,), its slope at ``x = 0`` (the coefficient of ``x``): ``c = (V^T V)^-1 V^T y``,
+    and ``dc / dx_l = (V^T V)^-1 (g_l e_l - V_l (g_l . c))``, ``g_l = dV_l / dx_l``, ``e_l`` the residual."""
+    powers = np.arange(degree + 1)
+    V = x[:, None] ** powers
+    pinv = np.linalg.pinv(V)
+    coefficients = pinv @ y
+    g = powers * x[:, None] ** np.maximum(powers - 1, 0)
+    residual = y - V @ coefficients
+    by_x = ((pinv @ pinv.T) @ (g * residual[:, None] - V * (g @ coefficients)[:, None]).T)[1]
+    return pinv[1], by_x
+
+
+def _rack_curve(
+    motion: _Motion,
+    cases: np.ndarray,
+    rack: np.ndarray,
+    angle: np.ndarray,
+    rate: np.ndarray,
+    travel: _RackTravel,
+    labels: Sequence[str],
+    noise_mm: float,
+) -> Curve | None:
+    """A curve of a wheel angle against the rack travel over the steering cases ``cases`` (n,): the fit
+    of :func:`fit_curve` and the 1-sigma of its slope propagated to first order from every estimated
+    input, the abscissa's included.
+
+    ``rack`` (n,) mm and ``angle`` (n,) deg are relative to the reference's; ``rate`` (n, 3) is the
+    angle's change with a turn of the upright seen from the chassis (:func:`_angle_rates`). The slope
+    moves with the angle through the poses of the upright and the chassis, and with the rack travel
+    through the poses of the chassis and the tie rod and the rack joint's location and axis
+    (:class:`_RackTravel`): the marks' part at ``noise_mm`` on every mark those poses used, the
+    location's and the axis' from the identification's covariances, taken as independent of the
+    marks' part (the location's dominates: its error along the weak direction moves the travel as
+    the tie rod turns). NaN where an input has no error stated (no noise, no covariance, the poses
+    without the tie rod).
+    """
+    curve = fit_curve(rack, angle, tuple(labels[k] for k in cases), 1.0)
+    if curve is None:
+        return None
+    if travel.k is None or travel.covariance is None or not np.isfinite(noise_mm):
+        return Curve(curve.slope, float("nan"), curve.degree, curve.load_cases, curve.coefficients)
+    by_y, by_x = _slope_gradients(rack, angle, curve.degree)
+    r = int(np.flatnonzero(cases == motion.poses.reference)[0])
+    rack_pose, by_location, by_axis = travel.gradients(cases)
+    by_motion = np.concatenate([by_y[:, None] * rate, np.zeros_like(rate)], axis=1)  # (n, 6)
+    angle_pose = np.einsum("nj,npji->npi", by_motion, motion.pose_jacobians(cases))  # (n, 2, 6)
+    by_pose = np.stack(
+        [
+            angle_pose[:, 0] + by_x[:, None] * rack_pose[:, 0],
+            angle_pose[:, 1],
+            by_x[:, None] * rack_pose[:, 1],
+        ],
+        axis=1,
+    )  # (n, 3, 6): the chassis, the upright, the tie rod
+    d_local, d_world = motion.poses.sensitivities(cases, r, (0, 1, travel.k))
+    n, _, _, m, _ = d_local.shape
+    S = np.einsum("npi,npij->pj", by_pose, d_local.reshape(n, 3, 6, 3 * m))
+    Y = np.einsum("npi,npij->npj", by_pose, d_world.reshape(n, 3, 6, 3 * m))
+    marks = noise_mm**2 * (np.sum(S * S) + np.sum(Y * Y))
+    J_c = by_x @ by_location
+    J_u = by_x @ by_axis
+    J_u = J_u - travel.u * (travel.u @ J_u)  # the axis tilts normal to itself
+    variance = marks + J_c @ travel.covariance @ J_c + 0.5 * travel.axis_sigma_rad**2 * (J_u @ J_u)
+    return Curve(curve.slope, float(np.sqrt(variance)), curve.degree, curve.load_cases, curve.coefficients)
+
+
+#: The step (mm, and rad for an axis) of the central differences of the rack tangents over the joints.
+_TANGENT_STEP = 1e-3
+
+
+def _rack_tangents(
+    result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The tangents at the reference of the steer angle and the camber against the rack travel,
+    deg/mm (2,), and their 1-sigma (2,): the identified joints' linkage (:class:`_Linkage`, taken as
+    ideal) steered by its rack with the wheel centre's height held (:meth:`_Linkage.steer_twist`).
+
+    The 1-sigma is first order from the joints' location covariances and axis sigmas (an axis' tilt
+    split equally between its two directions), the joints taken as independent, by central
+    differences over each coordinate; NaN when a joint of the linkage has none. None without a
+    linkage that the rack steers.
+    """
+    heading_rate, camber_rate = (rate[0] for rate in _angle_rates(np.eye(3)[None], spec))
+
+    def tangents(joints: list[JointResult]) -> np.ndarray | None:
+        linkage = _Linkage.of(replace(result, joints=joints), chassis, spec, to_vehicle)
+        twist = None if isinstance(linkage, str) else linkage.steer_twist(spec.wheel_centre)
+        return None if twist is None else np.array([heading_rate @ twist[:3], camber_rate @ twist[:3]])
+
+    joints = list(result.joints)
+    value = tangents(joints)
+    linkage = _Linkage.of(result, chassis, spec, to_vehicle)
+    if value is None or isinstance(linkage, str):
+        return None
+    variance = np.zeros(2)
+    for k, joint in enumerate(joints):
+        if joint.name not in linkage.names:
+            continue
+        cov = joint.covariance_mm2
+        axis_sigma = None if joint.uncertainty is None else joint.uncertainty.axis_sigma_deg
+        uses_axis = joint.axis is not None and _linkage_kind(joint.type) != "point"
+        if cov is None or not np.isfinite(cov).all() or (uses_axis and axis_sigma is None):
+            return value, np.full(2, np.nan)
+        assert joint.location is not None  # a joint of the linkage has one
+        location = np.asarray(joint.location, dtype=float)
+        gradient = np.zeros((2, 3))
+        for i, d in enumerate(np.eye(3)):
+            ends = [
+                tangents(
+                    joints[:k]
+                    + [replace(joint, location=location + sign * _TANGENT_STEP * d)]
+                    + joints[k + 1 :]
+                )
+                for sign in (1.0, -1.0)
+            ]
+            if ends[0] is None or ends[1] is None:
+                return value, np.full(2, np.nan)
+            gradient[:, i] = (ends[0] - ends[1]) / (2.0 * _TANGENT_STEP)
+        variance += np.einsum("ki,ij,kj->k", gradient, cov, gradient)
+        if uses_axis and joint.axis is not None and axis_sigma is not None:
+            axis = np.asarray(joint.axis, dtype=float)
+            tilt = np.radians(axis_sigma) ** 2 / 2.0
+            for e in tangent_bases(axis / np.linalg.norm(axis)).T:
+                ends = [
+                    tangents(
+                        joints[:k] + [replace(joint, axis=axis + sign * _TANGENT_STEP * e)] + joints[k + 1 :]
+                    )
+                    for sign in (1.0, -1.0)
+                ]
+                if ends[0] is None or ends[1] is None:
+                    return value, np.full(2, np.nan)
+                variance += tilt * ((ends[0] - ends[1]) / (2.0 * _TANGENT_STEP)) ** 2
+    return value, np.sqrt(variance)
 
 
 def _span(values: np.ndarray) -> float:

@@ -585,6 +585,8 @@ def _suspension(corner: SuspensionCharacteristics) -> dict[str, Any]:
                 "n_points": len(curve.load_cases),
                 "load_cases": list(curve.load_cases),
                 "coefficients": curve.coefficients,
+                "tangent": float(curve.tangent),
+                "tangent_sigma": float(curve.tangent_sigma),
             }
             for key, curve in corner.curves.items()
         },
@@ -1028,6 +1030,8 @@ def _suspension_from(table: dict[str, Any]) -> SuspensionCharacteristics:
             degree=int(value["degree"]),
             load_cases=tuple(value["load_cases"]),
             coefficients=floats(value["coefficients"]),
+            tangent=as_float(value.get("tangent")),  # optional: NaN in files written before it
+            tangent_sigma=as_float(value.get("tangent_sigma")),
         )
 
     rolling, geometry = table["roll_centre"], table.get("bump_geometry")

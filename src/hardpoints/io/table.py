@@ -294,6 +294,7 @@ _BUMP_ROWS = (
     ("side-view instant centre z", "side_view_instant_centre_z_mm", "mm"),
     ("side-view swing arm", "side_view_swing_arm_mm", "mm"),
     ("half-track change", "half_track_change_mm_per_m", "mm/m"),
+    ("wheel centre forward", "wheel_centre_forward_mm_per_m", "mm/m"),
     ("strut motion ratio", "strut_motion_ratio", "mm/mm"),
     ("anti-dive", "anti_dive_percent", "%"),
     ("anti-lift", "anti_lift_percent", "%"),
@@ -303,13 +304,15 @@ _CURVE_ROWS = (
     ("bump steer (toe-in)", "bump_steer_deg_per_m", "deg/m"),
     ("camber gain", "camber_gain_deg_per_m", "deg/m"),
     ("steer ratio", "steer_ratio_deg_per_mm", "deg/mm"),
+    ("camber per rack", "camber_per_rack_deg_per_mm", "deg/mm"),
 )
 
 
 def suspension_rows(suspension: SuspensionCharacteristics | None) -> list[tuple[str, str, str, str, str]]:
     """The suspension characteristics of a result (``Result.suspension``) as rows of text:
     ``(figure, value, 1-sigma, unit, note)``, the reference figures, the roll centre, the bump
-    geometry and the anti figures, the curves' slopes; empty cells where a value does not exist (a
+    geometry and the anti figures, the curves' slopes (and, for those against the rack travel, their
+    tangent at the reference); empty cells where a value does not exist (a
     bump figure absent for want of ``[suspension]`` data has its row, saying which; one absent
     otherwise, none); no rows without characteristics."""
     if suspension is None:
@@ -339,9 +342,28 @@ def suspension_rows(suspension: SuspensionCharacteristics | None) -> list[tuple[
         rows.append((label, number(figure, ".4g"), number(spread, ".3g"), unit, note.removeprefix(", ")))
     for label, key, unit in _CURVE_ROWS:
         curve = suspension.curves.get(key)
-        if curve is not None:
-            note = f"at the reference (degree {curve.degree}, {len(curve.load_cases)} load cases)"
-            rows.append((label, number(curve.slope, ".4g"), number(curve.sigma, ".3g"), unit, note))
+        if curve is None:
+            continue
+        note = f"at the reference (degree {curve.degree}, {len(curve.load_cases)} load cases)"
+        if math.isfinite(curve.tangent):  # a curve against the rack: its fit is a secant over the steps
+            note = (
+                f"secant: the slope at the reference of a fit of degree {curve.degree} "
+                f"to {len(curve.load_cases)} load cases"
+            )
+        rows.append((label, number(curve.slope, ".4g"), number(curve.sigma, ".3g"), unit, note))
+        if math.isfinite(curve.tangent):
+            tangent = (
+                "at the reference, of the identified joints' linkage with the wheel centre's height held"
+            )
+            rows.append(
+                (
+                    f"{label}, tangent",
+                    number(curve.tangent, ".4g"),
+                    number(curve.tangent_sigma, ".3g"),
+                    unit,
+                    tangent,
+                )
+            )
     return rows
 
 

@@ -1,0 +1,96 @@
+"""The curves against the rack travel (steer ratio, camber per rack): their tangent at the reference
+against the simulator's own kinematics, and their 1-sigma, which counts the rack travel's error,
+against the scatter of noisy identifications (docs/suspension.md, "Curves")."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import hardpoints as hp
+from hardpoints import sim
+from hardpoints._stats import chdtri
+from hardpoints.io.model import read_model
+from hardpoints.suspension import _rack_tangents, wheel_angles
+from hardpoints.suspension_spec import SuspensionSpec
+
+#: The wheel of the built-in double wishbone (validation/run_open_kinematics.py's).
+WISHBONE_WHEEL = SuspensionSpec(
+    upright="upright",
+    wheel_centre=np.array([0.0, 780.0, 300.0]),
+    spin_axis=np.array([0.0, 1.0, 0.0]),
+    contact_patch=np.array([0.0, 780.0, 0.0]),
+    side="left",
+    axle="front",
+    chassis="chassis",
+)
+
+
+def _angles_and_height(
+    model, body: str, spec: SuspensionSpec, fz: list[float], rack: list[float]
+) -> np.ndarray:
+    """(heading, camber, wheel-centre height) per simulated load case, the upright seen from the
+    ground, relative to the first case (deg, deg, mm)."""
+    simulation = sim.simulate(model, fz=fz, rack=rack)
+    b = simulation.model.body_names.index(body)
+    R, t = simulation.equilibrium.R_g_b[:, b], simulation.equilibrium.t_g_b[:, b]
+    R_rel = R @ R[0].T
+    t_rel = t - np.einsum("lij,j->li", R_rel, t[0])
+    camber, _, heading = wheel_angles(R_rel, spec)
+    height = (np.einsum("lij,j->li", R_rel, spec.wheel_centre) + t_rel)[:, 2]
+    return np.stack([heading, camber, height], axis=1)
+
+
+def test_rack_tangents_of_the_double_wishbone_are_its_simulated_kinematics_with_the_height_held() -> None:
+    # The double wishbone's joints are ideal: its hardpoints' linkage is its kinematics. The simulator
+    # steers it with the load held, so its wheel lifts as it steers; the tangents with the height held
+    # are the rack's rates less the bump rates times that lift: d/ds|z = d/ds|F - d/dF (dz/ds|F)/(dz/dF),
+    # each by central differences (rack +-0.01 mm, load +-10 N) about 4 kN, rack 0.
+    model = read_model("double-wishbone")
+    h, f = 0.01, 10.0
+    by_rack = _angles_and_height(model, "upright", WISHBONE_WHEEL, [4000.0], [0.0, -h, h])
+    by_load = _angles_and_height(model, "upright", WISHBONE_WHEEL, [4000.0, 4000.0 - f, 4000.0 + f], [0.0])
+    d_rack = (by_rack[2] - by_rack[1]) / (2 * h)
+    d_load = (by_load[2] - by_load[1]) / (2 * f)
+    held = d_rack[:2] - d_load[:2] * d_rack[2] / d_load[2]
+    truth = sim.simulate(model, fz=[4000.0], rack=[0.0]).truth
+    tangents = _rack_tangents(truth, "chassis", WISHBONE_WHEEL, (np.eye(3), np.zeros(3)))
+    assert tangents is not None
+    # central differences of steps 0.01 mm and 10 N: exact to ~1e-6 relative; the lift matters: the
+    # load-held rates differ by 4e-4 (steer) and 3.5% (camber) relative
+    np.testing.assert_allclose(tangents[0], held, rtol=1e-5)
+    assert np.all(np.abs(d_rack[:2] - held) > 1e-4 * np.abs(held))
+
+
+def test_rack_curves_sigma_counts_the_rack_travel_error_over_noisy_identifications() -> None:
+    # The mcpherson's paper cases identified afresh in each of 30 draws of 0.02 mm noise: the rack
+    # travel's error (the inner tie-rod joint's location, weakly determined along X, moves the travel
+    # as the tie rod turns) is most of the steer ratio's. The errors against the noise-free value,
+    # over the stated sigma, squared and summed over the draws that state one, are within the
+    # two-sided 99.8% chi-square interval. Without the rack travel's part the sigma is 0.00065 for an
+    # RMSE of 0.005: the sum would be ~60 times its degrees of freedom.
+    model = read_model("mcpherson")
+
+    def curves(noise: float, seed: int) -> np.ndarray:
+        simulation = sim.simulate(
+            model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=noise, seed=seed
+        )
+        corner = hp.identify(simulation.measurement, simulation.mechanism).suspension
+        assert corner is not None
+        rows = []
+        for key in ("steer_ratio_deg_per_mm", "camber_per_rack_deg_per_mm"):
+            c = corner.curves[key]
+            assert c is not None
+            rows.append((c.slope, c.sigma, c.tangent, c.tangent_sigma))
+        return np.array(rows)
+
+    clean = curves(0.0, 0)
+    draws = np.array([curves(0.02, 2000 + k) for k in range(30)])
+    for i in range(2):
+        for j in (0, 2):  # the secant, the tangent
+            sigma = draws[:, i, j + 1]
+            stated = np.isfinite(sigma)
+            n = int(stated.sum())
+            assert n >= 12  # the rack joint's covariance is computable in most draws (67 of 100)
+            z2 = float(np.sum(((draws[stated, i, j] - clean[i, j]) / sigma[stated]) ** 2))
+            lo, hi = float(chdtri(n, 0.999)), float(chdtri(n, 0.001))
+            assert lo < z2 < hi, (i, j, n, z2, lo, hi)
