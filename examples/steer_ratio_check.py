@@ -28,19 +28,26 @@ from hardpoints.suspension import _rack_tangents, wheel_angles
 KEYS = ("steer_ratio_deg_per_mm", "camber_per_rack_deg_per_mm")
 #: The paper's load cases.
 FZ, RACK = [1000.0, 4000.0, 7000.0], [-40.0, 0.0, 40.0]
+#: The rack joint: the inner tie-rod joint.
+RACK_JOINT = "tie_rod_inner"
 
 
-def figures(model, noise: float, seed: int) -> np.ndarray:
-    """(secant, its sigma, tangent, its sigma) (2, 4) of :data:`KEYS`, from one identification."""
+def figures(model, noise: float, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(secant, its sigma, tangent, its sigma) (2, 4) of :data:`KEYS`, from one identification, and
+    the rack joint's location (3,) and covariance (3, 3) (NaN where not computed)."""
     simulation = sim.simulate(model, fz=FZ, rack=RACK, noise_mm=noise, seed=seed)
-    corner = hp.identify(simulation.measurement, simulation.mechanism).suspension
+    result = hp.identify(simulation.measurement, simulation.mechanism)
+    corner = result.suspension
     assert corner is not None  # the model has a [suspension] table
     rows = []
     for key in KEYS:
         curve = corner.curves[key]
         assert curve is not None  # the three steering cases give both curves
         rows.append((curve.slope, curve.sigma, curve.tangent, curve.tangent_sigma))
-    return np.array(rows)
+    rack = result.joint(RACK_JOINT)
+    assert rack.location is not None
+    covariance = rack.covariance_mm2 if rack.covariance_mm2 is not None else np.full((3, 3), np.nan)
+    return np.array(rows), np.asarray(rack.location, dtype=float), covariance
 
 
 def simulator_tangents(model) -> np.ndarray:
@@ -59,8 +66,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     model = read_model("mcpherson")
-    clean = figures(model, 0.0, 0)
-    draws = np.array([figures(model, 0.02, args.seed + 1000 + k) for k in range(args.draws)])
+    clean, clean_location, _ = figures(model, 0.0, 0)
+    runs = [figures(model, 0.02, args.seed + 1000 + k) for k in range(args.draws)]
+    draws = np.array([run[0] for run in runs])
     truth = sim.simulate(model, fz=FZ, rack=RACK).truth
     linkage = _rack_tangents(truth, "chassis", model.suspension, (np.eye(3), np.zeros(3)))
     assert linkage is not None  # the model's hardpoints make a linkage the rack steers
@@ -80,7 +88,18 @@ def main() -> None:
             rms_sigma = float(np.sqrt(np.mean(sigma[stated] ** 2)))
             numbers = (clean[i, j], error.mean(), rmse, rms_sigma)
             cells = " ".join(f"{x:10.5f}" for x in numbers) + f" {rms_sigma / rmse:10.2f}"
-            print(f"{key + ' ' + kind:38s} {cells} {f'{stated.sum()}/{args.draws}':>10s}")
+            print(f"{key + ' ' + kind:38s} {cells} {f'{stated.mean():.0%}':>10s}")
+    errors = np.array([run[1] - clean_location for run in runs])
+    covariances = np.array([run[2] for run in runs])
+    stated = np.isfinite(covariances).all(axis=(1, 2))
+    whitened = np.linalg.solve(covariances[stated], errors[stated][..., None])[..., 0]
+    z2 = np.einsum("ni,ni->n", errors[stated], whitened)
+    print(
+        f"joint {RACK_JOINT!r} over the {stated.sum()} draws that state its covariance: along X the "
+        f"root-mean-square error {np.sqrt(np.mean(errors[stated, 0] ** 2)):.1f} mm for a 1-sigma of "
+        f"{np.sqrt(np.mean(covariances[stated, 0, 0])):.1f} mm; its z^2 averages {z2.mean():.2f} (3 when "
+        "the covariance holds)"
+    )
     print(
         f"true tangents (steer, camber per rack): the model's hardpoints as a linkage, the height held: "
         f"{linkage[0][0]:.5f}, {linkage[0][1]:.5f}; the simulator's elastic corner at 4 kN, the load "

@@ -94,3 +94,29 @@ def test_rack_curves_sigma_counts_the_rack_travel_error_over_noisy_identificatio
             z2 = float(np.sum(((draws[stated, i, j] - clean[i, j]) / sigma[stated]) ** 2))
             lo, hi = float(chdtri(n, 0.999)), float(chdtri(n, 0.001))
             assert lo < z2 < hi, (i, j, n, z2, lo, hi)
+
+
+def test_docs_quote_what_steer_ratio_check_prints() -> None:
+    # docs/suspension.md's block is what examples/steer_ratio_check.py prints (fixed seeds, each draw
+    # identified afresh): numbers within 1e-4 relative (another machine's BLAS rounds otherwise, and
+    # the iterative fits stop a few ulps elsewhere), shares of the 100 draws within their count's
+    # tolerance, words exactly.
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from figures import figures_agree
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "suspension.md").read_text(encoding="utf-8")
+    block = text.split("steer_ratio_check.py` prints", 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
+    out = subprocess.run(
+        [sys.executable, str(root / "examples" / "steer_ratio_check.py")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    shown, printed = block.rstrip("\n").splitlines(), out.rstrip("\n").splitlines()
+    assert len(shown) == len(printed), out
+    for a, b in zip(shown, printed, strict=True):
+        assert figures_agree(a, b, rtol=1e-4, atol=1e-5, percent_of=100), f"\n{a}\n{b}"

@@ -316,8 +316,8 @@ ROWS = (
     ("scrub radius (mm)", "scrub_radius_mm"),
     ("mechanical trail (mm)", "mechanical_trail_mm"),
     ("half-track (mm)", "half_track_mm"),
-    ("steer ratio (deg/mm)", "steer_ratio_deg_per_mm"),
-    ("camber per rack (deg/mm)", "camber_per_rack_deg_per_mm"),
+    ("steer ratio tangent (deg/mm)", "steer_ratio_deg_per_mm"),
+    ("camber/rack tangent (deg/mm)", "camber_per_rack_deg_per_mm"),
     ("bump steer (deg/m)", "bump_steer_deg_per_m"),
     ("camber gain (deg/m)", "camber_gain_deg_per_m"),
     ("half-track change (mm/m)", "half_track_change_mm_per_m"),
@@ -337,14 +337,17 @@ ROWS = (
 
 def ours(result: Result, spec: SuspensionSpec) -> dict[str, tuple[float, float]]:
     """By key of :data:`ROWS`: hardpoints' identified figure and its stated 1-sigma (the half-track,
-    the ``[suspension]`` contact patch's outboard coordinate, is given: no sigma)."""
+    the ``[suspension]`` contact patch's outboard coordinate, is given: no sigma; the curves against
+    the rack: their tangent at the reference, open-kinematics' definition, where there is one)."""
     s = result.suspension
     assert s is not None and s.roll_centre is not None and s.bump_geometry is not None
     out = {k: (s.reference[k], s.reference_sigma[k]) for k in s.reference}
     out |= {k: (s.bump_geometry.figures[k], s.bump_geometry.sigma[k]) for k in s.bump_geometry.figures}
     out["roll_centre_height_mm"] = (s.roll_centre.height_mm, s.roll_centre.sigma_mm)
     for key, curve in s.curves.items():
-        if curve is not None:
+        if curve is not None and math.isfinite(curve.tangent):
+            out[key] = (curve.tangent, curve.tangent_sigma)
+        elif curve is not None:
             out[key] = (curve.slope, curve.sigma)
     out["half_track_mm"] = (float(s.contact_patch_mm @ spec.outboard), 0.0)
     return out
@@ -490,17 +493,20 @@ def true_rack_joint_line(model: str, result: Result, spec: SuspensionSpec) -> st
 def steer_ratio_steps(model: str, spec: SuspensionSpec) -> str:
     """hardpoints' steer ratio noise-free, the line through rack travels -h, 0, +h at 4 kN (the
     paper's loads, each with those rack travels): over the
-    +-40 mm of :func:`corners` (a secant) and over +-1 mm (nearly the tangent at the reference)."""
-    slopes = []
+    +-40 mm of :func:`corners` (a secant) and over +-1 mm (nearly the tangent at the reference), and
+    the tangent of the joints identified from each, the wheel centre's height held."""
+    slopes, tangents = [], []
     for h in (40.0, 1.0):
         simulation = sim.simulate(read_model(model), fz=[1000.0, 4000.0, 7000.0], rack=[-h, 0.0, h])
         mechanism = dataclasses.replace(simulation.mechanism, suspension=spec)
         s = hp.identify(simulation.measurement, mechanism).suspension
         assert s is not None and s.curves["steer_ratio_deg_per_mm"] is not None
         slopes.append(s.curves["steer_ratio_deg_per_mm"].slope)
+        tangents.append(s.curves["steer_ratio_deg_per_mm"].tangent)
     return (
         "  noise-free steer ratio (deg/mm), the line through rack -h, 0, +h: "
-        f"h = 40: {slopes[0]:.4f}, h = 1: {slopes[1]:.4f}"
+        f"h = 40: {slopes[0]:.4f}, h = 1: {slopes[1]:.4f}; the identified linkage's tangent (the wheel "
+        f"centre's height held): {tangents[0]:.4f}, {tangents[1]:.4f}"
     )
 
 
