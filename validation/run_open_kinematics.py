@@ -8,14 +8,15 @@ pydantic, pyyaml; hardpoints runs on an older Python, so the reader runs in a Py
 For each of two simulated corners (the built-in ``mcpherson``, the paper's pseudo-McPherson with
 two lower links, and the built-in ``double-wishbone`` with a ``[suspension]`` table added, both
 with the vehicle data of the export's placeholders), this identifies the joints from the simulated
-marks (0.02 mm noise), exports the corner with ``hardpoints export --format open-kinematics`` (no
-vehicle file: the placeholders; the brake and drive split, which the export does not write, added
-to its ``config``), then, in the other Python, loads the file with
-``kinematics.cli.io.loaders.load_geometry``, solves it at the reference (wheel travel and rack
-travel 0, a +-1 mm wheel-travel step either side) with ``kinematics.core.sweep.solve_sweep`` and
-prints what ``compute_sweep_metrics`` gives there, beside hardpoints' identified values; the roll
-centre is an axle's figure in open-kinematics, so the same corner is also loaded as an axle (its
-right side the mirror image, as hardpoints assumes) and solved in heave.
+marks (0.02 mm noise), exports the corner with ``hardpoints export --format open-kinematics`` (a
+vehicle file with the brake and drive shares alone, :data:`SHARES`, which the export writes as its
+``config``'s ``front_brake_bias`` and ``driven_axle``; every other value a placeholder), then, in
+the other Python, loads the file with ``kinematics.cli.io.loaders.load_geometry``, solves it at the
+reference (wheel travel and rack travel 0, a +-1 mm wheel-travel step either side) with
+``kinematics.core.sweep.solve_sweep`` and prints what ``compute_sweep_metrics`` gives there, beside
+hardpoints' identified values; the roll centre is an axle's figure in open-kinematics, so the same
+corner is also loaded as an axle (its right side the mirror image, as hardpoints assumes) and
+solved in heave.
 
 Every characteristic both compute, one row each (docs/suspension.md, "Compared with
 open-kinematics", gives each tool's definition):
@@ -61,6 +62,7 @@ import hardpoints as hp
 from hardpoints import sim
 from hardpoints.geometry import tangent_bases
 from hardpoints.io import export_text
+from hardpoints.io.export import VehicleData
 from hardpoints.io.model import read_model
 from hardpoints.result import Result
 from hardpoints.suspension import _Linkage, _rack_travel, _strut, bump_figures, roll_centre
@@ -81,6 +83,14 @@ DOUBLE_WISHBONE_WHEEL = SuspensionSpec(
 #: The vehicle data of both corners: those of the export's placeholders (a 2600 mm wheelbase, the
 #: centre of gravity 550 mm up), a 70% front brake share, outboard brakes, front-wheel drive.
 VEHICLE = {"wheelbase": 2600.0, "cg_height": 550.0, "brake_front_fraction": 0.7, "drive_front_fraction": 1.0}
+#: The vehicle file of the export: the brake and drive shares of :data:`VEHICLE` (its config's
+#: front_brake_bias and driven_axle), every other value a placeholder.
+SHARES = VehicleData(
+    {
+        "vehicle.brake_front_fraction": VEHICLE["brake_front_fraction"],
+        "vehicle.drive_front_fraction": VEHICLE["drive_front_fraction"],
+    }
+)
 
 #: open-kinematics' points fixed in the upright (its solution tangent's velocities give the twist).
 _UPRIGHT_POINTS = (
@@ -104,10 +114,8 @@ from kinematics.core.enums import PointID
 from kinematics.core.input import build_sweep
 from kinematics.core.sweep import solve_sweep, compute_sweep_metrics, compute_sweep_tangents
 
-path, brake_front, upright_points = Path(sys.argv[1]), float(sys.argv[2]), sys.argv[3].split(",")
+path, upright_points = Path(sys.argv[1]), sys.argv[2].split(",")
 corner = yaml.safe_load(path.read_text())
-corner["config"].update(front_brake_bias=brake_front, driven_axle="front")
-path.write_text(yaml.safe_dump(corner))
 suspension = load_geometry(path)
 bump = {"point": "wheel_center", "direction": {"axis": "z"}, "mode": "relative", "start": -1.0, "stop": 1.0}
 rack = {"point": "trackrod_inboard", "direction": {"axis": "y"}, "mode": "relative", "start": 0.0,
@@ -523,10 +531,10 @@ def main(argv: list[str] | None = None) -> int:
     worst = {"deg": 0.0, "mm": 0.0}
     with tempfile.TemporaryDirectory() as folder:
         for name, (result, spec) in corners().items():
-            text, _ = export_text(result, "open-kinematics")
+            text, _ = export_text(result, "open-kinematics", vehicle=SHARES)
             path = Path(folder) / f"{name}.yaml"
             path.write_text(text)
-            reader = [args.python, "-c", _READER, str(path), repr(VEHICLE["brake_front_fraction"])]
+            reader = [args.python, "-c", _READER, str(path)]
             run = subprocess.run(
                 [*reader, ",".join(_UPRIGHT_POINTS)], capture_output=True, text=True, env=env
             )

@@ -29,7 +29,11 @@ secant screw's figures less the derivative's), for the bump geometry and the rol
 estimate on the identified joints' linkage (:func:`_linkage_cost`: the same fit's error on the
 linkage's own path through the same wheel heights), or without one a bound (:func:`_truncation`:
 the slopes of the chords to the nearest cases on either side bracket the slope at the
-reference). Definitions and signs: docs/suspension.md.
+reference). The curves against the rack travel (:func:`_rack_curve`) count the rack travel's error
+too: its poses' (the tie rod's and the chassis') and the rack joint's location and axis (from the
+identification's covariances, taken as independent of the marks); their tangent at the reference
+is the identified joints' linkage's (:func:`_rack_tangents`), its sigma from the joints'
+covariances. Definitions and signs: docs/suspension.md.
 """
 
 from __future__ import annotations

@@ -436,6 +436,42 @@ def test_open_kinematics_geometry_in_mm(mcpherson, wishbone):
     }
 
 
+def test_the_brake_and_drive_shares_of_the_vehicle_file_reach_open_kinematics_only(mcpherson, tmp_path):
+    # open-kinematics' VehicleConfig reads front_brake_bias (0 to 1) and driven_axle (front or rear),
+    # both optional (src/kinematics/core/schema/config.py:79-80 at 3cfc66a): written when the vehicle
+    # file gives them, left out otherwise (no placeholder). Chrono's suspension templates read neither
+    # (its brake split is the brake files' Maximum Torque, its driven axles the vehicle file's
+    # Driveline/Suspension Indexes: files the export does not write).
+    import yaml
+
+    from hardpoints.io.export import read_vehicle
+
+    _, result = mcpherson
+    config = yaml.safe_load(export_text(result, "open-kinematics")[0])["config"]
+    assert "front_brake_bias" not in config and "driven_axle" not in config
+    path = tmp_path / "vehicle.toml"
+    for drive, axle in ((1.0, "front"), (0.0, "rear")):
+        path.write_text(f"[vehicle]\nbrake_front_fraction = 0.7\ndrive_front_fraction = {drive}\n")
+        text, warnings = export_text(result, "open-kinematics", vehicle=read_vehicle(path))
+        config = yaml.safe_load(text)["config"]
+        assert (config["front_brake_bias"], config["driven_axle"]) == (0.7, axle)
+        assert not any("brake_front_fraction" in w or "drive_front_fraction" in w for w in warnings)
+    path.write_text("[vehicle]\ndrive_front_fraction = 0.6\n")
+    text, warnings = export_text(result, "open-kinematics", vehicle=read_vehicle(path))
+    assert "driven_axle" not in yaml.safe_load(text)["config"]
+    assert any("driven_axle left out" in w and "0.6 of it at the front" in w for w in warnings)
+    path.write_text("[vehicle]\nbrake_front_fraction = 0.7\ndrive_front_fraction = 1.0\n")
+    data = json.loads(export_text(result, "chrono", vehicle=read_vehicle(path))[0])
+    assert "0.7" not in json.dumps(data["_hardpoints_placeholders"]) and "vehicle.brake" not in json.dumps(
+        data
+    )
+    path.write_text("[vehicle]\nbrake_front_fraction = 1.5\n")
+    with pytest.raises(
+        InputError, match=r"\[vehicle\] brake_front_fraction = 1.5: expected a fraction, 0 to 1"
+    ):
+        read_vehicle(path)
+
+
 def test_an_unknown_format_is_refused(mcpherson):
     with pytest.raises(InputError, match="unknown export format 'csv'; known formats are adams, chrono"):
         export_text(mcpherson[1], "csv")

@@ -211,6 +211,26 @@ def _config(corner, vehicle: VehicleData, centre, spin, warnings: list[str]) -> 
     axle = corner.wheel.axle if corner.wheel is not None else None
     if axle in ("front", "rear"):
         lines.append(f"  axle_position: {axle}")
+    return lines + _shares(vehicle, warnings)
+
+
+def _shares(vehicle: VehicleData, warnings: list[str]) -> list[str]:
+    """``front_brake_bias`` and ``driven_axle`` (optional in open-kinematics' ``VehicleConfig``,
+    ``src/kinematics/core/schema/config.py:79-80`` at 3cfc66a: a fraction 0 to 1, ``front`` or
+    ``rear``) from the vehicle file's shares, left out when it gives none; a drive split between
+    the axles has no ``driven_axle``: left out, with a warning."""
+    lines = []
+    if vehicle.given("vehicle.brake_front_fraction"):
+        lines.append(f"  front_brake_bias: {float(vehicle.get('vehicle.brake_front_fraction'))!r}")
+    if vehicle.given("vehicle.drive_front_fraction"):
+        drive = float(vehicle.get("vehicle.drive_front_fraction"))
+        if drive in (0.0, 1.0):
+            lines.append(f"  driven_axle: {'front' if drive == 1.0 else 'rear'}")
+        else:
+            warnings.append(
+                f"open-kinematics: driven_axle left out: its config drives one axle, and the vehicle file "
+                f"splits the drive ({drive:g} of it at the front)"
+            )
     return lines
 
 

@@ -10,6 +10,11 @@ Units: hardpoints' own, in the key names (mm, kg, s, N: ``mass_kg``, ``inertia_k
 ``rate_n_per_mm``); points in the result's frame (X forward, Y left, Z up), left side. Each writer
 converts to its target's units (Chrono: SI, m, kg, N, s) and nothing else does.
 
+Optional keys (``[vehicle] brake_front_fraction`` and ``drive_front_fraction``, the front axle's
+shares of the brake and the drive force) have no placeholder: without them a writer leaves out the
+members they give (open-kinematics' ``front_brake_bias`` and ``driven_axle``, both optional in its
+``VehicleConfig``).
+
 Placeholders: those of a passenger car, taken from the generic vehicle that Chrono::Vehicle ships
 (projectchrono/chrono at 7689fbc, ``data/vehicle/generic/suspension/DoubleWishbone.json`` for the
 spindle, upright and upper arm, ``MacPhersonStrut.json`` for the lower arm, strut, spring, damper
@@ -104,7 +109,12 @@ VEHICLE_KEYS: tuple[VehicleKey, ...] = (
     _key("tyre", "rim_diameter_in", 16.0, "rim diameter, inches"),
     _key("vehicle", "wheelbase_mm", 2600.0, "wheelbase"),
     _key("vehicle", "cg_mm", (-1300.0, 0.0, 550.0), "centre of gravity (its height matters)"),
+    _key("vehicle", "brake_front_fraction", None, "front axle's share of the brake force, 0 to 1 (optional)"),
+    _key("vehicle", "drive_front_fraction", None, "front axle's drive share: 1 FWD, 0 RWD (optional)"),
 )  # fmt: skip
+
+#: Keys that are a fraction, 0 to 1.
+_FRACTIONS = frozenset({"vehicle.brake_front_fraction", "vehicle.drive_front_fraction"})
 
 _BY_PATH = {key.path: key for key in VEHICLE_KEYS}
 _VECTORS = {"com_mm", "chassis_mm", "arm_mm", "centre_mm", "spin_axis"}
@@ -209,6 +219,8 @@ def _number(value, key: VehicleKey, source: str) -> float | tuple[float, ...]:
         return tuple(float(v) for v in value)
     if not _finite(value):
         raise InputError(f"{where} = {value!r}: expected a finite number")
+    if key.path in _FRACTIONS and not 0.0 <= value <= 1.0:
+        raise InputError(f"{where} = {value!r}: expected a fraction, 0 to 1")
     return float(value)
 
 
@@ -224,7 +236,7 @@ def vehicle_template() -> str:
         "# left side. The Chrono export converts to SI (m, kg, N, s). Every value below is a placeholder of",
         "# a generic passenger car: replace it with this car's, or delete the line to keep the placeholder",
         "# (the export names each placeholder it used). A commented key is computed from the geometry",
-        "# unless given.",
+        "# unless given, or, marked optional, left out of the export unless given.",
     ]
     section = None
     for key in VEHICLE_KEYS:
@@ -232,7 +244,8 @@ def vehicle_template() -> str:
             section = key.section
             lines += ["", f"[{section}]"]
         if key.placeholder is None:
-            lines.append(f"# {key.name} = [0.0, 0.0, 0.0]  # {key.help}")
+            example = "[0.0, 0.0, 0.0]" if key.length else "0.0"
+            lines.append(f"# {key.name} = {example}  # {key.help}")
             continue
         value = key.placeholder
         shown = (
