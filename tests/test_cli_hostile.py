@@ -151,7 +151,7 @@ def test_sigterm_while_writing_leaves_the_earlier_files(work):
         (("--noise-mm", "-0.1"), "'--noise-mm': -0.1: must be at least 0 mm"),
         (("--max-sigma-mm", "-1"), "'--max-sigma-mm': -1.0: must be greater than 0"),
         (("--max-sigma-mm", "nan"), "'--max-sigma-mm': nan: must be a finite number"),
-        (("--seed", "-1"), "Invalid value for '--seed': Input should be greater than or equal to 0"),
+        (("--seed", "-1"), "Invalid value for '--seed': -1 is not in the range x>=0"),
         (("--monte-carlo", "-5"), "Invalid value for '--monte-carlo'"),
         (("--monte-carlo", "x"), "Invalid value for '--monte-carlo'"),
         (
@@ -167,7 +167,8 @@ def test_sigterm_while_writing_leaves_the_earlier_files(work):
             "Monte Carlo check re-runs the closed form; name estimator = 'closed_form' (on the command line, "
             "--estimator closed-form)",
         ),
-        (("--bogus",), "No such option: --bogus"),
+        (("--bogus",), "No such option"),  # click's words: 8.1 "No such option: --bogus", 8.2 '--bogus'
+        (("--bogus",), "--bogus"),
     ],
 )
 def test_a_bad_option_is_a_one_line_usage_error(cli, work, snapshot, options, fragment):
@@ -219,11 +220,9 @@ def test_help_shows_flags_as_switches_and_the_exit_codes(cli):
 
 
 def _commands() -> list[str]:
-    import typer.main
-
     from hardpoints.cli import app
 
-    return sorted(typer.main.get_command(app).commands)
+    return sorted(app.commands)
 
 
 @pytest.mark.parametrize("command", ["", *_commands()])

@@ -3,9 +3,9 @@
 Each check runs in a fresh interpreter and reads its ``sys.modules``: a property of the imports,
 not a timing. The modules named here cost the cold start of every command when imported at module
 level (``benchmarks/bench_cli.py`` prints what each layer costs): scipy (the closed-form quantiles
-of ``hardpoints._stats`` keep it off), pydantic (typer's parameter checks, loaded when a command's
-parameters are parsed), rich and plotly (tables and reports), threadpoolctl (BLAS's threads, on the
-first identification), ``numpy.ma`` (which ``numpy.typing`` and ``np.unique`` import), ``hashlib``
+of ``hardpoints._stats`` keep it off), pydantic and typer (the command line is on click; typer 0.29's
+parameter checks imported pydantic when a command's parameters were parsed), rich and plotly
+(tables and reports), threadpoolctl (BLAS's threads, on the first identification), ``numpy.ma`` (which ``numpy.typing`` and ``np.unique`` import), ``hashlib``
 (OpenSSL; the output lock's name) and ``zipfile`` beyond what the interpreter's start loads.
 """
 
@@ -29,15 +29,15 @@ HEAVY = (
     "numpy.ma",
     "numpy.typing",
     "hashlib",
-    "typer._adapters",
+    "typer",
 )
 
 
-def _imported_after(code: str) -> set[str]:
-    """The modules of ``HEAVY`` (or under them) that a fresh interpreter holds after ``code``."""
+def _imported_after(code: str, heavy: tuple[str, ...] = HEAVY) -> set[str]:
+    """The modules of ``heavy`` (or under them) that a fresh interpreter holds after ``code``."""
     script = (
         f"{code}\nimport sys\n"
-        f"heavy = {HEAVY!r}\n"
+        f"heavy = {heavy!r}\n"
         "found = (m for m in sys.modules if any(m == h or m.startswith(h + '.') for h in heavy))\n"
         "print('modules:', *sorted(found))"
     )
@@ -79,3 +79,21 @@ def test_reading_a_measurement_csv_imports_no_heavy_module():
         "assert m.points.shape[0] == 9"
     )
     assert _imported_after(code) == set()
+
+
+def test_identifying_the_example_imports_neither_pydantic_nor_typer(tmp_path):
+    # the whole command as a user runs it, its table printed: parsing its options imports no
+    # validation library (typer 0.29 built a pydantic TypeAdapter for each of its parameters)
+    code = (
+        "import contextlib, io\n"
+        "import hardpoints.cli\n"
+        "with contextlib.redirect_stdout(io.StringIO()) as printed:\n"
+        "    try:\n"
+        f"        hardpoints.cli.main(['identify', {str(EXAMPLE / 'marks.csv')!r}, '-m', "
+        f"{str(EXAMPLE / 'mechanism.toml')!r}, '-o', {str(tmp_path / 'result.json')!r}])\n"
+        "    except SystemExit as done:\n"
+        "        assert done.code in (0, None), done.code\n"
+        "assert 'ball_front' in printed.getvalue()"
+    )
+    assert _imported_after(code, ("pydantic", "pydantic_core", "typer")) == set()
+    assert (tmp_path / "result.json").is_file()

@@ -316,7 +316,7 @@ def test_a_mechanism_file_carries_auto_and_candidates_and_writes_them_back(tmp_p
 
 
 def test_the_choice_is_in_the_json_the_table_and_the_cli(tmp_path):
-    from typer.testing import CliRunner
+    from click.testing import CliRunner
 
     from hardpoints.cli import app
     from hardpoints.io import read_result, write_measurement_csv

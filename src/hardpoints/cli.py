@@ -17,12 +17,14 @@ import functools
 import inspect
 import math
 import sys
+import typing
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, NoReturn, get_args
 
-import typer
+import click
+from click.exceptions import Exit
 
 from .errors import HardpointsError, InputError, OptionError
 from .io import STDIN_NAME
@@ -45,12 +47,175 @@ EXIT_CODES_HELP = (
     "error (a bug); 130 interrupted."
 )
 
-app = typer.Typer(
-    add_completion=False,
+
+# ---------------------------------------------------------------------------------- declarations
+# Each command is a function whose parameters declare its command line, ``Annotated[type, Option(...)]``
+# or ``Annotated[type, Argument(...)]``; @_command reads them once into a click command. The types are
+# converted only (str, int, float, bool: a flag, Path, list[str]: the rest of the arguments, each
+# ``| None`` for an optional one); the values are checked by hardpoints.options and the commands.
+class Option:
+    """A command-line option as a command's parameter declares it: its names (``"--output", "-o"``),
+    its help and, for an integer, its least value (shown as ``[x>=0]`` and checked as it is parsed).
+    Its default is the parameter's; a parameter without one is a required option."""
+
+    def __init__(self, *names: str, help: str, min: int | None = None) -> None:
+        self.names, self.help, self.min = names, help, min
+
+
+class Argument:
+    """A positional argument as a command's parameter declares it: its help (under ``Arguments:``)."""
+
+    def __init__(self, help: str) -> None:
+        self.help = help
+
+
+class _HelpedArgument(click.Argument):
+    """A click argument with a help text, which click's arguments do not have."""
+
+    def __init__(self, declarations: list[str], help: str, **attributes: Any) -> None:
+        super().__init__(declarations, **attributes)
+        self.help = help
+
+
+class _Command(click.Command):
+    """A click command whose help lists its arguments, with their help, before its options."""
+
+    def format_options(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        rows = [
+            (
+                (p.metavar or (p.name or "").upper()) + ("..." if p.nargs != 1 else ""),
+                p.help + ("  [required]" if p.required else ""),
+            )
+            for p in self.get_params(ctx)
+            if isinstance(p, _HelpedArgument)
+        ]
+        if rows:
+            with formatter.section("Arguments"):
+                formatter.write_dl(rows)
+        super().format_options(ctx, formatter)
+
+
+class _Group(click.Group):
+    """The ``hardpoints`` command: its commands listed in the order they are declared."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return list(self.commands)
+
+
+class _PathType(click.ParamType):
+    """A path, as given: no check on the file system (the commands check every input and output
+    path themselves, each with a message naming its role)."""
+
+    name = "path"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Path:
+        return value if isinstance(value, Path) else Path(value)
+
+
+_TYPES: dict[Any, click.ParamType] = {
+    str: click.STRING,
+    int: click.INT,
+    float: click.FLOAT,
+    Path: _PathType(),
+}
+
+
+def _parameter(name: str, annotation: Any, default: Any) -> click.Parameter:
+    """The click parameter of a command's parameter ``name``: declared by ``annotation``
+    (``Annotated[type, Option(...)]`` or ``Annotated[type, Argument(...)]``), default ``default``
+    (``inspect.Parameter.empty``: required)."""
+    kind, declared = get_args(annotation)[:2]
+    kinds = (
+        [k for k in get_args(kind) if k is not type(None)] if isinstance(kind, type(int | None)) else [kind]
+    )
+    (kind,) = kinds
+    required = default is inspect.Parameter.empty
+    default = None if required else default
+    if isinstance(declared, Argument):
+        many = typing.get_origin(kind) is list
+        kind = get_args(kind)[0] if many else kind
+        return _HelpedArgument(
+            [name],
+            declared.help,
+            type=_TYPES[kind],
+            nargs=-1 if many else 1,
+            required=required,
+            default=default,
+        )
+    if kind is bool:
+        return click.Option([*declared.names, name], is_flag=True, default=default, help=declared.help)
+    kind_type = click.IntRange(min=declared.min) if declared.min is not None else _TYPES[kind]
+    return click.Option(
+        [*declared.names, name],
+        type=kind_type,
+        default=default,
+        required=required,
+        show_default=True,
+        help=declared.help,
+    )
+
+
+def _command(name: str | None = None, *, epilog: str) -> Callable[[Callable], Callable]:
+    """Make ``command`` the command ``name`` (default: its own name) of :data:`app`: its parameters
+    as declared (see :class:`Option`), its docstring as its help, ``epilog`` after its options."""
+
+    def decorate(command: Callable) -> Callable:
+        hints = typing.get_type_hints(command, include_extras=True)
+        declared = inspect.signature(command).parameters.values()
+        params = [_parameter(p.name, hints[p.name], p.default) for p in declared]
+        lists = {p.name for p in params if p.nargs == -1}
+
+        def run(**values: Any) -> Any:
+            try:
+                return command(**{k: list(v) if k in lists else v for k, v in values.items()})
+            except KeyboardInterrupt:  # status 130, which main reports (click would print a blank line)
+                raise Exit(EXIT_INTERRUPTED) from None
+
+        app.add_command(
+            _Command(
+                name or command.__name__,
+                callback=run,
+                params=params,
+                help=inspect.getdoc(command),
+                epilog=epilog,
+            )
+        )
+        return command
+
+    return decorate
+
+
+def _version(ctx: click.Context, param: click.Parameter, value: bool) -> None:
+    if value:
+        from . import __version__
+
+        print(f"hardpoints {__version__}")
+        ctx.exit()
+
+
+@click.pass_context
+def _main(ctx: click.Context) -> None:
+    """hardpoints: locate ball joints, axes, sphere-on-line joints and bushings from marks measured in
+    several load cases."""
+    if ctx.invoked_subcommand is None:
+        print(ctx.get_help())
+
+
+app = _Group(
+    "hardpoints",
+    callback=_main,
+    params=[
+        click.Option(
+            ["--version"],
+            is_flag=True,
+            is_eager=True,
+            expose_value=False,
+            callback=_version,
+            help="Print the version and exit.",
+        )
+    ],
     context_settings={"help_option_names": ["-h", "--help"]},  # inherited by every command
-    rich_markup_mode=None,
     invoke_without_command=True,
-    pretty_exceptions_enable=False,
     help="Recover the joints of an assembled mechanism (a car suspension) from CMM measurements. Units: mm. "
     + EXIT_CODES_HELP,
 )
@@ -61,22 +226,22 @@ STDIN = "-"
 
 
 # ---------------------------------------------------------------------------------- shared options
-# Every option of an options object (hardpoints.options) is declared here once, as typer reads it:
+# Every option of an options object (hardpoints.options) is declared here once, as @_command reads it:
 # IDENTIFY_FLAGS (identify and batch) and READ_FLAGS (identify; fit takes --format). A command gets
 # a whole table with @_takes; a command that shares one option alone uses its Annotated alias.
 ReferenceOption = Annotated[
     str | None,
-    typer.Option(
+    Option(
         "--reference", help="Reference load case, a frame number for C3D (default: the first in the file)."
     ),
 ]
 NoiseOption = Annotated[
     float | None,
-    typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated from the residuals)."),
+    Option("--noise-mm", help="Mark noise, 1-sigma in mm (default: estimated from the residuals)."),
 ]
 FormatOption = Annotated[
     str | None,
-    typer.Option(
+    Option(
         "--format",
         help="The format of a measurement read from standard input (-): csv, or iges (one file holding every "
         "load case). A file's format comes from its suffix.",
@@ -86,7 +251,7 @@ FormatOption = Annotated[
 
 @dataclass(frozen=True)
 class _Flag:
-    """One command-line option of an options object: the field it sets and its typer declaration (an
+    """One command-line option of an options object: the field it sets and its declaration (an
     ``Annotated`` type; its default is the field's). An option that is not the field itself
     (``--no-uncertainty`` for ``uncertainty``) also gives its parameter, its default and
     ``to_field``, which turns its value into the field's. A field set by several options (``noise``:
@@ -102,9 +267,9 @@ class _Flag:
 
 
 def _flag(name: str, kind: Any, option: str, help: str, **flag: Any) -> _Flag:
-    """The option ``name`` declared for typer: the type it parses, its name on the command line, its
+    """The option ``name`` declared: the type it parses, its name on the command line, its
     help; ``flag``: what :class:`_Flag` takes besides."""
-    return _Flag(name, Annotated[kind, typer.Option(option, help=help)], **flag)
+    return _Flag(name, Annotated[kind, Option(option, help=help)], **flag)
 
 
 #: The options of IdentifyOptions on the command line (identify, batch): one entry per option.
@@ -126,7 +291,7 @@ IDENTIFY_FLAGS = (
                 "instrument_depth_axis",
                 Annotated[
                     str | None,
-                    typer.Option(
+                    Option(
                         "--instrument-depth-axis",
                         help="The instrument's depth axis (its z) x,y,z in the measurement frame, for "
                         "--noise-axes-mm with sigma_x = sigma_y.",
@@ -138,7 +303,7 @@ IDENTIFY_FLAGS = (
                 "noise_marks",
                 Annotated[
                     Path | None,
-                    typer.Option(
+                    Option(
                         "--noise-marks",
                         help="Mark noise per mark: a CSV part,mark,sigma_mm (1-sigma, mm; a row *,*,SIGMA "
                         "for the marks not listed).",
@@ -150,7 +315,7 @@ IDENTIFY_FLAGS = (
                 "cmm_mpe",
                 Annotated[
                     str | None,
-                    typer.Option(
+                    Option(
                         "--cmm-mpe",
                         help="A CMM's maximum permissible error MPE = A + L/K (ISO 10360-2): A,K with A in "
                         "um, L the distance of a mark from the CMM's origin in mm; 1-sigma per coordinate "
@@ -163,7 +328,7 @@ IDENTIFY_FLAGS = (
                 "cmm_origin_mm",
                 Annotated[
                     str | None,
-                    typer.Option(
+                    Option(
                         "--cmm-origin-mm",
                         help="The CMM's origin x,y,z (mm) in the measurement frame (default 0,0,0).",
                     ),
@@ -174,7 +339,7 @@ IDENTIFY_FLAGS = (
                 "estimate_noise_scale",
                 Annotated[
                     bool,
-                    typer.Option(
+                    Option(
                         "--estimate-noise-scale",
                         help="The noise model's numbers give its shape only: estimate one factor on it from "
                         "the residuals.",
@@ -246,8 +411,8 @@ READ_FLAGS = (
 
 
 def _declared(flag: _Flag, options: type) -> Any:
-    """The flag's declaration; an integer option with the minimum of its declared constraint, for typer
-    to show (``[x>=0]``) and to check as it parses."""
+    """The flag's declaration; an integer option with the minimum of its declared constraint, for the
+    command line to show (``[x>=0]``) and to check as it parses."""
     kind, info = get_args(flag.declaration)
     bound = getattr(constraint(options, flag.field), "minimum", None)
     if kind not in (int, int | None) or bound is None or info.min is not None:
@@ -309,53 +474,29 @@ def _flags(flags: tuple[_Flag, ...], *names: str) -> tuple[_Flag, ...]:
     return tuple(flag for flag in flags if flag.field in names)
 
 
-def _usage(error: OptionError) -> typer.BadParameter:
+def _usage(error: OptionError) -> click.BadParameter:
     """An option refused by the options object as a usage error (status 2), named as the command line
     names it (``noise_mm`` -> ``--noise-mm``)."""
-    return typer.BadParameter(error.usage, param_hint=f"'--{error.option.replace('_', '-')}'")
+    return click.BadParameter(error.usage, param_hint=f"'--{error.option.replace('_', '-')}'")
 
 
-def _version(value: bool) -> None:
-    if value:
-        from . import __version__
-
-        print(f"hardpoints {__version__}")
-        raise typer.Exit()
-
-
-@app.callback()
-def _main(
-    ctx: typer.Context,
-    version: Annotated[
-        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
-    ] = False,
-) -> None:
-    """hardpoints: locate ball joints, axes, sphere-on-line joints and bushings from marks measured in
-    several load cases."""
-    if ctx.invoked_subcommand is None:
-        print(ctx.get_help())
-
-
-@app.command(epilog=EXIT_CODES_HELP)
+@_command(epilog=EXIT_CODES_HELP)
 @_takes("options", IdentifyOptions, IDENTIFY_FLAGS)
 @_takes("read", ReadOptions, READ_FLAGS)
 def identify(
     *,
     measurements: Annotated[
         list[str],
-        typer.Argument(
+        Argument(
             help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm), one .c3d file (optical "
             "tracking: every frame a load case), or IGES: one .igs file holding every load case, one .igs "
             "file per load case, a directory or a pattern; '-': standard input, with --format.",
-            show_default=False,
         ),
     ],
-    mechanism: Annotated[
-        Path, typer.Option("--mechanism", "-m", help="Mechanism file (TOML) listing the joints.")
-    ],
+    mechanism: Annotated[Path, Option("--mechanism", "-m", help="Mechanism file (TOML) listing the joints.")],
     output: Annotated[
         str | None,
-        typer.Option(
+        Option(
             "--output",
             "-o",
             help="Write the result as JSON (schema hardpoints.result/2; above 5000 load cases the per-load-"
@@ -363,22 +504,22 @@ def identify(
         ),
     ] = None,
     csv: Annotated[
-        str | None, typer.Option("--csv", help="Write the joint table as CSV; '-': standard output.")
+        str | None, Option("--csv", help="Write the joint table as CSV; '-': standard output.")
     ] = None,
     iges: Annotated[
-        str | None, typer.Option("--iges", help="Write joint centres and axes (100 mm lines) as IGES.")
+        str | None, Option("--iges", help="Write joint centres and axes (100 mm lines) as IGES.")
     ] = None,
     report: Annotated[
-        str | None, typer.Option("--report", help="Write a report: .html (interactive) or .png (static).")
+        str | None, Option("--report", help="Write a report: .html (interactive) or .png (static).")
     ] = None,
     read: ReadOptions,
     options: IdentifyOptions,
     allow_undetermined: Annotated[
         bool,
-        typer.Option("--allow-undetermined", help="Exit 0 even when a joint is not determined by the data."),
+        Option("--allow-undetermined", help="Exit 0 even when a joint is not determined by the data."),
     ] = False,
     quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="No progress bar, no table; warnings still go to stderr.")
+        bool, Option("--quiet", "-q", help="No progress bar, no table; warnings still go to stderr.")
     ] = False,
 ) -> None:
     """Identify every joint of the MEASUREMENTS and print the joint table (mm).
@@ -459,23 +600,23 @@ def identify(
             "(see the warnings; --allow-undetermined to exit 0)",
             file=sys.stderr,
         )
-        raise typer.Exit(EXIT_UNDETERMINED)
+        raise Exit(EXIT_UNDETERMINED)
 
 
-@app.command("report", epilog=EXIT_CODES_HELP)
+@_command("report", epilog=EXIT_CODES_HELP)
 def report_command(
-    result_path: Annotated[Path, typer.Argument(help="A result.json (schema hardpoints.result/2, or /1).")],
+    result_path: Annotated[Path, Argument(help="A result.json (schema hardpoints.result/2, or /1).")],
     output: Annotated[
-        str, typer.Option("--output", "-o", help="The report to write; '-': standard output.")
+        str, Option("--output", "-o", help="The report to write; '-': standard output.")
     ] = "report.html",
     format: Annotated[
         str | None,
-        typer.Option(
+        Option(
             "--format",
             help="'html' (interactive, self-contained) or 'png'; default: from the suffix of --output.",
         ),
     ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Do not say what was written.")] = False,
+    quiet: Annotated[bool, Option("--quiet", "-q", help="Do not say what was written.")] = False,
 ) -> None:
     """Write a report of RESULT_PATH: summary, 3D view, joint table, residuals, trajectories (mm)."""
     from . import io
@@ -504,17 +645,15 @@ def report_command(
         print(f"wrote {shown}: the {kind.upper()} report of {result_path} ({_size(size)})", file=where)
 
 
-@app.command(epilog=EXIT_CODES_HELP)
+@_command(epilog=EXIT_CODES_HELP)
 def simulate(
     model: Annotated[
         str,
-        typer.Argument(
-            help="A built-in model (mcpherson, mcpherson-rigid, double-wishbone) or a model file."
-        ),
+        Argument(help="A built-in model (mcpherson, mcpherson-rigid, double-wishbone) or a model file."),
     ],
     output: Annotated[
         str,
-        typer.Option(
+        Option(
             "--output",
             "-o",
             help="Measurement to write: marks.csv or marks.igs (.csv, .igs or .iges: the suffix chooses the "
@@ -522,31 +661,27 @@ def simulate(
         ),
     ] = "marks.csv",
     fz: Annotated[
-        str | None, typer.Option("--fz", help="Vertical tyre forces, N, comma-separated: 1000,4000,7000.")
+        str | None, Option("--fz", help="Vertical tyre forces, N, comma-separated: 1000,4000,7000.")
     ] = None,
-    rack: Annotated[
-        str | None, typer.Option("--rack", help="Rack travels, mm, comma-separated: -40,0,40.")
-    ] = None,
-    reference: Annotated[str | None, typer.Option("--reference", help="Reference load case label.")] = None,
+    rack: Annotated[str | None, Option("--rack", help="Rack travels, mm, comma-separated: -40,0,40.")] = None,
+    reference: Annotated[str | None, Option("--reference", help="Reference load case label.")] = None,
     noise_mm: Annotated[
-        float, typer.Option("--noise-mm", help="Gaussian noise on every coordinate, 1-sigma, mm.")
+        float, Option("--noise-mm", help="Gaussian noise on every coordinate, 1-sigma, mm.")
     ] = 0.0,
     seed: Annotated[
-        int | None, typer.Option("--seed", min=0, help="Seed of the noise and the body motion.")
+        int | None, Option("--seed", min=0, help="Seed of the noise and the body motion.")
     ] = None,
     body_motion: Annotated[
-        bool, typer.Option("--body-motion", help="Move the whole scene per load case (a re-placed CMM).")
+        bool, Option("--body-motion", help="Move the whole scene per load case (a re-placed CMM).")
     ] = False,
     skip_failed: Annotated[
         bool,
-        typer.Option(
+        Option(
             "--skip-failed",
             help="Leave out the load cases that find no equilibrium (named in a warning) instead of failing.",
         ),
     ] = False,
-    quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="Print nothing but warnings and errors.")
-    ] = False,
+    quiet: Annotated[bool, Option("--quiet", "-q", help="Print nothing but warnings and errors.")] = False,
 ) -> None:
     """Simulate MODEL in every combination of --fz and --rack and write the marks, the truth and the
     mechanism file (mm, N); all three are written or none.
@@ -604,48 +739,45 @@ def simulate(
     _warn(notes)
 
 
-@app.command("fit", epilog=EXIT_CODES_HELP)
+@_command("fit", epilog=EXIT_CODES_HELP)
 @_takes("read", ReadOptions, _flags(READ_FLAGS, "format"))
 def fit_command(
     *,
     measurements: Annotated[
         list[str],
-        typer.Argument(
+        Argument(
             help="Measurement: one .csv file (load_case,part,mark,x,y,z in mm), one .c3d file (labels "
             "part.mark) or IGES files, as for identify; '-': standard input, with --format.",
-            show_default=False,
         ),
     ],
     model: Annotated[
         str,
-        typer.Option("--model", "-m", help="Model file (TOML, the simulator's format) with a [fit] table."),
+        Option("--model", "-m", help="Model file (TOML, the simulator's format) with a [fit] table."),
     ],
     inputs: Annotated[
-        Path, typer.Option("--inputs", help="Loads CSV: load_case and one column per model input (N, mm).")
+        Path, Option("--inputs", help="Loads CSV: load_case and one column per model input (N, mm).")
     ],
     output: Annotated[
         str | None,
-        typer.Option(
+        Option(
             "--output", "-o", help="Write the fit as JSON (schema hardpoints.fit/1); '-': standard output."
         ),
     ] = None,
     model_out: Annotated[
-        str | None, typer.Option("--model-out", help="Write the fitted model (TOML, the simulator's format).")
+        str | None, Option("--model-out", help="Write the fitted model (TOML, the simulator's format).")
     ] = None,
     reference: ReferenceOption = None,
     read: ReadOptions,
     noise_mm: NoiseOption = None,
     max_iterations: Annotated[
-        int, typer.Option("--max-iterations", min=1, help="Levenberg-Marquardt iterations at most.")
+        int, Option("--max-iterations", min=1, help="Levenberg-Marquardt iterations at most.")
     ] = 50,
     allow_undetermined: Annotated[
         bool,
-        typer.Option(
-            "--allow-undetermined", help="Exit 0 even when a parameter is not determined by the data."
-        ),
+        Option("--allow-undetermined", help="Exit 0 even when a parameter is not determined by the data."),
     ] = False,
     quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="No progress bar, no table; warnings still go to stderr.")
+        bool, Option("--quiet", "-q", help="No progress bar, no table; warnings still go to stderr.")
     ] = False,
 ) -> None:
     """Fit the free parameters of MODEL ([fit] free) so that its equilibria under the loads of --inputs
@@ -708,47 +840,45 @@ def fit_command(
                 f"{len(undetermined)} parameter(s) not determined by the data: {', '.join(undetermined)}"
             )
         print(f"hardpoints: {reason} (see the warnings; --allow-undetermined to exit 0)", file=sys.stderr)
-        raise typer.Exit(EXIT_UNDETERMINED)
+        raise Exit(EXIT_UNDETERMINED)
 
 
-@app.command("export", epilog=EXIT_CODES_HELP)
+@_command("export", epilog=EXIT_CODES_HELP)
 def export_command(
     result_path: Annotated[
-        Path | None, typer.Argument(help="A result.json (schema hardpoints.result/2, or /1).")
+        Path | None, Argument(help="A result.json (schema hardpoints.result/2, or /1).")
     ] = None,
     format: Annotated[
         str | None,
-        typer.Option(
+        Option(
             "--format",
             help="adams (Adams/Car hardpoint table, TeimOrbit, mm), chrono (Chrono::Vehicle suspension JSON, "
             "SI units) or open-kinematics (corner geometry YAML, mm).",
         ),
     ] = None,
     output: Annotated[
-        str | None, typer.Option("--output", "-o", help="The file to write; '-': standard output.")
+        str | None, Option("--output", "-o", help="The file to write; '-': standard output.")
     ] = None,
     mechanism: Annotated[
         Path | None,
-        typer.Option(
-            "--mechanism", "-m", help="Mechanism file whose joints' export_name name the hardpoints."
-        ),
+        Option("--mechanism", "-m", help="Mechanism file whose joints' export_name name the hardpoints."),
     ] = None,
     side: Annotated[
         str | None,
-        typer.Option(
+        Option(
             "--side", help="The side of the car the measured corner is on: left or right (default: from y)."
         ),
     ] = None,
     fit: Annotated[
         Path | None,
-        typer.Option(
+        Option(
             "--fit",
             help="A fit.json of the same mechanism: its bushing stiffnesses go to Chrono's Bushing Data.",
         ),
     ] = None,
     vehicle: Annotated[
         Path | None,
-        typer.Option(
+        Option(
             "--vehicle",
             help="A vehicle file (TOML, mm/kg/N/s): the masses, inertias, spring, damper, tyre the marks "
             "cannot give; without it, named placeholders of a generic passenger car.",
@@ -756,11 +886,9 @@ def export_command(
     ] = None,
     vehicle_template: Annotated[
         Path | None,
-        typer.Option(
-            "--vehicle-template", help="Write a vehicle file to fill in (every placeholder), and stop."
-        ),
+        Option("--vehicle-template", help="Write a vehicle file to fill in (every placeholder), and stop."),
     ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Do not say what was written.")] = False,
+    quiet: Annotated[bool, Option("--quiet", "-q", help="Do not say what was written.")] = False,
 ) -> None:
     """Write the hardpoints of RESULT_PATH for Adams/Car, Chrono::Vehicle or open-kinematics, in the
     result's frame (X forward, Y left, Z up), left side (docs/export.md). Every value the format needs
@@ -779,11 +907,11 @@ def export_command(
             print(f"wrote {vehicle_template}: a vehicle file to fill in (hardpoints export --vehicle)")
         return
     if result_path is None or format is None or output is None:
-        raise typer.BadParameter("give RESULT_PATH, --format and --output (or --vehicle-template FILE)")
+        raise click.BadParameter("give RESULT_PATH, --format and --output (or --vehicle-template FILE)")
     if format not in FORMATS:
-        raise typer.BadParameter(f"{format!r}: expected one of {', '.join(FORMATS)}", param_hint="'--format'")
+        raise click.BadParameter(f"{format!r}: expected one of {', '.join(FORMATS)}", param_hint="'--format'")
     if side is not None and side not in ("left", "right"):
-        raise typer.BadParameter(f"{side!r}: expected left or right", param_hint="'--side'")
+        raise click.BadParameter(f"{side!r}: expected left or right", param_hint="'--side'")
     try:
         outputs = io.check_outputs(
             {"--output": output},
@@ -821,21 +949,20 @@ BATCH_EXIT_CODES_HELP = (
 )
 
 
-@app.command("batch", epilog=BATCH_EXIT_CODES_HELP)
+@_command("batch", epilog=BATCH_EXIT_CODES_HELP)
 @_takes("options", IdentifyOptions, IDENTIFY_FLAGS)
 def batch_command(
     *,
     inputs: Annotated[
         list[str],
-        typer.Argument(
+        Argument(
             help="Measurements: paths or quoted glob patterns ('cars/*/marks.csv'; ** for any depth). Each "
             "match is one input: a .csv, .c3d or IGES file, or a directory of IGES files (mm).",
-            show_default=False,
         ),
     ],
     output_dir: Annotated[
         Path,
-        typer.Option(
+        Option(
             "--output-dir",
             "-o",
             help="Folder of the results (created if missing): one JSON per input, named after it "
@@ -843,21 +970,21 @@ def batch_command(
         ),
     ],
     mechanism: Annotated[
-        Path | None, typer.Option("--mechanism", "-m", help="Mechanism file (TOML) for every input.")
+        Path | None, Option("--mechanism", "-m", help="Mechanism file (TOML) for every input.")
     ] = None,
     mechanism_name: Annotated[
         str | None,
-        typer.Option(
+        Option(
             "--mechanism-name",
             help="Instead of --mechanism: the mechanism file of this name beside each input.",
         ),
     ] = None,
     workers: Annotated[
-        int | None, typer.Option("--workers", min=1, help="Local worker processes (default: one per core).")
+        int | None, Option("--workers", min=1, help="Local worker processes (default: one per core).")
     ] = None,
     scheduler: Annotated[
         str | None,
-        typer.Option(
+        Option(
             "--scheduler",
             help="A running Dask scheduler (tcp://host:8786) instead of local processes; every worker must "
             "read the inputs at the same path.",
@@ -865,7 +992,7 @@ def batch_command(
     ] = None,
     force: Annotated[
         bool,
-        typer.Option(
+        Option(
             "--force",
             help="Identify every input again, even one whose result is newer than it and its mechanism.",
         ),
@@ -873,9 +1000,7 @@ def batch_command(
     options: IdentifyOptions,
     quiet: Annotated[
         bool,
-        typer.Option(
-            "--quiet", "-q", help="No progress bar, no summary paragraph; warnings still go to stderr."
-        ),
+        Option("--quiet", "-q", help="No progress bar, no summary paragraph; warnings still go to stderr."),
     ] = False,
 ) -> None:
     """Identify every input as identify does, on Dask (local processes, or a cluster with --scheduler), and
@@ -889,13 +1014,13 @@ def batch_command(
     from .progress import progress_callback
 
     if (mechanism is None) == (mechanism_name is None):
-        raise typer.BadParameter(
+        raise click.BadParameter(
             "give exactly one of --mechanism (one file for every input) and --mechanism-name (the file of "
             "that name beside each input)",
             param_hint="'--mechanism'",
         )
     if workers is not None and scheduler is not None:
-        raise typer.BadParameter(
+        raise click.BadParameter(
             "--workers sets local processes, --scheduler uses a cluster's workers: give one",
             param_hint="'--workers'",
         )
@@ -920,7 +1045,7 @@ def batch_command(
             "fleet.html are not written (run the same command again to go on: finished inputs are skipped)",
             file=sys.stderr,
         )
-        sys.exit(EXIT_INTERRUPTED)  # not typer.Exit: main would add the all-or-none line of other commands
+        sys.exit(EXIT_INTERRUPTED)  # not Exit: main would add the all-or-none line of other commands
     if not quiet:
         print(summary.to_text())
     warned = [o for o in summary.outcomes if o.n_warnings]
@@ -947,17 +1072,17 @@ def batch_command(
             f"{summary.summary_path}",
             file=sys.stderr,
         )
-        raise typer.Exit(EXIT_BAD_INPUT)
+        raise Exit(EXIT_BAD_INPUT)
 
 
-@app.command("plan", epilog=EXIT_CODES_HELP)
+@_command("plan", epilog=EXIT_CODES_HELP)
 def plan_command(
     model: Annotated[
-        str, typer.Argument(help="A built-in model (mcpherson, double-wishbone, ...) or a model file.")
+        str, Argument(help="A built-in model (mcpherson, double-wishbone, ...) or a model file.")
     ],
     inputs: Annotated[
         str | None,
-        typer.Option(
+        Option(
             "--inputs",
             help="Input ranges: 'fz=1000:7000, rack=-40:40' (start:stop[:count], 7 values by default); the "
             "candidates are every combination.",
@@ -965,15 +1090,13 @@ def plan_command(
     ] = None,
     candidates: Annotated[
         Path | None,
-        typer.Option(
-            "--candidates", help="The allowed load cases instead, as a loads CSV (load_case,fz,rack)."
-        ),
+        Option("--candidates", help="The allowed load cases instead, as a loads CSV (load_case,fz,rack)."),
     ] = None,
-    cases: Annotated[int, typer.Option("--cases", help="Load cases to measure, the reference included.")] = 9,
-    noise_mm: Annotated[float, typer.Option("--noise-mm", help="Mark noise, 1-sigma in mm.")] = 0.02,
+    cases: Annotated[int, Option("--cases", help="Load cases to measure, the reference included.")] = 9,
+    noise_mm: Annotated[float, Option("--noise-mm", help="Mark noise, 1-sigma in mm.")] = 0.02,
     criterion: Annotated[
         str,
-        typer.Option(
+        Option(
             "--criterion",
             help="worst: the worst joint's 95% error over its target (--for fit: the worst stiffness's "
             "relative 1-sigma); d-optimal: sum of log det.",
@@ -981,7 +1104,7 @@ def plan_command(
     ] = "worst",
     plan_for: Annotated[
         str,
-        typer.Option(
+        Option(
             "--for",
             help="joints: the ideal joints' locations; fit: the stiffnesses the model's [fit] table frees "
             "(hardpoints fit).",
@@ -989,21 +1112,17 @@ def plan_command(
     ] = "joints",
     target: Annotated[
         str | None,
-        typer.Option(
-            "--target", help="Target 95% error per ideal joint, mm: 'tie_rod_inner=2' (default 1 each)."
-        ),
+        Option("--target", help="Target 95% error per ideal joint, mm: 'tie_rod_inner=2' (default 1 each)."),
     ] = None,
     compare: Annotated[
         Path | None,
-        typer.Option("--compare", help="A loads CSV to compare with (default: the paper's 9 load cases)."),
+        Option("--compare", help="A loads CSV to compare with (default: the paper's 9 load cases)."),
     ] = None,
     output: Annotated[
         str | None,
-        typer.Option("--output", "-o", help="Write the plan as a loads CSV; '-': standard output."),
+        Option("--output", "-o", help="Write the plan as a loads CSV; '-': standard output."),
     ] = None,
-    quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="No table; warnings still go to stderr.")
-    ] = False,
+    quiet: Annotated[bool, Option("--quiet", "-q", help="No table; warnings still go to stderr.")] = False,
 ) -> None:
     """Choose the load cases to measure on MODEL within the --inputs ranges (or among --candidates), and
     print each joint's predicted 95% error for the plan beside the paper's protocol (or --compare);
@@ -1062,10 +1181,10 @@ def _targets(text: str | None) -> dict[str, float] | None:
     return out
 
 
-@app.command(epilog=EXIT_CODES_HELP)
+@_command(epilog=EXIT_CODES_HELP)
 def demo(
     folder: Annotated[
-        str, typer.Option("--folder", help="Where to write the simulated data and the results.")
+        str, Option("--folder", help="Where to write the simulated data and the results.")
     ] = "hardpoints-demo",
 ) -> None:
     """Reproduce the paper's validation: simulate the pseudo-McPherson in 9 positions, identify every
@@ -1130,13 +1249,13 @@ def _numbers(text: str | None, option: str) -> list[float] | None:
     for k, item in enumerate(items, 1):
         if not item.strip():
             where = "the whole value" if len(items) == 1 else f"item {k} of {len(items)}"
-            raise typer.BadParameter(f"{text!r}: {where} is empty; {expected}", param_hint=f"'{option}'")
+            raise click.BadParameter(f"{text!r}: {where} is empty; {expected}", param_hint=f"'{option}'")
         try:
             value = float(item)
         except ValueError:
             value = math.nan
         if not math.isfinite(value):
-            raise typer.BadParameter(
+            raise click.BadParameter(
                 f"{text!r}: {expected}; item {k}, {item.strip()!r}, is not one", param_hint=f"'{option}'"
             )
         values.append(value)
@@ -1151,20 +1270,20 @@ def _from_stdin(measurements: list[str], format: str | None) -> bool:
 
     if STDIN not in measurements:
         if format is not None:
-            raise typer.BadParameter(
+            raise click.BadParameter(
                 f"{format!r}: --format is the format of a measurement read from standard input (-); a file's "
                 "format comes from its suffix (.csv, .c3d, .igs)",
                 param_hint="'--format'",
             )
         return False
     if len(measurements) > 1:
-        raise typer.BadParameter(
+        raise click.BadParameter(
             "- (standard input) holds a whole measurement and is given alone, without files",
             param_hint="'MEASUREMENTS...'",
         )
     choices = " or ".join(f"--format {kind}" for kind in STREAM_FORMATS)
     if format is None:
-        raise typer.BadParameter(
+        raise click.BadParameter(
             "the measurement is read from standard input, which has no suffix to tell its format: give "
             + choices,
             param_hint="'-'",
@@ -1200,7 +1319,7 @@ def _report_format(path: str | Path, format: str | None = None) -> str:
 def _fail(error: object) -> NoReturn:
     message = " ".join(str(error).split())
     print(f"hardpoints: error: {message}", file=sys.stderr)
-    raise typer.Exit(EXIT_BAD_INPUT)
+    raise Exit(EXIT_BAD_INPUT)
 
 
 def _warn(warnings: list[str]) -> None:
@@ -1250,13 +1369,13 @@ def main(argv: list[str] | None = None) -> None:
         signal.signal(signal.SIGTERM, terminate)
     try:
         code = app(args=argv, prog_name="hardpoints", standalone_mode=False)
-    except typer.TyperException as error:  # a usage error: one line, status 2
+    except click.ClickException as error:  # a usage error: one line, status 2
         ctx = getattr(error, "ctx", None)
         command = ctx.command_path if ctx is not None else "hardpoints"
         message = " ".join(error.format_message().split())
         print(f"hardpoints: error: {message} (see {command} --help)", file=sys.stderr)
         sys.exit(EXIT_USAGE)
-    except (typer.Abort, KeyboardInterrupt):
+    except (click.Abort, KeyboardInterrupt):
         code = EXIT_INTERRUPTED
     except Exception as error:  # noqa: BLE001 - the last line of defence of a command-line tool
         if os.environ.get("HARDPOINTS_DEBUG"):
@@ -1267,6 +1386,6 @@ def main(argv: list[str] | None = None) -> None:
             file=sys.stderr,
         )
         sys.exit(EXIT_INTERNAL)
-    if code == EXIT_INTERRUPTED:  # typer returns 130 for a KeyboardInterrupt in a command
+    if code == EXIT_INTERRUPTED:  # a KeyboardInterrupt in a command (_command)
         print("hardpoints: interrupted (the outputs of a run are written all or none)", file=sys.stderr)
     sys.exit(code if isinstance(code, int) else 0)

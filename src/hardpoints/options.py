@@ -10,7 +10,7 @@ objects; none of them checks an option itself.
 
 Adding an option to identify: a field of :class:`IdentifyOptions` (its default and its constraint),
 a keyword of :func:`hardpoints.identify` (its signature, its docstring, the line that builds the
-options), and one entry of ``IDENTIFY_FLAGS`` in ``cli.py`` (the typer declaration); ``hardpoints
+options), and one entry of ``IDENTIFY_FLAGS`` in ``cli.py`` (its command-line declaration); ``hardpoints
 batch`` and :func:`~hardpoints.batch.run_batch` take it from there (``docs/design.md``, "Options:
 declared once").
 """
