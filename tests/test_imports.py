@@ -4,8 +4,9 @@ Each check runs in a fresh interpreter and reads its ``sys.modules``: a property
 not a timing. The modules named here cost the cold start of every command when imported at module
 level (``benchmarks/bench_cli.py`` prints what each layer costs): scipy (the closed-form quantiles
 of ``hardpoints._stats`` keep it off), pydantic and typer (the command line is on click; typer 0.29's
-parameter checks imported pydantic when a command's parameters were parsed), rich and plotly
-(tables and reports), threadpoolctl (BLAS's threads, on the first identification), ``numpy.ma`` (which ``numpy.typing`` and ``np.unique`` import), ``hashlib``
+parameter checks imported pydantic when a command's parameters were parsed), rich (a table or a
+progress bar on a terminal) and plotly (reports), threadpoolctl (BLAS's threads, on the first
+identification), ``numpy.ma`` (which ``numpy.typing`` and ``np.unique`` import), ``hashlib``
 (OpenSSL; the output lock's name) and ``zipfile`` beyond what the interpreter's start loads.
 """
 
@@ -83,7 +84,8 @@ def test_reading_a_measurement_csv_imports_no_heavy_module():
 
 def test_identifying_the_example_imports_neither_pydantic_nor_typer(tmp_path):
     # the whole command as a user runs it, its table printed: parsing its options imports no
-    # validation library (typer 0.29 built a pydantic TypeAdapter for each of its parameters)
+    # validation library (typer 0.29 built a pydantic TypeAdapter for each of its parameters), and
+    # a table printed into a pipe no rich (rich lays it out on a terminal only)
     code = (
         "import contextlib, io\n"
         "import hardpoints.cli\n"
@@ -95,5 +97,5 @@ def test_identifying_the_example_imports_neither_pydantic_nor_typer(tmp_path):
         "        assert done.code in (0, None), done.code\n"
         "assert 'ball_front' in printed.getvalue()"
     )
-    assert _imported_after(code, ("pydantic", "pydantic_core", "typer")) == set()
+    assert _imported_after(code, ("pydantic", "pydantic_core", "typer", "rich")) == set()
     assert (tmp_path / "result.json").is_file()

@@ -16,8 +16,8 @@ computed. Text fields cannot start a spreadsheet formula (:func:`_inert`) nor br
 
 from __future__ import annotations
 
-import io
 import math
+import unicodedata
 from typing import TYPE_CHECKING
 
 from ..rows import JOINT_FIELDS
@@ -119,35 +119,98 @@ def print_joint_table(result, stream) -> None:
     """Print the joint table, its legend and each joint's notes on ``stream`` (mm).
 
     Every value is shown whole, never cut short: in a file or a pipe the table takes the width it
-    needs; on a terminal too narrow for it, each joint is printed as a short block of labelled
-    values instead. Names are printed as written (no markup is interpreted). Notes that are also
-    warnings of the result are left to the warnings (stderr).
+    needs, laid out here in plain text (no colour, no trailing blanks; rich, which would cost a
+    command's start 0.03 s to import, is left unloaded: issue 20); on a terminal rich prints it,
+    and on a terminal too narrow for it each joint is printed as a short block of labelled values
+    instead. Names are printed as written (no markup is interpreted). Notes that are also warnings
+    of the result are left to the warnings (stderr).
     """
+    title = f"{result.mechanism}: joints in the reference load case {result.reference_load_case!r} (mm)"
+    rows = [_terminal_cells(row) for row in joint_rows(result)]
+    after = _lines_after_table(result)
+    isatty = getattr(stream, "isatty", None)
+    if isatty and isatty():
+        _print_on_terminal(stream, title, rows, after)
+        return
+    lines = [title, *_plain_table(rows), *(prefix + text for prefix, _, text in after)]
+    stream.write("".join(line.rstrip() + "\n" for line in "\n".join(lines).splitlines()))
+
+
+def _lines_after_table(result) -> list[tuple[str, str, str]]:
+    """The lines under the joint table, each ``(prefix, its style, the rest)``: the legend, the
+    suspension characteristics, each joint's notes (prefixed with its name, in yellow or red)."""
+    known = isinstance(result.noise_mm, int | float) and math.isfinite(result.noise_mm)
+    noise = f"mark noise {f'{result.noise_mm:.3g} mm' if known else 'not known'} ({result.noise_source})"
+    if getattr(result, "uncertainty_method", "first_order") == "none":
+        legend = "95% error, axis 95% error: the uncertainty was not computed."
+    else:
+        legend = (
+            "95% error: the radius about the location that holds the true centre with 95% confidence "
+            "(the largest semi-axis of the 95% ellipsoid; for an elastic joint, with its model error); "
+            "axis 95% error: the half-angle of the cone that holds the true axis."
+        )
+    lines = [("", "", f"{len(result.load_cases)} load cases, {noise}; {legend}")]
+    lines += [("", "", line) for line in suspension_lines(getattr(result, "suspension", None))]
+    warned = set(result.warnings)  # printed on stderr: not twice
+    for joint in result.joints:
+        for note in joint.notes:
+            if f"joint {joint.name!r}: {note}" in warned:
+                continue
+            lines.append((joint.name, "yellow" if joint.well_determined else "bold red", f": {note}"))
+    return lines
+
+
+def _cell_width(text: str) -> int:
+    """The columns ``text`` takes on a terminal: 2 for a wide (East Asian) character, 0 for a
+    combining one."""
+    return sum(
+        0 if unicodedata.combining(c) else 2 if unicodedata.east_asian_width(c) in "WF" else 1 for c in text
+    )
+
+
+def _plain_table(rows: list[tuple[list[str], bool]]) -> list[str]:
+    """The table's lines in a file, laid out as rich lays out a ``SIMPLE_HEAD`` table without edges:
+    each column as wide as its widest cell, three spaces apart, numbers right-aligned, a rule under
+    the titles."""
+    table = [[title for title, _ in _TERMINAL_COLUMNS]]
+    table += [[*cells, "yes" if determined else "NO"] for cells, determined in rows]
+    widths = [max(_cell_width(text) for text in column) for column in zip(*table)]
+
+    def line(cells: list[str]) -> str:
+        padded = (
+            " " * (width - _cell_width(text)) + text if right else text + " " * (width - _cell_width(text))
+            for text, width, (_, right) in zip(cells, widths, _TERMINAL_COLUMNS)
+        )
+        return "   ".join(padded)
+
+    return [
+        line(table[0]),
+        "\u2500" * (sum(widths) + 3 * (len(widths) - 1)),
+        *(line(cells) for cells in table[1:]),
+    ]
+
+
+def _print_on_terminal(stream, title: str, rows: list[tuple[list[str], bool]], after) -> None:
+    """The table on a terminal, by rich: as wide as the terminal, the verdicts and notes coloured;
+    one block per joint where the table is wider than the terminal."""
     from rich import box
     from rich.console import Console
     from rich.measure import Measurement
     from rich.table import Table
     from rich.text import Text
 
-    isatty = getattr(stream, "isatty", None)
-    terminal = bool(isatty and isatty())
-    # In a file or a pipe: as wide as the table needs, no colour, no trailing blanks.
-    buffer = None if terminal else io.StringIO()
-    console = Console(
-        file=stream if terminal else buffer, width=None if terminal else 10_000, highlight=False
-    )
-    title = Text(f"{result.mechanism}: joints in the reference load case {result.reference_load_case!r} (mm)")
-    table = Table(title=title, title_justify="left", box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False)
+    console = Console(file=stream, highlight=False)
+    heading = Text(title)
+    table = Table(title=heading, title_justify="left", box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False)
     for column, right in _TERMINAL_COLUMNS:
         table.add_column(column, justify="right" if right else "left", no_wrap=True)
-    rows = [_terminal_cells(row) for row in joint_rows(result)]
     for cells, determined in rows:
         verdict = Text("yes") if determined else Text("NO", style="bold red")
         table.add_row(*(Text(cell) for cell in cells), verdict)
     if Measurement.get(console, console.options.update_width(1_000_000), table).maximum <= console.width:
         console.print(table)
     else:  # too narrow for the table: one block per joint
-        console.print(title)
+        console.print(heading)
         for cells, determined in rows:
             named = dict(zip((title for title, _ in _TERMINAL_COLUMNS), cells))
             verdict = Text(
@@ -167,28 +230,8 @@ def print_joint_table(result, stream) -> None:
             ):
                 if value.strip():
                     console.print(Text(f"  {label}: {value}"))
-    known = isinstance(result.noise_mm, int | float) and math.isfinite(result.noise_mm)
-    noise = f"mark noise {f'{result.noise_mm:.3g} mm' if known else 'not known'} ({result.noise_source})"
-    if getattr(result, "uncertainty_method", "first_order") == "none":
-        legend = "95% error, axis 95% error: the uncertainty was not computed."
-    else:
-        legend = (
-            "95% error: the radius about the location that holds the true centre with 95% confidence "
-            "(the largest semi-axis of the 95% ellipsoid; for an elastic joint, with its model error); "
-            "axis 95% error: the half-angle of the cone that holds the true axis."
-        )
-    console.print(Text(f"{len(result.load_cases)} load cases, {noise}; {legend}"))
-    for line in suspension_lines(getattr(result, "suspension", None)):
-        console.print(Text(line))
-    warned = set(result.warnings)  # printed on stderr: not twice
-    for joint in result.joints:
-        for note in joint.notes:
-            if f"joint {joint.name!r}: {note}" in warned:
-                continue
-            style = "yellow" if joint.well_determined else "bold red"
-            console.print(Text.assemble((joint.name, style), f": {note}"))
-    if buffer is not None:
-        stream.write("".join(line.rstrip() + "\n" for line in buffer.getvalue().splitlines()))
+    for prefix, style, text in after:
+        console.print(Text.assemble((prefix, style), text))
 
 
 def _terminal_cells(row: dict[str, object]) -> tuple[list[str], bool]:
