@@ -9,10 +9,15 @@ less; the aim of issue 20 is on the CPU time, that of issue 10 was on the wall t
 The imports are timed one layer at a time to show where the time goes, and the identification of
 the example through the library, without the command line (read, identify, write the JSON), is
 the floor of any command-line layer.
+
+``--against SRC`` times the command line of another tree beside this one's, in the same rounds
+(``PYTHONPATH=SRC``: ``--against /work/main/src``, the tree before a change, for a ratio that the
+load cannot bias): its rows are named with SRC, and the package each row ran is printed above.
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import resource
 import shutil
@@ -38,12 +43,11 @@ IMPORT_LAYERS = {
     "  + scipy.special (not imported)": "import numpy, scipy.special",
     "  + scipy.stats (not imported)": "import numpy, scipy.stats",
     "  import hardpoints": "import hardpoints",
-    "  + hardpoints.cli (typer)": "import hardpoints.cli",
-    "  + pydantic (typer's checks)": "import hardpoints.cli, typer._adapters",
-    "  + rich's table": "import hardpoints.cli, typer._adapters, rich.console, rich.table",
+    "  + hardpoints.cli (click)": "import hardpoints.cli",
+    "  + rich (a terminal's table)": "import hardpoints.cli, rich.console, rich.table",
 }
 #: The identification of the example through the library alone: what ``hardpoints identify`` does
-#: less its command-line layer (typer, its pydantic checks, the table).
+#: less its command-line layer (click, the table; in a pipe, without rich).
 LIBRARY = "  library: read, identify, write"
 LIBRARY_CODE = """
 import sys
@@ -68,16 +72,26 @@ def _cpu_children() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def cold_times(commands: dict[str, list[str]], runs: int) -> dict[str, tuple[float, float]]:
-    """Median wall and CPU times of fresh processes running each command, seconds, after one
-    warm-up round."""
+def _environment(pythonpath: str | None = None) -> dict[str, str]:
+    """This process's environment for a timed one, bytecode written; ``PYTHONPATH`` replaced if given."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    if pythonpath is not None:
+        env["PYTHONPATH"] = pythonpath
+    return env
+
+
+def cold_times(
+    commands: dict[str, list[str]], runs: int, pythonpaths: dict[str, str] | None = None
+) -> dict[str, tuple[float, float]]:
+    """Median wall and CPU times of fresh processes running each command, seconds, after one
+    warm-up round; a command named in ``pythonpaths`` runs with that ``PYTHONPATH``."""
+    envs = {name: _environment((pythonpaths or {}).get(name)) for name in commands}
     times: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
     for k in range(runs + 1):
         for name, command in commands.items():
             cpu, start = _cpu_children(), time.perf_counter()
             done = subprocess.run(
-                command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env
+                command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=envs[name]
             )
             wall, cpu = time.perf_counter() - start, _cpu_children() - cpu
             if done.returncode != 0:
@@ -91,7 +105,24 @@ def cold_times(commands: dict[str, list[str]], runs: int) -> dict[str, tuple[flo
     }
 
 
-def run(repeat: int, quick: bool) -> list[Line]:
+def _package(pythonpath: str | None = None) -> str:
+    """The folder of the ``hardpoints.cli`` a timed process imports (with ``PYTHONPATH`` if given)."""
+    code = "import hardpoints.cli, pathlib; print(pathlib.Path(hardpoints.cli.__file__).parent)"
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=_environment(pythonpath)
+    )
+    return done.stdout.strip()
+
+
+#: The rows timed for the tree given by ``--against`` too, named ``(against) ...`` there.
+AGAINST = {
+    "  + hardpoints.cli (click)": "import hardpoints.cli",
+    "hardpoints --help": "hardpoints --help",
+    "hardpoints identify (example)": "hardpoints identify (example)",
+}
+
+
+def run(repeat: int, quick: bool, against: str | None = None) -> list[Line]:
     runs = 2 if quick else max(3, min(repeat, 10))
     hardpoints = hardpoints_command()
     with tempfile.TemporaryDirectory() as tmp:
@@ -110,12 +141,19 @@ def run(repeat: int, quick: bool) -> list[Line]:
             "--estimator",
             "closed-form",  # (common.CLOSED)
         ]
-        seconds = cold_times(commands, runs)
+        pythonpaths = {}
+        if against is not None:
+            for name, shown in AGAINST.items():
+                commands[f"  (against) {shown}"] = commands[name]
+                pythonpaths[f"  (against) {shown}"] = against
+        seconds = cold_times(commands, runs, pythonpaths)
     wall_floor, cpu_floor = seconds[FLOOR]
     print(f"cold start, median of {runs} fresh processes after one warm-up ({' '.join(hardpoints)}):")
-    print(f"  {'':<34} {'wall s':>7} {'over floor':>11} {'CPU s':>7} {'over floor':>11}")
+    print(f"  hardpoints from {_package()}" + (f"; (against): from {_package(against)}" if against else ""))
+    width = max(34, *(len(name) for name in seconds))
+    print(f"  {'':<{width}} {'wall s':>7} {'over floor':>11} {'CPU s':>7} {'over floor':>11}")
     for name, (wall, cpu) in seconds.items():
-        print(f"  {name:<34} {wall:7.3f} {wall - wall_floor:+11.3f} {cpu:7.3f} {cpu - cpu_floor:+11.3f}")
+        print(f"  {name:<{width}} {wall:7.3f} {wall - wall_floor:+11.3f} {cpu:7.3f} {cpu - cpu_floor:+11.3f}")
     print()
     return [
         Line(
@@ -127,9 +165,15 @@ def run(repeat: int, quick: bool) -> list[Line]:
             cpu - cpu_floor <= AIM_CPU_S,
         )
         for name, (_, cpu) in seconds.items()
-        if name.startswith("hardpoints")
+        if name.startswith("hardpoints") and name not in pythonpaths
     ]
 
 
 if __name__ == "__main__":
-    run(5, quick=False)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--against", metavar="SRC", help="time another tree's command line too (its PYTHONPATH)"
+    )
+    parser.add_argument("--repeat", type=int, default=5, help="fresh processes per command (3 to 10)")
+    arguments = parser.parse_args()
+    run(arguments.repeat, quick=False, against=arguments.against)
