@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from common import EXAMPLE, Line
+from common import EXAMPLE, Line, print_table
 
 FLOOR = "python -c 'import numpy'"
 #: Issue 20's aim: CPU seconds over the floor.
@@ -176,4 +176,4 @@ if __name__ == "__main__":
     )
     parser.add_argument("--repeat", type=int, default=5, help="fresh processes per command (3 to 10)")
     arguments = parser.parse_args()
-    run(arguments.repeat, quick=False, against=arguments.against)
+    print_table(run(arguments.repeat, quick=False, against=arguments.against))  # its rows of run.py's table
