@@ -186,6 +186,28 @@ def test_a_missing_argument_is_a_one_line_usage_error(cli, work):
 
 
 @pytest.mark.parametrize(
+    ("args", "missing"),
+    [
+        (("identify", "marks.csv"), "Missing option '--mechanism' / '-m'"),
+        (("simulate",), "Missing argument 'MODEL'"),
+        (("report",), "Missing argument 'RESULT_PATH'"),
+        (("plan",), "Missing argument 'MODEL'"),
+        (("fit", "marks.csv", "--inputs", "loads.csv"), "Missing option '--model' / '-m'"),
+        (("fit", "marks.csv", "-m", "mcpherson"), "Missing option '--inputs'"),
+        (("batch", "marks.csv", "-m", "mechanism.toml"), "Missing option '--output-dir' / '-o'"),
+    ],
+)
+def test_every_required_argument_and_option_is_asked_for_in_one_line(cli, work, snapshot, args, missing):
+    # a required one has no default: none reaches the command (click >= 8.3 would pass an explicit
+    # default None on to it, and the command would fail on it as a bug)
+    before = snapshot(work)
+    out = cli(*args)
+    assert out.code == 2
+    out.one_line_error(missing, f"(see hardpoints {args[0]} --help)")
+    assert snapshot(work) == before
+
+
+@pytest.mark.parametrize(
     ("options", "fragments"),
     [
         (("--noise-mm", "0.001"), ("the given mark noise 0.001 mm is far below what the pose fits show",)),

@@ -130,28 +130,17 @@ def _parameter(name: str, annotation: Any, default: Any) -> click.Parameter:
     )
     (kind,) = kinds
     required = default is inspect.Parameter.empty
-    default = None if required else default
+    # no default at all for a required one: click >= 8.3 takes an explicit None for a given value
+    given = {"required": True} if required else {"default": default}
     if isinstance(declared, Argument):
         many = typing.get_origin(kind) is list
         kind = get_args(kind)[0] if many else kind
-        return _HelpedArgument(
-            [name],
-            declared.help,
-            type=_TYPES[kind],
-            nargs=-1 if many else 1,
-            required=required,
-            default=default,
-        )
+        return _HelpedArgument([name], declared.help, type=_TYPES[kind], nargs=-1 if many else 1, **given)
     if kind is bool:
-        return click.Option([*declared.names, name], is_flag=True, default=default, help=declared.help)
+        return click.Option([*declared.names, name], is_flag=True, help=declared.help, **given)
     kind_type = click.IntRange(min=declared.min) if declared.min is not None else _TYPES[kind]
     return click.Option(
-        [*declared.names, name],
-        type=kind_type,
-        default=default,
-        required=required,
-        show_default=True,
-        help=declared.help,
+        [*declared.names, name], type=kind_type, show_default=True, help=declared.help, **given
     )
 
 
