@@ -55,9 +55,11 @@ def _renamed(names: dict[int, str]):
         lambda: _identified(),
         lambda: _identified(uncertainty="none"),  # the uncertainty columns empty
         examples.every_oddity,  # no location, no axis, values not finite
-        lambda: _renamed(
-            {0: "[bold]ball[/bold]", 1: "前輪ボール", 2: "cafe\u0301"}
-        ),  # markup, wide, combining
+        # markup, wide and combining characters
+        lambda: _renamed({0: "[bold]ball[/bold]", 1: "前輪ボール", 2: "cafe\u0301"}),
+        # what a mechanism file's joint name may hold (TOML escapes): characters rich drops (carriage
+        # return, bell), an escape sequence, a zero-width space, a line break in a cell
+        lambda: _renamed({1: "ball\r\x07rear", 2: "\x1b[31mtie", 3: "a\u200bb", 4: "two\nlines"}),
     ],
 )
 def test_the_table_in_a_file_is_laid_out_as_rich_lays_it_out(make):
@@ -71,7 +73,8 @@ def test_the_table_in_a_file_is_laid_out_as_rich_lays_it_out(make):
         == f"{result.mechanism}: joints in the reference load case {result.reference_load_case!r} (mm)"
     )
     assert lines[1 : 1 + len(expected)] == expected
-    assert len(expected) == 2 + len(result.joints)  # titles, rule, one line per joint
+    # titles, rule, a line per joint (two for a name on two lines)
+    assert len(expected) == 2 + len(result.joints) + sum("\n" in j.name for j in result.joints)
     assert all(line == line.rstrip() for line in lines)
 
 
@@ -83,3 +86,13 @@ def test_a_title_wider_than_the_table_is_printed_whole():
     assert (
         stream.getvalue().splitlines()[0] == f"{result.mechanism}: joints in the reference load case '0' (mm)"
     )
+
+
+def test_a_name_with_a_tab_is_printed_whole_its_tab_expanded():
+    # rich measures a tab as no column and then cuts the expanded name short ("ball    fro…")
+    result = _renamed({0: "ball\tfront"})
+    stream = io.StringIO()
+    print_joint_table(result, stream)
+    header, rule, first = stream.getvalue().splitlines()[1:4]
+    assert first.startswith("ball    front   spherical ")
+    assert header.index("type") == first.index("spherical") and len(rule) >= len(first)

@@ -132,7 +132,7 @@ def print_joint_table(result, stream) -> None:
     if isatty and isatty():
         _print_on_terminal(stream, title, rows, after)
         return
-    lines = [title, *_plain_table(rows), *(prefix + text for prefix, _, text in after)]
+    lines = [_plain(title), *_plain_table(rows), *(_plain(prefix + text) for prefix, _, text in after)]
     stream.write("".join(line.rstrip() + "\n" for line in "\n".join(lines).splitlines()))
 
 
@@ -160,34 +160,66 @@ def _lines_after_table(result) -> list[tuple[str, str, str]]:
     return lines
 
 
+#: The control characters rich drops from a text (bell, backspace, vertical tab, form feed, carriage
+#: return): the plain layout drops them too.
+_DROPPED = str.maketrans("", "", "\a\b\v\f\r")
+#: Unicode categories of no width on a terminal (rich's widths): control, format, line and
+#: paragraph separators; the soft hyphen (a format character) takes one column.
+_ZERO_WIDTH = frozenset(("Cc", "Cf", "Zl", "Zp"))
+
+
+def _plain(text: str) -> str:
+    """``text`` as rich prints it: those control characters dropped, tabs expanded to the next
+    multiple of 8 columns."""
+    out: list[str] = []
+    for line in text.translate(_DROPPED).split("\n"):
+        pieces = line.split("\t")
+        expanded = pieces[0]
+        for piece in pieces[1:]:
+            expanded += " " * (8 - _cell_width(expanded) % 8) + piece
+        out.append(expanded)
+    return "\n".join(out)
+
+
+def _char_width(c: str) -> int:
+    if unicodedata.combining(c) or (unicodedata.category(c) in _ZERO_WIDTH and c != "\xad"):
+        return 0
+    return 2 if unicodedata.east_asian_width(c) in "WF" else 1
+
+
 def _cell_width(text: str) -> int:
     """The columns ``text`` takes on a terminal: 2 for a wide (East Asian) character, 0 for a
-    combining one."""
-    return sum(
-        0 if unicodedata.combining(c) else 2 if unicodedata.east_asian_width(c) in "WF" else 1 for c in text
-    )
+    combining, control or zero-width one (:data:`_ZERO_WIDTH`)."""
+    return sum(_char_width(c) for c in text)
 
 
 def _plain_table(rows: list[tuple[list[str], bool]]) -> list[str]:
     """The table's lines in a file, laid out as rich lays out a ``SIMPLE_HEAD`` table without edges:
     each column as wide as its widest cell, three spaces apart, numbers right-aligned, a rule under
     the titles."""
-    table = [[title for title, _ in _TERMINAL_COLUMNS]]
-    table += [[*cells, "yes" if determined else "NO"] for cells, determined in rows]
-    widths = [max(_cell_width(text) for text in column) for column in zip(*table)]
-
-    def line(cells: list[str]) -> str:
-        padded = (
-            " " * (width - _cell_width(text)) + text if right else text + " " * (width - _cell_width(text))
-            for text, width, (_, right) in zip(cells, widths, _TERMINAL_COLUMNS)
-        )
-        return "   ".join(padded)
-
-    return [
-        line(table[0]),
-        "\u2500" * (sum(widths) + 3 * (len(widths) - 1)),
-        *(line(cells) for cells in table[1:]),
+    table = [[[title] for title, _ in _TERMINAL_COLUMNS]]  # each cell as its lines (a name may break)
+    table += [
+        [_plain(text).split("\n") for text in [*cells, "yes" if determined else "NO"]]
+        for cells, determined in rows
     ]
+    widths = [max(_cell_width(text) for cell in column for text in cell) for column in zip(*table)]
+
+    def lines(cells: list[list[str]]) -> list[str]:
+        height = max(len(cell) for cell in cells)
+        return [
+            "   ".join(
+                " " * (width - _cell_width(text)) + text
+                if right
+                else text + " " * (width - _cell_width(text))
+                for text, width, (_, right) in zip(
+                    (cell[k] if k < len(cell) else "" for cell in cells), widths, _TERMINAL_COLUMNS
+                )
+            )
+            for k in range(height)
+        ]
+
+    rule = "\u2500" * (sum(widths) + 3 * (len(widths) - 1))
+    return [*lines(table[0]), rule, *(line for cells in table[1:] for line in lines(cells))]
 
 
 def _print_on_terminal(stream, title: str, rows: list[tuple[list[str], bool]], after) -> None:
