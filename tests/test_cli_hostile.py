@@ -151,7 +151,7 @@ def test_sigterm_while_writing_leaves_the_earlier_files(work):
         (("--noise-mm", "-0.1"), "'--noise-mm': -0.1: must be at least 0 mm"),
         (("--max-sigma-mm", "-1"), "'--max-sigma-mm': -1.0: must be greater than 0"),
         (("--max-sigma-mm", "nan"), "'--max-sigma-mm': nan: must be a finite number"),
-        (("--seed", "-1"), "Invalid value for '--seed': Input should be greater than or equal to 0"),
+        (("--seed", "-1"), "Invalid value for '--seed': -1 is not in the range x>=0"),
         (("--monte-carlo", "-5"), "Invalid value for '--monte-carlo'"),
         (("--monte-carlo", "x"), "Invalid value for '--monte-carlo'"),
         (
@@ -167,7 +167,8 @@ def test_sigterm_while_writing_leaves_the_earlier_files(work):
             "Monte Carlo check re-runs the closed form; name estimator = 'closed_form' (on the command line, "
             "--estimator closed-form)",
         ),
-        (("--bogus",), "No such option: --bogus"),
+        (("--bogus",), "No such option"),  # click's words: 8.1 "No such option: --bogus", 8.2 '--bogus'
+        (("--bogus",), "--bogus"),
     ],
 )
 def test_a_bad_option_is_a_one_line_usage_error(cli, work, snapshot, options, fragment):
@@ -182,6 +183,28 @@ def test_a_missing_argument_is_a_one_line_usage_error(cli, work):
     out = cli("identify")
     assert out.code == 2
     out.one_line_error("Missing argument")
+
+
+@pytest.mark.parametrize(
+    ("args", "missing"),
+    [
+        (("identify", "marks.csv"), "Missing option '--mechanism' / '-m'"),
+        (("simulate",), "Missing argument 'MODEL'"),
+        (("report",), "Missing argument 'RESULT_PATH'"),
+        (("plan",), "Missing argument 'MODEL'"),
+        (("fit", "marks.csv", "--inputs", "loads.csv"), "Missing option '--model' / '-m'"),
+        (("fit", "marks.csv", "-m", "mcpherson"), "Missing option '--inputs'"),
+        (("batch", "marks.csv", "-m", "mechanism.toml"), "Missing option '--output-dir' / '-o'"),
+    ],
+)
+def test_every_required_argument_and_option_is_asked_for_in_one_line(cli, work, snapshot, args, missing):
+    # a required one has no default: none reaches the command (click >= 8.3 would pass an explicit
+    # default None on to it, and the command would fail on it as a bug)
+    before = snapshot(work)
+    out = cli(*args)
+    assert out.code == 2
+    out.one_line_error(missing, f"(see hardpoints {args[0]} --help)")
+    assert snapshot(work) == before
 
 
 @pytest.mark.parametrize(
@@ -219,11 +242,9 @@ def test_help_shows_flags_as_switches_and_the_exit_codes(cli):
 
 
 def _commands() -> list[str]:
-    import typer.main
-
     from hardpoints.cli import app
 
-    return sorted(typer.main.get_command(app).commands)
+    return sorted(app.commands)
 
 
 @pytest.mark.parametrize("command", ["", *_commands()])
