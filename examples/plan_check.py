@@ -3,16 +3,22 @@
     python examples/plan_check.py [--draws 200] [--seed 7]
 
 1. ``hardpoints.plan.plan_load_cases`` plans 9 load cases of the built-in ``mcpherson`` within
-   fz = 1000..7000 N, rack = -40..40 mm (a 7 x 9 grid) at 0.02 mm, criterion "worst".
+   fz = 1000..7000 N, rack = -40..40 mm (a 7 x 7 grid) at 0.02 mm, criterion "worst".
 2. The corner measured is ``hardpoints.fit.perturbed_model`` of it (every free hardpoint 3-8 mm
    off, every free stiffness 0.6-1.5x): the plan is only locally optimal.
 3. The plan and the paper's 9 load cases are simulated on that corner and measured again and again
-   with fresh 0.02 mm noise; each copy is identified by the maximum likelihood (the ideal joints).
+   with fresh 0.02 mm noise; each copy is identified by ``hardpoints.identify`` with the maximum
+   likelihood (the ideal joints), which solves the ideal joints of the tree together
+   (``fit_mechanism``), keeping a joint's pairwise fit in a draw where it is not determined
+   together but is pairwise.
 
-Printed per ideal joint: the plan's predicted sigma (``sqrt trace C``, on the nominal model) and
-the bound on the perturbed corner, the RMSE over the draws and RMSE / predicted sigma; then the
-tie-rod inner joint's 95% error (the largest semi-axis of the 95% ellipsoid: predicted, and from
-the covariance of the draws' errors) for the plan and for the paper's protocol.
+Printed per ideal joint: the bound the plan predicts (``together``: the tree's bound,
+``hardpoints.likelihood.MechanismInformation``, as identify solves it), the plan's predicted sigma
+(``sqrt trace C``, on the nominal model) and the bound on the perturbed corner, the RMSE over the
+draws and RMSE / predicted sigma (and / the bound on the corner), and in how many draws identify
+kept the joint's pairwise fit; then the tie-rod inner joint's 95% error (the largest semi-axis of
+the 95% ellipsoid: predicted, and from the covariance of the draws' errors) for the plan and for the
+paper's protocol.
 """
 
 from __future__ import annotations
@@ -51,10 +57,12 @@ def measured_at(corner, loads):
 
 
 def draws(measurement, truth, mechanism, names, n, seed):
-    """(n, J, 3) mm: the maximum likelihood's errors over ``n`` noise draws."""
+    """The maximum likelihood's errors over ``n`` noise draws (n, J, 3) mm, and per joint the draws
+    where identify kept its pairwise fit (J,)."""
     ideal = Mechanism(name=mechanism.name, joints=tuple(j for j in mechanism.joints if j.name in names))
     rng = np.random.default_rng(seed)
     errors = np.zeros((n, len(names), 3))
+    pairwise = np.zeros(len(names), dtype=int)
     for d in range(n):
         noisy = hp.Measurement(
             points=measurement.points + rng.normal(scale=NOISE_MM, size=measurement.points.shape),
@@ -65,8 +73,10 @@ def draws(measurement, truth, mechanism, names, n, seed):
         )
         result = hp.identify(noisy, ideal, noise_mm=NOISE_MM, estimator="maximum_likelihood")
         for j, name in enumerate(names):
-            errors[d, j] = result.joint(name).location - truth.joint(name).location
-    return errors
+            found = result.joint(name)
+            errors[d, j] = found.location - truth.joint(name).location
+            pairwise[j] += any("pairwise fit" in note and "kept" in note for note in found.notes)
+    return errors, pairwise
 
 
 def error_95(covariance):
@@ -90,28 +100,32 @@ def main() -> None:
     paper = paper_protocol(nominal)
     paper_corner = {p.name: p for p in predict_errors(corner, paper, noise_mm=NOISE_MM)}
     start = time.perf_counter()
-    errors = draws(*measured_at(corner, plan.loads), names, args.draws, 1)
-    paper_errors = draws(*measured_at(corner, paper), names, args.draws, 2)
+    errors, kept_pairwise = draws(*measured_at(corner, plan.loads), names, args.draws, 1)
+    paper_errors, paper_pairwise = draws(*measured_at(corner, paper), names, args.draws, 2)
     elapsed = time.perf_counter() - start
     print(f"\n{args.draws} draws at {NOISE_MM} mm on the corner perturbed with seed {args.seed} "
           f"({elapsed:.0f} s): the plan's load cases, maximum likelihood")  # fmt: skip
-    print(f"{'joint':<15} {'predicted sigma':>15} {'on the corner':>13} {'RMSE':>9} {'RMSE/predicted':>14}")
+    print(f"{'joint':<15} {'bound':<9} {'predicted sigma':>15} {'on the corner':>13} {'RMSE':>9} "
+          f"{'RMSE/predicted':>14} {'/on the corner':>14} {'kept pairwise':>13}")  # fmt: skip
     for j, name in enumerate(names):
         predicted = plan.joint(name).sigma_mm
         rmse = float(np.sqrt(np.mean(np.sum(errors[:, j] ** 2, axis=1))))
         corner_sigma = on_corner[name].sigma_mm
-        print(f"{name:<15} {predicted:>15.4g} {corner_sigma:>13.4g} {rmse:>9.4g} {rmse / predicted:>14.3f}")
+        print(f"{name:<15} {plan.joint(name).bound:<9} {predicted:>15.4g} {corner_sigma:>13.4g} {rmse:>9.4g} "
+              f"{rmse / predicted:>14.3f} {rmse / corner_sigma:>14.3f} {kept_pairwise[j]:>13d}")  # fmt: skip
     j = names.index("tie_rod_inner")
-    print("\ntie_rod_inner, 95% error (mm): predicted (nominal model), on the corner, from the draws")
+    print(f"\ntie_rod_inner, 95% error (mm): predicted ({plan.joint('tie_rod_inner').bound} bound, nominal "
+          "model), on the corner, from the draws; draws where identify kept its pairwise fit")  # fmt: skip
     rows = [
-        ("plan", plan.joint("tie_rod_inner"), on_corner["tie_rod_inner"], errors[:, j]),
-        (PAPER, plan.compared_joint("tie_rod_inner"), paper_corner["tie_rod_inner"], paper_errors[:, j]),
-    ]
+        ("plan", plan.joint("tie_rod_inner"), on_corner["tie_rod_inner"], errors[:, j], kept_pairwise[j]),
+        (PAPER, plan.compared_joint("tie_rod_inner"), paper_corner["tie_rod_inner"], paper_errors[:, j],
+         paper_pairwise[j]),
+    ]  # fmt: skip
     drawn = {}
-    for label, predicted, corner_prediction, e in rows:
+    for label, predicted, corner_prediction, e, kept in rows:
         drawn[label] = error_95(np.cov(e.T, bias=True) + np.outer(e.mean(0), e.mean(0)))
         figures = (predicted.error_95_mm, corner_prediction.error_95_mm, drawn[label])
-        print(f"  {label:<10} " + " ".join(f"{x:8.3g}" for x in figures))
+        print(f"  {label:<10} " + " ".join(f"{x:8.3g}" for x in figures) + f" {kept:8d}")
     print(f"  paper / plan: predicted {rows[1][1].error_95_mm / rows[0][1].error_95_mm:.2f}x, "
           f"from the draws {drawn[PAPER] / drawn['plan']:.2f}x")  # fmt: skip
 

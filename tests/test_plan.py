@@ -1,5 +1,6 @@
-"""hardpoints.plan: the summed information is the likelihood's bound, the exchange finds the best
-set, the plan command writes a loads file and refuses bad input in one line."""
+"""hardpoints.plan: the summed information is the bound of the ideal joints as identify solves them
+(together, fit_mechanism), the exchange finds the best set, the plan command writes a loads file and
+refuses bad input in one line."""
 
 from __future__ import annotations
 
@@ -15,10 +16,17 @@ from hardpoints import io
 from hardpoints._stats import CHI2_95
 from hardpoints.errors import InputError
 from hardpoints.fit import Loads
-from hardpoints.joints import Params
 from hardpoints.kinematics import fit_poses, relative_motion
-from hardpoints.likelihood import cramer_rao_bound
-from hardpoints.plan import _ideal_informations, _rows, _scene, candidate_grid, plan_load_cases
+from hardpoints.likelihood import IdealJoint, cramer_rao_bound, fit_mechanism, mechanism_cramer_rao_bound
+from hardpoints.plan import (
+    _ideal_bounds,
+    _rows,
+    _scene,
+    _true_params,
+    candidate_grid,
+    plan_load_cases,
+    predict_errors,
+)
 
 NOISE_MM = 0.02
 
@@ -33,48 +41,86 @@ def small(model):
     """The mcpherson corner solved on a 3 x 3 grid, with its ideal joints' information."""
     pool = candidate_grid(model, {"fz": [1000.0, 4000.0, 7000.0], "rack": [-40.0, 0.0, 40.0]})
     scene = _scene(model, _rows(model, pool), pool.load_cases)
-    return pool, scene, _ideal_informations(scene, NOISE_MM)
+    return pool, scene, _ideal_bounds(scene, NOISE_MM)
 
 
-def _bound(scene, joint, members):
-    """The public Cramer-Rao bound of the joint's location for the load cases ``members``."""
-    pick = [scene.parts.index(p) for p in joint.parts]
-    points = scene.points[members][:, pick]
+def _ideal(scene):
+    """The true ideal joints of the scene (all four of mcpherson's: one tree)."""
+    return [j for j in scene.truth.joints if j.type in ("spherical", "spherical_translational")]
+
+
+def _bounds(scene, members):
+    """Every ideal joint's together bound for the load cases ``members``, computed from the set at
+    once (mechanism_cramer_rao_bound of those load cases), by name."""
+    ideal = _ideal(scene)
+    joints = [IdealJoint(j.name, j.type, tuple(j.parts)) for j in ideal]
     ref = int(np.flatnonzero(members == scene.reference)[0])
-    fit = fit_poses(points[ref][None], points)
-    R, t = fit.R_world_part, fit.t_world_part
-    R_1_2, t_1_2 = relative_motion(R[:, 0], t[:, 0], R[:, 1], t[:, 1])
-    axis = None if joint.axis is None else np.asarray(joint.axis)[None]
-    params = Params(np.asarray(joint.location)[None], axis=axis)
-    bound = cramer_rao_bound(joint.type, points[ref], R[:, 0], t[:, 0], R_1_2, t_1_2, params,
-                             sigma_mm=NOISE_MM, reference=ref)  # fmt: skip
-    return bound.covariance.block("location")
+    return mechanism_cramer_rao_bound(scene.points[members], scene.parts, joints,
+                                      {j.name: _true_params(j) for j in ideal}, sigma_mm=NOISE_MM,
+                                      reference=ref)  # fmt: skip
 
 
-def test_summed_case_information_is_the_likelihoods_bound_of_the_set(small):
-    """Per-candidate Schur-reduced information, summed, gives the covariance that
-    cramer_rao_bound computes from the whole set at once (to the rounding of an ill-conditioned
-    inverse: the inner tie-rod joint's information spans 9 decades)."""
+def test_the_plan_predicts_the_covariance_fit_mechanism_reports(small):
+    """The plan's bound of a set, per joint, is what identify's together fit (fit_mechanism, its
+    information uncorrected for the noise's excess) reports on the noise-free marks of the set: the
+    four ideal joints are one tree (the spindle and the steering rod shared), so every joint is
+    predicted 'together' (to the rounding of an ill-conditioned inverse: the inner tie-rod joint's
+    information spans 9 decades)."""
     _, scene, informations = small
-    members = np.array([scene.reference, 0, 2, 6, 8])
-    for joint, info in informations.values():
-        expected = _bound(scene, joint, members)
+    members = np.array([0, 2, scene.reference, 6, 8])
+    ref = int(np.flatnonzero(members == scene.reference)[0])
+    ideal = _ideal(scene)
+    fit = fit_mechanism(scene.points[members], parts=scene.parts, sigma_mm=NOISE_MM, reference=ref,
+                        joints=[IdealJoint(j.name, j.type, tuple(j.parts)) for j in ideal],
+                        noise_correction=False)  # fmt: skip
+    assert len(informations) == 1
+    ((joints, bound),) = informations.values()
+    assert bound.together and {j.name for j in joints} == {j.name for j in ideal}
+    for joint in joints:
+        expected = fit.joints[joint.name].covariance.block("location")
         np.testing.assert_allclose(
-            info.covariance(members), expected, rtol=1e-6, atol=1e-9 * np.abs(expected).max()
+            bound.covariance(joint.name, members), expected, rtol=1e-6, atol=1e-9 * np.abs(expected).max()
+        )
+
+
+def test_a_loop_of_ideal_joints_is_predicted_pairwise_as_identify_fits_it():
+    """The double wishbone's ideal joints close a loop through the chassis (its pivots are ideal):
+    identify fits them pairwise, and the plan predicts each joint's pairwise bound, which is
+    cramer_rao_bound of the set computed at once, and says why."""
+    model = io.read_model("double-wishbone")
+    loads = candidate_grid(model, {"fz": [1000.0, 7000.0], "rack": [-30.0, 0.0, 30.0]})
+    scene = _scene(model, _rows(model, loads), loads.load_cases)
+    predicted = {p.name: p for p in predict_errors(model, loads, noise_mm=NOISE_MM) if p.in_criterion}
+    assert len(predicted) == 6
+    for joint in scene.truth.joints:
+        if joint.name not in predicted:
+            continue
+        assert predicted[joint.name].bound == "pairwise" and "form a loop" in predicted[joint.name].why
+        pick = [scene.parts.index(p) for p in joint.parts]
+        points = scene.points[:, pick]
+        fit = fit_poses(points[scene.reference][None], points)
+        R, t = fit.R_world_part, fit.t_world_part
+        R_1_2, t_1_2 = relative_motion(R[:, 0], t[:, 0], R[:, 1], t[:, 1])
+        ref = scene.reference
+        bound = cramer_rao_bound(joint.type, points[ref], R[:, 0], t[:, 0], R_1_2, t_1_2, _true_params(joint),
+                                 sigma_mm=NOISE_MM, reference=ref)  # fmt: skip
+        expected = bound.covariance.block("location")
+        np.testing.assert_allclose(
+            predicted[joint.name].covariance_mm2, expected, rtol=1e-6, atol=1e-9 * np.abs(expected).max()
         )
 
 
 def test_exchange_finds_the_best_set_that_an_exhaustive_search_finds(model, small):
     """On 9 candidates, 4 load cases (the reference and 3 of 8: 56 sets), the plan's worst 95%
-    error is the smallest over every set, each set's errors from cramer_rao_bound."""
-    pool, scene, informations = small
+    error is the smallest over every set, each set's errors from its together bound computed from
+    the set at once."""
+    pool, scene, _ = small
     plan = plan_load_cases(model, candidates=pool, cases=4, noise_mm=NOISE_MM, probe=False)
     others = [k for k in range(len(pool.load_cases)) if k != scene.reference]
     best = np.inf
     for chosen in itertools.combinations(others, 3):
         members = np.array([scene.reference, *chosen])
-        worst = max(np.sqrt(CHI2_95[3] * np.linalg.eigvalsh(_bound(scene, j, members))[-1])
-                    for j, _ in informations.values())  # fmt: skip
+        worst = max(np.sqrt(CHI2_95[3] * np.linalg.eigvalsh(C)[-1]) for C in _bounds(scene, members).values())
         best = min(best, worst)
     assert plan.value == pytest.approx(best, rel=1e-6)
     assert plan.loads.load_cases[0] == pool.load_cases[scene.reference]

@@ -9,17 +9,26 @@ criterion of the joints' predicted errors, and says how well the plan and a refe
 The prediction (ideal joints)
 -----------------------------
 For each ideal joint, the predicted covariance of its location is the Cramer-Rao bound of the
-joint-constrained maximum likelihood (:func:`hardpoints.likelihood.cramer_rao_bound`) at the
-model's true joint and poses. The information about the joint's global unknowns (both parts'
-shapes and the joint frames) is a sum over the load cases of each case's information with its
-own pose and joint coordinates eliminated (a Schur complement, per candidate)::
+maximum likelihood as ``identify`` solves it, at the model's true joints and poses: the ideal
+joints connected by their parts are solved together (:func:`hardpoints.likelihood.fit_mechanism`),
+so their bound is the tree's (:class:`hardpoints.likelihood.MechanismInformation`); a joint that
+shares no part with another, or one of a loop of ideal joints (which ``identify`` fits pairwise),
+has its pairwise bound (the same of its two parts alone: that of
+:func:`~hardpoints.likelihood.cramer_rao_bound`). Either way the information about the global
+unknowns (the parts' shapes, the joints' frames) is a sum over the load cases of each case's
+information with its own unknowns (poses, joint coordinates) eliminated (a Schur complement, per
+candidate)::
 
     S(set) = sum_{l in set} S_l,   S_l = B_l^T B_l - B_l^T A_l (A_l^T A_l)^-1 A_l^T B_l
 
 (``A_l``, ``B_l``: the weighted Jacobians of case ``l``'s marks with respect to its own and to the
 global unknowns). ``S_l`` is computed once per candidate; a set's bound is then one small solve
-(the reported location also depends on the reference load case's pose, which is in every set).
-A test checks that this equals :func:`~hardpoints.likelihood.cramer_rao_bound` of the set.
+(the reported location also depends on the reference load case's own unknowns, which every set
+holds). Tests check that this is the covariance ``fit_mechanism`` reports on the noise-free marks
+of the set (its information uncorrected for the noise's excess) and the together bound of
+``validation/joints_together.py`` computed from the set at once. Where the noise of a draw leaves
+a joint not determined together but determined pairwise, ``identify`` keeps its pairwise fit: a
+draw's verdict, which the plan does not predict (it predicts the together bound).
 
 The criterion and the search
 ----------------------------
@@ -73,8 +82,8 @@ import numpy as np
 from ._stats import CHI2_95
 from .errors import InputError, OptionError
 from .fit import FitInformation, Loads, Marginal, load_case_information
-from .joints import JOINT_TYPES
-from .likelihood import JointInformation
+from .joints import JOINT_TYPES, Params
+from .likelihood import ML_TYPES, IdealJoint, MechanismInformation
 from .mechanism import Mechanism
 from .result import JointResult, Result
 from .sim import Load, Model, simulate
@@ -144,6 +153,13 @@ class JointPrediction:
         The maximum likelihood's bound (ideal joints, in the criterion), or the closed form's
         first-order noise covariance (elastic joints and struts: not in the criterion; their
         model error is not in it either).
+    bound : {"together", "pairwise", ""}
+        For an ideal joint, which bound: ``"together"`` (the ideal joints connected by their parts
+        solved together, as ``identify`` solves them: the tree's bound) or ``"pairwise"`` (a joint
+        that shares no part with another ideal joint, or one in a loop of ideal joints, which
+        ``identify`` fits pairwise); empty for the closed form.
+    why : str or None
+        Why a joint that shares a part with other ideal joints is bound pairwise (a loop).
     """
 
     name: str
@@ -154,6 +170,8 @@ class JointPrediction:
     sigma_mm: float
     weak_direction: np.ndarray
     source: str
+    bound: str = ""
+    why: str | None = None
 
     @property
     def in_criterion(self) -> bool:
@@ -478,31 +496,117 @@ def _scene(model: Model, rows: np.ndarray, labels: Sequence[str]) -> _Scene:
     )
 
 
-def _ideal_informations(scene: _Scene, noise_mm: float) -> dict[str, tuple[JointResult, JointInformation]]:
-    """The information of every ideal joint with a location, by name, with its true joint."""
-    from .joints import Params
-    from .likelihood import ML_TYPES
+@dataclass(frozen=True, eq=False)
+class _Bound:
+    """The bound of ideal joints computed at once: a tree of them solved together, or one pairwise.
 
-    out = {}
-    for joint in scene.truth.joints:
-        if joint.type not in ML_TYPES or joint.location is None:
+    ``joints``: the true joints with a location, in the order of the information's covariances;
+    ``info``: the tree's :class:`~hardpoints.likelihood.MechanismInformation` (for one joint, its
+    two parts: the pairwise bound, :func:`~hardpoints.likelihood.cramer_rao_bound`'s); ``why``: why
+    a joint of a group of several is bound pairwise (a loop), None otherwise.
+    """
+
+    joints: tuple[JointResult, ...]
+    info: MechanismInformation
+    together: bool
+    why: str | None = None
+
+    @property
+    def S(self) -> np.ndarray:
+        """Each candidate's reduced information (n, n_g, n_g)."""
+        return self.info.S
+
+    def information(self, members: np.ndarray) -> np.ndarray:
+        """The reduced information (n_g, n_g) of the load cases ``members``."""
+        return self.info.information(members)
+
+    def covariances(self, S: np.ndarray) -> np.ndarray:
+        """Each joint's location bound (B, J, 3, 3) mm^2 for reduced informations ``S`` (B, n_g, n_g)."""
+        return self.info.covariances(S)
+
+    def covariance(self, name: str, members: np.ndarray) -> np.ndarray:
+        """Joint ``name``'s (3, 3) mm^2 bound for the load cases ``members``."""
+        k = [j.name for j in self.joints].index(name)
+        return self.covariances(self.information(members)[None])[0, k]
+
+    @property
+    def kind(self) -> str:
+        """``"together"`` or ``"pairwise"`` (:attr:`JointPrediction.bound`)."""
+        return "together" if self.together else "pairwise"
+
+
+def _true_params(joint: JointResult) -> Params:
+    """The true joint as a batch of one (a prismatic joint has no location)."""
+
+    def one(vector) -> np.ndarray | None:
+        return None if vector is None else np.asarray(vector, dtype=float)[None]
+
+    return Params(one(joint.location), axis=one(joint.axis), axis2=one(getattr(joint, "axis2", None)))
+
+
+def _ideal_bounds(scene: _Scene, noise_mm: float) -> dict[str, tuple[tuple[JointResult, ...], _Bound]]:
+    """The bound of every ideal joint with a location, as ``identify`` estimates it: the ideal
+    joints connected by their parts solved together (``fit_mechanism``: the together bound of the
+    tree, :class:`~hardpoints.likelihood.MechanismInformation`), a joint alone or in a loop of ideal
+    joints pairwise (the same of its two parts alone). By group: its name (its joints' names) ->
+    (its joints, its bound); every group in the exchange's form."""
+    ideal = [j for j in scene.truth.joints if j.type in ML_TYPES]
+    out: dict[str, tuple[tuple[JointResult, ...], _Bound]] = {}
+    for group in _connected(ideal):
+        located = tuple(j for j in group if j.location is not None)
+        if not located:
             continue
-        pick = [scene.parts.index(p) for p in joint.parts]
-        params = Params(
-            np.asarray(joint.location, dtype=float)[None],
-            axis=None if joint.axis is None else np.asarray(joint.axis, dtype=float)[None],
-            axis2=None
-            if getattr(joint, "axis2", None) is None
-            else np.asarray(joint.axis2, dtype=float)[None],
+        parts = {p for j in group for p in j.parts}
+        if len(group) == len(parts) - 1:
+            bound = _Bound(located, _information(scene, group, noise_mm), together=len(group) > 1)
+            out[" + ".join(j.name for j in located)] = (located, bound)
+            continue
+        why = (
+            f"the ideal joints {', '.join(j.name for j in group)} form a loop: identify solves them "
+            "pairwise, and so does the plan's bound"
         )
-        out[joint.name] = (
-            joint,
-            JointInformation(joint.type, scene.points[:, pick], params, scene.reference, noise_mm),
-        )
+        for j in located:
+            out[j.name] = ((j,), _Bound((j,), _information(scene, [j], noise_mm), together=False, why=why))
     return out
 
 
-def _prediction(joint, covariance: np.ndarray, source: str) -> JointPrediction:
+def _information(scene: _Scene, joints: Sequence[JointResult], noise_mm: float) -> MechanismInformation:
+    """The information of the tree of ``joints`` (true joints), on the parts they join."""
+    parts = sorted({scene.parts.index(p) for j in joints for p in j.parts})
+    return MechanismInformation(
+        scene.points[:, parts],
+        [scene.parts[p] for p in parts],
+        [IdealJoint(j.name, j.type, (j.parts[0], j.parts[1])) for j in joints],
+        {j.name: _true_params(j) for j in joints},
+        scene.reference,
+        noise_mm,
+    )
+
+
+def _connected(joints: Sequence[JointResult]) -> list[list[JointResult]]:
+    """The joints grouped by the parts they connect (as ``identify`` groups them), in their order."""
+    groups: list[tuple[set[str], list[JointResult]]] = []
+    for joint in joints:
+        touching = [g for g in groups if g[0] & set(joint.parts)]
+        parts, members = set(joint.parts), [joint]
+        for g in touching:
+            parts |= g[0]
+            members = g[1] + members
+            groups.remove(g)
+        groups.append((parts, members))
+    order = {j.name: k for k, j in enumerate(joints)}
+    merged = [sorted(members, key=lambda j: order[j.name]) for _, members in groups]
+    return sorted(merged, key=lambda members: order[members[0].name])
+
+
+def _bound_of(bounds: Mapping[str, tuple[tuple[JointResult, ...], _Bound]], name: str) -> _Bound:
+    """The bound that holds joint ``name``."""
+    return next(bound for joints, bound in bounds.values() if name in [j.name for j in joints])
+
+
+def _prediction(
+    joint, covariance: np.ndarray, source: str, bound: str = "", why: str | None = None
+) -> JointPrediction:
     if not np.isfinite(covariance).all():
         return JointPrediction(
             joint.name,
@@ -513,6 +617,8 @@ def _prediction(joint, covariance: np.ndarray, source: str) -> JointPrediction:
             float("inf"),
             np.full(3, np.nan),
             source,
+            bound,
+            why,
         )
     values, vectors = np.linalg.eigh(0.5 * (covariance + covariance.T))
     largest = max(float(values[-1]), 0.0)
@@ -525,6 +631,8 @@ def _prediction(joint, covariance: np.ndarray, source: str) -> JointPrediction:
         float(np.sqrt(max(np.trace(covariance), 0.0))),
         vectors[:, -1],
         source,
+        bound,
+        why,
     )
 
 
@@ -571,25 +679,32 @@ class _Criterion:
         self.evaluations = 0
 
     def of_informations(self, S: Mapping[str, np.ndarray]) -> np.ndarray:
-        """The criterion (B,) of B sets given each joint's reduced information (B, n_g, n_g)."""
+        """The criterion (B,) of B sets given each group's reduced information (B, n_g, n_g)."""
         total = None
-        for name, (_, info) in self.informations.items():
-            C = info.covariances(S[name])
-            values = np.full((len(C), 3), np.nan)
-            finite = np.isfinite(C).all(axis=(1, 2))
-            values[finite] = np.linalg.eigvalsh(0.5 * (C[finite] + np.swapaxes(C[finite], 1, 2)))
-            bad = ~finite | ~(values[:, 0] > 0)
-            if self.kind == "worst":
-                term = np.sqrt(CHI2_95[3] * np.where(bad, 1.0, values[:, -1])) / self.targets[name]
-            else:
-                term = np.sum(np.log(np.where(bad[:, None], 1.0, values)), axis=1)
-            term = np.where(bad, np.inf, term)
-            total = (
-                term if total is None else (np.maximum(total, term) if self.kind == "worst" else total + term)
-            )
+        for key, (joints, bound) in self.informations.items():
+            C_all = bound.covariances(S[key])
+            for k, joint in enumerate(joints):
+                term = self._term(C_all[:, k], joint.name)
+                total = (
+                    term
+                    if total is None
+                    else (np.maximum(total, term) if self.kind == "worst" else total + term)
+                )
         assert total is not None
         self.evaluations += len(total)
         return total
+
+    def _term(self, C: np.ndarray, name: str) -> np.ndarray:
+        """One joint's term (B,) from its location covariances (B, 3, 3); inf where not determined."""
+        values = np.full((len(C), 3), np.nan)
+        finite = np.isfinite(C).all(axis=(1, 2))
+        values[finite] = np.linalg.eigvalsh(0.5 * (C[finite] + np.swapaxes(C[finite], 1, 2)))
+        bad = ~finite | ~(values[:, 0] > 0)
+        if self.kind == "worst":
+            term = np.sqrt(CHI2_95[3] * np.where(bad, 1.0, values[:, -1])) / self.targets[name]
+        else:
+            term = np.sum(np.log(np.where(bad[:, None], 1.0, values)), axis=1)
+        return np.where(bad, np.inf, term)
 
     def __call__(self, members: np.ndarray) -> float:
         S = {name: info.information(members)[None] for name, (_, info) in self.informations.items()}
@@ -683,11 +798,7 @@ def predict_errors(model: Model, loads: Loads, *, noise_mm: float) -> tuple[Join
     noise_mm = _check_noise(noise_mm)
     scene = _scene(model, _rows(model, loads), loads.load_cases)
     members = np.arange(len(scene.rows))
-    informations = _ideal_informations(scene, noise_mm)
-    ideal = [
-        _prediction(joint, info.covariance(members), "cramer-rao") for joint, info in informations.values()
-    ]
-    return tuple(ideal + _closed_form_predictions(scene, members, noise_mm))
+    return _predictions(scene, _ideal_bounds(scene, noise_mm), members, noise_mm)
 
 
 def plan_load_cases(
@@ -780,7 +891,7 @@ def plan_load_cases(
     scene = _scene(model, rows, pool.load_cases)
     kept_pool, notes = _kept(pool, scene.kept, cases)
     n = len(scene.rows)
-    informations = _ideal_informations(scene, noise_mm)
+    informations = _ideal_bounds(scene, noise_mm)
     if not informations:
         raise InputError(f"the model {model.source} has no ideal joint with a location to plan for")
     targets = _targets(targets_mm, informations)
@@ -788,6 +899,7 @@ def plan_load_cases(
     members, value, swaps = _exchange(score, _start(scene.rows, scene.reference, cases), n, scene.reference)
     members = np.r_[scene.reference, np.sort(members[members != scene.reference])]
     predicted = _predictions(scene, informations, members, noise_mm)
+    notes += list(dict.fromkeys(p.why for p in predicted if p.why))
     compare = paper_protocol(model) if compare is None else compare
     compared = predict_errors(model, compare, noise_mm=noise_mm)
     compare_value = _value_of(compared, criterion, targets)
@@ -866,12 +978,12 @@ def _check_noise(noise_mm: float) -> float:
 
 
 def _targets(targets_mm: Mapping[str, float] | None, informations: dict) -> dict[str, float]:
-    targets = {name: 1.0 for name in informations}
+    targets = {joint.name: 1.0 for joints, _ in informations.values() for joint in joints}
     for name, value in (targets_mm or {}).items():
-        if name not in informations:
+        if name not in targets:
             raise InputError(
                 f"target for joint {name!r}: it is not an ideal joint of the model; the ideal joints "
-                f"are {', '.join(informations)}"
+                f"are {', '.join(targets)}"
             )
         if not np.isfinite(value) or value <= 0:
             raise OptionError(f"the target of joint {name!r} must be a positive number of mm, got {value!r}")
@@ -882,9 +994,14 @@ def _targets(targets_mm: Mapping[str, float] | None, informations: dict) -> dict
 def _predictions(
     scene: _Scene, informations: dict, members: np.ndarray, noise_mm: float
 ) -> tuple[JointPrediction, ...]:
-    ideal = [
-        _prediction(joint, info.covariance(members), "cramer-rao") for joint, info in informations.values()
-    ]
+    ideal = []
+    for joints, bound in informations.values():
+        C = bound.covariances(bound.information(members)[None])[0]
+        ideal += [
+            _prediction(joint, C[k], "cramer-rao", bound.kind, bound.why) for k, joint in enumerate(joints)
+        ]
+    order = [j.name for j in scene.truth.joints]
+    ideal.sort(key=lambda p: order.index(p.name))
     return tuple(ideal + _closed_form_predictions(scene, members, noise_mm))
 
 
@@ -912,14 +1029,16 @@ def _probe_advice(
     if tyre is None:
         return []
     worst_name = max(
-        informations,
+        score.targets,
         key=lambda name: (
-            score.targets[name] ** -2 * np.linalg.eigvalsh(informations[name][1].covariance(members))[-1]
+            score.targets[name] ** -2
+            * np.linalg.eigvalsh(_bound_of(informations, name).covariance(name, members))[-1]
         ),
     )
+    worst = _bound_of(informations, worst_name)
     others = np.setdiff1d(np.arange(len(scene.rows)), members)
     grid_best = min(
-        (_error_95(informations[worst_name][1].covariance(np.r_[members, c])) for c in others),
+        (_error_95(worst.covariance(worst_name, np.r_[members, c])) for c in others),
         default=float("inf"),
     )
     extra = {"fx": np.array([1.0, 0.0, 0.0]), "fy": np.array([0.0, 1.0, 0.0])}
@@ -956,10 +1075,13 @@ def _probe_advice(
         probe_scene = _scene(probe_model, rows, labels)
         if not probe_scene.kept[: len(members)].all():
             continue
-        info = _ideal_informations(probe_scene, noise_mm)[worst_name][1]
+        probe_bound = _bound_of(_ideal_bounds(probe_scene, noise_mm), worst_name)
         m = np.arange(len(members))
         best = min(
-            (_error_95(info.covariance(np.r_[m, c])) for c in range(len(members), len(probe_scene.rows))),
+            (
+                _error_95(probe_bound.covariance(worst_name, np.r_[m, c]))
+                for c in range(len(members), len(probe_scene.rows))
+            ),
             default=float("inf"),
         )
         advice.append(ProbeAdvice(name, PROBE_FORCE_N, worst_name, best, grid_best))
@@ -1157,7 +1279,7 @@ def plan_table(plan: Plan, compare_label: str = "paper's 9") -> str:
     lines += ["", header, "-" * len(header)]
     for mine, theirs in zip(plan.predicted, plan.compared):
         note = (
-            ""
+            f"{mine.bound} bound"
             if mine.in_criterion
             else "closed form, noise only (model error not in it); not in the criterion"
         )

@@ -21,8 +21,11 @@ defined by the part's estimated shape alone: :func:`part_frame`) does not depend
 - :func:`free_fits`: each part's free rigid fit (shape and poses, no joint), batched over the
   parts: the alternative of the model test, fitted once for every joint a part carries.
 - :func:`cramer_rao_bound`: the same information at given (true) parameters, for tests and for
-  planning a measurement; :class:`JointInformation`: that information per load case, so that
-  the bound of any set of load cases is a sum (``hardpoints plan``).
+  planning a measurement.
+- :func:`mechanism_cramer_rao_bound`: the bound of a tree of ideal joints solved together
+  (``fit_mechanism``'s information at given true joints; of one joint, the pairwise bound);
+  :class:`MechanismInformation`: that information per load case, so that the bound of any set of
+  load cases is a sum (``hardpoints plan``, :mod:`._together_bound`).
 
 Types: :data:`ML_TYPES` (spherical, revolute, cylindrical, prismatic, universal,
 spherical_translational). Elastic joints and struts are not here: their error is model error.
@@ -36,7 +39,7 @@ lets S2 do, in two joint frames, is joint-type knowledge and lives with the type
 frames, residuals and Jacobians), :mod:`._solver` (the Schur-eliminated Levenberg-Marquardt and the
 information), :mod:`._estimate` (the estimate, its covariances, the model test, the bound),
 :mod:`._mechanism` (the tree of ideal joints: its model, its iterations on the solver's step, its
-covariances).
+covariances), :mod:`._together_bound` (that tree's bound at the truth, per load case).
 """
 
 from ..joints._motions import ML_TYPES
@@ -51,9 +54,9 @@ from ._estimate import (
     fit_joint,
 )
 from ._free import FreeFits, free_fits
-from ._information import JointInformation
 from ._mechanism import IdealJoint, MechanismLikelihood, fit_mechanism
 from ._model import part_frame
+from ._together_bound import MechanismInformation, mechanism_cramer_rao_bound
 
 __all__ = [
     "FALSE_ALARM",
@@ -62,8 +65,8 @@ __all__ = [
     "CramerRao",
     "FreeFits",
     "IdealJoint",
-    "JointInformation",
     "JointLikelihood",
+    "MechanismInformation",
     "MechanismLikelihood",
     "ModelTest",
     "ParamsCovariance",
@@ -71,5 +74,6 @@ __all__ = [
     "fit_joint",
     "fit_mechanism",
     "free_fits",
+    "mechanism_cramer_rao_bound",
     "part_frame",
 ]

@@ -832,7 +832,7 @@ def state_at(
 ) -> tuple[Problem, State]:
     """The likelihood's problem and its state at given (true) poses and joint, every load case in
     it: what the information is evaluated at, for the bound (:func:`cramer_rao_bound`) and for a
-    plan (:class:`~._information.JointInformation`). The measurement is zeros: only the weights and
+    plan. The measurement is zeros: only the weights and
     the Jacobians are read.
 
     Parameters
