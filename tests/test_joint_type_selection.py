@@ -22,8 +22,9 @@ import pytest
 import hardpoints as hp
 from hardpoints.errors import IdentificationError, MechanismError
 from hardpoints.io import read_model
-from hardpoints.joints import AUTO_TYPES, JOINT_TYPES, JointContext
+from hardpoints.joints import AUTO_TYPES, JOINT_TYPES, JointContext, Params
 from hardpoints.kinematics import fit_poses, relative_motion
+from hardpoints.likelihood import fit_joint
 from hardpoints.mechanism import JointSpec, Mechanism
 from hardpoints.selection import TYPE_FALSE_ALARM, PairMarks, check_candidates, select_joint_type
 from hardpoints.sim import simulate
@@ -100,9 +101,10 @@ def test_each_true_type_moved_through_its_freedoms_is_chosen_in_95_percent_of_20
 @pytest.mark.parametrize("kind", SIX)
 def test_each_true_type_among_the_six_candidates_is_chosen_within_its_false_alarm_budget(kind):
     # every ideal type a candidate, the bootstrap included (a hinge inside a universal, a spherical,
-    # a sphere-on-line). alpha: 0.05 for a revolute (4 more general candidates), 0.02 for prismatic
-    # (cylindrical), cylindrical (sphere-on-line) and spherical, 0.03 for universal, 0.01 for the
-    # sphere-on-line; at 20 draws the 4-sigma floors are 15.1, 17.1, 16.4 and 18.0 of 20
+    # a sphere-on-line). alpha: 0.05 for a revolute (4 more general candidates), 0.02 for
+    # cylindrical (sphere-on-line) and spherical, 0.03 for prismatic (cylindrical, sphere-on-line)
+    # and universal, 0.01 for the sphere-on-line; at 20 draws the 4-sigma floors are 15.1, 17.1, 16.4
+    # and 18.0 of 20
     rng = np.random.default_rng(2100 + SIX.index(kind))
     candidates = check_candidates(SIX, "joint")
     chosen = [_chosen(kind, candidates, rng) for _ in range(SIX_DRAWS)]
@@ -427,3 +429,42 @@ def test_a_hinge_that_the_motion_tells_leaves_the_more_general_candidates_tests_
             if not c.rejected:
                 assert "tests against more general types not run" in c.decision, c.decision
                 assert "bootstrap" not in c.decision
+
+
+def test_a_slide_is_a_sphere_on_line_whose_sphere_does_not_turn_at_any_centre():
+    # prismatic inside spherical_translational, 3 parameters undefined: started from any centre
+    # (here 3 centres spanning space, hundreds of mm apart) and the slide's direction, the
+    # sphere-on-line fits the noise-free marks of a slide exactly and stays there: every point of
+    # S2 slides along a line of S1 when S2 does not turn, so its centre is undefined in 3 dimensions
+    rng = np.random.default_rng(23)
+    measurement, _, truth = two_part_scene("prismatic", rng)
+    points = measurement.points
+    axis = np.asarray(truth["axis"])[None]
+    assert JOINT_TYPES["prismatic"].undefined_inside("spherical_translational") == 3
+    centres = np.array([[0.0, 0.0, 0.0], [250.0, -120.0, 40.0], [-60.0, 300.0, -200.0]])
+    for centre in centres:
+        start = Params(centre[None], axis=axis)
+        fit = fit_joint("spherical_translational", points, sigma_mm=NOISE, start=start, covariances=False)
+        assert fit.cost < 1e-12
+        along = float(np.dot(fit.params.location[0] - centre, truth["axis"]))
+        assert np.linalg.norm(fit.params.location[0] - centre - along * truth["axis"]) < 1e-6
+
+
+def test_a_sphere_on_line_turned_a_little_tests_the_slide_against_it():
+    # with the relation the slide's p-value is also that of its nested test against the
+    # sphere-on-line (3 parameters undefined: bracketed, then a parametric bootstrap), which tests
+    # turns of up to 0.03 degrees (a few rotation-noise sigmas) over fewer degrees of freedom than
+    # the model test against the free rigid fits: it lowers the slide's p-value below its model
+    # test's in most draws (9 of 10 with this seed; without the relation it never runs). It rejects
+    # the slide only where the model test does too, in these draws: the bootstrap's doubled p-value
+    # of a supremum over an undefined centre is not more powerful than that
+    rng = np.random.default_rng(11)
+    candidates = check_candidates(("prismatic", "spherical_translational"), "joint")
+    lowered = 0
+    for _ in range(10):
+        measurement, _, _ = two_part_scene("spherical_translational", rng, noise_mm=NOISE, max_angle_deg=0.03)
+        data, R_1_2, noise_rad = _pair(measurement)
+        selection, fits = select_joint_type(candidates, data, R_1_2, 0, noise_rad, rng=rng)
+        slide = next(c for c in selection.candidates if c.type == "prismatic")
+        lowered += slide.p_value < fits["prismatic"].model_test.p_value
+    assert lowered >= 7

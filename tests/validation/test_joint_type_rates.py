@@ -19,7 +19,7 @@ from hardpoints.selection import TYPE_FALSE_ALARM
         # a hinge is inside a sliding hinge, a universal, a ball and a sphere-on-line: 1 + 4 tests
         ("revolute", ALL_TYPES, 5),
         ("revolute", AUTO_TYPES, 4),
-        ("prismatic", ALL_TYPES, 2),  # inside the sliding hinge only
+        ("prismatic", ALL_TYPES, 3),  # inside the sliding hinge and the sphere-on-line
         ("universal", ALL_TYPES, 3),  # inside the ball and the sphere-on-line
         ("spherical_translational", ALL_TYPES, 1),  # the most general: its model test alone
     ],

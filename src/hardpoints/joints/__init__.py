@@ -250,11 +250,12 @@ JOINT_TYPES: dict[str, JointType] = {
 #: and centre (along the hinge) undefined, a spherical's centre along the hinge, a sphere-on-line's
 #: line (2) and centre along the hinge; a ball joint that does not slide leaves a sphere-on-line's
 #: line direction undefined; a universal, a sphere-on-line's line direction; a sliding hinge, a
-#: sphere-on-line's centre along the axis; a slide without a turn, a sliding hinge's axis position.
+#: sphere-on-line's centre along the axis; a slide without a turn, a sliding hinge's axis position,
+#: and a sphere-on-line's centre (3: any point of S2 slides along a line of S1 when S2 does not turn).
 _SELECTION: dict[str, tuple[int, tuple[tuple[str, int], ...], int, bool]] = {
     "revolute": (1, (("cylindrical", 0), ("universal", 2), ("spherical", 1),
                      ("spherical_translational", 3)), 1, True),
-    "prismatic": (1, (("cylindrical", 2),), 0, False),
+    "prismatic": (1, (("cylindrical", 2), ("spherical_translational", 3)), 0, False),
     "cylindrical": (2, (("spherical_translational", 1),), 1, True),
     "universal": (2, (("spherical", 0), ("spherical_translational", 2)), 3, True),
     "spherical": (3, (("spherical_translational", 2),), 3, True),
