@@ -17,8 +17,10 @@ Printed per ideal joint: the bound the plan predicts (``together``: the tree's b
 (``sqrt trace C``, on the nominal model) and the bound on the perturbed corner, the RMSE over the
 draws and RMSE / predicted sigma (and / the bound on the corner), and in how many draws identify
 kept the joint's pairwise fit; then the tie-rod inner joint's 95% error (the largest semi-axis of
-the 95% ellipsoid: predicted, and from the covariance of the draws' errors) for the plan and for the
-paper's protocol.
+the 95% ellipsoid: predicted, and from the second moments of the draws' errors) for the plan and for
+the paper's protocol; then the pairwise bound (each joint from its two parts alone, what the plan
+predicted before identify solved the joints together) and the RMSE over it. Every measurement's
+reference load case (its reporting frame) is the design load case, the frame of the truth.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ import hardpoints as hp
 from hardpoints import io, sim
 from hardpoints._stats import CHI2_95
 from hardpoints.fit import perturbed_model
+from hardpoints.joints import Params
+from hardpoints.likelihood import IdealJoint, mechanism_cramer_rao_bound
 from hardpoints.mechanism import Mechanism
 from hardpoints.plan import paper_protocol, parse_input_ranges, plan_load_cases, predict_errors
 
@@ -41,8 +45,10 @@ RANGES = "fz=1000:7000, rack=-40:40"
 
 
 def measured_at(corner, loads):
-    """The noise-free measurement of ``corner`` in the load cases ``loads`` (reference first) and
-    its truth: the candidate grid simulated, the load cases picked out."""
+    """The noise-free measurement of ``corner`` in the load cases ``loads`` and its truth: the
+    candidate grid simulated, the load cases picked out. The reference load case is the one at the
+    model's reference inputs (the simulation's, whose frame the truth is in), wherever it is in
+    ``loads`` (the paper's 9 list it fifth)."""
     ranges = parse_input_ranges(RANGES, corner)
     simulation = sim.simulate(corner, fz=ranges["fz"], rack=ranges["rack"])
     grid = np.column_stack([simulation.inputs["fz"], simulation.inputs["rack"]])
@@ -50,8 +56,9 @@ def measured_at(corner, loads):
     rows = [int(np.flatnonzero(np.all(np.isclose(grid, w, atol=1e-6), axis=1))[0]) for w in wanted]
     m = simulation.measurement
     labels = tuple(m.load_cases[r] for r in rows)
+    reference = simulation.reference if simulation.reference in labels else labels[0]
     measurement = hp.Measurement(
-        points=m.points[rows], load_cases=labels, parts=m.parts, marks=m.marks, reference=labels[0]
+        points=m.points[rows], load_cases=labels, parts=m.parts, marks=m.marks, reference=reference
     )
     return measurement, simulation.truth, simulation.mechanism
 
@@ -77,6 +84,25 @@ def draws(measurement, truth, mechanism, names, n, seed):
             errors[d, j] = found.location - truth.joint(name).location
             pairwise[j] += any("pairwise fit" in note and "kept" in note for note in found.notes)
     return errors, pairwise
+
+
+def pairwise_bounds(model, loads, names):
+    """Each joint's pairwise bound (its two parts alone, as ``fit_joint`` fits it: the plan's
+    prediction before identify solved the joints together) on the noise-free marks of ``model`` in
+    ``loads``: (3, 3) mm^2 by name."""
+    measurement, truth, _ = measured_at(model, loads)
+    reference = measurement.load_cases.index(measurement.reference)
+    out = {}
+    for name in names:
+        joint = truth.joint(name)
+        pick = [measurement.parts.index(p) for p in joint.parts]
+        one = lambda v: None if v is None else np.asarray(v, dtype=float)[None]  # noqa: E731
+        params = Params(one(joint.location), axis=one(joint.axis), axis2=one(joint.axis2))
+        bound = mechanism_cramer_rao_bound(measurement.points[:, pick], joint.parts,
+                                           [IdealJoint(name, joint.type, tuple(joint.parts))], {name: params},
+                                           sigma_mm=NOISE_MM, reference=reference)  # fmt: skip
+        out[name] = bound[name]
+    return out
 
 
 def error_95(covariance):
@@ -128,6 +154,16 @@ def main() -> None:
         print(f"  {label:<10} " + " ".join(f"{x:8.3g}" for x in figures) + f" {kept:8d}")
     print(f"  paper / plan: predicted {rows[1][1].error_95_mm / rows[0][1].error_95_mm:.2f}x, "
           f"from the draws {drawn[PAPER] / drawn['plan']:.2f}x")  # fmt: skip
+    alone = pairwise_bounds(nominal, plan.loads, names)
+    paper_alone = pairwise_bounds(nominal, paper, ["tie_rod_inner"])["tie_rod_inner"]
+    print("\nthe pairwise bound (each joint from its two parts alone), nominal model: sigma, RMSE / sigma")
+    for j, name in enumerate(names):
+        sigma = float(np.sqrt(np.trace(alone[name])))
+        rmse = float(np.sqrt(np.mean(np.sum(errors[:, j] ** 2, axis=1))))
+        print(f"  {name:<15} {sigma:>9.4g} {rmse / sigma:>7.3f}")
+    plan_95, paper_95 = error_95(alone["tie_rod_inner"]), error_95(paper_alone)
+    print(f"  tie_rod_inner, 95% error: plan {plan_95:.3g}, {PAPER} {paper_95:.3g}, paper / plan "
+          f"{paper_95 / plan_95:.2f}x")  # fmt: skip
 
 
 if __name__ == "__main__":
