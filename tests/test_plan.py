@@ -17,7 +17,13 @@ from hardpoints._stats import CHI2_95
 from hardpoints.errors import InputError
 from hardpoints.fit import Loads
 from hardpoints.kinematics import fit_poses, relative_motion
-from hardpoints.likelihood import IdealJoint, cramer_rao_bound, fit_mechanism, mechanism_cramer_rao_bound
+from hardpoints.likelihood import (
+    ML_TYPES,
+    IdealJoint,
+    cramer_rao_bound,
+    fit_mechanism,
+    mechanism_cramer_rao_bound,
+)
 from hardpoints.plan import (
     _ideal_bounds,
     _rows,
@@ -46,7 +52,7 @@ def small(model):
 
 def _ideal(scene):
     """The true ideal joints of the scene (all four of mcpherson's: one tree)."""
-    return [j for j in scene.truth.joints if j.type in ("spherical", "spherical_translational")]
+    return [j for j in scene.truth.joints if j.type in ML_TYPES]
 
 
 def _bounds(scene, members):

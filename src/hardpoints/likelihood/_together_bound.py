@@ -115,11 +115,15 @@ class MechanismInformation:
             for p, y, w in zip(predicted, _marks(points, model), model.w, strict=True)
         )
         H_rr, H_rg = per_case[reference][1]
-        located = [j for j, motion in enumerate(model.motions) if motion.name != "prismatic"]
+        moved = _moved_states(model, state, layout, state.case(reference))
+        maps = {
+            j: _location_map(model, state, layout, moved, j, reference, H_rr, H_rg)
+            for j in range(len(joints))
+        }
+        located = [j for j, m in maps.items() if m is not None]
         self.names = tuple(joints[j].name for j in located)
-        maps = [_location_map(model, state, layout, j, reference, H_rr, H_rg) for j in located]
-        self._K = np.stack([K for K, _ in maps])  # (J, 3, n_g)
-        self._F = np.stack([F for _, F in maps])  # (J, 3, 3)
+        self._K = np.stack([maps[j][0] for j in located])  # (J, 3, n_g)
+        self._F = np.stack([maps[j][1] for j in located])  # (J, 3, 3)
 
     def information(self, members: np.ndarray) -> np.ndarray:
         """The reduced information (n_g, n_g) of the load cases ``members`` (the reference among them)."""
@@ -212,19 +216,25 @@ def _case_equations(model: _Model, state, layout, l: int):
     return S, (neq.H_ll[0], neq.H_lg[0])
 
 
-def _location_map(model: _Model, state, layout, j: int, reference: int, H_rr: np.ndarray, H_rg: np.ndarray):
+def _location_map(
+    model: _Model, state, layout, moved, j: int, reference: int, H_rr: np.ndarray, H_rg: np.ndarray
+):
     """Joint ``j``'s location covariance as ``K S^-1 K^T + F`` (module docstring): ``K`` (3, n_g),
     ``F`` (3, 3), from the location's central differences along every unknown (global, then the
-    reference load case's own), as ``fit_mechanism`` takes them."""
+    reference load case's own), as ``fit_mechanism`` takes them (``moved``: the reference load
+    case's state moved along each, :func:`~._mechanism._moved_states`); None for a joint whose type
+    reports no location (a prismatic joint)."""
     one = state.case(reference)
     predicted = _predict(model, one)
     i1, i2 = model.pairs[j]
     near = np.concatenate([predicted[i1][0], predicted[i2][0]]).mean(axis=0)
-    states, poses, steps = _moved_states(model, state, layout, one)
     _, nominal = _vectors(model, one, j, near)
-    _, moved = _batched_vectors(model, states, poses, j, near)
+    if "location" not in nominal:
+        return None
+    states, poses, steps = moved
+    _, vectors = _batched_vectors(model, states, poses, j, near)
     at = 3 * list(nominal).index("location")
-    values = _flatten(moved, nominal)[:, at : at + 3]
+    values = _flatten(vectors, nominal)[:, at : at + 3]
     n = len(steps)
     G = ((values[:n] - values[n:]) / (2 * steps[:, None])).T  # (3, n_g + n_x)
     G_g, G_x = G[:, : layout.n_g], G[:, layout.n_g :]
