@@ -217,22 +217,33 @@ def test_normal_equations_by_part_are_the_dense_jacobians_products(kind):
 
 
 @pytest.mark.parametrize("kind", ["spherical", "revolute", "spherical_translational"])
-def test_schur_step_equals_the_dense_damped_step(kind):
-    """The Levenberg-Marquardt step by elimination of the load cases (Cholesky per load case) is
-    the step of the whole damped system solved at once (``H + lam diag(H)``)."""
+@pytest.mark.parametrize("block, budget", [(None, None), (2, 0), (3, 10**9)])
+def test_blocked_step_equals_the_dense_damped_step(kind, block, budget, monkeypatch):
+    """The Levenberg-Marquardt step by elimination of the load cases (Cholesky per load case),
+    block by block of load cases (one block; blocks of 2 with nothing kept between the passes; of
+    3, all kept), is the step of the whole damped system solved at once (``H + lam diag(H)``), and
+    its predicted decrease that of the dense undamped model."""
     problem, state = _problem_at_start(kind)
-    neq, bases = _solver.evaluate(problem, state)
+    _, bases = _solver.evaluate(problem, state)
     e, A, B = _model.jacobians(problem, state, bases)
     J = _dense(A, B)
     H, b = J.T @ J, J.T @ e.ravel()
-    L, n_l = neq.b_l.shape
+    L, n_l = A.shape[0], A.shape[-1]
+    blocks = _solver.case_blocks(L, block)
+    assert len(blocks) == (1 if block is None else -(-L // block))
+    if budget is not None:
+        monkeypatch.setattr(_solver, "CACHE_BYTES", budget)
     for lam in (1e-6, 1e-2):
+        equations = _solver.block_equations(problem, state, bases)
+        sums = _solver.block_sums(equations, blocks)
         damped = H + lam * np.diag(np.diag(H))
         d = 1.0 / np.sqrt(np.diag(damped))  # equilibrated: rad and mm columns differ by 1e4
         step = -d * np.linalg.solve(d[:, None] * damped * d, d * b)
-        dg, dx = _solver._schur_step(neq, lam)
+        dg, dx, predicted = _solver.blocked_step(equations, blocks, sums, lam)
         assert np.abs(dg - step[L * n_l :]).max() <= 1e-8 * np.abs(step[L * n_l :]).max()
         assert np.abs(dx.ravel() - step[: L * n_l]).max() <= 1e-8 * np.abs(step[: L * n_l]).max()
+        full = np.concatenate([dx.ravel(), dg])
+        assert predicted == pytest.approx(-(2.0 * b @ full + full @ H @ full), rel=1e-9)
 
 
 def test_inverse_cholesky_factors_the_inverse_and_elimination_falls_back_to_lu():

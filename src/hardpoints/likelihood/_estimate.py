@@ -25,10 +25,14 @@ from ..joints._motions import (
 )
 from ..kinematics import PoseFit, fit_poses
 from ..kinematics import relative_motion as relative_motion_of_poses
-from ._model import Problem, State, in_part_frames, part_frames, predict, relative_motion
+from ._model import Problem, State, in_part_frames, jacobian_blocks, part_frames, predict, relative_motion
 from ._solver import (
     CONVERGENCE,
     NormalEquations,
+    block_equations,
+    block_normal_equations,
+    blocked_information,
+    case_blocks,
     evaluate,
     noise_information,
     reduced_information,
@@ -650,40 +654,50 @@ def fit_joint(
     if free_cost is None:
         free_problem = _problem(MOTIONS["free"], points, used, sigma, cases, active)
         free_state = initial_state(MOTIONS["free"], own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
-        free_cost = solve(free_problem, free_state, max_iterations, tolerance).normal.cost
+        free_cost = solve(free_problem, free_state, max_iterations, tolerance).cost
 
-    state, neq = solution.state, solution.normal
+    state, cost = solution.state, solution.cost
     n_shapes = sum(b.shape[-1] for b in solution.bases)
     n_unknowns = n_shapes + len(motion.free) + problem.n_cases * (6 + motion.size)
     n_free = n_shapes + problem.n_cases * 12
     dof = problem.n_observations - n_unknowns
     dof_free = problem.n_observations - n_free
-    factor = float(np.sqrt(neq.cost / dof)) if dof > 0 else float("nan")
+    factor = float(np.sqrt(cost / dof)) if dof > 0 else float("nan")
     scale = 1.0 if noise == "given" else factor**2
     if near is None:
         near = _default_near(motion, state, ref) if guess is None else np.asarray(guess, dtype=float)
     near = np.asarray(near, dtype=float)
     covariance: ParamsCovariance | None = None
     part_covariance: ParamsCovariance | None = None
-    S, X = reduced_information(neq)
+    # block by block of load cases: the information, and the reference load case's own blocks
+    S = blocked_information(block_equations(problem, state, solution.bases), case_blocks(problem.n_cases))
+    one_problem = problem.block(slice(ref, ref + 1))
+    at_reference = block_normal_equations(jacobian_blocks(one_problem, state.case(ref), solution.bases))
     if cost_only:
         share, truth_information = float("nan"), S
     else:
         # The per-load-case unknowns' noise is the covariances' (``scale`` times the given sigma's):
         # the excess, the information's (1 / sigma^2) times the noise's variance, scales with it.
-        excess = scale * noise_information(problem, state, solution.bases, neq, S)
+        excess = scale * noise_information(problem, state, solution.bases, None, S)
         share = _noise_share(S, excess)
         truth_information = (
             corrected_information(S, excess, share, max_noise_share) if noise_correction else S
         )
     if covariances and not cost_only:
         covariance, part_covariance, determined = _covariances(
-            problem, state, neq, solution.bases, ref, near, scale, (truth_information, X)
+            one_problem,
+            state.case(ref),
+            at_reference,
+            solution.bases,
+            0,
+            near,
+            scale,
+            (truth_information, reduced_information(at_reference)[1]),
         )
     else:
         determined = _inverse(truth_information)[0]
     params, part_params = _report_params(motion, state, ref, near)
-    model_test = _model_test(neq.cost, float(free_cost), dof - dof_free, dof_free, noise)
+    model_test = _model_test(cost, float(free_cost), dof - dof_free, dof_free, noise)
     sigma_scalar = np.asarray(sigma_mm, dtype=float)
     L, _, M, _ = points.shape
     return JointLikelihood(
@@ -699,7 +713,7 @@ def fit_joint(
         residuals_mm=_mark_residuals(problem, state, cases, active, (L, M)),
         cases=cases,
         reference=int(reference),
-        cost=neq.cost,
+        cost=cost,
         dof=int(dof),
         noise_factor=factor,
         noise_mm=float(sigma_scalar) * factor if sigma_scalar.ndim == 0 else None,

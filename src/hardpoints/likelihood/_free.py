@@ -24,7 +24,7 @@ from ..errors import MeasurementError
 from ..geometry import skew
 from ..joints._motions import exp_rotations
 from ..kinematics import PoseFit
-from ._solver import CONVERGENCE, eliminated, stacked_product
+from ._solver import CONVERGENCE, BlockCache, case_blocks, eliminated, stacked_product
 
 __all__ = ["FreeFits", "free_fits"]
 
@@ -102,15 +102,17 @@ def free_fits(
     t = np.where(cases[..., None], np.nan_to_num(poses.t_world_part), 0.0)
     shape = _start_shape(y, used, R, t, reference)
     n_obs = np.maximum(np.count_nonzero(w, axis=(0, 2, 3)), 1)
-    e, neq = _normal_equations(y, w, R, t, shape, reference)
-    cost = np.einsum("lpmi,lpmi->p", e, e)
+    unused = np.all(w == 0.0, axis=(0, 3))  # (P, M): a mark used nowhere
+    blocks = case_blocks(L)
+    sums, cache = _sums(y, w, R, t, shape, reference, unused, blocks)
     lam = np.full(P, 1e-6)
     done = np.zeros(P, dtype=bool)
     converged = np.zeros(P, dtype=bool)
     iterations = 0
     while iterations < max_iterations and not done.all():
         iterations += 1
-        d_shape, d_pose, predicted = _step(neq, lam)
+        d_shape, d_pose, predicted = _step(y, w, R, t, shape, reference, blocks, sums, cache, lam)
+        cost = sums.cost
         rounding = _rounding(y, w, cost)
         stop = ~done & (predicted <= tolerance**2 * cost / n_obs)
         converged |= stop
@@ -119,29 +121,59 @@ def free_fits(
             break
         trial_R = exp_rotations(d_pose[..., :3]) @ R
         trial_t, trial_shape = t + d_pose[..., 3:], shape + d_shape
-        e_trial, neq_trial = _normal_equations(y, w, trial_R, trial_t, trial_shape, reference)
-        cost_trial = np.einsum("lpmi,lpmi->p", e_trial, e_trial)
+        cost_trial = _costs(y, w, trial_R, trial_t, trial_shape, blocks)
         accept = ~done & (cost_trial <= cost + rounding)
-        R = np.where(accept[:, None, None], trial_R, R)
-        t = np.where(accept[:, None], trial_t, t)
-        shape = np.where(accept[:, None, None], trial_shape, shape)
-        cost = np.where(accept, cost_trial, cost)
-        neq = tuple(np.where(_along(accept, a, axis), a_trial, a) for a, a_trial, axis in
-                    zip(neq, neq_trial, _PART_AXES))  # fmt: skip
         lam = np.where(accept, np.maximum(lam / 10.0, 1e-15), lam * 10.0)
         done |= lam > 1e12
-    return FreeFits(cost, cases, used, iterations, converged)
+        if accept.any():  # each part's normal equations are its own: those of the state kept
+            R = np.where(accept[None, :, None, None], trial_R, R)
+            t = np.where(accept[None, :, None], trial_t, t)
+            shape = np.where(accept[:, None, None], trial_shape, shape)
+            sums, cache = _sums(y, w, R, t, shape, reference, unused, blocks)
+    return FreeFits(sums.cost, cases, used, iterations, converged)
 
 
-#: The axis of the parts in each array of the normal equations (H_ll, H_lg, H_gg, b_l, b_g).
-_PART_AXES = (1, 1, 0, 1, 0)
+@dataclass(frozen=True, eq=False)
+class _Sums:
+    """The global blocks of every part's normal equations, summed over the load cases.
+
+    ``H_gg`` (P, M, 3, 3) (with the unit prior of a mark used nowhere), ``b_g`` (P, M, 3),
+    ``cost`` (P,).
+    """
+
+    H_gg: np.ndarray
+    b_g: np.ndarray
+    cost: np.ndarray
 
 
-def _along(mask: np.ndarray, array: np.ndarray, axis: int) -> np.ndarray:
-    """``mask`` (P,) shaped to broadcast along ``axis`` of ``array``."""
-    shape = [1] * array.ndim
-    shape[axis] = len(mask)
-    return mask.reshape(shape)
+def _sums(y, w, R, t, shape, reference: int, unused: np.ndarray, blocks: list[slice]):
+    """:class:`_Sums` at the state, from the normal equations of each block of load cases, and
+    those blocks' normal equations kept for the step (:class:`~._solver.BlockCache`)."""
+    P, M = unused.shape
+    H_gg, b_g, cost = np.zeros((P, M, 3, 3)), np.zeros((P, M, 3)), np.zeros(P)
+    cache = BlockCache()
+    for sl in blocks:
+        e, neq = _normal_equations(y[sl], w[sl], R[sl], t[sl], shape, _within(reference, sl))
+        H_gg += neq[2]
+        b_g += neq[4]
+        cost += np.einsum("lpmi,lpmi->p", e, e)
+        cache.keep(sl, neq)
+    H_gg += np.where(unused[..., None, None], np.eye(3), 0.0)  # a unit prior, so that it does not move
+    return _Sums(H_gg, b_g, cost), cache
+
+
+def _within(reference: int, sl: slice) -> int | None:
+    """The reference load case's index in the block ``sl``, None when not in it."""
+    return reference - sl.start if sl.start <= reference < sl.stop else None
+
+
+def _costs(y, w, R, t, shape, blocks: list[slice]) -> np.ndarray:
+    """Each part's cost (P,) at the state, block by block."""
+    cost = np.zeros(shape.shape[0])
+    for sl in blocks:
+        e = w[sl] * (shape[None] @ np.swapaxes(R[sl], -1, -2) + t[sl, :, None, :] - y[sl])
+        cost += np.einsum("lpmi,lpmi->p", e, e)
+    return cost
 
 
 def _start_shape(y, used, R, t, reference: int) -> np.ndarray:
@@ -153,38 +185,40 @@ def _start_shape(y, used, R, t, reference: int) -> np.ndarray:
     return np.where(used[reference][..., None], y[reference], mean)  # (P, M, 3)
 
 
-def _normal_equations(y, w, R, t, shape, reference: int):
-    """Weighted residuals (L, P, M, 3) and the blocks of the normal equations.
+def _normal_equations(y, w, R, t, shape, reference: int | None):
+    """Weighted residuals (L, P, M, 3) and the blocks of the normal equations of these load cases.
 
     The unknowns of part p: the pose of each load case ``(omega, delta_t)`` (``R <- Exp(omega) R``;
-    none in the reference load case) and each mark's shape coordinates. Returns ``e`` and
-    ``(H_ll (L, P, 6, 6), H_lg (L, P, 6, M, 3), H_gg (P, M, 3, 3), b_l (L, P, 6), b_g (P, M, 3))``.
+    none in the reference load case, ``reference``: its index here, None when it is not among
+    them) and each mark's shape coordinates. Returns ``e`` and ``(H_ll (L, P, 6, 6), H_lg (L, P, 6,
+    M, 3), H_gg (P, M, 3, 3), b_l (L, P, 6), b_g (P, M, 3))``; ``H_gg`` without the prior of a mark
+    used in none of the load cases (:func:`_sums` adds it).
     """
     L, P, M, _ = y.shape
     Ra = shape[None] @ np.swapaxes(R, -1, -2)  # (L, P, M, 3): R a
     e = w * (Ra + t[:, :, None, :] - y)
     A = np.concatenate([-skew(Ra), np.broadcast_to(np.eye(3), Ra.shape + (3,))], axis=-1)  # (L, P, M, 3, 6)
     A = A * w[..., None]
-    A[reference] = 0.0  # the gauge: the reference pose is held
+    if reference is not None:
+        A[reference] = 0.0  # the gauge: the reference pose is held
     G = R[:, :, None] * w[..., None]  # (L, P, M, 3, 3): d(e)/d(a_m)
     rows = A.reshape(L, P, 3 * M, 6)  # each pose's rows, mark by mark
     rows_t = np.swapaxes(rows, -1, -2)
     H_ll = rows_t @ rows
-    H_ll[reference] = np.eye(6)
+    if reference is not None:
+        H_ll[reference] = np.eye(6)
     H_ll[np.all(w == 0.0, axis=(2, 3))] += np.eye(6)  # a load case left out of a part's fit
     # A^T G per mark, A = W [-[Ra]_x, I], G = W R: [[Ra]_x W^2 R; W^2 R] (L, P, M, 6, 3)
     W2R = w[..., None] * G
     H_lg = np.concatenate([np.cross(Ra[..., None], W2R, axis=-2), W2R], axis=-2)
-    H_lg[reference] = 0.0  # the gauge, as in A
+    if reference is not None:
+        H_lg[reference] = 0.0  # the gauge, as in A
     # sum_l G^T G = sum_l R^T diag(w^2) R: the weights (M, 3 per load case) against R's rows' products
     outer = (R[..., :, None] * R[..., None, :]).reshape(L, P, 3, 9)  # (L, P, 3, 9): R[j, a] R[j, b]
     H_gg = np.stack([stacked_product(np.swapaxes(w[:, p] ** 2, 1, 2), outer[:, p]) for p in range(P)])
-    H_gg = H_gg.reshape(P, M, 3, 3) + np.where(
-        np.all(w == 0.0, axis=(0, 3))[..., None, None], np.eye(3), 0.0
-    )  # a mark used nowhere: a unit prior, so that it does not move
     b_l = (rows_t @ e.reshape(L, P, 3 * M, 1))[..., 0]
     b_g = np.einsum("lpmji,lpmj->pmi", G, e)
-    return e, (H_ll, np.moveaxis(H_lg, 2, 3), H_gg, b_l, b_g)
+    return e, (H_ll, np.moveaxis(H_lg, 2, 3), H_gg.reshape(P, M, 3, 3), b_l, b_g)
 
 
 def _damped(H: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -193,38 +227,70 @@ def _damped(H: np.ndarray, lam: np.ndarray) -> np.ndarray:
     return H + (lam[..., None] * np.maximum(diag, 1e-300))[..., None] * np.eye(H.shape[-1])
 
 
-def _step(neq, lam: np.ndarray):
+def _step(y, w, R, t, shape, reference: int, blocks: list[slice], sums: _Sums, cache: BlockCache, lam):
     """The damped Gauss-Newton step of every part: shapes (P, M, 3), poses (L, P, 6), and its
-    decrease of the cost on the undamped model (P,)."""
-    H_ll, H_lg, H_gg, b_l, b_g = neq
-    L, P, _, M, _ = H_lg.shape
+    decrease of the cost on the undamped model (P,).
+
+    Block by block of load cases (their normal equations from ``cache``, else evaluated again):
+    first each block's poses eliminated and its Schur products summed, then, with the shapes' step,
+    each block's poses' step and its terms of the decrease."""
+    P, M = sums.b_g.shape[:2]
     n = 3 * M
-    H_lg = H_lg.reshape(L, P, 6, n)
-    blocks = _damped(H_gg, lam[:, None])  # (P, M, 3, 3)
-    H_gg_full = np.zeros((P, M, 3, M, 3))
-    H_gg_full[:, np.arange(M), :, np.arange(M), :] = np.moveaxis(blocks, 1, 0)
-    S = H_gg_full.reshape(P, n, n)
+    S = _block_diagonal(_damped(sums.H_gg, lam[:, None]))
+    rhs = sums.b_g.reshape(P, n).copy()
+    solved = BlockCache()
+    for sl in blocks:
+        X, products = _eliminated_block(_block(y, w, R, t, shape, reference, sl, cache), lam)
+        S -= products[:, :n, :n]
+        rhs -= products[:, :n, n]
+        solved.keep(sl, X)
+    dg = -np.linalg.solve(S, rhs[..., None])[..., 0]  # (P, n)
+    H_gg = _block_diagonal(sums.H_gg)
+    b_d = np.einsum("pn,pn->p", sums.b_g.reshape(P, n), dg)
+    d_H_d = np.einsum("pn,pnk,pk->p", dg, H_gg, dg)
+    dx = np.empty((R.shape[0], P, 6))
+    for sl in blocks:
+        neq = _block(y, w, R, t, shape, reference, sl, cache)
+        X = solved.get(sl)
+        if X is None:
+            X = _eliminated_block(neq, lam)[0]
+        H_ll, H_lg, _, b_l, _ = neq
+        H_lg = H_lg.reshape(H_lg.shape[:3] + (n,))
+        dx[sl] = d = -(X[..., -1] + np.einsum("lpin,pn->lpi", X[..., :-1], dg))  # (l, P, 6)
+        b_d += np.einsum("lpi,lpi->p", b_l, d)
+        d_H_d += 2.0 * np.einsum("lpi,lpin,pn->p", d, H_lg, dg) + np.einsum("lpi,lpij,lpj->p", d, H_ll, d)
+    return dg.reshape(P, M, 3), dx, -(2.0 * b_d + d_H_d)
+
+
+def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
+    """The (P, 3 M, 3 M) block-diagonal matrices of each part's marks' blocks (P, M, 3, 3)."""
+    P, M = blocks.shape[:2]
+    out = np.zeros((P, M, 3, M, 3))
+    out[:, np.arange(M), :, np.arange(M), :] = np.moveaxis(blocks, 1, 0)
+    return out.reshape(P, 3 * M, 3 * M)
+
+
+def _block(y, w, R, t, shape, reference: int, sl: slice, cache: BlockCache):
+    """The normal equations of the load cases ``sl`` at the state: kept in ``cache``, else evaluated."""
+    neq = cache.get(sl)
+    if neq is None:
+        neq = _normal_equations(y[sl], w[sl], R[sl], t[sl], shape, _within(reference, sl))[1]
+    return neq
+
+
+def _eliminated_block(neq, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One block's poses eliminated, damped: ``X = H_ll^-1 [H_lg, b_l]`` (l, P, 6, 3 M + 1) and the
+    products ``sum_l [H_lg, b_l]^T H_ll^-1 [H_lg, b_l]`` (P, 3 M + 1, 3 M + 1)
+    (:func:`~._solver.eliminated`)."""
+    H_ll, H_lg, _, b_l, _ = neq
+    l, P = H_ll.shape[:2]
+    right = np.concatenate([H_lg.reshape(l, P, 6, -1), b_l[..., None]], axis=-1)  # (l, P, 6, n + 1)
     damped = _damped(H_ll, lam[None])
-    right = np.concatenate([H_lg, b_l[..., None]], axis=-1)  # (L, P, 6, n + 1)
     X = np.empty_like(right)
-    products = np.empty((P, n + 1, n + 1))  # sum_l right^T H_ll^-1 right, per part
+    products = np.empty((P,) + right.shape[-1:] * 2)
     for p in range(P):
         X[:, p], products[p] = eliminated(damped[:, p], right[:, p])
-    X_g, X_b = X[..., :-1], X[..., -1]
-    S = S - products[:, :n, :n]
-    rhs = b_g.reshape(P, n) - products[:, :n, n]
-    dg = -np.linalg.solve(S, rhs[..., None])[..., 0]  # (P, n)
-    dx = -(X_b + np.einsum("lpin,pn->lpi", X_g, dg))  # (L, P, 6)
-    H_gg_undamped = np.zeros((P, M, 3, M, 3))
-    H_gg_undamped[:, np.arange(M), :, np.arange(M), :] = np.moveaxis(H_gg, 1, 0)
-    H_gg_undamped = H_gg_undamped.reshape(P, n, n)
-    b_d = np.einsum("pn,pn->p", b_g.reshape(P, n), dg) + np.einsum("lpi,lpi->p", b_l, dx)
-    d_H_d = (
-        np.einsum("pn,pnk,pk->p", dg, H_gg_undamped, dg)
-        + 2.0 * np.einsum("lpi,lpin,pn->p", dx, H_lg, dg)
-        + np.einsum("lpi,lpij,lpj->p", dx, H_ll, dx)
-    )
-    return dg.reshape(P, M, 3), dx, -(2.0 * b_d + d_H_d)
+    return X, products
 
 
 def _rounding(y, w, cost: np.ndarray) -> np.ndarray:

@@ -70,10 +70,15 @@ from ._solver import (
     CONVERGENCE,
     SIGMA_POINT_CASES,
     STEP_TOLERANCE,
+    BlockCache,
     NormalEquations,
-    _schur_step,
+    block_sums,
+    blocked_information,
+    blocked_step,
+    cached,
+    case_blocks,
+    eliminated_products,
     normal_equations,
-    predicted_decrease,
     reduced_information,
 )
 
@@ -198,6 +203,10 @@ class _Model:
     def n_observations(self) -> int:
         return int(sum(np.count_nonzero(w) for w in self.w))
 
+    def block(self, sl: slice) -> _Model:
+        """The data of the load cases ``sl`` only."""
+        return replace(self, y=tuple(y[sl] for y in self.y), w=tuple(w[sl] for w in self.w))
+
 
 @dataclass(frozen=True, eq=False)
 class _State:
@@ -216,7 +225,10 @@ class _State:
 
     def case(self, l: int) -> _State:
         """The state in load case ``l`` only (a batch of one)."""
-        pick = slice(l, l + 1)
+        return self.block(slice(l, l + 1))
+
+    def block(self, pick: slice) -> _State:
+        """The state in the load cases ``pick`` only."""
         Q = tuple(None if q is None else q[pick] for q in self.Q)
         return replace(
             self, Q=Q, s=tuple(s[pick] for s in self.s), R_root=self.R_root[pick], t_root=self.t_root[pick]
@@ -467,15 +479,36 @@ def _jacobians(
     ):
         own = layout.shape[p]
         frames = g[: len(g) - (own.stop - own.start)]
-        turned = -R[:, p, None] @ skew(a)[None]  # (L, M_p, 3, 3): d(mark) / d(omega)
-        moves = np.concatenate([turned, np.broadcast_to(np.eye(3), turned.shape)], axis=-1)
-        J = moves @ D[:, p, None][..., np.concatenate([x, layout.n_x + frames - n_shapes])]
-        J = np.concatenate([J, R[:, p, None] @ basis], axis=-1) * w[p][..., None]
+        moves = D[:, p][..., np.concatenate([x, layout.n_x + frames - n_shapes])]  # (L, 6, c)
+        Ra = a @ np.swapaxes(R[:, p], 1, 2)  # (L, M_p, 3)
+        J = np.empty(Ra.shape + (moves.shape[-1] + basis.shape[-1],))
+        J[..., : moves.shape[-1]] = _moved_marks(R[:, p] @ moves[:, :3], moves[:, 3:], Ra)
+        J[..., moves.shape[-1] :] = _turned_basis(R[:, p], basis)
+        J *= w[p][..., None]
         J = J.reshape(L, -1, J.shape[-1])
-        predicted = a @ np.swapaxes(R[:, p], 1, 2) + t[:, p, None]
-        e = ((predicted - model.y[p]) * w[p]).reshape(L, -1)
+        e = ((Ra + t[:, p, None] - model.y[p]) * w[p]).reshape(L, -1)
         out.append((x, g, e, J[..., : len(x)], J[..., len(x) :]))
     return out
+
+
+def _moved_marks(turn: np.ndarray, shift: np.ndarray, Ra: np.ndarray) -> np.ndarray:
+    """How the marks move (L, M, 3, c) along c directions that turn their part by ``turn`` (L, 3, c)
+    (world frame) and shift it by ``shift`` (L, 3, c) mm: ``turn x Ra + shift = -[Ra]_x turn +
+    shift``, ``Ra`` (L, M, 3) the marks turned by the part's rotation (``-R [a]_x omega = (R omega) x
+    (R a)``); one ``(3 M, 3) @ (3, c)`` product per load case."""
+    L, M, _ = Ra.shape
+    out = (skew(Ra).reshape(L, 3 * M, 3) @ turn).reshape(L, M, 3, -1)
+    out *= -1.0
+    out += shift[:, None]
+    return out
+
+
+def _turned_basis(R: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """``R[l] @ basis[m]`` (L, M, 3, n) of rotations R (L, 3, 3) and a shape basis (M, 3, n): one
+    ``(3, 3) @ (3, M n)`` product per load case."""
+    M, _, n = basis.shape
+    turned = R @ np.moveaxis(basis, 1, 0).reshape(3, M * n)  # (L, 3, M n)
+    return np.moveaxis(turned.reshape(len(R), 3, M, n), 1, 2)
 
 
 def _normal_equations(
@@ -489,18 +522,50 @@ def _normal_equations(
     cost = 0.0
     for x, g, e, A, B in _jacobians(model, state, layout, w):
         part = normal_equations(e, A, B)
-        H_ll[:, x[:, None], x] += part.H_ll
-        H_lg[:, x[:, None], g] += part.H_lg
+        x_runs, g_runs = _runs(x), _runs(g)
+        for to, of in x_runs:
+            for to_x, of_x in x_runs:
+                H_ll[:, to, to_x] += part.H_ll[:, of, of_x]
+            for to_g, of_g in g_runs:
+                H_lg[:, to, to_g] += part.H_lg[:, of, of_g]
+            b_l[:, to] += part.b_l[:, of]
         H_gg[np.ix_(g, g)] += part.H_gg
-        b_l[:, x] += part.b_l
         b_g[g] += part.b_g
         cost += part.cost
     return NormalEquations(H_ll, H_lg, H_gg, b_l, b_g, cost)
 
 
+def _runs(index: np.ndarray) -> list[tuple[slice, slice]]:
+    """The runs of consecutive values of ``index`` (c,): ``(where they go, where they are in
+    index)``, so that a block's columns are added by slices (no copies of fancy indexing)."""
+    breaks = np.flatnonzero(np.diff(index) != 1) + 1
+    starts, stops = np.concatenate([[0], breaks]), np.concatenate([breaks, [len(index)]])
+    return [
+        (slice(int(index[a]), int(index[b - 1]) + 1), slice(int(a), int(b)))
+        for a, b in zip(starts, stops, strict=True)
+    ]
+
+
 def _evaluate(model: _Model, state: _State) -> tuple[NormalEquations, _Layout]:
     layout = _layout(model, state)
     return _normal_equations(model, state, layout), layout
+
+
+def _block_equations(model: _Model, state: _State, layout: _Layout):
+    """The normal equations of a block of load cases ``sl`` at ``state``, ``equations(sl)``, each
+    kept (:func:`~._solver.cached`) within the budget of a :class:`~._solver.BlockCache`."""
+    return cached(lambda sl: _normal_equations(model.block(sl), state.block(sl), layout), BlockCache())
+
+
+def _cost(model: _Model, state: _State, blocks: list[slice]) -> float:
+    """``sum e^2`` at ``state``, block by block of load cases (the residuals alone)."""
+    cost = 0.0
+    for sl in blocks:
+        one = model.block(sl)
+        for a, y, w in zip(_predict(one, state.block(sl)), one.y, one.w, strict=True):
+            e = ((a - y) * w).ravel()
+            cost += float(e @ e)
+    return cost
 
 
 # ---------------------------------------------------------------------------------- the solver
@@ -512,11 +577,21 @@ def _cost_rounding(model: _Model, cost: float) -> float:
 
 @dataclass(frozen=True, eq=False)
 class _Solution:
+    """Where the iterations stopped: the state, the cost there (``sum e^2``) and the layout of its
+    local coordinates (its normal equations are evaluated again, block by block, where needed)."""
+
     state: _State
-    normal: NormalEquations
+    cost: float
     layout: _Layout
     iterations: int
     converged: bool
+    model: _Model
+
+    @property
+    def normal(self) -> NormalEquations:
+        """The normal equations at ``state``, every load case at once (evaluated at each call;
+        memory linear in the load cases: the fit itself reads them block by block)."""
+        return _normal_equations(self.model, self.state, self.layout)
 
 
 def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) -> _Solution:
@@ -524,28 +599,36 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
     step, in the part frames after each accepted step, accepted when the cost does not rise beyond
     its rounding; converged when the next step would move the estimate by at most ``tolerance`` of
     its standard deviation or an accepted step moves no unknown by more than ``STEP_TOLERANCE`` of
-    its scale."""
+    its scale.
+
+    Block by block of load cases (:func:`~._solver.case_blocks`, :func:`~._solver.blocked_step`):
+    the normal equations of a block are evaluated, eliminated and summed, and kept only within
+    :data:`~._solver.CACHE_BYTES`; a trial step is judged by its residuals alone."""
     state = _in_part_frames(model, state)
-    neq, layout = _evaluate(model, state)
+    blocks = case_blocks(len(state.R_root))
+    layout = _layout(model, state)
+    equations = _block_equations(model, state, layout)
+    sums = block_sums(equations, blocks)
     lam, converged, iterations = 1e-6, False, 0
     n_obs = max(model.n_observations, 1)
     while iterations < max_iterations:
         iterations += 1
         try:
-            dg, dx = _schur_step(neq, lam)
+            dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
             finite = bool(np.isfinite(dg).all() and np.isfinite(dx).all())
         except np.linalg.LinAlgError:
             finite = False
         if finite:
-            if predicted_decrease(neq, dg, dx) <= tolerance**2 * neq.cost / n_obs:
+            if predicted <= tolerance**2 * sums.cost / n_obs:
                 converged = True
                 break
             g_scale, x_scale = _scales(model, state, layout)
             size = max(float(np.max(np.abs(dg) / g_scale, initial=0.0)), float(np.max(np.abs(dx) / x_scale)))
             trial = _in_part_frames(model, _retract(model, state, layout, dg, dx))
-            neq_trial, layout_trial = _evaluate(model, trial)
-            if neq_trial.cost <= neq.cost + _cost_rounding(model, neq.cost):
-                state, neq, layout = trial, neq_trial, layout_trial
+            if _cost(model, trial, blocks) <= sums.cost + _cost_rounding(model, sums.cost):
+                state, layout = trial, _layout(model, trial)
+                equations = _block_equations(model, state, layout)
+                sums = block_sums(equations, blocks)
                 lam = max(lam / 10.0, 1e-15)
                 if size <= STEP_TOLERANCE:
                     converged = True
@@ -554,17 +637,23 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
         lam *= 10.0
         if lam > 1e12:
             break
-    return _Solution(state, neq, layout, iterations, converged)
+    return _Solution(state, sums.cost, layout, iterations, converged, model)
 
 
 # ---------------------------------------------------------------------------------- the noise share
 def _noise_information(
-    model: _Model, state: _State, layout: _Layout, neq: NormalEquations, S: np.ndarray
+    model: _Model, state: _State, layout: _Layout, neq: NormalEquations | None, S: np.ndarray
 ) -> np.ndarray:
     """The part of the reduced information that the noise of the per-load-case unknowns makes
     (n_g, n_g): :func:`~._solver.noise_information`'s symmetric sigma points of the marginal noise
     of the coordinates the information depends on (every joint's coordinates, and the roots'
-    rotations when some mark's weights differ between axes), every load case at once."""
+    rotations when some mark's weights differ between axes).
+
+    Block by block of load cases (:func:`~._solver.case_blocks`): ``S`` is a sum over the load
+    cases of each one's own term, and each sigma point moves every load case by its own step, so
+    the mean over the sigma points is the sum over the blocks of each block's mean. Each block's
+    ``H_ll`` is ``neq``'s, or evaluated at ``state`` when ``neq`` is None; its ``2 n`` sigma points
+    are evaluated :data:`~._solver.SIGMA_POINT_CASES` load cases at a time."""
     isotropic = all(bool(np.all(w[..., 1:] == w[..., :1])) for w in model.w)
     moving = [np.arange(sl.start, sl.stop) for sl in layout.coordinates]
     if not isotropic:
@@ -573,25 +662,31 @@ def _noise_information(
     n = len(index)
     if n == 0:
         return np.zeros_like(S)
-    try:
-        chol = np.linalg.cholesky(np.linalg.inv(neq.H_ll)[:, index][:, :, index])  # (L, n, n)
-    except np.linalg.LinAlgError:
-        return np.full_like(S, np.nan)
-    L = len(neq.H_ll)
-    steps = np.zeros((2 * n, L, layout.n_x))
-    columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, L, n)
-    steps[:n, :, index] = columns
-    steps[n:, :, index] = -columns
     total = np.zeros_like(S)
-    per_batch = max(1, SIGMA_POINT_CASES // L)
-    for first in range(0, 2 * n, per_batch):
-        batch = steps[first : first + per_batch]
-        k = len(batch)
-        moved = _retract(model, state.tiled(k), layout, np.zeros(layout.n_g), batch.reshape(-1, layout.n_x))
-        tiled = replace(model, y=tuple(np.tile(y, (k, 1, 1)) for y in model.y))
-        w = tuple(np.tile(w, (k, 1, 1)) for w in model.w)
-        total += reduced_information(_normal_equations(tiled, moved, layout, w))[0]
-    return total / (2 * n) - S
+    for sl in case_blocks(len(state.R_root)):
+        one, model_one = state.block(sl), model.block(sl)
+        H_ll = neq.H_ll[sl] if neq is not None else _normal_equations(model_one, one, layout).H_ll
+        try:
+            chol = np.linalg.cholesky(np.linalg.inv(H_ll)[:, index][:, :, index])  # (l, n, n)
+        except np.linalg.LinAlgError:
+            return np.full_like(S, np.nan)
+        L = len(H_ll)
+        steps = np.zeros((2 * n, L, layout.n_x))
+        columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, l, n)
+        steps[:n, :, index] = columns
+        steps[n:, :, index] = -columns
+        per_batch = max(1, SIGMA_POINT_CASES // L)
+        for first in range(0, 2 * n, per_batch):
+            batch = steps[first : first + per_batch]
+            k = len(batch)
+            moved = _retract(
+                model_one, one.tiled(k), layout, np.zeros(layout.n_g), batch.reshape(-1, layout.n_x)
+            )
+            tiled = replace(model_one, y=tuple(np.tile(y, (k, 1, 1)) for y in model_one.y))
+            w = tuple(np.tile(w, (k, 1, 1)) for w in model_one.w)
+            moved_neq = _normal_equations(tiled, moved, layout, w)
+            total += moved_neq.H_gg - eliminated_products(moved_neq.H_ll, moved_neq.H_lg)
+    return 0.5 * (total + total.T) / (2 * n) - S
 
 
 def _joint_globals(model: _Model, layout: _Layout, j: int) -> np.ndarray:
@@ -1094,7 +1189,7 @@ def _results(
     max_noise_share=NOISE_SHARE,
 ) -> MechanismLikelihood:
     """Each joint's JointLikelihood and the mechanism's own figures."""
-    state, neq, layout = solution.state, solution.normal, solution.layout
+    state, layout, cost = solution.state, solution.layout, solution.cost
     L, P, M, _ = points.shape
     Lk = int(cases.sum())
     n_shapes = sum(b.shape[-1] for b in layout.bases)
@@ -1102,13 +1197,13 @@ def _results(
     n_free = n_shapes + Lk * 6 * P
     n_obs = model.n_observations
     dof, dof_free = n_obs - n_unknowns, n_obs - n_free
-    factor = float(np.sqrt(neq.cost / dof)) if dof > 0 else float("nan")
+    factor = float(np.sqrt(cost / dof)) if dof > 0 else float("nan")
     scale = 1.0 if noise == "given" else factor**2
-    model_test = _model_test(neq.cost, free_cost, dof - dof_free, dof_free, noise)
-    S, X = reduced_information(neq)
+    model_test = _model_test(cost, free_cost, dof - dof_free, dof_free, noise)
+    S = blocked_information(_block_equations(model, state, layout), case_blocks(len(state.R_root)))
     # the per-load-case unknowns' noise is the covariances' (``scale`` times the given sigma's): the
     # excess scales with it, as fit_joint's
-    excess = scale * _noise_information(model, state, layout, neq, S)
+    excess = scale * _noise_information(model, state, layout, None, S)
     indices = [_joint_globals(model, layout, j) for j in range(len(joints))]
     if noise_correction:
         condemned, shares = _verdicts(model, layout, S, excess, indices, max_noise_share)
@@ -1120,9 +1215,10 @@ def _results(
         regular, C_gg = _inverse(S)
     C = None
     if covariances:
-        X_r = X[ref]
+        at_ref = _normal_equations(model.block(slice(ref, ref + 1)), state.case(ref), layout)
+        X_r = reduced_information(at_ref)[1][0]
         C_rg = -X_r @ C_gg
-        C = np.block([[C_gg, C_rg.T], [C_rg, np.linalg.inv(neq.H_ll[ref]) + X_r @ C_gg @ X_r.T]]) * scale
+        C = np.block([[C_gg, C_rg.T], [C_rg, np.linalg.inv(at_ref.H_ll[0]) + X_r @ C_gg @ X_r.T]]) * scale
     one = state.case(ref)
     R_all, t_all = _poses(model, state)
     predicted = _predict(model, state)
@@ -1166,7 +1262,7 @@ def _results(
             residuals_mm=_mark_residuals(model, predicted, (i1, i2), cases, active, (L, M)),
             cases=cases.copy(),
             reference=int(reference),
-            cost=neq.cost,
+            cost=cost,
             dof=int(dof),
             noise_factor=factor,
             noise_mm=float(sigma_scalar) * factor if sigma_scalar.ndim == 0 else None,
@@ -1188,7 +1284,7 @@ def _results(
         t_world_part=t_w,
         cases=cases.copy(),
         root=parts[model.forest.roots[0]],
-        cost=neq.cost,
+        cost=cost,
         dof=int(dof),
         noise_factor=factor,
         model_test=model_test,

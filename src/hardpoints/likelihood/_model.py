@@ -82,6 +82,10 @@ class Problem:
         """Number of used coordinates."""
         return int(sum(np.count_nonzero(w) for w in self.w))
 
+    def block(self, sl: slice) -> Problem:
+        """The data of the load cases ``sl`` only."""
+        return replace(self, y=(self.y[0][sl], self.y[1][sl]), w=(self.w[0][sl], self.w[1][sl]))
+
 
 @dataclass(frozen=True, eq=False)
 class State:
@@ -117,7 +121,10 @@ class State:
 
     def case(self, l: int) -> State:
         """The state restricted to load case ``l`` (a batch of one load case)."""
-        pick = slice(l, l + 1)
+        return self.block(slice(l, l + 1))
+
+    def block(self, pick: slice) -> State:
+        """The state restricted to the load cases ``pick``."""
         return replace(self, R=self.R[pick], t=self.t[pick], Q=None if self.Q is None else self.Q[pick],
                        s=self.s[pick])  # fmt: skip
 

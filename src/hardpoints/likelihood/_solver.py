@@ -25,6 +25,7 @@ the estimate when the weights are ``1 / sigma``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -35,6 +36,7 @@ from ._model import (
     State,
     in_part_frames,
     jacobian_blocks,
+    residuals,
     retract,
     s1_rows,
     s2_rows,
@@ -42,6 +44,13 @@ from ._model import (
 )
 
 __all__ = [
+    "BlockCache",
+    "BlockSums",
+    "block_sums",
+    "blocked_information",
+    "blocked_step",
+    "cached",
+    "case_blocks",
     "NormalEquations",
     "normal_equations",
     "block_normal_equations",
@@ -73,6 +82,56 @@ PRODUCT_SIZE = 2**18
 #: Load cases (sigma points times load cases) per evaluation of the Jacobians in
 #: :func:`noise_information`.
 SIGMA_POINT_CASES = 2048
+
+#: Load cases per block: the normal equations, their elimination and the noise-made information
+#: are built block by block and summed, so that what they hold at once is bounded by a block, not
+#: by the number of load cases.
+CASE_BLOCK = 1024
+
+#: Bytes of per-load-case blocks (normal equations, eliminations) a :class:`BlockCache` keeps
+#: between the passes of one step; the blocks beyond are evaluated again.
+CACHE_BYTES = 2**26
+
+
+def case_blocks(n_cases: int, size: int | None = None) -> list[slice]:
+    """The load cases ``0 .. n_cases - 1`` in consecutive blocks of ``size`` (default
+    :data:`CASE_BLOCK`, read at the call); one empty block when there are none."""
+    size = max(1, CASE_BLOCK if size is None else int(size))
+    return [slice(start, min(start + size, n_cases)) for start in range(0, max(n_cases, 1), size)]
+
+
+class BlockCache:
+    """Per-block values (arrays, or tuples or dataclasses of arrays) kept up to :data:`CACHE_BYTES`.
+
+    :meth:`keep` stores a block's value while the bytes kept stay within the budget; :meth:`get`
+    returns it, or None when it was not kept (the caller evaluates it again). So a problem of few
+    load cases evaluates each block once per step, and a large one holds a bounded amount.
+    """
+
+    def __init__(self, budget: int | None = None) -> None:
+        self.budget = CACHE_BYTES if budget is None else int(budget)
+        self.bytes = 0
+        self.kept: dict[int, object] = {}
+
+    def keep(self, sl: slice, value) -> None:
+        size = _nbytes(value)
+        if self.bytes + size <= self.budget:
+            self.kept[sl.start] = value
+            self.bytes += size
+
+    def get(self, sl: slice):
+        return self.kept.get(sl.start)
+
+
+def _nbytes(value) -> int:
+    """Bytes of the arrays in ``value`` (an array, a tuple of them, or a dataclass of them)."""
+    if isinstance(value, np.ndarray):
+        return value.nbytes
+    if isinstance(value, tuple | list):
+        return sum(_nbytes(v) for v in value)
+    if hasattr(value, "__dataclass_fields__"):
+        return sum(_nbytes(getattr(value, name)) for name in value.__dataclass_fields__)
+    return 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,22 +218,116 @@ def stacked_product(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class BlockSums:
+    """The global blocks of the normal equations at one state, summed over the blocks of load cases.
+
+    Attributes
+    ----------
+    H_gg : ndarray, shape (n_g, n_g)
+    b_g : ndarray, shape (n_g,)
+    cost : float
+    """
+
+    H_gg: np.ndarray
+    b_g: np.ndarray
+    cost: float
+
+
+def block_sums(equations: Callable[[slice], NormalEquations], blocks: list[slice]) -> BlockSums:
+    """:class:`BlockSums` of the normal equations ``equations(sl)`` of each block of load cases."""
+    H_gg = b_g = None
+    cost = 0.0
+    for sl in blocks:
+        neq = equations(sl)
+        H_gg = neq.H_gg.copy() if H_gg is None else H_gg + neq.H_gg
+        b_g = neq.b_g.copy() if b_g is None else b_g + neq.b_g
+        cost += neq.cost
+    assert H_gg is not None and b_g is not None
+    return BlockSums(H_gg, b_g, cost)
+
+
+def blocked_step(
+    equations: Callable[[slice], NormalEquations], blocks: list[slice], sums: BlockSums, lam: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The damped Gauss-Newton step by elimination of the load cases (the module docstring; the
+    damping ``H + lam diag(H)``, Marquardt's) and its :func:`predicted_decrease`, block by block of
+    load cases: what the step holds at once is bounded by a block.
+
+    First each block's load cases eliminated (damped) and its Schur products summed into the
+    reduced system; then, with the global step ``dg``, each block's own step ``dx`` and its terms
+    of the decrease. ``equations(sl)`` gives a block's normal equations at the state (kept, or
+    evaluated again: a :class:`BlockCache`); each block's solutions ``H_ll^-1 [H_lg, b_l]`` are kept
+    between the two passes within the cache's budget, else solved again.
+
+    Returns
+    -------
+    dg : ndarray, shape (n_g,)
+    dx : ndarray, shape (L, n_l)
+    predicted : float
+        The decrease of the cost on the undamped Gauss-Newton model.
+    """
+    S, rhs = _damped(sums.H_gg, lam), sums.b_g.copy()
+    solved = BlockCache()
+    n_l = 0
+    for sl in blocks:
+        neq = equations(sl)
+        X, products = eliminated(
+            _damped(neq.H_ll, lam), np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1)
+        )
+        S -= products[:-1, :-1]
+        rhs -= products[:-1, -1]
+        solved.keep(sl, X)
+        n_l = neq.H_ll.shape[-1]
+    dg = -np.linalg.solve(S, rhs)
+    dx = np.empty((blocks[-1].stop, n_l))
+    b_d, d_H_d = float(sums.b_g @ dg), float(dg @ sums.H_gg @ dg)
+    for sl in blocks:
+        neq = equations(sl)
+        X = solved.get(sl)
+        if X is None:
+            right = np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1)
+            X = eliminated(_damped(neq.H_ll, lam), right)[0]
+        dx[sl] = d = -(X[..., -1] + X[..., :-1] @ dg)
+        H_lg_dg = (neq.H_lg @ dg[:, None])[..., 0]
+        H_ll_d = (neq.H_ll @ d[..., None])[..., 0]
+        b_d += float(np.sum(neq.b_l * d))
+        d_H_d += 2.0 * float(np.sum(d * H_lg_dg)) + float(np.sum(d * H_ll_d))
+    return dg, dx, -(2.0 * b_d + d_H_d)
+
+
+def cached(
+    evaluate: Callable[[slice], NormalEquations], cache: BlockCache
+) -> Callable[[slice], NormalEquations]:
+    """``evaluate`` of a block of load cases, kept in ``cache`` (within its budget) for the next call."""
+
+    def equations(sl: slice) -> NormalEquations:
+        neq = cache.get(sl)
+        if neq is None:
+            neq = evaluate(sl)
+            cache.keep(sl, neq)
+        return neq
+
+    return equations
+
+
+def blocked_information(equations: Callable[[slice], NormalEquations], blocks: list[slice]) -> np.ndarray:
+    """:func:`reduced_information`'s ``S`` (n_g, n_g), summed block by block of load cases."""
+    S = None
+    for sl in blocks:
+        neq = equations(sl)
+        part = neq.H_gg - eliminated_products(neq.H_ll, neq.H_lg)
+        S = part if S is None else S + part
+    assert S is not None
+    return 0.5 * (S + S.T)
+
+
 def _damped(H: np.ndarray, lam: float) -> np.ndarray:
     """``H + lam diag(H)`` (Marquardt's scaling), batched over leading axes."""
     diag = np.einsum("...ii->...i", H)
     return H + lam * np.maximum(diag, 1e-300 + 1e-12 * diag.max(axis=-1, keepdims=True))[..., None] * np.eye(
         H.shape[-1]
     )
-
-
-def _schur_step(neq: NormalEquations, lam: float) -> tuple[np.ndarray, np.ndarray]:
-    """The damped Gauss-Newton step ``(dg (n_g,), dx (L, n_l))`` by elimination of the load cases."""
-    X, products = eliminated(_damped(neq.H_ll, lam), np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
-    S = _damped(neq.H_gg, lam) - products[:-1, :-1]
-    rhs = neq.b_g - products[:-1, -1]
-    dg = -np.linalg.solve(S, rhs)
-    dx = -(X[..., -1] + X[..., :-1] @ dg)
-    return dg, dx
 
 
 def eliminated(H_ll: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -252,7 +405,7 @@ def noise_information(
     problem: Problem,
     state: State,
     bases: tuple[np.ndarray, np.ndarray],
-    neq: NormalEquations,
+    neq: NormalEquations | None,
     information: np.ndarray | None = None,
 ) -> np.ndarray:
     """The part of the reduced information (:func:`reduced_information`) that the noise of the
@@ -271,41 +424,55 @@ def noise_information(
     Jacobian's column space (:func:`information_coordinates`): its joint coordinates, and S1's
     rotation when a mark's weights differ between axes, never its translation. The sigma points
     are those of the marginal noise of these ``n`` coordinates, ``+- sqrt(n) L_l[:, i]``
-    (``L_l L_l^T`` their block of ``H_ll^-1``), every load case at once: ``2 n`` evaluations of
-    the Jacobians, stacked along the load cases (:data:`SIGMA_POINT_CASES` at a time).
+    (``L_l L_l^T`` their block of ``H_ll^-1``): ``2 n`` evaluations of the Jacobians per load case.
+
+    Block by block of load cases (:func:`case_blocks`): ``S`` is a sum of each load case's own
+    term and each sigma point moves every load case by its own step, so the mean over the sigma
+    points is the sum over the blocks of each block's mean; a block's sigma points are stacked
+    along its load cases, :data:`SIGMA_POINT_CASES` at a time.
 
     Parameters
     ----------
+    neq : NormalEquations or None
+        At ``state``: each block's ``H_ll`` is taken from it, or, when None, evaluated again.
     information : ndarray, shape (n_g, n_g), optional
-        ``reduced_information(neq)[0]``, when already computed.
+        ``reduced_information(neq)[0]``, when already computed (required when ``neq`` is None).
     """
-    S = reduced_information(neq)[0] if information is None else information
+    if information is None:
+        assert neq is not None, "noise_information needs the normal equations or the information"
+    S = reduced_information(neq)[0] if information is None else information  # type: ignore[arg-type]
     moving = information_coordinates(problem)
     n = len(moving)
     if n == 0:
         return np.zeros_like(S)
-    try:
-        K = inverse_cholesky(neq.H_ll)[:, :, moving]  # H_ll^-1 = K^T K
-        chol = np.linalg.cholesky(np.swapaxes(K, 1, 2) @ K)  # (L, n, n)
-    except np.linalg.LinAlgError:
-        return np.full_like(S, np.nan)
-    L, n_l = neq.H_ll.shape[:2]
-    steps = np.zeros((2 * n, L, n_l))  # sigma point j = (i, sign): load case l moved by steps[j, l]
-    columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, L, n): column i of every L_l
-    steps[:n, :, moving] = columns
-    steps[n:, :, moving] = -columns
-    # S1's rows depend on its pose alone: unmoved unless the pose's rotation is among ``moving``.
-    still = normal_equations(*s1_rows(problem, state, bases[0])) if moving[0] >= 6 else None
     total = np.zeros_like(S)
-    per_batch = max(1, SIGMA_POINT_CASES // L)
-    for first in range(0, 2 * n, per_batch):
-        batch = steps[first : first + per_batch]
-        moved, tiled = _stacked(problem, state, bases, batch)
-        if still is None:
-            total += _information(block_normal_equations(jacobian_blocks(tiled, moved, bases)))
+    for sl in case_blocks(problem.n_cases):
+        one, data = state.block(sl), problem.block(sl)
+        if neq is not None:
+            H_ll = neq.H_ll[sl]
         else:
-            s2 = normal_equations(*s2_rows(tiled, moved, bases[1]))
-            total += _information(joined(_repeated(still, len(batch)), s2))
+            H_ll = block_normal_equations(jacobian_blocks(data, one, bases)).H_ll
+        try:
+            K = inverse_cholesky(H_ll)[:, :, moving]  # H_ll^-1 = K^T K
+            chol = np.linalg.cholesky(np.swapaxes(K, 1, 2) @ K)  # (l, n, n)
+        except np.linalg.LinAlgError:
+            return np.full_like(S, np.nan)
+        L, n_l = H_ll.shape[:2]
+        steps = np.zeros((2 * n, L, n_l))  # sigma point j = (i, sign): load case l moved by steps[j, l]
+        columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, l, n): column i of every L_l
+        steps[:n, :, moving] = columns
+        steps[n:, :, moving] = -columns
+        # S1's rows depend on its pose alone: unmoved unless the pose's rotation is among ``moving``.
+        still = normal_equations(*s1_rows(data, one, bases[0])) if moving[0] >= 6 else None
+        per_batch = max(1, SIGMA_POINT_CASES // L)
+        for first in range(0, 2 * n, per_batch):
+            batch = steps[first : first + per_batch]
+            moved, tiled = _stacked(data, one, bases, batch)
+            if still is None:
+                total += _information(block_normal_equations(jacobian_blocks(tiled, moved, bases)))
+            else:
+                s2 = normal_equations(*s2_rows(tiled, moved, bases[1]))
+                total += _information(joined(_repeated(still, len(batch)), s2))
     return total / (2 * n) - S
 
 
@@ -374,19 +541,47 @@ class Solution:
     ----------
     state : State
         In the part frames.
-    normal : NormalEquations
-        At ``state``.
+    cost : float
+        ``sum e^2`` at ``state``.
     bases : tuple of ndarray
         The shape bases at ``state``.
     iterations : int
     converged : bool
+    problem : Problem
+        The data.
     """
 
     state: State
-    normal: NormalEquations
+    cost: float
     bases: tuple[np.ndarray, np.ndarray]
     iterations: int
     converged: bool
+    problem: Problem
+
+    @property
+    def normal(self) -> NormalEquations:
+        """The normal equations at ``state``, every load case at once (evaluated at each call;
+        memory linear in the load cases: the estimate itself reads them block by block)."""
+        return block_normal_equations(jacobian_blocks(self.problem, self.state, self.bases))
+
+
+def block_equations(problem: Problem, state: State, bases: tuple[np.ndarray, np.ndarray]):
+    """The normal equations of a block of load cases ``sl`` at ``state``, ``equations(sl)``, each kept
+    (:func:`cached`) within the budget of a :class:`BlockCache`."""
+
+    def evaluate_block(sl: slice) -> NormalEquations:
+        return block_normal_equations(jacobian_blocks(problem.block(sl), state.block(sl), bases))
+
+    return cached(evaluate_block, BlockCache())
+
+
+def blocked_cost(problem: Problem, state: State, blocks: list[slice]) -> float:
+    """``sum e^2`` at ``state`` from the residuals alone, block by block of load cases."""
+    cost = 0.0
+    for sl in blocks:
+        e = residuals(problem.block(sl), state.block(sl)).ravel()
+        cost += float(e @ e)
+    return cost
 
 
 def evaluate(problem: Problem, state: State) -> tuple[NormalEquations, tuple[np.ndarray, np.ndarray]]:
@@ -443,32 +638,41 @@ def solve(
     an accepted step moves no unknown by more than :data:`STEP_TOLERANCE` of its scale
     (:func:`step_scales`); not converged after ``max_iterations`` or when the damping exceeds 1e12
     (no step lowers the cost). ``iterations`` counts the steps computed.
+
+    Block by block of load cases (:func:`case_blocks`, :func:`blocked_step`): each block's normal
+    equations are evaluated, eliminated and summed, and kept only within :data:`CACHE_BYTES`; a
+    trial step is judged by its residuals alone (:func:`blocked_cost`).
     """
     motion = problem.motion
     state = in_part_frames(state)
-    neq, bases = evaluate(problem, state)
+    blocks = case_blocks(problem.n_cases)
+    bases = (shape_basis(state.shapes[0]), shape_basis(state.shapes[1]))
+    equations = block_equations(problem, state, bases)
+    sums = block_sums(equations, blocks)
     lam = 1e-6
     converged = False
     iterations = 0
     while iterations < max_iterations:
         iterations += 1
         try:
-            dg, dx = _schur_step(neq, lam)
+            dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
             finite = bool(np.isfinite(dg).all() and np.isfinite(dx).all())
         except np.linalg.LinAlgError:
             finite = False
         if finite:
             # (the predicted decrease comes from the gradient: no cancellation, exact below the
             # cost's rounding)
-            if predicted_decrease(neq, dg, dx) <= tolerance**2 * neq.cost / max(problem.n_observations, 1):
+            if predicted <= tolerance**2 * sums.cost / max(problem.n_observations, 1):
                 converged = True
                 break
             g_scale, x_scale = step_scales(problem, state, len(dg))
             size = max(float(np.max(np.abs(dg) / g_scale, initial=0.0)), float(np.max(np.abs(dx) / x_scale)))
             trial = in_part_frames(retract(motion, state, bases, dg, dx))
-            neq_trial, bases_trial = evaluate(problem, trial)
-            if neq_trial.cost <= neq.cost + cost_rounding(problem, neq.cost):
-                state, neq, bases = trial, neq_trial, bases_trial
+            if blocked_cost(problem, trial, blocks) <= sums.cost + cost_rounding(problem, sums.cost):
+                state = trial
+                bases = (shape_basis(state.shapes[0]), shape_basis(state.shapes[1]))
+                equations = block_equations(problem, state, bases)
+                sums = block_sums(equations, blocks)
                 lam = max(lam / 10.0, 1e-15)
                 if size <= STEP_TOLERANCE:
                     converged = True
@@ -477,4 +681,4 @@ def solve(
         lam *= 10.0
         if lam > 1e12:
             break
-    return Solution(state, neq, bases, iterations, converged)
+    return Solution(state, sums.cost, bases, iterations, converged, problem)
