@@ -419,7 +419,11 @@ def _part_columns(model: _Model, layout: _Layout) -> list[tuple[np.ndarray, np.n
 
 
 def _jacobians(
-    model: _Model, state: _State, layout: _Layout, w: tuple[np.ndarray, ...] | None = None
+    model: _Model,
+    state: _State,
+    layout: _Layout,
+    w: tuple[np.ndarray, ...] | None = None,
+    parts: Sequence[int] | None = None,
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     """Weighted residuals and their analytic Jacobians, batched over the load cases, part by part.
 
@@ -433,10 +437,12 @@ def _jacobians(
     ----------
     w : tuple of ndarray (L, M_p, 3), optional
         The weights, default the model's.
+    parts : sequence of int, optional
+        Only these parts' rows (default every part's).
 
     Returns
     -------
-    list of (x, g, e, A, B), one per part
+    list of (x, g, e, A, B), one per part (of ``parts``)
         ``x`` (c_x,), ``g`` (c_g,): the columns its rows depend on (:func:`_part_columns`), among
         the load-case and the global unknowns; ``e`` (L, 3 M_p) its weighted residuals; ``A``
         (L, 3 M_p, c_x), ``B`` (L, 3 M_p, c_g) their Jacobians along those columns (the others
@@ -450,8 +456,11 @@ def _jacobians(
     for r, (part, sl) in enumerate(zip(model.forest.roots, layout.root, strict=True)):
         D[:, part, :, sl] = np.eye(6)
         R[:, part], t[:, part] = state.R_root[:, r], state.t_root[:, r]
+    needed = _carrying(model, parts)
     for e in model.forest.edges:
         j, p, c = e.joint, e.parent, e.child
+        if c not in needed:
+            continue
         _, _, X_R, X_t = _relative(model, state, j)
         eta_q, tau_q, eta_f, tau_f = _joint_derivatives(model, state, j)
         Y_R, Y_t = (X_R, X_t) if e.forward else _inverted(X_R, X_t)
@@ -477,6 +486,8 @@ def _jacobians(
     for p, ((x, g), a, basis) in enumerate(
         zip(_part_columns(model, layout), state.shapes, layout.bases, strict=True)
     ):
+        if parts is not None and p not in parts:
+            continue
         own = layout.shape[p]
         frames = g[: len(g) - (own.stop - own.start)]
         moves = D[:, p][..., np.concatenate([x, layout.n_x + frames - n_shapes])]  # (L, 6, c)
@@ -489,6 +500,22 @@ def _jacobians(
         e = ((Ra + t[:, p, None] - model.y[p]) * w[p]).reshape(L, -1)
         out.append((x, g, e, J[..., : len(x)], J[..., len(x) :]))
     return out
+
+
+def _carrying(model: _Model, parts: Sequence[int] | None) -> set[int]:
+    """The parts whose poses the rows of ``parts`` need (those parts and the parts on their paths
+    from their roots); every part when ``parts`` is None."""
+    if parts is None:
+        return set(range(len(model.y)))
+    parent = {e.child: e.parent for e in model.forest.edges}
+    needed: set[int] = set()
+    for p in parts:
+        while p not in needed:
+            needed.add(p)
+            if p not in parent:
+                break
+            p = parent[p]
+    return needed
 
 
 def _moved_marks(turn: np.ndarray, shift: np.ndarray, Ra: np.ndarray) -> np.ndarray:
@@ -516,12 +543,37 @@ def _normal_equations(
 ) -> NormalEquations:
     """:func:`~._solver.normal_equations` of the whole Jacobian, summed part by part over the columns
     each part's rows depend on (:func:`_jacobians`): without the products of its zeros."""
-    L = len(state.R_root)
-    H_ll, H_lg = np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g))
-    H_gg, b_l, b_g = np.zeros((layout.n_g, layout.n_g)), np.zeros((L, layout.n_x)), np.zeros(layout.n_g)
-    cost = 0.0
-    for x, g, e, A, B in _jacobians(model, state, layout, w):
-        part = normal_equations(e, A, B)
+    return _assembled(_part_equations(model, state, layout, w), layout, len(state.R_root))
+
+
+def _part_equations(
+    model: _Model,
+    state: _State,
+    layout: _Layout,
+    w: tuple[np.ndarray, ...] | None = None,
+    parts: Sequence[int] | None = None,
+) -> list[tuple[np.ndarray, np.ndarray, NormalEquations]]:
+    """Each part's own normal equations ``(x, g, neq)`` over the columns its rows depend on
+    (:func:`_jacobians`; only ``parts``' when given)."""
+    return [(x, g, normal_equations(e, A, B)) for x, g, e, A, B in _jacobians(model, state, layout, w, parts)]
+
+
+def _assembled(
+    parts: Sequence[tuple[np.ndarray, np.ndarray, NormalEquations]],
+    layout: _Layout,
+    L: int,
+    base: NormalEquations | None = None,
+) -> NormalEquations:
+    """The normal equations of the parts' own ones (:func:`_part_equations`) added into their
+    columns, on top of ``base`` (L load cases; default zeros)."""
+    if base is None:
+        H_ll, H_lg = np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g))
+        H_gg, b_l, b_g = np.zeros((layout.n_g, layout.n_g)), np.zeros((L, layout.n_x)), np.zeros(layout.n_g)
+        cost = 0.0
+    else:
+        H_ll, H_lg, H_gg = base.H_ll.copy(), base.H_lg.copy(), base.H_gg.copy()
+        b_l, b_g, cost = base.b_l.copy(), base.b_g.copy(), base.cost
+    for x, g, part in parts:
         x_runs, g_runs = _runs(x), _runs(g)
         for to, of in x_runs:
             for to_x, of_x in x_runs:
@@ -653,7 +705,15 @@ def _noise_information(
     cases of each one's own term, and each sigma point moves every load case by its own step, so
     the mean over the sigma points is the sum over the blocks of each block's mean. Each block's
     ``H_ll`` is ``neq``'s, or evaluated at ``state`` when ``neq`` is None; its ``2 n`` sigma points
-    are evaluated :data:`~._solver.SIGMA_POINT_CASES` load cases at a time."""
+    are evaluated :data:`~._solver.SIGMA_POINT_CASES` load cases at a time.
+
+    A part's rows depend on its load-case unknowns only through its root's pose and the
+    coordinates of the joints on its path (:func:`_part_columns`). The sigma points are the columns
+    of the Cholesky factor of the marginal covariance, lower triangular: column ``i`` moves only
+    the coordinates from the ``i``-th on. So each sigma point evaluates again the rows of the parts
+    it moves alone, and takes the others' normal equations as they are at the estimate (the root
+    part's rows, with equal weights along the axes, are never moved).
+    """
     isotropic = all(bool(np.all(w[..., 1:] == w[..., :1])) for w in model.w)
     moving = [np.arange(sl.start, sl.stop) for sl in layout.coordinates]
     if not isotropic:
@@ -662,31 +722,60 @@ def _noise_information(
     n = len(index)
     if n == 0:
         return np.zeros_like(S)
+    columns_of = [x for x, _ in _part_columns(model, layout)]
     total = np.zeros_like(S)
     for sl in case_blocks(len(state.R_root)):
         one, model_one = state.block(sl), model.block(sl)
-        H_ll = neq.H_ll[sl] if neq is not None else _normal_equations(model_one, one, layout).H_ll
+        at_estimate = _part_equations(model_one, one, layout)
+        L = len(one.R_root)
+        H_ll = neq.H_ll[sl] if neq is not None else _assembled(at_estimate, layout, L).H_ll
         try:
             chol = np.linalg.cholesky(np.linalg.inv(H_ll)[:, index][:, :, index])  # (l, n, n)
         except np.linalg.LinAlgError:
             return np.full_like(S, np.nan)
-        L = len(H_ll)
         steps = np.zeros((2 * n, L, layout.n_x))
         columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, l, n)
         steps[:n, :, index] = columns
         steps[n:, :, index] = -columns
-        per_batch = max(1, SIGMA_POINT_CASES // L)
-        for first in range(0, 2 * n, per_batch):
-            batch = steps[first : first + per_batch]
-            k = len(batch)
-            moved = _retract(
-                model_one, one.tiled(k), layout, np.zeros(layout.n_g), batch.reshape(-1, layout.n_x)
-            )
-            tiled = replace(model_one, y=tuple(np.tile(y, (k, 1, 1)) for y in model_one.y))
-            w = tuple(np.tile(w, (k, 1, 1)) for w in model_one.w)
-            moved_neq = _normal_equations(tiled, moved, layout, w)
-            total += moved_neq.H_gg - eliminated_products(moved_neq.H_ll, moved_neq.H_lg)
+        for parts, points in _sigma_groups(columns, index, columns_of).items():
+            kept = [at_estimate[p] for p in range(len(at_estimate)) if p not in parts]
+            base = _assembled(kept, layout, L)
+            per_batch = max(1, SIGMA_POINT_CASES // L)
+            for first in range(0, len(points), per_batch):
+                batch = steps[points[first : first + per_batch]]
+                k = len(batch)
+                moved = _retract(
+                    model_one, one.tiled(k), layout, np.zeros(layout.n_g), batch.reshape(-1, layout.n_x)
+                )
+                tiled = replace(model_one, y=tuple(np.tile(y, (k, 1, 1)) for y in model_one.y))
+                w = tuple(np.tile(w, (k, 1, 1)) for w in model_one.w)
+                own = _part_equations(tiled, moved, layout, w, parts)
+                moved_neq = _assembled(own, layout, k * L, _tiled_equations(base, k))
+                total += moved_neq.H_gg - eliminated_products(moved_neq.H_ll, moved_neq.H_lg)
     return 0.5 * (total + total.T) / (2 * n) - S
+
+
+def _sigma_groups(
+    columns: np.ndarray, index: np.ndarray, columns_of: Sequence[np.ndarray]
+) -> dict[tuple[int, ...], list[int]]:
+    """The sigma points (``i`` and ``n + i`` for column ``i`` of ``columns`` (n, l, n)) grouped by
+    the parts whose rows they move: a part's when the column moves one of its load-case unknowns
+    ``columns_of[p]`` (the coordinates ``index`` (n,) are where the columns' rows go)."""
+    n = len(index)
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for i in range(n):
+        moved = index[np.flatnonzero(np.any(columns[i] != 0.0, axis=0))]
+        parts = tuple(p for p, x in enumerate(columns_of) if np.isin(x, moved).any())
+        groups.setdefault(parts, []).extend([i, n + i])
+    return groups
+
+
+def _tiled_equations(neq: NormalEquations, k: int) -> NormalEquations:
+    """The normal equations of ``k`` copies of the load cases, stacked along them."""
+    return NormalEquations(
+        np.tile(neq.H_ll, (k, 1, 1)), np.tile(neq.H_lg, (k, 1, 1)), k * neq.H_gg, np.tile(neq.b_l, (k, 1)),
+        k * neq.b_g, k * neq.cost,
+    )  # fmt: skip
 
 
 def _joint_globals(model: _Model, layout: _Layout, j: int) -> np.ndarray:
