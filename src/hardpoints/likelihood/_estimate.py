@@ -29,7 +29,6 @@ from ._model import Problem, State, in_part_frames, jacobian_blocks, part_frames
 from ._solver import (
     CONVERGENCE,
     NormalEquations,
-    block_equations,
     block_normal_equations,
     blocked_information,
     case_blocks,
@@ -670,7 +669,7 @@ def fit_joint(
     covariance: ParamsCovariance | None = None
     part_covariance: ParamsCovariance | None = None
     # block by block of load cases: the information, and the reference load case's own blocks
-    S = blocked_information(block_equations(problem, state, solution.bases), case_blocks(problem.n_cases))
+    S = blocked_information(solution.equations, case_blocks(problem.n_cases))
     one_problem = problem.block(slice(ref, ref + 1))
     at_reference = block_normal_equations(jacobian_blocks(one_problem, state.case(ref), solution.bases))
     if cost_only:
@@ -678,7 +677,7 @@ def fit_joint(
     else:
         # The per-load-case unknowns' noise is the covariances' (``scale`` times the given sigma's):
         # the excess, the information's (1 / sigma^2) times the noise's variance, scales with it.
-        excess = scale * noise_information(problem, state, solution.bases, None, S)
+        excess = scale * noise_information(problem, state, solution.bases, None, S, solution.equations)
         share = _noise_share(S, excess)
         truth_information = (
             corrected_information(S, excess, share, max_noise_share) if noise_correction else S

@@ -31,7 +31,7 @@ scalars added).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -629,8 +629,9 @@ def _cost_rounding(model: _Model, cost: float) -> float:
 
 @dataclass(frozen=True, eq=False)
 class _Solution:
-    """Where the iterations stopped: the state, the cost there (``sum e^2``) and the layout of its
-    local coordinates (its normal equations are evaluated again, block by block, where needed)."""
+    """Where the iterations stopped: the state, the cost there (``sum e^2``), the layout of its
+    local coordinates and ``equations(sl)``, the normal equations of the load cases ``sl`` at the
+    state (those the last iteration kept, else evaluated)."""
 
     state: _State
     cost: float
@@ -638,6 +639,7 @@ class _Solution:
     iterations: int
     converged: bool
     model: _Model
+    equations: Callable[[slice], NormalEquations]
 
     @property
     def normal(self) -> NormalEquations:
@@ -689,7 +691,7 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
         lam *= 10.0
         if lam > 1e12:
             break
-    return _Solution(state, sums.cost, layout, iterations, converged, model)
+    return _Solution(state, sums.cost, layout, iterations, converged, model, equations)
 
 
 # ---------------------------------------------------------------------------------- the noise share
@@ -1289,7 +1291,7 @@ def _results(
     factor = float(np.sqrt(cost / dof)) if dof > 0 else float("nan")
     scale = 1.0 if noise == "given" else factor**2
     model_test = _model_test(cost, free_cost, dof - dof_free, dof_free, noise)
-    S = blocked_information(_block_equations(model, state, layout), case_blocks(len(state.R_root)))
+    S = blocked_information(solution.equations, case_blocks(len(state.R_root)))
     # the per-load-case unknowns' noise is the covariances' (``scale`` times the given sigma's): the
     # excess scales with it, as fit_joint's
     excess = scale * _noise_information(model, state, layout, None, S)

@@ -407,6 +407,7 @@ def noise_information(
     bases: tuple[np.ndarray, np.ndarray],
     neq: NormalEquations | None,
     information: np.ndarray | None = None,
+    equations: Callable[[slice], NormalEquations] | None = None,
 ) -> np.ndarray:
     """The part of the reduced information (:func:`reduced_information`) that the noise of the
     per-load-case unknowns makes, to second order (n_g, n_g).
@@ -434,9 +435,12 @@ def noise_information(
     Parameters
     ----------
     neq : NormalEquations or None
-        At ``state``: each block's ``H_ll`` is taken from it, or, when None, evaluated again.
+        At ``state``: each block's ``H_ll`` is taken from it, or, when None, from ``equations``
+        (a block's normal equations at ``state``, :func:`block_equations`), else evaluated again.
     information : ndarray, shape (n_g, n_g), optional
         ``reduced_information(neq)[0]``, when already computed (required when ``neq`` is None).
+    equations : callable, optional
+        ``equations(sl)``: the normal equations of the load cases ``sl`` at ``state``.
     """
     if information is None:
         assert neq is not None, "noise_information needs the normal equations or the information"
@@ -450,6 +454,8 @@ def noise_information(
         one, data = state.block(sl), problem.block(sl)
         if neq is not None:
             H_ll = neq.H_ll[sl]
+        elif equations is not None:
+            H_ll = equations(sl).H_ll
         else:
             H_ll = block_normal_equations(jacobian_blocks(data, one, bases)).H_ll
         try:
@@ -549,6 +555,9 @@ class Solution:
     converged : bool
     problem : Problem
         The data.
+    equations : callable
+        ``equations(sl)``: the normal equations of the load cases ``sl`` at ``state``, those the
+        last iteration kept (:func:`block_equations`), else evaluated.
     """
 
     state: State
@@ -557,6 +566,7 @@ class Solution:
     iterations: int
     converged: bool
     problem: Problem
+    equations: Callable[[slice], NormalEquations]
 
     @property
     def normal(self) -> NormalEquations:
@@ -681,4 +691,4 @@ def solve(
         lam *= 10.0
         if lam > 1e12:
             break
-    return Solution(state, sums.cost, bases, iterations, converged, problem)
+    return Solution(state, sums.cost, bases, iterations, converged, problem, equations)
