@@ -738,7 +738,9 @@ def fit_joint(
         elif verdict == "share":
             truth_information = corrected_information(S, excess, share, max_noise_share)
         else:
-            at = Information(state, neq, solution.bases, S, X, excess, share)
+            # the profile is not blocked: it takes the whole normal equations, built again here
+            neq = solution.normal
+            at = Information(state, neq, solution.bases, S, reduced_information(neq)[1], excess, share)
             judged = profile_verdict(problem, at, ref, near, scale)
             truth_information = judged.information
     if covariances and not cost_only:
