@@ -126,3 +126,33 @@ def test_the_plain_pipeline_ratios_are_the_quotients_of_the_figures_shown():
         row = next(line for line in table if line.startswith(f"CLI hardpoints, {name}, 100,000 cases"))
         s, time_ratio, mb, memory_ratio = cli[f"hardpoints, {name}"]
         assert f"{float(s):.2f} s, {mb} MB" in row and f"{time_ratio}x, {memory_ratio}x" in row
+
+
+BLOCK_ROW = re.compile(
+    r"^\s*([\d,]+) cases\s+(plain|closed-form|pairwise|default)\s+wall\s+([\d.]+) s\s+CPU\s+([\d.]+) s\s+"
+    r"peak\s+(\d+) MB\s+([\d.]+)x wall\s+([\d.]+)x peak$"
+)
+
+
+def test_the_block_runs_ratios_are_the_quotients_of_the_figures_shown():
+    """time_ml_cli.py's two runs as "Blocks of load cases" shows them: at each size, each command's
+    ratios the quotients of its wall time and peak over the plain pipeline's of the same run."""
+    blocks = DOCS.split("### Blocks of load cases (issue 20)", 1)[1]
+    section = blocks.split("```text\n", 1)[1].split("```", 1)[0]
+    runs: list[dict[str, dict[str, tuple[str, ...]]]] = []
+    for line in section.splitlines():
+        if line.endswith(":"):
+            runs.append({})
+        elif row := BLOCK_ROW.match(line):
+            runs[-1].setdefault(row.group(1), {})[row.group(2)] = row.groups()[2:]
+        else:
+            raise AssertionError(f"not a line time_ml_cli.py prints: {line!r}")
+    assert len(runs) == 2
+    for run in runs:
+        assert sorted(run) == ["100,000", "20,000"]
+        for commands in run.values():
+            assert set(commands) == {"plain", "closed-form", "pairwise", "default"}
+            wall, _, peak, _, _ = commands["plain"]
+            for w, _, p, wall_ratio, peak_ratio in commands.values():
+                assert _quotient_agrees(wall_ratio, w, wall)
+                assert _quotient_agrees(peak_ratio, p, peak)
