@@ -598,11 +598,6 @@ def _runs(index: np.ndarray) -> list[tuple[slice, slice]]:
     ]
 
 
-def _evaluate(model: _Model, state: _State) -> tuple[NormalEquations, _Layout]:
-    layout = _layout(model, state)
-    return _normal_equations(model, state, layout), layout
-
-
 def _block_equations(model: _Model, state: _State, layout: _Layout):
     """The normal equations of a block of load cases ``sl`` at ``state``, ``equations(sl)``, each
     kept (:func:`~._solver.cached`) within the budget of a :class:`~._solver.BlockCache`."""
