@@ -84,13 +84,13 @@ def starts(model: sim.Model, noise_seeds: range, noise: float, design: bool = Fa
         spread = np.ptp(values, axis=0) / results[0].sigmas[determined]
         z = (results[0].values - true)[determined] / results[0].sigmas[determined]
         errors = np.abs(np.array([r.values for r in results]) - true)
-        relative = errors / np.abs(true)
+        relative = errors[:, determined & ~mm] / np.abs(true[determined & ~mm])
         print(
             f"  noise seed {noise_seed}: largest spread over the starts {spread.max():.2g} sigma; "
             f"|error| / sigma at most {np.abs(z).max():.2f}, "
             f"{(np.abs(z) > 1.96).sum()} outside the 95% interval; largest error of a determined "
             f"coordinate {errors[:, determined & mm].max(initial=0.0):.2g} mm, of a stiffness or rate "
-            f"{relative[:, determined & ~mm].max(initial=0.0):.2g} relative"
+            f"{relative.max(initial=0.0):.2g} relative"
         )
 
 
