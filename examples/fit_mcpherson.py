@@ -56,41 +56,33 @@ def with_free(name: str, free: list[str]) -> sim.Model:
     return model_from_document(document, f"{name}, every hardpoint free")
 
 
-def starts(model: sim.Model, noise_seeds: range, noise: float, design: bool = False) -> None:
-    """Four starts per noise seed (and the design itself if ``design``): iterations, residual, how far
-    apart the fits end (in sigma) and how far from the truth (the largest error of a determined
-    coordinate, mm, and of a determined stiffness or rate, relative)."""
+def starts(model: sim.Model, noise_seeds: range, noise: float) -> None:
+    """Four starts per noise seed: iterations, residual, and how far apart the fits end (in sigma)."""
     true = free_parameters(model).values()
-    mm = np.array([p.unit == "mm" for p in free_parameters(model).items])
     for noise_seed in noise_seeds:
         simulation = sim.simulate(
             model, fz=[1000, 4000, 7000], rack=[-40, 0, 40], body_motion=True, noise_mm=noise, seed=noise_seed
         )
         loads = Loads.from_simulation(simulation)
         results = []
-        for start in ["design"] * design + list(range(4)):
+        for start in range(4):
             t0 = time.perf_counter()
-            start_model = model if start == "design" else far_start(model, start)
-            results.append(fit(simulation.measurement, start_model, loads))
+            results.append(fit(simulation.measurement, far_start(model, start), loads))
             r = results[-1]
             determined = sum(p.determined for p in r.parameters)
             print(
                 f"  noise seed {noise_seed} start {start}: {r.iterations:2d} iterations, "
-                f"converged {r.converged}, RMS {r.rms_mm:.3g} mm, {determined}/{len(true)} determined, "
+                f"converged {r.converged}, RMS {r.rms_mm:.6f} mm, {determined}/{len(true)} determined, "
                 f"{time.perf_counter() - t0:5.2f} s"
             )
         determined = np.array([p.determined for p in results[0].parameters])
         values = np.array([r.values for r in results])[:, determined]
         spread = np.ptp(values, axis=0) / results[0].sigmas[determined]
         z = (results[0].values - true)[determined] / results[0].sigmas[determined]
-        errors = np.abs(np.array([r.values for r in results]) - true)
-        relative = errors[:, determined & ~mm] / np.abs(true[determined & ~mm])
         print(
-            f"  noise seed {noise_seed}: largest spread over the starts {spread.max():.2g} sigma; "
+            f"  noise seed {noise_seed}: largest spread over the 4 starts {spread.max():.2g} sigma; "
             f"|error| / sigma at most {np.abs(z).max():.2f}, "
-            f"{(np.abs(z) > 1.96).sum()} outside the 95% interval; largest error of a determined "
-            f"coordinate {errors[:, determined & mm].max(initial=0.0):.2g} mm, of a stiffness or rate "
-            f"{relative.max(initial=0.0):.2g} relative"
+            f"{(np.abs(z) > 1.96).sum()} outside the 95% interval"
         )
 
 
@@ -125,11 +117,8 @@ def main() -> None:
     if args.starts:
         print("mcpherson, 25 parameters, 0.025 mm, starts 3-10 mm and 0.5-2x off:")
         starts(truth_model(), range(2), 0.025)
-        wishbone = with_free("double-wishbone", WISHBONE_FREE)
         print("double wishbone, every hardpoint free and the spring rate, 0.025 mm:")
-        starts(wishbone, range(1), 0.025)
-        print("double wishbone, every hardpoint free and the spring rate, noise-free, design and 4 starts:")
-        starts(wishbone, range(1), 0.0, design=True)
+        starts(with_free("double-wishbone", WISHBONE_FREE), range(1), 0.025)
         return
     if args.calibration:
         print("mcpherson, 25 parameters, starts 3-10 mm and 0.5-2x off, noise given:")

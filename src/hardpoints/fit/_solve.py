@@ -65,13 +65,6 @@ HOLD_TOLERANCE = 1e-6
 #: sigmas of 800 mm and more, otherwise walk hundreds of millimetres along it and the fit does not
 #: converge in 50 iterations. Held off its optimum by d mm, such a direction moves any parameter p by
 #: at most sigma_p * d / HOLD_SIGMA: a start 10 mm off moves none by more than 0.05 of its sigma.
-#: The 1-sigma is judged at the larger of the noise and the current residual's level
-#: (:func:`residual_level`): far from the optimum a step along a direction seen that weakly is the
-#: other directions' error, not its own (the noise-free double wishbone's upper spring seat, at 0.6 mm
-#: of residual: a step of 100 mm along a direction of 1-sigma 17 m there, and more than 50
-#: iterations to walk back), so it waits until the residual comes down to where the data see it.
-#: At the optimum the level is the noise's: with noise such a direction is held as before,
-#: noise-free it is iterated to the optimum.
 #: Only hardpoint directions are held so: a stiffness's sensitivity falls with its value (a bushing
 #: 2x too stiff deflects half as much), so a stiffness direction barely seen at the start may be
 #: well seen at the optimum (the mcpherson's top-mount radial stiffness: 470% at 2x, 25% at the
@@ -89,11 +82,7 @@ CONVERGED_SIGMA = 0.01
 #: (1e-9 stopped the demo's noise-free fit with joints 2e-8 mm off).
 EXACT_MM = 1e-11
 #: Geodesic acceleration: on, the difference step (fraction of the step), and the largest ratio of
-#: the acceleration's contribution to the step (Transtrum & Sethna 2012, alpha = 0.75). A step with
-#: it is judged (the gain ratio) against the decrease its own second-order model predicts,
-#: ``|e|^2 - |e + J v + (J a + e_vv) / 2|^2`` halved: against the linear model of ``v + a / 2`` the
-#: prediction of a good step along a curved valley was often negative, the step counted as a failure
-#: and the damping raised (the noise-free double wishbone: one step in two).
+#: the acceleration's contribution to the step (Transtrum & Sethna 2012, alpha = 0.75).
 GEODESIC = True
 GEODESIC_STEP = 0.1
 GEODESIC_RATIO = 0.75
@@ -204,12 +193,6 @@ def null_directions(
 def reduced_jacobian(J_params: np.ndarray, J_nuisance: np.ndarray) -> np.ndarray:
     """``J_params`` (r, P) with everything the nuisance columns (r, q) can explain projected out."""
     return J_params - J_nuisance @ _least_squares(J_nuisance, J_params)
-
-
-def residual_level(e: np.ndarray, unknowns: int) -> float:
-    """The residual's 1-sigma per coordinate, ``sqrt(|e|^2 / dof)`` (mm), ``e`` (r,) with ``unknowns``
-    fitted (``dof = r - unknowns``, at least 1): the noise the current iterate's residual stands for."""
-    return float(np.sqrt(e @ e / max(e.size - unknowns, 1)))
 
 
 def readable_basis(W: np.ndarray) -> np.ndarray:
@@ -482,8 +465,7 @@ def levenberg_marquardt(
         The start: internal parameters (P,), marks (K, 3) mm, scene (L, 3, 3) and (L, 3), and the
         equilibrium at ``u``.
     noise_mm : float
-        Mark noise, 1-sigma per coordinate, to judge the directions held (:data:`HOLD_SIGMA`): at
-        every iteration at the larger of it and the residual's level (:func:`residual_level`).
+        Mark noise, 1-sigma per coordinate, to judge the directions held (:data:`HOLD_SIGMA`).
     max_iterations : int
     progress : callable, optional
         ``progress(done, total)`` after every iteration.
@@ -497,12 +479,9 @@ def levenberg_marquardt(
     active_ = np.arange(len(u)) if active is None else active
     embed = np.eye(len(u))[:, active_]
 
-    def split(
-        J_params: np.ndarray, J_nuisance: np.ndarray, e: np.ndarray
-    ) -> tuple[np.ndarray, list[WeakDirection]]:
+    def split(J_params: np.ndarray, J_nuisance: np.ndarray) -> tuple[np.ndarray, list[WeakDirection]]:
         chosen = None if geometric is None else geometric[active_]
-        level = max(noise_mm, residual_level(e, J_nuisance.shape[1] + len(active_)))
-        keep, null = null_directions((J_params * scales) @ embed, J_nuisance, level, chosen)
+        keep, null = null_directions((J_params * scales) @ embed, J_nuisance, noise_mm, chosen)
         return embed @ keep, [WeakDirection(embed @ w.vector, w.singular_value, w.sigma) for w in null]
 
     e = problem.residuals(state, marks, A, b).reshape(-1)
@@ -511,7 +490,7 @@ def levenberg_marquardt(
     converged = False
     iterations = 0
     J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
-    keep, null = split(J_params, J_nuisance, e)
+    keep, null = split(J_params, J_nuisance)
     while iterations < max_iterations and not converged:
         iterations += 1
         J = np.concatenate([(J_params * scales) @ keep, J_nuisance], axis=1)
@@ -528,25 +507,22 @@ def levenberg_marquardt(
                 mu *= 10.0
                 continue
             small = np.abs(step).max(initial=0.0) < 1e-10
-            # the residuals the step's own model predicts: linear, or to second order along a
-            # geodesic step (the acceleration's share and the curvature it leaves)
-            expected = e + J @ step
+            trial = None
             if GEODESIC and not small:
-                second = _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, state)
+                acceleration = _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, state)
                 # used only where the second-order term is small beside the step (else: plain LM)
-                if second is not None and 2 * np.sqrt(second[0] ** 2 @ d) <= GEODESIC_RATIO * np.sqrt(
+                if acceleration is not None and 2 * np.sqrt(acceleration**2 @ d) <= GEODESIC_RATIO * np.sqrt(
                     step**2 @ d
                 ):
-                    acceleration, e_vv = second
-                    expected = expected + 0.5 * (J @ acceleration + e_vv)
                     step = step + 0.5 * acceleration
-            u_new, marks_new, A_new, b_new = _moved(problem, keep, u, marks, A, b, step)
-            trial = problem.state(u_new, start=state)
+            if step is not None:
+                u_new, marks_new, A_new, b_new = _moved(problem, keep, u, marks, A, b, step)
+                trial = problem.state(u_new, start=state)
             if trial is not None:
                 e_new = problem.residuals(trial, marks_new, A_new, b_new).reshape(-1)
                 cost_new = 0.5 * e_new @ e_new
                 if cost_new < cost:
-                    predicted = cost - 0.5 * expected @ expected
+                    predicted = -(gradient @ step + 0.5 * step @ H @ step)
                     rho = (cost - cost_new) / predicted if predicted > 0 else 0.0
                     mu = mu / 10.0 if rho > 0.75 else mu * 4.0 if rho < 0.25 else mu
                     mu = max(mu, 1e-12)
@@ -565,7 +541,7 @@ def levenberg_marquardt(
             progress(iterations, max_iterations)
         J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
         if not converged:
-            keep, null = split(J_params, J_nuisance, e)
+            keep, null = split(J_params, J_nuisance)
         if mu > 1e16:
             break
     return Solution(
@@ -594,16 +570,13 @@ def _moved(problem: Problem, keep: np.ndarray, u, marks, A, b, step: np.ndarray)
     return u + problem.scales * (keep @ step[:n_kept]), marks + dmarks, A_new, b_new
 
 
-def _acceleration(
-    problem, keep, u, marks, A, b, e, J, step, damped, start=None
-) -> tuple[np.ndarray, np.ndarray] | None:
+def _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, start=None) -> np.ndarray | None:
     """Geodesic acceleration (Transtrum & Sethna 2012): the second-order correction of ``step``.
 
     ``e_vv``, the second directional derivative of the residuals along ``step``, from one residual
     at ``h * step``; the acceleration solves the same damped normal equations for ``-J^T e_vv``.
-    Returns the acceleration (like ``step``) and ``e_vv`` (like ``e``), or None when the model has no
-    equilibrium at ``h * step``. ``start``: the current equilibrium, where the solve at ``h * step``
-    starts.
+    None when the model has no equilibrium at ``h * step``. ``start``: the current equilibrium, where
+    the solve at ``h * step`` starts.
     """
     h = GEODESIC_STEP
     u_h, marks_h, A_h, b_h = _moved(problem, keep, u, marks, A, b, h * step)
@@ -612,7 +585,7 @@ def _acceleration(
         return None
     e_h = problem.residuals(state, marks_h, A_h, b_h).reshape(-1)
     e_vv = (2.0 / h) * ((e_h - e) / h - J @ step)
-    return np.linalg.solve(damped, -(J.T @ e_vv)), e_vv
+    return np.linalg.solve(damped, -(J.T @ e_vv))
 
 
 def gauge_basis(
