@@ -74,7 +74,7 @@ class _HelpedArgument(click.Argument):
 
     def __init__(self, declarations: list[str], help: str, **attributes: Any) -> None:
         super().__init__(declarations, **attributes)
-        self.help = help
+        self.argument_help = help
 
 
 class _Command(click.Command):
@@ -83,8 +83,8 @@ class _Command(click.Command):
     def format_options(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         rows = [
             (
-                (p.metavar or (p.name or "").upper()) + ("..." if p.nargs != 1 else ""),
-                p.help + ("  [required]" if p.required else ""),
+                f"{p.metavar or (p.name or '').upper()}{'...' if p.nargs != 1 else ''}",
+                f"{p.argument_help}{'  [required]' if p.required else ''}",
             )
             for p in self.get_params(ctx)
             if isinstance(p, _HelpedArgument)
