@@ -37,7 +37,13 @@ from hardpoints.fit import perturbed_model
 from hardpoints.joints import Params
 from hardpoints.likelihood import IdealJoint, mechanism_cramer_rao_bound
 from hardpoints.mechanism import Mechanism
-from hardpoints.plan import paper_protocol, parse_input_ranges, plan_load_cases, predict_errors
+from hardpoints.plan import (
+    candidate_grid,
+    paper_protocol,
+    parse_input_ranges,
+    plan_load_cases,
+    predict_errors,
+)
 
 NOISE_MM = 0.02
 PAPER = "paper's 9"
@@ -154,6 +160,13 @@ def main() -> None:
         print(f"  {label:<10} " + " ".join(f"{x:8.3g}" for x in figures) + f" {kept:8d}")
     print(f"  paper / plan: predicted {rows[1][1].error_95_mm / rows[0][1].error_95_mm:.2f}x, "
           f"from the draws {drawn[PAPER] / drawn['plan']:.2f}x")  # fmt: skip
+    # information only adds: no set drawn from the candidates does better than all of them at once
+    grid = candidate_grid(nominal, parse_input_ranges(RANGES, nominal))
+    every = {p.name: p for p in predict_errors(nominal, grid, noise_mm=NOISE_MM)}["tie_rod_inner"]
+    gain = rows[1][1].error_95_mm / every.error_95_mm
+    n_all, n_plan = len(grid.load_cases), len(plan.loads.load_cases)
+    print(f"  all {n_all} candidates at once: predicted {every.error_95_mm:.3g}, {PAPER} / all {gain:.2f}x: "
+          f"the most any {n_plan} of them can gain")  # fmt: skip
     alone = pairwise_bounds(nominal, plan.loads, names)
     paper_alone = pairwise_bounds(nominal, paper, ["tie_rod_inner"])["tie_rod_inner"]
     print("\nthe pairwise bound (each joint from its two parts alone), nominal model: sigma, RMSE / sigma")

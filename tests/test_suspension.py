@@ -1021,8 +1021,10 @@ def test_a_mark_the_screening_left_out_does_not_enter_the_characteristics(model)
 
 def test_docs_quote_what_suspension_check_prints():
     # docs/suspension.md's block is what examples/suspension_check.py prints (the simulator's exact
-    # kinematics and fixed-seed noise): numbers within 1e-6 relative (the simulator's Newton
-    # tolerance and the pose fits' rounding, far below the 4 decimals shown), words exactly.
+    # kinematics and fixed-seed noise): numbers within 1e-5 relative (the simulator's Newton
+    # tolerance and the fits' rounding, below the 4 decimals shown: the mean 1-sigma of the side
+    # view's instant centre, 5.3 m away, moved by 2e-6 relative when the maximum likelihood's sums
+    # were taken in blocks of load cases), words exactly.
     import subprocess
     import sys
     from pathlib import Path
@@ -1041,7 +1043,7 @@ def test_docs_quote_what_suspension_check_prints():
     shown, printed = block.rstrip("\n").splitlines(), out.rstrip("\n").splitlines()
     assert len(shown) == len(printed), out
     for a, b in zip(shown, printed, strict=True):
-        assert figures_agree(a, b, rtol=1e-6), f"\n{a}\n{b}"
+        assert figures_agree(a, b, rtol=1e-5), f"\n{a}\n{b}"
 
 
 def test_the_figure_of_the_docs_is_what_suspension_figure_draws(tmp_path):
