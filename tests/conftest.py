@@ -195,7 +195,6 @@ def pytest_collection_modifyitems(config, items):
 LONG_FIRST = (
     "tests/test_readme.py::test_the_readmes_benchmark_command_runs",
     "tests/fit/test_coverage.py::test_every_determined_parameters_intervals_hold_the_truth_in_95_percent_of_draws",
-    "tests/validation/test_noise_excess.py::test_docs_quote_the_verdict_table",
     "tests/test_suspension_rack.py::test_docs_quote_what_steer_ratio_check_prints",
     "tests/test_joint_type_selection.py::test_each_true_type_among_the_six_candidates_is_chosen_within_its_false_alarm_budget",
     "tests/fit/test_fit.py::test_the_double_wishbone_converges_with_every_hardpoint_free",

@@ -11,9 +11,11 @@ side of a threshold on another machine).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import noise_excess as ne
+import pytest
 from figures import figures_agree
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -35,6 +37,14 @@ def test_docs_quote_the_seed_table():
         assert figures_agree(a, b, rtol=0.01), f"\nshown:   {a}\nprinted: {b}"
 
 
+#: The verdict table's run takes about 2 minutes of CPU: as docs/likelihood.md says, CI does not run
+#: it; ``HARDPOINTS_LONG_DOCS=1`` does (the seeds' table, a few seconds, always runs).
+LONG_DOCS = pytest.mark.skipif(
+    not os.environ.get("HARDPOINTS_LONG_DOCS"), reason="about 2 minutes of CPU: set HARDPOINTS_LONG_DOCS=1"
+)
+
+
+@LONG_DOCS
 def test_docs_quote_the_verdict_table():
     shown = _blocks()[0]
     printed = ne.verdict_table()[0].splitlines()
