@@ -5,6 +5,7 @@ against the scatter of noisy identifications (docs/suspension.md, "Curves")."""
 from __future__ import annotations
 
 import numpy as np
+from run_open_kinematics import DOUBLE_WISHBONE_WHEEL  # validation/, on pytest's path
 
 import hardpoints as hp
 from hardpoints import sim
@@ -12,17 +13,6 @@ from hardpoints._stats import chdtri
 from hardpoints.io.model import read_model
 from hardpoints.suspension import _rack_tangents, wheel_angles
 from hardpoints.suspension_spec import SuspensionSpec
-
-#: The wheel of the built-in double wishbone (validation/run_open_kinematics.py's).
-WISHBONE_WHEEL = SuspensionSpec(
-    upright="upright",
-    wheel_centre=np.array([0.0, 780.0, 300.0]),
-    spin_axis=np.array([0.0, 1.0, 0.0]),
-    contact_patch=np.array([0.0, 780.0, 0.0]),
-    side="left",
-    axle="front",
-    chassis="chassis",
-)
 
 
 def _angles_and_height(
@@ -47,13 +37,14 @@ def test_rack_tangents_of_the_double_wishbone_are_its_simulated_kinematics_with_
     # each by central differences (rack +-0.01 mm, load +-10 N) about 4 kN, rack 0.
     model = read_model("double-wishbone")
     h, f = 0.01, 10.0
-    by_rack = _angles_and_height(model, "upright", WISHBONE_WHEEL, [4000.0], [0.0, -h, h])
-    by_load = _angles_and_height(model, "upright", WISHBONE_WHEEL, [4000.0, 4000.0 - f, 4000.0 + f], [0.0])
+    by_rack = _angles_and_height(model, "upright", DOUBLE_WISHBONE_WHEEL, [4000.0], [0.0, -h, h])
+    loads = [4000.0, 4000.0 - f, 4000.0 + f]
+    by_load = _angles_and_height(model, "upright", DOUBLE_WISHBONE_WHEEL, loads, [0.0])
     d_rack = (by_rack[2] - by_rack[1]) / (2 * h)
     d_load = (by_load[2] - by_load[1]) / (2 * f)
     held = d_rack[:2] - d_load[:2] * d_rack[2] / d_load[2]
     truth = sim.simulate(model, fz=[4000.0], rack=[0.0]).truth
-    tangents = _rack_tangents(truth, "chassis", WISHBONE_WHEEL, (np.eye(3), np.zeros(3)))
+    tangents = _rack_tangents(truth, "chassis", DOUBLE_WISHBONE_WHEEL, (np.eye(3), np.zeros(3)))
     assert tangents is not None
     # central differences of steps 0.01 mm and 10 N: exact to ~1e-6 relative; the lift matters: the
     # load-held rates differ by 4e-4 (steer) and 3.5% (camber) relative
