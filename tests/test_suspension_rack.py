@@ -96,18 +96,15 @@ def test_docs_quote_what_steer_ratio_check_prints() -> None:
     import sys
     from pathlib import Path
 
-    from figures import figures_agree
+    from figures import assert_figures_agree, docs_block
 
     root = Path(__file__).resolve().parents[1]
     text = (root / "docs" / "suspension.md").read_text(encoding="utf-8")
-    block = text.split("steer_ratio_check.py` prints", 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
+    shown = docs_block(text, "steer_ratio_check.py` prints")
     out = subprocess.run(
         [sys.executable, str(root / "examples" / "steer_ratio_check.py")],
         capture_output=True,
         text=True,
         check=True,
     ).stdout
-    shown, printed = block.rstrip("\n").splitlines(), out.rstrip("\n").splitlines()
-    assert len(shown) == len(printed), out
-    for a, b in zip(shown, printed, strict=True):
-        assert figures_agree(a, b, rtol=1e-4, atol=1e-5, percent_of=100), f"\n{a}\n{b}"
+    assert_figures_agree(shown, out.rstrip("\n").splitlines(), rtol=1e-4, atol=1e-5, percent_of=100)

@@ -26,6 +26,7 @@ __all__ = [
     "count_tolerance",
     "figures_agree",
     "assert_figures_agree",
+    "docs_block",
     "find_quoted",
 ]
 
@@ -92,11 +93,21 @@ def figures_agree(
     return True
 
 
-def assert_figures_agree(shown: list[str], printed: list[str], *, rtol: float, atol: float = 0.0) -> None:
+def assert_figures_agree(
+    shown: list[str], printed: list[str], *, rtol: float, atol: float = 0.0, percent_of: int | None = None
+) -> None:
     """Every line of ``shown`` agrees with the line of ``printed`` at the same place."""
     assert len(shown) == len(printed), (len(shown), len(printed))
     for a, b in zip(shown, printed, strict=True):
-        assert figures_agree(a, b, rtol=rtol, atol=atol), f"\nshown:   {a}\nprinted: {b}"
+        agree = figures_agree(a, b, rtol=rtol, atol=atol, percent_of=percent_of)
+        assert agree, f"\nshown:   {a}\nprinted: {b}"
+
+
+def docs_block(text: str, marker: str) -> list[str]:
+    """The lines of the first ```` ```text ```` block after ``marker`` in a document's ``text``
+    (trailing blank lines dropped)."""
+    block = text.split(marker, 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
+    return block.rstrip("\n").splitlines()
 
 
 def find_quoted(
