@@ -193,12 +193,11 @@ def test_docs_quote_what_plan_check_prints():
     # over the draws is compared within 1e-3 relative; the words exactly. Timing lines are left out.
     from pathlib import Path
 
-    from figures import figures_agree
+    from figures import docs_block, figures_agree
 
     root = Path(__file__).resolve().parents[1]
     text = (root / "docs" / "plan.md").read_text(encoding="utf-8")
-    block = text.split("plan_check.py` prints", 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
-    shown = [line for line in block.splitlines() if line.strip()]
+    shown = [line for line in docs_block(text, "plan_check.py` prints") if line.strip()]
     out = subprocess.run(
         [sys.executable, str(root / "examples" / "plan_check.py")], capture_output=True, text=True, check=True
     ).stdout

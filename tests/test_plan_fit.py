@@ -181,11 +181,10 @@ def test_docs_quote_what_plan_stiffness_check_predicts():
     perturbed corner, the note) are printed again here (--draws 0, a few seconds) and compared within
     1e-6 relative (an eigen-decomposition's rounding, and the printed digits); the draws' lines (400
     fits, minutes) are the script's to reprint, not this test's. Timing lines are left out."""
-    from figures import figures_agree
+    from figures import docs_block, figures_agree
 
     text = (ROOT / "docs" / "plan.md").read_text(encoding="utf-8")
-    block = text.split("plan_stiffness_check.py` prints", 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
-    shown = [line for line in block.splitlines() if line.strip()]
+    shown = [line for line in docs_block(text, "plan_stiffness_check.py` prints") if line.strip()]
     out = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "plan_stiffness_check.py"), "--draws", "0"],
         capture_output=True, text=True, check=True,

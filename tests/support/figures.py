@@ -103,10 +103,11 @@ def assert_figures_agree(
         assert agree, f"\nshown:   {a}\nprinted: {b}"
 
 
-def docs_block(text: str, marker: str) -> list[str]:
-    """The lines of the first ```` ```text ```` block after ``marker`` in a document's ``text``
-    (trailing blank lines dropped)."""
-    block = text.split(marker, 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
+def docs_block(text: str, marker: str = "") -> list[str]:
+    """The lines of the first ```` ```text ```` block after ``marker`` (the document's first block
+    without one) in a document's ``text``, trailing blank lines dropped."""
+    after = text.split(marker, 1)[1] if marker else text
+    block = after.split("```text\n", 1)[1].split("```", 1)[0]
     return block.rstrip("\n").splitlines()
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from exudyn_bump import DRAWS, SHOWN, draws_of, identified, instant, table
-from figures import figures_agree
+from figures import assert_figures_agree, docs_block
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -65,8 +65,5 @@ def test_the_bump_sigma_holds_exudyns_instant_values_and_is_tight() -> None:
 def test_docs_quote_the_exudyn_bump_table_as_printed() -> None:
     """docs/suspension.md quotes what validation/exudyn_bump.py prints (to the method's precision)."""
     text = (ROOT / "docs" / "suspension.md").read_text(encoding="utf-8")
-    block = text.split("exudyn_bump.py` prints", 1)[1].split("```text\n", 1)[1].split("```", 1)[0]
-    shown, printed = block.rstrip("\n").splitlines(), table().splitlines()
-    assert len(shown) == len(printed)
-    for a, b in zip(shown, printed, strict=True):
-        assert figures_agree(a, b, rtol=1e-4, atol=1e-4, percent_of=DRAWS), f"\n{a}\n{b}"
+    shown = docs_block(text, "exudyn_bump.py` prints")
+    assert_figures_agree(shown, table().splitlines(), rtol=1e-4, atol=1e-4, percent_of=DRAWS)

@@ -26,7 +26,7 @@ from exudyn_corner import (
     paper_load_cases,
     simulate_corner,
 )
-from figures import figures_agree
+from figures import assert_figures_agree, docs_block, figures_agree
 from independent_engine import DRAWS, NOISE_MM, SEED, inside_ellipsoid, noise_draws, noise_free, table
 from independent_engine import angle_deg as _angle_deg
 
@@ -297,11 +297,7 @@ def test_docs_quote_the_table_as_printed():
     the other figures (RMSE, sigma, bounds: fixed seeds, so the same draws on every machine) to
     1e-4 relative, the solvers' stopping tolerances."""
     text = (ROOT / "docs" / "validation.md").read_text(encoding="utf-8")
-    block = text.split("```text\n", 1)[1].split("```", 1)[0].rstrip("\n").splitlines()
-    printed = table().splitlines()
-    assert len(block) == len(printed)
-    for shown, line in zip(block, printed, strict=True):
-        assert figures_agree(shown, line, rtol=1e-4, atol=1e-9, percent_of=DRAWS), f"\n{shown}\n{line}"
+    assert_figures_agree(docs_block(text), table().splitlines(), rtol=1e-4, atol=1e-9, percent_of=DRAWS)
 
 
 # ------------------------------------------------------------------------------ the bushing law
@@ -364,8 +360,7 @@ def test_docs_quote_the_fit_table_as_printed():
     from exudyn_fit import table
 
     text = (ROOT / "docs" / "validation.md").read_text(encoding="utf-8")
-    section = text.split("## The elastokinematic fit on Exudyn's marks", 1)[1]
-    block = section.split("```text\n", 1)[1].split("```", 1)[0].rstrip("\n").splitlines()
+    block = docs_block(text, "## The elastokinematic fit on Exudyn's marks")
     printed = table().splitlines()
     assert len(block) == len(printed)
     for shown, line in zip(block, printed, strict=True):

@@ -19,7 +19,7 @@ from pathlib import Path
 import joints_together as jt
 import numpy as np
 import pytest
-from figures import assert_figures_agree
+from figures import assert_figures_agree, docs_block
 from scipy.stats import chi2
 
 from hardpoints.kinematics import fit_poses
@@ -161,6 +161,5 @@ def test_docs_quote_the_table():
     1e-4: the worst-conditioned information, the rack's joint on the tracking grid, has a condition
     number of 1e10, so its bound moves by about 1e-6 between machines)."""
     text = (ROOT / "docs" / "likelihood.md").read_text()
-    block = text.split("## The measurement", 1)[1].split("```text\n", 1)[1]
-    shown = block.split("```", 1)[0].rstrip("\n").splitlines()
+    shown = docs_block(text, "## The measurement")
     assert_figures_agree(shown, jt.tables(), rtol=1e-4)

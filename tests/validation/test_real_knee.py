@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from figures import assert_figures_agree
+from figures import assert_figures_agree, docs_block
 from real_knee import (
     LOWER_BOUND,
     TRIAL,
@@ -212,6 +212,5 @@ def test_docs_quote_the_figures():
     assert DATA is not None
     printed = figures(DATA)
     text = (ROOT / "docs" / "validation.md").read_text()
-    block = text.split("## Public real data: a knee functional trial", 1)[1].split("```text\n", 1)[1]
-    shown = block.split("```", 1)[0].rstrip("\n").splitlines()
+    shown = docs_block(text, "## Public real data: a knee functional trial")
     assert_figures_agree(shown, printed, rtol=0.02, atol=0.05)
