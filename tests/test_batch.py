@@ -229,8 +229,9 @@ def test_a_rerun_skips_what_is_up_to_date_and_redoes_what_changed(fleet, client)
     assert [o.status for o in again.outcomes] == ["up to date"] * 3
     assert stamps("results") == before
     assert read_summary("results/summary.csv")[0]["status"] == "up to date"
-    # an input changed after its result: redone; a mechanism changed: redone too
-    later = Path("results/car01/marks.json").stat().st_mtime_ns + 10**9
+    # an input changed after its result: redone; a mechanism changed: redone too (a second after
+    # the newest result: under load the results of one run are written seconds apart)
+    later = max(stamp for stamp, _ in before.values()) + 10**9
     os.utime("cars/car01/marks.csv", ns=(later, later))
     os.utime("cars/car02/mechanism.toml", ns=(later, later))
     third = run_batch("cars/*/marks.csv", **args)
