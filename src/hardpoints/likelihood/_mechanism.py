@@ -291,19 +291,26 @@ def _scales(model: _Model, state: _State, layout: _Layout) -> tuple[np.ndarray, 
 
 
 def _retract(model: _Model, state: _State, layout: _Layout, dg: np.ndarray, dx: np.ndarray) -> _State:
-    """The state moved by ``dg`` (n_g,) and ``dx`` (L, n_x), as the pairwise ``retract`` moves it."""
-    shapes = tuple(a + b @ dg[sl] for a, b, sl in zip(state.shapes, layout.bases, layout.shape, strict=True))
+    """The state moved by ``dg`` and ``dx`` (L, n_x), as the pairwise ``retract`` moves it.
+
+    ``dg`` (n_g,) moves the global unknowns every load case shares; ``dg`` (L, n_g) moves them in
+    each load case by its own step: the result is then a batch of L states, batch dimension first
+    (each shape (L, M_p, 3), each frame (L, 3, 3) and (L, 3)), as :func:`_moved_states` makes
+    them, from a ``state`` of L load cases or of one (broadcast)."""
+    shapes = tuple(
+        a + _along(b, dg[..., sl]) for a, b, sl in zip(state.shapes, layout.bases, layout.shape, strict=True)
+    )
     frames, Qs, ss = [], [], []
     for j, (J1, o1, J2, o2) in enumerate(state.frames):
         motion = model.motions[j]
-        theta = np.zeros(12)
-        theta[list(motion.free)] = dg[layout.frames[j]]
+        theta = np.zeros(dg.shape[:-1] + (12,))
+        theta[..., list(motion.free)] = dg[..., layout.frames[j]]
         frames.append(
             (
-                _turned(J1, theta[0:3]),
-                o1 + J1 @ theta[3:6],
-                _turned(J2, theta[6:9]),
-                o2 + J2 @ theta[9:12],
+                _turned(J1, theta[..., 0:3]),
+                o1 + _rotated(J1, theta[..., 3:6]),
+                _turned(J2, theta[..., 6:9]),
+                o2 + _rotated(J2, theta[..., 9:12]),
             )
         )
         dq = dx[:, layout.coordinates[j]]
@@ -321,10 +328,30 @@ def _retract(model: _Model, state: _State, layout: _Layout, dg: np.ndarray, dx: 
     )
 
 
+def _along(basis: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The shape change ``basis @ d`` (M, 3) of ``basis`` (M, 3, k) and ``d`` (k,), or a batch
+    of them (N, M, 3) of ``d`` (N, k)."""
+    return basis @ d if d.ndim == 1 else np.einsum("mik,nk->nmi", basis, d)
+
+
+def _rotated(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R v`` of ``R`` (..., 3, 3) and ``v`` (..., 3), the batch axes broadcast (one product
+    where either is a single one)."""
+    if v.ndim == 1:
+        return R @ v
+    if R.ndim == 2:
+        return v @ R.T
+    return (R @ v[..., None])[..., 0]
+
+
 def _turned(R: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """``R Exp(omega)`` (batched), ``R`` itself where no rotation is asked for (a finite-difference
-    step moves one unknown: the other frames are left as they are, without their exponentials)."""
-    return R if not omega.any() else R @ exp_rotations(omega)
+    """``R Exp(omega)`` (batched; ``Exp(0)`` is the identity exactly), ``R`` itself where no
+    rotation is asked for (the solver's steps leave the frames of the joints' rotations as they
+    are, without their exponentials), repeated along a batch of ``omega`` that ``R`` lacks."""
+    if omega.any():
+        return R @ exp_rotations(omega)
+    batch = np.broadcast_shapes(R.shape[:-2], omega.shape[:-1])
+    return R if batch == R.shape[:-2] else np.broadcast_to(R, batch + R.shape[-2:])
 
 
 def _in_part_frames(model: _Model, state: _State) -> _State:
@@ -343,11 +370,12 @@ def _in_part_frames(model: _Model, state: _State) -> _State:
 
 
 def _relative(model: _Model, state: _State, j: int):
-    """Joint ``j``'s canonical motion and S2 seen from S1, ``(R_M, t_M, X_R, X_t)`` (L, ...)."""
+    """Joint ``j``'s canonical motion and S2 seen from S1, ``(R_M, t_M, X_R, X_t)`` (L, ...); of
+    a batch of states (:func:`_retract`), each load case with its own frames."""
     J1, o1, J2, o2 = state.frames[j]
     R_M, t_M = canonical_motion(model.motions[j], state.Q[j], state.s[j])
-    X_R = J1 @ R_M @ J2.T
-    return R_M, t_M, X_R, o1 + t_M @ J1.T - X_R @ o2
+    X_R = J1 @ R_M @ np.swapaxes(J2, -1, -2)
+    return R_M, t_M, X_R, o1 + _rotated(J1, t_M) - _rotated(X_R, o2)
 
 
 def _inverted(X_R: np.ndarray, X_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -759,11 +787,12 @@ def _sigma_groups(
     the parts whose rows they move: a part's when the column moves one of its load-case unknowns
     ``columns_of[p]`` (the coordinates ``index`` (n,) are where the columns' rows go)."""
     n = len(index)
+    moving = np.any(columns != 0.0, axis=1)  # (n, n): the coordinates each column moves
+    owned = np.stack([np.isin(index, x) for x in columns_of])  # (P, n): those each part's rows see
+    touched = (moving[:, None, :] & owned[None]).any(axis=-1)  # (n, P)
     groups: dict[tuple[int, ...], list[int]] = {}
     for i in range(n):
-        moved = index[np.flatnonzero(np.any(columns[i] != 0.0, axis=0))]
-        parts = tuple(p for p, x in enumerate(columns_of) if np.isin(x, moved).any())
-        groups.setdefault(parts, []).extend([i, n + i])
+        groups.setdefault(tuple(int(p) for p in np.flatnonzero(touched[i])), []).extend([i, n + i])
     return groups
 
 
@@ -1305,7 +1334,6 @@ def _results(
         X_r = reduced_information(at_ref)[1][0]
         C_rg = -X_r @ C_gg
         C = np.block([[C_gg, C_rg.T], [C_rg, np.linalg.inv(at_ref.H_ll[0]) + X_r @ C_gg @ X_r.T]]) * scale
-    one = state.case(ref)
     R_all, t_all = _poses(model, state)
     predicted = _predict(model, state)
     nears = []
@@ -1315,7 +1343,7 @@ def _results(
             i1, i2 = model.pairs[j]
             given = np.concatenate([predicted[i1][ref], predicted[i2][ref]]).mean(axis=0)
         nears.append(np.asarray(given, dtype=float))
-    moved = _moved_states(model, state, layout, one) if covariances else None
+    moved = _moved_states(model, state, layout, state.case(ref), perturbed=covariances)
     sigma_scalar = np.asarray(sigma_mm, dtype=float)
     out = {}
     for j, joint in enumerate(joints):
@@ -1324,12 +1352,13 @@ def _results(
         share = shares[j]
         determined = regular and not condemned[j]
         covariance = part_covariance = None
+        parts_all, report_all = _batched_vectors(model, moved, j, nears[j])
         if covariances:
-            assert C is not None and moved is not None
+            assert C is not None
             covariance, part_covariance = _joint_covariances(
-                model, one, moved, layout, j, nears[j], C, determined
+                parts_all, report_all, moved.steps, layout.n_g, C, determined
             )
-        parts_v, report_v = _vectors(model, one, j, nears[j])
+        parts_v, report_v = _nominal(parts_all), _nominal(report_all)
         report_v, parts_v = sign_axes(motion, report_v), sign_axes(motion, parts_v)
         _, _, X_R, X_t = _relative(model, state, j)
         out[joint.name] = JointLikelihood(
@@ -1380,77 +1409,96 @@ def _results(
 
 
 # ---------------------------------------------------------------------------------- reported
-def _vectors(model: _Model, one: _State, j: int, near: np.ndarray) -> tuple[dict, dict]:
-    """Joint ``j``'s vectors of a one-load-case state: in its parts' part frames (each shape
-    re-expressed in its part frame) and in the reporting frame (through S1's pose)."""
-    motion = model.motions[j]
-    i1, i2 = model.pairs[j]
-    J1, o1, J2, o2 = one.frames[j]
-    (m1, V1), (m2, V2) = part_frame(one.shapes[i1]), part_frame(one.shapes[i2])
-    parts_v = part_vectors(motion, V1.T @ J1, V1.T @ (o1 - m1), V2.T @ J2, V2.T @ (o2 - m2))
-    R, t = _poses(model, one)
-    R_M, t_M, _, _ = _relative(model, one, j)
-    report_v = report_vectors(motion, J1, o1, R_M[0], t_M[0], R[0, i1], t[0, i1], near)
-    return parts_v, report_v
+@dataclass(frozen=True, eq=False)
+class _Moved:
+    """The reference load case's state, then moved up and down along every unknown (global, then
+    its own) by ``steps`` (n,): a batch of ``1 + 2 n`` states (:func:`_retract`), the nominal
+    first; every part's pose in each, ``R`` (1 + 2 n, P, 3, 3), ``t`` (1 + 2 n, P, 3) mm, and its
+    part frame (:func:`~._model.part_frames`), ``frames[p]`` = (centroids (1 + 2 n, 3) mm, axes
+    (1 + 2 n, 3, 3)). Without ``steps`` (0,), the nominal alone."""
 
-
-def _batched_vectors(
-    model: _Model, states: Sequence[_State], poses: tuple[np.ndarray, np.ndarray], j: int, near: np.ndarray
-) -> tuple[dict, dict]:
-    """:func:`_vectors` of a batch of N one-load-case states at once (each vector (N, ...));
-    ``poses``: every part's pose in each, (N, P, 3, 3) and (N, P, 3) mm."""
-    motion = model.motions[j]
-    i1, i2 = model.pairs[j]
-    J1, o1, J2, o2 = (np.stack([state.frames[j][k] for state in states]) for k in range(4))
-    (m1, V1), (m2, V2) = (part_frames(np.stack([state.shapes[i] for state in states])) for i in (i1, i2))
-    V1t, V2t = np.swapaxes(V1, 1, 2), np.swapaxes(V2, 1, 2)
-    parts_v = part_vectors(
-        motion,
-        V1t @ J1,
-        np.einsum("nij,nj->ni", V1t, o1 - m1),
-        V2t @ J2,
-        np.einsum("nij,nj->ni", V2t, o2 - m2),
-    )
-    Q = None if states[0].Q[j] is None else np.concatenate([state.Q[j] for state in states])
-    R_M, t_M = canonical_motion(motion, Q, np.concatenate([state.s[j] for state in states]))
-    R, t = poses
-    return parts_v, report_vectors(motion, J1, o1, R_M, t_M, R[:, i1], t[:, i1], near)
+    states: _State
+    R: np.ndarray
+    t: np.ndarray
+    frames: tuple[tuple[np.ndarray, np.ndarray], ...]
+    steps: np.ndarray
 
 
 def _moved_states(
-    model: _Model, state: _State, layout: _Layout, one: _State
-) -> tuple[list[_State], tuple[np.ndarray, np.ndarray], np.ndarray]:
-    """The reference load case's state moved up, then down, along every unknown (global, then its
-    own), by :data:`_FD_STEP` of each unknown's scale; every part's pose in each moved state,
-    (2 n, P, 3, 3) and (2 n, P, 3) mm; and the steps (n,)."""
-    g_scale, x_scale = _scales(model, state, layout)
-    steps = _FD_STEP * np.concatenate([g_scale, x_scale])
-    deltas = np.concatenate([np.diag(steps), -np.diag(steps)])
-    moved = [_retract(model, one, layout, d[: layout.n_g], d[None, layout.n_g :]) for d in deltas]
-    poses = [_poses(model, m) for m in moved]
-    return moved, (np.concatenate([R for R, _ in poses]), np.concatenate([t for _, t in poses])), steps
+    model: _Model, state: _State, layout: _Layout, one: _State, perturbed: bool = True
+) -> _Moved:
+    """The reference load case's state ``one`` (of one load case) moved, in one batch, by
+    :data:`_FD_STEP` of each unknown's scale (:func:`_scales`) along every unknown, up then down,
+    after the nominal itself; the nominal alone unless ``perturbed``."""
+    nominal = np.zeros((1, layout.n_g + layout.n_x))
+    if perturbed:
+        g_scale, x_scale = _scales(model, state, layout)
+        steps = _FD_STEP * np.concatenate([g_scale, x_scale])
+        deltas = np.concatenate([nominal, np.diag(steps), -np.diag(steps)])
+    else:
+        steps, deltas = np.zeros(0), nominal
+    states = _retract(model, one, layout, deltas[:, : layout.n_g], deltas[:, layout.n_g :])
+    frames = tuple(
+        _moved_frames(a, np.flatnonzero(deltas[:, sl].any(axis=1)))
+        for a, sl in zip(states.shapes, layout.shape, strict=True)
+    )
+    return _Moved(states, *_poses(model, states), frames, steps)
+
+
+def _moved_frames(shapes: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The part frames (:func:`~._model.part_frames`) of a batch of a part's shapes (N, M, 3) mm,
+    the first the nominal, whose members ``moving`` alone differ from it (the others are the
+    nominal shape itself, and so its frame): centroids (N, 3) mm, axes (N, 3, 3)."""
+    rows = np.concatenate([[0], moving[moving != 0]])
+    m_rows, V_rows = part_frames(shapes[rows])
+    m, V = np.repeat(m_rows[:1], len(shapes), axis=0), np.repeat(V_rows[:1], len(shapes), axis=0)
+    m[rows], V[rows] = m_rows, V_rows
+    return m, V
+
+
+def _batched_vectors(model: _Model, moved: _Moved, j: int, near: np.ndarray) -> tuple[dict, dict]:
+    """Joint ``j``'s vectors in each state of ``moved`` (each vector (1 + 2 n, ...)): in its
+    parts' part frames (each shape re-expressed in its part frame) and in the reporting frame
+    (through S1's pose)."""
+    motion, states = model.motions[j], moved.states
+    i1, i2 = model.pairs[j]
+    J1, o1, J2, o2 = states.frames[j]
+    (m1, V1), (m2, V2) = moved.frames[i1], moved.frames[i2]
+    V1t, V2t = np.swapaxes(V1, 1, 2), np.swapaxes(V2, 1, 2)
+    parts_v = part_vectors(motion, V1t @ J1, _rotated(V1t, o1 - m1), V2t @ J2, _rotated(V2t, o2 - m2))
+    R_M, t_M = canonical_motion(motion, states.Q[j], states.s[j])
+    return parts_v, report_vectors(motion, J1, o1, R_M, t_M, moved.R[:, i1], moved.t[:, i1], near)
+
+
+def _nominal(vectors: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The vectors of the nominal state, the first of a batch of :func:`_moved_states`."""
+    return {name: v[0] for name, v in vectors.items()}
+
+
+def _differenced(
+    vectors: dict[str, np.ndarray], steps: np.ndarray
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The nominal vectors and their central differences (q, n) along the ``steps`` (n,) of
+    :func:`_moved_states` (``q`` the flattened vectors' length)."""
+    nominal = _nominal(vectors)
+    n = len(steps)
+    flat = _flatten({name: v[1:] for name, v in vectors.items()}, nominal)
+    return nominal, ((flat[:n] - flat[n:]) / (2 * steps[:, None])).T
 
 
 def _joint_covariances(
-    model: _Model,
-    one: _State,
-    moved: tuple[list[_State], tuple[np.ndarray, np.ndarray], np.ndarray],
-    layout: _Layout,
-    j: int,
-    near: np.ndarray,
+    parts_v: dict[str, np.ndarray],
+    report_v: dict[str, np.ndarray],
+    steps: np.ndarray,
+    n_g: int,
     C: np.ndarray,
     determined: bool,
 ) -> tuple[ParamsCovariance, ParamsCovariance]:
-    """Joint ``j``'s covariances (reporting frame, part frames): the inverse information of the
-    global unknowns and the reference load case's, through central differences of its vectors."""
-    states, poses, steps = moved
-    n = len(steps)
-    nominal_parts, nominal_report = _vectors(model, one, j, near)
-    parts_v, report_v = _batched_vectors(model, states, poses, j, near)
-    v_p, v_r = _flatten(parts_v, nominal_parts), _flatten(report_v, nominal_report)
-    G_p = ((v_p[:n] - v_p[n:]) / (2 * steps[:, None])).T
-    G_r = ((v_r[:n] - v_r[n:]) / (2 * steps[:, None])).T
-    n_g = layout.n_g
+    """Joint ``j``'s covariances (reporting frame, part frames) from its vectors in the states of
+    :func:`_moved_states` (:func:`_batched_vectors`): the inverse information ``C`` of the global
+    unknowns (the first ``n_g``) and the reference load case's, through central differences."""
+    nominal_parts, G_p = _differenced(parts_v, steps)
+    nominal_report, G_r = _differenced(report_v, steps)
     part_matrix = G_p[:, :n_g] @ C[:n_g, :n_g] @ G_p[:, :n_g].T
     report_matrix = G_r @ C @ G_r.T
     if not determined:

@@ -38,10 +38,11 @@ import numpy as np
 from ..joints import Params
 from ..joints._motions import MOTIONS
 from ..kinematics import fit_poses
-from ._estimate import SINGULAR_INFORMATION, _flatten
+from ._estimate import SINGULAR_INFORMATION
 from ._mechanism import (
     IdealJoint,
     _batched_vectors,
+    _differenced,
     _layout,
     _Model,
     _moved_states,
@@ -49,7 +50,6 @@ from ._mechanism import (
     _pairs,
     _predict,
     _start_state,
-    _vectors,
     spanning_forest,
 )
 from ._solver import reduced_information
@@ -228,15 +228,12 @@ def _location_map(
     predicted = _predict(model, one)
     i1, i2 = model.pairs[j]
     near = np.concatenate([predicted[i1][0], predicted[i2][0]]).mean(axis=0)
-    _, nominal = _vectors(model, one, j, near)
+    _, vectors = _batched_vectors(model, moved, j, near)
+    nominal, G = _differenced(vectors, moved.steps)
     if "location" not in nominal:
         return None
-    states, poses, steps = moved
-    _, vectors = _batched_vectors(model, states, poses, j, near)
     at = 3 * list(nominal).index("location")
-    values = _flatten(vectors, nominal)[:, at : at + 3]
-    n = len(steps)
-    G = ((values[:n] - values[n:]) / (2 * steps[:, None])).T  # (3, n_g + n_x)
+    G = G[at : at + 3]  # (3, n_g + n_x)
     G_g, G_x = G[:, : layout.n_g], G[:, layout.n_g :]
     K = G_g - G_x @ np.linalg.solve(H_rr, H_rg)
     F = G_x @ np.linalg.solve(H_rr, G_x.T)
