@@ -1,12 +1,16 @@
 """Where ``identify``'s time goes, stage by stage: the figures behind docs/performance.md.
 
     python benchmarks/profile_identify.py [--cases N]
+    python benchmarks/profile_identify.py --likelihood
 
 1. The 7 joints x 9 load cases of the pseudo-McPherson example, 100 calls under ``cProfile``:
    the cumulative time of each stage of :func:`hardpoints.identify`, per call and as a share.
 2. The same corner over about N load cases (default 100 600, the 9 positions replicated): the
    same stages, one call; then the command line's three steps timed without the profiler
    (reading the CSV, identifying, writing the result and its sidecar).
+
+With ``--likelihood``: the default instead (the maximum likelihood, the ideal joints solved
+together), the example's 9 load cases alone, its stages in the likelihood path (LIKELIHOOD_STAGES).
 
 The profiler slows Python-heavy code more than numpy-heavy code: the shares are a guide to where
 the time goes, the benchmarks (``benchmarks/run.py``) give the times.
@@ -43,8 +47,24 @@ STAGES = (
     ("pipeline", "_judge_joint", "verdicts (weak directions, residuals)"),
 )
 
+#: The stages of the default identify's maximum likelihood (module, function), as STAGES: the
+#: pairwise fits, then the together fit (its solver, its results and the steps inside them).
+LIKELIHOOD_STAGES = (
+    ("pipeline", "_estimate_joint", "the closed-form starts"),
+    ("likelihood/_free", "free_fits", "free fits of the parts (pairwise and together)"),
+    ("pipeline", "_maximum_likelihood", "pairwise maximum likelihood"),
+    ("likelihood/_mechanism", "fit_mechanism", "the ideal joints solved together"),
+    ("likelihood/_mechanism", "_solve", "  of which the solver"),
+    ("likelihood/_mechanism", "_results", "  of which its results"),
+    ("likelihood/_mechanism", "_noise_information", "    the noise's information (sigma points)"),
+    ("likelihood/_mechanism", "_verdicts", "    the verdicts (noise shares)"),
+    ("likelihood/_mechanism", "_moved_states", "    the finite-difference states"),
+    ("likelihood/_mechanism", "_batched_vectors", "    the joints' vectors in them"),
+    ("pipeline", "_judge_joint", "verdicts (weak directions, residuals)"),
+)
 
-def profile(function, calls: int) -> tuple[float, dict[str, float]]:
+
+def profile(function, calls: int, stages=STAGES) -> tuple[float, dict[str, float]]:
     """Total and per-stage cumulative seconds per call of ``function()`` under cProfile."""
     function()  # warm-up
     profiler = cProfile.Profile()
@@ -54,7 +74,7 @@ def profile(function, calls: int) -> tuple[float, dict[str, float]]:
     profiler.disable()
     stats = pstats.Stats(profiler).stats
     per_stage = {}
-    for module, name, _ in STAGES:
+    for module, name, _ in stages:
         per_stage[f"{module}.{name}"] = (
             sum(
                 cumulative
@@ -82,9 +102,11 @@ def _module(path: str) -> str:
     return "/".join(parts[len(parts) - 1 - parts[::-1].index("hardpoints") :])
 
 
-def show(title: str, total: float, per_stage: dict[str, float], unit: str, scale: float) -> None:
+def show(
+    title: str, total: float, per_stage: dict[str, float], unit: str, scale: float, stages=STAGES
+) -> None:
     print(f"{title}: {total * scale:.2f} {unit} per call under the profiler")
-    for (_, _, what), seconds in zip(STAGES, per_stage.values()):
+    for (_, _, what), seconds in zip(stages, per_stage.values(), strict=True):
         print(f"  {what:<52} {seconds * scale:8.2f} {unit}  {100 * seconds / total:5.1f} %")
     print()
 
@@ -92,9 +114,15 @@ def show(title: str, total: float, per_stage: dict[str, float], unit: str, scale
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=100_600, help="load cases of the long run")
+    parser.add_argument("--likelihood", action="store_true", help="the default (ML), 9 load cases only")
     args = parser.parse_args()
     measurement = hp.read_measurement(EXAMPLE / "marks.csv")
     mechanism = hp.read_mechanism(EXAMPLE / "mechanism.toml")
+    if args.likelihood:
+        total, per_stage = profile(lambda: hp.identify(measurement, mechanism), 100, LIKELIHOOD_STAGES)
+        title = "identify, default (maximum likelihood), 7 joints x 9 load cases (examples/pseudo_mcpherson)"
+        show(title, total, per_stage, "ms", 1e3, LIKELIHOOD_STAGES)
+        return
     total, per_stage = profile(lambda: hp.identify(measurement, mechanism, estimator=CLOSED), 100)
     show("identify, 7 joints x 9 load cases (examples/pseudo_mcpherson)", total, per_stage, "ms", 1e3)
 
