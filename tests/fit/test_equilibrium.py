@@ -7,7 +7,13 @@ import pytest
 from fit_cases import FZ, RACK, model_with_free
 
 from hardpoints.fit import free_parameters
-from hardpoints.fit._equilibrium import direct_entries, equilibrium, rebase, sensitivities
+from hardpoints.fit._equilibrium import (
+    continuous_perpendiculars,
+    direct_entries,
+    equilibrium,
+    rebase,
+    sensitivities,
+)
 from hardpoints.geometry import rotvecs_from_matrices
 from hardpoints.sim._solver import _residual, assemble, stacked
 
@@ -36,6 +42,61 @@ def test_the_implicit_function_theorem_matches_finite_differences_through_the_so
         scale = np.abs(expected).max()
         assert scale > 1e-3
         np.testing.assert_allclose(dq[..., j], expected, rtol=0, atol=1e-6 * scale)
+
+
+def test_an_axis_whose_perpendiculars_switch_between_the_two_sides_has_the_derivatives_of_the_solver():
+    """The double wishbone's lower pivot axis, ``lower_front - lower_rear = [400, -10, -10]``, has two
+    components of equal size: the simulator's rule for the pair of vectors perpendicular to it turns the
+    pair by a quarter turn between the two sides of a difference step of ``lower_front.y`` or ``.z``.
+    The poses do not depend on the pair; their derivatives through Newton (an independent solver) must
+    not either (reading the state's reactions along the other pair, they were 2.5 times the derivative)."""
+    model = model_with_free("double-wishbone", ["lower_front", "lower_rear", "upper_front"])
+    params = free_parameters(model)
+    asm = assemble(model)
+    u = params.internal(params.values())
+    state = equilibrium(model, GRID, asm.origin, asm.size)
+    dq, _, _ = sensitivities(state, params.apply, u, params.scales, GRID, lambda m: np.zeros(0))
+    for j in range(len(u)):
+        h = 1e-2 * params.scales[j]
+        plus, minus = u.copy(), u.copy()
+        plus[j] += h
+        minus[j] -= h
+        a = equilibrium(params.apply(plus), GRID, asm.origin, asm.size)
+        b = equilibrium(params.apply(minus), GRID, asm.origin, asm.size)
+        dc = (a.c - b.c)[:, 1:] / (2 * h)
+        dtheta = rotvecs_from_matrices(a.R[:, 1:] @ np.swapaxes(b.R[:, 1:], -1, -2)) / (2 * h)
+        expected = np.concatenate([dc, dtheta], axis=-1)
+        scale = np.abs(expected).max()
+        assert scale > 1e-3, params.names[j]
+        np.testing.assert_allclose(dq[..., j], expected, rtol=0, atol=1e-6 * scale, err_msg=params.names[j])
+
+
+def test_carried_perpendiculars_are_the_same_constraint_continuous_in_the_axis():
+    """A side's pair of perpendiculars, carried over from the state's model: orthonormal, perpendicular
+    to the side's own axis (the same constraint as the simulator's pair), and within the step of the
+    state's pair, where the simulator's rule turned it by a quarter turn."""
+    model = model_with_free("double-wishbone", ["lower_front"])
+    params = free_parameters(model)
+    u = params.internal(params.values())
+    k = params.names.index("lower_front.y")
+    turned = []
+    for step in (1e-3, -1e-3):
+        moved = u.copy()
+        moved[k] += step
+        side_model = params.apply(moved)
+        own = assemble(side_model)
+        carried = continuous_perpendiculars(own, side_model, model)
+        base = assemble(model)
+        rows = own.perpendicular.joint == side_model.joints.index(side_model.element("lower_pivot"))
+        axis = side_model.element("lower_pivot").axis
+        pair = carried.perpendicular.lb[rows]  # (axis, e1) and (axis, e2): the pair is lb
+        np.testing.assert_allclose(pair @ pair.T, np.eye(2), atol=1e-12)
+        np.testing.assert_allclose(pair @ axis, 0.0, atol=1e-12)
+        own_pair = own.perpendicular.lb[rows]
+        np.testing.assert_allclose(np.abs(np.linalg.det(own_pair @ pair.T)), 1.0, atol=1e-12)  # one plane
+        assert np.abs(pair - base.perpendicular.lb[rows]).max() < 1e-5  # continuous: within the step
+        turned.append(np.abs(own_pair - base.perpendicular.lb[rows]).max())
+    assert turned[0] < 1e-5 < 0.5 < turned[1]  # the simulator's own pair turns on one side only
 
 
 def test_rebasing_the_reference_points_keeps_every_element_where_it_is():

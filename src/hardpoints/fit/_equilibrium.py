@@ -40,6 +40,7 @@ from ..sim._solver import (
     ROW_VALUE_FIELDS,
     VALUE_FIELDS,
     Assembly,
+    _perpendiculars,
     _residual,
     _stiffness,
     assemble,
@@ -47,7 +48,15 @@ from ..sim._solver import (
     stacked,
 )
 
-__all__ = ["State", "rebase", "equilibrium", "sensitivities", "predicted", "direct_entries"]
+__all__ = [
+    "State",
+    "continuous_perpendiculars",
+    "direct_entries",
+    "equilibrium",
+    "predicted",
+    "rebase",
+    "sensitivities",
+]
 
 #: Load steps the solver may take in a fit (1, 2, 4, 8): a parameter set that needs more has, for
 #: the fit, no equilibrium (a step too far, rejected), and a failure costs a fraction of the default 32.
@@ -289,7 +298,8 @@ def sensitivities(
             probed.append(at_state)
         else:
             model = apply(row)
-            assemblies.append(rebase(assemble(model), asm.origin, asm.size))
+            side = rebase(assemble(model), asm.origin, asm.size)
+            assemblies.append(continuous_perpendiculars(side, model, state.model))
             probed.append(probe(model))
     dprobe = (np.stack(probed[:P]) - np.stack(probed[P:])).T / (2 * h)
     wrench = np.empty((2 * P, n_cases, n))
@@ -314,6 +324,58 @@ def sensitivities(
     solution = np.linalg.solve(kkt, rhs * row[:, :, None]) * col[:, :, None]
     dq = solution[:, :n].reshape(n_cases, n_moving, 6, P)
     return dq, dprobe, solution[:, n:]
+
+
+def continuous_perpendiculars(side: Assembly, side_model: Model, model: Model) -> Assembly:
+    """``side`` with each joint's two perpendiculars carried over from ``model``'s.
+
+    A joint with an axis is held by rows along two unit vectors ``e1, e2`` perpendicular to it,
+    which the simulator picks by a rule (:func:`~hardpoints.sim._solver._perpendiculars`: ``e1``
+    from the global axis least aligned with the axis). Any such pair gives the same constraint,
+    hence the same equilibrium, but not the same reactions: the reaction of a row is the moment
+    about its own vector. Where two components of the axis are equal in size (the double
+    wishbone's pivot axes, ``[400, -10, -10]``) the rule changes with the sign of their
+    difference and turns the pair by 90 degrees, so that the two sides of a difference step may
+    differ by a quarter turn of the pair: the state's reactions, read along the other pair, are
+    then a huge spurious change of the residual. Here the side's pair is ``model``'s ``e1``
+    projected onto the plane perpendicular to the side's axis (``e2 = axis x e1``): the same
+    constraint, continuous in the parameters.
+
+    Parameters
+    ----------
+    side : Assembly
+        The assembly of ``side_model`` (a model of the same file with other numbers).
+    side_model, model : Model
+        The model of the side and the model whose reactions the state holds.
+
+    Returns
+    -------
+    Assembly
+        ``side``, its perpendicular and plane rows along the carried-over pair.
+    """
+    rows = {"perpendicular": side.perpendicular, "plane": side.plane}
+    fields = {"perpendicular": ("la", "lb"), "plane": ("normal",)}
+    for j, (joint, reference) in enumerate(zip(side_model.joints, model.joints, strict=True)):
+        axis, reference_axis = joint.axis, reference.axis
+        if axis is None or reference_axis is None or np.array_equal(axis, reference_axis):
+            continue
+        own = _perpendiculars(axis)
+        e1 = _perpendiculars(reference_axis)[0]
+        e1 = e1 - (e1 @ axis) * axis
+        e1 /= np.linalg.norm(e1)
+        carried = (e1, np.cross(axis, e1))
+        for kind, kind_rows in rows.items():
+            ours = kind_rows.joint == j
+            updated = {}
+            for name in fields[kind]:
+                vectors = getattr(kind_rows, name).copy()
+                for old, new in zip(own, carried, strict=True):
+                    vectors[ours & np.all(vectors == old, axis=1)] = new
+                updated[name] = vectors
+            rows[kind] = replace(kind_rows, **updated)
+    if rows["perpendicular"] is side.perpendicular and rows["plane"] is side.plane:
+        return side
+    return replace(side, perpendicular=rows["perpendicular"], plane=rows["plane"])
 
 
 def predicted(state: State, dq: np.ndarray, dlam: np.ndarray, du: np.ndarray) -> State:
