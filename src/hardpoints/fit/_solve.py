@@ -82,7 +82,11 @@ CONVERGED_SIGMA = 0.01
 #: (1e-9 stopped the demo's noise-free fit with joints 2e-8 mm off).
 EXACT_MM = 1e-11
 #: Geodesic acceleration: on, the difference step (fraction of the step), and the largest ratio of
-#: the acceleration's contribution to the step (Transtrum & Sethna 2012, alpha = 0.75).
+#: the acceleration's contribution to the step (Transtrum & Sethna 2012, alpha = 0.75). A step with
+#: it is judged (the gain ratio) against the decrease its own second-order model predicts,
+#: ``|e|^2 - |e + J v + (J a + e_vv) / 2|^2`` halved: against the linear model of ``v + a / 2`` the
+#: prediction of a good step along a curved valley was often negative, the step counted as a failure
+#: and the damping raised (the noise-free double wishbone: one step in two).
 GEODESIC = True
 GEODESIC_STEP = 0.1
 GEODESIC_RATIO = 0.75
@@ -507,22 +511,25 @@ def levenberg_marquardt(
                 mu *= 10.0
                 continue
             small = np.abs(step).max(initial=0.0) < 1e-10
-            trial = None
+            # the residuals the step's own model predicts: linear, or to second order along a
+            # geodesic step (the acceleration's share and the curvature it leaves)
+            expected = e + J @ step
             if GEODESIC and not small:
-                acceleration = _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, state)
+                second = _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, state)
                 # used only where the second-order term is small beside the step (else: plain LM)
-                if acceleration is not None and 2 * np.sqrt(acceleration**2 @ d) <= GEODESIC_RATIO * np.sqrt(
+                if second is not None and 2 * np.sqrt(second[0] ** 2 @ d) <= GEODESIC_RATIO * np.sqrt(
                     step**2 @ d
                 ):
+                    acceleration, e_vv = second
+                    expected = expected + 0.5 * (J @ acceleration + e_vv)
                     step = step + 0.5 * acceleration
-            if step is not None:
-                u_new, marks_new, A_new, b_new = _moved(problem, keep, u, marks, A, b, step)
-                trial = problem.state(u_new, start=state)
+            u_new, marks_new, A_new, b_new = _moved(problem, keep, u, marks, A, b, step)
+            trial = problem.state(u_new, start=state)
             if trial is not None:
                 e_new = problem.residuals(trial, marks_new, A_new, b_new).reshape(-1)
                 cost_new = 0.5 * e_new @ e_new
                 if cost_new < cost:
-                    predicted = -(gradient @ step + 0.5 * step @ H @ step)
+                    predicted = cost - 0.5 * expected @ expected
                     rho = (cost - cost_new) / predicted if predicted > 0 else 0.0
                     mu = mu / 10.0 if rho > 0.75 else mu * 4.0 if rho < 0.25 else mu
                     mu = max(mu, 1e-12)
@@ -570,13 +577,16 @@ def _moved(problem: Problem, keep: np.ndarray, u, marks, A, b, step: np.ndarray)
     return u + problem.scales * (keep @ step[:n_kept]), marks + dmarks, A_new, b_new
 
 
-def _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, start=None) -> np.ndarray | None:
+def _acceleration(
+    problem, keep, u, marks, A, b, e, J, step, damped, start=None
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Geodesic acceleration (Transtrum & Sethna 2012): the second-order correction of ``step``.
 
     ``e_vv``, the second directional derivative of the residuals along ``step``, from one residual
     at ``h * step``; the acceleration solves the same damped normal equations for ``-J^T e_vv``.
-    None when the model has no equilibrium at ``h * step``. ``start``: the current equilibrium, where
-    the solve at ``h * step`` starts.
+    Returns the acceleration (like ``step``) and ``e_vv`` (like ``e``), or None when the model has no
+    equilibrium at ``h * step``. ``start``: the current equilibrium, where the solve at ``h * step``
+    starts.
     """
     h = GEODESIC_STEP
     u_h, marks_h, A_h, b_h = _moved(problem, keep, u, marks, A, b, h * step)
@@ -585,7 +595,7 @@ def _acceleration(problem, keep, u, marks, A, b, e, J, step, damped, start=None)
         return None
     e_h = problem.residuals(state, marks_h, A_h, b_h).reshape(-1)
     e_vv = (2.0 / h) * ((e_h - e) / h - J @ step)
-    return np.linalg.solve(damped, -(J.T @ e_vv))
+    return np.linalg.solve(damped, -(J.T @ e_vv)), e_vv
 
 
 def gauge_basis(
