@@ -259,25 +259,27 @@ def test_the_chassis_marks_keep_the_frame_of_their_given_coordinates(mcpherson_s
         np.testing.assert_allclose(pose.t_world_part[0], 0.0, atol=1e-9)
 
 
+#: The double wishbone with every hardpoint free but the contact patch, and its spring rate.
+WISHBONE_EVERY_HARDPOINT = [
+    "lower_front", "lower_rear", "lower_pivot", "lower_ball", "upper_front", "upper_rear",
+    "upper_pivot", "upper_ball", "spring_lower", "spring_upper", "tie_rod_outer", "tie_rod_inner",
+    "coil_over.rate",
+]  # fmt: skip
+#: What the data determine of it: the balls, the tie rod's ends, the rate.
+WISHBONE_DETERMINED = 13
+
+
+def _far_starts(truth):
+    return [perturbed_model(truth, s, hardpoint_mm=(3.0, 10.0), factor=(0.5, 2.0)) for s in FOUR_STARTS]
+
+
 def test_the_double_wishbone_converges_with_every_hardpoint_free():
-    free = [
-        "lower_front", "lower_rear", "lower_pivot", "lower_ball", "upper_front", "upper_rear",
-        "upper_pivot", "upper_ball", "spring_lower", "spring_upper", "tie_rod_outer", "tie_rod_inner",
-        "coil_over.rate",
-    ]  # fmt: skip
-    truth = model_with_free("double-wishbone", free)
+    truth = model_with_free("double-wishbone", WISHBONE_EVERY_HARDPOINT)
     simulation, loads = simulated(truth, noise_mm=0.025, seed=0)
-    results = [
-        fit(
-            simulation.measurement,
-            perturbed_model(truth, s, hardpoint_mm=(3.0, 10.0), factor=(0.5, 2.0)),
-            loads,
-        )
-        for s in (0, 1)
-    ]
+    results = [fit(simulation.measurement, start, loads) for start in _far_starts(truth)[:2]]
     assert all(r.converged for r in results)
     determined = np.array([p.determined for p in results[0].parameters])
-    assert determined.sum() >= 13  # the balls, the tie rod's ends, the rate
+    assert determined.sum() >= WISHBONE_DETERMINED
     assert all((np.array([p.determined for p in r.parameters]) == determined).all() for r in results)
     values = np.array([r.values for r in results])[:, determined]
     # the barely seen spring-seat directions are held at their start: the bound of HOLD_SIGMA
@@ -285,3 +287,40 @@ def test_the_double_wishbone_converges_with_every_hardpoint_free():
     true = free_parameters(truth).values()[determined]
     z = (results[0].values[determined] - true) / results[0].sigmas[determined]
     assert (np.abs(z) < 3.3).all(), z  # 13 parameters: each within 3.3 sigma (0.1% two-sided)
+
+
+def _assert_the_truth_on_what_is_determined(result, truth):
+    """Converged to the truth on every determined parameter (1e-6 mm, 1e-6 relative), the others
+    touched by the directions the data do not see at all, which are held and reported as such."""
+    true = free_parameters(truth).values()
+    assert result.converged and result.rms_mm < 1e-9
+    determined = np.array([p.determined for p in result.parameters])
+    names = [p.name for p in result.parameters]
+    assert determined.sum() == WISHBONE_DETERMINED, [n for n, d in zip(names, determined) if d]
+    for p, value in zip(result.parameters, true):
+        if p.determined:
+            tolerance = 1e-6 if p.unit == "mm" else 1e-6 * abs(value)
+            assert abs(p.value - value) < tolerance, (p.name, p.value, value)
+    assert result.weak_directions and all(w.held and w.sigma == np.inf for w in result.weak_directions)
+    for p, d in zip(result.parameters, determined):  # every undetermined one is along a null direction
+        assert d or any(abs(w.coefficients[p.name]) > 1e-3 for w in result.weak_directions), p.name
+
+
+def test_the_noise_free_double_wishbone_with_every_hardpoint_free_converges_to_the_truth():
+    # from the design and from four starts 3-10 mm and 0.5-2x off (within the 50 iterations)
+    truth = model_with_free("double-wishbone", WISHBONE_EVERY_HARDPOINT)
+    simulation, loads = simulated(truth, seed=0)
+    for start in [truth, *_far_starts(truth)]:
+        _assert_the_truth_on_what_is_determined(fit(simulation.measurement, start, loads), truth)
+
+
+def test_the_fit_does_not_stop_while_a_determined_parameter_is_off():
+    # the truth but for the spring rate, 1.3 times too stiff: no identification corrects it, and the
+    # geometry, right at the start, gives no step of its own to stop on
+    truth = model_with_free("double-wishbone", WISHBONE_EVERY_HARDPOINT)
+    simulation, loads = simulated(truth, seed=0)
+    params = free_parameters(truth)
+    values = params.values()
+    values[params.names.index("coil_over.rate")] *= 1.3
+    result = fit(simulation.measurement, params.apply(params.internal(values)), loads)
+    _assert_the_truth_on_what_is_determined(result, truth)

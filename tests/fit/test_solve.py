@@ -1,8 +1,20 @@
 """Null directions, the gauge's nuisance basis and readable bases of the fit's least squares."""
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from hardpoints.fit._solve import _times_basis, gauge_basis, null_directions, readable_basis, spans_a_frame
+from hardpoints.fit._solve import (
+    HOLD_SIGMA,
+    LEVEL_HOLD_TOLERANCE,
+    _times_basis,
+    gauge_basis,
+    levenberg_marquardt,
+    null_directions,
+    readable_basis,
+    residual_level,
+    spans_a_frame,
+)
 from hardpoints.kinematics import fit_poses
 
 
@@ -34,6 +46,83 @@ def test_a_weakly_seen_direction_is_not_null():
     J[:, 1] *= 1e-4  # seen, if weakly: iterated, judged by the marginal covariance afterwards
     keep, null = null_directions(J, np.zeros((60, 0)))
     assert not null and keep.shape == (2, 2)
+
+
+def _three_directions(singular_values, rows=42):
+    """A Jacobian (rows, 3) with orthonormal columns times ``singular_values`` along the unit axes,
+    and an orthonormal complement (rows, rows - 3) of its columns."""
+    Q = np.linalg.qr(np.random.default_rng(3).normal(size=(rows, rows)))[0]
+    return Q[:, :3] * np.asarray(singular_values), Q[:, 3:]
+
+
+def test_the_residuals_level_holds_only_a_hardpoint_direction_seen_at_second_order():
+    # singular values 1, 1e-3 (the mcpherson's well seen direction, 8e-3 of the largest) and 1e-5 (the
+    # double wishbone's spring seats): at the noise none is held (1-sigma 1e-3 / 1e-5 = 100 mm); at a
+    # residual of 1 mm both have a 1-sigma above HOLD_SIGMA, and only the second-order one is held
+    J, _ = _three_directions([1.0, 1e-3, 1e-5])
+    nuisance = np.zeros((42, 0))
+    noise, level = 1e-3, 1.0
+    assert noise / 1e-5 < HOLD_SIGMA < level / 1e-3 and 1e-5 < LEVEL_HOLD_TOLERANCE < 1e-3
+    geometric = np.ones(3, dtype=bool)
+    keep, null = null_directions(J, nuisance, noise, geometric)
+    assert not null and keep.shape == (3, 3)
+    keep, null = null_directions(J, nuisance, noise, geometric, hold_mm=level)
+    assert len(null) == 1 and null[0].by_residual and keep.shape == (3, 2)
+    np.testing.assert_allclose(null[0].vector, [0.0, 0.0, 1.0], atol=1e-12)
+    assert null[0].sigma == noise / null[0].singular_value  # the sigma at the noise, not at the level
+    np.testing.assert_allclose(null[0].singular_value, 1e-5, rtol=1e-9)
+    # a stiffness direction is never held so, nor at a level below the noise
+    _, null = null_directions(J, nuisance, noise, np.array([True, True, False]), hold_mm=level)
+    assert not null
+    _, null = null_directions(J, nuisance, noise, geometric, hold_mm=noise / 10)
+    assert not null
+
+
+@dataclass
+class _Linear:
+    """A least squares without nuisance unknowns, ``e(u) = y - G u``, in :class:`Problem`'s terms."""
+
+    G: np.ndarray
+    y: np.ndarray
+    scales: np.ndarray
+    n_marks: int = 0
+
+    @property
+    def observations(self):
+        return type("Observations", (), {"centroid": np.zeros((0, 3))})
+
+    def nuisance_step(self, dz):
+        return np.zeros((0, 3)), np.zeros((0, 6))
+
+    def state(self, u, start=None):
+        return np.array(u, dtype=float)
+
+    def residuals(self, state, marks, A, b):
+        return (self.y - self.G @ state).reshape(-1, 3)
+
+    def jacobian(self, state, u, marks, A, b):
+        return -self.G, np.zeros((len(self.y), 0)), None, None
+
+
+def test_the_fit_does_not_stop_on_a_direction_held_only_at_the_residuals_level():
+    # the data: the truth's image plus a residual no parameter explains (1 mm per coordinate): at the
+    # least-squares optimum the residual's level is 1 mm and the direction seen at 1e-5 is held at it
+    G, complement = _three_directions([1.0, 0.1, 1e-5])
+    truth = np.array([2.0, -3.0, 5.0])
+    y = G @ truth + complement @ np.ones(39)
+    problem = _Linear(G, y, np.ones(3))
+    start = np.zeros(3)
+    noise = 1e-6  # noise-free: at the noise the direction is iterated (1-sigma 0.1 mm)
+    np.testing.assert_allclose(residual_level(y - G @ truth, 3), 1.0)
+    assert HOLD_SIGMA * 1e-5 < 1.0
+    solution = levenberg_marquardt(
+        problem, start, np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), start, noise,
+        geometric=np.ones(3, dtype=bool),
+    )  # fmt: skip
+    assert solution.converged and not solution.weak
+    expected = np.linalg.lstsq(G, y, rcond=None)[0]  # an independent solver: the whole least squares
+    np.testing.assert_allclose(solution.u, expected, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(expected, truth, atol=1e-9)
 
 
 def test_a_readable_basis_gives_each_vector_one_of_the_parameters_that_take_most_part():

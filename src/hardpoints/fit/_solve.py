@@ -50,6 +50,7 @@ __all__ = [
     "levenberg_marquardt",
     "null_directions",
     "reduced_jacobian",
+    "residual_level",
     "spans_a_frame",
 ]
 
@@ -65,12 +66,26 @@ HOLD_TOLERANCE = 1e-6
 #: sigmas of 800 mm and more, otherwise walk hundreds of millimetres along it and the fit does not
 #: converge in 50 iterations. Held off its optimum by d mm, such a direction moves any parameter p by
 #: at most sigma_p * d / HOLD_SIGMA: a start 10 mm off moves none by more than 0.05 of its sigma.
+#: Far from the optimum, a direction seen at second order (singular value below
+#: :data:`LEVEL_HOLD_TOLERANCE` of the largest) has its 1-sigma judged at the larger of the noise and
+#: the current residual's level (:func:`residual_level`): a step along it is then the other
+#: directions' error, not its own (the noise-free double wishbone's upper spring seat, 1e-5 of the
+#: largest, at 0.6 mm of residual: a step of 100 mm along a direction of 1-sigma 17 m there, and
+#: more than 50 iterations to walk back). Such a hold is provisional (:func:`levenberg_marquardt`):
+#: the fit never stops on it.
 #: Only hardpoint directions are held so: a stiffness's sensitivity falls with its value (a bushing
 #: 2x too stiff deflects half as much), so a stiffness direction barely seen at the start may be
 #: well seen at the optimum (the mcpherson's top-mount radial stiffness: 470% at 2x, 25% at the
 #: optimum). The final judgement (:mod:`._identifiability`) holds only the null directions: the
 #: variance of these is in every sigma.
 HOLD_SIGMA = 200.0
+#: The largest singular value, relative to the largest, of a direction held at the residual's level
+#: (:data:`HOLD_SIGMA`): the double wishbone's spring seats are at 1e-5. A well seen direction is not
+#: held so: on the mcpherson at 0.025 mm (noise seed 1, start 0) the first step, at 5 mm of residual,
+#: held one at 8e-3 of the largest (1-sigma 1.3 mm at the noise) and the fit went into another basin:
+#: converged at 0.088 mm of residual (the F test's p 6e-116), the top mount's radial stiffness 3650
+#: N/mm for the optimum's 2027, called undetermined.
+LEVEL_HOLD_TOLERANCE = 1e-4
 #: The iterations stop when a step lowers the cost by less than this fraction of it...
 CONVERGED_DECREASE = 1e-8
 #: ... or by less than this fraction squared of the cost per degree of freedom (half the residual
@@ -137,11 +152,15 @@ class WeakDirection:
         Its singular value in the scaled reduced Jacobian (mm of mark residual per scaled unit).
     sigma : float
         Its 1-sigma in scaled units at the noise level (inf for a singular direction).
+    by_residual : bool
+        Held only because the residual's level, above the noise, was given to judge it
+        (``hold_mm`` of :func:`null_directions`): at the noise it would be iterated.
     """
 
     vector: np.ndarray
     singular_value: float
     sigma: float
+    by_residual: bool = False
 
 
 def null_directions(
@@ -149,6 +168,7 @@ def null_directions(
     J_nuisance: np.ndarray,
     noise_mm: float = 0.0,
     geometric: np.ndarray | None = None,
+    hold_mm: float | None = None,
 ) -> tuple[np.ndarray, list[WeakDirection]]:
     """Split the scaled parameter space into the directions the data see and those they do not.
 
@@ -164,6 +184,11 @@ def null_directions(
         The hardpoint coordinates. A direction made of them (90% of its norm) is held too when its
         singular value is below :data:`HOLD_TOLERANCE` of the largest or its 1-sigma
         ``noise_mm / s`` exceeds :data:`HOLD_SIGMA` (default: only the null directions are held).
+    hold_mm : float, optional
+        A level (mm) above ``noise_mm`` at which the 1-sigma of those directions whose singular
+        value is also below :data:`LEVEL_HOLD_TOLERANCE` of the largest is judged instead (the
+        residual's, far from the optimum); the directions held only at it are marked
+        ``by_residual``. Every sigma stays at ``noise_mm``.
 
     Returns
     -------
@@ -171,7 +196,8 @@ def null_directions(
         Orthonormal basis of the directions not held (the identity when none is).
     null : list of WeakDirection
         The held directions: sigma inf for those whose singular value is below
-        :data:`RANK_TOLERANCE` of the largest (a point along a revolute axis).
+        :data:`RANK_TOLERANCE` of the largest (a point along a revolute axis), ``noise_mm / s``
+        for the others; those held only at ``hold_mm`` last.
     """
     P = J_params.shape[1]
     if P == 0:
@@ -180,23 +206,39 @@ def null_directions(
     _, sv, Vt = np.linalg.svd(reduced, full_matrices=False)
     top = max(sv.max(initial=0.0), 1e-300)
     held = sv < RANK_TOLERANCE * top
+    by_residual = np.zeros_like(held)
     if geometric is not None and geometric.any():
         made_of = np.linalg.norm(Vt[:, geometric], axis=1) >= 0.9
+        level = noise_mm if hold_mm is None else max(noise_mm, hold_mm)
         with np.errstate(divide="ignore"):
-            barely = (sv < HOLD_TOLERANCE * top) | (noise_mm / sv > HOLD_SIGMA)
-        held |= made_of & barely
+            barely = sv < HOLD_TOLERANCE * top
+            at_noise = made_of & (barely | (noise_mm / sv > HOLD_SIGMA))
+            second_order = sv < LEVEL_HOLD_TOLERANCE * top
+            at_level = made_of & (barely | ((level / sv > HOLD_SIGMA) & second_order))
+        by_residual = at_level & ~at_noise & ~held
+        held |= at_noise | at_level
     if not held.any():
         return np.eye(P), []
     null = []
-    for v in readable_basis(Vt[held].T).T:
-        s_v = float(np.linalg.norm(reduced @ v))
-        null.append(WeakDirection(v, s_v, np.inf if s_v < RANK_TOLERANCE * top else noise_mm / s_v))
+    for group, flag in ((held & ~by_residual, False), (by_residual, True)):
+        if not group.any():
+            continue
+        for v in readable_basis(Vt[group].T).T:
+            s_v = float(np.linalg.norm(reduced @ v))
+            sigma = np.inf if s_v < RANK_TOLERANCE * top else noise_mm / s_v
+            null.append(WeakDirection(v, s_v, sigma, flag))
     return Vt[~held].T, null
 
 
 def reduced_jacobian(J_params: np.ndarray, J_nuisance: np.ndarray) -> np.ndarray:
     """``J_params`` (r, P) with everything the nuisance columns (r, q) can explain projected out."""
     return J_params - J_nuisance @ _least_squares(J_nuisance, J_params)
+
+
+def residual_level(e: np.ndarray, unknowns: int) -> float:
+    """The residual's 1-sigma per coordinate, ``sqrt(|e|^2 / dof)`` (mm), ``e`` (r,) with ``unknowns``
+    fitted (``dof = r - unknowns``, at least 1): the noise the current iterate's residual stands for."""
+    return float(np.sqrt(e @ e / max(e.size - unknowns, 1)))
 
 
 def readable_basis(W: np.ndarray) -> np.ndarray:
@@ -458,9 +500,14 @@ def levenberg_marquardt(
 ) -> Solution:
     """Minimise ``sum |y - yhat|^2`` over the parameters, the marks and the scene (see the module).
 
-    The steps are taken in the complement of the null directions of the current linearisation
+    The steps are taken in the complement of the held directions of the current linearisation
     (found again at every iteration: a point along an axis given by two hardpoints turns with the
-    axis); every other direction, however weakly the data see it, is iterated.
+    axis; :func:`null_directions`); every other direction, however weakly the data see it, is
+    iterated. The hardpoint directions seen at second order are judged at the larger of the noise
+    and the residual's level (:func:`residual_level`, :data:`LEVEL_HOLD_TOLERANCE`) until the fit
+    would stop (converged, or no step lowers the cost) with a direction held only because of that
+    level: from there on, at the noise alone. So the fit stops only where the hold at the noise
+    would stop it, and the held directions it returns are judged at the noise.
 
     Parameters
     ----------
@@ -469,7 +516,8 @@ def levenberg_marquardt(
         The start: internal parameters (P,), marks (K, 3) mm, scene (L, 3, 3) and (L, 3), and the
         equilibrium at ``u``.
     noise_mm : float
-        Mark noise, 1-sigma per coordinate, to judge the directions held (:data:`HOLD_SIGMA`).
+        Mark noise, 1-sigma per coordinate, to judge the directions held (:data:`HOLD_SIGMA`) and
+        their sigmas.
     max_iterations : int
     progress : callable, optional
         ``progress(done, total)`` after every iteration.
@@ -483,10 +531,17 @@ def levenberg_marquardt(
     active_ = np.arange(len(u)) if active is None else active
     embed = np.eye(len(u))[:, active_]
 
-    def split(J_params: np.ndarray, J_nuisance: np.ndarray) -> tuple[np.ndarray, list[WeakDirection]]:
+    by_residual = True  # the barely seen directions judged at the residual's level too, until released
+
+    def split(
+        J_params: np.ndarray, J_nuisance: np.ndarray, e: np.ndarray
+    ) -> tuple[np.ndarray, list[WeakDirection]]:
         chosen = None if geometric is None else geometric[active_]
-        keep, null = null_directions((J_params * scales) @ embed, J_nuisance, noise_mm, chosen)
-        return embed @ keep, [WeakDirection(embed @ w.vector, w.singular_value, w.sigma) for w in null]
+        level = residual_level(e, J_nuisance.shape[1] + len(active_)) if by_residual else None
+        keep, null = null_directions((J_params * scales) @ embed, J_nuisance, noise_mm, chosen, level)
+        return embed @ keep, [
+            WeakDirection(embed @ w.vector, w.singular_value, w.sigma, w.by_residual) for w in null
+        ]
 
     e = problem.residuals(state, marks, A, b).reshape(-1)
     cost = 0.5 * e @ e
@@ -494,7 +549,7 @@ def levenberg_marquardt(
     converged = False
     iterations = 0
     J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
-    keep, null = split(J_params, J_nuisance)
+    keep, null = split(J_params, J_nuisance, e)
     while iterations < max_iterations and not converged:
         iterations += 1
         J = np.concatenate([(J_params * scales) @ keep, J_nuisance], axis=1)
@@ -547,8 +602,12 @@ def levenberg_marquardt(
         if progress is not None:
             progress(iterations, max_iterations)
         J_params, J_nuisance, dq, dprobe = problem.jacobian(state, u, marks, A, b)
+        if (converged or mu > 1e16) and any(w.by_residual for w in null):
+            # not a stop: a direction was held only because the residual is above the noise;
+            # from here on the hold is judged at the noise alone
+            by_residual, converged, mu = False, False, min(mu, 1e-6)
         if not converged:
-            keep, null = split(J_params, J_nuisance)
+            keep, null = split(J_params, J_nuisance, e)
         if mu > 1e16:
             break
     return Solution(
