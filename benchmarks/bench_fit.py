@@ -24,11 +24,20 @@ same ranges) for the growth with the load cases. ``--quick`` (``run.py --quick``
 
 ``--profile``: instead, where one fit's time goes under ``cProfile`` (the share of its stages), at 9
 and 100 load cases.
+
+``--starts``: instead, issue 19's starts, one line per start (:func:`starts`): the mcpherson's 25
+parameters at 0.025 mm, noise seeds 0 and 1, four starts each with every hardpoint 3-10 mm and every
+stiffness 0.5-2x off, against the optimum (the fit started at the truth); and the double wishbone with
+every hardpoint free, noise-free, from the design and the same four starts, against the truth.
+``--hold-tolerance X`` with it: the directions held at the residual's level are those below ``X`` of
+the largest singular value (default ``fit._solve.LEVEL_HOLD_TOLERANCE``; 1 holds every barely seen
+hardpoint direction so, as the reverted merge f753653 did, but with the fit's release of such holds).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import functools
 import time
 from collections.abc import Callable
@@ -39,8 +48,8 @@ from common import Line, machine, print_table, timed
 from threadpoolctl import threadpool_limits
 
 from hardpoints import sim
-from hardpoints.fit import FitResult, Loads, fit, perturbed_model
-from hardpoints.io.model import read_model
+from hardpoints.fit import FitResult, Loads, _solve, fit, free_parameters, perturbed_model
+from hardpoints.io.model import model_from_document, read_model
 
 STARTS = (0, 1, 2, 3)
 T = TypeVar("T")
@@ -271,6 +280,122 @@ def profile(n_cases: int = 9) -> None:
     print()
 
 
+#: The double wishbone with every hardpoint free but the contact patch, and its spring rate.
+WISHBONE_EVERY_HARDPOINT = [
+    "lower_front", "lower_rear", "lower_pivot", "lower_ball", "upper_front", "upper_rear", "upper_pivot",
+    "upper_ball", "spring_lower", "spring_upper", "tie_rod_outer", "tie_rod_inner", "coil_over.rate",
+]  # fmt: skip
+#: The mcpherson's parameters shown by value in :func:`starts`: the weakest seen stiffnesses.
+SHOWN = ("top_mount.radial", "bushing_A.radial")
+
+
+def _far_start(model: sim.Model, seed: int) -> sim.Model:
+    """A start with every free hardpoint 3-10 mm and every stiffness 0.5-2x off (issue 19)."""
+    return perturbed_model(model, seed, hardpoint_mm=(3.0, 10.0), factor=(0.5, 2.0))
+
+
+def _paper_cases(model: sim.Model, noise_mm: float, seed: int) -> tuple[sim.Simulation, Loads]:
+    simulation = sim.simulate(
+        model, fz=[1000, 4000, 7000], rack=[-40, 0, 40], body_motion=True, noise_mm=noise_mm, seed=seed
+    )
+    return simulation, Loads.from_simulation(simulation)
+
+
+def _timed_fit(
+    simulation: sim.Simulation, start: sim.Model, loads: Loads
+) -> tuple[float, float, FitResult, str]:
+    """Wall and CPU time (s) of one fit, its result, and its holds at the residual's level: the
+    iterations with a direction held only at that level and the largest such direction's singular
+    value relative to the largest (recorded around ``_solve.null_directions``, which adds one
+    singular value decomposition of the reduced Jacobian per iteration, about 1% of the time)."""
+    ratios: list[float] = []
+    original = _solve.null_directions
+
+    def recording(J_params, J_nuisance, noise_mm=0.0, geometric=None, hold_mm=None):
+        keep, null = original(J_params, J_nuisance, noise_mm, geometric, hold_mm)
+        by_residual = [w.singular_value for w in null if w.by_residual]
+        if by_residual:
+            top = np.linalg.svd(_solve.reduced_jacobian(J_params, J_nuisance), compute_uv=False).max()
+            ratios.append(max(by_residual) / top)
+        return keep, null
+
+    _solve.null_directions = recording
+    try:
+        wall, cpu, result = _wall_and_cpu(lambda: fit(simulation.measurement, start, loads), 1, warm_up=False)
+    finally:
+        _solve.null_directions = original
+    held = f"{len(ratios)} at {max(ratios):.1g}" if ratios else "none"
+    return wall, cpu, result, held
+
+
+def starts() -> None:
+    """Issue 19's starts, one line each: iterations, wall and CPU time, converged, the residual, the
+    holds at the residual's level (:func:`_timed_fit`) and where the fit ends.
+
+    The mcpherson (noise seeds 0 and 1): the largest distance of a determined parameter from the
+    optimum, in its sigma, and the weakest seen stiffnesses' values (N/mm) beside the optimum's (the
+    fit started at the truth). The noise-free double wishbone with every hardpoint free: the
+    largest error of a determined coordinate (mm) and of the rate (relative) against the truth.
+    """
+    truth = read_model("mcpherson")
+    names = free_parameters(truth).names
+    shown = [names.index(name) for name in SHOWN]
+    print(
+        f"hardpoint directions seen at second order (below {_solve.LEVEL_HOLD_TOLERANCE:g} of the largest) "
+        "held at the residual's level"
+    )
+    print("mcpherson, 25 parameters x 9 load cases, 0.025 mm, starts 3-10 mm and 0.5-2x off:")
+    columns = f"{'iter':>4} {'wall s':>7} {'CPU s':>6} {'converged':>9} {'RMS mm':>8} {'level holds':>11}"
+    print(
+        f"  {'seed':>4} {'start':>6} {columns} {'determined':>10} {'from optimum':>12}  "
+        + "  ".join(f"{name:>16}" for name in SHOWN)
+    )
+    for noise_seed in (0, 1):
+        simulation, loads = _paper_cases(truth, 0.025, noise_seed)
+        optimum = fit(simulation.measurement, truth, loads)
+        determined = np.array([p.determined for p in optimum.parameters])
+        values = "  ".join(f"{optimum.values[k]:16.1f}" for k in shown)
+        print(
+            f"  {noise_seed:>4} {'truth':>6} {optimum.iterations:>4} {'':>7} {'':>6} "
+            f"{str(optimum.converged):>9} {optimum.rms_mm:8.4f} {'':>11} "
+            f"{determined.sum():>7}/{len(names)} {'optimum':>12}  {values}"
+        )
+        total = 0.0
+        for seed in STARTS:
+            wall, cpu, result, held = _timed_fit(simulation, _far_start(truth, seed), loads)
+            total += cpu
+            apart = np.abs(result.values - optimum.values)[determined] / optimum.sigmas[determined]
+            values = "  ".join(f"{result.values[k]:16.1f}" for k in shown)
+            print(
+                f"  {noise_seed:>4} {seed:>6} {result.iterations:>4} {wall:7.2f} {cpu:6.2f} "
+                f"{str(result.converged):>9} {result.rms_mm:8.4f} {held:>11} "
+                f"{sum(p.determined for p in result.parameters):>7}/{len(names)} "
+                f"{apart.max():>12.2g}  {values}"
+            )
+        print(f"  noise seed {noise_seed}: the four starts {total:.2f} s of CPU")
+    document = copy.deepcopy(read_model("double-wishbone").document)
+    document["fit"] = {"free": WISHBONE_EVERY_HARDPOINT}
+    wishbone = model_from_document(document, "double-wishbone, every hardpoint free")
+    true = free_parameters(wishbone).values()
+    mm = np.array([p.unit == "mm" for p in free_parameters(wishbone).items])
+    simulation, loads = _paper_cases(wishbone, 0.0, 0)
+    print()
+    print(f"double wishbone, every hardpoint free and the spring rate ({len(true)} parameters), noise-free:")
+    print(f"  {'start':>6} {columns} {'determined':>10} {'coordinate mm':>13} {'rate':>8}")
+    for label in ("design", *map(str, STARTS)):
+        start = wishbone if label == "design" else _far_start(wishbone, int(label))
+        wall, cpu, result, held = _timed_fit(simulation, start, loads)
+        determined = np.array([p.determined for p in result.parameters])
+        error = np.abs(result.values - true)
+        rate = (error / np.abs(np.where(mm, 1.0, true)))[determined & ~mm].max(initial=0.0)
+        print(
+            f"  {label:>6} {result.iterations:>4} {wall:7.2f} {cpu:6.2f} {str(result.converged):>9} "
+            f"{result.rms_mm:8.1e} {held:>11} {determined.sum():>7}/{len(true)} "
+            f"{error[determined & mm].max():13.1e} {rate:8.1e}"
+        )
+    print()
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the solves and one fit only (no warm-up)")
@@ -280,8 +405,26 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--profile", action="store_true", help="only where one fit's time goes (cProfile), at 9 and 100 cases"
     )
+    parser.add_argument(
+        "--starts",
+        action="store_true",
+        help="only issue 19's starts: mcpherson and double wishbone, per start",
+    )
+    parser.add_argument(
+        "--hold-tolerance",
+        type=float,
+        default=None,
+        help="with --starts: hold at the residual's level the hardpoint directions below this singular "
+        "value relative to the largest (fit._solve.LEVEL_HOLD_TOLERANCE; 1: every barely seen one, "
+        "as the reverted merge f753653 did)",
+    )
     args = parser.parse_args(argv)
+    if args.hold_tolerance is not None:
+        _solve.LEVEL_HOLD_TOLERANCE = args.hold_tolerance
     print(f"machine: {machine()}\n")
+    if args.starts:
+        starts()
+        return
     if args.profile:
         profile(9)
         profile(100)
