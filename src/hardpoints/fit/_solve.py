@@ -82,9 +82,9 @@ HOLD_SIGMA = 200.0
 #: The largest singular value, relative to the largest, of a direction held at the residual's level
 #: (:data:`HOLD_SIGMA`): the double wishbone's spring seats are at 1e-5. A well seen direction is not
 #: held so: on the mcpherson at 0.025 mm (noise seed 1, start 0) the first step, at 5 mm of residual,
-#: held one at 8e-3 of the largest (1-sigma 1.3 mm at the noise) and the fit went into another basin:
-#: converged at 0.088 mm of residual (the F test's p 6e-116), the top mount's radial stiffness 3650
-#: N/mm for the optimum's 2027, called undetermined.
+#: held one at 8e-3 of the largest and the fit went into another basin: converged at 0.077 mm RMS (the
+#: model test fails), the top mount's radial stiffness 3650 N/mm for the optimum's 2027, called
+#: undetermined (``python benchmarks/bench_fit.py --starts --hold-tolerance 1``).
 LEVEL_HOLD_TOLERANCE = 1e-4
 #: The iterations stop when a step lowers the cost by less than this fraction of it...
 CONVERGED_DECREASE = 1e-8
