@@ -278,3 +278,97 @@ def test_the_readers_unique_is_numpys(n):
     numpy = np.unique(values, return_index=True, return_inverse=True)
     for a, b in zip(ours, numpy, strict=True):
         assert np.array_equal(a, b.reshape(-1))
+
+
+# ------------------------------------------------------------------ the decimal reader
+needs_extended = pytest.mark.skipif(not csv_io._EXTENDED, reason="numpy's long double is not x87 extended")
+
+
+def _fields(strings: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``strings`` as the fields of comma-separated text, as :func:`csv_io._decimal_numbers` takes them:
+    the padded bytes and the start and stop of each field (shape (len // 3, 3))."""
+    text = ",".join(strings).encode()
+    data = np.frombuffer(bytes(8) + text + b"\n" + bytes(64), np.uint8)
+    lengths = np.array([len(s.encode()) for s in strings])
+    stops = np.cumsum(lengths + 1) - 1 + 8
+    return data, (stops - lengths).reshape(-1, 3), stops.reshape(-1, 3)
+
+
+def _plain_decimals(n: int, seed: int) -> list[str]:
+    """``n`` decimals of every shape the decimal reader takes: signs, 0 to 6 digits before the point
+    (so within 1 km), 0 to 16 after it and 19 in all, no point at all, the shortest repr of random doubles."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        if rng.random() < 0.3:
+            text = repr(float(rng.uniform(-1e6, 1e6) / 10.0 ** rng.integers(0, 4)))
+            whole_digits, _, fraction_digits = text.lstrip("-").partition(".")
+            if "e" in text or len(fraction_digits) > 16 or len(whole_digits + fraction_digits) > 19:
+                continue
+        else:
+            whole = int(rng.integers(0, 7))
+            fraction = min(int(rng.integers(0, 17)), 19 - whole)
+            digits = "".join(rng.choice(list("0123456789"), whole + fraction))
+            point = "." if fraction or rng.random() < 0.5 else ""
+            text = str(rng.choice(["", "-", "+"])) + digits[:whole] + point + digits[whole:]
+            if not whole + fraction:
+                continue
+        out.append(text)
+    return out
+
+
+def _halfway_decimals(n: int, seed: int) -> list[str]:
+    """Decimals of 17 digits whose quotient in extended precision lies exactly halfway between two
+    doubles and whose double is not what a second rounding of that quotient gives: the cases a
+    reader that rounds twice gets wrong."""
+    rng = np.random.default_rng(seed)
+    out: list[str] = []
+    while len(out) < n:
+        mantissa = rng.integers(10**16, 10**17, 200_000).astype(np.uint64)
+        fraction = rng.integers(11, 17, len(mantissa))
+        quotient = mantissa.astype(np.longdouble) / (np.longdouble(10) ** fraction.astype(np.longdouble))
+        halfway = (quotient.view("<u8")[::2] & np.uint64(0x7FF)) == np.uint64(0x400)
+        for m, f, twice in zip(mantissa[halfway], fraction[halfway], quotient[halfway].astype(np.float64)):
+            digits = str(int(m))
+            text = digits[: 17 - f] + "." + digits[17 - f :]
+            if float(text) != twice:
+                out.append(text)
+    return out[:n]
+
+
+@needs_extended
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_decimal_reader_reads_as_float_does(seed):
+    strings = _plain_decimals(30_000, seed)
+    values = csv_io._decimal_numbers(*_fields(strings))
+    assert values is not None and values.shape == (10_000, 3)
+    want = np.array([float(s) for s in strings])
+    assert np.array_equal(values.reshape(-1).view(np.uint64), want.view(np.uint64))  # -0.0 included
+
+
+@needs_extended
+def test_the_decimal_reader_reads_numbers_halfway_in_extended_precision_as_float_does():
+    strings = _halfway_decimals(60, seed=3)
+    assert len(strings) == 60
+    values = csv_io._decimal_numbers(*_fields(strings))
+    assert values is not None
+    want = np.array([float(s) for s in strings])
+    assert np.array_equal(values.reshape(-1).view(np.uint64), want.view(np.uint64))
+
+
+@needs_extended
+@pytest.mark.parametrize(
+    "field",
+    ["1e3", " 1.5", "1.5\t", "1.2.3", "--1", "1-2", "+-1", "nan", "", ".", "-", "-.", "1,5", "0x10", "1_0",
+     "123456789.5", "1.12345678901234567", "1234.1234567890123456", "1000000.5", "-2e6", "\u0661.5", "1.5mm"],
+)  # fmt: skip
+def test_the_decimal_reader_leaves_any_other_field_to_the_parser(field):
+    assert csv_io._decimal_numbers(*_fields(["1.5", "-2.25", field])) is None
+
+
+@needs_extended
+def test_a_file_of_halfway_numbers_reads_as_float_does(monkeypatch, fast_used):
+    halfway = _halfway_decimals(30, seed=4) + _plain_decimals(3 * 12 * 12 - 30, seed=5)
+    rows = [row[:3] + halfway[3 * r : 3 * r + 3] for r, row in enumerate(_records(12))]
+    _assert_truth(_read(_text(rows), monkeypatch, fast=True), rows)
+    assert fast_used and all(fast_used)

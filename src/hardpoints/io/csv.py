@@ -62,10 +62,13 @@ The file is streamed in blocks of 1 MiB. A stretch of complete rows without quot
 field per column, is read at numpy's pace (:meth:`_Table.fast`): the offsets of its fields from its
 commas and line ends; each label as the bytes at its offset (one 8-byte integer for a label of up
 to 8 bytes), looked up in a sorted array of the labels met so far, a new label checked and given
-its index in order of first appearance; the coordinates by :func:`numpy.loadtxt`'s parser (called as
-``loadtxt`` calls it on a file it opens, :func:`_loadtxt`) when the stretch is printable ASCII and
-every coordinate is finite (on such text it reads a number as :func:`float` does), else by
-:func:`float` on fields whose bytes are those of plain numbers. A
+its index in order of first appearance; the coordinates, when each is ``[+-]digits[.digits]`` of
+at most 19 digits within 1 km (what a CMM and :func:`repr` write), as words of 8 bytes turned into
+integers by multiplications and divided by a power of ten in extended precision
+(:func:`_decimal_numbers`: the value :func:`float` reads, to the bit); else by :func:`numpy.loadtxt`'s
+parser (called as ``loadtxt`` calls it on a file it opens, :func:`_loadtxt`) when the stretch is
+printable ASCII and every coordinate is finite (on such text it reads a number as :func:`float`
+does), else by :func:`float` on fields whose bytes are those of plain numbers. A
 stretch that needs more (a blank row, an empty or unprintable label, an empty, ``nan``, infinite
 or far coordinate, anything not a plain number) is read by the checks below, column by column:
 the bytes of each column checked in one pass and converted with one :func:`numpy.fromiter`, every
@@ -640,16 +643,19 @@ class _Table:
         starts.reshape(-1)[0] = 0
         starts.reshape(-1)[1:] = stops.reshape(-1)[:-1] + 1
         c_case, c_part, c_mark, *c_xyz = self.columns
-        padded = np.frombuffer(text + bytes(64), np.uint8)  # 64 bytes readable at every offset
+        # 8 bytes readable before every offset and 64 after it: ``padded[8 + i]`` is ``text[i]``
+        padded = np.frombuffer(bytes(8) + text + bytes(64), np.uint8)
         ids = []
         for column, vocabulary, labels in zip(
             (c_case, c_part, c_mark), self.vocabularies, (self.cases, self.parts, self.mark_labels)
         ):
-            found = _plain_labels(padded, starts[:, column], stops[:, column], vocabulary, labels)
+            found = _plain_labels(padded[8:], starts[:, column], stops[:, column], vocabulary, labels)
             if found is None:
                 return False
             ids.append(found)
-        xyz = _parsed_numbers(text, data, k, c_xyz)
+        xyz = _decimal_numbers(padded, starts[:, c_xyz] + 8, stops[:, c_xyz] + 8)
+        if xyz is None:
+            xyz = _parsed_numbers(text, data, k, c_xyz)
         if xyz is None:
             xyz = _plain_numbers(data, starts[:, c_xyz], stops[:, c_xyz])
             if xyz is None:
@@ -1389,6 +1395,110 @@ def _new_labels(new: list[bytes], raw: dict[bytes, int], labels: dict[str, int])
     else:
         raw.update(zip(new, [labels.setdefault(label, len(labels)) for label in texts]))
     return True
+
+
+#: The words of :func:`_decimal_numbers`: ASCII ``0`` in every byte, the low and high nibbles.
+_ASCII_ZEROS = np.uint64(0x3030303030303030)
+_LOW_NIBBLES = np.uint64(0x0F0F0F0F0F0F0F0F)
+_HIGH_NIBBLES = np.uint64(0xF0F0F0F0F0F0F0F0)
+_SIXES = np.uint64(0x0606060606060606)
+#: The mask of the last (highest-addressed) n bytes of a little-endian uint64, n = 0 ... 8.
+_LAST_BYTES = np.array([((1 << (8 * n)) - 1) << (8 * (8 - n)) for n in range(9)], "<u8")
+#: 2 ** (8 * (8 - n)), n = 0 ... 8 (0 for n = 0): moves the first n bytes of a word to its last n.
+_TO_LAST = np.array([(1 << (8 * (8 - n))) % (1 << 64) for n in range(9)], "<u8")
+_POWERS_OF_TEN = np.array([10**n for n in range(20)], "<u8")
+#: Whether numpy's long double has a 64-bit significand (x87 extended precision, as on x86-64 Linux)
+#: stored little-endian, and its arithmetic is carried out at that precision: see _decimal_numbers.
+_EXTENDED = (
+    np.finfo(np.longdouble).nmant == 63
+    and np.dtype(np.longdouble).itemsize == 16
+    and np.little_endian
+    and bool(
+        (np.array([2**64 - 1], "<u8").astype(np.longdouble) / np.longdouble(3))[0]
+        == np.array([(2**64 - 1) // 3], "<u8").astype(np.longdouble)[0]
+    )
+)
+_POWERS_OF_TEN_LD = _POWERS_OF_TEN.astype(np.longdouble)
+
+
+def _eight_digits(digits: np.ndarray) -> np.ndarray:
+    """The integers (uint64, < 10**8) written by the digit values (0 ... 9) in the bytes of ``digits``
+    (uint64, shape (k,)), the first (lowest-addressed) byte the most significant digit."""
+    pairs = digits * np.uint64(10) + (digits >> np.uint64(8))  # bytes 0, 2, 4, 6: two digits each
+    mask = np.uint64(0x000000FF000000FF)
+    high = (pairs & mask) * np.uint64(100 + (1000000 << 32))
+    high += ((pairs >> np.uint64(16)) & mask) * np.uint64(1 + (10000 << 32))
+    return high >> np.uint64(32)
+
+
+def _all_digits(words: np.ndarray) -> bool:
+    """Whether every byte of every word (uint64) is an ASCII digit."""
+    high = words & _HIGH_NIBBLES
+    return bool((high == _ASCII_ZEROS).all() and (((words + _SIXES) & _HIGH_NIBBLES) == _ASCII_ZEROS).all())
+
+
+def _decimal_numbers(data: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray | None:
+    """The coordinates (float64, shape S, mm) of the fields ``data[starts:stops]`` (shape S), each
+    exactly as :func:`float` reads it, if every field is ``[+-]digits[.digits]`` (``.5``, ``5.``
+    included) with at most 8 digits before the point, 16 after it and 19 in all, and every value
+    is within 1 km; else None.
+
+    ``data`` (uint8) holds 8 readable bytes before every start and 17 after every stop. Each field
+    is read as words of 8 bytes (the digits before the point, two words after it), each checked
+    to hold digits only and turned into an integer by multiplications (SWAR): the field is the
+    integer ``m`` (< 10**19) of its digits over 10**f, f the digits after the point. ``m`` and
+    10**f are exact in x87 extended precision (64-bit significand), so the quotient there is ``m /
+    10**f`` correctly rounded; rounded again to float64 it is the correctly rounded value (what
+    :func:`float` gives) unless the quotient is exactly halfway between two doubles (its 11 low
+    bits ``10000000000``: about one number in 2048), which a number closer to the other double
+    may round to; those are read by :func:`float`. Where numpy's long double is not extended
+    precision (an ARM Mac, Windows), None: numpy's parser reads them.
+    """
+    if not _EXTENDED or not starts.size:
+        return None
+    shape = starts.shape
+    starts, stops = starts.reshape(-1), stops.reshape(-1)
+    dots = np.flatnonzero(data == 46)
+    if len(dots) == len(starts) and bool(((dots >= starts) & (dots < stops)).all()):
+        point = dots  # one point in every field and none elsewhere: the coordinates of a sweep
+    else:
+        dots = np.append(dots, len(data))
+        point = dots[np.searchsorted(dots, starts)]
+        point = np.where(point < stops, point, stops)  # no point: an integer
+    first = data[starts]
+    signed = (first == 45) | (first == 43)
+    n_whole = point - starts - signed
+    n_fraction = np.maximum(stops - point - 1, 0)
+    n_digits = n_whole + n_fraction
+    if n_whole.max() > 8 or n_fraction.max() > 16 or n_digits.max() > 19 or n_digits.min() < 1:
+        return None
+    words = np.ndarray((len(data) - 7,), "<u8", data, strides=(1,))
+    n_first = np.minimum(n_fraction, 8)
+    n_second = n_fraction - n_first
+    whole = words[point - 8] & _LAST_BYTES[n_whole]  # the digits before the point, at the word's end
+    first_eight = words[point + 1] & _FIRST_BYTES[n_first]
+    second_eight = words[point + 9] & _FIRST_BYTES[n_second]
+    if not (
+        _all_digits(whole | (_ASCII_ZEROS & ~_LAST_BYTES[n_whole]))
+        and _all_digits(first_eight | (_ASCII_ZEROS & ~_FIRST_BYTES[n_first]))
+        and _all_digits(second_eight | (_ASCII_ZEROS & ~_FIRST_BYTES[n_second]))
+    ):
+        return None
+    mantissa = _eight_digits(whole & _LOW_NIBBLES) * _POWERS_OF_TEN[n_first]
+    mantissa += _eight_digits((first_eight & _LOW_NIBBLES) * _TO_LAST[n_first])
+    mantissa *= _POWERS_OF_TEN[n_second]
+    mantissa += _eight_digits((second_eight & _LOW_NIBBLES) * _TO_LAST[n_second])
+    quotient = mantissa.astype(np.longdouble)
+    quotient /= _POWERS_OF_TEN_LD[n_fraction]
+    values = quotient.astype(np.float64)
+    significand = quotient.view("<u8")[::2]  # the low 8 bytes of each 16: the 64-bit significand
+    halfway = np.flatnonzero((significand & np.uint64(0x7FF)) == np.uint64(0x400))
+    np.negative(values, out=values, where=first == 45)
+    for k in halfway.tolist():
+        values[k] = float(data[starts[k] : stops[k]].tobytes())
+    if not (np.abs(values) <= MAX_COORDINATE_MM).all():
+        return None
+    return values.reshape(shape)
 
 
 def _parsed_numbers(text: bytes, data: np.ndarray, n_lines: int, columns: list[int]) -> np.ndarray | None:
