@@ -1,6 +1,6 @@
 """Reading a measurement CSV: hardpoints' reader against ``numpy.loadtxt``, same file, same run.
 
-    python benchmarks/bench_csv.py [--quick] [--repeat N] [--cli]
+    python benchmarks/bench_csv.py [--quick] [--repeat N] [--cli] [--against SRC]
 
 The files replicate the load cases of ``examples/pseudo_mcpherson/marks.csv`` (5 parts x 4 marks,
 about 73 bytes a row) under new load-case labels: 1 000 load cases (1.5 MB) and 100 000 (146 MB;
@@ -19,13 +19,16 @@ Beside it, ``numpy.loadtxt`` of all six columns into a structured array (labels 
 bare ``for row in csv.reader(f): pass``, the floor of any reader built on the stdlib.
 
 ``--cli`` also runs ``hardpoints identify`` on the largest file (in-process ``main``, in a
-child) and prints its peak memory.
+child) and prints its peak memory. ``--against SRC`` (another tree's ``src``, e.g. main's) also
+runs that tree's reader in the same rounds, printed below the table of each size with its ratios
+to this tree's and whether the two read the same points, to the bit.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -40,6 +43,8 @@ QUICK_SIZES = (1_000, 10_000)
 AIM_TIME = 1.2
 AIM_MEMORY = 1.5
 ANCHOR = "numpy.loadtxt"
+#: The name of ``--against``'s reader: the hardpoints of another tree.
+AGAINST = "hardpoints of --against"
 
 PEAK = """
 import resource, time
@@ -70,6 +75,7 @@ start, cpu = time.perf_counter(), cpu_s()
 m = read_measurement_csv(path)
 seconds, cpu = time.perf_counter() - start, cpu_s() - cpu
 shape = list(m.points.shape)
+points = m.points
 """,
     "numpy.loadtxt": """
 import numpy as np
@@ -103,6 +109,9 @@ EPILOGUE = """
 peak = peak_kb()
 figures = {"seconds": seconds, "cpu": cpu, "peak_mb": peak / 1024, "imports_mb": imports / 1024}
 print(json.dumps({**figures, "shape": shape}))
+if len(sys.argv) > 2:  # where to save the points, after the figures
+    import numpy as np
+    np.save(sys.argv[2], points)
 """
 CLI_CHILD = (
     PEAK
@@ -168,10 +177,18 @@ def write_big_csv(path: Path, megabytes: float) -> tuple[int, int]:
     return n_cases, n_rows
 
 
-def measure(name: str, path: Path) -> dict:
-    """Run one reader in a fresh process; its time (s), peak RSS and RSS after imports (MB)."""
+def measure(name: str, path: Path, src: str | None = None, save: Path | None = None) -> dict:
+    """Run one reader in a fresh process; its time (s), peak RSS and RSS after imports (MB).
+
+    ``src``: the tree whose ``hardpoints`` it imports (first on ``PYTHONPATH``); ``save``: where the
+    hardpoints reader saves its points (``.npy``).
+    """
     code = PRELUDE + CHILDREN[name] + EPILOGUE
-    done = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True)
+    env = None
+    if src is not None:
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+    argv = [sys.executable, "-c", code, str(path), *([str(save)] if save else [])]
+    done = subprocess.run(argv, capture_output=True, text=True, env=env)
     if done.returncode != 0:
         last = (done.stderr.strip().splitlines() or ["no message"])[-1]
         raise RuntimeError(f"{name} on {path.name} exited {done.returncode}: {last}")
@@ -192,9 +209,33 @@ def cli_peak(path: Path, out: Path) -> str:
     return f"{last}, {seconds:.1f} s"
 
 
-def run(repeat: int, quick: bool, cli: bool = False) -> list[Line]:
+def same_points(a: Path, b: Path) -> bool:
+    """Whether the two saved points arrays have the same shape and the same bits."""
+    import numpy as np
+
+    x, y = np.load(a), np.load(b)
+    return x.shape == y.shape and np.array_equal(x.view(np.uint64), y.view(np.uint64))
+
+
+def against_line(against: str, theirs: dict, ours: dict, anchor: dict, same: bool) -> str:
+    """The line of ``--against``'s reader: its figures, its ratios to the anchor's, this tree's to its."""
+
+    def ratios(a: dict, b: dict) -> str:
+        return (
+            f"time {a['seconds'] / b['seconds']:.2f}x, CPU {a['cpu'] / b['cpu']:.2f}x, "
+            f"peak memory {a['peak_mb'] / b['peak_mb']:.2f}x"
+        )
+
+    return (
+        f"{'':>7} {'':>10} {AGAINST} ({against}): {theirs['seconds']:.3f} s, CPU {theirs['cpu']:.3f} s, "
+        f"peak {theirs['peak_mb']:.0f} MB; it / {ANCHOR}: {ratios(theirs, anchor)}; this tree / it: "
+        f"{ratios(ours, theirs)}; the same points, to the bit: {'yes' if same else 'NO'}"
+    )
+
+
+def run(repeat: int, quick: bool, cli: bool = False, against: str | None = None) -> list[Line]:
     sizes = QUICK_SIZES if quick else SIZES
-    names = list(CHILDREN)
+    names = list(CHILDREN) + ([AGAINST] if against else [])
     rounds = max(1, min(repeat, 3))
     print(
         f"csv: read_measurement_csv against numpy.loadtxt on the same file; fresh processes, {rounds} rounds "
@@ -212,9 +253,13 @@ def run(repeat: int, quick: bool, cli: bool = False) -> list[Line]:
             n_rows = write_cases_csv(path, n_cases)
             size_mb = path.stat().st_size / 1e6
             runs: dict[str, list[dict]] = {name: [] for name in names}
+            saved = {"hardpoints": Path(tmp) / "ours.npy", AGAINST: Path(tmp) / "against.npy"}
             for _ in range(rounds):
                 for name in names:
-                    runs[name].append(measure(name, path))
+                    if name == AGAINST:
+                        runs[name].append(measure("hardpoints", path, against, saved[AGAINST]))
+                    else:
+                        runs[name].append(measure(name, path, save=saved.get(name)))
             figures = {}
             for name in names:
                 best = min(runs[name], key=lambda r: r["seconds"])
@@ -226,6 +271,8 @@ def run(repeat: int, quick: bool, cli: bool = False) -> list[Line]:
                     "spread": max(r["seconds"] for r in runs[name]) / best["seconds"],
                 }
                 f = figures[name]
+                if name == AGAINST:
+                    continue
                 print(
                     f"{size_mb:6.1f}M {n_rows:>10,} {name:<25} {f['seconds']:8.3f} "
                     f"{size_mb / f['seconds']:7.0f} {f['peak_mb']:8.0f} {f['over_mb']:13.0f}"
@@ -240,6 +287,9 @@ def run(repeat: int, quick: bool, cli: bool = False) -> list[Line]:
                 f"peak memory {memory_ratio:.2f}x (slowest round / best, any reader: {spread:.2f}x); "
                 f"CPU time {ours['cpu']:.3f} s / {anchor['cpu']:.3f} s = {cpu_ratio:.2f}x"
             )
+            if against:
+                same = same_points(saved["hardpoints"], saved[AGAINST])
+                print(against_line(against, figures[AGAINST], ours, anchor, same))
             lines.append(
                 Line(
                     f"read CSV {n_cases:,} load cases ({size_mb:.1f} MB)",
@@ -261,9 +311,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="1 000 and 10 000 load cases only")
     parser.add_argument("--repeat", type=int, default=3, help="rounds of every reader, in turn (at most 3)")
     parser.add_argument("--cli", action="store_true", help="also the peak memory of hardpoints identify")
+    parser.add_argument("--against", metavar="SRC", help="also the reader of the tree whose src is SRC")
     args = parser.parse_args(argv)
     print(f"machine: {machine()}\n")
-    print_table(run(args.repeat, args.quick, cli=args.cli))
+    print_table(run(args.repeat, args.quick, cli=args.cli, against=args.against))
 
 
 if __name__ == "__main__":

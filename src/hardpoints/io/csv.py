@@ -1419,6 +1419,8 @@ _EXTENDED = (
     )
 )
 _POWERS_OF_TEN_LD = _POWERS_OF_TEN.astype(np.longdouble)
+#: Fields read at a time by :func:`_decimal_numbers`.
+_DECIMAL_CHUNK = 1 << 13
 
 
 def _eight_digits(digits: np.ndarray) -> np.ndarray:
@@ -1460,45 +1462,70 @@ def _decimal_numbers(data: np.ndarray, starts: np.ndarray, stops: np.ndarray) ->
     starts, stops = starts.reshape(-1), stops.reshape(-1)
     dots = np.flatnonzero(data == 46)
     if len(dots) == len(starts) and bool(((dots >= starts) & (dots < stops)).all()):
-        point = dots  # one point in every field and none elsewhere: the coordinates of a sweep
+        points = dots  # one point in every field and none elsewhere: the coordinates of a sweep
     else:
         dots = np.append(dots, len(data))
-        point = dots[np.searchsorted(dots, starts)]
-        point = np.where(point < stops, point, stops)  # no point: an integer
+        points = dots[np.searchsorted(dots, starts)]
+        points = np.where(points < stops, points, stops)  # no point: an integer
+    del dots
+    words = np.ndarray((len(data) - 7,), "<u8", data, strides=(1,))
+    values = np.empty(len(starts))
+    for first in range(0, len(starts), _DECIMAL_CHUNK):  # a few hundred kB of temporaries at a time
+        rows = slice(first, first + _DECIMAL_CHUNK)
+        if not _decimal_chunk(data, words, starts[rows], stops[rows], points[rows], values[rows]):
+            return None
+    if not (np.abs(values) <= MAX_COORDINATE_MM).all():
+        return None
+    return values.reshape(shape)
+
+
+def _decimal_chunk(
+    data: np.ndarray,
+    words: np.ndarray,
+    starts: np.ndarray,
+    stops: np.ndarray,
+    points: np.ndarray,
+    out: np.ndarray,
+) -> bool:
+    """Read the fields ``data[starts:stops]`` (shape (k,)), whose decimal point is at ``points`` (the
+    stop if none), into ``out`` (float64, (k,)), as :func:`_decimal_numbers` says; False if one is
+    not a plain decimal it reads. ``words``: the 8 bytes at each offset of ``data``, as uint64."""
     first = data[starts]
     signed = (first == 45) | (first == 43)
-    n_whole = point - starts - signed
-    n_fraction = np.maximum(stops - point - 1, 0)
+    n_whole = points - starts - signed
+    n_fraction = np.maximum(stops - points - 1, 0)
     n_digits = n_whole + n_fraction
     if n_whole.max() > 8 or n_fraction.max() > 16 or n_digits.max() > 19 or n_digits.min() < 1:
-        return None
-    words = np.ndarray((len(data) - 7,), "<u8", data, strides=(1,))
+        return False
     n_first = np.minimum(n_fraction, 8)
     n_second = n_fraction - n_first
-    whole = words[point - 8] & _LAST_BYTES[n_whole]  # the digits before the point, at the word's end
-    first_eight = words[point + 1] & _FIRST_BYTES[n_first]
-    second_eight = words[point + 9] & _FIRST_BYTES[n_second]
+    whole = words[points - 8] & _LAST_BYTES[n_whole]  # the digits before the point, at the word's end
+    first_eight = words[points + 1] & _FIRST_BYTES[n_first]
+    second_eight = words[points + 9] & _FIRST_BYTES[n_second]
     if not (
         _all_digits(whole | (_ASCII_ZEROS & ~_LAST_BYTES[n_whole]))
         and _all_digits(first_eight | (_ASCII_ZEROS & ~_FIRST_BYTES[n_first]))
         and _all_digits(second_eight | (_ASCII_ZEROS & ~_FIRST_BYTES[n_second]))
     ):
-        return None
-    mantissa = _eight_digits(whole & _LOW_NIBBLES) * _POWERS_OF_TEN[n_first]
-    mantissa += _eight_digits((first_eight & _LOW_NIBBLES) * _TO_LAST[n_first])
+        return False
+    whole &= _LOW_NIBBLES
+    first_eight &= _LOW_NIBBLES
+    first_eight *= _TO_LAST[n_first]
+    second_eight &= _LOW_NIBBLES
+    second_eight *= _TO_LAST[n_second]
+    mantissa = _eight_digits(whole) * _POWERS_OF_TEN[n_first]
+    mantissa += _eight_digits(first_eight)
     mantissa *= _POWERS_OF_TEN[n_second]
-    mantissa += _eight_digits((second_eight & _LOW_NIBBLES) * _TO_LAST[n_second])
+    mantissa += _eight_digits(second_eight)
     quotient = mantissa.astype(np.longdouble)
     quotient /= _POWERS_OF_TEN_LD[n_fraction]
-    values = quotient.astype(np.float64)
+    out[:] = quotient
     significand = quotient.view("<u8")[::2]  # the low 8 bytes of each 16: the 64-bit significand
     halfway = np.flatnonzero((significand & np.uint64(0x7FF)) == np.uint64(0x400))
-    np.negative(values, out=values, where=first == 45)
+    np.negative(out, out=out, where=first == 45)
     for k in halfway.tolist():
-        values[k] = float(data[starts[k] : stops[k]].tobytes())
-    if not (np.abs(values) <= MAX_COORDINATE_MM).all():
-        return None
-    return values.reshape(shape)
+        out[k] = float(data[starts[k] : stops[k]].tobytes())
+    return True
 
 
 def _parsed_numbers(text: bytes, data: np.ndarray, n_lines: int, columns: list[int]) -> np.ndarray | None:
