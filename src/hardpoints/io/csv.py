@@ -349,6 +349,7 @@ class _Table:
         self.fields: list[bytes] = []
         self.lines: list[np.ndarray] = []
         self.line_list: list[int] = []
+        self.scratch = np.zeros(0, bool)  # for :meth:`equal`
 
     # ------------------------------------------------------------------ errors
     def fail(self, line: int, message: str) -> NoReturn:
@@ -410,16 +411,16 @@ class _Table:
         A NUL byte, a carriage return alone or bytes that are not UTF-8 raise, after the rows before
         them (which may hold an earlier error).
         """
-        piece = buffer[:end]
-        if b"\r" in piece:
-            piece = piece.replace(b"\r\n", b"\n")
+        if buffer.find(b"\r", 0, end) >= 0:
+            piece = buffer[:end].replace(b"\r\n", b"\n")
             buffer, end = piece + buffer[end:], len(piece)
         problems = []
-        if b"\0" in piece:
-            problems.append((piece.index(b"\0"), _NUL_MESSAGE))
-        if b"\r" in piece:
-            problems.append((piece.index(b"\r"), _CR_MESSAGE))
-        if not piece.isascii():
+        nul, cr = buffer.find(b"\0", 0, end), buffer.find(b"\r", 0, end)
+        if nul >= 0:
+            problems.append((nul, _NUL_MESSAGE))
+        if cr >= 0:
+            problems.append((cr, _CR_MESSAGE))
+        if not buffer.isascii() and not (piece := buffer[:end]).isascii():  # (no copy of an ASCII block)
             try:
                 piece.decode("utf-8")
             except UnicodeDecodeError as error:
@@ -433,8 +434,8 @@ class _Table:
                 )
         if problems:
             at, message = min(problems)
-            self.take(piece, piece.rfind(b"\n", 0, at) + 1, line)
-            self.fail(line + piece.count(b"\n", 0, at), message)
+            self.take(buffer, buffer.rfind(b"\n", 0, at) + 1, line)
+            self.fail(line + buffer.count(b"\n", 0, at), message)
         return buffer, end
 
     def unfinished(self, buffer: bytes, line: int, eof: bool) -> NoReturn:
@@ -557,16 +558,16 @@ class _Table:
 
     def plain(self, buffer: bytes, start: int, stop: int, line: int) -> int:
         """Read the complete lines ``buffer[start:stop]``, which hold no quote; return the next line."""
-        n = self.width
-        text = buffer[start:stop]
-        if len(text) < _FEW_LINES * 128 and text.count(b"\n") < _FEW_LINES:
-            return self.few(text, line)
-        data = np.frombuffer(text, np.uint8)
-        ends = np.flatnonzero(data == 10)
+        n, size = self.width, stop - start
+        if size < _FEW_LINES * 128 and buffer.count(b"\n", start, stop) < _FEW_LINES:
+            return self.few(buffer[start:stop], line)
+        padded = _padded(buffer, start, stop)
+        data = padded[8 : 8 + size]
+        ends = np.flatnonzero(self.equal(data, 10))
         n_lines = len(ends)
         if n_lines < _FEW_LINES:
-            return self.few(text, line)
-        commas = np.flatnonzero(data == 44)
+            return self.few(buffer[start:stop], line)
+        commas = np.flatnonzero(self.equal(data, 44))
         lengths = np.diff(ends, prepend=-1) - 1
         if len(commas) == (n - 1) * n_lines:  # as many commas as a field per column needs: where?
             grid = commas.reshape(n_lines, n - 1)
@@ -578,8 +579,9 @@ class _Table:
         else:
             counts = np.diff(np.searchsorted(commas, ends), prepend=0)
         odd = np.flatnonzero((counts != n - 1) | (lengths > MAX_ROW_BYTES))
-        if not odd.size and self.fast(text, data, ends, commas, line):
+        if not odd.size and self.fast(padded, ends, commas, line):
             return line + n_lines
+        text = buffer[start:stop]
         keep = None
         if odd.size:
             keep = np.ones(n_lines, bool)
@@ -623,16 +625,17 @@ class _Table:
             self.line_list.append(line + k)
         return line + len(rows)
 
-    def fast(self, text: bytes, data: np.ndarray, ends: np.ndarray, commas: np.ndarray, line: int) -> bool:
+    def fast(self, padded: np.ndarray, ends: np.ndarray, commas: np.ndarray, line: int) -> bool:
         """Store the rows of a quote-free stretch at numpy's pace, or store nothing and return False.
 
-        ``text`` (and ``data``, the same as uint8) holds complete lines, each with one field per
-        column: ``ends`` (shape (k,)) are the offsets of their line ends, ``commas`` (shape
-        (k * (width - 1),)) of their commas; ``line`` is the line of the first. False (the rows then
-        go through :meth:`flush`, which names what is wrong) for any row that needs more than a plain
-        reading: an empty label or one that is not printable (a blank row included), a label longer
-        than 64 bytes, a coordinate that is not a plain number or ``nan``, blank, or beyond 1 km. A
-        new label gets its index here, in the order of first appearance, as :meth:`flush` gives it.
+        ``padded`` (uint8, :func:`_padded`) holds complete lines, each with one field per column,
+        after 8 NUL bytes and before 64: ``ends`` (shape (k,)) are the offsets of their line ends,
+        ``commas`` (shape (k * (width - 1),)) of their commas (both from the first line's start);
+        ``line`` is the line of the first. False (the rows then go through :meth:`flush`, which
+        names what is wrong) for any row that needs more than a plain reading: an empty label or one
+        that is not printable (a blank row included), a label longer than 64 bytes, a coordinate
+        that is not a plain number or ``nan``, blank, or beyond 1 km. A new label gets its index
+        here, in the order of first appearance, as :meth:`flush` gives it.
         """
         self.flush()  # the rows before these come first, and so do their labels
         n, k = self.width, len(ends)
@@ -643,8 +646,6 @@ class _Table:
         starts.reshape(-1)[0] = 0
         starts.reshape(-1)[1:] = stops.reshape(-1)[:-1] + 1
         c_case, c_part, c_mark, *c_xyz = self.columns
-        # 8 bytes readable before every offset and 64 after it: ``padded[8 + i]`` is ``text[i]``
-        padded = np.frombuffer(bytes(8) + text + bytes(64), np.uint8)
         ids = []
         for column, vocabulary, labels in zip(
             (c_case, c_part, c_mark), self.vocabularies, (self.cases, self.parts, self.mark_labels)
@@ -653,15 +654,22 @@ class _Table:
             if found is None:
                 return False
             ids.append(found)
-        xyz = _decimal_numbers(padded, starts[:, c_xyz] + 8, stops[:, c_xyz] + 8)
+        xyz = _decimal_numbers(padded, starts[:, c_xyz] + 8, stops[:, c_xyz] + 8, self.equal(padded, 46))
         if xyz is None:
-            xyz = _parsed_numbers(text, data, k, c_xyz)
+            data = padded[8:-64]
+            xyz = _parsed_numbers(data.tobytes(), data, k, c_xyz)
         if xyz is None:
             xyz = _plain_numbers(data, starts[:, c_xyz], stops[:, c_xyz])
             if xyz is None:
                 return False
         self.store_rows(ids[0], ids[1], ids[2], xyz, line)
         return True
+
+    def equal(self, data: np.ndarray, byte: int) -> np.ndarray:
+        """``data == byte`` (bool, the shape of ``data``, uint8 (n,)), in a buffer kept for the next block."""
+        if len(self.scratch) < len(data):
+            self.scratch = np.empty(len(data) + MAX_ROW_BYTES, bool)
+        return np.equal(data, byte, out=self.scratch[: len(data)])
 
     def add_lines(self, lines: np.ndarray) -> None:
         if self.line_list:
@@ -1286,6 +1294,17 @@ def _floats(column: list[bytes]) -> np.ndarray | None:
         return None
 
 
+def _padded(buffer: bytes, start: int, stop: int) -> np.ndarray:
+    """``buffer[start:stop]`` as uint8 after 8 NUL bytes and before 64 (shape (stop - start + 72,)), in
+    one copy: 8 bytes are readable before each of its offsets and 64 after."""
+    size = stop - start
+    padded = np.empty(size + 72, np.uint8)
+    padded[:8] = 0
+    padded[8 + size :] = 0
+    padded[8 : 8 + size] = np.frombuffer(buffer, np.uint8, size, start)
+    return padded
+
+
 def _gather(data: np.ndarray, starts: np.ndarray, lengths: np.ndarray, width: int) -> np.ndarray:
     """The fields of ``data`` (uint8) at ``starts`` of ``lengths`` (same shape S), as uint8 of shape
     (*S, width), each field padded with NUL bytes (the file holds none); ``width`` >= every length."""
@@ -1419,8 +1438,9 @@ _EXTENDED = (
     )
 )
 _POWERS_OF_TEN_LD = _POWERS_OF_TEN.astype(np.longdouble)
-#: Fields read at a time by :func:`_decimal_numbers`.
-_DECIMAL_CHUNK = 1 << 13
+#: Fields read at a time by :func:`_decimal_numbers`: its temporaries stay in the cache, and its
+#: long double ones (16 bytes a field) below the 128 KiB from which malloc maps fresh pages each time.
+_DECIMAL_CHUNK = 6144
 
 
 def _eight_digits(digits: np.ndarray) -> np.ndarray:
@@ -1439,13 +1459,16 @@ def _all_digits(words: np.ndarray) -> bool:
     return bool((high == _ASCII_ZEROS).all() and (((words + _SIXES) & _HIGH_NIBBLES) == _ASCII_ZEROS).all())
 
 
-def _decimal_numbers(data: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray | None:
+def _decimal_numbers(
+    data: np.ndarray, starts: np.ndarray, stops: np.ndarray, is_point: np.ndarray | None = None
+) -> np.ndarray | None:
     """The coordinates (float64, shape S, mm) of the fields ``data[starts:stops]`` (shape S), each
     exactly as :func:`float` reads it, if every field is ``[+-]digits[.digits]`` (``.5``, ``5.``
     included) with at most 8 digits before the point, 16 after it and 19 in all, and every value
     is within 1 km; else None.
 
-    ``data`` (uint8) holds 8 readable bytes before every start and 17 after every stop. Each field
+    ``data`` (uint8) holds 8 readable bytes before every start and 17 after every stop;
+    ``is_point``, if given, is ``data == ord(".")`` (bool, the shape of ``data``). Each field
     is read as words of 8 bytes (the digits before the point, two words after it), each checked
     to hold digits only and turned into an integer by multiplications (SWAR): the field is the
     integer ``m`` (< 10**19) of its digits over 10**f, f the digits after the point. ``m`` and
@@ -1460,7 +1483,7 @@ def _decimal_numbers(data: np.ndarray, starts: np.ndarray, stops: np.ndarray) ->
         return None
     shape = starts.shape
     starts, stops = starts.reshape(-1), stops.reshape(-1)
-    dots = np.flatnonzero(data == 46)
+    dots = np.flatnonzero(data == 46 if is_point is None else is_point)
     if len(dots) == len(starts) and bool(((dots >= starts) & (dots < stops)).all()):
         points = dots  # one point in every field and none elsewhere: the coordinates of a sweep
     else:
