@@ -259,7 +259,7 @@ def run(repeat: int, quick: bool, cli: bool = False, against: str | None = None)
                     if name == AGAINST:
                         runs[name].append(measure("hardpoints", path, against, saved[AGAINST]))
                     else:
-                        runs[name].append(measure(name, path, save=saved.get(name)))
+                        runs[name].append(measure(name, path, save=saved.get(name) if against else None))
             figures = {}
             for name in names:
                 best = min(runs[name], key=lambda r: r["seconds"])
