@@ -62,10 +62,13 @@ The file is streamed in blocks of 1 MiB. A stretch of complete rows without quot
 field per column, is read at numpy's pace (:meth:`_Table.fast`): the offsets of its fields from its
 commas and line ends; each label as the bytes at its offset (one 8-byte integer for a label of up
 to 8 bytes), looked up in a sorted array of the labels met so far, a new label checked and given
-its index in order of first appearance; the coordinates by :func:`numpy.loadtxt`'s parser (called as
-``loadtxt`` calls it on a file it opens, :func:`_loadtxt`) when the stretch is printable ASCII and
-every coordinate is finite (on such text it reads a number as :func:`float` does), else by
-:func:`float` on fields whose bytes are those of plain numbers. A
+its index in order of first appearance; the coordinates, when each is ``[+-]digits[.digits]`` of
+at most 19 digits within 1 km (what a CMM and :func:`repr` write), as words of 8 bytes turned into
+integers by multiplications and divided by a power of ten in extended precision
+(:func:`_decimal_numbers`: the value :func:`float` reads, to the bit); else by :func:`numpy.loadtxt`'s
+parser (called as ``loadtxt`` calls it on a file it opens, :func:`_loadtxt`) when the stretch is
+printable ASCII and every coordinate is finite (on such text it reads a number as :func:`float`
+does), else by :func:`float` on fields whose bytes are those of plain numbers. A
 stretch that needs more (a blank row, an empty or unprintable label, an empty, ``nan``, infinite
 or far coordinate, anything not a plain number) is read by the checks below, column by column:
 the bytes of each column checked in one pass and converted with one :func:`numpy.fromiter`, every
@@ -346,6 +349,7 @@ class _Table:
         self.fields: list[bytes] = []
         self.lines: list[np.ndarray] = []
         self.line_list: list[int] = []
+        self.scratch = np.zeros(0, bool)  # for :meth:`equal`
 
     # ------------------------------------------------------------------ errors
     def fail(self, line: int, message: str) -> NoReturn:
@@ -407,16 +411,16 @@ class _Table:
         A NUL byte, a carriage return alone or bytes that are not UTF-8 raise, after the rows before
         them (which may hold an earlier error).
         """
-        piece = buffer[:end]
-        if b"\r" in piece:
-            piece = piece.replace(b"\r\n", b"\n")
+        if buffer.find(b"\r", 0, end) >= 0:
+            piece = buffer[:end].replace(b"\r\n", b"\n")
             buffer, end = piece + buffer[end:], len(piece)
         problems = []
-        if b"\0" in piece:
-            problems.append((piece.index(b"\0"), _NUL_MESSAGE))
-        if b"\r" in piece:
-            problems.append((piece.index(b"\r"), _CR_MESSAGE))
-        if not piece.isascii():
+        nul, cr = buffer.find(b"\0", 0, end), buffer.find(b"\r", 0, end)
+        if nul >= 0:
+            problems.append((nul, _NUL_MESSAGE))
+        if cr >= 0:
+            problems.append((cr, _CR_MESSAGE))
+        if not buffer.isascii() and not (piece := buffer[:end]).isascii():  # (no copy of an ASCII block)
             try:
                 piece.decode("utf-8")
             except UnicodeDecodeError as error:
@@ -430,8 +434,8 @@ class _Table:
                 )
         if problems:
             at, message = min(problems)
-            self.take(piece, piece.rfind(b"\n", 0, at) + 1, line)
-            self.fail(line + piece.count(b"\n", 0, at), message)
+            self.take(buffer, buffer.rfind(b"\n", 0, at) + 1, line)
+            self.fail(line + buffer.count(b"\n", 0, at), message)
         return buffer, end
 
     def unfinished(self, buffer: bytes, line: int, eof: bool) -> NoReturn:
@@ -554,16 +558,16 @@ class _Table:
 
     def plain(self, buffer: bytes, start: int, stop: int, line: int) -> int:
         """Read the complete lines ``buffer[start:stop]``, which hold no quote; return the next line."""
-        n = self.width
-        text = buffer[start:stop]
-        if len(text) < _FEW_LINES * 128 and text.count(b"\n") < _FEW_LINES:
-            return self.few(text, line)
-        data = np.frombuffer(text, np.uint8)
-        ends = np.flatnonzero(data == 10)
+        n, size = self.width, stop - start
+        if size < _FEW_LINES * 128 and buffer.count(b"\n", start, stop) < _FEW_LINES:
+            return self.few(buffer[start:stop], line)
+        padded = _padded(buffer, start, stop)
+        data = padded[8 : 8 + size]
+        ends = np.flatnonzero(self.equal(data, 10))
         n_lines = len(ends)
         if n_lines < _FEW_LINES:
-            return self.few(text, line)
-        commas = np.flatnonzero(data == 44)
+            return self.few(buffer[start:stop], line)
+        commas = np.flatnonzero(self.equal(data, 44))
         lengths = np.diff(ends, prepend=-1) - 1
         if len(commas) == (n - 1) * n_lines:  # as many commas as a field per column needs: where?
             grid = commas.reshape(n_lines, n - 1)
@@ -575,8 +579,9 @@ class _Table:
         else:
             counts = np.diff(np.searchsorted(commas, ends), prepend=0)
         odd = np.flatnonzero((counts != n - 1) | (lengths > MAX_ROW_BYTES))
-        if not odd.size and self.fast(text, data, ends, commas, line):
+        if not odd.size and self.fast(padded, ends, commas, line):
             return line + n_lines
+        text = buffer[start:stop]
         keep = None
         if odd.size:
             keep = np.ones(n_lines, bool)
@@ -620,16 +625,17 @@ class _Table:
             self.line_list.append(line + k)
         return line + len(rows)
 
-    def fast(self, text: bytes, data: np.ndarray, ends: np.ndarray, commas: np.ndarray, line: int) -> bool:
+    def fast(self, padded: np.ndarray, ends: np.ndarray, commas: np.ndarray, line: int) -> bool:
         """Store the rows of a quote-free stretch at numpy's pace, or store nothing and return False.
 
-        ``text`` (and ``data``, the same as uint8) holds complete lines, each with one field per
-        column: ``ends`` (shape (k,)) are the offsets of their line ends, ``commas`` (shape
-        (k * (width - 1),)) of their commas; ``line`` is the line of the first. False (the rows then
-        go through :meth:`flush`, which names what is wrong) for any row that needs more than a plain
-        reading: an empty label or one that is not printable (a blank row included), a label longer
-        than 64 bytes, a coordinate that is not a plain number or ``nan``, blank, or beyond 1 km. A
-        new label gets its index here, in the order of first appearance, as :meth:`flush` gives it.
+        ``padded`` (uint8, :func:`_padded`) holds complete lines, each with one field per column,
+        after 8 NUL bytes and before 64: ``ends`` (shape (k,)) are the offsets of their line ends,
+        ``commas`` (shape (k * (width - 1),)) of their commas (both from the first line's start);
+        ``line`` is the line of the first. False (the rows then go through :meth:`flush`, which
+        names what is wrong) for any row that needs more than a plain reading: an empty label or one
+        that is not printable (a blank row included), a label longer than 64 bytes, a coordinate
+        that is not a plain number or ``nan``, blank, or beyond 1 km. A new label gets its index
+        here, in the order of first appearance, as :meth:`flush` gives it.
         """
         self.flush()  # the rows before these come first, and so do their labels
         n, k = self.width, len(ends)
@@ -640,22 +646,30 @@ class _Table:
         starts.reshape(-1)[0] = 0
         starts.reshape(-1)[1:] = stops.reshape(-1)[:-1] + 1
         c_case, c_part, c_mark, *c_xyz = self.columns
-        padded = np.frombuffer(text + bytes(64), np.uint8)  # 64 bytes readable at every offset
         ids = []
         for column, vocabulary, labels in zip(
             (c_case, c_part, c_mark), self.vocabularies, (self.cases, self.parts, self.mark_labels)
         ):
-            found = _plain_labels(padded, starts[:, column], stops[:, column], vocabulary, labels)
+            found = _plain_labels(padded[8:], starts[:, column], stops[:, column], vocabulary, labels)
             if found is None:
                 return False
             ids.append(found)
-        xyz = _parsed_numbers(text, data, k, c_xyz)
+        xyz = _decimal_numbers(padded, starts[:, c_xyz] + 8, stops[:, c_xyz] + 8, self.equal(padded, 46))
+        if xyz is None:
+            data = padded[8:-64]
+            xyz = _parsed_numbers(data.tobytes(), data, k, c_xyz)
         if xyz is None:
             xyz = _plain_numbers(data, starts[:, c_xyz], stops[:, c_xyz])
             if xyz is None:
                 return False
         self.store_rows(ids[0], ids[1], ids[2], xyz, line)
         return True
+
+    def equal(self, data: np.ndarray, byte: int) -> np.ndarray:
+        """``data == byte`` (bool, the shape of ``data``, uint8 (n,)), in a buffer kept for the next block."""
+        if len(self.scratch) < len(data):
+            self.scratch = np.empty(len(data) + MAX_ROW_BYTES, bool)
+        return np.equal(data, byte, out=self.scratch[: len(data)])
 
     def add_lines(self, lines: np.ndarray) -> None:
         if self.line_list:
@@ -1280,6 +1294,17 @@ def _floats(column: list[bytes]) -> np.ndarray | None:
         return None
 
 
+def _padded(buffer: bytes, start: int, stop: int) -> np.ndarray:
+    """``buffer[start:stop]`` as uint8 after 8 NUL bytes and before 64 (shape (stop - start + 72,)), in
+    one copy: 8 bytes are readable before each of its offsets and 64 after."""
+    size = stop - start
+    padded = np.empty(size + 72, np.uint8)
+    padded[:8] = 0
+    padded[8 + size :] = 0
+    padded[8 : 8 + size] = np.frombuffer(buffer, np.uint8, size, start)
+    return padded
+
+
 def _gather(data: np.ndarray, starts: np.ndarray, lengths: np.ndarray, width: int) -> np.ndarray:
     """The fields of ``data`` (uint8) at ``starts`` of ``lengths`` (same shape S), as uint8 of shape
     (*S, width), each field padded with NUL bytes (the file holds none); ``width`` >= every length."""
@@ -1388,6 +1413,141 @@ def _new_labels(new: list[bytes], raw: dict[bytes, int], labels: dict[str, int])
         raw.update(zip(new, range(start, start + len(new))))
     else:
         raw.update(zip(new, [labels.setdefault(label, len(labels)) for label in texts]))
+    return True
+
+
+#: The words of :func:`_decimal_numbers`: ASCII ``0`` in every byte, the low and high nibbles.
+_ASCII_ZEROS = np.uint64(0x3030303030303030)
+_LOW_NIBBLES = np.uint64(0x0F0F0F0F0F0F0F0F)
+_HIGH_NIBBLES = np.uint64(0xF0F0F0F0F0F0F0F0)
+_SIXES = np.uint64(0x0606060606060606)
+#: The mask of the last (highest-addressed) n bytes of a little-endian uint64, n = 0 ... 8.
+_LAST_BYTES = np.array([((1 << (8 * n)) - 1) << (8 * (8 - n)) for n in range(9)], "<u8")
+#: 2 ** (8 * (8 - n)), n = 0 ... 8 (0 for n = 0): moves the first n bytes of a word to its last n.
+_TO_LAST = np.array([(1 << (8 * (8 - n))) % (1 << 64) for n in range(9)], "<u8")
+_POWERS_OF_TEN = np.array([10**n for n in range(20)], "<u8")
+#: Whether numpy's long double has a 64-bit significand (x87 extended precision, as on x86-64 Linux)
+#: stored little-endian, and its arithmetic is carried out at that precision: see _decimal_numbers.
+_EXTENDED = (
+    np.finfo(np.longdouble).nmant == 63
+    and np.dtype(np.longdouble).itemsize == 16
+    and np.little_endian
+    and bool(
+        (np.array([2**64 - 1], "<u8").astype(np.longdouble) / np.longdouble(3))[0]
+        == np.array([(2**64 - 1) // 3], "<u8").astype(np.longdouble)[0]
+    )
+)
+_POWERS_OF_TEN_LD = _POWERS_OF_TEN.astype(np.longdouble)
+#: Fields read at a time by :func:`_decimal_numbers`: its temporaries stay in the cache, and its
+#: long double ones (16 bytes a field) below the 128 KiB from which malloc maps fresh pages each time.
+_DECIMAL_CHUNK = 6144
+
+
+def _eight_digits(digits: np.ndarray) -> np.ndarray:
+    """The integers (uint64, < 10**8) written by the digit values (0 ... 9) in the bytes of ``digits``
+    (uint64, shape (k,)), the first (lowest-addressed) byte the most significant digit."""
+    pairs = digits * np.uint64(10) + (digits >> np.uint64(8))  # bytes 0, 2, 4, 6: two digits each
+    mask = np.uint64(0x000000FF000000FF)
+    high = (pairs & mask) * np.uint64(100 + (1000000 << 32))
+    high += ((pairs >> np.uint64(16)) & mask) * np.uint64(1 + (10000 << 32))
+    return high >> np.uint64(32)
+
+
+def _all_digits(words: np.ndarray) -> bool:
+    """Whether every byte of every word (uint64) is an ASCII digit."""
+    high = words & _HIGH_NIBBLES
+    return bool((high == _ASCII_ZEROS).all() and (((words + _SIXES) & _HIGH_NIBBLES) == _ASCII_ZEROS).all())
+
+
+def _decimal_numbers(
+    data: np.ndarray, starts: np.ndarray, stops: np.ndarray, is_point: np.ndarray | None = None
+) -> np.ndarray | None:
+    """The coordinates (float64, shape S, mm) of the fields ``data[starts:stops]`` (shape S), each
+    exactly as :func:`float` reads it, if every field is ``[+-]digits[.digits]`` (``.5``, ``5.``
+    included) with at most 8 digits before the point, 16 after it and 19 in all, and every value
+    is within 1 km; else None.
+
+    ``data`` (uint8) holds 8 readable bytes before every start and 17 after every stop;
+    ``is_point``, if given, is ``data == ord(".")`` (bool, the shape of ``data``). Each field
+    is read as words of 8 bytes (the digits before the point, two words after it), each checked
+    to hold digits only and turned into an integer by multiplications (SWAR): the field is the
+    integer ``m`` (< 10**19) of its digits over 10**f, f the digits after the point. ``m`` and
+    10**f are exact in x87 extended precision (64-bit significand), so the quotient there is ``m /
+    10**f`` correctly rounded; rounded again to float64 it is the correctly rounded value (what
+    :func:`float` gives) unless the quotient is exactly halfway between two doubles (its 11 low
+    bits ``10000000000``: about one number in 2048), which a number closer to the other double
+    may round to; those are read by :func:`float`. Where numpy's long double is not extended
+    precision (an ARM Mac, Windows), None: numpy's parser reads them.
+    """
+    if not _EXTENDED or not starts.size:
+        return None
+    shape = starts.shape
+    starts, stops = starts.reshape(-1), stops.reshape(-1)
+    dots = np.flatnonzero(data == 46 if is_point is None else is_point)
+    if len(dots) == len(starts) and bool(((dots >= starts) & (dots < stops)).all()):
+        points = dots  # one point in every field and none elsewhere: the coordinates of a sweep
+    else:
+        dots = np.append(dots, len(data))
+        points = dots[np.searchsorted(dots, starts)]
+        points = np.where(points < stops, points, stops)  # no point: an integer
+    del dots
+    words = np.ndarray((len(data) - 7,), "<u8", data, strides=(1,))
+    values = np.empty(len(starts))
+    for first in range(0, len(starts), _DECIMAL_CHUNK):  # a few hundred kB of temporaries at a time
+        rows = slice(first, first + _DECIMAL_CHUNK)
+        if not _decimal_chunk(data, words, starts[rows], stops[rows], points[rows], values[rows]):
+            return None
+    if not (np.abs(values) <= MAX_COORDINATE_MM).all():
+        return None
+    return values.reshape(shape)
+
+
+def _decimal_chunk(
+    data: np.ndarray,
+    words: np.ndarray,
+    starts: np.ndarray,
+    stops: np.ndarray,
+    points: np.ndarray,
+    out: np.ndarray,
+) -> bool:
+    """Read the fields ``data[starts:stops]`` (shape (k,)), whose decimal point is at ``points`` (the
+    stop if none), into ``out`` (float64, (k,)), as :func:`_decimal_numbers` says; False if one is
+    not a plain decimal it reads. ``words``: the 8 bytes at each offset of ``data``, as uint64."""
+    first = data[starts]
+    signed = (first == 45) | (first == 43)
+    n_whole = points - starts - signed
+    n_fraction = np.maximum(stops - points - 1, 0)
+    n_digits = n_whole + n_fraction
+    if n_whole.max() > 8 or n_fraction.max() > 16 or n_digits.max() > 19 or n_digits.min() < 1:
+        return False
+    n_first = np.minimum(n_fraction, 8)
+    n_second = n_fraction - n_first
+    whole = words[points - 8] & _LAST_BYTES[n_whole]  # the digits before the point, at the word's end
+    first_eight = words[points + 1] & _FIRST_BYTES[n_first]
+    second_eight = words[points + 9] & _FIRST_BYTES[n_second]
+    if not (
+        _all_digits(whole | (_ASCII_ZEROS & ~_LAST_BYTES[n_whole]))
+        and _all_digits(first_eight | (_ASCII_ZEROS & ~_FIRST_BYTES[n_first]))
+        and _all_digits(second_eight | (_ASCII_ZEROS & ~_FIRST_BYTES[n_second]))
+    ):
+        return False
+    whole &= _LOW_NIBBLES
+    first_eight &= _LOW_NIBBLES
+    first_eight *= _TO_LAST[n_first]
+    second_eight &= _LOW_NIBBLES
+    second_eight *= _TO_LAST[n_second]
+    mantissa = _eight_digits(whole) * _POWERS_OF_TEN[n_first]
+    mantissa += _eight_digits(first_eight)
+    mantissa *= _POWERS_OF_TEN[n_second]
+    mantissa += _eight_digits(second_eight)
+    quotient = mantissa.astype(np.longdouble)
+    quotient /= _POWERS_OF_TEN_LD[n_fraction]
+    out[:] = quotient
+    significand = quotient.view("<u8")[::2]  # the low 8 bytes of each 16: the 64-bit significand
+    halfway = np.flatnonzero((significand & np.uint64(0x7FF)) == np.uint64(0x400))
+    np.negative(out, out=out, where=first == 45)
+    for k in halfway.tolist():
+        out[k] = float(data[starts[k] : stops[k]].tobytes())
     return True
 
 
