@@ -21,6 +21,7 @@ from scipy.stats import chi2
 from hardpoints.errors import MeasurementError, MechanismError
 from hardpoints.joints import Params
 from hardpoints.likelihood import NOISE_SHARE, IdealJoint, fit_joint, fit_mechanism
+from hardpoints.likelihood._verdict import PROFILE_FLOOR
 
 SIGMA = 0.02
 
@@ -135,7 +136,7 @@ def test_covariance_is_the_together_bound_at_the_truth(scene, frame):
     frame and in the parts' own frames: the inverse information there, uncorrected for the excess
     its noise would make (``noise_correction=False``; the correction is the excess's, which the
     noise-free truth does not have). (The rack's joint of the built-in model is not determined:
-    :func:`test_an_unexcited_joint_is_not_determined`.)"""
+    :func:`test_an_unexcited_joint_is_not_determined_by_its_share`.)"""
     fit = _fit(scene, _exact(scene), noise_correction=False)
     bounds = jt.bounds(scene, SIGMA, frame=frame)
     undetermined = {name for name, joint in fit.joints.items() if not joint.determined}
@@ -156,15 +157,17 @@ def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
     """A mechanism of one joint is the pairwise likelihood: on one noise draw (a scalar sigma, then
     one per axis) the rack's joint (a ball on a line of the chassis) has the estimate, covariance,
     noise share and verdict of ``fit_joint`` (a separate model), both iterated to the rounding, with
-    and without the correction: the covariance the inverse of ``S - E`` of both, the joint's
+    and without the correction, by the share and (corrected) by the profile (its variance along the
+    weak axis set on a functional that differs by the reference load case's own unknowns: within
+    0.3%): the covariance the inverse of ``S - E`` of both, the joint's
     marginal share the pairwise share (no other unknown to marginalise). On the corner (the rod
     spins) little of the information is noise-made; on the built-in model (its spin held) seed 8
     makes about a third of it, seed 3 more than ``NOISE_SHARE`` at the scalar sigma (both not
     determined, NaN)."""
     one = {"corner": corner, "paper": paper}[name].subset(["tie_rod_inner"])
     marks = _exact(one) + np.random.default_rng(seed).normal(scale=0.02, size=_exact(one).shape)
-    for correction in (True, False):
-        fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0, noise_correction=correction)
+    for correction, verdict in ((True, "share"), (False, "share"), (True, "profile")):
+        fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0, noise_correction=correction, verdict=verdict)
         joint = fit.joints["tie_rod_inner"]
         pairwise = fit_joint(
             one.joints[0].kind,
@@ -174,6 +177,7 @@ def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
             near=one.near(one.joints[0]),
             tolerance=0.0,
             noise_correction=correction,
+            verdict=verdict,
         )
         for q, v in _vectors(pairwise.params).items():
             np.testing.assert_allclose(_vectors(joint.params)[q], v, rtol=0, atol=1e-7, err_msg=q)
@@ -182,8 +186,12 @@ def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
         assert joint.noise_share == pytest.approx(pairwise.noise_share, rel=1e-4)
         if pairwise.determined:
             scale = np.abs(pairwise.covariance.matrix).max()
+            # the profile's variance is set on the reported location together, on its global
+            # unknowns' part pairwise (``_mechanism._profiled_covariance``): they differ by the
+            # reference load case's own unknowns' share of it
+            rtol = 1e-6 if verdict == "share" or pairwise.noise_share <= PROFILE_FLOOR else 3e-3
             np.testing.assert_allclose(
-                joint.covariance.matrix, pairwise.covariance.matrix, rtol=0, atol=1e-6 * scale
+                joint.covariance.matrix, pairwise.covariance.matrix, rtol=0, atol=rtol * scale
             )
         else:
             assert np.isnan(joint.covariance.matrix).all() and np.isnan(pairwise.covariance.matrix).all()
@@ -195,26 +203,42 @@ def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
         assert expected.get((name, seed), share > NOISE_SHARE), share
 
 
-def test_an_unexcited_joint_is_not_determined(paper):
-    """The built-in model's rack joint: its ball's centre across the rack is seen only through the
-    rod's spin, which the universal joint holds; pairwise, the noise of the per-load-case unknowns
-    makes more than half of its information (``NOISE_SHARE``), and together too (sharing the rod's
-    pose does not show the spin): not determined, NaN covariances. The other joints are determined."""
-    fit = _fit(paper, _exact(paper))
+def test_an_unexcited_joint_is_not_determined_by_its_share(paper):
+    """The built-in model's rack joint at the noise-free marks: its ball's centre across the rack is
+    seen only through the rod's spin, which the universal joint holds; pairwise, the noise of the
+    per-load-case unknowns makes more than half of its information (``NOISE_SHARE``), and together
+    too (sharing the rod's pose does not show the spin): by its share (``verdict="share"``) not
+    determined, NaN covariances. The other joints are determined.
+
+    By the profile (the default) it is determined, together as pairwise (the profile is the pair's,
+    ``_mechanism._pairwise_profiles``), at a sigma along its weakest axis larger than the together
+    Cramer-Rao bound at the truth (``validation/joints_together.py``): the profile's rise is scaled
+    by the data's share ``(S - E) / S`` of the information along its path, and at the noise-free
+    marks ``E``, the excess the noise would make, is not there."""
     marks = _exact(paper)
-    for k, name in enumerate(fit.joints):
-        joint, spec = fit.joints[name], paper.joints[k]
-        pairwise = fit_joint(
-            spec.kind,
-            marks[:, list(spec.parts)],
-            sigma_mm=SIGMA,
-            reference=paper.reference,
-            covariances=False,
-        )
-        assert joint.determined == pairwise.determined == (name != "tie_rod_inner"), name
-        if name == "tie_rod_inner":
-            assert NOISE_SHARE < joint.noise_share < pairwise.noise_share
-            assert np.isnan(joint.covariance.matrix).all() and np.isnan(joint.part_covariance.matrix).all()
+    bound = jt.bounds(paper, SIGMA)["tie_rod_inner"]
+    for verdict in ("share", "profile"):
+        fit = _fit(paper, marks, verdict=verdict)
+        for k, name in enumerate(fit.joints):
+            joint, spec = fit.joints[name], paper.joints[k]
+            pairwise = fit_joint(
+                spec.kind,
+                marks[:, list(spec.parts)],
+                sigma_mm=SIGMA,
+                reference=paper.reference,
+                covariances=False,
+                verdict=verdict,
+            )
+            expected = verdict == "profile" or name != "tie_rod_inner"
+            assert joint.determined == pairwise.determined == expected, (verdict, name)
+            if name == "tie_rod_inner" and verdict == "share":
+                assert NOISE_SHARE < joint.noise_share < pairwise.noise_share
+                assert np.isnan(joint.covariance.matrix).all()
+                assert np.isnan(joint.part_covariance.matrix).all()
+            if name == "tie_rod_inner" and verdict == "profile":
+                largest = np.sqrt(np.linalg.eigvalsh(joint.covariance.block("location"))[-1])
+                assert largest > np.sqrt(np.linalg.eigvalsh(bound.matrix[:3, :3])[-1])
+                assert largest == pytest.approx(joint.profile.sigma, rel=1e-3)
 
 
 # ------------------------------------------------------------------------------ the laws

@@ -96,7 +96,9 @@ def test_the_information_less_its_excess_is_on_average_the_information_at_the_tr
 
 
 def test_the_rack_joint_s_corrected_regions_cover_its_truth_over_draws(paper):
-    """30 draws at 0.025 mm: of the draws the fit calls determined (about half: the noise share
+    """The share's verdict (``verdict="share"``, whose covariance is ``inv(S - E)`` itself; the
+    profile's, the default, is ``test_verdict.py``'s). 30 draws at 0.025 mm: of the draws the fit
+    calls determined (about half: the noise share
     scatters from draw to draw about its threshold), the truth lies in the 95% ellipsoid of at
     least 80% (measured over 300 draws: 96.6%; 3 misses or more in 15 such draws have a probability
     of 1.3% at that rate, 5 in 25 of 0.5%). The inverse information at the estimate (today's
@@ -106,7 +108,8 @@ def test_the_rack_joint_s_corrected_regions_cover_its_truth_over_draws(paper):
     rng = np.random.default_rng(40)
     inside, determined = 0, 0
     for _ in range(30):
-        fit = fit_joint(INNER[1], marks + rng.normal(0.0, NOISE, marks.shape), sigma_mm=NOISE, reference=ref)
+        noisy = marks + rng.normal(0.0, NOISE, marks.shape)
+        fit = fit_joint(INNER[1], noisy, sigma_mm=NOISE, reference=ref, verdict="share")
         if not fit.determined:
             assert fit.noise_share > NOISE_SHARE and np.isnan(fit.covariance.matrix).all()
             continue
@@ -119,7 +122,8 @@ def test_the_rack_joint_s_corrected_regions_cover_its_truth_over_draws(paper):
 
 @pytest.mark.parametrize("seed", [3, 5, 6])
 def test_a_determined_rack_joint_s_sigma_is_near_its_bound_at_the_truth(paper, seed):
-    """The draws of ``hardpoints simulate mcpherson --seed 3, 5, 6`` that the fit determines: its
+    """The draws of ``hardpoints simulate mcpherson --seed 3, 5, 6`` that the share's verdict
+    (``verdict="share"``: ``inv(S - E)``) determines: its
     largest 1-sigma within a factor 2 of the Cramer-Rao bound's at the truth (18.4 mm; the
     estimate's RMSE over 300 draws is 1.2 times it). More than a fifth of its information was the
     noise's and was subtracted: the sigma is larger than the uncorrected one's."""
@@ -128,7 +132,7 @@ def test_a_determined_rack_joint_s_sigma_is_near_its_bound_at_the_truth(paper, s
         io.read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=NOISE, seed=seed
     ).measurement
     noisy = m.points[:, [m.parts.index(p) for p in truth.parts]]
-    fit = fit_joint(INNER[1], noisy, sigma_mm=NOISE, reference=ref)
+    fit = fit_joint(INNER[1], noisy, sigma_mm=NOISE, reference=ref, verdict="share")
     plain = fit_joint(INNER[1], noisy, sigma_mm=NOISE, reference=ref, noise_correction=False)
     bound = _bound_at_truth(marks, truth, ref)
     largest = np.sqrt(np.linalg.eigvalsh(fit.covariance.block("location"))[-1])

@@ -53,6 +53,7 @@ from ..joints._motions import (
 from ..kinematics import PoseFit, fit_poses, relative_motion
 from ._estimate import (
     NOISE_SHARE,
+    VERDICTS,
     JointLikelihood,
     ModelTest,
     ParamsCovariance,
@@ -81,6 +82,7 @@ from ._solver import (
     normal_equations,
     reduced_information,
 )
+from ._verdict import PROFILE_FLOOR, Verdict
 
 __all__ = ["IdealJoint", "MechanismLikelihood", "fit_mechanism", "spanning_forest", "Forest", "Edge"]
 
@@ -825,8 +827,17 @@ def _verdicts(
     excess: np.ndarray,
     indices: Sequence[np.ndarray],
     max_share: float,
+    profiles: Sequence[Verdict | None] | None = None,
 ) -> tuple[list[bool], list[float]]:
     """Which joints are not determined (``condemned``), and each joint's noise share.
+
+    With ``profiles`` (``verdict="profile"``, the default) the profile decides whether a joint is
+    determined (:func:`_pairwise_profiles`, in :func:`_results`), and ``condemned`` says only whose
+    own excess is left in: the joints whose profile does not close, and more, the worst first,
+    while ``S`` less the excess kept is not regular (as below; the share's threshold is not
+    applied). A joint the profile determines whose excess is left in has the covariance of ``S``
+    along its own unknowns, as ``fit_joint`` has where ``S - excess`` is not positive definite.
+    Without (``verdict="share"``):
 
     A joint's marginal share (:func:`_joint_share`) means something only where the rest of the
     corrected information is positive definite: one joint whose excess exceeds its information
@@ -847,6 +858,8 @@ def _verdicts(
     indices : sequence of ndarray of int
         Each joint's global unknowns (:func:`_joint_globals`).
     max_share : float
+    profiles : sequence of Verdict or None, optional
+        Each joint's profile verdict (None: judged by the share).
 
     Returns
     -------
@@ -855,6 +868,9 @@ def _verdicts(
     """
     n = len(indices)
     condemned = [False] * n
+    if profiles is not None:
+        condemned = [p is not None and not p.determined for p in profiles]
+        max_share = np.inf
     while not all(condemned):
         kept = _kept_excess(model, layout, excess, condemned)
         if not _inverse(0.5 * ((S - kept) + (S - kept).T))[0]:
@@ -1093,6 +1109,7 @@ def fit_mechanism(
     covariances: bool = True,
     noise_correction: bool = True,
     max_noise_share: float = NOISE_SHARE,
+    verdict: str = "profile",
 ) -> MechanismLikelihood:
     """The maximum-likelihood estimate of a mechanism's ideal joints, solved together.
 
@@ -1135,13 +1152,20 @@ def fit_mechanism(
         False: skip the covariances.
     noise_correction : bool
         True: the covariances invert the mechanism's information at the estimate less its
-        noise-made excess (``S - E``, as :func:`~._estimate.fit_joint`'s), each joint judged on its
-        own noise share (:func:`_joint_share`); a joint whose share exceeds ``max_noise_share`` is
-        not determined (NaN covariances) and its own excess is left uncorrected for the others
-        (:func:`_kept_excess`). False: the information at the estimate as it is, for comparison.
+        noise-made excess (``S - E``, as :func:`~._estimate.fit_joint`'s), each joint judged by
+        ``verdict``; a joint not determined has NaN covariances and its own excess is left
+        uncorrected for the others (:func:`_kept_excess`). False: the information at the estimate
+        as it is, for comparison.
     max_noise_share : float
-        With ``noise_correction``: the largest noise share of a determined joint (default
-        :data:`~._estimate.NOISE_SHARE`; ``inf``: every joint judged on ``S - E`` alone).
+        With ``noise_correction`` and ``verdict="share"``: the largest noise share of a determined
+        joint (default :data:`~._estimate.NOISE_SHARE`; ``inf``: every joint judged on ``S - E``
+        alone).
+    verdict : {"profile", "share"}
+        With ``noise_correction``: each joint judged by the profile of the likelihood along its
+        location's weakest axis (the default, as ``fit_joint(verdict="profile")``, on the joint's
+        two parts: :func:`_pairwise_profiles`; a determined joint's variance along that axis is
+        the profile's, :func:`_profiled_covariance`), or by its own noise share (:func:`_joint_share`,
+        not determined above ``max_noise_share``).
 
     Returns
     -------
@@ -1159,6 +1183,8 @@ def fit_mechanism(
     joints = tuple(joints)
     if noise not in _NOISE_CHOICES:
         raise IdentificationError(f"noise must be one of {', '.join(_NOISE_CHOICES)}, got {noise!r}")
+    if verdict not in VERDICTS:
+        raise IdentificationError(f"verdict must be one of {', '.join(VERDICTS)}, got {verdict!r}")
     points, used, sigma = _check_input(points, used, sigma_mm, parts)
     pairs = _pairs(joints, parts)
     if root is not None and root not in parts:
@@ -1192,11 +1218,11 @@ def fit_mechanism(
     free = free_fits(
         points, used, poses, reference, sigma_mm=sigma, cases=np.broadcast_to(cases[:, None], (L, P))
     )
+    # with a load case left out of the mechanism a pairwise fit keeps it: its free fit is its own
+    free_cost = (
+        (lambda i1, i2: float(free.cost[i1] + free.cost[i2])) if cases.all() else (lambda i1, i2: None)
+    )
     if start is None:
-        # with a load case left out of the mechanism a pairwise fit keeps it: its free fit is its own
-        free_cost = (
-            (lambda i1, i2: float(free.cost[i1] + free.cost[i2])) if cases.all() else (lambda i1, i2: None)
-        )
         start = {
             joint.name: fit_joint(
                 joint.kind,
@@ -1211,6 +1237,8 @@ def fit_mechanism(
                 max_iterations=max_iterations,
                 tolerance=tolerance,
                 free_cost=free_cost(*pair),
+                noise=noise,
+                verdict=verdict,
             )
             for joint, pair in zip(joints, pairs, strict=True)
         }
@@ -1234,6 +1262,12 @@ def fit_mechanism(
     starts = _part_starts(pairs, fits, P, cases)
     state = _start_state(model, starts, active, [f.params for f in fits], ref)
     solution = _solve(model, state, max_iterations, tolerance)
+    profiles = None
+    if noise_correction and verdict == "profile":
+        profiles = _pairwise_profiles(
+            joints, pairs, fits, points, used, sigma, poses, reference, noise, near, free_cost,
+            max_iterations, tolerance,
+        )  # fmt: skip
     return _results(
         model,
         solution,
@@ -1252,7 +1286,104 @@ def fit_mechanism(
         covariances,
         noise_correction,
         max_noise_share,
+        profiles,
     )
+
+
+def _pairwise_profiles(
+    joints: Sequence[IdealJoint],
+    pairs: Sequence[tuple[int, int]],
+    fits: Sequence[JointLikelihood],
+    points: np.ndarray,
+    used: np.ndarray,
+    sigma: np.ndarray,
+    poses: PoseFit,
+    reference: int,
+    noise: str,
+    near: Mapping[str, np.ndarray] | None,
+    free_cost: Callable[[int, int], float | None],
+    max_iterations: int,
+    tolerance: float,
+) -> list[JointLikelihood]:
+    """Each joint's pairwise fit with its profile verdict along its location's weakest axis
+    (``profile``: :func:`~._verdict.profile_verdict`, the likelihood of the joint's two parts).
+
+    The start fit when it has one with the same noise (``fit_joint`` made with
+    ``verdict="profile"``, as ``identify``'s and ``fit_mechanism``'s own starts are), else
+    ``fit_joint(verdict="profile")`` again from its estimate. A profile of the whole mechanism
+    (every other joint re-optimised) would see the information the other joints add through the
+    shared parts; the pairwise one does not, so its sigma along the axis is the larger (the
+    together RMS error of the rack's ball is 19.2 mm against 22.2 pairwise), and it costs nothing
+    beyond the pairwise fits ``identify`` makes anyway (docs/likelihood.md, "The verdict along the
+    weakest axis").
+    """
+    out = []
+    for joint, pair, fit in zip(joints, pairs, fits, strict=True):
+        if fit.profile is None or fit.noise != noise:
+            fit = fit_joint(
+                joint.kind,
+                points[:, list(pair)],
+                used[:, list(pair)],
+                sigma_mm=sigma[:, list(pair)],
+                reference=reference,
+                start=fit.params,
+                parts=joint.parts,
+                poses=_pair_poses(poses, *pair),
+                near=None if near is None else near.get(joint.name),
+                covariances=False,
+                max_iterations=max_iterations,
+                tolerance=tolerance,
+                free_cost=free_cost(*pair),
+                noise=noise,
+                verdict="profile",
+            )
+        out.append(fit)
+    return out
+
+
+def _profiled_covariance(
+    model: _Model,
+    one: _State,
+    moved: tuple[list[_State], tuple[np.ndarray, np.ndarray], np.ndarray],
+    j: int,
+    near: np.ndarray,
+    C: np.ndarray,
+    pairwise: JointLikelihood,
+    scale: float,
+) -> np.ndarray:
+    """The covariance of every unknown (global, then the reference load case's; scaled to the noise
+    used, ``scale``: its variance over the given one's) with joint ``j``'s reported location's
+    variance along its longest 1-sigma axis ``u`` set to the pairwise profile's ``sigma^2``
+    (``pairwise.profile.sigma``, taken from the pairwise fit's noise to ``scale``): a rank-one
+    change along ``C a`` (``a = G^T u``, ``G`` (3, n) the location's gradient with respect to every
+    unknown), the other directions kept.
+
+    Pairwise (:func:`~._verdict.profile_verdict`) the variance set is that of ``a . g`` over the
+    global unknowns alone, S1's pose in the reference load case held: the same functional only
+    when S1 is the tree's root, so the variance set here is that of the reported location itself,
+    whatever the root (for a mechanism of one joint the two differ by the reference load case's own
+    unknowns' share of it: 0.1% on the rack joint). ``C`` itself where the pairwise noise share is
+    at most :data:`~._verdict.PROFILE_FLOOR` (no profile: the curvature's).
+    """
+    profile = pairwise.profile
+    if profile is None or not pairwise.noise_share > PROFILE_FLOOR or not np.isfinite(profile.sigma):
+        return C
+    if pairwise.noise == "estimated":
+        scale = scale / pairwise.noise_factor**2
+    states, poses, steps = moved
+    n = len(steps)
+    nominal_report = _vectors(model, one, j, near)[1]
+    report_v = _batched_vectors(model, states, poses, j, near)[1]
+    v_r = _flatten(report_v, nominal_report)
+    i = list(nominal_report).index(profile.name)
+    G = ((v_r[:n, 3 * i : 3 * i + 3] - v_r[n:, 3 * i : 3 * i + 3]) / (2 * steps[:, None])).T  # (3, n)
+    u = np.linalg.eigh(G @ C @ G.T)[1][:, -1]
+    a = G.T @ u
+    spread = C @ a
+    variance = float(a @ spread)
+    if not variance > 0.0:
+        return C
+    return C + (scale * profile.sigma**2 - variance) * np.outer(spread, spread) / variance**2
 
 
 def _results(
@@ -1273,8 +1404,10 @@ def _results(
     covariances,
     noise_correction=True,
     max_noise_share=NOISE_SHARE,
+    profiles=None,
 ) -> MechanismLikelihood:
-    """Each joint's JointLikelihood and the mechanism's own figures."""
+    """Each joint's JointLikelihood and the mechanism's own figures (``profiles``: each joint's
+    pairwise fit with its profile verdict, :func:`_pairwise_profiles`; None: judged by the share)."""
     state, layout, cost = solution.state, solution.layout, solution.cost
     L, P, M, _ = points.shape
     Lk = int(cases.sum())
@@ -1292,7 +1425,8 @@ def _results(
     excess = scale * _noise_information(model, state, layout, None, S)
     indices = [_joint_globals(model, layout, j) for j in range(len(joints))]
     if noise_correction:
-        condemned, shares = _verdicts(model, layout, S, excess, indices, max_noise_share)
+        verdicts = None if profiles is None else [fit.profile for fit in profiles]
+        condemned, shares = _verdicts(model, layout, S, excess, indices, max_noise_share, verdicts)
         kept = _kept_excess(model, layout, excess, condemned)
         regular, C_gg = _inverse(0.5 * ((S - kept) + (S - kept).T))
     else:
@@ -1322,12 +1456,18 @@ def _results(
         motion = model.motions[j]
         i1, i2 = model.pairs[j]
         share = shares[j]
-        determined = regular and not condemned[j]
+        if profiles is None or profiles[j].profile is None:
+            determined = regular and not condemned[j]
+        else:
+            determined = regular and profiles[j].profile.determined
         covariance = part_covariance = None
         if covariances:
             assert C is not None and moved is not None
+            C_j = C
+            if profiles is not None and determined:
+                C_j = _profiled_covariance(model, one, moved, j, nears[j], C, profiles[j], scale)
             covariance, part_covariance = _joint_covariances(
-                model, one, moved, layout, j, nears[j], C, determined
+                model, one, moved, layout, j, nears[j], C_j, determined
             )
         parts_v, report_v = _vectors(model, one, j, nears[j])
         report_v, parts_v = sign_axes(motion, report_v), sign_axes(motion, parts_v)
@@ -1359,6 +1499,7 @@ def _results(
             converged=solution.converged,
             start=fits[j].params,
             noise_share=share,
+            profile=None if profiles is None else profiles[j].profile,
         )
     R_w, t_w = np.full((L, P, 3, 3), np.nan), np.full((L, P, 3), np.nan)
     R_w[cases], t_w[cases] = R_all, t_all
