@@ -339,29 +339,34 @@ def _paper_rack_joint(seed):
 
 
 def test_a_covariance_corrected_for_its_noise_made_information_says_how_much():
-    """Seed 3: the noise of the rod's fitted spins makes about a third of the rack joint's
-    information; the joint is determined, its sigma from the rest, and a warning says so with the
-    share (a percentage between the note's threshold, 20%, and the fit's, NOISE_SHARE)."""
-    from hardpoints.likelihood import NOISE_SHARE
-
+    """Seed 3: the noise of the rod's fitted spins makes much of the rack joint's information
+    (above the note's threshold, 20%; solved together about 70%); the profile along its weakest
+    axis closes (the default verdict): the joint is determined, its sigma along that axis the
+    profile's, elsewhere from the rest, and a warning says so with the share."""
     result, joint = _paper_rack_joint(3)
     assert joint.well_determined
     said = [w for w in result.warnings if w.startswith("joint 'tie_rod_inner': the noise of the fitted")]
     assert len(said) == 1 and said[0].endswith(
         "its sigma is from the rest (the information at the truth, estimated)"
     )
+    assert "its sigma along its weakest axis is from the profile of the likelihood there" in said[0]
     share = float(said[0].split("makes ")[1].split("%")[0])
-    assert 20 < share <= 100 * NOISE_SHARE
+    assert 20 < share
     assert not any("optimality conditions are singular" in note for note in joint.notes)
 
 
-def test_a_joint_whose_information_is_mostly_noise_is_undetermined_for_that_reason():
-    """Seed 4: the noise makes more than all of the rack joint's information along some direction
-    (a share above 1): not determined, and its notes say it is the noise, not singular optimality
-    conditions (its information is regular); the other joints are determined."""
-    result, joint = _paper_rack_joint(4)
+def test_a_joint_whose_profile_does_not_close_is_undetermined_for_that_reason():
+    """Seed 2: the likelihood along the rack joint's weakest axis (across the rack, seen only
+    through the noise of the rod's spin) does not close a 95% interval within 8 of its sigmas
+    (docs/likelihood.md: seed 2 is not determined by the profile, the noise given or estimated):
+    not determined, and its notes say it is the profile, not singular optimality conditions (its
+    information is regular); the other joints are determined.
+
+    (Seed 4, this test's draw under the share's verdict, whose share is above 1, is determined by
+    the profile: its error 6.6 mm against a sigma of 44 mm, docs/likelihood.md.)"""
+    result, joint = _paper_rack_joint(2)
     assert not joint.well_determined
-    assert joint.notes[0].startswith("the noise of the fitted per-load-case motions makes ")
+    assert joint.notes[0].startswith("the likelihood along the weakest axis of the joint's location")
     assert "so the data do not determine this joint" in joint.notes[0]
     assert not any("optimality conditions are singular" in note for note in joint.notes)
     assert all(j.well_determined for j in result.joints if j.name != "tie_rod_inner")
@@ -393,11 +398,13 @@ def test_the_joints_solved_together_turn_with_the_world_and_the_instrument():
         )
 
 
-def test_a_joint_not_determined_together_keeps_its_pairwise_fit_where_that_is_determined():
-    """Seed 3 of the paper's protocol: solved together the rack joint's share is above NOISE_SHARE,
-    pairwise it is below (its covariance corrected): identify keeps its pairwise fit (the same
-    estimate and covariance as ``--pairwise`` to the last bit) and says why; the balls are the
-    together fit's."""
+def test_a_joint_solved_together_takes_the_verdict_of_its_pairwise_profile():
+    """Seed 3 of the paper's protocol: the rack joint's pairwise profile along its weakest axis
+    closes, so solved together it is determined too (``fit_mechanism``'s verdict is the pairwise
+    profile's) and keeps the together estimate (a note says so), as the balls do. (Under the
+    share's verdict it was not determined together, its share above NOISE_SHARE, and its pairwise
+    fit was kept: ``pipeline._kept_pairwise_note``, which the profile leaves to a together
+    information less its excess that is singular.)"""
     from hardpoints import io, sim
 
     simulation = sim.simulate(
@@ -409,10 +416,6 @@ def test_a_joint_not_determined_together_keeps_its_pairwise_fit_where_that_is_de
         if a.type not in ML_TYPES:
             continue
         kept = [n for n in a.notes if "its pairwise fit, which the data determine, is kept" in n]
-        if a.name == "tie_rod_inner":
-            assert a.well_determined and len(kept) == 1 and "not determined together" in kept[0]
-            np.testing.assert_array_equal(a.location, b.location)
-            np.testing.assert_array_equal(a.covariance_mm2, b.covariance_mm2)
-        else:
-            assert not kept and any(n.startswith("solved together with") for n in a.notes), a.notes
-            assert not np.array_equal(a.location, b.location)
+        assert not kept and any(n.startswith("solved together with") for n in a.notes), a.notes
+        assert not np.array_equal(a.location, b.location)
+        assert a.well_determined and b.well_determined, a.name

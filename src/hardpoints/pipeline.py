@@ -23,6 +23,7 @@ from .likelihood import (
     fit_mechanism,
     free_fits,
 )
+from .likelihood._verdict import PROFILE_FLOOR, PROFILE_STEPS
 from .measurement import Measurement, OwnedPoints
 from .mechanism import JointSpec, Mechanism
 from .noise import NoiseModel, NoiseShape, noise_shape
@@ -1172,8 +1173,9 @@ def _solve_together(
     tree (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise fits): each such joint's
     problem and fit replaced in place (``problems``, ``likelihoods``); a group that cannot be solved
     together keeps its pairwise fits, with a note on each joint saying why. A joint not determined
-    together (its own noise share above ``NOISE_SHARE``) but determined pairwise keeps its pairwise
-    fit, with a note (:func:`_kept_pairwise_note`).
+    together (by the profile, the pairwise one: where the together information less its noise-made
+    excess is singular; by the share, its own above ``NOISE_SHARE``) but determined pairwise keeps
+    its pairwise fit, with a note (:func:`_kept_pairwise_note`).
 
     The marks are weighed as :func:`_maximum_likelihood` weighs them: with a noise ``shape``, each
     coordinate by ``noise * shape.sigma``, fitted in the instrument's frame and turned back.
@@ -1223,7 +1225,7 @@ def _solve_together(
             alone = likelihoods[k]
             assert alone is not None
             if not likely.determined and alone.determined:
-                problem.estimate.notes.append(_kept_pairwise_note(likely.noise_share, others))
+                problem.estimate.notes.append(_kept_pairwise_note(likely, others))
                 continue
             if turn is not None:
                 likely = _turned(likely, turn)
@@ -1241,19 +1243,25 @@ def _solve_together(
             problems[k], likelihoods[k] = replace(problem, estimate=estimate), likely
 
 
-def _kept_pairwise_note(share: float, others: str) -> str:
+def _kept_pairwise_note(likely: JointLikelihood, others: str) -> str:
     """Why a joint the data determine pairwise keeps its pairwise fit rather than the together one
     (``validation/noise_excess.py --together``: so kept, its 95% regions hold the truth as the
-    pairwise ones do, and more joints are determined)."""
-    made = (
-        "an excess larger than the information itself"
-        if not share < 1
-        else f"{100 * share:.0f}% of its information, more than {100 * NOISE_SHARE:.0f}%"
-    )
+    pairwise ones do, and more joints are determined): with the share's verdict, its share solved
+    together; with the profile's (the pairwise one's, :func:`~hardpoints.likelihood.fit_mechanism`),
+    the together information less its noise-made excess was singular."""
+    share = likely.noise_share
+    if likely.profile is not None:
+        made = "the information less its noise-made excess singular"
+    else:
+        made = "the noise of the fitted per-load-case motions makes " + (
+            "an excess larger than the information itself"
+            if not share < 1
+            else f"{100 * share:.0f}% of its information, more than {100 * NOISE_SHARE:.0f}%"
+        )
     return (
-        f"solved together with {others}, the noise of the fitted per-load-case motions makes {made} "
-        "(not determined together); its pairwise fit, which the data determine, is kept (the other joints "
-        "are solved together, this joint's noise-made information left in theirs)"
+        f"solved together with {others}, {made} (not determined together); its pairwise fit, which the "
+        "data determine, is kept (the other joints are solved together, this joint's noise-made information "
+        "left in theirs)"
     )
 
 
@@ -1337,8 +1345,12 @@ def _turned(likely: JointLikelihood, Q: np.ndarray) -> JointLikelihood:
         T = np.kron(np.eye(len(covariance.names)), Q)
         covariance = replace(covariance, matrix=T @ covariance.matrix @ T.T)
     (R1, t1), (R2, t2) = likely.part_to_report
+    profile = likely.profile
+    if profile is not None:
+        profile = replace(profile, axis=Q @ profile.axis)
     return replace(
         likely,
+        profile=profile,
         params=_turned_params(likely.params, Q),
         start=_turned_params(likely.start, Q),
         covariance=covariance,
@@ -1415,29 +1427,55 @@ _CORRECTED_NOTE = "its sigma is from the rest (the information at the truth, est
 
 
 def _noise_share_notes(joint: JointResult, likely: JointLikelihood) -> list[str]:
-    """The joint's notes with what the noise share of its maximum-likelihood fit (with its
-    covariances) says: how much of its information the noise made, when its covariance is corrected
-    for it substantially; when the share leaves the joint undetermined, that in place of the note on
-    singular optimality conditions."""
+    """The joint's notes with what the verdict of its maximum-likelihood fit (with its covariances)
+    says: how much of its information the noise made, when its covariance is corrected for it
+    substantially (and, with the profile verdict, that its sigma along its weakest axis is the
+    profile's); when the verdict leaves the joint undetermined, why, in place of the note on
+    singular optimality conditions (docs/likelihood.md, "The verdict along the weakest axis")."""
     share, notes = likely.noise_share, list(joint.notes)
     made = (
         f"the noise of the fitted per-load-case motions makes {100 * share:.0f}% of the maximum-likelihood "
         "information along some combination of the joint's unknowns"
     )
+    profiled = likely.profile is not None and share > PROFILE_FLOOR
     if likely.determined and share > NOTED_NOISE_SHARE:
-        notes.append(f"{made}; {_CORRECTED_NOTE}")
-    elif not likely.determined and not joint.well_determined and share > NOISE_SHARE:
-        notes = [note for note in notes if not note.startswith(_SINGULAR_NOTE)]
+        if profiled:
+            made += (
+                "; its sigma along its weakest axis is from the profile of the likelihood there (every other "
+                "unknown re-optimised, the rise scaled by the data's share of the information along it); "
+                "elsewhere"
+            )
+        notes.append(f"{made}; {_CORRECTED_NOTE}" if not profiled else f"{made} {_CORRECTED_NOTE}")
+        return notes
+    if likely.determined or joint.well_determined:
+        return notes
+    if likely.profile is not None and not likely.profile.determined:
         why = (
-            "an excess larger than the information itself"
-            if share >= 1
-            else f"more than {100 * NOISE_SHARE:.0f}%: too little of it is the data's"
+            f"the likelihood along the weakest axis of the joint's {likely.profile.name}, "
+            "every other unknown re-optimised and its rise scaled by the data's share of the information "
+            f"along the way, does not close a 95% interval within {PROFILE_STEPS[-1]:.0f} of its sigmas on "
+            "both sides"
         )
-        notes.insert(
-            0,
-            f"{made} ({why}), so the data do not determine this joint; add load cases that move "
-            f"{joint.parts[1]} relative to {joint.parts[0]} in more ways",
+        if np.isfinite(share):
+            why += f" ({made})"
+    elif likely.profile is None and share > NOISE_SHARE:
+        why = (
+            f"{made} ("
+            + (
+                "an excess larger than the information itself"
+                if share >= 1
+                else f"more than {100 * NOISE_SHARE:.0f}%: too little of it is the data's"
+            )
+            + ")"
         )
+    else:
+        return notes
+    notes = [note for note in notes if not note.startswith(_SINGULAR_NOTE)]
+    notes.insert(
+        0,
+        f"{why}, so the data do not determine this joint; add load cases that move "
+        f"{joint.parts[1]} relative to {joint.parts[0]} in more ways",
+    )
     return notes
 
 
