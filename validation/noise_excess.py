@@ -34,9 +34,16 @@ spindle's steering rod and front arm (:func:`together_table`). Together, each jo
 from the mechanism's ``S - E``; its noise share is its own (the marginal information of its
 unknowns less its excess against its marginal information). Rows:
 
-- ``pairwise``: ``fit_joint``, ``inv(S-E)``, not determined above ``NOISE_SHARE``;
-- ``together``: ``fit_mechanism``'s default: not determined above ``NOISE_SHARE`` of its own share,
-  the others' covariance with that joint's own excess left in (``_mechanism._verdicts``);
+- ``pairwise, share``: ``fit_joint(verdict="share")``, ``inv(S-E)``, not determined above
+  ``NOISE_SHARE``;
+- ``together, share``: ``fit_mechanism(verdict="share")``: not determined above ``NOISE_SHARE`` of
+  its own share, the others' covariance with that joint's own excess left in
+  (``_mechanism._verdicts``);
+- ``pairwise``: ``fit_joint``'s default, the profile along the weakest axis
+  (``_verdict.profile_verdict``);
+- ``together``: ``fit_mechanism``'s default (and ``identify``'s): each joint judged by its pairwise
+  profile, its variance along that axis the profile's (``_mechanism._pairwise_profiles``,
+  ``_profiled_covariance``);
 - ``together, inv(S)``: the uncorrected information, not determined above 0.5 (before the
   correction);
 - ``together, else pairwise``: what ``identify`` keeps: the joint's pairwise fit where the together
@@ -122,7 +129,7 @@ def _fits(kind: str, marks: np.ndarray, sigma: float, ref: int, truth: np.ndarra
     from hardpoints.likelihood import fit_joint
 
     plain = fit_joint(kind, marks, sigma_mm=sigma, reference=ref, noise_correction=False)
-    corrected = fit_joint(kind, marks, sigma_mm=sigma, reference=ref, max_noise_share=np.inf)
+    corrected = fit_joint(kind, marks, sigma_mm=sigma, reference=ref, max_noise_share=np.inf, verdict="share")
     return (
         plain.params.location[0] - truth,
         plain.covariance.block("location"),
@@ -298,16 +305,21 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
     parts = sorted({p for spec in ideal for p in spec.parts})
     columns = [m.parts.index(p) for p in parts]
     marks = noisy[:, columns]
-    pairwise = {
-        spec.name: fit_joint(
-            spec.type,
-            marks[:, [parts.index(p) for p in spec.parts]],
-            sigma_mm=noise_mm,
-            reference=ref,
-            parts=spec.parts,
-        )
-        for spec in ideal
-    }
+
+    def paired(verdict):
+        return {
+            spec.name: fit_joint(
+                spec.type,
+                marks[:, [parts.index(p) for p in spec.parts]],
+                sigma_mm=noise_mm,
+                reference=ref,
+                parts=spec.parts,
+                verdict=verdict,
+            )
+            for spec in ideal
+        }
+
+    pairwise, pairwise_share = paired("profile"), paired("share")
     joints = [IdealJoint(spec.name, spec.type, spec.parts) for spec in ideal]
 
     def solved(start, **options):
@@ -315,6 +327,7 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
                              **options)  # fmt: skip
 
     together = solved(pairwise)
+    by_share = solved(pairwise_share, verdict="share")
     again = together.joints  # the together estimate: the other covariances at it, one step from it
     plain = solved(again, noise_correction=False)
     out = {}
@@ -322,6 +335,7 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
         truth = np.asarray(next(j for j in simulation.truth.joints if j.name == name).location)
         alone, joint = pairwise[name], together.joints[name]
         error, alone_error = joint.params.location[0] - truth, alone.params.location[0] - truth
+        shared = by_share.joints[name]
         nan = np.full((3, 3), np.nan)
         uncorrected = (
             plain.joints[name].covariance.block("location") if plain.joints[name].noise_share <= 0.5 else nan
@@ -332,6 +346,8 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
             else (alone_error, alone.covariance.block("location"))
         )
         out[name] = (
+            (alone_error, pairwise_share[name].covariance.block("location"), alone.noise_share),
+            (error, shared.covariance.block("location"), shared.noise_share),
             (alone_error, alone.covariance.block("location"), alone.noise_share),
             (error, joint.covariance.block("location"), joint.noise_share),
             (error, uncorrected, plain.joints[name].noise_share),
@@ -341,7 +357,14 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
 
 
 #: The rows of :func:`together_table`.
-TOGETHER_ROWS = ("pairwise", "together", "together, inv(S)", "together, else pairwise")
+TOGETHER_ROWS = (
+    "pairwise, share",
+    "together, share",
+    "pairwise",
+    "together",
+    "together, inv(S)",
+    "together, else pairwise",
+)
 
 
 def together_draws(n_draws: int = TOGETHER_DRAWS, seed: int = SEED, noise_mm: float = NOISE_MM):
@@ -363,23 +386,27 @@ def together_table(n_draws: int = TOGETHER_DRAWS, seed: int = SEED) -> str:
     """Pairwise against together (the rows of :data:`TOGETHER_ROWS`) on the paper's load cases, as
     text: per joint the RMS error of each estimate and its noise share's quantiles, per row the
     share of draws determined, the 95% ellipsoid's coverage among them (``inside``), along its
-    longest axis alone (``weak``) and the RMS error along it over its RMS 1-sigma."""
+    longest axis alone (``weak``, with its Clopper-Pearson 95% bounds) and the RMS error along it
+    over its RMS 1-sigma."""
     lines = []
     for name, per in together_draws(n_draws, seed).items():
-        rmse = [np.sqrt(np.mean(np.sum(per[k].error ** 2, axis=1))) for k in (0, 1)]
-        shares = [np.quantile(per[k].share, [0.1, 0.5, 0.9]) for k in (0, 1)]
+        rmse = [np.sqrt(np.mean(np.sum(per[k].error ** 2, axis=1))) for k in (2, 3)]
+        shares = [np.quantile(per[k].share, [0.1, 0.5, 0.9]) for k in (2, 3)]
         lines += [
             f"the paper's 9 load cases (built-in mcpherson), {NOISE_MM} mm, {name}, {n_draws} draws "
             f"(seed {seed})",
             f"RMS error: pairwise {rmse[0]:.3g} mm, together {rmse[1]:.3g} mm; noise share 10%/median/90%: "
             f"pairwise {shares[0][0]:.3f}/{shares[0][1]:.3f}/{shares[0][2]:.3f}, "
             f"together {shares[1][0]:.3f}/{shares[1][1]:.3f}/{shares[1][2]:.3f}",
-            f"{'fit':<24} {'determined':>11} {'inside':>8} {'weak':>7} {'RMSE/sigma':>10}",
+            f"{'fit':<24} {'determined':>11} {'inside':>8} {'weak':>7} {'95% bounds':>13} {'RMSE/sigma':>10}",
         ]
         for row, draws in zip(TOGETHER_ROWS, per, strict=True):
             determined, inside, weak, ratio = figures(draws.error, draws.corrected)
+            n = int(round(determined * n_draws))
+            low, high = _binomial_bounds(int(round(weak * n)), n) if n else (float("nan"), float("nan"))
             lines.append(
-                f"{row:<24} {100 * determined:10.1f}% {100 * inside:7.1f}% {100 * weak:6.1f}% {ratio:10.2f}"
+                f"{row:<24} {100 * determined:10.1f}% {100 * inside:7.1f}% {100 * weak:6.1f}% "
+                f"{100 * low:5.1f}-{100 * high:5.1f}% {ratio:10.2f}"
             )
         lines.append("")
     return "\n".join(lines).rstrip()

@@ -342,20 +342,29 @@ COVERAGE_SEED = 181
 
 
 def test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_draws_they_determine(paper):
-    """The built-in model in the paper's 9 load cases, ``COVERAGE_DRAWS`` seeded draws at 0.02 mm:
-    each joint's 95% ellipsoid of the together covariance (``S - E`` inverted, each joint judged on
-    its own noise share) holds its truth in a share of the draws it determines that a binomial test
-    cannot tell from 95% at 1e-3 (for 100 draws: 88 to 99). The spindle's three balls are
-    determined in every draw, whatever the rack joint's verdict (its own excess left out of
-    theirs); the rack joint, seen across the rack only through the noise of the rod's spin, in
-    some and not all of them."""
-    from scipy.stats import binomtest
+    """The built-in model in the paper's 9 load cases, ``COVERAGE_DRAWS`` seeded draws at 0.02 mm,
+    ``fit_mechanism``'s default (``identify``'s): each joint's 95% ellipsoid of the together
+    covariance (``S - E`` inverted, each joint judged by its pairwise profile along its weakest
+    axis, its variance there the profile's) holds its truth in a share of the draws it determines
+    that a binomial test cannot tell from 95% at 1e-3 (for 100 draws: 88 to 99). The spindle's
+    three balls are determined in every draw, whatever the rack joint's verdict (its own excess
+    left out of theirs); the rack joint, seen across the rack only through the noise of the rod's
+    spin, in some and not all of them (here 79).
+
+    Along the rack joint's weakest axis (across the rack, its location's longest 1-sigma axis),
+    where the share's verdict is dishonest: its error is within 1.96 sigma in a share of the
+    determined draws that a one-sided binomial test cannot tell from at least 95% at 1e-3 (here
+    78 of 79, Clopper-Pearson 95% bounds 93.1-99.97%), and its RMS over the RMS sigma is at most 1
+    (here 0.69). By the share (``verdict="share"``) on the same draws: 59 of 66 (89.4%), RMS ratio
+    1.32 (``validation/noise_excess.py --together`` measures both over 200 draws at 0.025 mm)."""
+    from scipy.stats import binomtest, norm
 
     rng = np.random.default_rng(COVERAGE_SEED)
     exact = _exact(paper)
     truth = _truth(paper)
     inside = {name: 0 for name in truth}
     determined = {name: 0 for name in truth}
+    weak = []  # the rack joint's error along its longest 1-sigma axis, over that sigma
     for _ in range(COVERAGE_DRAWS):
         fit = _fit(paper, exact + rng.normal(scale=SIGMA, size=exact.shape))
         for name, joint in fit.joints.items():
@@ -363,9 +372,15 @@ def test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_dra
                 continue
             determined[name] += 1
             e = joint.params.location[0] - truth[name]["location"]
-            inside[name] += bool(
-                e @ np.linalg.solve(joint.covariance.block("location"), e) <= chi2.ppf(0.95, 3)
-            )
+            C = joint.covariance.block("location")
+            inside[name] += bool(e @ np.linalg.solve(C, e) <= chi2.ppf(0.95, 3))
+            if name == "tie_rod_inner":
+                values, vectors = np.linalg.eigh(C)
+                weak.append(float(e @ vectors[:, -1]) / np.sqrt(values[-1]))
+    r = np.array(weak)
+    within = int(np.sum(np.abs(r) <= norm.ppf(0.975)))
+    assert binomtest(within, len(r), 0.95, alternative="less").pvalue > 1e-3, (within, len(r))
+    assert np.sqrt(np.mean(r**2)) <= 1.0, r
     for name in truth:
         if name != "tie_rod_inner":
             assert determined[name] == COVERAGE_DRAWS, name
