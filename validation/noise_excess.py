@@ -57,6 +57,10 @@ weakest axis, the profile of the likelihood along it (plain, Cox-Reid adjusted, 
 scaled by its path's data share) and ``fit_joint(verdict="profile")``; and, on the CLI's seeds and
 the README's C3D trial, ``fit_joint`` with either verdict and either noise
 (:func:`verdict_seed_table`). docs/likelihood.md ("The verdict along the weakest axis") quotes both.
+
+``--screen [--draws D]``: the profile verdict's screen (a joint whose noise share is at most
+``_verdict.PROFILE_FLOOR`` is judged on its curvature, without a profile) against the profile
+itself on every ideal joint of the paper's load cases (:func:`screen_table`).
 """
 
 from __future__ import annotations
@@ -410,6 +414,65 @@ def together_table(n_draws: int = TOGETHER_DRAWS, seed: int = SEED) -> str:
             )
         lines.append("")
     return "\n".join(lines).rstrip()
+
+
+#: Noise draws of :func:`screen_table`.
+SCREEN_DRAWS = 30
+
+
+def screen_table(n_draws: int = SCREEN_DRAWS, seed: int = SEED) -> str:
+    """The profile verdict's screen (``_verdict.PROFILE_FLOOR``: at most that noise share, a joint
+    is judged on its curvature without a profile) against the profile itself, on the ideal joints
+    of the paper's load cases (pairwise, ``fit_joint``'s default), ``n_draws`` draws at
+    ``NOISE_MM``: per joint the draws screened, the draws whose verdict differs, the largest
+    relative difference of the largest 1-sigma of the location (of the draws determined both ways)
+    and the CPU seconds per fit with the screen and without."""
+    from hardpoints.joints._motions import ML_TYPES
+    from hardpoints.likelihood import _verdict, fit_joint
+
+    simulation = paper_simulation()
+    m = simulation.measurement
+    ref = m.load_cases.index(m.reference)
+    ideal = [spec for spec in simulation.mechanism.joints if spec.type in ML_TYPES]
+    rng = np.random.default_rng(seed)
+    rows = {
+        spec.name: {"screened": 0, "differ": 0, "sigma": 0.0, "with": 0.0, "without": 0.0} for spec in ideal
+    }
+    floor = _verdict.PROFILE_FLOOR
+    for _ in range(n_draws):
+        noisy = m.points + rng.normal(0.0, NOISE_MM, m.points.shape)
+        for spec in ideal:
+            marks = noisy[:, [m.parts.index(p) for p in spec.parts]]
+            fits = {}
+            for name, value in (("with", floor), ("without", -1.0)):
+                _verdict.PROFILE_FLOOR = value
+                clock = time.process_time()
+                try:
+                    fits[name] = fit_joint(
+                        spec.type, marks, sigma_mm=NOISE_MM, reference=ref, parts=spec.parts
+                    )
+                finally:
+                    _verdict.PROFILE_FLOOR = floor
+                rows[spec.name][name] += (time.process_time() - clock) / n_draws
+            row, a, b = rows[spec.name], fits["with"], fits["without"]
+            row["screened"] += int(a.noise_share <= floor)
+            row["differ"] += int(a.determined != b.determined)
+            if a.determined and b.determined:
+                largest = [np.sqrt(np.linalg.eigvalsh(f.covariance.block("location"))[-1]) for f in (a, b)]
+                row["sigma"] = max(row["sigma"], abs(largest[0] / largest[1] - 1.0))
+    lines = [
+        f"the profile verdict's screen (noise share at most {floor}), the paper's 9 load cases, "
+        f"{NOISE_MM} mm, "
+        f"{n_draws} draws (seed {seed}), pairwise",
+        f"{'joint':<14} {'screened':>8} {'verdicts differ':>15} {'largest 1-sigma differs':>23} "
+        f"{'CPU s, screen':>13} {'no screen':>9}",
+    ]
+    for name, row in rows.items():
+        lines.append(
+            f"{name:<14} {row['screened']:>8} {row['differ']:>15} {100 * row['sigma']:>22.2f}% "
+            f"{row['with']:>13.3f} {row['without']:>9.3f}"
+        )
+    return "\n".join(lines)
 
 
 def seed_table(seeds: tuple[int, ...] = (1, 2, 3, 4, 5, 6)) -> str:
@@ -809,8 +872,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=SEED)
     parser.add_argument("--together", action="store_true", help="pairwise against together (--draws: 200)")
     parser.add_argument("--verdicts", action="store_true", help="the verdicts side by side (--draws: 150)")
+    parser.add_argument(
+        "--screen", action="store_true", help="the profile's screen against none (--draws: 30)"
+    )
     args = parser.parse_args(argv)
     start = time.perf_counter()
+    if args.screen:
+        print(screen_table(SCREEN_DRAWS if args.draws == DRAWS else args.draws, args.seed))
+        print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+        return
     if args.verdicts:
         draws = VERDICT_DRAWS if args.draws == DRAWS else args.draws
         sweep = VERDICT_SWEEP_DRAWS if args.sweep_draws == SWEEP_DRAWS else args.sweep_draws

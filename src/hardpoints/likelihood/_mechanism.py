@@ -935,7 +935,9 @@ class MechanismLikelihood:
         ``model_test``, ``iterations`` and ``converged`` are the mechanism's (one likelihood);
         ``noise_share`` is the joint's own (:func:`_joint_share`: of the marginal information of
         its parts' shapes and its frames, the other unknowns free); ``determined`` the joint's own
-        (its share at most ``max_noise_share``); ``start`` the pairwise estimate it started from.
+        (by default its pairwise profile's, ``profile`` that verdict: :func:`_pairwise_profiles`;
+        with ``verdict="share"`` its share at most ``max_noise_share``); ``start`` the pairwise
+        estimate it started from.
     parts : tuple of str
     shapes : tuple of ndarray, shapes (M, 3), mm
         Each part's marks in its part frame (NaN for a mark used in no load case).
