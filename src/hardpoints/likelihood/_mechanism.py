@@ -1343,22 +1343,22 @@ def _pairwise_profiles(
     return out
 
 
-def _profiled_covariance(
-    model: _Model,
-    one: _State,
-    moved: tuple[list[_State], tuple[np.ndarray, np.ndarray], np.ndarray],
-    j: int,
-    near: np.ndarray,
-    C: np.ndarray,
-    pairwise: JointLikelihood,
-    scale: float,
-) -> np.ndarray:
+def _profiled_covariance(G: np.ndarray, C: np.ndarray, pairwise: JointLikelihood, scale: float) -> np.ndarray:
     """The covariance of every unknown (global, then the reference load case's; scaled to the noise
-    used, ``scale``: its variance over the given one's) with joint ``j``'s reported location's
-    variance along its longest 1-sigma axis ``u`` set to the pairwise profile's ``sigma^2``
+    used, ``scale``: its variance over the given one's) with a joint's reported location's variance
+    along its longest 1-sigma axis ``u`` set to the pairwise profile's ``sigma^2``
     (``pairwise.profile.sigma``, taken from the pairwise fit's noise to ``scale``): a rank-one
-    change along ``C a`` (``a = G^T u``, ``G`` (3, n) the location's gradient with respect to every
-    unknown), the other directions kept.
+    change along ``C a`` (``a = G^T u``), the other directions kept.
+
+    Parameters
+    ----------
+    G : ndarray, shape (3, n)
+        The gradient of the vector the profile is of (``pairwise.profile.name``: the location, or
+        the axis of a type without one) with respect to every unknown (:func:`_report_gradient`).
+    C : ndarray, shape (n, n)
+    pairwise : JointLikelihood
+        The joint's pairwise fit with its profile (:func:`_pairwise_profiles`).
+    scale : float
 
     Pairwise (:func:`~._verdict.profile_verdict`) the variance set is that of ``a . g`` over the
     global unknowns alone, S1's pose in the reference load case held: the same functional only
@@ -1372,13 +1372,6 @@ def _profiled_covariance(
         return C
     if pairwise.noise == "estimated":
         scale = scale / pairwise.noise_factor**2
-    states, poses, steps = moved
-    n = len(steps)
-    nominal_report = _vectors(model, one, j, near)[1]
-    report_v = _batched_vectors(model, states, poses, j, near)[1]
-    v_r = _flatten(report_v, nominal_report)
-    i = list(nominal_report).index(profile.name)
-    G = ((v_r[:n, 3 * i : 3 * i + 3] - v_r[n:, 3 * i : 3 * i + 3]) / (2 * steps[:, None])).T  # (3, n)
     u = np.linalg.eigh(G @ C @ G.T)[1][:, -1]
     a = G.T @ u
     spread = C @ a
@@ -1386,6 +1379,25 @@ def _profiled_covariance(
     if not variance > 0.0:
         return C
     return C + (scale * profile.sigma**2 - variance) * np.outer(spread, spread) / variance**2
+
+
+def _report_gradient(
+    model: _Model,
+    one: _State,
+    moved: tuple[list[_State], tuple[np.ndarray, np.ndarray], np.ndarray],
+    j: int,
+    near: np.ndarray,
+    name: str,
+) -> np.ndarray:
+    """The gradient (3, n) of joint ``j``'s reported vector ``name`` with respect to every unknown,
+    by central differences over the states of :func:`_moved_states` (as :func:`_joint_covariances`
+    takes it)."""
+    states, poses, steps = moved
+    n = len(steps)
+    nominal_report = _vectors(model, one, j, near)[1]
+    v_r = _flatten(_batched_vectors(model, states, poses, j, near)[1], nominal_report)
+    i = list(nominal_report).index(name)
+    return ((v_r[:n, 3 * i : 3 * i + 3] - v_r[n:, 3 * i : 3 * i + 3]) / (2 * steps[:, None])).T
 
 
 def _results(
@@ -1466,8 +1478,11 @@ def _results(
         if covariances:
             assert C is not None and moved is not None
             C_j = C
-            if profiles is not None and determined:
-                C_j = _profiled_covariance(model, one, moved, j, nears[j], C, profiles[j], scale)
+            profile = None if profiles is None else profiles[j].profile
+            if profile is not None and determined and profiles[j].noise_share > PROFILE_FLOOR:
+                # the profile's sigma along the weakest axis (under the screen: the curvature's, C)
+                G = _report_gradient(model, one, moved, j, nears[j], profile.name)
+                C_j = _profiled_covariance(G, C, profiles[j], scale)
             covariance, part_covariance = _joint_covariances(
                 model, one, moved, layout, j, nears[j], C_j, determined
             )
