@@ -58,6 +58,8 @@ scaled by its path's data share) and ``fit_joint(verdict="profile")``; and, on t
 the README's C3D trial, ``fit_joint`` with either verdict and either noise
 (:func:`verdict_seed_table`). docs/likelihood.md ("The verdict along the weakest axis") quotes both.
 
+``--coverage``: the draws of the together coverage test, with either verdict (:func:`coverage_table`).
+
 ``--screen [--draws D]``: the profile verdict's screen (a joint whose noise share is at most
 ``_verdict.PROFILE_FLOOR`` is judged on its curvature, without a profile) against the profile
 itself on every ideal joint of the paper's load cases (:func:`screen_table`).
@@ -414,6 +416,57 @@ def together_table(n_draws: int = TOGETHER_DRAWS, seed: int = SEED) -> str:
             )
         lines.append("")
     return "\n".join(lines).rstrip()
+
+
+def coverage_table(n_draws: int = 100, seed: int = 181, sigma_mm: float = 0.02) -> str:
+    """The draws of ``tests/joints/test_likelihood_mechanism.py``'s together coverage test (the
+    built-in model in the paper's 9 load cases, ``validation/joints_together.py``'s scene, seed
+    181, 0.02 mm), by ``fit_mechanism`` with either verdict: of the rack joint's determined draws,
+    how many hold the truth in the 95% ellipsoid and within 1.96 sigma along its longest axis, and
+    the RMS error along it over its sigma."""
+    import joints_together as jt
+
+    from hardpoints.likelihood import IdealJoint, fit_mechanism
+
+    scene = jt.paper_scene()
+    exact = np.einsum("lpij,pmj->lpmi", scene.R, scene.marks) + scene.t[:, :, None]
+    forest = jt.spanning_forest(scene)
+    one = jt.true_state(scene, forest).case(scene.reference)
+    k = [j.name for j in scene.joints].index("tie_rod_inner")
+    truth = jt._reported(scene, forest, one, k)["location"]
+    joints = [
+        IdealJoint(j.name, j.kind, (scene.parts[j.parts[0]], scene.parts[j.parts[1]])) for j in scene.joints
+    ]
+    near = {j.name: scene.near(j) for j in scene.joints}
+    lines = [
+        f"fit_mechanism, the paper's 9 load cases ({n_draws} draws at {sigma_mm} mm, seed {seed}), "
+        "tie_rod_inner",
+        f"{'verdict':<8} {'determined':>10} {'inside':>7} {'weak':>5} {'95% bounds':>13} {'RMSE/sigma':>10}",
+    ]
+    for verdict in ("profile", "share"):
+        rng = np.random.default_rng(seed)
+        inside, ratios = 0, []
+        for _ in range(n_draws):
+            marks = exact + rng.normal(scale=sigma_mm, size=exact.shape)
+            joint = fit_mechanism(
+                marks, parts=scene.parts, joints=joints, sigma_mm=sigma_mm, reference=scene.reference,
+                near=near, verdict=verdict,
+            ).joints["tie_rod_inner"]  # fmt: skip
+            if not joint.determined:
+                continue
+            C = joint.covariance.block("location")
+            e = joint.params.location[0] - truth
+            inside += int(e @ np.linalg.solve(C, e) <= CHI2_3_95)
+            values, vectors = np.linalg.eigh(C)
+            ratios.append(float(e @ vectors[:, -1]) / np.sqrt(values[-1]))
+        r = np.array(ratios)
+        weak = int(np.sum(np.abs(r) <= Z_95))
+        low, high = _binomial_bounds(weak, len(r))
+        lines.append(
+            f"{verdict:<8} {len(r):>10} {inside:>7} {weak:>5} {100 * low:5.1f}-{100 * high:5.1f}% "
+            f"{np.sqrt(np.mean(r**2)):10.2f}"
+        )
+    return "\n".join(lines)
 
 
 #: Noise draws of :func:`screen_table`.
@@ -875,8 +928,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--screen", action="store_true", help="the profile's screen against none (--draws: 30)"
     )
+    parser.add_argument("--coverage", action="store_true", help="the together coverage test's draws")
     args = parser.parse_args(argv)
     start = time.perf_counter()
+    if args.coverage:
+        print(coverage_table())
+        return
     if args.screen:
         print(screen_table(SCREEN_DRAWS if args.draws == DRAWS else args.draws, args.seed))
         print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
