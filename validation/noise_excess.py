@@ -34,9 +34,16 @@ spindle's steering rod and front arm (:func:`together_table`). Together, each jo
 from the mechanism's ``S - E``; its noise share is its own (the marginal information of its
 unknowns less its excess against its marginal information). Rows:
 
-- ``pairwise``: ``fit_joint``, ``inv(S-E)``, not determined above ``NOISE_SHARE``;
-- ``together``: ``fit_mechanism``'s default: not determined above ``NOISE_SHARE`` of its own share,
-  the others' covariance with that joint's own excess left in (``_mechanism._verdicts``);
+- ``pairwise, share``: ``fit_joint(verdict="share")``, ``inv(S-E)``, not determined above
+  ``NOISE_SHARE``;
+- ``together, share``: ``fit_mechanism(verdict="share")``: not determined above ``NOISE_SHARE`` of
+  its own share, the others' covariance with that joint's own excess left in
+  (``_mechanism._verdicts``);
+- ``pairwise``: ``fit_joint``'s default, the profile along the weakest axis
+  (``_verdict.profile_verdict``);
+- ``together``: ``fit_mechanism``'s default (and ``identify``'s): each joint judged by its pairwise
+  profile, its variance along that axis the profile's (``_mechanism._pairwise_profiles``,
+  ``_profiled_covariance``);
 - ``together, inv(S)``: the uncorrected information, not determined above 0.5 (before the
   correction);
 - ``together, else pairwise``: what ``identify`` keeps: the joint's pairwise fit where the together
@@ -50,6 +57,12 @@ weakest axis, the profile of the likelihood along it (plain, Cox-Reid adjusted, 
 scaled by its path's data share) and ``fit_joint(verdict="profile")``; and, on the CLI's seeds and
 the README's C3D trial, ``fit_joint`` with either verdict and either noise
 (:func:`verdict_seed_table`). docs/likelihood.md ("The verdict along the weakest axis") quotes both.
+
+``--coverage``: the draws of the together coverage test, with either verdict (:func:`coverage_table`).
+
+``--screen [--draws D]``: the profile verdict's screen (a joint whose noise share is at most
+``_verdict.PROFILE_FLOOR`` is judged on its curvature, without a profile) against the profile
+itself on every ideal joint of the paper's load cases (:func:`screen_table`).
 """
 
 from __future__ import annotations
@@ -122,7 +135,7 @@ def _fits(kind: str, marks: np.ndarray, sigma: float, ref: int, truth: np.ndarra
     from hardpoints.likelihood import fit_joint
 
     plain = fit_joint(kind, marks, sigma_mm=sigma, reference=ref, noise_correction=False)
-    corrected = fit_joint(kind, marks, sigma_mm=sigma, reference=ref, max_noise_share=np.inf)
+    corrected = fit_joint(kind, marks, sigma_mm=sigma, reference=ref, max_noise_share=np.inf, verdict="share")
     return (
         plain.params.location[0] - truth,
         plain.covariance.block("location"),
@@ -298,16 +311,21 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
     parts = sorted({p for spec in ideal for p in spec.parts})
     columns = [m.parts.index(p) for p in parts]
     marks = noisy[:, columns]
-    pairwise = {
-        spec.name: fit_joint(
-            spec.type,
-            marks[:, [parts.index(p) for p in spec.parts]],
-            sigma_mm=noise_mm,
-            reference=ref,
-            parts=spec.parts,
-        )
-        for spec in ideal
-    }
+
+    def paired(verdict):
+        return {
+            spec.name: fit_joint(
+                spec.type,
+                marks[:, [parts.index(p) for p in spec.parts]],
+                sigma_mm=noise_mm,
+                reference=ref,
+                parts=spec.parts,
+                verdict=verdict,
+            )
+            for spec in ideal
+        }
+
+    pairwise, pairwise_share = paired("profile"), paired("share")
     joints = [IdealJoint(spec.name, spec.type, spec.parts) for spec in ideal]
 
     def solved(start, **options):
@@ -315,6 +333,7 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
                              **options)  # fmt: skip
 
     together = solved(pairwise)
+    by_share = solved(pairwise_share, verdict="share")
     again = together.joints  # the together estimate: the other covariances at it, one step from it
     plain = solved(again, noise_correction=False)
     out = {}
@@ -322,6 +341,7 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
         truth = np.asarray(next(j for j in simulation.truth.joints if j.name == name).location)
         alone, joint = pairwise[name], together.joints[name]
         error, alone_error = joint.params.location[0] - truth, alone.params.location[0] - truth
+        shared = by_share.joints[name]
         nan = np.full((3, 3), np.nan)
         uncorrected = (
             plain.joints[name].covariance.block("location") if plain.joints[name].noise_share <= 0.5 else nan
@@ -332,6 +352,8 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
             else (alone_error, alone.covariance.block("location"))
         )
         out[name] = (
+            (alone_error, pairwise_share[name].covariance.block("location"), alone.noise_share),
+            (error, shared.covariance.block("location"), shared.noise_share),
             (alone_error, alone.covariance.block("location"), alone.noise_share),
             (error, joint.covariance.block("location"), joint.noise_share),
             (error, uncorrected, plain.joints[name].noise_share),
@@ -341,7 +363,14 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
 
 
 #: The rows of :func:`together_table`.
-TOGETHER_ROWS = ("pairwise", "together", "together, inv(S)", "together, else pairwise")
+TOGETHER_ROWS = (
+    "pairwise, share",
+    "together, share",
+    "pairwise",
+    "together",
+    "together, inv(S)",
+    "together, else pairwise",
+)
 
 
 def together_draws(n_draws: int = TOGETHER_DRAWS, seed: int = SEED, noise_mm: float = NOISE_MM):
@@ -363,26 +392,140 @@ def together_table(n_draws: int = TOGETHER_DRAWS, seed: int = SEED) -> str:
     """Pairwise against together (the rows of :data:`TOGETHER_ROWS`) on the paper's load cases, as
     text: per joint the RMS error of each estimate and its noise share's quantiles, per row the
     share of draws determined, the 95% ellipsoid's coverage among them (``inside``), along its
-    longest axis alone (``weak``) and the RMS error along it over its RMS 1-sigma."""
+    longest axis alone (``weak``, with its Clopper-Pearson 95% bounds) and the RMS error along it
+    over its RMS 1-sigma."""
     lines = []
     for name, per in together_draws(n_draws, seed).items():
-        rmse = [np.sqrt(np.mean(np.sum(per[k].error ** 2, axis=1))) for k in (0, 1)]
-        shares = [np.quantile(per[k].share, [0.1, 0.5, 0.9]) for k in (0, 1)]
+        rmse = [np.sqrt(np.mean(np.sum(per[k].error ** 2, axis=1))) for k in (2, 3)]
+        shares = [np.quantile(per[k].share, [0.1, 0.5, 0.9]) for k in (2, 3)]
         lines += [
             f"the paper's 9 load cases (built-in mcpherson), {NOISE_MM} mm, {name}, {n_draws} draws "
             f"(seed {seed})",
             f"RMS error: pairwise {rmse[0]:.3g} mm, together {rmse[1]:.3g} mm; noise share 10%/median/90%: "
             f"pairwise {shares[0][0]:.3f}/{shares[0][1]:.3f}/{shares[0][2]:.3f}, "
             f"together {shares[1][0]:.3f}/{shares[1][1]:.3f}/{shares[1][2]:.3f}",
-            f"{'fit':<24} {'determined':>11} {'inside':>8} {'weak':>7} {'RMSE/sigma':>10}",
+            f"{'fit':<24} {'determined':>11} {'inside':>8} {'weak':>7} {'95% bounds':>13} {'RMSE/sigma':>10}",
         ]
         for row, draws in zip(TOGETHER_ROWS, per, strict=True):
             determined, inside, weak, ratio = figures(draws.error, draws.corrected)
+            n = int(round(determined * n_draws))
+            low, high = _binomial_bounds(int(round(weak * n)), n) if n else (float("nan"), float("nan"))
             lines.append(
-                f"{row:<24} {100 * determined:10.1f}% {100 * inside:7.1f}% {100 * weak:6.1f}% {ratio:10.2f}"
+                f"{row:<24} {100 * determined:10.1f}% {100 * inside:7.1f}% {100 * weak:6.1f}% "
+                f"{100 * low:5.1f}-{100 * high:5.1f}% {ratio:10.2f}"
             )
         lines.append("")
     return "\n".join(lines).rstrip()
+
+
+def coverage_table(n_draws: int = 100, seed: int = 181, sigma_mm: float = 0.02) -> str:
+    """The draws of ``tests/joints/test_likelihood_mechanism.py``'s together coverage test (the
+    built-in model in the paper's 9 load cases, ``validation/joints_together.py``'s scene, seed
+    181, 0.02 mm), by ``fit_mechanism`` with either verdict: of the rack joint's determined draws,
+    how many hold the truth in the 95% ellipsoid and within 1.96 sigma along its longest axis, and
+    the RMS error along it over its sigma."""
+    import joints_together as jt
+
+    from hardpoints.likelihood import IdealJoint, fit_mechanism
+
+    scene = jt.paper_scene()
+    exact = np.einsum("lpij,pmj->lpmi", scene.R, scene.marks) + scene.t[:, :, None]
+    forest = jt.spanning_forest(scene)
+    one = jt.true_state(scene, forest).case(scene.reference)
+    k = [j.name for j in scene.joints].index("tie_rod_inner")
+    truth = jt._reported(scene, forest, one, k)["location"]
+    joints = [
+        IdealJoint(j.name, j.kind, (scene.parts[j.parts[0]], scene.parts[j.parts[1]])) for j in scene.joints
+    ]
+    near = {j.name: scene.near(j) for j in scene.joints}
+    lines = [
+        f"fit_mechanism, the paper's 9 load cases ({n_draws} draws at {sigma_mm} mm, seed {seed}), "
+        "tie_rod_inner",
+        f"{'verdict':<8} {'determined':>10} {'inside':>7} {'weak':>5} {'95% bounds':>13} {'RMSE/sigma':>10}",
+    ]
+    for verdict in ("profile", "share"):
+        rng = np.random.default_rng(seed)
+        inside, ratios = 0, []
+        for _ in range(n_draws):
+            marks = exact + rng.normal(scale=sigma_mm, size=exact.shape)
+            joint = fit_mechanism(
+                marks, parts=scene.parts, joints=joints, sigma_mm=sigma_mm, reference=scene.reference,
+                near=near, verdict=verdict,
+            ).joints["tie_rod_inner"]  # fmt: skip
+            if not joint.determined:
+                continue
+            C = joint.covariance.block("location")
+            e = joint.params.location[0] - truth
+            inside += int(e @ np.linalg.solve(C, e) <= CHI2_3_95)
+            values, vectors = np.linalg.eigh(C)
+            ratios.append(float(e @ vectors[:, -1]) / np.sqrt(values[-1]))
+        r = np.array(ratios)
+        weak = int(np.sum(np.abs(r) <= Z_95))
+        low, high = _binomial_bounds(weak, len(r))
+        lines.append(
+            f"{verdict:<8} {len(r):>10} {inside:>7} {weak:>5} {100 * low:5.1f}-{100 * high:5.1f}% "
+            f"{np.sqrt(np.mean(r**2)):10.2f}"
+        )
+    return "\n".join(lines)
+
+
+#: Noise draws of :func:`screen_table`.
+SCREEN_DRAWS = 30
+
+
+def screen_table(n_draws: int = SCREEN_DRAWS, seed: int = SEED) -> str:
+    """The profile verdict's screen (``_verdict.PROFILE_FLOOR``: at most that noise share, a joint
+    is judged on its curvature without a profile) against the profile itself, on the ideal joints
+    of the paper's load cases (pairwise, ``fit_joint``'s default), ``n_draws`` draws at
+    ``NOISE_MM``: per joint the draws screened, the draws whose verdict differs, the largest
+    relative difference of the largest 1-sigma of the location (of the draws determined both ways)
+    and the CPU seconds per fit with the screen and without."""
+    from hardpoints.joints._motions import ML_TYPES
+    from hardpoints.likelihood import _verdict, fit_joint
+
+    simulation = paper_simulation()
+    m = simulation.measurement
+    ref = m.load_cases.index(m.reference)
+    ideal = [spec for spec in simulation.mechanism.joints if spec.type in ML_TYPES]
+    rng = np.random.default_rng(seed)
+    rows = {
+        spec.name: {"screened": 0, "differ": 0, "sigma": 0.0, "with": 0.0, "without": 0.0} for spec in ideal
+    }
+    floor = _verdict.PROFILE_FLOOR
+    for _ in range(n_draws):
+        noisy = m.points + rng.normal(0.0, NOISE_MM, m.points.shape)
+        for spec in ideal:
+            marks = noisy[:, [m.parts.index(p) for p in spec.parts]]
+            fits = {}
+            for name, value in (("with", floor), ("without", -1.0)):
+                _verdict.PROFILE_FLOOR = value
+                clock = time.process_time()
+                try:
+                    fits[name] = fit_joint(
+                        spec.type, marks, sigma_mm=NOISE_MM, reference=ref, parts=spec.parts
+                    )
+                finally:
+                    _verdict.PROFILE_FLOOR = floor
+                rows[spec.name][name] += (time.process_time() - clock) / n_draws
+            row, a, b = rows[spec.name], fits["with"], fits["without"]
+            row["screened"] += int(a.noise_share <= floor)
+            row["differ"] += int(a.determined != b.determined)
+            if a.determined and b.determined:
+                largest = [np.sqrt(np.linalg.eigvalsh(f.covariance.block("location"))[-1]) for f in (a, b)]
+                row["sigma"] = max(row["sigma"], abs(largest[0] / largest[1] - 1.0))
+    lines = [
+        f"the profile verdict's screen (noise share at most {floor}), the paper's 9 load cases, "
+        f"{NOISE_MM} mm, "
+        f"{n_draws} draws (seed {seed}), pairwise",
+        f"{'joint':<14} {'screened':>8} {'verdicts differ':>15} {'largest 1-sigma differs':>23} "
+        f"{'CPU s, screen':>13} {'no screen':>9}",
+    ]
+    for name, row in rows.items():
+        lines.append(
+            f"{name:<14} {row['screened']:>8} {row['differ']:>15} {100 * row['sigma']:>22.2f}% "
+            f"{row['with']:>13.3f} {row['without']:>9.3f}"
+        )
+    return "\n".join(lines)
 
 
 def seed_table(seeds: tuple[int, ...] = (1, 2, 3, 4, 5, 6)) -> str:
@@ -782,8 +925,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=SEED)
     parser.add_argument("--together", action="store_true", help="pairwise against together (--draws: 200)")
     parser.add_argument("--verdicts", action="store_true", help="the verdicts side by side (--draws: 150)")
+    parser.add_argument(
+        "--screen", action="store_true", help="the profile's screen against none (--draws: 30)"
+    )
+    parser.add_argument("--coverage", action="store_true", help="the together coverage test's draws")
     args = parser.parse_args(argv)
     start = time.perf_counter()
+    if args.coverage:
+        print(coverage_table())
+        return
+    if args.screen:
+        print(screen_table(SCREEN_DRAWS if args.draws == DRAWS else args.draws, args.seed))
+        print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+        return
     if args.verdicts:
         draws = VERDICT_DRAWS if args.draws == DRAWS else args.draws
         sweep = VERDICT_SWEEP_DRAWS if args.sweep_draws == SWEEP_DRAWS else args.sweep_draws

@@ -21,6 +21,7 @@ from scipy.stats import chi2
 from hardpoints.errors import MeasurementError, MechanismError
 from hardpoints.joints import Params
 from hardpoints.likelihood import NOISE_SHARE, IdealJoint, fit_joint, fit_mechanism
+from hardpoints.likelihood._verdict import PROFILE_FLOOR
 
 SIGMA = 0.02
 
@@ -135,7 +136,7 @@ def test_covariance_is_the_together_bound_at_the_truth(scene, frame):
     frame and in the parts' own frames: the inverse information there, uncorrected for the excess
     its noise would make (``noise_correction=False``; the correction is the excess's, which the
     noise-free truth does not have). (The rack's joint of the built-in model is not determined:
-    :func:`test_an_unexcited_joint_is_not_determined`.)"""
+    :func:`test_an_unexcited_joint_is_not_determined_by_its_share`.)"""
     fit = _fit(scene, _exact(scene), noise_correction=False)
     bounds = jt.bounds(scene, SIGMA, frame=frame)
     undetermined = {name for name, joint in fit.joints.items() if not joint.determined}
@@ -156,15 +157,17 @@ def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
     """A mechanism of one joint is the pairwise likelihood: on one noise draw (a scalar sigma, then
     one per axis) the rack's joint (a ball on a line of the chassis) has the estimate, covariance,
     noise share and verdict of ``fit_joint`` (a separate model), both iterated to the rounding, with
-    and without the correction: the covariance the inverse of ``S - E`` of both, the joint's
+    and without the correction, by the share and (corrected) by the profile (its variance along the
+    weak axis set on a functional that differs by the reference load case's own unknowns: within
+    0.3%): the covariance the inverse of ``S - E`` of both, the joint's
     marginal share the pairwise share (no other unknown to marginalise). On the corner (the rod
     spins) little of the information is noise-made; on the built-in model (its spin held) seed 8
     makes about a third of it, seed 3 more than ``NOISE_SHARE`` at the scalar sigma (both not
     determined, NaN)."""
     one = {"corner": corner, "paper": paper}[name].subset(["tie_rod_inner"])
     marks = _exact(one) + np.random.default_rng(seed).normal(scale=0.02, size=_exact(one).shape)
-    for correction in (True, False):
-        fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0, noise_correction=correction)
+    for correction, verdict in ((True, "share"), (False, "share"), (True, "profile")):
+        fit = _fit(one, marks, sigma_mm=sigma, tolerance=0.0, noise_correction=correction, verdict=verdict)
         joint = fit.joints["tie_rod_inner"]
         pairwise = fit_joint(
             one.joints[0].kind,
@@ -174,6 +177,7 @@ def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
             near=one.near(one.joints[0]),
             tolerance=0.0,
             noise_correction=correction,
+            verdict=verdict,
         )
         for q, v in _vectors(pairwise.params).items():
             np.testing.assert_allclose(_vectors(joint.params)[q], v, rtol=0, atol=1e-7, err_msg=q)
@@ -182,8 +186,12 @@ def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
         assert joint.noise_share == pytest.approx(pairwise.noise_share, rel=1e-4)
         if pairwise.determined:
             scale = np.abs(pairwise.covariance.matrix).max()
+            # the profile's variance is set on the reported location together, on its global
+            # unknowns' part pairwise (``_mechanism._profiled_covariance``): they differ by the
+            # reference load case's own unknowns' share of it
+            rtol = 1e-6 if verdict == "share" or pairwise.noise_share <= PROFILE_FLOOR else 3e-3
             np.testing.assert_allclose(
-                joint.covariance.matrix, pairwise.covariance.matrix, rtol=0, atol=1e-6 * scale
+                joint.covariance.matrix, pairwise.covariance.matrix, rtol=0, atol=rtol * scale
             )
         else:
             assert np.isnan(joint.covariance.matrix).all() and np.isnan(pairwise.covariance.matrix).all()
@@ -195,26 +203,42 @@ def test_one_joint_is_the_pairwise_fit(corner, paper, name, seed, sigma):
         assert expected.get((name, seed), share > NOISE_SHARE), share
 
 
-def test_an_unexcited_joint_is_not_determined(paper):
-    """The built-in model's rack joint: its ball's centre across the rack is seen only through the
-    rod's spin, which the universal joint holds; pairwise, the noise of the per-load-case unknowns
-    makes more than half of its information (``NOISE_SHARE``), and together too (sharing the rod's
-    pose does not show the spin): not determined, NaN covariances. The other joints are determined."""
-    fit = _fit(paper, _exact(paper))
+def test_an_unexcited_joint_is_not_determined_by_its_share(paper):
+    """The built-in model's rack joint at the noise-free marks: its ball's centre across the rack is
+    seen only through the rod's spin, which the universal joint holds; pairwise, the noise of the
+    per-load-case unknowns makes more than half of its information (``NOISE_SHARE``), and together
+    too (sharing the rod's pose does not show the spin): by its share (``verdict="share"``) not
+    determined, NaN covariances. The other joints are determined.
+
+    By the profile (the default) it is determined, together as pairwise (the profile is the pair's,
+    ``_mechanism._pairwise_profiles``), at a sigma along its weakest axis larger than the together
+    Cramer-Rao bound at the truth (``validation/joints_together.py``): the profile's rise is scaled
+    by the data's share ``(S - E) / S`` of the information along its path, and at the noise-free
+    marks ``E``, the excess the noise would make, is not there."""
     marks = _exact(paper)
-    for k, name in enumerate(fit.joints):
-        joint, spec = fit.joints[name], paper.joints[k]
-        pairwise = fit_joint(
-            spec.kind,
-            marks[:, list(spec.parts)],
-            sigma_mm=SIGMA,
-            reference=paper.reference,
-            covariances=False,
-        )
-        assert joint.determined == pairwise.determined == (name != "tie_rod_inner"), name
-        if name == "tie_rod_inner":
-            assert NOISE_SHARE < joint.noise_share < pairwise.noise_share
-            assert np.isnan(joint.covariance.matrix).all() and np.isnan(joint.part_covariance.matrix).all()
+    bound = jt.bounds(paper, SIGMA)["tie_rod_inner"]
+    for verdict in ("share", "profile"):
+        fit = _fit(paper, marks, verdict=verdict)
+        for k, name in enumerate(fit.joints):
+            joint, spec = fit.joints[name], paper.joints[k]
+            pairwise = fit_joint(
+                spec.kind,
+                marks[:, list(spec.parts)],
+                sigma_mm=SIGMA,
+                reference=paper.reference,
+                covariances=False,
+                verdict=verdict,
+            )
+            expected = verdict == "profile" or name != "tie_rod_inner"
+            assert joint.determined == pairwise.determined == expected, (verdict, name)
+            if name == "tie_rod_inner" and verdict == "share":
+                assert NOISE_SHARE < joint.noise_share < pairwise.noise_share
+                assert np.isnan(joint.covariance.matrix).all()
+                assert np.isnan(joint.part_covariance.matrix).all()
+            if name == "tie_rod_inner" and verdict == "profile":
+                largest = np.sqrt(np.linalg.eigvalsh(joint.covariance.block("location"))[-1])
+                assert largest > np.sqrt(np.linalg.eigvalsh(bound.matrix[:3, :3])[-1])
+                assert largest == pytest.approx(joint.profile.sigma, rel=1e-3)
 
 
 # ------------------------------------------------------------------------------ the laws
@@ -318,20 +342,29 @@ COVERAGE_SEED = 181
 
 
 def test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_draws_they_determine(paper):
-    """The built-in model in the paper's 9 load cases, ``COVERAGE_DRAWS`` seeded draws at 0.02 mm:
-    each joint's 95% ellipsoid of the together covariance (``S - E`` inverted, each joint judged on
-    its own noise share) holds its truth in a share of the draws it determines that a binomial test
-    cannot tell from 95% at 1e-3 (for 100 draws: 88 to 99). The spindle's three balls are
-    determined in every draw, whatever the rack joint's verdict (its own excess left out of
-    theirs); the rack joint, seen across the rack only through the noise of the rod's spin, in
-    some and not all of them."""
-    from scipy.stats import binomtest
+    """The built-in model in the paper's 9 load cases, ``COVERAGE_DRAWS`` seeded draws at 0.02 mm,
+    ``fit_mechanism``'s default (``identify``'s): each joint's 95% ellipsoid of the together
+    covariance (``S - E`` inverted, each joint judged by its pairwise profile along its weakest
+    axis, its variance there the profile's) holds its truth in a share of the draws it determines
+    that a binomial test cannot tell from 95% at 1e-3 (for 100 draws: 88 to 99). The spindle's
+    three balls are determined in every draw, whatever the rack joint's verdict (its own excess
+    left out of theirs); the rack joint, seen across the rack only through the noise of the rod's
+    spin, in some and not all of them (here 79).
+
+    Along the rack joint's weakest axis (across the rack, its location's longest 1-sigma axis),
+    where the share's verdict is dishonest: its error is within 1.96 sigma in a share of the
+    determined draws that a one-sided binomial test cannot tell from at least 95% at 1e-3 (here
+    78 of 79, Clopper-Pearson 95% bounds 93.1-99.97%), and its RMS over the RMS sigma is at most 1
+    (here 0.69). By the share (``verdict="share"``) on the same draws: 59 of 66 (89.4%), RMS ratio
+    1.32 (``validation/noise_excess.py --together`` measures both over 200 draws at 0.025 mm)."""
+    from scipy.stats import binomtest, norm
 
     rng = np.random.default_rng(COVERAGE_SEED)
     exact = _exact(paper)
     truth = _truth(paper)
     inside = {name: 0 for name in truth}
     determined = {name: 0 for name in truth}
+    weak = []  # the rack joint's error along its longest 1-sigma axis, over that sigma
     for _ in range(COVERAGE_DRAWS):
         fit = _fit(paper, exact + rng.normal(scale=SIGMA, size=exact.shape))
         for name, joint in fit.joints.items():
@@ -339,9 +372,15 @@ def test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_dra
                 continue
             determined[name] += 1
             e = joint.params.location[0] - truth[name]["location"]
-            inside[name] += bool(
-                e @ np.linalg.solve(joint.covariance.block("location"), e) <= chi2.ppf(0.95, 3)
-            )
+            C = joint.covariance.block("location")
+            inside[name] += bool(e @ np.linalg.solve(C, e) <= chi2.ppf(0.95, 3))
+            if name == "tie_rod_inner":
+                values, vectors = np.linalg.eigh(C)
+                weak.append(float(e @ vectors[:, -1]) / np.sqrt(values[-1]))
+    r = np.array(weak)
+    within = int(np.sum(np.abs(r) <= norm.ppf(0.975)))
+    assert binomtest(within, len(r), 0.95, alternative="less").pvalue > 1e-3, (within, len(r))
+    assert np.sqrt(np.mean(r**2)) <= 1.0, r
     for name in truth:
         if name != "tie_rod_inner":
             assert determined[name] == COVERAGE_DRAWS, name
