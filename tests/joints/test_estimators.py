@@ -170,6 +170,47 @@ def test_the_default_sphere_on_line_starts_in_blocks_give_the_result_of_all_at_o
             np.testing.assert_allclose(solved.axis[k], one.axis[0], rtol=0, atol=1e-12)
 
 
+def test_the_sphere_on_line_normal_equations_from_moments_are_those_of_the_full_residuals():
+    """``_line_normal`` builds ``J^T J``, ``J^T r`` and ``|r|^2`` from the 12 x 12 moments of the
+    motion; the same from the residuals and Jacobian of every load case (``_line_residuals``)."""
+    from hardpoints.joints import line
+
+    rng = np.random.default_rng(5)
+    D, e = rng.normal(size=(3, 60, 3, 3)), rng.normal(size=(3, 60, 3)) * 20
+    c, u = rng.normal(size=(3, 3)) * 100, rng.normal(size=(3, 3))
+    u /= np.linalg.norm(u, axis=-1, keepdims=True)
+    r, J = line._line_residuals(D, e, c, u)
+    A, g, cost = line._line_normal(line._line_moments(D, e), c, u)
+    JT = np.swapaxes(J, 1, 2)
+    np.testing.assert_allclose(A, JT @ J, rtol=1e-12, atol=1e-12 * np.abs(A).max())
+    np.testing.assert_allclose(g, (JT @ r[..., None])[..., 0], rtol=1e-12, atol=1e-12 * np.abs(g).max())
+    np.testing.assert_allclose(cost, (r * r).sum(axis=-1), rtol=1e-12)
+
+
+def test_the_default_sphere_on_line_solution_is_a_minimum_of_the_full_residuals():
+    """Found on the moments and polished on the full residuals, the line is where the full cost's
+    gradient vanishes (to rounding) and no nearby line has a lower cost."""
+    from hardpoints.joints import line
+
+    rng = np.random.default_rng(8)
+    centre, axis = np.array([30.0, -80.0, 150.0]), np.array([0.2, 1.0, 0.1])
+    R, t = joint_motion("spherical_translational", rng, 400, centre=centre, axis=axis)
+    t = t + rng.normal(scale=0.02, size=t.shape)
+    marks = rng.normal(size=(4, 3)) * 100
+    context = JointContext(("a", "b"), centre + [5.0, 5.0, 5.0], 0.02, marks, marks + 50.0)
+    found = line.solve_line(R[None], t[None], context)
+    D, e = line._centred(R[None], t[None])
+    r, J = line._line_residuals(D, e, found.location, found.axis)
+    gradient = np.einsum("kni,kn->ki", J, r)[0]
+    scale = np.linalg.norm(J[0], axis=0) * np.linalg.norm(r[0])
+    assert (np.abs(gradient) <= 1e-9 * scale).all(), gradient / scale
+    cost = (r * r).sum()
+    for step in np.eye(5) * 1e-5:
+        for sign in (1.0, -1.0):
+            c, u = line._step_line((found.location, found.axis), sign * step[None])
+            assert (line._line_residuals(D, e, c, u)[0] ** 2).sum() >= cost
+
+
 # ------------------------------------------------------------------------------- degenerate motions
 def test_spherical_from_rotations_about_one_axis_is_flagged():
     measurement, _, truth = two_part_scene("revolute", np.random.default_rng(6))

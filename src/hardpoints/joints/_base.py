@@ -24,6 +24,7 @@ __all__ = [
     "Params",
     "least_squares_near",
     "levenberg_marquardt",
+    "levenberg_marquardt_normal",
 ]
 
 #: Singular values below this fraction of the largest are treated as zero (numerical rank).
@@ -309,17 +310,34 @@ def levenberg_marquardt(
     x : tuple of ndarray
     iterations : ndarray of int, shape (K,)
     """
+
+    def normal(x: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r, J = residual_and_jacobian(x)
+        JT = np.swapaxes(J, 1, 2)
+        return JT @ J, (JT @ r[..., None])[..., 0], (r * r).sum(axis=-1)
+
+    return levenberg_marquardt_normal(normal, x0, retract, max_iterations, tol, step_scale)
+
+
+def levenberg_marquardt_normal(
+    normal: Callable[[Any], tuple[np.ndarray, np.ndarray, np.ndarray]],
+    x0: Any,
+    retract: Callable[[Any, np.ndarray], Any],
+    max_iterations: int = 100,
+    tol: float = 1e-15,
+    step_scale: np.ndarray | float = 1.0,
+) -> tuple[Any, np.ndarray]:
+    """:func:`levenberg_marquardt` from the normal equations: ``normal(x) -> (J^T J (K, p, p),
+    J^T r (K, p), |r|^2 (K,))``, for residuals too many to hold whose Gram matrix is cheap (sums
+    over the load cases of products of a few numbers, formed once). The other arguments and the
+    result as there."""
     x = x0
-    r, J = residual_and_jacobian(x)
-    cost = (r * r).sum(axis=-1)
-    K, p = J.shape[0], J.shape[-1]
+    A, g, cost = normal(x)
+    K, p = g.shape
     lam = np.full(K, 1e-6)
     active = np.ones(K, dtype=bool)
     iterations = np.zeros(K, dtype=int)
     for _ in range(max_iterations):
-        JT = np.swapaxes(J, 1, 2)
-        A = JT @ J
-        g = (JT @ r[..., None])[..., 0]
         scale = np.maximum(np.einsum("kii->ki", A), 1e-300)
         damped = A + (lam[:, None] * scale)[:, :, None] * np.eye(p)
         try:
@@ -330,13 +348,12 @@ def levenberg_marquardt(
         # A step at the rounding level: the problem has converged where it is.
         tiny = (np.abs(step) <= 1e-13 * step_scale).all(axis=-1)
         x_new = retract(x, step)
-        r_new, J_new = residual_and_jacobian(x_new)
-        cost_new = (r_new * r_new).sum(axis=-1)
+        A_new, g_new, cost_new = normal(x_new)
         better = active & ~tiny & (cost_new <= cost)
         converged = tiny | (better & (cost - cost_new <= tol * np.maximum(cost, 1e-300)))
         x = tuple(np.where(_expand(better, a), b, a) for a, b in zip(x, x_new))
-        r = np.where(better[:, None], r_new, r)
-        J = np.where(better[:, None, None], J_new, J)
+        A = np.where(better[:, None, None], A_new, A)
+        g = np.where(better[:, None], g_new, g)
         cost = np.where(better, cost_new, cost)
         iterations += active
         lam = np.where(better, np.maximum(lam / 10.0, 1e-12), lam * 10.0)

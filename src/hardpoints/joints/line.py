@@ -42,6 +42,7 @@ from ._base import (
     hemisphere_directions,
     least_squares_near,
     levenberg_marquardt,
+    levenberg_marquardt_normal,
     misfit_note,
     tangent_frame,
     unit,
@@ -171,41 +172,178 @@ def _step_line(x, step):
     return c + step[:, :3], u / np.linalg.norm(u, axis=-1, keepdims=True)
 
 
+def _line_moments(D: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """``sum_l w_l w_l^T`` (K, 12, 12) of ``w_l = [D_l | e_l]`` (3 x 4, row by row): every sum over the
+    load cases that the normal equations of F(c, u) need (:func:`_line_normal`). D (K, L, 3, 3),
+    e (K, L, 3)."""
+    W = np.concatenate([D, e[..., None]], axis=-1).reshape(*D.shape[:2], 12)
+    return np.einsum("kla,klb->kab", W, W)
+
+
+def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
+    """The normal equations of the residuals of :func:`_line_residuals` from their moments (K, 12, 12):
+    ``(J^T J (K, 5, 5), J^T r (K, 5), |r|^2 (K,))`` at c (K, 3), u (K, 3) unit, at a cost that does not
+    grow with the number of load cases.
+
+    Each column of ``[J_l | r_l]`` is ``T w_l`` with ``T`` (3, 12) of c and u alone (``v_l = W_l y``,
+    ``y = (c, 1)``): ``P W_l e_a`` (c), ``-(E_b u^T + u E_b^T) W_l y`` (tangent b of u), ``P W_l y``
+    (r); so ``[J | r]^T [J | r] = T^T moments T`` summed. Rounding: the moments hold the
+    squares of the points' spread, the cost only that of the residuals, so the cost is as precise as
+    ``eps |v|^2 / |r|^2`` (about 1e-10 relative): a start for the full residuals' last steps.
+    """
+    K = len(c)
+    P = np.eye(3) - u[:, :, None] * u[:, None, :]
+    E = tangent_frame(u, helper_axis(u))  # (K, 3, 2)
+    y = np.concatenate([c, np.ones((K, 1))], axis=-1)  # (K, 4)
+    Eb = np.swapaxes(E, 1, 2)  # (K, 2, 3): the tangents
+    turn = -(Eb[..., :, None] * u[:, None, None, :] + u[:, None, :, None] * Eb[..., None, :])  # (K, 2, 3, 3)
+    T = np.empty((K, 6, 3, 3, 4))  # column, row i of the residual, (j, A) of w
+    T[:, :3] = P[:, None, :, :, None] * np.eye(4)[:3][None, :, None, None, :]
+    T[:, 3:5] = turn[..., None] * y[:, None, None, None, :]
+    T[:, 5] = P[:, :, :, None] * y[:, None, None, :]
+    columns = T.reshape(K, 6, 3, 12)
+    G = np.einsum("kxia,kyib,kab->kxy", columns, columns, moments)
+    return G[:, :5, :5], G[:, :5, 5], G[:, 5, 5]
+
+
+#: The moments' Levenberg-Marquardt stops at this relative change of the cost, or where their
+#: rounding (about 1e-10 of the cost, :func:`_line_normal`) no longer lets a step lower it; the full
+#: residuals' steps then take it to the last bits.
+MOMENT_TOL = 1e-15
+
+#: The starts whose minima from the moments lie within this (relative) of the lowest are polished
+#: on the full residuals, and the lowest of those kept: distinct minima, closer than that, would be
+#: a tie the moments' rounding cannot break. A start that came to the lowest one's line (to 1e-7 rad:
+#: the point is then solved exactly for the line, :func:`_exact_point`) is not polished again.
+MOMENT_TIE = 1e-6
+
+
 def _solve_default(R_1_2, t_1_2, context, start):
     D, e = _centred(R_1_2, t_1_2)
     K = len(D)
+    moments = _line_moments(D, e)
     if start is not None:
         x0 = (np.broadcast_to(start.location, (K, 3)).copy(), np.broadcast_to(start.axis, (K, 3)).copy())
-        (_, u), iterations = _levenberg_marquardt_line(D, e, x0)
+        (_, u), iterations = _polished(D, e, moments, np.arange(K), x0)
         return _exact_point(D, e, u, context.reference_point), u, iterations
     U = hemisphere_directions(GRID_DIRECTIONS)
     c_grid, F = _best_points_for_directions(D, e, U, context.reference_point)
     picks = _grid_minima(U, F, GRID_STARTS)  # (K, S), the grid's best first
     n_starts = picks.shape[1]
     c0, u0 = c_grid[np.arange(K)[:, None], picks].reshape(-1, 3), U[picks].reshape(-1, 3)
-    # Problem i = k * S + s (motion k from start s). Independent problems, so they are solved in
-    # blocks of at most START_ROWS load-case rows: the same result as all at once, without holding
-    # S copies of a long motion's residuals and Jacobians (at 100 000 load cases, 8 starts of the
-    # two sphere-on-line joints held about 450 MB more).
-    block = max(1, START_ROWS // max(D.shape[1], 1))
-    n = K * n_starts
-    u, iterations, cost = np.empty((n, 3)), np.empty(n, dtype=int), np.empty(n)
-    for first in range(0, n, block):
-        i = np.arange(first, min(first + block, n))
-        Di, ei = D[i // n_starts], e[i // n_starts]
-        (ci, ui), iterations[i] = _levenberg_marquardt_line(Di, ei, (c0[i], u0[i]))
-        u[i], cost[i] = ui, (_line_residuals(Di, ei, ci, ui)[0] ** 2).sum(axis=-1)
+    # Problem i = k * S + s (motion k from start s): each start's minimum from the moments, at a cost
+    # that does not grow with the load cases, then the starts tied for the lowest polished on the full
+    # residuals (at 100 000 load cases, 8 starts of the two sphere-on-line joints on the full
+    # residuals took about 7 s).
+    owner = np.repeat(np.arange(K), n_starts)
+    (c, u), iterations = _moment_steps(moments[owner], (c0, u0))
+    cost = _line_normal(moments[owner], c, u)[2].reshape(K, n_starts)
+    polish = np.flatnonzero(_to_polish(cost, u.reshape(K, n_starts, 3)))
+    (c[polish], u[polish]), more = _polished(D, e, None, owner[polish], (c[polish], u[polish]))
+    iterations[polish] += more
+    full = np.full(K * n_starts, np.inf)
+    for first in range(0, len(polish), _block(D)):
+        i = polish[first : first + _block(D)]
+        full[i] = (_line_residuals(D[owner[i]], e[owner[i]], c[i], u[i])[0] ** 2).sum(axis=-1)
     # the lowest of the starts' minima (the first among equals)
-    pick = np.arange(K) * n_starts + np.argmin(cost.reshape(K, n_starts), axis=1)
+    pick = np.arange(K) * n_starts + np.argmin(full.reshape(K, n_starts), axis=1)
     u, iterations = u[pick], iterations.reshape(K, n_starts).sum(axis=1)
     return _exact_point(D, e, u, context.reference_point), u, iterations
 
 
+def _to_polish(cost: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Which starts (K, S) of bool to polish: each motion's lowest minimum from the moments, and the
+    others within :data:`MOMENT_TIE` of it on another line. cost (K, S), u (K, S, 3)."""
+    K = len(cost)
+    best = np.argmin(cost, axis=1)
+    low = cost[np.arange(K), best][:, None]
+    tied = cost <= low + MOMENT_TIE * np.abs(low)
+    turned = np.linalg.norm(np.cross(u, u[np.arange(K), best][:, None]), axis=-1)  # sine of their angle
+    same = turned <= 1e-7
+    out = tied & ~same
+    out[np.arange(K), best] = True
+    return out
+
+
+def _block(D: np.ndarray) -> int:
+    """Problems solved at once on the full residuals: at most :data:`START_ROWS` load-case rows."""
+    return max(1, START_ROWS // max(D.shape[1], 1))
+
+
+def _moment_steps(moments: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
+    """Levenberg-Marquardt on ``(c, u)`` from the moments (K, 12, 12) of each problem, from x0."""
+    return levenberg_marquardt_normal(
+        lambda x: _line_normal(moments, *x), x0, _step_line, tol=MOMENT_TOL, step_scale=_scale(x0[0])
+    )
+
+
+def _polished(D, e, moments, owner: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
+    """Problems ``i`` (motions ``owner[i]`` of D, e) from x0: first on the moments (when given),
+    then :data:`POLISH_STEPS` Gauss-Newton steps on the full residuals, in blocks of at most
+    :data:`START_ROWS` load-case rows (memory, not result). Returns ``(c, u)`` and the iterations,
+    (n,) each."""
+    c, u = x0[0].copy(), x0[1].copy()
+    iterations = np.zeros(len(owner), dtype=int)
+    if moments is not None:
+        (c, u), iterations = _moment_steps(moments[owner], (c, u))
+    for first in range(0, len(owner), _block(D)):
+        i = np.arange(first, min(first + _block(D), len(owner)))
+        c[i], u[i] = _gauss_newton_line(D[owner[i]], e[owner[i]], (c[i], u[i]))
+    return (c, u), iterations + POLISH_STEPS
+
+
+#: Gauss-Newton steps on the full residuals after the moments' minimum: it is within their rounding
+#: of the true one (a flat valley: the cost changes there by less than its own rounding, so a step
+#: cannot be judged by it), and each step squares the distance, down to the gradient's rounding.
+POLISH_STEPS = 2
+
+
+def _gauss_newton_line(D: np.ndarray, e: np.ndarray, x: tuple[np.ndarray, np.ndarray]):
+    """:data:`POLISH_STEPS` undamped Gauss-Newton steps on ``(c, u)`` from x, for each motion of D
+    (K, L, 3, 3), e (K, L, 3); a step that fails (singular normal equations) or raises the cost by
+    more than its rounding is not taken."""
+    c, u = x
+    r, J = _line_residuals(D, e, c, u)
+    cost = (r * r).sum(axis=-1)
+    for _ in range(POLISH_STEPS):
+        JT = np.swapaxes(J, 1, 2)
+        step = _solve(JT @ J, (JT @ r[..., None])[..., 0])
+        c_new, u_new = _step_line((c, u), np.where(np.isfinite(step), step, 0.0))
+        r_new, J_new = _line_residuals(D, e, c_new, u_new)
+        cost_new = (r_new * r_new).sum(axis=-1)
+        take = np.isfinite(step).all(axis=-1) & (cost_new <= cost * (1.0 + 1e-12))
+        c, u = np.where(take[:, None], c_new, c), np.where(take[:, None], u_new, u)
+        r, J = np.where(take[:, None], r_new, r), np.where(take[:, None, None], J_new, J)
+        cost = np.where(take, cost_new, cost)
+    return c, u
+
+
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``-A^-1 b`` for each (K, p, p), (K, p); NaN where A is singular."""
+    try:
+        return -np.linalg.solve(A, b[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        pass
+    out = np.full(b.shape, np.nan)
+    for k in range(len(A)):  # one by one: the singular ones stay NaN
+        try:
+            out[k] = -np.linalg.solve(A[k], b[k])
+        except np.linalg.LinAlgError:
+            pass
+    return out
+
+
+def _scale(c: np.ndarray) -> np.ndarray:
+    """Marquardt's step scale of ``(c, tangent of u)``: mm of the point's size, 1 for the tangent."""
+    return np.concatenate(
+        [np.repeat(np.maximum(np.abs(c).max(axis=-1, keepdims=True), 1.0), 3, axis=-1), np.ones((len(c), 2))],
+        axis=-1,
+    )
+
+
 def _levenberg_marquardt_line(D: np.ndarray, e: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
     """Levenberg-Marquardt on ``(c, u)`` for each motion of D (K, L, 3, 3), e (K, L, 3) from x0."""
-    scale = np.concatenate([np.repeat(np.maximum(np.abs(x0[0]).max(axis=-1, keepdims=True), 1.0), 3, axis=-1),
-                            np.ones((len(D), 2))], axis=-1)  # fmt: skip
-    return levenberg_marquardt(lambda x: _line_residuals(D, e, *x), x0, _step_line, step_scale=scale)
+    return levenberg_marquardt(lambda x: _line_residuals(D, e, *x), x0, _step_line, step_scale=_scale(x0[0]))
 
 
 def _grid_minima(U: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
