@@ -159,7 +159,8 @@ class Screening:
     points : ndarray, shape (L, P, M, 3), mm, or None
         The marks the fits are to use: the measured ones, with every certain swap undone and a
         mark wrong in the reference load case placed where the part's shape puts it (the
-        reference marks are the parts' local coordinates). The measured marks with
+        reference marks are the parts' local coordinates): a copy when anything was repaired
+        (:attr:`repairs`), else the screened array itself. The measured marks with
         ``keep_outliers``.
     repairs : int
         Swaps undone (a pair of marks in one load case) and reference marks replaced.
@@ -342,8 +343,7 @@ def _agreeing_shape(points: np.ndarray, shape: np.ndarray, valid: np.ndarray, te
     agreeing = np.take_along_axis(agree, index, axis=2)
     target = np.take_along_axis(shape, anchor[..., None], axis=1)
     fit = fit_poses(target[None], relabelled, used=agreeing)
-    local = np.einsum("lpji,lpmj->lpmi", fit.R_world_part, relabelled - fit.t_world_part[:, :, None, :])
-    estimate = _robust_centre(local, agreeing & fit.fitted[..., None])
+    estimate = _local_centre(relabelled, fit, agreeing & fit.fitted[..., None])
     return np.where(np.isfinite(estimate), estimate, target)
 
 
@@ -361,7 +361,6 @@ def _decide(
     """The screening from the final tests: which marks to use, which swaps to undo, what to say."""
     n_slots = valid.shape[-1]
     used = valid.copy()
-    repaired = points.copy()
     screening = Screening(
         used=used,
         noise_mm=tests.sigma,
@@ -369,12 +368,13 @@ def _decide(
         fits=int(tests.testable.sum()),
         reference_fit=reference_fit,
         valid=valid,
-        points=repaired,
+        points=points,  # a copy below if anything is repaired
     )
     bad = np.zeros_like(valid)  # (L, P, M): the mark is wrong in that load case
     # Found right: a run of bad ones ends there.
     good = valid & (tests.testable & ~tests.suspicious)[..., None]
-    expected = np.full(points.shape, np.nan)  # where the part's other marks put a bad mark
+    expected: dict[tuple[int, int], np.ndarray] = {}  # (p, a): where the part's other marks put a bad
+    # reference mark (3,) mm
     offsets = np.full(valid.shape, np.nan)
     swapped: dict[tuple[int, int], list[int]] = {}
     for l, p, k in tests.swaps:
@@ -384,7 +384,9 @@ def _decide(
     ):
         if ok:  # one bad mark, the one whose removal fits
             screening.outliers.append(Outlier(parts[p], marks[p][a], load_cases[l], float(off)))
-            bad[l, p, a], expected[l, p, a], offsets[l, p, a] = True, where, off
+            bad[l, p, a], offsets[l, p, a] = True, off
+            if l == reference:
+                expected[int(p), int(a)] = where
             good[l, p] = valid[l, p] & (np.arange(n_slots) != a)
         elif (l, p) in swapped:  # two marks of the part exchanged
             good[l, p] = valid[l, p]
@@ -403,15 +405,18 @@ def _decide(
         lone = bad & ~_paired(pairs, bad.shape)
         used &= ~lone  # a wrong mark is left out where it is wrong, and only there
         ref_p, ref_a = np.nonzero(lone[reference])
+        repaired = points.copy() if len(ref_p) or pairs else points
         # The reference marks are the parts' local coordinates: a wrong one is replaced by where
         # the part's shape puts it, so that the mark is still used in every other load case.
-        repaired[reference, ref_p, ref_a] = expected[reference, ref_p, ref_a]
+        for part, mark in zip(ref_p.tolist(), ref_a.tolist()):
+            repaired[reference, part, mark] = expected.get((part, mark), np.nan)
         used[reference, ref_p, ref_a] = True
         for (l, p, a), (q, b) in pairs.items():  # a certain swap is undone (each pair twice: once)
             repaired[l, p, a] = points[l, q, b]
+        screening.points = repaired
         screening.repairs = len(pairs) // 2 + len(ref_p)
     screening.runs = _runs(
-        points, bad, expected, offsets, pairs, good, parts, marks, load_cases, 0 if keep_outliers else 1
+        points, bad, offsets, pairs, good, parts, marks, load_cases, 0 if keep_outliers else 1
     )
     return screening
 
@@ -543,7 +548,6 @@ def _swaps_within_parts(
 def _runs(
     points: np.ndarray,
     bad: np.ndarray,
-    expected: np.ndarray,
     offsets: np.ndarray,
     pairs: dict[tuple[int, int, int], tuple[int, int]],
     good: np.ndarray,
@@ -594,8 +598,19 @@ def _median_shape(points: np.ndarray, reference: int, valid: np.ndarray) -> tupl
     mark over the cases is robust to one bad measurement of it.
     """
     fit = fit_poses(points[reference][None], points, used=valid)
-    local = np.einsum("lpji,lpmj->lpmi", fit.R_world_part, points - fit.t_world_part[:, :, None, :])
-    return _robust_centre(local, valid & fit.fitted[..., None]), fit
+    return _local_centre(points, fit, valid & fit.fitted[..., None]), fit
+
+
+def _local_centre(points: np.ndarray, fit: PoseFit, ok: np.ndarray) -> np.ndarray:
+    """:func:`_robust_centre` (P, M, 3) of the marks ``points`` (L, P, M, 3) brought into their part's
+    frame by ``fit``, where ``ok`` (L, P, M): part by part, so that the copies of the marks it makes
+    are of one part at a time (memory; the medians are per mark, the result the same)."""
+    centre = np.empty(points.shape[1:])
+    for p in range(points.shape[1]):
+        moved = points[:, p] - fit.t_world_part[:, p, None, :]
+        local = np.einsum("lji,lmj->lmi", fit.R_world_part[:, p], moved)
+        centre[p] = _robust_centre(local[:, None], ok[:, p, None])[0]
+    return centre
 
 
 def _robust_centre(local: np.ndarray, ok: np.ndarray, steps: int = 2) -> np.ndarray:
