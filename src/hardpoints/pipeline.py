@@ -263,6 +263,7 @@ def identify(
     step()
     reuse = screening.reference_fit if screening.unchanged else None  # no second fit when nothing left out
     fit = fit_part_poses(measurement, parts, warnings, used=screening.used, fit=reuse)
+    del reuse  # the fit in the file's order: copied in the canonical one below, not kept (68 MB at 1e5)
     step()
     # Everything that sums over the load cases, from here to the result, in their canonical order
     # (_CaseOrder); the result is put back in the measurement's order before the suspension's figures.
