@@ -407,11 +407,12 @@ def systematic_bound(
     if compliance is None:
         return None, None
     has_axis = estimate.axis is not None
-    S = None
+    S = None  # the sensitivities of any load cases, in blocks: never all at once (memory)
     if gram is None or context.mark_noise_mm > 0:
-        S = joint_sensitivities(kind, estimate, motion, context)
+        linear = _Linearized.of(kind, estimate, motion, context)
+        S = None if linear is None else linear.sensitivities
     if gram is None:
-        gram = np.full((6, 6), np.nan) if S is None else _translation_gram(S[motion.moving])
+        gram = np.full((6, 6), np.nan) if S is None else _blocked_gram(S, np.flatnonzero(motion.moving))
     if not np.isfinite(gram).all() or (S is None and context.mark_noise_mm > 0):
         return float("nan"), float("nan") if has_axis else None
     rho = deflection_bound_mm(kind, estimate, motion, context, S)
@@ -435,7 +436,7 @@ def deflection_bound_mm(
     estimate: JointEstimate,
     motion: RelativeMotion,
     context: JointContext,
-    sensitivities: np.ndarray | None,
+    sensitivities: np.ndarray | Callable[[np.ndarray], np.ndarray] | None,
     z: float | None = None,
 ) -> float:
     """An upper confidence bound on the deflection's part of a joint's residual motion, mm.
@@ -471,7 +472,7 @@ def residual_noise_mm2(
     estimate: JointEstimate,
     motion: RelativeMotion,
     context: JointContext,
-    sensitivities: np.ndarray,
+    sensitivities: np.ndarray | Callable[[np.ndarray], np.ndarray],
 ) -> float:
     """The mark noise's expected part of ``rho^2``, the squared residual motion of a joint (mm^2).
 
@@ -499,45 +500,80 @@ def residual_noise_mm2(
     linear in the number of load cases. The sums run over the load cases whose residual counts
     (the moving ones for a point, all for a line).
 
+    The sums are taken over blocks of :data:`CHUNK` load cases: no array of all of them beyond the
+    motion's own.
+
     Parameters
     ----------
-    sensitivities : ndarray, shape (L, n, 6)
-        :func:`joint_sensitivities` of the estimate.
+    sensitivities : ndarray, shape (L, n, 6), or callable
+        :func:`joint_sensitivities` of the estimate, or ``sensitivities(rows)`` (len(rows), n, 6) of
+        the load cases ``rows`` (the estimate's linearization: computed block by block).
     """
     assert estimate.location is not None  # an elastic joint has a centre
     c = estimate.location
     L = len(motion.R_1_2)
-    Sigma = np.where(motion.moving[:, None, None], context.point_covariance(c)[None], 0.0)  # (L, 3, 3)
-    T = sensitivities[..., 3:]  # (L, n, 3)
-    eye = np.broadcast_to(np.eye(3), (L, 3, 3))
-    if estimate.axis is None:  # a point: r_l = q_l - c, over the moving load cases
-        counted = motion.moving
-        A, w = eye, 0.0
-        B = motion.R_1_2 - np.eye(3)
-    else:  # a point on a line: r_l = P (q_l - mean q), over all load cases
-        counted = np.ones(L, dtype=bool)
-        u = estimate.axis
-        P = np.eye(3) - np.outer(u, u)
-        v = motion.points(c)
-        v = v - v.mean(axis=0)
-        A, w = np.broadcast_to(P, (L, 3, 3)), 1.0
-        B_c = P @ (motion.R_1_2 - motion.R_1_2.mean(axis=0))
-        B_u = -((v @ u)[:, None, None] * np.eye(3) + u[None, :, None] * v[:, None, :])
-        B = np.concatenate([B_c, B_u], axis=-1)
-    H = np.concatenate([A, B], axis=-1)[counted]  # (Lc, 3, 3 + n)
-    N = np.concatenate([-w / L * eye, T], axis=1)  # (L, 3 + n, 3)
-    # the load-case marks' half: independent between load cases
-    own = 0.5 * Sigma
-    A_c, own_c, N_c = A[counted], own[counted], N[counted]
-    direct = np.einsum("lab,lbc,lac->", A_c, own_c, A_c)
-    cross = np.einsum("lab,lbc,ldc,lad->", A_c, own_c, N_c, H)
-    spread = np.einsum("lai,laj,mib,mbc,mjc->", H, H, N, own, N, optimize=True)
-    # the reference marks' half: one displacement shared by every moving load case
-    shared = 0.5 * context.point_covariance(c)
-    m = motion.moving.astype(float)
-    G = A[counted] * m[counted, None, None] + H @ (N * m[:, None, None]).sum(axis=0)  # (Lc, 3, 3)
-    common = np.einsum("lab,bc,lac->", G, shared, G)
+    table = sensitivities
+    sensitivity = table if callable(table) else (lambda rows: table[rows])
+    Sigma0 = context.point_covariance(c)  # (3, 3): in every moving load case, 0 in the others
+    own = 0.5 * Sigma0  # the load-case marks' half: independent between load cases
+    shared = 0.5 * Sigma0  # the reference marks' half: one displacement shared by every moving case
+    u = estimate.axis
+    line = u is not None
+    if u is not None:  # a point on a line: r_l = P (q_l - mean q), over all load cases
+        A, w = np.eye(3) - np.outer(u, u), 1.0
+        R_mean, q_mean = motion.R_1_2.mean(axis=0), motion.points(c).mean(axis=0)
+    else:  # a point: r_l = q_l - c, over the moving load cases
+        A, w = np.eye(3), 0.0
+    n = _n_outputs(kind)
+    direct = cross = 0.0
+    HH = np.zeros((3 + n, 3 + n))  # sum over the counted l of H_l^T H_l
+    NN = np.zeros((3 + n, 3 + n))  # sum over all m of N_m own_m N_m^T
+    s_N = np.zeros((3 + n, 3))  # sum over the moving m of N_m
+    s_H = np.zeros((3, 3 + n))  # sum over the counted, moving l of H_l
+    n_both = 0  # counted and moving load cases
+    for lo in range(0, L, CHUNK):
+        rows = np.arange(lo, min(lo + CHUNK, L))
+        moving = motion.moving[rows]
+        counted = np.ones(len(rows), dtype=bool) if line else moving
+        mine = counted & moving  # where the load-case marks' noise counts (own_l is 0 elsewhere)
+        R = motion.R_1_2[rows]
+        if u is not None:
+            v = np.einsum("lij,j->li", R, c) + motion.t_1_2[rows] - q_mean  # q_l - mean q
+            B_c = A @ (R - R_mean)
+            B_u = -((v @ u)[:, None, None] * np.eye(3) + u[None, :, None] * v[:, None, :])
+            B = np.concatenate([B_c, B_u], axis=-1)
+        else:
+            B = R - np.eye(3)
+        H = np.concatenate([np.broadcast_to(A, (len(rows), 3, 3)), B], axis=-1)  # (Lb, 3, 3 + n)
+        N = np.concatenate(
+            [np.broadcast_to(-w / L * np.eye(3), (len(rows), 3, 3)), sensitivity(rows)[..., 3:]], axis=1
+        )  # (Lb, 3 + n, 3)
+        own_l = np.where(moving[:, None, None], own[None], 0.0)  # (Lb, 3, 3)
+        direct += int(mine.sum()) * float(np.einsum("ab,bc,ac->", A, own, A))
+        cross += float(np.einsum("ab,bc,ldc,lad->", A, own, N[mine], H[mine]))
+        HH += np.einsum("lai,laj->ij", H[counted], H[counted])
+        NN += np.einsum("mib,mbc,mjc->ij", N, own_l, N)
+        s_N += N[moving].sum(axis=0)
+        s_H += H[mine].sum(axis=0)
+        n_both += int(mine.sum())
+    spread = float(np.einsum("ij,ij->", HH, NN))
+    # G_l = m_l A + H_l s_N over the counted l: sum_l tr(G_l shared G_l^T), expanded
+    common = (
+        n_both * float(np.einsum("ab,bc,ac->", A, shared, A))
+        + 2.0 * float(np.einsum("ab,bc,dc,ad->", A, shared, s_N, s_H))
+        + float(np.einsum("ia,ab,jb,ji->", s_N, shared, s_N, HH))
+    )
     return float(direct + 2.0 * cross + spread + common)
+
+
+def _blocked_gram(sensitivity: Callable[[np.ndarray], np.ndarray], rows: np.ndarray) -> np.ndarray:
+    """:func:`_translation_gram` of ``sensitivity(rows)``, taken over blocks of :data:`CHUNK` rows."""
+    total = None
+    for lo in range(0, max(len(rows), 1), CHUNK):
+        part = _translation_gram(sensitivity(rows[lo : lo + CHUNK]))
+        total = part if total is None else total + part
+    assert total is not None
+    return total
 
 
 def _translation_gram(S: np.ndarray) -> np.ndarray:
