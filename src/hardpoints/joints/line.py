@@ -224,7 +224,7 @@ def _solve_default(R_1_2, t_1_2, context, start):
     moments = _line_moments(D, e)
     if start is not None:
         x0 = (np.broadcast_to(start.location, (K, 3)).copy(), np.broadcast_to(start.axis, (K, 3)).copy())
-        (_, u), iterations = _polished(D, e, moments, np.arange(K), x0)
+        (_, u), iterations, _ = _polished(D, e, moments, np.arange(K), x0)
         return _exact_point(D, e, u, context.reference_point), u, iterations
     U = hemisphere_directions(GRID_DIRECTIONS)
     c_grid, F = _best_points_for_directions(D, e, U, context.reference_point)
@@ -239,12 +239,9 @@ def _solve_default(R_1_2, t_1_2, context, start):
     (c, u), iterations = _moment_steps(moments[owner], (c0, u0))
     cost = _line_normal(moments[owner], c, u)[2].reshape(K, n_starts)
     polish = np.flatnonzero(_to_polish(cost, u.reshape(K, n_starts, 3)))
-    (c[polish], u[polish]), more = _polished(D, e, None, owner[polish], (c[polish], u[polish]))
-    iterations[polish] += more
     full = np.full(K * n_starts, np.inf)
-    for first in range(0, len(polish), _block(D)):
-        i = polish[first : first + _block(D)]
-        full[i] = (_line_residuals(D[owner[i]], e[owner[i]], c[i], u[i])[0] ** 2).sum(axis=-1)
+    (c[polish], u[polish]), more, full[polish] = _polished(D, e, None, owner[polish], (c[polish], u[polish]))
+    iterations[polish] += more
     # the lowest of the starts' minima (the first among equals)
     pick = np.arange(K) * n_starts + np.argmin(full.reshape(K, n_starts), axis=1)
     u, iterations = u[pick], iterations.reshape(K, n_starts).sum(axis=1)
@@ -286,10 +283,18 @@ def _polished(D, e, moments, owner: np.ndarray, x0: tuple[np.ndarray, np.ndarray
     iterations = np.zeros(len(owner), dtype=int)
     if moments is not None:
         (c, u), iterations = _moment_steps(moments[owner], (c, u))
+    cost = np.empty(len(owner))
     for first in range(0, len(owner), _block(D)):
         i = np.arange(first, min(first + _block(D), len(owner)))
-        c[i], u[i] = _gauss_newton_line(D[owner[i]], e[owner[i]], (c[i], u[i]))
-    return (c, u), iterations + POLISH_STEPS
+        c[i], u[i], cost[i] = _gauss_newton_line(*_rows(D, e, owner[i]), (c[i], u[i]))
+    return (c, u), iterations + POLISH_STEPS, cost
+
+
+def _rows(D: np.ndarray, e: np.ndarray, owner: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The motions ``owner`` of D, e: a view for one (a long motion is not copied), else a copy."""
+    if len(owner) == 1:
+        return D[owner[0], None], e[owner[0], None]
+    return D[owner], e[owner]
 
 
 #: Gauss-Newton steps on the full residuals after the moments' minimum: it is within their rounding
@@ -301,21 +306,25 @@ POLISH_STEPS = 2
 def _gauss_newton_line(D: np.ndarray, e: np.ndarray, x: tuple[np.ndarray, np.ndarray]):
     """:data:`POLISH_STEPS` undamped Gauss-Newton steps on ``(c, u)`` from x, for each motion of D
     (K, L, 3, 3), e (K, L, 3); a step that fails (singular normal equations) or raises the cost by
-    more than its rounding is not taken."""
+    more than its rounding is not taken. Returns c, u and their cost |r|^2 (K,). One set of
+    residuals and Jacobian is held at a time (memory)."""
     c, u = x
     r, J = _line_residuals(D, e, c, u)
     cost = (r * r).sum(axis=-1)
-    for _ in range(POLISH_STEPS):
+    for k in range(POLISH_STEPS):
         JT = np.swapaxes(J, 1, 2)
         step = _solve(JT @ J, (JT @ r[..., None])[..., 0])
-        c_new, u_new = _step_line((c, u), np.where(np.isfinite(step), step, 0.0))
-        r_new, J_new = _line_residuals(D, e, c_new, u_new)
-        cost_new = (r_new * r_new).sum(axis=-1)
-        take = np.isfinite(step).all(axis=-1) & (cost_new <= cost * (1.0 + 1e-12))
+        del JT, J
+        solved = np.isfinite(step).all(axis=-1)
+        c_new, u_new = _step_line((c, u), np.where(solved[:, None], step, 0.0))
+        r, J = _line_residuals(D, e, c_new, u_new)
+        cost_new = (r * r).sum(axis=-1)
+        take = solved & (cost_new <= cost * (1.0 + 1e-12))
         c, u = np.where(take[:, None], c_new, c), np.where(take[:, None], u_new, u)
-        r, J = np.where(take[:, None], r_new, r), np.where(take[:, None, None], J_new, J)
         cost = np.where(take, cost_new, cost)
-    return c, u
+        if not take.all() and k + 1 < POLISH_STEPS:  # back where a step did not go: its residuals
+            r, J = _line_residuals(D, e, c, u)
+    return c, u, cost
 
 
 def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
