@@ -457,3 +457,20 @@ def test_residual_noise_is_the_mean_squared_residual_over_noise_draws(kind):
         moved, ctx = joint_problem(mechanism.joints[0], noisy, fit_part_poses(noisy, parts, []), parts, NOISE)
         rho2.append(np.nansum(k.estimate(moved, ctx).residuals_mm ** 2))
     assert expected == pytest.approx(np.mean(rho2), rel=0.12)
+
+
+@pytest.mark.parametrize("kind", ["spherical", "elastic", "spherical_translational", "strut"])
+def test_exact_motion_derivatives_are_the_complex_step_ones(kind):
+    # The point and line conditions have their motion derivatives written out (motion_derivatives);
+    # the second method is the complex step on the conditions themselves, exact to rounding.
+    from hardpoints import uncertainty
+
+    m, mechanism, _ = two_part_scene(kind, np.random.default_rng(31), noise_mm=NOISE)
+    parts = mechanism.parts
+    motion, context = joint_problem(mechanism.joints[0], m, fit_part_poses(m, parts, []), parts, NOISE)
+    k = JOINT_TYPES[kind]
+    linear = k.linearize(k.estimate(motion, context).params, context, motion)
+    exact = linear.motion_derivatives(motion.R_1_2, motion.t_1_2)
+    stepped = uncertainty._motion_derivatives(linear, motion.R_1_2, motion.t_1_2)
+    assert exact.shape == stepped.shape == (len(motion.R_1_2), linear.size, 6)
+    np.testing.assert_allclose(exact, stepped, rtol=0, atol=1e-12 * np.abs(stepped).max())

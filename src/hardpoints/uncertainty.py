@@ -52,6 +52,8 @@ __all__ = [
     "sample_uncertainty",
     "summarise_covariance",
     "CHUNK",
+    "BLOCK",
+    "ElasticSums",
     "systematic_bound",
     "residual_noise_mm2",
     "deflection_bound_mm",
@@ -60,8 +62,22 @@ __all__ = [
 #: The complex step: far below any rounding of the real part, so the derivative is exact.
 _STEP = 1e-30
 
-#: Load cases processed at once (bounds the memory of the propagation).
+#: Load cases between two calls of ``progress`` in :func:`first_order`.
 CHUNK = 4096
+
+#: Load cases processed at once (bounds the memory of the propagation: about 16 MB at 1024 with the
+#: example's 5 parts of 4 marks); a divisor of :data:`CHUNK`.
+BLOCK = 1024
+
+
+@dataclass(frozen=True, eq=False)
+class ElasticSums:
+    """What :func:`systematic_bound` needs of an elastic joint, summed by :func:`first_order` on its
+    way: ``gram`` (n, n), ``sum_l T_l T_l^T`` of the outputs' sensitivities to S2's translation over
+    the moving load cases; ``noise_mm2``, :func:`residual_noise_mm2` (None without a mark noise)."""
+
+    gram: np.ndarray
+    noise_mm2: float | None
 
 
 def _outputs(params: Params) -> np.ndarray:
@@ -113,7 +129,9 @@ class _Linearized:
 
     def sensitivities(self, rows: np.ndarray) -> np.ndarray:
         """``d outputs / d theta_l`` (len(rows), n, 6) for the motion's load cases ``rows``."""
-        dF = _motion_derivatives(self.linear, self.motion.R_1_2[rows], self.motion.t_1_2[rows])  # (Lc, k, 6)
+        R, t = self.motion.R_1_2[rows], self.motion.t_1_2[rows]
+        exact = getattr(self.linear, "motion_derivatives", None)  # analytic, where the type has them
+        dF = _motion_derivatives(self.linear, R, t) if exact is None else exact(R, t)  # (Lc, k, 6)
         return -self.A @ dF
 
 
@@ -266,10 +284,11 @@ def first_order(
         factor (:class:`hardpoints.noise.NoiseShape`): each pose sensitivity to a mark's coordinates
         is multiplied by it, so ``Y Sigma Y^T = (Y C)(Y C)^T``. None: ``C`` the identity (isotropic).
     gains : list, optional
-        If given, filled with one entry per problem: for an elastic joint the Gram matrix (n, n) of
-        its outputs' sensitivities to S2's translation over the moving load cases (what
-        :func:`systematic_bound` needs, summed here on the way at no extra cost; NaN where the
-        conditions are singular), None for an ideal joint.
+        If given, filled with one entry per problem: for an elastic joint what
+        :func:`systematic_bound` needs, summed here on the way from the sensitivities computed
+        anyway (:class:`ElasticSums`: the Gram matrix (n, n) of its outputs' sensitivities to S2's
+        translation over the moving load cases, and the noise's part of its residual motion); a NaN
+        Gram matrix where the conditions are singular; None for an ideal joint.
     progress : callable, optional
         ``progress()`` after each chunk of :data:`CHUNK` load cases.
 
@@ -292,8 +311,14 @@ def first_order(
         np.zeros((_n_outputs(p.kind),) * 2) if p.kind.elastic and lin is not None else None
         for p, lin in zip(problems, linearized)
     ]
-    for lo in range(0, len(points), CHUNK):
-        hi = min(lo + CHUNK, len(points))
+    noises = [  # what the deflection bound needs of the noise (systematic_bound), summed on the way
+        _NoiseSums(p.kind, p.estimate, p.motion, p.context)
+        if g is not None and p.context.mark_noise_mm > 0
+        else None
+        for p, g in zip(problems, grams)
+    ]
+    for lo in range(0, len(points), BLOCK):
+        hi = min(lo + BLOCK, len(points))
         G_local, G_world = part_sensitivities(
             points[lo:hi], used[lo:hi], points[reference], used[reference],
             R_world_part[lo:hi], t_world_part[lo:hi], reference - lo,
@@ -308,6 +333,9 @@ def first_order(
             if grams[index] is not None:
                 moving = rows[lo:hi][here] != p.motion.reference
                 grams[index] += _translation_gram(J[moving])
+            noise = noises[index]
+            if noise is not None:
+                noise.add(rows[lo:hi][here], J)
             k1, k2 = p.parts
             R1 = R_world_part[lo:hi][here, k1]
             t1, t2 = t_world_part[lo:hi][here, k1], t_world_part[lo:hi][here, k2]
@@ -324,12 +352,14 @@ def first_order(
                 S[side] += np.swapaxes(W, 0, 1).reshape(n, Lc * 6) @ g_local.reshape(Lc * 6, -1)
                 Y = np.swapaxes(W @ g_world.reshape(Lc, 6, -1), 0, 1).reshape(n, -1)
                 cov += Y @ Y.T
-        if progress is not None:
+        if progress is not None and (hi % CHUNK == 0 or hi == len(points)):
             progress()
     if gains is not None:
         gains[:] = [
-            np.full((_n_outputs(p.kind),) * 2, np.nan) if p.kind.elastic and g is None else g
-            for p, g in zip(problems, grams)
+            np.full((_n_outputs(p.kind),) * 2, np.nan)
+            if p.kind.elastic and g is None
+            else (None if g is None else ElasticSums(g, None if noise is None else noise.total()))
+            for p, g, noise in zip(problems, grams, noises)
         ]
     out = []
     for p, total in zip(problems, sums):
@@ -366,7 +396,7 @@ def systematic_bound(
     estimate: JointEstimate,
     motion: RelativeMotion,
     context: JointContext,
-    gram: np.ndarray | None = None,
+    gram: np.ndarray | ElasticSums | None = None,
 ) -> tuple[float | None, float | None]:
     """A bound on the model error of an elastic joint: location (mm) and axis (degrees).
 
@@ -391,10 +421,11 @@ def systematic_bound(
 
     Parameters
     ----------
-    gram : ndarray, shape (n, n), optional
+    gram : ndarray, shape (n, n), or ElasticSums, optional
         ``sum_l S_l S_l^T`` over the moving load cases of the outputs' sensitivities ``S_l``
-        (n, 3) to S2's translation, as :func:`first_order` sums them (``gains=``) on its way; NaN
-        where they cannot be computed. Computed here when not given.
+        (n, 3) to S2's translation, NaN where they cannot be computed; or that and the noise's part
+        of the residual motion, as :func:`first_order` sums them (``gains=``) on its way. Computed
+        here when not given.
 
     Returns
     -------
@@ -407,15 +438,20 @@ def systematic_bound(
     if compliance is None:
         return None, None
     has_axis = estimate.axis is not None
+    noise_mm2 = None
+    if isinstance(gram, ElasticSums):
+        noise_mm2 = gram.noise_mm2
+        gram = gram.gram
+    noisy = context.mark_noise_mm > 0 and noise_mm2 is None  # the noise's part still to compute
     S = None  # the sensitivities of any load cases, in blocks: never all at once (memory)
-    if gram is None or context.mark_noise_mm > 0:
+    if gram is None or noisy:
         linear = _Linearized.of(kind, estimate, motion, context)
         S = None if linear is None else linear.sensitivities
     if gram is None:
         gram = np.full((6, 6), np.nan) if S is None else _blocked_gram(S, np.flatnonzero(motion.moving))
-    if not np.isfinite(gram).all() or (S is None and context.mark_noise_mm > 0):
+    if not np.isfinite(gram).all() or (S is None and noisy):
         return float("nan"), float("nan") if has_axis else None
-    rho = deflection_bound_mm(kind, estimate, motion, context, S)
+    rho = deflection_bound_mm(kind, estimate, motion, context, S, noise_mm2=noise_mm2)
 
     def largest(rows: slice) -> float:
         return float(np.sqrt(max(np.linalg.eigvalsh(gram[rows, rows])[-1], 0.0)))
@@ -438,6 +474,7 @@ def deflection_bound_mm(
     context: JointContext,
     sensitivities: np.ndarray | Callable[[np.ndarray], np.ndarray] | None,
     z: float | None = None,
+    noise_mm2: float | None = None,
 ) -> float:
     """An upper confidence bound on the deflection's part of a joint's residual motion, mm.
 
@@ -450,13 +487,18 @@ def deflection_bound_mm(
     ``var = 2 E_n^2 / nu + 4 rho_d^2 E_n / nu``. The bound is
     ``sqrt(max(rho^2 - E_n, 0) + z sqrt(var))`` with ``rho_d^2`` estimated by ``max(rho^2 - E_n, 0)``
     in the variance; ``z`` = :data:`DEFLECTION_Z`, one-sided 95%. Without noise it is ``rho``.
+    ``noise_mm2``: ``E_n`` when known already (:class:`ElasticSums`); then ``sensitivities`` is not read.
     """
     z = DEFLECTION_Z if z is None else z
     residuals = estimate.residuals_mm[np.isfinite(estimate.residuals_mm)]
     rho2 = float(np.sum(residuals**2))
-    if context.mark_noise_mm <= 0 or sensitivities is None:
+    if context.mark_noise_mm <= 0 or (sensitivities is None and noise_mm2 is None):
         return float(np.sqrt(rho2))
-    noise = residual_noise_mm2(kind, estimate, motion, context, sensitivities)
+    if noise_mm2 is None:
+        assert sensitivities is not None  # see above
+        noise = residual_noise_mm2(kind, estimate, motion, context, sensitivities)
+    else:
+        noise = noise_mm2
     if estimate.axis is None:
         nu = 3 * int(motion.moving.sum()) - 3
     else:
@@ -509,61 +551,80 @@ def residual_noise_mm2(
         :func:`joint_sensitivities` of the estimate, or ``sensitivities(rows)`` (len(rows), n, 6) of
         the load cases ``rows`` (the estimate's linearization: computed block by block).
     """
-    assert estimate.location is not None  # an elastic joint has a centre
-    c = estimate.location
-    L = len(motion.R_1_2)
     table = sensitivities
     sensitivity = table if callable(table) else (lambda rows: table[rows])
-    Sigma0 = context.point_covariance(c)  # (3, 3): in every moving load case, 0 in the others
-    own = 0.5 * Sigma0  # the load-case marks' half: independent between load cases
-    shared = 0.5 * Sigma0  # the reference marks' half: one displacement shared by every moving case
-    u = estimate.axis
-    line = u is not None
-    if u is not None:  # a point on a line: r_l = P (q_l - mean q), over all load cases
-        A, w = np.eye(3) - np.outer(u, u), 1.0
-        R_mean, q_mean = motion.R_1_2.mean(axis=0), motion.points(c).mean(axis=0)
-    else:  # a point: r_l = q_l - c, over the moving load cases
-        A, w = np.eye(3), 0.0
-    n = _n_outputs(kind)
-    direct = cross = 0.0
-    HH = np.zeros((3 + n, 3 + n))  # sum over the counted l of H_l^T H_l
-    NN = np.zeros((3 + n, 3 + n))  # sum over all m of N_m own_m N_m^T
-    s_N = np.zeros((3 + n, 3))  # sum over the moving m of N_m
-    s_H = np.zeros((3, 3 + n))  # sum over the counted, moving l of H_l
-    n_both = 0  # counted and moving load cases
-    for lo in range(0, L, CHUNK):
-        rows = np.arange(lo, min(lo + CHUNK, L))
+    sums = _NoiseSums(kind, estimate, motion, context)
+    for lo in range(0, len(motion.R_1_2), CHUNK):
+        rows = np.arange(lo, min(lo + CHUNK, len(motion.R_1_2)))
+        sums.add(rows, sensitivity(rows))
+    return sums.total()
+
+
+class _NoiseSums:
+    """The sums over the load cases of :func:`residual_noise_mm2`, added block by block (any
+    blocks of the motion's rows, each once): :func:`first_order` adds them on its way, from the
+    sensitivities it computes anyway."""
+
+    def __init__(
+        self, kind: JointType, estimate: JointEstimate, motion: RelativeMotion, context: JointContext
+    ):
+        assert estimate.location is not None  # an elastic joint has a centre
+        self.c, self.u, self.motion = estimate.location, estimate.axis, motion
+        self.L = len(motion.R_1_2)
+        Sigma = context.point_covariance(self.c)  # (3, 3): in every moving load case, 0 in the others
+        self.own = 0.5 * Sigma  # the load-case marks' half: independent between load cases
+        self.shared = 0.5 * Sigma  # the reference marks' half: one displacement shared by every moving case
+        if self.u is not None:  # a point on a line: r_l = P (q_l - mean q), over all load cases
+            self.A, self.w = np.eye(3) - np.outer(self.u, self.u), 1.0
+            self.R_mean, self.q_mean = motion.R_1_2.mean(axis=0), motion.points(self.c).mean(axis=0)
+        else:  # a point: r_l = q_l - c, over the moving load cases
+            self.A, self.w = np.eye(3), 0.0
+        n = _n_outputs(kind)
+        self.direct = self.cross = 0.0
+        self.HH = np.zeros((3 + n, 3 + n))  # sum over the counted l of H_l^T H_l
+        self.NN = np.zeros((3 + n, 3 + n))  # sum over all m of N_m own_m N_m^T
+        self.s_N = np.zeros((3 + n, 3))  # sum over the moving m of N_m
+        self.s_H = np.zeros((3, 3 + n))  # sum over the counted, moving l of H_l
+        self.n_both = 0  # counted and moving load cases
+
+    def add(self, rows: np.ndarray, S: np.ndarray) -> None:
+        """The load cases ``rows`` (rows of the motion) with their sensitivities S (len(rows), n, 6)."""
+        c, u, A, own, motion = self.c, self.u, self.A, self.own, self.motion
         moving = motion.moving[rows]
-        counted = np.ones(len(rows), dtype=bool) if line else moving
+        counted = moving if u is None else np.ones(len(rows), dtype=bool)
         mine = counted & moving  # where the load-case marks' noise counts (own_l is 0 elsewhere)
         R = motion.R_1_2[rows]
         if u is not None:
-            v = np.einsum("lij,j->li", R, c) + motion.t_1_2[rows] - q_mean  # q_l - mean q
-            B_c = A @ (R - R_mean)
+            v = np.einsum("lij,j->li", R, c) + motion.t_1_2[rows] - self.q_mean  # q_l - mean q
+            B_c = A @ (R - self.R_mean)
             B_u = -((v @ u)[:, None, None] * np.eye(3) + u[None, :, None] * v[:, None, :])
             B = np.concatenate([B_c, B_u], axis=-1)
         else:
             B = R - np.eye(3)
         H = np.concatenate([np.broadcast_to(A, (len(rows), 3, 3)), B], axis=-1)  # (Lb, 3, 3 + n)
         N = np.concatenate(
-            [np.broadcast_to(-w / L * np.eye(3), (len(rows), 3, 3)), sensitivity(rows)[..., 3:]], axis=1
+            [np.broadcast_to(-self.w / self.L * np.eye(3), (len(rows), 3, 3)), S[..., 3:]], axis=1
         )  # (Lb, 3 + n, 3)
         own_l = np.where(moving[:, None, None], own[None], 0.0)  # (Lb, 3, 3)
-        direct += int(mine.sum()) * float(np.einsum("ab,bc,ac->", A, own, A))
-        cross += float(np.einsum("ab,bc,ldc,lad->", A, own, N[mine], H[mine]))
-        HH += np.einsum("lai,laj->ij", H[counted], H[counted])
-        NN += np.einsum("mib,mbc,mjc->ij", N, own_l, N)
-        s_N += N[moving].sum(axis=0)
-        s_H += H[mine].sum(axis=0)
-        n_both += int(mine.sum())
-    spread = float(np.einsum("ij,ij->", HH, NN))
-    # G_l = m_l A + H_l s_N over the counted l: sum_l tr(G_l shared G_l^T), expanded
-    common = (
-        n_both * float(np.einsum("ab,bc,ac->", A, shared, A))
-        + 2.0 * float(np.einsum("ab,bc,dc,ad->", A, shared, s_N, s_H))
-        + float(np.einsum("ia,ab,jb,ji->", s_N, shared, s_N, HH))
-    )
-    return float(direct + 2.0 * cross + spread + common)
+        self.direct += int(mine.sum()) * float(np.einsum("ab,bc,ac->", A, own, A))
+        self.cross += float(np.einsum("ab,bc,ldc,lad->", A, own, N[mine], H[mine]))
+        self.HH += np.einsum("lai,laj->ij", H[counted], H[counted])
+        self.NN += np.einsum("mib,mbc,mjc->ij", N, own_l, N)
+        self.s_N += N[moving].sum(axis=0)
+        self.s_H += H[mine].sum(axis=0)
+        self.n_both += int(mine.sum())
+
+    def total(self) -> float:
+        """``E |d r|^2`` (mm^2) of every load case added."""
+        A, shared, s_N, s_H, HH = self.A, self.shared, self.s_N, self.s_H, self.HH
+        spread = float(np.einsum("ij,ij->", HH, self.NN))
+        # G_l = m_l A + H_l s_N over the counted l: sum_l tr(G_l shared G_l^T), expanded
+        common = (
+            self.n_both * float(np.einsum("ab,bc,ac->", A, shared, A))
+            + 2.0 * float(np.einsum("ab,bc,dc,ad->", A, shared, s_N, s_H))
+            + float(np.einsum("ia,ab,jb,ji->", s_N, shared, s_N, HH))
+        )
+        return float(self.direct + 2.0 * self.cross + spread + common)
 
 
 def _blocked_gram(sensitivity: Callable[[np.ndarray], np.ndarray], rows: np.ndarray) -> np.ndarray:

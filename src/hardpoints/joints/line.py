@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import skew
 from ..result import JointUncertainty
 from ._base import (
     JointContext,
@@ -455,6 +456,33 @@ class LineLinearization:
             axis=-1,
         )
         return terms, np.zeros((len(x), 7), dtype=terms.dtype)
+
+    def motion_derivatives(self, R_1_2: np.ndarray, t_1_2: np.ndarray) -> np.ndarray:
+        """``dF_l / dtheta_l`` (L, 7, 6) at the nominal, exact. With ``R' = exp([Omega]) R``,
+        ``t' = t + T``: ``dv = D theta``, ``D = [-[R c]_x, I]``, and (``P = I - u u^T``)
+        ``d(R^T P v) = R^T [P v]_x Omega + R^T P dv``, ``d(E^T v (u . v)) = E^T ((u . v) I + v u^T) dv``,
+        ``d(E_0^T P v) = E_0^T P dv``."""
+        assert self.nominal.location is not None and self.nominal.axis is not None  # see _frame0
+        c, u, p = self.nominal.location[0], self.nominal.axis[0], self.nominal.extra["line_point"][0]
+        E0 = self._frame0()[0]  # (3, 2); E = E_0 at the nominal
+        P = np.eye(3) - np.outer(u, u)
+        Rc = np.einsum("lij,j->li", R_1_2, c)
+        v = Rc + t_1_2 - p
+        along = v @ u
+        D = np.empty((len(R_1_2), 3, 6))
+        D[..., :3] = -skew(Rc)
+        D[..., 3:] = np.eye(3)
+        PD = np.einsum("ij,ljk->lik", P, D)
+        out = np.empty((len(R_1_2), 7, 6))
+        out[:, :3] = np.einsum("lji,ljk->lik", R_1_2, PD)
+        out[:, :3, :3] += np.einsum("lji,ljk->lik", R_1_2, skew(v @ P))
+        # E^T ((u . v) I + v u^T) D = (u . v) E^T D + (E^T v) (u^T D)
+        uD = np.einsum("i,lik->lk", u, D)
+        out[:, 3:5] = (
+            along[:, None, None] * np.einsum("ia,lik->lak", E0, D) + (v @ E0)[:, :, None] * uD[:, None, :]
+        )
+        out[:, 5:] = np.einsum("ia,lik->lak", E0, PD)
+        return out
 
 
 def linearize_line(params: Params, context: JointContext, motion: RelativeMotion) -> LineLinearization:

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import skew
 from ..result import JointUncertainty
 from ._base import (
     JointContext,
@@ -78,6 +79,19 @@ class FixedPointLinearization:
         # slower than on one (issue 20)
         moved = np.einsum("...ij,...j->...i", A, c[:, None]) + t_1_2
         return np.einsum("...ji,...j->...i", A, moved), np.zeros_like(x)
+
+    def motion_derivatives(self, R_1_2: np.ndarray, t_1_2: np.ndarray) -> np.ndarray:
+        """``dF_l / dtheta_l`` (L, 3, 6) at the nominal, exact: with ``R' = exp([Omega]) R``,
+        ``t' = t + T`` and ``m = A c + t``, ``dF = R^T [m]_x Omega + A^T (T - [R c]_x Omega)``."""
+        assert self.nominal.location is not None  # a fixed point has a location
+        c = self.nominal.location[0]
+        A = R_1_2 - np.eye(3)
+        Rc = np.einsum("lij,j->li", R_1_2, c)
+        moved = Rc - c + t_1_2
+        out = np.empty((len(R_1_2), 3, 6))
+        out[..., :3] = np.einsum("lji,ljk->lik", R_1_2, skew(moved)) - np.einsum("lji,ljk->lik", A, skew(Rc))
+        out[..., 3:] = np.swapaxes(A, -1, -2)
+        return out
 
 
 def linearize_fixed_point(
