@@ -474,3 +474,19 @@ def test_exact_motion_derivatives_are_the_complex_step_ones(kind):
     stepped = uncertainty._motion_derivatives(linear, motion.R_1_2, motion.t_1_2)
     assert exact.shape == stepped.shape == (len(motion.R_1_2), linear.size, 6)
     np.testing.assert_allclose(exact, stepped, rtol=0, atol=1e-12 * np.abs(stepped).max())
+
+
+@pytest.mark.parametrize("kind", ["spherical", "elastic"])
+def test_exact_jacobian_of_the_point_conditions_is_the_complex_step_one(kind):
+    # dF/dx summed over the load cases, written out (jacobian) against the complex step on the
+    # conditions (the second method), across more load cases than one block of the sum.
+    from hardpoints import uncertainty
+
+    m, mechanism, _ = two_part_scene(kind, np.random.default_rng(32), noise_mm=NOISE, n_cases=5000)
+    parts = mechanism.parts
+    motion, context = joint_problem(mechanism.joints[0], m, fit_part_poses(m, parts, []), parts, NOISE)
+    k = JOINT_TYPES[kind]
+    linear = k.linearize(k.estimate(motion, context).params, context, motion)
+    x = 1j * uncertainty._STEP * np.eye(linear.size)
+    stepped = uncertainty._summed_conditions(linear, x, motion.R_1_2, motion.t_1_2).imag.T / uncertainty._STEP
+    np.testing.assert_allclose(linear.jacobian(motion.R_1_2, motion.t_1_2), stepped, rtol=1e-12)

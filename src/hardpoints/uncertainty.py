@@ -121,7 +121,11 @@ class _Linearized:
         """None when the conditions are singular (the data do not determine the joint)."""
         linear = kind.linearize(estimate.params, context, motion)
         x = 1j * _STEP * np.eye(linear.size)  # complex steps along each local coordinate
-        H = _summed_conditions(linear, x, motion.R_1_2, motion.t_1_2).imag.T / _STEP  # dF/dx
+        exact = getattr(linear, "jacobian", None)  # analytic, where the type has it
+        if exact is None:
+            H = _summed_conditions(linear, x, motion.R_1_2, motion.t_1_2).imag.T / _STEP  # dF/dx
+        else:
+            H = exact(motion.R_1_2, motion.t_1_2)
         if _singular(H):
             return None
         outputs = _outputs(linear.parameters(x)).imag.T / _STEP  # (n, k): d outputs / dx
@@ -605,14 +609,16 @@ class _NoiseSums:
         N = np.concatenate(
             [np.broadcast_to(-self.w / self.L * np.eye(3), (len(rows), 3, 3)), S[..., 3:]], axis=1
         )  # (Lb, 3 + n, 3)
-        own_l = np.where(moving[:, None, None], own[None], 0.0)  # (Lb, 3, 3)
-        self.direct += int(mine.sum()) * float(np.einsum("ab,bc,ac->", A, own, A))
-        self.cross += float(np.einsum("ab,bc,ldc,lad->", A, own, N[mine], H[mine]))
-        self.HH += np.einsum("lai,laj->ij", H[counted], H[counted])
-        self.NN += np.einsum("mib,mbc,mjc->ij", N, own_l, N)
-        self.s_N += N[moving].sum(axis=0)
-        self.s_H += H[mine].sum(axis=0)
-        self.n_both += int(mine.sum())
+        # own_l is own where moving, 0 elsewhere: each sum over the load cases where it counts, as one
+        # contraction over the load cases (tensordot) and a small product after
+        H_c, H_m, N_m, N_n = H[counted], H[mine], N[mine], N[moving]
+        self.direct += len(H_m) * float(np.einsum("ab,bc,ac->", A, own, A))
+        self.cross += float(np.einsum("ac,ac->", A @ own, np.tensordot(H_m, N_m, axes=([0, 2], [0, 1]))))
+        self.HH += np.tensordot(H_c, H_c, axes=([0, 1], [0, 1]))
+        self.NN += np.tensordot(N_n @ own, N_n, axes=([0, 2], [0, 2]))
+        self.s_N += N_n.sum(axis=0)
+        self.s_H += H_m.sum(axis=0)
+        self.n_both += len(H_m)
 
     def total(self) -> float:
         """``E |d r|^2`` (mm^2) of every load case added."""

@@ -80,6 +80,15 @@ class FixedPointLinearization:
         moved = np.einsum("...ij,...j->...i", A, c[:, None]) + t_1_2
         return np.einsum("...ji,...j->...i", A, moved), np.zeros_like(x)
 
+    def jacobian(self, R_1_2: np.ndarray, t_1_2: np.ndarray) -> np.ndarray:
+        """``dF / dx = sum_l A_l^T A_l`` (3, 3), exact (the conditions are linear in c); summed over
+        blocks of 4096 load cases (rounding: a sum of the blocks' sums)."""
+        total = np.zeros((3, 3))
+        for lo in range(0, len(R_1_2), 4096):
+            A = R_1_2[lo : lo + 4096] - np.eye(3)
+            total += np.einsum("lji,ljk->ik", A, A)
+        return total
+
     def motion_derivatives(self, R_1_2: np.ndarray, t_1_2: np.ndarray) -> np.ndarray:
         """``dF_l / dtheta_l`` (L, 3, 6) at the nominal, exact: with ``R' = exp([Omega]) R``,
         ``t' = t + T`` and ``m = A c + t``, ``dF = R^T [m]_x Omega + A^T (T - [R c]_x Omega)``."""
