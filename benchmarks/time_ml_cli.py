@@ -1,6 +1,6 @@
 """The CLI's wall time, CPU time and peak memory under ``/usr/bin/time -v`` (issue 20, the ML's memory).
 
-    python benchmarks/time_ml_cli.py [--sizes 20000,100000] [--src DIR]
+    python benchmarks/time_ml_cli.py [--sizes 20000,100000] [--src DIR] [--trees DIR,DIR --skip ...]
 
 For each size: the example's load cases replicated to that many (``bench_csv.write_cases_csv``,
 as ``bench_plain.py`` makes its file), then, each in a fresh process and one after the other, the
@@ -8,7 +8,12 @@ plain pipeline (``benchmarks/plain_pipeline.py``), ``hardpoints identify`` with 
 closed-form``, with ``--pairwise`` and with the default (the maximum likelihood, joints solved
 together). ``--src`` puts another source tree first on ``PYTHONPATH`` (to time an earlier commit
 exported with ``git archive``). Prints wall and CPU (user + system) seconds and the maximum
-resident set size, as ``/usr/bin/time -v`` reports them.
+resident set size, as ``/usr/bin/time -v`` reports them, and their ratios to the plain pipeline's
+of the same size (CPU too: on a loaded machine the wall time of one run says little).
+
+``--trees A,B``: the hardpoints commands once per source tree (each first on ``PYTHONPATH``),
+one after the other after the plain pipeline, to compare trees side by side in one run (e.g.
+``--trees /work/main/src,src --skip pairwise,default`` for the closed form of two trees).
 """
 
 from __future__ import annotations
@@ -51,7 +56,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--sizes", default="20000,100000", help="load cases, comma-separated")
     parser.add_argument("--src", help="a source tree to put first on PYTHONPATH")
     parser.add_argument("--skip", default="", help="commands to leave out, comma-separated names")
+    parser.add_argument("--trees", default="", help="source trees to run each command with, comma-separated")
     args = parser.parse_args(argv)
+    trees = [str(Path(t).resolve()) for t in args.trees.split(",") if t] or [""]
     env = dict(os.environ)
     if args.src:
         env["PYTHONPATH"] = os.pathsep.join([args.src, env.get("PYTHONPATH", "")])
@@ -72,13 +79,21 @@ def main(argv: list[str] | None = None) -> None:
             for name, command in commands.items():
                 if name in skip:
                     continue
-                wall, cpu, peak = _timed(command, env)
-                plain = (wall, cpu, peak) if name == "plain" else plain
-                ratio = ""
-                if plain is not None:
-                    ratio = f"  {wall / plain[0]:5.2f}x wall {peak / plain[2]:5.2f}x peak"
-                figures = f"wall {wall:7.2f} s  CPU {cpu:7.2f} s  peak {peak:6.0f} MB"
-                print(f"{n_cases:>7,} cases  {name:<12} {figures}{ratio}", flush=True)
+                for tree in trees if name != "plain" else [""]:
+                    here = (
+                        env
+                        if not tree
+                        else dict(env, PYTHONPATH=os.pathsep.join([tree, env.get("PYTHONPATH", "")]))
+                    )
+                    wall, cpu, peak = _timed(command, here)
+                    plain = (wall, cpu, peak) if name == "plain" else plain
+                    ratio = ""
+                    if plain is not None:
+                        ratio = f"  {wall / plain[0]:5.2f}x wall {cpu / plain[1]:5.2f}x CPU"
+                        ratio += f" {peak / plain[2]:5.2f}x peak"
+                    figures = f"wall {wall:7.2f} s  CPU {cpu:7.2f} s  peak {peak:6.0f} MB"
+                    label = name if not tree else f"{name} [{tree}]"
+                    print(f"{n_cases:>7,} cases  {label:<12} {figures}{ratio}", flush=True)
 
 
 if __name__ == "__main__":
