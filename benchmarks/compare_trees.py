@@ -10,7 +10,8 @@ For each size (9: the example itself; more: its load cases replicated, ``bench_c
 each part's free-fit cost, and over the joints of each reported figure (location, axis, covariance,
 95% error, rms residual, the model test's p-value), relative to its largest magnitude. ``--block``
 and ``--cache`` set the AFTER tree's ``likelihood._solver.CASE_BLOCK`` and ``CACHE_BYTES`` (to
-compare blocks of load cases against one block).
+compare blocks of load cases against one block). ``--modes`` picks the runs compared, of
+``together``, ``pairwise`` and ``closed_form`` (``estimator="closed_form"``).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import hardpoints as hp
 import hardpoints.pipeline as pipeline
 from hardpoints.likelihood import _solver
 source, out, block, cache = sys.argv[1:5]
+modes = sys.argv[6].split(",")
 if block != "-":
     _solver.CASE_BLOCK = int(block)
 if cache != "-":
@@ -47,7 +49,8 @@ def recorded(*args, **kwargs):
 pipeline.free_fits = recorded
 measurement = hp.read_measurement(source)
 mechanism = hp.read_mechanism(sys.argv[5])
-for mode, options in (("together", {}), ("pairwise", {"together": False})):
+all_modes = {"together": {}, "pairwise": {"together": False}, "closed_form": {"estimator": "closed_form"}}
+for mode, options in ((m, all_modes[m]) for m in modes):
     result = hp.identify(measurement, mechanism, **options)
     got[mode] = {
         j.name: {
@@ -63,10 +66,10 @@ with open(out, "wb") as stream:
 """
 
 
-def _run(src: str, csv: Path, out: Path, block: str, cache: str) -> dict:
+def _run(src: str, csv: Path, out: Path, block: str, cache: str, modes: str = "together,pairwise") -> dict:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([src, os.environ.get("PYTHONPATH", "")]))
     mechanism = str(EXAMPLE / "mechanism.toml")
-    command = [sys.executable, "-c", _CHILD, str(csv), str(out), block, cache, mechanism]
+    command = [sys.executable, "-c", _CHILD, str(csv), str(out), block, cache, mechanism, modes]
     done = subprocess.run(command, capture_output=True, text=True, env=env)
     if done.returncode:
         raise RuntimeError(f"identify in {src} failed: {done.stderr[-2000:]}")
@@ -92,17 +95,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--sizes", default="9,3000,20000")
     parser.add_argument("--block", default="-", help="the AFTER tree's CASE_BLOCK")
     parser.add_argument("--cache", default="-", help="the AFTER tree's CACHE_BYTES")
+    parser.add_argument("--modes", default="together,pairwise", help="of together, pairwise, closed_form")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         for n_cases in (int(s) for s in args.sizes.split(",")):
             csv = EXAMPLE / "marks.csv" if n_cases == 9 else Path(tmp) / "cases.csv"
             if n_cases != 9:
                 bench_csv.write_cases_csv(csv, n_cases)
-            a = _run(args.before, csv, Path(tmp) / "a.pkl", "-", "-")
-            b = _run(args.after, csv, Path(tmp) / "b.pkl", args.block, args.cache)
-            free = max(_largest(x, y) for x, y in zip(a["free"], b["free"], strict=True))
+            a = _run(args.before, csv, Path(tmp) / "a.pkl", "-", "-", args.modes)
+            b = _run(args.after, csv, Path(tmp) / "b.pkl", args.block, args.cache, args.modes)
+            free = max((_largest(x, y) for x, y in zip(a["free"], b["free"], strict=True)), default=0.0)
             print(f"{n_cases:>7,} cases: free-fit costs {free:.1e}")
-            for mode in ("together", "pairwise"):
+            for mode in args.modes.split(","):
                 worst: dict[str, float] = {}
                 for name, figures in a[mode].items():
                     for key, value in figures.items():

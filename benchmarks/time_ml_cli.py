@@ -8,12 +8,13 @@ plain pipeline (``benchmarks/plain_pipeline.py``), ``hardpoints identify`` with 
 closed-form``, with ``--pairwise`` and with the default (the maximum likelihood, joints solved
 together). ``--src`` puts another source tree first on ``PYTHONPATH`` (to time an earlier commit
 exported with ``git archive``). Prints wall and CPU (user + system) seconds and the maximum
-resident set size, as ``/usr/bin/time -v`` reports them, and their ratios to the plain pipeline's
-of the same size (CPU too: on a loaded machine the wall time of one run says little).
+resident set size, as ``/usr/bin/time -v`` reports them, and the wall and peak ratios to the plain
+pipeline's of the same size.
 
 ``--trees A,B``: the hardpoints commands once per source tree (each first on ``PYTHONPATH``),
 one after the other after the plain pipeline, to compare trees side by side in one run (e.g.
-``--trees /work/main/src,src --skip pairwise,default`` for the closed form of two trees).
+``--trees /work/main/src,src --skip pairwise,default`` for the closed form of two trees); the CPU
+ratio is then printed too (on a loaded machine the wall time of one run says little).
 """
 
 from __future__ import annotations
@@ -89,7 +90,8 @@ def main(argv: list[str] | None = None) -> None:
                     plain = (wall, cpu, peak) if name == "plain" else plain
                     ratio = ""
                     if plain is not None:
-                        ratio = f"  {wall / plain[0]:5.2f}x wall {cpu / plain[1]:5.2f}x CPU"
+                        ratio = f"  {wall / plain[0]:5.2f}x wall"
+                        ratio += f" {cpu / plain[1]:5.2f}x CPU" if args.trees else ""
                         ratio += f" {peak / plain[2]:5.2f}x peak"
                     figures = f"wall {wall:7.2f} s  CPU {cpu:7.2f} s  peak {peak:6.0f} MB"
                     label = name if not tree else f"{name} [{tree}]"
