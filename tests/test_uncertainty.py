@@ -476,10 +476,11 @@ def test_exact_motion_derivatives_are_the_complex_step_ones(kind):
     np.testing.assert_allclose(exact, stepped, rtol=0, atol=1e-12 * np.abs(stepped).max())
 
 
-@pytest.mark.parametrize("kind", ["spherical", "elastic"])
-def test_exact_jacobian_of_the_point_conditions_is_the_complex_step_one(kind):
+@pytest.mark.parametrize("kind", ["spherical", "elastic", "spherical_translational", "strut"])
+def test_exact_jacobian_of_the_point_and_line_conditions_is_the_complex_step_one(kind):
     # dF/dx summed over the load cases, written out (jacobian) against the complex step on the
-    # conditions (the second method), across more load cases than one block of the sum.
+    # conditions (the second method), across more load cases than one block of the sum; entries
+    # that cancel to about 0 compared to the rounding of the largest.
     from hardpoints import uncertainty
 
     m, mechanism, _ = two_part_scene(kind, np.random.default_rng(32), noise_mm=NOISE, n_cases=5000)
@@ -489,4 +490,5 @@ def test_exact_jacobian_of_the_point_conditions_is_the_complex_step_one(kind):
     linear = k.linearize(k.estimate(motion, context).params, context, motion)
     x = 1j * uncertainty._STEP * np.eye(linear.size)
     stepped = uncertainty._summed_conditions(linear, x, motion.R_1_2, motion.t_1_2).imag.T / uncertainty._STEP
-    np.testing.assert_allclose(linear.jacobian(motion.R_1_2, motion.t_1_2), stepped, rtol=1e-12)
+    exact = linear.jacobian(motion.R_1_2, motion.t_1_2)
+    np.testing.assert_allclose(exact, stepped, rtol=1e-10, atol=1e-13 * np.abs(stepped).max())

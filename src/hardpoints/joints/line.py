@@ -457,6 +457,60 @@ class LineLinearization:
         )
         return terms, np.zeros((len(x), 7), dtype=terms.dtype)
 
+    def jacobian(self, R_1_2: np.ndarray, t_1_2: np.ndarray) -> np.ndarray:
+        """``dF / dx`` (7, 7) summed over the load cases at the nominal, exact, from a few sums over
+        them (in blocks of 4096). With ``dv = R dc - E_0 dp``, ``du = E_0 da``, ``along = u . v``:
+        ``d across = P dv - (du . v) u - along du``, and the frame's turn ``dE`` meets only
+        ``m = sum_l v_l along_l``."""
+        assert self.nominal.location is not None and self.nominal.axis is not None  # see _frame0
+        c, u, p = self.nominal.location[0], self.nominal.axis[0], self.nominal.extra["line_point"][0]
+        E0 = self._frame0()[0]  # (3, 2)
+        P = np.eye(3) - np.outer(u, u)
+        S_R, RuRu, Ruv, aR, vRu, vv = (np.zeros((3, 3)) for _ in range(6))
+        a_sum, m = 0.0, np.zeros(3)
+        for lo in range(0, len(R_1_2), 4096):
+            R = R_1_2[lo : lo + 4096]
+            v = np.einsum("lij,j->li", R, c) + t_1_2[lo : lo + 4096] - p
+            along = v @ u
+            Ru = np.einsum("lji,j->li", R, u)  # R^T u
+            S_R += R.sum(axis=0)
+            RuRu += np.einsum("li,lj->ij", Ru, Ru)
+            Ruv += np.einsum("li,lj->ij", Ru, v)  # sum R^T u v^T
+            aR += np.einsum("l,lij->ij", along, R)
+            vRu += np.einsum("li,lj->ij", v, Ru)  # sum v (R^T u)^T = sum v u^T R
+            vv += np.einsum("li,lj->ij", v, v)
+            a_sum += float(along.sum())
+            m += np.einsum("li,l->i", v, along)
+        L = len(R_1_2)
+        H = np.zeros((7, 7))
+        # term 1: sum_l R^T across
+        H[:3, :3] = L * np.eye(3) - RuRu  # sum R^T P R
+        H[:3, 3:5] = -(Ruv + aR.T) @ E0
+        H[:3, 5:] = -S_R.T @ P @ E0
+        # term 2: E^T sum_l v along
+        H[3:5, :3] = E0.T @ (aR + vRu)
+        H[3:5, 3:5] = E0.T @ vv @ E0 + self._frame_turn(u, E0, m)
+        H[3:5, 5:] = -a_sum * np.eye(2)
+        # term 3: E_0^T sum_l across
+        H[5:, :3] = E0.T @ S_R
+        H[5:, 3:5] = -a_sum * np.eye(2)
+        H[5:, 5:] = -L * np.eye(2)
+        return H
+
+    def _frame_turn(self, u: np.ndarray, E0: np.ndarray, m: np.ndarray) -> np.ndarray:
+        """``d(E^T) m / da`` (2, 2): how the frame ``E(u)`` (e1 = unit(h x u), e2 = u x e1, h the
+        nominal's helper axis) turns with u along each tangent ``E_0[:, j]``."""
+        h = helper_axis(u[None])[0]
+        w = np.cross(h, u)
+        e1 = w / np.linalg.norm(w)
+        out = np.empty((2, 2))
+        for j in range(2):
+            du = E0[:, j]
+            de1 = (np.eye(3) - np.outer(e1, e1)) @ np.cross(h, du) / np.linalg.norm(w)
+            de2 = np.cross(du, e1) + np.cross(u, de1)
+            out[:, j] = [de1 @ m, de2 @ m]
+        return out
+
     def motion_derivatives(self, R_1_2: np.ndarray, t_1_2: np.ndarray) -> np.ndarray:
         """``dF_l / dtheta_l`` (L, 7, 6) at the nominal, exact. With ``R' = exp([Omega]) R``,
         ``t' = t + T``: ``dv = D theta``, ``D = [-[R c]_x, I]``, and (``P = I - u u^T``)
