@@ -52,6 +52,8 @@ __all__ = [
     "sample_uncertainty",
     "summarise_covariance",
     "CHUNK",
+    "BLOCK",
+    "ElasticSums",
     "systematic_bound",
     "residual_noise_mm2",
     "deflection_bound_mm",
@@ -60,8 +62,22 @@ __all__ = [
 #: The complex step: far below any rounding of the real part, so the derivative is exact.
 _STEP = 1e-30
 
-#: Load cases processed at once (bounds the memory of the propagation).
+#: Load cases between two calls of ``progress`` in :func:`first_order`.
 CHUNK = 4096
+
+#: Load cases processed at once (bounds the memory of the propagation: about 16 MB at 1024 with the
+#: example's 5 parts of 4 marks); a divisor of :data:`CHUNK`.
+BLOCK = 1024
+
+
+@dataclass(frozen=True, eq=False)
+class ElasticSums:
+    """What :func:`systematic_bound` needs of an elastic joint, summed by :func:`first_order` on its
+    way: ``gram`` (n, n), ``sum_l T_l T_l^T`` of the outputs' sensitivities to S2's translation over
+    the moving load cases; ``noise_mm2``, :func:`residual_noise_mm2` (None without a mark noise)."""
+
+    gram: np.ndarray
+    noise_mm2: float | None
 
 
 def _outputs(params: Params) -> np.ndarray:
@@ -105,7 +121,11 @@ class _Linearized:
         """None when the conditions are singular (the data do not determine the joint)."""
         linear = kind.linearize(estimate.params, context, motion)
         x = 1j * _STEP * np.eye(linear.size)  # complex steps along each local coordinate
-        H = _summed_conditions(linear, x, motion.R_1_2, motion.t_1_2).imag.T / _STEP  # dF/dx
+        exact = getattr(linear, "jacobian", None)  # analytic, where the type has it
+        if exact is None:
+            H = _summed_conditions(linear, x, motion.R_1_2, motion.t_1_2).imag.T / _STEP  # dF/dx
+        else:
+            H = exact(motion.R_1_2, motion.t_1_2)
         if _singular(H):
             return None
         outputs = _outputs(linear.parameters(x)).imag.T / _STEP  # (n, k): d outputs / dx
@@ -113,7 +133,9 @@ class _Linearized:
 
     def sensitivities(self, rows: np.ndarray) -> np.ndarray:
         """``d outputs / d theta_l`` (len(rows), n, 6) for the motion's load cases ``rows``."""
-        dF = _motion_derivatives(self.linear, self.motion.R_1_2[rows], self.motion.t_1_2[rows])  # (Lc, k, 6)
+        R, t = self.motion.R_1_2[rows], self.motion.t_1_2[rows]
+        exact = getattr(self.linear, "motion_derivatives", None)  # analytic, where the type has them
+        dF = _motion_derivatives(self.linear, R, t) if exact is None else exact(R, t)  # (Lc, k, 6)
         return -self.A @ dF
 
 
@@ -266,10 +288,11 @@ def first_order(
         factor (:class:`hardpoints.noise.NoiseShape`): each pose sensitivity to a mark's coordinates
         is multiplied by it, so ``Y Sigma Y^T = (Y C)(Y C)^T``. None: ``C`` the identity (isotropic).
     gains : list, optional
-        If given, filled with one entry per problem: for an elastic joint the Gram matrix (n, n) of
-        its outputs' sensitivities to S2's translation over the moving load cases (what
-        :func:`systematic_bound` needs, summed here on the way at no extra cost; NaN where the
-        conditions are singular), None for an ideal joint.
+        If given, filled with one entry per problem: for an elastic joint what
+        :func:`systematic_bound` needs, summed here on the way from the sensitivities computed
+        anyway (:class:`ElasticSums`: the Gram matrix (n, n) of its outputs' sensitivities to S2's
+        translation over the moving load cases, and the noise's part of its residual motion); a NaN
+        Gram matrix where the conditions are singular; None for an ideal joint.
     progress : callable, optional
         ``progress()`` after each chunk of :data:`CHUNK` load cases.
 
@@ -292,8 +315,14 @@ def first_order(
         np.zeros((_n_outputs(p.kind),) * 2) if p.kind.elastic and lin is not None else None
         for p, lin in zip(problems, linearized)
     ]
-    for lo in range(0, len(points), CHUNK):
-        hi = min(lo + CHUNK, len(points))
+    noises = [  # what the deflection bound needs of the noise (systematic_bound), summed on the way
+        _NoiseSums(p.kind, p.estimate, p.motion, p.context)
+        if g is not None and p.context.mark_noise_mm > 0
+        else None
+        for p, g in zip(problems, grams)
+    ]
+    for lo in range(0, len(points), BLOCK):
+        hi = min(lo + BLOCK, len(points))
         G_local, G_world = part_sensitivities(
             points[lo:hi], used[lo:hi], points[reference], used[reference],
             R_world_part[lo:hi], t_world_part[lo:hi], reference - lo,
@@ -308,6 +337,9 @@ def first_order(
             if grams[index] is not None:
                 moving = rows[lo:hi][here] != p.motion.reference
                 grams[index] += _translation_gram(J[moving])
+            noise = noises[index]
+            if noise is not None:
+                noise.add(rows[lo:hi][here], J)
             k1, k2 = p.parts
             R1 = R_world_part[lo:hi][here, k1]
             t1, t2 = t_world_part[lo:hi][here, k1], t_world_part[lo:hi][here, k2]
@@ -324,12 +356,14 @@ def first_order(
                 S[side] += np.swapaxes(W, 0, 1).reshape(n, Lc * 6) @ g_local.reshape(Lc * 6, -1)
                 Y = np.swapaxes(W @ g_world.reshape(Lc, 6, -1), 0, 1).reshape(n, -1)
                 cov += Y @ Y.T
-        if progress is not None:
+        if progress is not None and (hi % CHUNK == 0 or hi == len(points)):
             progress()
     if gains is not None:
         gains[:] = [
-            np.full((_n_outputs(p.kind),) * 2, np.nan) if p.kind.elastic and g is None else g
-            for p, g in zip(problems, grams)
+            np.full((_n_outputs(p.kind),) * 2, np.nan)
+            if p.kind.elastic and g is None
+            else (None if g is None else ElasticSums(g, None if noise is None else noise.total()))
+            for p, g, noise in zip(problems, grams, noises)
         ]
     out = []
     for p, total in zip(problems, sums):
@@ -366,7 +400,7 @@ def systematic_bound(
     estimate: JointEstimate,
     motion: RelativeMotion,
     context: JointContext,
-    gram: np.ndarray | None = None,
+    gram: np.ndarray | ElasticSums | None = None,
 ) -> tuple[float | None, float | None]:
     """A bound on the model error of an elastic joint: location (mm) and axis (degrees).
 
@@ -391,10 +425,11 @@ def systematic_bound(
 
     Parameters
     ----------
-    gram : ndarray, shape (n, n), optional
+    gram : ndarray, shape (n, n), or ElasticSums, optional
         ``sum_l S_l S_l^T`` over the moving load cases of the outputs' sensitivities ``S_l``
-        (n, 3) to S2's translation, as :func:`first_order` sums them (``gains=``) on its way; NaN
-        where they cannot be computed. Computed here when not given.
+        (n, 3) to S2's translation, NaN where they cannot be computed; or that and the noise's part
+        of the residual motion, as :func:`first_order` sums them (``gains=``) on its way. Computed
+        here when not given.
 
     Returns
     -------
@@ -407,14 +442,20 @@ def systematic_bound(
     if compliance is None:
         return None, None
     has_axis = estimate.axis is not None
-    S = None
-    if gram is None or context.mark_noise_mm > 0:
-        S = joint_sensitivities(kind, estimate, motion, context)
+    noise_mm2 = None
+    if isinstance(gram, ElasticSums):
+        noise_mm2 = gram.noise_mm2
+        gram = gram.gram
+    noisy = context.mark_noise_mm > 0 and noise_mm2 is None  # the noise's part still to compute
+    S = None  # the sensitivities of any load cases, in blocks: never all at once (memory)
+    if gram is None or noisy:
+        linear = _Linearized.of(kind, estimate, motion, context)
+        S = None if linear is None else linear.sensitivities
     if gram is None:
-        gram = np.full((6, 6), np.nan) if S is None else _translation_gram(S[motion.moving])
-    if not np.isfinite(gram).all() or (S is None and context.mark_noise_mm > 0):
+        gram = np.full((6, 6), np.nan) if S is None else _blocked_gram(S, np.flatnonzero(motion.moving))
+    if not np.isfinite(gram).all() or (S is None and noisy):
         return float("nan"), float("nan") if has_axis else None
-    rho = deflection_bound_mm(kind, estimate, motion, context, S)
+    rho = deflection_bound_mm(kind, estimate, motion, context, S, noise_mm2=noise_mm2)
 
     def largest(rows: slice) -> float:
         return float(np.sqrt(max(np.linalg.eigvalsh(gram[rows, rows])[-1], 0.0)))
@@ -435,8 +476,9 @@ def deflection_bound_mm(
     estimate: JointEstimate,
     motion: RelativeMotion,
     context: JointContext,
-    sensitivities: np.ndarray | None,
+    sensitivities: np.ndarray | Callable[[np.ndarray], np.ndarray] | None,
     z: float | None = None,
+    noise_mm2: float | None = None,
 ) -> float:
     """An upper confidence bound on the deflection's part of a joint's residual motion, mm.
 
@@ -449,13 +491,18 @@ def deflection_bound_mm(
     ``var = 2 E_n^2 / nu + 4 rho_d^2 E_n / nu``. The bound is
     ``sqrt(max(rho^2 - E_n, 0) + z sqrt(var))`` with ``rho_d^2`` estimated by ``max(rho^2 - E_n, 0)``
     in the variance; ``z`` = :data:`DEFLECTION_Z`, one-sided 95%. Without noise it is ``rho``.
+    ``noise_mm2``: ``E_n`` when known already (:class:`ElasticSums`); then ``sensitivities`` is not read.
     """
     z = DEFLECTION_Z if z is None else z
     residuals = estimate.residuals_mm[np.isfinite(estimate.residuals_mm)]
     rho2 = float(np.sum(residuals**2))
-    if context.mark_noise_mm <= 0 or sensitivities is None:
+    if context.mark_noise_mm <= 0 or (sensitivities is None and noise_mm2 is None):
         return float(np.sqrt(rho2))
-    noise = residual_noise_mm2(kind, estimate, motion, context, sensitivities)
+    if noise_mm2 is None:
+        assert sensitivities is not None  # see above
+        noise = residual_noise_mm2(kind, estimate, motion, context, sensitivities)
+    else:
+        noise = noise_mm2
     if estimate.axis is None:
         nu = 3 * int(motion.moving.sum()) - 3
     else:
@@ -471,7 +518,7 @@ def residual_noise_mm2(
     estimate: JointEstimate,
     motion: RelativeMotion,
     context: JointContext,
-    sensitivities: np.ndarray,
+    sensitivities: np.ndarray | Callable[[np.ndarray], np.ndarray],
 ) -> float:
     """The mark noise's expected part of ``rho^2``, the squared residual motion of a joint (mm^2).
 
@@ -499,45 +546,101 @@ def residual_noise_mm2(
     linear in the number of load cases. The sums run over the load cases whose residual counts
     (the moving ones for a point, all for a line).
 
+    The sums are taken over blocks of :data:`CHUNK` load cases: no array of all of them beyond the
+    motion's own.
+
     Parameters
     ----------
-    sensitivities : ndarray, shape (L, n, 6)
-        :func:`joint_sensitivities` of the estimate.
+    sensitivities : ndarray, shape (L, n, 6), or callable
+        :func:`joint_sensitivities` of the estimate, or ``sensitivities(rows)`` (len(rows), n, 6) of
+        the load cases ``rows`` (the estimate's linearization: computed block by block).
     """
-    assert estimate.location is not None  # an elastic joint has a centre
-    c = estimate.location
-    L = len(motion.R_1_2)
-    Sigma = np.where(motion.moving[:, None, None], context.point_covariance(c)[None], 0.0)  # (L, 3, 3)
-    T = sensitivities[..., 3:]  # (L, n, 3)
-    eye = np.broadcast_to(np.eye(3), (L, 3, 3))
-    if estimate.axis is None:  # a point: r_l = q_l - c, over the moving load cases
-        counted = motion.moving
-        A, w = eye, 0.0
-        B = motion.R_1_2 - np.eye(3)
-    else:  # a point on a line: r_l = P (q_l - mean q), over all load cases
-        counted = np.ones(L, dtype=bool)
-        u = estimate.axis
-        P = np.eye(3) - np.outer(u, u)
-        v = motion.points(c)
-        v = v - v.mean(axis=0)
-        A, w = np.broadcast_to(P, (L, 3, 3)), 1.0
-        B_c = P @ (motion.R_1_2 - motion.R_1_2.mean(axis=0))
-        B_u = -((v @ u)[:, None, None] * np.eye(3) + u[None, :, None] * v[:, None, :])
-        B = np.concatenate([B_c, B_u], axis=-1)
-    H = np.concatenate([A, B], axis=-1)[counted]  # (Lc, 3, 3 + n)
-    N = np.concatenate([-w / L * eye, T], axis=1)  # (L, 3 + n, 3)
-    # the load-case marks' half: independent between load cases
-    own = 0.5 * Sigma
-    A_c, own_c, N_c = A[counted], own[counted], N[counted]
-    direct = np.einsum("lab,lbc,lac->", A_c, own_c, A_c)
-    cross = np.einsum("lab,lbc,ldc,lad->", A_c, own_c, N_c, H)
-    spread = np.einsum("lai,laj,mib,mbc,mjc->", H, H, N, own, N, optimize=True)
-    # the reference marks' half: one displacement shared by every moving load case
-    shared = 0.5 * context.point_covariance(c)
-    m = motion.moving.astype(float)
-    G = A[counted] * m[counted, None, None] + H @ (N * m[:, None, None]).sum(axis=0)  # (Lc, 3, 3)
-    common = np.einsum("lab,bc,lac->", G, shared, G)
-    return float(direct + 2.0 * cross + spread + common)
+    table = sensitivities
+    sensitivity = table if callable(table) else (lambda rows: table[rows])
+    sums = _NoiseSums(kind, estimate, motion, context)
+    for lo in range(0, len(motion.R_1_2), CHUNK):
+        rows = np.arange(lo, min(lo + CHUNK, len(motion.R_1_2)))
+        sums.add(rows, sensitivity(rows))
+    return sums.total()
+
+
+class _NoiseSums:
+    """The sums over the load cases of :func:`residual_noise_mm2`, added block by block (any
+    blocks of the motion's rows, each once): :func:`first_order` adds them on its way, from the
+    sensitivities it computes anyway."""
+
+    def __init__(
+        self, kind: JointType, estimate: JointEstimate, motion: RelativeMotion, context: JointContext
+    ):
+        assert estimate.location is not None  # an elastic joint has a centre
+        self.c, self.u, self.motion = estimate.location, estimate.axis, motion
+        self.L = len(motion.R_1_2)
+        Sigma = context.point_covariance(self.c)  # (3, 3): in every moving load case, 0 in the others
+        self.own = 0.5 * Sigma  # the load-case marks' half: independent between load cases
+        self.shared = 0.5 * Sigma  # the reference marks' half: one displacement shared by every moving case
+        if self.u is not None:  # a point on a line: r_l = P (q_l - mean q), over all load cases
+            self.A, self.w = np.eye(3) - np.outer(self.u, self.u), 1.0
+            self.R_mean, self.q_mean = motion.R_1_2.mean(axis=0), motion.points(self.c).mean(axis=0)
+        else:  # a point: r_l = q_l - c, over the moving load cases
+            self.A, self.w = np.eye(3), 0.0
+        n = _n_outputs(kind)
+        self.direct = self.cross = 0.0
+        self.HH = np.zeros((3 + n, 3 + n))  # sum over the counted l of H_l^T H_l
+        self.NN = np.zeros((3 + n, 3 + n))  # sum over all m of N_m own_m N_m^T
+        self.s_N = np.zeros((3 + n, 3))  # sum over the moving m of N_m
+        self.s_H = np.zeros((3, 3 + n))  # sum over the counted, moving l of H_l
+        self.n_both = 0  # counted and moving load cases
+
+    def add(self, rows: np.ndarray, S: np.ndarray) -> None:
+        """The load cases ``rows`` (rows of the motion) with their sensitivities S (len(rows), n, 6)."""
+        c, u, A, own, motion = self.c, self.u, self.A, self.own, self.motion
+        moving = motion.moving[rows]
+        counted = moving if u is None else np.ones(len(rows), dtype=bool)
+        mine = counted & moving  # where the load-case marks' noise counts (own_l is 0 elsewhere)
+        R = motion.R_1_2[rows]
+        if u is not None:
+            v = np.einsum("lij,j->li", R, c) + motion.t_1_2[rows] - self.q_mean  # q_l - mean q
+            B_c = A @ (R - self.R_mean)
+            B_u = -((v @ u)[:, None, None] * np.eye(3) + u[None, :, None] * v[:, None, :])
+            B = np.concatenate([B_c, B_u], axis=-1)
+        else:
+            B = R - np.eye(3)
+        H = np.concatenate([np.broadcast_to(A, (len(rows), 3, 3)), B], axis=-1)  # (Lb, 3, 3 + n)
+        N = np.concatenate(
+            [np.broadcast_to(-self.w / self.L * np.eye(3), (len(rows), 3, 3)), S[..., 3:]], axis=1
+        )  # (Lb, 3 + n, 3)
+        # own_l is own where moving, 0 elsewhere: each sum over the load cases where it counts, as one
+        # contraction over the load cases (tensordot) and a small product after
+        H_c, H_m, N_m, N_n = H[counted], H[mine], N[mine], N[moving]
+        self.direct += len(H_m) * float(np.einsum("ab,bc,ac->", A, own, A))
+        self.cross += float(np.einsum("ac,ac->", A @ own, np.tensordot(H_m, N_m, axes=([0, 2], [0, 1]))))
+        self.HH += np.tensordot(H_c, H_c, axes=([0, 1], [0, 1]))
+        self.NN += np.tensordot(N_n @ own, N_n, axes=([0, 2], [0, 2]))
+        self.s_N += N_n.sum(axis=0)
+        self.s_H += H_m.sum(axis=0)
+        self.n_both += len(H_m)
+
+    def total(self) -> float:
+        """``E |d r|^2`` (mm^2) of every load case added."""
+        A, shared, s_N, s_H, HH = self.A, self.shared, self.s_N, self.s_H, self.HH
+        spread = float(np.einsum("ij,ij->", HH, self.NN))
+        # G_l = m_l A + H_l s_N over the counted l: sum_l tr(G_l shared G_l^T), expanded
+        common = (
+            self.n_both * float(np.einsum("ab,bc,ac->", A, shared, A))
+            + 2.0 * float(np.einsum("ab,bc,dc,ad->", A, shared, s_N, s_H))
+            + float(np.einsum("ia,ab,jb,ji->", s_N, shared, s_N, HH))
+        )
+        return float(self.direct + 2.0 * self.cross + spread + common)
+
+
+def _blocked_gram(sensitivity: Callable[[np.ndarray], np.ndarray], rows: np.ndarray) -> np.ndarray:
+    """:func:`_translation_gram` of ``sensitivity(rows)``, taken over blocks of :data:`CHUNK` rows."""
+    total = None
+    for lo in range(0, max(len(rows), 1), CHUNK):
+        part = _translation_gram(sensitivity(rows[lo : lo + CHUNK]))
+        total = part if total is None else total + part
+    assert total is not None
+    return total
 
 
 def _translation_gram(S: np.ndarray) -> np.ndarray:

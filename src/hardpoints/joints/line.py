@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import skew
 from ..result import JointUncertainty
 from ._base import (
     JointContext,
@@ -42,6 +43,7 @@ from ._base import (
     hemisphere_directions,
     least_squares_near,
     levenberg_marquardt,
+    levenberg_marquardt_normal,
     misfit_note,
     tangent_frame,
     unit,
@@ -171,41 +173,187 @@ def _step_line(x, step):
     return c + step[:, :3], u / np.linalg.norm(u, axis=-1, keepdims=True)
 
 
+def _line_moments(D: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """``sum_l w_l w_l^T`` (K, 12, 12) of ``w_l = [D_l | e_l]`` (3 x 4, row by row): every sum over the
+    load cases that the normal equations of F(c, u) need (:func:`_line_normal`). D (K, L, 3, 3),
+    e (K, L, 3)."""
+    W = np.concatenate([D, e[..., None]], axis=-1).reshape(*D.shape[:2], 12)
+    return np.einsum("kla,klb->kab", W, W)
+
+
+def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
+    """The normal equations of the residuals of :func:`_line_residuals` from their moments (K, 12, 12):
+    ``(J^T J (K, 5, 5), J^T r (K, 5), |r|^2 (K,))`` at c (K, 3), u (K, 3) unit, at a cost that does not
+    grow with the number of load cases.
+
+    Each column of ``[J_l | r_l]`` is ``T w_l`` with ``T`` (3, 12) of c and u alone (``v_l = W_l y``,
+    ``y = (c, 1)``): ``P W_l e_a`` (c), ``-(E_b u^T + u E_b^T) W_l y`` (tangent b of u), ``P W_l y``
+    (r); so ``[J | r]^T [J | r] = T^T moments T`` summed. Rounding: the moments hold the
+    squares of the points' spread, the cost only that of the residuals, so the cost is as precise as
+    ``eps |v|^2 / |r|^2`` (about 1e-10 relative): a start for the full residuals' last steps.
+    """
+    K = len(c)
+    P = np.eye(3) - u[:, :, None] * u[:, None, :]
+    E = tangent_frame(u, helper_axis(u))  # (K, 3, 2)
+    y = np.concatenate([c, np.ones((K, 1))], axis=-1)  # (K, 4)
+    Eb = np.swapaxes(E, 1, 2)  # (K, 2, 3): the tangents
+    turn = -(Eb[..., :, None] * u[:, None, None, :] + u[:, None, :, None] * Eb[..., None, :])  # (K, 2, 3, 3)
+    T = np.empty((K, 6, 3, 3, 4))  # column, row i of the residual, (j, A) of w
+    T[:, :3] = P[:, None, :, :, None] * np.eye(4)[:3][None, :, None, None, :]
+    T[:, 3:5] = turn[..., None] * y[:, None, None, None, :]
+    T[:, 5] = P[:, :, :, None] * y[:, None, None, :]
+    columns = T.reshape(K, 6, 3, 12)
+    G = np.einsum("kxia,kyib,kab->kxy", columns, columns, moments)
+    return G[:, :5, :5], G[:, :5, 5], G[:, 5, 5]
+
+
+#: The moments' Levenberg-Marquardt stops at this relative change of the cost, or where their
+#: rounding (about 1e-10 of the cost, :func:`_line_normal`) no longer lets a step lower it; the full
+#: residuals' steps then take it to the last bits.
+MOMENT_TOL = 1e-15
+
+#: The starts whose minima from the moments lie within this (relative) of the lowest are polished
+#: on the full residuals, and the lowest of those kept: distinct minima, closer than that, would be
+#: a tie the moments' rounding cannot break. A start that came to the lowest one's line (to 1e-7 rad:
+#: the point is then solved exactly for the line, :func:`_exact_point`) is not polished again.
+MOMENT_TIE = 1e-6
+
+
 def _solve_default(R_1_2, t_1_2, context, start):
     D, e = _centred(R_1_2, t_1_2)
     K = len(D)
+    moments = _line_moments(D, e)
     if start is not None:
         x0 = (np.broadcast_to(start.location, (K, 3)).copy(), np.broadcast_to(start.axis, (K, 3)).copy())
-        (_, u), iterations = _levenberg_marquardt_line(D, e, x0)
+        (_, u), iterations, _ = _polished(D, e, moments, np.arange(K), x0)
         return _exact_point(D, e, u, context.reference_point), u, iterations
     U = hemisphere_directions(GRID_DIRECTIONS)
     c_grid, F = _best_points_for_directions(D, e, U, context.reference_point)
     picks = _grid_minima(U, F, GRID_STARTS)  # (K, S), the grid's best first
     n_starts = picks.shape[1]
     c0, u0 = c_grid[np.arange(K)[:, None], picks].reshape(-1, 3), U[picks].reshape(-1, 3)
-    # Problem i = k * S + s (motion k from start s). Independent problems, so they are solved in
-    # blocks of at most START_ROWS load-case rows: the same result as all at once, without holding
-    # S copies of a long motion's residuals and Jacobians (at 100 000 load cases, 8 starts of the
-    # two sphere-on-line joints held about 450 MB more).
-    block = max(1, START_ROWS // max(D.shape[1], 1))
-    n = K * n_starts
-    u, iterations, cost = np.empty((n, 3)), np.empty(n, dtype=int), np.empty(n)
-    for first in range(0, n, block):
-        i = np.arange(first, min(first + block, n))
-        Di, ei = D[i // n_starts], e[i // n_starts]
-        (ci, ui), iterations[i] = _levenberg_marquardt_line(Di, ei, (c0[i], u0[i]))
-        u[i], cost[i] = ui, (_line_residuals(Di, ei, ci, ui)[0] ** 2).sum(axis=-1)
+    # Problem i = k * S + s (motion k from start s): each start's minimum from the moments, at a cost
+    # that does not grow with the load cases, then the starts tied for the lowest polished on the full
+    # residuals (at 100 000 load cases, 8 starts of the two sphere-on-line joints on the full
+    # residuals took about 7 s).
+    owner = np.repeat(np.arange(K), n_starts)
+    (c, u), iterations = _moment_steps(moments[owner], (c0, u0))
+    cost = _line_normal(moments[owner], c, u)[2].reshape(K, n_starts)
+    polish = np.flatnonzero(_to_polish(cost, u.reshape(K, n_starts, 3)))
+    full = np.full(K * n_starts, np.inf)
+    (c[polish], u[polish]), more, full[polish] = _polished(D, e, None, owner[polish], (c[polish], u[polish]))
+    iterations[polish] += more
     # the lowest of the starts' minima (the first among equals)
-    pick = np.arange(K) * n_starts + np.argmin(cost.reshape(K, n_starts), axis=1)
+    pick = np.arange(K) * n_starts + np.argmin(full.reshape(K, n_starts), axis=1)
     u, iterations = u[pick], iterations.reshape(K, n_starts).sum(axis=1)
     return _exact_point(D, e, u, context.reference_point), u, iterations
 
 
+def _to_polish(cost: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Which starts (K, S) of bool to polish: each motion's lowest minimum from the moments, and the
+    others within :data:`MOMENT_TIE` of it on another line. cost (K, S), u (K, S, 3)."""
+    K = len(cost)
+    best = np.argmin(cost, axis=1)
+    low = cost[np.arange(K), best][:, None]
+    tied = cost <= low + MOMENT_TIE * np.abs(low)
+    turned = np.linalg.norm(np.cross(u, u[np.arange(K), best][:, None]), axis=-1)  # sine of their angle
+    same = turned <= 1e-7
+    out = tied & ~same
+    out[np.arange(K), best] = True
+    return out
+
+
+def _block(D: np.ndarray) -> int:
+    """Problems solved at once on the full residuals: at most :data:`START_ROWS` load-case rows."""
+    return max(1, START_ROWS // max(D.shape[1], 1))
+
+
+def _moment_steps(moments: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
+    """Levenberg-Marquardt on ``(c, u)`` from the moments (K, 12, 12) of each problem, from x0."""
+    return levenberg_marquardt_normal(
+        lambda x: _line_normal(moments, *x), x0, _step_line, tol=MOMENT_TOL, step_scale=_scale(x0[0])
+    )
+
+
+def _polished(D, e, moments, owner: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
+    """Problems ``i`` (motions ``owner[i]`` of D, e) from x0: first on the moments (when given),
+    then :data:`POLISH_STEPS` Gauss-Newton steps on the full residuals, in blocks of at most
+    :data:`START_ROWS` load-case rows (memory, not result). Returns ``(c, u)`` and the iterations,
+    (n,) each."""
+    c, u = x0[0].copy(), x0[1].copy()
+    iterations = np.zeros(len(owner), dtype=int)
+    if moments is not None:
+        (c, u), iterations = _moment_steps(moments[owner], (c, u))
+    cost = np.empty(len(owner))
+    for first in range(0, len(owner), _block(D)):
+        i = np.arange(first, min(first + _block(D), len(owner)))
+        c[i], u[i], cost[i] = _gauss_newton_line(*_rows(D, e, owner[i]), (c[i], u[i]))
+    return (c, u), iterations + POLISH_STEPS, cost
+
+
+def _rows(D: np.ndarray, e: np.ndarray, owner: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The motions ``owner`` of D, e: a view for one (a long motion is not copied), else a copy."""
+    if len(owner) == 1:
+        return D[owner[0], None], e[owner[0], None]
+    return D[owner], e[owner]
+
+
+#: Gauss-Newton steps on the full residuals after the moments' minimum: it is within their rounding
+#: of the true one (a flat valley: the cost changes there by less than its own rounding, so a step
+#: cannot be judged by it), and each step squares the distance, down to the gradient's rounding.
+POLISH_STEPS = 2
+
+
+def _gauss_newton_line(D: np.ndarray, e: np.ndarray, x: tuple[np.ndarray, np.ndarray]):
+    """:data:`POLISH_STEPS` undamped Gauss-Newton steps on ``(c, u)`` from x, for each motion of D
+    (K, L, 3, 3), e (K, L, 3); a step that fails (singular normal equations) or raises the cost by
+    more than its rounding is not taken. Returns c, u and their cost |r|^2 (K,). One set of
+    residuals and Jacobian is held at a time (memory)."""
+    c, u = x
+    r, J = _line_residuals(D, e, c, u)
+    cost = (r * r).sum(axis=-1)
+    for k in range(POLISH_STEPS):
+        JT = np.swapaxes(J, 1, 2)
+        step = _solve(JT @ J, (JT @ r[..., None])[..., 0])
+        del JT, J
+        solved = np.isfinite(step).all(axis=-1)
+        c_new, u_new = _step_line((c, u), np.where(solved[:, None], step, 0.0))
+        r, J = _line_residuals(D, e, c_new, u_new)
+        cost_new = (r * r).sum(axis=-1)
+        take = solved & (cost_new <= cost * (1.0 + 1e-12))
+        c, u = np.where(take[:, None], c_new, c), np.where(take[:, None], u_new, u)
+        cost = np.where(take, cost_new, cost)
+        if not take.all() and k + 1 < POLISH_STEPS:  # back where a step did not go: its residuals
+            r, J = _line_residuals(D, e, c, u)
+    return c, u, cost
+
+
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``-A^-1 b`` for each (K, p, p), (K, p); NaN where A is singular."""
+    try:
+        return -np.linalg.solve(A, b[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        pass
+    out = np.full(b.shape, np.nan)
+    for k in range(len(A)):  # one by one: the singular ones stay NaN
+        try:
+            out[k] = -np.linalg.solve(A[k], b[k])
+        except np.linalg.LinAlgError:
+            pass
+    return out
+
+
+def _scale(c: np.ndarray) -> np.ndarray:
+    """Marquardt's step scale of ``(c, tangent of u)``: mm of the point's size, 1 for the tangent."""
+    return np.concatenate(
+        [np.repeat(np.maximum(np.abs(c).max(axis=-1, keepdims=True), 1.0), 3, axis=-1), np.ones((len(c), 2))],
+        axis=-1,
+    )
+
+
 def _levenberg_marquardt_line(D: np.ndarray, e: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
     """Levenberg-Marquardt on ``(c, u)`` for each motion of D (K, L, 3, 3), e (K, L, 3) from x0."""
-    scale = np.concatenate([np.repeat(np.maximum(np.abs(x0[0]).max(axis=-1, keepdims=True), 1.0), 3, axis=-1),
-                            np.ones((len(D), 2))], axis=-1)  # fmt: skip
-    return levenberg_marquardt(lambda x: _line_residuals(D, e, *x), x0, _step_line, step_scale=scale)
+    return levenberg_marquardt(lambda x: _line_residuals(D, e, *x), x0, _step_line, step_scale=_scale(x0[0]))
 
 
 def _grid_minima(U: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
@@ -308,6 +456,87 @@ class LineLinearization:
             axis=-1,
         )
         return terms, np.zeros((len(x), 7), dtype=terms.dtype)
+
+    def jacobian(self, R_1_2: np.ndarray, t_1_2: np.ndarray) -> np.ndarray:
+        """``dF / dx`` (7, 7) summed over the load cases at the nominal, exact, from a few sums over
+        them (in blocks of 4096). With ``dv = R dc - E_0 dp``, ``du = E_0 da``, ``along = u . v``:
+        ``d across = P dv - (du . v) u - along du``, and the frame's turn ``dE`` meets only
+        ``m = sum_l v_l along_l``."""
+        assert self.nominal.location is not None and self.nominal.axis is not None  # see _frame0
+        c, u, p = self.nominal.location[0], self.nominal.axis[0], self.nominal.extra["line_point"][0]
+        E0 = self._frame0()[0]  # (3, 2)
+        P = np.eye(3) - np.outer(u, u)
+        S_R, RuRu, Ruv, aR, vRu, vv = (np.zeros((3, 3)) for _ in range(6))
+        a_sum, m = 0.0, np.zeros(3)
+        for lo in range(0, len(R_1_2), 4096):
+            R = R_1_2[lo : lo + 4096]
+            v = np.einsum("lij,j->li", R, c) + t_1_2[lo : lo + 4096] - p
+            along = v @ u
+            Ru = np.einsum("lji,j->li", R, u)  # R^T u
+            S_R += R.sum(axis=0)
+            RuRu += np.einsum("li,lj->ij", Ru, Ru)
+            Ruv += np.einsum("li,lj->ij", Ru, v)  # sum R^T u v^T
+            aR += np.einsum("l,lij->ij", along, R)
+            vRu += np.einsum("li,lj->ij", v, Ru)  # sum v (R^T u)^T = sum v u^T R
+            vv += np.einsum("li,lj->ij", v, v)
+            a_sum += float(along.sum())
+            m += np.einsum("li,l->i", v, along)
+        L = len(R_1_2)
+        H = np.zeros((7, 7))
+        # term 1: sum_l R^T across
+        H[:3, :3] = L * np.eye(3) - RuRu  # sum R^T P R
+        H[:3, 3:5] = -(Ruv + aR.T) @ E0
+        H[:3, 5:] = -S_R.T @ P @ E0
+        # term 2: E^T sum_l v along
+        H[3:5, :3] = E0.T @ (aR + vRu)
+        H[3:5, 3:5] = E0.T @ vv @ E0 + self._frame_turn(u, E0, m)
+        H[3:5, 5:] = -a_sum * np.eye(2)
+        # term 3: E_0^T sum_l across
+        H[5:, :3] = E0.T @ S_R
+        H[5:, 3:5] = -a_sum * np.eye(2)
+        H[5:, 5:] = -L * np.eye(2)
+        return H
+
+    def _frame_turn(self, u: np.ndarray, E0: np.ndarray, m: np.ndarray) -> np.ndarray:
+        """``d(E^T) m / da`` (2, 2): how the frame ``E(u)`` (e1 = unit(h x u), e2 = u x e1, h the
+        nominal's helper axis) turns with u along each tangent ``E_0[:, j]``."""
+        h = helper_axis(u[None])[0]
+        w = np.cross(h, u)
+        e1 = w / np.linalg.norm(w)
+        out = np.empty((2, 2))
+        for j in range(2):
+            du = E0[:, j]
+            de1 = (np.eye(3) - np.outer(e1, e1)) @ np.cross(h, du) / np.linalg.norm(w)
+            de2 = np.cross(du, e1) + np.cross(u, de1)
+            out[:, j] = [de1 @ m, de2 @ m]
+        return out
+
+    def motion_derivatives(self, R_1_2: np.ndarray, t_1_2: np.ndarray) -> np.ndarray:
+        """``dF_l / dtheta_l`` (L, 7, 6) at the nominal, exact. With ``R' = exp([Omega]) R``,
+        ``t' = t + T``: ``dv = D theta``, ``D = [-[R c]_x, I]``, and (``P = I - u u^T``)
+        ``d(R^T P v) = R^T [P v]_x Omega + R^T P dv``, ``d(E^T v (u . v)) = E^T ((u . v) I + v u^T) dv``,
+        ``d(E_0^T P v) = E_0^T P dv``."""
+        assert self.nominal.location is not None and self.nominal.axis is not None  # see _frame0
+        c, u, p = self.nominal.location[0], self.nominal.axis[0], self.nominal.extra["line_point"][0]
+        E0 = self._frame0()[0]  # (3, 2); E = E_0 at the nominal
+        P = np.eye(3) - np.outer(u, u)
+        Rc = np.einsum("lij,j->li", R_1_2, c)
+        v = Rc + t_1_2 - p
+        along = v @ u
+        D = np.empty((len(R_1_2), 3, 6))
+        D[..., :3] = -skew(Rc)
+        D[..., 3:] = np.eye(3)
+        PD = np.einsum("ij,ljk->lik", P, D)
+        out = np.empty((len(R_1_2), 7, 6))
+        out[:, :3] = np.einsum("lji,ljk->lik", R_1_2, PD)
+        out[:, :3, :3] += np.einsum("lji,ljk->lik", R_1_2, skew(v @ P))
+        # E^T ((u . v) I + v u^T) D = (u . v) E^T D + (E^T v) (u^T D)
+        uD = np.einsum("i,lik->lk", u, D)
+        out[:, 3:5] = (
+            along[:, None, None] * np.einsum("ia,lik->lak", E0, D) + (v @ E0)[:, :, None] * uD[:, None, :]
+        )
+        out[:, 5:] = np.einsum("ia,lik->lak", E0, PD)
+        return out
 
 
 def linearize_line(params: Params, context: JointContext, motion: RelativeMotion) -> LineLinearization:
