@@ -22,7 +22,7 @@ import numpy as np
 import hardpoints as hp
 from hardpoints import sim
 from hardpoints.io.model import read_model
-from hardpoints.suspension import _rack_tangents, wheel_angles
+from hardpoints.suspension import _Steered, _steered, wheel_angles
 
 #: The curves against the rack travel.
 KEYS = ("steer_ratio_deg_per_mm", "camber_per_rack_deg_per_mm")
@@ -70,8 +70,9 @@ def main() -> None:
     runs = [figures(model, 0.02, args.seed + 1000 + k) for k in range(args.draws)]
     draws = np.array([run[0] for run in runs])
     truth = sim.simulate(model, fz=FZ, rack=RACK).truth
-    linkage = _rack_tangents(truth, "chassis", model.suspension, (np.eye(3), np.zeros(3)))
-    assert linkage is not None  # the model's hardpoints make a linkage the rack steers
+    steered = _steered(truth, "chassis", model.suspension, (np.eye(3), np.zeros(3)))
+    assert isinstance(steered, _Steered)  # the model's hardpoints make a linkage the rack steers
+    linkage = steered.tangents(model.suspension)
     elastic = simulator_tangents(model)
     print(
         f"mcpherson, the paper's 9 load cases identified: noise-free, and over {args.draws} draws of "

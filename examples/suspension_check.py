@@ -1,15 +1,21 @@
-"""The mcpherson model's suspension characteristics against its true instant steer axis (docs/suspension.md).
+"""The mcpherson and the double wishbone against their true instant motion (docs/suspension.md).
 
 The paper's 9 load cases labelled 1..9 (the grouping comes from the motion, not the labels),
-noise-free and at 0.02 mm; the true instant axis at the reference from the simulator solved at
-rack +-0.01 mm at 4 kN; then the bump geometry (instant centres, swing arms, half-track change, the
-strut's motion ratio, anti-dive and anti-lift with a car's data, the roll centre) against the true
-instant bump motion, the simulator solved at 4 kN +-10 N, on the mcpherson and the double
-wishbone (the wheel of validation/run_open_kinematics.py); how the truncation estimate and the
-error fall with the bump steps; and over 200 draws of 0.02 mm noise how often the 95% error (1.96
-sigma) holds the instant value, and the mean 1-sigma over the root-mean-square error.
+noise-free and at 0.02 mm. The steer axis (the identified joints' linkage steered by its rack, the
+wheel centre's height held) against the true instant axis with the height held (the simulator
+solved at rack +-0.001 mm and at 4 kN +-1 N, the rack's central differences less the load's times
+the lift the rack makes), beside the axis with the load held (rack +-0.001 mm at 4 kN) and the
++-40 mm secant of the measured motion (the fallback without a linkage: the inner tie-rod joint
+taken as a ball joint); over draws of 0.02 mm noise, each identified afresh, the root-mean-square
+error, the root-mean-square 1-sigma, their ratio and the largest error over its sigma. Then the
+bump geometry (instant centres, swing arms, half-track change, the strut's motion ratio,
+anti-dive and anti-lift with a car's data, the roll centre) against the true instant bump motion,
+the simulator solved at 4 kN +-10 N, on the mcpherson and the double wishbone (the wheel of
+validation/run_open_kinematics.py); how the truncation estimate and the error fall with the bump
+steps; and over 200 draws of 0.02 mm noise how often the 95% error (1.96 sigma) holds the instant
+value, and the mean 1-sigma over the root-mean-square error.
 
-Run: python examples/suspension_check.py [--seed 0]
+Run: python examples/suspension_check.py [--seed 0] [--draws 50]
 """
 
 from __future__ import annotations
@@ -51,14 +57,57 @@ def relative(simulation, body: str) -> tuple[np.ndarray, np.ndarray]:
     return R_rel, t - np.einsum("lij,j->li", R_rel, t[1])
 
 
-def instant_axis(model) -> dict[str, float]:
-    """The true instant steer axis' figures: the spindle's twist by central differences at rack +-0.01 mm."""
-    h = 0.01
-    R, t = relative(sim.simulate(model, fz=[4000.0], rack=[-h, 0.0, h]), "spindle")
-    w = (Rotation.from_matrix(R[2]).as_rotvec() - Rotation.from_matrix(R[0]).as_rotvec()) / (2 * h)
-    v = (t[2] - t[0]) / (2 * h)
-    figures = axis_figures(np.cross(w, v) / (w @ w), w, model.suspension)
-    return {k: float(x) for k, x in figures.items()}
+def instant_axes(model, spec, body: str) -> tuple[dict[str, float], dict[str, float]]:
+    """The true instant steer axis' figures with the wheel centre's height held, and with the load
+    held: the upright's twist per mm of rack by central differences at rack +-0.001 mm (4 kN), less
+    the twist per N at 4 kN +-1 N times the lift per mm of rack, for the height held (central
+    differences of these steps err by about 4e-8 deg and mm)."""
+    h, f = 0.001, 1.0
+
+    def rates(fz: list[float], rack: list[float]) -> tuple[np.ndarray, float]:  # per step, middle case first
+        R, t = relative(sim.simulate(model, fz=fz, rack=rack), body)
+        phi = Rotation.from_matrix(R).as_rotvec()
+        lift = (R @ spec.wheel_centre + t)[:, 2]
+        return np.concatenate([phi[2] - phi[0], t[2] - t[0]]), float(lift[2] - lift[0])
+
+    by_rack, rack_lift = rates([4000.0], [-h, 0.0, h])
+    by_load, load_lift = rates([4000.0 - f, 4000.0, 4000.0 + f], [0.0])
+    axes = []
+    for x in (by_rack - by_load * rack_lift / load_lift, by_rack):
+        w, v = x[:3] / (2 * h), x[3:] / (2 * h)
+        axes.append({k: float(y) for k, y in axis_figures(np.cross(w, v) / (w @ w), w, spec).items()})
+    return axes[0], axes[1]
+
+
+def secant_only(result):
+    """``result`` with its inner tie-rod joint taken as a ball joint: no linkage the rack steers, so the
+    steer axis is the fallback, the measured steering motion's derivative (the +-40 mm secant)."""
+    joints = [
+        replace(j, type="spherical", axis=None) if j.name == "tie_rod_inner" else j for j in result.joints
+    ]
+    return replace(result, joints=joints)
+
+
+def steer_axis(model, spec, body: str, seed: int, draws: int) -> None:
+    """Print the steer-axis table of one corner (the module's notes)."""
+    held, loaded = instant_axes(model, spec, body)
+    clean = paper_cases(model, spec, seed, 0.0)
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    poses = corner_poses(simulation.measurement, ("chassis", body))
+    secant = characteristics(secant_only(simulation.truth), poses, spec)
+    rows = []
+    for k in range(draws):
+        corner = paper_cases(model, spec, seed + 100 + k, 0.02)
+        rows.append([(corner.reference[key] - held[key], corner.reference_sigma[key]) for key in held])
+    error, sigma = np.moveaxis(np.array(rows), -1, 0)  # (draws, keys) each
+    rmse, rms_sigma = np.sqrt(np.mean(error**2, axis=0)), np.sqrt(np.mean(sigma**2, axis=0))
+    z = np.abs(error / sigma).max(axis=0)
+    header = ("instant", "noise-free", "load held", "secant", "RMSE", "1-sigma", "ratio", "max |z|")
+    print(f"{model.name + ' steer axis':26s} " + " ".join(f"{h:>10s}" for h in header))
+    for i, key in enumerate(held):
+        cells = (held[key], clean.reference[key], loaded[key], secant.reference[key], rmse[i], rms_sigma[i])
+        ratio = rmse[i] / rms_sigma[i]
+        print(f"{key:26s} " + " ".join(f"{x:10.4f}" for x in cells) + f" {ratio:10.2f} {z[i]:10.2f}")
 
 
 def instant_bump(model, spec, body: str) -> dict[str, float]:
@@ -136,23 +185,20 @@ def coverage(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--draws", type=int, default=50)
     args = parser.parse_args()
     model = read_model("mcpherson")
     spec = replace(model.suspension, **VEHICLE)
-    truth = instant_axis(model)
-    rows = {noise: paper_cases(model, spec, args.seed, noise) for noise in (0.0, 0.02)}
-    print(rows[0.0].steer_axis_source)
-    header = ("instant", "noise-free", "truncation", "0.02 mm", "1-sigma")
-    print(f"{'figure':26s} " + " ".join(f"{h:>11s}" for h in header))
-    noisy = rows[0.02]
-    for key, value in truth.items():
-        cells = (value, rows[0.0].reference[key], rows[0.0].reference_truncation[key])
-        cells += (noisy.reference[key], noisy.reference_sigma[key])
-        print(f"{key:26s} " + " ".join(f"{x:11.4f}" for x in cells))
-    bump = instant_bump(model, spec, "spindle")
-    print_bump("mcpherson bump geometry", bump, rows[0.0], noisy)
     wishbone = read_model("double-wishbone")
     wheel = replace(DOUBLE_WISHBONE_WHEEL, **VEHICLE)
+    rows = {noise: paper_cases(model, spec, args.seed, noise) for noise in (0.0, 0.02)}
+    print(rows[0.0].steer_axis_source)
+    print(f"over {args.draws} draws of 0.02 mm noise, each identified afresh:")
+    steer_axis(model, spec, "spindle", args.seed, args.draws)
+    steer_axis(wishbone, wheel, "upright", args.seed, args.draws)
+    noisy = rows[0.02]
+    bump = instant_bump(model, spec, "spindle")
+    print_bump("mcpherson bump geometry", bump, rows[0.0], noisy)
     wishbone_bump = instant_bump(wishbone, wheel, "upright")  # no strut: no motion ratio
     clean, noisy = (paper_cases(wishbone, wheel, args.seed, noise) for noise in (0.0, 0.02))
     print_bump("double-wishbone bump geometry", wishbone_bump, clean, noisy)

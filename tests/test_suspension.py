@@ -171,18 +171,85 @@ def test_the_model_carries_its_suspension_table(model) -> None:
     np.testing.assert_array_equal(spec.ground_point, model.hardpoints["contact_patch"])
 
 
-def test_noise_free_steer_axis_matches_the_true_motion(model) -> None:
-    """Rack steps of 0.01 mm: the code's steer axis from the marks against the twist computed here from
-    the simulator's poses, and the characteristics by explicit trigonometry, to 1e-6 (deg, mm)."""
+def _secant_only(result):
+    """``result`` with its inner tie-rod joint taken as a plain ball joint: no joint slides on the
+    rack, so no linkage of the joints steers the upright, and the steer axis is the measured motion's."""
+    joints = [
+        replace(j, type="spherical", axis=None) if j.name == "tie_rod_inner" else j for j in result.joints
+    ]
+    return replace(result, joints=joints)
+
+
+def test_without_a_linkage_the_steer_axis_is_the_measured_motions_derivative(model) -> None:
+    """No joint slides on the rack (the fallback): rack steps of 0.01 mm, the code's steer axis from
+    the marks against the twist computed here from the simulator's poses, and the characteristics by
+    explicit trigonometry, to 1e-6 (deg, mm)."""
     h = 0.01
     simulation = sim.simulate(model, fz=[4000.0], rack=[-h, 0.0, h])
-    corner = _standalone(simulation.truth, simulation.measurement, model.suspension)
+    corner = _standalone(_secant_only(simulation.truth), simulation.measurement, model.suspension)
     assert "grouped by the motion" in corner.steer_axis_source
+    assert "no linkage of the identified joints steers the upright" in corner.steer_axis_source
+    assert "slides on a line (a rack)" in corner.steer_axis_source
     point, u = _true_axis_by_hand(simulation, 0, 2, 2 * h)
     expected = _trig(point, u)
     for key, value in expected.items():
         assert corner.reference[key] == pytest.approx(value, abs=1e-6), key
     np.testing.assert_allclose(corner.steer_axis_direction, u, atol=1e-8)
+
+
+def _height_held_axis(model, spec: SuspensionSpec, body: str) -> dict[str, float]:
+    """The true instant steer axis at the reference (4 kN, rack 0), the wheel centre's height held:
+    the simulator (its own solver and joints) solved at rack +-0.001 mm and at 4 kN +-1 N, the twist
+    of the upright per mm of rack by central differences of its rotation vector and translation,
+    less the bump twist times the lift the rack makes (``d/ds|z = d/ds|F - d/dF (dz/ds|F) /
+    (dz/dF)``), the figures by trigonometry here. Central differences of these steps err by about
+    4e-8 deg and mm (they fall as the square of the steps: 4e-6 at 0.01 mm and 10 N)."""
+    h, f = 0.001, 1.0
+
+    def rates(fz: list[float], rack: list[float], step: float) -> tuple[np.ndarray, float]:
+        simulation = sim.simulate(model, fz=fz, rack=rack)
+        b = simulation.model.body_names.index(body)
+        R, t = simulation.equilibrium.R_g_b[:, b], simulation.equilibrium.t_g_b[:, b]
+        R_rel = R @ R[0].T
+        t_rel = t - np.einsum("lij,j->li", R_rel, t[0])
+        phi = Rotation.from_matrix(R_rel).as_rotvec()
+        z = (R_rel @ spec.wheel_centre + t_rel)[:, 2]
+        return np.concatenate([phi[2] - phi[1], t_rel[2] - t_rel[1]]) / step, (z[2] - z[1]) / step
+
+    by_rack, lift_by_rack = rates([4000.0], [0.0, -h, h], 2 * h)
+    by_load, lift_by_load = rates([4000.0, 4000.0 - f, 4000.0 + f], [0.0], 2 * f)
+    held = by_rack - by_load * lift_by_rack / lift_by_load
+    w, v = held[:3], held[3:]
+    u = w / np.linalg.norm(w)
+    figures = axis_figures(np.cross(w, v) / (w @ w), u, spec)
+    return {k: float(x) for k, x in figures.items()}
+
+
+@pytest.mark.parametrize("name", ["double-wishbone", "mcpherson-rigid"])
+def test_the_steer_axis_is_the_linkages_instant_axis_with_the_height_held(
+    name, double_wishbone_wheel
+) -> None:
+    """Corners whose joints are ideal (their identified linkage is their kinematics), the paper's 9
+    load cases labelled 1..9, noise-free: the steer axis is the simulator's instant axis with the
+    wheel centre's height held (:func:`_height_held_axis`), to 1e-6 deg and mm (the truth's central
+    differences, 4e-8, and the noise-free identification's rounding); no steps, no truncation. The
+    +-40 mm secant of the measured motion it replaces was 0.02 to 1.2 deg and mm off."""
+    model = read_model(name)
+    if name == "double-wishbone":
+        spec, body = double_wishbone_wheel, "upright"
+    else:
+        spec, body = read_model("mcpherson").suspension, "spindle"
+    truth = _height_held_axis(model, spec, body)
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    mechanism = replace(simulation.mechanism, suspension=spec)
+    corner = hp.identify(_plainly_labelled(simulation), mechanism).suspension
+    assert corner is not None
+    assert "linkage" in corner.steer_axis_source and "4, 5, 6" in corner.steer_axis_source
+    for key, value in truth.items():
+        assert corner.reference[key] == pytest.approx(value, abs=1e-6), key
+        assert corner.reference_truncation[key] == 0.0
+    secant = _standalone(_secant_only(simulation.truth), _plainly_labelled(simulation), spec)
+    assert max(abs(secant.reference[k] - truth[k]) for k in truth) > 0.02
 
 
 def test_noise_free_identification_per_load_case_and_curves(model) -> None:
@@ -222,59 +289,71 @@ def test_noise_free_identification_per_load_case_and_curves(model) -> None:
     assert camber_per_rack.slope == pytest.approx(np.polyfit(rack[steer], camber[steer], 1)[0], abs=1e-9)
 
 
-def _instant_axis(model) -> dict[str, float]:
-    """The true instant steer axis at the reference (4 kN, rack 0): the simulator solved at rack
-    +-0.01 mm, the spindle's twist by central differences, the figures by trigonometry here."""
-    truth = sim.simulate(model, fz=[4000.0], rack=[-0.01, 0.0, 0.01])
-    return _trig(*_true_axis_by_hand(truth, 0, 2, 0.02))
-
-
 def _plainly_labelled(simulation) -> hp.Measurement:
     return _relabelled(simulation.measurement, [str(k + 1) for k in range(len(simulation.load_cases))])
 
 
 def test_default_steer_axis_on_unlabelled_data_is_the_instant_axis(model) -> None:
-    """The paper's 9 load cases labelled 1..9, noise-free: the load cases are grouped by the motion
-    (the steering ones are those of the reference's wheel travel), and the axis is within twice what
-    the +-40 mm steps cost (reference_truncation) of the true instant axis at the reference; kingpin
-    inclination within 0.1 deg and scrub within 1 mm of it (caster and trail: 0.12 deg and 1.1 mm,
-    the derivative's truncation over +-40 mm of rack, which smaller steps remove: the aim of issue
-    22 holds for them at +-20 mm)."""
-    truth = _instant_axis(model)
-    for rack in (40.0, 20.0):
-        simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-rack, 0.0, rack])
-        corner = hp.identify(
-            _plainly_labelled(simulation), simulation.mechanism, uncertainty="none"
-        ).suspension
-        assert (
-            corner is not None
-            and "in the 3 load cases of the reference's wheel travel" in corner.steer_axis_source
-        )
-        assert "4, 5, 6" in corner.steer_axis_source  # the 4 kN ones
-        error = {k: corner.reference[k] - truth[k] for k in truth}
-        for key in truth:  # an estimate of the truncation's size, not a bound: within twice it
-            assert abs(error[key]) <= 2.0 * corner.reference_truncation[key], key
-        assert abs(error["kingpin_inclination_deg"]) < 0.1 and abs(error["scrub_radius_mm"]) < 1.0
-        if rack == 20.0:
-            assert abs(error["caster_deg"]) < 0.1 and abs(error["mechanical_trail_mm"]) < 1.0
-        assert corner.roll_centre is not None and corner.curves["bump_steer_deg_per_m"] is not None
+    """The paper's 9 load cases of the elastic mcpherson labelled 1..9, noise-free: the load cases
+    are grouped by the motion (the steering ones are those of the reference's wheel travel), and
+    the axis of the identified linkage is within the aims of issue 22 (0.1 deg, 1 mm) of the true
+    instant axis with the height held: 0.016 deg and 0.30 mm at most, what taking the elastic
+    bushings and top mount as ideal joints at their identified centres costs. The axis with the
+    load held instead (the simulator at rack +-0.01 mm) is another axis: 0.22 deg of caster and 4.2
+    mm of trail away."""
+    truth = _height_held_axis(model, model.suspension, "spindle")
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
+    corner = hp.identify(_plainly_labelled(simulation), simulation.mechanism).suspension
+    assert (
+        corner is not None
+        and "in the 3 load cases of the reference's wheel travel" in corner.steer_axis_source
+    )
+    assert "4, 5, 6" in corner.steer_axis_source  # the 4 kN ones
+    error = {k: corner.reference[k] - truth[k] for k in truth}
+    for key in ("kingpin_inclination_deg", "caster_deg"):
+        assert abs(error[key]) < 0.1, key
+    for key in ("scrub_radius_mm", "mechanical_trail_mm", "kingpin_offset_mm"):
+        assert abs(error[key]) < 1.0, key
+    loaded = sim.simulate(model, fz=[4000.0], rack=[-0.01, 0.0, 0.01])
+    load_held = _trig(*_true_axis_by_hand(loaded, 0, 2, 0.02))
+    assert abs(load_held["caster_deg"] - truth["caster_deg"]) > 0.2
+    assert abs(load_held["mechanical_trail_mm"] - truth["mechanical_trail_mm"]) > 4.0
+    assert corner.roll_centre is not None and corner.curves["bump_steer_deg_per_m"] is not None
 
 
-def test_noise_is_within_the_propagated_sigma(model) -> None:
-    """0.02 mm of noise, the paper's 9 load cases labelled 1..9, 4 seeds: every reference figure
-    within 3 of its stated sigma (the noise's and the truncation's) of the true instant axis."""
-    truth = _instant_axis(model)
+def test_noise_is_within_the_propagated_sigma(model, double_wishbone_wheel) -> None:
+    """0.02 mm of noise, the paper's 9 load cases labelled 1..9, each draw identified afresh: on the
+    double wishbone (ideal joints), 20 draws, every reference figure within 3 of its stated sigma
+    (the joints' covariances) of the true instant axis with the height held, and each figure's
+    squared errors over sigma summed within the two-sided 99.8% chi-square interval of 20 degrees
+    of freedom; on the elastic mcpherson, 4 draws, within the aims of issue 22 (0.1 deg, 1 mm):
+    there the model error of the elastic joints (0.016 deg, 0.30 mm) is beyond its sigma (0.009
+    deg, 0.11 mm), which counts the joints' noise only."""
+    from hardpoints._stats import chdtri
+
+    wishbone = read_model("double-wishbone")
+    truth = _height_held_axis(wishbone, double_wishbone_wheel, "upright")
     z = []
+    for seed in range(20):
+        simulation = sim.simulate(
+            wishbone, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=seed
+        )
+        mechanism = replace(simulation.mechanism, suspension=double_wishbone_wheel)
+        corner = hp.identify(_plainly_labelled(simulation), mechanism).suspension
+        assert corner is not None
+        z.append([(corner.reference[k] - truth[k]) / corner.reference_sigma[k] for k in truth])
+    z2 = np.sum(np.square(z), axis=0)
+    assert np.abs(z).max() < 3.0
+    assert np.all((float(chdtri(20, 0.999)) < z2) & (z2 < float(chdtri(20, 0.001)))), z2
+    truth = _height_held_axis(model, model.suspension, "spindle")
     for seed in range(4):
         simulation = sim.simulate(
             model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=seed
         )
-        corner = hp.identify(
-            _plainly_labelled(simulation), simulation.mechanism, uncertainty="none"
-        ).suspension
+        corner = hp.identify(_plainly_labelled(simulation), simulation.mechanism).suspension
         assert corner is not None
-        z += [(corner.reference[k] - truth[k]) / corner.reference_sigma[k] for k in truth]
-    assert np.abs(z).max() < 3.0
+        for key, limit in zip(REFERENCE_KEYS[:5], (0.1, 0.1, 1.0, 1.0, 1.0), strict=True):
+            assert abs(corner.reference[key] - truth[key]) < limit, (seed, key)
 
 
 # ------------------------------------------------------------------------- named joints
@@ -914,9 +993,10 @@ def _sigmas(corner: SuspensionCharacteristics) -> np.ndarray:
 
 @pytest.mark.parametrize("case", ["rack travel", "no labels", "frame entry"])
 def test_the_analytic_sigma_equals_central_differences_over_every_mark_coordinate(model, case) -> None:
-    """On the noise-free mcpherson in the paper's 9 load cases (steer axis from the rack cases, the
-    roll centre from the bump cases; or, labels that give no inputs, the axis over every case with
-    the rotation as abscissa; or the marks in a turned CMM frame with a frame entry): the analytic
+    """On the noise-free mcpherson in the paper's 9 load cases, its inner tie-rod joint taken as a ball
+    joint (:func:`_secant_only`: the steer axis from the measured motion of the steering cases, its
+    sigma from the marks), the roll centre from the bump cases; or labels that give no inputs; or
+    the marks in a turned CMM frame with a frame entry: the analytic
     1-sigma of each figure (its noise part: the truncation bound taken out of the quadrature; the
     anti figures with a car's data) against a second method, the poses refitted after moving each
     coordinate of each mark of the chassis and the upright by +-1e-4 mm (the former method), to 1e-6."""
@@ -930,7 +1010,7 @@ def test_the_analytic_sigma_equals_central_differences_over_every_mark_coordinat
         measurement, spec = _turned(measurement, spec)
     noise = 0.02
     result = replace(
-        simulation.truth,
+        _secant_only(simulation.truth),
         load_cases=measurement.load_cases,
         reference_load_case=measurement.reference,
         noise_mm=noise,
@@ -960,11 +1040,12 @@ def test_the_analytic_sigma_equals_central_differences_over_every_mark_coordinat
 def test_the_analytic_sigma_is_the_scatter_of_noisy_copies(model) -> None:
     """Monte Carlo: 1000 copies of the noise-free marks with 0.02 mm of fresh Gaussian noise on every
     coordinate, each through the pose fits and the characteristics; each figure's sample standard
-    deviation against the analytic 1-sigma at the noise-free marks. The sample deviation of 1000
+    deviation against the analytic 1-sigma at the noise-free marks (the steer axis from the measured
+    motion: the inner tie-rod joint taken as a ball joint, :func:`_secant_only`). The sample deviation of 1000
     draws scatters by 1/sqrt(2 * 999) = 2.2% of itself: each must agree within 5 of those (11%)."""
     simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
     measurement, spec, noise = simulation.measurement, replace(model.suspension, **VEHICLE), 0.02
-    result = replace(simulation.truth, noise_mm=noise)
+    result = replace(_secant_only(simulation.truth), noise_mm=noise)
     sigma = _sigmas(_standalone(result, measurement, spec))
     rng = np.random.default_rng(7)
     draws = 1000

@@ -11,7 +11,7 @@ import hardpoints as hp
 from hardpoints import sim
 from hardpoints._stats import chdtri
 from hardpoints.io.model import read_model
-from hardpoints.suspension import _rack_tangents, wheel_angles
+from hardpoints.suspension import _Steered, _steered, wheel_angles
 from hardpoints.suspension_spec import SuspensionSpec
 
 
@@ -44,8 +44,9 @@ def test_rack_tangents_of_the_double_wishbone_are_its_simulated_kinematics_with_
     d_load = (by_load[2] - by_load[1]) / (2 * f)
     held = d_rack[:2] - d_load[:2] * d_rack[2] / d_load[2]
     truth = sim.simulate(model, fz=[4000.0], rack=[0.0]).truth
-    tangents = _rack_tangents(truth, "chassis", DOUBLE_WISHBONE_WHEEL, (np.eye(3), np.zeros(3)))
-    assert tangents is not None
+    steered = _steered(truth, "chassis", DOUBLE_WISHBONE_WHEEL, (np.eye(3), np.zeros(3)))
+    assert isinstance(steered, _Steered)
+    tangents = steered.tangents(DOUBLE_WISHBONE_WHEEL)
     # central differences of steps 0.01 mm and 10 N: exact to ~1e-6 relative; the lift matters: the
     # load-held rates differ by 4e-4 (steer) and 3.5% (camber) relative
     np.testing.assert_allclose(tangents[0], held, rtol=1e-5)

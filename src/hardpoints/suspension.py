@@ -839,7 +839,8 @@ class _Linkage:
         The joints it is made of.
     rack : int or None
         The sphere of the rack's link (the tie rod, whose chassis joint slides on a line), None
-        without one; ``rack_axis`` (3,) that line's unit direction, positive to +Y.
+        without one; ``rack_axis`` (3,) that line's unit direction, positive to +Y; ``rack_names``
+        the link's two joints (empty without one).
     """
 
     spheres: np.ndarray
@@ -850,12 +851,24 @@ class _Linkage:
     names: tuple[str, ...]
     rack: int | None = None
     rack_axis: np.ndarray | None = None
+    rack_names: tuple[str, ...] = ()
 
     @classmethod
     def of(
         cls, result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
     ) -> _Linkage | str:
         """The linkage of ``result``'s joints, or why there is none (a joint it cannot take)."""
+        return cls.of_joints(result.joints, chassis, spec, to_vehicle)
+
+    @classmethod
+    def of_joints(
+        cls,
+        joints: Sequence[JointResult],
+        chassis: str,
+        spec: SuspensionSpec,
+        to_vehicle: tuple[np.ndarray, np.ndarray],
+    ) -> _Linkage | str:
+        """The linkage of ``joints``, or why there is none (:meth:`of`)."""
         R_vc, t_vc = to_vehicle
         upright = spec.upright
         rows: dict[str, list[np.ndarray]] = {
@@ -863,8 +876,8 @@ class _Linkage:
         }
         names: list[str] = []
         by_part: dict[str, list[JointResult]] = {}
-        rack: tuple[int, np.ndarray] | None = None
-        for joint in result.joints:
+        rack: tuple[int, np.ndarray, tuple[str, ...]] | None = None
+        for joint in joints:
             ends = set(joint.parts)
             located = joint.location is not None and np.isfinite(joint.location).all()
             if {upright, chassis} & ends and not located:
@@ -894,7 +907,7 @@ class _Linkage:
                 if kind == "line" and pivot.axis is not None and rack is None:
                     axis = R_vc @ np.asarray(pivot.axis, dtype=float)
                     axis = axis / np.linalg.norm(axis)
-                    rack = (len(rows["spheres"]), axis if axis[1] >= 0 else -axis)
+                    rack = (len(rows["spheres"]), axis if axis[1] >= 0 else -axis, (ball.name, pivot.name))
                 rows["spheres"].append(np.stack([B, A]))
             elif kind == "hinge" and pivot.axis is not None:
                 axis = R_vc @ np.asarray(pivot.axis, dtype=float)
@@ -909,7 +922,7 @@ class _Linkage:
             for key, shape in shapes.items()
         }
         a = arrays
-        rack_sphere, rack_axis = (None, None) if rack is None else rack
+        rack_sphere, rack_axis, rack_names = (None, None, ()) if rack is None else rack
         return cls(
             a["spheres"],
             a["circles"],
@@ -919,6 +932,7 @@ class _Linkage:
             tuple(names),
             rack_sphere,
             rack_axis,
+            rack_names,
         )
 
     def residual(self, x: np.ndarray) -> np.ndarray:
@@ -939,15 +953,37 @@ class _Linkage:
         rail = np.einsum("...rj,rkj->...rk", P @ Rt + t - P, self.rails[:, 1:]).reshape(*x.shape[:-1], -1)
         return np.concatenate([distance, plane, ball, strut, rail], axis=-1)
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """``d residual / d x`` (..., m, 6) (:func:`_central_differences`; at 0, per twist ``(w, v)``)."""
-        return _central_differences(self.residual, x)
+    def jacobian(self) -> np.ndarray:
+        """``d residual / d x`` (m, 6) at the reference, ``x = 0``: per twist ``(w, v)``, a point ``p``
+        of the upright moving at ``v + w x p`` (rows in :meth:`residual`'s order). A sphere's row is
+        ``(B x (B - A), B - A) / |B - A|``, a circle's ``(B x a, a)``, a ball's ``(-[P]x, I)``, a
+        strut's ``(e x T, -e)`` (the chassis' point seen from the upright moves at ``-(v + w x T)``),
+        a rail's ``(P x e, e)``."""
+        B, A = self.spheres[:, 0], self.spheres[:, 1]
+        d = (B - A) / np.linalg.norm(B - A, axis=1)[:, None]
+        Bc, a = self.circles[:, 0], self.circles[:, 1]
+        P = self.balls
+        ball = np.concatenate([-skew(P), np.broadcast_to(np.eye(3), (len(P), 3, 3))], axis=2)
+        T, e_strut = self.struts[:, 0], self.struts[:, 1:]
+        strut = np.concatenate([np.cross(e_strut, T[:, None]), -e_strut], axis=2)
+        Q, e_rail = self.rails[:, 0], self.rails[:, 1:]
+        rail = np.concatenate([np.cross(Q[:, None], e_rail), e_rail], axis=2)
+        return np.concatenate(
+            [
+                np.concatenate([np.cross(B, d), d], axis=1),
+                np.concatenate([np.cross(Bc, a), a], axis=1),
+                ball.reshape(-1, 6),
+                strut.reshape(-1, 6),
+                rail.reshape(-1, 6),
+            ],
+            axis=0,
+        )
 
     def twist(self, centre: np.ndarray) -> np.ndarray | None:
         """The linkage's twist ``(w, c)`` (6,) at the reference per mm of the lift of the point
         ``centre`` (``c`` its velocity, ``c_z = 1``); None unless the joints leave it one degree of
         freedom that lifts it."""
-        singular, vt = np.linalg.svd(self.jacobian(np.zeros(6)))[1:]
+        singular, vt = np.linalg.svd(self.jacobian())[1:]
         free = len(singular) < 6 or singular[5] <= _RANK_TOLERANCE * singular[0]
         if len(singular) < 5 or singular[4] <= _RANK_TOLERANCE * singular[0] or not free:
             return None
@@ -957,25 +993,32 @@ class _Linkage:
             return None
         return np.concatenate([w, c]) / c[2]
 
-    def steer_twist(self, centre: np.ndarray) -> np.ndarray | None:
+    def steer_twist(self, centre: np.ndarray) -> np.ndarray | str:
         """The linkage's twist ``(w, v)`` (6,) at the reference per mm of rack travel (the rack's
-        sphere centre moved along :attr:`rack_axis`), the height of the point ``centre`` held: the
-        solution of ``J x' = -d residual / d s`` with the lift's row ``(centre x e_z, e_z) . x' = 0``.
-        None without a rack, or unless the joints and the held height leave it one motion."""
+        sphere centre moved along :attr:`rack_axis`), the height of the point ``centre`` held; or
+        why there is none.
+
+        The constraints other than the rack's link, with the lift's row ``(centre x e_z, e_z)``,
+        leave the upright one motion, ``n`` (the null space of their Jacobian): its screw axis is
+        the steer axis, whatever the tie rod. The rack's row sets its rate: ``x' = -(d distance /
+        d s) / (J_rack . n) n``, the solution of ``J x' = -d residual / d s`` with the lift held.
+        """
         if self.rack is None or self.rack_axis is None:
-            return None
-        B, A = self.spheres[self.rack]
-        by_rack = np.zeros(len(self.residual(np.zeros(6))) + 1)
-        by_rack[self.rack] = -((B - A) @ self.rack_axis) / np.linalg.norm(B - A)  # d distance / d s
+            return "no link of the upright and the chassis slides on a line (a rack)"
+        J = self.jacobian()
         lift = np.concatenate([np.cross(centre, [0.0, 0.0, 1.0]), [0.0, 0.0, 1.0]])
-        J = np.concatenate([self.jacobian(np.zeros(6)), lift[None]], axis=0)
-        singular = np.linalg.svd(J, compute_uv=False)
-        if len(singular) < 6 or singular[5] <= _RANK_TOLERANCE * singular[0]:
-            return None
-        x, *_ = np.linalg.lstsq(J, -by_rack, rcond=None)
-        if np.linalg.norm(J @ x + by_rack) > 1e-6 * max(1.0, float(np.linalg.norm(by_rack))):
-            return None  # the rack cannot move with the height held: the constraints disagree
-        return x
+        held = np.concatenate([np.delete(J, self.rack, axis=0), lift[None]], axis=0)
+        singular, vt = np.linalg.svd(held)[1:]
+        free = len(singular) < 6 or singular[5] <= _RANK_TOLERANCE * singular[0]
+        if len(singular) < 5 or singular[4] <= _RANK_TOLERANCE * singular[0] or not free:
+            return "the joints but the tie rod's do not leave the upright one motion, the wheel height held"
+        n = vt[-1]
+        rate = J[self.rack] @ n
+        if abs(rate) <= _RANK_TOLERANCE * np.linalg.norm(J[self.rack]):
+            return "the rack's link does not steer the motion the other joints leave"
+        B, A = self.spheres[self.rack]
+        by_rack = -((B - A) @ self.rack_axis) / np.linalg.norm(B - A)  # d distance / d s
+        return -(by_rack / rate) * n
 
     def at_height(self, s: np.ndarray, centre: np.ndarray, start: np.ndarray) -> np.ndarray | None:
         """The poses ``x`` (n, 6) of the linkage that lift the point ``centre`` by ``s`` (n,) mm, by
@@ -1085,6 +1128,9 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
     steer = heading - heading[ref]
     groups = _Groups.of(result, motion, spec, wheel[:, 2] - wheel[ref, 2], steer, to_vehicle)
     steering, bump = groups.steering, groups.bump
+    chassis = poses.parts[0]
+    # the identified linkage steered at the reference: the steer axis and the rack curves' tangents
+    steered = None if steering is None else _steered(result, chassis, spec, to_vehicle)
     # ------------------------------------------------------------- the steer axis
     if spec.steer_axis is not None:
         point, direction, sigma, source, sigma_source = _joint_axis(result, spec, to_vehicle)
@@ -1098,17 +1144,26 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
             "reference); name the steer axis's joints, steer_axis = [...], or measure load cases that steer"
         )
         sigma_source = "not computed: no steer axis"
-    else:
+    elif isinstance(steered, _Steered):
+        point, direction, sigma, source, sigma_source = _linkage_axis(steered, spec, groups, labels)
+        truncation = dict.fromkeys(REFERENCE_KEYS, 0.0)
+    else:  # no linkage: the secant of the measured steering motion
         point, direction, sigma, truncation, source, sigma_source = _screw_axis(
             motion, steering, groups, labels, spec, result.noise_mm
         )
+        source += f"; no linkage of the identified joints steers the upright ({steered})"
     figures = axis_figures(point, direction, spec)
     bump_twist = _bump_twist(motion, bump, spec)
     cost = None
     if bump_twist is not None:
-        cost = _linkage_cost(bump_twist, _Linkage.of(result, poses.parts[0], spec, to_vehicle), spec)
+        linkage = (
+            steered.linkage
+            if isinstance(steered, _Steered)
+            else _Linkage.of(result, chassis, spec, to_vehicle)
+        )
+        cost = _linkage_cost(bump_twist, linkage, spec)
     rolling = _roll_centre(bump_twist, spec, result.noise_mm, cost)
-    strut = _strut(result, poses.parts[0], spec, to_vehicle)
+    strut = _strut(result, chassis, spec, to_vehicle)
     geometry = _bump_geometry(bump_twist, spec, result.noise_mm, strut, labels, cost)
     half_track = (
         np.einsum("lij,j->li", motion.R, spec.ground_point) + motion.t - spec.ground_point
@@ -1126,7 +1181,7 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         if len(cases) >= 2:
             rack = _RackTravel.of(result, poses, groups.rack_joint, to_vehicle)
             rates = _angle_rates(motion.R[cases], spec)
-            tangents = _rack_tangents(result, poses.parts[0], spec, to_vehicle)
+            tangents = steered.tangents(spec) if isinstance(steered, _Steered) else None
             for i, (key, angle, rate) in enumerate(
                 (
                     ("steer_ratio_deg_per_mm", steer, rates[0]),
@@ -1143,7 +1198,7 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         side=spec.side,
         axle=spec.axle,
         upright=spec.upright,
-        chassis=poses.parts[0],
+        chassis=chassis,
         frame=frame,
         wheel_centre_mm=spec.wheel_centre,
         spin_axis=spec.spin_axis,
@@ -1725,73 +1780,117 @@ def _rack_curve(
     return Curve(curve.slope, float(np.sqrt(variance)), curve.degree, curve.load_cases, curve.coefficients)
 
 
-#: The step (mm, and rad for an axis) of the central differences of the rack tangents over the joints.
+#: The step (mm, and rad for an axis) of the central differences of the steered linkage over the joints.
 _TANGENT_STEP = 1e-3
 
 
-def _rack_tangents(
-    result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
-) -> tuple[np.ndarray, np.ndarray] | None:
-    """The tangents at the reference of the steer angle and the camber against the rack travel,
-    deg/mm (2,), and their 1-sigma (2,): the identified joints' linkage (:class:`_Linkage`, taken as
-    ideal) steered by its rack with the wheel centre's height held (:meth:`_Linkage.steer_twist`).
+@dataclass(frozen=True, eq=False)
+class _Steered:
+    """The identified joints' linkage (:class:`_Linkage`, taken as ideal) steered by its rack at the
+    reference with the wheel centre's height held, and what moves it: one solve shared by the steer
+    axis and the tangents of the curves against the rack travel.
 
-    The 1-sigma is first order from the joints' location covariances and axis sigmas (an axis' tilt
-    split equally between its two directions), the joints taken as independent, by central
-    differences over each coordinate; NaN when a joint of the linkage has none. None without a
-    linkage that the rack steers.
+    ``twist`` (6,): ``(w, v)`` per mm of rack travel (:meth:`_Linkage.steer_twist`). ``terms``: per
+    joint of the linkage, ``(name, D, C)``: ``D`` (6, q) the twist's derivative with respect to the
+    joint's q inputs (its location's coordinates, mm, and where the linkage takes its axis the
+    axis' two tilts, rad), by central differences of step :data:`_TANGENT_STEP`; ``C`` (q, q) their
+    covariance (the location's, and the axis' sigma split equally between its two tilts), the
+    joints taken as independent; both None where the joint has no first-order covariance (or the
+    linkage does not steer with it moved).
     """
-    heading_rate, camber_rate = (rate[0] for rate in _angle_rates(np.eye(3)[None], spec))
 
-    def tangents(joints: list[JointResult]) -> np.ndarray | None:
-        linkage = _Linkage.of(replace(result, joints=joints), chassis, spec, to_vehicle)
-        twist = None if isinstance(linkage, str) else linkage.steer_twist(spec.wheel_centre)
-        return None if twist is None else np.array([heading_rate @ twist[:3], camber_rate @ twist[:3]])
+    twist: np.ndarray
+    linkage: _Linkage
+    terms: tuple[tuple[str, np.ndarray | None, np.ndarray | None], ...]
 
+    def sigma(
+        self, figures: Callable[[np.ndarray, np.ndarray], np.ndarray], scale_free: bool
+    ) -> tuple[np.ndarray, tuple[str, ...]]:
+        """The first-order 1-sigma (k,) of ``figures(w, v)`` (k, ...) of the twist (complex-step safe),
+        and the joints without a covariance that move them (then NaN). ``scale_free``: the figures
+        do not change with the twist's size (those of its screw axis), which is all the rack link's
+        joints move, so those joints do not enter."""
+        z = self.twist + 1j * _STEP * np.eye(6)
+        gradient = figures(z[:, :3], z[:, 3:]).imag / _STEP  # (k, 6)
+        variance = np.zeros(len(gradient))
+        missing = []
+        for name, D, C in self.terms:
+            if scale_free and name in self.linkage.rack_names:
+                continue
+            if D is None or C is None:
+                missing.append(name)
+                continue
+            G = gradient @ D
+            variance += np.einsum("ki,ij,kj->k", G, C, G)
+        if missing:
+            return np.full(len(gradient), np.nan), tuple(missing)
+        return np.sqrt(variance), ()
+
+    def tangents(self, spec: SuspensionSpec) -> tuple[np.ndarray, np.ndarray]:
+        """The tangents at the reference of the steer angle and the camber against the rack travel,
+        deg/mm (2,), and their 1-sigma (2,), NaN where a joint of the linkage has no covariance."""
+        heading_rate, camber_rate = (rate[0] for rate in _angle_rates(np.eye(3)[None], spec))
+        rates = np.stack([heading_rate, camber_rate])
+
+        def angles(w: np.ndarray, v: np.ndarray) -> np.ndarray:  # (2, ...)
+            return np.einsum("kj,...j->k...", rates, w)
+
+        return angles(self.twist[:3], self.twist[3:]), self.sigma(angles, scale_free=False)[0]
+
+
+def _steered(
+    result: Result, chassis: str, spec: SuspensionSpec, to_vehicle: tuple[np.ndarray, np.ndarray]
+) -> _Steered | str:
+    """The identified joints' linkage steered by its rack, the wheel centre's height held
+    (:class:`_Steered`), with its twist's derivatives over every joint that has a first-order
+    covariance; or why there is none (a joint the linkage cannot take, a part that is not a link, no
+    rack, or joints that do not leave the upright one steering motion)."""
     joints = list(result.joints)
-    value = tangents(joints)
-    linkage = _Linkage.of(result, chassis, spec, to_vehicle)
-    if value is None or isinstance(linkage, str):
-        return None
-    variance = np.zeros(2)
+    linkage = _Linkage.of_joints(joints, chassis, spec, to_vehicle)
+    if isinstance(linkage, str):
+        return linkage
+    twist = linkage.steer_twist(spec.wheel_centre)
+    if isinstance(twist, str):
+        return f"the linkage of joints {', '.join(map(repr, linkage.names))}: {twist}"
+
+    def moved(k: int, joint: JointResult) -> np.ndarray | None:
+        trial = _Linkage.of_joints(joints[:k] + [joint] + joints[k + 1 :], chassis, spec, to_vehicle)
+        x = None if isinstance(trial, str) else trial.steer_twist(spec.wheel_centre)
+        return None if x is None or isinstance(x, str) else x
+
+    terms: list[tuple[str, np.ndarray | None, np.ndarray | None]] = []
     for k, joint in enumerate(joints):
         if joint.name not in linkage.names:
             continue
-        cov = joint.covariance_mm2
-        axis_sigma = None if joint.uncertainty is None else joint.uncertainty.axis_sigma_deg
+        cov, axis_sigma = joint.covariance_mm2, joint.axis_sigma_deg
         uses_axis = joint.axis is not None and _linkage_kind(joint.type) != "point"
         if cov is None or not np.isfinite(cov).all() or (uses_axis and axis_sigma is None):
-            return value, np.full(2, np.nan)
+            terms.append((joint.name, None, None))
+            continue
         assert joint.location is not None  # a joint of the linkage has one
         location = np.asarray(joint.location, dtype=float)
-        gradient = np.zeros((2, 3))
-        for i, d in enumerate(np.eye(3)):
-            ends = [
-                tangents(
-                    joints[:k]
-                    + [replace(joint, location=location + sign * _TANGENT_STEP * d)]
-                    + joints[k + 1 :]
-                )
-                for sign in (1.0, -1.0)
-            ]
-            if ends[0] is None or ends[1] is None:
-                return value, np.full(2, np.nan)
-            gradient[:, i] = (ends[0] - ends[1]) / (2.0 * _TANGENT_STEP)
-        variance += np.einsum("ki,ij,kj->k", gradient, cov, gradient)
+        changes = [replace(joint, location=location + _TANGENT_STEP * d) for d in np.eye(3)]
+        changes += [replace(joint, location=location - _TANGENT_STEP * d) for d in np.eye(3)]
+        blocks = [np.asarray(cov, dtype=float)]
         if uses_axis and joint.axis is not None and axis_sigma is not None:
             axis = np.asarray(joint.axis, dtype=float)
-            tilt = np.radians(axis_sigma) ** 2 / 2.0
-            for e in tangent_bases(axis / np.linalg.norm(axis)).T:
-                ends = [
-                    tangents(
-                        joints[:k] + [replace(joint, axis=axis + sign * _TANGENT_STEP * e)] + joints[k + 1 :]
-                    )
-                    for sign in (1.0, -1.0)
-                ]
-                if ends[0] is None or ends[1] is None:
-                    return value, np.full(2, np.nan)
-                variance += tilt * ((ends[0] - ends[1]) / (2.0 * _TANGENT_STEP)) ** 2
-    return value, np.sqrt(variance)
+            tilts = tangent_bases(axis / np.linalg.norm(axis)).T
+            changes[3:3] = [replace(joint, axis=axis + _TANGENT_STEP * e) for e in tilts]
+            changes += [replace(joint, axis=axis - _TANGENT_STEP * e) for e in tilts]
+            blocks.append(np.eye(2) * np.radians(axis_sigma) ** 2 / 2.0)
+        twists = [moved(k, change) for change in changes]
+        ends = [x for x in twists if x is not None]
+        if len(ends) < len(twists):
+            terms.append((joint.name, None, None))
+            continue
+        q = len(ends) // 2
+        D = (np.stack(ends[:q], axis=1) - np.stack(ends[q:], axis=1)) / (2.0 * _TANGENT_STEP)  # (6, q)
+        C = np.zeros((q, q))
+        C[:3, :3] = blocks[0]
+        if len(blocks) > 1:
+            C[3:, 3:] = blocks[1]
+        terms.append((joint.name, D, C))
+    return _Steered(twist, linkage, tuple(terms))
 
 
 def _span(values: np.ndarray) -> float:
@@ -1823,6 +1922,43 @@ def _rack_travel(
         sign = 1.0 if (to_vehicle[0] @ np.asarray(joint.axis, dtype=float))[1] >= 0 else -1.0
         return joint.name, sign * (travel - travel[result.load_cases.index(result.reference_load_case)])
     return None, None
+
+
+def _linkage_axis(steered: _Steered, spec: SuspensionSpec, groups: _Groups, labels: Sequence[str]):
+    """The instant screw axis of the upright at the reference from the identified joints' linkage
+    steered by its rack with the wheel centre's height held (:class:`_Steered`: no steps), and its
+    characteristics' 1-sigma from the joints' covariances (the rack link's joints, which only scale
+    the twist, do not move it)."""
+    w, v = steered.twist[:3], steered.twist[3:]
+    point, direction = np.cross(w, v) / (w @ w), w / np.linalg.norm(w)
+    noise, missing = steered.sigma(lambda w, v: _axis_of_twist(w, v, spec), scale_free=True)
+    sigma = dict(zip(REFERENCE_KEYS, noise.tolist(), strict=True))
+    linkage = steered.linkage
+    held = [name for name in linkage.names if name not in linkage.rack_names]
+    assert groups.steering is not None  # steered only when some load cases steer
+    cases = groups.steering
+    source = (
+        "instant screw axis of the upright relative to the chassis at the reference: the identified "
+        f"joints' linkage (joints {', '.join(map(repr, linkage.names))} taken as ideal) steered by its "
+        f"rack (joint {linkage.rack_names[1]!r}) with the wheel centre's height held, the derivative at the "
+        f"reference (no steps); steered in the {len(cases)} load cases of the reference's wheel travel "
+        f"({', '.join(labels[k] for k in cases)}), grouped by the motion, not by their labels"
+    )
+    if missing:
+        sigma_source = (
+            f"not computed: joint{'s' if len(missing) > 1 else ''} {', '.join(map(repr, missing))} of the "
+            "linkage ha{} no first-order covariance".format("ve" if len(missing) > 1 else "s")
+        )
+    else:
+        sigma_source = (
+            "first order from the location covariances and axis sigmas of joints "
+            f"{', '.join(map(repr, held))} (an axis' tilt split equally between its two "
+            "directions), taken as independent; the rack link's joints only scale the twist and do "
+            "not move the axis; the joints' model error (elastic joints taken as ideal ones at their "
+            "centres, systematic_mm) not included"
+        )
+    u = direction if direction[2] >= 0 else -direction
+    return point, u, sigma, source, sigma_source
 
 
 def _screw_axis(
