@@ -641,6 +641,38 @@ def test_a_sliding_pillar_linkage_moves_as_its_hand_solution() -> None:
         np.testing.assert_allclose(pose[3:], pillar - turned.apply(pillar) + lift * up, atol=1e-8)
 
 
+def test_the_linkage_jacobian_at_the_reference_is_the_central_differences_of_its_constraints() -> None:
+    """Every kind of constraint (spheres, circles, balls, struts, rails) at random points and axes:
+    the closed-form Jacobian at the reference against central differences of the constraints
+    themselves (step 1e-5 in the rotation vector and the translation; their error, the third
+    derivative's, about 1e-10 of the entries), to 1e-8 relative."""
+    rng = np.random.default_rng(5)
+
+    def unit(n: int) -> np.ndarray:
+        x = rng.normal(size=(n, 3))
+        return x / np.linalg.norm(x, axis=1)[:, None]
+
+    def line(n: int) -> np.ndarray:  # (n, 3, 3): a point and two unit normals of a line
+        axis = unit(n)
+        e1 = unit(n) - axis * np.sum(unit(n) * axis, axis=1)[:, None]
+        e1 /= np.linalg.norm(e1, axis=1)[:, None]
+        return np.stack([rng.uniform(-800, 800, (n, 3)), e1, np.cross(axis, e1)], axis=1)
+
+    linkage = _Linkage(
+        spheres=rng.uniform(-800, 800, (3, 2, 3)),
+        circles=np.stack([rng.uniform(-800, 800, (2, 3)), unit(2)], axis=1),
+        balls=rng.uniform(-800, 800, (2, 3)),
+        struts=line(2),
+        rails=line(2),
+        names=(),
+    )
+    closed = linkage.jacobian()
+    assert closed.shape == (3 + 2 + 6 + 4 + 4, 6)
+    steps = 1e-5 * np.eye(6)
+    by_hand = np.stack([linkage.residual(d) - linkage.residual(-d) for d in steps], axis=-1) / 2e-5
+    np.testing.assert_allclose(closed, by_hand, rtol=0, atol=1e-8 * np.abs(by_hand).max())
+
+
 def test_the_identified_linkage_moves_as_the_simulated_double_wishbone(double_wishbone_wheel) -> None:
     """The linkage of the double wishbone's true joints (all ideal: the wishbones' revolute pivots
     and ball joints, the tie rod with the rack held): its twist at the reference is the one
