@@ -13,8 +13,16 @@ reference load case (the CMM frame, in which every joint is given, and the point
 is that frame; a ``frame`` entry gives ``x_vehicle = rotation @ x_cmm + translation`` (mm), and
 the relative motions are carried into the vehicle frame before any figure is computed.
 
-Uncertainty, to first order and linear in the number of load cases: a figure ``f`` is a function
-of the twist ``(w, v)`` of the upright at the reference (:func:`twists`), which is a function of
+The default steer axis is the instant screw axis at the reference of the identified joints'
+linkage (:class:`_Linkage`, taken as ideal) steered by its rack with the wheel centre's height held
+(:class:`_Steered`: no finite steps), its sigma first order from the joints' covariances; the
+same solve gives the curves' tangents against the rack travel. Where no linkage steers the upright
+(a joint it cannot take, a part that is not a link, no sliding rack joint), the axis is the
+measured steering motion's, as the bump geometry below.
+
+Uncertainty of the measured motion's figures, to first order and linear in the number of load
+cases: a figure ``f`` is a function of the twist ``(w, v)`` of the upright at the reference
+(:class:`_Twist`), which is a function of
 the relative motions of the load cases it is fitted to, which are functions of the two parts'
 poses, which are functions of the marks (:func:`hardpoints.kinematics.pose_sensitivities`). The
 chain ``df/d marks`` is taken analytically: the twist's derivative with respect to the figure by a
@@ -24,15 +32,15 @@ independent noise ``sigma`` on every used mark coordinate,
 ``var f = sigma^2 (sum_p |S_p|^2 + sum_l sum_p |Y_pl|^2)``: ``S_p`` the sensitivity to the
 reference marks of part p, summed over the load cases (they define its frame), ``Y_pl`` to the
 marks measured in load case l (as in :mod:`hardpoints.uncertainty`). What the finite steps of
-the load cases cost the derivative is counted in quadrature: for the steer axis an estimate (the
-secant screw's figures less the derivative's), for the bump geometry and the roll centre an
+the load cases cost the derivative is counted in quadrature: for the measured motion's steer axis
+an estimate (the secant screw's figures less the derivative's), for the bump geometry and the roll centre an
 estimate on the identified joints' linkage (:func:`_linkage_cost`: the same fit's error on the
 linkage's own path through the same wheel heights), or without one a bound (:func:`_truncation`:
 the slopes of the chords to the nearest cases on either side bracket the slope at the
 reference). The curves against the rack travel (:func:`_rack_curve`) count the rack travel's error
 too: its poses' (the tie rod's and the chassis') and the rack joint's location and axis (from the
 identification's covariances, taken as independent of the marks); their tangent at the reference
-is the identified joints' linkage's (:func:`_rack_tangents`), its sigma from the joints'
+is the identified joints' linkage's (:meth:`_Steered.tangents`), its sigma from the joints'
 covariances. Definitions and signs: docs/suspension.md.
 """
 
@@ -210,7 +218,7 @@ class Curve:
     tangent : float
         The curves against the rack travel: the tangent at the reference (the local steer ratio at
         straight ahead), of the identified joints' linkage steered by its rack with the wheel
-        centre's height held (:func:`_rack_tangents`); NaN without such a linkage (and for the
+        centre's height held (:meth:`_Steered.tangents`); NaN without such a linkage (and for the
         curves against the wheel travel, and in files written before it).
     tangent_sigma : float
         Its 1-sigma, first order from the joints' location covariances and axis sigmas, taken as
@@ -315,12 +323,15 @@ class SuspensionCharacteristics:
     reference : dict of str to float
         :data:`REFERENCE_KEYS`, degrees and mm.
     reference_sigma : dict of str to float
-        Their 1-sigma (NaN where not computable): first order from the mark noise, and, for an
-        instant screw axis, in quadrature with ``reference_truncation``.
+        Their 1-sigma (NaN where not computable): first order from the joints' covariances (the
+        default, the identified linkage's instant axis, and an axis through two joints), or, for
+        the measured motion's screw axis (without a linkage), from the mark noise in quadrature
+        with ``reference_truncation``.
     reference_truncation : dict of str to float
-        What the finite steer steps cost each figure (an instant screw axis: the derivative's
-        figure less the secant screw's between the extreme steering cases; 0 for an axis through
-        two joints; NaN where unknown, as in files written before it).
+        What the finite steer steps cost each figure: 0 for the linkage's instant axis and an axis
+        through two joints (no steps); for the measured motion's screw axis, the derivative's
+        figure less the secant screw's between the extreme steering cases; NaN where unknown, as in
+        files written before it.
     sigma_source : str
         What the sigma was propagated from.
     camber_deg, toe_deg, steer_angle_deg : ndarray, shape (L,), deg
@@ -618,7 +629,7 @@ def roll_centre(w: np.ndarray, v: np.ndarray, spec: SuspensionSpec) -> dict[str,
     Parameters
     ----------
     w, v : array_like, shape (..., 3)
-        The twist of the upright relative to the chassis in bump (:func:`twists`).
+        The twist of the upright relative to the chassis in bump (:class:`_Twist`).
     spec : SuspensionSpec
 
     Returns
@@ -1078,8 +1089,8 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
     Parameters
     ----------
     result : Result
-        The identification (its joints' locations and ``covariance_mm2`` for a steer axis
-        through two joints, its ``noise_mm`` for an instant screw axis and the roll centre).
+        The identification (its joints' locations and ``covariance_mm2`` for the steer axis, its
+        ``noise_mm`` for the measured motion's screw axis and the roll centre).
     poses : CornerPoses
         The chassis's and the upright's poses in the result's load cases, the reference's the
         identity: the identification's own (``identify`` hands them over, fitted to the marks its
@@ -1093,9 +1104,10 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
     Notes
     -----
     The 1-sigma of the reference characteristics is propagated to first order (see the module
-    notes): through the two steer-axis joints' locations, taken as independent, or through every
-    mark of the upright and the chassis that the poses of the steering load cases used (mark noise
-    ``result.noise_mm``) for an instant screw axis; the roll centre's and the bump geometry's
+    notes): through the identified linkage's joints (their location covariances and axis sigmas)
+    or the two steer-axis joints' locations, taken as independent, or through every mark of the
+    upright and the chassis that the poses of the steering load cases used (mark noise
+    ``result.noise_mm``) for the measured motion's screw axis; the roll centre's and the bump geometry's
     through those of the load cases of equal steer input, in quadrature with what the finite bump
     steps cost (:func:`_truncation`: estimated on the identified joints' linkage, or bounded by the
     chords; where neither, not determined).
