@@ -68,15 +68,18 @@ def test_fit_mechanism_in_blocks_is_that_of_one_block(monkeypatch, paper):
     one = fit_mechanism(marks, **options)
     _small_blocks(monkeypatch)
     blocked = fit_mechanism(marks, **options)
-    assert blocked.cost == pytest.approx(one.cost, rel=1e-12)
+    # the together fit (21 iterations, run to no decrease) ends 1.8e-12 relative apart in its cost
+    # with the closed-form start of the moments' line solver (its estimates 1e-10 mm apart): 1e-10
+    # is still rounding, a shift of 1e-5 sigma along the cost's curvature (2 x 1e-10 x 239 = 5e-8)
+    assert blocked.cost == pytest.approx(one.cost, rel=1e-10)
     for name, joint in one.joints.items():
-        _same(blocked.joints[name], joint)
+        _same(blocked.joints[name], joint, cost_rtol=1e-10)
 
 
-def _same(blocked, one):
-    """Two fits of one joint agree: estimate to 1e-9 mm, cost and covariance to the rounding times
-    the information's condition (the covariance inverts it: 1e-6)."""
-    assert blocked.cost == pytest.approx(one.cost, rel=1e-12)
+def _same(blocked, one, cost_rtol=1e-12):
+    """Two fits of one joint agree: estimate to 1e-9 mm, cost (``cost_rtol``) and covariance to the
+    rounding times the information's condition (the covariance inverts it: 1e-6)."""
+    assert blocked.cost == pytest.approx(one.cost, rel=cost_rtol)
     np.testing.assert_allclose(blocked.params.location, one.params.location, rtol=0, atol=1e-9)
     if one.params.axis is not None:
         np.testing.assert_allclose(blocked.params.axis, one.params.axis, rtol=0, atol=1e-12)
