@@ -1255,19 +1255,18 @@ def fit_mechanism(
     )
     if start is None:
         start = {
-            joint.name: fit_joint(
-                joint.kind,
-                points[:, list(pair)],
-                used[:, list(pair)],
-                sigma_mm=sigma[:, list(pair)],
-                reference=reference,
-                parts=joint.parts,
-                poses=_pair_poses(poses, *pair),
-                near=None if near is None else near.get(joint.name),
-                covariances=False,
+            joint.name: _pair_fit(
+                joint,
+                pair,
+                points,
+                used,
+                sigma,
+                poses,
+                reference,
+                near,
+                free_cost,
                 max_iterations=max_iterations,
                 tolerance=tolerance,
-                free_cost=free_cost(*pair),
                 noise=noise,
                 verdict=verdict,
             )
@@ -1321,6 +1320,36 @@ def fit_mechanism(
     )
 
 
+def _pair_fit(
+    joint: IdealJoint,
+    pair: tuple[int, int],
+    points: np.ndarray,
+    used: np.ndarray,
+    sigma: np.ndarray,
+    poses: PoseFit,
+    reference: int,
+    near: Mapping[str, np.ndarray] | None,
+    free_cost: Callable[[int, int], float | None],
+    **options,
+) -> JointLikelihood:
+    """``joint``'s pairwise fit (:func:`~._estimate.fit_joint`, no covariances) from the marks of
+    its two parts ``pair`` (indices into the mechanism's parts) alone; ``options`` as ``fit_joint``
+    takes them (the start, the iterations, the noise, the verdict)."""
+    return fit_joint(
+        joint.kind,
+        points[:, list(pair)],
+        used[:, list(pair)],
+        sigma_mm=sigma[:, list(pair)],
+        reference=reference,
+        parts=joint.parts,
+        poses=_pair_poses(poses, *pair),
+        near=None if near is None else near.get(joint.name),
+        covariances=False,
+        free_cost=free_cost(*pair),
+        **options,
+    )
+
+
 def _pairwise_profiles(
     joints: Sequence[IdealJoint],
     pairs: Sequence[tuple[int, int]],
@@ -1351,20 +1380,19 @@ def _pairwise_profiles(
     out = []
     for joint, pair, fit in zip(joints, pairs, fits, strict=True):
         if fit.profile is None or fit.noise != noise:
-            fit = fit_joint(
-                joint.kind,
-                points[:, list(pair)],
-                used[:, list(pair)],
-                sigma_mm=sigma[:, list(pair)],
-                reference=reference,
+            fit = _pair_fit(
+                joint,
+                pair,
+                points,
+                used,
+                sigma,
+                poses,
+                reference,
+                near,
+                free_cost,
                 start=fit.params,
-                parts=joint.parts,
-                poses=_pair_poses(poses, *pair),
-                near=None if near is None else near.get(joint.name),
-                covariances=False,
                 max_iterations=max_iterations,
                 tolerance=tolerance,
-                free_cost=free_cost(*pair),
                 noise=noise,
                 verdict="profile",
             )
