@@ -30,6 +30,7 @@ from scipy.spatial.transform import Rotation
 
 import hardpoints as hp
 from hardpoints import sim
+from hardpoints._stats import chdtri
 from hardpoints.io.model import read_model
 from hardpoints.suspension import (
     BUMP_KEYS,
@@ -98,16 +99,50 @@ def steer_axis(model, spec, body: str, seed: int, draws: int) -> None:
     rows = []
     for k in range(draws):
         corner = paper_cases(model, spec, seed + 100 + k, 0.02)
-        rows.append([(corner.reference[key] - held[key], corner.reference_sigma[key]) for key in held])
-    error, sigma = np.moveaxis(np.array(rows), -1, 0)  # (draws, keys) each
+        rows.append(
+            [
+                (
+                    corner.reference[key] - held[key],
+                    corner.reference_sigma[key],
+                    corner.reference_truncation[key],
+                )
+                for key in held
+            ]
+        )
+    error, sigma, truncation = np.moveaxis(np.array(rows), -1, 0)  # (draws, keys) each
     rmse, rms_sigma = np.sqrt(np.mean(error**2, axis=0)), np.sqrt(np.mean(sigma**2, axis=0))
     z = np.abs(error / sigma).max(axis=0)
-    header = ("instant", "noise-free", "load held", "secant", "RMSE", "1-sigma", "ratio", "max |z|")
+    header: tuple[str, ...] = (
+        "instant",
+        "noise-free",
+        "truncation",
+        "load held",
+        "secant",
+        "RMSE",
+        "1-sigma",
+    )
+    header += ("ratio", "max |z|", "trunc. sd")
     print(f"{model.name + ' steer axis':26s} " + " ".join(f"{h:>10s}" for h in header))
     for i, key in enumerate(held):
-        cells = (held[key], clean.reference[key], loaded[key], secant.reference[key], rmse[i], rms_sigma[i])
-        ratio = rmse[i] / rms_sigma[i]
-        print(f"{key:26s} " + " ".join(f"{x:10.4f}" for x in cells) + f" {ratio:10.2f} {z[i]:10.2f}")
+        cells: tuple[float, ...] = (
+            held[key],
+            clean.reference[key],
+            clean.reference_truncation[key],
+            loaded[key],
+        )
+        cells += (secant.reference[key], rmse[i], rms_sigma[i])
+        ratio, spread = rmse[i] / rms_sigma[i], np.std(truncation[:, i])
+        print(
+            f"{key:26s} "
+            + " ".join(f"{x:10.4f}" for x in cells)
+            + f" {ratio:10.2f} {z[i]:10.2f} {spread:10.4f}"
+        )
+    z2 = np.sum((error / sigma) ** 2, axis=0)
+    print(
+        f"{model.name}: the squared errors over sigma summed over the {draws} draws, {z2.min():.1f} to "
+        f"{z2.max():.1f} over the figures (the two-sided 99.8% chi-square interval: "
+        f"{float(chdtri(draws, 0.999)):.1f} to {float(chdtri(draws, 0.001)):.1f})"
+    )
 
 
 def instant_bump(model, spec, body: str) -> dict[str, float]:

@@ -225,15 +225,28 @@ def _height_held_axis(model, spec: SuspensionSpec, body: str) -> dict[str, float
     return {k: float(x) for k, x in figures.items()}
 
 
+def _central_fit(simulation, body: str, minus: int, plus: int, step: float, spec: SuspensionSpec):
+    """The figures of the quadratic fit's derivative over three rack cases symmetric about the
+    reference (the central difference over ``step`` mm of rack): the true rotation vectors and the
+    wheel centre's true translations, ``v = c' - w' x W``."""
+    R, t = _true_relative(simulation, body)
+    phi = Rotation.from_matrix(R).as_rotvec()
+    c = R @ spec.wheel_centre + t
+    w, rate = (phi[plus] - phi[minus]) / step, (c[plus] - c[minus]) / step
+    v = rate - np.cross(w, spec.wheel_centre)
+    return {k: float(x) for k, x in axis_figures(np.cross(w, v) / (w @ w), w, spec).items()}
+
+
 @pytest.mark.parametrize("name", ["double-wishbone", "mcpherson-rigid"])
-def test_the_steer_axis_is_the_linkages_instant_axis_with_the_height_held(
-    name, double_wishbone_wheel
-) -> None:
+def test_the_steer_axis_is_the_instant_axis_with_the_height_held(name, double_wishbone_wheel) -> None:
     """Corners whose joints are ideal (their identified linkage is their kinematics), the paper's 9
-    load cases labelled 1..9, noise-free: the steer axis is the simulator's instant axis with the
-    wheel centre's height held (:func:`_height_held_axis`), to 1e-6 deg and mm (the truth's central
-    differences, 4e-8, and the noise-free identification's rounding); no steps, no truncation. The
-    +-40 mm secant of the measured motion it replaces was 0.02 to 1.2 deg and mm off."""
+    load cases labelled 1..9, noise-free: the steer axis (the measured motion's +-40 mm quadratic fit
+    corrected by the linkage's own truncation) is the simulator's instant axis with the wheel
+    centre's height held (:func:`_height_held_axis`), to 1e-6 deg and mm (the truth's central
+    differences, 4e-8, and the noise-free identification's rounding); ``reference_truncation`` is
+    what the +-40 mm steps cost, the truth less the figures of the true poses' central difference
+    over them (:func:`_central_fit`), to 1e-6. The +-40 mm secant of the measured motion without the
+    correction was 0.02 to 1.2 deg and mm off."""
     model = read_model(name)
     if name == "double-wishbone":
         spec, body = double_wishbone_wheel, "upright"
@@ -244,12 +257,35 @@ def test_the_steer_axis_is_the_linkages_instant_axis_with_the_height_held(
     mechanism = replace(simulation.mechanism, suspension=spec)
     corner = hp.identify(_plainly_labelled(simulation), mechanism).suspension
     assert corner is not None
-    assert "linkage" in corner.steer_axis_source and "4, 5, 6" in corner.steer_axis_source
+    assert "corrected by the steps' truncation on the identified joints' linkage" in corner.steer_axis_source
+    assert "4, 5, 6" in corner.steer_axis_source
+    labels = simulation.load_cases
+    minus, plus = labels.index("fz4000_rack-40"), labels.index("fz4000_rack40")
+    steps = _central_fit(simulation, body, minus, plus, 80.0, spec)
+    for key, value in truth.items():
+        assert corner.reference[key] == pytest.approx(value, abs=1e-6), key
+        assert corner.reference_truncation[key] == pytest.approx(value - steps[key], abs=1e-6), key
+    assert max(abs(steps[k] - truth[k]) for k in truth) > 0.02
+    secant = _standalone(_secant_only(simulation.truth), _plainly_labelled(simulation), spec)
+    assert max(abs(secant.reference[k] - truth[k]) for k in truth) > 0.02
+
+
+def test_with_two_steering_cases_the_steer_axis_is_the_linkages_instant_axis() -> None:
+    """``mcpherson-rigid`` at rack 0 and +40 mm (three loads each), noise-free: two steering cases
+    are too few for the quadratic fit, so the steer axis is the identified linkage's instant axis,
+    the simulator's with the height held to 1e-6, no steps (``reference_truncation`` 0), and
+    ``steer_axis_source`` says why."""
+    model = read_model("mcpherson-rigid")
+    spec = read_model("mcpherson").suspension
+    truth = _height_held_axis(model, spec, "spindle")
+    simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[0.0, 40.0])
+    corner = hp.identify(simulation.measurement, replace(simulation.mechanism, suspension=spec)).suspension
+    assert corner is not None
+    assert "2 distinct rack travels" in corner.steer_axis_source
+    assert "the quadratic fit needs 3" in corner.steer_axis_source
     for key, value in truth.items():
         assert corner.reference[key] == pytest.approx(value, abs=1e-6), key
         assert corner.reference_truncation[key] == 0.0
-    secant = _standalone(_secant_only(simulation.truth), _plainly_labelled(simulation), spec)
-    assert max(abs(secant.reference[k] - truth[k]) for k in truth) > 0.02
 
 
 def test_noise_free_identification_per_load_case_and_curves(model) -> None:
@@ -296,11 +332,12 @@ def _plainly_labelled(simulation) -> hp.Measurement:
 def test_default_steer_axis_on_unlabelled_data_is_the_instant_axis(model) -> None:
     """The paper's 9 load cases of the elastic mcpherson labelled 1..9, noise-free: the load cases
     are grouped by the motion (the steering ones are those of the reference's wheel travel), and
-    the axis of the identified linkage is within the aims of issue 22 (0.1 deg, 1 mm) of the true
-    instant axis with the height held: 0.016 deg and 0.30 mm at most, what taking the elastic
-    bushings and top mount as ideal joints at their identified centres costs. The axis with the
-    load held instead (the simulator at rack +-0.01 mm) is another axis: 0.22 deg of caster and 4.2
-    mm of trail away."""
+    the axis (the measured motion's fit corrected by the identified linkage's own truncation) is
+    within the aims of issue 22 (0.1 deg, 1 mm) of the true instant axis with the height held, and
+    within 3 of the sigma it states at 0.02 mm of noise (0.003 deg and 0.05 mm off for a sigma of
+    0.01 deg and 0.1 mm: what remains of the bushings and top mount taken as ideal joints, which
+    the linkage's axis alone missed by 0.016 deg and 0.3 mm). The axis with the load held instead
+    (the simulator at rack +-0.01 mm) is another axis: 0.22 deg of caster and 4.2 mm of trail away."""
     truth = _height_held_axis(model, model.suspension, "spindle")
     simulation = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0])
     corner = hp.identify(_plainly_labelled(simulation), simulation.mechanism).suspension
@@ -314,6 +351,11 @@ def test_default_steer_axis_on_unlabelled_data_is_the_instant_axis(model) -> Non
         assert abs(error[key]) < 0.1, key
     for key in ("scrub_radius_mm", "mechanical_trail_mm", "kingpin_offset_mm"):
         assert abs(error[key]) < 1.0, key
+    noisy = sim.simulate(model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=0)
+    stated = hp.identify(_plainly_labelled(noisy), noisy.mechanism).suspension
+    assert stated is not None
+    for key in truth:
+        assert abs(error[key]) < 3.0 * stated.reference_sigma[key], key
     loaded = sim.simulate(model, fz=[4000.0], rack=[-0.01, 0.0, 0.01])
     load_held = _trig(*_true_axis_by_hand(loaded, 0, 2, 0.02))
     assert abs(load_held["caster_deg"] - truth["caster_deg"]) > 0.2
@@ -321,39 +363,36 @@ def test_default_steer_axis_on_unlabelled_data_is_the_instant_axis(model) -> Non
     assert corner.roll_centre is not None and corner.curves["bump_steer_deg_per_m"] is not None
 
 
-def test_noise_is_within_the_propagated_sigma(model, double_wishbone_wheel) -> None:
-    """0.02 mm of noise, the paper's 9 load cases labelled 1..9, each draw identified afresh: on the
-    double wishbone (ideal joints), 20 draws, every reference figure within 3 of its stated sigma
-    (the joints' covariances) of the true instant axis with the height held, and each figure's
-    squared errors over sigma summed within the two-sided 99.8% chi-square interval of 20 degrees
-    of freedom; on the elastic mcpherson, 4 draws, within the aims of issue 22 (0.1 deg, 1 mm):
-    there the model error of the elastic joints (0.016 deg, 0.30 mm) is beyond its sigma (0.009
-    deg, 0.11 mm), which counts the joints' noise only."""
+@pytest.mark.parametrize("name", ["double-wishbone", "mcpherson"])
+def test_noise_is_within_the_propagated_sigma(name, double_wishbone_wheel) -> None:
+    """0.02 mm of noise, the paper's 9 load cases labelled 1..9, each draw identified afresh, 20 draws
+    of the double wishbone (ideal joints) and of the elastic mcpherson (whose linkage takes its
+    bushings and top mount as ideal: the correction by the linkage's own truncation leaves that in
+    the measurement): every reference figure within 3 of its stated sigma (the measured fit's mark
+    noise) of the true instant axis with the height held, within the aims of issue 22 (0.1 deg, 1
+    mm), and each figure's squared errors over sigma summed within the two-sided 99.8% chi-square
+    interval of 20 degrees of freedom."""
     from hardpoints._stats import chdtri
 
-    wishbone = read_model("double-wishbone")
-    truth = _height_held_axis(wishbone, double_wishbone_wheel, "upright")
+    model = read_model(name)
+    spec, body = (
+        (double_wishbone_wheel, "upright") if name == "double-wishbone" else (model.suspension, "spindle")
+    )
+    truth = _height_held_axis(model, spec, body)
     z = []
     for seed in range(20):
         simulation = sim.simulate(
-            wishbone, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=seed
+            model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=seed
         )
-        mechanism = replace(simulation.mechanism, suspension=double_wishbone_wheel)
+        mechanism = replace(simulation.mechanism, suspension=spec)
         corner = hp.identify(_plainly_labelled(simulation), mechanism).suspension
         assert corner is not None
         z.append([(corner.reference[k] - truth[k]) / corner.reference_sigma[k] for k in truth])
+        for key, limit in zip(REFERENCE_KEYS[:5], (0.1, 0.1, 1.0, 1.0, 1.0), strict=True):
+            assert abs(corner.reference[key] - truth[key]) < limit, (seed, key)
     z2 = np.sum(np.square(z), axis=0)
     assert np.abs(z).max() < 3.0
     assert np.all((float(chdtri(20, 0.999)) < z2) & (z2 < float(chdtri(20, 0.001)))), z2
-    truth = _height_held_axis(model, model.suspension, "spindle")
-    for seed in range(4):
-        simulation = sim.simulate(
-            model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=0.02, seed=seed
-        )
-        corner = hp.identify(_plainly_labelled(simulation), simulation.mechanism).suspension
-        assert corner is not None
-        for key, limit in zip(REFERENCE_KEYS[:5], (0.1, 0.1, 1.0, 1.0, 1.0), strict=True):
-            assert abs(corner.reference[key] - truth[key]) < limit, (seed, key)
 
 
 # ------------------------------------------------------------------------- named joints
@@ -1008,14 +1047,18 @@ def _figures(result, measurement, spec) -> np.ndarray:
 
 
 def _sigmas(corner: SuspensionCharacteristics) -> np.ndarray:
-    """The noise's part of the sigmas (the truncation's taken out of the quadrature)."""
+    """The noise's part of the sigmas (the truncation's taken out of the quadrature, where the
+    sigma counts it: not the default steer axis', whose truncation is a correction applied)."""
 
-    def noise(sigma: float, truncation: float) -> float:
-        return math.sqrt(sigma**2 - truncation**2)
+    def noise(sigma: float, truncation: float, counted: bool = True) -> float:
+        return math.sqrt(sigma**2 - truncation**2) if counted else sigma
 
     rolling = corner.roll_centre
     height = np.nan if rolling is None else noise(rolling.sigma_mm, rolling.truncation_mm)
-    steer = [noise(corner.reference_sigma[k], corner.reference_truncation[k]) for k in REFERENCE_KEYS]
+    counted = "in quadrature" in corner.sigma_source
+    steer = [
+        noise(corner.reference_sigma[k], corner.reference_truncation[k], counted) for k in REFERENCE_KEYS
+    ]
     geometry = corner.bump_geometry
     bump = [
         np.nan if geometry is None else noise(geometry.sigma[k], geometry.truncation[k]) for k in BUMP_KEYS

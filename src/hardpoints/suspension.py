@@ -13,10 +13,15 @@ reference load case (the CMM frame, in which every joint is given, and the point
 is that frame; a ``frame`` entry gives ``x_vehicle = rotation @ x_cmm + translation`` (mm), and
 the relative motions are carried into the vehicle frame before any figure is computed.
 
-The default steer axis is the instant screw axis at the reference of the identified joints'
-linkage (:class:`_Linkage`, taken as ideal) steered by its rack with the wheel centre's height held
-(:class:`_Steered`: no finite steps), its sigma first order from the joints' covariances; the
-same solve gives the curves' tangents against the rack travel. Where no linkage steers the upright
+The default steer axis is the instant screw axis at the reference of the measured steering
+motion (a quadratic in the rack travel over the steering cases, :class:`_Twist`), corrected by the
+truncation of the identified joints' linkage (:class:`_Linkage`, taken as ideal; :func:`_corrected_axis`):
+the linkage's instant axis steered by its rack with the wheel centre's height held
+(:class:`_Steered`: no finite steps) less the same fit of its own poses at the steering cases' rack
+travels and wheel heights; its sigma first order from the mark noise. What taking elastic joints
+as ideal costs stays in the measurement. With fewer than 3 distinct rack travels among the steering
+cases the axis is the linkage's instant axis, its sigma from the joints' covariances; the linkage's
+solve gives the curves' tangents against the rack travel. Where no linkage steers the upright
 (a joint it cannot take, a part that is not a link, no sliding rack joint), the axis is the
 measured steering motion's, as the bump geometry below.
 
@@ -323,15 +328,19 @@ class SuspensionCharacteristics:
     reference : dict of str to float
         :data:`REFERENCE_KEYS`, degrees and mm.
     reference_sigma : dict of str to float
-        Their 1-sigma (NaN where not computable): first order from the joints' covariances (the
-        default, the identified linkage's instant axis, and an axis through two joints), or, for
-        the measured motion's screw axis (without a linkage), from the mark noise in quadrature
-        with ``reference_truncation``.
+        Their 1-sigma (NaN where not computable): for the default, the measured motion's axis
+        corrected by the linkage's truncation, first order from the mark noise; from the joints'
+        covariances for the linkage's instant axis (too few steering cases for the fit) and an
+        axis through two joints; for the measured motion's screw axis without a linkage, from the
+        mark noise in quadrature with ``reference_truncation``.
     reference_truncation : dict of str to float
-        What the finite steer steps cost each figure: 0 for the linkage's instant axis and an axis
-        through two joints (no steps); for the measured motion's screw axis, the derivative's
-        figure less the secant screw's between the extreme steering cases; NaN where unknown, as in
-        files written before it.
+        What the finite steer steps cost each figure: for the default, the identified linkage's
+        instant figure less that of the same fit over its own poses at the steering cases' rack
+        travels and wheel heights (signed; the correction applied, not counted in the sigma); 0
+        for the linkage's instant axis and an axis through two joints (no steps); for the measured
+        motion's screw axis without a linkage, the derivative's figure less the secant screw's
+        between the extreme steering cases (counted in the sigma); NaN where unknown, as in files
+        written before it.
     sigma_source : str
         What the sigma was propagated from.
     camber_deg, toe_deg, steer_angle_deg : ndarray, shape (L,), deg
@@ -1040,13 +1049,41 @@ class _Linkage:
             lift = (matrices_from_rotvecs(y[:, :3]) @ centre + y[:, 3:])[:, 2] - centre[2]
             return np.concatenate([self.residual(y), (lift - s)[:, None]], axis=1)
 
-        x = np.array(start, dtype=float)
-        for _ in range(_SOLVE_STEPS):
-            step = -np.einsum("nij,nj->ni", np.linalg.pinv(_central_differences(equations, x)), equations(x))
-            x = x + step
-            if np.abs(step).max() < _SOLVE_TOLERANCE:
-                return x
-        return None
+        return _gauss_newton(equations, start)
+
+    def at_rack(
+        self, rack: np.ndarray, lift: np.ndarray, centre: np.ndarray, start: np.ndarray
+    ) -> np.ndarray | None:
+        """The poses ``x`` (n, 6) of the linkage steered to the rack travels ``rack`` (n,) mm (the rack
+        link's chassis point moved along :attr:`rack_axis`) that lift the point ``centre`` by ``lift``
+        (n,) mm, by Gauss-Newton from ``start`` (n, 6); None unless every one converges."""
+        assert self.rack is not None and self.rack_axis is not None  # asked only of a linkage that steers
+        rack, lift = np.asarray(rack, dtype=float), np.asarray(lift, dtype=float)
+        B, A = self.spheres[self.rack]
+        length = float(np.linalg.norm(B - A))
+        pivots = A + rack[:, None] * self.rack_axis  # (n, 3)
+
+        def equations(y: np.ndarray) -> np.ndarray:  # (n, m + 1)
+            R, t = matrices_from_rotvecs(y[:, :3]), y[:, 3:]
+            residual = self.residual(y)
+            moved = np.einsum("nij,j->ni", R, B) + t - pivots
+            residual[:, self.rack] = (np.sum(moved**2, axis=-1) - length**2) / (2.0 * length)
+            raised = (np.einsum("nij,j->ni", R, centre) + t)[:, 2] - centre[2]
+            return np.concatenate([residual, (raised - lift)[:, None]], axis=1)
+
+        return _gauss_newton(equations, start)
+
+
+def _gauss_newton(equations: Callable[[np.ndarray], np.ndarray], start: np.ndarray) -> np.ndarray | None:
+    """The poses ``x`` (n, 6) that zero ``equations(x)`` (n, m) in least squares, by Gauss-Newton from
+    ``start`` (n, 6) with central-difference Jacobians; None unless every one converges."""
+    x = np.array(start, dtype=float)
+    for _ in range(_SOLVE_STEPS):
+        step = -np.einsum("nij,nj->ni", np.linalg.pinv(_central_differences(equations, x)), equations(x))
+        x = x + step
+        if np.abs(step).max() < _SOLVE_TOLERANCE:
+            return x
+    return None
 
 
 def _central_differences(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
@@ -1157,8 +1194,9 @@ def characteristics(result: Result, poses: CornerPoses, spec: SuspensionSpec) ->
         )
         sigma_source = "not computed: no steer axis"
     elif isinstance(steered, _Steered):
-        point, direction, sigma, source, sigma_source = _linkage_axis(steered, spec, groups, labels)
-        truncation = dict.fromkeys(REFERENCE_KEYS, 0.0)
+        point, direction, sigma, truncation, source, sigma_source = _corrected_axis(
+            steered, motion, groups, labels, spec, result.noise_mm
+        )
     else:  # no linkage: the secant of the measured steering motion
         point, direction, sigma, truncation, source, sigma_source = _screw_axis(
             motion, steering, groups, labels, spec, result.noise_mm
@@ -1971,6 +2009,110 @@ def _linkage_axis(steered: _Steered, spec: SuspensionSpec, groups: _Groups, labe
         )
     u = direction if direction[2] >= 0 else -direction
     return point, u, sigma, source, sigma_source
+
+
+def _corrected_axis(
+    steered: _Steered,
+    motion: _Motion,
+    groups: _Groups,
+    labels: Sequence[str],
+    spec: SuspensionSpec,
+    noise_mm: float,
+):
+    """The steer axis at the reference where the identified joints' linkage steers the upright: the
+    measured steering motion's derivative (the quadratic in the rack travel over the steering cases,
+    :class:`_Twist`) corrected by the linkage's own truncation, its characteristics' 1-sigma from
+    the mark noise; the linkage's instant axis (:func:`_linkage_axis`) where the steering cases are
+    too few for the fit.
+
+    With ``tau_i`` the linkage's instant twist per mm of rack (:meth:`_Linkage.steer_twist`),
+    ``tau_m`` the measured fit's and ``tau_o`` the same fit of the linkage's own poses solved at the
+    steering cases' rack travels and wheel heights (:func:`_linkage_fit`: the same steps, the same
+    truncation), the twist is ``tau_i + tau_m - tau_o``: the measured motion's derivative less what
+    the steps cost the linkage, so that what taking the joints as ideal costs (elastic joints) stays
+    in the measurement. ``reference_truncation`` is the linkage's own truncation, the figures of
+    ``tau_i`` less those of ``tau_o``. The truncation correction's own sigma from the joints'
+    covariances is left out: over noise draws it moves with the measured fit (both fits share the
+    measured rack travels and wheel heights), and the corrected figures' error stays within the
+    mark-noise sigma (docs/suspension.md, 50 draws per corner).
+    """
+    point, u, sigma, source, sigma_source = _linkage_axis(steered, spec, groups, labels)
+    fitted = _linkage_fit(steered, motion, groups, spec)
+    if isinstance(fitted, str):
+        return point, u, sigma, dict.fromkeys(REFERENCE_KEYS, 0.0), f"{source}; {fitted}", sigma_source
+    measured, own = fitted
+    instant = steered.twist
+    twist = instant + np.concatenate([measured.w, measured.v]) - own
+    w, v = twist[:3], twist[3:]
+    point, direction = np.cross(w, v) / (w @ w), w / np.linalg.norm(w)
+    own_truncation = _axis_of_twist(instant[:3], instant[3:], spec) - _axis_of_twist(own[:3], own[3:], spec)
+    noise = measured.sigma(lambda w, v: _axis_of_twist(w, v, spec), noise_mm)
+    cases = measured.cases
+    linkage = steered.linkage
+    spread = float(np.ptp(groups.wheel_travel[cases]))
+    source = (
+        "instant screw axis of the upright relative to the chassis at the reference: the derivative "
+        f"along {groups.steer_what} of a quadratic fitted to the measured motion (rotation vector, and "
+        f"the wheel centre's translation) in the {len(cases)} load cases of the reference's wheel travel "
+        f"(within {spread:.3g} mm: {', '.join(labels[k] for k in cases)}), grouped by the motion, not by "
+        "their labels, corrected by the steps' truncation on the identified joints' linkage (joints "
+        f"{', '.join(map(repr, linkage.names))} taken as ideal, steered by its rack, joint "
+        f"{linkage.rack_names[1]!r}): its instant axis with the wheel centre's height held less the same "
+        "fit of its poses at those cases' rack travels and wheel heights (reference_truncation)"
+    )
+    sigma_source = (
+        f"first order from the mark noise ({noise_mm:.3g} mm) of every mark of the upright and the chassis "
+        "that the pose fits of those load cases used; the linkage's truncation correction "
+        "(reference_truncation) taken as exact (it moves with the measured fit's rack travels and wheel "
+        "heights, which both fits share)"
+    )
+    return (
+        point,
+        direction if direction[2] >= 0 else -direction,
+        dict(zip(REFERENCE_KEYS, noise.tolist(), strict=True)),
+        dict(zip(REFERENCE_KEYS, own_truncation.tolist(), strict=True)),
+        source,
+        sigma_source,
+    )
+
+
+def _linkage_fit(
+    steered: _Steered, motion: _Motion, groups: _Groups, spec: SuspensionSpec
+) -> tuple[_Twist, np.ndarray] | str:
+    """The measured steering motion's fit (:class:`_Twist`, a quadratic in the rack travel over the
+    steering cases with a pose) and the same fit's twist ``(w, v)`` (6,) of the linkage's own poses
+    solved at those cases' rack travels and wheel-centre heights (:meth:`_Linkage.at_rack`); or why
+    not (fewer than 3 distinct rack travels, more than 20 mark-noise sigmas apart, or no pose of
+    the linkage there), in words."""
+    ref = motion.poses.reference
+    if groups.steering is None or groups.rack is None:
+        return "not corrected by the measured motion: the identification measured no rack travel"
+    steering = groups.steering
+    cases = steering[motion.fitted[steering] & np.isfinite(groups.rack[steering])]
+    rack = groups.rack[cases]
+    gap = max(groups.floor_mm, 1e-9 * max(_span(rack), 1.0))
+    distinct = 1 + int(np.count_nonzero(np.diff(np.sort(rack)) > gap)) if len(rack) else 0
+    if ref not in cases or distinct < 3:
+        return (
+            f"not corrected by the measured motion: the steering cases with a pose have {distinct} "
+            f"distinct rack travel{'s' if distinct != 1 else ''} (more than {gap:.3g} mm apart), the "
+            "quadratic fit needs 3, the reference's among them: the linkage's axis, its joints taken as ideal"
+        )
+    r = int(np.flatnonzero(cases == ref)[0])
+    measured = _Twist.fit(motion, cases, r, rack, spec)
+    centre = spec.wheel_centre
+    R, t = motion.R[cases], motion.t[cases]
+    lift = (R @ centre + t)[:, 2] - centre[2]
+    x = steered.linkage.at_rack(rack, lift, centre, np.concatenate([rotvecs_from_matrices(R), t], axis=1))
+    if x is None:
+        return (
+            "not corrected by the measured motion: the linkage has no pose at the steering cases' rack "
+            "travels and wheel heights (Gauss-Newton did not converge)"
+        )
+    moved = matrices_from_rotvecs(x[:, :3]) @ centre
+    slope = measured.weights() @ np.concatenate([x[:, :3], x[:, 3:] + moved - centre], axis=1)
+    w = slope[:3]
+    return measured, np.concatenate([w, slope[3:] - np.cross(w, centre)])
 
 
 def _screw_axis(
