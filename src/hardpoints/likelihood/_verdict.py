@@ -325,7 +325,8 @@ class Verdict:
 def _positive_inverse(M: np.ndarray) -> np.ndarray | None:
     """``M^-1`` of a symmetric positive definite ``M`` (scaled to a unit diagonal), else None."""
     d = np.sqrt(np.maximum(np.diag(M), 1e-300))
-    scaled = 0.5 * (M + M.T) / np.outer(d, d)
+    with np.errstate(over="ignore", invalid="ignore"):  # an unseen direction: not finite, None below
+        scaled = 0.5 * (M + M.T) / np.outer(d, d)
     if not np.all(np.isfinite(scaled)):
         return None
     values = np.linalg.eigvalsh(scaled)
