@@ -20,6 +20,21 @@ from hardpoints.sim._solver import _residual, assemble, stacked
 GRID = np.array([[f, r] for f in FZ for r in RACK])
 
 
+def _differenced_poses(params, asm, u, j):
+    """The bodies' equilibrium poses' central difference (L, B - 1, 6) along internal parameter
+    ``j`` by a hundredth of its scale, each side solved afresh (Newton from the design position):
+    the centres' (mm) and the rotation vectors' rates."""
+    h = 1e-2 * params.scales[j]
+    plus, minus = u.copy(), u.copy()
+    plus[j] += h
+    minus[j] -= h
+    a = equilibrium(params.apply(plus), GRID, asm.origin, asm.size)
+    b = equilibrium(params.apply(minus), GRID, asm.origin, asm.size)
+    dc = (a.c - b.c)[:, 1:] / (2 * h)
+    dtheta = rotvecs_from_matrices(a.R[:, 1:] @ np.swapaxes(b.R[:, 1:], -1, -2)) / (2 * h)
+    return np.concatenate([dc, dtheta], axis=-1)
+
+
 @pytest.mark.parametrize("elements_only", [False, True])
 def test_the_implicit_function_theorem_matches_finite_differences_through_the_solver(elements_only):
     model = model_with_free("mcpherson", ["front_bushing", "bushing_B.radial", "coil_spring.preload"])
@@ -30,15 +45,7 @@ def test_the_implicit_function_theorem_matches_finite_differences_through_the_so
     apply = functools.partial(params.apply, elements_only=elements_only)
     dq, _, _ = sensitivities(state, apply, u, params.scales, GRID, lambda m: np.zeros(0))
     for j in (0, 2, 3, 4):  # front_bushing.x and .z, the radial stiffness, the preload
-        h = 1e-2 * params.scales[j]
-        plus, minus = u.copy(), u.copy()
-        plus[j] += h
-        minus[j] -= h
-        a = equilibrium(params.apply(plus), GRID, asm.origin, asm.size)
-        b = equilibrium(params.apply(minus), GRID, asm.origin, asm.size)
-        dc = (a.c - b.c)[:, 1:] / (2 * h)
-        dtheta = rotvecs_from_matrices(a.R[:, 1:] @ np.swapaxes(b.R[:, 1:], -1, -2)) / (2 * h)
-        expected = np.concatenate([dc, dtheta], axis=-1)
+        expected = _differenced_poses(params, asm, u, j)
         scale = np.abs(expected).max()
         assert scale > 1e-3
         np.testing.assert_allclose(dq[..., j], expected, rtol=0, atol=1e-6 * scale)
@@ -57,15 +64,7 @@ def test_an_axis_whose_perpendiculars_switch_between_the_two_sides_has_the_deriv
     state = equilibrium(model, GRID, asm.origin, asm.size)
     dq, _, _ = sensitivities(state, params.apply, u, params.scales, GRID, lambda m: np.zeros(0))
     for j in range(len(u)):
-        h = 1e-2 * params.scales[j]
-        plus, minus = u.copy(), u.copy()
-        plus[j] += h
-        minus[j] -= h
-        a = equilibrium(params.apply(plus), GRID, asm.origin, asm.size)
-        b = equilibrium(params.apply(minus), GRID, asm.origin, asm.size)
-        dc = (a.c - b.c)[:, 1:] / (2 * h)
-        dtheta = rotvecs_from_matrices(a.R[:, 1:] @ np.swapaxes(b.R[:, 1:], -1, -2)) / (2 * h)
-        expected = np.concatenate([dc, dtheta], axis=-1)
+        expected = _differenced_poses(params, asm, u, j)
         scale = np.abs(expected).max()
         assert scale > 1e-3, params.names[j]
         np.testing.assert_allclose(dq[..., j], expected, rtol=0, atol=1e-6 * scale, err_msg=params.names[j])
