@@ -1905,8 +1905,8 @@ def _steered(
 
     def moved(k: int, joint: JointResult) -> np.ndarray | None:
         trial = _Linkage.of_joints(joints[:k] + [joint] + joints[k + 1 :], chassis, spec, to_vehicle)
-        x = None if isinstance(trial, str) else trial.steer_twist(spec.wheel_centre)
-        return None if x is None or isinstance(x, str) else x
+        x = trial if isinstance(trial, str) else trial.steer_twist(spec.wheel_centre)
+        return None if isinstance(x, str) else x
 
     terms: list[tuple[str, np.ndarray | None, np.ndarray | None]] = []
     for k, joint in enumerate(joints):
@@ -2036,9 +2036,9 @@ def _corrected_axis(
     measured rack travels and wheel heights), and the corrected figures' error stays within the
     mark-noise sigma (docs/suspension.md, 50 draws per corner).
     """
-    point, u, sigma, source, sigma_source = _linkage_axis(steered, spec, groups, labels)
     fitted = _linkage_fit(steered, motion, groups, spec)
     if isinstance(fitted, str):
+        point, u, sigma, source, sigma_source = _linkage_axis(steered, spec, groups, labels)
         return point, u, sigma, dict.fromkeys(REFERENCE_KEYS, 0.0), f"{source}; {fitted}", sigma_source
     measured, own = fitted
     instant = steered.twist
