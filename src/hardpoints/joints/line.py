@@ -42,7 +42,6 @@ from ._base import (
     helper_axis,
     hemisphere_directions,
     least_squares_near,
-    levenberg_marquardt,
     levenberg_marquardt_normal,
     misfit_note,
     tangent_frame,
@@ -349,11 +348,6 @@ def _scale(c: np.ndarray) -> np.ndarray:
         [np.repeat(np.maximum(np.abs(c).max(axis=-1, keepdims=True), 1.0), 3, axis=-1), np.ones((len(c), 2))],
         axis=-1,
     )
-
-
-def _levenberg_marquardt_line(D: np.ndarray, e: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
-    """Levenberg-Marquardt on ``(c, u)`` for each motion of D (K, L, 3, 3), e (K, L, 3) from x0."""
-    return levenberg_marquardt(lambda x: _line_residuals(D, e, *x), x0, _step_line, step_scale=_scale(x0[0]))
 
 
 def _grid_minima(U: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
