@@ -291,8 +291,8 @@ def first_order(
         If given, filled with one entry per problem: for an elastic joint what
         :func:`systematic_bound` needs, summed here on the way from the sensitivities computed
         anyway (:class:`ElasticSums`: the Gram matrix (n, n) of its outputs' sensitivities to S2's
-        translation over the moving load cases, and the noise's part of its residual motion); a NaN
-        Gram matrix where the conditions are singular; None for an ideal joint.
+        translation over the moving load cases, and the noise's part of its residual motion; the
+        Gram matrix NaN where the conditions are singular); None for an ideal joint.
     progress : callable, optional
         ``progress()`` after each chunk of :data:`CHUNK` load cases.
 
@@ -360,9 +360,11 @@ def first_order(
             progress()
     if gains is not None:
         gains[:] = [
-            np.full((_n_outputs(p.kind),) * 2, np.nan)
-            if p.kind.elastic and g is None
-            else (None if g is None else ElasticSums(g, None if noise is None else noise.total()))
+            None
+            if not p.kind.elastic
+            else ElasticSums(np.full((_n_outputs(p.kind),) * 2, np.nan), None)
+            if g is None
+            else ElasticSums(g, None if noise is None else noise.total())
             for p, g, noise in zip(problems, grams, noises)
         ]
     out = []
