@@ -18,13 +18,14 @@ the translation of the point at the origin), per mm of rack. The figures of an a
 ``hardpoints.suspension.axis_figures`` (their definitions, docs/suspension.md); nothing else of
 hardpoints enters the truth.
 
-Printed per figure: Exudyn's instant value; hardpoints' simulator's instant axis (the same
-definition, ``hardpoints.sim``) with the same design numbers less Exudyn's, as built (bushings on
-the ``rotation_vector`` law, the rod on the model file's universal joint) and with Exudyn's
-elements (every bushing on the ``intrinsic`` law, the rod's spin on Exudyn's spring:
-``validation/model_form.py``), the model-form floor between the engines; hardpoints' value without
-noise, its error against Exudyn and its ``reference_truncation`` (the correction applied); and over
-noise draws (``NOISE_MM`` per coordinate, each identified afresh, the noise estimated from the pose
+Printed per figure: Exudyn's instant value; its instant axis with the tyre force held instead (the
+rack's central difference at 4 kN: the paper's steering cases' motion); hardpoints' simulator's
+instant axis (the same definition, ``hardpoints.sim``) with the same design numbers less Exudyn's,
+as built (bushings on the ``rotation_vector`` law, the rod on the model file's universal joint)
+and with Exudyn's elements (every bushing on the ``intrinsic`` law, the rod's spin on Exudyn's
+spring: ``validation/model_form.py``), the model-form floor between the engines; hardpoints' value
+without noise, its error against Exudyn and its ``reference_truncation`` (the correction applied);
+and over noise draws (``NOISE_MM`` per coordinate, each identified afresh, the noise estimated from the pose
 fits as a user would; Exudyn's solves are made once, the marks noised afterwards) the mean error,
 the root-mean-square error, the root-mean-square stated 1-sigma, their ratio and the largest
 |error| / sigma; last the squared errors over sigma summed over the draws beside the two-sided
@@ -75,7 +76,9 @@ __all__ = [
     "SHOWN",
     "spec",
     "height_held_twist",
+    "load_held_twist",
     "exudyn_instant",
+    "exudyn_load_held",
     "simulator_instant",
     "identified",
     "noise_free",
@@ -165,6 +168,22 @@ def height_held_twist(
     return x[:3], x[3:]
 
 
+def load_held_twist(
+    poses_at: PosesAt, wheel_centre: np.ndarray, rack_step: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The upright's instant twist per mm of rack at the reference with the tyre force held instead
+    (the rack's central difference at the reference's tyre force: the paper's steering cases' motion).
+
+    Parameters and returns as :func:`height_held_twist`.
+    """
+    fz, rack = REFERENCE
+    by_rack, _ = _difference(
+        *poses_at([(fz, rack - rack_step), (fz, rack), (fz, rack + rack_step)]), wheel_centre
+    )
+    x = by_rack / (2.0 * rack_step)
+    return x[:3], x[3:]
+
+
 def _figures(w: np.ndarray, v: np.ndarray) -> dict[str, float]:
     """The steer axis' figures of the twist ``(w, v)``: the screw axis through ``w x v / |w|^2``."""
     return {k: float(x) for k, x in axis_figures(np.cross(w, v) / (w @ w), w, spec()).items()}
@@ -179,6 +198,11 @@ def _exudyn_poses(cases: Sequence[tuple[float, float]]) -> tuple[np.ndarray, np.
 def exudyn_instant(rack_step: float = RACK_STEP_MM, load_step: float = LOAD_STEP_N) -> dict[str, float]:
     """Exudyn's instant steer axis' figures at the reference, the wheel centre's height held."""
     return _figures(*height_held_twist(_exudyn_poses, spec().wheel_centre, rack_step, load_step))
+
+
+def exudyn_load_held(rack_step: float = RACK_STEP_MM) -> dict[str, float]:
+    """Exudyn's instant steer axis' figures at the reference with the tyre force held instead."""
+    return _figures(*load_held_twist(_exudyn_poses, spec().wheel_centre, rack_step))
 
 
 def simulator_instant(elements: str) -> dict[str, float]:
@@ -242,25 +266,24 @@ def draws_of(draws: int = DRAWS, seed: int = SEED) -> tuple[np.ndarray, np.ndarr
 
 def table(draws: int = DRAWS, seed: int = SEED) -> str:
     """The table of docs/validation.md, as printed."""
-    truth, clean = exudyn_instant(), noise_free()
+    truth, loaded, clean = exudyn_instant(), exudyn_load_held(), noise_free()
     built, same = simulator_instant("as built"), simulator_instant("Exudyn's")
     error, sigma = draws_of(draws, seed)
     rmse, rms_sigma = np.sqrt(np.mean(error**2, axis=0)), np.sqrt(np.mean(sigma**2, axis=0))
     z = error / sigma
-    header: tuple[str, ...] = ("Exudyn", "sim built", "sim same", "noise-free", "error", "truncation")
-    header += ("mean err", "RMSE", "1-sigma", "ratio", "max |z|")
+    header = "Exudyn|load held|sim built|sim same|noise-free|error|truncation|mean err|RMSE|1-sigma|ratio"
     lines = [
         "Exudyn's corner, the paper's 9 load cases: the steer axis at the reference against Exudyn's "
         "instant axis, the wheel centre's height held "
         f"(rack +-{RACK_STEP_MM:g} mm, 4 kN +-{LOAD_STEP_N:g} N); without noise; "
         f"over {draws} draws of {NOISE_MM} mm noise (seed {seed})",
-        f"{'figure':24s} " + " ".join(f"{h:>10s}" for h in header),
+        f"{'figure':24s} " + " ".join(f"{h:>10s}" for h in [*header.split("|"), "max |z|"]),
     ]
     for k, key in enumerate(SHOWN):
         value, _, truncation = clean[key]
         floors = (built[key] - truth[key], same[key] - truth[key])
         drawn = (float(np.mean(error[:, k])), float(rmse[k]), float(rms_sigma[k]))
-        cells = (truth[key], *floors, value, value - truth[key], truncation, *drawn)
+        cells = (truth[key], loaded[key], *floors, value, value - truth[key], truncation, *drawn)
         lines.append(
             f"{key:24s} "
             + " ".join(f"{x:10.4f}" if abs(x) >= 1e-3 or x == 0 else f"{x:10.1e}" for x in cells)

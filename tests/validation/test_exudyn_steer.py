@@ -15,7 +15,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from exudyn_steer import DRAWS, SHOWN, draws_of, exudyn_instant, noise_free, simulator_instant, table
+from exudyn_steer import (
+    DRAWS,
+    SHOWN,
+    draws_of,
+    exudyn_instant,
+    exudyn_load_held,
+    noise_free,
+    simulator_instant,
+    table,
+)
 from figures import assert_figures_agree, docs_block
 from scipy.stats import chi2
 
@@ -69,6 +78,19 @@ def test_the_noise_free_steer_axis_is_exudyns_within_its_sigma() -> None:
         assert error <= AIMS[key], key
         assert error <= rms_sigma[k], key
         assert error <= 0.1 * abs(truncation), key
+
+
+def test_the_check_tells_what_is_held() -> None:
+    """What is held while steering matters on Exudyn's corner as on the simulator's (docs/suspension.md):
+    its instant axis with the tyre force held instead of the wheel centre's height is more than 3 of
+    the root-mean-square 1-sigma at 0.02 mm from the height-held one in every figure (measured 3.7 in
+    kingpin inclination to 40 in spindle length; 0.22 deg of caster, 4.2 mm of trail), so a steer
+    axis of the wrong definition would fail the checks here."""
+    held, loaded = exudyn_instant(), exudyn_load_held()
+    _, sigma = draws_of()
+    rms_sigma = np.sqrt(np.mean(sigma**2, axis=0))
+    for k, key in enumerate(SHOWN):
+        assert abs(loaded[key] - held[key]) > 3.0 * rms_sigma[k], key
 
 
 def test_over_noise_draws_the_steer_axis_sigma_is_its_error() -> None:
