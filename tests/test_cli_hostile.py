@@ -449,7 +449,7 @@ def test_an_internal_error_is_one_line_and_status_70(cli, work, monkeypatch):
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr(pipeline, "identify", broken)
+    monkeypatch.setattr(pipeline, "identify_handed", broken)  # what the command calls
     monkeypatch.delenv("HARDPOINTS_DEBUG", raising=False)
     out = cli(*IDENTIFY)
     assert out.code == 70

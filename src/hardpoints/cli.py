@@ -518,7 +518,7 @@ def identify(
     unless --allow-undetermined.
     """
     from . import io
-    from .pipeline import identify as run_identify
+    from .pipeline import identify_handed
 
     from_stdin = _from_stdin(measurements, read.format)
     try:
@@ -548,8 +548,11 @@ def identify(
         )
         from .progress import progress_callback
 
+        handed = [m]  # identify frees the file's points once it has its own copy, unless kept here
+        if "--iges" not in outputs and "--report" not in outputs:
+            del m
         with progress_callback("Identifying", enabled=not quiet) as tick:
-            result = run_identify(m, mech, options=options, progress=tick)
+            result = identify_handed(handed, mech, options=options, progress=tick)
         contents: list[tuple[io.OutputPath, Any]] = []
         if "--output" in outputs:
             write_json, write_npz = io.result_contents(result, outputs["--output"].path)

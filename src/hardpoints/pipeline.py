@@ -52,6 +52,7 @@ from .uncertainty import (
 
 __all__ = [
     "identify",
+    "identify_handed",
     "fit_part_poses",
     "estimate_noise",
     "joint_problem",
@@ -202,6 +203,38 @@ def identify(
         monte_carlo=monte_carlo,
         seed=seed,
     )
+    return _identify([measurement], mechanism, options, progress)
+
+
+@one_blas_thread
+def identify_handed(
+    handed: list[Measurement],
+    mechanism: Mechanism,
+    *,
+    options: IdentifyOptions | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Result:
+    """:func:`identify` of the one measurement in ``handed``, which it takes out of the list: the
+    caller hands over its reference, so that, when it keeps no other, the measurement's points are
+    freed as soon as :func:`identify` has its own copy of them in canonical order (the command line's
+    ``hardpoints identify``: 48 MB of marks at 100 000 load cases of the example). The result is that
+    of ``identify(measurement, mechanism, options=options, progress=progress)``.
+    """
+    if not isinstance(handed, list) or len(handed) != 1:
+        raise TypeError(f"handed must be a list of one Measurement, got {handed!r}")
+    _check_types(handed[0], mechanism)
+    return _identify(handed, mechanism, IdentifyOptions.given(options), progress)
+
+
+def _identify(
+    handed: list[Measurement],
+    mechanism: Mechanism,
+    options: IdentifyOptions,
+    progress: Callable[[int, int], None] | None,
+) -> Result:
+    """The body of :func:`identify`, on the measurement taken out of ``handed`` (then held here only,
+    until its canonical copy is made: see :func:`identify_handed`)."""
+    measurement = handed.pop()
     reference, solver, noise_mm, max_sigma_mm = (
         options.reference,
         options.solver,
@@ -222,11 +255,12 @@ def identify(
     warnings: list[str] = list(measurement.notes)  # what the reader noticed (ignored labels, ...)
     parts = _check_parts(measurement, mechanism, warnings)
     check_monte_carlo_memory(monte_carlo, len(measurement.load_cases), len(parts), len(mechanism.joints))
-    columns = [measurement.part_index(part) for part in parts]
-    points = measurement.points[:, columns]  # (L, P, M, 3): the parts of the mechanism
+    measurement = _of_parts(measurement, parts)  # (the file's points freed here if handed over, and copied)
+    columns = list(range(len(parts)))
+    points = measurement.points  # (L, P, M, 3): the parts of the mechanism
     canonical = _CaseOrder.of(points, measurement.reference_index)
     model, shape, noise_mm = _noise_model(  # its RMS is a mean over the load cases: in canonical order
-        options, canonical(points), parts, tuple(measurement.marks[k] for k in columns)
+        options, points, canonical, parts, tuple(measurement.marks[k] for k in columns)
     )
     n_cases = len(measurement.load_cases)
     step = _Steps(
@@ -257,7 +291,7 @@ def identify(
         repaired = measurement.points.copy()
         repaired[:, columns] = screening.points
         measurement = replace(measurement, points=repaired)
-        points = measurement.points[:, columns]
+        points = measurement.points
     if noise_mm is not None:
         warnings += _check_given_noise(noise_mm, screening)
     warnings += _screening_warnings(screening, measurement.load_cases, measurement.reference, keep_outliers)
@@ -268,15 +302,16 @@ def identify(
     step()
     # Everything that sums over the load cases, from here to the result, in their canonical order
     # (_CaseOrder); the result is put back in the measurement's order before the suspension's figures.
+    # One copy at a time, each original released before the next is made (memory): the screening's
+    # arrays, then the measurement (the points of the file: freed here if the caller handed them
+    # over, identify_handed), then the poses.
     file_cases, file_reference = measurement.load_cases, measurement.reference_index
-    measurement, fit, used = (
-        canonical.measurement(measurement, columns),
-        canonical.fit(fit),
-        canonical(screening.used),
-    )
-    points = measurement.points  # (L, P, M, 3): the mechanism's parts only, from here
+    used = canonical(screening.used)
     outliers, runs = screening.outliers, screening.runs
     del screening  # its arrays, in the file's order, are copied in the canonical one: not kept
+    measurement = canonical.measurement(measurement, columns)
+    points = measurement.points  # (L, P, M, 3): the mechanism's parts only, from here
+    fit = canonical.fit(fit)
     if noise_mm is None:
         noise, noise_source = estimate_noise(fit, measurement.reference_index, points=points, shape=shape)
         noise_source = f"estimated from the pose-fit residuals ({noise_source})"
@@ -339,10 +374,12 @@ def identify(
         for k, likely in enumerate(likelihoods):
             if likely is not None:
                 firsts[k] = _likelihood_uncertainty(problems[k], likely)
-    joints = [
-        _judge_joint(problem, first, draws, measurement, noise, gain)
-        for problem, first, gain in zip(problems, firsts, gains)
-    ]
+    joints, estimates = [], []
+    for joint_first, gain in zip(firsts, gains, strict=True):  # each problem released once judged: its
+        problem = problems.pop(0)  # motion (L, 3, 3) and (L, 3) is in no result (10 MB at 1e5 cases)
+        joints.append(_judge_joint(problem, joint_first, draws, measurement, noise, gain))
+        estimates.append(problem.estimate)
+        del problem
     for joint, likely, selection in zip(joints, likelihoods, selections, strict=True):
         if likely is not None:
             _report_likelihood(joint, likely, uncertainty == "first_order")
@@ -377,7 +414,7 @@ def identify(
         outlier_runs=[r.to_dict() for r in runs],
         uncertainty_method=uncertainty,
     )
-    result = canonical.result(result, file_cases, problems)
+    result = canonical.result(result, file_cases, estimates)
     if mechanism.suspension is not None:  # from the poses above, with the marks screening left out
         from .suspension import CornerPoses, characteristics, default_chassis
 
@@ -453,7 +490,7 @@ class _CaseOrder:
     def fit_back(self, fit: PoseFit) -> PoseFit:
         return PoseFit(*map(self.back, _pose_arrays(fit)))
 
-    def result(self, result: Result, load_cases: tuple[str, ...], problems: list[JointProblem]) -> Result:
+    def result(self, result: Result, load_cases: tuple[str, ...], estimates: list[JointEstimate]) -> Result:
         """``result``, computed in canonical order, with every per-load-case array in the order of
         ``load_cases`` (the measurement's), as its :attr:`~hardpoints.result.Result.load_cases`."""
         if self.order is None:
@@ -461,10 +498,10 @@ class _CaseOrder:
         result.load_cases = load_cases
         for part in result.parts:
             part.mark_residuals_mm = self.back(part.mark_residuals_mm)
-        for joint, problem in zip(result.joints, problems, strict=True):
+        for joint, estimate in zip(result.joints, estimates, strict=True):
             joint.residuals_mm = self.back(joint.residuals_mm)
             joint.trajectory_mm = self.back(joint.trajectory_mm)
-            for key in _per_case_extra(problem.estimate):
+            for key in _per_case_extra(estimate):
                 joint.extra[key] = self.back(joint.extra[key])
         return result
 
@@ -599,6 +636,28 @@ def _screening_warnings(
     return out
 
 
+def _of_parts(measurement: Measurement, parts: tuple[str, ...]) -> Measurement:
+    """``measurement`` with the parts ``parts`` only, in that order: itself when they are all its
+    parts in its order, else a measurement of a copy of their marks (the original is then no longer
+    read: :func:`identify_handed` frees it here)."""
+    columns = [measurement.part_index(part) for part in parts]
+    if columns == list(range(len(measurement.parts))):
+        return measurement
+    m = measurement
+    points = cast(np.ndarray, OwnedPoints(m.points[:, columns]))  # a copy: not copied again
+    marks = tuple(m.marks[k] for k in columns)
+    return Measurement(points, m.load_cases, parts, marks, m.reference, m.source, m.notes)
+
+
+def _part_points(measurement: Measurement, columns: list[int]) -> np.ndarray:
+    """The marks (L, P, M, 3) mm of the parts ``columns`` of ``measurement``: its own array, read-only
+    and not copied, when they are all its parts in its order (the common case: 48 MB at 100 000 load
+    cases of the example), else a copy."""
+    if columns == list(range(len(measurement.parts))):
+        return measurement.points
+    return measurement.points[:, columns]
+
+
 def fit_part_poses(
     measurement: Measurement,
     parts: tuple[str, ...],
@@ -612,10 +671,9 @@ def fit_part_poses(
     marks in the reference load case is an error; in another load case it is dropped with a warning.
     ``fit``: the same fit already made (by the screening), checked and completed instead of redone.
     """
-    columns = [measurement.part_index(part) for part in parts]
-    points = measurement.points[:, columns]
     ref = measurement.reference_index
     if fit is None:
+        points = _part_points(measurement, [measurement.part_index(part) for part in parts])
         fit = fit_poses(points[ref][None], points, used=used)
     where = f" in {measurement.source}" if measurement.source else ""
     for k, part in enumerate(parts):
@@ -684,16 +742,21 @@ def _whitened_ssr(fit: PoseFit, reference: int, points: np.ndarray, shape: Noise
 
 
 def _noise_model(
-    options: IdentifyOptions, points: np.ndarray, parts: tuple[str, ...], marks: tuple[tuple[str, ...], ...]
+    options: IdentifyOptions,
+    points: np.ndarray,
+    order: _CaseOrder,
+    parts: tuple[str, ...],
+    marks: tuple[tuple[str, ...], ...],
 ) -> tuple[NoiseModel | None, NoiseShape | None, float | None]:
-    """The noise model of the options, its shape on the marks (None for a scalar noise: today's path,
-    unchanged to the bit) and the scalar noise given (None: estimated)."""
+    """The noise model of the options, its shape on the marks ``points`` (L, P, M, 3) mm put in the
+    canonical ``order`` (None for a scalar noise: today's path, unchanged to the bit, and no copy of
+    the marks) and the scalar noise given (None: estimated)."""
     model = options.noise_model
     if model is None:
         return None, None, options.noise_mm
     if model.is_isotropic:
         return model, None, model.sigma_mm if model.scale == "given" else None
-    shape = noise_shape(model, points, parts, marks)
+    shape = noise_shape(model, order(points), parts, marks)
     return model, shape, shape.rms_mm if model.scale == "given" else None
 
 
@@ -766,7 +829,9 @@ def joint_problem(
         fit.R_world_part[both, k2],
         fit.t_world_part[both, k2],
     )
-    labels = tuple(np.array(measurement.load_cases, dtype=object)[both])
+    labels = measurement.load_cases  # the same tuple where both parts have every pose (memory)
+    if not both.all():
+        labels = tuple(np.array(labels, dtype=object)[both])
     motion = RelativeMotion(R_1_2, t_1_2, labels, labels.index(measurement.reference))
     ref = measurement.points[measurement.reference_index]
     marks_1, marks_2 = (ref[measurement.part_index(p)] for p in spec.parts)

@@ -472,8 +472,9 @@ def _ssr(
 ) -> np.ndarray:
     """The sum of squared residuals of each fit over its used marks, (...): of the residual 3-vectors
     multiplied by ``whitening`` (..., M, 3, 3) when given (``local``, ``world`` (..., M, 3))."""
-    if whitening is None:
-        return np.nansum(np.where(used, fit.residuals, 0.0) ** 2, axis=-1)
+    if whitening is None:  # (one temporary the size of the residuals, squared in place: memory)
+        squares = np.where(used & ~np.isnan(fit.residuals), fit.residuals, 0.0)
+        return np.square(squares, out=squares).sum(axis=-1)
     fitted = np.einsum("...ij,...mj->...mi", fit.R_world_part, local) + fit.t_world_part[..., None, :]
     white = np.einsum("...ab,...b->...a", whitening, world - fitted)
     return np.nansum(np.where(used[..., None], white, 0.0) ** 2, axis=(-2, -1))
