@@ -201,3 +201,59 @@ def test_the_paper_protocol_raises_no_bias_alarm(seed):
         scene.measurement, scene.mechanism, estimator="closed_form", monte_carlo=200, seed=seed
     )
     assert not [w for w in result.warnings if "biases the estimate" in w]
+
+
+def _measurement_parts_as(measurement, parts):
+    """``measurement`` with its parts in the order ``parts`` (the same marks)."""
+    columns = [measurement.part_index(p) for p in parts]
+    return hp.Measurement(
+        measurement.points[:, columns],
+        measurement.load_cases,
+        parts,
+        tuple(measurement.marks[k] for k in columns),
+        measurement.reference,
+        measurement.source,
+    )
+
+
+@pytest.mark.parametrize("mechanism_order", [False, True])
+def test_identify_handed_is_identify_and_frees_the_handed_measurement(mechanism_order):
+    """identify_handed gives identify's result to the bit, and the measurement handed over is freed
+    while it runs: at its first step when the mechanism takes its parts in another order (they are
+    copied first), else once the canonical copy is made (after the screening and the poses: from the
+    first joint's step on)."""
+    import gc
+    import weakref
+    from pathlib import Path
+
+    from hardpoints.pipeline import _CaseOrder, identify_handed
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "pseudo_mcpherson"
+    mechanism = hp.read_mechanism(example / "mechanism.toml")
+    parts = tuple(dict.fromkeys(p for joint in mechanism.joints for p in joint.parts))
+    measurement = hp.read_measurement(example / "marks.csv")
+    if mechanism_order:
+        measurement = _measurement_parts_as(measurement, parts)
+    assert (measurement.parts == parts) is mechanism_order
+    assert _CaseOrder.of(measurement.points, measurement.reference_index).order is not None  # a copy
+    expected = hp.identify(measurement, mechanism, estimator="closed_form")
+    alive = []
+
+    def progress(done, total):
+        gc.collect()
+        alive.append(held() is not None)
+
+    held = weakref.ref(measurement)
+    handed = [measurement]
+    del measurement
+    result = identify_handed(
+        handed, mechanism, options=hp.IdentifyOptions(estimator="closed_form"), progress=progress
+    )
+    assert handed == []
+    assert alive == [True, True] + [False] * (len(alive) - 2) if mechanism_order else not any(alive)
+    for a, b in zip(result.joints, expected.joints, strict=True):
+        assert a.location.tobytes() == b.location.tobytes(), a.name
+        assert a.uncertainty.covariance_mm2.tobytes() == b.uncertainty.covariance_mm2.tobytes(), a.name
+        assert a.residuals_mm.tobytes() == b.residuals_mm.tobytes(), a.name
+    for a, b in zip(result.parts, expected.parts, strict=True):
+        assert a.mark_residuals_mm.tobytes() == b.mark_residuals_mm.tobytes(), a.name
