@@ -234,6 +234,8 @@ def _check_range(
 
 
 def _check_unique(labels: tuple[str, ...], what: str) -> None:
+    if len(set(labels)) == len(labels):
+        return  # (the common case, in C: a long sweep's load cases)
     seen: set[str] = set()
     for label in labels:
         if label in seen:
