@@ -156,3 +156,36 @@ def test_the_block_runs_ratios_are_the_quotients_of_the_figures_shown():
             for w, _, p, wall_ratio, peak_ratio in commands.values():
                 assert _quotient_agrees(wall_ratio, w, wall)
                 assert _quotient_agrees(peak_ratio, p, peak)
+
+
+TREE_ROW = re.compile(
+    r"^\s*([\d,]+) cases\s+(plain|closed-form|default)(?: \[(\S+)\])?\s+wall\s+([\d.]+) s\s+"
+    r"CPU\s+([\d.]+) s\s+peak\s+(\d+) MB\s+([\d.]+)x wall\s+([\d.]+)x CPU\s+([\d.]+)x peak$"
+)
+
+
+def test_the_held_memory_runs_ratios_are_the_quotients_of_the_figures_shown():
+    """time_ml_cli.py --trees's runs as "What the command line holds" shows them: in each run, each
+    command's wall, CPU and peak ratios the quotients of its figures over the plain pipeline's of that
+    run, each hardpoints command run on both trees."""
+    held = DOCS.split("### What the command line holds (issue 20)", 1)[1].split("\n## ", 1)[0]
+    section = held.split("```text\n", 1)[1].split("```", 1)[0]
+    runs: list[list[tuple[str, ...]]] = []
+    for line in section.splitlines():
+        if line.endswith(":"):
+            runs.append([])
+        elif row := TREE_ROW.match(line):
+            runs[-1].append(row.groups())
+        else:
+            raise AssertionError(f"not a line time_ml_cli.py --trees prints: {line!r}")
+    assert len(runs) == 3
+    for run in runs:
+        plain = [row for row in run if row[1] == "plain"]
+        assert len(plain) == 1 and plain[0][2] is None
+        wall, cpu, peak = plain[0][3:6]
+        commands = {(row[1], row[2]) for row in run if row[1] != "plain"}
+        assert len(commands) == 2 and len({name for name, _ in commands}) == 1  # one command, two trees
+        for _, _, _, w, c, p, wall_ratio, cpu_ratio, peak_ratio in run:
+            assert _quotient_agrees(wall_ratio, w, wall)
+            assert _quotient_agrees(cpu_ratio, c, cpu)
+            assert _quotient_agrees(peak_ratio, p, peak)
