@@ -94,7 +94,7 @@ class _Linear:
     def nuisance_step(self, dz):
         return np.zeros((0, 3)), np.zeros((0, 6))
 
-    def state(self, u, start=None):
+    def state(self, u, start=None, load_path=True):
         return np.array(u, dtype=float)
 
     def residuals(self, state, marks, A, b):

@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hardpoints.io.model import parse_model, read_model
-from hardpoints.sim import SimulationError, residual_wrenches, solve
+from hardpoints.sim import SimulationError, _solver, residual_wrenches, solve
 
 CENTRE = np.array([100.0, 200.0, 300.0])
 
@@ -424,9 +424,20 @@ def softened_mcpherson():
     return parse_model(text, source="softened mcpherson")
 
 
-def test_a_start_at_a_nearby_equilibrium_finds_the_same_equilibrium_in_fewer_iterations(solved, grid):
+def test_a_start_at_a_nearby_equilibrium_finds_the_same_equilibrium_with_fewer_stiffnesses(
+    solved, grid, monkeypatch
+):
     model = softened_mcpherson()
+    taken = []  # the load cases of every stiffness Newton's method takes (6(N-1) residuals each)
+    stiffness = _solver._stiffness
+
+    def counted(asm, R, *args, **kwargs):
+        taken.append(len(R))
+        return stiffness(asm, R, *args, **kwargs)
+
+    monkeypatch.setattr(_solver, "_stiffness", counted)
     cold = solve(model, grid)
+    cold_taken = sum(taken)
     warm = solve(model, grid, start=(solved.R_g_b, solved.t_g_b, solved.reactions))
     assert warm.converged.all() and warm.load_steps.tolist() == [1] * 9
     # the net wrench on every body vanishes (the physical law), and the poses are the cold solve's
@@ -434,7 +445,10 @@ def test_a_start_at_a_nearby_equilibrium_finds_the_same_equilibrium_in_fewer_ite
     assert np.abs(wrench[..., :3]).max() < 1e-6 and np.abs(wrench[..., 3:]).max() < 1e-6
     assert np.abs(warm.R_g_b - cold.R_g_b).max() < 1e-10
     assert np.abs(warm.t_g_b - cold.t_g_b).max() < 1e-8  # mm
-    assert warm.iterations < cold.iterations
+    # the cold solve takes a stiffness in every iteration of every case (3 to 7 each); from the
+    # nearby start the first is kept while the residual falls tenfold an iteration
+    warm_taken = sum(taken) - cold_taken
+    assert warm_taken <= 2 * 9 and warm_taken < cold_taken / 3
     moved = np.abs(cold.t_g_b - solved.t_g_b).max()
     assert moved > 0.1  # mm: the start is not the answer
 
@@ -446,6 +460,18 @@ def test_a_load_case_that_does_not_converge_from_the_start_takes_the_load_steps(
     assert warm.converged.all()
     for case in (3, 4):
         assert_same_poses(warm, case, solve(mcpherson, grid[case : case + 1]))
+
+
+def test_without_the_load_path_a_case_that_does_not_converge_from_the_start_fails(mcpherson, solved, grid):
+    R, t, lam = solved.R_g_b.copy(), solved.t_g_b.copy(), solved.reactions.copy()
+    R[4] = np.nan  # no start for load case 4
+    with pytest.raises(SimulationError, match="from the given start") as raised:
+        solve(mcpherson, grid, start=(R, t, lam), load_path=False)
+    assert list(raised.value.failed_load_cases) == [4]
+    kept = solve(mcpherson, grid, start=(R, t, lam), load_path=False, on_failure="keep")
+    assert kept.converged.tolist() == [k != 4 for k in range(9)]
+    for case in (3, 5):
+        assert_same_poses(kept, case, solve(mcpherson, grid[case : case + 1]))
 
 
 def test_a_start_of_the_wrong_shape_is_refused(mcpherson, solved, grid):

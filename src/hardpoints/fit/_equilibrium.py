@@ -128,6 +128,7 @@ def equilibrium(
     size: np.ndarray,
     max_steps: int = MAX_LOAD_STEPS,
     start: State | None = None,
+    load_path: bool = True,
 ) -> State:
     """Solve ``model`` in every load case (``sim.solve``) and express the poses in the held state.
 
@@ -144,6 +145,9 @@ def equilibrium(
         method starts there (``sim.solve``'s ``start``), the load steps from the design position
         being taken only where it does not converge from there. The mobility of the model is then
         not checked again (``sim.solve``'s ``check``): a free mode fails as no equilibrium.
+    load_path : bool
+        With ``start``: False fails where Newton's method does not converge from it, without the
+        load steps from the design position (``sim.solve``'s ``load_path``).
 
     Raises
     ------
@@ -151,7 +155,7 @@ def equilibrium(
         No equilibrium (from the solver).
     """
     warm = None if start is None else (start.R, start.t, start.lam)
-    solved = solve(model, inputs, max_steps=max_steps, start=warm, check=start is None)
+    solved = solve(model, inputs, max_steps=max_steps, start=warm, check=start is None, load_path=load_path)
     asm = rebase(assemble(model), origin, size)
     R, t = solved.R_g_b, solved.t_g_b
     c = np.einsum("lnij,nj->lni", R, origin) + t

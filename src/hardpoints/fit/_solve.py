@@ -105,6 +105,15 @@ EXACT_MM = 1e-11
 GEODESIC = True
 GEODESIC_STEP = 0.1
 GEODESIC_RATIO = 0.75
+#: Whether a trial step's equilibrium (and the geodesic acceleration's) may take the load steps from
+#: the design position where Newton's method does not converge from the first-order prediction
+#: (:func:`~._equilibrium.predicted`). Off: such a step is rejected at once and the damping raised.
+#: On the mcpherson at 0.025 mm from the far starts (``bench_fit.py --starts``, noise seeds 0 and 1)
+#: the load path never found an equilibrium the prediction had not: the trials that failed were
+#: steps of bushing A's radial stiffness by a factor of e^8 to e^18 (to 1e8-1e12 N/mm, where the
+#: force residual stalls at round-off above the solver's tolerance), 3 and 5 of start 0's, each
+#: 0.2 s of Newton iterations from the prediction and 1.3 to 1.7 s more along the load path.
+TRIAL_LOAD_PATH = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -336,18 +345,22 @@ class Problem:
         K = self.n_marks
         return full[: 3 * K].reshape(K, 3), full[3 * K :].reshape(-1, 6)
 
-    def state(self, u: np.ndarray, start: State | None = None) -> State | None:
+    def state(self, u: np.ndarray, start: State | None = None, load_path: bool = True) -> State | None:
         """The equilibrium at ``u``, or None if the model has none (a step too far).
 
         ``start``: a nearby equilibrium (the current iterate's) to start Newton's method from; if
         it is the state of the last :meth:`jacobian`, its first-order prediction at ``u``
-        (:func:`~._equilibrium.predicted`).
+        (:func:`~._equilibrium.predicted`). ``load_path`` False: None where Newton's method does
+        not converge from there (:data:`TRIAL_LOAD_PATH`), without the load steps from the design
+        position.
         """
         if start is not None and self._tangent is not None and self._tangent[0] is start:
             _, u0, dq, dlam = self._tangent
             start = predicted(start, dq, dlam, np.asarray(u, dtype=float) - u0)
         try:
-            return equilibrium(self.apply(u), self.inputs, self.origin, self.size, start=start)
+            return equilibrium(
+                self.apply(u), self.inputs, self.origin, self.size, start=start, load_path=load_path
+            )
         except HardpointsError:
             return None
 
@@ -579,7 +592,7 @@ def levenberg_marquardt(
                     expected = expected + 0.5 * (J @ acceleration + e_vv)
                     step = step + 0.5 * acceleration
             u_new, marks_new, A_new, b_new = _moved(problem, keep, u, marks, A, b, step)
-            trial = problem.state(u_new, start=state)
+            trial = problem.state(u_new, start=state, load_path=TRIAL_LOAD_PATH)
             if trial is not None:
                 e_new = problem.residuals(trial, marks_new, A_new, b_new).reshape(-1)
                 cost_new = 0.5 * e_new @ e_new
@@ -649,7 +662,7 @@ def _acceleration(
     """
     h = GEODESIC_STEP
     u_h, marks_h, A_h, b_h = _moved(problem, keep, u, marks, A, b, h * step)
-    state = problem.state(u_h, start=start)
+    state = problem.state(u_h, start=start, load_path=TRIAL_LOAD_PATH)
     if state is None:
         return None
     e_h = problem.residuals(state, marks_h, A_h, b_h).reshape(-1)

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import HardpointsError
-from ..geometry import matrices_from_rotvecs, rotvecs_from_matrices, skew
+from ..geometry import cross, matrices_from_rotvecs, rotvecs_from_matrices, skew
 from ._joints import SIM_JOINT_TYPES
 from ._model import BUSHING_LAWS, Bushing, Model
 
@@ -52,6 +52,14 @@ __all__ = [
 #: moment N*mm, length constraint mm, angular constraint (rad). Larger models scale them, see
 #: :func:`_tolerances`.
 TOLERANCES = {"force": 1e-8, "moment": 1e-6, "length": 1e-11, "angle": 1e-14}
+
+#: From a given start (``solve``'s ``start``), Newton's stiffness is kept from one iteration to
+#: the next (the constraint Jacobian is always the current one) while the largest residual, relative
+#: to its tolerance, falls to below this fraction of the last iteration's; it is taken again (by
+#: forward differences, one residual per pose coordinate) where it does not. A start that is a
+#: first-order prediction of the equilibrium (a fit's trial step) then converges in a few
+#: iterations of one residual each, where every full Newton iteration costs 6(N-1) + 1 residuals.
+KEEP_STIFFNESS = 0.1
 
 #: Largest number of load steps :func:`solve` tries by default (1, 2, 4, ... up to this).
 MAX_LOAD_STEPS = 32
@@ -442,7 +450,7 @@ def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.nd
         scale = _take(inputs, asm.load_input, default=1.0)
         force = scale[..., None] * asm.load_vector
         arm = p - c[:, asm.load_body]
-        total += _scatter(np.concatenate([force, np.cross(arm, force)], axis=-1), asm.load_body, n)
+        total += _scatter(np.concatenate([force, cross(arm, force)], axis=-1), asm.load_body, n)
     if len(asm.spring_bodies):
         a, b = asm.spring_bodies[:, 0], asm.spring_bodies[:, 1]
         pa = _carry(R, c, a, asm.spring_local[..., 0, :])
@@ -451,13 +459,13 @@ def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.nd
         length = np.linalg.norm(d, axis=-1)
         compression = asm.spring_preload + asm.spring_rate * (asm.spring_length - length)
         on_b = (compression / length)[..., None] * d
-        total += _scatter(np.concatenate([on_b, np.cross(pb - c[:, b], on_b)], axis=-1), b, n)
-        total += _scatter(np.concatenate([-on_b, np.cross(pa - c[:, a], -on_b)], axis=-1), a, n)
+        total += _scatter(np.concatenate([on_b, cross(pb - c[:, b], on_b)], axis=-1), b, n)
+        total += _scatter(np.concatenate([-on_b, cross(pa - c[:, a], -on_b)], axis=-1), a, n)
     if len(asm.bushing_bodies):
         a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
         force_b, moment_b, at = bushing_wrenches(asm, R, c)
-        total += _scatter(np.concatenate([force_b, np.cross(at - c[:, b], force_b) + moment_b], -1), b, n)
-        total += _scatter(np.concatenate([-force_b, np.cross(at - c[:, a], -force_b) - moment_b], -1), a, n)
+        total += _scatter(np.concatenate([force_b, cross(at - c[:, b], force_b) + moment_b], -1), b, n)
+        total += _scatter(np.concatenate([-force_b, cross(at - c[:, a], -force_b) - moment_b], -1), a, n)
     return total
 
 
@@ -529,9 +537,9 @@ def _constraints(
         da, db = _turn(R, rp.a, rp.la), _turn(R, rp.b, rp.lb)
         rows = np.arange(row, row + k)
         g[:, rows] = np.einsum("bki,bki->bk", da, db) - rp.target
-        cross = np.cross(da, db)
-        J[:, rows, rp.a, 3:] = cross
-        J[:, rows, rp.b, 3:] = -cross
+        turn = cross(da, db)
+        J[:, rows, rp.a, 3:] = turn
+        J[:, rows, rp.b, 3:] = -turn
         row += k
     rq = asm.plane
     k = len(rq.a)
@@ -543,9 +551,9 @@ def _constraints(
         gap = pb - pa
         g[:, rows] = np.einsum("bki,bki->bk", gap, normal) - target
         J[:, rows, rq.b, :3] = normal
-        J[:, rows, rq.b, 3:] = np.cross(pb - c[:, rq.b], normal)
+        J[:, rows, rq.b, 3:] = cross(pb - c[:, rq.b], normal)
         J[:, rows, rq.a, :3] = -normal
-        J[:, rows, rq.a, 3:] = -np.cross(pa - c[:, rq.a], normal) + np.cross(normal, gap)
+        J[:, rows, rq.a, 3:] = -cross(pa - c[:, rq.a], normal) + cross(normal, gap)
     return g, J
 
 
@@ -743,19 +751,22 @@ def _newton_step(
     g: np.ndarray,
     J: np.ndarray,
     forward: bool = False,
+    K: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Solve the linearised equations for the increments (B, N-1, 6) and (B, m).
 
     The stiffness from central differences, or with ``forward`` from forward ones (half the
     residual evaluations: the iterations from a given start, whose answer is the same to the
-    tolerances but not to the last digits of the default path's).
+    tolerances but not to the last digits of the default path's), or ``K`` (B, 6(N-1), 6(N-1))
+    as given (an earlier iteration's, :data:`KEEP_STIFFNESS`).
 
     Returns also ``ok`` (B,) bool: False where the linearised equations are singular (a dead
     centre), whose increments are zero.
     """
     batch, m = g.shape
     n = 6 * (asm.n_bodies - 1)
-    K = _stiffness(asm, R, c, lam, inputs, base=wrench if forward else None)
+    if K is None:
+        K = _stiffness(asm, R, c, lam, inputs, base=wrench if forward else None)
     rhs = -np.concatenate([wrench.reshape(batch, n), g], axis=1)
     kkt, row, col = equilibrated_kkt(K, J.reshape(batch, m, n))
     scaled = (rhs * row)[..., None]
@@ -825,6 +836,9 @@ def _solve_cases(
         R, c, lam = (np.array(x, dtype=float) for x in start)
     iterations = np.zeros(batch, dtype=int)
     alive = np.ones(batch, dtype=bool)
+    n_pose = 6 * (n - 1)
+    kept = np.zeros((batch, n_pose, n_pose)) if start is not None else None  # the stiffness in use
+    merit = np.full(batch, np.inf)  # the last iteration's largest residual / tolerance
     for k in range(1, n_steps + 1):
         current = reference + (inputs - reference) * (k / n_steps)
         active = alive.copy()  # the cases still iterating in this step
@@ -834,7 +848,8 @@ def _solve_cases(
                 break
             wrench, g, J = _residual(asm, R[idx], c[idx], lam[idx], current[idx])
             finite = np.isfinite(wrench).all(axis=(1, 2)) & np.isfinite(g).all(axis=1)
-            done = finite & _converged(_norms(asm, wrench, g), {key: v[idx] for key, v in tolerances.items()})
+            norms = _norms(asm, wrench, g)
+            done = finite & _converged(norms, {key: v[idx] for key, v in tolerances.items()})
             failed = ~finite | (~done if iteration == max_iter else np.zeros_like(done))
             alive[idx[failed]] = False
             go = ~(done | failed)
@@ -842,17 +857,30 @@ def _solve_cases(
             if not go.any():
                 break
             moving = idx[go]
-            dq, dlam, ok = _newton_step(
-                asm,
-                R[moving],
-                c[moving],
-                lam[moving],
-                current[moving],
-                wrench[go],
-                g[go],
-                J[go],
-                forward=start is not None,
-            )
+            if kept is None:
+                dq, dlam, ok = _newton_step(
+                    asm, R[moving], c[moving], lam[moving], current[moving], wrench[go], g[go], J[go]
+                )
+            else:  # from a given start: the stiffness kept while the residual falls fast enough
+                ratio = np.max([norms[key] / tolerances[key][idx] for key in tolerances], axis=0)[go]
+                stale = (iterations[moving] == 0) | (ratio > KEEP_STIFFNESS * merit[moving])
+                merit[moving] = ratio
+                renew = moving[stale]
+                if renew.size:
+                    kept[renew] = _stiffness(
+                        asm, R[renew], c[renew], lam[renew], current[renew], base=wrench[go][stale]
+                    )
+                dq, dlam, ok = _newton_step(
+                    asm,
+                    R[moving],
+                    c[moving],
+                    lam[moving],
+                    current[moving],
+                    wrench[go],
+                    g[go],
+                    J[go],
+                    K=kept[moving],
+                )
             alive[moving[~ok]] = False  # a singular position (a dead centre): more steps may pass it
             active[moving[~ok]] = False
             moving = moving[ok]
@@ -902,8 +930,9 @@ def _no_equilibrium(
 ) -> SimulationError:
     """The error for the load cases ``cases`` (indices into ``inputs``) that found no equilibrium."""
     names = _load_case_names(model, inputs, cases, labels)
+    where = f"within {max_steps} load steps" if max_steps else "from the given start (no load steps)"
     return SimulationError(
-        f"{model.source}: no static equilibrium found within {max_steps} load steps for load "
+        f"{model.source}: no static equilibrium found {where} for load "
         f"case{'s' if len(names) > 1 else ''} {', '.join(names)}; the loads may exceed what the "
         "mechanism can carry (a spring bottoming out, a link passing a dead centre): reduce the loads "
         "or the rack travel, or check the stiffness values",
@@ -921,6 +950,7 @@ def solve(
     on_failure: str = "raise",
     start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     check: bool = True,
+    load_path: bool = True,
 ) -> Equilibrium:
     """Static equilibrium of the model in every load case.
 
@@ -957,6 +987,12 @@ def solve(
         Check first that the model has no free mode and no redundant joint
         (:func:`check_mobility`). A caller that checked a nearby model of the same structure may
         skip it (a fit's iterations): a free mode then shows as no convergence.
+    load_path : bool
+        With ``start``: False solves from ``start`` only, the cases that do not converge from it
+        failing without the load steps from the design position (a fit's trial step, which is
+        rejected then: on the far starts of ``benchmarks/bench_fit.py --starts`` the load path
+        never found an equilibrium Newton's method had not found from the start, and a failure
+        cost 5 to 10 times as much with it).
 
     Returns
     -------
@@ -995,7 +1031,8 @@ def solve(
     todo = np.arange(n_cases)
     n_steps = 1
     attempts = [] if start is None else [_warm(asm, start, n_cases)]
-    while todo.size and n_steps <= max_steps:
+    steps = max_steps if start is None or load_path else 0  # 0: the start's attempt only
+    while todo.size and (attempts or n_steps <= steps):
         first = attempts.pop() if attempts else None
         ok, R_k, c_k, lam_k, iterations_k = _solve_cases(
             asm,
@@ -1014,7 +1051,7 @@ def solve(
         if first is None:
             n_steps *= 2
     if todo.size and on_failure == "raise":
-        raise _no_equilibrium(model, inputs, todo, labels, max_steps)
+        raise _no_equilibrium(model, inputs, todo, labels, steps)
     norms = {key: np.full(n_cases, np.nan) for key in ("force", "moment", "length", "angle")}
     solved = np.flatnonzero(converged)
     if solved.size:
