@@ -278,11 +278,27 @@ def _observations(measurement: Measurement, model: Model):
     return observations, keys, np.array(nominal)
 
 
+#: The last identification (:func:`_identify`): the measurement, the mechanism's key, the result.
+#: A fit from several starts of one measurement and model file identifies the joints once (a third
+#: of a short fit's time); a measurement is immutable (frozen, its points read-only), so the same
+#: object with the same ``[[mechanism]]`` has the same identification.
+_IDENTIFIED: list[tuple[Measurement, tuple, object]] = []
+
+
 def _identify(measurement: Measurement, model: Model, warnings: list[str]):
     """``hardpoints.identify`` with the model's ``[[mechanism]]`` (None if it cannot run)."""
     if not model.mechanism:
         warnings.append("the model has no [[mechanism]] joint to identify: the start is the model file's")
         return None
+    key = (
+        model.name,
+        tuple(
+            (j.name, j.type, tuple(j.parts), None if j.guess is None else tuple(np.ravel(j.guess)))
+            for j in model.mechanism
+        ),
+    )
+    if _IDENTIFIED and _IDENTIFIED[0][0] is measurement and _IDENTIFIED[0][1] == key:
+        return _IDENTIFIED[0][2]
     mechanism = Mechanism(
         name=model.name, joints=tuple(JointSpec(j.name, j.type, j.parts, j.guess) for j in model.mechanism)
     )
@@ -291,6 +307,7 @@ def _identify(measurement: Measurement, model: Model, warnings: list[str]):
     except HardpointsError as error:
         warnings.append(f"the geometric identification failed ({error}); the start is the model file's")
         return None
+    _IDENTIFIED[:] = [(measurement, key, result)]
     return result
 
 
