@@ -32,6 +32,14 @@ every hardpoint free, noise-free, from the design and the same four starts, agai
 ``--hold-tolerance X`` with it: the directions held at the residual's level are those below ``X`` of
 the largest singular value (default ``fit._solve.LEVEL_HOLD_TOLERANCE``; 1 holds every barely seen
 hardpoint direction so, as the reverted merge f753653 did, but with the fit's release of such holds).
+
+``--against SRC``: instead, this tree side by side with another tree's ``src`` (``/work/main/src``),
+each run in a fresh process with its ``src`` first on ``PYTHONPATH`` (:func:`against`), the two
+taking turns: the CPU time (of that process) of one equilibrium solve at 9 load cases from a nearby
+equilibrium and from the design position, and of every fit of issue 19's mcpherson starts (noise
+seeds 0 and 1, the truth and the four far starts), per start and for the four together, with the
+largest difference of a fitted value and of a sigma between the trees, in the sigma (determined
+parameters only), and the trial solves with no equilibrium (``failed``).
 """
 
 from __future__ import annotations
@@ -39,8 +47,13 @@ from __future__ import annotations
 import argparse
 import copy
 import functools
+import json
+import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import TypeVar
 
 import numpy as np
@@ -396,6 +409,124 @@ def starts() -> None:
     print()
 
 
+def _worker(task: str, noise_seed: int, seed: str) -> dict:
+    """One task of :func:`against`, in this process (whatever ``hardpoints`` it imports).
+
+    ``solve``: the CPU time (s, median of 20) of ``sim.solve`` of the perturbed mcpherson at 9 load
+    cases, from a nearby model's equilibrium (``start=``, as a fit's trial) and from the design
+    position. ``fit``: one fit of :func:`starts`'s mcpherson (``seed``: ``truth`` or a far start),
+    its CPU time, iterations, values, sigmas and determined flags, and the trial solves that found
+    no equilibrium (``sim.solve`` raising inside the fit's iterations).
+    """
+    truth = read_model("mcpherson")
+    if task == "solve":
+        _, _, _, grid = _case(9)
+        start = perturbed_model(truth, 0)
+        near = perturbed_model(start, 0, hardpoint_mm=(0.05, 0.2), factor=(0.99, 1.01))
+        nearby = sim.solve(near, grid)
+        warm = (nearby.R_g_b, nearby.t_g_b, nearby.reactions)
+        out = {}
+        for name, call in (
+            ("nearby", lambda: sim.solve(start, grid, start=warm, check=False)),
+            ("design", lambda: sim.solve(start, grid)),
+        ):
+            call()
+            cpu = []
+            for _ in range(20):
+                begin = time.process_time()
+                call()
+                cpu.append(time.process_time() - begin)
+            out[name] = float(np.median(cpu))
+        return out
+    from hardpoints.fit import _equilibrium
+
+    failed = [0]
+    original = _equilibrium.solve
+
+    def counted(*args, **kwargs):
+        try:
+            return original(*args, **kwargs)
+        except sim.SimulationError:
+            failed[0] += 1
+            raise
+
+    _equilibrium.solve = counted
+    simulation, loads = _paper_cases(truth, 0.025, noise_seed)
+    model = truth if seed == "truth" else _far_start(truth, int(seed))
+    begin = time.process_time()
+    result = fit(simulation.measurement, model, loads)
+    return {
+        "cpu": time.process_time() - begin,
+        "iterations": result.iterations,
+        "converged": bool(result.converged),
+        "rms": result.rms_mm,
+        "values": result.values.tolist(),
+        "sigmas": result.sigmas.tolist(),
+        "determined": [bool(p.determined) for p in result.parameters],
+        "failed": failed[0],
+    }
+
+
+def _in_tree(src: str, task: str, noise_seed: int = 0, seed: str = "truth") -> dict:
+    """:func:`_worker` in a fresh process with ``src`` first on ``PYTHONPATH``."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([src, *[p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]])
+    command = [sys.executable, __file__, "--worker", task, str(noise_seed), seed]
+    done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def against(other: str) -> None:
+    """This tree and ``other`` (a ``src`` folder) side by side: the solves, then every start's fit.
+
+    The two trees take turns (this one first on even turns), so that both see the same load of a
+    shared machine; the ratios are this tree's CPU time over the other's.
+    """
+    ours = str(Path(__file__).resolve().parents[1] / "src")
+    print(f"this tree: {ours}\nagainst:   {other}\n")
+
+    def both(task: str, noise_seed: int = 0, seed: str = "truth", turn: int = 0) -> tuple[dict, dict]:
+        order = (ours, other) if turn % 2 == 0 else (other, ours)
+        got = {src: _in_tree(src, task, noise_seed, seed) for src in order}
+        return got[ours], got[other]
+
+    a, b = both("solve")
+    print("one equilibrium solve, mcpherson start model, 9 load cases (ms of CPU, median of 20):")
+    print(f"  {'':24} {'this':>8} {'other':>8} {'ratio':>6}")
+    for name, label in (("nearby", "start= nearby (a trial)"), ("design", "design position")):
+        print(f"  {label:24} {a[name] * 1e3:8.2f} {b[name] * 1e3:8.2f} {a[name] / b[name]:6.2f}")
+    print()
+    print("mcpherson, 25 parameters x 9 load cases, 0.025 mm, starts 3-10 mm and 0.5-2x off (CPU s):")
+    print(
+        f"  {'seed':>4} {'start':>5} {'iter':>9} {'failed':>7} {'this':>6} {'other':>6} {'ratio':>6} "
+        f"{'RMS mm':>7} {'values':>8} {'sigmas':>8}   (largest differences, in sigma)"
+    )
+    turn = 0
+    for noise_seed in (0, 1):
+        total = np.zeros(2)
+        for seed in ("truth", *map(str, STARTS)):
+            a, b = both("fit", noise_seed, seed, turn)
+            turn += 1
+            determined = np.array(a["determined"]) & np.array(b["determined"])
+            sigma = np.array(a["sigmas"])[determined]
+            values = np.abs(np.subtract(a["values"], b["values"]))[determined] / sigma
+            sigmas = np.abs(np.subtract(a["sigmas"], b["sigmas"]))[determined] / sigma
+            if seed != "truth":
+                total += (a["cpu"], b["cpu"])
+            print(
+                f"  {noise_seed:>4} {seed:>5} {a['iterations']:>4}/{b['iterations']:<4} "
+                f"{a['failed']:>3}/{b['failed']:<3} {a['cpu']:6.2f} {b['cpu']:6.2f} "
+                f"{a['cpu'] / b['cpu']:6.2f} "
+                f"{a['rms']:7.4f} {values.max():8.1e} {sigmas.max():8.1e}"
+                + ("" if a["converged"] and b["converged"] else "   not converged")
+            )
+        print(
+            f"  noise seed {noise_seed}, the four starts: {total[0]:.2f} s of CPU against {total[1]:.2f} s, "
+            f"{total[0] / total[1]:.2f}x"
+        )
+    print()
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the solves and one fit only (no warm-up)")
@@ -418,10 +549,23 @@ def main(argv: list[str] | None = None) -> None:
         "value relative to the largest (fit._solve.LEVEL_HOLD_TOLERANCE; 1: every barely seen one, "
         "as the reverted merge f753653 did)",
     )
+    parser.add_argument(
+        "--against",
+        metavar="SRC",
+        help="only this tree's solves and issue 19's mcpherson starts side by side with another tree's "
+        "src (e.g. /work/main/src), each in its own process",
+    )
+    parser.add_argument("--worker", nargs=3, help=argparse.SUPPRESS)  # one task of --against
     args = parser.parse_args(argv)
+    if args.worker:
+        print(json.dumps(_worker(args.worker[0], int(args.worker[1]), args.worker[2])))
+        return
     if args.hold_tolerance is not None:
         _solve.LEVEL_HOLD_TOLERANCE = args.hold_tolerance
     print(f"machine: {machine()}\n")
+    if args.against:
+        against(args.against)
+        return
     if args.starts:
         starts()
         return
