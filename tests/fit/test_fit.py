@@ -324,3 +324,29 @@ def test_the_fit_does_not_stop_while_a_determined_parameter_is_off():
     values[params.names.index("coil_over.rate")] *= 1.3
     result = fit(simulation.measurement, params.apply(params.internal(values)), loads)
     _assert_the_truth_on_what_is_determined(result, truth)
+
+
+def test_several_starts_on_one_measurement_identify_the_joints_once(monkeypatch):
+    from hardpoints.fit import _fit
+
+    truth, simulation, loads, _ = small_fit()
+    calls = []
+    identify = _fit.identify
+
+    def counted(*args, **kwargs):
+        calls.append(args[0])
+        return identify(*args, **kwargs)
+
+    monkeypatch.setattr(_fit, "identify", counted)
+    monkeypatch.setattr(_fit, "_IDENTIFIED", [])
+    first = fit(simulation.measurement, perturbed(truth, 1), loads)
+    second = fit(simulation.measurement, perturbed(truth, 2), loads)
+    assert calls == [simulation.measurement]  # once, for both
+    _fit._IDENTIFIED.clear()
+    again = fit(simulation.measurement, perturbed(truth, 2), loads)  # identified afresh
+    assert len(calls) == 2
+    assert first.start_corrections and second.start_corrections == again.start_corrections
+    np.testing.assert_array_equal(second.values, again.values)
+    other = simulated(truth, noise_mm=0.02, seed=1)[0].measurement  # another measurement: identified
+    fit(other, perturbed(truth, 2), loads)
+    assert len(calls) == 3 and calls[-1] is other
