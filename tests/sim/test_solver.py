@@ -474,6 +474,28 @@ def test_without_the_load_path_a_case_that_does_not_converge_from_the_start_fail
         assert_same_poses(kept, case, solve(mcpherson, grid[case : case + 1]))
 
 
+def test_from_a_start_a_residual_stalled_at_round_off_fails_without_waiting_for_max_iter(
+    solved, grid, monkeypatch
+):
+    # bushing A at 6e11 N/mm: its force carries a round-off of eps * k * 1 m ~ 0.1 N, far above the
+    # 1e-8 N tolerance, so that no Newton iteration converges
+    text = builtin_text("mcpherson").replace("radial = 6000.0", "radial = 6.0e11")
+    assert text != builtin_text("mcpherson")
+    model = parse_model(text, source="almost rigid bushing A")
+    residuals = []
+    residual = _solver._residual
+
+    def counted(asm, R, *args):
+        residuals.append(len(R))
+        return residual(asm, R, *args)
+
+    monkeypatch.setattr(_solver, "_residual", counted)
+    with pytest.raises(SimulationError, match="from the given start"):
+        solve(model, grid, start=(solved.R_g_b, solved.t_g_b, solved.reactions), load_path=False, check=False)
+    iterations = sum(1 for n in residuals if n <= 9)  # the stiffnesses' residuals are 36 per case
+    assert _solver.STALL <= iterations < 40 // 2  # max_iter is 40
+
+
 def test_a_start_of_the_wrong_shape_is_refused(mcpherson, solved, grid):
     with pytest.raises(ValueError, match=r"start must be poses of shapes \(2, "):
         solve(mcpherson, grid[:2], start=(solved.R_g_b, solved.t_g_b, solved.reactions))

@@ -60,6 +60,10 @@ TOLERANCES = {"force": 1e-8, "moment": 1e-6, "length": 1e-11, "angle": 1e-14}
 #: first-order prediction of the equilibrium (a fit's trial step) then converges in a few
 #: iterations of one residual each, where every full Newton iteration costs 6(N-1) + 1 residuals.
 KEEP_STIFFNESS = 0.1
+#: From a given start, a case whose largest residual relative to its tolerance has not fallen
+#: tenfold in this many iterations fails there (it does not wait for ``max_iter``): a fit's trial
+#: whose bushing is so stiff that the force residual stalls at round-off above the tolerance.
+STALL = 6
 
 #: Largest number of load steps :func:`solve` tries by default (1, 2, 4, ... up to this).
 MAX_LOAD_STEPS = 32
@@ -839,6 +843,7 @@ def _solve_cases(
     n_pose = 6 * (n - 1)
     kept = np.zeros((batch, n_pose, n_pose)) if start is not None else None  # the stiffness in use
     merit = np.full(batch, np.inf)  # the last iteration's largest residual / tolerance
+    history = np.full((batch, max_iter + 1), np.inf)  # every iteration's, from a given start
     for k in range(1, n_steps + 1):
         current = reference + (inputs - reference) * (k / n_steps)
         active = alive.copy()  # the cases still iterating in this step
@@ -851,6 +856,11 @@ def _solve_cases(
             norms = _norms(asm, wrench, g)
             done = finite & _converged(norms, {key: v[idx] for key, v in tolerances.items()})
             failed = ~finite | (~done if iteration == max_iter else np.zeros_like(done))
+            if kept is not None:  # from a given start: a case whose residual stalls fails
+                worst = np.max([norms[key] / tolerances[key][idx] for key in tolerances], axis=0)
+                history[idx, iteration] = worst
+                if iteration >= STALL:
+                    failed |= ~done & ~(worst <= 0.1 * history[idx, iteration - STALL])
             alive[idx[failed]] = False
             go = ~(done | failed)
             active[idx[~go]] = False
