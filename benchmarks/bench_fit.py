@@ -39,7 +39,7 @@ taking turns: the CPU time (of that process) of one equilibrium solve at 9 load 
 equilibrium and from the design position, and of every fit of issue 19's mcpherson starts (noise
 seeds 0 and 1, the truth and the four far starts), per start and for the four together, with the
 largest difference of a fitted value and of a sigma between the trees, in the sigma (determined
-parameters only), and the trial solves with no equilibrium (``failed``).
+parameters only), and the trial solves with no equilibrium (``failed``) and their CPU time (``in s``).
 """
 
 from __future__ import annotations
@@ -440,17 +440,32 @@ def _worker(task: str, noise_seed: int, seed: str) -> dict:
         return out
     from hardpoints.fit import _equilibrium
 
-    failed = [0]
+    failed = [0, 0.0]  # solves with no equilibrium, and their CPU time (s)
     original = _equilibrium.solve
 
     def counted(*args, **kwargs):
+        begin = time.process_time()
         try:
             return original(*args, **kwargs)
         except sim.SimulationError:
             failed[0] += 1
+            failed[1] += time.process_time() - begin
             raise
 
     _equilibrium.solve = counted
+    rejected: list[str] = []  # each trial with no equilibrium: its largest parameter change
+    names = free_parameters(truth).names
+    state = _solve.Problem.state
+
+    def traced(problem, u, start=None, **kwargs):
+        solved = state(problem, u, start, **kwargs)
+        if solved is None and problem._tangent is not None:
+            step = np.asarray(u) - problem._tangent[1]
+            k = int(np.argmax(np.abs(step)))
+            rejected.append(f"{names[k]} {step[k]:+.1f}")
+        return solved
+
+    _solve.Problem.state = traced
     simulation, loads = _paper_cases(truth, 0.025, noise_seed)
     model = truth if seed == "truth" else _far_start(truth, int(seed))
     begin = time.process_time()
@@ -464,7 +479,13 @@ def _worker(task: str, noise_seed: int, seed: str) -> dict:
         "sigmas": result.sigmas.tolist(),
         "determined": [bool(p.determined) for p in result.parameters],
         "failed": failed[0],
+        "failed_cpu": failed[1],
+        "rejected": rejected,
     }
+
+
+#: Processes of each tree :func:`against` times the solves in (their least median is shown).
+SOLVE_ROUNDS = 3
 
 
 def _in_tree(src: str, task: str, noise_seed: int = 0, seed: str = "truth") -> dict:
@@ -484,22 +505,28 @@ def against(other: str) -> None:
     """
     ours = str(Path(__file__).resolve().parents[1] / "src")
     print(f"this tree: {ours}\nagainst:   {other}\n")
+    rejected: list[str] = []
 
     def both(task: str, noise_seed: int = 0, seed: str = "truth", turn: int = 0) -> tuple[dict, dict]:
         order = (ours, other) if turn % 2 == 0 else (other, ours)
         got = {src: _in_tree(src, task, noise_seed, seed) for src in order}
         return got[ours], got[other]
 
-    a, b = both("solve")
-    print("one equilibrium solve, mcpherson start model, 9 load cases (ms of CPU, median of 20):")
+    rounds = [both("solve", turn=k) for k in range(SOLVE_ROUNDS)]
+    a, b = ({name: min(r[side][name] for r in rounds) for name in rounds[0][0]} for side in (0, 1))
+    print(
+        f"one equilibrium solve, mcpherson start model, 9 load cases (ms of CPU, the least of {SOLVE_ROUNDS} "
+        "processes' medians of 20, the trees taking turns):"
+    )
     print(f"  {'':24} {'this':>8} {'other':>8} {'ratio':>6}")
     for name, label in (("nearby", "start= nearby (a trial)"), ("design", "design position")):
         print(f"  {label:24} {a[name] * 1e3:8.2f} {b[name] * 1e3:8.2f} {a[name] / b[name]:6.2f}")
     print()
     print("mcpherson, 25 parameters x 9 load cases, 0.025 mm, starts 3-10 mm and 0.5-2x off (CPU s):")
     print(
-        f"  {'seed':>4} {'start':>5} {'iter':>9} {'failed':>7} {'this':>6} {'other':>6} {'ratio':>6} "
-        f"{'RMS mm':>7} {'values':>8} {'sigmas':>8}   (largest differences, in sigma)"
+        f"  {'seed':>4} {'start':>5} {'iter':>9} {'failed':>7} {'in s':>11} "
+        f"{'this':>6} {'other':>6} {'ratio':>6} {'RMS mm':>7} {'values':>8} {'sigmas':>8}"
+        "   (largest differences, in sigma)"
     )
     turn = 0
     for noise_seed in (0, 1):
@@ -513,9 +540,13 @@ def against(other: str) -> None:
             sigmas = np.abs(np.subtract(a["sigmas"], b["sigmas"]))[determined] / sigma
             if seed != "truth":
                 total += (a["cpu"], b["cpu"])
+            for tree, got in (("this", a), ("other", b)):
+                if got["rejected"]:
+                    rejected.append(f"  {noise_seed:>4} {seed:>5} {tree:>5}  " + ", ".join(got["rejected"]))
             print(
                 f"  {noise_seed:>4} {seed:>5} {a['iterations']:>4}/{b['iterations']:<4} "
-                f"{a['failed']:>3}/{b['failed']:<3} {a['cpu']:6.2f} {b['cpu']:6.2f} "
+                f"{a['failed']:>3}/{b['failed']:<3} {a['failed_cpu']:5.2f}/{b['failed_cpu']:<5.2f} "
+                f"{a['cpu']:6.2f} {b['cpu']:6.2f} "
                 f"{a['cpu'] / b['cpu']:6.2f} "
                 f"{a['rms']:7.4f} {values.max():8.1e} {sigmas.max():8.1e}"
                 + ("" if a["converged"] and b["converged"] else "   not converged")
@@ -525,6 +556,11 @@ def against(other: str) -> None:
             f"{total[0] / total[1]:.2f}x"
         )
     print()
+    if rejected:
+        print("trials with no equilibrium: the largest change of an internal parameter (a logarithm for")
+        print("a stiffness or a rate, mm for a coordinate), one per trial:")
+        print("\n".join(rejected))
+        print()
 
 
 def main(argv: list[str] | None = None) -> None:
