@@ -19,6 +19,10 @@ from figures import assert_figures_agree, docs_block
 
 ROOT = Path(__file__).resolve().parents[2]
 
+#: The sigma test and the docs' table read the same noise draws (``draws_of``, cached per process):
+#: one worker runs the module, so that they are identified once (about 35 s of CPU), not on each.
+pytestmark = pytest.mark.xdist_group("exudyn_bump_draws")
+
 
 @pytest.fixture(autouse=True)
 def exudyn_installed() -> None:
