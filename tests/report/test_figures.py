@@ -99,7 +99,9 @@ def sweep_result():
 
     travel, rack = sweep_positions(4500)
     scene = pseudo_mcpherson(np.random.default_rng(2), noise_mm=0.1, travel=travel, rack_travel=rack)
-    return hp.identify(scene.measurement, scene.mechanism)
+    # the closed form: the figures draw what any result holds (residuals, trajectories), and the
+    # default maximum likelihood at 4500 load cases cost ten times its time (8-12 s)
+    return hp.identify(scene.measurement, scene.mechanism, estimator="closed_form")
 
 
 def test_a_long_sweep_draws_lines_of_the_residuals_rounded_to_a_tenth_of_a_micrometre(sweep_result):
