@@ -123,7 +123,7 @@ AGAINST = {
 
 
 def run(repeat: int, quick: bool, against: str | None = None) -> list[Line]:
-    runs = 2 if quick else max(3, min(repeat, 10))
+    runs = max(1, min(repeat, 2)) if quick else max(3, min(repeat, 10))
     hardpoints = hardpoints_command()
     with tempfile.TemporaryDirectory() as tmp:
         files = [str(EXAMPLE / "marks.csv"), str(EXAMPLE / "mechanism.toml"), str(Path(tmp) / "result.json")]

@@ -17,7 +17,9 @@ of this run), of the ML (together) and of the closed form, and the ratio at 2000
 the ratio at 100: whether the ML is as linear in the load cases as the closed form.
 
 ``--sizes``: only these load cases (the sweep's figures over those above 9, when 100 and 2000 are
-among them). ``--quick``: up to 2000 load cases, one timed triple of calls from 1000 on.
+among them). ``--quick``: up to 2000 load cases, one timed triple of calls from 1000 on and no
+warm-up there (the smaller sizes, run first, have warmed every path; at 2000 load cases a warm-up
+costs as much as the timed triple).
 
 With ``--profile``, the functions of the likelihood that take the most cumulative time under
 ``cProfile``, at 9 and at 2000 load cases (the profiler slows Python-heavy code more than numpy).
@@ -71,11 +73,13 @@ ESTIMATORS = (
 )
 
 
-def side_by_side(measurement, mechanism, uncertainty: str, calls: int) -> tuple[float, float, float]:
+def side_by_side(
+    measurement, mechanism, uncertainty: str, calls: int, warm_up: bool = True
+) -> tuple[float, float, float]:
     """Median seconds of the closed form, the ML pairwise and the ML together, called in
-    alternation (after a warm-up)."""
+    alternation (after a warm-up, unless ``warm_up`` is false)."""
     times: dict[str, list[float]] = {name: [] for name, _ in ESTIMATORS}
-    for _, options in ESTIMATORS:
+    for _, options in ESTIMATORS if warm_up else ():
         hp.identify(measurement, mechanism, uncertainty=uncertainty, **options)
     for _ in range(max(1, calls)):
         for name, options in ESTIMATORS:
@@ -115,7 +119,8 @@ def run(repeat: int, quick: bool, sizes: tuple[int, ...] | None = None) -> list[
     for n_cases in sizes:
         measurement, mechanism = corner(n_cases)
         for uncertainty in ("first_order", "none"):
-            cf, pw, ml = side_by_side(measurement, mechanism, uncertainty, calls_at(n_cases, repeat, quick))
+            calls, warm_up = calls_at(n_cases, repeat, quick), not (quick and n_cases >= 1000)
+            cf, pw, ml = side_by_side(measurement, mechanism, uncertainty, calls, warm_up)
             times[n_cases, uncertainty] = cf, ml
             print(
                 f"  {n_cases:>10,}  {uncertainty:<12} {cf * 1e3:14.2f} {pw * 1e3:14.2f} {pw / cf:6.2f} "
