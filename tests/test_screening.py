@@ -1,5 +1,7 @@
 """Bad marks: found, named, measured and left out, on simulated noisy data."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -137,6 +139,18 @@ def sweep():
     return pseudo_mcpherson(np.random.default_rng(5), noise_mm=TRACKING, travel=travel, rack_travel=rack)
 
 
+@pytest.fixture(scope="module")
+def clean(sweep):
+    """``clean(reference)``: identify of the sweep without a swap, in the frame of ``reference``
+    (computed once per reference: three tests compare their swapped trials with it)."""
+
+    @functools.cache
+    def identified(reference):
+        return hp.identify(_with(sweep.measurement, sweep.measurement.points, reference), sweep.mechanism)
+
+    return identified
+
+
 def _with(m, points, reference=None):
     out = hp.Measurement(points, m.load_cases, m.parts, m.marks, m.reference)
     return out if reference is None else out.with_reference(reference)
@@ -173,7 +187,7 @@ WITHIN = {
 
 
 @pytest.mark.parametrize("case", WITHIN)
-def test_a_swap_within_one_part_over_most_frames_is_named_with_its_range_and_undone(sweep, case):
+def test_a_swap_within_one_part_over_most_frames_is_named_with_its_range_and_undone(sweep, clean, case):
     m, mechanism = sweep.measurement, sweep.mechanism
     frames, reference, (first, last, count) = WITHIN[case]
     r = m.part_index("steering_rod")
@@ -187,8 +201,7 @@ def test_a_swap_within_one_part_over_most_frames_is_named_with_its_range_and_und
     screening = _screening(m, points, mechanism, reference)
     assert np.array_equal(screening.used, screening.valid)  # no mark left out of any frame
     # The same rigid body as the trial with the swap undone: the same joints, to rounding.
-    truth = hp.identify(_with(m, m.points, reference), mechanism)
-    _same_joints(result, truth)
+    _same_joints(result, clean(reference))
     if reference is None:  # the true joints are given in the frame of frame 0
         for name in ("ball_front", "ball_rear", "tie_rod_outer"):
             joint = result.joint(name)
@@ -197,7 +210,7 @@ def test_a_swap_within_one_part_over_most_frames_is_named_with_its_range_and_und
 
 
 @pytest.mark.parametrize("reference", [None, "120"])
-def test_a_swap_between_two_parts_is_named_with_its_range_and_undone(sweep, reference):
+def test_a_swap_between_two_parts_is_named_with_its_range_and_undone(sweep, clean, reference):
     m, mechanism = sweep.measurement, sweep.mechanism
     frames = slice(100, 160)
     s, a = m.part_index("spindle"), m.part_index("front_arm")
@@ -210,7 +223,7 @@ def test_a_swap_between_two_parts_is_named_with_its_range_and_undone(sweep, refe
     ]
     screening = _screening(m, points, mechanism, reference)
     assert np.array_equal(screening.used, screening.valid)
-    _same_joints(result, hp.identify(_with(m, m.points, reference), mechanism))
+    _same_joints(result, clean(reference))
 
 
 def test_keep_outliers_names_a_swap_but_leaves_the_marks_as_measured(sweep):
