@@ -95,10 +95,16 @@ def identified(points: np.ndarray | None = None) -> dict[str, tuple[float, float
     return row
 
 
-@functools.lru_cache(maxsize=2)
 def draws_of(draws: int = DRAWS, seed: int = SEED) -> tuple[np.ndarray, np.ndarray]:
     """The error against :func:`instant` and the 1-sigma (D, k) of each shown figure over ``draws``
-    noisy copies of Exudyn's marks, each identified afresh."""
+    noisy copies of Exudyn's marks, each identified afresh (computed once per process: ``draws_of()``
+    and ``draws_of(DRAWS, SEED)`` are one call of the cache, which ``lru_cache`` on this signature
+    would key apart)."""
+    return _draws_of(draws, seed)
+
+
+@functools.lru_cache(maxsize=2)
+def _draws_of(draws: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     corner = simulate_corner(paper_load_cases())
     truth = instant()
     rng = np.random.default_rng(seed)
