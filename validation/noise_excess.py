@@ -41,9 +41,13 @@ unknowns less its excess against its marginal information). Rows:
   (``_mechanism._verdicts``);
 - ``pairwise``: ``fit_joint``'s default, the profile along the weakest axis
   (``_verdict.profile_verdict``);
-- ``together``: ``fit_mechanism``'s default (and ``identify``'s): each joint judged by its pairwise
-  profile, its variance along that axis the profile's (``_mechanism._pairwise_profiles``,
+- ``together``: ``fit_mechanism``'s default (and ``identify``'s): each joint judged by the profile
+  of the mechanism's likelihood along its weakest axis (every other unknown of the mechanism
+  re-optimised), its variance along that axis the profile's (``_mechanism._profile_verdicts``,
   ``_profiled_covariance``);
+- ``together, pairwise profile``: ``fit_mechanism(verdict="pairwise")``, the default before: each
+  joint judged by its pairwise profile, its variance along that axis that profile's
+  (``_mechanism._pairwise_profiles``);
 - ``together, inv(S)``: the uncorrected information, not determined above 0.5 (before the
   correction);
 - ``together, else pairwise``: what ``identify`` keeps: the joint's pairwise fit where the together
@@ -333,6 +337,7 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
                              **options)  # fmt: skip
 
     together = solved(pairwise)
+    by_pair = solved(pairwise, verdict="pairwise")
     by_share = solved(pairwise_share, verdict="share")
     again = together.joints  # the together estimate: the other covariances at it, one step from it
     plain = solved(again, noise_correction=False)
@@ -356,6 +361,7 @@ def _together_draw(simulation, noisy: np.ndarray, noise_mm: float) -> dict[str, 
             (error, shared.covariance.block("location"), shared.noise_share),
             (alone_error, alone.covariance.block("location"), alone.noise_share),
             (error, joint.covariance.block("location"), joint.noise_share),
+            (error, by_pair.joints[name].covariance.block("location"), by_pair.joints[name].noise_share),
             (error, uncorrected, plain.joints[name].noise_share),
             fallback + (float("nan"),),
         )
@@ -368,6 +374,7 @@ TOGETHER_ROWS = (
     "together, share",
     "pairwise",
     "together",
+    "together, pairwise profile",
     "together, inv(S)",
     "together, else pairwise",
 )

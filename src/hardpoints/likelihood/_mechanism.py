@@ -31,7 +31,7 @@ scalars added).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -82,7 +82,16 @@ from ._solver import (
     normal_equations,
     reduced_information,
 )
-from ._verdict import PROFILE_FLOOR, Verdict
+from ._verdict import (
+    _Z_95,
+    PROFILE_FLOOR,
+    Verdict,
+    _positive_inverse,
+    profile_half_width,
+    set_variance,
+    walk,
+    weak_direction,
+)
 
 __all__ = ["IdealJoint", "MechanismLikelihood", "fit_mechanism", "spanning_forest", "Forest", "Edge"]
 
@@ -91,6 +100,10 @@ __all__ = ["IdealJoint", "MechanismLikelihood", "fit_mechanism", "spanning_fores
 _FD_STEP = 6e-6
 
 _NOISE_CHOICES = ("given", "estimated")
+
+#: ``fit_mechanism``'s verdicts: ``fit_joint``'s, and ``pairwise`` (each joint judged by its
+#: pairwise profile, :func:`_pairwise_profiles`: for a comparison).
+_VERDICTS = VERDICTS + ("pairwise",)
 
 
 # ---------------------------------------------------------------------------------- the tree
@@ -721,7 +734,12 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
 
 # ---------------------------------------------------------------------------------- the noise share
 def _noise_information(
-    model: _Model, state: _State, layout: _Layout, neq: NormalEquations | None, S: np.ndarray
+    model: _Model,
+    state: _State,
+    layout: _Layout,
+    neq: NormalEquations | None,
+    S: np.ndarray,
+    joints: Sequence[int] | None = None,
 ) -> np.ndarray:
     """The part of the reduced information that the noise of the per-load-case unknowns makes
     (n_g, n_g): :func:`~._solver.noise_information`'s symmetric sigma points of the marginal noise
@@ -742,7 +760,8 @@ def _noise_information(
     part's rows, with equal weights along the axes, are never moved).
     """
     isotropic = all(bool(np.all(w[..., 1:] == w[..., :1])) for w in model.w)
-    moving = [np.arange(sl.start, sl.stop) for sl in layout.coordinates]
+    picked = range(len(layout.coordinates)) if joints is None else joints
+    moving = [np.arange(layout.coordinates[j].start, layout.coordinates[j].stop) for j in picked]
     if not isotropic:
         moving += [np.arange(sl.start, sl.start + 3) for sl in layout.root]
     index = np.concatenate(moving) if moving else np.zeros(0, dtype=int)
@@ -861,7 +880,7 @@ def _verdicts(
     """Which joints are not determined (``condemned``), and each joint's noise share.
 
     With ``profiles`` (``verdict="profile"``, the default) the profile decides whether a joint is
-    determined (:func:`_pairwise_profiles`, in :func:`_results`), and ``condemned`` says only whose
+    determined (:func:`_profile_verdicts`, in :func:`_results`), and ``condemned`` says only whose
     own excess is left in: the joints whose profile does not close, and more, the worst first,
     while ``S`` less the excess kept is not regular (as below; the share's threshold is not
     applied). A joint the profile determines whose excess is left in has the covariance of ``S``
@@ -951,6 +970,201 @@ def _kept_excess(model: _Model, layout: _Layout, excess: np.ndarray, condemned: 
     return kept
 
 
+# ---------------------------------------------------------------------------------- the profile
+def _profile_verdicts(
+    model: _Model,
+    state: _State,
+    layout: _Layout,
+    S: np.ndarray,
+    excess: np.ndarray,
+    indices: Sequence[np.ndarray],
+    moved: _Moved,
+    nears: Sequence[np.ndarray],
+    ref: int,
+    scale: float,
+) -> list[Verdict]:
+    """Each joint's verdict along its weakest axis, from the mechanism's likelihood
+    (``verdict="profile"``: :func:`~._verdict.profile_verdict`'s, every other unknown of the
+    mechanism re-optimised along the profile).
+
+    The screen is :func:`_verdicts`' with :data:`~._verdict.PROFILE_FLOOR` as its threshold: in
+    turns, the joint with the largest share above it (or that leaves ``S`` less the excess kept
+    singular) is profiled (:func:`_profile_verdict`), and its own excess (:func:`_kept_excess`)
+    left out of the others' shares; the others are judged on their curvature, ``S`` less the
+    excess of the joints not profiled, its inverse regular (:func:`_curvature_verdict`). A
+    profiled joint's data share along its path leaves in the own excess of the other profiled
+    joints (one weakly seen joint's excess, larger than its information, must not condemn
+    another's).
+
+    Parameters
+    ----------
+    S, excess : ndarray, shape (n_g, n_g)
+        The mechanism's reduced information at the estimate and its noise-made excess (at the
+        noise used).
+    indices : sequence of ndarray of int
+        Each joint's global unknowns (:func:`_joint_globals`).
+    moved : _Moved
+        The reference load case's states moved along every unknown (:func:`_moved_states`).
+    nears : sequence of ndarray (3,), mm
+        Each joint's point an axis is reported nearest.
+    ref : int
+        The reference load case's index among the kept ones.
+    scale : float
+        The noise's variance over the given one's.
+    """
+    profiled = _verdicts(model, layout, S, excess, indices, PROFILE_FLOOR)[0]
+    curvature = S - _kept_excess(model, layout, excess, profiled)
+    out = []
+    for j in range(len(model.pairs)):
+        name, G = _weak_gradient(model, moved, j, nears[j], layout.n_g)
+        if not profiled[j]:
+            out.append(_curvature_verdict(S, curvature, G, name, scale))
+            continue
+        out.append(_profile_verdict(model, state, layout, S, G, name, j, ref, nears[j], scale))
+    return out
+
+
+def _weak_gradient(
+    model: _Model, moved: _Moved, j: int, near: np.ndarray, n_g: int
+) -> tuple[str, np.ndarray]:
+    """The name of joint ``j``'s vector whose weakest axis is profiled (``location``, or ``axis``
+    for a type without one) and its gradient (3, n_g) with respect to the global unknowns, S1's
+    pose in the reference load case held: the pairwise profile's functional
+    (:func:`~._verdict.profile_verdict`, where that pose is a load case's own unknown), whatever
+    the tree's root (S1's pose follows from the root's through the joints on its path, their
+    frames among the global unknowns)."""
+    motion, states = model.motions[j], moved.states
+    J1, o1, _, _ = states.frames[j]
+    i1 = model.pairs[j][0]
+    R_M, t_M = canonical_motion(motion, states.Q[j], states.s[j])
+    R1, t1 = (np.broadcast_to(v[:1, i1], v[:, i1].shape) for v in (moved.R, moved.t))
+    report_v = report_vectors(motion, J1, o1, R_M, t_M, R1, t1, near)
+    name = "location" if "location" in report_v else "axis"
+    return name, _report_gradient(report_v, moved.steps, name)[:, :n_g]
+
+
+def _curvature_verdict(
+    S: np.ndarray, corrected: np.ndarray, G: np.ndarray, name: str, scale: float
+) -> Verdict:
+    """A joint under the profile's screen, judged on its curvature: determined when ``corrected``
+    (``S`` less the excess kept) is positive definite, its sigma along the weakest axis of
+    ``inv(S)`` the curvature's (:func:`~._verdict.profile_verdict` below the floor)."""
+    plain, inverse = _positive_inverse(S), _positive_inverse(corrected)
+    nan = np.full_like(S, np.nan)
+    if plain is None:
+        return Verdict(False, float("nan"), np.full(3, np.nan), name, nan)
+    u, a, _, _ = weak_direction(plain, G)
+    if inverse is None:
+        return Verdict(False, float("nan"), u, name, nan)
+    return Verdict(True, float(np.sqrt(scale * (a @ inverse @ a))), u, name, 0.5 * (corrected + corrected.T))
+
+
+def _profile_verdict(
+    model: _Model,
+    state: _State,
+    layout: _Layout,
+    S: np.ndarray,
+    G: np.ndarray,
+    name: str,
+    j: int,
+    ref: int,
+    near: np.ndarray,
+    scale: float,
+    max_iterations: int = 30,
+) -> Verdict:
+    """Joint ``j``'s profile verdict on the mechanism's likelihood: :func:`~._verdict.profile_verdict`
+    with every other unknown of the mechanism (the other joints' frames and coordinates, every
+    shape and every root's pose) re-optimised at each offset along the weakest axis ``u`` of its
+    vector ``name`` under ``inv(S)`` (:func:`~._verdict.walk`: the blocked, constrained
+    Levenberg-Marquardt of :func:`~._solver.blocked_step`, in the chart of the estimate), the
+    rise scaled by the share of the information along ``u`` that is the data's
+    (:func:`_weak_information`).
+
+    The excess there is the one the noise of the joint's own coordinates makes
+    (:func:`_noise_information` of joint ``j``), as in its pairwise model, whose load cases'
+    unknowns are S1's pose and the joint's coordinates: the other joints' coordinates are seen
+    through their own marks, and their sigma points would cost most of the profile. Where the
+    joint shares no part with the others, its verdict is the pairwise one.
+
+    Parameters
+    ----------
+    S : ndarray, shape (n_g, n_g)
+        The mechanism's reduced information at the estimate.
+    G : ndarray, shape (3, n_g)
+        The vector's gradient with respect to the global unknowns (:func:`_weak_gradient`).
+    """
+    nan = np.full_like(S, np.nan)
+    plain = _positive_inverse(S)
+    if plain is None:
+        return Verdict(False, float("nan"), np.full(3, np.nan), name, nan)
+    u, a, step, sigma_plain = weak_direction(plain, G)
+    blocks = case_blocks(len(state.R_root))
+
+    start: list[tuple[float, tuple[float, float]]] = []  # offset 0, the same on both sides
+
+    def side(offsets: np.ndarray) -> Iterator[tuple[float, tuple[float, float]]]:
+        walked = walk(
+            state,
+            lambda at: _block_equations(model, at, layout),
+            lambda at, dg, dx: _retract(model, at, layout, dg, dx),
+            blocks,
+            a,
+            step,
+            offsets,
+            max_iterations,
+        )
+        for k, (at, equations, sums, _) in enumerate(walked):
+            if k == 0 and start:
+                yield start[0]
+                continue
+            S_at = blocked_information(equations, blocks)
+            point = (
+                sums.cost,
+                _weak_information(model, at, layout, S_at, ref, near, j, u, name, scale),
+            )
+            if k == 0:
+                start.append(point)
+            yield point
+
+    half = profile_half_width(side, sigma_plain, scale)
+    if not np.isfinite(half):
+        return Verdict(False, float("nan"), u, name, nan, profiled=True)
+    sigma = half / _Z_95
+    corrected = _positive_inverse(S - scale * _noise_information(model, state, layout, None, S, [j]))
+    information = set_variance(plain if corrected is None else corrected, a, sigma, scale)
+    return Verdict(True, float(sigma), u, name, information, profiled=True)
+
+
+def _weak_information(
+    model: _Model,
+    state: _State,
+    layout: _Layout,
+    S: np.ndarray,
+    ref: int,
+    near: np.ndarray,
+    j: int,
+    u: np.ndarray,
+    name: str,
+    scale: float,
+) -> tuple[float, float]:
+    """The information (1/mm^2 in the given noise's units) about joint ``j``'s vector ``name``
+    along ``u`` at ``state``, every other unknown of the mechanism free, from ``S`` (its reduced
+    information there, in the chart ``layout``) less the excess the noise of the joint's own
+    coordinates makes (:func:`_profile_verdict`) and from ``S`` (0 where the matrix is not
+    positive definite):
+    :func:`~._verdict._weak_information`'s. The information about one reported quantity, every
+    other unknown free, does not depend on the chart: the profile's (the estimate's shape bases,
+    no re-expression in the part frames) serves."""
+    excess = scale * _noise_information(model, state, layout, None, S, [j])
+    moved = _moved_states(model, state, layout, state.case(ref), global_only=True)
+    a = _weak_gradient(model, moved, j, near, layout.n_g)[1].T @ u
+    out = []
+    for M in (S - excess, S):
+        C = _positive_inverse(M)
+        out.append(0.0 if C is None else 1.0 / max(float(a @ C @ a), 1e-300))
+    return out[0], out[1]
+
+
 # ---------------------------------------------------------------------------------- results
 @dataclass(frozen=True, eq=False)
 class MechanismLikelihood:
@@ -964,9 +1178,10 @@ class MechanismLikelihood:
         ``model_test``, ``iterations`` and ``converged`` are the mechanism's (one likelihood);
         ``noise_share`` is the joint's own (:func:`_joint_share`: of the marginal information of
         its parts' shapes and its frames, the other unknowns free); ``determined`` the joint's own
-        (by default its pairwise profile's, ``profile`` that verdict: :func:`_pairwise_profiles`;
-        with ``verdict="share"`` its share at most ``max_noise_share``); ``start`` the pairwise
-        estimate it started from.
+        (by default the mechanism's profile along its weakest axis, ``profile`` that verdict:
+        :func:`_profile_verdicts`; with ``verdict="pairwise"`` its pairwise fit's,
+        :func:`_pairwise_profiles`; with ``verdict="share"`` its share at most
+        ``max_noise_share``); ``start`` the pairwise estimate it started from.
     parts : tuple of str
     shapes : tuple of ndarray, shapes (M, 3), mm
         Each part's marks in its part frame (NaN for a mark used in no load case).
@@ -1191,12 +1406,15 @@ def fit_mechanism(
         With ``noise_correction`` and ``verdict="share"``: the largest noise share of a determined
         joint (default :data:`~._estimate.NOISE_SHARE`; ``inf``: every joint judged on ``S - E``
         alone).
-    verdict : {"profile", "share"}
-        With ``noise_correction``: each joint judged by the profile of the likelihood along its
-        location's weakest axis (the default, as ``fit_joint(verdict="profile")``, on the joint's
-        two parts: :func:`_pairwise_profiles`; a determined joint's variance along that axis is
-        the profile's, :func:`_profiled_covariance`), or by its own noise share (:func:`_joint_share`,
-        not determined above ``max_noise_share``).
+    verdict : {"profile", "share", "pairwise"}
+        With ``noise_correction``: each joint judged by the profile of the mechanism's likelihood
+        along its location's weakest axis (the default: ``fit_joint(verdict="profile")``'s verdict
+        with every other unknown of the mechanism re-optimised along the profile,
+        :func:`_profile_verdicts`; a determined joint's variance along that axis is the
+        profile's, :func:`_profiled_covariance`), by its own noise share (``"share"``:
+        :func:`_joint_share`, not determined above ``max_noise_share``), or by the profile of its
+        two parts' likelihood alone (``"pairwise"``, the default before, for a comparison:
+        :func:`_pairwise_profiles`; the start fits' own when they have one).
 
     Returns
     -------
@@ -1214,8 +1432,8 @@ def fit_mechanism(
     joints = tuple(joints)
     if noise not in _NOISE_CHOICES:
         raise IdentificationError(f"noise must be one of {', '.join(_NOISE_CHOICES)}, got {noise!r}")
-    if verdict not in VERDICTS:
-        raise IdentificationError(f"verdict must be one of {', '.join(VERDICTS)}, got {verdict!r}")
+    if verdict not in _VERDICTS:
+        raise IdentificationError(f"verdict must be one of {', '.join(_VERDICTS)}, got {verdict!r}")
     points, used, sigma = _check_input(points, used, sigma_mm, parts)
     pairs = _pairs(joints, parts)
     if root is not None and root not in parts:
@@ -1268,7 +1486,7 @@ def fit_mechanism(
                 max_iterations=max_iterations,
                 tolerance=tolerance,
                 noise=noise,
-                verdict=verdict,
+                cost_only=True,
             )
             for joint, pair in zip(joints, pairs, strict=True)
         }
@@ -1292,9 +1510,9 @@ def fit_mechanism(
     starts = _part_starts(pairs, fits, P, cases)
     state = _start_state(model, starts, active, [f.params for f in fits], ref)
     solution = _solve(model, state, max_iterations, tolerance)
-    profiles = None
-    if noise_correction and verdict == "profile":
-        profiles = _pairwise_profiles(
+    pairwise = None
+    if noise_correction and verdict == "pairwise":
+        pairwise = _pairwise_profiles(
             joints, pairs, fits, points, used, sigma, poses, reference, noise, near, free_cost,
             max_iterations, tolerance,
         )  # fmt: skip
@@ -1316,7 +1534,8 @@ def fit_mechanism(
         covariances,
         noise_correction,
         max_noise_share,
-        profiles,
+        noise_correction and verdict == "profile",
+        pairwise,
     )
 
 
@@ -1366,16 +1585,14 @@ def _pairwise_profiles(
     tolerance: float,
 ) -> list[JointLikelihood]:
     """Each joint's pairwise fit with its profile verdict along its location's weakest axis
-    (``profile``: :func:`~._verdict.profile_verdict`, the likelihood of the joint's two parts).
+    (``profile``: :func:`~._verdict.profile_verdict`, the likelihood of the joint's two parts), for
+    ``verdict="pairwise"`` (the default before the mechanism's profile, kept for a comparison:
+    ``validation/noise_excess.py --together``).
 
     The start fit when it has one with the same noise (``fit_joint`` made with
-    ``verdict="profile"``, as ``identify``'s and ``fit_mechanism``'s own starts are), else
-    ``fit_joint(verdict="profile")`` again from its estimate. A profile of the whole mechanism
-    (every other joint re-optimised) would see the information the other joints add through the
-    shared parts; the pairwise one does not, so its sigma along the axis is the larger (the
-    together RMS error of the rack's ball is 19.2 mm against 22.2 pairwise), and it costs nothing
-    beyond the pairwise fits ``identify`` makes anyway (docs/likelihood.md, "The verdict along the
-    weakest axis").
+    ``verdict="profile"``, as ``identify``'s starts are), else ``fit_joint(verdict="profile")``
+    again from its estimate. It does not see the information the other joints add through the
+    shared parts, so its sigma along the axis is the larger.
     """
     out = []
     for joint, pair, fit in zip(joints, pairs, fits, strict=True):
@@ -1400,42 +1617,41 @@ def _pairwise_profiles(
     return out
 
 
-def _profiled_covariance(G: np.ndarray, C: np.ndarray, pairwise: JointLikelihood, scale: float) -> np.ndarray:
+def _at_noise(fit: JointLikelihood, scale: float) -> Verdict:
+    """A pairwise fit's profile verdict, its sigma taken from the pairwise fit's noise to the
+    mechanism's (``scale``: its variance over the given one's)."""
+    verdict = fit.profile
+    assert verdict is not None
+    if fit.noise == "estimated":
+        verdict = replace(verdict, sigma=verdict.sigma * np.sqrt(scale) / fit.noise_factor)
+    return verdict
+
+
+def _profiled_covariance(G: np.ndarray, C: np.ndarray, verdict: Verdict) -> np.ndarray:
     """The covariance of every unknown (global, then the reference load case's; scaled to the noise
-    used, ``scale``: its variance over the given one's) with a joint's reported location's variance
-    along its longest 1-sigma axis ``u`` set to the pairwise profile's ``sigma^2``
-    (``pairwise.profile.sigma``, taken from the pairwise fit's noise to ``scale``): a rank-one
-    change along ``C a`` (``a = G^T u``), the other directions kept.
+    used) with a joint's reported location's variance along the profile's axis ``u``
+    (``verdict.axis``) set to the profile's ``sigma^2`` (:func:`_profile_verdict`, at the noise
+    used): a rank-one change along ``C a`` (``a = G^T u``), the other directions kept.
 
     Parameters
     ----------
     G : ndarray, shape (3, n)
-        The gradient of the vector the profile is of (``pairwise.profile.name``: the location, or
-        the axis of a type without one) with respect to every unknown (:func:`_report_gradient`).
+        The gradient of the vector the profile is of (``verdict.name``: the location, or the axis
+        of a type without one) with respect to every unknown (:func:`_report_gradient`).
     C : ndarray, shape (n, n)
-    pairwise : JointLikelihood
-        The joint's pairwise fit with its profile (:func:`_pairwise_profiles`).
-    scale : float
+    verdict : Verdict
+        The joint's profile verdict, determined.
 
-    Pairwise (:func:`~._verdict.profile_verdict`) the variance set is that of ``a . g`` over the
-    global unknowns alone, S1's pose in the reference load case held: the same functional only
-    when S1 is the tree's root, so the variance set here is that of the reported location itself,
-    whatever the root (for a mechanism of one joint the two differ by the reference load case's own
-    unknowns' share of it: 0.1% on the rack joint). ``C`` itself where the pairwise noise share is
-    at most :data:`~._verdict.PROFILE_FLOOR` (no profile: the curvature's).
+    The profile's functional is ``a . g`` over the global unknowns alone, S1's pose in the
+    reference load case held; the variance set here is that of the reported location itself (the
+    two differ by the reference load case's own unknowns' share of it: 0.1% on the rack joint).
     """
-    profile = pairwise.profile
-    if profile is None or not pairwise.noise_share > PROFILE_FLOOR or not np.isfinite(profile.sigma):
-        return C
-    if pairwise.noise == "estimated":
-        scale = scale / pairwise.noise_factor**2
-    u = np.linalg.eigh(G @ C @ G.T)[1][:, -1]
-    a = G.T @ u
+    a = G.T @ verdict.axis
     spread = C @ a
     variance = float(a @ spread)
     if not variance > 0.0:
         return C
-    return C + (scale * profile.sigma**2 - variance) * np.outer(spread, spread) / variance**2
+    return C + (verdict.sigma**2 - variance) * np.outer(spread, spread) / variance**2
 
 
 def _report_gradient(report_v: dict[str, np.ndarray], steps: np.ndarray, name: str) -> np.ndarray:
@@ -1465,10 +1681,12 @@ def _results(
     covariances,
     noise_correction=True,
     max_noise_share=NOISE_SHARE,
-    profiles=None,
+    profiled=False,
+    pairwise=None,
 ) -> MechanismLikelihood:
-    """Each joint's JointLikelihood and the mechanism's own figures (``profiles``: each joint's
-    pairwise fit with its profile verdict, :func:`_pairwise_profiles`; None: judged by the share)."""
+    """Each joint's JointLikelihood and the mechanism's own figures (``profiled``: each joint judged
+    by the mechanism's profile along its weakest axis, :func:`_profile_verdicts`; ``pairwise``: by
+    its pairwise fit's profile, :func:`_pairwise_profiles`; else by the share)."""
     state, layout, cost = solution.state, solution.layout, solution.cost
     L, P, M, _ = points.shape
     Lk = int(cases.sum())
@@ -1485,8 +1703,21 @@ def _results(
     # excess scales with it, as fit_joint's
     excess = scale * _noise_information(model, state, layout, None, S)
     indices = [_joint_globals(model, layout, j) for j in range(len(joints))]
+    predicted = _predict(model, state)
+    nears = []
+    for j, joint in enumerate(joints):
+        given = None if near is None else near.get(joint.name)
+        if given is None:
+            i1, i2 = model.pairs[j]
+            given = np.concatenate([predicted[i1][ref], predicted[i2][ref]]).mean(axis=0)
+        nears.append(np.asarray(given, dtype=float))
+    moved = _moved_states(model, state, layout, state.case(ref), perturbed=covariances or profiled)
+    verdicts = None
+    if profiled:
+        verdicts = _profile_verdicts(model, state, layout, S, excess, indices, moved, nears, ref, scale)
+    elif pairwise is not None:
+        verdicts = [_at_noise(fit, scale) for fit in pairwise]
     if noise_correction:
-        verdicts = None if profiles is None else [fit.profile for fit in profiles]
         condemned, shares = _verdicts(model, layout, S, excess, indices, max_noise_share, verdicts)
         kept = _kept_excess(model, layout, excess, condemned)
         regular, C_gg = _inverse(0.5 * ((S - kept) + (S - kept).T))
@@ -1501,35 +1732,23 @@ def _results(
         C_rg = -X_r @ C_gg
         C = np.block([[C_gg, C_rg.T], [C_rg, np.linalg.inv(at_ref.H_ll[0]) + X_r @ C_gg @ X_r.T]]) * scale
     R_all, t_all = _poses(model, state)
-    predicted = _predict(model, state)
-    nears = []
-    for j, joint in enumerate(joints):
-        given = None if near is None else near.get(joint.name)
-        if given is None:
-            i1, i2 = model.pairs[j]
-            given = np.concatenate([predicted[i1][ref], predicted[i2][ref]]).mean(axis=0)
-        nears.append(np.asarray(given, dtype=float))
-    moved = _moved_states(model, state, layout, state.case(ref), perturbed=covariances)
     sigma_scalar = np.asarray(sigma_mm, dtype=float)
     out = {}
     for j, joint in enumerate(joints):
         motion = model.motions[j]
         i1, i2 = model.pairs[j]
         share = shares[j]
-        if profiles is None or profiles[j].profile is None:
-            determined = regular and not condemned[j]
-        else:
-            determined = regular and profiles[j].profile.determined
+        verdict = None if verdicts is None else verdicts[j]
+        determined = regular and (not condemned[j] if verdict is None else verdict.determined)
         covariance = part_covariance = None
         parts_all, report_all = _batched_vectors(model, moved, j, nears[j])
         if covariances:
             assert C is not None
             C_j = C
-            profile = None if profiles is None else profiles[j].profile
-            if profile is not None and determined and profiles[j].noise_share > PROFILE_FLOOR:
+            if verdict is not None and determined and verdict.profiled:
                 # the profile's sigma along the weakest axis (under the screen: the curvature's, C)
-                G = _report_gradient(report_all, moved.steps, profile.name)
-                C_j = _profiled_covariance(G, C, profiles[j], scale)
+                G = _report_gradient(report_all, moved.steps, verdict.name)
+                C_j = _profiled_covariance(G, C, verdict)
             covariance, part_covariance = _joint_covariances(
                 parts_all, report_all, moved.steps, layout.n_g, C_j, determined
             )
@@ -1563,7 +1782,7 @@ def _results(
             converged=solution.converged,
             start=fits[j].params,
             noise_share=share,
-            profile=None if profiles is None else profiles[j].profile,
+            profile=verdict,
         )
     R_w, t_w = np.full((L, P, 3, 3), np.nan), np.full((L, P, 3), np.nan)
     R_w[cases], t_w[cases] = R_all, t_all
@@ -1601,16 +1820,23 @@ class _Moved:
 
 
 def _moved_states(
-    model: _Model, state: _State, layout: _Layout, one: _State, perturbed: bool = True
+    model: _Model,
+    state: _State,
+    layout: _Layout,
+    one: _State,
+    perturbed: bool = True,
+    global_only: bool = False,
 ) -> _Moved:
     """The reference load case's state ``one`` (of one load case) moved, in one batch, by
-    :data:`_FD_STEP` of each unknown's scale (:func:`_scales`) along every unknown, up then down,
-    after the nominal itself; the nominal alone unless ``perturbed``."""
+    :data:`_FD_STEP` of each unknown's scale (:func:`_scales`) along every unknown (the global
+    ones alone with ``global_only``), up then down, after the nominal itself; the nominal alone
+    unless ``perturbed``."""
     nominal = np.zeros((1, layout.n_g + layout.n_x))
     if perturbed:
         g_scale, x_scale = _scales(model, state, layout)
-        steps = _FD_STEP * np.concatenate([g_scale, x_scale])
-        deltas = np.concatenate([nominal, np.diag(steps), -np.diag(steps)])
+        steps = _FD_STEP * (g_scale if global_only else np.concatenate([g_scale, x_scale]))
+        along = np.eye(len(steps), layout.n_g + layout.n_x) * steps[:, None]
+        deltas = np.concatenate([nominal, along, -along])
     else:
         steps, deltas = np.zeros(0), nominal
     states = _retract(model, one, layout, deltas[:, : layout.n_g], deltas[:, layout.n_g :])

@@ -248,11 +248,17 @@ def block_sums(equations: Callable[[slice], NormalEquations], blocks: list[slice
 
 
 def blocked_step(
-    equations: Callable[[slice], NormalEquations], blocks: list[slice], sums: BlockSums, lam: float
+    equations: Callable[[slice], NormalEquations],
+    blocks: list[slice],
+    sums: BlockSums,
+    lam: float,
+    complement: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """The damped Gauss-Newton step by elimination of the load cases (the module docstring; the
     damping ``H + lam diag(H)``, Marquardt's) and its :func:`predicted_decrease`, block by block of
-    load cases: what the step holds at once is bounded by a block.
+    load cases: what the step holds at once is bounded by a block. With ``complement`` (n_g, k), the
+    global step is held in its span (``dg = complement z``, the reduced system projected on it):
+    the constrained solves of a profile (:func:`~._verdict.constrained_solve`).
 
     First each block's load cases eliminated (damped) and its Schur products summed into the
     reduced system; then, with the global step ``dg``, each block's own step ``dx`` and its terms
@@ -279,7 +285,10 @@ def blocked_step(
         rhs -= products[:-1, -1]
         solved.keep(sl, X)
         n_l = neq.H_ll.shape[-1]
-    dg = -np.linalg.solve(S, rhs)
+    if complement is None:
+        dg = -np.linalg.solve(S, rhs)
+    else:
+        dg = -complement @ np.linalg.solve(complement.T @ S @ complement, complement.T @ rhs)
     dx = np.empty((blocks[-1].stop, n_l))
     b_d, d_H_d = float(sums.b_g @ dg), float(dg @ sums.H_gg @ dg)
     for sl in blocks:

@@ -14,23 +14,33 @@ the estimate alone (``validation/noise_excess.py --verdicts`` measures them side
 - :func:`profile_verdict`: ``fit_joint(verdict="profile")``'s verdict, from that profile along the
   location's weakest axis, its rise scaled by the share of the information along the way that is
   the data's.
+
+The constrained solves (:func:`walk`, :func:`constrained_solve`: Levenberg-Marquardt on the
+blocked step of :func:`~._solver.blocked_step`, its global step held orthogonal to the constraint)
+and the interval (:func:`profile_half_width`) take any likelihood with global and per-load-case
+unknowns: the pairwise model's here, the mechanism's in :func:`~._mechanism._profile_verdicts`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
-from ._model import Problem, State, in_part_frames, jacobian_blocks, retract
+from ._model import Problem, State, in_part_frames, retract
 from ._solver import (
+    BlockSums,
     NormalEquations,
-    _damped,
-    block_normal_equations,
+    block_equations,
+    block_sums,
+    blocked_information,
+    blocked_step,
+    case_blocks,
     eliminated,
     evaluate,
     noise_information,
-    predicted_decrease,
     reduced_information,
 )
 
@@ -46,6 +56,11 @@ __all__ = [
     "share_direction",
     "weak_direction",
     "profile",
+    "walk",
+    "constrained_solve",
+    "complement_of",
+    "profile_half_width",
+    "set_variance",
     "integrated_rise",
     "interval_end",
     "profile_verdict",
@@ -68,6 +83,9 @@ PROFILE_DECREASE = 1e-6
 
 #: The normal's two-sided 95% quantile.
 _Z_95 = 1.959963984540054
+
+#: A likelihood's state: the pairwise model's (:class:`~._model.State`) or the mechanism's.
+StateT = TypeVar("StateT")
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,72 +215,131 @@ def profile(
     The global unknowns keep the chart of ``at`` (its bases, no re-expression in the part frames),
     so that ``a . dg = 0`` holds the constrained value through the iterations (to first order in
     the rotations of the joint frames). Each solve starts at ``along(step * offset / (a . step))``
-    and takes Levenberg-Marquardt steps in the complement of ``a``.
+    and takes Levenberg-Marquardt steps in the complement of ``a`` (:func:`walk`).
+    """
+    return list(_profile_points(problem, at, a, step, offsets, max_iterations))
+
+
+def _profile_points(
+    problem: Problem,
+    at: Information,
+    a: np.ndarray,
+    step: np.ndarray,
+    offsets: np.ndarray,
+    max_iterations: int = 30,
+) -> Iterator[ProfilePoint]:
+    """:func:`profile`'s points, one at a time (the verdict stops where its interval closes)."""
+    blocks = case_blocks(problem.n_cases)
+    complement = complement_of(a)
+    walked = walk(
+        at.state,
+        lambda state: block_equations(problem, state, at.bases),
+        lambda state, dg, dx: retract(problem.motion, state, at.bases, dg, dx),
+        blocks,
+        a,
+        step,
+        offsets,
+        max_iterations,
+    )
+    for offset, (state, equations, sums, converged) in zip(offsets, walked, strict=True):
+        S = blocked_information(equations, blocks)
+        log_det = sum(float(np.sum(np.linalg.slogdet(equations(sl).H_ll)[1])) for sl in blocks)
+        log_det += float(np.linalg.slogdet(complement.T @ S @ complement)[1])
+        yield ProfilePoint(float(offset), sums.cost, log_det, converged, state)
+
+
+def complement_of(a: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (n, n - 1) of the directions orthogonal to ``a`` (n,)."""
+    return np.linalg.svd(a[None, :], full_matrices=True)[2][1:].T
+
+
+def walk(
+    start: StateT,
+    equations_at: Callable[[StateT], Callable[[slice], NormalEquations]],
+    moved: Callable[[StateT, np.ndarray, np.ndarray], StateT],
+    blocks: list[slice],
+    a: np.ndarray,
+    step: np.ndarray,
+    offsets: np.ndarray,
+    max_iterations: int = 30,
+) -> Iterator[tuple[StateT, Callable[[slice], NormalEquations], BlockSums, bool]]:
+    """The constrained optima along ``a . g`` at each of ``offsets`` (growing in ``|offset|``, one
+    sign), one at a time, of any likelihood whose unknowns are global ``g`` and per load case (the pairwise
+    model's, the mechanism's): each solve (:func:`constrained_solve`) starts where the last one
+    stopped, moved by ``step * (offset - done) / (a . step)`` of the global unknowns and each load
+    case's ``-X_l`` times that (its conditional optimum, to first order, ``X_l = H_ll^-1 H_lg`` at
+    the state it moves from).
+
+    Parameters
+    ----------
+    start
+        The state at offset 0 (the estimate).
+    equations_at : callable
+        ``equations_at(state)(sl)``: the normal equations of the load cases ``sl`` at ``state``.
+    moved : callable
+        ``moved(state, dg, dx)``: the state moved by ``dg`` (n_g,) and ``dx`` (L, n_l), in one chart.
+    blocks : list of slice
+        The blocks of load cases (:func:`~._solver.case_blocks`).
+    a : ndarray, shape (n_g,)
+    step : ndarray, shape (n_g,)
+        The global unknowns' move along ``a`` (``a . step`` the offset it makes).
+    offsets : ndarray, shape (K,)
+    max_iterations : int
+
+    Yields
+    ------
+    (state, equations, sums, converged)
+        Per offset, where its solve stopped, the normal equations there (``equations(sl)``), their
+        :class:`~._solver.BlockSums`, and whether it converged.
     """
     sigma = float(a @ step)
-    complement = np.linalg.svd(a[None, :], full_matrices=True)[2][1:].T  # (n_g, n_g - 1)
-    points = []
-    state, done = at.state, 0.0
+    complement = complement_of(a)
+    state, equations, done = start, equations_at(start), 0.0
     for offset in offsets:
         dg = step * (offset - done) / sigma
-        state = retract(problem.motion, state, at.bases, dg, _follow(problem, state, at, dg))
-        done = offset
-        state, neq, converged = _constrained_solve(problem, state, at.bases, complement, max_iterations)
-        S = neq.H_gg - eliminated(neq.H_ll, neq.H_lg)[1]
-        reduced = complement.T @ (0.5 * (S + S.T)) @ complement
-        log_det = float(np.sum(np.linalg.slogdet(neq.H_ll)[1]) + np.linalg.slogdet(reduced)[1])
-        points.append(ProfilePoint(float(offset), neq.cost, log_det, converged, state))
-    return points
+        dx = np.concatenate([-(eliminated(equations(sl).H_ll, equations(sl).H_lg)[0] @ dg) for sl in blocks])
+        state, done = moved(state, dg, dx), offset
+        state, equations, sums, converged = constrained_solve(
+            state, equations_at, moved, blocks, complement, max_iterations
+        )
+        yield state, equations, sums, converged
 
 
-def _follow(problem: Problem, state: State, at: Information, dg: np.ndarray) -> np.ndarray:
-    """Each load case's step ``-X_l dg`` at ``state`` (its own conditional optimum, first order)."""
-    neq = block_normal_equations(jacobian_blocks(problem, state, at.bases))
-    X = eliminated(neq.H_ll, neq.H_lg)[0]
-    return -(X @ dg)
-
-
-def _constrained_solve(
-    problem: Problem,
-    state: State,
-    bases: tuple[np.ndarray, np.ndarray],
+def constrained_solve(
+    state: StateT,
+    equations_at: Callable[[StateT], Callable[[slice], NormalEquations]],
+    moved: Callable[[StateT, np.ndarray, np.ndarray], StateT],
+    blocks: list[slice],
     complement: np.ndarray,
     max_iterations: int,
-) -> tuple[State, NormalEquations, bool]:
-    """Levenberg-Marquardt with the global step in the span of ``complement`` (n_g, n_g - 1), until
-    the next step would lower the cost by at most :data:`PROFILE_DECREASE` (converged), or after
-    ``max_iterations``, or when the damping exceeds 1e12."""
-    neq = block_normal_equations(jacobian_blocks(problem, state, bases))
+) -> tuple[StateT, Callable[[slice], NormalEquations], BlockSums, bool]:
+    """Levenberg-Marquardt with the global step in the span of ``complement`` (n_g, n_g - 1)
+    (:func:`~._solver.blocked_step`, block by block of load cases), until the next step would lower
+    the cost by at most :data:`PROFILE_DECREASE` (converged), or after ``max_iterations``, or when
+    the damping exceeds 1e12; ``equations_at`` and ``moved`` as :func:`walk` takes them. Returns
+    the state, its normal equations, their sums and whether it converged."""
+    equations = equations_at(state)
+    sums = block_sums(equations, blocks)
     lam = 1e-6
     for _ in range(max_iterations):
         try:
-            step: tuple[np.ndarray, np.ndarray] | None = _step(neq, complement, lam)
+            dg, dx, predicted = blocked_step(equations, blocks, sums, lam, complement)
+            finite = bool(np.isfinite(dg).all() and np.isfinite(dx).all())
         except np.linalg.LinAlgError:
-            step = None
-        if step is not None:
-            dg, dx = step
-            if predicted_decrease(neq, dg, dx) <= PROFILE_DECREASE:
-                return state, neq, True
-            trial = retract(problem.motion, state, bases, dg, dx)
-            trial_neq = block_normal_equations(jacobian_blocks(problem, trial, bases))
-            if trial_neq.cost <= neq.cost:
-                state, neq, lam = trial, trial_neq, max(lam / 10.0, 1e-15)
+            finite = False
+        if finite:
+            if predicted <= PROFILE_DECREASE:
+                return state, equations, sums, True
+            trial = moved(state, dg, dx)
+            trial_equations = equations_at(trial)
+            trial_sums = block_sums(trial_equations, blocks)
+            if trial_sums.cost <= sums.cost:
+                state, equations, sums, lam = trial, trial_equations, trial_sums, max(lam / 10.0, 1e-15)
                 continue
         lam *= 10.0
         if lam > 1e12:
             break
-    return state, neq, False
-
-
-def _step(neq: NormalEquations, complement: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray]:
-    """The damped Gauss-Newton step with the global one in ``complement``'s span."""
-    X, products = eliminated(_damped(neq.H_ll, lam), np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
-    S = _damped(neq.H_gg, lam) - products[:-1, :-1]
-    rhs = neq.b_g - products[:-1, -1]
-    z = -np.linalg.solve(complement.T @ S @ complement, complement.T @ rhs)
-    dg = complement @ z
-    dx = -(X[..., -1] + X[..., :-1] @ dg)
-    return dg, dx
+    return state, equations, sums, False
 
 
 def integrated_rise(offsets: np.ndarray, information: np.ndarray) -> np.ndarray:
@@ -313,6 +390,9 @@ class Verdict:
         The information whose inverse the covariances use: ``S - excess`` (``S`` where that is
         not positive definite) with the variance of the vector along ``axis`` set to ``sigma^2``
         (the other directions keep their curvature); NaN when not determined.
+    profiled : bool
+        Whether the profile was computed (the noise share above :data:`PROFILE_FLOOR`); else the
+        verdict is the curvature's.
     """
 
     determined: bool
@@ -320,6 +400,7 @@ class Verdict:
     axis: np.ndarray
     name: str
     information: np.ndarray
+    profiled: bool = False
 
 
 def _positive_inverse(M: np.ndarray) -> np.ndarray | None:
@@ -412,25 +493,68 @@ def profile_verdict(
             return Verdict(False, float("nan"), u, name, nan)
         sigma = float(np.sqrt(scale * (a @ corrected @ a)))
         return Verdict(True, sigma, u, name, 0.5 * (at.S - at.excess + (at.S - at.excess).T))
+
+    def side(offsets: np.ndarray) -> Iterator[tuple[float, tuple[float, float]]]:
+        for point in _profile_points(problem, at, a, step, offsets):
+            yield point.cost, _weak_information(problem, point.state, reference, near, u, name, scale)
+
+    half = profile_half_width(side, sigma_plain, scale)
+    if not np.isfinite(half):
+        return Verdict(False, float("nan"), u, name, nan, profiled=True)
+    sigma = half / _Z_95
+    information = set_variance(plain if corrected is None else corrected, a, sigma, scale)
+    return Verdict(True, float(sigma), u, name, information, profiled=True)
+
+
+def profile_half_width(
+    side: Callable[[np.ndarray], Iterator[tuple[float, tuple[float, float]]]],
+    sigma_plain: float,
+    scale: float = 1.0,
+) -> float:
+    """The half-width (mm) of the 95% interval of a profile whose rise is scaled by its path's data
+    share (:func:`profile_verdict`'s steps 2 to 4): the mean of its two ends, inf when either side
+    does not close within :data:`PROFILE_STEPS`.
+
+    Parameters
+    ----------
+    side : callable
+        ``side(offsets)`` of the offsets (K,) of one side (from 0, growing in ``|offset|``): per
+        offset, one at a time, the cost there and the information (1/mm^2) along the axis from
+        ``S - excess`` and from ``S``, every other unknown free. Read only up to the offset where
+        the scaled rise reaches the level (the interval's end depends on none beyond).
+    sigma_plain : float
+        The uncorrected 1-sigma along the axis (mm): the unit of :data:`PROFILE_STEPS`.
+    scale : float
+        The noise's variance over the given one's.
+    """
+    level = CHI2_1_95 * scale
     ends = []
     for sign in (1.0, -1.0):
         offsets = sign * sigma_plain * np.array((0.0,) + PROFILE_STEPS)
-        points = profile(problem, at, a, step, offsets)
-        informations = np.array(
-            [_weak_information(problem, p.state, reference, near, u, name, scale) for p in points]
-        )
-        data = integrated_rise(offsets, informations[:, 0])
-        total = integrated_rise(offsets, informations[:, 1])
-        rise = np.array([p.cost - points[0].cost for p in points]) * data / np.maximum(total, 1e-300)
-        ends.append(interval_end(offsets, rise, CHI2_1_95 * scale))
-        if not np.isfinite(ends[-1]):
-            break  # open on one side: not determined, whatever the other
-    half = 0.5 * sum(ends) if len(ends) == 2 else float("inf")
-    if not np.isfinite(half):
-        return Verdict(False, float("nan"), u, name, nan)
-    sigma = half / _Z_95
-    base = plain if corrected is None else corrected
-    spread = base @ a
+        costs: list[float] = []
+        informations: list[tuple[float, float]] = []
+        end = float("inf")
+        for cost, information in side(offsets):
+            costs.append(cost)
+            informations.append(information)
+            walked, values = offsets[: len(costs)], np.array(informations)
+            data = integrated_rise(walked, values[:, 0])
+            total = integrated_rise(walked, values[:, 1])
+            rise = (np.array(costs) - costs[0]) * data / np.maximum(total, 1e-300)
+            if np.sqrt(max(rise[-1], 0.0)) >= np.sqrt(level):
+                end = interval_end(walked, rise, level)
+                break
+        if not np.isfinite(end):
+            return float("inf")  # open on one side: not determined, whatever the other
+        ends.append(end)
+    return 0.5 * sum(ends)
+
+
+def set_variance(C: np.ndarray, a: np.ndarray, sigma: float, scale: float = 1.0) -> np.ndarray:
+    """The information (n, n) whose inverse is the covariance ``C`` (n, n) with the variance of
+    ``a . g`` set to ``sigma^2 / scale`` (a rank-one change along ``C a``: the other directions'
+    conditional variances kept)."""
+    spread = C @ a
     variance = float(a @ spread)
-    C = base + (sigma**2 / scale - variance) * np.outer(spread, spread) / variance**2
-    return Verdict(True, float(sigma), u, name, np.linalg.inv(0.5 * (C + C.T)))
+    changed = C + (sigma**2 / scale - variance) * np.outer(spread, spread) / variance**2
+    return np.linalg.inv(0.5 * (changed + changed.T))
