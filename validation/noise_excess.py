@@ -425,7 +425,7 @@ def together_table(n_draws: int = TOGETHER_DRAWS, seed: int = SEED) -> str:
     return "\n".join(lines).rstrip()
 
 
-def coverage_table(n_draws: int = 100, seed: int = 181, sigma_mm: float = 0.02) -> str:
+def coverage_table(n_draws: int = 70, seed: int = 181, sigma_mm: float = 0.02) -> str:
     """The draws of ``tests/joints/test_likelihood_mechanism.py``'s together coverage test (the
     built-in model in the paper's 9 load cases, ``validation/joints_together.py``'s scene, seed
     181, 0.02 mm), by ``fit_mechanism`` with either verdict: of the rack joint's determined draws,

@@ -1174,9 +1174,9 @@ def _solve_together(
     tree (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise fits): each such joint's
     problem and fit replaced in place (``problems``, ``likelihoods``); a group that cannot be solved
     together keeps its pairwise fits, with a note on each joint saying why. A joint not determined
-    together (by the profile, the pairwise one: where the together information less its noise-made
-    excess is singular; by the share, its own above ``NOISE_SHARE``) but determined pairwise keeps
-    its pairwise fit, with a note (:func:`_kept_pairwise_note`).
+    together (by the profile, the mechanism's: where it does not close, or the together information
+    less its noise-made excess is singular; by the share, its own above ``NOISE_SHARE``) but
+    determined pairwise keeps its pairwise fit, with a note (:func:`_kept_pairwise_note`).
 
     The marks are weighed as :func:`_maximum_likelihood` weighs them: with a noise ``shape``, each
     coordinate by ``noise * shape.sigma``, fitted in the instrument's frame and turned back.
@@ -1248,10 +1248,13 @@ def _kept_pairwise_note(likely: JointLikelihood, others: str) -> str:
     """Why a joint the data determine pairwise keeps its pairwise fit rather than the together one
     (``validation/noise_excess.py --together``: so kept, its 95% regions hold the truth as the
     pairwise ones do, and more joints are determined): with the share's verdict, its share solved
-    together; with the profile's (the pairwise one's, :func:`~hardpoints.likelihood.fit_mechanism`),
-    the together information less its noise-made excess was singular."""
+    together; with the profile's (the mechanism's, :func:`~hardpoints.likelihood.fit_mechanism`), its
+    together profile along its weakest axis does not close, or the together information less its
+    noise-made excess was singular."""
     share = likely.noise_share
-    if likely.profile is not None:
+    if likely.profile is not None and likely.profile.profiled and not likely.profile.determined:
+        made = "its likelihood along its weakest axis does not close a 95% interval"
+    elif likely.profile is not None:
         made = "the information less its noise-made excess singular"
     else:
         made = "the noise of the fitted per-load-case motions makes " + (

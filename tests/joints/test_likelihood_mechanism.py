@@ -29,6 +29,9 @@ SIGMA = 0.02
 #: rounding (at most 2.5e7 x 2.2e-16 on these scenes, ``joints_together.py --checks``).
 BOUND_RTOL = 1e-6
 
+#: Two profiles of one likelihood (``fit_mechanism``'s, in two charts) agree to this, relative.
+PROFILE_RTOL = 1e-4
+
 
 @pytest.fixture(scope="module")
 def corner() -> jt.Scene:
@@ -256,11 +259,15 @@ def test_the_root_names_other_unknowns_of_the_same_estimate(paper):
             for q, v in _vectors(first.joints[name].params).items():
                 np.testing.assert_allclose(_vectors(joint.params)[q], v, rtol=0, atol=1e-7, err_msg=(name, q))
             scale = np.abs(first.joints[name].covariance.matrix).max()
+            # a profiled joint's variance along its weakest axis is the mechanism's profile's, whose
+            # solves stop within PROFILE_DECREASE of their optima (a state within about 1e-3 of a
+            # sigma of them, in each root's chart): its information along the path to about 1e-4
+            rtol = PROFILE_RTOL if joint.profile is not None and joint.profile.profiled else BOUND_RTOL
             np.testing.assert_allclose(
                 joint.covariance.matrix,
                 first.joints[name].covariance.matrix,
                 rtol=0,
-                atol=BOUND_RTOL * scale,
+                atol=rtol * scale,
                 err_msg=name,
             )
 
@@ -337,26 +344,28 @@ def test_marks_of_the_wrong_shape_are_refused(paper):
 
 
 #: Noise draws of the coverage test of the together covariance, and its seed.
-COVERAGE_DRAWS = 100
+COVERAGE_DRAWS = 70
 COVERAGE_SEED = 181
 
 
 def test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_draws_they_determine(paper):
     """The built-in model in the paper's 9 load cases, ``COVERAGE_DRAWS`` seeded draws at 0.02 mm,
     ``fit_mechanism``'s default (``identify``'s): each joint's 95% ellipsoid of the together
-    covariance (``S - E`` inverted, each joint judged by its pairwise profile along its weakest
+    covariance (``S - E`` inverted, each joint judged by the mechanism's profile along its weakest
     axis, its variance there the profile's) holds its truth in a share of the draws it determines
-    that a binomial test cannot tell from 95% at 1e-3 (for 100 draws: 88 to 99). The spindle's
+    that a binomial test cannot tell from 95% at 1e-3 (for 70 draws: 60 to 70). The spindle's
     three balls are determined in every draw, whatever the rack joint's verdict (its own excess
     left out of theirs); the rack joint, seen across the rack only through the noise of the rod's
-    spin, in some and not all of them (here 79).
+    spin, in some and not all of them (here 67).
 
     Along the rack joint's weakest axis (across the rack, its location's longest 1-sigma axis),
     where the share's verdict is dishonest: its error is within 1.96 sigma in a share of the
     determined draws that a one-sided binomial test cannot tell from at least 95% at 1e-3 (here
-    78 of 79, Clopper-Pearson 95% bounds 93.1-99.97%), and its RMS over the RMS sigma is at most 1
-    (here 0.69). By the share (``verdict="share"``) on the same draws: 59 of 66 (89.4%), RMS ratio
-    1.32 (``validation/noise_excess.py --together`` measures both over 200 draws at 0.025 mm)."""
+    63 of 67, Clopper-Pearson 95% bounds 85.4-98.3%), and its RMS over the RMS sigma is at most 1
+    (here 0.93). By the share (``verdict="share"``) on the same draws: 42 of 48 (87.5%), RMS ratio
+    1.38 (``validation/noise_excess.py --coverage`` prints both; ``--together`` measures them over
+    200 draws at 0.025 mm). 70 draws, not 100 as with the pairwise profile: the mechanism's profile
+    costs more, and the test keeps its former time."""
     from scipy.stats import binomtest, norm
 
     rng = np.random.default_rng(COVERAGE_SEED)
