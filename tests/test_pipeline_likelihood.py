@@ -398,13 +398,13 @@ def test_the_joints_solved_together_turn_with_the_world_and_the_instrument():
         )
 
 
-def test_a_joint_solved_together_takes_the_verdict_of_its_pairwise_profile():
-    """Seed 3 of the paper's protocol: the rack joint's pairwise profile along its weakest axis
-    closes, so solved together it is determined too (``fit_mechanism``'s verdict is the pairwise
-    profile's) and keeps the together estimate (a note says so), as the balls do. (Under the
-    share's verdict it was not determined together, its share above NOISE_SHARE, and its pairwise
-    fit was kept: ``pipeline._kept_pairwise_note``, which the profile leaves to a together
-    information less its excess that is singular.)"""
+def test_a_joint_solved_together_is_determined_where_the_mechanisms_profile_closes():
+    """Seed 3 of the paper's protocol: the rack joint's profile along its weakest axis closes, the
+    mechanism's (``fit_mechanism``'s verdict: every other unknown re-optimised) as its pairwise one,
+    so solved together it is determined and keeps the together estimate (a note says so), as the
+    balls do. (Under the share's verdict it was not determined together, its share above
+    NOISE_SHARE, and its pairwise fit was kept: ``pipeline._kept_pairwise_note``, which the profile
+    leaves to a together profile that does not close.)"""
     from hardpoints import io, sim
 
     simulation = sim.simulate(
