@@ -16,6 +16,8 @@ from .joints._base import rms
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .likelihood import (
     NOISE_SHARE,
+    PROFILE_FLOOR,
+    PROFILE_STEPS,
     FreeFits,
     IdealJoint,
     JointLikelihood,
@@ -23,7 +25,6 @@ from .likelihood import (
     fit_mechanism,
     free_fits,
 )
-from .likelihood._verdict import PROFILE_FLOOR, PROFILE_STEPS
 from .measurement import Measurement, OwnedPoints
 from .mechanism import JointSpec, Mechanism
 from .noise import NoiseModel, NoiseShape, noise_shape
