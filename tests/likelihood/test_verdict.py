@@ -86,7 +86,7 @@ def test_the_profile_at_the_noise_free_truth_rises_as_the_information_along_its_
     C = np.linalg.inv(at.S)
     u, a, step, sigma = _verdict.weak_direction(C, G)
     offsets = sigma * np.array([0.0, 0.02, 0.04])
-    points = _verdict.profile(problem, at, a, step, offsets)
+    points = list(_verdict.profile(problem, at, a, step, offsets))
     rises = np.array([p.cost for p in points[1:]])
     assert rises == pytest.approx((offsets[1:] / sigma) ** 2, rel=0.02)
     start = _estimate._report_params(problem.motion, at.state, ref_k, near)[0].location[0]

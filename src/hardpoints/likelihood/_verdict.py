@@ -208,27 +208,16 @@ def profile(
     step: np.ndarray,
     offsets: np.ndarray,
     max_iterations: int = 30,
-) -> list[ProfilePoint]:
+) -> Iterator[ProfilePoint]:
     """The profile of the cost along ``a . g``, at each of ``offsets`` (mm, each list in order of
-    growing ``|offset|``, one sign: every solve starts where the last one stopped).
+    growing ``|offset|``, one sign: every solve starts where the last one stopped), one point at a
+    time (the verdict stops where its interval closes).
 
     The global unknowns keep the chart of ``at`` (its bases, no re-expression in the part frames),
     so that ``a . dg = 0`` holds the constrained value through the iterations (to first order in
     the rotations of the joint frames). Each solve starts at ``along(step * offset / (a . step))``
     and takes Levenberg-Marquardt steps in the complement of ``a`` (:func:`walk`).
     """
-    return list(_profile_points(problem, at, a, step, offsets, max_iterations))
-
-
-def _profile_points(
-    problem: Problem,
-    at: Information,
-    a: np.ndarray,
-    step: np.ndarray,
-    offsets: np.ndarray,
-    max_iterations: int = 30,
-) -> Iterator[ProfilePoint]:
-    """:func:`profile`'s points, one at a time (the verdict stops where its interval closes)."""
     blocks = case_blocks(problem.n_cases)
     complement = complement_of(a)
     walked = walk(
@@ -495,7 +484,7 @@ def profile_verdict(
         return Verdict(True, sigma, u, name, 0.5 * (at.S - at.excess + (at.S - at.excess).T))
 
     def side(offsets: np.ndarray) -> Iterator[tuple[float, tuple[float, float]]]:
-        for point in _profile_points(problem, at, a, step, offsets):
+        for point in profile(problem, at, a, step, offsets):
             yield point.cost, _weak_information(problem, point.state, reference, near, u, name, scale)
 
     half = profile_half_width(side, sigma_plain, scale)
