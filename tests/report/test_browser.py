@@ -15,13 +15,13 @@ saying so; but when the environment variable ``CI`` is set (to anything but ``""
 import importlib.util
 import io
 import json
-import os
 import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from under_ci import in_ci
 
 from hardpoints.report import write_report
 
@@ -44,11 +44,6 @@ FLAGS = (
 )
 #: Run before any script of every page: an alert() from an injected name is recorded, not shown.
 RECORD_ALERTS = "window.alert = function () { window.alerted = true; };"
-
-
-def in_ci() -> bool:
-    """True when the environment variable CI is set (to anything but "", "0" or "false")."""
-    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false")
 
 
 def unavailable(reason: str) -> None:

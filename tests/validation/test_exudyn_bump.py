@@ -7,15 +7,14 @@ under CI (as tests/validation/test_exudyn_corner.py).
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 from exudyn_bump import DRAWS, SHOWN, draws_of, identified, instant, table
 from figures import assert_figures_agree, docs_block
+from under_ci import require_exudyn
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -27,11 +26,7 @@ pytestmark = pytest.mark.xdist_group("exudyn_bump_draws")
 @pytest.fixture(autouse=True)
 def exudyn_installed() -> None:
     """Skip without Exudyn; fail instead under CI, where it must be installed."""
-    if importlib.util.find_spec("exudyn") is None:
-        reason = "Exudyn is not installed (pip install exudyn)"
-        if os.environ.get("CI", "").strip().lower() not in ("", "0", "false"):
-            pytest.fail(f"{reason}; CI is set, so hardpoints must be checked against it", pytrace=False)
-        pytest.skip(f"{reason}; the bump geometry was not checked against an independent engine")
+    require_exudyn("the bump geometry")
 
 
 def test_exudyns_instant_bump_geometry_does_not_depend_on_its_step() -> None:

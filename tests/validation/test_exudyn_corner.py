@@ -11,8 +11,6 @@ but ``""``, ``0`` or ``false``) they fail instead: CI must not pass without the 
 
 from __future__ import annotations
 
-import importlib.util
-import os
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +27,7 @@ from exudyn_corner import (
 from figures import assert_figures_agree, docs_block, figures_agree
 from independent_engine import DRAWS, NOISE_MM, SEED, inside_ellipsoid, noise_draws, noise_free, table
 from independent_engine import angle_deg as _angle_deg
+from under_ci import require_exudyn
 
 import hardpoints as hp
 
@@ -44,19 +43,10 @@ NOISE_DRAWS = pytest.mark.xdist_group("exudyn_noise_draws")
 EXUDYN_FIT = pytest.mark.xdist_group("exudyn_fit")
 
 
-def in_ci() -> bool:
-    """True when the environment variable CI is set (to anything but "", "0" or "false")."""
-    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false")
-
-
 @pytest.fixture(autouse=True)
 def exudyn_installed() -> None:
     """Skip without Exudyn; fail instead under CI, where it must be installed."""
-    if importlib.util.find_spec("exudyn") is None:
-        reason = "Exudyn is not installed (pip install exudyn)"
-        if in_ci():
-            pytest.fail(f"{reason}; CI is set, so hardpoints must be checked against it", pytrace=False)
-        pytest.skip(f"{reason}; hardpoints was not checked against an independent engine")
+    require_exudyn("hardpoints")
 
 
 # ------------------------------------------------------------------------------ the engine itself

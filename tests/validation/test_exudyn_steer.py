@@ -9,8 +9,6 @@ tests/validation/test_exudyn_corner.py).
 
 from __future__ import annotations
 
-import importlib.util
-import os
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +25,7 @@ from exudyn_steer import (
 )
 from figures import assert_figures_agree, docs_block
 from scipy.stats import chi2
+from under_ci import require_exudyn
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -37,11 +36,7 @@ AIMS = {key: 0.1 if key.endswith("_deg") else 1.0 for key in SHOWN}
 @pytest.fixture(autouse=True)
 def exudyn_installed() -> None:
     """Skip without Exudyn; fail instead under CI, where it must be installed."""
-    if importlib.util.find_spec("exudyn") is None:
-        reason = "Exudyn is not installed (pip install exudyn)"
-        if os.environ.get("CI", "").strip().lower() not in ("", "0", "false"):
-            pytest.fail(f"{reason}; CI is set, so hardpoints must be checked against it", pytrace=False)
-        pytest.skip(f"{reason}; the steer axis was not checked against an independent engine")
+    require_exudyn("the steer axis")
 
 
 def test_exudyns_instant_steer_axis_does_not_depend_on_its_steps() -> None:
