@@ -1,5 +1,6 @@
 """The poses' derivatives by the implicit function theorem, against finite differences through Newton."""
 
+import copy
 import functools
 
 import numpy as np
@@ -8,6 +9,7 @@ from fit_cases import FZ, RACK, model_with_free
 
 from hardpoints.fit import free_parameters
 from hardpoints.fit._equilibrium import (
+    Part,
     continuous_perpendiculars,
     direct_entries,
     equilibrium,
@@ -15,6 +17,7 @@ from hardpoints.fit._equilibrium import (
     sensitivities,
 )
 from hardpoints.geometry import rotvecs_from_matrices
+from hardpoints.io.model import model_from_document, read_model
 from hardpoints.sim._solver import _residual, assemble, stacked
 
 GRID = np.array([[f, r] for f in FZ for r in RACK])
@@ -161,3 +164,73 @@ def test_the_parameters_held_as_they_are_are_moved_in_the_assembly_to_the_same_d
 
 def _no_probe(model):
     return np.zeros(0)
+
+
+def _every_element_kind_named():
+    """The mcpherson with hardpoints named by every kind of element: a joint's ``at`` and axis, a
+    bushing's centre and axis (the top mount's, from two hardpoints), a spring's seats with a free
+    length (its preload follows them), a load's point and direction (from two hardpoints); free: those
+    hardpoints, the free length and a stiffness."""
+    document = copy.deepcopy(read_model("mcpherson").document)
+    spring = next(t for t in document["springs"] if t["name"] == "coil_spring")
+    model = read_model("mcpherson")
+    length = model.springs[0].design_length
+    spring["free_length"] = length + spring.pop("preload") / spring["rate"]
+    document["loads"].append(
+        {
+            "name": "tyre_fx",
+            "body": "spindle",
+            "at": "contact_patch",
+            "direction": ["strut_lower", "top_mount"],
+            "input": "fz",
+        }
+    )
+    document["fit"] = {
+        "free": [
+            "top_mount",
+            "strut_lower",
+            "spring_lower",
+            "contact_patch",
+            "coil_spring.free_length",
+            "bushing_B.radial",
+        ]
+    }
+    return model_from_document(document, "mcpherson, every element naming a hardpoint")
+
+
+def test_a_part_of_the_model_spliced_into_the_assembly_gives_the_whole_models_derivatives():
+    """A hardpoint's two sides derive and assemble only the elements that name it, spliced into the
+    state's assembly; the poses' and probed quantities' derivatives are those through the whole model
+    (derived from the file and assembled), and a part that leaves out an element the parameter moves
+    is refused (the whole model is derived for it)."""
+    model = _every_element_kind_named()
+    params = free_parameters(model)
+    asm = assemble(model)
+    u = params.internal(params.values())
+    parts = params.parts()
+    names = params.names
+    assert parts[names.index("top_mount.x")] == Part(joints=(2,), bushings=(2,), loads=(1,))
+    assert parts[names.index("contact_patch.z")] == Part(loads=(0, 1))
+    assert parts[names.index("coil_spring.free_length")] == Part(springs=(0,))
+
+    def probe(m):
+        return np.concatenate([m.element("strut_slide").axis, m.element("top_mount").centre])
+
+    wrong = list(parts)
+    wrong[names.index("top_mount.y")] = Part(joints=(2,), bushings=(2,))  # the load along the strut left out
+    direct = direct_entries(
+        params.apply, u, params.scales, params.external, asm.origin, asm.size, probe, wrong, params.apply_part
+    )
+    kinds = [type(d).__name__ for d in direct]
+    assert kinds.count("dict") == 1  # the radial stiffness, in the assembly's arrays
+    assert direct[names.index("top_mount.y")] is None
+    assert all(
+        isinstance(d, Part) for k, d in enumerate(direct) if k not in (names.index("top_mount.y"), len(u) - 1)
+    )
+    state = equilibrium(model, GRID, asm.origin, asm.size)
+    through_file = sensitivities(state, params.apply, u, params.scales, GRID, probe)
+    spliced = sensitivities(
+        state, params.apply, u, params.scales, GRID, probe, direct, params.external, params.apply_part
+    )
+    for a, b in zip(through_file, spliced, strict=True):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * np.abs(a).max(initial=1.0))

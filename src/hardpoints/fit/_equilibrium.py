@@ -27,7 +27,7 @@ parameter never silently changes what ``(R, c)`` means.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -49,6 +49,7 @@ from ..sim._solver import (
 )
 
 __all__ = [
+    "Part",
     "State",
     "continuous_perpendiculars",
     "direct_entries",
@@ -165,9 +166,33 @@ def equilibrium(
 #: Where a parameter that is one number of the model can sit in the assembly, as is.
 DIRECT_FIELDS = ("bushing_stiffness", "spring_rate", "spring_preload", "load_vector")
 
-#: For each parameter: None, or the entries of the assembly (field to a mask of its array) that hold
-#: its value and are all it changes (:func:`direct_entries`).
-Direct = list[dict[str, np.ndarray] | None]
+
+@dataclass(frozen=True)
+class Part:
+    """The elements of a model one parameter changes: their indices among its joints, bushings, springs
+    and loads (in the model's order).
+
+    A hardpoint changes the elements whose tables name it (a joint ``at`` it, an axis from it, a
+    spring seated on it); a number of an element changes that element. A model made of these elements
+    alone (:meth:`~hardpoints.fit._parameters.Parameters.apply`'s ``part``) is parsed and assembled in
+    a fraction of the whole model's time, and its arrays written into the state's assembly
+    (:func:`spliced`) give the whole model's.
+    """
+
+    joints: tuple[int, ...] = ()
+    bushings: tuple[int, ...] = ()
+    springs: tuple[int, ...] = ()
+    loads: tuple[int, ...] = ()
+
+
+#: For each parameter, how the two sides of its difference step are made (:func:`direct_entries`):
+#: the entries of the assembly (field to a mask of its array) that hold its value and are all it
+#: changes; or the :class:`Part` of the model it changes; or None, a model derived and assembled whole.
+Direct = list[dict[str, np.ndarray] | Part | None]
+
+#: Largest difference, relative to the entry (and absolute, in the assembly's units: mm, N, N/mm),
+#: between an assembly spliced from a part and the whole model's: round-off only.
+SPLICE_TOLERANCE = 1e-12
 
 
 def direct_entries(
@@ -178,8 +203,10 @@ def direct_entries(
     origin: np.ndarray,
     size: np.ndarray,
     probe: Callable[[Model], np.ndarray],
+    parts: Sequence[Part | None] | None = None,
+    apply_part: Callable[[np.ndarray, Part], Model] | None = None,
 ) -> Direct:
-    """The parameters that are copied into the assembly as they are, and where.
+    """The parameters that are copied into the assembly as they are, and where; the others' parts.
 
     A stiffness, a rate, a preload or a force component without a ``free_length`` or any other
     number derived from it is written by the model parser into its element and by
@@ -188,6 +215,11 @@ def direct_entries(
     change are all in :data:`DIRECT_FIELDS`, hold the parameter's value before and after, and the
     probed quantities do not change. The parser's mapping does not depend on the values, so what
     holds at ``u`` holds everywhere.
+
+    With ``parts``, a parameter that is not direct and has a part is moved through its part
+    (:func:`part_side`) where, at the same step, that gives the whole model's assembly and probed
+    quantities to :data:`SPLICE_TOLERANCE` (which parts a parameter changes does not depend on the
+    values either); otherwise, and without ``parts``, through the whole model (None).
 
     Parameters
     ----------
@@ -200,20 +232,27 @@ def direct_entries(
     origin, size : ndarray, shapes (N, 3) and (N,), mm
         The held reference points and sizes (:func:`rebase`).
     probe : callable
+    parts : sequence of (Part or None), length P, optional
+        The elements each parameter changes (None: not known).
+    apply_part : callable, optional
+        ``apply_part(u, part) -> Model``: the model of the part's elements alone, at ``u``; with
+        ``parts``.
 
     Returns
     -------
-    list of (dict of str to ndarray of bool, or None), length P
+    list of (dict of str to ndarray of bool, or Part, or None), length P
     """
     base_model = apply(u)
-    base = _value_arrays(rebase(assemble(base_model), origin, size))
+    base_asm = rebase(assemble(base_model), origin, size)
+    base = _value_arrays(base_asm)
     base_probe = probe(base_model)
     out: Direct = []
     for j in range(len(u)):
         moved_u = u.copy()
         moved_u[j] += STEP * scales[j]
         model = apply(moved_u)
-        moved = _value_arrays(rebase(assemble(model), origin, size))
+        moved_asm = rebase(assemble(model), origin, size)
+        moved = _value_arrays(moved_asm)
         changed = {name: moved[name] != base[name] for name in base}
         where = {name: mask for name, mask in changed.items() if mask.any()}
         direct = (
@@ -223,8 +262,106 @@ def direct_entries(
             and all(np.all(base[k][mask] == values(u)[j]) for k, mask in where.items())
             and np.array_equal(probe(model), base_probe)
         )
-        out.append(where if direct else None)
+        part = None if parts is None or apply_part is None else parts[j]
+        if direct:
+            out.append(where)
+        elif part is not None and apply_part is not None:
+            whole = _value_arrays(continuous_perpendiculars(moved_asm, model, base_model))
+            try:
+                side, side_model = part_side(base_asm, base_model, apply_part(moved_u, part), part)
+            except ValueError:  # the part's elements are not the model's (another number of rows)
+                out.append(None)
+                continue
+            spliced_arrays = _value_arrays(side)
+            same = all(
+                np.allclose(spliced_arrays[k], whole[k], rtol=SPLICE_TOLERANCE, atol=SPLICE_TOLERANCE)
+                for k in whole
+            ) and np.allclose(probe(side_model), probe(model), rtol=SPLICE_TOLERANCE, atol=SPLICE_TOLERANCE)
+            out.append(part if same else None)
+        else:
+            out.append(None)
     return out
+
+
+def part_side(asm: Assembly, model: Model, part_model: Model, part: Part) -> tuple[Assembly, Model]:
+    """The assembly and model of ``model`` with the elements of ``part`` replaced by ``part_model``'s.
+
+    Parameters
+    ----------
+    asm : Assembly
+        ``model``'s, with the held reference points (:func:`rebase`).
+    model : Model
+        The model whose other elements are kept (the state's).
+    part_model : Model
+        A model of the same file made of the part's elements alone, in the part's order, with the
+        other numbers (``Parameters.apply(..., part=part)``).
+    part : Part
+
+    Returns
+    -------
+    side : Assembly
+        ``asm`` with the part's entries from ``part_model``'s assembly, rebased to ``asm``'s reference
+        points, each joint's perpendiculars carried over from ``model`` (:func:`continuous_perpendiculars`).
+    side_model : Model
+        ``model`` with the part's elements from ``part_model`` (for the probed quantities).
+    """
+    reference = replace(model, joints=tuple(model.joints[k] for k in part.joints))
+    own = continuous_perpendiculars(rebase(assemble(part_model), asm.origin, asm.size), part_model, reference)
+    side_model = replace(
+        model,
+        joints=_replaced(model.joints, part.joints, part_model.joints),
+        bushings=_replaced(model.bushings, part.bushings, part_model.bushings),
+        springs=_replaced(model.springs, part.springs, part_model.springs),
+        loads=_replaced(model.loads, part.loads, part_model.loads),
+    )
+    return spliced(asm, own, part), side_model
+
+
+def spliced(asm: Assembly, own: Assembly, part: Part) -> Assembly:
+    """``asm`` with the entries of the part's elements taken from ``own``, the assembly of the part alone.
+
+    A joint's constraint rows are, in each kind, in the order of the joints; a bushing's, a spring's
+    and a load's entries at its index. ``own`` must have ``asm``'s reference points (:func:`rebase`).
+
+    Raises
+    ------
+    ValueError
+        ``own`` has another number of constraint rows than the part's joints in ``asm``.
+    """
+    changes: dict[str, object] = {}
+    for kind in ROW_KINDS:
+        rows, ours = getattr(asm, kind), getattr(own, kind)
+        where = np.flatnonzero((rows.joint[:, None] == np.array(part.joints, dtype=int)).any(axis=1))
+        if len(where) != len(ours.joint):
+            raise ValueError(
+                f"{kind}: {len(where)} rows of the part's joints, {len(ours.joint)} in its assembly"
+            )
+        if len(where):
+            changes[kind] = replace(
+                rows,
+                **{name: _put(getattr(rows, name), where, getattr(ours, name)) for name in ROW_VALUE_FIELDS},
+            )
+    for prefix, index in (("bushing_", part.bushings), ("spring_", part.springs), ("load_", part.loads)):
+        if index:
+            for name in VALUE_FIELDS:
+                if name.startswith(prefix):
+                    changes[name] = _put(getattr(asm, name), np.array(index), getattr(own, name))
+    return replace(asm, **changes)  # type: ignore[arg-type]
+
+
+def _put(array: np.ndarray, index: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """A copy of ``array`` with ``array[index] = values``."""
+    out = array.copy()
+    out[index] = values
+    return out
+
+
+def _replaced(items: tuple, index: tuple[int, ...], new: tuple) -> tuple:
+    """``items`` with ``items[index[k]]`` replaced by ``new[k]``."""
+    out = list(items)
+    for k, item in zip(index, new, strict=True):
+        out[k] = item
+    return tuple(out)
 
 
 def _value_arrays(asm: Assembly) -> dict[str, np.ndarray]:
@@ -255,6 +392,7 @@ def sensitivities(
     probe: Callable[[Model], np.ndarray],
     direct: Direct | None = None,
     values: Callable[[np.ndarray], np.ndarray] | None = None,
+    apply_part: Callable[[np.ndarray, Part], Model] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Derivatives of the body poses, and of ``probe``, with respect to the internal parameters.
 
@@ -273,9 +411,13 @@ def sensitivities(
         design centres and axes of the located elements).
     direct : list, optional
         :func:`direct_entries`: the parameters whose two sides are the state's assembly with their
-        entries set (no model derived and parsed for them); with ``values``.
+        entries set (no model derived and parsed for them), with ``values``; and those whose two sides
+        are the state's assembly with their :class:`Part`'s entries spliced in (:func:`part_side`: only
+        the part's elements derived and parsed), with ``apply_part``.
     values : callable, optional
         ``values(u) -> ndarray (P,)``, the parameters' values.
+    apply_part : callable, optional
+        ``apply_part(u, part) -> Model``, the model of a part's elements alone at ``u``.
 
     Returns
     -------
@@ -292,12 +434,16 @@ def sensitivities(
     P = len(u)
     h = STEP * np.asarray(scales, dtype=float)
     shifted = u + np.concatenate([np.diag(h), -np.diag(h)])  # (2P, P): every column's two sides
-    direct = direct if direct is not None and values is not None else [None] * P
+    direct = direct if direct is not None else [None] * P
     at_state = probe(state.model)
     assemblies, probed = [], []
     for k, row in enumerate(shifted):
         where = direct[k % P]
-        if where is not None and values is not None:
+        if isinstance(where, Part) and apply_part is not None:
+            side, side_model = part_side(asm, state.model, apply_part(row, where), where)
+            assemblies.append(side)
+            probed.append(probe(side_model))
+        elif isinstance(where, dict) and values is not None:
             assemblies.append(_with_value(asm, where, float(values(row)[k % P])))
             probed.append(at_state)
         else:

@@ -394,6 +394,8 @@ def _problem(params, model, inputs, origin, size, observations, mark_keys, nomin
         frame,
         elements,
         params.external,
+        params.parts(),
+        params.apply_part,
     )
 
 

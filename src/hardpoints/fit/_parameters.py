@@ -31,6 +31,7 @@ import numpy as np
 from ..errors import InputError
 from ..io.model import FIT_KEYS, model_from_document
 from ..sim import Model
+from ._equilibrium import Part
 
 __all__ = ["Parameter", "Parameters", "free_parameters", "perturbed_model"]
 
@@ -38,6 +39,9 @@ __all__ = ["Parameter", "Parameters", "free_parameters", "perturbed_model"]
 LOG_KEYS = frozenset({"axial", "radial", "torsional", "conical", "rate"})
 
 _AXES = "xyz"
+
+#: The model file's sections of elements, each a list of tables (a :class:`Part`'s fields).
+PART_SECTIONS = ("joints", "bushings", "springs", "loads")
 
 
 @dataclass(frozen=True)
@@ -187,6 +191,7 @@ class Parameters:
         source: str | None = None,
         *,
         elements_only: bool = False,
+        part: Part | None = None,
     ) -> Model:
         """The start model with the parameters at internal coordinates ``u`` (and marks moved).
 
@@ -207,25 +212,39 @@ class Parameters:
             elements, all the equilibrium's derivatives read), parsed in about half the time.
             Its bodies have no marks and its reference points differ: use it only through
             :func:`~hardpoints.fit._equilibrium.rebase`.
+        part : Part, optional
+            With ``elements_only``: keep only the part's joints, bushings, springs and loads, in the
+            model's order (:meth:`parts`), the hardpoints they name, and no ``[fit]`` table; the
+            parameters of what is left out are not written. For
+            :func:`~hardpoints.fit._equilibrium.part_side` only.
 
         Raises
         ------
         InputError
             A value the model file does not accept (the parser's message).
         """
-        document = dict(self._elements_document if elements_only else self.model.document)
+        if part is not None and not elements_only:
+            raise ValueError("a part is a model of elements only: give elements_only=True")
+        if part is None:
+            document = dict(self._elements_document if elements_only else self.model.document)
+        else:
+            document = dict(self._part_document(part))
         copied: set[object] = set()
         values = self.external(u)
         for p, value in zip(self.items, values):
             value = float(value)
             if p.key is None:
                 assert p.component is not None  # a hardpoint's parameter is one of its coordinates
+                if p.element not in document["hardpoints"]:  # one the part's elements do not name
+                    continue
                 hardpoints = _own(document, "hardpoints", copied, dict)
                 target = hardpoints[p.element] = list(hardpoints[p.element])
                 target[p.component] = value
             else:
+                k = next((k for k, t in enumerate(document[p.section]) if t.get("name") == p.element), -1)
+                if k < 0:  # an element the part leaves out
+                    continue
                 tables = _own(document, p.section, copied, list)
-                k = next(k for k, t in enumerate(tables) if t.get("name") == p.element)
                 table = _own(tables, k, copied, dict)
                 if p.component is not None:
                     table[p.key] = list(table[p.key])
@@ -237,6 +256,65 @@ class Parameters:
             body_marks = _own(_own(bodies, body, copied, dict), "marks", copied, dict)
             body_marks[mark] = [float(v) for v in xyz]
         return model_from_document(document, source or self.model.source)
+
+    def apply_part(self, u: np.ndarray, part: Part) -> Model:
+        """The model of the part's elements alone at internal coordinates ``u`` (:meth:`apply`)."""
+        return self.apply(u, elements_only=True, part=part)
+
+    def parts(self) -> list[Part]:
+        """(P,) the elements each parameter changes (:class:`~hardpoints.fit._equilibrium.Part`).
+
+        A hardpoint's coordinate: every joint, bushing, spring and load whose table names the
+        hardpoint in one of its values (``at``, an axis ``["strut_lower", "top_mount"]``, a spring's
+        seats, ...; the parser reads a hardpoint nowhere else the elements are made from); a number of
+        an element: that element.
+        """
+        out = []
+        for p in self.items:
+            if p.key is None:
+                index = {
+                    section: tuple(
+                        k
+                        for k, table in enumerate(self.model.document.get(section, []))
+                        if any(_names(value, p.element) for key, value in table.items() if key != "name")
+                    )
+                    for section in PART_SECTIONS
+                }
+            else:
+                index = {
+                    section: tuple(
+                        k
+                        for k, table in enumerate(self.model.document.get(section, []))
+                        if section == p.section and table.get("name") == p.element
+                    )
+                    for section in PART_SECTIONS
+                }
+            out.append(Part(**index))
+        return out
+
+    def _part_document(self, part: Part) -> dict:
+        """The elements document (:attr:`_elements_document`) with the part's elements alone, the
+        hardpoints they name alone, and no ``[fit]``."""
+        cached = self._parts.get(part)
+        if cached is None:
+            document = {k: v for k, v in self._elements_document.items() if k != "fit"}
+            for section in PART_SECTIONS:
+                if section in document:
+                    document[section] = [document[section][k] for k in getattr(part, section)]
+            tables = [table for section in PART_SECTIONS for table in document.get(section, [])]
+            document["hardpoints"] = {
+                name: xyz
+                for name, xyz in document.get("hardpoints", {}).items()
+                if any(
+                    _names(value, name) for table in tables for key, value in table.items() if key != "name"
+                )
+            }
+            cached = self._parts[part] = document
+        return cached
+
+    @functools.cached_property
+    def _parts(self) -> dict[Part, dict]:
+        return {}
 
     @functools.cached_property
     def _elements_document(self) -> dict:
@@ -305,6 +383,13 @@ def _own(container: Any, key: Any, copied: set[object], kind: type) -> Any:
         value = container[key] = kind(value)
         copied.add(id(value))
     return value
+
+
+def _names(value: Any, hardpoint: str) -> bool:
+    """Whether a value of an element's table names ``hardpoint`` (a string or a list of them)."""
+    if isinstance(value, str):
+        return value == hardpoint
+    return isinstance(value, list) and any(v == hardpoint for v in value if isinstance(v, str))
 
 
 def _table(document: dict, section: str, element: str) -> dict:

@@ -31,7 +31,7 @@ which the loads act is not an unknown.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,7 +39,7 @@ import numpy as np
 from ..errors import HardpointsError
 from ..geometry import matrices_from_rotvecs, skew
 from ..sim._model import Model
-from ._equilibrium import Direct, State, direct_entries, equilibrium, predicted, sensitivities
+from ._equilibrium import Direct, Part, State, direct_entries, equilibrium, predicted, sensitivities
 
 __all__ = [
     "Observations",
@@ -315,6 +315,13 @@ class Problem:
         ``values(u) -> ndarray (P,)``, the parameters' values: with it, the parameters the
         assembly holds as they are (stiffnesses, rates) are moved in the assembly's arrays
         instead of through a derived model (:func:`~._equilibrium.direct_entries`).
+    parts : sequence of (Part or None), optional
+        The elements each parameter changes (``Parameters.parts``), with ``apply_part``: a hardpoint's
+        sensitivities then derive and assemble only the elements that name it
+        (:func:`~._equilibrium.part_side`), where that gives the whole model's assembly.
+    apply_part : callable, optional
+        ``apply_part(u, part) -> Model``, the part's elements alone at ``u``
+        (``Parameters.apply(..., elements_only=True, part=part)``).
     """
 
     apply: Callable[[np.ndarray], Model]
@@ -329,6 +336,8 @@ class Problem:
     frame: tuple[np.ndarray, np.ndarray] | None = None
     apply_elements: Callable[[np.ndarray], Model] | None = None
     values: Callable[[np.ndarray], np.ndarray] | None = None
+    parts: Sequence[Part | None] | None = None
+    apply_part: Callable[[np.ndarray, Part], Model] | None = None
     _direct: Direct | None = field(default=None, init=False, repr=False)
     #: The last linearisation (:meth:`jacobian`): its state, ``u``, ``dq`` and ``dlam``.
     _tangent: tuple[State, np.ndarray, np.ndarray, np.ndarray] | None = field(
@@ -393,10 +402,26 @@ class Problem:
         elements = self.apply_elements or self.apply
         if self.values is not None and self._direct is None:
             self._direct = direct_entries(
-                elements, u, self.scales, self.values, self.origin, self.size, self.probe
+                elements,
+                u,
+                self.scales,
+                self.values,
+                self.origin,
+                self.size,
+                self.probe,
+                self.parts,
+                self.apply_part,
             )
         dq, dprobe, dlam = sensitivities(
-            state, elements, u, self.scales, self.inputs, self.probe, self._direct, self.values
+            state,
+            elements,
+            u,
+            self.scales,
+            self.inputs,
+            self.probe,
+            self._direct,
+            self.values,
+            self.apply_part,
         )
         self._tangent = (state, np.array(u, dtype=float), dq, dlam)
         x, yhat = self.predict(state, marks, A, b)
