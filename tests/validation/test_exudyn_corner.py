@@ -11,6 +11,7 @@ but ``""``, ``0`` or ``false``) they fail instead: CI must not pass without the 
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,7 @@ from exudyn_corner import (
     paper_load_cases,
     simulate_corner,
 )
-from figures import assert_figures_agree, docs_block, figures_agree
+from figures import assert_figures_agree, count_tolerance, docs_block, figures_agree
 from independent_engine import DRAWS, NOISE_MM, SEED, inside_ellipsoid, noise_draws, noise_free, table
 from independent_engine import angle_deg as _angle_deg
 from under_ci import require_exudyn
@@ -358,6 +359,44 @@ def test_docs_quote_the_fit_table_as_printed():
         assert figures_agree(shown, line, rtol=0.0 if spread else 0.03, atol=0.01 if spread else 0.0), (
             f"\n{shown}\n{line}"
         )
+
+
+#: The fit's coverage over 100 noise draws takes about 3 minutes of CPU (``validation/fit_coverage.py``):
+#: as docs/validation.md says, CI does not run it; ``HARDPOINTS_LONG_DOCS=1`` does.
+LONG_DOCS = pytest.mark.skipif(
+    not os.environ.get("HARDPOINTS_LONG_DOCS"), reason="about 3 minutes of CPU: set HARDPOINTS_LONG_DOCS=1"
+)
+
+
+@LONG_DOCS
+def test_docs_quote_the_fit_coverage_and_the_aims_against_the_noise():
+    """docs/validation.md's coverage table (the second-order one) and its table of issue 19's aims
+    against the noise, as ``python validation/fit_coverage.py`` prints them from its 100 draws of
+    Exudyn's marks. The fits stop within a hundredth of a sigma of their optima, which moves a
+    median or a mean of ``error / sigma`` over the draws by about that, and a draw near a threshold
+    (determined, inside an interval, within an aim) may fall on its other side on another machine:
+    counts of draws within one (the half unit of an integer), fractions of the draws and the
+    statistics of ``error / sigma`` within 0.03, the RMSEs and sigmas within 2%; words exactly."""
+    import fit_coverage as fc
+
+    text = (ROOT / "docs" / "validation.md").read_text(encoding="utf-8")
+    section = text.split("### Do the fit's intervals hold the truth? (issue 19)", 1)[1]
+    coverage = docs_block(section)
+    aims = docs_block(section, "### Issue 19's aims against the noise")
+    data = fc.draws("exudyn", fc.DRAWS)
+    printed = fc.table(data, fc.coverage_title("exudyn", fc.DRAWS)).splitlines()
+    assert len(coverage) == len(printed)
+    assert coverage[0] == printed[0]
+    assert_figures_agree(coverage[1:], printed[1:], rtol=0.02, atol=0.03)
+    printed = fc.aims_table(data, fc.aims_title("exudyn", fc.DRAWS)).splitlines()
+    assert len(aims) == len(printed)
+    assert aims[:2] == printed[:2]
+    for shown, line in zip(aims[2:], printed[2:], strict=True):
+        figures, within = line.rsplit(maxsplit=1)
+        figures_shown, within_shown = shown.rsplit(maxsplit=1)
+        assert figures_agree(figures_shown, figures, rtol=0.02), f"\n{shown}\n{line}"
+        allowed = count_tolerance(float(within) * fc.DRAWS, fc.DRAWS) / fc.DRAWS
+        assert abs(float(within) - float(within_shown)) <= allowed + 0.01, f"\n{shown}\n{line}"
 
 
 # ------------------------------------------------------------------------------ a tracking sweep
