@@ -29,6 +29,8 @@ and 100 load cases.
 parameters at 0.025 mm, noise seeds 0 and 1, four starts each with every hardpoint 3-10 mm and every
 stiffness 0.5-2x off, against the optimum (the fit started at the truth); and the double wishbone with
 every hardpoint free, noise-free, from the design and the same four starts, against the truth.
+``--noise-seeds 0 --no-wishbone`` with it: noise seed 0's lines alone (what ``tests/fit/test_docs.py``
+runs against docs/fit.md's block).
 ``--hold-tolerance X`` with it: the directions held at the residual's level are those below ``X`` of
 the largest singular value (default ``fit._solve.LEVEL_HOLD_TOLERANCE``; 1 holds every barely seen
 hardpoint direction so, as the reverted merge f753653 did, but with the fit's release of such holds).
@@ -65,6 +67,8 @@ from hardpoints.fit import FitResult, Loads, _solve, fit, free_parameters, pertu
 from hardpoints.io.model import model_from_document, read_model
 
 STARTS = (0, 1, 2, 3)
+#: The noise seeds of the mcpherson's starts (``--starts``).
+NOISE_SEEDS = (0, 1)
 T = TypeVar("T")
 SIZES = {9: (3, 3), 25: (5, 5), 100: (10, 10)}
 
@@ -341,13 +345,14 @@ def _timed_fit(
     return wall, cpu, result, held
 
 
-def starts() -> None:
+def starts(noise_seeds: tuple[int, ...] = NOISE_SEEDS, wishbone: bool = True) -> None:
     """Issue 19's starts, one line each: iterations, wall and CPU time, converged, the residual, the
     holds at the residual's level (:func:`_timed_fit`) and where the fit ends.
 
-    The mcpherson (noise seeds 0 and 1): the largest distance of a determined parameter from the
-    optimum, in its sigma, and the weakest seen stiffnesses' values (N/mm) beside the optimum's (the
-    fit started at the truth). The noise-free double wishbone with every hardpoint free: the
+    The mcpherson (``noise_seeds``, by default 0 and 1; each seed's lines are the same whichever
+    others are run): the largest distance of a determined parameter from the optimum, in its sigma,
+    and the weakest seen stiffnesses' values (N/mm) beside the optimum's (the fit started at the
+    truth). With ``wishbone``, the noise-free double wishbone with every hardpoint free: the
     largest error of a determined coordinate (mm) and of the rate (relative) against the truth.
     """
     truth = read_model("mcpherson")
@@ -363,7 +368,7 @@ def starts() -> None:
         f"  {'seed':>4} {'start':>6} {columns} {'determined':>10} {'from optimum':>12}  "
         + "  ".join(f"{name:>16}" for name in SHOWN)
     )
-    for noise_seed in (0, 1):
+    for noise_seed in noise_seeds:
         simulation, loads = _paper_cases(truth, 0.025, noise_seed)
         optimum = fit(simulation.measurement, truth, loads)
         determined = np.array([p.determined for p in optimum.parameters])
@@ -386,6 +391,9 @@ def starts() -> None:
                 f"{apart.max():>12.2g}  {values}"
             )
         print(f"  noise seed {noise_seed}: the four starts {total:.2f} s of CPU")
+    if not wishbone:
+        print()
+        return
     document = copy.deepcopy(read_model("double-wishbone").document)
     document["fit"] = {"free": WISHBONE_EVERY_HARDPOINT}
     wishbone = model_from_document(document, "double-wishbone, every hardpoint free")
@@ -578,6 +586,19 @@ def main(argv: list[str] | None = None) -> None:
         help="only issue 19's starts: mcpherson and double wishbone, per start",
     )
     parser.add_argument(
+        "--noise-seeds",
+        type=int,
+        nargs="+",
+        default=list(NOISE_SEEDS),
+        help="with --starts: the mcpherson's noise seeds (default 0 1)",
+    )
+    parser.add_argument(
+        "--wishbone",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="with --starts: the double wishbone's starts too (--no-wishbone: the mcpherson's only)",
+    )
+    parser.add_argument(
         "--hold-tolerance",
         type=float,
         default=None,
@@ -603,7 +624,7 @@ def main(argv: list[str] | None = None) -> None:
         against(args.against)
         return
     if args.starts:
-        starts()
+        starts(tuple(args.noise_seeds), args.wishbone)
         return
     if args.profile:
         profile(9)
