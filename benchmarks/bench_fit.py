@@ -345,14 +345,14 @@ def _timed_fit(
     return wall, cpu, result, held
 
 
-def starts(noise_seeds: tuple[int, ...] = NOISE_SEEDS, wishbone: bool = True) -> None:
+def starts(noise_seeds: tuple[int, ...] = NOISE_SEEDS, with_wishbone: bool = True) -> None:
     """Issue 19's starts, one line each: iterations, wall and CPU time, converged, the residual, the
     holds at the residual's level (:func:`_timed_fit`) and where the fit ends.
 
     The mcpherson (``noise_seeds``, by default 0 and 1; each seed's lines are the same whichever
     others are run): the largest distance of a determined parameter from the optimum, in its sigma,
     and the weakest seen stiffnesses' values (N/mm) beside the optimum's (the fit started at the
-    truth). With ``wishbone``, the noise-free double wishbone with every hardpoint free: the
+    truth). With ``with_wishbone``, the noise-free double wishbone with every hardpoint free: the
     largest error of a determined coordinate (mm) and of the rate (relative) against the truth.
     """
     truth = read_model("mcpherson")
@@ -391,7 +391,7 @@ def starts(noise_seeds: tuple[int, ...] = NOISE_SEEDS, wishbone: bool = True) ->
                 f"{apart.max():>12.2g}  {values}"
             )
         print(f"  noise seed {noise_seed}: the four starts {total:.2f} s of CPU")
-    if not wishbone:
+    if not with_wishbone:
         print()
         return
     document = copy.deepcopy(read_model("double-wishbone").document)
