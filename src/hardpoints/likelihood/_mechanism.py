@@ -418,13 +418,13 @@ def _predict(model: _Model, state: _State) -> tuple[np.ndarray, ...]:
     return tuple(a @ np.swapaxes(R[:, p], 1, 2) + t[:, p, None] for p, a in enumerate(state.shapes))
 
 
-def _joint_derivatives(model: _Model, state: _State, j: int):
+def _joint_derivatives(model: _Model, state: _State, j: int, relative=None):
     """How S2's motion seen from S1 moves (``X_R <- X_R Exp(eta)``, ``X_t <- X_t + tau``) along
     joint ``j``'s coordinates, ``eta_q, tau_q`` (L, 3, k), and its free frame directions,
-    ``eta_f, tau_f`` (L, 3, n_free)."""
+    ``eta_f, tau_f`` (L, 3, n_free); ``relative``: :func:`_relative` of the joint, when computed."""
     motion = model.motions[j]
     J1, _, J2, o2 = state.frames[j]
-    R_M, t_M, X_R, _ = _relative(model, state, j)
+    R_M, t_M, X_R, _ = _relative(model, state, j) if relative is None else relative
     L = len(X_R)
     omega, tau = motion_derivatives(motion, state.s[j])
     X_o2 = X_R @ skew(o2)
@@ -493,19 +493,22 @@ def _jacobians(
     """
     w = model.w if w is None else w
     L, P = len(state.R_root), len(state.shapes)
-    n_shapes = layout.shape[-1].stop  # the shapes come first among the global unknowns, then the frames
-    D = np.zeros((L, P, 6, layout.n_x + layout.n_g - n_shapes))  # per part: d(omega, delta_t) / d(x, frames)
+    # per part: d(omega, delta_t) / d(its load-case unknowns), d(...) / d(its path's frames), over its
+    # own columns (:func:`_part_columns`, in their order): (L, 6, c_x), (L, 6, c_f)
+    D_x: dict[int, np.ndarray] = {}
+    D_f: dict[int, np.ndarray] = {}
     R, t = np.zeros((L, P, 3, 3)), np.zeros((L, P, 3))
-    for r, (part, sl) in enumerate(zip(model.forest.roots, layout.root, strict=True)):
-        D[:, part, :, sl] = np.eye(6)
+    for r, part in enumerate(model.forest.roots):
+        D_x[part], D_f[part] = np.broadcast_to(np.eye(6), (L, 6, 6)), np.zeros((L, 6, 0))
         R[:, part], t[:, part] = state.R_root[:, r], state.t_root[:, r]
     needed = _carrying(model, parts)
     for e in model.forest.edges:
         j, p, c = e.joint, e.parent, e.child
         if c not in needed:
             continue
-        _, _, X_R, X_t = _relative(model, state, j)
-        eta_q, tau_q, eta_f, tau_f = _joint_derivatives(model, state, j)
+        relative = _relative(model, state, j)
+        _, _, X_R, X_t = relative
+        eta_q, tau_q, eta_f, tau_f = _joint_derivatives(model, state, j, relative)
         Y_R, Y_t = (X_R, X_t) if e.forward else _inverted(X_R, X_t)
         if not e.forward:
             flip = skew(Y_t)  # -[X_R^T X_t]_x
@@ -516,13 +519,8 @@ def _jacobians(
         carry[:, :3, :3] = np.swapaxes(Y_R, 1, 2)
         carry[:, 3:, :3] = -R[:, p] @ skew(Y_t)
         carry[:, 3:, 3:] = np.eye(3)
-        D[:, c] = carry @ D[:, p]
-        q, f = layout.coordinates[j], layout.frames[j]
-        f = slice(layout.n_x + f.start - n_shapes, layout.n_x + f.stop - n_shapes)
-        D[:, c, :3, q] += eta_q
-        D[:, c, 3:, q] += R[:, p] @ tau_q
-        D[:, c, :3, f] += eta_f
-        D[:, c, 3:, f] += R[:, p] @ tau_f
+        D_x[c] = np.concatenate([carry @ D_x[p], np.concatenate([eta_q, R[:, p] @ tau_q], axis=1)], axis=-1)
+        D_f[c] = np.concatenate([carry @ D_f[p], np.concatenate([eta_f, R[:, p] @ tau_f], axis=1)], axis=-1)
         R[:, c] = R[:, p] @ Y_R
         t[:, c] = np.einsum("lij,lj->li", R[:, p], Y_t) + t[:, p]
     out = []
@@ -531,9 +529,7 @@ def _jacobians(
     ):
         if parts is not None and p not in parts:
             continue
-        own = layout.shape[p]
-        frames = g[: len(g) - (own.stop - own.start)]
-        moves = D[:, p][..., np.concatenate([x, layout.n_x + frames - n_shapes])]  # (L, 6, c)
+        moves = np.concatenate([D_x[p], D_f[p]], axis=-1)  # (L, 6, c): along x, then the frames of g
         Ra = a @ np.swapaxes(R[:, p], 1, 2)  # (L, M_p, 3)
         J = np.empty(Ra.shape + (moves.shape[-1] + basis.shape[-1],))
         J[..., : moves.shape[-1]] = _moved_marks(R[:, p] @ moves[:, :3], moves[:, 3:], Ra)
