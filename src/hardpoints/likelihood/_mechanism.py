@@ -72,6 +72,7 @@ from ._solver import (
     SIGMA_POINT_CASES,
     STEP_TOLERANCE,
     BlockCache,
+    BlockSums,
     NormalEquations,
     block_sums,
     blocked_information,
@@ -81,6 +82,7 @@ from ._solver import (
     eliminated_products,
     normal_equations,
     reduced_information,
+    summed_step,
 )
 from ._verdict import (
     _Z_95,
@@ -602,13 +604,17 @@ def _assembled(
     layout: _Layout,
     L: int,
     base: NormalEquations | None = None,
+    in_place: bool = False,
 ) -> NormalEquations:
     """The normal equations of the parts' own ones (:func:`_part_equations`) added into their
-    columns, on top of ``base`` (L load cases; default zeros)."""
+    columns, on top of ``base`` (L load cases; default zeros): into ``base``'s own arrays with
+    ``in_place`` (a base made for it, :func:`_tiled_equations`), else into copies."""
     if base is None:
         H_ll, H_lg = np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g))
         H_gg, b_l, b_g = np.zeros((layout.n_g, layout.n_g)), np.zeros((L, layout.n_x)), np.zeros(layout.n_g)
         cost = 0.0
+    elif in_place:
+        H_ll, H_lg, H_gg, b_l, b_g, cost = base.H_ll, base.H_lg, base.H_gg, base.b_l, base.b_g, base.cost
     else:
         H_ll, H_lg, H_gg = base.H_ll.copy(), base.H_lg.copy(), base.H_gg.copy()
         b_l, b_g, cost = base.b_l.copy(), base.b_g.copy(), base.cost
@@ -689,24 +695,30 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
     its standard deviation or an accepted step moves no unknown by more than ``STEP_TOLERANCE`` of
     its scale.
 
-    Block by block of load cases (:func:`~._solver.case_blocks`, :func:`~._solver.blocked_step`):
-    the normal equations of a block are evaluated, eliminated and summed, and kept only within
-    :data:`~._solver.CACHE_BYTES`; a trial step is judged by its residuals alone."""
+    Block by block of load cases (:func:`~._solver.case_blocks`): the normal equations of a block
+    are evaluated, eliminated and summed, and kept only within :data:`~._solver.CACHE_BYTES`; a
+    state's sums and its first step in one pass (:func:`~._solver.summed_step`), a step after a
+    refused one from its sums (:func:`~._solver.blocked_step`); a trial step is judged by its
+    residuals alone."""
     state = _in_part_frames(model, state)
     blocks = case_blocks(len(state.R_root))
     layout = _layout(model, state)
     equations = _block_equations(model, state, layout)
-    sums = block_sums(equations, blocks)
+    sums: BlockSums | None = None  # of the state, with its first step (summed_step)
     lam, converged, iterations = 1e-6, False, 0
     n_obs = max(model.n_observations, 1)
     while iterations < max_iterations:
         iterations += 1
         try:
-            dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
+            if sums is None:
+                sums, (dg, dx, predicted) = summed_step(equations, blocks, lam)
+            else:
+                dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
             finite = bool(np.isfinite(dg).all() and np.isfinite(dx).all())
         except np.linalg.LinAlgError:
             finite = False
         if finite:
+            assert sums is not None
             if predicted <= tolerance**2 * sums.cost / n_obs:
                 converged = True
                 break
@@ -716,7 +728,7 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
             if _cost(model, trial, blocks) <= sums.cost + _cost_rounding(model, sums.cost):
                 state, layout = trial, _layout(model, trial)
                 equations = _block_equations(model, state, layout)
-                sums = block_sums(equations, blocks)
+                sums = None
                 lam = max(lam / 10.0, 1e-15)
                 if size <= STEP_TOLERANCE:
                     converged = True
@@ -725,6 +737,8 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
         lam *= 10.0
         if lam > 1e12:
             break
+    if sums is None:
+        sums = block_sums(equations, blocks)
     return _Solution(state, sums.cost, layout, iterations, converged, model, equations)
 
 
@@ -753,7 +767,10 @@ def _noise_information(
     of the Cholesky factor of the marginal covariance, lower triangular: column ``i`` moves only
     the coordinates from the ``i``-th on. So each sigma point evaluates again the rows of the parts
     it moves alone, and takes the others' normal equations as they are at the estimate (the root
-    part's rows, with equal weights along the axes, are never moved).
+    part's rows, with equal weights along the axes, are never moved). When every sigma point of a
+    block fits in one batch (few load cases), they are evaluated at once, each with the rows of
+    every part some sigma point moves (a part a point does not move has the same rows as at the
+    estimate): one evaluation instead of one per group.
     """
     isotropic = all(bool(np.all(w[..., 1:] == w[..., :1])) for w in model.w)
     picked = range(len(layout.coordinates)) if joints is None else joints
@@ -779,7 +796,10 @@ def _noise_information(
         columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, l, n)
         steps[:n, :, index] = columns
         steps[n:, :, index] = -columns
-        for parts, points in _sigma_groups(columns, index, columns_of).items():
+        groups = _sigma_groups(columns, index, columns_of)
+        if 2 * n * L <= SIGMA_POINT_CASES:  # every sigma point in one batch: its parts, the groups'
+            groups = {tuple(sorted({p for parts in groups for p in parts})): list(range(2 * n))}
+        for parts, points in groups.items():
             kept = [at_estimate[p] for p in range(len(at_estimate)) if p not in parts]
             base = _assembled(kept, layout, L)
             per_batch = max(1, SIGMA_POINT_CASES // L)
@@ -792,7 +812,7 @@ def _noise_information(
                 tiled = replace(model_one, y=tuple(np.tile(y, (k, 1, 1)) for y in model_one.y))
                 w = tuple(np.tile(w, (k, 1, 1)) for w in model_one.w)
                 own = _part_equations(tiled, moved, layout, w, parts)
-                moved_neq = _assembled(own, layout, k * L, _tiled_equations(base, k))
+                moved_neq = _assembled(own, layout, k * L, _tiled_equations(base, k), in_place=True)
                 total += moved_neq.H_gg - eliminated_products(moved_neq.H_ll, moved_neq.H_lg)
     return 0.5 * (total + total.T) / (2 * n) - S
 

@@ -64,6 +64,7 @@ __all__ = [
     "reduced_information",
     "solve",
     "Solution",
+    "summed_step",
 ]
 
 #: The iterations end when the next Gauss-Newton step would move the estimate by at most this
@@ -273,35 +274,81 @@ def blocked_step(
     predicted : float
         The decrease of the cost on the undamped Gauss-Newton model.
     """
-    S, rhs = _damped(sums.H_gg, lam), sums.b_g.copy()
     solved = BlockCache()
-    n_l = 0
+    products = [_kept_elimination(equations(sl), lam, sl, solved) for sl in blocks]
+    return _finished_step(equations, blocks, sums, lam, products, solved, complement)
+
+
+def summed_step(
+    equations: Callable[[slice], NormalEquations], blocks: list[slice], lam: float
+) -> tuple[BlockSums, tuple[np.ndarray, np.ndarray, float]]:
+    """:func:`block_sums` and :func:`blocked_step` at one state in one pass over its blocks: each
+    block's normal equations read once for both (a block the :class:`BlockCache` does not keep is
+    evaluated once less), the same sums and the same step, to the bit."""
+    H_gg = b_g = None
+    cost = 0.0
+    solved = BlockCache()
+    products = []
     for sl in blocks:
         neq = equations(sl)
-        X, products = eliminated(
-            _damped(neq.H_ll, lam), np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1)
-        )
-        S -= products[:-1, :-1]
-        rhs -= products[:-1, -1]
-        solved.keep(sl, X)
-        n_l = neq.H_ll.shape[-1]
+        H_gg = neq.H_gg.copy() if H_gg is None else H_gg + neq.H_gg
+        b_g = neq.b_g.copy() if b_g is None else b_g + neq.b_g
+        cost += neq.cost
+        products.append(_kept_elimination(neq, lam, sl, solved))
+    assert H_gg is not None and b_g is not None
+    sums = BlockSums(H_gg, b_g, cost)
+    return sums, _finished_step(equations, blocks, sums, lam, products, solved)
+
+
+def _eliminated_block(neq: NormalEquations, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """A block's damped elimination: ``X = H_ll^-1 [H_lg, b_l]`` (l, n_l, n_g + 1) and its Schur
+    products (n_g + 1, n_g + 1) (:func:`eliminated`)."""
+    return eliminated(_damped(neq.H_ll, lam), np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1))
+
+
+def _kept_elimination(neq: NormalEquations, lam: float, sl: slice, solved: BlockCache) -> np.ndarray:
+    """The Schur products of the block ``sl``'s :func:`_eliminated_block`, its solutions kept in
+    ``solved`` (within its budget)."""
+    X, products = _eliminated_block(neq, lam)
+    solved.keep(sl, X)
+    return products
+
+
+def _finished_step(
+    equations: Callable[[slice], NormalEquations],
+    blocks: list[slice],
+    sums: BlockSums,
+    lam: float,
+    products: list[np.ndarray],
+    solved: BlockCache,
+    complement: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`blocked_step` from each block's Schur products (:func:`_kept_elimination`, in the
+    order of ``blocks``) and the solutions ``solved`` kept: the reduced system solved, then each
+    block's own step and its terms of the decrease (a solution not kept is solved again)."""
+    S, rhs = _damped(sums.H_gg, lam), sums.b_g.copy()
+    for block_products in products:
+        S -= block_products[:-1, :-1]
+        rhs -= block_products[:-1, -1]
     if complement is None:
         dg = -np.linalg.solve(S, rhs)
     else:
         dg = -complement @ np.linalg.solve(complement.T @ S @ complement, complement.T @ rhs)
-    dx = np.empty((blocks[-1].stop, n_l))
+    dx: np.ndarray | None = None
     b_d, d_H_d = float(sums.b_g @ dg), float(dg @ sums.H_gg @ dg)
     for sl in blocks:
         neq = equations(sl)
         X = solved.get(sl)
         if X is None:
-            right = np.concatenate([neq.H_lg, neq.b_l[..., None]], axis=-1)
-            X = eliminated(_damped(neq.H_ll, lam), right)[0]
+            X = _eliminated_block(neq, lam)[0]
+        if dx is None:
+            dx = np.empty((blocks[-1].stop, neq.H_ll.shape[-1]))
         dx[sl] = d = -(X[..., -1] + X[..., :-1] @ dg)
         H_lg_dg = (neq.H_lg @ dg[:, None])[..., 0]
         H_ll_d = (neq.H_ll @ d[..., None])[..., 0]
         b_d += float(np.sum(neq.b_l * d))
         d_H_d += 2.0 * float(np.sum(d * H_lg_dg)) + float(np.sum(d * H_ll_d))
+    assert dx is not None
     return dg, dx, -(2.0 * b_d + d_H_d)
 
 
