@@ -1,7 +1,7 @@
 """CPU time of the maximum likelihood's stages in one ``identify`` (issue 20: where the time goes).
 
     PYTHONPATH=SRC python benchmarks/time_ml_stages.py MARKS.csv [--estimator closed-form]
-    python benchmarks/time_ml_stages.py --cases N [--estimator closed-form] [--trees DIR,DIR]
+    python benchmarks/time_ml_stages.py --cases N [--estimator closed-form] [--trees DIR,DIR [--rounds N]]
 
 ``hardpoints.identify`` (the default: the ideal joints solved together) on the example's mechanism,
 with each stage wrapped to sum its CPU time (``time.process_time``): the free fits
@@ -22,6 +22,9 @@ points are then freed once ``identify`` has its canonical copy), so the peak is 
 ``--cases N``: the example's load cases replicated to N (``bench_csv.write_cases_csv``) instead of
 a file. ``--trees A,B``: the same run once per source tree (each first on ``PYTHONPATH``, in a fresh
 process, one after the other), each tree's lines under its name: two trees side by side in one run.
+``--rounds N`` (with ``--trees``): N such rounds, the trees' order reversed every other round, so
+that a change of the machine's load weighs on both trees alike (their CPU times vary by 1.3x from
+run to run on a loaded machine: compare the rounds' spread, not one run).
 """
 
 from __future__ import annotations
@@ -138,6 +141,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--cases", type=int, help="the example replicated to this many load cases")
     parser.add_argument("--estimator", choices=["closed-form"], help="the closed form's stages")
     parser.add_argument("--trees", default="", help="source trees to run in turn, comma-separated")
+    parser.add_argument("--rounds", type=int, default=1, help="with --trees: rounds, alternating their order")
     args = parser.parse_args(argv)
     if (args.marks is None) == (args.cases is None):
         parser.error("give a measurement CSV or --cases N, not both")
@@ -151,12 +155,14 @@ def main(argv: list[str] | None = None) -> None:
         if not args.trees:
             (closed_form_stages if args.estimator else likelihood_stages)(path)
             return
-        for tree in (str(Path(t).resolve()) for t in args.trees.split(",") if t):
-            env = dict(os.environ, PYTHONPATH=os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")]))
-            command = [sys.executable, __file__, path]
-            command += ["--estimator", "closed-form"] if args.estimator else []
-            done = subprocess.run(command, capture_output=True, text=True, env=env, check=True)
-            print(f"[{tree}]\n{done.stdout}", end="", flush=True)
+        trees = [str(Path(t).resolve()) for t in args.trees.split(",") if t]
+        for round_ in range(args.rounds):
+            for tree in trees if round_ % 2 == 0 else trees[::-1]:
+                env = dict(os.environ, PYTHONPATH=os.pathsep.join([tree, os.environ.get("PYTHONPATH", "")]))
+                command = [sys.executable, __file__, path]
+                command += ["--estimator", "closed-form"] if args.estimator else []
+                done = subprocess.run(command, capture_output=True, text=True, env=env, check=True)
+                print(f"[{tree}]\n{done.stdout}", end="", flush=True)
 
 
 if __name__ == "__main__":
