@@ -14,8 +14,9 @@ import joints_together as jt
 import numpy as np
 import pytest
 
+from hardpoints.joints._motions import MOTIONS
 from hardpoints.kinematics import fit_poses
-from hardpoints.likelihood import IdealJoint, _solver, fit_joint, fit_mechanism
+from hardpoints.likelihood import IdealJoint, _estimate, _mechanism, _model, _solver, fit_joint, fit_mechanism
 from hardpoints.likelihood._free import free_fits
 from hardpoints.testing import two_part_scene
 
@@ -74,6 +75,74 @@ def test_fit_mechanism_in_blocks_is_that_of_one_block(monkeypatch, paper):
     assert blocked.cost == pytest.approx(one.cost, rel=1e-10)
     for name, joint in one.joints.items():
         _same(blocked.joints[name], joint, cost_rtol=1e-10)
+
+
+def _pairwise_start(kind="spherical", n_cases=7):
+    """A joint's likelihood problem at its closed-form start, noisy marks (``fit_joint``'s)."""
+    measurement, _, _ = two_part_scene(kind, np.random.default_rng(11), n_cases=n_cases)
+    points = measurement.points + np.random.default_rng(12).normal(0.0, SIGMA, measurement.points.shape)
+    points, used, sigma = _estimate._check_marks(points, None, SIGMA, ("s1", "s2"))
+    cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref, start = _estimate._closed_form_start(
+        kind, points, used, sigma, 0, ("s1", "s2"), None, None
+    )
+    problem = _estimate._problem(MOTIONS[kind], points, used, sigma, cases, active)
+    own = (shapes[0][active[0]], shapes[1][active[1]])
+    state = _estimate.initial_state(MOTIONS[kind], own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
+    return problem, _model.in_part_frames(state)
+
+
+@pytest.mark.parametrize("block, budget", [(None, None), (2, 0), (3, 10**9)])
+def test_summed_step_is_block_sums_then_blocked_step(block, budget, monkeypatch):
+    """``summed_step``'s one pass over the blocks gives ``block_sums``' sums and ``blocked_step``'s
+    step, to the bit (the same products summed in the same order): in one block, in blocks of 2
+    with nothing kept (each block evaluated again for the second pass), in blocks of 3 all kept."""
+    problem, state = _pairwise_start()
+    _, bases = _solver.evaluate(problem, state)
+    blocks = _solver.case_blocks(problem.n_cases, block)
+    if budget is not None:
+        monkeypatch.setattr(_solver, "CACHE_BYTES", budget)
+    for lam in (1e-6, 1e-2):
+        sums, (dg, dx, predicted) = _solver.summed_step(
+            _solver.block_equations(problem, state, bases), blocks, lam
+        )
+        equations = _solver.block_equations(problem, state, bases)
+        expected = _solver.block_sums(equations, blocks)
+        dg_expected, dx_expected, predicted_expected = _solver.blocked_step(equations, blocks, expected, lam)
+        assert sums.cost == expected.cost > 1.0  # noisy: a cost of order the observations
+        assert np.array_equal(sums.H_gg, expected.H_gg) and np.array_equal(sums.b_g, expected.b_g)
+        assert np.array_equal(dg, dg_expected) and np.array_equal(dx, dx_expected)
+        assert predicted == predicted_expected > 0.0
+
+
+def test_sigma_points_in_one_batch_are_those_by_groups_of_parts(monkeypatch, paper):
+    """With few load cases every sigma point of the together fit's noise-made information is taken
+    in one batch with the rows of every part some point moves; by groups of the parts each point
+    moves (one point a batch) the same information, to the rounding (the parts' rows summed in
+    another order): the estimate is the same, the noise shares (1 less a ratio of the information
+    less its excess to it) to 1e-9, the covariances (its inverse: the rounding times its condition,
+    as in :func:`_same`) to 1e-6 of their largest (1e-9 apart on the corner)."""
+    scene, marks = paper
+    joints = [
+        IdealJoint(j.name, j.kind, (scene.parts[j.parts[0]], scene.parts[j.parts[1]])) for j in scene.joints
+    ]
+    options = dict(
+        parts=scene.parts, joints=joints, sigma_mm=SIGMA, reference=scene.reference, verdict="share"
+    )
+    n = sum(MOTIONS[j.kind].size for j in joints)  # 2 n sigma points per load case
+    assert 2 * n * len(marks) <= _mechanism.SIGMA_POINT_CASES  # in one batch by default
+    one = fit_mechanism(marks, **options)
+    monkeypatch.setattr(_mechanism, "SIGMA_POINT_CASES", 1)
+    grouped = fit_mechanism(marks, **options)
+    assert grouped.cost == one.cost
+    for name, joint in one.joints.items():
+        other = grouped.joints[name]
+        assert np.array_equal(other.params.location, joint.params.location)
+        assert other.noise_share == pytest.approx(joint.noise_share, rel=1e-6, abs=1e-9)
+        assert joint.covariance is not None and other.covariance is not None
+        scale = np.abs(joint.covariance.matrix).max()
+        np.testing.assert_allclose(
+            other.covariance.matrix, joint.covariance.matrix, rtol=0, atol=1e-6 * scale
+        )
 
 
 def _same(blocked, one, cost_rtol=1e-12):
