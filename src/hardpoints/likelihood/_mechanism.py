@@ -72,6 +72,7 @@ from ._solver import (
     SIGMA_POINT_CASES,
     STEP_TOLERANCE,
     BlockCache,
+    BlockSums,
     NormalEquations,
     block_sums,
     blocked_information,
@@ -81,6 +82,7 @@ from ._solver import (
     eliminated_products,
     normal_equations,
     reduced_information,
+    summed_step,
 )
 from ._verdict import (
     _Z_95,
@@ -418,13 +420,13 @@ def _predict(model: _Model, state: _State) -> tuple[np.ndarray, ...]:
     return tuple(a @ np.swapaxes(R[:, p], 1, 2) + t[:, p, None] for p, a in enumerate(state.shapes))
 
 
-def _joint_derivatives(model: _Model, state: _State, j: int):
+def _joint_derivatives(model: _Model, state: _State, j: int, relative=None):
     """How S2's motion seen from S1 moves (``X_R <- X_R Exp(eta)``, ``X_t <- X_t + tau``) along
     joint ``j``'s coordinates, ``eta_q, tau_q`` (L, 3, k), and its free frame directions,
-    ``eta_f, tau_f`` (L, 3, n_free)."""
+    ``eta_f, tau_f`` (L, 3, n_free); ``relative``: :func:`_relative` of the joint, when computed."""
     motion = model.motions[j]
     J1, _, J2, o2 = state.frames[j]
-    R_M, t_M, X_R, _ = _relative(model, state, j)
+    R_M, t_M, X_R, _ = _relative(model, state, j) if relative is None else relative
     L = len(X_R)
     omega, tau = motion_derivatives(motion, state.s[j])
     X_o2 = X_R @ skew(o2)
@@ -493,19 +495,22 @@ def _jacobians(
     """
     w = model.w if w is None else w
     L, P = len(state.R_root), len(state.shapes)
-    n_shapes = layout.shape[-1].stop  # the shapes come first among the global unknowns, then the frames
-    D = np.zeros((L, P, 6, layout.n_x + layout.n_g - n_shapes))  # per part: d(omega, delta_t) / d(x, frames)
+    # per part: d(omega, delta_t) / d(its load-case unknowns), d(...) / d(its path's frames), over its
+    # own columns (:func:`_part_columns`, in their order): (L, 6, c_x), (L, 6, c_f)
+    D_x: dict[int, np.ndarray] = {}
+    D_f: dict[int, np.ndarray] = {}
     R, t = np.zeros((L, P, 3, 3)), np.zeros((L, P, 3))
-    for r, (part, sl) in enumerate(zip(model.forest.roots, layout.root, strict=True)):
-        D[:, part, :, sl] = np.eye(6)
+    for r, part in enumerate(model.forest.roots):
+        D_x[part], D_f[part] = np.broadcast_to(np.eye(6), (L, 6, 6)), np.zeros((L, 6, 0))
         R[:, part], t[:, part] = state.R_root[:, r], state.t_root[:, r]
     needed = _carrying(model, parts)
     for e in model.forest.edges:
         j, p, c = e.joint, e.parent, e.child
         if c not in needed:
             continue
-        _, _, X_R, X_t = _relative(model, state, j)
-        eta_q, tau_q, eta_f, tau_f = _joint_derivatives(model, state, j)
+        relative = _relative(model, state, j)
+        _, _, X_R, X_t = relative
+        eta_q, tau_q, eta_f, tau_f = _joint_derivatives(model, state, j, relative)
         Y_R, Y_t = (X_R, X_t) if e.forward else _inverted(X_R, X_t)
         if not e.forward:
             flip = skew(Y_t)  # -[X_R^T X_t]_x
@@ -516,13 +521,8 @@ def _jacobians(
         carry[:, :3, :3] = np.swapaxes(Y_R, 1, 2)
         carry[:, 3:, :3] = -R[:, p] @ skew(Y_t)
         carry[:, 3:, 3:] = np.eye(3)
-        D[:, c] = carry @ D[:, p]
-        q, f = layout.coordinates[j], layout.frames[j]
-        f = slice(layout.n_x + f.start - n_shapes, layout.n_x + f.stop - n_shapes)
-        D[:, c, :3, q] += eta_q
-        D[:, c, 3:, q] += R[:, p] @ tau_q
-        D[:, c, :3, f] += eta_f
-        D[:, c, 3:, f] += R[:, p] @ tau_f
+        D_x[c] = np.concatenate([carry @ D_x[p], np.concatenate([eta_q, R[:, p] @ tau_q], axis=1)], axis=-1)
+        D_f[c] = np.concatenate([carry @ D_f[p], np.concatenate([eta_f, R[:, p] @ tau_f], axis=1)], axis=-1)
         R[:, c] = R[:, p] @ Y_R
         t[:, c] = np.einsum("lij,lj->li", R[:, p], Y_t) + t[:, p]
     out = []
@@ -531,9 +531,7 @@ def _jacobians(
     ):
         if parts is not None and p not in parts:
             continue
-        own = layout.shape[p]
-        frames = g[: len(g) - (own.stop - own.start)]
-        moves = D[:, p][..., np.concatenate([x, layout.n_x + frames - n_shapes])]  # (L, 6, c)
+        moves = np.concatenate([D_x[p], D_f[p]], axis=-1)  # (L, 6, c): along x, then the frames of g
         Ra = a @ np.swapaxes(R[:, p], 1, 2)  # (L, M_p, 3)
         J = np.empty(Ra.shape + (moves.shape[-1] + basis.shape[-1],))
         J[..., : moves.shape[-1]] = _moved_marks(R[:, p] @ moves[:, :3], moves[:, 3:], Ra)
@@ -606,13 +604,17 @@ def _assembled(
     layout: _Layout,
     L: int,
     base: NormalEquations | None = None,
+    in_place: bool = False,
 ) -> NormalEquations:
     """The normal equations of the parts' own ones (:func:`_part_equations`) added into their
-    columns, on top of ``base`` (L load cases; default zeros)."""
+    columns, on top of ``base`` (L load cases; default zeros): into ``base``'s own arrays with
+    ``in_place`` (a base made for it, :func:`_tiled_equations`), else into copies."""
     if base is None:
         H_ll, H_lg = np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g))
         H_gg, b_l, b_g = np.zeros((layout.n_g, layout.n_g)), np.zeros((L, layout.n_x)), np.zeros(layout.n_g)
         cost = 0.0
+    elif in_place:
+        H_ll, H_lg, H_gg, b_l, b_g, cost = base.H_ll, base.H_lg, base.H_gg, base.b_l, base.b_g, base.cost
     else:
         H_ll, H_lg, H_gg = base.H_ll.copy(), base.H_lg.copy(), base.H_gg.copy()
         b_l, b_g, cost = base.b_l.copy(), base.b_g.copy(), base.cost
@@ -693,24 +695,30 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
     its standard deviation or an accepted step moves no unknown by more than ``STEP_TOLERANCE`` of
     its scale.
 
-    Block by block of load cases (:func:`~._solver.case_blocks`, :func:`~._solver.blocked_step`):
-    the normal equations of a block are evaluated, eliminated and summed, and kept only within
-    :data:`~._solver.CACHE_BYTES`; a trial step is judged by its residuals alone."""
+    Block by block of load cases (:func:`~._solver.case_blocks`): the normal equations of a block
+    are evaluated, eliminated and summed, and kept only within :data:`~._solver.CACHE_BYTES`; a
+    state's sums and its first step in one pass (:func:`~._solver.summed_step`), a step after a
+    refused one from its sums (:func:`~._solver.blocked_step`); a trial step is judged by its
+    residuals alone."""
     state = _in_part_frames(model, state)
     blocks = case_blocks(len(state.R_root))
     layout = _layout(model, state)
     equations = _block_equations(model, state, layout)
-    sums = block_sums(equations, blocks)
+    sums: BlockSums | None = None  # of the state, with its first step (summed_step)
     lam, converged, iterations = 1e-6, False, 0
     n_obs = max(model.n_observations, 1)
     while iterations < max_iterations:
         iterations += 1
         try:
-            dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
+            if sums is None:
+                sums, (dg, dx, predicted) = summed_step(equations, blocks, lam)
+            else:
+                dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
             finite = bool(np.isfinite(dg).all() and np.isfinite(dx).all())
         except np.linalg.LinAlgError:
             finite = False
         if finite:
+            assert sums is not None
             if predicted <= tolerance**2 * sums.cost / n_obs:
                 converged = True
                 break
@@ -720,7 +728,7 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
             if _cost(model, trial, blocks) <= sums.cost + _cost_rounding(model, sums.cost):
                 state, layout = trial, _layout(model, trial)
                 equations = _block_equations(model, state, layout)
-                sums = block_sums(equations, blocks)
+                sums = None
                 lam = max(lam / 10.0, 1e-15)
                 if size <= STEP_TOLERANCE:
                     converged = True
@@ -729,6 +737,8 @@ def _solve(model: _Model, state: _State, max_iterations: int, tolerance: float) 
         lam *= 10.0
         if lam > 1e12:
             break
+    if sums is None:
+        sums = block_sums(equations, blocks)
     return _Solution(state, sums.cost, layout, iterations, converged, model, equations)
 
 
@@ -757,7 +767,10 @@ def _noise_information(
     of the Cholesky factor of the marginal covariance, lower triangular: column ``i`` moves only
     the coordinates from the ``i``-th on. So each sigma point evaluates again the rows of the parts
     it moves alone, and takes the others' normal equations as they are at the estimate (the root
-    part's rows, with equal weights along the axes, are never moved).
+    part's rows, with equal weights along the axes, are never moved). When every sigma point of a
+    block fits in one batch (few load cases), they are evaluated at once, each with the rows of
+    every part some sigma point moves (a part a point does not move has the same rows as at the
+    estimate): one evaluation instead of one per group.
     """
     isotropic = all(bool(np.all(w[..., 1:] == w[..., :1])) for w in model.w)
     picked = range(len(layout.coordinates)) if joints is None else joints
@@ -783,7 +796,10 @@ def _noise_information(
         columns = np.sqrt(n) * np.moveaxis(chol, 2, 0)  # (n, l, n)
         steps[:n, :, index] = columns
         steps[n:, :, index] = -columns
-        for parts, points in _sigma_groups(columns, index, columns_of).items():
+        groups = _sigma_groups(columns, index, columns_of)
+        if 2 * n * L <= SIGMA_POINT_CASES:  # every sigma point in one batch: its parts, the groups'
+            groups = {tuple(sorted({p for parts in groups for p in parts})): list(range(2 * n))}
+        for parts, points in groups.items():
             kept = [at_estimate[p] for p in range(len(at_estimate)) if p not in parts]
             base = _assembled(kept, layout, L)
             per_batch = max(1, SIGMA_POINT_CASES // L)
@@ -796,7 +812,7 @@ def _noise_information(
                 tiled = replace(model_one, y=tuple(np.tile(y, (k, 1, 1)) for y in model_one.y))
                 w = tuple(np.tile(w, (k, 1, 1)) for w in model_one.w)
                 own = _part_equations(tiled, moved, layout, w, parts)
-                moved_neq = _assembled(own, layout, k * L, _tiled_equations(base, k))
+                moved_neq = _assembled(own, layout, k * L, _tiled_equations(base, k), in_place=True)
                 total += moved_neq.H_gg - eliminated_products(moved_neq.H_ll, moved_neq.H_lg)
     return 0.5 * (total + total.T) / (2 * n) - S
 
