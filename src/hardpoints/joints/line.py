@@ -25,6 +25,7 @@ which is the smallest eigenvalue of the inertia tensor of the points (paper eqs.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -201,8 +202,10 @@ def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
     T[:, :3] = P[:, None, :, :, None] * np.eye(4)[:3][None, :, None, None, :]
     T[:, 3:5] = turn[..., None] * y[:, None, None, None, :]
     T[:, 5] = P[:, :, :, None] * y[:, None, None, :]
-    columns = T.reshape(K, 6, 3, 12)
-    G = np.einsum("kxia,kyib,kab->kxy", columns, columns, moments)
+    # G_xy = sum_i T_xi moments T_yi^T, as two matrix products (a three-operand einsum loops in C
+    # over every index at once: ten times slower at 8 problems)
+    weighted = (T.reshape(K, 18, 12) @ moments).reshape(K, 6, 36)
+    G = weighted @ np.swapaxes(T.reshape(K, 6, 36), 1, 2)
     return G[:, :5, :5], G[:, :5, 5], G[:, 5, 5]
 
 
@@ -226,9 +229,9 @@ def _solve_default(R_1_2, t_1_2, context, start):
         x0 = (np.broadcast_to(start.location, (K, 3)).copy(), np.broadcast_to(start.axis, (K, 3)).copy())
         (_, u), iterations, _ = _polished(D, e, moments, np.arange(K), x0)
         return _exact_point(D, e, u, context.reference_point), u, iterations
-    U = hemisphere_directions(GRID_DIRECTIONS)
+    U, neighbours = _grid(GRID_DIRECTIONS)
     c_grid, F = _best_points_for_directions(D, e, U, context.reference_point)
-    picks = _grid_minima(U, F, GRID_STARTS)  # (K, S), the grid's best first
+    picks = _grid_minima(neighbours, F, GRID_STARTS)  # (K, S), the grid's best first
     n_starts = picks.shape[1]
     c0, u0 = c_grid[np.arange(K)[:, None], picks].reshape(-1, 3), U[picks].reshape(-1, 3)
     # Problem i = k * S + s (motion k from start s): each start's minimum from the moments, at a cost
@@ -350,13 +353,23 @@ def _scale(c: np.ndarray) -> np.ndarray:
     )
 
 
-def _grid_minima(U: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
-    """The grid directions (indices (K, n)) where F is lowest among their 8 nearest lines, lowest
-    first (the grid's best first); fewer minima than ``n``: the next lowest directions fill in."""
-    neighbours = np.argsort(-np.abs(U @ U.T), axis=1)[:, 1:9]  # (G, 8), lines: sign-free
+@functools.cache
+def _grid(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The grid of :func:`hemisphere_directions` ``(n, 3)`` and each direction's 8 nearest lines
+    (indices (n, 8), sign-free), formed once per size: both are read-only."""
+    U = hemisphere_directions(n)
+    neighbours = np.argsort(-np.abs(U @ U.T), axis=1)[:, 1:9]
+    U.flags.writeable = neighbours.flags.writeable = False
+    return U, neighbours
+
+
+def _grid_minima(neighbours: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
+    """The grid directions (indices (K, n)) where F (K, G) is lowest among their 8 nearest lines
+    (``neighbours`` (G, 8), :func:`_grid`), lowest first (the grid's best first); fewer minima than
+    ``n``: the next lowest directions fill in."""
     minimum = (F[:, :, None] <= F[:, neighbours]).all(axis=-1)
     order = np.lexsort((F, ~minimum), axis=-1)  # minima first, each group by F
-    return order[:, : min(n, U.shape[0])]
+    return order[:, : min(n, F.shape[1])]
 
 
 def _exact_point(D: np.ndarray, e: np.ndarray, u: np.ndarray, near: np.ndarray) -> np.ndarray:
