@@ -38,16 +38,17 @@ def skew(v: np.ndarray) -> np.ndarray:
     return out
 
 
+#: The components turned once (x, y, z -> y, z, x): :func:`cross`.
+_TURN = np.array([1, 2, 0])
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross products of (..., 3) arrays, written out (``np.cross`` is slow on short rows)."""
-    return np.stack(
-        [
-            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
-        ],
-        axis=-1,
-    )
+    """Cross products of (..., 3) arrays, written out (``np.cross`` is slow on short rows).
+
+    ``w_i = a_i b_(i+1) - a_(i+1) b_i`` is component ``i + 2`` of ``a x b``: the products of
+    the written-out formula, in one array (no stacking of the components), turned once.
+    """
+    return (a * b[..., _TURN] - a[..., _TURN] * b)[..., _TURN]
 
 
 def matrices_from_rotvecs(phi: np.ndarray) -> np.ndarray:

@@ -394,14 +394,21 @@ def tangent_frame(u: np.ndarray, helper: np.ndarray) -> np.ndarray:
     component at the nominal), so the frame is a smooth function of ``u`` near the nominal: the
     complex step and the Jacobians of the solvers use it. Returns (K, 3, 2).
     """
-    helper = np.broadcast_to(helper, u.shape)
-    e1 = unit(cross(helper, u))
-    return np.stack([e1, cross(u, e1)], axis=-1)
+    e1 = unit(cross(np.asarray(helper), u))
+    frame = np.empty(e1.shape + (2,), dtype=e1.dtype)
+    frame[..., 0] = e1
+    frame[..., 1] = cross(u, e1)
+    return frame
+
+
+#: The coordinate axes, rows of the identity: :func:`helper_axis`.
+_AXES = np.eye(3)
+_AXES.flags.writeable = False
 
 
 def helper_axis(u: np.ndarray) -> np.ndarray:
     """The coordinate axis farthest from each unit vector ``u`` (K, 3): (K, 3)."""
-    return np.eye(3)[np.argmin(np.abs(np.real(u)), axis=-1)]
+    return _AXES[np.abs(np.real(u)).argmin(axis=-1)]
 
 
 def hemisphere_directions(n: int) -> np.ndarray:
