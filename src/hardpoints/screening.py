@@ -46,7 +46,6 @@ changed.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -625,14 +624,26 @@ def _robust_centre(local: np.ndarray, ok: np.ndarray, steps: int = 2) -> np.ndar
     (beyond a tail of 0.1%) on one cluster of Gaussian noise.
     """
     x = np.where(ok[..., None], local, np.nan)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN slices: marks never measured
-        centre = np.nanmedian(x, axis=0)
-        for _ in range(steps):
-            distance = np.linalg.norm(x - centre, axis=-1)  # (L, P, M), NaN where not ok
-            near = distance <= 3.0 * np.nanmedian(distance, axis=0)
-            centre = np.nanmedian(np.where(near[..., None], x, np.nan), axis=0)
+    centre = _nan_median(x)
+    for _ in range(steps):
+        distance = np.linalg.norm(x - centre, axis=-1)  # (L, P, M), NaN where not ok
+        near = distance <= 3.0 * _nan_median(distance)
+        centre = _nan_median(np.where(near[..., None], x, np.nan))
     return centre
+
+
+def _nan_median(x: np.ndarray) -> np.ndarray:
+    """``np.nanmedian(x, axis=0)`` (NaN where a slice holds no number, without a warning), from one
+    sort: the mean of the two middle numbers of each slice (NaNs sort last). The same numbers, and
+    vectorised where ``np.nanmedian`` goes through masked arrays (fewer than 600 rows) or a Python
+    loop over the slices (more). x (L, ...): returns (...)."""
+    if not len(x):
+        return np.full(x.shape[1:], np.nan)
+    ordered = np.sort(x, axis=0)
+    n = np.count_nonzero(~np.isnan(x), axis=0)[None]
+    low = np.take_along_axis(ordered, np.maximum((n - 1) // 2, 0), axis=0)[0]
+    high = np.take_along_axis(ordered, n // 2, axis=0)[0]
+    return np.where(n[0] > 0, (low + high) / 2, np.nan)
 
 
 def _robust_variance(ssr: np.ndarray, dof: np.ndarray, fitted: np.ndarray) -> float:
