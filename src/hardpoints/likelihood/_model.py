@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..geometry import skew
+from ..geometry import cross, skew
 from ..joints._motions import JointMotion, canonical_motion, exp_rotations, motion_derivatives
 
 __all__ = [
@@ -173,7 +173,7 @@ def part_frame(shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             axes += _axes_from_marks(d, vectors[:, group], axes, len(group))
         k = group[-1] + 1
     x, y = (_signed(d, a, scale) for a in axes[:2])
-    return m, np.column_stack([x, y, np.cross(x, y)])
+    return m, np.column_stack([x, y, cross(x, y)])
 
 
 def part_frames(shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -188,10 +188,11 @@ def part_frames(shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     values, vectors = values[:, ::-1], vectors[:, :, ::-1]
     scale = np.maximum(values[:, 0], 1e-300)
     tied = (values[:, :2] - values[:, 1:] <= TIED_MOMENTS * scale[:, None]).any(axis=1)
-    third = np.sum(np.einsum("pmi,pij->pmj", d, vectors[:, :, :2]) ** 3, axis=1)  # (P, 2)
+    third = np.sum((d @ vectors[:, :, :2]) ** 3, axis=1)  # (P, 2)
     weak = (np.abs(third) <= SKEW_FLOOR * scale[:, None] ** 1.5).any(axis=1)
-    x, y = (vectors[:, :, j] * np.where(third[:, j] > 0, 1.0, -1.0)[:, None] for j in (0, 1))
-    axes = np.stack([x, y, np.cross(x, y)], axis=-1)
+    axes = np.empty_like(vectors)
+    axes[..., :2] = vectors[:, :, :2] * np.where(third > 0, 1.0, -1.0)[:, None, :]
+    axes[..., 2] = cross(axes[..., 0], axes[..., 1])
     for k in np.flatnonzero(tied | weak):
         m[k], axes[k] = part_frame(shapes[k])
     return m, axes
