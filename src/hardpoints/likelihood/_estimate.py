@@ -512,9 +512,14 @@ def report_jacobians(
         ``g`` and the reference load case's own (``x_r``), in that order (a unit vector in
         radians, a rotation as its rotation vector).
     """
+    global _last_jacobians
     motion = problem.motion
-    n_g = sum(b.shape[-1] for b in bases) + len(motion.free)
     one = state.case(reference)
+    key = _jacobians_key(one, bases, near)
+    last = _last_jacobians
+    if last is not None and last[0] is motion and last[1] == key:
+        return last[2]
+    n_g = sum(b.shape[-1] for b in bases) + len(motion.free)
     nominal_parts, nominal_report = _reported(motion, one, near)
     g_scale, x_scale = step_scales(problem, state, n_g)
     steps = _FD_STEP * np.concatenate([g_scale, x_scale])
@@ -525,7 +530,37 @@ def report_jacobians(
     values_r = _flatten(report_vectors(motion, J1, o1, R_M, t_M, R, t, near), nominal_report)
     G_p = ((values_p[:n] - values_p[n:]) / (2 * steps[:, None])).T
     G_r = ((values_r[:n] - values_r[n:]) / (2 * steps[:, None])).T
-    return (tuple(nominal_parts), G_p), (tuple(nominal_report), G_r)
+    G_p.flags.writeable = G_r.flags.writeable = False  # shared with the next caller of the same
+    result = (tuple(nominal_parts), G_p), (tuple(nominal_report), G_r)
+    _last_jacobians = (motion, key, result)
+    return result
+
+
+#: The last :func:`report_jacobians`: its motion, the bytes of its inputs and its (read-only)
+#: result. A fit's verdict (the weakest axis, :func:`~._verdict.profile_verdict`) and its
+#: covariances ask for the same Jacobians, at the reference load case of the estimate, one after
+#: the other; the second is this one. Replaced whole (one assignment), so threads at most miss it.
+_last_jacobians: tuple[JointMotion, bytes, tuple] | None = None
+
+
+def _jacobians_key(one: State, bases: tuple[np.ndarray, np.ndarray], near: np.ndarray) -> bytes:
+    """Every number :func:`report_jacobians` reads, with their shapes: equal bytes, equal Jacobians."""
+    arrays = [
+        *one.shapes,
+        one.J1,
+        one.o1,
+        one.J2,
+        one.o2,
+        one.R,
+        one.t,
+        one.s,
+        *bases,
+        np.asarray(near, dtype=float),
+    ]
+    if one.Q is not None:
+        arrays.append(one.Q)
+    shapes = repr([a.shape for a in arrays]).encode()
+    return shapes + b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in arrays)
 
 
 def _moved(
