@@ -305,3 +305,19 @@ def test_a_good_frame_ends_a_run():
     assert case_ranges(np.array([2, 3, 4, 7]), cases, breaks) == "load cases '3' to '8' (4 load cases)"
     many = np.arange(0, 10, 2)
     assert case_ranges(many, cases) == "load cases '1', '3', '5', '7', '9' (5 load cases)"
+
+
+@pytest.mark.parametrize("rows", [1, 2, 9, 10, 599, 600, 601, 3000])
+def test_the_nan_median_is_numpys(rows):
+    """``_nan_median`` (one sort) gives ``np.nanmedian(x, axis=0)`` bit for bit, on odd and even
+    counts, repeated values, slices with a few, most or all numbers missing (NaN there)."""
+    from hardpoints.screening import _nan_median
+
+    rng = np.random.default_rng(rows)
+    x = np.round(rng.normal(size=(rows, 2, 7, 3)) * 100.0 + 500.0, 1)  # rounded: ties
+    x[rng.random(x.shape[:-1]) < 0.3] = np.nan
+    x[:, 0, 0] = np.nan  # a mark never measured
+    x[: rows // 2, 1, 1] = np.nan  # a mark measured in half of the load cases
+    with pytest.warns(RuntimeWarning):  # numpy warns on the all-NaN slice
+        expected = np.nanmedian(x, axis=0)
+    np.testing.assert_array_equal(_nan_median(x), expected)
