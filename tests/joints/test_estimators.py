@@ -211,6 +211,33 @@ def test_the_default_sphere_on_line_solution_is_a_minimum_of_the_full_residuals(
             assert (line._line_residuals(D, e, c, u)[0] ** 2).sum() >= cost
 
 
+def test_the_moments_iterations_stop_at_their_rounding_where_they_would_go_on_refusing_steps(monkeypatch):
+    """With ``MOMENT_FLOOR`` the moments' Levenberg-Marquardt stops where the cost's rounding refuses
+    a step the model says gains almost nothing: at the same minimum (to the moments' rounding) as
+    when it climbs the damping until the step is tiny, in fewer iterations; the full residuals' polish
+    then puts both on the same line to the last bits."""
+    from hardpoints.joints import line
+
+    rng = np.random.default_rng(3)
+    centre, axis = np.array([-40.0, 120.0, 60.0]), np.array([0.1, 0.3, 1.0])
+    R, t = joint_motion("strut", rng, 9, centre=centre, axis=axis)
+    t = t + rng.normal(scale=0.02, size=t.shape)
+    D, e = line._centred(R[None], t[None])
+    moments = line._line_moments(D, e)
+    starts = line._grid(line.GRID_DIRECTIONS)[0][[0, 100, 200, 300]]  # four lines, four minima or one
+    c0 = np.zeros((4, 3))
+    stopped, n_stopped = line._moment_steps(np.repeat(moments, 4, axis=0), (c0, starts))
+    monkeypatch.setattr(line, "MOMENT_FLOOR", 0.0)
+    climbed, n_climbed = line._moment_steps(np.repeat(moments, 4, axis=0), (c0, starts))
+    assert n_stopped.max() < n_climbed.max()
+    cost = [line._line_normal(np.repeat(moments, 4, axis=0), *x)[2] for x in (stopped, climbed)]
+    np.testing.assert_allclose(cost[0], cost[1], rtol=1e-9)
+    owner = np.zeros(4, dtype=int)
+    polished = [line._polished(D, e, None, owner, x)[0] for x in (stopped, climbed)]
+    np.testing.assert_allclose(polished[0][0], polished[1][0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.abs(polished[0][1] @ polished[1][1].T).diagonal(), 1.0, rtol=0, atol=1e-12)
+
+
 # ------------------------------------------------------------------------------- degenerate motions
 def test_spherical_from_rotations_about_one_axis_is_flagged():
     measurement, _, truth = two_part_scene("revolute", np.random.default_rng(6))

@@ -326,11 +326,15 @@ def levenberg_marquardt_normal(
     max_iterations: int = 100,
     tol: float = 1e-15,
     step_scale: np.ndarray | float = 1.0,
+    floor: float = 0.0,
 ) -> tuple[Any, np.ndarray]:
     """:func:`levenberg_marquardt` from the normal equations: ``normal(x) -> (J^T J (K, p, p),
     J^T r (K, p), |r|^2 (K,))``, for residuals too many to hold whose Gram matrix is cheap (sums
     over the load cases of products of a few numbers, formed once). The other arguments and the
-    result as there."""
+    result as there; ``floor``: a problem whose step is refused although the Gauss-Newton model
+    predicts it lowers the cost by at most ``floor`` times the cost has converged (the cost's own
+    rounding refused it: without a floor the damping climbs tenfold a step until the step is
+    tiny, some twenty refusals)."""
     x = x0
     A, g, cost = normal(x)
     K, p = g.shape
@@ -351,6 +355,9 @@ def levenberg_marquardt_normal(
         A_new, g_new, cost_new = normal(x_new)
         better = active & ~tiny & (cost_new <= cost)
         converged = tiny | (better & (cost - cost_new <= tol * np.maximum(cost, 1e-300)))
+        if floor > 0.0:
+            model = -(2.0 * np.einsum("ki,ki->k", g, step) + np.einsum("ki,kij,kj->k", step, A, step))
+            converged |= active & ~better & (model <= floor * cost)
         x = tuple(np.where(_expand(better, a), b, a) for a, b in zip(x, x_new))
         A = np.where(better[:, None, None], A_new, A)
         g = np.where(better[:, None], g_new, g)

@@ -169,8 +169,25 @@ def _line_residuals(
 def _step_line(x, step):
     """Apply steps (K, 5) to ``(c, u)``: c moves, u turns in its tangent plane and stays unit."""
     c, u = x
-    u = u + np.einsum("kia,ka->ki", tangent_frame(u, helper_axis(u)), step[:, 3:])
+    return _turned(c, u, _frame(u), step)
+
+
+def _frame(u: np.ndarray) -> np.ndarray:
+    """The tangent frame (K, 3, 2) of the unit vectors u (K, 3) that the steps of u are taken in."""
+    return tangent_frame(u, helper_axis(u))
+
+
+def _turned(c: np.ndarray, u: np.ndarray, E: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """c (K, 3) and u (K, 3) moved by steps (K, 5), u in its tangent frame E (K, 3, 2)."""
+    u = u + np.einsum("kia,ka->ki", E, step[:, 3:])
     return c + step[:, :3], u / np.linalg.norm(u, axis=-1, keepdims=True)
+
+
+def _step_framed(x, step):
+    """:func:`_step_line` of ``(c, u, E)``, E the tangent frame of u (the moments' iterations carry it:
+    their normal equations and their next step both need it)."""
+    c, u = _turned(*x, step)
+    return c, u, _frame(u)
 
 
 def _line_moments(D: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -181,10 +198,11 @@ def _line_moments(D: np.ndarray, e: np.ndarray) -> np.ndarray:
     return np.einsum("kla,klb->kab", W, W)
 
 
-def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
+def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray, E: np.ndarray | None = None):
     """The normal equations of the residuals of :func:`_line_residuals` from their moments (K, 12, 12):
-    ``(J^T J (K, 5, 5), J^T r (K, 5), |r|^2 (K,))`` at c (K, 3), u (K, 3) unit, at a cost that does not
-    grow with the number of load cases.
+    ``(J^T J (K, 5, 5), J^T r (K, 5), |r|^2 (K,))`` at c (K, 3), u (K, 3) unit (E: its tangent frame
+    (K, 3, 2), :func:`_frame`, when already known), at a cost that does not grow with the number of
+    load cases.
 
     Each column of ``[J_l | r_l]`` is ``T w_l`` with ``T`` (3, 12) of c and u alone (``v_l = W_l y``,
     ``y = (c, 1)``): ``P W_l e_a`` (c), ``-(E_b u^T + u E_b^T) W_l y`` (tangent b of u), ``P W_l y``
@@ -194,7 +212,7 @@ def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
     """
     K = len(c)
     P = np.eye(3) - u[:, :, None] * u[:, None, :]
-    E = tangent_frame(u, helper_axis(u))  # (K, 3, 2)
+    E = _frame(u) if E is None else E  # (K, 3, 2)
     y = np.concatenate([c, np.ones((K, 1))], axis=-1)  # (K, 4)
     Eb = np.swapaxes(E, 1, 2)  # (K, 2, 3): the tangents
     turn = -(Eb[..., :, None] * u[:, None, None, :] + u[:, None, :, None] * Eb[..., None, :])  # (K, 2, 3, 3)
@@ -213,6 +231,11 @@ def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
 #: rounding (about 1e-10 of the cost, :func:`_line_normal`) no longer lets a step lower it; the full
 #: residuals' steps then take it to the last bits.
 MOMENT_TOL = 1e-15
+
+#: The moments' Levenberg-Marquardt also stops where a step is refused although the Gauss-Newton
+#: model predicts it lowers the cost by at most this fraction: the cost's rounding (about 1e-10,
+#: :func:`_line_normal`), not the model, refused it (``floor`` of :func:`levenberg_marquardt_normal`).
+MOMENT_FLOOR = 1e-12
 
 #: The starts whose minima from the moments lie within this (relative) of the lowest are polished
 #: on the full residuals, and the lowest of those kept: distinct minima, closer than that, would be
@@ -272,9 +295,12 @@ def _block(D: np.ndarray) -> int:
 
 def _moment_steps(moments: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
     """Levenberg-Marquardt on ``(c, u)`` from the moments (K, 12, 12) of each problem, from x0."""
-    return levenberg_marquardt_normal(
-        lambda x: _line_normal(moments, *x), x0, _step_line, tol=MOMENT_TOL, step_scale=_scale(x0[0])
-    )
+    c, u = x0
+    (c, u, _), iterations = levenberg_marquardt_normal(
+        lambda x: _line_normal(moments, *x), (c, u, _frame(u)), _step_framed, tol=MOMENT_TOL,
+        step_scale=_scale(c), floor=MOMENT_FLOOR,
+    )  # fmt: skip
+    return (c, u), iterations
 
 
 def _polished(D, e, moments, owner: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
