@@ -338,12 +338,13 @@ def levenberg_marquardt_normal(
     x = x0
     A, g, cost = normal(x)
     K, p = g.shape
+    eye = np.eye(p)
     lam = np.full(K, 1e-6)
     active = np.ones(K, dtype=bool)
     iterations = np.zeros(K, dtype=int)
     for _ in range(max_iterations):
         scale = np.maximum(np.einsum("kii->ki", A), 1e-300)
-        damped = A + (lam[:, None] * scale)[:, :, None] * np.eye(p)
+        damped = A + (lam[:, None] * scale)[:, :, None] * eye
         try:
             step = -np.linalg.solve(damped, g[..., None])[..., 0]
         except np.linalg.LinAlgError:
