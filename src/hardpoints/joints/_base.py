@@ -326,20 +326,25 @@ def levenberg_marquardt_normal(
     max_iterations: int = 100,
     tol: float = 1e-15,
     step_scale: np.ndarray | float = 1.0,
+    floor: float = 0.0,
 ) -> tuple[Any, np.ndarray]:
     """:func:`levenberg_marquardt` from the normal equations: ``normal(x) -> (J^T J (K, p, p),
     J^T r (K, p), |r|^2 (K,))``, for residuals too many to hold whose Gram matrix is cheap (sums
     over the load cases of products of a few numbers, formed once). The other arguments and the
-    result as there."""
+    result as there; ``floor``: a problem whose step is refused although the Gauss-Newton model
+    predicts it lowers the cost by at most ``floor`` times the cost has converged (the cost's own
+    rounding refused it: without a floor the damping climbs tenfold a step until the step is
+    tiny, some twenty refusals)."""
     x = x0
     A, g, cost = normal(x)
     K, p = g.shape
+    eye = np.eye(p)
     lam = np.full(K, 1e-6)
     active = np.ones(K, dtype=bool)
     iterations = np.zeros(K, dtype=int)
     for _ in range(max_iterations):
         scale = np.maximum(np.einsum("kii->ki", A), 1e-300)
-        damped = A + (lam[:, None] * scale)[:, :, None] * np.eye(p)
+        damped = A + (lam[:, None] * scale)[:, :, None] * eye
         try:
             step = -np.linalg.solve(damped, g[..., None])[..., 0]
         except np.linalg.LinAlgError:
@@ -351,6 +356,9 @@ def levenberg_marquardt_normal(
         A_new, g_new, cost_new = normal(x_new)
         better = active & ~tiny & (cost_new <= cost)
         converged = tiny | (better & (cost - cost_new <= tol * np.maximum(cost, 1e-300)))
+        if floor > 0.0:
+            model = -(2.0 * np.einsum("ki,ki->k", g, step) + np.einsum("ki,kij,kj->k", step, A, step))
+            converged |= active & ~better & (model <= floor * cost)
         x = tuple(np.where(_expand(better, a), b, a) for a, b in zip(x, x_new))
         A = np.where(better[:, None, None], A_new, A)
         g = np.where(better[:, None], g_new, g)
@@ -394,14 +402,21 @@ def tangent_frame(u: np.ndarray, helper: np.ndarray) -> np.ndarray:
     component at the nominal), so the frame is a smooth function of ``u`` near the nominal: the
     complex step and the Jacobians of the solvers use it. Returns (K, 3, 2).
     """
-    helper = np.broadcast_to(helper, u.shape)
-    e1 = unit(cross(helper, u))
-    return np.stack([e1, cross(u, e1)], axis=-1)
+    e1 = unit(cross(np.asarray(helper), u))
+    frame = np.empty(e1.shape + (2,), dtype=e1.dtype)
+    frame[..., 0] = e1
+    frame[..., 1] = cross(u, e1)
+    return frame
+
+
+#: The coordinate axes, rows of the identity: :func:`helper_axis`.
+_AXES = np.eye(3)
+_AXES.flags.writeable = False
 
 
 def helper_axis(u: np.ndarray) -> np.ndarray:
     """The coordinate axis farthest from each unit vector ``u`` (K, 3): (K, 3)."""
-    return np.eye(3)[np.argmin(np.abs(np.real(u)), axis=-1)]
+    return _AXES[np.abs(np.real(u)).argmin(axis=-1)]
 
 
 def hemisphere_directions(n: int) -> np.ndarray:

@@ -25,6 +25,7 @@ which is the smallest eigenvalue of the inertia tensor of the points (paper eqs.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,8 +169,25 @@ def _line_residuals(
 def _step_line(x, step):
     """Apply steps (K, 5) to ``(c, u)``: c moves, u turns in its tangent plane and stays unit."""
     c, u = x
-    u = u + np.einsum("kia,ka->ki", tangent_frame(u, helper_axis(u)), step[:, 3:])
+    return _turned(c, u, _frame(u), step)
+
+
+def _frame(u: np.ndarray) -> np.ndarray:
+    """The tangent frame (K, 3, 2) of the unit vectors u (K, 3) that the steps of u are taken in."""
+    return tangent_frame(u, helper_axis(u))
+
+
+def _turned(c: np.ndarray, u: np.ndarray, E: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """c (K, 3) and u (K, 3) moved by steps (K, 5), u in its tangent frame E (K, 3, 2)."""
+    u = u + np.einsum("kia,ka->ki", E, step[:, 3:])
     return c + step[:, :3], u / np.linalg.norm(u, axis=-1, keepdims=True)
+
+
+def _step_framed(x, step):
+    """:func:`_step_line` of ``(c, u, E)``, E the tangent frame of u (the moments' iterations carry it:
+    their normal equations and their next step both need it)."""
+    c, u = _turned(*x, step)
+    return c, u, _frame(u)
 
 
 def _line_moments(D: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -180,10 +198,11 @@ def _line_moments(D: np.ndarray, e: np.ndarray) -> np.ndarray:
     return np.einsum("kla,klb->kab", W, W)
 
 
-def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
+def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray, E: np.ndarray | None = None):
     """The normal equations of the residuals of :func:`_line_residuals` from their moments (K, 12, 12):
-    ``(J^T J (K, 5, 5), J^T r (K, 5), |r|^2 (K,))`` at c (K, 3), u (K, 3) unit, at a cost that does not
-    grow with the number of load cases.
+    ``(J^T J (K, 5, 5), J^T r (K, 5), |r|^2 (K,))`` at c (K, 3), u (K, 3) unit (E: its tangent frame
+    (K, 3, 2), :func:`_frame`, when already known), at a cost that does not grow with the number of
+    load cases.
 
     Each column of ``[J_l | r_l]`` is ``T w_l`` with ``T`` (3, 12) of c and u alone (``v_l = W_l y``,
     ``y = (c, 1)``): ``P W_l e_a`` (c), ``-(E_b u^T + u E_b^T) W_l y`` (tangent b of u), ``P W_l y``
@@ -193,7 +212,7 @@ def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
     """
     K = len(c)
     P = np.eye(3) - u[:, :, None] * u[:, None, :]
-    E = tangent_frame(u, helper_axis(u))  # (K, 3, 2)
+    E = _frame(u) if E is None else E  # (K, 3, 2)
     y = np.concatenate([c, np.ones((K, 1))], axis=-1)  # (K, 4)
     Eb = np.swapaxes(E, 1, 2)  # (K, 2, 3): the tangents
     turn = -(Eb[..., :, None] * u[:, None, None, :] + u[:, None, :, None] * Eb[..., None, :])  # (K, 2, 3, 3)
@@ -201,8 +220,10 @@ def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
     T[:, :3] = P[:, None, :, :, None] * np.eye(4)[:3][None, :, None, None, :]
     T[:, 3:5] = turn[..., None] * y[:, None, None, None, :]
     T[:, 5] = P[:, :, :, None] * y[:, None, None, :]
-    columns = T.reshape(K, 6, 3, 12)
-    G = np.einsum("kxia,kyib,kab->kxy", columns, columns, moments)
+    # G_xy = sum_i T_xi moments T_yi^T, as two matrix products (a three-operand einsum loops in C
+    # over every index at once: ten times slower at 8 problems)
+    weighted = (T.reshape(K, 18, 12) @ moments).reshape(K, 6, 36)
+    G = weighted @ np.swapaxes(T.reshape(K, 6, 36), 1, 2)
     return G[:, :5, :5], G[:, :5, 5], G[:, 5, 5]
 
 
@@ -210,6 +231,11 @@ def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray):
 #: rounding (about 1e-10 of the cost, :func:`_line_normal`) no longer lets a step lower it; the full
 #: residuals' steps then take it to the last bits.
 MOMENT_TOL = 1e-15
+
+#: The moments' Levenberg-Marquardt also stops where a step is refused although the Gauss-Newton
+#: model predicts it lowers the cost by at most this fraction: the cost's rounding (about 1e-10,
+#: :func:`_line_normal`), not the model, refused it (``floor`` of :func:`levenberg_marquardt_normal`).
+MOMENT_FLOOR = 1e-12
 
 #: The starts whose minima from the moments lie within this (relative) of the lowest are polished
 #: on the full residuals, and the lowest of those kept: distinct minima, closer than that, would be
@@ -226,9 +252,9 @@ def _solve_default(R_1_2, t_1_2, context, start):
         x0 = (np.broadcast_to(start.location, (K, 3)).copy(), np.broadcast_to(start.axis, (K, 3)).copy())
         (_, u), iterations, _ = _polished(D, e, moments, np.arange(K), x0)
         return _exact_point(D, e, u, context.reference_point), u, iterations
-    U = hemisphere_directions(GRID_DIRECTIONS)
+    U, neighbours = _grid(GRID_DIRECTIONS)
     c_grid, F = _best_points_for_directions(D, e, U, context.reference_point)
-    picks = _grid_minima(U, F, GRID_STARTS)  # (K, S), the grid's best first
+    picks = _grid_minima(neighbours, F, GRID_STARTS)  # (K, S), the grid's best first
     n_starts = picks.shape[1]
     c0, u0 = c_grid[np.arange(K)[:, None], picks].reshape(-1, 3), U[picks].reshape(-1, 3)
     # Problem i = k * S + s (motion k from start s): each start's minimum from the moments, at a cost
@@ -269,9 +295,12 @@ def _block(D: np.ndarray) -> int:
 
 def _moment_steps(moments: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
     """Levenberg-Marquardt on ``(c, u)`` from the moments (K, 12, 12) of each problem, from x0."""
-    return levenberg_marquardt_normal(
-        lambda x: _line_normal(moments, *x), x0, _step_line, tol=MOMENT_TOL, step_scale=_scale(x0[0])
-    )
+    c, u = x0
+    (c, u, _), iterations = levenberg_marquardt_normal(
+        lambda x: _line_normal(moments, *x), (c, u, _frame(u)), _step_framed, tol=MOMENT_TOL,
+        step_scale=_scale(c), floor=MOMENT_FLOOR,
+    )  # fmt: skip
+    return (c, u), iterations
 
 
 def _polished(D, e, moments, owner: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
@@ -350,13 +379,23 @@ def _scale(c: np.ndarray) -> np.ndarray:
     )
 
 
-def _grid_minima(U: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
-    """The grid directions (indices (K, n)) where F is lowest among their 8 nearest lines, lowest
-    first (the grid's best first); fewer minima than ``n``: the next lowest directions fill in."""
-    neighbours = np.argsort(-np.abs(U @ U.T), axis=1)[:, 1:9]  # (G, 8), lines: sign-free
+@functools.cache
+def _grid(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The grid of :func:`hemisphere_directions` ``(n, 3)`` and each direction's 8 nearest lines
+    (indices (n, 8), sign-free), formed once per size: both are read-only."""
+    U = hemisphere_directions(n)
+    neighbours = np.argsort(-np.abs(U @ U.T), axis=1)[:, 1:9]
+    U.flags.writeable = neighbours.flags.writeable = False
+    return U, neighbours
+
+
+def _grid_minima(neighbours: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
+    """The grid directions (indices (K, n)) where F (K, G) is lowest among their 8 nearest lines
+    (``neighbours`` (G, 8), :func:`_grid`), lowest first (the grid's best first); fewer minima than
+    ``n``: the next lowest directions fill in."""
     minimum = (F[:, :, None] <= F[:, neighbours]).all(axis=-1)
     order = np.lexsort((F, ~minimum), axis=-1)  # minima first, each group by F
-    return order[:, : min(n, U.shape[0])]
+    return order[:, : min(n, F.shape[1])]
 
 
 def _exact_point(D: np.ndarray, e: np.ndarray, u: np.ndarray, near: np.ndarray) -> np.ndarray:
