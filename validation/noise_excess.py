@@ -64,6 +64,15 @@ the README's C3D trial, ``fit_joint`` with either verdict and either noise
 
 ``--coverage``: the draws of the together coverage test, with either verdict (:func:`coverage_table`).
 
+``--rules [--draws D]``: the rack joint's mechanism profile (``fit_mechanism``'s default verdict)
+walked to its last offset on both sides and recorded (:class:`_ProfileRecorder`), its 95% interval
+then taken by several rules side by side on the same draws (:data:`RULES`, :func:`rules_tables`):
+the default (the rise scaled by its path's data share), the candidate :func:`calibrated_rise` (the
+functional errors-in-variables model's variance), the share at the estimate alone, the plain and
+the Cox-Reid adjusted profile; on :func:`together_table`'s 200 draws, :func:`coverage_table`'s 70
+and ``validation/independent_engine.py``'s 300 (Exudyn's corner). docs/likelihood.md ("Calibrating
+the profile") quotes it.
+
 ``--screen [--draws D]``: the profile verdict's screen (a joint whose noise share is at most
 ``_verdict.PROFILE_FLOOR`` is judged on its curvature, without a profile) against the profile
 itself on every ideal joint of the paper's load cases (:func:`screen_table`).
@@ -98,6 +107,14 @@ __all__ = [
     "verdict_draws",
     "verdict_table",
     "verdict_seed_table",
+    "RULES",
+    "calibrated_rise",
+    "half_width_of_ends",
+    "rule_rises",
+    "rule_draws",
+    "exudyn_rule_draws",
+    "rules_table",
+    "rules_tables",
 ]
 
 DRAWS = 300
@@ -925,6 +942,351 @@ def verdict_seed_table(seeds: tuple[int, ...] = tuple(range(1, 13))) -> str:
     return "\n".join(lines)
 
 
+#: The rules of :func:`rules_table`: how the mechanism's profile along the rack joint's weakest
+#: axis becomes a 95% interval (a rise of the cost against :data:`~._verdict.CHI2_1_95` on each
+#: side, the interval's half-width the mean of its two ends unless said otherwise). ``scaled,
+#: integrated`` is ``fit_mechanism``'s default; ``calibrated`` the candidate (:func:`calibrated_rise`,
+#: its ends' mean precision: :func:`half_width_of_ends`).
+RULES = (
+    "scaled, integrated",
+    "calibrated",
+    "calibrated, mean of ends",
+    "scaled at the estimate",
+    "plain",
+    "Cox-Reid",
+    "Cox-Reid, scaled",
+    "S - E integrated",
+)
+
+
+def calibrated_rise(rise: np.ndarray, excess: np.ndarray) -> np.ndarray:
+    """A profile's rise (K,) calibrated by the rise ``excess`` (K,) that the noise-made excess
+    along its path integrates to (``R_S - R_{S - excess}``, :func:`~._verdict.integrated_rise`):
+    ``rise^2 / (rise + excess)`` (a negative rise, a solve stopped short, counts as none).
+
+    In the functional errors-in-variables model (per-load-case unknowns seen through noise: a
+    Neyman-Scott problem) the profile's curvature ``i_P`` is the information at the truth (the
+    noise the fitted per-load-case unknowns take moves with them along the profile) and the
+    estimate's variance is ``(1 + i_E / i_P) / i_P`` (Fuller 1987, 1.3.3; ``i_E`` the noise-made
+    excess, the term of order ``sigma^4``): over an offset ``d`` the rise ``i_P d^2`` becomes
+    ``i_P^2 d^2 / (i_P + i_E)``. The default scales the rise by ``R_{S - excess} / R_S`` instead,
+    which is the same where the profile's curvature is ``S - excess``'s and more conservative where
+    the realised profile already rises above it."""
+    rise = np.maximum(rise, 0.0)
+    return rise**2 / np.maximum(rise + np.maximum(excess, 0.0), 1e-300)
+
+
+def half_width_of_ends(upper: float, lower: float) -> float:
+    """The half-width (mm) of a symmetric interval of the precision of two ends (mm): ``1 / h^2 =
+    (1 / upper^2 + 1 / lower^2) / 2``, the mean of the two sides' curvatures (inf when either end
+    is)."""
+    if not (np.isfinite(upper) and np.isfinite(lower)):
+        return float("inf")
+    return float(np.sqrt(2.0) * upper * lower / max(np.hypot(upper, lower), 1e-300))
+
+
+class _ProfileRecorder:
+    """While entered, every profile of ``fit_mechanism``'s default verdict is walked to its last
+    offset on both sides and recorded (per joint index: per side the offsets, costs, the
+    information along the axis from ``S - excess`` and ``S``, the Cox-Reid ``log det`` of every
+    other unknown's information; the axis ``u``, the verdict and the noise scale); the verdict
+    returned is the default's, from the same points (its interval depends on none beyond where it
+    closes)."""
+
+    def __enter__(self):
+        from hardpoints.likelihood import _mechanism, _verdict
+
+        self._saved = (_mechanism.walk, _mechanism.profile_half_width, _mechanism._profile_verdict)
+        self.records: dict[int, dict] = {}
+        self._sides: list[dict] = []
+        self._log_dets: list[float] = []
+        walk, half_width, verdict = self._saved
+
+        def recording_walk(start, equations_at, moved, blocks, a, step, offsets, max_iterations=30):
+            complement = _verdict.complement_of(a)
+            for state, equations, sums, converged in walk(
+                start, equations_at, moved, blocks, a, step, offsets, max_iterations
+            ):
+                S = _verdict.blocked_information(equations, blocks)
+                log_det = sum(float(np.sum(np.linalg.slogdet(equations(sl).H_ll)[1])) for sl in blocks)
+                log_det += float(np.linalg.slogdet(complement.T @ S @ complement)[1])
+                self._log_dets.append(log_det)
+                yield state, equations, sums, converged
+
+        def recording_half_width(side, sigma_plain, scale=1.0):
+            self._sides = []
+            for sign in (1.0, -1.0):
+                offsets = sign * sigma_plain * np.array((0.0,) + _verdict.PROFILE_STEPS)
+                self._log_dets = []
+                points = list(side(offsets))
+                self._sides.append(
+                    {
+                        "offsets": offsets,
+                        "cost": np.array([p[0] for p in points]),
+                        "information": np.array([p[1] for p in points]),
+                        "log_det": np.array(self._log_dets),
+                    }
+                )
+            stored = iter(self._sides)
+
+            def replay(offsets):
+                recorded = next(stored)
+                return iter(zip(recorded["cost"], map(tuple, recorded["information"]), strict=True))
+
+            return half_width(replay, sigma_plain, scale)
+
+        def recording_verdict(model, state, layout, S, G, name, j, ref, near, scale, max_iterations=30):
+            self._sides = []
+            out = verdict(model, state, layout, S, G, name, j, ref, near, scale, max_iterations)
+            self.records[j] = {"sides": self._sides, "u": out.axis, "verdict": out, "scale": scale}
+            return out
+
+        _mechanism.walk, _mechanism.profile_half_width = recording_walk, recording_half_width
+        _mechanism._profile_verdict = recording_verdict
+        return self
+
+    def __exit__(self, *exc):
+        from hardpoints.likelihood import _mechanism
+
+        _mechanism.walk, _mechanism.profile_half_width, _mechanism._profile_verdict = self._saved
+        return False
+
+
+def rule_rises(side: dict) -> dict[str, np.ndarray]:
+    """Per rule of :data:`RULES`, the rise (K,) of one recorded side of a profile."""
+    from hardpoints.likelihood._verdict import integrated_rise
+
+    offsets, information = side["offsets"], side["information"]
+    rise = side["cost"] - side["cost"][0]
+    data = integrated_rise(offsets, information[:, 0])
+    total = integrated_rise(offsets, information[:, 1])
+    share = data / np.maximum(total, 1e-300)
+    adjusted = rise + side["log_det"] - side["log_det"][0]
+    calibrated = calibrated_rise(rise, total - data)
+    return {
+        "scaled, integrated": rise * share,
+        "calibrated": calibrated,
+        "calibrated, mean of ends": calibrated,
+        "scaled at the estimate": rise * information[0, 0] / max(information[0, 1], 1e-300),
+        "plain": rise,
+        "Cox-Reid": adjusted,
+        "Cox-Reid, scaled": adjusted * share,
+        "S - E integrated": data,
+    }
+
+
+def _rise_at(offsets: np.ndarray, rise: np.ndarray, t: float) -> float:
+    """A side's rise at offset ``t`` (same sign as ``offsets``), interpolated in ``sqrt(rise)``
+    (inf beyond the last offset)."""
+    x, root = np.abs(offsets), np.sqrt(np.maximum(rise, 0.0))
+    if abs(t) > x[-1]:
+        return float("inf")
+    return float(np.interp(abs(t), x, root) ** 2)
+
+
+def _coverage_scene():
+    """--coverage's scene (``validation/joints_together.py``): its noise-free marks (L, P, M, 3), the
+    rack joint's true location, the joints, their ``near``, the parts and the reference."""
+    import joints_together as jt
+
+    from hardpoints.likelihood import IdealJoint
+
+    scene = jt.paper_scene()
+    exact = np.einsum("lpij,pmj->lpmi", scene.R, scene.marks) + scene.t[:, :, None]
+    forest = jt.spanning_forest(scene)
+    one = jt.true_state(scene, forest).case(scene.reference)
+    k = [j.name for j in scene.joints].index("tie_rod_inner")
+    truth = jt._reported(scene, forest, one, k)["location"]
+    joints = [
+        IdealJoint(j.name, j.kind, (scene.parts[j.parts[0]], scene.parts[j.parts[1]])) for j in scene.joints
+    ]
+    near = {j.name: scene.near(j) for j in scene.joints}
+    return exact, truth, joints, near, list(scene.parts), scene.reference
+
+
+def rule_draws(
+    n_draws: int = TOGETHER_DRAWS, seed: int = SEED, noise_mm: float = NOISE_MM, coverage: bool = False
+) -> list[dict]:
+    """The rack joint's mechanism profile recorded (:class:`_ProfileRecorder`) over ``n_draws`` draws
+    of :func:`together_draws`' protocol (the built-in model in the paper's load cases at
+    ``noise_mm``, ``fit_mechanism`` with the noise given; ``coverage``: of :func:`coverage_table`'s),
+    one row per draw (:func:`_rule_row`)."""
+    from hardpoints.joints._motions import ML_TYPES
+    from hardpoints.likelihood import IdealJoint, fit_mechanism
+
+    if coverage:
+        exact, truth, joints, near, parts, ref = _coverage_scene()
+
+        def marks_of(rng):
+            return exact + rng.normal(scale=noise_mm, size=exact.shape)
+    else:
+        simulation = paper_simulation()
+        m = simulation.measurement
+        ref = m.load_cases.index(m.reference)
+        ideal = [spec for spec in simulation.mechanism.joints if spec.type in ML_TYPES]
+        parts = sorted({p for spec in ideal for p in spec.parts})
+        columns = [m.parts.index(p) for p in parts]
+        joints = [IdealJoint(spec.name, spec.type, spec.parts) for spec in ideal]
+        truth = np.asarray(next(j for j in simulation.truth.joints if j.name == "tie_rod_inner").location)
+        near = None
+
+        def marks_of(rng):
+            return (m.points + rng.normal(0.0, noise_mm, m.points.shape))[:, columns]
+
+    k = [j.name for j in joints].index("tie_rod_inner")
+    rng = np.random.default_rng(seed)
+    rows = []
+    for _ in range(n_draws):
+        marks = marks_of(rng)
+        with _ProfileRecorder() as recorder:
+            fit = fit_mechanism(
+                marks, parts=parts, joints=joints, sigma_mm=noise_mm, reference=ref, near=near
+            )
+        joint = fit.joints["tie_rod_inner"]
+        location, covariance = joint.params.location[0], joint.covariance.block("location")
+        rows.append(_rule_row(recorder.records.get(k), location, truth, covariance))
+    return rows
+
+
+def exudyn_rule_draws(n_draws: int = 300, seed: int = 20270) -> list[dict]:
+    """:func:`rule_draws` of the rack joint on ``validation/independent_engine.py``'s draws (Exudyn's
+    corner in the paper's 9 load cases, 0.02 mm, ``identify`` with the noise estimated)."""
+    import independent_engine as ie
+    from exudyn_corner import (
+        IDEAL_JOINTS,
+        measurement_of,
+        mechanism,
+        noisy,
+        paper_load_cases,
+        simulate_corner,
+    )
+
+    import hardpoints as hp
+
+    corner = simulate_corner(paper_load_cases())
+    ref = corner.reference_index
+    mech = mechanism(IDEAL_JOINTS)
+    truth = corner.truth["tie_rod_inner"].location[ref]
+    rng = np.random.default_rng(seed)
+    rows = []
+    for _ in range(n_draws):
+        measurement = measurement_of(corner, noisy(corner.points, ie.NOISE_MM, rng))
+        with _ProfileRecorder() as recorder:
+            result = hp.identify(measurement, mech, estimator="maximum_likelihood")
+        joint = next(j for j in result.joints if j.name == "tie_rod_inner")
+        records = list(recorder.records.values())  # the rack joint is the only one profiled
+        record = records[0] if len(records) == 1 else None
+        rows.append(_rule_row(record, np.asarray(joint.location), truth, np.asarray(joint.covariance_mm2)))
+    return rows
+
+
+def _rule_row(record: dict | None, location: np.ndarray, truth: np.ndarray, covariance: np.ndarray) -> dict:
+    """One draw: ``profiled``; the error along the profile's axis (mm); per rule of :data:`RULES` its
+    half-width (mm, inf: not determined), its two ends and its rise at the truth (in units of the
+    noise used). A draw not profiled (``record`` None: its share under the profile's screen) has
+    for every rule the curvature's sigma along the longest axis of ``covariance`` (3, 3) mm^2."""
+    from hardpoints.likelihood._verdict import CHI2_1_95, interval_end
+
+    row: dict
+    if record is None or len(record["sides"]) != 2:
+        if not np.isfinite(covariance).all():
+            return {"profiled": False, "error": 0.0, **{rule: np.inf for rule in RULES}}
+        values, vectors = np.linalg.eigh(covariance)
+        e, sigma = float((location - truth) @ vectors[:, -1]), float(np.sqrt(values[-1]))
+        row = {"profiled": False, "error": e}
+        for rule in RULES:
+            row[rule], row[rule + " ends"], row[rule + " at truth"] = (
+                Z_95 * sigma,
+                (Z_95 * sigma,) * 2,
+                (e / sigma) ** 2,
+            )
+        return row
+    e = float((location - truth) @ record["u"])
+    sides, scale = record["sides"], record["scale"]
+    row = {"profiled": True, "error": e}
+    level = CHI2_1_95 * scale
+    rises = [rule_rises(side) for side in sides]
+    at = 0 if -e >= 0 else 1  # the side the truth is on
+    for rule in RULES:
+        ends = tuple(
+            interval_end(side["offsets"], r[rule], level) for side, r in zip(sides, rises, strict=True)
+        )
+        row[rule + " ends"] = ends
+        row[rule] = half_width_of_ends(*ends) if rule == "calibrated" else 0.5 * (ends[0] + ends[1])
+        row[rule + " at truth"] = _rise_at(sides[at]["offsets"], rises[at][rule], -e) / scale
+    return row
+
+
+def rules_table(rows: list[dict], title: str) -> str:
+    """Per rule of :data:`RULES`, on the draws of :func:`rule_draws`: the draws determined (the
+    half-width over 1.96 at most :data:`MAX_SIGMA_MM`); of those, within 1.96 sigma along the axis
+    (``weak``, with its Clopper-Pearson 95% bounds), the RMS error along it over the RMS sigma
+    (``RMSE/sigma``, as :func:`together_table`'s) and the RMS of their ratio (``RMS e/sigma``, as
+    :func:`coverage_table`'s), within the interval itself (``interval``: between its two ends,
+    asymmetric); of every draw, the truth's rise below the 95% level (``truth in``) and its mean
+    (1 for a chi-square(1))."""
+    from hardpoints.likelihood._verdict import CHI2_1_95
+
+    profiled = sum(r["profiled"] for r in rows)
+    lines = [
+        title,
+        f"{profiled} of {len(rows)} draws profiled (the others' sigma the curvature's)",
+        f"{'rule':<24} {'determined':>10} {'weak':>7} {'95% bounds':>13} {'RMSE/sigma':>10} "
+        f"{'RMS e/sigma':>11} {'interval':>8} {'truth in':>8} {'mean rise':>9}",
+    ]
+    e = np.array([r["error"] for r in rows])
+    for rule in RULES:
+        sigma = np.array([r[rule] for r in rows]) / Z_95
+        ends = np.array([r.get(rule + " ends", (np.inf, np.inf)) for r in rows])
+        at_truth = np.array([r.get(rule + " at truth", np.inf) for r in rows])
+        determined = np.isfinite(sigma) & (sigma <= MAX_SIGMA_MM)
+        n = int(determined.sum())
+        ed, sd = e[determined], sigma[determined]
+        weak = int(np.sum(np.abs(ed) <= Z_95 * sd))
+        low, high = _binomial_bounds(weak, n) if n else (float("nan"), float("nan"))
+        ratio = float(np.sqrt(np.mean(ed**2) / np.mean(sd**2))) if n else float("nan")
+        z = float(np.sqrt(np.mean((ed / sd) ** 2))) if n else float("nan")
+        t = -ed
+        inside = np.where(t >= 0, t <= ends[determined, 0], -t <= ends[determined, 1])
+        finite = at_truth[np.isfinite(at_truth)]
+        lines.append(
+            f"{rule:<24} {100 * n / len(rows):9.1f}% {100 * weak / max(n, 1):6.1f}% "
+            f"{100 * low:5.1f}-{100 * high:5.1f}% {ratio:10.2f} {z:11.2f} {100 * np.mean(inside):7.1f}% "
+            f"{100 * np.mean(at_truth <= CHI2_1_95):7.1f}% {np.mean(finite):9.2f}"
+        )
+    return "\n".join(lines)
+
+
+def rules_tables(n_draws: int = TOGETHER_DRAWS, seed: int = SEED, exudyn_draws: int = 300) -> str:
+    """:func:`rules_table` of the three protocols side by side: ``n_draws`` of the paper's load
+    cases at 0.025 mm (:func:`together_table`'s draws), :func:`coverage_table`'s 70 draws at 0.02 mm
+    and ``exudyn_draws`` of ``validation/independent_engine.py``'s (0: none; none without Exudyn)."""
+    tables = [
+        rules_table(
+            rule_draws(n_draws, seed),
+            f"the paper's 9 load cases (built-in mcpherson), {NOISE_MM} mm, tie_rod_inner, {n_draws} draws "
+            f"(seed {seed}), fit_mechanism",
+        ),
+        rules_table(
+            rule_draws(70, 181, 0.02, coverage=True),
+            "fit_mechanism, the paper's 9 load cases (70 draws at 0.02 mm, seed 181), tie_rod_inner",
+        ),
+    ]
+    try:
+        import exudyn  # noqa: F401
+    except ImportError:
+        exudyn_draws = 0
+    if exudyn_draws:
+        tables.append(
+            rules_table(
+                exudyn_rule_draws(exudyn_draws),
+                f"Exudyn corner, the paper's 9 load cases, 0.02 mm, tie_rod_inner, {exudyn_draws} draws "
+                "(seed 20270), identify (the noise estimated)",
+            )
+        )
+    return "\n\n".join(tables)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--draws", type=int, default=DRAWS)
@@ -936,8 +1298,18 @@ def main(argv: list[str] | None = None) -> None:
         "--screen", action="store_true", help="the profile's screen against none (--draws: 30)"
     )
     parser.add_argument("--coverage", action="store_true", help="the together coverage test's draws")
+    parser.add_argument(
+        "--rules",
+        action="store_true",
+        help="the mechanism profile's interval by several rules (--draws: 200)",
+    )
     args = parser.parse_args(argv)
     start = time.perf_counter()
+    if args.rules:
+        draws = TOGETHER_DRAWS if args.draws == DRAWS else args.draws
+        print(rules_tables(draws, args.seed))
+        print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+        return
     if args.coverage:
         print(coverage_table())
         return

@@ -1,0 +1,84 @@
+"""``validation/noise_excess.py --rules``: the candidate calibration of the mechanism profile's rise
+(:func:`noise_excess.calibrated_rise`, measured there against ``fit_mechanism``'s default).
+
+The truths: the functional errors-in-variables model's variance for a quadratic profile, and an
+exact Neyman-Scott construction (a slope seen through 200 nuisance regressors, every one observed
+with noise) whose true slope the intervals must cover at their nominal rate.
+"""
+
+import noise_excess as ne
+import numpy as np
+import pytest
+from scipy.stats import binom
+
+from hardpoints.likelihood import _verdict
+
+#: The normal's two-sided 95% quantile.
+Z_95 = 1.959963984540054
+
+
+def test_a_quadratic_profile_with_a_constant_excess_closes_at_the_functional_model_s_sigma():
+    """A rise ``i_P d^2`` whose path's noise-made excess integrates to ``i_E d^2`` closes at ``1.96
+    sqrt(i_P + i_E) / i_P``: the estimate's 1-sigma in the functional errors-in-variables model
+    (Fuller 1987, 1.3.3: the variance ``(1 + i_E / i_P) / i_P``, its second term the nuisance
+    noise's); with no excess, at the profile's own ``1.96 / sqrt(i_P)``."""
+    i_P, i_E = 0.04, 0.03
+    offsets = np.linspace(0.0, 40.0, 9)
+    rise = ne.calibrated_rise(i_P * offsets**2, i_E * offsets**2)
+    assert _verdict.interval_end(offsets, rise) == pytest.approx(Z_95 * np.sqrt(i_P + i_E) / i_P, rel=1e-9)
+    plain = ne.calibrated_rise(i_P * offsets**2, np.zeros_like(offsets))
+    assert _verdict.interval_end(offsets, plain) == pytest.approx(Z_95 / np.sqrt(i_P), rel=1e-9)
+
+
+def test_the_half_width_of_two_ends_is_their_mean_precision():
+    """Ends at ``1.96 s_+`` and ``1.96 s_-`` (a rise ``(d / s_+)^2`` on one side, ``(d / s_-)^2`` on
+    the other): the half-width is ``1.96`` over the root of the mean of ``1 / s^2``; equal ends give
+    themselves; an open side gives inf."""
+    upper, lower = 3.0, 5.0
+    expected = Z_95 / np.sqrt(0.5 * (1.0 / upper**2 + 1.0 / lower**2))
+    assert ne.half_width_of_ends(Z_95 * upper, Z_95 * lower) == pytest.approx(expected, rel=1e-12)
+    assert ne.half_width_of_ends(2.5, 2.5) == pytest.approx(2.5, rel=1e-12)
+    assert ne.half_width_of_ends(2.5, np.inf) == np.inf
+
+
+def _orthogonal_regression(x: np.ndarray, y: np.ndarray) -> float:
+    """The maximum-likelihood slope of ``y = psi z``, ``x = z`` (equal noise on both): the normal of
+    the smallest principal axis of the scatter matrix."""
+    values, vectors = np.linalg.eigh(np.array([[x @ x, x @ y], [x @ y, y @ y]]))
+    return float(-vectors[0, 0] / vectors[1, 0])
+
+
+def test_the_calibrated_profile_covers_a_neyman_scott_slope_where_the_plain_one_does_not():
+    """An exact errors-in-variables construction: ``L = 200`` cases, ``y_l = psi z_l + e_l``, ``x_l =
+    z_l + d_l``, unit noise, each ``z_l`` a nuisance (a Neyman-Scott problem). The cost along
+    ``psi`` with every ``z_l`` re-optimised is ``sum (y - psi x)^2 / (1 + psi^2)``; the information
+    about ``psi``, every ``z_l`` free, ``sum z_hat^2 / (1 + psi^2)`` at the fitted ``z_hat = (x +
+    psi y) / (1 + psi^2)``, whose noise makes the excess ``L / (1 + psi^2)^2`` (a noise share of
+    about 0.45). Over 400 draws the calibrated profile's 95% interval (its ends' mean precision)
+    holds the true slope within the binomial band at 1e-3 of 95% (364 to 393 draws; measured: 381,
+    95.2%), the plain profile's below it (333, 83%)."""
+    rng = np.random.default_rng(7)
+    L, psi0, draws = 200, 0.5, 400
+    z = rng.normal(0.0, 1.0, L)
+    covered = {"calibrated": 0, "plain": 0}
+    for _ in range(draws):
+        x, y = z + rng.normal(size=L), psi0 * z + rng.normal(size=L)
+        psi = _orthogonal_regression(x, y)
+        ends: dict[str, list[float]] = {"calibrated": [], "plain": []}
+        for sign in (1.0, -1.0):
+            i_S0 = float(((x + psi * y) / (1.0 + psi**2)) @ ((x + psi * y) / (1.0 + psi**2))) / (1.0 + psi**2)
+            offsets = sign * np.array((0.0,) + _verdict.PROFILE_STEPS) / np.sqrt(i_S0)
+            p = psi + offsets
+            cost = np.array([np.sum((y - q * x) ** 2) / (1.0 + q * q) for q in p])
+            z_hat = (x[None] + p[:, None] * y[None]) / (1.0 + p[:, None] ** 2)
+            i_S = np.sum(z_hat**2, axis=1) / (1.0 + p**2)
+            i_C = np.maximum(i_S - L / (1.0 + p**2) ** 2, 0.0)
+            excess = _verdict.integrated_rise(offsets, i_S) - _verdict.integrated_rise(offsets, i_C)
+            rise = cost - cost[0]
+            ends["calibrated"].append(_verdict.interval_end(offsets, ne.calibrated_rise(rise, excess)))
+            ends["plain"].append(_verdict.interval_end(offsets, rise))
+        covered["calibrated"] += int(abs(psi - psi0) <= ne.half_width_of_ends(*ends["calibrated"]))
+        covered["plain"] += int(abs(psi - psi0) <= 0.5 * sum(ends["plain"]))
+    low, high = binom.ppf(5e-4, draws, 0.95), binom.ppf(1.0 - 5e-4, draws, 0.95)
+    assert low <= covered["calibrated"] <= high, covered
+    assert covered["plain"] < low, covered
