@@ -53,3 +53,18 @@ def test_docs_quote_the_verdict_table():
     for k, (a, b) in enumerate(zip(shown, printed, strict=True)):
         group = 61 if k < sweep else 20
         assert figures_agree(a, b, rtol=0.05, atol=0.02, percent_of=group), f"\nshown:   {a}\nprinted: {b}"
+
+
+@LONG_DOCS
+def test_docs_quote_the_rules_table():
+    """The profile's rules side by side (``--rules``: its three protocols, about 12 minutes of CPU,
+    Exudyn needed for the third): shares of draws within their binomial error (of the smallest
+    group quoted, the 70 draws of --coverage), the other figures within a relative 5% and 0.02."""
+    pytest.importorskip("exudyn")
+    text = (ROOT / "docs" / "likelihood.md").read_text()
+    section = text.split("**Calibrating the profile", 1)[1].split("\n## ", 1)[0]
+    shown = section.split("```text\n", 1)[1].split("```", 1)[0].rstrip("\n").splitlines()
+    printed = ne.rules_tables().splitlines()
+    assert len(shown) == len(printed), (len(shown), len(printed))
+    for a, b in zip(shown, printed, strict=True):
+        assert figures_agree(a, b, rtol=0.05, atol=0.02, percent_of=70), f"\nshown:   {a}\nprinted: {b}"
