@@ -967,7 +967,7 @@ def calibrated_rise(rise: np.ndarray, excess: np.ndarray) -> np.ndarray:
     In the functional errors-in-variables model (per-load-case unknowns seen through noise: a
     Neyman-Scott problem) the profile's curvature ``i_P`` is the information at the truth (the
     noise the fitted per-load-case unknowns take moves with them along the profile) and the
-    estimate's variance is ``(1 + i_E / i_P) / i_P`` (Fuller 1987, 1.3.3; ``i_E`` the noise-made
+    estimate's variance is ``(1 + i_E / i_P) / i_P`` (Fuller 1987, section 1.3; ``i_E`` the noise-made
     excess, the term of order ``sigma^4``): over an offset ``d`` the rise ``i_P d^2`` becomes
     ``i_P^2 d^2 / (i_P + i_E)``. The default scales the rise by ``R_{S - excess} / R_S`` instead,
     which is the same where the profile's curvature is ``S - excess``'s and more conservative where

@@ -20,7 +20,7 @@ Z_95 = 1.959963984540054
 def test_a_quadratic_profile_with_a_constant_excess_closes_at_the_functional_model_s_sigma():
     """A rise ``i_P d^2`` whose path's noise-made excess integrates to ``i_E d^2`` closes at ``1.96
     sqrt(i_P + i_E) / i_P``: the estimate's 1-sigma in the functional errors-in-variables model
-    (Fuller 1987, 1.3.3: the variance ``(1 + i_E / i_P) / i_P``, its second term the nuisance
+    (Fuller 1987, section 1.3: the variance ``(1 + i_E / i_P) / i_P``, its second term the nuisance
     noise's); with no excess, at the profile's own ``1.96 / sqrt(i_P)``."""
     i_P, i_E = 0.04, 0.03
     offsets = np.linspace(0.0, 40.0, 9)
