@@ -67,7 +67,8 @@ the README's C3D trial, ``fit_joint`` with either verdict and either noise
 ``--rules [--draws D]``: the rack joint's mechanism profile (``fit_mechanism``'s default verdict)
 walked to its last offset on both sides and recorded (:class:`_ProfileRecorder`), its 95% interval
 then taken by several rules side by side on the same draws (:data:`RULES`, :func:`rules_tables`):
-the default (the rise scaled by its path's data share), the candidate :func:`calibrated_rise` (the
+the default before (the rise scaled by its path's data share), the default
+:func:`~hardpoints.likelihood._verdict.calibrated_rise` (the
 functional errors-in-variables model's variance), the share at the estimate alone, the plain and
 the Cox-Reid adjusted profile; on :func:`together_table`'s 200 draws, :func:`coverage_table`'s 70
 and ``validation/independent_engine.py``'s 300 (Exudyn's corner). docs/likelihood.md ("Calibrating
@@ -108,8 +109,6 @@ __all__ = [
     "verdict_table",
     "verdict_seed_table",
     "RULES",
-    "calibrated_rise",
-    "half_width_of_ends",
     "rule_rises",
     "rule_draws",
     "exudyn_rule_draws",
@@ -945,8 +944,9 @@ def verdict_seed_table(seeds: tuple[int, ...] = tuple(range(1, 13))) -> str:
 #: The rules of :func:`rules_table`: how the mechanism's profile along the rack joint's weakest
 #: axis becomes a 95% interval (a rise of the cost against :data:`~._verdict.CHI2_1_95` on each
 #: side, the interval's half-width the mean of its two ends unless said otherwise). ``scaled,
-#: integrated`` is ``fit_mechanism``'s default; ``calibrated`` the candidate (:func:`calibrated_rise`,
-#: its ends' mean precision: :func:`half_width_of_ends`).
+#: integrated`` is ``fit_mechanism``'s default before; ``calibrated`` the default
+#: (:func:`~hardpoints.likelihood._verdict.calibrated_rise`, its ends' mean precision:
+#: :func:`~hardpoints.likelihood._verdict.half_width_of_ends`).
 RULES = (
     "scaled, integrated",
     "calibrated",
@@ -957,32 +957,6 @@ RULES = (
     "Cox-Reid, scaled",
     "S - E integrated",
 )
-
-
-def calibrated_rise(rise: np.ndarray, excess: np.ndarray) -> np.ndarray:
-    """A profile's rise (K,) calibrated by the rise ``excess`` (K,) that the noise-made excess
-    along its path integrates to (``R_S - R_{S - excess}``, :func:`~._verdict.integrated_rise`):
-    ``rise^2 / (rise + excess)`` (a negative rise, a solve stopped short, counts as none).
-
-    In the functional errors-in-variables model (per-load-case unknowns seen through noise: a
-    Neyman-Scott problem) the profile's curvature ``i_P`` is the information at the truth (the
-    noise the fitted per-load-case unknowns take moves with them along the profile) and the
-    estimate's variance is ``(1 + i_E / i_P) / i_P`` (Fuller 1987, section 1.3; ``i_E`` the noise-made
-    excess, the term of order ``sigma^4``): over an offset ``d`` the rise ``i_P d^2`` becomes
-    ``i_P^2 d^2 / (i_P + i_E)``. The default scales the rise by ``R_{S - excess} / R_S`` instead,
-    which is the same where the profile's curvature is ``S - excess``'s and more conservative where
-    the realised profile already rises above it."""
-    rise = np.maximum(rise, 0.0)
-    return rise**2 / np.maximum(rise + np.maximum(excess, 0.0), 1e-300)
-
-
-def half_width_of_ends(upper: float, lower: float) -> float:
-    """The half-width (mm) of a symmetric interval of the precision of two ends (mm): ``1 / h^2 =
-    (1 / upper^2 + 1 / lower^2) / 2``, the mean of the two sides' curvatures (inf when either end
-    is)."""
-    if not (np.isfinite(upper) and np.isfinite(lower)):
-        return float("inf")
-    return float(np.sqrt(2.0) * upper * lower / max(np.hypot(upper, lower), 1e-300))
 
 
 class _ProfileRecorder:
@@ -1054,7 +1028,7 @@ class _ProfileRecorder:
 
 def rule_rises(side: dict) -> dict[str, np.ndarray]:
     """Per rule of :data:`RULES`, the rise (K,) of one recorded side of a profile."""
-    from hardpoints.likelihood._verdict import integrated_rise
+    from hardpoints.likelihood._verdict import calibrated_rise, integrated_rise
 
     offsets, information = side["offsets"], side["information"]
     rise = side["cost"] - side["cost"][0]
@@ -1185,7 +1159,7 @@ def _rule_row(record: dict | None, location: np.ndarray, truth: np.ndarray, cova
     half-width (mm, inf: not determined), its two ends and its rise at the truth (in units of the
     noise used). A draw not profiled (``record`` None: its share under the profile's screen) has
     for every rule the curvature's sigma along the longest axis of ``covariance`` (3, 3) mm^2."""
-    from hardpoints.likelihood._verdict import CHI2_1_95, interval_end
+    from hardpoints.likelihood._verdict import CHI2_1_95, half_width_of_ends, interval_end
 
     row: dict
     if record is None or len(record["sides"]) != 2:

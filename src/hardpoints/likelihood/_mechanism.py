@@ -992,9 +992,9 @@ def _profile_verdicts(
     singular) is profiled (:func:`_profile_verdict`), and its own excess (:func:`_kept_excess`)
     left out of the others' shares; the others are judged on their curvature, ``S`` less the
     excess of the joints not profiled, its inverse regular (:func:`_curvature_verdict`). A
-    profiled joint's data share along its path leaves in the own excess of the other profiled
-    joints (one weakly seen joint's excess, larger than its information, must not condemn
-    another's).
+    profiled joint's excess along its path (the calibration of its rise,
+    :func:`~._verdict.calibrated_rise`) leaves in the own excess of the other profiled joints
+    (one weakly seen joint's excess, larger than its information, must not condemn another's).
 
     Parameters
     ----------
@@ -1077,8 +1077,9 @@ def _profile_verdict(
     shape and every root's pose) re-optimised at each offset along the weakest axis ``u`` of its
     vector ``name`` under ``inv(S)`` (:func:`~._verdict.walk`: the blocked, constrained
     Levenberg-Marquardt of :func:`~._solver.blocked_step`, in the chart of the estimate), the
-    rise scaled by the share of the information along ``u`` that is the data's
-    (:func:`_weak_information`).
+    rise calibrated by the noise-made excess of the information along ``u`` on the way
+    (:func:`~._verdict.calibrated_rise`, from :func:`_weak_information`), its sigma the half-width
+    of the two ends' mean precision over 1.96 (:func:`~._verdict.profile_half_width`).
 
     The excess there is the one the noise of the joint's own coordinates makes
     (:func:`_noise_information` of joint ``j``), as in its pairwise model, whose load cases'

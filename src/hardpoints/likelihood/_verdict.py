@@ -12,8 +12,8 @@ the estimate alone (``validation/noise_excess.py --verdicts`` measures them side
 - :func:`profile`: the cost with every other unknown re-optimised, along a linear function of the
   global unknowns fixed at given values;
 - :func:`profile_verdict`: ``fit_joint(verdict="profile")``'s verdict, from that profile along the
-  location's weakest axis, its rise scaled by the share of the information along the way that is
-  the data's.
+  location's weakest axis, its rise calibrated by the noise-made excess along the way
+  (:func:`calibrated_rise`).
 
 The constrained solves (:func:`walk`, :func:`constrained_solve`: Levenberg-Marquardt on the
 blocked step of :func:`~._solver.blocked_step`, its global step held orthogonal to the constraint)
@@ -60,6 +60,8 @@ __all__ = [
     "constrained_solve",
     "complement_of",
     "profile_half_width",
+    "calibrated_rise",
+    "half_width_of_ends",
     "set_variance",
     "integrated_rise",
     "interval_end",
@@ -449,12 +451,14 @@ def profile_verdict(
        ``inv(S)``, and its 1-sigma ``s``;
     2. the profile of the cost along it (:func:`profile`: every other unknown re-optimised), at
        ``s`` times :data:`PROFILE_STEPS` on each side;
-    3. each rise scaled by the share of the information along the profile's path that is the
-       data's: ``R_{S - excess} / R_S``, with ``R_M`` the rise that the information ``M`` along
-       ``u`` at the profile's points, every other unknown free, integrates to
-       (:func:`integrated_rise`; 0 where ``S - excess`` is not positive definite);
-    4. determined when the scaled rise reaches :data:`CHI2_1_95` (times ``scale``) on both sides
-       within the offsets; ``sigma`` is the mean of the two ends over 1.96.
+    3. each rise ``r`` calibrated by the noise-made excess along the profile's path
+       (:func:`calibrated_rise`): ``r^2 / (r + R_E)``, ``R_E = R_S - R_{S - excess}``, with ``R_M``
+       the rise that the information ``M`` along ``u`` at the profile's points, every other
+       unknown free, integrates to (:func:`integrated_rise`; 0 where ``S - excess`` is not
+       positive definite);
+    4. determined when the calibrated rise reaches :data:`CHI2_1_95` (times ``scale``) on both
+       sides within the offsets; ``sigma`` is the half-width of the two ends' mean precision
+       (:func:`half_width_of_ends`) over 1.96.
 
     Below a share of :data:`PROFILE_FLOOR` the curvature decides (``S - excess`` regular), as
     without a profile.
@@ -495,14 +499,57 @@ def profile_verdict(
     return Verdict(True, float(sigma), u, name, information, profiled=True)
 
 
+def calibrated_rise(rise: np.ndarray, excess: np.ndarray) -> np.ndarray:
+    """A profile's rise (K,) calibrated by the rise ``excess`` (K,) that the noise-made excess
+    along its path integrates to (``R_S - R_{S - excess}``, :func:`integrated_rise`): ``rise^2 /
+    (rise + excess)`` (a negative rise, a solve stopped short, counts as none; so does a negative
+    excess).
+
+    In the functional errors-in-variables model (per-load-case unknowns seen through noise: a
+    Neyman-Scott problem) the profile's curvature ``i_P`` is the information at the truth (the
+    noise the fitted per-load-case unknowns take moves with them along the profile) and the
+    estimate's variance is ``(1 + i_E / i_P) / i_P`` (Fuller 1987, section 1.3; ``i_E`` the
+    noise-made excess, the term of order ``sigma^4``): over an offset ``d`` the rise ``i_P d^2``
+    becomes ``i_P^2 d^2 / (i_P + i_E)``, a Bartlett-type rescaling (the rise over its expectation
+    at the truth, ``1 + excess / rise``). Scaling the rise by the data share ``R_{S - excess} /
+    R_S`` is the same where the profile's curvature is ``S - excess``'s, and more conservative
+    where the realised profile already rises below ``S``'s (``validation/noise_excess.py
+    --rules``).
+
+    Parameters
+    ----------
+    rise : ndarray, shape (K,)
+        The profile's rise of the cost (``-2 log`` likelihood, in units of the noise used).
+    excess : ndarray, shape (K,)
+        ``R_S - R_{S - excess}`` at the same offsets, same units.
+
+    Returns
+    -------
+    ndarray, shape (K,)
+    """
+    rise = np.maximum(rise, 0.0)
+    return rise**2 / np.maximum(rise + np.maximum(excess, 0.0), 1e-300)
+
+
+def half_width_of_ends(upper: float, lower: float) -> float:
+    """The half-width (mm) of a symmetric interval of the mean precision of two ends (mm, the
+    distances from the estimate to each): ``1 / h^2 = (1 / upper^2 + 1 / lower^2) / 2``, the mean
+    of the two sides' curvatures; inf when either end is."""
+    if not (np.isfinite(upper) and np.isfinite(lower)):
+        return float("inf")
+    return float(np.sqrt(2.0) * upper * lower / max(np.hypot(upper, lower), 1e-300))
+
+
 def profile_half_width(
     side: Callable[[np.ndarray], Iterator[tuple[float, tuple[float, float]]]],
     sigma_plain: float,
     scale: float = 1.0,
 ) -> float:
-    """The half-width (mm) of the 95% interval of a profile whose rise is scaled by its path's data
-    share (:func:`profile_verdict`'s steps 2 to 4): the mean of its two ends, inf when either side
-    does not close within :data:`PROFILE_STEPS`.
+    """The half-width (mm) of the 95% interval of a profile whose rise is calibrated by the
+    noise-made excess along its path (:func:`profile_verdict`'s steps 2 to 4): each side's end
+    where :func:`calibrated_rise` reaches the level, the half-width of their mean precision
+    (:func:`half_width_of_ends`); inf when either side does not close within
+    :data:`PROFILE_STEPS`.
 
     Parameters
     ----------
@@ -510,7 +557,8 @@ def profile_half_width(
         ``side(offsets)`` of the offsets (K,) of one side (from 0, growing in ``|offset|``): per
         offset, one at a time, the cost there and the information (1/mm^2) along the axis from
         ``S - excess`` and from ``S``, every other unknown free. Read only up to the offset where
-        the scaled rise reaches the level (the interval's end depends on none beyond).
+        the calibrated rise reaches the level (the interval's end depends on none beyond: the
+        calibrated rise grows with the rise).
     sigma_plain : float
         The uncorrected 1-sigma along the axis (mm): the unit of :data:`PROFILE_STEPS`.
     scale : float
@@ -529,14 +577,14 @@ def profile_half_width(
             walked, values = offsets[: len(costs)], np.array(informations)
             data = integrated_rise(walked, values[:, 0])
             total = integrated_rise(walked, values[:, 1])
-            rise = (np.array(costs) - costs[0]) * data / np.maximum(total, 1e-300)
+            rise = calibrated_rise(np.array(costs) - costs[0], total - data)
             if np.sqrt(max(rise[-1], 0.0)) >= np.sqrt(level):
                 end = interval_end(walked, rise, level)
                 break
         if not np.isfinite(end):
             return float("inf")  # open on one side: not determined, whatever the other
         ends.append(end)
-    return 0.5 * sum(ends)
+    return half_width_of_ends(*ends)
 
 
 def set_variance(C: np.ndarray, a: np.ndarray, sigma: float, scale: float = 1.0) -> np.ndarray:

@@ -1,12 +1,13 @@
-"""``validation/noise_excess.py --rules``: the candidate calibration of the mechanism profile's rise
-(:func:`noise_excess.calibrated_rise`, measured there against ``fit_mechanism``'s default).
+"""The profile verdict's calibrated rise (:func:`~hardpoints.likelihood._verdict.calibrated_rise`)
+and the half-width of its two ends (:func:`~hardpoints.likelihood._verdict.half_width_of_ends`,
+:func:`~hardpoints.likelihood._verdict.profile_half_width`: ``fit_joint``'s and ``fit_mechanism``'s
+default verdict; ``validation/noise_excess.py --rules`` measures it against the other rules).
 
 The truths: the functional errors-in-variables model's variance for a quadratic profile, and an
 exact Neyman-Scott construction (a slope seen through 200 nuisance regressors, every one observed
 with noise) whose true slope the intervals must cover at their nominal rate.
 """
 
-import noise_excess as ne
 import numpy as np
 import pytest
 from scipy.stats import binom
@@ -24,9 +25,9 @@ def test_a_quadratic_profile_with_a_constant_excess_closes_at_the_functional_mod
     noise's); with no excess, at the profile's own ``1.96 / sqrt(i_P)``."""
     i_P, i_E = 0.04, 0.03
     offsets = np.linspace(0.0, 40.0, 9)
-    rise = ne.calibrated_rise(i_P * offsets**2, i_E * offsets**2)
+    rise = _verdict.calibrated_rise(i_P * offsets**2, i_E * offsets**2)
     assert _verdict.interval_end(offsets, rise) == pytest.approx(Z_95 * np.sqrt(i_P + i_E) / i_P, rel=1e-9)
-    plain = ne.calibrated_rise(i_P * offsets**2, np.zeros_like(offsets))
+    plain = _verdict.calibrated_rise(i_P * offsets**2, np.zeros_like(offsets))
     assert _verdict.interval_end(offsets, plain) == pytest.approx(Z_95 / np.sqrt(i_P), rel=1e-9)
 
 
@@ -36,9 +37,35 @@ def test_the_half_width_of_two_ends_is_their_mean_precision():
     themselves; an open side gives inf."""
     upper, lower = 3.0, 5.0
     expected = Z_95 / np.sqrt(0.5 * (1.0 / upper**2 + 1.0 / lower**2))
-    assert ne.half_width_of_ends(Z_95 * upper, Z_95 * lower) == pytest.approx(expected, rel=1e-12)
-    assert ne.half_width_of_ends(2.5, 2.5) == pytest.approx(2.5, rel=1e-12)
-    assert ne.half_width_of_ends(2.5, np.inf) == np.inf
+    assert _verdict.half_width_of_ends(Z_95 * upper, Z_95 * lower) == pytest.approx(expected, rel=1e-12)
+    assert _verdict.half_width_of_ends(2.5, 2.5) == pytest.approx(2.5, rel=1e-12)
+    assert _verdict.half_width_of_ends(2.5, np.inf) == np.inf
+
+
+def test_profile_half_width_closes_each_side_at_the_functional_model_s_sigma():
+    """:func:`~._verdict.profile_half_width` of a profile that is quadratic on each side, its own
+    curvature ``i_P`` (``0.04`` and ``0.02``) and a constant excess ``i_E = 0.03`` (the information
+    from ``S`` is ``i_P + i_E``, from ``S - excess`` ``i_P``): each side closes at ``1.96 sqrt(i_P
+    + i_E) / i_P`` (Fuller's variance) and the half-width is their mean precision's; a side whose
+    rise stays below the level is open (inf)."""
+    i_E = 0.03
+    curvature = {1.0: 0.04, -1.0: 0.02}
+
+    def side(offsets):
+        i_P = curvature[float(np.sign(offsets[-1]))]
+        for d in offsets:
+            yield i_P * d**2, (i_P, i_P + i_E)
+
+    sigma_plain = 1.0 / np.sqrt(0.02 + i_E)
+    ends = [Z_95 * np.sqrt(i_P + i_E) / i_P for i_P in curvature.values()]
+    expected = 1.0 / np.sqrt(0.5 * (1.0 / ends[0] ** 2 + 1.0 / ends[1] ** 2))
+    assert _verdict.profile_half_width(side, sigma_plain) == pytest.approx(expected, rel=1e-9)
+
+    def flat(offsets):
+        for d in offsets:
+            yield 1e-4 * d**2 * (d > 0) + 0.04 * d**2 * (d < 0), (0.04, 0.07)
+
+    assert _verdict.profile_half_width(flat, sigma_plain) == np.inf
 
 
 def _orthogonal_regression(x: np.ndarray, y: np.ndarray) -> float:
@@ -75,9 +102,9 @@ def test_the_calibrated_profile_covers_a_neyman_scott_slope_where_the_plain_one_
             i_C = np.maximum(i_S - L / (1.0 + p**2) ** 2, 0.0)
             excess = _verdict.integrated_rise(offsets, i_S) - _verdict.integrated_rise(offsets, i_C)
             rise = cost - cost[0]
-            ends["calibrated"].append(_verdict.interval_end(offsets, ne.calibrated_rise(rise, excess)))
+            ends["calibrated"].append(_verdict.interval_end(offsets, _verdict.calibrated_rise(rise, excess)))
             ends["plain"].append(_verdict.interval_end(offsets, rise))
-        covered["calibrated"] += int(abs(psi - psi0) <= ne.half_width_of_ends(*ends["calibrated"]))
+        covered["calibrated"] += int(abs(psi - psi0) <= _verdict.half_width_of_ends(*ends["calibrated"]))
         covered["plain"] += int(abs(psi - psi0) <= 0.5 * sum(ends["plain"]))
     low, high = binom.ppf(5e-4, draws, 0.95), binom.ppf(1.0 - 5e-4, draws, 0.95)
     assert low <= covered["calibrated"] <= high, covered
