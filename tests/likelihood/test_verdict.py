@@ -97,6 +97,7 @@ def test_the_profile_at_the_noise_free_truth_rises_as_the_information_along_its_
 def test_the_verdict_s_information_has_the_profile_s_sigma_along_the_axis_alone(paper):
     """Of a determined draw: the variance along the weak axis ``a . g`` of the verdict's
     information's inverse is its sigma squared, and every direction that ``inv(S - excess)``
+    (``inv(S)`` where ``S - excess`` is not positive definite, as in the first draw determined)
     makes uncorrelated with it keeps its variance (the rank-one update of the definition)."""
     marks, _, ref = paper
     rng = np.random.default_rng(4)
@@ -108,7 +109,8 @@ def test_the_verdict_s_information_has_the_profile_s_sigma_along_the_axis_alone(
             break
     else:
         pytest.fail("no draw of 20 determined")
-    base = np.linalg.inv(at.S - at.excess)
+    corrected = at.S - at.excess
+    base = np.linalg.inv(corrected if np.linalg.eigvalsh(corrected)[0] > 0.0 else at.S)
     G = _verdict._weak_gradient(problem, at, ref_k, near)[1]
     a = G.T @ verdict.axis
     updated = np.linalg.inv(verdict.information)
