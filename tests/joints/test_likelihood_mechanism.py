@@ -356,16 +356,19 @@ def test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_dra
     that a binomial test cannot tell from 95% at 1e-3 (for 70 draws: 60 to 70). The spindle's
     three balls are determined in every draw, whatever the rack joint's verdict (its own excess
     left out of theirs); the rack joint, seen across the rack only through the noise of the rod's
-    spin, in some and not all of them (here 67).
+    spin, in some of them (here all 70; 67 by the profile scaled by its data share, the rule
+    before the calibrated rise).
 
     Along the rack joint's weakest axis (across the rack, its location's longest 1-sigma axis),
     where the share's verdict is dishonest: its error is within 1.96 sigma in a share of the
     determined draws that a one-sided binomial test cannot tell from at least 95% at 1e-3 (here
-    63 of 67, Clopper-Pearson 95% bounds 85.4-98.3%), and its RMS over the RMS sigma is at most 1
-    (here 0.93). By the share (``verdict="share"``) on the same draws: 42 of 48 (87.5%), RMS ratio
-    1.38 (``validation/noise_excess.py --coverage`` prints both; ``--together`` measures them over
-    200 draws at 0.025 mm). 70 draws, not 100 as with the pairwise profile: the mechanism's profile
-    costs more, and the test keeps its former time."""
+    65 of 70, Clopper-Pearson 95% bounds 84.1-97.6%), and the RMS of the error over its sigma is
+    within issue 18's 0.8-1.25 of 1 (here 1.10; 0.93 by the rule before, which the test then held
+    at most 1: a calibrated sigma is as likely above as below). By the share
+    (``verdict="share"``) on the same draws: 42 of 48 (87.5%), RMS ratio 1.38
+    (``validation/noise_excess.py --coverage`` prints both; ``--together`` measures them over 200
+    draws at 0.025 mm). 70 draws, not 100 as with the pairwise profile: the mechanism's profile
+    costs more (100 draws took 32 s of CPU for their fits here, 70 took 21 s)."""
     from scipy.stats import binomtest, norm
 
     rng = np.random.default_rng(COVERAGE_SEED)
@@ -389,12 +392,12 @@ def test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_dra
     r = np.array(weak)
     within = int(np.sum(np.abs(r) <= norm.ppf(0.975)))
     assert binomtest(within, len(r), 0.95, alternative="less").pvalue > 1e-3, (within, len(r))
-    assert np.sqrt(np.mean(r**2)) <= 1.0, r
+    assert 0.8 <= np.sqrt(np.mean(r**2)) <= 1.25, r
     for name in truth:
         if name != "tie_rod_inner":
             assert determined[name] == COVERAGE_DRAWS, name
         else:
-            assert 0 < determined[name] < COVERAGE_DRAWS
+            assert determined[name] > 0
         assert binomtest(inside[name], determined[name], 0.95).pvalue > 1e-3, (
             name,
             inside[name],
