@@ -1514,8 +1514,8 @@ def _noise_share_notes(joint: JointResult, likely: JointLikelihood) -> list[str]
         if profiled:
             made += (
                 "; its sigma along its weakest axis is from the profile of the likelihood there (every other "
-                "unknown re-optimised, the rise scaled by the data's share of the information along it); "
-                "elsewhere"
+                "unknown re-optimised, the rise calibrated by the noise-made excess of the information "
+                "along it); elsewhere"
             )
         notes.append(f"{made}; {_CORRECTED_NOTE}" if not profiled else f"{made} {_CORRECTED_NOTE}")
         return notes
@@ -1524,9 +1524,9 @@ def _noise_share_notes(joint: JointResult, likely: JointLikelihood) -> list[str]
     if likely.profile is not None and not likely.profile.determined:
         why = (
             f"the likelihood along the weakest axis of the joint's {likely.profile.name}, "
-            "every other unknown re-optimised and its rise scaled by the data's share of the information "
-            f"along the way, does not close a 95% interval within {PROFILE_STEPS[-1]:.0f} of its sigmas on "
-            "both sides"
+            "every other unknown re-optimised and its rise calibrated by the noise-made excess of the "
+            "information along the way, does not close a 95% interval within "
+            f"{PROFILE_STEPS[-1]:.0f} of its sigmas on both sides"
         )
         if np.isfinite(share):
             why += f" ({made})"

@@ -215,9 +215,10 @@ def test_an_unexcited_joint_is_not_determined_by_its_share(paper):
 
     By the profile (the default) it is determined, together as pairwise (the profile is the pair's,
     ``_mechanism._pairwise_profiles``), at a sigma along its weakest axis larger than the together
-    Cramer-Rao bound at the truth (``validation/joints_together.py``): the profile's rise is scaled
-    by the data's share ``(S - E) / S`` of the information along its path, and at the noise-free
-    marks ``E``, the excess the noise would make, is not there."""
+    Cramer-Rao bound at the truth (``validation/joints_together.py``): the profile's rise is
+    calibrated by the noise-made excess ``E`` of the information along its path
+    (``_verdict.calibrated_rise``), and at the noise-free marks ``E``, the excess the noise would
+    make, is not there."""
     marks = _exact(paper)
     bound = jt.bounds(paper, SIGMA)["tie_rod_inner"]
     for verdict in ("share", "profile"):

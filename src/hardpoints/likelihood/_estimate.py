@@ -195,9 +195,10 @@ class JointLikelihood:
         Which noise the covariances use.
     determined : bool
         With ``verdict="profile"`` (the default): False when the likelihood along the weakest axis
-        of the location, every other unknown re-optimised and its rise scaled by the share of the
-        information along the way that is not the noise's, does not close a 95% interval within
-        8 of its uncorrected sigmas on both sides (:func:`~._verdict.profile_verdict`). With
+        of the location, every other unknown re-optimised and its rise calibrated by the
+        noise-made excess of the information along the way (:func:`~._verdict.calibrated_rise`),
+        does not close a 95% interval within 8 of its uncorrected sigmas on both sides
+        (:func:`~._verdict.profile_verdict`). With
         ``verdict="share"``: False when the information less its noise-made excess is singular, or
         when along some direction more than :data:`NOISE_SHARE` of the information is made by the
         noise of the per-load-case unknowns (``noise_share``). The covariances are then NaN.
