@@ -363,7 +363,7 @@ def test_a_joint_whose_profile_does_not_close_is_undetermined_for_that_reason():
     information is regular); the other joints are determined.
 
     (Seed 4, this test's draw under the share's verdict, whose share is above 1, is determined by
-    the profile: its error 6.6 mm against a sigma of 44 mm, docs/likelihood.md.)"""
+    the profile: its error 6.6 mm against a sigma of 24 mm, docs/likelihood.md.)"""
     result, joint = _paper_rack_joint(2)
     assert not joint.well_determined
     assert joint.notes[0].startswith("the likelihood along the weakest axis of the joint's location")
