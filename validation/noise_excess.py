@@ -447,20 +447,9 @@ def coverage_table(n_draws: int = 70, seed: int = 181, sigma_mm: float = 0.02) -
     181, 0.02 mm), by ``fit_mechanism`` with either verdict: of the rack joint's determined draws,
     how many hold the truth in the 95% ellipsoid and within 1.96 sigma along its longest axis, and
     the RMS error along it over its sigma."""
-    import joints_together as jt
+    from hardpoints.likelihood import fit_mechanism
 
-    from hardpoints.likelihood import IdealJoint, fit_mechanism
-
-    scene = jt.paper_scene()
-    exact = np.einsum("lpij,pmj->lpmi", scene.R, scene.marks) + scene.t[:, :, None]
-    forest = jt.spanning_forest(scene)
-    one = jt.true_state(scene, forest).case(scene.reference)
-    k = [j.name for j in scene.joints].index("tie_rod_inner")
-    truth = jt._reported(scene, forest, one, k)["location"]
-    joints = [
-        IdealJoint(j.name, j.kind, (scene.parts[j.parts[0]], scene.parts[j.parts[1]])) for j in scene.joints
-    ]
-    near = {j.name: scene.near(j) for j in scene.joints}
+    exact, truth, joints, near, parts, reference = _coverage_scene()
     lines = [
         f"fit_mechanism, the paper's 9 load cases ({n_draws} draws at {sigma_mm} mm, seed {seed}), "
         "tie_rod_inner",
@@ -472,7 +461,7 @@ def coverage_table(n_draws: int = 70, seed: int = 181, sigma_mm: float = 0.02) -
         for _ in range(n_draws):
             marks = exact + rng.normal(scale=sigma_mm, size=exact.shape)
             joint = fit_mechanism(
-                marks, parts=scene.parts, joints=joints, sigma_mm=sigma_mm, reference=scene.reference,
+                marks, parts=parts, joints=joints, sigma_mm=sigma_mm, reference=reference,
                 near=near, verdict=verdict,
             ).joints["tie_rod_inner"]  # fmt: skip
             if not joint.determined:
