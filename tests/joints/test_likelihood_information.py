@@ -8,26 +8,10 @@ coordinates move it; with weights that differ between axes, S1's rotation moves 
 
 import numpy as np
 import pytest
+from pairwise_start import problem_at_start
 
-from hardpoints.joints._motions import ML_TYPES, MOTIONS
-from hardpoints.likelihood import _estimate, _model, _solver
-from hardpoints.testing import two_part_scene
-
-
-def _problem_at_start(kind, n_cases=6, seed=21, sigma=0.02):
-    """A two-part scene with ``sigma`` mm of noise, the likelihood's problem and its closed-form start."""
-    measurement, _, _ = two_part_scene(kind, np.random.default_rng(seed), n_cases=n_cases)
-    points = measurement.points + np.random.default_rng(seed + 1).normal(
-        scale=sigma, size=measurement.points.shape
-    )
-    points, used, sigmas = _estimate._check_marks(points, None, sigma, ("s1", "s2"))
-    cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref, start = _estimate._closed_form_start(
-        kind, points, used, sigmas, 0, ("s1", "s2"), None, None
-    )
-    problem = _estimate._problem(MOTIONS[kind], points, used, sigmas, cases, active)
-    own = (shapes[0][active[0]], shapes[1][active[1]])
-    state = _estimate.initial_state(MOTIONS[kind], own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
-    return problem, _model.in_part_frames(state)
+from hardpoints.joints._motions import ML_TYPES
+from hardpoints.likelihood import _model, _solver
 
 
 def _information(problem, state, bases, dx):
@@ -49,7 +33,7 @@ def _change(problem, state, coordinates, rng):
 
 @pytest.mark.parametrize("kind", ML_TYPES)
 def test_with_equal_weights_only_the_joint_coordinates_move_the_information(kind):
-    problem, state = _problem_at_start(kind, n_cases=6)
+    problem, state = problem_at_start(kind, n_cases=6)
     rng = np.random.default_rng(3)
     assert list(_solver.information_coordinates(problem)) == list(range(6, 6 + problem.motion.size))
     assert _change(problem, state, [0, 1, 2, 3, 4, 5], rng) < 1e-11  # the pose: rounding only
@@ -57,7 +41,7 @@ def test_with_equal_weights_only_the_joint_coordinates_move_the_information(kind
 
 
 def test_with_weights_that_differ_between_axes_the_rotation_moves_the_information_too():
-    problem, state = _problem_at_start("spherical", n_cases=6)
+    problem, state = problem_at_start("spherical", n_cases=6)
     axes = np.array([1.0, 0.5, 2.0])  # 1/sigma along x, y, z
     problem = _model.Problem(problem.motion, problem.y, tuple(w * axes for w in problem.w))
     rng = np.random.default_rng(3)

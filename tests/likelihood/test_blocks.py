@@ -13,10 +13,11 @@ damped system).
 import joints_together as jt
 import numpy as np
 import pytest
+from pairwise_start import problem_at_start
 
 from hardpoints.joints._motions import MOTIONS
 from hardpoints.kinematics import fit_poses
-from hardpoints.likelihood import IdealJoint, _estimate, _mechanism, _model, _solver, fit_joint, fit_mechanism
+from hardpoints.likelihood import IdealJoint, _mechanism, _solver, fit_joint, fit_mechanism
 from hardpoints.likelihood._free import free_fits
 from hardpoints.testing import two_part_scene
 
@@ -77,26 +78,12 @@ def test_fit_mechanism_in_blocks_is_that_of_one_block(monkeypatch, paper):
         _same(blocked.joints[name], joint, cost_rtol=1e-10)
 
 
-def _pairwise_start(kind="spherical", n_cases=7):
-    """A joint's likelihood problem at its closed-form start, noisy marks (``fit_joint``'s)."""
-    measurement, _, _ = two_part_scene(kind, np.random.default_rng(11), n_cases=n_cases)
-    points = measurement.points + np.random.default_rng(12).normal(0.0, SIGMA, measurement.points.shape)
-    points, used, sigma = _estimate._check_marks(points, None, SIGMA, ("s1", "s2"))
-    cases, active, shapes, (R_w1, t_w1), (R_1_2, t_1_2), ref, start = _estimate._closed_form_start(
-        kind, points, used, sigma, 0, ("s1", "s2"), None, None
-    )
-    problem = _estimate._problem(MOTIONS[kind], points, used, sigma, cases, active)
-    own = (shapes[0][active[0]], shapes[1][active[1]])
-    state = _estimate.initial_state(MOTIONS[kind], own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
-    return problem, _model.in_part_frames(state)
-
-
 @pytest.mark.parametrize("block, budget", [(None, None), (2, 0), (3, 10**9)])
 def test_summed_step_is_block_sums_then_blocked_step(block, budget, monkeypatch):
     """``summed_step``'s one pass over the blocks gives ``block_sums``' sums and ``blocked_step``'s
     step, to the bit (the same products summed in the same order): in one block, in blocks of 2
     with nothing kept (each block evaluated again for the second pass), in blocks of 3 all kept."""
-    problem, state = _pairwise_start()
+    problem, state = problem_at_start("spherical", n_cases=7, seed=11, sigma=SIGMA)
     _, bases = _solver.evaluate(problem, state)
     blocks = _solver.case_blocks(problem.n_cases, block)
     if budget is not None:
