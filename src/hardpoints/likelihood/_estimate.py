@@ -458,6 +458,11 @@ def _inverse(S: np.ndarray) -> tuple[bool, np.ndarray]:
     return True, np.linalg.inv(scaled) / np.outer(d, d)
 
 
+#: :func:`report_jacobians`' result: the part-frame vectors' names and Jacobian, then the reporting
+#: frame's.
+ReportJacobians = tuple[tuple[tuple[str, ...], np.ndarray], tuple[tuple[str, ...], np.ndarray]]
+
+
 def _covariances(
     problem: Problem,
     state: State,
@@ -467,6 +472,7 @@ def _covariances(
     near: np.ndarray,
     scale: float,
     information: tuple[np.ndarray, np.ndarray] | None = None,
+    jacobians: ReportJacobians | None = None,
 ) -> tuple[ParamsCovariance, ParamsCovariance, bool]:
     """Covariances of the reported quantities: the inverse information propagated to first order.
 
@@ -474,14 +480,16 @@ def _covariances(
     ``x_r`` follows from the elimination: ``cov(g) = S^-1``, ``cov(x_r, g) = -X_r S^-1``,
     ``cov(x_r) = H_rr^-1 + X_r S^-1 X_r^T``. The reported quantities are gauge-free functions of
     those unknowns (re-expressed in the part frames); their Jacobian is taken by central
-    differences, every step at once (:func:`_moved`). ``information``: ``reduced_information(neq)``
-    when already computed.
+    differences, every step at once (:func:`_moved`). ``information``: ``reduced_information(neq)``,
+    ``jacobians``: :func:`report_jacobians` of the same arguments, when already computed.
     """
     S, X = reduced_information(neq) if information is None else information
     determined, C_gg = _inverse(S)
     C = _joint_covariance(neq, X, C_gg, reference) * scale
     n_g = len(C_gg)
-    (names_p, G_p), (names_r, G_r) = report_jacobians(problem, state, bases, reference, near)
+    if jacobians is None:
+        jacobians = report_jacobians(problem, state, bases, reference, near)
+    (names_p, G_p), (names_r, G_r) = jacobians
     part_cov = ParamsCovariance(names_p, G_p[:, :n_g] @ C[:n_g, :n_g] @ G_p[:, :n_g].T)
     report_cov = ParamsCovariance(names_r, G_r @ C @ G_r.T)
     return report_cov, part_cov, determined
@@ -502,7 +510,7 @@ def report_jacobians(
     bases: tuple[np.ndarray, np.ndarray],
     reference: int,
     near: np.ndarray,
-) -> tuple[tuple[tuple[str, ...], np.ndarray], tuple[tuple[str, ...], np.ndarray]]:
+) -> ReportJacobians:
     """The Jacobians of the reported vectors with respect to the unknowns, by central differences.
 
     Returns
@@ -513,14 +521,9 @@ def report_jacobians(
         ``g`` and the reference load case's own (``x_r``), in that order (a unit vector in
         radians, a rotation as its rotation vector).
     """
-    global _last_jacobians
     motion = problem.motion
-    one = state.case(reference)
-    key = _jacobians_key(one, bases, near)
-    last = _last_jacobians
-    if last is not None and last[0] is motion and last[1] == key:
-        return last[2]
     n_g = sum(b.shape[-1] for b in bases) + len(motion.free)
+    one = state.case(reference)
     nominal_parts, nominal_report = _reported(motion, one, near)
     g_scale, x_scale = step_scales(problem, state, n_g)
     steps = _FD_STEP * np.concatenate([g_scale, x_scale])
@@ -531,37 +534,7 @@ def report_jacobians(
     values_r = _flatten(report_vectors(motion, J1, o1, R_M, t_M, R, t, near), nominal_report)
     G_p = ((values_p[:n] - values_p[n:]) / (2 * steps[:, None])).T
     G_r = ((values_r[:n] - values_r[n:]) / (2 * steps[:, None])).T
-    G_p.flags.writeable = G_r.flags.writeable = False  # shared with the next caller of the same
-    result = (tuple(nominal_parts), G_p), (tuple(nominal_report), G_r)
-    _last_jacobians = (motion, key, result)
-    return result
-
-
-#: The last :func:`report_jacobians`: its motion, the bytes of its inputs and its (read-only)
-#: result. A fit's verdict (the weakest axis, :func:`~._verdict.profile_verdict`) and its
-#: covariances ask for the same Jacobians, at the reference load case of the estimate, one after
-#: the other; the second is this one. Replaced whole (one assignment), so threads at most miss it.
-_last_jacobians: tuple[JointMotion, bytes, tuple] | None = None
-
-
-def _jacobians_key(one: State, bases: tuple[np.ndarray, np.ndarray], near: np.ndarray) -> bytes:
-    """Every number :func:`report_jacobians` reads, with their shapes: equal bytes, equal Jacobians."""
-    arrays = [
-        *one.shapes,
-        one.J1,
-        one.o1,
-        one.J2,
-        one.o2,
-        one.R,
-        one.t,
-        one.s,
-        *bases,
-        np.asarray(near, dtype=float),
-    ]
-    if one.Q is not None:
-        arrays.append(one.Q)
-    shapes = repr([a.shape for a in arrays]).encode()
-    return shapes + b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in arrays)
+    return (tuple(nominal_parts), G_p), (tuple(nominal_report), G_r)
 
 
 def _moved(
@@ -771,6 +744,7 @@ def fit_joint(
     one_problem = problem.block(slice(ref, ref + 1))
     at_reference = block_normal_equations(jacobian_blocks(one_problem, state.case(ref), solution.bases))
     judged: Verdict | None = None
+    jacobians: ReportJacobians | None = None  # at the estimate's reference load case, when needed
     if cost_only:
         share, truth_information = float("nan"), S
     else:
@@ -786,7 +760,8 @@ def fit_joint(
             # the profile is not blocked: it takes the whole normal equations, built again here
             neq = solution.normal
             at = Information(state, neq, solution.bases, S, reduced_information(neq)[1], excess, share)
-            judged = profile_verdict(problem, at, ref, near, scale)
+            jacobians = report_jacobians(one_problem, state.case(ref), solution.bases, 0, near)
+            judged = profile_verdict(problem, at, ref, near, scale, jacobians[1])
             truth_information = judged.information
     if covariances and not cost_only:
         covariance, part_covariance, determined = _covariances(
@@ -798,6 +773,7 @@ def fit_joint(
             near,
             scale,
             (truth_information, reduced_information(at_reference)[1]),
+            jacobians,
         )
     else:
         determined = _inverse(truth_information)[0]

@@ -407,12 +407,23 @@ def _positive_inverse(M: np.ndarray) -> np.ndarray | None:
     return np.linalg.inv(scaled) / np.outer(d, d)
 
 
-def _weak_gradient(problem: Problem, info: Information, reference: int, near: np.ndarray):
+def _weak_gradient(
+    problem: Problem,
+    info: Information,
+    reference: int,
+    near: np.ndarray,
+    reported: tuple[tuple[str, ...], np.ndarray] | None = None,
+):
     """The name of the vector whose weakest axis is profiled and its Jacobian (3, n_g) with
-    respect to the global unknowns at ``info``."""
+    respect to the global unknowns at ``info``; ``reported``: the reporting frame's names and
+    Jacobian there (:func:`~._estimate.report_jacobians`' second), when already computed."""
     from ._estimate import report_jacobians
 
-    _, (names, G) = report_jacobians(problem, info.state, info.bases, reference, near)
+    names, G = (
+        report_jacobians(problem, info.state, info.bases, reference, near)[1]
+        if reported is None
+        else reported
+    )
     name = "location" if "location" in names else "axis"
     i = names.index(name)
     return name, G[3 * i : 3 * i + 3, : len(info.S)]
@@ -438,7 +449,12 @@ def _weak_information(
 
 
 def profile_verdict(
-    problem: Problem, at: Information, reference: int, near: np.ndarray, scale: float = 1.0
+    problem: Problem,
+    at: Information,
+    reference: int,
+    near: np.ndarray,
+    scale: float = 1.0,
+    reported: tuple[tuple[str, ...], np.ndarray] | None = None,
 ) -> Verdict:
     """Is the joint determined along its weakest axis, wherever the estimate went along it?
 
@@ -473,8 +489,11 @@ def profile_verdict(
         As for :func:`~._estimate.fit_joint`.
     scale : float
         The covariances' noise variance over the given one's (``at.excess`` already scaled).
+    reported : (tuple of str, ndarray (3 q, n_g + n_l)), optional
+        The reporting frame's names and Jacobian at the estimate
+        (:func:`~._estimate.report_jacobians`' second), when already computed.
     """
-    name, G = _weak_gradient(problem, at, reference, near)
+    name, G = _weak_gradient(problem, at, reference, near, reported)
     nan = np.full_like(at.S, np.nan)
     plain = _positive_inverse(at.S)
     corrected = _positive_inverse(at.S - at.excess)
