@@ -17,10 +17,12 @@ from .kinematics import PoseFit, fit_poses, relative_motion
 from .likelihood import (
     NOISE_SHARE,
     PROFILE_FLOOR,
+    PROFILE_GROWTH,
     PROFILE_STEPS,
     FreeFits,
     IdealJoint,
     JointLikelihood,
+    Verdict,
     fit_joint,
     fit_mechanism,
     free_fits,
@@ -1312,6 +1314,19 @@ def _solve_together(
             problems[k], likelihoods[k] = replace(problem, estimate=estimate), likely
 
 
+def _open_profile(verdict: Verdict) -> str:
+    """Why a profiled verdict (:func:`~hardpoints.likelihood._verdict.profile_verdict`) is not
+    determined, as the end of a sentence: its interval open, or the information along its axis
+    grown beyond :data:`~hardpoints.likelihood._verdict.PROFILE_GROWTH` on the way."""
+    if verdict.growth > PROFILE_GROWTH:
+        return (
+            f"is far from quadratic: the information along that axis grows {verdict.growth:.0f}-fold "
+            f"within the interval, more than {PROFILE_GROWTH:.0f}-fold, too far from the quadratic that "
+            "the calibration of its rise assumes for the interval to be taken"
+        )
+    return f"does not close a 95% interval within {PROFILE_STEPS[-1]:.0f} of its sigmas on both sides"
+
+
 def _kept_pairwise_note(likely: JointLikelihood, others: str) -> str:
     """Why a joint the data determine pairwise keeps its pairwise fit rather than the together one
     (``validation/noise_excess.py --together``: so kept, its 95% regions hold the truth as the
@@ -1321,7 +1336,7 @@ def _kept_pairwise_note(likely: JointLikelihood, others: str) -> str:
     noise-made excess was singular."""
     share = likely.noise_share
     if likely.profile is not None and likely.profile.profiled and not likely.profile.determined:
-        made = "its likelihood along its weakest axis does not close a 95% interval"
+        made = "its likelihood along its weakest axis " + _open_profile(likely.profile)
     elif likely.profile is not None:
         made = "the information less its noise-made excess singular"
     else:
@@ -1525,8 +1540,7 @@ def _noise_share_notes(joint: JointResult, likely: JointLikelihood) -> list[str]
         why = (
             f"the likelihood along the weakest axis of the joint's {likely.profile.name}, "
             "every other unknown re-optimised and its rise calibrated by the noise-made excess of the "
-            "information along the way, does not close a 95% interval within "
-            f"{PROFILE_STEPS[-1]:.0f} of its sigmas on both sides"
+            f"information along the way, {_open_profile(likely.profile)}"
         )
         if np.isfinite(share):
             why += f" ({made})"

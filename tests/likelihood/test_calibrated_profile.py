@@ -59,13 +59,43 @@ def test_profile_half_width_closes_each_side_at_the_functional_model_s_sigma():
     sigma_plain = 1.0 / np.sqrt(0.02 + i_E)
     ends = [Z_95 * np.sqrt(i_P + i_E) / i_P for i_P in curvature.values()]
     expected = 1.0 / np.sqrt(0.5 * (1.0 / ends[0] ** 2 + 1.0 / ends[1] ** 2))
-    assert _verdict.profile_half_width(side, sigma_plain) == pytest.approx(expected, rel=1e-9)
+    interval = _verdict.profile_half_width(side, sigma_plain)
+    assert interval.closed and interval.half_width == pytest.approx(expected, rel=1e-9)
+    assert interval.growth == pytest.approx(1.0, rel=1e-12)  # the information the same everywhere
 
     def flat(offsets):
         for d in offsets:
             yield 1e-4 * d**2 * (d > 0) + 0.04 * d**2 * (d < 0), (0.04, 0.07)
 
-    assert _verdict.profile_half_width(flat, sigma_plain) == np.inf
+    assert _verdict.profile_half_width(flat, sigma_plain).half_width == np.inf
+    assert not _verdict.profile_half_width(flat, sigma_plain).closed
+
+
+@pytest.mark.parametrize("growth", [3.9, 4.1, 27.0])
+def test_an_interval_across_which_the_information_grows_more_than_fourfold_is_not_taken(growth):
+    """A rise quadratic on each side, no excess (it closes at ``1.96 / sqrt(i_P)``, 1.96 sigma of
+    the estimate's own curvature, the first offset beyond at 2 sigma), while the information (from
+    ``S`` and from ``S - excess`` alike) at that offset and beyond is ``growth`` times its value at
+    the estimate on one side (the tracking sweep's draws that close: 26-27). Up to
+    :data:`~._verdict.PROFILE_GROWTH` (4) the interval is taken, its half-width unchanged; beyond,
+    it is not (``closed`` False), the side's walk stopping at that point, and the growth is
+    reported."""
+    i_P = 0.04
+    walked = []
+
+    def side(offsets):
+        for d in offsets:
+            walked.append(d)
+            g = growth if d * np.sqrt(i_P) >= 2.0 else 1.0  # from 2 sigmas on the positive side
+            yield i_P * d**2, (g * i_P, g * i_P)
+
+    interval = _verdict.profile_half_width(side, 1.0 / np.sqrt(i_P))
+    assert interval.growth == pytest.approx(growth, rel=1e-12)
+    assert interval.closed is (growth <= _verdict.PROFILE_GROWTH)
+    if interval.closed:
+        assert interval.half_width == pytest.approx(Z_95 / np.sqrt(i_P), rel=1e-9)
+    else:
+        assert max(walked) == pytest.approx(2.0 / np.sqrt(i_P)) and min(walked) == 0.0  # stopped there
 
 
 def _orthogonal_regression(x: np.ndarray, y: np.ndarray) -> float:

@@ -430,6 +430,37 @@ def test_on_a_tracking_sweep_the_rack_joint_is_undetermined_as_its_bound_at_the_
     assert error @ np.linalg.solve(outer.covariance.block("location"), error) < 16.27  # chi2(3), 1 - 1e-3
 
 
+def test_a_sweep_draw_whose_calibrated_interval_closes_is_not_determined_where_it_is_far_from_quadratic(
+    monkeypatch,
+):
+    """Draw 16 of the sweep's 200 positions at 0.2 mm (``validation/noise_excess.py --growth``: 3
+    of 60 draws behave so): the calibrated profile of the rack joint closes on both sides (49 and
+    62 mm) with Exudyn's truth 83 mm off, 3 sigmas, where the bound at the truth is 259 mm. Along
+    the way toward the truth the information from ``S`` grows over its value at the estimate 8-fold
+    at 43 mm and 27-fold at the first offset beyond the interval's end (at most 2.8-fold on the
+    paper's load cases): beyond ``PROFILE_GROWTH`` the walk stops, the interval is not taken and
+    the joint is not determined."""
+    from exudyn_tracking import sweep_load_cases
+
+    from hardpoints.likelihood import _verdict, fit_joint
+
+    corner = simulate_corner(sweep_load_cases(200))
+    ref = corner.reference_index
+    points = corner.points + np.random.default_rng(16).normal(0.0, 0.2, corner.points.shape)
+    kind, parts = JOINTS["tie_rod_inner"]
+    marks = points[:, [corner.parts.index(p) for p in parts]]
+    truth = corner.truth["tie_rod_inner"].location[ref]
+    fit = fit_joint(kind, marks, sigma_mm=0.2, reference=ref)
+    assert fit.profile.profiled and not fit.determined
+    assert fit.profile.growth > _verdict.PROFILE_GROWTH
+    assert np.isnan(fit.covariance.matrix).all()
+    monkeypatch.setattr(_verdict, "PROFILE_GROWTH", np.inf)  # the interval taken whatever its growth
+    taken = fit_joint(kind, marks, sigma_mm=0.2, reference=ref)
+    assert taken.determined
+    error = (taken.params.location[0] - truth) @ taken.profile.axis
+    assert abs(error) > 2.5 * taken.profile.sigma  # the truth outside the 95% interval taken
+
+
 @pytest.mark.parametrize("seed", [1, 2])
 def test_on_a_tracking_sweep_the_closed_form_finds_the_rack_line_basin(seed):
     """500 small positions at 0.001 mm: the true line's basin is narrower than the grid's spacing

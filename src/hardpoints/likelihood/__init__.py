@@ -57,13 +57,14 @@ from ._free import FreeFits, free_fits
 from ._mechanism import IdealJoint, MechanismLikelihood, fit_mechanism
 from ._model import part_frame
 from ._together_bound import MechanismInformation, mechanism_cramer_rao_bound
-from ._verdict import PROFILE_FLOOR, PROFILE_STEPS
+from ._verdict import PROFILE_FLOOR, PROFILE_GROWTH, PROFILE_STEPS, Verdict
 
 __all__ = [
     "FALSE_ALARM",
     "ML_TYPES",
     "NOISE_SHARE",
     "PROFILE_FLOOR",
+    "PROFILE_GROWTH",
     "PROFILE_STEPS",
     "CramerRao",
     "FreeFits",
@@ -73,6 +74,7 @@ __all__ = [
     "MechanismLikelihood",
     "ModelTest",
     "ParamsCovariance",
+    "Verdict",
     "cramer_rao_bound",
     "fit_joint",
     "fit_mechanism",

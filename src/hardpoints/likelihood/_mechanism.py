@@ -1143,13 +1143,13 @@ def _profile_verdict(
                 start.append(point)
             yield point
 
-    half = profile_half_width(side, sigma_plain, scale)
-    if not np.isfinite(half):
-        return Verdict(False, float("nan"), u, name, nan, profiled=True)
-    sigma = half / _Z_95
+    interval = profile_half_width(side, sigma_plain, scale)
+    if not interval.closed:
+        return Verdict(False, float("nan"), u, name, nan, profiled=True, growth=interval.growth)
+    sigma = interval.half_width / _Z_95
     corrected = _positive_inverse(S - scale * _noise_information(model, state, layout, None, S, [j]))
     information = set_variance(plain if corrected is None else corrected, a, sigma, scale)
-    return Verdict(True, float(sigma), u, name, information, profiled=True)
+    return Verdict(True, float(sigma), u, name, information, profiled=True, growth=interval.growth)
 
 
 def _weak_information(

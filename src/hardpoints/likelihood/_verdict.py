@@ -60,6 +60,8 @@ __all__ = [
     "constrained_solve",
     "complement_of",
     "profile_half_width",
+    "ProfileInterval",
+    "PROFILE_GROWTH",
     "calibrated_rise",
     "half_width_of_ends",
     "set_variance",
@@ -75,6 +77,15 @@ PROFILE_FLOOR = 0.05
 #: The profile's offsets along the weakest axis, each side, in the uncorrected 1-sigma there
 #: (``inv(S)``): the 95% interval must close within the last.
 PROFILE_STEPS = (1.0, 2.0, 3.0, 5.0, 8.0)
+
+#: The most the information along the weakest axis (from ``S``) may grow, at the profile's points up
+#: to where each side closes, over its value at the estimate, for the interval to be taken: beyond,
+#: the likelihood along the axis is far from quadratic across its own interval and the calibration
+#: of its rise (:func:`calibrated_rise`, an expansion about the truth) does not hold. On the paper's
+#: load cases the growth is at most 2.8 over 177 determined draws; on the tracking sweep, where
+#: the bound at the truth is 259 mm, the draws whose calibrated interval closes grow 26-27 fold
+#: (``validation/noise_excess.py --growth``).
+PROFILE_GROWTH = 4.0
 
 #: chi-square(1) 95% quantile: the rise of the cost (``-2 log`` likelihood) at a 95% interval's end.
 CHI2_1_95 = 3.841458820694124
@@ -384,6 +395,11 @@ class Verdict:
     profiled : bool
         Whether the profile was computed (the noise share above :data:`PROFILE_FLOOR`); else the
         verdict is the curvature's.
+    growth : float
+        With ``profiled``: the largest ratio of the information along ``axis`` (from ``S``) at the
+        profile's points to its value at the estimate (:class:`ProfileInterval`); above
+        :data:`PROFILE_GROWTH` the joint is not determined, its interval closed or not. NaN when
+        not profiled.
     """
 
     determined: bool
@@ -392,6 +408,7 @@ class Verdict:
     name: str
     information: np.ndarray
     profiled: bool = False
+    growth: float = float("nan")
 
 
 def _positive_inverse(M: np.ndarray) -> np.ndarray | None:
@@ -473,8 +490,9 @@ def profile_verdict(
        unknown free, integrates to (:func:`integrated_rise`; 0 where ``S - excess`` is not
        positive definite);
     4. determined when the calibrated rise reaches :data:`CHI2_1_95` (times ``scale``) on both
-       sides within the offsets; ``sigma`` is the half-width of the two ends' mean precision
-       (:func:`half_width_of_ends`) over 1.96.
+       sides within the offsets, the information along ``u`` from ``S`` growing on the way to at
+       most :data:`PROFILE_GROWTH` times its value at the estimate; ``sigma`` is the half-width of
+       the two ends' mean precision (:func:`half_width_of_ends`) over 1.96.
 
     Below a share of :data:`PROFILE_FLOOR` the curvature decides (``S - excess`` regular), as
     without a profile.
@@ -510,12 +528,12 @@ def profile_verdict(
         for point in profile(problem, at, a, step, offsets):
             yield point.cost, _weak_information(problem, point.state, reference, near, u, name, scale)
 
-    half = profile_half_width(side, sigma_plain, scale)
-    if not np.isfinite(half):
-        return Verdict(False, float("nan"), u, name, nan, profiled=True)
-    sigma = half / _Z_95
+    interval = profile_half_width(side, sigma_plain, scale)
+    if not interval.closed:
+        return Verdict(False, float("nan"), u, name, nan, profiled=True, growth=interval.growth)
+    sigma = interval.half_width / _Z_95
     information = set_variance(plain if corrected is None else corrected, a, sigma, scale)
-    return Verdict(True, float(sigma), u, name, information, profiled=True)
+    return Verdict(True, float(sigma), u, name, information, profiled=True, growth=interval.growth)
 
 
 def calibrated_rise(rise: np.ndarray, excess: np.ndarray) -> np.ndarray:
@@ -559,16 +577,48 @@ def half_width_of_ends(upper: float, lower: float) -> float:
     return float(np.sqrt(2.0) * upper * lower / max(np.hypot(upper, lower), 1e-300))
 
 
+@dataclass(frozen=True)
+class ProfileInterval:
+    """A calibrated profile's 95% interval along its axis (:func:`profile_half_width`).
+
+    Attributes
+    ----------
+    half_width : float
+        The half-width (mm, or rad) of the two ends' mean precision (:func:`half_width_of_ends`);
+        inf when a side does not close within :data:`PROFILE_STEPS` (or its walk stopped, the
+        information having grown beyond :data:`PROFILE_GROWTH`).
+    growth : float
+        The largest ratio of the information along the axis from ``S``, at the points walked on
+        either side, to its value at the estimate.
+    """
+
+    half_width: float
+    growth: float
+
+    @property
+    def closed(self) -> bool:
+        """Whether the interval is taken: both sides closed, the growth at most
+        :data:`PROFILE_GROWTH`."""
+        return bool(np.isfinite(self.half_width) and self.growth <= PROFILE_GROWTH)
+
+
 def profile_half_width(
     side: Callable[[np.ndarray], Iterator[tuple[float, tuple[float, float]]]],
     sigma_plain: float,
     scale: float = 1.0,
-) -> float:
-    """The half-width (mm) of the 95% interval of a profile whose rise is calibrated by the
-    noise-made excess along its path (:func:`profile_verdict`'s steps 2 to 4): each side's end
-    where :func:`calibrated_rise` reaches the level, the half-width of their mean precision
-    (:func:`half_width_of_ends`); inf when either side does not close within
-    :data:`PROFILE_STEPS`.
+) -> ProfileInterval:
+    """The 95% interval of a profile whose rise is calibrated by the noise-made excess along its
+    path (:func:`profile_verdict`'s steps 2 to 4): each side's end where :func:`calibrated_rise`
+    reaches the level, the half-width of their mean precision (:func:`half_width_of_ends`); inf
+    when either side does not close within :data:`PROFILE_STEPS`.
+
+    The calibration is an expansion about the truth, in which the information along the axis is
+    about the same over the interval. Where it grows on the way by more than
+    :data:`PROFILE_GROWTH` times its value at the estimate, the estimate sits in a valley of the
+    information that the truth is not in (on the tracking sweep of ``validation/exudyn_tracking.py``
+    the information grows 26-27 fold toward the truth within the intervals that close, 2 to 3
+    sigmas from their estimates): the side's walk stops there and the interval is not taken
+    (:attr:`ProfileInterval.closed`).
 
     Parameters
     ----------
@@ -577,7 +627,8 @@ def profile_half_width(
         offset, one at a time, the cost there and the information (1/mm^2) along the axis from
         ``S - excess`` and from ``S``, every other unknown free. Read only up to the offset where
         the calibrated rise reaches the level (the interval's end depends on none beyond: the
-        calibrated rise grows with the rise).
+        calibrated rise grows with the rise), or where the information from ``S`` has grown
+        beyond :data:`PROFILE_GROWTH`.
     sigma_plain : float
         The uncorrected 1-sigma along the axis (mm): the unit of :data:`PROFILE_STEPS`.
     scale : float
@@ -585,6 +636,7 @@ def profile_half_width(
     """
     level = CHI2_1_95 * scale
     ends = []
+    growth = 0.0
     for sign in (1.0, -1.0):
         offsets = sign * sigma_plain * np.array((0.0,) + PROFILE_STEPS)
         costs: list[float] = []
@@ -593,7 +645,11 @@ def profile_half_width(
         for cost, information in side(offsets):
             costs.append(cost)
             informations.append(information)
-            walked, values = offsets[: len(costs)], np.array(informations)
+            values = np.array(informations)
+            growth = max(growth, float(values[-1, 1] / max(values[0, 1], 1e-300)))
+            if growth > PROFILE_GROWTH:
+                return ProfileInterval(float("inf"), growth)
+            walked = offsets[: len(costs)]
             data = integrated_rise(walked, values[:, 0])
             total = integrated_rise(walked, values[:, 1])
             rise = calibrated_rise(np.array(costs) - costs[0], total - data)
@@ -601,9 +657,9 @@ def profile_half_width(
                 end = interval_end(walked, rise, level)
                 break
         if not np.isfinite(end):
-            return float("inf")  # open on one side: not determined, whatever the other
+            return ProfileInterval(float("inf"), growth)  # open on one side: not determined
         ends.append(end)
-    return half_width_of_ends(*ends)
+    return ProfileInterval(half_width_of_ends(*ends), growth)
 
 
 def set_variance(C: np.ndarray, a: np.ndarray, sigma: float, scale: float = 1.0) -> np.ndarray:
