@@ -114,6 +114,10 @@ __all__ = [
     "exudyn_rule_draws",
     "rules_table",
     "rules_tables",
+    "GROWTH_SWEEP_DRAWS",
+    "side_growth",
+    "sweep_growth_draws",
+    "growth_table",
 ]
 
 DRAWS = 300
@@ -125,6 +129,8 @@ SEED = 18
 NOISE_MM = 0.025
 SWEEP_NOISE_MM = 0.2
 SWEEP_POSITIONS = 200
+#: --growth's draws of the tracking sweep (draw ``k`` with the noise of ``default_rng(k)``).
+GROWTH_SWEEP_DRAWS = 60
 
 #: The largest 1-sigma (mm) of a determined joint: ``identify``'s default ``max_sigma_mm``.
 MAX_SIGMA_MM = 50.0
@@ -1153,10 +1159,10 @@ def _rule_row(record: dict | None, location: np.ndarray, truth: np.ndarray, cova
     row: dict
     if record is None or len(record["sides"]) != 2:
         if not np.isfinite(covariance).all():
-            return {"profiled": False, "error": 0.0, **{rule: np.inf for rule in RULES}}
+            return {"profiled": False, "error": 0.0, "growth": np.nan, **{rule: np.inf for rule in RULES}}
         values, vectors = np.linalg.eigh(covariance)
         e, sigma = float((location - truth) @ vectors[:, -1]), float(np.sqrt(values[-1]))
-        row = {"profiled": False, "error": e}
+        row = {"profiled": False, "error": e, "growth": np.nan}
         for rule in RULES:
             row[rule], row[rule + " ends"], row[rule + " at truth"] = (
                 Z_95 * sigma,
@@ -1168,6 +1174,7 @@ def _rule_row(record: dict | None, location: np.ndarray, truth: np.ndarray, cova
     sides, scale = record["sides"], record["scale"]
     row = {"profiled": True, "error": e}
     level = CHI2_1_95 * scale
+    row["growth"] = max(side_growth(side, level) for side in sides)
     rises = [rule_rises(side) for side in sides]
     at = 0 if -e >= 0 else 1  # the side the truth is on
     for rule in RULES:
@@ -1250,6 +1257,130 @@ def rules_tables(n_draws: int = TOGETHER_DRAWS, seed: int = SEED, exudyn_draws: 
     return "\n\n".join(tables)
 
 
+def side_growth(side: dict, level: float) -> float:
+    """A recorded side's growth (:class:`~hardpoints.likelihood._verdict.ProfileInterval`): the
+    largest ratio of the information along the axis from ``S``, at its points up to the first whose
+    calibrated rise reaches ``level`` (all of them when none does), to its value at the estimate."""
+    from hardpoints.likelihood._verdict import calibrated_rise, integrated_rise
+
+    offsets, information = side["offsets"][: len(side["cost"])], side["information"]
+    excess = integrated_rise(offsets, information[:, 1]) - integrated_rise(offsets, information[:, 0])
+    rise = calibrated_rise(side["cost"] - side["cost"][0], excess)
+    reached = np.nonzero(np.sqrt(np.maximum(rise, 0.0)) >= np.sqrt(level))[0]
+    k = int(reached[0]) if len(reached) else len(rise) - 1
+    information = side["information"][: k + 1, 1]
+    return float(np.max(information) / max(information[0], 1e-300))
+
+
+def sweep_growth_draws(n_draws: int = GROWTH_SWEEP_DRAWS) -> list[dict]:
+    """The rack joint's pairwise profile (``fit_joint``'s default verdict) on the tracking sweep
+    (:data:`SWEEP_POSITIONS` positions at :data:`SWEEP_NOISE_MM`), draw ``k`` with the noise of
+    ``default_rng(k)``, each side walked to its last offset and recorded; one :func:`_rule_row`
+    per draw."""
+    from exudyn_corner import JOINTS, simulate_corner
+    from exudyn_tracking import sweep_load_cases
+
+    from hardpoints.likelihood import _verdict, fit_joint
+
+    corner = simulate_corner(sweep_load_cases(SWEEP_POSITIONS))
+    ref = corner.reference_index
+    kind, parts = JOINTS["tie_rod_inner"]
+    index = [corner.parts.index(p) for p in parts]
+    truth = corner.truth["tie_rod_inner"].location[ref]
+    saved = _verdict.profile_half_width
+    record: dict = {}
+
+    def recording(side, sigma_plain, scale=1.0):
+        record["sides"], record["scale"] = [], scale
+        for sign in (1.0, -1.0):
+            offsets = sign * sigma_plain * np.array((0.0,) + _verdict.PROFILE_STEPS)
+            points = list(side(offsets))
+            record["sides"].append(
+                {
+                    "offsets": offsets,
+                    "cost": np.array([p[0] for p in points]),
+                    "information": np.array([p[1] for p in points]),
+                    "log_det": np.zeros(len(points)),  # no Cox-Reid term recorded: --growth uses none
+                }
+            )
+        stored = iter(record["sides"])
+
+        def replay(offsets):
+            recorded = next(stored)
+            return iter(zip(recorded["cost"], map(tuple, recorded["information"]), strict=True))
+
+        return saved(replay, sigma_plain, scale)
+
+    rows = []
+    _verdict.profile_half_width = recording
+    try:
+        for k in range(n_draws):
+            record.clear()
+            points = corner.points + np.random.default_rng(k).normal(0.0, SWEEP_NOISE_MM, corner.points.shape)
+            fit = fit_joint(kind, points[:, index], sigma_mm=SWEEP_NOISE_MM, reference=ref)
+            covariance = fit.covariance.block("location")
+            profiled = dict(record, u=fit.profile.axis) if record else None
+            rows.append(_rule_row(profiled, fit.params.location[0], truth, covariance))
+    finally:
+        _verdict.profile_half_width = saved
+    return rows
+
+
+def growth_table(
+    n_draws: int = TOGETHER_DRAWS, seed: int = SEED, exudyn_draws: int = 300, sweep: int = GROWTH_SWEEP_DRAWS
+) -> str:
+    """The profile's growth (``--growth``): per protocol, of the draws profiled, those whose
+    calibrated interval closes on both sides (its rule alone, ``_verdict.PROFILE_GROWTH`` not
+    applied), the percentiles of their growth (:func:`side_growth`, the larger side's), how many
+    grow beyond ``PROFILE_GROWTH``, and of those at most and those beyond it, how many hold the
+    truth within the interval's half-width along its axis. Protocols: :func:`rules_tables`' three
+    (the mechanism's profile) and :func:`sweep_growth_draws` (the pairwise one)."""
+    from hardpoints.likelihood._verdict import PROFILE_GROWTH
+
+    protocols = [
+        (f"paper's 9 load cases, {NOISE_MM} mm, fit_mechanism", lambda: rule_draws(n_draws, seed)),
+        ("paper's 9 load cases, 0.02 mm, coverage scene", lambda: rule_draws(70, 181, 0.02, coverage=True)),
+    ]
+    try:
+        import exudyn  # noqa: F401
+    except ImportError:
+        exudyn_draws = sweep = 0
+    if exudyn_draws:
+        protocols.append(
+            ("Exudyn, paper's 9 load cases, 0.02 mm, identify", lambda: exudyn_rule_draws(exudyn_draws))
+        )
+    if sweep:
+        protocols.append(
+            (
+                f"Exudyn sweep, {SWEEP_POSITIONS} positions, {SWEEP_NOISE_MM} mm, fit_joint",
+                lambda: sweep_growth_draws(sweep),
+            )
+        )
+    lines = [
+        "the profile's growth: the largest ratio of the information along its axis (from S), up to "
+        "where each side closes, to its value at the estimate; not determined above PROFILE_GROWTH = "
+        f"{PROFILE_GROWTH:g}",
+        f"{'protocol':<52} {'draws':>5} {'profiled':>8} {'closed':>6} {'50%':>6} {'90%':>6} {'99%':>6} "
+        f"{'max':>6} {'above':>5} {'within, at most':>15} {'within, above':>13}",
+    ]
+    for title, draws in protocols:
+        every = draws()
+        rows = [r for r in every if r["profiled"]]
+        closed = [r for r in rows if np.isfinite(r["calibrated"])]
+        growth = np.array([r["growth"] for r in closed])
+        within = np.array([abs(r["error"]) <= r["calibrated"] for r in closed], dtype=bool)
+        above = growth > PROFILE_GROWTH
+        q = np.percentile(growth, [50, 90, 99]) if len(growth) else np.full(3, np.nan)
+        top = float(growth.max()) if len(growth) else float("nan")
+        kept = f"{int(within[~above].sum())}/{int((~above).sum())}"
+        dropped = f"{int(within[above].sum())}/{int(above.sum())}"
+        lines.append(
+            f"{title:<52} {len(every):5d} {len(rows):8d} {len(closed):6d} "
+            f"{q[0]:6.2f} {q[1]:6.2f} {q[2]:6.2f} {top:6.2f} {int(above.sum()):5d} {kept:>15} {dropped:>13}"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--draws", type=int, default=DRAWS)
@@ -1266,8 +1397,18 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="the mechanism profile's interval by several rules (--draws: 200)",
     )
+    parser.add_argument(
+        "--growth",
+        action="store_true",
+        help="the profile's growth along its interval on four protocols (--draws: 200)",
+    )
     args = parser.parse_args(argv)
     start = time.perf_counter()
+    if args.growth:
+        draws = TOGETHER_DRAWS if args.draws == DRAWS else args.draws
+        print(growth_table(draws, args.seed))
+        print(f"\n({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+        return
     if args.rules:
         draws = TOGETHER_DRAWS if args.draws == DRAWS else args.draws
         print(rules_tables(draws, args.seed))

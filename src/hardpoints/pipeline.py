@@ -1320,7 +1320,7 @@ def _open_profile(verdict: Verdict) -> str:
     grown beyond :data:`~hardpoints.likelihood._verdict.PROFILE_GROWTH` on the way."""
     if verdict.growth > PROFILE_GROWTH:
         return (
-            f"is far from quadratic: the information along that axis grows {verdict.growth:.0f}-fold "
+            f"is far from quadratic: the information along that axis grows {verdict.growth:.1f}-fold "
             f"within the interval, more than {PROFILE_GROWTH:.0f}-fold, too far from the quadratic that "
             "the calibration of its rise assumes for the interval to be taken"
         )

@@ -439,7 +439,9 @@ def test_a_sweep_draw_whose_calibrated_interval_closes_is_not_determined_where_i
     the way toward the truth the information from ``S`` grows over its value at the estimate 8-fold
     at 43 mm and 27-fold at the first offset beyond the interval's end (at most 2.8-fold on the
     paper's load cases): beyond ``PROFILE_GROWTH`` the walk stops, the interval is not taken and
-    the joint is not determined."""
+    the joint is not determined; ``identify`` (the joints solved together, then the pairwise fit
+    that the together profile does not determine) says so in the joint's notes, where before it
+    kept the pairwise fit with a 95% error of 136 mm."""
     from exudyn_tracking import sweep_load_cases
 
     from hardpoints.likelihood import _verdict, fit_joint
@@ -459,6 +461,12 @@ def test_a_sweep_draw_whose_calibrated_interval_closes_is_not_determined_where_i
     assert taken.determined
     error = (taken.params.location[0] - truth) @ taken.profile.axis
     assert abs(error) > 2.5 * taken.profile.sigma  # the truth outside the 95% interval taken
+    monkeypatch.undo()
+    joint = hp.identify(measurement_of(corner, points), mechanism(IDEAL_JOINTS), noise_mm=0.2).joint(
+        "tie_rod_inner"
+    )
+    assert np.isnan(joint.error_95_mm)
+    assert any("grows" in note and "far from quadratic" in note for note in joint.notes), joint.notes
 
 
 @pytest.mark.parametrize("seed", [1, 2])

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import noise_excess as ne
 import pytest
-from figures import figures_agree
+from figures import figures_agree, numbers, words
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -68,3 +68,22 @@ def test_docs_quote_the_rules_table():
     assert len(shown) == len(printed), (len(shown), len(printed))
     for a, b in zip(shown, printed, strict=True):
         assert figures_agree(a, b, rtol=0.05, atol=0.02, percent_of=70), f"\nshown:   {a}\nprinted: {b}"
+
+
+@LONG_DOCS
+def test_docs_quote_the_growth_table():
+    """The profile's growth on four protocols (``--growth``: ``--rules``' three and 60 draws of the
+    tracking sweep, about 15 minutes of CPU, Exudyn needed for two): the words exactly, a count of
+    draws within one draw (one draw on the other side of a threshold on another machine), the
+    growth's percentiles within a relative 5% and 0.02."""
+    pytest.importorskip("exudyn")
+    text = (ROOT / "docs" / "likelihood.md").read_text()
+    section = text.split("**How far from quadratic the interval may be", 1)[1].split("\n## ", 1)[0]
+    shown = section.split("```text\n", 1)[1].split("```", 1)[0].rstrip("\n").splitlines()
+    printed = ne.growth_table().splitlines()
+    assert len(shown) == len(printed), (len(shown), len(printed))
+    for a, b in zip(shown, printed, strict=True):
+        assert words(a) == words(b), f"\nshown:   {a}\nprinted: {b}"
+        for (x, hx), (y, hy) in zip(numbers(a), numbers(b), strict=True):
+            allowed = 1.0 if hx == 0.5 else 0.02 + 0.05 * max(abs(x), abs(y))  # a count, or a growth
+            assert abs(x - y) <= hx + hy + allowed, f"\nshown:   {a}\nprinted: {b}"

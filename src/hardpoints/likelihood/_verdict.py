@@ -615,10 +615,10 @@ def profile_half_width(
     The calibration is an expansion about the truth, in which the information along the axis is
     about the same over the interval. Where it grows on the way by more than
     :data:`PROFILE_GROWTH` times its value at the estimate, the estimate sits in a valley of the
-    information that the truth is not in (on the tracking sweep of ``validation/exudyn_tracking.py``
-    the information grows 26-27 fold toward the truth within the intervals that close, 2 to 3
-    sigmas from their estimates): the side's walk stops there and the interval is not taken
-    (:attr:`ProfileInterval.closed`).
+    information that the truth is not in (on the tracking sweep of
+    ``validation/exudyn_tracking.py`` it grows 26-27 fold toward the truth within the intervals
+    that close, the truth 2.8 to 3.5 of their sigmas from the estimate): the side's walk stops
+    there and the interval is not taken (:attr:`ProfileInterval.closed`).
 
     Parameters
     ----------
