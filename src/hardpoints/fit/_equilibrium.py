@@ -156,8 +156,17 @@ def equilibrium(
         No equilibrium (from the solver).
     """
     warm = None if start is None else (start.R, start.t, start.lam)
-    solved = solve(model, inputs, max_steps=max_steps, start=warm, check=start is None, load_path=load_path)
-    asm = rebase(assemble(model), origin, size)
+    own = assemble(model)
+    solved = solve(
+        model,
+        inputs,
+        max_steps=max_steps,
+        start=warm,
+        check=start is None,
+        load_path=load_path,
+        assembly=own,
+    )
+    asm = rebase(own, origin, size)
     R, t = solved.R_g_b, solved.t_g_b
     c = np.einsum("lnij,nj->lni", R, origin) + t
     return State(model, asm, R, t, c, solved.reactions)

@@ -312,9 +312,13 @@ def _identify(measurement: Measurement, model: Model, warnings: list[str]):
 
 
 # ---------------------------------------------------------------------------------- the start
-def _start_state(problem: Problem, u: np.ndarray) -> State:
+def _start_state(problem: Problem, u: np.ndarray, near: State | None = None) -> State:
+    """The equilibrium at ``u`` of the start, Newton's method from ``near`` (a nearby model's, the
+    load steps from the design position only where it does not converge from there) if given."""
     try:
-        return equilibrium(problem.apply(u), problem.inputs, problem.origin, problem.size, max_steps=32)
+        return equilibrium(
+            problem.apply(u), problem.inputs, problem.origin, problem.size, max_steps=32, start=near
+        )
     except SimulationError as error:
         raise SimulationError(f"the start model: {error}") from None
 
@@ -338,8 +342,8 @@ def _start(
     """
     A, b = _scene_from_marks(problem, state, marks)
     u, corrections = _corrected_start(params, model, u, state, A, b, measurement, identified)
-    if corrections:
-        state = _start_state(problem, u)
+    if corrections:  # the hardpoints moved by a few mm: from the equilibrium before
+        state = _start_state(problem, u, state)
     marks, A, b = _scene_and_marks(problem, state, marks)
     return u, corrections, marks, A, b, state
 

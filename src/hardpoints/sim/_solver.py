@@ -594,23 +594,38 @@ def _stiffness(
     Central differences of the exact residual, all load cases and columns in one batch; with
     ``base``, the residual wrench (B, N-1, 6) at the state, forward differences (half the
     evaluations, a relative error of about ``step``: enough for a Newton step, whose converged
-    answer does not depend on it).
+    answer does not depend on it). Each column moves one body (:func:`_perturbed`'s increment of
+    one coordinate, the others' poses as they are).
 
     Returns
     -------
     ndarray, shape (B, 6(N-1), 6(N-1))
     """
-    batch, n = R.shape[0], 6 * (asm.n_bodies - 1)
-    sides = 1 if base is not None else 2
-    dq = (np.eye(n) if base is not None else np.concatenate([np.eye(n), -np.eye(n)])) * step  # (sides n, n)
-    dq = np.broadcast_to(dq, (batch, sides * n, n)).reshape(batch * sides * n, -1, 6)
+    batch, n_moving = R.shape[0], asm.n_bodies - 1
+    n = 6 * n_moving
+    signs = np.array([1.0] if base is not None else [1.0, -1.0])
+    columns = len(signs) * n  # column s * n + 6 j + k: sign s, coordinate k of moving body j
+    side, body, k = (
+        x.reshape(-1)
+        for x in np.meshgrid(np.arange(len(signs)), np.arange(n_moving), np.arange(6), indexing="ij")
+    )
+    column = side * n + 6 * body + k
+    Rp = np.repeat(R[:, None], columns, axis=1)  # (B, columns, N, 3, 3)
+    cp = np.repeat(c[:, None], columns, axis=1)
+    shift = k < 3
+    cp[:, column[shift], body[shift] + 1, k[shift]] += signs[side[shift]] * step
+    turn = ~shift
+    rotvecs = np.zeros((int(turn.sum()), 3))
+    rotvecs[np.arange(len(rotvecs)), k[turn] - 3] = signs[side[turn]] * step
+    Rp[:, column[turn], body[turn] + 1] = matrices_from_rotvecs(rotvecs) @ R[:, body[turn] + 1]
 
     def rep(x: np.ndarray) -> np.ndarray:
-        return np.repeat(x, sides * n, axis=0)
+        return np.repeat(x, columns, axis=0)
 
-    Rp, cp = _perturbed(rep(R), rep(c), dq)
-    wrench, _, _ = _residual(asm, Rp, cp, rep(lam), rep(inputs))
-    wrench = wrench.reshape(batch, sides, n, n)
+    wrench, _, _ = _residual(
+        asm, Rp.reshape(-1, *R.shape[1:]), cp.reshape(-1, *c.shape[1:]), rep(lam), rep(inputs)
+    )
+    wrench = wrench.reshape(batch, len(signs), n, n)
     if base is not None:
         return np.swapaxes(wrench[:, 0] - base.reshape(batch, 1, n), -1, -2) / step
     return np.swapaxes(wrench[:, 0] - wrench[:, 1], -1, -2) / (2 * step)
@@ -803,7 +818,7 @@ def _solve_cases(
     max_iter: int,
     tolerances: dict[str, np.ndarray],
     start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """Newton's method on every load case, the inputs applied in ``n_steps`` equal steps.
 
     The cases are batched, but each is iterated only until it converges (then left as it is)
@@ -829,6 +844,9 @@ def _solve_cases(
     lam : ndarray, shape (B, m)
     iterations : ndarray, shape (B,), int
         Newton iterations of each case, summed over the steps.
+    norms : dict of str to ndarray, shape (B,)
+        The residual norms of :func:`_norms` where each case converged in the last step (NaN
+        elsewhere): the residual is not evaluated again there.
     """
     batch = inputs.shape[0]
     n = asm.n_bodies
@@ -844,6 +862,7 @@ def _solve_cases(
     kept = np.zeros((batch, n_pose, n_pose)) if start is not None else None  # the stiffness in use
     merit = np.full(batch, np.inf)  # the last iteration's largest residual / tolerance
     history = np.full((batch, max_iter + 1), np.inf)  # every iteration's, from a given start
+    final = {key: np.full(batch, np.nan) for key in tolerances}  # the norms where a case converged
     for k in range(1, n_steps + 1):
         current = reference + (inputs - reference) * (k / n_steps)
         active = alive.copy()  # the cases still iterating in this step
@@ -855,6 +874,9 @@ def _solve_cases(
             finite = np.isfinite(wrench).all(axis=(1, 2)) & np.isfinite(g).all(axis=1)
             norms = _norms(asm, wrench, g)
             done = finite & _converged(norms, {key: v[idx] for key, v in tolerances.items()})
+            if k == n_steps:
+                for key, value in norms.items():
+                    final[key][idx[done]] = value[done]
             failed = ~finite | (~done if iteration == max_iter else np.zeros_like(done))
             if kept is not None:  # from a given start: a case whose residual stalls fails
                 worst = np.max([norms[key] / tolerances[key][idx] for key in tolerances], axis=0)
@@ -897,7 +919,7 @@ def _solve_cases(
             R[moving], c[moving] = _perturbed(R[moving], c[moving], dq[ok])
             lam[moving] = lam[moving] + dlam[ok]
             iterations[moving] += 1
-    return alive, R, c, lam, iterations
+    return alive, R, c, lam, iterations, final
 
 
 def _input_units(model: Model) -> dict[str, str]:
@@ -961,6 +983,7 @@ def solve(
     start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     check: bool = True,
     load_path: bool = True,
+    assembly: Assembly | None = None,
 ) -> Equilibrium:
     """Static equilibrium of the model in every load case.
 
@@ -1003,6 +1026,8 @@ def solve(
         rejected then: on the far starts of ``benchmarks/bench_fit.py --starts`` the load path
         never found an equilibrium Newton's method had not found from the start, and a failure
         cost 5 to 10 times as much with it).
+    assembly : Assembly, optional
+        ``assemble(model)``, when the caller has it (it is not compiled again).
 
     Returns
     -------
@@ -1019,7 +1044,7 @@ def solve(
     """
     if on_failure not in ("raise", "keep"):
         raise ValueError(f"on_failure must be 'raise' or 'keep', got {on_failure!r}")
-    asm = assemble(model)
+    asm = assemble(model) if assembly is None else assembly
     if check:
         check_mobility(model, asm)
     inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
@@ -1039,12 +1064,13 @@ def solve(
     load_steps = np.zeros(n_cases, dtype=int)
     converged = np.zeros(n_cases, dtype=bool)
     todo = np.arange(n_cases)
+    norms = {key: np.full(n_cases, np.nan) for key in ("force", "moment", "length", "angle")}
     n_steps = 1
     attempts = [] if start is None else [_warm(asm, start, n_cases)]
     steps = max_steps if start is None or load_path else 0  # 0: the start's attempt only
     while todo.size and (attempts or n_steps <= steps):
         first = attempts.pop() if attempts else None
-        ok, R_k, c_k, lam_k, iterations_k = _solve_cases(
+        ok, R_k, c_k, lam_k, iterations_k, norms_k = _solve_cases(
             asm,
             inputs[todo],
             reference,
@@ -1055,6 +1081,8 @@ def solve(
         )
         done = todo[ok]
         R[done], c[done], lam[done], iterations[done] = R_k[ok], c_k[ok], lam_k[ok], iterations_k[ok]
+        for key, value in norms_k.items():
+            norms[key][done] = value[ok]
         converged[done] = True
         load_steps[todo] = n_steps
         todo = todo[~ok]
@@ -1062,12 +1090,6 @@ def solve(
             n_steps *= 2
     if todo.size and on_failure == "raise":
         raise _no_equilibrium(model, inputs, todo, labels, steps)
-    norms = {key: np.full(n_cases, np.nan) for key in ("force", "moment", "length", "angle")}
-    solved = np.flatnonzero(converged)
-    if solved.size:
-        wrench, g, _ = _residual(asm, R[solved], c[solved], lam[solved], inputs[solved])
-        for key, value in _norms(asm, wrench, g).items():
-            norms[key][solved] = value
     t = c - np.einsum("bnij,nj->bni", R, asm.origin)
     return Equilibrium(
         bodies=asm.bodies,
