@@ -111,6 +111,22 @@ def test_recomputed_net_wrench_on_every_body_vanishes(mcpherson, solved, grid):
     assert np.abs(wrench[..., 3:]).max() < 1e-6
 
 
+def test_the_reported_residuals_are_those_of_the_returned_poses(mcpherson):
+    """``Equilibrium``'s largest net force and moment are those on the moving bodies at the poses it
+    returns, recomputed from them (``residual_wrenches``), for load cases solved in 1 to 16 load steps
+    and from a given start (no iteration): within the round-off of the reference points recomputed
+    from ``t_g_b``, far below the solver's tolerance (3e-8 N at 30 kN)."""
+    grid = np.array([[fz, rack] for fz in (500.0, 20000.0, 30000.0) for rack in (-80.0, 80.0)])
+    stepped = solve(mcpherson, grid)
+    assert stepped.load_steps.min() == 1 and stepped.load_steps.max() >= 4
+    warm = solve(mcpherson, grid, start=(stepped.R_g_b, stepped.t_g_b, stepped.reactions), check=False)
+    assert warm.iterations == 0
+    for eq in (stepped, warm):
+        wrench = np.abs(residual_wrenches(mcpherson, eq, grid))
+        np.testing.assert_allclose(eq.force_residual, wrench[..., :3].max(axis=(1, 2)), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(eq.moment_residual, wrench[..., 3:].max(axis=(1, 2)), rtol=0, atol=1e-8)
+
+
 def test_zero_load_and_zero_preload_leave_the_design_position(mcpherson):
     spring = dataclasses.replace(mcpherson.springs[0], preload=0.0)
     model = dataclasses.replace(mcpherson, springs=(spring,))

@@ -19,7 +19,7 @@ from ..mechanism import JointSpec, Mechanism
 from ..pipeline import NOISE_FLOOR_MM, identify
 from ..result import CHI2_95, JointResult, JointUncertainty
 from ..sim._model import Bushing, Model
-from ..sim._solver import SimulationError, assemble
+from ..sim._solver import SimulationError, assemble, check_mobility
 from ._curvature import curvature
 from ._equilibrium import State, equilibrium
 from ._identifiability import MAX_SIGMA, candidates, identifiability, named_terms, remedies
@@ -314,11 +314,13 @@ def _identify(measurement: Measurement, model: Model, warnings: list[str]):
 # ---------------------------------------------------------------------------------- the start
 def _start_state(problem: Problem, u: np.ndarray, near: State | None = None) -> State:
     """The equilibrium at ``u`` of the start, Newton's method from ``near`` (a nearby model's, the
-    load steps from the design position only where it does not converge from there) if given."""
+    load steps from the design position only where it does not converge from there) if given; the
+    model's mobility checked either way (``sim.check_mobility``)."""
+    model = problem.apply(u)
     try:
-        return equilibrium(
-            problem.apply(u), problem.inputs, problem.origin, problem.size, max_steps=32, start=near
-        )
+        if near is not None:  # equilibrium checks it only without a start
+            check_mobility(model)
+        return equilibrium(model, problem.inputs, problem.origin, problem.size, max_steps=32, start=near)
     except SimulationError as error:
         raise SimulationError(f"the start model: {error}") from None
 
