@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hardpoints.geometry import matrices_from_rotvecs, rotvecs_from_matrices, skew
+from hardpoints.geometry import cross, matrices_from_rotvecs, rotvecs_from_matrices, skew
 
 
 def random_rotvecs(rng, n, max_angle):
@@ -43,3 +43,13 @@ def test_exp_is_a_proper_rotation_in_batch_shape():
 def test_skew_is_the_cross_product(v):
     w = np.array([0.3, -1.2, 2.0])
     assert np.allclose(skew(np.array(v)) @ w, np.cross(v, w))
+
+
+@pytest.mark.parametrize("shapes", [((3,), (3,)), ((5, 3), (5, 3)), ((3,), (4, 3)), ((2, 1, 3), (4, 3))])
+def test_cross_is_numpys_cross_product_in_every_batch_shape(shapes):
+    """Written out, broadcast like numpy's, and for complex arrays (the complex step) too."""
+    rng = np.random.default_rng(4)
+    a, b = rng.normal(size=shapes[0]), rng.normal(size=shapes[1])
+    np.testing.assert_allclose(cross(a, b), np.cross(a, b), rtol=1e-15, atol=1e-15)
+    ac = a + 1j * rng.normal(size=shapes[0])
+    np.testing.assert_allclose(cross(ac, b), np.cross(ac, b), rtol=1e-15, atol=1e-15)

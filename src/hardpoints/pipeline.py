@@ -11,7 +11,7 @@ import numpy as np
 from ._blas import one_blas_thread
 from ._stats import chdtri
 from .errors import IdentificationError, MeasurementError, MechanismError
-from .joints import JOINT_TYPES, JointContext, JointEstimate, RelativeMotion
+from .joints import JOINT_TYPES, JointContext, JointEstimate, RelativeMotion, estimate_joints
 from .joints._base import rms
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .likelihood import (
@@ -337,6 +337,7 @@ def _identify(
         estimator == "maximum_likelihood" and any(_fitted_by_likelihood(spec) for spec in mechanism.joints)
     ):
         free = free_fits(points, used, fit, ref, sigma_mm=noise)  # each part once, for every joint it carries
+    given = _estimate_given(mechanism.joints, measurement, fit, parts, noise, max_sigma_mm, solver)
     for k, spec in enumerate(mechanism.joints):
         selection = None
         if spec.candidates is not None:  # the data choose the type; then as if it had been given
@@ -345,7 +346,10 @@ def _identify(
                 np.random.default_rng([k, 0 if seed is None else seed]),
             )  # fmt: skip
         selections.append(selection)
-        problem = _estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver)
+        if k in given:
+            problem = given.pop(k)
+        else:
+            problem = _estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver)
         likely = None
         if estimator == "maximum_likelihood" and problem.kind.likelihood is not None:
             problem, likely = _maximum_likelihood(
@@ -917,6 +921,40 @@ def _estimate_joint(
     k1, k2 = parts.index(spec.parts[0]), parts.index(spec.parts[1])
     cases = fit.fitted[:, k1] & fit.fitted[:, k2]  # the load cases of `motion`
     return JointProblem(kind, kind.estimate(motion, context), motion, context, cases, (k1, k2), spec.name)
+
+
+def _estimate_given(
+    specs: tuple[JointSpec, ...],
+    measurement: Measurement,
+    fit: PoseFit,
+    parts: tuple[str, ...],
+    noise: float,
+    max_sigma_mm: float,
+    solver: str,
+) -> dict[int, JointProblem]:
+    """:func:`_estimate_joint` of each joint whose type is given (not chosen from the data), by its
+    index in ``specs``, the joints that slide on a line solved as one batch
+    (:func:`~hardpoints.joints.estimate_joints`: the same estimates). Empty when a joint's problem
+    cannot be formed (or a type is unknown): the joints one by one then raise its error in their
+    order."""
+    chosen = [k for k, spec in enumerate(specs) if spec.candidates is None]
+    if any(specs[k].type not in JOINT_TYPES for k in chosen):
+        return {}
+    try:
+        formed = [
+            joint_problem(specs[k], measurement, fit, parts, noise, max_sigma_mm=max_sigma_mm, solver=solver)
+            for k in chosen
+        ]
+    except IdentificationError:
+        return {}
+    kinds = [JOINT_TYPES[specs[k].type] for k in chosen]
+    estimates = estimate_joints(kinds, [m for m, _ in formed], [c for _, c in formed])
+    out = {}
+    for k, kind, (motion, context), estimate in zip(chosen, kinds, formed, estimates, strict=True):
+        k1, k2 = parts.index(specs[k].parts[0]), parts.index(specs[k].parts[1])
+        cases = fit.fitted[:, k1] & fit.fitted[:, k2]  # the load cases of `motion`
+        out[k] = JointProblem(kind, estimate, motion, context, cases, (k1, k2), specs[k].name)
+    return out
 
 
 def _judge_joint(

@@ -170,6 +170,92 @@ def test_the_default_sphere_on_line_starts_in_blocks_give_the_result_of_all_at_o
             np.testing.assert_allclose(solved.axis[k], one.axis[0], rtol=0, atol=1e-12)
 
 
+def test_sphere_on_line_joints_estimated_together_are_found_as_each_alone(monkeypatch):
+    """``estimate_joints`` solves the joints that slide on a line, with as many load cases, as one
+    batch (``solve_lines``): two sphere-on-line joints (a tie rod, a strut) with their own lines and
+    reference points, noise-free, are found exactly, and with noise as each alone gives (to 1e-9 mm:
+    another BLAS's rounding passes; a start solved on the other motion puts it mm off); a spherical
+    joint and a sphere-on-line joint of another number of load cases beside them are estimated
+    alone."""
+    import hardpoints.joints as joints
+
+    rng = np.random.default_rng(31)
+    truths = [
+        (np.array([30.0, -80.0, 150.0]), np.array([0.2, 1.0, 0.1]), "spherical_translational", 9),
+        (np.array([-200.0, 40.0, 600.0]), np.array([0.1, -0.3, 1.0]), "strut", 9),
+        (np.array([10.0, 20.0, 30.0]), None, "spherical", 9),
+        (np.array([5.0, -60.0, 90.0]), np.array([1.0, 0.1, 0.2]), "spherical_translational", 12),
+    ]
+    calls = []
+    solve_lines = joints.solve_lines
+
+    def counted(R, t, near):
+        calls.append(len(R))
+        return solve_lines(R, t, near)
+
+    monkeypatch.setattr(joints, "solve_lines", counted)
+
+    for noise in (0.0, 0.05):
+        kinds, motions, contexts = [], [], []
+        for centre, axis, kind, n in truths:
+            motion_kind = "spherical_translational" if kind == "strut" else kind
+            R, t = joint_motion(motion_kind, rng, n, centre=centre, axis=axis)
+            t = t + rng.normal(scale=noise, size=t.shape) * (np.arange(n) > 0)[:, None]
+            marks = rng.normal(size=(4, 3)) * 100
+            kinds.append(JOINT_TYPES[kind])
+            motions.append(RelativeMotion(R, t, tuple(f"c{k}" for k in range(n)), 0))
+            contexts.append(JointContext(("a", "b"), centre + [5.0, -5.0, 5.0], 0.05, marks, marks + 50.0))
+        calls.clear()
+        together = joints.estimate_joints(kinds, motions, contexts)
+        assert calls == [2]  # the two of 9 load cases, as one batch
+        alone = [kind.estimate(m, c) for kind, m, c in zip(kinds, motions, contexts, strict=True)]
+        for (centre, axis, _, _), a, b in zip(truths, together, alone, strict=True):
+            np.testing.assert_allclose(a.location, b.location, rtol=0, atol=1e-9)
+            if axis is not None:
+                np.testing.assert_allclose(a.axis, b.axis, rtol=0, atol=1e-12)
+                assert a.extra["iterations"] == b.extra["iterations"]
+            np.testing.assert_allclose(a.residuals_mm, b.residuals_mm, rtol=0, atol=1e-9)
+            if noise == 0.0:
+                assert np.linalg.norm(a.location - centre) < 1e-6
+                if axis is not None:
+                    assert _angle_deg(a.axis, axis) < 1e-6
+
+
+def test_the_batched_sphere_on_line_solver_is_the_one_of_each_motion_alone():
+    """``solve_lines`` of K motions, each with its reference point, gives what ``solve_line`` gives
+    each alone (three motions of 30 load cases, 0.05 mm off their exact joints; to 1e-9 mm)."""
+    from hardpoints.joints import line
+
+    rng = np.random.default_rng(32)
+    R, t, near, contexts = [], [], [], []
+    for _ in range(3):
+        centre, axis = rng.normal(size=3) * 200, rng.normal(size=3)
+        R_k, t_k = joint_motion("spherical_translational", rng, 30, centre=centre, axis=axis)
+        R.append(R_k)
+        t.append(t_k + rng.normal(scale=0.05, size=t_k.shape))
+        near.append(centre + rng.normal(size=3) * 10)
+        marks = rng.normal(size=(4, 3)) * 100
+        contexts.append(JointContext(("a", "b"), near[-1], 0.05, marks, marks + 50.0))
+    batch = line.solve_lines(np.stack(R), np.stack(t), np.stack(near))
+    for k in range(3):
+        one = line.solve_line(R[k][None], t[k][None], contexts[k])
+        np.testing.assert_allclose(batch.location[k], one.location[0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(batch.axis[k], one.axis[0], rtol=0, atol=1e-12)
+        assert batch.extra["iterations"][k] == one.extra["iterations"][0]
+
+
+def test_the_grid_sums_over_directions_are_the_einsum_over_them():
+    """``_quadratic_in_directions`` is ``sum_ij U_gi U_gj T_kiajb`` (here against ``np.einsum``, to
+    rounding: it sums in einsum's order, to the bit on this machine's numpy)."""
+    from hardpoints.joints import line
+
+    rng = np.random.default_rng(33)
+    U = line._grid(line.GRID_DIRECTIONS)[0]
+    T = rng.normal(size=(3, 3, 3, 3, 3)) * 10.0
+    expected = np.einsum("gi,gj,kiajb->kgab", U, U, T)
+    np.testing.assert_allclose(line._quadratic_in_directions(U, T), expected, rtol=1e-13, atol=1e-13 * 10)
+
+
 def test_the_sphere_on_line_normal_equations_from_moments_are_those_of_the_full_residuals():
     """``_line_normal`` builds ``J^T J``, ``J^T r`` and ``|r|^2`` from the 12 x 12 moments of the
     motion; the same from the residuals and Jacobian of every load case (``_line_residuals``)."""

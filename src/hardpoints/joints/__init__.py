@@ -27,6 +27,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from ._base import JointContext, JointEstimate, Linearization, Params, RelativeMotion
 from ._motions import ML_TYPES
 from .axis import (
@@ -42,7 +44,7 @@ from .axis import (
     solve_prismatic,
     solve_revolute,
 )
-from .line import SOLVERS, assess_line, describe_line, describe_strut, linearize_line, solve_line
+from .line import SOLVERS, assess_line, describe_line, describe_strut, linearize_line, solve_line, solve_lines
 from .point import (
     assess_fixed_point,
     describe_elastic,
@@ -63,6 +65,7 @@ __all__ = [
     "Linearization",
     "Params",
     "RelativeMotion",
+    "estimate_joints",
     "joint_type",
 ]
 
@@ -282,3 +285,34 @@ def joint_type(name: str) -> JointType:
         return JOINT_TYPES[name]
     except KeyError:
         raise KeyError(f"unknown joint type {name!r}; known types are {', '.join(JOINT_TYPES)}") from None
+
+
+def estimate_joints(
+    kinds: list[JointType], motions: list[RelativeMotion], contexts: list[JointContext]
+) -> list[JointEstimate]:
+    """:meth:`JointType.estimate` of each joint (its type, its motion, its context).
+
+    The joints that slide on a line (their type solves with :func:`~.line.solve_line`, by its
+    default solver) and whose motions have as many load cases are solved as one batch
+    (:func:`~.line.solve_lines`): their starts take their steps together, in one loop of Python
+    calls where each joint ran its own. Every estimate is the one :meth:`JointType.estimate` gives.
+    """
+    estimates: list[JointEstimate | None] = [None] * len(kinds)
+    groups: dict[int, list[int]] = {}
+    for k, (kind, motion, context) in enumerate(zip(kinds, motions, contexts, strict=True)):
+        if kind.solve is solve_line and context.solver == "default":
+            groups.setdefault(len(motion.R_1_2), []).append(k)
+    for members in groups.values():
+        if len(members) < 2:
+            continue
+        params = solve_lines(
+            np.stack([motions[k].R_1_2 for k in members]),
+            np.stack([motions[k].t_1_2 for k in members]),
+            np.stack([contexts[k].reference_point for k in members]),
+        )
+        for i, k in enumerate(members):
+            estimates[k] = kinds[k].describe(params.one(i), motions[k], contexts[k])
+    return [
+        kind.estimate(motion, context) if estimate is None else estimate
+        for kind, motion, context, estimate in zip(kinds, motions, contexts, estimates, strict=True)
+    ]

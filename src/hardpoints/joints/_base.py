@@ -342,6 +342,7 @@ def levenberg_marquardt_normal(
     lam = np.full(K, 1e-6)
     active = np.ones(K, dtype=bool)
     iterations = np.zeros(K, dtype=int)
+    small = 1e-13 * np.asarray(step_scale)  # a step at most this (each parameter) is at the rounding level
     for _ in range(max_iterations):
         scale = np.maximum(np.einsum("kii->ki", A), 1e-300)
         damped = A + (lam[:, None] * scale)[:, :, None] * eye
@@ -351,7 +352,7 @@ def levenberg_marquardt_normal(
             break
         step = np.where(active[:, None] & np.isfinite(step).all(axis=-1, keepdims=True), step, 0.0)
         # A step at the rounding level: the problem has converged where it is.
-        tiny = (np.abs(step) <= 1e-13 * step_scale).all(axis=-1)
+        tiny = (np.abs(step) <= small).all(axis=-1)
         x_new = retract(x, step)
         A_new, g_new, cost_new = normal(x_new)
         better = active & ~tiny & (cost_new <= cost)
@@ -359,10 +360,13 @@ def levenberg_marquardt_normal(
         if floor > 0.0:
             model = -(2.0 * np.einsum("ki,ki->k", g, step) + np.einsum("ki,kij,kj->k", step, A, step))
             converged |= active & ~better & (model <= floor * cost)
-        x = tuple(np.where(_expand(better, a), b, a) for a, b in zip(x, x_new))
-        A = np.where(better[:, None, None], A_new, A)
-        g = np.where(better[:, None], g_new, g)
-        cost = np.where(better, cost_new, cost)
+        if better.all():  # every problem takes its step (what the np.where below would pick, uncopied)
+            x, A, g, cost = x_new, A_new, g_new, cost_new
+        elif better.any():
+            x = tuple(np.where(_expand(better, a), b, a) for a, b in zip(x, x_new))
+            A = np.where(better[:, None, None], A_new, A)
+            g = np.where(better[:, None], g_new, g)
+            cost = np.where(better, cost_new, cost)
         iterations += active
         lam = np.where(better, np.maximum(lam / 10.0, 1e-12), lam * 10.0)
         active &= ~converged & (lam <= 1e12)
@@ -382,12 +386,6 @@ def canonical_sign(u: np.ndarray) -> np.ndarray:
     u = u / np.linalg.norm(u, axis=-1, keepdims=True)
     largest = np.take_along_axis(u, np.argmax(np.abs(u), axis=-1)[..., None], axis=-1)
     return np.where(largest >= 0, u, -u)
-
-
-def align_signs(u: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Unit vectors ``u`` (K, 3), flipped where they point away from ``reference`` (3,) or (K, 3)."""
-    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
-    return np.where((np.einsum("ki,ki->k", u, np.broadcast_to(reference, u.shape)))[:, None] < 0, -u, u)
 
 
 def unit(v: np.ndarray) -> np.ndarray:

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import skew
+from ..geometry import cross, skew
 from ..result import JointUncertainty
 from ._base import (
     JointContext,
@@ -54,6 +54,7 @@ __all__ = [
     "SOLVERS",
     "GRID_DIRECTIONS",
     "solve_line",
+    "solve_lines",
     "LineLinearization",
     "linearize_line",
     "describe_line",
@@ -76,6 +77,12 @@ GRID_STARTS = 8
 #: starts of a short motion all at once, those of a long one a few at a time): memory, not result.
 START_ROWS = 20_000
 
+#: The identity (3, 3) and, for :func:`_line_normal`'s columns of c, the first three unit vectors of
+#: ``y = (c, 1)`` (1, 3, 1, 1, 4): formed once, read-only.
+_EYE3 = np.eye(3)
+_UNIT_COLUMNS = np.eye(4)[:3][None, :, None, None, :]
+_EYE3.flags.writeable = _UNIT_COLUMNS.flags.writeable = False
+
 
 def solve_line(
     R_1_2: np.ndarray, t_1_2: np.ndarray, context: JointContext, start: Params | None = None
@@ -97,7 +104,7 @@ def solve_line(
     if context.solver == "paper":
         c, u, iterations = _solve_paper(R_1_2, t_1_2, context, start)
     elif context.solver == "default":
-        c, u, iterations = _solve_default(R_1_2, t_1_2, context, start)
+        c, u, iterations = _solve_default(R_1_2, t_1_2, context.reference_point, start)
     else:
         raise ValueError(f"unknown solver {context.solver!r}; expected one of {SOLVERS}")
     if start is None:
@@ -125,7 +132,7 @@ def _best_points_for_directions(
     ``F(c, u) = c^T N c - 2 c^T g + |e|^2 - u^T Q u`` with ``N(u) = sum_l D_l^T P_u D_l`` and
     ``g(u) = -sum_l D_l^T P_u e_l``; both are quadratic in ``u``, so they are built from a few
     sums over the load cases (81 numbers at most) and the cost of the grid does not grow with
-    the number of load cases. A tiny Tikhonov term towards ``near`` keeps directions where
+    the number of load cases. A tiny Tikhonov term towards ``near`` (K, 3) keeps directions where
     ``c`` is undetermined finite. D (K, L, 3, 3), e (K, L, 3), U (G, 3): returns (K, G, 3), (K, G).
     """
     N0 = np.einsum("klia,klib->kab", D, D)
@@ -133,10 +140,10 @@ def _best_points_for_directions(
     S = np.einsum("klia,klj->kiaj", D, e)
     h0 = np.einsum("klia,kli->ka", D, e)
     Q = np.einsum("kli,klj->kij", e, e)
-    N = N0[:, None] - np.einsum("gi,gj,kiajb->kgab", U, U, T)
+    N = N0[:, None] - _quadratic_in_directions(U, T)
     g = -h0[:, None] + np.einsum("gi,gj,kiaj->kga", U, U, S)
     eps = 1e-12 * np.maximum(np.einsum("kii->k", N0), 1e-300)[:, None, None, None]
-    c = np.linalg.solve(N + eps * np.eye(3), (g + eps[..., 0] * near)[..., None])[..., 0]
+    c = np.linalg.solve(N + eps * _EYE3, (g + eps[..., 0] * near[:, None])[..., None])[..., 0]
     F = (
         np.einsum("kga,kgab,kgb->kg", c, N, c)
         - 2.0 * np.einsum("kga,kga->kg", c, g)
@@ -144,6 +151,22 @@ def _best_points_for_directions(
         - np.einsum("gi,kij,gj->kg", U, Q, U)
     )
     return c, F
+
+
+def _quadratic_in_directions(U: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """``sum_ij U_gi U_gj T_kiajb`` (K, G, 3, 3) for the directions U (G, 3) and T (K, 3, 3, 3, 3).
+
+    The products and the sum of ``np.einsum("gi,gj,kiajb->kgab", U, U, T)``, in its order (``(U_gi
+    U_gj) T``, ``i`` then ``j``, left to right; the same numbers to the bit with numpy 2.4), six times
+    faster: the three-operand einsum loops over every index at once, this over the directions.
+    """
+    Ut = np.ascontiguousarray(U.T)
+    W = Ut[:, None, :] * Ut[None, :, :]  # (3, 3, G)
+    total = T[:, 0, :, 0, :, None] * W[0, 0]  # (K, 3, 3, G)
+    for i, j in ((i, j) for i in range(3) for j in range(3)):
+        if i or j:
+            total = total + T[:, i, :, j, :, None] * W[i, j]
+    return np.ascontiguousarray(np.moveaxis(total, -1, 1))
 
 
 def _line_residuals(
@@ -180,7 +203,8 @@ def _frame(u: np.ndarray) -> np.ndarray:
 def _turned(c: np.ndarray, u: np.ndarray, E: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """c (K, 3) and u (K, 3) moved by steps (K, 5), u in its tangent frame E (K, 3, 2)."""
     u = u + np.einsum("kia,ka->ki", E, step[:, 3:])
-    return c + step[:, :3], u / np.linalg.norm(u, axis=-1, keepdims=True)
+    norm = np.sqrt(np.add.reduce(u * u, axis=-1, keepdims=True))  # np.linalg.norm's sum, fewer calls
+    return c + step[:, :3], u / norm
 
 
 def _step_framed(x, step):
@@ -211,15 +235,17 @@ def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray, E: np.ndarra
     ``eps |v|^2 / |r|^2`` (about 1e-10 relative): a start for the full residuals' last steps.
     """
     K = len(c)
-    P = np.eye(3) - u[:, :, None] * u[:, None, :]
+    P = _EYE3 - u[:, :, None] * u[:, None, :]
     E = _frame(u) if E is None else E  # (K, 3, 2)
     y = np.concatenate([c, np.ones((K, 1))], axis=-1)  # (K, 4)
     Eb = np.swapaxes(E, 1, 2)  # (K, 2, 3): the tangents
-    turn = -(Eb[..., :, None] * u[:, None, None, :] + u[:, None, :, None] * Eb[..., None, :])  # (K, 2, 3, 3)
+    turn = Eb[..., :, None] * u[:, None, None, :]  # (K, 2, 3, 3), negated below
+    turn += u[:, None, :, None] * Eb[..., None, :]
+    np.negative(turn, out=turn)
     T = np.empty((K, 6, 3, 3, 4))  # column, row i of the residual, (j, A) of w
-    T[:, :3] = P[:, None, :, :, None] * np.eye(4)[:3][None, :, None, None, :]
-    T[:, 3:5] = turn[..., None] * y[:, None, None, None, :]
-    T[:, 5] = P[:, :, :, None] * y[:, None, None, :]
+    np.multiply(P[:, None, :, :, None], _UNIT_COLUMNS, out=T[:, :3])
+    np.multiply(turn[..., None], y[:, None, None, None, :], out=T[:, 3:5])
+    np.multiply(P[:, :, :, None], y[:, None, None, :], out=T[:, 5])
     # G_xy = sum_i T_xi moments T_yi^T, as two matrix products (a three-operand einsum loops in C
     # over every index at once: ten times slower at 8 problems)
     weighted = (T.reshape(K, 18, 12) @ moments).reshape(K, 6, 36)
@@ -244,16 +270,41 @@ MOMENT_FLOOR = 1e-12
 MOMENT_TIE = 1e-6
 
 
-def _solve_default(R_1_2, t_1_2, context, start):
+def solve_lines(R_1_2: np.ndarray, t_1_2: np.ndarray, near: np.ndarray) -> Params:
+    """:func:`solve_line` (the default solver, no start) of K motions that each have their own
+    context, solved as one batch: the joints of a mechanism that slide on a line, whose starts then
+    take their Levenberg-Marquardt steps together (one loop where one a joint ran, its Python calls
+    shared); each motion's numbers are those :func:`solve_line` gives it alone.
+
+    Parameters
+    ----------
+    R_1_2 : ndarray, shape (K, L, 3, 3)
+    t_1_2 : ndarray, shape (K, L, 3), mm
+    near : ndarray, shape (K, 3), mm
+        Each motion's ``context.reference_point``.
+
+    Returns
+    -------
+    Params
+        ``location`` (K, 3), ``axis`` (K, 3) and ``extra["iterations"]`` (K,).
+    """
+    c, u, iterations = _solve_default(R_1_2, t_1_2, near, None)
+    return Params(c, axis=canonical_sign(u), extra={"iterations": iterations})
+
+
+def _solve_default(R_1_2, t_1_2, near, start):
+    """The default solver of K motions; ``near`` (3,) or (K, 3), mm: the point nearest which an
+    undetermined centre is taken (the context's reference point)."""
     D, e = _centred(R_1_2, t_1_2)
     K = len(D)
+    near = np.broadcast_to(near, (K, 3))
     moments = _line_moments(D, e)
     if start is not None:
         x0 = (np.broadcast_to(start.location, (K, 3)).copy(), np.broadcast_to(start.axis, (K, 3)).copy())
         (_, u), iterations, _ = _polished(D, e, moments, np.arange(K), x0)
-        return _exact_point(D, e, u, context.reference_point), u, iterations
+        return _exact_point(D, e, u, near), u, iterations
     U, neighbours = _grid(GRID_DIRECTIONS)
-    c_grid, F = _best_points_for_directions(D, e, U, context.reference_point)
+    c_grid, F = _best_points_for_directions(D, e, U, near)
     picks = _grid_minima(neighbours, F, GRID_STARTS)  # (K, S), the grid's best first
     n_starts = picks.shape[1]
     c0, u0 = c_grid[np.arange(K)[:, None], picks].reshape(-1, 3), U[picks].reshape(-1, 3)
@@ -271,7 +322,7 @@ def _solve_default(R_1_2, t_1_2, context, start):
     # the lowest of the starts' minima (the first among equals)
     pick = np.arange(K) * n_starts + np.argmin(full.reshape(K, n_starts), axis=1)
     u, iterations = u[pick], iterations.reshape(K, n_starts).sum(axis=1)
-    return _exact_point(D, e, u, context.reference_point), u, iterations
+    return _exact_point(D, e, u, near), u, iterations
 
 
 def _to_polish(cost: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -281,7 +332,7 @@ def _to_polish(cost: np.ndarray, u: np.ndarray) -> np.ndarray:
     best = np.argmin(cost, axis=1)
     low = cost[np.arange(K), best][:, None]
     tied = cost <= low + MOMENT_TIE * np.abs(low)
-    turned = np.linalg.norm(np.cross(u, u[np.arange(K), best][:, None]), axis=-1)  # sine of their angle
+    turned = np.linalg.norm(cross(u, u[np.arange(K), best][:, None]), axis=-1)  # sine of their angle
     same = turned <= 1e-7
     out = tied & ~same
     out[np.arange(K), best] = True
@@ -534,13 +585,13 @@ class LineLinearization:
         """``d(E^T) m / da`` (2, 2): how the frame ``E(u)`` (e1 = unit(h x u), e2 = u x e1, h the
         nominal's helper axis) turns with u along each tangent ``E_0[:, j]``."""
         h = helper_axis(u[None])[0]
-        w = np.cross(h, u)
+        w = cross(h, u)
         e1 = w / np.linalg.norm(w)
         out = np.empty((2, 2))
         for j in range(2):
             du = E0[:, j]
-            de1 = (np.eye(3) - np.outer(e1, e1)) @ np.cross(h, du) / np.linalg.norm(w)
-            de2 = np.cross(du, e1) + np.cross(u, de1)
+            de1 = (np.eye(3) - np.outer(e1, e1)) @ cross(h, du) / np.linalg.norm(w)
+            de2 = cross(du, e1) + cross(u, de1)
             out[:, j] = [de1 @ m, de2 @ m]
         return out
 
