@@ -601,15 +601,25 @@ def _median_shape(points: np.ndarray, reference: int, valid: np.ndarray) -> tupl
     return _local_centre(points, fit, valid & fit.fitted[..., None]), fit
 
 
+#: :func:`_local_centre` takes the parts' centres a few parts at a time, at most this many load-case
+#: rows of parts at once: all the parts of a short measurement in one go (fewer calls), one part at a
+#: time of a long one (memory). The medians are per mark: the result is the same.
+CENTRE_ROWS = 20_000
+
+
 def _local_centre(points: np.ndarray, fit: PoseFit, ok: np.ndarray) -> np.ndarray:
     """:func:`_robust_centre` (P, M, 3) of the marks ``points`` (L, P, M, 3) brought into their part's
-    frame by ``fit``, where ``ok`` (L, P, M): part by part, so that the copies of the marks it makes
-    are of one part at a time (memory; the medians are per mark, the result the same)."""
+    frame by ``fit``, where ``ok`` (L, P, M): a few parts at a time (:data:`CENTRE_ROWS`), so that the
+    copies of the marks it makes are of one part at a time on a long measurement (memory; the
+    medians are per mark, the result the same)."""
+    n_cases, n_parts = points.shape[:2]
     centre = np.empty(points.shape[1:])
-    for p in range(points.shape[1]):
+    step = max(1, CENTRE_ROWS // max(n_cases, 1))
+    for lo in range(0, n_parts, step):
+        p = slice(lo, min(lo + step, n_parts))
         moved = points[:, p] - fit.t_world_part[:, p, None, :]
-        local = np.einsum("lji,lmj->lmi", fit.R_world_part[:, p], moved)
-        centre[p] = _robust_centre(local[:, None], ok[:, p, None])[0]
+        local = np.einsum("lpji,lpmj->lpmi", fit.R_world_part[:, p], moved)
+        centre[p] = _robust_centre(local, ok[:, p])
     return centre
 
 
@@ -639,11 +649,12 @@ def _nan_median(x: np.ndarray) -> np.ndarray:
     loop over the slices (more). x (L, ...): returns (...)."""
     if not len(x):
         return np.full(x.shape[1:], np.nan)
-    ordered = np.sort(x, axis=0)
-    n = np.count_nonzero(~np.isnan(x), axis=0)[None]
-    low = np.take_along_axis(ordered, np.maximum((n - 1) // 2, 0), axis=0)[0]
-    high = np.take_along_axis(ordered, n // 2, axis=0)[0]
-    return np.where(n[0] > 0, (low + high) / 2, np.nan)
+    ordered = np.sort(x, axis=0).reshape(len(x), -1)  # (L, slices)
+    n = np.count_nonzero(~np.isnan(x), axis=0)
+    slices = np.arange(ordered.shape[1])
+    low = ordered[np.maximum((n - 1) // 2, 0).reshape(-1), slices].reshape(n.shape)
+    high = ordered[(n // 2).reshape(-1), slices].reshape(n.shape)
+    return np.where(n > 0, (low + high) / 2, np.nan)
 
 
 def _robust_variance(ssr: np.ndarray, dof: np.ndarray, fitted: np.ndarray) -> float:
