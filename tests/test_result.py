@@ -770,3 +770,23 @@ def test_a_csv_cell_spells_out_the_sign_of_an_infinity():
         "", "", "inf", "-inf", "0.1", "true", "x",
     ]  # fmt: skip
     assert float(_cell(1 / 3)) == 1 / 3
+
+
+def test_a_joint_uncertainty_follows_its_covariance_when_it_changes():
+    """The principal axes are decomposed once per covariance: a covariance changed in place, or
+    replaced, gives its own 1-sigma (diag(1, 9, 4) mm^2: 3, 2, 1 mm along y, z, x), and what a
+    caller does to the arrays it got changes nothing."""
+    from hardpoints.result import JointUncertainty
+
+    u = JointUncertainty("first_order", 0.01, covariance_mm2=np.diag([1.0, 9.0, 4.0]))
+    np.testing.assert_allclose(u.sigma_mm, [3.0, 2.0, 1.0])
+    np.testing.assert_allclose(np.abs(u.sigma_directions), np.eye(3)[[1, 2, 0]])
+    u.sigma_mm[:] = 0.0  # a caller's copy
+    np.testing.assert_allclose(u.sigma_mm, [3.0, 2.0, 1.0])
+    u.covariance_mm2[0, 0] = 25.0  # changed in place
+    np.testing.assert_allclose(u.sigma_mm, [5.0, 3.0, 2.0])
+    u.covariance_mm2 = np.diag([1.0, 1.0, 16.0])  # replaced
+    np.testing.assert_allclose(u.sigma_mm, [4.0, 1.0, 1.0])
+    np.testing.assert_allclose(np.abs(u.sigma_directions[0]), [0.0, 0.0, 1.0])
+    u.covariance_mm2 = None
+    assert np.isnan(u.sigma_mm).all()

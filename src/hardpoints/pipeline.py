@@ -877,12 +877,11 @@ def _monte_carlo_draws(points, used, reference, noise, draws, seed, step, chunk:
 def _warn_if_metres(measurement: Measurement, parts: tuple[str, ...], warnings: list[str]) -> None:
     """Marks a few mm apart on every part: the file is probably in metres (hardpoints reads mm)."""
     ref = measurement.points[measurement.reference_index, [measurement.part_index(p) for p in parts]]
-    spans = []
-    for marks in ref:
-        marks = marks[np.isfinite(marks).all(axis=-1)]
-        if len(marks) >= 2:
-            spans.append(np.linalg.norm(marks[:, None] - marks[None], axis=-1).max())
-    if spans and np.median(spans) < 5.0:
+    finite = np.isfinite(ref).all(axis=-1)  # (P, M)
+    pairs = finite[:, :, None] & finite[:, None, :]
+    distances = np.linalg.norm(ref[:, :, None] - ref[:, None], axis=-1)  # (P, M, M), each part's pairs
+    spans = np.where(pairs, distances, -np.inf).max(axis=(1, 2), initial=-np.inf)[finite.sum(axis=-1) >= 2]
+    if len(spans) and np.median(spans) < 5.0:
         warnings.append(
             f"the marks of a part lie about {np.median(spans):.3g} apart: are the coordinates in metres? "
             "hardpoints reads millimetres; convert the file (x 1000)"

@@ -93,12 +93,26 @@ class JointUncertainty:
         return {"semi_axes_mm": (np.sqrt(CHI2_95[3]) * sigma).tolist(), "directions": directions.tolist()}
 
     def _principal(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(sigma (3,), directions (3, 3))`` of the covariance, decomposed once per covariance (its
+        bytes the key: one replaced or changed in place is decomposed again); copies returned."""
         cov = self.covariance_mm2
-        if cov is None or not np.isfinite(cov).all():
-            return np.full(3, np.nan), np.eye(3)
-        values, vectors = np.linalg.eigh(0.5 * (cov + cov.T))
-        order = np.argsort(-values)
-        return np.sqrt(np.clip(values[order], 0, None)), vectors[:, order].T
+        key = None if cov is None else np.asarray(cov).tobytes()
+        cached = self.__dict__.get("_principal_of")
+        if cached is None or cached[0] != key:
+            cached = (key, _principal_axes(cov))
+            self.__dict__["_principal_of"] = cached
+        sigma, directions = cached[1]
+        return sigma.copy(), directions.copy()
+
+
+def _principal_axes(cov: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """1-sigma (3,) mm along the principal directions (rows of (3, 3)) of a covariance (3, 3) mm^2,
+    largest first; NaN and the axes where there is none or it is not finite."""
+    if cov is None or not np.isfinite(cov).all():
+        return np.full(3, np.nan), np.eye(3)
+    values, vectors = np.linalg.eigh(0.5 * (cov + cov.T))
+    order = np.argsort(-values)
+    return np.sqrt(np.clip(values[order], 0, None)), vectors[:, order].T
 
 
 @dataclass(eq=False)

@@ -115,20 +115,21 @@ class JointContext:
 
     def __post_init__(self) -> None:
         # Per part: (1/n, centroid, J^+); the covariance model below reuses them for every point.
-        factors = []
+        parts, inertias = [], []
         for marks in (self.marks_1, self.marks_2):
             m = marks.mean(axis=0)
             a = marks - m
-            J = (a**2).sum() * np.eye(3) - a.T @ a
-            factors.append((1.0 / len(marks), m, np.linalg.pinv(J)))
-        object.__setattr__(self, "_factors", tuple(factors))
+            parts.append((1.0 / len(marks), m))
+            inertias.append((a**2).sum() * _AXES - a.T @ a)
+        J_inv = np.linalg.pinv(np.stack(inertias))  # both at once: each as alone
+        object.__setattr__(self, "_factors", tuple((*part, J) for part, J in zip(parts, J_inv, strict=True)))
 
     def point_covariance(self, x: np.ndarray) -> np.ndarray:
         """Covariance (3, 3), mm^2, of the displacement of the S2 point ``x`` seen from S1."""
         cov = np.zeros((3, 3))
         for inv_n, m, J_inv in self._factors:
             K = skew(np.asarray(x, dtype=float) - m)
-            cov += inv_n * np.eye(3) + K @ J_inv @ K.T
+            cov += inv_n * _AXES + K @ J_inv @ K.T
         return 2.0 * self.mark_noise_mm**2 * cov
 
     def displacement_noise_mm(self, x: np.ndarray) -> float:
@@ -407,7 +408,7 @@ def tangent_frame(u: np.ndarray, helper: np.ndarray) -> np.ndarray:
     return frame
 
 
-#: The coordinate axes, rows of the identity: :func:`helper_axis`.
+#: The identity (3, 3), formed once: its rows are the coordinate axes of :func:`helper_axis`.
 _AXES = np.eye(3)
 _AXES.flags.writeable = False
 

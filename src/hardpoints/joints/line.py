@@ -178,7 +178,7 @@ def _line_residuals(
     ``delta`` of ``u`` is ``-(delta (u . v) + u (delta . v))``.
     """
     K = len(c)
-    P = np.eye(3) - u[:, :, None] * u[:, None, :]
+    P = _EYE3 - u[:, :, None] * u[:, None, :]
     E = tangent_frame(u, helper_axis(u))
     v = (D @ c[:, None, :, None])[..., 0] + e  # (K, L, 3)
     r = v @ P
@@ -452,7 +452,7 @@ def _grid_minima(neighbours: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
 def _exact_point(D: np.ndarray, e: np.ndarray, u: np.ndarray, near: np.ndarray) -> np.ndarray:
     """The exact ``c`` minimising F(c, u) for each final ``u``, nearest ``near`` along a free direction."""
     K = len(D)
-    P = np.eye(3) - u[:, :, None] * u[:, None, :]
+    P = _EYE3 - u[:, :, None] * u[:, None, :]
     M = np.einsum("kij,kljm->klim", P, D).reshape(K, -1, 3)
     b = -np.einsum("kli,kij->klj", e, P).reshape(K, -1)
     return least_squares_near(M, b, near)[0]
@@ -549,7 +549,7 @@ class LineLinearization:
         assert self.nominal.location is not None and self.nominal.axis is not None  # see _frame0
         c, u, p = self.nominal.location[0], self.nominal.axis[0], self.nominal.extra["line_point"][0]
         E0 = self._frame0()[0]  # (3, 2)
-        P = np.eye(3) - np.outer(u, u)
+        P = _EYE3 - np.outer(u, u)
         S_R, RuRu, Ruv, aR, vRu, vv = (np.zeros((3, 3)) for _ in range(6))
         a_sum, m = 0.0, np.zeros(3)
         for lo in range(0, len(R_1_2), 4096):
@@ -590,7 +590,7 @@ class LineLinearization:
         out = np.empty((2, 2))
         for j in range(2):
             du = E0[:, j]
-            de1 = (np.eye(3) - np.outer(e1, e1)) @ cross(h, du) / np.linalg.norm(w)
+            de1 = (_EYE3 - np.outer(e1, e1)) @ cross(h, du) / np.linalg.norm(w)
             de2 = cross(du, e1) + cross(u, de1)
             out[:, j] = [de1 @ m, de2 @ m]
         return out
@@ -603,7 +603,7 @@ class LineLinearization:
         assert self.nominal.location is not None and self.nominal.axis is not None  # see _frame0
         c, u, p = self.nominal.location[0], self.nominal.axis[0], self.nominal.extra["line_point"][0]
         E0 = self._frame0()[0]  # (3, 2); E = E_0 at the nominal
-        P = np.eye(3) - np.outer(u, u)
+        P = _EYE3 - np.outer(u, u)
         Rc = np.einsum("lij,j->li", R_1_2, c)
         v = Rc + t_1_2 - p
         along = v @ u
