@@ -172,11 +172,11 @@ def test_the_default_sphere_on_line_starts_in_blocks_give_the_result_of_all_at_o
 
 def test_sphere_on_line_joints_estimated_together_are_found_as_each_alone(monkeypatch):
     """``estimate_joints`` solves the joints that slide on a line, with as many load cases, as one
-    batch (``solve_lines``): two sphere-on-line joints (a tie rod, a strut) with their own lines and
-    reference points, noise-free, are found exactly, and with noise as each alone gives (to 1e-9 mm:
-    another BLAS's rounding passes; a start solved on the other motion puts it mm off); a spherical
-    joint and a sphere-on-line joint of another number of load cases beside them are estimated
-    alone."""
+    batch (``solve_lines``), and those that turn about a point (``solve_fixed_points``): two
+    sphere-on-line joints (a tie rod, a strut) with their own lines and reference points, a ball
+    joint and a bushing, noise-free, are found exactly, and with noise as each alone gives (to 1e-9
+    mm: another BLAS's rounding passes; a start solved on the other motion puts it mm off); a
+    sphere-on-line joint of another number of load cases beside them is estimated alone."""
     import hardpoints.joints as joints
 
     rng = np.random.default_rng(31)
@@ -184,21 +184,27 @@ def test_sphere_on_line_joints_estimated_together_are_found_as_each_alone(monkey
         (np.array([30.0, -80.0, 150.0]), np.array([0.2, 1.0, 0.1]), "spherical_translational", 9),
         (np.array([-200.0, 40.0, 600.0]), np.array([0.1, -0.3, 1.0]), "strut", 9),
         (np.array([10.0, 20.0, 30.0]), None, "spherical", 9),
+        (np.array([-150.0, 300.0, 80.0]), None, "elastic", 9),
         (np.array([5.0, -60.0, 90.0]), np.array([1.0, 0.1, 0.2]), "spherical_translational", 12),
     ]
     calls = []
-    solve_lines = joints.solve_lines
 
-    def counted(R, t, near):
-        calls.append(len(R))
-        return solve_lines(R, t, near)
+    def counted(name):
+        solve = getattr(joints, name)
 
-    monkeypatch.setattr(joints, "solve_lines", counted)
+        def solve_counted(R, t, near):
+            calls.append((name, len(R)))
+            return solve(R, t, near)
+
+        return solve_counted
+
+    for name in ("solve_lines", "solve_fixed_points"):
+        monkeypatch.setattr(joints, name, counted(name))
 
     for noise in (0.0, 0.05):
         kinds, motions, contexts = [], [], []
         for centre, axis, kind, n in truths:
-            motion_kind = "spherical_translational" if kind == "strut" else kind
+            motion_kind = {"strut": "spherical_translational", "elastic": "spherical"}.get(kind, kind)
             R, t = joint_motion(motion_kind, rng, n, centre=centre, axis=axis)
             t = t + rng.normal(scale=noise, size=t.shape) * (np.arange(n) > 0)[:, None]
             marks = rng.normal(size=(4, 3)) * 100
@@ -207,7 +213,7 @@ def test_sphere_on_line_joints_estimated_together_are_found_as_each_alone(monkey
             contexts.append(JointContext(("a", "b"), centre + [5.0, -5.0, 5.0], 0.05, marks, marks + 50.0))
         calls.clear()
         together = joints.estimate_joints(kinds, motions, contexts)
-        assert calls == [2]  # the two of 9 load cases, as one batch
+        assert sorted(calls) == [("solve_fixed_points", 2), ("solve_lines", 2)]  # of 9 load cases
         alone = [kind.estimate(m, c) for kind, m, c in zip(kinds, motions, contexts, strict=True)]
         for (centre, axis, _, _), a, b in zip(truths, together, alone, strict=True):
             np.testing.assert_allclose(a.location, b.location, rtol=0, atol=1e-9)

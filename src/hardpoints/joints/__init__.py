@@ -51,6 +51,7 @@ from .point import (
     describe_spherical,
     linearize_fixed_point,
     solve_fixed_point,
+    solve_fixed_points,
 )
 from .universal import assess_universal, describe_universal, linearize_universal, solve_universal
 
@@ -295,17 +296,19 @@ def estimate_joints(
     The joints that slide on a line (their type solves with :func:`~.line.solve_line`, by its
     default solver) and whose motions have as many load cases are solved as one batch
     (:func:`~.line.solve_lines`): their starts take their steps together, in one loop of Python
-    calls where each joint ran its own. Every estimate is the one :meth:`JointType.estimate` gives.
+    calls where each joint ran its own; so are those that turn about a point
+    (:func:`~.point.solve_fixed_point`, :func:`~.point.solve_fixed_points`). Every estimate is the
+    one :meth:`JointType.estimate` gives.
     """
     estimates: list[JointEstimate | None] = [None] * len(kinds)
-    groups: dict[int, list[int]] = {}
+    groups: dict[tuple[Callable[..., Params], int], list[int]] = {}
     for k, (kind, motion, context) in enumerate(zip(kinds, motions, contexts, strict=True)):
-        if kind.solve is solve_line and context.solver == "default":
-            groups.setdefault(len(motion.R_1_2), []).append(k)
-    for members in groups.values():
+        if kind.solve is solve_fixed_point or (kind.solve is solve_line and context.solver == "default"):
+            groups.setdefault((kind.solve, len(motion.R_1_2)), []).append(k)
+    for (solve, _), members in groups.items():
         if len(members) < 2:
             continue
-        params = solve_lines(
+        params = (solve_lines if solve is solve_line else solve_fixed_points)(
             np.stack([motions[k].R_1_2 for k in members]),
             np.stack([motions[k].t_1_2 for k in members]),
             np.stack([contexts[k].reference_point for k in members]),

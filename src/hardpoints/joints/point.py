@@ -28,6 +28,7 @@ __all__ = [
     "describe_spherical",
     "describe_elastic",
     "FixedPointLinearization",
+    "solve_fixed_points",
     "assess_fixed_point",
 ]
 
@@ -51,9 +52,16 @@ def solve_fixed_point(
     R_1_2 : ndarray, shape (K, L, 3, 3)
     t_1_2 : ndarray, shape (K, L, 3), mm
     """
+    return solve_fixed_points(R_1_2, t_1_2, context.reference_point)
+
+
+def solve_fixed_points(R_1_2: np.ndarray, t_1_2: np.ndarray, near: np.ndarray) -> Params:
+    """:func:`solve_fixed_point` of K motions that each have their own context (the joints of a
+    mechanism that turn about a point, as one batch): ``near`` (3,) or (K, 3), mm, each motion's
+    ``context.reference_point``. R_1_2 (K, L, 3, 3), t_1_2 (K, L, 3) mm; ``location`` (K, 3) mm."""
     K = len(R_1_2)
     M = (R_1_2 - np.eye(3)).reshape(K, -1, 3)
-    c, _, _ = least_squares_near(M, -t_1_2.reshape(K, -1), context.reference_point)
+    c, _, _ = least_squares_near(M, -t_1_2.reshape(K, -1), near)
     return Params(c)
 
 
