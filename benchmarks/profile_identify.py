@@ -33,13 +33,13 @@ from common import CLOSED, EXAMPLE  # noqa: E402
 
 import hardpoints as hp  # noqa: E402
 
-#: The stages of identify (module, function), in the order they run, and the steps inside the
-#: first-order uncertainty (indented).
+#: The stages of identify (module, function: or functions, joined by "|"), in the order they run,
+#: and the steps inside the first-order uncertainty (indented).
 STAGES = (
     ("screening", "screen_marks", "screening of the marks (its pose fits included)"),
     ("pipeline", "fit_part_poses", "pose fits, when screening left marks out"),
-    ("pipeline", "_estimate_joint", "the joint estimators (and their linearisation data)"),
-    ("joints/line", "solve_line", "  of which the sphere-on-line solvers"),
+    ("pipeline", "_estimate_given|_estimate_joint", "the joint estimators (and their linearisation data)"),
+    ("joints/line", "solve_lines|solve_line", "  of which the sphere-on-line solvers"),
     ("uncertainty", "first_order", "first-order uncertainty"),
     ("uncertainty", "part_sensitivities", "  pose sensitivities of the parts"),
     ("uncertainty", "of", "  optimality conditions by complex step"),
@@ -50,7 +50,7 @@ STAGES = (
 #: The stages of the default identify's maximum likelihood (module, function), as STAGES: the
 #: pairwise fits, then the together fit (its solver, its results and the steps inside them).
 LIKELIHOOD_STAGES = (
-    ("pipeline", "_estimate_joint", "the closed-form starts"),
+    ("pipeline", "_estimate_given|_estimate_joint", "the closed-form starts"),
     ("likelihood/_free", "free_fits", "free fits of the parts (pairwise and together)"),
     ("pipeline", "_maximum_likelihood", "pairwise maximum likelihood"),
     ("likelihood/_mechanism", "fit_mechanism", "the ideal joints solved together"),
@@ -79,7 +79,7 @@ def profile(function, calls: int, stages=STAGES) -> tuple[float, dict[str, float
             sum(
                 cumulative
                 for (path, _, function_name), (_, _, _, cumulative, _) in stats.items()
-                if function_name == name and _module(path) == f"hardpoints/{module}"
+                if function_name in name.split("|") and _module(path) == f"hardpoints/{module}"
             )
             / calls
         )

@@ -67,7 +67,10 @@ def closed_form_stages(path: str) -> None:
 
     import hardpoints.pipeline as pipeline
 
-    stages = ["screen_marks", "fit_part_poses", "_estimate_joint", "first_order", "_judge_joint"]
+    # _estimate_given: the estimates of the joints of given types, batched (an older tree has not it);
+    # _estimate_joint: those of the joints whose type the data choose (all of them in an older tree)
+    stages = ["screen_marks", "fit_part_poses", "_estimate_given", "_estimate_joint", "first_order"]
+    stages = [name for name in [*stages, "_judge_joint"] if hasattr(pipeline, name)]
     spent: dict[str, list[float]] = {name: [0.0, 0.0] for name in stages}  # CPU s, peak rise MB
     overall = [0.0]  # the peak of traced memory, MB (each stage resets it: kept here)
 
