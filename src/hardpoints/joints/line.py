@@ -273,8 +273,8 @@ MOMENT_TIE = 1e-6
 def solve_lines(R_1_2: np.ndarray, t_1_2: np.ndarray, near: np.ndarray) -> Params:
     """:func:`solve_line` (the default solver, no start) of K motions that each have their own
     context, solved as one batch: the joints of a mechanism that slide on a line, whose starts then
-    take their Levenberg-Marquardt steps together (one loop where one a joint ran, its Python calls
-    shared); each motion's numbers are those :func:`solve_line` gives it alone.
+    take their Levenberg-Marquardt steps together (one loop of Python calls for all of them, where
+    each joint ran its own); each motion's numbers are those :func:`solve_line` gives it alone.
 
     Parameters
     ----------
