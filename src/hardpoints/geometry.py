@@ -38,16 +38,17 @@ def skew(v: np.ndarray) -> np.ndarray:
     return out
 
 
+#: The components turned once (x, y, z -> y, z, x): :func:`cross`.
+_TURN = np.array([1, 2, 0])
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products of (..., 3) arrays, written out (``np.cross`` is slow on short rows).
 
-    ``w_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1)``: each operand repeated once along its last axis
-    (``a a``, 6 components), so that its components turned once and twice are views of it (slices
-    ``1:4`` and ``2:5``), not copies taken by fancy indexing.
+    ``w_i = a_i b_(i+1) - a_(i+1) b_i`` is component ``i + 2`` of ``a x b``: the products of
+    the written-out formula, in one array (no stacking of the components), turned once.
     """
-    a2 = np.concatenate([a, a], axis=-1)
-    b2 = np.concatenate([b, b], axis=-1)
-    return a2[..., 1:4] * b2[..., 2:5] - a2[..., 2:5] * b2[..., 1:4]
+    return (a * b[..., _TURN] - a[..., _TURN] * b)[..., _TURN]
 
 
 def matrices_from_rotvecs(phi: np.ndarray) -> np.ndarray:

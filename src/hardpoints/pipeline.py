@@ -11,7 +11,7 @@ import numpy as np
 from ._blas import one_blas_thread
 from ._stats import chdtri
 from .errors import IdentificationError, MeasurementError, MechanismError
-from .joints import JOINT_TYPES, JointContext, JointEstimate, RelativeMotion, estimate_joints
+from .joints import BATCH_ROWS, JOINT_TYPES, JointContext, JointEstimate, RelativeMotion, estimate_joints
 from .joints._base import rms
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .likelihood import (
@@ -932,12 +932,16 @@ def _estimate_given(
     solver: str,
 ) -> dict[int, JointProblem]:
     """:func:`_estimate_joint` of each joint whose type is given (not chosen from the data), by its
-    index in ``specs``, the joints that slide on a line solved as one batch
-    (:func:`~hardpoints.joints.estimate_joints`: the same estimates). Empty when a joint's problem
+    index in ``specs``, those of a type in batches (:func:`~hardpoints.joints.estimate_joints`: the
+    same estimates), on a measurement short enough that all their motions together hold at most
+    :data:`~hardpoints.joints.BATCH_ROWS` load-case rows (their time is Python calls; on a long
+    one they are formed one by one, as before: memory). Empty otherwise, or when a joint's problem
     cannot be formed (or a type is unknown): the joints one by one then raise its error in their
     order."""
     chosen = [k for k, spec in enumerate(specs) if spec.candidates is None]
-    if any(specs[k].type not in JOINT_TYPES for k in chosen):
+    if len(measurement.load_cases) * len(chosen) > BATCH_ROWS or any(
+        specs[k].type not in JOINT_TYPES for k in chosen
+    ):
         return {}
     try:
         formed = [

@@ -176,7 +176,8 @@ def test_sphere_on_line_joints_estimated_together_are_found_as_each_alone(monkey
     sphere-on-line joints (a tie rod, a strut) with their own lines and reference points, a ball
     joint and a bushing, noise-free, are found exactly, and with noise as each alone gives (to 1e-9
     mm: another BLAS's rounding passes; a start solved on the other motion puts it mm off); a
-    sphere-on-line joint of another number of load cases beside them is estimated alone."""
+    sphere-on-line joint of another number of load cases beside them is estimated alone, and so is
+    every joint where two motions hold more than ``BATCH_ROWS`` load-case rows."""
     import hardpoints.joints as joints
 
     rng = np.random.default_rng(31)
@@ -214,7 +215,14 @@ def test_sphere_on_line_joints_estimated_together_are_found_as_each_alone(monkey
         calls.clear()
         together = joints.estimate_joints(kinds, motions, contexts)
         assert sorted(calls) == [("solve_fixed_points", 2), ("solve_lines", 2)]  # of 9 load cases
+        monkeypatch.setattr(joints, "BATCH_ROWS", 17)  # fewer rows than two motions hold: one by one
+        calls.clear()
+        one_by_one = joints.estimate_joints(kinds, motions, contexts)
+        assert calls == []
+        monkeypatch.setattr(joints, "BATCH_ROWS", 20_000)
         alone = [kind.estimate(m, c) for kind, m, c in zip(kinds, motions, contexts, strict=True)]
+        for c, d in zip(one_by_one, alone, strict=True):
+            np.testing.assert_array_equal(c.location, d.location)  # the same calls
         for (centre, axis, _, _), a, b in zip(truths, together, alone, strict=True):
             np.testing.assert_allclose(a.location, b.location, rtol=0, atol=1e-9)
             if axis is not None:

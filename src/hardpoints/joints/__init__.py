@@ -62,6 +62,7 @@ __all__ = [
     "JointType",
     "JointContext",
     "AUTO_TYPES",
+    "BATCH_ROWS",
     "JointEstimate",
     "Linearization",
     "Params",
@@ -288,6 +289,12 @@ def joint_type(name: str) -> JointType:
         raise KeyError(f"unknown joint type {name!r}; known types are {', '.join(JOINT_TYPES)}") from None
 
 
+#: :func:`estimate_joints` solves joints as one batch where their motions hold at most this many
+#: load-case rows together (those of short measurements, whose time is Python calls); longer ones
+#: one by one, as their copies in one batch would take memory (and save no time): memory, not result.
+BATCH_ROWS = 20_000
+
+
 def estimate_joints(
     kinds: list[JointType], motions: list[RelativeMotion], contexts: list[JointContext]
 ) -> list[JointEstimate]:
@@ -295,26 +302,28 @@ def estimate_joints(
 
     The joints that slide on a line (their type solves with :func:`~.line.solve_line`, by its
     default solver) and whose motions have as many load cases are solved as one batch
-    (:func:`~.line.solve_lines`): their starts take their steps together, in one loop of Python
-    calls where each joint ran its own; so are those that turn about a point
-    (:func:`~.point.solve_fixed_point`, :func:`~.point.solve_fixed_points`). Every estimate is the
-    one :meth:`JointType.estimate` gives.
+    (:func:`~.line.solve_lines`; at most :data:`BATCH_ROWS` load-case rows in one): their starts
+    take their steps together, in one loop of Python calls where each joint ran its own; so are
+    those that turn about a point (:func:`~.point.solve_fixed_point`,
+    :func:`~.point.solve_fixed_points`). Every estimate is the one :meth:`JointType.estimate` gives.
     """
     estimates: list[JointEstimate | None] = [None] * len(kinds)
     groups: dict[tuple[Callable[..., Params], int], list[int]] = {}
     for k, (kind, motion, context) in enumerate(zip(kinds, motions, contexts, strict=True)):
         if kind.solve is solve_fixed_point or (kind.solve is solve_line and context.solver == "default"):
             groups.setdefault((kind.solve, len(motion.R_1_2)), []).append(k)
-    for (solve, _), members in groups.items():
-        if len(members) < 2:
-            continue
-        params = (solve_lines if solve is solve_line else solve_fixed_points)(
-            np.stack([motions[k].R_1_2 for k in members]),
-            np.stack([motions[k].t_1_2 for k in members]),
-            np.stack([contexts[k].reference_point for k in members]),
-        )
-        for i, k in enumerate(members):
-            estimates[k] = kinds[k].describe(params.one(i), motions[k], contexts[k])
+    for (solve, n_cases), group in groups.items():
+        size = BATCH_ROWS // max(n_cases, 1)
+        for members in (group[lo : lo + size] for lo in range(0, len(group), max(size, 1))):
+            if len(members) < 2:
+                continue
+            params = (solve_lines if solve is solve_line else solve_fixed_points)(
+                np.stack([motions[k].R_1_2 for k in members]),
+                np.stack([motions[k].t_1_2 for k in members]),
+                np.stack([contexts[k].reference_point for k in members]),
+            )
+            for i, k in enumerate(members):
+                estimates[k] = kinds[k].describe(params.one(i), motions[k], contexts[k])
     return [
         kind.estimate(motion, context) if estimate is None else estimate
         for kind, motion, context, estimate in zip(kinds, motions, contexts, estimates, strict=True)
