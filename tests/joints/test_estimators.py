@@ -258,6 +258,37 @@ def test_the_batched_sphere_on_line_solver_is_the_one_of_each_motion_alone():
         assert batch.extra["iterations"][k] == one.extra["iterations"][0]
 
 
+def test_a_singular_step_of_one_problem_does_not_stop_the_others_of_its_batch():
+    """Levenberg-Marquardt on a batch (the joints of a mechanism solved as one): problem 0's damped
+    normal matrix is exactly singular at the first step (``[[v, v], [v, v]]``, ``v = 1 + 1e-6``, the
+    damping of a unit diagonal), so it stays where it started; problem 1, a quadratic ``|x - c|^2``,
+    still reaches its minimum ``c`` as it does alone."""
+    from hardpoints.joints._base import levenberg_marquardt_normal
+
+    v = 1.0 + 1e-6 * 1.0
+    c = np.array([3.0, -2.0])
+
+    def normal(x):
+        (points,) = x
+        A = np.stack([[[1.0, v], [v, 1.0]], np.eye(2)])
+        g = np.stack([np.ones(2), points[1] - c])
+        cost = np.array([1.0, float((points[1] - c) @ (points[1] - c))])
+        return A, g, cost
+
+    def retract(x, step):
+        return (x[0] + step,)
+
+    start = np.zeros((2, 2))
+    (x,), iterations = levenberg_marquardt_normal(normal, (start,), retract)
+    np.testing.assert_array_equal(x[0], start[0])
+    assert iterations[0] == 0
+    np.testing.assert_allclose(x[1], c, rtol=0, atol=1e-12)
+    (alone,), _ = levenberg_marquardt_normal(
+        lambda x: tuple(a[1:] for a in normal((np.vstack([start[:1], x[0]]),))), (start[1:],), retract
+    )
+    np.testing.assert_array_equal(x[1], alone[0])
+
+
 def test_the_grid_sums_over_directions_are_the_einsum_over_them():
     """``_quadratic_in_directions`` is ``sum_ij U_gi U_gj T_kiajb`` (here against ``np.einsum``, to
     rounding: it sums in einsum's order, to the bit on this machine's numpy)."""

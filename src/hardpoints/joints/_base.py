@@ -349,8 +349,13 @@ def levenberg_marquardt_normal(
         damped = A + (lam[:, None] * scale)[:, :, None] * eye
         try:
             step = -np.linalg.solve(damped, g[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            break
+        except np.linalg.LinAlgError:  # one singular problem of the batch: it stops, the others go on
+            step = np.zeros_like(g)
+            for k in np.flatnonzero(active):
+                try:
+                    step[k] = -np.linalg.solve(damped[k], g[k])
+                except np.linalg.LinAlgError:
+                    active[k] = False
         step = np.where(active[:, None] & np.isfinite(step).all(axis=-1, keepdims=True), step, 0.0)
         # A step at the rounding level: the problem has converged where it is.
         tiny = (np.abs(step) <= small).all(axis=-1)
