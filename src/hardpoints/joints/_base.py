@@ -115,20 +115,21 @@ class JointContext:
 
     def __post_init__(self) -> None:
         # Per part: (1/n, centroid, J^+); the covariance model below reuses them for every point.
-        factors = []
+        parts, inertias = [], []
         for marks in (self.marks_1, self.marks_2):
             m = marks.mean(axis=0)
             a = marks - m
-            J = (a**2).sum() * np.eye(3) - a.T @ a
-            factors.append((1.0 / len(marks), m, np.linalg.pinv(J)))
-        object.__setattr__(self, "_factors", tuple(factors))
+            parts.append((1.0 / len(marks), m))
+            inertias.append((a**2).sum() * _AXES - a.T @ a)
+        J_inv = np.linalg.pinv(np.stack(inertias))  # both at once: each as alone
+        object.__setattr__(self, "_factors", tuple((*part, J) for part, J in zip(parts, J_inv, strict=True)))
 
     def point_covariance(self, x: np.ndarray) -> np.ndarray:
         """Covariance (3, 3), mm^2, of the displacement of the S2 point ``x`` seen from S1."""
         cov = np.zeros((3, 3))
         for inv_n, m, J_inv in self._factors:
             K = skew(np.asarray(x, dtype=float) - m)
-            cov += inv_n * np.eye(3) + K @ J_inv @ K.T
+            cov += inv_n * _AXES + K @ J_inv @ K.T
         return 2.0 * self.mark_noise_mm**2 * cov
 
     def displacement_noise_mm(self, x: np.ndarray) -> float:
@@ -342,16 +343,22 @@ def levenberg_marquardt_normal(
     lam = np.full(K, 1e-6)
     active = np.ones(K, dtype=bool)
     iterations = np.zeros(K, dtype=int)
+    small = 1e-13 * np.asarray(step_scale)  # a step at most this (each parameter) is at the rounding level
     for _ in range(max_iterations):
         scale = np.maximum(np.einsum("kii->ki", A), 1e-300)
         damped = A + (lam[:, None] * scale)[:, :, None] * eye
         try:
             step = -np.linalg.solve(damped, g[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            break
+        except np.linalg.LinAlgError:  # one singular problem of the batch: it stops, the others go on
+            step = np.zeros_like(g)
+            for k in np.flatnonzero(active):
+                try:
+                    step[k] = -np.linalg.solve(damped[k], g[k])
+                except np.linalg.LinAlgError:
+                    active[k] = False
         step = np.where(active[:, None] & np.isfinite(step).all(axis=-1, keepdims=True), step, 0.0)
         # A step at the rounding level: the problem has converged where it is.
-        tiny = (np.abs(step) <= 1e-13 * step_scale).all(axis=-1)
+        tiny = (np.abs(step) <= small).all(axis=-1)
         x_new = retract(x, step)
         A_new, g_new, cost_new = normal(x_new)
         better = active & ~tiny & (cost_new <= cost)
@@ -359,10 +366,13 @@ def levenberg_marquardt_normal(
         if floor > 0.0:
             model = -(2.0 * np.einsum("ki,ki->k", g, step) + np.einsum("ki,kij,kj->k", step, A, step))
             converged |= active & ~better & (model <= floor * cost)
-        x = tuple(np.where(_expand(better, a), b, a) for a, b in zip(x, x_new))
-        A = np.where(better[:, None, None], A_new, A)
-        g = np.where(better[:, None], g_new, g)
-        cost = np.where(better, cost_new, cost)
+        if better.all():  # every problem takes its step (what the np.where below would pick, uncopied)
+            x, A, g, cost = x_new, A_new, g_new, cost_new
+        elif better.any():
+            x = tuple(np.where(_expand(better, a), b, a) for a, b in zip(x, x_new))
+            A = np.where(better[:, None, None], A_new, A)
+            g = np.where(better[:, None], g_new, g)
+            cost = np.where(better, cost_new, cost)
         iterations += active
         lam = np.where(better, np.maximum(lam / 10.0, 1e-12), lam * 10.0)
         active &= ~converged & (lam <= 1e12)
@@ -384,12 +394,6 @@ def canonical_sign(u: np.ndarray) -> np.ndarray:
     return np.where(largest >= 0, u, -u)
 
 
-def align_signs(u: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Unit vectors ``u`` (K, 3), flipped where they point away from ``reference`` (3,) or (K, 3)."""
-    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
-    return np.where((np.einsum("ki,ki->k", u, np.broadcast_to(reference, u.shape)))[:, None] < 0, -u, u)
-
-
 def unit(v: np.ndarray) -> np.ndarray:
     """``v / |v|`` along the last axis, written so that it also takes complex arrays (complex step)."""
     return v / np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
@@ -409,7 +413,7 @@ def tangent_frame(u: np.ndarray, helper: np.ndarray) -> np.ndarray:
     return frame
 
 
-#: The coordinate axes, rows of the identity: :func:`helper_axis`.
+#: The identity (3, 3), formed once: its rows are the coordinate axes of :func:`helper_axis`.
 _AXES = np.eye(3)
 _AXES.flags.writeable = False
 
