@@ -31,6 +31,7 @@ scalars added).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 
@@ -446,21 +447,41 @@ def _joint_derivatives(model: _Model, state: _State, j: int, relative=None):
 def _part_columns(model: _Model, layout: _Layout) -> list[tuple[np.ndarray, np.ndarray]]:
     """The unknowns each part's rows depend on: per part, the indices of its load-case unknowns
     (its root's pose, the coordinates of every joint on its path from the root) and of its global
-    ones (the frames of those joints, then its shape); every other column of its rows is zero."""
+    ones (the frames of those joints, then its shape); every other column of its rows is zero.
+
+    Made once per tree and layout of the unknowns (:func:`_columns_of`, kept): the same arrays
+    each call, which the callers only read."""
+    spans = tuple(
+        tuple((sl.start, sl.stop) for sl in slices)
+        for slices in (layout.shape, layout.frames, layout.root, layout.coordinates)
+    )
+    return list(_columns_of(model.forest, len(model.y), spans))
+
+
+@functools.lru_cache(maxsize=64)
+def _columns_of(
+    forest: Forest, n_parts: int, spans: tuple[tuple[tuple[int, int], ...], ...]
+) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """:func:`_part_columns` of the tree ``forest`` of ``n_parts`` parts and the layout's
+    ``(start, stop)`` of its shapes', frames', roots' and coordinates' unknowns ``spans``."""
+    shape, frames, root, coordinates = (tuple(slice(a, b) for a, b in part) for part in spans)
     path: dict[int, list[int]] = {}
     root_of: dict[int, int] = {}
-    for r, part in enumerate(model.forest.roots):
+    for r, part in enumerate(forest.roots):
         path[part], root_of[part] = [], r
-    for e in model.forest.edges:
+    for e in forest.edges:
         path[e.child], root_of[e.child] = path[e.parent] + [e.joint], root_of[e.parent]
     out = []
-    for p in range(len(model.y)):
-        x = [np.arange(layout.root[root_of[p]].start, layout.root[root_of[p]].stop)]
-        x += [np.arange(layout.coordinates[j].start, layout.coordinates[j].stop) for j in path[p]]
-        g = [np.arange(layout.frames[j].start, layout.frames[j].stop) for j in path[p]]
-        g.append(np.arange(layout.shape[p].start, layout.shape[p].stop))
-        out.append((np.concatenate(x), np.concatenate(g)))
-    return out
+    for p in range(n_parts):
+        x = [np.arange(root[root_of[p]].start, root[root_of[p]].stop)]
+        x += [np.arange(coordinates[j].start, coordinates[j].stop) for j in path[p]]
+        g = [np.arange(frames[j].start, frames[j].stop) for j in path[p]]
+        g.append(np.arange(shape[p].start, shape[p].stop))
+        columns = (np.concatenate(x), np.concatenate(g))
+        for c in columns:
+            c.flags.writeable = False
+        out.append(columns)
+    return tuple(out)
 
 
 def _jacobians(
@@ -632,21 +653,57 @@ def _assembled(
     return NormalEquations(H_ll, H_lg, H_gg, b_l, b_g, cost)
 
 
-def _runs(index: np.ndarray) -> list[tuple[slice, slice]]:
+def _runs(index: np.ndarray) -> tuple[tuple[slice, slice], ...]:
     """The runs of consecutive values of ``index`` (c,): ``(where they go, where they are in
-    index)``, so that a block's columns are added by slices (no copies of fancy indexing)."""
-    breaks = np.flatnonzero(np.diff(index) != 1) + 1
-    starts, stops = np.concatenate([[0], breaks]), np.concatenate([breaks, [len(index)]])
-    return [
-        (slice(int(index[a]), int(index[b - 1]) + 1), slice(int(a), int(b)))
-        for a, b in zip(starts, stops, strict=True)
-    ]
+    index)``, so that a block's columns are added by slices (no copies of fancy indexing); kept
+    per index (:func:`_index_runs`: a part's columns are the same at every call)."""
+    return _index_runs(tuple(index.tolist()))
+
+
+@functools.lru_cache(maxsize=1024)
+def _index_runs(index: tuple[int, ...]) -> tuple[tuple[slice, slice], ...]:
+    """:func:`_runs` of ``index``."""
+    runs, a = [], 0
+    for b in range(1, len(index) + 1):
+        if b == len(index) or index[b] != index[b - 1] + 1:
+            runs.append((slice(index[a], index[b - 1] + 1), slice(a, b)))
+            a = b
+    return tuple(runs)
 
 
 def _block_equations(model: _Model, state: _State, layout: _Layout):
     """The normal equations of a block of load cases ``sl`` at ``state``, ``equations(sl)``, each
     kept (:func:`~._solver.cached`) within the budget of a :class:`~._solver.BlockCache`."""
     return cached(lambda sl: _normal_equations(model.block(sl), state.block(sl), layout), BlockCache())
+
+
+class _Equations:
+    """At one state: the normal equations of a block of load cases ``sl``, ``equations(sl)``, and
+    each part's own ones they are assembled from, ``equations.parts(sl)`` (:func:`_part_equations`),
+    each kept within the budget of its own :class:`~._solver.BlockCache`: what
+    :func:`_noise_information` at the same state reads instead of evaluating them again (a profile's
+    points, :func:`_profile_verdict`; the estimate's, :func:`_results`).
+
+    ``equations``: the state's normal equations already kept (:func:`_block_equations`, the same
+    assembly of the same parts), read instead of assembling them again.
+    """
+
+    def __init__(
+        self,
+        model: _Model,
+        state: _State,
+        layout: _Layout,
+        equations: Callable[[slice], NormalEquations] | None = None,
+    ) -> None:
+        self.parts = cached(
+            lambda sl: _part_equations(model.block(sl), state.block(sl), layout), BlockCache()
+        )
+        self._equations = equations or cached(
+            lambda sl: _assembled(self.parts(sl), layout, len(state.R_root[sl])), BlockCache()
+        )
+
+    def __call__(self, sl: slice) -> NormalEquations:
+        return self._equations(sl)
 
 
 def _cost(model: _Model, state: _State, blocks: list[slice]) -> float:
@@ -747,7 +804,7 @@ def _noise_information(
     model: _Model,
     state: _State,
     layout: _Layout,
-    neq: NormalEquations | None,
+    equations: _Equations | None,
     S: np.ndarray,
     joints: Sequence[int] | None = None,
 ) -> np.ndarray:
@@ -759,8 +816,9 @@ def _noise_information(
     Block by block of load cases (:func:`~._solver.case_blocks`): ``S`` is a sum over the load
     cases of each one's own term, and each sigma point moves every load case by its own step, so
     the mean over the sigma points is the sum over the blocks of each block's mean. Each block's
-    ``H_ll`` is ``neq``'s, or evaluated at ``state`` when ``neq`` is None; its ``2 n`` sigma points
-    are evaluated :data:`~._solver.SIGMA_POINT_CASES` load cases at a time.
+    normal equations at ``state`` and its parts' own are ``equations``' (:class:`_Equations` at
+    ``state``), or evaluated when it is None; its ``2 n`` sigma points are evaluated
+    :data:`~._solver.SIGMA_POINT_CASES` load cases at a time.
 
     A part's rows depend on its load-case unknowns only through its root's pose and the
     coordinates of the joints on its path (:func:`_part_columns`). The sigma points are the columns
@@ -785,9 +843,12 @@ def _noise_information(
     total = np.zeros_like(S)
     for sl in case_blocks(len(state.R_root)):
         one, model_one = state.block(sl), model.block(sl)
-        at_estimate = _part_equations(model_one, one, layout)
         L = len(one.R_root)
-        H_ll = neq.H_ll[sl] if neq is not None else _assembled(at_estimate, layout, L).H_ll
+        if equations is None:
+            at_estimate = _part_equations(model_one, one, layout)
+            H_ll = _assembled(at_estimate, layout, L).H_ll
+        else:
+            at_estimate, H_ll = equations.parts(sl), equations(sl).H_ll
         try:
             chol = np.linalg.cholesky(np.linalg.inv(H_ll)[:, index][:, :, index])  # (l, n, n)
         except np.linalg.LinAlgError:
@@ -892,8 +953,10 @@ def _verdicts(
     indices: Sequence[np.ndarray],
     max_share: float,
     profiles: Sequence[Verdict | None] | None = None,
+    with_shares: bool = True,
 ) -> tuple[list[bool], list[float]]:
-    """Which joints are not determined (``condemned``), and each joint's noise share.
+    """Which joints are not determined (``condemned``), and each joint's noise share (none
+    without ``with_shares``: the screen of :func:`_profile_verdicts` reads ``condemned`` alone).
 
     With ``profiles`` (``verdict="profile"``, the default) the profile decides whether a joint is
     determined (:func:`_profile_verdicts`, in :func:`_results`), and ``condemned`` says only whose
@@ -913,8 +976,8 @@ def _verdicts(
     is NaN), and the others' shares are taken again without its excess: one joint at a time, the
     worst first, since a nearly singular ``S - E`` along one joint's unknowns lowers the marginal
     information of every joint coupled to them. A determined joint's share is from the excess
-    kept; a condemned joint's from the excess with its own put back (the others condemned left
-    out).
+    kept (the last turn's marginal share, where the turns ended on it); a condemned joint's from
+    the excess with its own put back (the others condemned left out).
 
     Parameters
     ----------
@@ -924,6 +987,8 @@ def _verdicts(
     max_share : float
     profiles : sequence of Verdict or None, optional
         Each joint's profile verdict (None: judged by the share).
+    with_shares : bool
+        False: the shares are not taken (an empty list).
 
     Returns
     -------
@@ -935,6 +1000,7 @@ def _verdicts(
     if profiles is not None:
         condemned = [p is not None and not p.determined for p in profiles]
         max_share = np.inf
+    marginal: dict[int, float] = {}  # the last turn's shares, while they are of ``condemned``
     while not all(condemned):
         kept = _kept_excess(model, layout, excess, condemned)
         if not _inverse(0.5 * ((S - kept) + (S - kept).T))[0]:
@@ -951,8 +1017,14 @@ def _verdicts(
         if marginal[worst] <= max_share:
             break
         condemned[worst] = True
+        marginal = {}
+    if not with_shares:
+        return condemned, []
     shares = []
     for j, index in enumerate(indices):
+        if j in marginal:  # (its excess kept that of the turn's: the others condemned left out)
+            shares.append(marginal[j])
+            continue
         others = [c and k != j for k, c in enumerate(condemned)]
         shares.append(_joint_share(S, _kept_excess(model, layout, excess, others), index))
     return condemned, shares
@@ -998,6 +1070,7 @@ def _profile_verdicts(
     nears: Sequence[np.ndarray],
     ref: int,
     scale: float,
+    equations: _Equations | None = None,
 ) -> list[Verdict]:
     """Each joint's verdict along its weakest axis, from the mechanism's likelihood
     (``verdict="profile"``: :func:`~._verdict.profile_verdict`'s, every other unknown of the
@@ -1027,8 +1100,10 @@ def _profile_verdicts(
         The reference load case's index among the kept ones.
     scale : float
         The noise's variance over the given one's.
+    equations : _Equations, optional
+        At ``state`` (its normal equations and its parts' own), when already made.
     """
-    profiled = _verdicts(model, layout, S, excess, indices, PROFILE_FLOOR)[0]
+    profiled = _verdicts(model, layout, S, excess, indices, PROFILE_FLOOR, with_shares=False)[0]
     curvature = S - _kept_excess(model, layout, excess, profiled)
     out = []
     for j in range(len(model.pairs)):
@@ -1036,19 +1111,20 @@ def _profile_verdicts(
         if not profiled[j]:
             out.append(_curvature_verdict(S, curvature, G, name, scale))
             continue
-        out.append(_profile_verdict(model, state, layout, S, G, name, j, ref, nears[j], scale))
+        out.append(_profile_verdict(model, state, layout, S, G, name, j, ref, nears[j], scale, equations))
     return out
 
 
 def _weak_gradient(
-    model: _Model, moved: _Moved, j: int, near: np.ndarray, n_g: int
+    model: _Model, moved: _Moved, j: int, near: np.ndarray, n_g: int, columns: slice | None = None
 ) -> tuple[str, np.ndarray]:
     """The name of joint ``j``'s vector whose weakest axis is profiled (``location``, or ``axis``
     for a type without one) and its gradient (3, n_g) with respect to the global unknowns, S1's
     pose in the reference load case held: the pairwise profile's functional
     (:func:`~._verdict.profile_verdict`, where that pose is a load case's own unknown), whatever
     the tree's root (S1's pose follows from the root's through the joints on its path, their
-    frames among the global unknowns)."""
+    frames among the global unknowns). ``columns``: the global unknowns ``moved`` is moved along
+    (:func:`_moved_states` ``only``; default the first ``n_g``), the gradient zero along the others."""
     motion, states = model.motions[j], moved.states
     J1, o1, _, _ = states.frames[j]
     i1 = model.pairs[j][0]
@@ -1056,7 +1132,12 @@ def _weak_gradient(
     R1, t1 = (np.broadcast_to(v[:1, i1], v[:, i1].shape) for v in (moved.R, moved.t))
     report_v = report_vectors(motion, J1, o1, R_M, t_M, R1, t1, near)
     name = "location" if "location" in report_v else "axis"
-    return name, _report_gradient(report_v, moved.steps, name)[:, :n_g]
+    G = _report_gradient(report_v, moved.steps, name)
+    if columns is None:
+        return name, G[:, :n_g]
+    out = np.zeros((3, n_g))
+    out[:, columns] = G
+    return name, out
 
 
 def _curvature_verdict(
@@ -1086,6 +1167,7 @@ def _profile_verdict(
     ref: int,
     near: np.ndarray,
     scale: float,
+    equations: _Equations | None = None,
     max_iterations: int = 30,
 ) -> Verdict:
     """Joint ``j``'s profile verdict on the mechanism's likelihood: :func:`~._verdict.profile_verdict`
@@ -1109,6 +1191,8 @@ def _profile_verdict(
         The mechanism's reduced information at the estimate.
     G : ndarray, shape (3, n_g)
         The vector's gradient with respect to the global unknowns (:func:`_weak_gradient`).
+    equations : _Equations, optional
+        At ``state``, when already made.
     """
     nan = np.full_like(S, np.nan)
     plain = _positive_inverse(S)
@@ -1122,7 +1206,7 @@ def _profile_verdict(
     def side(offsets: np.ndarray) -> Iterator[tuple[float, tuple[float, float]]]:
         walked = walk(
             state,
-            lambda at: _block_equations(model, at, layout),
+            lambda at: _Equations(model, at, layout),
             lambda at, dg, dx: _retract(model, at, layout, dg, dx),
             blocks,
             a,
@@ -1130,14 +1214,15 @@ def _profile_verdict(
             offsets,
             max_iterations,
         )
-        for k, (at, equations, sums, _) in enumerate(walked):
+        for k, (at, at_equations, sums, _) in enumerate(walked):
             if k == 0 and start:
                 yield start[0]
                 continue
-            S_at = blocked_information(equations, blocks)
+            assert isinstance(at_equations, _Equations)
+            S_at = blocked_information(at_equations, blocks)
             point = (
                 sums.cost,
-                _weak_information(model, at, layout, S_at, ref, near, j, u, name, scale),
+                _weak_information(model, at, layout, S_at, ref, near, j, u, name, scale, at_equations),
             )
             if k == 0:
                 start.append(point)
@@ -1147,7 +1232,7 @@ def _profile_verdict(
     if not np.isfinite(half):
         return Verdict(False, float("nan"), u, name, nan, profiled=True)
     sigma = half / _Z_95
-    corrected = _positive_inverse(S - scale * _noise_information(model, state, layout, None, S, [j]))
+    corrected = _positive_inverse(S - scale * _noise_information(model, state, layout, equations, S, [j]))
     information = set_variance(plain if corrected is None else corrected, a, sigma, scale)
     return Verdict(True, float(sigma), u, name, information, profiled=True)
 
@@ -1163,6 +1248,7 @@ def _weak_information(
     u: np.ndarray,
     name: str,
     scale: float,
+    equations: _Equations | None = None,
 ) -> tuple[float, float]:
     """The information (1/mm^2 in the given noise's units) about joint ``j``'s vector ``name``
     along ``u`` at ``state``, every other unknown of the mechanism free, from ``S`` (its reduced
@@ -1171,10 +1257,16 @@ def _weak_information(
     positive definite):
     :func:`~._verdict._weak_information`'s. The information about one reported quantity, every
     other unknown free, does not depend on the chart: the profile's (the estimate's shape bases,
-    no re-expression in the part frames) serves."""
-    excess = scale * _noise_information(model, state, layout, None, S, [j])
-    moved = _moved_states(model, state, layout, state.case(ref), global_only=True)
-    a = _weak_gradient(model, moved, j, near, layout.n_g)[1].T @ u
+    no re-expression in the part frames) serves. ``equations``: at ``state``, when already made
+    (the profile's walk's).
+
+    The vector's gradient is :func:`_weak_gradient`'s with the reference load case's state moved
+    along joint ``j``'s frames alone (:func:`_moved_states` ``only``): S1's pose held, the vector
+    moves with no other global unknown (its differences along them are zeros)."""
+    excess = scale * _noise_information(model, state, layout, equations, S, [j])
+    frames = layout.frames[j]
+    moved = _moved_states(model, state, layout, state.case(ref), global_only=True, only=frames)
+    a = _weak_gradient(model, moved, j, near, layout.n_g, frames)[1].T @ u
     out = []
     for M in (S - excess, S):
         C = _positive_inverse(M)
@@ -1718,7 +1810,8 @@ def _results(
     S = blocked_information(solution.equations, case_blocks(len(state.R_root)))
     # the per-load-case unknowns' noise is the covariances' (``scale`` times the given sigma's): the
     # excess scales with it, as fit_joint's
-    excess = scale * _noise_information(model, state, layout, None, S)
+    at_estimate = _Equations(model, state, layout, solution.equations)
+    excess = scale * _noise_information(model, state, layout, at_estimate, S)
     indices = [_joint_globals(model, layout, j) for j in range(len(joints))]
     predicted = _predict(model, state)
     nears = []
@@ -1731,7 +1824,9 @@ def _results(
     moved = _moved_states(model, state, layout, state.case(ref), perturbed=covariances or profiled)
     verdicts = None
     if profiled:
-        verdicts = _profile_verdicts(model, state, layout, S, excess, indices, moved, nears, ref, scale)
+        verdicts = _profile_verdicts(
+            model, state, layout, S, excess, indices, moved, nears, ref, scale, at_estimate
+        )
     elif pairwise is not None:
         verdicts = [_at_noise(fit, scale) for fit in pairwise]
     if noise_correction:
@@ -1843,16 +1938,19 @@ def _moved_states(
     one: _State,
     perturbed: bool = True,
     global_only: bool = False,
+    only: slice | None = None,
 ) -> _Moved:
     """The reference load case's state ``one`` (of one load case) moved, in one batch, by
     :data:`_FD_STEP` of each unknown's scale (:func:`_scales`) along every unknown (the global
-    ones alone with ``global_only``), up then down, after the nominal itself; the nominal alone
-    unless ``perturbed``."""
+    ones alone with ``global_only``; with it, ``only`` those global unknowns), up then down, after
+    the nominal itself; the nominal alone unless ``perturbed``."""
     nominal = np.zeros((1, layout.n_g + layout.n_x))
     if perturbed:
         g_scale, x_scale = _scales(model, state, layout)
         steps = _FD_STEP * (g_scale if global_only else np.concatenate([g_scale, x_scale]))
         along = np.eye(len(steps), layout.n_g + layout.n_x) * steps[:, None]
+        if global_only and only is not None:
+            steps, along = steps[only], along[only]
         deltas = np.concatenate([nominal, along, -along])
     else:
         steps, deltas = np.zeros(0), nominal

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import TypeVar
 
 import numpy as np
 
@@ -92,6 +93,9 @@ CASE_BLOCK = 1024
 #: Bytes of per-load-case blocks (normal equations, eliminations) a :class:`BlockCache` keeps
 #: between the passes of one step; the blocks beyond are evaluated again.
 CACHE_BYTES = 2**26
+
+#: A block's value that :func:`cached` keeps.
+BlockT = TypeVar("BlockT")
 
 
 def case_blocks(n_cases: int, size: int | None = None) -> list[slice]:
@@ -352,12 +356,11 @@ def _finished_step(
     return dg, dx, -(2.0 * b_d + d_H_d)
 
 
-def cached(
-    evaluate: Callable[[slice], NormalEquations], cache: BlockCache
-) -> Callable[[slice], NormalEquations]:
-    """``evaluate`` of a block of load cases, kept in ``cache`` (within its budget) for the next call."""
+def cached(evaluate: Callable[[slice], BlockT], cache: BlockCache) -> Callable[[slice], BlockT]:
+    """``evaluate`` of a block of load cases (its normal equations, or any value of arrays), kept in
+    ``cache`` (within its budget) for the next call."""
 
-    def equations(sl: slice) -> NormalEquations:
+    def equations(sl: slice) -> BlockT:
         neq = cache.get(sl)
         if neq is None:
             neq = evaluate(sl)
