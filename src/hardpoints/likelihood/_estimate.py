@@ -510,6 +510,7 @@ def report_jacobians(
     bases: tuple[np.ndarray, np.ndarray],
     reference: int,
     near: np.ndarray,
+    global_only: bool = False,
 ) -> ReportJacobians:
     """The Jacobians of the reported vectors with respect to the unknowns, by central differences.
 
@@ -519,7 +520,8 @@ def report_jacobians(
         The part-frame vectors (:func:`~hardpoints.joints._motions.part_vectors`, which depend on
         the global unknowns alone) and the reporting frame's, with respect to the global unknowns
         ``g`` and the reference load case's own (``x_r``), in that order (a unit vector in
-        radians, a rotation as its rotation vector).
+        radians, a rotation as its rotation vector); with ``global_only``, the global unknowns'
+        columns alone (3 q, n_g), the load case's unknowns not moved.
     """
     motion = problem.motion
     n_g = sum(b.shape[-1] for b in bases) + len(motion.free)
@@ -529,6 +531,9 @@ def report_jacobians(
     steps = _FD_STEP * np.concatenate([g_scale, x_scale])
     n = len(steps)
     deltas = np.concatenate([np.diag(steps), -np.diag(steps)])  # every unknown moved up, then down
+    if global_only:
+        steps, n = steps[:n_g], n_g
+        deltas = np.concatenate([deltas[:n_g], deltas[len(deltas) // 2 : len(deltas) // 2 + n_g]])
     J1, o1, J2, o2, R_M, t_M, R, t = _moved(motion, one, bases, deltas[:, :n_g], deltas[:, n_g:])
     values_p = _flatten(part_vectors(motion, J1, o1, J2, o2), nominal_parts)  # (2 n, q)
     values_r = _flatten(report_vectors(motion, J1, o1, R_M, t_M, R, t, near), nominal_report)

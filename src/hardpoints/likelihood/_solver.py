@@ -710,25 +710,30 @@ def solve(
 
     Block by block of load cases (:func:`case_blocks`, :func:`blocked_step`): each block's normal
     equations are evaluated, eliminated and summed, and kept only within :data:`CACHE_BYTES`; a
-    trial step is judged by its residuals alone (:func:`blocked_cost`).
+    state's sums and its first step in one pass (:func:`summed_step`), a step after a refused one
+    from its sums; a trial step is judged by its residuals alone (:func:`blocked_cost`).
     """
     motion = problem.motion
     state = in_part_frames(state)
     blocks = case_blocks(problem.n_cases)
     bases = (shape_basis(state.shapes[0]), shape_basis(state.shapes[1]))
     equations = block_equations(problem, state, bases)
-    sums = block_sums(equations, blocks)
+    sums: BlockSums | None = None  # of the state, with its first step (summed_step)
     lam = 1e-6
     converged = False
     iterations = 0
     while iterations < max_iterations:
         iterations += 1
         try:
-            dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
+            if sums is None:
+                sums, (dg, dx, predicted) = summed_step(equations, blocks, lam)
+            else:
+                dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
             finite = bool(np.isfinite(dg).all() and np.isfinite(dx).all())
         except np.linalg.LinAlgError:
             finite = False
         if finite:
+            assert sums is not None
             # (the predicted decrease comes from the gradient: no cancellation, exact below the
             # cost's rounding)
             if predicted <= tolerance**2 * sums.cost / max(problem.n_observations, 1):
@@ -741,7 +746,7 @@ def solve(
                 state = trial
                 bases = (shape_basis(state.shapes[0]), shape_basis(state.shapes[1]))
                 equations = block_equations(problem, state, bases)
-                sums = block_sums(equations, blocks)
+                sums = None
                 lam = max(lam / 10.0, 1e-15)
                 if size <= STEP_TOLERANCE:
                     converged = True
@@ -750,4 +755,6 @@ def solve(
         lam *= 10.0
         if lam > 1e12:
             break
+    if sums is None:
+        sums = block_sums(equations, blocks)
     return Solution(state, sums.cost, bases, iterations, converged, problem, equations)

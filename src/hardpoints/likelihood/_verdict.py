@@ -434,15 +434,19 @@ def _weak_information(
 ) -> tuple[float, float]:
     """The information (1/mm^2 in the given noise's units) about the vector ``name`` along ``u``
     at ``state``, every other unknown free, from ``S - excess`` and from ``S`` (0 where the
-    matrix is not positive definite)."""
+    matrix is not positive definite): :func:`information_at`'s ``S`` and ``excess`` (without
+    its noise share), the vector's Jacobian along the global unknowns alone."""
     from ._estimate import report_jacobians
 
-    info = information_at(problem, state, scale)
-    _, (names, G) = report_jacobians(problem, info.state, info.bases, reference, near)
+    state = in_part_frames(state)
+    neq, bases = evaluate(problem, state)
+    S = reduced_information(neq)[0]
+    excess = scale * noise_information(problem, state, bases, neq, S)
+    _, (names, G) = report_jacobians(problem, state, bases, reference, near, global_only=True)
     i = names.index(name)
-    a = G[3 * i : 3 * i + 3, : len(info.S)].T @ u
+    a = G[3 * i : 3 * i + 3].T @ u
     out = []
-    for M in (info.S - info.excess, info.S):
+    for M in (S - excess, S):
         C = _positive_inverse(M)
         out.append(0.0 if C is None else 1.0 / max(float(a @ C @ a), 1e-300))
     return out[0], out[1]
