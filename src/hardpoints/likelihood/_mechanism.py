@@ -680,9 +680,10 @@ def _block_equations(model: _Model, state: _State, layout: _Layout):
 class _Equations:
     """At one state: the normal equations of a block of load cases ``sl``, ``equations(sl)``, and
     each part's own ones they are assembled from, ``equations.parts(sl)`` (:func:`_part_equations`),
-    each kept within the budget of its own :class:`~._solver.BlockCache`: what
-    :func:`_noise_information` at the same state reads instead of evaluating them again (a profile's
-    points, :func:`_profile_verdict`; the estimate's, :func:`_results`).
+    each kept within the budget of its own :class:`~._solver.BlockCache` (the parts' within a
+    quarter of it: beyond, a block's are evaluated again): what :func:`_noise_information` at the
+    same state reads instead of evaluating them again (a profile's points,
+    :func:`_profile_verdict`; the estimate's, :func:`_results`).
 
     ``equations``: the state's normal equations already kept (:func:`_block_equations`, the same
     assembly of the same parts), read instead of assembling them again.
@@ -696,7 +697,7 @@ class _Equations:
         equations: Callable[[slice], NormalEquations] | None = None,
     ) -> None:
         self.parts = cached(
-            lambda sl: _part_equations(model.block(sl), state.block(sl), layout), BlockCache()
+            lambda sl: _part_equations(model.block(sl), state.block(sl), layout), BlockCache(share=0.25)
         )
         self._equations = equations or cached(
             lambda sl: _assembled(self.parts(sl), layout, len(state.R_root[sl])), BlockCache()

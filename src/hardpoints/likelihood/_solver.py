@@ -108,13 +108,14 @@ def case_blocks(n_cases: int, size: int | None = None) -> list[slice]:
 class BlockCache:
     """Per-block values (arrays, or tuples or dataclasses of arrays) kept up to :data:`CACHE_BYTES`.
 
-    :meth:`keep` stores a block's value while the bytes kept stay within the budget; :meth:`get`
-    returns it, or None when it was not kept (the caller evaluates it again). So a problem of few
-    load cases evaluates each block once per step, and a large one holds a bounded amount.
+    :meth:`keep` stores a block's value while the bytes kept stay within the budget (default
+    ``share`` of :data:`CACHE_BYTES`, read at the call); :meth:`get` returns it, or None when it
+    was not kept (the caller evaluates it again). So a problem of few load cases evaluates each
+    block once per step, and a large one holds a bounded amount.
     """
 
-    def __init__(self, budget: int | None = None) -> None:
-        self.budget = CACHE_BYTES if budget is None else int(budget)
+    def __init__(self, budget: int | None = None, share: float = 1.0) -> None:
+        self.budget = int(share * CACHE_BYTES) if budget is None else int(budget)
         self.bytes = 0
         self.kept: dict[int, object] = {}
 
