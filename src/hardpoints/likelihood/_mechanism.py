@@ -1106,11 +1106,12 @@ def _profile_verdicts(
     """
     profiled = _verdicts(model, layout, S, excess, indices, PROFILE_FLOOR, with_shares=False)[0]
     curvature = S - _kept_excess(model, layout, excess, profiled)
+    inverses = (_positive_inverse(S), _positive_inverse(curvature))  # the same for every joint
     out = []
     for j in range(len(model.pairs)):
         name, G = _weak_gradient(model, moved, j, nears[j], layout.n_g)
         if not profiled[j]:
-            out.append(_curvature_verdict(S, curvature, G, name, scale))
+            out.append(_curvature_verdict(S, curvature, G, name, scale, inverses))
             continue
         out.append(_profile_verdict(model, state, layout, S, G, name, j, ref, nears[j], scale, equations))
     return out
@@ -1142,12 +1143,19 @@ def _weak_gradient(
 
 
 def _curvature_verdict(
-    S: np.ndarray, corrected: np.ndarray, G: np.ndarray, name: str, scale: float
+    S: np.ndarray,
+    corrected: np.ndarray,
+    G: np.ndarray,
+    name: str,
+    scale: float,
+    inverses: tuple[np.ndarray | None, np.ndarray | None],
 ) -> Verdict:
     """A joint under the profile's screen, judged on its curvature: determined when ``corrected``
     (``S`` less the excess kept) is positive definite, its sigma along the weakest axis of
-    ``inv(S)`` the curvature's (:func:`~._verdict.profile_verdict` below the floor)."""
-    plain, inverse = _positive_inverse(S), _positive_inverse(corrected)
+    ``inv(S)`` the curvature's (:func:`~._verdict.profile_verdict` below the floor).
+    ``inverses``: :func:`~._verdict._positive_inverse` of ``S`` and of ``corrected`` (taken once
+    for every joint of the mechanism)."""
+    plain, inverse = inverses
     nan = np.full_like(S, np.nan)
     if plain is None:
         return Verdict(False, float("nan"), np.full(3, np.nan), name, nan)
