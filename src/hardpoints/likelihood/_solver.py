@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import TypeVar
 
 import numpy as np
 
@@ -93,6 +94,9 @@ CASE_BLOCK = 1024
 #: between the passes of one step; the blocks beyond are evaluated again.
 CACHE_BYTES = 2**26
 
+#: A block's value that :func:`cached` keeps.
+BlockT = TypeVar("BlockT")
+
 
 def case_blocks(n_cases: int, size: int | None = None) -> list[slice]:
     """The load cases ``0 .. n_cases - 1`` in consecutive blocks of ``size`` (default
@@ -104,13 +108,14 @@ def case_blocks(n_cases: int, size: int | None = None) -> list[slice]:
 class BlockCache:
     """Per-block values (arrays, or tuples or dataclasses of arrays) kept up to :data:`CACHE_BYTES`.
 
-    :meth:`keep` stores a block's value while the bytes kept stay within the budget; :meth:`get`
-    returns it, or None when it was not kept (the caller evaluates it again). So a problem of few
-    load cases evaluates each block once per step, and a large one holds a bounded amount.
+    :meth:`keep` stores a block's value while the bytes kept stay within the budget (default
+    ``share`` of :data:`CACHE_BYTES`, read at the call); :meth:`get` returns it, or None when it
+    was not kept (the caller evaluates it again). So a problem of few load cases evaluates each
+    block once per step, and a large one holds a bounded amount.
     """
 
-    def __init__(self, budget: int | None = None) -> None:
-        self.budget = CACHE_BYTES if budget is None else int(budget)
+    def __init__(self, budget: int | None = None, share: float = 1.0) -> None:
+        self.budget = int(share * CACHE_BYTES) if budget is None else int(budget)
         self.bytes = 0
         self.kept: dict[int, object] = {}
 
@@ -352,12 +357,11 @@ def _finished_step(
     return dg, dx, -(2.0 * b_d + d_H_d)
 
 
-def cached(
-    evaluate: Callable[[slice], NormalEquations], cache: BlockCache
-) -> Callable[[slice], NormalEquations]:
-    """``evaluate`` of a block of load cases, kept in ``cache`` (within its budget) for the next call."""
+def cached(evaluate: Callable[[slice], BlockT], cache: BlockCache) -> Callable[[slice], BlockT]:
+    """``evaluate`` of a block of load cases (its normal equations, or any value of arrays), kept in
+    ``cache`` (within its budget) for the next call."""
 
-    def equations(sl: slice) -> NormalEquations:
+    def equations(sl: slice) -> BlockT:
         neq = cache.get(sl)
         if neq is None:
             neq = evaluate(sl)
@@ -707,25 +711,30 @@ def solve(
 
     Block by block of load cases (:func:`case_blocks`, :func:`blocked_step`): each block's normal
     equations are evaluated, eliminated and summed, and kept only within :data:`CACHE_BYTES`; a
-    trial step is judged by its residuals alone (:func:`blocked_cost`).
+    state's sums and its first step in one pass (:func:`summed_step`), a step after a refused one
+    from its sums; a trial step is judged by its residuals alone (:func:`blocked_cost`).
     """
     motion = problem.motion
     state = in_part_frames(state)
     blocks = case_blocks(problem.n_cases)
     bases = (shape_basis(state.shapes[0]), shape_basis(state.shapes[1]))
     equations = block_equations(problem, state, bases)
-    sums = block_sums(equations, blocks)
+    sums: BlockSums | None = None  # of the state, with its first step (summed_step)
     lam = 1e-6
     converged = False
     iterations = 0
     while iterations < max_iterations:
         iterations += 1
         try:
-            dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
+            if sums is None:
+                sums, (dg, dx, predicted) = summed_step(equations, blocks, lam)
+            else:
+                dg, dx, predicted = blocked_step(equations, blocks, sums, lam)
             finite = bool(np.isfinite(dg).all() and np.isfinite(dx).all())
         except np.linalg.LinAlgError:
             finite = False
         if finite:
+            assert sums is not None
             # (the predicted decrease comes from the gradient: no cancellation, exact below the
             # cost's rounding)
             if predicted <= tolerance**2 * sums.cost / max(problem.n_observations, 1):
@@ -738,7 +747,7 @@ def solve(
                 state = trial
                 bases = (shape_basis(state.shapes[0]), shape_basis(state.shapes[1]))
                 equations = block_equations(problem, state, bases)
-                sums = block_sums(equations, blocks)
+                sums = None
                 lam = max(lam / 10.0, 1e-15)
                 if size <= STEP_TOLERANCE:
                     converged = True
@@ -747,4 +756,6 @@ def solve(
         lam *= 10.0
         if lam > 1e12:
             break
+    if sums is None:
+        sums = block_sums(equations, blocks)
     return Solution(state, sums.cost, bases, iterations, converged, problem, equations)
