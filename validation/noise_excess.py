@@ -709,7 +709,7 @@ def verdict_draw(kind: str, marks: np.ndarray, sigma: float, ref: int, truth: np
     sides = []
     for sign in (1.0, -1.0):
         offsets = sign * sigma_p * np.array((0.0,) + PROFILE)
-        sides.append(list(_verdict.profile(problem, at, a_p, step_p, offsets)))
+        sides.append(list(_verdict.profile(problem, at, a_p, step_p, offsets, cox_reid=True)))
     seconds["profile"] = seconds["profile, Cox-Reid"] = time.process_time() - clock
     clock = time.process_time()
     cost0, log0 = sides[0][0].cost, sides[0][0].log_det

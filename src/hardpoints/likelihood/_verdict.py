@@ -221,10 +221,13 @@ def profile(
     step: np.ndarray,
     offsets: np.ndarray,
     max_iterations: int = 30,
+    cox_reid: bool = False,
 ) -> Iterator[ProfilePoint]:
     """The profile of the cost along ``a . g``, at each of ``offsets`` (mm, each list in order of
     growing ``|offset|``, one sign: every solve starts where the last one stopped), one point at a
-    time (the verdict stops where its interval closes).
+    time (the verdict stops where its interval closes); ``cox_reid``: with each point's ``log_det``
+    (NaN otherwise: the verdict reads none; ``validation/noise_excess.py`` compares the adjusted
+    profile).
 
     The global unknowns keep the chart of ``at`` (its bases, no re-expression in the part frames),
     so that ``a . dg = 0`` holds the constrained value through the iterations (to first order in
@@ -244,9 +247,11 @@ def profile(
         max_iterations,
     )
     for offset, (state, equations, sums, converged) in zip(offsets, walked, strict=True):
-        S = blocked_information(equations, blocks)
-        log_det = sum(float(np.sum(np.linalg.slogdet(equations(sl).H_ll)[1])) for sl in blocks)
-        log_det += float(np.linalg.slogdet(complement.T @ S @ complement)[1])
+        log_det = float("nan")
+        if cox_reid:
+            S = blocked_information(equations, blocks)
+            log_det = sum(float(np.sum(np.linalg.slogdet(equations(sl).H_ll)[1])) for sl in blocks)
+            log_det += float(np.linalg.slogdet(complement.T @ S @ complement)[1])
         yield ProfilePoint(float(offset), sums.cost, log_det, converged, state)
 
 
@@ -528,9 +533,17 @@ def profile_verdict(
         sigma = float(np.sqrt(scale * (a @ corrected @ a)))
         return Verdict(True, sigma, u, name, 0.5 * (at.S - at.excess + (at.S - at.excess).T))
 
+    start: list[tuple[float, tuple[float, float]]] = []  # offset 0, the same on both sides
+
     def side(offsets: np.ndarray) -> Iterator[tuple[float, tuple[float, float]]]:
-        for point in profile(problem, at, a, step, offsets):
-            yield point.cost, _weak_information(problem, point.state, reference, near, u, name, scale)
+        for k, point in enumerate(profile(problem, at, a, step, offsets)):
+            if k == 0 and start:
+                yield start[0]
+                continue
+            here = point.cost, _weak_information(problem, point.state, reference, near, u, name, scale)
+            if k == 0:
+                start.append(here)
+            yield here
 
     interval = profile_half_width(side, sigma_plain, scale)
     if not interval.closed:
