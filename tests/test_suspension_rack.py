@@ -4,15 +4,44 @@ against the scatter of noisy identifications (docs/suspension.md, "Curves")."""
 
 from __future__ import annotations
 
+import importlib.util
+import sys
+from pathlib import Path
+
 import numpy as np
+import pytest
 from run_open_kinematics import DOUBLE_WISHBONE_WHEEL  # validation/, on pytest's path
 
-import hardpoints as hp
 from hardpoints import sim
 from hardpoints._stats import chdtri
 from hardpoints.io.model import read_model
 from hardpoints.suspension import _Steered, _steered, wheel_angles
 from hardpoints.suspension_spec import SuspensionSpec
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def steer_ratio_check():
+    """examples/steer_ratio_check.py, imported as a module, its ``figures(model, noise, seed)`` (one
+    simulation and identification) computed once per model, noise and seed: the docs' test runs its
+    ``main``, whose noise-free identification and first 30 draws are those the sigma test takes."""
+    spec = importlib.util.spec_from_file_location(
+        "steer_ratio_check", ROOT / "examples" / "steer_ratio_check.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    compute, done = module.figures, {}
+
+    def figures(model, noise: float, seed: int):
+        key = (model.name, noise, seed)
+        if key not in done:
+            done[key] = compute(model, noise, seed)
+        return done[key]
+
+    module.figures = figures
+    return module
 
 
 def _angles_and_height(
@@ -53,30 +82,19 @@ def test_rack_tangents_of_the_double_wishbone_are_its_simulated_kinematics_with_
     assert np.all(np.abs(d_rack[:2] - held) > 1e-4 * np.abs(held))
 
 
-def test_rack_curves_sigma_counts_the_rack_travel_error_over_noisy_identifications() -> None:
+def test_rack_curves_sigma_counts_the_rack_travel_error_over_noisy_identifications(steer_ratio_check) -> None:
     # The mcpherson's paper cases identified afresh in each of 30 draws of 0.02 mm noise: the rack
     # travel's error (the inner tie-rod joint's location, weakly determined along X, moves the travel
     # as the tie rod turns) is most of the steer ratio's. The errors against the noise-free value,
     # over the stated sigma, squared and summed over the draws that state one, are within the
     # two-sided 99.8% chi-square interval. Without the rack travel's part the sigma is 0.00065 for an
-    # RMSE of 0.005: the sum would be ~60 times its degrees of freedom.
+    # RMSE of 0.005: the sum would be ~60 times its degrees of freedom. The identifications are
+    # examples/steer_ratio_check.py's (``figures``: the steer ratio's and the camber per rack's
+    # secant, its sigma, tangent and its sigma, each from ``hp.identify`` of a fresh simulation), its
+    # noise-free one and its first 30 draws (seeds 1000 to 1029), identified once for both tests.
     model = read_model("mcpherson")
-
-    def curves(noise: float, seed: int) -> np.ndarray:
-        simulation = sim.simulate(
-            model, fz=[1000.0, 4000.0, 7000.0], rack=[-40.0, 0.0, 40.0], noise_mm=noise, seed=seed
-        )
-        corner = hp.identify(simulation.measurement, simulation.mechanism).suspension
-        assert corner is not None
-        rows = []
-        for key in ("steer_ratio_deg_per_mm", "camber_per_rack_deg_per_mm"):
-            c = corner.curves[key]
-            assert c is not None
-            rows.append((c.slope, c.sigma, c.tangent, c.tangent_sigma))
-        return np.array(rows)
-
-    clean = curves(0.0, 0)
-    draws = np.array([curves(0.02, 2000 + k) for k in range(30)])
+    clean = steer_ratio_check.figures(model, 0.0, 0)[0]
+    draws = np.array([steer_ratio_check.figures(model, 0.02, 1000 + k)[0] for k in range(30)])
     for i in range(2):
         for j in (0, 2):  # the secant, the tangent
             sigma = draws[:, i, j + 1]
@@ -88,24 +106,19 @@ def test_rack_curves_sigma_counts_the_rack_travel_error_over_noisy_identificatio
             assert lo < z2 < hi, (i, j, n, z2, lo, hi)
 
 
-def test_docs_quote_what_steer_ratio_check_prints() -> None:
+def test_docs_quote_what_steer_ratio_check_prints(steer_ratio_check, monkeypatch, capsys) -> None:
     # docs/suspension.md's block is what examples/steer_ratio_check.py prints (fixed seeds, each draw
     # identified afresh): numbers within 1e-4 relative (another machine's BLAS rounds otherwise, and
     # the iterative fits stop a few ulps elsewhere), shares of the 100 draws within their count's
-    # tolerance, words exactly.
-    import subprocess
-    import sys
-    from pathlib import Path
-
+    # tolerance, words exactly. The script's main runs here, as ``python
+    # examples/steer_ratio_check.py`` runs it (its default arguments), its identifications shared
+    # with the sigma test above.
     from figures import assert_figures_agree, docs_block
 
-    root = Path(__file__).resolve().parents[1]
-    text = (root / "docs" / "suspension.md").read_text(encoding="utf-8")
+    text = (ROOT / "docs" / "suspension.md").read_text(encoding="utf-8")
     shown = docs_block(text, "steer_ratio_check.py` prints")
-    out = subprocess.run(
-        [sys.executable, str(root / "examples" / "steer_ratio_check.py")],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
+    monkeypatch.setattr(sys, "argv", [str(ROOT / "examples" / "steer_ratio_check.py")])
+    capsys.readouterr()
+    steer_ratio_check.main()
+    out = capsys.readouterr().out
     assert_figures_agree(shown, out.rstrip("\n").splitlines(), rtol=1e-4, atol=1e-5, percent_of=100)
