@@ -155,7 +155,11 @@ def predicted_bias():
 
 def pytest_configure(config):
     """Under CI, hypothesis runs the same examples every time (a failure there is reproducible);
-    elsewhere it explores new ones on every run."""
+    elsewhere it explores new ones on every run. Under pytest-xdist, the units of work (the groups
+    of :func:`pytest_collection_modifyitems`, and each test outside one) are handed out in the
+    order of the collection, which that hook sorts longest first: by default ``--dist loadgroup``
+    would instead hand out every group of several tests before any test alone (it sorts the units
+    by their number of tests), the longest tests, which stand alone, last."""
     import os
 
     from hypothesis import settings
@@ -163,6 +167,8 @@ def pytest_configure(config):
     settings.register_profile("ci", derandomize=True)
     if os.environ.get("CI", "").lower() not in ("", "0", "false"):
         settings.load_profile("ci")
+    if getattr(config.option, "loadscopereorder", None):
+        config.option.loadscopereorder = False
 
 
 def _module_fixtures(item: pytest.Item) -> list[str]:
