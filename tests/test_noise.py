@@ -296,7 +296,10 @@ def test_ml_error_is_the_cramer_rao_bound_of_the_model_its_regions_cover_and_wei
             inside["location"] += d @ np.linalg.solve(joint.covariance_mm2, d) <= CHI2_95[3]
         if kind_.has_axis:
             inside["axis"] += _angle_deg(joint.axis, truth["axis"]) <= joint.uncertainty.axis_cone_95_deg
-        flat.append(_error(kind, hp.identify(noisy, mechanism, noise_mm=rms, estimator=ML).joints[0], truth))
+        # the isotropic fit's error alone is used: its uncertainty is not computed (the estimate is
+        # the same to the bit)
+        unweighted = hp.identify(noisy, mechanism, noise_mm=rms, estimator=ML, uncertainty="none")
+        flat.append(_error(kind, unweighted.joints[0], truth))
     mse_w, mse_u = np.sum(np.square(weighted), axis=1), np.sum(np.square(flat), axis=1)
     ratio = np.sqrt(mse_w.mean() / np.trace(C))
     relative_sd = np.sqrt(np.trace(C @ C) / (2 * draws)) / np.trace(C)
