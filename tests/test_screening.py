@@ -131,6 +131,12 @@ TRACKING = 0.3  # mm, optical tracking
 FRAMES = 300
 
 
+#: The estimator of the sweeps' identifications: the screening (which runs before any estimator)
+#: is what these tests are about, and the joints they compare are those of the same estimator on
+#: the same marks; the closed form solves 300 frames many times faster than the maximum likelihood.
+SWEEP_ESTIMATOR = "closed_form"
+
+
 @pytest.fixture(scope="module")
 def sweep():
     from hardpoints.testing import sweep_positions
@@ -146,7 +152,8 @@ def clean(sweep):
 
     @functools.cache
     def identified(reference):
-        return hp.identify(_with(sweep.measurement, sweep.measurement.points, reference), sweep.mechanism)
+        m = _with(sweep.measurement, sweep.measurement.points, reference)
+        return hp.identify(m, sweep.mechanism, estimator=SWEEP_ESTIMATOR)
 
     return identified
 
@@ -193,7 +200,7 @@ def test_a_swap_within_one_part_over_most_frames_is_named_with_its_range_and_und
     r = m.part_index("steering_rod")
     points = m.points.copy()
     points[frames, r, [0, 2]] = m.points[frames, r, [2, 0]]
-    result = hp.identify(_with(m, points, reference), mechanism)
+    result = hp.identify(_with(m, points, reference), mechanism, estimator=SWEEP_ESTIMATOR)
     assert _said(result) == [
         f"mark '1' of part 'steering_rod' and mark '3' of part 'steering_rod' are swapped (each lies where"
         f" the other should) in load cases '{first}' to '{last}' ({count} load cases): exchanged back there"
@@ -216,7 +223,7 @@ def test_a_swap_between_two_parts_is_named_with_its_range_and_undone(sweep, clea
     s, a = m.part_index("spindle"), m.part_index("front_arm")
     points = m.points.copy()
     points[frames, [s, a], [0, 1]] = m.points[frames, [a, s], [1, 0]]
-    result = hp.identify(_with(m, points, reference), mechanism)
+    result = hp.identify(_with(m, points, reference), mechanism, estimator=SWEEP_ESTIMATOR)
     assert _said(result) == [
         "mark '1' of part 'spindle' and mark '2' of part 'front_arm' are swapped (each lies where the other "
         "should) in load cases '100' to '159' (60 load cases): exchanged back there"
@@ -252,7 +259,7 @@ def test_a_jump_over_frames_is_one_warning_with_its_range_and_size(sweep):
     points = m.points.copy()
     points[40:52, s, 3] += [0.0, 0.0, 6.0]
     points[45, s, 3] = np.nan  # a gap inside the run does not end it
-    result = hp.identify(_with(m, points), mechanism)
+    result = hp.identify(_with(m, points), mechanism, estimator=SWEEP_ESTIMATOR)
     said = _said(result)
     assert len(said) == 1
     assert said[0].startswith(
@@ -268,7 +275,7 @@ def test_a_jump_through_the_reference_frame_leaves_the_mark_out_of_its_bad_frame
     s = m.part_index("spindle")
     points = m.points.copy()
     points[:20, s, 3] += [0.0, 6.0, 0.0]  # frame 0 is the reference
-    result = hp.identify(_with(m, points), mechanism)
+    result = hp.identify(_with(m, points), mechanism, estimator=SWEEP_ESTIMATOR)
     said = _said(result)
     assert said[0].startswith("mark '4' of part 'spindle' in the reference load case is ")
     assert said[1].startswith("mark '4' of part 'spindle' is wrong in load cases '0' to '19' (20 load cases)")
