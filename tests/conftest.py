@@ -155,7 +155,11 @@ def predicted_bias():
 
 def pytest_configure(config):
     """Under CI, hypothesis runs the same examples every time (a failure there is reproducible);
-    elsewhere it explores new ones on every run."""
+    elsewhere it explores new ones on every run. Under pytest-xdist, the units of work (the groups
+    of :func:`pytest_collection_modifyitems`, and each test outside one) are handed out in the
+    order of the collection, which that hook sorts longest first: by default ``--dist loadgroup``
+    would instead hand out every group of several tests before any test alone (it sorts the units
+    by their number of tests), the longest tests, which stand alone, last."""
     import os
 
     from hypothesis import settings
@@ -163,6 +167,8 @@ def pytest_configure(config):
     settings.register_profile("ci", derandomize=True)
     if os.environ.get("CI", "").lower() not in ("", "0", "false"):
         settings.load_profile("ci")
+    if getattr(config.option, "loadscopereorder", None):
+        config.option.loadscopereorder = False
 
 
 def _module_fixtures(item: pytest.Item) -> list[str]:
@@ -189,32 +195,52 @@ def pytest_collection_modifyitems(config, items):
 
 
 #: The tests that take longest, longest first: ``python -m pytest -p no:cacheprovider -q -n 2
-#: --durations=40`` on 2026-12-24 (a shared machine at a load of about 14: the order, not the
-#: seconds), the six-candidate type selection after its nested tests stopped at the choice; those
-#: under the 40 printed after them, in their earlier order.
+#: --durations=80`` on 2026-12-25 (a shared machine, 69% of two cores: the order, not the seconds),
+#: those over 15 s, less the sweeps of tests/test_screening.py (now the closed form's, under a second
+#: each); after them those of the earlier list under 15 s, in their earlier order.
 LONG_FIRST = (
+    "tests/test_plan.py::test_docs_quote_what_plan_check_prints",
+    "tests/validation/test_exudyn_corner.py::test_95_percent_regions_of_ideal_joints_cover_exudyns_truth",
+    "tests/validation/test_exudyn_bump.py::test_the_bump_sigma_holds_exudyns_instant_values_and_is_tight",
     "tests/test_readme.py::test_the_readmes_benchmark_command_runs",
-    "tests/fit/test_coverage.py::test_every_determined_parameters_intervals_hold_the_truth_in_95_percent_of_draws",
+    "tests/joints/test_likelihood_mechanism.py::test_the_together_95_percent_regions_hold_the_truth_in_95_percent_of_the_draws_they_determine",
     "tests/test_suspension_rack.py::test_docs_quote_what_steer_ratio_check_prints",
     "tests/test_joint_type_selection.py::test_each_true_type_among_the_six_candidates_is_chosen_within_its_false_alarm_budget",
-    "tests/fit/test_fit.py::test_the_double_wishbone_converges_with_every_hardpoint_free",
-    "tests/test_readme.py::test_readme_commands_run_in_order",
-    "tests/test_static.py::test_mypy_finds_no_error_in_the_package",
-    "tests/test_plan.py::test_docs_quote_what_plan_check_prints",
     "tests/test_suspension.py::test_docs_quote_what_suspension_check_prints",
+    "tests/test_static.py::test_mypy_finds_no_error_in_the_package",
+    "tests/report/test_browser.py::test_the_report_loads_with_no_console_error",
     "tests/test_joint_type_selection.py::test_each_true_type_moved_through_its_freedoms_is_chosen_in_95_percent_of_200_draws",
+    "tests/test_readme.py::test_the_reference_independence_quoted_is_what_the_script_prints",
+    "tests/test_suspension_rack.py::test_rack_curves_sigma_counts_the_rack_travel_error_over_noisy_identifications",
+    "tests/test_suspension.py::test_noise_is_within_the_propagated_sigma",
+    "tests/report/test_browser.py::test_the_joint_table_fits_a_1400_px_window",
+    "tests/test_readme.py::test_readme_commands_run_in_order",
+    "tests/report/test_browser.py::test_the_joint_labels_of_the_3d_view_do_not_overlap",
+    "tests/test_suspension.py::test_the_analytic_sigma_is_the_scatter_of_noisy_copies",
+    "tests/fit/test_coverage.py::test_every_determined_parameters_intervals_hold_the_truth_in_95_percent_of_draws",
+    "tests/test_result.py::test_a_result_the_reader_accepts_makes_a_report",
+    "tests/io/test_result_schema.py::test_the_reader_and_the_schema_accept_and_refuse_the_same_mutations",
+    "tests/test_uncertainty.py::test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_the_readme_says",
+    "tests/validation/test_joint_type_rates.py::test_a_few_draws_of_a_case_fill_one_row_per_joint",
+    "tests/validation/test_exudyn_steer.py::test_docs_quote_the_exudyn_steer_table_as_printed",
+    "tests/validation/test_exudyn_steer.py::test_the_noise_free_steer_axis_is_exudyns_within_its_sigma",
+    "tests/fit/test_fit.py::test_four_starts_reach_the_same_optimum_within_a_tenth_of_a_sigma",
+    "tests/test_joint_type_selection.py::test_a_sphere_on_line_turned_a_little_tests_the_slide_against_it",
+    "tests/test_noise.py::test_ml_error_is_the_cramer_rao_bound_of_the_model_its_regions_cover_and_weighting_helps",
+    "tests/test_readme.py::test_the_tracking_sweep_quoted_in_docs_c3d_is_what_the_script_prints",
+    "tests/test_result.py::test_the_schema_1_reader_accepts_and_refuses_what_its_schema_does",
+    "tests/test_result.py::test_a_hand_edited_result_reads_or_names_its_bad_field",
+    "tests/test_suspension.py::test_the_analytic_sigma_equals_central_differences_over_every_mark_coordinate",
+    "tests/validation/test_exudyn_corner.py::test_docs_quote_the_table_as_printed",
+    "tests/test_cli_batch.py::test_sigterm_keeps_the_finished_results_whole_writes_no_summary_and_says_so",
+    "tests/fit/test_fit.py::test_the_double_wishbone_converges_with_every_hardpoint_free",
     "tests/test_readme.py::test_the_profile_script_accounts_for_identify",
     "tests/test_cli.py::test_demo_prints_the_papers_table_beside_this_run",
-    "tests/test_readme.py::test_the_tracking_sweep_quoted_in_docs_c3d_is_what_the_script_prints",
-    "tests/test_noise.py::test_ml_error_is_the_cramer_rao_bound_of_the_model_its_regions_cover_and_weighting_helps",
     "tests/test_uncertainty.py::test_95_percent_regions_hold_the_truth_at_2000_load_cases",
     "tests/joints/test_likelihood.py::test_ml_error_is_the_cramer_rao_bound_and_its_95_percent_region_covers",
     "tests/test_stats.py::test_the_f_survival_function_is_the_exact_sum_to_1e_12",
     "tests/test_readme.py::test_the_readme_demo_table_is_what_the_demo_prints",
-    "tests/test_uncertainty.py::test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_the_readme_says",
-    "tests/test_cli_batch.py::test_sigterm_keeps_the_finished_results_whole_writes_no_summary_and_says_so",
     "tests/test_joint_type_selection.py::test_the_nested_test_of_a_hinge_inside_a_sliding_hinge_raises_false_alarms_at_its_level",
-    "tests/fit/test_fit.py::test_four_starts_reach_the_same_optimum_within_a_tenth_of_a_sigma",
     "tests/joints/test_likelihood.py::test_model_test_p_values_are_uniform_on_the_right_model",
     "tests/test_uncertainty.py::test_95_percent_regions_hold_the_truth_95_percent_of_the_time",
     "tests/test_readme.py::test_the_screening_rates_quoted_are_what_the_script_prints",
@@ -224,6 +250,5 @@ LONG_FIRST = (
     "tests/test_joint_type_selection.py::test_the_double_wishbone_pivots_come_out_revolute",
     "tests/test_batch_benchmark.py::test_the_benchmark_runs_and_prints_the_lines_the_docs_show",
     "tests/test_cli.py::test_simulate_to_iges_identifies_like_csv",
-    "tests/test_readme.py::test_the_reference_independence_quoted_is_what_the_script_prints",
     "tests/test_noise.py::test_closed_form_95_percent_regions_cover_under_the_model",
 )
