@@ -1298,7 +1298,7 @@ def _solve_together(
             continue
         why = _why_pairwise(problems, group, fit, parts)
         members = sorted({p for k in group for p in problems[k].parts})
-        marks = points[:, members]
+        marks = points if members == list(range(points.shape[1])) else points[:, members]  # no copy of all
         sigma: float | np.ndarray = noise if shape is None else noise * shape.sigma[:, members]
         turn = None if shape is None or shape.aligned else shape.rotation
         if turn is not None:

@@ -109,17 +109,20 @@ def free_fits(
     done = np.zeros(P, dtype=bool)
     converged = np.zeros(P, dtype=bool)
     iterations = 0
+    scale = _rounding_scale(y, w)
     while iterations < max_iterations and not done.all():
         iterations += 1
         d_shape, d_pose, predicted = _step(y, w, R, t, shape, reference, blocks, sums, cache, lam)
         cost = sums.cost
-        rounding = _rounding(y, w, cost)
+        rounding = _rounding(scale, cost)
         stop = ~done & (predicted <= tolerance**2 * cost / n_obs)
         converged |= stop
         done |= stop
         if done.all():
             break
-        trial_R = exp_rotations(d_pose[..., :3]) @ R
+        trial_R = np.empty_like(R)  # block by block: the rotations' temporaries bounded by a block
+        for sl in blocks:
+            trial_R[sl] = exp_rotations(d_pose[sl, ..., :3]) @ R[sl]
         trial_t, trial_shape = t + d_pose[..., 3:], shape + d_shape
         cost_trial = _costs(y, w, trial_R, trial_t, trial_shape, blocks)
         accept = ~done & (cost_trial <= cost + rounding)
@@ -129,6 +132,7 @@ def free_fits(
             R = np.where(accept[None, :, None, None], trial_R, R)
             t = np.where(accept[None, :, None], trial_t, t)
             shape = np.where(accept[:, None, None], trial_shape, shape)
+            del cache, trial_R, trial_t, d_pose  # not held beside the next state's blocks
             sums, cache = _sums(y, w, R, t, shape, reference, unused, blocks)
     return FreeFits(sums.cost, cases, used, iterations, converged)
 
@@ -293,7 +297,13 @@ def _eliminated_block(neq, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return X, products
 
 
-def _rounding(y, w, cost: np.ndarray) -> np.ndarray:
-    """A bound on the rounding of each part's cost (as :func:`~._solver.cost_rounding`)."""
-    scale = np.einsum("lpmi->p", (np.abs(y) * w) ** 2)
+def _rounding_scale(y, w) -> np.ndarray:
+    """``sum (|y| w)^2`` of each part (P,): the scale of its cost's rounding (:func:`_rounding`),
+    the same at every state."""
+    return np.einsum("lpmi->p", (np.abs(y) * w) ** 2)
+
+
+def _rounding(scale: np.ndarray, cost: np.ndarray) -> np.ndarray:
+    """A bound on the rounding of each part's cost (P,) (as :func:`~._solver.cost_rounding`), of its
+    :func:`_rounding_scale`."""
     return 16.0 * np.finfo(float).eps * np.sqrt(np.maximum(cost, 1e-300) * scale) + 1e-300

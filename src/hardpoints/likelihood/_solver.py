@@ -630,9 +630,24 @@ class Solution:
 
     @property
     def normal(self) -> NormalEquations:
-        """The normal equations at ``state``, every load case at once (evaluated at each call;
-        memory linear in the load cases: the estimate itself reads them block by block)."""
-        return block_normal_equations(jacobian_blocks(self.problem, self.state, self.bases))
+        """The normal equations at ``state``, every load case at once (memory linear in the load
+        cases: the estimate itself reads them block by block), put together block by block of load
+        cases from ``equations`` (kept, else evaluated): each block's per-load-case arrays in
+        place, the global ones summed in the order of :func:`block_sums`; beyond the result, what
+        it holds at once is a block's Jacobians, not every load case's."""
+        blocks = case_blocks(self.problem.n_cases)
+        first = self.equations(blocks[0])
+        L = blocks[-1].stop
+        H_ll = np.empty((L,) + first.H_ll.shape[1:])
+        H_lg = np.empty((L,) + first.H_lg.shape[1:])
+        b_l = np.empty((L,) + first.b_l.shape[1:])
+        H_gg, b_g, cost = first.H_gg.copy(), first.b_g.copy(), first.cost
+        for k, sl in enumerate(blocks):
+            neq = first if k == 0 else self.equations(sl)
+            H_ll[sl], H_lg[sl], b_l[sl] = neq.H_ll, neq.H_lg, neq.b_l
+            if k:
+                H_gg, b_g, cost = H_gg + neq.H_gg, b_g + neq.b_g, cost + neq.cost
+        return NormalEquations(H_ll, H_lg, H_gg, b_l, b_g, cost)
 
 
 def block_equations(problem: Problem, state: State, bases: tuple[np.ndarray, np.ndarray]):
