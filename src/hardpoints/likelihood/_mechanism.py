@@ -92,6 +92,7 @@ from ._verdict import (
     _positive_inverse,
     profile_half_width,
     set_variance,
+    start_once,
     walk,
     weak_direction,
 )
@@ -1210,32 +1211,28 @@ def _profile_verdict(
     u, a, step, sigma_plain = weak_direction(plain, G)
     blocks = case_blocks(len(state.R_root))
 
-    start: list[tuple[float, tuple[float, float]]] = []  # offset 0, the same on both sides
+    def point(walked: tuple) -> tuple[float, tuple[float, float]]:
+        at, at_equations, sums, _ = walked
+        assert isinstance(at_equations, _Equations)
+        S_at = blocked_information(at_equations, blocks)
+        information = _weak_information(model, at, layout, S_at, ref, near, j, u, name, scale, at_equations)
+        return sums.cost, information
+
+    points = start_once(point)
 
     def side(offsets: np.ndarray) -> Iterator[tuple[float, tuple[float, float]]]:
-        walked = walk(
-            state,
-            lambda at: _Equations(model, at, layout),
-            lambda at, dg, dx: _retract(model, at, layout, dg, dx),
-            blocks,
-            a,
-            step,
-            offsets,
-            max_iterations,
-        )
-        for k, (at, at_equations, sums, _) in enumerate(walked):
-            if k == 0 and start:
-                yield start[0]
-                continue
-            assert isinstance(at_equations, _Equations)
-            S_at = blocked_information(at_equations, blocks)
-            point = (
-                sums.cost,
-                _weak_information(model, at, layout, S_at, ref, near, j, u, name, scale, at_equations),
+        return points(
+            walk(
+                state,
+                lambda at: _Equations(model, at, layout),
+                lambda at, dg, dx: _retract(model, at, layout, dg, dx),
+                blocks,
+                a,
+                step,
+                offsets,
+                max_iterations,
             )
-            if k == 0:
-                start.append(point)
-            yield point
+        )
 
     interval = profile_half_width(side, sigma_plain, scale)
     if not interval.closed:

@@ -23,7 +23,7 @@ unknowns: the pairwise model's here, the mechanism's in :func:`~._mechanism._pro
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -60,6 +60,7 @@ __all__ = [
     "constrained_solve",
     "complement_of",
     "profile_half_width",
+    "start_once",
     "ProfileInterval",
     "PROFILE_GROWTH",
     "calibrated_rise",
@@ -533,17 +534,13 @@ def profile_verdict(
         sigma = float(np.sqrt(scale * (a @ corrected @ a)))
         return Verdict(True, sigma, u, name, 0.5 * (at.S - at.excess + (at.S - at.excess).T))
 
-    start: list[tuple[float, tuple[float, float]]] = []  # offset 0, the same on both sides
+    def point(walked: ProfilePoint) -> tuple[float, tuple[float, float]]:
+        return walked.cost, _weak_information(problem, walked.state, reference, near, u, name, scale)
+
+    points = start_once(point)
 
     def side(offsets: np.ndarray) -> Iterator[tuple[float, tuple[float, float]]]:
-        for k, point in enumerate(profile(problem, at, a, step, offsets)):
-            if k == 0 and start:
-                yield start[0]
-                continue
-            here = point.cost, _weak_information(problem, point.state, reference, near, u, name, scale)
-            if k == 0:
-                start.append(here)
-            yield here
+        return points(profile(problem, at, a, step, offsets))
 
     interval = profile_half_width(side, sigma_plain, scale)
     if not interval.closed:
@@ -551,6 +548,29 @@ def profile_verdict(
     sigma = interval.half_width / _Z_95
     information = set_variance(plain if corrected is None else corrected, a, sigma, scale)
     return Verdict(True, float(sigma), u, name, information, profiled=True, growth=interval.growth)
+
+
+ItemT = TypeVar("ItemT")
+PointT = TypeVar("PointT")
+
+
+def start_once(evaluate: Callable[[ItemT], PointT]) -> Callable[[Iterable[ItemT]], Iterator[PointT]]:
+    """``points(walked)``: ``evaluate`` of each item a side of a profile walks, one at a time, the
+    first (offset 0, where both sides start: the estimate) evaluated once for both sides
+    (:func:`profile_half_width` reads a side's points up to where it closes)."""
+    first: list[PointT] = []
+
+    def points(walked: Iterable[ItemT]) -> Iterator[PointT]:
+        for k, item in enumerate(walked):
+            if k == 0 and first:
+                yield first[0]
+                continue
+            point = evaluate(item)
+            if k == 0:
+                first.append(point)
+            yield point
+
+    return points
 
 
 def calibrated_rise(rise: np.ndarray, excess: np.ndarray) -> np.ndarray:
