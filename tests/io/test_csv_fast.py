@@ -211,6 +211,49 @@ def test_a_bad_field_in_a_vectorised_stretch_is_named_as_the_checks_name_it(
     _same(got, _read(text, monkeypatch, fast=False))
 
 
+def _late_labels() -> list[list[str]]:
+    """Rows of one stretch whose part and mark columns hold more than ``_SEED_ABOVE`` runs of equal
+    fields (the columns whose first ``_SEED_RUNS`` runs name the labels the others are looked up
+    among), with labels first met after those runs."""
+    rows = _records(300)  # 3 600 rows: runs of one row in the mark column, of 3 in the part column
+    rows[3000] = ["c250", "late_part_after_the_seed", "1", "1.5", "2", "3"]
+    rows[3001] = ["c250", "arm", "late_mark", "-1", ".5", "7"]
+    # knuckle_left's first 8 bytes, sorted before it:
+    rows[3002] = ["c250", "knuckle_aft", "1", "8", "9", "10"]
+    rows.insert(700, ["c_first_met_here", "arm", "1", "0", "0", "0"])
+    return rows
+
+
+def test_labels_first_met_after_those_a_stretch_is_seeded_with_read_as_the_checks_read(
+    monkeypatch, fast_used
+):
+    rows = _late_labels()
+    assert len(rows) // len(MARKS) > csv_io._SEED_ABOVE and 3 * csv_io._SEED_RUNS < 700
+    text = _text(rows)
+    got = _read(text, monkeypatch, fast=True)
+    assert fast_used and all(fast_used)  # the vectorised way
+    _assert_truth(got, rows)
+    _same(got, _read(text, monkeypatch, fast=False))
+    cases = list(dict.fromkeys(row[0] for row in rows))  # in order of first appearance
+    assert list(got.load_cases) == cases and cases.index("c_first_met_here") == 59
+    assert {"late_part_after_the_seed", "knuckle_aft"} < set(got.parts)
+    assert "late_mark" in got.marks[got.parts.index("arm")]
+
+
+@pytest.mark.parametrize("row", [10, 1000], ids=["among the seed runs", "after them"])
+@pytest.mark.parametrize(
+    ("field", "value"), [(0, "c\u200b1"), (1, "ar\xa0m"), (2, "m\x7f")], ids=["load_case", "part", "mark"]
+)
+def test_a_bad_label_in_a_seeded_stretch_is_named_as_the_checks_name_it(row, field, value, monkeypatch):
+    rows = _late_labels()
+    rows[row] = [*rows[row][:field], value, *rows[row][field + 1 :]]
+    text = _text(rows)
+    got = _read(text, monkeypatch, fast=True)
+    assert isinstance(got, str) and got.startswith(f"m.csv: line {row + 2}: "), got
+    assert "invisible or control character" in got, got
+    _same(got, _read(text, monkeypatch, fast=False))
+
+
 def test_the_parser_without_numpys_file_reader_reads_the_same(monkeypatch):
     text, rows = _variant("plain")
     got = _read(text, monkeypatch, fast=True)

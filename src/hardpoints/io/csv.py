@@ -124,6 +124,11 @@ _NUMBER = re.compile(
 _NUMBER_BYTES = b"0123456789+-.eEnNaA \t\0"
 #: Up to this many labels in a column, :meth:`_Table.fast` looks them up in a sorted array.
 _SORTED_LABELS = 4096
+#: A column's first stretch of more than ``_SEED_ABOVE`` runs of equal fields names its first labels from
+#: its first ``_SEED_RUNS`` runs, in Python, then looks the others up among them (:func:`_plain_labels`),
+#: not one by one in a dictionary.
+_SEED_RUNS = 64
+_SEED_ABOVE = 1024
 #: The mask of the first n bytes of a little-endian uint64, n = 0 ... 8.
 _FIRST_BYTES = np.array([(1 << (8 * n)) - 1 for n in range(9)], "<u8")
 _IS_NUMBER_BYTE = np.zeros(256, bool)
@@ -1366,15 +1371,31 @@ def _plain_labels(
     k = len(keys)
     change = np.empty(k, bool)
     change[0] = True
-    np.not_equal(keys[1:], keys[:-1], out=change[1:])
+    if words == 1:
+        np.not_equal(keys[1:], keys[:-1], out=change[1:])
+    else:  # word by word: numpy compares integers several times faster than byte strings
+        np.not_equal(columns[1:, 0], columns[:-1, 0], out=change[1:])
+        for word in range(1, words):
+            change[1:] |= columns[1:, word] != columns[:-1, word]
     runs = np.flatnonzero(change)  # labels come in runs (a load case's rows, a part's marks)
     short = 2 * len(runs) > k  # runs of one or two rows (the marks): looked up row by row
     run_keys = keys if short else keys[runs]
     known = vocabulary.arrays(key_dtype)
+    if known is None and not vocabulary.raw and len(run_keys) > _SEED_ABOVE:
+        # the column's first stretch: the labels of its first runs, in order, then the others among them
+        seed = run_keys[:_SEED_RUNS].view(f"S{8 * words}").tolist()
+        if not _new_labels(list(dict.fromkeys(seed)), vocabulary.raw, labels):
+            return None
+        known = vocabulary.arrays(key_dtype)
     if known is not None:
         sorted_keys, sorted_ids = known
         at = np.minimum(np.searchsorted(sorted_keys, run_keys), len(sorted_keys) - 1)
-        hit = sorted_keys[at] == run_keys
+        if words == 1:
+            hit = sorted_keys[at] == run_keys
+        else:  # word by word, as above
+            found, wanted = sorted_keys[at].view("<u8"), run_keys.view("<u8")
+            equal = found == wanted
+            hit = equal.reshape(-1, words).all(axis=1)
         if hit.all():
             ids = sorted_ids[at]
             return ids if short else np.repeat(ids, np.diff(runs, append=k))
@@ -1437,7 +1458,13 @@ _EXTENDED = (
         == np.array([(2**64 - 1) // 3], "<u8").astype(np.longdouble)[0]
     )
 )
-_POWERS_OF_TEN_LD = _POWERS_OF_TEN.astype(np.longdouble)
+#: 10**n then -10**n, n = 0 ... 19, in long double: the divisor of a field of n digits after the point,
+#: the second half for a field with a minus sign (``_SIGNED_POWERS_OF_TEN_LD[n + 20]``).
+_SIGNED_POWERS_OF_TEN_LD = np.concatenate([_POWERS_OF_TEN, _POWERS_OF_TEN]).astype(np.longdouble)
+_SIGNED_POWERS_OF_TEN_LD[20:] *= -1
+#: ASCII ``0`` in the bytes of a word outside its last n (``_ZEROS_BEFORE``) or first n (``_ZEROS_AFTER``).
+_ZEROS_BEFORE = _ASCII_ZEROS & ~_LAST_BYTES
+_ZEROS_AFTER = _ASCII_ZEROS & ~_FIRST_BYTES
 #: Fields read at a time by :func:`_decimal_numbers`: its temporaries stay in the cache, and its
 #: long double ones (16 bytes a field) below the 128 KiB from which malloc maps fresh pages each time.
 _DECIMAL_CHUNK = 6144
@@ -1514,8 +1541,8 @@ def _decimal_chunk(
     stop if none), into ``out`` (float64, (k,)), as :func:`_decimal_numbers` says; False if one is
     not a plain decimal it reads. ``words``: the 8 bytes at each offset of ``data``, as uint64."""
     first = data[starts]
-    signed = (first == 45) | (first == 43)
-    n_whole = points - starts - signed
+    minus = first == 45
+    n_whole = points - starts - (minus | (first == 43))
     n_fraction = np.maximum(stops - points - 1, 0)
     n_digits = n_whole + n_fraction
     if n_whole.max() > 8 or n_fraction.max() > 16 or n_digits.max() > 19 or n_digits.min() < 1:
@@ -1526,9 +1553,9 @@ def _decimal_chunk(
     first_eight = words[points + 1] & _FIRST_BYTES[n_first]
     second_eight = words[points + 9] & _FIRST_BYTES[n_second]
     if not (
-        _all_digits(whole | (_ASCII_ZEROS & ~_LAST_BYTES[n_whole]))
-        and _all_digits(first_eight | (_ASCII_ZEROS & ~_FIRST_BYTES[n_first]))
-        and _all_digits(second_eight | (_ASCII_ZEROS & ~_FIRST_BYTES[n_second]))
+        _all_digits(whole | _ZEROS_BEFORE[n_whole])
+        and _all_digits(first_eight | _ZEROS_AFTER[n_first])
+        and _all_digits(second_eight | _ZEROS_AFTER[n_second])
     ):
         return False
     whole &= _LOW_NIBBLES
@@ -1541,11 +1568,10 @@ def _decimal_chunk(
     mantissa *= _POWERS_OF_TEN[n_second]
     mantissa += _eight_digits(second_eight)
     quotient = mantissa.astype(np.longdouble)
-    quotient /= _POWERS_OF_TEN_LD[n_fraction]
+    quotient /= _SIGNED_POWERS_OF_TEN_LD[n_fraction + 20 * minus]  # -10**f for a minus: the sign, exactly
     out[:] = quotient
     significand = quotient.view("<u8")[::2]  # the low 8 bytes of each 16: the 64-bit significand
     halfway = np.flatnonzero((significand & np.uint64(0x7FF)) == np.uint64(0x400))
-    np.negative(out, out=out, where=first == 45)
     for k in halfway.tolist():
         out[k] = float(data[starts[k] : stops[k]].tobytes())
     return True
