@@ -1,17 +1,17 @@
 """Reading a measurement CSV: hardpoints' reader against ``numpy.loadtxt``, same file, same run.
 
-    python benchmarks/bench_csv.py [--quick] [--repeat N] [--cli] [--against SRC]
+    python benchmarks/bench_csv.py [--quick] [--sizes N,N,...] [--repeat N] [--cli] [--against SRC]
 
 The files replicate the load cases of ``examples/pseudo_mcpherson/marks.csv`` (5 parts x 4 marks,
 about 73 bytes a row) under new load-case labels: 1 000 load cases (1.5 MB) and 100 000 (146 MB;
-``--quick``: 10 000). Every figure is measured in a fresh Python process, the readers taking turns
-``--repeat`` times (the best time, the largest peak are kept): time is the wall time of the read
-alone, imports excluded (and its CPU time, user + system of the process over the same span, the
-least of the rounds, which the other processes of a loaded machine disturb less: the summary
-gives its ratio too); memory is the peak resident memory of the whole process (``VmHWM`` of
-``/proc/self/status``, which starts afresh at ``exec``; Linux keeps ``ru_maxrss`` across it, so a
-child of a large parent would report the parent's size; elsewhere ``ru_maxrss``), and the same
-less the resident memory after the imports.
+``--quick``: 10 000; ``--sizes``: the numbers given, 9 being the example itself). Every figure is
+measured in a fresh Python process, the readers taking turns ``--repeat`` times (the best time, the
+largest peak are kept): time is the wall time of the read alone, imports excluded (and its CPU
+time, user + system of the process over the same span, the least of the rounds, which the other
+processes of a loaded machine disturb less: the summary gives its ratio too); memory is the peak
+resident memory of the whole process (``VmHWM`` of ``/proc/self/status``, which starts afresh at
+``exec``; Linux keeps ``ru_maxrss`` across it, so a child of a large parent would report the
+parent's size; elsewhere ``ru_maxrss``), and the same less the resident memory after the imports.
 
 The anchor is what a user would write to read the file's coordinates with numpy:
 ``numpy.loadtxt(path, delimiter=",", skiprows=1, usecols=(3, 4, 5))`` (its C parser, float64).
@@ -233,8 +233,14 @@ def against_line(against: str, theirs: dict, ours: dict, anchor: dict, same: boo
     )
 
 
-def run(repeat: int, quick: bool, cli: bool = False, against: str | None = None) -> list[Line]:
-    sizes = QUICK_SIZES if quick else SIZES
+def run(
+    repeat: int,
+    quick: bool,
+    cli: bool = False,
+    against: str | None = None,
+    sizes: tuple[int, ...] | None = None,
+) -> list[Line]:
+    sizes = sizes or (QUICK_SIZES if quick else SIZES)
     names = list(CHILDREN) + ([AGAINST] if against else [])
     rounds = max(1, min(repeat, 3))
     print(
@@ -252,6 +258,7 @@ def run(repeat: int, quick: bool, cli: bool = False, against: str | None = None)
             path = Path(tmp) / f"marks_{n_cases}.csv"
             n_rows = write_cases_csv(path, n_cases)
             size_mb = path.stat().st_size / 1e6
+            digits = 1 if size_mb >= 0.1 else 3  # the example itself: 0.012M
             runs: dict[str, list[dict]] = {name: [] for name in names}
             saved = {"hardpoints": Path(tmp) / "ours.npy", AGAINST: Path(tmp) / "against.npy"}
             for _ in range(rounds):
@@ -274,7 +281,7 @@ def run(repeat: int, quick: bool, cli: bool = False, against: str | None = None)
                 if name == AGAINST:
                     continue
                 print(
-                    f"{size_mb:6.1f}M {n_rows:>10,} {name:<25} {f['seconds']:8.3f} "
+                    f"{size_mb:6.{digits}f}M {n_rows:>10,} {name:<25} {f['seconds']:8.3f} "
                     f"{size_mb / f['seconds']:7.0f} {f['peak_mb']:8.0f} {f['over_mb']:13.0f}"
                 )
             ours, anchor = figures["hardpoints"], figures[ANCHOR]
@@ -292,7 +299,7 @@ def run(repeat: int, quick: bool, cli: bool = False, against: str | None = None)
                 print(against_line(against, figures[AGAINST], ours, anchor, same))
             lines.append(
                 Line(
-                    f"read CSV {n_cases:,} load cases ({size_mb:.1f} MB)",
+                    f"read CSV {n_cases:,} load cases ({size_mb:.{digits}f} MB)",
                     f"{ours['seconds']:.3f} s, {ours['peak_mb']:.0f} MB",
                     f"{ANCHOR} {anchor['seconds']:.3f} s, {anchor['peak_mb']:.0f} MB",
                     f"{time_ratio:.2f}x, {memory_ratio:.2f}x (CPU {cpu_ratio:.2f}x)",
@@ -309,12 +316,16 @@ def run(repeat: int, quick: bool, cli: bool = False, against: str | None = None)
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1 000 and 10 000 load cases only")
+    parser.add_argument(
+        "--sizes", metavar="N,N,...", help="these numbers of load cases instead (9: the example itself)"
+    )
     parser.add_argument("--repeat", type=int, default=3, help="rounds of every reader, in turn (at most 3)")
     parser.add_argument("--cli", action="store_true", help="also the peak memory of hardpoints identify")
     parser.add_argument("--against", metavar="SRC", help="also the reader of the tree whose src is SRC")
     args = parser.parse_args(argv)
     print(f"machine: {machine()}\n")
-    print_table(run(args.repeat, args.quick, cli=args.cli, against=args.against))
+    sizes = tuple(int(n) for n in args.sizes.split(",")) if args.sizes else None
+    print_table(run(args.repeat, args.quick, cli=args.cli, against=args.against, sizes=sizes))
 
 
 if __name__ == "__main__":
