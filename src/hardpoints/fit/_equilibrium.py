@@ -12,8 +12,8 @@ theorem)::
     [K  J^T] [dq/dp  ]     [dF/dp]
     [J   0 ] [dlam/dp] = - [dg/dp]
 
-``K = dF/dq`` and ``J = dg/dq`` come from the solver's own helpers (``_stiffness``, the
-constraint Jacobian of ``_residual``); ``dF/dp`` and ``dg/dp`` are central differences of the
+``K = dF/dq`` and ``J = dg/dq`` come from the solver's own helpers (``_stiffness``'s closed form,
+the constraint Jacobian of ``_residual``); ``dF/dp`` and ``dg/dp`` are central differences of the
 solver's residual at a fixed state (``q`` and ``lam`` held, only the model changes), which is
 cheap and exact to truncation (the residual is linear in a stiffness, a preload or a force, and
 smooth in a coordinate). No derivative goes through Newton's iterations.

@@ -9,9 +9,8 @@ net force and the net moment about its reference point vanish; every constraint 
 
 ``Q`` collects bushings, springs and external loads, ``J = dg/dx`` is the constraint
 Jacobian and ``J^T lam`` the joint reactions. Newton's method solves all load cases at once
-(batched over the first axis). ``J`` is exact; the stiffness block ``dQ/dx + d(J^T lam)/dx``
-comes from central differences of the exact residual (forward ones from a given ``start``), which
-changes the rate of convergence, never the converged answer. The inputs are stepped from their
+(batched over the first axis). ``J`` and the stiffness block ``dQ/dx + d(J^T lam)/dx`` are
+exact (closed forms, element by element: :func:`_stiffness`). The inputs are stepped from their
 reference values (where the design position is nearly in equilibrium) when a full step does not
 converge, each load case on its own count of steps; a load case that converges is not iterated
 further, so it comes out as it would solved alone.
@@ -25,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
+from dataclasses import fields as fields_of
 from typing import Any
 
 import numpy as np
@@ -55,10 +55,10 @@ TOLERANCES = {"force": 1e-8, "moment": 1e-6, "length": 1e-11, "angle": 1e-14}
 
 #: From a given start (``solve``'s ``start``), Newton's stiffness is kept from one iteration to
 #: the next (the constraint Jacobian is always the current one) while the largest residual, relative
-#: to its tolerance, falls to below this fraction of the last iteration's; it is taken again (by
-#: forward differences, one residual per pose coordinate) where it does not. A start that is a
-#: first-order prediction of the equilibrium (a fit's trial step) then converges in a few
-#: iterations of one residual each, where every full Newton iteration costs 6(N-1) + 1 residuals.
+#: to its tolerance, falls to below this fraction of the last iteration's; it is taken again
+#: (:func:`_stiffness`) where it does not. A start that is a first-order prediction of the
+#: equilibrium (a fit's trial step) then converges in a few iterations of one residual and one
+#: linear solve each.
 KEEP_STIFFNESS = 0.1
 #: From a given start, a case whose largest residual relative to its tolerance has not fallen
 #: tenfold in this many iterations fails there (it does not wait for ``max_iter``): a fit's trial
@@ -580,55 +580,372 @@ def _perturbed(R: np.ndarray, c: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray
     return R, c
 
 
+#: Below this angle (rad) the coefficients of the rotation Jacobians and of the SE(3) translation's
+#: derivative are taken from their series (the closed forms cancel as the angle falls): at it both
+#: are within 1e-12 of 50-digit values, relative, but ``c'/t`` of
+#: :func:`_se3_translation_derivative`'s closed form within 1e-8 (it enters times ``|phi|^2``).
+SERIES_ANGLE = 0.05
+
+
+def _rotation_jacobians(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse left Jacobian of SO(3) at ``phi`` and the right Jacobian at ``phi / 2``.
+
+    ``log(exp(e) exp(phi)) = phi + Jl^-1(phi) e`` to first order in ``e``, with
+    ``Jl^-1 = I - [phi]x / 2 + beta [phi]x^2``, ``beta = 1/t^2 - (1 + cos t) / (2 t sin t)``,
+    ``t = |phi|``; ``exp((phi + d) / 2) = exp(phi / 2) exp(Jr(phi / 2) d / 2)`` with
+    ``Jr(x) = I - (1 - cos s) / s^2 [x]x + (s - sin s) / s^3 [x]x^2``, ``s = |x|``.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (..., 3), rad
+
+    Returns
+    -------
+    inverse_left : ndarray, shape (..., 3, 3)
+    right_half : ndarray, shape (..., 3, 3)
+    """
+    t = np.linalg.norm(phi, axis=-1)
+    small = t < SERIES_ANGLE
+    s = np.where(small, 1.0, t)
+    t2 = t**2
+    beta = np.where(
+        small,
+        1 / 12 + t2 / 720 + t2**2 / 30240 + t2**3 / 1209600,
+        1 / s**2 - (1 + np.cos(s)) / (2 * s * np.sin(s)),
+    )
+    h, h2 = 0.5 * s, 0.25 * t2  # the half angle and its square (h only where it is not small)
+    first = np.where(small, 0.5 - h2 / 24 + h2**2 / 720, (1 - np.cos(h)) / h**2)
+    second = np.where(small, 1 / 6 - h2 / 120 + h2**2 / 5040, (h - np.sin(h)) / h**3)
+    P = skew(phi)
+    P2 = P @ P
+    eye = np.eye(3)
+    inverse_left = eye - 0.5 * P + beta[..., None, None] * P2
+    right_half = eye - (0.5 * first)[..., None, None] * P + (0.25 * second)[..., None, None] * P2
+    return inverse_left, right_half
+
+
+def _se3_translation_derivative(phi: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The derivative of :func:`_se3_translation`'s ``S(phi)^-1 w`` with respect to ``phi`` (``w`` held).
+
+    With ``S^-1 w = a(t) w + c(t) (phi . w) phi`` (``a = 1 / alpha``, ``c = (1 - a) / t^2``), it is
+    ``(a'/t) w phi^T + (c'/t) (phi . w) phi phi^T + c (phi w^T + (phi . w) I)``, where
+    ``a'/t = (sin x - x cos x) / (4 x sin^2 x)`` (``x = t / 2``) and ``c'/t = -(a'/t + 2 c) / t^2``.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (..., 3), rad
+    w : ndarray, shape (..., 3), mm
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3), mm/rad
+    """
+    t = np.linalg.norm(phi, axis=-1)
+    small = t < SERIES_ANGLE
+    t2 = t**2
+    x = np.where(small, 1.0, 0.5 * t)
+    a = x / np.sin(x)
+    c = np.where(
+        small,
+        -1 / 24 - 7 * t2 / 5760 - 31 * t2**2 / 967680 - 127 * t2**3 / 154828800,
+        (1 - a) / np.where(small, 1.0, t2),
+    )
+    da = np.where(
+        small,
+        1 / 12 + 7 * t2 / 1440 + 31 * t2**2 / 161280 + 127 * t2**3 / 19353600,
+        (np.sin(x) - x * np.cos(x)) / (4 * x * np.sin(x) ** 2),
+    )
+    dc = np.where(
+        small, -7 / 2880 - 31 * t2 / 241920 - 127 * t2**2 / 25804800, -(da + 2 * c) / np.where(small, 1.0, t2)
+    )
+    along = np.einsum("...i,...i->...", phi, w)
+    outer = phi[..., :, None]
+    return (
+        da[..., None, None] * w[..., :, None] * outer.swapaxes(-1, -2)
+        + (dc * along)[..., None, None] * outer * outer.swapaxes(-1, -2)
+        + c[..., None, None] * (outer * w[..., None, :] + along[..., None, None] * np.eye(3))
+    )
+
+
+def _point_jacobian(arm: np.ndarray) -> np.ndarray:
+    """``[I, -[arm]x]`` (..., 3, 6): the motion of a point at ``arm`` (mm) from its body's reference
+    point per increment ``(dc, dtheta)`` of the body (:func:`_perturbed`)."""
+    eye = np.broadcast_to(np.eye(3), (*arm.shape[:-1], 3, 3))
+    return np.concatenate([eye, -skew(arm)], axis=-1)
+
+
+def _turn_jacobian(matrix: np.ndarray) -> np.ndarray:
+    """``[0, matrix]`` (..., 3, 6): a derivative that only a body's rotation increment moves."""
+    return np.concatenate([np.zeros_like(matrix), matrix], axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class _Pairs:
+    """Elements that put a force ``F`` and a moment ``m`` on body ``b`` and the opposite on body ``a``,
+    with the derivatives of the force, the moment and the forces' points (:func:`_pair_stiffness`).
+
+    ``D*`` arrays, shape (B, k, 2, 3, 6): the derivative with respect to ``(dc, dtheta)`` of body
+    ``a`` (index 0) and of body ``b`` (index 1); N/mm and N/rad, N*mm/mm and N*mm/rad, mm/mm and mm/rad.
+    """
+
+    a: np.ndarray  # (k,) int
+    b: np.ndarray  # (k,) int
+    force: np.ndarray  # (B, k, 3) N, on b
+    at_a: np.ndarray  # (B, k, 3) mm: where -force acts on a
+    at_b: np.ndarray  # (B, k, 3) mm: where force acts on b
+    d_force: np.ndarray
+    d_moment: np.ndarray  # of the free moment on b (N*mm), -moment on a
+    d_at_a: np.ndarray
+    d_at_b: np.ndarray
+
+
+def _pair_stiffness(pairs: _Pairs, c: np.ndarray) -> np.ndarray:
+    """The elements' derivative blocks of the wrench on each of their two bodies.
+
+    The wrench on body ``j`` is ``(F_j, (p_j - c_j) x F_j + m_j)``; its derivative with respect to
+    body ``i``'s increment is ``(dF_j, -[F_j]x (dp_j - delta_ij dc) + [p_j - c_j]x dF_j + dm_j)``.
+
+    Parameters
+    ----------
+    pairs : _Pairs
+    c : ndarray, shape (B, N, 3), mm
+
+    Returns
+    -------
+    ndarray, shape (B, k, 2, 2, 6, 6)
+        Block ``[:, e, j, i]``: the wrench on body ``(a, b)[j]`` per increment of ``(a, b)[i]``.
+    """
+    select = np.zeros((2, 3, 6))
+    select[1, :, :3] = np.eye(3)  # d(c_b)/d(q_i): the wrench on b is about c_b
+    sides = []
+    for sign, force, at, d_at, body in (
+        (-1.0, -pairs.force, pairs.at_a, pairs.d_at_a, pairs.a),
+        (1.0, pairs.force, pairs.at_b, pairs.d_at_b, pairs.b),
+    ):
+        own = select if sign > 0 else select[::-1]  # the reference point's own body: a or b
+        d_force = sign * pairs.d_force
+        arm = skew(at - c[:, body])[:, :, None]
+        moment = -skew(force)[:, :, None] @ (d_at - own) + arm @ d_force + sign * pairs.d_moment
+        sides.append(np.concatenate([d_force, moment], axis=-2))
+    return np.stack(sides, axis=2)
+
+
+def _load_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.ndarray) -> _Pairs:
+    """Loads as :class:`_Pairs` on (ground, their body): a fixed global force at a carried point."""
+    body = asm.load_body
+    p = _carry(R, c, body, asm.load_local)
+    force = _take(inputs, asm.load_input, default=1.0)[..., None] * asm.load_vector
+    zero = np.zeros((*p.shape[:2], 2, 3, 6))
+    d_at = zero.copy()
+    d_at[:, :, 1] = _point_jacobian(p - c[:, body])
+    return _Pairs(np.zeros_like(body), body, force, p, p, zero, zero, zero, d_at)
+
+
+def _two_points(
+    R: np.ndarray, c: np.ndarray, a: np.ndarray, b: np.ndarray, la: np.ndarray, lb: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Points carried by bodies ``a`` and ``b`` (B, k, 3) mm and their motions (B, k, 2, 3, 6):
+    each moves with its own body only."""
+    pa, pb = _carry(R, c, a, la), _carry(R, c, b, lb)
+    d_pa = np.zeros((*pa.shape[:2], 2, 3, 6))
+    d_pb = d_pa.copy()
+    d_pa[:, :, 0] = _point_jacobian(pa - c[:, a])
+    d_pb[:, :, 1] = _point_jacobian(pb - c[:, b])
+    return pa, pb, d_pa, d_pb
+
+
+def _spring_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray) -> _Pairs:
+    """Coil springs as :class:`_Pairs`: ``F = f(L) d`` along ``d = p_b - p_a``, ``f = compression / L``,
+    of derivative ``dF = (f (I - n n^T) - k n n^T) dd``, ``n = d / L``, ``k`` the rate."""
+    a, b = asm.spring_bodies[:, 0], asm.spring_bodies[:, 1]
+    pa, pb, d_pa, d_pb = _two_points(R, c, a, b, asm.spring_local[..., 0, :], asm.spring_local[..., 1, :])
+    d = pb - pa
+    length = np.linalg.norm(d, axis=-1)
+    f = (asm.spring_preload + asm.spring_rate * (asm.spring_length - length)) / length
+    n = d / length[..., None]
+    nn = n[..., :, None] * n[..., None, :]
+    rate = np.broadcast_to(asm.spring_rate, f.shape)
+    tangent = f[..., None, None] * (np.eye(3) - nn) - rate[..., None, None] * nn
+    d_force = tangent[:, :, None] @ (d_pb - d_pa)
+    return _Pairs(a, b, f[..., None] * d, pa, pb, d_force, np.zeros_like(d_force), d_pa, d_pb)
+
+
+def _bushing_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray) -> _Pairs:
+    """Bushings as :class:`_Pairs`, under either law (:func:`bushing_deflections`).
+
+    With ``G = R_a A``, ``d = x_b - x_a`` and ``phi = log(G^T R_b A)``: ``dphi = Jl^-1(phi) G^T
+    (dtheta_b - dtheta_a)`` (:func:`_rotation_jacobians`). ``"rotation_vector"``: ``u = G^T d``,
+    ``du = G^T (dd + [d]x dtheta_a)``; ``F = -G K_u u``, ``m = -G K_phi phi``, at ``x_b``.
+    ``"intrinsic"``: ``R_m = G exp(phi / 2)`` turns by ``dtheta_a`` and, on the right, by
+    ``omega = Jr(phi / 2) dphi / 2``; ``w = R_m^T d``, ``dw = R_m^T (dd + [d]x dtheta_a) + [w]x omega``;
+    ``u = S^-1(phi) w`` (:func:`_se3_translation`, :func:`_se3_translation_derivative`);
+    ``F = -R_m K_u u``, ``m = -R_m K_phi phi``, at ``(x_a + x_b) / 2``. In both,
+    ``d(-R k) = -[-R k]x dtheta_a + R [k]x omega - R dk`` (``omega = 0`` for ``G``).
+    """
+    a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
+    xa, xb, d_xa, d_xb = _two_points(R, c, a, b, asm.bushing_local[..., 0, :], asm.bushing_local[..., 1, :])
+    d = xb - xa
+    G = R[:, a] @ asm.bushing_axes
+    Gt = np.swapaxes(G, -1, -2)
+    phi = rotvecs_from_matrices(Gt @ R[:, b] @ asm.bushing_axes)
+    inverse_left, right_half = _rotation_jacobians(phi)
+    turn_b = inverse_left @ Gt
+    d_phi = np.stack([_turn_jacobian(-turn_b), _turn_jacobian(turn_b)], axis=2)  # (B, kb, 2, 3, 6)
+    d_d = d_xb - d_xa
+    d_d[:, :, 0] += _turn_jacobian(skew(d))  # the frame G turns with body a: + [d]x dtheta_a
+    on_a = np.zeros((2, 1, 1))
+    on_a[0] = 1.0
+    k_u, k_phi = asm.bushing_stiffness[..., :3], asm.bushing_stiffness[..., 3:]
+    u = np.einsum("bkji,bkj->bki", G, d)
+    frame = G
+    d_u = Gt[:, :, None] @ d_d
+    force_turn = moment_turn = np.zeros((*phi.shape[:2], 2, 3, 6))
+    at, d_at = xb, d_xb
+    intrinsic = asm.bushing_intrinsic
+    if intrinsic.any():
+        half = matrices_from_rotvecs(0.5 * phi)
+        Rm = G @ half
+        Rmt = np.swapaxes(Rm, -1, -2)
+        w = np.einsum("bkji,bkj->bki", Rm, d)
+        omega = 0.5 * right_half[:, :, None] @ d_phi
+        d_w = Rmt[:, :, None] @ d_d + skew(w)[:, :, None] @ omega
+        S_inv = _se3_translation(phi[..., None, :], np.eye(3))  # columns S^-1 e_j (S is symmetric)
+        d_u_mid = S_inv[:, :, None] @ d_w + _se3_translation_derivative(phi, w)[:, :, None] @ d_phi
+        u_mid = _se3_translation(phi, w)
+        mid = 0.5 * (xa + xb)
+        which = intrinsic[None, :, None]
+        u = np.where(which, u_mid, u)
+        frame = np.where(which[..., None], Rm, G)
+        d_u = np.where(which[..., None, None], d_u_mid, d_u)
+        zero = np.zeros_like(omega)
+        Ku_u = skew(k_u * u)[:, :, None]
+        Kphi_phi = skew(k_phi * phi)[:, :, None]
+        force_turn = np.where(which[..., None, None], Rm[:, :, None] @ Ku_u @ omega, zero)
+        moment_turn = np.where(which[..., None, None], Rm[:, :, None] @ Kphi_phi @ omega, zero)
+        at = np.where(which, mid, xb)
+        d_at = np.where(which[..., None, None], 0.5 * (d_xa + d_xb), d_xb)
+    force = -np.einsum("bkij,bkj->bki", frame, k_u * u)
+    moment = -np.einsum("bkij,bkj->bki", frame, k_phi * phi)
+    frame_a = frame[:, :, None]
+    d_force = (
+        on_a * _turn_jacobian(-skew(force))[:, :, None]
+        + force_turn
+        - (frame_a * k_u[..., None, None, :]) @ d_u
+    )
+    d_moment = (
+        on_a * _turn_jacobian(-skew(moment))[:, :, None]
+        + moment_turn
+        - (frame_a * k_phi[..., None, None, :]) @ d_phi
+    )
+    return _Pairs(a, b, force, at, at, d_force, d_moment, d_at, d_at)
+
+
+def _constraint_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray, lam: np.ndarray) -> list[_Pairs]:
+    """The reactions ``J^T lam`` of the constraint rows (:func:`_constraints`) as :class:`_Pairs`.
+
+    A coincident point's three rows are the force ``lam`` on b at ``p_b`` and ``-lam`` on a at
+    ``p_a``; a perpendicular row the moment ``-lam (d_a x d_b)`` on b, whose derivative is
+    ``-lam ([d_b]x [d_a]x dtheta_a - [d_a]x [d_b]x dtheta_b)``; a point-in-plane row (a drive's too:
+    its input moves the target only) the force ``lam n`` on b and ``-lam n`` on a, both at ``p_b``,
+    the normal ``n`` turning with a.
+    """
+    out = []
+    batch = R.shape[0]
+    row = 0
+    rc = asm.coincide
+    k = len(rc.a)
+    if k:
+        pa, pb, d_pa, d_pb = _two_points(R, c, rc.a, rc.b, rc.la, rc.lb)
+        zero = np.zeros_like(d_pa)
+        out.append(_Pairs(rc.a, rc.b, lam[:, : 3 * k].reshape(batch, k, 3), pa, pb, zero, zero, d_pa, d_pb))
+        row = 3 * k
+    rp = asm.perpendicular
+    k = len(rp.a)
+    if k:
+        da, db = _turn(R, rp.a, rp.la), _turn(R, rp.b, rp.lb)
+        Da, Db = skew(da), skew(db)
+        weight = -lam[:, row : row + k, None, None]
+        d_moment = np.stack([_turn_jacobian(weight * Db @ Da), _turn_jacobian(-weight * Da @ Db)], axis=2)
+        zero = np.zeros_like(d_moment)
+        point = np.zeros_like(da)
+        out.append(_Pairs(rp.a, rp.b, point, point, point, zero, d_moment, zero, zero))
+        row += k
+    rq = asm.plane
+    k = len(rq.a)
+    if k:
+        _, pb, _, d_pb = _two_points(R, c, rq.a, rq.b, rq.la, rq.lb)
+        normal = _turn(R, rq.a, rq.normal)
+        weight = lam[:, row : row + k, None]
+        d_force = np.zeros_like(d_pb)
+        d_force[:, :, 0] = _turn_jacobian(-skew(weight * normal))
+        out.append(_Pairs(rq.a, rq.b, weight * normal, pb, pb, d_force, np.zeros_like(d_pb), d_pb, d_pb))
+    return out
+
+
+def _element_pairs(
+    asm: Assembly, R: np.ndarray, c: np.ndarray, lam: np.ndarray, inputs: np.ndarray
+) -> dict[str, list[_Pairs]]:
+    """Every element of the residual as :class:`_Pairs`, by kind: loads, springs, bushings, constraints."""
+    return {
+        "loads": [_load_pairs(asm, R, c, inputs)] if len(asm.load_body) else [],
+        "springs": [_spring_pairs(asm, R, c)] if len(asm.spring_bodies) else [],
+        "bushings": [_bushing_pairs(asm, R, c)] if len(asm.bushing_bodies) else [],
+        "constraints": _constraint_pairs(asm, R, c, lam),
+    }
+
+
 def _stiffness(
     asm: Assembly,
     R: np.ndarray,
     c: np.ndarray,
     lam: np.ndarray,
     inputs: np.ndarray,
-    step: float = 1e-5,
-    base: np.ndarray | None = None,
+    kinds: Sequence[str] = ("loads", "springs", "bushings", "constraints"),
 ) -> np.ndarray:
-    """Derivative of the equilibrium residual with respect to the pose increments.
+    """Derivative of the equilibrium residual with respect to the pose increments, in closed form.
 
-    Central differences of the exact residual, all load cases and columns in one batch; with
-    ``base``, the residual wrench (B, N-1, 6) at the state, forward differences (half the
-    evaluations, a relative error of about ``step``: enough for a Newton step, whose converged
-    answer does not depend on it). Each column moves one body (:func:`_perturbed`'s increment of
-    one coordinate, the others' poses as they are).
+    The derivative of :func:`_residual`'s wrench (loads, springs, bushings and ``J^T lam``) with
+    respect to :func:`_perturbed`'s increment ``(dc, dtheta)`` of every moving body, element by
+    element (:func:`_pair_stiffness`); all load cases at once.
+
+    Parameters
+    ----------
+    asm : Assembly
+    R : ndarray, shape (B, N, 3, 3)
+    c : ndarray, shape (B, N, 3), mm
+    lam : ndarray, shape (B, m)
+        Reactions: N for point rows, N*mm for direction rows.
+    inputs : ndarray, shape (B, n_inputs)
+    kinds : sequence of str
+        The elements to include (all by default): of ``"loads"``, ``"springs"``, ``"bushings"``,
+        ``"constraints"``.
 
     Returns
     -------
     ndarray, shape (B, 6(N-1), 6(N-1))
+        Row ``6 j + r``: force (N) or moment (N*mm) component ``r`` on moving body ``j``; column
+        ``6 i + s``: translation (mm) or rotation (rad) coordinate ``s`` of moving body ``i``.
     """
-    batch, n_moving = R.shape[0], asm.n_bodies - 1
-    n = 6 * n_moving
-    signs = np.array([1.0] if base is not None else [1.0, -1.0])
-    columns = len(signs) * n  # column s * n + 6 j + k: sign s, coordinate k of moving body j
-    side, body, k = (
-        x.reshape(-1)
-        for x in np.meshgrid(np.arange(len(signs)), np.arange(n_moving), np.arange(6), indexing="ij")
-    )
-    column = side * n + 6 * body + k
-    Rp = np.repeat(R[:, None], columns, axis=1)  # (B, columns, N, 3, 3)
-    cp = np.repeat(c[:, None], columns, axis=1)
-    shift = k < 3
-    cp[:, column[shift], body[shift] + 1, k[shift]] += signs[side[shift]] * step
-    turn = ~shift
-    rotvecs = np.zeros((int(turn.sum()), 3))
-    rotvecs[np.arange(len(rotvecs)), k[turn] - 3] = signs[side[turn]] * step
-    Rp[:, column[turn], body[turn] + 1] = matrices_from_rotvecs(rotvecs) @ R[:, body[turn] + 1]
-
-    def rep(x: np.ndarray) -> np.ndarray:
-        return np.repeat(x, columns, axis=0)
-
-    wrench, _, _ = _residual(
-        asm, Rp.reshape(-1, *R.shape[1:]), cp.reshape(-1, *c.shape[1:]), rep(lam), rep(inputs)
-    )
-    wrench = wrench.reshape(batch, len(signs), n, n)
-    if base is not None:
-        return np.swapaxes(wrench[:, 0] - base.reshape(batch, 1, n), -1, -2) / step
-    return np.swapaxes(wrench[:, 0] - wrench[:, 1], -1, -2) / (2 * step)
+    batch, n = R.shape[0], asm.n_bodies
+    K = np.zeros((batch, n * n, 6, 6))
+    pairs = _element_pairs(asm, R, c, lam, inputs)
+    chosen = [element for kind in kinds for element in pairs[kind]]
+    if chosen:  # one batch of every element
+        element = _Pairs(
+            **{
+                f.name: np.concatenate(
+                    [getattr(e, f.name) for e in chosen], axis=0 if f.name in ("a", "b") else 1
+                )
+                for f in fields_of(_Pairs)
+            }
+        )
+        blocks = _pair_stiffness(element, c)  # (B, k, 2 wrench body, 2 moved body, 6, 6)
+        ends = np.stack([element.a, element.b], axis=1)  # (k, 2)
+        index = ends[:, :, None] * n + ends[:, None, :]
+        # numpy's stubs take only an integer array for the indices, not the tuple it accepts
+        np.add.at(K, (slice(None), index.reshape(-1)), blocks.reshape(batch, -1, 6, 6))  # type: ignore[arg-type]
+    K = K.reshape(batch, n, n, 6, 6)[:, 1:, 1:]
+    return np.swapaxes(K, 2, 3).reshape(batch, 6 * (n - 1), 6 * (n - 1))
 
 
 # ------------------------------------------------------------------------------ solving
@@ -769,15 +1086,12 @@ def _newton_step(
     wrench: np.ndarray,
     g: np.ndarray,
     J: np.ndarray,
-    forward: bool = False,
     K: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Solve the linearised equations for the increments (B, N-1, 6) and (B, m).
 
-    The stiffness from central differences, or with ``forward`` from forward ones (half the
-    residual evaluations: the iterations from a given start, whose answer is the same to the
-    tolerances but not to the last digits of the default path's), or ``K`` (B, 6(N-1), 6(N-1))
-    as given (an earlier iteration's, :data:`KEEP_STIFFNESS`).
+    The stiffness at the state (:func:`_stiffness`), or ``K`` (B, 6(N-1), 6(N-1)) as given (an
+    earlier iteration's, :data:`KEEP_STIFFNESS`).
 
     Returns also ``ok`` (B,) bool: False where the linearised equations are singular (a dead
     centre), whose increments are zero.
@@ -785,7 +1099,7 @@ def _newton_step(
     batch, m = g.shape
     n = 6 * (asm.n_bodies - 1)
     if K is None:
-        K = _stiffness(asm, R, c, lam, inputs, base=wrench if forward else None)
+        K = _stiffness(asm, R, c, lam, inputs)
     rhs = -np.concatenate([wrench.reshape(batch, n), g], axis=1)
     kkt, row, col = equilibrated_kkt(K, J.reshape(batch, m, n))
     scaled = (rhs * row)[..., None]
@@ -834,7 +1148,7 @@ def _solve_cases(
     start : (ndarray (B, N, 3, 3), ndarray (B, N, 3) mm, ndarray (B, m)), optional
         Where the iterations start: the bodies' rotations and reference points ``(R, c)`` and the
         reactions (default: the design position, no reactions). From a given start Newton's
-        stiffness is taken by forward differences (:func:`_newton_step`).
+        stiffness is kept while the residual falls fast (:data:`KEEP_STIFFNESS`).
 
     Returns
     -------
@@ -899,9 +1213,7 @@ def _solve_cases(
                 merit[moving] = ratio
                 renew = moving[stale]
                 if renew.size:
-                    kept[renew] = _stiffness(
-                        asm, R[renew], c[renew], lam[renew], current[renew], base=wrench[go][stale]
-                    )
+                    kept[renew] = _stiffness(asm, R[renew], c[renew], lam[renew], current[renew])
                 dq, dlam, ok = _newton_step(
                     asm,
                     R[moving],
