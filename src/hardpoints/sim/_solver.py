@@ -731,7 +731,20 @@ def _pair_stiffness(pairs: _Pairs, c: np.ndarray) -> np.ndarray:
 
 
 def _load_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.ndarray) -> _Pairs:
-    """Loads as :class:`_Pairs` on (ground, their body): a fixed global force at a carried point."""
+    """Loads as :class:`_Pairs` on (ground, their body): a fixed global force at a carried point.
+
+    Parameters
+    ----------
+    asm : Assembly
+    R : ndarray, shape (B, N, 3, 3)
+    c : ndarray, shape (B, N, 3), mm
+    inputs : ndarray, shape (B, n_inputs)
+
+    Returns
+    -------
+    _Pairs
+        One per load (kl).
+    """
     body = asm.load_body
     p = _carry(R, c, body, asm.load_local)
     force = _take(inputs, asm.load_input, default=1.0)[..., None] * asm.load_vector
@@ -756,7 +769,19 @@ def _two_points(
 
 def _spring_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray) -> _Pairs:
     """Coil springs as :class:`_Pairs`: ``F = f(L) d`` along ``d = p_b - p_a``, ``f = compression / L``,
-    of derivative ``dF = (f (I - n n^T) - k n n^T) dd``, ``n = d / L``, ``k`` the rate."""
+    of derivative ``dF = (f (I - n n^T) - k n n^T) dd``, ``n = d / L``, ``k`` the rate.
+
+    Parameters
+    ----------
+    asm : Assembly
+    R : ndarray, shape (B, N, 3, 3)
+    c : ndarray, shape (B, N, 3), mm
+
+    Returns
+    -------
+    _Pairs
+        One per spring (ks).
+    """
     a, b = asm.spring_bodies[:, 0], asm.spring_bodies[:, 1]
     pa, pb, d_pa, d_pb = _two_points(R, c, a, b, asm.spring_local[..., 0, :], asm.spring_local[..., 1, :])
     d = pb - pa
@@ -781,6 +806,17 @@ def _bushing_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray) -> _Pairs:
     ``u = S^-1(phi) w`` (:func:`_se3_translation`, :func:`_se3_translation_derivative`);
     ``F = -R_m K_u u``, ``m = -R_m K_phi phi``, at ``(x_a + x_b) / 2``. In both,
     ``d(-R k) = -[-R k]x dtheta_a + R [k]x omega - R dk`` (``omega = 0`` for ``G``).
+
+    Parameters
+    ----------
+    asm : Assembly
+    R : ndarray, shape (B, N, 3, 3)
+    c : ndarray, shape (B, N, 3), mm
+
+    Returns
+    -------
+    _Pairs
+        One per bushing (kb).
     """
     a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
     xa, xb, d_xa, d_xb = _two_points(R, c, a, b, asm.bushing_local[..., 0, :], asm.bushing_local[..., 1, :])
@@ -848,6 +884,20 @@ def _constraint_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray, lam: np.ndarr
     ``-lam ([d_b]x [d_a]x dtheta_a - [d_a]x [d_b]x dtheta_b)``; a point-in-plane row (a drive's too:
     its input moves the target only) the force ``lam n`` on b and ``-lam n`` on a, both at ``p_b``,
     the normal ``n`` turning with a.
+
+    Parameters
+    ----------
+    asm : Assembly
+    R : ndarray, shape (B, N, 3, 3)
+    c : ndarray, shape (B, N, 3), mm
+    lam : ndarray, shape (B, m)
+        Reactions: N for point rows, N*mm for direction rows.
+
+    Returns
+    -------
+    list of _Pairs
+        One per kind of row present: the coincident points (one per joint), the perpendicular
+        rows, the point-in-plane rows.
     """
     out = []
     batch = R.shape[0]
