@@ -587,13 +587,10 @@ def _perturbed(R: np.ndarray, c: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray
 SERIES_ANGLE = 0.05
 
 
-def _rotation_jacobians(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The inverse left Jacobian of SO(3) at ``phi`` and the right Jacobian at ``phi / 2``.
+def _inverse_left_jacobian(phi: np.ndarray) -> np.ndarray:
+    """The inverse left Jacobian of SO(3): ``log(exp(e) exp(phi)) = phi + Jl^-1(phi) e`` to first order.
 
-    ``log(exp(e) exp(phi)) = phi + Jl^-1(phi) e`` to first order in ``e``, with
-    ``Jl^-1 = I - [phi]x / 2 + beta [phi]x^2``, ``beta = 1/t^2 - (1 + cos t) / (2 t sin t)``,
-    ``t = |phi|``; ``exp((phi + d) / 2) = exp(phi / 2) exp(Jr(phi / 2) d / 2)`` with
-    ``Jr(x) = I - (1 - cos s) / s^2 [x]x + (s - sin s) / s^3 [x]x^2``, ``s = |x|``.
+    ``Jl^-1 = I - [phi]x / 2 + beta [phi]x^2``, ``beta = 1/t^2 - (1 + cos t) / (2 t sin t)``, ``t = |phi|``.
 
     Parameters
     ----------
@@ -601,8 +598,7 @@ def _rotation_jacobians(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Returns
     -------
-    inverse_left : ndarray, shape (..., 3, 3)
-    right_half : ndarray, shape (..., 3, 3)
+    ndarray, shape (..., 3, 3)
     """
     t = np.linalg.norm(phi, axis=-1)
     small = t < SERIES_ANGLE
@@ -613,15 +609,30 @@ def _rotation_jacobians(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         1 / 12 + t2 / 720 + t2**2 / 30240 + t2**3 / 1209600,
         1 / s**2 - (1 + np.cos(s)) / (2 * s * np.sin(s)),
     )
-    h, h2 = 0.5 * s, 0.25 * t2  # the half angle and its square (h only where it is not small)
+    P = skew(phi)
+    return np.eye(3) - 0.5 * P + beta[..., None, None] * (P @ P)
+
+
+def _half_right_jacobian(phi: np.ndarray) -> np.ndarray:
+    """The right Jacobian of SO(3) at ``phi / 2``: ``exp((phi + d) / 2) = exp(phi / 2) exp(Jr d / 2)``.
+
+    ``Jr(x) = I - (1 - cos s) / s^2 [x]x + (s - sin s) / s^3 [x]x^2``, ``x = phi / 2``, ``s = |x|``.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (..., 3), rad
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+    """
+    t = np.linalg.norm(phi, axis=-1)
+    small = t < SERIES_ANGLE
+    h, h2 = 0.5 * np.where(small, 1.0, t), 0.25 * t**2  # the half angle (where not small), its square
     first = np.where(small, 0.5 - h2 / 24 + h2**2 / 720, (1 - np.cos(h)) / h**2)
     second = np.where(small, 1 / 6 - h2 / 120 + h2**2 / 5040, (h - np.sin(h)) / h**3)
     P = skew(phi)
-    P2 = P @ P
-    eye = np.eye(3)
-    inverse_left = eye - 0.5 * P + beta[..., None, None] * P2
-    right_half = eye - (0.5 * first)[..., None, None] * P + (0.25 * second)[..., None, None] * P2
-    return inverse_left, right_half
+    return np.eye(3) - (0.5 * first)[..., None, None] * P + (0.25 * second)[..., None, None] * (P @ P)
 
 
 def _se3_translation_derivative(phi: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -799,13 +810,14 @@ def _bushing_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray) -> _Pairs:
     """Bushings as :class:`_Pairs`, under either law (:func:`bushing_deflections`).
 
     With ``G = R_a A``, ``d = x_b - x_a`` and ``phi = log(G^T R_b A)``: ``dphi = Jl^-1(phi) G^T
-    (dtheta_b - dtheta_a)`` (:func:`_rotation_jacobians`). ``"rotation_vector"``: ``u = G^T d``,
+    (dtheta_b - dtheta_a)`` (:func:`_inverse_left_jacobian`). ``"rotation_vector"``: ``u = G^T d``,
     ``du = G^T (dd + [d]x dtheta_a)``; ``F = -G K_u u``, ``m = -G K_phi phi``, at ``x_b``.
     ``"intrinsic"``: ``R_m = G exp(phi / 2)`` turns by ``dtheta_a`` and, on the right, by
-    ``omega = Jr(phi / 2) dphi / 2``; ``w = R_m^T d``, ``dw = R_m^T (dd + [d]x dtheta_a) + [w]x omega``;
-    ``u = S^-1(phi) w`` (:func:`_se3_translation`, :func:`_se3_translation_derivative`);
-    ``F = -R_m K_u u``, ``m = -R_m K_phi phi``, at ``(x_a + x_b) / 2``. In both,
-    ``d(-R k) = -[-R k]x dtheta_a + R [k]x omega - R dk`` (``omega = 0`` for ``G``).
+    ``omega = Jr(phi / 2) dphi / 2`` (:func:`_half_right_jacobian`); ``w = R_m^T d``,
+    ``dw = R_m^T (dd + [d]x dtheta_a) + [w]x omega``; ``u = S^-1(phi) w`` (:func:`_se3_translation`,
+    :func:`_se3_translation_derivative`); ``F = -R_m K_u u``, ``m = -R_m K_phi phi``, at
+    ``(x_a + x_b) / 2``. In both, ``d(-R k) = -[-R k]x dtheta_a + R [k]x omega - R dk`` (``omega = 0``
+    for ``G``).
 
     Parameters
     ----------
@@ -824,18 +836,14 @@ def _bushing_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray) -> _Pairs:
     G = R[:, a] @ asm.bushing_axes
     Gt = np.swapaxes(G, -1, -2)
     phi = rotvecs_from_matrices(Gt @ R[:, b] @ asm.bushing_axes)
-    inverse_left, right_half = _rotation_jacobians(phi)
-    turn_b = inverse_left @ Gt
+    turn_b = _inverse_left_jacobian(phi) @ Gt
     d_phi = np.stack([_turn_jacobian(-turn_b), _turn_jacobian(turn_b)], axis=2)  # (B, kb, 2, 3, 6)
     d_d = d_xb - d_xa
     d_d[:, :, 0] += _turn_jacobian(skew(d))  # the frame G turns with body a: + [d]x dtheta_a
-    on_a = np.zeros((2, 1, 1))
-    on_a[0] = 1.0
     k_u, k_phi = asm.bushing_stiffness[..., :3], asm.bushing_stiffness[..., 3:]
     u = np.einsum("bkji,bkj->bki", G, d)
     frame = G
     d_u = Gt[:, :, None] @ d_d
-    force_turn = moment_turn = np.zeros((*phi.shape[:2], 2, 3, 6))
     at, d_at = xb, d_xb
     intrinsic = asm.bushing_intrinsic
     if intrinsic.any():
@@ -843,7 +851,7 @@ def _bushing_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray) -> _Pairs:
         Rm = G @ half
         Rmt = np.swapaxes(Rm, -1, -2)
         w = np.einsum("bkji,bkj->bki", Rm, d)
-        omega = 0.5 * right_half[:, :, None] @ d_phi
+        omega = 0.5 * _half_right_jacobian(phi)[:, :, None] @ d_phi
         d_w = Rmt[:, :, None] @ d_d + skew(w)[:, :, None] @ omega
         S_inv = _se3_translation(phi[..., None, :], np.eye(3))  # columns S^-1 e_j (S is symmetric)
         d_u_mid = S_inv[:, :, None] @ d_w + _se3_translation_derivative(phi, w)[:, :, None] @ d_phi
@@ -853,26 +861,19 @@ def _bushing_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray) -> _Pairs:
         u = np.where(which, u_mid, u)
         frame = np.where(which[..., None], Rm, G)
         d_u = np.where(which[..., None, None], d_u_mid, d_u)
-        zero = np.zeros_like(omega)
-        Ku_u = skew(k_u * u)[:, :, None]
-        Kphi_phi = skew(k_phi * phi)[:, :, None]
-        force_turn = np.where(which[..., None, None], Rm[:, :, None] @ Ku_u @ omega, zero)
-        moment_turn = np.where(which[..., None, None], Rm[:, :, None] @ Kphi_phi @ omega, zero)
         at = np.where(which, mid, xb)
         d_at = np.where(which[..., None, None], 0.5 * (d_xa + d_xb), d_xb)
     force = -np.einsum("bkij,bkj->bki", frame, k_u * u)
     moment = -np.einsum("bkij,bkj->bki", frame, k_phi * phi)
-    frame_a = frame[:, :, None]
-    d_force = (
-        on_a * _turn_jacobian(-skew(force))[:, :, None]
-        + force_turn
-        - (frame_a * k_u[..., None, None, :]) @ d_u
-    )
-    d_moment = (
-        on_a * _turn_jacobian(-skew(moment))[:, :, None]
-        + moment_turn
-        - (frame_a * k_phi[..., None, None, :]) @ d_phi
-    )
+    frame_k = frame[:, :, None]
+    d_force = -(frame_k * k_u[..., None, None, :]) @ d_u
+    d_moment = -(frame_k * k_phi[..., None, None, :]) @ d_phi
+    d_force[:, :, 0, :, 3:] -= skew(force)  # the frame turns with body a
+    d_moment[:, :, 0, :, 3:] -= skew(moment)
+    if intrinsic.any():  # and the mid-frame with omega
+        which = intrinsic[None, :, None, None, None]
+        d_force += np.where(which, Rm[:, :, None] @ skew(k_u * u)[:, :, None] @ omega, 0.0)
+        d_moment += np.where(which, Rm[:, :, None] @ skew(k_phi * phi)[:, :, None] @ omega, 0.0)
     return _Pairs(a, b, force, at, at, d_force, d_moment, d_at, d_at)
 
 
