@@ -7,7 +7,8 @@ For each size (9: the example itself; more: its load cases replicated, ``bench_c
 ``hardpoints.identify`` with the default (the ideal joints solved together) and with
 ``together=False`` (``--pairwise``), each tree in a fresh process with its ``src`` first on
 ``PYTHONPATH`` (export an earlier commit with ``git archive``). Printed: the largest difference of
-each part's free-fit cost, and over the joints of each reported figure (location, axis, covariance,
+each part's free-fit cost (of the fits both trees made, per mode: they are made where a model test
+reads them), and over the joints of each reported figure (location, axis, covariance,
 95% error, rms residual, the model test's p-value), relative to its largest magnitude. ``--block``
 and ``--cache`` set the AFTER tree's ``likelihood._solver.CASE_BLOCK`` and ``CACHE_BYTES`` (to
 compare blocks of load cases against one block). ``--modes`` picks the runs compared, of
@@ -40,17 +41,18 @@ if block != "-":
     _solver.CASE_BLOCK = int(block)
 if cache != "-":
     _solver.CACHE_BYTES = int(cache)
-got = {"free": []}
+got = {"free": {}}
 free_fits = pipeline.free_fits
 def recorded(*args, **kwargs):
     fits = free_fits(*args, **kwargs)
-    got["free"].append(fits.cost.copy())
+    got["free"][mode].append(fits.cost.copy())
     return fits
 pipeline.free_fits = recorded
 measurement = hp.read_measurement(source)
 mechanism = hp.read_mechanism(sys.argv[5])
 all_modes = {"together": {}, "pairwise": {"together": False}, "closed_form": {"estimator": "closed_form"}}
 for mode, options in ((m, all_modes[m]) for m in modes):
+    got["free"][mode] = []
     result = hp.identify(measurement, mechanism, **options)
     got[mode] = {
         j.name: {
@@ -104,8 +106,18 @@ def main(argv: list[str] | None = None) -> None:
                 bench_csv.write_cases_csv(csv, n_cases)
             a = _run(args.before, csv, Path(tmp) / "a.pkl", "-", "-", args.modes)
             b = _run(args.after, csv, Path(tmp) / "b.pkl", args.block, args.cache, args.modes)
-            free = max((_largest(x, y) for x, y in zip(a["free"], b["free"], strict=True)), default=0.0)
-            print(f"{n_cases:>7,} cases: free-fit costs {free:.1e}")
+            # (the parts' shared free fits are made where a pairwise fit's model test is read: a tree
+            # may make fewer, those of a pairwise fit the joints solved together replace)
+            made = {mode: (len(a["free"][mode]), len(b["free"][mode])) for mode in a["free"]}
+            free = max(
+                (_largest(x, y) for mode in a["free"] for x, y in zip(a["free"][mode], b["free"][mode])),
+                default=0.0,
+            )
+            counts = ", ".join(f"{mode} {n_a}/{n_b}" for mode, (n_a, n_b) in made.items() if n_a != n_b)
+            print(
+                f"{n_cases:>7,} cases: free-fit costs {free:.1e}"
+                + (f" (made before/after: {counts})" if counts else "")
+            )
             for mode in args.modes.split(","):
                 worst: dict[str, float] = {}
                 for name, figures in a[mode].items():

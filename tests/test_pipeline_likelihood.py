@@ -419,3 +419,33 @@ def test_a_joint_solved_together_is_determined_where_the_mechanisms_profile_clos
         assert not kept and any(n.startswith("solved together with") for n in a.notes), a.notes
         assert not np.array_equal(a.location, b.location)
         assert a.well_determined and b.well_determined, a.name
+
+
+def test_a_joint_not_determined_together_keeps_its_pairwise_fit_to_the_last_bit():
+    """Seed 1 of the paper's protocol at 0.05 mm: solved together, the rack joint's profile does not
+    close (not determined together), pairwise it does: it keeps its pairwise fit, whose estimate and
+    results identify makes only there (a joint the together fit replaces has its pairwise fit solved,
+    the together fit's start, and no more): every figure and note that of ``together=False``, which
+    makes each pairwise fit whole, to the last bit, but the note saying why it is kept."""
+    from hardpoints import io, sim
+
+    simulation = sim.simulate(
+        io.read_model("mcpherson"), fz=[1000, 4000, 7000], rack=[-40, 0, 40], noise_mm=0.05, seed=1
+    )
+    together = hp.identify(simulation.measurement, simulation.mechanism)
+    pairwise = hp.identify(simulation.measurement, simulation.mechanism, together=False)
+    kept = [
+        (a, b)
+        for a, b in zip(together.joints, pairwise.joints, strict=True)
+        if any("its pairwise fit, which the data determine, is kept" in n for n in a.notes)
+    ]
+    assert [a.name for a, _ in kept] == ["tie_rod_inner"]
+    for a, b in kept:
+        assert a.well_determined == b.well_determined
+        for key in ("location", "axis", "covariance_mm2", "residuals_mm", "trajectory_mm"):
+            np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
+        assert vars(a.model_test) == vars(b.model_test)
+        for pa, pb in zip(a.in_part_frames, b.in_part_frames, strict=True):
+            np.testing.assert_array_equal(pa.location, pb.location)
+        why = [n for n in a.notes if "is kept" in n]
+        assert len(why) == 1 and [n for n in a.notes if n != why[0]] == b.notes

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -22,10 +23,14 @@ from .likelihood import (
     FreeFits,
     IdealJoint,
     JointLikelihood,
+    JointStart,
+    SolvedJoint,
     Verdict,
+    finish_joint,
     fit_joint,
     fit_mechanism,
     free_fits,
+    solve_joint,
 )
 from .measurement import Measurement, OwnedPoints
 from .mechanism import JointSpec, Mechanism
@@ -332,19 +337,25 @@ def _identify(
         )
     draws = _monte_carlo_draws(points, used, ref, noise, monte_carlo, seed, step, factors=factors)
     problems = []
-    likelihoods: list[JointLikelihood | None] = []
+    pairwise: list[_Pairwise | None] = []
     free = None
     selections: list[TypeSelection | None] = []
     if any(spec.candidates is not None for spec in mechanism.joints) or (
         estimator == "maximum_likelihood" and any(_fitted_by_likelihood(spec) for spec in mechanism.joints)
-    ):
-        free = free_fits(points, used, fit, ref, sigma_mm=noise)  # each part once, for every joint it carries
+    ):  # each part once, for every joint it carries; made when first read (a model test of a pairwise fit)
+        free = _Once(functools.partial(free_fits, points, used, fit, ref, sigma_mm=noise))
     given = _estimate_given(mechanism.joints, measurement, fit, parts, noise, max_sigma_mm, solver)
+    deferred = (
+        _deferred_pairwise(mechanism, parts, fit)
+        if estimator == "maximum_likelihood" and options.together
+        else set()
+    )
     for k, spec in enumerate(mechanism.joints):
         selection = None
         if spec.candidates is not None:  # the data choose the type; then as if it had been given
             spec, selection = _choose_type(
-                spec, measurement, points, used, fit, parts, free, noise, noise_mm is not None, shape,
+                spec, measurement, points, used, fit, parts, None if free is None else free(), noise,
+                noise_mm is not None, shape,
                 np.random.default_rng([k, 0 if seed is None else seed]),
             )  # fmt: skip
         selections.append(selection)
@@ -352,20 +363,27 @@ def _identify(
             problem = given.pop(k)
         else:
             problem = _estimate_joint(spec, measurement, fit, parts, noise, max_sigma_mm, solver)
-        likely = None
+        solved = None
         if estimator == "maximum_likelihood" and problem.kind.likelihood is not None:
-            problem, likely = _maximum_likelihood(
+            problem, solved = _maximum_likelihood(
                 problem, spec, points, used, fit, free, ref, noise, noise_mm is not None,
-                uncertainty == "first_order", shape,
+                uncertainty == "first_order", shape, deferred=deferred is None or k in deferred,
             )  # fmt: skip
         problems.append(problem)
-        likelihoods.append(likely)
+        pairwise.append(solved)
         step()
+    likelihoods: list[JointLikelihood | None] = [None] * len(problems)
     if estimator == "maximum_likelihood" and options.together:
         _solve_together(
-            problems, likelihoods, points, used, fit, parts, ref, noise, noise_mm is not None,
+            problems, pairwise, likelihoods, points, used, fit, parts, ref, noise, noise_mm is not None,
             uncertainty == "first_order", shape,
         )  # fmt: skip
+    # the pairwise fits' estimates and results, of the joints whose fit solved together does not
+    # replace theirs
+    for k, alone in enumerate(pairwise):
+        if alone is not None and likelihoods[k] is None:
+            problems[k], likelihoods[k] = alone.problem(problems[k]), alone.fit()
+    del pairwise
     firsts: list[JointUncertainty | None] = [None] * len(problems)
     gains: list = [None] * len(problems)
     if uncertainty == "first_order":
@@ -1160,26 +1178,75 @@ def _fitted_by_likelihood(spec: JointSpec) -> bool:
     return kind is not None and kind.likelihood is not None
 
 
+@dataclass(eq=False)
+class _Pairwise:
+    """An ideal joint's pairwise maximum likelihood (:func:`_maximum_likelihood`) solved, its results
+    (covariances, verdict, model test) made when first asked, :meth:`fit`: a joint whose fit solved
+    together replaces its own needs its estimate alone, ``start`` (measurement frame), the together
+    fit's start (:func:`_solve_together`).
+
+    A deferred fit leaves the closed form's estimate in the joint's problem (``pending``), which
+    :meth:`problem` replaces where the pairwise fit is kept.
+
+    ``inputs()``: the marks (in the fit's frame), their mask and their noise it was solved from,
+    made again from the arrays of :func:`identify` (not held); ``turn``: the fit's frame
+    (:func:`_maximum_likelihood`), None for the measurement's; ``free_cost()``: the model test's free
+    fits' cost, when the solve did not have it (the parts' shared free fits, made when first read).
+    """
+
+    solved: SolvedJoint | None
+    start: JointStart
+    inputs: Callable[[], tuple[np.ndarray, np.ndarray, float | np.ndarray]]
+    turn: np.ndarray | None
+    free_cost: Callable[[], float | None] | None = None
+    finished: JointLikelihood | None = None
+    pending: bool = False
+
+    def problem(self, problem: JointProblem) -> JointProblem:
+        """``problem`` with the pairwise estimate in place of the closed form's (:func:`_estimated`),
+        where a deferred fit (``pending``) left it out: put in once, where the fit is kept."""
+        if not self.pending:
+            return problem
+        self.pending = False
+        return _estimated(problem, self.start)
+
+    def fit(self) -> JointLikelihood:
+        """The pairwise fit's :class:`~hardpoints.likelihood.JointLikelihood`, in the measurement
+        frame: :func:`~hardpoints.likelihood.fit_joint`'s, to the bit."""
+        if self.finished is None:
+            assert self.solved is not None
+            marks, used, sigma = self.inputs()
+            free_cost = None if self.free_cost is None else self.free_cost()
+            likely = finish_joint(self.solved, marks, used, sigma_mm=sigma, free_cost=free_cost)
+            self.finished = likely if self.turn is None else _turned(likely, self.turn)
+        return self.finished
+
+
 def _maximum_likelihood(
     problem: JointProblem,
     spec: JointSpec,
     points: np.ndarray,
     used: np.ndarray,
     fit: PoseFit,
-    free: FreeFits | None,
+    free: Callable[[], FreeFits] | None,
     reference: int,
     noise: float,
     noise_given: bool,
     with_covariances: bool,
     shape: NoiseShape | None = None,
-) -> tuple[JointProblem, JointLikelihood]:
+    deferred: bool = False,
+) -> tuple[JointProblem, _Pairwise]:
     """The joint-constrained maximum likelihood of an ideal joint, started at its closed form and
     at the poses already fitted (``fit``); its covariances only ``with_covariances``. The model
-    test's free fit is the parts' own (``free``) when both parts have their poses in the same load
-    cases (the joint's), else the fit fits its own.
+    test's free fit is the parts' own (``free()``, read only when the model test is: a deferred fit's
+    when its results are) when both parts have their poses in the same load cases (the joint's), else
+    the fit fits its own.
 
     Returns the problem with the maximum-likelihood estimate in place of the closed form's
-    (described on the same relative motion: its residuals, singular values and notes), and the fit.
+    (:func:`_estimated`), and the fit (:class:`_Pairwise`): its results made now; or, ``deferred``
+    (a joint the joints solved together may replace: :func:`_deferred_pairwise`), the problem as it
+    is and the fit, its estimate put in the problem and its results made where they are kept
+    (:meth:`_Pairwise.problem`, :meth:`_Pairwise.fit`).
     The noise is the given one, else estimated from the fit's own residuals (an F test then).
     With a noise ``shape`` each coordinate is weighted by its own 1-sigma, ``noise * shape.sigma``
     along the instrument's axes: the marks are fitted in the instrument's frame (where each mark's
@@ -1187,7 +1254,6 @@ def _maximum_likelihood(
     part frame) and the estimate and its covariance turned back (:func:`_turned`).
     """
     k1, k2 = problem.parts
-    marks = points[:, [k1, k2]]
     start, guess, near = problem.estimate.params, spec.guess, problem.context.reference_point
     sigma: float | np.ndarray = noise
     turn = None
@@ -1195,41 +1261,74 @@ def _maximum_likelihood(
         sigma = noise * shape.sigma[:, [k1, k2]]
         if not shape.aligned:
             turn = shape.rotation  # R_measurement_instrument: the marks in the instrument's frame
-            marks = marks @ turn
             start = _turned_params(start, turn.T)
             guess = None if guess is None else turn.T @ guess
             near = turn.T @ near
+
+    def inputs() -> tuple[np.ndarray, np.ndarray, float | np.ndarray]:
+        marks = points[:, [k1, k2]]
+        return (marks if turn is None else marks @ turn), used[:, [k1, k2]], sigma
+
     assert problem.kind.likelihood is not None  # (an ideal type: the caller checked)
-    likely = fit_joint(
-        problem.kind.likelihood,
-        marks,
-        used[:, [k1, k2]],
-        sigma_mm=sigma,
-        reference=reference,
-        noise="given" if noise_given else "estimated",
-        start=start,
-        guess=guess,
-        near=near,
-        parts=spec.parts,
-        poses=_pair_poses(fit, k1, k2, turn),
-        covariances=with_covariances,
-        # the shared free fits weigh every coordinate alike: with a noise shape the fit makes its own
-        free_cost=None if shape is not None else _free_cost(free, fit, k1, k2),
-    )
+    marks, pair_used, _ = inputs()
+    options: dict[str, Any] = {
+        "sigma_mm": sigma,
+        "reference": reference,
+        "noise": "given" if noise_given else "estimated",
+        "start": start,
+        "guess": guess,
+        "near": near,
+        "parts": spec.parts,
+        "poses": _pair_poses(fit, k1, k2, turn),
+        "covariances": with_covariances,
+    }
+    # the shared free fits weigh every coordinate alike: with a noise shape the fit makes its own
+    shared = shape is None and free is not None and np.array_equal(fit.fitted[:, k1], fit.fitted[:, k2])
+    if deferred:
+        free_cost = None
+        if shared:
+            assert free is not None
+            options["free_cost"] = float("nan")  # (the model test's, given when finished)
+            free_cost = functools.partial(_free_cost, free, fit, k1, k2)
+        solved = solve_joint(problem.kind.likelihood, marks, pair_used, **options)
+        estimated = solved.start if turn is None else _turned_start(solved.start, turn)
+        return problem, _Pairwise(solved, estimated, inputs, turn, free_cost, pending=True)
+    options["free_cost"] = _free_cost(free, fit, k1, k2) if shared else None
+    likely = fit_joint(problem.kind.likelihood, marks, pair_used, **options)
     if turn is not None:
         likely = _turned(likely, turn)
-    estimate = problem.kind.describe(likely.params, problem.motion, problem.context)
-    if not likely.converged:
+    pair = _Pairwise(None, _start_of(likely), inputs, turn, None, likely)
+    return _estimated(problem, pair.start), pair
+
+
+def _estimated(problem: JointProblem, start: JointStart) -> JointProblem:
+    """``problem`` with the pairwise maximum-likelihood estimate ``start`` (measurement frame) in
+    place of the closed form's, described on the same relative motion (its residuals, singular
+    values and notes, one more when the fit did not converge)."""
+    estimate = problem.kind.describe(start.params, problem.motion, problem.context)
+    if not start.converged:
         estimate.notes.append(
-            f"the maximum-likelihood fit did not converge in {likely.iterations} iterations: the estimate "
-            "is where it stopped"
+            f"the maximum-likelihood fit did not converge in {start.iterations} iterations: the "
+            "estimate is where it stopped"
         )
-    return replace(problem, estimate=estimate), likely
+    return replace(problem, estimate=estimate)
 
 
-def _groups(problems: list[JointProblem], ideal: list[int]) -> list[list[int]]:
-    """The joints ``ideal`` (indices into ``problems``) grouped by connected parts (the part graph
-    of those joints), each group in the joints' order, the groups in the order of their first joint."""
+def _start_of(likely: JointLikelihood) -> JointStart:
+    """A pairwise fit's estimate alone, the fields of :class:`~hardpoints.likelihood.JointStart`."""
+    return JointStart(
+        likely.params, likely.shapes, likely.R_world_1, likely.t_world_1, likely.R_1_2, likely.t_1_2,
+        likely.iterations, likely.converged,
+    )  # fmt: skip
+
+
+def _together_groups(
+    names: list[str], pairs: list[tuple[int, int]], ideal: list[int], fit: PoseFit, parts: tuple[str, ...]
+) -> list[tuple[list[int], str | None]]:
+    """The joints ``ideal`` (indices into ``names``, the joints' names, and ``pairs``, their parts'
+    indices into ``parts``) grouped by connected parts (the part graph of those joints), each group
+    in the joints' order, the groups in the order of their first joint; those of two joints or more,
+    each with why it cannot be solved together (:func:`_why_pairwise`), None when it can."""
     root: dict[int, int] = {}
 
     def find(p: int) -> int:
@@ -1238,38 +1337,56 @@ def _groups(problems: list[JointProblem], ideal: list[int]) -> list[list[int]]:
         return p
 
     for k in ideal:
-        a, b = (find(p) for p in problems[k].parts)
+        a, b = (find(p) for p in pairs[k])
         root[max(a, b)] = min(a, b)
     groups: dict[int, list[int]] = {}
     for k in ideal:
-        groups.setdefault(find(problems[k].parts[0]), []).append(k)
-    return list(groups.values())
+        groups.setdefault(find(pairs[k][0]), []).append(k)
+    return [
+        (group, _why_pairwise(names, pairs, group, fit, parts)) for group in groups.values() if len(group) > 1
+    ]
 
 
 def _why_pairwise(
-    problems: list[JointProblem], group: list[int], fit: PoseFit, parts: tuple[str, ...]
+    names: list[str], pairs: list[tuple[int, int]], group: list[int], fit: PoseFit, parts: tuple[str, ...]
 ) -> str | None:
     """Why the ideal joints ``group`` (connected by their parts) cannot be solved together, or None."""
-    members = sorted({p for k in group for p in problems[k].parts})
-    names = ", ".join(repr(problems[k].name) for k in group)
+    members = sorted({p for k in group for p in pairs[k]})
+    named = ", ".join(repr(names[k]) for k in group)
     if len(group) != len(members) - 1:
         return (
-            f"the ideal joints {names} form a loop (their parts {', '.join(parts[p] for p in members)}): "
+            f"the ideal joints {named} form a loop (their parts {', '.join(parts[p] for p in members)}): "
             "the likelihood solved together takes a tree of ideal joints (a loop's closure would be a "
             "constraint, not modelled); the pairwise fit is kept"
         )
     fitted = fit.fitted[:, members]
     if not (fitted == fitted[:, :1]).all():
         return (
-            f"the parts {', '.join(parts[p] for p in members)} of the ideal joints {names} do not have their "
+            f"the parts {', '.join(parts[p] for p in members)} of the ideal joints {named} do not have their "
             "poses in the same load cases: they are not solved together (the likelihood solved together "
             "takes the load cases where every part has a pose); the pairwise fit is kept"
         )
     return None
 
 
+def _deferred_pairwise(mechanism: Mechanism, parts: tuple[str, ...], fit: PoseFit) -> set[int] | None:
+    """The joints whose pairwise maximum likelihood the joints solved together may replace (those of
+    the groups :func:`_solve_together` solves): their pairwise results are made only if read
+    (:class:`_Pairwise`); None: every one's, when a joint's type is chosen by the data (the groups
+    then known only once chosen)."""
+    if any(spec.candidates is not None for spec in mechanism.joints):
+        return None
+    names = [spec.name for spec in mechanism.joints]
+    pairs = [(parts.index(spec.parts[0]), parts.index(spec.parts[1])) for spec in mechanism.joints]
+    ideal = [k for k, spec in enumerate(mechanism.joints) if _fitted_by_likelihood(spec)]
+    return {
+        k for group, why in _together_groups(names, pairs, ideal, fit, parts) if why is None for k in group
+    }
+
+
 def _solve_together(
     problems: list[JointProblem],
+    pairwise: list[_Pairwise | None],
     likelihoods: list[JointLikelihood | None],
     points: np.ndarray,
     used: np.ndarray,
@@ -1281,9 +1398,10 @@ def _solve_together(
     with_covariances: bool,
     shape: NoiseShape | None,
 ) -> None:
-    """The ideal joints whose pairwise maximum likelihood ran, re-estimated together where they form a
-    tree (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise fits): each such joint's
-    problem and fit replaced in place (``problems``, ``likelihoods``); a group that cannot be solved
+    """The ideal joints whose pairwise maximum likelihood ran (``pairwise``), re-estimated together
+    where they form a tree (:func:`hardpoints.likelihood.fit_mechanism`, started from the pairwise
+    estimates): each such joint's problem replaced in place (``problems``) and its fit solved together
+    set (``likelihoods``, None for a joint that keeps its pairwise fit); a group that cannot be solved
     together keeps its pairwise fits, with a note on each joint saying why. A joint not determined
     together (by the profile, the mechanism's: where it does not close, or the together information
     less its noise-made excess is singular; by the share, its own above ``NOISE_SHARE``) but
@@ -1292,11 +1410,9 @@ def _solve_together(
     The marks are weighed as :func:`_maximum_likelihood` weighs them: with a noise ``shape``, each
     coordinate by ``noise * shape.sigma``, fitted in the instrument's frame and turned back.
     """
-    ideal = [k for k, likely in enumerate(likelihoods) if likely is not None]
-    for group in _groups(problems, ideal):
-        if len(group) < 2:
-            continue
-        why = _why_pairwise(problems, group, fit, parts)
+    ideal = [k for k, alone in enumerate(pairwise) if alone is not None]
+    names, pairs = [problem.name for problem in problems], [problem.parts for problem in problems]
+    for group, why in _together_groups(names, pairs, ideal, fit, parts):
         members = sorted({p for k in group for p in problems[k].parts})
         marks = points if members == list(range(points.shape[1])) else points[:, members]  # no copy of all
         sigma: float | np.ndarray = noise if shape is None else noise * shape.sigma[:, members]
@@ -1305,9 +1421,9 @@ def _solve_together(
             marks = marks @ turn
         start = {}
         for k in group:
-            likely = likelihoods[k]
-            assert likely is not None
-            start[problems[k].name] = likely if turn is None else _turned(likely, turn.T)
+            alone = pairwise[k]
+            assert alone is not None
+            start[problems[k].name] = alone.start if turn is None else _turned_start(alone.start, turn.T)
         near = {
             problems[k].name: problems[k].context.reference_point @ (np.eye(3) if turn is None else turn)
             for k in group
@@ -1328,15 +1444,16 @@ def _solve_together(
             except (MechanismError, MeasurementError, IdentificationError) as error:
                 why = f"the ideal joints could not be solved together ({error}); the pairwise fit is kept"
         for k in group:
-            problem = problems[k]
+            problem, alone = problems[k], pairwise[k]
+            assert alone is not None
             if together is None:
+                problems[k] = problem = alone.problem(problem)
                 problem.estimate.notes.append(str(why))
                 continue
             likely = together.joints[problem.name]
             others = ", ".join(repr(problems[o].name) for o in group if o != k)
-            alone = likelihoods[k]
-            assert alone is not None
-            if not likely.determined and alone.determined:
+            if not likely.determined and alone.fit().determined:
+                problems[k] = problem = alone.problem(problem)
                 problem.estimate.notes.append(_kept_pairwise_note(likely, others))
                 continue
             if turn is not None:
@@ -1434,11 +1551,30 @@ def _choose_type(
     return JointSpec(spec.name, selection.chosen, spec.parts, spec.guess, spec.export_name), selection
 
 
-def _free_cost(free: FreeFits | None, fit: PoseFit, k1: int, k2: int) -> float | None:
-    """The free fits' cost of parts ``k1`` and ``k2`` over the joint's load cases, if ``free`` has it."""
+def _free_cost(
+    free: FreeFits | Callable[[], FreeFits] | None, fit: PoseFit, k1: int, k2: int
+) -> float | None:
+    """The free fits' cost of parts ``k1`` and ``k2`` over the joint's load cases, if ``free`` (or
+    ``free()``) has it."""
     if free is None or not np.array_equal(fit.fitted[:, k1], fit.fitted[:, k2]):
         return None
+    if callable(free):
+        free = free()
     return float(free.cost[k1] + free.cost[k2])
+
+
+class _Once:
+    """``evaluate()``, made at the first call and kept for the next ones."""
+
+    def __init__(self, evaluate: Callable[[], FreeFits]) -> None:
+        self._evaluate: Callable[[], FreeFits] | None = evaluate
+        self._value: FreeFits | None = None
+
+    def __call__(self) -> FreeFits:
+        if self._value is None:
+            assert self._evaluate is not None
+            self._value, self._evaluate = self._evaluate(), None
+        return self._value
 
 
 def _pair_poses(fit: PoseFit, k1: int, k2: int, turn: np.ndarray | None = None) -> PoseFit:
@@ -1486,6 +1622,15 @@ def _turned(likely: JointLikelihood, Q: np.ndarray) -> JointLikelihood:
         R_world_1=Q @ likely.R_world_1,
         t_world_1=likely.t_world_1 @ Q.T,
     )
+
+
+def _turned_start(start: JointStart, Q: np.ndarray) -> JointStart:
+    """A pairwise estimate made in a frame turned by ``Q^T``, in the measurement frame again, as
+    :func:`_turned` turns its fit: its joint and S1's poses turned by ``Q``."""
+    return replace(
+        start, params=_turned_params(start.params, Q), R_world_1=Q @ start.R_world_1,
+        t_world_1=start.t_world_1 @ Q.T,
+    )  # fmt: skip
 
 
 def _likelihood_uncertainty(problem: JointProblem, likely: JointLikelihood) -> JointUncertainty:

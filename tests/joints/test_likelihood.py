@@ -2,6 +2,8 @@
 exact constructions (hardpoints.testing), finite differences, dense linear algebra, the statistics of
 noise draws (efficiency against the Cramer-Rao bound, coverage, the model test's p-values)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -16,8 +18,10 @@ from hardpoints.likelihood import (
     _model,
     _solver,
     cramer_rao_bound,
+    finish_joint,
     fit_joint,
     part_frame,
+    solve_joint,
 )
 from hardpoints.testing import rotations_about, two_part_scene
 
@@ -522,6 +526,58 @@ def test_a_masked_load_case_is_the_load_case_deleted():
         for key in ("location", "axis", "axis2"):
             if getattr(first, key) is not None:
                 assert np.abs(getattr(first, key) - getattr(second, key)).max() < 1e-9
+
+
+def _assert_bitwise(a, b, where="result"):
+    """Two results equal field by field to the last bit (arrays with their NaNs, nested dataclasses)."""
+    if dataclasses.is_dataclass(a):
+        assert type(a) is type(b), where
+        for f in dataclasses.fields(a):
+            _assert_bitwise(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, (tuple, list)):
+        assert len(a) == len(b), where
+        for k, (x, y) in enumerate(zip(a, b)):
+            _assert_bitwise(x, y, f"{where}[{k}]")
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for k in a:
+            _assert_bitwise(a[k], b[k], f"{where}[{k!r}]")
+    elif isinstance(a, np.ndarray):
+        assert a.shape == b.shape and a.tobytes() == np.asarray(b).tobytes(), where
+    elif isinstance(a, float) and np.isnan(a):
+        assert isinstance(b, float) and np.isnan(b), where
+    else:
+        assert a == b, where
+
+
+@pytest.mark.parametrize(
+    "kind, options",
+    [
+        ("spherical", {}),
+        ("revolute", {"verdict": "share", "noise": "estimated"}),
+        ("cylindrical", {"covariances": False}),
+        ("spherical", {"cost_only": True}),
+    ],
+)
+def test_a_fit_solved_then_finished_is_fit_joint_s_to_the_bit(kind, options):
+    # identify solves the pairwise fits of the joints solved together and finishes (covariances,
+    # verdict, model test) only those whose together fit does not replace theirs: from the marks given
+    # again, its problem and normal equations made again at the estimate
+    measurement, _, _ = two_part_scene(kind, np.random.default_rng(55), noise_mm=SIGMA)
+    points = measurement.points
+    used = np.ones(points.shape[:3], dtype=bool)
+    used[4, 1, 0] = False
+    fitted = fit_joint(kind, points, used, sigma_mm=SIGMA, **options)
+    solved = solve_joint(kind, points, used, sigma_mm=SIGMA, **options)
+    _assert_bitwise(finish_joint(solved, points, used, sigma_mm=SIGMA), fitted)
+    for name in ("params", "shapes", "R_world_1", "t_world_1", "R_1_2", "t_1_2", "iterations", "converged"):
+        _assert_bitwise(getattr(solved.start, name), getattr(fitted, name), name)
+    # the model test's free cost given when finished: as if given to the fit
+    given = fit_joint(kind, points, used, sigma_mm=SIGMA, free_cost=0.5 * fitted.cost, **options)
+    placeholder = solve_joint(kind, points, used, sigma_mm=SIGMA, free_cost=float("nan"), **options)
+    finished = finish_joint(placeholder, points, used, sigma_mm=SIGMA, free_cost=0.5 * fitted.cost)
+    _assert_bitwise(finished, given)
+    assert given.model_test.cost_free == 0.5 * fitted.cost != fitted.model_test.cost_free
 
 
 # ------------------------------------------------------------------------------- the noise model

@@ -14,6 +14,9 @@ defined by the part's estimated shape alone: :func:`part_frame`) does not depend
   load cases eliminated (Schur complement, :mod:`._solver`: linear in the number of load
   cases); its covariance (the inverse information at the estimate: the Cramer-Rao bound
   there), the noise the residuals show, and a model test against the free rigid fits.
+  :func:`solve_joint` and :func:`finish_joint`: the same in two steps, the estimate
+  (:class:`SolvedJoint`, its :class:`JointStart`), then, where they are read, its results (to the
+  bit ``fit_joint``'s): ``identify``'s pairwise fits that the joints solved together may replace.
 - :func:`fit_mechanism`: a mechanism's ideal joints solved together (a tree of :class:`IdealJoint`:
   every part's shape and, per load case, one root's pose and every joint's coordinates, so a part
   carried by several joints has one shape and one pose), from the pairwise fits as its start;
@@ -48,10 +51,14 @@ from ._estimate import (
     NOISE_SHARE,
     CramerRao,
     JointLikelihood,
+    JointStart,
     ModelTest,
     ParamsCovariance,
+    SolvedJoint,
     cramer_rao_bound,
+    finish_joint,
     fit_joint,
+    solve_joint,
 )
 from ._free import FreeFits, free_fits
 from ._mechanism import IdealJoint, MechanismLikelihood, fit_mechanism
@@ -70,15 +77,19 @@ __all__ = [
     "FreeFits",
     "IdealJoint",
     "JointLikelihood",
+    "JointStart",
     "MechanismInformation",
     "MechanismLikelihood",
     "ModelTest",
     "ParamsCovariance",
+    "SolvedJoint",
     "Verdict",
     "cramer_rao_bound",
+    "finish_joint",
     "fit_joint",
     "fit_mechanism",
     "free_fits",
     "mechanism_cramer_rao_bound",
     "part_frame",
+    "solve_joint",
 ]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -29,6 +29,8 @@ from ._model import Problem, State, in_part_frames, jacobian_blocks, part_frames
 from ._solver import (
     CONVERGENCE,
     NormalEquations,
+    Solution,
+    block_equations,
     block_normal_equations,
     blocked_information,
     case_blocks,
@@ -50,6 +52,10 @@ __all__ = [
     "JointLikelihood",
     "CramerRao",
     "fit_joint",
+    "solve_joint",
+    "finish_joint",
+    "JointStart",
+    "SolvedJoint",
     "cramer_rao_bound",
 ]
 
@@ -713,6 +719,141 @@ def fit_joint(
     -------
     JointLikelihood
     """
+    solved, checked, solution = _solved(
+        kind, points, used, sigma_mm, reference, noise, start, guess, near, parts, max_iterations, tolerance,
+        poses, covariances, free_cost, noise_correction, max_noise_share, cost_only, verdict,
+    )  # fmt: skip
+    return _finished(solved, *checked, sigma_mm, solution)
+
+
+@dataclass(frozen=True, eq=False)
+class JointStart:
+    """A pairwise fit's estimate alone (:func:`solve_joint`), what
+    :func:`~._mechanism.fit_mechanism` starts from: the fields of the same names of the
+    :class:`JointLikelihood` that :func:`finish_joint` makes of it (the same arrays).
+
+    Attributes
+    ----------
+    params : Params
+    shapes : tuple of ndarray, shapes (M, 3), mm
+    R_world_1 : ndarray, shape (L, 3, 3)
+    t_world_1 : ndarray, shape (L, 3), mm
+    R_1_2 : ndarray, shape (L, 3, 3)
+    t_1_2 : ndarray, shape (L, 3), mm
+    iterations : int
+    converged : bool
+    """
+
+    params: Params
+    shapes: tuple[np.ndarray, np.ndarray]
+    R_world_1: np.ndarray
+    t_world_1: np.ndarray
+    R_1_2: np.ndarray
+    t_1_2: np.ndarray
+    iterations: int
+    converged: bool
+
+
+@dataclass(frozen=True, eq=False)
+class SolvedJoint:
+    """A pairwise fit solved (:func:`solve_joint`), its results not computed yet: what
+    :func:`finish_joint` needs besides the marks, which it takes again (not held here: the
+    problem's weighted marks are the largest arrays of the fit). ``start``: the estimate."""
+
+    start: JointStart
+    kind: str
+    reference: int
+    options: dict
+    cases: np.ndarray
+    active: np.ndarray
+    ref: int
+    closed_form: Params
+    state: State
+    cost: float
+    bases: tuple[np.ndarray, np.ndarray]
+    near: np.ndarray
+    free_cost: float
+    part_params: tuple[Params, Params]
+    coordinates: np.ndarray
+
+
+def solve_joint(
+    kind: str, points: np.ndarray, used: np.ndarray | None = None, *, sigma_mm: float | np.ndarray, **options
+) -> SolvedJoint:
+    """:func:`fit_joint`'s estimate, solved, without its results (covariances, verdict, model
+    test, residuals): ``finish_joint(solve_joint(kind, points, used, sigma_mm=s, **options),
+    points, used, sigma_mm=s)`` is ``fit_joint(kind, points, used, sigma_mm=s, **options)``, to
+    the bit. For a fit whose results may not be read (``identify``'s pairwise fits, the start of
+    the joints solved together): its :attr:`SolvedJoint.start` alone is the start.
+
+    Parameters
+    ----------
+    kind, points, used, sigma_mm
+        As for :func:`fit_joint`.
+    **options
+        :func:`fit_joint`'s keyword arguments.
+
+    Returns
+    -------
+    SolvedJoint
+    """
+    return _solved(kind, points, used, sigma_mm, **options)[0]  # (its problem and equations released)
+
+
+def finish_joint(
+    solved: SolvedJoint,
+    points: np.ndarray,
+    used: np.ndarray | None = None,
+    *,
+    sigma_mm: float | np.ndarray,
+    free_cost: float | None = None,
+) -> JointLikelihood:
+    """The results of a pairwise fit solved by :func:`solve_joint`: its :class:`JointLikelihood`,
+    :func:`fit_joint`'s.
+
+    Parameters
+    ----------
+    solved : SolvedJoint
+    points : array_like, shape (L, 2, M, 3), mm
+    used : array_like of bool, shape (L, 2, M), optional
+    sigma_mm : float or array_like, broadcastable to (L, 2, M, 3), mm
+        The marks, their mask and their noise that ``solved`` was solved from, given again.
+    free_cost : float, optional
+        The model test's free fits' cost (as :func:`fit_joint` takes it), in place of the one
+        ``solved`` was solved with (a placeholder, NaN, when it was not known yet).
+
+    Returns
+    -------
+    JointLikelihood
+    """
+    if free_cost is not None:
+        solved = replace(solved, free_cost=float(free_cost))
+    return _finished(solved, *_check_marks(points, used, sigma_mm, solved.options["parts"]), sigma_mm)
+
+
+def _solved(
+    kind: str,
+    points: np.ndarray,
+    used: np.ndarray | None,
+    sigma_mm: float | np.ndarray,
+    reference: int = 0,
+    noise: str = "given",
+    start: Params | None = None,
+    guess: np.ndarray | None = None,
+    near: np.ndarray | None = None,
+    parts: tuple[str, str] = ("S1", "S2"),
+    max_iterations: int = 100,
+    tolerance: float = CONVERGENCE,
+    poses: PoseFit | None = None,
+    covariances: bool = True,
+    free_cost: float | None = None,
+    noise_correction: bool = True,
+    max_noise_share: float = NOISE_SHARE,
+    cost_only: bool = False,
+    verdict: str = "profile",
+) -> tuple[SolvedJoint, tuple[np.ndarray, np.ndarray, np.ndarray], Solution]:
+    """:func:`fit_joint` to its estimate (:func:`solve_joint`); the marks, their mask and their
+    noise as checked (:func:`_check_marks`); the solver's solution."""
     motion = _motion_of(kind)
     if noise not in _NOISE_CHOICES:
         raise IdentificationError(f"noise must be one of {', '.join(_NOISE_CHOICES)}, got {noise!r}")
@@ -730,8 +871,61 @@ def fit_joint(
         free_problem = _problem(MOTIONS["free"], points, used, sigma, cases, active)
         free_state = initial_state(MOTIONS["free"], own, R_w1, t_w1, R_1_2, t_1_2, start, ref)
         free_cost = solve(free_problem, free_state, max_iterations, tolerance).cost
+    state = solution.state
+    if near is None:
+        near = _default_near(motion, state, ref) if guess is None else np.asarray(guess, dtype=float)
+    near = np.asarray(near, dtype=float)
+    params, part_params = _report_params(motion, state, ref, near)
+    per_case = _per_case(motion, state, cases, ref)
+    joint_start = JointStart(
+        params,
+        tuple(_padded(state.shapes[p], active[p]) for p in (0, 1)),  # type: ignore[arg-type]
+        per_case["R_world_1"],
+        per_case["t_world_1"],
+        per_case["R_1_2"],
+        per_case["t_1_2"],
+        solution.iterations,
+        solution.converged,
+    )
+    options = {
+        "noise": noise, "parts": parts, "covariances": covariances, "noise_correction": noise_correction,
+        "max_noise_share": max_noise_share, "cost_only": cost_only, "verdict": verdict,
+    }  # fmt: skip
+    solved = SolvedJoint(
+        joint_start, kind, int(reference), options, cases, active, ref, start, state, solution.cost,
+        solution.bases, near, float(free_cost), part_params, per_case["coordinates"],
+    )  # fmt: skip
+    return solved, (points, used, sigma), solution
 
-    state, cost = solution.state, solution.cost
+
+def _finished(
+    solved: SolvedJoint,
+    points: np.ndarray,
+    used: np.ndarray,
+    sigma: np.ndarray,
+    sigma_mm: float | np.ndarray,
+    solution: Solution | None = None,
+) -> JointLikelihood:
+    """The :class:`JointLikelihood` of ``solved``, from its marks, mask and noise as checked
+    (``sigma_mm`` as given, for ``noise_mm``): :func:`finish_joint`. ``solution``: the solver's, when
+    still held (:func:`fit_joint`), else made again from the marks (the same problem, the same
+    normal equations at the estimate)."""
+    kind, cases, active, ref, state, cost, near = (
+        solved.kind, solved.cases, solved.active, solved.ref, solved.state, solved.cost, solved.near,
+    )  # fmt: skip
+    noise, covariances, noise_correction, max_noise_share, cost_only, verdict = (
+        solved.options[key]
+        for key in ("noise", "covariances", "noise_correction", "max_noise_share", "cost_only", "verdict")
+    )
+    motion = _motion_of(kind)
+    if solution is None:
+        problem = _problem(motion, points, used, sigma, cases, active)
+        # the normal equations at the estimate, as the solver's last iteration evaluated them
+        solution = Solution(
+            state, cost, solved.bases, solved.start.iterations, solved.start.converged, problem,
+            block_equations(problem, state, solved.bases),
+        )  # fmt: skip
+    problem = solution.problem
     n_shapes = sum(b.shape[-1] for b in solution.bases)
     n_unknowns = n_shapes + len(motion.free) + problem.n_cases * (6 + motion.size)
     n_free = n_shapes + problem.n_cases * 12
@@ -739,9 +933,6 @@ def fit_joint(
     dof_free = problem.n_observations - n_free
     factor = float(np.sqrt(cost / dof)) if dof > 0 else float("nan")
     scale = 1.0 if noise == "given" else factor**2
-    if near is None:
-        near = _default_near(motion, state, ref) if guess is None else np.asarray(guess, dtype=float)
-    near = np.asarray(near, dtype=float)
     covariance: ParamsCovariance | None = None
     part_covariance: ParamsCovariance | None = None
     # block by block of load cases: the information, and the reference load case's own blocks
@@ -782,23 +973,27 @@ def fit_joint(
         )
     else:
         determined = _inverse(truth_information)[0]
-    params, part_params = _report_params(motion, state, ref, near)
-    model_test = _model_test(cost, float(free_cost), dof - dof_free, dof_free, noise)
+    model_test = _model_test(cost, solved.free_cost, dof - dof_free, dof_free, noise)
     sigma_scalar = np.asarray(sigma_mm, dtype=float)
     L, _, M, _ = points.shape
+    start = solved.start
     return JointLikelihood(
         kind=kind,
-        params=params,
-        part_params=part_params,
+        params=start.params,
+        part_params=solved.part_params,
         covariance=covariance,
         part_covariance=part_covariance,
-        shapes=tuple(_padded(state.shapes[p], active[p]) for p in (0, 1)),  # type: ignore[arg-type]
+        shapes=start.shapes,
         part_to_report=_part_to_report(motion, state, ref),
-        **_per_case(motion, state, cases, ref),
+        R_world_1=start.R_world_1,
+        t_world_1=start.t_world_1,
+        R_1_2=start.R_1_2,
+        t_1_2=start.t_1_2,
+        coordinates=solved.coordinates,
         coordinate_names=motion.coordinate_names,
         residuals_mm=_mark_residuals(problem, state, cases, active, (L, M)),
         cases=cases,
-        reference=int(reference),
+        reference=solved.reference,
         cost=cost,
         dof=int(dof),
         noise_factor=factor,
@@ -806,9 +1001,9 @@ def fit_joint(
         noise=noise,
         determined=determined,
         model_test=model_test,
-        iterations=solution.iterations,
-        converged=solution.converged,
-        start=start,
+        iterations=start.iterations,
+        converged=start.converged,
+        start=solved.closed_form,
         noise_share=share,
         profile=judged,
     )

@@ -56,6 +56,7 @@ from ._estimate import (
     NOISE_SHARE,
     VERDICTS,
     JointLikelihood,
+    JointStart,
     ModelTest,
     ParamsCovariance,
     _flatten,
@@ -956,6 +957,7 @@ def _verdicts(
     max_share: float,
     profiles: Sequence[Verdict | None] | None = None,
     with_shares: bool = True,
+    memo: dict | None = None,
 ) -> tuple[list[bool], list[float]]:
     """Which joints are not determined (``condemned``), and each joint's noise share (none
     without ``with_shares``: the screen of :func:`_profile_verdicts` reads ``condemned`` alone).
@@ -991,6 +993,10 @@ def _verdicts(
         Each joint's profile verdict (None: judged by the share).
     with_shares : bool
         False: the shares are not taken (an empty list).
+    memo : dict, optional
+        What earlier calls at the same ``S``, ``excess`` and ``indices`` took, read instead of
+        taking it again (:func:`_kept_inverse`, :func:`_kept_share`: the screen of
+        :func:`_profile_verdicts` and the verdicts of :func:`_results` take the same first turn).
 
     Returns
     -------
@@ -1002,10 +1008,11 @@ def _verdicts(
     if profiles is not None:
         condemned = [p is not None and not p.determined for p in profiles]
         max_share = np.inf
+    memo = {} if memo is None else memo
     marginal: dict[int, float] = {}  # the last turn's shares, while they are of ``condemned``
     while not all(condemned):
         kept = _kept_excess(model, layout, excess, condemned)
-        if not _inverse(0.5 * ((S - kept) + (S - kept).T))[0]:
+        if not _kept_inverse(S, kept, condemned, memo)[0]:
             blocks = {
                 j: _noise_share(S[np.ix_(index, index)], kept[np.ix_(index, index)])
                 for j, index in enumerate(indices)
@@ -1014,7 +1021,9 @@ def _verdicts(
             worst = max(blocks, key=lambda j: -np.inf if np.isnan(blocks[j]) else blocks[j])
             condemned[worst] = True
             continue
-        marginal = {j: _joint_share(S, kept, indices[j]) for j in range(n) if not condemned[j]}
+        marginal = {
+            j: _kept_share(S, kept, indices, j, condemned, memo) for j in range(n) if not condemned[j]
+        }
         worst = max(marginal, key=lambda j: np.inf if np.isnan(marginal[j]) else marginal[j])
         if marginal[worst] <= max_share:
             break
@@ -1023,13 +1032,40 @@ def _verdicts(
     if not with_shares:
         return condemned, []
     shares = []
-    for j, index in enumerate(indices):
+    for j in range(n):
         if j in marginal:  # (its excess kept that of the turn's: the others condemned left out)
             shares.append(marginal[j])
             continue
         others = [c and k != j for k, c in enumerate(condemned)]
-        shares.append(_joint_share(S, _kept_excess(model, layout, excess, others), index))
+        shares.append(_kept_share(S, _kept_excess(model, layout, excess, others), indices, j, others, memo))
     return condemned, shares
+
+
+def _kept_inverse(
+    S: np.ndarray, kept: np.ndarray, condemned: Sequence[bool], memo: dict
+) -> tuple[bool, np.ndarray]:
+    """:func:`~._estimate._inverse` of ``S`` less ``kept`` (:func:`_kept_excess` of ``condemned``),
+    symmetrised, kept in ``memo`` (:func:`_verdicts`)."""
+    key = ("inverse", tuple(condemned))
+    if key not in memo:
+        memo[key] = _inverse(0.5 * ((S - kept) + (S - kept).T))
+    return memo[key]
+
+
+def _kept_share(
+    S: np.ndarray,
+    kept: np.ndarray,
+    indices: Sequence[np.ndarray],
+    j: int,
+    condemned: Sequence[bool],
+    memo: dict,
+) -> float:
+    """Joint ``j``'s :func:`_joint_share` with the excess ``kept`` (:func:`_kept_excess` of
+    ``condemned``), kept in ``memo`` (:func:`_verdicts`)."""
+    key = ("share", tuple(condemned), j)
+    if key not in memo:
+        memo[key] = _joint_share(S, kept, indices[j])
+    return memo[key]
 
 
 def _kept_excess(model: _Model, layout: _Layout, excess: np.ndarray, condemned: Sequence[bool]) -> np.ndarray:
@@ -1073,6 +1109,7 @@ def _profile_verdicts(
     ref: int,
     scale: float,
     equations: _Equations | None = None,
+    memo: dict | None = None,
 ) -> list[Verdict]:
     """Each joint's verdict along its weakest axis, from the mechanism's likelihood
     (``verdict="profile"``: :func:`~._verdict.profile_verdict`'s, every other unknown of the
@@ -1104,8 +1141,10 @@ def _profile_verdicts(
         The noise's variance over the given one's.
     equations : _Equations, optional
         At ``state`` (its normal equations and its parts' own), when already made.
+    memo : dict, optional
+        As :func:`_verdicts` takes it.
     """
-    profiled = _verdicts(model, layout, S, excess, indices, PROFILE_FLOOR, with_shares=False)[0]
+    profiled = _verdicts(model, layout, S, excess, indices, PROFILE_FLOOR, with_shares=False, memo=memo)[0]
     curvature = S - _kept_excess(model, layout, excess, profiled)
     inverses = (_positive_inverse(S), _positive_inverse(curvature))  # the same for every joint
     out = []
@@ -1400,7 +1439,10 @@ def _pair_poses(poses: PoseFit, i1: int, i2: int) -> PoseFit:
 
 
 def _part_starts(
-    pairs: tuple[tuple[int, int], ...], fits: Sequence[JointLikelihood], P: int, cases: np.ndarray
+    pairs: tuple[tuple[int, int], ...],
+    fits: Sequence[JointLikelihood | JointStart],
+    P: int,
+    cases: np.ndarray,
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Each part's shape (M, 3) in its part frame and its poses (Lk, 3, 3), (Lk, 3) over the kept
     load cases, from the first pairwise fit that carries it."""
@@ -1461,7 +1503,7 @@ def fit_mechanism(
     joints: Sequence[IdealJoint],
     sigma_mm: float | np.ndarray,
     reference: int = 0,
-    start: Mapping[str, JointLikelihood] | None = None,
+    start: Mapping[str, JointLikelihood | JointStart] | None = None,
     root: str | None = None,
     noise: str = "given",
     near: Mapping[str, np.ndarray] | None = None,
@@ -1497,9 +1539,10 @@ def fit_mechanism(
         1-sigma noise of each coordinate.
     reference : int
         The reference load case: names the reporting frame (and the pairwise fits' start).
-    start : mapping of str to JointLikelihood, optional
+    start : mapping of str to JointLikelihood or JointStart, optional
         Each joint's pairwise fit (``fit_joint`` of its two parts over the same load cases and
-        marks); default: fitted here, from the closed form.
+        marks), or its estimate alone (``solve_joint(...).start``: the same start); default: fitted
+        here, from the closed form.
     root : str, optional
         The root part; default the part carrying most joints (the estimate does not depend on it).
     noise : {"given", "estimated"}
@@ -1687,7 +1730,7 @@ def _pair_fit(
 def _pairwise_profiles(
     joints: Sequence[IdealJoint],
     pairs: Sequence[tuple[int, int]],
-    fits: Sequence[JointLikelihood],
+    fits: Sequence[JointLikelihood | JointStart],
     points: np.ndarray,
     used: np.ndarray,
     sigma: np.ndarray,
@@ -1705,13 +1748,14 @@ def _pairwise_profiles(
     ``validation/noise_excess.py --together``).
 
     The start fit when it has one with the same noise (``fit_joint`` made with
-    ``verdict="profile"``, as ``identify``'s starts are), else ``fit_joint(verdict="profile")``
-    again from its estimate. It does not see the information the other joints add through the
-    shared parts, so its sigma along the axis is the larger.
+    ``verdict="profile"``), else (a start of another noise or verdict, or an estimate alone, a
+    :class:`~._estimate.JointStart`) ``fit_joint(verdict="profile")`` again from its estimate.
+    It does not see the information the other joints add through the shared parts, so its sigma
+    along the axis is the larger.
     """
     out = []
     for joint, pair, fit in zip(joints, pairs, fits, strict=True):
-        if fit.profile is None or fit.noise != noise:
+        if not isinstance(fit, JointLikelihood) or fit.profile is None or fit.noise != noise:
             fit = _pair_fit(
                 joint,
                 pair,
@@ -1829,16 +1873,17 @@ def _results(
         nears.append(np.asarray(given, dtype=float))
     moved = _moved_states(model, state, layout, state.case(ref), perturbed=covariances or profiled)
     verdicts = None
+    memo: dict = {}  # the screen's first turn is the verdicts' (_verdicts)
     if profiled:
         verdicts = _profile_verdicts(
-            model, state, layout, S, excess, indices, moved, nears, ref, scale, at_estimate
+            model, state, layout, S, excess, indices, moved, nears, ref, scale, at_estimate, memo
         )
     elif pairwise is not None:
         verdicts = [_at_noise(fit, scale) for fit in pairwise]
     if noise_correction:
-        condemned, shares = _verdicts(model, layout, S, excess, indices, max_noise_share, verdicts)
+        condemned, shares = _verdicts(model, layout, S, excess, indices, max_noise_share, verdicts, memo=memo)
         kept = _kept_excess(model, layout, excess, condemned)
-        regular, C_gg = _inverse(0.5 * ((S - kept) + (S - kept).T))
+        regular, C_gg = _kept_inverse(S, kept, condemned, memo)
     else:
         condemned = [False] * len(joints)
         shares = [_joint_share(S, excess, index) for index in indices]
