@@ -287,10 +287,11 @@ def test_the_page_shows_the_mechanism_source_warning_and_note_as_written(browser
 
 
 # ---------------------------------------------------------------------------------- layout at 1400 px
-@pytest.fixture
-def example_tab(browser, page, tmp_path, example_result):
-    """The report of the example (ordinary names) in a second tab of the 1400 px window."""
-    path = tmp_path / "example.html"
+@pytest.fixture(scope="module")
+def _example_tab_handle(browser, page, tmp_path_factory, example_result):
+    """The report of the example (ordinary names), loaded once in a second tab of the 1400 px
+    window (a page load takes seconds); the hostile page's tab stays the current one."""
+    path = tmp_path_factory.mktemp("example") / "example.html"
     write_report(example_result, path)
     first = browser.current_window_handle
     browser.switch_to.new_window("tab")
@@ -298,9 +299,24 @@ def example_tab(browser, page, tmp_path, example_result):
         browser.get(path.as_uri())
         _wait_for(browser, "return document.querySelectorAll('#scene-3d .annotation-text').length >= 7")
         time.sleep(0.5)  # the annotations are placed on the next frames
+        handle = browser.current_window_handle
+    finally:
+        browser.switch_to.window(first)
+    yield handle
+    browser.switch_to.window(handle)
+    browser.close()
+    browser.switch_to.window(first)
+
+
+@pytest.fixture
+def example_tab(browser, _example_tab_handle):
+    """The browser on the example's tab; back on the hostile page's after the test. The tests
+    that use it only read the page (its layout), so each sees it as loaded."""
+    first = browser.current_window_handle
+    browser.switch_to.window(_example_tab_handle)
+    try:
         yield browser
     finally:
-        browser.close()
         browser.switch_to.window(first)
 
 
