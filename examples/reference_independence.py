@@ -48,16 +48,17 @@ def main() -> None:
     )
     m = scene.measurement
     references = [m.load_cases[k] for k in np.linspace(0, len(m.load_cases) - 1, args.references).astype(int)]
-    found = {}
+    found, results = {}, {}
     for est in ("closed_form", "maximum_likelihood"):
-        found[est] = [
-            in_s1_frame(hp.identify(m, scene.mechanism, estimator=est, reference=r), m.with_reference(r))
-            for r in references
-        ]
+        results[est] = {r: hp.identify(m, scene.mechanism, estimator=est, reference=r) for r in references}
+        found[est] = [in_s1_frame(results[est][r], m.with_reference(r)) for r in references]
+    # the sigmas are the maximum likelihood's at the measurement's own reference: one of the runs
+    # above when it is among the references (the same call), else a run of its own
+    default = results["maximum_likelihood"].get(m.reference)
+    if default is None:
+        default = hp.identify(m, scene.mechanism, estimator="maximum_likelihood")
     sigma = {
-        j.name: float(j.in_part_frames[0].sigma_mm[0])
-        for j in hp.identify(m, scene.mechanism, estimator="maximum_likelihood").joints
-        if j.in_part_frames is not None
+        j.name: float(j.in_part_frames[0].sigma_mm[0]) for j in default.joints if j.in_part_frames is not None
     }
     print(
         f"{args.frames} frames, {args.noise_mm} mm noise, {args.references} reference load cases: the "
