@@ -29,6 +29,10 @@ from under_ci import require_exudyn
 
 ROOT = Path(__file__).resolve().parents[2]
 
+#: Four tests read the noise draws (``draws_of``, cached per process): one pytest-xdist worker runs
+#: the module, so that they are identified once, not on each worker.
+pytestmark = pytest.mark.xdist_group("exudyn_steer_draws")
+
 #: Issue 22's aims for the steer axis: 0.1 deg for the angles, 1 mm for the lengths.
 AIMS = {key: 0.1 if key.endswith("_deg") else 1.0 for key in SHOWN}
 
