@@ -197,7 +197,8 @@ def pytest_collection_modifyitems(config, items):
 #: The tests that take longest, longest first: ``python -m pytest -p no:cacheprovider -q -n 2
 #: --durations=80`` on 2026-12-25 (a shared machine, 69% of two cores: the order, not the seconds),
 #: those over 15 s, less the sweeps of tests/test_screening.py (now the closed form's, under a second
-#: each); after them those of the earlier list under 15 s, in their earlier order.
+#: each) and the second test of the browser's example tab (which the first loads for both); after
+#: them those of the earlier list under 15 s, in their earlier order.
 LONG_FIRST = (
     "tests/test_plan.py::test_docs_quote_what_plan_check_prints",
     "tests/validation/test_exudyn_corner.py::test_95_percent_regions_of_ideal_joints_cover_exudyns_truth",
@@ -215,7 +216,6 @@ LONG_FIRST = (
     "tests/test_suspension.py::test_noise_is_within_the_propagated_sigma",
     "tests/report/test_browser.py::test_the_joint_table_fits_a_1400_px_window",
     "tests/test_readme.py::test_readme_commands_run_in_order",
-    "tests/report/test_browser.py::test_the_joint_labels_of_the_3d_view_do_not_overlap",
     "tests/test_suspension.py::test_the_analytic_sigma_is_the_scatter_of_noisy_copies",
     "tests/fit/test_coverage.py::test_every_determined_parameters_intervals_hold_the_truth_in_95_percent_of_draws",
     "tests/test_result.py::test_a_result_the_reader_accepts_makes_a_report",
