@@ -173,17 +173,19 @@ def test_plan_command_writes_a_loads_file_that_reads_back(tmp_path):
         (["--inputs", "fz=1000:x"], "not start:stop"),
     ],
 )
-def test_plan_command_refuses_bad_input_in_one_line(tmp_path, args, message):
-    run = _cli("plan", "mcpherson", *args, cwd=tmp_path)
-    assert run.returncode == 1
+def test_plan_command_refuses_bad_input_in_one_line(cli, tmp_path, args, message):
+    # in this process (the command line's main, as the process runs it): the test above runs the
+    # command as a process
+    run = cli("plan", "mcpherson", *args, cwd=tmp_path)
+    assert run.code == 1
     assert run.stderr.count("\n") == 1 and message in run.stderr
 
 
-def test_plan_command_refuses_to_write_over_its_input(tmp_path):
+def test_plan_command_refuses_to_write_over_its_input(cli, tmp_path):
     (tmp_path / "loads.csv").write_text("load_case,fz,rack\nref,4000,0\n")
-    run = _cli("plan", "mcpherson", "--inputs", "fz=1000:7000:3", "--compare", "loads.csv", "--output",
-               "loads.csv", cwd=tmp_path)  # fmt: skip
-    assert run.returncode == 1 and "never writes over its inputs" in run.stderr
+    run = cli("plan", "mcpherson", "--inputs", "fz=1000:7000:3", "--compare", "loads.csv", "--output",
+              "loads.csv", cwd=tmp_path)  # fmt: skip
+    assert run.code == 1 and "never writes over its inputs" in run.stderr
     assert (tmp_path / "loads.csv").read_text() == "load_case,fz,rack\nref,4000,0\n"
 
 

@@ -183,5 +183,7 @@ def test_identify_draws_its_bar_on_a_terminal_and_nothing_with_quiet(tmp_path):
     code, shown = run("-o", "result.json")
     assert code in (0, 3) and (tmp_path / "result.json").is_file()
     assert "Identifying" in shown and re.search(r"\b\d+/10\b", shown)  # 2 + 7 joints + 1 chunk
-    code, shown = run("-o", "quiet.json", "--quiet")
+    # the bar's steps do not depend on the estimator (2 + joints + chunks): the closed form, a
+    # fraction of the maximum likelihood's CPU, would draw the same bar if --quiet did not hide it
+    code, shown = run("-o", "quiet.json", "--quiet", "--estimator", "closed-form")
     assert "Identifying" not in shown
