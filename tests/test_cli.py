@@ -53,40 +53,42 @@ def test_quiet_prints_nothing(tmp_path):
         ("load_case,part,mark,x,y,z\n0,spindle,1,a,2,3\n", "line 2: coordinate x = 'a' is not a number"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_1(tmp_path, csv_text, message):
+def test_bad_input_is_one_line_and_exit_1(cli, tmp_path, csv_text, message):
+    # the refusals in this process (the command line's main, as the process runs it; the cli
+    # fixture): the tests around them run the command as a process
     bad = tmp_path / "bad.csv"
     bad.write_text(csv_text)
     result_path = tmp_path / "r.json"
-    out = run("identify", bad, "-m", EXAMPLE / "mechanism.toml", "-o", result_path)
-    assert out.returncode == 1
+    out = cli("identify", bad, "-m", EXAMPLE / "mechanism.toml", "-o", result_path)
+    assert out.code == 1
     assert out.stderr.count("\n") == 1 and out.stderr.startswith("hardpoints: error: ")
     assert message in out.stderr and "bad.csv" in out.stderr
     assert "Traceback" not in out.stderr + out.stdout
     assert not result_path.exists()
 
 
-def test_unknown_part_and_reference_are_clear_errors(tmp_path):
+def test_unknown_part_and_reference_are_clear_errors(cli, tmp_path):
     mech = tmp_path / "m.toml"
     mech.write_text('[[joints]]\nname = "j"\ntype = "spherical"\nparts = ["spindle", "hub"]\n')
-    out = run("identify", EXAMPLE / "marks.csv", "-m", mech)
-    assert out.returncode == 1 and "part 'hub' of joint 'j' is not in" in out.stderr
-    out = run("identify", EXAMPLE / "marks.csv", "-m", EXAMPLE / "mechanism.toml", "--reference", "99")
-    assert out.returncode == 1 and "reference load case '99' does not exist" in out.stderr
+    out = cli("identify", EXAMPLE / "marks.csv", "-m", mech)
+    assert out.code == 1 and "part 'hub' of joint 'j' is not in" in out.stderr
+    out = cli("identify", EXAMPLE / "marks.csv", "-m", EXAMPLE / "mechanism.toml", "--reference", "99")
+    assert out.code == 1 and "reference load case '99' does not exist" in out.stderr
 
 
-def test_an_existing_output_survives_a_failed_run(tmp_path):
+def test_an_existing_output_survives_a_failed_run(cli, tmp_path):
     result_path = tmp_path / "r.json"
     result_path.write_text("previous")
-    out = run("identify", tmp_path / "missing.csv", "-m", EXAMPLE / "mechanism.toml", "-o", result_path)
-    assert out.returncode == 1 and "not found" in out.stderr
+    out = cli("identify", tmp_path / "missing.csv", "-m", EXAMPLE / "mechanism.toml", "-o", result_path)
+    assert out.code == 1 and "not found" in out.stderr
     assert result_path.read_text() == "previous"
 
 
-def test_unwritable_output_is_a_one_line_error(tmp_path):
-    out = run(
+def test_unwritable_output_is_a_one_line_error(cli, tmp_path):
+    out = cli(
         "identify", EXAMPLE / "marks.csv", "-m", EXAMPLE / "mechanism.toml", "-o", tmp_path / "no" / "r.json"
     )
-    assert out.returncode == 1 and out.stderr.startswith("hardpoints: error: cannot write")
+    assert out.code == 1 and out.stderr.startswith("hardpoints: error: cannot write")
 
 
 def test_version_and_help():
