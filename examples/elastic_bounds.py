@@ -4,16 +4,18 @@
 
 Each draw simulates the built-in `mcpherson` with every bushing's stiffness (the top mount's
 too) scaled by its own log-uniform factor between 0.3 and 3, in one of six load protocols, with
-mark noise of 0, 0.01, 0.02 or 0.03 mm, and identifies it. For bushing A, bushing B and the
+mark noise of 0, 0.01, 0.02 or 0.03 mm, its bushings under one of the simulator's two bushing laws
+(`hardpoints.sim.BUSHING_LAWS`, drawn per draw: a real bushing follows neither exactly, and the
+bound must hold for both), and identifies it. For bushing A, bushing B and the
 strut it counts how often the true centre lies within `error_95_mm` of the location (and the true
 axis within `axis_error_95_deg` of the strut axis), at each noise level and in all, and the
 median of bound / actual error. `--per-key` scales each of a bushing's four stiffnesses by its own
 factor (a harder test: the ratios of translational to rotational stiffness, which set where the
 elastic centre sits, then vary too). `--calibrate` prints the smallest factor kappa of the
 elastic joint types (`JOINT_TYPES[name].compliance`, `hardpoints.joints.Compliance`) that gives
-90% (95%) coverage at every noise level of these draws. The shipped factors were calibrated
-with `--draws 200 --seed 1 --calibrate`; the README quotes the validation on other draws,
-`--draws 120 --seed 2` (a test checks it).
+90% (95%) coverage at every noise level under each bushing law of these draws. The shipped
+factors were calibrated with `--draws 400 --seed 1 --calibrate`; the README quotes the validation
+on other draws, `--draws 120 --seed 2` (a test checks it).
 
 `--exudyn` checks the shipped factors on data hardpoints did not make: Exudyn's corner
 (`validation/exudyn_corner.py`, Exudyn installed) with every bushing and the top mount 0.3, 1 and
@@ -39,6 +41,7 @@ from hardpoints import sim
 from hardpoints.io.model import read_model
 from hardpoints.joints import JOINT_TYPES, Compliance
 from hardpoints.result import CHI2_95
+from hardpoints.sim import BUSHING_LAWS
 
 #: Load protocols: fz values (N) x rack values (mm).
 PROTOCOLS = {
@@ -67,7 +70,8 @@ CHECKS = (
 class Draws:
     """Per check: actual errors, bounds, the noise part of the bound, the raw systematic bound
     (before the factor) and the noise level of each draw; per draw, each bushing's stiffness factor
-    (``scales[name]``, the geometric mean of its factors, in the order of ``model.bushings``)."""
+    (``scales[name]``, the geometric mean of its factors, in the order of ``model.bushings``) and
+    the bushing law of every bushing (``laws``)."""
 
     error: dict[str, list[float]]
     bound: dict[str, list[float]]
@@ -75,6 +79,7 @@ class Draws:
     raw: dict[str, list[float]]
     level: dict[str, list[float]]
     scales: dict[str, list[float]] = dataclasses.field(default_factory=lambda: defaultdict(list))
+    laws: list[str] = dataclasses.field(default_factory=list)
 
     def arrays(self, name: str) -> tuple[np.ndarray, ...]:
         return tuple(
@@ -82,13 +87,14 @@ class Draws:
         )
 
 
-def scaled_model(model: sim.Model, rng: np.random.Generator, per_key: bool) -> sim.Model:
-    """The model with each bushing's stiffness scaled by log-uniform factors in [0.3, 3]."""
+def scaled_model(model: sim.Model, rng: np.random.Generator, per_key: bool, law: str) -> sim.Model:
+    """The model with each bushing's stiffness scaled by log-uniform factors in [0.3, 3], every
+    bushing under ``law``."""
     bushings = []
     for bushing in model.bushings:
         k = np.exp(rng.uniform(np.log(0.3), np.log(3.0), 4 if per_key else 1))
         factors = np.repeat(k, [1, 2, 1, 2]) if per_key else np.full(6, k[0])  # axial, radial x2, ...
-        bushings.append(dataclasses.replace(bushing, stiffness=bushing.stiffness * factors))
+        bushings.append(dataclasses.replace(bushing, stiffness=bushing.stiffness * factors, law=law))
     return dataclasses.replace(model, bushings=tuple(bushings))
 
 
@@ -102,7 +108,8 @@ def evaluate(n: int, seed: int, per_key: bool = False) -> Draws:
     while done < n:
         fz, rack = PROTOCOLS[names[rng.integers(len(names))]]
         noise = float(NOISES[rng.integers(len(NOISES))])
-        model = scaled_model(base, rng, per_key)
+        law = str(BUSHING_LAWS[rng.integers(len(BUSHING_LAWS))])
+        model = scaled_model(base, rng, per_key, law)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # a simulator warning of an odd equilibrium
@@ -113,6 +120,7 @@ def evaluate(n: int, seed: int, per_key: bool = False) -> Draws:
             continue
         result = hp.identify(simulation.measurement, simulation.mechanism, estimator=CLOSED)
         done += 1
+        out.laws.append(law)
         for bushing, scaled in zip(base.bushings, model.bushings):
             out.scales[bushing.name].append(
                 float(np.exp(np.mean(np.log(scaled.stiffness / bushing.stiffness))))
@@ -161,13 +169,16 @@ def summary(draws: Draws) -> str:
     return f"over {n} draws the truth lies within the bound in: {within}; median bound / error: {ratios}"
 
 
-def calibrated(draws: Draws, name: str, level: float) -> str:
+def calibrated(draws: Draws, name: str, level: float, law: str | None = None) -> str:
     """The smallest factor on the raw bound that puts the truth within the bound in ``level`` of
-    the draws of every noise level."""
+    the draws of every noise level under each bushing law (under ``law`` alone, if given)."""
     error, _, noise_part, raw, noise = draws.arrays(name)
+    laws = np.array(draws.laws)
+    chosen = np.unique(laws) if law is None else [law]
+    cells = [(noise == n) & (laws == each) for n in np.unique(noise) for each in chosen]
     for kappa in np.arange(0.1, 20.0, 0.05):
         inside = error**2 <= (kappa * raw) ** 2 + noise_part**2
-        if all(np.mean(inside[noise == n]) >= level for n in np.unique(noise)):
+        if all(np.mean(inside[cell]) >= level for cell in cells):
             return f"{kappa:.2f}"
     return ">20"
 
@@ -337,7 +348,8 @@ def aim_table(uniform: Draws, per_key: Draws, check: ExudynCheck) -> str:
     each bushing, median (90% quantile)."""
     n = len(uniform.error[CHECKS[0][0]])
     lines = [
-        f"kappa for 90% at every noise level on the simulator ({n} draws each) against the largest kappa "
+        f"kappa for 90% at every noise level under each bushing law on the simulator ({n} draws each) "
+        "against the largest kappa "
         f"with a median bound/error of at most {AIM_RATIO:g} on Exudyn's corner (the --exudyn draws)",
         f"{'':<11}{'one factor/bushing':>19}{'each stiffness':>15}{'Exudyn aim allows':>18}",
     ]
@@ -418,19 +430,32 @@ def main() -> None:
         f"{len(PROTOCOLS)} protocols, noise {', '.join(map(str, NOISES))} mm"
     )
     print(
-        f"{'':<11}{'truth within bound':>19}{'median bound/error':>20}{'median error':>14}   by noise level"
+        f"{'':<11}{'truth within bound':>19}{'median bound/error':>20}{'median error':>14}"
+        "   by noise level; by bushing law"
     )
+    laws = np.array(draws.laws)
     for name, _, figure in CHECKS:
         error, bound, _, _, level = draws.arrays(name)
         share, _, ratio = coverage(draws, name)
         unit = "mm" if figure == "location" else "deg"
-        levels = ", ".join(f"{n:g}: {np.mean((error <= bound)[level == n]):.0%}" for n in np.unique(level))
-        print(f"{name:<11}{share:>19.1%}{ratio:>20.2f}{np.median(error):>10.3f} {unit:<3}   {levels}")
+        inside = error <= bound
+        levels = ", ".join(f"{n:g}: {np.mean(inside[level == n]):.0%}" for n in np.unique(level))
+        by_law = ", ".join(f"{law}: {np.mean(inside[laws == law]):.0%}" for law in BUSHING_LAWS)
+        print(
+            f"{name:<11}{share:>19.1%}{ratio:>20.2f}{np.median(error):>10.3f} {unit:<3}   {levels}; {by_law}"
+        )
     print(summary(draws))
     if args.calibrate:
-        print("smallest kappa for 90% / 95% coverage at every noise level:")
+        counts = ", ".join(f"{law} {int(np.sum(laws == law))}" for law in BUSHING_LAWS)
+        print(f"smallest kappa for 90% / 95% coverage at every noise level (draws by law: {counts}):")
+        print(f"  {'':<11} {'under each law':>14}" + "".join(f"{law:>18}" for law in BUSHING_LAWS))
         for name, _, _ in CHECKS:
-            print(f"  {name:<11} {calibrated(draws, name, 0.90)} / {calibrated(draws, name, 0.95)}")
+            alone = "".join(
+                f"{calibrated(draws, name, 0.90, law) + ' / ' + calibrated(draws, name, 0.95, law):>18}"
+                for law in BUSHING_LAWS
+            )
+            both = f"{calibrated(draws, name, 0.90)} / {calibrated(draws, name, 0.95)}"
+            print(f"  {name:<11} {both:>14}{alone}")
         shipped = {
             name: (kind.compliance.location_factor, kind.compliance.axis_factor)
             for name, kind in JOINT_TYPES.items()

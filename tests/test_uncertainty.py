@@ -409,12 +409,12 @@ def test_the_largest_factor_the_median_aim_allows_is_the_ratio_over_the_median_n
 
 
 def test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_the_readme_says():
-    # The promise of issue 11: over bushing stiffnesses 0.3x to 3x, six load protocols and four
-    # noise levels (examples/elastic_bounds.py, on draws other than those the factors were
-    # calibrated on), the true centre lies within error_95_mm of the location in at least 90% of
-    # the draws (asserted: 85% of 120, which a true 92% misses by chance 2% of the time), the true
-    # strut axis within axis_error_95_deg; the bound stays useful (median bound / error); and the
-    # README quotes these figures.
+    # The promise of issue 11: over bushing stiffnesses 0.3x to 3x, six load protocols, four
+    # noise levels and both bushing laws (examples/elastic_bounds.py, on draws other than those
+    # the factors were calibrated on), the true centre lies within error_95_mm of the location in
+    # at least 90% of the draws (asserted: 85% of 120, which a true 92% misses by chance 2% of the
+    # time), the true strut axis within axis_error_95_deg; the bound stays useful (median bound /
+    # error); and the README quotes these figures.
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
@@ -423,8 +423,10 @@ def test_error_95_of_bushings_and_the_strut_holds_the_truth_on_the_simulator_as_
     for name, _, _ in script.CHECKS:
         share, _, ratio = script.coverage(draws, name)
         assert share >= 0.85, (name, share)
-        # the stiff bushing A is over-bounded: its residual motion is large beside its error
-        assert ratio <= (8.0 if name == "bushing A" else 5.0), (name, ratio)
+        # the stiff bushing A is over-bounded: its residual motion is large beside its error; the
+        # others within 6 times the error at the median (the factors hold under both bushing laws,
+        # docs/design.md, "kappa"; the README quotes 5.1, 5.7 and 4.8 for these draws)
+        assert ratio <= (9.0 if name == "bushing A" else 6.0), (name, ratio)
     # The README quotes the coverage as shares of 120 draws and "at worst" of the 30 at one noise
     # level: each within one draw of 30 (count_tolerance), the median ratios within 1e-4.
     from figures import find_quoted

@@ -185,30 +185,16 @@ def test_elastic_joint_error_is_model_error_and_its_bound_says_so(name):
         assert binomtest(inside, DRAWS, 0.90, alternative="less").pvalue > 1e-3, f"axis: {inside} of {DRAWS}"
 
 
-SOFT_PAPER_AXIS = (
-    "finding: noise-free, 0.3x top mount, 9 load cases: strut axis 0.361 degree against a bound of 0.357"
-)
-
-
 @pytest.mark.parametrize(
     ("cases", "scale"),
-    [
-        pytest.param(paper_load_cases, 0.3, marks=pytest.mark.xfail(strict=True, reason=SOFT_PAPER_AXIS)),
-        (paper_load_cases, 1.0),
-        (paper_load_cases, 3.0),
-        (grid_load_cases, 0.3),
-        (grid_load_cases, 1.0),
-        (grid_load_cases, 3.0),
-    ],
+    [(cases, scale) for cases in (paper_load_cases, grid_load_cases) for scale in (0.3, 1.0, 3.0)],
 )
 def test_elastic_joints_lie_within_their_bound_without_noise(cases, scale):
     """With every bushing (and the top mount) 0.3 to 3 times as stiff, noise-free, each elastic
     location is within its ``error_95_mm`` of Exudyn's truth, the strut axis within its
-    ``axis_error_95_deg``, and each is flagged as elastic in its notes. Not on the paper's 9 load
-    cases at 0.3x: there the strut axis is 1% outside its bound (the factor, calibrated on
-    hardpoints' simulator, is short for Exudyn's softest top mount, which needs 5.42 times the
-    raw bound where the simulator's draws need 4.40: ``python examples/elastic_bounds.py --aim``;
-    the locations hold). Strict: when the bound holds, the mark must go."""
+    ``axis_error_95_deg``, and each is flagged as elastic in its notes. On the paper's 9 load cases
+    at 0.3x the strut axis was 1% outside its bound while the factors were calibrated under the
+    rotation-vector bushing law alone (Exudyn's connector is intrinsic; docs/design.md, "kappa")."""
     corner = simulate_corner(cases(), bushing_scale=scale)
     ref = corner.reference_index
     result = hp.identify(measurement_of(corner), mechanism(), noise_mm=NOISE_MM)
@@ -220,24 +206,12 @@ def test_elastic_joints_lie_within_their_bound_without_noise(cases, scale):
     assert _angle_deg(strut.axis, corner.truth["strut"].axis[ref]) <= strut.axis_error_95_deg
 
 
-@pytest.mark.parametrize(
-    "cases",
-    [
-        pytest.param(
-            paper_load_cases,
-            marks=pytest.mark.xfail(
-                strict=True, reason="finding: 0.361 degree against a bound of 0.357 at 9 cases"
-            ),
-        ),
-        grid_load_cases,
-    ],
-)
+@pytest.mark.parametrize("cases", [paper_load_cases, grid_load_cases])
 def test_strut_axis_lies_within_its_bound_with_a_soft_top_mount(cases):
     """With the top mount (and the bushings) at 0.3x, noise-free, the strut axis is 0.36 degree off
-    Exudyn's truth; its ``axis_error_95_deg`` (factor calibrated on hardpoints' own simulator)
-    holds it on the 25 load cases once the bound counts the deflection the stated noise can hide
-    (issue 19). On the paper's 9 it is still 1% short (0.357 degree): strict, the mark must go when
-    the bound holds."""
+    Exudyn's truth; its ``axis_error_95_deg`` holds it once the bound counts the deflection the
+    stated noise can hide (issue 19) and its factor is calibrated under both bushing laws (on the
+    paper's 9 load cases it was 0.357 degree, 1% short, under one)."""
     corner = simulate_corner(cases(), bushing_scale=0.3)
     ref = corner.reference_index
     strut = hp.identify(measurement_of(corner), mechanism(["strut"]), noise_mm=NOISE_MM).joint("strut")

@@ -78,8 +78,9 @@ class Compliance:
 
     The bound is ``kappa * rho_d * s_max`` (:func:`hardpoints.uncertainty.systematic_bound`),
     ``rho_d`` the upper confidence bound on the deflection's part of the residual motion; the
-    factors ``kappa`` are empirical, the smallest giving 90% coverage at every noise level on the
-    calibration draws of hardpoints' simulator, ``python examples/elastic_bounds.py --calibrate``
+    factors ``kappa`` are empirical, the smallest giving 90% coverage at every noise level under
+    each of the simulator's bushing laws on the calibration draws of hardpoints' simulator,
+    ``python examples/elastic_bounds.py --draws 400 --seed 1 --calibrate``
     (docs/design.md, "Elastic joints"), checked on Exudyn's corner by ``--exudyn``
     (docs/validation.md).
 
@@ -238,11 +239,11 @@ JOINT_TYPES: dict[str, JointType] = {
         _type("elastic", "a rubber bushing: the point of S2 that moves least relative to S1",
               (True, False, False, False, False),
               solve_fixed_point, linearize_fixed_point, describe_elastic, assess_fixed_point,
-              compliance=Compliance("a bushing", 2.4)),
+              compliance=Compliance("a bushing", 2.7)),
         _type("strut", "McPherson strut: the chassis top mount (S2) slides along the strut axis of S1",
               (True, True, False, False, True),
               solve_line, linearize_line, describe_strut, assess_line, SOLVERS,
-              compliance=Compliance("the top mount", 2.4, 4.5)),
+              compliance=Compliance("the top mount", 2.7, 5.2)),
     )
 }  # fmt: skip
 
