@@ -371,7 +371,9 @@ def test_noise_is_within_the_propagated_sigma(name, double_wishbone_wheel) -> No
     the measurement): every reference figure within 3 of its stated sigma (the measured fit's mark
     noise) of the true instant axis with the height held, within the aims of issue 22 (0.1 deg, 1
     mm), and each figure's squared errors over sigma summed within the two-sided 99.8% chi-square
-    interval of 20 degrees of freedom."""
+    interval of 20 degrees of freedom. The largest ``|z|`` of all draws and figures stays below the
+    level that all of them pass together with probability 0.999 (Bonferroni: 4.46 for 120 values;
+    a bound of 3 on the largest of 120 standard normal values fails in 28% of seed sets)."""
     from hardpoints._stats import chdtri
 
     model = read_model(name)
@@ -391,7 +393,7 @@ def test_noise_is_within_the_propagated_sigma(name, double_wishbone_wheel) -> No
         for key, limit in zip(REFERENCE_KEYS[:5], (0.1, 0.1, 1.0, 1.0, 1.0), strict=True):
             assert abs(corner.reference[key] - truth[key]) < limit, (seed, key)
     z2 = np.sum(np.square(z), axis=0)
-    assert np.abs(z).max() < 3.0
+    assert np.abs(z).max() < np.sqrt(float(chdtri(1, 0.001 / np.size(z)))), np.abs(z).max()
     assert np.all((float(chdtri(20, 0.999)) < z2) & (z2 < float(chdtri(20, 0.001)))), z2
 
 
