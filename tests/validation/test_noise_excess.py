@@ -37,10 +37,11 @@ def test_docs_quote_the_seed_table():
         assert figures_agree(a, b, rtol=0.01), f"\nshown:   {a}\nprinted: {b}"
 
 
-#: The verdict table's run takes about 2 minutes of CPU: as docs/likelihood.md says, CI does not run
-#: it; ``HARDPOINTS_LONG_DOCS=1`` does (the seeds' table, a few seconds, always runs).
+#: The verdict, rules and growth tables' runs take about 2, 12 and 15 minutes of CPU: as
+#: docs/likelihood.md says, CI does not run them; ``HARDPOINTS_LONG_DOCS=1`` does (the seeds' table,
+#: a few seconds, always runs).
 LONG_DOCS = pytest.mark.skipif(
-    not os.environ.get("HARDPOINTS_LONG_DOCS"), reason="about 2 minutes of CPU: set HARDPOINTS_LONG_DOCS=1"
+    not os.environ.get("HARDPOINTS_LONG_DOCS"), reason="2 to 15 minutes of CPU: set HARDPOINTS_LONG_DOCS=1"
 )
 
 
