@@ -31,11 +31,14 @@ def skew(v: np.ndarray) -> np.ndarray:
     ndarray, shape (..., 3, 3)
     """
     v = np.asarray(v, dtype=float)
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
+    signed = np.zeros(v.shape[:-1] + (7,))  # (v, -v, 0): the entries, picked in one take
+    signed[..., :3] = v
+    np.negative(v, out=signed[..., 3:6])
+    return signed.take(_SKEW_ENTRIES, axis=-1).reshape(v.shape[:-1] + (3, 3))
+
+
+#: Where each entry of ``skew(v)`` (row by row) is in ``(v, -v, 0)``: :func:`skew`.
+_SKEW_ENTRIES = np.array([6, 5, 1, 2, 6, 3, 4, 0, 6])
 
 
 #: The components turned once (x, y, z -> y, z, x): :func:`cross`.
@@ -46,9 +49,12 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products of (..., 3) arrays, written out (``np.cross`` is slow on short rows).
 
     ``w_i = a_i b_(i+1) - a_(i+1) b_i`` is component ``i + 2`` of ``a x b``: the products of
-    the written-out formula, in one array (no stacking of the components), turned once.
+    the written-out formula, in one array (no stacking of the components), turned once. The
+    components are turned by ``take`` (the same numbers as indexing with ``[..., _TURN]``, a tenth
+    of its cost on short rows).
     """
-    return (a * b[..., _TURN] - a[..., _TURN] * b)[..., _TURN]
+    a, b = np.asarray(a), np.asarray(b)
+    return (a * b.take(_TURN, axis=-1) - a.take(_TURN, axis=-1) * b).take(_TURN, axis=-1)
 
 
 def matrices_from_rotvecs(phi: np.ndarray) -> np.ndarray:

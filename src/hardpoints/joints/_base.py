@@ -363,9 +363,10 @@ def levenberg_marquardt_normal(
         A_new, g_new, cost_new = normal(x_new)
         better = active & ~tiny & (cost_new <= cost)
         converged = tiny | (better & (cost - cost_new <= tol * np.maximum(cost, 1e-300)))
-        if floor > 0.0:
+        refused = active & ~better
+        if floor > 0.0 and refused.any():
             model = -(2.0 * np.einsum("ki,ki->k", g, step) + np.einsum("ki,kij,kj->k", step, A, step))
-            converged |= active & ~better & (model <= floor * cost)
+            converged |= refused & (model <= floor * cost)
         if better.all():  # every problem takes its step (what the np.where below would pick, uncopied)
             x, A, g, cost = x_new, A_new, g_new, cost_new
         elif better.any():
@@ -389,7 +390,7 @@ def _expand(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
 def canonical_sign(u: np.ndarray) -> np.ndarray:
     """The unit vectors ``u`` (..., 3) or ``-u``, whichever has its largest component positive."""
     u = np.asarray(u, dtype=float)
-    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
+    u = u / np.sqrt(np.add.reduce(u * u, axis=-1, keepdims=True))  # np.linalg.norm's sum, fewer calls
     largest = np.take_along_axis(u, np.argmax(np.abs(u), axis=-1)[..., None], axis=-1)
     return np.where(largest >= 0, u, -u)
 
@@ -406,7 +407,7 @@ def tangent_frame(u: np.ndarray, helper: np.ndarray) -> np.ndarray:
     component at the nominal), so the frame is a smooth function of ``u`` near the nominal: the
     complex step and the Jacobians of the solvers use it. Returns (K, 3, 2).
     """
-    e1 = unit(cross(np.asarray(helper), u))
+    e1 = unit(cross(helper, u))
     frame = np.empty(e1.shape + (2,), dtype=e1.dtype)
     frame[..., 0] = e1
     frame[..., 1] = cross(u, e1)
@@ -420,7 +421,7 @@ _AXES.flags.writeable = False
 
 def helper_axis(u: np.ndarray) -> np.ndarray:
     """The coordinate axis farthest from each unit vector ``u`` (K, 3): (K, 3)."""
-    return _AXES[np.abs(np.real(u)).argmin(axis=-1)]
+    return _AXES.take(np.abs(np.real(u)).argmin(axis=-1), axis=0)
 
 
 def hemisphere_directions(n: int) -> np.ndarray:

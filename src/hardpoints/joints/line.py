@@ -204,7 +204,8 @@ def _turned(c: np.ndarray, u: np.ndarray, E: np.ndarray, step: np.ndarray) -> tu
     """c (K, 3) and u (K, 3) moved by steps (K, 5), u in its tangent frame E (K, 3, 2)."""
     u = u + np.einsum("kia,ka->ki", E, step[:, 3:])
     norm = np.sqrt(np.add.reduce(u * u, axis=-1, keepdims=True))  # np.linalg.norm's sum, fewer calls
-    return c + step[:, :3], u / norm
+    u /= norm
+    return c + step[:, :3], u
 
 
 def _step_framed(x, step):
@@ -235,21 +236,26 @@ def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray, E: np.ndarra
     ``eps |v|^2 / |r|^2`` (about 1e-10 relative): a start for the full residuals' last steps.
     """
     K = len(c)
-    P = _EYE3 - u[:, :, None] * u[:, None, :]
     E = _frame(u) if E is None else E  # (K, 3, 2)
-    y = np.concatenate([c, np.ones((K, 1))], axis=-1)  # (K, 4)
-    Eb = np.swapaxes(E, 1, 2)  # (K, 2, 3): the tangents
-    turn = Eb[..., :, None] * u[:, None, None, :]  # (K, 2, 3, 3), negated below
+    y = np.empty((K, 4))  # (c, 1)
+    y[:, :3] = c
+    y[:, 3] = 1.0
+    Eb = E.transpose(0, 2, 1)  # (K, 2, 3): the tangents
+    # the matrices that multiply y: the two turns of u (negated below) and P, in one array, so that
+    # one product writes the columns of both
+    Z = np.empty((K, 3, 3, 3))
+    turn, P = Z[:, :2], Z[:, 2]
+    np.multiply(Eb[..., :, None], u[:, None, None, :], out=turn)
     turn += u[:, None, :, None] * Eb[..., None, :]
     np.negative(turn, out=turn)
+    np.subtract(_EYE3, u[:, :, None] * u[:, None, :], out=P)
     T = np.empty((K, 6, 3, 3, 4))  # column, row i of the residual, (j, A) of w
     np.multiply(P[:, None, :, :, None], _UNIT_COLUMNS, out=T[:, :3])
-    np.multiply(turn[..., None], y[:, None, None, None, :], out=T[:, 3:5])
-    np.multiply(P[:, :, :, None], y[:, None, None, :], out=T[:, 5])
+    np.multiply(Z[..., None], y[:, None, None, None, :], out=T[:, 3:])
     # G_xy = sum_i T_xi moments T_yi^T, as two matrix products (a three-operand einsum loops in C
     # over every index at once: ten times slower at 8 problems)
     weighted = (T.reshape(K, 18, 12) @ moments).reshape(K, 6, 36)
-    G = weighted @ np.swapaxes(T.reshape(K, 6, 36), 1, 2)
+    G = weighted @ T.reshape(K, 6, 36).transpose(0, 2, 1)
     return G[:, :5, :5], G[:, :5, 5], G[:, 5, 5]
 
 
