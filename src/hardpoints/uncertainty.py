@@ -353,8 +353,8 @@ def first_order(
                     g_local = np.einsum("lima,mab->limb", g_local, factors[reference, k])
                     g_world = np.einsum("lima,lmab->limb", g_world, factors[lo:hi][here, k])
                 # sum_l W_l G_local_l, and sum_l Y_l Y_l^T with Y_l = W_l G_world_l: one product each.
-                S[side] += np.swapaxes(W, 0, 1).reshape(n, Lc * 6) @ g_local.reshape(Lc * 6, -1)
-                Y = np.swapaxes(W @ g_world.reshape(Lc, 6, -1), 0, 1).reshape(n, -1)
+                S[side] += W.swapaxes(0, 1).reshape(n, Lc * 6) @ g_local.reshape(Lc * 6, -1)
+                Y = (W @ g_world.reshape(Lc, 6, -1)).swapaxes(0, 1).reshape(n, -1)
                 cov += Y @ Y.T
         if progress is not None and (hi % CHUNK == 0 or hi == len(points)):
             progress()
@@ -385,7 +385,7 @@ def first_order(
 def _motion_from_pose(R1: np.ndarray, t1: np.ndarray, t2: np.ndarray, second: bool) -> np.ndarray:
     """``d theta_l / d (omega_p, tau_p)`` (Lc, 6, 6): how the relative motion of S2 seen from S1 moves
     with the pose of S1 (``second=False``) or S2, in each load case. R1 (Lc, 3, 3); t1, t2 (Lc, 3)."""
-    R1T = np.swapaxes(R1, -1, -2)
+    R1T = R1.swapaxes(-1, -2)
     B = np.zeros((len(R1), 6, 6))
     if second:
         B[:, :3, :3] = R1T

@@ -338,7 +338,8 @@ def _to_polish(cost: np.ndarray, u: np.ndarray) -> np.ndarray:
     best = np.argmin(cost, axis=1)
     low = cost[np.arange(K), best][:, None]
     tied = cost <= low + MOMENT_TIE * np.abs(low)
-    turned = np.linalg.norm(cross(u, u[np.arange(K), best][:, None]), axis=-1)  # sine of their angle
+    turn = cross(u, u[np.arange(K), best][:, None])
+    turned = np.sqrt(np.add.reduce(turn * turn, axis=-1))  # sine of their angle (np.linalg.norm's sum)
     same = turned <= 1e-7
     out = tied & ~same
     out[np.arange(K), best] = True
@@ -592,11 +593,12 @@ class LineLinearization:
         nominal's helper axis) turns with u along each tangent ``E_0[:, j]``."""
         h = helper_axis(u[None])[0]
         w = cross(h, u)
-        e1 = w / np.linalg.norm(w)
+        size = np.sqrt(w.dot(w))  # np.linalg.norm's, fewer calls
+        e1 = w / size
         out = np.empty((2, 2))
         for j in range(2):
             du = E0[:, j]
-            de1 = (_EYE3 - np.outer(e1, e1)) @ cross(h, du) / np.linalg.norm(w)
+            de1 = (_EYE3 - np.outer(e1, e1)) @ cross(h, du) / size
             de2 = cross(du, e1) + cross(u, de1)
             out[:, j] = [de1 @ m, de2 @ m]
         return out
@@ -651,7 +653,8 @@ def describe_line(params: Params, motion: RelativeMotion, context: JointContext)
     c, u = params.location[0], params.axis[0]
     D, e = _centred(motion.R_1_2[None], motion.t_1_2[None])
     r, J = _line_residuals(D, e, params.location, params.axis)
-    residuals = np.linalg.norm(r[0].reshape(-1, 3), axis=-1)
+    r = r[0].reshape(-1, 3)
+    residuals = np.sqrt(np.add.reduce(r * r, axis=-1))  # np.linalg.norm's sum, fewer calls
     travel = (motion.points(c) - c) @ u
     notes: list[str] = []
     well = True

@@ -153,7 +153,8 @@ def _describe(params: Params, motion: RelativeMotion) -> JointEstimate:
     c = params.location[0]
     M = (motion.R_1_2[motion.moving] - np.eye(3)).reshape(-1, 3)
     s = np.linalg.svd(M, compute_uv=False) if len(M) else np.zeros(3)
-    residuals = np.linalg.norm(motion.points(c) - c, axis=-1)
+    moved = motion.points(c) - c
+    residuals = np.sqrt(np.add.reduce(moved * moved, axis=-1))  # np.linalg.norm's sum, fewer calls
     residuals[motion.reference] = np.nan  # no equation in the reference load case
     return JointEstimate(params=params, residuals_mm=residuals, singular_values=s)
 
