@@ -283,6 +283,11 @@ def _test_cases(
 
     # Leave each mark out in turn, in the suspicious fits only: a batch (M, S) of fits.
     l_s, p_s = np.nonzero(suspicious)
+    if not len(l_s):  # nothing to explain (the fits with a mark left out and the exchanges: none)
+        return _Tests(
+            shape, sigma, estimated, var, testable, suspicious, l_s, p_s,
+            np.zeros(0, dtype=np.intp), np.zeros(0, dtype=bool), np.zeros(0), np.zeros((0, 3)), {},
+        )  # fmt: skip
     valid_s = valid[l_s, p_s]  # (S, M)
     leave_out = valid_s[None] & (np.arange(n_slots)[:, None, None] != np.arange(n_slots))
     loo = fit_poses(shape[p_s][None], points[l_s, p_s][None], used=leave_out)
@@ -636,7 +641,8 @@ def _robust_centre(local: np.ndarray, ok: np.ndarray, steps: int = 2) -> np.ndar
     x = np.where(ok[..., None], local, np.nan)
     centre = _nan_median(x)
     for _ in range(steps):
-        distance = np.linalg.norm(x - centre, axis=-1)  # (L, P, M), NaN where not ok
+        away = x - centre
+        distance = np.sqrt(np.add.reduce(away * away, axis=-1))  # (L, P, M), NaN where not ok; norm's sum
         near = distance <= 3.0 * _nan_median(distance)
         centre = _nan_median(np.where(near[..., None], x, np.nan))
     return centre

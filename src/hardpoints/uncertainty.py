@@ -333,13 +333,14 @@ def first_order(
             here = p.cases[lo:hi]
             if not here.any():
                 continue
-            J = lin.sensitivities(rows[lo:hi][here])  # (Lc, n, 6)
+            picked = rows[lo:hi][here]  # the rows of the joint's motion in this block
+            J = lin.sensitivities(picked)  # (Lc, n, 6)
             if grams[index] is not None:
-                moving = rows[lo:hi][here] != p.motion.reference
+                moving = picked != p.motion.reference
                 grams[index] += _translation_gram(J[moving])
             noise = noises[index]
             if noise is not None:
-                noise.add(rows[lo:hi][here], J)
+                noise.add(picked, J)
             k1, k2 = p.parts
             R1 = R_world_part[lo:hi][here, k1]
             t1, t2 = t_world_part[lo:hi][here, k1], t_world_part[lo:hi][here, k2]
@@ -582,7 +583,9 @@ class _NoiseSums:
         self.shared = 0.5 * Sigma  # the reference marks' half: one displacement shared by every moving case
         if self.u is not None:  # a point on a line: r_l = P (q_l - mean q), over all load cases
             self.A, self.w = np.eye(3) - np.outer(self.u, self.u), 1.0
-            self.R_mean, self.q_mean = motion.R_1_2.mean(axis=0), motion.points(self.c).mean(axis=0)
+            q = motion.points(self.c)  # the means as np.mean takes them (its sum, then / L), fewer calls
+            self.R_mean = np.add.reduce(motion.R_1_2, axis=0) / self.L
+            self.q_mean = np.add.reduce(q, axis=0) / self.L
         else:  # a point: r_l = q_l - c, over the moving load cases
             self.A, self.w = np.eye(3), 0.0
         n = _n_outputs(kind)

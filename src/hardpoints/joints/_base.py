@@ -117,7 +117,7 @@ class JointContext:
         # Per part: (1/n, centroid, J^+); the covariance model below reuses them for every point.
         parts, inertias = [], []
         for marks in (self.marks_1, self.marks_2):
-            m = marks.mean(axis=0)
+            m = np.add.reduce(marks, axis=0) / len(marks)  # the mean's sum and division, fewer calls
             a = marks - m
             parts.append((1.0 / len(marks), m))
             inertias.append((a**2).sum() * _AXES - a.T @ a)
@@ -445,7 +445,7 @@ def rms(values: np.ndarray) -> float:
     """Root mean square of the finite values (0.0 for none)."""
     values = np.asarray(values, dtype=float)
     values = values[np.isfinite(values)]
-    return float(np.sqrt(np.mean(values**2))) if values.size else 0.0
+    return float(np.sqrt(np.add.reduce(values**2) / values.size)) if values.size else 0.0  # np.mean's steps
 
 
 def fmt_vector(v: np.ndarray, digits: int = 3) -> str:

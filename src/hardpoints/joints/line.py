@@ -121,7 +121,11 @@ def _same_sign(u: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 def _centred(R_1_2: np.ndarray, t_1_2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``D_l = R_l - mean R`` (K, L, 3, 3), ``e_l = t_l - mean t`` (K, L, 3): q_l - mean q = D_l c + e_l."""
-    return R_1_2 - R_1_2.mean(axis=1, keepdims=True), t_1_2 - t_1_2.mean(axis=1, keepdims=True)
+    L = R_1_2.shape[1]  # the means as np.mean takes them (its sum, then / L), fewer calls
+    return (
+        R_1_2 - np.add.reduce(R_1_2, axis=1, keepdims=True) / L,
+        t_1_2 - np.add.reduce(t_1_2, axis=1, keepdims=True) / L,
+    )
 
 
 def _best_points_for_directions(
@@ -636,7 +640,7 @@ def linearize_line(params: Params, context: JointContext, motion: RelativeMotion
     assert params.location is not None and params.axis is not None  # a sphere-on-line joint
     c, u = params.location[0], params.axis[0]
     q = motion.points(c)
-    point = q.mean(axis=0)
+    point = np.add.reduce(q, axis=0) / len(q)  # np.mean's steps, fewer calls
     nominal = Params(
         params.location, axis=params.axis, extra={"line_point": point[None] - u * (u @ (point - c))}
     )
