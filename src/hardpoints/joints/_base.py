@@ -363,10 +363,11 @@ def levenberg_marquardt_normal(
         A_new, g_new, cost_new = normal(x_new)
         better = active & ~tiny & (cost_new <= cost)
         converged = tiny | (better & (cost - cost_new <= tol * np.maximum(cost, 1e-300)))
-        refused = active & ~better
-        if floor > 0.0 and refused.any():
-            model = -(2.0 * np.einsum("ki,ki->k", g, step) + np.einsum("ki,kij,kj->k", step, A, step))
-            converged |= refused & (model <= floor * cost)
+        if floor > 0.0:
+            refused = active & ~better
+            if refused.any():  # the model only where a step was refused
+                model = -(2.0 * np.einsum("ki,ki->k", g, step) + np.einsum("ki,kij,kj->k", step, A, step))
+                converged |= refused & (model <= floor * cost)
         if better.all():  # every problem takes its step (what the np.where below would pick, uncopied)
             x, A, g, cost = x_new, A_new, g_new, cost_new
         elif better.any():
