@@ -121,7 +121,11 @@ def _same_sign(u: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 def _centred(R_1_2: np.ndarray, t_1_2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``D_l = R_l - mean R`` (K, L, 3, 3), ``e_l = t_l - mean t`` (K, L, 3): q_l - mean q = D_l c + e_l."""
-    return R_1_2 - R_1_2.mean(axis=1, keepdims=True), t_1_2 - t_1_2.mean(axis=1, keepdims=True)
+    L = R_1_2.shape[1]  # the means as np.mean takes them (its sum, then / L), fewer calls
+    return (
+        R_1_2 - np.add.reduce(R_1_2, axis=1, keepdims=True) / L,
+        t_1_2 - np.add.reduce(t_1_2, axis=1, keepdims=True) / L,
+    )
 
 
 def _best_points_for_directions(
@@ -204,7 +208,8 @@ def _turned(c: np.ndarray, u: np.ndarray, E: np.ndarray, step: np.ndarray) -> tu
     """c (K, 3) and u (K, 3) moved by steps (K, 5), u in its tangent frame E (K, 3, 2)."""
     u = u + np.einsum("kia,ka->ki", E, step[:, 3:])
     norm = np.sqrt(np.add.reduce(u * u, axis=-1, keepdims=True))  # np.linalg.norm's sum, fewer calls
-    return c + step[:, :3], u / norm
+    u /= norm
+    return c + step[:, :3], u
 
 
 def _step_framed(x, step):
@@ -235,21 +240,26 @@ def _line_normal(moments: np.ndarray, c: np.ndarray, u: np.ndarray, E: np.ndarra
     ``eps |v|^2 / |r|^2`` (about 1e-10 relative): a start for the full residuals' last steps.
     """
     K = len(c)
-    P = _EYE3 - u[:, :, None] * u[:, None, :]
     E = _frame(u) if E is None else E  # (K, 3, 2)
-    y = np.concatenate([c, np.ones((K, 1))], axis=-1)  # (K, 4)
-    Eb = np.swapaxes(E, 1, 2)  # (K, 2, 3): the tangents
-    turn = Eb[..., :, None] * u[:, None, None, :]  # (K, 2, 3, 3), negated below
+    y = np.empty((K, 4))  # (c, 1)
+    y[:, :3] = c
+    y[:, 3] = 1.0
+    Eb = E.transpose(0, 2, 1)  # (K, 2, 3): the tangents
+    # the matrices that multiply y: the two turns of u (negated below) and P, in one array, so that
+    # one product writes the columns of both
+    Z = np.empty((K, 3, 3, 3))
+    turn, P = Z[:, :2], Z[:, 2]
+    np.multiply(Eb[..., :, None], u[:, None, None, :], out=turn)
     turn += u[:, None, :, None] * Eb[..., None, :]
     np.negative(turn, out=turn)
+    np.subtract(_EYE3, u[:, :, None] * u[:, None, :], out=P)
     T = np.empty((K, 6, 3, 3, 4))  # column, row i of the residual, (j, A) of w
     np.multiply(P[:, None, :, :, None], _UNIT_COLUMNS, out=T[:, :3])
-    np.multiply(turn[..., None], y[:, None, None, None, :], out=T[:, 3:5])
-    np.multiply(P[:, :, :, None], y[:, None, None, :], out=T[:, 5])
+    np.multiply(Z[..., None], y[:, None, None, None, :], out=T[:, 3:])
     # G_xy = sum_i T_xi moments T_yi^T, as two matrix products (a three-operand einsum loops in C
     # over every index at once: ten times slower at 8 problems)
     weighted = (T.reshape(K, 18, 12) @ moments).reshape(K, 6, 36)
-    G = weighted @ np.swapaxes(T.reshape(K, 6, 36), 1, 2)
+    G = weighted @ T.reshape(K, 6, 36).transpose(0, 2, 1)
     return G[:, :5, :5], G[:, :5, 5], G[:, 5, 5]
 
 
@@ -332,7 +342,8 @@ def _to_polish(cost: np.ndarray, u: np.ndarray) -> np.ndarray:
     best = np.argmin(cost, axis=1)
     low = cost[np.arange(K), best][:, None]
     tied = cost <= low + MOMENT_TIE * np.abs(low)
-    turned = np.linalg.norm(cross(u, u[np.arange(K), best][:, None]), axis=-1)  # sine of their angle
+    turn = cross(u, u[np.arange(K), best][:, None])
+    turned = np.sqrt(np.add.reduce(turn * turn, axis=-1))  # sine of their angle (np.linalg.norm's sum)
     same = turned <= 1e-7
     out = tied & ~same
     out[np.arange(K), best] = True
@@ -586,11 +597,12 @@ class LineLinearization:
         nominal's helper axis) turns with u along each tangent ``E_0[:, j]``."""
         h = helper_axis(u[None])[0]
         w = cross(h, u)
-        e1 = w / np.linalg.norm(w)
+        size = np.sqrt(w.dot(w))  # np.linalg.norm's, fewer calls
+        e1 = w / size
         out = np.empty((2, 2))
         for j in range(2):
             du = E0[:, j]
-            de1 = (_EYE3 - np.outer(e1, e1)) @ cross(h, du) / np.linalg.norm(w)
+            de1 = (_EYE3 - np.outer(e1, e1)) @ cross(h, du) / size
             de2 = cross(du, e1) + cross(u, de1)
             out[:, j] = [de1 @ m, de2 @ m]
         return out
@@ -628,7 +640,7 @@ def linearize_line(params: Params, context: JointContext, motion: RelativeMotion
     assert params.location is not None and params.axis is not None  # a sphere-on-line joint
     c, u = params.location[0], params.axis[0]
     q = motion.points(c)
-    point = q.mean(axis=0)
+    point = np.add.reduce(q, axis=0) / len(q)  # np.mean's steps, fewer calls
     nominal = Params(
         params.location, axis=params.axis, extra={"line_point": point[None] - u * (u @ (point - c))}
     )
@@ -645,7 +657,8 @@ def describe_line(params: Params, motion: RelativeMotion, context: JointContext)
     c, u = params.location[0], params.axis[0]
     D, e = _centred(motion.R_1_2[None], motion.t_1_2[None])
     r, J = _line_residuals(D, e, params.location, params.axis)
-    residuals = np.linalg.norm(r[0].reshape(-1, 3), axis=-1)
+    r = r[0].reshape(-1, 3)
+    residuals = np.sqrt(np.add.reduce(r * r, axis=-1))  # np.linalg.norm's sum, fewer calls
     travel = (motion.points(c) - c) @ u
     notes: list[str] = []
     well = True
