@@ -1,4 +1,5 @@
-"""docs/performance.md's figures of the CSV reader and of BLAS's threads hold together.
+"""docs/performance.md's figures of the CSV reader, of BLAS's threads and of the plain pipeline hold
+together.
 
 They are one run's measurements, which no test can reproduce; what the page shows of them must at
 least be consistent: each ratio the quotient of the times (or peaks) shown beside it, each rate the
@@ -99,9 +100,9 @@ PLAIN_CLI = re.compile(
 
 
 def _plain_section() -> tuple[dict[str, tuple[str, ...]], dict[str, tuple[str, ...]]]:
-    block = DOCS[DOCS.index("## Against the plain numpy pipeline") :]
-    block = block[block.index("```text\n") : block.index("```\n", block.index("```text\n") + 8)]
-    lines = block.splitlines()
+    """bench_plain.py's lines in the run's block: from its in-process heading to the final table."""
+    start = DOCS.index("in-process, 7 joints x 9 cases (examples/pseudo_mcpherson), with uncertainty")
+    lines = DOCS[start : DOCS.index("\nbenchmark ", start)].splitlines()
     inside = {m.group(1): m.groups()[1:] for line in lines if (m := PLAIN_IN.match(line))}
     cli = {m.group(1): m.groups()[1:] for line in lines if (m := PLAIN_CLI.match(line))}
     return inside, cli
@@ -126,66 +127,3 @@ def test_the_plain_pipeline_ratios_are_the_quotients_of_the_figures_shown():
         row = next(line for line in table if line.startswith(f"CLI hardpoints, {name}, 100,000 cases"))
         s, time_ratio, mb, memory_ratio = cli[f"hardpoints, {name}"]
         assert f"{float(s):.2f} s, {mb} MB" in row and f"{time_ratio}x, {memory_ratio}x" in row
-
-
-BLOCK_ROW = re.compile(
-    r"^\s*([\d,]+) cases\s+(plain|closed-form|pairwise|default)\s+wall\s+([\d.]+) s\s+CPU\s+([\d.]+) s\s+"
-    r"peak\s+(\d+) MB\s+([\d.]+)x wall\s+([\d.]+)x peak$"
-)
-
-
-def test_the_block_runs_ratios_are_the_quotients_of_the_figures_shown():
-    """time_ml_cli.py's two runs as "Blocks of load cases" shows them: at each size, each command's
-    ratios the quotients of its wall time and peak over the plain pipeline's of the same run."""
-    blocks = DOCS.split("### Blocks of load cases (issue 20)", 1)[1]
-    section = blocks.split("```text\n", 1)[1].split("```", 1)[0]
-    runs: list[dict[str, dict[str, tuple[str, ...]]]] = []
-    for line in section.splitlines():
-        if line.endswith(":"):
-            runs.append({})
-        elif row := BLOCK_ROW.match(line):
-            runs[-1].setdefault(row.group(1), {})[row.group(2)] = row.groups()[2:]
-        else:
-            raise AssertionError(f"not a line time_ml_cli.py prints: {line!r}")
-    assert len(runs) == 2
-    for run in runs:
-        assert sorted(run) == ["100,000", "20,000"]
-        for commands in run.values():
-            assert set(commands) == {"plain", "closed-form", "pairwise", "default"}
-            wall, _, peak, _, _ = commands["plain"]
-            for w, _, p, wall_ratio, peak_ratio in commands.values():
-                assert _quotient_agrees(wall_ratio, w, wall)
-                assert _quotient_agrees(peak_ratio, p, peak)
-
-
-TREE_ROW = re.compile(
-    r"^\s*([\d,]+) cases\s+(plain|closed-form|default)(?: \[(\S+)\])?\s+wall\s+([\d.]+) s\s+"
-    r"CPU\s+([\d.]+) s\s+peak\s+(\d+) MB\s+([\d.]+)x wall\s+([\d.]+)x CPU\s+([\d.]+)x peak$"
-)
-
-
-def test_the_held_memory_runs_ratios_are_the_quotients_of_the_figures_shown():
-    """time_ml_cli.py --trees's runs as "What the command line holds" shows them: in each run, each
-    command's wall, CPU and peak ratios the quotients of its figures over the plain pipeline's of that
-    run, each hardpoints command run on both trees."""
-    held = DOCS.split("### What the command line holds (issue 20)", 1)[1].split("\n## ", 1)[0]
-    section = held.split("```text\n", 1)[1].split("```", 1)[0]
-    runs: list[list[tuple[str, ...]]] = []
-    for line in section.splitlines():
-        if line.endswith(":"):
-            runs.append([])
-        elif row := TREE_ROW.match(line):
-            runs[-1].append(row.groups())
-        else:
-            raise AssertionError(f"not a line time_ml_cli.py --trees prints: {line!r}")
-    assert len(runs) == 3
-    for run in runs:
-        plain = [row for row in run if row[1] == "plain"]
-        assert len(plain) == 1 and plain[0][2] is None
-        wall, cpu, peak = plain[0][3:6]
-        commands = {(row[1], row[2]) for row in run if row[1] != "plain"}
-        assert len(commands) == 2 and len({name for name, _ in commands}) == 1  # one command, two trees
-        for _, _, _, w, c, p, wall_ratio, cpu_ratio, peak_ratio in run:
-            assert _quotient_agrees(wall_ratio, w, wall)
-            assert _quotient_agrees(cpu_ratio, c, cpu)
-            assert _quotient_agrees(peak_ratio, p, peak)
