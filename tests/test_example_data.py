@@ -69,7 +69,31 @@ def made(tmp_path_factory) -> Path:
 )
 def test_shipped_example_is_what_the_generator_writes(made, name):
     shipped = (EXAMPLES / name).read_text(encoding="utf-8")
-    assert differences(shipped, (made / name).read_text(encoding="utf-8")) == []
+    written = (made / name).read_text(encoding="utf-8")
+    if name.endswith("truth.json"):
+        shipped, written = (_without_solver_residuals(text) for text in (shipped, written))
+    assert differences(shipped, written) == []
+
+
+def _without_solver_residuals(text: str) -> str:
+    """A truth file's text without the simulator's residuals at its solution, each checked below the
+    solver's tolerance instead: they are what Newton's method leaves at convergence (round-off, 1e-8
+    N*mm of moment), which depends on the path of its iterations and on the CPU, not the data."""
+    import json
+
+    from hardpoints.sim._solver import TOLERANCES
+
+    truth = json.loads(text)
+    residuals = truth.get("simulation", {}).pop("residuals", None)
+    if residuals is not None:
+        for key, tolerance in (
+            ("force_N", TOLERANCES["force"]),
+            ("moment_Nmm", TOLERANCES["moment"]),
+            ("constraint_mm", TOLERANCES["length"]),
+            ("constraint_rad", TOLERANCES["angle"]),
+        ):
+            assert max(residuals[key]) < tolerance, (key, residuals[key])
+    return json.dumps(truth, indent=1)
 
 
 def test_generator_writes_only_the_shipped_files(made):
