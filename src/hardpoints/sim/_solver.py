@@ -529,11 +529,8 @@ def _constraints(
         pa, pb = _carry(R, c, rc.a, rc.la), _carry(R, c, rc.b, rc.lb)
         g[:, : 3 * k] = (pb - pa).reshape(batch, -1)
         rows = np.arange(3 * k)
-        eye = np.broadcast_to(np.eye(3), (batch, k, 3, 3))
-        block_b = np.concatenate([eye, -skew(pb - c[:, rc.b])], axis=-1).reshape(batch, 3 * k, 6)
-        block_a = np.concatenate([-eye, skew(pa - c[:, rc.a])], axis=-1).reshape(batch, 3 * k, 6)
-        J[:, rows, np.repeat(rc.b, 3)] = block_b
-        J[:, rows, np.repeat(rc.a, 3)] = block_a
+        J[:, rows, np.repeat(rc.b, 3)] = _point_jacobian(pb - c[:, rc.b]).reshape(batch, 3 * k, 6)
+        J[:, rows, np.repeat(rc.a, 3)] = -_point_jacobian(pa - c[:, rc.a]).reshape(batch, 3 * k, 6)
         row = 3 * k
     rp = asm.perpendicular
     k = len(rp.a)
