@@ -343,7 +343,7 @@ def _identify(
     if any(spec.candidates is not None for spec in mechanism.joints) or (
         estimator == "maximum_likelihood" and any(_fitted_by_likelihood(spec) for spec in mechanism.joints)
     ):  # each part once, for every joint it carries; made when first read (a model test of a pairwise fit)
-        free = _Once(functools.partial(free_fits, points, used, fit, ref, sigma_mm=noise))
+        free = functools.cache(functools.partial(free_fits, points, used, fit, ref, sigma_mm=noise))
     given = _estimate_given(mechanism.joints, measurement, fit, parts, noise, max_sigma_mm, solver)
     deferred = (
         _deferred_pairwise(mechanism, parts, fit)
@@ -1561,20 +1561,6 @@ def _free_cost(
     if callable(free):
         free = free()
     return float(free.cost[k1] + free.cost[k2])
-
-
-class _Once:
-    """``evaluate()``, made at the first call and kept for the next ones."""
-
-    def __init__(self, evaluate: Callable[[], FreeFits]) -> None:
-        self._evaluate: Callable[[], FreeFits] | None = evaluate
-        self._value: FreeFits | None = None
-
-    def __call__(self) -> FreeFits:
-        if self._value is None:
-            assert self._evaluate is not None
-            self._value, self._evaluate = self._evaluate(), None
-        return self._value
 
 
 def _pair_poses(fit: PoseFit, k1: int, k2: int, turn: np.ndarray | None = None) -> PoseFit:
