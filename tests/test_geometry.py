@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hardpoints.geometry import cross, matrices_from_rotvecs, rotvecs_from_matrices, skew
+from hardpoints.geometry import cross, matrices_from_rotvecs, norms, rotvecs_from_matrices, skew
 
 
 def random_rotvecs(rng, n, max_angle):
@@ -53,3 +53,14 @@ def test_cross_is_numpys_cross_product_in_every_batch_shape(shapes):
     np.testing.assert_allclose(cross(a, b), np.cross(a, b), rtol=1e-15, atol=1e-15)
     ac = a + 1j * rng.normal(size=shapes[0])
     np.testing.assert_allclose(cross(ac, b), np.cross(ac, b), rtol=1e-15, atol=1e-15)
+
+
+@pytest.mark.parametrize("shape", [(3,), (7, 3), (4, 5, 3), (6, 2), (0, 3)])
+def test_norms_are_numpys_norms_to_the_bit(shape):
+    v = np.random.default_rng(3).normal(size=shape) * 10.0 ** np.random.default_rng(4).uniform(-8, 8, shape)
+    if v.size:
+        v.flat[0] = np.nan  # a missing mark's NaN stays NaN
+    expected = np.linalg.norm(v, axis=-1)
+    np.testing.assert_array_equal(norms(v), expected)
+    np.testing.assert_array_equal(norms(v, keepdims=True), np.linalg.norm(v, axis=-1, keepdims=True))
+    assert norms(v, keepdims=True).shape == (*shape[:-1], 1)

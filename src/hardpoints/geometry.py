@@ -13,6 +13,7 @@ __all__ = [
     "angles_and_axes_from_matrices",
     "cross",
     "matrices_from_rotvecs",
+    "norms",
     "rotvecs_from_matrices",
     "skew",
     "tangent_bases",
@@ -55,6 +56,25 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     a, b = np.asarray(a), np.asarray(b)
     return (a * b.take(_TURN, axis=-1) - a.take(_TURN, axis=-1) * b).take(_TURN, axis=-1)
+
+
+def norms(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
+    """Lengths of real (..., n) vectors along the last axis: ``np.linalg.norm(v, axis=-1)``'s own
+    arithmetic (the square root of its sum of squares), to the bit, without its checks and
+    dispatch, which cost more than the sum on short rows.
+
+    Parameters
+    ----------
+    v : ndarray, shape (..., n)
+    keepdims : bool
+        Keep the last axis, of length 1.
+
+    Returns
+    -------
+    ndarray, shape (...) or (..., 1)
+    """
+    squares = np.add.reduce(v * v, axis=-1)
+    return np.sqrt(squares[..., None] if keepdims else squares)
 
 
 def matrices_from_rotvecs(phi: np.ndarray) -> np.ndarray:

@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._stats import chdtri
+from .geometry import norms
 from .kinematics import PoseFit, fit_poses
 
 __all__ = ["Outlier", "OutlierRun", "Screening", "screen_marks", "case_ranges", "FALSE_ALARM"]
@@ -642,7 +643,7 @@ def _robust_centre(local: np.ndarray, ok: np.ndarray, steps: int = 2) -> np.ndar
     centre = _nan_median(x)
     for _ in range(steps):
         away = x - centre
-        distance = np.sqrt(np.add.reduce(away * away, axis=-1))  # (L, P, M), NaN where not ok; norm's sum
+        distance = norms(away)  # (L, P, M), NaN where not ok
         near = distance <= 3.0 * _nan_median(distance)
         centre = _nan_median(np.where(near[..., None], x, np.nan))
     return centre

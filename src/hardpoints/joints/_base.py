@@ -13,7 +13,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ..geometry import angles_and_axes_from_matrices, cross, skew
+from ..geometry import angles_and_axes_from_matrices, cross, norms, skew
 from ..result import JointUncertainty
 
 __all__ = [
@@ -391,7 +391,7 @@ def _expand(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
 def canonical_sign(u: np.ndarray) -> np.ndarray:
     """The unit vectors ``u`` (..., 3) or ``-u``, whichever has its largest component positive."""
     u = np.asarray(u, dtype=float)
-    u = u / np.sqrt(np.add.reduce(u * u, axis=-1, keepdims=True))  # np.linalg.norm's sum, fewer calls
+    u = u / norms(u, keepdims=True)
     largest = np.take_along_axis(u, np.argmax(np.abs(u), axis=-1)[..., None], axis=-1)
     return np.where(largest >= 0, u, -u)
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import cross, skew
+from ..geometry import cross, norms, skew
 from ..result import JointUncertainty
 from ._base import (
     JointContext,
@@ -207,8 +207,7 @@ def _frame(u: np.ndarray) -> np.ndarray:
 def _turned(c: np.ndarray, u: np.ndarray, E: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """c (K, 3) and u (K, 3) moved by steps (K, 5), u in its tangent frame E (K, 3, 2)."""
     u = u + np.einsum("kia,ka->ki", E, step[:, 3:])
-    norm = np.sqrt(np.add.reduce(u * u, axis=-1, keepdims=True))  # np.linalg.norm's sum, fewer calls
-    u /= norm
+    u /= norms(u, keepdims=True)
     return c + step[:, :3], u
 
 
@@ -343,7 +342,7 @@ def _to_polish(cost: np.ndarray, u: np.ndarray) -> np.ndarray:
     low = cost[np.arange(K), best][:, None]
     tied = cost <= low + MOMENT_TIE * np.abs(low)
     turn = cross(u, u[np.arange(K), best][:, None])
-    turned = np.sqrt(np.add.reduce(turn * turn, axis=-1))  # sine of their angle (np.linalg.norm's sum)
+    turned = norms(turn)  # sine of their angle
     same = turned <= 1e-7
     out = tied & ~same
     out[np.arange(K), best] = True
@@ -658,7 +657,7 @@ def describe_line(params: Params, motion: RelativeMotion, context: JointContext)
     D, e = _centred(motion.R_1_2[None], motion.t_1_2[None])
     r, J = _line_residuals(D, e, params.location, params.axis)
     r = r[0].reshape(-1, 3)
-    residuals = np.sqrt(np.add.reduce(r * r, axis=-1))  # np.linalg.norm's sum, fewer calls
+    residuals = norms(r)
     travel = (motion.points(c) - c) @ u
     notes: list[str] = []
     well = True

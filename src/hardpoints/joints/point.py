@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import skew
+from ..geometry import norms, skew
 from ..result import JointUncertainty
 from ._base import (
     JointContext,
@@ -154,7 +154,7 @@ def _describe(params: Params, motion: RelativeMotion) -> JointEstimate:
     M = (motion.R_1_2[motion.moving] - np.eye(3)).reshape(-1, 3)
     s = np.linalg.svd(M, compute_uv=False) if len(M) else np.zeros(3)
     moved = motion.points(c) - c
-    residuals = np.sqrt(np.add.reduce(moved * moved, axis=-1))  # np.linalg.norm's sum, fewer calls
+    residuals = norms(moved)
     residuals[motion.reference] = np.nan  # no equation in the reference load case
     return JointEstimate(params=params, residuals_mm=residuals, singular_values=s)
 
