@@ -355,12 +355,14 @@ def _take(inputs: np.ndarray, index: np.ndarray, default: float) -> np.ndarray:
     return padded[:, index]
 
 
-def _scatter(wrench: np.ndarray, body: np.ndarray, n_bodies: int) -> np.ndarray:
-    """Sum wrenches (B, k, 6) into the bodies they act on: (B, N, 6)."""
-    out = np.zeros((wrench.shape[0], n_bodies, 6))
-    # numpy's stubs take only an integer array for the indices, not the tuple of index objects it accepts
-    np.add.at(out, (slice(None), body), wrench)  # type: ignore[arg-type]
-    return out
+def _scatter(values: np.ndarray, index: np.ndarray, n: int) -> np.ndarray:
+    """Sum ``values`` (B, k, ...) into the ``n`` slots ``index`` (k,) names: (B, n, ...).
+
+    A product with the (n, k) incidence matrix: ``np.add.at``'s sum, without its per-element cost.
+    """
+    incidence = (np.arange(n)[:, None] == index[None, :]).astype(float)
+    flat = values.reshape(*values.shape[:2], -1)
+    return (incidence @ flat).reshape(values.shape[0], n, *values.shape[2:])
 
 
 def bushing_deflections(
@@ -447,14 +449,14 @@ def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.nd
     -------
     ndarray, shape (B, N, 6)
     """
-    n = asm.n_bodies
-    total = np.zeros((R.shape[0], n, 6))
+    wrenches, bodies = [], []  # (B, k, 6) each, on bodies (k,): summed into the bodies at the end
     if len(asm.load_body):
         p = _carry(R, c, asm.load_body, asm.load_local)
         scale = _take(inputs, asm.load_input, default=1.0)
         force = scale[..., None] * asm.load_vector
         arm = p - c[:, asm.load_body]
-        total += _scatter(np.concatenate([force, cross(arm, force)], axis=-1), asm.load_body, n)
+        wrenches.append(np.concatenate([force, cross(arm, force)], axis=-1))
+        bodies.append(asm.load_body)
     if len(asm.spring_bodies):
         a, b = asm.spring_bodies[:, 0], asm.spring_bodies[:, 1]
         pa = _carry(R, c, a, asm.spring_local[..., 0, :])
@@ -463,14 +465,22 @@ def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.nd
         length = np.linalg.norm(d, axis=-1)
         compression = asm.spring_preload + asm.spring_rate * (asm.spring_length - length)
         on_b = (compression / length)[..., None] * d
-        total += _scatter(np.concatenate([on_b, cross(pb - c[:, b], on_b)], axis=-1), b, n)
-        total += _scatter(np.concatenate([-on_b, cross(pa - c[:, a], -on_b)], axis=-1), a, n)
+        wrenches += [
+            np.concatenate([on_b, cross(pb - c[:, b], on_b)], axis=-1),
+            np.concatenate([-on_b, cross(pa - c[:, a], -on_b)], axis=-1),
+        ]
+        bodies += [b, a]
     if len(asm.bushing_bodies):
         a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
         force_b, moment_b, at = bushing_wrenches(asm, R, c)
-        total += _scatter(np.concatenate([force_b, cross(at - c[:, b], force_b) + moment_b], -1), b, n)
-        total += _scatter(np.concatenate([-force_b, cross(at - c[:, a], -force_b) - moment_b], -1), a, n)
-    return total
+        wrenches += [
+            np.concatenate([force_b, cross(at - c[:, b], force_b) + moment_b], -1),
+            np.concatenate([-force_b, cross(at - c[:, a], -force_b) - moment_b], -1),
+        ]
+        bodies += [b, a]
+    if not wrenches:
+        return np.zeros((R.shape[0], asm.n_bodies, 6))
+    return _scatter(np.concatenate(wrenches, axis=1), np.concatenate(bodies), asm.n_bodies)
 
 
 def bushing_wrenches(
@@ -978,7 +988,7 @@ def _stiffness(
     K = np.zeros((batch, n * n, 6, 6))
     pairs = _element_pairs(asm, R, c, lam, inputs)
     chosen = [element for kind in kinds for element in pairs[kind]]
-    if chosen:  # one batch of every element
+    if chosen:  # one batch of every element, summed into the blocks of its two bodies
         element = _Pairs(
             **{
                 f.name: np.concatenate(
@@ -990,8 +1000,7 @@ def _stiffness(
         blocks = _pair_stiffness(element, c)  # (B, k, 2 wrench body, 2 moved body, 6, 6)
         ends = np.stack([element.a, element.b], axis=1)  # (k, 2)
         index = ends[:, :, None] * n + ends[:, None, :]
-        # numpy's stubs take only an integer array for the indices, not the tuple it accepts
-        np.add.at(K, (slice(None), index.reshape(-1)), blocks.reshape(batch, -1, 6, 6))  # type: ignore[arg-type]
+        K = _scatter(blocks.reshape(batch, -1, 6, 6), index.reshape(-1), n * n)
     K = K.reshape(batch, n, n, 6, 6)[:, 1:, 1:]
     return np.swapaxes(K, 2, 3).reshape(batch, 6 * (n - 1), 6 * (n - 1))
 
