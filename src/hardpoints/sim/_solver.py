@@ -941,15 +941,19 @@ def _constraint_pairs(asm: Assembly, R: np.ndarray, c: np.ndarray, lam: np.ndarr
 
 
 def _element_pairs(
-    asm: Assembly, R: np.ndarray, c: np.ndarray, lam: np.ndarray, inputs: np.ndarray
-) -> dict[str, list[_Pairs]]:
-    """Every element of the residual as :class:`_Pairs`, by kind: loads, springs, bushings, constraints."""
-    return {
-        "loads": [_load_pairs(asm, R, c, inputs)] if len(asm.load_body) else [],
-        "springs": [_spring_pairs(asm, R, c)] if len(asm.spring_bodies) else [],
-        "bushings": [_bushing_pairs(asm, R, c)] if len(asm.bushing_bodies) else [],
-        "constraints": _constraint_pairs(asm, R, c, lam),
-    }
+    asm: Assembly, R: np.ndarray, c: np.ndarray, lam: np.ndarray, inputs: np.ndarray, kind: str
+) -> list[_Pairs]:
+    """The residual's elements of one kind as :class:`_Pairs`: ``"loads"``, ``"springs"``,
+    ``"bushings"`` or ``"constraints"`` (none where the model has none of them)."""
+    if kind == "loads":
+        return [_load_pairs(asm, R, c, inputs)] if len(asm.load_body) else []
+    if kind == "springs":
+        return [_spring_pairs(asm, R, c)] if len(asm.spring_bodies) else []
+    if kind == "bushings":
+        return [_bushing_pairs(asm, R, c)] if len(asm.bushing_bodies) else []
+    if kind == "constraints":
+        return _constraint_pairs(asm, R, c, lam)
+    raise ValueError(f"unknown element kind {kind!r}: one of loads, springs, bushings, constraints")
 
 
 def _stiffness(
@@ -986,8 +990,7 @@ def _stiffness(
     """
     batch, n = R.shape[0], asm.n_bodies
     K = np.zeros((batch, n * n, 6, 6))
-    pairs = _element_pairs(asm, R, c, lam, inputs)
-    chosen = [element for kind in kinds for element in pairs[kind]]
+    chosen = [element for kind in kinds for element in _element_pairs(asm, R, c, lam, inputs, kind)]
     if chosen:  # one batch of every element, summed into the blocks of its two bodies
         element = _Pairs(
             **{
