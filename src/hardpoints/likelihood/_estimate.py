@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -797,7 +799,15 @@ def solve_joint(
     -------
     SolvedJoint
     """
-    return _solved(kind, points, used, sigma_mm, **options)[0]  # (its problem and equations released)
+    arguments = _fit_joint_signature().bind(kind, points, used, sigma_mm=sigma_mm, **options)
+    arguments.apply_defaults()  # fit_joint's defaults, the only ones
+    return _solved(**arguments.arguments)[0]  # (its problem and equations released)
+
+
+@functools.cache
+def _fit_joint_signature() -> inspect.Signature:
+    """:func:`fit_joint`'s signature (its parameters and their defaults), read once."""
+    return inspect.signature(fit_joint)
 
 
 def finish_joint(
@@ -836,24 +846,26 @@ def _solved(
     points: np.ndarray,
     used: np.ndarray | None,
     sigma_mm: float | np.ndarray,
-    reference: int = 0,
-    noise: str = "given",
-    start: Params | None = None,
-    guess: np.ndarray | None = None,
-    near: np.ndarray | None = None,
-    parts: tuple[str, str] = ("S1", "S2"),
-    max_iterations: int = 100,
-    tolerance: float = CONVERGENCE,
-    poses: PoseFit | None = None,
-    covariances: bool = True,
-    free_cost: float | None = None,
-    noise_correction: bool = True,
-    max_noise_share: float = NOISE_SHARE,
-    cost_only: bool = False,
-    verdict: str = "profile",
+    reference: int,
+    noise: str,
+    start: Params | None,
+    guess: np.ndarray | None,
+    near: np.ndarray | None,
+    parts: tuple[str, str],
+    max_iterations: int,
+    tolerance: float,
+    poses: PoseFit | None,
+    covariances: bool,
+    free_cost: float | None,
+    noise_correction: bool,
+    max_noise_share: float,
+    cost_only: bool,
+    verdict: str,
 ) -> tuple[SolvedJoint, tuple[np.ndarray, np.ndarray, np.ndarray], Solution]:
     """:func:`fit_joint` to its estimate (:func:`solve_joint`); the marks, their mask and their
-    noise as checked (:func:`_check_marks`); the solver's solution."""
+    noise as checked (:func:`_check_marks`); the solver's solution. Every argument is
+    :func:`fit_joint`'s, given: its defaults are :func:`fit_joint`'s own alone
+    (:func:`solve_joint` binds its options to :func:`fit_joint`'s signature)."""
     motion = _motion_of(kind)
     if noise not in _NOISE_CHOICES:
         raise IdentificationError(f"noise must be one of {', '.join(_NOISE_CHOICES)}, got {noise!r}")

@@ -75,6 +75,7 @@ from ._solver import (
     STEP_TOLERANCE,
     BlockCache,
     BlockSums,
+    InformationBlocks,
     NormalEquations,
     block_sums,
     blocked_information,
@@ -82,6 +83,7 @@ from ._solver import (
     cached,
     case_blocks,
     eliminated_products,
+    information_blocks,
     normal_equations,
     reduced_information,
     summed_step,
@@ -490,9 +492,9 @@ def _jacobians(
     model: _Model,
     state: _State,
     layout: _Layout,
-    w: tuple[np.ndarray, ...] | None = None,
     parts: Sequence[int] | None = None,
-) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    residuals: bool = True,
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]]:
     """Weighted residuals and their analytic Jacobians, batched over the load cases, part by part.
 
     Each part's pose perturbation ``(omega, delta_t)`` is carried down the tree: a child ``c = p Y``
@@ -503,20 +505,23 @@ def _jacobians(
 
     Parameters
     ----------
-    w : tuple of ndarray (L, M_p, 3), optional
-        The weights, default the model's.
     parts : sequence of int, optional
         Only these parts' rows (default every part's).
+    residuals : bool
+        False: the Jacobians alone (``e`` None). The model's weights (L', M_p, 3) may then be of
+        fewer load cases than the state's L, a multiple of them: a state of ``L / L'`` copies of
+        the model's load cases stacked along them (the sigma points of
+        :func:`_noise_information`), each copy weighted by the model's weights.
 
     Returns
     -------
     list of (x, g, e, A, B), one per part (of ``parts``)
         ``x`` (c_x,), ``g`` (c_g,): the columns its rows depend on (:func:`_part_columns`), among
-        the load-case and the global unknowns; ``e`` (L, 3 M_p) its weighted residuals; ``A``
-        (L, 3 M_p, c_x), ``B`` (L, 3 M_p, c_g) their Jacobians along those columns (the others
-        are zero).
+        the load-case and the global unknowns; ``e`` (L, 3 M_p) its weighted residuals (None
+        without ``residuals``); ``A`` (L, 3 M_p, c_x), ``B`` (L, 3 M_p, c_g) their Jacobians
+        along those columns (the others are zero).
     """
-    w = model.w if w is None else w
+    w = model.w
     L, P = len(state.R_root), len(state.shapes)
     # per part: d(omega, delta_t) / d(its load-case unknowns), d(...) / d(its path's frames), over its
     # own columns (:func:`_part_columns`, in their order): (L, 6, c_x), (L, 6, c_f)
@@ -559,10 +564,11 @@ def _jacobians(
         J = np.empty(Ra.shape + (moves.shape[-1] + basis.shape[-1],))
         J[..., : moves.shape[-1]] = _moved_marks(R[:, p] @ moves[:, :3], moves[:, 3:], Ra)
         J[..., moves.shape[-1] :] = _turned_basis(R[:, p], basis)
-        J *= w[p][..., None]
+        copies = J.reshape((-1,) + w[p].shape + J.shape[-1:])  # (L / L', L', M_p, 3, c): a view
+        copies *= w[p][..., None]
         J = J.reshape(L, -1, J.shape[-1])
-        e = ((Ra + t[:, p, None] - model.y[p]) * w[p]).reshape(L, -1)
-        out.append((x, g, e, J[..., : len(x)], J[..., len(x) :]))
+        weighted = ((Ra + t[:, p, None] - model.y[p]) * w[p]).reshape(L, -1) if residuals else None
+        out.append((x, g, weighted, J[..., : len(x)], J[..., len(x) :]))
     return out
 
 
@@ -602,24 +608,34 @@ def _turned_basis(R: np.ndarray, basis: np.ndarray) -> np.ndarray:
     return np.moveaxis(turned.reshape(len(R), 3, M, n), 1, 2)
 
 
-def _normal_equations(
-    model: _Model, state: _State, layout: _Layout, w: tuple[np.ndarray, ...] | None = None
-) -> NormalEquations:
+def _normal_equations(model: _Model, state: _State, layout: _Layout) -> NormalEquations:
     """:func:`~._solver.normal_equations` of the whole Jacobian, summed part by part over the columns
     each part's rows depend on (:func:`_jacobians`): without the products of its zeros."""
-    return _assembled(_part_equations(model, state, layout, w), layout, len(state.R_root))
+    return _assembled(_part_equations(model, state, layout), layout, len(state.R_root))
 
 
 def _part_equations(
-    model: _Model,
-    state: _State,
-    layout: _Layout,
-    w: tuple[np.ndarray, ...] | None = None,
-    parts: Sequence[int] | None = None,
+    model: _Model, state: _State, layout: _Layout
 ) -> list[tuple[np.ndarray, np.ndarray, NormalEquations]]:
     """Each part's own normal equations ``(x, g, neq)`` over the columns its rows depend on
-    (:func:`_jacobians`; only ``parts``' when given)."""
-    return [(x, g, normal_equations(e, A, B)) for x, g, e, A, B in _jacobians(model, state, layout, w, parts)]
+    (:func:`_jacobians`)."""
+    out = []
+    for x, g, e, A, B in _jacobians(model, state, layout):
+        assert e is not None
+        out.append((x, g, normal_equations(e, A, B)))
+    return out
+
+
+def _part_information(
+    model: _Model, state: _State, layout: _Layout, parts: Sequence[int]
+) -> list[tuple[np.ndarray, np.ndarray, InformationBlocks]]:
+    """``parts``' own information blocks ``(x, g, (H_ll, H_lg, H_gg))`` over the columns their rows
+    depend on (:func:`_jacobians` without the residuals, :func:`~._solver.information_blocks`):
+    those of :func:`_part_equations`, to the bit, without ``b`` and the cost; ``state`` may be
+    copies of the model's load cases stacked along them (:func:`_jacobians`)."""
+    return [
+        (x, g, information_blocks(A, B)) for x, g, _, A, B in _jacobians(model, state, layout, parts, False)
+    ]
 
 
 def _assembled(
@@ -642,17 +658,26 @@ def _assembled(
         H_ll, H_lg, H_gg = base.H_ll.copy(), base.H_lg.copy(), base.H_gg.copy()
         b_l, b_g, cost = base.b_l.copy(), base.b_g.copy(), base.cost
     for x, g, part in parts:
-        x_runs, g_runs = _runs(x), _runs(g)
-        for to, of in x_runs:
-            for to_x, of_x in x_runs:
-                H_ll[:, to, to_x] += part.H_ll[:, of, of_x]
-            for to_g, of_g in g_runs:
-                H_lg[:, to, to_g] += part.H_lg[:, of, of_g]
+        _add_information((H_ll, H_lg, H_gg), x, g, (part.H_ll, part.H_lg, part.H_gg))
+        for to, of in _runs(x):
             b_l[:, to] += part.b_l[:, of]
-        H_gg[np.ix_(g, g)] += part.H_gg
         b_g[g] += part.b_g
         cost += part.cost
     return NormalEquations(H_ll, H_lg, H_gg, b_l, b_g, cost)
+
+
+def _add_information(into: InformationBlocks, x: np.ndarray, g: np.ndarray, part: InformationBlocks) -> None:
+    """A part's own information blocks ``part`` (over its columns ``x`` (c_x,), ``g`` (c_g,),
+    :func:`_part_columns`) added into the whole ``into`` = (H_ll (L, n_x, n_x), H_lg (L, n_x, n_g),
+    H_gg (n_g, n_g)), in place: by runs of consecutive columns (:func:`_runs`)."""
+    H_ll, H_lg, H_gg = into
+    x_runs, g_runs = _runs(x), _runs(g)
+    for to, of in x_runs:
+        for to_x, of_x in x_runs:
+            H_ll[:, to, to_x] += part[0][:, of, of_x]
+        for to_g, of_g in g_runs:
+            H_lg[:, to, to_g] += part[1][:, of, of_g]
+    H_gg[np.ix_(g, g)] += part[2]
 
 
 def _runs(index: np.ndarray) -> tuple[tuple[slice, slice], ...]:
@@ -864,8 +889,13 @@ def _noise_information(
         if 2 * n * L <= SIGMA_POINT_CASES:  # every sigma point in one batch: its parts, the groups'
             groups = {tuple(sorted({p for parts in groups for p in parts})): list(range(2 * n))}
         for parts, points in groups.items():
-            kept = [at_estimate[p] for p in range(len(at_estimate)) if p not in parts]
-            base = _assembled(kept, layout, L)
+            base = (
+                np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g)),
+                np.zeros((layout.n_g, layout.n_g)),
+            )  # fmt: skip
+            for p, (x, g, neq) in enumerate(at_estimate):
+                if p not in parts:
+                    _add_information(base, x, g, (neq.H_ll, neq.H_lg, neq.H_gg))
             per_batch = max(1, SIGMA_POINT_CASES // L)
             for first in range(0, len(points), per_batch):
                 batch = steps[points[first : first + per_batch]]
@@ -873,11 +903,11 @@ def _noise_information(
                 moved = _retract(
                     model_one, one.tiled(k), layout, np.zeros(layout.n_g), batch.reshape(-1, layout.n_x)
                 )
-                tiled = replace(model_one, y=tuple(np.tile(y, (k, 1, 1)) for y in model_one.y))
-                w = tuple(np.tile(w, (k, 1, 1)) for w in model_one.w)
-                own = _part_equations(tiled, moved, layout, w, parts)
-                moved_neq = _assembled(own, layout, k * L, _tiled_equations(base, k), in_place=True)
-                total += moved_neq.H_gg - eliminated_products(moved_neq.H_ll, moved_neq.H_lg)
+                H_ll, H_lg = _stacked_copies(base[0], k), _stacked_copies(base[1], k)
+                into = (H_ll, H_lg, k * base[2])
+                for x, g, part in _part_information(model_one, moved, layout, parts):
+                    _add_information(into, x, g, part)
+                total += into[2] - eliminated_products(H_ll, H_lg)
     return 0.5 * (total + total.T) / (2 * n) - S
 
 
@@ -897,12 +927,12 @@ def _sigma_groups(
     return groups
 
 
-def _tiled_equations(neq: NormalEquations, k: int) -> NormalEquations:
-    """The normal equations of ``k`` copies of the load cases, stacked along them."""
-    return NormalEquations(
-        np.tile(neq.H_ll, (k, 1, 1)), np.tile(neq.H_lg, (k, 1, 1)), k * neq.H_gg, np.tile(neq.b_l, (k, 1)),
-        k * neq.b_g, k * neq.cost,
-    )  # fmt: skip
+def _stacked_copies(a: np.ndarray, k: int) -> np.ndarray:
+    """``k`` copies of ``a`` (L, ...) stacked along its first axis (k L, ...): ``np.tile``'s, into
+    one new array."""
+    out = np.empty((k,) + a.shape)
+    out[...] = a
+    return out.reshape((k * len(a),) + a.shape[1:])
 
 
 def _joint_globals(model: _Model, layout: _Layout, j: int) -> np.ndarray:

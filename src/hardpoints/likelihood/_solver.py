@@ -52,6 +52,8 @@ __all__ = [
     "blocked_step",
     "cached",
     "case_blocks",
+    "InformationBlocks",
+    "information_blocks",
     "NormalEquations",
     "normal_equations",
     "block_normal_equations",
@@ -163,15 +165,27 @@ class NormalEquations:
     cost: float
 
 
+#: ``J^T J`` in blocks, ``(H_ll (L, n_l, n_l), H_lg (L, n_l, n_g), H_gg (n_g, n_g))``: the
+#: information part of :class:`NormalEquations` (:func:`information_blocks`).
+InformationBlocks = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def information_blocks(A: np.ndarray, B: np.ndarray) -> InformationBlocks:
+    """``(H_ll, H_lg, H_gg)`` of :func:`normal_equations` (the same products, to the bit), without
+    the residuals: of A (L, n_r, n_l) and B (L, n_r, n_g)."""
+    At = np.swapaxes(A, 1, 2)
+    return At @ A, At @ B, stacked_product(B, B)
+
+
 def normal_equations(e: np.ndarray, A: np.ndarray, B: np.ndarray) -> NormalEquations:
     """Blocks of the normal equations from residuals e (L, n_r), A (L, n_r, n_l), B (L, n_r, n_g)."""
-    At = np.swapaxes(A, 1, 2)
+    H_ll, H_lg, H_gg = information_blocks(A, B)
     e_flat = e.ravel()
     return NormalEquations(
-        H_ll=At @ A,
-        H_lg=At @ B,
-        H_gg=stacked_product(B, B),
-        b_l=(At @ e[..., None])[..., 0],
+        H_ll=H_ll,
+        H_lg=H_lg,
+        H_gg=H_gg,
+        b_l=(np.swapaxes(A, 1, 2) @ e[..., None])[..., 0],
         b_g=stacked_product(B, e[..., None])[:, 0],
         cost=float(np.sum(e_flat * e_flat)),
     )
