@@ -84,8 +84,10 @@ from ._solver import (
     case_blocks,
     eliminated_products,
     information_blocks,
+    inverse_cholesky,
     normal_equations,
     reduced_information,
+    stacked_product,
     summed_step,
 )
 from ._verdict import (
@@ -488,6 +490,244 @@ def _columns_of(
     return tuple(out)
 
 
+@dataclass(frozen=True, eq=False)
+class _Branch:
+    """A joint below a root part and every joint below it (a branch of the tree): the load-case
+    unknowns ``x`` (c_x,) of their coordinates, the global ones ``g`` (c_g,) of their frames and
+    of the shapes of the parts they carry, those ``parts``, and where the branch's ``g`` sit in
+    its tree's (``in_tree``, a slice). No other part's rows touch ``x``, and these parts' rows
+    touch no other global unknown: the branch's rows couple to the rest of the tree through the
+    root's pose alone."""
+
+    x: np.ndarray
+    g: np.ndarray
+    parts: frozenset[int]
+    in_tree: slice
+
+
+@dataclass(frozen=True, eq=False)
+class _Tree:
+    """A root part's pose ``x`` (a slice of 6 among the load-case unknowns), the global unknowns
+    ``g`` of its tree (its root's shape, then each branch's), the branches below it
+    (:class:`_Branch`) and its parts."""
+
+    x: slice
+    g: np.ndarray
+    branches: tuple[_Branch, ...]
+    parts: frozenset[int]
+
+
+@dataclass(frozen=True, eq=False)
+class _Place:
+    """Where a part's own blocks (:func:`_part_information`, over its columns :func:`_part_columns`:
+    its root's pose first, then its path's coordinates; its path's frames, then its shape) go
+    in :class:`_TreeBlocks`: its tree and branch (None: the root part) among the trees, and the
+    runs (:func:`_runs`) of its path's coordinates in the branch's ``x``, of its global unknowns
+    in the tree's ``g`` and in the branch's."""
+
+    tree: int
+    branch: int | None
+    x_branch: tuple[tuple[slice, slice], ...]
+    g_tree: tuple[tuple[slice, slice], ...]
+    g_branch: tuple[tuple[slice, slice], ...]
+
+
+def _trees(model: _Model, layout: _Layout) -> tuple[tuple[_Tree, ...], tuple[_Place, ...]]:
+    """The trees of the forest (:class:`_Tree`, one per root) in the layout's unknowns, and where
+    each part's blocks go in them (:class:`_Place`); made once per tree and layout
+    (:func:`_trees_of`, kept; the callers only read them)."""
+    spans = tuple(
+        tuple((sl.start, sl.stop) for sl in slices)
+        for slices in (layout.shape, layout.frames, layout.root, layout.coordinates)
+    )
+    return _trees_of(model.forest, len(model.y), spans)
+
+
+@functools.lru_cache(maxsize=64)
+def _trees_of(
+    forest: Forest, n_parts: int, spans: tuple[tuple[tuple[int, int], ...], ...]
+) -> tuple[tuple[_Tree, ...], tuple[_Place, ...]]:
+    """:func:`_trees` of the tree ``forest`` of ``n_parts`` parts and the layout's ``(start,
+    stop)`` of its shapes', frames', roots' and coordinates' unknowns ``spans``."""
+    shape, frames, root, coordinates = (tuple(np.arange(a, b) for a, b in part) for part in spans)
+    below: dict[int, list[Edge]] = {}
+    for e in forest.edges:
+        below.setdefault(e.parent, []).append(e)
+    trees = []
+    for r, part in enumerate(forest.roots):
+        branches, at = [], len(shape[part])
+        for top in below.get(part, []):
+            x, g, carried, queue = [], [], set(), [top]
+            while queue:
+                e = queue.pop(0)
+                x.append(coordinates[e.joint])
+                g += [frames[e.joint], shape[e.child]]
+                carried.add(e.child)
+                queue += below.get(e.child, [])
+            g_b = np.concatenate(g)
+            branches.append(_Branch(np.concatenate(x), g_b, frozenset(carried), slice(at, at + len(g_b))))
+            at += len(g_b)
+        g_t = np.concatenate([shape[part]] + [b.g for b in branches])
+        parts = frozenset({part}.union(*(b.parts for b in branches)))
+        trees.append(_Tree(slice(root[r][0], root[r][-1] + 1), g_t, tuple(branches), parts))
+    places = []
+    for p, (columns_x, columns_g) in enumerate(_columns_of(forest, n_parts, spans)):
+        t = next(i for i, tree in enumerate(trees) if p in tree.parts)
+        tree = trees[t]
+        b = next((i for i, branch in enumerate(tree.branches) if p in branch.parts), None)
+        g_tree = _runs(_positions(columns_g, tree.g))
+        if b is None:
+            places.append(_Place(t, None, (), g_tree, ()))
+            continue
+        branch = tree.branches[b]
+        x_branch = _runs(_positions(columns_x[6:], branch.x))  # (after its root's pose)
+        places.append(_Place(t, b, x_branch, g_tree, _runs(_positions(columns_g, branch.g))))
+    for tree in trees:
+        for a in (tree.g, *(c for b in tree.branches for c in (b.x, b.g))):
+            a.flags.writeable = False
+    return tuple(trees), tuple(places)
+
+
+def _positions(index: np.ndarray, within: np.ndarray) -> np.ndarray:
+    """Where each of ``index`` (n,) is in ``within`` (m,) (every one is, once)."""
+    at = {int(v): i for i, v in enumerate(within)}
+    return np.array([at[int(v)] for v in index], dtype=int)
+
+
+class _Reduced:
+    """The trees' blocks of the normal equations of the parts a group of sigma points does not move
+    (:func:`_noise_information`), at the estimate, over L load cases, with every branch that none
+    of the moved parts is on already eliminated (:func:`_eliminated_branch`): what
+    :meth:`products` completes with the moved parts' own blocks, for ``k`` sigma points at once.
+
+    Per tree: ``rr`` (L, 6, 6) and ``rg`` (L, 6, c_t), the root's pose's rows of ``H_ll`` and
+    ``H_lg`` less the eliminated branches' Schur products; per branch a moved part is on, its
+    ``(bb, br, bg)`` (L, c_x, c_x), (L, c_x, 6), (L, c_x, c_b): its coordinates' rows of ``H_ll``
+    (against themselves and the root's pose) and of ``H_lg`` (its global unknowns); ``fixed``
+    (n_g, n_g): the eliminated branches' own products and those of every tree no moved part is in.
+    Raises ``numpy.linalg.LinAlgError`` when a block eliminated is not positive definite.
+    """
+
+    def __init__(
+        self,
+        trees: tuple[_Tree, ...],
+        places: tuple[_Place, ...],
+        at_estimate: Sequence[tuple[np.ndarray, np.ndarray, NormalEquations]],
+        moved: frozenset[int],
+        L: int,
+        n_g: int,
+    ) -> None:
+        self.trees, self.places, self.moved = trees, places, moved
+        self.rr = [np.zeros((L, 6, 6)) for _ in trees]
+        self.rg = [np.zeros((L, 6, len(tree.g))) for tree in trees]
+        self.branches = {
+            (t, b): (np.zeros((L, len(br.x), len(br.x))), np.zeros((L, len(br.x), 6)),
+                     np.zeros((L, len(br.x), len(br.g))))
+            for t, tree in enumerate(trees) for b, br in enumerate(tree.branches)
+        }  # fmt: skip
+        for p, (_, _, neq) in enumerate(at_estimate):
+            if p not in moved:
+                _add_to_trees(self.rr, self.rg, self.branches, places[p], neq.H_ll, neq.H_lg)
+        self.fixed = np.zeros((n_g, n_g))
+        for t, tree in enumerate(trees):
+            for b, branch in enumerate(tree.branches):
+                if not branch.parts & moved:
+                    bb, br, bg = self.branches.pop((t, b))
+                    _eliminated_branch(bb, br, bg, self.rr[t], self.rg[t], branch, self.fixed)
+            if not tree.parts & moved:
+                _eliminated_root(self.rr[t], self.rg[t], tree, self.fixed)
+
+    def products(self, own: Sequence[tuple[np.ndarray, np.ndarray, InformationBlocks]], k: int) -> np.ndarray:
+        """``sum_l H_gl H_ll^-1 H_lg`` (n_g, n_g) over ``k`` copies of the load cases, each with the
+        moved parts' own blocks ``own`` (k L load cases, :func:`_part_information`, in the order of
+        the moved parts) in place of theirs at the estimate."""
+        out = k * self.fixed
+        rr = [_stacked_copies(a, k) for a in self.rr]
+        rg = [_stacked_copies(a, k) for a in self.rg]
+        branches = {
+            key: tuple(_stacked_copies(a, k) for a in blocks) for key, blocks in self.branches.items()
+        }
+        for p, (_, _, (H_ll, H_lg, _)) in zip(sorted(self.moved), own, strict=True):
+            _add_to_trees(rr, rg, branches, self.places[p], H_ll, H_lg)
+        for (t, b), (bb, br, bg) in branches.items():
+            _eliminated_branch(bb, br, bg, rr[t], rg[t], self.trees[t].branches[b], out)
+        for t, tree in enumerate(self.trees):
+            if tree.parts & self.moved:
+                _eliminated_root(rr[t], rg[t], tree, out)
+        return out
+
+
+def _add_to_trees(
+    rr: list[np.ndarray],
+    rg: list[np.ndarray],
+    branches: dict,
+    place: _Place,
+    H_ll: np.ndarray,
+    H_lg: np.ndarray,
+) -> None:
+    """A part's own blocks ``H_ll`` (L, c_x, c_x), ``H_lg`` (L, c_x, c_g) (:func:`_part_information`)
+    added into the trees' ones (:class:`_Reduced`) at its ``place``, in place (a branch not in
+    ``branches``, eliminated, takes none)."""
+    t = place.tree
+    rr[t] += H_ll[:, :6, :6]
+    for to, of in place.g_tree:
+        rg[t][:, :, to] += H_lg[:, :6, of]
+    if place.branch is None or (t, place.branch) not in branches:
+        return
+    bb, br, bg = branches[t, place.branch]
+    for to, of in place.x_branch:
+        rows = slice(of.start + 6, of.stop + 6)
+        for to_x, of_x in place.x_branch:
+            bb[:, to, to_x] += H_ll[:, rows, of_x.start + 6 : of_x.stop + 6]
+        br[:, to] += H_ll[:, rows, :6]
+        for to_g, of_g in place.g_branch:
+            bg[:, to, to_g] += H_lg[:, rows, of_g]
+
+
+def _eliminated_branch(
+    bb: np.ndarray, br: np.ndarray, bg: np.ndarray, rr: np.ndarray, rg: np.ndarray, branch: _Branch,
+    products: np.ndarray,
+) -> None:  # fmt: skip
+    """A branch's coordinates eliminated: ``Z = C^-1 [br, bg]`` (``C C^T = bb``), their Schur
+    products taken from the root's blocks ``rr``, ``rg`` (in place) and the products over the
+    branch's global unknowns added into ``products`` (n_g, n_g), summed over the load cases."""
+    K = inverse_cholesky(bb)
+    Z_r, Z_g = K @ br, K @ bg
+    Z_rt = np.swapaxes(Z_r, 1, 2)
+    rr -= Z_rt @ Z_r
+    rg[:, :, branch.in_tree] -= Z_rt @ Z_g
+    products[np.ix_(branch.g, branch.g)] += stacked_product(Z_g, Z_g)
+
+
+def _eliminated_root(rr: np.ndarray, rg: np.ndarray, tree: _Tree, products: np.ndarray) -> None:
+    """A root's pose eliminated once its branches are (:func:`_eliminated_branch`): its products
+    ``Y^T Y`` (``Y = C^-1 rg``, ``C C^T = rr``) added into ``products``, summed over the load cases."""
+    Y = inverse_cholesky(rr) @ rg
+    products[np.ix_(tree.g, tree.g)] += stacked_product(Y, Y)
+
+
+def _dense_products(
+    at_estimate: Sequence[tuple[np.ndarray, np.ndarray, NormalEquations]],
+    own: Sequence[tuple[np.ndarray, np.ndarray, InformationBlocks]],
+    moved: frozenset[int],
+    layout: _Layout,
+    k: int,
+) -> np.ndarray:
+    """:meth:`_Reduced.products` from the whole ``H_ll`` and ``H_lg``
+    (:func:`~._solver.eliminated_products`, by LU where some ``H_ll`` is not numerically positive
+    definite): where some block of the trees is not."""
+    L = len(at_estimate[0][2].H_ll)
+    H_ll, H_lg = np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g))
+    unused = np.zeros((layout.n_g, layout.n_g))
+    for p, (x, g, neq) in enumerate(at_estimate):
+        if p not in moved:
+            _add_information((H_ll, H_lg, unused), x, g, (neq.H_ll, neq.H_lg, neq.H_gg))
+    H_ll, H_lg = _stacked_copies(H_ll, k), _stacked_copies(H_lg, k)
+    for x, g, part in own:
+        _add_information((H_ll, H_lg, unused), x, g, part)
+    return eliminated_products(H_ll, H_lg)
+
+
 def _jacobians(
     model: _Model,
     state: _State,
@@ -868,6 +1108,7 @@ def _noise_information(
     if n == 0:
         return np.zeros_like(S)
     columns_of = [x for x, _ in _part_columns(model, layout)]
+    trees, places = _trees(model, layout)
     total = np.zeros_like(S)
     for sl in case_blocks(len(state.R_root)):
         one, model_one = state.block(sl), model.block(sl)
@@ -889,25 +1130,34 @@ def _noise_information(
         if 2 * n * L <= SIGMA_POINT_CASES:  # every sigma point in one batch: its parts, the groups'
             groups = {tuple(sorted({p for parts in groups for p in parts})): list(range(2 * n))}
         for parts, points in groups.items():
-            base = (
-                np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g)),
-                np.zeros((layout.n_g, layout.n_g)),
-            )  # fmt: skip
-            for p, (x, g, neq) in enumerate(at_estimate):
-                if p not in parts:
-                    _add_information(base, x, g, (neq.H_ll, neq.H_lg, neq.H_gg))
+            moved = frozenset(parts)
+            H_gg = np.zeros((layout.n_g, layout.n_g))  # of the parts not moved
+            for p, (_, g, neq) in enumerate(at_estimate):
+                if p not in moved:
+                    H_gg[np.ix_(g, g)] += neq.H_gg
+            reduced: _Reduced | None
+            try:
+                reduced = _Reduced(trees, places, at_estimate, moved, L, layout.n_g)
+            except np.linalg.LinAlgError:
+                reduced = None
             per_batch = max(1, SIGMA_POINT_CASES // L)
             for first in range(0, len(points), per_batch):
                 batch = steps[points[first : first + per_batch]]
                 k = len(batch)
-                moved = _retract(
+                at_points = _retract(
                     model_one, one.tiled(k), layout, np.zeros(layout.n_g), batch.reshape(-1, layout.n_x)
                 )
-                H_ll, H_lg = _stacked_copies(base[0], k), _stacked_copies(base[1], k)
-                into = (H_ll, H_lg, k * base[2])
-                for x, g, part in _part_information(model_one, moved, layout, parts):
-                    _add_information(into, x, g, part)
-                total += into[2] - eliminated_products(H_ll, H_lg)
+                own = _part_information(model_one, at_points, layout, parts)
+                information = k * H_gg
+                for _, g, (_, _, own_gg) in own:
+                    information[np.ix_(g, g)] += own_gg
+                try:
+                    if reduced is None:
+                        raise np.linalg.LinAlgError
+                    products = reduced.products(own, k)
+                except np.linalg.LinAlgError:
+                    products = _dense_products(at_estimate, own, moved, layout, k)
+                total += information - products
     return 0.5 * (total + total.T) / (2 * n) - S
 
 
