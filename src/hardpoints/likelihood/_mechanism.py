@@ -507,11 +507,10 @@ class _Branch:
 
 @dataclass(frozen=True, eq=False)
 class _Tree:
-    """A root part's pose ``x`` (a slice of 6 among the load-case unknowns), the global unknowns
-    ``g`` of its tree (its root's shape, then each branch's), the branches below it
-    (:class:`_Branch`) and its parts."""
+    """The global unknowns ``g`` of a root part's tree (its root's shape, then each branch's), the
+    branches below it (:class:`_Branch`) and its parts (each part's rows start with its root's
+    pose, :func:`_part_columns`)."""
 
-    x: slice
     g: np.ndarray
     branches: tuple[_Branch, ...]
     parts: frozenset[int]
@@ -549,12 +548,12 @@ def _trees_of(
 ) -> tuple[tuple[_Tree, ...], tuple[_Place, ...]]:
     """:func:`_trees` of the tree ``forest`` of ``n_parts`` parts and the layout's ``(start,
     stop)`` of its shapes', frames', roots' and coordinates' unknowns ``spans``."""
-    shape, frames, root, coordinates = (tuple(np.arange(a, b) for a, b in part) for part in spans)
+    shape, frames, _, coordinates = (tuple(np.arange(a, b) for a, b in part) for part in spans)
     below: dict[int, list[Edge]] = {}
     for e in forest.edges:
         below.setdefault(e.parent, []).append(e)
     trees = []
-    for r, part in enumerate(forest.roots):
+    for part in forest.roots:
         branches, at = [], len(shape[part])
         for top in below.get(part, []):
             x, g, carried, queue = [], [], set(), [top]
@@ -569,7 +568,7 @@ def _trees_of(
             at += len(g_b)
         g_t = np.concatenate([shape[part]] + [b.g for b in branches])
         parts = frozenset({part}.union(*(b.parts for b in branches)))
-        trees.append(_Tree(slice(root[r][0], root[r][-1] + 1), g_t, tuple(branches), parts))
+        trees.append(_Tree(g_t, tuple(branches), parts))
     places = []
     for p, (columns_x, columns_g) in enumerate(_columns_of(forest, n_parts, spans)):
         t = next(i for i, tree in enumerate(trees) if p in tree.parts)
@@ -645,7 +644,8 @@ class _Reduced:
         rr = [_stacked_copies(a, k) for a in self.rr]
         rg = [_stacked_copies(a, k) for a in self.rg]
         branches = {
-            key: tuple(_stacked_copies(a, k) for a in blocks) for key, blocks in self.branches.items()
+            key: (_stacked_copies(bb, k), _stacked_copies(br, k), _stacked_copies(bg, k))
+            for key, (bb, br, bg) in self.branches.items()
         }
         for p, (_, _, (H_ll, H_lg, _)) in zip(sorted(self.moved), own, strict=True):
             _add_to_trees(rr, rg, branches, self.places[p], H_ll, H_lg)
@@ -660,7 +660,7 @@ class _Reduced:
 def _add_to_trees(
     rr: list[np.ndarray],
     rg: list[np.ndarray],
-    branches: dict,
+    branches: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]],
     place: _Place,
     H_ll: np.ndarray,
     H_lg: np.ndarray,
@@ -1097,6 +1097,13 @@ def _noise_information(
     block fits in one batch (few load cases), they are evaluated at once, each with the rows of
     every part some sigma point moves (a part a point does not move has the same rows as at the
     estimate): one evaluation instead of one per group.
+
+    Each sigma point's load-case unknowns are eliminated by the blocks of the tree (:class:`_Reduced`:
+    each branch's coordinates, then the root's pose), not from the whole ``H_ll`` and ``H_lg``
+    (the same products to the rounding, without those of their zeros): the blocks of the parts a
+    group does not move are put together once per group, and a branch none of its parts is on is
+    eliminated once there. Where a block is not numerically positive definite, the whole ``H_ll``
+    and ``H_lg`` are put together and eliminated (:func:`_dense_products`).
     """
     isotropic = all(bool(np.all(w[..., 1:] == w[..., :1])) for w in model.w)
     picked = range(len(layout.coordinates)) if joints is None else joints
