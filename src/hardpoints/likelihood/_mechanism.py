@@ -911,13 +911,21 @@ def _add_information(into: InformationBlocks, x: np.ndarray, g: np.ndarray, part
     :func:`_part_columns`) added into the whole ``into`` = (H_ll (L, n_x, n_x), H_lg (L, n_x, n_g),
     H_gg (n_g, n_g)), in place: by runs of consecutive columns (:func:`_runs`)."""
     H_ll, H_lg, H_gg = into
+    _add_ll(H_ll, x, part[0])
     x_runs, g_runs = _runs(x), _runs(g)
     for to, of in x_runs:
-        for to_x, of_x in x_runs:
-            H_ll[:, to, to_x] += part[0][:, of, of_x]
         for to_g, of_g in g_runs:
             H_lg[:, to, to_g] += part[1][:, of, of_g]
     H_gg[np.ix_(g, g)] += part[2]
+
+
+def _add_ll(H_ll: np.ndarray, x: np.ndarray, part: np.ndarray) -> None:
+    """A part's own ``H_ll`` block ``part`` (L, c_x, c_x) added into the whole ``H_ll`` (L, n_x,
+    n_x) at its columns ``x`` (c_x,), in place (:func:`_add_information`'s)."""
+    x_runs = _runs(x)
+    for to, of in x_runs:
+        for to_x, of_x in x_runs:
+            H_ll[:, to, to_x] += part[:, of, of_x]
 
 
 def _runs(index: np.ndarray) -> tuple[tuple[slice, slice], ...]:
@@ -1084,9 +1092,10 @@ def _noise_information(
     Block by block of load cases (:func:`~._solver.case_blocks`): ``S`` is a sum over the load
     cases of each one's own term, and each sigma point moves every load case by its own step, so
     the mean over the sigma points is the sum over the blocks of each block's mean. Each block's
-    normal equations at ``state`` and its parts' own are ``equations``' (:class:`_Equations` at
-    ``state``), or evaluated when it is None; its ``2 n`` sigma points are evaluated
-    :data:`~._solver.SIGMA_POINT_CASES` load cases at a time.
+    parts' own normal equations at ``state`` are ``equations.parts``' (:class:`_Equations` at
+    ``state``), or evaluated when it is None, and its ``H_ll`` is put together from them (not
+    read from ``equations``: beyond its cache a block's would be evaluated again); its ``2 n``
+    sigma points are evaluated :data:`~._solver.SIGMA_POINT_CASES` load cases at a time.
 
     A part's rows depend on its load-case unknowns only through its root's pose and the
     coordinates of the joints on its path (:func:`_part_columns`). The sigma points are the columns
@@ -1120,11 +1129,10 @@ def _noise_information(
     for sl in case_blocks(len(state.R_root)):
         one, model_one = state.block(sl), model.block(sl)
         L = len(one.R_root)
-        if equations is None:
-            at_estimate = _part_equations(model_one, one, layout)
-            H_ll = _assembled(at_estimate, layout, L).H_ll
-        else:
-            at_estimate, H_ll = equations.parts(sl), equations(sl).H_ll
+        at_estimate = _part_equations(model_one, one, layout) if equations is None else equations.parts(sl)
+        H_ll = np.zeros((L, layout.n_x, layout.n_x))  # the estimate's, to the bit: as _assembled adds it
+        for x, _, neq in at_estimate:
+            _add_ll(H_ll, x, neq.H_ll)
         try:
             chol = np.linalg.cholesky(np.linalg.inv(H_ll)[:, index][:, :, index])  # (l, n, n)
         except np.linalg.LinAlgError:
