@@ -75,6 +75,7 @@ from ._solver import (
     STEP_TOLERANCE,
     BlockCache,
     BlockSums,
+    InformationBlocks,
     NormalEquations,
     block_sums,
     blocked_information,
@@ -82,8 +83,11 @@ from ._solver import (
     cached,
     case_blocks,
     eliminated_products,
+    information_blocks,
+    inverse_cholesky,
     normal_equations,
     reduced_information,
+    stacked_product,
     summed_step,
 )
 from ._verdict import (
@@ -486,13 +490,251 @@ def _columns_of(
     return tuple(out)
 
 
+@dataclass(frozen=True, eq=False)
+class _Branch:
+    """A joint below a root part and every joint below it (a branch of the tree): the load-case
+    unknowns ``x`` (c_x,) of their coordinates, the global ones ``g`` (c_g,) of their frames and
+    of the shapes of the parts they carry, those ``parts``, and where the branch's ``g`` sit in
+    its tree's (``in_tree``, a slice). No other part's rows touch ``x``, and these parts' rows
+    touch no other global unknown: the branch's rows couple to the rest of the tree through the
+    root's pose alone."""
+
+    x: np.ndarray
+    g: np.ndarray
+    parts: frozenset[int]
+    in_tree: slice
+
+
+@dataclass(frozen=True, eq=False)
+class _Tree:
+    """The global unknowns ``g`` of a root part's tree (its root's shape, then each branch's), the
+    branches below it (:class:`_Branch`) and its parts (each part's rows start with its root's
+    pose, :func:`_part_columns`)."""
+
+    g: np.ndarray
+    branches: tuple[_Branch, ...]
+    parts: frozenset[int]
+
+
+@dataclass(frozen=True, eq=False)
+class _Place:
+    """Where a part's own blocks (:func:`_part_information`, over its columns :func:`_part_columns`:
+    its root's pose first, then its path's coordinates; its path's frames, then its shape) go
+    in :class:`_TreeBlocks`: its tree and branch (None: the root part) among the trees, and the
+    runs (:func:`_runs`) of its path's coordinates in the branch's ``x``, of its global unknowns
+    in the tree's ``g`` and in the branch's."""
+
+    tree: int
+    branch: int | None
+    x_branch: tuple[tuple[slice, slice], ...]
+    g_tree: tuple[tuple[slice, slice], ...]
+    g_branch: tuple[tuple[slice, slice], ...]
+
+
+def _trees(model: _Model, layout: _Layout) -> tuple[tuple[_Tree, ...], tuple[_Place, ...]]:
+    """The trees of the forest (:class:`_Tree`, one per root) in the layout's unknowns, and where
+    each part's blocks go in them (:class:`_Place`); made once per tree and layout
+    (:func:`_trees_of`, kept; the callers only read them)."""
+    spans = tuple(
+        tuple((sl.start, sl.stop) for sl in slices)
+        for slices in (layout.shape, layout.frames, layout.root, layout.coordinates)
+    )
+    return _trees_of(model.forest, len(model.y), spans)
+
+
+@functools.lru_cache(maxsize=64)
+def _trees_of(
+    forest: Forest, n_parts: int, spans: tuple[tuple[tuple[int, int], ...], ...]
+) -> tuple[tuple[_Tree, ...], tuple[_Place, ...]]:
+    """:func:`_trees` of the tree ``forest`` of ``n_parts`` parts and the layout's ``(start,
+    stop)`` of its shapes', frames', roots' and coordinates' unknowns ``spans``."""
+    shape, frames, _, coordinates = (tuple(np.arange(a, b) for a, b in part) for part in spans)
+    below: dict[int, list[Edge]] = {}
+    for e in forest.edges:
+        below.setdefault(e.parent, []).append(e)
+    trees = []
+    for part in forest.roots:
+        branches, at = [], len(shape[part])
+        for top in below.get(part, []):
+            x, g, carried, queue = [], [], set(), [top]
+            while queue:
+                e = queue.pop(0)
+                x.append(coordinates[e.joint])
+                g += [frames[e.joint], shape[e.child]]
+                carried.add(e.child)
+                queue += below.get(e.child, [])
+            g_b = np.concatenate(g)
+            branches.append(_Branch(np.concatenate(x), g_b, frozenset(carried), slice(at, at + len(g_b))))
+            at += len(g_b)
+        g_t = np.concatenate([shape[part]] + [b.g for b in branches])
+        parts = frozenset({part}.union(*(b.parts for b in branches)))
+        trees.append(_Tree(g_t, tuple(branches), parts))
+    places = []
+    for p, (columns_x, columns_g) in enumerate(_columns_of(forest, n_parts, spans)):
+        t = next(i for i, tree in enumerate(trees) if p in tree.parts)
+        tree = trees[t]
+        b = next((i for i, branch in enumerate(tree.branches) if p in branch.parts), None)
+        g_tree = _runs(_positions(columns_g, tree.g))
+        if b is None:
+            places.append(_Place(t, None, (), g_tree, ()))
+            continue
+        branch = tree.branches[b]
+        x_branch = _runs(_positions(columns_x[6:], branch.x))  # (after its root's pose)
+        places.append(_Place(t, b, x_branch, g_tree, _runs(_positions(columns_g, branch.g))))
+    for tree in trees:
+        for a in (tree.g, *(c for b in tree.branches for c in (b.x, b.g))):
+            a.flags.writeable = False
+    return tuple(trees), tuple(places)
+
+
+def _positions(index: np.ndarray, within: np.ndarray) -> np.ndarray:
+    """Where each of ``index`` (n,) is in ``within`` (m,) (every one is, once)."""
+    at = {int(v): i for i, v in enumerate(within)}
+    return np.array([at[int(v)] for v in index], dtype=int)
+
+
+class _Reduced:
+    """The trees' blocks of the normal equations of the parts a group of sigma points does not move
+    (:func:`_noise_information`), at the estimate, over L load cases, with every branch that none
+    of the moved parts is on already eliminated (:func:`_eliminated_branch`): what
+    :meth:`products` completes with the moved parts' own blocks, for ``k`` sigma points at once.
+
+    Per tree: ``rr`` (L, 6, 6) and ``rg`` (L, 6, c_t), the root's pose's rows of ``H_ll`` and
+    ``H_lg`` less the eliminated branches' Schur products; per branch a moved part is on, its
+    ``(bb, br, bg)`` (L, c_x, c_x), (L, c_x, 6), (L, c_x, c_b): its coordinates' rows of ``H_ll``
+    (against themselves and the root's pose) and of ``H_lg`` (its global unknowns); ``fixed``
+    (n_g, n_g): the eliminated branches' own products and those of every tree no moved part is in.
+    Raises ``numpy.linalg.LinAlgError`` when a block eliminated is not positive definite.
+    """
+
+    def __init__(
+        self,
+        trees: tuple[_Tree, ...],
+        places: tuple[_Place, ...],
+        at_estimate: Sequence[tuple[np.ndarray, np.ndarray, NormalEquations]],
+        moved: frozenset[int],
+        L: int,
+        n_g: int,
+    ) -> None:
+        self.trees, self.places, self.moved = trees, places, moved
+        self.rr = [np.zeros((L, 6, 6)) for _ in trees]
+        self.rg = [np.zeros((L, 6, len(tree.g))) for tree in trees]
+        self.branches = {
+            (t, b): (np.zeros((L, len(br.x), len(br.x))), np.zeros((L, len(br.x), 6)),
+                     np.zeros((L, len(br.x), len(br.g))))
+            for t, tree in enumerate(trees) for b, br in enumerate(tree.branches)
+        }  # fmt: skip
+        for p, (_, _, neq) in enumerate(at_estimate):
+            if p not in moved:
+                _add_to_trees(self.rr, self.rg, self.branches, places[p], neq.H_ll, neq.H_lg)
+        self.fixed = np.zeros((n_g, n_g))
+        for t, tree in enumerate(trees):
+            for b, branch in enumerate(tree.branches):
+                if not branch.parts & moved:
+                    bb, br, bg = self.branches.pop((t, b))
+                    _eliminated_branch(bb, br, bg, self.rr[t], self.rg[t], branch, self.fixed)
+            if not tree.parts & moved:
+                _eliminated_root(self.rr[t], self.rg[t], tree, self.fixed)
+
+    def products(self, own: Sequence[tuple[np.ndarray, np.ndarray, InformationBlocks]], k: int) -> np.ndarray:
+        """``sum_l H_gl H_ll^-1 H_lg`` (n_g, n_g) over ``k`` copies of the load cases, each with the
+        moved parts' own blocks ``own`` (k L load cases, :func:`_part_information`, in the order of
+        the moved parts) in place of theirs at the estimate."""
+        out = k * self.fixed
+        rr = [_stacked_copies(a, k) for a in self.rr]
+        rg = [_stacked_copies(a, k) for a in self.rg]
+        branches = {
+            key: (_stacked_copies(bb, k), _stacked_copies(br, k), _stacked_copies(bg, k))
+            for key, (bb, br, bg) in self.branches.items()
+        }
+        for p, (_, _, (H_ll, H_lg, _)) in zip(sorted(self.moved), own, strict=True):
+            _add_to_trees(rr, rg, branches, self.places[p], H_ll, H_lg)
+        for (t, b), (bb, br, bg) in branches.items():
+            _eliminated_branch(bb, br, bg, rr[t], rg[t], self.trees[t].branches[b], out)
+        for t, tree in enumerate(self.trees):
+            if tree.parts & self.moved:
+                _eliminated_root(rr[t], rg[t], tree, out)
+        return out
+
+
+def _add_to_trees(
+    rr: list[np.ndarray],
+    rg: list[np.ndarray],
+    branches: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]],
+    place: _Place,
+    H_ll: np.ndarray,
+    H_lg: np.ndarray,
+) -> None:
+    """A part's own blocks ``H_ll`` (L, c_x, c_x), ``H_lg`` (L, c_x, c_g) (:func:`_part_information`)
+    added into the trees' ones (:class:`_Reduced`) at its ``place``, in place (a branch not in
+    ``branches``, eliminated, takes none)."""
+    t = place.tree
+    rr[t] += H_ll[:, :6, :6]
+    for to, of in place.g_tree:
+        rg[t][:, :, to] += H_lg[:, :6, of]
+    if place.branch is None or (t, place.branch) not in branches:
+        return
+    bb, br, bg = branches[t, place.branch]
+    for to, of in place.x_branch:
+        rows = slice(of.start + 6, of.stop + 6)
+        for to_x, of_x in place.x_branch:
+            bb[:, to, to_x] += H_ll[:, rows, of_x.start + 6 : of_x.stop + 6]
+        br[:, to] += H_ll[:, rows, :6]
+        for to_g, of_g in place.g_branch:
+            bg[:, to, to_g] += H_lg[:, rows, of_g]
+
+
+def _eliminated_branch(
+    bb: np.ndarray, br: np.ndarray, bg: np.ndarray, rr: np.ndarray, rg: np.ndarray, branch: _Branch,
+    products: np.ndarray,
+) -> None:  # fmt: skip
+    """A branch's coordinates eliminated: ``Z = C^-1 [br, bg]`` (``C C^T = bb``), their Schur
+    products taken from the root's blocks ``rr``, ``rg`` (in place) and the products over the
+    branch's global unknowns added into ``products`` (n_g, n_g), summed over the load cases."""
+    K = inverse_cholesky(bb)
+    Z_r, Z_g = K @ br, K @ bg
+    Z_rt = np.swapaxes(Z_r, 1, 2)
+    rr -= Z_rt @ Z_r
+    rg[:, :, branch.in_tree] -= Z_rt @ Z_g
+    products[np.ix_(branch.g, branch.g)] += stacked_product(Z_g, Z_g)
+
+
+def _eliminated_root(rr: np.ndarray, rg: np.ndarray, tree: _Tree, products: np.ndarray) -> None:
+    """A root's pose eliminated once its branches are (:func:`_eliminated_branch`): its products
+    ``Y^T Y`` (``Y = C^-1 rg``, ``C C^T = rr``) added into ``products``, summed over the load cases."""
+    Y = inverse_cholesky(rr) @ rg
+    products[np.ix_(tree.g, tree.g)] += stacked_product(Y, Y)
+
+
+def _dense_products(
+    at_estimate: Sequence[tuple[np.ndarray, np.ndarray, NormalEquations]],
+    own: Sequence[tuple[np.ndarray, np.ndarray, InformationBlocks]],
+    moved: frozenset[int],
+    layout: _Layout,
+    k: int,
+) -> np.ndarray:
+    """:meth:`_Reduced.products` from the whole ``H_ll`` and ``H_lg``
+    (:func:`~._solver.eliminated_products`, by LU where some ``H_ll`` is not numerically positive
+    definite): where some block of the trees is not."""
+    L = len(at_estimate[0][2].H_ll)
+    H_ll, H_lg = np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g))
+    unused = np.zeros((layout.n_g, layout.n_g))
+    for p, (x, g, neq) in enumerate(at_estimate):
+        if p not in moved:
+            _add_information((H_ll, H_lg, unused), x, g, (neq.H_ll, neq.H_lg, neq.H_gg))
+    H_ll, H_lg = _stacked_copies(H_ll, k), _stacked_copies(H_lg, k)
+    for x, g, part in own:
+        _add_information((H_ll, H_lg, unused), x, g, part)
+    return eliminated_products(H_ll, H_lg)
+
+
 def _jacobians(
     model: _Model,
     state: _State,
     layout: _Layout,
-    w: tuple[np.ndarray, ...] | None = None,
     parts: Sequence[int] | None = None,
-) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    residuals: bool = True,
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]]:
     """Weighted residuals and their analytic Jacobians, batched over the load cases, part by part.
 
     Each part's pose perturbation ``(omega, delta_t)`` is carried down the tree: a child ``c = p Y``
@@ -503,20 +745,23 @@ def _jacobians(
 
     Parameters
     ----------
-    w : tuple of ndarray (L, M_p, 3), optional
-        The weights, default the model's.
     parts : sequence of int, optional
         Only these parts' rows (default every part's).
+    residuals : bool
+        False: the Jacobians alone (``e`` None). The model's weights (L', M_p, 3) may then be of
+        fewer load cases than the state's L, a multiple of them: a state of ``L / L'`` copies of
+        the model's load cases stacked along them (the sigma points of
+        :func:`_noise_information`), each copy weighted by the model's weights.
 
     Returns
     -------
     list of (x, g, e, A, B), one per part (of ``parts``)
         ``x`` (c_x,), ``g`` (c_g,): the columns its rows depend on (:func:`_part_columns`), among
-        the load-case and the global unknowns; ``e`` (L, 3 M_p) its weighted residuals; ``A``
-        (L, 3 M_p, c_x), ``B`` (L, 3 M_p, c_g) their Jacobians along those columns (the others
-        are zero).
+        the load-case and the global unknowns; ``e`` (L, 3 M_p) its weighted residuals (None
+        without ``residuals``); ``A`` (L, 3 M_p, c_x), ``B`` (L, 3 M_p, c_g) their Jacobians
+        along those columns (the others are zero).
     """
-    w = model.w if w is None else w
+    w = model.w
     L, P = len(state.R_root), len(state.shapes)
     # per part: d(omega, delta_t) / d(its load-case unknowns), d(...) / d(its path's frames), over its
     # own columns (:func:`_part_columns`, in their order): (L, 6, c_x), (L, 6, c_f)
@@ -559,10 +804,11 @@ def _jacobians(
         J = np.empty(Ra.shape + (moves.shape[-1] + basis.shape[-1],))
         J[..., : moves.shape[-1]] = _moved_marks(R[:, p] @ moves[:, :3], moves[:, 3:], Ra)
         J[..., moves.shape[-1] :] = _turned_basis(R[:, p], basis)
-        J *= w[p][..., None]
+        copies = J.reshape((-1,) + w[p].shape + J.shape[-1:])  # (L / L', L', M_p, 3, c): a view
+        copies *= w[p][..., None]
         J = J.reshape(L, -1, J.shape[-1])
-        e = ((Ra + t[:, p, None] - model.y[p]) * w[p]).reshape(L, -1)
-        out.append((x, g, e, J[..., : len(x)], J[..., len(x) :]))
+        weighted = ((Ra + t[:, p, None] - model.y[p]) * w[p]).reshape(L, -1) if residuals else None
+        out.append((x, g, weighted, J[..., : len(x)], J[..., len(x) :]))
     return out
 
 
@@ -602,24 +848,34 @@ def _turned_basis(R: np.ndarray, basis: np.ndarray) -> np.ndarray:
     return np.moveaxis(turned.reshape(len(R), 3, M, n), 1, 2)
 
 
-def _normal_equations(
-    model: _Model, state: _State, layout: _Layout, w: tuple[np.ndarray, ...] | None = None
-) -> NormalEquations:
+def _normal_equations(model: _Model, state: _State, layout: _Layout) -> NormalEquations:
     """:func:`~._solver.normal_equations` of the whole Jacobian, summed part by part over the columns
     each part's rows depend on (:func:`_jacobians`): without the products of its zeros."""
-    return _assembled(_part_equations(model, state, layout, w), layout, len(state.R_root))
+    return _assembled(_part_equations(model, state, layout), layout, len(state.R_root))
 
 
 def _part_equations(
-    model: _Model,
-    state: _State,
-    layout: _Layout,
-    w: tuple[np.ndarray, ...] | None = None,
-    parts: Sequence[int] | None = None,
+    model: _Model, state: _State, layout: _Layout
 ) -> list[tuple[np.ndarray, np.ndarray, NormalEquations]]:
     """Each part's own normal equations ``(x, g, neq)`` over the columns its rows depend on
-    (:func:`_jacobians`; only ``parts``' when given)."""
-    return [(x, g, normal_equations(e, A, B)) for x, g, e, A, B in _jacobians(model, state, layout, w, parts)]
+    (:func:`_jacobians`)."""
+    out = []
+    for x, g, e, A, B in _jacobians(model, state, layout):
+        assert e is not None
+        out.append((x, g, normal_equations(e, A, B)))
+    return out
+
+
+def _part_information(
+    model: _Model, state: _State, layout: _Layout, parts: Sequence[int]
+) -> list[tuple[np.ndarray, np.ndarray, InformationBlocks]]:
+    """``parts``' own information blocks ``(x, g, (H_ll, H_lg, H_gg))`` over the columns their rows
+    depend on (:func:`_jacobians` without the residuals, :func:`~._solver.information_blocks`):
+    those of :func:`_part_equations`, to the bit, without ``b`` and the cost; ``state`` may be
+    copies of the model's load cases stacked along them (:func:`_jacobians`)."""
+    return [
+        (x, g, information_blocks(A, B)) for x, g, _, A, B in _jacobians(model, state, layout, parts, False)
+    ]
 
 
 def _assembled(
@@ -642,17 +898,34 @@ def _assembled(
         H_ll, H_lg, H_gg = base.H_ll.copy(), base.H_lg.copy(), base.H_gg.copy()
         b_l, b_g, cost = base.b_l.copy(), base.b_g.copy(), base.cost
     for x, g, part in parts:
-        x_runs, g_runs = _runs(x), _runs(g)
-        for to, of in x_runs:
-            for to_x, of_x in x_runs:
-                H_ll[:, to, to_x] += part.H_ll[:, of, of_x]
-            for to_g, of_g in g_runs:
-                H_lg[:, to, to_g] += part.H_lg[:, of, of_g]
+        _add_information((H_ll, H_lg, H_gg), x, g, (part.H_ll, part.H_lg, part.H_gg))
+        for to, of in _runs(x):
             b_l[:, to] += part.b_l[:, of]
-        H_gg[np.ix_(g, g)] += part.H_gg
         b_g[g] += part.b_g
         cost += part.cost
     return NormalEquations(H_ll, H_lg, H_gg, b_l, b_g, cost)
+
+
+def _add_information(into: InformationBlocks, x: np.ndarray, g: np.ndarray, part: InformationBlocks) -> None:
+    """A part's own information blocks ``part`` (over its columns ``x`` (c_x,), ``g`` (c_g,),
+    :func:`_part_columns`) added into the whole ``into`` = (H_ll (L, n_x, n_x), H_lg (L, n_x, n_g),
+    H_gg (n_g, n_g)), in place: by runs of consecutive columns (:func:`_runs`)."""
+    H_ll, H_lg, H_gg = into
+    _add_ll(H_ll, x, part[0])
+    x_runs, g_runs = _runs(x), _runs(g)
+    for to, of in x_runs:
+        for to_g, of_g in g_runs:
+            H_lg[:, to, to_g] += part[1][:, of, of_g]
+    H_gg[np.ix_(g, g)] += part[2]
+
+
+def _add_ll(H_ll: np.ndarray, x: np.ndarray, part: np.ndarray) -> None:
+    """A part's own ``H_ll`` block ``part`` (L, c_x, c_x) added into the whole ``H_ll`` (L, n_x,
+    n_x) at its columns ``x`` (c_x,), in place (:func:`_add_information`'s)."""
+    x_runs = _runs(x)
+    for to, of in x_runs:
+        for to_x, of_x in x_runs:
+            H_ll[:, to, to_x] += part[:, of, of_x]
 
 
 def _runs(index: np.ndarray) -> tuple[tuple[slice, slice], ...]:
@@ -819,9 +1092,10 @@ def _noise_information(
     Block by block of load cases (:func:`~._solver.case_blocks`): ``S`` is a sum over the load
     cases of each one's own term, and each sigma point moves every load case by its own step, so
     the mean over the sigma points is the sum over the blocks of each block's mean. Each block's
-    normal equations at ``state`` and its parts' own are ``equations``' (:class:`_Equations` at
-    ``state``), or evaluated when it is None; its ``2 n`` sigma points are evaluated
-    :data:`~._solver.SIGMA_POINT_CASES` load cases at a time.
+    parts' own normal equations at ``state`` are ``equations.parts``' (:class:`_Equations` at
+    ``state``), or evaluated when it is None, and its ``H_ll`` is put together from them (not
+    read from ``equations``: beyond its cache a block's would be evaluated again); its ``2 n``
+    sigma points are evaluated :data:`~._solver.SIGMA_POINT_CASES` load cases at a time.
 
     A part's rows depend on its load-case unknowns only through its root's pose and the
     coordinates of the joints on its path (:func:`_part_columns`). The sigma points are the columns
@@ -832,6 +1106,13 @@ def _noise_information(
     block fits in one batch (few load cases), they are evaluated at once, each with the rows of
     every part some sigma point moves (a part a point does not move has the same rows as at the
     estimate): one evaluation instead of one per group.
+
+    Each sigma point's load-case unknowns are eliminated by the blocks of the tree (:class:`_Reduced`:
+    each branch's coordinates, then the root's pose), not from the whole ``H_ll`` and ``H_lg``
+    (the same products to the rounding, without those of their zeros): the blocks of the parts a
+    group does not move are put together once per group, and a branch none of its parts is on is
+    eliminated once there. Where a block is not numerically positive definite, the whole ``H_ll``
+    and ``H_lg`` are put together and eliminated (:func:`_dense_products`).
     """
     isotropic = all(bool(np.all(w[..., 1:] == w[..., :1])) for w in model.w)
     picked = range(len(layout.coordinates)) if joints is None else joints
@@ -843,15 +1124,15 @@ def _noise_information(
     if n == 0:
         return np.zeros_like(S)
     columns_of = [x for x, _ in _part_columns(model, layout)]
+    trees, places = _trees(model, layout)
     total = np.zeros_like(S)
     for sl in case_blocks(len(state.R_root)):
         one, model_one = state.block(sl), model.block(sl)
         L = len(one.R_root)
-        if equations is None:
-            at_estimate = _part_equations(model_one, one, layout)
-            H_ll = _assembled(at_estimate, layout, L).H_ll
-        else:
-            at_estimate, H_ll = equations.parts(sl), equations(sl).H_ll
+        at_estimate = _part_equations(model_one, one, layout) if equations is None else equations.parts(sl)
+        H_ll = np.zeros((L, layout.n_x, layout.n_x))  # the estimate's, to the bit: as _assembled adds it
+        for x, _, neq in at_estimate:
+            _add_ll(H_ll, x, neq.H_ll)
         try:
             chol = np.linalg.cholesky(np.linalg.inv(H_ll)[:, index][:, :, index])  # (l, n, n)
         except np.linalg.LinAlgError:
@@ -864,20 +1145,34 @@ def _noise_information(
         if 2 * n * L <= SIGMA_POINT_CASES:  # every sigma point in one batch: its parts, the groups'
             groups = {tuple(sorted({p for parts in groups for p in parts})): list(range(2 * n))}
         for parts, points in groups.items():
-            kept = [at_estimate[p] for p in range(len(at_estimate)) if p not in parts]
-            base = _assembled(kept, layout, L)
+            moved = frozenset(parts)
+            H_gg = np.zeros((layout.n_g, layout.n_g))  # of the parts not moved
+            for p, (_, g, neq) in enumerate(at_estimate):
+                if p not in moved:
+                    H_gg[np.ix_(g, g)] += neq.H_gg
+            reduced: _Reduced | None
+            try:
+                reduced = _Reduced(trees, places, at_estimate, moved, L, layout.n_g)
+            except np.linalg.LinAlgError:
+                reduced = None
             per_batch = max(1, SIGMA_POINT_CASES // L)
             for first in range(0, len(points), per_batch):
                 batch = steps[points[first : first + per_batch]]
                 k = len(batch)
-                moved = _retract(
+                at_points = _retract(
                     model_one, one.tiled(k), layout, np.zeros(layout.n_g), batch.reshape(-1, layout.n_x)
                 )
-                tiled = replace(model_one, y=tuple(np.tile(y, (k, 1, 1)) for y in model_one.y))
-                w = tuple(np.tile(w, (k, 1, 1)) for w in model_one.w)
-                own = _part_equations(tiled, moved, layout, w, parts)
-                moved_neq = _assembled(own, layout, k * L, _tiled_equations(base, k), in_place=True)
-                total += moved_neq.H_gg - eliminated_products(moved_neq.H_ll, moved_neq.H_lg)
+                own = _part_information(model_one, at_points, layout, parts)
+                information = k * H_gg
+                for _, g, (_, _, own_gg) in own:
+                    information[np.ix_(g, g)] += own_gg
+                try:
+                    if reduced is None:
+                        raise np.linalg.LinAlgError
+                    products = reduced.products(own, k)
+                except np.linalg.LinAlgError:
+                    products = _dense_products(at_estimate, own, moved, layout, k)
+                total += information - products
     return 0.5 * (total + total.T) / (2 * n) - S
 
 
@@ -897,12 +1192,12 @@ def _sigma_groups(
     return groups
 
 
-def _tiled_equations(neq: NormalEquations, k: int) -> NormalEquations:
-    """The normal equations of ``k`` copies of the load cases, stacked along them."""
-    return NormalEquations(
-        np.tile(neq.H_ll, (k, 1, 1)), np.tile(neq.H_lg, (k, 1, 1)), k * neq.H_gg, np.tile(neq.b_l, (k, 1)),
-        k * neq.b_g, k * neq.cost,
-    )  # fmt: skip
+def _stacked_copies(a: np.ndarray, k: int) -> np.ndarray:
+    """``k`` copies of ``a`` (L, ...) stacked along its first axis (k L, ...): ``np.tile``'s, into
+    one new array."""
+    out = np.empty((k,) + a.shape)
+    out[...] = a
+    return out.reshape((k * len(a),) + a.shape[1:])
 
 
 def _joint_globals(model: _Model, layout: _Layout, j: int) -> np.ndarray:
