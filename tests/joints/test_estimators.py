@@ -369,6 +369,36 @@ def test_the_moments_iterations_stop_at_their_rounding_where_they_would_go_on_re
     np.testing.assert_allclose(np.abs(polished[0][1] @ polished[1][1].T).diagonal(), 1.0, rtol=0, atol=1e-12)
 
 
+def test_a_far_start_stops_in_its_slow_tail_and_the_estimate_is_the_one_without_the_rule(monkeypatch):
+    """``MOMENT_FAR``: a grid start far above its motion's lowest, in the slow tail of a large-residual
+    minimum, stops there; the line and centre found are those, to the bit, of the starts all run to
+    their end (``MOMENT_FAR`` infinite), in fewer iterations where the rule stopped one; and on
+    noise-free motions the true joint (twelve motions of 9 load cases, 0.02 mm noise)."""
+    from hardpoints.joints import line
+
+    rng = np.random.default_rng(12)
+    fewer = 0
+    for noise in (0.02, 0.0):
+        for _ in range(6):
+            centre, axis = rng.normal(size=3) * 200, rng.normal(size=3)
+            R, t = joint_motion("spherical_translational", rng, 9, centre=centre, axis=axis)
+            t = t + rng.normal(scale=noise, size=t.shape) * (np.arange(9) > 0)[:, None]
+            marks = rng.normal(size=(4, 3)) * 100
+            context = JointContext(("a", "b"), centre + 5.0, 0.02, marks, marks + 50.0)
+            stopped = line.solve_line(R[None], t[None], context)
+            monkeypatch.setattr(line, "MOMENT_FAR", np.inf)
+            run_out = line.solve_line(R[None], t[None], context)
+            monkeypatch.undo()
+            np.testing.assert_array_equal(stopped.location, run_out.location)
+            np.testing.assert_array_equal(stopped.axis, run_out.axis)
+            assert stopped.extra["iterations"][0] <= run_out.extra["iterations"][0]
+            fewer += stopped.extra["iterations"][0] < run_out.extra["iterations"][0]
+            if noise == 0.0:
+                np.testing.assert_allclose(stopped.location[0], centre, rtol=0, atol=1e-6)
+                assert _angle_deg(stopped.axis[0], axis) < 1e-6
+    assert fewer >= 1
+
+
 # ------------------------------------------------------------------------------- degenerate motions
 def test_spherical_from_rotations_about_one_axis_is_flagged():
     measurement, _, truth = two_part_scene("revolute", np.random.default_rng(6))

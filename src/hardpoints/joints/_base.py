@@ -328,6 +328,7 @@ def levenberg_marquardt_normal(
     tol: float = 1e-15,
     step_scale: np.ndarray | float = 1.0,
     floor: float = 0.0,
+    give_up: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> tuple[Any, np.ndarray]:
     """:func:`levenberg_marquardt` from the normal equations: ``normal(x) -> (J^T J (K, p, p),
     J^T r (K, p), |r|^2 (K,))``, for residuals too many to hold whose Gram matrix is cheap (sums
@@ -335,7 +336,10 @@ def levenberg_marquardt_normal(
     result as there; ``floor``: a problem whose step is refused although the Gauss-Newton model
     predicts it lowers the cost by at most ``floor`` times the cost has converged (the cost's own
     rounding refused it: without a floor the damping climbs tenfold a step until the step is
-    tiny, some twenty refusals)."""
+    tiny, some twenty refusals). ``give_up(cost (K,), decrease (K,)) -> (K,) bool``, after each
+    iteration, with every problem's cost and what its step took off it (0 where refused): the
+    problems of a step taken for which it is True stop there (starts of a multi-start search that
+    can no longer matter); the others' iterates are those without it."""
     x = x0
     A, g, cost = normal(x)
     K, p = g.shape
@@ -368,6 +372,9 @@ def levenberg_marquardt_normal(
             if refused.any():  # the model only where a step was refused
                 model = -(2.0 * np.einsum("ki,ki->k", g, step) + np.einsum("ki,kij,kj->k", step, A, step))
                 converged |= refused & (model <= floor * cost)
+        if give_up is not None:
+            current, taken_off = np.where(better, cost_new, cost), np.where(better, cost - cost_new, 0.0)
+            converged |= better & give_up(current, taken_off)
         if better.all():  # every problem takes its step (what the np.where below would pick, uncopied)
             x, A, g, cost = x_new, A_new, g_new, cost_new
         elif better.any():

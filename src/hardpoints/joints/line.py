@@ -278,6 +278,18 @@ MOMENT_FLOOR = 1e-12
 #: the point is then solved exactly for the line, :func:`_exact_point`) is not polished again.
 MOMENT_TIE = 1e-6
 
+#: A grid start of the moments' Levenberg-Marquardt stops where its cost is above this many times the
+#: lowest any start of its motion has come to (the lowest minimum is at most that: a cost only falls)
+#: while its last step took off less than :data:`MOMENT_SLOW` of it: the slow tail of a far, wider
+#: minimum (a large residual: Gauss-Newton's steps there shrink by a constant ratio, about 0.2 on the
+#: pseudo-McPherson tie rod's, ten steps to its last bits), which it cannot leave for one that ties
+#: the lowest (:data:`MOMENT_TIE`, the starts polished): that would take its steps growing a
+#: millionfold. The minima kept, and every number of the estimate, are those without the rule.
+MOMENT_FAR = 10.0
+
+#: See :data:`MOMENT_FAR`.
+MOMENT_SLOW = 1e-6
+
 
 def solve_lines(R_1_2: np.ndarray, t_1_2: np.ndarray, near: np.ndarray) -> Params:
     """:func:`solve_line` (the default solver, no start) of K motions that each have their own
@@ -322,7 +334,7 @@ def _solve_default(R_1_2, t_1_2, near, start):
     # residuals (at 100 000 load cases, 8 starts of the two sphere-on-line joints on the full
     # residuals took about 7 s).
     owner = np.repeat(np.arange(K), n_starts)
-    (c, u), iterations = _moment_steps(moments[owner], (c0, u0))
+    (c, u), iterations = _moment_steps(moments[owner], (c0, u0), n_starts)
     cost = _line_normal(moments[owner], c, u)[2].reshape(K, n_starts)
     polish = np.flatnonzero(_to_polish(cost, u.reshape(K, n_starts, 3)))
     full = np.full(K * n_starts, np.inf)
@@ -354,12 +366,19 @@ def _block(D: np.ndarray) -> int:
     return max(1, START_ROWS // max(D.shape[1], 1))
 
 
-def _moment_steps(moments: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
-    """Levenberg-Marquardt on ``(c, u)`` from the moments (K, 12, 12) of each problem, from x0."""
+def _moment_steps(moments: np.ndarray, x0: tuple[np.ndarray, np.ndarray], starts: int = 1):
+    """Levenberg-Marquardt on ``(c, u)`` from the moments (K, 12, 12) of each problem, from x0. With
+    ``starts`` > 1 the problems are those many starts of each motion in turn (``k * starts + s``):
+    a start far above the lowest of its motion stops in its slow tail (:data:`MOMENT_FAR`)."""
     c, u = x0
+
+    def far(cost: np.ndarray, decrease: np.ndarray) -> np.ndarray:
+        lowest = np.repeat(cost.reshape(-1, starts).min(axis=1), starts)
+        return (cost > MOMENT_FAR * lowest) & (decrease < MOMENT_SLOW * cost)
+
     (c, u, _), iterations = levenberg_marquardt_normal(
         lambda x: _line_normal(moments, *x), (c, u, _frame(u)), _step_framed, tol=MOMENT_TOL,
-        step_scale=_scale(c), floor=MOMENT_FLOOR,
+        step_scale=_scale(c), floor=MOMENT_FLOOR, give_up=far if starts > 1 else None,
     )  # fmt: skip
     return (c, u), iterations
 
