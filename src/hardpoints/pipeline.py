@@ -13,7 +13,7 @@ from ._blas import one_blas_thread
 from ._stats import chdtri
 from .errors import IdentificationError, MeasurementError, MechanismError
 from .joints import BATCH_ROWS, JOINT_TYPES, JointContext, JointEstimate, RelativeMotion, estimate_joints
-from .joints._base import rms
+from .joints._base import mark_factors, rms
 from .kinematics import PoseFit, fit_poses, relative_motion
 from .likelihood import (
     NOISE_SHARE,
@@ -829,6 +829,7 @@ def joint_problem(
     *,
     max_sigma_mm: float = 50.0,
     solver: str = "default",
+    marks: dict[str, tuple[np.ndarray, tuple | None]] | None = None,
 ) -> tuple[RelativeMotion, JointContext]:
     """What the estimator of one joint takes: the motion of S2 seen from S1, and its context.
 
@@ -842,6 +843,10 @@ def joint_problem(
         The parts of ``fit``, in its order.
     noise_mm : float
         Mark noise, 1-sigma per coordinate.
+    marks : dict, optional
+        By part name, its finite reference marks (M, 3) mm and their noise factors
+        (:func:`~hardpoints.joints._base.mark_factors`), as :func:`_reference_marks` forms them
+        once for every joint; formed here for this joint's parts when not given.
     """
     k1, k2 = parts.index(spec.parts[0]), parts.index(spec.parts[1])
     both = fit.fitted[:, k1] & fit.fitted[:, k2]
@@ -860,10 +865,10 @@ def joint_problem(
     if not both.all():
         labels = tuple(np.array(labels, dtype=object)[both])
     motion = RelativeMotion(R_1_2, t_1_2, labels, labels.index(measurement.reference))
-    ref = measurement.points[measurement.reference_index]
-    marks_1, marks_2 = (ref[measurement.part_index(p)] for p in spec.parts)
-    marks_1 = marks_1[np.isfinite(marks_1).all(axis=-1)]
-    marks_2 = marks_2[np.isfinite(marks_2).all(axis=-1)]
+    if marks is None or any(p not in marks for p in spec.parts):
+        marks = _reference_marks(measurement, spec.parts)
+    (marks_1, factors_1), (marks_2, factors_2) = (marks[p] for p in spec.parts)
+    factors = () if factors_1 is None or factors_2 is None else (factors_1, factors_2)
     context = JointContext(
         parts=spec.parts,
         reference_point=spec.guess if spec.guess is not None else np.vstack([marks_1, marks_2]).mean(axis=0),
@@ -873,8 +878,26 @@ def joint_problem(
         max_sigma_mm=max_sigma_mm,
         guess=spec.guess,
         solver=solver,
+        factors=factors,
     )
     return motion, context
+
+
+def _reference_marks(measurement: Measurement, names) -> dict[str, tuple[np.ndarray, tuple | None]]:
+    """By part of ``names``: its finite marks (M, 3) mm in the reference load case and their noise
+    factors (:func:`~hardpoints.joints._base.mark_factors`: every part's in one call, each as alone;
+    None for a part without a finite mark, whose joint's context then fails as it would alone)."""
+    ref = measurement.points[measurement.reference_index]
+    out: dict[str, tuple[np.ndarray, tuple | None]] = {}
+    for name in dict.fromkeys(names):
+        marks = ref[measurement.part_index(name)]
+        out[name] = (marks[np.isfinite(marks).all(axis=-1)], None)
+    finite = [name for name, (marks, _) in out.items() if len(marks)]
+    for name, factors in zip(
+        finite, mark_factors([out[n][0] for n in finite]) if finite else [], strict=True
+    ):
+        out[name] = (out[name][0], factors)
+    return out
 
 
 def _monte_carlo_draws(points, used, reference, noise, draws, seed, step, chunk: int = 0, factors=None):
@@ -963,9 +986,19 @@ def _estimate_given(
         specs[k].type not in JOINT_TYPES for k in chosen
     ):
         return {}
+    marks = _reference_marks(measurement, [p for k in chosen for p in specs[k].parts])
     try:
         formed = [
-            joint_problem(specs[k], measurement, fit, parts, noise, max_sigma_mm=max_sigma_mm, solver=solver)
+            joint_problem(
+                specs[k],
+                measurement,
+                fit,
+                parts,
+                noise,
+                max_sigma_mm=max_sigma_mm,
+                solver=solver,
+                marks=marks,
+            )
             for k in chosen
         ]
     except IdentificationError:

@@ -369,6 +369,30 @@ def test_the_moments_iterations_stop_at_their_rounding_where_they_would_go_on_re
     np.testing.assert_allclose(np.abs(polished[0][1] @ polished[1][1].T).diagonal(), 1.0, rtol=0, atol=1e-12)
 
 
+def test_the_parts_noise_factors_formed_once_are_those_of_each_context():
+    """``mark_factors`` of several parts at once: each part's ``1/n``, centroid and pseudo-inverse
+    inertia as a context of that part alone forms them (to the bit), the inertia's inverse that of
+    its sum over the marks (``sum |a|^2 I - a a^T``, to 1e-12); a context given them covers a point
+    as one that forms them."""
+    from hardpoints.joints._base import mark_factors
+
+    rng = np.random.default_rng(40)
+    parts = [rng.normal(size=(n, 3)) * 80 + rng.normal(size=3) * 300 for n in (3, 4, 6)]
+    together = mark_factors(parts)
+    for marks, (inv_n, centre, J_inv) in zip(parts, together, strict=True):
+        alone = JointContext(("a", "b"), marks[0], 0.05, marks, parts[0]).factors[0]
+        assert inv_n == alone[0] == 1.0 / len(marks)
+        np.testing.assert_array_equal(centre, alone[1])
+        np.testing.assert_array_equal(J_inv, alone[2])
+        a = marks - marks.mean(axis=0)
+        inertia = sum(float(v @ v) * np.eye(3) - np.outer(v, v) for v in a)
+        np.testing.assert_allclose(J_inv @ inertia, np.eye(3), rtol=0, atol=1e-12)
+    given = JointContext(("a", "b"), parts[1][0], 0.05, parts[1], parts[2], factors=tuple(together[1:]))
+    formed = JointContext(("a", "b"), parts[1][0], 0.05, parts[1], parts[2])
+    x = rng.normal(size=3) * 100
+    np.testing.assert_array_equal(given.point_covariance(x), formed.point_covariance(x))
+
+
 def test_a_far_start_stops_in_its_slow_tail_and_the_estimate_is_the_one_without_the_rule(monkeypatch):
     """``MOMENT_FAR``: a grid start far above its motion's lowest, in the slow tail of a large-residual
     minimum, stops there; the line and centre found are those, to the bit, of the starts all run to

@@ -7,7 +7,7 @@ Monte Carlo draws are K = N) and goes through the same two solvers: :func:`least
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -23,6 +23,7 @@ __all__ = [
     "Linearization",
     "Params",
     "least_squares_near",
+    "mark_factors",
     "levenberg_marquardt",
     "levenberg_marquardt_normal",
 ]
@@ -92,6 +93,10 @@ class JointContext:
         The user's guess, if any.
     solver : str
         ``"default"`` or ``"paper"`` (sphere-on-line joints only).
+    factors : tuple
+        Per part, S1 then S2: ``(1/n, centroid (3,) mm, J^+ (3, 3) mm^-2)`` of its marks
+        (:func:`mark_factors`); formed here from ``marks_1`` and ``marks_2`` when not given (empty):
+        the pipeline forms those of every part once, for all the joints it carries.
 
     Notes
     -----
@@ -110,24 +115,16 @@ class JointContext:
     max_sigma_mm: float = 50.0
     guess: np.ndarray | None = None
     solver: str = "default"
-    # Per part: (1/n, centroid (3,) mm, J^+ (3, 3) mm^-2), set by __post_init__.
-    _factors: tuple[tuple[float, np.ndarray, np.ndarray], ...] = field(init=False, repr=False)
+    factors: tuple[tuple[float, np.ndarray, np.ndarray], ...] = field(default=(), repr=False)
 
     def __post_init__(self) -> None:
-        # Per part: (1/n, centroid, J^+); the covariance model below reuses them for every point.
-        parts, inertias = [], []
-        for marks in (self.marks_1, self.marks_2):
-            m = np.add.reduce(marks, axis=0) / len(marks)  # the mean's sum and division, fewer calls
-            a = marks - m
-            parts.append((1.0 / len(marks), m))
-            inertias.append((a**2).sum() * _AXES - a.T @ a)
-        J_inv = np.linalg.pinv(np.stack(inertias))  # both at once: each as alone
-        object.__setattr__(self, "_factors", tuple((*part, J) for part, J in zip(parts, J_inv, strict=True)))
+        if not self.factors:  # the covariance model below reuses them for every point
+            object.__setattr__(self, "factors", tuple(mark_factors((self.marks_1, self.marks_2))))
 
     def point_covariance(self, x: np.ndarray) -> np.ndarray:
         """Covariance (3, 3), mm^2, of the displacement of the S2 point ``x`` seen from S1."""
         cov = np.zeros((3, 3))
-        for inv_n, m, J_inv in self._factors:
+        for inv_n, m, J_inv in self.factors:
             K = skew(np.asarray(x, dtype=float) - m)
             cov += inv_n * _AXES + K @ J_inv @ K.T
         return 2.0 * self.mark_noise_mm**2 * cov
@@ -139,8 +136,22 @@ class JointContext:
     @property
     def rotation_noise_rad(self) -> float:
         """1-sigma of the relative rotation about its worst axis, rad."""
-        worst = sum(np.linalg.eigvalsh(J_inv).max() for _, _, J_inv in self._factors)
+        worst = sum(np.linalg.eigvalsh(J_inv).max() for _, _, J_inv in self.factors)
         return float(np.sqrt(2.0 * self.mark_noise_mm**2 * worst))
+
+
+def mark_factors(marks: Sequence[np.ndarray]) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """Per part of ``marks`` (each (M, 3), mm, finite): ``(1/M, centroid (3,) mm, J^+ (3, 3) mm^-2)``,
+    ``J`` the inertia of its marks about their centroid (:class:`JointContext`'s noise model); the
+    pseudo-inverses of every part in one stacked ``pinv``, each as alone."""
+    parts, inertias = [], []
+    for each in marks:
+        m = np.add.reduce(each, axis=0) / len(each)  # the mean's sum and division, fewer calls
+        a = each - m
+        parts.append((1.0 / len(each), m))
+        inertias.append((a**2).sum() * _AXES - a.T @ a)
+    J_inv = np.linalg.pinv(np.stack(inertias))
+    return [(*part, J) for part, J in zip(parts, J_inv, strict=True)]
 
 
 @dataclass(frozen=True, eq=False)
