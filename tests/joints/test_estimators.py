@@ -290,8 +290,9 @@ def test_a_singular_step_of_one_problem_does_not_stop_the_others_of_its_batch():
 
 
 def test_the_grid_sums_over_directions_are_the_einsum_over_them():
-    """``_quadratic_in_directions`` is ``sum_ij U_gi U_gj T_kiajb`` (here against ``np.einsum``, to
-    rounding: it sums in einsum's order, to the bit on this machine's numpy)."""
+    """``_quadratic_in_directions`` is ``sum_ij U_gi U_gj T_kiajb``, ``_vector_quadratic_in_directions``
+    ``sum_ij U_gi U_gj S_kiaj`` (here against ``np.einsum``, to rounding: they sum in einsum's order,
+    to the bit on this machine's numpy)."""
     from hardpoints.joints import line
 
     rng = np.random.default_rng(33)
@@ -299,6 +300,9 @@ def test_the_grid_sums_over_directions_are_the_einsum_over_them():
     T = rng.normal(size=(3, 3, 3, 3, 3)) * 10.0
     expected = np.einsum("gi,gj,kiajb->kgab", U, U, T)
     np.testing.assert_allclose(line._quadratic_in_directions(U, T), expected, rtol=1e-13, atol=1e-13 * 10)
+    S = rng.normal(size=(3, 3, 3, 3)) * 10.0
+    expected = np.einsum("gi,gj,kiaj->kga", U, U, S)
+    np.testing.assert_allclose(line._vector_quadratic_in_directions(U, S), expected, rtol=1e-13, atol=1e-12)
 
 
 def test_the_sphere_on_line_normal_equations_from_moments_are_those_of_the_full_residuals():

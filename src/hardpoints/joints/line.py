@@ -145,14 +145,16 @@ def _best_points_for_directions(
     h0 = np.einsum("klia,kli->ka", D, e)
     Q = np.einsum("kli,klj->kij", e, e)
     N = N0[:, None] - _quadratic_in_directions(U, T)
-    g = -h0[:, None] + np.einsum("gi,gj,kiaj->kga", U, U, S)
+    g = -h0[:, None] + _vector_quadratic_in_directions(U, S)
     eps = 1e-12 * np.maximum(np.einsum("kii->k", N0), 1e-300)[:, None, None, None]
     c = np.linalg.solve(N + eps * _EYE3, (g + eps[..., 0] * near[:, None])[..., None])[..., 0]
+    # F only ranks the directions (_grid_minima): its sums as two-operand products (a three-operand
+    # einsum loops over every index at once), the same to rounding
     F = (
-        np.einsum("kga,kgab,kgb->kg", c, N, c)
+        np.einsum("kgb,kgb->kg", np.einsum("kga,kgab->kgb", c, N), c)
         - 2.0 * np.einsum("kga,kga->kg", c, g)
         + np.einsum("kli,kli->k", e, e)[:, None]
-        - np.einsum("gi,kij,gj->kg", U, Q, U)
+        - np.einsum("kgj,gj->kg", U @ Q, U)
     )
     return c, F
 
@@ -171,6 +173,23 @@ def _quadratic_in_directions(U: np.ndarray, T: np.ndarray) -> np.ndarray:
         if i or j:
             total = total + T[:, i, :, j, :, None] * W[i, j]
     return np.ascontiguousarray(np.moveaxis(total, -1, 1))
+
+
+def _vector_quadratic_in_directions(U: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """``sum_ij U_gi U_gj S_kiaj`` (K, G, 3) for the directions U (G, 3) and S (K, 3, 3, 3).
+
+    The products and the sum of ``np.einsum("gi,gj,kiaj->kga", U, U, S)``, in its order (``(U_gi
+    U_gj) S``; over ``j`` for each ``i``, then those three sums left to right; the same numbers to the
+    bit with numpy 2.4), three times faster, as :func:`_quadratic_in_directions`.
+    """
+    Ut = np.ascontiguousarray(U.T)
+    W = Ut[:, None, :] * Ut[None, :, :]  # (3, 3, G)
+    blocks = []
+    for i in range(3):
+        block = S[:, i, :, 0, None] * W[i, 0]  # (K, 3, G)
+        block = block + S[:, i, :, 1, None] * W[i, 1]
+        blocks.append(block + S[:, i, :, 2, None] * W[i, 2])
+    return np.ascontiguousarray(np.moveaxis(blocks[0] + blocks[1] + blocks[2], -1, 1))
 
 
 def _line_residuals(
@@ -462,18 +481,20 @@ def _scale(c: np.ndarray) -> np.ndarray:
 @functools.cache
 def _grid(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The grid of :func:`hemisphere_directions` ``(n, 3)`` and each direction's 8 nearest lines
-    (indices (n, 8), sign-free), formed once per size: both are read-only."""
+    (indices (8, n): row ``r`` holds every direction's ``r``-th nearest, sign-free), formed once
+    per size: both are read-only."""
     U = hemisphere_directions(n)
-    neighbours = np.argsort(-np.abs(U @ U.T), axis=1)[:, 1:9]
+    neighbours = np.ascontiguousarray(np.argsort(-np.abs(U @ U.T), axis=1)[:, 1:9].T)
     U.flags.writeable = neighbours.flags.writeable = False
     return U, neighbours
 
 
 def _grid_minima(neighbours: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
     """The grid directions (indices (K, n)) where F (K, G) is lowest among their 8 nearest lines
-    (``neighbours`` (G, 8), :func:`_grid`), lowest first (the grid's best first); fewer minima than
+    (``neighbours`` (8, G), :func:`_grid`), lowest first (the grid's best first); fewer minima than
     ``n``: the next lowest directions fill in."""
-    minimum = (F[:, :, None] <= F[:, neighbours]).all(axis=-1)
+    # F at most the least of its neighbours' (NaN: no minimum), each neighbour a row of F's columns
+    minimum = F <= np.minimum.reduce(np.take(F, neighbours, axis=1), axis=1)
     order = np.lexsort((F, ~minimum), axis=-1)  # minima first, each group by F
     return order[:, : min(n, F.shape[1])]
 
