@@ -615,12 +615,17 @@ class _NoiseSums:
             [np.broadcast_to(-self.w / self.L * np.eye(3), (len(rows), 3, 3)), S[..., 3:]], axis=1
         )  # (Lb, 3 + n, 3)
         # own_l is own where moving, 0 elsewhere: each sum over the load cases where it counts, as one
-        # contraction over the load cases (tensordot) and a small product after
+        # contraction over the load cases and a small product after (np.tensordot's transposes,
+        # reshapes and product, without its argument checks: the same numbers)
         H_c, H_m, N_m, N_n = H[counted], H[mine], N[mine], N[moving]
+        m = H.shape[-1]  # 3 + n
         self.direct += len(H_m) * float(np.einsum("ab,bc,ac->", A, own, A))
-        self.cross += float(np.einsum("ac,ac->", A @ own, np.tensordot(H_m, N_m, axes=([0, 2], [0, 1]))))
-        self.HH += np.tensordot(H_c, H_c, axes=([0, 1], [0, 1]))
-        self.NN += np.tensordot(N_n @ own, N_n, axes=([0, 2], [0, 2]))
+        H_N = np.dot(H_m.transpose(1, 0, 2).reshape(3, -1), N_m.reshape(-1, 3))  # sum_l H_l N_l (3, 3)
+        self.cross += float(np.einsum("ac,ac->", A @ own, H_N))
+        self.HH += np.dot(H_c.transpose(2, 0, 1).reshape(m, -1), H_c.reshape(-1, m))
+        self.NN += np.dot(
+            (N_n @ own).transpose(1, 0, 2).reshape(m, -1), N_n.transpose(0, 2, 1).reshape(-1, m)
+        )
         self.s_N += N_n.sum(axis=0)
         self.s_H += H_m.sum(axis=0)
         self.n_both += len(H_m)
