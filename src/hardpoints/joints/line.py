@@ -17,7 +17,8 @@ which is the smallest eigenvalue of the inertia tensor of the points (paper eqs.
 - ``solver="default"``: for a fixed ``u`` the problem is linear in ``c``. A grid of line
   directions over the whole hemisphere, each solved exactly for ``c``, finds the candidate
   basins without any starting point; Levenberg-Marquardt on ``(c, u)`` from the grid's lowest
-  local minima (:data:`GRID_STARTS`) then converges quadratically, the lowest minimum is kept,
+  local minima (:data:`GRID_STARTS`) then converges quadratically (a start far above the lowest
+  stops in the slow tail of its own minimum, :data:`MOMENT_FAR`), the lowest minimum is kept,
   and ``c`` is finally solved exactly for the final ``u``. It cannot be sent to a far false
   minimum by a poor start. From a ``start`` (a Monte Carlo draw started at the
   nominal estimate) the grid is skipped.
