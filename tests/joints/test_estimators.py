@@ -290,8 +290,9 @@ def test_a_singular_step_of_one_problem_does_not_stop_the_others_of_its_batch():
 
 
 def test_the_grid_sums_over_directions_are_the_einsum_over_them():
-    """``_quadratic_in_directions`` is ``sum_ij U_gi U_gj T_kiajb`` (here against ``np.einsum``, to
-    rounding: it sums in einsum's order, to the bit on this machine's numpy)."""
+    """``_quadratic_in_directions`` is ``sum_ij U_gi U_gj T_kiajb``, ``_vector_quadratic_in_directions``
+    ``sum_ij U_gi U_gj S_kiaj`` (here against ``np.einsum``, to rounding: they sum in einsum's order,
+    to the bit on this machine's numpy)."""
     from hardpoints.joints import line
 
     rng = np.random.default_rng(33)
@@ -299,6 +300,9 @@ def test_the_grid_sums_over_directions_are_the_einsum_over_them():
     T = rng.normal(size=(3, 3, 3, 3, 3)) * 10.0
     expected = np.einsum("gi,gj,kiajb->kgab", U, U, T)
     np.testing.assert_allclose(line._quadratic_in_directions(U, T), expected, rtol=1e-13, atol=1e-13 * 10)
+    S = rng.normal(size=(3, 3, 3, 3)) * 10.0
+    expected = np.einsum("gi,gj,kiaj->kga", U, U, S)
+    np.testing.assert_allclose(line._vector_quadratic_in_directions(U, S), expected, rtol=1e-13, atol=1e-12)
 
 
 def test_the_sphere_on_line_normal_equations_from_moments_are_those_of_the_full_residuals():
@@ -367,6 +371,60 @@ def test_the_moments_iterations_stop_at_their_rounding_where_they_would_go_on_re
     polished = [line._polished(D, e, None, owner, x)[0] for x in (stopped, climbed)]
     np.testing.assert_allclose(polished[0][0], polished[1][0], rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.abs(polished[0][1] @ polished[1][1].T).diagonal(), 1.0, rtol=0, atol=1e-12)
+
+
+def test_the_parts_noise_factors_formed_once_are_those_of_each_context():
+    """``mark_factors`` of several parts at once: each part's ``1/n``, centroid and pseudo-inverse
+    inertia as a context of that part alone forms them (to the bit), the inertia's inverse that of
+    its sum over the marks (``sum |a|^2 I - a a^T``, to 1e-12); a context given them covers a point
+    as one that forms them."""
+    from hardpoints.joints._base import mark_factors
+
+    rng = np.random.default_rng(40)
+    parts = [rng.normal(size=(n, 3)) * 80 + rng.normal(size=3) * 300 for n in (3, 4, 6)]
+    together = mark_factors(parts)
+    for marks, (inv_n, centre, J_inv) in zip(parts, together, strict=True):
+        alone = JointContext(("a", "b"), marks[0], 0.05, marks, parts[0]).factors[0]
+        assert inv_n == alone[0] == 1.0 / len(marks)
+        np.testing.assert_array_equal(centre, alone[1])
+        np.testing.assert_array_equal(J_inv, alone[2])
+        a = marks - marks.mean(axis=0)
+        inertia = sum(float(v @ v) * np.eye(3) - np.outer(v, v) for v in a)
+        np.testing.assert_allclose(J_inv @ inertia, np.eye(3), rtol=0, atol=1e-12)
+    given = JointContext(("a", "b"), parts[1][0], 0.05, parts[1], parts[2], factors=tuple(together[1:]))
+    formed = JointContext(("a", "b"), parts[1][0], 0.05, parts[1], parts[2])
+    x = rng.normal(size=3) * 100
+    np.testing.assert_array_equal(given.point_covariance(x), formed.point_covariance(x))
+
+
+def test_a_far_start_stops_in_its_slow_tail_and_the_estimate_is_the_one_without_the_rule(monkeypatch):
+    """``MOMENT_FAR``: a grid start far above its motion's lowest, in the slow tail of a large-residual
+    minimum, stops there; the line and centre found are those, to the bit, of the starts all run to
+    their end (``MOMENT_FAR`` infinite), in fewer iterations where the rule stopped one; and on
+    noise-free motions the true joint (twelve motions of 9 load cases, 0.02 mm noise)."""
+    from hardpoints.joints import line
+
+    rng = np.random.default_rng(12)
+    fewer = 0
+    for noise in (0.02, 0.0):
+        for _ in range(6):
+            centre, axis = rng.normal(size=3) * 200, rng.normal(size=3)
+            R, t = joint_motion("spherical_translational", rng, 9, centre=centre, axis=axis)
+            t = t + rng.normal(scale=noise, size=t.shape) * (np.arange(9) > 0)[:, None]
+            marks = rng.normal(size=(4, 3)) * 100
+            context = JointContext(("a", "b"), centre + 5.0, 0.02, marks, marks + 50.0)
+            stopped = line.solve_line(R[None], t[None], context)
+            monkeypatch.setattr(line, "MOMENT_FAR", np.inf)
+            run_out = line.solve_line(R[None], t[None], context)
+            monkeypatch.undo()
+            np.testing.assert_array_equal(stopped.location, run_out.location)
+            np.testing.assert_array_equal(stopped.axis, run_out.axis)
+            assert stopped.extra["iterations"][0] <= run_out.extra["iterations"][0]
+            fewer += stopped.extra["iterations"][0] < run_out.extra["iterations"][0]
+            if noise == 0.0:
+                np.testing.assert_allclose(stopped.location[0], centre, rtol=0, atol=1e-6)
+                assert _angle_deg(stopped.axis[0], axis) < 1e-6
+    assert fewer >= 1
 
 
 # ------------------------------------------------------------------------------- degenerate motions

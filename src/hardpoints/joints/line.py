@@ -17,7 +17,8 @@ which is the smallest eigenvalue of the inertia tensor of the points (paper eqs.
 - ``solver="default"``: for a fixed ``u`` the problem is linear in ``c``. A grid of line
   directions over the whole hemisphere, each solved exactly for ``c``, finds the candidate
   basins without any starting point; Levenberg-Marquardt on ``(c, u)`` from the grid's lowest
-  local minima (:data:`GRID_STARTS`) then converges quadratically, the lowest minimum is kept,
+  local minima (:data:`GRID_STARTS`) then converges quadratically (a start far above the lowest
+  stops in the slow tail of its own minimum, :data:`MOMENT_FAR`), the lowest minimum is kept,
   and ``c`` is finally solved exactly for the final ``u``. It cannot be sent to a far false
   minimum by a poor start. From a ``start`` (a Monte Carlo draw started at the
   nominal estimate) the grid is skipped.
@@ -145,14 +146,16 @@ def _best_points_for_directions(
     h0 = np.einsum("klia,kli->ka", D, e)
     Q = np.einsum("kli,klj->kij", e, e)
     N = N0[:, None] - _quadratic_in_directions(U, T)
-    g = -h0[:, None] + np.einsum("gi,gj,kiaj->kga", U, U, S)
+    g = -h0[:, None] + _vector_quadratic_in_directions(U, S)
     eps = 1e-12 * np.maximum(np.einsum("kii->k", N0), 1e-300)[:, None, None, None]
     c = np.linalg.solve(N + eps * _EYE3, (g + eps[..., 0] * near[:, None])[..., None])[..., 0]
+    # F only ranks the directions (_grid_minima): its sums as two-operand products (a three-operand
+    # einsum loops over every index at once), the same to rounding
     F = (
-        np.einsum("kga,kgab,kgb->kg", c, N, c)
+        np.einsum("kgb,kgb->kg", np.einsum("kga,kgab->kgb", c, N), c)
         - 2.0 * np.einsum("kga,kga->kg", c, g)
         + np.einsum("kli,kli->k", e, e)[:, None]
-        - np.einsum("gi,kij,gj->kg", U, Q, U)
+        - np.einsum("kgj,gj->kg", U @ Q, U)
     )
     return c, F
 
@@ -171,6 +174,23 @@ def _quadratic_in_directions(U: np.ndarray, T: np.ndarray) -> np.ndarray:
         if i or j:
             total = total + T[:, i, :, j, :, None] * W[i, j]
     return np.ascontiguousarray(np.moveaxis(total, -1, 1))
+
+
+def _vector_quadratic_in_directions(U: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """``sum_ij U_gi U_gj S_kiaj`` (K, G, 3) for the directions U (G, 3) and S (K, 3, 3, 3).
+
+    The products and the sum of ``np.einsum("gi,gj,kiaj->kga", U, U, S)``, in its order (``(U_gi
+    U_gj) S``; over ``j`` for each ``i``, then those three sums left to right; the same numbers to the
+    bit with numpy 2.4), three times faster, as :func:`_quadratic_in_directions`.
+    """
+    Ut = np.ascontiguousarray(U.T)
+    W = Ut[:, None, :] * Ut[None, :, :]  # (3, 3, G)
+    blocks = []
+    for i in range(3):
+        block = S[:, i, :, 0, None] * W[i, 0]  # (K, 3, G)
+        block = block + S[:, i, :, 1, None] * W[i, 1]
+        blocks.append(block + S[:, i, :, 2, None] * W[i, 2])
+    return np.ascontiguousarray(np.moveaxis(blocks[0] + blocks[1] + blocks[2], -1, 1))
 
 
 def _line_residuals(
@@ -278,6 +298,18 @@ MOMENT_FLOOR = 1e-12
 #: the point is then solved exactly for the line, :func:`_exact_point`) is not polished again.
 MOMENT_TIE = 1e-6
 
+#: A grid start of the moments' Levenberg-Marquardt stops where its cost is above this many times the
+#: lowest any start of its motion has come to (the lowest minimum is at most that: a cost only falls)
+#: while its last step took off less than :data:`MOMENT_SLOW` of it: the slow tail of a far, wider
+#: minimum (a large residual: Gauss-Newton's steps there shrink by a constant ratio, about 0.2 on the
+#: pseudo-McPherson tie rod's, ten steps to its last bits), which it cannot leave for one that ties
+#: the lowest (:data:`MOMENT_TIE`, the starts polished): that would take its steps growing a
+#: millionfold. The minima kept, and every number of the estimate, are those without the rule.
+MOMENT_FAR = 10.0
+
+#: See :data:`MOMENT_FAR`.
+MOMENT_SLOW = 1e-6
+
 
 def solve_lines(R_1_2: np.ndarray, t_1_2: np.ndarray, near: np.ndarray) -> Params:
     """:func:`solve_line` (the default solver, no start) of K motions that each have their own
@@ -322,7 +354,7 @@ def _solve_default(R_1_2, t_1_2, near, start):
     # residuals (at 100 000 load cases, 8 starts of the two sphere-on-line joints on the full
     # residuals took about 7 s).
     owner = np.repeat(np.arange(K), n_starts)
-    (c, u), iterations = _moment_steps(moments[owner], (c0, u0))
+    (c, u), iterations = _moment_steps(moments[owner], (c0, u0), n_starts)
     cost = _line_normal(moments[owner], c, u)[2].reshape(K, n_starts)
     polish = np.flatnonzero(_to_polish(cost, u.reshape(K, n_starts, 3)))
     full = np.full(K * n_starts, np.inf)
@@ -354,12 +386,19 @@ def _block(D: np.ndarray) -> int:
     return max(1, START_ROWS // max(D.shape[1], 1))
 
 
-def _moment_steps(moments: np.ndarray, x0: tuple[np.ndarray, np.ndarray]):
-    """Levenberg-Marquardt on ``(c, u)`` from the moments (K, 12, 12) of each problem, from x0."""
+def _moment_steps(moments: np.ndarray, x0: tuple[np.ndarray, np.ndarray], starts: int = 1):
+    """Levenberg-Marquardt on ``(c, u)`` from the moments (K, 12, 12) of each problem, from x0. With
+    ``starts`` > 1 the problems are those many starts of each motion in turn (``k * starts + s``):
+    a start far above the lowest of its motion stops in its slow tail (:data:`MOMENT_FAR`)."""
     c, u = x0
+
+    def far(cost: np.ndarray, decrease: np.ndarray) -> np.ndarray:
+        lowest = np.repeat(cost.reshape(-1, starts).min(axis=1), starts)
+        return (cost > MOMENT_FAR * lowest) & (decrease < MOMENT_SLOW * cost)
+
     (c, u, _), iterations = levenberg_marquardt_normal(
         lambda x: _line_normal(moments, *x), (c, u, _frame(u)), _step_framed, tol=MOMENT_TOL,
-        step_scale=_scale(c), floor=MOMENT_FLOOR,
+        step_scale=_scale(c), floor=MOMENT_FLOOR, give_up=far if starts > 1 else None,
     )  # fmt: skip
     return (c, u), iterations
 
@@ -443,18 +482,20 @@ def _scale(c: np.ndarray) -> np.ndarray:
 @functools.cache
 def _grid(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The grid of :func:`hemisphere_directions` ``(n, 3)`` and each direction's 8 nearest lines
-    (indices (n, 8), sign-free), formed once per size: both are read-only."""
+    (indices (8, n): row ``r`` holds every direction's ``r``-th nearest, sign-free), formed once
+    per size: both are read-only."""
     U = hemisphere_directions(n)
-    neighbours = np.argsort(-np.abs(U @ U.T), axis=1)[:, 1:9]
+    neighbours = np.ascontiguousarray(np.argsort(-np.abs(U @ U.T), axis=1)[:, 1:9].T)
     U.flags.writeable = neighbours.flags.writeable = False
     return U, neighbours
 
 
 def _grid_minima(neighbours: np.ndarray, F: np.ndarray, n: int) -> np.ndarray:
     """The grid directions (indices (K, n)) where F (K, G) is lowest among their 8 nearest lines
-    (``neighbours`` (G, 8), :func:`_grid`), lowest first (the grid's best first); fewer minima than
+    (``neighbours`` (8, G), :func:`_grid`), lowest first (the grid's best first); fewer minima than
     ``n``: the next lowest directions fill in."""
-    minimum = (F[:, :, None] <= F[:, neighbours]).all(axis=-1)
+    # F at most the least of its neighbours' (NaN: no minimum), each neighbour a row of F's columns
+    minimum = F <= np.minimum.reduce(np.take(F, neighbours, axis=1), axis=1)
     order = np.lexsort((F, ~minimum), axis=-1)  # minima first, each group by F
     return order[:, : min(n, F.shape[1])]
 
