@@ -1,16 +1,18 @@
 """``hardpoints batch`` on local Dask processes against ``identify`` in a loop in this process.
 
-    python benchmarks/bench_batch.py [--inputs 1000] [--workers 2]
+    python benchmarks/bench_batch.py [--inputs 1000] [--workers 2] [--estimator maximum-likelihood]
 
 Makes ``--inputs`` measurements of 9 load cases in a temporary folder: the example corner
 (``hardpoints.testing.pseudo_mcpherson``, the construction of ``examples/pseudo_mcpherson``,
 its scene moved per load case), each with 0.02 mm of noise of its own seed, as CSV, with one
-shared mechanism file. Then, in the same run, on the same files:
+shared mechanism file. Then, in the same run, on the same files, each with ``--estimator`` (default:
+the package's, the maximum likelihood) named to it explicitly:
 
 1. the in-process loop: for each input, read the CSV, identify (first-order uncertainty) and make
    the result's JSON (in memory): the work of one input, without Dask or files written; and the
-   same loop split over ``--workers`` plain processes (a process pool, start-up included): what
-   the machine gives to that many processes at once, the floor for the batch;
+   same loop split over ``--workers`` plain processes (a process pool, start-up included, the
+   estimator passed to each): what the machine gives to that many processes at once, the floor
+   for the batch;
 2. ``hardpoints.batch.run_batch`` on ``--workers`` local processes (a fresh ``LocalCluster``,
    its start-up and shutdown included), writing every result, ``summary.csv`` and ``fleet.html``;
 3. the same batch again, every input up to date (its rows read back from its result);
@@ -38,7 +40,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from common import CLOSED, machine  # noqa: E402
+from common import machine  # noqa: E402
 
 NOISE_MM = 0.02
 
@@ -70,34 +72,43 @@ def make_inputs(folder: Path, n: int) -> list[Path]:
     return paths
 
 
-def in_process(paths: list[Path], mechanism_path: Path) -> float:
-    """Seconds of read + identify + result JSON for every input, in a loop in this process."""
+def in_process(paths: list[Path], mechanism_path: Path, estimator: str) -> tuple[float, set[str]]:
+    """Seconds of read + identify + result JSON for every input, in a loop in this process, and the
+    estimators the results' joints name."""
     import hardpoints as hp
     from hardpoints.io import result_json
 
     mechanism = hp.read_mechanism(mechanism_path)
     hp.identify(
-        hp.read_measurement(paths[0]), mechanism, estimator=CLOSED
+        hp.read_measurement(paths[0]), mechanism, estimator=estimator
     )  # warm-up: imports and first calls
+    used: set[str] = set()
     start = time.perf_counter()
     for path in paths:
-        result = hp.identify(hp.read_measurement(path), mechanism, estimator=CLOSED)
+        result = hp.identify(hp.read_measurement(path), mechanism, estimator=estimator)
         result_json(result)(io.BytesIO())
-    return time.perf_counter() - start
+        used.update(j.estimator for j in result.joints)
+    return time.perf_counter() - start, used
 
 
-def _loop_share(paths: list[str], mechanism_path: str) -> int:
-    """One process's share of the loop (a process pool's task): read, identify, JSON."""
+def _loop_share(paths: list[str], mechanism_path: str, estimator: str) -> tuple[int, set[str]]:
+    """One process's share of the loop (a process pool's task): read, identify, JSON; the count of
+    inputs and the estimators the results' joints name (the parent checks they are its loop's)."""
     import hardpoints as hp
     from hardpoints.io import result_json
 
     mechanism = hp.read_mechanism(mechanism_path)
+    used: set[str] = set()
     for path in paths:
-        result_json(hp.identify(hp.read_measurement(path), mechanism, estimator=CLOSED))(io.BytesIO())
-    return len(paths)
+        result = hp.identify(hp.read_measurement(path), mechanism, estimator=estimator)
+        result_json(result)(io.BytesIO())
+        used.update(j.estimator for j in result.joints)
+    return len(paths), used
 
 
-def process_pool(paths: list[Path], mechanism_path: Path, workers: int) -> float:
+def process_pool(
+    paths: list[Path], mechanism_path: Path, workers: int, estimator: str
+) -> tuple[float, set[str]]:
     """Wall seconds of the loop split over ``workers`` plain processes (no Dask, no files), start-up
     included: what this machine gives to that many processes working at once."""
     import multiprocessing
@@ -106,9 +117,10 @@ def process_pool(paths: list[Path], mechanism_path: Path, workers: int) -> float
     shares = [[str(p) for p in paths[k::workers]] for k in range(workers)]
     start = time.perf_counter()
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        done = sum(pool.map(_loop_share, shares, [str(mechanism_path)] * workers))
-    assert done == len(paths)
-    return time.perf_counter() - start
+        answers = list(pool.map(_loop_share, shares, [str(mechanism_path)] * workers, [estimator] * workers))
+    seconds = time.perf_counter() - start
+    assert sum(count for count, _ in answers) == len(paths)
+    return seconds, set().union(*(used for _, used in answers))
 
 
 def cluster_start_stop(workers: int) -> float:
@@ -130,10 +142,21 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--inputs", type=int, default=1000, help="number of inputs (default 1000)")
     parser.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    from hardpoints.options import ESTIMATORS, IdentifyOptions
+
+    parser.add_argument(
+        "--estimator",
+        choices=[e.replace("_", "-") for e in ESTIMATORS],
+        default=IdentifyOptions().estimator.replace("_", "-"),
+        help="the estimator of every path (default: the package's, %(default)s)",
+    )
     args = parser.parse_args(argv)
     from hardpoints.batch import run_batch
+    from hardpoints.io import read_result
 
-    n, workers = args.inputs, args.workers
+    n, workers, estimator = args.inputs, args.workers, args.estimator.replace("-", "_")
+    if n < 1 or workers < 1:
+        parser.error("--inputs and --workers: at least 1")
     print(f"machine: {machine()}")
     with tempfile.TemporaryDirectory(prefix="hardpoints-bench-batch-") as tmp:
         folder = Path(tmp)
@@ -142,19 +165,27 @@ def main(argv: list[str] | None = None) -> None:
         made = time.perf_counter() - start
         print(
             f"{n} inputs of 9 load cases (the example corner, {NOISE_MM} mm noise, one seed each) written as "
-            f"CSV in {made:.1f} s; {workers} local worker processes"
+            f"CSV in {made:.1f} s; {workers} local worker processes; estimator {args.estimator}"
         )
-        loop = in_process(paths, folder / "cars" / "mechanism.toml")
-        pool = process_pool(paths, folder / "cars" / "mechanism.toml", workers)
+        print(f"load average before (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
+        loop, loop_used = in_process(paths, folder / "cars" / "mechanism.toml", estimator)
+        pool, pool_used = process_pool(paths, folder / "cars" / "mechanism.toml", workers, estimator)
+        if pool_used != loop_used:  # the children must run what the loop ran (not a default of their own)
+            raise SystemExit(f"the plain processes ran {sorted(pool_used)}, the loop {sorted(loop_used)}")
         pattern = str(folder / "cars" / "*" / "marks.csv")
         options = dict(
-            mechanism=folder / "cars" / "mechanism.toml", output_dir=folder / "results", estimator=CLOSED
+            mechanism=folder / "cars" / "mechanism.toml", output_dir=folder / "results", estimator=estimator
         )
         start = time.perf_counter()
         summary = run_batch(pattern, workers=workers, **options)
         batch = time.perf_counter() - start
         if len(summary.done) != n:
             raise SystemExit(f"the batch identified {len(summary.done)} of {n} inputs: {summary.to_text()}")
+        batch_used = {
+            j.estimator for o in (summary.done[0], summary.done[-1]) for j in read_result(o.result).joints
+        }
+        if not batch_used <= loop_used:
+            raise SystemExit(f"the batch ran {sorted(batch_used)}, the loop {sorted(loop_used)}")
         start = time.perf_counter()
         again = run_batch(pattern, workers=workers, **options)
         rerun = time.perf_counter() - start
@@ -188,7 +219,7 @@ def main(argv: list[str] | None = None) -> None:
         f"time per input inside a worker's task (read, identify, JSON): {inside * 1e3:.2f} ms, "
         f"{inside / (loop / n):.2f}x the loop's"
     )
-    print(f"load average of the machine (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print(f"load average after (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":  # the local cluster's worker processes import this file: nothing runs then

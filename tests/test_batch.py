@@ -357,17 +357,21 @@ def test_importing_hardpoints_and_its_help_import_no_dask():
     assert out.stdout.strip().splitlines()[-1] == "[]"
 
 
-def test_inputs_go_to_the_workers_in_chunks_of_at_most_16_and_at_least_4_tasks_per_worker():
-    from hardpoints.batch import MAX_CHUNK, chunk_size
+def test_inputs_go_to_the_workers_in_chunks_of_at_most_16_shrinking_to_single_inputs_at_the_end():
+    from hardpoints.batch import MAX_CHUNK, chunk_sizes
 
     assert MAX_CHUNK == 16
-    assert chunk_size(1000, 2) == 16  # 63 tasks
-    assert chunk_size(40, 2) == 5  # 8 tasks: 4 per worker
-    assert chunk_size(7, 2) == 1 and chunk_size(1, 8) == 1
-    for n, workers in [(1, 1), (9, 2), (100, 3), (5000, 16)]:
-        size = chunk_size(n, workers)
-        assert 1 <= size <= MAX_CHUNK
-        assert -(-n // size) >= min(n, 4 * workers)
+    assert chunk_sizes(1000, 2)[:55] == [16] * 55  # 880 inputs in chunks of 16 while 8 chunks remain
+    assert chunk_sizes(40, 2)[:3] == [5, 4, 3]  # a quarter of each worker's remaining share
+    assert chunk_sizes(7, 2) == [1] * 7 and chunk_sizes(1, 8) == [1] and chunk_sizes(0, 2) == []
+    for n, workers in [(1, 1), (9, 2), (100, 3), (1000, 2), (5000, 16)]:
+        sizes = chunk_sizes(n, workers)
+        assert sum(sizes) == n  # every input in one chunk
+        assert all(1 <= size <= MAX_CHUNK for size in sizes)
+        assert sizes == sorted(sizes, reverse=True)
+        assert len(sizes) >= min(n, 4 * workers)
+        tail = min(n, 4 * workers)  # the last inputs go one per task: no worker waits on a long chunk
+        assert sizes[-tail:] == [1] * tail
 
 
 def test_a_c3d_input_reads_its_markers_by_the_mechanisms_sets_as_identify_does(tmp_path, client, cli):

@@ -42,6 +42,7 @@ from __future__ import annotations
 import contextlib
 import glob
 import io as _io
+import itertools
 import os
 import time
 import warnings
@@ -723,16 +724,18 @@ def _dask_client(distributed: Any, workers: int | None, scheduler: str | None, c
         return
     import logging
 
+    import dask.config
     from dask.system import CPU_COUNT
 
     n = max(1, min(workers or CPU_COUNT, n_tasks))
-    cluster = distributed.LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address="127.0.0.1:0",  # no fixed port (a second run would warn), on this machine only
-        silence_logs=logging.CRITICAL,  # a worker's log (a heartbeat missed at shutdown): not the user's
-    )
+    with dask.config.set(LOCAL_CONFIG):  # read as the scheduler, nannies and workers start
+        cluster = distributed.LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address="127.0.0.1:0",  # no fixed port (a second run would warn), on this machine only
+            silence_logs=logging.CRITICAL,  # a worker's log (a heartbeat missed at shutdown): not the user's
+        )
     try:
         local = distributed.Client(cluster, set_as_default=False)
         try:
@@ -747,15 +750,37 @@ def _n_workers(client: Any) -> int:
     return len(client.scheduler_info(n_workers=-1).get("workers", {}))
 
 
+#: Dask's settings for the local cluster a batch starts (not for a scheduler or client of the
+#: user's): its background work, made for the dashboard, off or rarer. Each worker's profiler samples
+#: the task thread's stack every 10 ms, and every server (the scheduler, each nanny and worker) wakes
+#: every 20 ms to time its event loop and every 0.5 s to read the system's counters; together, about
+#: a tenth of a worker's CPU time beside its inputs' (``benchmarks/bench_batch.py``, docs/batch.md).
+LOCAL_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
+
 #: Inputs per Dask task at most: a task costs the scheduler and the client some milliseconds, a few
 #: times an input of 9 load cases, so small inputs go in chunks (benchmarks/bench_batch.py).
 MAX_CHUNK = 16
 
 
-def chunk_size(n_tasks: int, n_workers: int) -> int:
-    """Inputs per Dask task: at least 4 tasks per worker (load balance, a moving progress bar), at most
-    :data:`MAX_CHUNK` inputs each."""
-    return max(1, min(MAX_CHUNK, n_tasks // (4 * max(1, n_workers))))
+def chunk_sizes(n_tasks: int, n_workers: int) -> list[int]:
+    """Inputs per Dask task, in the order submitted: each chunk a quarter of the remaining inputs'
+    share of a worker, between 1 and :data:`MAX_CHUNK` inputs.
+
+    At least 4 tasks per worker (load balance, a moving progress bar); the chunks shrink towards the
+    end, so that the last tasks are single inputs and no worker waits long for another's last chunk.
+    The sizes add up to ``n_tasks``.
+    """
+    sizes = []
+    remaining = n_tasks
+    while remaining > 0:
+        size = max(1, min(MAX_CHUNK, remaining // (4 * max(1, n_workers))))
+        sizes.append(size)
+        remaining -= size
+    return sizes
 
 
 def identify_chunk(tasks: list[_Task]) -> list[_Done | InputOutcome]:
@@ -772,8 +797,8 @@ def _identified(
 ) -> Iterator[tuple[_Task, _Done | InputOutcome]]:
     """Each task with what its worker returned, a chunk of them at a time as the chunks complete
     (submitted in order)."""
-    size = chunk_size(len(tasks), n_workers)
-    chunks = [tasks[k : k + size] for k in range(0, len(tasks), size)]
+    sizes = chunk_sizes(len(tasks), n_workers)
+    chunks = [tasks[end - size : end] for size, end in zip(sizes, itertools.accumulate(sizes))]
     futures = client.map(identify_chunk, chunks, pure=False)
     chunk_of = {future.key: chunk for future, chunk in zip(futures, chunks)}
     pending = {future.key: future for future in futures}
