@@ -5,6 +5,7 @@ Reader-specific cases (malformed CSV and IGES files) are in ``tests/io/test_csv_
 ``tests/io/test_iges_hostile.py``.
 """
 
+import importlib
 import io
 import json
 import re
@@ -244,7 +245,7 @@ def test_help_shows_flags_as_switches_and_the_exit_codes(cli):
 def _commands() -> list[str]:
     from hardpoints.cli import app
 
-    return sorted(app.commands)
+    return sorted(app.list_commands(None))
 
 
 @pytest.mark.parametrize("command", ["", *_commands()])
@@ -444,7 +445,7 @@ def test_huge_coordinates_through_the_api_are_refused():
 
 
 def test_an_internal_error_is_one_line_and_status_70(cli, work, monkeypatch):
-    pipeline = sys.modules["hardpoints.pipeline"]
+    pipeline = importlib.import_module("hardpoints.pipeline")  # (the command imports it as it runs)
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug")

@@ -30,6 +30,9 @@ of :func:`identify` build it (``hp.identify(m, mech, noise_mm=0.02)``), or it is
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING, Any
+
 __version__ = "0.1.0"
 
 from .errors import (
@@ -41,23 +44,70 @@ from .errors import (
     OptionError,
     OutputError,
 )
-from .io import read_measurement, write_joint_table_csv, write_measurement_csv, write_result_json
-from .io.mechanism import read_mechanism
-from .io.result import read_result
-from .measurement import Measurement
-from .mechanism import JointSpec, Mechanism
-from .options import IdentifyOptions, ReadOptions
-from .pipeline import identify
-from .result import JointResult, JointUncertainty, PartFit, Result
+
+if TYPE_CHECKING:
+    from .io import (
+        read_label_map_csv,
+        read_measurement,
+        read_measurement_iges,
+        write_joint_table_csv,
+        write_measurement_csv,
+        write_measurement_iges,
+        write_result_iges,
+        write_result_json,
+    )
+    from .io.mechanism import read_mechanism
+    from .io.result import read_result
+    from .measurement import Measurement
+    from .mechanism import JointSpec, Mechanism
+    from .options import IdentifyOptions, ReadOptions
+    from .pipeline import identify
+    from .result import JointResult, JointUncertainty, PartFit, Result
+
+#: The public names beside the errors, each with the module that defines it, imported on first use
+#: (PEP 562): ``import hardpoints`` costs this file and the errors, and ``hp.identify`` imports the
+#: pipeline, so that a command that needs less (``hardpoints --help``) does not import it.
+_LAZY = {
+    "read_measurement": "io",
+    "write_joint_table_csv": "io",
+    "write_measurement_csv": "io",
+    "write_result_json": "io",
+    "read_measurement_iges": "io",
+    "write_measurement_iges": "io",
+    "write_result_iges": "io",
+    "read_label_map_csv": "io",
+    "read_mechanism": "io.mechanism",
+    "read_result": "io.result",
+    "Measurement": "measurement",
+    "JointSpec": "mechanism",
+    "Mechanism": "mechanism",
+    "IdentifyOptions": "options",
+    "ReadOptions": "options",
+    "identify": "pipeline",
+    "JointResult": "result",
+    "JointUncertainty": "result",
+    "PartFit": "result",
+    "Result": "result",
+}
 
 
-def __getattr__(name: str):
-    # IGES reading and writing load on first use (PEP 562): ``hp.write_result_iges(...)``.
-    if name in ("read_measurement_iges", "write_measurement_iges", "write_result_iges", "read_label_map_csv"):
-        from . import io
-
-        return getattr(io, name)
+def __getattr__(name: str) -> Any:
+    # A public name (kept once found) or a subpackage (``hp.io``, ``hp.joints``), imported on first use.
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    if not name.startswith("__"):
+        try:
+            return importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as error:
+            if error.name != f"{__name__}.{name}":
+                raise
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
 
 
 __all__ = [

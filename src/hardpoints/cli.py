@@ -20,6 +20,7 @@ import sys
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass
+from gettext import gettext
 from pathlib import Path
 from typing import Annotated, Any, NoReturn, get_args
 
@@ -50,7 +51,8 @@ EXIT_CODES_HELP = (
 
 # ---------------------------------------------------------------------------------- declarations
 # Each command is a function whose parameters declare its command line, ``Annotated[type, Option(...)]``
-# or ``Annotated[type, Argument(...)]``; @_command reads them once into a click command. The types are
+# or ``Annotated[type, Argument(...)]``; @_command reads them into a click command when the command is
+# first asked for (a run reads only the command it runs: about 1 ms of CPU per command). The types are
 # converted only (str, int, float, bool: a flag, Path, list[str]: the rest of the arguments, each
 # ``| None`` for an optional one); the values are checked by hardpoints.options and the commands.
 class Option:
@@ -96,10 +98,29 @@ class _Command(click.Command):
 
 
 class _Group(click.Group):
-    """The ``hardpoints`` command: its commands listed in the order they are declared."""
+    """The ``hardpoints`` command: its commands listed in the order they are declared, each made into
+    a click command (``builders``: name -> a function making it) the first time it is asked for; its
+    help lists them by their help (``helps``) without making them."""
 
-    def list_commands(self, ctx: click.Context) -> list[str]:
-        return list(self.commands)
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.builders: dict[str, Callable[[], click.Command]] = {}
+        self.helps: dict[str, str | None] = {}
+
+    def list_commands(self, ctx: click.Context | None) -> list[str]:
+        return list(self.builders)
+
+    def get_command(self, ctx: click.Context | None, cmd_name: str) -> click.Command | None:
+        if cmd_name not in self.commands and cmd_name in self.builders:
+            self.add_command(self.builders[cmd_name](), cmd_name)
+        return self.commands.get(cmd_name)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        # click's listing, each command's first words as click shortens its help, from the help alone
+        shown = [(name, click.Command(name, help=self.helps[name])) for name in self.builders]
+        limit = formatter.width - 6 - max(len(name) for name, _ in shown)
+        with formatter.section(gettext("Commands")):
+            formatter.write_dl([(name, command.get_short_help_str(limit)) for name, command in shown])
 
 
 class _PathType(click.ParamType):
@@ -146,32 +167,32 @@ def _parameter(name: str, annotation: Any, default: Any) -> click.Parameter:
 
 def _command(name: str | None = None, *, epilog: str) -> Callable[[Callable], Callable]:
     """Make ``command`` the command ``name`` (default: its own name) of :data:`app`: its parameters
-    as declared (see :class:`Option`), its docstring as its help, ``epilog`` after its options."""
+    as declared (see :class:`Option`), its docstring as its help, ``epilog`` after its options; the
+    click command is made when first asked for (:class:`_Group`)."""
 
     def decorate(command: Callable) -> Callable:
-        hints = typing.get_type_hints(command, include_extras=True)
-        declared = inspect.signature(command).parameters.values()
-        params = [_parameter(p.name, hints[p.name], p.default) for p in declared]
-        lists = {p.name for p in params if p.nargs == -1}
-
-        def run(**values: Any) -> Any:
-            try:
-                return command(**{k: list(v) if k in lists else v for k, v in values.items()})
-            except KeyboardInterrupt:  # status 130, which main reports (click would print a blank line)
-                raise Exit(EXIT_INTERRUPTED) from None
-
-        app.add_command(
-            _Command(
-                name or command.__name__,
-                callback=run,
-                params=params,
-                help=inspect.getdoc(command),
-                epilog=epilog,
-            )
-        )
+        shown = name or command.__name__
+        app.builders[shown] = functools.partial(_click_command, shown, command, epilog)
+        app.helps[shown] = inspect.getdoc(command)
         return command
 
     return decorate
+
+
+def _click_command(name: str, command: Callable, epilog: str) -> click.Command:
+    """The click command ``name`` that ``command``'s parameters declare (see :func:`_command`)."""
+    hints = typing.get_type_hints(command, include_extras=True)
+    declared = inspect.signature(command).parameters.values()
+    params = [_parameter(p.name, hints[p.name], p.default) for p in declared]
+    lists = {p.name for p in params if p.nargs == -1}
+
+    def run(**values: Any) -> Any:
+        try:
+            return command(**{k: list(v) if k in lists else v for k, v in values.items()})
+        except KeyboardInterrupt:  # status 130, which main reports (click would print a blank line)
+            raise Exit(EXIT_INTERRUPTED) from None
+
+    return _Command(name, callback=run, params=params, help=inspect.getdoc(command), epilog=epilog)
 
 
 def _version(ctx: click.Context, param: click.Parameter, value: bool) -> None:
