@@ -32,6 +32,7 @@ import argparse
 import io
 import logging
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -72,9 +73,16 @@ def make_inputs(folder: Path, n: int) -> list[Path]:
     return paths
 
 
-def in_process(paths: list[Path], mechanism_path: Path, estimator: str) -> tuple[float, set[str]]:
-    """Seconds of read + identify + result JSON for every input, in a loop in this process, and the
-    estimators the results' joints name."""
+def cpu_seconds(who: int) -> float:
+    """User + system CPU seconds of ``resource.RUSAGE_SELF`` (every thread of this process) or
+    ``RUSAGE_CHILDREN`` (the child processes ended and waited for)."""
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
+def in_process(paths: list[Path], mechanism_path: Path, estimator: str) -> tuple[float, float, set[str]]:
+    """Wall and CPU seconds of read + identify + result JSON for every input, in a loop in this
+    process, and the estimators the results' joints name."""
     import hardpoints as hp
     from hardpoints.io import result_json
 
@@ -83,12 +91,12 @@ def in_process(paths: list[Path], mechanism_path: Path, estimator: str) -> tuple
         hp.read_measurement(paths[0]), mechanism, estimator=estimator
     )  # warm-up: imports and first calls
     used: set[str] = set()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), cpu_seconds(resource.RUSAGE_SELF)
     for path in paths:
         result = hp.identify(hp.read_measurement(path), mechanism, estimator=estimator)
         result_json(result)(io.BytesIO())
         used.update(j.estimator for j in result.joints)
-    return time.perf_counter() - start, used
+    return time.perf_counter() - start, cpu_seconds(resource.RUSAGE_SELF) - cpu, used
 
 
 def _loop_share(paths: list[str], mechanism_path: str, estimator: str) -> tuple[int, set[str]]:
@@ -108,19 +116,24 @@ def _loop_share(paths: list[str], mechanism_path: str, estimator: str) -> tuple[
 
 def process_pool(
     paths: list[Path], mechanism_path: Path, workers: int, estimator: str
-) -> tuple[float, set[str]]:
+) -> tuple[float, float, set[str]]:
     """Wall seconds of the loop split over ``workers`` plain processes (no Dask, no files), start-up
-    included: what this machine gives to that many processes working at once."""
+    included: what this machine gives to that many processes working at once; the CPU seconds of
+    the children (start-up, imports and work) and this process."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     shares = [[str(p) for p in paths[k::workers]] for k in range(workers)]
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), _cpu_all()
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         answers = list(pool.map(_loop_share, shares, [str(mechanism_path)] * workers, [estimator] * workers))
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, _cpu_all() - cpu
     assert sum(count for count, _ in answers) == len(paths)
-    return seconds, set().union(*(used for _, used in answers))
+    return seconds, cpu, set().union(*(used for _, used in answers))
+
+
+def _cpu_all() -> float:
+    return cpu_seconds(resource.RUSAGE_SELF) + cpu_seconds(resource.RUSAGE_CHILDREN)
 
 
 def cluster_start_stop(workers: int) -> float:
@@ -168,17 +181,19 @@ def main(argv: list[str] | None = None) -> None:
             f"CSV in {made:.1f} s; {workers} local worker processes; estimator {args.estimator}"
         )
         print(f"load average before (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
-        loop, loop_used = in_process(paths, folder / "cars" / "mechanism.toml", estimator)
-        pool, pool_used = process_pool(paths, folder / "cars" / "mechanism.toml", workers, estimator)
+        mechanism = folder / "cars" / "mechanism.toml"
+        loop, loop_cpu, loop_used = in_process(paths, mechanism, estimator)
+        pool, pool_cpu, pool_used = process_pool(paths, mechanism, workers, estimator)
         if pool_used != loop_used:  # the children must run what the loop ran (not a default of their own)
             raise SystemExit(f"the plain processes ran {sorted(pool_used)}, the loop {sorted(loop_used)}")
         pattern = str(folder / "cars" / "*" / "marks.csv")
-        options = dict(
-            mechanism=folder / "cars" / "mechanism.toml", output_dir=folder / "results", estimator=estimator
-        )
+        options = dict(mechanism=mechanism, output_dir=folder / "results", estimator=estimator)
         start = time.perf_counter()
+        own, children = cpu_seconds(resource.RUSAGE_SELF), cpu_seconds(resource.RUSAGE_CHILDREN)
         summary = run_batch(pattern, workers=workers, **options)
         batch = time.perf_counter() - start
+        own = cpu_seconds(resource.RUSAGE_SELF) - own  # the scheduler, receiving, writing every file
+        children = cpu_seconds(resource.RUSAGE_CHILDREN) - children  # the workers (start-up included)
         if len(summary.done) != n:
             raise SystemExit(f"the batch identified {len(summary.done)} of {n} inputs: {summary.to_text()}")
         batch_used = {
@@ -218,6 +233,15 @@ def main(argv: list[str] | None = None) -> None:
     print(
         f"time per input inside a worker's task (read, identify, JSON): {inside * 1e3:.2f} ms, "
         f"{inside / (loop / n):.2f}x the loop's"
+    )
+    print(
+        f"CPU per input (user + system, every process of each): loop {loop_cpu / n * 1e3:.2f} ms, "
+        f"plain processes {pool_cpu / n * 1e3:.2f} ms, batch {(own + children) / n * 1e3:.2f} ms "
+        f"(the command's process {own / n * 1e3:.2f} ms, its workers {children / n * 1e3:.2f} ms)"
+    )
+    print(
+        "overhead per input of the Dask path in CPU (batch CPU - loop CPU) / inputs: "
+        f"{(own + children - loop_cpu) / n * 1e3:.2f} ms"
     )
     print(f"load average after (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
 

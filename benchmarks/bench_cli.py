@@ -36,15 +36,20 @@ AIM_CPU_S = 0.1
 
 #: The imports, one layer more each time: what each layer adds is the difference to the one above
 #: (the two scipy layers are what the package does not import on these paths: the chi-square
-#: quantile is written in closed form, ``hardpoints._stats``, to keep them off).
+#: quantile is written in closed form, ``hardpoints._stats``, to keep them off; ``import hardpoints``
+#: alone loads its errors, its other names loading on first use, so the next layer is what
+#: ``identify`` imports, and the command line's layers come on top of that).
 IMPORT_LAYERS = {
     FLOOR: "import numpy",
     "  + numpy, scipy": "import numpy, scipy",
     "  + scipy.special (not imported)": "import numpy, scipy.special",
     "  + scipy.stats (not imported)": "import numpy, scipy.stats",
-    "  import hardpoints": "import hardpoints",
-    "  + hardpoints.cli (click)": "import hardpoints.cli",
-    "  + rich (a terminal's table)": "import hardpoints.cli, rich.console, rich.table",
+    "  import hardpoints (names on first use)": "import hardpoints",
+    "  + pipeline, io (what identify loads)": "import hardpoints.pipeline, hardpoints.io",
+    "  + hardpoints.cli (click)": "import hardpoints.pipeline, hardpoints.io, hardpoints.cli",
+    "  + rich (a terminal's table)": (
+        "import hardpoints.pipeline, hardpoints.io, hardpoints.cli, rich.console, rich.table"
+    ),
 }
 #: The identification of the example through the library alone: what ``hardpoints identify`` does
 #: less its command-line layer (click, the table; in a pipe, without rich).
@@ -116,7 +121,7 @@ def _package(pythonpath: str | None = None) -> str:
 
 #: The rows timed for the tree given by ``--against`` too, named ``(against) ...`` there.
 AGAINST = {
-    "  + hardpoints.cli (click)": "import hardpoints.cli",
+    "  + hardpoints.cli (click)": "+ hardpoints.cli (click)",
     "hardpoints --help": "hardpoints --help",
     "hardpoints identify (example)": "hardpoints identify (example)",
 }

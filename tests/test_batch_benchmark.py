@@ -57,5 +57,14 @@ def test_the_figures_the_docs_quote_are_consistent_with_each_other():
     assert ratio == pytest.approx(loop / batch, abs=0.005 + 0.01)  # from the rounded times
     overhead = float(re.search(r"/ inputs: ([\d.]+) ms\n", shown).group(1))
     assert overhead == pytest.approx((2 * batch - loop) / inputs * 1000, abs=0.02)
-    against_plain = float(re.search(r"their wall\)\) / inputs: ([\d.]+) ms", shown).group(1))
+    against_plain = float(re.search(r"their wall\)\) / inputs: (-?[\d.]+) ms", shown).group(1))
     assert against_plain == pytest.approx(2 * (batch - plain) / inputs * 1000, abs=0.02)
+    cpu = re.search(
+        r"loop ([\d.]+) ms, plain processes [\d.]+ ms, batch ([\d.]+) ms "
+        r"\(the command's process ([\d.]+) ms, its workers ([\d.]+) ms\)",
+        shown,
+    )
+    loop_cpu, batch_cpu, own, workers = (float(x) for x in cpu.groups())
+    assert batch_cpu == pytest.approx(own + workers, abs=0.011)  # the batch's processes, each shown
+    cpu_overhead = float(re.search(r"\(batch CPU - loop CPU\) / inputs: (-?[\d.]+) ms", shown).group(1))
+    assert cpu_overhead == pytest.approx(batch_cpu - loop_cpu, abs=0.011)

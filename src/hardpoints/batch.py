@@ -753,12 +753,18 @@ def _n_workers(client: Any) -> int:
 #: Dask's settings for the local cluster a batch starts (not for a scheduler or client of the
 #: user's): its background work, made for the dashboard, off or rarer. Each worker's profiler samples
 #: the task thread's stack every 10 ms, and every server (the scheduler, each nanny and worker) wakes
-#: every 20 ms to time its event loop and every 0.5 s to read the system's counters; together, about
-#: a tenth of a worker's CPU time beside its inputs' (``benchmarks/bench_batch.py``, docs/batch.md).
+#: every 20 ms to time its event loop and every 0.5 s to read the system's counters: on a loaded
+#: 2-core machine, 14-17 ms of a worker's CPU per input of 9 load cases beside the input's own 88-90
+#: ms, 1.1-1.3 ms with these settings (docs/batch.md). Their work goes by the wall clock, so its share
+#: grows with the load. And the workers keep the C library's own threshold for giving freed memory
+#: back to the system, where Dask sets ``MALLOC_TRIM_THRESHOLD_=65536``: an input's many small numpy
+#: arrays then cost 9.6-10.8 ms of system time instead of 5.4-5.6 (a ``MALLOC_TRIM_THRESHOLD_`` in the
+#: environment is still what the workers get).
 LOCAL_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "5s",
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
 }
 
 #: Inputs per Dask task at most: a task costs the scheduler and the client some milliseconds, a few
