@@ -21,9 +21,13 @@ the package's, the maximum likelihood) named to it explicitly:
 It prints the throughput of each (inputs per second) and the overhead per input of the batch
 against the loop: ``(workers x batch wall time - loop time) / inputs``, the worker time each input
 costs beyond its own work (0 for a perfect batch: every worker busy with nothing but the loop's
-work), and the same against the plain processes (what Dask and the files add). Speed belongs
-here, not in the tests; ``tests/test_batch_benchmark.py`` runs it with ``--inputs 20`` to check
-that it runs and prints the lines ``docs/batch.md`` shows.
+work), and the same against the plain processes (what Dask and the files add). Then the CPU time
+(user + system) per input of the loop, of the plain processes (theirs and this process's) and of
+the batch (this process's: the scheduler, receiving and writing; its workers', start-up included),
+and the Dask path's overhead in CPU, ``(batch CPU - loop CPU) / inputs``: what other work on the
+machine, which stretches the wall times, moves much less. Speed belongs here, not in the tests;
+``tests/test_batch_benchmark.py`` runs it with ``--inputs 20`` to check that it runs and prints
+the lines ``docs/batch.md`` shows.
 """
 
 from __future__ import annotations
