@@ -7,7 +7,8 @@ model parser (:data:`hardpoints.io.model.FIT_KEYS`).
 
 A parameter vector is applied to a model through the model's own file: the values are written
 into a copy of :attr:`Model.document` and the copy is parsed again
-(:func:`~hardpoints.io.model.model_from_document`). A hardpoint then moves every element that
+(:func:`~hardpoints.io.model.derived_model`: the document's structure, validated once, is not
+checked again; its values are). A hardpoint then moves every element that
 names it, a direction given by two hardpoints turns with them, a spring's design length follows
 its seats and a ``free_length`` gives the preload, exactly as the file says, and the fitted model
 written back to TOML reads back to the same model.
@@ -29,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..io.model import FIT_KEYS, model_from_document
+from ..io.model import FIT_KEYS, derived_model, model_from_document
 from ..sim import Model
 from ._equilibrium import Part
 
@@ -102,7 +103,10 @@ class Parameters:
                 f'{model.source}: the model has no [fit] table: add [fit] free = ["front_bushing", '
                 '"bushing_B.radial", ...] naming the hardpoints and stiffnesses to fit'
             )
+        model_from_document(model.document, model.source)  # the structure every derived document keeps
         self.model = model
+        #: :func:`~hardpoints.io.model.derived_model`'s tables parsed once.
+        self._memo: dict[int, tuple[object, object]] = {}
         items: list[Parameter] = []
         for entry in model.fit_free:
             if entry in model.hardpoints:
@@ -255,7 +259,7 @@ class Parameters:
             bodies = _own(document, "bodies", copied, dict)
             body_marks = _own(_own(bodies, body, copied, dict), "marks", copied, dict)
             body_marks[mark] = [float(v) for v in xyz]
-        return model_from_document(document, source or self.model.source)
+        return derived_model(document, source or self.model.source, self._memo)
 
     def apply_part(self, u: np.ndarray, part: Part) -> Model:
         """The model of the part's elements alone at internal coordinates ``u`` (:meth:`apply`)."""

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, MechanismError
+from ..geometry import cross
 from ..joints import JOINT_TYPES
 from ..measurement import MAX_COORDINATE_MM
 from ..sim import (
@@ -33,7 +34,7 @@ from ..sim import (
 from ..sim._model import MAX_MODEL_NUMBER
 from ..suspension_spec import SuspensionSpec
 
-__all__ = ["FIT_KEYS", "builtin_models", "model_from_document", "parse_model", "read_model"]
+__all__ = ["FIT_KEYS", "builtin_models", "derived_model", "model_from_document", "parse_model", "read_model"]
 
 #: The numeric keys of each kind of element that ``[fit] free = ["<element>.<key>"]`` may name, and
 #: their units. A hardpoint name stands for its three coordinates (mm); ``force`` for the three
@@ -114,6 +115,34 @@ def model_from_document(document: dict[str, Any], source: str = "the model file"
     return _Parser(document, source).model()
 
 
+def derived_model(document: dict[str, Any], source: str, memo: dict[int, tuple[Any, Any]]) -> Model:
+    """The model of a document derived from a validated one by writing numbers into it (the fit's).
+
+    ``document`` must have the structure of a document :func:`model_from_document` accepted: the same
+    keys, tables, names and references, every value of the same kind (a number where a number was,
+    three where three were), as :meth:`hardpoints.fit.Parameters.apply` writes them. The checks of
+    that structure are left out; every check of a value is made as :func:`model_from_document`
+    makes it, with its message (a finite number within its limits, a direction of non-zero length,
+    two spring seats apart, marks spread over their body...), and the model is the same.
+
+    Parameters
+    ----------
+    document : dict
+        The derived document (its tables not changed afterwards: the model holds it).
+    source : str
+    memo : dict
+        Kept by the caller across the documents derived from one model: the tables whose parse
+        depends on them alone (a body's, a ``[[mechanism]]`` entry's) are parsed once per table
+        object, the derived documents sharing the tables they do not change.
+
+    Raises
+    ------
+    InputError
+        A value the model file does not accept (:func:`model_from_document`'s message).
+    """
+    return _DerivedParser(document, source, memo).model()
+
+
 class _Parser:
     """Validates the parsed TOML of one model file; every error names the file and key."""
 
@@ -166,10 +195,7 @@ class _Parser:
             self.parse_spring(raw, f"springs[{k}]") for k, raw in enumerate(self.tables("springs"))
         )
         loads = tuple(self.parse_load(raw, f"loads[{k}]") for k, raw in enumerate(self.tables("loads")))
-        names = [item.name for item in joints + bushings + springs + loads]
-        for item_name in names:
-            if names.count(item_name) > 1:
-                raise self.fail(item_name, "the name is used by two elements; element names must be unique")
+        self.check_unique([item.name for item in joints + bushings + springs + loads])
         measured = {b.name for b in bodies if b.mark_names}
         elements = {item.name: item for item in joints + bushings}
         if "mechanism" in data:
@@ -275,6 +301,11 @@ class _Parser:
         extra = sorted(set(table) - allowed)
         if extra:
             raise self.fail(f"{label}.{extra[0]}", f"unknown key; expected one of {sorted(allowed)}")
+
+    def check_unique(self, names: list[str]) -> None:
+        for item_name in names:
+            if names.count(item_name) > 1:
+                raise self.fail(item_name, "the name is used by two elements; element names must be unique")
 
     def element_name(self, table: dict[str, Any], label: str) -> tuple[str, str]:
         name = self.string(table, "name", f"{label}.name")
@@ -403,7 +434,7 @@ class _Parser:
         if np.linalg.norm(radial) < 1e-6:
             raise self.fail(f"{label}.radial_axis", "must not be parallel to axis")
         radial /= np.linalg.norm(radial)
-        R_design_bushing = np.column_stack([axial, radial, np.cross(axial, radial)])
+        R_design_bushing = np.column_stack([axial, radial, cross(axial, radial)])
         k = {key: self.number(raw, key, label) for key in ("axial", "radial", "torsional", "conical")}
         stiffness = np.array(
             [k["axial"], k["radial"], k["radial"], k["torsional"], k["conical"], k["conical"]]
@@ -583,3 +614,62 @@ def _direct_mechanism(
 def _types_that(flag: str) -> str:
     """``"a universal"``, ``"a revolute or prismatic"``: the simulator's joint types with ``flag``."""
     return "a " + " or ".join(name for name, kind in SIM_JOINT_TYPES.items() if getattr(kind, flag))
+
+
+class _DerivedParser(_Parser):
+    """:class:`_Parser` for :func:`derived_model`: the checks of the structure left out, those of the
+    values kept; the tables :func:`derived_model`'s ``memo`` holds parsed once."""
+
+    def __init__(self, data: dict[str, Any], source: str, memo: dict[int, tuple[Any, Any]]) -> None:
+        super().__init__(data, source)
+        self.memo = memo
+
+    def _memoised(self, table: Any, parse: Any) -> Any:
+        """``parse()``, or what it gave for this very ``table`` object before."""
+        held = self.memo.get(id(table))
+        if held is None or held[0] is not table:
+            held = self.memo[id(table)] = (table, parse())
+        return held[1]
+
+    def tables(self, key: str) -> list[dict[str, Any]]:
+        return self.data.get(key, [])
+
+    def string(self, table: dict[str, Any], key: str, label: str, default: str | None = None) -> str:
+        return table.get(key, default)  # type: ignore[return-value]
+
+    def check_keys(self, table: dict[str, Any], allowed: set[str], label: str) -> None:
+        pass
+
+    def check_unique(self, names: list[str]) -> None:
+        pass
+
+    def element_name(self, table: dict[str, Any], label: str) -> tuple[str, str]:
+        name = table["name"]
+        return name, f"{label} ({name!r})"
+
+    def bodies_pair(self, table: dict[str, Any], label: str) -> tuple[str, str]:
+        pair = table["bodies"]
+        return pair[0], pair[1]
+
+    def parse_bodies(self, raw: Any) -> list[Body]:
+        return [
+            self._memoised(
+                table,
+                lambda name=name, table=table: super(_DerivedParser, self).parse_bodies({name: table})[0],
+            )
+            for name, table in raw.items()
+        ]
+
+    def parse_fit(self, raw: Any) -> tuple[str, ...]:
+        return tuple(raw["free"])
+
+    def parse_identified(
+        self,
+        raw: dict[str, Any],
+        label: str,
+        elements: dict[str, IdealJoint | Bushing],
+        measured: set[str],
+    ) -> IdentifiedJoint:
+        return self._memoised(
+            raw, lambda: super(_DerivedParser, self).parse_identified(raw, label, elements, measured)
+        )
