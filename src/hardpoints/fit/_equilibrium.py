@@ -28,7 +28,8 @@ parameter never silently changes what ``(R, c)`` means.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -99,6 +100,18 @@ class State:
     lam: np.ndarray
 
 
+_T = TypeVar("_T")
+
+
+def _with(instance: _T, **changes: Any) -> _T:
+    """``dataclasses.replace(instance, **changes)`` for the frozen dataclasses of the simulator (an
+    :class:`Assembly`, its rows, a :class:`Model`: no ``__post_init__``, no init-only fields), without
+    ``__init__``'s assignment of every field: the instance's fields, ``changes`` put in."""
+    out = object.__new__(type(instance))
+    out.__dict__.update(instance.__dict__, **changes)
+    return out
+
+
 def rebase(asm: Assembly, origin: np.ndarray, size: np.ndarray) -> Assembly:
     """The same assembly with the body reference points ``origin`` (N, 3) mm and sizes ``size`` (N,).
 
@@ -108,9 +121,9 @@ def rebase(asm: Assembly, origin: np.ndarray, size: np.ndarray) -> Assembly:
     shift = asm.origin - origin  # (N, 3): local_new = local_old + shift[body]
 
     def points(rows):
-        return replace(rows, la=rows.la + shift[rows.a], lb=rows.lb + shift[rows.b])
+        return _with(rows, la=rows.la + shift[rows.a], lb=rows.lb + shift[rows.b])
 
-    return replace(
+    return _with(
         asm,
         origin=origin,
         size=size,
@@ -314,9 +327,9 @@ def part_side(asm: Assembly, model: Model, part_model: Model, part: Part) -> tup
     side_model : Model
         ``model`` with the part's elements from ``part_model`` (for the probed quantities).
     """
-    reference = replace(model, joints=tuple(model.joints[k] for k in part.joints))
+    reference = _with(model, joints=tuple(model.joints[k] for k in part.joints))
     own = continuous_perpendiculars(rebase(assemble(part_model), asm.origin, asm.size), part_model, reference)
-    side_model = replace(
+    side_model = _with(
         model,
         joints=_replaced(model.joints, part.joints, part_model.joints),
         bushings=_replaced(model.bushings, part.bushings, part_model.bushings),
@@ -346,7 +359,7 @@ def spliced(asm: Assembly, own: Assembly, part: Part) -> Assembly:
                 f"{kind}: {len(where)} rows of the part's joints, {len(ours.joint)} in its assembly"
             )
         if len(where):
-            changes[kind] = replace(
+            changes[kind] = _with(
                 rows,
                 **{name: _put(getattr(rows, name), where, getattr(ours, name)) for name in ROW_VALUE_FIELDS},
             )
@@ -355,7 +368,7 @@ def spliced(asm: Assembly, own: Assembly, part: Part) -> Assembly:
             for name in VALUE_FIELDS:
                 if name.startswith(prefix):
                     changes[name] = _put(getattr(asm, name), np.array(index), getattr(own, name))
-    return replace(asm, **changes)  # type: ignore[arg-type]
+    return _with(asm, **changes)
 
 
 def _put(array: np.ndarray, index: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -389,7 +402,7 @@ def _with_value(asm: Assembly, where: dict[str, np.ndarray], value: float) -> As
         array = getattr(asm, name).copy()
         array[mask] = value
         changes[name] = array
-    return replace(asm, **changes)
+    return _with(asm, **changes)
 
 
 def sensitivities(
@@ -531,10 +544,10 @@ def continuous_perpendiculars(side: Assembly, side_model: Model, model: Model) -
                 for old, new in zip(own, carried, strict=True):
                     vectors[ours & np.all(vectors == old, axis=1)] = new
                 updated[name] = vectors
-            rows[kind] = replace(kind_rows, **updated)
+            rows[kind] = _with(kind_rows, **updated)
     if rows["perpendicular"] is side.perpendicular and rows["plane"] is side.plane:
         return side
-    return replace(side, perpendicular=rows["perpendicular"], plane=rows["plane"])
+    return _with(side, perpendicular=rows["perpendicular"], plane=rows["plane"])
 
 
 def predicted(state: State, dq: np.ndarray, dlam: np.ndarray, du: np.ndarray) -> State:

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import HardpointsError
-from ..geometry import cross, matrices_from_rotvecs, rotvecs_from_matrices, skew
+from ..geometry import cross, matrices_from_rotvecs, norms, rotvecs_from_matrices, skew
 from ._joints import SIM_JOINT_TYPES
 from ._model import BUSHING_LAWS, Bushing, Model
 
@@ -249,13 +249,15 @@ def assemble(model: Model) -> Assembly:
         points[load.body].append(load.point)
     for rigid in model.bodies:
         points[rigid.name].extend(rigid.marks)
-    origin = np.array([np.mean(points[n], axis=0) if points[n] else np.zeros(3) for n in names])
-    size = np.array(
-        [
-            max(np.max(np.linalg.norm(np.array(points[n]) - origin[i], axis=1)), 10.0) if points[n] else 100.0
-            for i, n in enumerate(names)
-        ]
-    )
+    # the mean of a body's points and their largest distance from it (at least 10 mm), 100 mm for a
+    # body without points: np.mean's and np.linalg.norm's arithmetic, without their dispatch
+    origin = np.zeros((len(names), 3))
+    size = np.full(len(names), 100.0)
+    for i, n in enumerate(names):
+        if points[n]:
+            held = np.array(points[n])
+            origin[i] = np.add.reduce(held, axis=0) / len(held)
+            size[i] = max(np.max(norms(held - origin[i])), 10.0)
     inputs = tuple(model.inputs)
 
     rows: dict[str, list[tuple]] = {"coincide": [], "perpendicular": [], "plane": []}
