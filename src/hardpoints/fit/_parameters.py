@@ -176,16 +176,21 @@ class Parameters:
     def internal(self, values: np.ndarray) -> np.ndarray:
         """(P,) internal coordinates of ``values`` (logarithm of the stiffnesses)."""
         values = np.asarray(values, dtype=float)
-        return np.where(self.log, np.log(np.where(self.log, values, 1.0)), values)
+        return np.where(self._log, np.log(np.where(self._log, values, 1.0)), values)
 
     def external(self, u: np.ndarray) -> np.ndarray:
         """(P,) values (in their units) of internal coordinates ``u``."""
         u = np.asarray(u, dtype=float)
-        return np.where(self.log, np.exp(np.where(self.log, u, 0.0)), u)
+        return np.where(self._log, np.exp(np.where(self._log, u, 0.0)), u)
 
     def value_jacobian(self, u: np.ndarray) -> np.ndarray:
         """(P,) d value / d internal coordinate (the value for a logarithm, 1 otherwise)."""
-        return np.where(self.log, self.external(u), 1.0)
+        return np.where(self._log, self.external(u), 1.0)
+
+    @functools.cached_property
+    def _log(self) -> np.ndarray:
+        """:attr:`log`, made once (read only here)."""
+        return self.log
 
     # ------------------------------------------------------------------ models
     def apply(
@@ -230,24 +235,22 @@ class Parameters:
         if part is not None and not elements_only:
             raise ValueError("a part is a model of elements only: give elements_only=True")
         if part is None:
-            document = dict(self._elements_document if elements_only else self.model.document)
+            template = self._elements_document if elements_only else self.model.document
         else:
-            document = dict(self._part_document(part))
+            template = self._part_document(part)
+        document = dict(template)
         copied: set[object] = set()
         values = self.external(u)
-        for p, value in zip(self.items, values):
+        for p, value, k in zip(self.items, values, self._tables(template)):
             value = float(value)
+            if k < 0:  # a hardpoint or an element the part's elements do not name
+                continue
             if p.key is None:
                 assert p.component is not None  # a hardpoint's parameter is one of its coordinates
-                if p.element not in document["hardpoints"]:  # one the part's elements do not name
-                    continue
                 hardpoints = _own(document, "hardpoints", copied, dict)
                 target = hardpoints[p.element] = list(hardpoints[p.element])
                 target[p.component] = value
             else:
-                k = next((k for k, t in enumerate(document[p.section]) if t.get("name") == p.element), -1)
-                if k < 0:  # an element the part leaves out
-                    continue
                 tables = _own(document, p.section, copied, list)
                 table = _own(tables, k, copied, dict)
                 if p.component is not None:
@@ -260,6 +263,26 @@ class Parameters:
             body_marks = _own(_own(bodies, body, copied, dict), "marks", copied, dict)
             body_marks[mark] = [float(v) for v in xyz]
         return derived_model(document, source or self.model.source, self._memo)
+
+    def _tables(self, template: dict) -> list[int]:
+        """(P,) where each parameter is written in documents copied from ``template`` (the model's,
+        the elements' or a part's): 0 for a hardpoint it has, the index of the element's table in
+        its section, or -1 for what it leaves out. Made once per template."""
+        cached = self._where.get(id(template))
+        if cached is None or cached[0] is not template:
+            where = []
+            for p in self.items:
+                if p.key is None:
+                    where.append(0 if p.element in template["hardpoints"] else -1)
+                else:
+                    tables = template.get(p.section, [])
+                    where.append(next((k for k, t in enumerate(tables) if t.get("name") == p.element), -1))
+            cached = self._where[id(template)] = (template, where)
+        return cached[1]
+
+    @functools.cached_property
+    def _where(self) -> dict[int, tuple[dict, list[int]]]:
+        return {}
 
     def apply_part(self, u: np.ndarray, part: Part) -> Model:
         """The model of the part's elements alone at internal coordinates ``u`` (:meth:`apply`)."""
