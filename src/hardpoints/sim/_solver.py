@@ -399,6 +399,14 @@ def bushing_deflections(
     R_g_bushing : ndarray, shape (B, kb, 3, 3)
         The axes the stiffness acts in, in the global frame: ``R_a A`` or ``R_m``.
     """
+    return _deflections(asm, R, c)[:3]
+
+
+def _deflections(
+    asm: Assembly, R: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`bushing_deflections`, and the centres carried by the outer and the inner sleeve's body
+    ``x_a``, ``x_b`` (B, kb, 3) mm."""
     a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
     xa = _carry(R, c, a, asm.bushing_local[..., 0, :])
     xb = _carry(R, c, b, asm.bushing_local[..., 1, :])
@@ -406,13 +414,13 @@ def bushing_deflections(
     u = np.einsum("bkji,bkj->bki", R_g_outer, xb - xa)
     phi = rotvecs_from_matrices(np.swapaxes(R_g_outer, -1, -2) @ R[:, b] @ asm.bushing_axes)
     if not asm.bushing_intrinsic.any():
-        return u, phi, R_g_outer
+        return u, phi, R_g_outer, xa, xb
     half = matrices_from_rotvecs(0.5 * phi)  # (B, kb, 3, 3): the outer sleeve's axes to the mid-frame's
     mid = np.einsum("bkji,bkj->bki", half, u)  # R_m^T (x_b - x_a)
     intrinsic = asm.bushing_intrinsic[None, :, None]
     u = np.where(intrinsic, _se3_translation(phi, mid), u)
     R_g_bushing = np.where(intrinsic[..., None], R_g_outer @ half, R_g_outer)
-    return u, phi, R_g_bushing
+    return u, phi, R_g_bushing, xa, xb
 
 
 def _se3_translation(phi: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -464,7 +472,7 @@ def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.nd
         pa = _carry(R, c, a, asm.spring_local[..., 0, :])
         pb = _carry(R, c, b, asm.spring_local[..., 1, :])
         d = pb - pa
-        length = np.linalg.norm(d, axis=-1)
+        length = norms(d)
         compression = asm.spring_preload + asm.spring_rate * (asm.spring_length - length)
         on_b = (compression / length)[..., None] * d
         wrenches += [
@@ -509,11 +517,9 @@ def bushing_wrenches(
         The force's point: the inner sleeve's centre ``x_b`` (``"rotation_vector"``) or the
         mid-point ``(x_a + x_b) / 2`` (``"intrinsic"``).
     """
-    u, phi, R_g_bushing = bushing_deflections(asm, R, c)
-    a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
-    xb = _carry(R, c, b, asm.bushing_local[..., 1, :])
-    mid = 0.5 * (_carry(R, c, a, asm.bushing_local[..., 0, :]) + xb)
-    at = np.where(asm.bushing_intrinsic[None, :, None], mid, xb)
+    u, phi, R_g_bushing, xa, xb = _deflections(asm, R, c)
+    intrinsic = asm.bushing_intrinsic
+    at = np.where(intrinsic[None, :, None], 0.5 * (xa + xb), xb) if intrinsic.any() else xb
     force_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[..., :3] * u)
     moment_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[..., 3:] * phi)
     return force_b, moment_b, at
