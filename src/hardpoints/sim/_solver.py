@@ -1065,8 +1065,12 @@ class Equilibrium:
             object.__setattr__(self, "converged", np.ones(len(self.R_g_b), dtype=bool))
 
 
-def _norms(asm: Assembly, wrench: np.ndarray, g: np.ndarray) -> dict[str, np.ndarray]:
-    angle = asm.row_is_angle()
+def _norms(
+    asm: Assembly, wrench: np.ndarray, g: np.ndarray, angle: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
+    """The largest force, moment, length and angle residual of every case (B,); ``angle``:
+    ``asm.row_is_angle()``, when the caller has it."""
+    angle = asm.row_is_angle() if angle is None else angle
     return {
         "force": np.abs(wrench[..., :3]).max(axis=(1, 2), initial=0.0),
         "moment": np.abs(wrench[..., 3:]).max(axis=(1, 2), initial=0.0),
@@ -1245,6 +1249,7 @@ def _solve_cases(
     merit = np.full(batch, np.inf)  # the last iteration's largest residual / tolerance
     history = np.full((batch, max_iter + 1), np.inf)  # every iteration's, from a given start
     final = {key: np.full(batch, np.nan) for key in tolerances}  # the norms where a case converged
+    angle = asm.row_is_angle()
     for k in range(1, n_steps + 1):
         current = reference + (inputs - reference) * (k / n_steps)
         active = alive.copy()  # the cases still iterating in this step
@@ -1254,14 +1259,15 @@ def _solve_cases(
                 break
             wrench, g, J = _residual(asm, R[idx], c[idx], lam[idx], current[idx])
             finite = np.isfinite(wrench).all(axis=(1, 2)) & np.isfinite(g).all(axis=1)
-            norms = _norms(asm, wrench, g)
-            done = finite & _converged(norms, {key: v[idx] for key, v in tolerances.items()})
+            norms = _norms(asm, wrench, g, angle)
+            within = {key: v[idx] for key, v in tolerances.items()}
+            done = finite & _converged(norms, within)
             if k == n_steps:
                 for key, value in norms.items():
                     final[key][idx[done]] = value[done]
             failed = ~finite | (~done if iteration == max_iter else np.zeros_like(done))
             if kept is not None:  # from a given start: a case whose residual stalls fails
-                worst = np.max([norms[key] / tolerances[key][idx] for key in tolerances], axis=0)
+                worst = np.max([norms[key] / within[key] for key in tolerances], axis=0)
                 history[idx, iteration] = worst
                 if iteration >= STALL:
                     failed |= ~done & ~(worst <= 0.1 * history[idx, iteration - STALL])
@@ -1276,7 +1282,7 @@ def _solve_cases(
                     asm, R[moving], c[moving], lam[moving], current[moving], wrench[go], g[go], J[go]
                 )
             else:  # from a given start: the stiffness kept while the residual falls fast enough
-                ratio = np.max([norms[key] / tolerances[key][idx] for key in tolerances], axis=0)[go]
+                ratio = worst[go]
                 stale = (iterations[moving] == 0) | (ratio > KEEP_STIFFNESS * merit[moving])
                 merit[moving] = ratio
                 renew = moving[stale]
