@@ -695,9 +695,20 @@ def _se3_translation_derivative(phi: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 def _point_jacobian(arm: np.ndarray) -> np.ndarray:
     """``[I, -[arm]x]`` (..., 3, 6): the motion of a point at ``arm`` (mm) from its body's reference
-    point per increment ``(dc, dtheta)`` of the body (:func:`_perturbed`)."""
-    eye = np.broadcast_to(np.eye(3), (*arm.shape[:-1], 3, 3))
-    return np.concatenate([eye, -skew(arm)], axis=-1)
+    point per increment ``(dc, dtheta)`` of the body (:func:`_perturbed`).
+
+    Its entries picked from ``(-arm, arm, 0, 1)`` in one ``take`` (as :func:`~hardpoints.geometry.skew`
+    does), not an identity and a skew matrix made and joined.
+    """
+    signed = np.zeros((*arm.shape[:-1], 8))
+    np.negative(arm, out=signed[..., :3])
+    signed[..., 3:6] = arm
+    signed[..., 7] = 1.0
+    return signed.take(_POINT_ENTRIES, axis=-1).reshape(*arm.shape[:-1], 3, 6)
+
+
+#: Where each entry of ``[I, -[v]x]`` (row by row) is in ``(-v, v, 0, 1)``: :func:`_point_jacobian`.
+_POINT_ENTRIES = np.array([7, 6, 6, 6, 5, 1, 6, 7, 6, 2, 6, 3, 6, 6, 7, 4, 0, 6])
 
 
 def _turn_jacobian(matrix: np.ndarray) -> np.ndarray:
