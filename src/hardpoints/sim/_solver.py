@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import HardpointsError
-from ..geometry import cross, matrices_from_rotvecs, rotvecs_from_matrices, skew
+from ..geometry import cross, matrices_from_rotvecs, norms, rotvecs_from_matrices, skew
 from ._joints import SIM_JOINT_TYPES
 from ._model import BUSHING_LAWS, Bushing, Model
 
@@ -249,13 +249,15 @@ def assemble(model: Model) -> Assembly:
         points[load.body].append(load.point)
     for rigid in model.bodies:
         points[rigid.name].extend(rigid.marks)
-    origin = np.array([np.mean(points[n], axis=0) if points[n] else np.zeros(3) for n in names])
-    size = np.array(
-        [
-            max(np.max(np.linalg.norm(np.array(points[n]) - origin[i], axis=1)), 10.0) if points[n] else 100.0
-            for i, n in enumerate(names)
-        ]
-    )
+    # the mean of a body's points and their largest distance from it (at least 10 mm), 100 mm for a
+    # body without points: np.mean's and np.linalg.norm's arithmetic, without their dispatch
+    origin = np.zeros((len(names), 3))
+    size = np.full(len(names), 100.0)
+    for i, n in enumerate(names):
+        if points[n]:
+            held = np.array(points[n])
+            origin[i] = np.add.reduce(held, axis=0) / len(held)
+            size[i] = max(np.max(norms(held - origin[i])), 10.0)
     inputs = tuple(model.inputs)
 
     rows: dict[str, list[tuple]] = {"coincide": [], "perpendicular": [], "plane": []}
@@ -397,6 +399,14 @@ def bushing_deflections(
     R_g_bushing : ndarray, shape (B, kb, 3, 3)
         The axes the stiffness acts in, in the global frame: ``R_a A`` or ``R_m``.
     """
+    return _deflections(asm, R, c)[:3]
+
+
+def _deflections(
+    asm: Assembly, R: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`bushing_deflections`, and the centres carried by the outer and the inner sleeve's body
+    ``x_a``, ``x_b`` (B, kb, 3) mm."""
     a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
     xa = _carry(R, c, a, asm.bushing_local[..., 0, :])
     xb = _carry(R, c, b, asm.bushing_local[..., 1, :])
@@ -404,13 +414,13 @@ def bushing_deflections(
     u = np.einsum("bkji,bkj->bki", R_g_outer, xb - xa)
     phi = rotvecs_from_matrices(np.swapaxes(R_g_outer, -1, -2) @ R[:, b] @ asm.bushing_axes)
     if not asm.bushing_intrinsic.any():
-        return u, phi, R_g_outer
+        return u, phi, R_g_outer, xa, xb
     half = matrices_from_rotvecs(0.5 * phi)  # (B, kb, 3, 3): the outer sleeve's axes to the mid-frame's
     mid = np.einsum("bkji,bkj->bki", half, u)  # R_m^T (x_b - x_a)
     intrinsic = asm.bushing_intrinsic[None, :, None]
     u = np.where(intrinsic, _se3_translation(phi, mid), u)
     R_g_bushing = np.where(intrinsic[..., None], R_g_outer @ half, R_g_outer)
-    return u, phi, R_g_bushing
+    return u, phi, R_g_bushing, xa, xb
 
 
 def _se3_translation(phi: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -462,7 +472,7 @@ def _element_wrenches(asm: Assembly, R: np.ndarray, c: np.ndarray, inputs: np.nd
         pa = _carry(R, c, a, asm.spring_local[..., 0, :])
         pb = _carry(R, c, b, asm.spring_local[..., 1, :])
         d = pb - pa
-        length = np.linalg.norm(d, axis=-1)
+        length = norms(d)
         compression = asm.spring_preload + asm.spring_rate * (asm.spring_length - length)
         on_b = (compression / length)[..., None] * d
         wrenches += [
@@ -507,11 +517,9 @@ def bushing_wrenches(
         The force's point: the inner sleeve's centre ``x_b`` (``"rotation_vector"``) or the
         mid-point ``(x_a + x_b) / 2`` (``"intrinsic"``).
     """
-    u, phi, R_g_bushing = bushing_deflections(asm, R, c)
-    a, b = asm.bushing_bodies[:, 0], asm.bushing_bodies[:, 1]
-    xb = _carry(R, c, b, asm.bushing_local[..., 1, :])
-    mid = 0.5 * (_carry(R, c, a, asm.bushing_local[..., 0, :]) + xb)
-    at = np.where(asm.bushing_intrinsic[None, :, None], mid, xb)
+    u, phi, R_g_bushing, xa, xb = _deflections(asm, R, c)
+    intrinsic = asm.bushing_intrinsic
+    at = np.where(intrinsic[None, :, None], 0.5 * (xa + xb), xb) if intrinsic.any() else xb
     force_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[..., :3] * u)
     moment_b = -np.einsum("bkij,bkj->bki", R_g_bushing, asm.bushing_stiffness[..., 3:] * phi)
     return force_b, moment_b, at
@@ -687,9 +695,20 @@ def _se3_translation_derivative(phi: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 def _point_jacobian(arm: np.ndarray) -> np.ndarray:
     """``[I, -[arm]x]`` (..., 3, 6): the motion of a point at ``arm`` (mm) from its body's reference
-    point per increment ``(dc, dtheta)`` of the body (:func:`_perturbed`)."""
-    eye = np.broadcast_to(np.eye(3), (*arm.shape[:-1], 3, 3))
-    return np.concatenate([eye, -skew(arm)], axis=-1)
+    point per increment ``(dc, dtheta)`` of the body (:func:`_perturbed`).
+
+    Its entries picked from ``(-arm, arm, 0, 1)`` in one ``take`` (as :func:`~hardpoints.geometry.skew`
+    does), not an identity and a skew matrix made and joined.
+    """
+    signed = np.zeros((*arm.shape[:-1], 8))
+    np.negative(arm, out=signed[..., :3])
+    signed[..., 3:6] = arm
+    signed[..., 7] = 1.0
+    return signed.take(_POINT_ENTRIES, axis=-1).reshape(*arm.shape[:-1], 3, 6)
+
+
+#: Where each entry of ``[I, -[v]x]`` (row by row) is in ``(-v, v, 0, 1)``: :func:`_point_jacobian`.
+_POINT_ENTRIES = np.array([7, 6, 6, 6, 5, 1, 6, 7, 6, 2, 6, 3, 6, 6, 7, 4, 0, 6])
 
 
 def _turn_jacobian(matrix: np.ndarray) -> np.ndarray:
@@ -1057,8 +1076,12 @@ class Equilibrium:
             object.__setattr__(self, "converged", np.ones(len(self.R_g_b), dtype=bool))
 
 
-def _norms(asm: Assembly, wrench: np.ndarray, g: np.ndarray) -> dict[str, np.ndarray]:
-    angle = asm.row_is_angle()
+def _norms(
+    asm: Assembly, wrench: np.ndarray, g: np.ndarray, angle: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
+    """The largest force, moment, length and angle residual of every case (B,); ``angle``:
+    ``asm.row_is_angle()``, when the caller has it."""
+    angle = asm.row_is_angle() if angle is None else angle
     return {
         "force": np.abs(wrench[..., :3]).max(axis=(1, 2), initial=0.0),
         "moment": np.abs(wrench[..., 3:]).max(axis=(1, 2), initial=0.0),
@@ -1237,6 +1260,7 @@ def _solve_cases(
     merit = np.full(batch, np.inf)  # the last iteration's largest residual / tolerance
     history = np.full((batch, max_iter + 1), np.inf)  # every iteration's, from a given start
     final = {key: np.full(batch, np.nan) for key in tolerances}  # the norms where a case converged
+    angle = asm.row_is_angle()
     for k in range(1, n_steps + 1):
         current = reference + (inputs - reference) * (k / n_steps)
         active = alive.copy()  # the cases still iterating in this step
@@ -1246,14 +1270,15 @@ def _solve_cases(
                 break
             wrench, g, J = _residual(asm, R[idx], c[idx], lam[idx], current[idx])
             finite = np.isfinite(wrench).all(axis=(1, 2)) & np.isfinite(g).all(axis=1)
-            norms = _norms(asm, wrench, g)
-            done = finite & _converged(norms, {key: v[idx] for key, v in tolerances.items()})
+            norms = _norms(asm, wrench, g, angle)
+            within = {key: v[idx] for key, v in tolerances.items()}
+            done = finite & _converged(norms, within)
             if k == n_steps:
                 for key, value in norms.items():
                     final[key][idx[done]] = value[done]
             failed = ~finite | (~done if iteration == max_iter else np.zeros_like(done))
             if kept is not None:  # from a given start: a case whose residual stalls fails
-                worst = np.max([norms[key] / tolerances[key][idx] for key in tolerances], axis=0)
+                worst = np.max([norms[key] / within[key] for key in tolerances], axis=0)
                 history[idx, iteration] = worst
                 if iteration >= STALL:
                     failed |= ~done & ~(worst <= 0.1 * history[idx, iteration - STALL])
@@ -1268,7 +1293,7 @@ def _solve_cases(
                     asm, R[moving], c[moving], lam[moving], current[moving], wrench[go], g[go], J[go]
                 )
             else:  # from a given start: the stiffness kept while the residual falls fast enough
-                ratio = np.max([norms[key] / tolerances[key][idx] for key in tolerances], axis=0)[go]
+                ratio = worst[go]
                 stale = (iterations[moving] == 0) | (ratio > KEEP_STIFFNESS * merit[moving])
                 merit[moving] = ratio
                 renew = moving[stale]
