@@ -249,25 +249,22 @@ def _centred_marks(
 
     Returns the centred local and world marks (3, M, n), the mask of used marks (M, n) (finite
     in both, and ``used``), their count (n,) and the centroids (3, n) of the local and the
-    world marks (mm).
+    world marks (mm). Both sets of marks are held in one array (2, 3, M, n), one call for both.
     """
-    x = X.transpose(2, 1, 0).copy()
-    y = Y.transpose(2, 1, 0).copy()
-    ok = np.isfinite(x).all(axis=0) & np.isfinite(y).all(axis=0)
+    n, n_marks = X.shape[:2]
+    xy = np.empty((2, 3, n_marks, n))
+    xy[0] = X.transpose(2, 1, 0)
+    xy[1] = Y.transpose(2, 1, 0)
+    finite = np.logical_and.reduce(np.isfinite(xy), axis=1)
+    ok = finite[0] & finite[1]
     if used is not None:
         ok &= used.T
-    np.copyto(x, 0.0, where=~ok)
-    np.copyto(y, 0.0, where=~ok)
+    np.copyto(xy, 0.0, where=~ok)
     counts = ok.sum(axis=0)
-    weight = ok.astype(float)
-    inverse = 1.0 / np.maximum(counts, 1)
-    m0 = x.sum(axis=1) * inverse
-    m = y.sum(axis=1) * inverse
-    x -= m0[:, None]
-    x *= weight
-    y -= m[:, None]
-    y *= weight
-    return x, y, ok, counts, m0, m
+    centroids = xy.sum(axis=2) * (1.0 / np.maximum(counts, 1))
+    xy -= centroids[:, :, None]
+    xy *= ok
+    return xy[0], xy[1], ok, counts, centroids[0], centroids[1]
 
 
 def _non_collinear(C: np.ndarray) -> np.ndarray:
@@ -329,33 +326,92 @@ def _horn_quaternions(H: np.ndarray, bound: np.ndarray, fitted: np.ndarray) -> n
         else:
             lam[active] = la - change
             active = active[moving]
-    a00, a11, a22, a33 = n00 - lam, n11 - lam, n22 - lam, n33 - lam
-    s, k = _minors(a00, a11, a22, a33, n01, n02, n03, n12, n13, n23)
-    adj00 = a11 * k[5] - n12 * k[4] + n13 * k[3]
-    adj01 = n02 * k[4] - n01 * k[5] - n03 * k[3]
-    adj02 = n13 * s[5] - n23 * s[4] + a33 * s[3]
-    adj03 = a22 * s[4] - n12 * s[5] - n23 * s[3]
-    adj11 = a00 * k[5] - n02 * k[2] + n03 * k[1]
-    adj12 = n23 * s[2] - n03 * s[5] - a33 * s[1]
-    adj13 = n02 * s[5] - a22 * s[2] + n23 * s[1]
-    adj22 = n03 * s[4] - n13 * s[2] + a33 * s[0]
-    adj23 = n12 * s[2] - n02 * s[4] - n23 * s[0]
-    adj33 = n02 * s[3] - n12 * s[1] + a22 * s[0]
-    columns = ((adj00, adj01, adj02, adj03), (adj01, adj11, adj12, adj13), (adj02, adj12, adj22, adj23))
-    q = (adj03, adj13, adj23, adj33)
-    largest = np.abs(adj33)
-    for j, column in enumerate(columns):
-        diagonal = np.abs(column[j])
+    columns = _adjugate(n00 - lam, n11 - lam, n22 - lam, n33 - lam, n01, n02, n03, n12, n13, n23)
+    q = columns[3]
+    largest = np.abs(q[3])
+    for j in range(3):
+        diagonal = np.abs(columns[j, j])
         take = diagonal > largest
         largest = np.maximum(largest, diagonal)
-        q = tuple(np.where(take, a, b) for a, b in zip(column, q))
-    stacked = np.array(q)
-    return stacked / np.sqrt(np.einsum("kn,kn->n", stacked, stacked))
+        q = np.where(take, columns[j], q)
+    return q / np.sqrt(np.einsum("kn,kn->n", q, q))
+
+
+#: Chunks of at most this many poses take the 2x2 minors and the adjugate of Horn's matrices
+#: (:func:`_minors`, :func:`_adjugate`) a group of like entries at a time, each group one numpy call
+#: on rows gathered from one array (on a few dozen poses the cost is the calls, about 80 for the
+#: adjugate written out); larger ones entry by entry, on views (there the gathered copies would cost
+#: more than the calls). Each entry is the same sum of the same products either way.
+_GROUPED = 256
+
+
+def _adjugate(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23) -> np.ndarray:
+    """The adjugate (4, 4, n) of the symmetric 4x4 matrices of the given entries (n,) each."""
+    if a00.shape[-1] <= _GROUPED:
+        entries = np.array((a00, a11, a22, a33, a01, a02, a03, a12, a13, a23))
+        minors = _grouped_minors(entries)
+        u, v = entries.take(_ADJUGATE_ENTRIES, 0), minors.take(_ADJUGATE_MINORS, 0)
+        adjugate = (u[:10] * v[:10] - u[10:20] * v[10:20]) + u[20:] * v[20:] * _ADJUGATE_SIGN
+        return adjugate.take(_SYMMETRIC, 0).reshape(4, 4, -1)
+    s, k = _minors(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23)
+    adj00 = a11 * k[5] - a12 * k[4] + a13 * k[3]
+    adj01 = a02 * k[4] - a01 * k[5] - a03 * k[3]
+    adj02 = a13 * s[5] - a23 * s[4] + a33 * s[3]
+    adj03 = a22 * s[4] - a12 * s[5] - a23 * s[3]
+    adj11 = a00 * k[5] - a02 * k[2] + a03 * k[1]
+    adj12 = a23 * s[2] - a03 * s[5] - a33 * s[1]
+    adj13 = a02 * s[5] - a22 * s[2] + a23 * s[1]
+    adj22 = a03 * s[4] - a13 * s[2] + a33 * s[0]
+    adj23 = a12 * s[2] - a02 * s[4] - a23 * s[0]
+    adj33 = a02 * s[3] - a12 * s[1] + a22 * s[0]
+    return np.array(
+        (
+            (adj00, adj01, adj02, adj03),
+            (adj01, adj11, adj12, adj13),
+            (adj02, adj12, adj22, adj23),
+            (adj03, adj13, adj23, adj33),
+        )
+    )
+
+
+#: The 2x2 minors s0..s5, k1..k5 of :func:`_minors`, each ``e[a] e[b] - e[c] e[d]`` over the entries
+#: ``e`` in the order (a00, a11, a22, a33, a01, a02, a03, a12, a13, a23): rows a, b, c, d.
+_MINOR_ENTRIES = np.array(
+    [
+        [0, 0, 0, 4, 4, 5, 5, 5, 7, 7, 2],
+        [1, 7, 8, 7, 8, 8, 9, 3, 9, 3, 3],
+        [4, 4, 4, 1, 1, 7, 6, 6, 8, 8, 9],
+        [4, 5, 6, 5, 6, 6, 2, 9, 2, 9, 9],
+    ]
+).reshape(-1)
+
+#: The adjugate's entries (00, 01, 02, 03, 11, 12, 13, 22, 23, 33) of :func:`_adjugate`, each
+#: ``e1 m1 - e2 m2 +- e3 m3`` (``adj00 = a11 k5 - a12 k4 + a13 k3``, ...): the entries e1, e2, e3, the
+#: minors m1, m2, m3 (rows 0-5 s0..s5, 6-10 k1..k5, as :func:`_grouped_minors` returns them), and the
+#: sign of the third product.
+_ADJUGATE_ENTRIES = np.array(
+    [[1, 5, 8, 2, 0, 9, 5, 6, 7, 5], [7, 4, 9, 7, 5, 6, 2, 8, 5, 7], [8, 6, 3, 9, 6, 3, 9, 3, 9, 2]]
+).reshape(-1)
+_ADJUGATE_MINORS = np.array(
+    [[10, 9, 5, 4, 10, 2, 5, 4, 2, 3], [9, 10, 4, 5, 7, 5, 2, 2, 4, 1], [8, 8, 3, 3, 6, 1, 1, 0, 0, 0]]
+).reshape(-1)
+_ADJUGATE_SIGN = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, -1.0, 1.0])[:, None]
+#: The symmetric 4x4 adjugate, row by row, from its 10 entries.
+_SYMMETRIC = np.array([0, 1, 2, 3, 1, 4, 5, 6, 2, 5, 7, 8, 3, 6, 8, 9])
+
+
+def _grouped_minors(entries: np.ndarray) -> np.ndarray:
+    """The minors s0..s5, k1..k5 (11, n) of :func:`_minors` from the entries (10, n), in three calls."""
+    f = entries.take(_MINOR_ENTRIES, 0)
+    return f[:11] * f[11:22] - f[22:33] * f[33:]
 
 
 def _minors(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23):
     """The 2x2 minors of rows (0, 1) and of rows (2, 3) of a symmetric 4x4 matrix, by column pairs
     (0,1), (0,2), (0,3), (1,2), (1,3), (2,3): the pieces of its determinant and adjugate."""
+    if a00.shape[-1] <= _GROUPED:
+        m = _grouped_minors(np.array((a00, a11, a22, a33, a01, a02, a03, a12, a13, a23)))
+        return tuple(m[:6]), (m[5], *m[6:])
     s = (
         a00 * a11 - a01 * a01,
         a00 * a12 - a01 * a02,
