@@ -155,8 +155,11 @@ def _by_chunks(kernel, batch: tuple[int, ...], step: int, inputs: tuple, outputs
     handed over as rows (n, ...), views where possible; outputs (fresh arrays) as writable rows.
     """
     n_poses = prod(batch)
-    rows = [None if a is None else _Rows(a, batch) for a in inputs]
     flat = [a.reshape((n_poses,) + a.shape[len(batch) :]) for a in outputs]
+    if n_poses <= step:  # one chunk: the rows of every input at once (a copy where not a view)
+        kernel(*(None if a is None else a.reshape((n_poses,) + a.shape[len(batch) :]) for a in inputs), *flat)
+        return
+    rows = [None if a is None else _Rows(a, batch) for a in inputs]
     gather = any(r is not None and r.flat is None for r in rows)
     for start in range(0, n_poses, step):
         stop = min(start + step, n_poses)
