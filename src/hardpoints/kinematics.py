@@ -135,7 +135,8 @@ def _fit_poses(
 def _broadcast_marks(
     points_local: np.ndarray, points_world: np.ndarray, used: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, tuple[int, ...]]:
-    """Marks broadcast to one shape (..., M, 3), ``used`` to (..., M) (views), and the batch shape (...)."""
+    """Marks broadcast to one shape (..., M, 3), ``used`` to (..., M), and the batch shape (...): read-only
+    views, or the arrays themselves where they have that shape already (read, never written)."""
     p0 = np.asarray(points_local, dtype=float)
     p = np.asarray(points_world, dtype=float)
     if p0.ndim < 2 or p.ndim < 2 or p0.shape[-1] != 3 or p.shape[-1] != 3:
@@ -144,8 +145,13 @@ def _broadcast_marks(
     if used is not None:
         used = np.asarray(used, dtype=bool)
         shape = np.broadcast_shapes(shape[:-1], used.shape) + (3,)
-        used = np.broadcast_to(used, shape[:-1])
-    return np.broadcast_to(p0, shape), np.broadcast_to(p, shape), used, shape[:-2]
+        used = _broadcast(used, shape[:-1])
+    return _broadcast(p0, shape), _broadcast(p, shape), used, shape[:-2]
+
+
+def _broadcast(array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``np.broadcast_to(array, shape)``, or ``array`` itself where it has that shape (no call)."""
+    return array if array.shape == shape else np.broadcast_to(array, shape)
 
 
 def _by_chunks(kernel, batch: tuple[int, ...], step: int, inputs: tuple, outputs: tuple) -> None:
@@ -570,11 +576,11 @@ def pose_sensitivities(
     t = np.asarray(t_world_part, dtype=float)
     batch = np.broadcast_shapes(batch, R.shape[:-2], t.shape[:-1])
     n_marks = p.shape[-2]
-    p0 = np.broadcast_to(p0, batch + p0.shape[-2:])
-    p = np.broadcast_to(p, batch + p.shape[-2:])
-    used = None if used is None else np.broadcast_to(used, batch + used.shape[-1:])
-    R = np.broadcast_to(R, batch + (3, 3))
-    t = np.broadcast_to(t, batch + (3,))
+    p0 = _broadcast(p0, batch + p0.shape[-2:])
+    p = _broadcast(p, batch + p.shape[-2:])
+    used = None if used is None else _broadcast(used, batch + used.shape[-1:])
+    R = _broadcast(R, batch + (3, 3))
+    t = _broadcast(t, batch + (3,))
     d_local = np.empty(batch + (6, n_marks, 3))
     d_world = np.empty(batch + (6, n_marks, 3))
     step = max(1, _CHUNK_MARKS // max(2 * n_marks, 1))
