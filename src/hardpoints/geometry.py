@@ -90,14 +90,25 @@ def matrices_from_rotvecs(phi: np.ndarray) -> np.ndarray:
     """
     phi = np.asarray(phi, dtype=float)
     theta2 = np.einsum("...i,...i->...", phi, phi)
-    theta = np.sqrt(theta2)
     small = theta2 < 1e-12
-    safe = np.where(small, 1.0, theta)
-    # sin(t)/t and (1 - cos(t))/t^2, with their Taylor series near zero
-    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / np.where(small, 1.0, theta2))
+    # sin(t)/t and (1 - cos(t))/t^2, with their Taylor series near zero (each formula only where
+    # some angle takes it: a batch of one kind, the common case, skips the other and the selection)
+    if not small.any():
+        theta = np.sqrt(theta2)
+        a, b = np.sin(theta) / theta, (1.0 - np.cos(theta)) / theta2
+    elif small.all():
+        a, b = 1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0
+    else:
+        safe = np.where(small, 1.0, np.sqrt(theta2))
+        a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
+        b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / np.where(small, 1.0, theta2))
     k = skew(phi)
-    return np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
+    return _EYE + a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+#: The identity, read only (:func:`matrices_from_rotvecs`).
+_EYE = np.eye(3)
+_EYE.flags.writeable = False
 
 
 def rotvecs_from_matrices(rotations: np.ndarray) -> np.ndarray:
@@ -133,6 +144,8 @@ def rotvecs_from_matrices(rotations: np.ndarray) -> np.ndarray:
         axis=-1,
     )
     for i in range(3):
+        if not (pick == i + 1).any():  # (its candidate would be computed to be thrown away)
+            continue
         j, k = (i + 1) % 3, (i + 2) % 3
         s = np.sqrt(np.maximum(1.0 + r[..., i, i] - r[..., j, j] - r[..., k, k], 1e-300)) * 2.0
         qi = np.empty_like(q)
@@ -142,7 +155,7 @@ def rotvecs_from_matrices(rotations: np.ndarray) -> np.ndarray:
         qi[..., 1 + k] = (r[..., k, i] + r[..., i, k]) / s
         q = np.where((pick == i + 1)[..., None], qi, q)
     q = q * np.where(q[..., :1] < 0.0, -1.0, 1.0)  # w >= 0: angle in [0, pi]
-    vector_norm = np.linalg.norm(q[..., 1:], axis=-1)
+    vector_norm = norms(q[..., 1:])
     angle = 2.0 * np.arctan2(vector_norm, q[..., 0])
     small = vector_norm < 1e-12
     scale = np.where(small, 2.0 / np.maximum(q[..., 0], 1e-300), angle / np.where(small, 1.0, vector_norm))
