@@ -47,6 +47,7 @@ changed.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -274,13 +275,13 @@ def _test_cases(
     dof_full = 3 * n - 6
     # Residual variance per coordinate: the case's noise and a little of the median shape's.
     inflation = 1.0 + np.pi / (2.0 * max(n_cases, 1))
-    estimated = float(np.sqrt(_robust_variance(ssr_full, dof_full, full.fitted) / inflation))
+    estimated = float(np.sqrt(_robust_variance(ssr_full, n, n_slots, full.fitted) / inflation))
     sigma = max(float(estimated if noise_mm is None else noise_mm), noise_floor_mm)
     var = inflation * sigma**2
 
     testable = full.fitted & (dof_full > 0)
     with np.errstate(invalid="ignore"):
-        suspicious = testable & (ssr_full / var > chdtri(np.maximum(dof_full, 1), FALSE_ALARM))
+        suspicious = testable & (ssr_full / var > _critical(n_slots, FALSE_ALARM)[n])
 
     # Leave each mark out in turn, in the suspicious fits only: a batch (M, S) of fits.
     l_s, p_s = np.nonzero(suspicious)
@@ -664,12 +665,22 @@ def _nan_median(x: np.ndarray) -> np.ndarray:
     return np.where(n > 0, (low + high) / 2, np.nan)
 
 
-def _robust_variance(ssr: np.ndarray, dof: np.ndarray, fitted: np.ndarray) -> float:
-    """Residual variance per coordinate from the median fit: ``median(SSR / median(chi2_dof))``.
+def _robust_variance(ssr: np.ndarray, n: np.ndarray, n_slots: int, fitted: np.ndarray) -> float:
+    """Residual variance per coordinate from the median fit: ``median(SSR / median(chi2_dof))``, with
+    ``dof = 3 n - 6`` for fits of ``n`` (of at most ``n_slots``) marks.
 
     The median ignores the few fits that hold a bad mark, which a pooled estimate would not.
     """
-    ok = fitted & (dof > 0)
+    ok = fitted & (n > 2)
     if not ok.any():
         return 0.0
-    return float(np.median(ssr[ok] / chdtri(dof[ok], 0.5)))
+    return float(np.median(ssr[ok] / _critical(n_slots, 0.5)[n[ok]]))
+
+
+@lru_cache(maxsize=32)
+def _critical(n_slots: int, p: float) -> np.ndarray:
+    """``chdtri(max(3 n - 6, 1), p)`` for fits of ``n = 0 .. n_slots`` marks, (n_slots + 1,): a table
+    read by index (the same numbers, without chdtri's checks and ``np.unique`` on every call)."""
+    table = chdtri(np.maximum(3 * np.arange(n_slots + 1) - 6, 1), p)
+    table.flags.writeable = False
+    return table
