@@ -376,6 +376,8 @@ def _decide(
         valid=valid,
         points=points,  # a copy below if anything is repaired
     )
+    if not len(tests.l_s):  # every fit passed: no mark left out, no swap, nothing repaired or told
+        return screening
     bad = np.zeros_like(valid)  # (L, P, M): the mark is wrong in that load case
     # Found right: a run of bad ones ends there.
     good = valid & (tests.testable & ~tests.suspicious)[..., None]
