@@ -619,11 +619,15 @@ def _sensitivity_chunk(
         for i in range(3):
             h[i, i] += trace
         K = np.empty_like(h)  # (trace(A) I - A)^-1, by cofactors
-        for i in range(3):
-            i1, i2 = (i + 1) % 3, (i + 2) % 3
-            for j in range(3):
-                j1, j2 = (j + 1) % 3, (j + 2) % 3
-                K[j, i] = h[i1, j1] * h[i2, j2] - h[i1, j2] * h[i2, j1]
+        if n <= _GROUPED:  # the nine in three calls (as the minors of Horn's matrices)
+            f = h.reshape(9, n).take(_COFACTOR_ROWS, 0)
+            np.subtract(f[:9] * f[9:18], f[18:27] * f[27:], K.reshape(9, n))
+        else:
+            for i in range(3):
+                i1, i2 = (i + 1) % 3, (i + 2) % 3
+                for j in range(3):
+                    j1, j2 = (j + 1) % 3, (j + 2) % 3
+                    K[j, i] = h[i1, j1] * h[i2, j2] - h[i1, j2] * h[i2, j1]
         det = h[0, 0] * K[0, 0] + h[0, 1] * K[1, 0] + h[0, 2] * K[2, 0]
         K /= det
         sym = 0.5 * (h + h.transpose(1, 0, 2))
@@ -650,6 +654,19 @@ def _sensitivity_chunk(
                 D[3:] -= Rn[:, :, None, :] * share
             out[...] = D.transpose(3, 0, 2, 1)
             out[~valid] = np.nan
+
+
+#: The cofactors ``K[j, i] = h[i1, j1] h[i2, j2] - h[i1, j2] h[i2, j1]`` (``i1 = i + 1``, ``i2 = i + 2``
+#: mod 3, likewise j) of a 3x3 matrix, entry ``3 j + i`` of ``K``, as rows of ``h.reshape(9, n)``: the
+#: four factors, each over the nine entries.
+_COFACTOR_ROWS = np.array(
+    [
+        [3 * ((k % 3 + 1) % 3) + (k // 3 + 1) % 3 for k in range(9)],
+        [3 * ((k % 3 + 2) % 3) + (k // 3 + 2) % 3 for k in range(9)],
+        [3 * ((k % 3 + 1) % 3) + (k // 3 + 2) % 3 for k in range(9)],
+        [3 * ((k % 3 + 2) % 3) + (k // 3 + 1) % 3 for k in range(9)],
+    ]
+).reshape(-1)
 
 
 def _rows_cross(B: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
