@@ -335,33 +335,35 @@ def _horn_quaternions(H: np.ndarray, bound: np.ndarray, fitted: np.ndarray) -> n
         else:
             lam[active] = la - change
             active = active[moving]
-    columns = _adjugate(n00 - lam, n11 - lam, n22 - lam, n33 - lam, n01, n02, n03, n12, n13, n23)
-    q = columns[3]
-    largest = np.abs(q[3])
-    for j in range(3):
-        diagonal = np.abs(columns[j, j])
-        take = diagonal > largest
-        largest = np.maximum(largest, diagonal)
-        q = np.where(take, columns[j], q)
+    q = _largest_column(n00 - lam, n11 - lam, n22 - lam, n33 - lam, n01, n02, n03, n12, n13, n23)
     return q / np.sqrt(np.einsum("kn,kn->n", q, q))
 
 
 #: Chunks of at most this many poses take the 2x2 minors and the adjugate of Horn's matrices
-#: (:func:`_minors`, :func:`_adjugate`) a group of like entries at a time, each group one numpy call
+#: (:func:`_minors`, :func:`_largest_column`) a group of like entries at a time, each group one numpy call
 #: on rows gathered from one array (on a few dozen poses the cost is the calls, about 80 for the
 #: adjugate written out); larger ones entry by entry, on views (there the gathered copies would cost
 #: more than the calls). Each entry is the same sum of the same products either way.
 _GROUPED = 256
 
 
-def _adjugate(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23) -> np.ndarray:
-    """The adjugate (4, 4, n) of the symmetric 4x4 matrices of the given entries (n,) each."""
+def _largest_column(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23) -> np.ndarray:
+    """The column (4, n) of the adjugate of the symmetric 4x4 matrices of the given entries (n,) each
+    with the largest diagonal entry (of columns 3, 0, 1, 2, the first to reach it)."""
     if a00.shape[-1] <= _GROUPED:
         entries = np.array((a00, a11, a22, a33, a01, a02, a03, a12, a13, a23))
         minors = _grouped_minors(entries)
         u, v = entries.take(_ADJUGATE_ENTRIES, 0), minors.take(_ADJUGATE_MINORS, 0)
         adjugate = (u[:10] * v[:10] - u[10:20] * v[10:20]) + u[20:] * v[20:] * _ADJUGATE_SIGN
-        return adjugate.take(_SYMMETRIC, 0).reshape(4, 4, -1)
+        columns = adjugate.take(_SYMMETRIC, 0).reshape(4, 4, -1)
+        q = columns[3]
+        largest = np.abs(q[3])
+        for j in range(3):
+            diagonal = np.abs(columns[j, j])
+            take = diagonal > largest
+            largest = np.maximum(largest, diagonal)
+            q = np.where(take, columns[j], q)
+        return q
     s, k = _minors(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23)
     adj00 = a11 * k[5] - a12 * k[4] + a13 * k[3]
     adj01 = a02 * k[4] - a01 * k[5] - a03 * k[3]
@@ -373,14 +375,15 @@ def _adjugate(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23) -> np.ndarray:
     adj22 = a03 * s[4] - a13 * s[2] + a33 * s[0]
     adj23 = a12 * s[2] - a02 * s[4] - a23 * s[0]
     adj33 = a02 * s[3] - a12 * s[1] + a22 * s[0]
-    return np.array(
-        (
-            (adj00, adj01, adj02, adj03),
-            (adj01, adj11, adj12, adj13),
-            (adj02, adj12, adj22, adj23),
-            (adj03, adj13, adj23, adj33),
-        )
-    )
+    by_column = ((adj00, adj01, adj02, adj03), (adj01, adj11, adj12, adj13), (adj02, adj12, adj22, adj23))
+    vector = (adj03, adj13, adj23, adj33)
+    largest = np.abs(adj33)
+    for j, column in enumerate(by_column):  # component by component: (n,) temporaries only
+        diagonal = np.abs(column[j])
+        take = diagonal > largest
+        largest = np.maximum(largest, diagonal)
+        vector = tuple(np.where(take, a, b) for a, b in zip(column, vector))
+    return np.array(vector)
 
 
 #: The 2x2 minors s0..s5, k1..k5 of :func:`_minors`, each ``e[a] e[b] - e[c] e[d]`` over the entries
@@ -394,7 +397,7 @@ _MINOR_ENTRIES = np.array(
     ]
 ).reshape(-1)
 
-#: The adjugate's entries (00, 01, 02, 03, 11, 12, 13, 22, 23, 33) of :func:`_adjugate`, each
+#: The adjugate's entries (00, 01, 02, 03, 11, 12, 13, 22, 23, 33) of :func:`_largest_column`, each
 #: ``e1 m1 - e2 m2 +- e3 m3`` (``adj00 = a11 k5 - a12 k4 + a13 k3``, ...): the entries e1, e2, e3, the
 #: minors m1, m2, m3 (rows 0-5 s0..s5, 6-10 k1..k5, as :func:`_grouped_minors` returns them), and the
 #: sign of the third product.
