@@ -130,6 +130,27 @@ def test_chunks_broadcasting_and_missing_marks_match_scipy(monkeypatch):
         assert np.abs(fit.residuals[k, l, p][mask] - residuals).max() < 1e-8
 
 
+def test_small_and_large_chunks_compute_the_same_numbers(monkeypatch):
+    # Chunks of at most _GROUPED poses take the minors, the adjugate and the cofactors a group of
+    # entries per call on gathered rows, larger ones entry by entry: the same sums of the same
+    # products, hence the same bits (mirror images and noisy, missing marks included).
+    rng = np.random.default_rng(14)
+    local, world, _, _ = _random_scene(rng, shape=(40, 3), n_marks=5)
+    scale = np.array([0.02, 2.0, 30.0])[rng.integers(3, size=world.shape[:2])]  # mm, per pose
+    world = world + rng.normal(size=world.shape) * scale[..., None, None]
+    world[::7] = -world[::7]  # mirror images: the best proper rotation is not the best orthogonal one
+    world[rng.random(world.shape[:-1]) < 0.1] = np.nan
+    results = []
+    for grouped in (0, 10**9):
+        monkeypatch.setattr(kinematics, "_GROUPED", grouped)
+        fit = fit_poses(local[None], world)
+        sensitivities = pose_sensitivities(local[None], world, None, fit.R_world_part, fit.t_world_part)
+        results.append((fit.R_world_part, fit.t_world_part, fit.residuals, *sensitivities))
+    assert 0 < np.isfinite(results[0][0]).all(axis=(-2, -1)).sum() < 120
+    for entry, other in zip(*results, strict=True):
+        assert np.array_equal(entry, other, equal_nan=True)
+
+
 def test_reflection_cases_inside_a_batch_give_the_best_proper_rotations():
     rng = np.random.default_rng(13)
     local, world, _, _ = _random_scene(rng, shape=(30, 1), n_marks=5)
