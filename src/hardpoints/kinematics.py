@@ -135,7 +135,8 @@ def _fit_poses(
 def _broadcast_marks(
     points_local: np.ndarray, points_world: np.ndarray, used: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, tuple[int, ...]]:
-    """Marks broadcast to one shape (..., M, 3), ``used`` to (..., M) (views), and the batch shape (...)."""
+    """Marks broadcast to one shape (..., M, 3), ``used`` to (..., M), and the batch shape (...): read-only
+    views, or the arrays themselves where they have that shape already (read, never written)."""
     p0 = np.asarray(points_local, dtype=float)
     p = np.asarray(points_world, dtype=float)
     if p0.ndim < 2 or p.ndim < 2 or p0.shape[-1] != 3 or p.shape[-1] != 3:
@@ -144,8 +145,13 @@ def _broadcast_marks(
     if used is not None:
         used = np.asarray(used, dtype=bool)
         shape = np.broadcast_shapes(shape[:-1], used.shape) + (3,)
-        used = np.broadcast_to(used, shape[:-1])
-    return np.broadcast_to(p0, shape), np.broadcast_to(p, shape), used, shape[:-2]
+        used = _broadcast(used, shape[:-1])
+    return _broadcast(p0, shape), _broadcast(p, shape), used, shape[:-2]
+
+
+def _broadcast(array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``np.broadcast_to(array, shape)``, or ``array`` itself where it has that shape (no call)."""
+    return array if array.shape == shape else np.broadcast_to(array, shape)
 
 
 def _by_chunks(kernel, batch: tuple[int, ...], step: int, inputs: tuple, outputs: tuple) -> None:
@@ -155,8 +161,11 @@ def _by_chunks(kernel, batch: tuple[int, ...], step: int, inputs: tuple, outputs
     handed over as rows (n, ...), views where possible; outputs (fresh arrays) as writable rows.
     """
     n_poses = prod(batch)
-    rows = [None if a is None else _Rows(a, batch) for a in inputs]
     flat = [a.reshape((n_poses,) + a.shape[len(batch) :]) for a in outputs]
+    if n_poses <= step:  # one chunk: the rows of every input at once (a copy where not a view)
+        kernel(*(None if a is None else a.reshape((n_poses,) + a.shape[len(batch) :]) for a in inputs), *flat)
+        return
+    rows = [None if a is None else _Rows(a, batch) for a in inputs]
     gather = any(r is not None and r.flat is None for r in rows)
     for start in range(0, n_poses, step):
         stop = min(start + step, n_poses)
@@ -249,25 +258,22 @@ def _centred_marks(
 
     Returns the centred local and world marks (3, M, n), the mask of used marks (M, n) (finite
     in both, and ``used``), their count (n,) and the centroids (3, n) of the local and the
-    world marks (mm).
+    world marks (mm). Both sets of marks are held in one array (2, 3, M, n), one call for both.
     """
-    x = X.transpose(2, 1, 0).copy()
-    y = Y.transpose(2, 1, 0).copy()
-    ok = np.isfinite(x).all(axis=0) & np.isfinite(y).all(axis=0)
+    n, n_marks = X.shape[:2]
+    xy = np.empty((2, 3, n_marks, n))
+    xy[0] = X.transpose(2, 1, 0)
+    xy[1] = Y.transpose(2, 1, 0)
+    finite = np.logical_and.reduce(np.isfinite(xy), axis=1)
+    ok = finite[0] & finite[1]
     if used is not None:
         ok &= used.T
-    np.copyto(x, 0.0, where=~ok)
-    np.copyto(y, 0.0, where=~ok)
+    np.copyto(xy, 0.0, where=~ok)
     counts = ok.sum(axis=0)
-    weight = ok.astype(float)
-    inverse = 1.0 / np.maximum(counts, 1)
-    m0 = x.sum(axis=1) * inverse
-    m = y.sum(axis=1) * inverse
-    x -= m0[:, None]
-    x *= weight
-    y -= m[:, None]
-    y *= weight
-    return x, y, ok, counts, m0, m
+    centroids = xy.sum(axis=2) * (1.0 / np.maximum(counts, 1))
+    xy -= centroids[:, :, None]
+    xy *= ok
+    return xy[0], xy[1], ok, counts, centroids[0], centroids[1]
 
 
 def _non_collinear(C: np.ndarray) -> np.ndarray:
@@ -329,33 +335,95 @@ def _horn_quaternions(H: np.ndarray, bound: np.ndarray, fitted: np.ndarray) -> n
         else:
             lam[active] = la - change
             active = active[moving]
-    a00, a11, a22, a33 = n00 - lam, n11 - lam, n22 - lam, n33 - lam
-    s, k = _minors(a00, a11, a22, a33, n01, n02, n03, n12, n13, n23)
-    adj00 = a11 * k[5] - n12 * k[4] + n13 * k[3]
-    adj01 = n02 * k[4] - n01 * k[5] - n03 * k[3]
-    adj02 = n13 * s[5] - n23 * s[4] + a33 * s[3]
-    adj03 = a22 * s[4] - n12 * s[5] - n23 * s[3]
-    adj11 = a00 * k[5] - n02 * k[2] + n03 * k[1]
-    adj12 = n23 * s[2] - n03 * s[5] - a33 * s[1]
-    adj13 = n02 * s[5] - a22 * s[2] + n23 * s[1]
-    adj22 = n03 * s[4] - n13 * s[2] + a33 * s[0]
-    adj23 = n12 * s[2] - n02 * s[4] - n23 * s[0]
-    adj33 = n02 * s[3] - n12 * s[1] + a22 * s[0]
-    columns = ((adj00, adj01, adj02, adj03), (adj01, adj11, adj12, adj13), (adj02, adj12, adj22, adj23))
-    q = (adj03, adj13, adj23, adj33)
+    q = _largest_column(n00 - lam, n11 - lam, n22 - lam, n33 - lam, n01, n02, n03, n12, n13, n23)
+    return q / np.sqrt(np.einsum("kn,kn->n", q, q))
+
+
+#: Chunks of at most this many poses take the 2x2 minors and the adjugate of Horn's matrices
+#: (:func:`_minors`, :func:`_largest_column`) a group of like entries at a time, each group one numpy call
+#: on rows gathered from one array (on a few dozen poses the cost is the calls, about 80 for the
+#: adjugate written out); larger ones entry by entry, on views (there the gathered copies would cost
+#: more than the calls). Each entry is the same sum of the same products either way.
+_GROUPED = 256
+
+
+def _largest_column(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23) -> np.ndarray:
+    """The column (4, n) of the adjugate of the symmetric 4x4 matrices of the given entries (n,) each
+    with the largest diagonal entry (of columns 3, 0, 1, 2, the first to reach it)."""
+    if a00.shape[-1] <= _GROUPED:
+        entries = np.array((a00, a11, a22, a33, a01, a02, a03, a12, a13, a23))
+        minors = _grouped_minors(entries)
+        u, v = entries.take(_ADJUGATE_ENTRIES, 0), minors.take(_ADJUGATE_MINORS, 0)
+        adjugate = (u[:10] * v[:10] - u[10:20] * v[10:20]) + u[20:] * v[20:] * _ADJUGATE_SIGN
+        columns = adjugate.take(_SYMMETRIC, 0).reshape(4, 4, -1)
+        q = columns[3]
+        largest = np.abs(q[3])
+        for j in range(3):
+            diagonal = np.abs(columns[j, j])
+            take = diagonal > largest
+            largest = np.maximum(largest, diagonal)
+            q = np.where(take, columns[j], q)
+        return q
+    s, k = _minors(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23)
+    adj00 = a11 * k[5] - a12 * k[4] + a13 * k[3]
+    adj01 = a02 * k[4] - a01 * k[5] - a03 * k[3]
+    adj02 = a13 * s[5] - a23 * s[4] + a33 * s[3]
+    adj03 = a22 * s[4] - a12 * s[5] - a23 * s[3]
+    adj11 = a00 * k[5] - a02 * k[2] + a03 * k[1]
+    adj12 = a23 * s[2] - a03 * s[5] - a33 * s[1]
+    adj13 = a02 * s[5] - a22 * s[2] + a23 * s[1]
+    adj22 = a03 * s[4] - a13 * s[2] + a33 * s[0]
+    adj23 = a12 * s[2] - a02 * s[4] - a23 * s[0]
+    adj33 = a02 * s[3] - a12 * s[1] + a22 * s[0]
+    by_column = ((adj00, adj01, adj02, adj03), (adj01, adj11, adj12, adj13), (adj02, adj12, adj22, adj23))
+    vector = (adj03, adj13, adj23, adj33)
     largest = np.abs(adj33)
-    for j, column in enumerate(columns):
+    for j, column in enumerate(by_column):  # component by component: (n,) temporaries only
         diagonal = np.abs(column[j])
         take = diagonal > largest
         largest = np.maximum(largest, diagonal)
-        q = tuple(np.where(take, a, b) for a, b in zip(column, q))
-    stacked = np.array(q)
-    return stacked / np.sqrt(np.einsum("kn,kn->n", stacked, stacked))
+        vector = tuple(np.where(take, a, b) for a, b in zip(column, vector))
+    return np.array(vector)
+
+
+#: The 2x2 minors s0..s5, k1..k5 of :func:`_minors`, each ``e[a] e[b] - e[c] e[d]`` over the entries
+#: ``e`` in the order (a00, a11, a22, a33, a01, a02, a03, a12, a13, a23): rows a, b, c, d.
+_MINOR_ENTRIES = np.array(
+    [
+        [0, 0, 0, 4, 4, 5, 5, 5, 7, 7, 2],
+        [1, 7, 8, 7, 8, 8, 9, 3, 9, 3, 3],
+        [4, 4, 4, 1, 1, 7, 6, 6, 8, 8, 9],
+        [4, 5, 6, 5, 6, 6, 2, 9, 2, 9, 9],
+    ]
+).reshape(-1)
+
+#: The adjugate's entries (00, 01, 02, 03, 11, 12, 13, 22, 23, 33) of :func:`_largest_column`, each
+#: ``e1 m1 - e2 m2 +- e3 m3`` (``adj00 = a11 k5 - a12 k4 + a13 k3``, ...): the entries e1, e2, e3, the
+#: minors m1, m2, m3 (rows 0-5 s0..s5, 6-10 k1..k5, as :func:`_grouped_minors` returns them), and the
+#: sign of the third product.
+_ADJUGATE_ENTRIES = np.array(
+    [[1, 5, 8, 2, 0, 9, 5, 6, 7, 5], [7, 4, 9, 7, 5, 6, 2, 8, 5, 7], [8, 6, 3, 9, 6, 3, 9, 3, 9, 2]]
+).reshape(-1)
+_ADJUGATE_MINORS = np.array(
+    [[10, 9, 5, 4, 10, 2, 5, 4, 2, 3], [9, 10, 4, 5, 7, 5, 2, 2, 4, 1], [8, 8, 3, 3, 6, 1, 1, 0, 0, 0]]
+).reshape(-1)
+_ADJUGATE_SIGN = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, 1.0, -1.0, 1.0])[:, None]
+#: The symmetric 4x4 adjugate, row by row, from its 10 entries.
+_SYMMETRIC = np.array([0, 1, 2, 3, 1, 4, 5, 6, 2, 5, 7, 8, 3, 6, 8, 9])
+
+
+def _grouped_minors(entries: np.ndarray) -> np.ndarray:
+    """The minors s0..s5, k1..k5 (11, n) of :func:`_minors` from the entries (10, n), in three calls."""
+    f = entries.take(_MINOR_ENTRIES, 0)
+    return f[:11] * f[11:22] - f[22:33] * f[33:]
 
 
 def _minors(a00, a11, a22, a33, a01, a02, a03, a12, a13, a23):
     """The 2x2 minors of rows (0, 1) and of rows (2, 3) of a symmetric 4x4 matrix, by column pairs
     (0,1), (0,2), (0,3), (1,2), (1,3), (2,3): the pieces of its determinant and adjugate."""
+    if a00.shape[-1] <= _GROUPED:
+        m = _grouped_minors(np.array((a00, a11, a22, a33, a01, a02, a03, a12, a13, a23)))
+        return tuple(m[:6]), (m[5], *m[6:])
     s = (
         a00 * a11 - a01 * a01,
         a00 * a12 - a01 * a02,
@@ -511,11 +579,11 @@ def pose_sensitivities(
     t = np.asarray(t_world_part, dtype=float)
     batch = np.broadcast_shapes(batch, R.shape[:-2], t.shape[:-1])
     n_marks = p.shape[-2]
-    p0 = np.broadcast_to(p0, batch + p0.shape[-2:])
-    p = np.broadcast_to(p, batch + p.shape[-2:])
-    used = None if used is None else np.broadcast_to(used, batch + used.shape[-1:])
-    R = np.broadcast_to(R, batch + (3, 3))
-    t = np.broadcast_to(t, batch + (3,))
+    p0 = _broadcast(p0, batch + p0.shape[-2:])
+    p = _broadcast(p, batch + p.shape[-2:])
+    used = None if used is None else _broadcast(used, batch + used.shape[-1:])
+    R = _broadcast(R, batch + (3, 3))
+    t = _broadcast(t, batch + (3,))
     d_local = np.empty(batch + (6, n_marks, 3))
     d_world = np.empty(batch + (6, n_marks, 3))
     step = max(1, _CHUNK_MARKS // max(2 * n_marks, 1))
@@ -554,11 +622,15 @@ def _sensitivity_chunk(
         for i in range(3):
             h[i, i] += trace
         K = np.empty_like(h)  # (trace(A) I - A)^-1, by cofactors
-        for i in range(3):
-            i1, i2 = (i + 1) % 3, (i + 2) % 3
-            for j in range(3):
-                j1, j2 = (j + 1) % 3, (j + 2) % 3
-                K[j, i] = h[i1, j1] * h[i2, j2] - h[i1, j2] * h[i2, j1]
+        if n <= _GROUPED:  # the nine in three calls (as the minors of Horn's matrices)
+            f = h.reshape(9, n).take(_COFACTOR_ROWS, 0)
+            np.subtract(f[:9] * f[9:18], f[18:27] * f[27:], K.reshape(9, n))
+        else:
+            for i in range(3):
+                i1, i2 = (i + 1) % 3, (i + 2) % 3
+                for j in range(3):
+                    j1, j2 = (j + 1) % 3, (j + 2) % 3
+                    K[j, i] = h[i1, j1] * h[i2, j2] - h[i1, j2] * h[i2, j1]
         det = h[0, 0] * K[0, 0] + h[0, 1] * K[1, 0] + h[0, 2] * K[2, 0]
         K /= det
         sym = 0.5 * (h + h.transpose(1, 0, 2))
@@ -585,6 +657,19 @@ def _sensitivity_chunk(
                 D[3:] -= Rn[:, :, None, :] * share
             out[...] = D.transpose(3, 0, 2, 1)
             out[~valid] = np.nan
+
+
+#: The cofactors ``K[j, i] = h[i1, j1] h[i2, j2] - h[i1, j2] h[i2, j1]`` (``i1 = i + 1``, ``i2 = i + 2``
+#: mod 3, likewise j) of a 3x3 matrix, entry ``3 j + i`` of ``K``, as rows of ``h.reshape(9, n)``: the
+#: four factors, each over the nine entries.
+_COFACTOR_ROWS = np.array(
+    [
+        [3 * ((k % 3 + 1) % 3) + (k // 3 + 1) % 3 for k in range(9)],
+        [3 * ((k % 3 + 2) % 3) + (k // 3 + 2) % 3 for k in range(9)],
+        [3 * ((k % 3 + 1) % 3) + (k // 3 + 2) % 3 for k in range(9)],
+        [3 * ((k % 3 + 2) % 3) + (k // 3 + 1) % 3 for k in range(9)],
+    ]
+).reshape(-1)
 
 
 def _rows_cross(B: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
