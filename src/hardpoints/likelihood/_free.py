@@ -96,23 +96,20 @@ def free_fits(
         raise MeasurementError(f"every part needs its pose in the reference load case {reference}")
     used = np.asarray(used, dtype=bool) & cases[..., None] & np.isfinite(points).all(axis=-1)
     sigma = np.broadcast_to(np.asarray(sigma_mm, dtype=float), points.shape)
-    w = np.where(used[..., None], 1.0 / np.where(used[..., None], sigma, 1.0), 0.0)  # (L, P, M, 3)
-    y = np.where(used[..., None], points, 0.0)
+    marks = _Marks(points, used, sigma)  # the weighted marks y, w made block by block (memory)
     R = np.where(cases[..., None, None], np.nan_to_num(poses.R_world_part), np.eye(3))
     t = np.where(cases[..., None], np.nan_to_num(poses.t_world_part), 0.0)
-    shape = _start_shape(y, used, R, t, reference)
-    n_obs = np.maximum(np.count_nonzero(w, axis=(0, 2, 3)), 1)
-    unused = np.all(w == 0.0, axis=(0, 3))  # (P, M): a mark used nowhere
     blocks = case_blocks(L)
-    sums, cache = _sums(y, w, R, t, shape, reference, unused, blocks)
+    shape = _start_shape(marks, R, t, reference, blocks)
+    n_obs, unused, scale = _counts(marks, blocks)
+    sums, cache = _sums(marks, R, t, shape, reference, unused, blocks)
     lam = np.full(P, 1e-6)
     done = np.zeros(P, dtype=bool)
     converged = np.zeros(P, dtype=bool)
     iterations = 0
-    scale = _rounding_scale(y, w)
     while iterations < max_iterations and not done.all():
         iterations += 1
-        d_shape, d_pose, predicted = _step(y, w, R, t, shape, reference, blocks, sums, cache, lam)
+        d_shape, d_pose, predicted = _step(marks, R, t, shape, reference, blocks, sums, cache, lam)
         cost = sums.cost
         rounding = _rounding(scale, cost)
         stop = ~done & (predicted <= tolerance**2 * cost / n_obs)
@@ -124,7 +121,7 @@ def free_fits(
         for sl in blocks:
             trial_R[sl] = exp_rotations(d_pose[sl, ..., :3]) @ R[sl]
         trial_t, trial_shape = t + d_pose[..., 3:], shape + d_shape
-        cost_trial = _costs(y, w, trial_R, trial_t, trial_shape, blocks)
+        cost_trial = _costs(marks, trial_R, trial_t, trial_shape, blocks)
         accept = ~done & (cost_trial <= cost + rounding)
         lam = np.where(accept, np.maximum(lam / 10.0, 1e-15), lam * 10.0)
         done |= lam > 1e12
@@ -133,8 +130,43 @@ def free_fits(
             t = np.where(accept[None, :, None], trial_t, t)
             shape = np.where(accept[:, None, None], trial_shape, shape)
             del cache, trial_R, trial_t, d_pose  # not held beside the next state's blocks
-            sums, cache = _sums(y, w, R, t, shape, reference, unused, blocks)
+            sums, cache = _sums(marks, R, t, shape, reference, unused, blocks)
     return FreeFits(sums.cost, cases, used, iterations, converged)
+
+
+@dataclass(frozen=True, eq=False)
+class _Marks:
+    """The marks ``points`` (L, P, M, 3) mm, the ``used`` ones (L, P, M) and their 1-sigma ``sigma``
+    (L, P, M, 3) mm (broadcast): the weighted marks of a block of load cases, :meth:`block`, made
+    when read (not held for every load case beside the fit's blocks)."""
+
+    points: np.ndarray
+    used: np.ndarray
+    sigma: np.ndarray
+
+    def block(self, sl: slice) -> tuple[np.ndarray, np.ndarray]:
+        """``y`` (l, P, M, 3), the marks used (0 elsewhere), and their weights ``w = 1 / sigma``
+        (l, P, M, 3) (0 where not used) of the load cases ``sl``."""
+        used = self.used[sl][..., None]
+        return (
+            np.where(used, self.points[sl], 0.0),
+            np.where(used, 1.0 / np.where(used, self.sigma[sl], 1.0), 0.0),
+        )
+
+
+def _counts(marks: _Marks, blocks: list[slice]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each part's number of weighted coordinates (at least 1) (P,), the marks used in no load
+    case (P, M), and each part's ``sum (|y| w)^2`` (P,), the scale of its cost's rounding
+    (:func:`_rounding`, the same at every state); block by block of load cases."""
+    L, P, M, _ = marks.points.shape
+    count, unused = np.zeros(P, dtype=np.intp), np.ones((P, M), dtype=bool)
+    terms = np.empty((L, P, M, 3))  # the scale's terms, summed at once as over the whole arrays
+    for sl in blocks:
+        y, w = marks.block(sl)
+        count += np.count_nonzero(w, axis=(0, 2, 3))
+        unused &= np.all(w == 0.0, axis=(0, 3))
+        terms[sl] = (np.abs(y) * w) ** 2
+    return np.maximum(count, 1), unused, np.einsum("lpmi->p", terms)
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,14 +182,14 @@ class _Sums:
     cost: np.ndarray
 
 
-def _sums(y, w, R, t, shape, reference: int, unused: np.ndarray, blocks: list[slice]):
+def _sums(marks: _Marks, R, t, shape, reference: int, unused: np.ndarray, blocks: list[slice]):
     """:class:`_Sums` at the state, from the normal equations of each block of load cases, and
     those blocks' normal equations kept for the step (:class:`~._solver.BlockCache`)."""
     P, M = unused.shape
     H_gg, b_g, cost = np.zeros((P, M, 3, 3)), np.zeros((P, M, 3)), np.zeros(P)
     cache = BlockCache()
     for sl in blocks:
-        e, neq = _normal_equations(y[sl], w[sl], R[sl], t[sl], shape, _within(reference, sl))
+        e, neq = _normal_equations(*marks.block(sl), R[sl], t[sl], shape, _within(reference, sl))
         H_gg += neq[2]
         b_g += neq[4]
         cost += np.einsum("lpmi,lpmi->p", e, e)
@@ -171,22 +203,28 @@ def _within(reference: int, sl: slice) -> int | None:
     return reference - sl.start if sl.start <= reference < sl.stop else None
 
 
-def _costs(y, w, R, t, shape, blocks: list[slice]) -> np.ndarray:
+def _costs(marks: _Marks, R, t, shape, blocks: list[slice]) -> np.ndarray:
     """Each part's cost (P,) at the state, block by block."""
     cost = np.zeros(shape.shape[0])
     for sl in blocks:
-        e = w[sl] * (shape[None] @ np.swapaxes(R[sl], -1, -2) + t[sl, :, None, :] - y[sl])
+        y, w = marks.block(sl)
+        e = w * (shape[None] @ np.swapaxes(R[sl], -1, -2) + t[sl, :, None, :] - y)
         cost += np.einsum("lpmi,lpmi->p", e, e)
     return cost
 
 
-def _start_shape(y, used, R, t, reference: int) -> np.ndarray:
-    """Each mark in its part's frame: its reference coordinates, else its mean over the load cases."""
-    seen = np.einsum("lpji,lpmj->lpmi", R, y - t[:, :, None, :])
-    seen = np.where(used[..., None], seen, 0.0)
+def _start_shape(marks: _Marks, R, t, reference: int, blocks: list[slice]) -> np.ndarray:
+    """Each mark in its part's frame: its reference coordinates, else its mean over the load cases
+    (the marks in the part frames made block by block, summed at once)."""
+    used = marks.used
+    seen = np.empty(marks.points.shape)
+    for sl in blocks:
+        seen[sl] = np.einsum("lpji,lpmj->lpmi", R[sl], marks.block(sl)[0] - t[sl, :, None, :])
+    seen[~used] = 0.0
     count = used.sum(axis=0)
     mean = seen.sum(axis=0) / np.maximum(count, 1)[..., None]
-    return np.where(used[reference][..., None], y[reference], mean)  # (P, M, 3)
+    y_ref = marks.block(slice(reference, reference + 1))[0][0]
+    return np.where(used[reference][..., None], y_ref, mean)  # (P, M, 3)
 
 
 def _normal_equations(y, w, R, t, shape, reference: int | None):
@@ -231,7 +269,9 @@ def _damped(H: np.ndarray, lam: np.ndarray) -> np.ndarray:
     return H + (lam[..., None] * np.maximum(diag, 1e-300))[..., None] * np.eye(H.shape[-1])
 
 
-def _step(y, w, R, t, shape, reference: int, blocks: list[slice], sums: _Sums, cache: BlockCache, lam):
+def _step(
+    marks: _Marks, R, t, shape, reference: int, blocks: list[slice], sums: _Sums, cache: BlockCache, lam
+):
     """The damped Gauss-Newton step of every part: shapes (P, M, 3), poses (L, P, 6), and its
     decrease of the cost on the undamped model (P,).
 
@@ -244,7 +284,7 @@ def _step(y, w, R, t, shape, reference: int, blocks: list[slice], sums: _Sums, c
     rhs = sums.b_g.reshape(P, n).copy()
     solved = BlockCache()
     for sl in blocks:
-        X, products = _eliminated_block(_block(y, w, R, t, shape, reference, sl, cache), lam)
+        X, products = _eliminated_block(_block(marks, R, t, shape, reference, sl, cache), lam)
         S -= products[:, :n, :n]
         rhs -= products[:, :n, n]
         solved.keep(sl, X)
@@ -254,7 +294,7 @@ def _step(y, w, R, t, shape, reference: int, blocks: list[slice], sums: _Sums, c
     d_H_d = np.einsum("pn,pnk,pk->p", dg, H_gg, dg)
     dx = np.empty((R.shape[0], P, 6))
     for sl in blocks:
-        neq = _block(y, w, R, t, shape, reference, sl, cache)
+        neq = _block(marks, R, t, shape, reference, sl, cache)
         X = solved.get(sl)
         if X is None:
             X = _eliminated_block(neq, lam)[0]
@@ -274,11 +314,11 @@ def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
     return out.reshape(P, 3 * M, 3 * M)
 
 
-def _block(y, w, R, t, shape, reference: int, sl: slice, cache: BlockCache):
+def _block(marks: _Marks, R, t, shape, reference: int, sl: slice, cache: BlockCache):
     """The normal equations of the load cases ``sl`` at the state: kept in ``cache``, else evaluated."""
     neq = cache.get(sl)
     if neq is None:
-        neq = _normal_equations(y[sl], w[sl], R[sl], t[sl], shape, _within(reference, sl))[1]
+        neq = _normal_equations(*marks.block(sl), R[sl], t[sl], shape, _within(reference, sl))[1]
     return neq
 
 
@@ -297,13 +337,7 @@ def _eliminated_block(neq, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return X, products
 
 
-def _rounding_scale(y, w) -> np.ndarray:
-    """``sum (|y| w)^2`` of each part (P,): the scale of its cost's rounding (:func:`_rounding`),
-    the same at every state."""
-    return np.einsum("lpmi->p", (np.abs(y) * w) ** 2)
-
-
 def _rounding(scale: np.ndarray, cost: np.ndarray) -> np.ndarray:
     """A bound on the rounding of each part's cost (P,) (as :func:`~._solver.cost_rounding`), of its
-    :func:`_rounding_scale`."""
+    :func:`_counts`' scale."""
     return 16.0 * np.finfo(float).eps * np.sqrt(np.maximum(cost, 1e-300) * scale) + 1e-300

@@ -1920,9 +1920,11 @@ def fit_mechanism(
     free = free_fits(
         points, used, poses, reference, sigma_mm=sigma, cases=np.broadcast_to(cases[:, None], (L, P))
     )
+    free_costs, free_total = free.cost, float(free.cost.sum())
+    del free
     # with a load case left out of the mechanism a pairwise fit keeps it: its free fit is its own
     free_cost = (
-        (lambda i1, i2: float(free.cost[i1] + free.cost[i2])) if cases.all() else (lambda i1, i2: None)
+        (lambda i1, i2: float(free_costs[i1] + free_costs[i2])) if cases.all() else (lambda i1, i2: None)
     )
     if start is None:
         start = {
@@ -1949,26 +1951,30 @@ def fit_mechanism(
             f"no pairwise start for the joints {missing}: give every joint's fit_joint result"
         )
     fits = [start[j.name] for j in joints]
-    motions = tuple(MOTIONS[j.kind] for j in joints)
-    y = tuple(
-        np.where(used[cases][:, p][:, active[p], None], points[cases][:, p][:, active[p]], 0.0)
-        for p in range(P)
-    )
-    w = tuple(
-        np.where(used[cases][:, p][:, active[p], None], 1.0 / sigma[cases][:, p][:, active[p]], 0.0)
-        for p in range(P)
-    )
-    model = _Model(motions, pairs, forest, y, w)
-    ref = int(cases[:reference].sum())
-    starts = _part_starts(pairs, fits, P, cases)
-    state = _start_state(model, starts, active, [f.params for f in fits], ref)
-    solution = _solve(model, state, max_iterations, tolerance)
     pairwise = None
     if noise_correction and verdict == "pairwise":
         pairwise = _pairwise_profiles(
             joints, pairs, fits, points, used, sigma, poses, reference, noise, near, free_cost,
             max_iterations, tolerance,
         )  # fmt: skip
+    del poses  # (L, P, ...): read by no stage below, not held through the solve (memory)
+    motions = tuple(MOTIONS[j.kind] for j in joints)
+    y = tuple(
+        np.where(used[cases, p][:, active[p], None], points[cases, p][:, active[p]], 0.0) for p in range(P)
+    )
+    w = tuple(
+        np.where(used[cases, p][:, active[p], None], 1.0 / sigma[cases, p][:, active[p]], 0.0)
+        for p in range(P)
+    )
+    model = _Model(motions, pairs, forest, y, w)
+    ref = int(cases[:reference].sum())
+    # the start and its parts' poses made in the call: not held here beside the solve's states
+    solution = _solve(
+        model,
+        _start_state(model, _part_starts(pairs, fits, P, cases), active, [f.params for f in fits], ref),
+        max_iterations,
+        tolerance,
+    )
     return _results(
         model,
         solution,
@@ -1981,7 +1987,7 @@ def fit_mechanism(
         active,
         ref,
         reference,
-        float(free.cost.sum()),
+        free_total,
         noise,
         near,
         covariances,
