@@ -1186,7 +1186,10 @@ class _Pairwise:
     fit's start (:func:`_solve_together`).
 
     A deferred fit leaves the closed form's estimate in the joint's problem (``pending``), which
-    :meth:`problem` replaces where the pairwise fit is kept.
+    :meth:`problem` replaces where the pairwise fit is kept. Its solve (``solve()``, the
+    :class:`~hardpoints.likelihood.SolvedJoint` its results are made from) is made again where they
+    are: not held (its per-load-case state, 20 MB a joint at 100 000 load cases) beside the joints
+    solved together, which replace it in the common case.
 
     ``inputs()``: the marks (in the fit's frame), their mask and their noise it was solved from,
     made again from the arrays of :func:`identify` (not held); ``turn``: the fit's frame
@@ -1194,7 +1197,7 @@ class _Pairwise:
     fits' cost, when the solve did not have it (the parts' shared free fits, made when first read).
     """
 
-    solved: SolvedJoint | None
+    solve: Callable[[], SolvedJoint] | None
     start: JointStart
     inputs: Callable[[], tuple[np.ndarray, np.ndarray, float | np.ndarray]]
     turn: np.ndarray | None
@@ -1210,14 +1213,27 @@ class _Pairwise:
         self.pending = False
         return _estimated(problem, self.start)
 
+    def handed(self) -> JointStart:
+        """``start``, handed over to the joints solved together (their start, :func:`_solve_together`):
+        the fit keeps its estimate alone, ``start`` without its per-load-case poses (of no load case:
+        :meth:`problem` reads its parameters alone), which are then not held beside the together fit
+        (80 MB for the example's four joints at 100 000 load cases)."""
+        start = self.start
+        self.start = replace(
+            start, R_world_1=np.empty((0, 3, 3)), t_world_1=np.empty((0, 3)), R_1_2=np.empty((0, 3, 3)),
+            t_1_2=np.empty((0, 3)),
+        )  # fmt: skip
+        return start
+
     def fit(self) -> JointLikelihood:
         """The pairwise fit's :class:`~hardpoints.likelihood.JointLikelihood`, in the measurement
         frame: :func:`~hardpoints.likelihood.fit_joint`'s, to the bit."""
         if self.finished is None:
-            assert self.solved is not None
+            assert self.solve is not None
+            solved = self.solve()
             marks, used, sigma = self.inputs()
             free_cost = None if self.free_cost is None else self.free_cost()
-            likely = finish_joint(self.solved, marks, used, sigma_mm=sigma, free_cost=free_cost)
+            likely = finish_joint(solved, marks, used, sigma_mm=sigma, free_cost=free_cost)
             self.finished = likely if self.turn is None else _turned(likely, self.turn)
         return self.finished
 
@@ -1279,7 +1295,6 @@ def _maximum_likelihood(
         "guess": guess,
         "near": near,
         "parts": spec.parts,
-        "poses": _pair_poses(fit, k1, k2, turn),
         "covariances": with_covariances,
     }
     # the shared free fits weigh every coordinate alike: with a noise shape the fit makes its own
@@ -1290,10 +1305,17 @@ def _maximum_likelihood(
             assert free is not None
             options["free_cost"] = float("nan")  # (the model test's, given when finished)
             free_cost = functools.partial(_free_cost, free, fit, k1, k2)
-        solved = solve_joint(problem.kind.likelihood, marks, pair_used, **options)
-        estimated = solved.start if turn is None else _turned_start(solved.start, turn)
-        return problem, _Pairwise(solved, estimated, inputs, turn, free_cost, pending=True)
+        kind = problem.kind.likelihood
+
+        def solve() -> SolvedJoint:  # the same solve of the same arrays, to the bit
+            marks, pair_used, _ = inputs()
+            return solve_joint(kind, marks, pair_used, poses=_pair_poses(fit, k1, k2, turn), **options)
+
+        first = solve_joint(kind, marks, pair_used, poses=_pair_poses(fit, k1, k2, turn), **options).start
+        estimated = first if turn is None else _turned_start(first, turn)
+        return problem, _Pairwise(solve, estimated, inputs, turn, free_cost, pending=True)
     options["free_cost"] = _free_cost(free, fit, k1, k2) if shared else None
+    options["poses"] = _pair_poses(fit, k1, k2, turn)
     likely = fit_joint(problem.kind.likelihood, marks, pair_used, **options)
     if turn is not None:
         likely = _turned(likely, turn)
@@ -1419,11 +1441,6 @@ def _solve_together(
         turn = None if shape is None or shape.aligned else shape.rotation
         if turn is not None:
             marks = marks @ turn
-        start = {}
-        for k in group:
-            alone = pairwise[k]
-            assert alone is not None
-            start[problems[k].name] = alone.start if turn is None else _turned_start(alone.start, turn.T)
         near = {
             problems[k].name: problems[k].context.reference_point @ (np.eye(3) if turn is None else turn)
             for k in group
@@ -1435,10 +1452,17 @@ def _solve_together(
         ]  # fmt: skip
         together = None
         if why is None:
+            handed: list[dict[str, JointStart]] = [{}]  # the starts, handed over: released once read
+            for k in group:
+                alone = pairwise[k]
+                assert alone is not None
+                first = alone.handed()
+                handed[0][problems[k].name] = first if turn is None else _turned_start(first, turn.T)
+                del first
             try:
                 together = fit_mechanism(
                     marks, used[:, members], parts=[parts[p] for p in members], joints=joints,
-                    sigma_mm=sigma, reference=reference, start=start, near=near,
+                    sigma_mm=sigma, reference=reference, start=handed.pop(), near=near,
                     noise="given" if noise_given else "estimated", covariances=with_covariances,
                 )  # fmt: skip
             except (MechanismError, MeasurementError, IdentificationError) as error:

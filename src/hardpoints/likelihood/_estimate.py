@@ -428,9 +428,9 @@ def initial_state(
 def _problem(motion: JointMotion, points, used, sigma, cases, active) -> Problem:
     y, w = [], []
     for p in (0, 1):
-        u = used[cases][:, p][:, active[p]]
-        y.append(np.where(u[..., None], points[cases][:, p][:, active[p]], 0.0))
-        w.append(np.where(u[..., None], 1.0 / sigma[cases][:, p][:, active[p]], 0.0))
+        u = used[cases, p][:, active[p]]  # (one part's load cases taken, not every part's copied)
+        y.append(np.where(u[..., None], points[cases, p][:, active[p]], 0.0))
+        w.append(np.where(u[..., None], 1.0 / sigma[cases, p][:, active[p]], 0.0))
     return Problem(motion, (y[0], y[1]), (w[0], w[1]))
 
 

@@ -1735,14 +1735,18 @@ def _pair_poses(poses: PoseFit, i1: int, i2: int) -> PoseFit:
 
 def _part_starts(
     pairs: tuple[tuple[int, int], ...],
-    fits: Sequence[JointLikelihood | JointStart],
+    fits: list[JointLikelihood | JointStart],
     P: int,
     cases: np.ndarray,
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Each part's shape (M, 3) in its part frame and its poses (Lk, 3, 3), (Lk, 3) over the kept
-    load cases, from the first pairwise fit that carries it."""
+    load cases, from the first pairwise fit that carries it. ``fits`` is emptied: each fit's
+    per-load-case poses (L, ...) are released once read, where no one else holds them (the fits
+    :func:`fit_mechanism` was handed, ``identify``'s)."""
     out: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * P
-    for (i1, i2), fit in zip(pairs, fits, strict=True):
+    handed, fits[:] = list(fits), []
+    for i1, i2 in pairs:
+        fit = handed.pop(0)
         R1, t1 = fit.R_world_1[cases], fit.t_world_1[cases]
         R2 = R1 @ fit.R_1_2[cases]
         t2 = np.einsum("lij,lj->li", R1, fit.t_1_2[cases]) + t1
@@ -1951,6 +1955,7 @@ def fit_mechanism(
             f"no pairwise start for the joints {missing}: give every joint's fit_joint result"
         )
     fits = [start[j.name] for j in joints]
+    del start  # (a mapping handed over is released here: its fits' poses once the start is made, below)
     pairwise = None
     if noise_correction and verdict == "pairwise":
         pairwise = _pairwise_profiles(
@@ -1968,10 +1973,12 @@ def fit_mechanism(
     )
     model = _Model(motions, pairs, forest, y, w)
     ref = int(cases[:reference].sum())
-    # the start and its parts' poses made in the call: not held here beside the solve's states
+    params = [f.params for f in fits]
+    # the start and its parts' poses made in the call, the fits' released as read (_part_starts): not
+    # held here beside the solve's states
     solution = _solve(
         model,
-        _start_state(model, _part_starts(pairs, fits, P, cases), active, [f.params for f in fits], ref),
+        _start_state(model, _part_starts(pairs, fits, P, cases), active, params, ref),
         max_iterations,
         tolerance,
     )
@@ -1982,7 +1989,7 @@ def fit_mechanism(
         sigma_mm,
         parts,
         joints,
-        fits,
+        params,
         cases,
         active,
         ref,
@@ -2130,7 +2137,7 @@ def _results(
     sigma_mm,
     parts,
     joints,
-    fits,
+    start_params,
     cases,
     active,
     ref,
@@ -2244,7 +2251,7 @@ def _results(
             model_test=model_test,
             iterations=solution.iterations,
             converged=solution.converged,
-            start=fits[j].params,
+            start=start_params[j],
             noise_share=share,
             profile=verdict,
         )
