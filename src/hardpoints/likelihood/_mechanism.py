@@ -1735,14 +1735,18 @@ def _pair_poses(poses: PoseFit, i1: int, i2: int) -> PoseFit:
 
 def _part_starts(
     pairs: tuple[tuple[int, int], ...],
-    fits: Sequence[JointLikelihood | JointStart],
+    fits: list[JointLikelihood | JointStart],
     P: int,
     cases: np.ndarray,
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Each part's shape (M, 3) in its part frame and its poses (Lk, 3, 3), (Lk, 3) over the kept
-    load cases, from the first pairwise fit that carries it."""
+    load cases, from the first pairwise fit that carries it. ``fits`` is emptied: each fit's
+    per-load-case poses (L, ...) are released once read, where no one else holds them (the fits
+    :func:`fit_mechanism` was handed, ``identify``'s)."""
     out: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * P
-    for (i1, i2), fit in zip(pairs, fits, strict=True):
+    handed, fits[:] = list(fits), []
+    for i1, i2 in pairs:
+        fit = handed.pop(0)
         R1, t1 = fit.R_world_1[cases], fit.t_world_1[cases]
         R2 = R1 @ fit.R_1_2[cases]
         t2 = np.einsum("lij,lj->li", R1, fit.t_1_2[cases]) + t1
@@ -1920,9 +1924,11 @@ def fit_mechanism(
     free = free_fits(
         points, used, poses, reference, sigma_mm=sigma, cases=np.broadcast_to(cases[:, None], (L, P))
     )
+    free_costs, free_total = free.cost, float(free.cost.sum())
+    del free
     # with a load case left out of the mechanism a pairwise fit keeps it: its free fit is its own
     free_cost = (
-        (lambda i1, i2: float(free.cost[i1] + free.cost[i2])) if cases.all() else (lambda i1, i2: None)
+        (lambda i1, i2: float(free_costs[i1] + free_costs[i2])) if cases.all() else (lambda i1, i2: None)
     )
     if start is None:
         start = {
@@ -1949,26 +1955,33 @@ def fit_mechanism(
             f"no pairwise start for the joints {missing}: give every joint's fit_joint result"
         )
     fits = [start[j.name] for j in joints]
-    motions = tuple(MOTIONS[j.kind] for j in joints)
-    y = tuple(
-        np.where(used[cases][:, p][:, active[p], None], points[cases][:, p][:, active[p]], 0.0)
-        for p in range(P)
-    )
-    w = tuple(
-        np.where(used[cases][:, p][:, active[p], None], 1.0 / sigma[cases][:, p][:, active[p]], 0.0)
-        for p in range(P)
-    )
-    model = _Model(motions, pairs, forest, y, w)
-    ref = int(cases[:reference].sum())
-    starts = _part_starts(pairs, fits, P, cases)
-    state = _start_state(model, starts, active, [f.params for f in fits], ref)
-    solution = _solve(model, state, max_iterations, tolerance)
+    del start  # (a mapping handed over is released here: its fits' poses once the start is made, below)
     pairwise = None
     if noise_correction and verdict == "pairwise":
         pairwise = _pairwise_profiles(
             joints, pairs, fits, points, used, sigma, poses, reference, noise, near, free_cost,
             max_iterations, tolerance,
         )  # fmt: skip
+    del poses  # (L, P, ...): read by no stage below, not held through the solve (memory)
+    motions = tuple(MOTIONS[j.kind] for j in joints)
+    y = tuple(
+        np.where(used[cases, p][:, active[p], None], points[cases, p][:, active[p]], 0.0) for p in range(P)
+    )
+    w = tuple(
+        np.where(used[cases, p][:, active[p], None], 1.0 / sigma[cases, p][:, active[p]], 0.0)
+        for p in range(P)
+    )
+    model = _Model(motions, pairs, forest, y, w)
+    ref = int(cases[:reference].sum())
+    params = [f.params for f in fits]
+    # the start and its parts' poses made in the call, the fits' released as read (_part_starts): not
+    # held here beside the solve's states
+    solution = _solve(
+        model,
+        _start_state(model, _part_starts(pairs, fits, P, cases), active, params, ref),
+        max_iterations,
+        tolerance,
+    )
     return _results(
         model,
         solution,
@@ -1976,12 +1989,12 @@ def fit_mechanism(
         sigma_mm,
         parts,
         joints,
-        fits,
+        params,
         cases,
         active,
         ref,
         reference,
-        float(free.cost.sum()),
+        free_total,
         noise,
         near,
         covariances,
@@ -2124,7 +2137,7 @@ def _results(
     sigma_mm,
     parts,
     joints,
-    fits,
+    start_params,
     cases,
     active,
     ref,
@@ -2238,7 +2251,7 @@ def _results(
             model_test=model_test,
             iterations=solution.iterations,
             converged=solution.converged,
-            start=fits[j].params,
+            start=start_params[j],
             noise_share=share,
             profile=verdict,
         )
