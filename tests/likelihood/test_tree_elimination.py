@@ -3,7 +3,8 @@
 ``_noise_information`` eliminates each sigma point's load-case unknowns branch by branch of the
 tree, then the root's pose (``_Reduced``), with the branches that no moved part is on eliminated
 once at the estimate. The truth: the dense elimination of the whole ``H_ll`` and ``H_lg`` of the
-same parts' rows (``eliminated_products``, one Cholesky factor of every load case's ``H_ll``), on
+same parts' rows (``_dense_products``: ``eliminated_products``, one factor of every load case's
+``H_ll``; also the fallback where a tree's block is not positive definite), on
 the paper's corner rooted at each of its parts in turn (branches one and two joints deep, the
 root on one joint or on four).
 """
@@ -18,19 +19,17 @@ from hardpoints.joints._motions import MOTIONS
 from hardpoints.kinematics import fit_poses
 from hardpoints.likelihood import IdealJoint
 from hardpoints.likelihood._mechanism import (
-    _add_information,
+    _dense_products,
     _layout,
     _Model,
     _part_equations,
     _part_information,
     _Reduced,
     _retract,
-    _stacked_copies,
     _start_state,
     _trees,
     spanning_forest,
 )
-from hardpoints.likelihood._solver import eliminated_products
 from hardpoints.likelihood._together_bound import _pairs
 
 
@@ -82,14 +81,6 @@ def test_the_tree_elimination_is_the_dense_one(scene, root):
     for parts in sets:
         moved = frozenset(parts)
         own = _part_information(model, moved_state, layout, parts)
-        H_ll, H_lg = np.zeros((L, layout.n_x, layout.n_x)), np.zeros((L, layout.n_x, layout.n_g))
-        unused = np.zeros((layout.n_g, layout.n_g))
-        for p, (x, g, neq) in enumerate(at_estimate):
-            if p not in moved:
-                _add_information((H_ll, H_lg, unused), x, g, (neq.H_ll, neq.H_lg, neq.H_gg))
-        H_ll, H_lg = _stacked_copies(H_ll, k), _stacked_copies(H_lg, k)
-        for x, g, part in own:
-            _add_information((H_ll, H_lg, unused), x, g, part)
-        expected = eliminated_products(H_ll, H_lg)
+        expected = _dense_products(at_estimate, own, moved, layout, k)
         got = _Reduced(trees, places, at_estimate, moved, L, layout.n_g).products(own, k)
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12 * np.abs(expected).max())

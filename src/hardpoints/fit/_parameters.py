@@ -107,6 +107,8 @@ class Parameters:
         self.model = model
         #: :func:`~hardpoints.io.model.derived_model`'s tables parsed once.
         self._memo: dict[int, tuple[object, object]] = {}
+        #: Where each parameter is written in the documents copied from a template (:meth:`_tables`).
+        self._where: dict[int, tuple[dict, list[int]]] = {}
         items: list[Parameter] = []
         for entry in model.fit_free:
             if entry in model.hardpoints:
@@ -279,10 +281,6 @@ class Parameters:
                     where.append(next((k for k, t in enumerate(tables) if t.get("name") == p.element), -1))
             cached = self._where[id(template)] = (template, where)
         return cached[1]
-
-    @functools.cached_property
-    def _where(self) -> dict[int, tuple[dict, list[int]]]:
-        return {}
 
     def apply_part(self, u: np.ndarray, part: Part) -> Model:
         """The model of the part's elements alone at internal coordinates ``u`` (:meth:`apply`)."""

@@ -1166,11 +1166,13 @@ def _noise_information(
                 information = k * H_gg
                 for _, g, (_, _, own_gg) in own:
                     information[np.ix_(g, g)] += own_gg
-                try:
-                    if reduced is None:
-                        raise np.linalg.LinAlgError
-                    products = reduced.products(own, k)
-                except np.linalg.LinAlgError:
+                products = None
+                if reduced is not None:
+                    try:
+                        products = reduced.products(own, k)
+                    except np.linalg.LinAlgError:  # a block not positive definite: the dense way
+                        pass
+                if products is None:
                     products = _dense_products(at_estimate, own, moved, layout, k)
                 total += information - products
     return 0.5 * (total + total.T) / (2 * n) - S
