@@ -99,3 +99,22 @@ def test_identifying_the_example_imports_neither_pydantic_nor_typer(tmp_path):
     )
     assert _imported_after(code, ("pydantic", "pydantic_core", "typer", "rich")) == set()
     assert (tmp_path / "result.json").is_file()
+
+
+@pytest.mark.parametrize("estimator", ["closed-form", "maximum-likelihood"])
+def test_identifying_the_example_imports_no_masked_arrays(tmp_path, estimator):
+    # np.median, np.unique and np.setdiff1d import numpy.ma on their first call (15 ms of CPU): the
+    # identification's medians, chi-square table and sets of unknowns are written without them
+    code = (
+        "import contextlib, io\n"
+        "import hardpoints.cli\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        f"        hardpoints.cli.main(['identify', {str(EXAMPLE / 'marks.csv')!r}, '-m', "
+        f"{str(EXAMPLE / 'mechanism.toml')!r}, '-o', {str(tmp_path / 'result.json')!r}, "
+        f"'--estimator', {estimator!r}])\n"
+        "    except SystemExit as done:\n"
+        "        assert done.code in (0, None), done.code"
+    )
+    assert _imported_after(code, ("numpy.ma", "scipy")) == set()
+    assert (tmp_path / "result.json").is_file()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy import special, stats
 
-from hardpoints._stats import CHI2_95, chdtrc, chdtri, fdtrc
+from hardpoints._stats import CHI2_95, chdtrc, chdtri, fdtrc, median
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "pseudo_mcpherson"
 
@@ -140,6 +140,25 @@ def test_the_f_survival_function_at_its_ends_and_beyond_its_domain():
     for dfn, dfd in [(0, 3), (3, 0), (-1, 3), (3, float("inf"))]:
         with pytest.raises(ValueError, match="fdtrc: degrees of freedom"):
             fdtrc(dfn, dfd, 1.0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 7, 12, 101])
+def test_the_median_is_numpys_bit_for_bit(n):
+    # odd and even counts, repeated values, a 2-d array (the median of all its numbers), a NaN
+    rng = np.random.default_rng(n)
+    draws = [rng.lognormal(size=n), rng.integers(0, 3, size=n).astype(float), rng.normal(size=(n, 3))]
+    for x in draws:
+        assert median(x) == float(np.median(x))
+        assert type(median(x)) is float
+    with_nan = rng.normal(size=n + 1)
+    with_nan[n // 2] = np.nan
+    assert np.isnan(median(with_nan)) and np.isnan(np.median(with_nan))
+
+
+def test_the_median_of_an_even_count_is_the_mean_of_the_middle_two_as_numpy_rounds_it():
+    # 0.1 + 0.2 rounds (to 0.30000000000000004): the same float as np.median's mean of the two
+    x = np.array([5.0, 0.2, -1.0, 0.1])
+    assert median(x) == float(np.median(x)) == (0.1 + 0.2) / 2 != 0.15
 
 
 def _modules_after(code: str) -> set[str]:

@@ -6,7 +6,9 @@ the 95% regions), which imports no scipy: ``scipy.special`` alone costs about as
 identification of the example (``python benchmarks/bench_cli.py`` prints both), ``scipy.stats``
 several times more. The F test is on that path too (the maximum likelihood's model test, the
 default estimator's; also the joint-type choice, the fit's model test, the suspension's
-polynomial degree): the regularised incomplete beta function, written here as well.
+polynomial degree): the regularised incomplete beta function, written here as well. And the
+median of a few numbers, :func:`median`: ``np.median`` imports ``numpy.ma`` on its first call (15
+ms of the start of every identification, for two medians of a dozen numbers).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 if TYPE_CHECKING:  # numpy.typing imports numpy.ma (17 ms of every start)
     from numpy.typing import ArrayLike
 
-__all__ = ["CHI2_95", "chdtrc", "chdtri", "fdtrc"]
+__all__ = ["CHI2_95", "chdtrc", "chdtri", "fdtrc", "median"]
 
 
 def chdtrc(dof: int, x: float) -> float:
@@ -118,7 +120,7 @@ def chdtri(dof: ArrayLike, p: float) -> np.ndarray:
     if not 0.0 < p < 1.0:
         raise ValueError(f"chdtri: the probability must be in (0, 1), got {p!r}")
     out = np.empty(dof.shape)
-    for k in np.unique(dof):
+    for k in set(dof.ravel().tolist()):  # not np.unique, which imports numpy.ma (15 ms of a start)
         out[dof == k] = _quantile(int(k), float(p))
     return out
 
@@ -265,3 +267,18 @@ def _stirling_correction(z: float) -> float:
     for c in reversed(_STIRLING):
         total = total * inverse2 + c
     return total / z
+
+
+def median(x: np.ndarray) -> float:
+    """``float(np.median(x))`` of a non-empty float64 array of any shape, bit for bit: the middle
+    value of the sorted numbers, or the mean of the two middle ones (``(a + b) / 2``, the sum and
+    division ``np.mean`` makes of two); NaN if any is NaN. Without ``np.median``'s import of
+    ``numpy.ma``.
+    """
+    ordered = np.sort(x, axis=None)  # (n,), NaN last
+    n = len(ordered)
+    if np.isnan(ordered[-1]):
+        return float(ordered[-1])
+    if n % 2:
+        return float(ordered[n // 2])
+    return float((ordered[n // 2 - 1] + ordered[n // 2]) / 2)

@@ -10,7 +10,7 @@ from typing import Any, cast
 import numpy as np
 
 from ._blas import one_blas_thread
-from ._stats import chdtri
+from ._stats import chdtri, median
 from .errors import IdentificationError, MeasurementError, MechanismError
 from .joints import BATCH_ROWS, JOINT_TYPES, JointContext, JointEstimate, RelativeMotion, estimate_joints
 from .joints._base import mark_factors, rms
@@ -713,7 +713,7 @@ def fit_part_poses(
                 "reference load case"
             )
         dropped = np.flatnonzero(~fit.fitted[:, k])
-        for n in np.unique(fit.n_marks[dropped, k]):  # one warning per count of usable marks
+        for n in sorted(set(fit.n_marks[dropped, k].tolist())):  # a warning per count of usable marks
             n = int(n)
             cases = case_ranges(dropped[fit.n_marks[dropped, k] == n], measurement.load_cases)
             warnings.append(
@@ -924,9 +924,9 @@ def _warn_if_metres(measurement: Measurement, parts: tuple[str, ...], warnings: 
     pairs = finite[:, :, None] & finite[:, None, :]
     distances = np.linalg.norm(ref[:, :, None] - ref[:, None], axis=-1)  # (P, M, M), each part's pairs
     spans = np.where(pairs, distances, -np.inf).max(axis=(1, 2), initial=-np.inf)[finite.sum(axis=-1) >= 2]
-    if len(spans) and np.median(spans) < 5.0:
+    if len(spans) and median(spans) < 5.0:
         warnings.append(
-            f"the marks of a part lie about {np.median(spans):.3g} apart: are the coordinates in metres? "
+            f"the marks of a part lie about {median(spans):.3g} apart: are the coordinates in metres? "
             "hardpoints reads millimetres; convert the file (x 1000)"
         )
 

@@ -51,7 +51,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ._stats import chdtri
+from ._stats import chdtri, median
 from .geometry import norms
 from .kinematics import PoseFit, fit_poses
 
@@ -676,7 +676,7 @@ def _robust_variance(ssr: np.ndarray, n: np.ndarray, n_slots: int, fitted: np.nd
     ok = fitted & (n > 2)
     if not ok.any():
         return 0.0
-    return float(np.median(ssr[ok] / _critical(n_slots, 0.5)[n[ok]]))
+    return median(ssr[ok] / _critical(n_slots, 0.5)[n[ok]])
 
 
 @lru_cache(maxsize=32)

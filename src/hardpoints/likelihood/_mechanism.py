@@ -1229,7 +1229,9 @@ def _joint_share(S: np.ndarray, excess: np.ndarray, index: np.ndarray) -> float:
     index : ndarray of int, shape (n_j,)
         The joint's global unknowns (:func:`_joint_globals`).
     """
-    rest = np.setdiff1d(np.arange(len(S)), index)
+    outside = np.ones(len(S), dtype=bool)
+    outside[index] = False
+    rest = np.flatnonzero(outside)  # np.setdiff1d's, without its np.unique's import of numpy.ma (15 ms)
     I, O = np.ix_(index, index), np.ix_(index, rest)
     difference = excess[I]
     information = S[I]
