@@ -2,6 +2,7 @@
 both likelihoods at the truth, and a Monte Carlo of both estimates (issue 18).
 
     python validation/joints_together.py [--positions 200] [--checks] [--monte-carlo [--draws 500]]
+    python validation/joints_together.py --noise-scan 0.02,0.01,0.005,0.0025 [--draws 500]
 
 **Pairwise** (today, :func:`hardpoints.likelihood.fit_joint`): each ideal joint from its two parts
 alone. Unknowns: the two parts' shapes (their marks in their own frames), S1's pose and the joint's
@@ -50,6 +51,9 @@ tracking-like grid of ``--positions`` small motions of that model (4000 +- 600 N
 pairwise estimate (``fit_joint``, from its closed-form start) and of its together estimate
 (:func:`hardpoints.likelihood.fit_mechanism`, from those pairwise fits: :func:`together_fit`), each
 against its bound (minutes; quoted in ``docs/likelihood.md``, not re-run by the tests).
+``--noise-scan``: that Monte Carlo of the paper's load cases alone at each noise given
+(:func:`noise_scan`; ``docs/likelihood.md`` quotes it, the tests compare it under
+``HARDPOINTS_LONG_DOCS=1``).
 
 This script's model (:class:`State`, :func:`predict`, :func:`jacobians`, :func:`retract`,
 :func:`bounds`) is written apart from the package's (:mod:`hardpoints.likelihood._mechanism`): it is
@@ -758,6 +762,20 @@ def monte_carlo(scene: Scene, sigma_mm: float, draws: int, seed: int, title: str
     return lines
 
 
+def noise_scan(noises: Sequence[float], draws: int) -> list[str]:
+    """The Monte Carlo (:func:`monte_carlo`) of the paper's 9 load cases at each of ``noises`` (mm),
+    the same seed: the bound scales with the noise, so ``RMSE/bound`` at a smaller noise is the
+    efficiency with proportionally more information (as many more repeated measurements), which an
+    efficient estimator approaches 1 with; a ratio that stays above 1 would be the estimator's, one
+    that falls to 1 the likelihood's curvature over the noise's reach."""
+    scene = paper_scene()
+    lines: list[str] = []
+    for sigma in noises:
+        title = f"the paper's 9 load cases (built-in mcpherson, hardpoints.sim), {sigma} mm, {draws} draws"
+        lines += ([""] if lines else []) + monte_carlo(scene, sigma, draws, SEED, title)
+    return lines
+
+
 # ---------------------------------------------------------------------------------- the table
 _UNITS = {"location": ("mm", 1.0), "axis": ("mrad", 1e3), "axis2": ("mrad", 1e3)}
 
@@ -900,7 +918,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--checks", action="store_true", help="also print the checks of the computation")
     parser.add_argument("--monte-carlo", action="store_true", help="also the Monte Carlo (minutes)")
     parser.add_argument("--draws", type=int, default=DRAWS, help="Monte Carlo draws per case")
+    parser.add_argument(
+        "--noise-scan", type=str, default=None, metavar="MM,MM,...",
+        help="only the Monte Carlo of the paper's 9 load cases at each of these noises (mm)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
+    if args.noise_scan:
+        print("\n".join(noise_scan([float(x) for x in args.noise_scan.split(",")], args.draws)))
+        return
     print("\n".join(tables(args.positions)))
     if args.checks:
         for title, scene, sigma in cases(args.positions):

@@ -13,13 +13,14 @@ together ones), and joints that share no part are independent problems (the boun
 
 from __future__ import annotations
 
+import os
 from dataclasses import replace
 from pathlib import Path
 
 import joints_together as jt
 import numpy as np
 import pytest
-from figures import assert_figures_agree, docs_block
+from figures import assert_figures_agree, count_tolerance, docs_block, figures_agree, numbers, words
 from scipy.stats import chi2
 
 from hardpoints.kinematics import fit_poses
@@ -163,3 +164,22 @@ def test_docs_quote_the_table():
     text = (ROOT / "docs" / "likelihood.md").read_text()
     shown = docs_block(text, "## The measurement")
     assert_figures_agree(shown, jt.tables(), rtol=1e-4)
+
+
+@pytest.mark.skipif(
+    not os.environ.get("HARDPOINTS_LONG_DOCS"), reason="6 minutes of CPU: set HARDPOINTS_LONG_DOCS=1"
+)
+def test_docs_quote_the_noise_scan():
+    """docs/likelihood.md's noise scan (``--noise-scan 0.02,0.01,0.005,0.0025``, 500 draws each) is
+    what the script prints: each fit stops within 0.01 of its sigma, so a figure over the draws
+    within 1e-3 relative; the count of converged fits within one draw or its binomial error."""
+    text = (ROOT / "docs" / "likelihood.md").read_text()
+    shown = docs_block(text, "--noise-scan 0.02,0.01,0.005,0.0025` repeats")
+    printed = jt.noise_scan([0.02, 0.01, 0.005, 0.0025], 500)
+    assert len(shown) == len(printed), (shown, printed)
+    for a, b in zip(shown, printed, strict=True):
+        if b.startswith("together fit converged in"):
+            ka, kb = numbers(a)[0][0], numbers(b)[0][0]
+            assert words(a) == words(b) and abs(ka - kb) <= count_tolerance(kb, 500), (a, b)
+        else:
+            assert figures_agree(a, b, rtol=1e-3), f"\nshown:   {a}\nprinted: {b}"
