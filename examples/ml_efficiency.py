@@ -5,8 +5,9 @@ beside today's closed-form estimate, on exact two-part constructions with fresh 
 
 For every ideal joint type, one exact construction (hardpoints.testing.two_part_scene) is measured
 again and again with fresh Gaussian noise, and each copy is estimated twice: by the maximum
-likelihood (hardpoints.likelihood.fit_joint) and by the closed form (hardpoints.identify, with its
-first-order 95% region). The bound is the Cramer-Rao bound at the true joint
+likelihood (hardpoints.likelihood.fit_joint, which identify's default runs on a joint of two parts)
+and by the closed form (hardpoints.identify with estimator="closed_form", its first-order 95%
+region). The bound is the Cramer-Rao bound at the true joint
 (hardpoints.likelihood.cramer_rao_bound; the true poses are the pose fits of the noise-free marks).
 
 (a) the paper's protocol: 9 load cases, 0.02 mm, the motions two_part_scene makes (up to 10 degrees):
@@ -18,7 +19,10 @@ first-order 95% region). The bound is the Cramer-Rao bound at the true joint
 
 The point of a revolute or cylindrical axis compared is the one nearest the centroid of the noisy
 reference marks (the closed form's choice; the ML is given the same point). The prismatic joint is
-compared on its direction (rad). Times are per estimate, on the same data, in the same run.
+compared on its direction (rad). Times are per estimate, on the same data, in the same run. The ML's
+95% share is of the draws it determines (its verdict; "ML undet." counts the others). The tables
+are docs/likelihood.md's ("Efficiency per joint type"; tests/test_ml_efficiency.py compares them
+under HARDPOINTS_LONG_DOCS=1: an hour of CPU for (b)).
 """
 
 from __future__ import annotations
@@ -68,8 +72,8 @@ def run(kind, sigma, draws, seed, **scene):
     name = "location" if truth["location"] is not None else "axis"
     C = bound.covariance.block(name)
     rng = np.random.default_rng(seed)
-    out = {"ml": [], "cf": [], "ml_in": 0, "cf_in": 0, "ml_time": 0.0, "cf_time": 0.0, "rejected": 0,
-           "converged": 0, "iterations": []}  # fmt: skip
+    out = {"ml": [], "cf": [], "ml_in": 0, "ml_determined": 0, "cf_in": 0, "ml_time": 0.0, "cf_time": 0.0,
+           "rejected": 0, "converged": 0, "iterations": []}  # fmt: skip
     for _ in range(draws):
         points = base.points + rng.normal(scale=sigma, size=base.points.shape)
         near = points[0].reshape(-1, 3).mean(axis=0)  # the closed form's reference point
@@ -78,8 +82,9 @@ def run(kind, sigma, draws, seed, **scene):
         ml = fit_joint(kind, points, sigma_mm=sigma, near=near)
         middle = time.perf_counter()
         cf = hp.identify(
-            hp.Measurement(points, base.load_cases, base.parts, base.marks), mechanism, noise_mm=sigma
-        )
+            hp.Measurement(points, base.load_cases, base.parts, base.marks), mechanism, noise_mm=sigma,
+            estimator="closed_form",
+        )  # fmt: skip
         out["ml_time"] += middle - start
         out["cf_time"] += time.perf_counter() - middle
         joint = cf.joints[0]
@@ -94,9 +99,10 @@ def run(kind, sigma, draws, seed, **scene):
         e_ml, e_cf = ml_value - target, cf_value - target
         out["ml"].append(e_ml)
         out["cf"].append(e_cf)
-        out["ml_in"] += (
-            e_ml @ np.linalg.pinv(ml.covariance.block(name)) @ e_ml <= CHI2_95[3 if name == "location" else 2]
-        )
+        out["ml_determined"] += ml.determined
+        if ml.determined:
+            chi2 = e_ml @ np.linalg.pinv(ml.covariance.block(name)) @ e_ml
+            out["ml_in"] += chi2 <= CHI2_95[3 if name == "location" else 2]
         if name == "location":
             out["cf_in"] += e_cf @ np.linalg.solve(joint.covariance_mm2, e_cf) <= CHI2_95[3]
         else:
@@ -106,9 +112,18 @@ def run(kind, sigma, draws, seed, **scene):
     return out, C, name
 
 
-def paper_case(kinds, draws):
-    print(f"(a) 9 load cases, 0.02 mm, {draws} draws per type")
-    print(f"{'type':<24} {'compared':>9} {'CRB mm|rad':>11}  {'ML RMSE/CRB':>11} {'ML 95%':>7}  "
+def covered(out, k, draws):
+    """The share of the draws whose 95% region holds the truth, of those the estimator determines
+    (the ML's verdict; the closed form reports a region in every draw)."""
+    determined = out["ml_determined"] if k == "ml" else draws
+    return out[k + "_in"] / determined if determined else float("nan")
+
+
+def paper_case(kinds, draws, say=print):
+    """Table (a), one line at a time through ``say``; returns the times per estimate."""
+    say(f"(a) 9 load cases, 0.02 mm, {draws} draws per type")
+    say(f"{'type':<24} {'compared':>9} {'CRB mm|rad':>11}  {'ML RMSE/CRB':>11} {'ML 95%':>7} "
+          f"{'ML undet.':>9}  "
           f"{'CF RMSE/CRB':>11} {'CF 95%':>7}  {'ML model test rejects':>21}  "
           f"{'ML converged':>12}")  # fmt: skip
     times = []
@@ -116,8 +131,9 @@ def paper_case(kinds, draws):
         out, C, name = run(kind, 0.02, draws, 200)
         crb = np.sqrt(np.trace(C))
         rmse = {k: np.sqrt(np.mean(np.sum(out[k] ** 2, axis=1))) / crb for k in ("ml", "cf")}
-        print(f"{kind:<24} {name:>9} {crb:>11.3g}  {rmse['ml']:>11.3f} {out['ml_in'] / draws:>7.1%}  "
-              f"{rmse['cf']:>11.3f} {out['cf_in'] / draws:>7.1%}  {out['rejected']:>12} of {draws:<5}  "
+        say(f"{kind:<24} {name:>9} {crb:>11.3g}  {rmse['ml']:>11.3f} {covered(out, 'ml', draws):>7.1%} "
+              f"{draws - out['ml_determined']:>9}  "
+              f"{rmse['cf']:>11.3f} {covered(out, 'cf', draws):>7.1%}  {out['rejected']:>12} of {draws:<5}  "
               f"{out['converged']:>5} of {draws:<5}")  # fmt: skip
         times.append((kind, out["ml_time"] / draws, out["cf_time"] / draws))
     return times
@@ -130,23 +146,25 @@ def predicted_median(C, rng, n=200_000):
     return float(np.median(np.linalg.norm(e, axis=1)))
 
 
-def tracking_case(kinds, draws):
-    print(f"(b) 2000 load cases of small motions (up to 3 degrees), 0.2 mm, {draws} draws per type")
-    print(f"{'type':<24} {'CRB median':>10}  {'ML median/CRB':>13} {'ML shift/sigma':>14} "
-          f"{'ML 95%':>7}  {'CF median/CRB':>13} {'CF shift/sigma':>14} {'CF 95%':>7}  "
+def tracking_case(kinds, draws, say=print):
+    """Table (b), one line at a time through ``say``; returns the times per estimate."""
+    say(f"(b) 2000 load cases of small motions (up to 3 degrees), 0.2 mm, {draws} draws per type")
+    say(f"{'type':<24} {'CRB median':>10}  {'ML median/CRB':>13} {'ML shift/sigma':>14} "
+          f"{'ML 95%':>7} {'ML undet.':>9}  {'CF median/CRB':>13} {'CF shift/sigma':>14} {'CF 95%':>7}  "
           f"{'ML model test rejects':>21}")  # fmt: skip
-    rng = np.random.default_rng(1)
     times = []
     for kind in kinds:
         out, C, _ = run(kind, 0.2, draws, 300, n_cases=2000, max_angle_deg=3.0)
-        median = predicted_median(C, rng)
+        median = predicted_median(C, np.random.default_rng(1))
         C_inv = np.linalg.pinv(C)
         cells = []
         for k in ("ml", "cf"):
             m = out[k].mean(axis=0)
             cells.append(f"{np.median(np.linalg.norm(out[k], axis=1)) / median:>13.3f} "
-                         f"{np.sqrt(m @ C_inv @ m):>14.3f} {out[k + '_in'] / draws:>7.1%}")  # fmt: skip
-        print(f"{kind:<24} {median:>10.3g}  {cells[0]}  {cells[1]}  {out['rejected']:>12} of {draws:<5}")
+                         f"{np.sqrt(m @ C_inv @ m):>14.3f} {covered(out, k, draws):>7.1%}")  # fmt: skip
+        undetermined = f"{draws - out['ml_determined']:>9}"
+        say(f"{kind:<24} {median:>10.3g}  {cells[0]} {undetermined}  {cells[1]}  "
+              f"{out['rejected']:>12} of {draws:<5}")  # fmt: skip
         times.append((kind, out["ml_time"] / draws, out["cf_time"] / draws))
     return times
 
@@ -162,7 +180,7 @@ def main() -> None:
     kinds = args.kinds.split(",")
     times_a = paper_case(kinds, args.draws_a) if args.draws_a else []
     times_b = tracking_case(kinds, args.draws_b) if args.draws_b else []
-    print("time per estimate, s (ML: fit_joint with its covariance and model test; CF: hp.identify)")
+    print("time per estimate, s (ML: fit_joint with its covariance and model test; CF: closed-form identify)")
     for label, times in (("9 load cases", times_a), ("2000 load cases", times_b)):
         for kind, ml, cf in times:
             print(f"  {label:<16} {kind:<24} ML {ml:.4f}  CF {cf:.4f}  ratio {ml / cf:.1f}")
