@@ -1365,6 +1365,8 @@ def main(argv: list[str] | None = None) -> None:
     ``HARDPOINTS_DEBUG=1`` shows the traceback instead. SIGTERM ends the command as SIGINT does
     (status 130 and the outputs of the run written all or nothing).
     """
+    import atexit
+    import gc
     import os
     import signal
     import threading
@@ -1372,6 +1374,15 @@ def main(argv: list[str] | None = None) -> None:
 
     def terminate(signum, frame):
         raise KeyboardInterrupt
+
+    # At the interpreter's exit, the objects alive then are left to the operating system rather than
+    # traced by its last garbage collections: about 25 ms of the 0.35 s of CPU of ``hardpoints
+    # identify`` on the example, 40 ms of ``hardpoints --help`` (fresh processes taking turns with the
+    # tree before: ``python benchmarks/bench_cli.py --against``). Only cycles go uncollected then: the
+    # outputs are written and closed before ``main`` returns (a batch's cluster closed), an object
+    # freed by its last reference still is, the streams are flushed and the other exit handlers run.
+    atexit.unregister(gc.freeze)  # registered once, however often main runs in one process
+    atexit.register(gc.freeze)
 
     if not os.environ.get("HARDPOINTS_DEBUG"):
         # NumPy's floating-point RuntimeWarnings are for developers; what they mean for the user's data
