@@ -59,6 +59,27 @@ def test_the_joint_in_its_parts_frames_does_not_depend_on_the_reference_load_cas
             assert np.linalg.norm(pa.location - pb.location) < 2 * CONVERGENCE * np.linalg.norm(pa.sigma_mm)
 
 
+def test_a_mark_wrong_in_the_reference_load_case_does_not_move_the_joint_with_the_reference():
+    # The screening puts a mark wrong in the reference load case where its part's shape puts it
+    # (the closed form's local coordinates); that stand-in is no measurement: the likelihood leaves
+    # the mark out of that load case, as it does where the same mark is wrong in any other, so the
+    # joint in its parts' frames is the same whichever load case is the reference. (Taken as an
+    # observation, the stand-in moved it by 0.23 of its sigma here.)
+    measurement, mechanism, _ = two_part_scene("spherical", np.random.default_rng(11), noise_mm=0.2)
+    points = measurement.points.copy()
+    points[0, 1, 2] += [6.0, -4.0, 3.0]  # s2's third mark, 7.8 mm off in the first load case (+ noise)
+    wrong = replace(measurement, points=points)
+    joints = []
+    for reference in wrong.load_cases[:4]:
+        result = hp.identify(wrong, mechanism, estimator=ML, reference=reference)
+        told = [w for w in result.warnings if w.startswith("mark '3' of part 's2' in ")]
+        assert len(told) == 1 and "load case" in told[0], result.warnings
+        joints.append(result.joints[0])
+    for b in joints[1:]:
+        for pa, pb in zip(joints[0].in_part_frames, b.in_part_frames, strict=True):
+            assert np.linalg.norm(pa.location - pb.location) < 2 * CONVERGENCE * np.linalg.norm(pa.sigma_mm)
+
+
 def test_the_frames_and_the_model_test_survive_the_result_file(tmp_path):
     measurement, mechanism, _ = two_part_scene("revolute", np.random.default_rng(5), noise_mm=0.02)
     result = hp.identify(measurement, mechanism, estimator=ML)

@@ -330,6 +330,19 @@ def _identify(
     factors = None if shape is None else shape.factors
     used = used & fit.fitted[..., None]  # the marks that took part in the pose fits
     ref = measurement.reference_index
+    if not keep_outliers:
+        # A mark wrong in the reference load case was put where its part's shape over the other load
+        # cases puts it, the local coordinates the closed form takes (the screening); the likelihood
+        # takes no load case as exact and needs no such stand-in: that coordinate is no observation,
+        # so the mark is left out of the reference load case there, as it would be in any other (the
+        # likelihood's own fits: the joints, the type chosen among candidates, the free fits).
+        likely_used = used.copy()
+        for o in outliers:
+            if o.load_case == measurement.reference and o.part in parts:
+                p = parts.index(o.part)
+                likely_used[ref, p, measurement.marks[p].index(o.mark)] = False
+    else:
+        likely_used = used
     if uncertainty == "none":
         warnings.append(
             "the uncertainty was not computed (uncertainty='none'): the joints are judged on their equations "
@@ -343,7 +356,7 @@ def _identify(
     if any(spec.candidates is not None for spec in mechanism.joints) or (
         estimator == "maximum_likelihood" and any(_fitted_by_likelihood(spec) for spec in mechanism.joints)
     ):  # each part once, for every joint it carries; made when first read (a model test of a pairwise fit)
-        free = functools.cache(functools.partial(free_fits, points, used, fit, ref, sigma_mm=noise))
+        free = functools.cache(functools.partial(free_fits, points, likely_used, fit, ref, sigma_mm=noise))
     given = _estimate_given(mechanism.joints, measurement, fit, parts, noise, max_sigma_mm, solver)
     deferred = (
         _deferred_pairwise(mechanism, parts, fit)
@@ -354,7 +367,7 @@ def _identify(
         selection = None
         if spec.candidates is not None:  # the data choose the type; then as if it had been given
             spec, selection = _choose_type(
-                spec, measurement, points, used, fit, parts, None if free is None else free(), noise,
+                spec, measurement, points, likely_used, fit, parts, None if free is None else free(), noise,
                 noise_mm is not None, shape,
                 np.random.default_rng([k, 0 if seed is None else seed]),
             )  # fmt: skip
@@ -366,7 +379,7 @@ def _identify(
         solved = None
         if estimator == "maximum_likelihood" and problem.kind.likelihood is not None:
             problem, solved = _maximum_likelihood(
-                problem, spec, points, used, fit, free, ref, noise, noise_mm is not None,
+                problem, spec, points, likely_used, fit, free, ref, noise, noise_mm is not None,
                 uncertainty == "first_order", shape, deferred=deferred is None or k in deferred,
             )  # fmt: skip
         problems.append(problem)
@@ -375,8 +388,8 @@ def _identify(
     likelihoods: list[JointLikelihood | None] = [None] * len(problems)
     if estimator == "maximum_likelihood" and options.together:
         _solve_together(
-            problems, pairwise, likelihoods, points, used, fit, parts, ref, noise, noise_mm is not None,
-            uncertainty == "first_order", shape,
+            problems, pairwise, likelihoods, points, likely_used, fit, parts, ref, noise,
+            noise_mm is not None, uncertainty == "first_order", shape,
         )  # fmt: skip
     # the pairwise fits' estimates and results, of the joints whose fit solved together does not
     # replace theirs

@@ -23,6 +23,7 @@ from real_hip import TRIAL, figures, score_gap, split_half
 from real_trials import find_extract, largest_move, load, reference_moves, rigid_misfit, segment_points
 
 import hardpoints as hp
+from hardpoints.likelihood._solver import CONVERGENCE
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = find_extract(TRIAL)
@@ -45,14 +46,16 @@ def ml(trial) -> hp.JointResult:
 
 
 def test_reference_independence(trial, ml):
-    """Six reference frames: the ML centre in each part's frame moves by under half its 1-sigma
-    there, and by under 1/20 of what the closed form's centre moves (which takes the reference's
-    marks as exact, and moves by tens of mm on skin markers)."""
+    """Six reference frames: the ML centre in each part's frame moves by no more than where its
+    iterations stop (each within CONVERGENCE of its sigma of the same minimum: the likelihood takes
+    no frame as exact, a thigh mark wrong in the first frame included), and by under 1/20 of what
+    the closed form's centre moves (which takes the reference's marks as exact, and moves by tens of
+    mm on skin markers)."""
     moves = reference_moves(TRIAL, *trial)
     sigma = np.array([part.sigma_mm[0] for part in ml.in_part_frames])
     ml_move = largest_move(moves["maximum_likelihood"].locations)
     closed_move = largest_move(moves["closed_form"].locations)
-    assert np.all(ml_move < 0.5 * sigma), (ml_move, sigma)
+    assert np.all(ml_move < 2 * CONVERGENCE * sigma), (ml_move, sigma)
     assert np.all(ml_move < closed_move / 20), (ml_move, closed_move)
 
 
