@@ -1,6 +1,7 @@
 """How far each joint moves, in its part's own frame, when only the reference load case changes.
 
     python examples/reference_independence.py [--frames 200] [--noise-mm 0.2] [--references 5]
+                                              [--drift-mm 0]
 
 The pseudo-McPherson corner (``hardpoints.testing``, rigid kinematics) swept over ``--frames``
 positions with tracking-like noise, identified with each of ``--references`` reference load cases
@@ -10,11 +11,17 @@ principal axes: :func:`hardpoints.likelihood.part_frame`; for the closed form, o
 in the reference load case, which is the frame it takes as exact) is compared across the runs:
 the largest move, in mm and in units of the maximum likelihood's largest 1-sigma there. The data
 are the same in every run; only the reference changes.
+
+``--drift-mm D``: every mark also drifts against its part, slowly, as skin over bone or a creeping
+mount moves a mark: by ``D sin(2 pi t + phase)`` along a direction of its own (t from 0 to 1 over
+the sweep; each mark's direction and phase drawn once, :func:`drift`), so that no load case's marks
+are the parts' shapes (issue 18's aim: the maximum likelihood's joints move by under 0.1 sigma).
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 
@@ -36,17 +43,32 @@ def in_s1_frame(result: hp.Result, measurement: hp.Measurement) -> dict[str, np.
     return out
 
 
+def drift(points: np.ndarray, amplitude_mm: float, rng: np.random.Generator) -> np.ndarray:
+    """``points`` (L, P, M, 3) with each mark moved by ``amplitude_mm * sin(2 pi t + phase)`` along a
+    unit direction of its own, ``t = l / (L - 1)`` over the load cases, phase and direction drawn
+    from ``rng``: a slow non-rigid drift of every mark against its part."""
+    L, P, M, _ = points.shape
+    directions = rng.normal(size=(P, M, 3))
+    directions /= np.linalg.norm(directions, axis=-1, keepdims=True)
+    phases = rng.uniform(0.0, 2.0 * np.pi, size=(P, M))
+    t = np.linspace(0.0, 1.0, L)[:, None, None]
+    return points + (amplitude_mm * np.sin(2.0 * np.pi * t + phases))[..., None] * directions
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=200)
     parser.add_argument("--noise-mm", type=float, default=0.2)
     parser.add_argument("--references", type=int, default=5)
+    parser.add_argument("--drift-mm", type=float, default=0.0, help="a slow drift of every mark (mm)")
     args = parser.parse_args()
     travel, rack = sweep_positions(args.frames)
     scene = pseudo_mcpherson(
         np.random.default_rng(1), noise_mm=args.noise_mm, travel=travel, rack_travel=rack
     )
     m = scene.measurement
+    if args.drift_mm:
+        m = replace(m, points=drift(m.points, args.drift_mm, np.random.default_rng(2)))
     references = [m.load_cases[k] for k in np.linspace(0, len(m.load_cases) - 1, args.references).astype(int)]
     found, results = {}, {}
     for est in ("closed_form", "maximum_likelihood"):
@@ -60,9 +82,10 @@ def main() -> None:
     sigma = {
         j.name: float(j.in_part_frames[0].sigma_mm[0]) for j in default.joints if j.in_part_frames is not None
     }
+    drifting = f", a {args.drift_mm} mm drift of every mark" if args.drift_mm else ""
     print(
-        f"{args.frames} frames, {args.noise_mm} mm noise, {args.references} reference load cases: the "
-        "largest move of each joint in S1's part frame (mm; in the maximum likelihood's largest 1-sigma)"
+        f"{args.frames} frames, {args.noise_mm} mm noise{drifting}, {args.references} reference load cases: "
+        "the largest move of each joint in S1's part frame (mm; in the maximum likelihood's largest 1-sigma)"
     )
     print(f"{'joint':<16}{'closed form':>22}{'maximum likelihood':>26}")
     for name, s in sigma.items():

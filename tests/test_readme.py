@@ -329,16 +329,18 @@ def test_find_quoted_finds_the_passage_across_line_breaks_and_refuses_another_fi
         find_quoted("bushing B 93% (at worst 89%), strut 4.3", document, rtol=1e-4, percent_of=30)
 
 
-def test_the_reference_independence_quoted_is_what_the_script_prints():
+@pytest.mark.parametrize("options", [(), ("--drift-mm", "0.5")], ids=["rigid", "drifting marks"])
+def test_the_reference_independence_quoted_is_what_the_script_prints(options):
     # The closed form's moves are solver outputs (FIT_RTOL); the maximum likelihood's are where its
     # iterations stop, each within CONVERGENCE of its sigma from the same minimum, different on every
-    # machine: below twice that is all the README claims of them.
+    # machine: below twice that is all the README claims of them. With the marks drifting against
+    # their parts as well (no load case holds the parts' shapes), the same.
     run = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "reference_independence.py")],
+        [sys.executable, str(ROOT / "examples" / "reference_independence.py"), *options],
         capture_output=True, text=True, check=True,
     )  # fmt: skip
     printed = run.stdout.splitlines()
-    shown = _block_after("python examples/reference_independence.py")
+    shown = _block_after(" ".join(("python examples/reference_independence.py", *options)) + "`")
     assert shown[:2] == printed[:2] and len(shown) == len(printed)
     for a, b in zip(shown[2:], printed[2:], strict=True):
         name_a, closed_a, ml_a = _independence_row(a)
