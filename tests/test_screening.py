@@ -216,6 +216,39 @@ def test_a_swap_within_one_part_over_most_frames_is_named_with_its_range_and_und
             assert error < joint.error_95_mm, name
 
 
+def test_a_trial_with_a_swap_is_screened_as_the_same_trial_with_the_swap_undone(sweep):
+    # Two swaps over most of the frames (two parts of five) and two bad marks, one inside them, one
+    # outside. Screened as the trial with the swaps exchanged back by hand: the same noise estimate,
+    # the same marks used, the same bad marks told, the swaps named besides. (One pass estimated the
+    # noise with the swapped fits among those it is the median of: 13% above, here.)
+    m, mechanism = sweep.measurement, sweep.mechanism
+    r, s, a = (m.part_index(p) for p in ("steering_rod", "spindle", "front_arm"))
+    points = m.points.copy()
+    points[20, s, 1] += [2.0, -2.0, 2.0]  # 3.5 mm, before the swaps
+    points[200, a, 1] += [3.0, 2.0, -2.0]  # 4.1 mm, within them
+    by_hand = points.copy()
+    points[90:, r, [0, 2]] = points[90:, r, [2, 0]]
+    points[90:, s, [1, 3]] = points[90:, s, [3, 1]]
+    swapped, undone = _screening(m, points, mechanism), _screening(m, by_hand, mechanism)
+    assert swapped.estimated_noise_mm == undone.estimated_noise_mm
+    assert np.array_equal(swapped.used, undone.used)
+    columns = [m.part_index(p) for p in mechanism.parts]
+    assert np.array_equal(swapped.points, by_hand[:, columns]) and undone.points is not None
+    told = [(o.part, o.mark, o.load_case) for o in swapped.outliers]
+    assert told == [(o.part, o.mark, o.load_case) for o in undone.outliers]
+    assert told == [("spindle", "2", "20"), ("front_arm", "2", "200")]
+    runs = [(x.part, x.mark, x.first, x.last, x.count) for x in swapped.runs if x.swapped_with is None]
+    assert runs == [(x.part, x.mark, x.first, x.last, x.count) for x in undone.runs]
+    swaps = [
+        (x.part, x.mark, x.first, x.last, x.swapped_with) for x in swapped.runs if x.swapped_with is not None
+    ]
+    assert swaps == [
+        ("spindle", "2", "90", "299", ("spindle", "4")), ("spindle", "4", "90", "299", ("spindle", "2")),
+        ("steering_rod", "1", "90", "299", ("steering_rod", "3")),
+        ("steering_rod", "3", "90", "299", ("steering_rod", "1")),
+    ]  # fmt: skip
+
+
 @pytest.mark.parametrize("reference", [None, "120"])
 def test_a_swap_between_two_parts_is_named_with_its_range_and_undone(sweep, clean, reference):
     m, mechanism = sweep.measurement, sweep.mechanism

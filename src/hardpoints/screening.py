@@ -200,6 +200,10 @@ def screen_marks(
 ) -> Screening:
     """Test every part in every load case for a mark that does not fit.
 
+    Where the tests find a swap (two marks exchanged over a run of load cases) and undo it, the
+    marks are screened once more as exchanged back (noise estimate, bad marks), as the same trial
+    without the swap would be; the swaps and the first pass's bad reference marks are kept as told.
+
     Parameters
     ----------
     points : ndarray, shape (L, P, M, 3), mm
@@ -224,6 +228,41 @@ def screen_marks(
     Screening
         With :attr:`Screening.points`, the marks the fits are to use.
     """
+    args = (reference, parts, marks, load_cases, keep_outliers, noise_mm, noise_floor_mm, whitening)
+    screening = _screen_once(points, *args)
+    if keep_outliers or not any(run.swapped_with is not None for run in screening.runs):
+        return screening
+    # Swaps undone: screened once more as undone. The noise was estimated with the swapped fits
+    # among those it is the median of (a swap over most of a trial's frames raised it by a quarter),
+    # and a mark wrong in a frame a swap explained was not tested: both again from the marks as
+    # they are to be used. The first pass's swaps and its marks wrong in the reference load case
+    # (placed where the part's shape puts them, in the marks screened again) are kept as told.
+    assert screening.points is not None  # (a copy, the swaps exchanged back)
+    again = _screen_once(screening.points, *args)
+    told = load_cases[reference]
+    again.outliers = [o for o in screening.outliers if o.load_case == told] + again.outliers
+    kept = [r for r in screening.runs if r.swapped_with is not None or (r.first, r.count) == (told, 1)]
+    case = {label: k for k, label in enumerate(load_cases)}
+    again.runs = sorted(  # in the order one pass tells them: by part, mark, first load case
+        kept + again.runs,
+        key=lambda r: (parts.index(r.part), marks[parts.index(r.part)].index(r.mark), case[r.first]),
+    )
+    again.repairs += screening.repairs
+    return again
+
+
+def _screen_once(
+    points: np.ndarray,
+    reference: int,
+    parts: tuple[str, ...],
+    marks: tuple[tuple[str, ...], ...],
+    load_cases: tuple[str, ...],
+    keep_outliers: bool,
+    noise_mm: float | None,
+    noise_floor_mm: float,
+    whitening: np.ndarray | None,
+) -> Screening:
+    """:func:`screen_marks` of ``points`` as they are: the tests, then what they decide."""
     valid = np.isfinite(points).all(axis=-1) & np.isfinite(points[reference]).all(axis=-1)[None]
     shape, reference_fit = _median_shape(points, reference, valid)
     tests = _test_cases(points, shape, valid, noise_mm, noise_floor_mm, whitening)
