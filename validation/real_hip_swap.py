@@ -82,16 +82,19 @@ def figures(path: Path) -> list[str]:
     """The lines the script prints (``docs/validation.md`` quotes them)."""
     measurement, mechanism = load(WHOLE, path)
     where = exchanged(measurement)
-    swaps, left_out = [], []
-    results = {}
-    for estimator in hp.result.ESTIMATORS:
-        result = hp.identify(measurement, mechanism, estimator=estimator)
-        by_hand = hp.identify(undone(measurement, where), mechanism, estimator=estimator)
-        results[estimator] = result.joints[0], by_hand.joints[0]
-        swaps = [w for w in result.warnings if "are swapped" in w]
-        left_out = [[w for w in r.warnings if "left out of" in w] for r in (result, by_hand)]
-    ml, ml_by_hand = results["maximum_likelihood"]
-    closed, closed_by_hand = results["closed_form"]
+    runs = {  # per estimator: the trial as measured, and undone by hand
+        estimator: (
+            hp.identify(measurement, mechanism, estimator=estimator),
+            hp.identify(undone(measurement, where), mechanism, estimator=estimator),
+        )
+        for estimator in hp.result.ESTIMATORS
+    }
+    # the screening's warnings (the same whichever estimator follows it): the default's
+    result, by_hand = runs["maximum_likelihood"]
+    swaps = [w for w in result.warnings if "are swapped" in w]
+    left_out = [[w for w in r.warnings if "left out of" in w] for r in (result, by_hand)]
+    ml, ml_by_hand = (r.joints[0] for r in runs["maximum_likelihood"])
+    closed, closed_by_hand = (r.joints[0] for r in runs["closed_form"])
     frames = [
         float(np.linalg.norm(a.location - b.location))
         for a, b in zip(ml.in_part_frames, ml_by_hand.in_part_frames, strict=True)

@@ -338,8 +338,8 @@ def _identify(
         # likelihood's own fits: the joints, the type chosen among candidates, the free fits).
         likely_used = used.copy()
         for o in outliers:
-            if o.load_case == measurement.reference and o.part in parts:
-                p = parts.index(o.part)
+            if o.load_case == measurement.reference:
+                p = measurement.part_index(o.part)
                 likely_used[ref, p, measurement.marks[p].index(o.mark)] = False
     else:
         likely_used = used
@@ -937,9 +937,10 @@ def _warn_if_metres(measurement: Measurement, parts: tuple[str, ...], warnings: 
     pairs = finite[:, :, None] & finite[:, None, :]
     distances = np.linalg.norm(ref[:, :, None] - ref[:, None], axis=-1)  # (P, M, M), each part's pairs
     spans = np.where(pairs, distances, -np.inf).max(axis=(1, 2), initial=-np.inf)[finite.sum(axis=-1) >= 2]
-    if len(spans) and median(spans) < 5.0:
+    typical = median(spans) if len(spans) else float("inf")
+    if typical < 5.0:
         warnings.append(
-            f"the marks of a part lie about {median(spans):.3g} apart: are the coordinates in metres? "
+            f"the marks of a part lie about {typical:.3g} apart: are the coordinates in metres? "
             "hardpoints reads millimetres; convert the file (x 1000)"
         )
 
