@@ -59,7 +59,8 @@ def _prepare(scene, name, solver, guess):
     spec = next(j for j in scene.mechanism.joints if j.name == name)
     spec = hp.JointSpec(spec.name, spec.type, spec.parts, guess)
     fit = fit_part_poses(m, parts, [])
-    noise, _ = estimate_noise(fit, m.reference_index)
+    points = m.points[:, [m.part_index(p) for p in parts]]
+    noise, _ = estimate_noise(fit, points, np.isfinite(points).all(axis=-1))
     motion, context = joint_problem(spec, m, fit, parts, noise, solver=solver)
     return _estimator(spec.type), motion, context
 

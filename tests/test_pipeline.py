@@ -62,12 +62,60 @@ def _scene(**kwargs):
     return scene.measurement, scene.mechanism
 
 
-def test_noise_is_estimated_from_the_pose_residuals():
+def test_noise_is_estimated_from_each_parts_mean_shape_whatever_the_reference():
     scene = pseudo_mcpherson(np.random.default_rng(3), noise_mm=0.02, body_motion=True)
-    result = hp.identify(scene.measurement, scene.mechanism)
-    # 5 parts x 8 load cases x (3*4-6) = 240 degrees of freedom: within about 15%.
+    result = hp.identify(scene.measurement, scene.mechanism, uncertainty="none")
+    # 5 parts x (9 load cases x (3*4-6) - (3*4-6) of the shape) = 240 degrees of freedom: the
+    # estimate's relative sigma is 1 / sqrt(2 x 240) = 4.6%: within 15% (3.3 sigma)
     assert result.noise_mm == pytest.approx(0.02, rel=0.15)
-    assert "240 degrees of freedom" in result.noise_source
+    assert result.noise_source == (
+        "estimated from each part's rigid fits to its mean shape (240 degrees of freedom)"
+    )
+    # no load case is privileged: every reference gives the same estimate, to the rounding (the one
+    # before, against the reference marks, moved by 6% on this corner: validation/noise_estimate.py)
+    for label in scene.measurement.load_cases[1:]:
+        other = hp.identify(scene.measurement, scene.mechanism, uncertainty="none", reference=label)
+        assert other.noise_mm == pytest.approx(result.noise_mm, rel=1e-9), label
+
+
+def test_the_noise_estimate_is_unbiased_with_the_scatter_of_its_degrees_of_freedom():
+    """Over 40 draws of the corner (0.02 mm, 240 degrees of freedom each), the estimate is the
+    chi-square's: its mean square within 3 standard errors of 0.02^2 (relative standard error
+    sqrt(2 / 240) / sqrt(40) = 1.4%), and its relative scatter that of sqrt(chi2(240) / 240), 4.6%,
+    within the sample's own +-30% (3 of its standard errors, 11%)."""
+    from hardpoints.kinematics import fit_poses
+    from hardpoints.pipeline import estimate_noise
+
+    estimates = []
+    for seed in range(40):
+        points = pseudo_mcpherson(np.random.default_rng(seed), noise_mm=0.02).measurement.points
+        points = points[:, np.isfinite(points).all(axis=(0, 2, 3))]
+        used = np.ones(points.shape[:3], dtype=bool)
+        sigma, how = estimate_noise(fit_poses(points[0][None], points), points, used)
+        assert how == "240 degrees of freedom"
+        estimates.append(sigma / 0.02)
+    estimates = np.asarray(estimates)
+    assert abs(np.mean(estimates**2) - 1.0) < 3 * np.sqrt(2 / 240) / np.sqrt(40)
+    assert 0.7 < np.std(estimates, ddof=1) / np.sqrt(1 / (2 * 240)) < 1.3
+
+
+def test_the_noise_estimate_leaves_out_what_is_not_used_and_counts_it():
+    # a mark left out in one load case: 3 fewer observations; a mark never used: its 3 shape
+    # coordinates and its observations gone. A gross error in a left-out mark changes nothing.
+    from hardpoints.kinematics import fit_poses
+    from hardpoints.pipeline import estimate_noise
+
+    points = pseudo_mcpherson(np.random.default_rng(8), noise_mm=0.02).measurement.points.copy()
+    points = points[:, np.isfinite(points).all(axis=(0, 2, 3))]
+    used = np.ones(points.shape[:3], dtype=bool)
+    used[4, 1, 2] = False
+    used[:, 3, 0] = False
+    points[4, 1, 2] += 50.0
+    fit = fit_poses(np.where(used[0][..., None], points[0], np.nan)[None], points, used)
+    sigma, how = estimate_noise(fit, points, used)
+    # 240 - 3 (one mark in one load case) - (9 x 3 - 3) (a mark of a part of 4 in every load case)
+    assert how == f"{240 - 3 - 24} degrees of freedom"
+    assert sigma == pytest.approx(0.02, rel=0.2)
 
 
 def test_every_part_reports_its_fit_residuals():

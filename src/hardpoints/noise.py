@@ -27,7 +27,8 @@ measurement frame (:meth:`NoiseModel.factors`: ``C`` with ``C C^T`` the covarian
 
 ``scale``: ``"given"``, the numbers are the noise; ``"estimated"``, they give its shape only (the
 ratios between axes, marks or lengths), and the identification estimates one scalar factor on it
-from the pose-fit residuals, as it estimates a scalar noise today.
+from the residuals of each part's rigid fits to its mean shape, as it estimates a scalar noise
+(:func:`hardpoints.pipeline.estimate_noise`).
 """
 
 from __future__ import annotations
@@ -117,7 +118,7 @@ class NoiseModel:
     form : {"isotropic", "per_axis", "per_mark", "cmm"}
     scale : {"given", "estimated"}
         ``"estimated"``: the numbers give the noise's shape only; one scalar factor on it is
-        estimated from the pose-fit residuals.
+        estimated from the residuals of each part's rigid fits to its mean shape.
     sigma_mm : float or None
         isotropic: the 1-sigma of every coordinate, mm.
     axes_mm : (float, float, float) or None
@@ -364,7 +365,7 @@ class NoiseModel:
         else:
             what = f"CMM MPE {self.mpe_a_um:g} + L/{self.mpe_k:g} um (1-sigma per coordinate MPE/(2 sqrt 2))"
         return what + (
-            ", its scale estimated from the pose-fit residuals" if self.scale == "estimated" else ""
+            ", its scale estimated from the rigid fits' residuals" if self.scale == "estimated" else ""
         )
 
 

@@ -248,7 +248,8 @@ class IdentifyOptions:
         Solver of the sphere-on-line joints (``spherical_translational``, ``strut``).
     noise_mm : float, optional
         Mark noise, 1-sigma per coordinate (mm), from 0 to :data:`~hardpoints.measurement.MAX_NOISE_MM`;
-        None: estimated from the pose-fit residuals.
+        None: estimated from the residuals of each part's rigid fits to its mean shape
+        (:func:`~hardpoints.pipeline.estimate_noise`).
     noise_model : NoiseModel, optional
         The noise per instrument axis, per mark, or a CMM's length-dependent error
         (:mod:`hardpoints.noise`); not with ``noise_mm``.

@@ -122,11 +122,13 @@ def identify(
     solver : {"default", "paper"}
         Solver of the sphere-on-line joints (``spherical_translational``, ``strut``).
     noise_mm : float, optional
-        Mark noise, 1-sigma per coordinate (mm); estimated from the pose-fit residuals if omitted.
+        Mark noise, 1-sigma per coordinate (mm); if omitted, estimated from the residuals of each
+        part's rigid fits to its mean shape over the load cases (:func:`estimate_noise`: no load case
+        privileged).
     noise_model : NoiseModel, optional
         The noise per instrument axis, per mark or a CMM's length-dependent error
-        (:mod:`hardpoints.noise`), instead of ``noise_mm``: the pose-fit residuals of the
-        screening and of the noise estimate are whitened by it, the first-order uncertainty
+        (:mod:`hardpoints.noise`), instead of ``noise_mm``: the residuals of the screening and of
+        the noise estimate are whitened by it, the first-order uncertainty
         propagates its covariance, the maximum likelihood weights every coordinate by it. With
         ``scale="estimated"`` its numbers give the shape and one factor on them is estimated. The
         result records it (:attr:`Result.noise_model`) and reports its RMS 1-sigma per
@@ -320,13 +322,6 @@ def _identify(
     measurement = canonical.measurement(measurement, columns)
     points = measurement.points  # (L, P, M, 3): the mechanism's parts only, from here
     fit = canonical.fit(fit)
-    if noise_mm is None:
-        noise, noise_source = estimate_noise(fit, measurement.reference_index, points=points, shape=shape)
-        noise_source = f"estimated from the pose-fit residuals ({noise_source})"
-    else:
-        noise, noise_source = float(noise_mm), "given by the user"
-    if model is not None and shape is not None:
-        noise_source = f"{model.describe()}; its RMS 1-sigma per coordinate {noise_source}"
     factors = None if shape is None else shape.factors
     used = used & fit.fitted[..., None]  # the marks that took part in the pose fits
     ref = measurement.reference_index
@@ -343,6 +338,13 @@ def _identify(
                 likely_used[ref, p, measurement.marks[p].index(o.mark)] = False
     else:
         likely_used = used
+    if noise_mm is None:  # (a reference mark's stand-in is no observation: left out, as the likelihood does)
+        noise, noise_source = estimate_noise(fit, points, likely_used, shape=shape)
+        noise_source = f"estimated from each part's rigid fits to its mean shape ({noise_source})"
+    else:
+        noise, noise_source = float(noise_mm), "given by the user"
+    if model is not None and shape is not None:
+        noise_source = f"{model.describe()}; its RMS 1-sigma per coordinate {noise_source}"
     if uncertainty == "none":
         warnings.append(
             "the uncertainty was not computed (uncertainty='none'): the joints are judged on their equations "
@@ -739,46 +741,77 @@ def fit_part_poses(
     return fit
 
 
+#: Load cases per pass of :func:`estimate_noise` (its arrays bounded at any size).
+NOISE_CHUNK = 8192
+
+
 def estimate_noise(
-    fit: PoseFit, reference: int, *, points: np.ndarray | None = None, shape: NoiseShape | None = None
+    fit: PoseFit, points: np.ndarray, used: np.ndarray, *, shape: NoiseShape | None = None
 ) -> tuple[float, str]:
-    """Mark noise (1-sigma per coordinate, mm) pooled over the pose-fit residuals.
+    """Mark noise (1-sigma per coordinate, mm), pooled over each part's rigid fits to its mean shape:
+    no load case is privileged.
 
-    A fit of ``n`` marks leaves ``3 n - 6`` degrees of freedom; each residual combines the
-    noise of the measured mark and of its reference position, hence the factor 2:
-    ``sigma^2 = sum residual^2 / (2 sum (3 n - 6))``.
+    Each part's shape is the mean over the load cases of its used marks seen in its frame (through
+    the poses ``fit``, fitted to the reference marks); every pose is fitted again to that shape
+    (:func:`~hardpoints.kinematics.fit_poses`), and ``sigma^2 = SSR / dof`` over the residuals of
+    those fits, with ``dof = sum_l (3 n_l - 6) - (3 m - 6)`` for each part (``n_l`` marks used in
+    load case ``l``, ``m`` in any: the shape's ``3 m`` coordinates less the 6 of its rigid motion,
+    which the poses take up). These are the residuals of the free rigid fit, each part's shape and
+    poses from every load case (generalized Procrustes), to the rounding: one refit reaches it (a
+    second changes the estimate by 4e-13 on the pseudo-McPherson corner). The residuals against the
+    reference marks, the estimate before (``SSR / (2 sum (3 n - 6))``), carry the noise of the
+    reference load case into every one: on that corner (9 load cases, 4 marks a part, 0.02 mm, 40
+    draws) that estimate moved by 5.7% with the reference and scattered by 8.3% between draws, this
+    one by 1e-13 and 4.5% (``validation/noise_estimate.py``).
 
-    With a noise ``shape`` (and the marks ``points`` (L, P, M, 3) of ``fit``), the scale ``s`` of
-    the noise ``s C C^T``: each residual 3-vector ``r`` of mark m in load case l has the
-    covariance ``s^2 (C_lm C_lm^T + R_l C_m C_m^T R_l^T)`` (its measured and its reference
-    position, :class:`~hardpoints.noise.NoiseShape`), and ``s^2 = sum r^T (...)^-1 r / sum (3 n - 6)``.
+    With a noise ``shape`` (:class:`~hardpoints.noise.NoiseShape`) the scale ``s`` of the noise
+    ``s C C^T``: ``s^2 = sum r^T (C C^T)^-1 r / dof``, each residual 3-vector ``r`` of a mark whitened
+    by that mark's covariance (the poses and the shape fitted unweighted, as they are without one).
+
+    Parameters
+    ----------
+    fit : PoseFit
+        The pose fits, shape (L, P): each part's reference marks against its marks.
+    points : ndarray, shape (L, P, M, 3), mm
+    used : ndarray of bool, shape (L, P, M)
+        The marks that count (a mark outside ``fit.fitted`` never does).
+    shape : NoiseShape, optional
+
+    Returns
+    -------
+    sigma : float
+        At least :data:`NOISE_FLOOR_MM`.
+    how : str
+        The degrees of freedom, for the result's ``noise_source``.
     """
-    moving = np.ones(fit.fitted.shape[0], dtype=bool)
-    moving[reference] = False
-    fitted = fit.fitted[moving]
-    dof = int(np.where(fitted, 3 * fit.n_marks[moving] - 6, 0).sum())
+    L = len(points)
+    used = used & fit.fitted[..., None] & np.isfinite(points).all(axis=-1)
+    chunks = [slice(a, min(a + NOISE_CHUNK, L)) for a in range(0, L, NOISE_CHUNK)]
+    total = np.zeros(points.shape[1:])  # (P, M, 3): each mark in its part's frame, summed
+    count = np.zeros(points.shape[1:3], dtype=int)
+    for sl in chunks:
+        R, t, u = fit.R_world_part[sl], fit.t_world_part[sl], used[sl]
+        local = np.einsum("lpji,lpmj->lpmi", R, np.where(u[..., None], points[sl], 0.0) - t[:, :, None, :])
+        total += np.where(u[..., None], local, 0.0).sum(axis=0)
+        count += u.sum(axis=0)
+    seen = count > 0
+    mean = np.where(seen[..., None], total / np.maximum(count, 1)[..., None], np.nan)
+    ssr, dof = 0.0, -int((3 * seen.sum(axis=-1) - 6).clip(min=0).sum())
+    for sl in chunks:
+        refit = fit_poses(mean[None], points[sl], used[sl])
+        u = used[sl] & refit.fitted[..., None]
+        dof += int(np.where(refit.fitted, 3 * refit.n_marks - 6, 0).sum())
+        if shape is None:
+            ssr += float(np.sum(np.where(u, refit.residuals, 0.0) ** 2))
+        else:
+            R, t = refit.R_world_part, refit.t_world_part
+            r = (points[sl] - np.einsum("lpij,pmj->lpmi", R, mean) - t[:, :, None, :])[u]  # (n, 3)
+            C = shape.factors[sl][u]  # (n, 3, 3)
+            whitened = np.linalg.solve(C @ np.swapaxes(C, -1, -2), r[..., None])[..., 0]
+            ssr += float(np.einsum("ni,ni->", r, whitened))
     if dof <= 0:
         return NOISE_FLOOR_MM, "no redundant marks: taken at the floor of 1e-6 mm"
-    if shape is None or points is None:
-        ssr = float(np.nansum(np.where(fitted[..., None], fit.residuals[moving], np.nan) ** 2))
-        sigma = np.sqrt(ssr / (2.0 * dof))
-    else:
-        sigma = np.sqrt(_whitened_ssr(fit, reference, points, shape, moving) / dof)
-    return max(float(sigma), NOISE_FLOOR_MM), f"{dof} degrees of freedom"
-
-
-def _whitened_ssr(fit: PoseFit, reference: int, points: np.ndarray, shape: NoiseShape, moving) -> float:
-    """``sum r^T Sigma^-1 r`` over the used marks of the moving load cases (see :func:`estimate_noise`)."""
-    R, t = fit.R_world_part[moving], fit.t_world_part[moving]  # (Lm, P, ...)
-    ref = points[reference]
-    predicted = np.einsum("lpij,pmj->lpmi", R, ref) + t[:, :, None, :]
-    r = points[moving] - predicted  # (Lm, P, M, 3)
-    C_ref = np.einsum("lpij,pmjk->lpmik", R, shape.factors[reference])
-    C = shape.factors[moving]
-    cov = C @ np.swapaxes(C, -1, -2) + C_ref @ np.swapaxes(C_ref, -1, -2)
-    used = np.isfinite(fit.residuals[moving]) & fit.fitted[moving][..., None] & np.isfinite(r).all(axis=-1)
-    r_used, cov_used = r[used], cov[used]
-    return float(np.einsum("ni,ni->", r_used, np.linalg.solve(cov_used, r_used[..., None])[..., 0]))
+    return max(float(np.sqrt(ssr / dof)), NOISE_FLOOR_MM), f"{dof} degrees of freedom"
 
 
 def _noise_model(
