@@ -761,8 +761,8 @@ def estimate_noise(
     second changes the estimate by 4e-13 on the pseudo-McPherson corner). The residuals against the
     reference marks, the estimate before (``SSR / (2 sum (3 n - 6))``), carry the noise of the
     reference load case into every one: on that corner (9 load cases, 4 marks a part, 0.02 mm, 40
-    draws) that estimate moved by 5.7% with the reference and scattered by 8.3% between draws, this
-    one by 1e-13 and 4.5% (``validation/noise_estimate.py``).
+    draws) that estimate moved by 6.1% with the reference and scattered by 8.4% between draws, this
+    one by 5e-14 (rounding) and 4.5% (``validation/noise_estimate.py``, docs/noise.md).
 
     With a noise ``shape`` (:class:`~hardpoints.noise.NoiseShape`) the scale ``s`` of the noise
     ``s C C^T``: ``s^2 = sum r^T (C C^T)^-1 r / dof``, each residual 3-vector ``r`` of a mark whitened
