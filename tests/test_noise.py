@@ -5,6 +5,8 @@ model (per instrument axis with the depth 4 times worse, and a CMM's MPE), the m
 error against the Cramer-Rao bound of the same noise, the gain of weighting, and a scalar model
 giving today's result to the bit."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.stats import binomtest
@@ -309,3 +311,35 @@ def test_ml_error_is_the_cramer_rao_bound_of_the_model_its_regions_cover_and_wei
     if form != "cmm":
         excess = mse_u - mse_w
         assert excess.mean() > 3 * excess.std(ddof=1) / np.sqrt(draws), (mse_u.mean(), mse_w.mean())
+
+
+def test_an_estimated_scale_is_the_truths_whatever_the_reference():
+    """Marks with 0.01, 0.02 and 0.04 mm along the axes (RMS 0.0265 mm) and a per-axis model of that
+    shape with its scale estimated: over 40 draws the estimated RMS is the truth's within 3 of its
+    standard errors (the whitened residuals are chi-square with 192 degrees of freedom a draw, the
+    three balls' four parts: sqrt(2 / 192) / sqrt(40) = 1.6% on the mean square; the whitened sum
+    of an unweighted fit, the estimate before, made it 18% too large), and every reference gives
+    the same estimate within 1e-6 (the weighted free fits stop within 0.01 of their sigma: 7e-8
+    over the 9 references of the first draw)."""
+    from hardpoints.testing import pseudo_mcpherson
+
+    axes = np.array([0.01, 0.02, 0.04])
+    truth = float(np.sqrt(np.mean(axes**2)))
+    model = NoiseModel.per_axis(axes / axes.max(), scale="estimated")
+    estimates = []
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        scene = pseudo_mcpherson(rng, noise_mm=0.0)
+        m = scene.measurement
+        noisy = replace(m, points=m.points + rng.standard_normal(m.points.shape) * axes)
+        mechanism = hp.Mechanism("balls", tuple(j for j in scene.mechanism.joints if j.type == "spherical"))
+        result = hp.identify(noisy, mechanism, noise_model=model, uncertainty="none", estimator="closed_form")
+        estimates.append(result.noise_mm / truth)
+        if seed == 0:
+            for label in m.load_cases[1:4]:
+                other = hp.identify(
+                    noisy, mechanism, noise_model=model, uncertainty="none", estimator="closed_form",
+                    reference=label,
+                )  # fmt: skip
+                assert other.noise_mm == pytest.approx(result.noise_mm, rel=1e-6), label
+    assert abs(np.mean(np.square(estimates)) - 1.0) < 3 * np.sqrt(2 / 192) / np.sqrt(40)

@@ -765,8 +765,13 @@ def estimate_noise(
     one by 5e-14 (rounding) and 4.5% (``validation/noise_estimate.py``, docs/noise.md).
 
     With a noise ``shape`` (:class:`~hardpoints.noise.NoiseShape`) the scale ``s`` of the noise
-    ``s C C^T``: ``s^2 = sum r^T (C C^T)^-1 r / dof``, each residual 3-vector ``r`` of a mark whitened
-    by that mark's covariance (the poses and the shape fitted unweighted, as they are without one).
+    ``s C C^T``: ``s^2 = sum r^T (C C^T)^-1 r / dof`` at the minimum of that whitened sum, each
+    part's shape and poses fitted with every coordinate weighted by its own 1-sigma, in the
+    instrument's frame (:func:`~hardpoints.likelihood.free_fits`, from the mean shape's poses): the
+    whitened sum of an unweighted fit is no chi-square of ``dof`` degrees of freedom (with 1-sigma
+    0.01, 0.02 and 0.04 mm along the axes, it made the scale 18% too large, as the estimate before
+    did; ``tests/test_noise.py``). Iterative, so slower than the unweighted fit (about 1 s of CPU per
+    10 000 load cases of the example's five parts): a noise model's estimated scale alone takes it.
 
     Parameters
     ----------
@@ -797,21 +802,39 @@ def estimate_noise(
     seen = count > 0
     mean = np.where(seen[..., None], total / np.maximum(count, 1)[..., None], np.nan)
     ssr, dof = 0.0, -int((3 * seen.sum(axis=-1) - 6).clip(min=0).sum())
+    refits = []
     for sl in chunks:
         refit = fit_poses(mean[None], points[sl], used[sl])
-        u = used[sl] & refit.fitted[..., None]
         dof += int(np.where(refit.fitted, 3 * refit.n_marks - 6, 0).sum())
         if shape is None:
+            u = used[sl] & refit.fitted[..., None]
             ssr += float(np.sum(np.where(u, refit.residuals, 0.0) ** 2))
         else:
-            R, t = refit.R_world_part, refit.t_world_part
-            r = (points[sl] - np.einsum("lpij,pmj->lpmi", R, mean) - t[:, :, None, :])[u]  # (n, 3)
-            C = shape.factors[sl][u]  # (n, 3, 3)
-            whitened = np.linalg.solve(C @ np.swapaxes(C, -1, -2), r[..., None])[..., 0]
-            ssr += float(np.einsum("ni,ni->", r, whitened))
+            refits.append(refit)
     if dof <= 0:
         return NOISE_FLOOR_MM, "no redundant marks: taken at the floor of 1e-6 mm"
+    if shape is not None:
+        ssr = _whitened_minimum(points, used, refits, shape)
     return max(float(np.sqrt(ssr / dof)), NOISE_FLOOR_MM), f"{dof} degrees of freedom"
+
+
+def _whitened_minimum(
+    points: np.ndarray, used: np.ndarray, refits: list[PoseFit], shape: NoiseShape
+) -> float:
+    """``sum r^T (C C^T)^-1 r`` at its minimum over each part's shape and poses (:func:`estimate_noise`):
+    the free rigid fits weighted by ``shape.sigma``, in the instrument's frame (where each mark's
+    covariance is diagonal), started from the poses ``refits`` (chunks of load cases, in order)."""
+    R = np.concatenate([f.R_world_part for f in refits])
+    t = np.concatenate([f.t_world_part for f in refits])
+    fitted = np.concatenate([f.fitted for f in refits])
+    turn = None if shape.aligned else shape.rotation  # R_measurement_instrument
+    if turn is not None:
+        points, R, t = points @ turn, turn.T @ R, t @ turn
+    n_marks = used.sum(axis=-1)
+    residuals = np.full(used.shape, np.nan)  # (not read by the free fits: their start is the poses)
+    poses = PoseFit(R, t, residuals, n_marks, fitted)
+    start = int(np.flatnonzero(fitted.all(axis=1))[0])  # (the gauge: no cost depends on it)
+    return float(free_fits(points, used & fitted[..., None], poses, start, sigma_mm=shape.sigma).cost.sum())
 
 
 def _noise_model(
