@@ -102,9 +102,10 @@ def test_identifying_the_example_imports_neither_pydantic_nor_typer(tmp_path):
 
 
 @pytest.mark.parametrize("estimator", ["closed-form", "maximum-likelihood"])
-def test_identifying_the_example_imports_no_masked_arrays(tmp_path, estimator):
+def test_identifying_the_example_imports_no_masked_arrays_or_hashlib(tmp_path, estimator):
     # np.median, np.unique and np.setdiff1d import numpy.ma on their first call (15 ms of CPU): the
-    # identification's medians, chi-square table and sets of unknowns are written without them
+    # identification's medians, chi-square table and sets of unknowns are written without them;
+    # and the output lock's name is a CRC-32 (hashlib's OpenSSL: 5-8 ms)
     code = (
         "import contextlib, io\n"
         "import hardpoints.cli\n"
@@ -116,5 +117,5 @@ def test_identifying_the_example_imports_no_masked_arrays(tmp_path, estimator):
         "    except SystemExit as done:\n"
         "        assert done.code in (0, None), done.code"
     )
-    assert _imported_after(code, ("numpy.ma", "scipy")) == set()
+    assert _imported_after(code, ("numpy.ma", "scipy", "hashlib")) == set()
     assert (tmp_path / "result.json").is_file()

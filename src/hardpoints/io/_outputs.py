@@ -25,6 +25,7 @@ is never touched.
 
 from __future__ import annotations
 
+import binascii
 import contextlib
 import functools
 import io
@@ -486,14 +487,15 @@ def _owner() -> str:
 
 @functools.cache
 def _space() -> str:
-    import hashlib  # here: its OpenSSL costs 8 ms of every start
-
     try:
         boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
         namespace = os.readlink("/proc/self/ns/pid")
     except (OSError, ValueError):
         return _UNKNOWN_SPACE
-    return hashlib.sha256(f"{boot} {namespace}".encode()).hexdigest()[:8]
+    # CRC-32, not a cryptographic hash: the name needs 32 bits that differ between spaces, not
+    # secrecy, and hashlib's OpenSSL would cost 5-8 ms of every start that writes a file.
+    space = f"{binascii.crc32(f'{boot} {namespace}'.encode()):08x}"
+    return "00000001" if space == _UNKNOWN_SPACE else space
 
 
 def _start_time(pid: int) -> str | None:
