@@ -13,17 +13,25 @@ imported on the first call); the caller's setting is restored after, exceptions 
 from __future__ import annotations
 
 import functools
+import sys
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
-@functools.cache
 def _controller() -> Any:
+    """A controller of the loaded BLAS libraries, found again whenever a module was imported since
+    the last search (an extension may bring its own BLAS: scipy's, imported after the first
+    identification, was left on its threads)."""
+    return _controller_of(len(sys.modules))
+
+
+@functools.lru_cache(maxsize=1)
+def _controller_of(n_modules: int) -> Any:
     from threadpoolctl import ThreadpoolController
 
-    return ThreadpoolController()  # the loaded BLAS libraries, found once (about 1 ms)
+    return ThreadpoolController()  # the loaded libraries, found (about 1 ms)
 
 
 def one_blas_thread(function: F) -> F:
