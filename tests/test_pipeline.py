@@ -118,6 +118,31 @@ def test_the_noise_estimate_leaves_out_what_is_not_used_and_counts_it():
     assert sigma == pytest.approx(0.02, rel=0.2)
 
 
+def test_an_estimated_noise_scale_needs_no_load_case_with_every_part():
+    # two parts never fitted in the same load case (two of four marks left out: part 0 in the first
+    # four load cases, part 1 in the others): with a noise shape of one 1-sigma everywhere the
+    # scale is the unweighted estimate (the minimum of the same sum, reached by one refit), each
+    # part's free fit gauged in a load case of its own (it took one load case with every part)
+    from hardpoints.kinematics import fit_poses
+    from hardpoints.noise import NoiseShape
+    from hardpoints.pipeline import estimate_noise
+
+    points = pseudo_mcpherson(np.random.default_rng(3), noise_mm=0.02).measurement.points
+    points = points[:, np.isfinite(points).all(axis=(0, 2, 3))]
+    used = np.ones(points.shape[:3], dtype=bool)
+    used[:4, 0, :2] = False
+    used[4:, 1, :2] = False
+    fit = fit_poses(points[0][None], points, used)
+    assert not fit.fitted.all(axis=1).any()
+    ones = np.ones(points.shape)
+    shape = NoiseShape(1.0, ones, ones[..., None] * np.eye(3), np.eye(3))
+    plain, how = estimate_noise(fit, points, used)
+    weighted, how_weighted = estimate_noise(fit, points, used, shape=shape)
+    assert how_weighted == how
+    assert weighted == pytest.approx(plain, rel=1e-6)  # (1.5e-7 here: the free fits stop within 0.01 sigma)
+    assert plain == pytest.approx(0.02, rel=0.25)
+
+
 def test_every_part_reports_its_fit_residuals():
     scene = pseudo_mcpherson(np.random.default_rng(4))
     points = scene.measurement.points.copy()

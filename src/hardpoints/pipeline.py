@@ -823,18 +823,26 @@ def _whitened_minimum(
 ) -> float:
     """``sum r^T (C C^T)^-1 r`` at its minimum over each part's shape and poses (:func:`estimate_noise`):
     the free rigid fits weighted by ``shape.sigma``, in the instrument's frame (where each mark's
-    covariance is diagonal), started from the poses ``refits`` (chunks of load cases, in order)."""
+    covariance is diagonal), started from the poses ``refits`` (chunks of load cases, in order).
+    Part by part, each with the first load case of its poses as its gauge (no cost depends on it):
+    no load case need hold a pose of every part."""
     R = np.concatenate([f.R_world_part for f in refits])
     t = np.concatenate([f.t_world_part for f in refits])
     fitted = np.concatenate([f.fitted for f in refits])
     turn = None if shape.aligned else shape.rotation  # R_measurement_instrument
     if turn is not None:
         points, R, t = points @ turn, turn.T @ R, t @ turn
-    n_marks = used.sum(axis=-1)
-    residuals = np.full(used.shape, np.nan)  # (not read by the free fits: their start is the poses)
-    poses = PoseFit(R, t, residuals, n_marks, fitted)
-    start = int(np.flatnonzero(fitted.all(axis=1))[0])  # (the gauge: no cost depends on it)
-    return float(free_fits(points, used & fitted[..., None], poses, start, sigma_mm=shape.sigma).cost.sum())
+    used = used & fitted[..., None]
+    residuals = np.full(used.shape, np.nan)  # (not read by the free fits: they start at the poses)
+    total = 0.0
+    for p in np.flatnonzero(fitted.any(axis=0)):
+        one = slice(p, p + 1)
+        poses = PoseFit(R[:, one], t[:, one], residuals[:, one], used[:, one].sum(axis=-1), fitted[:, one])
+        gauge = int(np.flatnonzero(fitted[:, p])[0])
+        total += float(
+            free_fits(points[:, one], used[:, one], poses, gauge, sigma_mm=shape.sigma[:, one]).cost.sum()
+        )
+    return total
 
 
 def _noise_model(
