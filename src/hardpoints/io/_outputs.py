@@ -493,7 +493,7 @@ def _space() -> str:
     except (OSError, ValueError):
         return _UNKNOWN_SPACE
     # CRC-32, not a cryptographic hash: the name needs 32 bits that differ between spaces, not
-    # secrecy, and hashlib's OpenSSL would cost 5-8 ms of every start that writes a file.
+    # secrecy, and importing hashlib (OpenSSL) cost 5-10 ms of every start that writes a file.
     space = f"{binascii.crc32(f'{boot} {namespace}'.encode()):08x}"
     return "00000001" if space == _UNKNOWN_SPACE else space
 
